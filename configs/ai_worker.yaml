@@ -1,0 +1,38 @@
+# ROBOTIS AI Worker (ROS 2 Jazzy, rmw_zenoh, ROS_DOMAIN_ID 30).
+# Defaults for every key live in mapg_robot/config/; `mapg config dump --config configs/ai_worker.yaml`
+# prints the resolved result. Extrinsics are in calibration/ai_worker.yaml.
+robot:
+  id: ai_worker
+  base:
+    kind: swerve            # three-module swerve drive, holonomic
+    footprint_radius: 0.44  # Nav2 footprint (m)
+    linear:  {velocity: 1.5, acceleration: 0.5, jerk: 1.0}   # x/y: m/s, m/s^2, m/s^3
+    angular: {velocity: 1.7, acceleration: 1.5, jerk: 3.0}   # z: rad/s, rad/s^2, rad/s^3
+    cmd_vel_topic: /cmd_vel  # geometry_msgs/Twist
+    cmd_timeout_s: 0.5       # the base stops 0.5-1.0 s after the last Twist
+  topics:
+    odom: /odom
+    tf: /tf
+    tf_static: /tf_static
+    scan: /scan
+    scan_cloud: /scan_cloud
+    detections: /detections
+  lidars_2d:
+    - {topic: /scan_left, frame_id: lidar_l_link, fov_deg: 270.0, beams: 540, rate_hz: 10.0, range_max: 20.0}
+    - {topic: /scan_right, frame_id: lidar_r_link, fov_deg: 270.0, beams: 540, rate_hz: 10.0, range_max: 20.0}
+  camera:
+    rgb_topic: /zed/zed_node/rgb/image_rect_color
+    depth_topic: /zed/zed_node/depth/depth_registered
+    info_topic: /zed/zed_node/rgb/camera_info
+    frame_id: zed_left_camera_optical_frame
+    width: 640
+    height: 360
+    hfov_deg: 102.0
+    rate_hz: 15.0
+    depth_encoding: 32FC1
+bus:
+  mode: peer
+  domain_id: 30
+  listen: []
+  connect: []
+  multicast_scouting: true

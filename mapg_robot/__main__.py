@@ -1,0 +1,3 @@
+from mapg_robot.cli.main import main
+
+main()

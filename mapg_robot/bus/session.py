@@ -1,0 +1,405 @@
+"""A small typed pub/sub layer over one Zenoh session, wire-compatible with rmw_zenoh (Jazzy).
+
+ROS topics use rmw_zenoh keys, CDR payloads, the 33-byte attachment and liveliness tokens, so
+`ros2 topic list/echo` on an rmw_zenoh system sees and reads our endpoints. Our own non-ROS
+channels (raw bytes, JSON queryables) live under `mapg/**`.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import zenoh
+
+from mapg_robot.bus import keys
+from mapg_robot.bus.keys import DEFAULT_QOS, Attachment, EntityKind, QosProfile
+from mapg_robot.bus.types import (
+    AnyCallback,
+    BusStats,
+    CdrCallback,
+    MsgCallback,
+    QueryHandler,
+    RawCallback,
+    SampleInfo,
+    SentSample,
+)
+from mapg_robot.bus.zconfig import zenoh_config
+from mapg_robot.config.bus import BusConfig
+from mapg_robot.errors import MapgError
+from mapg_robot.msgs.typestore import deserialize, msg_class, normalize_type, rihs01, serialize
+
+log = logging.getLogger(__name__)
+
+RAW_PREFIX = "mapg/"
+
+
+class _Entity:
+    """Something the Bus must undeclare on close."""
+
+    def __init__(self, bus: Bus, handles: list[Any], liveliness_key: str | None = None):
+        self._bus = bus
+        self._handles = handles
+        self.liveliness_key = liveliness_key
+        self.closed = False
+
+    def close(self) -> None:
+        """Undeclare the Zenoh entities (token first, like rmw_zenoh)."""
+        if self.closed:
+            return
+        self.closed = True
+        for handle in self._handles:
+            try:
+                handle.undeclare()
+            except zenoh.ZError as exc:  # session already closed: nothing left to undeclare
+                log.debug("undeclare failed: %s", exc)
+        self._bus._forget(self)
+
+
+class Subscription(_Entity):
+    """A declared subscriber (and its liveliness token, for ROS topics)."""
+
+    def __init__(self, bus: Bus, key: str, handles: list[Any], liveliness_key: str | None = None):
+        super().__init__(bus, handles, liveliness_key)
+        self.key = key
+
+
+class Publisher(_Entity):
+    """An rmw_zenoh-conformant publisher: own gid, sequence numbers from 1, liveliness token."""
+
+    def __init__(self, bus: Bus, topic: str, msgtype: str, qos: QosProfile, entity_id: int):
+        self.topic = topic
+        self.msgtype = msgtype
+        self.key = keys.topic_key(bus.config.domain_id, topic, msgtype)
+        self.gid = keys.new_gid()
+        self.qos = qos
+        self.last_sent: SentSample | None = None
+        self._seq = 0
+        self._lock = threading.Lock()
+        lv_key = bus._endpoint_token(EntityKind.PUBLISHER, entity_id, topic, msgtype, qos)
+        block = qos.reliability == keys.RELIABILITY_RELIABLE and qos.history == keys.HISTORY_KEEP_ALL
+        self._pub = bus._declare(
+            lambda s: s.declare_publisher(
+                self.key,
+                reliability=zenoh.Reliability.RELIABLE
+                if qos.reliability == keys.RELIABILITY_RELIABLE else zenoh.Reliability.BEST_EFFORT,
+                congestion_control=zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP,
+            ),
+            f"publisher on '{self.key}'",
+        )
+        try:
+            token = bus._declare(lambda s: s.liveliness().declare_token(lv_key), f"liveliness token '{lv_key}'")
+        except MapgError:
+            self._pub.undeclare()
+            raise
+        super().__init__(bus, [token, self._pub], lv_key)
+
+    @property
+    def sequence_number(self) -> int:
+        """The sequence number of the last sample sent (0 before the first)."""
+        return self._seq
+
+    def has_subscribers(self) -> bool:
+        """True once at least one matching subscriber is known to Zenoh."""
+        return bool(self._pub.matching_status)
+
+    def wait_for_subscribers(self, timeout_s: float = 5.0, settle_s: float = 0.05) -> bool:
+        """Poll until a subscriber matches or `timeout_s` passes; returns whether one matched.
+
+        Zenoh 1.10 reports a match a few ms before the route delivers (puts sent at once were
+        lost in ~half of loopback trials), so the match must also hold for `settle_s`.
+        """
+        deadline = time.monotonic() + timeout_s
+        matched_at: float | None = None
+        while (now := time.monotonic()) < deadline:
+            if not self.has_subscribers():
+                matched_at = None
+            elif matched_at is None:
+                matched_at = now
+            elif now - matched_at >= settle_s:
+                return True
+            time.sleep(0.005)
+        return self.has_subscribers()
+
+    def publish(self, msg: Any, stamp_ns: int | None = None) -> SentSample:
+        """Serialize `msg` (a typestore dataclass) to CDR and publish it."""
+        try:
+            cdr = serialize(msg, self.msgtype)
+        except Exception as exc:  # rosbags raises several types for a wrong message
+            raise MapgError(f"cannot serialize a {type(msg).__name__} as {self.msgtype}: {exc}") from exc
+        return self.publish_cdr(cdr, stamp_ns)
+
+    def publish_cdr(self, cdr: bytes | bytearray | memoryview, stamp_ns: int | None = None) -> SentSample:
+        """Publish already-serialized CDR (with its 4-byte header) without re-encoding.
+
+        `stamp_ns` becomes the attachment's source timestamp (default: wall clock now).
+        """
+        if self.closed:
+            raise MapgError(f"the publisher on '{self.topic}' is closed")
+        with self._lock:
+            self._seq += 1
+            att = Attachment(self._seq, time.time_ns() if stamp_ns is None else int(stamp_ns), self.gid)
+            try:
+                self._pub.put(bytes(cdr), attachment=att.to_bytes())
+            except zenoh.ZError as exc:
+                raise MapgError(f"publishing on '{self.topic}' failed: {exc}") from exc
+            sent = SentSample(self.key, att, len(cdr))
+            self.last_sent = sent
+        self._bus._count("published")
+        return sent
+
+
+class Bus:
+    """One Zenoh session acting as one ROS node (`config.node_name` in `config.namespace`)."""
+
+    def __init__(self, config: BusConfig):
+        self.config = config
+        self.stats = BusStats()
+        self._lock = threading.Lock()
+        self._entities: list[_Entity] = []
+        self._next_entity_id = 0
+        self._closed = False
+        try:
+            self._session = zenoh.open(zenoh_config(config))
+        except zenoh.ZError as exc:
+            raise MapgError(f"could not open the Zenoh session ({config.mode}, listen={config.listen}, "
+                            f"connect={config.connect}): {exc}") from exc
+        self.zid = str(self._session.zid())
+        self.node_id = self._new_entity_id()
+        node_key = keys.node_liveliness_key(config.domain_id, self.zid, self.node_id, config.namespace, config.node_name)
+        try:
+            token = self._declare(lambda s: s.liveliness().declare_token(node_key), f"node token '{node_key}'")
+        except MapgError:
+            self._session.close()
+            raise
+        self._entities.append(_Entity(self, [token], node_key))
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def __enter__(self) -> Bus:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    @property
+    def closed(self) -> bool:
+        """True after `close()`."""
+        return self._closed
+
+    @property
+    def session(self) -> zenoh.Session:
+        """The underlying Zenoh session (for tools needing more than this layer)."""
+        self._check_open()
+        return self._session
+
+    def close(self) -> None:
+        """Undeclare every token, publisher, subscriber and queryable, then close the session."""
+        if self._closed:
+            return
+        with self._lock:
+            entities = list(reversed(self._entities))
+        for entity in entities:
+            entity.close()
+        self._closed = True
+        try:
+            self._session.close()
+        except zenoh.ZError as exc:
+            log.debug("closing the Zenoh session failed: %s", exc)
+
+    # -- ROS topics ----------------------------------------------------------------------------
+    def publisher(self, topic: str, msgtype: str, qos: QosProfile = DEFAULT_QOS) -> Publisher:
+        """Declare a publisher of `msgtype` ('pkg/msg/Name') on `topic` (relative names use the namespace)."""
+        self._check_open()
+        full_type = normalize_type(msgtype)
+        msg_class(full_type)
+        fq = keys.fully_qualified_topic(topic, self.config.namespace)
+        return self._track(Publisher(self, fq, full_type, qos, self._new_entity_id()))
+
+    def subscribe(self, topic: str, msgtype: str, callback: MsgCallback, qos: QosProfile = DEFAULT_QOS) -> Subscription:
+        """Subscribe on the exact rmw_zenoh key; `callback(msg, info)` gets decoded messages."""
+        full_type = normalize_type(msgtype)
+
+        def on_cdr(cdr: bytes, info: SampleInfo) -> None:
+            try:
+                msg = deserialize(cdr, full_type)
+            except Exception as exc:  # any decoder failure: count it, keep the session alive
+                self._count("decode_errors")
+                log.warning("dropping a sample on %s that does not decode as %s: %s", info.key, full_type, exc)
+                return
+            callback(msg, info)
+
+        return self.subscribe_cdr(topic, full_type, on_cdr, qos)
+
+    def subscribe_cdr(self, topic: str, msgtype: str, callback: CdrCallback, qos: QosProfile = DEFAULT_QOS) -> Subscription:
+        """Like `subscribe` but `callback(cdr_bytes, info)` gets the raw CDR, undecoded."""
+        self._check_open()
+        full_type = normalize_type(msgtype)
+        msg_class(full_type)
+        fq = keys.fully_qualified_topic(topic, self.config.namespace)
+        key = keys.topic_key(self.config.domain_id, fq, full_type)
+        lv_key = self._endpoint_token(EntityKind.SUBSCRIPTION, self._new_entity_id(), fq, full_type, qos)
+        handler = self._sample_handler(lambda info: callback(info.cdr, info))
+        sub = self._declare(lambda s: s.declare_subscriber(key, handler), f"subscriber on '{key}'")
+        token = self._declare(lambda s: s.liveliness().declare_token(lv_key), f"liveliness token '{lv_key}'")
+        return self._track(Subscription(self, key, [token, sub], lv_key))
+
+    def subscribe_any(self, topic_pattern: str, callback: AnyCallback) -> Subscription:
+        """Every ROS topic under `<domain>/<topic_pattern>` ('**' = all); `callback(topic_key, info)`.
+
+        No liveliness token is declared (a passive tap, like a recorder).
+        """
+        self._check_open()
+        key = keys.topic_key_pattern(self.config.domain_id, topic_pattern)
+
+        def on_info(info: SampleInfo) -> None:
+            try:
+                parsed = keys.parse_topic_key(info.key)
+            except MapgError:
+                self._count("foreign_keys")
+                log.debug("ignoring non-rmw_zenoh key %s", info.key)
+                return
+            callback(parsed, info)
+
+        sub = self._declare(lambda s: s.declare_subscriber(key, self._sample_handler(on_info)), f"subscriber on '{key}'")
+        return self._track(Subscription(self, key, [sub]))
+
+    # -- raw mapg/** channels ------------------------------------------------------------------
+    def put_raw(self, key: str, payload: bytes | str, encoding: str | None = None) -> None:
+        """Put bytes (or UTF-8 text) on a `mapg/...` key."""
+        self._check_open()
+        try:
+            self._session.put(_raw_key(key), payload, encoding=encoding)
+        except zenoh.ZError as exc:
+            raise MapgError(f"put on '{key}' failed: {exc}") from exc
+        self._count("published")
+
+    def subscribe_raw(self, key: str, callback: RawCallback) -> Subscription:
+        """Subscribe to a `mapg/...` key expression (wildcards allowed); `callback(key, payload)`."""
+        self._check_open()
+        raw = _raw_key(key)
+        handler = self._sample_handler(lambda info: callback(info.key, info.cdr), parse_attachment=False)
+        sub = self._declare(lambda s: s.declare_subscriber(raw, handler), f"subscriber on '{raw}'")
+        return self._track(Subscription(self, raw, [sub]))
+
+    def queryable(self, key: str, handler: QueryHandler) -> Subscription:
+        """Serve queries on a `mapg/...` key; `handler(key, payload)` returns bytes, str, or JSON-able dict/list.
+
+        A handler exception is logged and sent back as a query error reply.
+        """
+        self._check_open()
+        raw = _raw_key(key)
+
+        def on_query(query: zenoh.Query) -> None:
+            qkey = str(query.key_expr)
+            payload = query.payload.to_bytes() if query.payload is not None else None
+            try:
+                result = handler(qkey, payload)
+                if isinstance(result, (dict, list)):
+                    query.reply(qkey, json.dumps(result), encoding="application/json")
+                elif result is not None:
+                    query.reply(qkey, result)
+            except Exception as exc:  # report to the caller instead of killing the Zenoh thread
+                self._count("callback_errors")
+                log.warning("queryable %s failed: %s", qkey, exc)
+                query.reply_err(f"{type(exc).__name__}: {exc}")
+
+        q = self._declare(lambda s: s.declare_queryable(raw, on_query), f"queryable on '{raw}'")
+        return self._track(Subscription(self, raw, [q]))
+
+    def query(self, key: str, payload: bytes | str | None = None, timeout_s: float = 2.0) -> bytes:
+        """Query a `mapg/...` key and return the first reply's payload.
+
+        Retries until `timeout_s` while no queryable answers (one may still be propagating);
+        raises MapgError on an error reply or on timeout.
+        """
+        self._check_open()
+        raw = _raw_key(key)
+        deadline = time.monotonic() + timeout_s
+        while (remaining := deadline - time.monotonic()) > 0:
+            try:
+                for reply in self._session.get(raw, payload=payload, timeout=remaining):
+                    if reply.ok is not None:
+                        return reply.ok.payload.to_bytes()
+                    raise MapgError(f"query on '{raw}' failed: {reply.err.payload.to_string()}")
+            except zenoh.ZError as exc:
+                raise MapgError(f"query on '{raw}' failed: {exc}") from exc
+            time.sleep(min(0.01, max(0.0, deadline - time.monotonic())))
+        raise MapgError(f"no reply to the query on '{raw}' within {timeout_s:g} s")
+
+    def query_json(self, key: str, payload: Any = None, timeout_s: float = 2.0) -> Any:
+        """`query` with a JSON-encoded payload (unless bytes/str) and a JSON-decoded reply."""
+        body = payload if payload is None or isinstance(payload, (bytes, str)) else json.dumps(payload)
+        data = self.query(key, body, timeout_s)
+        try:
+            return json.loads(data)
+        except ValueError as exc:
+            raise MapgError(f"the reply on '{key}' is not JSON: {exc}") from exc
+
+    # -- internals -----------------------------------------------------------------------------
+    def _check_open(self) -> None:
+        if self._closed:
+            raise MapgError("the bus is closed")
+
+    def _new_entity_id(self) -> int:
+        with self._lock:
+            eid = self._next_entity_id
+            self._next_entity_id += 1
+        return eid
+
+    def _endpoint_token(self, kind: EntityKind, entity_id: int, topic: str, msgtype: str, qos: QosProfile) -> str:
+        c = self.config
+        return keys.endpoint_liveliness_key(c.domain_id, self.zid, self.node_id, entity_id, kind, c.namespace,
+                                            c.node_name, topic, msgtype, rihs01(msgtype), qos)
+
+    def _declare(self, fn: Callable[[zenoh.Session], Any], what: str) -> Any:
+        try:
+            return fn(self._session)
+        except zenoh.ZError as exc:
+            raise MapgError(f"could not declare the {what}: {exc}") from exc
+
+    def _track(self, entity: Any) -> Any:
+        with self._lock:
+            self._entities.append(entity)
+        return entity
+
+    def _forget(self, entity: _Entity) -> None:
+        with self._lock:
+            if entity in self._entities:
+                self._entities.remove(entity)
+
+    def _count(self, field: str) -> None:
+        with self._lock:
+            setattr(self.stats, field, getattr(self.stats, field) + 1)
+
+    def _sample_handler(self, deliver: Callable[[SampleInfo], None], parse_attachment: bool = True):
+        """Wrap `deliver` so a bad sample or a raising callback never reaches Zenoh's thread."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            recv_ns = time.time_ns()
+            if sample.kind != zenoh.SampleKind.PUT:
+                return
+            key = str(sample.key_expr)
+            att = None
+            if parse_attachment and sample.attachment is not None:
+                try:
+                    att = Attachment.from_bytes(sample.attachment.to_bytes())
+                except MapgError as exc:
+                    log.debug("sample on %s: %s", key, exc)
+            self._count("received")
+            try:
+                deliver(SampleInfo(key, att, recv_ns, sample.payload.to_bytes()))
+            except Exception:  # a user callback bug must not kill the session
+                self._count("callback_errors")
+                log.exception("subscriber callback for %s raised", key)
+
+        return on_sample
+
+
+def _raw_key(key: str) -> str:
+    if not key.startswith(RAW_PREFIX) or "//" in key or key.endswith("/"):
+        raise MapgError(f"raw key '{key}' must be a clean key under '{RAW_PREFIX}**' (ROS keys are managed by the bus)")
+    return key

@@ -1,0 +1,31 @@
+"""Shared CLI plumbing: consoles, the config option, and turning errors into one sentence."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+
+# Piped output (CI logs, `| less`) gets a wide fixed width so tables keep whole topic names.
+console = Console(width=None if sys.stdout.isatty() else 160)
+err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
+
+ConfigOpt = Annotated[
+    Optional[Path],
+    typer.Option("--config", "-c", help="YAML config (e.g. configs/ai_worker.yaml); MAPG_* env vars override it."),
+]
+
+
+def load(config: Path | None):
+    """Resolve the app config (defaults <- YAML <- MAPG_* environment)."""
+    from mapg_robot.config.app import load_config
+
+    return load_config(config)
+
+
+def debug() -> bool:
+    return os.environ.get("MAPG_DEBUG", "") not in ("", "0")

@@ -1,0 +1,146 @@
+"""`mapg info`, `mapg replay`, `mapg monitor`: logs and the bus."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from mapg_robot.cli.common import ConfigOpt, console, err_console, load
+
+LogArg = Annotated[Path, typer.Argument(help="An MCAP log (ROS 2 profile).", show_default=False)]
+
+
+def _fmt_time(ns: int | None) -> str:
+    if ns is None:
+        return "-"
+    return time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(ns * 1e-9)) + f".{(ns // 1_000_000) % 1000:03d} UTC"
+
+
+def info(log: LogArg) -> None:
+    """Print topics, types, counts, rates and duration of a log, like `ros2 bag info`.
+
+    Example:
+
+      mapg info logs/default.mcap
+    """
+    from rich.table import Table
+
+    from mapg_robot.logio.info import summarize
+
+    s = summarize(log)
+    console.print(f"[bold]Files:[/]      {s.path}")
+    console.print(f"[bold]Bag size:[/]   {s.size_bytes / 1e6:.2f} MB")
+    console.print("[bold]Storage id:[/] mcap (profile ros2, cdr)")
+    console.print(f"[bold]Duration:[/]   {s.duration_s:.3f} s")
+    console.print(f"[bold]Start:[/]      {_fmt_time(s.start_ns)}")
+    console.print(f"[bold]End:[/]        {_fmt_time(s.end_ns)}")
+    console.print(f"[bold]Messages:[/]   {s.message_count}")
+    table = Table(title="Topic information")
+    for col, just in (("Topic", "left"), ("Type", "left"), ("Count", "right"), ("Rate (Hz)", "right"), ("MB", "right")):
+        table.add_column(col, justify=just, overflow="fold")
+    for t in s.topics:
+        table.add_row(t.topic, t.msgtype, str(t.count), f"{t.rate_hz:.1f}", f"{t.bytes / 1e6:.2f}")
+    console.print(table)
+    if s.truncated is not None:
+        raise s.truncated
+
+
+def _split_topics(topics: list[str] | None) -> set[str] | None:
+    if not topics:
+        return None
+    return {t.strip() for item in topics for t in item.split(",") if t.strip()}
+
+
+def replay(
+    log: LogArg,
+    rate: Annotated[float, typer.Option("--rate", "-r", help="Playback speed factor (2 = twice as fast).")] = 1.0,
+    max_speed: Annotated[bool, typer.Option("--max", help="Publish as fast as possible, ignoring pacing.")] = False,
+    loop: Annotated[bool, typer.Option("--loop", help="Start over at the end (Ctrl-C stops).")] = False,
+    topics: Annotated[Optional[list[str]], typer.Option("--topics", help="Only these topics (repeat or comma-separate).")] = None,
+    no_clock: Annotated[bool, typer.Option("--no-clock", help="Do not publish /clock.")] = False,
+    wait: Annotated[float, typer.Option("--wait", help="Seconds to wait for the first subscriber before starting.")] = 0.0,
+    config: ConfigOpt = None,
+) -> None:
+    """Publish a log over Zenoh with rmw_zenoh keys at the recorded pacing, plus /clock.
+
+    ROS 2 nodes on rmw_zenoh in the same domain receive it as if the robot were running.
+    A damaged log is replayed as far as it can be salvaged, then the command exits 1.
+
+    Examples:
+
+      mapg replay logs/default.mcap
+
+      mapg replay logs/default.mcap --max --topics /scan_left,/scan_right,/odom
+
+      mapg replay logs/default.mcap --rate 0.5 --loop -c configs/ai_worker.yaml
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.errors import MapgError
+    from mapg_robot.logio.info import summarize
+    from mapg_robot.logio.replay import replay as run_replay
+
+    if rate <= 0:
+        raise MapgError(f"--rate must be positive (got {rate})")
+    cfg = load(config)
+    wanted = _split_topics(topics)
+    summary = summarize(log)
+    known = {t.topic for t in summary.topics}
+    if wanted and not wanted & known:
+        raise MapgError(f"none of the requested topics ({', '.join(sorted(wanted))}) is in {log}")
+    total = sum(t.count for t in summary.topics if not wanted or t.topic in wanted)
+    with Bus(cfg.bus) as bus, Progress(
+        TextColumn("[bold]replay[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[mb]:.1f} MB"),
+        TimeElapsedColumn(), console=err_console, transient=False,
+    ) as progress:
+        task = progress.add_task("replay", total=total, mb=0.0)
+        if wait > 0:
+            time.sleep(wait)
+        stats = run_replay(
+            log, bus, rate=None if max_speed else rate, loop=loop, topics=wanted,
+            clock_hz=None if no_clock else cfg.replay.clock_hz,
+            progress=lambda n, b: progress.update(task, completed=n % total if loop and total else n, mb=b / 1e6),
+        )
+    console.print(
+        f"replayed {stats.messages} messages ({stats.bytes / 1e6:.1f} MB) from {len(stats.per_topic)} topics "
+        f"in {stats.wall_s:.2f} s: {stats.messages_per_s:.0f} msg/s, {stats.mb_per_s:.1f} MB/s, "
+        f"{stats.clock_messages} /clock messages, domain {cfg.bus.domain_id}"
+    )
+    if stats.truncated is not None:
+        raise stats.truncated
+
+
+def monitor(
+    duration: Annotated[float, typer.Option("--duration", "-d", help="Seconds to listen (0 = until Ctrl-C).")] = 0.0,
+    config: ConfigOpt = None,
+) -> None:
+    """Listen to every ROS topic of the domain and show counts, rates and decode errors.
+
+    Examples:
+
+      mapg monitor -c configs/ai_worker.yaml
+
+      mapg monitor --duration 10 -c configs/loopback.yaml
+    """
+    from rich.live import Live
+
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.cli.tables import tally_table
+    from mapg_robot.monitor import BusMonitor
+
+    cfg = load(config)
+    mon = BusMonitor()
+    t_end = time.monotonic() + duration if duration > 0 else float("inf")
+    with Bus(cfg.bus) as bus:
+        mon.attach(bus)
+        try:
+            with Live(tally_table(mon.snapshot()), console=console, refresh_per_second=4) as live:
+                while time.monotonic() < t_end:
+                    time.sleep(0.25)
+                    live.update(tally_table(mon.snapshot()))
+        except KeyboardInterrupt:
+            pass

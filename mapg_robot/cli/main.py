@@ -1,0 +1,72 @@
+"""The `mapg` command line. Commands are thin: load a config, call the library, print.
+
+Heavy libraries (zenoh, open3d, ...) are imported inside the commands, so `mapg --help`
+stays instant. Library errors (MapgError) become one sentence on stderr and exit code 1.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from mapg_robot import __version__
+from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, log_cmds, sim_cmd
+from mapg_robot.cli.common import debug, err_console
+
+app = typer.Typer(
+    name="mapg",
+    help="mapg-robot: metric-semantic commands to robot motion over Zenoh.\n\n"
+    "Examples:\n\n"
+    "  mapg sim --seed 7 --out logs/my.mcap\n\n"
+    "  mapg info logs/default.mcap\n\n"
+    "  mapg convert ../shared/data/radish/intel.clf.bz2 cache/logs/intel.mcap\n\n"
+    "  mapg replay logs/default.mcap --rate 2 --config configs/ai_worker.yaml\n\n"
+    "  mapg config dump --config configs/ai_worker.yaml",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+app.command("sim")(sim_cmd.sim)
+app.command("info")(log_cmds.info)
+app.command("replay")(log_cmds.replay)
+app.command("monitor")(log_cmds.monitor)
+app.command("convert")(convert_cmd.convert)
+app.command("demo")(demo_cmd.demo)
+app.add_typer(config_cmd.app, name="config")
+app.add_typer(bench_cmd.app, name="bench")
+
+
+@app.callback(invoke_without_command=True)
+def _root(version: bool = typer.Option(False, "--version", help="Print the version and exit.")) -> None:
+    if version:
+        typer.echo(f"mapg-robot {__version__}")
+        raise typer.Exit(0)
+
+
+def main() -> None:
+    """Console-script entry point: one clear sentence and a non-zero exit on any error."""
+    import click
+
+    from mapg_robot.errors import MapgError
+
+    try:
+        app(standalone_mode=False)
+    except MapgError as exc:
+        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        sys.exit(1)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(exc.exit_code)
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        err_console.print("interrupted")
+        sys.exit(130)
+    except Exception as exc:  # a bug: still one sentence, the traceback only on request
+        if debug():
+            raise
+        err_console.print(f"[bold red]internal error:[/] {exc.__class__.__name__}: {exc} "
+                          "(set MAPG_DEBUG=1 for the traceback)", highlight=False, soft_wrap=True)
+        sys.exit(2)

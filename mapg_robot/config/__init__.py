@@ -1,0 +1,1 @@
+"""Configuration: pydantic models with defaults in code, YAML and MAPG_* environment overrides."""

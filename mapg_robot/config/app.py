@@ -1,0 +1,123 @@
+"""The resolved application config: defaults in code, overridden by YAML, then by environment.
+
+Environment overrides use `MAPG_<SECTION>__<KEY>[__<KEY>...]=<yaml value>`, for example
+`MAPG_BUS__DOMAIN_ID=30` or `MAPG_BUS__CONNECT='["tcp/10.0.0.2:7447"]'`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from mapg_robot.config.bus import BusConfig
+from mapg_robot.config.robot import RobotConfig
+from mapg_robot.config.sim import SimConfig
+from mapg_robot.errors import ConfigError
+
+ENV_PREFIX = "MAPG_"
+
+
+class ReplayConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    rate: float = Field(1.0, gt=0, le=1000, description="Playback speed factor (1 = recorded pacing)")
+    publish_clock: bool = True
+    clock_hz: float = Field(100.0, gt=0, le=1000)
+
+
+class AppConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    robot: RobotConfig = RobotConfig()
+    bus: BusConfig = BusConfig()
+    replay: ReplayConfig = ReplayConfig()
+    sim: SimConfig = SimConfig()
+
+
+def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _deep_merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def env_overrides(environ: Mapping[str, str]) -> dict[str, Any]:
+    """Nested dict from MAPG_A__B=value variables (values parsed as YAML scalars/lists)."""
+    tree: dict[str, Any] = {}
+    for name, raw in sorted(environ.items()):
+        if not name.startswith(ENV_PREFIX) or "__" not in name:
+            continue
+        keys = [k.lower() for k in name[len(ENV_PREFIX):].split("__") if k]
+        try:
+            value = yaml.safe_load(raw) if raw != "" else ""
+        except yaml.YAMLError:
+            raise ConfigError(f"environment variable {name} is not a valid YAML value") from None
+        node = tree
+        for k in keys[:-1]:
+            node = node.setdefault(k, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"environment variable {name} conflicts with another override")
+        node[keys[-1]] = value
+    return tree
+
+
+def _explain(exc: ValidationError, source: str) -> str:
+    err = exc.errors()[0]
+    key = ".".join(str(p) for p in err["loc"] if not str(p).startswith("function-after"))
+    msg = err["msg"]
+    if msg.startswith("Input should"):
+        msg = msg[len("Input "):]
+    if err["type"] == "extra_forbidden":
+        msg = "is not a known setting"
+    elif "input" in err and not isinstance(err["input"], (dict, list)):
+        msg = f"{msg[0].lower()}{msg[1:]} (got {err['input']!r})"
+    return f"invalid config: '{key}' {msg}{source}"
+
+
+def load_config(path: str | Path | None = None, environ: Mapping[str, str] | None = None) -> AppConfig:
+    """Resolve the config; raises ConfigError naming the offending key in one sentence."""
+    data: dict[str, Any] = {}
+    source = ""
+    if path is not None:
+        p = Path(path)
+        source = f" in {p}"
+        if not p.is_file():
+            raise ConfigError(f"config file {p} does not exist")
+        try:
+            loaded = yaml.safe_load(p.read_text())
+        except yaml.YAMLError as exc:
+            line = getattr(getattr(exc, "problem_mark", None), "line", None)
+            where = f" at line {line + 1}" if line is not None else ""
+            raise ConfigError(f"config file {p} is not valid YAML{where}") from None
+        if loaded is not None and not isinstance(loaded, dict):
+            raise ConfigError(f"config file {p} must hold a mapping of sections (robot, bus, ...)")
+        data = loaded or {}
+    env = env_overrides(os.environ if environ is None else environ)
+    if env:
+        data = _deep_merge(data, env)
+        source += " (with MAPG_* environment overrides)" if source else " (MAPG_* environment overrides)"
+    try:
+        return AppConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_explain(exc, source)) from None
+
+
+def dump_config(cfg: AppConfig) -> str:
+    """The resolved config as YAML (what gets written next to every output)."""
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
+
+
+def write_resolved_config(cfg: AppConfig, directory: str | Path, name: str = "config.resolved.yaml") -> Path:
+    """Write the resolved config atomically next to an output."""
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    path = d / name
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(dump_config(cfg))
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,112 @@
+"""Robot facts: base kinematics and limits, topics, frames, sensor models (no SDK imports)."""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class AxisLimits(_Strict):
+    """Velocity, acceleration and jerk limits of one axis (SI units)."""
+
+    velocity: float = Field(gt=0)
+    acceleration: float = Field(gt=0)
+    jerk: float = Field(gt=0)
+
+
+class BaseConfig(_Strict):
+    kind: Literal["swerve", "diff"] = "swerve"
+    footprint_radius: float = Field(0.44, gt=0, le=5.0, description="Nav2 circular footprint radius (m)")
+    linear: AxisLimits = AxisLimits(velocity=1.5, acceleration=0.5, jerk=1.0)
+    angular: AxisLimits = AxisLimits(velocity=1.7, acceleration=1.5, jerk=3.0)
+    cmd_vel_topic: str = "/cmd_vel"
+    cmd_timeout_s: float = Field(0.5, ge=0.05, le=5.0, description="The base stops when no Twist arrives for this long")
+
+
+class Lidar2DConfig(_Strict):
+    """A planar scanner; its mounting pose comes from calibration (`frame_id`)."""
+
+    topic: str
+    frame_id: str
+    fov_deg: float = Field(270.0, gt=0, le=360)
+    beams: int = Field(540, ge=8, le=10000)
+    rate_hz: float = Field(10.0, gt=0, le=100)
+    range_min: float = Field(0.05, ge=0)
+    range_max: float = Field(20.0, gt=0)
+    range_noise_std: float = Field(0.01, ge=0)
+
+
+class Lidar3DConfig(_Strict):
+    topic: str = "/points"
+    frame_id: str = "lidar_3d_link"
+    rings: int = Field(16, ge=1, le=256)
+    vertical_fov_deg: tuple[float, float] = (-15.0, 15.0)
+    columns: int = Field(1024, ge=16, le=8192)
+    rate_hz: float = Field(10.0, gt=0, le=50)
+    range_min: float = Field(0.3, ge=0)
+    range_max: float = Field(50.0, gt=0)
+    range_noise_std: float = Field(0.02, ge=0)
+
+
+class CameraConfig(_Strict):
+    """A head RGB-D camera (rectified, pinhole, depth registered to colour)."""
+
+    rgb_topic: str = "/zed/zed_node/rgb/image_rect_color"
+    depth_topic: str = "/zed/zed_node/depth/depth_registered"
+    info_topic: str = "/zed/zed_node/rgb/camera_info"
+    frame_id: str = "zed_left_camera_optical_frame"
+    width: int = Field(640, ge=16, le=640)
+    height: int = Field(360, ge=16, le=360)
+    hfov_deg: float = Field(102.0, gt=10, lt=170)
+    rate_hz: float = Field(15.0, gt=0, le=60)
+    depth_encoding: Literal["16UC1", "32FC1"] = "32FC1"
+    depth_min: float = Field(0.1, ge=0)
+    depth_max: float = Field(15.0, gt=0)
+
+    @property
+    def fx(self) -> float:
+        return 0.5 * self.width / math.tan(math.radians(self.hfov_deg) / 2)
+
+
+class TopicsConfig(_Strict):
+    odom: str = "/odom"
+    tf: str = "/tf"
+    tf_static: str = "/tf_static"
+    clock: str = "/clock"
+    detections: str = "/detections"
+    scan: str = "/scan"
+    scan_cloud: str = "/scan_cloud"
+
+
+class FramesConfig(_Strict):
+    map: str = "map"
+    odom: str = "odom"
+    base: str = "base_link"
+
+
+class RobotConfig(_Strict):
+    id: str = Field("ai_worker", pattern=r"^[A-Za-z0-9_\-]+$", description="Robot id; calibration/<id>.yaml holds its extrinsics")
+    base: BaseConfig = BaseConfig()
+    topics: TopicsConfig = TopicsConfig()
+    frames: FramesConfig = FramesConfig()
+    lidars_2d: list[Lidar2DConfig] = Field(
+        default_factory=lambda: [
+            Lidar2DConfig(topic="/scan_left", frame_id="lidar_l_link"),
+            Lidar2DConfig(topic="/scan_right", frame_id="lidar_r_link"),
+        ]
+    )
+    lidar_3d: Lidar3DConfig | None = None
+    camera: CameraConfig | None = CameraConfig()
+
+    @model_validator(mode="after")
+    def _unique_topics(self) -> "RobotConfig":
+        topics = [l.topic for l in self.lidars_2d]
+        if len(set(topics)) != len(topics):
+            raise ValueError("two 2D lidars publish on the same topic")
+        return self

@@ -1,0 +1,1 @@
+"""MCAP field logs: writing, reading with salvage, inspection, replay."""

@@ -1,0 +1,93 @@
+"""Header, stamp, pose and transform converters between ROS 2 messages and 4x4 matrices."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from mapg_robot.errors import MapgError
+from mapg_robot.msgs.typestore import msg_class
+
+
+class QuaternionError(MapgError, ValueError):
+    """A zero or non-finite quaternion (a ValueError too, for existing callers)."""
+
+
+def stamp_from_ns(t_ns: int) -> Any:
+    """builtin_interfaces/Time from integer nanoseconds."""
+    Time = msg_class("builtin_interfaces/msg/Time")
+    return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
+
+
+def ns_from_stamp(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def header(t_ns: int, frame_id: str) -> Any:
+    return msg_class("std_msgs/msg/Header")(stamp=stamp_from_ns(t_ns), frame_id=frame_id)
+
+
+def vector3(v: np.ndarray) -> Any:
+    return msg_class("geometry_msgs/msg/Vector3")(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def quaternion_xyzw(R: np.ndarray) -> np.ndarray:
+    """(4,) quaternion x, y, z, w of a 3x3 rotation matrix."""
+    return Rotation.from_matrix(R).as_quat()
+
+
+def pose_msg(T: np.ndarray) -> Any:
+    """geometry_msgs/Pose from a 4x4 homogeneous transform."""
+    Pose = msg_class("geometry_msgs/msg/Pose")
+    Point = msg_class("geometry_msgs/msg/Point")
+    Quaternion = msg_class("geometry_msgs/msg/Quaternion")
+    q = quaternion_xyzw(T[:3, :3])
+    return Pose(
+        position=Point(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
+        orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
+    )
+
+
+def matrix_from_xyz_quat(xyz: Any, q_xyzw: Any) -> np.ndarray:
+    T = np.eye(4)
+    q = np.asarray(q_xyzw, dtype=float)
+    if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+        raise QuaternionError(f"quaternion {q.tolist()} is zero or not finite")
+    T[:3, :3] = Rotation.from_quat(q / np.linalg.norm(q)).as_matrix()
+    T[:3, 3] = np.asarray(xyz, dtype=float)
+    return T
+
+
+def pose_to_matrix(pose: Any) -> np.ndarray:
+    p, q = pose.position, pose.orientation
+    return matrix_from_xyz_quat((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+
+
+def transform_msg(T: np.ndarray) -> Any:
+    Transform = msg_class("geometry_msgs/msg/Transform")
+    Quaternion = msg_class("geometry_msgs/msg/Quaternion")
+    q = quaternion_xyzw(T[:3, :3])
+    return Transform(
+        translation=vector3(T[:3, 3]),
+        rotation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
+    )
+
+
+def transform_to_matrix(tf: Any) -> np.ndarray:
+    t, q = tf.translation, tf.rotation
+    return matrix_from_xyz_quat((t.x, t.y, t.z), (q.x, q.y, q.z, q.w))
+
+
+def se2_matrix(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
+    """4x4 transform of a planar pose."""
+    T = np.eye(4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def yaw_of(T: np.ndarray) -> float:
+    return float(np.arctan2(T[1, 0], T[0, 0]))

@@ -1,0 +1,54 @@
+"""Shared fixtures: loopback Zenoh endpoints, small MCAP logs written with the real writer."""
+
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+T0_NS = 1_700_000_000_000_000_000
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def loopback_endpoint() -> str:
+    return f"tcp/127.0.0.1:{free_port()}"
+
+
+def write_small_log(path: Path, n: int = 200, chunk_size: int = 4096) -> list[tuple[str, int]]:
+    """A log with interleaved String, Twist and Odometry topics; returns (topic, stamp) in order."""
+    import numpy as np
+
+    from mapg_robot.logio.writer import McapLogWriter
+    from mapg_robot.msgs.geometry import se2_matrix
+    from mapg_robot.msgs.nav import odometry_msg, string_msg, twist_msg
+
+    order = []
+    with McapLogWriter(path, chunk_size=chunk_size) as w:
+        for i in range(n):
+            t = T0_NS + i * 10_000_000  # 100 Hz
+            if i % 3 == 0:
+                w.write("/chatter", "std_msgs/msg/String", string_msg(f"msg {i}"), t)
+                order.append(("/chatter", t))
+            elif i % 3 == 1:
+                w.write("/cmd_vel", "geometry_msgs/msg/Twist", twist_msg(0.01 * i, 0.0, -0.01 * i), t)
+                order.append(("/cmd_vel", t))
+            else:
+                T = se2_matrix(0.01 * i, 0.0, 0.001 * i)
+                w.write("/odom", "nav_msgs/msg/Odometry", odometry_msg(T, np.array([1.0, 0.0, 0.1]), t), t)
+                order.append(("/odom", t))
+    return order
+
+
+@pytest.fixture
+def small_log(tmp_path: Path) -> tuple[Path, list[tuple[str, int]]]:
+    path = tmp_path / "small.mcap"
+    order = write_small_log(path)
+    return path, order
