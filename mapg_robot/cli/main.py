@@ -11,7 +11,7 @@ import sys
 import typer
 
 from mapg_robot import __version__
-from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, log_cmds, sim_cmd
+from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, eval_cmd, log_cmds, sim_cmd
 from mapg_robot.cli.common import debug, err_console
 
 app = typer.Typer(
@@ -33,6 +33,7 @@ app.command("info")(log_cmds.info)
 app.command("replay")(log_cmds.replay)
 app.command("monitor")(log_cmds.monitor)
 app.command("convert")(convert_cmd.convert)
+app.command("eval-traj")(eval_cmd.eval_traj)
 app.command("demo")(demo_cmd.demo)
 app.add_typer(config_cmd.app, name="config")
 app.add_typer(bench_cmd.app, name="bench")

@@ -1,0 +1,1 @@
+"""Pictures: maps with rooms, objects, trajectories, loop closures (matplotlib, Agg)."""
