@@ -4,16 +4,20 @@ PY    ?= python3
 VENV  := .venv
 BIN   := $(VENV)/bin
 STAMP := $(VENV)/.installed
-SYSDEPS := libusb-1.0-0 libgomp1
+# Debian packages: python3-venv (venv), libgl1/libegl1/libx11-6/libusb-1.0-0/libgomp1 (open3d's
+# shared libraries), wordnet-base (WordNet data for the Grounding Agent, read through nltk).
+SYSDEPS := python3-venv libgl1 libegl1 libx11-6 libusb-1.0-0 libgomp1 wordnet-base
 DEFAULT_LOG := logs/default.mcap
 
 .PHONY: demo test bench sysdeps venv clean
 
 sysdeps:
-	@missing=""; for p in $(SYSDEPS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	@missing=""; for p in $(SYSDEPS); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing system packages:$$missing"; \
-	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
+	  SUDO=""; if [ "$$(id -u)" != 0 ]; then \
+	    command -v sudo >/dev/null || { echo "error: need root or sudo to apt-get install$$missing" >&2; exit 1; }; SUDO=sudo; fi; \
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
 	fi
 

@@ -15,29 +15,39 @@ from mapg_robot.msgs.nav import twist_msg
 class ZenohBaseDriver:
     """Publishes clamped geometry_msgs/Twist on the base's command topic.
 
-    The robot's own command timeout (0.5-1.0 s) stops it when we go quiet; `close` sends
-    an explicit zero first.
+    Acceleration is limited against the last command actually sent. After a silence
+    longer than the base's command timeout the robot has stopped itself, so the next
+    command ramps up from zero. The first command ramps from zero over one control
+    period. `close` sends an explicit zero. Use one clock for `t_s` (default: monotonic).
     """
 
-    def __init__(self, config: ZenohBaseConfig, base: BaseConfig, bus):
+    def __init__(self, config: ZenohBaseConfig, base: BaseConfig, bus, control_period_s: float = 0.02):
         self.config = config
         self.base = base
         self._pub = bus.publisher(config.topic, "geometry_msgs/msg/Twist")
         self._lock = threading.Lock()
+        self.control_period_s = control_period_s
         self._last = BaseCommand()
         self._last_t: float | None = None
 
     def send(self, cmd: BaseCommand, t_s: float | None = None) -> BaseCommand:
         t = time.monotonic() if t_s is None else t_s
         with self._lock:
-            dt = None if self._last_t is None else t - self._last_t
-            sent = clamp_command(BaseCommand(*cmd), self._last, dt, self.base)
+            prev = self._last
+            if self._last_t is None:
+                dt = self.control_period_s
+            else:
+                dt = t - self._last_t
+                if dt > self.base.cmd_timeout_s:  # the base timed out and stopped by itself
+                    prev, dt = BaseCommand(), self.control_period_s
+            sent = clamp_command(BaseCommand(*cmd), prev, dt, self.base)
             self._pub.publish(twist_msg(*sent))
             self._last, self._last_t = sent, t
         return sent
 
-    def stop(self) -> BaseCommand:
-        return self.send(BaseCommand())
+    def stop(self, t_s: float | None = None) -> BaseCommand:
+        """Zero velocity, at once (stop always wins)."""
+        return self.send(BaseCommand(), t_s if t_s is not None else self._last_t)
 
     @property
     def last_sent(self) -> BaseCommand:

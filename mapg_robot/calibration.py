@@ -98,7 +98,6 @@ def load_calibration(robot_id: str, directory: str | Path | None = None) -> Cali
 
 def save_calibration(cal: Calibration, directory: str | Path | None = None) -> Path:
     path = Path(directory or calibration_dir()) / f"{cal.robot_id}.yaml"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(yaml.safe_dump(cal.model_dump(mode="json"), sort_keys=False))
-    os.replace(tmp, path)
-    return path
+    from mapg_robot.fsutil import atomic_write_text
+
+    return atomic_write_text(path, yaml.safe_dump(cal.model_dump(mode="json"), sort_keys=False))

@@ -22,7 +22,7 @@ def one_sentence_error(p: subprocess.CompletedProcess) -> str:
     assert p.returncode != 0
     assert "Traceback" not in p.stderr + p.stdout
     lines = [l for l in p.stderr.strip().splitlines() if l.strip()]
-    errors = [l for l in lines if l.startswith(("error:", "internal error:"))]
+    errors = [l for l in lines if l.startswith("error:")]
     assert len(errors) == 1 and lines[-1] == errors[0], p.stderr  # progress bars may precede it
     return errors[0]
 
@@ -103,3 +103,21 @@ def test_info_of_default_log():
 
 def test_bad_replay_rate():
     assert "--rate" in one_sentence_error(run("replay", "logs/default.mcap", "--rate", "-1"))
+
+
+@pytest.mark.parametrize("args", [["--bogus"], ["info"], ["replay", "logs/default.mcap", "--rate", "abc"], ["config", "nope"]])
+def test_usage_errors_exit_2_without_traceback(args):
+    p = run(*args)
+    assert p.returncode == 2 and "Traceback" not in p.stderr + p.stdout
+
+
+def test_replay_unknown_topic_is_named():
+    line = one_sentence_error(run("replay", "logs/default.mcap", "--max", "--topics", "/odom,/typo"))
+    assert "/typo" in line
+
+
+def test_unreadable_config(tmp_path):
+    bad = tmp_path / "bin.yaml"
+    bad.write_bytes(b"\xff\xfe\x00bus")
+    assert "UTF-8" in one_sentence_error(run("config", "dump", "-c", str(bad)))
+    assert "not a file" in one_sentence_error(run("config", "dump", "-c", str(tmp_path)))

@@ -21,7 +21,7 @@ DIFF = BaseConfig(kind="diff")
 
 
 def test_velocity_clamp_keeps_direction():
-    c = clamp_command(BaseCommand(3.0, 4.0, 5.0), BaseCommand(), None, SWERVE)
+    c = clamp_command(BaseCommand(3.0, 4.0, 5.0), BaseCommand(), 100.0, SWERVE)
     assert math.hypot(c.vx, c.vy) == pytest.approx(1.5)
     assert c.vx / c.vy == pytest.approx(0.75)
     assert c.wz == pytest.approx(1.7)
@@ -34,12 +34,18 @@ def test_acceleration_clamp():
 
 def test_stop_wins_at_once_and_nan_is_zero():
     assert clamp_command(BaseCommand(0, 0, 0), BaseCommand(1.5, 0, 1.0), 0.02, SWERVE) == BaseCommand()
-    c = clamp_command(BaseCommand(float("nan"), 0.2, float("inf")), BaseCommand(), None, SWERVE)
+    c = clamp_command(BaseCommand(float("nan"), 0.2, float("inf")), BaseCommand(), 1.0, SWERVE)
     assert c == BaseCommand(0.0, 0.2, 0.0)
 
 
+@pytest.mark.parametrize("dt", [0.0, -1.0, float("nan")])
+def test_no_time_no_change(dt):
+    prev = BaseCommand(0.3, 0.0, 0.1)
+    assert clamp_command(BaseCommand(1.5, 0.0, 1.0), prev, dt, SWERVE) == prev
+
+
 def test_diff_drive_has_no_lateral_velocity():
-    assert clamp_command(BaseCommand(0.5, 0.5, 0.0), BaseCommand(), None, DIFF) == BaseCommand(0.5, 0.0, 0.0)
+    assert clamp_command(BaseCommand(0.5, 0.5, 0.0), BaseCommand(), 10.0, DIFF) == BaseCommand(0.5, 0.0, 0.0)
 
 
 def test_registry_rejects_unknown_and_invalid():
@@ -70,14 +76,22 @@ def test_zenoh_base_sends_clamped_twist_and_zero_on_close(pair):
     got = []  # list.append is atomic; callbacks run on a Zenoh thread
     robot.subscribe("/cmd_vel", "geometry_msgs/msg/Twist", lambda m, i: got.append(twist_to_array(m)))
     base = registry.make({"type": "zenoh_base"}, bus=us, base=SWERVE)
-    base._pub.wait_for_subscribers(5.0)
-    sent = base.send(BaseCommand(5.0, 0.0, 0.0))
-    assert sent.vx == pytest.approx(1.5)
-    sent2 = base.send(BaseCommand(0.0, 0.0, -9.0), t_s=None)
-    assert abs(sent2.wz) <= 1.7
+    assert base._pub.wait_for_subscribers(5.0)
+    first = base.send(BaseCommand(5.0, 0.0, 0.0), t_s=100.0)
+    assert first.vx == pytest.approx(0.5 * 0.02)  # ramps from zero over one control period
+    again = base.send(BaseCommand(5.0, 0.0, 0.0), t_s=100.0)
+    assert again == first  # same stamp: no time, no change
+    v = first.vx
+    for k in range(1, 200):
+        v = base.send(BaseCommand(5.0, 0.0, 0.0), t_s=100.0 + 0.02 * k).vx
+    assert v == pytest.approx(1.5)  # reached the velocity limit, never beyond
+    late = base.send(BaseCommand(5.0, 0.0, 0.0), t_s=200.0)  # after the base's own timeout
+    assert late.vx == pytest.approx(0.5 * 0.02)
+    assert base.stop() == BaseCommand()
     base.close()
-    assert _wait(lambda: len(got) >= 3)
-    assert got[0][0] == pytest.approx(sent.vx)
+    assert _wait(lambda: len(got) >= 203)
+    assert got[0][0] == pytest.approx(first.vx)
+    assert max(g[0] for g in got) <= 1.5 + 1e-12
     assert list(got[-1]) == [0.0, 0.0, 0.0]
 
 

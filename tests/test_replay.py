@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 import time
 
+import numpy as np
 import pytest
 import zenoh
 
@@ -135,6 +136,44 @@ def test_recorded_clock_is_not_doubled(pair, tmp_path):
     with McapLogWriter(path) as w:
         for i in range(50):
             w.write("/clock", "rosgraph_msgs/msg/Clock", Clock(clock=stamp_from_ns(T0_NS + i * 10**7)), T0_NS + i * 10**7)
+            w.write("/chatter", "std_msgs/msg/String", msg_class("std_msgs/msg/String")(data="x"), T0_NS + i * 10**7 + 1)
     rx, tx, _ = pair
-    stats = replay(path, tx, rate=None, clock_hz=100.0)
-    assert stats.clock_messages == 0 and stats.per_topic == {"/clock": 50}
+    synthesized = replay(path, tx, rate=None, clock_hz=200.0)
+    assert synthesized.per_topic == {"/chatter": 50} and synthesized.clock_messages == 99
+    verbatim = replay(path, tx, rate=None, clock_hz=None)
+    assert verbatim.clock_messages == 0 and verbatim.per_topic == {"/clock": 50, "/chatter": 50}
+
+
+def test_clock_ticks_between_sparse_messages(pair, tmp_path):
+    """A 20 Hz clock keeps ticking while the log is silent for a second."""
+    from mapg_robot.logio.writer import McapLogWriter
+    from mapg_robot.msgs.nav import string_msg
+    from tests.conftest import T0_NS
+
+    path = tmp_path / "sparse.mcap"
+    with McapLogWriter(path) as w:
+        w.write("/a", "std_msgs/msg/String", string_msg("first"), T0_NS)
+        w.write("/a", "std_msgs/msg/String", string_msg("second"), T0_NS + 10**9)
+    rx, tx, _ = pair
+    ticks = []
+    rx.subscribe("/clock", "rosgraph_msgs/msg/Clock", lambda m, i: ticks.append(time.monotonic()))
+    time.sleep(0.3)
+    replay(path, tx, rate=2.0, clock_hz=20.0)
+    assert _wait(lambda: len(ticks) >= 20)
+    gaps = np.diff(ticks)
+    assert gaps.max() < 0.2  # 20 Hz of log time at x2 = a tick every 25 ms, never a 0.5 s gap
+
+
+def test_should_stop_interrupts_a_long_wait(pair, tmp_path):
+    from mapg_robot.logio.writer import McapLogWriter
+    from mapg_robot.msgs.nav import string_msg
+    from tests.conftest import T0_NS
+
+    path = tmp_path / "long.mcap"
+    with McapLogWriter(path) as w:
+        w.write("/a", "std_msgs/msg/String", string_msg("first"), T0_NS)
+        w.write("/a", "std_msgs/msg/String", string_msg("an hour later"), T0_NS + 3600 * 10**9)
+    rx, tx, _ = pair
+    t_stop = time.monotonic() + 0.3
+    stats = replay(path, tx, rate=1.0, clock_hz=None, should_stop=lambda: time.monotonic() > t_stop)
+    assert stats.messages == 1 and stats.wall_s < 2.0

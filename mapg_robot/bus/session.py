@@ -105,7 +105,7 @@ class Publisher(_Entity):
 
     def has_subscribers(self) -> bool:
         """True once at least one matching subscriber is known to Zenoh."""
-        return bool(self._pub.matching_status)
+        return bool(self._pub.matching_status.matching)
 
     def wait_for_subscribers(self, timeout_s: float = 5.0, settle_s: float = 0.05) -> bool:
         """Poll until a subscriber matches or `timeout_s` passes; returns whether one matched.

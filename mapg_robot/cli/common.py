@@ -29,3 +29,20 @@ def load(config: Path | None):
 
 def debug() -> bool:
     return os.environ.get("MAPG_DEBUG", "") not in ("", "0")
+
+
+def fmt_time(ns: int | None) -> str:
+    """A stamp in ns as 'YYYY-mm-dd HH:MM:SS.mmm UTC' ('-' for None)."""
+    import time
+
+    if ns is None:
+        return "-"
+    return time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(ns * 1e-9)) + f".{(ns // 1_000_000) % 1000:03d} UTC"
+
+
+def split_topics(items: list[str] | None) -> set[str] | None:
+    """Topic names from repeated and/or comma-separated options; None means all."""
+    if not items:
+        return None
+    names = {t.strip() for item in items for t in item.split(",") if t.strip()}
+    return names or None

@@ -8,13 +8,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from mapg_robot.cli.common import console, err_console
-
-
-def _fmt_time(ns: int | None) -> str:
-    if ns is None:
-        return "-"
-    return time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(ns * 1e-9)) + f".{(ns // 1_000_000) % 1000:03d} UTC"
+from mapg_robot.cli.common import console, err_console, fmt_time, split_topics
 
 
 def print_summary(summary, what: str) -> None:  # noqa: ANN001 - ConvertSummary, imported lazily
@@ -24,7 +18,7 @@ def print_summary(summary, what: str) -> None:  # noqa: ANN001 - ConvertSummary,
 
     console.print(f"[bold]Input:[/]      {escape(str(summary.source))} ({what}, {summary.bytes_in / 1e6:.2f} MB)")
     console.print(f"[bold]Output:[/]     {escape(str(summary.output))} ({summary.bytes_out / 1e6:.2f} MB)")
-    console.print(f"[bold]Span:[/]       {_fmt_time(summary.start_ns)} .. {_fmt_time(summary.end_ns)} "
+    console.print(f"[bold]Span:[/]       {fmt_time(summary.start_ns)} .. {fmt_time(summary.end_ns)} "
                   f"({summary.duration_s:.1f} s)")
     console.print(f"[bold]Messages:[/]   {summary.messages} in {summary.wall_s:.2f} s")
     table = Table(title="Converted topics")
@@ -94,7 +88,6 @@ def convert(
 
     from mapg_robot.convert import TruncatedInputError, detect_input, parse_renames
     from mapg_robot.convert import convert as run_convert
-    from mapg_robot.convert.common import split_topics
 
     kind = detect_input(src)
     renames = parse_renames(rename)

@@ -7,6 +7,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Annotated
@@ -50,6 +51,8 @@ def demo(
     from mapg_robot.logio.info import summarize
     from mapg_robot.monitor import BusMonitor
 
+    if rate <= 0:
+        raise MapgError(f"--rate must be positive (got {rate})")
     summary = summarize(log)
     if summary.truncated is not None:
         raise summary.truncated
@@ -63,21 +66,29 @@ def demo(
     console.print(f"replaying [bold]{log}[/] ({summary.message_count} messages, {summary.duration_s:.1f} s, "
                   f"{len(expected)} topics) at x{rate:g} over Zenoh {endpoint}, domain {domain}")
     mon = BusMonitor()
-    with Bus(sub_cfg) as bus:
+    # --no-clock: the log's own topics (its /clock too) go out verbatim, so counts must match.
+    cmd = [sys.executable, "-m", "mapg_robot", "replay", str(log), "--rate", str(rate), "--wait", "1.0", "--no-clock"]
+    with Bus(sub_cfg) as bus, tempfile.TemporaryFile("w+") as out_f, tempfile.TemporaryFile("w+") as err_f:
         mon.attach(bus)
-        cmd = [sys.executable, "-m", "mapg_robot", "replay", str(log), "--rate", str(rate), "--wait", "1.0"]
-        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        with Progress(TextColumn("[bold]received[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                      console=console) as progress:
-            task = progress.add_task("rx", total=total)
-            while proc.poll() is None:
-                time.sleep(0.1)
+        proc = subprocess.Popen(cmd, env=env, stdout=out_f, stderr=err_f, text=True)
+        try:
+            with Progress(TextColumn("[bold]received[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                          console=console) as progress:
+                task = progress.add_task("rx", total=total)
+                while proc.poll() is None:
+                    time.sleep(0.1)
+                    progress.update(task, completed=_data_count(mon, expected))
+                deadline = time.monotonic() + 3.0
+                while _data_count(mon, expected) < total and time.monotonic() < deadline:
+                    time.sleep(0.05)
                 progress.update(task, completed=_data_count(mon, expected))
-            deadline = time.monotonic() + 3.0
-            while _data_count(mon, expected) < total and time.monotonic() < deadline:
-                time.sleep(0.05)
-            progress.update(task, completed=_data_count(mon, expected))
-        out, err = proc.communicate()
+        finally:
+            if proc.poll() is None:
+                proc.terminate()
+                proc.wait(5)
+        out_f.seek(0)
+        err_f.seek(0)
+        out, err = out_f.read(), err_f.read()
     console.print(tally_table(mon.snapshot(), expected))
     if proc.returncode != 0:
         err_console.print(err.strip().splitlines()[-1] if err.strip() else "replay failed")
@@ -86,8 +97,10 @@ def demo(
     got = {t.topic: t for t in mon.snapshot()}
     lost = {k: v - (got[k].count if k in got else 0) for k, v in expected.items()}
     errors = sum(t.decode_errors + t.bad_attachments for t in got.values())
-    if any(v != 0 for v in lost.values()) or errors:
-        raise MapgError(f"{sum(v for v in lost.values() if v > 0)} messages were lost and {errors} failed to decode")
+    disordered = sum(t.out_of_order for t in got.values())
+    if any(v != 0 for v in lost.values()) or errors or disordered:
+        raise MapgError(f"{sum(v for v in lost.values() if v > 0)} messages were lost, {errors} failed to decode "
+                        f"and {disordered} arrived out of order")
     console.print(f"[green]ok:[/] all {total} messages of {len(expected)} topics arrived once, in order, "
                   "and decoded as ROS 2 CDR")
 

@@ -8,15 +8,9 @@ from typing import Annotated, Optional
 
 import typer
 
-from mapg_robot.cli.common import ConfigOpt, console, err_console, load
+from mapg_robot.cli.common import ConfigOpt, console, err_console, fmt_time, load, split_topics
 
 LogArg = Annotated[Path, typer.Argument(help="An MCAP log (ROS 2 profile).", show_default=False)]
-
-
-def _fmt_time(ns: int | None) -> str:
-    if ns is None:
-        return "-"
-    return time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(ns * 1e-9)) + f".{(ns // 1_000_000) % 1000:03d} UTC"
 
 
 def info(log: LogArg) -> None:
@@ -35,8 +29,8 @@ def info(log: LogArg) -> None:
     console.print(f"[bold]Bag size:[/]   {s.size_bytes / 1e6:.2f} MB")
     console.print("[bold]Storage id:[/] mcap (profile ros2, cdr)")
     console.print(f"[bold]Duration:[/]   {s.duration_s:.3f} s")
-    console.print(f"[bold]Start:[/]      {_fmt_time(s.start_ns)}")
-    console.print(f"[bold]End:[/]        {_fmt_time(s.end_ns)}")
+    console.print(f"[bold]Start:[/]      {fmt_time(s.start_ns)}")
+    console.print(f"[bold]End:[/]        {fmt_time(s.end_ns)}")
     console.print(f"[bold]Messages:[/]   {s.message_count}")
     table = Table(title="Topic information")
     for col, just in (("Topic", "left"), ("Type", "left"), ("Count", "right"), ("Rate (Hz)", "right"), ("MB", "right")):
@@ -48,20 +42,14 @@ def info(log: LogArg) -> None:
         raise s.truncated
 
 
-def _split_topics(topics: list[str] | None) -> set[str] | None:
-    if not topics:
-        return None
-    return {t.strip() for item in topics for t in item.split(",") if t.strip()}
-
-
 def replay(
     log: LogArg,
     rate: Annotated[float, typer.Option("--rate", "-r", help="Playback speed factor (2 = twice as fast).")] = 1.0,
     max_speed: Annotated[bool, typer.Option("--max", help="Publish as fast as possible, ignoring pacing.")] = False,
     loop: Annotated[bool, typer.Option("--loop", help="Start over at the end (Ctrl-C stops).")] = False,
     topics: Annotated[Optional[list[str]], typer.Option("--topics", help="Only these topics (repeat or comma-separate).")] = None,
-    no_clock: Annotated[bool, typer.Option("--no-clock", help="Do not publish /clock.")] = False,
-    wait: Annotated[float, typer.Option("--wait", help="Seconds to wait for the first subscriber before starting.")] = 0.0,
+    no_clock: Annotated[bool, typer.Option("--no-clock", help="Do not synthesise /clock; replay the log's topics verbatim.")] = False,
+    wait: Annotated[float, typer.Option("--wait", help="Seconds to pause after joining the bus, before publishing.")] = 0.0,
     config: ConfigOpt = None,
 ) -> None:
     """Publish a log over Zenoh with rmw_zenoh keys at the recorded pacing, plus /clock.
@@ -87,11 +75,13 @@ def replay(
     if rate <= 0:
         raise MapgError(f"--rate must be positive (got {rate})")
     cfg = load(config)
-    wanted = _split_topics(topics)
+    wanted = split_topics(topics)
     summary = summarize(log)
     known = {t.topic for t in summary.topics}
-    if wanted and not wanted & known:
-        raise MapgError(f"none of the requested topics ({', '.join(sorted(wanted))}) is in {log}")
+    if wanted and wanted - known:
+        raise MapgError(f"{log} has no topic {', '.join(sorted(wanted - known))} (it has {', '.join(sorted(known))})")
+    if wait < 0:
+        raise MapgError(f"--wait must be zero or positive (got {wait})")
     total = sum(t.count for t in summary.topics if not wanted or t.topic in wanted)
     with Bus(cfg.bus) as bus, Progress(
         TextColumn("[bold]replay[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[mb]:.1f} MB"),

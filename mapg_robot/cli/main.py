@@ -47,27 +47,21 @@ def _root(version: bool = typer.Option(False, "--version", help="Print the versi
 
 
 def main() -> None:
-    """Console-script entry point: one clear sentence and a non-zero exit on any error."""
-    import click
+    """Console-script entry point.
 
+    Exit codes: 0 ok, 1 bad input or a failed operation (one sentence on stderr), 2 usage
+    error (click's convention: unknown option, missing argument), 3 internal error.
+    """
     from mapg_robot.errors import MapgError
 
     try:
-        app(standalone_mode=False)
+        app()  # standalone mode: click handles --help, usage errors and Ctrl-C itself
     except MapgError as exc:
         err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
         sys.exit(1)
-    except click.exceptions.Exit as exc:
-        sys.exit(exc.exit_code)
-    except click.ClickException as exc:
-        exc.show()
-        sys.exit(exc.exit_code)
-    except (click.exceptions.Abort, KeyboardInterrupt):
-        err_console.print("interrupted")
-        sys.exit(130)
     except Exception as exc:  # a bug: still one sentence, the traceback only on request
         if debug():
             raise
         err_console.print(f"[bold red]internal error:[/] {exc.__class__.__name__}: {exc} "
                           "(set MAPG_DEBUG=1 for the traceback)", highlight=False, soft_wrap=True)
-        sys.exit(2)
+        sys.exit(3)

@@ -52,7 +52,9 @@ def env_overrides(environ: Mapping[str, str]) -> dict[str, Any]:
     for name, raw in sorted(environ.items()):
         if not name.startswith(ENV_PREFIX) or "__" not in name:
             continue
-        keys = [k.lower() for k in name[len(ENV_PREFIX):].split("__") if k]
+        keys = [k.lower() for k in name[len(ENV_PREFIX):].split("__")]
+        if not all(keys):
+            raise ConfigError(f"environment variable {name} is not of the form MAPG_<SECTION>__<KEY>")
         try:
             value = yaml.safe_load(raw) if raw != "" else ""
         except yaml.YAMLError:
@@ -86,10 +88,16 @@ def load_config(path: str | Path | None = None, environ: Mapping[str, str] | Non
     if path is not None:
         p = Path(path)
         source = f" in {p}"
-        if not p.is_file():
+        if not p.exists():
             raise ConfigError(f"config file {p} does not exist")
+        if not p.is_file():
+            raise ConfigError(f"config path {p} is not a file")
         try:
-            loaded = yaml.safe_load(p.read_text())
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"config file {p} cannot be read as UTF-8 text ({exc.__class__.__name__})") from None
+        try:
+            loaded = yaml.safe_load(text)
         except yaml.YAMLError as exc:
             line = getattr(getattr(exc, "problem_mark", None), "line", None)
             where = f" at line {line + 1}" if line is not None else ""
@@ -114,10 +122,8 @@ def dump_config(cfg: AppConfig) -> str:
 
 def write_resolved_config(cfg: AppConfig, directory: str | Path, name: str = "config.resolved.yaml") -> Path:
     """Write the resolved config atomically next to an output."""
+    from mapg_robot.fsutil import atomic_write_text
+
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
-    path = d / name
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(dump_config(cfg))
-    os.replace(tmp, path)
-    return path
+    return atomic_write_text(d / name, dump_config(cfg))

@@ -194,10 +194,3 @@ def router(topics: set[str] | None, renames: dict[str, str] | None) -> Callable[
 
     return route
 
-
-def split_topics(items: list[str] | None) -> set[str] | None:
-    """Topic names from repeated and/or comma-separated options; None means all."""
-    if not items:
-        return None
-    names = {t.strip() for item in items for t in item.split(",") if t.strip()}
-    return names or None

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from mapg_robot.bus.keys import HISTORY_KEEP_ALL, QosProfile
 from mapg_robot.errors import TruncatedLogError
-from mapg_robot.logio.reader import log_topics, read_messages
+from mapg_robot.logio.reader import read_messages
 from mapg_robot.msgs.geometry import stamp_from_ns
 from mapg_robot.msgs.typestore import msg_class
 
@@ -18,6 +18,7 @@ from mapg_robot.msgs.typestore import msg_class
 LOSSLESS = QosProfile(history=HISTORY_KEEP_ALL)
 CLOCK_TOPIC = "/clock"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+_SLICE_S = 0.05  # longest sleep before checking should_stop / clock ticks again
 
 
 @dataclass
@@ -40,6 +41,25 @@ class ReplayStats:
         return self.bytes / 1e6 / self.wall_s if self.wall_s > 0 else 0.0
 
 
+class _Clock:
+    """Synthesised /clock ticks at a fixed log-time period, published when due."""
+
+    def __init__(self, bus, hz: float):
+        self.pub = bus.publisher(CLOCK_TOPIC, CLOCK_TYPE)
+        self.Clock = msg_class(CLOCK_TYPE)
+        self.period_ns = int(1e9 / hz)
+        self.next_ns: int | None = None
+        self.sent = 0
+
+    def publish_until(self, log_ns: int) -> None:
+        if self.next_ns is None:
+            self.next_ns = log_ns
+        while self.next_ns <= log_ns:
+            self.pub.publish(self.Clock(clock=stamp_from_ns(self.next_ns)))
+            self.sent += 1
+            self.next_ns += self.period_ns
+
+
 def replay(
     path: str | Path,
     bus,
@@ -53,40 +73,34 @@ def replay(
     """Publish every message of `path` on `bus` (a mapg_robot.bus.Bus).
 
     `rate` scales the recorded pacing (2.0 = twice as fast); None replays as fast as
-    possible. `/clock` (rosgraph_msgs/Clock) carries the log time at `clock_hz` (None: off).
-    A log that recorded its own /clock is replayed with that instead of a synthesized one.
-    `progress(messages_sent, bytes_sent)` is called after each message. A damaged log is
-    replayed as far as it can be salvaged; then `stats.truncated` holds the error.
+    possible. With `clock_hz`, /clock (rosgraph_msgs/Clock) is synthesised from the log
+    time at that rate, ticking between messages too, and a /clock recorded in the log is
+    not replayed; with None, the log's topics (its own /clock included) go out verbatim.
+    Each loop restarts the clock at the log's start. `progress(messages_sent, bytes_sent)`
+    is called after each message. A damaged log is replayed as far as it can be salvaged;
+    then `stats.truncated` holds the error.
     """
     stats = ReplayStats()
     publishers: dict[tuple[str, str], object] = {}
-    if clock_hz and CLOCK_TOPIC in (log_topics(path) or set()):
-        clock_hz = None  # the log carries its own /clock
-    clock_pub = bus.publisher(CLOCK_TOPIC, CLOCK_TYPE) if clock_hz else None
-    Clock = msg_class(CLOCK_TYPE)
-    clock_period_ns = int(1e9 / clock_hz) if clock_hz else 0
     t_wall0 = time.perf_counter()
-    while True:
+    while not should_stop():
+        clock = _Clock(bus, clock_hz) if clock_hz else None
         log_t0: int | None = None
-        next_clock_ns = 0
         last_ns = 0
         loop_wall0 = time.perf_counter()
         try:
             for m in read_messages(path, topics):
-                if should_stop():
-                    return _finish(stats, t_wall0)
+                if clock is not None and m.topic == CLOCK_TOPIC:
+                    continue
                 if log_t0 is None:
                     log_t0 = m.log_time_ns
-                    next_clock_ns = log_t0
                 if rate is not None:
-                    due = loop_wall0 + (m.log_time_ns - log_t0) * 1e-9 / rate
-                    delay = due - time.perf_counter()
-                    if delay > 0:
-                        time.sleep(delay)
-                while clock_pub is not None and next_clock_ns <= m.log_time_ns:
-                    clock_pub.publish(Clock(clock=stamp_from_ns(next_clock_ns)))
-                    stats.clock_messages += 1
-                    next_clock_ns += clock_period_ns
+                    _wait_until(loop_wall0 + (m.log_time_ns - log_t0) * 1e-9 / rate, clock, log_t0, loop_wall0,
+                                rate, should_stop)
+                if should_stop():
+                    break
+                if clock is not None:
+                    clock.publish_until(m.log_time_ns)
                 key = (m.topic, m.msgtype)
                 pub = publishers.get(key)
                 if pub is None:
@@ -101,14 +115,24 @@ def replay(
         except TruncatedLogError as exc:
             stats.truncated = exc
             loop = False
+        if clock is not None:
+            stats.clock_messages += clock.sent
         if log_t0 is not None:
             stats.log_span_s += (last_ns - log_t0) * 1e-9
         stats.loops += 1
-        if not loop or should_stop() or log_t0 is None:
+        if not loop or log_t0 is None:
             break
-    return _finish(stats, t_wall0)
-
-
-def _finish(stats: ReplayStats, t_wall0: float) -> ReplayStats:
     stats.wall_s = time.perf_counter() - t_wall0
     return stats
+
+
+def _wait_until(due_wall: float, clock: _Clock | None, log_t0: int, loop_wall0: float, rate: float,
+                should_stop: Callable[[], bool]) -> None:
+    """Sleep until `due_wall` in short slices, publishing clock ticks as they come due."""
+    while not should_stop():
+        now = time.perf_counter()
+        if clock is not None:
+            clock.publish_until(log_t0 + int((now - loop_wall0) * rate * 1e9))
+        if now >= due_wall:
+            return
+        time.sleep(min(_SLICE_S, due_wall - now, clock.period_ns * 1e-9 / rate if clock else _SLICE_S))

@@ -8,11 +8,11 @@ map_server YAML). All three files are written atomically and deterministically.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
+from mapg_robot.fsutil import atomic_write_bytes
 from mapg_robot.sim.motion import Trajectory
 from mapg_robot.sim.occupancy import pgm_bytes
 from mapg_robot.sim.world import World
@@ -66,12 +66,6 @@ def dumps(doc: dict) -> str:
     return "{\n " + ",\n ".join(parts) + "\n}\n"
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def map_yaml(pgm_name: str, resolution: float, origin: tuple[float, float]) -> str:
     return (f"image: {pgm_name}\nmode: trinary\nresolution: {resolution}\n"
             f"origin: [{origin[0]}, {origin[1]}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n")
@@ -82,7 +76,7 @@ def write_ground_truth(world: World, traj: Trajectory, out_mcap: Path, t0_s: flo
     """Write the sidecar JSON, the PGM and its YAML next to `out_mcap`; returns their paths."""
     json_path, pgm_path, yaml_path = gt_paths(out_mcap)
     doc = gt_document(world, traj, t0_s, duration_s, pgm_path.name, rate_hz)
-    _atomic_write(pgm_path, pgm_bytes(world.occupied, world.known))
-    _atomic_write(yaml_path, map_yaml(pgm_path.name, world.grid.resolution, world.grid.origin).encode())
-    _atomic_write(json_path, dumps(doc).encode())
+    atomic_write_bytes(pgm_path, pgm_bytes(world.occupied, world.known))
+    atomic_write_bytes(yaml_path, map_yaml(pgm_path.name, world.grid.resolution, world.grid.origin).encode())
+    atomic_write_bytes(json_path, dumps(doc).encode())
     return json_path, pgm_path, yaml_path

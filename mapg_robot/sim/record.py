@@ -160,10 +160,11 @@ def simulate(cfg: SimConfig, robot: RobotConfig, out: Path, progress: Callable[[
                         suite.detections(frames.pop(st), t_ns), log_ns)
                 if progress is not None and n % step == 0:
                     progress(n / total)
+            # Ground truth first, then the log is renamed into place: a failure leaves neither.
+            gt_path, pgm_path, _ = write_ground_truth(p.world, p.trajectory, out, cfg.start_time_s, p.duration_s,
+                                                      cfg.motion.rate_hz)
     except OSError as exc:
         raise MapgError(f"cannot write {out} ({exc.strerror or exc})") from None
-    gt_path, pgm_path, _ = write_ground_truth(p.world, p.trajectory, out, cfg.start_time_s, p.duration_s,
-                                              cfg.motion.rate_hz)
     if progress is not None:
         progress(1.0)
     return SimResult(out, gt_path, pgm_path, p.duration_s, sum(counts.values()), dict(sorted(counts.items())),
