@@ -70,19 +70,24 @@ def replay(
     from mapg_robot.bus.session import Bus
     from mapg_robot.errors import MapgError
     from mapg_robot.logio.info import summarize
+    from mapg_robot.logio.reader import check_mcap_file, summary_counts
     from mapg_robot.logio.replay import replay as run_replay
 
     if rate <= 0:
         raise MapgError(f"--rate must be positive (got {rate})")
     cfg = load(config)
     wanted = split_topics(topics)
-    summary = summarize(log)
-    known = {t.topic for t in summary.topics}
+    check_mcap_file(log)
+    counts = summary_counts(log)
+    if counts is None:  # damaged or summary-less log: count by scanning (salvaging) it
+        counts = {t.topic: t.count for t in summarize(log).topics}
+    known = set(counts)
     if wanted and wanted - known:
         raise MapgError(f"{log} has no topic {', '.join(sorted(wanted - known))} (it has {', '.join(sorted(known))})")
     if wait < 0:
         raise MapgError(f"--wait must be zero or positive (got {wait})")
-    total = sum(t.count for t in summary.topics if not wanted or t.topic in wanted)
+    # a synthesised /clock replaces the recorded one, which is then not replayed
+    total = sum(n for t, n in counts.items() if (not wanted or t in wanted) and not (t == "/clock" and not no_clock))
     with Bus(cfg.bus) as bus, Progress(
         TextColumn("[bold]replay[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[mb]:.1f} MB"),
         TimeElapsedColumn(), console=err_console, transient=False,

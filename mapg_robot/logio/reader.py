@@ -90,16 +90,24 @@ def read_messages(path: str | Path, topics: set[str] | None = None) -> Iterator[
         yield from _read_salvage(p, topics)
 
 
-def log_topics(path: str | Path) -> set[str] | None:
-    """Topics listed in the log's summary, or None when it has no readable summary."""
+def summary_counts(path: str | Path) -> dict[str, int] | None:
+    """Messages per topic from the log's summary statistics (no decompression), or None
+    when the log has no readable summary with statistics (then scan it instead)."""
     from mcap.reader import make_reader
 
     try:
         with open(path, "rb") as fh:
             summary = make_reader(fh).get_summary()
-    except Exception:  # no footer / summary: the caller must scan instead
+    except Exception:  # no footer / summary
         return None
-    return None if summary is None else {c.topic for c in summary.channels.values()}
+    if summary is None or summary.statistics is None:
+        return None
+    counts: dict[str, int] = {}
+    for cid, n in summary.statistics.channel_message_counts.items():
+        ch = summary.channels.get(cid)
+        if ch is not None:
+            counts[ch.topic] = counts.get(ch.topic, 0) + n
+    return counts
 
 
 def _has_valid_summary(path: Path) -> bool:
