@@ -11,7 +11,7 @@ import sys
 import typer
 
 from mapg_robot import __version__
-from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, eval_cmd, log_cmds, sim_cmd
+from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, eval_cmd, log_cmds, parse_cmd, sim_cmd
 from mapg_robot.cli.common import debug, err_console
 
 app = typer.Typer(
@@ -19,6 +19,7 @@ app = typer.Typer(
     help="mapg-robot: metric-semantic commands to robot motion over Zenoh.\n\n"
     "Examples:\n\n"
     "  mapg sim --seed 7 --out logs/my.mcap\n\n"
+    "  mapg parse \"go two meters to the right of the fridge\" --json\n\n"
     "  mapg info logs/default.mcap\n\n"
     "  mapg convert ../shared/data/radish/intel.clf.bz2 cache/logs/intel.mcap\n\n"
     "  mapg replay logs/default.mcap --rate 2 --config configs/ai_worker.yaml\n\n"
@@ -34,6 +35,7 @@ app.command("replay")(log_cmds.replay)
 app.command("monitor")(log_cmds.monitor)
 app.command("convert")(convert_cmd.convert)
 app.command("eval-traj")(eval_cmd.eval_traj)
+app.command("parse")(parse_cmd.parse)
 app.command("demo")(demo_cmd.demo)
 app.add_typer(config_cmd.app, name="config")
 app.add_typer(bench_cmd.app, name="bench")

@@ -1,0 +1,1 @@
+"""MAPG grounding: Orchestrator -> Grounding Agent -> Spatial Agent -> Verifier, with a Ledger."""

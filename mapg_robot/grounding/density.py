@@ -1,0 +1,424 @@
+"""The Spatial Agent: clauses with resolved anchors -> a goal density over free space.
+
+Per clause and anchor candidate o, a kernel spec (predicate, frame, κ, θ0, φ0, d0, σm) gives
+log-likelihood grids (metric, spatial, tie-break); a clause is the belief-weighted mixture
+log Σ_o B(o) P_c(x | o) with each P_c(· | o) normalised over the window; clauses cascade
+by adding log-likelihoods; cells outside free space get −inf; the result is normalised
+(cell probabilities sum to 1). The density lives on (x, y) cells with a goal height z(x, y)
+chosen by the predicate (anchor center height for horizontal predicates, top for on, ...).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mapg_robot.config.spatial import SpatialConfig
+from mapg_robot.errors import MapgError
+from mapg_robot.grounding.clauses import Clause
+from mapg_robot.grounding.freespace import FreeSpace, stacked_objects
+from mapg_robot.grounding.kernels import (AnchorGeom, KernelSpec, argmax_stack, broadcast_full, build_spec,
+                                          log_mixture, logsumexp_all)
+from mapg_robot.scenegraph.model import SceneGraph
+
+
+class SpatialError(MapgError):
+    """A clause the Spatial Agent cannot turn into a density (unknown anchor, empty belief, ...)."""
+
+
+Belief = Mapping[str, float] | str
+
+
+@dataclass
+class ResolvedClause:
+    """A clause with its anchor belief B(o) (id -> weight, or one id), and anchor2's for between/towards."""
+
+    clause: Clause
+    anchor: Belief
+    anchor2: Belief | None = None
+
+
+@dataclass
+class ClauseReport:
+    """Ledger record of one clause: the chosen frame and per-candidate kernel parameters."""
+
+    index: int
+    predicate: str
+    kind: str
+    frame: str | None
+    frame_reason: str
+    ambiguous_frame: bool
+    alternative: dict | None
+    candidates: list[dict]
+    pruned: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        return {"index": self.index, "predicate": self.predicate, "kind": self.kind, "frame": self.frame,
+                "frame_reason": self.frame_reason, "ambiguous_frame": self.ambiguous_frame,
+                "alternative": self.alternative, "candidates": self.candidates, "pruned": self.pruned}
+
+
+@dataclass
+class GoalDensity:
+    """P(x) on a window of cells; row 0 = lowest y. log_density is −inf where infeasible."""
+
+    log_density: np.ndarray  # (H, W) log cell probability, masked to free space, logsumexp = 0
+    log_likelihood: np.ndarray  # (H, W) composed clauses before masking, normalised over the window
+    z: np.ndarray  # (H, W) goal height per cell
+    feasible: np.ndarray  # (H, W) bool
+    origin: tuple[float, float]  # lower-left corner of cell (0, 0)
+    resolution: float
+    clause_logs: list[np.ndarray]
+    _components: list[tuple] = field(repr=False)  # per clause (specs, component grids per candidate, shape)
+    clauses: list[ClauseReport]
+    free_mass: float  # share of the composed likelihood's mass that lies in free space
+    anchors: dict[str, AnchorGeom]
+    primary_anchor: str | None
+    robot_pose: tuple[float, float, float] | None = None
+    timings_ms: dict[str, float] = field(default_factory=dict)
+    evaluate: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
+    # evaluate(points (N, 2)) -> (N,) the unmasked log_likelihood at arbitrary points (goal refinement)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.log_density.shape  # type: ignore[return-value]
+
+    @property
+    def xs(self) -> np.ndarray:
+        return self.origin[0] + (np.arange(self.shape[1]) + 0.5) * self.resolution
+
+    @property
+    def ys(self) -> np.ndarray:
+        return self.origin[1] + (np.arange(self.shape[0]) + 0.5) * self.resolution
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax): imshow(..., origin="lower", extent=extent)."""
+        h, w = self.shape
+        ox, oy, res = self.origin[0], self.origin[1], self.resolution
+        return (ox, ox + w * res, oy, oy + h * res)
+
+    @property
+    def components(self) -> list[dict[str, np.ndarray]]:
+        """Per clause: its component grids ("metric", "spatial", "tiebreak"), mixed over the anchor
+        belief (log Σ B(o) exp(component)); computed on first use (Fig. 3 panels)."""
+        if not hasattr(self, "_mixed"):
+            self._mixed = [_mix_components(*c) for c in self._components]
+        return self._mixed
+
+    @property
+    def empty(self) -> bool:
+        return not bool(np.isfinite(self.log_density).any())
+
+    @property
+    def frame(self) -> str | None:
+        """The frame of the first directional clause (what the result states)."""
+        return next((c.frame for c in self.clauses if c.frame is not None), None)
+
+    @property
+    def frame_ambiguous(self) -> bool:
+        return any(c.ambiguous_frame for c in self.clauses)
+
+    def cell_center(self, row: int, col: int) -> tuple[float, float]:
+        return (self.origin[0] + (col + 0.5) * self.resolution, self.origin[1] + (row + 0.5) * self.resolution)
+
+    def cell_index(self, x: float, y: float) -> tuple[int, int]:
+        return (int(math.floor((y - self.origin[1]) / self.resolution)),
+                int(math.floor((x - self.origin[0]) / self.resolution)))
+
+    def prob(self) -> np.ndarray:
+        return np.exp(self.log_density)
+
+    def anchor_posterior(self, index: int = 0) -> list[tuple[str, float]]:
+        """(anchor id, posterior) of clause `index` after all clauses and free space."""
+        return [(c["anchor_id"], c["posterior"]) for c in self.clauses[index].candidates]
+
+    def summary(self) -> dict:
+        """The ledger record (JSON-ready): grid, frames, kernel parameters, free mass, timings."""
+        return {"extent": [round(v, 4) for v in self.extent], "resolution": self.resolution,
+                "shape": list(self.shape), "free_mass": round(self.free_mass, 6), "frame": self.frame,
+                "frame_ambiguous": self.frame_ambiguous, "clauses": [c.to_json() for c in self.clauses],
+                "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()}}
+
+
+class SpatialAgent:
+    """Kernels, composition and free-space restriction (MAPG Spatial Agent)."""
+
+    def __init__(self, config: SpatialConfig | None = None):
+        self.cfg = config or SpatialConfig()
+
+    # ---------------------------------------------------------------- anchors and beliefs
+    def anchor_geom(self, graph: SceneGraph, anchor_id: str) -> AnchorGeom:
+        if anchor_id in graph.objects:
+            return AnchorGeom.from_object(graph.objects[anchor_id], self.cfg.front_confidence_min)
+        if anchor_id in graph.rooms:
+            return AnchorGeom.from_room(graph.rooms[anchor_id], graph.floor_z)
+        raise SpatialError(f"anchor {anchor_id!r} is not an object or room of the scene graph")
+
+    def _belief(self, b: Belief | None, what: str) -> tuple[list[tuple[str, float]], list[str]]:
+        if b is None:
+            return [], []
+        items = [(b, 1.0)] if isinstance(b, str) else [(str(k), float(v)) for k, v in b.items()]
+        items = [(k, v) for k, v in items if math.isfinite(v) and v > 0]
+        if not items:
+            raise SpatialError(f"the belief over {what} is empty (no candidate with positive weight)")
+        items.sort(key=lambda kv: -kv[1])
+        best = items[0][1]
+        kept = [kv for kv in items if kv[1] >= self.cfg.prune_relative * best][: self.cfg.max_candidates]
+        pruned = [k for k, _ in items[len(kept):]]
+        total = sum(v for _, v in kept)
+        return [(k, v / total) for k, v in kept], pruned
+
+    def _resolve(self, item: ResolvedClause | Clause, beliefs: Mapping | None) -> ResolvedClause:
+        if isinstance(item, ResolvedClause):
+            return item
+        if not isinstance(item, Clause):
+            raise SpatialError(f"expected a Clause or ResolvedClause, got {type(item).__name__}")
+        bl = beliefs or {}
+
+        def find(ref):
+            if ref is None:
+                return None
+            for key in (ref.text, ref.head):
+                if key in bl:
+                    return bl[key]
+            raise SpatialError(f"no anchor belief for {ref.text!r}")
+        return ResolvedClause(item, find(item.anchor), find(item.anchor2) if item.anchor2 else None)
+
+    # ---------------------------------------------------------------- specs
+    def specs_for(self, rc: ResolvedClause, graph: SceneGraph, viewer_xy: np.ndarray | None
+                  ) -> tuple[list[KernelSpec], list[str]]:
+        """Kernel specs of one clause, one per (anchor, anchor2) candidate pair, weights summing to 1."""
+        c = rc.clause
+        b1, pr1 = self._belief(rc.anchor, c.anchor.text)
+        b2, pr2 = self._belief(rc.anchor2, c.anchor2.text if c.anchor2 else "the second referent")
+        pairs: list[tuple[AnchorGeom, AnchorGeom | None, float]] = []
+        if c.predicate == "between" and not b2:
+            if len(b1) < 2:
+                raise SpatialError(f"'between' needs two referents; only {c.anchor.text!r} was resolved")
+            (i, wi), (j, wj) = b1[0], b1[1]
+            pairs.append((self.anchor_geom(graph, i), self.anchor_geom(graph, j), 1.0))
+        else:
+            for i, wi in b1:
+                for j, wj in (b2 or [(None, 1.0)]):
+                    if i == j:
+                        continue
+                    a2 = None if j is None else self.anchor_geom(graph, j)
+                    pairs.append((self.anchor_geom(graph, i), a2, wi * wj))
+        if not pairs:
+            raise SpatialError(f"no usable anchor for {c.anchor.text!r}")
+        pairs.sort(key=lambda p: -p[2])
+        best = pairs[0][2]
+        pairs = [p for p in pairs if p[2] >= self.cfg.prune_relative * best][: self.cfg.max_candidates]
+        tot = sum(p[2] for p in pairs)
+        try:
+            specs = [build_spec(c, a1, a2, w / tot, viewer_xy, graph.floor_z, self.cfg) for a1, a2, w in pairs]
+        except ValueError as e:
+            raise SpatialError(f"cannot ground {c.predicate} {c.anchor.text!r}: {e}") from None
+        for s in specs:
+            if s.kind == "vertical" and s.anchor.kind == "object":  # the goal may be in the anchor's stack
+                stack = stacked_objects(graph, s.anchor.id, up=s.predicate == "above")
+                s.exempt = tuple(sorted(set(s.exempt) | stack))
+        return specs, pr1 + pr2
+
+    def clause_loglik(self, rc: ResolvedClause, graph: SceneGraph, points: np.ndarray,
+                      robot_pose: Sequence[float] | None = None) -> np.ndarray:
+        """(N,) mixture log-likelihood of one clause at map points (N, 2|3) — for relational modifiers.
+
+        Unnormalised (each candidate's kernel peaks at 0), so scores are comparable across points."""
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        viewer = None if robot_pose is None else np.asarray(robot_pose[:2], float)
+        specs, _ = self.specs_for(rc, graph, viewer)
+        n = (len(p),)
+        logs = [math.log(s.weight) + sum(broadcast_full(v, n) for v in s.evaluate(p[:, 0], p[:, 1]).values())
+                for s in specs]
+        return log_mixture(logs)[0]
+
+    # ---------------------------------------------------------------- window
+    def _window(self, specs: list[list[KernelSpec]], fs: FreeSpace | None,
+                bounds: Sequence[float] | None) -> tuple[float, float, int, int]:
+        res = self.cfg.resolution
+        if bounds is not None:
+            x0, x1, y0, y1 = map(float, bounds)
+        else:
+            boxes = [s.support for ss in specs for s in ss if s.support is not None]
+            if boxes:
+                b = np.array(boxes)
+                x0, x1, y0, y1 = b[:, 0].min(), b[:, 1].max(), b[:, 2].min(), b[:, 3].max()
+            elif fs is not None:
+                x0, x1, y0, y1 = fs.bounds
+            else:
+                a = specs[0][0].anchor.center
+                x0, x1, y0, y1 = a[0] - 10, a[0] + 10, a[1] - 10, a[1] + 10
+            if fs is not None and any(s.support is None for ss in specs for s in ss):
+                fx0, fx1, fy0, fy1 = fs.bounds
+                x0, x1, y0, y1 = min(x0, fx0), max(x1, fx1), min(y0, fy0), max(y1, fy1)
+            m = self.cfg.max_window_m
+            cx, cy = specs[0][0].anchor.center[:2]
+            x0, x1 = max(x0, cx - m / 2), min(x1, cx + m / 2)
+            y0, y1 = max(y0, cy - m / 2), min(y1, cy + m / 2)
+        ox, oy = (fs.origin if fs is not None and abs(fs.resolution - res) < 1e-9 else (0.0, 0.0))
+        gx0 = ox + math.floor((x0 - ox) / res + 1e-9) * res
+        gy0 = oy + math.floor((y0 - oy) / res + 1e-9) * res
+        w = max(1, int(math.ceil((x1 - gx0) / res - 1e-9)))
+        h = max(1, int(math.ceil((y1 - gy0) / res - 1e-9)))
+        return gx0, gy0, w, h
+
+    # ---------------------------------------------------------------- the density
+    def density(self, clauses: Sequence[ResolvedClause | Clause], graph: SceneGraph, freespace: FreeSpace | None = None,
+                robot_pose: Sequence[float] | None = None, beliefs: Mapping | None = None,
+                bounds: Sequence[float] | None = None) -> GoalDensity:
+        """Compose the clauses into P(x) over free space (see module docstring).
+
+        `beliefs` (optional) supplies B(o) for plain Clauses, keyed by referent text or head;
+        `bounds` (xmin, xmax, ymin, ymax) forces the evaluated window (default: the kernels' supports)."""
+        t0 = time.perf_counter()
+        if not clauses:
+            raise SpatialError("there is no clause to ground")
+        pose = None if robot_pose is None else tuple(float(v) for v in robot_pose)
+        viewer = None if pose is None else np.array(pose[:2])
+        resolved = [self._resolve(c, beliefs) for c in clauses]
+        built = [self.specs_for(rc, graph, viewer) for rc in resolved]
+        specs = [b[0] for b in built]
+        _add_tiebreak(specs, viewer, self.cfg)
+        gx0, gy0, w, h = self._window(specs, freespace, bounds)
+        res = self.cfg.resolution
+        xs = gx0 + (np.arange(w) + 0.5) * res
+        ys = gy0 + (np.arange(h) + 0.5) * res
+        X, Y, shape = xs[None, :].astype(np.float32), ys[:, None].astype(np.float32), (h, w)
+        t1 = time.perf_counter()
+        clause_logs, comps_out, cand_logs_all, norms, mixes = [], [], [], [], []
+        st = 2 if h * w > 40000 else 1  # normalisers on every 2nd cell of large windows (smooth kernels)
+        for ss in specs:
+            cand_logs, comp_sets, nm = [], [], []
+            for s in ss:
+                comps = s.evaluate(X, Y, res)
+                vals = list(comps.values())
+                tot = vals[0] + vals[1] if len(vals) > 1 else np.array(broadcast_full(vals[0], shape), np.float32)
+                for v in vals[2:]:
+                    tot += v
+                if tot.shape != shape:
+                    tot = np.array(broadcast_full(tot, shape), dtype=np.float32)
+                off = 0.0
+                if len(ss) > 1:
+                    lz = logsumexp_all(tot[::st, ::st]) + 2.0 * math.log(st)
+                    off = math.log(s.weight) - lz if math.isfinite(lz) else -math.inf
+                    tot += np.float32(off)
+                cand_logs.append(tot)
+                nm.append(off)
+                comp_sets.append(comps)
+            clause_log, exps, mshift = log_mixture(cand_logs)
+            mixes.append((exps, mshift))
+            clause_logs.append(clause_log)
+            cand_logs_all.append(cand_logs)
+            norms.append(nm)
+            if self.cfg.keep_components:
+                comps_out.append((ss, comp_sets, shape))
+        composed = clause_logs[0].copy()
+        for cl in clause_logs[1:]:
+            composed += cl
+        t2 = time.perf_counter()
+        zc = next((i for i, ss in enumerate(specs) if ss[0].zmode == "3d"), 0)
+        zvals = np.array([s.z for s in specs[zc]])
+        zsel: int | np.ndarray = 0
+        if len(specs[zc]) > 1 and (np.ptp(zvals) > 1e-6 or specs[zc][0].zmode == "3d"):
+            zsel = argmax_stack(cand_logs_all[zc])
+        z = np.full(shape, zvals[0]) if np.isscalar(zsel) else zvals[zsel]
+        if freespace is None:
+            feasible = np.ones(shape, bool)
+        elif specs[zc][0].zmode == "3d":
+            feas = [freespace.free3d(xs, ys, s.z, s.exempt) for s in specs[zc]]
+            feasible = feas[0] if np.isscalar(zsel) else np.choose(zsel, feas)
+        else:
+            feasible = freespace.free2d(xs, ys)
+        m = float(np.max(composed))
+        if not math.isfinite(m):
+            raise SpatialError("the clauses contradict each other: no point satisfies all of them")
+        e = np.exp(composed - m)
+        s_all = float(np.sum(e, dtype=np.float64))
+        l_all = m + math.log(s_all)
+        e *= feasible
+        s_free = float(np.sum(e, dtype=np.float64))
+        log_lik = composed
+        log_lik -= l_all
+        if s_free > 0:
+            log_mask = feasible.astype(np.float32)
+            with np.errstate(divide="ignore"):
+                np.log(log_mask, out=log_mask)  # 0 where feasible, -inf elsewhere
+            log_mask += np.float32(l_all - (m + math.log(s_free)))
+            log_density = log_lik + log_mask
+        else:
+            log_density = np.full(shape, -np.inf, dtype=np.float32)
+        free_mass = s_free / s_all
+        t3 = time.perf_counter()
+        p = np.exp(log_density) if any(len(ss) > 1 for ss in specs) else None
+        reports = [_report(i, resolved[i].clause, ss, built[i][1], mixes[i], p, feasible)
+                   for i, ss in enumerate(specs)]
+        anchors = {s.anchor.id: s.anchor for ss in specs for s in ss}
+        anchors.update({s.anchor2.id: s.anchor2 for ss in specs for s in ss if s.anchor2 is not None})
+        t4 = time.perf_counter()
+
+        def evaluate(points: np.ndarray) -> np.ndarray:
+            p = np.atleast_2d(np.asarray(points, dtype=float))
+            total = np.zeros(len(p))
+            for ss, nm in zip(specs, norms):
+                logs = [o + sum(broadcast_full(v, (len(p),)) for v in s.evaluate(p[:, 0], p[:, 1]).values())
+                        for s, o in zip(ss, nm)]
+                total += log_mixture(logs)[0]
+            return total - l_all
+
+        return GoalDensity(log_density, log_lik, z, feasible, (gx0, gy0), res, clause_logs, comps_out, reports,
+                           free_mass, anchors, specs[0][0].anchor.id, pose,
+                           {"specs": 1e3 * (t1 - t0), "kernels": 1e3 * (t2 - t1), "mask": 1e3 * (t3 - t2),
+                            "report": 1e3 * (t4 - t3), "total": 1e3 * (t4 - t0), "cells": float(h * w)}, evaluate)
+
+
+def _add_tiebreak(specs: list[list[KernelSpec]], viewer: np.ndarray | None, cfg: SpatialConfig) -> None:
+    """Without any directional clause, break the symmetry of the first clause (design: near, in, ...)."""
+    if cfg.tiebreak == "none" or any(s.directional for ss in specs for s in ss):
+        return
+    for s in specs[0]:
+        s.set_tiebreak(viewer, cfg)
+
+
+def _mix_components(ss: list[KernelSpec], comp_sets: list[dict[str, np.ndarray]], shape) -> dict[str, np.ndarray]:
+    names = list(dict.fromkeys(k for cs in comp_sets for k in cs))
+    out = {}
+    for k in names:
+        if len(ss) == 1:
+            out[k] = broadcast_full(comp_sets[0].get(k, 0.0), shape)
+        else:
+            out[k] = log_mixture([math.log(s.weight) + broadcast_full(cs.get(k, 0.0), shape)
+                                  for s, cs in zip(ss, comp_sets)])[0]
+    return out
+
+
+def _report(i: int, c: Clause, ss: list[KernelSpec], pruned: list[str], mix: tuple, p: np.ndarray | None,
+            feasible: np.ndarray) -> ClauseReport:
+    """Kernel parameters per candidate; for mixtures also the posterior (responsibility-weighted mass of
+    the final density) and the share of the candidate's own kernel that lies in free space."""
+    exps, mshift = mix
+    cands = []
+    if exps is not None and p is not None:
+        acc = exps[0].copy()
+        for e in exps[1:]:
+            acc += e
+        q = np.divide(p, acc, out=np.zeros_like(p), where=acc > 0).ravel()
+        fm = (np.exp(mshift) * feasible).ravel()
+    for k, s in enumerate(ss):
+        d = s.params_json()
+        if exps is not None and p is not None:
+            ek = exps[k].ravel()
+            d["posterior"] = float(np.dot(q, ek))
+            d["free_mass"] = float(np.dot(fm, ek)) / s.weight
+        else:
+            d["posterior"] = 1.0
+        cands.append(d)
+    top = ss[0].frame
+    return ClauseReport(i, c.predicate, ss[0].kind, top.frame, top.reason, top.ambiguous, top.alternative, cands,
+                        pruned)
+

@@ -1,0 +1,321 @@
+"""Free space Ω_free for the Spatial Agent: an occupancy grid plus object boxes with heights.
+
+Grid convention (nav_msgs/OccupancyGrid): row 0 is the lowest y; cell (i, j) covers
+[origin + (j, i)·res, origin + (j + 1, i + 1)·res). Sources:
+- a ROS occupancy grid (int8: −1 unknown, 0..100 occupancy) — `from_occupancy`;
+- a Nav2 map_server PGM (254 free, 0 occupied, 205 unknown; first image row = highest y) —
+  `from_pgm`, or the scene graph's `occupancy` reference — `for_graph`;
+- no occupancy (Hydra exports): free = inside a room polygon and outside object footprints —
+  `from_rooms`.
+Floor-level free space (`free`) excludes every blocking object's footprint (cell center
+inside the box). 3D free space at a height z (`free3d`) keeps cells above or below object
+boxes; cells occupied in the grid but not explained by any object count as structure
+(walls) at every height.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+from scipy import ndimage
+
+from mapg_robot.errors import MapgError
+from mapg_robot.grounding.kernels import AnchorGeom, box_inside
+from mapg_robot.scenegraph import geometry as geo
+from mapg_robot.scenegraph.model import SceneGraph
+
+#: Labels whose boxes never block the floor (flat, openable or wall-mounted things).
+NON_BLOCKING = frozenset({"door", "doorway", "window", "rug", "carpet", "mat", "curtain", "picture", "painting",
+                          "mirror", "poster", "floor", "ceiling", "wall", "light", "ceiling light"})
+
+
+class FreeSpaceError(MapgError):
+    """Occupancy data that cannot be used as free space."""
+
+
+def _read_pgm(data: bytes) -> np.ndarray:
+    """(rows, cols) uint8 of a binary (P5) or ASCII (P2) 8-bit PGM, row 0 = highest y (image order)."""
+    tokens: list[bytes] = []
+    pos = 0
+    magic_ascii = data[:2] == b"P2"
+    if data[:2] not in (b"P5", b"P2"):
+        raise FreeSpaceError("the occupancy image is not a PGM file (P5 or P2)")
+    while len(tokens) < 4:
+        while pos < len(data) and data[pos:pos + 1].isspace():
+            pos += 1
+        if data[pos:pos + 1] == b"#":
+            pos = data.index(b"\n", pos) + 1
+            continue
+        end = pos
+        while end < len(data) and not data[end:end + 1].isspace():
+            end += 1
+        if end == pos:
+            raise FreeSpaceError("the occupancy PGM header is truncated")
+        tokens.append(data[pos:end])
+        pos = end
+    w, h, maxval = int(tokens[1]), int(tokens[2]), int(tokens[3])
+    if magic_ascii:
+        vals = np.array(data[pos:].split()[: w * h], dtype=np.int64)
+    else:
+        if maxval > 255:
+            raise FreeSpaceError("16-bit occupancy PGMs are not supported")
+        vals = np.frombuffer(data[pos + 1: pos + 1 + w * h], dtype=np.uint8)
+    if vals.size != w * h:
+        raise FreeSpaceError(f"the occupancy PGM is truncated ({vals.size} of {w * h} pixels)")
+    img = vals.reshape(h, w).astype(np.int64)
+    if maxval != 255:
+        img = np.round(img * 255.0 / maxval).astype(np.int64)
+    return img.astype(np.uint8)
+
+
+@dataclass
+class FreeSpace:
+    """Where a goal may be. `free`: floor-level free cells; `known`; `structure`: walls (all heights)."""
+
+    origin: tuple[float, float]
+    resolution: float
+    free: np.ndarray  # (rows, cols) bool
+    known: np.ndarray  # (rows, cols) bool
+    structure: np.ndarray  # (rows, cols) bool
+    boxes: list[AnchorGeom] = field(default_factory=list)
+    floor_z: float = 0.0
+    source: str = ""
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    # ---------------------------------------------------------------- construction
+    @classmethod
+    def from_masks(cls, origin: tuple[float, float], resolution: float, occupied: np.ndarray, known: np.ndarray,
+                   objects: Iterable[AnchorGeom] = (), floor_z: float = 0.0, block_height_m: float = 2.0,
+                   source: str = "") -> "FreeSpace":
+        occupied = np.asarray(occupied, bool)
+        known = np.asarray(known, bool)
+        if occupied.shape != known.shape or occupied.ndim != 2 or occupied.size == 0:
+            raise FreeSpaceError("occupancy masks must be two non-empty arrays of the same shape")
+        if not resolution > 0:
+            raise FreeSpaceError(f"occupancy resolution must be positive, got {resolution}")
+        boxes = [a for a in objects if a.kind == "object" and a.label.lower() not in NON_BLOCKING
+                 and a.z_min - floor_z < block_height_m]
+        fs = cls((float(origin[0]), float(origin[1])), float(resolution), np.zeros_like(occupied), known,
+                 np.zeros_like(occupied), boxes, float(floor_z), source)
+        footprint = np.zeros_like(occupied)
+        explained = np.zeros_like(occupied)
+        for a in boxes:
+            sl, x, y = fs._block_of(a, pad=2.0 * resolution)
+            if sl is None:
+                continue
+            footprint[sl] |= box_inside(x, y, a)
+            explained[sl] |= box_inside(x, y, a, inset=-1.5 * resolution)
+        fs.structure = occupied & ~explained
+        fs.free = known & ~occupied & ~footprint
+        return fs
+
+    @classmethod
+    def from_occupancy(cls, data: np.ndarray, resolution: float, origin: tuple[float, float],
+                       objects: Iterable[AnchorGeom] = (), occupied_thresh: int = 65, free_thresh: int = 25,
+                       **kw) -> "FreeSpace":
+        """From a ROS OccupancyGrid array (int8, row 0 = lowest y): −1 unknown, ≥ occupied_thresh occupied."""
+        d = np.asarray(data).astype(np.int16)
+        occupied = d >= occupied_thresh
+        known = (d >= 0) & ((d <= free_thresh) | occupied)
+        return cls.from_masks(origin, resolution, occupied, known, objects, source="occupancy grid", **kw)
+
+    @classmethod
+    def from_pgm(cls, path: str | Path, resolution: float, origin: tuple[float, float],
+                 objects: Iterable[AnchorGeom] = (), negate: bool = False, occupied_thresh: float = 0.65,
+                 free_thresh: float = 0.25, **kw) -> "FreeSpace":
+        """From a Nav2 map_server image (trinary or scale): p = (255 − v)/255 (negate: v/255)."""
+        p = Path(path)
+        try:
+            img = _read_pgm(p.read_bytes())[::-1]  # row 0 = lowest y
+        except OSError as e:
+            raise FreeSpaceError(f"cannot read the occupancy image {p}: {e.strerror or e}") from None
+        except (ValueError, IndexError):
+            raise FreeSpaceError(f"the occupancy image {p} is not a valid PGM") from None
+        occ_p = img / 255.0 if negate else (255.0 - img) / 255.0
+        occupied = occ_p > occupied_thresh
+        known = occupied | (occ_p < free_thresh)
+        return cls.from_masks(origin, resolution, occupied, known, objects, source=str(p), **kw)
+
+    @classmethod
+    def from_rooms(cls, graph: SceneGraph, resolution: float = 0.05, front_confidence_min: float = 0.5,
+                   margin_m: float = 0.5, **kw) -> "FreeSpace":
+        """Without occupancy (Hydra): free = inside a room polygon, outside object footprints.
+
+        Without rooms: the objects' bounding box plus 2 m, all known."""
+        objs = [AnchorGeom.from_object(o, front_confidence_min) for o in graph.objects.values()]
+        polys = [r.polygon for r in graph.rooms.values()]
+        pts = np.vstack(polys) if polys else (np.vstack([a.polygon for a in objs]) if objs else None)
+        if pts is None:
+            raise FreeSpaceError("the scene graph has no occupancy, no rooms and no objects to derive free space from")
+        pad = margin_m if polys else 2.0
+        lo = np.floor((pts.min(axis=0) - pad) / resolution) * resolution
+        hi = pts.max(axis=0) + pad
+        shape = (int(np.ceil((hi[1] - lo[1]) / resolution)), int(np.ceil((hi[0] - lo[0]) / resolution)))
+        xs = lo[0] + (np.arange(shape[1]) + 0.5) * resolution
+        ys = lo[1] + (np.arange(shape[0]) + 0.5) * resolution
+        if polys:
+            X, Y = np.meshgrid(xs, ys)
+            pts_xy = np.column_stack([X.ravel(), Y.ravel()])
+            known = np.zeros(X.size, bool)
+            for poly in polys:
+                known |= geo.polygon_contains_xy(poly, pts_xy)
+            known = known.reshape(shape)
+        else:
+            known = np.ones(shape, bool)
+        return cls.from_masks((float(lo[0]), float(lo[1])), resolution, np.zeros(shape, bool), known, objs,
+                              floor_z=graph.floor_z, source="rooms" if polys else "object bounds", **kw)
+
+    @classmethod
+    def for_graph(cls, graph: SceneGraph, base_dir: str | Path | None = None, resolution: float = 0.05,
+                  front_confidence_min: float = 0.5, block_height_m: float = 2.0) -> "FreeSpace":
+        """The graph's occupancy PGM (relative to base_dir, else to metadata["source_path"]) or its rooms."""
+        objs = [AnchorGeom.from_object(o, front_confidence_min) for o in graph.objects.values()]
+        occ = graph.occupancy
+        if occ is not None:
+            if base_dir is None and graph.metadata.get("source_path"):
+                base_dir = Path(str(graph.metadata["source_path"])).parent
+            path = Path(occ.pgm) if Path(occ.pgm).is_absolute() else Path(base_dir or ".") / occ.pgm
+            if path.is_file():
+                return cls.from_pgm(path, occ.resolution, occ.origin_xy, objs, floor_z=graph.floor_z,
+                                    block_height_m=block_height_m)
+        return cls.from_rooms(graph, resolution, front_confidence_min, block_height_m=block_height_m)
+
+    # ---------------------------------------------------------------- geometry helpers
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.free.shape  # type: ignore[return-value]
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the grid."""
+        r, c = self.shape
+        ox, oy, res = self.origin[0], self.origin[1], self.resolution
+        return (ox, ox + c * res, oy, oy + r * res)
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        res = self.resolution
+        return int(math.floor((y - self.origin[1]) / res)), int(math.floor((x - self.origin[0]) / res))
+
+    def center_of(self, row: int, col: int) -> tuple[float, float]:
+        return (self.origin[0] + (col + 0.5) * self.resolution, self.origin[1] + (row + 0.5) * self.resolution)
+
+    def in_grid(self, row: int, col: int) -> bool:
+        return 0 <= row < self.shape[0] and 0 <= col < self.shape[1]
+
+    def _block_of(self, a: AnchorGeom, pad: float) -> tuple[tuple[slice, slice] | None, np.ndarray, np.ndarray]:
+        x0, x1, y0, y1 = a.bounds_xy()
+        r0, c0 = self.cell_of(x0 - pad, y0 - pad)
+        r1, c1 = self.cell_of(x1 + pad, y1 + pad)
+        r0, c0 = max(r0, 0), max(c0, 0)
+        r1, c1 = min(r1, self.shape[0] - 1), min(c1, self.shape[1] - 1)
+        if r1 < r0 or c1 < c0:
+            return None, np.empty(0), np.empty(0)
+        xs = self.origin[0] + (np.arange(c0, c1 + 1) + 0.5) * self.resolution
+        ys = self.origin[1] + (np.arange(r0, r1 + 1) + 0.5) * self.resolution
+        return (slice(r0, r1 + 1), slice(c0, c1 + 1)), xs[None, :], ys[:, None]
+
+    def lookup(self, grid: np.ndarray, xs: np.ndarray, ys: np.ndarray, fill: bool = False) -> np.ndarray:
+        """(len(ys), len(xs)) values of a grid-shaped array at points (nearest cell); `fill` outside."""
+        cols = np.floor((np.asarray(xs) - self.origin[0]) / self.resolution).astype(np.int64)
+        rows = np.floor((np.asarray(ys) - self.origin[1]) / self.resolution).astype(np.int64)
+        ok_c = (cols >= 0) & (cols < self.shape[1])
+        ok_r = (rows >= 0) & (rows < self.shape[0])
+        out = np.full((rows.size, cols.size), fill, dtype=grid.dtype)
+        if not ok_c.any() or not ok_r.any():
+            return out
+        rc, cc = rows[ok_r], cols[ok_c]
+        if np.all(np.diff(rc) == 1) and np.all(np.diff(cc) == 1):  # aligned window: a slice
+            block = grid[rc[0]:rc[-1] + 1, cc[0]:cc[-1] + 1]
+        else:
+            block = grid[np.ix_(rc, cc)]
+        out[np.ix_(ok_r, ok_c)] = block
+        return out
+
+    # ---------------------------------------------------------------- queries
+    def free2d(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Floor-level free cells of the window (xs, ys are cell-center coordinates)."""
+        return self.lookup(self.free, xs, ys, False)
+
+    def free3d(self, xs: np.ndarray, ys: np.ndarray, z: float, exempt: Iterable[str] = ()) -> np.ndarray:
+        """Free at height z: known, not structure, not inside a (non-exempt) object box at z."""
+        ok = self.lookup(self.known & ~self.structure, xs, ys, False)
+        ex = set(exempt)
+        x, y = np.asarray(xs)[None, :], np.asarray(ys)[:, None]
+        wx0, wx1, wy0, wy1 = float(np.min(xs)), float(np.max(xs)), float(np.min(ys)), float(np.max(ys))
+        for a in self.boxes:
+            if a.id in ex or not (a.z_min - 0.02 < z < a.z_max):
+                continue
+            bx0, bx1, by0, by1 = a.bounds_xy()
+            if bx1 < wx0 or bx0 > wx1 or by1 < wy0 or by0 > wy1:
+                continue
+            ok &= ~box_inside(x, y, a)
+        return ok
+
+    def is_free_xy(self, x: float, y: float) -> bool:
+        r, c = self.cell_of(x, y)
+        return self.in_grid(r, c) and bool(self.free[r, c])
+
+    def clearance(self) -> np.ndarray:
+        """(rows, cols) distance (m) from each cell center to the nearest non-free cell center (cached).
+
+        Everything outside the grid counts as non-free."""
+        if "clearance" not in self._cache:
+            padded = np.pad(self.free, 1, constant_values=False)
+            self._cache["clearance"] = ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * self.resolution
+        return self._cache["clearance"]
+
+    def point_clearance(self, x: float, y: float, max_m: float) -> float:
+        """Exact distance (m) from a point to the nearest non-free cell square (capped at max_m)."""
+        res = self.resolution
+        n = int(math.ceil(max_m / res)) + 1
+        r0, c0 = self.cell_of(x, y)
+        rows, cols = np.arange(r0 - n, r0 + n + 1), np.arange(c0 - n, c0 + n + 1)
+        xs = self.origin[0] + (cols + 0.5) * res
+        ys = self.origin[1] + (rows + 0.5) * res
+        blocked = ~self.lookup(self.free, xs, ys, False)
+        if not blocked.any():
+            return float(max_m)
+        ex = np.maximum(np.abs(xs[None, :] - x) - 0.5 * res, 0.0)
+        ey = np.maximum(np.abs(ys[:, None] - y) - 0.5 * res, 0.0)
+        d = np.sqrt(ex * ex + ey * ey)[blocked]
+        return float(min(d.min(), max_m))
+
+    def reachable_mask(self, radius: float) -> np.ndarray:
+        """Cells whose center is ≥ radius from every non-free cell square (cached)."""
+        key = ("reach", round(radius, 6))
+        if key not in self._cache:
+            self._cache[key] = self.clearance() >= radius + self.resolution / math.sqrt(2.0)
+        return self._cache[key]
+
+    def components(self, radius: float) -> tuple[np.ndarray, int]:
+        """8-connected components of the reachable mask (labels, count), cached."""
+        key = ("labels", round(radius, 6))
+        if key not in self._cache:
+            self._cache[key] = ndimage.label(self.reachable_mask(radius), structure=np.ones((3, 3), int))
+        return self._cache[key]
+
+
+def stacked_objects(graph: SceneGraph, oid: str, up: bool, tol: float = 0.05) -> set[str]:
+    """Objects resting on `oid` (up) or supporting it (down), transitively: "on" edges plus box contact."""
+    out: set[str] = set()
+    todo = [oid]
+    while todo:
+        cur = graph.objects[todo.pop()]
+        for e in graph.edges:
+            if e.relation == "on" and (e.target if up else e.source) == cur.id:
+                nxt = e.source if up else e.target
+                if nxt in graph.objects and nxt not in out and nxt != oid:
+                    out.add(nxt)
+                    todo.append(nxt)
+        for o in graph.objects.values():
+            if o.id in out or o.id == oid or o.id == cur.id:
+                continue
+            touching = abs(o.z_min - cur.z_max) <= tol if up else abs(o.z_max - cur.z_min) <= tol
+            if touching and (o.contains_xy(cur.center[None, :2])[0] or cur.contains_xy(o.center[None, :2])[0]):
+                out.add(o.id)
+                todo.append(o.id)
+    return out

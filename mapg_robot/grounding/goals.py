@@ -1,0 +1,298 @@
+"""Goal selection from a goal density: peak, top-k waypoints, a reachable base pose, object ranking.
+
+- peak: the arg-max cell, refined below the cell size by quadratic fits of the exact
+  log-likelihood on shrinking stencils (kept when the refined point stays in a free cell).
+- top_k: greedy non-maximum suppression, samples at least `separation` apart.
+- nav_pose: the goal projected to the floor, moved to the nearest cell where the base disc
+  (radius) fits and that is connected to the robot's cell, in line of sight of the goal;
+  heading toward the goal (or toward the anchor when the pose is the goal itself).
+- rank_objects: objects by density mass within their footprint + margin (object-to-object).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from mapg_robot.grounding.density import GoalDensity
+from mapg_robot.grounding.freespace import FreeSpace
+from mapg_robot.grounding.kernels import AnchorGeom, box_surface_distance
+from mapg_robot.scenegraph.model import SceneGraph
+
+#: Heading falls back to the anchor when the pose is closer than this to the goal (m).
+SAME_POINT_M = 0.05
+_STENCIL = np.array([(u, v) for v in (-1, 0, 1) for u in (-1, 0, 1)], dtype=float)
+_DESIGN = np.column_stack([np.ones(9), _STENCIL[:, 0], _STENCIL[:, 1], _STENCIL[:, 0] ** 2, _STENCIL[:, 1] ** 2,
+                           _STENCIL[:, 0] * _STENCIL[:, 1]])
+_PINV = np.linalg.pinv(_DESIGN)
+
+
+@dataclass
+class Goal:
+    xyz: np.ndarray  # (3,) map
+    log_density: float  # log cell probability at the goal's cell
+    score: float  # density relative to the peak, in (0, 1]
+    mass: float  # probability mass around it (within the top-k separation) when picked
+    cell: tuple[int, int]
+
+    def as_list(self) -> list[float]:
+        return [round(float(v), 4) for v in self.xyz] + [round(self.score, 6)]
+
+
+@dataclass
+class NavPose:
+    x: float
+    y: float
+    yaw: float
+    reachable: bool  # a free, connected cell with the footprint's clearance was found
+    clearance: float  # m from the pose to the nearest non-free cell
+    distance_to_goal: float  # horizontal, m
+    connected_to_robot: bool | None  # None without a robot pose
+    note: str = ""
+
+    def as_list(self) -> list[float]:
+        return [round(self.x, 4), round(self.y, 4), round(self.yaw, 6)]
+
+
+@dataclass
+class ObjectScore:
+    id: str
+    label: str
+    center: np.ndarray
+    score: float  # share of the density's mass near the object
+    peak_log: float  # best log-likelihood near the object
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "label": self.label, "center": [round(float(v), 4) for v in self.center],
+                "score": round(self.score, 6)}
+
+
+def _quad_offset(vals: np.ndarray) -> np.ndarray | None:
+    """Sub-cell offset (u, v) in cells of the maximum of a quadratic fitted to a 3x3 stencil."""
+    a = _PINV @ vals
+    H = np.array([[2 * a[3], a[5]], [a[5], 2 * a[4]]])
+    if np.linalg.det(H) <= 0 or H[0, 0] >= 0:
+        return None
+    return -np.linalg.solve(H, a[1:3])
+
+
+def peak(d: GoalDensity, refine: bool = True) -> Goal | None:
+    """The density's maximum; None when the density is empty (no free cell satisfies the clauses)."""
+    if d.empty:
+        return None
+    idx = int(np.argmax(d.log_density))
+    r, c = divmod(idx, d.shape[1])
+    x, y = d.cell_center(r, c)
+    h, w = d.shape
+    if refine and d.evaluate is not None:  # exact log-likelihood on shrinking stencils
+        xy, step = np.array([x, y]), d.resolution
+        for _ in range(10):
+            vals = d.evaluate(xy + step * _STENCIL)
+            off = _quad_offset(vals) if np.isfinite(vals).all() else None
+            if off is None:
+                break
+            big = float(np.max(np.abs(off)))
+            xy = xy + step * (off / big if big > 1.0 else off)  # at most one stencil step per fit
+            if big <= 1.0:
+                step *= 0.25
+            if step < 1e-5:
+                break
+        rr, cc = d.cell_index(*xy)
+        # keep it when it stays in a feasible cell next to the arg-max (a peak pressed against an
+        # obstacle keeps the free cell's center)
+        if 0 <= rr < h and 0 <= cc < w and d.feasible[rr, cc] and np.isfinite(d.log_density[rr, cc]) \
+                and np.hypot(*(xy - (x, y))) <= 2.5 * d.resolution:
+            x, y = float(xy[0]), float(xy[1])
+    elif refine and 0 < r < h - 1 and 0 < c < w - 1:
+        blk = d.log_density[r - 1:r + 2, c - 1:c + 2]
+        off = _quad_offset(blk.ravel().astype(float)) if np.isfinite(blk).all() else None
+        if off is not None and np.all(np.abs(off) <= 1.0):
+            x, y = x + d.resolution * float(off[0]), y + d.resolution * float(off[1])
+    return Goal(np.array([x, y, float(d.z[r, c])]), float(d.log_density[r, c]), 1.0, float("nan"), (r, c))
+
+
+def top_k(d: GoalDensity, k: int = 5, separation: float = 0.5, refine_first: bool = True) -> list[Goal]:
+    """Up to k samples at least `separation` apart, best first: the (refined) peak, then greedy
+    non-maximum suppression over cells (each pick clears a disc of that radius around itself)."""
+    if d.empty or k <= 0:
+        return []
+    work = d.log_density.copy()
+    best = float(np.max(work))
+    prob = np.exp(d.log_density)
+    h, w = d.shape
+    xs, ys = d.xs, d.ys
+    n = int(math.ceil(separation / d.resolution)) + 1
+    out: list[Goal] = []
+    first = peak(d, refine=refine_first)
+    for i in range(k):
+        if i == 0 and first is not None:
+            r, c = first.cell
+            px, py = float(first.xyz[0]), float(first.xyz[1])
+        else:
+            idx = int(np.argmax(work))
+            r, c = divmod(idx, w)
+            if not math.isfinite(work[r, c]):
+                break
+            px, py = d.cell_center(r, c)
+        r0, r1, c0, c1 = max(r - n, 0), min(r + n + 1, h), max(c - n, 0), min(c + n + 1, w)
+        disk = (xs[None, c0:c1] - px) ** 2 + (ys[r0:r1, None] - py) ** 2 < separation ** 2
+        disk[r - r0, c - c0] = True
+        sub = work[r0:r1, c0:c1]
+        mass = float(prob[r0:r1, c0:c1][disk & np.isfinite(sub)].sum())
+        out.append(Goal(np.array([px, py, float(d.z[r, c])]), float(d.log_density[r, c]),
+                        math.exp(float(d.log_density[r, c]) - best), mass, (r, c)))
+        sub[disk] = -math.inf
+    return out
+
+
+def _line_of_sight(fs: FreeSpace, a: np.ndarray, b: np.ndarray) -> bool:
+    """True when the segment a -> b runs through free cells, then (if b is not free) stays off free space.
+
+    So a pose may face a goal on a table top, but not one behind a wall or another piece of furniture."""
+    length = float(np.hypot(*(b - a)))
+    n = max(2, int(math.ceil(length / (0.5 * fs.resolution))) + 1)
+    t = np.linspace(0.0, 1.0, n)
+    pts = a[None, :] + t[:, None] * (b - a)[None, :]
+    cols = np.floor((pts[:, 0] - fs.origin[0]) / fs.resolution).astype(int)
+    rows = np.floor((pts[:, 1] - fs.origin[1]) / fs.resolution).astype(int)
+    ok = (rows >= 0) & (rows < fs.shape[0]) & (cols >= 0) & (cols < fs.shape[1])
+    if not ok.all():
+        return False
+    free = fs.free[rows, cols]
+    blocked = np.nonzero(~free)[0]
+    return blocked.size == 0 or bool((~free[blocked[0]:]).all())
+
+
+def _seed_label(fs: FreeSpace, labels: np.ndarray, xy: np.ndarray, search_m: float) -> int:
+    """Component label of the robot's cell; a robot slightly too close to an obstacle snaps to the
+    nearest footprint-valid cell within `search_m` that is in the same free-space region."""
+    r, c = fs.cell_of(*xy)
+    if not fs.in_grid(r, c):
+        return 0
+    if labels[r, c] > 0:
+        return int(labels[r, c])
+    if "free_labels" not in fs._cache:
+        fs._cache["free_labels"] = ndimage.label(fs.free, structure=np.ones((3, 3), int))[0]
+    free_lab = fs._cache["free_labels"]
+    if free_lab[r, c] == 0:
+        return 0
+    n = int(math.ceil(search_m / fs.resolution))
+    r0, r1, c0, c1 = max(r - n, 0), min(r + n + 1, fs.shape[0]), max(c - n, 0), min(c + n + 1, fs.shape[1])
+    blk = labels[r0:r1, c0:c1]
+    ok = (blk > 0) & (free_lab[r0:r1, c0:c1] == free_lab[r, c])
+    rr, cc = np.nonzero(ok)
+    if rr.size == 0:
+        return 0
+    k = int(np.argmin((rr + r0 - r) ** 2 + (cc + c0 - c) ** 2))
+    if (rr[k] + r0 - r) ** 2 + (cc[k] + c0 - c) ** 2 > n * n:
+        return 0
+    return int(blk[rr[k], cc[k]])
+
+
+def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
+             robot_pose: Sequence[float] | None = None, face_xy: Sequence[float] | None = None,
+             max_candidates: int = 256) -> NavPose:
+    """A pose for the base near the goal (see module docstring); reachable=False when none exists."""
+    g = np.asarray(goal_xyz[:2], dtype=float)
+    face = None if face_xy is None else np.asarray(face_xy[:2], dtype=float)
+    labels, _ = fs.components(radius)
+    connected: bool | None = None
+    if robot_pose is not None:
+        lab = _seed_label(fs, labels, np.asarray(robot_pose[:2], float), radius)
+        allowed_key = ("allowed", round(radius, 6), lab)
+        connected = lab > 0
+    else:
+        allowed_key = ("allowed", round(radius, 6), -1)
+    if allowed_key not in fs._cache:
+        mask = (labels == allowed_key[2]) if allowed_key[2] > 0 else (labels > 0 if allowed_key[2] < 0 else None)
+        fs._cache[allowed_key] = None if mask is None else np.nonzero(mask)
+    cells = fs._cache[allowed_key]
+
+    def heading(px: float, py: float) -> float:
+        for target in (g, face):
+            if target is not None and np.hypot(target[0] - px, target[1] - py) > SAME_POINT_M:
+                return math.atan2(target[1] - py, target[0] - px)
+        return float(robot_pose[2]) if robot_pose is not None and len(robot_pose) > 2 else 0.0
+
+    if cells is None or cells[0].size == 0:
+        why = "the robot's cell is not in free space" if robot_pose is not None else "no cell fits the footprint"
+        return NavPose(float(g[0]), float(g[1]), heading(*g), False, 0.0, 0.0, connected, why)
+    r, c = fs.cell_of(*g)
+    if fs.in_grid(r, c) and labels[r, c] > 0 and (allowed_key[2] < 0 or labels[r, c] == allowed_key[2]):
+        cl = fs.point_clearance(g[0], g[1], radius + fs.resolution)
+        if cl >= radius:
+            return NavPose(float(g[0]), float(g[1]), heading(*g), True, cl, 0.0, connected)
+    rows, cols = cells
+    xs = fs.origin[0] + (cols + 0.5) * fs.resolution
+    ys = fs.origin[1] + (rows + 0.5) * fs.resolution
+    d2 = (xs - g[0]) ** 2 + (ys - g[1]) ** 2
+    m = min(max_candidates, d2.size)
+    near = np.argpartition(d2, m - 1)[:m] if d2.size > m else np.arange(d2.size)
+    near = near[np.argsort(d2[near])]
+    pick, note = int(near[0]), "no line of sight from any candidate; nearest used"
+    for k in near:
+        if _line_of_sight(fs, np.array([xs[k], ys[k]]), g):
+            pick, note = int(k), ""
+            break
+    px, py = float(xs[pick]), float(ys[pick])
+    return NavPose(px, py, heading(px, py), True, float(fs.clearance()[rows[pick], cols[pick]]),
+                   float(math.sqrt(d2[pick])), connected, note)
+
+
+def rank_objects(d: GoalDensity, graph: SceneGraph, margin: float = 0.25, exclude: Iterable[str] | None = None,
+                 candidates: Iterable[str] | None = None, top: int = 2) -> list[ObjectScore]:
+    """Objects ranked by the (unmasked) density's mass within footprint + margin; anchors excluded."""
+    ex = set(d.anchors) if exclude is None else set(exclude)
+    ids = list(graph.objects) if candidates is None else [i for i in candidates if i in graph.objects]
+    prob = np.exp(d.log_likelihood)
+    xs, ys = d.xs, d.ys
+    wx0, wx1, wy0, wy1 = d.extent
+    out: list[ObjectScore] = []
+    for oid in ids:
+        if oid in ex:
+            continue
+        a = AnchorGeom.from_object(graph.objects[oid])
+        x0, x1, y0, y1 = a.bounds_xy()
+        if x1 + margin < wx0 or x0 - margin > wx1 or y1 + margin < wy0 or y0 - margin > wy1:
+            continue
+        c0, c1 = np.searchsorted(xs, [x0 - margin, x1 + margin])
+        r0, r1 = np.searchsorted(ys, [y0 - margin, y1 + margin])
+        if c1 <= c0 or r1 <= r0:
+            continue
+        near = box_surface_distance(xs[None, c0:c1], ys[r0:r1, None], a) <= margin
+        if not near.any():
+            continue
+        block = prob[r0:r1, c0:c1][near]
+        mass = float(block.sum())
+        if mass <= 0:
+            continue
+        out.append(ObjectScore(oid, a.label, a.center.copy(), mass, float(d.log_likelihood[r0:r1, c0:c1][near].max())))
+    out.sort(key=lambda o: -o.score)
+    return out[:top] if top else out
+
+
+@dataclass
+class GoalSelection:
+    goal: Goal | None  # the refined peak (None: empty density)
+    waypoints: list[Goal]  # top-k, the peak first
+    nav: NavPose | None  # None without a goal
+
+
+def select_goals(d: GoalDensity, fs: FreeSpace | None, k: int = 5, separation: float = 0.5,
+                 radius: float = 0.44, robot_pose: Sequence[float] | None = None) -> GoalSelection:
+    """Peak, top-k waypoints and the base pose, facing the goal (or the primary anchor)."""
+    ks = top_k(d, k, separation)
+    if not ks:
+        return GoalSelection(None, [], None)
+    goal = ks[0]
+    face = d.anchors[d.primary_anchor].xy if d.primary_anchor in d.anchors else None
+    if fs is None:
+        yaw = math.atan2(face[1] - goal.xyz[1], face[0] - goal.xyz[0]) if face is not None else 0.0
+        nav = NavPose(float(goal.xyz[0]), float(goal.xyz[1]), yaw, False, 0.0, 0.0, None, "no free-space map")
+    else:
+        nav = nav_pose(goal.xyz, fs, radius, robot_pose, face)
+    return GoalSelection(goal, ks, nav)

@@ -1,0 +1,234 @@
+"""One clause: [metric] predicate anchor, plus what may trail it (a distance, a frame cue,
+"from X" after "towards Y", another anchor after "and")."""
+
+from __future__ import annotations
+
+import copy
+from typing import TYPE_CHECKING
+
+from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator.cues import frame_cue
+from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
+from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
+from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric, parse_number
+
+if TYPE_CHECKING:
+    from mapg_robot.grounding.orchestrator.parser import _Parser
+
+_GOTO = ("to", "for", "till", "until")
+INTENSIFIERS = set(lx._p("directly", "right", "just", "exactly", "immediately", "somewhere", "slightly", "a bit",
+                          "a little", "a little bit", "anywhere", "precisely", "squarely", "dead", "way", "kind of",
+                          "sort of", "more or less", "somewhere", "still", "also", "then", "now", "again"))
+
+
+def _unitless(m: UnitlessNumber) -> Fail:
+    return Fail(f"the distance '{m.text}' has no unit (m, cm, mm, ft, in or yd)", "no_unit", value=float(m.value))
+
+
+def _ref_draft(pred: str, np: NounPhrase, **kw: object) -> Draft:
+    d = Draft(pred, **kw)  # type: ignore[arg-type]
+    if np.pronoun:
+        d.pronoun = "it" if np.pronoun != "them" else "them"
+    else:
+        d.anchor = np.ref
+    return d
+
+
+def _between(p: "_Parser", pred: str, k: int, text: str) -> tuple[list[Draft], int]:
+    t = p.t
+    np1 = parse_np(t, k, True)
+    need = Fail(f"'{text}' needs two objects, for example '{text} the sofa and the tv'", "between")
+    if np1 is None:
+        raise need
+    if np1.pronoun == "them":
+        return [Draft("between", pronoun="them", phrase=text)], np1.end
+    j = np1.end
+    if t.at(j) in ("and", ",") and not t.match_any(j, lx.CONJUNCTIONS) or t.at(j) == "and":
+        np2 = parse_np(t, j + 1, True)
+        if np2 is None:
+            raise need
+        d = _ref_draft("between", np1, phrase=text)
+        if np2.pronoun:
+            d.pronoun2 = "it"
+        else:
+            d.anchor2 = np2.ref
+        return [d], np2.end
+    if np1.plural and not np1.pronoun:
+        return [Draft("between", np1.ref, copy.deepcopy(np1.ref), phrase=text)], j
+    if pred == "middle*":
+        return [_ref_draft("in", np1, phrase=text)], j
+    raise need
+
+
+def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
+    """ "the spot 2 m left of the sofa", "the point closest to the window": the filler noun names no object."""
+    drafts = [Draft(r.predicate, r.anchor, phrase=r.predicate) for r in np.ref.relations]
+    if drafts:
+        return drafts, np.end
+    k = np.end
+    while p.t.at(k) in lx.RELATIVE_PRONOUNS:
+        k += 1
+    saved, p.i = p.i, k
+    more = parse_clause(p, "none")
+    if more is None:
+        p.i = saved
+        raise Fail(f"'{np.ref.text}' needs a place, for example '{np.ref.text} 2 m left of the sofa'", "no_place")
+    return more, p.i
+
+
+def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[Draft], int] | None:
+    t = p.t
+    if metric is not None and metric.value_m is not None:
+        a = t.match_any(i, lx.AT_DISTANCE_PHRASES)
+        if a:
+            np = parse_np(t, i + len(a), True)
+            if np is None:
+                raise Fail(f"'{metric.text} {t.text(i, i + len(a))}' needs an object after it", "no_anchor",
+                           pred="at_distance")
+            return [_ref_draft("at_distance", np, phrase=t.text(i, i + len(a)))], np.end
+    pos = p._possessive(i)
+    if pos:
+        pred, np, kind, end = pos
+        text = t.text(i, end)
+        if kind.startswith("pronoun:"):
+            return [Draft(pred, pronoun=kind[8:], frame="intrinsic", phrase=text)], end
+        if kind == "viewer":
+            return [Draft(pred, viewer_ref(t.text(i, end - 1).split()[-1] if np is None else np.ref.text),
+                          frame="relative", phrase=text)], end
+        assert np is not None
+        return [Draft(pred, np.ref, frame="intrinsic", phrase=text)], end
+    ph = t.match_any(i, lx.PRED_PHRASES)
+    if ph:
+        pred, k = lx.PRED_PHRASES[ph], i + len(ph)
+        text = t.text(i, k)
+        if pred == "ambiguous":
+            raise Fail(f"'{text}' is ambiguous here (in front of it or behind it)", "ambiguous")
+        if pred in ("between*", "middle*"):
+            return _between(p, pred, k, text)
+        np = parse_np(t, k, True)
+        if np is None:
+            bare = t.match_any(i, lx.BARE_DIRECTIONS)
+            if bare and len(bare) >= len(ph):
+                return [Draft(lx.BARE_DIRECTIONS[bare], bare=True, phrase=t.text(i, i + len(bare)))], i + len(bare)
+            raise Fail(f"'{text}' needs an object after it", "no_anchor", pred=pred.split(":")[-1], phrase=text)
+        frame = None
+        if pred.startswith("relative:"):
+            pred, frame = pred[9:], "relative"
+        return [_ref_draft(pr, np, frame=frame, phrase=text) for pr in pred.split("+")], np.end
+    bare = t.match_any(i, lx.BARE_DIRECTIONS)
+    if bare and not is_content(t, i + len(bare)):
+        return [Draft(lx.BARE_DIRECTIONS[bare], bare=True, phrase=t.text(i, i + len(bare)))], i + len(bare)
+    if metric is None and mode != "none":
+        np = None
+        if t.at(i) in _GOTO:
+            np = parse_np(t, i + 1, True)
+        elif mode in ("goto_np", "bare"):
+            np = parse_np(t, i, True)
+            if np is not None and mode == "bare" and not (np.has_det or np.known or np.pronoun):
+                np = None
+        if np is not None and np.ref.head in lx.FILLER_NOUNS and not np.ref.attributes:
+            return _filler(p, np)
+        if np is not None:
+            room = np.ref.head.split()[-1] in lx.ROOM_WORDS if not np.pronoun else False
+            return [_ref_draft("in" if room else "near", np, implicit=True, phrase="to")], np.end
+    return None
+
+
+def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
+    """The clause at p.i (advancing p.i), or None when none starts there."""
+    t = p.t
+    i = p.i
+    if t.at(i) in _GOTO and not t.match_any(i, lx.PRED_PHRASES) and not p._possessive(i) and \
+            p._clause_starts(i + 1):
+        i += 1
+    metric: Metric | None = None
+    w = t.match_any(i, lx.WITHIN_WORDS)
+    if w:
+        m = parse_metric(t, i + len(w))
+        if isinstance(m, Metric) and m.value_m is not None and t.at(m.end) in ("of", "from", "to"):
+            np = parse_np(t, m.end + 1, True)
+            if np is not None:
+                p.i = np.end
+                return [_ref_draft("near", np, distance=m.value_m, hedged=m.hedged, phrase="within")]
+    if t.at(i) == "between" and parse_number(t, i + 1):
+        lo, j = parse_number(t, i + 1)  # type: ignore[misc]
+        m = parse_metric(t, j + 1) if t.at(j) == "and" else None
+        hi = parse_number(t, j + 1) if t.at(j) == "and" else None
+        if isinstance(m, Metric) and m.value_m is not None and hi and hi[0] > 0:
+            v = (float(lo) * m.value_m / float(hi[0]) + m.value_m) / 2
+            metric, i = Metric(v, True, t.text(i, m.end), m.end, m.unit), m.end
+    if metric is None:
+        m = parse_metric(t, i)
+        if isinstance(m, UnitlessNumber):
+            raise _unitless(m)
+        if m is not None:
+            metric, i = m, m.end
+    it = t.match_any(i, INTENSIFIERS)
+    if it and (t.match_any(i + len(it), lx.PRED_PHRASES) or p._possessive(i + len(it))):
+        i += len(it)
+    core = _core(p, i, mode, metric)
+    if core is None and it:
+        core = _core(p, i + len(it), mode, metric)
+    if core is None:
+        if metric is not None and metric.value_m is not None:
+            raise Fail(f"the distance '{metric.text}' is not tied to a direction or an object", "metric_only")
+        return None
+    drafts, p.i = core
+    if metric is not None:
+        for d in drafts:
+            d.distance = metric.value_m if metric.value_m is not None else d.distance
+            d.hedged = d.hedged or metric.hedged
+    return drafts
+
+
+def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bool:
+    """What may follow a clause without starting a new one; True when something was attached."""
+    t, k = p.t, p.i
+    last = p.drafts[-1]
+    if t.at(k) in lx.HEADING_WORDS:
+        b = k
+        while b > 0 and (t[b - 1] in (",", ";", ":", ".", "!", "?") or (t[b - 1],) in lx.CONJUNCTIONS):
+            b -= 1
+        raise Fail(f"a final heading ('{t.text(k, len(t))}') is not supported; the navigation pose faces the goal",
+                   "heading", before=t.text(0, b))
+    cue = frame_cue(t, k, last.anchor.head if last.anchor is not None else None)
+    if cue:
+        for d in p.drafts:
+            if d.cue is None and (d is last or d.phrase == last.phrase and d.anchor is last.anchor):
+                d.cue, d.cue_text = cue.frame, cue.text
+        p.i = cue.end
+        return True
+    h = t.match_any(k, lx.HEDGES_AFTER)
+    if h and not sep:
+        last.hedged, p.i = True, k + len(h)
+        return True
+    if last.distance is None:
+        m = parse_metric(t, k)
+        if isinstance(m, Metric) and m.value_m is not None:
+            e = m.end + (1 if t.at(m.end) in ("away", "off", "out", "apart") and t.at(m.end + 1) != "from" else 0)
+            if not (t.match_any(e, lx.AT_DISTANCE_PHRASES) or t.match_any(e, lx.PRED_PHRASES)
+                    or p._possessive(e) or t.match_any(e, lx.BARE_DIRECTIONS)):
+                for d in p.drafts:
+                    if d is last or (d.distance is None and d.phrase == last.phrase and d.anchor is last.anchor):
+                        d.distance, d.hedged = m.value_m, d.hedged or m.hedged
+                p.i = e
+                return True
+        if isinstance(m, UnitlessNumber) and t.at(m.end) is None:
+            raise _unitless(m)
+    if last.predicate in ("towards", "away_from") and last.anchor2 is None and last.pronoun2 is None \
+            and t.at(k) == "from":
+        np = parse_np(t, k + 1, True)
+        if np is not None and not np.viewer:
+            last.anchor2, last.pronoun2 = last.anchor, ("it" if last.pronoun else None)
+            last.anchor, last.pronoun = (None, "it") if np.pronoun else (np.ref, None)
+            p.i = np.end
+            return True
+    if sep and conj and conj[0] == "and" and not p._clause_starts(k) and last.predicate != "between" \
+            and not last.bare:
+        np = parse_np(t, k, True)
+        if np is not None and not np.viewer:
+            p.drafts.append(_ref_draft(last.predicate, np, distance=last.distance, hedged=last.hedged,
+                                       frame=last.frame, implicit=last.implicit, phrase=last.phrase))
+            p.i = np.end
+            return True
+    return False

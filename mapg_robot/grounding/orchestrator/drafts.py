@@ -1,0 +1,112 @@
+"""Clause drafts and their resolution: pronouns and bare directions to their antecedents,
+implicit "go to X" goals superseded by later clauses on X, and frames of reference (§3)."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+from mapg_robot.grounding.clauses import Clause, Referent
+from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator.noun_phrase import VIEWER_HEAD, viewer_ref
+
+
+class Fail(Exception):
+    """Internal parse failure: `reason` (one sentence), `kind` and `data` steer the suggestions."""
+
+    def __init__(self, reason: str, kind: str = "", **data: object):
+        super().__init__(reason)
+        self.reason, self.kind, self.data = reason, kind, data
+
+
+@dataclass
+class Draft:
+    predicate: str
+    anchor: Referent | None = None
+    anchor2: Referent | None = None
+    distance: float | None = None
+    hedged: bool = False
+    frame: str | None = None          # from the phrase itself: possessive -> intrinsic, "my left" -> relative
+    cue: str | None = None            # from a cue after it: "from my view", "from the sofa's point of view"
+    cue_text: str = ""
+    implicit: bool = False            # "go to the fridge" -> near(fridge)
+    pronoun: str | None = None        # anchor is "it"/"its"/"them": taken from the last named anchor
+    pronoun2: str | None = None
+    bare: bool = False                # "1 m to the left": anchored on the last anchor, else the viewer
+    phrase: str = ""
+    superseded: bool = field(default=False, repr=False)
+
+
+def same_referent(a: Referent, b: Referent) -> bool:
+    return a.head == b.head and a.attributes == b.attributes
+
+
+def _antecedent(ants: list[tuple[Referent, Draft]], drafts_done: list[Draft], word: str) -> Referent:
+    if not ants:
+        raise Fail(f"'{word}' does not refer to anything named earlier in the command", "pronoun", word=word)
+    ref, src = ants[-1]
+    if src.implicit:
+        src.superseded = True
+    return copy.deepcopy(ref)
+
+
+def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | None) -> list[Clause]:
+    """Drafts -> clauses; raises Fail for a pronoun without antecedent, two destinations, or two frames."""
+    ants: list[tuple[Referent, Draft]] = []
+    for d in drafts:
+        if d.pronoun == "them" or d.pronoun2 == "them":
+            named = [r for r, _ in ants]
+            if len(named) < 2:
+                raise Fail("'them' does not refer to two objects named earlier in the command", "pronoun", word="them")
+            d.anchor, d.anchor2 = copy.deepcopy(named[-2]), copy.deepcopy(named[-1])
+            for _, src in ants[-2:]:
+                src.superseded = src.superseded or src.implicit
+        else:
+            if d.pronoun:
+                d.anchor = _antecedent(ants, drafts, d.pronoun)
+            elif d.bare:
+                if ants:
+                    d.anchor = _antecedent(ants, drafts, "")
+                else:
+                    d.anchor = viewer_ref()
+                    d.frame = d.frame or ("relative" if d.predicate in lx.DIRECTIONAL else None)
+            if d.pronoun2:
+                d.anchor2 = _antecedent(ants, drafts, d.pronoun2)
+        for r in (d.anchor, d.anchor2):
+            if r is not None and r.head != VIEWER_HEAD:
+                for prev_ref, prev in ants:
+                    if prev.implicit and prev is not d and same_referent(prev_ref, r):
+                        prev.superseded = True
+                ants.append((r, d))
+    live = [d for d in drafts if not d.superseded]
+    goals = [d for d in live if d.implicit]
+    if len({(d.anchor.head, tuple(d.anchor.attributes)) for d in goals if d.anchor}) > 1:
+        names = " and ".join(f"'{d.anchor.text or d.anchor.head}'" for d in goals if d.anchor)
+        raise Fail(f"the command names more than one destination ({names}); give one goal at a time", "two_goals",
+                   heads=[d.anchor.head for d in goals if d.anchor])
+    return [_clause(d, global_frame, global_head) for d in live]
+
+
+def _frame(d: Draft, global_frame: str | None, global_head: str | None) -> str:
+    if d.predicate in lx.COMPASS_PREDICATES:
+        return "absolute"
+    if d.predicate not in lx.DIRECTIONAL:
+        return "auto"
+    assert d.anchor is not None
+    explicit = d.frame or ("relative" if d.anchor.head == VIEWER_HEAD else None)
+    if explicit and d.cue and explicit != d.cue:
+        raise Fail(f"the command gives two frames of reference: '{d.phrase}' is {explicit} but '{d.cue_text}' is "
+                   f"{d.cue}; keep one", "frames", pred=d.predicate)
+    if d.cue or explicit:
+        return d.cue or explicit or "auto"
+    if global_frame and (global_head is None or global_head == d.anchor.head):
+        return global_frame
+    return "auto"
+
+
+def _clause(d: Draft, global_frame: str | None, global_head: str | None) -> Clause:
+    assert d.anchor is not None
+    pred = d.predicate
+    return Clause(predicate=pred, anchor=d.anchor, anchor2=d.anchor2,  # type: ignore[arg-type]
+                  distance_m=d.distance, frame=_frame(d, global_frame, global_head),  # type: ignore[arg-type]
+                  hedged=d.hedged)

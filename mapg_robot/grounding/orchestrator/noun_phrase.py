@@ -1,0 +1,263 @@
+"""Noun phrases -> `Referent`: determiners, attributes (colour, size, material, "l shaped",
+"2 seater", ordinals), a compound head noun in the singular ("trash can", "tv stand"), and
+nested relational modifiers ("the chair close to the door", "the bar stool on the right"),
+recursively. Pronouns ("it") and the viewer ("me", "you", "the robot") are flagged for the parser.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mapg_robot.grounding.clauses import Referent, Relation
+from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator.numbers import is_digits, parse_number
+from mapg_robot.grounding.orchestrator.tokens import Tokens
+
+#: Head of the Referent that stands for the viewer (the robot): "to my left", "the stool on the right".
+VIEWER_HEAD = "viewer"
+MAX_DEPTH = 6
+_STOP_WORDS = {"and", "or", "but", "then", "of", "with", "that", "which", "who", "whose", "where", "while", "whilst",
+               "is", "are", "was", "from", "as", "to", "for", "so", "if", "than", "also", "plus", "please", "thanks",
+               "thank", "now", "again", "yet", "there", "here", "yourself", "about", "roughly", "approximately",
+               "approx", "circa", "exactly", "precisely", "just", "directly", "slightly", "immediately", "somewhere",
+               "relative", "looking", "facing", "when", "be", "being", "stay", "staying", "keeping", "not", "it",
+               "its", "them", "me", "you", "my", "your", "our", "us", "the", "a", "an", "this", "these", "those",
+               "any", "some", "by", "at", "in", "on", "up", "down", "away", "out", "off", "along", "ahead", "forward",
+               "forwards", "backward", "backwards", "upstairs", "downstairs", "over", "under", "i", "we", "he", "she",
+               "they", "go", "do", "does", "did", "should", "would", "could", "will", "must", "have", "has"}
+_SHAPE_NOUNS = {"shaped", "shape"}
+
+
+@dataclass
+class NounPhrase:
+    ref: Referent
+    start: int
+    end: int
+    plural: bool = False
+    pronoun: str | None = None
+    viewer: bool = False
+    has_det: bool = False
+    known: bool = False
+
+
+def viewer_ref(text: str = "") -> Referent:
+    return Referent(text=text, head=VIEWER_HEAD)
+
+
+def singular(word: str) -> str:
+    if word in lx.IRREGULAR_PLURALS:
+        return lx.IRREGULAR_PLURALS[word]
+    if word in lx.NO_SINGULAR or len(word) <= 3 or not word.endswith("s") or word.endswith(("ss", "us", "is")):
+        return word
+    if word.endswith("ies") and len(word) > 4:
+        return word[:-3] + "y"
+    if word.endswith(("ches", "shes", "xes", "zzes", "sses")):
+        return word[:-2]
+    return word[:-1]
+
+
+def is_content(t: Tokens, k: int) -> bool:
+    """A word that can be part of a noun phrase (not a function word, unit, number or punctuation)."""
+    w = t.at(k)
+    return bool(w) and w.isalpha() and w not in _STOP_WORDS and w not in lx.FILLERS_1 and w not in lx.UNITS \
+        and w not in lx.NUMBER_WORDS and w not in lx.VIEWER_POSSESSIVES  # type: ignore[operator]
+
+
+_PRENOMINAL = {"back", "front", "top", "bottom", "north", "south", "east", "west", "left", "right", "side"}
+
+
+def _is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
+    w = t[k]
+    if is_digits(w) or w in lx.NUMBER_WORDS:
+        if _seat_after_number(t, k) or w == "one" and k > 0 and not is_content(t, k + 1):
+            return False
+        got = parse_number(t, k)
+        return not (got and is_content(t, got[1]))          # "the two chairs": a count
+    if not w.isalpha():
+        return True
+    if w == "of":
+        return not any(t.starts(k - 1, c) or t.starts(k - 2, c) for c in lx.OF_COMPOUNDS)
+    if w == "and":
+        return not (t.at(k - 1) in lx.COLOURS and t.at(k + 1) in lx.COLOURS)
+    if not seen_noun and (w in lx.ATTRIBUTES or w in lx.POSITIONAL_ATTRS or w in _PRENOMINAL) and \
+            is_content(t, k + 1) and t.at(k + 1) not in ("side", "hand", "shaped"):
+        return False
+    if w in _STOP_WORDS or w in lx.FILLERS_1 or w in lx.VIEWER_POSSESSIVES:  # type: ignore[operator]
+        return True
+    if t.match_any(k, lx.PRED_PHRASES) or t.match_any(k, lx.BARE_DIRECTIONS):
+        return True
+    if t.match_any(k, lx.RELATIVE_CUES) or t.match_any(k, lx.INTRINSIC_FIXED):
+        return True
+    return w.endswith("ly") and len(w) > 4 and w not in lx.NOUNS
+
+
+def _seat_after_number(t: Tokens, k: int) -> bool:
+    got = parse_number(t, k)
+    return bool(got) and t.at(got[1]) in lx.SEAT_WORDS
+
+
+def _number_text(t: Tokens, k: int) -> tuple[str, int]:
+    got = parse_number(t, k)
+    assert got is not None
+    v = got[0]
+    return (str(v.numerator) if v.denominator == 1 else str(float(v))), got[1]
+
+
+def _items(t: Tokens, i: int, j: int) -> list[tuple[str, str]]:
+    """(kind, text) for the words of a noun phrase: kind in attr | noun | pos:<predicate> | count."""
+    out: list[tuple[str, str]] = []
+    k = i
+    while k < j:
+        w = t[k]
+        if is_digits(w) or (w in lx.NUMBER_WORDS and not (w == "one" and k + 1 == j)):
+            n, k2 = _number_text(t, k)
+            if t.at(k2) in lx.SEAT_WORDS:
+                word = t[k2]
+                word = "seater" if word in ("seat", "seats", "seaters", "person", "people") else word
+                out.append(("attr", f"{n} {word}"))
+                k = k2 + 1
+            else:
+                out.append(("count", n))
+                k = k2
+            continue
+        if t.at(k + 1) in _SHAPE_NOUNS and k + 1 < j:
+            out.append(("attr", f"{w} shaped"))
+            k += 2
+            continue
+        if w in lx.SHADES and t.at(k + 1) in lx.COLOURS and k + 1 < j:
+            out.append(("attr", f"{w} {'grey' if t[k + 1] == 'gray' else t[k + 1]}"))
+            k += 2
+            continue
+        if w in lx.COLOURS and t.at(k + 1) == "and" and t.at(k + 2) in lx.COLOURS and k + 2 < j:
+            out.append(("attr", f"{w} and {t[k + 2]}"))
+            k += 3
+            continue
+        if w in lx.POSITIONAL_ATTRS and k + 1 < j:
+            out.append(("pos:" + lx.POSITIONAL_ATTRS[w], w))
+        elif w in lx.ATTRIBUTES or w in lx.ORDINALS or w.endswith("ish") and len(w) > 5 or (
+                w.endswith("ed") and len(w) > 4 and w not in lx.NOUNS):
+            out.append(("attr", "grey" if w == "gray" else w))
+        else:
+            out.append(("noun", w))
+        k += 1
+    return out
+
+
+def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) -> NounPhrase | None:
+    """The noun phrase at i, or None when there is none."""
+    if i >= len(t) or depth > MAX_DEPTH:
+        return None
+    v = t.match_any(i, lx.VIEWER_WORDS)
+    if v:
+        return NounPhrase(viewer_ref(t.text(i, i + len(v))), i, i + len(v), viewer=True)
+    p = t.match_any(i, _PRONOUN_PHRASES)
+    if p and not (len(p) == 1 and t.at(i + 1) == "'s"):
+        return NounPhrase(Referent(text=t.text(i, i + len(p)), head=""), i, i + len(p), pronoun=" ".join(p),
+                          plural=p == ("them",))
+    j, has_det = i, False
+    while j < len(t):
+        d = t.match_any(j, _DET_PHRASES)
+        if not d and t[j] in ("my", "your", "his", "her", "their") and t.at(j + 1) not in _DIR_WORDS:
+            d = (t[j],)
+        if not d:
+            break
+        has_det, j = True, j + len(d)
+    start_words, seen_noun = j, False
+    while j < len(t) and not _is_boundary(t, j, seen_noun):
+        w = t[j]
+        seen_noun = seen_noun or not (w in lx.ATTRIBUTES or w in lx.POSITIONAL_ATTRS or w in _PRENOMINAL
+                                      or w in lx.ORDINALS or is_digits(w) or w in lx.NUMBER_WORDS)
+        j += 1
+    if j == start_words:
+        return None
+    items = _items(t, start_words, j)
+    nouns_at_end = 0
+    for kind, _ in reversed(items):
+        if kind != "noun":
+            break
+        nouns_at_end += 1
+    if nouns_at_end == 0:                       # "the light", "the white one": the last word is the head
+        items[-1] = ("noun", items[-1][1])
+        nouns_at_end = 1
+    head_words = [w for _, w in items[-nouns_at_end:]]
+    plural = False
+    last = singular(head_words[-1])
+    if last != head_words[-1]:
+        plural, head_words[-1] = True, last
+    attrs = [w for kind, w in items[:-nouns_at_end] if kind in ("attr", "noun")]
+    relations = [Relation(kind[4:], viewer_ref()) for kind, w in items[:-nouns_at_end]  # type: ignore[arg-type]
+                 if kind.startswith("pos:")]
+    head = " ".join(head_words)
+    ref = Referent(text="", head=head, attributes=attrs, relations=relations)
+    known = head in lx.NOUNS or head_words[-1] in lx.NOUNS
+    np = NounPhrase(ref, i, j, plural=plural, has_det=has_det, known=known)
+    if t.at(j) == "'s" and not t.match_any(j + 1, lx.POSSESSIVE_DIRS) and is_content(t, j + 1) and \
+            not t.match_any(j + 1, lx.INTRINSIC_VIEW_NOUNS):  # "the kitchen's sink" -> sink in the kitchen
+        owned = parse_np(t, j + 1, allow_relations, depth + 1)
+        if owned is not None and not owned.pronoun and not owned.viewer:
+            pred = "in" if head_words[-1] in lx.ROOM_WORDS else "near"
+            ref.text = t.text(i, j)
+            owned.ref.relations.insert(0, Relation(pred, ref))  # type: ignore[arg-type]
+            owned.start, owned.has_det = i, owned.has_det or has_det
+            owned.ref.text = t.text(i, owned.end)
+            return owned
+    if allow_relations:
+        _relations(t, np, depth)
+    ref.text = t.text(i, np.end)
+    return np
+
+
+def _relations(t: Tokens, np: NounPhrase, depth: int) -> None:
+    """Relational modifiers after the head: "close to the door", "in the kitchen", "on the right"."""
+    ref = np.ref
+    superlative = next((r for r in ref.relations if r.predicate in ("closest_to", "farthest_from")), None)
+    while np.end < len(t):
+        k = np.end
+        while t.at(k) in lx.RELATIVE_PRONOUNS or t.at(k) in ("is", "are") and k > np.end:
+            k += 1
+        if superlative is not None and t.at(k) in ("to", "from"):
+            inner = parse_np(t, k + 1, True, depth + 1)
+            if inner and not inner.pronoun:
+                superlative.anchor = inner.ref
+                np.end, superlative = inner.end, None
+                continue
+        bare = t.match_any(k, lx.BARE_DIRECTIONS)
+        if bare and bare[0] in ("on", "to") and lx.BARE_DIRECTIONS[bare] in ("left_of", "right_of") and \
+                len(t.match_any(k, lx.PRED_PHRASES) or ()) < len(bare):
+            ref.relations.append(Relation(lx.BARE_DIRECTIONS[bare], viewer_ref()))  # type: ignore[arg-type]
+            np.end = k + len(bare)
+            continue
+        if t.at(k) in ("on", "to") and t.at(k + 1) in lx.VIEWER_POSSESSIVES and t.at(k + 2) in ("left", "right"):
+            pred = "left_of" if t[k + 2] == "left" else "right_of"
+            end = k + 3 + (1 if t.at(k + 3) == "side" else 0)
+            ref.relations.append(Relation(pred, viewer_ref(t.text(k + 1, k + 2))))  # type: ignore[arg-type]
+            np.end = end
+            continue
+        if t.at(k) == "with":
+            inner = parse_np(t, k + 1, False, depth + 1)
+            if inner and not inner.pronoun and not inner.viewer:
+                words = [w for w in t.toks[k + 1:inner.end] if w not in lx.DETERMINERS]
+                ref.attributes.append("with " + " ".join(words))
+                np.end = inner.end
+                continue
+            break
+        if t.at(k) == "from" and t.at(k + 1) == "the" and t.at(k + 2) in ("left", "right") and \
+                not is_content(t, k + 3):                       # "the second chair from the left"
+            ref.relations.append(Relation("left_of" if t[k + 2] == "left" else "right_of", viewer_ref()))
+            np.end = k + 3
+            continue
+        ph = t.match_any(k, lx.PRED_PHRASES)
+        pred = lx.PRED_PHRASES.get(ph) if ph else None
+        pred = "in" if pred == "middle*" else pred
+        if pred not in lx.MODIFIER_PREDICATES:
+            break
+        inner = parse_np(t, k + len(ph), True, depth + 1)  # type: ignore[arg-type]
+        if inner is None or inner.pronoun:
+            break
+        ref.relations.append(Relation(pred, inner.ref))  # type: ignore[arg-type]
+        np.end = inner.end
+
+
+_PRONOUN_PHRASES = {tuple(p.split()) for p in lx.PRONOUNS} | {("its",), ("their",)}
+_DET_PHRASES = {tuple(d.split()) for d in lx.DETERMINERS}
+_DIR_WORDS = {"left", "right", "front", "back", "rear", "own", "side", "north", "south", "east", "west"}

@@ -1,0 +1,300 @@
+"""The embedded Orchestrator: a deterministic recursive-descent parser from command text to SDCs.
+
+    command  := preamble* [frame-cue ","] intent clause (separator clause | metric | frame-cue)*
+    intent   := "where is" | "what/which [object] is" | "is there" NP | verb [theme NP] | (nothing)
+    clause   := [metric] (possessive | predicate anchor [and anchor2] | "to" NP | bare-direction)
+                [metric] [frame-cue]
+Separators are commas and conjunctions ("and", "while staying", "but"); "between A and B"
+keeps both anchors in one clause. Text that does not parse raises `Fail` (see suggest.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mapg_robot.grounding.clauses import Clause, ParsedQuery, Referent
+from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, resolve
+from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, attach_trailing, parse_clause
+from mapg_robot.grounding.orchestrator.cues import frame_cue
+from mapg_robot.grounding.orchestrator.normalize import tokenize
+from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, parse_np
+from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric, parse_number
+from mapg_robot.grounding.orchestrator.tokens import Tokens
+
+_PUNCT = {",", ";", ":", ".", "!", "?"}
+_NEEDS_COMMA = {"right", "next", "first", "alright", "well", "so"}
+_OO_SKIP = lx.COPULAS - {"right", "exactly"} | {"do", "you", "we", "i", "see", "find", "have", "has", "got", "spot",
+                                                "notice", "know", "currently", "also", "usually", "typically"}
+_WHERE_SKIP = {"is", "are", "was", "would", "will", "can", "could", "should", "do", "does", "i", "we", "you", "find",
+               "see", "get", "locate", "be", "exactly", "located", "situated", "it", "go", "stand"}
+_STATIVE = {"stand", "stop", "park", "wait", "stay", "be", "sit", "hold", "rest", "remain", "halt", "end", "finish"}
+_OO_VERBS = {"name", "identify", "find", "locate", "show", "tell", "list", "give", "pick", "select", "choose"}
+
+
+@dataclass
+class ParseOutcome:
+    """The clauses plus what the command said besides them: the thing to place ("the cup") or the
+    kind of object asked for ("which chair ..."), and the verb."""
+
+    query: ParsedQuery
+    target: Referent | None = None
+    theme: Referent | None = None
+    verb: str | None = None
+
+
+class _Parser:
+    def __init__(self, text: str, correct: bool = True):
+        self.text = text
+        self.t = Tokens(tokenize(text, correct))
+        self.i = 0
+        self.qtype = "object_to_world"
+        self.target: Referent | None = None
+        self.theme: Referent | None = None
+        self.verb: str | None = None
+        self.global_frame: str | None = None
+        self.global_head: str | None = None
+        self.drafts: list[Draft] = []
+
+    # ------------------------------------------------------------------ top level
+    def run(self) -> ParseOutcome:
+        if not len(self.t):
+            raise Fail("the command is empty", "empty")
+        self._unsupported()
+        self._preamble()
+        cue = frame_cue(self.t, self.i, None)
+        if cue:
+            self.global_frame, self.global_head, self.i = cue.frame, cue.head, cue.end
+            self._preamble()
+        mode = self._intent()
+        self._clauses(mode)
+        clauses: list[Clause] = resolve(self.drafts, self.global_frame, self.global_head)
+        q = ParsedQuery(query=self.text.strip(), type=self.qtype, clauses=clauses)  # type: ignore[arg-type]
+        return ParseOutcome(q, self.target, self.theme, self.verb)
+
+    def rest(self, i: int | None = None) -> str:
+        return self.t.text(self.i if i is None else i, len(self.t))
+
+    def _unsupported(self) -> None:
+        t = self.t
+        for k, w in enumerate(t.toks):
+            if w == "not" and not (t.at(k + 1) in ("far", "more", "mind") or t.at(k - 1) in ("do", "if")):
+                raise Fail("negated constraints (with 'not') are not supported; say where the goal is instead", "not")
+            if w in ("avoid", "except", "unless"):
+                raise Fail(f"'{w}' constraints are not supported; say where the goal is instead", "not")
+            if w == "or" and t.at(k + 1) not in ("so", "thereabouts", "something", "about", "around") and not (
+                    parse_number(t, k + 1) and parse_number(t, k - 1)) and t.at(k - 1) != "more":
+                raise Fail("alternatives joined by 'or' are not supported; name one goal", "or")
+
+    def _preamble(self) -> None:
+        t = self.t
+        while self.i < len(t):
+            w = t[self.i]
+            if w in _PUNCT:
+                self.i += 1
+                continue
+            if w in ("hey", "hi", "hello", "yo", "dear") and "," in t.toks[self.i:self.i + 4]:
+                self.i = t.toks.index(",", self.i) + 1
+                continue
+            p = t.match_any(self.i, lx.PREAMBLES)
+            nxt = lx.GERUNDS.get(t.at(self.i + 1) or "", t.at(self.i + 1))
+            if not p or (p == (w,) and w in _NEEDS_COMMA and nxt != "," and nxt not in lx.NAV_VERBS
+                         and nxt not in lx.THEME_VERBS and nxt not in ("where", "what", "which")):
+                return
+            if p == ("so",) and t.at(self.i + 1) not in (",",) and t.at(self.i + 1) in lx.NOUNS:
+                return
+            self.i += len(p)
+
+    # ------------------------------------------------------------------ intent
+    def _intent(self) -> str:
+        t, i = self.t, self.i
+        w = t.at(i) or ""
+        if w == "where":
+            self.i += 1
+            while t.at(self.i) in _WHERE_SKIP:
+                self.i += 1
+            return "goto_np"
+        if w in ("what", "which"):
+            self.qtype, self.i = "object_to_object", i + 1
+            return self._object_query()
+        for ph in (("is", "there"), ("are", "there"), ("is", "anything"), ("is", "something"), ("do", "you", "see"),
+                   ("can", "you", "see"), ("do", "we", "have"), ("is", "there", "anything")):
+            if t.starts(i, ph):
+                self.qtype, self.i = "object_to_object", i + len(ph)
+                return self._object_query(np_first=True)
+        v = lx.GERUNDS.get(w, w)
+        if v in ("show", "tell") and t.at(i + 1) in ("me", "us") and t.at(i + 2) in ("where", "what", "which"):
+            self.i = i + 2
+            return self._intent()
+        if v in _OO_VERBS and self._target_noun_at(i + 1 + (t.at(i + 1) == "me")):
+            self.qtype, self.i = "object_to_object", i + 1 + (t.at(i + 1) == "me")
+            return self._object_query(np_first=True)
+        if v in ("take", "bring", "lead", "guide", "show", "escort", "get") and t.at(i + 1) in ("me", "us"):
+            self.verb, self.i = v, i + 2
+            self._particles()
+            return "goto_np"
+        if v in lx.THEME_VERBS and t.at(i + 1) not in ("yourself", "itself", "me", "us", "to", "toward",
+                                                         "towards") and not self._clause_starts(i + 1) \
+                and not t.match_any(i + 1, INTENSIFIERS) and not t.match_any(i + 1, lx.VIEWER_WORDS):
+            np = parse_np(t, i + 1, allow_relations=False)
+            if np is not None and not np.viewer and (np.has_det or np.pronoun or np.known):
+                if np.pronoun:
+                    np.ref.head = np.pronoun
+                self.verb, self.theme, self.i = v, np.ref, np.end
+                return "goto"
+        if v in lx.NAV_VERBS or v in lx.THEME_VERBS:
+            self.verb, self.i = v, i + 1
+            self._particles()
+            return "goto" if v in _STATIVE else "goto_np"
+        return "bare"
+
+    def _particles(self) -> None:
+        t = self.t
+        while self.i < len(t):
+            w, nxt = t[self.i], t.at(self.i + 1)
+            vw = t.match_any(self.i, lx.VIEWER_WORDS)
+            if w in ("yourself", "itself", "me", "us", "ourselves") or (vw and vw[-1] == "robot"):
+                self.i += len(vw) if vw else 1
+            elif lx.GERUNDS.get(w, w) in lx.NAV_VERBS and w not in ("back", "head", "step", "rest", "end") and \
+                    nxt not in ("'s",):
+                self.i += 1                       # "go stand near ...", "come sit by ..."
+            elif w in ("over", "back", "up", "down", "on", "out", "along", "across", "off") and nxt in (
+                    "to", "toward", "towards", "into", "onto", "there", "for", "in", "next", "near", "by", "beside",
+                    "behind", "between", "close", "right", "left", "in", "under", "at"):
+                self.i += 1
+            elif w == "and" and lx.GERUNDS.get(nxt or "", nxt) in lx.NAV_VERBS:
+                self.i += 2
+            else:
+                return
+
+    def _target_noun_at(self, k: int) -> bool:
+        t = self.t
+        while t.at(k) in ("the", "an", "a", "any", "all", "some", "which", "what"):
+            k += 1
+        return t.at(k) in lx.TARGET_NOUNS or t.starts(k, ("piece", "of", "furniture"))
+
+    def _object_query(self, np_first: bool = False) -> str:
+        """After "what"/"which"/"is there": the kind asked for, then its relations or clauses."""
+        t = self.t
+        if t.starts(self.i, ("piece", "of", "furniture")):
+            self.i += 3
+        elif t.at(self.i) in lx.TARGET_NOUNS and t.at(self.i + 1) not in ("'s",):
+            self.i += 1
+        elif not np_first and t.at(self.i) not in _OO_SKIP and not self._clause_starts(self.i):
+            np = parse_np(t, self.i, allow_relations=False)
+            if np and not np.pronoun and t.at(np.end) in _OO_SKIP:
+                self.target, self.i = np.ref, np.end
+        while t.at(self.i) in _OO_SKIP:
+            self.i += 1
+        if self._clause_starts(self.i):
+            return "none"
+        np = parse_np(t, self.i, allow_relations=True)
+        if np is None or np.pronoun or np.viewer:
+            return "none"
+        self.i = np.end
+        if np.ref.head not in lx.TARGET_NOUNS and np.ref.head not in lx.FILLER_NOUNS:
+            self.target = Referent(np.ref.text, np.ref.head, list(np.ref.attributes))
+        for r in np.ref.relations:
+            self.drafts.append(Draft(r.predicate, r.anchor, phrase=r.predicate))
+        while t.at(self.i) in lx.RELATIVE_PRONOUNS:
+            self.i += 1
+        return "none"
+
+    def _clause_starts(self, k: int) -> bool:
+        t = self.t
+        if t.at(k) is None:
+            return False
+        m = parse_metric(t, k)
+        if isinstance(m, (Metric, UnitlessNumber)) and not (isinstance(m, Metric) and m.value_m is None):
+            return True
+        return bool(t.match_any(k, lx.PRED_PHRASES) or self._possessive(k))
+
+    # ------------------------------------------------------------------ clauses
+    def _clauses(self, mode: str) -> None:
+        t = self.t
+        first = parse_clause(self, mode)
+        if first is None and not self.drafts:
+            self._no_clause(mode)
+        self.drafts.extend(first or [])
+        while True:
+            j, sep, c = self.i, False, None
+            moved = True
+            while moved:
+                moved = False
+                while t.at(j) in _PUNCT:
+                    j, sep, moved = j + 1, True, True
+                f = t.match_any(j, lx.FILLERS)
+                if f:
+                    j, moved = j + len(f), True
+                cj = t.match_any(j, lx.CONJUNCTIONS)
+                if cj:
+                    j, sep, moved, c = j + len(cj), True, True, cj
+            mode2 = "none"
+            v = lx.GERUNDS.get(t.at(j) or "", t.at(j))
+            if sep and (v in lx.NAV_VERBS or v in lx.THEME_VERBS or v in ("keep", "end")):
+                self.i = j + 1
+                if v in lx.THEME_VERBS and t.at(self.i) in ("it", "them", "this", "that"):
+                    self.i += 1
+                self._particles()
+                j, mode2 = self.i, ("goto" if v in _STATIVE else "goto_np")
+            self.i = j
+            if j >= len(t):
+                return
+            if not self.drafts:
+                raise Fail(f"could not understand '{self.rest()}'", "leftover")
+            if attach_trailing(self, sep, c):
+                continue
+            new = parse_clause(self, mode2 if sep else "none")
+            if new is None:
+                raise Fail(f"could not understand '{self.rest()}' in '{self.text.strip()}'", "leftover",
+                           rest=self.rest())
+            last = self.drafts[-1]
+            n0 = new[0]
+            if last.predicate == "at_distance" and len(new) == 1 and n0.distance is None and (
+                    n0.predicate in ("towards", "away_from") and n0.anchor2 is None and not n0.bare):
+                last.predicate, last.anchor2, last.pronoun2 = n0.predicate, n0.anchor, n0.pronoun
+                last.hedged = last.hedged or n0.hedged
+                continue
+            if last.predicate == "at_distance" and len(new) == 1 and n0.bare and n0.distance is None:
+                last.predicate, last.frame, last.phrase = n0.predicate, n0.frame, n0.phrase
+                continue
+            self.drafts.extend(new)
+
+    def _no_clause(self, mode: str) -> None:
+        t = self.t
+        if self.i >= len(t):
+            if self.theme is not None:
+                raise Fail(f"the command does not say where to {self.verb} '{self.theme.text}'", "no_place",
+                           theme=self.theme.text, verb=self.verb)
+            if self.verb:
+                raise Fail(f"'{self.verb}' needs a place, for example 'to the fridge' or '2 m left of the sofa'",
+                           "no_place")
+            if self.qtype == "object_to_object":
+                raise Fail("the question does not say where to look, for example 'what is to the left of the oven'",
+                           "no_place")
+            raise Fail("the command names no place or object", "gibberish")
+        raise Fail(f"could not find a place or an object in '{self.rest()}'", "gibberish")
+
+    def _possessive(self, k: int) -> tuple[str, NounPhrase | None, str, int] | None:
+        """ "to the sofa's left" / "to its left" / "on my right" -> (predicate, NP or None, kind, end)."""
+        t = self.t
+        if t.at(k) in lx.POSSESSIVE_PREPS:
+            k += 1
+        w = t.at(k)
+        if w in lx.POSSESSIVE_PRONOUNS or w in lx.VIEWER_POSSESSIVES:
+            d = t.match_any(k + 1, lx.POSSESSIVE_DIRS)
+            if d:
+                return lx.POSSESSIVE_DIRS[d], None, ("pronoun:" + w if w in lx.POSSESSIVE_PRONOUNS else "viewer"), \
+                    k + 1 + len(d)
+            return None
+        np = parse_np(t, k, allow_relations=False)
+        if np and not np.pronoun and t.at(np.end) == "'s":
+            d = t.match_any(np.end + 1, lx.POSSESSIVE_DIRS)
+            if d:
+                return lx.POSSESSIVE_DIRS[d], np, "viewer" if np.viewer else "np", np.end + 1 + len(d)
+        return None
+
+
+def parse_outcome(text: str) -> ParseOutcome:
+    """Parse with spelling correction; raises Fail."""
+    return _Parser(text).run()

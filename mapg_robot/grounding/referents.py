@@ -1,0 +1,413 @@
+"""The Grounding Agent: a belief B(o) over scene-graph objects (or rooms) for a referent.
+
+    agent = GroundingAgent()
+    belief = agent.resolve(referent, graph, robot_pose=(x, y, yaw))
+    belief.candidates  # [(object_id, p), ...] best first; belief.entropy, belief.margin, belief.absent
+
+Evidence (combined as in `mapg_robot/config/grounding_agent.py`): label similarity
+(`lexical.label_similarity`, over the node's label distribution and synonyms; the head alone and
+with its non-colour modifiers, "l shaped sofa"), attributes (colour neighbourhoods, size relative to
+the other instances of the class, free words against the node's words, "on the right"/"nearest"
+selectors), relational modifiers resolved recursively (the inner referent gets its own belief;
+a candidate's relation score is the expectation of a `relations` kernel over it), and a mild
+salience prior (distance to the robot, recency, observation count). A referent whose best label
+score is below `absent_threshold` is absent: no candidates, the nearest misses listed. A head that
+names a room ("the kitchen") resolves to rooms (`kind="room"`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.config.grounding_agent import GroundingAgentConfig
+from mapg_robot.grounding import lexical, wordnet
+from mapg_robot.grounding import relations as rel
+from mapg_robot.grounding.clauses import Referent
+from mapg_robot.scenegraph.model import ObjectNode, SceneGraph
+
+#: Anchor heads that mean the speaker / the robot: "the stool on the right", "the chair near me".
+DEICTIC_HEADS = frozenset({"", "me", "you", "robot", "here", "viewer", "us", "myself", "yourself", "i", "side",
+                           "right", "left", "front", "back", "middle", "center", "centre"})
+SELECTOR_OF = {"left_of": "left", "right_of": "right", "in_front_of": "front", "behind": "back", "near": "near",
+               "closest_to": "near", "farthest_from": "far", "away_from": "far"}
+PEER_BAND = 0.1 + 1e-9  # candidates within this label score of the best count as instances of the class
+
+
+@dataclass
+class CandidateScore:
+    label: float
+    tier: str
+    attributes: float = 1.0
+    relations: float = 1.0
+    salience: float = 1.0
+    logit: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"label": round(self.label, 4), "tier": self.tier, "attributes": round(self.attributes, 4),
+                "relations": round(self.relations, 4), "salience": round(self.salience, 4),
+                "logit": round(self.logit, 4)}
+
+
+@dataclass
+class RelationResult:
+    predicate: str
+    frame: str | None
+    anchor: "Belief | None"  # None for a selector ("on the right") or an unsupported predicate
+    note: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        return {"predicate": self.predicate, "frame": self.frame, "note": self.note,
+                "anchor": self.anchor.to_json() if self.anchor is not None else None}
+
+
+@dataclass
+class Belief:
+    """B(o) for one referent. `candidates` sum to 1 (unless absent), best first."""
+
+    referent: Referent
+    kind: str = "object"  # "object" | "room"
+    candidates: list[tuple[str, float]] = field(default_factory=list)
+    entropy: float = 0.0  # nats, over the full distribution
+    margin: float = 0.0  # p1 - p2 (p1 when there is one candidate)
+    breakdown: dict[str, CandidateScore] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    absent: bool = False
+    near_misses: list[tuple[str, str, float]] = field(default_factory=list)  # (id, label, label score)
+    relations: list[RelationResult] = field(default_factory=list)
+    labels: dict[str, str] = field(default_factory=dict)  # candidate id -> its label
+    considered: int = 0  # plausible candidates the distribution was over (>= len(candidates))
+
+    @property
+    def top(self) -> str | None:
+        return self.candidates[0][0] if self.candidates else None
+
+    @property
+    def top_prob(self) -> float:
+        return self.candidates[0][1] if self.candidates else 0.0
+
+    def prob(self, node_id: str) -> float:
+        return dict(self.candidates).get(node_id, 0.0)
+
+    @property
+    def normalized_entropy(self) -> float:
+        """Entropy / log(number of plausible candidates), in [0, 1]."""
+        return self.entropy / math.log(self.considered) if self.considered > 1 else 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"referent": self.referent.to_json(), "kind": self.kind, "absent": self.absent,
+                "candidates": [[i, round(p, 6)] for i, p in self.candidates],
+                "labels": dict(self.labels), "entropy": round(self.entropy, 4), "margin": round(self.margin, 4),
+                "considered": self.considered,
+                "breakdown": {i: s.to_json() for i, s in self.breakdown.items()},
+                "near_misses": [[i, lab, round(s, 4)] for i, lab, s in self.near_misses],
+                "relations": [r.to_json() for r in self.relations], "notes": list(self.notes)}
+
+
+class _Context:
+    """Per-resolve arrays of one graph, shared by the nested referents."""
+
+    def __init__(self, graph: SceneGraph, viewer: rel.Viewer | None) -> None:
+        self.graph, self.viewer = graph, viewer
+        self.nodes: list[ObjectNode] = list(graph.objects.values())
+        self.boxes = rel.Boxes.from_nodes(self.nodes)
+        self.index = {o.id: k for k, o in enumerate(self.nodes)}
+        self.keys: dict[tuple, list[int]] = {}
+        for i, o in enumerate(self.nodes):
+            self.keys.setdefault((tuple(sorted(o.labels.items())), tuple(o.synonyms)), []).append(i)
+        self.label_cache: dict[str, tuple[np.ndarray, list[str]]] = {}
+        self.texts: dict[int, tuple[str, ...]] = {}
+        stamps = [o.last_seen_ns for o in self.nodes]
+        self.newest_ns = max(stamps) if stamps else 0
+
+    def node_texts(self, i: int, colors: bool = True) -> tuple[str, ...]:
+        """The node's words: labels, synonyms, attribute values (without colour values if asked)."""
+        key = i if colors else -1 - i
+        if key not in self.texts:
+            o = self.nodes[i]
+            vals = [v for k, v in o.attributes.items() if colors or k not in ("color", "colour")]
+            self.texts[key] = (*o.labels, *o.synonyms, *vals)
+        return self.texts[key]
+
+    def label_scores(self, phrase: str) -> tuple[np.ndarray, list[str]]:
+        """(N,) best label score of every node for a phrase, and each node's tier."""
+        if phrase in self.label_cache:
+            return self.label_cache[phrase]
+        scores, tiers = np.zeros(len(self.nodes)), [""] * len(self.nodes)
+        for (labels, syns), idx in self.keys.items():
+            pmax = max(p for _, p in labels)
+            top = min(labels, key=lambda kv: (-kv[1], kv[0]))[0]
+            best, tier = 0.0, "none"
+            for lab, p in labels:
+                m = lexical.label_match(phrase, lab, syns if lab == top else ())
+                s = m.score * (0.75 + 0.25 * p / pmax)
+                if s > best:
+                    best, tier = s, m.tier
+            scores[idx] = best
+            for i in idx:
+                tiers[i] = tier
+        self.label_cache[phrase] = (scores, tiers)
+        return scores, tiers
+
+
+def _viewer(robot_pose: Any) -> rel.Viewer | None:
+    if robot_pose is None or isinstance(robot_pose, rel.Viewer):
+        return robot_pose
+    x, y, *rest = (float(v) for v in robot_pose)
+    return rel.Viewer(x, y, rest[0] if rest else 0.0)
+
+
+def _softmax(logits: np.ndarray) -> np.ndarray:
+    z = np.exp(logits - logits.max())
+    return z / z.sum()
+
+
+def _finish(belief: Belief, ids: Sequence[str], probs: np.ndarray, scores: list[CandidateScore],
+            labels: Sequence[str], cfg: GroundingAgentConfig) -> Belief:
+    belief.considered = len(probs)
+    nz = probs[probs > 0]
+    belief.entropy = float(-(nz * np.log(nz)).sum())
+    order = np.argsort(-probs, kind="stable")
+    ps = probs[order]
+    belief.margin = float(ps[0] - (ps[1] if len(ps) > 1 else 0.0))
+    keep = [k for k in order[:cfg.max_candidates] if probs[k] >= cfg.min_probability] or [int(order[0])]
+    total = float(probs[keep].sum())
+    belief.candidates = [(ids[k], float(probs[k]) / total) for k in keep]
+    belief.breakdown = {ids[k]: scores[k] for k in keep}
+    belief.labels = {ids[k]: labels[k] for k in keep}
+    return belief
+
+
+class GroundingAgent:
+    """Resolves referents against a scene graph (see the module docstring)."""
+
+    def __init__(self, config: GroundingAgentConfig | None = None) -> None:
+        self.config = config or GroundingAgentConfig()
+        wn = self.config.wordnet
+        wordnet.configure(wn.enabled, wn.roots)  # process-wide: one shared, lazily loaded reader
+        self.params = rel.KernelParams(**self.config.kernels.model_dump())
+
+    def resolve(self, referent: Referent, graph: SceneGraph, robot_pose: Any = None) -> Belief:
+        """B(o) for `referent`; `robot_pose` = (x, y, yaw) in map (or a relations.Viewer), optional."""
+        return self.resolve_many([referent], graph, robot_pose)[0]
+
+    def resolve_many(self, referents: Sequence[Referent], graph: SceneGraph, robot_pose: Any = None) -> list[Belief]:
+        """Beliefs for several referents of one command, sharing the per-graph arrays."""
+        ctx = _Context(graph, _viewer(robot_pose))
+        out = [self._resolve(r, ctx, 0) for r in referents]
+        if not wordnet.available():
+            note = f"WordNet unavailable ({wordnet.status().error}): lexical tables only"
+            for b in out:
+                b.notes.append(note)
+        return out
+
+    # ------------------------------------------------------------ rooms
+
+    def _room_belief(self, ref: Referent, ctx: _Context, object_best: float) -> Belief | None:
+        named = lexical.room_label(ref.head)
+        rooms = list(ctx.graph.rooms.values())
+        scores = np.array([max(lexical.label_similarity(ref.head, r.label),
+                               1.0 if named and lexical.room_label(r.label) == named else 0.0) for r in rooms])
+        best = float(scores.max()) if len(scores) else 0.0
+        if best < self.config.room_match_min:
+            if named and object_best < self.config.room_match_min:
+                return Belief(ref, kind="room", absent=True, notes=[f"no {named} in the map"])
+            return None
+        if best < object_best or (best == object_best and not named):
+            return None
+        cfg, sal = self.config, self.config.salience
+        keep = np.flatnonzero(scores >= cfg.absent_threshold)
+        rooms, scores = [rooms[k] for k in keep], scores[keep]
+        logits = scores / cfg.label_temperature
+        if ctx.viewer is not None:  # mild: the room the robot is in, then nearer rooms
+            d = np.array([float(r.distance_xy(ctx.viewer.xy[None, :])[0]) for r in rooms])
+            logits = logits - sal.distance_weight * np.minimum(d, sal.distance_cap_m) / sal.distance_cap_m
+        cs = [CandidateScore(float(s), "room", logit=float(lg)) for s, lg in zip(scores, logits)]
+        b = Belief(ref, kind="room")
+        if ref.attributes or ref.relations:
+            b.notes.append("modifiers of a room are not used: " + ", ".join(
+                [*ref.attributes, *(f"{r.predicate} {r.anchor.text}" for r in ref.relations)]))
+        return _finish(b, [r.id for r in rooms], _softmax(logits), cs, [r.label for r in rooms], cfg)
+
+    # ------------------------------------------------------------ objects
+
+    def _resolve(self, ref: Referent, ctx: _Context, depth: int) -> Belief:
+        cfg = self.config
+        head = lexical.normalize(ref.head)
+        head = "object" if head in ("", "one", "ones") else head  # "the red one": any object
+        scores, tiers = ctx.label_scores(head)
+        attrs = list(ref.attributes)
+        words = head.split()
+        if len(words) > 1 and (not len(scores) or scores.max() < 1.0):  # head "purple armchair"
+            for k in (2, 1):
+                if len(words) > k and lexical.classify_attribute(" ".join(words[:k]))[0] != "free":
+                    attrs, head = [" ".join(words[:k]), *attrs], " ".join(words[k:])
+                    scores, tiers = ctx.label_scores(head)
+                    break
+        kinds = [lexical.classify_attribute(a) for a in attrs]
+        words = [lexical.normalize(a) for a, (k, _) in zip(attrs, kinds) if k in ("free", "size")]
+        if words and head:
+            ps, pt = ctx.label_scores(" ".join(words + [head]))
+            better = ps > scores
+            scores = np.where(better, ps, scores)
+            tiers = [pt[i] if better[i] else tiers[i] for i in range(len(tiers))]
+        best = float(scores.max()) if len(scores) else 0.0
+        room = self._room_belief(ref, ctx, best) if head else None
+        if room is not None:
+            return room
+        belief = Belief(ref)
+        if best < cfg.absent_threshold:
+            belief.absent = True
+            order = [int(i) for i in np.argsort(-scores, kind="stable")[:3] if scores[i] > 0]
+            belief.near_misses = [(ctx.nodes[i].id, ctx.nodes[i].label, float(scores[i])) for i in order]
+            belief.notes.append(f"no {ref.head or 'object'} in the map" + (
+                " (nearest: " + ", ".join(f"{lab} {s:.2f}" for _, lab, s in belief.near_misses) + ")"
+                if belief.near_misses else ""))
+            return belief
+        P = np.flatnonzero(scores >= cfg.absent_threshold)
+        cands = ctx.boxes.take(P)
+        peers = scores[P] >= float(scores[P].max()) - PEER_BAND
+        top_tier = tiers[int(P[np.argmax(scores[P])])]
+        if top_tier in ("coarse", "fuzzy", "generic", "kind", "wordnet", "compound"):
+            belief.notes.append(f"best label match is {top_tier}, not exact")
+        attr = self._attributes(attrs, kinds, ctx, P, cands, peers, belief.notes)
+        rel_logit, rel_raw = self._relations(ref, ctx, P, cands, peers, depth, belief)
+        sal = self._salience(ctx, P)
+        logits = scores[P] / cfg.label_temperature + cfg.attribute_weight * np.log(attr) + rel_logit + sal
+        probs = _softmax(logits)
+        cs = [CandidateScore(float(scores[i]), tiers[i], float(attr[k]), float(rel_raw[k]), float(np.exp(sal[k])),
+                             float(logits[k])) for k, i in enumerate(P)]
+        return _finish(belief, cands.ids, probs, cs, [ctx.nodes[i].label for i in P], cfg)
+
+    def _attributes(self, attrs: Sequence[str], kinds: list[tuple[str, str]], ctx: _Context, P: np.ndarray,
+                    cands: rel.Boxes, peers: np.ndarray, notes: list[str]) -> np.ndarray:
+        out = np.ones(len(P))
+        for attr, (kind, word) in zip(attrs, kinds):
+            f = np.ones(len(P))
+            if kind == "color":
+                cols = [ctx.nodes[i].attributes.get("color") or ctx.nodes[i].attributes.get("colour") for i in P]
+                if not any(cols):
+                    notes.append(f"no colours in the map: '{attr}' not used")
+                    continue
+                f = np.array([max(lexical.color_similarity(word, c), lexical.COLOR_MISMATCH) if c else 0.5
+                              for c in cols])
+                other = np.array([lexical.text_matches(attr, ctx.node_texts(i, colors=False)) for i in P])
+                f = np.where(other, 1.0, f)  # "wooden": a material attribute, or a word of the label
+            elif kind == "size":
+                measure, sign, sup = lexical.SIZE_WORDS[word]
+                if peers.sum() > 1:
+                    f[peers] = rel.size_scores(measure, sign, sup, cands.take(np.flatnonzero(peers)))
+            elif kind == "selector":
+                if peers.sum() > 1:
+                    s, how = rel.selector_scores(word, cands.take(np.flatnonzero(peers)), ctx.viewer,
+                                                 self.params.selector_tau_m)
+                    f[peers] = s
+                    if how.startswith("no robot pose"):
+                        notes.append(f"'{attr}': {how}")
+            else:
+                hit = np.array([lexical.text_matches(attr, ctx.node_texts(i)) for i in P])
+                if not hit.any():
+                    notes.append(f"'{attr}' is not known for any candidate: not used")
+                    continue
+                f = np.where(hit, 1.0, 0.25)
+            out *= f
+        return out
+
+    def _relations(self, ref: Referent, ctx: _Context, P: np.ndarray, cands: rel.Boxes, peers: np.ndarray,
+                   depth: int, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
+        cfg = self.config
+        logit, raw = np.zeros(len(P)), np.ones(len(P))
+        for r in ref.relations:
+            pred, head = r.predicate, lexical.normalize(r.anchor.head)
+            score: np.ndarray | None = None
+            if head in DEICTIC_HEADS:
+                kind = SELECTOR_OF.get(pred)
+                if kind and peers.sum() > 1:
+                    score = np.ones(len(P))
+                    score[peers], how = rel.selector_scores(kind, cands.take(np.flatnonzero(peers)), ctx.viewer,
+                                                            self.params.selector_tau_m)
+                    belief.relations.append(RelationResult(pred, "relative" if ctx.viewer else "absolute", None, how))
+                    if ctx.viewer is None:
+                        belief.notes.append(f"'{pred}': {how}")
+                elif not kind:
+                    belief.relations.append(RelationResult(pred, None, None, f"'{pred}' needs an anchor: not used"))
+            elif depth + 1 >= cfg.max_depth:
+                belief.notes.append(f"'{pred} {r.anchor.text}' is nested too deep: not used")
+            else:
+                inner = self._resolve(r.anchor, ctx, depth + 1)
+                res = RelationResult(pred, None, inner)
+                belief.relations.append(res)
+                if inner.absent:
+                    res.note = f"no {r.anchor.head} in the map: '{pred} {r.anchor.text}' not used"
+                    belief.notes.append(res.note)
+                    continue
+                score, res.frame, res.note = self._relation_score(pred, inner, ctx, cands)
+            if score is None:
+                continue
+            raw *= score
+            top = float(score[peers].max()) or float(score.max())
+            if top < 0.05:
+                belief.notes.append(f"'{pred} {r.anchor.text}' is only weakly satisfied (best {top:.3f})")
+            # relative to the best instance of the class, capped at 1: a modifier picks among the
+            # candidates; it cannot lift a worse label above the class ("the chair near the fridge"
+            # stays a chair even when an armchair stands closer).
+            rnorm = np.minimum(score / top, 1.0) if top > 0 else np.ones(len(P))
+            logit += cfg.relation_weight * np.log(np.maximum(rnorm, cfg.relation_floor))
+        return logit, raw
+
+    def _relation_score(self, pred: str, inner: Belief, ctx: _Context,
+                        cands: rel.Boxes) -> tuple[np.ndarray | None, str | None, str]:
+        """Expectation of the predicate's kernel over the inner belief (its top hypotheses)."""
+        cfg = self.config
+        hyps: list[tuple[str, float]] = []
+        mass = 0.0
+        for i, p in inner.candidates[:cfg.max_anchor_hypotheses]:
+            hyps.append((i, p))
+            mass += p
+            if mass >= cfg.anchor_mass:
+                break
+        w = np.array([p for _, p in hyps]) / mass
+        if inner.kind == "room":
+            cols = []
+            for rid, _ in hyps:
+                room = ctx.graph.rooms[rid]
+                if pred == "in":
+                    cols.append(rel.room_kernel(cands, rid, room.polygon, self.params.room_sigma_m))
+                else:
+                    cols.append(rel.near_kernel(room.distance_xy(cands.xy), self.params.near_sigma_m))
+            return np.stack(cols, axis=1) @ w, None, ""
+        anchors = ctx.boxes.take([ctx.index[i] for i, _ in hyps])
+        M, frame = rel.relation_matrix(pred, cands, anchors, ctx.viewer, "auto", self.params)
+        if M is None:
+            return None, None, f"'{pred}' is not supported as a modifier: not used"
+        same = np.array(cands.ids)[:, None] == np.array(anchors.ids)[None, :]
+        return np.where(same, 0.0, M) @ w, frame, ""
+
+    def _salience(self, ctx: _Context, P: np.ndarray) -> np.ndarray:
+        s, out = self.config.salience, np.zeros(len(P))
+        if ctx.viewer is not None and s.distance_weight > 0:
+            d = np.linalg.norm(ctx.boxes.xy[P] - ctx.viewer.xy[None, :], axis=1)
+            out -= s.distance_weight * np.minimum(d, s.distance_cap_m) / s.distance_cap_m
+        if ctx.newest_ns > 0 and s.recency_weight > 0:
+            age = np.array([(ctx.newest_ns - ctx.nodes[i].last_seen_ns) * 1e-9 for i in P])
+            out -= s.recency_weight * np.minimum(age / s.recency_tau_s, 1.0)
+        obs = np.array([ctx.nodes[i].observations for i in P], float)
+        if len(obs) and obs.max() > obs.min() and s.observation_weight > 0:
+            out += s.observation_weight * np.minimum(np.log1p(obs) / math.log1p(s.observation_saturation), 1.0)
+        return out
+
+
+def attribute_score(attributes: Sequence[str], node: ObjectNode, peers: Sequence[ObjectNode] = (),
+                    robot_pose: Any = None, agent: GroundingAgent | None = None) -> float:
+    """Attribute factor in (0, 1] of one node for modifiers ("purple", "big", "l shaped"), judged
+    against `peers` (other instances of its class, for size and selectors). Unknown words -> 1."""
+    graph = SceneGraph(objects={o.id: o for o in [node, *peers]})
+    ctx = _Context(graph, _viewer(robot_pose))
+    kinds = [lexical.classify_attribute(a) for a in attributes]
+    P = np.arange(len(ctx.nodes))
+    agent = agent or GroundingAgent()
+    return float(agent._attributes(list(attributes), kinds, ctx, P, ctx.boxes, np.ones(len(P), bool), [])[0])

@@ -1,0 +1,256 @@
+"""WordNet for the Grounding Agent: nltk's WordNetCorpusReader over the system's WordNet 3.0 files.
+
+The data come from Debian's `wordnet-base` (/usr/share/wordnet; the Makefile installs it).
+No nltk downloads. Two snags of that set-up are handled here:
+
+- nltk's path sandbox (nltk.pathsec) refuses a corpus root that is not under `nltk.data.path`,
+  and resolves symlinks before checking, so a directory of symlinks to /usr/share/wordnet is
+  refused too. We append the real root to `nltk.data.path` and read it in place.
+- Debian ships no `lexnames` file (and no `index.sense`). The standard WordNet 3.0 `lexnames`
+  (45 lines) ships in `mapg_robot/grounding/data/`; our reader subclass serves it when nltk
+  asks for it, and skips nltk's WordNet-version remapping (it needs `index.sense` and an nltk
+  `wordnet` corpus; we use no multilingual data).
+
+Loading costs about 0.9 s of CPU (nouns only; 1.25 s for the full reader), so the reader is
+built lazily, once per process, and the outcome (root, load time, or why it is unavailable) is kept
+in `status()`. Every function here
+degrades to "no WordNet" (empty answers) instead of raising. Results handed to callers are plain
+Python data (synset names, lemma strings), so `lexical` never touches nltk types.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+DATA_DIR = Path(__file__).resolve().parent / "data"
+LEXNAMES = DATA_DIR / "lexnames"
+#: Where WordNet 3.0 database files are looked for, in order (MAPG_WORDNET_DIR first when set).
+DEFAULT_ROOTS = ("/usr/share/wordnet", "/usr/local/WordNet-3.0/dict", "/usr/share/nltk_data/corpora/wordnet",
+                 "/usr/local/share/nltk_data/corpora/wordnet")
+REQUIRED_FILES = ("index.noun", "data.noun", "index.adj", "data.adj", "index.verb", "data.verb",
+                  "index.adv", "data.adv", "noun.exc")
+#: Lexicographer files whose synsets name things a robot can find in a building.
+THING_LEXNAMES = frozenset({"noun.artifact", "noun.object", "noun.plant", "noun.animal"})
+
+
+@dataclass
+class WordNetStatus:
+    available: bool = False
+    root: str | None = None
+    load_s: float | None = None
+    error: str | None = None
+    tried: bool = False
+
+
+_lock = threading.Lock()
+_reader: Any = None
+_status = WordNetStatus()
+_enabled = True
+_roots: tuple[str, ...] | None = None
+_reset_hooks: list[Callable[[], None]] = []
+
+
+def configure(enabled: bool = True, roots: tuple[str, ...] | list[str] | None = None) -> None:
+    """Enable/disable WordNet or change where it is looked for; a change drops a loaded reader."""
+    global _enabled, _roots
+    want = (bool(enabled), tuple(roots) if roots else None)
+    if want == (_enabled, _roots):
+        return
+    with _lock:
+        _enabled, _roots = want
+    reset()
+
+
+def reset() -> None:
+    """Forget the loaded reader and every cached answer, here and in the modules that registered
+    with `on_reset` (tests; configuration changes)."""
+    global _reader, _status
+    with _lock:
+        _reader, _status = None, WordNetStatus()
+    for fn in (noun_senses, ancestors, lemma_names, morphy, synset_depth):
+        fn.cache_clear()
+    for hook in list(_reset_hooks):
+        hook()
+
+
+def on_reset(hook: Callable[[], None]) -> None:
+    """Call `hook` whenever WordNet is reset or reconfigured (callers' caches depend on it)."""
+    if hook not in _reset_hooks:
+        _reset_hooks.append(hook)
+
+
+def candidate_roots() -> list[str]:
+    env = os.environ.get("MAPG_WORDNET_DIR")
+    roots = list(_roots) if _roots else list(DEFAULT_ROOTS)
+    return ([env] if env else []) + roots
+
+
+def find_root() -> str | None:
+    """The first candidate directory that holds a WordNet database."""
+    for root in candidate_roots():
+        p = Path(root)
+        if all((p / f).is_file() for f in REQUIRED_FILES):
+            return str(p.resolve())
+    return None
+
+
+def load_reader(root: str, nouns_only: bool = True) -> Any:
+    """Build nltk's WordNetCorpusReader over `root` (raises on failure; see module docstring).
+
+    `nouns_only` reads just the noun index and exceptions (a quarter less load time); every
+    query of this module asks for nouns. The full reader is the fallback."""
+    import nltk
+    from nltk.corpus.reader.wordnet import NOUN, WordNetCorpusReader
+
+    if root not in nltk.data.path:
+        nltk.data.path.append(root)
+    has_lexnames = (Path(root) / "lexnames").is_file()
+
+    class _Reader(WordNetCorpusReader):  # type: ignore[misc]
+        def open(self, file: str) -> Any:  # noqa: A003 - nltk's name
+            if file == "lexnames" and not has_lexnames:
+                return open(LEXNAMES, encoding="utf-8")
+            return super().open(file)
+
+        def map_wn(self, version: str = "wordnet") -> None:  # no OMW remapping (needs index.sense)
+            return None
+
+    class _NounReader(_Reader):
+        _FILEMAP = {NOUN: "noun"}
+
+        def _scan_satellites(self) -> None:  # adjective satellites: not needed for nouns
+            self.satellite_offsets = set()
+
+        def _load_exception_map(self) -> None:
+            for pos in ("n", "v", "a", "r", "s"):
+                self._exception_map[pos] = {}
+            with self.open("noun.exc") as fp:
+                for line in fp:
+                    terms = line.split()
+                    if terms:
+                        self._exception_map[NOUN][terms[0]] = terms[1:]
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "multilingual functions are not available": we use none
+        if nouns_only:
+            try:
+                reader = _NounReader(root, None)
+                if reader.synsets("chair", "n") and reader.morphy("shelves", "n") == "shelf":
+                    return reader
+            except Exception:  # noqa: BLE001 - an nltk whose internals differ: use the full reader
+                pass
+        return _Reader(root, None)
+
+
+def get_reader() -> Any | None:
+    """The process-wide reader, loaded on first use; None when WordNet is disabled or unavailable."""
+    global _reader, _status
+    if _status.tried:
+        return _reader
+    with _lock:
+        if _status.tried:
+            return _reader
+        st = WordNetStatus(tried=True)
+        if not _enabled:
+            st.error = "WordNet is disabled in the configuration"
+        elif (root := find_root()) is None:
+            st.error = ("no WordNet database found (looked in " + ", ".join(candidate_roots())
+                        + "); install Debian's wordnet-base or set MAPG_WORDNET_DIR")
+        else:
+            t0 = time.perf_counter()
+            try:
+                reader = load_reader(root)
+                reader.synsets("chair", "n")  # touch the noun index once
+            except Exception as e:  # noqa: BLE001 - any failure means "no WordNet", never a crash
+                st.error = f"WordNet at {root} could not be loaded: {type(e).__name__}: {e}"
+            else:
+                _reader, st.available, st.root = reader, True, root
+                st.load_s = time.perf_counter() - t0
+        _status = st
+        return _reader
+
+
+def status() -> WordNetStatus:
+    """What happened when the reader was (or was not) loaded; does not trigger a load."""
+    return _status
+
+
+def available() -> bool:
+    return get_reader() is not None
+
+
+def _key(word: str) -> str:
+    return word.strip().lower().replace(" ", "_").replace("-", "_")
+
+
+@lru_cache(maxsize=4096)
+def noun_senses(word: str, max_senses: int = 4) -> tuple[str, ...]:
+    """Names of the first `max_senses` noun synsets of `word` that are things (THING_LEXNAMES)."""
+    wn = get_reader()
+    if wn is None or not word.strip():
+        return ()
+    try:
+        syns = wn.synsets(_key(word), "n")
+    except Exception:  # noqa: BLE001
+        return ()
+    return tuple(s.name() for s in syns if s.lexname() in THING_LEXNAMES)[:max_senses]
+
+
+@lru_cache(maxsize=4096)
+def lemma_names(word: str, senses: int = 1) -> frozenset[str]:
+    """The lemmas (spaces, lower case) of the first `senses` thing-senses of `word`: its WordNet
+    synonyms. One sense by default: later senses give false friends ("stool" is a "toilet")."""
+    wn = get_reader()
+    if wn is None:
+        return frozenset()
+    out: set[str] = set()
+    for name in noun_senses(word)[:senses]:
+        out.update(n.lower().replace("_", " ") for n in wn.synset(name).lemma_names())
+    return frozenset(out)
+
+
+@lru_cache(maxsize=4096)
+def ancestors(word: str, max_steps: int = 4) -> dict[str, int]:
+    """Hypernyms (synset name -> fewest is-a steps, 0 = a sense itself) of `word`'s thing-senses."""
+    wn = get_reader()
+    if wn is None:
+        return {}
+    out: dict[str, int] = {}
+    frontier = [wn.synset(n) for n in noun_senses(word)]
+    for step in range(max_steps + 1):
+        nxt = []
+        for s in frontier:
+            if s.name() in out:
+                continue
+            out[s.name()] = step
+            nxt.extend(s.hypernyms() + s.instance_hypernyms())
+        frontier = nxt
+    return out
+
+
+@lru_cache(maxsize=4096)
+def synset_depth(name: str) -> int:
+    """Shortest is-a depth of a synset from the root (entity.n.01 = 0)."""
+    wn = get_reader()
+    return int(wn.synset(name).min_depth()) if wn is not None else 0
+
+
+@lru_cache(maxsize=4096)
+def morphy(word: str) -> str | None:
+    """WordNet's base form of a noun ("shelves" -> "shelf"), spaces kept; None when unknown."""
+    wn = get_reader()
+    if wn is None:
+        return None
+    try:
+        base = wn.morphy(_key(word), "n")
+    except Exception:  # noqa: BLE001
+        return None
+    return base.replace("_", " ") if base else None
