@@ -11,7 +11,7 @@ import sys
 import typer
 
 from mapg_robot import __version__
-from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, eval_cmd, log_cmds, parse_cmd, sim_cmd
+from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, eval_cmd, log_cmds, map_cmd, parse_cmd, sim_cmd
 from mapg_robot.cli.common import debug, err_console
 
 app = typer.Typer(
@@ -36,6 +36,7 @@ app.command("monitor")(log_cmds.monitor)
 app.command("convert")(convert_cmd.convert)
 app.command("eval-traj")(eval_cmd.eval_traj)
 app.command("parse")(parse_cmd.parse)
+app.command("map")(map_cmd.map_log)
 app.command("demo")(demo_cmd.demo)
 app.add_typer(config_cmd.app, name="config")
 app.add_typer(bench_cmd.app, name="bench")

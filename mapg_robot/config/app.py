@@ -15,6 +15,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from mapg_robot.config.bus import BusConfig
+from mapg_robot.config.mapping import MappingConfig
 from mapg_robot.config.robot import RobotConfig
 from mapg_robot.config.sim import SimConfig
 from mapg_robot.errors import ConfigError
@@ -37,6 +38,7 @@ class AppConfig(BaseModel):
     bus: BusConfig = BusConfig()
     replay: ReplayConfig = ReplayConfig()
     sim: SimConfig = SimConfig()
+    mapping: MappingConfig = MappingConfig()
 
 
 def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:

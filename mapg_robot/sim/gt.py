@@ -68,7 +68,7 @@ def dumps(doc: dict) -> str:
 
 def map_yaml(pgm_name: str, resolution: float, origin: tuple[float, float]) -> str:
     return (f"image: {pgm_name}\nmode: trinary\nresolution: {resolution}\n"
-            f"origin: [{origin[0]}, {origin[1]}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n")
+            f"origin: [{origin[0]}, {origin[1]}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
 
 
 def write_ground_truth(world: World, traj: Trajectory, out_mcap: Path, t0_s: float, duration_s: float,

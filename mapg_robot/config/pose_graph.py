@@ -1,0 +1,98 @@
+"""Keyframe pose graph (GTSAM iSAM2, SE(2)) and loop-closure settings.
+
+Noise defaults are measured on the simulated apartment (seeds 1-3, 7; see
+`configs/mapping_scan2d.yaml`): KISS-ICP on merged 2D scans has a ~4 mm / 1.5 mrad
+non-cumulative error between frames plus ~0.3 % drift; the simulated wheels drift 0.5-2 %
+(and ~0.4-1.2 deg/m in yaw). The wheel sigmas are ~2x the measured spread because wheel error
+is systematic (scale, yaw bias), which white between-factors cannot represent.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class KeyframeConfig(_Strict):
+    distance_m: float = Field(0.5, gt=0, le=50, description="New keyframe after this much travel (m)")
+    angle_deg: float = Field(20.0, gt=0, le=360, description="... or this much rotation (deg)")
+    max_interval_s: float = Field(0.0, ge=0, description="... or this long since the last one, if > 0 (s)")
+
+
+class NoiseConfig(_Strict):
+    """1-sigma models of the between-factors (sigmas add in quadrature: floor + per-metre + per-radian)."""
+
+    frontend_xy_floor: float = Field(0.005, gt=0, description="Non-cumulative front-end error (m)")
+    frontend_xy_per_m: float = Field(0.005, ge=0, description="Front-end drift per metre (m/m)")
+    frontend_yaw_floor: float = Field(0.002, gt=0, description="(rad)")
+    frontend_yaw_per_m: float = Field(0.002, ge=0, description="(rad/m)")
+    frontend_yaw_per_rad: float = Field(0.005, ge=0, description="(rad/rad)")
+    wheel_xy_floor: float = Field(0.002, gt=0, description="(m)")
+    wheel_xy_per_m: float = Field(0.04, gt=0, description="Wheel drift per metre travelled (m/m)")
+    wheel_yaw_floor: float = Field(0.001, gt=0, description="(rad)")
+    wheel_yaw_per_m: float = Field(0.03, ge=0, description="(rad/m)")
+    wheel_yaw_per_rad: float = Field(0.04, ge=0, description="(rad/rad)")
+    use_wheel_factors: bool = Field(True, description="Add wheel-odometry between-factors next to the front end's")
+    prior_xy: float = Field(1e-3, gt=0, description="Sigma of the first keyframe's prior (m)")
+    prior_yaw: float = Field(1e-3, gt=0, description="(rad)")
+
+
+class LoopClosureConfig(_Strict):
+    enabled: bool = True
+    search_radius_m: float = Field(3.0, gt=0, description="Candidates within this distance of the current estimate (m) ...")
+    search_radius_per_m: float = Field(0.03, ge=0, description="... plus this much per metre travelled since the candidate")
+    max_search_radius_m: float = Field(15.0, gt=0)
+    exclude_recent_keyframes: int = Field(15, ge=1, description="Never close against the last N keyframes ...")
+    exclude_recent_s: float = Field(20.0, ge=0, description="... nor keyframes younger than this (s)")
+    min_travel_m: float = Field(5.0, ge=0, description="... nor keyframes less than this far back along the path (m)")
+    max_candidates: int = Field(3, ge=1, description="Verify at most this many candidates per keyframe (best descriptor first)")
+    max_global_per_keyframe: int = Field(1, ge=0, description="At most this many FPFH + RANSAC runs per keyframe")
+    closure_slack_m: float = Field(10.0, ge=0, description="After an accepted closure, the estimate counts as this much path old (m)")
+    every_n_keyframes: int = Field(1, ge=1, description="Search on every n-th keyframe")
+    min_points: int = Field(60, ge=10)
+    target_neighbours: int = Field(2, ge=0, le=20, description="The target cloud is keyframe i plus this many neighbours each side")
+    # place similarity: rotation-invariant ring key (range histogram), see loop_closure.py
+    descriptor_rings: int = Field(20, ge=4, le=200)
+    descriptor_max_range_m: float = Field(10.0, gt=0)
+    max_descriptor_distance: float = Field(0.5, gt=0, description="Reject candidates whose ring keys differ more (0 same .. ~1.4)")
+    use_descriptor_search: bool = Field(False, description="Also consider keyframes outside the radius with a similar ring key (needs FPFH)")
+    # verification
+    voxel_m: float = Field(0.05, gt=0, description="Registration voxel (m)")
+    icp_max_corr_m: float = Field(0.3, gt=0, description="ICP correspondence distance for the first pass (m)")
+    icp_fine_corr_m: float = Field(0.1, gt=0, description="... and the refinement pass (m)")
+    min_fitness: float = Field(0.5, gt=0, le=1, description="Inlier fraction of the query scan after ICP")
+    max_rmse_m: float = Field(0.05, gt=0, description="Inlier RMSE after ICP (m)")
+    expected_drift_per_m: float = Field(0.01, ge=0, description="Drift the estimate may carry per metre of path (m/m)")
+    global_if_prior_worse_m: float = Field(0.3, ge=0, description="ICP from the prior failed and the expected drift exceeds this (m): FPFH + RANSAC")
+    global_voxel_m: float = Field(0.1, gt=0, description="Voxel for FPFH + RANSAC (m)")
+    fpfh_radius_m: float = Field(0.5, gt=0)
+    ransac_max_iterations: int = Field(5000, ge=100)
+    ransac_confidence: float = Field(0.999, gt=0, lt=1)
+    slab_half_height_m: float = Field(0.15, ge=0, description="2D scans are lifted to z +- h for normals/FPFH")
+    # consistency with the odometry prior: |correction| <= abs + per_m * path length between the keyframes
+    max_correction_m: float = Field(0.3, gt=0)
+    max_correction_per_m: float = Field(0.05, ge=0)
+    max_correction_rad: float = Field(math.radians(5.0), gt=0)
+    max_correction_rad_per_m: float = Field(math.radians(0.5), ge=0)
+    sigma_xy: float = Field(0.02, gt=0, description="Sigma of an accepted closure (m)")
+    sigma_yaw: float = Field(0.01, gt=0, description="(rad)")
+    huber_k: float = Field(1.345, gt=0, description="Huber threshold on the whitened error (Cauchy discards good closures under drift)")
+
+
+class PoseGraphConfig(_Strict):
+    """`mapping.pose_graph`."""
+
+    keyframes: KeyframeConfig = KeyframeConfig()
+    noise: NoiseConfig = NoiseConfig()
+    loop_closure: LoopClosureConfig = LoopClosureConfig()
+    relinearize_threshold: float = Field(0.01, gt=0, description="iSAM2 relinearises a variable whose delta exceeds this; 10x smaller costs 2x time (PoseGraph2D.optimize converges fully)")
+    relinearize_skip: int = Field(1, ge=1)
+    refresh_recent: int = Field(20, ge=1, description="Without a closure, re-read only the newest N keyframes from iSAM2")
+    big_correction_m: float = Field(0.05, gt=0, description="A closure moving the estimate more than this gets the extra iterations (m)")
+    big_correction_rad: float = Field(math.radians(1.0), gt=0)
+    extra_updates_after_closure: int = Field(10, ge=0, description="At most this many extra iSAM2 iterations after a closure (until none relinearises)")

@@ -1,0 +1,1 @@
+"""Mapping: odometry front ends (KISS-ICP), pose graph (GTSAM iSAM2), scene-graph fusion."""

@@ -1,0 +1,92 @@
+"""A map folder written as one unit: staged, fsynced, then swapped in by rename.
+
+`maps/NAME/` holds trajectory.tum, pose_graph.npz, map.pgm + map.yaml, scene_graph.json,
+config.resolved.yaml, map.png and summary.json. A new version is written to
+`maps/.NAME.partial-<pid>/` and swapped in with two renames; a process killed between
+them leaves `maps/.NAME.old-<pid>/`, which `open_map_dir` puts back. So killing
+`mapg map` at any moment leaves either the old map or the new one, never a mix.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+from mapg_robot.errors import MapgError
+
+MAP_FORMAT = "mapg-map/1"
+REQUIRED_FILES = ("summary.json", "scene_graph.json", "trajectory.tum", "pose_graph.npz", "map.yaml", "map.pgm")
+
+
+def _fsync_tree(root: Path) -> None:
+    for p in sorted(root.rglob("*")):
+        if p.is_file():
+            with open(p, "rb") as fh:
+                os.fsync(fh.fileno())
+    fd = os.open(root, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_map_dir(out: str | Path, write_files: Callable[[Path], None]) -> Path:
+    """Call `write_files(staging_dir)` and swap the result in as `out` atomically."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = out.parent / f".{out.name}.partial-{os.getpid()}"
+    if staging.exists():
+        shutil.rmtree(staging)
+    staging.mkdir()
+    try:
+        write_files(staging)
+        missing = [f for f in REQUIRED_FILES if not (staging / f).is_file()]
+        if missing:
+            raise MapgError(f"internal error: the map writer did not produce {', '.join(missing)}")
+        _fsync_tree(staging)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    old = out.parent / f".{out.name}.old-{os.getpid()}"
+    if out.exists():
+        os.rename(out, old)
+    os.rename(staging, out)
+    fd = os.open(out.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    if old.exists():
+        shutil.rmtree(old, ignore_errors=True)
+    return out
+
+
+def open_map_dir(path: str | Path) -> Path:
+    """The map folder at `path`, recovering one left half-swapped by a killed writer."""
+    p = Path(path)
+    if not p.exists():
+        olds = sorted(p.parent.glob(f".{p.name}.old-*"), key=lambda q: q.stat().st_mtime)
+        if olds:
+            os.rename(olds[-1], p)
+    if not p.is_dir():
+        raise MapgError(f"map folder {p} does not exist")
+    missing = [f for f in REQUIRED_FILES if not (p / f).is_file()]
+    if missing:
+        raise MapgError(f"{p} is not a mapg map folder (missing {', '.join(missing)})")
+    for stale in p.parent.glob(f".{p.name}.partial-*"):
+        if not _alive(stale.name.rsplit("-", 1)[-1]):
+            shutil.rmtree(stale, ignore_errors=True)
+    return p
+
+
+def _alive(pid_text: str) -> bool:
+    """Whether the writer that left a staging folder is still running."""
+    try:
+        os.kill(int(pid_text), 0)
+    except (ValueError, ProcessLookupError):
+        return False
+    except PermissionError:
+        return True
+    return True

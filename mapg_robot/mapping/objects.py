@@ -1,0 +1,385 @@
+"""Scene-graph objects fused from Detection3DArray boxes over many views. Pure: no I/O, no clock.
+
+Per detection message (`add_detections`): boxes go from the camera frame into the keyframe's
+frame (kept per observation, so `relocate` moves objects with re-optimised keyframes) and
+into `map`; each is matched to at most one track (Hungarian assignment) among tracks with a
+compatible label (association.LabelTable) that pass the Mahalanobis gate on the center or
+overlap it (3D IoU); unmatched boxes start tracks. Overlapping or coinciding compatible tracks
+merge unless they were seen together in several messages (then they are distinct objects).
+
+Fusion of a track (recomputed from its observations):
+- center: Huber-weighted mean (weights score / sigma^2), covariance floored;
+- box axes: circular mean of the yaws modulo 90 degrees; each observation's quarter turn k
+  relative to it swaps its sx/sy when odd; sizes are weighted medians of the aligned sizes;
+- front: a vote over k (4 bins). When one bin dominates across views (detector yaw
+  consistent) it is the front, confidence (top - second / 2) / (total + prior). Otherwise the
+  side of the box with the most free cells in front of it in the occupancy grid, confidence
+  (top - second) / top. has_front = confidence >= front_min_confidence, never for frontless
+  classes (table, plant ...). A square footprint is thus ambiguous by 90 degrees, an oblong
+  one by 180 degrees, until the votes or the free space decide;
+- labels: every hypothesis votes its score for its label group; a narrower group ("office
+  chair") also gets `specific_bonus` of its broader groups' votes ("chair"); the object's
+  label is the winning group's most voted name, the other names of the group are synonyms,
+  other groups stay in `labels` as alternatives.
+Objects are output once they have `min_observations` (or one very confident one).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from mapg_robot.config.mapping_maps import ObjectFusionConfig
+from mapg_robot.errors import MapgError
+from mapg_robot.mapping import association as assoc
+from mapg_robot.mapping.occupancy import GridView, OccupancyGridMap
+from mapg_robot.msgs.detections import Detection
+from mapg_robot.msgs.geometry import se2_matrix
+from mapg_robot.scenegraph.model import ObjectNode, ObservationRef, RoomNode, SceneGraph
+from mapg_robot.scenegraph.validate import normalize_label
+
+HALF_PI = 0.5 * math.pi
+
+
+class ObjectFusionError(MapgError):
+    """Input the object fusion cannot use (a bad pose, an unknown keyframe)."""
+
+
+@dataclass
+class _Obs:
+    keyframe_id: int
+    T_kf_box: np.ndarray  # (4, 4) box pose in the keyframe frame
+    size: np.ndarray  # (3,) along the box axes
+    hyps: list[tuple[str, str, float]]  # (group, normalised name, score), best first
+    cov_kf: np.ndarray  # (3, 3) center covariance in the keyframe frame
+    stamp_ns: int
+
+    @property
+    def score(self) -> float:
+        return self.hyps[0][2]
+
+
+@dataclass(eq=False)
+class _Track:
+    obs: list[_Obs] = field(default_factory=list)
+    seen: int = 0  # observations ever fused (obs keeps at most max_observations_per_object of them)
+    first_ns: int = 2 ** 63 - 1
+    last_ns: int = 0
+    node_id: str | None = None
+    stamps: set[int] = field(default_factory=set)
+    # fused state in `map`, from _fuse
+    center: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    cov: np.ndarray = field(default_factory=lambda: np.eye(3))
+    axis_yaw: float = 0.0  # box axis, modulo 90 degrees
+    size: np.ndarray = field(default_factory=lambda: np.ones(3))  # along axis_yaw, axis_yaw + 90 deg, z
+    bins: np.ndarray = field(default_factory=lambda: np.zeros(4))  # detector front votes per quarter turn
+    votes: dict[str, float] = field(default_factory=dict)  # group -> summed score
+    names: dict[str, dict[str, float]] = field(default_factory=dict)  # group -> name -> summed score
+
+
+def _wrap(a: np.ndarray | float) -> np.ndarray | float:
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _wmedian(x: np.ndarray, w: np.ndarray) -> float:
+    o = np.argsort(x)
+    c = np.cumsum(w[o])
+    return float(x[o][np.searchsorted(c, 0.5 * c[-1])])
+
+
+def _as_pose(T: np.ndarray, what: str) -> np.ndarray:
+    M = np.asarray(T, dtype=float)
+    if M.shape != (4, 4) or not np.all(np.isfinite(M)):
+        raise ObjectFusionError(f"{what} must be a finite 4x4 transform, got shape {M.shape}")
+    return M
+
+
+class ObjectFusion:
+    """Multi-view object fusion; see the module docstring."""
+
+    def __init__(self, config: ObjectFusionConfig | None = None):
+        self.cfg = config or ObjectFusionConfig()
+        self.table = assoc.LabelTable(self.cfg.labels)
+        self.T_map_keyframe: dict[int, np.ndarray] = {}
+        self._tracks: list[_Track] = []
+        self._used_ids: set[str] = set()
+        self.stats = {"messages": 0, "detections": 0, "ignored": 0, "associated": 0, "new_tracks": 0, "merged": 0}
+
+    # ---------------------------------------------------------------- input
+    def add_detections(self, stamp_ns: int, keyframe_id: int, T_map_keyframe: np.ndarray,
+                       T_keyframe_camera: np.ndarray, detections: Iterable[Detection]) -> int:
+        """Fuse one detection message (boxes in the camera frame); returns how many boxes were used."""
+        T_mk = _as_pose(T_map_keyframe, "T_map_keyframe")
+        T_kc = _as_pose(T_keyframe_camera, "T_keyframe_camera")
+        kf = int(keyframe_id)
+        if kf in self.T_map_keyframe and not np.allclose(self.T_map_keyframe[kf], T_mk, atol=1e-9):
+            self.relocate({kf: T_mk})
+        self.T_map_keyframe[kf] = T_mk
+        self.stats["messages"] += 1
+        obs = [o for o in (self._observation(d, kf, T_mk, T_kc, int(stamp_ns)) for d in detections) if o is not None]
+        if not obs:
+            return 0
+        boxes = [(T_mk @ o.T_kf_box, T_mk[:3, :3] @ o.cov_kf @ T_mk[:3, :3].T) for o in obs]
+        cost = np.zeros((len(obs), len(self._tracks)))
+        gated = np.zeros_like(cost, dtype=bool)
+        if self._tracks:
+            centers = np.stack([tr.center[:2] for tr in self._tracks])
+            radii = np.array([0.5 * math.hypot(tr.size[0], tr.size[1]) for tr in self._tracks])
+            for i, (o, (T, cov)) in enumerate(zip(obs, boxes)):
+                reach = radii + 0.5 * math.hypot(o.size[0], o.size[1]) + 1.0
+                near = np.hypot(*(centers - T[:2, 3]).T) <= reach
+                for j in np.flatnonzero(near).tolist():
+                    gated[i, j], cost[i, j] = self._match(o, T, cov, self._tracks[j])
+        pairs = assoc.assign(cost, gated)
+        touched: list[_Track] = []
+        matched = {i for i, _ in pairs}
+        for i, j in pairs:
+            self._tracks[j].obs.append(obs[i])
+            touched.append(self._tracks[j])
+        for i, o in enumerate(obs):
+            if i not in matched:
+                self._tracks.append(_Track(obs=[o]))
+                touched.append(self._tracks[-1])
+        for tr in touched:
+            tr.stamps.add(int(stamp_ns))
+            tr.seen += 1
+            tr.first_ns, tr.last_ns = min(tr.first_ns, int(stamp_ns)), max(tr.last_ns, int(stamp_ns))
+            self._thin(tr)
+            self._fuse(tr)
+        self.stats["associated"] += len(pairs)
+        self.stats["new_tracks"] += len(obs) - len(pairs)
+        self._merge(touched)
+        return len(obs)
+
+    def _observation(self, d: Detection, kf: int, T_mk: np.ndarray, T_kc: np.ndarray, stamp_ns: int) -> _Obs | None:
+        """One usable box as an observation (stood upright in `map`, stored in the keyframe frame), or None."""
+        self.stats["detections"] += 1
+        T_cb = np.asarray(d.T_frame_box, dtype=float)
+        size = np.asarray(d.size_xyz, dtype=float).reshape(-1)
+        hyps = [(self.table.group(n), normalize_label(n), float(s)) for n, s in d.hypotheses
+                if isinstance(n, str) and n.strip() and math.isfinite(float(s)) and float(s) >= self.cfg.min_score]
+        rng = float(np.linalg.norm(T_cb[:3, 3])) if T_cb.shape == (4, 4) else math.inf
+        if (not hyps or T_cb.shape != (4, 4) or not np.all(np.isfinite(T_cb)) or size.size != 3
+                or not np.all(np.isfinite(size)) or np.any(size <= 0) or rng > self.cfg.max_range_m):
+            self.stats["ignored"] += 1
+            return None
+        hyps.sort(key=lambda h: -h[2])
+        cov_c = np.asarray(d.pose_cov, dtype=float).reshape(6, 6)[:3, :3] if np.size(d.pose_cov) == 36 else None
+        if cov_c is None or not np.all(np.isfinite(cov_c)) or np.trace(cov_c) <= 0:
+            cov_c = np.eye(3) * (self.cfg.position_sigma_m + self.cfg.position_sigma_per_m * rng) ** 2
+        cov_c = 0.5 * (cov_c + cov_c.T) + np.eye(3) * 1e-6
+        T_mb = T_mk @ T_kc @ T_cb
+        yaw, size = assoc.upright_box(T_mb[:3, :3], size)
+        T_kb = np.linalg.inv(T_mk) @ se2_matrix(T_mb[0, 3], T_mb[1, 3], yaw, T_mb[2, 3])
+        R = T_kc[:3, :3]
+        return _Obs(kf, T_kb, size, hyps, R @ cov_c @ R.T, stamp_ns)
+
+    def _thin(self, tr: _Track) -> None:
+        """Bound a track's memory: drop the oldest observations of its best-covered keyframes."""
+        while len(tr.obs) > self.cfg.max_observations_per_object:
+            per_kf: dict[int, int] = {}
+            for o in tr.obs:
+                per_kf[o.keyframe_id] = per_kf.get(o.keyframe_id, 0) + 1
+            crowded = max(per_kf, key=lambda k: (per_kf[k], -k))
+            tr.obs.remove(next(o for o in tr.obs if o.keyframe_id == crowded))
+
+    def _gate_cov(self, size_a: np.ndarray, size_b: np.ndarray) -> np.ndarray:
+        ext = self.cfg.extent_sigma_rel * 0.5 * np.maximum(size_a, size_b)
+        return np.diag(ext ** 2)
+
+    def _match(self, o: _Obs, T_map_box: np.ndarray, cov: np.ndarray, tr: _Track) -> tuple[bool, float]:
+        c = T_map_box[:3, 3]
+        compat = assoc.label_compat([(g, s) for g, _, s in o.hyps], tr.votes, self.table, self.cfg)
+        if compat < self.cfg.min_label_compat:
+            return False, 0.0
+        d2 = assoc.mahalanobis2(c - tr.center, cov + tr.cov + self._gate_cov(o.size, tr.size))
+        iou = assoc.box_iou_3d(c, math.atan2(T_map_box[1, 0], T_map_box[0, 0]), o.size,
+                               tr.center, tr.axis_yaw, tr.size)
+        ok = d2 <= self.cfg.gate_chi2 or iou >= self.cfg.min_iou
+        young = self.cfg.young_track_cost / len(tr.obs)  # prefer established tracks over fresh (often false) ones
+        return ok, min(d2, self.cfg.gate_chi2) / self.cfg.gate_chi2 + (1.0 - compat) + (1.0 - iou) + young
+
+    # ---------------------------------------------------------------- fusion
+    def _fuse(self, tr: _Track) -> None:
+        cfg = self.cfg
+        T = np.stack([self.T_map_keyframe[o.keyframe_id] @ o.T_kf_box for o in tr.obs])
+        Rk = np.stack([self.T_map_keyframe[o.keyframe_id][:3, :3] for o in tr.obs])
+        covs = np.einsum("nij,njk,nlk->nil", Rk, np.stack([o.cov_kf for o in tr.obs]), Rk)
+        c = T[:, :3, 3]
+        yaw = np.arctan2(T[:, 1, 0], T[:, 0, 0])
+        s = np.array([o.score for o in tr.obs])
+        sizes = np.stack([o.size for o in tr.obs])
+        # center: Huber IRLS on score / sigma^2 weights
+        w0 = s / np.maximum(np.trace(covs, axis1=1, axis2=2) / 3.0, 1e-8)
+        w = w0.copy()
+        center = (w[:, None] * c).sum(0) / w.sum()
+        for _ in range(3):
+            r = np.sqrt(np.einsum("ni,nij,nj->n", c - center, np.linalg.inv(covs), c - center))
+            w = w0 * np.minimum(1.0, cfg.huber_k / np.maximum(r, 1e-9))
+            center = (w[:, None] * c).sum(0) / w.sum()
+        info = (s[:, None, None] * np.linalg.inv(covs)).sum(0) / max(s.mean(), 1e-9)
+        tr.center, tr.cov = center, np.linalg.inv(info) + np.eye(3) * cfg.track_sigma_floor_m ** 2
+        # box axes modulo 90 degrees, quarter turns, aligned sizes
+        axis = math.atan2((s * np.sin(4 * yaw)).sum(), (s * np.cos(4 * yaw)).sum()) / 4.0
+        k = np.round(_wrap(yaw - axis) / HALF_PI).astype(int)
+        resid = np.abs(_wrap(yaw - axis - k * HALF_PI))
+        wy = s * np.where(resid <= math.radians(cfg.yaw_outlier_deg), 1.0, 0.1)
+        axis += float(np.sum(wy * _wrap(yaw - axis - k * HALF_PI)) / wy.sum())  # refine on inliers
+        k = np.round(_wrap(yaw - axis) / HALF_PI).astype(int) % 4
+        aligned = np.where((k % 2 == 1)[:, None], sizes[:, [1, 0, 2]], sizes)
+        tr.axis_yaw = float(_wrap(axis))
+        tr.size = np.array([_wmedian(aligned[:, a], s) for a in range(3)])
+        tr.bins = np.bincount(k, weights=wy, minlength=4)
+        # labels
+        tr.votes, tr.names = {}, {}
+        for o in tr.obs:
+            for g, name, score in o.hyps:
+                tr.votes[g] = tr.votes.get(g, 0.0) + score
+                tr.names.setdefault(g, {})[name] = tr.names.get(g, {}).get(name, 0.0) + score
+
+    def _merge(self, touched: list[_Track]) -> None:
+        """Merge touched tracks into overlapping (IoU) or coinciding (Mahalanobis) label-compatible tracks.
+
+        Tracks seen together in more than one message (or in over 20 % of the smaller one's
+        messages) are distinct objects and never merge; one shared message is allowed, since a
+        false positive on an object's surface shares the object's message."""
+        for a in touched:
+            if a not in self._tracks:
+                continue
+            centers = np.stack([t.center[:2] for t in self._tracks])
+            radii = np.array([0.5 * math.hypot(t.size[0], t.size[1]) for t in self._tracks])
+            near = np.hypot(*(centers - a.center[:2]).T) <= radii + 0.5 * math.hypot(a.size[0], a.size[1])
+            for b in [self._tracks[j] for j in np.flatnonzero(near)]:
+                if b is a or b not in self._tracks:
+                    continue
+                if len(a.stamps & b.stamps) > max(1, int(0.2 * min(len(a.stamps), len(b.stamps)))):
+                    continue
+                ga, gb = max(a.votes, key=a.votes.get), max(b.votes, key=b.votes.get)
+                if self.table.compat(ga, gb, self.cfg) < self.cfg.min_label_compat:
+                    continue
+                iou = assoc.box_iou_3d(a.center, a.axis_yaw, a.size, b.center, b.axis_yaw, b.size)
+                d2 = assoc.mahalanobis2(a.center - b.center, a.cov + b.cov + self._gate_cov(a.size, b.size))
+                if iou >= self.cfg.merge_iou or d2 <= self.cfg.merge_chi2:
+                    keep, drop = (a, b) if len(a.obs) >= len(b.obs) else (b, a)
+                    keep.obs += drop.obs
+                    keep.seen += drop.seen
+                    keep.first_ns, keep.last_ns = min(keep.first_ns, drop.first_ns), max(keep.last_ns, drop.last_ns)
+                    keep.stamps |= drop.stamps
+                    self._thin(keep)
+                    keep.node_id = keep.node_id or drop.node_id
+                    self._tracks.remove(drop)
+                    self._fuse(keep)
+                    self.stats["merged"] += 1
+                    a = keep
+
+    def relocate(self, T_map_keyframe: Mapping[int, np.ndarray]) -> list[str]:
+        """New keyframe poses (after pose-graph optimisation): objects move with their observations,
+        and tracks that now coincide merge (the larger keeps its id). Returns the ids of output
+        objects that moved and still exist."""
+        changed = set()
+        for k, T in T_map_keyframe.items():
+            self.T_map_keyframe[int(k)] = _as_pose(T, f"T_map_keyframe[{k}]")
+            changed.add(int(k))
+        touched = [tr for tr in self._tracks if any(o.keyframe_id in changed for o in tr.obs)]
+        for tr in touched:
+            self._fuse(tr)
+        self._merge(touched)  # duplicates made under drift coincide now
+        return [tr.node_id for tr in touched if tr.node_id is not None and tr in self._tracks]
+
+    # ---------------------------------------------------------------- output
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def _confirmed(self, tr: _Track) -> bool:
+        return tr.seen >= self.cfg.min_observations or max(o.score for o in tr.obs) >= self.cfg.single_view_min_score
+
+    def _labels(self, tr: _Track) -> tuple[dict[str, float], list[str], str]:
+        """(labels {name: p}, synonyms, winning group)."""
+        adj = {g: v + self.cfg.specific_bonus * sum(tr.votes.get(b, 0.0) for b in self.table.broader(g))
+               for g, v in tr.votes.items()}
+        rep = {g: min(tr.names[g].items(), key=lambda kv: (-kv[1], kv[0] != g, kv[0]))[0] for g in adj}
+        total = sum(adj.values())
+        labels = {rep[g]: v / total for g, v in adj.items()}
+        win = min(adj, key=lambda g: (-adj[g], g))
+        syn = [n for n in self.table.names(win) + sorted(tr.names[win]) if n != rep[win]]
+        syn += [n for b in sorted(self.table.broader(win)) for n in self.table.names(b)[:1]]
+        return labels, list(dict.fromkeys(syn)), win
+
+    def _front(self, tr: _Track, group: str, view: GridView | None) -> tuple[int, bool, float]:
+        """(quarter turn of the front relative to axis_yaw, has_front, confidence)."""
+        cfg, b = self.cfg, tr.bins
+        order = np.argsort(-b, kind="stable")
+        det_conf = float((b[order[0]] - 0.5 * b[order[1]]) / (b.sum() + cfg.front_prior_weight))
+        if self.table.frontless(group):
+            return int(order[0]), False, 0.0
+        if det_conf >= cfg.front_min_confidence or view is None:
+            return int(order[0]), det_conf >= cfg.front_min_confidence, det_conf
+        free = self.free_cells_by_side(tr.center, tr.axis_yaw, tr.size, view)
+        fo = np.argsort(-free, kind="stable")
+        fs_conf = float((free[fo[0]] - free[fo[1]]) / free[fo[0]]) if free[fo[0]] > 0 else 0.0
+        if fs_conf <= det_conf:
+            return int(order[0]), False, det_conf
+        return int(fo[0]), fs_conf >= cfg.front_min_confidence, fs_conf
+
+    def free_cells_by_side(self, center: np.ndarray, axis_yaw: float, size: np.ndarray, view: GridView) -> np.ndarray:
+        """(4,) free cells in front of each box side k (outward normal at axis_yaw + k * 90 deg)."""
+        return view.free_cells_beside_box(center, axis_yaw, size, self.cfg.free_space_gap_m,
+                                          self.cfg.free_space_depth_m)
+
+    def objects(self, occupancy: OccupancyGridMap | GridView | None = None,
+                reserved_ids: Iterable[str] = ()) -> list[ObjectNode]:
+        """The confirmed objects. Ids ("<label>_<n>") are assigned when an object is first output,
+        avoiding `reserved_ids`, and then kept."""
+        view = occupancy.view() if isinstance(occupancy, OccupancyGridMap) else occupancy
+        reserved = set(reserved_ids)
+        out = []
+        for tr in self._tracks:
+            if not self._confirmed(tr):
+                continue
+            labels, synonyms, group = self._labels(tr)
+            k, has_front, conf = self._front(tr, group, view)
+            yaw = float(_wrap(tr.axis_yaw + k * HALF_PI))
+            size = tr.size[[1, 0, 2]] if k % 2 else tr.size.copy()
+            if tr.node_id is None:
+                stem = max(labels, key=labels.get).replace(" ", "_")
+                n = 0
+                while f"{stem}_{n}" in self._used_ids or f"{stem}_{n}" in reserved:
+                    n += 1
+                tr.node_id = f"{stem}_{n}"
+                self._used_ids.add(tr.node_id)
+            R_map_obj = Rotation.from_euler("z", yaw).as_matrix()  # refs: observed center, fused orientation
+            R_ko = np.einsum("nji,jk->nik", np.stack([self.T_map_keyframe[o.keyframe_id][:3, :3] for o in tr.obs]),
+                             R_map_obj)
+            quats = Rotation.from_matrix(R_ko).as_quat()
+            refs = [ObservationRef(o.keyframe_id, tuple(o.T_kf_box[:3, 3]), tuple(q), o.stamp_ns)
+                    for o, q in zip(tr.obs, quats)]
+            out.append(ObjectNode(
+                id=tr.node_id, labels=labels, center=tr.center.copy(), size=size, yaw=yaw, has_front=has_front,
+                front_confidence=float(np.clip(conf, 0.0, 1.0)), synonyms=synonyms, observations=tr.seen,
+                first_seen_ns=tr.first_ns, last_seen_ns=tr.last_ns, observation_refs=refs))
+        return out
+
+    def to_scene_graph(self, rooms: Iterable[RoomNode] | None = None,
+                       occupancy: OccupancyGridMap | GridView | None = None, graph: SceneGraph | None = None,
+                       near_m: float = 1.0, label_rooms: bool = True) -> SceneGraph:
+        """Fill `graph` (or a new one) with the confirmed objects and the given rooms (replacing
+        same-id rooms), assign rooms, optionally label rooms from their objects
+        (rooms.label_rooms), and derive edges. Objects already in `graph` that this fusion did not
+        make (a resumed map) stay, and new ids avoid theirs."""
+        g = graph if graph is not None else SceneGraph(metadata={"source": "mapping"})
+        for room in rooms or ():
+            g.add_room(room, replace=True)
+        ours = {tr.node_id for tr in self._tracks if tr.node_id is not None}
+        for obj in self.objects(occupancy, reserved_ids=(set(g.objects) | set(g.rooms)) - ours):
+            g.add_object(obj, replace=True)
+        g.assign_rooms()
+        if label_rooms and g.rooms:
+            from mapg_robot.mapping.rooms import label_rooms as _label
+
+            _label(g)
+        g.derive_edges(near_m=near_m)
+        return g

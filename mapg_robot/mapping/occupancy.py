@@ -1,0 +1,401 @@
+"""2D occupancy grid for the base: log-odds ray casting, ROS OccupancyGrid output, Nav2 PGM + YAML files.
+
+Grid convention (nav_msgs/OccupancyGrid): array (H, W), row 0 = lowest y; cell (r, c) covers
+[origin + (c, r) * res, origin + (c + 1, r + 1) * res) in `map`. Values: 0 free, 100 occupied,
+-1 unknown. Each insert casts rays from the sensor origin to its returns: cells a ray crosses
+get a miss, the return's cell a hit (per insert a cell is updated at most once, hits win).
+Rays are traced once per cell along their major axis (Bresenham-like).
+3D points are sorted into height bands: below floor + obstacle_min_height they are floor
+(their ray clears space, no hit), up to floor + obstacle_max_height obstacles, above ignored.
+
+Files follow Nav2 map_server (trinary): PGM 254 free, 0 occupied, 205 unknown, first image
+row = highest y; the YAML writes free_thresh 0.196 so map_server reads 205 back as unknown
+(Nav2 computes occ = 1 - 205/255 = 0.196, which its default free_thresh 0.25 would call free).
+Writes are atomic: temp file in the target directory, fsync, os.replace.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from mapg_robot.config.mapping_maps import OccupancyConfig
+from mapg_robot.errors import MapgError
+
+PGM_FREE, PGM_OCCUPIED, PGM_UNKNOWN = 254, 0, 205
+NAV2_FREE_THRESH, NAV2_OCCUPIED_THRESH = 0.196, 0.65
+
+
+class OccupancyError(MapgError):
+    """An occupancy grid that cannot be built, written or read."""
+
+
+@dataclass(frozen=True)
+class GridView:
+    """An (H, W) int8 grid in ROS semantics with its resolution (m) and origin (map xy of cell (0, 0)'s corner)."""
+
+    grid: np.ndarray
+    resolution: float
+    origin_xy: tuple[float, float]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.grid.shape  # type: ignore[return-value]
+
+    def cells_of(self, points_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, cols) int arrays of map points (N, 2); may be out of range."""
+        p = np.atleast_2d(np.asarray(points_xy, dtype=float))
+        col = np.floor((p[:, 0] - self.origin_xy[0]) / self.resolution).astype(np.int64)
+        row = np.floor((p[:, 1] - self.origin_xy[1]) / self.resolution).astype(np.int64)
+        return row, col
+
+    def values_at(self, points_xy: np.ndarray) -> np.ndarray:
+        """(N,) int8 grid values at map points; -1 outside the grid."""
+        r, c = self.cells_of(points_xy)
+        ok = (r >= 0) & (r < self.shape[0]) & (c >= 0) & (c < self.shape[1])
+        out = np.full(len(r), -1, dtype=np.int8)
+        out[ok] = self.grid[r[ok], c[ok]]
+        return out
+
+    def cell_centers_xy(self) -> tuple[np.ndarray, np.ndarray]:
+        """(W,) x and (H,) y of the cell centres."""
+        x = self.origin_xy[0] + (np.arange(self.shape[1]) + 0.5) * self.resolution
+        y = self.origin_xy[1] + (np.arange(self.shape[0]) + 0.5) * self.resolution
+        return x, y
+
+    def free_cells_beside_box(self, center: np.ndarray, axis_yaw: float, size: np.ndarray, gap_m: float,
+                              depth_m: float) -> np.ndarray:
+        """(4,) free cells whose centres lie in the strip in front of side k of an oriented box
+        (outward normal at axis_yaw + k * 90 deg; size along axis_yaw, axis_yaw + 90 deg): from
+        gap_m to gap_m + depth_m off the side, as wide as the side."""
+        res = self.resolution
+        reach = 0.5 * math.hypot(size[0], size[1]) + gap_m + depth_m
+        (r0,), (c0,) = self.cells_of(np.asarray(center)[None, :2] - reach)
+        (r1,), (c1,) = self.cells_of(np.asarray(center)[None, :2] + reach)
+        r0, c0, r1, c1 = max(int(r0), 0), max(int(c0), 0), min(int(r1) + 1, self.shape[0]), min(int(c1) + 1, self.shape[1])
+        out = np.zeros(4)
+        if r1 <= r0 or c1 <= c0:
+            return out
+        X, Y = np.meshgrid(self.origin_xy[0] + (np.arange(c0, c1) + 0.5) * res - center[0],
+                           self.origin_xy[1] + (np.arange(r0, r1) + 0.5) * res - center[1])
+        free = self.grid[r0:r1, c0:c1] == 0
+        for k in range(4):
+            a = axis_yaw + k * 0.5 * math.pi
+            along, across = X * math.cos(a) + Y * math.sin(a), -X * math.sin(a) + Y * math.cos(a)
+            d, w = (size[0], size[1]) if k % 2 == 0 else (size[1], size[0])
+            strip = (along >= 0.5 * d + gap_m) & (along < 0.5 * d + gap_m + depth_m) & (np.abs(across) <= 0.5 * w)
+            out[k] = np.count_nonzero(strip & free)
+        return out
+
+    def to_msg(self, stamp_ns: int, frame_id: str = "map") -> Any:
+        from mapg_robot.msgs.nav import occupancy_grid_msg
+
+        return occupancy_grid_msg(self.grid, self.resolution, self.origin_xy, stamp_ns, frame_id)
+
+
+def _as_origin(origin: Any) -> np.ndarray:
+    o = np.asarray(origin, dtype=float)
+    if o.shape == (4, 4):
+        return o[:3, 3].copy()
+    o = o.reshape(-1)
+    if o.size == 2:
+        return np.array([o[0], o[1], 0.0])
+    if o.size == 3:
+        return o.copy()
+    raise OccupancyError(f"a sensor origin must be a 4x4 pose or an (x, y[, z]) point, got shape {np.shape(origin)}")
+
+
+@dataclass
+class _Scan:
+    origin_kf: np.ndarray  # (3,)
+    points_kf: np.ndarray  # (N, 2|3)
+
+
+class OccupancyGridMap:
+    """A growing log-odds grid. `insert` integrates one scan; `grid()` is the ROS int8 array."""
+
+    def __init__(self, resolution: float | None = None, config: OccupancyConfig | None = None,
+                 origin_xy: tuple[float, float] | None = None, shape: tuple[int, int] | None = None):
+        self.cfg = config or OccupancyConfig()
+        self.resolution = float(resolution if resolution is not None else self.cfg.resolution)
+        if not self.resolution > 0:
+            raise OccupancyError(f"occupancy resolution must be positive, got {self.resolution}")
+        self.fixed = shape is not None
+        if (origin_xy is None) != (shape is None):
+            raise OccupancyError("give both origin_xy and shape for a fixed grid, or neither for a growing one")
+        self.origin_xy = (float(origin_xy[0]), float(origin_xy[1])) if origin_xy is not None else (0.0, 0.0)
+        self._L = np.zeros(tuple(shape) if shape is not None else (0, 0), dtype=np.float32)
+        self._keyframes: dict[int, tuple[np.ndarray, list[_Scan]]] = {}
+        self.inserts = 0
+
+    # ---------------------------------------------------------------- geometry
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self._L.shape  # type: ignore[return-value]
+
+    def _ensure(self, lo_xy: np.ndarray, hi_xy: np.ndarray) -> None:
+        """Grow the grid (zero log-odds) so it covers [lo, hi]; fixed grids never grow."""
+        if self.fixed:
+            return
+        res, m = self.resolution, self.cfg.grow_margin_m
+        if self._L.size == 0:
+            ox, oy = (np.floor((lo_xy - m) / res) * res).tolist()
+            w, h = (np.ceil((hi_xy + m - (ox, oy)) / res)).astype(int).tolist()
+            self._check_size(h, w)
+            self.origin_xy, self._L = (round(ox, 9), round(oy, 9)), np.zeros((h, w), dtype=np.float32)
+            return
+        H, W = self.shape
+        ox, oy = self.origin_xy
+        pad_l = int(math.ceil((ox - lo_xy[0] + m) / res)) if lo_xy[0] < ox else 0
+        pad_b = int(math.ceil((oy - lo_xy[1] + m) / res)) if lo_xy[1] < oy else 0
+        pad_r = int(math.ceil((hi_xy[0] + m - (ox + W * res)) / res)) if hi_xy[0] >= ox + W * res else 0
+        pad_t = int(math.ceil((hi_xy[1] + m - (oy + H * res)) / res)) if hi_xy[1] >= oy + H * res else 0
+        if pad_l or pad_b or pad_r or pad_t:
+            self._check_size(H + pad_b + pad_t, W + pad_l + pad_r)
+            self._L = np.pad(self._L, ((pad_b, pad_t), (pad_l, pad_r)))
+            self.origin_xy = (round(ox - pad_l * res, 9), round(oy - pad_b * res, 9))
+
+    def _check_size(self, h: int, w: int) -> None:
+        if h * w > self.cfg.max_cells:
+            raise OccupancyError(f"the occupancy grid would grow to {w} x {h} cells ({w * self.resolution:.0f} x "
+                                 f"{h * self.resolution:.0f} m), more than max_cells; a pose or point is probably wrong")
+
+    # ---------------------------------------------------------------- integration
+    def insert(self, origin: Any, points_map: np.ndarray) -> None:
+        """Integrate one scan: `origin` = T_map_sensor (4x4) or the sensor's map (x, y[, z]);
+        `points_map` (N, 2) planar returns (all obstacles) or (N, 3) points sorted into height bands."""
+        o = _as_origin(origin)
+        p = np.asarray(points_map, dtype=float)
+        if p.ndim != 2 or p.shape[1] not in (2, 3):
+            raise OccupancyError(f"scan points must have shape (N, 2) or (N, 3), got {p.shape}")
+        p = p[np.all(np.isfinite(p), axis=1)]
+        if not np.all(np.isfinite(o)):
+            raise OccupancyError("the sensor origin of a scan is not finite")
+        self.inserts += 1
+        if len(p) == 0:
+            return
+        if p.shape[1] == 3:
+            z = p[:, 2] - self.cfg.floor_z
+            hit = (z >= self.cfg.obstacle_min_height_m) & (z <= self.cfg.obstacle_max_height_m)
+            keep = hit | (z < self.cfg.obstacle_min_height_m)
+            p, hit = p[keep, :2], hit[keep]
+        else:
+            hit = np.ones(len(p), dtype=bool)
+        d = p - o[:2]
+        rng = np.hypot(d[:, 0], d[:, 1])
+        far = rng > self.cfg.max_range_m
+        if np.any(far):
+            p[far] = o[:2] + d[far] * (self.cfg.max_range_m / rng[far])[:, None]
+            hit = hit & ~far
+        self._ensure(np.minimum(p.min(axis=0), o[:2]), np.maximum(p.max(axis=0), o[:2]))
+        free_idx, hit_idx = self._raycast(o[:2], p, hit)
+        L = self._L.reshape(-1)
+        L[free_idx] = np.maximum(L[free_idx] + self.cfg.miss_log_odds, self.cfg.clamp_min)  # duplicates: once
+        L[hit_idx] = np.minimum(L[hit_idx] + self.cfg.hit_log_odds, self.cfg.clamp_max)
+
+    def _raycast(self, o_xy: np.ndarray, ends_xy: np.ndarray, hit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat indices (with repeats) of the cells rays cross (free) and of the hit cells; disjoint.
+
+        A ray is sampled once per cell along its major axis (as Bresenham's line), from the
+        origin up to, not including, its end; a return that is not a hit clears its cell too."""
+        res, (H, W) = self.resolution, self.shape
+        o = (o_xy - self.origin_xy) / res  # in cell units
+        e = (ends_xy - self.origin_xy) / res
+        d = e - o
+        n = np.ceil(np.abs(d).max(axis=1)).astype(np.int64) + 1  # samples per ray incl. the end point
+        ray = np.repeat(np.arange(len(e)), n)
+        k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+        t = k / np.maximum(n - 1, 1)[ray]
+        pts = np.floor(o + d[ray] * t[:, None]).astype(np.int64)
+        ok = (pts[:, 0] >= 0) & (pts[:, 0] < W) & (pts[:, 1] >= 0) & (pts[:, 1] < H)
+        flat = pts[:, 1] * W + pts[:, 0]
+        ec = np.floor(e).astype(np.int64)
+        end_ok = (ec[:, 0] >= 0) & (ec[:, 0] < W) & (ec[:, 1] >= 0) & (ec[:, 1] < H)
+        end_flat = ec[:, 1] * W + ec[:, 0]
+        hits = end_flat[hit & end_ok]
+        mark = np.zeros(H * W, dtype=bool)
+        mark[hits] = True
+        free = flat[ok & ~mark[np.where(ok, flat, 0)]]
+        return free, hits
+
+    # ---------------------------------------------------------------- keyframes
+    def add_keyframe(self, keyframe_id: int, T_map_keyframe: np.ndarray, points_keyframe: np.ndarray,
+                     origin_keyframe: Any = (0.0, 0.0, 0.0)) -> None:
+        """Integrate a scan given in a keyframe's frame (rays from `origin_keyframe`, e.g. the lidar's
+        position in base_link) and keep it, so `rebuild` can redo the map after re-optimisation.
+        Several scans may share a keyframe (left and right lidar)."""
+        T = np.asarray(T_map_keyframe, dtype=float)
+        scan = _Scan(_as_origin(origin_keyframe), np.array(points_keyframe, dtype=float))
+        entry = self._keyframes.setdefault(int(keyframe_id), (T, []))
+        self._keyframes[int(keyframe_id)] = (T, entry[1] + [scan])
+        self._insert_scan(T, scan)
+
+    def _insert_scan(self, T_map_kf: np.ndarray, scan: _Scan) -> None:
+        p = scan.points_kf
+        p3 = np.column_stack([p, np.zeros(len(p))]) if p.ndim == 2 and p.shape[1] == 2 else p
+        pm = p3 @ T_map_kf[:3, :3].T + T_map_kf[:3, 3]
+        o = T_map_kf[:3, :3] @ scan.origin_kf + T_map_kf[:3, 3]
+        self.insert(o, pm[:, :2] if p.shape[1] == 2 else pm)
+
+    def rebuild(self, T_map_keyframe: Mapping[int, np.ndarray]) -> None:
+        """Clear and re-integrate every stored keyframe scan at its new pose (keyframes missing
+        from the mapping keep their last pose). Growing grids start over from the new extent."""
+        for k, T in T_map_keyframe.items():
+            if int(k) in self._keyframes:
+                self._keyframes[int(k)] = (np.asarray(T, dtype=float), self._keyframes[int(k)][1])
+        self.clear(keep_keyframes=True)
+        for k in sorted(self._keyframes):
+            T, scans = self._keyframes[k]
+            for s in scans:
+                self._insert_scan(T, s)
+
+    def clear(self, keep_keyframes: bool = False) -> None:
+        self._L = np.zeros(self.shape if self.fixed else (0, 0), dtype=np.float32)
+        self.inserts = 0
+        if not keep_keyframes:
+            self._keyframes.clear()
+
+    # ---------------------------------------------------------------- output
+    @property
+    def log_odds(self) -> np.ndarray:
+        """(H, W) float32 log-odds (a view; 0 = never observed or undecided)."""
+        return self._L
+
+    def grid(self) -> np.ndarray:
+        """(H, W) int8: 0 free, 100 occupied, -1 unknown; row 0 = lowest y."""
+        g = np.full(self.shape, -1, dtype=np.int8)
+        g[self._L <= self.cfg.free_log_odds] = 0
+        g[self._L >= self.cfg.occupied_log_odds] = 100
+        return g
+
+    def view(self) -> GridView:
+        return GridView(self.grid(), self.resolution, self.origin_xy)
+
+    def to_msg(self, stamp_ns: int, frame_id: str = "map") -> Any:
+        """nav_msgs/OccupancyGrid of the current grid."""
+        return self.view().to_msg(stamp_ns, frame_id)
+
+    def save(self, path: str | Path) -> tuple[Path, Path]:
+        """Nav2 map_server files NAME.pgm + NAME.yaml (path: NAME, NAME.yaml or NAME.pgm); atomic."""
+        return save_map(self.view(), path)
+
+
+# ---------------------------------------------------------------- Nav2 map files
+def _atomic_write(path: Path, data: bytes) -> None:
+    if not path.parent.is_dir():
+        raise OccupancyError(f"cannot write {path}: directory {path.parent} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as e:
+        raise OccupancyError(f"cannot write {path}: {e.strerror or e}") from e
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException as e:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(e, OSError):
+            raise OccupancyError(f"cannot write {path}: {e.strerror or e}") from e
+        raise
+    with contextlib.suppress(OSError):
+        dfd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dfd)
+        finally:
+            os.close(dfd)
+
+
+def save_map(view: GridView, path: str | Path) -> tuple[Path, Path]:
+    """Write NAME.pgm then NAME.yaml (Nav2 trinary), each atomically; returns (pgm, yaml)."""
+    p = Path(path)
+    stem = p.with_suffix("") if p.suffix in (".yaml", ".yml", ".pgm") else p
+    pgm, yml = stem.with_name(stem.name + ".pgm"), stem.with_name(stem.name + ".yaml")
+    g = np.asarray(view.grid)
+    img = np.full(g.shape, PGM_UNKNOWN, dtype=np.uint8)
+    img[(g >= 0) & (g <= round(NAV2_FREE_THRESH * 100))] = PGM_FREE
+    img[(g >= round(NAV2_OCCUPIED_THRESH * 100)) & (g <= 100)] = PGM_OCCUPIED
+    head = f"P5\n# mapg-robot occupancy\n{g.shape[1]} {g.shape[0]}\n255\n".encode()
+    _atomic_write(pgm, head + img[::-1].tobytes())
+    meta = {"image": pgm.name, "mode": "trinary", "resolution": float(view.resolution),
+            "origin": [float(view.origin_xy[0]), float(view.origin_xy[1]), 0.0], "negate": 0,
+            "occupied_thresh": NAV2_OCCUPIED_THRESH, "free_thresh": NAV2_FREE_THRESH}
+    _atomic_write(yml, yaml.safe_dump(meta, sort_keys=False, default_flow_style=None).encode())
+    return pgm, yml
+
+
+def _read_pgm(path: Path) -> np.ndarray:
+    """(H, W) uint8 image of a binary (P5) or ASCII (P2) PGM, first row = top of the image."""
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise OccupancyError(f"cannot read map image {path}: {e.strerror or e}") from None
+    tokens: list[bytes] = []
+    pos = 0
+    while len(tokens) < 4:  # magic, width, height, maxval (comments start with '#')
+        while pos < len(data) and data[pos:pos + 1].isspace():
+            pos += 1
+        if data[pos:pos + 1] == b"#":
+            pos = data.find(b"\n", pos) + 1 or len(data)
+            continue
+        end = pos
+        while end < len(data) and not data[end:end + 1].isspace():
+            end += 1
+        if end == pos:
+            raise OccupancyError(f"map image {path} is not a PGM file (its header is incomplete)")
+        tokens.append(data[pos:end])
+        pos = end
+    try:
+        magic, (w, h, maxval) = tokens[0], (int(t) for t in tokens[1:])
+    except ValueError:
+        raise OccupancyError(f"map image {path} is not a PGM file (its size is not a number)") from None
+    if magic == b"P5":
+        if maxval > 255:
+            raise OccupancyError(f"map image {path} has 16-bit pixels, which this reader does not support")
+        raw = np.frombuffer(data[pos + 1:pos + 1 + w * h], dtype=np.uint8)
+    elif magic == b"P2":
+        raw = np.array(data[pos:].split()[:w * h], dtype=np.int64)
+    else:
+        raise OccupancyError(f"map image {path} is not a PGM file (magic {magic[:2]!r})")
+    if raw.size != w * h:
+        raise OccupancyError(f"map image {path} is truncated ({raw.size} of {w * h} pixels)")
+    return (raw.reshape(h, w).astype(np.float64) * (255.0 / maxval)).round().astype(np.uint8)
+
+
+def load_map(yaml_path: str | Path) -> GridView:
+    """Read a Nav2 map_server YAML + image (trinary or scale mode, negate) into ROS grid values."""
+    yp = Path(yaml_path)
+    try:
+        meta = yaml.safe_load(yp.read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise OccupancyError(f"cannot read map file {yp}: {getattr(e, 'strerror', None) or e}") from None
+    if not isinstance(meta, dict) or not {"image", "resolution", "origin"} <= set(meta):
+        raise OccupancyError(f"map file {yp} is not a map_server YAML (it needs image, resolution and origin)")
+    try:
+        res, origin = float(meta["resolution"]), (float(meta["origin"][0]), float(meta["origin"][1]))
+        occ_t, free_t = float(meta.get("occupied_thresh", 0.65)), float(meta.get("free_thresh", 0.25))
+        negate = int(meta.get("negate", 0))
+    except (TypeError, ValueError, IndexError, KeyError):
+        raise OccupancyError(f"map file {yp} has a malformed resolution, origin, threshold or negate value") from None
+    img = _read_pgm((yp.parent / str(meta["image"])))
+    shade = img.astype(np.float64) / 255.0
+    occ = shade if negate else 1.0 - shade
+    g = np.full(img.shape, -1, dtype=np.int8)
+    if str(meta.get("mode", "trinary")) == "scale":
+        mid = (occ >= free_t) & (occ <= occ_t)
+        g[mid] = np.rint((occ[mid] - free_t) / (occ_t - free_t) * 100.0).astype(np.int8)
+    g[occ > occ_t] = 100
+    g[occ < free_t] = 0
+    return GridView(g[::-1].copy(), res, origin)

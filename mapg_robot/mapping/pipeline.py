@@ -1,0 +1,190 @@
+"""The mapping stack as one streaming object: messages in, keyframes + scene graph out.
+
+Used offline (`mapg map` feeds it a log) and live (the mapping node feeds it the bus).
+Detections are anchored to the newest keyframe at or before their stamp through wheel
+odometry (T_keyframe_camera), so re-optimised keyframes carry their objects along.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.errors import MapgError
+from mapg_robot.mapping.loop_closure import LoopCloser
+from mapg_robot.mapping.objects import ObjectFusion
+from mapg_robot.mapping.occupancy import OccupancyGridMap
+from mapg_robot.mapping.pose_graph import Keyframe, PoseGraph2D
+from mapg_robot.mapping.rooms import segment_rooms
+from mapg_robot.mapping.tf_buffer import PoseBuffer, StaticTf
+from mapg_robot.msgs.detections import detection3d_array_to_list
+from mapg_robot.msgs.geometry import ns_from_stamp, transform_to_matrix
+from mapg_robot.msgs.nav import odometry_to_matrix
+from mapg_robot.scenegraph.model import SceneGraph
+
+
+@dataclass
+class MapperStats:
+    messages: int = 0
+    steps: int = 0
+    detection_messages: int = 0
+    detections_anchored: int = 0
+    detections_dropped: int = 0
+    bad_messages: int = 0
+    per_topic: dict[str, int] = field(default_factory=dict)
+
+
+def make_frontend(cfg, static_tf: StaticTf):
+    """The odometry front end chosen by `mapping.odom.frontend` (all stream (topic, msg) -> steps)."""
+    kind = cfg.mapping.odom.frontend
+    if kind == "scan2d":
+        from mapg_robot.mapping.scan2d import Scan2DFrontEnd
+
+        return Scan2DFrontEnd(cfg.mapping.odom, static_tf, cfg.robot)
+    if kind == "lidar3d":
+        from mapg_robot.mapping.lidar3d import Lidar3DFrontEnd
+
+        return Lidar3DFrontEnd.from_app_config(cfg, static_tf)
+    if kind == "rgbd":
+        from mapg_robot.mapping.rgbd import RgbdFrontEnd
+
+        return RgbdFrontEnd.from_app_config(cfg, static_tf)
+    raise MapgError(f"unknown mapping front end '{kind}' (use scan2d, lidar3d or rgbd)")
+
+
+class Mapper:
+    """Feed every message with `feed`; call `finish` once; read `graph`, `keyframes`, `occupancy`."""
+
+    def __init__(self, cfg, calibration=None, pose_graph: PoseGraph2D | None = None,
+                 scene_graph: SceneGraph | None = None):
+        self.cfg = cfg
+        m = cfg.mapping
+        self.static_tf = StaticTf(calibration, base_frame=cfg.robot.frames.base)
+        self.frontend = make_frontend(cfg, self.static_tf)
+        self.pose_graph = pose_graph or PoseGraph2D(m.pose_graph, LoopCloser(m.pose_graph.loop_closure))
+        self.fusion = ObjectFusion(m.maps.objects)
+        self.occupancy = OccupancyGridMap(config=m.maps.occupancy)
+        self.base_graph = scene_graph  # objects from a resumed map are kept
+        self.wheel = PoseBuffer(max_extrapolation_s=0.5)
+        self.stats = MapperStats()
+        self._pending: deque[tuple[int, str, list]] = deque()
+        self._kf_stamps: list[int] = []
+        self.last_stamp_ns = 0
+        self.graph: SceneGraph | None = None
+        for kf in self.pose_graph.keyframes:  # a resumed map: its scans rebuild the occupancy
+            self._index_keyframe(kf)
+
+    @property
+    def keyframes(self) -> list[Keyframe]:
+        return self.pose_graph.keyframes
+
+    def ignores(self, topic: str) -> bool:
+        """Topics this stack never reads (camera images unless the front end is RGB-D),
+        so callers can skip decoding them."""
+        cam = self.cfg.robot.camera
+        if cam is None or self.cfg.mapping.odom.frontend == "rgbd":
+            return False
+        return topic in (cam.rgb_topic, cam.depth_topic, cam.info_topic)
+
+    # ---------------------------------------------------------------- input
+    def feed(self, topic: str, msg: Any, log_time_ns: int) -> list[Keyframe]:
+        """One message of any topic; returns the keyframes it created."""
+        st = self.stats
+        st.messages += 1
+        st.per_topic[topic] = st.per_topic.get(topic, 0) + 1
+        self.last_stamp_ns = max(self.last_stamp_ns, log_time_ns)
+        topics = self.cfg.robot.topics
+        try:
+            if topic == topics.tf_static:
+                for tf in msg.transforms:
+                    self.static_tf.add(tf.header.frame_id, tf.child_frame_id, transform_to_matrix(tf.transform))
+            elif topic == topics.odom:
+                self.wheel.add(ns_from_stamp(msg.header.stamp), odometry_to_matrix(msg))
+            elif topic == (self.cfg.mapping.detections_topic or topics.detections):
+                stamp, frame_id, dets = detection3d_array_to_list(msg)
+                self._pending.append((stamp, frame_id, dets))
+                st.detection_messages += 1
+        except (MapgError, ValueError, AttributeError):
+            st.bad_messages += 1
+            return []
+        new = self._steps(self.frontend.process(topic, msg, log_time_ns))
+        self._anchor_detections(final=False)
+        return new
+
+    def _steps(self, steps) -> list[Keyframe]:
+        new = []
+        for step in steps:
+            self.stats.steps += 1
+            kf = self.pose_graph.add_step(step)
+            if kf is not None:
+                self._index_keyframe(kf)
+                new.append(kf)
+        return new
+
+    def _index_keyframe(self, kf: Keyframe) -> None:
+        self._kf_stamps.append(kf.stamp_ns)
+        self.occupancy.add_keyframe(kf.id, kf.T_map_base, kf.points_base)
+
+    def _anchor_detections(self, final: bool) -> None:
+        """Attach each detection to the newest keyframe at or before its stamp.
+
+        That keyframe is certain once a later keyframe exists, or once the log has moved on
+        by `detection_max_age_s` without one (the robot stands still).
+        """
+        max_age = int(self.cfg.mapping.detection_max_age_s * 1e9)
+        kfs = self.pose_graph.keyframes
+        while self._pending:
+            stamp, frame_id, dets = self._pending[0]
+            settled = bool(self._kf_stamps) and (self._kf_stamps[-1] > stamp or self.last_stamp_ns - stamp > max_age)
+            if not (settled or final):
+                return
+            self._pending.popleft()
+            k = max(0, bisect.bisect_right(self._kf_stamps, stamp) - 1)
+            if not kfs:
+                self.stats.detections_dropped += len(dets)
+                continue
+            kf = kfs[k]
+            T_K, T_S = self.wheel.at(kf.stamp_ns), self.wheel.at(stamp)
+            try:
+                T_base_cam = self.static_tf.T_base(frame_id)
+            except MapgError:
+                T_base_cam = None
+            if T_K is None or T_S is None or T_base_cam is None:
+                self.stats.detections_dropped += len(dets)
+                continue
+            T_K_base = np.linalg.inv(T_K) @ T_S
+            self.stats.detections_anchored += self.fusion.add_detections(
+                stamp, kf.id, kf.T_map_base, T_K_base @ T_base_cam, dets)
+
+    # ---------------------------------------------------------------- output
+    def finish(self) -> SceneGraph:
+        """Flush the front end, re-anchor everything to the final poses, build the scene graph."""
+        self._steps(self.frontend.finish())
+        self._anchor_detections(final=True)
+        poses = {kf.id: kf.T_map_base for kf in self.pose_graph.keyframes}
+        if not poses:
+            raise MapgError("the log produced no keyframes: no usable scans reached the odometry front end")
+        self.fusion.relocate(poses)
+        self.occupancy.rebuild(poses)
+        view = self.occupancy.view()
+        rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, self.cfg.mapping.maps.rooms)
+        graph = self.fusion.to_scene_graph(rooms, view, graph=self.base_graph, near_m=self.cfg.mapping.near_m)
+        graph.metadata.update({"source": "mapg map", "keyframes": len(poses)})
+        self.graph = graph
+        return graph
+
+    def trajectory_tum(self) -> np.ndarray:
+        """(K, 8) TUM rows of the optimised keyframe poses."""
+        from scipy.spatial.transform import Rotation
+
+        kfs = self.pose_graph.keyframes
+        rows = np.zeros((len(kfs), 8))
+        for r, kf in zip(rows, kfs):
+            r[0] = kf.stamp_ns * 1e-9
+            r[1:4] = kf.T_map_base[:3, 3]
+            r[4:8] = Rotation.from_matrix(kf.T_map_base[:3, :3]).as_quat()
+        return rows

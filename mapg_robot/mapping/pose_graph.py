@@ -1,0 +1,367 @@
+"""Keyframe pose graph in SE(2) with GTSAM iSAM2: odometry steps in, optimised keyframes out.
+
+    graph = PoseGraph2D(PoseGraphConfig(), LoopCloser(cfg.loop_closure))
+    for step in front_end.steps_from_log(log):
+        kf = graph.add_step(step)          # a Keyframe when one was created, else None
+        T_map_base = graph.T_map_odom @ step.T_odom_base   # the current map pose
+    graph.keyframes                        # id, stamp, T_map_base (optimised), T_odom_base, points_base
+    graph.loop_closures                    # every verified candidate (accepted and rejected)
+    graph.save("maps/x/pose_graph.npz"); PoseGraph2D.load(path, config, closer)   # resume
+
+SE(2) (gtsam.Pose2): the bases we map are planar and every front end projects to SE(2); the
+keyframe poses are returned as 4x4 (z = 0, roll = pitch = 0).
+
+Factors between consecutive keyframes i -> j (d = distance, a = |yaw| between them):
+- front end: inv(T_odom_base_i) @ T_odom_base_j, sigma_xy = sqrt(f0^2 + (f1 d)^2 + s^2) where
+  s = the largest per-step sigma in the interval (KISS-ICP's error is non-cumulative: frame
+  to local map) and fallback steps (ok=False) add their wheel-sized variance; yaw alike.
+- wheel odometry: the same from T_odom_base_wheel, sigma_xy = w0 + w1 d,
+  sigma_yaw = y0 + y1 d + y2 a (proportional to the distance travelled).
+- loop closure: the verified T_i_j with a Huber kernel (gtsam.noiseModel.mEstimator.Huber),
+  so one wrong closure is down-weighted linearly instead of quadratically.
+Keyframe 0 gets a tight prior at its front-end pose: map = odom until the first closure.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import gtsam
+import numpy as np
+
+from mapg_robot.config.pose_graph import PoseGraphConfig
+from mapg_robot.errors import MapgError
+from mapg_robot.mapping.loop_closure import LoopCloser
+from mapg_robot.mapping.odometry_kiss import project_se2
+from mapg_robot.mapping.types import LoopClosure, OdometryStep
+
+FORMAT = "mapg-pose-graph-2d/1"
+
+
+@dataclass
+class Keyframe:
+    id: int
+    stamp_ns: int
+    T_map_base: np.ndarray  # optimised (4x4)
+    T_odom_base: np.ndarray  # front end (4x4)
+    points_base: np.ndarray  # (N, 3) deskewed, downsampled
+    T_odom_base_wheel: np.ndarray | None = None
+    descriptor: np.ndarray | None = None
+
+
+@dataclass
+class Factor:
+    """A between-factor as stored: kind 'frontend' | 'wheel' | 'loop' | 'prior'."""
+
+    kind: str
+    i: int
+    j: int
+    xy_yaw: np.ndarray  # (3,)
+    sigmas: np.ndarray  # (3,)
+    robust: bool = False
+
+
+@dataclass
+class _Interval:
+    max_sigma: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    fallback_var: np.ndarray = field(default_factory=lambda: np.zeros(4))
+
+
+def se2_of(T: np.ndarray) -> np.ndarray:
+    return np.array([T[0, 3], T[1, 3], math.atan2(T[1, 0], T[0, 0])])
+
+
+def matrix_of(x: float, y: float, yaw: float) -> np.ndarray:
+    T = np.eye(4)
+    c, s = math.cos(yaw), math.sin(yaw)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[0, 3], T[1, 3] = x, y
+    return T
+
+
+class PoseGraph2D:
+    def __init__(self, config: PoseGraphConfig | None = None, loop_closer: LoopCloser | None = None):
+        self.config = config or PoseGraphConfig()
+        self.loop_closer = loop_closer
+        self.keyframes: list[Keyframe] = []
+        self.factors: list[Factor] = []
+        self.loop_closures: list[LoopClosure] = []
+        self.path_m: list[float] = []  # path length (front end) at each keyframe
+        self._isam = self._new_isam()
+        self._interval = _Interval()
+        self._last_step: OdometryStep | None = None
+        self._path_now = 0.0
+        self._session: tuple[np.ndarray, np.ndarray] | None = None  # (T_map_odom, sigmas) of a new session
+        self._last_closure_path: float | None = None  # path length at the newest keyframe of the last closure
+
+    # -- public state ------------------------------------------------------------------------
+    @property
+    def T_map_odom(self) -> np.ndarray:
+        """The current map <- odom (front end) correction, from the newest keyframe."""
+        if not self.keyframes:
+            return np.eye(4)
+        k = self.keyframes[-1]
+        return k.T_map_base @ np.linalg.inv(k.T_odom_base)
+
+    def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
+        """(stamps_ns (K,), T_map_base (K, 4, 4)) of the keyframes."""
+        return (np.array([k.stamp_ns for k in self.keyframes], dtype=np.int64),
+                np.array([k.T_map_base for k in self.keyframes]).reshape(-1, 4, 4))
+
+    # -- input -------------------------------------------------------------------------------
+    def begin_session(self, T_map_odom: np.ndarray, sigma_xy: float = 0.1, sigma_yaw: float = 0.05) -> None:
+        """A new front-end run (new odom frame) continues this map: the next step becomes a keyframe
+        anchored by a prior at T_map_odom @ T_odom_base (e.g. from relocalisation), not by odometry."""
+        self._session = (project_se2(np.asarray(T_map_odom, dtype=float)), np.array([sigma_xy, sigma_xy, sigma_yaw]))
+        self._last_step = None
+        self._interval = _Interval()
+
+    def add_step(self, step: OdometryStep) -> Keyframe | None:
+        """Feed every front-end step; returns the new keyframe when this step became one."""
+        c = self.config
+        T = project_se2(step.T_odom_base)
+        if self._last_step is not None:
+            d = np.linalg.inv(project_se2(self._last_step.T_odom_base)) @ T
+            self._path_now += float(np.linalg.norm(d[:2, 3]))
+        s = np.asarray(step.sigma_xyz_yaw, dtype=float)
+        if step.ok:
+            self._interval.max_sigma = np.maximum(self._interval.max_sigma, s)
+        else:
+            self._interval.fallback_var += s**2
+        self._last_step = step
+        if self.keyframes and self._session is None:
+            rel = np.linalg.inv(self.keyframes[-1].T_odom_base) @ T
+            kc = c.keyframes
+            moved = np.linalg.norm(rel[:2, 3]) >= kc.distance_m or abs(se2_of(rel)[2]) >= math.radians(kc.angle_deg)
+            late = kc.max_interval_s > 0 and (step.stamp_ns - self.keyframes[-1].stamp_ns) * 1e-9 >= kc.max_interval_s
+            if not (moved or late):
+                return None
+        return self._new_keyframe(step, T)
+
+    def add_loop_closure(self, lc: LoopClosure, update: bool = True) -> None:
+        """Add an accepted closure as a Huber-robust between-factor (rejected ones are only recorded)."""
+        if not (0 <= lc.i < len(self.keyframes) and 0 <= lc.j < len(self.keyframes)):
+            raise MapgError(f"loop closure between keyframes {lc.i} and {lc.j}, but the graph has {len(self.keyframes)}")
+        self.loop_closures.append(lc)
+        if not lc.accepted:
+            return
+        c = self.config.loop_closure
+        p = self.path_m[lc.j]
+        self._last_closure_path = p if self._last_closure_path is None else max(p, self._last_closure_path)
+        f = Factor("loop", lc.i, lc.j, se2_of(lc.T_i_j), np.array([c.sigma_xy, c.sigma_xy, c.sigma_yaw]), robust=True)
+        ki, kj = self.keyframes[lc.i], self.keyframes[lc.j]
+        corr = np.linalg.inv(np.linalg.inv(ki.T_map_base) @ kj.T_map_base) @ lc.T_i_j
+        big = np.linalg.norm(corr[:2, 3]) > self.config.big_correction_m or abs(se2_of(corr)[2]) > self.config.big_correction_rad
+        self._add_factors([f], None)
+        if update:
+            for _ in range(self.config.extra_updates_after_closure if big else 0):  # until nothing relinearises
+                if self._isam.update().getVariablesRelinearized() == 0:
+                    break
+            self._refresh()
+
+    def optimize(self, max_iterations: int = 30) -> None:
+        """Converge fully: batch Levenberg-Marquardt over all factors from the current estimate,
+        then restart iSAM2 from the result (incremental updates leave the relinearize-threshold's
+        worth of linearisation error after big closures). `save` calls this first."""
+        if not self.keyframes:
+            return
+        values = self._current_values()
+        params = gtsam.LevenbergMarquardtParams()
+        params.setMaxIterations(max_iterations)
+        result = gtsam.LevenbergMarquardtOptimizer(self._graph_of(self.factors), values, params).optimize()
+        self._isam = self._new_isam()
+        self._isam.update(self._graph_of(self.factors), result)
+        self._refresh()
+
+    # -- internals ---------------------------------------------------------------------------
+    def _new_isam(self):
+        p = gtsam.ISAM2Params()
+        p.setRelinearizeThreshold(self.config.relinearize_threshold)
+        p.relinearizeSkip = self.config.relinearize_skip
+        return gtsam.ISAM2(p)
+
+    def _current_values(self):
+        values = gtsam.Values()
+        for k in self.keyframes:
+            values.insert(k.id, gtsam.Pose2(*se2_of(k.T_map_base)))
+        return values
+
+    def _graph_of(self, factors: list[Factor]):
+        g = gtsam.NonlinearFactorGraph()
+        for f in factors:
+            if f.kind == "prior":
+                g.add(gtsam.PriorFactorPose2(f.i, gtsam.Pose2(*f.xy_yaw), self._noise(f)))
+            else:
+                g.add(gtsam.BetweenFactorPose2(f.i, f.j, gtsam.Pose2(*f.xy_yaw), self._noise(f)))
+        return g
+
+    def _new_keyframe(self, step: OdometryStep, T_odom_base: np.ndarray) -> Keyframe:
+        n = self.config.noise
+        kid = len(self.keyframes)
+        W = project_se2(step.T_odom_base_wheel) if step.T_odom_base_wheel is not None else None
+        desc = self.loop_closer.descriptor(step.points_base) if self.loop_closer is not None else None
+        if kid == 0 or self._session is not None:
+            T_map = T_odom_base.copy() if self._session is None else self._session[0] @ T_odom_base
+            sig = np.array([n.prior_xy, n.prior_xy, n.prior_yaw]) if self._session is None else self._session[1]
+            factors = [Factor("prior", kid, kid, se2_of(T_map), sig)]
+            self._session = None
+        else:
+            prev = self.keyframes[-1]
+            rel = np.linalg.inv(prev.T_odom_base) @ T_odom_base
+            T_map = prev.T_map_base @ rel
+            d, a = float(np.linalg.norm(rel[:2, 3])), abs(se2_of(rel)[2])
+            iv = self._interval
+            s_xy = math.sqrt(n.frontend_xy_floor**2 + (n.frontend_xy_per_m * d) ** 2 + iv.max_sigma[0] ** 2 + iv.fallback_var[0])
+            s_yaw = math.sqrt(n.frontend_yaw_floor**2 + (n.frontend_yaw_per_m * d + n.frontend_yaw_per_rad * a) ** 2
+                              + iv.max_sigma[3] ** 2 + iv.fallback_var[3])
+            factors = [Factor("frontend", prev.id, kid, se2_of(rel), np.array([s_xy, s_xy, s_yaw]))]
+            if n.use_wheel_factors and W is not None and prev.T_odom_base_wheel is not None:
+                wrel = np.linalg.inv(prev.T_odom_base_wheel) @ W
+                wd, wa = float(np.linalg.norm(wrel[:2, 3])), abs(se2_of(wrel)[2])
+                w_xy = n.wheel_xy_floor + n.wheel_xy_per_m * wd
+                w_yaw = n.wheel_yaw_floor + n.wheel_yaw_per_m * wd + n.wheel_yaw_per_rad * wa
+                factors.append(Factor("wheel", prev.id, kid, se2_of(wrel), np.array([w_xy, w_xy, w_yaw])))
+        kf = Keyframe(kid, step.stamp_ns, T_map, T_odom_base.copy(), np.asarray(step.points_base), W, desc)
+        self.keyframes.append(kf)
+        self.path_m.append(self._path_now)
+        self._interval = _Interval()
+        values = gtsam.Values()
+        values.insert(kid, gtsam.Pose2(*se2_of(T_map)))
+        self._add_factors(factors, values)
+        self._refresh(recent=self.config.refresh_recent)
+        lc_cfg = self.config.loop_closure
+        if self.loop_closer is not None and lc_cfg.enabled and kid % lc_cfg.every_n_keyframes == 0:
+            for lc in self.loop_closer.detect(self.keyframes, self.path_m, self._last_closure_path):
+                self.add_loop_closure(lc)
+        return kf
+
+    def _noise(self, f: Factor):
+        base = gtsam.noiseModel.Diagonal.Sigmas(np.asarray(f.sigmas, dtype=float))
+        if not f.robust:
+            return base
+        return gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(self.config.loop_closure.huber_k), base)
+
+    def _add_factors(self, factors: list[Factor], values) -> None:
+        self.factors.extend(factors)
+        self._isam.update(self._graph_of(factors), values if values is not None else gtsam.Values())
+
+    def _refresh(self, recent: int | None = None) -> None:
+        """Copy iSAM2's estimate into the keyframes: all of them, or only the newest `recent`
+        (without a new closure, iSAM2 barely moves old keyframes; a closure refreshes all)."""
+        if recent is not None and recent < len(self.keyframes):
+            for k in self.keyframes[-recent:]:
+                p = self._isam.calculateEstimatePose2(k.id)
+                k.T_map_base = matrix_of(p.x(), p.y(), p.theta())
+            return
+        est = self._isam.calculateEstimate()
+        xyt = gtsam.utilities.extractPose2(est)  # rows in key order = keyframe id order
+        keys = np.asarray(est.keys(), dtype=np.int64)
+        T = np.zeros((len(keys), 4, 4))
+        c, s = np.cos(xyt[:, 2]), np.sin(xyt[:, 2])
+        T[:, 0, 0], T[:, 0, 1], T[:, 1, 0], T[:, 1, 1] = c, -s, s, c
+        T[:, 0, 3], T[:, 1, 3], T[:, 2, 2], T[:, 3, 3] = xyt[:, 0], xyt[:, 1], 1.0, 1.0
+        for key, Tk in zip(keys, T):
+            self.keyframes[key].T_map_base = Tk
+
+    # -- persistence -------------------------------------------------------------------------
+    def save(self, path: str | Path, optimize: bool = True) -> Path:
+        """Write keyframes, factors and closures to one .npz atomically (temp + fsync + rename),
+        after converging the estimate (`optimize`) unless told not to."""
+        if optimize:
+            self.optimize()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        pts = [k.points_base.reshape(-1, 3) for k in self.keyframes]
+        nan4 = np.full((4, 4), np.nan)
+        meta = {"format": FORMAT, "config": self.config.model_dump(mode="json"), "path_now": self._path_now,
+                "last_closure_path": self._last_closure_path,
+                "loop_closures": [{"i": lc.i, "j": lc.j, "T_i_j": np.asarray(lc.T_i_j).tolist(), "fitness": lc.fitness,
+                                   "rmse": lc.rmse if math.isfinite(lc.rmse) else None, "accepted": lc.accepted,
+                                   "reason": lc.reason} for lc in self.loop_closures]}
+        arrays = {
+            "meta": np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8),
+            "kf_id": np.array([k.id for k in self.keyframes], dtype=np.int64),
+            "kf_stamp_ns": np.array([k.stamp_ns for k in self.keyframes], dtype=np.int64),
+            "kf_T_map_base": np.array([k.T_map_base for k in self.keyframes]).reshape(-1, 4, 4),
+            "kf_T_odom_base": np.array([k.T_odom_base for k in self.keyframes]).reshape(-1, 4, 4),
+            "kf_T_odom_base_wheel": np.array([k.T_odom_base_wheel if k.T_odom_base_wheel is not None else nan4
+                                              for k in self.keyframes]).reshape(-1, 4, 4),
+            "kf_path_m": np.array(self.path_m, dtype=float),
+            "points": np.concatenate(pts).astype(np.float32) if pts else np.zeros((0, 3), np.float32),
+            "points_offsets": np.cumsum([0] + [len(p) for p in pts]).astype(np.int64),
+            "f_kind": np.array([f.kind for f in self.factors], dtype="U8"),
+            "f_ij": np.array([[f.i, f.j] for f in self.factors], dtype=np.int64).reshape(-1, 2),
+            "f_xy_yaw": np.array([f.xy_yaw for f in self.factors]).reshape(-1, 3),
+            "f_sigmas": np.array([f.sigmas for f in self.factors]).reshape(-1, 3),
+            "f_robust": np.array([f.robust for f in self.factors], dtype=bool),
+        }
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+        try:
+            dfd = os.open(path.parent, os.O_RDONLY)
+            try:
+                os.fsync(dfd)
+            finally:
+                os.close(dfd)
+        except OSError:
+            pass
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, config: PoseGraphConfig | None = None,
+             loop_closer: LoopCloser | None = None) -> "PoseGraph2D":
+        """Rebuild a saved graph (factors re-added to a fresh iSAM2, saved estimates as initial values)."""
+        path = Path(path)
+        if not path.is_file():
+            raise MapgError(f"pose graph {path} does not exist")
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                z = {k: npz[k] for k in npz.files}
+            meta = json.loads(bytes(z["meta"]).decode())
+        except Exception as exc:  # not a zip, truncated, no meta: one sentence, no traceback
+            raise MapgError(f"pose graph {path} is not a readable .npz pose graph ({exc.__class__.__name__})") from None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            got = meta.get("format") if isinstance(meta, dict) else None
+            raise MapgError(f"pose graph {path} has format '{got}', this version reads '{FORMAT}'")
+        try:
+            return cls._from_arrays(z, meta, config, loop_closer)
+        except (KeyError, IndexError, ValueError, TypeError) as exc:
+            raise MapgError(f"pose graph {path} is incomplete or inconsistent ({exc.__class__.__name__}: {exc})") from None
+
+    @classmethod
+    def _from_arrays(cls, z: dict, meta: dict, config: PoseGraphConfig | None,
+                     loop_closer: LoopCloser | None) -> "PoseGraph2D":
+        if config is None:
+            config = PoseGraphConfig.model_validate(meta["config"])
+        g = cls(config, loop_closer)
+        off = z["points_offsets"]
+        for n, kid in enumerate(z["kf_id"]):
+            W = z["kf_T_odom_base_wheel"][n]
+            pts = z["points"][off[n]:off[n + 1]].astype(np.float64)
+            g.keyframes.append(Keyframe(int(kid), int(z["kf_stamp_ns"][n]), z["kf_T_map_base"][n].copy(),
+                                        z["kf_T_odom_base"][n].copy(), pts, None if np.isnan(W).any() else W.copy(),
+                                        loop_closer.descriptor(pts) if loop_closer is not None else None))
+        g.path_m = [float(x) for x in z["kf_path_m"]]
+        g._path_now = float(meta.get("path_now", g.path_m[-1] if g.path_m else 0.0))
+        g._last_closure_path = meta.get("last_closure_path")
+        values = g._current_values()
+        factors = [Factor(str(kind), int(ij[0]), int(ij[1]), xy.copy(), s.copy(), bool(r))
+                   for kind, ij, xy, s, r in zip(z["f_kind"], z["f_ij"], z["f_xy_yaw"], z["f_sigmas"], z["f_robust"])]
+        g._add_factors(factors, values)
+        g._refresh()
+        g.loop_closures = [LoopClosure(d["i"], d["j"], np.array(d["T_i_j"]), d["fitness"],
+                                       d["rmse"] if d["rmse"] is not None else float("inf"), d["accepted"], d["reason"])
+                           for d in meta["loop_closures"]]
+        return g
