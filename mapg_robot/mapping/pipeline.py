@@ -127,7 +127,10 @@ class Mapper:
 
     def _index_keyframe(self, kf: Keyframe) -> None:
         self._kf_stamps.append(kf.stamp_ns)
-        self.occupancy.add_keyframe(kf.id, kf.T_map_base, kf.points_base)
+        # Planar scans are obstacles at any mounting height (the Intel laser sits at z = 0, where the
+        # 3D height band would read its returns as floor); 3D sensors go through the height band.
+        planar = self.cfg.mapping.odom.frontend == "scan2d"
+        self.occupancy.add_keyframe(kf.id, kf.T_map_base, kf.points_base[:, :2] if planar else kf.points_base)
 
     def _anchor_detections(self, final: bool) -> None:
         """Attach each detection to the newest keyframe at or before its stamp.

@@ -28,18 +28,20 @@ def render_map_png(
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon
 
+    span_m = max(grid.shape) * resolution if grid is not None else 10.0
     fig, ax = plt.subplots(figsize=(10, 10))
+    dpi = max(dpi, min(300, int(span_m * 4)))  # keep ~5 cm walls visible on large maps
     if grid is not None:
-        img = np.full(grid.shape, 0.75)
+        img = np.full(grid.shape, 0.78)
         img[grid == 0] = 1.0
-        img[grid >= 50] = 0.35
+        img[grid >= 50] = 0.0
         h, w = grid.shape
         extent = (origin_xy[0], origin_xy[0] + w * resolution, origin_xy[1], origin_xy[1] + h * resolution)
         ax.imshow(img, cmap="gray", vmin=0, vmax=1, origin="lower", extent=extent, interpolation="nearest")
     if graph is not None:
         for k, room in enumerate(graph.rooms.values()):
             c = _ROOM_COLOURS[k % len(_ROOM_COLOURS)]
-            ax.add_patch(Polygon(room.polygon, closed=True, facecolor=c, alpha=0.15, edgecolor=c, lw=1.5))
+            ax.add_patch(Polygon(room.polygon, closed=True, facecolor=c, alpha=0.10, edgecolor=c, lw=1.2))
             cx, cy = room.centroid_xy
             ax.text(cx, cy, f"{room.label}\n({room.id})", color=c, fontsize=9, ha="center", va="center", weight="bold")
         for obj in graph.objects.values():
