@@ -11,7 +11,7 @@ import sys
 import typer
 
 from mapg_robot import __version__
-from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, eval_cmd, log_cmds, map_cmd, parse_cmd, sim_cmd
+from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, eval_cmd, ground_cmd, log_cmds, map_cmd, parse_cmd, sim_cmd
 from mapg_robot.cli.common import debug, err_console
 
 app = typer.Typer(
@@ -20,6 +20,8 @@ app = typer.Typer(
     "Examples:\n\n"
     "  mapg sim --seed 7 --out logs/my.mcap\n\n"
     "  mapg parse \"go two meters to the right of the fridge\" --json\n\n"
+    "  mapg ground --map logs/default.gt.json \"go two meters to the right of the fridge\" --robot-pose 1,4.7,0\n\n"
+    "  mapg map logs/default.mcap --out maps/default\n\n"
     "  mapg info logs/default.mcap\n\n"
     "  mapg convert ../shared/data/radish/intel.clf.bz2 cache/logs/intel.mcap\n\n"
     "  mapg replay logs/default.mcap --rate 2 --config configs/ai_worker.yaml\n\n"
@@ -37,6 +39,7 @@ app.command("convert")(convert_cmd.convert)
 app.command("eval-traj")(eval_cmd.eval_traj)
 app.command("parse")(parse_cmd.parse)
 app.command("map")(map_cmd.map_log)
+app.command("ground")(ground_cmd.ground)
 app.command("demo")(demo_cmd.demo)
 app.add_typer(config_cmd.app, name="config")
 app.add_typer(bench_cmd.app, name="bench")

@@ -15,6 +15,10 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from mapg_robot.config.bus import BusConfig
+from mapg_robot.config.grounding import MapSourceConfig, VerifierConfig
+from mapg_robot.config.grounding_agent import GroundingAgentConfig
+from mapg_robot.config.orchestrator import OrchestratorConfig
+from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.config.mapping import MappingConfig
 from mapg_robot.config.robot import RobotConfig
 from mapg_robot.config.sim import SimConfig
@@ -39,6 +43,11 @@ class AppConfig(BaseModel):
     replay: ReplayConfig = ReplayConfig()
     sim: SimConfig = SimConfig()
     mapping: MappingConfig = MappingConfig()
+    orchestrator: OrchestratorConfig = OrchestratorConfig()
+    grounding_agent: GroundingAgentConfig = GroundingAgentConfig()
+    spatial: SpatialConfig = SpatialConfig()
+    verifier: VerifierConfig = VerifierConfig()
+    map_source: MapSourceConfig = MapSourceConfig()
 
 
 def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,0 +1,450 @@
+"""The MAPG grounding pipeline: command text + scene graph -> goal, or a question (`mapg ground`).
+
+    from mapg_robot.grounding.pipeline import Grounder
+    from mapg_robot.grounding.sources import load_source
+    src = load_source("logs/default.gt.json")
+    res = Grounder().ground("go two meters to the right of the fridge", src.graph, src.freespace, (4.0, 7.5, 0.0))
+    res.status, res.goal_xyz, res.nav_pose, res.clarification, res.exit_code, res.to_json()
+
+Stages (each timed and recorded in the ledger): parse (Orchestrator) -> ground (Grounding Agent:
+a belief per anchor, anchor2 and the target of a "which X" question; nested modifiers inside) ->
+referent checks (Verifier: absent / unmet modifier / ambiguous -> question) -> density (Spatial
+Agent) -> goals (peak, top-k, nav pose; object-to-object: objects ranked by density mass) ->
+verify (frame ambiguity, goal checks) with corrective retries (other frame, wider σ, next anchor
+hypothesis; next waypoint for an unreachable pose). `to_json()` is the stable `mapg ground --json`
+record; `exit_code` is 0 when grounded, 2 when a clarification is needed. Bad input (unparseable
+text, a malformed pose) raises MapgError (exit 1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.config.grounding import GroundingConfig
+from mapg_robot.errors import MapgError
+from mapg_robot.grounding import goals as G
+from mapg_robot.grounding.clauses import Clause, ParsedQuery, Referent
+from mapg_robot.grounding.density import GoalDensity, ResolvedClause, SpatialAgent, SpatialError
+from mapg_robot.grounding.freespace import FreeSpace
+from mapg_robot.grounding.ledger import Ledger, jsonable
+from mapg_robot.grounding.orchestrator import VIEWER_HEAD, Orchestrator, OrchestratorResult
+from mapg_robot.grounding.referents import Belief, GroundingAgent
+from mapg_robot.grounding.verifier import PRED_WORDS, Check, Clarification, RetryPlan, Verifier
+from mapg_robot.scenegraph.model import ObjectNode, SceneGraph
+
+VIEWER_ID = "viewer"
+
+
+class GroundingError(MapgError):
+    """Input the pipeline cannot ground at all (a malformed robot pose, 'my left' without one)."""
+
+
+@dataclass
+class AnchorResult:
+    id: str | None
+    label: str | None
+    belief: list[tuple[str, float]]
+    kind: str = "object"
+    text: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        return {"id": self.id, "label": self.label, "belief": [[i, round(float(p), 6)] for i, p in self.belief],
+                "kind": self.kind, "text": self.text}
+
+
+@dataclass
+class SelectedObject:
+    id: str
+    label: str
+    center: tuple[float, float, float]
+    score: float
+
+    def to_json(self) -> dict[str, Any]:
+        return {"id": self.id, "label": self.label, "center": [round(v, 4) for v in self.center],
+                "score": round(self.score, 6)}
+
+
+@dataclass
+class GroundingResult:
+    """Everything `mapg ground --json` prints (`to_json`), plus the in-memory density and beliefs."""
+
+    query: str
+    type: str
+    status: str  # "grounded" | "clarification"
+    clauses: list[Clause]
+    anchor: AnchorResult | None
+    goal_xyz: tuple[float, float, float] | None
+    nav_pose: tuple[float, float, float] | None
+    waypoints: list[tuple[float, float, float, float]]
+    frame: str | None
+    selected_objects: list[SelectedObject]
+    clarification: str | None
+    ledger: Ledger
+    clarification_kind: str | None = None
+    options: list[dict[str, Any]] = field(default_factory=list)
+    checks: list[Check] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    density: GoalDensity | None = field(default=None, repr=False)
+    beliefs: dict[str, Belief] = field(default_factory=dict, repr=False)
+    nav: G.NavPose | None = field(default=None, repr=False)
+    robot_pose: tuple[float, float, float] | None = None
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.status == "grounded" else 2
+
+    def to_json(self) -> dict[str, Any]:
+        r = lambda v: None if v is None else [round(float(x), 4) for x in v]  # noqa: E731
+        return {"query": self.query, "type": self.type, "status": self.status,
+                "clauses": [c.to_json() for c in self.clauses],
+                "anchor": None if self.anchor is None else self.anchor.to_json(),
+                "goal_xyz": r(self.goal_xyz),
+                "nav_pose": None if self.nav_pose is None else [round(float(x), 4 if k < 2 else 6)
+                                                                for k, x in enumerate(self.nav_pose)],
+                "waypoints": [[round(float(x), 4) for x in w[:3]] + [round(float(w[3]), 6)] for w in self.waypoints],
+                "frame": self.frame, "selected_objects": [o.to_json() for o in self.selected_objects],
+                "clarification": self.clarification, "clarification_kind": self.clarification_kind,
+                "options": jsonable(self.options), "warnings": list(self.warnings), "ledger": self.ledger.to_json()}
+
+
+@dataclass
+class _Attempt:
+    label: str
+    resolved: list[ResolvedClause]
+    density: GoalDensity | None = None
+    selection: G.GoalSelection | None = None
+    checks: list[Check] = field(default_factory=list)
+    error: str = ""
+
+    @property
+    def failures(self) -> tuple[int, int]:
+        bad = [c for c in self.checks if not c.passed]
+        return (sum(c.hard for c in bad), sum(not c.hard for c in bad))
+
+
+def parse_pose(pose: Any) -> tuple[float, float, float] | None:
+    """(x, y, yaw) from a sequence of 2 or 3 finite numbers (yaw 0 when missing), or None; GroundingError."""
+    if pose is None:
+        return None
+    try:
+        vals = [float(v) for v in pose]
+    except (TypeError, ValueError):
+        raise GroundingError(f"the robot pose must be x, y, yaw numbers, got {pose!r:.60}") from None
+    if len(vals) not in (2, 3) or not all(math.isfinite(v) for v in vals):
+        raise GroundingError(f"the robot pose must be 2 or 3 finite numbers (x, y[, yaw]), got {pose!r:.60}")
+    return (vals[0], vals[1], vals[2] if len(vals) == 3 else 0.0)
+
+
+def _phrase(c: Clause) -> str:
+    dist = f"{c.distance_m:g} m " if c.distance_m is not None else ""
+    tail = f" and {c.anchor2.text}" if c.anchor2 is not None and c.predicate == "between" else ""
+    return f"{dist}{PRED_WORDS.get(c.predicate, c.predicate)} {c.anchor.text}{tail}".strip()
+
+
+class Grounder:
+    """The MAPG facade: Orchestrator -> Grounding Agent -> Spatial Agent -> goals -> Verifier."""
+
+    def __init__(self, config: GroundingConfig | None = None, density_on_question: bool = False) -> None:
+        """`density_on_question`: also compute the (mixture) density when the answer is a question
+        about the anchor (for plots and the ledger); off by default, questions stay fast."""
+        self.config = config or GroundingConfig()
+        self.density_on_question = density_on_question
+        self.orchestrator = Orchestrator(self.config.orchestrator)
+        self.agent = GroundingAgent(self.config.grounding_agent)
+        self.spatial = SpatialAgent(self.config.spatial)
+        self.verifier = Verifier(self.config.verifier, self.config.spatial.ambiguity_deg)
+
+    def ground(self, text: str, graph: SceneGraph, freespace: FreeSpace | None = None,
+               robot_pose: Sequence[float] | None = None, ledger: Ledger | None = None) -> GroundingResult:
+        """Ground one command (see the module docstring). Raises ParseError / GroundingError (MapgError)."""
+        ledger = ledger or Ledger(text)
+        pose = parse_pose(robot_pose)
+        with ledger.stage("parse"):
+            parsed = self.orchestrator.parse_detailed(text)
+        return self.ground_parsed(parsed, graph, freespace, pose, ledger)
+
+    # ------------------------------------------------------------------ the pipeline
+    def ground_parsed(self, parsed: OrchestratorResult | ParsedQuery, graph: SceneGraph,
+                      freespace: FreeSpace | None = None, robot_pose: Sequence[float] | None = None,
+                      ledger: Ledger | None = None) -> GroundingResult:
+        res = parsed if isinstance(parsed, OrchestratorResult) else OrchestratorResult(parsed)
+        q = res.query
+        ledger = ledger or Ledger(q.query)
+        pose = parse_pose(robot_pose)
+        ledger.set("parse", {"backend": q.backend, "fallback_reason": res.fallback_reason, "type": q.type,
+                             "verb": res.verb, "target": res.target.to_json() if res.target else None,
+                             "theme": res.theme.to_json() if res.theme else None,
+                             "clauses": [c.to_json() for c in q.clauses], "elapsed_ms": round(res.elapsed_ms, 3)})
+        ledger.set("robot_pose", None if pose is None else list(pose))
+        out = GroundingResult(q.query, q.type, "grounded", list(q.clauses), None, None, None, [], None, [], None,
+                              ledger, robot_pose=pose)
+        with ledger.stage("ground"):
+            sgraph, keyed = self._beliefs(q, res.target, graph, pose)
+        out.beliefs = {k: b for k, (_, b, _) in keyed.items()}
+        ledger.set("beliefs", {k: b.to_json() for k, b in out.beliefs.items()})
+        out.anchor = self._anchor(q.clauses[0], out.beliefs.get("clauses[0].anchor"), sgraph, None)
+        with ledger.stage("verify"):
+            question = None
+            for key, (ref, b, confident) in keyed.items():
+                checks, qn = self.verifier.check_referent(key, ref, b, sgraph, confident)
+                out.checks += checks
+                question = question or qn
+        if question is not None and question.kind == "absent_anchor":
+            return self._ask(out, question)
+        resolved = [ResolvedClause(c, dict(out.beliefs[f"clauses[{i}].anchor"].candidates),
+                                   dict(out.beliefs[f"clauses[{i}].anchor2"].candidates) if c.anchor2 else None)
+                    for i, c in enumerate(q.clauses)]
+        if question is not None:  # ambiguous anchor / unmet modifier: the density only for the record and plot
+            if self.density_on_question:
+                out.density = self._attempt("initial", resolved, sgraph, freespace, pose, self.spatial,
+                                            ledger).density
+            return self._ask(out, question)
+        first = self._attempt("initial", resolved, sgraph, freespace, pose, self.spatial, ledger)
+        out.density = first.density
+        if first.density is not None:
+            with ledger.stage("verify"):
+                fchecks, fq = self.verifier.frame_question(first.density, q.clauses)
+            out.checks += fchecks
+            if fq is not None:
+                for k, opt in enumerate(fq.options):  # each reading's goal (density peak), for a console to offer
+                    if k == 0 and first.selection is not None and first.selection.goal is not None:  # the default
+                        goal = first.selection.goal
+                    else:
+                        alt = self._with_frame(resolved, int(fq.subject[8:-1]), opt["frame"])
+                        with ledger.stage("density"):
+                            try:
+                                goal = G.peak(self.spatial.density(alt, sgraph, freespace, pose))
+                            except SpatialError:
+                                goal = None
+                    opt["goal_xyz"] = None if goal is None else [round(float(v), 4) for v in goal.xyz]
+                return self._ask(out, fq)
+        best = self._retries(first, q, out, sgraph, freespace, pose, ledger)
+        return self._finish(out, best, q, res.target, sgraph, ledger)
+
+    def warm_up(self) -> None:
+        """Load the lazily built parts (WordNet) now, so the first command is as fast as the rest."""
+        from mapg_robot.grounding import wordnet
+
+        wordnet.available()
+
+    # ------------------------------------------------------------------ referents
+    def _beliefs(self, q: ParsedQuery, target: Referent | None, graph: SceneGraph,
+                 pose: tuple[float, float, float] | None
+                 ) -> tuple[SceneGraph, dict[str, tuple[Referent, Belief, bool]]]:
+        entries: list[tuple[str, Referent, bool]] = []
+        for i, c in enumerate(q.clauses):
+            pair = c.anchor2 is not None and c.anchor2.head == c.anchor.head  # "between the chairs"
+            conf = not (c.predicate == "between" and (c.anchor2 is None or pair))
+            entries.append((f"clauses[{i}].anchor", c.anchor, conf))
+            if c.anchor2 is not None:
+                entries.append((f"clauses[{i}].anchor2", c.anchor2, conf))
+        if q.type == "object_to_object" and target is not None and target.head not in ("object", "thing", ""):
+            entries.append(("target", target, False))
+        viewer = [e for e in entries if e[1].head == VIEWER_HEAD]
+        sgraph = graph
+        if viewer:
+            if pose is None:
+                raise GroundingError(f"'{viewer[0][1].text or 'me'}' refers to the robot, so the command needs the "
+                                     "robot's pose (--robot-pose x,y,yaw)")
+            sgraph = _with_viewer(graph, pose)
+        others = [e for e in entries if e[1].head != VIEWER_HEAD]
+        beliefs = self.agent.resolve_many([r for _, r, _ in others], graph, pose) if others else []
+        out: dict[str, tuple[Referent, Belief, bool]] = {}
+        it = iter(beliefs)
+        for key, ref, conf in entries:
+            if ref.head == VIEWER_HEAD:
+                b = Belief(ref, candidates=[(VIEWER_ID, 1.0)], margin=1.0, labels={VIEWER_ID: "you"}, considered=1)
+            else:
+                b = next(it)
+            out[key] = (ref, b, conf)
+        return sgraph, out
+
+    def _anchor(self, c: Clause, b: Belief | None, graph: SceneGraph, d: GoalDensity | None) -> AnchorResult | None:
+        if b is None:
+            return None
+        top = b.top
+        if d is not None and d.clauses and d.clauses[0].candidates:
+            top = max(d.clauses[0].candidates, key=lambda k: k.get("posterior", 0.0))["anchor_id"]
+        label = None
+        if top in graph.objects:
+            label = graph.objects[top].label
+        elif top in graph.rooms:
+            label = graph.rooms[top].label
+        return AnchorResult(top, label, list(b.candidates), b.kind, c.anchor.text)
+
+    # ------------------------------------------------------------------ attempts
+    def _attempt(self, label: str, resolved: list[ResolvedClause], graph: SceneGraph, fs: FreeSpace | None,
+                 pose: tuple[float, float, float] | None, spatial: SpatialAgent, ledger: Ledger) -> _Attempt:
+        a = _Attempt(label, resolved)
+        cfg = self.config.spatial
+        with ledger.stage("density"):
+            try:
+                a.density = spatial.density(resolved, graph, fs, pose)
+            except SpatialError as e:
+                a.error = str(e)
+        if a.density is not None and not a.density.empty:
+            with ledger.stage("goals"):
+                a.selection = G.select_goals(a.density, fs, cfg.top_k, cfg.top_k_separation_m,
+                                             cfg.footprint_radius, pose)
+                self._reachable_waypoint(a, fs, pose, ledger)
+        with ledger.stage("verify"):
+            a.checks = self.verifier.check_goal(a.density, a.selection, [r.clause for r in resolved],
+                                                require_nav=fs is not None)
+        if a.error:
+            a.checks[0].detail = a.error
+        ledger.append("attempts", {"label": label, "error": a.error or None,
+                                   "failed": [c.name + (f" ({c.subject})" if c.subject else "")
+                                              for c in a.checks if not c.passed],
+                                   "goal": None if a.selection is None or a.selection.goal is None
+                                   else a.selection.goal.xyz, "frame": a.density.frame if a.density else None})
+        return a
+
+    def _reachable_waypoint(self, a: _Attempt, fs: FreeSpace | None, pose, ledger: Ledger) -> None:
+        """An unreachable nav pose for the peak: try the next top-k waypoints (a recorded retry)."""
+        sel = a.selection
+        if fs is None or sel is None or sel.nav is None:
+            return
+        ok, why = self.verifier.nav_ok(sel.nav)
+        if ok:
+            return
+        cfg = self.config.spatial
+        face = a.density.anchors[a.density.primary_anchor].xy if a.density.primary_anchor in a.density.anchors \
+            else None
+        retry = ledger.add_retry("next_waypoint", why or "no reachable pose for the peak",
+                                 {"waypoints": len(sel.waypoints) - 1})
+        for k, w in enumerate(sel.waypoints[1:], 1):
+            nav = G.nav_pose(w.xyz, fs, cfg.footprint_radius, pose, face, max_candidates=64)
+            if self.verifier.nav_ok(nav)[0]:
+                a.selection = G.GoalSelection(w, [w] + [x for x in sel.waypoints if x is not w], nav)
+                retry.outcome = f"accepted: waypoint {k + 1}"
+                return
+        retry.outcome = "failed: no waypoint has a reachable pose"
+
+    @staticmethod
+    def _with_frame(resolved: list[ResolvedClause], i: int, frame: str) -> list[ResolvedClause]:
+        out = list(resolved)
+        out[i] = dataclasses.replace(resolved[i], clause=dataclasses.replace(resolved[i].clause, frame=frame))
+        return out
+
+    def _apply(self, plan: RetryPlan, resolved: list[ResolvedClause]) -> tuple[list[ResolvedClause], SpatialAgent]:
+        if plan.kind == "other_frame":
+            return self._with_frame(resolved, int(plan.clause), plan.params["frame"]), self.spatial
+        if plan.kind == "next_anchor":
+            out = list(resolved)
+            out[int(plan.clause)] = dataclasses.replace(resolved[int(plan.clause)], anchor=plan.params["anchor"])
+            return out, self.spatial
+        f, s = plan.params["factor"], self.config.spatial
+        wider = s.model_copy(update={"sigma_min": s.sigma_min * f, "sigma_frac": s.sigma_frac * f,
+                                     "near_sigma_frac": min(2.0, s.near_sigma_frac * f)})
+        return resolved, SpatialAgent(wider)
+
+    def _retries(self, first: _Attempt, q: ParsedQuery, out: GroundingResult, graph: SceneGraph,
+                 fs: FreeSpace | None, pose, ledger: Ledger) -> _Attempt:
+        attempts, tried = [first], set()
+        beliefs = [out.beliefs.get(f"clauses[{i}].anchor") for i in range(len(q.clauses))]
+        budget = self.config.verifier.retry_budget_ms
+        while attempts[-1].failures != (0, 0) and len(attempts) <= self.config.verifier.max_retries:
+            spent = sum(ledger.timings_ms.get(k, 0.0) for k in ("density", "goals", "verify"))
+            if spent > budget:
+                ledger.note(f"retries stopped: {spent:.0f} ms spent on densities, over the {budget:g} ms budget")
+                break
+            plans = self.verifier.plan_retries(first.checks, first.density, q.clauses, beliefs, tried)
+            if not plans:
+                break
+            plan = plans[0]
+            tried.add(plan.key)
+            retry = ledger.add_retry(plan.kind, plan.reason, {"clause": plan.clause, **plan.params})
+            resolved, spatial = self._apply(plan, first.resolved)
+            a = self._attempt(plan.kind, resolved, graph, fs, pose, spatial, ledger)
+            attempts.append(a)
+            if a.failures == (0, 0):
+                retry.outcome = "accepted"
+                return a
+            retry.outcome = "rejected: " + ", ".join(c.name for c in a.checks if not c.passed)
+        best = min(attempts, key=lambda a: (*a.failures, attempts.index(a)))
+        if best is not first:
+            for r in ledger.retries:
+                if r.kind == best.label and r.outcome.startswith("rejected"):
+                    r.outcome = "accepted (fewest failed checks): " + r.outcome[len("rejected: "):]
+                    break
+        return best
+
+    # ------------------------------------------------------------------ the answer
+    def _finish(self, out: GroundingResult, a: _Attempt, q: ParsedQuery, target: Referent | None,
+                graph: SceneGraph, ledger: Ledger) -> GroundingResult:
+        out.checks += a.checks
+        d, sel = a.density, a.selection
+        out.density = d
+        ledger.set("spatial", None if d is None else d.summary())
+        out.anchor = self._anchor(a.resolved[0].clause, out.beliefs.get("clauses[0].anchor"), graph, d)
+        out.frame = None if d is None else d.frame
+        hard = [c for c in a.checks if not c.passed and c.hard]
+        if hard:
+            c0 = q.clauses[0]
+            if hard[0].name == "density_nonempty":
+                why = a.error or "every point that satisfies it is blocked"
+                return self._ask(out, Clarification("no_free_space", f"There is no free space {_phrase(c0)} "
+                                                    f"({why}); where else should I go?", "goal"), ledger)
+            g = sel.goal.xyz if sel and sel.goal else None
+            at = f" (the goal is at {g[0]:.2f}, {g[1]:.2f})" if g is not None else ""
+            return self._ask(out, Clarification("unreachable", f"I cannot reach a spot {_phrase(c0)} from where I "
+                                                f"am{at}; should I get as close as I can?", "goal"), ledger)
+        out.warnings = [f"{c.name} ({c.subject}): {c.detail}" for c in a.checks if not c.passed]
+        out.goal_xyz = tuple(float(v) for v in sel.goal.xyz)
+        out.waypoints = [tuple(float(v) for v in w.as_list()) for w in sel.waypoints]
+        out.nav = sel.nav
+        out.nav_pose = None if sel.nav is None else (sel.nav.x, sel.nav.y, sel.nav.yaw)
+        ledger.set("goal_selection", {"goal": sel.goal.xyz, "log_density": sel.goal.log_density,
+                                      "waypoints": [w.as_list() for w in sel.waypoints],
+                                      "nav": None if sel.nav is None else dataclasses.asdict(sel.nav)})
+        if q.type == "object_to_object":
+            with ledger.stage("goals"):
+                out.selected_objects = self._rank(d, graph, out.beliefs.get("target"))
+            ledger.set("objects", [o.to_json() for o in out.selected_objects])
+            if not out.selected_objects:
+                return self._ask(out, Clarification("no_object", f"No object is {_phrase(q.clauses[0])}; "
+                                                    "should I go to that spot instead?", "goal"), ledger)
+        ledger.set("decision", {"status": "grounded", "warnings": out.warnings})
+        ledger.set("checks", [c.to_json() for c in out.checks])
+        ledger.finish()
+        return out
+
+    def _rank(self, d: GoalDensity, graph: SceneGraph, target: Belief | None) -> list[SelectedObject]:
+        cands = None
+        if target is not None and not target.absent:
+            cands = [i for i, p in target.candidates if p >= self.config.verifier.plausible_prob]
+        ranked = G.rank_objects(d, graph, self.config.spatial.object_margin_m, candidates=cands, top=0)
+        if target is not None and not target.absent:
+            for o in ranked:
+                o.score *= target.prob(o.id)
+            ranked.sort(key=lambda o: -o.score)
+        total = sum(o.score for o in ranked) or 1.0
+        return [SelectedObject(o.id, o.label, tuple(float(v) for v in o.center), o.score / total) for o in ranked[:2]]
+
+    def _ask(self, out: GroundingResult, qn: Clarification, ledger: Ledger | None = None) -> GroundingResult:
+        ledger = ledger or out.ledger
+        out.status, out.clarification, out.clarification_kind = "clarification", qn.question, qn.kind
+        out.options = qn.options
+        out.goal_xyz, out.nav_pose, out.waypoints, out.selected_objects = None, None, [], []
+        if out.density is not None and "spatial" not in ledger.sections:
+            ledger.set("spatial", out.density.summary())
+        ledger.set("decision", {"status": "clarification", **qn.to_json()})
+        ledger.set("checks", [c.to_json() for c in out.checks])
+        ledger.finish()
+        return out
+
+
+def _with_viewer(graph: SceneGraph, pose: tuple[float, float, float]) -> SceneGraph:
+    """A shallow copy of the graph with the robot as an object ("to my left", "in front of me")."""
+    node = ObjectNode(VIEWER_ID, {"viewer": 1.0}, np.array([pose[0], pose[1], graph.floor_z + 0.5]),
+                      np.array([0.5, 0.5, 1.0]), pose[2], True)
+    objects = {k: v for k, v in graph.objects.items() if k != VIEWER_ID}
+    objects[VIEWER_ID] = node
+    return SceneGraph(objects=objects, rooms=graph.rooms, edges=graph.edges, frame_id=graph.frame_id,
+                      floor_z=graph.floor_z, occupancy=graph.occupancy, metadata=graph.metadata)

@@ -1,0 +1,417 @@
+"""The MAPG Verifier: checks a grounding, plans corrective retries, and asks instead of guessing.
+
+Referent checks (before any density): the anchor is in the map (else "There is no fridge in the
+map (closest: ...)."), its attributes and relational modifiers are met by the best candidate,
+and the belief is confident (top probability, margin p1 - p2, normalised entropy; candidates
+within `same_place_m` of the best count as one). A failure becomes a clarification question built
+from the scene graph: candidates told apart by label, room, colour or the nearest landmark.
+
+Goal checks (per density attempt): a non-empty density, mass in free space, the metric
+(|‖goal − t_o‖ − d0| within tolerance) and the direction (angle to R_o m(θ0, φ0)) of every clause,
+between / near / on / in met, and a reachable, connected navigation pose. Hard failures (empty
+density, unreachable) and soft ones (the rest) drive the retries the Grounder runs:
+the other frame of reference, wider σ, then the next anchor hypothesis.
+Frame ambiguity (intrinsic vs relative differ by more than `ambiguity_deg`, nothing in the
+command decides) -> "... — from your view or from the sofa's own front?".
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.config.grounding import VerifierConfig
+from mapg_robot.grounding import relations as rel
+from mapg_robot.grounding.clauses import Clause, Referent
+from mapg_robot.grounding.density import GoalDensity
+from mapg_robot.grounding.goals import GoalSelection
+from mapg_robot.grounding.kernels import AnchorGeom, box_inside, box_surface_distance
+from mapg_robot.grounding.referents import Belief
+from mapg_robot.scenegraph.model import SceneGraph
+
+PRED_WORDS = {"left_of": "to the left of", "right_of": "to the right of", "in_front_of": "in front of",
+              "behind": "behind", "above": "above", "below": "below", "on": "on", "near": "near",
+              "between": "between", "at_distance": "from", "towards": "towards", "away_from": "away from",
+              "north_of": "north of", "south_of": "south of", "east_of": "east of", "west_of": "west of",
+              "in": "in", "closest_to": "closest to", "farthest_from": "farthest from"}
+_GENERIC = {"", "object", "one", "ones", "thing"}
+STRICT_RELATIONS = frozenset({"in", "on", "above", "below"})
+
+
+@dataclass
+class Check:
+    name: str
+    passed: bool
+    hard: bool = False
+    value: float | None = None
+    threshold: float | None = None
+    detail: str = ""
+    subject: str = ""  # "clauses[0].anchor", "clauses[1]", "goal"
+
+    def to_json(self) -> dict[str, Any]:
+        r = lambda v: None if v is None or not math.isfinite(v) else round(float(v), 4)  # noqa: E731
+        return {"name": self.name, "subject": self.subject, "passed": self.passed, "hard": self.hard,
+                "value": r(self.value), "threshold": r(self.threshold), "detail": self.detail}
+
+
+@dataclass
+class Clarification:
+    kind: str  # absent_anchor | ambiguous_anchor | unsatisfied_modifier | ambiguous_frame | no_free_space | ...
+    question: str
+    subject: str = ""
+    options: list[dict[str, Any]] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.kind, "question": self.question, "subject": self.subject, "options": self.options}
+
+
+@dataclass
+class RetryPlan:
+    kind: str  # other_frame | wider_sigma | next_anchor
+    reason: str
+    clause: int | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def key(self) -> tuple:
+        return (self.kind, self.clause, tuple(sorted((k, str(v)) for k, v in self.params.items())))
+
+
+def plural(noun: str) -> str:
+    words = noun.split()
+    if not words:
+        return "objects"
+    w = words[-1]
+    irregular = {"shelf": "shelves", "person": "people", "knife": "knives", "mouse": "mice", "leaf": "leaves"}
+    if w in irregular:
+        w = irregular[w]
+    elif w.endswith(("s", "x", "z", "ch", "sh")):
+        w += "es"
+    elif w.endswith("y") and len(w) > 1 and w[-2] not in "aeiou":
+        w = w[:-1] + "ies"
+    else:
+        w += "s"
+    return " ".join(words[:-1] + [w])
+
+
+def _or_list(items: Sequence[str]) -> str:
+    items = list(items)
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
+
+
+def _head(ref: Referent) -> str:
+    h = ref.head.strip().lower()
+    return "object" if h in _GENERIC else h
+
+
+def _phrase(ref: Referent) -> str:
+    """The referent as written, with its article ("the bedroom")."""
+    t = ref.text.strip()
+    return t if t and t.lower() != ref.head.lower() else f"the {_head(ref)}"
+
+
+class Verifier:
+    def __init__(self, config: VerifierConfig | None = None, ambiguity_deg: float = 90.0) -> None:
+        self.cfg = config or VerifierConfig()
+        self.ambiguity_deg = ambiguity_deg
+
+    # ------------------------------------------------------------ describing candidates
+    def describe(self, ids: Sequence[str], graph: SceneGraph) -> list[str]:
+        """Phrases that tell the candidates apart: "the brown one", "the one in the kitchen", ..."""
+        objs = [graph.objects[i] for i in ids if i in graph.objects]
+        if len(objs) != len(ids):  # rooms (or a mix): name them with a landmark inside
+            return [self._describe_room(i, ids, graph) for i in ids]
+        feats: dict[str, list[str | None]] = {
+            "label": [o.label for o in objs],
+            "room": [graph.rooms[o.room].label if o.room in graph.rooms else None for o in objs],
+            "colour": [o.attributes.get("color") or o.attributes.get("colour") for o in objs],
+            "landmark": self._landmarks(ids, graph)}
+        order = ("label", "room", "colour", "landmark")
+        subsets = [c for n in (1, 2, 3) for c in combinations(order, n)]
+        out = []
+        for k, o in enumerate(objs):  # per candidate: the first feature set that no other candidate shares
+            for combo in subsets:
+                mine = [feats[f][k] for f in combo]
+                if None not in mine and all(any(feats[f][m] != feats[f][k] for f in combo)
+                                            for m in range(len(objs)) if m != k):
+                    out.append(self._render(dict(zip(combo, mine))))
+                    break
+            else:
+                out.append(f"the one at ({o.center[0]:.1f}, {o.center[1]:.1f})")
+        return out
+
+    @staticmethod
+    def _render(f: dict[str, str | None]) -> str:
+        s = "the " + (f"{f['colour']} " if f.get("colour") else "") + (f.get("label") or "one")
+        if f.get("room"):
+            s += f" in the {f['room']}"
+        if f.get("landmark"):
+            s += f" by the {f['landmark']}"
+        return s
+
+    def _landmarks(self, ids: Sequence[str], graph: SceneGraph) -> list[str | None]:
+        """Per candidate: the label of a nearby object it is clearly the closest candidate to."""
+        cand = [graph.objects[i] for i in ids]
+        labels = {o.label for o in cand}
+        others = [o for o in graph.objects.values() if o.id not in ids and o.label not in labels]
+        if not others:
+            return [None] * len(cand)
+        gap = rel.gap_xy(rel.Boxes.from_nodes(cand), rel.Boxes.from_nodes(others))  # (C, O)
+        lab = np.array([o.label for o in others])
+        out: list[str | None] = []
+        for k in range(len(cand)):
+            pick = None
+            for j in np.argsort(gap[k]):
+                if gap[k, j] > self.cfg.landmark_max_m:
+                    break
+                same = lab == lab[j]
+                rivals = [gap[m][same].min() for m in range(len(cand)) if m != k]
+                if all(r > gap[k, j] + 0.3 for r in rivals):
+                    pick = str(lab[j])
+                    break
+            out.append(pick)
+        return out
+
+    def _describe_room(self, rid: str, ids: Sequence[str], graph: SceneGraph) -> str:
+        room = graph.rooms.get(rid)
+        if room is None:
+            return f"the one called {rid}"
+        mine = {o.label for o in graph.objects.values() if o.room == rid}
+        theirs = {o.label for o in graph.objects.values() if o.room in ids and o.room != rid}
+        unique = sorted(mine - theirs)
+        return f"the {room.label} with the {unique[0]}" if unique else f"the {room.label} ({rid})"
+
+    # ------------------------------------------------------------ referents
+    def _plausible(self, b: Belief) -> list[str]:
+        ids = [i for i, p in b.candidates if p >= self.cfg.plausible_prob]
+        return ids if len(ids) >= 2 else [i for i, _ in b.candidates[:2]]
+
+    def _options(self, ids: Sequence[str], b: Belief, graph: SceneGraph) -> tuple[list[str], list[dict]]:
+        shown = list(ids[: self.cfg.max_options])
+        names = self.describe(shown, graph)
+        return names, [{"id": i, "label": b.labels.get(i, i), "p": round(b.prob(i), 4), "description": n}
+                       for i, n in zip(shown, names)]
+
+    def _which(self, ref: Referent, ids: Sequence[str], b: Belief, graph: SceneGraph) -> tuple[str, list[dict]]:
+        """"There are 3 chairs — the brown one, the white one or the black one?" (or the one-candidate form)."""
+        names, opts = self._options(ids, b, graph)
+        head = _head(ref)
+        if len(ids) == 1:
+            return f"do you mean {names[0]}?", opts
+        more = len(ids) > len(names)
+        listed = _or_list(names + (["another one"] if more else []))
+        return f"there are {len(ids)} {plural(head)} — {listed}?", opts
+
+    def _same_place(self, ids: Sequence[str], graph: SceneGraph) -> bool:
+        pts = [graph.objects[i].center[:2] if i in graph.objects else None for i in ids]
+        if any(p is None for p in pts):
+            return False
+        return all(float(np.hypot(*(p - pts[0]))) <= self.cfg.same_place_m for p in pts)
+
+    def check_referent(self, key: str, ref: Referent, b: Belief, graph: SceneGraph,
+                       confidence: bool = True) -> tuple[list[Check], Clarification | None]:
+        """Checks of one referent's belief and, when one fails, the question to ask."""
+        cfg, checks = self.cfg, []
+        head = _head(ref)
+        if b.absent:
+            misses = list(dict.fromkeys(lab for _, lab, _ in b.near_misses))
+            if b.kind == "room":
+                rooms = sorted({r.label for r in graph.rooms.values()})
+                tail = f" (rooms: {', '.join(rooms)})" if rooms else ""
+            else:
+                tail = f" (closest: {', '.join(misses)})" if misses else ""
+            checks.append(Check("anchor_present", False, True, detail=f"no {head} in the map", subject=key))
+            return checks, Clarification("absent_anchor", f"There is no {head} in the map{tail}.", key,
+                                         [{"id": i, "label": lab, "score": round(s, 4)} for i, lab, s in b.near_misses])
+        checks.append(Check("anchor_present", True, True, subject=key))
+        top = b.top
+        sc = b.breakdown.get(top) if top else None
+        plaus = self._plausible(b)
+        # nested referents that are absent, or relational modifiers / attributes the best candidate misses
+        for r in b.relations:
+            if r.anchor is not None and r.anchor.absent:
+                ih = _head(r.anchor.referent)
+                checks.append(Check("modifier_referent_present", False, True, detail=f"no {ih} in the map",
+                                    subject=key))
+                q, opts = self._which(ref, plaus if len(plaus) > 1 and b.top_prob < 0.99 else [top], b, graph)
+                mod = f"{PRED_WORDS.get(r.predicate, r.predicate)} {_phrase(r.anchor.referent)}"
+                return checks, Clarification("unsatisfied_modifier", f"There is no {ih} in the map, so '{mod}' "
+                                             f"does not tell which {head}; {q}", key, opts)
+        # absolute predicates only (in a room, on, above, below): "near" / "closest to" / directions are
+        # comparative, the Grounding Agent already picked the candidate that meets them best
+        strict = [r for r in b.relations if r.anchor is not None and r.predicate in STRICT_RELATIONS]
+        if sc is not None and strict:
+            ok = sc.relations >= cfg.relation_min
+            checks.append(Check("modifiers_satisfied", ok, True, sc.relations, cfg.relation_min, subject=key))
+            if not ok:
+                rr = next(r for r in ref.relations if r.predicate in STRICT_RELATIONS)
+                what = f"{head} {PRED_WORDS.get(rr.predicate, rr.predicate)} {_phrase(rr.anchor)}"
+                cands = [i for i in plaus if i in b.labels]
+                q, opts = self._which(ref, cands if len(cands) > 1 else [top], b, graph)
+                if len(cands) <= 1:
+                    q = f"the only {b.labels.get(top, head)} is {self._only(top, graph)}; do you mean that one?"
+                return checks, Clarification("unsatisfied_modifier", f"There is no {what}; {q}", key, opts)
+        attrs = [a for a in ref.attributes if a]
+        if sc is not None and attrs:
+            ok = sc.attributes >= cfg.attribute_min
+            checks.append(Check("attributes_satisfied", ok, True, sc.attributes, cfg.attribute_min, subject=key))
+            if not ok:
+                q, opts = self._which(ref, plaus, b, graph)
+                if len(plaus) <= 1:
+                    q = f"the only {b.labels.get(top, head)} is {self._only(top, graph)}; do you mean that one?"
+                return checks, Clarification("unsatisfied_modifier", f"There is no {' '.join(attrs)} {head}; {q}",
+                                             key, opts)
+        if not confidence:
+            return checks, None
+        same = self._same_place(plaus, graph)
+        ok_p = b.top_prob >= cfg.min_top_prob or same
+        ok_m = b.margin >= cfg.min_margin or same
+        ok_h = b.normalized_entropy <= cfg.max_normalized_entropy or same or b.top_prob >= 0.9
+        note = "candidates are at one place" if same else ""
+        checks += [Check("anchor_top_prob", ok_p, True, b.top_prob, cfg.min_top_prob, note, key),
+                   Check("anchor_margin", ok_m, True, b.margin, cfg.min_margin, note, key),
+                   Check("anchor_entropy", ok_h, True, b.normalized_entropy, cfg.max_normalized_entropy, note, key)]
+        if ok_p and ok_m and ok_h:
+            return checks, None
+        q, opts = self._which(ref, plaus, b, graph)
+        return checks, Clarification("ambiguous_anchor", q[0].upper() + q[1:], key, opts)
+
+    def _only(self, oid: str | None, graph: SceneGraph) -> str:
+        o = graph.objects.get(oid or "")
+        if o is None:
+            return str(oid)
+        return f"in the {graph.rooms[o.room].label}" if o.room in graph.rooms else \
+            f"at ({o.center[0]:.1f}, {o.center[1]:.1f})"
+
+    # ------------------------------------------------------------ frames
+    def frame_question(self, d: GoalDensity, clauses: Sequence[Clause]) -> tuple[list[Check], Clarification | None]:
+        checks: list[Check] = []
+        for rep in d.clauses:
+            c = clauses[rep.index]
+            amb = bool(rep.ambiguous_frame) and c.frame == "auto"
+            ang = (rep.alternative or {}).get("angle_deg")
+            checks.append(Check("frame_unambiguous", not amb, self.cfg.ask_on_frame_ambiguity, ang, self.ambiguity_deg,
+                                f"{rep.frame} chosen ({rep.frame_reason})", f"clauses[{rep.index}]"))
+            if amb and self.cfg.ask_on_frame_ambiguity:
+                label = rep.candidates[0].get("label") or _head(c.anchor)
+                dist = f"{c.distance_m:g} m " if c.distance_m is not None else ""
+                q = (f"'{dist}{PRED_WORDS.get(c.predicate, c.predicate)} the {label}' — from your view or "
+                     f"from the {label}'s own front?")
+                alt = (rep.alternative or {}).get("frame")
+                return checks, Clarification("ambiguous_frame", q[0].upper() + q[1:], f"clauses[{rep.index}]",
+                                             [{"frame": rep.frame}, {"frame": alt}])
+        return checks, None
+
+    # ------------------------------------------------------------ the goal
+    def check_goal(self, d: GoalDensity | None, sel: GoalSelection | None, clauses: Sequence[Clause],
+                   require_nav: bool = True) -> list[Check]:
+        cfg = self.cfg
+        if d is None or sel is None or sel.goal is None:
+            return [Check("density_nonempty", False, True, detail="no free cell satisfies the clauses", subject="goal")]
+        checks = [Check("density_nonempty", True, True, subject="goal"),
+                  Check("free_mass", d.free_mass >= cfg.min_free_mass, False, d.free_mass, cfg.min_free_mass,
+                        subject="goal")]
+        g = np.asarray(sel.goal.xyz, float)
+        for rep in d.clauses:
+            c = clauses[rep.index]
+            cand = max(rep.candidates, key=lambda k: k.get("posterior", 0.0))
+            a = d.anchors.get(cand["anchor_id"])
+            if a is None:
+                continue
+            checks += self._clause_checks(rep.index, c, cand, a, d.anchors.get(cand.get("anchor2_id") or ""), g)
+        if require_nav:
+            nav = sel.nav
+            ok, why = self.nav_ok(nav)
+            dist = None if nav is None else nav.distance_to_goal
+            checks.append(Check("reachable", ok, True, dist, self.cfg.max_nav_distance_m, why, "goal"))
+        return checks
+
+    def nav_ok(self, nav: Any) -> tuple[bool, str]:
+        """Whether a NavPose reaches the goal: found, connected to the robot, in sight of the goal, near it."""
+        if nav is None:
+            return False, "no navigation pose"
+        ok = bool(nav.reachable) and nav.connected_to_robot is not False
+        why = nav.note or ("not connected to the robot" if nav.connected_to_robot is False else "")
+        if nav.note.startswith("no line of sight"):
+            ok = False  # the nearest reachable cell cannot see the goal: it is behind a wall
+        if nav.distance_to_goal > self.cfg.max_nav_distance_m:
+            ok, why = False, why or f"the nearest reachable pose is {nav.distance_to_goal:.1f} m from the goal"
+        return ok, why
+
+    def _clause_checks(self, i: int, c: Clause, cand: dict, a: AnchorGeom, a2: AnchorGeom | None,
+                       g: np.ndarray) -> list[Check]:
+        cfg, subj, kind = self.cfg, f"clauses[{i}]", cand.get("kind")
+        f = cfg.hedged_tol_factor if c.hedged else 1.0
+        out: list[Check] = []
+        v = g - a.center
+        if kind in ("dirmetric", "ring", "vertical") and c.distance_m is not None:
+            d0 = float(cand["d0"])
+            if kind == "vertical":
+                dist = abs(float(v[2]))
+            elif cand.get("distance_from") == "surface":
+                dist = float(box_surface_distance(np.array([g[0]]), np.array([g[1]]), a)[0])
+            else:
+                dist = float(np.hypot(v[0], v[1]))
+            tol = f * max(cfg.metric_tol_m, cfg.metric_tol_frac * d0)
+            out.append(Check("metric_satisfied", abs(dist - d0) <= tol, False, dist, d0,
+                             f"|{dist:.3f} - {d0:.3f}| m, tolerance {tol:.3f} m", subj))
+        if kind in ("dirmetric", "vertical"):
+            u = np.asarray(cand["direction"], float)
+            if kind == "vertical":
+                ang = math.degrees(math.atan2(float(np.hypot(v[0], v[1])), float(v[2]) * float(np.sign(u[2]) or 1)))
+            else:
+                n = float(np.hypot(v[0], v[1]))
+                cosv = float(np.dot(v[:2], u[:2]) / max(n * float(np.hypot(u[0], u[1])), 1e-12)) if n > 1e-9 else -1.0
+                ang = math.degrees(math.acos(max(-1.0, min(1.0, cosv))))
+            tol = min(180.0, f * cfg.direction_tol_deg)
+            out.append(Check("direction_satisfied", ang <= tol, False, ang, tol, f"{cand.get('frame')} frame", subj))
+        elif kind == "between" and a2 is not None:
+            pq = a2.xy - a.xy
+            L = float(np.hypot(*pq)) or 1e-9
+            s = float(np.dot(g[:2] - a.xy, pq)) / (L * L)
+            across = abs(float(np.cross(pq, g[:2] - a.xy))) / L
+            ok = -0.05 <= s <= 1.05 and across <= f * max(0.25 * L, cfg.metric_tol_m)
+            out.append(Check("between_satisfied", ok, False, s, None, f"along {s:.2f}, across {across:.2f} m", subj))
+        elif kind == "near":
+            dist = float(box_surface_distance(np.array([g[0]]), np.array([g[1]]), a)[0])
+            lim = float(cand["gap"]) + 3.0 * float(cand["sigma_m"])
+            out.append(Check("near_satisfied", dist <= lim, False, dist, lim, "gap to the box (m)", subj))
+        elif kind in ("on", "inside"):
+            ok = bool(box_inside(np.array([g[0]]), np.array([g[1]]), a, inset=-0.05)[0])
+            out.append(Check(f"{c.predicate}_satisfied", ok, False, detail="goal over the anchor's box", subject=subj))
+        elif kind == "region":
+            dist = float(box_surface_distance(np.array([g[0]]), np.array([g[1]]), a)[0])
+            out.append(Check("in_satisfied", dist <= 0.25, False, dist, 0.25, "distance outside the room (m)", subj))
+        return out
+
+    # ------------------------------------------------------------ retries
+    def plan_retries(self, checks: Sequence[Check], d: GoalDensity | None, clauses: Sequence[Clause],
+                     beliefs: Sequence[Belief | None], tried: set) -> list[RetryPlan]:
+        """Corrective retries for the failed goal checks, most conservative first, untried only."""
+        failed = [c for c in checks if not c.passed]
+        if not failed:
+            return []
+        hard = any(c.hard for c in failed)
+        plans: list[RetryPlan] = []
+        bad = {int(c.subject[8:-1]) for c in failed if c.subject.startswith("clauses[")}
+        reason = "; ".join(f"{c.name} failed" + (f" ({c.detail})" if c.detail else "") for c in failed[:3])
+        if d is not None:
+            for rep in d.clauses:
+                alt = (rep.alternative or {}).get("frame")
+                if alt and clauses[rep.index].frame == "auto" and (rep.index in bad or hard):
+                    plans.append(RetryPlan("other_frame", reason, rep.index, {"frame": alt}))
+        if hard or (d is not None and d.free_mass < self.cfg.min_free_mass):
+            plans.append(RetryPlan("wider_sigma", reason, None, {"factor": self.cfg.wider_sigma_factor}))
+        if hard:
+            for i, b in enumerate(beliefs):
+                if b is None or b.kind != "object":
+                    continue
+                nxt = [cid for cid, p in b.candidates[1:] if p >= self.cfg.retry_min_prob]
+                if nxt:
+                    plans.append(RetryPlan("next_anchor", reason, i, {"anchor": nxt[0]}))
+        return [p for p in plans if p.key not in tried]
