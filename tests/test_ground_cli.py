@@ -97,7 +97,7 @@ def test_readable_summary() -> None:
     for words in ("understood: right_of", "frame relative", "anchor: fridge_1", "go to", "top-5 waypoints", "timings"):
         assert words in r.stdout, words
     r = run("--map", GT, "go 1 m to the left of the sofa", "--robot-pose", "4,7.5,0")
-    assert r.exit_code == 2 and "from your view" in r.stdout
+    assert r.exit_code == 0 and "frame relative" in r.stdout  # default frame used, the ambiguity reported
 
 
 @pytest.mark.parametrize("text,code", [("go two meters to the right of the fridge", 0), ("go to the chair", 2)])

@@ -219,22 +219,23 @@ def test_unmet_modifier_asks(gt, grounder) -> None:
     assert res.exit_code == 2 and res.clarification.startswith("There is no purple chair")
 
 
-def test_frame_ambiguity_asks_and_a_cue_decides(gt, grounder) -> None:
-    # the robot faces the sofa, which faces the robot: its left and the viewer's left are opposite
+def test_frame_ambiguity_is_reported_and_a_console_may_ask(gt, grounder) -> None:
+    # the robot faces the sofa, which faces the robot: its left and the viewer's left are opposite.
+    # Design notes §3: the default frame is used and the Verifier says so; a console may ask.
     res = grounder.ground("go 1 m to the left of the sofa", gt.graph, gt.freespace, POSE)
+    assert res.status == "grounded" and res.frame == "relative"
+    assert any(c.name == "frame_unambiguous" and not c.passed for c in res.checks)
+    asking = Grounder(GroundingConfig(verifier={"ask_on_frame_ambiguity": True}))
+    res = asking.ground("go 1 m to the left of the sofa", gt.graph, gt.freespace, POSE)
     assert res.exit_code == 2 and res.clarification_kind == "ambiguous_frame"
     assert "from your view" in res.clarification and "sofa's own front" in res.clarification
     frames = {o["frame"]: o["goal_xyz"] for o in res.options}
     assert set(frames) == {"relative", "intrinsic"} and all(v is not None for v in frames.values())
     assert frames["relative"][1] < frames["intrinsic"][1]  # viewer's left = south, the sofa's own left = north
-    res = grounder.ground("go 1 m to the left of the sofa from my view", gt.graph, gt.freespace, POSE)
+    res = asking.ground("go 1 m to the left of the sofa from my view", gt.graph, gt.freespace, POSE)
     assert res.status == "grounded" and res.frame == "relative"
-    res = grounder.ground("go 1 m to the sofa's left", gt.graph, gt.freespace, POSE)
+    res = asking.ground("go 1 m to the sofa's left", gt.graph, gt.freespace, POSE)
     assert res.status == "grounded" and res.frame == "intrinsic"
-    cfg = GroundingConfig(verifier={"ask_on_frame_ambiguity": False})
-    res = Grounder(cfg).ground("go 1 m to the left of the sofa", gt.graph, gt.freespace, POSE)
-    assert res.status == "grounded" and res.frame == "relative"
-    assert any(c.name == "frame_unambiguous" and not c.passed for c in res.checks)
 
 
 def test_parse_failure_raises(gt, grounder) -> None:

@@ -98,7 +98,7 @@ def _density(g, clause: Clause, anchor: str, fs, pose=None):
 def test_goal_checks_and_frame_question() -> None:
     g = graph_of(obj("sofa_1", "sofa", [5, 5, 0.4], [0.9, 2.0, 0.8], yaw=0.0))  # faces +x
     fs = open_space(g)
-    v = Verifier()
+    v = Verifier(VerifierConfig(ask_on_frame_ambiguity=True))
     c = Clause("in_front_of", ref("the sofa", "sofa"), distance_m=2.0)
     d, sel = _density(g, c, "sofa_1", fs)
     checks = {ch.name: ch for ch in v.check_goal(d, sel, [c])}

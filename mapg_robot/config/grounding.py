@@ -46,7 +46,7 @@ class VerifierConfig(_Strict):
     max_nav_distance_m: float = Field(3.0, gt=0, le=100, description="Farthest a nav pose may be from the goal")
     hedged_tol_factor: float = Field(2.0, ge=1, le=10, description="Tolerances times this for 'about', 'roughly'")
     # ---- retries and questions
-    ask_on_frame_ambiguity: bool = Field(True, description="Ask when intrinsic and relative readings differ > "
+    ask_on_frame_ambiguity: bool = Field(False, description="Ask when intrinsic and relative readings differ > "
                                          "spatial.ambiguity_deg and the command does not decide")
     max_retries: int = Field(4, ge=0, le=20, description="Corrective retries per command")
     retry_budget_ms: float = Field(250.0, gt=0, le=60000, description="No new retry once the densities took this long")

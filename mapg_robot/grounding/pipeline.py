@@ -395,7 +395,8 @@ class Grounder:
             at = f" (the goal is at {g[0]:.2f}, {g[1]:.2f})" if g is not None else ""
             return self._ask(out, Clarification("unreachable", f"I cannot reach a spot {_phrase(c0)} from where I "
                                                 f"am{at}; should I get as close as I can?", "goal"), ledger)
-        out.warnings = [f"{c.name} ({c.subject}): {c.detail}" for c in a.checks if not c.passed]
+        failed = [c for c in (*out.checks, *a.checks) if not c.passed]
+        out.warnings = list(dict.fromkeys(f"{c.name} ({c.subject}): {c.detail}" for c in failed))
         out.goal_xyz = tuple(float(v) for v in sel.goal.xyz)
         out.waypoints = [tuple(float(v) for v in w.as_list()) for w in sel.waypoints]
         out.nav = sel.nav

@@ -295,8 +295,12 @@ class Verifier:
             c = clauses[rep.index]
             amb = bool(rep.ambiguous_frame) and c.frame == "auto"
             ang = (rep.alternative or {}).get("angle_deg")
+            other = (rep.alternative or {}).get("frame")
+            detail = f"{rep.frame} chosen ({rep.frame_reason})"
+            if amb and other and ang is not None:
+                detail += f"; the {other} reading points {ang:.0f} deg away — say 'from my view' or 'its left' to choose"
             checks.append(Check("frame_unambiguous", not amb, self.cfg.ask_on_frame_ambiguity, ang, self.ambiguity_deg,
-                                f"{rep.frame} chosen ({rep.frame_reason})", f"clauses[{rep.index}]"))
+                                detail, f"clauses[{rep.index}]"))
             if amb and self.cfg.ask_on_frame_ambiguity:
                 label = rep.candidates[0].get("label") or _head(c.anchor)
                 dist = f"{c.distance_m:g} m " if c.distance_m is not None else ""

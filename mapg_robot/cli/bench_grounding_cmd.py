@@ -1,0 +1,146 @@
+"""`mapg bench grounding`: the MAPG-Bench-style grounding benchmark on simulated apartments.
+
+Register with `app.command("grounding")(bench_grounding_cmd.grounding)` on the `bench` typer.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+
+from mapg_robot.cli.common import ConfigOpt, console
+
+#: (column, key in a metric row, format); a tuple of keys is printed as "a/b"
+COLUMNS = (("n", "n", "{:d}"), ("parse", "parse_acc", "{:.2f}"), ("anchor", "anchor_pick_sr", "{:.2f}"),
+           ("O–W med/mean m", ("ow_median_m", "ow_mean_m"), "{:.3f}"), ("O–O m", "oo_mean_m", "{:.3f}"),
+           ("yaw °", "yaw_mean_deg", "{:.2f}"), ("pitch °", "pitch_mean_deg", "{:.2f}"),
+           ("success", "success_rate", "{:.2f}"), ("answered", "answered_rate", "{:.2f}"),
+           ("sel @1/@2", ("obj_sel_top1", "obj_sel_top2"), "{:.2f}"), ("nav SR", "nav_sr", "{:.2f}"),
+           ("clarify", "clarify_rate", "{:.2f}"), ("p50/p95 ms", ("latency_p50_ms", "latency_p95_ms"), "{:.0f}"))
+
+
+def _cell(r: dict, key, fmt: str) -> str:
+    keys = key if isinstance(key, tuple) else (key,)
+    vals = [r.get(k) for k in keys]
+    if all(v is None for v in vals):
+        return "-"
+    return "/".join("-" if v is None else fmt.format(v) for v in vals)
+
+
+def metric_table(title: str, rows: dict[str, dict], caption: str | None = None):
+    from rich.table import Table
+
+    t = Table(title=title, caption=caption)
+    t.add_column("rows", no_wrap=True)
+    for name, _, _ in COLUMNS:
+        t.add_column(name, justify="right")
+    for name, r in rows.items():
+        t.add_row(name, *(_cell(r, k, f) for _, k, f in COLUMNS))
+    return t
+
+
+def paper_table(report: dict):
+    from rich.table import Table
+
+    t = Table(title="Beside the paper (Table I, MAPG-Bench on HM3D; ours: this benchmark)",
+              caption="ours: O–O over all queries with a point goal, O–W over object-to-world queries, obj. sel. = best of "
+                      "top-1/top-2; TSR needs a closed-loop run, ours shows the nav-pose SR (within 0.25 m of the "
+                      "reference pose) instead")
+    for c in ("method", "O–O (m)", "O–W (m)", "yaw (°)", "pitch (°)", "obj. sel.", "TSR", "anchor pick"):
+        t.add_column(c, justify="left" if c == "method" else "right")
+    f = lambda v, nd=2: "-" if v is None else f"{v:.{nd}f}"  # noqa: E731
+    for r in report["paper"]:
+        t.add_row(r["method"], f(r["oo_m"]), f(r["ow_m"]), f(r["yaw_deg"], 1), f(r["pitch_deg"], 1), f(r["obj_sel"]),
+                  f(r["tsr"]), f(r["anchor_pick_sr"]))
+    for name, key in (("MAPG (ours, embedded)", "ours"), ("nearest-object baseline (ours)", "baseline")):
+        tab = report.get(key)
+        if not tab:
+            continue
+        o, ow = tab["overall"], tab["overall_object_to_world"]
+        t.add_row(f"[bold]{name}[/]", f(o["oo_mean_m"]), f(ow["ow_mean_m"]),
+                  f(o["yaw_mean_deg"], 1), f(o["pitch_mean_deg"], 1), f(o["obj_sel_top2"]), f(o["nav_sr"]),
+                  f(o["anchor_pick_sr"]))
+    return t
+
+
+def print_report(report: dict) -> None:
+    from rich.table import Table
+
+    ours = report["ours"]
+    console.print(metric_table("MAPG (ours) per category", ours["per_category"]))
+    console.print(metric_table("MAPG (ours) overall", {"all (no ambiguous)": ours["overall"],
+                                                        "object-to-world": ours["overall_object_to_world"],
+                                                        "object-to-object": ours["overall_object_to_object"]},
+                               caption=report["meta"]["scoring"]))
+    if report.get("baseline"):
+        b = report["baseline"]
+        console.print(metric_table("Nearest-object baseline (GraphEQA-like)",
+                                   {**b["per_category"], "overall": b["overall"]}))
+    console.print(paper_table(report))
+    mode = report["meta"]["mode"]
+    t = Table(title="Targets (set for ground-truth scene graphs)" + ("" if mode == "gt" else f"; this run: {mode} graphs"))
+    for c in ("metric", "value", "target", "pass"):
+        t.add_column(c, justify="left" if c == "metric" else "right")
+    for k, v in report["targets"].items():
+        ok = v["pass"]
+        t.add_row(k, _cell(v, "value", "{:.3f}"), v["target"], "-" if ok is None else ("[green]yes[/]" if ok else "[red]no[/]"))
+    console.print(t)
+    for cat, causes in report["failures"].items():
+        console.print(f"[bold]{cat}[/] failures: " + "; ".join(f"{c['count']}/{c['of']} {c['cause']} "
+                                                                 f"(e.g. \"{c['examples'][0]['text']}\")" for c in causes[:3]),
+                      highlight=False, soft_wrap=True)
+    for n in report["meta"]["notes"]:
+        console.print(f"[yellow]note:[/] {n}")
+
+
+def grounding(
+    seeds: Annotated[int, typer.Option(help="Number of simulated scenes (seeds seed0, seed0+1, ...).")] = 10,
+    queries: Annotated[int, typer.Option(help="Number of generated queries (all categories).")] = 300,
+    mode: Annotated[str, typer.Option(help="'gt': ground-truth scene graphs; 'mapped': graphs built by 'mapg map'.")] = "gt",
+    maps: Annotated[Optional[list[Path]], typer.Option("--maps", help="Map folders from 'mapg map' (mode mapped; repeatable). "
+                                                        "Default: simulate and map the seeds into cache/bench_grounding.")] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Report folder (report.json, queries.json, summary.png).")] = Path("out/bench_grounding"),
+    seed0: Annotated[int, typer.Option(help="First scene seed.")] = 100,
+    no_baseline: Annotated[bool, typer.Option("--no-baseline", help="Skip the nearest-object baseline.")] = False,
+    cache: Annotated[Path, typer.Option("--cache", help="Where scene sidecars (and, for --mode mapped, logs and maps) are kept.")] = Path("cache/bench_grounding"),
+    config: ConfigOpt = None,
+) -> None:
+    """Generate spatial queries with ground truth on simulated apartments, ground them with MAPG and a
+    nearest-object baseline, and report the paper's Table I metrics per category.
+
+    Examples:
+
+      mapg bench grounding --seeds 10 --queries 300
+
+      mapg bench grounding --mode mapped --maps maps/s100 --maps maps/s101
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from mapg_robot.bench.grounding.run import run_benchmark
+    from mapg_robot.errors import MapgError
+
+    if mode not in ("gt", "mapped"):
+        raise MapgError(f"--mode must be 'gt' or 'mapped' (got '{mode}')")
+    if seeds < 1 or queries < 1:
+        raise MapgError("--seeds and --queries must be at least 1")
+    cfg = None
+    if config is not None:
+        from mapg_robot.config.grounding import load_grounding_config
+
+        cfg = load_grounding_config(config)
+    with Progress(TextColumn("[bold]{task.description}[/]"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console, transient=True) as bar:
+        task = bar.add_task("preparing scenes", total=None)
+
+        def progress(stage: str, done: int, total: int) -> None:
+            bar.update(task, description=stage, completed=done, total=total)
+        try:
+            report = run_benchmark(seeds, queries, mode, maps, out, seed0=seed0, baseline=not no_baseline, config=cfg,
+                                   progress=progress, cache_dir=cache, log=lambda s: bar.update(task, description=s))
+        except ValueError as e:
+            raise MapgError(str(e)) from None
+    print_report(report)
+    console.print(f"report: {out / 'report.json'}  summary: {out / 'summary.png'}  queries: {out / 'queries.json'}  "
+                  f"({report['meta']['wall_s']:.0f} s)")
