@@ -36,8 +36,10 @@ test: venv
 	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: venv
-	$(BIN)/mapg bench bus
-	$(BIN)/mapg bench replay $(DEFAULT_LOG)
+	$(BIN)/mapg bench bus --report out/bench_bus.json
+	$(BIN)/mapg bench replay $(DEFAULT_LOG) --report out/bench_replay.json
+	$(BIN)/mapg map $(DEFAULT_LOG) --out out/maps/default
+	$(BIN)/mapg bench grounding --seeds 10 --queries 360 --out out/bench_grounding
 
 clean:
 	rm -rf $(VENV) cache out

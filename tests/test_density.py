@@ -292,3 +292,17 @@ def test_directional_default_beyond_a_room():
     g = scene(rooms=(kitchen,))
     d = ground(g, ResolvedClause(Clause("east_of", ref("kitchen")), "kitchen_1"))
     assert np.hypot(*(peak(d).xyz[:2] - [5.0, 1.5])) < RES and peak(d).xyz[2] == 0.0
+
+
+def test_goal_height_comes_from_the_clause_that_fixes_the_point():
+    """'in the kitchen, 1 m in front of the table': the room clause comes first, but the goal sits at
+    the table's center height (design notes §3), not on the room's floor."""
+    table = obj("table_1", [5.0, 5.0, 0.375], [1.2, 0.8, 0.75], yaw=0.0)
+    kitchen = RoomNode("kitchen_1", "kitchen", np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]))
+    g = scene(table, rooms=(kitchen,))
+    d = ground(g, ResolvedClause(Clause("in", ref("kitchen")), "kitchen_1"),
+               ResolvedClause(Clause("in_front_of", ref("table"), distance_m=1.0, frame="intrinsic"), "table_1"),
+               fs=open_space(g))
+    p = peak(d)
+    assert p.xyz[0] == pytest.approx(6.0, abs=0.06) and p.xyz[1] == pytest.approx(5.0, abs=0.06)
+    assert p.xyz[2] == pytest.approx(0.375, abs=1e-6)

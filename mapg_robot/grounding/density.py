@@ -322,7 +322,7 @@ class SpatialAgent:
         for cl in clause_logs[1:]:
             composed += cl
         t2 = time.perf_counter()
-        zc = next((i for i, ss in enumerate(specs) if ss[0].zmode == "3d"), 0)
+        zc = min(range(len(specs)), key=lambda i: (_z_rank(resolved[i].clause.predicate, specs[i][0].zmode), i))
         zvals = np.array([s.z for s in specs[zc]])
         zsel: int | np.ndarray = 0
         if len(specs[zc]) > 1 and (np.ptp(zvals) > 1e-6 or specs[zc][0].zmode == "3d"):
@@ -422,3 +422,17 @@ def _report(i: int, c: Clause, ss: list[KernelSpec], pruned: list[str], mix: tup
     return ClauseReport(i, c.predicate, ss[0].kind, top.frame, top.reason, top.ambiguous, top.alternative, cands,
                         pruned)
 
+
+
+_POINT_FIXING = {"left_of", "right_of", "in_front_of", "behind", "between", "towards", "away_from",
+                 "north_of", "south_of", "east_of", "west_of"}
+
+
+def _z_rank(predicate: str, zmode: str) -> int:
+    """Which clause sets the goal height: a vertical one (on/above/below), else the one that fixes
+    the point (a direction), else a proximity one; a room ("in the kitchen") only when alone."""
+    if zmode == "3d":
+        return 0
+    if predicate in _POINT_FIXING:
+        return 1
+    return 3 if predicate == "in" else 2
