@@ -45,14 +45,9 @@ def make_frontend(cfg, static_tf: StaticTf):
         from mapg_robot.mapping.scan2d import Scan2DFrontEnd
 
         return Scan2DFrontEnd(cfg.mapping.odom, static_tf, cfg.robot)
-    if kind == "lidar3d":
-        from mapg_robot.mapping.lidar3d import Lidar3DFrontEnd
-
-        return Lidar3DFrontEnd.from_app_config(cfg, static_tf)
-    if kind == "rgbd":
-        from mapg_robot.mapping.rgbd import RgbdFrontEnd
-
-        return RgbdFrontEnd.from_app_config(cfg, static_tf)
+    if kind in ("lidar3d", "rgbd"):
+        raise MapgError(f"the {kind} front end runs on its own (mapg_robot.mapping.{kind}) but is not wired into "
+                        "mapg map yet; use --frontend scan2d")
     raise MapgError(f"unknown mapping front end '{kind}' (use scan2d, lidar3d or rgbd)")
 
 
