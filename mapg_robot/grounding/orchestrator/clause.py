@@ -60,6 +60,21 @@ def _between(p: "_Parser", pred: str, k: int, text: str) -> tuple[list[Draft], i
     raise need
 
 
+def _midpoint(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int] | None:
+    """ "the midpoint between A and B", "the middle of A and B", "the halfway point between ...": one between."""
+    t = p.t
+    head = " ".join(w for w in np.ref.head.split() if w not in ("exact", "very", "precise"))
+    if np.pronoun or np.viewer or head not in lx.MIDPOINT_NOUNS or np.ref.relations or \
+            any(a not in ("exact", "very") for a in np.ref.attributes):
+        return None
+    ph = t.match_any(np.end, lx.PRED_PHRASES)
+    if ph and lx.PRED_PHRASES[ph] == "between*":
+        return _between(p, "between*", np.end + len(ph), t.text(np.start, np.end + len(ph)))
+    if t.at(np.end) == "of":
+        return _between(p, "middle*", np.end + 1, t.text(np.start, np.end + 1))
+    return None
+
+
 def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
     """ "the spot 2 m left of the sofa", "the point closest to the window": the filler noun names no object."""
     drafts = [Draft(r.predicate, r.anchor, phrase=r.predicate) for r in np.ref.relations]
@@ -106,6 +121,10 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         if pred in ("between*", "middle*"):
             return _between(p, pred, k, text)
         np = parse_np(t, k, True)
+        if np is not None and pred in ("near", "in"):
+            mid = _midpoint(p, np)              # "at the midpoint between A and B"
+            if mid is not None:
+                return mid
         if np is None:
             bare = t.match_any(i, lx.BARE_DIRECTIONS)
             if bare and len(bare) >= len(ph):
@@ -126,6 +145,9 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             np = parse_np(t, i, True)
             if np is not None and mode == "bare" and not (np.has_det or np.known or np.pronoun):
                 np = None
+        mid = _midpoint(p, np) if np is not None else None
+        if mid is not None:
+            return mid
         if np is not None and np.ref.head in lx.FILLER_NOUNS and not np.ref.attributes:
             return _filler(p, np)
         if np is not None:

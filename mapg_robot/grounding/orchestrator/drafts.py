@@ -53,6 +53,8 @@ def _antecedent(ants: list[tuple[Referent, Draft]], drafts_done: list[Draft], wo
 def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | None) -> list[Clause]:
     """Drafts -> clauses; raises Fail for a pronoun without antecedent, two destinations, or two frames."""
     ants: list[tuple[Referent, Draft]] = []
+    if global_head and global_frame == "intrinsic":     # "From the sofa's perspective, go to its left"
+        ants.append((Referent(text=f"the {global_head}", head=global_head), Draft("near")))
     for d in drafts:
         if d.pronoun == "them" or d.pronoun2 == "them":
             named = [r for r, _ in ants]

@@ -41,7 +41,8 @@ _add("behind", _p("behind", "behind of", "in back of", "at the back of", "to the
                   "the rear of", "around the back of", "round the back of", "in the back of"))
 _COMPASS = {"north": "north_of", "south": "south_of", "east": "east_of", "west": "west_of"}
 for _w, _pred in _COMPASS.items():
-    for _pre, _mid in product(("", "to the", "on the", "at the", "the", "to"), ("", "side")):
+    for _pre, _mid in product(("", "to the", "on the", "at the", "the", "to", "due", "to the due", "directly due",
+                               "straight due"), ("", "side")):
         _add(_pred, _p(f"{_pre} {_w} {_mid} of"))
     _add(_pred, _p(f"{_w}ern side of", f"on the {_w}ern side of", f"{_w}ward of", f"{_w}wards of"))
 for _a, _b in product(("north", "south"), ("east", "west")):
@@ -83,6 +84,13 @@ AT_DISTANCE_PHRASES: set[Phrase] = set(_p("from", "away from", "off", "off of", 
 #: "within 2 m of X" -> near with that distance.
 WITHIN_WORDS: set[Phrase] = set(_p("within", "inside", "less than", "no more than", "under", "not more than"))
 
+#: "the midpoint between A and B", "the middle of A and B": nouns naming the point between two anchors.
+MIDPOINT_NOUNS = {"midpoint", "mid point", "middle", "middle point", "centre", "center", "center point",
+                  "centre point", "halfway point", "half way point", "midway point", "mid way point", "halfway",
+                  "midway"}
+#: Intensifiers before a relational modifier: "the lamp right by the tv", "the lamp over in the kitchen".
+MODIFIER_INTENSIFIERS = {"right", "just", "directly", "immediately", "exactly", "over", "somewhere", "very"}
+
 #: Relational modifiers an anchor may carry ("the chair close to the door").
 MODIFIER_PREDICATES = {"near", "in", "on", "above", "below", "left_of", "right_of", "in_front_of", "behind",
                        "closest_to", "farthest_from", "north_of", "south_of", "east_of", "west_of"}
@@ -105,7 +113,7 @@ for _ph in _p("backward", "backwards", "back", "behind", "to the back", "to the 
               "reverse", "backup", "back off"):
     BARE_DIRECTIONS[_ph] = "behind"
 for _w, _pred in _COMPASS.items():
-    for _ph in _p(f"{_w}", f"to the {_w}", f"{_w}ward", f"{_w}wards", f"{_w} side"):
+    for _ph in _p(f"{_w}", f"to the {_w}", f"{_w}ward", f"{_w}wards", f"{_w} side", f"due {_w}", f"to the due {_w}"):
         BARE_DIRECTIONS[_ph] = _pred
 
 #: Possessive direction nouns: "the sofa's left (side)", "its front", "my right".

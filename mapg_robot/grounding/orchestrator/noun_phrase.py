@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from mapg_robot.grounding.clauses import Referent, Relation
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.numbers import is_digits, parse_number
+from mapg_robot.grounding.orchestrator.numbers import Metric, is_digits, parse_metric, parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
 #: Head of the Referent that stands for the viewer (the robot): "to my left", "the stool on the right".
@@ -69,11 +69,14 @@ _PRENOMINAL = {"back", "front", "top", "bottom", "north", "south", "east", "west
 def _is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     w = t[k]
     if is_digits(w) or w in lx.NUMBER_WORDS:
-        if _seat_after_number(t, k) or w == "one" and k > 0 and not is_content(t, k + 1):
+        if _seat_after_number(t, k) or w == "one" and k > 0 and not is_content(t, k + 1) and \
+                t.at(k + 1) not in lx.UNITS:                # "the white one", not "a point one yard ..."
             return False
         got = parse_number(t, k)
         return not (got and is_content(t, got[1]))          # "the two chairs": a count
     if not w.isalpha():
+        return True
+    if _metric_at(t, k):                                    # "a point maybe 250 cm left of ..."
         return True
     if w == "of":
         return not any(t.starts(k - 1, c) or t.starts(k - 2, c) for c in lx.OF_COMPOUNDS)
@@ -89,6 +92,14 @@ def _is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     if t.match_any(k, lx.RELATIVE_CUES) or t.match_any(k, lx.INTRINSIC_FIXED):
         return True
     return w.endswith("ly") and len(w) > 4 and w not in lx.NOUNS
+
+
+def _metric_at(t: Tokens, k: int) -> bool:
+    """A hedged or exact distance starts at k ("maybe 2 m", "at a distance of 4 feet")."""
+    if not (t.match_any(k, lx.HEDGES_BEFORE) or t.match_any(k, lx.EXACT_BEFORE)):
+        return False
+    m = parse_metric(t, k)
+    return isinstance(m, Metric) and m.value_m is not None
 
 
 def _seat_after_number(t: Tokens, k: int) -> bool:
@@ -246,6 +257,12 @@ def _relations(t: Tokens, np: NounPhrase, depth: int) -> None:
             ref.relations.append(Relation("left_of" if t[k + 2] == "left" else "right_of", viewer_ref()))
             np.end = k + 3
             continue
+        if _metric_at(t, k):                      # "... at a distance of 4 feet": a distance, not "at X"
+            break
+        if t.at(k) in lx.MODIFIER_INTENSIFIERS:
+            ph0, ph1 = t.match_any(k, lx.PRED_PHRASES), t.match_any(k + 1, lx.PRED_PHRASES)
+            if ph1 and lx.PRED_PHRASES[ph1] in lx.MODIFIER_PREDICATES and (ph0 is None or ph0 == ("over",)):
+                k += 1                            # "the lamp right by the tv", "the lamp over in the kitchen"
         ph = t.match_any(k, lx.PRED_PHRASES)
         pred = lx.PRED_PHRASES.get(ph) if ph else None
         pred = "in" if pred == "middle*" else pred

@@ -28,7 +28,7 @@ _OO_SKIP = lx.COPULAS - {"right", "exactly"} | {"do", "you", "we", "i", "see", "
                                                 "notice", "know", "currently", "also", "usually", "typically"}
 _WHERE_SKIP = {"is", "are", "was", "would", "will", "can", "could", "should", "do", "does", "i", "we", "you", "find",
                "see", "get", "locate", "be", "exactly", "located", "situated", "it", "go", "stand"}
-_STATIVE = {"stand", "stop", "park", "wait", "stay", "be", "sit", "hold", "rest", "remain", "halt", "end", "finish"}
+_STATIVE = {"keep", "stand", "stop", "park", "wait", "stay", "be", "sit", "hold", "rest", "remain", "halt", "end", "finish"}
 _OO_VERBS = {"name", "identify", "find", "locate", "show", "tell", "list", "give", "pick", "select", "choose"}
 
 
@@ -142,7 +142,7 @@ class _Parser:
                     np.ref.head = np.pronoun
                 self.verb, self.theme, self.i = v, np.ref, np.end
                 return "goto"
-        if v in lx.NAV_VERBS or v in lx.THEME_VERBS:
+        if v in lx.NAV_VERBS or v in lx.THEME_VERBS or v in ("keep", "remain", "hang"):
             self.verb, self.i = v, i + 1
             self._particles()
             return "goto" if v in _STATIVE else "goto_np"
@@ -192,6 +192,15 @@ class _Parser:
         if np is None or np.pronoun or np.viewer:
             return "none"
         self.i = np.end
+        if np.ref.head in lx.FILLER_NOUNS and not self.target:
+            self.qtype = "object_to_world"          # "what is the location 2 m left of X": asks for a place
+            if not np.ref.relations and not np.ref.attributes and t.at(self.i) == "of":
+                of = parse_np(t, self.i + 1, allow_relations=True)   # "what is the location of the fridge"
+                if of is not None and not of.viewer and not of.pronoun:
+                    room = of.ref.head.split()[-1] in lx.ROOM_WORDS
+                    self.drafts.append(Draft("in" if room else "near", of.ref, implicit=True, phrase="of"))
+                    self.i = of.end
+                    return "none"
         if np.ref.head not in lx.TARGET_NOUNS and np.ref.head not in lx.FILLER_NOUNS:
             self.target = Referent(np.ref.text, np.ref.head, list(np.ref.attributes))
         for r in np.ref.relations:
@@ -238,7 +247,8 @@ class _Parser:
                 self._particles()
                 j, mode2 = self.i, ("goto" if v in _STATIVE else "goto_np")
             self.i = j
-            if j >= len(t):
+            if j >= len(t) or self._trailing_copula(j):
+                self.i = len(t)
                 return
             if not self.drafts:
                 raise Fail(f"could not understand '{self.rest()}'", "leftover")
@@ -259,6 +269,14 @@ class _Parser:
                 last.predicate, last.frame, last.phrase = n0.predicate, n0.frame, n0.phrase
                 continue
             self.drafts.extend(new)
+
+    def _trailing_copula(self, j: int) -> bool:
+        """ "where would 3 m left of the sofa be?": a final "be" (+ "located") ends a where-question."""
+        t = self.t
+        if not self.text.lower().lstrip().startswith("where") or t.at(j) not in ("be", "lie", "sit", "end up"):
+            return False
+        rest = [w for w in t.toks[j + 1:] if w not in _PUNCT]
+        return all(w in ("located", "situated", "exactly", "then", "up") for w in rest)
 
     def _no_clause(self, mode: str) -> None:
         t = self.t
