@@ -39,37 +39,12 @@ class FreeSpaceError(MapgError):
 
 def _read_pgm(data: bytes) -> np.ndarray:
     """(rows, cols) uint8 of a binary (P5) or ASCII (P2) 8-bit PGM, row 0 = highest y (image order)."""
-    tokens: list[bytes] = []
-    pos = 0
-    magic_ascii = data[:2] == b"P2"
-    if data[:2] not in (b"P5", b"P2"):
-        raise FreeSpaceError("the occupancy image is not a PGM file (P5 or P2)")
-    while len(tokens) < 4:
-        while pos < len(data) and data[pos:pos + 1].isspace():
-            pos += 1
-        if data[pos:pos + 1] == b"#":
-            pos = data.index(b"\n", pos) + 1
-            continue
-        end = pos
-        while end < len(data) and not data[end:end + 1].isspace():
-            end += 1
-        if end == pos:
-            raise FreeSpaceError("the occupancy PGM header is truncated")
-        tokens.append(data[pos:end])
-        pos = end
-    w, h, maxval = int(tokens[1]), int(tokens[2]), int(tokens[3])
-    if magic_ascii:
-        vals = np.array(data[pos:].split()[: w * h], dtype=np.int64)
-    else:
-        if maxval > 255:
-            raise FreeSpaceError("16-bit occupancy PGMs are not supported")
-        vals = np.frombuffer(data[pos + 1: pos + 1 + w * h], dtype=np.uint8)
-    if vals.size != w * h:
-        raise FreeSpaceError(f"the occupancy PGM is truncated ({vals.size} of {w * h} pixels)")
-    img = vals.reshape(h, w).astype(np.int64)
-    if maxval != 255:
-        img = np.round(img * 255.0 / maxval).astype(np.int64)
-    return img.astype(np.uint8)
+    from mapg_robot.pgm import PgmError, read_pgm
+
+    try:
+        return read_pgm(data, "the occupancy image")
+    except PgmError as e:
+        raise FreeSpaceError(str(e)) from None
 
 
 @dataclass

@@ -338,40 +338,14 @@ def save_map(view: GridView, path: str | Path) -> tuple[Path, Path]:
 
 def _read_pgm(path: Path) -> np.ndarray:
     """(H, W) uint8 image of a binary (P5) or ASCII (P2) PGM, first row = top of the image."""
+    from mapg_robot.pgm import PgmError, read_pgm
+
     try:
-        data = path.read_bytes()
+        return read_pgm(path.read_bytes(), f"map image {path}")
     except OSError as e:
         raise OccupancyError(f"cannot read map image {path}: {e.strerror or e}") from None
-    tokens: list[bytes] = []
-    pos = 0
-    while len(tokens) < 4:  # magic, width, height, maxval (comments start with '#')
-        while pos < len(data) and data[pos:pos + 1].isspace():
-            pos += 1
-        if data[pos:pos + 1] == b"#":
-            pos = data.find(b"\n", pos) + 1 or len(data)
-            continue
-        end = pos
-        while end < len(data) and not data[end:end + 1].isspace():
-            end += 1
-        if end == pos:
-            raise OccupancyError(f"map image {path} is not a PGM file (its header is incomplete)")
-        tokens.append(data[pos:end])
-        pos = end
-    try:
-        magic, (w, h, maxval) = tokens[0], (int(t) for t in tokens[1:])
-    except ValueError:
-        raise OccupancyError(f"map image {path} is not a PGM file (its size is not a number)") from None
-    if magic == b"P5":
-        if maxval > 255:
-            raise OccupancyError(f"map image {path} has 16-bit pixels, which this reader does not support")
-        raw = np.frombuffer(data[pos + 1:pos + 1 + w * h], dtype=np.uint8)
-    elif magic == b"P2":
-        raw = np.array(data[pos:].split()[:w * h], dtype=np.int64)
-    else:
-        raise OccupancyError(f"map image {path} is not a PGM file (magic {magic[:2]!r})")
-    if raw.size != w * h:
-        raise OccupancyError(f"map image {path} is truncated ({raw.size} of {w * h} pixels)")
-    return (raw.reshape(h, w).astype(np.float64) * (255.0 / maxval)).round().astype(np.uint8)
+    except PgmError as e:
+        raise OccupancyError(str(e)) from None
 
 
 def load_map(yaml_path: str | Path) -> GridView:

@@ -121,18 +121,6 @@ def pgm_bytes(occupied: np.ndarray, known: np.ndarray) -> bytes:
 
 def read_pgm(data: bytes) -> np.ndarray:
     """(rows, cols) uint8 of a binary PGM with row 0 = lowest y (flipped back)."""
-    tokens, pos = [], 0
-    while len(tokens) < 4:
-        while data[pos:pos + 1].isspace():
-            pos += 1
-        if data[pos:pos + 1] == b"#":
-            pos = data.index(b"\n", pos) + 1
-            continue
-        end = pos
-        while not data[end:end + 1].isspace():
-            end += 1
-        tokens.append(data[pos:end])
-        pos = end
-    w, h = int(tokens[1]), int(tokens[2])
-    img = np.frombuffer(data[pos + 1: pos + 1 + w * h], dtype=np.uint8).reshape(h, w)
-    return img[::-1].copy()
+    from mapg_robot.pgm import read_pgm as read_image
+
+    return read_image(data, "the ground-truth occupancy image")[::-1].copy()

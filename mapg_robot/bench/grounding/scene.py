@@ -112,23 +112,9 @@ class GtRoom:
 
 def read_pgm(path: Path) -> np.ndarray:
     """(rows, cols) uint8 of a P5 PGM in image order (first row = highest y)."""
-    data = path.read_bytes()
-    if data[:2] != b"P5":
-        raise ValueError(f"{path} is not a binary PGM")
-    tokens, pos = [], 2
-    while len(tokens) < 3:
-        while data[pos:pos + 1].isspace():
-            pos += 1
-        if data[pos:pos + 1] == b"#":
-            pos = data.index(b"\n", pos) + 1
-            continue
-        end = pos
-        while not data[end:end + 1].isspace():
-            end += 1
-        tokens.append(int(data[pos:end]))
-        pos = end
-    w, h, _ = tokens
-    return np.frombuffer(data[pos + 1:pos + 1 + w * h], dtype=np.uint8).reshape(h, w)
+    from mapg_robot.pgm import read_pgm as read_image
+
+    return read_image(path.read_bytes(), str(path))
 
 
 @dataclass
