@@ -76,3 +76,16 @@ def test_log_without_scans_is_one_sentence(tmp_path, small_log):
     assert p.returncode == 1 and "Traceback" not in p.stderr
     assert "no keyframes" in p.stderr or "no usable scans" in p.stderr
     assert not (tmp_path / "m").exists()
+
+
+def test_map_with_the_3d_lidar_front_end(tmp_path):
+    log = tmp_path / "full.mcap"
+    subprocess.run([*MAPG, "sim", "--seed", "7", "--profile", "full", "--duration", "6", "--out", str(log)],
+                   check=True, capture_output=True, cwd=REPO, timeout=300)
+    out = tmp_path / "maps" / "full"
+    p = subprocess.run([*MAPG, "map", str(log), "--out", str(out), "--frontend", "lidar3d"], capture_output=True,
+                       text=True, cwd=REPO, timeout=300)
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frontend"] == "lidar3d" and summary["keyframes"] >= 3
+    assert summary["ate_rmse_m"] < 0.10

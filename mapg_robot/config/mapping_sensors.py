@@ -36,6 +36,14 @@ class Lidar3DOdometryConfig(_Strict):
         "auto", description="'absolute' stamps are re-based on the header; 'auto' decides from magnitude")
     use_wheel_prior: bool = Field(True, description="Wheel odometry sets KISS-ICP's motion prior (last_delta)")
     planar: bool = Field(False, description="Project each pose onto SE(2) (ground robot on a flat floor)")
+    correction_gain: float = Field(
+        1.0, ge=0, le=1, description="Share of the registration's correction to the wheel prediction that is kept "
+        "(1 = registration, 0 = wheel odometry); a complementary filter when the wheels are locally better")
+    max_prior_deviation_m: float | None = Field(None, gt=0, description="Registration further than this from the wheel prediction -> the prediction (ok=False)")
+    max_prior_deviation_deg: float | None = Field(None, gt=0, description="Same gate for rotation (deg)")
+    crop_z_base: tuple[float, float] | None = Field(
+        None, description="Keep only points with base_link z in [lo, hi] (m): drops floor and ceiling rings, which "
+        "bias point-to-point ICP on sparse lidars; use with planar (z, roll, pitch are then unobserved)")
     min_points: int = Field(100, ge=1, description="Fewer valid points: the step falls back on the motion prior (ok=False)")
     degeneracy_threshold: float = Field(
         0.0, ge=0, le=0.5, description="Planar point-to-plane eigenvalue ratio below which a step is degenerate; 0 = off")
@@ -55,8 +63,6 @@ class Open3DRgbdSettings(_Strict):
     depth_diff_max: float = Field(0.07, gt=0, description="Max depth difference of a correspondence (m)")
     iterations_per_level: tuple[int, ...] = Field((20, 10, 5), min_length=1, max_length=6,
                                                   description="Iterations per pyramid level, coarsest level first (Open3D order)")
-    max_deviation_m: float = Field(0.15, gt=0, description="Reject if the result departs from the wheel prior by more (m)")
-    max_deviation_deg: float = Field(8.0, gt=0, description="... or by more than this rotation (deg)")
     min_information: float = Field(
         0.02, ge=0, le=1, description="Reject if the weak/strong ratio of the planar translation information is below")
     keyframe_m: float = Field(0.15, gt=0, description="Register against the last keyframe; a new one after this motion (m)")
@@ -72,6 +78,11 @@ class RgbdOdometryConfig(_Strict):
     stride: int | None = Field(None, ge=1, le=32, description="Use every stride-th pixel in u and v; None = from target_points")
     target_points: int = Field(15000, ge=100, description="Auto stride aims at about this many sampled pixels")
     use_wheel_prior: bool = True
+    correction_gain: float = Field(
+        1.0, ge=0, le=1, description="Share of the registration's correction to the wheel prediction that is kept "
+        "(1 = registration, 0 = wheel odometry); a complementary filter when the wheels are locally better")
+    max_prior_deviation_m: float | None = Field(0.15, gt=0, description="Registration further than this from the wheel prediction -> the prediction (ok=False)")
+    max_prior_deviation_deg: float | None = Field(8.0, gt=0, description="Same gate for rotation (deg)")
     planar: bool = Field(True, description="Project each pose onto SE(2) (the head camera rides a planar base)")
     min_points: int = Field(200, ge=1)
     degeneracy_threshold: float = Field(

@@ -38,19 +38,41 @@ class MapperStats:
     per_topic: dict[str, int] = field(default_factory=dict)
 
 
-def make_frontend(cfg, static_tf: StaticTf):
+class Lidar3DStream:
+    """Streams PointCloud2 messages of the robot's 3D lidar into the KISS-ICP 3D front end."""
+
+    def __init__(self, cfg, static_tf: StaticTf, wheel: PoseBuffer):
+        from mapg_robot.config.robot import Lidar3DConfig
+        from mapg_robot.mapping.lidar3d import Lidar3DFrontEnd
+
+        self.topic = (cfg.robot.lidar_3d or Lidar3DConfig()).topic
+        self.static_tf = static_tf
+        self.front = Lidar3DFrontEnd(cfg.mapping.sensors.lidar3d, wheel)
+        self.stats = self.front.stats
+
+    def process(self, topic: str, msg: Any, log_time_ns: int | None = None) -> list:
+        if topic != self.topic:
+            return []
+        frame = self.front.frame_from_msg(msg, self.static_tf.T_base(msg.header.frame_id))
+        step = self.front.process(frame)
+        return [] if step is None else [step]
+
+    def finish(self) -> list:
+        return []
+
+
+def make_frontend(cfg, static_tf: StaticTf, wheel: PoseBuffer):
     """The odometry front end chosen by `mapping.odom.frontend` (all stream (topic, msg) -> steps)."""
     kind = cfg.mapping.odom.frontend
     if kind == "scan2d":
         from mapg_robot.mapping.scan2d import Scan2DFrontEnd
 
         return Scan2DFrontEnd(cfg.mapping.odom, static_tf, cfg.robot)
-    if kind in ("lidar3d", "rgbd"):
-        raise MapgError(f"the {kind} front end runs on its own (mapg_robot.mapping.{kind}) but is not wired into "
-                        "mapg map yet; use --frontend scan2d")
-    raise MapgError(f"unknown mapping front end '{kind}' (use scan2d, lidar3d or rgbd)")
-
-
+    if kind == "lidar3d":
+        return Lidar3DStream(cfg, static_tf, wheel)
+    if kind == "rgbd":
+        raise MapgError("the rgbd front end runs on its own (mapg_robot.mapping.rgbd) but is not wired into "
+                        "mapg map yet; use --frontend scan2d or lidar3d")
 class Mapper:
     """Feed every message with `feed`; call `finish` once; read `graph`, `keyframes`, `occupancy`."""
 
@@ -59,12 +81,12 @@ class Mapper:
         self.cfg = cfg
         m = cfg.mapping
         self.static_tf = StaticTf(calibration, base_frame=cfg.robot.frames.base)
-        self.frontend = make_frontend(cfg, self.static_tf)
+        self.wheel = PoseBuffer(max_extrapolation_s=0.5)
+        self.frontend = make_frontend(cfg, self.static_tf, self.wheel)
         self.pose_graph = pose_graph or PoseGraph2D(m.pose_graph, LoopCloser(m.pose_graph.loop_closure))
         self.fusion = ObjectFusion(m.maps.objects)
         self.occupancy = OccupancyGridMap(config=m.maps.occupancy)
         self.base_graph = scene_graph  # objects from a resumed map are kept
-        self.wheel = PoseBuffer(max_extrapolation_s=0.5)
         self.stats = MapperStats()
         self._pending: deque[tuple[int, str, list]] = deque()
         self._kf_stamps: list[int] = []
