@@ -1,19 +1,21 @@
 """3D lidar odometry front end: PointCloud2 -> SensorFrame (base_link) -> KISS-ICP -> OdometryStep.
 
-Wiring: `pointcloud2_to_frame(msg, static_tf.T_base(msg.header.frame_id), cfg)` gives a
-`SensorFrame` in base_link (non-finite points dropped, range-gated in the sensor frame,
-per-point time in seconds relative to the header stamp); `Lidar3DFrontEnd(cfg, wheel)`
-turns frames into `OdometryStep`s, `wheel` being a `PoseBuffer` of /odom that supplies the
-motion prior (KISS-ICP's `last_delta`) when `use_wheel_prior` is set.
+Wiring: `front = Lidar3DFrontEnd(cfg.mapping.sensors.lidar3d, wheel)` with `wheel` a
+`PoseBuffer` fed from /odom; per PointCloud2, `step = front.process(front.frame_from_msg(msg,
+static_tf))`. `frame_from_msg` (or `pointcloud2_to_frame`) gives a `SensorFrame` in base_link:
+non-finite points dropped, range-gated in the sensor frame, optionally a base-frame height
+slab, per-point time in seconds relative to the header stamp; a missing extrinsic raises
+CalibrationError naming the frame. Wheel odometry between frames is KISS-ICP's motion prior
+(`last_delta`), which drives both the initial guess and the deskew.
 
 Time: KISS-ICP 1.3 normalises the per-point stamps of a frame to [0, 1] itself
 ((t - t_min) / (t_max - t_min)) and deskews every point to the pose at the LAST point
 (normalised time 1) using the frame-to-frame motion. So an OdometryStep is stamped at
 `stamp + max(time_s)` (the end of the sweep), and the wheel prior is taken between
 those end-of-sweep stamps. Ouster (`t`, uint32 ns), Velodyne (`time`, float32 s
-relative), Hesai/Robosense (`timestamp`, float64 absolute s) and Livox
-(`timestamp`, float64 absolute ns, or `offset_time` uint32 ns) are read by configuration
-(`time_field`, `time_unit`, `time_reference`).
+relative), Hesai/Robosense (`timestamp`, float64 absolute s) and Livox (`timestamp`,
+float64 absolute ns, or `offset_time`, uint32 ns) are recognised by `time_field: auto`;
+anything else is named by configuration (`time_field`, `time_unit`, `time_reference`).
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ class FrontEndStats:
     points_cropped: int = 0  # outside the base-frame height slab (floor / ceiling), when configured
     no_wheel_prior: int = 0
     out_of_order: int = 0  # frames whose stamp is not after the previous one (skipped)
+    skipped: int = 0  # frames dropped by a rate limit (min_interval_s)
     seconds: float = 0.0  # processing time spent in process()
 
     def ms_per_frame(self) -> float:
@@ -169,6 +172,14 @@ def deviation(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     return float(np.linalg.norm(D[:3, 3])), float(np.degrees(np.arccos(np.clip((np.trace(D[:3, :3]) - 1) / 2, -1, 1))))
 
 
+def front_end_settings(cfg) -> dict:
+    """KissFrontEnd keyword arguments from a sensor section (Lidar3DOdometryConfig, RgbdOdometryConfig)."""
+    return dict(use_wheel_prior=cfg.use_wheel_prior, planar=cfg.planar, min_points=cfg.min_points,
+                sigma_ok=cfg.sigma_xyz_yaw, sigma_fallback=cfg.sigma_fallback_xyz_yaw,
+                correction_gain=cfg.correction_gain,
+                max_deviation=(cfg.max_prior_deviation_m, cfg.max_prior_deviation_deg))
+
+
 class KissFrontEnd:
     """Shared front-end logic on the KISS-ICP wrapper: wheel prior, start pose, fallback, stats.
 
@@ -208,16 +219,12 @@ class KissFrontEnd:
         finally:
             self.stats.seconds += time.perf_counter() - t_start
 
-    def _prior(self, W: np.ndarray | None, stamp_ns: int, span_ns: int) -> np.ndarray | None:
-        """Wheel motion since the previous frame; for the first frame, over its own sweep (deskew)."""
+    def _prior(self, W: np.ndarray | None) -> np.ndarray | None:
+        """Wheel motion since the previous frame (for the first frame: since its sweep started)."""
         prior = None
-        if self.use_wheel_prior and W is not None:
-            W_from = self._W_prev
-            if W_from is None and span_ns > 0:
-                W_from = self.wheel.at(stamp_ns - span_ns)
-            if W_from is not None:
-                prior = np.linalg.inv(W_from) @ W
-        if self.use_wheel_prior and prior is None and self._W_prev is not None:
+        if self.use_wheel_prior and W is not None and self._W_prev is not None:
+            prior = np.linalg.inv(self._W_prev) @ W
+        elif self.use_wheel_prior and self._W_prev is not None:
             self.stats.no_wheel_prior += 1
         if W is not None:
             self._W_prev = W
@@ -232,10 +239,14 @@ class KissFrontEnd:
         self.stats.frames += 1
         W = self.wheel.at(stamp_ns) if self.wheel is not None and len(self.wheel) else None
         if not self._started:
-            self.odo.reset(W if W is not None else np.eye(4))
+            # Start at the wheel pose; with a sweep span, at the sweep's START, so that the first
+            # registration (deskewed by the wheel motion over the sweep) lands on the wheel pose.
+            W0 = self.wheel.at(stamp_ns - span_ns) if W is not None and span_ns > 0 and self.use_wheel_prior else None
+            self._W_prev = W0
+            self.odo.reset(W0 if W0 is not None else (W if W is not None else np.eye(4)))
             self._T_prev = self.odo.pose
             self._started = True
-        prior = self._prior(W, stamp_ns, span_ns)
+        prior = self._prior(W)
         pts = frame.points_base
         if len(pts) < self.min_points:
             self.stats.empty_frames += 1
@@ -243,9 +254,9 @@ class KissFrontEnd:
         else:
             T_reg = self.odo.register(pts, ts, prior)
             T_pred = self._T_prev @ (prior if prior is not None else self._delta)
-            gain_t, gain_rot, ok = self._judge(frame, T_pred, T_reg)
+            gain_t, gain_rot, ok = self._judge(frame, T_pred, T_reg, prior is not None)
             T = T_reg
-            if prior is not None and (gain_rot < 1.0 or not np.allclose(gain_t, np.eye(3))):
+            if gain_rot < 1.0 or not np.allclose(gain_t, np.eye(3)):
                 self.odo.override_pose(fuse_with_prior(T_pred, T_reg, gain_t, gain_rot))
                 T = self.odo.pose
             step_pts = self._downsample(self.odo.deskewed_points)
@@ -256,17 +267,20 @@ class KissFrontEnd:
         return OdometryStep(stamp_ns=stamp_ns, T_odom_base=T, points_base=step_pts, T_odom_base_wheel=W,
                             sigma_xyz_yaw=(self.sigma_ok if ok else self.sigma_fallback).copy(), ok=ok)
 
-    def _judge(self, frame: SensorFrame, T_pred: np.ndarray, T_reg: np.ndarray) -> tuple[np.ndarray, float, bool]:
+    def _judge(self, frame: SensorFrame, T_pred: np.ndarray, T_reg: np.ndarray,
+               wheel_prior: bool) -> tuple[np.ndarray, float, bool]:
         """(translation gain (3, 3), rotation gain, ok) for the registration's correction to the prediction.
 
-        The configured gain, or 0 (the wheel prior) when the registration departs from the
-        prediction by more than the deviation gates; the RGB-D front end also drops weak axes.
+        The configured gain (1 without wheel odometry: the prediction is then constant velocity),
+        or 0 (the prediction) when the registration departs from it by more than the deviation
+        gates; the RGB-D front end also drops weak axes.
         """
         max_m, max_deg = self.max_deviation
         dev_m, dev_deg = deviation(T_pred, T_reg)
         if (max_m is not None and dev_m > max_m) or (max_deg is not None and dev_deg > max_deg):
             return np.zeros((3, 3)), 0.0, False
-        return self.correction_gain * np.eye(3), self.correction_gain, True
+        gain = self.correction_gain if wheel_prior else 1.0
+        return gain * np.eye(3), gain, True
 
     def _downsample(self, points: np.ndarray) -> np.ndarray:
         from kiss_icp.voxelization import voxel_down_sample
@@ -281,10 +295,7 @@ class Lidar3DFrontEnd(KissFrontEnd):
 
     def __init__(self, cfg: Lidar3DOdometryConfig | None = None, wheel: PoseBuffer | None = None):
         self.cfg = cfg = cfg or Lidar3DOdometryConfig()
-        super().__init__(cfg.kiss, use_wheel_prior=cfg.use_wheel_prior, planar=cfg.planar, min_points=cfg.min_points,
-                         sigma_ok=cfg.sigma_xyz_yaw, sigma_fallback=cfg.sigma_fallback_xyz_yaw, wheel=wheel,
-                         correction_gain=cfg.correction_gain,
-                         max_deviation=(cfg.max_prior_deviation_m, cfg.max_prior_deviation_deg))
+        super().__init__(cfg.kiss, wheel=wheel, **front_end_settings(cfg))
 
     def frame_from_msg(self, msg: Any, tf: StaticTf | np.ndarray) -> SensorFrame:
         """PointCloud2 -> SensorFrame with this front end's gates, counting what was dropped.

@@ -71,8 +71,11 @@ def make_frontend(cfg, static_tf: StaticTf, wheel: PoseBuffer):
     if kind == "lidar3d":
         return Lidar3DStream(cfg, static_tf, wheel)
     if kind == "rgbd":
-        raise MapgError("the rgbd front end runs on its own (mapg_robot.mapping.rgbd) but is not wired into "
-                        "mapg map yet; use --frontend scan2d or lidar3d")
+        from mapg_robot.mapping.rgbd import RgbdStream
+
+        return RgbdStream(cfg, static_tf, wheel)
+    raise MapgError(f"unknown odometry front end {kind!r}; choose scan2d, lidar3d or rgbd")
+
 class Mapper:
     """Feed every message with `feed`; call `finish` once; read `graph`, `keyframes`, `occupancy`."""
 

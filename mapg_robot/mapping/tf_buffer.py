@@ -50,6 +50,11 @@ class PoseBuffer:
     def __len__(self) -> int:
         return len(self._t)
 
+    @property
+    def last_stamp_ns(self) -> int | None:
+        """Stamp of the newest pose, or None while empty."""
+        return self._t[-1] if self._t else None
+
     def add(self, stamp_ns: int, T: np.ndarray) -> None:
         if self._t and stamp_ns <= self._t[-1]:
             self.dropped_out_of_order += 1
