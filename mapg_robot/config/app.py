@@ -20,6 +20,7 @@ from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.config.orchestrator import OrchestratorConfig
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.config.mapping import MappingConfig
+from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.config.robot import RobotConfig
 from mapg_robot.config.sim import SimConfig
 from mapg_robot.errors import ConfigError
@@ -48,6 +49,7 @@ class AppConfig(BaseModel):
     spatial: SpatialConfig = SpatialConfig()
     verifier: VerifierConfig = VerifierConfig()
     map_source: MapSourceConfig = MapSourceConfig()
+    planner: PlannerConfig = PlannerConfig()
 
 
 def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:

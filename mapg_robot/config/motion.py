@@ -1,0 +1,47 @@
+"""Settings of the OMPL path planner (`planner` section of the app config).
+
+The footprint radius and the base kind (swerve = holonomic SE(2), diff = Reeds-Shepp or
+Dubins curves) come from `robot.base`; this section adds the margins, the map semantics and
+the planner's budget. Times are wall-clock seconds, distances metres.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+PLANNERS = ("rrtstar", "informed_rrtstar", "bitstar")
+
+
+class PlannerConfig(BaseModel):
+    """How goals are planned to: OMPL planner, time budget, costmap semantics and margins."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    planner: Literal["rrtstar", "informed_rrtstar", "bitstar"] = Field(
+        "rrtstar", description="OMPL planner: RRT*, Informed RRT* or BIT* (all asymptotically optimal)")
+    time_budget_s: float = Field(0.12, gt=0, le=30, description="Most time one goal may take to plan")
+    refine_s: float = Field(0.03, ge=0, le=30, description="Optimisation time kept after the first solution "
+                            "(the planner stops at budget end or this long after its first solution)")
+    simplify: bool = Field(True, description="Shortcut and smooth the solution (og.PathSimplifier)")
+    simplify_s: float = Field(0.02, ge=0, le=10, description="Time for the simplifier (0 = one pass)")
+    densify_step_m: float = Field(0.05, gt=0, le=1.0, description="Spacing of the returned path's points")
+    unknown_is_free: bool = Field(False, description="Plan through unknown cells (-1) as if they were free")
+    occupied_threshold: int = Field(65, ge=1, le=100, description="Occupancy values >= this are obstacles")
+    free_threshold: int = Field(25, ge=0, le=99, description="Occupancy values <= this are free; "
+                                "between the two thresholds a cell counts as unknown")
+    inflation_m: float = Field(0.05, ge=0, le=2.0, description="Margin added to the footprint radius")
+    max_goals: int = Field(5, ge=1, le=50, description="Goals of a grounding tried (nav pose, then top-k)")
+    diff_space: Literal["reeds_shepp", "dubins"] = Field(
+        "reeds_shepp", description="Curves for kind: diff (Reeds-Shepp may reverse, Dubins only drives forward)")
+    turning_radius_m: float = Field(0.3, gt=0, le=10, description="Minimum turning radius for kind: diff")
+    seed: int | None = Field(None, ge=0, description="Seed OMPL's RNG before every plan (None = random)")
+    start_escape_m: float = Field(0.3, ge=0, le=3.0, description="A start in collision moves to the nearest "
+                                  "valid pose within this distance (0 = refuse)")
+
+    @model_validator(mode="after")
+    def _thresholds(self) -> "PlannerConfig":
+        if self.free_threshold >= self.occupied_threshold:
+            raise ValueError("free_threshold must be below occupied_threshold")
+        return self
