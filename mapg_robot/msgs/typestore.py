@@ -1,7 +1,8 @@
 """The ROS 2 Jazzy typestore (rosbags) plus the message packages it lacks.
 
-vision_msgs is not part of rosbags' Jazzy store; its .msg definitions ship in
-`msg_defs/` and are registered here, so nothing is fetched at run time.
+vision_msgs and foxglove_msgs are not part of rosbags' Jazzy store; their .msg
+definitions ship in `msg_defs/<package>/` and are registered here, so nothing is
+fetched at run time.
 """
 
 from __future__ import annotations
