@@ -21,11 +21,14 @@ class PlannerConfig(BaseModel):
 
     planner: Literal["rrtstar", "informed_rrtstar", "bitstar"] = Field(
         "rrtstar", description="OMPL planner: RRT*, Informed RRT* or BIT* (all asymptotically optimal)")
-    time_budget_s: float = Field(0.12, gt=0, le=30, description="Most time one goal may take to plan")
-    refine_s: float = Field(0.03, ge=0, le=30, description="Optimisation time kept after the first solution "
-                            "(the planner stops at budget end or this long after its first solution)")
+    time_budget_s: float = Field(0.12, gt=0, le=30, description="Planning time per goal once a solution exists "
+                                 "(the planner stops at this time or refine_s after its first solution)")
+    refine_s: float = Field(0.03, ge=0, le=30, description="Optimisation time kept after the first solution")
+    max_time_s: float = Field(0.5, gt=0, le=60, description="Without any solution at time_budget_s, keep "
+                              "searching up to this long before the goal counts as unreachable")
+    range_m: float = Field(0.75, gt=0, le=20, description="RRT* / Informed RRT* extension length (BIT* has none)")
     simplify: bool = Field(True, description="Shortcut and smooth the solution (og.PathSimplifier)")
-    simplify_s: float = Field(0.02, ge=0, le=10, description="Time for the simplifier (0 = one pass)")
+    simplify_s: float = Field(0.03, ge=0, le=10, description="Time for the simplifier (0 = one pass)")
     densify_step_m: float = Field(0.05, gt=0, le=1.0, description="Spacing of the returned path's points")
     unknown_is_free: bool = Field(False, description="Plan through unknown cells (-1) as if they were free")
     occupied_threshold: int = Field(65, ge=1, le=100, description="Occupancy values >= this are obstacles")
@@ -39,9 +42,18 @@ class PlannerConfig(BaseModel):
     seed: int | None = Field(None, ge=0, description="Seed OMPL's RNG before every plan (None = random)")
     start_escape_m: float = Field(0.3, ge=0, le=3.0, description="A start in collision moves to the nearest "
                                   "valid pose within this distance (0 = refuse)")
+    goal_snap_m: float = Field(0.15, ge=0, le=2.0, description="A goal in collision moves to the nearest valid "
+                               "pose reachable from the start within this distance (0 = skip the goal)")
+
+    def costmap_kwargs(self) -> dict[str, object]:
+        """Keyword arguments of the `Costmap` constructors that this config decides."""
+        return {"occupied_threshold": self.occupied_threshold, "free_threshold": self.free_threshold,
+                "unknown_is_free": self.unknown_is_free}
 
     @model_validator(mode="after")
-    def _thresholds(self) -> "PlannerConfig":
+    def _consistent(self) -> "PlannerConfig":
         if self.free_threshold >= self.occupied_threshold:
             raise ValueError("free_threshold must be below occupied_threshold")
+        if self.max_time_s < self.time_budget_s:
+            raise ValueError("max_time_s must be at least time_budget_s")
         return self

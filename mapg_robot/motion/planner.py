@@ -1,0 +1,409 @@
+"""SE(2) path planning for the base with OMPL over a `Costmap`, falling back down a list of goals.
+
+State space: `ob.SE2StateSpace` for a holonomic / swerve base, with the SO(2) weight set to 0
+because yaw does not change what a circular footprint touches (the objective is then planar
+path length, and the returned yaw turns evenly from the start's to the goal's with distance
+travelled); Reeds-Shepp (default) or Dubins curves with `turning_radius_m` for `kind: diff`,
+whose yaw is the curves' own. Bounds = the map's extent.
+
+Validity: the footprint (`robot.base.footprint_radius` + `inflation_m`) fits where the
+costmap's bilinear clearance is at least that radius; states are checked with a margin of
+step / sqrt 2 (the clearance field's gradient is at most sqrt 2) so that points between checks
+keep the radius too. Straight SE(2) motions are checked by a Python ob.MotionValidator that
+sphere-traces the clearance field (long steps in open space, half a cell near obstacles);
+Reeds-Shepp / Dubins motions by OMPL's discrete checker every half cell.
+
+Planner: RRT* (default), Informed RRT* or BIT* with the path-length objective. It stops
+`refine_s` after its first exact solution or at `time_budget_s`, whichever comes first; with
+no solution yet it keeps searching up to `max_time_s`. Then og.PathSimplifier (shortcuts and
+B-spline smoothing, all collision-checked) and densification to `densify_step_m`. Every
+returned point is re-checked against the costmap (clearance >= footprint + inflation) before
+the result is accepted.
+
+Goals are tried in order. One that is blocked moves to the nearest valid pose within
+`goal_snap_m` that is connected to the start; one that is outside the map, blocked farther
+than that, not connected to the start through a corridor wide enough for the footprint
+(8-connected components of the cell centres that keep the clearance, so it costs no
+planning time), or not
+solved in time is skipped with its reason in `PlanResult.tried`. A start in collision moves
+to the nearest valid pose within `start_escape_m` (the path then begins with that short
+straight escape segment); beyond, `PlanningError`.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.config.motion import PlannerConfig
+from mapg_robot.config.robot import BaseConfig
+from mapg_robot.errors import MapgError
+from mapg_robot.motion.costmap import CELL_NAMES, FREE, Costmap
+
+_CHECK_STEP_CELLS = 0.5  # motion-check spacing, in cells
+_SQRT2 = math.sqrt(2.0)
+
+
+class PlanningError(MapgError):
+    """No collision-free path: a start that cannot be freed, or no goal reachable (`tried` says why)."""
+
+    def __init__(self, message: str, tried: list[tuple[tuple[float, float, float], str]] | None = None):
+        super().__init__(message)
+        self.tried = list(tried or [])
+
+
+@dataclass
+class GoalCandidate:
+    """One goal pose in `map` (x, y m; yaw rad, None = face the direction of travel) and where it came from."""
+
+    x: float
+    y: float
+    yaw: float | None
+    label: str = "goal"
+
+
+@dataclass
+class PlanResult:
+    """A planned path in `map`: `path_xyyaw` (N, 3) densified, `vertices_xyyaw` (M, 3) the simplified corners."""
+
+    path_xyyaw: np.ndarray
+    vertices_xyyaw: np.ndarray
+    goal_index: int
+    goal_xyyaw: tuple[float, float, float]
+    planner: str
+    plan_time_s: float
+    length_m: float
+    status: str  # "planned" (first goal) | "fallback" (a later goal)
+    tried: list[tuple[tuple[float, float, float], str]] = field(default_factory=list)
+    goal_label: str = ""
+    start_xyyaw: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    min_clearance_m: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        rnd = lambda v: [round(float(x), 4) for x in v]  # noqa: E731
+        return {"status": self.status, "planner": self.planner, "goal_index": self.goal_index,
+                "goal_label": self.goal_label, "goal_xyyaw": rnd(self.goal_xyyaw), "start_xyyaw": rnd(self.start_xyyaw),
+                "length_m": round(self.length_m, 4), "plan_time_s": round(self.plan_time_s, 5),
+                "min_clearance_m": round(self.min_clearance_m, 4), "points": int(len(self.path_xyyaw)),
+                "vertices": [rnd(v) for v in self.vertices_xyyaw],
+                "tried": [{"goal": rnd(g), "reason": r} for g, r in self.tried], "notes": list(self.notes)}
+
+
+def goals_from_grounding(result: Any, max_goals: int = 5) -> list[GoalCandidate]:
+    """Goals of a `GroundingResult`: its nav pose, then its top-k waypoints (facing the nav pose's yaw).
+
+    Waypoints are (x, y, z, score) goal points; the base is asked to stand on them, which
+    works for floor goals and fails (and is skipped) for goals on or inside furniture."""
+    out: list[GoalCandidate] = []
+    nav = getattr(result, "nav_pose", None)
+    if nav is not None:
+        out.append(GoalCandidate(float(nav[0]), float(nav[1]), float(nav[2]), "nav_pose"))
+    yaw = None if nav is None else float(nav[2])
+    for k, w in enumerate(getattr(result, "waypoints", None) or []):
+        out.append(GoalCandidate(float(w[0]), float(w[1]), yaw, f"waypoint {k}"))
+    if not out:
+        raise PlanningError(f"the grounding has no goal to plan to (status {getattr(result, 'status', '?')})")
+    return out[:max_goals]
+
+
+def _as_goal(g: GoalCandidate | Sequence[float], k: int) -> GoalCandidate:
+    if isinstance(g, GoalCandidate):
+        return g
+    v = [float(x) for x in g]
+    if len(v) not in (2, 3):
+        raise PlanningError(f"goal {k} must be (x, y) or (x, y, yaw), got {len(v)} numbers")
+    return GoalCandidate(v[0], v[1], v[2] if len(v) == 3 else None, f"goal {k}")
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Planner:
+    """OMPL planning on one costmap for one base; `plan(start, goals)` -> PlanResult."""
+
+    def __init__(self, costmap: Costmap, cfg: PlannerConfig | None = None, base: BaseConfig | None = None):
+        self.costmap = costmap
+        self.cfg = cfg or PlannerConfig()
+        self.base = base or BaseConfig()
+        if costmap.unknown_is_free != self.cfg.unknown_is_free:
+            raise PlanningError(f"the costmap treats unknown space as {'free' if costmap.unknown_is_free else 'blocked'} "
+                                f"but planner.unknown_is_free is {self.cfg.unknown_is_free}; build it with "
+                                "cfg.costmap_kwargs()")
+        self.radius_m = self.base.footprint_radius + self.cfg.inflation_m
+        self.step_m = _CHECK_STEP_CELLS * costmap.resolution
+        # between two checked points step_m apart the bilinear clearance (gradient <= sqrt 2) drops
+        # at most step_m / sqrt 2 below theirs: check with that margin so every point keeps radius_m
+        self.check_radius_m = self.radius_m + self.step_m / _SQRT2
+        self.clearance_at = costmap.point_clearance_fn()
+
+    def is_valid(self, x: float, y: float) -> bool:
+        """The footprint (plus inflation and the check margin) fits at (x, y) in `map`."""
+        return self.clearance_at(x, y) >= self.check_radius_m
+
+    def segment_valid(self, x1: float, y1: float, x2: float, y2: float) -> bool:
+        """The straight motion (x1, y1) -> (x2, y2) keeps clearance >= radius_m everywhere.
+
+        Sphere tracing on the clearance field: from a point with clearance c the next
+        (c - check_radius) / sqrt 2 metres cannot drop below check_radius, so open space is
+        crossed in a few long steps and only the stretches near obstacles in step_m steps."""
+        clear, need, step = self.clearance_at, self.check_radius_m, self.step_m
+        dx, dy = x2 - x1, y2 - y1
+        length = math.hypot(dx, dy)
+        if length == 0.0:
+            return clear(x2, y2) >= need
+        ux, uy = dx / length, dy / length
+        d = 0.0
+        while d < length:
+            c = clear(x1 + ux * d, y1 + uy * d)
+            if c < need:
+                return False
+            d += max((c - need) / _SQRT2, step)
+        return clear(x2, y2) >= need
+
+    def _label(self, x: float, y: float) -> int:
+        return self.costmap.label_of(x, y, self.check_radius_m)
+
+    def _why_blocked(self, x: float, y: float) -> str:
+        cls = int(self.costmap.cell_class([(x, y)])[0])
+        if cls == -1:
+            return "outside the map"
+        if cls != FREE and not (self.costmap.unknown_is_free and CELL_NAMES[cls] == "unknown"):
+            return "inside an obstacle" if CELL_NAMES[cls] == "occupied" else "in unknown space"
+        c = float(self.costmap.clearance([(x, y)])[0])
+        return f"too close to an obstacle (clearance {max(c, 0.0):.2f} m < {self.check_radius_m:.2f} m)"
+
+    @classmethod
+    def for_map(cls, path: str | Path, cfg: PlannerConfig | None = None, base: BaseConfig | None = None) -> "Planner":
+        """A planner on a Nav2 map folder / YAML, the costmap built with the config's thresholds."""
+        cfg = cfg or PlannerConfig()
+        return cls(Costmap.from_map(path, **cfg.costmap_kwargs()), cfg, base)
+
+    @classmethod
+    def for_msg(cls, msg: Any, cfg: PlannerConfig | None = None, base: BaseConfig | None = None) -> "Planner":
+        """A planner on a nav_msgs/OccupancyGrid, the costmap built with the config's thresholds."""
+        cfg = cfg or PlannerConfig()
+        return cls(Costmap.from_msg(msg, **cfg.costmap_kwargs()), cfg, base)
+
+    # ---------------------------------------------------------------- planning
+    def plan(self, start_xyyaw: Sequence[float], goals: Sequence[GoalCandidate | Sequence[float]]) -> PlanResult:
+        """Plan from `start_xyyaw` (x, y m, yaw rad in `map`) to the first reachable goal."""
+        t0 = time.perf_counter()
+        start = tuple(float(v) for v in start_xyyaw)
+        if len(start) != 3 or not all(math.isfinite(v) for v in start):
+            raise PlanningError(f"the start pose must be three finite numbers (x, y, yaw), got {start_xyyaw!r}")
+        cands = [_as_goal(g, k) for k, g in enumerate(goals)][: self.cfg.max_goals]
+        if not cands:
+            raise PlanningError("no goal was given to plan to")
+        notes: list[str] = []
+        sx, sy = self._free_start(start[0], start[1], notes)
+        syaw = start[2]
+        start_label = self._label(sx, sy)
+        tried: list[tuple[tuple[float, float, float], str]] = []
+        for k, g in enumerate(cands):
+            pose = (g.x, g.y, _wrap(g.yaw if g.yaw is not None else math.atan2(g.y - sy, g.x - sx)))
+            goal, reason = self._admit_goal(g, pose, start_label, notes)
+            if goal is None:
+                tried.append((pose, f"{g.label}: {reason}"))
+                continue
+            if math.hypot(goal[0] - sx, goal[1] - sy) < 1e-3:  # already there: turn in place
+                solved = np.array([(sx, sy, syaw), goal]), np.array([(sx, sy, syaw), goal])
+            else:
+                solved, reason = self._solve((sx, sy, syaw), goal)
+            if solved is None:
+                tried.append((pose, f"{g.label}: {reason}"))
+                continue
+            path, vertices = solved
+            min_clear = float(self.costmap.clearance(path[:, :2]).min())
+            if min_clear < self.radius_m - 1e-9:
+                tried.append((pose, f"{g.label}: the planned path comes within {min_clear:.2f} m of an obstacle"))
+                continue
+            if (sx, sy) != start[:2]:  # the escape segment leaves the collision the robot is in
+                path = np.vstack([np.array([start]), path])
+                vertices = np.vstack([np.array([start]), vertices])
+            seg = np.hypot(np.diff(path[:, 0]), np.diff(path[:, 1]))
+            return PlanResult(path, vertices, k, goal, self.cfg.planner, time.perf_counter() - t0, float(seg.sum()),
+                              "planned" if k == 0 else "fallback", tried, g.label, start, min_clear, notes)
+        lines = "; ".join(r for _, r in tried)
+        raise PlanningError(f"no goal is reachable from ({sx:.2f}, {sy:.2f}): {lines}", tried)
+
+    def _free_start(self, sx: float, sy: float, notes: list[str]) -> tuple[float, float]:
+        """The start, or the nearest valid pose within start_escape_m when it is in collision."""
+        if self.is_valid(sx, sy):
+            return sx, sy
+        why = self._why_blocked(sx, sy)
+        esc = None
+        if self.cfg.start_escape_m > 0:
+            esc = self.costmap.nearest_clear(sx, sy, self.check_radius_m, self.cfg.start_escape_m)
+        if esc is None:
+            raise PlanningError(f"the start ({sx:.2f}, {sy:.2f}) is {why} and no collision-free pose lies within "
+                                f"start_escape_m = {self.cfg.start_escape_m:.2f} m")
+        notes.append(f"the start was {why}; escaped {math.hypot(esc[0] - sx, esc[1] - sy):.2f} m to "
+                     f"({esc[0]:.2f}, {esc[1]:.2f})")
+        return esc
+
+    def _admit_goal(self, g: GoalCandidate, pose: tuple[float, float, float], start_label: int,
+                    notes: list[str]) -> tuple[tuple[float, float, float] | None, str]:
+        """(goal pose to plan to, "") — possibly snapped to fit the footprint — or (None, why not)."""
+        if not all(math.isfinite(v) for v in pose):
+            return None, "not a finite pose"
+        gx, gy = g.x, g.y
+        valid = self.is_valid(gx, gy)
+        if valid and self._label(gx, gy) == start_label:
+            return (gx, gy, pose[2]), ""
+        why = None if valid else self._why_blocked(gx, gy)
+        snap = None
+        if why != "outside the map" and self.cfg.goal_snap_m > 0:
+            snap = self.costmap.nearest_clear(gx, gy, self.check_radius_m, self.cfg.goal_snap_m, start_label)
+        if snap is None:
+            return None, why or (f"not reachable from the start: no corridor wide enough for the "
+                                 f"{self.base.footprint_radius:.2f} m footprint")
+        notes.append(f"{g.label} was {why or 'in another free region'}; moved "
+                     f"{math.hypot(snap[0] - gx, snap[1] - gy):.2f} m to ({snap[0]:.2f}, {snap[1]:.2f})")
+        return (snap[0], snap[1], pose[2]), ""
+
+    def _solve(self, start: tuple[float, float, float], goal: tuple[float, float, float]
+               ) -> tuple[tuple[np.ndarray, np.ndarray] | None, str]:
+        """One OMPL query: ((path (N, 3), vertices (M, 3)), "") or (None, reason)."""
+        from ompl import base as ob, geometric as og, util as ou
+
+        cfg, cm = self.cfg, self.costmap
+        ou.setLogLevel(ou.LOG_ERROR)
+        if cfg.seed is not None:
+            ou.setLogLevel(ou.LOG_NONE)  # re-seeding works, but OMPL logs an error once RNGs exist
+            ou.RNG.setSeed(int(cfg.seed))
+            ou.setLogLevel(ou.LOG_ERROR)
+        if self.base.kind == "diff":
+            space = (ob.DubinsStateSpace(cfg.turning_radius_m) if cfg.diff_space == "dubins"
+                     else ob.ReedsSheppStateSpace(cfg.turning_radius_m))
+        else:  # yaw does not affect a disc footprint: plan (and measure length) in the plane
+            space = ob.SE2StateSpace()
+            space.setSubspaceWeight(1, 0.0)
+        xmin, xmax, ymin, ymax = cm.bounds
+        bounds = ob.RealVectorBounds(2)
+        bounds.setLow(0, xmin)
+        bounds.setHigh(0, xmax)
+        bounds.setLow(1, ymin)
+        bounds.setHigh(1, ymax)
+        space.setBounds(bounds)
+        ss = og.SimpleSetup(space)
+        clear, need = self.clearance_at, self.check_radius_m
+
+        def is_valid(s: Any) -> bool:
+            return clear(s.getX(), s.getY()) >= need
+
+        ss.setStateValidityChecker(is_valid)
+        si = ss.getSpaceInformation()
+        si.setStateValidityCheckingResolution(min(self.step_m / space.getMaximumExtent(), 0.5))
+        validator = None
+        if self.base.kind != "diff":  # straight xy segments: sphere-traced on the clearance field
+            validator = _segment_validator_class()(si, self.segment_valid)
+            si.setMotionValidator(validator)
+        s0, s1 = _endpoint_states(space)
+        for st, (x, y, yaw) in ((s0, start), (s1, goal)):
+            st.setX(x)
+            st.setY(y)
+            st.setYaw(yaw)
+        ss.setStartAndGoalStates(s0, s1)
+        objective = ob.PathLengthOptimizationObjective(si)
+        objective.setCostThreshold(ob.Cost(1.01 * si.distance(s0, s1)))  # stop early at a near-straight path
+        ss.setOptimizationObjective(objective)
+        planner = {"rrtstar": og.RRTstar, "informed_rrtstar": og.InformedRRTstar, "bitstar": og.BITstar}[cfg.planner](si)
+        if cfg.planner != "bitstar":
+            planner.setRange(cfg.range_m)
+        ss.setPlanner(planner)
+        ss.setup()
+        t_begin = time.perf_counter()
+        first: list[float] = []
+
+        def done() -> bool:
+            now = time.perf_counter() - t_begin
+            if not first:  # RRT* posts its solution to pdef only at the end: ask the planner
+                if math.isfinite(planner.bestCost().value()):
+                    first.append(now)
+                return now >= cfg.max_time_s
+            return now >= cfg.time_budget_s or now - first[0] >= cfg.refine_s
+
+        ss.solve(ob.PlannerTerminationCondition(done))
+        if not ss.haveExactSolutionPath():
+            return None, f"no path found within {cfg.max_time_s:.2f} s ({cfg.planner})"
+        if cfg.simplify:
+            ss.simplifySolution(cfg.simplify_s)
+        path = ss.getSolutionPath()
+        vertices = _states_xyyaw(path)
+        xyyaw = _densify(og, si, path.getStates(), cfg.densify_step_m)
+        xyyaw[-1] = goal  # exact final pose (OMPL returns the goal state itself; guard rounding)
+        if self.base.kind != "diff":  # the disc footprint makes yaw free: turn evenly along the way
+            for arr in (xyyaw, vertices):
+                _blend_yaw(arr, start[2], goal[2])
+        return (xyyaw, vertices), ""
+
+
+_VALIDATOR_CLASS: Any = None
+_POOL = threading.local()
+
+
+def _endpoint_states(space: Any) -> tuple[Any, Any]:
+    """Two reusable states of the space's type for start and goal (SimpleSetup copies them).
+
+    The bindings' allocState hands out states Python does not free, so a pair per thread and
+    space type is kept instead of leaking two per plan."""
+    pool = getattr(_POOL, "states", None)
+    if pool is None:
+        pool = _POOL.states = {}
+    key = type(space).__name__
+    if key not in pool:
+        pool[key] = (space.allocState(), space.allocState())
+    return pool[key]
+
+
+def _segment_validator_class() -> Any:
+    """An ob.MotionValidator subclass (defined once, after OMPL is imported) calling `check(x1, y1, x2, y2)`."""
+    global _VALIDATOR_CLASS
+    if _VALIDATOR_CLASS is None:
+        from ompl import base as ob
+
+        class SegmentValidator(ob.MotionValidator):
+            def __init__(self, si: Any, check: Any):
+                super().__init__(si)
+                self._check = check
+
+            def checkMotion(self, s1: Any, s2: Any) -> bool:  # noqa: N802 (OMPL's name)
+                return self._check(s1.getX(), s1.getY(), s2.getX(), s2.getY())
+
+        _VALIDATOR_CLASS = SegmentValidator
+    return _VALIDATOR_CLASS
+
+
+def _blend_yaw(xyyaw: np.ndarray, yaw0: float, yaw1: float) -> None:
+    """In place: yaw from yaw0 to yaw1 (the shorter way) in proportion to the distance travelled."""
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(xyyaw[:, 0]), np.diff(xyyaw[:, 1])))])
+    frac = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(s))
+    xyyaw[:, 2] = np.array([_wrap(v) for v in yaw0 + _wrap(yaw1 - yaw0) * frac])
+
+
+def _densify(og: Any, si: Any, states: Sequence[Any], step_m: float) -> np.ndarray:
+    """(N, 3) poses along the space's own interpolation between consecutive states, <= step_m apart.
+
+    The state-space distance is the planar length (SE(2) with yaw weight 0) or the curve length
+    (Reeds-Shepp / Dubins), both >= the chord, so equal fractions keep chords <= step_m. Each
+    segment is an og.PathGeometric, which owns (and frees) the states it interpolates."""
+    out = [np.array([[states[0].getX(), states[0].getY(), states[0].getYaw()]])]
+    for a, b in zip(states[:-1], states[1:]):
+        seg = og.PathGeometric(si, a, b)
+        seg.interpolate(max(int(math.ceil(si.distance(a, b) / step_m - 1e-9)), 1) + 1)
+        out.append(_states_xyyaw(seg)[1:])
+    return np.vstack(out)
+
+
+def _states_xyyaw(path: Any) -> np.ndarray:
+    """(N, 3) x, y, yaw of an og.PathGeometric's SE(2) states."""
+    return np.array([(s.getX(), s.getY(), s.getYaw()) for s in path.getStates()], dtype=np.float64).reshape(-1, 3)
