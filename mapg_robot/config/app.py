@@ -23,6 +23,7 @@ from mapg_robot.config.mapping import MappingConfig
 from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.config.robot import RobotConfig
 from mapg_robot.config.sim import SimConfig
+from mapg_robot.config.trajectory import ControlConfig, TrajectoryConfig
 from mapg_robot.errors import ConfigError
 
 ENV_PREFIX = "MAPG_"
@@ -50,6 +51,8 @@ class AppConfig(BaseModel):
     verifier: VerifierConfig = VerifierConfig()
     map_source: MapSourceConfig = MapSourceConfig()
     planner: PlannerConfig = PlannerConfig()
+    trajectory: TrajectoryConfig = TrajectoryConfig()
+    control: ControlConfig = ControlConfig()
 
 
 def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,0 +1,210 @@
+"""Trajectory follower core: trajectory + localisation -> the base_link Twist to send (pure, no I/O, no threads).
+
+Call `step(now_s, pose, pose_stamp_s)` at `control.rate_hz` with the latest map -> base_link
+pose (a 4x4 `T_map_base` or (x, y, yaw)) and its stamp, all on one clock (seconds). The
+command is the trajectory's feedforward velocity, rotated into base_link, plus P(I)
+feedback on the pose error, passed through `drivers.safety.clamp_command` against the
+previous command; `step` returns the command actually to be sent (also `last_sent`).
+
+The pose error compares the pose with the reference at the pose's own stamp (localisation
+latency does not read as tracking error), and the heading used to rotate into base_link
+is the measured one advanced by the reference's rotation since that stamp. A `diff` base
+uses the unicycle tracking law of Kanayama et al. (1990): v = v_r cos(e_yaw) + kp_xy e_x,
+w = w_r + v_r ky_diff e_y + kp_yaw sin(e_yaw), errors in base_link, vy = 0.
+
+Zero velocity, at once, when: the pose is missing, non-finite or older than
+`stale_after_s` (status `stale`); `cancel()` (`cancelled`); `stop()` (`stopped`; stop always
+wins); the error exceeds `max_tracking_error_m` or the goal is not reached within
+`settle_timeout_s` after the trajectory end (`diverged`); the trajectory has ended and the
+robot is within `position_tolerance_m` / `yaw_tolerance_deg` (`arrived`). These states
+hold until `follow()` brings a new trajectory, which pre-empts the current one at once
+(the acceleration clamp continues from the last command sent; plan the new one with
+`start_velocity=base_velocity_in_map(follower.last_sent, yaw)` so it starts from the
+motion the base is in, not from rest). Stale is not resumed on
+its own: the reference has moved on meanwhile, so the caller re-plans from the new pose.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import Enum
+from typing import Protocol
+
+import numpy as np
+
+from drivers.base import BaseCommand
+from drivers.safety import clamp_command
+from mapg_robot.config.robot import BaseConfig
+from mapg_robot.config.trajectory import ControlConfig
+from mapg_robot.errors import MapgError
+from mapg_robot.msgs.geometry import yaw_of
+from mapg_robot.scenegraph.geometry import wrap_angle
+
+
+class FollowStatus(str, Enum):
+    IDLE = "idle"
+    FOLLOWING = "following"
+    ARRIVED = "arrived"
+    STALE = "stale"
+    CANCELLED = "cancelled"
+    STOPPED = "stopped"
+    DIVERGED = "diverged"
+
+
+class TrajectoryLike(Protocol):
+    """What the follower needs of a trajectory (`motion.trajectory.Trajectory` is one)."""
+
+    duration: float
+
+    def sample(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+
+def pose_xyyaw(pose) -> tuple[float, float, float] | None:
+    """(x, y, yaw) of a 4x4 T_map_base or an (x, y, yaw) triple; None for a missing or non-finite pose."""
+    if pose is None:
+        return None
+    p = np.asarray(pose, dtype=np.float64)
+    if p.shape == (4, 4):
+        p = np.array([p[0, 3], p[1, 3], yaw_of(p)])
+    elif p.shape != (3,):
+        raise MapgError(f"a base pose must be a 4x4 T_map_base or (x, y, yaw), got shape {p.shape}")
+    return (float(p[0]), float(p[1]), float(p[2])) if np.all(np.isfinite(p)) else None
+
+
+def base_velocity_in_map(cmd: BaseCommand, yaw: float) -> np.ndarray:
+    """(3,) vx, vy, wz in the map frame of a base_link command at heading `yaw` (a re-plan's start velocity)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy, cmd.wz])
+
+
+class Follower:
+    """Turns one trajectory at a time into clamped base_link velocity commands."""
+
+    def __init__(self, traj: TrajectoryLike | None, cfg: ControlConfig, base: BaseConfig,
+                 start_s: float | None = None):
+        self.cfg = cfg
+        self.base = base
+        self._prev = BaseCommand()
+        self._last_now: float | None = None
+        self.status = FollowStatus.IDLE
+        self.reason = "no trajectory"
+        self.traj: TrajectoryLike | None = None
+        self.error_xy_m = 0.0
+        self.error_yaw_rad = 0.0
+        self.t_ref_s = 0.0
+        if traj is not None:
+            self.follow(traj, start_s)
+
+    # ------------------------------------------------------------------ commands
+
+    def follow(self, traj: TrajectoryLike, start_s: float | None = None) -> None:
+        """Follow `traj` from now on (pre-empts any current one); its t = 0 is start_s or the next step."""
+        if not math.isfinite(traj.duration) or traj.duration < 0:
+            raise MapgError(f"a trajectory must have a finite, non-negative duration, got {traj.duration}")
+        self.traj = traj
+        self._t0 = start_s
+        self._int_xy = np.zeros(2)
+        self._int_yaw = 0.0
+        self._set(FollowStatus.FOLLOWING, "following the trajectory")
+
+    def cancel(self, reason: str = "trajectory cancelled") -> BaseCommand:
+        """Abandon the trajectory: zero velocity at once (returns the zero command to send now)."""
+        return self._halt(FollowStatus.CANCELLED, reason)
+
+    def stop(self, reason: str = "stop requested") -> BaseCommand:
+        """Operator stop: zero velocity at once, whatever the state (returns the zero command to send now)."""
+        return self._halt(FollowStatus.STOPPED, reason)
+
+    @property
+    def last_sent(self) -> BaseCommand:
+        return self._prev
+
+    @property
+    def active(self) -> bool:
+        return self.status is FollowStatus.FOLLOWING
+
+    # ------------------------------------------------------------------ control
+
+    def step(self, now_s: float, pose, pose_stamp_s: float | None) -> BaseCommand:
+        """The command to send at `now_s` given the latest pose (T_map_base or x, y, yaw) stamped `pose_stamp_s`."""
+        now = float(now_s)
+        dt = 1.0 / self.cfg.rate_hz if self._last_now is None else now - self._last_now
+        self._last_now = now
+        if dt > self.base.cmd_timeout_s:  # silence longer than the base's timeout: it has stopped by itself
+            self._prev, dt = BaseCommand(), 1.0 / self.cfg.rate_hz
+        if self.status is not FollowStatus.FOLLOWING:
+            return self._zero()
+        assert self.traj is not None
+        if self._t0 is None:
+            self._t0 = now
+        xyyaw = pose_xyyaw(pose)
+        stamp = float(pose_stamp_s) if pose_stamp_s is not None else math.nan
+        if xyyaw is None or not math.isfinite(stamp):
+            return self._halt(FollowStatus.STALE, "no valid localisation")
+        age = now - stamp
+        if age > self.cfg.stale_after_s:
+            return self._halt(FollowStatus.STALE, f"localisation is {age:.2f} s old (limit {self.cfg.stale_after_s} s)")
+        x, y, yaw = xyyaw
+        T = self.traj.duration
+        t_now = now - self._t0
+        self.t_ref_s = min(max(t_now, 0.0), T)
+        ref_at_pose, _, _ = self.traj.sample(min(max(stamp - self._t0, 0.0), T))
+        ref_now, _, _ = self.traj.sample(self.t_ref_s)
+        _, v_ff, _ = self.traj.sample(min(max(t_now + self.cfg.feedforward_lead_s, 0.0), T))
+        e_xy = ref_at_pose[:2] - np.array([x, y])
+        e_yaw = wrap_angle(float(ref_at_pose[2]) - yaw)
+        self.error_xy_m, self.error_yaw_rad = float(np.hypot(*e_xy)), e_yaw
+        if self.error_xy_m > self.cfg.max_tracking_error_m:
+            return self._halt(FollowStatus.DIVERGED, f"{self.error_xy_m:.2f} m from the reference "
+                              f"(limit {self.cfg.max_tracking_error_m} m)")
+        if t_now >= T:
+            if self.error_xy_m <= self.cfg.position_tolerance_m and abs(e_yaw) <= self.cfg.yaw_tolerance_rad:
+                return self._halt(FollowStatus.ARRIVED, f"arrived within {self.error_xy_m:.3f} m, "
+                                  f"{math.degrees(abs(e_yaw)):.1f} deg")
+            if t_now >= T + self.cfg.settle_timeout_s:
+                return self._halt(FollowStatus.DIVERGED, f"not within the goal tolerance {self.cfg.settle_timeout_s} s "
+                                  f"after the trajectory end ({self.error_xy_m:.2f} m off)")
+        self._integrate(e_xy, e_yaw, dt)
+        yaw_now = yaw + float(ref_now[2] - ref_at_pose[2])  # the rotation the reference made since the pose
+        cmd = self._diff_law(v_ff, ref_now, e_xy, e_yaw, yaw_now) if self.base.kind == "diff" else \
+            self._holonomic_law(v_ff, e_xy, e_yaw, yaw_now)
+        self._prev = clamp_command(cmd, self._prev, dt, self.base)
+        return self._prev
+
+    def _integrate(self, e_xy: np.ndarray, e_yaw: float, dt: float) -> None:
+        lim = self.cfg.integral_limit
+        if self.cfg.ki_xy > 0:
+            self._int_xy = np.clip(self._int_xy + e_xy * dt, -lim, lim)
+        if self.cfg.ki_yaw > 0:
+            self._int_yaw = float(np.clip(self._int_yaw + e_yaw * dt, -lim, lim))
+
+    def _holonomic_law(self, v_ff: np.ndarray, e_xy: np.ndarray, e_yaw: float, yaw_now: float) -> BaseCommand:
+        c = self.cfg
+        v_map = v_ff[:2] + c.kp_xy * e_xy + c.ki_xy * self._int_xy
+        wz = float(v_ff[2]) + c.kp_yaw * e_yaw + c.ki_yaw * self._int_yaw
+        cy, sy = math.cos(yaw_now), math.sin(yaw_now)
+        return BaseCommand(cy * v_map[0] + sy * v_map[1], -sy * v_map[0] + cy * v_map[1], wz)
+
+    def _diff_law(self, v_ff: np.ndarray, ref: np.ndarray, e_xy: np.ndarray, e_yaw: float,
+                  yaw_now: float) -> BaseCommand:
+        c = self.cfg
+        cy, sy = math.cos(yaw_now), math.sin(yaw_now)
+        e_x, e_y = cy * e_xy[0] + sy * e_xy[1], -sy * e_xy[0] + cy * e_xy[1]
+        v_r = float(v_ff[0] * math.cos(ref[2]) + v_ff[1] * math.sin(ref[2]))  # signed speed along the heading
+        v = v_r * math.cos(e_yaw) + c.kp_xy * e_x + c.ki_xy * float(self._int_xy @ (cy, sy))
+        wz = float(v_ff[2]) + v_r * c.ky_diff * e_y + c.kp_yaw * math.sin(e_yaw) + c.ki_yaw * self._int_yaw
+        return BaseCommand(v, 0.0, wz)
+
+    # ------------------------------------------------------------------ helpers
+
+    def _set(self, status: FollowStatus, reason: str) -> None:
+        self.status, self.reason = status, reason
+
+    def _zero(self) -> BaseCommand:
+        self._prev = BaseCommand()
+        return self._prev
+
+    def _halt(self, status: FollowStatus, reason: str) -> BaseCommand:
+        self._set(status, reason)
+        return self._zero()

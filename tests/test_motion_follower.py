@@ -1,0 +1,197 @@
+"""Trajectory follower core on a simulated kinematic base with command latency; safety states; pre-emption."""
+
+from __future__ import annotations
+
+import collections
+import math
+
+import numpy as np
+import pytest
+
+from drivers.base import BaseCommand
+from drivers.safety import clamp_command
+from mapg_robot.config.robot import BaseConfig
+from mapg_robot.config.trajectory import ControlConfig, TrajectoryConfig
+from mapg_robot.errors import MapgError
+from mapg_robot.motion.follower import Follower, FollowStatus, base_velocity_in_map
+from mapg_robot.motion.trajectory import time_parameterize
+from mapg_robot.msgs import deserialize, serialize
+from mapg_robot.msgs.geometry import se2_matrix
+from mapg_robot.msgs.trajectory import SampledTrajectory, trajectory_msgs_of
+
+SWERVE = BaseConfig()
+DIFF = BaseConfig(kind="diff")
+CTRL = ControlConfig()
+DT = 1.0 / CTRL.rate_hz
+PATH = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.2], [3.5, 2.5, 0.9], [1.0, 3.5, 1.6]])
+
+
+class KinematicBase:
+    """x += R(yaw) v dt, integrated at 1 kHz; a command takes effect `latency_s` after it is sent."""
+
+    def __init__(self, pose: np.ndarray, latency_s: float = 0.05):
+        self.pose = np.array(pose, dtype=float)
+        self.latency_s = latency_s
+        self._queue: collections.deque = collections.deque()
+        self._applied = BaseCommand()
+
+    def send(self, t: float, cmd: BaseCommand) -> None:
+        self._queue.append((t + self.latency_s, cmd))
+
+    def advance(self, t: float, dt: float, substeps: int = 20) -> None:
+        h = dt / substeps
+        for i in range(substeps):
+            while self._queue and self._queue[0][0] <= t + i * h + 1e-12:
+                self._applied = self._queue.popleft()[1]
+            c, s = math.cos(self.pose[2]), math.sin(self.pose[2])
+            vx, vy, wz = self._applied
+            self.pose += h * np.array([c * vx - s * vy, s * vx + c * vy, wz])
+
+
+def drive(follower: Follower, robot: KinematicBase, t0: float, t1: float, on_step=None,
+          settle: bool = True) -> tuple[float, list]:
+    """Run the 50 Hz loop from t0 until t1 or the follower stops following; returns (t, sent commands)."""
+    t, sent = t0, []
+    while t < t1 and follower.active:
+        cmd = follower.step(t, robot.pose.copy(), t)
+        sent.append((t, cmd))
+        robot.send(t, cmd)
+        if on_step:
+            on_step(t, cmd)
+        robot.advance(t, DT)
+        t += DT
+    if settle:
+        robot.advance(t, 0.2)  # let the last commands (zero) take effect
+    return t, sent
+
+
+def goal_error(robot: KinematicBase, goal: np.ndarray) -> tuple[float, float]:
+    return float(np.hypot(*(robot.pose[:2] - goal[:2]))), abs(math.remainder(robot.pose[2] - goal[2], 2 * math.pi))
+
+
+@pytest.mark.parametrize("base", [SWERVE, DIFF], ids=["swerve", "diff"])
+def test_reaches_the_goal_on_a_base_with_50ms_latency(base):
+    traj = time_parameterize(PATH, base)
+    f = Follower(traj, CTRL, base, start_s=0.0)
+    robot = KinematicBase(PATH[0])
+    errors = []
+    t, sent = drive(f, robot, 0.0, traj.duration + 10.0, on_step=lambda *_: errors.append(f.error_xy_m))
+    assert f.status is FollowStatus.ARRIVED, f.reason
+    assert traj.duration <= t <= traj.duration + CTRL.settle_timeout_s
+    pos_err, yaw_err = goal_error(robot, PATH[-1])
+    assert pos_err <= 0.05 and yaw_err <= CTRL.yaw_tolerance_rad + math.radians(0.5)
+    assert max(errors) < 0.1  # tracks the whole way, not only at the end
+    assert sent[-1][1] == BaseCommand()
+    v = np.array([c for _, c in sent])
+    assert np.hypot(v[:, 0], v[:, 1]).max() <= base.linear.velocity + 1e-9
+    # acceleration-limited all the way; only the final zero (arrival) is a step, as stops are
+    assert (np.hypot(*np.diff(v[:-1, :2], axis=0).T) / DT).max() <= base.linear.acceleration + 1e-6
+    if base.kind == "diff":
+        assert np.abs(v[:, 1]).max() == 0.0
+
+
+def test_follows_a_trajectory_received_as_a_message():
+    """The control node's case: the MultiDOFJointTrajectory (10 Hz samples) rebuilt and followed."""
+    traj = time_parameterize(PATH, SWERVE)
+    _, msg = trajectory_msgs_of(traj, TrajectoryConfig().sample_hz, 0)
+    msg = deserialize(serialize(msg, "trajectory_msgs/msg/MultiDOFJointTrajectory"),
+                      "trajectory_msgs/msg/MultiDOFJointTrajectory")
+    f = Follower(SampledTrajectory.from_msg(msg), CTRL, SWERVE, start_s=0.0)
+    robot = KinematicBase(PATH[0])
+    drive(f, robot, 0.0, traj.duration + 10.0)
+    assert f.status is FollowStatus.ARRIVED, f.reason
+    assert goal_error(robot, PATH[-1])[0] <= 0.05
+
+
+def test_feedforward_passes_the_clamp_unchanged_when_on_track():
+    """On the reference, the command is the trajectory velocity in base_link, and the clamp leaves it alone."""
+    traj = time_parameterize(PATH, SWERVE)
+    f = Follower(traj, CTRL, SWERVE, start_s=0.0)
+    for t in np.arange(0.0, traj.duration, DT):
+        pose, vel, _ = traj.sample(t)
+        cmd = f.step(t, pose, t)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        expect = (c * vel[0] + s * vel[1], -s * vel[0] + c * vel[1], vel[2])
+        np.testing.assert_allclose(cmd, expect, atol=1e-9)
+    assert f.error_xy_m == pytest.approx(0.0, abs=1e-12)
+
+
+def test_stale_localisation_stops_at_once_and_stays_stopped():
+    traj = time_parameterize(PATH, SWERVE)
+    f = Follower(traj, CTRL, SWERVE, start_s=0.0)
+    for t in np.arange(0.0, 3.0, DT):
+        cmd = f.step(t, traj.sample(t)[0], t)
+    assert math.hypot(cmd.vx, cmd.vy) > 0.5
+    pose = traj.sample(3.0)[0]
+    assert f.step(3.0, pose, 3.0 - CTRL.stale_after_s - 0.01) == BaseCommand()
+    assert f.status is FollowStatus.STALE and "old" in f.reason
+    assert f.step(3.02, pose, 3.02) == BaseCommand()  # fresh again: still stopped, the caller re-plans
+    g = Follower(traj, CTRL, SWERVE, start_s=0.0)
+    assert g.step(0.0, None, None) == BaseCommand() and g.status is FollowStatus.STALE
+    h = Follower(traj, CTRL, SWERVE, start_s=0.0)
+    assert h.step(0.0, np.array([np.nan, 0.0, 0.0]), 0.0) == BaseCommand() and h.status is FollowStatus.STALE
+
+
+@pytest.mark.parametrize("action, status", [("stop", FollowStatus.STOPPED), ("cancel", FollowStatus.CANCELLED)])
+def test_stop_and_cancel_win_at_once(action, status):
+    traj = time_parameterize(PATH, SWERVE)
+    f = Follower(traj, CTRL, SWERVE, start_s=0.0)
+    for t in np.arange(0.0, 3.0, DT):
+        cmd = f.step(t, traj.sample(t)[0], t)
+    assert math.hypot(cmd.vx, cmd.vy) > 0.5  # fast, far above what one period of deceleration could remove
+    assert getattr(f, action)() == BaseCommand()
+    assert f.status is status and f.last_sent == BaseCommand()
+    assert f.step(3.0, traj.sample(3.0)[0], 3.0) == BaseCommand()
+
+
+def test_a_new_trajectory_pre_empts_and_the_robot_reaches_the_new_goal():
+    traj_a = time_parameterize(PATH, SWERVE)
+    f = Follower(traj_a, CTRL, SWERVE, start_s=0.0)
+    robot = KinematicBase(PATH[0])
+    t, _ = drive(f, robot, 0.0, 3.0, settle=False)
+    before = f.last_sent
+    assert math.hypot(before.vx, before.vy) > 0.5
+    goal_b = np.array([0.5, -1.0, -1.0])
+    # re-planned from where the robot is, with the velocity it has (the last command sent)
+    traj_b = time_parameterize(np.vstack([robot.pose, goal_b]), SWERVE,
+                               start_velocity=base_velocity_in_map(before, robot.pose[2]))
+    f.follow(traj_b, start_s=t)
+    first = f.step(t, robot.pose.copy(), t)
+    # the switch is acceleration-limited against the last command sent, not a jump
+    assert first == clamp_command(first, before, DT, SWERVE)
+    assert math.hypot(first.vx - before.vx, first.vy - before.vy) <= SWERVE.linear.acceleration * DT + 1e-9
+    robot.send(t, first)
+    robot.advance(t, DT)
+    drive(f, robot, t + DT, t + traj_b.duration + 10.0)
+    assert f.status is FollowStatus.ARRIVED, f.reason
+    assert goal_error(robot, goal_b)[0] <= 0.05
+
+
+def test_arrival_needs_the_trajectory_end_and_divergence_stops():
+    traj = time_parameterize(PATH, SWERVE)
+    f = Follower(traj, CTRL, SWERVE, start_s=0.0)
+    f.step(0.0, PATH[0], 0.0)
+    assert f.status is FollowStatus.FOLLOWING  # within tolerance of the reference at t = 0, not arrived
+    far = se2_matrix(PATH[0, 0] + 0.6, PATH[0, 1], 0.0)  # a 4x4 T_map_base works as well
+    assert f.step(0.02, far, 0.02) == BaseCommand()
+    assert f.status is FollowStatus.DIVERGED and "0.60 m" in f.reason
+
+
+def test_a_robot_that_does_not_move_gives_up_after_the_settle_timeout():
+    traj = time_parameterize(np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]]), SWERVE)
+    cfg = ControlConfig(max_tracking_error_m=1.0, settle_timeout_s=1.0)
+    f = Follower(traj, cfg, SWERVE, start_s=0.0)
+    t = 0.0
+    while f.active and t < traj.duration + 5.0:
+        f.step(t, (0.0, 0.0, 0.0), t)
+        t += DT
+    assert f.status is FollowStatus.DIVERGED and "tolerance" in f.reason
+    assert traj.duration + 1.0 <= t <= traj.duration + 1.0 + 2 * DT
+
+
+def test_idle_and_bad_input():
+    f = Follower(None, CTRL, SWERVE)
+    assert f.status is FollowStatus.IDLE and f.step(0.0, (0.0, 0.0, 0.0), 0.0) == BaseCommand()
+    f.follow(time_parameterize(PATH, SWERVE, TrajectoryConfig()), start_s=0.0)
+    with pytest.raises(MapgError, match="4x4 T_map_base or"):
+        f.step(0.0, np.zeros(5), 0.0)
