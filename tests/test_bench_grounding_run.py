@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from mapg_robot.bench.grounding.metrics import TARGETS
+from mapg_robot.bench.grounding.metrics import TARGETS, TARGETS_500
 from mapg_robot.bench.grounding.queries import CATEGORIES
 from mapg_robot.bench.grounding.run import run_benchmark
 
@@ -16,14 +16,19 @@ ROW_KEYS = ("n", "parse_acc", "anchor_pick_sr", "ow_median_m", "ow_mean_m", "oo_
 
 def test_tiny_end_to_end(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    rep = run_benchmark([100], 20, mode="gt", out_dir=out, cache_dir=tmp_path / "cache")
+    rep = run_benchmark([100], 20, mode="gt", out_dir=out, cache_dir=tmp_path / "cache", latency_objects=120,
+                        latency_commands=8)
     assert {"meta", "ours", "baseline", "paper", "targets", "failures", "rows", "baseline_rows"} <= set(rep)
     assert rep["meta"]["queries"] == 20 and rep["meta"]["seeds"] == [100]
     for table in (rep["ours"], rep["baseline"]):
         assert {"overall", "overall_object_to_world", "overall_object_to_object", "per_category", "by_tag"} <= set(table)
         assert set(ROW_KEYS) <= set(table["overall"])
         assert set(table["per_category"]) <= set(CATEGORIES)
-    assert set(rep["targets"]) == set(TARGETS)
+    assert set(rep["targets"]) == set(TARGETS) | set(TARGETS_500)
+    lat = rep["latency_500"]
+    assert lat["objects"] == 120 and lat["commands"] == 8 and lat["latency_p95_ms"] > 0
+    assert lat["anchor_hypotheses_per_clause_mean"] >= 3.0  # three instances of each clause's class
+    assert rep["targets"]["latency_p95_ms_500_objects"]["value"] == lat["latency_p95_ms"]
     assert len(rep["rows"]) == 20 and all(r["latency_ms"] > 0 for r in rep["rows"])
     assert {r["method"] for r in rep["paper"]} >= {"MAPG (OpenAI GPT 5.2)", "GraphEQA"}
     for name in ("report.json", "queries.json", "summary.png"):

@@ -13,13 +13,14 @@ sim = label_similarity
 
 
 @pytest.fixture
-def no_wordnet(monkeypatch: pytest.MonkeyPatch):
+def no_wordnet(monkeypatch: pytest.MonkeyPatch, tmp_path):
     """WordNet that fails to load (a broken or missing install)."""
 
     def broken(root: str, nouns_only: bool = True):
         raise OSError("simulated: data.noun unreadable")
 
     monkeypatch.setattr(wordnet, "load_reader", broken)
+    monkeypatch.setenv("MAPG_CACHE_DIR", str(tmp_path))  # no cache: the reader must be loaded
     wordnet.reset()
     yield
     monkeypatch.undo()
@@ -173,9 +174,11 @@ def test_wordnet_loads_from_system_data() -> None:
     assert wordnet.morphy("shelves") == "shelf"
     assert "couch" in wordnet.lemma_names("sofa")
     assert wordnet.ancestors("armchair").get("chair.n.01") == 1
-    import nltk
+    assert st.cache and st.cache.split()[0] in ("read", "written", "not", "off")
+    if not st.cache.startswith("read"):  # built from nltk's reader over the system data
+        import nltk
 
-    assert st.root in nltk.data.path
+        assert st.root in nltk.data.path
 
 
 def test_wordnet_unavailable_degrades(no_wordnet: None) -> None:

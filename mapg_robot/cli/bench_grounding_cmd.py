@@ -87,6 +87,13 @@ def print_report(report: dict) -> None:
         ok = v["pass"]
         t.add_row(k, _cell(v, "value", "{:.3f}"), v["target"], "-" if ok is None else ("[green]yes[/]" if ok else "[red]no[/]"))
     console.print(t)
+    lat = report.get("latency_500")
+    if lat:
+        console.print(f"latency on {lat['objects']} objects ({lat['commands']} three-clause commands, "
+                      f"{lat['anchor_hypotheses_per_clause_mean']:.1f} anchor hypotheses per clause, "
+                      f"e.g. \"{lat['example']}\"): p50/p95 {lat['latency_p50_ms']:.0f}/{lat['latency_p95_ms']:.0f} ms "
+                      f"wall, {lat['cpu_p50_ms']:.0f}/{lat['cpu_p95_ms']:.0f} ms CPU (load {lat['load_average'][0]:.1f})",
+                      highlight=False, soft_wrap=True)
     for cat, causes in report["failures"].items():
         console.print(f"[bold]{cat}[/] failures: " + "; ".join(f"{c['count']}/{c['of']} {c['cause']} "
                                                                  f"(e.g. \"{c['examples'][0]['text']}\")" for c in causes[:3]),
@@ -105,6 +112,8 @@ def grounding(
     seed0: Annotated[int, typer.Option(help="First scene seed.")] = 100,
     no_baseline: Annotated[bool, typer.Option("--no-baseline", help="Skip the nearest-object baseline.")] = False,
     cache: Annotated[Path, typer.Option("--cache", help="Where scene sidecars (and, for --mode mapped, logs and maps) are kept.")] = Path("cache/bench_grounding"),
+    latency_objects: Annotated[int, typer.Option("--latency-objects", help="Also time 3-clause, 3-anchor-mixture commands "
+                                                 "on the first scene grown to this many objects (0: skip).")] = 500,
     config: ConfigOpt = None,
 ) -> None:
     """Generate spatial queries with ground truth on simulated apartments, ground them with MAPG and a
@@ -125,6 +134,8 @@ def grounding(
         raise MapgError(f"--mode must be 'gt' or 'mapped' (got '{mode}')")
     if seeds < 1 or queries < 1:
         raise MapgError("--seeds and --queries must be at least 1")
+    if latency_objects < 0:
+        raise MapgError("--latency-objects must be 0 (skip) or a number of objects")
     cfg = None
     if config is not None:
         from mapg_robot.config.grounding import load_grounding_config
@@ -138,7 +149,8 @@ def grounding(
             bar.update(task, description=stage, completed=done, total=total)
         try:
             report = run_benchmark(seeds, queries, mode, maps, out, seed0=seed0, baseline=not no_baseline, config=cfg,
-                                   progress=progress, cache_dir=cache, log=lambda s: bar.update(task, description=s))
+                                   progress=progress, cache_dir=cache, log=lambda s: bar.update(task, description=s),
+                                   latency_objects=latency_objects)
         except ValueError as e:
             raise MapgError(str(e)) from None
     print_report(report)

@@ -13,6 +13,8 @@ than any label tier step between candidates that differ semantically, so it only
 
 from __future__ import annotations
 
+from typing import Any
+
 from pydantic import BaseModel, ConfigDict, Field
 
 
@@ -49,6 +51,18 @@ class WordNetConfig(_Strict):
     enabled: bool = True
     roots: list[str] = Field(default_factory=list, description="WordNet database directories to try first; "
                              "empty = MAPG_WORDNET_DIR, /usr/share/wordnet, ...")
+    cache: bool = Field(True, description="Keep the WordNet relations used in an on-disk cache (MAPG_CACHE_DIR, else "
+                        "$XDG_CACHE_HOME/mapg-robot); rebuilt whenever the WordNet files or the code change")
+
+
+class ClipConfig(_Strict):
+    """Optional CLIP-style image-text similarity (mapg_robot/grounding/embedders.py); off by default."""
+
+    embedder: str | None = Field(None, description="a registered embedder name or 'package.module:factory'; "
+                                 "null = off (this repo ships no weights)")
+    options: dict[str, Any] = Field(default_factory=dict, description="keyword arguments of the factory")
+    weight: float = Field(0.2, ge=0, le=10, description="weight of logit_scale * cosine in the candidate logit")
+    logit_scale: float = Field(100.0, gt=0, le=1000, description="CLIP's cosine-to-logit scale")
 
 
 class GroundingAgentConfig(_Strict):
@@ -63,6 +77,11 @@ class GroundingAgentConfig(_Strict):
     anchor_mass: float = Field(0.995, gt=0, le=1, description="... or fewer, once they hold this much belief mass")
     max_depth: int = Field(4, ge=1, le=16, description="nesting depth of relational modifiers")
     room_match_min: float = Field(0.9, ge=0, le=1, description="label score at which a head names a room")
+    label_vote_nats: float = Field(0.8, ge=0, le=10, description="evidence per view that votes for a label (nats): "
+                                   "a mapped node's label shares s over n views give log P(l) = log s + this*n*s")
+    label_vote_cap: int = Field(10, ge=0, le=1000, description="views counted at most (they are correlated); 0 = "
+                                "the shares are the class probabilities")
     kernels: KernelConfig = KernelConfig()
     salience: SalienceConfig = SalienceConfig()
     wordnet: WordNetConfig = WordNetConfig()
+    clip: ClipConfig = ClipConfig()

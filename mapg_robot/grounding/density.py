@@ -6,14 +6,17 @@ log Σ_o B(o) P_c(x | o) with each P_c(· | o) normalised over the window; claus
 by adding log-likelihoods; cells outside free space get −inf; the result is normalised
 (cell probabilities sum to 1). The density lives on (x, y) cells with a goal height z(x, y)
 chosen by the predicate (anchor center height for horizontal predicates, top for on, ...).
+Large windows (many anchor candidates spread over the flat) are first composed on 4x coarser
+cells; only the part near the composed maximum is evaluated at full resolution, each candidate
+keeping the normaliser of its whole kernel, and candidates whose kernels miss it are dropped.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,9 +24,19 @@ from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.clauses import Clause
 from mapg_robot.grounding.freespace import FreeSpace, stacked_objects
+from mapg_robot.grounding.goal_density import GoalDensity, _report
 from mapg_robot.grounding.kernels import (AnchorGeom, KernelSpec, argmax_stack, broadcast_full, build_spec,
                                           log_mixture, logsumexp_all)
 from mapg_robot.scenegraph.model import SceneGraph
+
+
+#: Coarse-to-fine (SpatialAgent._focus): windows larger than this many cells are first composed on
+#: FOCUS_FACTOR x coarser cells; only the part within FOCUS_DROP_NATS of the maximum (+ FOCUS_PAD_M) is
+#: evaluated at full resolution.
+FOCUS_MIN_CELLS = 40000
+FOCUS_FACTOR = 4
+FOCUS_DROP_NATS = 20.0
+FOCUS_PAD_M = 1.0
 
 
 class SpatialError(MapgError):
@@ -40,109 +53,6 @@ class ResolvedClause:
     clause: Clause
     anchor: Belief
     anchor2: Belief | None = None
-
-
-@dataclass
-class ClauseReport:
-    """Ledger record of one clause: the chosen frame and per-candidate kernel parameters."""
-
-    index: int
-    predicate: str
-    kind: str
-    frame: str | None
-    frame_reason: str
-    ambiguous_frame: bool
-    alternative: dict | None
-    candidates: list[dict]
-    pruned: list[str] = field(default_factory=list)
-
-    def to_json(self) -> dict:
-        return {"index": self.index, "predicate": self.predicate, "kind": self.kind, "frame": self.frame,
-                "frame_reason": self.frame_reason, "ambiguous_frame": self.ambiguous_frame,
-                "alternative": self.alternative, "candidates": self.candidates, "pruned": self.pruned}
-
-
-@dataclass
-class GoalDensity:
-    """P(x) on a window of cells; row 0 = lowest y. log_density is −inf where infeasible."""
-
-    log_density: np.ndarray  # (H, W) log cell probability, masked to free space, logsumexp = 0
-    log_likelihood: np.ndarray  # (H, W) composed clauses before masking, normalised over the window
-    z: np.ndarray  # (H, W) goal height per cell
-    feasible: np.ndarray  # (H, W) bool
-    origin: tuple[float, float]  # lower-left corner of cell (0, 0)
-    resolution: float
-    clause_logs: list[np.ndarray]
-    _components: list[tuple] = field(repr=False)  # per clause (specs, component grids per candidate, shape)
-    clauses: list[ClauseReport]
-    free_mass: float  # share of the composed likelihood's mass that lies in free space
-    anchors: dict[str, AnchorGeom]
-    primary_anchor: str | None
-    robot_pose: tuple[float, float, float] | None = None
-    timings_ms: dict[str, float] = field(default_factory=dict)
-    evaluate: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
-    # evaluate(points (N, 2)) -> (N,) the unmasked log_likelihood at arbitrary points (goal refinement)
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.log_density.shape  # type: ignore[return-value]
-
-    @property
-    def xs(self) -> np.ndarray:
-        return self.origin[0] + (np.arange(self.shape[1]) + 0.5) * self.resolution
-
-    @property
-    def ys(self) -> np.ndarray:
-        return self.origin[1] + (np.arange(self.shape[0]) + 0.5) * self.resolution
-
-    @property
-    def extent(self) -> tuple[float, float, float, float]:
-        """(xmin, xmax, ymin, ymax): imshow(..., origin="lower", extent=extent)."""
-        h, w = self.shape
-        ox, oy, res = self.origin[0], self.origin[1], self.resolution
-        return (ox, ox + w * res, oy, oy + h * res)
-
-    @property
-    def components(self) -> list[dict[str, np.ndarray]]:
-        """Per clause: its component grids ("metric", "spatial", "tiebreak"), mixed over the anchor
-        belief (log Σ B(o) exp(component)); computed on first use (Fig. 3 panels)."""
-        if not hasattr(self, "_mixed"):
-            self._mixed = [_mix_components(*c) for c in self._components]
-        return self._mixed
-
-    @property
-    def empty(self) -> bool:
-        return not bool(np.isfinite(self.log_density).any())
-
-    @property
-    def frame(self) -> str | None:
-        """The frame of the first directional clause (what the result states)."""
-        return next((c.frame for c in self.clauses if c.frame is not None), None)
-
-    @property
-    def frame_ambiguous(self) -> bool:
-        return any(c.ambiguous_frame for c in self.clauses)
-
-    def cell_center(self, row: int, col: int) -> tuple[float, float]:
-        return (self.origin[0] + (col + 0.5) * self.resolution, self.origin[1] + (row + 0.5) * self.resolution)
-
-    def cell_index(self, x: float, y: float) -> tuple[int, int]:
-        return (int(math.floor((y - self.origin[1]) / self.resolution)),
-                int(math.floor((x - self.origin[0]) / self.resolution)))
-
-    def prob(self) -> np.ndarray:
-        return np.exp(self.log_density)
-
-    def anchor_posterior(self, index: int = 0) -> list[tuple[str, float]]:
-        """(anchor id, posterior) of clause `index` after all clauses and free space."""
-        return [(c["anchor_id"], c["posterior"]) for c in self.clauses[index].candidates]
-
-    def summary(self) -> dict:
-        """The ledger record (JSON-ready): grid, frames, kernel parameters, free mass, timings."""
-        return {"extent": [round(v, 4) for v in self.extent], "resolution": self.resolution,
-                "shape": list(self.shape), "free_mass": round(self.free_mass, 6), "frame": self.frame,
-                "frame_ambiguous": self.frame_ambiguous, "clauses": [c.to_json() for c in self.clauses],
-                "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()}}
 
 
 class SpatialAgent:
@@ -287,37 +197,17 @@ class SpatialAgent:
         _add_tiebreak(specs, viewer, self.cfg)
         gx0, gy0, w, h = self._window(specs, freespace, bounds)
         res = self.cfg.resolution
+        focus, offsets = None, None
+        if bounds is None and h * w > FOCUS_MIN_CELLS:
+            gx0, gy0, w, h, focus, offsets = self._focus(specs, gx0, gy0, w, h)
+            specs, offsets, culled = _cull(specs, offsets, (gx0, gx0 + w * res, gy0, gy0 + h * res))
+            built = [(ss, pr + cu) for ss, (_, pr), cu in zip(specs, built, culled)]
         xs = gx0 + (np.arange(w) + 0.5) * res
         ys = gy0 + (np.arange(h) + 0.5) * res
         X, Y, shape = xs[None, :].astype(np.float32), ys[:, None].astype(np.float32), (h, w)
         t1 = time.perf_counter()
-        clause_logs, comps_out, cand_logs_all, norms, mixes = [], [], [], [], []
-        st = 2 if h * w > 40000 else 1  # normalisers on every 2nd cell of large windows (smooth kernels)
-        for ss in specs:
-            cand_logs, comp_sets, nm = [], [], []
-            for s in ss:
-                comps = s.evaluate(X, Y, res)
-                vals = list(comps.values())
-                tot = vals[0] + vals[1] if len(vals) > 1 else np.array(broadcast_full(vals[0], shape), np.float32)
-                for v in vals[2:]:
-                    tot += v
-                if tot.shape != shape:
-                    tot = np.array(broadcast_full(tot, shape), dtype=np.float32)
-                off = 0.0
-                if len(ss) > 1:
-                    lz = logsumexp_all(tot[::st, ::st]) + 2.0 * math.log(st)
-                    off = math.log(s.weight) - lz if math.isfinite(lz) else -math.inf
-                    tot += np.float32(off)
-                cand_logs.append(tot)
-                nm.append(off)
-                comp_sets.append(comps)
-            clause_log, exps, mshift = log_mixture(cand_logs)
-            mixes.append((exps, mshift))
-            clause_logs.append(clause_log)
-            cand_logs_all.append(cand_logs)
-            norms.append(nm)
-            if self.cfg.keep_components:
-                comps_out.append((ss, comp_sets, shape))
+        clause_logs, cand_logs_all, norms, mixes, comps_out = self._clause_logs(specs, X, Y, res, shape,
+                                                                                self.cfg.keep_components, offsets)
         composed = clause_logs[0].copy()
         for cl in clause_logs[1:]:
             composed += cl
@@ -371,10 +261,98 @@ class SpatialAgent:
                 total += log_mixture(logs)[0]
             return total - l_all
 
+        timings = {"specs": 1e3 * (t1 - t0), "kernels": 1e3 * (t2 - t1), "mask": 1e3 * (t3 - t2),
+                   "report": 1e3 * (t4 - t3), "total": 1e3 * (t4 - t0), "cells": float(h * w)}
+        if focus is not None:
+            timings["focus_from_cells"] = float(focus)
         return GoalDensity(log_density, log_lik, z, feasible, (gx0, gy0), res, clause_logs, comps_out, reports,
-                           free_mass, anchors, specs[0][0].anchor.id, pose,
-                           {"specs": 1e3 * (t1 - t0), "kernels": 1e3 * (t2 - t1), "mask": 1e3 * (t3 - t2),
-                            "report": 1e3 * (t4 - t3), "total": 1e3 * (t4 - t0), "cells": float(h * w)}, evaluate)
+                           free_mass, anchors, specs[0][0].anchor.id, pose, timings, evaluate)
+
+    def _clause_logs(self, specs: list[list[KernelSpec]], X: np.ndarray, Y: np.ndarray, res: float,
+                     shape: tuple[int, int], keep: bool, offsets: list[list[float]] | None = None
+                     ) -> tuple[list, list, list, list, list]:
+        """Per clause: its mixture log-likelihood log sum_o B(o) P_c(x | o) on the grid (each candidate
+        normalised over the window, or by the given per-candidate `offsets` = log B(o) - log Z_o),
+        the candidates' logs, their offsets, the mixture terms and (keep) the component grids."""
+        clause_logs, cand_logs_all, norms, mixes, comps_out = [], [], [], [], []
+        h, w = shape
+        st = 2 if h * w > 40000 else 1  # normalisers on every 2nd cell of large windows (smooth kernels)
+        for ss in specs:
+            cand_logs, comp_sets, nm = [], [], []
+            for s in ss:
+                comps = s.evaluate(X, Y, res)
+                vals = list(comps.values())
+                tot = vals[0] + vals[1] if len(vals) > 1 else np.array(broadcast_full(vals[0], shape), np.float32)
+                for v in vals[2:]:
+                    tot += v
+                if tot.shape != shape:
+                    tot = np.array(broadcast_full(tot, shape), dtype=np.float32)
+                off = 0.0
+                if offsets is not None:
+                    off = offsets[len(clause_logs)][len(cand_logs)]
+                    tot += np.float32(off)
+                elif len(ss) > 1:
+                    lz = logsumexp_all(tot[::st, ::st]) + 2.0 * math.log(st)
+                    off = math.log(s.weight) - lz if math.isfinite(lz) else -math.inf
+                    tot += np.float32(off)
+                cand_logs.append(tot)
+                nm.append(off)
+                comp_sets.append(comps)
+            clause_log, exps, mshift = log_mixture(cand_logs)
+            mixes.append((exps, mshift))
+            clause_logs.append(clause_log)
+            cand_logs_all.append(cand_logs)
+            norms.append(nm)
+            if keep:
+                comps_out.append((ss, comp_sets, shape))
+        return clause_logs, cand_logs_all, norms, mixes, comps_out
+
+    def _focus(self, specs: list[list[KernelSpec]], gx0: float, gy0: float, w: int, h: int
+               ) -> tuple[float, float, int, int, int, list[list[float]]]:
+        """Coarse-to-fine: compose the clauses on FOCUS_FACTOR-times coarser cells and keep the part of
+        the window within FOCUS_DROP_NATS of the composed maximum, plus FOCUS_PAD_M (the rest holds
+        < e^-FOCUS_DROP_NATS of the peak's density). With several anchor candidates per clause the
+        union of their kernels spans the flat, their product a few metres. Returns the new window, the
+        cell count it replaced and each candidate's offset log B(o) - log Z_o with Z_o summed over the
+        whole coarse window (in fine cells), so a kernel the new window cuts is not re-normalised in it."""
+        res, f = self.cfg.resolution, FOCUS_FACTOR
+        rc, wc, hc = res * f, int(math.ceil(w / f)), int(math.ceil(h / f))
+        X = (gx0 + (np.arange(wc) + 0.5) * rc)[None, :].astype(np.float32)
+        Y = (gy0 + (np.arange(hc) + 0.5) * rc)[:, None].astype(np.float32)
+        logs, _, norms, _, _ = self._clause_logs(specs, X, Y, rc, (hc, wc), False)
+        offsets = [[o - 2.0 * math.log(f) if len(ss) > 1 else 0.0 for o in nm] for ss, nm in zip(specs, norms)]
+        comp = logs[0].copy()
+        for cl in logs[1:]:
+            comp += cl
+        m = float(np.max(comp))
+        if not math.isfinite(m):
+            return gx0, gy0, w, h, h * w, offsets
+        rr, cc = np.nonzero(comp >= m - FOCUS_DROP_NATS)
+        x0 = max(gx0, gx0 + cc.min() * rc - FOCUS_PAD_M)
+        x1 = min(gx0 + w * res, gx0 + (cc.max() + 1) * rc + FOCUS_PAD_M)
+        y0 = max(gy0, gy0 + rr.min() * rc - FOCUS_PAD_M)
+        y1 = min(gy0 + h * res, gy0 + (rr.max() + 1) * rc + FOCUS_PAD_M)
+        nx0 = gx0 + math.floor((x0 - gx0) / res + 1e-9) * res
+        ny0 = gy0 + math.floor((y0 - gy0) / res + 1e-9) * res
+        nw = max(1, int(math.ceil((x1 - nx0) / res - 1e-9)))
+        nh = max(1, int(math.ceil((y1 - ny0) / res - 1e-9)))
+        return nx0, ny0, nw, nh, h * w, offsets
+
+
+def _cull(specs: list[list[KernelSpec]], offsets: list[list[float]], window: tuple[float, float, float, float]
+          ) -> tuple[list[list[KernelSpec]], list[list[float]], list[list[str]]]:
+    """Drop the anchor candidates whose kernel support misses the (focused) window: their density
+    there is below e^-8 of their own peak. Each clause keeps at least its most likely candidate."""
+    x0, x1, y0, y1 = window
+    out_s, out_o, culled = [], [], []
+    for ss, oo in zip(specs, offsets):
+        keep = [k for k, s in enumerate(ss) if s.support is None or not (
+            s.support[1] < x0 or s.support[0] > x1 or s.support[3] < y0 or s.support[2] > y1)]
+        keep = keep or [max(range(len(ss)), key=lambda k: ss[k].weight)]
+        out_s.append([ss[k] for k in keep])
+        out_o.append([oo[k] for k in keep] if len(keep) > 1 else [0.0])
+        culled.append([ss[k].anchor.id for k in range(len(ss)) if k not in keep])
+    return out_s, out_o, culled
 
 
 def _add_tiebreak(specs: list[list[KernelSpec]], viewer: np.ndarray | None, cfg: SpatialConfig) -> None:
@@ -383,45 +361,6 @@ def _add_tiebreak(specs: list[list[KernelSpec]], viewer: np.ndarray | None, cfg:
         return
     for s in specs[0]:
         s.set_tiebreak(viewer, cfg)
-
-
-def _mix_components(ss: list[KernelSpec], comp_sets: list[dict[str, np.ndarray]], shape) -> dict[str, np.ndarray]:
-    names = list(dict.fromkeys(k for cs in comp_sets for k in cs))
-    out = {}
-    for k in names:
-        if len(ss) == 1:
-            out[k] = broadcast_full(comp_sets[0].get(k, 0.0), shape)
-        else:
-            out[k] = log_mixture([math.log(s.weight) + broadcast_full(cs.get(k, 0.0), shape)
-                                  for s, cs in zip(ss, comp_sets)])[0]
-    return out
-
-
-def _report(i: int, c: Clause, ss: list[KernelSpec], pruned: list[str], mix: tuple, p: np.ndarray | None,
-            feasible: np.ndarray) -> ClauseReport:
-    """Kernel parameters per candidate; for mixtures also the posterior (responsibility-weighted mass of
-    the final density) and the share of the candidate's own kernel that lies in free space."""
-    exps, mshift = mix
-    cands = []
-    if exps is not None and p is not None:
-        acc = exps[0].copy()
-        for e in exps[1:]:
-            acc += e
-        q = np.divide(p, acc, out=np.zeros_like(p), where=acc > 0).ravel()
-        fm = (np.exp(mshift) * feasible).ravel()
-    for k, s in enumerate(ss):
-        d = s.params_json()
-        if exps is not None and p is not None:
-            ek = exps[k].ravel()
-            d["posterior"] = float(np.dot(q, ek))
-            d["free_mass"] = float(np.dot(fm, ek)) / s.weight
-        else:
-            d["posterior"] = 1.0
-        cands.append(d)
-    top = ss[0].frame
-    return ClauseReport(i, c.predicate, ss[0].kind, top.frame, top.reason, top.ambiguous, top.alternative, cands,
-                        pruned)
-
 
 
 _POINT_FIXING = {"left_of", "right_of", "in_front_of", "behind", "between", "towards", "away_from",

@@ -8,7 +8,8 @@ Grid convention (nav_msgs/OccupancyGrid): row 0 is the lowest y; cell (i, j) cov
 - no occupancy (Hydra exports): free = inside a room polygon and outside object footprints —
   `from_rooms`.
 Floor-level free space (`free`) excludes every blocking object's footprint (cell center
-inside the box). 3D free space at a height z (`free3d`) keeps cells above or below object
+inside the box); the footprint counts as known (what is there is the object, even where the
+grid never observed the floor), so the air above a box is free at its height. 3D free space at a height z (`free3d`) keeps cells above or below object
 boxes; cells occupied in the grid but not explained by any object count as structure
 (walls) at every height.
 """
@@ -76,16 +77,18 @@ class FreeSpace:
                  and a.z_min - floor_z < block_height_m]
         fs = cls((float(origin[0]), float(origin[1])), float(resolution), np.zeros_like(occupied), known,
                  np.zeros_like(occupied), boxes, float(floor_z), source)
-        footprint = np.zeros_like(occupied)
+        footprint = fs.footprints()
         explained = np.zeros_like(occupied)
         for a in boxes:
             sl, x, y = fs._block_of(a, pad=2.0 * resolution)
             if sl is None:
                 continue
-            footprint[sl] |= box_inside(x, y, a)
             explained[sl] |= box_inside(x, y, a, inset=-1.5 * resolution)
         fs.structure = occupied & ~explained
         fs.free = known & ~occupied & ~footprint
+        # a box's footprint is known space (the object is there) even where the grid never saw the
+        # floor (under a bathtub, a bed): so the air above a mapped object is free at its height
+        fs.known = known | footprint
         return fs
 
     @classmethod
@@ -158,6 +161,17 @@ class FreeSpace:
                 return cls.from_pgm(path, occ.resolution, occ.origin_xy, objs, floor_z=graph.floor_z,
                                     block_height_m=block_height_m)
         return cls.from_rooms(graph, resolution, front_confidence_min, block_height_m=block_height_m)
+
+    def footprints(self) -> np.ndarray:
+        """(rows, cols) bool: cells whose center lies inside a blocking object's box (cached)."""
+        if "footprints" not in self._cache:
+            out = np.zeros(self.free.shape, bool)
+            for a in self.boxes:
+                sl, x, y = self._block_of(a, pad=2.0 * self.resolution)
+                if sl is not None:
+                    out[sl] |= box_inside(x, y, a)
+            self._cache["footprints"] = out
+        return self._cache["footprints"]
 
     # ---------------------------------------------------------------- geometry helpers
     @property

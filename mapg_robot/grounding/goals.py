@@ -6,13 +6,14 @@
 - nav_pose: the goal projected to the floor, moved to the nearest cell where the base disc
   (radius) fits and that is connected to the robot's cell, in line of sight of the goal;
   heading toward the goal (or toward the anchor when the pose is the goal itself).
-- rank_objects: objects by density mass within their footprint + margin (object-to-object).
+- rank_objects: objects by the density mass of the cells they are the nearest object to (3D, within
+  a margin), times the chance that they are not an anchor (object-to-object).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,6 +81,23 @@ def _quad_offset(vals: np.ndarray) -> np.ndarray | None:
     return -np.linalg.solve(H, a[1:3])
 
 
+def _refine(d: GoalDensity, xy: np.ndarray) -> np.ndarray:
+    """Sub-cell maximum near xy: quadratic fits of the exact log-likelihood on shrinking stencils."""
+    step = d.resolution
+    for _ in range(10):
+        vals = d.evaluate(xy + step * _STENCIL)
+        off = _quad_offset(vals) if np.isfinite(vals).all() else None
+        if off is None:
+            break
+        big = float(np.max(np.abs(off)))
+        xy = xy + step * (off / big if big > 1.0 else off)  # at most one stencil step per fit
+        if big <= 1.0:
+            step *= 0.25
+        if step < 1e-5:
+            break
+    return xy
+
+
 def peak(d: GoalDensity, refine: bool = True) -> Goal | None:
     """The density's maximum; None when the density is empty (no free cell satisfies the clauses)."""
     if d.empty:
@@ -89,18 +107,7 @@ def peak(d: GoalDensity, refine: bool = True) -> Goal | None:
     x, y = d.cell_center(r, c)
     h, w = d.shape
     if refine and d.evaluate is not None:  # exact log-likelihood on shrinking stencils
-        xy, step = np.array([x, y]), d.resolution
-        for _ in range(10):
-            vals = d.evaluate(xy + step * _STENCIL)
-            off = _quad_offset(vals) if np.isfinite(vals).all() else None
-            if off is None:
-                break
-            big = float(np.max(np.abs(off)))
-            xy = xy + step * (off / big if big > 1.0 else off)  # at most one stencil step per fit
-            if big <= 1.0:
-                step *= 0.25
-            if step < 1e-5:
-                break
+        xy = _refine(d, np.array([x, y]))
         rr, cc = d.cell_index(*xy)
         # keep it when it stays in a feasible cell next to the arg-max (a peak pressed against an
         # obstacle keeps the free cell's center)
@@ -113,6 +120,20 @@ def peak(d: GoalDensity, refine: bool = True) -> Goal | None:
         if off is not None and np.all(np.abs(off) <= 1.0):
             x, y = x + d.resolution * float(off[0]), y + d.resolution * float(off[1])
     return Goal(np.array([x, y, float(d.z[r, c])]), float(d.log_density[r, c]), 1.0, float("nan"), (r, c))
+
+
+def likelihood_peak(d: GoalDensity) -> Goal | None:
+    """The maximum of the composed likelihood before the free-space mask: the point a question
+    describes ("what is 0.8 m left of the dishwasher" may lie inside the sink), refined like `peak`."""
+    if not np.isfinite(d.log_likelihood).any():
+        return None
+    r, c = divmod(int(np.argmax(d.log_likelihood)), d.shape[1])
+    xy = np.array(d.cell_center(r, c))
+    if d.evaluate is not None:
+        ref = _refine(d, xy)
+        if np.hypot(*(ref - xy)) <= 2.5 * d.resolution:
+            xy = ref
+    return Goal(np.array([xy[0], xy[1], float(d.z[r, c])]), float(d.log_likelihood[r, c]), 1.0, float("nan"), (r, c))
 
 
 def top_k(d: GoalDensity, k: int = 5, separation: float = 0.5, refine_first: bool = True) -> list[Goal]:
@@ -243,17 +264,46 @@ def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
                    float(math.sqrt(d2[pick])), connected, note)
 
 
+def anchor_posteriors(d: GoalDensity) -> dict[str, float]:
+    """Per object: the largest posterior with which it is an anchor (or second referent) of a clause."""
+    out: dict[str, float] = {}
+    for rep in d.clauses:
+        for c in rep.candidates:
+            p = float(c.get("posterior", 1.0))
+            for key in ("anchor_id", "anchor2_id"):
+                if c.get(key):
+                    out[c[key]] = max(out.get(c[key], 0.0), p)
+    for aid in d.anchors:  # an anchor the report does not list (it always does) is taken as certain
+        out.setdefault(aid, 1.0)
+    return out
+
+
 def rank_objects(d: GoalDensity, graph: SceneGraph, margin: float = 0.25, exclude: Iterable[str] | None = None,
-                 candidates: Iterable[str] | None = None, top: int = 2) -> list[ObjectScore]:
-    """Objects ranked by the (unmasked) density's mass within footprint + margin; anchors excluded."""
-    ex = set(d.anchors) if exclude is None else set(exclude)
-    ids = list(graph.objects) if candidates is None else [i for i in candidates if i in graph.objects]
+                 candidates: Iterable[str] | None = None, top: int = 2,
+                 weights: Mapping[str, float] | None = None) -> list[ObjectScore]:
+    """Objects ranked by P(the described point is at the object) (object-to-object queries).
+
+    Each window cell x, at its goal height z(x), belongs to the object whose box is nearest to
+    (x, z) in 3D, within `margin` metres (ties share the cell); an object's score is the
+    (unmasked) density mass of its cells times the probability that it is not one of the
+    clauses' anchors (1 - its anchor posterior): "what is 2 m left of the closet" is not the
+    closet, nor a toilet that the belief over "closet" gave 6 %. Mass, not footprint area,
+    decides: a large bed next to the peak does not take the cells nearer to a small chair.
+    The object whose cells hold the likelihood peak comes first (the object at the most likely
+    point), the others follow by score. `exclude` drops objects outright; `candidates` restricts the objects (and the competition
+    for cells) to these ids plus the anchors; `weights` (id -> p, e.g. the belief over "which chair")
+    multiply the scores."""
+    hard = set(exclude or ())
+    anchor_p = anchor_posteriors(d)
+    ids = list(graph.objects) if candidates is None else \
+        list(dict.fromkeys([i for i in candidates if i in graph.objects] + [i for i in anchor_p if i in graph.objects]))
     prob = np.exp(d.log_likelihood)
     xs, ys = d.xs, d.ys
     wx0, wx1, wy0, wy1 = d.extent
-    out: list[ObjectScore] = []
+    best = np.full(d.shape, np.inf)
+    blocks = []
     for oid in ids:
-        if oid in ex:
+        if oid in hard:
             continue
         a = AnchorGeom.from_object(graph.objects[oid])
         x0, x1, y0, y1 = a.bounds_xy()
@@ -263,15 +313,34 @@ def rank_objects(d: GoalDensity, graph: SceneGraph, margin: float = 0.25, exclud
         r0, r1 = np.searchsorted(ys, [y0 - margin, y1 + margin])
         if c1 <= c0 or r1 <= r0:
             continue
-        near = box_surface_distance(xs[None, c0:c1], ys[r0:r1, None], a) <= margin
-        if not near.any():
+        z = d.z[r0:r1, c0:c1]
+        dz = np.maximum(np.maximum(a.z_min - z, z - a.z_max), 0.0)
+        dist = np.hypot(box_surface_distance(xs[None, c0:c1], ys[r0:r1, None], a), dz)
+        dist[dist > margin] = np.inf
+        if not np.isfinite(dist).any():
             continue
-        block = prob[r0:r1, c0:c1][near]
-        mass = float(block.sum())
-        if mass <= 0:
+        view = best[r0:r1, c0:c1]
+        np.minimum(view, dist, out=view)
+        blocks.append((oid, a, (slice(r0, r1), slice(c0, c1)), dist))
+    owners = np.zeros(d.shape, np.int32)
+    mine = [(b, np.isfinite(b[3]) & (b[3] <= best[b[2]] + 1e-9)) for b in blocks]
+    for (_, _, sl, _), own in mine:
+        owners[sl] += own
+    out: list[ObjectScore] = []
+    for (oid, a, sl, _), own in mine:
+        keep = (1.0 - anchor_p.get(oid, 0.0)) * (1.0 if weights is None else float(weights.get(oid, 0.0)))
+        mass = float((prob[sl][own] / owners[sl][own]).sum()) * keep
+        if mass <= 0 or oid in hard:
             continue
-        out.append(ObjectScore(oid, a.label, a.center.copy(), mass, float(d.log_likelihood[r0:r1, c0:c1][near].max())))
+        out.append(ObjectScore(oid, a.label, a.center.copy(), mass, float(d.log_likelihood[sl][own].max())))
     out.sort(key=lambda o: -o.score)
+    # the answer is the object at the most likely point when one is there (and is no sure anchor):
+    # with a wide density (kappa 8 spreads "3 m left of" over +-1 m) a large object along the arc can
+    # hold more mass than the small one at the peak; the others follow by mass
+    at_peak = [o for o in out if o.peak_log >= float(np.max(d.log_likelihood)) - 1e-6]
+    if at_peak:
+        first = max(at_peak, key=lambda o: o.score)
+        out = [first] + [o for o in out if o is not first]
     return out[:top] if top else out
 
 

@@ -26,6 +26,7 @@ from skimage.draw import polygon as draw_polygon
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.grounding import frames as F
 from mapg_robot.grounding.frames import AnchorGeom, FrameChoice, unit_direction  # noqa: F401  (re-exported)
+from mapg_robot.grounding.grid_logs import argmax_stack, broadcast_full, log_mixture, logsumexp_all  # noqa: F401
 from mapg_robot.scenegraph import geometry as geo
 
 NEG_INF = -np.inf
@@ -111,9 +112,21 @@ def radial_distance(x: np.ndarray, y: np.ndarray, a: AnchorGeom, distance_from: 
 
 
 # ---------------------------------------------------------------- further predicates
-def near(x: np.ndarray, y: np.ndarray, a: AnchorGeom, gap: float, sigma: float) -> np.ndarray:
-    """near: a ring `gap` metres beyond the box surface (Gaussian in surface distance)."""
-    return metric(box_surface_distance(x, y, a), gap, sigma)
+def near(x: np.ndarray, y: np.ndarray, a: AnchorGeom, gap: float, sigma: float,
+         band: tuple[float, float] | None = None, pull_sigma: float = 1.0) -> np.ndarray:
+    """near, in the surface distance s beyond the box: without `band`, a ring `gap` metres out
+    (Gaussian, sigma); with band = (lo, hi), flat for lo <= s <= hi with Gaussian flanks (sigma)
+    plus a weak pull toward `gap` (pull_sigma): alone it peaks at the gap, and a clause that fixes
+    the point elsewhere in the band ("1.5 m right of the chair, near the sink") is not dragged
+    toward a ring it already satisfies."""
+    s = box_surface_distance(x, y, a)
+    if band is None:
+        return metric(s, gap, sigma)
+    lo, hi = band
+    out = np.maximum(np.maximum(lo - s, s - hi), 0.0)
+    out *= out
+    out *= -0.5 / (sigma * sigma)
+    return out + metric(s, gap, pull_sigma)
 
 
 def near_gap(a: AnchorGeom, gap_min: float = 0.5, gap_max: float = 1.0, frac: float = 0.5) -> float:
@@ -177,56 +190,10 @@ def polygon_outside_distance_grid(polygon: np.ndarray, x0: float, y0: float, sha
     return (ndimage.distance_transform_edt(~inside) * res).astype(np.float32)
 
 
-# ---------------------------------------------------------------- grid reductions (log space)
-def logsumexp_all(a: np.ndarray, where: np.ndarray | None = None) -> float:
-    """log Σ exp(a) over all (or the `where`) elements; −inf when empty or all −inf."""
-    if where is not None:
-        a = a[where]
-    if a.size == 0:
-        return -math.inf
-    m = float(np.max(a))
-    if not math.isfinite(m):
-        return -math.inf
-    return m + math.log(float(np.sum(np.exp(a - m))))
-
-
-def log_mixture(arrs: Sequence[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray] | None, np.ndarray | None]:
-    """Element-wise log Σ_o exp(a_o) (−inf safe, faster than logaddexp.reduce).
-
-    Also returns e_o = exp(a_o − m) and the shift m, so responsibilities are e_o / Σ e."""
-    if len(arrs) == 1:
-        return arrs[0], None, None
-    m = np.maximum.reduce(arrs)
-    if not np.isfinite(m).all():
-        m = np.where(np.isfinite(m), m, np.float32(0.0))
-    exps = [np.exp(a - m) for a in arrs]
-    acc = exps[0].copy()
-    for e in exps[1:]:
-        acc += e
-    with np.errstate(divide="ignore"):
-        np.log(acc, out=acc)
-    acc += m
-    return acc, exps, m
-
-
-def broadcast_full(a: np.ndarray | float, shape: tuple[int, ...]) -> np.ndarray:
-    """A read-only broadcast view (no copy, dtype kept)."""
-    return np.broadcast_to(a if isinstance(a, np.ndarray) else np.float32(a), shape)
-
-
-def argmax_stack(arrs: Sequence[np.ndarray]) -> np.ndarray:
-    """Element-wise index of the largest of several arrays (faster than argmax over a stack)."""
-    best = arrs[0].copy()
-    idx = np.zeros(best.shape, np.intp)
-    for k, a in enumerate(arrs[1:], start=1):
-        better = a > best
-        idx[better] = k
-        np.maximum(best, a, out=best)
-    return idx
-
-
 # ---------------------------------------------------------------- a clause's kernel for one anchor
 #: Kinds whose peak has a definite direction from the anchor (no tie-break needed).
+#: near: sigma (m) of the weak pull toward the size-scaled gap inside the flat band (see `near`).
+NEAR_PULL_SIGMA_M = 2.0
 DIRECTIONAL_KINDS = frozenset({"dirmetric", "vertical", "between", "on", "inside"})
 
 
@@ -278,7 +245,8 @@ class KernelSpec:
                 dist = box_surface_distance(x, y, a)
             out["spatial"] = region(dist, p["sigma_m"])
         elif k == "near":
-            out["metric"] = near(x, y, a, p["gap"], p["sigma_m"])
+            band = (p["band_min"], p["band_max"]) if "band_min" in p else None
+            out["metric"] = near(x, y, a, p["gap"], p["sigma_m"], band, p.get("pull_sigma_m", 1.0))
         elif k == "ring":
             out["metric"] = metric(radial_distance(x, y, a, p["distance_from"]), p["d0"], p["sigma_m"])
         elif k == "between":
@@ -384,9 +352,12 @@ def build_spec(c, a1: AnchorGeom, a2: AnchorGeom | None, weight: float, viewer_x
     if pred in ("near", "at_distance") and dist is None:
         gap = near_gap(a1, cfg.near_gap_min, cfg.near_gap_max, cfg.near_gap_frac)
         sm = max(cfg.sigma_min, cfg.near_sigma_frac * gap) * (cfg.hedge_factor if c.hedged else 1.0)
+        band = {"band_min": min(cfg.near_gap_min, gap), "band_max": max(cfg.near_gap_max, gap),
+                "pull_sigma_m": NEAR_PULL_SIGMA_M}  # design notes: near = 0.5-1.0 m beyond the box
         return KernelSpec("near", pred, a1, None, weight, none, gz,
-                          support=_support_around(a1, half_diag + gap + s * sm),
-                          params={"gap": gap, "sigma_m": sm, "distance_from": "surface", "default_offset": True})
+                          support=_support_around(a1, half_diag + max(gap, band.get("band_max", gap)) + s * sm),
+                          params={"gap": gap, "sigma_m": sm, "distance_from": "surface", "default_offset": True,
+                                  **band})
     if pred in ("near", "at_distance"):
         d0 = float(dist)
         sm = sig(d0)

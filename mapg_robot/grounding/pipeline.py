@@ -197,15 +197,17 @@ class Grounder:
                 question = question or qn
         if question is not None and question.kind == "absent_anchor":
             return self._ask(out, question)
-        resolved = [ResolvedClause(c, dict(out.beliefs[f"clauses[{i}].anchor"].candidates),
-                                   dict(out.beliefs[f"clauses[{i}].anchor2"].candidates) if c.anchor2 else None)
+        plaus = self._plausible
+        resolved = [ResolvedClause(c, plaus(out.beliefs[f"clauses[{i}].anchor"]),
+                                   plaus(out.beliefs[f"clauses[{i}].anchor2"]) if c.anchor2 else None)
                     for i, c in enumerate(q.clauses)]
         if question is not None:  # ambiguous anchor / unmet modifier: the density only for the record and plot
             if self.density_on_question:
                 out.density = self._attempt("initial", resolved, sgraph, freespace, pose, self.spatial,
-                                            ledger).density
+                                            ledger, q.type == "object_to_object").density
             return self._ask(out, question)
-        first = self._attempt("initial", resolved, sgraph, freespace, pose, self.spatial, ledger)
+        first = self._attempt("initial", resolved, sgraph, freespace, pose, self.spatial, ledger,
+                              q.type == "object_to_object")
         out.density = first.density
         if first.density is not None:
             with ledger.stage("verify"):
@@ -265,6 +267,13 @@ class Grounder:
             out[key] = (ref, b, conf)
         return sgraph, out
 
+    def _plausible(self, b: Belief) -> dict[str, float]:
+        """The anchor hypotheses the density mixes over: those with belief >= verifier.plausible_prob
+        (at least the best). A 0.2 % reading must not take the goal because the likely anchor's
+        kernel lies in a wall ("4 ft west of the wardrobe" is not "by the cabinet")."""
+        keep = [(i, p) for i, p in b.candidates if p >= self.config.verifier.plausible_prob] or b.candidates[:1]
+        return dict(keep)
+
     def _anchor(self, c: Clause, b: Belief | None, graph: SceneGraph, d: GoalDensity | None) -> AnchorResult | None:
         if b is None:
             return None
@@ -280,7 +289,12 @@ class Grounder:
 
     # ------------------------------------------------------------------ attempts
     def _attempt(self, label: str, resolved: list[ResolvedClause], graph: SceneGraph, fs: FreeSpace | None,
-                 pose: tuple[float, float, float] | None, spatial: SpatialAgent, ledger: Ledger) -> _Attempt:
+                 pose: tuple[float, float, float] | None, spatial: SpatialAgent, ledger: Ledger,
+                 objects: bool = False) -> _Attempt:
+        """One density + goal selection + checks. `objects` (an object-to-object question): the
+        answer is an object, so the clauses are checked at the point the question describes (the
+        likelihood peak, which may lie inside furniture), the base pose is not required and a
+        lower waypoint never replaces the peak (a reachable spot is no reason to change the answer)."""
         a = _Attempt(label, resolved)
         cfg = self.config.spatial
         with ledger.stage("density"):
@@ -292,10 +306,14 @@ class Grounder:
             with ledger.stage("goals"):
                 a.selection = G.select_goals(a.density, fs, cfg.top_k, cfg.top_k_separation_m,
                                              cfg.footprint_radius, pose)
-                self._reachable_waypoint(a, fs, pose, ledger)
+                if not objects:
+                    self._reachable_waypoint(a, fs, pose, ledger)
+        checked = a.selection
+        if objects and a.selection is not None and a.selection.goal is not None:
+            checked = G.GoalSelection(G.likelihood_peak(a.density), a.selection.waypoints, a.selection.nav)
         with ledger.stage("verify"):
-            a.checks = self.verifier.check_goal(a.density, a.selection, [r.clause for r in resolved],
-                                                require_nav=fs is not None)
+            a.checks = self.verifier.check_goal(a.density, checked, [r.clause for r in resolved],
+                                                require_nav=fs is not None and not objects)
         if a.error:
             a.checks[0].detail = a.error
         ledger.append("attempts", {"label": label, "error": a.error or None,
@@ -361,13 +379,16 @@ class Grounder:
             tried.add(plan.key)
             retry = ledger.add_retry(plan.kind, plan.reason, {"clause": plan.clause, **plan.params})
             resolved, spatial = self._apply(plan, first.resolved)
-            a = self._attempt(plan.kind, resolved, graph, fs, pose, spatial, ledger)
+            a = self._attempt(plan.kind, resolved, graph, fs, pose, spatial, ledger, q.type == "object_to_object")
             attempts.append(a)
             if a.failures == (0, 0):
                 retry.outcome = "accepted"
                 return a
             retry.outcome = "rejected: " + ", ".join(c.name for c in a.checks if not c.passed)
-        best = min(attempts, key=lambda a: (*a.failures, attempts.index(a)))
+        # another anchor hypothesis is an answer only when it passes every check: "left of the coat
+        # rack" is no fallback for an unreachable "left of the shelf" (that one asks instead)
+        usable = [a for a in attempts if a.label != "next_anchor" or a.failures == (0, 0)]
+        best = min(usable, key=lambda a: (*a.failures, attempts.index(a)))
         if best is not first:
             for r in ledger.retries:
                 if r.kind == best.label and r.outcome.startswith("rejected"):
@@ -420,11 +441,9 @@ class Grounder:
         cands = None
         if target is not None and not target.absent:
             cands = [i for i, p in target.candidates if p >= self.config.verifier.plausible_prob]
-        ranked = G.rank_objects(d, graph, self.config.spatial.object_margin_m, candidates=cands, top=0)
-        if target is not None and not target.absent:
-            for o in ranked:
-                o.score *= target.prob(o.id)
-            ranked.sort(key=lambda o: -o.score)
+        weights = None if cands is None else {i: target.prob(i) for i in cands}
+        ranked = G.rank_objects(d, graph, self.config.spatial.object_margin_m, candidates=cands, top=0,
+                                weights=weights)
         total = sum(o.score for o in ranked) or 1.0
         return [SelectedObject(o.id, o.label, tuple(float(v) for v in o.center), o.score / total) for o in ranked[:2]]
 

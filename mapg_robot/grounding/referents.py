@@ -5,12 +5,14 @@
     belief.candidates  # [(object_id, p), ...] best first; belief.entropy, belief.margin, belief.absent
 
 Evidence (combined as in `mapg_robot/config/grounding_agent.py`): label similarity
-(`lexical.label_similarity`, over the node's label distribution and synonyms; the head alone and
-with its non-colour modifiers, "l shaped sofa"), attributes (colour neighbourhoods, size relative to
-the other instances of the class, free words against the node's words, "on the right"/"nearest"
-selectors), relational modifiers resolved recursively (the inner referent gets its own belief;
-a candidate's relation score is the expectation of a `relations` kernel over it), and a mild
-salience prior (distance to the robot, recency, observation count). A referent whose best label
+(`lexical.label_similarity`, expected over the node's label posterior, `label_belief`, and its
+synonyms; the head alone and with its non-colour modifiers, "l shaped sofa", a phrase that is a
+label of the map using up its words), attributes (colour neighbourhoods, an unknown colour no
+mismatch; size relative to the other instances of the class, free words against the node's
+words, "on the right"/"nearest" selectors), relational modifiers resolved recursively (the inner
+referent gets its own belief; a candidate's relation score is the expectation of a `relations`
+kernel over it), a mild salience prior (distance to the robot, recency, observation count) and,
+when configured, CLIP-style image-text similarity (`embedders`). A referent whose best label
 score is below `absent_threshold` is absent: no candidates, the nearest misses listed. A head that
 names a room ("the kitchen") resolves to rooms (`kind="room"`).
 """
@@ -25,9 +27,11 @@ from typing import Any
 import numpy as np
 
 from mapg_robot.config.grounding_agent import GroundingAgentConfig
+from mapg_robot.grounding import embedders
 from mapg_robot.grounding import lexical, wordnet
 from mapg_robot.grounding import relations as rel
 from mapg_robot.grounding.clauses import Referent
+from mapg_robot.grounding.referent_context import GraphContext
 from mapg_robot.scenegraph.model import ObjectNode, SceneGraph
 
 #: Anchor heads that mean the speaker / the robot: "the stool on the right", "the chair near me".
@@ -46,11 +50,14 @@ class CandidateScore:
     relations: float = 1.0
     salience: float = 1.0
     logit: float = 0.0
+    clip: float = 0.0  # the image-text logit (0 without an embedder)
+    attributes_observed: float = 1.0  # the attribute factor over what the map knows of this node
 
     def to_json(self) -> dict[str, Any]:
         return {"label": round(self.label, 4), "tier": self.tier, "attributes": round(self.attributes, 4),
                 "relations": round(self.relations, 4), "salience": round(self.salience, 4),
-                "logit": round(self.logit, 4)}
+                "logit": round(self.logit, 4), "clip": round(self.clip, 4),
+                "attributes_observed": round(self.attributes_observed, 4)}
 
 
 @dataclass
@@ -81,6 +88,7 @@ class Belief:
     relations: list[RelationResult] = field(default_factory=list)
     labels: dict[str, str] = field(default_factory=dict)  # candidate id -> its label
     considered: int = 0  # plausible candidates the distribution was over (>= len(candidates))
+    unobserved: list[str] = field(default_factory=list)  # attributes the map knows for no candidate
 
     @property
     def top(self) -> str | None:
@@ -105,53 +113,8 @@ class Belief:
                 "considered": self.considered,
                 "breakdown": {i: s.to_json() for i, s in self.breakdown.items()},
                 "near_misses": [[i, lab, round(s, 4)] for i, lab, s in self.near_misses],
-                "relations": [r.to_json() for r in self.relations], "notes": list(self.notes)}
-
-
-class _Context:
-    """Per-resolve arrays of one graph, shared by the nested referents."""
-
-    def __init__(self, graph: SceneGraph, viewer: rel.Viewer | None) -> None:
-        self.graph, self.viewer = graph, viewer
-        self.nodes: list[ObjectNode] = list(graph.objects.values())
-        self.boxes = rel.Boxes.from_nodes(self.nodes)
-        self.index = {o.id: k for k, o in enumerate(self.nodes)}
-        self.keys: dict[tuple, list[int]] = {}
-        for i, o in enumerate(self.nodes):
-            self.keys.setdefault((tuple(sorted(o.labels.items())), tuple(o.synonyms)), []).append(i)
-        self.label_cache: dict[str, tuple[np.ndarray, list[str]]] = {}
-        self.texts: dict[int, tuple[str, ...]] = {}
-        stamps = [o.last_seen_ns for o in self.nodes]
-        self.newest_ns = max(stamps) if stamps else 0
-
-    def node_texts(self, i: int, colors: bool = True) -> tuple[str, ...]:
-        """The node's words: labels, synonyms, attribute values (without colour values if asked)."""
-        key = i if colors else -1 - i
-        if key not in self.texts:
-            o = self.nodes[i]
-            vals = [v for k, v in o.attributes.items() if colors or k not in ("color", "colour")]
-            self.texts[key] = (*o.labels, *o.synonyms, *vals)
-        return self.texts[key]
-
-    def label_scores(self, phrase: str) -> tuple[np.ndarray, list[str]]:
-        """(N,) best label score of every node for a phrase, and each node's tier."""
-        if phrase in self.label_cache:
-            return self.label_cache[phrase]
-        scores, tiers = np.zeros(len(self.nodes)), [""] * len(self.nodes)
-        for (labels, syns), idx in self.keys.items():
-            pmax = max(p for _, p in labels)
-            top = min(labels, key=lambda kv: (-kv[1], kv[0]))[0]
-            best, tier = 0.0, "none"
-            for lab, p in labels:
-                m = lexical.label_match(phrase, lab, syns if lab == top else ())
-                s = m.score * (0.75 + 0.25 * p / pmax)
-                if s > best:
-                    best, tier = s, m.tier
-            scores[idx] = best
-            for i in idx:
-                tiers[i] = tier
-        self.label_cache[phrase] = (scores, tiers)
-        return scores, tiers
+                "relations": [r.to_json() for r in self.relations], "notes": list(self.notes),
+                "unobserved": list(self.unobserved)}
 
 
 def _viewer(robot_pose: Any) -> rel.Viewer | None:
@@ -188,8 +151,10 @@ class GroundingAgent:
     def __init__(self, config: GroundingAgentConfig | None = None) -> None:
         self.config = config or GroundingAgentConfig()
         wn = self.config.wordnet
-        wordnet.configure(wn.enabled, wn.roots)  # process-wide: one shared, lazily loaded reader
+        wordnet.configure(wn.enabled, wn.roots, wn.cache)  # process-wide: one shared, lazily loaded reader
         self.params = rel.KernelParams(**self.config.kernels.model_dump())
+        clip = self.config.clip
+        self.embedder = None if clip.embedder is None else embedders.create(clip.embedder, clip.options)
 
     def resolve(self, referent: Referent, graph: SceneGraph, robot_pose: Any = None) -> Belief:
         """B(o) for `referent`; `robot_pose` = (x, y, yaw) in map (or a relations.Viewer), optional."""
@@ -197,7 +162,7 @@ class GroundingAgent:
 
     def resolve_many(self, referents: Sequence[Referent], graph: SceneGraph, robot_pose: Any = None) -> list[Belief]:
         """Beliefs for several referents of one command, sharing the per-graph arrays."""
-        ctx = _Context(graph, _viewer(robot_pose))
+        ctx = GraphContext(graph, _viewer(robot_pose), self.config)
         out = [self._resolve(r, ctx, 0) for r in referents]
         if not wordnet.available():
             note = f"WordNet unavailable ({wordnet.status().error}): lexical tables only"
@@ -207,7 +172,7 @@ class GroundingAgent:
 
     # ------------------------------------------------------------ rooms
 
-    def _room_belief(self, ref: Referent, ctx: _Context, object_best: float) -> Belief | None:
+    def _room_belief(self, ref: Referent, ctx: GraphContext, object_best: float) -> Belief | None:
         named = lexical.room_label(ref.head)
         rooms = list(ctx.graph.rooms.values())
         scores = np.array([max(lexical.label_similarity(ref.head, r.label),
@@ -235,7 +200,7 @@ class GroundingAgent:
 
     # ------------------------------------------------------------ objects
 
-    def _resolve(self, ref: Referent, ctx: _Context, depth: int) -> Belief:
+    def _resolve(self, ref: Referent, ctx: GraphContext, depth: int) -> Belief:
         cfg = self.config
         head = lexical.normalize(ref.head)
         head = "object" if head in ("", "one", "ones") else head  # "the red one": any object
@@ -252,6 +217,12 @@ class GroundingAgent:
         words = [lexical.normalize(a) for a, (k, _) in zip(attrs, kinds) if k in ("free", "size")]
         if words and head:
             ps, pt = ctx.label_scores(" ".join(words + [head]))
+            if len(ps) and ps.max() >= lexical.SYNONYM:
+                # the whole phrase names a class of the map ("2 seater sofa"): its words are used up
+                # by the label, and a node that matches the head alone is the more general thing
+                scores = np.minimum(scores, lexical.COMPOUND_GENERAL)
+                keep = [(a, k) for a, k in zip(attrs, kinds) if lexical.normalize(a) not in set(words)]
+                attrs, kinds = [a for a, _ in keep], [k for _, k in keep]
             better = ps > scores
             scores = np.where(better, ps, scores)
             tiers = [pt[i] if better[i] else tiers[i] for i in range(len(tiers))]
@@ -274,28 +245,45 @@ class GroundingAgent:
         top_tier = tiers[int(P[np.argmax(scores[P])])]
         if top_tier in ("coarse", "fuzzy", "generic", "kind", "wordnet", "compound"):
             belief.notes.append(f"best label match is {top_tier}, not exact")
-        attr = self._attributes(attrs, kinds, ctx, P, cands, peers, belief.notes)
+        attr, attr_seen = self._attributes(attrs, kinds, ctx, P, cands, peers, belief.notes, belief.unobserved)
         rel_logit, rel_raw = self._relations(ref, ctx, P, cands, peers, depth, belief)
         sal = self._salience(ctx, P)
-        logits = scores[P] / cfg.label_temperature + cfg.attribute_weight * np.log(attr) + rel_logit + sal
+        clip = np.zeros(len(P))
+        if self.embedder is not None:
+            clip, _, note = embedders.similarity_logits(self.embedder, " ".join([*attrs, head]),
+                                                        [ctx.nodes[i].embedding for i in P], cfg.clip.weight,
+                                                        cfg.clip.logit_scale)
+            if note:
+                belief.notes.append(note)
+        logits = scores[P] / cfg.label_temperature + cfg.attribute_weight * np.log(attr) + rel_logit + sal + clip
         probs = _softmax(logits)
         cs = [CandidateScore(float(scores[i]), tiers[i], float(attr[k]), float(rel_raw[k]), float(np.exp(sal[k])),
-                             float(logits[k])) for k, i in enumerate(P)]
+                             float(logits[k]), float(clip[k]), float(attr_seen[k])) for k, i in enumerate(P)]
         return _finish(belief, cands.ids, probs, cs, [ctx.nodes[i].label for i in P], cfg)
 
-    def _attributes(self, attrs: Sequence[str], kinds: list[tuple[str, str]], ctx: _Context, P: np.ndarray,
-                    cands: rel.Boxes, peers: np.ndarray, notes: list[str]) -> np.ndarray:
-        out = np.ones(len(P))
+    def _attributes(self, attrs: Sequence[str], kinds: list[tuple[str, str]], ctx: GraphContext, P: np.ndarray,
+                    cands: rel.Boxes, peers: np.ndarray, notes: list[str],
+                    unobserved: list[str] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(factor per candidate, the factor over the attributes each candidate was observed with).
+
+        A colour the map does not know for a node is no mismatch: 0.5 (a known match still wins),
+        and it is left out of the second array (what the Verifier checks). A colour the map knows
+        for no candidate is not used at all and is listed in `unobserved`."""
+        out, checked = np.ones(len(P)), np.ones(len(P))
         for attr, (kind, word) in zip(attrs, kinds):
             f = np.ones(len(P))
+            known = np.ones(len(P), bool)
             if kind == "color":
                 cols = [ctx.nodes[i].attributes.get("color") or ctx.nodes[i].attributes.get("colour") for i in P]
-                if not any(cols):
-                    notes.append(f"no colours in the map: '{attr}' not used")
+                other = np.array([lexical.text_matches(attr, ctx.node_texts(i, colors=False)) for i in P])
+                if not any(cols) and not other.any():
+                    notes.append(f"the map knows no candidate's colour: '{attr}' not used")
+                    if unobserved is not None:
+                        unobserved.append(attr)
                     continue
                 f = np.array([max(lexical.color_similarity(word, c), lexical.COLOR_MISMATCH) if c else 0.5
                               for c in cols])
-                other = np.array([lexical.text_matches(attr, ctx.node_texts(i, colors=False)) for i in P])
+                known = np.array([bool(c) for c in cols]) | other
                 f = np.where(other, 1.0, f)  # "wooden": a material attribute, or a word of the label
             elif kind == "size":
                 measure, sign, sup = lexical.SIZE_WORDS[word]
@@ -315,9 +303,10 @@ class GroundingAgent:
                     continue
                 f = np.where(hit, 1.0, 0.25)
             out *= f
-        return out
+            checked *= np.where(known, f, 1.0)
+        return out, checked
 
-    def _relations(self, ref: Referent, ctx: _Context, P: np.ndarray, cands: rel.Boxes, peers: np.ndarray,
+    def _relations(self, ref: Referent, ctx: GraphContext, P: np.ndarray, cands: rel.Boxes, peers: np.ndarray,
                    depth: int, belief: Belief) -> tuple[np.ndarray, np.ndarray]:
         cfg = self.config
         logit, raw = np.zeros(len(P)), np.ones(len(P))
@@ -359,7 +348,7 @@ class GroundingAgent:
             logit += cfg.relation_weight * np.log(np.maximum(rnorm, cfg.relation_floor))
         return logit, raw
 
-    def _relation_score(self, pred: str, inner: Belief, ctx: _Context,
+    def _relation_score(self, pred: str, inner: Belief, ctx: GraphContext,
                         cands: rel.Boxes) -> tuple[np.ndarray | None, str | None, str]:
         """Expectation of the predicate's kernel over the inner belief (its top hypotheses)."""
         cfg = self.config
@@ -387,7 +376,7 @@ class GroundingAgent:
         same = np.array(cands.ids)[:, None] == np.array(anchors.ids)[None, :]
         return np.where(same, 0.0, M) @ w, frame, ""
 
-    def _salience(self, ctx: _Context, P: np.ndarray) -> np.ndarray:
+    def _salience(self, ctx: GraphContext, P: np.ndarray) -> np.ndarray:
         s, out = self.config.salience, np.zeros(len(P))
         if ctx.viewer is not None and s.distance_weight > 0:
             d = np.linalg.norm(ctx.boxes.xy[P] - ctx.viewer.xy[None, :], axis=1)
@@ -406,8 +395,8 @@ def attribute_score(attributes: Sequence[str], node: ObjectNode, peers: Sequence
     """Attribute factor in (0, 1] of one node for modifiers ("purple", "big", "l shaped"), judged
     against `peers` (other instances of its class, for size and selectors). Unknown words -> 1."""
     graph = SceneGraph(objects={o.id: o for o in [node, *peers]})
-    ctx = _Context(graph, _viewer(robot_pose))
+    agent = agent or GroundingAgent()
+    ctx = GraphContext(graph, _viewer(robot_pose), agent.config)
     kinds = [lexical.classify_attribute(a) for a in attributes]
     P = np.arange(len(ctx.nodes))
-    agent = agent or GroundingAgent()
-    return float(agent._attributes(list(attributes), kinds, ctx, P, ctx.boxes, np.ones(len(P), bool), [])[0])
+    return float(agent._attributes(list(attributes), kinds, ctx, P, ctx.boxes, np.ones(len(P), bool), [])[0][0])

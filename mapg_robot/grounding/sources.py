@@ -168,7 +168,9 @@ def _restrict_to_rooms(fs: FreeSpace, graph: SceneGraph, margin: float) -> tuple
     dropped = int((fs.free & ~inside).sum())
     if dropped == 0:
         return fs, 0
-    return dataclasses.replace(fs, free=fs.free & inside, known=fs.known & inside, _cache={}), dropped
+    # object footprints stay known (the air above a bathtub against a wall is still free at its height)
+    known = fs.known & (inside | fs.footprints())
+    return dataclasses.replace(fs, free=fs.free & inside, known=known, _cache={}), dropped
 
 
 def open_freespace(graph: SceneGraph, cfg: MapSourceConfig, spatial: SpatialConfig) -> FreeSpace:

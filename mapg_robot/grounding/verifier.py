@@ -257,9 +257,10 @@ class Verifier:
                     q = f"the only {b.labels.get(top, head)} is {self._only(top, graph)}; do you mean that one?"
                 return checks, Clarification("unsatisfied_modifier", f"There is no {what}; {q}", key, opts)
         attrs = [a for a in ref.attributes if a]
-        if sc is not None and attrs:
-            ok = sc.attributes >= cfg.attribute_min
-            checks.append(Check("attributes_satisfied", ok, True, sc.attributes, cfg.attribute_min, subject=key))
+        if sc is not None and attrs:  # over what the map observed: an unknown colour is no mismatch
+            seen = getattr(sc, "attributes_observed", sc.attributes)
+            ok = seen >= cfg.attribute_min
+            checks.append(Check("attributes_satisfied", ok, True, seen, cfg.attribute_min, subject=key))
             if not ok:
                 q, opts = self._which(ref, plaus, b, graph)
                 if len(plaus) <= 1:
@@ -279,6 +280,9 @@ class Verifier:
         if ok_p and ok_m and ok_h:
             return checks, None
         q, opts = self._which(ref, plaus, b, graph)
+        if b.unobserved:  # say why the words did not decide ("the beige chair" on a map without colours)
+            words = " ".join(f"'{w}'" for w in b.unobserved)
+            q = f"the map does not know their colours, so {words} does not tell them apart: {q}"
         return checks, Clarification("ambiguous_anchor", q[0].upper() + q[1:], key, opts)
 
     def _only(self, oid: str | None, graph: SceneGraph) -> str:
@@ -378,7 +382,8 @@ class Verifier:
             pq = a2.xy - a.xy
             L = float(np.hypot(*pq)) or 1e-9
             s = float(np.dot(g[:2] - a.xy, pq)) / (L * L)
-            across = abs(float(np.cross(pq, g[:2] - a.xy))) / L
+            v2 = g[:2] - a.xy
+            across = abs(float(pq[0] * v2[1] - pq[1] * v2[0])) / L
             ok = -0.05 <= s <= 1.05 and across <= f * max(0.25 * L, cfg.metric_tol_m)
             out.append(Check("between_satisfied", ok, False, s, None, f"along {s:.2f}, across {across:.2f} m", subj))
         elif kind == "near":

@@ -11,16 +11,19 @@ No nltk downloads. Two snags of that set-up are handled here:
   asks for it, and skips nltk's WordNet-version remapping (it needs `index.sense` and an nltk
   `wordnet` corpus; we use no multilingual data).
 
-Loading costs about 0.9 s of CPU (nouns only; 1.25 s for the full reader), so the reader is
-built lazily, once per process, and the outcome (root, load time, or why it is unavailable) is kept
-in `status()`. Every function here
-degrades to "no WordNet" (empty answers) instead of raising. Results handed to callers are plain
-Python data (synset names, lemma strings), so `lexical` never touches nltk types.
+Loading the reader costs 1-2 s of CPU per process, so the relations used here are read from
+a versioned on-disk cache (`wordnet_cache`: built once from the reader, keyed by the data
+files' size and mtime and the code version, written atomically, rebuilt when stale); a cold
+process then needs no nltk at all. The lexicon is loaded lazily, once per process, and the
+outcome (root, load time, cache use, or why it is unavailable) is kept in `status()`. Every
+function here degrades to "no WordNet" (empty answers) instead of raising. Results handed to
+callers are plain Python data (synset names, lemma strings), so `lexical` never touches nltk types.
 """
 
 from __future__ import annotations
 
 import os
+import sqlite3
 import threading
 import time
 import warnings
@@ -29,6 +32,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
+
+from mapg_robot.grounding import wordnet_cache as wnc
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 LEXNAMES = DATA_DIR / "lexnames"
@@ -48,33 +53,36 @@ class WordNetStatus:
     load_s: float | None = None
     error: str | None = None
     tried: bool = False
+    cache: str | None = None  # "read PATH" | "written PATH" | "not written (why)" | "off"
 
 
 _lock = threading.Lock()
-_reader: Any = None
+_lexicon: wnc.Lexicon | None = None
 _status = WordNetStatus()
 _enabled = True
+_use_cache = True
 _roots: tuple[str, ...] | None = None
 _reset_hooks: list[Callable[[], None]] = []
 
 
-def configure(enabled: bool = True, roots: tuple[str, ...] | list[str] | None = None) -> None:
-    """Enable/disable WordNet or change where it is looked for; a change drops a loaded reader."""
-    global _enabled, _roots
-    want = (bool(enabled), tuple(roots) if roots else None)
-    if want == (_enabled, _roots):
+def configure(enabled: bool = True, roots: tuple[str, ...] | list[str] | None = None, cache: bool = True) -> None:
+    """Enable/disable WordNet, change where it is looked for or whether the on-disk cache is used;
+    a change drops a loaded lexicon."""
+    global _enabled, _roots, _use_cache
+    want = (bool(enabled), tuple(roots) if roots else None, bool(cache))
+    if want == (_enabled, _roots, _use_cache):
         return
     with _lock:
-        _enabled, _roots = want
+        _enabled, _roots, _use_cache = want
     reset()
 
 
 def reset() -> None:
-    """Forget the loaded reader and every cached answer, here and in the modules that registered
+    """Forget the loaded lexicon and every cached answer, here and in the modules that registered
     with `on_reset` (tests; configuration changes)."""
-    global _reader, _status
+    global _lexicon, _status
     with _lock:
-        _reader, _status = None, WordNetStatus()
+        _lexicon, _status = None, WordNetStatus()
     for fn in (noun_senses, ancestors, lemma_names, morphy, synset_depth):
         fn.cache_clear()
     for hook in list(_reset_hooks):
@@ -150,14 +158,38 @@ def load_reader(root: str, nouns_only: bool = True) -> Any:
         return _Reader(root, None)
 
 
-def get_reader() -> Any | None:
-    """The process-wide reader, loaded on first use; None when WordNet is disabled or unavailable."""
-    global _reader, _status
+def _load_lexicon(root: str, st: WordNetStatus) -> wnc.Lexicon:
+    """From the cache when it is fresh, else built from nltk's reader (and cached); raises on failure."""
+    key = wnc.cache_key(root, LEXNAMES, THING_LEXNAMES)
+    path = wnc.cache_path(key)
+    if not _use_cache:
+        st.cache = "off"
+        return wnc.build(load_reader(root), THING_LEXNAMES, None, key)
+    try:
+        lex = wnc.Lexicon.open(path, key)
+    except wnc.CacheError as e:
+        why = str(e)
+    else:
+        st.cache = f"read {path}"
+        return lex
+    reader = load_reader(root)
+    try:
+        lex = wnc.build(reader, THING_LEXNAMES, path, key)
+        st.cache = f"written {path} ({why})"
+    except (OSError, sqlite3.Error) as e:
+        lex = wnc.build(reader, THING_LEXNAMES, None, key)
+        st.cache = f"not written ({type(e).__name__}: {e}); kept in memory"
+    return lex
+
+
+def get_lexicon() -> wnc.Lexicon | None:
+    """The process-wide lexicon, loaded on first use; None when WordNet is disabled or unavailable."""
+    global _lexicon, _status
     if _status.tried:
-        return _reader
+        return _lexicon
     with _lock:
         if _status.tried:
-            return _reader
+            return _lexicon
         st = WordNetStatus(tried=True)
         if not _enabled:
             st.error = "WordNet is disabled in the configuration"
@@ -167,15 +199,15 @@ def get_reader() -> Any | None:
         else:
             t0 = time.perf_counter()
             try:
-                reader = load_reader(root)
-                reader.synsets("chair", "n")  # touch the noun index once
+                lex = _load_lexicon(root, st)
+                lex.thing_senses("chair")
             except Exception as e:  # noqa: BLE001 - any failure means "no WordNet", never a crash
                 st.error = f"WordNet at {root} could not be loaded: {type(e).__name__}: {e}"
             else:
-                _reader, st.available, st.root = reader, True, root
+                _lexicon, st.available, st.root = lex, True, root
                 st.load_s = time.perf_counter() - t0
         _status = st
-        return _reader
+        return _lexicon
 
 
 def status() -> WordNetStatus:
@@ -184,7 +216,7 @@ def status() -> WordNetStatus:
 
 
 def available() -> bool:
-    return get_reader() is not None
+    return get_lexicon() is not None
 
 
 def _key(word: str) -> str:
@@ -194,44 +226,46 @@ def _key(word: str) -> str:
 @lru_cache(maxsize=4096)
 def noun_senses(word: str, max_senses: int = 4) -> tuple[str, ...]:
     """Names of the first `max_senses` noun synsets of `word` that are things (THING_LEXNAMES)."""
-    wn = get_reader()
-    if wn is None or not word.strip():
+    lex = get_lexicon()
+    if lex is None or not word.strip():
         return ()
     try:
-        syns = wn.synsets(_key(word), "n")
-    except Exception:  # noqa: BLE001
+        return tuple(lex.thing_senses(_key(word)))[:max_senses]
+    except Exception:  # noqa: BLE001 - a cache that fails under us: no answer, never a crash
         return ()
-    return tuple(s.name() for s in syns if s.lexname() in THING_LEXNAMES)[:max_senses]
 
 
 @lru_cache(maxsize=4096)
 def lemma_names(word: str, senses: int = 1) -> frozenset[str]:
     """The lemmas (spaces, lower case) of the first `senses` thing-senses of `word`: its WordNet
     synonyms. One sense by default: later senses give false friends ("stool" is a "toilet")."""
-    wn = get_reader()
-    if wn is None:
+    lex = get_lexicon()
+    if lex is None:
         return frozenset()
-    out: set[str] = set()
-    for name in noun_senses(word)[:senses]:
-        out.update(n.lower().replace("_", " ") for n in wn.synset(name).lemma_names())
-    return frozenset(out)
+    try:
+        return frozenset(n for name in noun_senses(word)[:senses] for n in lex.lemma_names(name))
+    except Exception:  # noqa: BLE001
+        return frozenset()
 
 
 @lru_cache(maxsize=4096)
 def ancestors(word: str, max_steps: int = 4) -> dict[str, int]:
     """Hypernyms (synset name -> fewest is-a steps, 0 = a sense itself) of `word`'s thing-senses."""
-    wn = get_reader()
-    if wn is None:
+    lex = get_lexicon()
+    if lex is None:
         return {}
     out: dict[str, int] = {}
-    frontier = [wn.synset(n) for n in noun_senses(word)]
+    frontier = list(noun_senses(word))
     for step in range(max_steps + 1):
         nxt = []
         for s in frontier:
-            if s.name() in out:
+            if s in out:
                 continue
-            out[s.name()] = step
-            nxt.extend(s.hypernyms() + s.instance_hypernyms())
+            out[s] = step
+            try:
+                nxt.extend(lex.hypernyms(s))
+            except Exception:  # noqa: BLE001
+                continue
         frontier = nxt
     return out
 
@@ -239,18 +273,21 @@ def ancestors(word: str, max_steps: int = 4) -> dict[str, int]:
 @lru_cache(maxsize=4096)
 def synset_depth(name: str) -> int:
     """Shortest is-a depth of a synset from the root (entity.n.01 = 0)."""
-    wn = get_reader()
-    return int(wn.synset(name).min_depth()) if wn is not None else 0
+    lex = get_lexicon()
+    try:
+        return lex.depth(name) if lex is not None else 0
+    except Exception:  # noqa: BLE001 - not a synset of the lexicon
+        return 0
 
 
 @lru_cache(maxsize=4096)
 def morphy(word: str) -> str | None:
     """WordNet's base form of a noun ("shelves" -> "shelf"), spaces kept; None when unknown."""
-    wn = get_reader()
-    if wn is None:
+    lex = get_lexicon()
+    if lex is None:
         return None
     try:
-        base = wn.morphy(_key(word), "n")
+        base = lex.morphy(_key(word))
     except Exception:  # noqa: BLE001
         return None
     return base.replace("_", " ") if base else None

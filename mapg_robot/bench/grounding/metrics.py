@@ -177,6 +177,10 @@ TARGETS = {"parse_acc": (">=", 0.98), "anchor_pick_sr": (">=", 0.98), "ow_median
            "obj_sel_top2": (">=", 0.90), "latency_p95_ms": ("<=", 50.0)}
 
 
+#: The issue's latency target is for 500-object scenes with mixtures (bench.grounding.latency).
+TARGETS_500 = {"latency_p95_ms_500_objects": ("<=", 50.0)}
+
+
 def check_targets(row: dict[str, Any], targets: dict[str, tuple[str, float]] = TARGETS) -> dict[str, dict]:
     out = {}
     for k, (op, v) in targets.items():

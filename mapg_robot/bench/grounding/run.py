@@ -150,12 +150,16 @@ def _scenes_for(mode: str, seeds: list[int], map_dirs: Sequence[Path] | None, ca
 def run_benchmark(seeds: int | Sequence[int] = 10, n_queries: int = 300, mode: str = "gt",
                   map_dirs: Sequence[str | Path] | None = None, out_dir: str | Path = "out/bench_grounding",
                   seed0: int = 100, baseline: bool = True, config=None, progress: Callable[[str, int, int], None] | None = None,
-                  cache_dir: str | Path = "cache/bench_grounding", log=lambda s: None) -> dict[str, Any]:
-    """Run the grounding benchmark and write its report (see the module docstring); returns the report."""
+                  cache_dir: str | Path = "cache/bench_grounding", log=lambda s: None,
+                  latency_objects: int = 500, latency_commands: int = 60) -> dict[str, Any]:
+    """Run the grounding benchmark and write its report (see the module docstring); returns the report.
+
+    `latency_objects` > 0 also times three-anchor-mixture commands on the first scene grown to that
+    many objects (`latency.latency_500`; the issue's 500-object latency target)."""
     from mapg_robot.bench.grounding.baseline import NearestObjectBaseline
     from mapg_robot.grounding.orchestrator import Orchestrator
 
-    t_start = time.perf_counter()
+    t_start, load_start = time.perf_counter(), _load()
     seed_list = list(range(seed0, seed0 + seeds)) if isinstance(seeds, int) else [int(s) for s in seeds]
     notes: list[str] = []
     entries = _scenes_for(mode, seed_list, map_dirs, Path(cache_dir), notes, log)
@@ -200,11 +204,20 @@ def run_benchmark(seeds: int | Sequence[int] = 10, n_queries: int = 300, mode: s
                  "python": platform.python_version(), "machine": platform.machine(),
                  "objects_per_scene": [len(s.objects) for s in scenes], "notes": notes, "alignment": align_notes,
                  "config": "defaults" if config is None else config.model_dump(exclude_defaults=True),
-                 "wall_s": None, "scoring": _SCORING, "load_average_start": _load()},
+                 "wall_s": None, "scoring": _SCORING, "load_average_start": load_start},
         "ours": _tables(rows), "baseline": _tables(brows) if brows else None, "paper": PAPER_ROWS,
     }
+    if latency_objects > 0:
+        from mapg_robot.bench.grounding.latency import latency_500
+
+        if progress:
+            progress(f"timing {latency_objects} objects", 0, 1)
+        gt = scenes[0].path
+        report["latency_500"] = latency_500(gt, latency_objects, latency_commands, config=config)
+    lat = report.get("latency_500") or {}
     report["targets"] = M.check_targets(report["ours"]["overall"] | {
-        k: report["ours"]["overall_object_to_world"][k] for k in ("ow_median_m", "ow_mean_m")})
+        k: report["ours"]["overall_object_to_world"][k] for k in ("ow_median_m", "ow_mean_m")} | {
+        "latency_p95_ms_500_objects": lat.get("latency_p95_ms")}, M.TARGETS | M.TARGETS_500)
     report["failures"] = failure_causes(rows, queries)
     report["meta"]["wall_s"] = round(time.perf_counter() - t_start, 2)
     report["meta"]["load_average_end"] = _load()
