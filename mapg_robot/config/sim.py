@@ -108,6 +108,27 @@ class MotionConfig(_Strict):
     rate_hz: float = Field(50.0, ge=20, le=200, description="Ground-truth trajectory sample rate")
 
 
+class LiveConfig(_Strict):
+    """`mapg sim --live`: the simulator as a robot stand-in on the bus (Twist in, sensors out).
+
+    Sim time runs at `rate` times the wall clock from the wall-clock time of the start, so at
+    rate 1 the stamps are wall-clock stamps. Sensor rates come from the sim profile.
+    """
+
+    rate: float = Field(1.0, gt=0, le=100, description="Sim seconds per wall second (1 = real time)")
+    physics_rate_hz: float = Field(100.0, ge=20, le=1000, description="Base integration and collision rate")
+    cmd_latency_s: float = Field(0.04, ge=0, le=1.0, description="Delay from a Twist's arrival to the wheels")
+    start_pose: tuple[float, float, float] | None = Field(None, description="x, y (m), yaw (rad) in map; None = the world's start")
+    collision_radius: float | None = Field(None, gt=0, le=5.0, description="Robot disc (m) that collides; None = robot.base.footprint_radius")
+    rgbd: bool = Field(False, description="Publish the head RGB-D images + CameraInfo (detections run either way)")
+    ground_truth_topic: str = "/mapg/sim/ground_truth"
+    ground_truth_rate_hz: float = Field(50.0, gt=0, le=500)
+    tf_static_period_s: float = Field(1.0, gt=0, le=60, description="/tf_static is re-sent this often for late joiners")
+    scene_graph_key: str = "mapg/sim/scene_graph"
+    status_key: str = "mapg/sim/status"
+    gt_dir: str = Field("cache/sim_live", description="Where the ground-truth occupancy PGM/YAML of the world is written")
+
+
 class SimConfig(_Strict):
     """One simulated run. Same config (and robot) -> byte-identical log and ground truth."""
 
@@ -120,6 +141,7 @@ class SimConfig(_Strict):
     noise: NoiseConfig = NoiseConfig()
     detector: DetectorConfig = DetectorConfig()
     body_radius: float = Field(0.22, ge=0, le=1.0, description="Robot column that shadows the 2D lidars (m)")
+    live: LiveConfig = LiveConfig()
 
     def sensor_settings(self, robot: RobotConfig) -> ResolvedSensors:
         """The profile's rates and resolutions with every non-None `sensors` field applied."""

@@ -7,6 +7,8 @@ Public API:
 - `plan(cfg, robot) -> SimPlan`: world, route and trajectory without sensors or files
 - `build_world(seed) -> World`, `plan_route(world) -> Route`, `build_trajectory(route, yaw0, motion)`
 - `CATALOG`: the object categories (labels, synonyms, sizes, rooms, colours, fronts)
+- `LiveSim(cfg, robot, bus)` (mapg_robot.sim.live): the robot live on the Zenoh bus (`mapg sim --live`),
+  Twist in, the same sensors out, base kinematics in `base_kinematics`
 
 Pipeline: layout -> placement -> world (occupancy) -> route -> motion -> scene (open3d
 RaycastingScene) -> sensors (lidar, camera, detector, odometry) -> record (+ gt).

@@ -144,7 +144,8 @@ def simulate(cfg: SimConfig, robot: RobotConfig, out: Path, progress: Callable[[
                 if kind == "clock":
                     put(w, run.topics.clock, "rosgraph_msgs/msg/Clock", msg_class("rosgraph_msgs/msg/Clock")(clock=stamp_from_ns(t_ns)), log_ns)
                 elif kind == "odom":
-                    for topic, msgtype, msg in _odom_messages(run, odom, t_s, t_ns):
+                    pose, vel = odom.at(t_s)
+                    for topic, msgtype, msg in odom_messages(run, pose[0], vel[0], t_ns):
                         put(w, topic, msgtype, msg, log_ns)
                 elif kind == "scan":
                     put(w, run.lidars_2d[idx].topic, "sensor_msgs/msg/LaserScan", suite.scan(idx, t_s, t_ns), log_ns)
@@ -172,13 +173,14 @@ def simulate(cfg: SimConfig, robot: RobotConfig, out: Path, progress: Callable[[
                      _drift(p, odom))
 
 
-def _odom_messages(run: RobotConfig, odom: OdometryTrack, t_s: float, t_ns: int) -> list[tuple[str, str, object]]:
+def odom_messages(run: RobotConfig, pose: np.ndarray, vel: np.ndarray, t_ns: int) -> list[tuple[str, str, object]]:
+    """/odom (nav_msgs/Odometry) and /tf odom->base_link for an odometry pose (3,) x, y, yaw and
+    measured body velocity (3,) vx, vy, wz, stamped t_ns."""
     from mapg_robot.msgs.nav import odometry_msg, tf_message, transform_stamped_msg
 
-    pose, vel = odom.at(t_s)
-    T = se2_matrix(pose[0, 0], pose[0, 1], pose[0, 2])
+    T = se2_matrix(pose[0], pose[1], pose[2])
     f = run.frames
-    return [(run.topics.odom, "nav_msgs/msg/Odometry", odometry_msg(T, vel[0], t_ns, f.odom, f.base)),
+    return [(run.topics.odom, "nav_msgs/msg/Odometry", odometry_msg(T, vel, t_ns, f.odom, f.base)),
             (run.topics.tf, "tf2_msgs/msg/TFMessage", tf_message([transform_stamped_msg(T, f.odom, f.base, t_ns)]))]
 
 

@@ -6,7 +6,7 @@ from the run's config. Each sensor draws its noise from its own random stream.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -21,7 +21,6 @@ from mapg_robot.sim import rng as streams
 from mapg_robot.sim.camera import CameraFrame, Intrinsics, measure_depth, render
 from mapg_robot.sim.detector import detect
 from mapg_robot.sim.lidar import ScanGeometry, SweepGeometry, cast_scan, cast_sweep, measure_ranges
-from mapg_robot.sim.motion import Trajectory
 from mapg_robot.sim.scene import build_scene
 from mapg_robot.sim.world import World
 
@@ -33,10 +32,22 @@ def _mount(calib: Calibration, base: str, frame: str) -> np.ndarray:
         raise MapgError(f"calibration of '{calib.robot_id}' has no frame '{frame}' for a simulated sensor") from None
 
 
+class PoseSource(Protocol):
+    """Where base_link is in `map` at a time (s): a planned `Trajectory` or a live run's pose history."""
+
+    def pose_at(self, t: np.ndarray | float) -> np.ndarray:
+        """(N, 3) x, y, yaw (unwrapped) at times t."""
+        ...
+
+    def T_map_base(self, t: float) -> np.ndarray:
+        """(4, 4) pose of base_link in map at time t."""
+        ...
+
+
 class SensorSuite:
     """Builds the messages of `robot`'s sensors (already adapted to the run) in `world` along `traj`."""
 
-    def __init__(self, cfg: SimConfig, robot: RobotConfig, calib: Calibration, world: World, traj: Trajectory):
+    def __init__(self, cfg: SimConfig, robot: RobotConfig, calib: Calibration, world: World, traj: PoseSource):
         self.cfg, self.robot, self.calib, self.world, self.traj = cfg, robot, calib, world, traj
         self.scene = build_scene(world)
         base = robot.frames.base
@@ -80,9 +91,13 @@ class SensorSuite:
     def camera_pose(self, t_s: float) -> np.ndarray:
         return self.traj.T_map_base(t_s) @ self.T_base_cam
 
+    def exposure(self, t_s: float) -> CameraFrame:
+        """The true (noise-free) RGB-D exposure at t_s; what the detector sees."""
+        return render(self.scene, self.camera_pose(t_s), self.intr)
+
     def camera(self, t_s: float, t_ns: int) -> tuple[CameraFrame, list[tuple[str, str, Any]]]:
         cam, n = self.cam, self.cfg.noise
-        frame = render(self.scene, self.camera_pose(t_s), self.intr)
+        frame = self.exposure(t_s)
         depth = measure_depth(frame.depth_m, n.depth_std_base if n.enabled else 0.0,
                               n.depth_std_quad if n.enabled else 0.0, n.range_quantum,
                               cam.depth_min, cam.depth_max, cam.depth_encoding, self.cam_rng,

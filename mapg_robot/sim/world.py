@@ -46,12 +46,17 @@ def _start_pose(layout: Layout) -> tuple[float, float, float]:
     return round(float(xy[0]), 3), round(float(xy[1]), 3), float(np.arctan2(n[1], n[0]))
 
 
-def occupancy_of(layout: Layout, objects: tuple[SimObject, ...] | list[SimObject], grid: GridSpec) -> np.ndarray:
-    """(rows, cols) bool: cells overlapped by a wall box or a floor-standing object part."""
+def obstacle_polygons(layout: Layout, objects: tuple[SimObject, ...] | list[SimObject]) -> list[np.ndarray]:
+    """(4, 2) counter-clockwise map corners of every wall box and object part: what blocks the robot."""
     polys = [np.array([[w[0], w[1]], [w[2], w[1]], [w[2], w[3]], [w[0], w[3]]]) for w in layout.walls]
     for o in objects:
         polys.extend(o.part_footprints())
-    return rasterize(grid, polys)
+    return polys
+
+
+def occupancy_of(layout: Layout, objects: tuple[SimObject, ...] | list[SimObject], grid: GridSpec) -> np.ndarray:
+    """(rows, cols) bool: cells overlapped by a wall box or a floor-standing object part."""
+    return rasterize(grid, obstacle_polygons(layout, objects))
 
 
 def build_world(seed: int, footprint_radius: float = 0.44, clearance_margin: float = 0.12) -> World:
