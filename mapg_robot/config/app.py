@@ -20,6 +20,7 @@ from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.config.orchestrator import OrchestratorConfig
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.config.mapping import MappingConfig
+from mapg_robot.config.nodes import MappingNodeConfig
 from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.config.robot import RobotConfig
 from mapg_robot.config.sim import SimConfig
@@ -45,6 +46,7 @@ class AppConfig(BaseModel):
     replay: ReplayConfig = ReplayConfig()
     sim: SimConfig = SimConfig()
     mapping: MappingConfig = MappingConfig()
+    mapping_node: MappingNodeConfig = MappingNodeConfig()
     orchestrator: OrchestratorConfig = OrchestratorConfig()
     grounding_agent: GroundingAgentConfig = GroundingAgentConfig()
     spatial: SpatialConfig = SpatialConfig()

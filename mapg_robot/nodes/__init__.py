@@ -1,0 +1,1 @@
+"""Bus nodes: the Node base (timers, worker queues, status) and the live nodes built on it."""

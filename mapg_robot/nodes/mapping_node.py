@@ -1,0 +1,351 @@
+"""The live mapping node: bus sensor topics in, map / TF / pose / scene graph out.
+
+Inputs (per `mapping.odom.frontend`): the 2D scans (`robot.lidars_2d` or
+`mapping.odom.scan2d.topics`), the 3D lidar (`robot.lidar_3d.topic`) or the RGB-D camera
+(`robot.camera`), plus /odom, /tf_static and the detections. Zenoh callbacks only enqueue raw
+CDR; ONE worker thread decodes and feeds `Mapper` (which is not thread-safe) in arrival order.
+
+Outputs (`mapping_node` config):
+- `/map` nav_msgs/OccupancyGrid (frame `map`) at `map_hz`, republished even when unchanged so
+  late subscribers get it within a period (the bus has no transient-local cache yet);
+- `map -> odom` tf2_msgs/TFMessage on `robot.topics.tf` at `tf_hz`, stamped with the newest
+  /odom stamp: T_map_odom = T_map_base(newest keyframe) * T_odom_base(wheel, same stamp)^-1;
+- `/mapg/pose` geometry_msgs/PoseStamped of base_link in `map` = T_map_odom * /odom, one per /odom;
+- `/mapg/scene_graph/updates` std_msgs/String JSON deltas (`mapg-scene-graph-delta/1`) and the
+  Zenoh queryable `mapg/scene_graph` answering the whole `mapg-scene-graph/1` document.
+Stamps are sensor time (header stamps), never the wall clock, so replayed logs map exactly as
+offline. Rooms are re-segmented at most every `rooms_period_s`, and once the input goes idle.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.errors import MapgError
+from mapg_robot.mapping.pipeline import Mapper
+from mapg_robot.msgs.geometry import header, ns_from_stamp
+from mapg_robot.msgs.nav import string_msg, tf_message, transform_stamped_msg
+from mapg_robot.msgs.typestore import deserialize, msg_class, serialize
+from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus, QueuedSample
+from mapg_robot.nodes.graph_delta import make_delta
+from mapg_robot.nodes.reorder import StampReorder
+from mapg_robot.nodes.work import WorkQueue
+from mapg_robot.scenegraph import io as sg_io
+from mapg_robot.scenegraph.model import SceneGraph
+
+LASER, CLOUD = "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/PointCloud2"
+IMAGE, INFO = "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
+ODOM, TF = "nav_msgs/msg/Odometry", "tf2_msgs/msg/TFMessage"
+DETECTIONS = "vision_msgs/msg/Detection3DArray"
+OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
+ERROR_HOLD_S = 10.0  # the status stays ERROR this long after the newest error
+
+
+def input_topics(cfg, mapper: Mapper) -> dict[str, str]:
+    """topic -> ROS type of everything the configured mapping stack reads."""
+    t = cfg.robot.topics
+    wanted = [(t.odom, ODOM), (t.tf_static, TF), (cfg.mapping.detections_topic or t.detections, DETECTIONS)]
+    fe, kind = mapper.frontend, cfg.mapping.odom.frontend
+    if kind == "scan2d":
+        wanted += [(s, LASER) for s in fe.topics] + [(fe.odom_topic, ODOM), (fe.tf_static_topic, TF)]
+    elif kind == "lidar3d":
+        wanted.append((fe.topic, CLOUD))
+    else:
+        wanted += [(topic, INFO if k == "info" else IMAGE) for topic, k in fe.kinds.items()]
+    out: dict[str, str] = {}
+    for topic, msgtype in wanted:
+        if out.setdefault(topic, msgtype) != msgtype:
+            raise MapgError(f"topic {topic} is configured both as {out[topic]} and as {msgtype}")
+    return out
+
+
+def header_stamp_ns(msg: Any) -> int | None:
+    """The sensor stamp of a message (its header, or a TFMessage's first transform); None if it has none."""
+    h = getattr(msg, "header", None)
+    if h is None:
+        tfs = getattr(msg, "transforms", None)
+        h = tfs[0].header if tfs else None
+    return ns_from_stamp(h.stamp) if h is not None else None
+
+
+def planar_pose_in_map(T_map_odom: np.ndarray, pose_odom: Any, stamp_ns: int, frame_id: str) -> Any:
+    """geometry_msgs/PoseStamped of T_map_odom * pose_odom for a planar T_map_odom (yaw only).
+
+    The correction from the pose graph is SE(2), so this composes quaternions by hand; it runs
+    for every /odom message in a Zenoh callback, where the general path (scipy) costs ~0.2 ms.
+    """
+    c, s = float(T_map_odom[0, 0]), float(T_map_odom[1, 0])
+    half = 0.5 * math.atan2(s, c)
+    cz, sz = math.cos(half), math.sin(half)
+    p, q = pose_odom.position, pose_odom.orientation
+    Pose, Point, Quaternion = (msg_class(f"geometry_msgs/msg/{n}") for n in ("Pose", "Point", "Quaternion"))
+    pose = Pose(position=Point(x=c * p.x - s * p.y + float(T_map_odom[0, 3]), y=s * p.x + c * p.y + float(T_map_odom[1, 3]),
+                               z=p.z + float(T_map_odom[2, 3])),
+                orientation=Quaternion(x=cz * q.x - sz * q.y, y=cz * q.y + sz * q.x, z=cz * q.z + sz * q.w,
+                                       w=cz * q.w - sz * q.z))
+    return msg_class("geometry_msgs/msg/PoseStamped")(header=header(stamp_ns, frame_id), pose=pose)
+
+
+class MappingNode(Node):
+    """See the module docstring. `start()` it, feed the bus, read `status()`; `close()` ends it."""
+
+    def __init__(self, cfg, bus=None, calibration=None, mapper: Mapper | None = None):
+        nc = cfg.mapping_node
+        if mapper is None:  # before the bus opens: a bad calibration or config leaves nothing behind
+            from mapg_robot.calibration import load_calibration
+
+            mapper = Mapper(cfg, calibration if calibration is not None else load_calibration(cfg.robot.id))
+        self.mapper = mapper
+        self.inputs = input_topics(cfg, mapper)
+        super().__init__("mapping", bus=bus, bus_config=cfg.bus, status_topic=nc.status_topic, status_hz=nc.status_hz)
+        self.cfg, self.nc, self.frames = cfg, nc, cfg.robot.frames
+        self.odom_topic = cfg.robot.topics.odom
+        self.queue = WorkQueue(nc.queue_max_messages, int(nc.queue_max_mb * 1e6))
+        ordered = [t for t, m in self.inputs.items() if m not in (TF, DETECTIONS)]  # the streams the front end pairs
+        self.reorder = StampReorder(ordered, nc.reorder_window_s)
+        self.processed = self.decode_errors = self.errors = 0
+        self.per_topic: dict[str, int] = {}
+        self.last_error: str | None = None
+        self.last_error_s = 0.0
+        self.lag_s = self.max_lag_s = 0.0
+        self.lags_s: deque[float] = deque(maxlen=200_000)  # receipt -> mapper, per message (for report())
+        self.clock_ns = 0  # newest sensor stamp seen
+        self.version = 0
+        self.snapshot_s: list[float] = []  # wall time of each published snapshot
+        self._lock = threading.Lock()
+        self._tf: tuple[np.ndarray, int] | None = None  # (T_map_odom, newest /odom stamp)
+        self._odom_stamp_ns = 0
+        self._rooms_view = None  # GridView waiting for the rooms thread
+        self._rooms_ready: list | None = None  # its result, for the next snapshot
+        self._rooms_wake = threading.Event()
+        self._doc: dict[str, Any] | None = None
+        self._graph_text = sg_io.dumps(SceneGraph(metadata={"source": "mapg node mapping", "version": 0}))
+        self._full_pending = False  # data arrived since the last snapshot with rooms
+        self._first_input_s: float | None = None
+        self._rates = (time.monotonic(), 0, 0)
+        self.rate_in = self.rate_done = 0.0
+        self.cpu0_s = time.process_time()
+        self.feed_cpu_s = self.snapshot_cpu_s = 0.0  # mapping thread CPU: decoding + mapping, snapshots
+        self._fed = 0  # messages fed since the last snapshot
+        self._map_cdr: bytes | None = None  # the last /map, republished while nothing changes
+
+        self.map_pub = self.bus.publisher(nc.map_topic, OCCUPANCY_GRID)
+        self.tf_pub = self.bus.publisher(cfg.robot.topics.tf, TF)
+        self.pose_pub = self.bus.publisher(nc.pose_topic, "geometry_msgs/msg/PoseStamped")
+        self.updates_pub = self.bus.publisher(nc.graph_updates_topic, "std_msgs/msg/String")
+        self._subs.append(self.bus.queryable(nc.graph_key, lambda _key, _payload: self.graph_text()))
+        for topic, msgtype in self.inputs.items():
+            if topic == self.odom_topic:  # the pose goes out from the callback: no wait behind the mapping thread
+                self._subs.append(self.bus.subscribe_cdr(topic, msgtype, self._on_odom))
+            else:
+                self.queue_topic(topic, msgtype, self.queue)
+        self.thread(self._work, "worker")
+        self.thread(self._segment_rooms, "rooms")
+        self.every(nc.tf_hz, self._publish_tf, "tf")
+        self.every(1.0, self._sample_rates, "rates")
+
+    # ---------------------------------------------------------------- worker thread
+    def _work(self) -> None:
+        nc = self.nc
+        next_map = time.monotonic() + 1.0 / nc.map_hz
+        next_rooms = 0.0
+        while not self.stop_event.is_set():
+            got = self.queue.get(timeout_s=0.05)
+            now = time.monotonic()
+            cpu0 = time.thread_time()
+            if got is not None:
+                self._decode(got[0])
+            idle = (got is None and (self._full_pending or len(self.reorder) > 0)
+                    and now - self.queue.last_put_s >= nc.idle_snapshot_s)
+            for sample, msg in self.reorder.flush() if idle else self.reorder.pop_ready(self._live_inputs(now)):
+                self._feed(sample, msg)
+            self.feed_cpu_s += time.thread_time() - cpu0
+            if not (idle or now >= next_map):
+                continue
+            next_map = max(next_map + 1.0 / nc.map_hz, now)
+            if not idle and self._fed == 0 and self._rooms_ready is None and self._map_cdr is not None:
+                self.map_pub.publish_cdr(self._map_cdr)  # nothing new: the same grid again, for late joiners
+                continue
+            if not idle and now >= next_rooms and self._rooms_view is None and self.mapper.keyframes:
+                self._rooms_view = self.mapper.occupancy.view()  # segmented on the rooms thread
+                self._rooms_wake.set()
+                next_rooms = now + nc.rooms_period_s
+            with self._lock:
+                rooms, self._rooms_ready = (True if idle else self._rooms_ready or False), None
+            cpu0 = time.thread_time()
+            try:
+                self._snapshot(rooms)
+            except MapgError as exc:  # e.g. a grid grown past max_cells by a wrong pose
+                self._error(str(exc))
+            self.snapshot_cpu_s += time.thread_time() - cpu0
+
+    def _live_inputs(self, now: float) -> set[str]:
+        """Inputs worth waiting for: still delivering, or (for `input_silent_s` after the first
+        sample) not heard from yet, so start-up does not race the first /odom."""
+        live = self.queue.keys_active(self.nc.input_silent_s)
+        if self._first_input_s is None and self.queue.stats.pushed:
+            self._first_input_s = now
+        if self._first_input_s is not None and now - self._first_input_s < self.nc.input_silent_s:
+            live |= self.reorder.streams
+        return live
+
+    def _segment_rooms(self) -> None:
+        """Rooms thread: segments the grid the worker handed over (~0.5 s) while mapping goes on."""
+        from mapg_robot.mapping.rooms import segment_rooms
+
+        while not self.stop_event.is_set():
+            if not self._rooms_wake.wait(0.1):
+                continue
+            self._rooms_wake.clear()
+            view = self._rooms_view
+            try:
+                rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, self.cfg.mapping.maps.rooms)
+            except MapgError as exc:
+                self._error(str(exc))
+                rooms = None
+            with self._lock:
+                self._rooms_ready, self._rooms_view = rooms, None
+
+    def _decode(self, s: QueuedSample) -> None:
+        try:
+            msg = deserialize(s.cdr, s.msgtype)
+        except Exception as exc:  # rosbags raises several types for bad CDR
+            self.decode_errors += 1
+            self._error(f"a message on {s.topic} does not decode as {s.msgtype}: {exc}")
+            return
+        self.reorder.push(s.topic, header_stamp_ns(msg), (s, msg))
+
+    def _feed(self, s: QueuedSample, msg: Any) -> None:
+        self.lag_s = max(0.0, (time.time_ns() - s.info.recv_time_ns) * 1e-9)  # receipt -> mapper
+        self.max_lag_s = max(self.max_lag_s, self.lag_s)
+        self.lags_s.append(self.lag_s)
+        stamp = header_stamp_ns(msg)
+        if stamp:
+            self.clock_ns = max(self.clock_ns, stamp)
+        try:
+            new = self.mapper.feed(s.topic, msg, self.clock_ns)
+        except MapgError as exc:  # e.g. a missing calibration frame: say it on the status topic
+            self._error(str(exc))
+            return
+        self.processed += 1
+        self._fed += 1
+        self.per_topic[s.topic] = self.per_topic.get(s.topic, 0) + 1
+        self._full_pending = True
+        if new or (self._tf is None and self.mapper.keyframes):
+            self._update_map_odom()
+
+    def _update_map_odom(self) -> None:
+        kf = self.mapper.keyframes[-1]
+        if kf.T_odom_base_wheel is not None:
+            T_map_odom = kf.T_map_base @ np.linalg.inv(kf.T_odom_base_wheel)
+        else:  # no wheel odometry: the front end's own odom frame
+            T_map_odom = self.mapper.pose_graph.T_map_odom
+        with self._lock:
+            self._tf = (T_map_odom, max(self._odom_stamp_ns, kf.stamp_ns))
+
+    def _snapshot(self, rooms: bool | list) -> None:
+        t0 = time.perf_counter()
+        graph = self.mapper.snapshot(rooms=rooms, rebuild_tol_m=self.nc.rebuild_tol_m,
+                                     rebuild_tol_rad=math.radians(self.nc.rebuild_tol_deg))
+        if graph is None:
+            return
+        stamp, self._fed = self.clock_ns, 0
+        self._map_cdr = serialize(self.mapper.occupancy.view().to_msg(stamp, self.frames.map), OCCUPANCY_GRID)
+        self.map_pub.publish_cdr(self._map_cdr)
+        graph.metadata.update({"version": self.version + 1, "stamp_ns": stamp, "occupancy_topic": self.nc.map_topic})
+        doc = sg_io.to_dict(graph)
+        delta = make_delta(self._doc, doc, self.version + 1, stamp)
+        if delta is not None:
+            text = sg_io.dumps(graph)
+            with self._lock:
+                self.version += 1
+                self._doc, self._graph_text = doc, text
+            self.updates_pub.publish(string_msg(json.dumps(delta, separators=(",", ":"))))
+        if rooms is True:
+            self._full_pending = False
+        self.snapshot_s.append(time.perf_counter() - t0)
+
+    def _error(self, message: str) -> None:
+        self.errors += 1
+        self.last_error, self.last_error_s = message, time.monotonic()
+
+    # ---------------------------------------------------------------- other threads
+    @property
+    def settled(self) -> bool:
+        """True once every received sample is in the map and a snapshot with fresh rooms covers it."""
+        return len(self.queue) == 0 and len(self.reorder) == 0 and not self._full_pending
+
+    def graph_text(self) -> str:
+        """The newest whole graph (mapg-scene-graph/1 JSON); what the queryable answers."""
+        with self._lock:
+            return self._graph_text
+
+    def _on_odom(self, cdr: bytes, info) -> None:
+        """Zenoh callback for /odom: enqueue it for the mapper, publish the map pose (light: one decode)."""
+        self.queue.put(QueuedSample(self.odom_topic, ODOM, cdr, info), len(cdr), self.odom_topic)
+        try:
+            msg = deserialize(cdr, ODOM)
+        except Exception:  # the worker counts and reports the same bad sample
+            return
+        stamp = ns_from_stamp(msg.header.stamp)
+        with self._lock:
+            self._odom_stamp_ns = max(self._odom_stamp_ns, stamp)
+            tf = self._tf = None if self._tf is None else (self._tf[0], max(self._tf[1], stamp))
+        if tf is not None:
+            self.pose_pub.publish(planar_pose_in_map(tf[0], msg.pose.pose, stamp, self.frames.map))
+
+    def _publish_tf(self) -> None:
+        with self._lock:
+            tf = self._tf
+        if tf is not None:
+            T, stamp = tf
+            self.tf_pub.publish(tf_message([transform_stamped_msg(T, self.frames.map, self.frames.odom, stamp)]))
+
+    def _sample_rates(self) -> None:
+        t, n_in, n_done = self._rates
+        now, pushed, done = time.monotonic(), self.queue.stats.pushed, self.processed
+        dt = max(now - t, 1e-6)
+        self.rate_in, self.rate_done = (pushed - n_in) / dt, (done - n_done) / dt
+        self._rates = (now, pushed, done)
+
+    def report(self) -> dict[str, Any]:
+        """Status values plus lag and snapshot-time percentiles and CPU per message (for benchmarks)."""
+        lags, snaps = np.asarray(self.lags_s), np.asarray(self.snapshot_s)
+        values = self.status().values
+        pct = (lambda a, q: round(float(np.percentile(a, q)), 4) if a.size else None)
+        return {**values, "lag_p50_s": pct(lags, 50), "lag_p95_s": pct(lags, 95),
+                "snapshot_p50_s": pct(snaps, 50), "snapshot_max_s": pct(snaps, 100), "snapshots": int(snaps.size),
+                "cpu_ms_per_message": round(1e3 * values["cpu_s"] / self.processed, 3) if self.processed else None,
+                "feed_cpu_ms_per_message": round(1e3 * self.feed_cpu_s / self.processed, 3) if self.processed else None,
+                "snapshot_cpu_s": round(self.snapshot_cpu_s, 2),
+                "timers": {t.name: {"runs": t.runs, "missed": t.missed, "max_run_s": round(t.max_run_s, 4)}
+                           for t in self.timers}}
+
+    def status(self) -> NodeStatus:
+        q = self.queue.stats
+        g = self._doc or {}
+        values = {
+            "msgs_per_s_in": round(self.rate_in, 1), "msgs_per_s_done": round(self.rate_done, 1),
+            "processed": self.processed, "queue_depth": len(self.queue), "queue_max_depth": q.max_depth,
+            "lag_s": round(self.lag_s, 3), "max_lag_s": round(self.max_lag_s, 3), "dropped": q.dropped,
+            "held_for_order": len(self.reorder), "out_of_order": self.reorder.late,
+            "out_of_order_per_topic": dict(self.reorder.late_per_stream),
+            "decode_errors": self.decode_errors, "errors": self.errors, "keyframes": len(self.mapper.keyframes),
+            "objects": len(g.get("objects", [])), "rooms": len(g.get("rooms", [])), "graph_version": self.version,
+            "loop_closures": sum(lc.accepted for lc in self.mapper.pose_graph.loop_closures),
+            "cpu_s": round(time.process_time() - self.cpu0_s, 2),
+        }
+        if self.last_error is not None and time.monotonic() - self.last_error_s < ERROR_HOLD_S:
+            return NodeStatus(ERROR, self.last_error, values)
+        if q.dropped:
+            return NodeStatus(WARN, f"dropped {q.dropped} messages: the mapping thread falls behind the sensors", values)
+        if not self.mapper.keyframes:
+            return NodeStatus(WARN, f"waiting for sensor data on {', '.join(sorted(self.inputs))}", values)
+        return NodeStatus(OK, "mapping", values)
