@@ -1,4 +1,10 @@
-"""`mapg map`: a log in, a map folder out (trajectory, pose graph, occupancy, scene graph, picture)."""
+"""`mapg map`: a log in, a map folder out (trajectory, pose graph, occupancy, scene graph, picture).
+
+With --resume maps/NAME the run is a new session of a saved map: it relocalises against the saved
+keyframes (the robot's odom frame after a reboot is unrelated to the map's), then extends the
+map: new keyframes close loops with old ones, saved objects fuse with new detections, and the
+folder written is the union.
+"""
 
 from __future__ import annotations
 
@@ -18,6 +24,12 @@ def map_log(
     out: Annotated[Path, typer.Option("--out", "-o", help="Map folder to write (replaced atomically).")],
     frontend: FrontendOpt = None,
     gt: Annotated[Optional[Path], typer.Option("--gt", help="Ground truth to report ATE against (default: LOG's .gt.json if present).")] = None,
+    resume: Annotated[Optional[Path], typer.Option("--resume", help="A saved map folder to relocalise in and extend (may equal --out).")] = None,
+    initial_pose: Annotated[Optional[str], typer.Option("--initial-pose", help="With --resume: the robot's map pose at the start, x,y,yaw (m, m, rad); narrows the search.")] = None,
+    start: Annotated[Optional[float], typer.Option("--start", help="Map from this many seconds after the log's first message.", min=0.0)] = None,
+    end: Annotated[Optional[float], typer.Option("--end", help="Map up to this many seconds after the log's first message.", min=0.0)] = None,
+    reloc_method: Annotated[str, typer.Option("--reloc-method", help="With --resume: coarse search 'correlative' (2D, default) or 'fpfh' (FPFH + RANSAC per keyframe, ~10x slower).")] = "correlative",
+    reloc_attempts: Annotated[int, typer.Option("--reloc-attempts", help="With --resume: probes (every 0.5 m / 30 deg of travel) before giving up.", min=1)] = 5,
     config: ConfigOpt = None,
 ) -> None:
     """Run odometry, pose graph, loop closures and object fusion over a log and write a map folder.
@@ -30,88 +42,172 @@ def map_log(
 
       mapg map logs/default.mcap --out maps/default
 
+      mapg map logs/default.mcap --end 40 --out maps/first   # then, after a reboot:
+
+      mapg map logs/default.mcap --start 40 --resume maps/first --out maps/first
+
       mapg map cache/logs/intel.mcap --out maps/intel -c configs/mapping_intel.yaml
 
       mapg map cache/logs/s7_full.mcap --out maps/s7 --frontend lidar3d -c configs/mapping_lidar3d.yaml
     """
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
     from rich.table import Table
 
     from mapg_robot.calibration import load_calibration
     from mapg_robot.errors import MapgError, TruncatedLogError
-    from mapg_robot.logio.reader import check_mcap_file, read_messages, summary_counts
+    from mapg_robot.logio.reader import check_mcap_file
     from mapg_robot.mapping.outputs import write_map
     from mapg_robot.mapping.pipeline import Mapper
-    from mapg_robot.msgs.typestore import deserialize
 
     cfg = load(config)
     if frontend is not None:
         if frontend not in ("scan2d", "lidar3d", "rgbd"):
             raise MapgError(f"--frontend must be scan2d, lidar3d or rgbd (got '{frontend}')")
         cfg.mapping.odom.frontend = frontend
+    if start is not None and end is not None and end <= start:
+        raise MapgError(f"--end ({end:g} s) must be later than --start ({start:g} s)")
+    if initial_pose is not None and resume is None:
+        raise MapgError("--initial-pose only makes sense with --resume (a fresh map starts at its own origin)")
     size = check_mcap_file(log)
-    counts = summary_counts(log) or {}
-    total = sum(counts.values()) or None
-    mapper = Mapper(cfg, load_calibration(cfg.robot.id))
-    truncated: TruncatedLogError | None = None
+    saved, mapper_kw = None, {}
+    if resume is not None:
+        if reloc_method not in ("correlative", "fpfh"):
+            raise MapgError(f"--reloc-method must be correlative or fpfh (got '{reloc_method}')")
+        saved, mapper_kw = _load_resume(resume, cfg, initial_pose)
+        from mapg_robot.mapping.relocalize import RelocalizeConfig
+
+        mapper_kw["relocalize"] = RelocalizeConfig(method=reloc_method, max_attempts=reloc_attempts)
+    mapper = Mapper(cfg, load_calibration(cfg.robot.id), **mapper_kw)
     t0 = time.perf_counter()
-    first_ns = last_ns = None
-    with Progress(TextColumn("[bold]mapping[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
-                  TimeElapsedColumn(), console=err_console) as progress:
-        task = progress.add_task("map", total=total, info="")
-        try:
-            for n, m in enumerate(read_messages(log), 1):
-                first_ns = m.log_time_ns if first_ns is None else first_ns
-                last_ns = m.log_time_ns
-                if not mapper.ignores(m.topic):
-                    mapper.feed(m.topic, deserialize(m.cdr, m.msgtype), m.log_time_ns)
-                if n % 200 == 0:
-                    wall = time.perf_counter() - t0
-                    rtf = (last_ns - first_ns) * 1e-9 / wall if wall > 0 else 0.0
-                    progress.update(task, completed=n, info=f"x{rtf:.1f} real time, {len(mapper.keyframes)} keyframes, "
-                                                          f"{len(mapper.fusion)} object tracks")
-        except TruncatedLogError as exc:
-            truncated = exc  # map what was salvaged, then say so
-        progress.update(task, completed=mapper.stats.messages if total is None else total)
+    try:
+        first_ns, last_ns, truncated = _feed(log, mapper, start, end)
         graph = mapper.finish()
+    except MapgError as exc:
+        from mapg_robot.mapping.relocalize import RelocalizationError
+
+        if isinstance(exc, RelocalizationError):
+            raise MapgError(f"could not relocalise {log} against {resume}: {exc}; the map is unchanged "
+                            "(is it the same place? --initial-pose x,y,yaw narrows the search)") from None
+        raise
     wall = time.perf_counter() - t0
     span = ((last_ns or 0) - (first_ns or 0)) * 1e-9
     closures = mapper.pose_graph.loop_closures
     summary = {
         "source": str(log), "log_bytes": size, "log_duration_s": span, "wall_s": wall,
         "real_time_factor": span / wall if wall > 0 else None, "frontend": cfg.mapping.odom.frontend,
-        "keyframes": len(mapper.keyframes), "objects": len(graph.objects), "rooms": len(graph.rooms),
+        "window_s": [start, end], "keyframes": len(mapper.keyframes), "objects": len(graph.objects),
+        "rooms": len(graph.rooms),
         "loop_closures_accepted": sum(lc.accepted for lc in closures),
         "loop_closures_rejected": sum(not lc.accepted for lc in closures),
         "mapper": vars(mapper.stats), "frontend_stats": dict(vars(mapper.frontend.stats)),
         "truncated": str(truncated) if truncated else None,
     }
+    if saved is not None:
+        summary.update(_resume_summary(resume, saved, mapper))
     gt_path = gt or log.with_suffix(".gt.json")
     if gt_path.is_file():
         from mapg_robot.eval.trajectory import load_tum, trajectory_errors
 
-        ref = load_tum(gt_path)
-        e = trajectory_errors(mapper.trajectory_tum(), ref, max_dt_s=0.05)
+        e = trajectory_errors(mapper.trajectory_tum(), load_tum(gt_path), max_dt_s=0.05)
         summary["ate_rmse_m"], summary["rpe_trans_rmse_m"] = e.ate_rmse_m, e.rpe_trans_rmse_m
-        if gt_path.suffix == ".json":  # a simulator sidecar also has the objects (map aligned as for the ATE)
-            from mapg_robot.eval.objects import aligned_object_quality
-            from mapg_robot.scenegraph.groundtruth import from_groundtruth
-
-            try:
-                q = aligned_object_quality(graph.objects.values(), mapper.trajectory_tum(),
-                                           from_groundtruth(gt_path, derive=False).objects.values(), ref)
-                summary["objects_eval"] = q.summary()
-                summary["object_precision"], summary["object_recall"] = q.precision, q.recall
-            except MapgError as exc:  # the map is still good: say why objects are not scored
-                err_console.print(f"[yellow]warning:[/] objects not evaluated: {exc}")
     path = write_map(out, mapper, cfg, summary)
     table = Table(title=f"map written to {path}")
     for k in ("log_duration_s", "wall_s", "real_time_factor", "keyframes", "objects", "rooms",
-              "loop_closures_accepted", "loop_closures_rejected", "ate_rmse_m", "object_precision", "object_recall"):
+              "loop_closures_accepted", "loop_closures_rejected", "ate_rmse_m"):
         if k in summary and summary[k] is not None:
             v = summary[k]
             table.add_row(k, f"{v:.3f}" if isinstance(v, float) else str(v))
+    if saved is not None:
+        r = summary["relocalization"]
+        table.add_row("relocalised", f"x {r['x']:.3f} m, y {r['y']:.3f} m, yaw {r['yaw_deg']:.2f} deg "
+                                     f"(probe {r['attempts']}, {r['reason']})")
     console.print(table)
     if truncated is not None:
         raise truncated
 
+
+def _load_resume(resume: Path, cfg, initial_pose: str | None):
+    """(saved summary, Mapper keyword arguments) for a resumed map; MapgError if it cannot be extended."""
+    from mapg_robot.errors import MapgError
+    from mapg_robot.mapping.loop_closure import LoopCloser
+    from mapg_robot.mapping.map_store import load_map_dir
+
+    guess = None
+    if initial_pose is not None:
+        from mapg_robot.cli.ground_cmd import parse_robot_pose
+        from mapg_robot.msgs.geometry import se2_matrix
+
+        try:
+            guess = se2_matrix(*parse_robot_pose(initial_pose))
+        except MapgError:
+            raise MapgError(f"--initial-pose must be x,y,yaw in metres and radians (e.g. 4.0,7.5,0.0), "
+                            f"got '{initial_pose}'") from None
+    pg_cfg = cfg.mapping.pose_graph
+    summary, pose_graph, scene = load_map_dir(resume, cfg.mapping.odom.frontend, pg_cfg, LoopCloser(pg_cfg.loop_closure))
+    return summary, {"pose_graph": pose_graph, "scene_graph": scene, "T_map_base_guess": guess}
+
+
+def _feed(log: Path, mapper, start: float | None, end: float | None):
+    """Feed the log's messages within [start, end] s of its first message (/tf_static always, it is
+    latched) to `mapper` with a progress bar; returns (first_ns, last_ns, TruncatedLogError | None)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from mapg_robot.errors import TruncatedLogError
+    from mapg_robot.logio.reader import read_messages, summary_counts
+    from mapg_robot.msgs.typestore import deserialize
+
+    counts = summary_counts(log) or {}
+    total = sum(counts.values()) or None
+    tf_static = mapper.cfg.robot.topics.tf_static
+    log0 = first_ns = last_ns = None
+    truncated = None
+    t0 = time.perf_counter()
+    with Progress(TextColumn("[bold]mapping[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
+                  TimeElapsedColumn(), console=err_console) as progress:
+        task = progress.add_task("map", total=total, info="")
+        n = 0
+        try:
+            for n, m in enumerate(read_messages(log), 1):
+                log0 = m.log_time_ns if log0 is None else log0
+                t = (m.log_time_ns - log0) * 1e-9
+                if end is not None and t > end:
+                    break
+                early = start is not None and t < start
+                if (early and m.topic != tf_static) or mapper.ignores(m.topic):
+                    continue
+                if not early:
+                    first_ns = m.log_time_ns if first_ns is None else first_ns
+                    last_ns = m.log_time_ns
+                mapper.feed(m.topic, deserialize(m.cdr, m.msgtype), m.log_time_ns)
+                if n % 200 == 0 and first_ns is not None:
+                    wall = time.perf_counter() - t0
+                    rtf = (last_ns - first_ns) * 1e-9 / wall if wall > 0 else 0.0
+                    reloc = mapper.relocalizer
+                    info = (f"relocalising (probe {len(reloc.attempts) + 1})" if reloc is not None and not reloc.done
+                            else f"{len(mapper.keyframes)} keyframes, {len(mapper.fusion)} object tracks")
+                    progress.update(task, completed=n, info=f"x{rtf:.1f} real time, {info}")
+        except TruncatedLogError as exc:
+            truncated = exc  # map what was salvaged, then say so
+        progress.update(task, completed=n if total is None else total)
+    return first_ns, last_ns, truncated
+
+
+def _resume_summary(resume: Path, saved: dict, mapper) -> dict:
+    """What summary.json records about the resumed session and its relocalisation."""
+    import math
+
+    import numpy as np
+
+    reloc = mapper.relocalizer
+    T = reloc.T_map_odom
+    best = reloc.attempts[-1].best
+    return {
+        "resumed_from": str(resume), "sessions": int(saved.get("sessions", 1)) + 1,
+        "keyframes_before": mapper.session_first_keyframe,
+        "relocalization": {
+            "T_map_odom": np.round(T, 6).tolist(), "x": float(T[0, 3]), "y": float(T[1, 3]),
+            "yaw_deg": math.degrees(math.atan2(T[1, 0], T[0, 0])), "attempts": len(reloc.attempts),
+            "fitness": best.fitness, "rmse_m": best.rmse, "in_free": best.in_free, "see_through": best.see_through,
+            "reason": reloc.attempts[-1].reason,
+            "method": reloc.matcher.cfg.method,
+        },
+    }

@@ -81,6 +81,34 @@ def open_map_dir(path: str | Path) -> Path:
     return p
 
 
+def load_map_dir(path: str | Path, frontend: str | None = None, pose_graph_config=None, loop_closer=None):
+    """(summary dict, PoseGraph2D, SceneGraph) of a map folder to resume, after checking that this
+    version can extend it: summary.json "format" == MAP_FORMAT, the pose graph's and the scene
+    graph's own format versions, and (if given) the odometry front end it was made with.
+    Any mismatch is one MapgError sentence; nothing in the folder is changed."""
+    import json
+
+    from mapg_robot.mapping.pose_graph import PoseGraph2D
+    from mapg_robot.scenegraph.model import SceneGraph
+
+    p = open_map_dir(path)
+    try:
+        summary = json.loads((p / "summary.json").read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise MapgError(f"{p}/summary.json is not readable JSON ({exc.__class__.__name__})") from None
+    fmt = summary.get("format") if isinstance(summary, dict) else None
+    if fmt != MAP_FORMAT:
+        raise MapgError(f"{p} is a '{fmt}' map folder and this version reads '{MAP_FORMAT}'; map the logs again "
+                        "instead of resuming it")
+    made_with = summary.get("frontend")
+    if frontend is not None and made_with is not None and made_with != frontend:
+        raise MapgError(f"{p} was made with the {made_with} front end; resume it with --frontend {made_with} "
+                        f"(this run uses {frontend})")
+    graph = PoseGraph2D.load(p / "pose_graph.npz", pose_graph_config, loop_closer)
+    scene = SceneGraph.load(p / "scene_graph.json")
+    return summary, graph, scene
+
+
 def _alive(pid_text: str) -> bool:
     """Whether the writer that left a staging folder is still running."""
     try:

@@ -3,6 +3,8 @@
 Used offline (`mapg map` feeds it a log) and live (the mapping node feeds it the bus).
 Detections are anchored to the newest keyframe at or before their stamp through wheel
 odometry (T_keyframe_camera), so re-optimised keyframes carry their objects along.
+Given a saved pose graph (`mapg map --resume`), the run is a new session: relocalize.py places
+it in the saved map first, resume_objects.py fuses the saved objects with the new detections.
 """
 
 from __future__ import annotations
@@ -80,7 +82,11 @@ class Mapper:
     """Feed every message with `feed`; call `finish` once; read `graph`, `keyframes`, `occupancy`."""
 
     def __init__(self, cfg, calibration=None, pose_graph: PoseGraph2D | None = None,
-                 scene_graph: SceneGraph | None = None):
+                 scene_graph: SceneGraph | None = None, relocalize=None, T_map_base_guess: np.ndarray | None = None):
+        """A `pose_graph` with keyframes (a resumed map) makes this run a new session: its steps wait
+        until `relocalize.SessionRelocalizer` places them in that map (`relocalize`: a RelocalizeConfig,
+        `T_map_base_guess`: the robot's map pose at the first step, if known), and the objects of
+        `scene_graph` are fused again with the new detections (resume_objects.SavedObjects)."""
         self.cfg = cfg
         m = cfg.mapping
         self.static_tf = StaticTf(calibration, base_frame=cfg.robot.frames.base)
@@ -99,6 +105,21 @@ class Mapper:
         self._rooms: list[RoomNode] | None = None  # the last room segmentation (snapshot reuses it between runs)
         for kf in self.pose_graph.keyframes:  # a resumed map: its scans rebuild the occupancy
             self._index_keyframe(kf)
+        self.session_first_keyframe = len(self._kf_stamps)  # detections anchor to this session's keyframes only
+        self.relocalizer = None
+        self.saved_objects = None
+        if self.pose_graph.keyframes:
+            from mapg_robot.mapping.relocalize import MapMatcher, RelocalizeConfig, SessionRelocalizer
+
+            matcher = MapMatcher(self.pose_graph.keyframes, relocalize or RelocalizeConfig(),
+                                 m.pose_graph.loop_closure, self.occupancy.view())
+            self.relocalizer = SessionRelocalizer(matcher, T_map_base_guess)
+        if scene_graph is not None and self.pose_graph.keyframes:
+            from mapg_robot.mapping.resume_objects import SavedObjects
+
+            poses = {kf.id: kf.T_map_base for kf in self.pose_graph.keyframes}
+            self.saved_objects = SavedObjects(scene_graph, self.fusion, poses)
+            self.base_graph = self.saved_objects.base
 
     @property
     def keyframes(self) -> list[Keyframe]:
@@ -140,11 +161,18 @@ class Mapper:
     def _steps(self, steps) -> list[Keyframe]:
         new = []
         for step in steps:
-            self.stats.steps += 1
-            kf = self.pose_graph.add_step(step)
-            if kf is not None:
-                self._index_keyframe(kf)
-                new.append(kf)
+            ready = [step]
+            if self.relocalizer is not None and not self.relocalizer.done:
+                ready = self.relocalizer.push(step)  # RelocalizationError after the last probe
+                if ready is None:
+                    continue
+                self.pose_graph.begin_session(self.relocalizer.T_map_odom, *self.relocalizer.prior_sigmas)
+            for s in ready:
+                self.stats.steps += 1
+                kf = self.pose_graph.add_step(s)
+                if kf is not None:
+                    self._index_keyframe(kf)
+                    new.append(kf)
         return new
 
     def _index_keyframe(self, kf: Keyframe) -> None:
@@ -165,12 +193,14 @@ class Mapper:
         kfs = self.pose_graph.keyframes
         while self._pending:
             stamp, frame_id, dets = self._pending[0]
-            settled = bool(self._kf_stamps) and (self._kf_stamps[-1] > stamp or self.last_stamp_ns - stamp > max_age)
+            s0 = self.session_first_keyframe  # a resumed map's keyframes belong to another session's clock
+            settled = len(self._kf_stamps) > s0 and (self._kf_stamps[-1] > stamp
+                                                     or self.last_stamp_ns - stamp > max_age)
             if not (settled or final):
                 return
             self._pending.popleft()
-            k = max(0, bisect.bisect_right(self._kf_stamps, stamp) - 1)
-            if not kfs:
+            k = max(s0, bisect.bisect_right(self._kf_stamps, stamp, lo=s0) - 1)
+            if len(kfs) <= s0:
                 self.stats.detections_dropped += len(dets)
                 continue
             kf = kfs[k]
@@ -190,6 +220,8 @@ class Mapper:
     def finish(self) -> SceneGraph:
         """Flush the front end, re-anchor everything to the final poses, build the scene graph."""
         self._steps(self.frontend.finish())
+        if self.relocalizer is not None and not self.relocalizer.done:
+            self.relocalizer.fail(ended=True)
         self._anchor_detections(final=True)
         poses = {kf.id: kf.T_map_base for kf in self.pose_graph.keyframes}
         if not poses:
@@ -198,7 +230,10 @@ class Mapper:
         self.occupancy.rebuild(poses)
         view = self.occupancy.view()
         rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, self.cfg.mapping.maps.rooms)
-        graph = self.fusion.to_scene_graph(rooms, view, graph=self.base_graph, near_m=self.cfg.mapping.near_m)
+        if self.saved_objects is not None:
+            graph = self.saved_objects.scene_graph(self.fusion, rooms, view, self.cfg.mapping.near_m)
+        else:
+            graph = self.fusion.to_scene_graph(rooms, view, graph=self.base_graph, near_m=self.cfg.mapping.near_m)
         graph.metadata.update({"source": "mapg map", "keyframes": len(poses)})
         self.graph = graph
         return graph

@@ -208,6 +208,8 @@ class PoseGraph2D:
             T_map = T_odom_base.copy() if self._session is None else self._session[0] @ T_odom_base
             sig = np.array([n.prior_xy, n.prior_xy, n.prior_yaw]) if self._session is None else self._session[1]
             factors = [Factor("prior", kid, kid, se2_of(T_map), sig)]
+            if self._session is not None:  # relocalised: as fresh an estimate as after a loop closure
+                self._last_closure_path = self._path_now
             self._session = None
         else:
             prev = self.keyframes[-1]
