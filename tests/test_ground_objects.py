@@ -68,7 +68,7 @@ def test_object_question_is_checked_at_the_described_point_without_retries():
     g = scene(dish, sink, counter, bin_)
     res = Grounder().ground("what is 0.8 meters to the dishwasher's left?", g, open_space(g), (8.0, 5.0, math.pi))
     assert res.status == "grounded" and res.selected_objects[0].id == "sink_1"
-    assert res.frame == "intrinsic" and not res.ledger.retries
+    assert res.frame == "intrinsic" and not res.ledger.retries and res.anchor.id == "dishwasher_1"
 
 
 def test_near_is_a_band_that_does_not_drag_a_directional_clause():
@@ -109,3 +109,11 @@ def test_air_above_an_object_is_free_where_the_floor_was_never_seen():
     kept, dropped = _restrict_to_rooms(fs, g, 0.06)
     assert dropped > 0 and kept.free3d(np.array([3.0]), np.array([3.0]), 1.2)[0, 0]
     assert not kept.free3d(np.array([4.5]), np.array([3.0]), 1.2)[0, 0]  # outside rooms and boxes: unknown
+
+
+def test_between_one_plural_referent_keeps_two_hypotheses():
+    """'between the chairs' mixes its two best instances even when the second is unlikely as 'chair'."""
+    g = scene(obj("chair_1", [2.0, 3.0, 0.45], [0.5, 0.5, 0.9]), obj("armchair_1", [6.0, 3.0, 0.45], [0.8, 0.8, 0.9]))
+    res = Grounder().ground("go between the chairs", g, open_space(g), (4.0, 6.0, 0.0))
+    assert res.status == "grounded" and np.hypot(*(np.array(res.goal_xyz[:2]) - [4.0, 3.0])) < 0.3
+

@@ -202,3 +202,17 @@ def test_wordnet_disabled_by_configuration() -> None:
         assert sim("tv", "television") == lexical.SYNONYM
     finally:
         wordnet.configure(enabled=True)
+
+
+def test_a_node_synonym_naming_a_cousin_counts_as_a_kind() -> None:
+    """A map's label table may list a broader group's name among a node's synonyms ("oven" on a
+    microwave): when the lexicon knows the two as different things of one kind, that synonym
+    scores as a kind (below a real oven's exact match), not as another name."""
+    direct = lexical.label_match("oven", "microwave")
+    via = lexical.label_match("oven", "microwave", ("microwave oven", "oven"))
+    if direct.tier == "cousin":
+        assert via.score == lexical.KIND_SPECIFIC and via.via == "oven"
+    else:  # the lexicon relates them otherwise (no WordNet): the synonym rule as before
+        assert via.score >= direct.score
+    assert lexical.label_match("couch", "sofa", ("couch",)).score == lexical.SYNONYM  # real synonyms untouched
+    assert lexical.label_match("stool", "bar stool", ("stool",)).score == 0.85  # compound: not a cousin

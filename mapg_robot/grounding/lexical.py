@@ -9,7 +9,8 @@
 Where two numbers are given, the first is for a node more specific than the referent
 ("chair" -> node "armchair", "seating" -> node "sofa"), the second for a node more general
 ("bar stool" -> node "stool", "sofa" -> node "seating"). A match through one of the node's
-own synonyms is scaled by 0.85 (they are often hypernyms: a bar stool lists "stool").
+own synonyms is scaled by 0.85 (they are often hypernyms: a bar stool lists "stool"), and held to
+the kind tier (0.75) when the label itself is a known cousin ("oven" listed on a microwave).
 `ABSENT_BELOW` (0.40) separates real matches from near-misses.
 WordNet is optional: without it the tables in `data/` still give every tier but the
 WordNet-only relations. Results are cached per (head, label, synonyms).
@@ -299,12 +300,16 @@ def _label_match(h: str, lab: str, synonyms: tuple[str, ...]) -> LabelMatch:
     if not h:
         return LabelMatch(0.0, "none", "")
     best = _pair(h, lab)
+    # a node synonym naming what the lexicon knows as a different thing of the same kind (a cousin:
+    # "oven" on a microwave, a map's broader label group) is read as a kind, not as another name
+    cap = KIND_SPECIFIC if best.tier == "cousin" else EXACT
     for s in synonyms:
         if best.score >= EXACT:
             break
         m = _pair(h, s)
-        if m.score * VIA_NODE_SYNONYM > best.score:
-            best = LabelMatch(m.score * VIA_NODE_SYNONYM, "synonym" if m.tier in ("exact", "lemma") else m.tier, s)
+        if min(m.score * VIA_NODE_SYNONYM, cap) > best.score:
+            best = LabelMatch(min(m.score * VIA_NODE_SYNONYM, cap),
+                              "synonym" if m.tier in ("exact", "lemma") else m.tier, s)
     if best.score >= FUZZY_MAX:
         return best
     if is_generic(h):

@@ -198,8 +198,10 @@ class Grounder:
         if question is not None and question.kind == "absent_anchor":
             return self._ask(out, question)
         plaus = self._plausible
-        resolved = [ResolvedClause(c, plaus(out.beliefs[f"clauses[{i}].anchor"]),
-                                   plaus(out.beliefs[f"clauses[{i}].anchor2"]) if c.anchor2 else None)
+        pair = [2 if c.predicate == "between" and (c.anchor2 is None or c.anchor2.head == c.anchor.head) else 1
+                for c in q.clauses]  # "between the chairs": two instances of one referent
+        resolved = [ResolvedClause(c, plaus(out.beliefs[f"clauses[{i}].anchor"], pair[i]),
+                                   plaus(out.beliefs[f"clauses[{i}].anchor2"], pair[i]) if c.anchor2 else None)
                     for i, c in enumerate(q.clauses)]
         if question is not None:  # ambiguous anchor / unmet modifier: the density only for the record and plot
             if self.density_on_question:
@@ -267,12 +269,13 @@ class Grounder:
             out[key] = (ref, b, conf)
         return sgraph, out
 
-    def _plausible(self, b: Belief) -> dict[str, float]:
+    def _plausible(self, b: Belief, at_least: int = 1) -> dict[str, float]:
         """The anchor hypotheses the density mixes over: those with belief >= verifier.plausible_prob
-        (at least the best). A 0.2 % reading must not take the goal because the likely anchor's
-        kernel lies in a wall ("4 ft west of the wardrobe" is not "by the cabinet")."""
-        keep = [(i, p) for i, p in b.candidates if p >= self.config.verifier.plausible_prob] or b.candidates[:1]
-        return dict(keep)
+        (at least the best `at_least`: 'between the chairs' needs two). A 0.2 % reading must not take
+        the goal because the likely anchor's kernel lies in a wall ("4 ft west of the wardrobe" is
+        not "by the cabinet")."""
+        keep = [(i, p) for i, p in b.candidates if p >= self.config.verifier.plausible_prob]
+        return dict(keep if len(keep) >= at_least else b.candidates[:at_least])
 
     def _anchor(self, c: Clause, b: Belief | None, graph: SceneGraph, d: GoalDensity | None) -> AnchorResult | None:
         if b is None:
@@ -403,7 +406,9 @@ class Grounder:
         d, sel = a.density, a.selection
         out.density = d
         ledger.set("spatial", None if d is None else d.summary())
-        out.anchor = self._anchor(a.resolved[0].clause, out.beliefs.get("clauses[0].anchor"), graph, d)
+        # a question's point may lie in furniture: its anchor is the belief's, not the free-space posterior's
+        out.anchor = self._anchor(a.resolved[0].clause, out.beliefs.get("clauses[0].anchor"), graph,
+                                  None if q.type == "object_to_object" else d)
         out.frame = None if d is None else d.frame
         hard = [c for c in a.checks if not c.passed and c.hard]
         if hard:
