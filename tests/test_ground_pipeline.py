@@ -255,6 +255,8 @@ def test_blocked_reading_retries_the_other_frame(grounder) -> None:
     assert ("other_frame", "accepted") in kinds
     att = res.ledger.to_json()["attempts"]
     assert att[0]["label"] == "initial" and att[0]["failed"] and att[-1]["failed"] == []
+    reason = res.ledger.sections["spatial"]["clauses"][0]["frame_reason"]
+    assert reason.startswith("corrective retry: the default reading failed")  # not "requested by the command"
 
 
 def test_unreachable_goal_asks(grounder) -> None:

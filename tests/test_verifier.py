@@ -136,3 +136,18 @@ def test_retry_plans() -> None:
     kinds = [p.kind for p in v.plan_retries(hard, d, [c], [b], set())]
     assert kinds == ["other_frame", "wider_sigma", "next_anchor"]
     assert v.plan_retries([ch for ch in checks if ch.passed], d, [c], [b], set()) == []
+
+
+def test_free_space_moving_the_goal_to_another_anchor_is_said() -> None:
+    """The mixture's posterior may leave the likely anchor when its kernel is walled in; the check
+    names both, so the result carries a warning instead of a silent switch."""
+    g = graph_of(obj("crate_1", "crate", [3, 5, 0.4], [0.6, 0.6, 0.8]), obj("crate_2", "crate", [9, 5, 0.4], [0.6, 0.6, 0.8]))
+    fs = open_space(g, walls=[(3.35, 5.0, 3.0, 7.0)])  # everything in front of crate_1 (+x) is wall
+    c = Clause("in_front_of", ref("the crate", "crate"), distance_m=1.0, frame="intrinsic")
+    d = SpatialAgent().density([ResolvedClause(c, {"crate_1": 0.8, "crate_2": 0.2})], g, fs)
+    sel = select_goals(d, fs)
+    assert np.hypot(*(sel.goal.xyz[:2] - [10.0, 5.0])) < 0.1  # the goal went to crate_2
+    kept = {ch.name: ch for ch in Verifier().check_goal(d, sel, [c])}["anchor_kept"]
+    assert not kept.passed and not kept.hard and "from crate_1 (belief 0.80) to crate_2" in kept.detail
+    d = SpatialAgent().density([ResolvedClause(c, {"crate_1": 0.8, "crate_2": 0.2})], g, open_space(g))
+    assert "anchor_kept" not in {ch.name for ch in Verifier().check_goal(d, select_goals(d, open_space(g)), [c])}

@@ -383,6 +383,9 @@ class Grounder:
             retry = ledger.add_retry(plan.kind, plan.reason, {"clause": plan.clause, **plan.params})
             resolved, spatial = self._apply(plan, first.resolved)
             a = self._attempt(plan.kind, resolved, graph, fs, pose, spatial, ledger, q.type == "object_to_object")
+            if plan.kind == "other_frame" and a.density is not None:  # say why the frame is not the default
+                rep = a.density.clauses[int(plan.clause)]
+                rep.frame_reason = f"corrective retry: the default reading failed ({plan.reason[:80]})"
             attempts.append(a)
             if a.failures == (0, 0):
                 retry.outcome = "accepted"

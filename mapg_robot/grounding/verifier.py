@@ -328,6 +328,11 @@ class Verifier:
         for rep in d.clauses:
             c = clauses[rep.index]
             cand = max(rep.candidates, key=lambda k: k.get("posterior", 0.0))
+            top = max(rep.candidates, key=lambda k: k.get("weight", 0.0))
+            if cand is not top and top.get("weight", 0.0) >= cfg.min_top_prob:  # said, never silent
+                checks.append(Check("anchor_kept", False, False, cand.get("posterior"), top.get("weight"),
+                                    f"free space moved the goal from {top['anchor_id']} (belief {top['weight']:.2f}) "
+                                    f"to {cand['anchor_id']} (belief {cand['weight']:.2f})", "goal"))
             a = d.anchors.get(cand["anchor_id"])
             if a is None:
                 continue
