@@ -132,6 +132,17 @@ def test_stale_localisation_stops_at_once_and_stays_stopped():
     assert h.step(0.0, np.array([np.nan, 0.0, 0.0]), 0.0) == BaseCommand() and h.status is FollowStatus.STALE
 
 
+def test_a_pose_stamped_in_the_future_stops_the_base():
+    """Clocks that disagree (e.g. a sim at --rate 2 against wall time) must not pass for fresh localisation."""
+    traj = time_parameterize(PATH, SWERVE)
+    f = Follower(traj, CTRL, SWERVE, start_s=0.0)
+    for t in np.arange(0.0, 1.0, DT):
+        f.step(t, traj.sample(t)[0], t)
+    assert f.step(1.0, traj.sample(1.0)[0], 1.0 + CTRL.stale_after_s / 2).vx != 0.0  # small skew is tolerated
+    assert f.step(1.02, traj.sample(1.02)[0], 1.02 + CTRL.stale_after_s + 0.01) == BaseCommand()
+    assert f.status is FollowStatus.STALE and "future" in f.reason
+
+
 @pytest.mark.parametrize("action, status", [("stop", FollowStatus.STOPPED), ("cancel", FollowStatus.CANCELLED)])
 def test_stop_and_cancel_win_at_once(action, status):
     traj = time_parameterize(PATH, SWERVE)

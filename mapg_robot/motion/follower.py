@@ -145,6 +145,9 @@ class Follower:
         age = now - stamp
         if age > self.cfg.stale_after_s:
             return self._halt(FollowStatus.STALE, f"localisation is {age:.2f} s old (limit {self.cfg.stale_after_s} s)")
+        if age < -self.cfg.stale_after_s:  # a pose from the future: the clocks disagree, so staleness is unknowable
+            return self._halt(FollowStatus.STALE, f"localisation is stamped {-age:.2f} s in the future: the pose "
+                              "source's clock and the controller's disagree")
         x, y, yaw = xyyaw
         T = self.traj.duration
         t_now = now - self._t0
