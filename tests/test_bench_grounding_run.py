@@ -47,8 +47,11 @@ def test_cli_prints_tables(tmp_path: Path) -> None:
     app.command("grounding")(grounding)
     app.command("other")(lambda: None)
     res = CliRunner().invoke(app, ["grounding", "--seeds", "1", "--queries", "12", "--seed0", "100", "--no-baseline",
-                                   "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c")], env={"COLUMNS": "200"})
+                                   "--out", str(tmp_path / "o"), "--cache", str(tmp_path / "c"),
+                                   "--latency-objects", "100"], env={"COLUMNS": "200"})
     assert res.exit_code == 0, res.output
     assert "per category" in res.output and "Table I" in res.output and "Targets" in res.output
+    assert "latency on 100 objects" in res.output and "latency_p95_ms_500_objects" in res.output
     bad = CliRunner().invoke(app, ["grounding", "--mode", "nope"])
     assert bad.exit_code != 0
+    assert CliRunner().invoke(app, ["grounding", "--latency-objects", "-1"]).exit_code != 0

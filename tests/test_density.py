@@ -306,3 +306,28 @@ def test_goal_height_comes_from_the_clause_that_fixes_the_point():
     p = peak(d)
     assert p.xyz[0] == pytest.approx(6.0, abs=0.06) and p.xyz[1] == pytest.approx(5.0, abs=0.06)
     assert p.xyz[2] == pytest.approx(0.375, abs=1e-6)
+
+
+def test_coarse_to_fine_window_keeps_the_density():
+    """Three far-apart chairs (a 14 m x 14 m window): the focused density has the full window's peak,
+    anchor posteriors and relative values, on a fraction of the cells."""
+    from mapg_robot.grounding import density as D
+
+    chairs = [obj(f"chair_{i}", c, [0.5, 0.5, 0.9]) for i, c in enumerate(([2.0, 2.0, 0.45], [14.0, 3.0, 0.45],
+                                                                           [8.0, 14.0, 0.45]), 1)]
+    sink = obj("sink_1", [3.0, 4.5, 0.45], [0.6, 0.6, 0.9], front=False)
+    g = scene(*chairs, sink)
+    rcs = [ResolvedClause(Clause("in_front_of", ref("chair"), distance_m=1.5, frame="intrinsic"),
+                          {"chair_1": 0.5, "chair_2": 0.3, "chair_3": 0.2}),
+           ResolvedClause(Clause("near", ref("sink")), "sink_1")]
+    d = ground(g, *rcs)
+    assert "focus_from_cells" in d.timings_ms and d.timings_ms["cells"] < 0.3 * d.timings_ms["focus_from_cells"]
+    full = ground(g, *rcs, bounds=(0.0, 16.0, 0.0, 16.0))
+    assert np.hypot(*(peak(d).xyz[:2] - peak(full).xyz[:2])) < 1e-3
+    post, post_full = dict(d.anchor_posterior(0)), dict(full.anchor_posterior(0))
+    assert post["chair_1"] == pytest.approx(post_full["chair_1"], abs=1e-3)
+    r, c = d.cell_index(*peak(d).xyz[:2])
+    rf, cf = full.cell_index(*peak(d).xyz[:2])
+    near_peak = d.log_likelihood[r, c] - d.log_likelihood.max()
+    assert near_peak == pytest.approx(full.log_likelihood[rf, cf] - full.log_likelihood.max(), abs=1e-3)
+    assert D.FOCUS_FACTOR > 1
