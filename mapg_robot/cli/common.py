@@ -31,6 +31,36 @@ def debug() -> bool:
     return os.environ.get("MAPG_DEBUG", "") not in ("", "0")
 
 
+class _OneLineFormatter:
+    """Log records as one line each ('warning mapg_robot.nodes.base: ...'); a logged exception adds
+    its type and message, the traceback only with MAPG_DEBUG=1."""
+
+    def __init__(self) -> None:
+        import logging
+
+        self._full = logging.Formatter("%(levelname)s %(name)s: %(message)s")
+
+    def format(self, record) -> str:
+        if debug():
+            return self._full.format(record)
+        line = f"{record.levelname.lower()} {record.name}: {record.getMessage()}"
+        if record.exc_info and record.exc_info[1] is not None:
+            exc = record.exc_info[1]
+            line += f" ({type(exc).__name__}: {exc}; MAPG_DEBUG=1 for the traceback)"
+        return line
+
+
+def configure_logging() -> None:
+    """Warnings and errors of the library to stderr, one line each (INFO too with MAPG_DEBUG=1)."""
+    import logging
+
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_OneLineFormatter())  # type: ignore[arg-type]
+    root = logging.getLogger()
+    root.handlers[:] = [handler]
+    root.setLevel(logging.DEBUG if debug() else logging.WARNING)
+
+
 def fmt_time(ns: int | None) -> str:
     """A stamp in ns as 'YYYY-mm-dd HH:MM:SS.mmm UTC' ('-' for None)."""
     import time

@@ -12,7 +12,7 @@ import typer
 
 from mapg_robot import __version__
 from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, eval_cmd, export_cmd, ground_cmd, log_cmds, map_cmd, node_cmd, parse_cmd, sim_cmd
-from mapg_robot.cli.common import debug, err_console
+from mapg_robot.cli.common import configure_logging, debug, err_console
 
 app = typer.Typer(
     name="mapg",
@@ -62,6 +62,7 @@ def main() -> None:
     """
     from mapg_robot.errors import MapgError
 
+    configure_logging()
     try:
         app()  # standalone mode: click handles --help, usage errors and Ctrl-C itself
     except MapgError as exc:
