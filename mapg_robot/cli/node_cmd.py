@@ -71,10 +71,8 @@ def mapping(
         node.close()
         for s, handler in previous.items():
             signal.signal(s, handler)
-    if node.failure is not None:
-        raise RuntimeError(node.failure)
     st = node.status()
-    console.print(status_line("mapping", st.values, st.level, "stopped"))
+    console.print(status_line("mapping", st.values, st.level, "stopped" if node.failure is None else "failed"))
     if report is not None:
         import json
 
@@ -97,3 +95,5 @@ def mapping(
                    "loop_closures_rejected": sum(not lc.accepted for lc in closures),
                    "mapper": vars(mapper.stats), "node": st.values}
         console.print(f"map written to {write_map(save, mapper, cfg, summary)}")
+    if node.failure is not None:  # after --save: what was mapped before the failure is not lost
+        raise MapgError(node.failure)

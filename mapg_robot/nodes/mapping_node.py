@@ -20,6 +20,7 @@ offline. Rooms are re-segmented at most every `rooms_period_s`, and once the inp
 from __future__ import annotations
 
 import json
+import logging
 import math
 import threading
 import time
@@ -39,6 +40,8 @@ from mapg_robot.nodes.reorder import StampReorder
 from mapg_robot.nodes.work import WorkQueue
 from mapg_robot.scenegraph import io as sg_io
 from mapg_robot.scenegraph.model import SceneGraph
+
+log = logging.getLogger(__name__)
 
 LASER, CLOUD = "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/PointCloud2"
 IMAGE, INFO = "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
@@ -207,8 +210,10 @@ class MappingNode(Node):
             view = self._rooms_view
             try:
                 rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, self.cfg.mapping.maps.rooms)
-            except MapgError as exc:
-                self._error(str(exc))
+            except Exception as exc:  # MapgError (grid too large) or a bug: the previous rooms stay
+                if not isinstance(exc, MapgError):
+                    log.exception("mapping node: room segmentation raised")
+                self._error(f"room segmentation failed: {exc}")
                 rooms = None
             with self._lock:
                 self._rooms_ready, self._rooms_view = rooms, None
@@ -233,6 +238,10 @@ class MappingNode(Node):
             new = self.mapper.feed(s.topic, msg, self.clock_ns)
         except MapgError as exc:  # e.g. a missing calibration frame: say it on the status topic
             self._error(str(exc))
+            return
+        except Exception as exc:  # a bug on one message must not end the map: count it, say it, go on
+            log.exception("mapping node: a %s message on %s raised", s.msgtype, s.topic)
+            self._error(f"a message on {s.topic} raised {type(exc).__name__}: {exc}")
             return
         self.processed += 1
         self._fed += 1
@@ -336,7 +345,7 @@ class MappingNode(Node):
             "processed": self.processed, "queue_depth": len(self.queue), "queue_max_depth": q.max_depth,
             "lag_s": round(self.lag_s, 3), "max_lag_s": round(self.max_lag_s, 3), "dropped": q.dropped,
             "held_for_order": len(self.reorder), "out_of_order": self.reorder.late,
-            "out_of_order_per_topic": dict(self.reorder.late_per_stream),
+            "out_of_order_per_topic": self.reorder.late_counts(),
             "decode_errors": self.decode_errors, "errors": self.errors, "keyframes": len(self.mapper.keyframes),
             "objects": len(g.get("objects", [])), "rooms": len(g.get("rooms", [])), "graph_version": self.version,
             "loop_closures": sum(lc.accepted for lc in self.mapper.pose_graph.loop_closures),

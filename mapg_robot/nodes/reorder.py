@@ -70,6 +70,10 @@ class StampReorder:
             out.append(self._release())
         return out
 
+    def late_counts(self) -> dict[str, int]:
+        """Late samples per ordered stream (safe to call from another thread)."""
+        return dict(self.late_per_stream)
+
     def flush(self) -> list[Any]:
         """Everything still held, in stamp order (the input went idle or the node stops)."""
         return [self._release() for _ in range(len(self._heap))]
@@ -78,6 +82,7 @@ class StampReorder:
         stamp, _, stream, item = heapq.heappop(self._heap)
         if stamp < self.released_ns and stream in self.streams:
             self.late += 1
-            self.late_per_stream[stream] = self.late_per_stream.get(stream, 0) + 1
+            # copy-on-write: the status timer reads the counters from another thread
+            self.late_per_stream = {**self.late_per_stream, stream: self.late_per_stream.get(stream, 0) + 1}
         self.released_ns = max(self.released_ns, stamp)
         return item
