@@ -13,7 +13,8 @@ class ZenohBaseConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     type: Literal["zenoh_base"] = "zenoh_base"
-    topic: str = "/cmd_vel"
+    topic: str | None = Field(None, description="Twist topic; null = robot.base.cmd_vel_topic (one setting for "
+                              "driver, simulator and control node)")
 
 
 class McapReplayConfig(BaseModel):

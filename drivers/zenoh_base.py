@@ -24,7 +24,8 @@ class ZenohBaseDriver:
     def __init__(self, config: ZenohBaseConfig, base: BaseConfig, bus, control_period_s: float = 0.02):
         self.config = config
         self.base = base
-        self._pub = bus.publisher(config.topic, "geometry_msgs/msg/Twist")
+        self.topic = config.topic or base.cmd_vel_topic
+        self._pub = bus.publisher(self.topic, "geometry_msgs/msg/Twist")
         self._lock = threading.Lock()
         self.control_period_s = control_period_s
         self._last = BaseCommand()

@@ -42,6 +42,9 @@ def test_command_queue_applies_latency_and_timeout():
     q.push(2.0, (0.1, 0.0, 0.0))
     q.push(2.01, (0.2, 0.0, 0.0))
     assert q.active(2.05)[0] == (0.2, 0.0, 0.0) and q.received == 3
+    q.push(3.0, (0.5, 0.0, 0.0))  # in flight when the sim is reset
+    q.clear()
+    assert q.active(3.1) == ((0.0, 0.0, 0.0), False) and q.received == 4
 
 
 def test_velocity_and_acceleration_limits():

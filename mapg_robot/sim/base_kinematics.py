@@ -51,6 +51,11 @@ class CommandQueue:
         self.received += 1
         self.last_arrival = t_recv
 
+    def clear(self) -> None:
+        """Forget every command, pending or in force (the counters stay)."""
+        self._pending.clear()
+        self._current = self._current_t = None
+
     def active(self, t: float) -> tuple[Twist3, bool]:
         """(target twist at t, whether it comes from a live command rather than the timeout's zero)."""
         while self._pending and self._pending[0][0] + self.latency_s <= t:

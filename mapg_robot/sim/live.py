@@ -239,9 +239,11 @@ class LiveSim:
                               {k: v.as_dict() for k, v in self._latency.items()}, wall, cpu)
 
     def reset(self, pose: tuple[float, float, float] | None = None) -> None:
-        """Put the robot at rest at `pose` (default: the start pose); odometry keeps integrating."""
+        """Put the robot at rest at `pose` (default: the start pose), dropping Twists still in flight;
+        odometry keeps integrating."""
         p = self._checked_pose(pose or self.start_pose)
         with self._lock:
+            self.commands.clear()
             self.base.reset(np.array(p))
             self.history.clear()
             self.history.append(self.t, self.base.pose)
