@@ -290,9 +290,10 @@ def rank_objects(d: GoalDensity, graph: SceneGraph, margin: float = 0.25, exclud
     closet, nor a toilet that the belief over "closet" gave 6 %. Mass, not footprint area,
     decides: a large bed next to the peak does not take the cells nearer to a small chair.
     The object whose cells hold the likelihood peak comes first (the object at the most likely
-    point), the others follow by score. `exclude` drops objects outright; `candidates` restricts the objects (and the competition
-    for cells) to these ids plus the anchors; `weights` (id -> p, e.g. the belief over "which chair")
-    multiply the scores."""
+    point, unless it is more likely an anchor than not), the others follow by score. `exclude`
+    drops objects outright; `candidates` restricts the objects (and the competition for cells) to
+    these ids plus the anchors; `weights` (id -> p, e.g. the belief over "which chair") multiply
+    the scores."""
     hard = set(exclude or ())
     anchor_p = anchor_posteriors(d)
     ids = list(graph.objects) if candidates is None else \
@@ -330,14 +331,15 @@ def rank_objects(d: GoalDensity, graph: SceneGraph, margin: float = 0.25, exclud
     for (oid, a, sl, _), own in mine:
         keep = (1.0 - anchor_p.get(oid, 0.0)) * (1.0 if weights is None else float(weights.get(oid, 0.0)))
         mass = float((prob[sl][own] / owners[sl][own]).sum()) * keep
-        if mass <= 0 or oid in hard:
+        if mass <= 0:
             continue
         out.append(ObjectScore(oid, a.label, a.center.copy(), mass, float(d.log_likelihood[sl][own].max())))
     out.sort(key=lambda o: -o.score)
     # the answer is the object at the most likely point when one is there (and is no sure anchor):
     # with a wide density (kappa 8 spreads "3 m left of" over +-1 m) a large object along the arc can
     # hold more mass than the small one at the peak; the others follow by mass
-    at_peak = [o for o in out if o.peak_log >= float(np.max(d.log_likelihood)) - 1e-6]
+    top_log = float(np.max(d.log_likelihood))
+    at_peak = [o for o in out if o.peak_log >= top_log - 1e-6 and anchor_p.get(o.id, 0.0) < 0.5]
     if at_peak:
         first = max(at_peak, key=lambda o: o.score)
         out = [first] + [o for o in out if o is not first]

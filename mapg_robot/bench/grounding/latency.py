@@ -74,7 +74,9 @@ def commands(picked, fs, rng: np.random.Generator, n: int) -> list[tuple[str, tu
     """Three-clause commands consistent at a free point near the original instances, with a robot pose."""
     cells = _free_cells(fs, 0.45)
     out = []
-    while len(out) < n:
+    for _ in range(200 * n):
+        if len(out) >= n:
+            break
         a, b, c = picked[0], *(picked[1:] if rng.random() < 0.5 else picked[:0:-1])
         text, turn = DIRECTIONS[rng.integers(4)]
         d = float(np.round(rng.uniform(1.0, 2.5), 1))
@@ -87,6 +89,8 @@ def commands(picked, fs, rng: np.random.Generator, n: int) -> list[tuple[str, tu
         pose = cells[rng.integers(len(cells))]
         out.append((f"go {d:g} m {text.format(a=a.label)}, {db:g} m from the {b.label} and {dc:g} m from the "
                     f"{c.label}", (float(pose[0]), float(pose[1]), float(rng.uniform(-math.pi, math.pi)))))
+    if len(out) < n:
+        raise ValueError(f"only {len(out)} of {n} commands have a free goal near the {picked[0].label}")
     return out
 
 
