@@ -70,3 +70,60 @@ def replay(
                     ("messages", "mb", "wall_s", "messages_per_s", "mb_per_s", "received", "log_duration_s", "log_size_mb")))
     console.print(table)
     _write(report, res)
+
+
+@app.command("mapping")
+def mapping(
+    frontends: Annotated[str, typer.Option("--frontends", help="Comma-separated: scan2d, lidar3d, rgbd (default all; "
+                                           "with --quick scan2d).", show_default=False)] = "",
+    seeds: Annotated[str, typer.Option("--seeds", help="Comma-separated simulator seeds (7 = the default log).")] = "7,1,2,3",
+    quick: Annotated[bool, typer.Option("--quick", help="Seed 7 only (the default log for scan2d).")] = False,
+    json_out: Annotated[Optional[Path], typer.Option("--json", help="Also write the report as JSON here.")] = None,
+    presets: Annotated[Path, typer.Option("--presets", help="Folder of mapping_<frontend>.yaml presets.")] = Path("configs"),
+    cache: Annotated[Path, typer.Option("--cache", help="Where missing logs are simulated.")] = Path("cache/logs"),
+) -> None:
+    """ATE/RPE, loop closures, real-time factor and object precision/recall for each front end and seed,
+    odometry only (loop closures disabled) vs with loop closures. Missing logs are simulated
+    (2D scans: normal profile; 3D lidar and RGB-D: full profile, ~500 MB each).
+
+    Examples:
+
+      mapg bench mapping --quick
+
+      mapg bench mapping --frontends scan2d,lidar3d --seeds 7,1,2,3 --json out/bench_mapping.json
+    """
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from mapg_robot.bench.mapping import SUMMARY_COLUMNS, run_bench, table_rows
+    from mapg_robot.errors import MapgError
+
+    fes = [f.strip() for f in frontends.split(",") if f.strip()] or (["scan2d"] if quick else ["scan2d", "lidar3d", "rgbd"])
+    try:
+        seed_list = [7] if quick else [int(s) for s in seeds.split(",") if s.strip()]
+    except ValueError:
+        raise MapgError(f"--seeds must be comma-separated integers (got '{seeds}')") from None
+    with Progress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(), TimeElapsedColumn(),
+                  console=console, transient=True) as bar:
+        task = bar.add_task("preparing", total=1.0)
+        report = run_bench(fes, seed_list, presets, cache,
+                           progress=lambda d, f: bar.update(task, description=d, completed=f),
+                           on_run=lambda r: bar.console.print(
+                               f"{r['frontend']} seed {r['seed']} {r['mode']}: ATE {r['ate_rmse_m'] * 100:.2f} cm, "
+                               f"{r['closures_accepted']}/{r['closures_rejected']} closures, object recall "
+                               f"{r['objects']['recall']:.2f}, x{r['real_time_factor']:.1f} real time", highlight=False))
+    for title, rows, cols in (("Mapping per run", report["runs"], None),
+                              ("Mapping, mean over seeds", report["summary"], SUMMARY_COLUMNS)):
+        headers, cells = table_rows(rows) if cols is None else table_rows(rows, cols)
+        table = Table(title=title, caption=report["meta"]["ate"] if cols is None else report["meta"]["objects"])
+        for h in headers:
+            table.add_column(h, justify="left" if h in ("front end", "mode") else "right")
+        for row in cells:
+            table.add_row(*row)
+        console.print(table)
+    for t in report["targets"]:
+        verdict = "[green]met[/]" if t["pass"] else f"[red]missed[/] on seeds {t['failed_seeds']}"
+        console.print(f"target {t['frontend']}: {t['metric']} <= {t['target_m'] * 100:.0f} cm: worst "
+                      f"{t['worst_m'] * 100:.2f} cm, {verdict}")
+    console.print(f"{len(report['runs'])} runs in {report['meta']['wall_s']:.0f} s")
+    _write(json_out, report)
