@@ -39,6 +39,7 @@ bench: venv
 	$(BIN)/mapg bench bus --report out/bench_bus.json
 	$(BIN)/mapg bench replay $(DEFAULT_LOG) --report out/bench_replay.json
 	$(BIN)/mapg map $(DEFAULT_LOG) --out out/maps/default
+	$(BIN)/mapg bench mapping --quick --json out/bench_mapping.json
 	$(BIN)/mapg bench grounding --seeds 10 --queries 360 --out out/bench_grounding
 
 clean:
