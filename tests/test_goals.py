@@ -7,9 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.grounding.clauses import Clause
 from mapg_robot.grounding.density import ResolvedClause, SpatialAgent
 from mapg_robot.grounding.goals import nav_pose, peak, rank_objects, top_k
+from mapg_robot.motion.costmap import required_clearance_m
 from tests.test_density import FRIDGE, RES, obj, open_space, ref, scene
 
 
@@ -49,7 +51,9 @@ def test_nav_pose_is_reachable_and_clear():
     robot = (1.0, 1.0, 0.0)
     nv = nav_pose(goal, fs, radius=0.44, robot_pose=robot, face_xy=table.center[:2])
     assert nv.reachable and nv.connected_to_robot
-    assert fs.point_clearance(nv.x, nv.y, 1.0) >= 0.44
+    need = required_clearance_m(0.44, PlannerConfig(), fs.resolution)  # footprint + inflation + check margin
+    assert need == pytest.approx(0.44 + 0.05 + 0.5 * fs.resolution / math.sqrt(2))
+    assert fs.costmap().clearance([(nv.x, nv.y)])[0] >= need and nv.clearance >= need
     labels, _ = fs.components(0.44)
     assert labels[fs.cell_of(nv.x, nv.y)] == labels[fs.cell_of(1.0, 1.0)]
     assert 0.4 + 0.44 <= np.hypot(nv.x - 6.0, nv.y - 6.0) < 0.6 + 0.44 + 0.2  # just beside the table

@@ -295,8 +295,8 @@ def test_real_grounding_goal_is_planned_to(gt_costmap) -> None:
     goals = goals_from_grounding(g, max_goals=5)
     assert goals[0].label == "nav_pose" and len(goals) == 5 and goals[1].yaw == pytest.approx(g.nav_pose[2])
     res = Planner(gt_costmap, cfg()).plan(LIVING, goals)
-    assert res.goal_index == 0 and res.status == "planned"
-    assert math.dist(res.goal_xyyaw[:2], g.nav_pose[:2]) <= 0.15 and res.goal_xyyaw[2] == pytest.approx(g.nav_pose[2])
+    assert res.goal_index == 0 and res.status == "planned" and res.notes == []  # the nav pose needs no snap
+    assert res.goal_xyyaw == pytest.approx(tuple(g.nav_pose))
     assert_valid_path(gt_costmap, res, LIVING, res.goal_xyyaw)
     with pytest.raises(PlanningError, match="no goal"):
         goals_from_grounding(dataclasses.replace(g, nav_pose=None, waypoints=[]))

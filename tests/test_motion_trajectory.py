@@ -285,7 +285,8 @@ def test_path_and_multidof_messages_round_trip_through_cdr():
 
 
 def test_config_sections_and_validation():
-    cfg = load_config(None, environ={"MAPG_TRAJECTORY__MAX_DEVIATION_M": "0.2", "MAPG_CONTROL__RATE_HZ": "25"})
+    cfg = load_config(None, environ={"MAPG_TRAJECTORY__MAX_DEVIATION_M": "0.2", "MAPG_PLANNER__INFLATION_M": "0.2",
+                                     "MAPG_CONTROL__RATE_HZ": "25"})
     assert (cfg.trajectory.max_deviation_m, cfg.control.rate_hz, cfg.control.stale_after_s) == (0.2, 25.0, 0.3)
     with pytest.raises(ValueError, match="simplify_tolerance_m must be below max_deviation_m"):
         TrajectoryConfig(max_deviation_m=0.05, simplify_tolerance_m=0.05)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from mapg_robot.bench.stats import percentile
 from mapg_robot.config.motion import PLANNERS, PlannerConfig
 from mapg_robot.config.robot import BaseConfig
 from mapg_robot.errors import MapgError
@@ -87,6 +88,7 @@ def bench_motion_plan(map_path: str | Path = DEFAULT_MAP, planners: tuple[str, .
             ratios.append(r.length_m / math.hypot(g[0] - s[0], g[1] - s[1]))
             grid_ratios.append(r.length_m / ref_m)
         t_ms, c_ms = np.array(times) * 1e3, np.array(cpu) * 1e3
+        _pct = lambda v, q: percentile(v, q, 3)  # noqa: E731
         rows[name] = {"solved": len(times), "pairs": len(jobs), "failures": fails[:5],
                       "time_ms_p50": _pct(t_ms, 50), "time_ms_p95": _pct(t_ms, 95), "time_ms_max": _pct(t_ms, 100),
                       "cpu_ms_p50": _pct(c_ms, 50), "cpu_ms_p95": _pct(c_ms, 95),
@@ -108,10 +110,6 @@ def grid_shortest_m(cm: Any, radius: float, start: tuple, goal: tuple) -> float:
     (r0, r1), (c0, c1) = cm.cells_of([start[:2], goal[:2]])
     cum, _ = MCP_Geometric(cost).find_costs([(int(r0), int(c0))], [(int(r1), int(c1))])
     return float(cum[r1, c1]) * cm.resolution
-
-
-def _pct(v: np.ndarray, q: float) -> float | None:
-    return None if v.size == 0 else round(float(np.percentile(v, q)), 3)
 
 
 def _mean(v: list[float]) -> float | None:

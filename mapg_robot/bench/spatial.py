@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from mapg_robot.bench.stats import percentile
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.grounding.clauses import Clause, Referent
 from mapg_robot.grounding.density import ResolvedClause, SpatialAgent
@@ -62,7 +63,7 @@ def _query(g: SceneGraph, mixed: bool) -> list[ResolvedClause]:
 
 def _stats(ms: list[float]) -> dict[str, float]:
     a = np.asarray(ms)
-    return {"p50_ms": round(float(np.percentile(a, 50)), 3), "p95_ms": round(float(np.percentile(a, 95)), 3),
+    return {"p50_ms": percentile(a, 50, 3), "p95_ms": percentile(a, 95, 3),
             "min_ms": round(float(a.min()), 3), "mean_ms": round(float(a.mean()), 3), "n": int(a.size)}
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mapg_robot.config.bus import BusConfig
 from mapg_robot.config.grounding import MapSourceConfig, VerifierConfig
@@ -24,7 +24,7 @@ from mapg_robot.config.nodes import MappingNodeConfig
 from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.config.robot import RobotConfig
 from mapg_robot.config.sim import SimConfig
-from mapg_robot.config.trajectory import ControlConfig, TrajectoryConfig
+from mapg_robot.config.trajectory import ControlConfig, TrajectoryConfig, check_deviation_budget
 from mapg_robot.errors import ConfigError
 
 ENV_PREFIX = "MAPG_"
@@ -55,6 +55,11 @@ class AppConfig(BaseModel):
     planner: PlannerConfig = PlannerConfig()
     trajectory: TrajectoryConfig = TrajectoryConfig()
     control: ControlConfig = ControlConfig()
+
+    @model_validator(mode="after")
+    def _cross_sections(self) -> "AppConfig":
+        check_deviation_budget(self.trajectory, self.planner)
+        return self
 
 
 def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -96,6 +101,8 @@ def _explain(exc: ValidationError, source: str) -> str:
         msg = "is not a known setting"
     elif "input" in err and not isinstance(err["input"], (dict, list)):
         msg = f"{msg[0].lower()}{msg[1:]} (got {err['input']!r})"
+    if not key:  # a check across sections states the keys itself
+        return f"invalid config: {msg.removeprefix('Value error, ')}{source}"
     return f"invalid config: '{key}' {msg}{source}"
 
 

@@ -24,8 +24,9 @@ class TrajectoryConfig(BaseModel):
     corner_speed: Literal["deviation", "stop"] = Field(
         "deviation", description="Speed through intermediate waypoints: 'deviation' = as fast as the corner angle "
         "and the limits allow while staying within max_deviation_m; 'stop' = come to rest at every waypoint")
-    max_deviation_m: float = Field(0.10, gt=0, le=2.0, description="Largest distance of the trajectory from the "
-                                   "planned (collision-free) polyline")
+    max_deviation_m: float = Field(0.05, gt=0, le=2.0, description="Largest distance of the trajectory from the "
+                                   "planned (collision-free) polyline; at most planner.inflation_m, the margin "
+                                   "the planned path keeps beyond the footprint")
     simplify_tolerance_m: float = Field(0.03, ge=0, le=1.0, description="Dense planner paths are reduced to their "
                                         "corners first (Douglas-Peucker); the reduced polyline stays this close "
                                         "to the input. Part of max_deviation_m")
@@ -44,6 +45,19 @@ class TrajectoryConfig(BaseModel):
     @property
     def simplify_yaw_tolerance_rad(self) -> float:
         return math.radians(self.simplify_yaw_tolerance_deg)
+
+
+def check_deviation_budget(trajectory: TrajectoryConfig, planner: object) -> None:
+    """ValueError unless trajectory.max_deviation_m <= planner.inflation_m (a `PlannerConfig`).
+
+    The planned path keeps footprint + inflation_m from obstacles and the trajectory stays within
+    max_deviation_m of it, so only then does the trajectory keep the footprint's clearance even
+    where it is not checked against the costmap."""
+    inflation = float(getattr(planner, "inflation_m"))
+    if trajectory.max_deviation_m > inflation + 1e-12:
+        raise ValueError(f"trajectory.max_deviation_m ({trajectory.max_deviation_m:g} m) must not exceed "
+                         f"planner.inflation_m ({inflation:g} m), or the smoothed trajectory may leave the "
+                         "margin the planned path keeps beyond the footprint")
 
 
 class ControlConfig(BaseModel):

@@ -19,15 +19,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
+from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
-from scipy import ndimage
 
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.kernels import AnchorGeom, box_inside
 from mapg_robot.scenegraph import geometry as geo
 from mapg_robot.scenegraph.model import SceneGraph
+
+if TYPE_CHECKING:
+    from mapg_robot.config.motion import PlannerConfig
+    from mapg_robot.motion.costmap import Costmap
 
 #: Labels whose boxes never block the floor (flat, openable or wall-mounted things).
 NON_BLOCKING = frozenset({"door", "doorway", "window", "rug", "carpet", "mat", "curtain", "picture", "painting",
@@ -248,43 +251,44 @@ class FreeSpace:
         r, c = self.cell_of(x, y)
         return self.in_grid(r, c) and bool(self.free[r, c])
 
+    def costmap(self) -> "Costmap":
+        """The floor-level free space as a planner `Costmap` (free cells FREE, all others blocking), cached.
+
+        Its clearance is the project's one convention (`motion.costmap`: distance to the nearest
+        non-free cell's edge, bilinear between cell centres), so nav poses chosen on it are valid
+        planner states on the occupancy grid it came from (whose free cells are a superset)."""
+        if "costmap" not in self._cache:
+            from mapg_robot.motion.costmap import FREE, OCCUPIED, Costmap
+
+            cells = np.where(self.free, FREE, OCCUPIED).astype(np.uint8)
+            self._cache["costmap"] = Costmap(cells, self.resolution, self.origin)
+        return self._cache["costmap"]
+
     def clearance(self) -> np.ndarray:
-        """(rows, cols) distance (m) from each cell center to the nearest non-free cell center (cached).
+        """(rows, cols) distance (m) from each cell center to the nearest non-free cell's edge (cached).
 
-        Everything outside the grid counts as non-free."""
-        if "clearance" not in self._cache:
-            padded = np.pad(self.free, 1, constant_values=False)
-            self._cache["clearance"] = ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * self.resolution
-        return self._cache["clearance"]
+        Everything outside the grid counts as non-free (see `motion.costmap.clearance_grid_m`)."""
+        return self.costmap().clearance_grid
 
-    def point_clearance(self, x: float, y: float, max_m: float) -> float:
-        """Exact distance (m) from a point to the nearest non-free cell square (capped at max_m)."""
-        res = self.resolution
-        n = int(math.ceil(max_m / res)) + 1
-        r0, c0 = self.cell_of(x, y)
-        rows, cols = np.arange(r0 - n, r0 + n + 1), np.arange(c0 - n, c0 + n + 1)
-        xs = self.origin[0] + (cols + 0.5) * res
-        ys = self.origin[1] + (rows + 0.5) * res
-        blocked = ~self.lookup(self.free, xs, ys, False)
-        if not blocked.any():
-            return float(max_m)
-        ex = np.maximum(np.abs(xs[None, :] - x) - 0.5 * res, 0.0)
-        ey = np.maximum(np.abs(ys[:, None] - y) - 0.5 * res, 0.0)
-        d = np.sqrt(ex * ex + ey * ey)[blocked]
-        return float(min(d.min(), max_m))
+    def required_clearance(self, footprint_radius: float, planner_cfg: "PlannerConfig | None" = None) -> float:
+        """Clearance (m) a base pose of this footprint needs here: `motion.costmap.required_clearance_m`
+        (footprint + planner inflation + the planner's state-check margin at this resolution)."""
+        from mapg_robot.motion.costmap import required_clearance_m
 
-    def reachable_mask(self, radius: float) -> np.ndarray:
-        """Cells whose center is ≥ radius from every non-free cell square (cached)."""
-        key = ("reach", round(radius, 6))
+        return required_clearance_m(footprint_radius, planner_cfg, self.resolution)
+
+    def reachable_mask(self, radius: float, planner_cfg: "PlannerConfig | None" = None) -> np.ndarray:
+        """Cells whose center is a valid planner state for a base of footprint `radius` (cached)."""
+        return self.components(radius, planner_cfg)[0] > 0
+
+    def components(self, radius: float, planner_cfg: "PlannerConfig | None" = None) -> tuple[np.ndarray, int]:
+        """8-connected components (labels, count) of the cell centres where a base of footprint
+        `radius` fits with the planner's margins (`required_clearance`), cached."""
+        need = self.required_clearance(radius, planner_cfg)
+        key = ("labels", round(need, 9))
         if key not in self._cache:
-            self._cache[key] = self.clearance() >= radius + self.resolution / math.sqrt(2.0)
-        return self._cache[key]
-
-    def components(self, radius: float) -> tuple[np.ndarray, int]:
-        """8-connected components of the reachable mask (labels, count), cached."""
-        key = ("labels", round(radius, 6))
-        if key not in self._cache:
-            self._cache[key] = ndimage.label(self.reachable_mask(radius), structure=np.ones((3, 3), int))
+            labels = self.costmap().components(need)
+            self._cache[key] = (labels, int(labels.max()))
         return self._cache[key]
 
 

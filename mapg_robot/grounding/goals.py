@@ -3,8 +3,10 @@
 - peak: the arg-max cell, refined below the cell size by quadratic fits of the exact
   log-likelihood on shrinking stencils (kept when the refined point stays in a free cell).
 - top_k: greedy non-maximum suppression, samples at least `separation` apart.
-- nav_pose: the goal projected to the floor, moved to the nearest cell where the base disc
-  (radius) fits and that is connected to the robot's cell, in line of sight of the goal;
+- nav_pose: the goal projected to the floor, moved to the nearest cell centre that keeps the
+  clearance the planner requires (footprint + inflation + check margin, measured with the
+  planner's clearance convention) and that is connected to the robot's cell, in line of sight
+  of the goal;
   heading toward the goal (or toward the anchor when the pose is the goal itself).
 - rank_objects: objects by the density mass of the cells they are the nearest object to (3D, within
   a margin), times the chance that they are not an anchor (object-to-object).
@@ -19,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.grounding.density import GoalDensity
 from mapg_robot.grounding.freespace import FreeSpace
 from mapg_robot.grounding.kernels import AnchorGeom, box_surface_distance
@@ -50,7 +53,7 @@ class NavPose:
     y: float
     yaw: float
     reachable: bool  # a free, connected cell with the footprint's clearance was found
-    clearance: float  # m from the pose to the nearest non-free cell
+    clearance: float  # m from the pose to the nearest non-free cell's edge (motion.costmap convention)
     distance_to_goal: float  # horizontal, m
     connected_to_robot: bool | None  # None without a robot pose
     note: str = ""
@@ -194,8 +197,9 @@ def _seed_label(fs: FreeSpace, labels: np.ndarray, xy: np.ndarray, search_m: flo
     r, c = fs.cell_of(*xy)
     if not fs.in_grid(r, c):
         return 0
-    if labels[r, c] > 0:
-        return int(labels[r, c])
+    lab = fs.costmap().label_of(float(xy[0]), float(xy[1]), search_m)  # the planner's own start label
+    if lab > 0:
+        return lab
     if "free_labels" not in fs._cache:
         fs._cache["free_labels"] = ndimage.label(fs.free, structure=np.ones((3, 3), int))[0]
     free_lab = fs._cache["free_labels"]
@@ -216,18 +220,24 @@ def _seed_label(fs: FreeSpace, labels: np.ndarray, xy: np.ndarray, search_m: flo
 
 def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
              robot_pose: Sequence[float] | None = None, face_xy: Sequence[float] | None = None,
-             max_candidates: int = 256) -> NavPose:
-    """A pose for the base near the goal (see module docstring); reachable=False when none exists."""
+             max_candidates: int = 256, planner_cfg: PlannerConfig | None = None) -> NavPose:
+    """A pose for the base near the goal (see module docstring); reachable=False when none exists.
+
+    `radius` is the base footprint radius (m); the pose keeps the clearance the planner requires
+    (`motion.costmap.required_clearance_m`: footprint + `planner_cfg.inflation_m` + its check
+    margin, default PlannerConfig), measured the planner's way, so it plans without snapping."""
     g = np.asarray(goal_xyz[:2], dtype=float)
     face = None if face_xy is None else np.asarray(face_xy[:2], dtype=float)
-    labels, _ = fs.components(radius)
+    need = fs.required_clearance(radius, planner_cfg)
+    labels, _ = fs.components(radius, planner_cfg)
+    cm = fs.costmap()
     connected: bool | None = None
     if robot_pose is not None:
-        lab = _seed_label(fs, labels, np.asarray(robot_pose[:2], float), radius)
-        allowed_key = ("allowed", round(radius, 6), lab)
+        lab = _seed_label(fs, labels, np.asarray(robot_pose[:2], float), need)
+        allowed_key = ("allowed", round(need, 9), lab)
         connected = lab > 0
     else:
-        allowed_key = ("allowed", round(radius, 6), -1)
+        allowed_key = ("allowed", round(need, 9), -1)
     if allowed_key not in fs._cache:
         mask = (labels == allowed_key[2]) if allowed_key[2] > 0 else (labels > 0 if allowed_key[2] < 0 else None)
         fs._cache[allowed_key] = None if mask is None else np.nonzero(mask)
@@ -242,11 +252,10 @@ def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
     if cells is None or cells[0].size == 0:
         why = "the robot's cell is not in free space" if robot_pose is not None else "no cell fits the footprint"
         return NavPose(float(g[0]), float(g[1]), heading(*g), False, 0.0, 0.0, connected, why)
-    r, c = fs.cell_of(*g)
-    if fs.in_grid(r, c) and labels[r, c] > 0 and (allowed_key[2] < 0 or labels[r, c] == allowed_key[2]):
-        cl = fs.point_clearance(g[0], g[1], radius + fs.resolution)
-        if cl >= radius:
-            return NavPose(float(g[0]), float(g[1]), heading(*g), True, cl, 0.0, connected)
+    cl = float(cm.clearance(g[None, :])[0])
+    lab_g = cm.label_of(float(g[0]), float(g[1]), need) if cl >= need else 0
+    if lab_g > 0 and (allowed_key[2] < 0 or lab_g == allowed_key[2]):
+        return NavPose(float(g[0]), float(g[1]), heading(*g), True, cl, 0.0, connected)
     rows, cols = cells
     xs = fs.origin[0] + (cols + 0.5) * fs.resolution
     ys = fs.origin[1] + (rows + 0.5) * fs.resolution

@@ -6,12 +6,19 @@ Values: -1 unknown, 0..100 occupancy. A cell is occupied at >= `occupied_thresho
 <= `free_threshold`, otherwise (and when -1) unknown; unknown cells block unless
 `unknown_is_free`. Everything outside the grid blocks.
 
-Clearance: the Euclidean distance transform (scipy) from every cell centre to the nearest
-blocking cell centre, minus half a cell, so that it measures to the blocking cell's edge: exact
-for axis-aligned walls, otherwise within about a quarter cell (up to ~0.2 cell high when facing
-an obstacle's corner diagonally; `inflation_m` covers it). Points are looked up bilinearly
-between cell centres (or at the nearest cell). A footprint disc of radius r fits at p when
-clearance(p) >= r.
+Clearance (`clearance_grid_m`, the one convention of the project: the planner, the grounding's
+free space and its nav poses all use it): the Euclidean distance transform (scipy) from every
+cell centre to the nearest blocking cell centre, minus half a cell, so that it measures to the
+blocking cell's edge: exact for axis-aligned walls, otherwise within about a quarter cell (up to
+~0.2 cell high when facing an obstacle's corner diagonally; `inflation_m` covers it). Points are
+looked up bilinearly between cell centres (or at the nearest cell). A footprint disc of radius r
+fits at p when clearance(p) >= r.
+
+How much clearance a base pose needs (`required_clearance_m`): footprint radius + the planner's
+`inflation_m`, plus, on a grid of a given resolution, the margin with which the planner checks
+states (`check_margin_m`). A pose that keeps it on a grid whose free cells are a subset of the
+planner's is a valid planner state (the clearance grows with the free set and the bilinear
+lookup is monotone), so grounded nav poses are plannable without snapping.
 """
 
 from __future__ import annotations
@@ -35,6 +42,37 @@ class CostmapError(MapgError):
     """An occupancy grid that cannot be used for planning."""
 
 
+#: States are checked every half cell along motions (see `motion.planner`).
+CHECK_STEP_CELLS = 0.5
+
+
+def clearance_grid_m(free: np.ndarray, resolution: float) -> np.ndarray:
+    """(H, W) clearance (m) at each cell centre of a traversable mask (H, W) bool: the distance to
+    the nearest non-traversable cell's edge (negative inside those); outside the grid blocks."""
+    padded = np.pad(np.asarray(free, bool), 1, constant_values=False)
+    return ndimage.distance_transform_edt(padded)[1:-1, 1:-1] * resolution - 0.5 * resolution
+
+
+def check_margin_m(resolution: float) -> float:
+    """Margin (m) above the footprint radius with which the planner checks states on a grid of
+    `resolution`: between checks half a cell apart the bilinear clearance (gradient <= sqrt 2)
+    drops at most step / sqrt 2, so every point in between keeps the radius."""
+    return CHECK_STEP_CELLS * resolution / math.sqrt(2.0)
+
+
+def required_clearance_m(base: Any, planner_cfg: Any = None, resolution_m: float | None = None) -> float:
+    """Clearance (m) a base pose needs: footprint radius (`base.footprint_radius`, or the radius
+    itself as a number) + `planner_cfg.inflation_m` (default PlannerConfig); with `resolution_m`,
+    plus the planner's state-check margin on a grid of that resolution (what `Planner.is_valid`
+    tests, and what the grounding's nav-pose search requires)."""
+    from mapg_robot.config.motion import PlannerConfig
+
+    footprint = float(base) if isinstance(base, (int, float)) else float(base.footprint_radius)
+    cfg = planner_cfg or PlannerConfig()
+    need = footprint + float(cfg.inflation_m)
+    return need if resolution_m is None else need + check_margin_m(float(resolution_m))
+
+
 @dataclass
 class Costmap:
     """Cell classes and clearance of one occupancy grid (metres, `map` frame).
@@ -54,9 +92,7 @@ class Costmap:
         free = self.cells == FREE
         if self.unknown_is_free:
             free |= self.cells == UNKNOWN
-        padded = np.pad(free, 1, constant_values=False)  # outside the grid blocks
-        edt = ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
-        self.clearance_grid = edt * self.resolution - 0.5 * self.resolution
+        self.clearance_grid = clearance_grid_m(free, self.resolution)
         self._pad_value = -0.5 * self.resolution
         self._padded = np.pad(self.clearance_grid, 1, constant_values=self._pad_value)
 

@@ -9,7 +9,8 @@ whose yaw is the curves' own. Bounds = the map's extent.
 Validity: the footprint (`robot.base.footprint_radius` + `inflation_m`) fits where the
 costmap's bilinear clearance is at least that radius; states are checked with a margin of
 step / sqrt 2 (the clearance field's gradient is at most sqrt 2) so that points between checks
-keep the radius too. Straight SE(2) motions are checked by a Python ob.MotionValidator that
+keep the radius too. Both numbers come from `costmap.required_clearance_m`, which the
+grounding's nav-pose search uses as well (so grounded nav poses need no snapping). Straight SE(2) motions are checked by a Python ob.MotionValidator that
 sphere-traces the clearance field (long steps in open space, half a cell near obstacles);
 Reeds-Shepp / Dubins motions by OMPL's discrete checker every half cell.
 
@@ -33,7 +34,6 @@ straight escape segment); beyond, `PlanningError`.
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -45,9 +45,11 @@ import numpy as np
 from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.config.robot import BaseConfig
 from mapg_robot.errors import MapgError
-from mapg_robot.motion.costmap import CELL_NAMES, FREE, Costmap
+from mapg_robot.motion.costmap import CELL_NAMES, CHECK_STEP_CELLS, FREE, Costmap, required_clearance_m
+from mapg_robot.motion.ompl_support import (densify, endpoint_states, se2_space, segment_validator_class,
+                                            states_xyyaw)
+from mapg_robot.scenegraph.geometry import wrap_angle
 
-_CHECK_STEP_CELLS = 0.5  # motion-check spacing, in cells
 _SQRT2 = math.sqrt(2.0)
 
 
@@ -123,10 +125,6 @@ def _as_goal(g: GoalCandidate | Sequence[float], k: int) -> GoalCandidate:
     return GoalCandidate(v[0], v[1], v[2] if len(v) == 3 else None, f"goal {k}")
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 class Planner:
     """OMPL planning on one costmap for one base; `plan(start, goals)` -> PlanResult."""
 
@@ -138,11 +136,11 @@ class Planner:
             raise PlanningError(f"the costmap treats unknown space as {'free' if costmap.unknown_is_free else 'blocked'} "
                                 f"but planner.unknown_is_free is {self.cfg.unknown_is_free}; build it with "
                                 "cfg.costmap_kwargs()")
-        self.radius_m = self.base.footprint_radius + self.cfg.inflation_m
-        self.step_m = _CHECK_STEP_CELLS * costmap.resolution
+        self.radius_m = required_clearance_m(self.base, self.cfg)  # footprint + inflation
+        self.step_m = CHECK_STEP_CELLS * costmap.resolution
         # between two checked points step_m apart the bilinear clearance (gradient <= sqrt 2) drops
         # at most step_m / sqrt 2 below theirs: check with that margin so every point keeps radius_m
-        self.check_radius_m = self.radius_m + self.step_m / _SQRT2
+        self.check_radius_m = required_clearance_m(self.base, self.cfg, costmap.resolution)
         self.clearance_at = costmap.point_clearance_fn()
 
     def is_valid(self, x: float, y: float) -> bool:
@@ -209,7 +207,7 @@ class Planner:
         start_label = self._label(sx, sy)
         tried: list[tuple[tuple[float, float, float], str]] = []
         for k, g in enumerate(cands):
-            pose = (g.x, g.y, _wrap(g.yaw if g.yaw is not None else math.atan2(g.y - sy, g.x - sx)))
+            pose = (g.x, g.y, wrap_angle(g.yaw if g.yaw is not None else math.atan2(g.y - sy, g.x - sx)))
             goal, reason = self._admit_goal(g, pose, start_label, notes)
             if goal is None:
                 tried.append((pose, f"{g.label}: {reason}"))
@@ -281,19 +279,7 @@ class Planner:
             ou.setLogLevel(ou.LOG_NONE)  # re-seeding works, but OMPL logs an error once RNGs exist
             ou.RNG.setSeed(int(cfg.seed))
             ou.setLogLevel(ou.LOG_ERROR)
-        if self.base.kind == "diff":
-            space = (ob.DubinsStateSpace(cfg.turning_radius_m) if cfg.diff_space == "dubins"
-                     else ob.ReedsSheppStateSpace(cfg.turning_radius_m))
-        else:  # yaw does not affect a disc footprint: plan (and measure length) in the plane
-            space = ob.SE2StateSpace()
-            space.setSubspaceWeight(1, 0.0)
-        xmin, xmax, ymin, ymax = cm.bounds
-        bounds = ob.RealVectorBounds(2)
-        bounds.setLow(0, xmin)
-        bounds.setHigh(0, xmax)
-        bounds.setLow(1, ymin)
-        bounds.setHigh(1, ymax)
-        space.setBounds(bounds)
+        space = se2_space(self.base.kind, cfg.diff_space, cfg.turning_radius_m, cm.bounds)
         ss = og.SimpleSetup(space)
         clear, need = self.clearance_at, self.check_radius_m
 
@@ -305,9 +291,9 @@ class Planner:
         si.setStateValidityCheckingResolution(min(self.step_m / space.getMaximumExtent(), 0.5))
         validator = None
         if self.base.kind != "diff":  # straight xy segments: sphere-traced on the clearance field
-            validator = _segment_validator_class()(si, self.segment_valid)
+            validator = segment_validator_class()(si, self.segment_valid)
             si.setMotionValidator(validator)
-        s0, s1 = _endpoint_states(space)
+        s0, s1 = endpoint_states(space)
         for st, (x, y, yaw) in ((s0, start), (s1, goal)):
             st.setX(x)
             st.setY(y)
@@ -338,8 +324,8 @@ class Planner:
         if cfg.simplify:
             ss.simplifySolution(cfg.simplify_s)
         path = ss.getSolutionPath()
-        vertices = _states_xyyaw(path)
-        xyyaw = _densify(og, si, path.getStates(), cfg.densify_step_m)
+        vertices = states_xyyaw(path)
+        xyyaw = densify(og, si, path.getStates(), cfg.densify_step_m)
         xyyaw[-1] = goal  # exact final pose (OMPL returns the goal state itself; guard rounding)
         if self.base.kind != "diff":  # the disc footprint makes yaw free: turn evenly along the way
             for arr in (xyyaw, vertices):
@@ -347,63 +333,8 @@ class Planner:
         return (xyyaw, vertices), ""
 
 
-_VALIDATOR_CLASS: Any = None
-_POOL = threading.local()
-
-
-def _endpoint_states(space: Any) -> tuple[Any, Any]:
-    """Two reusable states of the space's type for start and goal (SimpleSetup copies them).
-
-    The bindings' allocState hands out states Python does not free, so a pair per thread and
-    space type is kept instead of leaking two per plan."""
-    pool = getattr(_POOL, "states", None)
-    if pool is None:
-        pool = _POOL.states = {}
-    key = type(space).__name__
-    if key not in pool:
-        pool[key] = (space.allocState(), space.allocState())
-    return pool[key]
-
-
-def _segment_validator_class() -> Any:
-    """An ob.MotionValidator subclass (defined once, after OMPL is imported) calling `check(x1, y1, x2, y2)`."""
-    global _VALIDATOR_CLASS
-    if _VALIDATOR_CLASS is None:
-        from ompl import base as ob
-
-        class SegmentValidator(ob.MotionValidator):
-            def __init__(self, si: Any, check: Any):
-                super().__init__(si)
-                self._check = check
-
-            def checkMotion(self, s1: Any, s2: Any) -> bool:  # noqa: N802 (OMPL's name)
-                return self._check(s1.getX(), s1.getY(), s2.getX(), s2.getY())
-
-        _VALIDATOR_CLASS = SegmentValidator
-    return _VALIDATOR_CLASS
-
-
 def _blend_yaw(xyyaw: np.ndarray, yaw0: float, yaw1: float) -> None:
     """In place: yaw from yaw0 to yaw1 (the shorter way) in proportion to the distance travelled."""
     s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(xyyaw[:, 0]), np.diff(xyyaw[:, 1])))])
     frac = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(s))
-    xyyaw[:, 2] = np.array([_wrap(v) for v in yaw0 + _wrap(yaw1 - yaw0) * frac])
-
-
-def _densify(og: Any, si: Any, states: Sequence[Any], step_m: float) -> np.ndarray:
-    """(N, 3) poses along the space's own interpolation between consecutive states, <= step_m apart.
-
-    The state-space distance is the planar length (SE(2) with yaw weight 0) or the curve length
-    (Reeds-Shepp / Dubins), both >= the chord, so equal fractions keep chords <= step_m. Each
-    segment is an og.PathGeometric, which owns (and frees) the states it interpolates."""
-    out = [np.array([[states[0].getX(), states[0].getY(), states[0].getYaw()]])]
-    for a, b in zip(states[:-1], states[1:]):
-        seg = og.PathGeometric(si, a, b)
-        seg.interpolate(max(int(math.ceil(si.distance(a, b) / step_m - 1e-9)), 1) + 1)
-        out.append(_states_xyyaw(seg)[1:])
-    return np.vstack(out)
-
-
-def _states_xyyaw(path: Any) -> np.ndarray:
-    """(N, 3) x, y, yaw of an og.PathGeometric's SE(2) states."""
-    return np.array([(s.getX(), s.getY(), s.getYaw()) for s in path.getStates()], dtype=np.float64).reshape(-1, 3)
+    xyyaw[:, 2] = np.array([wrap_angle(v) for v in yaw0 + wrap_angle(yaw1 - yaw0) * frac])

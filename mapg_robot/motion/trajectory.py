@@ -22,6 +22,12 @@ base rotates in place to each segment's heading and drives forward along it (no 
 velocity, no reversing); the intermediate path yaws are ignored, the final yaw is reached
 by a last rotation in place.
 
+Clearance. Given the `costmap` the path was planned on, every candidate segment is sampled
+(>= 100 Hz and <= 1 cm of travel apart) and must keep `min_clearance_m` (default: the
+footprint radius) on it; one that does not is treated like one that strays too far (slower
+corners, down to a stop). Without a costmap, `trajectory.max_deviation_m <= planner.inflation_m`
+(checked by the app config) bounds the loss of clearance instead.
+
 Limits, as the base receives them (`robot.base.linear` / `.angular`):
 - Planar speed |(vx, vy)| <= linear.velocity. A norm is frame independent, so this is the
   speed in base_link too and implies |vx|, |vy| <= linear.velocity on each base axis. It
@@ -50,6 +56,7 @@ import numpy as np
 from mapg_robot.config.robot import BaseConfig
 from mapg_robot.config.trajectory import TrajectoryConfig
 from mapg_robot.errors import MapgError
+from mapg_robot.motion.costmap import Costmap
 from mapg_robot.motion.polyline import distance_to_polyline, simplify_polyline
 from mapg_robot.motion.segment_limits import (CROSS_SHARE, TINY, SegmentLimits, corner_speeds, segment_limits,
                                              speed_change_distance)
@@ -57,6 +64,8 @@ from mapg_robot.scenegraph.geometry import wrap_angle
 
 _MAX_PASSES = 12
 _SPEED_FLOOR = 0.02  # m/s; slower corner speeds become a stop
+CLEARANCE_HZ = 100.0  # clearance check: at least this sample rate ...
+CLEARANCE_STEP_M = 0.01  # ... and at most this much travel between samples
 
 
 class TrajectoryError(MapgError):
@@ -133,14 +142,21 @@ class Trajectory:
 
 
 def time_parameterize(path_map: np.ndarray, base: BaseConfig, cfg: TrajectoryConfig | None = None,
-                      start_velocity: np.ndarray | None = None) -> Trajectory:
+                      start_velocity: np.ndarray | None = None, *, costmap: Costmap | None = None,
+                      min_clearance_m: float | None = None) -> Trajectory:
     """The jerk-limited trajectory through the planned path (N, 3) of (x, y, yaw) in the map frame.
 
     `start_velocity` (3,) vx, vy, wz in the map frame is the base's velocity at the path's
     first pose (a re-plan while moving; default at rest). The first segment then starts
     with it: a swerve base blends into the path, a diff base first brakes straight ahead
     along its heading (its yaw rate is taken as zero). That braking is not part of the
-    deviation budget: plan from where the base can stop.
+    deviation budget (nor of the clearance check): plan from where the base can stop.
+
+    With a `costmap` (the one the path was planned on) every segment is also sampled at least
+    every `CLEARANCE_STEP_M` of travel and every 1 / `CLEARANCE_HZ` s and its clearance (bilinear,
+    `Costmap.clearance`) must stay >= `min_clearance_m` (default: the footprint radius); a
+    segment that comes closer gets slower corners, down to a stop (a straight line along the
+    simplified path), and `TrajectoryError` when even that does not keep it.
     """
     cfg = cfg or TrajectoryConfig()
     path = _checked_path(path_map)
@@ -163,8 +179,23 @@ def time_parameterize(path_map: np.ndarray, base: BaseConfig, cfg: TrajectoryCon
         waypoints = np.vstack([waypoints, waypoints])
     budget = cfg.max_deviation_m - cfg.simplify_tolerance_m
     pass_through = cfg.corner_speed == "deviation" and base.kind != "diff"
-    segments, speeds = _build(waypoints, base, budget, pass_through, cfg.limits_frame == "base_link", v0)
+    keeps = None
+    if costmap is not None:
+        need = float(base.footprint_radius if min_clearance_m is None else min_clearance_m)
+        keeps = lambda seg: segment_min_clearance(seg, costmap, base.linear.velocity) >= need  # noqa: E731
+    segments, speeds = _build(waypoints, base, budget, pass_through, cfg.limits_frame == "base_link", v0, keeps)
     return Trajectory(segments, path, waypoints, speeds, base.kind)
+
+
+def segment_min_clearance(seg: _Segment, costmap: Costmap, v_max: float) -> float:
+    """Smallest costmap clearance (m) of one segment's positions, sampled every CLEARANCE_STEP_M of
+    travel at the planar speed bound `v_max` (m/s) and at least at CLEARANCE_HZ, ends included."""
+    traj = seg.ruckig_traj
+    dt = min(1.0 / CLEARANCE_HZ, CLEARANCE_STEP_M / v_max if v_max > 0 else math.inf)
+    n = max(int(math.ceil(seg.duration / dt)), 1)
+    raw = np.array([traj.at_time(seg.duration * k / n)[0] for k in range(n + 1)])  # (n+1, 3) s, n, yaw
+    xy = seg.origin + raw[:, :2] @ np.stack([seg.e, seg.n])
+    return float(costmap.clearance(xy).min())
 
 
 # --------------------------------------------------------------------------- input
@@ -284,7 +315,7 @@ def _solve_segment(otg, inp, traj_cls, p0, p1, v0, v1, lim: SegmentLimits, w0: f
 
 
 def _build(wp: np.ndarray, base: BaseConfig, budget: float, pass_through: bool, coupled: bool,
-           v_start: np.ndarray):
+           v_start: np.ndarray, keeps=None):
     """Segments through the corners `wp` (K, 3) and the planar speed (K,) chosen at each corner.
 
     Corner speeds start from `corner_speeds` and are lowered where a segment strays
@@ -293,7 +324,9 @@ def _build(wp: np.ndarray, base: BaseConfig, budget: float, pass_through: bool, 
     takes part of the acceleration budget), so a Viterbi pass over the corners then picks,
     for each, pass or stop, minimising the total duration; all-stop is always feasible,
     so the result is never slower than `corner_speed: stop`. A non-zero `v_start` (3,) is
-    the fixed state at corner 0; the first segment's deviation is then not budgeted.
+    the fixed state at corner 0; the first segment's deviation is then not budgeted. `keeps`
+    (segment -> bool, e.g. the costmap clearance check) rejects segments like the deviation
+    budget does (not the first one from a moving start).
     """
     from ruckig import InputParameter, Ruckig
     from ruckig import Trajectory as RuckigTrajectory
@@ -318,7 +351,8 @@ def _build(wp: np.ndarray, base: BaseConfig, budget: float, pass_through: bool, 
             free = moving and k == 0
             seg, dev = _solve_segment(otg, inp, RuckigTrajectory, wp[k], wp[k + 1], va * direc[k], vb * direc[k + 1],
                                       lims[k], v_start[2] if free else 0.0, free)
-            cache[key] = seg if (dev <= budget or (free and seg is not None)) else None
+            ok = seg is not None and (free or (dev <= budget and (keeps is None or keeps(seg))))
+            cache[key] = seg if ok else None
         return cache[key]
 
     for attempt in range(_MAX_PASSES):  # lower the corner speeds of segments that stray too far
@@ -344,7 +378,8 @@ def _build(wp: np.ndarray, base: BaseConfig, budget: float, pass_through: bool, 
         cost.append(row)
         back.append(arg)
     if cost[-1][0] == inf:  # (all-stop is always feasible from rest)
-        raise TrajectoryError("no trajectory stays within max_deviation_m of the path, even stopping at every corner")
+        raise TrajectoryError("no trajectory stays within max_deviation_m of the path and keeps the footprint's "
+                              "clearance on the costmap, even stopping at every corner")
     states = [0]
     for k in range(K - 1, 0, -1):
         states.append(back[k][states[-1]])

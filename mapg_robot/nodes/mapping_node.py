@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from mapg_robot.bench.stats import percentile
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping.pipeline import Mapper
 from mapg_robot.msgs.geometry import header, ns_from_stamp
@@ -328,7 +329,7 @@ class MappingNode(Node):
         """Status values plus lag and snapshot-time percentiles and CPU per message (for benchmarks)."""
         lags, snaps = np.asarray(self.lags_s), np.asarray(self.snapshot_s)
         values = self.status().values
-        pct = (lambda a, q: round(float(np.percentile(a, q)), 4) if a.size else None)
+        pct = lambda a, q: percentile(a, q, 4)  # noqa: E731
         return {**values, "lag_p50_s": pct(lags, 50), "lag_p95_s": pct(lags, 95),
                 "snapshot_p50_s": pct(snaps, 50), "snapshot_max_s": pct(snaps, 100), "snapshots": int(snaps.size),
                 "cpu_ms_per_message": round(1e3 * values["cpu_s"] / self.processed, 3) if self.processed else None,

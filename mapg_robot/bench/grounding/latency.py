@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from mapg_robot.bench.stats import percentile
+
 CLUTTER = ("book", "cup", "bottle", "box", "vase", "pillow", "shoe", "toy", "basket", "bag", "remote control",
            "plate", "bowl", "towel", "candle", "backpack", "laptop", "clock", "picture frame", "potted plant")
 DIRECTIONS = (("in front of the {a}", 0.0), ("to the {a}'s left", math.pi / 2), ("behind the {a}", math.pi),
@@ -126,7 +128,7 @@ def latency_500(path: str | Path, n_objects: int = 500, n_commands: int = 60, se
         hyps += [len(c["candidates"]) + len(c["pruned"]) for c in spatial.get("clauses", [])]
         for k, v in res.ledger.timings_ms.items():
             stages.setdefault(k, []).append(v)
-    p = lambda a, q: float(np.percentile(a, q)) if len(a) else None  # noqa: E731
+    p = percentile
     return {"objects": len(g.objects), "commands": len(cmds), "scene": str(path),
             "tripled_classes": [o.label for o in picked], "example": cmds[0][0],
             "anchor_hypotheses_per_clause_mean": float(np.mean(hyps)) if hyps else None,
