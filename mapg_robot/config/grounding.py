@@ -17,10 +17,11 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from mapg_robot.config.grounding_agent import GroundingAgentConfig
+from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.config.orchestrator import OrchestratorConfig
 from mapg_robot.config.spatial import SpatialConfig
 
-SECTIONS = ("orchestrator", "grounding_agent", "spatial", "verifier", "map_source")
+SECTIONS = ("orchestrator", "grounding_agent", "spatial", "verifier", "map_source", "planner")
 
 
 class _Strict(BaseModel):
@@ -73,6 +74,8 @@ class GroundingConfig(_Strict):
     spatial: SpatialConfig = SpatialConfig()
     verifier: VerifierConfig = VerifierConfig()
     map_source: MapSourceConfig = MapSourceConfig()
+    # The planner's margins: nav poses keep the clearance the planner will require of them.
+    planner: PlannerConfig = PlannerConfig()
 
     @property
     def footprint_radius(self) -> float:

@@ -363,7 +363,8 @@ class GoalSelection:
 
 
 def select_goals(d: GoalDensity, fs: FreeSpace | None, k: int = 5, separation: float = 0.5,
-                 radius: float = 0.44, robot_pose: Sequence[float] | None = None) -> GoalSelection:
+                 radius: float = 0.44, robot_pose: Sequence[float] | None = None,
+                 planner_cfg: PlannerConfig | None = None) -> GoalSelection:
     """Peak, top-k waypoints and the base pose, facing the goal (or the primary anchor)."""
     ks = top_k(d, k, separation)
     if not ks:
@@ -374,5 +375,5 @@ def select_goals(d: GoalDensity, fs: FreeSpace | None, k: int = 5, separation: f
         yaw = math.atan2(face[1] - goal.xyz[1], face[0] - goal.xyz[0]) if face is not None else 0.0
         nav = NavPose(float(goal.xyz[0]), float(goal.xyz[1]), yaw, False, 0.0, 0.0, None, "no free-space map")
     else:
-        nav = nav_pose(goal.xyz, fs, radius, robot_pose, face)
+        nav = nav_pose(goal.xyz, fs, radius, robot_pose, face, planner_cfg=planner_cfg)
     return GoalSelection(goal, ks, nav)

@@ -308,7 +308,7 @@ class Grounder:
         if a.density is not None and not a.density.empty:
             with ledger.stage("goals"):
                 a.selection = G.select_goals(a.density, fs, cfg.top_k, cfg.top_k_separation_m,
-                                             cfg.footprint_radius, pose)
+                                             cfg.footprint_radius, pose, self.config.planner)
                 if not objects:
                     self._reachable_waypoint(a, fs, pose, ledger)
         checked = a.selection
@@ -340,7 +340,8 @@ class Grounder:
         retry = ledger.add_retry("next_waypoint", why or "no reachable pose for the peak",
                                  {"waypoints": len(sel.waypoints) - 1})
         for k, w in enumerate(sel.waypoints[1:], 1):
-            nav = G.nav_pose(w.xyz, fs, cfg.footprint_radius, pose, face, max_candidates=64)
+            nav = G.nav_pose(w.xyz, fs, cfg.footprint_radius, pose, face, max_candidates=64,
+                             planner_cfg=self.config.planner)
             if self.verifier.nav_ok(nav)[0]:
                 a.selection = G.GoalSelection(w, [w] + [x for x in sel.waypoints if x is not w], nav)
                 retry.outcome = f"accepted: waypoint {k + 1}"

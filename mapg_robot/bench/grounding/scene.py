@@ -312,7 +312,12 @@ class GtScene:
         """Reference base pose: the cell nearest the goal's floor point where the footprint fits,
         connected to the robot, in line of sight of the goal; heading toward the goal. None when
         no such cell exists within 256 candidates."""
-        clear = FOOTPRINT_M + self.resolution / math.sqrt(2)
+        # Where the robot may stand: the planner's required clearance (footprint + inflation + its check
+        # margin, measured to the obstacle cell's edge), + half a cell for this grid's centre-to-centre
+        # distances. The robot cannot stop closer to furniture than its own safety margins allow.
+        from mapg_robot.motion.costmap import required_clearance_m
+
+        clear = required_clearance_m(FOOTPRINT_M, None, self.resolution) + 0.5 * self.resolution
         lab = self.component_at(robot_xy, clear)
         if lab == 0:
             return None
