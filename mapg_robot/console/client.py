@@ -1,0 +1,334 @@
+"""ConsoleClient: what an operator console needs from the bus, with no UI code.
+
+    client = ConsoleClient(bus, cfg)          # cfg: AppConfig; topics from its mapping/grounding/planner/control_node
+    client.on("path", lambda kind, value: ...)  # hooks run on Zenoh threads: keep them short
+    reply = client.send_command("go one meter in front of the sofa")
+    client.stop("operator pressed STOP")
+    client.latest.path_xyyaw                   # newest value of every stream, always readable
+    client.close()
+
+Kinds passed to the hooks (and fields of `client.latest`): "map" (GridView), "pose" ((3,) x, y,
+yaw in map, m / rad), "goal_density" (GridView, 0..100), "goal_pose" ((3,)), "goal_candidates"
+((K, 3) x, y, yaw: nav pose first, then the top-k waypoints), "path" ((N, 3)), "trajectory"
+(TrajectoryView), "control_state" (dict), "grounding_result" (dict), "plan_result" (dict),
+"status" ((node name, NodeHealth)), "scene_graph" (mapg-scene-graph/1 dict).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.bus.session import Bus
+from mapg_robot.bus.types import SampleInfo
+from mapg_robot.errors import MapgError
+
+log = logging.getLogger(__name__)
+
+Hook = Callable[[str, Any], None]
+KINDS = ("map", "pose", "goal_density", "goal_pose", "goal_candidates", "path", "trajectory", "control_state",
+         "grounding_result", "plan_result", "status", "scene_graph")
+#: control states during which the base is (or is about to be) moving
+MOVING_STATES = frozenset({"following", "moving", "replanning", "rotating", "starting"})
+
+
+@dataclass(frozen=True)
+class GridView:
+    """An OccupancyGrid as numpy: `grid` (H, W) int8 (-1 unknown, 0..100), row 0 at the lowest y of `map`."""
+
+    grid: np.ndarray
+    resolution_m: float
+    origin_xy: tuple[float, float]
+    stamp_ns: int
+
+
+@dataclass(frozen=True)
+class TrajectoryView:
+    """A received MultiDOFJointTrajectory: t_s (M,) from its start, poses_xyyaw (M, 3) in map, duration_s."""
+
+    t_s: np.ndarray
+    poses_xyyaw: np.ndarray
+    duration_s: float
+    stamp_ns: int
+
+
+@dataclass(frozen=True)
+class NodeHealth:
+    """One node's DiagnosticStatus: level 0 ok, 1 warn, 2 error, 3 stale; values as strings."""
+
+    level: int
+    message: str
+    values: dict[str, str]
+    recv_ns: int
+
+
+@dataclass
+class Latest:
+    """The newest value of every stream (None until one arrives)."""
+
+    map: GridView | None = None
+    pose_xyyaw: np.ndarray | None = None
+    goal_density: GridView | None = None
+    goal_pose_xyyaw: np.ndarray | None = None
+    goal_candidates_xyyaw: np.ndarray | None = None
+    path_xyyaw: np.ndarray | None = None
+    trajectory: TrajectoryView | None = None
+    control_state: dict[str, Any] | None = None
+    grounding_result: dict[str, Any] | None = None
+    plan_result: dict[str, Any] | None = None
+    statuses: dict[str, NodeHealth] = field(default_factory=dict)
+    scene_graph: dict[str, Any] | None = None
+
+    @property
+    def moving(self) -> bool:
+        """True while the control node reports a moving state."""
+        return bool(self.control_state) and str(self.control_state.get("status")) in MOVING_STATES
+
+
+def _xyyaw(poses: list[Any]) -> np.ndarray:
+    """(N, 3) x, y, yaw of geometry_msgs/Pose objects."""
+    out = np.empty((len(poses), 3))
+    for i, p in enumerate(poses):
+        q = p.orientation
+        out[i] = (p.position.x, p.position.y, np.arctan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y**2 + q.z**2)))
+    return out
+
+
+def _json(msg: Any) -> dict[str, Any]:
+    try:
+        out = json.loads(msg.data)
+    except ValueError:
+        return {"status": "error", "error": f"undecodable JSON: {msg.data[:80]!r}"}
+    return out if isinstance(out, dict) else {"value": out}
+
+
+class ConsoleClient:
+    """Commands, stop and live state for a console, over an open `Bus` (not owned, not closed here)."""
+
+    def __init__(self, bus: Bus, cfg: Any):
+        from mapg_robot.msgs.nav import occupancy_grid_to_numpy
+
+        self.bus, self.cfg = bus, cfg
+        m, g, p, c = cfg.mapping_node, cfg.grounding_node, cfg.planner_node, cfg.control_node
+        self.latest = Latest()
+        self._hooks: list[tuple[frozenset[str] | None, Hook]] = []
+        self._lock = threading.Lock()
+        self._graph_lock = threading.Lock()
+        self._stop_pub = bus.publisher(g.stop_topic, g.stop_msgtype)
+        self._cmd_pub = bus.publisher(g.command_topic, "std_msgs/msg/String")
+
+        def grid(msg: Any) -> GridView:
+            g, res, origin = occupancy_grid_to_numpy(msg)
+            st = msg.header.stamp
+            return GridView(g, res, origin, int(st.sec) * 10**9 + int(st.nanosec))
+
+        def traj(msg: Any) -> TrajectoryView:
+            from mapg_robot.msgs.trajectory import multidof_trajectory_to_arrays
+
+            joint = msg.joint_names[0] if msg.joint_names else "base"
+            t_s, poses, _v, _a = multidof_trajectory_to_arrays(msg, joint)
+            st = msg.header.stamp
+            return TrajectoryView(t_s, poses, float(t_s[-1] - t_s[0]) if len(t_s) else 0.0,
+                                  int(st.sec) * 10**9 + int(st.nanosec))
+
+        streams: list[tuple[str, str, str, str, Callable[[Any], Any]]] = [
+            ("map", "map", m.map_topic, "nav_msgs/msg/OccupancyGrid", grid),
+            ("pose", "pose_xyyaw", m.pose_topic, "geometry_msgs/msg/PoseStamped", lambda s: _xyyaw([s.pose])[0]),
+            ("goal_density", "goal_density", g.goal_density_topic, "nav_msgs/msg/OccupancyGrid", grid),
+            ("goal_pose", "goal_pose_xyyaw", g.goal_pose_topic, "geometry_msgs/msg/PoseStamped",
+             lambda s: _xyyaw([s.pose])[0]),
+            ("goal_candidates", "goal_candidates_xyyaw", g.goal_candidates_topic, "nav_msgs/msg/Path",
+             lambda s: _xyyaw([p.pose for p in s.poses])),
+            ("path", "path_xyyaw", p.path_topic, "nav_msgs/msg/Path", lambda s: _xyyaw([p.pose for p in s.poses])),
+            ("trajectory", "trajectory", p.trajectory_topic, "trajectory_msgs/msg/MultiDOFJointTrajectory", traj),
+            ("control_state", "control_state", c.state_topic, "std_msgs/msg/String", _json),
+            ("grounding_result", "grounding_result", g.result_topic, "std_msgs/msg/String", _json),
+            ("plan_result", "plan_result", p.plan_result_topic, "std_msgs/msg/String", _json),
+        ]
+        self._querier = bus.session.declare_querier(f"{g.command_key}")
+        self._entities: list[Any] = [self._stop_pub, self._cmd_pub]
+        for kind, attr, topic, msgtype, convert in streams:
+            self._entities.append(bus.subscribe(topic, msgtype, self._stream(kind, attr, convert)))
+        self._entities.append(bus.subscribe(m.graph_updates_topic, "std_msgs/msg/String", self._on_graph_delta))
+        self._entities.append(bus.subscribe_any(cfg.console.status_pattern, self._on_status))
+
+    def close(self) -> None:
+        """Undeclare this client's publishers and subscriptions (the bus stays open)."""
+        for entity in reversed(self._entities):
+            entity.close()
+        self._entities.clear()
+        if not self.bus.closed:
+            self._querier.undeclare()
+
+    # -- hooks ---------------------------------------------------------------------------------
+    def on(self, kinds: str | tuple[str, ...] | None, hook: Hook) -> None:
+        """Call `hook(kind, value)` on every update of `kinds` (None = all). Runs on a bus thread."""
+        wanted = None if kinds is None else frozenset((kinds,) if isinstance(kinds, str) else kinds)
+        if wanted is not None and not wanted <= set(KINDS):
+            raise MapgError(f"unknown console stream(s) {sorted(wanted - set(KINDS))}; known: {', '.join(KINDS)}")
+        with self._lock:
+            self._hooks.append((wanted, hook))
+
+    def _emit(self, kind: str, value: Any) -> None:
+        with self._lock:
+            hooks = list(self._hooks)
+        for wanted, hook in hooks:
+            if wanted is None or kind in wanted:
+                try:
+                    hook(kind, value)
+                except Exception:  # a UI bug must not stop the other hooks
+                    log.exception("console hook for %s raised", kind)
+
+    def _stream(self, kind: str, attr: str, convert: Callable[[Any], Any]) -> Callable[[Any, SampleInfo], None]:
+        def on_msg(msg: Any, _info: SampleInfo) -> None:
+            try:
+                value = convert(msg)
+            except MapgError as exc:
+                log.warning("ignoring a %s message: %s", kind, exc)
+                return
+            setattr(self.latest, attr, value)
+            self._emit(kind, value)
+
+        return on_msg
+
+    # -- commands ------------------------------------------------------------------------------
+    def send_command(self, text: str, timeout_s: float | None = None) -> dict[str, Any]:
+        """Send a command; returns the grounding node's reply (status grounded|clarification|error, ...).
+
+        Asks the grounding node's `command_key` queryable (waiting up to `timeout_s`, default
+        `console.command_timeout_s`); when no such queryable exists on the bus the text is
+        published on the command topic instead and the reply is `{"status": "sent", ...}` (the
+        result then arrives on the result topic). A node that exists but does not answer in time
+        gives `{"status": "error", ...}`; the command is never sent twice. Empty text raises MapgError.
+        """
+        text = (text or "").strip()
+        if not text:
+            raise MapgError("the command is empty: type what the robot should do, e.g. 'go to the fridge'")
+        t = self.cfg.grounding_node
+        timeout = self.cfg.console.command_timeout_s if timeout_s is None else timeout_s
+        if not self._grounding_node_present(min(1.0, timeout)):
+            self._cmd_pub.publish(_string(text))
+            return {"query": text, "status": "sent",
+                    "message": f"no grounding node serves '{t.command_key}'; the command was published on "
+                               f"{t.command_topic} (its result will arrive on {t.result_topic})"}
+        try:
+            reply = self.bus.query_json(t.command_key, text.encode("utf-8"), timeout_s=timeout)
+        except MapgError as exc:  # a slow node is not asked twice: the command is not re-sent on the topic
+            return {"query": text, "status": "error", "error": str(exc)}
+        if not isinstance(reply, dict):
+            return {"query": text, "status": "error", "error": "the grounding node's reply is not a JSON object"}
+        self.latest.grounding_result = reply
+        self._emit("grounding_result", reply)
+        return reply
+
+    def _grounding_node_present(self, wait_s: float) -> bool:
+        """True once a `command_key` queryable is known to Zenoh (polled up to `wait_s`)."""
+        deadline = time.monotonic() + wait_s
+        while not self._querier.matching_status.matching:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.01)
+        return True
+
+    def stop(self, reason: str = "operator") -> None:
+        """Publish stop at once (the control node zeroes /cmd_vel); `reason` goes to the log only."""
+        log.warning("console stop: %s", reason)
+        msgtype = self.cfg.grounding_node.stop_msgtype
+        from mapg_robot.msgs.typestore import msg_class
+
+        self._stop_pub.publish(_string(reason) if msgtype.endswith("/String") else msg_class(msgtype)())
+
+    # -- scene graph ---------------------------------------------------------------------------
+    def refresh_scene_graph(self, timeout_s: float = 2.0) -> dict[str, Any] | None:
+        """Query the whole graph from the mapping node; None (logged) when nobody answers."""
+        try:
+            doc = self.bus.query_json(self.cfg.mapping_node.graph_key, timeout_s=timeout_s)
+        except MapgError as exc:
+            log.info("scene graph not available yet: %s", exc)
+            return None
+        with self._graph_lock:
+            self.latest.scene_graph = doc
+        self._emit("scene_graph", doc)
+        return doc
+
+    def _on_graph_delta(self, msg: Any, _info: SampleInfo) -> None:
+        from mapg_robot.nodes.graph_delta import DeltaError, apply_delta
+
+        delta = _json(msg)
+        with self._graph_lock:
+            doc = self.latest.scene_graph or {"metadata": {"version": 0}, "objects": []}
+            try:
+                doc = apply_delta(doc, delta)
+            except (DeltaError, KeyError, TypeError, ValueError) as exc:
+                log.info("scene graph delta skipped (%s); querying the whole graph", exc)
+                doc = None
+            if doc is not None:
+                self.latest.scene_graph = doc
+        if doc is None:
+            threading.Thread(target=self.refresh_scene_graph, daemon=True, name="console-graph").start()
+        else:
+            self._emit("scene_graph", doc)
+
+    # -- node health ---------------------------------------------------------------------------
+    def _on_status(self, key: Any, info: SampleInfo) -> None:
+        from mapg_robot.msgs.typestore import deserialize
+
+        if not key.msgtype.endswith("DiagnosticArray"):
+            return
+        try:
+            msg = deserialize(info.cdr, key.msgtype)
+        except Exception:  # a foreign sample on the pattern: not ours to judge
+            return
+        for st in msg.status:
+            name = st.name.split("/")[-1] or key.topic
+            health = NodeHealth(int(st.level), st.message, {kv.key: kv.value for kv in st.values}, time.time_ns())
+            self.latest.statuses[name] = health
+            self._emit("status", (name, health))
+
+
+def _string(text: str) -> Any:
+    from mapg_robot.msgs.nav import string_msg
+
+    return string_msg(text)
+
+
+def answer_command(result: dict[str, Any], option: dict[str, Any]) -> str:
+    """The command that answers a clarification with one of its `options` (as the reply lists them).
+
+    "go to the left of the chair" + {"description": "the black one"} -> "go to the left of the black
+    chair"; a frame option appends the cue the Orchestrator reads ("from the X's point of view" =
+    intrinsic, "as I see it" = relative); an absent anchor's near miss replaces the noun.
+    """
+    query = str(result.get("query") or "")
+    clauses = result.get("clauses") or []
+    subject = str((result.get("clarification_subject") or "clauses[0].anchor"))
+    try:
+        idx = int(subject.split("[", 1)[1].split("]", 1)[0])
+    except (IndexError, ValueError):
+        idx = 0
+    clause = clauses[idx] if idx < len(clauses) else (clauses[0] if clauses else {})
+    anchor = (clause.get("anchor2") if subject.endswith("anchor2") else clause.get("anchor")) or {}
+    text, head = str(anchor.get("text") or ""), str(anchor.get("head") or "")
+    if "frame" in option:
+        cue = f"from the {head}'s point of view" if option["frame"] == "intrinsic" else "as I see it"
+        return f"{query.rstrip(' ?.!')}, {cue}"
+    if option.get("description") and head:
+        words = str(option["description"]).split()
+        new = " ".join(head if w == "one" else w for w in words)
+        if head not in new:  # "the one in the kitchen": keep the noun
+            new = f"the {head} {' '.join(words[2:])}" if words[:2] == ["the", "one"] else f"{text} ({new})"
+    elif option.get("label") and head:
+        new = text.replace(head, str(option["label"]).replace("_", " "))
+    else:
+        raise MapgError("this clarification option carries nothing to answer with")
+    if text and text.lower() in query.lower():
+        start = query.lower().index(text.lower())
+        return query[:start] + new + query[start + len(text):]
+    return f"{query.rstrip(' ?.!')} ({new})"

@@ -1,0 +1,439 @@
+"""The web teleop console: an aiohttp page + websocket in front of a `ConsoleClient`.
+
+`mapg console --web` serves `static/` (one HTML, one JS, one CSS; no CDN, no build step) and one
+websocket `/ws`. Server -> browser: JSON events (`map`, `density`, `pose`, `graph`, `candidates`,
+`path`, `trajectory`, `control`, `result`, `plan`, `status`, `speech`, `error`, `stopped`).
+Browser -> server: JSON `{"type": "command", "text"}`, `{"type": "answer", "option": k}`,
+`{"type": "stop"}`, `{"type": "ptt_start"}` / `{"type": "ptt_end"}` around binary frames of
+16 kHz mono int16 little-endian PCM (push-to-talk).
+
+Access: loopback by default; with `console.token` every request needs it (`?token=` on the page
+load, then a cookie; or `Authorization: Bearer`), else 401 with one sentence. Binding any other
+interface without a token is refused. Websockets from another origin are refused (a page on
+another site must not drive the robot through the operator's browser). A browser that
+disconnects while the robot moves triggers stop unless `console.stop_on_disconnect` is false.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import hmac
+import json
+import logging
+import ssl
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlsplit
+
+import numpy as np
+from aiohttp import WSMsgType, web
+
+from mapg_robot.console.client import ConsoleClient, GridView, answer_command
+from mapg_robot.errors import MapgError
+
+log = logging.getLogger(__name__)
+
+STATIC = Path(__file__).resolve().parent / "static"
+COOKIE = "mapg_console_token"
+SAMPLE_RATE = 16000
+ENDED_STATES = ("arrived", "stopped", "cancelled")  # follower states after which a command is over
+UNAUTHORIZED = "wrong or missing console token: open the page as {scheme}://<host>:<port>/?token=<console.token>"
+
+
+def _grid_event(kind: str, g: GridView) -> dict[str, Any]:
+    h, w = g.grid.shape
+    return {"type": kind, "w": int(w), "h": int(h), "res": g.resolution_m, "ox": g.origin_xy[0], "oy": g.origin_xy[1],
+            "stamp_ns": g.stamp_ns, "data": base64.b64encode(np.ascontiguousarray(g.grid, np.int8).tobytes()).decode()}
+
+
+def _poses(a: np.ndarray | None) -> list[list[float]]:
+    return [] if a is None else np.round(np.asarray(a, float), 4).tolist()
+
+
+def _graph_event(doc: dict[str, Any]) -> dict[str, Any]:
+    objs = [{k: o.get(k) for k in ("id", "label", "center", "size", "yaw", "room")} for o in doc.get("objects", [])]
+    rooms = [{k: r.get(k) for k in ("id", "label", "polygon")} for r in doc.get("rooms", [])]
+    return {"type": "graph", "objects": objs, "rooms": rooms, "version": (doc.get("metadata") or {}).get("version")}
+
+
+def result_event(res: dict[str, Any]) -> dict[str, Any]:
+    """The grounding result for the page (the ledger stays on the bus: it is large)."""
+    out = {k: v for k, v in res.items() if k != "ledger"}
+    out["query_type"] = out.pop("type", None)  # object_to_world | object_to_object
+    return {**out, "type": "result"}
+
+
+def event_of(kind: str, value: Any) -> dict[str, Any] | None:
+    """The browser event of one ConsoleClient update (None: nothing to show)."""
+    if kind in ("map", "goal_density"):
+        return _grid_event("map" if kind == "map" else "density", value)
+    if kind == "pose":
+        return {"type": "pose", "x": float(value[0]), "y": float(value[1]), "yaw": float(value[2])}
+    if kind == "scene_graph":
+        return _graph_event(value)
+    if kind in ("goal_candidates", "path", "goal_pose"):
+        name = {"goal_candidates": "candidates", "goal_pose": "goal_pose"}.get(kind, kind)
+        return {"type": name, "poses": _poses(np.atleast_2d(value))}
+    if kind == "trajectory":
+        return {"type": "trajectory", "poses": _poses(value.poses_xyyaw[:: max(1, len(value.t_s) // 400)]),
+                "duration_s": value.duration_s}
+    if kind == "control_state":
+        return {**value, "type": "control"}
+    if kind == "grounding_result":
+        return result_event(value)
+    if kind == "plan_result":
+        return {**value, "type": "plan"}
+    if kind == "status":
+        name, h = value
+        return {"type": "status", "node": name, "level": h.level, "message": h.message}
+    return None
+
+
+def check_token(request: web.Request, token: str | None) -> bool:
+    """True when no token is configured or the request carries it (query, cookie or Bearer header)."""
+    if token is None:
+        return True
+    auth = request.headers.get("Authorization", "")
+    given = [request.query.get("token"), request.cookies.get(COOKIE),
+             auth[7:] if auth.lower().startswith("bearer ") else None]
+    return any(g is not None and hmac.compare_digest(g.encode(), token.encode()) for g in given)
+
+
+def same_origin(request: web.Request) -> bool:
+    """A websocket whose Origin (when sent) is this server (host and port as the browser sees them)."""
+    origin = request.headers.get("Origin")
+    return origin is None or urlsplit(origin).netloc == request.host
+
+
+class WebConsole:
+    """One web console process: the aiohttp app, its websockets and the bus client behind them."""
+
+    def __init__(self, cfg: Any, client: ConsoleClient, recognizer: Callable[[], Any] | None = None):
+        self.cfg, self.c, self.client = cfg, cfg.console, client
+        self._make_recognizer = recognizer or (lambda: load_recognizer(cfg, client.latest.scene_graph))
+        self._recognizer: Any = None
+        self._speech_error: str | None = None
+        self.sockets: set[web.WebSocketResponse] = set()
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self._last_pose_s = 0.0
+        self._pending_pose: dict[str, Any] | None = None
+        self._graph_doc_pending: dict[str, Any] | None = None
+        self._speech_lock = threading.Lock()
+
+    # -- app -----------------------------------------------------------------------------------
+    def app(self) -> web.Application:
+        app = web.Application(middlewares=[self._auth])
+        app.router.add_get("/", self._index)
+        app.router.add_get("/ws", self._ws)
+        app.router.add_post("/stop", self._stop_http)
+        app.router.add_get("/favicon.ico", _no_content)
+        app.router.add_static("/static/", STATIC, show_index=False)
+        app.on_startup.append(self._startup)
+        return app
+
+    async def _startup(self, _app: web.Application) -> None:
+        self.loop = asyncio.get_running_loop()
+        self.client.on(None, self._from_bus)
+        self.loop.run_in_executor(None, self.client.refresh_scene_graph, 2.0)
+
+    @web.middleware
+    async def _auth(self, request: web.Request, handler: Callable) -> web.StreamResponse:
+        if not check_token(request, self.c.token):
+            scheme = "https" if self.c.tls_cert else "http"
+            raise web.HTTPUnauthorized(text=UNAUTHORIZED.format(scheme=scheme) + "\n")
+        resp = await handler(request)
+        if self.c.token is not None and request.query.get("token") and isinstance(resp, web.StreamResponse):
+            resp.set_cookie(COOKIE, self.c.token, httponly=True, samesite="Strict", secure=bool(self.c.tls_cert))
+        return resp
+
+    async def _index(self, _request: web.Request) -> web.Response:
+        return web.FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-store"})
+
+    async def _stop_http(self, request: web.Request) -> web.Response:
+        """POST /stop: the page's fallback when its websocket is down (same origin only)."""
+        if not same_origin(request):
+            raise web.HTTPForbidden(text="stop requests are only accepted from the console's own page\n")
+        await self._run(self.client.stop, "operator pressed STOP in the web console (HTTP)")
+        self.broadcast({"type": "stopped", "by": "operator"})
+        return web.Response(text="stop sent\n")
+
+    # -- bus -> browsers -----------------------------------------------------------------------
+    def _from_bus(self, kind: str, value: Any) -> None:
+        """ConsoleClient hook (a Zenoh thread): convert, then hand over to the event loop."""
+        try:
+            ev = event_of(kind, value)
+        except Exception:  # a malformed message must not kill the bus thread
+            log.exception("cannot show a %s update", kind)
+            return
+        if ev is None or self.loop is None or self.loop.is_closed():
+            return
+        if kind == "scene_graph" and self._recognizer is not None:
+            self._graph_doc_pending = value
+        if kind == "pose":
+            self.loop.call_soon_threadsafe(self._pose, ev)
+        else:
+            self.loop.call_soon_threadsafe(self.broadcast, ev)
+
+    def _pose(self, ev: dict[str, Any]) -> None:
+        """Rate-limit poses to console.pose_hz (the newest one always goes out)."""
+        now, period = time.monotonic(), 1.0 / self.c.pose_hz
+        first = self._pending_pose is None
+        self._pending_pose = ev
+        if now - self._last_pose_s >= period:
+            self._flush_pose()
+        elif first and self.loop is not None:
+            self.loop.call_later(period - (now - self._last_pose_s), self._flush_pose)
+
+    def _flush_pose(self) -> None:
+        if self._pending_pose is not None:
+            self._last_pose_s = time.monotonic()
+            ev, self._pending_pose = self._pending_pose, None
+            self.broadcast(ev)
+
+    def broadcast(self, ev: dict[str, Any]) -> None:
+        text = json.dumps(ev, allow_nan=False, default=str)
+        for ws in list(self.sockets):
+            if not ws.closed:
+                asyncio.ensure_future(_send(ws, text))
+
+    def snapshot(self) -> list[dict[str, Any]]:
+        """Everything known so far, for a browser that just connected."""
+        L = self.client.latest
+        items = [("map", L.map), ("goal_density", L.goal_density), ("scene_graph", L.scene_graph),
+                 ("goal_candidates", L.goal_candidates_xyyaw), ("path", L.path_xyyaw), ("trajectory", L.trajectory),
+                 ("grounding_result", L.grounding_result), ("control_state", L.control_state),
+                 ("pose", L.pose_xyyaw)]
+        out = [e for k, v in items if v is not None and (e := event_of(k, v)) is not None]
+        return out + [event_of("status", (n, h)) for n, h in list(L.statuses.items())]
+
+    # -- browser -> bus ------------------------------------------------------------------------
+    async def _ws(self, request: web.Request) -> web.WebSocketResponse:
+        if not same_origin(request):
+            raise web.HTTPForbidden(text="the console websocket only accepts pages it served itself (Origin "
+                                         f"{request.headers.get('Origin')} is not {request.host})\n")
+        ws = web.WebSocketResponse(heartbeat=5.0, max_msg_size=4 * 1024 * 1024)
+        await ws.prepare(request)
+        self.sockets.add(ws)
+        session = {"audio": None, "sent_at": None, "result": None}
+        await ws.send_json({"type": "hello", "token_required": self.c.token is not None,
+                            "stop_on_disconnect": self.c.stop_on_disconnect})
+        for ev in self.snapshot():
+            await ws.send_str(json.dumps(ev, allow_nan=False, default=str))
+        try:
+            async for msg in ws:
+                if msg.type == WSMsgType.TEXT:
+                    await self._on_text(ws, session, msg.data)
+                elif msg.type == WSMsgType.BINARY:
+                    self._on_audio(ws, session, msg.data)
+        finally:
+            self.sockets.discard(ws)
+            await self._on_disconnect(session)
+        return ws
+
+    async def _on_disconnect(self, session: dict[str, Any]) -> None:
+        """Stop when the robot moves, or when this browser's last command has not ended yet."""
+        sent_ns = session["sent_at"]
+        if self.c.stop_on_disconnect and (self.client.latest.moving or sent_ns is not None and not self._ended(sent_ns)):
+            log.warning("a console browser disconnected while the robot may be moving: stop")
+            await self._run(self.client.stop, "console browser disconnected mid-motion")
+
+    def _ended(self, since_ns: int) -> bool:
+        """True when the follower reported arrived / stopped / cancelled after `since_ns` (wall ns)."""
+        st = self.client.latest.control_state or {}
+        return str(st.get("status")) in ENDED_STATES and int(st.get("stamp_ns") or 0) > since_ns
+
+    async def _run(self, fn: Callable, *args: Any) -> Any:
+        assert self.loop is not None
+        return await self.loop.run_in_executor(None, fn, *args)
+
+    async def _on_text(self, ws: web.WebSocketResponse, session: dict[str, Any], data: str) -> None:
+        try:
+            msg = json.loads(data)
+            kind = msg.get("type")
+        except (ValueError, AttributeError):
+            await ws.send_json({"type": "error", "message": "the console sent a message that is not JSON"})
+            return
+        try:
+            if kind == "stop":  # first, before anything that can wait
+                await self._run(self.client.stop, "operator pressed STOP in the web console")
+                session["sent_at"] = None
+                self.broadcast({"type": "stopped", "by": "operator"})
+            elif kind == "command":
+                await self._command(ws, session, str(msg.get("text", "")), msg.get("source", "typed"))
+            elif kind == "answer":
+                res = session["result"] or {}
+                opts = res.get("options") or []
+                k = int(msg.get("option", -1))
+                if not 0 <= k < len(opts):
+                    raise MapgError("that clarification option is not on offer any more; type the command again")
+                await self._command(ws, session, answer_command(res, opts[k]), "answer")
+            elif kind == "ptt_start":
+                session["audio"] = bytearray()
+                await ws.send_json({"type": "speech", "state": "listening"})
+                self.loop.run_in_executor(None, self._warm_speech)  # build the grammar while the operator talks
+            elif kind == "ptt_end":
+                try:
+                    await self._speech(ws, session)
+                except MapgError as exc:
+                    await ws.send_json({"type": "speech", "state": "error", "message": str(exc)})
+            else:
+                await ws.send_json({"type": "error", "message": f"unknown console message type {kind!r}"})
+        except MapgError as exc:
+            await ws.send_json({"type": "error", "message": str(exc)})
+        except Exception as exc:  # a bug: say so on the page, keep the socket (and STOP) alive
+            log.exception("console message %r failed", kind)
+            await ws.send_json({"type": "error", "message": f"internal error: {type(exc).__name__}: {exc}"})
+
+    async def _command(self, ws: web.WebSocketResponse, session: dict[str, Any], text: str, source: str) -> None:
+        text = text.strip()
+        if not text:
+            raise MapgError("the command is empty: type what the robot should do, e.g. 'go to the fridge'")
+        session["sent_at"] = time.time_ns()
+        await ws.send_json({"type": "sent", "text": text, "source": source})
+        reply = await self._run(self.client.send_command, text)
+        session["result"] = reply
+        if reply.get("status") in ("sent", "error"):  # grounded/clarification replies come through the hook
+            await ws.send_json(result_event(reply))
+
+    def _on_audio(self, ws: web.WebSocketResponse, session: dict[str, Any], data: bytes) -> None:
+        buf = session["audio"]
+        if buf is None:
+            return  # frames after ptt_end or without ptt_start: dropped
+        if len(buf) + len(data) <= int(self.c.max_utterance_s * SAMPLE_RATE) * 2:
+            buf.extend(data)
+
+    async def _speech(self, ws: web.WebSocketResponse, session: dict[str, Any]) -> None:
+        buf, session["audio"] = session["audio"], None
+        if not buf or len(buf) < SAMPLE_RATE // 10 * 2:
+            raise MapgError("no audio arrived from the microphone (check the browser's microphone permission)")
+        pcm = np.frombuffer(bytes(buf[: len(buf) // 2 * 2]), dtype="<i2").astype(np.int16)
+        if int(np.abs(pcm.astype(np.int32)).max()) < 64:
+            raise MapgError("the microphone sent only silence; hold the button while speaking")
+        rms = float(np.sqrt(np.mean(pcm.astype(np.float64) ** 2)))
+        await ws.send_json({"type": "speech", "state": "received", "seconds": round(len(pcm) / SAMPLE_RATE, 2),
+                            "rms": round(rms, 1)})
+        rec = await self._run(self.recognizer)
+        r = await self._run(rec.recognize, pcm)
+        text, conf, ok = str(getattr(r, "text", "") or ""), float(getattr(r, "confidence", 0.0)), bool(r.accepted)
+        ev = {"type": "speech", "state": "done", "text": text, "confidence": round(conf, 3), "accepted": ok,
+              "alternatives": list(getattr(r, "alternatives", []) or [])[:3],
+              "latency_s": round(float(getattr(r, "latency_s", 0.0)), 3)}
+        if not ok or not text:
+            ev["message"] = "sorry, I did not understand that; please say it again"
+        elif conf < self.c.min_speech_confidence:
+            ev["message"] = f"did you say '{text}'? press Send to confirm"
+            ev["confirm"] = True
+        await ws.send_json(ev)
+        if ok and text and conf >= self.c.min_speech_confidence:
+            await self._command(ws, session, text, "speech")
+
+    def _warm_speech(self) -> None:
+        try:
+            self.recognizer()
+        except MapgError:
+            pass  # reported when the utterance ends
+
+    def recognizer(self) -> Any:
+        """The speech recogniser, built on first use (thread-safe); MapgError when speech is unavailable."""
+        with self._speech_lock:
+            if self._recognizer is None and self._speech_error is None:
+                try:
+                    self._recognizer = self._make_recognizer()
+                except (ImportError, MapgError) as exc:
+                    self._speech_error = f"speech recognition unavailable: {exc}"
+        if self._recognizer is None:
+            raise MapgError(self._speech_error or "speech recognition unavailable")
+        doc, self._graph_doc_pending = self._graph_doc_pending, None
+        if doc is not None:  # the map changed since the last utterance
+            update_grammar(self._recognizer, doc)
+        return self._recognizer
+
+
+async def _send(ws: web.WebSocketResponse, text: str) -> None:
+    try:
+        await ws.send_str(text)
+    except (ConnectionError, RuntimeError):  # the browser went away meanwhile: its handler cleans up
+        pass
+
+
+async def _no_content(_request: web.Request) -> web.Response:
+    return web.Response(status=204)
+
+
+def load_recognizer(cfg: Any, graph_doc: dict[str, Any] | None) -> Any:
+    """The offline recogniser of `mapg_robot.console.speech` (imported lazily), for the current map.
+
+    Uses `speech.create_recognizer(cfg, graph_doc)` when the package offers it, else the
+    pocketsphinx recogniser with `cfg.speech` (when configured) and the map's vocabulary.
+    """
+    try:
+        from mapg_robot.console import speech
+    except ImportError as exc:
+        raise MapgError(f"the speech module is not installed ({exc})") from None
+    make = getattr(speech, "create_recognizer", None)
+    if make is not None:
+        return make(cfg, graph_doc)
+    try:
+        from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
+    except ImportError as exc:
+        raise MapgError(f"pocketsphinx is not installed ({exc})") from None
+    rec = PocketsphinxRecognizer(config=getattr(cfg, "speech", None))
+    if graph_doc and graph_doc.get("objects"):
+        update_grammar(rec, graph_doc)
+    return rec
+
+
+def update_grammar(rec: Any, graph_doc: dict[str, Any]) -> None:
+    """Point the recogniser's grammar at the map's labels (it caches one grammar per label set)."""
+    setter = getattr(rec, "set_scene_graph", None)
+    if setter is None:
+        return
+    from mapg_robot.scenegraph.io import from_dict
+
+    try:
+        setter(from_dict(graph_doc, "the live scene graph"))
+    except MapgError as exc:
+        log.warning("speech grammar not updated: %s", exc)
+
+
+def ssl_context(cfg: Any) -> ssl.SSLContext | None:
+    """TLS from console.tls_cert / tls_key, or None; MapgError when the files do not load."""
+    c = cfg.console
+    if c.tls_cert is None:
+        return None
+    ctx = ssl.create_default_context(ssl.Purpose.CLIENT_AUTH)
+    try:
+        ctx.load_cert_chain(str(c.tls_cert), str(c.tls_key))
+    except (OSError, ssl.SSLError) as exc:
+        raise MapgError(f"cannot load the console TLS certificate {c.tls_cert} / key {c.tls_key}: {exc}") from None
+    return ctx
+
+
+def serve(cfg: Any, announce: Callable[[str], None] = print) -> None:
+    """Join the bus, serve the console on cfg.console.host:port until Ctrl-C / SIGTERM, stop on exit if moving."""
+    from mapg_robot.bus.session import Bus
+
+    c = cfg.console
+    if not c.loopback_only and c.token is None:
+        raise MapgError(f"the web console only binds {c.host} with a token: set console.token "
+                        "(e.g. MAPG_CONSOLE__TOKEN=<at least 8 characters>) or use --host 127.0.0.1")
+    ctx = ssl_context(cfg)
+    with Bus(cfg.bus) as bus:
+        client = ConsoleClient(bus, cfg)
+        console = WebConsole(cfg, client)
+        scheme = "https" if ctx else "http"
+        shown = f"[{c.host}]" if ":" in c.host else c.host
+        announce(f"mapg console on {scheme}://{shown}:{c.port}/" + ("?token=..." if c.token else ""))
+        try:
+            web.run_app(console.app(), host=c.host, port=c.port, ssl_context=ctx, print=None,
+                        handle_signals=True, shutdown_timeout=2.0)
+        except OSError as exc:
+            raise MapgError(f"cannot listen on {c.host}:{c.port}: {exc.strerror or exc}") from None
+        finally:
+            if client.latest.moving and c.stop_on_disconnect:
+                client.stop("web console exiting while the robot moves")
+            client.close()
