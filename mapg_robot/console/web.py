@@ -123,6 +123,8 @@ class WebConsole:
         self._pending_pose: dict[str, Any] | None = None
         self._graph_doc_pending: dict[str, Any] | None = None
         self._speech_lock = threading.Lock()
+        self._control_status: str | None = None
+        self._ended_ns = 0  # wall ns of the follower's last change to an ENDED_STATES status
 
     # -- app -----------------------------------------------------------------------------------
     def app(self) -> web.Application:
@@ -171,6 +173,11 @@ class WebConsole:
             return
         if ev is None or self.loop is None or self.loop.is_closed():
             return
+        if kind == "control_state":
+            status = str(value.get("status"))
+            if status != self._control_status and status in ENDED_STATES:
+                self._ended_ns = time.time_ns()
+            self._control_status = status
         if kind == "scene_graph" and self._recognizer is not None:
             self._graph_doc_pending = value
         if kind == "pose":
@@ -242,9 +249,8 @@ class WebConsole:
             await self._run(self.client.stop, "console browser disconnected mid-motion")
 
     def _ended(self, since_ns: int) -> bool:
-        """True when the follower reported arrived / stopped / cancelled after `since_ns` (wall ns)."""
-        st = self.client.latest.control_state or {}
-        return str(st.get("status")) in ENDED_STATES and int(st.get("stamp_ns") or 0) > since_ns
+        """True when the follower changed to arrived / stopped / cancelled after `since_ns` (wall ns)."""
+        return self._ended_ns > since_ns
 
     async def _run(self, fn: Callable, *args: Any) -> Any:
         assert self.loop is not None

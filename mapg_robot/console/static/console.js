@@ -144,7 +144,10 @@ function showControl(c) {
   S.lastControl = st;
   if (["following", "moving", "rotating", "replanning", "starting"].includes(st)) setStatus("moving", st);
   else if (st === "arrived") setStatus("arrived", "goal reached");
-  else if (["stopped", "cancelled"].includes(st)) setStatus("stopped", st);
+  else if (["stopped", "cancelled"].includes(st)) {
+    // a question or an error cancels the old motion: keep showing what the operator must act on
+    if (!["clarification", "error"].includes(status())) setStatus("stopped", st);
+  }
   else if (["stale", "diverged", "error", "timeout"].includes(st)) setStatus("error", `follower ${st}${c.reason ? ": " + c.reason : ""}`);
 }
 
