@@ -25,7 +25,8 @@ import numpy as np
 import pytest
 
 from mapg_robot.console.client import GridView, answer_command
-from mapg_robot.console.web import check_token, event_of, same_origin
+from mapg_robot.console.events import event_of
+from mapg_robot.console.web import check_token, same_origin
 from tests.conftest import free_port
 
 REPO = Path(__file__).resolve().parent.parent
