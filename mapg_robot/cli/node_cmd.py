@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
-from mapg_robot.cli.common import ConfigOpt, console, err_console, load
+from mapg_robot.cli.common import ConfigOpt, console, load
 
 app = typer.Typer(help="Run one live node on the Zenoh bus (one node per process for a distributed set-up).",
                   no_args_is_help=True)
@@ -46,10 +45,7 @@ def mapping(
 
       MAPG_BUS__LISTEN='[]' MAPG_BUS__CONNECT='["tcp/127.0.0.1:7447"]' mapg replay logs/default.mcap -c configs/loopback.yaml
     """
-    import signal
-
-    from rich.live import Live
-
+    from mapg_robot.cli.run_cmd import serve
     from mapg_robot.errors import MapgError
     from mapg_robot.nodes.mapping_node import MappingNode
 
@@ -57,20 +53,12 @@ def mapping(
         raise MapgError(f"--duration must be zero or positive (got {duration})")
     cfg = load(config)
     node = MappingNode(cfg)
-    previous = {s: signal.signal(s, lambda *_: node.stop()) for s in (signal.SIGINT, signal.SIGTERM)}
-    t_end = time.monotonic() + duration if duration > 0 else float("inf")
-    try:
-        node.start()
-        with Live(console=err_console, refresh_per_second=2, transient=False) as live:
-            while not node.wait(0.5):
-                st = node.status()
-                live.update(status_line("mapping", st.values, st.level, st.message))
-                if time.monotonic() >= t_end:
-                    node.stop()
-    finally:
-        node.close()
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+
+    def render() -> str:
+        st = node.status()
+        return status_line("mapping", st.values, st.level, st.message)
+
+    serve(node, render, duration)
     st = node.status()
     console.print(status_line("mapping", st.values, st.level, "stopped" if node.failure is None else "failed"))
     if report is not None:
@@ -97,3 +85,68 @@ def mapping(
         console.print(f"map written to {write_map(save, mapper, cfg, summary)}")
     if node.failure is not None:  # after --save: what was mapped before the failure is not lost
         raise MapgError(node.failure)
+
+
+def _serve_one(name: str, config: Optional[Path], duration: float, map_path: Optional[Path] = None) -> None:
+    """Build one runtime node (grounding | planner | control) on its own bus and serve it until a signal."""
+    from mapg_robot.cli.run_cmd import node_line, serve
+    from mapg_robot.nodes.runtime import build_node
+
+    cfg = load(config)
+    node = build_node(name, cfg, map_path=map_path)
+
+    def render() -> str:
+        st = node.status()
+        return node_line(name, {"level": st.level, "message": st.message, "values": st.values})
+
+    serve(node, render, duration)
+    console.print(render(), highlight=False)
+    if node.failure:
+        raise RuntimeError(node.failure)
+
+
+_MapOpt = Annotated[Optional[Path], typer.Option(
+    "--map", "-m", help="A fixed map (map folder, or simulator GT JSON beside its YAML) instead of the live one.")]
+_DurationOpt = Annotated[float, typer.Option("--duration", "-d",
+                                             help="Stop after this many seconds (0 = until Ctrl-C / SIGTERM).")]
+
+
+@app.command("grounding")
+def grounding(config: ConfigOpt = None, map_path: _MapOpt = None, duration: _DurationOpt = 0.0) -> None:
+    """Ground commands from /mapg/command and the mapg/command queryable; publish goals (grounding_node section).
+
+    The scene graph comes from the mapping node (mapg/scene_graph + deltas) and free space from
+    /map, or from --map. "stop" / "halt" go out on /mapg/stop at once.
+
+    Examples:
+
+      mapg node grounding -c configs/ai_worker.yaml
+
+      mapg node grounding -c configs/loopback.yaml --map logs/default.gt.json
+    """
+    _serve_one("grounding", config, duration, map_path)
+
+
+@app.command("planner")
+def planner(config: ConfigOpt = None, map_path: _MapOpt = None, duration: _DurationOpt = 0.0) -> None:
+    """Plan (OMPL) and smooth (ruckig) to each goal-candidates message; publish path and trajectory (planner_node).
+
+    Example:
+
+      mapg node planner -c configs/ai_worker.yaml
+    """
+    _serve_one("planner", config, duration, map_path)
+
+
+@app.command("control")
+def control(config: ConfigOpt = None, duration: _DurationOpt = 0.0) -> None:
+    """Follow /mapg/trajectory at control.rate_hz with the latest pose; Twist on robot.base.cmd_vel_topic.
+
+    Zero velocity at once on /mapg/stop or /mapg/cancel, with a stale pose, a missed loop
+    deadline, and on Ctrl-C / SIGTERM (then exit 0).
+
+    Example:
+
+      mapg node control -c configs/ai_worker.yaml
+    """
+    _serve_one("control", config, duration)

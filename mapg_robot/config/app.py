@@ -20,7 +20,7 @@ from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.config.orchestrator import OrchestratorConfig
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.config.mapping import MappingConfig
-from mapg_robot.config.nodes import MappingNodeConfig
+from mapg_robot.config.nodes import ControlNodeConfig, GroundingNodeConfig, MappingNodeConfig, PlannerNodeConfig
 from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.config.robot import RobotConfig
 from mapg_robot.config.sim import SimConfig
@@ -47,6 +47,9 @@ class AppConfig(BaseModel):
     sim: SimConfig = SimConfig()
     mapping: MappingConfig = MappingConfig()
     mapping_node: MappingNodeConfig = MappingNodeConfig()
+    grounding_node: GroundingNodeConfig = GroundingNodeConfig()
+    planner_node: PlannerNodeConfig = PlannerNodeConfig()
+    control_node: ControlNodeConfig = ControlNodeConfig()
     orchestrator: OrchestratorConfig = OrchestratorConfig()
     grounding_agent: GroundingAgentConfig = GroundingAgentConfig()
     spatial: SpatialConfig = SpatialConfig()

@@ -1,10 +1,15 @@
 """Settings of the live bus nodes (`mapg node ...`): rates, output topics, queue bounds.
 
 Input topics are not repeated here: a node reads the robot's (`robot.topics`, `robot.lidars_2d`,
-`robot.lidar_3d`, `robot.camera`) and the mapping front end's (`mapping.odom`) settings.
+`robot.lidar_3d`, `robot.camera`) and the mapping front end's (`mapping.odom`) settings, and
+the runtime nodes read each other's outputs from the producer's section (the planner reads
+`grounding_node.goal_candidates_topic`, the control node `planner_node.trajectory_topic`, all of
+them `mapping_node.pose_topic`), so one setting renames a topic for every node.
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -41,3 +46,71 @@ class MappingNodeConfig(_Strict):
     rebuild_tol_m: float = Field(0.02, ge=0, le=1.0,
                                  description="Re-integrate the occupancy grid once a keyframe moved more than this (m)")
     rebuild_tol_deg: float = Field(0.3, ge=0, le=10.0, description="Same for keyframe yaw (degrees)")
+
+
+
+_RAW_KEY = r"^mapg/[A-Za-z0-9_/]+[A-Za-z0-9_]$"
+_STOP_TYPES = Literal["std_msgs/msg/Empty", "std_msgs/msg/String"]
+
+
+class GroundingNodeConfig(_Strict):
+    """`grounding_node`: commands in; results, goal density, goal pose, candidates, stop and cancel out."""
+
+    command_topic: str = Field("/mapg/command", description="std_msgs/String: command text (or JSON {text, id})")
+    command_key: str = Field("mapg/command", pattern=_RAW_KEY,
+                             description="Zenoh queryable: payload = command text, reply = the grounding result JSON")
+    result_topic: str = Field("/mapg/grounding/result", description="std_msgs/String: the result JSON of every command")
+    goal_density_topic: str = Field("/mapg/goal_density",
+                                    description="nav_msgs/OccupancyGrid: P(x) scaled 0..100 (100 = the peak)")
+    goal_pose_topic: str = Field("/mapg/goal_pose", description="geometry_msgs/PoseStamped: the base pose to reach")
+    goal_candidates_topic: str = Field("/mapg/goal_candidates",
+                                       description="nav_msgs/Path: nav pose first, then the top-k waypoints")
+    stop_topic: str = Field("/mapg/stop", description="Published at once for 'stop' / 'halt' commands; the planner "
+                            "and control nodes (and the consoles) use it too")
+    stop_msgtype: _STOP_TYPES = Field("std_msgs/msg/Empty", description="Type of the stop topic (any message = stop)")
+    cancel_topic: str = Field("/mapg/cancel", description="std_msgs/String reason: 'cancel' commands, and motion "
+                              "commands that could not be grounded or planned (cancel_on_failure)")
+    cancel_on_failure: bool = Field(True, description="A motion command that ends in a clarification or an error "
+                                    "cancels the current motion (it was meant to replace it)")
+    drive_on_questions: bool = Field(False, description="Also drive to the answer of a question ('where is ...?')")
+    result_ledger: bool = Field(False, description="Include the full grounding ledger in the result JSON")
+    status_topic: str = Field("/mapg/grounding/status", description="diagnostic_msgs/DiagnosticArray of the node")
+    status_hz: float = Field(1.0, gt=0, le=50)
+    graph_retry_s: float = Field(1.0, gt=0, le=60, description="Query the scene graph again this often until it answers")
+    query_timeout_s: float = Field(10.0, gt=0, le=120, description="Longest a queried command waits for its result")
+    queue_max_commands: int = Field(16, ge=1, le=1000, description="Commands waiting beyond this drop the oldest")
+
+
+class PlannerNodeConfig(_Strict):
+    """`planner_node`: goal candidates in (grounding_node), path, trajectory and the plan outcome out."""
+
+    path_topic: str = Field("/mapg/path", description="nav_msgs/Path: the planned, collision-checked path")
+    trajectory_topic: str = Field("/mapg/trajectory", description="trajectory_msgs/MultiDOFJointTrajectory (joint "
+                                  "'base'); header stamp = the pose stamp the plan starts from (its t = 0)")
+    plan_result_topic: str = Field("/mapg/plan/result", description="std_msgs/String: the plan outcome JSON")
+    cancel_on_failure: bool = Field(True, description="A goal that cannot be planned cancels the current motion "
+                                    "(on grounding_node.cancel_topic)")
+    status_topic: str = Field("/mapg/planner/status", description="diagnostic_msgs/DiagnosticArray of the node")
+    status_hz: float = Field(1.0, gt=0, le=50)
+
+
+class ControlNodeConfig(_Strict):
+    """`control_node`: trajectory (planner_node) + pose (mapping_node) in, Twist on robot.base.cmd_vel_topic out.
+
+    The loop rate, gains and safety limits are the `control` section (the follower's)."""
+
+    state_topic: str = Field("/mapg/control/state", description="std_msgs/String JSON: status, errors, command, "
+                             "progress; also sent at once on every status change")
+    state_hz: float = Field(10.0, gt=0, le=100)
+    driver: str = Field("zenoh_base", description="Base driver type from drivers/registry.py")
+    deadline_s: float = Field(0.25, gt=0, le=2.0, description="Zero velocity and cancel when two control ticks are "
+                              "further apart than this (the loop missed its deadline); the base's own "
+                              "robot.base.cmd_timeout_s is the backstop, so keep it below that")
+    zero_repeats: int = Field(5, ge=1, le=100, description="Zero Twists sent after a halt before going quiet (the "
+                              "node publishes only while it drives, so teleop may use the topic when idle)")
+    pose_time: Literal["auto", "header", "receipt"] = Field(
+        "auto", description="Clock of pose ages: 'header' stamps (a live robot), 'receipt' time (a replayed log, "
+        "stamps from another day), 'auto' = header stamps when within clock_tolerance_s of this clock")
+    clock_tolerance_s: float = Field(1.0, gt=0, le=3600)
+    status_topic: str = Field("/mapg/control/status", description="diagnostic_msgs/DiagnosticArray of the node")
+    status_hz: float = Field(1.0, gt=0, le=50)

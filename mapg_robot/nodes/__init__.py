@@ -1,1 +1,35 @@
-"""Bus nodes: the Node base (timers, worker queues, status) and the live nodes built on it."""
+"""Bus nodes: the Node base (timers, worker queues, status) and the live nodes built on it.
+
+`mapg run -c configs/ai_worker.yaml` runs mapping, grounding, planner and control in one process
+on one bus (`nodes/runtime.py`); `mapg node mapping|grounding|planner|control` runs one per
+process. Every name below is a config field (section.field; rename a topic once, in its
+producer's section, and every node follows). Types are ROS 2 Jazzy messages on rmw_zenoh keys;
+`mapg/...` names are raw Zenoh keys; JSON records are documented in `nodes/results.py` and
+`nodes/control_node.py`.
+
+| Topic / key | Type | From -> to | Config |
+|---|---|---|---|
+| `/mapg/command` | std_msgs/String (text, or JSON `{"text", "id"}`) | console -> grounding | grounding_node.command_topic |
+| `mapg/command` | Zenoh queryable (payload text, reply JSON) | console <-> grounding | grounding_node.command_key |
+| `/mapg/grounding/result` | std_msgs/String JSON mapg-grounding-result/1 | grounding -> console, planner | grounding_node.result_topic |
+| `/mapg/goal_density` | nav_msgs/OccupancyGrid, P(x) 0..100 (100 = peak) | grounding -> RViz/Foxglove | grounding_node.goal_density_topic |
+| `/mapg/goal_pose` | geometry_msgs/PoseStamped | grounding -> console | grounding_node.goal_pose_topic |
+| `/mapg/goal_candidates` | nav_msgs/Path: nav pose, then top-k waypoints | grounding -> planner | grounding_node.goal_candidates_topic |
+| `/mapg/stop` | std_msgs/Empty (any message = stop) | grounding, console -> planner, control | grounding_node.stop_topic, .stop_msgtype |
+| `/mapg/cancel` | std_msgs/String (reason) | grounding, planner -> planner, control | grounding_node.cancel_topic |
+| `/mapg/path` | nav_msgs/Path | planner -> console | planner_node.path_topic |
+| `/mapg/trajectory` | trajectory_msgs/MultiDOFJointTrajectory (joint `base`) | planner -> control | planner_node.trajectory_topic |
+| `/mapg/plan/result` | std_msgs/String JSON mapg-plan-result/1 | planner -> console | planner_node.plan_result_topic |
+| `/cmd_vel` | geometry_msgs/Twist (base_link) | control -> base (and planner) | robot.base.cmd_vel_topic |
+| `/mapg/control/state` | std_msgs/String JSON mapg-control-state/1 | control -> console | control_node.state_topic |
+| `/map` | nav_msgs/OccupancyGrid | mapping -> grounding, planner | mapping_node.map_topic |
+| `/mapg/pose` | geometry_msgs/PoseStamped (base_link in map) | mapping -> grounding, planner, control | mapping_node.pose_topic |
+| `/mapg/scene_graph/updates` | std_msgs/String JSON deltas | mapping -> grounding | mapping_node.graph_updates_topic |
+| `mapg/scene_graph` | Zenoh queryable (whole graph JSON) | mapping -> grounding | mapping_node.graph_key |
+| `/mapg/<node>/status` | diagnostic_msgs/DiagnosticArray | every node -> monitors | <node>_node.status_topic |
+
+Matching records: a command's `command_id` and `stamp_ns` are in its grounding result; the goal
+messages carry `stamp_ns` as header stamp; the plan result repeats both (`goal_stamp_ns`) and
+names the trajectory by its header stamp (`trajectory_stamp_ns`), which the control state
+reports while following it.
+"""

@@ -1,0 +1,111 @@
+"""Operator commands as the grounding node receives them: stop words, payloads, command ids (pure).
+
+A stop is recognised before any grounding, from the words alone, so it is published within
+the subscriber callback: the whole utterance must be a stop ("stop", "halt!", "please stop
+now", "stop the robot", "emergency stop", "cancel that", "never mind"). A stop word with a
+place is a navigation command and is grounded as one ("stop next to the fridge", "go to the
+bus stop", "halt at the door").
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import re
+import time
+from dataclasses import dataclass
+
+from mapg_robot.errors import MapgError
+
+STOP, CANCEL = "stop", "cancel"
+_STOP_WORDS = {"stop": STOP, "halt": STOP, "freeze": STOP, "estop": STOP, "whoa": STOP,
+               "cancel": CANCEL, "abort": CANCEL, "nevermind": CANCEL}
+# words that may surround a stop word without making it a place ("stop the robot right now please")
+_FILLER = {"please", "pls", "robot", "now", "right", "immediately", "hey", "ok", "okay", "the", "it", "that", "this",
+           "everything", "all", "motion", "moving", "movement", "driving", "command", "goal", "navigation", "mission",
+           "emergency", "here", "there", "you", "your", "go", "going", "just", "quick", "quickly", "again", "fully"}
+_PHRASES = ((r"\be[\s-]?stop\b", "estop"), (r"\bnever\s+mind\b", "nevermind"), (r"\bat\s+once\b", "now"),
+            (r"\bright\s+away\b", "now"), (r"\bstop\s+it\b", "stop"))
+_WORD = re.compile(r"[a-z]+")
+MAX_COMMAND_CHARS = 1000
+
+
+def stop_kind(text: str) -> str | None:
+    """"stop" or "cancel" when the whole utterance asks the base to stop, else None (see the module doc)."""
+    t = text.lower()
+    for pattern, repl in _PHRASES:
+        t = re.sub(pattern, repl, t)
+    words = _WORD.findall(t)
+    kinds = [_STOP_WORDS[w] for w in words if w in _STOP_WORDS]
+    if not kinds or any(w not in _STOP_WORDS and w not in _FILLER for w in words):
+        return None
+    return STOP if STOP in kinds else CANCEL
+
+
+@dataclass(frozen=True)
+class Command:
+    """One received command: its text, id (given by the sender or assigned here) and receipt time."""
+
+    text: str
+    id: str
+    recv_ns: int
+    source: str  # "topic" | "query"
+
+
+class CommandIds:
+    """Command ids unique across restarts: '<node start, hex seconds>-<sequence>'."""
+
+    def __init__(self, start_ns: int | None = None):
+        self.prefix = f"{(start_ns or time.time_ns()) // 1_000_000_000:x}"
+        self._seq = itertools.count(1)
+
+    def next(self) -> str:
+        return f"{self.prefix}-{next(self._seq)}"
+
+
+def parse_command(payload: bytes | str | None, ids: CommandIds, source: str, recv_ns: int | None = None) -> Command:
+    """A Command from a topic or query payload: plain UTF-8 text, or JSON {"text": ..., "id": ...}.
+
+    Raises MapgError (one sentence) for an empty, non-UTF-8, oversized or malformed payload."""
+    if payload is None:
+        raise MapgError("the command is empty: send the text to ground, e.g. 'go to the fridge'")
+    try:
+        raw = payload.decode("utf-8") if isinstance(payload, (bytes, bytearray, memoryview)) else str(payload)
+    except UnicodeDecodeError:
+        raise MapgError("the command is not UTF-8 text") from None
+    raw = raw.strip()
+    cid = None
+    if raw.startswith("{"):
+        try:
+            doc = json.loads(raw)
+        except ValueError:
+            raise MapgError("the command looks like JSON but does not parse; send plain text or "
+                            '{"text": "...", "id": "..."}') from None
+        if not isinstance(doc, dict) or not isinstance(doc.get("text"), str):
+            raise MapgError('a JSON command needs a "text" string, e.g. {"text": "go to the fridge", "id": "c1"}')
+        raw, cid = doc["text"].strip(), doc.get("id")
+        if cid is not None and not isinstance(cid, (str, int)):
+            raise MapgError('the "id" of a JSON command must be a string or an integer')
+    if not raw:
+        raise MapgError("the command is empty: send the text to ground, e.g. 'go to the fridge'")
+    if len(raw) > MAX_COMMAND_CHARS:
+        raise MapgError(f"the command is {len(raw)} characters long; at most {MAX_COMMAND_CHARS} are accepted")
+    return Command(raw, str(cid) if cid is not None else ids.next(), recv_ns or time.time_ns(), source)
+
+
+_INTERROGATIVES = ("where", "what", "which", "is there", "are there", "show me where", "tell me where",
+                   "can you see", "do you see", "do we have")
+
+
+def is_question(text: str, query_type: str | None, verb: str | None) -> bool:
+    """True for a question about the map ("where is ...?", "what is left of ...?"): answered, not driven to.
+
+    Object-to-object queries are questions; an object-to-world one is a question when it has no
+    motion verb and asks ("where ...", or ends with '?'). "can you go to the fridge?" has a verb:
+    a command; "2 m left of the sofa" has neither: a command."""
+    if query_type == "object_to_object":
+        return True
+    if verb:
+        return False
+    t = " ".join(_WORD.findall(text.lower()))
+    return t.startswith(_INTERROGATIVES) or text.rstrip().endswith("?")

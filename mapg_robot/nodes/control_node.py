@@ -1,0 +1,251 @@
+"""The live control node: the trajectory follower at `control.rate_hz`, Twist to the base.
+
+Inputs: `planner_node.trajectory_topic` (MultiDOFJointTrajectory in `map`; a new one pre-empts
+the current one at once, its t = 0 at its header stamp, 0 = on receipt), the pose
+`mapping_node.pose_topic`, `grounding_node.stop_topic` (any message) and `cancel_topic`.
+Every tick `motion.follower.Follower.step` turns the latest pose into a base_link command and
+the base driver (`control_node.driver`, drivers/registry.py; Twist on
+`robot.base.cmd_vel_topic`) sends it, clamped, returning what was actually sent.
+
+Zero velocity: at once from the subscriber callback on stop / cancel (not on the next tick); when
+the pose is older than `control.stale_after_s`; when the error exceeds the follower's limits; when
+two ticks are further apart than `control_node.deadline_s` (the loop missed its deadline: the
+trajectory is cancelled); on `close()` (the driver sends zero). After a halt `zero_repeats` zero
+Twists go out, then the node is quiet until the next trajectory (teleop may use the topic).
+
+Clocks: the follower runs on the wall clock (s). Pose ages use the header stamps when they are
+within `clock_tolerance_s` of it (a live robot), else the receipt times (a replayed log);
+`pose_time` forces either. Trajectory stamps are mapped the same way as the pose stamps.
+
+Publishes `state_topic` (std_msgs/String JSON, mapg-control-state/1: status, reason, trajectory
+stamp, progress, tracking errors, command sent, pose age) at `state_hz` and on every change.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from typing import Any
+
+from mapg_robot.errors import MapgError
+from mapg_robot.msgs.geometry import ns_from_stamp
+from mapg_robot.msgs.nav import string_msg
+from mapg_robot.msgs.typestore import deserialize
+from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
+from mapg_robot.nodes.inputs import POSE_STAMPED, LatestPose
+from mapg_robot.nodes.work import WorkQueue
+
+log = logging.getLogger(__name__)
+STRING, TRAJECTORY = "std_msgs/msg/String", "trajectory_msgs/msg/MultiDOFJointTrajectory"
+STATE_SCHEMA = "mapg-control-state/1"
+JOINT = "base"
+
+
+def pose_time_s(stamp_ns: int, recv_ns: int, mode: str, tolerance_s: float) -> tuple[float, str]:
+    """(the time of a pose on this process's wall clock (s), the source used: 'header' | 'receipt')."""
+    if mode == "header" or (mode == "auto" and abs(recv_ns - stamp_ns) * 1e-9 <= tolerance_s):
+        return stamp_ns * 1e-9, "header"
+    return recv_ns * 1e-9, "receipt"
+
+
+def make_driver(cfg, bus):
+    """The base driver of `control_node.driver` from the registry (Twist on robot.base.cmd_vel_topic)."""
+    from drivers import registry
+
+    spec: dict[str, Any] = {"type": cfg.control_node.driver}
+    if cfg.control_node.driver == "zenoh_base":
+        spec["topic"] = cfg.robot.base.cmd_vel_topic
+    return registry.make(spec, bus=bus, base=cfg.robot.base)
+
+
+class ControlNode(Node):
+    """See the module docstring. `driver` = any BaseDriver (default: from the registry, on this bus)."""
+
+    def __init__(self, cfg, bus=None, driver=None):
+        from mapg_robot.motion.follower import Follower
+
+        cn, gn = cfg.control_node, cfg.grounding_node
+        super().__init__("control", bus=bus, bus_config=cfg.bus, status_topic=cn.status_topic, status_hz=cn.status_hz)
+        self.cfg, self.cn, self.frame = cfg, cn, cfg.robot.frames.map
+        try:
+            self.driver = driver if driver is not None else make_driver(cfg, self.bus)
+        except MapgError:
+            if self._owns_bus:
+                self.bus.close()
+            raise
+        self.follower = Follower(None, cfg.control, cfg.robot.base)
+        self.pose = LatestPose(self.frame)
+        self._lock = threading.RLock()
+        self._last_tick: float | None = None
+        self._offset_s = 0.0  # pose clock -> wall clock (0 with header stamps)
+        self._time_source = "none"
+        self._zeros_left = 0
+        self._last_status = self.follower.status
+        self._epoch = 0  # +1 on every stop / cancel: a trajectory received before it never starts after it
+        self.trajectory_queue = WorkQueue(1)  # decoded on a worker thread: the Zenoh threads stay free
+        self.traj_stamp_ns: int | None = None
+        self.ticks = self.missed_deadlines = self.trajectories = self.stops = self.rejected = 0
+        self.last_error: str | None = None
+        self.last_error_s = 0.0
+        self.sent = self.driver.last_sent
+
+        self.state_pub = self.bus.publisher(cn.state_topic, STRING)
+        sub = self.bus.subscribe_cdr
+        self._subs += [
+            sub(cfg.mapping_node.pose_topic, POSE_STAMPED, self.pose),
+            sub(cfg.planner_node.trajectory_topic, TRAJECTORY, self._on_trajectory_cdr),
+            sub(gn.stop_topic, gn.stop_msgtype, lambda _c, _i: self._halt("stop", "stop requested on the bus")),
+            sub(gn.cancel_topic, STRING, self._on_cancel),
+        ]
+        self.loop = self.every(cfg.control.rate_hz, self._tick, "loop")
+        self.thread(self._trajectories, "trajectories")
+        self.every(cn.state_hz, self.publish_state, "state")
+
+    # ---------------------------------------------------------------- callbacks
+    def _on_trajectory_cdr(self, cdr: bytes, info) -> None:
+        with self._lock:
+            epoch = self._epoch
+        self.trajectory_queue.put((cdr, epoch), len(cdr))
+
+    def _trajectories(self) -> None:
+        while not self.stop_event.is_set():
+            got = self.trajectory_queue.get(timeout_s=0.1)
+            if got is not None:
+                self._take_trajectory(*got[0])
+
+    def _take_trajectory(self, cdr: bytes, epoch: int) -> None:
+        """Decode a trajectory and follow it (pre-empting), unless a stop / cancel came after it arrived."""
+        from mapg_robot.msgs.trajectory import SampledTrajectory
+
+        try:
+            msg = deserialize(cdr, TRAJECTORY)
+            if msg.header.frame_id != self.frame:
+                raise MapgError(f"it is in frame '{msg.header.frame_id}', the follower works in '{self.frame}'")
+            traj = SampledTrajectory.from_msg(msg, JOINT) if msg.points else None
+        except Exception as exc:  # a bad trajectory replaces the old one with nothing: stop
+            self.rejected += 1
+            self._halt("cancel", f"a trajectory was rejected: {exc}")
+            self._error(f"a trajectory was rejected: {exc}")
+            return
+        stamp_ns = ns_from_stamp(msg.header.stamp)
+        if traj is None:
+            self._halt("cancel", "an empty trajectory cancels the motion")
+            return
+        with self._lock:
+            if epoch != self._epoch:
+                self.rejected += 1
+                return
+            start_s = stamp_ns * 1e-9 + self._offset_s if stamp_ns else None
+            self.follower.follow(traj, start_s)
+            self.traj_stamp_ns = stamp_ns
+            self.trajectories += 1
+        self.publish_state()
+
+    def _on_cancel(self, cdr: bytes, _info) -> None:
+        try:
+            reason = deserialize(cdr, STRING).data or "cancel requested"
+        except Exception:
+            reason = "cancel requested"
+        self._halt("cancel", reason)
+
+    def _halt(self, kind: str, reason: str) -> None:
+        """Stop or cancel, zero sent from this thread at once (whatever the follower's state)."""
+        with self._lock:
+            self._epoch += 1
+            if kind == "stop":
+                self.follower.stop(reason)
+            else:
+                self.follower.cancel(reason)
+            self.sent = self.driver.stop()
+            self._zeros_left = self.cn.zero_repeats
+            self.stops += kind == "stop"
+        self.publish_state()
+
+    # ---------------------------------------------------------------- the loop
+    def _tick(self) -> None:
+        now_mono, now = time.monotonic(), time.time()
+        with self._lock:
+            gap = 0.0 if self._last_tick is None else now_mono - self._last_tick
+            self._last_tick = now_mono
+            self.ticks += 1
+            if gap > self.cn.deadline_s and self.follower.active:
+                self.missed_deadlines += 1
+                cmd = self.follower.cancel(f"the control loop missed its deadline: {1e3 * gap:.0f} ms between "
+                                           f"ticks (limit {1e3 * self.cn.deadline_s:.0f} ms)")
+            else:
+                pose = self.pose.latest
+                xyyaw, t_pose = None, None
+                if pose is not None:
+                    t_pose, self._time_source = pose_time_s(pose.stamp_ns, pose.recv_ns, self.cn.pose_time,
+                                                            self.cn.clock_tolerance_s)
+                    self._offset_s = t_pose - pose.stamp_ns * 1e-9
+                    xyyaw = pose.xyyaw
+                cmd = self.follower.step(now, xyyaw, t_pose)
+            if self.follower.active:
+                self.sent = self.driver.send(cmd, now_mono)
+                self._zeros_left = self.cn.zero_repeats
+            elif self._zeros_left > 0:
+                self.sent = self.driver.stop(now_mono)
+                self._zeros_left -= 1
+            changed = self.follower.status is not self._last_status
+            self._last_status = self.follower.status
+        if changed:
+            self.publish_state()
+
+    # ---------------------------------------------------------------- state
+    def state(self) -> dict[str, Any]:
+        """The mapg-control-state/1 record (see the module docstring)."""
+        with self._lock:
+            f, pose = self.follower, self.pose.latest
+            duration = f.traj.duration if f.traj is not None else None
+            age = None
+            if pose is not None:
+                t_pose, _ = pose_time_s(pose.stamp_ns, pose.recv_ns, self.cn.pose_time, self.cn.clock_tolerance_s)
+                age = round(time.time() - t_pose, 4)
+            return {"schema": STATE_SCHEMA, "stamp_ns": time.time_ns(), "status": f.status.value, "reason": f.reason,
+                    "trajectory_stamp_ns": self.traj_stamp_ns, "t_ref_s": round(f.t_ref_s, 3),
+                    "duration_s": None if duration is None else round(duration, 3),
+                    "progress": None if not duration else round(min(1.0, f.t_ref_s / duration), 4),
+                    "tracking_error_m": round(f.error_xy_m, 4), "yaw_error_rad": round(f.error_yaw_rad, 5),
+                    "command_sent": [round(float(v), 5) for v in self.sent], "pose_age_s": age,
+                    "pose_time": self._time_source, "ticks": self.ticks, "missed_deadlines": self.missed_deadlines,
+                    "trajectories": self.trajectories}
+
+    def publish_state(self) -> None:
+        try:
+            self.state_pub.publish(string_msg(json.dumps(self.state(), separators=(",", ":"))))
+        except MapgError as exc:  # the bus is closing
+            log.debug("control state not published: %s", exc)
+
+    def _error(self, message: str) -> None:
+        self.last_error, self.last_error_s = message, time.monotonic()
+
+    def close(self, join_timeout_s: float = 5.0) -> None:
+        """Stop the loop, send zero through the driver, then close the node (and an owned bus)."""
+        if not self._closed:
+            self.stop()
+            for timer in self.timers:
+                timer.join(join_timeout_s)
+            with self._lock:
+                self.follower.cancel("the control node is shutting down")
+                try:
+                    self.driver.close()  # sends zero
+                except MapgError as exc:
+                    log.warning("the zero command at shutdown was not sent: %s", exc)
+            self.publish_state()
+        super().close(join_timeout_s)
+
+    def status(self) -> NodeStatus:
+        st = self.state()
+        values = {k: st[k] for k in ("status", "progress", "tracking_error_m", "pose_age_s", "pose_time",
+                                     "missed_deadlines", "trajectories")}
+        values.update(command_sent=st["command_sent"], stops=self.stops, rejected=self.rejected)
+        if self.failure:
+            return NodeStatus(ERROR, self.failure, values)
+        if self.last_error is not None and time.monotonic() - self.last_error_s < 10.0:
+            return NodeStatus(ERROR, self.last_error, values)
+        if st["status"] in ("stale", "diverged", "cancelled"):
+            return NodeStatus(WARN, f"{st['status']}: {st['reason']}", values)
+        return NodeStatus(OK, f"{st['status']}: {st['reason']}", values)

@@ -1,0 +1,349 @@
+"""The live grounding node: operator commands in, MAPG goals out (`grounding_node` config section).
+
+Inputs: commands as std_msgs/String on `command_topic` and on the Zenoh queryable `command_key`
+(payload = the text; the reply is the result JSON); the scene graph of the mapping node (query
+`mapping_node.graph_key` once, then the deltas on `mapping_node.graph_updates_topic`) and its
+occupancy grid (`mapping_node.map_topic`) as free space, or a fixed map (`map_path`: a map
+folder, scene-graph or simulator GT JSON, as `mapg ground --map`); the robot pose
+(`mapping_node.pose_topic`, for "to my left" and the nav pose's approach side).
+
+Outputs: the result of every command (`nodes/results.py`, mapg-grounding-result/1) on
+`result_topic`; for a grounded motion command the goal density (OccupancyGrid 0..100), the goal
+pose and the goal candidates (nav pose, then the top-k waypoints) the planner plans to, all
+stamped with the command's receipt time. Questions ("where is ...?") get their answer and
+density but move nothing (unless `drive_on_questions`).
+
+Stop: a command that is only "stop" / "halt" (or "cancel", see nodes/commands.py) is recognised
+in the Zenoh callback, before anything queued, and published at once on `stop_topic` (or
+`cancel_topic`); commands still waiting are dropped. A motion command that ends in a question or
+an error cancels the motion it was meant to replace (`cancel_on_failure`). No map yet, an
+unparseable command, an unknown object: a result with status error / clarification and one
+sentence, never a guess. All grounding runs on one worker thread, in arrival order.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+from mapg_robot.errors import MapgError
+from mapg_robot.msgs.nav import occupancy_grid_to_numpy, string_msg
+from mapg_robot.msgs.typestore import deserialize, msg_class
+from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
+from mapg_robot.nodes.commands import CANCEL, Command, CommandIds, is_question, parse_command, stop_kind
+from mapg_robot.nodes.goal_msgs import candidates_path_msg, density_grid_msg, goal_candidates, goal_pose_msg
+from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
+from mapg_robot.nodes.live_map import LiveGraph, freespace_from_grid
+from mapg_robot.nodes.results import grounded_message, grounding_result_doc
+from mapg_robot.nodes.work import WorkQueue
+
+log = logging.getLogger(__name__)
+STRING, OCCUPANCY_GRID = "std_msgs/msg/String", "nav_msgs/msg/OccupancyGrid"
+ERROR_HOLD_S = 10.0
+
+
+class GroundingNode(Node):
+    """See the module docstring. `map_path` = a fixed map instead of the mapping node's."""
+
+    def __init__(self, cfg, bus=None, map_path: str | Path | None = None, grounder=None):
+        from mapg_robot.config.grounding import GroundingConfig
+        from mapg_robot.grounding.pipeline import Grounder
+
+        gn, mn = cfg.grounding_node, cfg.mapping_node
+        self.gcfg = GroundingConfig.from_app(cfg)
+        self.source = None
+        if map_path is not None:  # before the bus opens: a bad map leaves nothing behind
+            from mapg_robot.grounding.sources import load_source
+
+            self.source = load_source(map_path, self.gcfg)
+        self.grounder = grounder or Grounder(self.gcfg)
+        super().__init__("grounding", bus=bus, bus_config=cfg.bus, status_topic=gn.status_topic,
+                         status_hz=gn.status_hz)
+        self.cfg, self.gn, self.frame = cfg, gn, cfg.robot.frames.map
+        self.ids = CommandIds()
+        self.commands = WorkQueue(gn.queue_max_commands)
+        self.live = LiveGraph()
+        self._deltas: deque[bytes] = deque(maxlen=10_000)
+        self._need_query = self.source is None
+        self._next_query_s = 0.0
+        self._fs = self.source.freespace if self.source is not None else None
+        self._fs_key: tuple[int, int] | None = None  # (graph version, map version) the free space was built from
+        self.pose = LatestPose(self.frame)
+        self.map_in = LatestCdr()
+        self._lock = threading.Lock()
+        self.handled = self.grounded = self.stops = self.errors = 0
+        self._epoch = 0  # +1 on every stop / cancel: a command grounded across one publishes no goal
+        self.last: dict[str, Any] | None = None  # the newest result record
+        self.last_error: str | None = None
+        self.last_error_s = 0.0
+        self.latencies_ms: deque[float] = deque(maxlen=1000)
+
+        self.result_pub = self.bus.publisher(gn.result_topic, STRING)
+        self.density_pub = self.bus.publisher(gn.goal_density_topic, OCCUPANCY_GRID)
+        self.goal_pub = self.bus.publisher(gn.goal_pose_topic, POSE_STAMPED)
+        self.candidates_pub = self.bus.publisher(gn.goal_candidates_topic, "nav_msgs/msg/Path")
+        self.stop_pub = self.bus.publisher(gn.stop_topic, gn.stop_msgtype)
+        self.cancel_pub = self.bus.publisher(gn.cancel_topic, STRING)
+        self._subs.append(self.bus.subscribe_cdr(gn.command_topic, STRING, self._on_command_topic))
+        self._subs.append(self.bus.subscribe_cdr(mn.pose_topic, POSE_STAMPED, self.pose))
+        if self.source is None:
+            self._subs.append(self.bus.subscribe_cdr(mn.map_topic, OCCUPANCY_GRID, self.map_in))
+            self._subs.append(self.bus.subscribe_cdr(mn.graph_updates_topic, STRING,
+                                                     lambda cdr, _info: self._deltas.append(cdr)))
+        try:  # replies are sent later from the worker: the Zenoh thread only enqueues the query
+            self._queryable = self.bus.session.declare_queryable(gn.command_key, self._on_query)
+        except Exception as exc:
+            if self._owns_bus:
+                self.bus.close()
+            raise MapgError(f"could not declare the command queryable '{gn.command_key}': {exc}") from exc
+        self.thread(self._work, "worker")
+
+    # ---------------------------------------------------------------- Zenoh callbacks (light)
+    def _on_command_topic(self, cdr: bytes, info) -> None:
+        try:
+            text = deserialize(cdr, STRING).data
+        except Exception:
+            self._error("a message on the command topic does not decode as std_msgs/String")
+            return
+        self._receive(text, "topic", info.recv_time_ns, None)
+
+    def _on_query(self, query) -> None:
+        payload = query.payload.to_bytes() if query.payload is not None else None
+        self._receive(payload, "query", time.time_ns(), query)
+
+    def _receive(self, payload, source: str, recv_ns: int, query) -> None:
+        try:
+            cmd = parse_command(payload, self.ids, source, recv_ns)
+        except MapgError as exc:
+            cmd = Command(payload.decode("utf-8", "replace") if isinstance(payload, bytes) else str(payload or ""),
+                          self.ids.next(), recv_ns, source)
+            self._finish(cmd, grounding_result_doc(cmd, "error", str(exc), kind="bad_command"), query)
+            return
+        kind = stop_kind(cmd.text)
+        if kind is not None:
+            self._stop(cmd, kind, query)
+            return
+        self.commands.put((cmd, query), key=source)
+
+    def _stop(self, cmd: Command, kind: str, query) -> None:
+        """Stop / cancel at once (this thread), drop the commands still waiting, then say so."""
+        with self._lock:  # a goal being grounded now is not published after this (see _work)
+            self._epoch += 1
+        if kind == CANCEL:
+            self.cancel_pub.publish(string_msg(f"cancel: operator command '{cmd.text}'"))
+        else:
+            self.stop_pub.publish(msg_class(self.gn.stop_msgtype)(**({"data": cmd.text}
+                                                                    if self.gn.stop_msgtype.endswith("String") else {})))
+        dropped = []
+        while (got := self.commands.get(0.0)) is not None:
+            dropped.append(got[0])
+        self.stops += 1
+        what = "stopping" if kind != CANCEL else "cancelling the motion"
+        doc = grounding_result_doc(cmd, "stopped", f"{what} now" + (f"; {len(dropped)} waiting commands dropped"
+                                                                     if dropped else ""), kind=kind)
+        for old, q in dropped:
+            self._finish(old, grounding_result_doc(old, "error", f"dropped: '{cmd.text}' came after it", kind="busy"), q)
+        self._finish(cmd, doc, query)
+
+    # ---------------------------------------------------------------- worker
+    def _work(self) -> None:
+        self.grounder.warm_up()
+        warm = False
+        while not self.stop_event.is_set():
+            self._sync_graph()
+            if not warm and self._graph() is not None and self._fs is not None:
+                warm = self._warm_up()
+            got = self.commands.get(timeout_s=0.05)
+            try:
+                self._refresh_freespace()
+            except MapgError as exc:
+                self._error(f"the live map cannot be used for grounding: {exc}")
+            if got is None:
+                continue
+            cmd, query = got[0]
+            with self._lock:
+                epoch = self._epoch
+            t0 = time.perf_counter()
+            doc, goal = self._ground(cmd)
+            doc["elapsed_ms"] = round(1e3 * (time.perf_counter() - t0), 3)
+            with self._lock:
+                stopped = epoch != self._epoch
+            if stopped and goal is not None and doc["will_move"]:  # a stop came while grounding: it wins
+                goal = (goal[0], [])
+                doc.update(will_move=False, candidates=[], message=doc["message"] + "; not sent: a stop came first")
+            self._finish(cmd, doc, query)
+            if goal is not None:  # after the result: the planner finds the command id by the stamp
+                with self._lock:  # no stop between the check and the goal going out
+                    if epoch != self._epoch:
+                        goal = (goal[0], [])
+                    self._publish_goal(cmd, *goal)
+
+    def _sync_graph(self) -> None:
+        """Live mode: query the whole graph when needed (retrying), else apply the deltas that came."""
+        from mapg_robot.nodes.graph_delta import DeltaError
+
+        if self.source is not None:
+            return
+        now = time.monotonic()
+        if self._need_query and now >= self._next_query_s:
+            try:
+                self.live.reset(json.loads(self.bus.query(self.cfg.mapping_node.graph_key, timeout_s=0.25)))
+                self._need_query = False
+            except (MapgError, ValueError) as exc:
+                self._next_query_s = now + self.gn.graph_retry_s
+                log.debug("scene graph not available: %s", exc)
+        while self._deltas:
+            cdr = self._deltas.popleft()
+            try:
+                self.live.apply(json.loads(deserialize(cdr, STRING).data))
+            except DeltaError:
+                self._need_query, self._next_query_s = True, 0.0  # a delta was missed: the whole graph again
+            except Exception as exc:  # undecodable delta: the next query repairs the graph
+                self._error(f"a scene-graph delta was rejected: {exc}")
+                self._need_query = True
+
+    def _refresh_freespace(self) -> None:
+        """Live mode: rebuild the free space when the graph or /map changed since the last build."""
+        if self.source is not None or self.live.doc is None:
+            return
+        cdr, map_version = self.map_in.get()
+        key = (self.live.version, map_version)
+        if cdr is None or key == self._fs_key:
+            return
+        grid, res, origin = occupancy_grid_to_numpy(deserialize(cdr, OCCUPANCY_GRID))
+        p = self.cfg.planner
+        fs = freespace_from_grid(self.live.graph, grid, res, origin, self.gcfg, p.occupied_threshold, p.free_threshold)
+        self._fs, self._fs_key = fs, key
+
+    def _warm_up(self) -> bool:
+        """Ground one command on the first map, unpublished, so lazy loading is not the operator's wait."""
+        graph = self._graph()
+        label = next((o.label for o in graph.objects.values()), None)
+        if label is not None:
+            try:
+                self.grounder.ground(f"go to the {label}", graph, self._fs, None)
+            except MapgError as exc:
+                log.debug("warm-up grounding failed: %s", exc)
+        return True
+
+    @property
+    def graph_version(self) -> int | None:
+        """Version of the live graph in use (None with a fixed map, -1 before the first)."""
+        return None if self.source is not None else self.live.version
+
+    @property
+    def ready(self) -> bool:
+        """A graph and free space built from it are in hand (commands can be grounded)."""
+        if self.source is not None:
+            return True
+        return self._fs is not None and self._fs_key is not None and self._fs_key[0] == self.live.version
+
+    def _graph(self):
+        return self.source.graph if self.source is not None else self.live.graph
+
+    def _ground(self, cmd: Command) -> tuple[dict[str, Any], tuple | None]:
+        """(the result record, (GroundingResult, candidates) to publish or None)."""
+        graph, fs = self._graph(), self._fs
+        pose = self.pose.latest
+        robot = pose.xyyaw if pose is not None else None
+        version = None if self.source is not None else self.live.version
+        common = {"robot_pose": robot, "graph_version": version, "ledger": self.gn.result_ledger}
+        if graph is None or fs is None:
+            what = (f"the scene graph of the mapping node ({self.cfg.mapping_node.graph_key})" if graph is None
+                    else f"an occupancy grid on {self.cfg.mapping_node.map_topic}")
+            doc = grounding_result_doc(cmd, "error", f"no map yet: waiting for {what}; nothing will move",
+                                       kind="no_map", **common)
+            self._cancel_if_moving(cmd, doc)
+            return doc, None
+        try:
+            res = self.grounder.ground(cmd.text, graph, fs, robot)
+        except MapgError as exc:
+            doc = grounding_result_doc(cmd, "error", str(exc), kind="bad_command", **common)
+            self._cancel_if_moving(cmd, doc)
+            return doc, None
+        parse = res.ledger.sections.get("parse") or {}
+        question = is_question(cmd.text, res.type, parse.get("verb"))
+        if res.status != "grounded":
+            doc = grounding_result_doc(cmd, "clarification", res.clarification or "I need more detail", res, **common)
+            if not question:
+                self._cancel_if_moving(cmd, doc)
+            return doc, None
+        move = (not question or self.gn.drive_on_questions) and (res.nav_pose is not None or bool(res.waypoints))
+        cands = goal_candidates(res, self.cfg.planner.max_goals, robot) if move else []
+        doc = grounding_result_doc(cmd, "grounded", grounded_message(res, move), res, will_move=move,
+                                   candidates=cands, **common)
+        self.grounded += 1
+        return doc, (res, cands)
+
+    def _publish_goal(self, cmd: Command, res, cands: list) -> None:
+        t = cmd.recv_ns
+        if res.density is not None:
+            self.density_pub.publish(density_grid_msg(res.density, t, self.frame))
+        if res.nav_pose is not None:
+            self.goal_pub.publish(goal_pose_msg(res.nav_pose, t, self.frame))
+        if cands:  # last: the planner starts on this one
+            self.candidates_pub.publish(candidates_path_msg(cands, t, self.frame))
+
+    def _cancel_if_moving(self, cmd: Command, doc: dict[str, Any]) -> None:
+        if self.gn.cancel_on_failure:
+            self.cancel_pub.publish(string_msg(f"cancel: command {cmd.id} ('{cmd.text}') was not grounded"))
+            doc["message"] += "; any motion in progress is cancelled"
+
+    def _finish(self, cmd: Command, doc: dict[str, Any], query) -> None:
+        """Publish the result record, answer the query (if any), count."""
+        text = json.dumps(doc, ensure_ascii=False, separators=(",", ":"))
+        with self._lock:
+            self.handled += 1
+            self.last = doc
+            if doc["status"] == "error":
+                self.errors += 1
+            self.latencies_ms.append(1e-6 * (time.time_ns() - cmd.recv_ns))
+        try:
+            self.result_pub.publish(string_msg(text))
+        except MapgError as exc:  # the bus is closing
+            log.debug("result of %s not published: %s", cmd.id, exc)
+        if query is not None:
+            try:
+                query.reply(str(query.key_expr), text, encoding="application/json")
+            except Exception as exc:  # the caller gave up (timeout) or the session closed
+                log.debug("reply to %s not sent: %s", cmd.id, exc)
+            finally:
+                query.drop()
+
+    def _error(self, message: str) -> None:
+        self.last_error, self.last_error_s = message, time.monotonic()
+
+    # ---------------------------------------------------------------- life cycle, status
+    def close(self, join_timeout_s: float = 5.0) -> None:
+        if not self._closed:
+            self.stop()
+            try:
+                self._queryable.undeclare()
+            except Exception as exc:  # the session is already gone
+                log.debug("command queryable not undeclared: %s", exc)
+        super().close(join_timeout_s)
+
+    def status(self) -> NodeStatus:
+        graph = self._graph()
+        last = self.last or {}
+        values = {"commands": self.handled, "grounded": self.grounded, "stops": self.stops, "errors": self.errors,
+                  "queued": len(self.commands), "dropped": self.commands.stats.dropped,
+                  "graph_version": None if self.source is not None else self.live.version,
+                  "objects": 0 if graph is None else len(graph.objects),
+                  "map": "fixed" if self.source is not None else ("yes" if self._fs is not None else "no"),
+                  "poses": self.pose.received, "last_command": last.get("query", ""),
+                  "last_status": last.get("status", ""), "last_ms": last.get("elapsed_ms")}
+        if self.failure:
+            return NodeStatus(ERROR, self.failure, values)
+        if self.last_error is not None and time.monotonic() - self.last_error_s < ERROR_HOLD_S:
+            return NodeStatus(ERROR, self.last_error, values)
+        if graph is None:
+            return NodeStatus(WARN, f"waiting for the scene graph on {self.cfg.mapping_node.graph_key}", values)
+        if self._fs is None:
+            return NodeStatus(WARN, f"waiting for the occupancy grid on {self.cfg.mapping_node.map_topic}", values)
+        return NodeStatus(OK, f"ready: {len(graph.objects)} objects, {len(graph.rooms)} rooms", values)

@@ -1,0 +1,277 @@
+"""The live planner node: goal candidates in, a collision-free path and a ruckig trajectory out.
+
+Inputs: `grounding_node.goal_candidates_topic` (nav_msgs/Path: the goals in order; the newest
+pre-empts any still waiting), the occupancy grid `mapping_node.map_topic` (or a fixed map folder /
+Nav2 YAML, `map_path`), the robot pose `mapping_node.pose_topic`, the base command actually sent
+(`robot.base.cmd_vel_topic`, for the start velocity of a plan made while moving), the stop and
+cancel topics (drop what waits and what is being planned) and the grounding results (only to
+name the command id in the outcome).
+
+For each goal message: a Costmap of the newest grid (rebuilt only when it changed; built while
+idle), `motion.planner.Planner.plan(start = latest pose, goals)` falling back down the list,
+then `motion.trajectory.time_parameterize(path, start_velocity)`; the start velocity is the last
+/cmd_vel (base_link) rotated into `map` when it is younger than the base's command timeout, so
+a new command pre-empts a motion smoothly. Publishes `planner_node.path_topic` (nav_msgs/Path),
+`trajectory_topic` (MultiDOFJointTrajectory sampled at `trajectory.sample_hz`; header stamp = the
+stamp of the pose the plan starts from, the trajectory's t = 0) and the outcome JSON
+(`nodes/results.py`, mapg-plan-result/1) on `plan_result_topic`, failures with their reasons.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from collections import OrderedDict, deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.errors import MapgError
+from mapg_robot.msgs.nav import string_msg, twist_to_array
+from mapg_robot.msgs.typestore import deserialize
+from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
+from mapg_robot.nodes.goal_msgs import candidates_from_path
+from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
+from mapg_robot.nodes.results import plan_result_doc
+from mapg_robot.nodes.work import WorkQueue
+
+log = logging.getLogger(__name__)
+STRING, OCCUPANCY_GRID, PATH, TWIST = ("std_msgs/msg/String", "nav_msgs/msg/OccupancyGrid", "nav_msgs/msg/Path",
+                                       "geometry_msgs/msg/Twist")
+TRAJECTORY = "trajectory_msgs/msg/MultiDOFJointTrajectory"
+ERROR_HOLD_S = 10.0
+
+
+def fixed_costmap(path: str | Path, planner_cfg):
+    """The Costmap of a fixed map: a map folder, its map.yaml / map.pgm, or a simulator GT JSON's sibling YAML."""
+    from mapg_robot.motion.costmap import Costmap
+
+    p = Path(path)
+    if p.suffix.lower() == ".json":
+        p = p.with_suffix(".yaml") if p.name != "scene_graph.json" else p.parent
+    return Costmap.from_map(p, **planner_cfg.costmap_kwargs())
+
+
+class PlannerNode(Node):
+    """See the module docstring. `map_path` = a fixed map instead of the live /map."""
+
+    def __init__(self, cfg, bus=None, map_path: str | Path | None = None):
+        pn, gn, mn = cfg.planner_node, cfg.grounding_node, cfg.mapping_node
+        self._fixed = fixed_costmap(map_path, cfg.planner) if map_path is not None else None
+        super().__init__("planner", bus=bus, bus_config=cfg.bus, status_topic=pn.status_topic, status_hz=pn.status_hz)
+        self.cfg, self.pn, self.frame = cfg, pn, cfg.robot.frames.map
+        self.goals = WorkQueue(1)  # keep-last: a newer goal pre-empts one still waiting
+        self.pose = LatestPose(self.frame)
+        self.map_in = LatestCdr()
+        self._planner = None
+        self._planner_version = -1
+        self._epoch = 0  # +1 on every stop / cancel: plans begun before it are dropped
+        self._cmd_vel: tuple[np.ndarray, int] | None = None  # (vx, vy, wz base_link, receipt ns)
+        self._ids: OrderedDict[int, str] = OrderedDict()  # goal stamp ns -> command id
+        self._lock = threading.Lock()
+        self._ids_cond = threading.Condition(self._lock)
+        self.planned = self.failed = self.dropped_by_stop = 0
+        self.last: dict[str, Any] | None = None
+        self.last_error: str | None = None
+        self.last_error_s = 0.0
+        self.plan_ms: deque[float] = deque(maxlen=1000)
+        self.smooth_ms: deque[float] = deque(maxlen=1000)
+
+        self.path_pub = self.bus.publisher(pn.path_topic, PATH)
+        self.traj_pub = self.bus.publisher(pn.trajectory_topic, TRAJECTORY)
+        self.result_pub = self.bus.publisher(pn.plan_result_topic, STRING)
+        self.cancel_pub = self.bus.publisher(gn.cancel_topic, STRING)
+        sub = self.bus.subscribe_cdr
+        self._subs += [
+            sub(gn.goal_candidates_topic, PATH, self._on_goals),
+            sub(mn.pose_topic, POSE_STAMPED, self.pose),
+            sub(cfg.robot.base.cmd_vel_topic, TWIST, self._on_cmd_vel),
+            sub(gn.stop_topic, gn.stop_msgtype, lambda _c, _i: self._on_stop("stop")),
+            sub(gn.cancel_topic, STRING, lambda _c, _i: self._on_stop("cancel")),
+            sub(gn.result_topic, STRING, self._on_grounding_result),
+        ]
+        if self._fixed is None:
+            self._subs.append(sub(mn.map_topic, OCCUPANCY_GRID, self.map_in))
+        self.thread(self._work, "worker")
+
+    # ---------------------------------------------------------------- callbacks (light)
+    def _on_goals(self, cdr: bytes, info) -> None:
+        with self._lock:
+            epoch = self._epoch
+        self.goals.put((cdr, info.recv_time_ns, epoch), len(cdr))
+
+    def _on_cmd_vel(self, cdr: bytes, info) -> None:
+        try:
+            v = twist_to_array(deserialize(cdr, TWIST))
+        except Exception:
+            return
+        with self._lock:
+            self._cmd_vel = (v, info.recv_time_ns)
+
+    def _on_stop(self, kind: str) -> None:
+        with self._lock:
+            self._epoch += 1
+        while self.goals.get(0.0) is not None:
+            self.dropped_by_stop += 1
+
+    def _on_grounding_result(self, cdr: bytes, _info) -> None:
+        try:
+            doc = json.loads(deserialize(cdr, STRING).data)
+            stamp, cid = int(doc["stamp_ns"]), str(doc["command_id"])
+        except Exception:  # not a result record: nothing to name
+            return
+        with self._lock:
+            self._ids[stamp] = cid
+            while len(self._ids) > 256:
+                self._ids.popitem(last=False)
+            self._ids_cond.notify_all()
+
+    def command_id(self, stamp_ns: int, wait_s: float = 0.2) -> str | None:
+        """The command id of a goal stamp, from the grounding results (published just before the goal; their
+        callback may run a little after the goal's, so wait up to `wait_s`); None when none came."""
+        with self._ids_cond:
+            self._ids_cond.wait_for(lambda: stamp_ns in self._ids, wait_s)
+            return self._ids.get(stamp_ns)
+
+    # ---------------------------------------------------------------- worker
+    def _work(self) -> None:
+        while not self.stop_event.is_set():
+            got = self.goals.get(timeout_s=0.05)
+            t0 = time.perf_counter()
+            try:
+                self._refresh_planner()
+            except MapgError as exc:
+                self._error(f"the occupancy grid cannot be planned on: {exc}")
+            if got is not None:
+                self._handle(*got[0], waited_ms=1e3 * (got[1] + time.perf_counter() - t0))
+
+    def _refresh_planner(self) -> None:
+        from mapg_robot.motion.planner import Planner
+
+        if self._fixed is not None:
+            if self._planner is None:
+                self._planner = Planner(self._fixed, self.cfg.planner, self.cfg.robot.base)
+            return
+        cdr, version = self.map_in.get()
+        if cdr is None or version == self._planner_version:
+            return
+        self._planner = Planner.for_msg(deserialize(cdr, OCCUPANCY_GRID), self.cfg.planner, self.cfg.robot.base)
+        self._planner_version = version
+
+    @property
+    def has_map(self) -> bool:
+        """A costmap to plan on is in hand."""
+        return self._planner is not None
+
+    def start_velocity(self, yaw: float, now_ns: int | None = None) -> np.ndarray:
+        """(3,) vx, vy, wz in `map` of the last /cmd_vel at heading `yaw`; zero when older than the base timeout."""
+        from drivers.base import BaseCommand
+        from mapg_robot.motion.follower import base_velocity_in_map
+
+        with self._lock:
+            cv = self._cmd_vel
+        now = time.time_ns() if now_ns is None else now_ns
+        if cv is None or (now - cv[1]) * 1e-9 > self.cfg.robot.base.cmd_timeout_s:
+            return np.zeros(3)
+        return base_velocity_in_map(BaseCommand(*map(float, cv[0])), yaw)
+
+    def _handle(self, cdr: bytes, recv_ns: int, epoch: int, waited_ms: float = 0.0) -> None:
+        from mapg_robot.motion.planner import PlanningError
+        from mapg_robot.motion.trajectory import TrajectoryError, time_parameterize
+
+        t0 = time.perf_counter()
+        try:
+            goals, stamp = candidates_from_path(deserialize(cdr, PATH), self.frame)
+        except Exception as exc:
+            self._error(f"a goal-candidates message was rejected: {exc}")
+            return
+        out = dict(command_id=self.command_id(stamp, 0.0), goal_stamp_ns=stamp, waited_ms=waited_ms)
+        pose = self.pose.latest
+        if self._planner is None:
+            return self._fail("no_map", f"no occupancy grid on {self.cfg.mapping_node.map_topic} yet: nothing "
+                              "planned", out)
+        if pose is None:
+            return self._fail("no_pose", f"no robot pose on {self.cfg.mapping_node.pose_topic} yet: nothing "
+                              "planned", out)
+        start = np.array(pose.xyyaw)
+        v0 = self.start_velocity(start[2])
+        out.update(start_xyyaw=start, start_velocity=v0, pose_age_s=(time.time_ns() - pose.recv_ns) * 1e-9)
+        try:
+            plan = self._planner.plan(start, goals)
+        except PlanningError as exc:
+            return self._fail("failed", str(exc), {**out, "tried": exc.tried, "plan_ms": 1e3 * (time.perf_counter() - t0)})
+        t1 = time.perf_counter()
+        try:
+            traj = time_parameterize(plan.path_xyyaw, self.cfg.robot.base, self.cfg.trajectory, start_velocity=v0)
+        except TrajectoryError as exc:
+            return self._fail("failed", f"the planned path cannot be time-parameterised: {exc}", {**out, "plan": plan})
+        t2 = time.perf_counter()
+        if out["command_id"] is None:
+            out["command_id"] = self.command_id(stamp)
+        with self._lock:
+            stale = epoch != self._epoch
+        if stale:  # a stop came while planning: nothing goes out
+            self.dropped_by_stop += 1
+            self._publish(plan_result_doc("cancelled", "a stop or cancel arrived while planning; nothing sent",
+                                          plan=plan, plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), **out))
+            return
+        from mapg_robot.msgs.trajectory import trajectory_msgs_of
+
+        path_msg, traj_msg = trajectory_msgs_of(traj, self.cfg.trajectory.sample_hz, pose.stamp_ns, self.frame)
+        self.traj_pub.publish(traj_msg)  # first: the control node starts on it
+        self.path_pub.publish(path_msg)
+        total = 1e-6 * (time.time_ns() - recv_ns)  # candidates received -> trajectory published
+        self.planned += 1
+        self.plan_ms.append(1e3 * (t1 - t0))
+        self.smooth_ms.append(1e3 * (t2 - t1))
+        g = plan.goal_xyyaw
+        msg = (f"{plan.status}: {plan.length_m:.2f} m to goal {plan.goal_index} ({g[0]:.2f}, {g[1]:.2f}) in "
+               f"{traj.duration:.1f} s")
+        self._publish(plan_result_doc(plan.status, msg, plan=plan, trajectory=traj, trajectory_stamp_ns=pose.stamp_ns,
+                                      plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), total_ms=total, **out))
+
+    def _fail(self, status: str, message: str, fields: dict[str, Any]) -> None:
+        self.failed += 1
+        if fields.get("command_id") is None:
+            fields["command_id"] = self.command_id(fields["goal_stamp_ns"])
+        if self.pn.cancel_on_failure:
+            self.cancel_pub.publish(string_msg(f"cancel: the goal of command {fields.get('command_id')} cannot be "
+                                               f"planned ({status})"))
+            message += "; any motion in progress is cancelled"
+        self._publish(plan_result_doc(status, message, **fields))
+
+    def _publish(self, doc: dict[str, Any]) -> None:
+        with self._lock:
+            self.last = doc
+        try:
+            self.result_pub.publish(string_msg(json.dumps(doc, separators=(",", ":"))))
+        except MapgError as exc:  # the bus is closing
+            log.debug("plan result not published: %s", exc)
+
+    def _error(self, message: str) -> None:
+        self.last_error, self.last_error_s = message, time.monotonic()
+
+    # ---------------------------------------------------------------- status
+    def status(self) -> NodeStatus:
+        last = self.last or {}
+        from mapg_robot.bench.stats import percentile
+
+        pct = (lambda a, q: percentile(a, q, 1))
+        values = {"planned": self.planned, "failed": self.failed, "dropped_by_stop": self.dropped_by_stop,
+                  "map": "fixed" if self._fixed is not None else ("yes" if self._planner is not None else "no"),
+                  "poses": self.pose.received, "last_status": last.get("status", ""),
+                  "last_plan_ms": last.get("plan_ms"), "last_smooth_ms": last.get("smooth_ms"),
+                  "plan_p50_ms": pct(self.plan_ms, 50), "plan_p95_ms": pct(self.plan_ms, 95),
+                  "smooth_p95_ms": pct(self.smooth_ms, 95)}
+        if self.failure:
+            return NodeStatus(ERROR, self.failure, values)
+        if self.last_error is not None and time.monotonic() - self.last_error_s < ERROR_HOLD_S:
+            return NodeStatus(ERROR, self.last_error, values)
+        if self._planner is None:
+            return NodeStatus(WARN, f"waiting for the occupancy grid on {self.cfg.mapping_node.map_topic}", values)
+        if last.get("status") in ("failed", "no_pose"):
+            return NodeStatus(WARN, last.get("message", ""), values)
+        return NodeStatus(OK, "ready" if not last else last.get("message", "ready"), values)

@@ -1,0 +1,119 @@
+"""The live runtime: mapping, grounding, planner and control nodes in one process on one bus (`mapg run`).
+
+    rt = Runtime(cfg)                 # builds the nodes (bad config / map / calibration: MapgError, nothing open)
+    rt.start(); ...; rt.summary()     # one dict per node: level, message, key values
+    rt.close()                        # control first (zero velocity), then the others, then the bus
+
+`nodes` picks a subset (one node per process is `mapg node <name>`); `map_path` gives the
+grounding and planner nodes a fixed map (a map folder, or a simulator GT JSON with its YAML)
+instead of the mapping node's graph and /map; the mapping node still provides the pose unless
+it is left out (then another source must publish `mapping_node.pose_topic`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from mapg_robot.errors import MapgError
+
+NODE_NAMES = ("mapping", "grounding", "planner", "control")
+SHUTDOWN_ORDER = ("control", "planner", "grounding", "mapping")  # the base gets its zero first
+
+
+def parse_nodes(text: str | None) -> tuple[str, ...]:
+    """Node names from 'mapping,grounding,...' (None / empty = all), in start order; MapgError otherwise."""
+    if not text:
+        return NODE_NAMES
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in NODE_NAMES]
+    if bad or not names:
+        what = ", ".join(bad) if bad else repr(text)
+        raise MapgError(f"unknown node(s) {what}; choose from {', '.join(NODE_NAMES)}")
+    return tuple(n for n in NODE_NAMES if n in names)
+
+
+def build_node(name: str, cfg, bus=None, map_path: str | Path | None = None):
+    """One node by name; `bus` shared (else the node opens its own from cfg.bus)."""
+    if name == "mapping":
+        from mapg_robot.nodes.mapping_node import MappingNode
+
+        return MappingNode(cfg, bus=bus)
+    if name == "grounding":
+        from mapg_robot.nodes.grounding_node import GroundingNode
+
+        return GroundingNode(cfg, bus=bus, map_path=map_path)
+    if name == "planner":
+        from mapg_robot.nodes.planner_node import PlannerNode
+
+        return PlannerNode(cfg, bus=bus, map_path=map_path)
+    if name == "control":
+        from mapg_robot.nodes.control_node import ControlNode
+
+        return ControlNode(cfg, bus=bus)
+    raise MapgError(f"unknown node '{name}'; choose from {', '.join(NODE_NAMES)}")
+
+
+class Runtime:
+    """Several nodes sharing one Bus (see the module docstring)."""
+
+    def __init__(self, cfg, nodes: tuple[str, ...] = NODE_NAMES, map_path: str | Path | None = None, bus=None):
+        from mapg_robot.bus.session import Bus
+
+        self.cfg = cfg
+        self._owns_bus = bus is None
+        self.bus = bus if bus is not None else Bus(cfg.bus)
+        self.nodes: dict[str, Any] = {}
+        try:
+            for name in nodes:
+                self.nodes[name] = build_node(name, cfg, self.bus, map_path)
+        except BaseException:
+            self.close()
+            raise
+
+    def start(self) -> None:
+        for node in self.nodes.values():
+            node.start()
+
+    def stop(self) -> None:
+        """Ask every node to stop (signal-handler safe: sets events only)."""
+        for node in self.nodes.values():
+            node.stop()
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """True once any node stopped (a signal, or a node whose worker died)."""
+        import time
+
+        end = None if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            if any(n.stop_event.is_set() for n in self.nodes.values()):
+                return True
+            if end is not None and time.monotonic() >= end:
+                return False
+            time.sleep(0.05)
+
+    @property
+    def failures(self) -> list[str]:
+        return [n.failure for n in self.nodes.values() if n.failure]
+
+    def close(self) -> None:
+        """Close the nodes, control first (it sends zero velocity), then the bus."""
+        for name in sorted(self.nodes, key=lambda n: SHUTDOWN_ORDER.index(n) if n in SHUTDOWN_ORDER else 99):
+            self.nodes[name].close()
+        if self._owns_bus and not self.bus.closed:
+            self.bus.close()
+
+    def __enter__(self) -> "Runtime":
+        self.start()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    def summary(self) -> dict[str, dict[str, Any]]:
+        """name -> {level, message, values} of every node (their status() now)."""
+        out = {}
+        for name, node in self.nodes.items():
+            st = node.status()
+            out[name] = {"level": st.level, "message": st.message, "values": st.values}
+        return out
