@@ -11,7 +11,7 @@ import sys
 import typer
 
 from mapg_robot import __version__
-from mapg_robot.cli import bench_cmd, config_cmd, convert_cmd, demo_cmd, eval_cmd, export_cmd, ground_cmd, log_cmds, map_cmd, node_cmd, parse_cmd, run_cmd, sim_cmd
+from mapg_robot.cli import bench_cmd, config_cmd, console_cmd, convert_cmd, demo_cmd, eval_cmd, export_cmd, ground_cmd, log_cmds, map_cmd, node_cmd, parse_cmd, run_cmd, sim_cmd
 from mapg_robot.cli.common import configure_logging, debug, err_console
 
 app = typer.Typer(
@@ -42,6 +42,7 @@ app.command("map")(map_cmd.map_log)
 app.command("ground")(ground_cmd.ground)
 app.command("demo")(demo_cmd.demo)
 app.command("run")(run_cmd.run)
+app.command("console")(console_cmd.console_cmd)
 app.add_typer(config_cmd.app, name="config")
 app.add_typer(bench_cmd.app, name="bench")
 app.add_typer(node_cmd.app, name="node")

@@ -15,6 +15,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mapg_robot.config.bus import BusConfig
+from mapg_robot.config.console import ConsoleConfig
 from mapg_robot.config.grounding import MapSourceConfig, VerifierConfig
 from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.config.orchestrator import OrchestratorConfig
@@ -58,6 +59,7 @@ class AppConfig(BaseModel):
     planner: PlannerConfig = PlannerConfig()
     trajectory: TrajectoryConfig = TrajectoryConfig()
     control: ControlConfig = ControlConfig()
+    console: ConsoleConfig = ConsoleConfig()
 
     @model_validator(mode="after")
     def _cross_sections(self) -> "AppConfig":
