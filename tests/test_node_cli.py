@@ -30,8 +30,8 @@ def test_run_drives_the_base_and_sigterm_sends_zero_then_exits_0(loopback_endpoi
     from mapg_robot.msgs.geometry import se2_matrix
     from mapg_robot.msgs.nav import pose_stamped_msg
 
-    proc = subprocess.Popen([sys.executable, "-m", "mapg_robot", "run", "--map", str(GT),
-                             "--nodes", "grounding,planner,control"], cwd=REPO, env=_env(loopback_endpoint, True),
+    proc = subprocess.Popen([sys.executable, "-m", "mapg_robot", "run", "--map", str(GT)],  # no mapping node
+                            cwd=REPO, env=_env(loopback_endpoint, True),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     probe = Bus(BusConfig(connect=[loopback_endpoint], multicast_scouting=False, domain_id=30, node_name="probe"))
     twists, done = Inbox(), threading.Event()
@@ -55,7 +55,7 @@ def test_run_drives_the_base_and_sigterm_sends_zero_then_exits_0(loopback_endpoi
         assert proc.returncode == 0, err[-2000:]
         after = [m for t, m in twists.items() if t > t_term]
         assert after and after[-1].linear.x == after[-1].linear.y == after[-1].angular.z == 0.0
-        assert "control" in out and "grounding" in out  # the final status lines
+        assert "control" in out and "grounding" in out and "mapping" not in out  # the final status lines
     finally:
         done.set()
         if proc.poll() is None:

@@ -32,8 +32,10 @@ def node_line(name: str, st: dict[str, Any]) -> str:
     if name == "grounding":
         last = f"'{escape(str(g('last_command', '')))}' -> {g('last_status', '')} ({g('last_ms')} ms)" \
             if g("last_command") else "no command yet"
+        version = g("graph_version")
+        graph = "fixed map" if version is None else (f"graph v{version}" if version >= 0 else "no graph")
         body = (f"{g('commands', 0)} commands, {g('grounded', 0)} grounded, {g('stops', 0)} stops | "
-                f"{g('objects', 0)} objects (graph v{g('graph_version')}) | last {last}")
+                f"{g('objects', 0)} objects ({graph}) | last {last}")
     elif name == "planner":
         body = (f"{g('planned', 0)} planned, {g('failed', 0)} failed | plan p50 {g('plan_p50_ms')} / p95 "
                 f"{g('plan_p95_ms')} ms, smooth p95 {g('smooth_p95_ms')} ms | last {g('last_status') or '-'}")
@@ -79,9 +81,11 @@ def run(
     config: ConfigOpt = None,
     map_path: Annotated[Optional[Path], typer.Option(
         "--map", "-m", help="Ground and plan in this fixed map (map folder, or simulator GT JSON beside its YAML) "
-                            "instead of the mapping node's live graph and /map.")] = None,
+                            "instead of the mapping node's live graph and /map; the pose must come in that map's "
+                            "frame on mapping_node.pose_topic (a localiser), so the mapping node is left out.")] = None,
     nodes: Annotated[Optional[str], typer.Option(
-        "--nodes", help="Comma-separated subset of mapping,grounding,planner,control (default: all four).")] = None,
+        "--nodes", help="Comma-separated subset of mapping,grounding,planner,control (default: all four; with "
+                        "--map: grounding,planner,control).")] = None,
     duration: Annotated[float, typer.Option("--duration", "-d", help="Stop after this many seconds (0 = until Ctrl-C / SIGTERM).")] = 0.0,
     report: Annotated[Optional[Path], typer.Option("--report", help="On exit, write every node's final status as JSON.")] = None,
 ) -> None:
@@ -96,16 +100,17 @@ def run(
 
       mapg run -c configs/ai_worker.yaml
 
-      mapg run -c configs/loopback.yaml --map logs/default.gt.json --nodes grounding,planner,control
+      mapg run -c configs/loopback.yaml --map logs/default.gt.json
 
       MAPG_BUS__LISTEN='[]' MAPG_BUS__CONNECT='["tcp/127.0.0.1:7447"]' mapg replay logs/default.mcap
     """
     from rich.console import Group
 
-    from mapg_robot.nodes.runtime import Runtime, parse_nodes
+    from mapg_robot.nodes.runtime import FIXED_MAP_NODES, Runtime, parse_nodes
 
     cfg = load(config)
-    rt = Runtime(cfg, parse_nodes(nodes), map_path=map_path)
+    chosen = parse_nodes(nodes) if nodes or map_path is None else FIXED_MAP_NODES
+    rt = Runtime(cfg, chosen, map_path=map_path)
     names = list(rt.nodes)
 
     def render():

@@ -229,7 +229,8 @@ class ControlNode(Node):
             for timer in self.timers:
                 timer.join(join_timeout_s)
             with self._lock:
-                self.follower.cancel("the control node is shutting down")
+                if self.follower.active:
+                    self.follower.cancel("the control node is shutting down")
                 try:
                     self.driver.close()  # sends zero
                 except MapgError as exc:

@@ -6,8 +6,9 @@
 
 `nodes` picks a subset (one node per process is `mapg node <name>`); `map_path` gives the
 grounding and planner nodes a fixed map (a map folder, or a simulator GT JSON with its YAML)
-instead of the mapping node's graph and /map; the mapping node still provides the pose unless
-it is left out (then another source must publish `mapping_node.pose_topic`).
+instead of the mapping node's graph and /map. The pose must then be in that map's frame: a
+localiser (or the simulator's ground truth) publishes `mapping_node.pose_topic`, and the mapping
+node, whose map frame is its own, is normally left out (`FIXED_MAP_NODES`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from mapg_robot.errors import MapgError
 
 NODE_NAMES = ("mapping", "grounding", "planner", "control")
 SHUTDOWN_ORDER = ("control", "planner", "grounding", "mapping")  # the base gets its zero first
+FIXED_MAP_NODES = ("grounding", "planner", "control")
 
 
 def parse_nodes(text: str | None) -> tuple[str, ...]:
