@@ -6,7 +6,7 @@ BIN   := $(VENV)/bin
 STAMP := $(VENV)/.installed
 # Debian packages: python3-venv (venv), libgl1/libegl1/libx11-6/libusb-1.0-0/libgomp1 (open3d's
 # shared libraries), wordnet-base (WordNet data for the Grounding Agent, read through nltk).
-SYSDEPS := python3-venv libgl1 libegl1 libx11-6 libusb-1.0-0 libgomp1 wordnet-base chromium fonts-dejavu-core
+SYSDEPS := python3-venv libgl1 libegl1 libx11-6 libusb-1.0-0 libgomp1 wordnet-base chromium fonts-dejavu-core espeak-ng
 DEFAULT_LOG := logs/default.mcap
 
 .PHONY: demo test bench sysdeps venv clean

@@ -57,4 +57,6 @@ def console_cmd(
         from mapg_robot.console import terminal
     except ImportError:
         raise MapgError("the terminal console is not available in this build; use mapg console --web") from None
-    terminal.run(cfg, wav=wav, dry_run=dry_run, map_path=map_path)
+    code = terminal.run(cfg, wav=wav, dry_run=dry_run, map_path=map_path)
+    if code:
+        raise typer.Exit(code)

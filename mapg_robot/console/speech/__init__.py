@@ -1,0 +1,29 @@
+"""Offline speech commands for the consoles.
+
+    from mapg_robot.console.speech import PocketsphinxRecognizer, load_audio
+    rec = PocketsphinxRecognizer()            # built-in indoor vocabulary; rec.set_scene_graph(g) per map
+    r = rec.recognize(load_audio("cmd.wav"))  # Recognition(text, confidence, accepted, alternatives, latency_s)
+
+`vocabulary.py` (labels/synonyms/attributes/rooms from a map or the simulator catalogue),
+`grammar.py` (JSGF from those + the Orchestrator lexicon), `pronounce.py` (words missing from
+CMUdict), `jsgf.py` (the grammar as a language: membership, sampling), `sphinx.py`
+(pocketsphinx decoding + rejection), `whisper.py` (optional free-form engine), `audio.py`.
+Heavy imports (pocketsphinx, soundfile, scipy) happen inside the functions that need them.
+"""
+
+from mapg_robot.console.speech.audio import AudioError, load_audio, to_pcm16k
+from mapg_robot.console.speech.config import SpeechConfig
+from mapg_robot.console.speech.types import Recognition, SpeechRecognizer
+from mapg_robot.console.speech.vocabulary import Vocabulary, builtin_vocabulary, from_scene_graph
+
+
+def __getattr__(name: str):
+    if name == "PocketsphinxRecognizer":
+        from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
+
+        return PocketsphinxRecognizer
+    raise AttributeError(name)
+
+
+__all__ = ["AudioError", "PocketsphinxRecognizer", "Recognition", "SpeechConfig", "SpeechRecognizer", "Vocabulary",
+           "builtin_vocabulary", "from_scene_graph", "load_audio", "to_pcm16k"]

@@ -1,0 +1,243 @@
+"""`mapg console` without `--web`: typed (and recorded spoken) commands in a terminal, over SSH too.
+
+    mapg console                         # prompt with history and tab completion of map labels
+    mapg console --wav cmd.wav           # recognise, show the text, send it, print the result
+    mapg console --wav cmd.wav --dry-run [--map PATH]   # recognised text + parsed clauses, no robot
+
+At the prompt: a command ("go one meter in front of the sofa"), `stop` (published at once),
+`:wav FILE` (a recorded command), `:labels`, `quit`. Every answer says what was understood
+(clauses), what was chosen (anchor), where the robot will go, or the clarification/error. The
+bus side is `ConsoleClient`; speech is `console/speech` (pocketsphinx, grammar from the map).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, TextIO
+
+from mapg_robot.errors import MapgError
+
+Print = Callable[[str], None]
+
+
+# ---------------------------------------------------------------------------- formatting (pure)
+def _ref(r: dict[str, Any] | None) -> str:
+    if not r:
+        return "-"
+    s = " ".join([*r.get("attributes", []), r.get("head", "?")])
+    for rel in r.get("relations", []):
+        s += f" [{rel.get('predicate')} {_ref(rel.get('anchor'))}]"
+    return s
+
+
+def clause_lines(clauses: list[dict[str, Any]]) -> list[str]:
+    """One line per clause: "right_of(fridge, 2 m, frame auto)"."""
+    out = []
+    for c in clauses:
+        args = [_ref(c.get("anchor"))]
+        if c.get("anchor2"):
+            args.append(_ref(c["anchor2"]))
+        if c.get("distance_m") is not None:
+            args.append(f"{c['distance_m']:.3g} m" + (" (about)" if c.get("hedged") else ""))
+        args.append(f"frame {c.get('frame')}")
+        out.append(f"  clause: {c.get('predicate')}({', '.join(args)})")
+    return out
+
+
+def result_lines(doc: dict[str, Any]) -> list[str]:
+    """The grounding node's reply (mapg-grounding-result/1) as lines for the operator."""
+    status = doc.get("status", "?")
+    lines = [f"status: {status}" + (f" - {doc['message']}" if doc.get("message") else "")]
+    lines += clause_lines(doc.get("clauses") or [])
+    a = doc.get("anchor")
+    if isinstance(a, dict):
+        why = f" (p={a['probability']:.2f})" if isinstance(a.get("probability"), (int, float)) else ""
+        lines.append(f"  anchor: {a.get('label', '?')} {a.get('id', '')}{why}".rstrip())
+    nav = doc.get("nav_pose")
+    if nav:
+        lines.append(f"  goal: nav pose x={nav[0]:.2f} y={nav[1]:.2f} yaw={nav[2]:.2f} (map, m/rad)")
+    elif doc.get("goal_xyz"):
+        g = doc["goal_xyz"]
+        lines.append(f"  goal: ({g[0]:.2f}, {g[1]:.2f}, {g[2]:.2f}) m in map")
+    if doc.get("clarification"):
+        lines.append(f"  question: {doc['clarification']}")
+        for i, opt in enumerate(doc.get("options") or [], 1):
+            lines.append(f"    {i}. {opt.get('text', opt) if isinstance(opt, dict) else opt}")
+    if status == "error" and doc.get("error") and doc.get("error") != doc.get("message"):
+        lines.append(f"  error: {doc['error']}")
+    return lines
+
+
+def recognition_lines(rec: Any) -> list[str]:
+    if not rec.accepted:
+        return [f"heard: {rec.text or '(nothing)'} - {rec.reason}"]
+    alts = f"  (or: {'; '.join(rec.alternatives)})" if rec.alternatives else ""
+    return [f"heard: \"{rec.text}\" (confidence {rec.confidence:.2f}, {rec.latency_s:.2f} s){alts}"]
+
+
+# ---------------------------------------------------------------------------- speech
+def _vocabulary(map_path: Path | None, cfg: Any, graph_doc: dict | None = None) -> Any:
+    from mapg_robot.console.speech.vocabulary import builtin_vocabulary, from_scene_graph
+
+    if map_path is not None:
+        from mapg_robot.config.grounding import GroundingConfig
+        from mapg_robot.grounding.sources import load_source
+
+        return from_scene_graph(load_source(map_path, GroundingConfig.from_app(cfg)).graph)
+    if graph_doc and graph_doc.get("objects"):
+        from mapg_robot.scenegraph.io import from_dict
+
+        try:
+            return from_scene_graph(from_dict(graph_doc, "the mapping node's scene graph"))
+        except MapgError:
+            pass
+    return builtin_vocabulary()
+
+
+def recognize_file(wav: Path, vocab: Any, speech_cfg: Any = None) -> Any:
+    from mapg_robot.console.speech.audio import load_audio
+    from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
+
+    pcm = load_audio(wav)  # a bad file fails before the grammar is built
+    return PocketsphinxRecognizer(vocab, speech_cfg).recognize(pcm)
+
+
+def dry_run(wav: Path, cfg: Any, map_path: Path | None, out: Print) -> int:
+    """Recognise `wav` and print the text and the Orchestrator's clauses; 0 ok, 1 rejected/unparseable."""
+    from mapg_robot.grounding.orchestrator import Orchestrator, ParseError
+
+    vocab = _vocabulary(map_path, cfg)
+    out(f"speech grammar: {len(vocab.objects)} object phrases from {vocab.source}"
+        + (f" {map_path}" if map_path else " vocabulary (no map)"))
+    rec = recognize_file(wav, vocab, getattr(cfg, "speech", None))
+    for line in recognition_lines(rec):
+        out(line)
+    if not rec.accepted:
+        return 1
+    try:
+        q = Orchestrator(getattr(cfg, "orchestrator", None)).parse(rec.text)
+    except ParseError as e:
+        out(f"not understood: {e}")
+        return 1
+    doc = q.to_json()
+    out(f"type: {doc['type']}")
+    for line in clause_lines(doc["clauses"]):
+        out(line)
+    return 0
+
+
+# ---------------------------------------------------------------------------- live console
+class TerminalConsole:
+    """The prompt loop over a `ConsoleClient`. `input`/`output` are prompt_toolkit objects (tests
+    pass a pipe input); `confirm(text) -> bool` asks before sending a low-confidence recognition."""
+
+    def __init__(self, client: Any, cfg: Any, out: Print, input: Any = None, output: Any = None):
+        self.client, self.cfg, self.out = client, cfg, out
+        self.input, self.output = input, output
+        self.vocab = _vocabulary(None, cfg, client.refresh_scene_graph(timeout_s=2.0))
+        self._recognizer: Any = None
+        client.on("scene_graph", self._on_graph)
+
+    def _on_graph(self, _kind: str, doc: Any) -> None:
+        """The map changed: new completions, and the grammar for its labels (cached per label set)."""
+        self.vocab = _vocabulary(None, self.cfg, doc)
+        if self._recognizer is not None:
+            self._recognizer.set_vocabulary(self.vocab)
+
+    def labels(self) -> list[str]:
+        return self.vocab.completions
+
+    def send(self, text: str) -> dict[str, Any]:
+        if text.strip().lower() in ("stop", "halt", "stop now"):
+            self.client.stop("operator typed stop")
+            self.out("status: stopped - stop published")
+            return {"status": "stopped"}
+        try:
+            doc = self.client.send_command(text)
+        except MapgError as e:
+            self.out(f"status: error - {e}")
+            return {"status": "error", "error": str(e)}
+        for line in result_lines(doc):
+            self.out(line)
+        return doc
+
+    def send_wav(self, wav: Path, confirm: Callable[[str], bool] | None = None) -> dict[str, Any] | None:
+        from mapg_robot.console.speech.audio import load_audio
+        from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
+
+        if self._recognizer is None:
+            self._recognizer = PocketsphinxRecognizer(self.vocab, getattr(self.cfg, "speech", None))
+        rec = self._recognizer.recognize(load_audio(wav))
+        for line in recognition_lines(rec):
+            self.out(line)
+        if not rec.accepted:
+            return None
+        if rec.confidence < self.cfg.console.min_speech_confidence:
+            if confirm is None or not confirm(rec.text):
+                self.out("not sent: low confidence; please repeat or type the command")
+                return None
+        return self.send(rec.text)
+
+    def loop(self, history_path: Path | None = None) -> None:
+        from prompt_toolkit import PromptSession
+        from prompt_toolkit.completion import WordCompleter
+        from prompt_toolkit.history import FileHistory, InMemoryHistory
+
+        history = FileHistory(str(history_path)) if history_path else InMemoryHistory()
+        completer = WordCompleter(self.labels() + [":wav", ":labels", "stop", "quit"], sentence=True,
+                                  ignore_case=True)
+        session: PromptSession = PromptSession(history=history, completer=completer, input=self.input,
+                                               output=self.output)
+        self.out("mapg console: type a command (Tab completes object labels), 'stop', ':wav FILE', 'quit'")
+        while True:
+            try:
+                line = session.prompt("mapg> ").strip()
+            except (EOFError, KeyboardInterrupt):
+                break
+            if not line:
+                continue
+            if line in ("quit", "exit", ":q"):
+                break
+            if line == ":labels":
+                self.out(", ".join(self.labels()))
+            elif line.startswith(":wav"):
+                path = line[4:].strip()
+                try:
+                    self.send_wav(Path(path), confirm=lambda t: session.prompt(f"send '{t}'? [y/N] ")
+                                  .strip().lower() in ("y", "yes"))
+                except MapgError as e:
+                    self.out(f"status: error - {e}")
+            else:
+                self.send(line)
+
+
+def run(cfg: Any, wav: Path | None = None, dry_run: bool = False, map_path: Path | None = None,
+        input: Any = None, output: Any = None, out: Print | None = None, stream: TextIO | None = None) -> int:
+    """Entry point of `mapg console` (terminal). Returns the exit code (0 ok, 1 rejected/error)."""
+    import sys
+
+    say: Print = out or (lambda line: print(line, file=stream or sys.stdout, flush=True))
+    if dry_run:
+        if wav is None:
+            raise MapgError("--dry-run needs --wav FILE (a recorded command)")
+        return globals()["dry_run"](wav, cfg, map_path, say)
+    if map_path is not None:
+        raise MapgError("--map is for --dry-run; the live console takes the map from the mapping node")
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.console.client import ConsoleClient
+
+    with Bus(cfg.bus) as bus:
+        client = ConsoleClient(bus, cfg)
+        try:
+            tc = TerminalConsole(client, cfg, say, input=input, output=output)
+            if wav is not None:
+                doc = tc.send_wav(wav, confirm=_tty_confirm if sys.stdin.isatty() else None)
+                return 0 if doc is not None and doc.get("status") not in ("error",) else 1
+            tc.loop()
+            return 0
+        finally:
+            client.close()
+
+
+def _tty_confirm(text: str) -> bool:
+    return input(f"send '{text}'? [y/N] ").strip().lower() in ("y", "yes")

@@ -1,0 +1,94 @@
+"""The terminal console driven through prompt_toolkit's pipe input: a typed command and a recorded
+(espeak-ng) command reach the real grounding node (logs/default.gt.json as its fixed map) on a
+loopback Zenoh bus, and the result is printed; `--wav --dry-run` without a robot."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from mapg_robot.console.terminal import clause_lines, result_lines
+
+REPO = Path(__file__).resolve().parent.parent
+GT = REPO / "logs" / "default.gt.json"
+
+
+def _bus_cfg(endpoint: str, name: str, listen: bool):
+    from mapg_robot.config.bus import BusConfig
+
+    return BusConfig(listen=[endpoint] if listen else [], connect=[] if listen else [endpoint],
+                     multicast_scouting=False, domain_id=31, node_name=name)
+
+
+def _wav(tmp_path: Path, text: str) -> Path:
+    if shutil.which("espeak-ng") is None:
+        pytest.skip("espeak-ng is not installed (make installs it)")
+    p = tmp_path / "cmd.wav"
+    subprocess.run(["espeak-ng", "-v", "en-us", "-s", "150", "-w", str(p), text], check=True, capture_output=True)
+    return p
+
+
+def test_result_lines_say_clauses_anchor_goal_and_question():
+    doc = {"status": "grounded", "message": "going right of the fridge",
+           "clauses": [{"predicate": "right_of", "anchor": {"head": "fridge", "attributes": [], "relations": []},
+                        "anchor2": None, "distance_m": 2.0, "frame": "relative", "hedged": False}],
+           "anchor": {"id": "fridge_1", "label": "fridge", "probability": 0.97}, "nav_pose": [1.0, 2.0, 0.5]}
+    lines = result_lines(doc)
+    assert lines[0] == "status: grounded - going right of the fridge"
+    assert "clause: right_of(fridge, 2 m, frame relative)" in lines[1]
+    assert "anchor: fridge fridge_1 (p=0.97)" in lines[2] and "x=1.00 y=2.00" in lines[3]
+    q = result_lines({"status": "clarification", "clarification": "Which chair?", "options": [{"text": "the red one"}]})
+    assert "  question: Which chair?" in q and "    1. the red one" in q
+    assert clause_lines([]) == []
+
+
+def test_typed_and_spoken_commands_reach_the_grounding_node(loopback_endpoint, tmp_path):
+    from prompt_toolkit.input import create_pipe_input
+    from prompt_toolkit.output import DummyOutput
+
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.config.app import load_config
+    from mapg_robot.console import terminal
+    from mapg_robot.nodes.grounding_node import GroundingNode
+
+    wav = _wav(tmp_path, "go to the bed")
+    cfg = load_config(None, environ={})
+    cfg.bus = _bus_cfg(loopback_endpoint, "nodes", True)
+    node_bus = Bus(cfg.bus)
+    node = GroundingNode(cfg, bus=node_bus, map_path=GT)
+    node.start()
+    lines: list[str] = []
+    try:
+        ccfg = cfg.model_copy(deep=True)
+        ccfg.bus = _bus_cfg(loopback_endpoint, "console", False)
+        ccfg.console.command_timeout_s = 30.0
+        with create_pipe_input() as inp:
+            inp.send_text("go two meters to the right of the fridge\n")
+            inp.send_text(f":wav {wav}\n")
+            inp.send_text("quit\n")
+            code = terminal.run(ccfg, input=inp, output=DummyOutput(), out=lines.append)
+    finally:
+        node.close()
+        node_bus.close()
+    text = "\n".join(lines)
+    assert code == 0, text
+    assert "clause: right_of(fridge, 2 m" in text, text
+    assert "anchor: fridge" in text and "goal: nav pose" in text, text
+    assert 'heard: "go to the bed"' in text, text
+    assert "clause: near(bed" in text and "anchor: bed" in text, text
+    assert text.count("status: grounded") == 2, text
+
+
+def test_wav_dry_run_prints_text_and_clauses_without_a_robot(tmp_path):
+    from mapg_robot.cli.main import app
+    from typer.testing import CliRunner
+
+    wav = _wav(tmp_path, "go to the bed")
+    res = CliRunner().invoke(app, ["console", "--wav", str(wav), "--dry-run", "--map", str(GT)])
+    assert res.exit_code == 0, res.output
+    assert 'heard: "go to the bed"' in res.output and "clause: near(bed, frame auto)" in res.output
+    bad = CliRunner().invoke(app, ["console", "--wav", str(tmp_path / "none.wav"), "--dry-run"])
+    assert bad.exit_code == 1 and "does not exist" in str(bad.exception)
