@@ -267,3 +267,13 @@ def test_filling_a_resumed_graph_keeps_its_objects():
     assert g is old and sorted(g.objects) == ["chair_0", "chair_1"]
     assert np.allclose(g.objects["chair_0"].center, [9.0, 9.0, 0.46])
     assert np.allclose(g.objects["chair_1"].center[:2], [1.0, 1.0])
+
+
+def test_a_synonym_head_noun_is_no_broader_class():
+    t = LabelTable()
+    assert t.broader("dishwasher") == set()  # "dish washer" is no kind of "washer" (a washing machine)
+    assert t.broader("office chair") == {"chair"} and "table" in t.broader("coffee table")
+    f = ObjectFusion()
+    feed(f, [[det("dishwasher", 1.0, 1.0, size=(0.6, 0.6, 0.85))]] * 3)
+    (o,) = f.objects()
+    assert o.label == "dishwasher" and "washing machine" not in o.synonyms and "dish washer" in o.synonyms

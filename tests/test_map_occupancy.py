@@ -173,3 +173,22 @@ def test_map_configs_forbid_unknown_keys_and_check_order():
         MappingMapsConfig.model_validate({"occupancy": {"resolutoin": 0.1}})
     with pytest.raises(ValidationError, match="obstacle_min_height_m"):
         OccupancyConfig(obstacle_min_height_m=2.0, obstacle_max_height_m=1.0)
+
+
+def test_the_swept_footprint_is_free_evidence_that_moves_with_its_keyframe():
+    m = OccupancyGridMap(config=OccupancyConfig(), origin_xy=(-2.0, -2.0), shape=(80, 80))
+    m.add_keyframe(0, np.eye(4), wall_scan(3.0), origin_keyframe=(0.3, 0.0, 0.0))  # a lidar at the base's front
+    assert m.view().values_at([[0.0, 0.0]])[0] == -1  # its forward rays never see under the base
+    path = np.column_stack([np.linspace(-1.0, 0.0, 11), np.zeros(11)])  # the base came from x = -1
+    m.add_footprint(0, path, 0.3)
+    v = m.view()
+    assert np.all(v.values_at([[0.0, 0.0], [-1.0, 0.0], [-0.5, 0.2], [0.0, -0.2]]) == 0)
+    assert np.all(v.values_at([[-0.5, 0.4], [0.0, -0.45], [-1.4, 0.0]]) == -1)  # outside the 0.3 m swept band
+    m.rebuild({0: se2_matrix(0.0, 1.0, 0.0)})  # the keyframe moved 1 m in +y: the band follows it
+    v = m.view()
+    assert v.values_at([[-0.5, 1.0]])[0] == 0 and v.values_at([[-0.5, 0.0]])[0] == -1
+    m.insert([0.0, 1.0], np.array([[-0.5 + 0.025, 1.0 + 0.025]]))  # one hit: the footprint's free evidence
+    m.insert([0.0, 1.0], np.array([[-0.5 + 0.025, 1.0 + 0.025]]))  # is two misses, repeated hits win
+    assert m.view().values_at([[-0.5, 1.0]])[0] == 100
+    with pytest.raises(OccupancyError, match="keyframe 7 has no scan"):
+        m.add_footprint(7, path, 0.3)

@@ -144,11 +144,13 @@ class LabelTable:
         return list(self.members.get(group, [group]))
 
     def broader(self, group: str) -> set[str]:
-        """Groups that name a broader class ("chair" for "office chair"): head nouns of the group's names."""
+        """Groups that name a broader class ("chair" for "office chair"): head nouns of the group's
+        names that are a group's canonical name. A head noun that is only another group's synonym
+        is no broader class: "dish washer" is no kind of "washer" (= washing machine)."""
         out = self._broader.get(group)
         if out is None:
-            heads = {self.group(head_noun(n)) for n in self.names(group) if " " in n}
-            out = self._broader[group] = {h for h in heads if h != group and (h in self.members or h in self._group)}
+            heads = {head_noun(n) for n in self.names(group) if " " in n}
+            out = self._broader[group] = {h for h in heads if h != group and h in self.members}
         return out
 
     def frontless(self, group: str) -> bool:

@@ -20,14 +20,16 @@ Fusion of a track (recomputed from its observations):
 - labels: every hypothesis votes its score for its label group; a narrower group ("office
   chair") also gets `specific_bonus` of its broader groups' votes ("chair"); the object's
   label is the winning group's most voted name, the other names of the group are synonyms,
-  other groups stay in `labels` as alternatives.
+  other groups stay in `labels` as alternatives;
+- colour: every observation with a colour name (colour.detection_colours) votes its score;
+  colour.colour_attributes writes the winner as attributes "color" / "color_confidence".
 Objects are output once they have `min_observations` (or one very confident one).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,6 +38,7 @@ from scipy.spatial.transform import Rotation
 from mapg_robot.config.mapping_maps import ObjectFusionConfig
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping import association as assoc
+from mapg_robot.mapping.colour import ColourConfig, colour_attributes
 from mapg_robot.mapping.occupancy import GridView, OccupancyGridMap
 from mapg_robot.msgs.detections import Detection
 from mapg_robot.msgs.geometry import se2_matrix
@@ -57,6 +60,7 @@ class _Obs:
     hyps: list[tuple[str, str, float]]  # (group, normalised name, score), best first
     cov_kf: np.ndarray  # (3, 3) center covariance in the keyframe frame
     stamp_ns: int
+    colour: str | None = None  # colour name seen in the camera image (colour.py), if any
 
     @property
     def score(self) -> float:
@@ -79,6 +83,7 @@ class _Track:
     bins: np.ndarray = field(default_factory=lambda: np.zeros(4))  # detector front votes per quarter turn
     votes: dict[str, float] = field(default_factory=dict)  # group -> summed score
     names: dict[str, dict[str, float]] = field(default_factory=dict)  # group -> name -> summed score
+    colours: dict[str, float] = field(default_factory=dict)  # colour name -> summed score
 
 
 def _wrap(a: np.ndarray | float) -> np.ndarray | float:
@@ -104,6 +109,7 @@ class ObjectFusion:
     def __init__(self, config: ObjectFusionConfig | None = None):
         self.cfg = config or ObjectFusionConfig()
         self.table = assoc.LabelTable(self.cfg.labels)
+        self.colour_min_confidence = ColourConfig.min_confidence  # a colour needs this vote share to be output
         self.T_map_keyframe: dict[int, np.ndarray] = {}
         self._tracks: list[_Track] = []
         self._used_ids: set[str] = set()
@@ -111,8 +117,10 @@ class ObjectFusion:
 
     # ---------------------------------------------------------------- input
     def add_detections(self, stamp_ns: int, keyframe_id: int, T_map_keyframe: np.ndarray,
-                       T_keyframe_camera: np.ndarray, detections: Iterable[Detection]) -> int:
-        """Fuse one detection message (boxes in the camera frame); returns how many boxes were used."""
+                       T_keyframe_camera: np.ndarray, detections: Iterable[Detection],
+                       colours: Sequence[str | None] | None = None) -> int:
+        """Fuse one detection message (boxes in the camera frame); returns how many boxes were used.
+        `colours`: a colour name (or None) per detection, from the camera image (colour.py)."""
         T_mk = _as_pose(T_map_keyframe, "T_map_keyframe")
         T_kc = _as_pose(T_keyframe_camera, "T_keyframe_camera")
         kf = int(keyframe_id)
@@ -120,7 +128,15 @@ class ObjectFusion:
             self.relocate({kf: T_mk})
         self.T_map_keyframe[kf] = T_mk
         self.stats["messages"] += 1
-        obs = [o for o in (self._observation(d, kf, T_mk, T_kc, int(stamp_ns)) for d in detections) if o is not None]
+        dets = list(detections)
+        obs = [self._observation(d, kf, T_mk, T_kc, int(stamp_ns)) for d in dets]
+        if colours is not None:
+            if len(colours) != len(dets):
+                raise ObjectFusionError(f"{len(colours)} colours for {len(dets)} detections")
+            for o, c in zip(obs, colours):
+                if o is not None:
+                    o.colour = c
+        obs = [o for o in obs if o is not None]
         if not obs:
             return 0
         boxes = [(T_mk @ o.T_kf_box, T_mk[:3, :3] @ o.cov_kf @ T_mk[:3, :3].T) for o in obs]
@@ -235,8 +251,10 @@ class ObjectFusion:
         tr.size = np.array([_wmedian(aligned[:, a], s) for a in range(3)])
         tr.bins = np.bincount(k, weights=wy, minlength=4)
         # labels
-        tr.votes, tr.names = {}, {}
+        tr.votes, tr.names, tr.colours = {}, {}, {}
         for o in tr.obs:
+            if o.colour is not None:
+                tr.colours[o.colour] = tr.colours.get(o.colour, 0.0) + o.score
             for g, name, score in o.hyps:
                 tr.votes[g] = tr.votes.get(g, 0.0) + score
                 tr.names.setdefault(g, {})[name] = tr.names.get(g, {}).get(name, 0.0) + score
@@ -360,7 +378,8 @@ class ObjectFusion:
             out.append(ObjectNode(
                 id=tr.node_id, labels=labels, center=tr.center.copy(), size=size, yaw=yaw, has_front=has_front,
                 front_confidence=float(np.clip(conf, 0.0, 1.0)), synonyms=synonyms, observations=tr.seen,
-                first_seen_ns=tr.first_ns, last_seen_ns=tr.last_ns, observation_refs=refs))
+                first_seen_ns=tr.first_ns, last_seen_ns=tr.last_ns, observation_refs=refs,
+                attributes=colour_attributes(tr.colours, self.colour_min_confidence)))
         return out
 
     def to_scene_graph(self, rooms: Iterable[RoomNode] | None = None,

@@ -5,6 +5,9 @@ Grid convention (nav_msgs/OccupancyGrid): array (H, W), row 0 = lowest y; cell (
 -1 unknown. Each insert casts rays from the sensor origin to its returns: cells a ray crosses
 get a miss, the return's cell a hit (per insert a cell is updated at most once, hits win).
 Rays are traced once per cell along their major axis (Bresenham-like).
+The base's own swept footprint (`add_footprint`: a path in a keyframe's frame and a radius) is
+free evidence too: the robot stood there, so nothing did (FOOTPRINT_LOG_ODDS per keyframe, as
+strong as two misses, so repeated hits of a real obstacle still win).
 3D points are sorted into height bands: below floor + obstacle_min_height they are floor
 (their ray clears space, no hit), up to floor + obstacle_max_height obstacles, above ignored.
 
@@ -32,6 +35,7 @@ from mapg_robot.config.mapping_maps import OccupancyConfig
 from mapg_robot.errors import MapgError
 
 PGM_FREE, PGM_OCCUPIED, PGM_UNKNOWN = 254, 0, 205
+FOOTPRINT_LOG_ODDS = -0.8  # free evidence of one keyframe's swept base footprint
 NAV2_FREE_THRESH, NAV2_OCCUPIED_THRESH = 0.196, 0.65
 
 
@@ -135,6 +139,7 @@ class OccupancyGridMap:
         self.origin_xy = (float(origin_xy[0]), float(origin_xy[1])) if origin_xy is not None else (0.0, 0.0)
         self._L = np.zeros(tuple(shape) if shape is not None else (0, 0), dtype=np.float32)
         self._keyframes: dict[int, tuple[np.ndarray, list[_Scan]]] = {}
+        self._footprints: dict[int, tuple[np.ndarray, float]] = {}  # keyframe -> (path (M, 2) in its frame, radius m)
         self.inserts = 0
 
     # ---------------------------------------------------------------- geometry
@@ -246,6 +251,39 @@ class OccupancyGridMap:
         o = T_map_kf[:3, :3] @ scan.origin_kf + T_map_kf[:3, 3]
         self.insert(o, pm[:, :2] if p.shape[1] == 2 else pm)
 
+    def add_footprint(self, keyframe_id: int, path_keyframe_xy: np.ndarray, radius_m: float) -> None:
+        """Mark the cells within `radius_m` of the base's path (M, 2), given in the frame of an
+        already added keyframe, as free evidence; kept, so `rebuild` redoes it at the new pose."""
+        k = int(keyframe_id)
+        if k not in self._keyframes:
+            raise OccupancyError(f"keyframe {k} has no scan in the occupancy grid; add the keyframe first")
+        path = np.asarray(path_keyframe_xy, dtype=float).reshape(-1, 2)
+        path = path[np.all(np.isfinite(path), axis=1)]
+        if len(path) == 0 or not radius_m > 0:
+            return
+        self._footprints[k] = (path, float(radius_m))
+        self._insert_footprint(self._keyframes[k][0], path, float(radius_m))
+
+    def _insert_footprint(self, T_map_kf: np.ndarray, path_kf: np.ndarray, radius: float) -> None:
+        from scipy import ndimage
+
+        p = path_kf @ T_map_kf[:2, :2].T + T_map_kf[:2, 3]
+        self._ensure(p.min(axis=0) - radius, p.max(axis=0) + radius)
+        res, (H, W) = self.resolution, self.shape
+        n = int(math.ceil(radius / res)) + 1
+        cols = np.floor((p[:, 0] - self.origin_xy[0]) / res).astype(np.int64)
+        rows = np.floor((p[:, 1] - self.origin_xy[1]) / res).astype(np.int64)
+        r0, r1 = max(int(rows.min()) - n, 0), min(int(rows.max()) + n + 1, H)
+        c0, c1 = max(int(cols.min()) - n, 0), min(int(cols.max()) + n + 1, W)
+        if r1 <= r0 or c1 <= c0:
+            return
+        seed = np.ones((r1 - r0, c1 - c0), dtype=bool)
+        ok = (rows >= r0) & (rows < r1) & (cols >= c0) & (cols < c1)
+        seed[rows[ok] - r0, cols[ok] - c0] = False
+        inside = ndimage.distance_transform_edt(seed) * res <= radius - 0.5 * res  # cell within the footprint
+        blk = self._L[r0:r1, c0:c1]
+        blk[inside] = np.maximum(blk[inside] + FOOTPRINT_LOG_ODDS, self.cfg.clamp_min)
+
     def rebuild(self, T_map_keyframe: Mapping[int, np.ndarray]) -> None:
         """Clear and re-integrate every stored keyframe scan at its new pose (keyframes missing
         from the mapping keep their last pose). Growing grids start over from the new extent."""
@@ -257,12 +295,15 @@ class OccupancyGridMap:
             T, scans = self._keyframes[k]
             for s in scans:
                 self._insert_scan(T, s)
+            if k in self._footprints:
+                self._insert_footprint(T, *self._footprints[k])
 
     def clear(self, keep_keyframes: bool = False) -> None:
         self._L = np.zeros(self.shape if self.fixed else (0, 0), dtype=np.float32)
         self.inserts = 0
         if not keep_keyframes:
             self._keyframes.clear()
+            self._footprints.clear()
 
     # ---------------------------------------------------------------- output
     @property

@@ -10,6 +10,7 @@ it in the saved map first, resume_objects.py fuses the saved objects with the ne
 from __future__ import annotations
 
 import bisect
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -29,6 +30,12 @@ from mapg_robot.msgs.nav import odometry_to_matrix
 from mapg_robot.scenegraph.model import RoomNode, SceneGraph
 
 
+# Share of the circular (circumscribed, Nav2) footprint radius taken as surely inside the base's
+# body when its swept path is marked free: a circle around a rectangular base overshoots its sides.
+_BODY_FRACTION = 0.7
+_MAX_IMAGES = 64  # RGB images kept (undecoded) while their detections wait for a keyframe
+
+
 @dataclass
 class MapperStats:
     messages: int = 0
@@ -36,6 +43,8 @@ class MapperStats:
     detection_messages: int = 0
     detections_anchored: int = 0
     detections_dropped: int = 0
+    detections_coloured: int = 0  # detections that got a colour name from the camera image
+    colour_s: float = 0.0  # wall time spent naming colours (image decode + projection + naming)
     bad_messages: int = 0
     per_topic: dict[str, int] = field(default_factory=dict)
 
@@ -103,6 +112,14 @@ class Mapper:
         self.graph: SceneGraph | None = None
         self._occ_poses: dict[int, np.ndarray] = {}  # keyframe poses the occupancy grid was built with
         self._rooms: list[RoomNode] | None = None  # the last room segmentation (snapshot reuses it between runs)
+        from mapg_robot.mapping.colour import ColourConfig
+
+        self.colour_cfg = ColourConfig()
+        self._images: dict[int, Any] = {}  # header stamp -> undecoded RGB Image (decoded only for detections)
+        self._K: np.ndarray | None = None  # (3, 3) of the RGB camera, from its CameraInfo
+        # the latest 2D scans of each lidar: the occupancy grid casts them from their own mounts
+        self._raw_scans: dict[str, deque] = {t: deque(maxlen=32) for t in getattr(self.frontend, "topics", [])} \
+            if m.odom.frontend == "scan2d" else {}
         for kf in self.pose_graph.keyframes:  # a resumed map: its scans rebuild the occupancy
             self._index_keyframe(kf)
         self.session_first_keyframe = len(self._kf_stamps)  # detections anchor to this session's keyframes only
@@ -126,12 +143,12 @@ class Mapper:
         return self.pose_graph.keyframes
 
     def ignores(self, topic: str) -> bool:
-        """Topics this stack never reads (camera images unless the front end is RGB-D),
-        so callers can skip decoding them."""
+        """Topics this stack never reads (the depth image unless the front end is RGB-D; the RGB
+        image is read for object colours), so callers can skip decoding them."""
         cam = self.cfg.robot.camera
         if cam is None or self.cfg.mapping.odom.frontend == "rgbd":
             return False
-        return topic in (cam.rgb_topic, cam.depth_topic, cam.info_topic)
+        return topic == cam.depth_topic
 
     # ---------------------------------------------------------------- input
     def feed(self, topic: str, msg: Any, log_time_ns: int) -> list[Keyframe]:
@@ -151,6 +168,16 @@ class Mapper:
                 stamp, frame_id, dets = detection3d_array_to_list(msg)
                 self._pending.append((stamp, frame_id, dets))
                 st.detection_messages += 1
+            elif topic in self._raw_scans:
+                self._raw_scans[topic].append((ns_from_stamp(msg.header.stamp), msg))
+            elif self.cfg.robot.camera is not None and topic == self.cfg.robot.camera.rgb_topic:
+                self._images[ns_from_stamp(msg.header.stamp)] = msg
+                while len(self._images) > _MAX_IMAGES:
+                    self._images.pop(next(iter(self._images)))
+            elif self.cfg.robot.camera is not None and topic == self.cfg.robot.camera.info_topic:
+                from mapg_robot.msgs.sensors import camera_info_K
+
+                self._K = camera_info_K(msg)
         except (MapgError, ValueError, AttributeError):
             st.bad_messages += 1
             return []
@@ -181,7 +208,61 @@ class Mapper:
         # Planar scans are obstacles at any mounting height (the Intel laser sits at z = 0, where the
         # 3D height band would read its returns as floor); 3D sensors go through the height band.
         planar = self.cfg.mapping.odom.frontend == "scan2d"
-        self.occupancy.add_keyframe(kf.id, kf.T_map_base, kf.points_base[:, :2] if planar else kf.points_base)
+        scans = self._lidar_scans(kf.stamp_ns) if planar else []
+        if scans:  # every beam, each lidar's rays from that lidar
+            for origin_kf, points_kf in scans:
+                self.occupancy.add_keyframe(kf.id, kf.T_map_base, points_kf[:, :2], origin_kf)
+        else:  # a resumed map's keyframes, other front ends: the keyframe cloud from base_link
+            self.occupancy.add_keyframe(kf.id, kf.T_map_base, kf.points_base[:, :2] if planar else kf.points_base)
+        path = self._swept_path(kf)
+        if path is not None:
+            self.occupancy.add_footprint(kf.id, path, _BODY_FRACTION * self.cfg.robot.base.footprint_radius)
+
+    def _lidar_scans(self, stamp_ns: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(origin (3,), points (N, 3)) in base_link at `stamp_ns` (wheel-deskewed) of each lidar's
+        latest scan within one pairing tolerance before the keyframe stamp; [] when none is kept."""
+        from mapg_robot.mapping.scan2d import deskew_wheel, scan_to_base
+        from mapg_robot.mapping.types import SensorFrame
+
+        tol = self.frontend.merger.tolerance_ns
+        res = self.occupancy.resolution
+        out = []
+        for buf in self._raw_scans.values():
+            cands = [(t, msg) for t, msg in buf if stamp_ns - 2 * tol <= t <= stamp_ns]
+            if not cands:
+                continue
+            t, msg = cands[-1]
+            try:
+                T_base_sensor = self.static_tf.T_base(msg.header.frame_id)
+            except MapgError:
+                continue
+            pts, dt = scan_to_base(msg, T_base_sensor, time_increment_s=self.cfg.mapping.odom.scan2d.time_increment_s)
+            origin = T_base_sensor[:3, 3]
+            time_s = np.append((t - stamp_ns) * 1e-9 + dt, (t - stamp_ns) * 1e-9 + (dt.mean() if dt.size else 0.0))
+            frame = SensorFrame(stamp_ns=stamp_ns, kind="scan2d", points_base=np.vstack([pts, origin]), time_s=time_s)
+            moved = deskew_wheel(frame, self.frontend.wheel)
+            moved = frame.points_base if moved is None else moved
+            pts = moved[:-1]
+            # one return per grid cell: the same hit cells and nearly the same rays, a fraction of the cost
+            _, first = np.unique(np.floor(pts[:, :2] / res).astype(np.int64), axis=0, return_index=True)
+            out.append((moved[-1], pts[np.sort(first)]))
+        return out
+
+    def _swept_path(self, kf: Keyframe) -> np.ndarray | None:
+        """(M, 2) base positions in `kf`'s frame from the previous keyframe's stamp to this one
+        (planar wheel odometry every 0.1 s), or None without it / before the first keyframe."""
+        kfs = self.pose_graph.keyframes
+        i = len(kfs) - 1
+        wheel = getattr(self.frontend, "wheel", None)  # the 2D front end's planar odometry buffer
+        if i < 1 or kfs[i] is not kf or kfs[i - 1].stamp_ns >= kf.stamp_ns or not hasattr(wheel, "xy_yaw"):
+            return None
+        n = max(2, int((kf.stamp_ns - kfs[i - 1].stamp_ns) / 1e8) + 1)
+        v = wheel.xy_yaw(np.linspace(kfs[i - 1].stamp_ns, kf.stamp_ns, n).astype(np.int64))
+        if v is None:
+            return None
+        c, s = math.cos(v[-1, 2]), math.sin(v[-1, 2])
+        d = v[:, :2] - v[-1, :2]
+        return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
 
     def _anchor_detections(self, final: bool) -> None:
         """Attach each detection to the newest keyframe at or before its stamp.
@@ -214,7 +295,33 @@ class Mapper:
                 continue
             T_K_base = np.linalg.inv(T_K) @ T_S
             self.stats.detections_anchored += self.fusion.add_detections(
-                stamp, kf.id, kf.T_map_base, T_K_base @ T_base_cam, dets)
+                stamp, kf.id, kf.T_map_base, T_K_base @ T_base_cam, dets, self._colours(stamp, T_base_cam, dets))
+
+    def _colours(self, stamp_ns: int, T_base_det: np.ndarray, dets: list) -> list[str | None] | None:
+        """Colour names of one message's detections from the RGB image of the same stamp (None without one)."""
+        msg = self._images.pop(stamp_ns, None)
+        for old in [t for t in self._images if t < stamp_ns]:  # detections arrive in stamp order
+            del self._images[old]
+        if msg is None or self._K is None or not dets:
+            return None
+        import time
+
+        from mapg_robot.mapping.colour import detection_colours
+        from mapg_robot.msgs.sensors import image_to_numpy
+
+        t0 = time.perf_counter()
+        try:
+            img = image_to_numpy(msg)
+            T_image_det = np.linalg.inv(self.static_tf.T_base(msg.header.frame_id)) @ T_base_det
+        except MapgError:
+            self.stats.bad_messages += 1
+            return None
+        if img.ndim != 3 or img.dtype != np.uint8:
+            return None
+        out = detection_colours(img, self._K, T_image_det, dets, self.colour_cfg)
+        self.stats.detections_coloured += sum(c is not None for c in out)
+        self.stats.colour_s += time.perf_counter() - t0
+        return out
 
     # ---------------------------------------------------------------- output
     def finish(self) -> SceneGraph:
@@ -284,6 +391,7 @@ class Mapper:
             r[1:4] = kf.T_map_base[:3, 3]
             r[4:8] = Rotation.from_matrix(kf.T_map_base[:3, :3]).as_quat()
         return rows
+
 
 def _moved(T_old: np.ndarray | None, T_new: np.ndarray, tol_m: float, tol_rad: float) -> bool:
     """Whether a planar pose changed by more than tol_m (translation) or tol_rad (yaw); None counts as moved."""

@@ -1,0 +1,144 @@
+"""Object colour names from the head camera's RGB image. Pure: no I/O, no clock.
+
+Per detection message (`detection_colours`): each detection's 3D box (in the detection frame)
+goes into the image frame (T_image_detection, from the static TF) and is projected with the
+pinhole K; its colour is the per-channel median of the central part of the projected box
+(`central_fraction` of the rectangle around the projected box centre), leaving out pixels that
+nearer detections' rectangles cover (a chair in front of a table does not colour the table).
+Under ~`min_pixels` usable pixels, or with a corner behind the camera, there is no colour.
+
+Naming (`name_colour`) uses the grounding's colour vocabulary (mapping_robot/grounding/data/
+colors.json through `lexical`: one list of words for the map and the commands). The observed
+linear RGB is albedo x shading, so it is divided by `exposure_gain` (the typical shading of a
+lit surface, 0.35 .. 1.0 in the simulator's renderer; a real camera's auto exposure plays the
+same role) before the CIELAB nearest neighbour; lightness counts `lightness_weight` times
+(shading changes it most), chroma fully. Farther than `max_delta_e` from every name: no name.
+`linear_image` False decodes sRGB (real cameras) before that; the simulator writes linear RGB.
+
+Votes (`colour_attributes`): every observation votes its detection score for its name; the
+winner is written as the node attribute "color" with "color_confidence" (its vote share, as a
+string: attributes are strings) when the share reaches `min_confidence` — an unknown colour is
+neutral for grounding, a wrong one is a mismatch, so doubtful colours are left out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from mapg_robot.msgs.detections import Detection
+
+_CORNERS = np.array([[sx, sy, sz] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5) for sz in (-0.5, 0.5)])
+
+
+@dataclass(frozen=True)
+class ColourConfig:
+    central_fraction: float = 0.5  # share of the projected rectangle (each axis) sampled, about the box centre
+    min_pixels: int = 4  # fewer unoccluded pixels in the central region -> no colour
+    min_depth_m: float = 0.1  # a box corner nearer than this to the image plane -> no colour
+    exposure_gain: float = 0.65  # observed linear RGB / albedo of a typical lit surface
+    lightness_weight: float = 0.25  # weight of CIELAB L* against a*, b* in the nearest-name distance
+    max_delta_e: float = 30.0  # weighted CIELAB distance beyond which a colour gets no name
+    linear_image: bool = True  # pixel values are linear RGB (simulator); False: sRGB (decode the gamma)
+    min_confidence: float = 0.5  # vote share a colour needs to be written to the scene graph
+
+
+@lru_cache(maxsize=1)
+def _table() -> tuple[tuple[str, ...], np.ndarray]:
+    """(names, (K, 3) CIELAB) of the grounding's colour words."""
+    from mapg_robot.grounding import lexical
+
+    c = lexical._colors()  # noqa: SLF001  (the one colour table of the project)
+    names = tuple(sorted(c["lab"]))
+    return names, np.stack([c["lab"][n] for n in names])
+
+
+def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
+    """IEC 61966-2-1 decoding of sRGB values in [0, 1]."""
+    x = np.asarray(rgb, dtype=float)
+    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+
+
+def name_colour(rgb: np.ndarray, cfg: ColourConfig = ColourConfig()) -> tuple[str, float] | None:
+    """(colour name, weighted CIELAB distance) of one image colour `rgb` (3,) in [0, 1], or None."""
+    from mapg_robot.grounding.lexical import _lab
+
+    x = np.asarray(rgb, dtype=float) if cfg.linear_image else srgb_to_linear(rgb)
+    lab = _lab(np.clip(x / cfg.exposure_gain, 0.0, 1.0))
+    names, table = _table()
+    d = table - lab
+    dist = np.sqrt((cfg.lightness_weight * d[:, 0]) ** 2 + d[:, 1] ** 2 + d[:, 2] ** 2)
+    k = int(np.argmin(dist))
+    return (names[k], float(dist[k])) if dist[k] <= cfg.max_delta_e else None
+
+
+def box_rect(T_image_box: np.ndarray, size_xyz: np.ndarray, K: np.ndarray, width: int, height: int,
+             min_depth_m: float = 0.1) -> tuple[np.ndarray, np.ndarray] | None:
+    """((u0, v0, u1, v1) float pixel rectangle of the projected box, (u, v) of its centre), or None
+    when a corner is nearer than `min_depth_m` to the image plane or the box misses the image."""
+    p = (_CORNERS * np.asarray(size_xyz, float)) @ T_image_box[:3, :3].T + T_image_box[:3, 3]
+    c = T_image_box[:3, 3]
+    if np.any(p[:, 2] < min_depth_m):
+        return None
+    uv = (p[:, :2] / p[:, 2:3]) * (K[0, 0], K[1, 1]) + (K[0, 2], K[1, 2])
+    rect = np.array([uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max()])
+    if rect[2] < 0 or rect[3] < 0 or rect[0] > width - 1 or rect[1] > height - 1:
+        return None
+    centre = c[:2] / c[2] * (K[0, 0], K[1, 1]) + (K[0, 2], K[1, 2])
+    return rect, centre
+
+
+def detection_colours(image_rgb: np.ndarray, K: np.ndarray, T_image_detection: np.ndarray,
+                      detections: Sequence[Detection], cfg: ColourConfig = ColourConfig()) -> list[str | None]:
+    """Colour name (or None) of each detection of one message, in order.
+
+    `image_rgb` (H, W, 3) uint8, `K` (3, 3) of that image, `T_image_detection` (4, 4) the
+    detection frame in the image's optical frame (identity when both are the camera's)."""
+    H, W = image_rgb.shape[:2]
+    rects: list[tuple[float, np.ndarray, np.ndarray] | None] = []
+    for d in detections:
+        T = T_image_detection @ np.asarray(d.T_frame_box, dtype=float)
+        r = box_rect(T, d.size_xyz, K, W, H, cfg.min_depth_m) if np.all(np.isfinite(T)) else None
+        rects.append(None if r is None else (float(np.linalg.norm(T[:3, 3])), *r))
+    out: list[str | None] = []
+    for i, ri in enumerate(rects):
+        if ri is None:
+            out.append(None)
+            continue
+        rng, rect, (uc, vc) = ri
+        hw, hh = 0.5 * cfg.central_fraction * (rect[2] - rect[0]), 0.5 * cfg.central_fraction * (rect[3] - rect[1])
+        u0, u1 = max(int(np.floor(uc - hw)), 0), min(int(np.ceil(uc + hw)) + 1, W)
+        v0, v1 = max(int(np.floor(vc - hh)), 0), min(int(np.ceil(vc + hh)) + 1, H)
+        if u1 <= u0 or v1 <= v0:
+            out.append(None)
+            continue
+        keep = np.ones((v1 - v0, u1 - u0), dtype=bool)
+        for j, rj in enumerate(rects):  # nearer boxes occlude
+            if j == i or rj is None or rj[0] >= rng:
+                continue
+            a = rj[1]
+            ua, ub = max(int(np.floor(a[0])) - u0, 0), min(int(np.ceil(a[2])) + 1 - u0, u1 - u0)
+            va, vb = max(int(np.floor(a[1])) - v0, 0), min(int(np.ceil(a[3])) + 1 - v0, v1 - v0)
+            if ub > ua and vb > va:
+                keep[va:vb, ua:ub] = False
+        px = image_rgb[v0:v1, u0:u1][keep]
+        if len(px) < cfg.min_pixels:
+            out.append(None)
+            continue
+        named = name_colour(np.median(px.reshape(-1, 3), axis=0) / 255.0, cfg)
+        out.append(None if named is None else named[0])
+    return out
+
+
+def colour_attributes(votes: Mapping[str, float], min_confidence: float = ColourConfig.min_confidence) -> dict[str, str]:
+    """{"color": name, "color_confidence": "0.83"} of the winning vote when its share reaches
+    `min_confidence`, else {} (ties: alphabetical)."""
+    total = float(sum(votes.values()))
+    if total <= 0:
+        return {}
+    name = min(votes, key=lambda n: (-votes[n], n))
+    share = votes[name] / total
+    return {"color": name, "color_confidence": f"{share:.2f}"} if share >= min_confidence else {}
