@@ -62,8 +62,9 @@ class MapSourceConfig(_Strict):
 
     hydra_up_axis: Literal["auto", "y", "z"] = Field("auto", description="Hydra JSON up axis (auto: guessed, else z)")
     rooms_margin_m: float | None = Field(
-        0.06, ge=0, le=5, description="With an occupancy grid and rooms, free space is kept only within this "
-        "distance of a room (drops free cells outside the building); null keeps the grid as it is")
+        0.25, ge=0, le=5, description="With an occupancy grid and rooms, free space is kept only within this "
+        "distance of a room (drops free cells outside the building; room outlines stop at the walls, so a "
+        "margin under half a wall + a cell cuts doorways); null keeps the grid as it is")
     open_margin_m: float = Field(1.0, gt=0, le=10, description="Without occupancy (Hydra): free space = within "
                                  "this distance of a room or an object, outside object footprints")
 
