@@ -41,6 +41,7 @@ bench: venv
 	$(BIN)/mapg map $(DEFAULT_LOG) --out out/maps/default
 	$(BIN)/mapg bench mapping --quick --json out/bench_mapping.json
 	$(BIN)/mapg bench grounding --seeds 10 --queries 360 --out out/bench_grounding
+	$(BIN)/mapg bench motion --queries 20 --report out/bench_motion.json
 
 clean:
 	rm -rf $(VENV) cache out

@@ -63,3 +63,18 @@ def loop_to_world(loop: ClosedLoop, pose_map):
     from mapg_robot.bench.closed_loop import se2_compose, se2_inverse
 
     return se2_compose(se2_inverse(loop.T_map_world), pose_map)
+
+
+def test_limit_violations_name_exactly_the_limits_exceeded():
+    import numpy as np
+
+    from mapg_robot.bench.motion import limit_violations
+    from mapg_robot.config.robot import BaseConfig
+
+    base = BaseConfig()  # 1.5 m/s, 0.5 m/s^2, 1.0 m/s^3; 1.7 rad/s, 1.5 rad/s^2, 3.0 rad/s^3
+    t = np.arange(11) * 0.01
+    vel, acc = np.zeros((11, 3)), np.zeros((11, 3))
+    vel[:, 0], vel[:, 1] = 0.9, 1.2  # |v| = 1.5: at the limit, not over
+    assert limit_violations(t, vel, acc, base) == []
+    vel[5, 2], acc[6, 0] = 1.71, 0.4  # yaw rate over; 0.4 m/s^2 in 10 ms = 40 m/s^3 of jerk
+    assert limit_violations(t, vel, acc, base) == ["yaw_rate", "jerk"]

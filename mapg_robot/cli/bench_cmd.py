@@ -127,3 +127,46 @@ def mapping(
                       f"{t['worst_m'] * 100:.2f} cm, {verdict}")
     console.print(f"{len(report['runs'])} runs in {report['meta']['wall_s']:.0f} s")
     _write(json_out, report)
+
+
+@app.command("motion")
+def motion(
+    queries: Annotated[int, typer.Option("--queries", help="Object-to-world queries of the grounding benchmark run "
+                                         "through the closed loop (0 = skip the TSR).")] = 20,
+    pairs: Annotated[int, typer.Option("--pairs", help="Random start/goal pairs for plan + smooth times.")] = 50,
+    latency: Annotated[bool, typer.Option("--latency/--no-latency", help="Also measure command -> first trajectory "
+                                          "(default log replayed into the runtime, 20 commands).")] = True,
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="YAML config.")] = None,
+    report: ReportOpt = Path("out/bench_motion.json"),
+) -> None:
+    """Closed-loop TSR, trajectory length, plan + smooth p50/p95, command -> trajectory latency, limit violations.
+
+    TSR: each query's text drives the simulated robot (mapg sim --live world of its seed) from the
+    query's pose through the grounding, planner and control nodes; success = within 0.25 m of the
+    ground-truth nav pose, no collision (localisation: GT map and pose, see bench/motion.py).
+
+    Examples:
+
+      mapg bench motion --queries 20
+
+      mapg bench motion --queries 0 --no-latency --pairs 100
+    """
+    from rich.table import Table
+
+    from mapg_robot.bench.motion import run_bench, summary_rows
+    from mapg_robot.cli.common import load
+
+    def on_run(r: dict) -> None:
+        ok = "[green]ok[/]" if r["success"] else "[red]fail[/]"
+        console.print(f"{ok} {r['id']}: {r['text']!r} -> {r['status']}, GT error "
+                      f"{r.get('error_gt_m', float('nan')):.2f} m, {r.get('collisions', 0)} collisions", highlight=False)
+
+    res = run_bench(load(config), n_queries=queries, pairs=pairs, latency=latency, on_run=on_run)
+    table = Table(title="Motion: closed loop and trajectories", caption=f"load average {res['meta']['load_average'][0]:.1f} "
+                  f"on {res['meta']['cpus']} CPUs; {res['meta']['wall_s']:.0f} s")
+    for c in ("metric", "value", "target"):
+        table.add_column(c, justify="left" if c == "metric" else "right")
+    for row in summary_rows(res):
+        table.add_row(*row)
+    console.print(table)
+    _write(report, res)

@@ -1,0 +1,210 @@
+"""`mapg bench motion`: the closed loop's task success rate and the motion stack's numbers.
+
+- TSR: the grounding benchmark's object-to-world queries (bench/grounding/, GT nav poses for the
+  simulator seeds) run through the closed loop (bench/closed_loop.py): the robot is put at the
+  query's pose, the text goes out on the command topic, and the run succeeds when the robot
+  (its true pose) ends within `SUCCESS_M` of the reference nav pose with no collision.
+  Localisation `gt` (the only one here): grounding and planning on the simulator's GT map and the
+  true pose, control in its own process. The mapping node is not in this loop: a benchmark
+  robot is teleported between queries, which the live mapper would rightly see as a kidnapping.
+- Plan + smooth: OMPL plan (Planner.plan) + ruckig time parameterisation (with the clearance
+  check) over random start/goal pairs on one map (bench/motion_plan.sample_pairs); p50/p95 wall ms.
+- Command -> first trajectory on Zenoh: bench/motion_live.measure (default log replayed, 20 commands).
+- Limit violations: every produced trajectory sampled at 100 Hz against robot.base limits
+  (planar speed / acceleration / jerk norms, yaw rate / acceleration / jerk; jerk by finite
+  differences): the plan+smooth trajectories exactly (ruckig), the closed-loop and latency runs'
+  trajectories as received (MultiDOFJointTrajectory, rebuilt with SampledTrajectory).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.bench.stats import percentile
+from mapg_robot.errors import MapgError
+
+SUCCESS_M = 0.25
+SAMPLE_HZ = 100.0
+TOL = 1e-6
+DEFAULT_SEEDS = (100, 101, 102)
+
+
+def limit_violations(t: np.ndarray, vel: np.ndarray, acc: np.ndarray, base, tol: float = TOL) -> list[str]:
+    """Names of the robot limits the samples exceed: t (M,) s, vel / acc (M, 3) vx, vy, wz in map."""
+    lin, ang = base.linear, base.angular
+    norm = lambda x: np.hypot(x[:, 0], x[:, 1])  # noqa: E731
+    dt = np.maximum(np.diff(t), 1e-12)
+    checks = {"speed": (norm(vel), lin.velocity), "acceleration": (norm(acc), lin.acceleration),
+              "yaw_rate": (np.abs(vel[:, 2]), ang.velocity), "yaw_acceleration": (np.abs(acc[:, 2]), ang.acceleration)}
+    if len(t) > 1:
+        checks["jerk"] = (norm(np.diff(acc, axis=0)) / dt, lin.jerk)
+        checks["yaw_jerk"] = (np.abs(np.diff(acc[:, 2])) / dt, ang.jerk)
+    return [name for name, (v, lim) in checks.items() if v.size and float(v.max()) > lim + tol]
+
+
+def message_violations(msg: Any, base, hz: float = SAMPLE_HZ) -> list[str]:
+    """limit_violations of a received MultiDOFJointTrajectory, rebuilt and sampled at `hz`."""
+    from mapg_robot.msgs.trajectory import SampledTrajectory
+
+    traj = SampledTrajectory.from_msg(msg)
+    t = np.arange(int(math.floor(traj.duration * hz)) + 1) / hz
+    samples = [traj.sample(ti) for ti in t]
+    vel, acc = np.array([s[1] for s in samples]), np.array([s[2] for s in samples])
+    return limit_violations(t, vel, acc, base)
+
+
+def _pct(v: list[float], q: float) -> float | None:
+    return percentile(v, q, 2) if v else None
+
+
+def plan_smooth(cfg, map_path: str | Path = "logs/default.gt.yaml", pairs: int = 50, seed: int = 0) -> dict[str, Any]:
+    """OMPL plan + ruckig smoothing over random pairs on one map: times (ms), lengths, violations."""
+    from mapg_robot.bench.motion_plan import sample_pairs
+    from mapg_robot.motion.costmap import Costmap
+    from mapg_robot.motion.planner import Planner, PlanningError
+    from mapg_robot.motion.trajectory import TrajectoryError, time_parameterize
+
+    base = cfg.robot.base
+    cm = Costmap.from_map(map_path, **cfg.planner.costmap_kwargs())
+    planner = Planner(cm, cfg.planner, base)
+    jobs = sample_pairs(planner, pairs, seed)
+    plan_ms, smooth_ms, total_ms, lengths, failures, violations = [], [], [], [], [], 0
+    for k, (s, g) in enumerate([jobs[0]] + jobs):  # the first one again as warm-up (imports, allocations)
+        t0 = time.perf_counter()
+        try:
+            r = planner.plan(s, [g])
+            t1 = time.perf_counter()
+            traj = time_parameterize(r.path_xyyaw, base, cfg.trajectory, costmap=cm)  # footprint clearance
+        except (PlanningError, TrajectoryError) as exc:
+            failures.append(str(exc)) if k else None
+            continue
+        t2 = time.perf_counter()
+        if k == 0:
+            continue
+        plan_ms.append(1e3 * (t1 - t0))
+        smooth_ms.append(1e3 * (t2 - t1))
+        total_ms.append(1e3 * (t2 - t0))
+        lengths.append(r.length_m)
+        t, _, vel, acc = traj.sample_grid(SAMPLE_HZ)
+        violations += bool(limit_violations(t, vel, acc, base))
+    return {"map": str(map_path), "pairs": len(jobs), "solved": len(total_ms), "failures": failures[:5],
+            "planner": cfg.planner.planner, "plan_ms": {"p50": _pct(plan_ms, 50), "p95": _pct(plan_ms, 95)},
+            "smooth_ms": {"p50": _pct(smooth_ms, 50), "p95": _pct(smooth_ms, 95)},
+            "plan_smooth_ms": {"p50": _pct(total_ms, 50), "p95": _pct(total_ms, 95), "max": _pct(total_ms, 100)},
+            "length_m_mean": round(float(np.mean(lengths)), 3) if lengths else None,
+            "trajectories": len(total_ms), "violating_trajectories": violations}
+
+
+def pick_queries(seeds: tuple[int, ...], n: int) -> list:
+    """n object-to-world queries with a GT nav pose (no clarification expected), categories interleaved."""
+    from mapg_robot.bench.grounding.generate import generate_suite
+
+    _, queries = generate_suite(list(seeds), max(4 * n, 40))
+    usable = [q for q in queries if q.qtype == "object_to_world" and q.nav_pose is not None
+              and not q.expect_clarification]
+    by_cat: dict[str, list] = {}
+    for q in usable:
+        by_cat.setdefault(q.category, []).append(q)
+    out: list = []
+    while len(out) < n and any(by_cat.values()):
+        for cat in list(by_cat):
+            if by_cat[cat] and len(out) < n:
+                out.append(by_cat[cat].pop(0))
+    return out
+
+
+def closed_loop_tsr(cfg, queries: list, timeout_s: float = 60.0, gt_dir: str | Path = "cache/bench_motion",
+                    on_run: Callable[[dict], None] | None = None) -> dict[str, Any]:
+    """Run each query through the closed loop (GT localisation, one ClosedLoop per seed); TSR and rows."""
+    from mapg_robot.bench.closed_loop import ClosedLoop
+
+    base, rows = cfg.robot.base, []
+    # the benchmark's texts are navigation targets, some phrased as questions ("where is the spot ...?")
+    cfg = cfg.model_copy(update={"grounding_node": cfg.grounding_node.model_copy(update={"drive_on_questions": True})})
+    for seed in sorted({q.seed for q in queries}):
+        with ClosedLoop(cfg, seed=seed, localisation="gt", gt_dir=gt_dir, sim_process=False) as loop:
+            for q in (q for q in queries if q.seed == seed):
+                loop.sim.reset(tuple(q.robot_pose))
+                loop.wait_rest(3.0)
+                time.sleep(0.5)  # the true pose of the new place reaches the nodes
+                row: dict[str, Any] = {"id": q.id, "seed": seed, "category": q.category, "text": q.text,
+                                       "nav_pose_gt": q.nav_pose}
+                try:
+                    res = loop.command(q.text, timeout_s=20.0)
+                    run = loop.wait_arrival(res, timeout_s=timeout_s)
+                except MapgError as exc:
+                    row.update(status="error", message=str(exc), success=False)
+                else:
+                    end = run.final_pose_map
+                    err = math.hypot(end[0] - q.nav_pose[0], end[1] - q.nav_pose[1])
+                    bad = [v for m in run.trajectories for v in message_violations(m, base)]
+                    row.update(status=run.status, message=run.message, error_gt_m=round(err, 4),
+                               error_grounded_m=None if run.position_error_m is None else round(run.position_error_m, 4),
+                               collisions=run.collisions, length_m=round(run.path_length_m, 3),
+                               duration_s=round(run.duration_s, 2), trajectories=len(run.trajectories),
+                               violations=sorted(set(bad)), success=err <= SUCCESS_M and run.collisions == 0)
+                    if run.status == "timeout":
+                        loop.command("stop")
+                rows.append(row)
+                if on_run is not None:
+                    on_run(row)
+    ok = [r for r in rows if r["success"]]
+    lengths = [r["length_m"] for r in rows if r.get("length_m") is not None and r["status"] == "arrived"]
+    return {"localisation": "gt", "queries": len(rows), "successes": len(ok),
+            "tsr": round(len(ok) / len(rows), 4) if rows else None,
+            "length_m_mean": round(float(np.mean(lengths)), 3) if lengths else None,
+            "collisions": sum(r.get("collisions", 0) for r in rows),
+            "trajectories": sum(r.get("trajectories", 0) for r in rows),
+            "violating_trajectories": sum(bool(r.get("violations")) for r in rows), "runs": rows}
+
+
+def run_bench(cfg, n_queries: int = 20, seeds: tuple[int, ...] = DEFAULT_SEEDS, pairs: int = 50,
+              latency: bool = True, on_run: Callable[[dict], None] | None = None,
+              gt_dir: str | Path = "cache/bench_motion") -> dict[str, Any]:
+    """The whole report (JSON-able): tsr, plan_smooth, latency (None when skipped), meta."""
+    if n_queries < 0 or pairs < 1:
+        raise MapgError("--queries must be >= 0 and --pairs >= 1")
+    t0 = time.perf_counter()
+    report: dict[str, Any] = {"plan_smooth": plan_smooth(cfg, pairs=pairs)}
+    report["tsr"] = closed_loop_tsr(cfg, pick_queries(seeds, n_queries), gt_dir=gt_dir, on_run=on_run) \
+        if n_queries else None
+    report["latency"] = None
+    if latency:
+        from mapg_robot.bench.motion_live import measure
+
+        lat = measure(cfg=cfg)
+        report["latency"] = {k: v for k, v in lat.items() if k != "per_command"}
+    report["meta"] = {"seeds": list(seeds), "success_m": SUCCESS_M, "sample_hz": SAMPLE_HZ,
+                      "wall_s": round(time.perf_counter() - t0, 1), "load_average": [round(v, 2) for v in os.getloadavg()],
+                      "cpus": os.cpu_count()}
+    return report
+
+
+def summary_rows(report: dict[str, Any]) -> list[tuple[str, str, str]]:
+    """(metric, value, target) rows for the printed table."""
+    f = lambda v, d=1, u="": "-" if v is None else f"{v:.{d}f}{u}"  # noqa: E731
+    ps, tsr, lat = report["plan_smooth"], report.get("tsr"), report.get("latency")
+    viol = ps["violating_trajectories"] + (tsr or {}).get("violating_trajectories", 0)
+    n_traj = ps["trajectories"] + (tsr or {}).get("trajectories", 0)
+    rows = []
+    if tsr is not None:
+        rows += [(f"TSR (closed loop, {tsr['queries']} O-W queries, localisation {tsr['localisation']})",
+                  f"{tsr['successes']}/{tsr['queries']} = {f(tsr['tsr'], 2)}", "paper best 0.98"),
+                 ("average trajectory length (driven, arrived runs)", f(tsr["length_m_mean"], 2, " m"), ""),
+                 ("collisions", str(tsr["collisions"]), "0")]
+    rows += [(f"plan + smooth p50 / p95 ({ps['solved']}/{ps['pairs']} random pairs)",
+              f"{f(ps['plan_smooth_ms']['p50'])} / {f(ps['plan_smooth_ms']['p95'])} ms", "p95 <= 200 ms"),
+             ("average planned length (random pairs)", f(ps["length_m_mean"], 2, " m"), "")]
+    if lat is not None:
+        c = lat["command_to_trajectory_ms"]
+        rows.append((f"command -> first trajectory p50 / p95 ({lat['trajectories']}/{lat['commands']} commands)",
+                     f"{f(c['p50'])} / {f(c['p95'])} ms", "p95 <= 300 ms"))
+    rows.append((f"trajectories violating a limit (100 Hz samples, {n_traj} trajectories)", str(viol), "0"))
+    return rows
