@@ -63,6 +63,9 @@ def input_topics(cfg, mapper: Mapper) -> dict[str, str]:
         wanted.append((fe.topic, CLOUD))
     else:
         wanted += [(topic, INFO if k == "info" else IMAGE) for topic, k in fe.kinds.items()]
+    cam = cfg.robot.camera
+    if cam is not None and kind != "rgbd":  # the RGB image + intrinsics give fused objects their colours
+        wanted += [(cam.rgb_topic, IMAGE), (cam.info_topic, INFO)]
     out: dict[str, str] = {}
     for topic, msgtype in wanted:
         if out.setdefault(topic, msgtype) != msgtype:
