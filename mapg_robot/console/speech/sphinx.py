@@ -120,6 +120,8 @@ class PocketsphinxRecognizer:
         alts: list[str] = []
         if nbest:
             for h in d.nbest():
+                if h is None or not h.hypstr:   # the n-best walk yields empty entries on some lattices
+                    continue
                 text = " ".join(w for w in h.hypstr.split() if w not in _FILLERS)
                 if text and text not in alts:
                     alts.append(text)
