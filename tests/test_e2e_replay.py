@@ -83,7 +83,13 @@ def _check_trajectory(rig, out, footprint_m: float = 0.44) -> np.ndarray:
     grid_msg = _latest_map(rig, out.sent_s)
     cm = Costmap.from_msg(grid_msg, **rig.cfg.planner.costmap_kwargs())
     clearance = cm.clearance(pose[:, :2])
-    assert clearance.min() >= footprint_m, f"the trajectory comes within {clearance.min():.3f} m of an obstacle"
+    # The replayed robot may stand closer than the footprint to a mapped obstacle (the planner's start
+    # escape): from there it may only move away, and once clear it must stay clear.
+    clear = clearance >= footprint_m
+    assert clear.any(), f"the trajectory never gets {footprint_m} m clear (best {clearance.max():.3f} m)"
+    k = int(np.argmax(clear))
+    assert np.all(clearance[:k] >= clearance[0] - 0.02), "escaping from the start, the trajectory moved closer"
+    assert clearance[k:].min() >= footprint_m, f"the trajectory comes within {clearance[k:].min():.3f} m of an obstacle"
     # starts at rest where the robot is, ends at rest on the planned goal
     assert np.allclose(pose[0], out.plan["start_xyyaw"], atol=1e-3)
     assert np.allclose(vel[[0, -1]], 0.0, atol=1e-6)

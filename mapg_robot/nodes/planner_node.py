@@ -205,7 +205,9 @@ class PlannerNode(Node):
             return self._fail("failed", str(exc), {**out, "tried": exc.tried, "plan_ms": 1e3 * (time.perf_counter() - t0)})
         t1 = time.perf_counter()
         try:
-            traj = time_parameterize(plan.path_xyyaw, self.cfg.robot.base, self.cfg.trajectory, start_velocity=v0)
+            # checked against the grid it was planned on: the smoothed corners keep the footprint clear
+            traj = time_parameterize(plan.path_xyyaw, self.cfg.robot.base, self.cfg.trajectory, start_velocity=v0,
+                                     costmap=self._planner.costmap)
         except TrajectoryError as exc:
             return self._fail("failed", f"the planned path cannot be time-parameterised: {exc}", {**out, "plan": plan})
         t2 = time.perf_counter()
