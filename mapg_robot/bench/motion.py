@@ -4,9 +4,11 @@
   simulator seeds) run through the closed loop (bench/closed_loop.py): the robot is put at the
   query's pose, the text goes out on the command topic, and the run succeeds when the robot
   (its true pose) ends within `SUCCESS_M` of the reference nav pose with no collision.
-  Localisation `gt` (the only one here): grounding and planning on the simulator's GT map and the
-  true pose, control in its own process. The mapping node is not in this loop: a benchmark
-  robot is teleported between queries, which the live mapper would rightly see as a kidnapping.
+  Localisation `pipeline` (default): the real pipeline, a fresh loop per query (the simulator
+  started at the query's pose, the mapping node mapping from scratch during one turn in place,
+  then grounding, planning and control on its map and pose). `gt`: grounding and planning on the
+  simulator's GT map with the true pose, the robot teleported between queries (faster; no
+  mapping node, which would rightly see a teleport as a kidnapping).
 - Plan + smooth: OMPL plan (Planner.plan) + ruckig time parameterisation (with the clearance
   check) over random start/goal pairs on one map (bench/motion_plan.sample_pairs); p50/p95 wall ms.
 - Command -> first trajectory on Zenoh: bench/motion_live.measure (default log replayed, 20 commands).
@@ -120,44 +122,74 @@ def pick_queries(seeds: tuple[int, ...], n: int) -> list:
     return out
 
 
-def closed_loop_tsr(cfg, queries: list, timeout_s: float = 60.0, gt_dir: str | Path = "cache/bench_motion",
+LOOK_AROUND = [((0.0, 0.0, 0.8), 8.5)]  # pipeline mode: one turn in place (~6.8 rad) before the command
+
+
+def _run_query(loop, q, base, timeout_s: float) -> dict[str, Any]:
+    """One query on a loop whose robot stands at the query's pose; the result row."""
+    row: dict[str, Any] = {"id": q.id, "seed": q.seed, "category": q.category, "text": q.text,
+                           "nav_pose_gt": q.nav_pose}
+    try:
+        res = loop.command(q.text, timeout_s=20.0)
+        run = loop.wait_arrival(res, timeout_s=timeout_s)
+    except MapgError as exc:
+        row.update(status="error", message=str(exc), success=False)
+        return row
+    end, ref = run.final_pose_map, loop.world_to_map(q.nav_pose)
+    err = math.hypot(end[0] - ref[0], end[1] - ref[1])
+    bad = [v for m in run.trajectories for v in message_violations(m, base)]
+    row.update(status=run.status, message=run.message, error_gt_m=round(err, 4),
+               error_grounded_m=None if run.position_error_m is None else round(run.position_error_m, 4),
+               collisions=run.collisions, length_m=round(run.path_length_m, 3), duration_s=round(run.duration_s, 2),
+               trajectories=len(run.trajectories), violations=sorted(set(bad)),
+               success=err <= SUCCESS_M and run.collisions == 0)
+    if run.status == "timeout":
+        loop.command("stop")
+    return row
+
+
+def closed_loop_tsr(cfg, queries: list, localisation: str = "pipeline", timeout_s: float = 60.0,
+                    gt_dir: str | Path = "cache/bench_motion",
                     on_run: Callable[[dict], None] | None = None) -> dict[str, Any]:
-    """Run each query through the closed loop (GT localisation, one ClosedLoop per seed); TSR and rows."""
+    """Run each query through the closed loop; TSR and rows.
+
+    `pipeline`: a fresh loop per query (sim subprocess at the query's pose, mapping node from
+    scratch, control in its own process), one turn in place so the map covers the surroundings,
+    then the command. `gt`: one loop per seed on the GT map and pose, the robot put at each
+    query's pose (in-process simulator, reset between queries)."""
     from mapg_robot.bench.closed_loop import ClosedLoop
 
     base, rows = cfg.robot.base, []
     # the benchmark's texts are navigation targets, some phrased as questions ("where is the spot ...?")
     cfg = cfg.model_copy(update={"grounding_node": cfg.grounding_node.model_copy(update={"drive_on_questions": True})})
-    for seed in sorted({q.seed for q in queries}):
-        with ClosedLoop(cfg, seed=seed, localisation="gt", gt_dir=gt_dir, sim_process=False) as loop:
-            for q in (q for q in queries if q.seed == seed):
-                loop.sim.reset(tuple(q.robot_pose))
-                loop.wait_rest(3.0)
-                time.sleep(0.5)  # the true pose of the new place reaches the nodes
-                row: dict[str, Any] = {"id": q.id, "seed": seed, "category": q.category, "text": q.text,
-                                       "nav_pose_gt": q.nav_pose}
-                try:
-                    res = loop.command(q.text, timeout_s=20.0)
-                    run = loop.wait_arrival(res, timeout_s=timeout_s)
-                except MapgError as exc:
-                    row.update(status="error", message=str(exc), success=False)
-                else:
-                    end = run.final_pose_map
-                    err = math.hypot(end[0] - q.nav_pose[0], end[1] - q.nav_pose[1])
-                    bad = [v for m in run.trajectories for v in message_violations(m, base)]
-                    row.update(status=run.status, message=run.message, error_gt_m=round(err, 4),
-                               error_grounded_m=None if run.position_error_m is None else round(run.position_error_m, 4),
-                               collisions=run.collisions, length_m=round(run.path_length_m, 3),
-                               duration_s=round(run.duration_s, 2), trajectories=len(run.trajectories),
-                               violations=sorted(set(bad)), success=err <= SUCCESS_M and run.collisions == 0)
-                    if run.status == "timeout":
-                        loop.command("stop")
-                rows.append(row)
-                if on_run is not None:
-                    on_run(row)
+
+    def done(row: dict) -> None:
+        rows.append(row)
+        if on_run is not None:
+            on_run(row)
+
+    if localisation == "pipeline":
+        for q in queries:
+            try:
+                with ClosedLoop(cfg, seed=q.seed, start_pose=tuple(q.robot_pose), gt_dir=gt_dir) as loop:
+                    loop.drive(LOOK_AROUND)
+                    done(_run_query(loop, q, base, timeout_s))
+            except MapgError as exc:
+                done({"id": q.id, "seed": q.seed, "category": q.category, "text": q.text, "status": "error",
+                      "message": str(exc), "success": False})
+    elif localisation == "gt":
+        for seed in sorted({q.seed for q in queries}):
+            with ClosedLoop(cfg, seed=seed, localisation="gt", gt_dir=gt_dir, sim_process=False) as loop:
+                for q in (q for q in queries if q.seed == seed):
+                    loop.sim.reset(tuple(q.robot_pose))
+                    loop.wait_rest(3.0)
+                    time.sleep(0.5)  # the true pose of the new place reaches the nodes
+                    done(_run_query(loop, q, base, timeout_s))
+    else:
+        raise MapgError(f"--localisation must be 'pipeline' or 'gt' (got '{localisation}')")
     ok = [r for r in rows if r["success"]]
     lengths = [r["length_m"] for r in rows if r.get("length_m") is not None and r["status"] == "arrived"]
-    return {"localisation": "gt", "queries": len(rows), "successes": len(ok),
+    return {"localisation": localisation, "queries": len(rows), "successes": len(ok),
             "tsr": round(len(ok) / len(rows), 4) if rows else None,
             "length_m_mean": round(float(np.mean(lengths)), 3) if lengths else None,
             "collisions": sum(r.get("collisions", 0) for r in rows),
@@ -166,14 +198,15 @@ def closed_loop_tsr(cfg, queries: list, timeout_s: float = 60.0, gt_dir: str | P
 
 
 def run_bench(cfg, n_queries: int = 20, seeds: tuple[int, ...] = DEFAULT_SEEDS, pairs: int = 50,
-              latency: bool = True, on_run: Callable[[dict], None] | None = None,
+              latency: bool = True, localisation: str = "pipeline", on_run: Callable[[dict], None] | None = None,
               gt_dir: str | Path = "cache/bench_motion") -> dict[str, Any]:
     """The whole report (JSON-able): tsr, plan_smooth, latency (None when skipped), meta."""
     if n_queries < 0 or pairs < 1:
         raise MapgError("--queries must be >= 0 and --pairs >= 1")
     t0 = time.perf_counter()
     report: dict[str, Any] = {"plan_smooth": plan_smooth(cfg, pairs=pairs)}
-    report["tsr"] = closed_loop_tsr(cfg, pick_queries(seeds, n_queries), gt_dir=gt_dir, on_run=on_run) \
+    report["tsr"] = closed_loop_tsr(cfg, pick_queries(seeds, n_queries), localisation, gt_dir=gt_dir,
+                                    on_run=on_run) \
         if n_queries else None
     report["latency"] = None
     if latency:

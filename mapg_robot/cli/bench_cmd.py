@@ -136,14 +136,17 @@ def motion(
     pairs: Annotated[int, typer.Option("--pairs", help="Random start/goal pairs for plan + smooth times.")] = 50,
     latency: Annotated[bool, typer.Option("--latency/--no-latency", help="Also measure command -> first trajectory "
                                           "(default log replayed into the runtime, 20 commands).")] = True,
+    localisation: Annotated[str, typer.Option("--localisation", help="pipeline: mapping node from scratch per query "
+                                              "(the real pipeline); gt: GT map and pose, faster.")] = "pipeline",
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="YAML config.")] = None,
     report: ReportOpt = Path("out/bench_motion.json"),
 ) -> None:
     """Closed-loop TSR, trajectory length, plan + smooth p50/p95, command -> trajectory latency, limit violations.
 
     TSR: each query's text drives the simulated robot (mapg sim --live world of its seed) from the
-    query's pose through the grounding, planner and control nodes; success = within 0.25 m of the
-    ground-truth nav pose, no collision (localisation: GT map and pose, see bench/motion.py).
+    query's pose through the mapping (after one turn in place), grounding, planner and control
+    nodes; success = within 0.25 m of the ground-truth nav pose, no collision. --localisation gt
+    uses the GT map and pose instead of the mapping node (see bench/motion.py).
 
     Examples:
 
@@ -161,7 +164,12 @@ def motion(
         console.print(f"{ok} {r['id']}: {r['text']!r} -> {r['status']}, GT error "
                       f"{r.get('error_gt_m', float('nan')):.2f} m, {r.get('collisions', 0)} collisions", highlight=False)
 
-    res = run_bench(load(config), n_queries=queries, pairs=pairs, latency=latency, on_run=on_run)
+    from mapg_robot.errors import MapgError
+
+    if localisation not in ("pipeline", "gt"):
+        raise MapgError(f"--localisation must be 'pipeline' or 'gt' (got '{localisation}')")
+    res = run_bench(load(config), n_queries=queries, pairs=pairs, latency=latency, localisation=localisation,
+                    on_run=on_run)
     table = Table(title="Motion: closed loop and trajectories", caption=f"load average {res['meta']['load_average'][0]:.1f} "
                   f"on {res['meta']['cpus']} CPUs; {res['meta']['wall_s']:.0f} s")
     for c in ("metric", "value", "target"):
