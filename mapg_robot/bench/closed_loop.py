@@ -198,7 +198,11 @@ class ClosedLoop:
         self.sim.close()
 
     def __enter__(self) -> "ClosedLoop":
-        return self.start()
+        try:
+            return self.start()
+        except BaseException:  # __exit__ does not run when __enter__ raises: no orphaned subprocess
+            self.close()
+            raise
 
     def __exit__(self, *_exc: object) -> None:
         self.close()
