@@ -264,3 +264,23 @@ def test_bad_endpoint_and_lifecycle(endpoint):
     bus.close()  # idempotent
     with pytest.raises(MapgError, match="closed"):
         bus.publisher("/chatter", "std_msgs/msg/String")
+
+
+def test_a_process_that_dies_with_an_open_session_still_exits():
+    """zenoh-python's callback threads are non-daemon: without the pre-join hook this hangs forever."""
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    script = (
+        "from mapg_robot.bus.session import Bus\n"
+        "from mapg_robot.config.app import load_config\n"
+        "bus = Bus(load_config('configs/loopback.yaml', environ={}).bus)\n"
+        "bus.subscribe('/x', 'std_msgs/msg/String', lambda m, i: None)\n"
+        "raise SystemExit('boom')\n")
+    try:
+        done = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the process hung at exit with an unclosed Zenoh session")
+    assert done.returncode == 1 and "boom" in done.stderr

@@ -7,10 +7,12 @@ channels (raw bytes, JSON queryables) live under `mapg/**`.
 
 from __future__ import annotations
 
+import atexit
 import json
 import logging
 import threading
 import time
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -153,6 +155,27 @@ class Publisher(_Entity):
         return sent
 
 
+#: Sessions not closed yet. zenoh-python runs subscriber callbacks on non-daemon Python threads that
+#: end only when their session closes, and the interpreter joins non-daemon threads before `atexit`
+#: handlers run: an exception that skips `close()` would leave a CLI or test process hanging at exit.
+#: `threading._register_atexit` (what concurrent.futures uses) runs before that join.
+_OPEN_BUSES: weakref.WeakSet[Bus] = weakref.WeakSet()
+
+
+def _close_open_buses() -> None:
+    for bus in list(_OPEN_BUSES):
+        try:
+            bus.close()
+        except Exception as exc:  # exiting anyway: never let one session keep the others open
+            log.debug("closing a Zenoh session at exit failed: %s", exc)
+
+
+try:
+    threading._register_atexit(_close_open_buses)  # type: ignore[attr-defined]
+except (AttributeError, RuntimeError):  # another Python: the plain atexit hook is the best left
+    atexit.register(_close_open_buses)
+
+
 class Bus:
     """One Zenoh session acting as one ROS node (`config.node_name` in `config.namespace`)."""
 
@@ -177,6 +200,7 @@ class Bus:
             self._session.close()
             raise
         self._entities.append(_Entity(self, [token], node_key))
+        _OPEN_BUSES.add(self)
 
     # -- lifecycle -----------------------------------------------------------------------------
     def __enter__(self) -> Bus:
@@ -205,6 +229,7 @@ class Bus:
         for entity in entities:
             entity.close()
         self._closed = True
+        _OPEN_BUSES.discard(self)
         try:
             self._session.close()
         except zenoh.ZError as exc:
