@@ -224,9 +224,13 @@ def test_synthesised_command_set(recognizer, wav_dir):
     assert acc >= MIN_ACCURACY and oog >= MIN_OOG_REJECTION
 
 
-#: Measured on this set (see the report); set just under the measured values so a regression fails.
-MIN_ACCURACY = 0.2
-MIN_OOG_REJECTION = 0.3
+#: Measured on this set (espeak-ng output and the decoder are deterministic): command accuracy 0.364
+#: (en-us 5/22, en-gb+m3 1/22, en-us+f2 15/22, en-us at 10 dB 11/22), WER 0.53, out-of-grammar
+#: rejected 0.75 (9/12). The bounds sit one or two utterances under those numbers so that a change to
+#: the grammar or the rejection that loses recognitions fails; they are not a usability target:
+#: synthetic espeak voices are far from the speech the en-us acoustic model was trained on.
+MIN_ACCURACY = 0.3
+MIN_OOG_REJECTION = 0.65
 
 
 def test_free_form_engine_needs_a_local_model(tmp_path):
