@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from mapg_robot.config.bus import BusConfig
 from mapg_robot.config.console import ConsoleConfig
+from mapg_robot.config.speech import SpeechConfig
 from mapg_robot.config.grounding import MapSourceConfig, VerifierConfig
 from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.config.orchestrator import OrchestratorConfig
@@ -60,6 +61,7 @@ class AppConfig(BaseModel):
     trajectory: TrajectoryConfig = TrajectoryConfig()
     control: ControlConfig = ControlConfig()
     console: ConsoleConfig = ConsoleConfig()
+    speech: SpeechConfig = SpeechConfig()
 
     @model_validator(mode="after")
     def _cross_sections(self) -> "AppConfig":

@@ -109,7 +109,7 @@ def dry_run(wav: Path, cfg: Any, map_path: Path | None, out: Print) -> int:
     vocab = _vocabulary(map_path, cfg)
     out(f"speech grammar: {len(vocab.objects)} object phrases from {vocab.source}"
         + (f" {map_path}" if map_path else " vocabulary (no map)"))
-    rec = recognize_file(wav, vocab, getattr(cfg, "speech", None))
+    rec = recognize_file(wav, vocab, cfg.speech)
     for line in recognition_lines(rec):
         out(line)
     if not rec.accepted:
@@ -166,7 +166,7 @@ class TerminalConsole:
         from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
 
         if self._recognizer is None:
-            self._recognizer = PocketsphinxRecognizer(self.vocab, getattr(self.cfg, "speech", None))
+            self._recognizer = PocketsphinxRecognizer(self.vocab, self.cfg.speech)
         rec = self._recognizer.recognize(load_audio(wav))
         for line in recognition_lines(rec):
             self.out(line)

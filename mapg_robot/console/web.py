@@ -322,23 +322,13 @@ async def _no_content(_request: web.Request) -> web.Response:
 
 
 def load_recognizer(cfg: Any, graph_doc: dict[str, Any] | None) -> Any:
-    """The offline recogniser of `mapg_robot.console.speech` (imported lazily), for the current map.
+    """The configured recogniser (`speech.engine`), imported lazily, its grammar from the current map."""
+    try:
+        from mapg_robot.console.speech.whisper import make_recognizer
 
-    Uses `speech.create_recognizer(cfg, graph_doc)` when the package offers it, else the
-    pocketsphinx recogniser with `cfg.speech` (when configured) and the map's vocabulary.
-    """
-    try:
-        from mapg_robot.console import speech
+        rec = make_recognizer(cfg.speech)
     except ImportError as exc:
-        raise MapgError(f"the speech module is not installed ({exc})") from None
-    make = getattr(speech, "create_recognizer", None)
-    if make is not None:
-        return make(cfg, graph_doc)
-    try:
-        from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
-    except ImportError as exc:
-        raise MapgError(f"pocketsphinx is not installed ({exc})") from None
-    rec = PocketsphinxRecognizer(config=getattr(cfg, "speech", None))
+        raise MapgError(f"speech recognition is unavailable ({exc})") from None
     if graph_doc and graph_doc.get("objects"):
         update_grammar(rec, graph_doc)
     return rec
@@ -346,13 +336,10 @@ def load_recognizer(cfg: Any, graph_doc: dict[str, Any] | None) -> Any:
 
 def update_grammar(rec: Any, graph_doc: dict[str, Any]) -> None:
     """Point the recogniser's grammar at the map's labels (it caches one grammar per label set)."""
-    setter = getattr(rec, "set_scene_graph", None)
-    if setter is None:
-        return
     from mapg_robot.scenegraph.io import from_dict
 
     try:
-        setter(from_dict(graph_doc, "the live scene graph"))
+        rec.set_scene_graph(from_dict(graph_doc, "the live scene graph"))
     except MapgError as exc:
         log.warning("speech grammar not updated: %s", exc)
 

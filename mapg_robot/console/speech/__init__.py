@@ -12,7 +12,7 @@ Heavy imports (pocketsphinx, soundfile, scipy) happen inside the functions that 
 """
 
 from mapg_robot.console.speech.audio import AudioError, load_audio, to_pcm16k
-from mapg_robot.console.speech.config import SpeechConfig
+from mapg_robot.config.speech import SpeechConfig
 from mapg_robot.console.speech.types import Recognition, SpeechRecognizer
 from mapg_robot.console.speech.vocabulary import Vocabulary, builtin_vocabulary, from_scene_graph
 

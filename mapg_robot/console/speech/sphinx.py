@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mapg_robot.console.speech.config import SpeechConfig
+from mapg_robot.config.speech import SpeechConfig
 from mapg_robot.console.speech.grammar import Grammar, build_grammar
 from mapg_robot.console.speech.jsgf import JsgfLanguage
 from mapg_robot.console.speech.pronounce import Pronouncer

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -38,3 +38,7 @@ class SpeechRecognizer(Protocol):
     """Offline speech -> command text. `pcm16k`: (N,) int16, 16 kHz mono."""
 
     def recognize(self, pcm16k: np.ndarray) -> Recognition: ...
+
+    def set_scene_graph(self, graph: Any) -> Any:
+        """The map changed: a grammar-based engine rebuilds its grammar; a free-form one ignores it."""
+        ...

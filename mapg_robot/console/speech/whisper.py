@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from mapg_robot.console.speech.config import SpeechConfig
+from mapg_robot.config.speech import SpeechConfig
 from mapg_robot.console.speech.types import Recognition
 from mapg_robot.errors import MapgError
 
@@ -23,6 +23,9 @@ class WhisperRecognizer:
     """`SpeechRecognizer` over faster-whisper (English, beam 5, no timestamps)."""
 
     engine = "whisper"
+
+    def set_scene_graph(self, graph: Any) -> None:
+        """Free-form recognition has no grammar to rebuild when the map changes."""
 
     def __init__(self, config: SpeechConfig):
         path = config.whisper_model_path
