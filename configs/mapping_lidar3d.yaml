@@ -30,9 +30,16 @@
 # are found by time_field: auto; Hesai/Robosense (`timestamp`, float64 absolute s) and Livox
 # (`timestamp`, float64 absolute ns) too; Livox CustomMsg-style `offset_time` needs
 # time_field: offset_time, time_unit: ns. The mount comes from /tf_static or calibration.
+# - maps.objects.min_observations 4 (default 2, made for the default log's 2 Hz detections): the
+#   full-rate camera gives 15 Hz detections, so a detector false positive is seen twice far more
+#   often. Lidar3d runs, seeds 7/1/2/3: object precision 0.88/0.84/0.79/0.88 -> 1.00/0.98/1.00/1.00
+#   with recall unchanged (0.96/0.94/0.90/0.98); with 3: 0.96/0.98/0.94/0.98. On the 2 Hz default log 4
+#   would drop a real object (recall 0.94 -> 0.92), so the default stays 2.
 mapping:
   odom:
     frontend: lidar3d
+  maps:
+    objects: {min_observations: 4}
   sensors:
     lidar3d:
       time_field: auto

@@ -34,9 +34,24 @@
 #   translation then comes from the wheels and the step has ok=False (tests/test_map_rgbd.py).
 #   Open3D's own information matrix is the point-to-point one (isotropic in translation), so both
 #   methods use the same normal-based check.
+# - pose_graph.loop_closure.max_correction_per_m 0.01 (default 0.05): a closure's correction to the
+#   odometry prior may be 0.3 m + 1 cm per metre of travel. With 5 cm/m, seed 3 accepted one wrong
+#   closure (19-85: ICP slid 0.85 m along a wall, 0.03 deg off; its prior was 7 cm off) and ATE went
+#   4.2 -> 7.4 cm; with 1 cm/m it is rejected and ATE is 1.7 cm. Seeds 7, 1, 2 keep exactly the
+#   same closures (ATE 6.8, 5.4, 3.5 cm). `mapg bench mapping --frontends rgbd`, full-profile logs.
+# - maps.objects.min_observations 4 (default 2, made for the default log's 2 Hz detections): the
+#   full-rate camera gives 15 Hz detections, so a detector false positive is seen twice far more
+#   often. Lidar3d runs, seeds 7/1/2/3: object precision 0.88/0.84/0.79/0.88 -> 1.00/0.98/1.00/1.00
+#   with recall unchanged (0.96/0.94/0.90/0.98); with 3: 0.96/0.98/0.94/0.98. On the 2 Hz default log 4
+#   would drop a real object (recall 0.94 -> 0.92), so the default stays 2.
 mapping:
   odom:
     frontend: rgbd
+  pose_graph:
+    loop_closure:
+      max_correction_per_m: 0.01
+  maps:
+    objects: {min_observations: 4}
   sensors:
     rgbd:
       method: open3d
