@@ -107,12 +107,24 @@ def map_log(
     if gt_path.is_file():
         from mapg_robot.eval.trajectory import load_tum, trajectory_errors
 
-        e = trajectory_errors(mapper.trajectory_tum(), load_tum(gt_path), max_dt_s=0.05)
+        ref = load_tum(gt_path)
+        e = trajectory_errors(mapper.trajectory_tum(), ref, max_dt_s=0.05)
         summary["ate_rmse_m"], summary["rpe_trans_rmse_m"] = e.ate_rmse_m, e.rpe_trans_rmse_m
+        if gt_path.suffix == ".json":  # a simulator sidecar also has the objects (map aligned as for the ATE)
+            from mapg_robot.eval.objects import aligned_object_quality
+            from mapg_robot.scenegraph.groundtruth import from_groundtruth
+
+            try:
+                q = aligned_object_quality(graph.objects.values(), mapper.trajectory_tum(),
+                                           from_groundtruth(gt_path, derive=False).objects.values(), ref)
+                summary["objects_eval"] = q.summary()
+                summary["object_precision"], summary["object_recall"] = q.precision, q.recall
+            except MapgError as exc:  # the map is still good: say why objects are not scored
+                err_console.print(f"[yellow]warning:[/] objects not evaluated: {exc}")
     path = write_map(out, mapper, cfg, summary)
     table = Table(title=f"map written to {path}")
     for k in ("log_duration_s", "wall_s", "real_time_factor", "keyframes", "objects", "rooms",
-              "loop_closures_accepted", "loop_closures_rejected", "ate_rmse_m"):
+              "loop_closures_accepted", "loop_closures_rejected", "ate_rmse_m", "object_precision", "object_recall"):
         if k in summary and summary[k] is not None:
             v = summary[k]
             table.add_row(k, f"{v:.3f}" if isinstance(v, float) else str(v))
