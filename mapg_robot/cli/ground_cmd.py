@@ -18,7 +18,7 @@ from mapg_robot.cli.common import ConfigOpt, console, err_console
 from mapg_robot.errors import MapgError
 
 if TYPE_CHECKING:
-    from mapg_robot.grounding.pipeline import GroundingResult
+    from mapg_robot.grounding.result import GroundingResult
 
 JSON_KEYS = ("clauses", "anchor", "goal_xyz", "nav_pose", "waypoints", "frame", "selected_objects",
              "clarification", "ledger")

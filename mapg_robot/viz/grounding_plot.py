@@ -17,7 +17,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from mapg_robot.grounding.freespace import FreeSpace
-    from mapg_robot.grounding.pipeline import GroundingResult
+    from mapg_robot.grounding.result import GroundingResult
     from mapg_robot.scenegraph.model import SceneGraph
 
 _CMAP = "magma"
