@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from mapg_robot.grounding.orchestrator import Orchestrator
+from tests.test_parse_phrasings import assert_clauses, orch  # noqa: F401  (orch: the shared fixture)
 
 OW, OO = "object_to_world", "object_to_object"
 FT, IN, YD = 0.3048, 0.0254, 0.9144
@@ -71,25 +72,8 @@ CASES: list[tuple[str, str, list[tuple]]] = [
 ]
 
 
-def _ref(r) -> tuple:
-    return (r.head, tuple(r.attributes), tuple((rel.predicate, _ref(rel.anchor)) for rel in r.relations))
-
-
-@pytest.fixture(scope="module")
-def orch() -> Orchestrator:
-    return Orchestrator()
-
-
 @pytest.mark.parametrize("text,qtype,expected", CASES, ids=[c[0][:60] for c in CASES])
 def test_benchmark_phrasing(orch: Orchestrator, text: str, qtype: str, expected: list[tuple]) -> None:
     q = orch.parse(text)
     assert q.type == qtype
-    got = [(c.predicate, _ref(c.anchor), None if c.anchor2 is None else _ref(c.anchor2), c.distance_m, c.frame,
-            c.hedged) for c in q.clauses]
-    assert len(got) == len(expected), got
-    for g, e in zip(got, expected):
-        assert g[:3] == e[:3], g
-        assert (g[3] is None) == (e[3] is None), g
-        if e[3] is not None:
-            assert abs(g[3] - e[3]) < 1e-9, g
-        assert g[4:] == e[4:], g
+    assert_clauses(q, expected)

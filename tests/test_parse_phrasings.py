@@ -256,6 +256,11 @@ def test_phrasing(orch: Orchestrator, text: str, qtype: str, expected: list[tupl
     assert q.type == qtype
     assert q.backend == "embedded"
     assert q.query == text.strip()
+    assert_clauses(q, expected)
+
+
+def assert_clauses(q, expected: list[tuple]) -> None:
+    """The parsed clauses equal `expected` (predicate, anchor, anchor2, distance, frame, hedged)."""
     got = [(c.predicate, _ref(c.anchor), None if c.anchor2 is None else _ref(c.anchor2), c.distance_m, c.frame,
             c.hedged) for c in q.clauses]
     assert len(got) == len(expected), got
