@@ -46,19 +46,27 @@ class PoseFeed:
         self.pub.close()
 
 
+def fixed_map_rig(domain_id: int, nodes=("grounding", "planner", "control")):
+    """A LiveRig of `nodes` on the GT map (not started); safety timeouts relaxed for a shared CI box."""
+    from mapg_robot.bench.motion_live import LiveRig
+    from mapg_robot.config.app import load_config
+
+    cfg = load_config(None, environ={})
+    cfg.bus.domain_id = domain_id
+    # a machine shared by parallel jobs misses 100-300 ms now and then; these tests are about the data flow
+    cfg.control_node.deadline_s, cfg.control.stale_after_s = 1.0, 1.0
+    return LiveRig(cfg, f"tcp/127.0.0.1:{free_port()}", nodes=nodes, map_path=GT)
+
+
 @pytest.fixture(scope="module")
 def rig():
     import sys
 
-    from mapg_robot.bench.motion_live import Inbox, LiveRig
-    from mapg_robot.config.app import load_config
+    from mapg_robot.bench.motion_live import Inbox
 
-    cfg = load_config(None, environ={})
-    cfg.bus.domain_id = 30
     switch = sys.getswitchinterval()
-    # a machine shared by parallel jobs misses 100-300 ms now and then; these tests are about the data flow
-    cfg.control_node.deadline_s, cfg.control.stale_after_s = 1.0, 1.0
-    rig = LiveRig(cfg, f"tcp/127.0.0.1:{free_port()}", nodes=("grounding", "planner", "control"), map_path=GT)
+    rig = fixed_map_rig(30)
+    cfg = rig.cfg
     rig.cancels, rig.stops = Inbox(), Inbox()
     rig.probe.subscribe(cfg.grounding_node.cancel_topic, "std_msgs/msg/String", rig.cancels)
     rig.probe.subscribe(cfg.grounding_node.stop_topic, cfg.grounding_node.stop_msgtype, rig.stops)

@@ -51,8 +51,9 @@ def node_line(name: str, st: dict[str, Any]) -> str:
 def serve(target: Any, render: Callable[[], str], duration_s: float = 0.0) -> None:
     """Start `target` (a Node or Runtime), show `render()` live until a signal / `duration_s`, close it.
 
-    SIGINT / SIGTERM only set stop events; closing (zero velocity first) happens here, after. A node
-    whose worker died stops the loop too: the caller reads `failure(s)` and decides what to say."""
+    SIGINT / SIGTERM only set stop events; closing (zero velocity first) happens here, after. A single
+    node whose worker died stops the loop too (its process ends, its peers see it gone); in a Runtime the
+    other nodes keep running. The caller reads `failure(s)` and decides what to say."""
     import signal
 
     from rich.live import Live

@@ -79,6 +79,9 @@ class GroundingNodeConfig(_Strict):
     graph_retry_s: float = Field(1.0, gt=0, le=60, description="Query the scene graph again this often until it answers")
     query_timeout_s: float = Field(10.0, gt=0, le=120, description="Longest a queried command waits for its result")
     queue_max_commands: int = Field(16, ge=1, le=1000, description="Commands waiting beyond this drop the oldest")
+    clarification_timeout_s: float = Field(120.0, gt=0, le=3600,
+                                           description="A clarification question waits this long for its answer "
+                                                       "(mapg-clarification-answer/1); a new command supersedes it")
 
 
 class PlannerNodeConfig(_Strict):
@@ -114,3 +117,8 @@ class ControlNodeConfig(_Strict):
     clock_tolerance_s: float = Field(1.0, gt=0, le=3600)
     status_topic: str = Field("/mapg/control/status", description="diagnostic_msgs/DiagnosticArray of the node")
     status_hz: float = Field(1.0, gt=0, le=50)
+    watch_nodes: list[Literal["mapping", "grounding", "planner"]] = Field(
+        ["mapping", "grounding", "planner"],
+        description="Peers whose loss (presence token gone: process ended or killed, a worker thread died, "
+                    "session closed) stops the base at once; trajectories are refused until they are back. "
+                    "Only peers seen alive count, so a set-up without one of them works")

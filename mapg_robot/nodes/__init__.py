@@ -27,6 +27,12 @@ producer's section, and every node follows). Types are ROS 2 Jazzy messages on r
 | `/mapg/scene_graph/updates` | std_msgs/String JSON deltas | mapping -> grounding | mapping_node.graph_updates_topic |
 | `mapg/scene_graph` | Zenoh queryable (whole graph JSON) | mapping -> grounding | mapping_node.graph_key |
 | `/mapg/<node>/status` | diagnostic_msgs/DiagnosticArray | every node -> monitors | <node>_node.status_topic |
+| `mapg/nodes/<domain>/<ns>/<node>/<zid>` | Zenoh liveliness token (bus/presence.py) | every node -> control | control_node.watch_nodes |
+
+Faults: a node that dies (process killed, worker thread raised) loses its liveliness token at once;
+the control node then stops the base and refuses trajectories until it is back, and the other
+nodes keep running (also inside one `mapg run` process). If the control node itself dies, the
+base's own command timeout (robot.base.cmd_timeout_s) stops it.
 
 Matching records: a command's `command_id` and `stamp_ns` are in its grounding result; the goal
 messages carry `stamp_ns` as header stamp; the plan result repeats both (`goal_stamp_ns`) and

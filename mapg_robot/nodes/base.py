@@ -5,8 +5,10 @@ event, periodic timers on their own threads, worker threads fed by `WorkQueue`s 
 callbacks only enqueue), and publishes its health as diagnostic_msgs/DiagnosticArray on its
 status topic (rqt_robot_monitor and Foxglove read it; point it at /diagnostics to aggregate).
 
-Life cycle: construct (declares publishers/subscribers) -> `start()` -> `wait()` / `stop()` ->
-`close()` (joins threads, publishes a final STALE status, closes an owned bus). Subclasses
+Life cycle: construct (declares publishers/subscribers) -> `start()` (declares the node's presence
+token, bus/presence.py) -> `wait()` / `stop()` -> `close()` (withdraws the token, joins threads,
+publishes a final STALE status, closes an owned bus). A worker thread that raises withdraws the
+token at once, publishes an ERROR status and stops the node: its peers see it gone. Subclasses
 override `status()` and register work with `every(hz, fn)`, `thread(fn)` and `queue_topic(...)`.
 """
 
@@ -71,6 +73,7 @@ class Node:
         self._subs: list[Subscription] = []
         self._started = self._closed = False
         self.failure: str | None = None  # why a worker thread died, if one did
+        self._presence = None  # the node's liveliness token (bus/presence.py) from start() on
         self._status_pub = self.bus.publisher(status_topic or f"/mapg/{name}/status", DIAGNOSTIC_ARRAY)
         self.status_timer = self.every(status_hz, self.publish_status, "status")
 
@@ -92,6 +95,7 @@ class Node:
             except Exception as exc:  # a dead worker stops the node and says why, never a silent hang
                 log.exception("node %s: worker %s died", self.name, name)
                 self.failure = f"the {name} thread of node {self.name} died: {type(exc).__name__}: {exc}"
+                self._withdraw_presence()  # peers (the control node) see this node gone at once
                 self.on_worker_error(name)
 
         t = threading.Thread(target=run, name=f"{self.name}-{name}", daemon=True)
@@ -111,8 +115,18 @@ class Node:
         return sub
 
     def on_worker_error(self, name: str) -> None:
-        """Called when a worker thread raised; the default stops the node."""
+        """Called when a worker thread raised (its presence token is already gone); the default stops the
+        node after publishing its ERROR status once (the status timer stops with it)."""
+        try:
+            self.publish_status()
+        except Exception as exc:  # the bus may be closing
+            log.debug("error status of %s not sent: %s", self.name, exc)
         self.stop_event.set()
+
+    def _withdraw_presence(self) -> None:
+        token, self._presence = self._presence, None
+        if token is not None:
+            token.close()
 
     # ---------------------------------------------------------------- status
     def status(self) -> NodeStatus:
@@ -140,6 +154,9 @@ class Node:
         self._started = True
         if sys.getswitchinterval() > GIL_SWITCH_INTERVAL_S:  # process-wide: a node process serves the bus
             sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+        from mapg_robot.bus.presence import declare_presence
+
+        self._presence = declare_presence(self.bus, self.name)
         for t in self._threads:
             t.start()
         for timer in self.timers:
@@ -159,6 +176,7 @@ class Node:
             return
         self._closed = True
         self.stop()
+        self._withdraw_presence()
         for sub in self._subs:
             sub.close()
         for t in self._threads:

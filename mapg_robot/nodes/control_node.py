@@ -10,7 +10,10 @@ the base driver (`control_node.driver`, drivers/registry.py; Twist on
 Zero velocity: at once from the subscriber callback on stop / cancel (not on the next tick); when
 the pose is older than `control.stale_after_s`; when the error exceeds the follower's limits; when
 two ticks are further apart than `control_node.deadline_s` (the loop missed its deadline: the
-trajectory is cancelled); on `close()` (the driver sends zero). After a halt `zero_repeats` zero
+trajectory is cancelled); at once when a peer of `control_node.watch_nodes` goes away (its
+presence token, bus/presence.py, is gone: process killed, worker died; trajectories are then
+refused until it is back); on `close()` (the driver sends zero). If this node itself dies, the
+base's own `robot.base.cmd_timeout_s` stops it. After a halt `zero_repeats` zero
 Twists go out, then the node is quiet until the next trajectory (teleop may use the topic).
 
 Clocks: the follower runs on the wall clock (s). Pose ages use the header stamps when they are
@@ -99,6 +102,10 @@ class ControlNode(Node):
             sub(gn.stop_topic, gn.stop_msgtype, lambda _c, _i: self._halt("stop", "stop requested on the bus")),
             sub(gn.cancel_topic, STRING, self._on_cancel),
         ]
+        from mapg_robot.bus.presence import PresenceWatch
+
+        self.watch_nodes = frozenset(cn.watch_nodes)
+        self.peers = PresenceWatch(self.bus, self._on_peer)
         self.loop = self.every(cfg.control.rate_hz, self._tick, "loop")
         self.thread(self._trajectories, "trajectories")
         self.every(cn.state_hz, self.publish_state, "state")
@@ -133,6 +140,10 @@ class ControlNode(Node):
         if traj is None:
             self._halt("cancel", "an empty trajectory cancels the motion")
             return
+        if lost := self.peers_lost():
+            self.rejected += 1
+            self._error(f"a trajectory was refused: node(s) {', '.join(lost)} are gone, the base stays stopped")
+            return
         with self._lock:
             if epoch != self._epoch:
                 self.rejected += 1
@@ -142,6 +153,24 @@ class ControlNode(Node):
             self.traj_stamp_ns = stamp_ns
             self.trajectories += 1
         self.publish_state()
+
+    def peers_lost(self) -> list[str]:
+        """Watched peers seen alive and gone now (the base stays stopped while there are any)."""
+        return sorted(self.peers.lost() & self.watch_nodes)
+
+    def _on_peer(self, name: str, alive: bool) -> None:
+        if name not in self.watch_nodes:
+            return
+        if alive:
+            log.info("control: node %s is alive", name)
+            self.publish_state()
+            return
+        log.warning("control: node %s went away; stopping the base", name)
+        self._halt("cancel", f"node '{name}' went away (its process ended or a worker died); the base is stopped")
+
+    def on_worker_error(self, name: str) -> None:
+        self._halt("cancel", self.failure or f"the {name} thread died")
+        super().on_worker_error(name)
 
     def _on_cancel(self, cdr: bytes, _info) -> None:
         try:
@@ -211,7 +240,7 @@ class ControlNode(Node):
                     "tracking_error_m": round(f.error_xy_m, 4), "yaw_error_rad": round(f.error_yaw_rad, 5),
                     "command_sent": [round(float(v), 5) for v in self.sent], "pose_age_s": age,
                     "pose_time": self._time_source, "ticks": self.ticks, "missed_deadlines": self.missed_deadlines,
-                    "trajectories": self.trajectories}
+                    "trajectories": self.trajectories, "peers_lost": self.peers_lost()}
 
     def publish_state(self) -> None:
         try:
@@ -226,6 +255,7 @@ class ControlNode(Node):
         """Stop the loop, send zero through the driver, then close the node (and an owned bus)."""
         if not self._closed:
             self.stop()
+            self.peers.close()
             for timer in self.timers:
                 timer.join(join_timeout_s)
             with self._lock:
@@ -242,9 +272,12 @@ class ControlNode(Node):
         st = self.state()
         values = {k: st[k] for k in ("status", "progress", "tracking_error_m", "pose_age_s", "pose_time",
                                      "missed_deadlines", "trajectories")}
-        values.update(command_sent=st["command_sent"], stops=self.stops, rejected=self.rejected)
+        values.update(command_sent=st["command_sent"], stops=self.stops, rejected=self.rejected,
+                      peers_lost=",".join(st["peers_lost"]))
         if self.failure:
             return NodeStatus(ERROR, self.failure, values)
+        if st["peers_lost"]:
+            return NodeStatus(ERROR, f"node(s) {', '.join(st['peers_lost'])} gone: the base is stopped", values)
         if self.last_error is not None and time.monotonic() - self.last_error_s < 10.0:
             return NodeStatus(ERROR, self.last_error, values)
         if st["status"] in ("stale", "diverged", "cancelled"):

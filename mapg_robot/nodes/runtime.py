@@ -4,6 +4,11 @@
     rt.start(); ...; rt.summary()     # one dict per node: level, message, key values
     rt.close()                        # control first (zero velocity), then the others, then the bus
 
+A node whose worker dies stops alone: it withdraws its presence token and reports ERROR, the
+control node (watching its peers) stops the base and refuses trajectories, and the other nodes
+keep running (mapping keeps its map, grounding still answers) until a signal stops the runtime;
+`failures` says what died.
+
 `nodes` picks a subset (one node per process is `mapg node <name>`); `map_path` gives the
 grounding and planner nodes a fixed map (a map folder, or a simulator GT JSON with its YAML)
 instead of the mapping node's graph and /map. The pose must then be in that map's frame: a
@@ -62,7 +67,10 @@ class Runtime:
     def __init__(self, cfg, nodes: tuple[str, ...] = NODE_NAMES, map_path: str | Path | None = None, bus=None):
         from mapg_robot.bus.session import Bus
 
+        import threading
+
         self.cfg = cfg
+        self.stop_event = threading.Event()
         self._owns_bus = bus is None
         self.bus = bus if bus is not None else Bus(cfg.bus)
         self.nodes: dict[str, Any] = {}
@@ -79,16 +87,18 @@ class Runtime:
 
     def stop(self) -> None:
         """Ask every node to stop (signal-handler safe: sets events only)."""
+        self.stop_event.set()
         for node in self.nodes.values():
             node.stop()
 
     def wait(self, timeout_s: float | None = None) -> bool:
-        """True once any node stopped (a signal, or a node whose worker died)."""
+        """True once the runtime was asked to stop, or every node has stopped (a failed node alone does not
+        stop the others: see the module docstring)."""
         import time
 
         end = None if timeout_s is None else time.monotonic() + timeout_s
         while True:
-            if any(n.stop_event.is_set() for n in self.nodes.values()):
+            if self.stop_event.is_set() or all(n.stop_event.is_set() for n in self.nodes.values()):
                 return True
             if end is not None and time.monotonic() >= end:
                 return False
