@@ -13,6 +13,14 @@ pose and the goal candidates (nav pose, then the top-k waypoints) the planner pl
 stamped with the command's receipt time. Questions ("where is ...?") get their answer and
 density but move nothing (unless `drive_on_questions`).
 
+Clarifications: a command that ends in a question with options keeps it open (nodes/commands.py,
+`clarification_timeout_s`) with its parsed clauses; the result carries its `clarification_id` and
+each option's `option_id`. A `mapg-clarification-answer/1` payload on the same topic / queryable
+resumes that grounding with the chosen anchor pinned (or the chosen frame set), without parsing
+again; the result is a normal one (`answer_to` says what it answers). A new command or a stop
+supersedes the question; a late, unknown or repeated answer, or an option not offered, is an
+error result with one sentence (kind "bad_answer") that moves nothing.
+
 Stop: a command that is only "stop" / "halt" (or "cancel", see nodes/commands.py) is recognised
 in the Zenoh callback, before anything queued, and published at once on `stop_topic` (or
 `cancel_topic`); commands still waiting are dropped. A motion command that ends in a question or
@@ -32,14 +40,16 @@ from pathlib import Path
 from typing import Any
 
 from mapg_robot.errors import MapgError
+from mapg_robot.grounding.ledger import Ledger, jsonable
 from mapg_robot.msgs.nav import occupancy_grid_to_numpy, string_msg
 from mapg_robot.msgs.typestore import deserialize, msg_class
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
-from mapg_robot.nodes.commands import CANCEL, Command, CommandIds, is_question, parse_command, stop_kind
+from mapg_robot.nodes.commands import (CANCEL, Answer, Clarifications, Command, CommandIds,
+                                       is_question, parse_command, pinned_grounder, stop_kind)
 from mapg_robot.nodes.goal_msgs import candidates_path_msg, density_grid_msg, goal_candidates, goal_pose_msg
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
 from mapg_robot.nodes.live_map import LiveGraph, freespace_from_grid
-from mapg_robot.nodes.results import grounded_message, grounding_result_doc
+from mapg_robot.nodes.results import grounded_message, grounding_result_doc, with_option_ids
 from mapg_robot.nodes.work import WorkQueue
 
 log = logging.getLogger(__name__)
@@ -66,6 +76,7 @@ class GroundingNode(Node):
                          status_hz=gn.status_hz)
         self.cfg, self.gn, self.frame = cfg, gn, cfg.robot.frames.map
         self.ids = CommandIds()
+        self.questions = Clarifications(self.ids.prefix, gn.clarification_timeout_s)
         self.commands = WorkQueue(gn.queue_max_commands)
         self.live = LiveGraph()
         self._deltas: deque[bytes] = deque(maxlen=10_000)
@@ -124,6 +135,9 @@ class GroundingNode(Node):
                           self.ids.next(), recv_ns, source)
             self._finish(cmd, grounding_result_doc(cmd, "error", str(exc), kind="bad_command"), query)
             return
+        if isinstance(cmd, Answer):  # in arrival order with the commands: one queued before it supersedes
+            self.commands.put((cmd, query), key=source)
+            return
         kind = stop_kind(cmd.text)
         if kind is not None:
             self._stop(cmd, kind, query)
@@ -134,6 +148,7 @@ class GroundingNode(Node):
         """Stop / cancel at once (this thread), drop the commands still waiting, then say so."""
         with self._lock:  # a goal being grounded now is not published after this (see _work)
             self._epoch += 1
+        self.questions.supersede(cmd)
         if kind == CANCEL:
             self.cancel_pub.publish(string_msg(f"cancel: operator command '{cmd.text}'"))
         else:
@@ -165,11 +180,16 @@ class GroundingNode(Node):
                 self._error(f"the live map cannot be used for grounding: {exc}")
             if got is None:
                 continue
-            cmd, query = got[0]
+            item, query = got[0]
             with self._lock:
                 epoch = self._epoch
             t0 = time.perf_counter()
-            doc, goal = self._ground(cmd)
+            if isinstance(item, Answer):
+                cmd, doc, goal = self._answer(item)
+            else:
+                cmd = item
+                self.questions.supersede(cmd)
+                doc, goal = self._ground(cmd)
             doc["elapsed_ms"] = round(1e3 * (time.perf_counter() - t0), 3)
             with self._lock:
                 stopped = epoch != self._epoch
@@ -246,8 +266,26 @@ class GroundingNode(Node):
     def _graph(self):
         return self.source.graph if self.source is not None else self.live.graph
 
-    def _ground(self, cmd: Command) -> tuple[dict[str, Any], tuple | None]:
-        """(the result record, (GroundingResult, candidates) to publish or None)."""
+    def _answer(self, ans: Answer) -> tuple[Command, dict[str, Any], tuple | None]:
+        """Resume the grounding of the question `ans` answers with its choice fixed (no parsing again)."""
+        old = self.questions.find(ans.clarification_id)
+        cmd = ans.as_command(old.command.text if old is not None else "")
+        to = {"clarification_id": ans.clarification_id, "option_id": ans.option_id,
+              "command_id": old.command.id if old is not None else None, "reason": None}
+        try:
+            p, opt = self.questions.take(ans)
+            parsed, pins = p.resume(opt)
+        except MapgError as exc:
+            to["reason"] = getattr(exc, "reason", "bad_option")
+            return cmd, grounding_result_doc(cmd, "error", str(exc), kind="bad_answer", answer_to=to), None
+        doc, goal = self._ground(cmd, parsed, pins)
+        doc["answer_to"] = to
+        return cmd, doc, goal
+
+    def _ground(self, cmd: Command, parsed=None, pins: dict[str, str] | None = None
+                ) -> tuple[dict[str, Any], tuple | None]:
+        """(the result record, (GroundingResult, candidates) to publish or None). `parsed` + `pins`:
+        resume an answered question (its Orchestrator result; referent key -> the node chosen)."""
         graph, fs = self._graph(), self._fs
         pose = self.pose.latest
         robot = pose.xyyaw if pose is not None else None
@@ -261,7 +299,12 @@ class GroundingNode(Node):
             self._cancel_if_moving(cmd, doc)
             return doc, None
         try:
-            res = self.grounder.ground(cmd.text, graph, fs, robot)
+            ledger = Ledger(cmd.text)
+            if parsed is None:
+                with ledger.stage("parse"):
+                    parsed = self.grounder.orchestrator.parse_detailed(cmd.text)
+            grounder = pinned_grounder(self.grounder, parsed, pins, graph) if pins else self.grounder
+            res = grounder.ground_parsed(parsed, graph, fs, robot, ledger)
         except MapgError as exc:
             doc = grounding_result_doc(cmd, "error", str(exc), kind="bad_command", **common)
             self._cancel_if_moving(cmd, doc)
@@ -269,7 +312,13 @@ class GroundingNode(Node):
         parse = res.ledger.sections.get("parse") or {}
         question = is_question(cmd.text, res.type, parse.get("verb"))
         if res.status != "grounded":
-            doc = grounding_result_doc(cmd, "clarification", res.clarification or "I need more detail", res, **common)
+            asked = None
+            if res.options:  # a question the operator can answer by choosing
+                subject = str((res.ledger.sections.get("decision") or {}).get("subject") or "")
+                asked = self.questions.ask(cmd, parsed, pins or {}, subject, res.clarification_kind or "",
+                                           with_option_ids(jsonable(res.options)), version)
+            doc = grounding_result_doc(cmd, "clarification", res.clarification or "I need more detail", res,
+                                       clarification=asked, **common)
             if not question:
                 self._cancel_if_moving(cmd, doc)
             return doc, None
@@ -347,3 +396,4 @@ class GroundingNode(Node):
         if self._fs is None:
             return NodeStatus(WARN, f"waiting for the occupancy grid on {self.cfg.mapping_node.map_topic}", values)
         return NodeStatus(OK, f"ready: {len(graph.objects)} objects, {len(graph.rooms)} rooms", values)
+

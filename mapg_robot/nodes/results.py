@@ -6,9 +6,14 @@ nav_pose, waypoints, frame, selected_objects, clarification, options, warnings; 
 with `grounding_node.result_ledger`) plus
   schema, command_id, stamp_ns (receipt; the goal messages carry it as header stamp), source
   ("topic" | "query"), status ("grounded" | "clarification" | "error" | "stopped"), kind (errors:
-  "no_map", "bad_command", "busy"; stops: "stop", "cancel"), message (one sentence for the
-  operator), will_move, candidates ([x, y, yaw] in planner order), robot_pose, graph_version,
-  elapsed_ms, timings_ms.
+  "no_map", "bad_command", "busy", "bad_answer"; stops: "stop", "cancel"), message (one sentence
+  for the operator), will_move, candidates ([x, y, yaw] in planner order), robot_pose,
+  graph_version, elapsed_ms, timings_ms;
+  clarification_id (a question that can be answered: null otherwise), clarification_subject
+  ("clauses[0].anchor", "clauses[1]" for a frame, ...), clarification_expires_ns (wall clock),
+  every option with its option_id (the node id an anchor option names, the frame of a frame
+  option); answer_to ({clarification_id, option_id, command_id of the question, reason: null or
+  why the answer was refused}) on the result of a `mapg-clarification-answer/1` answer.
 
 `mapg-plan-result/1` (planner node, `/mapg/plan/result`):
   schema, command_id, goal_stamp_ns, trajectory_stamp_ns, status ("planned" | "fallback" |
@@ -53,11 +58,26 @@ def grounded_message(result: Any, will_move: bool) -> str:
     return head
 
 
+def with_option_ids(options: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The options of a question, each with its `option_id`: the node id it names, the frame it
+    reads, else its number from 1; unique within the question."""
+    out, seen = [], set()
+    for k, o in enumerate(options, 1):
+        oid = str(o.get("id") or o.get("frame") or k)
+        if oid in seen:
+            oid = f"{oid}#{k}"
+        seen.add(oid)
+        out.append({**o, "option_id": oid})
+    return out
+
+
 def grounding_result_doc(cmd: Any, status: str, message: str, result: Any = None, *, kind: str | None = None,
                          will_move: bool = False, candidates: list | None = None,
                          robot_pose: tuple[float, float, float] | None = None, graph_version: int | None = None,
-                         elapsed_ms: float | None = None, ledger: bool = False) -> dict[str, Any]:
-    """The `mapg-grounding-result/1` record (see the module doc); `result` is a GroundingResult or None."""
+                         elapsed_ms: float | None = None, ledger: bool = False, clarification: Any = None,
+                         answer_to: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The `mapg-grounding-result/1` record (see the module doc); `result` is a GroundingResult or None,
+    `clarification` the open question it asks (nodes/commands.Pending) or None."""
     if result is not None:
         doc = result.to_json()
         timings = dict(result.ledger.timings_ms)
@@ -71,7 +91,12 @@ def grounding_result_doc(cmd: Any, status: str, message: str, result: Any = None
                 "candidates": [[round(c.x, 4), round(c.y, 4), round(float(c.yaw), 6)] for c in candidates or []],
                 "robot_pose": _r(robot_pose, 6), "graph_version": graph_version,
                 "elapsed_ms": None if elapsed_ms is None else round(elapsed_ms, 3),
-                "timings_ms": {k: round(float(v), 3) for k, v in timings.items()}})
+                "timings_ms": {k: round(float(v), 3) for k, v in timings.items()},
+                "options": with_option_ids(doc.get("options") or []),
+                "clarification_id": None if clarification is None else clarification.id,
+                "clarification_subject": None if clarification is None else clarification.subject,
+                "clarification_expires_ns": None if clarification is None else clarification.expires_ns,
+                "answer_to": answer_to})
     if status == "error":
         doc["error"] = message
     return doc
