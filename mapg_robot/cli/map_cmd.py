@@ -25,7 +25,7 @@ def map_log(
     frontend: FrontendOpt = None,
     gt: Annotated[Optional[Path], typer.Option("--gt", help="Ground truth to report ATE against (default: LOG's .gt.json if present).")] = None,
     resume: Annotated[Optional[Path], typer.Option("--resume", help="A saved map folder to relocalise in and extend (may equal --out).")] = None,
-    initial_pose: Annotated[Optional[str], typer.Option("--initial-pose", help="With --resume: the robot's map pose at the start, x,y,yaw (m, m, rad); narrows the search.")] = None,
+    initial_pose: Annotated[Optional[str], typer.Option("--initial-pose", help="The robot's map pose at the start, x,y,yaw (m, m, rad): with --resume it narrows the relocalisation search; for a fresh map it places the map frame (mapping.start_pose).")] = None,
     start: Annotated[Optional[float], typer.Option("--start", help="Map from this many seconds after the log's first message.", min=0.0)] = None,
     end: Annotated[Optional[float], typer.Option("--end", help="Map up to this many seconds after the log's first message.", min=0.0)] = None,
     reloc_method: Annotated[str, typer.Option("--reloc-method", help="With --resume: coarse search 'correlative' (2D, default) or 'fpfh' (FPFH + RANSAC per keyframe, ~10x slower).")] = "correlative",
@@ -66,7 +66,7 @@ def map_log(
     if start is not None and end is not None and end <= start:
         raise MapgError(f"--end ({end:g} s) must be later than --start ({start:g} s)")
     if initial_pose is not None and resume is None:
-        raise MapgError("--initial-pose only makes sense with --resume (a fresh map starts at its own origin)")
+        cfg.mapping.start_pose = _parse_initial_pose(initial_pose)
     size = check_mcap_file(log)
     saved, mapper_kw = None, {}
     if resume is not None:
@@ -137,6 +137,16 @@ def map_log(
         raise truncated
 
 
+def _parse_initial_pose(text: str) -> tuple[float, float, float]:
+    from mapg_robot.cli.ground_cmd import parse_robot_pose
+    from mapg_robot.errors import MapgError
+
+    try:
+        return tuple(parse_robot_pose(text))
+    except MapgError:
+        raise MapgError(f"--initial-pose must be x,y,yaw in metres and radians (e.g. 4.0,7.5,0.0), got '{text}'") from None
+
+
 def _load_resume(resume: Path, cfg, initial_pose: str | None):
     """(saved summary, Mapper keyword arguments) for a resumed map; MapgError if it cannot be extended."""
     from mapg_robot.errors import MapgError
@@ -145,14 +155,9 @@ def _load_resume(resume: Path, cfg, initial_pose: str | None):
 
     guess = None
     if initial_pose is not None:
-        from mapg_robot.cli.ground_cmd import parse_robot_pose
         from mapg_robot.msgs.geometry import se2_matrix
 
-        try:
-            guess = se2_matrix(*parse_robot_pose(initial_pose))
-        except MapgError:
-            raise MapgError(f"--initial-pose must be x,y,yaw in metres and radians (e.g. 4.0,7.5,0.0), "
-                            f"got '{initial_pose}'") from None
+        guess = se2_matrix(*_parse_initial_pose(initial_pose))
     pg_cfg = cfg.mapping.pose_graph
     summary, pose_graph, scene = load_map_dir(resume, cfg.mapping.odom.frontend, pg_cfg, LoopCloser(pg_cfg.loop_closure))
     return summary, {"pose_graph": pose_graph, "scene_graph": scene, "T_map_base_guess": guess}

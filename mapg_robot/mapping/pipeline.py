@@ -125,6 +125,14 @@ class Mapper:
         self.session_first_keyframe = len(self._kf_stamps)  # detections anchor to this session's keyframes only
         self.relocalizer = None
         self.saved_objects = None
+        if m.start_pose is not None:
+            if self.pose_graph.keyframes:
+                raise MapgError("mapping.start_pose places a fresh map; a resumed map keeps its own frame (give the "
+                                "robot's pose in it with --initial-pose instead)")
+            from mapg_robot.msgs.geometry import se2_matrix
+
+            noise = m.pose_graph.noise  # the first keyframe's prior, as without a start pose
+            self.pose_graph.begin_session(se2_matrix(*m.start_pose), noise.prior_xy, noise.prior_yaw)
         if self.pose_graph.keyframes:
             from mapg_robot.mapping.relocalize import MapMatcher, RelocalizeConfig, SessionRelocalizer
 
