@@ -4,6 +4,7 @@ loopback Zenoh bus, and the result is printed; `--wav --dry-run` without a robot
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 from pathlib import Path
@@ -40,8 +41,12 @@ def test_result_lines_say_clauses_anchor_goal_and_question():
     assert lines[0] == "status: grounded - going right of the fridge"
     assert "clause: right_of(fridge, 2 m, frame relative)" in lines[1]
     assert "anchor: fridge fridge_1 (p=0.97)" in lines[2] and "x=1.00 y=2.00" in lines[3]
-    q = result_lines({"status": "clarification", "clarification": "Which chair?", "options": [{"text": "the red one"}]})
+    q = result_lines({"status": "clarification", "clarification": "Which chair?", "clarification_id": "a-q1",
+                      "options": [{"id": "chair_2", "description": "the red one", "option_id": "chair_2"},
+                                  {"frame": "intrinsic", "goal_xyz": [1.0, 2.5, 0.4], "option_id": "intrinsic"}]})
     assert "  question: Which chair?" in q and "    1. the red one" in q
+    assert "    2. from its own front (intrinsic frame, goal x=1.00 y=2.50)" in q
+    assert q[-1] == "  answer with its number (1-2), or type a new command"
     assert clause_lines([]) == []
 
 
@@ -92,3 +97,47 @@ def test_wav_dry_run_prints_text_and_clauses_without_a_robot(tmp_path):
     assert 'heard: "go to the bed"' in res.output and "clause: near(bed, frame auto)" in res.output
     bad = CliRunner().invoke(app, ["console", "--wav", str(tmp_path / "none.wav"), "--dry-run"])
     assert bad.exit_code == 1 and "does not exist" in str(bad.exception)
+
+
+def test_a_question_is_answered_with_its_number(loopback_endpoint):
+    """'go to the chair' asks which of the four; '9' is no option, '3' answers; the grounding node
+    resumes with that chair (its id, from the printed list) and a later number has nothing to answer."""
+    import re
+
+    from prompt_toolkit.input import create_pipe_input
+    from prompt_toolkit.output import DummyOutput
+
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.config.app import load_config
+    from mapg_robot.console import terminal
+    from mapg_robot.nodes.grounding_node import GroundingNode
+
+    cfg = load_config(None, environ={})
+    cfg.bus = _bus_cfg(loopback_endpoint, "nodes", True)
+    node_bus = Bus(cfg.bus)
+    node = GroundingNode(cfg, bus=node_bus, map_path=GT)
+    node.start()
+    lines: list[str] = []
+    try:
+        ccfg = cfg.model_copy(deep=True)
+        ccfg.bus = _bus_cfg(loopback_endpoint, "console", False)
+        ccfg.console.command_timeout_s = 30.0
+        with create_pipe_input() as inp:
+            for line in ("go to the chair", "9", "3", "2", "quit"):
+                inp.send_text(line + "\n")
+            code = terminal.run(ccfg, input=inp, output=DummyOutput(), out=lines.append)
+    finally:
+        node.close()
+        node_bus.close()
+    text = "\n".join(lines)
+    assert code == 0, text
+    assert "status: clarification" in text and "answer with its number (1-4), or type a new command" in text, text
+    third = next(line for line in lines if line.startswith("    3. "))[7:]  # e.g. "the white one"
+    colour = third.removeprefix("the ").removesuffix(" one")
+    gt = {o["id"]: o for o in json.loads(GT.read_text())["objects"]}
+    chosen = next(i for i, o in gt.items() if o["label"] == "chair" and o["attributes"].get("color") == colour)
+    assert "there is no option 9; choose 1-4 or type a new command" in text, text
+    assert f"answer: 3. {third}" in text, text
+    assert re.search(rf"status: grounded - going to x=.*\(chair {chosen}\)", text), text
+    assert f"anchor: chair {chosen}" in text, text
+    assert "no question is waiting for an answer" in text, text  # "2" after the answer

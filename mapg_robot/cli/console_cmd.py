@@ -19,6 +19,9 @@ def console_cmd(
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Terminal: print the recognised text and parsed clauses "
                                           "only; no robot needed.")] = False,
     map_path: Annotated[Optional[Path], typer.Option("--map", help="Terminal --dry-run: map for the speech grammar.")] = None,
+    hash_password: Annotated[bool, typer.Option("--hash-password", help="Read a console password (asked twice on a "
+                                                "terminal, else the first line of stdin) and print its salted scrypt "
+                                                "hash for console.password_hash; nothing else runs.")] = False,
     config: ConfigOpt = None,
 ) -> None:
     """Command the robot by typing or speaking, and watch the map, goal and path live.
@@ -36,8 +39,16 @@ def console_cmd(
       mapg console -c configs/ai_worker.yaml              # terminal console
 
       mapg console --wav cmd.wav --dry-run --map maps/default
+
+      mapg console --hash-password                        # -> console: {password_hash: 'scrypt$...'}
     """
     from mapg_robot.errors import MapgError
+
+    if hash_password:
+        if web or wav is not None or dry_run or map_path is not None:
+            raise MapgError("--hash-password only prints a hash; drop the other options")
+        _print_hash()
+        return
 
     cfg = load(config)
     if host is not None:
@@ -60,3 +71,25 @@ def console_cmd(
     code = terminal.run(cfg, wav=wav, dry_run=dry_run, map_path=map_path)
     if code:
         raise typer.Exit(code)
+
+
+def _print_hash() -> None:
+    """`--hash-password`: the hash on stdout (for a pipe or the YAML), where to paste it on stderr."""
+    import getpass
+    import sys
+
+    from mapg_robot.cli.common import err_console
+    from mapg_robot.console.password import hash_password
+    from mapg_robot.errors import MapgError
+
+    if sys.stdin.isatty():
+        password = getpass.getpass("console password: ")
+        if getpass.getpass("again: ") != password:
+            raise MapgError("the two passwords differ; nothing was printed")
+    else:
+        password = sys.stdin.readline().rstrip("\r\n")
+    encoded = hash_password(password)  # MapgError when too short
+    console.print(encoded, highlight=False, soft_wrap=True, markup=False)
+    err_console.print("paste it into the config as console: {password_hash: '<the line above>'} "
+                      "(or set MAPG_CONSOLE__PASSWORD_HASH); the password itself is stored nowhere", highlight=False,
+                      markup=False)

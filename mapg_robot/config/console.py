@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 _LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
@@ -18,9 +18,12 @@ _LOOPBACK = ("127.0.0.1", "localhost", "::1")
 class ConsoleConfig(BaseModel):
     """Operator console settings: where the web page listens, who may use it, and timeouts.
 
-    Off-localhost access needs `token`; the page is opened as `https://host:port/?token=...`
-    (the token then lives in a cookie). `tls_cert` + `tls_key` (PEM files) switch on HTTPS,
-    which browsers also need for the microphone on any host other than localhost.
+    Off-localhost access needs `token` or `password_hash` (either works when both are set). With a
+    token the page is opened as `https://host:port/?token=...` (the token then lives in a cookie);
+    with a password the page asks for it on /login and keeps a session cookie. Only the salted
+    scrypt hash of the password is stored (`mapg console --hash-password` prints it). `tls_cert` +
+    `tls_key` (PEM files) switch on HTTPS, which browsers also need for the microphone on any host
+    other than localhost (and which keeps the password and the cookies off the wire).
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -30,6 +33,15 @@ class ConsoleConfig(BaseModel):
     token: Optional[str] = Field(None, min_length=8,
                                  description="Shared secret for the page and websocket (?token=, cookie or "
                                              "Authorization: Bearer); required off localhost")
+    password_hash: Optional[str] = Field(None, description="scrypt hash of the console password (from `mapg console "
+                                         "--hash-password`); the page then asks for the password on /login")
+    session_ttl_s: float = Field(43200.0, gt=0, le=7 * 86400,
+                                 description="A login lasts this long (s); the session cookie expires with it")
+    login_max_failures: int = Field(5, ge=1, le=100,
+                                    description="Wrong passwords from one address before it is locked out")
+    login_lockout_s: float = Field(60.0, gt=0, le=3600, description="How long a lockout lasts (s)")
+    login_fail_delay_s: float = Field(1.0, ge=0, le=10, description="Every wrong password waits this long (s) "
+                                      "before its answer")
     tls_cert: Optional[Path] = Field(None, description="PEM certificate chain; with tls_key the console serves HTTPS")
     tls_key: Optional[Path] = Field(None, description="PEM private key of tls_cert")
     stop_on_disconnect: bool = Field(True, description="Publish stop when a browser disconnects while the robot moves")
@@ -43,11 +55,25 @@ class ConsoleConfig(BaseModel):
     status_pattern: str = Field("mapg/*/status/**",
                                 description="Key pattern of the nodes' diagnostic_msgs/DiagnosticArray status topics")
 
+    @field_validator("password_hash")
+    @classmethod
+    def _hash(cls, v: Optional[str]) -> Optional[str]:
+        if v is not None:
+            from mapg_robot.console.password import parse_hash
+
+            parse_hash(v)  # ValueError: one sentence, reported with the key
+        return v
+
     @model_validator(mode="after")
     def _access(self) -> "ConsoleConfig":
         if (self.tls_cert is None) != (self.tls_key is None):
             raise ValueError("console.tls_cert and console.tls_key must be given together")
         return self
+
+    @property
+    def protected(self) -> bool:
+        """True when the console asks for a token or a password."""
+        return self.token is not None or self.password_hash is not None
 
     @property
     def loopback_only(self) -> bool:

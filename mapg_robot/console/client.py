@@ -3,6 +3,8 @@
     client = ConsoleClient(bus, cfg)          # cfg: AppConfig; topics from its mapping/grounding/planner/control_node
     client.on("path", lambda kind, value: ...)  # hooks run on Zenoh threads: keep them short
     reply = client.send_command("go one meter in front of the sofa")
+    if reply["status"] == "clarification" and reply["clarification_id"]:   # "there are 4 chairs — ...?"
+        reply = client.answer(reply["clarification_id"], reply["options"][0]["option_id"])
     client.stop("operator pressed STOP")
     client.latest.path_xyyaw                   # newest value of every stream, always readable
     client.close()
@@ -211,19 +213,36 @@ class ConsoleClient:
         text = (text or "").strip()
         if not text:
             raise MapgError("the command is empty: type what the robot should do, e.g. 'go to the fridge'")
+        return self._send(text, text, timeout_s)
+
+    def answer(self, clarification_id: str, option_id: str, timeout_s: float | None = None) -> dict[str, Any]:
+        """Answer the question of a clarification reply with one of its options (`option_id`).
+
+        Sends `mapg-clarification-answer/1` the way `send_command` sends text; the node resumes the
+        grounding of that command with the choice fixed and replies as to a command (status grounded,
+        clarification (the next question) or error with one sentence: expired, superseded, ...)."""
+        from mapg_robot.nodes.commands import ANSWER_SCHEMA
+
+        if not clarification_id or not option_id:
+            raise MapgError("this question cannot be answered by choosing: type the command again")
+        body = json.dumps({"schema": ANSWER_SCHEMA, "clarification_id": str(clarification_id),
+                           "option_id": str(option_id)})
+        return self._send(body, f"(answer {option_id} to {clarification_id})", timeout_s)
+
+    def _send(self, payload: str, shown: str, timeout_s: float | None) -> dict[str, Any]:
         t = self.cfg.grounding_node
         timeout = self.cfg.console.command_timeout_s if timeout_s is None else timeout_s
         if not self._grounding_node_present(min(1.0, timeout)):
-            self._cmd_pub.publish(_string(text))
-            return {"query": text, "status": "sent",
+            self._cmd_pub.publish(_string(payload))
+            return {"query": shown, "status": "sent",
                     "message": f"no grounding node serves '{t.command_key}'; the command was published on "
                                f"{t.command_topic} (its result will arrive on {t.result_topic})"}
         try:
-            reply = self.bus.query_json(t.command_key, text.encode("utf-8"), timeout_s=timeout)
+            reply = self.bus.query_json(t.command_key, payload.encode("utf-8"), timeout_s=timeout)
         except MapgError as exc:  # a slow node is not asked twice: the command is not re-sent on the topic
-            return {"query": text, "status": "error", "error": str(exc)}
+            return {"query": shown, "status": "error", "error": str(exc)}
         if not isinstance(reply, dict):
-            return {"query": text, "status": "error", "error": "the grounding node's reply is not a JSON object"}
+            return {"query": shown, "status": "error", "error": "the grounding node's reply is not a JSON object"}
         self.latest.grounding_result = reply
         self._emit("grounding_result", reply)
         return reply
@@ -301,6 +320,9 @@ def _string(text: str) -> Any:
 
 def answer_command(result: dict[str, Any], option: dict[str, Any]) -> str:
     """The command that answers a clarification with one of its `options` (as the reply lists them).
+
+    The fallback for a reply without a `clarification_id` (a grounding node older than
+    mapg-clarification-answer/1): `ConsoleClient.answer` is the first-class way.
 
     "go to the left of the chair" + {"description": "the black one"} -> "go to the left of the black
     chair"; a frame option appends the cue the Orchestrator reads ("from the X's point of view" =

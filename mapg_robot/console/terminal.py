@@ -5,7 +5,9 @@
     mapg console --wav cmd.wav --dry-run [--map PATH]   # recognised text + parsed clauses, no robot
 
 At the prompt: a command ("go one meter in front of the sofa"), `stop` (published at once),
-`:wav FILE` (a recorded command), `:labels`, `quit`. Every answer says what was understood
+`:wav FILE` (a recorded command), `:labels`, `quit`; after a question with numbered options, its
+number answers it (the grounding node resumes that command with the choice fixed; anything else
+typed is a new command, which supersedes the question). Every answer says what was understood
 (clauses), what was chosen (anchor), where the robot will go, or the clarification/error. The
 bus side is `ConsoleClient`; speech is `console/speech` (pocketsphinx, grammar from the map).
 """
@@ -61,11 +63,25 @@ def result_lines(doc: dict[str, Any]) -> list[str]:
         lines.append(f"  goal: ({g[0]:.2f}, {g[1]:.2f}, {g[2]:.2f}) m in map")
     if doc.get("clarification"):
         lines.append(f"  question: {doc['clarification']}")
-        for i, opt in enumerate(doc.get("options") or [], 1):
-            lines.append(f"    {i}. {opt.get('text', opt) if isinstance(opt, dict) else opt}")
+        opts = doc.get("options") or []
+        for i, opt in enumerate(opts, 1):
+            lines.append(f"    {i}. {option_text(opt)}")
+        if opts:
+            lines.append(f"  answer with its number (1-{len(opts)}), or type a new command")
     if status == "error" and doc.get("error") and doc.get("error") != doc.get("message"):
         lines.append(f"  error: {doc['error']}")
     return lines
+
+
+def option_text(opt: Any) -> str:
+    """How an option of a question reads: "the black one", "relative frame (x=0.97, y=7.92)", "armchair"."""
+    if not isinstance(opt, dict):
+        return str(opt)
+    if opt.get("frame"):
+        g = opt.get("goal_xyz")
+        view = {"relative": "from your view", "intrinsic": "from its own front"}.get(opt["frame"], opt["frame"])
+        return f"{view} ({opt['frame']} frame" + (f", goal x={g[0]:.2f} y={g[1]:.2f})" if g else ")")
+    return str(opt.get("description") or opt.get("label") or opt.get("option_id") or opt.get("id") or "?")
 
 
 def recognition_lines(rec: Any) -> list[str]:
@@ -136,6 +152,7 @@ class TerminalConsole:
         self.input, self.output = input, output
         self.vocab = _vocabulary(None, cfg, client.refresh_scene_graph(timeout_s=2.0))
         self._recognizer: Any = None
+        self.question: dict[str, Any] | None = None  # the last reply when it asks a question with options
         client.on("scene_graph", self._on_graph)
 
     def _on_graph(self, _kind: str, doc: Any) -> None:
@@ -151,14 +168,40 @@ class TerminalConsole:
         if text.strip().lower() in ("stop", "halt", "stop now"):
             self.client.stop("operator typed stop")
             self.out("status: stopped - stop published")
+            self.question = None
             return {"status": "stopped"}
+        return self._show(lambda: self.client.send_command(text))
+
+    def choose(self, number: int) -> dict[str, Any] | None:
+        """Answer the open question with its option `number` (1-based)."""
+        from mapg_robot.console.client import answer_command
+
+        q = self.question
+        if q is None:
+            self.out("status: error - no question is waiting for an answer; type a command")
+            return None
+        opts = q.get("options") or []
+        if not 1 <= number <= len(opts):
+            self.out(f"status: error - there is no option {number}; choose 1-{len(opts)} or type a new command")
+            return None
+        opt = opts[number - 1]
+        self.out(f"answer: {number}. {option_text(opt)}")
+        if not q.get("clarification_id"):  # a grounding node without answers: the equivalent command
+            return self._show(lambda: self.client.send_command(answer_command(q, opt)))
+        return self._show(lambda: self.client.answer(q["clarification_id"], str(opt.get("option_id"))))
+
+    def _show(self, ask: Callable[[], dict[str, Any]]) -> dict[str, Any]:
         try:
-            doc = self.client.send_command(text)
+            doc = ask()
         except MapgError as e:
             self.out(f"status: error - {e}")
             return {"status": "error", "error": str(e)}
         for line in result_lines(doc):
             self.out(line)
+        if doc.get("status") == "clarification" and doc.get("options"):
+            self.question = doc
+        elif not (doc.get("kind") == "bad_answer" and (doc.get("answer_to") or {}).get("reason") == "not_offered"):
+            self.question = None  # answered, refused for good, or replaced by a new command
         return doc
 
     def send_wav(self, wav: Path, confirm: Callable[[str], bool] | None = None) -> dict[str, Any] | None:
@@ -200,6 +243,8 @@ class TerminalConsole:
                 break
             if line == ":labels":
                 self.out(", ".join(self.labels()))
+            elif line.isdigit():
+                self.choose(int(line))
             elif line.startswith(":wav"):
                 path = line[4:].strip()
                 try:

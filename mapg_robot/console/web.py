@@ -3,34 +3,35 @@
 `mapg console --web` serves `static/` (one HTML, one JS, one CSS; no CDN, no build step) and one
 websocket `/ws`. Server -> browser: JSON events (`map`, `density`, `pose`, `graph`, `candidates`,
 `path`, `trajectory`, `control`, `result`, `plan`, `status`, `speech`, `error`, `stopped`).
-Browser -> server: JSON `{"type": "command", "text"}`, `{"type": "answer", "option": k}`,
+Browser -> server: JSON `{"type": "command", "text"}`, `{"type": "answer", "clarification_id",
+"option_id"}` (a question's button: sent to the grounding node as mapg-clarification-answer/1),
 `{"type": "stop"}`, `{"type": "ptt_start"}` / `{"type": "ptt_end"}` around binary frames of
 16 kHz mono int16 little-endian PCM (push-to-talk).
 
-Access: loopback by default; with `console.token` every request needs it (`?token=` on the page
-load, then a cookie; or `Authorization: Bearer`), else 401 with one sentence. Binding any other
-interface without a token is refused. Websockets from another origin are refused (a page on
-another site must not drive the robot through the operator's browser). A browser that
-disconnects while the robot moves triggers stop unless `console.stop_on_disconnect` is false.
+Access (console/auth.py): loopback by default; with `console.token` and/or `console.password_hash`
+every request needs the token (`?token=` on the page load, then a cookie; or `Authorization:
+Bearer`) or a session from the `/login` page, else 401 with one sentence (a page load without a
+session is sent to /login). Binding any other interface with neither is refused. Websockets from
+another origin are refused (a page on another site must not drive the robot through the
+operator's browser); logging out closes the session's websockets. A browser that disconnects
+while the robot moves triggers stop unless `console.stop_on_disconnect` is false.
 """
 
 from __future__ import annotations
 
 import asyncio
-import hmac
 import json
 import logging
-import ssl
 import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
-from urllib.parse import urlsplit
 
 import numpy as np
 from aiohttp import WSMsgType, web
 
+from mapg_robot.console.auth import COOKIE, SESSION_COOKIE, ConsoleAuth, check_token, same_origin, ssl_context
 from mapg_robot.console.client import ConsoleClient, answer_command
 from mapg_robot.console.events import event_of, result_event
 from mapg_robot.errors import MapgError
@@ -38,26 +39,9 @@ from mapg_robot.errors import MapgError
 log = logging.getLogger(__name__)
 
 STATIC = Path(__file__).resolve().parent / "static"
-COOKIE = "mapg_console_token"
 SAMPLE_RATE = 16000
 ENDED_STATES = ("arrived", "stopped", "cancelled")  # follower states after which a command is over
-UNAUTHORIZED = "wrong or missing console token: open the page as {scheme}://<host>:<port>/?token=<console.token>"
-
-
-def check_token(request: web.Request, token: str | None) -> bool:
-    """True when no token is configured or the request carries it (query, cookie or Bearer header)."""
-    if token is None:
-        return True
-    auth = request.headers.get("Authorization", "")
-    given = [request.query.get("token"), request.cookies.get(COOKIE),
-             auth[7:] if auth.lower().startswith("bearer ") else None]
-    return any(g is not None and hmac.compare_digest(g.encode(), token.encode()) for g in given)
-
-
-def same_origin(request: web.Request) -> bool:
-    """A websocket whose Origin (when sent) is this server (host and port as the browser sees them)."""
-    origin = request.headers.get("Origin")
-    return origin is None or urlsplit(origin).netloc == request.host
+__all__ = ["COOKIE", "SESSION_COOKIE", "WebConsole", "check_token", "same_origin", "serve", "ssl_context"]
 
 
 class WebConsole:
@@ -65,10 +49,12 @@ class WebConsole:
 
     def __init__(self, cfg: Any, client: ConsoleClient, recognizer: Callable[[], Any] | None = None):
         self.cfg, self.c, self.client = cfg, cfg.console, client
+        self.auth = ConsoleAuth(cfg.console)
         self._make_recognizer = recognizer or (lambda: load_recognizer(cfg, client.latest.scene_graph))
         self._recognizer: Any = None
         self._speech_error: str | None = None
         self.sockets: set[web.WebSocketResponse] = set()
+        self._owners: dict[web.WebSocketResponse, str | None] = {}  # websocket -> the login session it runs in
         self.loop: asyncio.AbstractEventLoop | None = None
         self._last_pose_s = 0.0
         self._pending_pose: dict[str, Any] | None = None
@@ -81,6 +67,9 @@ class WebConsole:
     def app(self) -> web.Application:
         app = web.Application(middlewares=[self._auth])
         app.router.add_get("/", self._index)
+        app.router.add_get("/login", self.auth.login_page)
+        app.router.add_post("/login", self.auth.login)
+        app.router.add_post("/logout", self._logout)
         app.router.add_get("/ws", self._ws)
         app.router.add_post("/stop", self._stop_http)
         app.router.add_get("/favicon.ico", _no_content)
@@ -95,12 +84,23 @@ class WebConsole:
 
     @web.middleware
     async def _auth(self, request: web.Request, handler: Callable) -> web.StreamResponse:
-        if not check_token(request, self.c.token):
-            scheme = "https" if self.c.tls_cert else "http"
-            raise web.HTTPUnauthorized(text=UNAUTHORIZED.format(scheme=scheme) + "\n")
+        if not self.auth.allowed(request):
+            raise self.auth.refusal(request)
         resp = await handler(request)
-        if self.c.token is not None and request.query.get("token") and isinstance(resp, web.StreamResponse):
-            resp.set_cookie(COOKIE, self.c.token, httponly=True, samesite="Strict", secure=bool(self.c.tls_cert))
+        if isinstance(resp, web.StreamResponse) and not resp.prepared:
+            self.auth.set_token_cookie(request, resp)
+        return resp
+
+    async def _logout(self, request: web.Request) -> web.Response:
+        """POST /logout: end the session, close its websockets, back to the login page."""
+        if not same_origin(request):
+            raise web.HTTPForbidden(text="logouts are only accepted from the console's own page\n")
+        sid = self.auth.logout(request)
+        for ws, owner in list(self._owners.items()):
+            if sid is not None and owner == sid:
+                await ws.close(message=b"logged out")
+        resp = web.Response(status=303, headers={"Location": "/login" if self.auth.password else "/"})
+        resp.del_cookie(SESSION_COOKIE, path="/")
         return resp
 
     async def _index(self, _request: web.Request) -> web.Response:
@@ -176,9 +176,10 @@ class WebConsole:
         ws = web.WebSocketResponse(heartbeat=5.0, max_msg_size=4 * 1024 * 1024)
         await ws.prepare(request)
         self.sockets.add(ws)
+        self._owners[ws] = self.auth.session_of(request)
         session = {"audio": None, "sent_at": None, "result": None}
         await ws.send_json({"type": "hello", "token_required": self.c.token is not None,
-                            "stop_on_disconnect": self.c.stop_on_disconnect})
+                            "login": self.auth.password, "stop_on_disconnect": self.c.stop_on_disconnect})
         for ev in self.snapshot():
             await ws.send_str(json.dumps(ev, allow_nan=False, default=str))
         try:
@@ -189,6 +190,7 @@ class WebConsole:
                     self._on_audio(ws, session, msg.data)
         finally:
             self.sockets.discard(ws)
+            self._owners.pop(ws, None)
             await self._on_disconnect(session)
         return ws
 
@@ -222,12 +224,7 @@ class WebConsole:
             elif kind == "command":
                 await self._command(ws, session, str(msg.get("text", "")), msg.get("source", "typed"))
             elif kind == "answer":
-                res = session["result"] or {}
-                opts = res.get("options") or []
-                k = int(msg.get("option", -1))
-                if not 0 <= k < len(opts):
-                    raise MapgError("that clarification option is not on offer any more; type the command again")
-                await self._command(ws, session, answer_command(res, opts[k]), "answer")
+                await self._answer(ws, session, msg)
             elif kind == "ptt_start":
                 session["audio"] = bytearray()
                 await ws.send_json({"type": "speech", "state": "listening"})
@@ -252,6 +249,25 @@ class WebConsole:
         session["sent_at"] = time.time_ns()
         await ws.send_json({"type": "sent", "text": text, "source": source})
         reply = await self._run(self.client.send_command, text)
+        session["result"] = reply
+        if reply.get("status") in ("sent", "error"):  # grounded/clarification replies come through the hook
+            await ws.send_json(result_event(reply))
+
+    async def _answer(self, ws: web.WebSocketResponse, session: dict[str, Any], msg: dict[str, Any]) -> None:
+        """A question's button: the grounding node resumes that command with the option chosen."""
+        qid, oid = msg.get("clarification_id"), msg.get("option_id")
+        if not qid:  # a node without mapg-clarification-answer/1: the answer as a rewritten command
+            res = session["result"] or self.client.latest.grounding_result or {}
+            opt = next((o for o in res.get("options") or [] if str(o.get("option_id")) == str(oid)), None)
+            if opt is None or res.get("clarification_id"):
+                raise MapgError("that clarification option is not on offer any more; type the command again")
+            await self._command(ws, session, answer_command(res, opt), "answer")
+            return
+        if not isinstance(qid, str) or not isinstance(oid, str) or not oid:
+            raise MapgError("an answer needs the question's clarification_id and the chosen option_id")
+        session["sent_at"] = time.time_ns()
+        await ws.send_json({"type": "sent", "text": str(msg.get("label") or oid), "source": "answer"})
+        reply = await self._run(self.client.answer, qid, oid)
         session["result"] = reply
         if reply.get("status") in ("sent", "error"):  # grounded/clarification replies come through the hook
             await ws.send_json(result_event(reply))
@@ -344,34 +360,23 @@ def update_grammar(rec: Any, graph_doc: dict[str, Any]) -> None:
         log.warning("speech grammar not updated: %s", exc)
 
 
-def ssl_context(cfg: Any) -> ssl.SSLContext | None:
-    """TLS from console.tls_cert / tls_key, or None; MapgError when the files do not load."""
-    c = cfg.console
-    if c.tls_cert is None:
-        return None
-    ctx = ssl.create_default_context(ssl.Purpose.CLIENT_AUTH)
-    try:
-        ctx.load_cert_chain(str(c.tls_cert), str(c.tls_key))
-    except (OSError, ssl.SSLError) as exc:
-        raise MapgError(f"cannot load the console TLS certificate {c.tls_cert} / key {c.tls_key}: {exc}") from None
-    return ctx
-
-
 def serve(cfg: Any, announce: Callable[[str], None] = print) -> None:
     """Join the bus, serve the console on cfg.console.host:port until Ctrl-C / SIGTERM, stop on exit if moving."""
     from mapg_robot.bus.session import Bus
 
     c = cfg.console
-    if not c.loopback_only and c.token is None:
-        raise MapgError(f"the web console only binds {c.host} with a token: set console.token "
-                        "(e.g. MAPG_CONSOLE__TOKEN=<at least 8 characters>) or use --host 127.0.0.1")
+    if not c.loopback_only and not c.protected:
+        raise MapgError(f"the web console only binds {c.host} with a token or a password: set console.token "
+                        "(e.g. MAPG_CONSOLE__TOKEN=<at least 8 characters>) or console.password_hash (from "
+                        "mapg console --hash-password), or use --host 127.0.0.1")
     ctx = ssl_context(cfg)
     with Bus(cfg.bus) as bus:
         client = ConsoleClient(bus, cfg)
         console = WebConsole(cfg, client)
         scheme = "https" if ctx else "http"
         shown = f"[{c.host}]" if ":" in c.host else c.host
-        announce(f"mapg console on {scheme}://{shown}:{c.port}/" + ("?token=..." if c.token else ""))
+        how = "?token=..." if c.token else ("login" if c.password_hash else "")
+        announce(f"mapg console on {scheme}://{shown}:{c.port}/{how}")
         try:
             web.run_app(console.app(), host=c.host, port=c.port, ssl_context=ctx, print=None,
                         handle_signals=True, shutdown_timeout=2.0)

@@ -15,8 +15,17 @@ function connect() {
   const ws = new WebSocket(`${proto}//${location.host}/ws`);
   S.ws = ws;
   ws.onopen = () => setStatus(S.map ? "mapping" : "idle", "connected");
-  ws.onclose = () => { setStatus("disconnected", "connection lost; reconnecting"); setTimeout(connect, 1000); };
+  ws.onclose = () => { setStatus("disconnected", "connection lost; reconnecting"); setTimeout(reconnect, 1000); };
   ws.onmessage = (m) => { try { onEvent(JSON.parse(m.data)); } catch (e) { console.error(e); } };
+}
+
+// a closed websocket may mean a lost login (expired session, logged out): then back to the login page
+function reconnect() {
+  fetch("/", { redirect: "manual", cache: "no-store", credentials: "same-origin" }).then((r) => {
+    if (r.type === "opaqueredirect") { location.href = "/login"; return; }
+    if (r.status === 401) { setStatus("error", "not authorised any more: open the page again with the token"); return; }
+    connect();
+  }).catch(() => setTimeout(reconnect, 1000));
 }
 
 function send(obj) {
@@ -48,7 +57,7 @@ const densColour = (v) => v <= 0 ? [0, 0, 0, 0] : [255, 40, 40, Math.min(220, 40
 function onEvent(ev) {
   window.mapgEvents.push(ev.type);
   switch (ev.type) {
-    case "hello": break;
+    case "hello": $("logout").hidden = !ev.login; break;
     case "map": S.map = decodeGrid(ev); S.mapImg = gridImage(S.map, occColour);
       if (["idle", "connecting"].includes(status())) setStatus("mapping", "map received"); break;
     case "density": S.density = decodeGrid(ev); S.densImg = gridImage(S.density, densColour); break;
@@ -83,8 +92,18 @@ function fmt(v, d = 2) { return Number(v).toFixed(d); }
 
 function showError(msg) { $("clarification").replaceChildren(text("div", msg, "error")); $("options").replaceChildren(); }
 
+function showAnswerError(r) {
+  // an answer the grounding node refused (late, superseded, repeated, not offered): one sentence
+  $("answer-error").textContent = r.message || r.error || "the answer was refused";
+  if (r.answer_to && r.answer_to.reason === "not_offered") { setStatus("clarification", "the question is still open"); return; }
+  $("options").replaceChildren();
+  setStatus("error", r.message);
+}
+
 function showResult(r) {
+  if (r.status === "error" && r.kind === "bad_answer") { showAnswerError(r); return; }
   S.result = r;
+  $("answer-error").textContent = "";
   const m = window.mapgMetrics[window.mapgMetrics.length - 1];
   if (m && m.resultMs === null) m.resultMs = performance.now() - m.t0;
   const clauses = (r.clauses || []).map((c) => {
@@ -113,7 +132,8 @@ function showResult(r) {
     $("clarification").textContent = r.clarification || "please clarify";
     (r.options || []).forEach((o, k) => {
       const b = text("button", o.description || (o.frame ? `${o.frame} frame` : o.label || o.id || `option ${k + 1}`));
-      b.type = "button"; b.onclick = () => answer(k, b.textContent); $("options").appendChild(b);
+      b.type = "button"; b.dataset.option = o.option_id || String(k);
+      b.onclick = () => answer(r, o, b.textContent); $("options").appendChild(b);
     });
   } else if (r.status === "sent") {
     setStatus("grounding", r.message);
@@ -271,9 +291,12 @@ function newCommand(t) {
   S.path = []; S.traj = []; S.candidates = []; S.progress = null; draw();
 }
 
-function answer(k, label) {
+function answer(r, o, label) {
+  // the question's id and the option's id go to the grounding node, which resumes that command
   newCommand(`(answer) ${label}`);
-  if (!send({ type: "answer", option: k })) showError("not connected to the console server; the answer was not sent");
+  $("answer-error").textContent = "";
+  if (!send({ type: "answer", clarification_id: r.clarification_id || null, option_id: o.option_id, label }))
+    showError("not connected to the console server; the answer was not sent");
 }
 
 function submitCommand(t) {

@@ -1,0 +1,164 @@
+"""Clarification buttons in the web console: a real headless Chromium (Debian's, through Playwright)
+on `mapg console --web` (a subprocess) in front of a real grounding node on the fixed map
+logs/default.gt.json over loopback Zenoh.
+
+A button sends {clarification_id, option_id}; the node resumes that command with the choice fixed
+(the result names the question it answers, its text is the command as typed, not a rewrite).
+Refused answers (repeated, superseded, an option not offered) show one sentence on the page.
+Screenshots go to out/screenshots/.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import REPO, free_port
+
+GT = REPO / "logs" / "default.gt.json"
+OBJECTS = {o["id"]: o for o in json.loads(GT.read_text())["objects"]}
+SHOTS = REPO / "out" / "screenshots"
+CHROMIUM = Path("/usr/bin/chromium")
+POSE = (4.0, 7.5, 0.0)  # facing the sofa, which faces the robot: "left of the sofa" asks which frame
+
+
+def _bus_cfg(endpoint: str, name: str, listen: bool):
+    from mapg_robot.config.bus import BusConfig
+
+    return BusConfig(listen=[endpoint] if listen else [], connect=[] if listen else [endpoint],
+                     multicast_scouting=False, domain_id=32, node_name=name)
+
+
+def _page_up(url: str) -> bool:
+    import urllib.request
+
+    try:
+        with urllib.request.urlopen(url, timeout=1) as r:
+            return r.status == 200
+    except OSError:
+        return False
+
+
+@pytest.fixture
+def console(loopback_endpoint):
+    if not CHROMIUM.exists():
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.config.app import load_config
+    from mapg_robot.msgs.geometry import se2_matrix
+    from mapg_robot.msgs.nav import pose_stamped_msg
+    from mapg_robot.nodes.grounding_node import GroundingNode
+
+    cfg = load_config(None, environ={})
+    cfg.bus = _bus_cfg(loopback_endpoint, "nodes", True)
+    cfg.verifier.ask_on_frame_ambiguity = True
+    bus = Bus(cfg.bus)
+    node = GroundingNode(cfg, bus=bus, map_path=GT)
+    node.start()
+    pose_pub = bus.publisher(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped")
+    pose_pub.publish(pose_stamped_msg(se2_matrix(*POSE), time.time_ns(), "map"))  # a local subscriber: delivered
+    port = free_port()
+    env = {**os.environ, "MAPG_BUS__CONNECT": json.dumps([loopback_endpoint]), "MAPG_BUS__LISTEN": "[]",
+           "MAPG_BUS__DOMAIN_ID": "32", "MAPG_BUS__MULTICAST_SCOUTING": "false", "MAPG_BUS__NODE_NAME": "console",
+           "MAPG_CONSOLE__COMMAND_TIMEOUT_S": "30"}
+    web = subprocess.Popen([sys.executable, "-m", "mapg_robot", "console", "--web", "--port", str(port)], env=env,
+                           cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    url = f"http://127.0.0.1:{port}/"
+    try:
+        deadline = time.monotonic() + 30
+        while not _page_up(url):
+            assert web.poll() is None and time.monotonic() < deadline, "the web console did not start"
+            time.sleep(0.1)
+        assert node.pose.latest is not None
+        yield url
+    finally:
+        web.terminate()
+        print("web console output:\n", web.communicate(timeout=20)[0][-3000:])
+        node.close()
+        bus.close()
+
+
+def _status(page) -> str:
+    return page.evaluate("document.getElementById('status').dataset.status")
+
+
+def _ask(page, text: str) -> dict:
+    page.fill("#command", text)
+    page.press("#command", "Enter")
+    page.wait_for_function(f"S.result && S.result.query === {json.dumps(text)} && "
+                           "!(window.mapgMetrics.at(-1).text.startsWith('(answer)'))", timeout=30_000)
+    page.wait_for_function("document.getElementById('status').dataset.status !== 'grounding'", timeout=30_000)
+    return page.evaluate("S.result")
+
+
+def _answer_error(page, payload: dict) -> str:
+    page.evaluate("document.getElementById('answer-error').textContent = ''")
+    page.evaluate(f"send({json.dumps({'type': 'answer', **payload})})")
+    page.wait_for_function("document.getElementById('answer-error').textContent !== ''", timeout=30_000)
+    return page.inner_text("#answer-error")
+
+
+def test_clarification_buttons_answer_the_grounding_node(console):
+    from playwright.sync_api import sync_playwright
+
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True)
+        page = browser.new_page(viewport={"width": 1300, "height": 850})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(console)
+        page.wait_for_function("window.mapgEvents.includes('hello')", timeout=10_000)
+
+        # which chair? one button per chair of the map; the third one answers
+        q = _ask(page, "go to the chair")
+        assert q["status"] == "clarification" and _status(page) == "clarification"
+        buttons = page.locator("#options button")
+        chairs = sorted(i for i, o in OBJECTS.items() if o["label"] == "chair")
+        assert sorted(buttons.nth(k).get_attribute("data-option") for k in range(buttons.count())) == chairs
+        page.screenshot(path=str(SHOTS / "console_clarify_question.png"))
+        chosen, words = buttons.nth(2).get_attribute("data-option"), buttons.nth(2).inner_text()
+        colour = OBJECTS[chosen]["attributes"]["color"]
+        assert colour in words  # the button says which chair it is ("the white one")
+        buttons.nth(2).click()
+        page.wait_for_function("S.result.status === 'grounded' && S.result.answer_to", timeout=30_000)
+        res = page.evaluate("S.result")
+        assert res["query"] == "go to the chair"  # the command as typed: not rewritten, not parsed again
+        assert res["answer_to"]["clarification_id"] == q["clarification_id"] and res["anchor"]["id"] == chosen
+        assert chosen in page.inner_text("#anchor") and "go to x=" in page.inner_text("#goal")
+        assert page.locator("#options button").count() == 0
+        page.screenshot(path=str(SHOTS / "console_clarify_answered.png"))
+
+        # the same answer again: one sentence on the page, nothing else changes
+        again = _answer_error(page, {"clarification_id": q["clarification_id"], "option_id": chosen})
+        assert f"was already answered with option {chosen}" in again and _status(page) == "error"
+
+        # an option the question did not offer: said so, the buttons stay and still work
+        q = _ask(page, "go to the chair")
+        wrong = _answer_error(page, {"clarification_id": q["clarification_id"], "option_id": "sofa_1"})
+        assert "did not offer option 'sofa_1'" in wrong and "still open" in wrong
+        assert page.locator("#options button").count() == len(chairs) and _status(page) == "clarification"
+        page.screenshot(path=str(SHOTS / "console_clarify_not_offered.png"))
+        page.locator("#options button").first.click()
+        page.wait_for_function("S.result.status === 'grounded' && S.result.answer_to", timeout=30_000)
+
+        # a command typed in between supersedes the question (free text keeps working)
+        q = _ask(page, "go to the chair")
+        assert _ask(page, "go to the bed")["status"] == "grounded"
+        late = _answer_error(page, {"clarification_id": q["clarification_id"], "option_id": chairs[0]})
+        assert "superseded by the command 'go to the bed'" in late
+
+        # a frame question: the buttons are the two readings
+        q = _ask(page, "go 1 m to the left of the sofa")
+        assert q["clarification_kind"] == "ambiguous_frame"
+        page.locator("#options button[data-option='intrinsic']").click()
+        page.wait_for_function("S.result.status === 'grounded' && S.result.answer_to", timeout=30_000)
+        assert page.evaluate("S.result.frame") == "intrinsic" and "frame intrinsic" in page.inner_text("#goal")
+        browser.close()
+    assert not errors, errors
