@@ -1,39 +1,20 @@
-"""Speech commands: vocabulary, pronunciations, the map grammar, audio, and pocketsphinx on
-WAVs synthesised with espeak-ng (two voices, two speeds, added noise; out-of-grammar speech,
-silence and noise). The full synthesised set is `slow`; a small subset runs in make test."""
+"""Speech commands: vocabulary, pronunciations, the spoken phrase lists, the command automaton, audio,
+and pocketsphinx on WAVs synthesised with espeak-ng (a fast subset here; the full synthesised set
+is tests/test_speech_synthesised.py, marked slow)."""
 
 from __future__ import annotations
 
-import hashlib
 import shutil
-import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from mapg_robot.console.speech.audio import AudioError, load_audio, to_pcm16k
+from mapg_robot.bench.speech import CALIBRATION_COMMANDS, COMMANDS, OUT_OF_GRAMMAR, map_vocabulary, measure, synth
+from mapg_robot.console.speech.audio import NOISE_FLOOR, PAD_S, AudioError, decoder_input, load_audio, to_pcm16k
 from mapg_robot.console.speech.grammar import build_grammar
-from mapg_robot.console.speech.jsgf import JsgfLanguage
 from mapg_robot.console.speech.pronounce import Pronouncer, possessive_phones
+from mapg_robot.console.speech.spoken import SLOTS, lexicon_phrases
 from mapg_robot.console.speech.vocabulary import builtin_vocabulary, from_scene_graph, spoken_phrase
-
-REPO = Path(__file__).resolve().parent.parent
-GT = REPO / "logs" / "default.gt.json"
-#: Commands naming objects of logs/default.gt.json (all inside the generated grammar).
-COMMANDS = [
-    "go two meters to the right of the fridge", "go one meter in front of the sofa", "move to the kitchen",
-    "go to the bed", "navigate to the white door", "go three feet behind the armchair",
-    "stop one meter to the left of the tv", "go between the sofa and the coffee table",
-    "move half a meter away from the bookshelf", "where is the plant", "go near the toilet",
-    "go to the desk", "drive about two meters north of the dining table", "go one and a half meters from the oven",
-    "please go to the sink", "move two meters forward", "go towards the mirror", "go within one meter of the lamp",
-    "go in front of the wardrobe", "take me to the bathroom", "go two feet to the right of the microwave",
-    "go behind the dresser",
-]
-OUT_OF_GRAMMAR = ["what's the weather like tomorrow", "banana telephone purple seventeen",
-                  "I think we should order pizza tonight", "the quick brown fox jumps over the lazy dog",
-                  "play some music please", "remind me to call my mother"]
 
 
 @pytest.fixture(scope="module")
@@ -44,10 +25,12 @@ def decoder():
 
 @pytest.fixture(scope="module")
 def map_vocab():
-    from mapg_robot.config.grounding import load_grounding_config
-    from mapg_robot.grounding.sources import load_source
+    return map_vocabulary()
 
-    return from_scene_graph(load_source(GT, load_grounding_config(None)).graph)
+
+@pytest.fixture(scope="module")
+def grammar(decoder, map_vocab):
+    return build_grammar(map_vocab, Pronouncer(decoder.lookup_word).phones)
 
 
 def test_spoken_phrases_spell_digits_and_split_separators():
@@ -84,27 +67,54 @@ def test_missing_words_are_spelled_from_known_words(decoder):
     assert pr.phones("sofa's") == "S OW F AH Z" and "sofa's" in pr.added
 
 
-def test_every_grammar_sentence_parses_and_names_the_map(decoder, map_vocab):
-    """Sampled sentences of the generated grammar are commands the Orchestrator reads."""
-    from mapg_robot.grounding.orchestrator import Orchestrator
+def test_every_spoken_phrase_is_read_by_the_orchestrator_lexicon():
+    """The spoken lists are subsets of the lexicon: a phrase the lexicon does not read would be dropped."""
+    import mapg_robot.console.speech.spoken as sp
 
-    pr = Pronouncer(decoder.lookup_word)
-    g = build_grammar(map_vocab, pr.speakable)
-    lang = JsgfLanguage(g.jsgf)
+    lists = {"predicate": sp.PREDICATES, "between": sp.BETWEEN, "bare": sp.BARE, "hedge": sp.HEDGES,
+             "frame_cue": sp.FRAME_CUES, "unit_singular": sp.UNITS_SINGULAR, "unit_plural": sp.UNITS_PLURAL,
+             "modifier": sp.MODIFIERS, "possessive_dir": sp.POSSESSIVE_DIRS, "preamble": sp.PREAMBLES}
+    for slot, phrases in lists.items():
+        assert lexicon_phrases(slot) == list(phrases), slot
+    assert all(lexicon_phrases(s) for s in SLOTS)
+    design_notes = {"left of", "right of", "in front of", "behind", "above", "below", "on", "near", "towards",
+                    "north of", "south of", "east of", "west of", "in", "closest to", "farthest from", "next to",
+                    "beside", "by", "on top of", "under", "beneath", "away from"}
+    assert design_notes <= set(lexicon_phrases("predicate"))
+
+
+def test_the_grammar_is_a_compact_automaton_of_orchestrator_commands(grammar):
+    """Sampled sentences parse; the test and calibration commands are in; other speech is out."""
+    from mapg_robot.grounding.orchestrator import Orchestrator, ParseError
+
+    stats = grammar.automaton.stats()
+    assert stats["word_arcs"] < 4000 and stats["states"] < 1000, stats
     orch = Orchestrator()
-    sentences = lang.sample(np.random.default_rng(3), 300)
+    sentences = grammar.automaton.sample(np.random.default_rng(3), 400)
     failures = []
     for s in sentences:
         try:
             orch.parse(s)
-        except Exception as e:  # noqa: BLE001 - collect them all
+        except ParseError as e:
             failures.append((s, str(e)))
-    assert len(failures) <= 0.02 * len(sentences), failures[:10]
-    for c in COMMANDS:
-        assert lang.accepts(c), c
-    for s in ("go two meters to the right of the", "what's the weather like tomorrow", "go to the fridge fridge"):
-        assert not lang.accepts(s)
-    assert "wc" in g.skipped                      # no dictionary entry and no spelling from known words
+    assert len(failures) <= 0.01 * len(sentences), failures[:10]
+    for c in COMMANDS + CALIBRATION_COMMANDS:
+        assert grammar.accepts(c), c
+    for s in ["go two meters to the right of the", "go to the fridge fridge", "go two meter to the bed"] + OUT_OF_GRAMMAR:
+        assert not grammar.accepts(s.lower()), s
+    assert "wc" in grammar.skipped                # no dictionary entry and no spelling from known words
+    assert grammar.accepts("go to the bookshelf") and not grammar.accepts("go to the book shelf")   # homophones once
+
+
+def test_numbers_and_units_agree(grammar):
+    for ok in ("go one meter behind the bed", "go a foot behind the bed", "go half a meter behind the bed",
+               "go one and a half meters behind the bed", "go ninety nine centimeters behind the bed",
+               "go zero point five meters behind the bed", "go two point five feet behind the bed",
+               "go about three yards behind the bed", "go a couple of meters behind the bed",
+               "go twenty inches or so behind the bed"):
+        assert grammar.accepts(ok), ok
+    for bad in ("go one meters behind the bed", "go two meter behind the bed", "go a meters behind the bed"):
+        assert not grammar.accepts(bad), bad
 
 
 def test_audio_is_resampled_to_16k_mono_int16(tmp_path):
@@ -124,37 +134,21 @@ def test_audio_is_resampled_to_16k_mono_int16(tmp_path):
         load_audio(tmp_path / "bad.wav")
 
 
+def test_decoder_input_pads_and_adds_a_noise_floor_deterministically():
+    pcm = np.zeros(16000, np.int16)
+    raw = decoder_input(pcm)
+    x = np.frombuffer(raw, dtype="<i2")
+    assert x.size == 16000 + 2 * int(PAD_S * 16000)
+    assert 0.7 * NOISE_FLOOR < x.std() < 1.3 * NOISE_FLOOR   # digital silence gets a floor
+    assert raw == decoder_input(pcm)
+
+
 # ------------------------------------------------------------------------ synthesised speech
-@pytest.fixture(scope="session")
-def wav_dir(tmp_path_factory):
+@pytest.fixture(scope="module")
+def wav_cache(tmp_path_factory):
     if shutil.which("espeak-ng") is None:
         pytest.skip("espeak-ng is not installed (make installs it)")
     return tmp_path_factory.mktemp("speech_wavs")
-
-
-def synth(wav_dir: Path, text: str, voice: str, speed: int) -> np.ndarray:
-    p = wav_dir / f"{hashlib.md5(f'{text}|{voice}|{speed}'.encode()).hexdigest()}.wav"
-    if not p.exists():
-        subprocess.run(["espeak-ng", "-v", voice, "-s", str(speed), "-w", str(p), text], check=True,
-                       capture_output=True)
-    return load_audio(p)
-
-
-def add_noise(pcm: np.ndarray, snr_db: float, rng: np.random.Generator) -> np.ndarray:
-    sig = float(np.sqrt(np.mean(pcm.astype(float) ** 2)))
-    noise = rng.normal(0.0, sig / 10 ** (snr_db / 20), pcm.shape)
-    return np.clip(pcm + noise, -32768, 32767).astype(np.int16)
-
-
-def wer(ref: str, hyp: str) -> tuple[int, int]:
-    """(word edits, reference words)."""
-    r, h = ref.split(), hyp.split()
-    d = np.arange(len(h) + 1)
-    for i, rw in enumerate(r, 1):
-        prev, d[0] = d.copy(), i
-        for j, hw in enumerate(h, 1):
-            d[j] = min(prev[j] + 1, d[j - 1] + 1, prev[j - 1] + (rw != hw))
-    return int(d[len(h)]), len(r)
 
 
 @pytest.fixture(scope="module")
@@ -173,70 +167,34 @@ def test_silence_and_noise_are_rejected(recognizer):
     assert not recognizer.recognize(np.zeros(100, np.int16)).accepted
 
 
-def _measure(recognizer, wav_dir, commands, conditions, rng):
-    from mapg_robot.grounding.orchestrator import Orchestrator, ParseError
-
-    orch = Orchestrator()
-    edits = words = correct = n = 0
-    latencies, rows = [], []
-    for voice, speed, snr in conditions:
-        for c in commands:
-            pcm = synth(wav_dir, c, voice, speed)
-            if snr is not None:
-                pcm = add_noise(pcm, snr, rng)
-            r = recognizer.recognize(pcm)
-            e, w = wer(c, r.text if r.accepted else "")
-            edits, words, n = edits + e, words + w, n + 1
-            latencies.append(r.latency_s)
-            ok = False
-            if r.accepted:
-                try:
-                    ok = orch.parse(r.text).to_json()["clauses"] == orch.parse(c).to_json()["clauses"]
-                except ParseError:
-                    ok = False
-            correct += ok
-            rows.append((voice, speed, snr, c, r.text, r.accepted, ok))
-    return correct / n, edits / words, latencies, rows
+def test_synthesised_commands_subset(recognizer, wav_cache):
+    """make test: 6 commands in two voices (5 must be right) and 2 non-commands (both rejected)."""
+    res = measure(recognizer, COMMANDS[:3], [("en-us", 140, None)], wav_cache, OUT_OF_GRAMMAR[:2], [("en-us", 150)])
+    res2 = measure(recognizer, COMMANDS[3:6], [("en-us+f2", 170, None)], wav_cache)
+    rows = res["rows"] + res2["rows"]
+    print(f"\nsubset: {sum(r['correct'] for r in rows)}/6 correct, out-of-grammar rejected {res['oog_rejected']}/2")
+    for r in rows + res["oog_rows"]:
+        print("  ", r)
+    assert sum(r["correct"] for r in rows) >= 5
+    assert res["oog_rejected"] == 2
+    ok = next(r for r in rows if r["correct"])
+    assert recognizer.recognize(synth(ok["ref"], ok["voice"], ok["wpm"], wav_cache)).confidence > 0.5
 
 
-def test_synthesised_commands_subset(recognizer, wav_dir):
-    """Fast subset (make test): 4 commands, one voice; same measurement as the slow set."""
-    acc, w, lat, rows = _measure(recognizer, wav_dir, COMMANDS[2:6], [("en-us", 150, None)],
-                                 np.random.default_rng(0))
-    print(f"\nsubset: command accuracy {acc:.2f}, WER {w:.2f}, latency median {np.median(lat):.2f} s")
-    for row in rows:
-        print("  ", row)
-    assert acc >= 0.25
+def test_map_change_switches_the_grammar(recognizer, map_vocab):
+    """A map without a fridge: "fridge" leaves the grammar; the first grammar is cached for the way back."""
+    from dataclasses import replace
 
-
-@pytest.mark.slow
-def test_synthesised_command_set(recognizer, wav_dir):
-    """22 commands x (en-us 150 wpm, en-gb+m3 180 wpm, en-us+f2 130 wpm, en-us 150 wpm at 10 dB SNR)."""
-    conditions = [("en-us", 150, None), ("en-gb+m3", 180, None), ("en-us+f2", 130, None), ("en-us", 150, 10.0)]
-    acc, w, lat, rows = _measure(recognizer, wav_dir, COMMANDS, conditions, np.random.default_rng(0))
-    rejected = sum(not recognizer.recognize(synth(wav_dir, t, v, s)).accepted
-                   for t in OUT_OF_GRAMMAR for v, s in (("en-us", 150), ("en-gb+m3", 180)))
-    oog = rejected / (2 * len(OUT_OF_GRAMMAR))
-    print(f"\nfull set ({len(rows)} utterances): command accuracy {acc:.3f}, WER {w:.3f}, out-of-grammar rejected "
-          f"{oog:.2f}, latency median {np.median(lat):.2f} s p95 {np.percentile(lat, 95):.2f} s")
-    for row in rows:
-        print("  ", row)
-    assert acc >= MIN_ACCURACY and oog >= MIN_OOG_REJECTION
-
-
-#: Measured on this set (espeak-ng output and the decoder are deterministic): command accuracy 0.364
-#: (en-us 5/22, en-gb+m3 1/22, en-us+f2 15/22, en-us at 10 dB 11/22), WER 0.53, out-of-grammar
-#: rejected 0.75 (9/12). The bounds sit one or two utterances under those numbers so that a change to
-#: the grammar or the rejection that loses recognitions fails; they are not a usability target:
-#: synthetic espeak voices are far from the speech the en-us acoustic model was trained on.
-MIN_ACCURACY = 0.3
-MIN_OOG_REJECTION = 0.65
+    small = replace(map_vocab, objects=frozenset(o for o in map_vocab.objects if o not in ("fridge", "refrigerator")))
+    g = recognizer.set_vocabulary(small)
+    assert not g.accepts("go to the fridge") and g.accepts("go to the bed")
+    assert recognizer.set_vocabulary(map_vocab).accepts("go to the fridge")
 
 
 def test_free_form_engine_needs_a_local_model(tmp_path):
+    from mapg_robot.config.speech import SpeechConfig
     from mapg_robot.console.speech.whisper import make_recognizer
     from mapg_robot.errors import MapgError
 
     with pytest.raises(MapgError, match="whisper_model_path"):
-        make_recognizer(__import__("mapg_robot.console.speech", fromlist=["SpeechConfig"]).SpeechConfig(
-            engine="whisper", whisper_model_path=tmp_path / "none"))
+        make_recognizer(SpeechConfig(engine="whisper", whisper_model_path=tmp_path / "none"))

@@ -178,3 +178,33 @@ def motion(
         table.add_row(*row)
     console.print(table)
     _write(report, res)
+
+
+@app.command("speech")
+def speech(
+    quick: Annotated[bool, typer.Option("--quick", help="10 commands in two conditions only.")] = False,
+    calibrate: Annotated[bool, typer.Option("--calibrate", help="Also calibrate the rejection threshold on the "
+                                            "calibration sentences (speech.reject_margin).")] = False,
+    cache: Annotated[Path, typer.Option("--cache", help="Folder for the synthesised WAVs.")] = Path("cache/speech"),
+    report: ReportOpt = Path("out/bench_speech.json"),
+) -> None:
+    """Offline speech on espeak-ng commands: command accuracy, WER, out-of-grammar rejection, latency.
+
+    Example:
+
+      mapg bench speech --calibrate
+    """
+    from mapg_robot.bench.speech import bench_speech
+
+    res = bench_speech(cache, quick=quick, calibration=calibrate)
+    for name, r in [("test set", res["test"])] + [(f"extra {e['condition']}", e) for e in res.get("extra", [])]:
+        oog = f", out-of-grammar rejected {r['oog_rejected']}/{r['oog_total']}" if r.get("oog_total") else ""
+        console.print(f"{name}: {r['utterances']} utterances, command accuracy {r['command_accuracy']:.3f}, WER "
+                      f"{r['wer']:.3f}, false rejects {r['false_rejects']:.3f}{oog}, latency p50 "
+                      f"{r['latency_p50_s']:.2f} s p95 {r['latency_p95_s']:.2f} s", highlight=False)
+    if "calibration" in res:
+        c = res["calibration"]
+        console.print(f"calibration: reject_margin {c['threshold']:.2f} rejects {c['non_commands_rejected_at_threshold']}"
+                      f"/{c['non_commands']} non-commands ({c['commands_correct']}/{c['commands']} commands correct; "
+                      f"configured {res['reject_margin']:.2f})", highlight=False)
+    _write(report, res)

@@ -17,9 +17,10 @@ class SpeechConfig(BaseModel):
 
     engine: Literal["pocketsphinx", "whisper"] = "pocketsphinx"
     reject_margin: float = Field(
-        -6.0, description="Reject when the grammar decode's log score per 10 ms frame falls this far (or more) "
-                          "below the unconstrained phone-loop decode's (logmath units / 1000)")
-    confident_margin: float = Field(-2.0, description="Margin at which confidence reaches 0.9")
+        -4.3, description="Reject when the grammar path's log score (acoustic + grammar prior) per speech frame "
+                          "falls this far (or more) below an unconstrained phone loop's acoustic score over the same "
+                          "frames (pocketsphinx log units x 1000; calibrated with `mapg bench speech --calibrate`)")
+    confident_margin: float = Field(-3.0, description="Margin at which confidence reaches 0.9")
     min_speech_s: float = Field(0.25, ge=0, description="Less voiced audio than this (pocketsphinx VAD) is silence")
     vad_mode: int = Field(2, ge=0, le=3, description="pocketsphinx VAD aggressiveness 0 (loose) .. 3 (strict)")
     n_alternatives: int = Field(3, ge=0, le=20, description="Other readings reported (n-best of the grammar)")

@@ -5,9 +5,10 @@
     r = rec.recognize(load_audio("cmd.wav"))  # Recognition(text, confidence, accepted, alternatives, latency_s)
 
 `vocabulary.py` (labels/synonyms/attributes/rooms from a map or the simulator catalogue),
-`grammar.py` (JSGF from those + the Orchestrator lexicon), `pronounce.py` (words missing from
-CMUdict), `jsgf.py` (the grammar as a language: membership, sampling), `sphinx.py`
-(pocketsphinx decoding + rejection), `whisper.py` (optional free-form engine), `audio.py`.
+`spoken.py` (the phrases people say, per slot, from the Orchestrator lexicon), `grammar.py` (the
+command automaton from those), `fsa.py` (word automata: membership, sampling, pocketsphinx FsgModel),
+`pronounce.py` (words missing from CMUdict), `sphinx.py` (pocketsphinx decoding + out-of-grammar
+rejection), `whisper.py` (optional free-form engine), `audio.py` (loading, resampling, decoder input).
 Heavy imports (pocketsphinx, soundfile, scipy) happen inside the functions that need them.
 """
 

@@ -1,4 +1,5 @@
-"""Audio for the recognizers: 16 kHz mono int16 PCM from WAV/FLAC/OGG files or raw arrays."""
+"""Audio for the recognizers: 16 kHz mono int16 PCM from WAV/FLAC/OGG files or raw arrays, and the
+conditioning before the decoder (`decoder_input`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,13 @@ from mapg_robot.errors import MapgError
 
 #: Sample rate of the recognizers' input (Hz).
 RATE_HZ = 16000
+#: Silence put before and after an utterance for the decoder (s): speech cut off right at the
+#: first or last word (a push-to-talk button, a synthesised file) lost its last word otherwise.
+PAD_S = 0.25
+#: Standard deviation of the noise floor added before decoding (int16 units, about -70 dBFS).
+#: Digital silence (exact zeros, as synthesisers and some sound cards write between words) has no
+#: defined log spectrum; the MFCCs and cepstral mean of such frames wrecked whole decodes.
+NOISE_FLOOR = 10.0
 
 
 class AudioError(MapgError):
@@ -55,3 +63,12 @@ def load_audio(path: str | Path) -> np.ndarray:
     if data.size == 0:
         raise AudioError(f"audio file {p} contains no samples")
     return to_pcm16k(data, int(rate))
+
+
+def decoder_input(pcm16k: np.ndarray) -> bytes:
+    """(N,) int16 -> the bytes the decoder gets: PAD_S of silence each side and a NOISE_FLOOR Gaussian
+    noise floor (seeded by the length: the same audio always decodes the same way)."""
+    pad = np.zeros(int(PAD_S * RATE_HZ))
+    x = np.concatenate([pad, np.asarray(pcm16k, dtype=np.float64).reshape(-1), pad])
+    x += np.random.default_rng(len(x)).normal(0.0, NOISE_FLOOR, x.shape)
+    return np.clip(np.round(x), -32768, 32767).astype("<i2").tobytes()

@@ -4,13 +4,20 @@
     rec.set_scene_graph(graph)                     # map changed: grammar for its labels (cached)
     r = rec.recognize(load_audio("cmd.wav"))       # Recognition(text, confidence, accepted, ...)
 
+The grammar is a word automaton (`grammar.py`) handed to pocketsphinx as an FsgModel built arc
+by arc, with its epsilon closure (`fsa.py`). Decoding: Viterbi over the FSG (no lattice best
+path: on this grammar it returned partial sentences), wide beams (the automaton is small, so
+a decode still takes a fraction of real time).
+
 Out-of-grammar speech is rejected three ways: the FSG search reaches no final state (no
-hypothesis); the hypothesis is not a whole sentence of the grammar (`JsgfLanguage.accepts`:
-pocketsphinx returns the best partial path when the right one was pruned); or the grammar
-decode's log score per 10 ms frame is more than `SpeechConfig.reject_margin` below that of an
-unconstrained phone loop (allphone search) over the same audio. Silence and faint noise are
-caught first by pocketsphinx's VAD.
-Models: the en-us acoustic model and CMUdict shipped in the pocketsphinx wheel.
+hypothesis); the hypothesis is not a whole sentence of the grammar (pocketsphinx returns the best
+partial path when the right one was pruned); or the grammar does not explain the audio nearly as
+well as free phones do: `margin` = (grammar path log score, acoustic + grammar prior, minus an
+unconstrained phone loop's acoustic log score over the same frames) per speech frame, below
+`SpeechConfig.reject_margin`. Speech that is a command scores a little below the phone loop
+(a phone loop fits any sound better than words do); other speech is forced onto a command that
+fits it badly and scores clearly lower. Silence and faint noise are caught first by
+pocketsphinx's VAD. Models: the en-us acoustic model and CMUdict shipped in the pocketsphinx wheel.
 """
 
 from __future__ import annotations
@@ -25,8 +32,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from mapg_robot.config.speech import SpeechConfig
+from mapg_robot.console.speech.audio import decoder_input
 from mapg_robot.console.speech.grammar import Grammar, build_grammar
-from mapg_robot.console.speech.jsgf import JsgfLanguage
 from mapg_robot.console.speech.pronounce import Pronouncer
 from mapg_robot.console.speech.types import Recognition
 from mapg_robot.console.speech.vocabulary import Vocabulary, builtin_vocabulary, from_scene_graph
@@ -36,14 +43,29 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 _PHONE_LOOP = "_phone_loop"
-_FILLERS = {"<s>", "</s>", "<sil>", "[NOISE]", "(NULL)"}
+_NON_WORDS = {"<s>", "</s>", "<sil>", "(NULL)", "SIL"}
+#: Search beams (pocketsphinx defaults 1e-48 / 7e-29 / 1e-48 lost the right path on the full grammar).
+BEAMS = {"beam": 1e-60, "wbeam": 1e-40, "pbeam": 1e-60}
+#: n-best entries examined for `alternatives` (the n-best walk repeats sentences with other silences).
+NBEST_SCAN = 15
 
 
 def margin_confidence(margin: float, cfg: SpeechConfig) -> float:
     """Logistic map of the margin: 0.5 at `reject_margin`, 0.9 at `confident_margin`."""
+    if not math.isfinite(cfg.reject_margin):
+        return 1.0 if margin >= cfg.reject_margin else 0.0
     span = max(cfg.confident_margin - cfg.reject_margin, 1e-6)
     k = math.log(9.0) / span
     return 1.0 / (1.0 + math.exp(-k * (margin - cfg.reject_margin)))
+
+
+def _ln(p: float) -> float:
+    """The Python API reports scores as probabilities (exp of the log score): back to the log."""
+    return math.log(p) if p > 0 else -1e30
+
+
+def _is_word(w: str) -> bool:
+    return w not in _NON_WORDS and not w.startswith("[") and not w.startswith("+")
 
 
 class PocketsphinxRecognizer:
@@ -55,14 +77,13 @@ class PocketsphinxRecognizer:
         import pocketsphinx as ps
 
         self.config = config or SpeechConfig()
-        self._dec = ps.Decoder(lm=None, loglevel="FATAL")
+        self._dec = ps.Decoder(lm=None, loglevel="FATAL", bestpath=False, **BEAMS)
         self._dec.add_allphone_file(_PHONE_LOOP, None)
         self._logmath = self._dec.get_logmath()
         self._vad = ps.Vad(self.config.vad_mode, 16000, 0.03)
         self._pron = Pronouncer(self._dec.lookup_word)
         self._added: set[str] = set()
         self._grammars: OrderedDict[tuple, tuple[str, Grammar]] = OrderedDict()
-        self._languages: dict[str, JsgfLanguage] = {}
         self._lock = threading.Lock()
         self._n = 0
         self.vocabulary = builtin_vocabulary() if vocabulary is None else vocabulary
@@ -86,7 +107,7 @@ class PocketsphinxRecognizer:
             self._grammars.move_to_end(key)
             return self._grammars[key][1]
         t0 = time.perf_counter()
-        grammar = build_grammar(vocab, self._pron.speakable)
+        grammar = build_grammar(vocab, self._pron.phones)
         new = {w: ph for w, ph in self._pron.added.items() if w not in self._added and w in grammar.words}
         for i, (w, ph) in enumerate(sorted(new.items())):
             self._dec.add_word(w, ph, update=i == len(new) - 1)
@@ -96,38 +117,44 @@ class PocketsphinxRecognizer:
                         ", ".join(repr(s) for s in grammar.skipped))
         self._n += 1
         name = f"cmd{self._n}"
-        self._dec.add_jsgf_string(name, grammar.jsgf)
-        self._languages[name] = JsgfLanguage(grammar.jsgf)
+        self._dec.add_fsg(name, grammar.automaton.to_fsg(name, self._logmath, float(self._dec.config["lw"])))
         self._grammars[key] = (name, grammar)
         while len(self._grammars) > self.config.grammar_cache:
             _, (old_name, _) = self._grammars.popitem(last=False)
             self._dec.remove_search(old_name)
-            self._languages.pop(old_name, None)
-        log.info("speech grammar for %d phrases (%s) built in %.2f s", len(vocab.objects), vocab.source,
-                 time.perf_counter() - t0)
+        log.info("speech grammar for %d phrases (%s): %s, built in %.2f s", len(vocab.objects), vocab.source,
+                 grammar.automaton.stats(), time.perf_counter() - t0)
         return grammar
 
     # ------------------------------------------------------------------ decoding
-    def _decode(self, search: str, pcm: bytes, nbest: int = 0) -> tuple[str | None, int, list[str]]:
+    def _run(self, search: str, pcm: bytes) -> Any:
         d = self._dec
         d.activate_search(search)
         d.start_utt()
         d.process_raw(pcm, full_utt=True)
         d.end_utt()
-        hyp = d.hyp()
-        if hyp is None:
-            return None, 0, []
+        return d.hyp()
+
+    def _phone_frames(self, pcm: bytes) -> np.ndarray:
+        """Per-frame acoustic log score of the free phone loop (each phone's score spread over its frames)."""
+        self._run(_PHONE_LOOP, pcm)
+        frames = np.zeros(self._dec.n_frames() + 1)
+        for s in self._dec.seg():
+            if s.start_frame >= 0 and s.end_frame >= s.start_frame:
+                frames[s.start_frame:s.end_frame + 1] = _ln(s.ascore) / (s.end_frame - s.start_frame + 1)
+        return frames
+
+    def _alternatives(self, text: str, grammar: Grammar) -> tuple[str, ...]:
         alts: list[str] = []
-        if nbest:
-            for h in d.nbest():
-                if h is None or not h.hypstr:   # the n-best walk yields empty entries on some lattices
-                    continue
-                text = " ".join(w for w in h.hypstr.split() if w not in _FILLERS)
-                if text and text not in alts:
-                    alts.append(text)
-                if len(alts) > nbest:
-                    break
-        return hyp.hypstr, self._logmath.log(hyp.best_score), alts
+        for i, h in enumerate(self._dec.nbest()):
+            if i >= NBEST_SCAN or len(alts) >= self.config.n_alternatives:
+                break
+            if h is None or not h.hypstr:   # the n-best walk yields empty entries on some lattices
+                continue
+            alt = " ".join(w for w in h.hypstr.split() if _is_word(w))
+            if alt and alt != text and alt not in alts and grammar.accepts(alt):
+                alts.append(alt)
+        return tuple(alts)
 
     def speech_seconds(self, pcm16k: np.ndarray) -> float:
         """Seconds of audio the VAD calls speech."""
@@ -153,25 +180,29 @@ class PocketsphinxRecognizer:
             voiced = self.speech_seconds(pcm)
             if voiced < cfg.min_speech_s:
                 return reject("no speech was heard; please repeat")
-            name = self._grammars[self.vocabulary.key][0]
-            hyp, g_score, alts = self._decode(name, pcm.tobytes(), cfg.n_alternatives)
-            _, p_score, _ = self._decode(_PHONE_LOOP, pcm.tobytes())
-            frames = max(self._dec.n_frames(), 1)
-        text = " ".join(w for w in (hyp or "").split() if w not in _FILLERS)
+            name, grammar = self._grammars[self.vocabulary.key]
+            raw = decoder_input(pcm)
+            phone = self._phone_frames(raw)
+            hyp = self._run(name, raw)
+            words = [s for s in self._dec.seg() if s.start_frame >= 0 and _is_word(s.word)] if hyp is not None else []
+            text = " ".join(s.word.split("(")[0] for s in words)     # "to(3)": an alternative pronunciation
+            speech = sum(s.end_frame - s.start_frame + 1 for s in words)
+            gain = sum(_ln(s.ascore) + _ln(s.lscore) - phone[s.start_frame:s.end_frame + 1].sum() for s in words)
+            margin = float(1000.0 * gain / max(speech, 1))
+            whole = bool(text) and grammar.accepts(text)
+            ok = whole and margin >= cfg.reject_margin
+            alts = self._alternatives(text, grammar) if ok and cfg.n_alternatives else ()
         if not text:
             return reject("that did not sound like a robot command; please repeat")
-        margin = (g_score - p_score) / frames / 1000.0
         conf = margin_confidence(margin, cfg)
-        others = tuple(a for a in alts if a != text and self._languages[name].accepts(a))[:cfg.n_alternatives]
-        if not self._languages[name].accepts(text):   # the search ended inside a sentence (pruned paths)
-            return reject(f"only part of a command was understood ('{text}'); please repeat", text, margin,
-                          others, conf)
-        if margin < cfg.reject_margin:
+        if not whole:   # the search ended inside a sentence (pruned paths)
+            return reject(f"only part of a command was understood ('{text}'); please repeat", text, margin, (), conf)
+        if not ok:
             return reject(f"that did not sound like a robot command (closest: '{text}'); please repeat",
-                          text, margin, others, conf)
-        return Recognition(text, conf, True, others, time.perf_counter() - t0, "", self.engine, margin,
-                           {"speech_s": voiced, "frames": float(frames)})
+                          text, margin, (), conf)
+        return Recognition(text, conf, True, alts, time.perf_counter() - t0, "", self.engine, margin,
+                           {"speech_s": voiced, "speech_frames": float(speech)})
 
     def info(self) -> dict[str, Any]:
         return {"engine": self.engine, "vocabulary": self.vocabulary.source, "objects": len(self.vocabulary.objects),
-                "skipped": list(self.grammar.skipped)}
+                "skipped": list(self.grammar.skipped), "grammar": self.grammar.automaton.stats()}
