@@ -106,6 +106,14 @@ def test_the_grammar_is_a_compact_automaton_of_orchestrator_commands(grammar):
     assert grammar.accepts("go to the bookshelf") and not grammar.accepts("go to the book shelf")   # homophones once
 
 
+def test_a_vocabulary_without_pronounceable_labels_is_one_sentence(decoder):
+    from mapg_robot.console.speech.vocabulary import Vocabulary
+    from mapg_robot.errors import MapgError
+
+    with pytest.raises(MapgError, match="no object label of the map vocabulary can be pronounced"):
+        build_grammar(Vocabulary(frozenset({"xqzzvtk"}), source="map"), Pronouncer(decoder.lookup_word).phones)
+
+
 def test_numbers_and_units_agree(grammar):
     for ok in ("go one meter behind the bed", "go a foot behind the bed", "go half a meter behind the bed",
                "go one and a half meters behind the bed", "go ninety nine centimeters behind the bed",

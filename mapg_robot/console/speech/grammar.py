@@ -29,6 +29,7 @@ from typing import Callable, Iterable
 from mapg_robot.console.speech.fsa import Automaton
 from mapg_robot.console.speech.spoken import lexicon_phrases
 from mapg_robot.console.speech.vocabulary import Vocabulary
+from mapg_robot.errors import MapgError
 
 #: Longest phrase (words) of a vocabulary slot.
 MAX_PHRASE_WORDS = 6
@@ -154,7 +155,8 @@ def _word_lists(vocab: Vocabulary, ls: _Lists) -> dict[str, list[str]]:
     ls.skipped.extend(o for o in sorted(vocab.objects) if o not in readable)
     objects = ls.keep(readable, note_skips=True, prefer=set(vocab.labels))
     if not objects:
-        raise ValueError("no object label of the vocabulary can be pronounced")
+        raise MapgError(f"no object label of the {vocab.source} vocabulary can be pronounced, so speech has no "
+                        "grammar; type the command instead")
     w = {slot: ls.keep(lexicon_phrases(slot)) for slot in SLOTS}
     w.update({
         "obj": objects,
