@@ -11,8 +11,10 @@ simulator (`mapg sim --live`) and the control node (`mapg node control`) run as 
 loaded machine a 50 Hz loop that shares the interpreter (GIL) with the simulator and the mapping
 node misses its 100 ms deadline and cancels the motion. Localisation:
 - `pipeline` (default): mapping + grounding + planner + control; the nodes' `map` frame is the
-  mapping node's, anchored at the robot's pose at start-up, so the GT pose (world frame) is
-  brought into it with T_map_world = T_world_start^-1 (exact up to the mapping drift);
+  mapping node's. With `site_frame` (default) the mapping node is told where the robot starts
+  (`mapping.start_pose` = the sim's start pose, as an operator who placed the robot would), so map
+  = world up to the mapping drift and compass directions mean the world's; without it the map is
+  anchored at the start pose and T_map_world = T_world_start^-1;
 - `gt`: grounding + planner + control on the simulator's ground-truth map (its GT JSON/PGM) and
   the true pose (`mapping_node.pose_topic` = the sim's GT topic); map frame = world frame.
 Poses are (x, y, yaw) m / rad; times wall-clock s unless said otherwise.
@@ -80,7 +82,7 @@ class ClosedLoop:
     def __init__(self, cfg, seed: int = 7, start_pose: tuple[float, float, float] | None = None,
                  localisation: str = "pipeline", gt_dir: str | Path = "cache/sim_live", rate: float = 1.0,
                  domain_id: int = 57, sim_process: bool = True,
-                 control_process: bool = True):
+                 control_process: bool = True, site_frame: bool = True):
         from mapg_robot.bus import Bus
         from mapg_robot.nodes.runtime import Runtime
 
@@ -110,12 +112,16 @@ class ClosedLoop:
         try:
             self.bus = Bus(node_bus_cfg)
             self.sim.connect(self.bus)
+            site = localisation == "pipeline" and site_frame
+            if site:
+                mapping = cfg.mapping.model_copy(update={"start_pose": tuple(self.sim.start_pose)})
+                self.cfg = cfg = cfg.model_copy(update={"mapping": mapping})
             names = ("grounding", "planner") if localisation == "gt" else ("mapping", "grounding", "planner")
             if not control_process:
                 names += ("control",)
             self.runtime = Runtime(cfg, names, map_path=self.sim.gt_json if localisation == "gt" else None,
                                    bus=self.bus)
-            self.T_map_world = (0.0, 0.0, 0.0) if localisation == "gt" else se2_inverse(self.sim.start_pose)
+            self.T_map_world = (0.0, 0.0, 0.0) if localisation == "gt" or site else se2_inverse(self.sim.start_pose)
             if control_process:
                 import tempfile
 

@@ -4,11 +4,16 @@
   simulator seeds) run through the closed loop (bench/closed_loop.py): the robot is put at the
   query's pose, the text goes out on the command topic, and the run succeeds when the robot
   (its true pose) ends within `SUCCESS_M` of the reference nav pose with no collision.
-  Localisation `pipeline` (default): the real pipeline, a fresh loop per query (the simulator
-  started at the query's pose, the mapping node mapping from scratch during one turn in place,
-  then grounding, planning and control on its map and pose). `gt`: grounding and planning on the
-  simulator's GT map with the true pose, the robot teleported between queries (faster; no
-  mapping node, which would rightly see a teleport as a kidnapping).
+  Protocols (`--localisation`), all through the real nodes over Zenoh:
+  `tour` (default): one loop per seed; an operator (bench/tour.py, teleop on the true pose)
+  drives the simulator's mapping route through every room with a turn in place in each while
+  the mapping node maps live (told the start pose, `mapping.start_pose`, so map = world); then
+  for each query the operator drives the robot to the query's start pose and the text goes out:
+  grounding, planning and control run on the live map and the mapping node's pose.
+  `turn`: a fresh loop per query (the simulator started at the query's pose, the mapping node
+  mapping from scratch during one turn in place) — objects out of sight are rightly unknown.
+  `gt`: grounding and planning on the simulator's GT map with the true pose, the robot
+  teleported between queries (no mapping node, which would rightly see a teleport as a kidnapping).
 - Plan + smooth: OMPL plan (Planner.plan) + ruckig time parameterisation (with the clearance
   check) over random start/goal pairs on one map (bench/motion_plan.sample_pairs); p50/p95 wall ms.
 - Command -> first trajectory on Zenoh: bench/motion_live.measure (default log replayed, 20 commands).
@@ -36,6 +41,8 @@ SUCCESS_M = 0.25
 SAMPLE_HZ = 100.0
 TOL = 1e-6
 DEFAULT_SEEDS = (100, 101, 102)
+PROTOCOLS = ("tour", "turn", "gt")
+STALE_S, DEADLINE_S = 0.6, 0.3  # the closed loop's safety limits on a shared machine (see closed_loop_tsr)
 
 
 def limit_violations(t: np.ndarray, vel: np.ndarray, acc: np.ndarray, base, tol: float = TOL) -> list[str]:
@@ -148,27 +155,54 @@ def _run_query(loop, q, base, timeout_s: float) -> dict[str, Any]:
     return row
 
 
-def closed_loop_tsr(cfg, queries: list, localisation: str = "pipeline", timeout_s: float = 60.0,
+def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: float = 60.0,
                     gt_dir: str | Path = "cache/bench_motion",
                     on_run: Callable[[dict], None] | None = None) -> dict[str, Any]:
-    """Run each query through the closed loop; TSR and rows.
+    """Run each query through the closed loop (protocols in the module docstring); TSR and rows.
 
-    `pipeline`: a fresh loop per query (sim subprocess at the query's pose, mapping node from
-    scratch, control in its own process), one turn in place so the map covers the surroundings,
-    then the command. `gt`: one loop per seed on the GT map and pose, the robot put at each
-    query's pose (in-process simulator, reset between queries)."""
+    `tour`: one loop per seed, mapped during the operator's tour, the robot driven to each query's
+    pose. `turn`: a fresh loop per query (sim subprocess at the query's pose, mapping node from
+    scratch, control in its own process), one turn in place, then the command. `gt`: one loop per
+    seed on the GT map and pose, the robot put at each query's pose (in-process simulator, reset)."""
     from mapg_robot.bench.closed_loop import ClosedLoop
 
     base, rows = cfg.robot.base, []
     # the benchmark's texts are navigation targets, some phrased as questions ("where is the spot ...?")
     cfg = cfg.model_copy(update={"grounding_node": cfg.grounding_node.model_copy(update={"drive_on_questions": True})})
+    # simulator, four nodes and the harness share the cores: the stale-pose and loop-deadline limits get
+    # the same headroom as in tests/test_e2e_closed_loop.py (0.3 s -> STALE_S, 0.25 s -> DEADLINE_S)
+    cfg = cfg.model_copy(update={
+        "control": cfg.control.model_copy(update={"stale_after_s": max(cfg.control.stale_after_s, STALE_S)}),
+        "control_node": cfg.control_node.model_copy(update={"deadline_s": max(cfg.control_node.deadline_s, DEADLINE_S)})})
 
     def done(row: dict) -> None:
         rows.append(row)
         if on_run is not None:
             on_run(row)
 
-    if localisation == "pipeline":
+    if localisation == "tour":
+        from mapg_robot.bench.tour import Operator
+        from mapg_robot.sim.world import build_world
+
+        # the head camera's RGB too (lite profile: 160x90 at 2 Hz), as on the robot: objects get colours
+        cfg = cfg.model_copy(update={"sim": cfg.sim.model_copy(update={
+            "live": cfg.sim.live.model_copy(update={"rgbd": True})})})
+
+        for seed in sorted({q.seed for q in queries}):
+            world = build_world(seed)
+            with ClosedLoop(cfg, seed=seed, gt_dir=gt_dir) as loop:
+                op = Operator(loop, world, cfg.robot.base.footprint_radius)
+                op.tour()
+                for q in (q for q in queries if q.seed == seed):
+                    try:
+                        op.place(tuple(q.robot_pose))
+                    except MapgError as exc:
+                        done({"id": q.id, "seed": q.seed, "category": q.category, "text": q.text,
+                              "status": "error", "message": str(exc), "success": False})
+                        continue
+                    time.sleep(0.5)  # the pose of the new place reaches the nodes
+                    done(_run_query(loop, q, base, timeout_s))
+    elif localisation == "turn":
         for q in queries:
             try:
                 with ClosedLoop(cfg, seed=q.seed, start_pose=tuple(q.robot_pose), gt_dir=gt_dir) as loop:
@@ -186,10 +220,11 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "pipeline", timeout_
                     time.sleep(0.5)  # the true pose of the new place reaches the nodes
                     done(_run_query(loop, q, base, timeout_s))
     else:
-        raise MapgError(f"--localisation must be 'pipeline' or 'gt' (got '{localisation}')")
+        raise MapgError(f"--localisation must be one of {', '.join(PROTOCOLS)} (got '{localisation}')")
     ok = [r for r in rows if r["success"]]
     lengths = [r["length_m"] for r in rows if r.get("length_m") is not None and r["status"] == "arrived"]
     return {"localisation": localisation, "queries": len(rows), "successes": len(ok),
+            "stale_after_s": cfg.control.stale_after_s, "deadline_s": cfg.control_node.deadline_s,
             "tsr": round(len(ok) / len(rows), 4) if rows else None,
             "length_m_mean": round(float(np.mean(lengths)), 3) if lengths else None,
             "collisions": sum(r.get("collisions", 0) for r in rows),
@@ -198,7 +233,7 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "pipeline", timeout_
 
 
 def run_bench(cfg, n_queries: int = 20, seeds: tuple[int, ...] = DEFAULT_SEEDS, pairs: int = 50,
-              latency: bool = True, localisation: str = "pipeline", on_run: Callable[[dict], None] | None = None,
+              latency: bool = True, localisation: str = "tour", on_run: Callable[[dict], None] | None = None,
               gt_dir: str | Path = "cache/bench_motion") -> dict[str, Any]:
     """The whole report (JSON-able): tsr, plan_smooth, latency (None when skipped), meta."""
     if n_queries < 0 or pairs < 1:

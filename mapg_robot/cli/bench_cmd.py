@@ -136,17 +136,19 @@ def motion(
     pairs: Annotated[int, typer.Option("--pairs", help="Random start/goal pairs for plan + smooth times.")] = 50,
     latency: Annotated[bool, typer.Option("--latency/--no-latency", help="Also measure command -> first trajectory "
                                           "(default log replayed into the runtime, 20 commands).")] = True,
-    localisation: Annotated[str, typer.Option("--localisation", help="pipeline: mapping node from scratch per query "
-                                              "(the real pipeline); gt: GT map and pose, faster.")] = "pipeline",
+    localisation: Annotated[str, typer.Option("--localisation", help="tour: the mapping node maps during an operator's "
+                                              "tour of each world, then every query (the real pipeline); turn: a fresh "
+                                              "map per query after one turn in place; gt: GT map and pose, faster.")] = "tour",
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="YAML config.")] = None,
     report: ReportOpt = Path("out/bench_motion.json"),
 ) -> None:
     """Closed-loop TSR, trajectory length, plan + smooth p50/p95, command -> trajectory latency, limit violations.
 
     TSR: each query's text drives the simulated robot (mapg sim --live world of its seed) from the
-    query's pose through the mapping (after one turn in place), grounding, planner and control
-    nodes; success = within 0.25 m of the ground-truth nav pose, no collision. --localisation gt
-    uses the GT map and pose instead of the mapping node (see bench/motion.py).
+    query's pose through the mapping, grounding, planner and control nodes; success = within 0.25 m
+    of the ground-truth nav pose, no collision. The map comes from an operator's teleop tour of the
+    world (--localisation tour), or from one turn in place at the query's pose (turn); gt uses the
+    GT map and pose instead of the mapping node (see bench/motion.py).
 
     Examples:
 
@@ -166,8 +168,10 @@ def motion(
 
     from mapg_robot.errors import MapgError
 
-    if localisation not in ("pipeline", "gt"):
-        raise MapgError(f"--localisation must be 'pipeline' or 'gt' (got '{localisation}')")
+    from mapg_robot.bench.motion import PROTOCOLS
+
+    if localisation not in PROTOCOLS:
+        raise MapgError(f"--localisation must be one of {', '.join(PROTOCOLS)} (got '{localisation}')")
     res = run_bench(load(config), n_queries=queries, pairs=pairs, latency=latency, localisation=localisation,
                     on_run=on_run)
     table = Table(title="Motion: closed loop and trajectories", caption=f"load average {res['meta']['load_average'][0]:.1f} "
