@@ -343,7 +343,10 @@ def test_browser_commands_path_stop_and_microphone(live_console):
         zero = _wait(_zero_twist_after(lc["boxes"]["cmd_vel"], t_stop), 5, "a zero Twist on /cmd_vel after STOP")
         print(f"STOP -> stop message on the bus after {1e3 * (stop[0][0] - t_stop):.0f} ms, zero Twist after "
               f"{1e3 * (zero[0] - t_stop):.0f} ms")
-        _until(page, "document.getElementById('status').dataset.status === 'stopped'", 5, "the stopped status")
+        _wait(lambda: [m for _t, m in lc["boxes"]["state"].since(t_stop) if json.loads(m.data)["status"] == "stopped"],
+              5, "the control node's stopped state")
+        _until(page, "['stopped', 'error'].includes(document.getElementById('status').dataset.status)", 5,
+               "the stopped status")
         page.screenshot(path=str(SHOTS / "console_stopped.png"))
 
         # Enter -> path in the browser over a few more commands; a question is answered with its first button
@@ -369,7 +372,9 @@ def test_browser_commands_path_stop_and_microphone(live_console):
             print(f"{text!r}: {page.inner_text('#status')} | {page.inner_text('#plan')}")
             page.screenshot(path=str(SHOTS / f"console_path_{len(page.evaluate('window.mapgMetrics'))}.png"))
             page.keyboard.press("Escape")
-            _until(page, "document.getElementById('status').dataset.status === 'stopped'", 5, "the stopped status")
+            # 'error' stays on the status line when the follower gave up on the deaf replayed robot first
+            _until(page, "['stopped', 'error'].includes(document.getElementById('status').dataset.status)", 5,
+                   "the stopped status")
         metrics = page.evaluate("window.mapgMetrics")
         print("metrics:", metrics)
         path_ms = [m["pathMs"] for m in metrics if m["pathMs"] is not None]

@@ -177,6 +177,7 @@ def test_default_log_replayed_into_the_node(node_and_probe):
     probe.subscribe("/mapg/scene_graph/updates", "std_msgs/msg/String", boxes["updates"])
     probe.subscribe("/mapg/mapping/status", DIAGNOSTIC_ARRAY, boxes["status"])
     assert json.loads(probe.query("mapg/scene_graph", timeout_s=5))["metadata"]["version"] == 0  # before any data
+    assert node.updates_pub.wait_for_subscribers(5.0)  # the first delta must not go out before the probe listens
     node.start()
 
     env = {**os.environ, "MAPG_BUS__CONNECT": json.dumps([endpoint]), "MAPG_BUS__LISTEN": "[]",
