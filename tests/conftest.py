@@ -17,6 +17,17 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def page_up(url: str) -> bool:
+    """True when `url` answers 200 now (a served console page)."""
+    import urllib.request
+
+    try:
+        with urllib.request.urlopen(url, timeout=1) as r:
+            return r.status == 200
+    except OSError:
+        return False
+
+
 @pytest.fixture
 def loopback_endpoint() -> str:
     return f"tcp/127.0.0.1:{free_port()}"

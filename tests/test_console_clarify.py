@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import REPO, free_port
+from tests.conftest import REPO, free_port, page_up
 
 GT = REPO / "logs" / "default.gt.json"
 OBJECTS = {o["id"]: o for o in json.loads(GT.read_text())["objects"]}
@@ -33,16 +33,6 @@ def _bus_cfg(endpoint: str, name: str, listen: bool):
 
     return BusConfig(listen=[endpoint] if listen else [], connect=[] if listen else [endpoint],
                      multicast_scouting=False, domain_id=32, node_name=name)
-
-
-def _page_up(url: str) -> bool:
-    import urllib.request
-
-    try:
-        with urllib.request.urlopen(url, timeout=1) as r:
-            return r.status == 200
-    except OSError:
-        return False
 
 
 @pytest.fixture
@@ -72,7 +62,7 @@ def console(loopback_endpoint):
     url = f"http://127.0.0.1:{port}/"
     try:
         deadline = time.monotonic() + 30
-        while not _page_up(url):
+        while not page_up(url):
             assert web.poll() is None and time.monotonic() < deadline, "the web console did not start"
             time.sleep(0.1)
         assert node.pose.latest is not None

@@ -27,7 +27,7 @@ import pytest
 from mapg_robot.console.client import GridView, answer_command
 from mapg_robot.console.events import event_of
 from mapg_robot.console.web import check_token, same_origin
-from tests.conftest import free_port
+from tests.conftest import free_port, page_up
 
 REPO = Path(__file__).resolve().parent.parent
 LOG = REPO / "logs" / "default.mcap"
@@ -296,7 +296,7 @@ def test_browser_commands_path_stop_and_microphone(live_console):
         page = browser.new_page(viewport={"width": 1400, "height": 900})
         errors = []
         page.on("pageerror", lambda e: errors.append(str(e)))
-        _wait(lambda: _answers(lc["url"]), 30, "the web console to serve its page")
+        _wait(lambda: page_up(lc["url"]), 30, "the web console to serve its page")
         page.goto(lc["url"])
         _until(page, "window.mapgEvents.includes('hello')", 10, "the hello event")
 
@@ -430,11 +430,3 @@ def _until(page, expr: str, timeout_s: float, what: str) -> None:
         raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}; page: {state}") from None
 
 
-def _answers(url: str) -> bool:
-    import urllib.request
-
-    try:
-        with urllib.request.urlopen(url, timeout=1) as r:
-            return r.status == 200
-    except OSError:
-        return False

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from mapg_robot.console.password import hash_password, parse_hash, verify_password
-from tests.conftest import REPO, free_port
+from tests.conftest import REPO, free_port, page_up
 
 PASSWORD = "correct horse battery"
 TOKEN = "a-long-console-token"
@@ -196,16 +196,6 @@ def test_login_sets_a_strict_session_cookie_and_wrong_passwords_get_nothing(loop
 
 
 # ------------------------------------------------------------------------------------- the browser
-def _page_up(url: str) -> bool:
-    import urllib.request
-
-    try:
-        with urllib.request.urlopen(url, timeout=1) as r:
-            return r.status == 200
-    except OSError:
-        return False
-
-
 def test_browser_logs_in_with_the_password_and_only_then_controls(loopback_endpoint, encoded):
     if not CHROMIUM.exists():
         pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
@@ -233,7 +223,7 @@ def test_browser_logs_in_with_the_password_and_only_then_controls(loopback_endpo
         url = f"http://127.0.0.1:{port}/"
         try:
             deadline = time.monotonic() + 30
-            while not _page_up(url + "login"):
+            while not page_up(url + "login"):
                 assert web.poll() is None and time.monotonic() < deadline, "the web console did not start"
                 time.sleep(0.1)
             with sync_playwright() as pw:

@@ -19,7 +19,7 @@ import time
 import pytest
 
 from tests.conftest import REPO, free_port
-from tests.test_node_runtime import GT, PoseFeed, _moving, fixed_map_rig
+from tests.test_node_runtime import GT, PoseFeed, _moving, fixed_map_rig, running
 
 
 def _bus(endpoint: str, listen: bool, domain: int = 41, name: str = "t"):
@@ -92,16 +92,8 @@ def test_a_killed_process_is_seen_gone_at_once(loopback_endpoint):
 
 @pytest.fixture
 def rig():
-    switch = sys.getswitchinterval()
-    rig = fixed_map_rig(43)
-    try:
-        rig.start()
-        rig.wait_ready(10.0)
-        rig.command_pub.wait_for_subscribers(5.0)
+    with running(fixed_map_rig(43)) as rig:
         yield rig
-    finally:
-        rig.close()
-        sys.setswitchinterval(switch)
 
 
 def _state(rig, since: float, pred, timeout_s: float = 3.0):

@@ -6,6 +6,7 @@ mapping node; a probe session publishes the pose, types commands and listens to 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import threading
 import time
@@ -58,18 +59,12 @@ def fixed_map_rig(domain_id: int, nodes=("grounding", "planner", "control")):
     return LiveRig(cfg, f"tcp/127.0.0.1:{free_port()}", nodes=nodes, map_path=GT)
 
 
-@pytest.fixture(scope="module")
-def rig():
+@contextlib.contextmanager
+def running(rig):
+    """Start a LiveRig, wait until its nodes are ready; close it (and restore the GIL switch interval)."""
     import sys
 
-    from mapg_robot.bench.motion_live import Inbox
-
     switch = sys.getswitchinterval()
-    rig = fixed_map_rig(30)
-    cfg = rig.cfg
-    rig.cancels, rig.stops = Inbox(), Inbox()
-    rig.probe.subscribe(cfg.grounding_node.cancel_topic, "std_msgs/msg/String", rig.cancels)
-    rig.probe.subscribe(cfg.grounding_node.stop_topic, cfg.grounding_node.stop_msgtype, rig.stops)
     try:
         rig.start()
         rig.wait_ready(10.0)
@@ -78,6 +73,19 @@ def rig():
     finally:
         rig.close()
         sys.setswitchinterval(switch)
+
+
+@pytest.fixture(scope="module")
+def rig():
+    from mapg_robot.bench.motion_live import Inbox
+
+    rig = fixed_map_rig(30)
+    cfg = rig.cfg
+    rig.cancels, rig.stops = Inbox(), Inbox()
+    rig.probe.subscribe(cfg.grounding_node.cancel_topic, "std_msgs/msg/String", rig.cancels)
+    rig.probe.subscribe(cfg.grounding_node.stop_topic, cfg.grounding_node.stop_msgtype, rig.stops)
+    with running(rig):
+        yield rig
 
 
 def _moving(m) -> bool:
