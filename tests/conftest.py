@@ -17,6 +17,24 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def loopback_bus_config(endpoint: str, name: str, listen: bool, domain_id: int):
+    """BusConfig of a test session on `endpoint`: listening on it (the hub) or connecting to it."""
+    from mapg_robot.config.bus import BusConfig
+
+    return BusConfig(listen=[endpoint] if listen else [], connect=[] if listen else [endpoint],
+                     multicast_scouting=False, domain_id=domain_id, node_name=name)
+
+
+def self_signed(tmp: Path) -> tuple[Path, Path]:
+    """(cert, key) PEM files of a one-day self-signed certificate for 127.0.0.1 (openssl)."""
+    import subprocess
+
+    cert, key = tmp / "cert.pem", tmp / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj",
+                    "/CN=127.0.0.1", "-keyout", str(key), "-out", str(cert)], check=True, capture_output=True)
+    return cert, key
+
+
 def page_up(url: str) -> bool:
     """True when `url` answers 200 now (a served console page)."""
     import urllib.request

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import REPO, free_port, page_up
+from tests.conftest import REPO, free_port, page_up, loopback_bus_config
 
 GT = REPO / "logs" / "default.gt.json"
 OBJECTS = {o["id"]: o for o in json.loads(GT.read_text())["objects"]}
@@ -29,10 +29,7 @@ POSE = (4.0, 7.5, 0.0)  # facing the sofa, which faces the robot: "left of the s
 
 
 def _bus_cfg(endpoint: str, name: str, listen: bool):
-    from mapg_robot.config.bus import BusConfig
-
-    return BusConfig(listen=[endpoint] if listen else [], connect=[] if listen else [endpoint],
-                     multicast_scouting=False, domain_id=32, node_name=name)
+    return loopback_bus_config(endpoint, name, listen, domain_id=32)
 
 
 @pytest.fixture

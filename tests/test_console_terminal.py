@@ -16,12 +16,11 @@ from mapg_robot.console.terminal import clause_lines, result_lines
 REPO = Path(__file__).resolve().parent.parent
 GT = REPO / "logs" / "default.gt.json"
 
+from tests.conftest import loopback_bus_config
+
 
 def _bus_cfg(endpoint: str, name: str, listen: bool):
-    from mapg_robot.config.bus import BusConfig
-
-    return BusConfig(listen=[endpoint] if listen else [], connect=[] if listen else [endpoint],
-                     multicast_scouting=False, domain_id=31, node_name=name)
+    return loopback_bus_config(endpoint, name, listen, domain_id=31)
 
 
 def _wav(tmp_path: Path, text: str) -> Path:
@@ -50,7 +49,9 @@ def test_result_lines_say_clauses_anchor_goal_and_question():
     assert clause_lines([]) == []
 
 
-def test_typed_and_spoken_commands_reach_the_grounding_node(loopback_endpoint, tmp_path):
+def _terminal_session(endpoint: str, typed: list[str]) -> tuple[int, list[str]]:
+    """A real grounding node on the GT map; `mapg console` (terminal) on its own bus types `typed`
+    through prompt_toolkit's pipe input; (exit code, printed lines)."""
     from prompt_toolkit.input import create_pipe_input
     from prompt_toolkit.output import DummyOutput
 
@@ -59,25 +60,30 @@ def test_typed_and_spoken_commands_reach_the_grounding_node(loopback_endpoint, t
     from mapg_robot.console import terminal
     from mapg_robot.nodes.grounding_node import GroundingNode
 
-    wav = _wav(tmp_path, "go to the bed")
     cfg = load_config(None, environ={})
-    cfg.bus = _bus_cfg(loopback_endpoint, "nodes", True)
+    cfg.bus = _bus_cfg(endpoint, "nodes", True)
     node_bus = Bus(cfg.bus)
     node = GroundingNode(cfg, bus=node_bus, map_path=GT)
     node.start()
     lines: list[str] = []
     try:
         ccfg = cfg.model_copy(deep=True)
-        ccfg.bus = _bus_cfg(loopback_endpoint, "console", False)
+        ccfg.bus = _bus_cfg(endpoint, "console", False)
         ccfg.console.command_timeout_s = 30.0
         with create_pipe_input() as inp:
-            inp.send_text("go two meters to the right of the fridge\n")
-            inp.send_text(f":wav {wav}\n")
-            inp.send_text("quit\n")
+            for line in typed:
+                inp.send_text(line + "\n")
             code = terminal.run(ccfg, input=inp, output=DummyOutput(), out=lines.append)
     finally:
         node.close()
         node_bus.close()
+    return code, lines
+
+
+def test_typed_and_spoken_commands_reach_the_grounding_node(loopback_endpoint, tmp_path):
+    wav = _wav(tmp_path, "go to the bed")
+    code, lines = _terminal_session(loopback_endpoint, ["go two meters to the right of the fridge", f":wav {wav}",
+                                                        "quit"])
     text = "\n".join(lines)
     assert code == 0, text
     assert "clause: right_of(fridge, 2 m" in text, text
@@ -104,31 +110,7 @@ def test_a_question_is_answered_with_its_number(loopback_endpoint):
     resumes with that chair (its id, from the printed list) and a later number has nothing to answer."""
     import re
 
-    from prompt_toolkit.input import create_pipe_input
-    from prompt_toolkit.output import DummyOutput
-
-    from mapg_robot.bus.session import Bus
-    from mapg_robot.config.app import load_config
-    from mapg_robot.console import terminal
-    from mapg_robot.nodes.grounding_node import GroundingNode
-
-    cfg = load_config(None, environ={})
-    cfg.bus = _bus_cfg(loopback_endpoint, "nodes", True)
-    node_bus = Bus(cfg.bus)
-    node = GroundingNode(cfg, bus=node_bus, map_path=GT)
-    node.start()
-    lines: list[str] = []
-    try:
-        ccfg = cfg.model_copy(deep=True)
-        ccfg.bus = _bus_cfg(loopback_endpoint, "console", False)
-        ccfg.console.command_timeout_s = 30.0
-        with create_pipe_input() as inp:
-            for line in ("go to the chair", "9", "3", "2", "quit"):
-                inp.send_text(line + "\n")
-            code = terminal.run(ccfg, input=inp, output=DummyOutput(), out=lines.append)
-    finally:
-        node.close()
-        node_bus.close()
+    code, lines = _terminal_session(loopback_endpoint, ["go to the chair", "9", "3", "2", "quit"])
     text = "\n".join(lines)
     assert code == 0, text
     assert "status: clarification" in text and "answer with its number (1-4), or type a new command" in text, text

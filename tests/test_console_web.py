@@ -27,7 +27,7 @@ import pytest
 from mapg_robot.console.client import GridView, answer_command
 from mapg_robot.console.events import event_of
 from mapg_robot.console.web import check_token, same_origin
-from tests.conftest import free_port, page_up
+from tests.conftest import free_port, page_up, loopback_bus_config, self_signed
 
 REPO = Path(__file__).resolve().parent.parent
 LOG = REPO / "logs" / "default.mcap"
@@ -102,17 +102,7 @@ def test_config_refuses_half_tls_and_serve_refuses_open_binding_without_token():
 
 # ------------------------------------------------------------------------------------- HTTP access
 def _bus_cfg(endpoint: str, name: str, listen: bool):
-    from mapg_robot.config.bus import BusConfig
-
-    return BusConfig(listen=[endpoint] if listen else [], connect=[] if listen else [endpoint],
-                     multicast_scouting=False, domain_id=30, node_name=name)
-
-
-def _self_signed(tmp: Path) -> tuple[Path, Path]:
-    cert, key = tmp / "cert.pem", tmp / "key.pem"
-    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj",
-                    "/CN=127.0.0.1", "-keyout", str(key), "-out", str(cert)], check=True, capture_output=True)
-    return cert, key
+    return loopback_bus_config(endpoint, name, listen, domain_id=30)
 
 
 @pytest.mark.parametrize("tls", [False, True])
@@ -130,7 +120,7 @@ def test_wrong_token_gets_401_and_the_right_one_the_page_and_websocket(loopback_
     cfg = load_config(None, environ={})
     cfg.console.token = TOKEN
     if tls:
-        cfg.console.tls_cert, cfg.console.tls_key = _self_signed(tmp_path)
+        cfg.console.tls_cert, cfg.console.tls_key = self_signed(tmp_path)
     port = free_port()
     base = f"{'https' if tls else 'http'}://127.0.0.1:{port}"
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from mapg_robot.console.password import hash_password, parse_hash, verify_password
-from tests.conftest import REPO, free_port, page_up
+from tests.conftest import REPO, free_port, page_up, loopback_bus_config, self_signed
 
 PASSWORD = "correct horse battery"
 TOKEN = "a-long-console-token"
@@ -90,17 +90,7 @@ def test_serve_refuses_an_open_interface_without_token_or_password(encoded):
 
 # ------------------------------------------------------------------------------------- HTTP
 def _bus_cfg(endpoint: str, name: str, listen: bool):
-    from mapg_robot.config.bus import BusConfig
-
-    return BusConfig(listen=[endpoint] if listen else [], connect=[] if listen else [endpoint],
-                     multicast_scouting=False, domain_id=33, node_name=name)
-
-
-def _self_signed(tmp: Path) -> tuple[Path, Path]:
-    cert, key = tmp / "cert.pem", tmp / "key.pem"
-    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj",
-                    "/CN=127.0.0.1", "-keyout", str(key), "-out", str(cert)], check=True, capture_output=True)
-    return cert, key
+    return loopback_bus_config(endpoint, name, listen, domain_id=33)
 
 
 def _session_cookie(resp) -> str:
@@ -124,7 +114,7 @@ def test_login_sets_a_strict_session_cookie_and_wrong_passwords_get_nothing(loop
     cfg.console.password_hash, cfg.console.token = encoded, TOKEN
     cfg.console.login_fail_delay_s, cfg.console.login_max_failures, cfg.console.login_lockout_s = 0.3, 3, 30.0
     if tls:
-        cfg.console.tls_cert, cfg.console.tls_key = _self_signed(tmp_path)
+        cfg.console.tls_cert, cfg.console.tls_key = self_signed(tmp_path)
     port = free_port()
     base = f"{'https' if tls else 'http'}://127.0.0.1:{port}"
     own = {"Origin": base}

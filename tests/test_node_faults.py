@@ -18,16 +18,14 @@ import time
 
 import pytest
 
-from tests.conftest import REPO, free_port
+from tests.conftest import REPO, free_port, loopback_bus_config
 from tests.test_node_runtime import GT, PoseFeed, _moving, fixed_map_rig, running
 
 
 def _bus(endpoint: str, listen: bool, domain: int = 41, name: str = "t"):
     from mapg_robot.bus.session import Bus
-    from mapg_robot.config.bus import BusConfig
 
-    where = {"listen": [endpoint], "connect": []} if listen else {"listen": [], "connect": [endpoint]}
-    return Bus(BusConfig(**where, multicast_scouting=False, domain_id=domain, node_name=name))
+    return Bus(loopback_bus_config(endpoint, name, listen, domain))
 
 
 def _until(pred, timeout_s: float) -> bool:

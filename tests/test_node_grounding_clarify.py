@@ -17,7 +17,7 @@ import time
 import pytest
 
 from mapg_robot.nodes.commands import ANSWER_SCHEMA
-from tests.conftest import REPO, free_port
+from tests.conftest import REPO, free_port, loopback_bus_config
 
 GT = REPO / "logs" / "default.gt.json"
 OBJECTS = {o["id"]: o for o in json.loads(GT.read_text())["objects"]}
@@ -39,10 +39,7 @@ class Inbox:
 
 
 def _bus_cfg(endpoint: str, name: str, listen: bool):
-    from mapg_robot.config.bus import BusConfig
-
-    return BusConfig(listen=[endpoint] if listen else [], connect=[] if listen else [endpoint],
-                     multicast_scouting=False, domain_id=31, node_name=name)
+    return loopback_bus_config(endpoint, name, listen, domain_id=31)
 
 
 class Rig:
