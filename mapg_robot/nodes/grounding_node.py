@@ -13,7 +13,7 @@ pose and the goal candidates (nav pose, then the top-k waypoints) the planner pl
 stamped with the command's receipt time. Questions ("where is ...?") get their answer and
 density but move nothing (unless `drive_on_questions`).
 
-Clarifications: a command that ends in a question with options keeps it open (nodes/commands.py,
+Clarifications: a command that ends in a question with options keeps it open (nodes/clarify.py,
 `clarification_timeout_s`) with its parsed clauses; the result carries its `clarification_id` and
 each option's `option_id`. A `mapg-clarification-answer/1` payload on the same topic / queryable
 resumes that grounding with the chosen anchor pinned (or the chosen frame set), without parsing
@@ -44,8 +44,8 @@ from mapg_robot.grounding.ledger import Ledger, jsonable
 from mapg_robot.msgs.nav import occupancy_grid_to_numpy, string_msg
 from mapg_robot.msgs.typestore import deserialize, msg_class
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
-from mapg_robot.nodes.commands import (CANCEL, Answer, Clarifications, Command, CommandIds,
-                                       is_question, parse_command, pinned_grounder, stop_kind)
+from mapg_robot.nodes.clarify import Clarifications, pinned_grounder
+from mapg_robot.nodes.commands import CANCEL, Answer, Command, CommandIds, is_question, parse_command, stop_kind
 from mapg_robot.nodes.goal_msgs import candidates_path_msg, density_grid_msg, goal_candidates, goal_pose_msg
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
 from mapg_robot.nodes.live_map import LiveGraph, freespace_from_grid

@@ -77,7 +77,7 @@ def grounding_result_doc(cmd: Any, status: str, message: str, result: Any = None
                          elapsed_ms: float | None = None, ledger: bool = False, clarification: Any = None,
                          answer_to: dict[str, Any] | None = None) -> dict[str, Any]:
     """The `mapg-grounding-result/1` record (see the module doc); `result` is a GroundingResult or None,
-    `clarification` the open question it asks (nodes/commands.Pending) or None."""
+    `clarification` the open question it asks (nodes/clarify.Pending) or None."""
     if result is not None:
         doc = result.to_json()
         timings = dict(result.ledger.timings_ms)
