@@ -52,7 +52,7 @@ def test_nav_pose_is_reachable_and_clear():
     nv = nav_pose(goal, fs, radius=0.44, robot_pose=robot, face_xy=table.center[:2])
     assert nv.reachable and nv.connected_to_robot
     need = required_clearance_m(0.44, PlannerConfig(), fs.resolution)  # footprint + inflation + check margin
-    assert need == pytest.approx(0.44 + 0.05 + 0.5 * fs.resolution / math.sqrt(2))
+    assert need == pytest.approx(0.44 + PlannerConfig().inflation_m + 0.5 * fs.resolution / math.sqrt(2))
     assert fs.costmap().clearance([(nv.x, nv.y)])[0] >= need and nv.clearance >= need
     labels, _ = fs.components(0.44)
     assert labels[fs.cell_of(nv.x, nv.y)] == labels[fs.cell_of(1.0, 1.0)]

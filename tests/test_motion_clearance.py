@@ -14,7 +14,7 @@ from mapg_robot.config.robot import BaseConfig
 from mapg_robot.config.trajectory import TrajectoryConfig
 from mapg_robot.errors import ConfigError
 from mapg_robot.grounding.freespace import FreeSpace
-from mapg_robot.motion.costmap import Costmap, required_clearance_m
+from mapg_robot.motion.costmap import Costmap, required_clearance_m, trajectory_clearance_m
 from mapg_robot.motion.planner import Planner, goals_from_grounding
 from mapg_robot.motion.trajectory import TrajectoryError, time_parameterize
 from tests.conftest import REPO
@@ -128,3 +128,13 @@ def test_config_ties_the_deviation_budget_to_the_inflation() -> None:
         load_config(None, environ={"MAPG_TRAJECTORY__MAX_DEVIATION_M": "0.2"})
     ok = load_config(None, environ={"MAPG_TRAJECTORY__MAX_DEVIATION_M": "0.2", "MAPG_PLANNER__INFLATION_M": "0.2"})
     assert ok.trajectory.max_deviation_m == 0.2
+    assert trajectory_clearance_m(BASE, ok.planner, ok.trajectory) == pytest.approx(0.44)  # no margin left
+
+
+def test_the_trajectory_keeps_a_safety_margin_beyond_the_footprint() -> None:
+    """Defaults: the path keeps 0.44 + 0.08 m, the corners may cut 0.05 m of it, so the timed
+    trajectory keeps 0.47 m on the map: 3 cm for localisation, tracking and map error (a closed-loop
+    run once touched a bicycle's wheel end with a trajectory that kept only the footprint)."""
+    planner, traj = PlannerConfig(), TrajectoryConfig()
+    assert trajectory_clearance_m(BASE, planner, traj) == pytest.approx(0.44 + 0.08 - 0.05)
+    assert trajectory_clearance_m(0.3, PlannerConfig(inflation_m=0.15), traj) == pytest.approx(0.40)

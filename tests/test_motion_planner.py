@@ -185,9 +185,9 @@ def test_goal_inside_an_obstacle_falls_back_to_the_next_goal_with_the_reason() -
 
 def test_a_goal_just_too_close_to_a_wall_moves_a_little() -> None:
     cm = Costmap.from_array(room(), RES, (0.0, 0.0))
-    res = Planner(cm, cfg()).plan((2.0, 2.0, 0.0), [(0.45, 3.0, 0.5)])  # 0.40 m from the wall face
+    res = Planner(cm, cfg()).plan((2.0, 2.0, 0.0), [(0.50, 3.0, 0.5)])  # 0.45 m from the wall face, 0.54 needed
     gx, gy, gyaw = res.goal_xyyaw
-    assert res.goal_index == 0 and 0.05 <= math.hypot(gx - 0.45, gy - 3.0) <= 0.15 and gyaw == 0.5
+    assert res.goal_index == 0 and 0.05 <= math.hypot(gx - 0.50, gy - 3.0) <= 0.15 and gyaw == 0.5
     assert any("moved" in n for n in res.notes)
     assert_valid_path(cm, res, (2.0, 2.0, 0.0), res.goal_xyyaw)
 

@@ -34,7 +34,9 @@ class PlannerConfig(BaseModel):
     occupied_threshold: int = Field(65, ge=1, le=100, description="Occupancy values >= this are obstacles")
     free_threshold: int = Field(25, ge=0, le=99, description="Occupancy values <= this are free; "
                                 "between the two thresholds a cell counts as unknown")
-    inflation_m: float = Field(0.05, ge=0, le=2.0, description="Margin added to the footprint radius")
+    inflation_m: float = Field(0.08, ge=0, le=2.0, description="Margin the planned path keeps beyond the footprint "
+                               "radius; the smoothed trajectory may use trajectory.max_deviation_m of it, the "
+                               "rest is left for localisation, tracking and map error")
     max_goals: int = Field(5, ge=1, le=50, description="Goals of a grounding tried (nav pose, then top-k)")
     diff_space: Literal["reeds_shepp", "dubins"] = Field(
         "reeds_shepp", description="Curves for kind: diff (Reeds-Shepp may reverse, Dubins only drives forward)")

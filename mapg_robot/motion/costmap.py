@@ -73,6 +73,16 @@ def required_clearance_m(base: Any, planner_cfg: Any = None, resolution_m: float
     return need if resolution_m is None else need + check_margin_m(float(resolution_m))
 
 
+def trajectory_clearance_m(base: Any, planner_cfg: Any, trajectory_cfg: Any) -> float:
+    """Clearance (m) the timed trajectory must keep on the costmap it was planned on: footprint +
+    `planner_cfg.inflation_m` - `trajectory_cfg.max_deviation_m` (>= the footprint, the app config
+    checks the budget). The planned path keeps footprint + inflation; the smoothed corners may use
+    max_deviation_m of that, and the rest is the safety margin left for localisation, path tracking
+    and map error (a 5 cm grid places a thin obstacle's end within about a cell)."""
+    footprint = float(base) if isinstance(base, (int, float)) else float(base.footprint_radius)
+    return footprint + max(0.0, float(planner_cfg.inflation_m) - float(trajectory_cfg.max_deviation_m))
+
+
 @dataclass
 class Costmap:
     """Cell classes and clearance of one occupancy grid (metres, `map` frame).

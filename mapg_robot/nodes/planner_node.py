@@ -59,6 +59,8 @@ class PlannerNode(Node):
     """See the module docstring. `map_path` = a fixed map instead of the live /map."""
 
     def __init__(self, cfg, bus=None, map_path: str | Path | None = None):
+        from mapg_robot.motion.costmap import trajectory_clearance_m
+
         pn, gn, mn = cfg.planner_node, cfg.grounding_node, cfg.mapping_node
         self._fixed = fixed_costmap(map_path, cfg.planner) if map_path is not None else None
         super().__init__("planner", bus=bus, bus_config=cfg.bus, status_topic=pn.status_topic, status_hz=pn.status_hz)
@@ -67,6 +69,7 @@ class PlannerNode(Node):
         self.pose = LatestPose(self.frame)
         self.map_in = LatestCdr()
         self._planner = None
+        self._traj_clearance_m = trajectory_clearance_m(cfg.robot.base, cfg.planner, cfg.trajectory)
         self._planner_version = -1
         self._epoch = 0  # +1 on every stop / cancel: plans begun before it are dropped
         self._cmd_vel: tuple[np.ndarray, int] | None = None  # (vx, vy, wz base_link, receipt ns)
@@ -205,9 +208,10 @@ class PlannerNode(Node):
             return self._fail("failed", str(exc), {**out, "tried": exc.tried, "plan_ms": 1e3 * (time.perf_counter() - t0)})
         t1 = time.perf_counter()
         try:
-            # checked against the grid it was planned on: the smoothed corners keep the footprint clear
+            # checked against the grid it was planned on: the smoothed corners keep the footprint and
+            # the safety margin clear (costmap.trajectory_clearance_m)
             traj = time_parameterize(plan.path_xyyaw, self.cfg.robot.base, self.cfg.trajectory, start_velocity=v0,
-                                     costmap=self._planner.costmap)
+                                     costmap=self._planner.costmap, min_clearance_m=self._traj_clearance_m)
         except TrajectoryError as exc:
             return self._fail("failed", f"the planned path cannot be time-parameterised: {exc}", {**out, "plan": plan})
         t2 = time.perf_counter()
