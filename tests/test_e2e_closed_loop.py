@@ -55,8 +55,26 @@ def test_a_typed_command_drives_the_simulated_robot_to_the_grounded_pose(loop):
     assert math.hypot(run.final_pose_map[0] - before[0], run.final_pose_map[1] - before[1]) > 1.0  # it did drive
     assert run.position_error_m is not None and run.position_error_m <= SUCCESS_M, run
     assert run.collisions == 0
+    # the path passes the bicycle's handlebar (1 m up, over the 2D lidar's plane): the depth camera's
+    # obstacle layer puts it in the map, so the trajectory keeps clear of it in the true world too
+    # (without the layer it came to -5 mm and the robot caught on it in one CI run)
+    assert true_clearance_beyond_footprint(loop, run.trajectories[0]) > 0.05
     assert run.cmd_vel_zero_at_end, run.cmd_vel_last
     assert loop.sim.status()["speed"] < 1e-3
+
+
+def true_clearance_beyond_footprint(loop: ClosedLoop, traj) -> float:
+    """Smallest distance (m) beyond the footprint from the trajectory's poses to the simulator's
+    true obstacles (walls, every object part at any height)."""
+    import numpy as np
+
+    from mapg_robot.sim.base_kinematics import Obstacles
+    from mapg_robot.sim.world import build_world, obstacle_polygons
+
+    world = build_world(7)
+    obstacles = Obstacles(obstacle_polygons(world.layout, world.objects))
+    pts = [loop_to_world(loop, (p.transforms[0].translation.x, p.transforms[0].translation.y, 0.0)) for p in traj.points]
+    return min(obstacles.clearance(np.array(p[:2])) for p in pts) - loop.cfg.robot.base.footprint_radius
 
 
 def loop_to_world(loop: ClosedLoop, pose_map):

@@ -125,7 +125,11 @@ def mapped(tmp_path_factory):
                    check=True, capture_output=True, cwd=REPO, timeout=300)
     cfg = load_config(None)
     mp = Mapper(cfg, load_calibration(cfg.robot.id))
-    assert not mp.ignores(cfg.robot.camera.rgb_topic) and mp.ignores(cfg.robot.camera.depth_topic)
+    assert not mp.ignores(cfg.robot.camera.rgb_topic) and not mp.ignores(cfg.robot.camera.depth_topic)  # depth layer
+    maps = cfg.mapping.maps.model_copy(update={"occupancy": cfg.mapping.maps.occupancy.model_copy(
+        update={"depth": cfg.mapping.maps.occupancy.depth.model_copy(update={"enabled": False})})})
+    no_depth = cfg.model_copy(update={"mapping": cfg.mapping.model_copy(update={"maps": maps})})
+    assert Mapper(no_depth, load_calibration(cfg.robot.id)).ignores(cfg.robot.camera.depth_topic)
     for m in read_messages(log):
         if not mp.ignores(m.topic):
             mp.feed(m.topic, deserialize(m.cdr, m.msgtype), m.log_time_ns)

@@ -66,6 +66,34 @@ class ObjectFusionConfig(_Strict):
     free_space_gap_m: float = Field(0.05, ge=0, description="Gap between a box side and its strip")
 
 
+class DepthObstaclesConfig(_Strict):
+    """The head depth camera's obstacle layer: what a 2D lidar's plane misses (a bicycle's handlebar,
+    a table top, a lamp shade) marked in the occupancy grid (mapping/depth_layer.py). Used with the
+    2D-lidar front end when the robot has a camera; 3D front ends sort their points into heights already."""
+
+    enabled: bool = Field(True, description="Mark obstacles seen by the depth camera (robot.camera) at each keyframe")
+    min_height_m: float = Field(0.10, ge=0, description="Depth points below floor_z + this are floor: above the "
+                                "lidar's obstacle_min_height_m, so a head tilt off by 2 degrees at max_range_m "
+                                "does not turn the floor into obstacles")
+    max_range_m: float = Field(3.0, gt=0, le=20, description="Depth returns farther than this are dropped (noise grows with range)")
+    min_range_m: float = Field(0.3, ge=0, description="Depth returns nearer than this are dropped")
+    target_points: int = Field(2000, ge=100, le=100_000, description="Pixels sampled per image (a regular stride)")
+    max_age_s: float = Field(0.6, gt=0, le=5, description="A keyframe takes the newest depth image at most this old")
+    hit_log_odds: float = Field(0.6, gt=0, description="Per sighting; one sighting marks a cell (>= occupied_log_odds)")
+    miss_log_odds: float = Field(-0.4, lt=0, description="Per depth ray through the height span seen in a marked cell")
+    clear_tolerance_m: float = Field(0.05, ge=0, le=1, description="A ray clears a marked cell when it crosses "
+                                     "the cell within this of the span of heights seen there (rays passing over "
+                                     "or under an obstacle do not clear it)")
+    self_filter_m: float = Field(0.05, ge=0, description="Points within footprint radius + this of base_link are "
+                                 "the robot's own body (arms, grippers) and dropped")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "DepthObstaclesConfig":
+        if not self.min_range_m < self.max_range_m:
+            raise ValueError("min_range_m must be below max_range_m")
+        return self
+
+
 class OccupancyConfig(_Strict):
     """2D log-odds occupancy grid (ROS OccupancyGrid semantics on output)."""
 
@@ -83,6 +111,7 @@ class OccupancyConfig(_Strict):
                                          description="3D points above floor_z + this are ignored (robot height)")
     grow_margin_m: float = Field(2.0, gt=0, description="The grid grows by at least this much when points fall outside")
     max_cells: int = Field(50_000_000, gt=0, description="A grid growing beyond this many cells is an error")
+    depth: DepthObstaclesConfig = Field(default_factory=DepthObstaclesConfig)
 
     @model_validator(mode="after")
     def _ordered(self) -> "OccupancyConfig":

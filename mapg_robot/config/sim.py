@@ -120,7 +120,8 @@ class LiveConfig(_Strict):
     cmd_latency_s: float = Field(0.04, ge=0, le=1.0, description="Delay from a Twist's arrival to the wheels")
     start_pose: tuple[float, float, float] | None = Field(None, description="x, y (m), yaw (rad) in map; None = the world's start")
     collision_radius: float | None = Field(None, gt=0, le=5.0, description="Robot disc (m) that collides; None = robot.base.footprint_radius")
-    rgbd: bool = Field(False, description="Publish the head RGB-D images + CameraInfo (detections run either way)")
+    rgbd: bool = Field(True, description="Publish the head RGB-D images + CameraInfo, as the robot does (object "
+                       "colours, the depth obstacle layer); false saves the sim's CPU (detections run either way)")
     ground_truth_topic: str = "/mapg/sim/ground_truth"
     ground_truth_rate_hz: float = Field(50.0, gt=0, le=500)
     tf_static_period_s: float = Field(1.0, gt=0, le=60, description="/tf_static is re-sent this often for late joiners")

@@ -32,6 +32,7 @@ import numpy as np
 import yaml
 
 from mapg_robot.config.mapping_maps import OccupancyConfig
+from mapg_robot.mapping.depth_layer import DepthLayer, insert_depth
 from mapg_robot.errors import MapgError
 
 PGM_FREE, PGM_OCCUPIED, PGM_UNKNOWN = 254, 0, 205
@@ -140,6 +141,8 @@ class OccupancyGridMap:
         self._L = np.zeros(tuple(shape) if shape is not None else (0, 0), dtype=np.float32)
         self._keyframes: dict[int, tuple[np.ndarray, list[_Scan]]] = {}
         self._footprints: dict[int, tuple[np.ndarray, float]] = {}  # keyframe -> (path (M, 2) in its frame, radius m)
+        self._depth = DepthLayer.empty(self._L.shape)  # obstacles the depth camera sees (mapping/depth_layer.py)
+        self._depth_scans: dict[int, list[_Scan]] = {}  # keyframe -> depth images (points in its frame)
         self.inserts = 0
 
     # ---------------------------------------------------------------- geometry
@@ -157,6 +160,7 @@ class OccupancyGridMap:
             w, h = (np.ceil((hi_xy + m - (ox, oy)) / res)).astype(int).tolist()
             self._check_size(h, w)
             self.origin_xy, self._L = (round(ox, 9), round(oy, 9)), np.zeros((h, w), dtype=np.float32)
+            self._depth = DepthLayer.empty((h, w))
             return
         H, W = self.shape
         ox, oy = self.origin_xy
@@ -167,6 +171,7 @@ class OccupancyGridMap:
         if pad_l or pad_b or pad_r or pad_t:
             self._check_size(H + pad_b + pad_t, W + pad_l + pad_r)
             self._L = np.pad(self._L, ((pad_b, pad_t), (pad_l, pad_r)))
+            self._depth = self._depth.padded(((pad_b, pad_t), (pad_l, pad_r)))
             self.origin_xy = (round(ox - pad_l * res, 9), round(oy - pad_b * res, 9))
 
     def _check_size(self, h: int, w: int) -> None:
@@ -251,6 +256,30 @@ class OccupancyGridMap:
         o = T_map_kf[:3, :3] @ scan.origin_kf + T_map_kf[:3, 3]
         self.insert(o, pm[:, :2] if p.shape[1] == 2 else pm)
 
+    def add_depth(self, keyframe_id: int, T_map_keyframe: np.ndarray, points_keyframe: np.ndarray,
+                  origin_keyframe: Any) -> None:
+        """Integrate a depth image's points (N, 3) in an already added keyframe's frame (rays from
+        the camera's `origin_keyframe`) into the depth obstacle layer; kept for `rebuild`."""
+        k = int(keyframe_id)
+        if k not in self._keyframes:
+            raise OccupancyError(f"keyframe {k} has no scan in the occupancy grid; add the keyframe first")
+        p = np.asarray(points_keyframe, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise OccupancyError(f"depth points must have shape (N, 3), got {p.shape}")
+        scan = _Scan(_as_origin(origin_keyframe), p[np.all(np.isfinite(p), axis=1)])
+        self._depth_scans.setdefault(k, []).append(scan)
+        self._insert_depth(self._keyframes[k][0], scan)
+
+    def _insert_depth(self, T_map_kf: np.ndarray, scan: _Scan) -> None:
+        if len(scan.points_kf) == 0:
+            return
+        pm = scan.points_kf @ T_map_kf[:3, :3].T + T_map_kf[:3, 3]
+        o = T_map_kf[:3, :3] @ scan.origin_kf + T_map_kf[:3, 3]
+        self._ensure(np.minimum(pm[:, :2].min(axis=0), o[:2]), np.maximum(pm[:, :2].max(axis=0), o[:2]))
+        c = self.cfg
+        insert_depth(self._depth, self.origin_xy, self.resolution, o, pm, c.depth, c.floor_z,
+                     c.obstacle_max_height_m, c.clamp_max)
+
     def add_footprint(self, keyframe_id: int, path_keyframe_xy: np.ndarray, radius_m: float) -> None:
         """Mark the cells within `radius_m` of the base's path (M, 2), given in the frame of an
         already added keyframe, as free evidence; kept, so `rebuild` redoes it at the new pose."""
@@ -297,13 +326,17 @@ class OccupancyGridMap:
                 self._insert_scan(T, s)
             if k in self._footprints:
                 self._insert_footprint(T, *self._footprints[k])
+            for s in self._depth_scans.get(k, []):
+                self._insert_depth(T, s)
 
     def clear(self, keep_keyframes: bool = False) -> None:
         self._L = np.zeros(self.shape if self.fixed else (0, 0), dtype=np.float32)
+        self._depth = DepthLayer.empty(self._L.shape)
         self.inserts = 0
         if not keep_keyframes:
             self._keyframes.clear()
             self._footprints.clear()
+            self._depth_scans.clear()
 
     # ---------------------------------------------------------------- output
     @property
@@ -311,15 +344,18 @@ class OccupancyGridMap:
         """(H, W) float32 log-odds (a view; 0 = never observed or undecided)."""
         return self._L
 
-    def grid(self) -> np.ndarray:
-        """(H, W) int8: 0 free, 100 occupied, -1 unknown; row 0 = lowest y."""
+    def grid(self, depth: bool = True) -> np.ndarray:
+        """(H, W) int8: 0 free, 100 occupied, -1 unknown; row 0 = lowest y. `depth=False` leaves out
+        the depth camera's obstacles (the lidar's structure: what rooms are segmented on)."""
         g = np.full(self.shape, -1, dtype=np.int8)
         g[self._L <= self.cfg.free_log_odds] = 0
         g[self._L >= self.cfg.occupied_log_odds] = 100
+        if depth:
+            g[self._depth.occupied(self.cfg.occupied_log_odds)] = 100
         return g
 
-    def view(self) -> GridView:
-        return GridView(self.grid(), self.resolution, self.origin_xy)
+    def view(self, depth: bool = True) -> GridView:
+        return GridView(self.grid(depth), self.resolution, self.origin_xy)
 
     def to_msg(self, stamp_ns: int, frame_id: str = "map") -> Any:
         """nav_msgs/OccupancyGrid of the current grid."""

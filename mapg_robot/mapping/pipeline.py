@@ -120,6 +120,8 @@ class Mapper:
         # the latest 2D scans of each lidar: the occupancy grid casts them from their own mounts
         self._raw_scans: dict[str, deque] = {t: deque(maxlen=32) for t in getattr(self.frontend, "topics", [])} \
             if m.odom.frontend == "scan2d" else {}
+        # the latest depth images (undecoded): the depth obstacle layer takes one per keyframe
+        self._depth_msgs: deque | None = deque(maxlen=8) if self._uses_depth_layer() else None
         for kf in self.pose_graph.keyframes:  # a resumed map: its scans rebuild the occupancy
             self._index_keyframe(kf)
         self.session_first_keyframe = len(self._kf_stamps)  # detections anchor to this session's keyframes only
@@ -150,11 +152,16 @@ class Mapper:
     def keyframes(self) -> list[Keyframe]:
         return self.pose_graph.keyframes
 
+    def _uses_depth_layer(self) -> bool:
+        """The depth image marks obstacles beside the 2D lidar's (`mapping.maps.occupancy.depth`)."""
+        return (self.cfg.robot.camera is not None and self.cfg.mapping.odom.frontend == "scan2d"
+                and self.cfg.mapping.maps.occupancy.depth.enabled)
+
     def ignores(self, topic: str) -> bool:
-        """Topics this stack never reads (the depth image unless the front end is RGB-D; the RGB
-        image is read for object colours), so callers can skip decoding them."""
+        """Topics this stack never reads (the depth image unless the front end is RGB-D or the depth
+        obstacle layer is on; the RGB image is read for object colours), so callers can skip decoding them."""
         cam = self.cfg.robot.camera
-        if cam is None or self.cfg.mapping.odom.frontend == "rgbd":
+        if cam is None or self.cfg.mapping.odom.frontend == "rgbd" or self._depth_msgs is not None:
             return False
         return topic == cam.depth_topic
 
@@ -178,6 +185,8 @@ class Mapper:
                 st.detection_messages += 1
             elif topic in self._raw_scans:
                 self._raw_scans[topic].append((ns_from_stamp(msg.header.stamp), msg))
+            elif self._depth_msgs is not None and topic == self.cfg.robot.camera.depth_topic:
+                self._depth_msgs.append((ns_from_stamp(msg.header.stamp), msg))
             elif self.cfg.robot.camera is not None and topic == self.cfg.robot.camera.rgb_topic:
                 self._images[ns_from_stamp(msg.header.stamp)] = msg
                 while len(self._images) > _MAX_IMAGES:
@@ -222,9 +231,37 @@ class Mapper:
                 self.occupancy.add_keyframe(kf.id, kf.T_map_base, points_kf[:, :2], origin_kf)
         else:  # a resumed map's keyframes, other front ends: the keyframe cloud from base_link
             self.occupancy.add_keyframe(kf.id, kf.T_map_base, kf.points_base[:, :2] if planar else kf.points_base)
+        if scans and self._depth_msgs is not None:
+            depth = self._depth_points(kf.stamp_ns)
+            if depth is not None:
+                self.occupancy.add_depth(kf.id, kf.T_map_base, depth[1], depth[0])
         path = self._swept_path(kf)
         if path is not None:
             self.occupancy.add_footprint(kf.id, path, _BODY_FRACTION * self.cfg.robot.base.footprint_radius)
+
+    def _depth_points(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(camera origin (3,), points (N, 3)) in base_link at `stamp_ns` of the newest depth image at
+        most `depth.max_age_s` older (wheel odometry carries it to the keyframe), or None."""
+        from mapg_robot.mapping.depth_layer import depth_points_base
+        from mapg_robot.msgs.sensors import depth_to_metres
+
+        dcfg = self.cfg.mapping.maps.occupancy.depth
+        cands = [(t, m) for t, m in self._depth_msgs if stamp_ns - dcfg.max_age_s * 1e9 <= t <= stamp_ns]
+        if not cands or self._K is None:
+            return None
+        t, msg = cands[-1]
+        T_K, T_S = self.wheel.at(stamp_ns), self.wheel.at(t)
+        try:
+            T_base_cam = self.static_tf.T_base(msg.header.frame_id)
+            depth = depth_to_metres(msg)
+        except (MapgError, ValueError):
+            self.stats.bad_messages += 1
+            return None
+        if T_K is None or T_S is None:
+            return None
+        origin, pts = depth_points_base(depth, self._K, np.linalg.inv(T_K) @ T_S @ T_base_cam, dcfg,
+                                        self.cfg.robot.base.footprint_radius)
+        return origin, pts
 
     def _lidar_scans(self, stamp_ns: int) -> list[tuple[np.ndarray, np.ndarray]]:
         """(origin (3,), points (N, 3)) in base_link at `stamp_ns` (wheel-deskewed) of each lidar's
@@ -344,7 +381,7 @@ class Mapper:
         self.fusion.relocate(poses)
         self.occupancy.rebuild(poses)
         view = self.occupancy.view()
-        rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, self.cfg.mapping.maps.rooms)
+        rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms)
         if self.saved_objects is not None:
             graph = self.saved_objects.scene_graph(self.fusion, rooms, view, self.cfg.mapping.near_m)
         else:
@@ -352,6 +389,12 @@ class Mapper:
         graph.metadata.update({"source": "mapg map", "keyframes": len(poses)})
         self.graph = graph
         return graph
+
+    def _structure(self) -> tuple[np.ndarray, float, tuple[float, float]]:
+        """(grid, resolution, origin) rooms are segmented on: the lidar's grid without the depth
+        camera's obstacles (furniture tops would split rooms; walls are what bound them)."""
+        v = self.occupancy.view(depth=False)
+        return v.grid, v.resolution, v.origin_xy
 
     def snapshot(self, rooms: bool | list[RoomNode] = True, rebuild_tol_m: float = 0.02,
                  rebuild_tol_rad: float = 0.005) -> SceneGraph | None:
@@ -381,7 +424,7 @@ class Mapper:
         if isinstance(rooms, list):
             self._rooms = rooms
         elif rooms or self._rooms is None:
-            self._rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, self.cfg.mapping.maps.rooms)
+            self._rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms)
         base = self.base_graph.copy() if self.base_graph is not None else None
         rooms_now = [RoomNode(r.id, r.label, r.polygon.copy()) for r in self._rooms]  # labelling edits them
         graph = self.fusion.to_scene_graph(rooms_now, view, graph=base, near_m=self.cfg.mapping.near_m)

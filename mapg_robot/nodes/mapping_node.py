@@ -66,6 +66,8 @@ def input_topics(cfg, mapper: Mapper) -> dict[str, str]:
     cam = cfg.robot.camera
     if cam is not None and kind != "rgbd":  # the RGB image + intrinsics give fused objects their colours
         wanted += [(cam.rgb_topic, IMAGE), (cam.info_topic, INFO)]
+        if not mapper.ignores(cam.depth_topic):  # the depth obstacle layer
+            wanted.append((cam.depth_topic, IMAGE))
     out: dict[str, str] = {}
     for topic, msgtype in wanted:
         if out.setdefault(topic, msgtype) != msgtype:
@@ -181,7 +183,7 @@ class MappingNode(Node):
                 self.map_pub.publish_cdr(self._map_cdr)  # nothing new: the same grid again, for late joiners
                 continue
             if not idle and now >= next_rooms and self._rooms_view is None and self.mapper.keyframes:
-                self._rooms_view = self.mapper.occupancy.view()  # segmented on the rooms thread
+                self._rooms_view = self.mapper.occupancy.view(depth=False)  # walls: segmented on the rooms thread
                 self._rooms_wake.set()
                 next_rooms = now + nc.rooms_period_s
             with self._lock:
