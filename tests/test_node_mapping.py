@@ -177,7 +177,9 @@ def test_default_log_replayed_into_the_node(node_and_probe):
     probe.subscribe("/mapg/scene_graph/updates", "std_msgs/msg/String", boxes["updates"])
     probe.subscribe("/mapg/mapping/status", DIAGNOSTIC_ARRAY, boxes["status"])
     assert json.loads(probe.query("mapg/scene_graph", timeout_s=5))["metadata"]["version"] == 0  # before any data
-    assert node.updates_pub.wait_for_subscribers(5.0)  # the first delta must not go out before the probe listens
+    # the first delta must not go out before the probe listens (a real client re-queries on a gap;
+    # here every delta from version 0 is applied, so the route must be up: a match that holds 0.5 s)
+    assert node.updates_pub.wait_for_subscribers(5.0, settle_s=0.5)
     node.start()
 
     env = {**os.environ, "MAPG_BUS__CONNECT": json.dumps([endpoint]), "MAPG_BUS__LISTEN": "[]",
