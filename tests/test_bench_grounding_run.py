@@ -55,3 +55,13 @@ def test_cli_prints_tables(tmp_path: Path) -> None:
     bad = CliRunner().invoke(app, ["grounding", "--mode", "nope"])
     assert bad.exit_code != 0
     assert CliRunner().invoke(app, ["grounding", "--latency-objects", "-1"]).exit_code != 0
+
+
+def test_cached_maps_are_keyed_on_the_code_and_config_that_made_them() -> None:
+    from mapg_robot.bench.grounding.run import cache_key
+
+    assert cache_key(("sim",), environ={}) == cache_key(("sim",), environ={})
+    assert cache_key(("sim", "mapping"), environ={}) != cache_key(("sim",), environ={})
+    changed = {"MAPG_MAPPING__MAPS__OCCUPANCY__DEPTH__ENABLED": "false"}
+    assert cache_key(("sim", "mapping"), environ=changed) != cache_key(("sim", "mapping"), environ={})
+    assert cache_key(("sim",), environ=changed) == cache_key(("sim",), environ={})  # the log does not depend on it

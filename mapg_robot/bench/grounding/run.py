@@ -110,20 +110,46 @@ def _sidecar_of_map(map_dir: Path) -> Path | None:
     return gt if gt.is_file() else None
 
 
+def cache_key(parts: Sequence[str], environ: dict[str, str] | None = None) -> str:
+    """Fingerprint of what a cached log or map was made by: the source of `mapg_robot/<part>/` and
+    the resolved config section `<part>` (defaults + MAPG_* environment) for each part."""
+    import hashlib
+
+    from mapg_robot.config.app import load_config
+
+    cfg = load_config(None, environ=environ)
+    pkg = Path(__file__).resolve().parents[2]
+    h = hashlib.sha256()
+    for part in parts:
+        for f in sorted((pkg / part).rglob("*.py")):
+            h.update(f.relative_to(pkg).as_posix().encode() + b"\0" + f.read_bytes())
+        h.update(getattr(cfg, part).model_dump_json().encode())
+    return h.hexdigest()[:20]
+
+
 def build_maps(seeds: Sequence[int], root: Path, log=print) -> list[Path]:
-    """Simulate and map each seed with the CLI (`mapg sim`, `mapg map`) into root/logs, root/maps."""
+    """Simulate and map each seed with the CLI (`mapg sim`, `mapg map`) into root/logs, root/maps.
+    A cached log or map is reused only while the simulator's (and, for maps, the mapping stack's)
+    code and config are the ones that made it (`cache_key`, kept in a `.key` file next to it)."""
+    log_key, map_key = cache_key(("sim",)), cache_key(("sim", "mapping"))
     out = []
     for s in seeds:
         mcap, mdir = root / "logs" / f"s{s}.mcap", root / "maps" / f"s{s}"
-        steps = [] if mcap.is_file() else [(f"simulating seed {s} -> {mcap}", ["sim", "--seed", str(s), "--out", str(mcap)])]
-        if not (mdir / "scene_graph.json").is_file():
-            steps.append((f"mapping {mcap} -> {mdir}", ["map", str(mcap), "--out", str(mdir)]))
-        for what, args in steps:
+        mcap_key, mdir_key = mcap.with_suffix(".key"), mdir.with_suffix(".key")
+        fresh_log = mcap.is_file() and mcap_key.is_file() and mcap_key.read_text() == log_key
+        steps = [] if fresh_log else [(f"simulating seed {s} -> {mcap}", ["sim", "--seed", str(s), "--out", str(mcap)],
+                                       mcap_key, log_key)]
+        if not (fresh_log and (mdir / "scene_graph.json").is_file() and mdir_key.is_file()
+                and mdir_key.read_text() == map_key):
+            steps.append((f"mapping {mcap} -> {mdir}", ["map", str(mcap), "--out", str(mdir)], mdir_key, map_key))
+        for what, args, key_file, key in steps:
             log(what)
+            key_file.unlink(missing_ok=True)
             res = subprocess.run([sys.executable, "-m", "mapg_robot", *args], capture_output=True, text=True)
             if res.returncode != 0:
                 tail = (res.stderr or res.stdout).strip().splitlines()[-1:] or ["no output"]
                 raise ValueError(f"'mapg {' '.join(args)}' failed: {tail[0]}")
+            key_file.write_text(key)
         out.append(mdir)
     return out
 
