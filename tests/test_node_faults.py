@@ -132,6 +132,20 @@ def test_a_dead_planner_worker_stops_the_base_and_the_others_keep_running(rig):
         assert control.ticks > ticks and rt.failures == [planner.failure]
 
 
+def test_a_peer_lost_while_idle_sends_no_twist_and_refuses_trajectories(rig):
+    rt = rig.runtime
+    planner, control = rt.nodes["planner"], rt.nodes["control"]
+    with PoseFeed(rig):
+        assert _until(lambda: "planner" in control.peers.alive(), 3.0)
+        t0 = time.perf_counter()
+        planner._withdraw_presence()  # as when its process ends: the token goes, nothing was moving
+        st = _state(rig, t0, lambda d: d["peers_lost"] == ["planner"])
+        assert st is not None and st["status"] != "cancelled"
+        time.sleep(0.3)
+        assert not [m for t, m in rig.cmd_vel.items() if t > t0], "an idle base got Twist for a lost peer"
+        assert control.status().level == 2 and "planner" in control.status().message
+
+
 def _env(rig) -> dict[str, str]:
     # the node listens too: Zenoh peers gossip locators, so the probe (connect-only) reaches it directly
     listen = [f"tcp/127.0.0.1:{free_port()}"]

@@ -10,9 +10,10 @@ the base driver (`control_node.driver`, drivers/registry.py; Twist on
 Zero velocity: at once from the subscriber callback on stop / cancel (not on the next tick); when
 the pose is older than `control.stale_after_s`; when the error exceeds the follower's limits; when
 two ticks are further apart than `control_node.deadline_s` (the loop missed its deadline: the
-trajectory is cancelled); at once when a peer of `control_node.watch_nodes` goes away (its
-presence token, bus/presence.py, is gone: process killed, worker died; trajectories are then
-refused until it is back); on `close()` (the driver sends zero). If this node itself dies, the
+trajectory is cancelled); at once when a peer of `control_node.watch_nodes` goes away while a
+trajectory runs (its presence token, bus/presence.py, is gone: process killed, worker died;
+trajectories are then refused until it is back; an idle base gets no Twist for it, so teleop
+keeps the topic); on `close()` (the driver sends zero). If this node itself dies, the
 base's own `robot.base.cmd_timeout_s` stops it. After a halt `zero_repeats` zero
 Twists go out, then the node is quiet until the next trajectory (teleop may use the topic).
 
@@ -163,6 +164,12 @@ class ControlNode(Node):
             return
         if alive:
             log.info("control: node %s is alive", name)
+            self.publish_state()
+            return
+        with self._lock:
+            moving = self.follower.active
+        if not moving:  # nothing of ours to stop: /cmd_vel stays free for teleop; trajectories are refused
+            log.warning("control: node %s went away; trajectories are refused until it is back", name)
             self.publish_state()
             return
         log.warning("control: node %s went away; stopping the base", name)
