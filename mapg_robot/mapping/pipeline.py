@@ -117,6 +117,7 @@ class Mapper:
         self.colour_cfg = ColourConfig()
         self._images: dict[int, Any] = {}  # header stamp -> undecoded RGB Image (decoded only for detections)
         self._K: np.ndarray | None = None  # (3, 3) of the RGB camera, from its CameraInfo
+        self._K_size = (0, 0)  # (height, width) that CameraInfo gives
         # the latest 2D scans of each lidar: the occupancy grid casts them from their own mounts
         self._raw_scans: dict[str, deque] = {t: deque(maxlen=32) for t in getattr(self.frontend, "topics", [])} \
             if m.odom.frontend == "scan2d" else {}
@@ -195,6 +196,7 @@ class Mapper:
                 from mapg_robot.msgs.sensors import camera_info_K
 
                 self._K = camera_info_K(msg)
+                self._K_size = (int(msg.height), int(msg.width))
         except (MapgError, ValueError, AttributeError):
             st.bad_messages += 1
             return []
@@ -258,6 +260,9 @@ class Mapper:
             self.stats.bad_messages += 1
             return None
         if T_K is None or T_S is None:
+            return None
+        if self._K_size != (0, 0) and depth.shape != self._K_size:  # not registered to the colour camera
+            self.stats.bad_messages += 1
             return None
         origin, pts = depth_points_base(depth, self._K, np.linalg.inv(T_K) @ T_S @ T_base_cam, dcfg,
                                         self.cfg.robot.base.footprint_radius)
