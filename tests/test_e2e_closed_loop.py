@@ -96,3 +96,13 @@ def test_limit_violations_name_exactly_the_limits_exceeded():
     assert limit_violations(t, vel, acc, base) == []
     vel[5, 2], acc[6, 0] = 1.71, 0.4  # yaw rate over; 0.4 m/s^2 in 10 ms = 40 m/s^3 of jerk
     assert limit_violations(t, vel, acc, base) == ["yaw_rate", "jerk"]
+
+
+def test_the_live_map_is_saved_as_a_nav2_map(loop, tmp_path):
+    """`mapg bench motion` keeps each tour's live map next to its report (bench.motion.save_live_map)."""
+    from mapg_robot.bench.motion import save_live_map
+    from mapg_robot.mapping.occupancy import load_map
+
+    save_live_map(loop, tmp_path / "s7")
+    view = load_map(tmp_path / "s7.yaml")
+    assert abs(view.resolution - 0.05) < 1e-6 and (view.grid == 0).sum() * 0.05**2 > 5.0 and (view.grid == 100).any()

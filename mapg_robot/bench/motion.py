@@ -156,9 +156,34 @@ def _run_query(loop, q, base, timeout_s: float) -> dict[str, Any]:
     return row
 
 
+def save_live_map(loop, path: Path, timeout_s: float = 5.0) -> None:
+    """The nodes' live /map (the mapping node republishes it) as Nav2 PGM + YAML at `path`."""
+    import threading
+
+    from mapg_robot.mapping.occupancy import GridView, save_map
+    from mapg_robot.msgs.nav import occupancy_grid_to_numpy
+
+    got: list[Any] = []
+    ready = threading.Event()
+
+    def on_map(msg, _info) -> None:
+        got.append(msg)
+        ready.set()
+
+    sub = loop.bus.subscribe(loop.cfg.mapping_node.map_topic, "nav_msgs/msg/OccupancyGrid", on_map)
+    try:
+        if not ready.wait(timeout_s):
+            raise MapgError(f"no {loop.cfg.mapping_node.map_topic} within {timeout_s:g} s to save")
+    finally:
+        sub.close()
+    grid, res, origin = occupancy_grid_to_numpy(got[-1])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_map(GridView(grid, res, origin), path)
+
+
 def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: float = 60.0,
                     gt_dir: str | Path = "cache/bench_motion",
-                    on_run: Callable[[dict], None] | None = None) -> dict[str, Any]:
+                    on_run: Callable[[dict], None] | None = None, maps_dir: Path | None = None) -> dict[str, Any]:
     """Run each query through the closed loop (protocols in the module docstring); TSR and rows.
 
     `tour`: one loop per seed, mapped during the operator's tour, the robot driven to each query's
@@ -194,6 +219,8 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
             with ClosedLoop(cfg, seed=seed, gt_dir=gt_dir) as loop:
                 op = Operator(loop, world, cfg.robot.base.footprint_radius)
                 op.tour()
+                if maps_dir is not None:  # what the nodes mapped, to look at next to the world's GT
+                    save_live_map(loop, Path(maps_dir) / f"s{seed}")
                 for q in (q for q in queries if q.seed == seed):
                     try:
                         op.place(tuple(q.robot_pose))
@@ -235,14 +262,15 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
 
 def run_bench(cfg, n_queries: int = 20, seeds: tuple[int, ...] = DEFAULT_SEEDS, pairs: int = 50,
               latency: bool = True, localisation: str = "tour", on_run: Callable[[dict], None] | None = None,
-              gt_dir: str | Path = "cache/bench_motion") -> dict[str, Any]:
-    """The whole report (JSON-able): tsr, plan_smooth, latency (None when skipped), meta."""
+              gt_dir: str | Path = "cache/bench_motion", maps_dir: Path | None = None) -> dict[str, Any]:
+    """The whole report (JSON-able): tsr, plan_smooth, latency (None when skipped), meta. With
+    `maps_dir` the tour protocol saves each seed's live map there (sSEED.pgm + .yaml)."""
     if n_queries < 0 or pairs < 1:
         raise MapgError("--queries must be >= 0 and --pairs >= 1")
     t0 = time.perf_counter()
     report: dict[str, Any] = {"plan_smooth": plan_smooth(cfg, pairs=pairs)}
     report["tsr"] = closed_loop_tsr(cfg, pick_queries(seeds, n_queries), localisation, gt_dir=gt_dir,
-                                    on_run=on_run) \
+                                    on_run=on_run, maps_dir=maps_dir) \
         if n_queries else None
     report["latency"] = None
     if latency:

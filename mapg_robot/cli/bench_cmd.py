@@ -148,7 +148,8 @@ def motion(
     query's pose through the mapping, grounding, planner and control nodes; success = within 0.25 m
     of the ground-truth nav pose, no collision. The map comes from an operator's teleop tour of the
     world (--localisation tour), or from one turn in place at the query's pose (turn); gt uses the
-    GT map and pose instead of the mapping node (see bench/motion.py).
+    GT map and pose instead of the mapping node (see bench/motion.py). The tour's live maps are
+    saved next to the report (REPORT_maps/sSEED.pgm + .yaml), the worlds' GT maps in cache/bench_motion.
 
     Examples:
 
@@ -173,7 +174,7 @@ def motion(
     if localisation not in PROTOCOLS:
         raise MapgError(f"--localisation must be one of {', '.join(PROTOCOLS)} (got '{localisation}')")
     res = run_bench(load(config), n_queries=queries, pairs=pairs, latency=latency, localisation=localisation,
-                    on_run=on_run)
+                    on_run=on_run, maps_dir=report.with_name(report.stem + "_maps"))
     table = Table(title="Motion: closed loop and trajectories", caption=f"load average {res['meta']['load_average'][0]:.1f} "
                   f"on {res['meta']['cpus']} CPUs; {res['meta']['wall_s']:.0f} s")
     for c in ("metric", "value", "target"):
