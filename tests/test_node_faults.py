@@ -167,7 +167,10 @@ def test_killing_the_planner_process_mid_motion_stops_the_base():
                                 cwd=REPO, env=_env(rig), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         assert _until(lambda: "planner" in watch.alive() or proc.poll() is not None, 60.0), "planner never came up"
         assert proc.poll() is None, proc.stderr.read()
-        time.sleep(1.0)  # its subscriptions propagate
+        # its subscriptions propagate (a loaded CI box took more than the 1 s once): the grounding's
+        # goal candidates must reach it before the command goes out
+        goals = rig.runtime.nodes["grounding"].candidates_pub
+        assert goals.wait_for_subscribers(20.0, settle_s=0.5), "the planner process never subscribed to the goals"
         with PoseFeed(rig):
             out = rig.send("go two meters in front of the sofa", timeout_s=20.0)
             assert out.trajectory is not None, out.plan or out.result
