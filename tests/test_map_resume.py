@@ -296,8 +296,19 @@ def test_resume_after_a_reboot_relocalises_and_extends_the_map(first_map, reboot
     gt_objects = json.loads((REPO / "logs/default.gt.json").read_text())["objects"]
     assert len(new.objects) <= len(gt_objects)
 
+    # what only the head camera saw stays in the map: the second session has no camera images
+    from mapg_robot.mapping.map_store import load_depth_scans
+    from mapg_robot.mapping.occupancy import load_map
 
-@pytest.mark.parametrize("what", ["summary", "scene_graph", "pose_graph"])
+    first_depth = load_depth_scans(first_map)
+    assert first_depth and set(load_depth_scans(out)) == set(first_depth)
+    a, b = load_map(first_map / "map.yaml"), load_map(out / "map.yaml")
+    occ = np.argwhere(a.grid == 100)
+    r, c = b.cells_of((occ[:, ::-1] + 0.5) * a.resolution + np.asarray(a.origin_xy))
+    assert np.mean(b.grid[r, c] == 100) > 0.9  # without the saved depth points about half would be lost
+
+
+@pytest.mark.parametrize("what", ["summary", "scene_graph", "pose_graph", "depth"])
 def test_an_incompatible_map_version_is_one_sentence_and_the_map_untouched(first_map, rebooted_log, tmp_path, what,
                                                                           ):
     d = tmp_path / "old"
@@ -308,13 +319,16 @@ def test_an_incompatible_map_version_is_one_sentence_and_the_map_untouched(first
     elif what == "scene_graph":
         g = json.loads((d / "scene_graph.json").read_text())
         (d / "scene_graph.json").write_text(json.dumps({**g, "schema": "mapg-scene-graph/2"}))
-    else:
+    elif what == "pose_graph":
         (d / "pose_graph.npz").write_bytes(b"not a pose graph")
+    else:
+        (d / "depth_obstacles.npz").write_bytes(b"truncated")
     digest = _digest(d)
     code, err = _main("map", str(rebooted_log), "--start", str(SPLIT_S), "--resume", str(d), "--out", str(d))
     assert code == 1, err
     assert err.startswith("error:") and "Traceback" not in err
-    assert {"summary": "mapg-map/0", "scene_graph": "mapg-scene-graph/2", "pose_graph": "pose_graph.npz"}[what] in err
+    assert {"summary": "mapg-map/0", "scene_graph": "mapg-scene-graph/2", "pose_graph": "pose_graph.npz",
+            "depth": "depth_obstacles.npz"}[what] in err
     assert _digest(d) == digest and sorted(q.name for q in tmp_path.iterdir()) == ["old"]
 
 

@@ -151,7 +151,7 @@ def _load_resume(resume: Path, cfg, initial_pose: str | None):
     """(saved summary, Mapper keyword arguments) for a resumed map; MapgError if it cannot be extended."""
     from mapg_robot.errors import MapgError
     from mapg_robot.mapping.loop_closure import LoopCloser
-    from mapg_robot.mapping.map_store import load_map_dir
+    from mapg_robot.mapping.map_store import load_depth_scans, load_map_dir
 
     guess = None
     if initial_pose is not None:
@@ -160,7 +160,8 @@ def _load_resume(resume: Path, cfg, initial_pose: str | None):
         guess = se2_matrix(*_parse_initial_pose(initial_pose))
     pg_cfg = cfg.mapping.pose_graph
     summary, pose_graph, scene = load_map_dir(resume, cfg.mapping.odom.frontend, pg_cfg, LoopCloser(pg_cfg.loop_closure))
-    return summary, {"pose_graph": pose_graph, "scene_graph": scene, "T_map_base_guess": guess}
+    return summary, {"pose_graph": pose_graph, "scene_graph": scene, "T_map_base_guess": guess,
+                     "depth_scans": load_depth_scans(resume)}
 
 
 def _feed(log: Path, mapper, start: float | None, end: float | None):

@@ -1,7 +1,9 @@
 """A map folder written as one unit: staged, fsynced, then swapped in by rename.
 
 `maps/NAME/` holds trajectory.tum, pose_graph.npz, map.pgm + map.yaml, scene_graph.json,
-config.resolved.yaml, map.png and summary.json. A new version is written to
+config.resolved.yaml, map.png and summary.json, and depth_obstacles.npz when the depth camera's
+obstacle layer saw anything (per keyframe: the camera origin and points in its frame, so a
+resumed map keeps what only the camera sees). A new version is written to
 `maps/.NAME.partial-<pid>/` and swapped in with two renames; a process killed between
 them leaves `maps/.NAME.old-<pid>/`, which `open_map_dir` puts back. So killing
 `mapg map` at any moment leaves either the old map or the new one, never a mix.
@@ -14,10 +16,40 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from mapg_robot.errors import MapgError
 
 MAP_FORMAT = "mapg-map/1"
 REQUIRED_FILES = ("summary.json", "scene_graph.json", "trajectory.tum", "pose_graph.npz", "map.yaml", "map.pgm")
+DEPTH_FILE = "depth_obstacles.npz"
+DepthScans = dict[int, list[tuple[np.ndarray, np.ndarray]]]  # keyframe -> [(origin (3,), points (N, 3))] in its frame
+
+
+def save_depth_scans(path: str | Path, scans: DepthScans) -> None:
+    """The depth obstacle layer's inputs (`OccupancyGridMap.depth_scans()`) as one .npz."""
+    rows = [(k, o, p) for k, lst in sorted(scans.items()) for o, p in lst]
+    np.savez_compressed(path, kf_id=np.array([k for k, _, _ in rows], np.int64).reshape(-1),
+                        origin=np.array([o for _, o, _ in rows], float).reshape(-1, 3),
+                        offsets=np.cumsum([0] + [len(p) for _, _, p in rows]).astype(np.int64),
+                        points=(np.concatenate([p for _, _, p in rows]) if rows else np.zeros((0, 3))).astype(np.float32))
+
+
+def load_depth_scans(map_dir: str | Path) -> DepthScans:
+    """What `save_depth_scans` wrote in a map folder ({} when the folder has none)."""
+    path = Path(map_dir) / DEPTH_FILE
+    if not path.is_file():
+        return {}
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            kf, origin, off, pts = z["kf_id"], z["origin"], z["offsets"], z["points"].astype(float)
+        out: DepthScans = {}
+        for i, k in enumerate(kf):
+            out.setdefault(int(k), []).append((origin[i].copy(), pts[off[i]:off[i + 1]]))
+        return out
+    except Exception as exc:  # truncated, not a zip, keys missing: one sentence
+        raise MapgError(f"{path} is not a readable depth obstacle file ({exc.__class__.__name__}); delete it to "
+                        "resume without the camera's obstacles") from None
 
 
 def _fsync_tree(root: Path) -> None:

@@ -270,6 +270,10 @@ class OccupancyGridMap:
         self._depth_scans.setdefault(k, []).append(scan)
         self._insert_depth(self._keyframes[k][0], scan)
 
+    def depth_scans(self) -> dict[int, list[tuple[np.ndarray, np.ndarray]]]:
+        """keyframe -> [(camera origin (3,), points (N, 3))] in its frame: the depth layer's inputs."""
+        return {k: [(s.origin_kf, s.points_kf) for s in lst] for k, lst in self._depth_scans.items()}
+
     def _insert_depth(self, T_map_kf: np.ndarray, scan: _Scan) -> None:
         if len(scan.points_kf) == 0:
             return

@@ -11,7 +11,7 @@ import numpy as np
 from mapg_robot.config.app import dump_config
 from mapg_robot.eval.trajectory import write_tum
 from mapg_robot.fsutil import atomic_write_text
-from mapg_robot.mapping.map_store import MAP_FORMAT, write_map_dir
+from mapg_robot.mapping.map_store import DEPTH_FILE, MAP_FORMAT, save_depth_scans, write_map_dir
 from mapg_robot.scenegraph.model import OccupancyRef
 
 
@@ -32,6 +32,8 @@ def write_map(out: str | Path, mapper, cfg, summary: dict[str, Any]) -> Path:
         write_tum(d / "trajectory.tum", traj)
         mapper.pose_graph.save(d / "pose_graph.npz")
         mapper.occupancy.save(d / "map")
+        if depth := mapper.occupancy.depth_scans():
+            save_depth_scans(d / DEPTH_FILE, depth)
         graph.occupancy = OccupancyRef(view.resolution, view.origin_xy, "map.pgm")
         graph.save(d / "scene_graph.json")
         atomic_write_text(d / "config.resolved.yaml", dump_config(cfg))

@@ -91,11 +91,13 @@ class Mapper:
     """Feed every message with `feed`; call `finish` once; read `graph`, `keyframes`, `occupancy`."""
 
     def __init__(self, cfg, calibration=None, pose_graph: PoseGraph2D | None = None,
-                 scene_graph: SceneGraph | None = None, relocalize=None, T_map_base_guess: np.ndarray | None = None):
+                 scene_graph: SceneGraph | None = None, relocalize=None, T_map_base_guess: np.ndarray | None = None,
+                 depth_scans: dict | None = None):
         """A `pose_graph` with keyframes (a resumed map) makes this run a new session: its steps wait
         until `relocalize.SessionRelocalizer` places them in that map (`relocalize`: a RelocalizeConfig,
-        `T_map_base_guess`: the robot's map pose at the first step, if known), and the objects of
-        `scene_graph` are fused again with the new detections (resume_objects.SavedObjects)."""
+        `T_map_base_guess`: the robot's map pose at the first step, if known), the objects of
+        `scene_graph` are fused again with the new detections (resume_objects.SavedObjects), and
+        `depth_scans` (map_store.load_depth_scans) give its keyframes their depth obstacles back."""
         self.cfg = cfg
         m = cfg.mapping
         self.static_tf = StaticTf(calibration, base_frame=cfg.robot.frames.base)
@@ -125,6 +127,8 @@ class Mapper:
         self._depth_msgs: deque | None = deque(maxlen=8) if self._uses_depth_layer() else None
         for kf in self.pose_graph.keyframes:  # a resumed map: its scans rebuild the occupancy
             self._index_keyframe(kf)
+            for origin, points in (depth_scans or {}).get(kf.id, []):
+                self.occupancy.add_depth(kf.id, kf.T_map_base, points, origin)
         self.session_first_keyframe = len(self._kf_stamps)  # detections anchor to this session's keyframes only
         self.relocalizer = None
         self.saved_objects = None
