@@ -53,7 +53,7 @@ def map_log(
     from rich.table import Table
 
     from mapg_robot.calibration import load_calibration
-    from mapg_robot.errors import MapgError, TruncatedLogError
+    from mapg_robot.errors import MapgError
     from mapg_robot.logio.reader import check_mcap_file
     from mapg_robot.mapping.outputs import write_map
     from mapg_robot.mapping.pipeline import Mapper
@@ -149,7 +149,6 @@ def _parse_initial_pose(text: str) -> tuple[float, float, float]:
 
 def _load_resume(resume: Path, cfg, initial_pose: str | None):
     """(saved summary, Mapper keyword arguments) for a resumed map; MapgError if it cannot be extended."""
-    from mapg_robot.errors import MapgError
     from mapg_robot.mapping.loop_closure import LoopCloser
     from mapg_robot.mapping.map_store import load_depth_scans, load_map_dir
 
