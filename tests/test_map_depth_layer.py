@@ -67,4 +67,4 @@ def test_depth_images_that_do_not_fit_the_camera_info_are_counted_and_dropped():
     mp = _map(camera_info_size=(45, 80))  # the log's images are 160 x 90
     view, lidar = mp.occupancy.view(), mp.occupancy.view(depth=False)
     assert np.array_equal(view.grid, lidar.grid)
-    assert mp.stats.bad_messages > 0
+    assert mp.stats.depth_images_bad > 0 and mp.stats.bad_messages == 0

@@ -46,6 +46,7 @@ class MapperStats:
     detections_coloured: int = 0  # detections that got a colour name from the camera image
     colour_s: float = 0.0  # wall time spent naming colours (image decode + projection + naming)
     bad_messages: int = 0
+    depth_images_bad: int = 0  # depth images the obstacle layer could not use (frame, size, decoding)
     per_topic: dict[str, int] = field(default_factory=dict)
 
 
@@ -123,8 +124,11 @@ class Mapper:
         # the latest 2D scans of each lidar: the occupancy grid casts them from their own mounts
         self._raw_scans: dict[str, deque] = {t: deque(maxlen=32) for t in getattr(self.frontend, "topics", [])} \
             if m.odom.frontend == "scan2d" else {}
-        # the latest depth images (undecoded): the depth obstacle layer takes one per keyframe
-        self._depth_msgs: deque | None = deque(maxlen=8) if self._uses_depth_layer() else None
+        self.depth_in = None  # the depth images the obstacle layer takes, one per keyframe
+        if self._uses_depth_layer():
+            from mapg_robot.mapping.depth_input import DepthInput
+
+            self.depth_in = DepthInput(m.maps.occupancy.depth, self.static_tf, self.wheel, cfg.robot.base.footprint_radius)
         for kf in self.pose_graph.keyframes:  # a resumed map: its scans rebuild the occupancy
             self._index_keyframe(kf)
             for origin, points in (depth_scans or {}).get(kf.id, []):
@@ -166,7 +170,7 @@ class Mapper:
         """Topics this stack never reads (the depth image unless the front end is RGB-D or the depth
         obstacle layer is on; the RGB image is read for object colours), so callers can skip decoding them."""
         cam = self.cfg.robot.camera
-        if cam is None or self.cfg.mapping.odom.frontend == "rgbd" or self._depth_msgs is not None:
+        if cam is None or self.cfg.mapping.odom.frontend == "rgbd" or self.depth_in is not None:
             return False
         return topic == cam.depth_topic
 
@@ -190,8 +194,8 @@ class Mapper:
                 st.detection_messages += 1
             elif topic in self._raw_scans:
                 self._raw_scans[topic].append((ns_from_stamp(msg.header.stamp), msg))
-            elif self._depth_msgs is not None and topic == self.cfg.robot.camera.depth_topic:
-                self._depth_msgs.append((ns_from_stamp(msg.header.stamp), msg))
+            elif self.depth_in is not None and topic == self.cfg.robot.camera.depth_topic:
+                self.depth_in.push(ns_from_stamp(msg.header.stamp), msg)
             elif self.cfg.robot.camera is not None and topic == self.cfg.robot.camera.rgb_topic:
                 self._images[ns_from_stamp(msg.header.stamp)] = msg
                 while len(self._images) > _MAX_IMAGES:
@@ -237,40 +241,14 @@ class Mapper:
                 self.occupancy.add_keyframe(kf.id, kf.T_map_base, points_kf[:, :2], origin_kf)
         else:  # a resumed map's keyframes, other front ends: the keyframe cloud from base_link
             self.occupancy.add_keyframe(kf.id, kf.T_map_base, kf.points_base[:, :2] if planar else kf.points_base)
-        if scans and self._depth_msgs is not None:
-            depth = self._depth_points(kf.stamp_ns)
+        if scans and self.depth_in is not None:
+            depth = self.depth_in.points_at(kf.stamp_ns, self._K, self._K_size)
+            self.stats.depth_images_bad = self.depth_in.bad
             if depth is not None:
                 self.occupancy.add_depth(kf.id, kf.T_map_base, depth[1], depth[0])
         path = self._swept_path(kf)
         if path is not None:
             self.occupancy.add_footprint(kf.id, path, _BODY_FRACTION * self.cfg.robot.base.footprint_radius)
-
-    def _depth_points(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """(camera origin (3,), points (N, 3)) in base_link at `stamp_ns` of the newest depth image at
-        most `depth.max_age_s` older (wheel odometry carries it to the keyframe), or None."""
-        from mapg_robot.mapping.depth_layer import depth_points_base
-        from mapg_robot.msgs.sensors import depth_to_metres
-
-        dcfg = self.cfg.mapping.maps.occupancy.depth
-        cands = [(t, m) for t, m in self._depth_msgs if stamp_ns - dcfg.max_age_s * 1e9 <= t <= stamp_ns]
-        if not cands or self._K is None:
-            return None
-        t, msg = cands[-1]
-        T_K, T_S = self.wheel.at(stamp_ns), self.wheel.at(t)
-        try:
-            T_base_cam = self.static_tf.T_base(msg.header.frame_id)
-            depth = depth_to_metres(msg)
-        except (MapgError, ValueError):
-            self.stats.bad_messages += 1
-            return None
-        if T_K is None or T_S is None:
-            return None
-        if self._K_size != (0, 0) and depth.shape != self._K_size:  # not registered to the colour camera
-            self.stats.bad_messages += 1
-            return None
-        origin, pts = depth_points_base(depth, self._K, np.linalg.inv(T_K) @ T_S @ T_base_cam, dcfg,
-                                        self.cfg.robot.base.footprint_radius)
-        return origin, pts
 
     def _lidar_scans(self, stamp_ns: int) -> list[tuple[np.ndarray, np.ndarray]]:
         """(origin (3,), points (N, 3)) in base_link at `stamp_ns` (wheel-deskewed) of each lidar's
