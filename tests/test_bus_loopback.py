@@ -284,3 +284,16 @@ def test_a_process_that_dies_with_an_open_session_still_exits():
     except subprocess.TimeoutExpired:
         pytest.fail("the process hung at exit with an unclosed Zenoh session")
     assert done.returncode == 1 and "boom" in done.stderr
+
+
+def test_event_topics_block_on_congestion_and_streams_drop(buses):
+    """EVENT_QOS (stop, commands, results, trajectories, graph deltas) must never be dropped by a
+    congested link; sensor-like streams keep rmw_zenoh's default (drop: the newest sample wins)."""
+    from mapg_robot.bus.keys import EVENT_QOS
+
+    a, _ = buses
+    event = a.publisher("/mapg/stop", "std_msgs/msg/Empty", EVENT_QOS)
+    stream = a.publisher("/scan", "sensor_msgs/msg/LaserScan")
+    assert event._pub.congestion_control == zenoh.CongestionControl.BLOCK
+    assert stream._pub.congestion_control == zenoh.CongestionControl.DROP
+    assert event._pub.reliability == stream._pub.reliability == zenoh.Reliability.RELIABLE

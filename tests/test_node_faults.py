@@ -146,6 +146,18 @@ def test_a_peer_lost_while_idle_sends_no_twist_and_refuses_trajectories(rig):
         assert control.status().level == 2 and "planner" in control.status().message
 
 
+def test_the_nodes_event_topics_are_never_dropped(rig):
+    """Stop, cancel, results, trajectories and graph deltas go out with EVENT_QOS (congestion: block)."""
+    import zenoh
+
+    from mapg_robot.bus.keys import EVENT_QOS
+
+    g, p = rig.runtime.nodes["grounding"], rig.runtime.nodes["planner"]
+    for pub in (g.stop_pub, g.cancel_pub, g.result_pub, p.traj_pub, p.path_pub, p.result_pub, p.cancel_pub,
+                rig.command_pub):
+        assert pub.qos == EVENT_QOS and pub._pub.congestion_control == zenoh.CongestionControl.BLOCK, pub.key
+
+
 def _env(rig) -> dict[str, str]:
     # the node listens too: Zenoh peers gossip locators, so the probe (connect-only) reaches it directly
     listen = [f"tcp/127.0.0.1:{free_port()}"]

@@ -31,8 +31,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from mapg_robot.bench.sim_handle import InProcessSim, MapgProcess, SimProcess
 from mapg_robot.errors import MapgError
 
@@ -84,6 +82,7 @@ class ClosedLoop:
                  domain_id: int = 57, sim_process: bool = True,
                  control_process: bool = True, site_frame: bool = True):
         from mapg_robot.bus import Bus
+        from mapg_robot.bus.keys import EVENT_QOS
         from mapg_robot.nodes.runtime import Runtime
 
         if localisation not in LOCALISATION:
@@ -148,7 +147,7 @@ class ClosedLoop:
         sub(cfg.robot.base.cmd_vel_topic, "geometry_msgs/msg/Twist",
             lambda m, _i: self._append(self._twists, (time.monotonic(), (m.linear.x, m.linear.y, m.angular.z))))
         sub(cn.state_topic, "std_msgs/msg/String", self._on_state)
-        self.command_pub = self.bus.publisher(gn.command_topic, "std_msgs/msg/String")
+        self.command_pub = self.bus.publisher(gn.command_topic, "std_msgs/msg/String", EVENT_QOS)
         self.teleop_pub = self.bus.publisher(cfg.robot.base.cmd_vel_topic, "geometry_msgs/msg/Twist")
         self._seq = 0
 

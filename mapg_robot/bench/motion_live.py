@@ -97,6 +97,7 @@ class LiveRig:
                "density": ("grounding_node", "goal_density_topic", "nav_msgs/msg/OccupancyGrid")}
 
     def __init__(self, cfg, endpoint: str, nodes: tuple[str, ...] | None = None, map_path: str | Path | None = None):
+        from mapg_robot.bus.keys import EVENT_QOS
         from mapg_robot.bus.session import Bus
         from mapg_robot.config.bus import BusConfig
         from mapg_robot.nodes.runtime import NODE_NAMES, Runtime
@@ -117,7 +118,7 @@ class LiveRig:
             self.probe.subscribe(getattr(getattr(cfg, section), field), msgtype, self.inbox[k])
         self.cmd_vel = Inbox()
         self.probe.subscribe(cfg.robot.base.cmd_vel_topic, "geometry_msgs/msg/Twist", self.cmd_vel)
-        self.command_pub = self.probe.publisher(cfg.grounding_node.command_topic, "std_msgs/msg/String")
+        self.command_pub = self.probe.publisher(cfg.grounding_node.command_topic, "std_msgs/msg/String", EVENT_QOS)
 
     def start(self) -> None:
         self.runtime.start()

@@ -169,6 +169,11 @@ class QosProfile:
 
 
 DEFAULT_QOS = QosProfile()
+#: Messages that must not be dropped when the link is congested (stop, cancel, commands, results,
+#: trajectories, scene-graph deltas): reliable + keep-all, which the publisher (and rmw_zenoh) turns
+#: into Zenoh CongestionControl.BLOCK. Streams where the latest sample wins (scans, images, /map,
+#: poses, /tf, Twist) keep DEFAULT_QOS: DROP, so a slow link never holds the sender back.
+EVENT_QOS = QosProfile(history=HISTORY_KEEP_ALL)
 
 
 def mangle_name(name: str) -> str:

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from mapg_robot.bus.keys import EVENT_QOS
 from mapg_robot.bus.session import Bus
 from mapg_robot.bus.types import SampleInfo
 from mapg_robot.errors import MapgError
@@ -123,8 +124,8 @@ class ConsoleClient:
         self._hooks: list[tuple[frozenset[str] | None, Hook]] = []
         self._lock = threading.Lock()
         self._graph_lock = threading.Lock()
-        self._stop_pub = bus.publisher(g.stop_topic, g.stop_msgtype)
-        self._cmd_pub = bus.publisher(g.command_topic, "std_msgs/msg/String")
+        self._stop_pub = bus.publisher(g.stop_topic, g.stop_msgtype, EVENT_QOS)
+        self._cmd_pub = bus.publisher(g.command_topic, "std_msgs/msg/String", EVENT_QOS)
 
         def grid(msg: Any) -> GridView:
             g, res, origin = occupancy_grid_to_numpy(msg)

@@ -39,6 +39,7 @@ from collections import deque
 from pathlib import Path
 from typing import Any
 
+from mapg_robot.bus.keys import EVENT_QOS
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.ledger import Ledger, jsonable
 from mapg_robot.msgs.nav import occupancy_grid_to_numpy, string_msg
@@ -94,12 +95,12 @@ class GroundingNode(Node):
         self.last_error_s = 0.0
         self.latencies_ms: deque[float] = deque(maxlen=1000)
 
-        self.result_pub = self.bus.publisher(gn.result_topic, STRING)
+        self.result_pub = self.bus.publisher(gn.result_topic, STRING, EVENT_QOS)
         self.density_pub = self.bus.publisher(gn.goal_density_topic, OCCUPANCY_GRID)
         self.goal_pub = self.bus.publisher(gn.goal_pose_topic, POSE_STAMPED)
         self.candidates_pub = self.bus.publisher(gn.goal_candidates_topic, "nav_msgs/msg/Path")
-        self.stop_pub = self.bus.publisher(gn.stop_topic, gn.stop_msgtype)
-        self.cancel_pub = self.bus.publisher(gn.cancel_topic, STRING)
+        self.stop_pub = self.bus.publisher(gn.stop_topic, gn.stop_msgtype, EVENT_QOS)
+        self.cancel_pub = self.bus.publisher(gn.cancel_topic, STRING, EVENT_QOS)
         self._subs.append(self.bus.subscribe_cdr(gn.command_topic, STRING, self._on_command_topic))
         self._subs.append(self.bus.subscribe_cdr(mn.pose_topic, POSE_STAMPED, self.pose))
         if self.source is None:

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from mapg_robot.bench.stats import percentile
+from mapg_robot.bus.keys import EVENT_QOS
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping.pipeline import Mapper
 from mapg_robot.msgs.geometry import header, ns_from_stamp
@@ -148,7 +149,7 @@ class MappingNode(Node):
         self.map_pub = self.bus.publisher(nc.map_topic, OCCUPANCY_GRID)
         self.tf_pub = self.bus.publisher(cfg.robot.topics.tf, TF)
         self.pose_pub = self.bus.publisher(nc.pose_topic, "geometry_msgs/msg/PoseStamped")
-        self.updates_pub = self.bus.publisher(nc.graph_updates_topic, "std_msgs/msg/String")
+        self.updates_pub = self.bus.publisher(nc.graph_updates_topic, "std_msgs/msg/String", EVENT_QOS)  # a lost delta breaks the chain
         self._subs.append(self.bus.queryable(nc.graph_key, lambda _key, _payload: self.graph_text()))
         for topic, msgtype in self.inputs.items():
             if topic == self.odom_topic:  # the pose goes out from the callback: no wait behind the mapping thread

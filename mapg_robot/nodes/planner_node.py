@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from mapg_robot.bus.keys import EVENT_QOS
 from mapg_robot.errors import MapgError
 from mapg_robot.msgs.nav import string_msg, twist_to_array
 from mapg_robot.msgs.typestore import deserialize
@@ -83,10 +84,10 @@ class PlannerNode(Node):
         self.plan_ms: deque[float] = deque(maxlen=1000)
         self.smooth_ms: deque[float] = deque(maxlen=1000)
 
-        self.path_pub = self.bus.publisher(pn.path_topic, PATH)
-        self.traj_pub = self.bus.publisher(pn.trajectory_topic, TRAJECTORY)
-        self.result_pub = self.bus.publisher(pn.plan_result_topic, STRING)
-        self.cancel_pub = self.bus.publisher(gn.cancel_topic, STRING)
+        self.path_pub = self.bus.publisher(pn.path_topic, PATH, EVENT_QOS)
+        self.traj_pub = self.bus.publisher(pn.trajectory_topic, TRAJECTORY, EVENT_QOS)
+        self.result_pub = self.bus.publisher(pn.plan_result_topic, STRING, EVENT_QOS)
+        self.cancel_pub = self.bus.publisher(gn.cancel_topic, STRING, EVENT_QOS)
         sub = self.bus.subscribe_cdr
         self._subs += [
             sub(gn.goal_candidates_topic, PATH, self._on_goals),
