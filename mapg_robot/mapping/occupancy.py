@@ -10,6 +10,8 @@ free evidence too: the robot stood there, so nothing did (FOOTPRINT_LOG_ODDS per
 strong as two misses, so repeated hits of a real obstacle still win).
 3D points are sorted into height bands: below floor + obstacle_min_height they are floor
 (their ray clears space, no hit), up to floor + obstacle_max_height obstacles, above ignored.
+Depth camera points (`add_depth`) go to a second, obstacle-only layer (mapping/depth_layer.py);
+`grid()` is occupied where either layer is, `grid(depth=False)` is the lidar's alone.
 
 Files follow Nav2 map_server (trinary): PGM 254 free, 0 occupied, 205 unknown, first image
 row = highest y; the YAML writes free_thresh 0.196 so map_server reads 205 back as unknown
@@ -32,8 +34,8 @@ import numpy as np
 import yaml
 
 from mapg_robot.config.mapping_maps import OccupancyConfig
-from mapg_robot.mapping.depth_layer import DepthLayer, insert_depth
 from mapg_robot.errors import MapgError
+from mapg_robot.mapping.depth_layer import DepthLayer, insert_depth
 
 PGM_FREE, PGM_OCCUPIED, PGM_UNKNOWN = 254, 0, 205
 FOOTPRINT_LOG_ODDS = -0.8  # free evidence of one keyframe's swept base footprint
