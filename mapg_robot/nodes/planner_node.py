@@ -211,8 +211,11 @@ class PlannerNode(Node):
         try:
             # checked against the grid it was planned on: the smoothed corners keep the footprint and
             # the safety margin clear (costmap.trajectory_clearance_m)
+            # a base that already stands closer (the start escape) may leave, but never get closer than it is
+            at_start = float(self._planner.costmap.clearance(start[None, :2])[0])
             traj = time_parameterize(plan.path_xyyaw, self.cfg.robot.base, self.cfg.trajectory, start_velocity=v0,
-                                     costmap=self._planner.costmap, min_clearance_m=self._traj_clearance_m)
+                                     costmap=self._planner.costmap,
+                                     min_clearance_m=min(self._traj_clearance_m, at_start - 0.01))
         except TrajectoryError as exc:
             return self._fail("failed", f"the planned path cannot be time-parameterised: {exc}", {**out, "plan": plan})
         t2 = time.perf_counter()
