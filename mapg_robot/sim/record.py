@@ -115,7 +115,10 @@ def _check_out(out: Path) -> Path:
 
 
 def simulate(cfg: SimConfig, robot: RobotConfig, out: Path, progress: Callable[[float], None] | None = None) -> SimResult:
-    """Write the log `out` (.mcap) and its ground truth (`<out>.gt.json`, `.gt.pgm`, `.gt.yaml`)."""
+    """Write the log `out` (.mcap), its ground truth (`<out>.gt.json`, `.gt.pgm`, `.gt.yaml`) and the
+    ground truth's relations (`<out>.relations`, mapg_robot.eval.relations)."""
+    from mapg_robot.eval.relations import relations_from_trajectory, write_relations
+    from mapg_robot.eval.trajectory import load_tum
     from mapg_robot.logio.writer import McapLogWriter
     from mapg_robot.sim.gt import write_ground_truth
     from mapg_robot.sim.sensors import SensorSuite
@@ -164,6 +167,8 @@ def simulate(cfg: SimConfig, robot: RobotConfig, out: Path, progress: Callable[[
             # Ground truth first, then the log is renamed into place: a failure leaves neither.
             gt_path, pgm_path, _ = write_ground_truth(p.world, p.trajectory, out, cfg.start_time_s, p.duration_s,
                                                       cfg.motion.rate_hz)
+            # Freiburg-style relations of the ground truth (`mapg eval-traj TRAJ --relations NAME.relations`)
+            write_relations(out.with_suffix(".relations"), relations_from_trajectory(load_tum(gt_path)))
     except OSError as exc:
         raise MapgError(f"cannot write {out} ({exc.strerror or exc})") from None
     if progress is not None:
