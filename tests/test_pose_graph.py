@@ -264,3 +264,20 @@ def test_load_rejects_an_incomplete_graph(tmp_path):
     np.savez(tmp_path / "half.npz", meta=np.frombuffer(b'{"format": "mapg-pose-graph-2d/1", "config": {}}', dtype=np.uint8))
     with pytest.raises(MapgError, match="incomplete"):
         PoseGraph2D.load(tmp_path / "half.npz")
+
+
+def test_gnc_takes_an_injected_wrong_closure_out_before_the_final_optimisation():
+    g, kt = build(2, honest_config(1.345))
+    pairs = revisits(g, kt)
+    for i, j in pairs[:: len(pairs) // 3][:3]:
+        g.add_loop_closure(closure(kt, i, j))
+    g.optimize()
+    good = ate(g, kt)
+    assert g.gnc_rejected == 0  # three true closures stay
+    i, j = pairs[len(pairs) // 2 + 1]
+    g.add_loop_closure(closure(kt, i, j, offset_m=3.0))  # 3 m off, injected past the gates
+    g.optimize()
+    assert g.gnc_rejected == 1 and sum(f.kind == "loop" for f in g.factors) == 3
+    wrong = [lc for lc in g.loop_closures if (lc.i, lc.j) == (i, j)][0]
+    assert not wrong.accepted and wrong.reason.startswith("gnc:")
+    assert ate(g, kt) < 1.05 * good + 1e-3

@@ -37,7 +37,18 @@ class NoiseConfig(_Strict):
     wheel_yaw_floor: float = Field(0.001, gt=0, description="(rad)")
     wheel_yaw_per_m: float = Field(0.03, ge=0, description="(rad/m)")
     wheel_yaw_per_rad: float = Field(0.04, ge=0, description="(rad/rad)")
+    estimate_wheel_noise: bool = Field(
+        True, description="Inflate the wheel sigmas by how far the wheels are from a healthy front end (pose_graph.WheelNoiseEstimate)")
+    wheel_noise_window: int = Field(200, ge=20, le=100000, description="Keyframes the wheel-noise estimate looks back over")
     use_wheel_factors: bool = Field(True, description="Add wheel-odometry between-factors next to the front end's")
+    frontend_from_fit: bool = Field(
+        True, description="Add the registration fit's covariance of consecutive keyframes (fit_information.py) to the "
+                          "front-end factor: large along a corridor or at a misfit, so the wheels decide there")
+    fit_sensor_sigma_m: float = Field(0.01, gt=0, le=1.0, description="Least point-to-line residual sigma of a fit (m)")
+    fit_max_corr_m: float = Field(0.2, gt=0, le=5.0, description="Pairs farther apart than this are not used by the fit (m)")
+    fit_decorrelation_m: float = Field(0.2, ge=0, le=5.0, description="One source point per cell of this size counts (m)")
+    fit_max_sigma_m: float = Field(1.0, gt=0, description="Cap of an unconstrained direction (m)")
+    fit_max_sigma_rad: float = Field(0.5, gt=0, description="Cap of an unconstrained yaw (rad)")
     prior_xy: float = Field(1e-3, gt=0, description="Sigma of the first keyframe's prior (m)")
     prior_yaw: float = Field(1e-3, gt=0, description="(rad)")
 
@@ -79,8 +90,11 @@ class LoopClosureConfig(_Strict):
     max_correction_per_m: float = Field(0.05, ge=0)
     max_correction_rad: float = Field(math.radians(5.0), gt=0)
     max_correction_rad_per_m: float = Field(math.radians(0.5), ge=0)
-    sigma_xy: float = Field(0.02, gt=0, description="Sigma of an accepted closure (m)")
+    fit_decorrelation_m: float = Field(0.2, ge=0, le=5.0, description="The closure's covariance from its fit counts one point per cell (m)")
+    sigma_xy: float = Field(0.02, gt=0, description="Least sigma of an accepted closure (m); its fit's covariance adds to it")
     sigma_yaw: float = Field(0.01, gt=0, description="(rad)")
+    gnc: bool = Field(True, description="Before the final optimisation, take out closures that GNC (truncated least squares) finds inconsistent")
+    gnc_inlier_probability: float = Field(0.99, gt=0.5, lt=1.0, description="Chi-square probability bound of a GNC inlier (3 dof)")
     huber_k: float = Field(1.345, gt=0, description="Huber threshold on the whitened error (Cauchy discards good closures under drift)")
 
 

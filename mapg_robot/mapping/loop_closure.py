@@ -40,6 +40,7 @@ from typing import Protocol
 import numpy as np
 
 from mapg_robot.config.pose_graph import LoopClosureConfig
+from mapg_robot.mapping.fit_information import registration_information
 from mapg_robot.mapping.odometry_kiss import project_se2
 from mapg_robot.mapping.types import LoopClosure
 
@@ -157,12 +158,16 @@ class LoopCloser:
         expected = c.expected_drift_per_m * travel_m
         prior = np.asarray(T_i_j_prior, dtype=float)
         lc = self._icp_and_gate(src, tgt, prior, prior, max(c.icp_max_corr_m, min(expected, 1.0)), travel_m, ids, "icp")
-        if lc.accepted or not allow_global or expected <= c.global_if_prior_worse_m or lc.reason.endswith("travel"):
-            return lc
-        g = self._global(source_j, target_i)
-        if g is None:
-            return LoopClosure(i_id, j_id, lc.T_i_j, lc.fitness, lc.rmse, False, lc.reason + "; fpfh+ransac found nothing")
-        return self._icp_and_gate(src, tgt, g, prior, c.icp_max_corr_m, travel_m, ids, "fpfh+ransac+icp")
+        if not (lc.accepted or not allow_global or expected <= c.global_if_prior_worse_m or lc.reason.endswith("travel")):
+            g = self._global(source_j, target_i)
+            if g is None:
+                return LoopClosure(i_id, j_id, lc.T_i_j, lc.fitness, lc.rmse, False, lc.reason + "; fpfh+ransac found nothing")
+            lc = self._icp_and_gate(src, tgt, g, prior, c.icp_max_corr_m, travel_m, ids, "fpfh+ransac+icp")
+        if lc.accepted:  # how well the geometry pins the closure down (a corridor does not along itself)
+            info = registration_information(np.asarray(src.points), np.asarray(tgt.points), lc.T_i_j,
+                                            max_corr_m=c.icp_fine_corr_m, decorrelation_m=c.fit_decorrelation_m)
+            lc.cov = info.cov if info is not None else None
+        return lc
 
     def _icp_and_gate(self, src, tgt, init: np.ndarray, prior: np.ndarray, coarse_m: float, travel_m: float,
                       ids: tuple[int, int], method: str) -> LoopClosure:

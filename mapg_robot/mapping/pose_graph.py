@@ -35,9 +35,11 @@ import numpy as np
 
 from mapg_robot.config.pose_graph import PoseGraphConfig
 from mapg_robot.errors import MapgError
+from mapg_robot.mapping.fit_information import registration_information
 from mapg_robot.mapping.loop_closure import LoopCloser
 from mapg_robot.mapping.odometry_kiss import project_se2
 from mapg_robot.mapping.types import LoopClosure, OdometryStep
+from mapg_robot.mapping.wheel_noise import WheelNoiseEstimate
 
 FORMAT = "mapg-pose-graph-2d/1"
 
@@ -61,8 +63,9 @@ class Factor:
     i: int
     j: int
     xy_yaw: np.ndarray  # (3,)
-    sigmas: np.ndarray  # (3,)
+    sigmas: np.ndarray  # (3,) the diagonal model, or sqrt(diag(cov)) when `cov` is given
     robust: bool = False
+    cov: np.ndarray | None = None  # (3, 3) full covariance in j's frame (from the registration fit)
 
 
 @dataclass
@@ -92,6 +95,9 @@ class PoseGraph2D:
         self.loop_closures: list[LoopClosure] = []
         self.path_m: list[float] = []  # path length (front end) at each keyframe
         self._isam = self._new_isam()
+        self.recoveries = 0  # iSAM2 updates that failed and were solved in batch instead
+        self.gnc_rejected = 0  # accepted closures GNC found inconsistent with the graph and took out
+        self.wheel_noise = WheelNoiseEstimate(self.config.noise.wheel_noise_window)
         self._interval = _Interval()
         self._last_step: OdometryStep | None = None
         self._path_now = 0.0
@@ -106,6 +112,12 @@ class PoseGraph2D:
             return np.eye(4)
         k = self.keyframes[-1]
         return k.T_map_base @ np.linalg.inv(k.T_odom_base)
+
+    def stats(self) -> dict:
+        """What the back end did beyond adding factors (for summary.json)."""
+        return {"loop_closures_gnc_rejected": self.gnc_rejected, "isam_recoveries": self.recoveries,
+                "wheel_noise_scale_xy_yaw": [round(v, 3) for v in self.wheel_noise.scale],
+                "factors": len(self.factors)}
 
     def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
         """(stamps_ns (K,), T_map_base (K, 4, 4)) of the keyframes."""
@@ -152,7 +164,9 @@ class PoseGraph2D:
         c = self.config.loop_closure
         p = self.path_m[lc.j]
         self._last_closure_path = p if self._last_closure_path is None else max(p, self._last_closure_path)
-        f = Factor("loop", lc.i, lc.j, se2_of(lc.T_i_j), np.array([c.sigma_xy, c.sigma_xy, c.sigma_yaw]), robust=True)
+        floor = np.diag([c.sigma_xy**2, c.sigma_xy**2, c.sigma_yaw**2])
+        cov = floor if lc.cov is None else floor + lc.cov  # never surer than the floor; looser where the fit says
+        f = Factor("loop", lc.i, lc.j, se2_of(lc.T_i_j), np.sqrt(np.diag(cov)), robust=True, cov=cov)
         ki, kj = self.keyframes[lc.i], self.keyframes[lc.j]
         corr = np.linalg.inv(np.linalg.inv(ki.T_map_base) @ kj.T_map_base) @ lc.T_i_j
         big = np.linalg.norm(corr[:2, 3]) > self.config.big_correction_m or abs(se2_of(corr)[2]) > self.config.big_correction_rad
@@ -169,13 +183,65 @@ class PoseGraph2D:
         worth of linearisation error after big closures). `save` calls this first."""
         if not self.keyframes:
             return
-        values = self._current_values()
+        if self.config.loop_closure.gnc:
+            self.reject_inconsistent_closures()
+        self._restart_from_batch(None, max_iterations)
+        self._refresh()
+
+    def reject_inconsistent_closures(self) -> int:
+        """Graduated non-convexity (GTSAM's GncLMOptimizer, truncated least squares) over the whole
+        graph: odometry and priors are known inliers, every loop closure is a candidate. A closure
+        the solution gives a weight below 0.5 disagrees with the rest of the graph beyond its
+        chi-square bound (`gnc_inlier_probability`, 3 dof) and is taken out (its LoopClosure is
+        marked rejected, reason "gnc: ..."). Returns how many were taken out."""
+        loops = [k for k, f in enumerate(self.factors) if f.kind == "loop"]
+        if not loops:
+            return 0
+        graph = self._graph_of(self.factors, robust=False)
+        params = gtsam.GncLMParams(gtsam.LevenbergMarquardtParams())
+        params.setLossType(gtsam.GncLossType.TLS)
+        params.setKnownInliers([k for k, f in enumerate(self.factors) if f.kind != "loop"])
+        params.setMaxIterations(100)
+        try:
+            opt = gtsam.GncLMOptimizer(graph, self._current_values(), params)
+            opt.setInlierCostThresholdsAtProbability(self.config.loop_closure.gnc_inlier_probability)
+            opt.optimize()
+            weights = np.asarray(opt.getWeights(), dtype=float)
+        except RuntimeError:
+            return 0  # the graph as it is (Huber-robust closures) still stands
+        out = {k for k in loops if weights[k] < 0.5}
+        if not out:
+            return 0
+        by_pair = {(lc.i, lc.j): lc for lc in self.loop_closures if lc.accepted}
+        for k in out:
+            f = self.factors[k]
+            lc = by_pair.get((f.i, f.j))
+            if lc is not None:
+                lc.accepted = False
+                lc.reason = f"gnc: inconsistent with the rest of the graph (was {lc.reason})"
+        self.factors = [f for k, f in enumerate(self.factors) if k not in out]
+        self.gnc_rejected += len(out)
+        return len(out)
+
+    def _restart_from_batch(self, new_values, max_iterations: int = 30) -> None:
+        """Levenberg-Marquardt over every factor from the keyframes' current estimate (plus `new_values`
+        not yet in it), then a fresh iSAM2 holding the result."""
+        values = gtsam.Values()
+        for k in self.keyframes:
+            if new_values is None or not new_values.exists(k.id):
+                values.insert(k.id, gtsam.Pose2(*se2_of(k.T_map_base)))
+        if new_values is not None:
+            values.insert(new_values)
         params = gtsam.LevenbergMarquardtParams()
         params.setMaxIterations(max_iterations)
-        result = gtsam.LevenbergMarquardtOptimizer(self._graph_of(self.factors), values, params).optimize()
-        self._isam = self._new_isam()
-        self._isam.update(self._graph_of(self.factors), result)
-        self._refresh()
+        graph = self._graph_of(self.factors)
+        try:
+            result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
+            self._isam = self._new_isam()
+            self._isam.update(graph, result)
+        except RuntimeError as exc:
+            raise MapgError(f"the pose graph cannot be solved ({str(exc).strip().splitlines()[0]}); "
+                            f"{len(self.keyframes)} keyframes, {len(self.factors)} factors") from None
 
     # -- internals ---------------------------------------------------------------------------
     def _new_isam(self):
@@ -190,13 +256,13 @@ class PoseGraph2D:
             values.insert(k.id, gtsam.Pose2(*se2_of(k.T_map_base)))
         return values
 
-    def _graph_of(self, factors: list[Factor]):
+    def _graph_of(self, factors: list[Factor], robust: bool = True):
         g = gtsam.NonlinearFactorGraph()
         for f in factors:
             if f.kind == "prior":
-                g.add(gtsam.PriorFactorPose2(f.i, gtsam.Pose2(*f.xy_yaw), self._noise(f)))
+                g.add(gtsam.PriorFactorPose2(f.i, gtsam.Pose2(*f.xy_yaw), self._noise(f, robust)))
             else:
-                g.add(gtsam.BetweenFactorPose2(f.i, f.j, gtsam.Pose2(*f.xy_yaw), self._noise(f)))
+                g.add(gtsam.BetweenFactorPose2(f.i, f.j, gtsam.Pose2(*f.xy_yaw), self._noise(f, robust)))
         return g
 
     def _new_keyframe(self, step: OdometryStep, T_odom_base: np.ndarray) -> Keyframe:
@@ -220,12 +286,21 @@ class PoseGraph2D:
             s_xy = math.sqrt(n.frontend_xy_floor**2 + (n.frontend_xy_per_m * d) ** 2 + iv.max_sigma[0] ** 2 + iv.fallback_var[0])
             s_yaw = math.sqrt(n.frontend_yaw_floor**2 + (n.frontend_yaw_per_m * d + n.frontend_yaw_per_rad * a) ** 2
                               + iv.max_sigma[3] ** 2 + iv.fallback_var[3])
-            factors = [Factor("frontend", prev.id, kid, se2_of(rel), np.array([s_xy, s_xy, s_yaw]))]
+            cov = np.diag([s_xy**2, s_xy**2, s_yaw**2])
+            if n.frontend_from_fit:  # the geometry's share: large along a corridor, at a misfit
+                info = registration_information(step.points_base, prev.points_base, rel, **self._fit_kw)
+                if info is not None:  # too few points to pair: the model alone
+                    cov = cov + info.cov
+            factors = [Factor("frontend", prev.id, kid, se2_of(rel), np.sqrt(np.diag(cov)), cov=cov)]
             if n.use_wheel_factors and W is not None and prev.T_odom_base_wheel is not None:
                 wrel = np.linalg.inv(prev.T_odom_base_wheel) @ W
                 wd, wa = float(np.linalg.norm(wrel[:2, 3])), abs(se2_of(wrel)[2])
                 w_xy = n.wheel_xy_floor + n.wheel_xy_per_m * wd
                 w_yaw = n.wheel_yaw_floor + n.wheel_yaw_per_m * wd + n.wheel_yaw_per_rad * wa
+                if iv.fallback_var[0] == 0:  # a healthy front-end interval: how far the wheels were from it
+                    self.wheel_noise.add(wrel, rel, w_xy, w_yaw)
+                k_xy, k_yaw = self.wheel_noise.scale if n.estimate_wheel_noise else (1.0, 1.0)
+                w_xy, w_yaw = w_xy * k_xy, w_yaw * k_yaw
                 factors.append(Factor("wheel", prev.id, kid, se2_of(wrel), np.array([w_xy, w_xy, w_yaw])))
         kf = Keyframe(kid, step.stamp_ns, T_map, T_odom_base.copy(), np.asarray(step.points_base), W, desc)
         self.keyframes.append(kf)
@@ -241,15 +316,32 @@ class PoseGraph2D:
                 self.add_loop_closure(lc)
         return kf
 
-    def _noise(self, f: Factor):
-        base = gtsam.noiseModel.Diagonal.Sigmas(np.asarray(f.sigmas, dtype=float))
-        if not f.robust:
+    @property
+    def _fit_kw(self) -> dict:
+        n = self.config.noise
+        return {"max_corr_m": n.fit_max_corr_m, "sensor_sigma_m": n.fit_sensor_sigma_m,
+                "decorrelation_m": n.fit_decorrelation_m, "max_sigma_m": n.fit_max_sigma_m,
+                "max_sigma_rad": n.fit_max_sigma_rad}
+
+    def _noise(self, f: Factor, robust: bool = True):
+        if f.cov is not None:
+            base = gtsam.noiseModel.Gaussian.Covariance(np.asarray(f.cov, dtype=float))
+        else:
+            base = gtsam.noiseModel.Diagonal.Sigmas(np.asarray(f.sigmas, dtype=float))
+        if not (f.robust and robust):
             return base
         return gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(self.config.loop_closure.huber_k), base)
 
     def _add_factors(self, factors: list[Factor], values) -> None:
         self.factors.extend(factors)
-        self._isam.update(self._graph_of(factors), values if values is not None else gtsam.Values())
+        try:
+            self._isam.update(self._graph_of(factors), values if values is not None else gtsam.Values())
+        except RuntimeError:
+            # iSAM2's incremental factorisation can end up indeterminate after many strongly conflicting
+            # factors (seen on fr-clinic's 1.4 Hz scans); the whole graph from the current estimate is
+            # not: solve it in batch and restart iSAM2 from there.
+            self.recoveries += 1
+            self._restart_from_batch(values)
 
     def _refresh(self, recent: int | None = None) -> None:
         """Copy iSAM2's estimate into the keyframes: all of them, or only the newest `recent`
@@ -300,6 +392,7 @@ class PoseGraph2D:
             "f_xy_yaw": np.array([f.xy_yaw for f in self.factors]).reshape(-1, 3),
             "f_sigmas": np.array([f.sigmas for f in self.factors]).reshape(-1, 3),
             "f_robust": np.array([f.robust for f in self.factors], dtype=bool),
+            "f_cov": np.array([f.cov if f.cov is not None else np.full((3, 3), np.nan) for f in self.factors]).reshape(-1, 3, 3),
         }
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         try:
@@ -359,8 +452,10 @@ class PoseGraph2D:
         g._path_now = float(meta.get("path_now", g.path_m[-1] if g.path_m else 0.0))
         g._last_closure_path = meta.get("last_closure_path")
         values = g._current_values()
-        factors = [Factor(str(kind), int(ij[0]), int(ij[1]), xy.copy(), s.copy(), bool(r))
-                   for kind, ij, xy, s, r in zip(z["f_kind"], z["f_ij"], z["f_xy_yaw"], z["f_sigmas"], z["f_robust"])]
+        covs = z["f_cov"] if "f_cov" in z else np.full((len(z["f_kind"]), 3, 3), np.nan)  # older files: diagonal only
+        factors = [Factor(str(kind), int(ij[0]), int(ij[1]), xy.copy(), s.copy(), bool(r),
+                          None if np.isnan(cv).any() else cv.copy())
+                   for kind, ij, xy, s, r, cv in zip(z["f_kind"], z["f_ij"], z["f_xy_yaw"], z["f_sigmas"], z["f_robust"], covs)]
         g._add_factors(factors, values)
         g._refresh()
         g.loop_closures = [LoopClosure(d["i"], d["j"], np.array(d["T_i_j"]), d["fitness"],

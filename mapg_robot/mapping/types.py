@@ -64,3 +64,4 @@ class LoopClosure:
     rmse: float
     accepted: bool
     reason: str = ""
+    cov: np.ndarray | None = None  # (3, 3) of T_i_j from the registration fit (fit_information.py)

@@ -1,0 +1,115 @@
+"""The covariance of a 2D scan registration, from the fit itself (point-to-line Hessian).
+
+A between-factor from scan matching is only as certain as the geometry allows: in a long
+corridor the walls fix the sideways offset and the yaw, but not the position along it. A
+constant isotropic sigma claims that certainty anyway, and the pose graph then trusts it over
+the wheels — corridors shrink or bend. Here the information matrix comes from the registered
+clouds (Censi 2007's ICP covariance, in its usual Gauss-Newton approximation):
+
+- source points (frame j), moved by T_i_j, are paired with their nearest target point (frame i)
+  within `max_corr_m`; the target's local line normal n (PCA of its neighbours, thinned to one per
+  `decorrelation_m` / 2 so that beam noise does not tilt it) gives the
+  point-to-line residual r = n . (T_i_j p - q);
+- the residual's Jacobian for a right perturbation T_i_j Exp(d), d = (dx, dy, dyaw) in j's
+  frame (GTSAM's Pose2 convention, the tangent a BetweenFactorPose2 is whitened in), is
+  J = n^T R_ij [1 0 -p_y; 0 1 p_x];
+- H = sum J^T J, sigma_r^2 = the residuals' mean square (at least `sensor_sigma_m`^2), and
+  cov = sigma_r^2 H^-1.
+
+Scan points are not independent (one wall is one measurement, however many beams hit it), so the
+source is thinned to one point per `decorrelation_m` cell before H is summed. A direction the
+geometry does not constrain gets a huge variance (capped at `max_sigma_m` / `max_sigma_rad`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FitInformation:
+    cov: np.ndarray  # (3, 3) x, y, yaw in j's frame
+    rms_m: float  # point-to-line residual RMS of the pairs used
+    pairs: int  # source points (after thinning) that found a partner
+    overlap: float  # share of thinned source points that found one
+
+    @property
+    def sigmas(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.cov))
+
+
+def registration_information(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.ndarray, max_corr_m: float = 0.2,
+                             sensor_sigma_m: float = 0.01, decorrelation_m: float = 0.2, neighbours: int = 6,
+                             max_sigma_m: float = 1.0, max_sigma_rad: float = 0.5) -> FitInformation | None:
+    """The fit's covariance of T_i_j (see module doc); None with fewer than 10 paired points."""
+    from scipy.spatial import cKDTree
+
+    src = np.asarray(src_j, dtype=float)[:, :2]
+    tgt = np.asarray(tgt_i, dtype=float)[:, :2]
+    if len(src) < 10 or len(tgt) < neighbours + 1:
+        return None
+    src = _thin(src, decorrelation_m)
+    T = np.asarray(T_i_j, dtype=float)
+    if T.shape == (4, 4):
+        R, t = T[:2, :2], T[:2, 3]
+    else:
+        R, t = T[:2, :2], T[:2, 2]
+    moved = src @ R.T + t
+    tree = cKDTree(tgt)
+    d, idx = tree.query(moved, distance_upper_bound=max_corr_m)
+    ok = np.isfinite(d)
+    if ok.sum() < 10:
+        return None
+    p, m, q_idx = src[ok], moved[ok], idx[ok]
+    # normals over ~neighbours x decorrelation_m / 2 of wall, not over the nearest few beams (noise)
+    coarse = _thin(tgt, decorrelation_m / 2)
+    if len(coarse) < neighbours:
+        return None
+    _, nn = cKDTree(coarse).query(tgt[q_idx], k=neighbours)
+    nb = coarse[nn] - coarse[nn].mean(axis=1, keepdims=True)
+    C = np.einsum("nki,nkj->nij", nb, nb)
+    w, v = np.linalg.eigh(C)
+    normal = v[:, :, 0]  # the direction of least spread: the line's normal
+    linear = w[:, 0] <= 0.1 * np.maximum(w[:, 1], 1e-12)
+    r = np.einsum("ni,ni->n", normal, m - tgt[q_idx])
+    nR = normal @ R  # n^T R in rows
+    J = np.column_stack([nR[:, 0], nR[:, 1], -nR[:, 0] * p[:, 1] + nR[:, 1] * p[:, 0]])
+    # corners and clutter (no clear line) constrain both directions: point-to-point rows for them
+    pts = ~linear
+    if pts.any():
+        Rp = np.column_stack([-p[pts, 1], p[pts, 0]])  # d(R p)/dyaw in j's frame, before R
+        rows = []
+        for axis in range(2):
+            e = np.zeros(2)
+            e[axis] = 1.0
+            eR = e @ R
+            rows.append(np.column_stack([np.full(pts.sum(), eR[0]), np.full(pts.sum(), eR[1]), Rp @ eR]))
+        J = np.vstack([J[linear], *rows])
+        r_pt = (m[pts] - tgt[q_idx[pts]])
+        r = np.concatenate([r[linear], r_pt[:, 0], r_pt[:, 1]])
+    H = J.T @ J
+    rms = float(math.sqrt(np.mean(r**2))) if len(r) else 0.0
+    s2 = max(sensor_sigma_m, rms) ** 2
+    cov = _safe_inverse(H / s2, max_sigma_m, max_sigma_rad)
+    return FitInformation(cov=cov, rms_m=rms, pairs=int(ok.sum()), overlap=float(ok.mean()))
+
+
+def _thin(xy: np.ndarray, cell: float) -> np.ndarray:
+    if cell <= 0:
+        return xy
+    _, first = np.unique(np.floor(xy / cell).astype(np.int64), axis=0, return_index=True)
+    return xy[np.sort(first)]
+
+
+def _safe_inverse(H: np.ndarray, max_sigma_m: float, max_sigma_rad: float) -> np.ndarray:
+    """H^-1 with the unconstrained directions capped: eigenvalues floored so that no direction's
+    variance exceeds the caps (scaled per axis: metres for x, y and radians for yaw)."""
+    S = np.diag([1.0 / max_sigma_m, 1.0 / max_sigma_m, 1.0 / max_sigma_rad])  # unit-free coordinates
+    Hs = np.linalg.inv(S) @ H @ np.linalg.inv(S)
+    w, v = np.linalg.eigh((Hs + Hs.T) / 2)
+    w = np.maximum(w, 1.0)  # variance <= 1 in capped units = the caps
+    cov_s = (v / w) @ v.T
+    return np.linalg.inv(S) @ cov_s @ np.linalg.inv(S)

@@ -1,0 +1,32 @@
+"""The wheel odometry's real noise, estimated from the data (see WheelNoiseEstimate)."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+
+class WheelNoiseEstimate:
+    """How much worse than the configured model this robot's wheel odometry is, from the data.
+
+    Per keyframe with a healthy front end, the wheel's relative motion is compared with the
+    front end's: r = |error| / model sigma, for translation and yaw. With Gaussian errors of the
+    modelled size the median of r is 1.177 (2D norm) and 0.674 (|yaw|); the ratio of the observed
+    median over the last `window` keyframes to that is the factor the wheel sigmas need. It only
+    ever inflates them (>= 1): a worse encoder (Intel's) gets weaker wheel factors, a good one keeps
+    the configured model. Needs 20 samples before it acts.
+    """
+
+    def __init__(self, window: int = 200):
+        self._r_xy: deque[float] = deque(maxlen=window)
+        self._r_yaw: deque[float] = deque(maxlen=window)
+        self.scale = (1.0, 1.0)
+
+    def add(self, T_wheel: np.ndarray, T_frontend: np.ndarray, sigma_xy: float, sigma_yaw: float) -> None:
+        e = np.linalg.inv(T_frontend) @ T_wheel
+        self._r_xy.append(float(np.hypot(e[0, 3], e[1, 3])) / sigma_xy)
+        self._r_yaw.append(abs(math.atan2(e[1, 0], e[0, 0])) / sigma_yaw)
+        if len(self._r_xy) >= 20:
+            self.scale = (max(1.0, float(np.median(self._r_xy)) / 1.1774), max(1.0, float(np.median(self._r_yaw)) / 0.6745))
