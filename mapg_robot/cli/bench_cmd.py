@@ -213,3 +213,92 @@ def speech(
                       f"/{c['non_commands']} non-commands ({c['commands_correct']}/{c['commands']} commands correct; "
                       f"configured {res['reject_margin']:.2f})", highlight=False)
     _write(report, res)
+
+
+@app.command("slam")
+def slam(
+    logs: Annotated[Optional[Path], typer.Option("--logs", help="Folder of real logs: CARMEN .clf/.clf.bz2, ROS 1 "
+                                                 ".bag, ROS 2 bags, .mcap (default ../shared/data/radish of the repo).",
+                                                 show_default=False)] = None,
+    only: Annotated[Optional[str], typer.Option("--only", help="Only these logs (comma-separated names, e.g. intel).")] = None,
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="Passed to every `mapg map` as -c (default: "
+                                                   "none, mapg map configures itself).")] = None,
+    cache: Annotated[Path, typer.Option("--cache", help="Converted logs, map folders (maps/NAME) and mapg map output "
+                                        "(NAME.map.log).")] = Path("cache/bench_slam"),
+    pictures: Annotated[Optional[Path], typer.Option("--pictures", help="Copy each map.png to DIR/NAME_map.png.")] = None,
+    report: ReportOpt = Path("out/bench_slam.json"),
+) -> None:
+    """Map every real log of a folder with `mapg map` (a subprocess, as a user runs it) and score the maps.
+
+    Per log: scans, keyframes, loop closures accepted/rejected, log duration,
+    mapping wall time, real-time factor; map consistency without ground truth
+    (wall points against those of keyframes more than 30 s away, facing the
+    same way: point-to-wall distance of re-observed points, mean / median /
+    p90, and the re-observed fraction; crisp = against all other keyframes);
+    the relations error where NAME.relations, NAME.clf.relations or
+    NAME.relations.txt sits next to the log. Logs other than .mcap are
+    converted into the cache first (again only when the source is newer). A
+    failed log is a row with its error; the exit code is then 1.
+
+    Examples:
+
+      mapg bench slam
+
+      mapg bench slam --only intel -c configs/mapping_intel.yaml --pictures out
+    """
+    from rich.markup import escape
+    from rich.progress import BarColumn, DownloadColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from mapg_robot.bench.slam import DEFAULT_LOGS, run_bench, table_rows
+    from mapg_robot.errors import MapgError
+
+    names = [n.strip() for n in only.split(",") if n.strip()] if only else None
+
+    def on_start(i: int, n: int, src) -> None:  # noqa: ANN001 - LogSource
+        console.rule(f"[bold][{i + 1}/{n}] {escape(src.name)}[/] ({escape(str(src.path))})")
+
+    class _ConvertBar:  # a transient bar while one log converts
+        def __init__(self, src) -> None:  # noqa: ANN001
+            self.bar, self.task, self.name = None, None, src.name
+
+        def __call__(self, done: int, total: int | None) -> None:
+            if self.bar is None:
+                self.bar = Progress(TextColumn(f"converting {escape(self.name)}"), BarColumn(), DownloadColumn(),
+                                    TimeElapsedColumn(), console=console, transient=True)
+                self.bar.start()
+                self.task = self.bar.add_task("convert", total=total)
+            self.bar.update(self.task, completed=done, total=total)
+
+        def close(self) -> None:
+            if self.bar is not None:
+                self.bar.stop()
+
+    def on_row(r: dict) -> None:
+        if r["status"] == "ok":
+            heads, (cells,) = table_rows([r])
+            c = dict(zip(heads, cells))
+            console.print(f"{r['name']}: {c['keyframes']} keyframes, {c['closures acc/rej']} closures, "
+                          f"x{c['x real time']} real time, revisit mean / median / p90 "
+                          f"{c['revisit mean / median / p90 (cm)']} cm over {c['re-observed']} re-observed",
+                          highlight=False)
+        else:
+            console.print(f"[red]{escape(r['name'])} failed:[/] {escape(str(r['error']))}", highlight=False)
+
+    res = run_bench(logs or DEFAULT_LOGS, cache, names, config, pictures, echo=True, on_start=on_start,
+                    on_row=on_row, convert_progress=_ConvertBar)
+    headers, cells = table_rows(res["logs"])
+    table = Table(title="SLAM on real logs", caption=res["meta"]["metric"])
+    for h in headers:
+        table.add_column(h, justify="left" if h in ("log", "status") else "right", overflow="fold")
+    for row in cells:
+        table.add_row(*(escape(c) for c in row))
+    console.print(table)
+    for r in res["logs"]:
+        if r["status"] != "ok":
+            console.print(f"[red]{escape(r['name'])} failed:[/] {escape(str(r['error']))}", highlight=False)
+    _write(report, res)
+    failed = res["meta"]["failed"]
+    if failed:
+        raise MapgError(f"{len(failed)} of {len(res['logs'])} logs failed: "
+                        + "; ".join(f"{r['name']} ({r['error']})" for r in res["logs"] if r["status"] != "ok"))

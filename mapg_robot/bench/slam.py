@@ -1,0 +1,419 @@
+"""SLAM benchmark on real logs: every log under a folder mapped exactly as a user maps it.
+
+    report = run_bench(Path("../shared/data/radish"), Path("cache/bench_slam"))
+    headers, cells = table_rows(report["logs"])
+
+For each log (CARMEN .clf / .clf.bz2 / .clf.gz / .log, ROS 1 .bag, ROS 2 bag directories or .db3,
+and .mcap files used as they are):
+1. conversion into `CACHE/NAME.mcap` (`mapg_robot.convert`, the code of `mapg convert`), skipped
+   when that MCAP is newer than its source;
+2. `mapg map CACHE/NAME.mcap --out CACHE/maps/NAME [-c CONFIG]` as a subprocess (the command a
+   user runs; with a terminal its own progress is shown on a pseudo-terminal, and its output is
+   kept in `CACHE/NAME.map.log`);
+3. the folder read back: scans, keyframes, loop closures accepted / rejected, log duration, mapping
+   wall time and real-time factor (summary.json), the ground-truth-free map consistency of
+   `mapg_robot.eval.map_quality` (pose_graph.npz), and the Freiburg relations error
+   (`mapg_robot.eval.relations`) when a relations file sits next to the log (`NAME.relations`,
+   `NAME.clf.relations` or `NAME.relations.txt`).
+A log that fails (conversion or `mapg map` exits non-zero) is a row with its one-sentence error;
+the others still run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mapg_robot.errors import MapgError
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_LOGS = REPO.parent / "shared" / "data" / "radish"
+DEFAULT_CACHE = Path("cache/bench_slam")
+RELATIONS_NAMES = ("{name}.relations", "{name}.clf.relations", "{name}.relations.txt")
+CARMEN_SUFFIXES = (".clf", ".clf.bz2", ".clf.gz", ".carmen", ".carmen.bz2", ".carmen.gz", ".log", ".log.bz2", ".log.gz")
+TAIL_BYTES = 64 * 1024
+ConvertProgress = Callable[[int, "int | None"], None]  # (done, total) as mapg_robot.convert reports it; closed
+# with .close(), if it has one, when the conversion ends
+
+
+@dataclass(frozen=True)
+class LogSource:
+    name: str   # row name, also the cached MCAP's and the map folder's name
+    path: Path  # the file or ROS 2 bag directory
+    kind: str   # "carmen" | "ros1" | "ros2" | "mcap"
+
+
+def _kind_of(path: Path) -> str | None:
+    """What a folder entry is as a bench input, None when it is not a log (README, LICENSE, relations ...)."""
+    low = path.name.lower()
+    if path.is_dir():
+        return "ros2" if (path / "metadata.yaml").is_file() else None
+    if low.endswith(".mcap"):
+        from mapg_robot.convert.detect import _ros2_dir_of
+
+        return None if _ros2_dir_of(path) is not None else "mcap"  # a bag's storage file: the bag is the log
+    if low.endswith(".bag"):
+        return "ros1"
+    if low.endswith(".db3"):
+        from mapg_robot.convert.detect import _ros2_dir_of
+
+        return None if _ros2_dir_of(path) is not None else "ros2"
+    if low.endswith(CARMEN_SUFFIXES):
+        if low.endswith((".log", ".log.bz2", ".log.gz")):  # .log is a common name: only CARMEN content counts
+            return "carmen" if _carmen_content(path) else None
+        return "carmen"
+    return None
+
+
+def _carmen_content(path: Path) -> bool:
+    """True when the first lines of a (possibly bzip2/gzip-compressed) file are CARMEN records."""
+    import bz2
+    import gzip
+
+    from mapg_robot.convert.detect import _looks_like_carmen
+
+    low = path.name.lower()
+    opener = bz2.open if low.endswith(".bz2") else gzip.open if low.endswith(".gz") else open
+    try:
+        with opener(path, "rb") as fh:
+            return _looks_like_carmen(fh.read(4096))
+    except (OSError, EOFError, ValueError):
+        return False
+
+
+def discover_logs(logs_dir: Path, only: Sequence[str] | None = None) -> list[LogSource]:
+    """The logs directly under `logs_dir` (sorted by name), or only those named in `only`."""
+    from mapg_robot.convert.detect import output_stem
+
+    logs_dir = Path(logs_dir)
+    if not logs_dir.is_dir():
+        raise MapgError(f"logs folder {logs_dir} does not exist")
+    found: dict[str, LogSource] = {}
+    for entry in sorted(logs_dir.iterdir()):
+        kind = _kind_of(entry)
+        if kind is None:
+            continue
+        name = output_stem(entry)
+        if name in found:  # intel.clf next to intel.clf.bz2: keep both, apart
+            name = entry.name
+        found[name] = LogSource(name, entry, kind)
+    if only:
+        missing = [n for n in only if n not in found]
+        if missing:
+            raise MapgError(f"no log named {', '.join(missing)} under {logs_dir} "
+                            f"(found: {', '.join(found) or 'none'})")
+        return [found[n] for n in only]
+    if not found:
+        raise MapgError(f"{logs_dir} holds no logs (CARMEN .clf, ROS 1 .bag, ROS 2 bag or .mcap)")
+    return list(found.values())
+
+
+def relations_for(src: LogSource) -> Path | None:
+    """The relations file next to a log, if any."""
+    for pattern in RELATIONS_NAMES:
+        p = src.path.parent / pattern.format(name=src.name)
+        if p.is_file():
+            return p
+    return None
+
+
+def _mtime(path: Path) -> float:
+    if path.is_dir():
+        return max([p.stat().st_mtime for p in path.rglob("*") if p.is_file()] + [path.stat().st_mtime])
+    return path.stat().st_mtime
+
+
+def ensure_mcap(src: LogSource, cache_dir: Path,
+                progress: ConvertProgress | None = None) -> tuple[Path, bool, str | None]:
+    """(MCAP to map, converted now?, warning): .mcap as is, others converted into `cache_dir/NAME.mcap`
+    unless that file is newer than the source. MapgError with one sentence when the conversion fails;
+    a truncated source converts what came before the damage, with a warning."""
+    if src.kind == "mcap":
+        return src.path, False, None
+    out = Path(cache_dir) / f"{src.name}.mcap"
+    if out.is_file() and out.stat().st_mtime > _mtime(src.path):
+        return out, False, None
+    from mapg_robot.convert import TruncatedInputError, convert
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        convert(src.path, out, progress=progress)
+    except TruncatedInputError as exc:  # what came before the damage is converted and usable
+        if not out.is_file():
+            raise
+        return out, True, str(exc)
+    return out, True, None
+
+
+def map_command(mcap: Path, out: Path, config: Path | None = None) -> list[str]:
+    """The `mapg map` command line of one log (a config only when one is given)."""
+    cmd = [sys.executable, "-m", "mapg_robot", "map", str(mcap), "--out", str(out)]
+    if config is not None:
+        cmd += ["-c", str(config)]
+    return cmd
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b\][^\x07\x1b]*(?:\x07|\x1b\\)|\x1b[()][0-9A-Za-z]")
+_BOX = "│╭╮╰╯─┃┏┓┗┛━"
+
+
+def error_sentence(output: str, returncode: int) -> str:
+    """The one sentence a failed `mapg map` printed (its `error: ...` line, click's usage error box),
+    else its last line, else the exit code."""
+    if returncode < 0:
+        return f"mapg map was killed by signal {-returncode}"
+    lines = [ln.strip() for ln in _ANSI.sub("", output).replace("\r\n", "\n").replace("\r", "\n").split("\n")]
+    for ln in reversed(lines):
+        m = re.match(r"(internal error|error):\s*(.+)", ln, flags=re.IGNORECASE)
+        if m:
+            return (m.group(1).lower() + ": " if m.group(1).lower() == "internal error" else "") + m.group(2).strip()
+    for i in range(len(lines) - 1, -1, -1):  # typer: ╭─ Error ─╮ │ No such option │ ╰─╯
+        if re.match(r"[╭┏]\W*Error", lines[i]):
+            body = " ".join(ln.strip(_BOX + " ") for ln in lines[i + 1:] if ln and not ln.startswith(("╰", "┗")))
+            if body:
+                return re.sub(r"\s+", " ", body)
+    rest = [ln.strip(_BOX + " ") for ln in lines if ln.strip(_BOX + " ")]
+    return rest[-1] if rest else f"mapg map exited with code {returncode}"
+
+
+@dataclass
+class MapRun:
+    returncode: int
+    wall_s: float
+    error: str | None
+    log_path: Path
+
+
+def run_map(cmd: list[str], log_path: Path, echo: bool = False) -> MapRun:
+    """Run `cmd`, keep its output in `log_path`; with `echo` show it live (on a pseudo-terminal where
+    there is one, so its progress bar renders)."""
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    tail = bytearray()
+    t0 = time.perf_counter()
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    if echo:
+        sys.stdout.flush()  # what was printed before goes before the child's bytes
+    with open(log_path, "wb") as log:
+        def take(chunk: bytes) -> None:
+            log.write(chunk)
+            tail.extend(chunk)
+            del tail[:-TAIL_BYTES]
+            if echo:
+                sys.stdout.buffer.write(chunk)
+                sys.stdout.buffer.flush()
+
+        master = None
+        if echo and sys.stdout.isatty() and hasattr(os, "openpty"):
+            master, slave = os.openpty()
+            _copy_window_size(slave)
+            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=slave, stderr=slave, env=env, close_fds=True)
+            os.close(slave)
+        else:
+            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                    env=env)
+        try:
+            while True:
+                try:
+                    chunk = os.read(master, 65536) if master is not None else proc.stdout.read1(65536)
+                except OSError:  # EIO: the pseudo-terminal closed with the child
+                    chunk = b""
+                if not chunk:
+                    break
+                take(chunk)
+            rc = proc.wait()
+        finally:
+            if proc.poll() is None:  # Ctrl-C or an error here: the child goes too
+                proc.terminate()
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+            if master is not None:
+                os.close(master)
+            elif proc.stdout is not None:
+                proc.stdout.close()
+    wall = time.perf_counter() - t0
+    err = None if rc == 0 else error_sentence(tail.decode("utf-8", errors="replace"), rc)
+    return MapRun(rc, wall, err, log_path)
+
+
+def _copy_window_size(fd: int) -> None:
+    try:
+        import fcntl
+        import struct
+        import termios
+
+        size = os.get_terminal_size(sys.stdout.fileno())
+        fcntl.ioctl(fd, termios.TIOCSWINSZ, struct.pack("HHHH", size.lines, size.columns, 0, 0))
+    except (OSError, ImportError, ValueError):
+        pass
+
+
+def relations_result(map_dir: Path, relations_path: Path) -> dict[str, Any]:
+    """The relations error of the folder's trajectory.tum ({'error': sentence} when it cannot be scored;
+    {} when the relations module is not installed)."""
+    try:
+        from mapg_robot.eval.relations import load_relations, relations_error
+    except ImportError:
+        return {}
+    from mapg_robot.eval.trajectory import load_tum
+
+    try:
+        res = relations_error(load_tum(map_dir / "trajectory.tum"), load_relations(relations_path))
+    except MapgError as exc:
+        return {"file": str(relations_path), "error": str(exc)}
+    out = res.to_dict() if hasattr(res, "to_dict") else dict(res)
+    return {"file": str(relations_path), **out}
+
+
+def read_map_dir(map_dir: Path, relations_path: Path | None = None) -> dict[str, Any]:
+    """The row numbers of a `mapg map` folder: summary.json, map consistency, relations error."""
+    from mapg_robot.eval.map_quality import quality_from_map_dir
+
+    map_dir = Path(map_dir)
+    try:
+        summary = json.loads((map_dir / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise MapgError(f"{map_dir} has no readable summary.json ({exc.__class__.__name__})") from None
+    fs = summary.get("frontend_stats") or {}
+    mapper = summary.get("mapper") or {}
+    t0 = time.perf_counter()
+    quality = quality_from_map_dir(map_dir)
+    row = {
+        "scans": fs.get("scans", fs.get("frames", mapper.get("steps"))),
+        "keyframes": summary.get("keyframes"),
+        "closures_accepted": summary.get("loop_closures_accepted"),
+        "closures_rejected": summary.get("loop_closures_rejected"),
+        "log_duration_s": summary.get("log_duration_s"),
+        "wall_s": summary.get("wall_s"),
+        "real_time_factor": summary.get("real_time_factor"),
+        "frontend": summary.get("frontend"),
+        "quality": quality.summary(),
+        "quality_s": time.perf_counter() - t0,
+        "worst_keyframes": quality.worst_keyframes(5),
+        "relations": relations_result(map_dir, relations_path) if relations_path is not None else None,
+    }
+    return row
+
+
+def bench_log(src: LogSource, cache_dir: Path, config: Path | None = None, echo: bool = False,
+              convert_progress: ConvertProgress | None = None, pictures: Path | None = None) -> dict[str, Any]:
+    """One row: convert if needed, `mapg map` in a subprocess, read the folder. Never raises MapgError:
+    a failure is the row's `error`."""
+    cache_dir = Path(cache_dir)
+    map_dir = cache_dir / "maps" / src.name
+    row: dict[str, Any] = {"name": src.name, "source": str(src.path), "kind": src.kind, "status": "failed",
+                           "error": None, "mcap": None, "converted": False, "map_dir": str(map_dir),
+                           "config": str(config) if config is not None else None}
+    rel = relations_for(src)
+    row["relations_file"] = str(rel) if rel is not None else None
+    try:
+        t0 = time.perf_counter()
+        mcap, converted, warning = ensure_mcap(src, cache_dir, convert_progress)
+        row.update(mcap=str(mcap), converted=converted, convert_s=time.perf_counter() - t0 if converted else 0.0,
+                   convert_warning=warning)
+    except MapgError as exc:
+        row["error"] = f"conversion failed: {exc}"
+        return row
+    finally:
+        if hasattr(convert_progress, "close"):  # a progress display ends with the conversion
+            convert_progress.close()
+    cmd = map_command(mcap, map_dir, config)
+    row["command"] = " ".join(["mapg", *cmd[3:]])
+    run = run_map(cmd, cache_dir / f"{src.name}.map.log", echo=echo)
+    row.update(process_wall_s=run.wall_s, map_log=str(run.log_path), returncode=run.returncode)
+    if run.returncode != 0:
+        row["error"] = run.error
+        return row
+    try:
+        row.update(read_map_dir(map_dir, rel))
+    except MapgError as exc:
+        row["error"] = str(exc)
+        return row
+    if pictures is not None and (map_dir / "map.png").is_file():
+        pictures.mkdir(parents=True, exist_ok=True)
+        dst = pictures / f"{src.name}_map.png"
+        shutil.copyfile(map_dir / "map.png", dst)
+        row["picture"] = str(dst)
+    row["status"] = "ok"
+    return row
+
+
+METRIC = ("map consistency without ground truth (mapg_robot/eval/map_quality.py): wall points (with a normal from "
+          "their own scan) against the wall points of every keyframe more than {window:g} s away in time; match = "
+          "nearest facing the same way, re-observed when within {cap:g} m; distance = point-to-wall; mean / median "
+          "/ p90 over re-observed wall points, re-observed fraction of the wall points; crisp = the same against "
+          "all other keyframes")
+
+
+def run_bench(logs_dir: Path = DEFAULT_LOGS, cache_dir: Path = DEFAULT_CACHE, only: Sequence[str] | None = None,
+              config: Path | None = None, pictures: Path | None = None, echo: bool = False,
+              on_start: Callable[[int, int, LogSource], None] | None = None,
+              on_row: Callable[[dict[str, Any]], None] | None = None,
+              convert_progress: Callable[[LogSource], ConvertProgress | None] | None = None) -> dict[str, Any]:
+    """Every log under `logs_dir` (or `only` these names): the report {meta, logs: [row]}."""
+    from mapg_robot.eval.map_quality import CAP_M, WINDOW_S
+
+    if config is not None and not Path(config).is_file():
+        raise MapgError(f"config {config} does not exist")
+    sources = discover_logs(logs_dir, only)
+    t0 = time.perf_counter()
+    rows = []
+    for i, src in enumerate(sources):
+        if on_start:
+            on_start(i, len(sources), src)
+        row = bench_log(src, cache_dir, config, echo=echo, pictures=pictures,
+                        convert_progress=convert_progress(src) if convert_progress else None)
+        rows.append(row)
+        if on_row:
+            on_row(row)
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    meta = {"logs_dir": str(logs_dir), "cache_dir": str(cache_dir), "config": str(config) if config else None,
+            "metric": METRIC.format(window=WINDOW_S, cap=CAP_M), "wall_s": time.perf_counter() - t0,
+            "cpus": os.cpu_count(), "load_average": list(load), "python": platform.python_version(),
+            "machine": platform.machine(), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "failed": [r["name"] for r in rows if r["status"] != "ok"]}
+    return {"meta": meta, "logs": rows}
+
+
+def _f(v: Any, fmt: str, scale: float = 1.0) -> str:
+    if v is None:
+        return "n/a"
+    return format(int(v), fmt) if fmt == "d" else format(float(v) * scale, fmt)
+
+
+COLUMNS = ("log", "scans", "keyframes", "closures acc/rej", "duration (s)", "wall (s)", "x real time",
+           "revisit mean / median / p90 (cm)", "re-observed", "crisp (cm)", "relations (m, deg)", "status")
+
+
+def table_rows(rows: Sequence[dict[str, Any]]) -> tuple[tuple[str, ...], list[list[str]]]:
+    """(headers, cells) of the per-log table; a failed log keeps its name, status 'failed' (its error
+    is the row's `error`)."""
+    cells = []
+    for r in rows:
+        q = r.get("quality") or {}
+        rel = r.get("relations")
+        rel_s = "n/a"
+        if rel and "trans_mean_m" in rel:
+            rel_s = f"{rel['trans_mean_m']:.3f}, {rel['rot_mean_deg']:.2f} ({rel['count_scored']})"
+        acc, rej = r.get("closures_accepted"), r.get("closures_rejected")
+        revisit = "n/a" if q.get("mean_m") is None else " / ".join(
+            _f(q.get(k), ".2f", 100) for k in ("mean_m", "median_m", "p90_m"))
+        cells.append([
+            r["name"], _f(r.get("scans"), "d"), _f(r.get("keyframes"), "d"),
+            "n/a" if acc is None else f"{acc}/{rej}", _f(r.get("log_duration_s"), ".0f"), _f(r.get("wall_s"), ".1f"),
+            _f(r.get("real_time_factor"), ".1f"), revisit, _f(q.get("reobserved_fraction"), ".1%"),
+            _f(q.get("crisp_mean_m"), ".2f", 100), rel_s, "ok" if r["status"] == "ok" else "failed",
+        ])
+    return COLUMNS, cells
