@@ -30,6 +30,7 @@ def map_log(
     end: Annotated[Optional[float], typer.Option("--end", help="Map up to this many seconds after the log's first message.", min=0.0)] = None,
     reloc_method: Annotated[str, typer.Option("--reloc-method", help="With --resume: coarse search 'correlative' (2D, default) or 'fpfh' (FPFH + RANSAC per keyframe, ~10x slower).")] = "correlative",
     reloc_attempts: Annotated[int, typer.Option("--reloc-attempts", help="With --resume: probes (every 0.5 m / 30 deg of travel) before giving up.", min=1)] = 5,
+    auto: Annotated[bool, typer.Option("--auto/--no-auto", help="Choose the front end and topics from the log's sensors when the configured ones are not in it (--no-auto: the config as it is).")] = True,
     config: ConfigOpt = None,
 ) -> None:
     """Run odometry, pose graph, loop closures and object fusion over a log and write a map folder.
@@ -37,6 +38,12 @@ def map_log(
     The folder holds trajectory.tum, pose_graph.npz, map.pgm + map.yaml (Nav2 map_server),
     scene_graph.json, config.resolved.yaml, map.png and summary.json; it is swapped in as one
     unit, so an interrupted run leaves the previous map intact.
+
+    Without -c the sensors come from the log when the configured ones (the AI Worker's
+    /scan_left + /scan_right) are not in it: its LaserScans, else a PointCloud2, else a depth
+    camera, plus its odometry; one line on stderr says what was chosen and why (when it differs
+    from the config or something is missing), summary.json records it ("autoconfig") and
+    config.resolved.yaml holds the chosen topics. Values set with -c or MAPG_* are never changed.
 
     Examples:
 
@@ -46,7 +53,7 @@ def map_log(
 
       mapg map logs/default.mcap --start 40 --resume maps/first --out maps/first
 
-      mapg map cache/logs/intel.mcap --out maps/intel -c configs/mapping_intel.yaml
+      mapg map cache/logs/intel.mcap --out maps/intel   # or -c configs/mapping_intel.yaml
 
       mapg map cache/logs/s7_full.mcap --out maps/s7 --frontend lidar3d -c configs/mapping_lidar3d.yaml
     """
@@ -68,6 +75,12 @@ def map_log(
     if initial_pose is not None and resume is None:
         cfg.mapping.start_pose = _parse_initial_pose(initial_pose)
     size = check_mcap_file(log)
+    calibration = load_calibration(cfg.robot.id)
+    choice = None
+    if auto:
+        cfg, calibration, choice = _autoconfigure(log, cfg, calibration, frontend is not None)
+        if not choice.kept or choice.notes:  # the configured sensors all there, nothing to say: as without auto
+            err_console.print(choice.summary, highlight=False, markup=False, soft_wrap=True)
     saved, mapper_kw = None, {}
     if resume is not None:
         if reloc_method not in ("correlative", "fpfh"):
@@ -76,7 +89,7 @@ def map_log(
         from mapg_robot.mapping.relocalize import RelocalizeConfig
 
         mapper_kw["relocalize"] = RelocalizeConfig(method=reloc_method, max_attempts=reloc_attempts)
-    mapper = Mapper(cfg, load_calibration(cfg.robot.id), **mapper_kw)
+    mapper = Mapper(cfg, calibration, **mapper_kw)
     t0 = time.perf_counter()
     try:
         first_ns, last_ns, truncated = _feed(log, mapper, start, end)
@@ -100,6 +113,7 @@ def map_log(
         "loop_closures_rejected": sum(not lc.accepted for lc in closures),
         "mapper": vars(mapper.stats), "frontend_stats": dict(vars(mapper.frontend.stats)),
         "truncated": str(truncated) if truncated else None,
+        "autoconfig": choice.as_dict() if choice is not None else {"enabled": False},
     }
     if saved is not None:
         summary.update(_resume_summary(resume, saved, mapper))
@@ -135,6 +149,23 @@ def map_log(
     console.print(table)
     if truncated is not None:
         raise truncated
+
+
+def _autoconfigure(log: Path, cfg, calibration, frontend_given: bool):
+    """(config, calibration, SensorChoice) from the log's sensors (mapping/autoconfig.py); the user's
+    values (YAML, MAPG_*, --frontend) stand."""
+    from mapg_robot.errors import MapgError
+    from mapg_robot.mapping.autoconfig import choose_sensors, explicit_paths, inspect_log
+
+    explicit = explicit_paths(cfg) | ({"mapping.odom.frontend"} if frontend_given else set())
+    sensors = inspect_log(log)
+    try:
+        choice = choose_sensors(sensors, cfg, explicit=explicit, calibration=calibration)
+    except MapgError as exc:
+        if str(exc).endswith("no range sensor"):
+            raise MapgError(f"cannot map {log}, it has no usable scans: {exc}") from None
+        raise
+    return choice.config, choice.calibration(calibration), choice
 
 
 def _parse_initial_pose(text: str) -> tuple[float, float, float]:

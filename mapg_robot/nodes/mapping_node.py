@@ -106,8 +106,13 @@ def planar_pose_in_map(T_map_odom: np.ndarray, pose_odom: Any, stamp_ns: int, fr
 class MappingNode(Node):
     """See the module docstring. `start()` it, feed the bus, read `status()`; `close()` ends it."""
 
-    def __init__(self, cfg, bus=None, calibration=None, mapper: Mapper | None = None):
+    def __init__(self, cfg, bus=None, calibration=None, mapper: Mapper | None = None, auto: bool = True,
+                 auto_wait_s: float = 3.0):
+        """`auto` (without a given `mapper`): at start-up, the sensors the bus carries choose the front end
+        and its topics when the configured ones are not advertised (mapping/autoconfig.py, as `mapg map`
+        does with a log's); waits at most `auto_wait_s` for publishers and as long for first samples."""
         nc = cfg.mapping_node
+        auto = auto and mapper is None
         if mapper is None:  # before the bus opens: a bad calibration or config leaves nothing behind
             from mapg_robot.calibration import load_calibration
 
@@ -115,6 +120,13 @@ class MappingNode(Node):
         self.mapper = mapper
         self.inputs = input_topics(cfg, mapper)
         super().__init__("mapping", bus=bus, bus_config=cfg.bus, status_topic=nc.status_topic, status_hz=nc.status_hz)
+        self.autoconfig = None  # the SensorChoice made at start-up (its one-line summary is logged)
+        if auto:
+            from mapg_robot.mapping.autoconfig import configure_live
+
+            cfg, chosen, self.autoconfig = configure_live(cfg, self.bus, calibration, auto_wait_s)
+            if chosen is not None:
+                self.mapper, self.inputs = chosen, input_topics(cfg, chosen)
         self.cfg, self.nc, self.frames = cfg, nc, cfg.robot.frames
         self.odom_topic = cfg.robot.topics.odom
         self.queue = WorkQueue(nc.queue_max_messages, int(nc.queue_max_mb * 1e6))
