@@ -1,11 +1,15 @@
-"""Room segmentation of synthetic grids (doorway, furniture, corridor) and room labels from objects."""
+"""Room segmentation of synthetic grids (doorway, furniture, corridor, a window with a ray fan, rooms the
+robot never entered) and room labels from objects."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 
 from mapg_robot.mapping.objects import ObjectFusion
-from mapg_robot.mapping.rooms import label_rooms, segment_room_labels, segment_rooms
+from mapg_robot.mapping.rooms import label_rooms, path_cells, region_support, segment_room_labels, segment_rooms
 from mapg_robot.msgs.detections import Detection
 from mapg_robot.msgs.geometry import se2_matrix
 from mapg_robot.scenegraph.model import SceneGraph
@@ -86,3 +90,90 @@ def test_label_rooms_hallway_from_shape():
     for r in segment_rooms(g, RES, ORIGIN):
         graph.add_room(r)
     assert label_rooms(graph) == {"room_0": "hallway"}
+
+
+# ------------------------------------------------------------------ rooms need the robot's path
+def room_with_window(window_m: float = 0.8, step_deg: float = 1.0,
+                     fan_m: float = 7.0) -> tuple[np.ndarray, np.ndarray, float]:
+    """A walled 5 x 4 m room, unknown outside, with a window in its right wall: the lidar 2 m inside
+    casts rays through it (rasterised as the occupancy grid does: one cell per step along the major
+    axis), leaving a fan of free cells outside. Returns (grid, path in map, x of the wall's outer face)."""
+    pad, wall, inside = 10, 2, 40
+    W, H = int(5.0 / RES) + 2 * pad + int(fan_m / RES) + 10, int(4.0 / RES) + 2 * pad + 120
+    g = np.full((H, W), -1, dtype=np.int8)
+    r0, r1, c0, c1 = 60 + pad, 60 + pad + int(4.0 / RES), pad, pad + int(5.0 / RES)
+    g[r0:r1, c0:c1] = 100
+    g[r0 + wall:r1 - wall, c0 + wall:c1 - wall] = 0
+    cy, hw = (r0 + r1) // 2, int(window_m / RES) // 2
+    g[cy - hw:cy + hw, c1 - wall:c1] = 0  # glass: the rays pass
+    src = np.array([cy, c1 - inside], dtype=float)
+    half = np.degrees(np.arctan2(hw, inside))
+    for a in np.radians(np.arange(-half, half + 1e-9, step_deg)):
+        d = (inside + fan_m / RES) * np.array([np.sin(a), np.cos(a)])
+        n = int(np.ceil(np.abs(d).max())) + 1
+        rc = np.floor(src + 0.5 + d * np.linspace(0, 1, n)[:, None]).astype(int)
+        rc = rc[(rc[:, 0] >= 0) & (rc[:, 0] < H) & (rc[:, 1] >= 0) & (rc[:, 1] < W)]
+        hit = g[rc[:, 0], rc[:, 1]] == 100
+        rc = rc[: np.argmax(hit)] if hit.any() else rc
+        g[rc[:, 0], rc[:, 1]] = 0
+    path = np.array([xy(c1 - inside, cy), xy(c0 + 30, cy), xy(c0 + 30, cy + 20)])
+    return g, path, xy(c1, 0)[0] - 0.5 * RES
+
+
+@pytest.mark.parametrize("step_deg", [0.25, 1.0, 2.5])  # a dense fan (its own region) ... single rays
+def test_free_space_seen_through_a_window_is_no_room(step_deg):
+    g, path, x_wall = room_with_window(step_deg=step_deg)
+    before = segment_rooms(g, RES, ORIGIN)  # without the path: the fan is a room, or the room reaches into it
+    assert len(before) == 2 or max(r.polygon[:, 0].max() for r in before) > x_wall + 1.0
+    rooms = segment_rooms(g, RES, ORIGIN, path_xy=path)
+    assert len(rooms) == 1
+    assert rooms[0].polygon[:, 0].max() < x_wall + 0.1  # nothing of it outside the wall
+    assert 15.0 < rooms[0].area_m2 < 20.0  # ~ 4.8 x 3.8 m
+
+
+def test_window_fan_support_values():
+    g, path, _ = room_with_window(step_deg=0.25)
+    labels = segment_room_labels(g, RES)
+    support = region_support(labels, g, RES, path_cells(path, RES, ORIGIN, g.shape))
+    inside, outside = sorted(support.values(), key=lambda v: -v["keyframes"])
+    assert inside["room"] and inside["keyframes"] == 3 and np.isnan(inside["open_boundary"])
+    assert not outside["room"] and outside["keyframes"] == 0 and outside["open_boundary"] > 0.8  # unknown around
+
+
+def test_an_unvisited_room_counts_when_walled_in_and_not_when_only_glimpsed():
+    """Decision: a room the robot never entered is still a room when its outline is walls (and the
+    door to a room it was in), i.e. seen well through the open door; one glimpsed through a door,
+    with much of its outline unknown, is not."""
+    g = apartment()
+    H, W = g.shape
+    path = np.array([xy(40, 50), xy(60, 60), xy(80, 50)])  # the left room only
+    assert len(segment_rooms(g, RES, ORIGIN, path_xy=path)) == 2
+    glimpsed = g.copy()
+    glimpsed[:, W // 2 + 40:] = -1  # the right room's far 3 m (and its outer wall) never seen
+    assert len(segment_rooms(glimpsed, RES, ORIGIN)) == 2  # without the path: still a room
+    rooms = segment_rooms(glimpsed, RES, ORIGIN, path_xy=path)
+    assert len(rooms) == 1 and rooms[0].polygon[:, 0].max() < xy(W // 2, 0)[0] + 0.1
+    path_both = np.vstack([path, [xy(W // 2 + 20, 50)]])  # the robot went in: a room again
+    assert len(segment_rooms(glimpsed, RES, ORIGIN, path_xy=path_both)) == 2
+
+
+def test_path_cells_and_an_empty_path():
+    g = apartment()
+    assert path_cells(np.array([xy(3, 7), xy(-5, 0)]), RES, ORIGIN, g.shape).tolist() == [[7, 3]]  # off-grid left out
+    assert path_cells(None, RES, ORIGIN, g.shape) is None
+    assert len(segment_rooms(g, RES, ORIGIN, path_xy=np.zeros((0, 2)))) == 2  # walled rooms need no visit
+
+
+def test_the_simulated_apartment_keeps_its_six_rooms_with_the_path():
+    """The true occupancy of logs/default.mcap and the true trajectory: the path rule changes nothing."""
+    import json
+
+    from mapg_robot.mapping.occupancy import load_map
+
+    log = Path(__file__).resolve().parent.parent / "logs" / "default"
+    view = load_map(log.with_suffix(".gt.yaml"))
+    path = np.asarray(json.loads(log.with_suffix(".gt.json").read_text())["trajectory"], dtype=float)[:, 1:3]
+    plain = segment_rooms(view.grid, view.resolution, view.origin_xy)
+    rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, path_xy=path)
+    assert len(rooms) == len(plain) == 6
+    assert [round(r.area_m2, 1) for r in rooms] == [round(r.area_m2, 1) for r in plain]

@@ -152,6 +152,23 @@ class RoomSegmentationConfig(_Strict):
     speck_max_area_m2: float = Field(0.05, ge=0, description="Isolated non-free specks up to this size count as floor")
     min_room_area_m2: float = Field(2.0, ge=0, description="Smaller regions join a neighbour or are dropped")
     polygon_tolerance_m: float = Field(0.1, ge=0, description="Douglas-Peucker tolerance of room outlines")
+    # with the robot's path (keyframe positions) given: which regions are rooms at all
+    path_min_keyframes: int = Field(1, ge=1, description="A region holding this many keyframe positions is a room "
+                                                         "(the robot was in it)")
+    unvisited_max_open_boundary: float = Field(0.15, ge=0, le=1,
+                                               description="A region the path never entered is a room only when at "
+                                                           "most this share of its outline faces unknown or stray free "
+                                                           "cells (the rest: walls or other rooms)")
+    unvisited_min_solid_fraction: float = Field(0.8, ge=0, le=1,
+                                                description="... and at least this share of its free cells is solid "
+                                                            "free space, not thin ray fans (through a window)")
+    solid_radius_m: float = Field(0.15, gt=0, description="Free cells covered by a free disk of this radius are solid")
+    stray_min_open_boundary: float = Field(0.5, ge=0, le=1,
+                                           description="Before merging, an unvisited region with more of its outline "
+                                                       "open than this is stray free space and joins no room")
+    outline_wall_tolerance_m: float = Field(0.1, ge=0, le=0.5,
+                                            description="Outline cells this close to an occupied cell count as wall "
+                                                        "(the gaps between a wall's hits)")
 
 
 class MappingMapsConfig(_Strict):

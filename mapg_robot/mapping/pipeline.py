@@ -368,7 +368,8 @@ class Mapper:
         self.fusion.relocate(poses)
         self.occupancy.rebuild(poses)
         view = self.occupancy.view()
-        rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms)
+        rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms,
+                              path_xy=np.array([kf.T_map_base[:2, 3] for kf in self.pose_graph.keyframes]))
         if self.saved_objects is not None:
             graph = self.saved_objects.scene_graph(self.fusion, rooms, view, self.cfg.mapping.near_m)
         else:
@@ -411,7 +412,8 @@ class Mapper:
         if isinstance(rooms, list):
             self._rooms = rooms
         elif rooms or self._rooms is None:
-            self._rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms)
+            self._rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms,
+                                        path_xy=np.array([kf.T_map_base[:2, 3] for kf in self.pose_graph.keyframes]))
         base = self.base_graph.copy() if self.base_graph is not None else None
         rooms_now = [RoomNode(r.id, r.label, r.polygon.copy()) for r in self._rooms]  # labelling edits them
         graph = self.fusion.to_scene_graph(rooms_now, view, graph=base, near_m=self.cfg.mapping.near_m)
