@@ -71,6 +71,143 @@ def test_work_queue_drops_oldest_and_counts_per_key():
     assert q.get(0.0)[0] == "bigger" and q.bytes == 0
 
 
+def _raw(topic: str, msgtype: str, stamp_ns: int, size: int = 0):
+    """A QueuedSample whose CDR holds only what the queue reads: encapsulation + header stamp."""
+    import struct
+
+    from mapg_robot.bus.types import SampleInfo
+    from mapg_robot.nodes.base import QueuedSample
+
+    cdr = b"\x00\x01\x00\x00" + struct.pack("<iI", *divmod(stamp_ns, 10**9)) + bytes(max(0, size - 12))
+    return QueuedSample(topic, msgtype, cdr, SampleInfo(topic, None, time.time_ns(), cdr))
+
+
+def _drain(q) -> list[tuple[str, int]]:
+    from mapg_robot.nodes.mapping_node import cdr_stamp_ns
+
+    out = []
+    while (got := q.get(0.0)) is not None:
+        out.append((got[0].topic, cdr_stamp_ns(got[0].cdr, got[0].msgtype)))
+    return out
+
+
+def test_cdr_stamp_ns_reads_the_header_without_decoding():
+    from mapg_robot.logio.reader import read_messages
+    from mapg_robot.msgs.typestore import deserialize
+    from mapg_robot.nodes.mapping_node import cdr_stamp_ns, header_stamp_ns
+
+    seen = {}
+    for m in read_messages(LOG):
+        seen.setdefault(m.topic, m)
+    for m in seen.values():
+        got = cdr_stamp_ns(m.cdr, m.msgtype)
+        assert got == (None if m.msgtype.startswith(("tf2_msgs", "rosgraph")) else header_stamp_ns(deserialize(m.cdr, m.msgtype)))
+    assert {m.msgtype for m in seen.values() if cdr_stamp_ns(m.cdr, m.msgtype)} >= {
+        "sensor_msgs/msg/LaserScan", "nav_msgs/msg/Odometry", "sensor_msgs/msg/Image", "vision_msgs/msg/Detection3DArray"}
+
+
+def test_input_queue_drops_the_oldest_scans_never_tf_static_and_keeps_the_odometry():
+    from mapg_robot.nodes.mapping_node import LASER, ODOM, TF, InputQueue
+
+    ms = 10**6
+    q = InputQueue(max_sensor=4, odom={"/odom"}, keep={"/tf_static"})
+    q.put(_raw("/tf_static", TF, 0), key="/tf_static")
+    for i in range(10):  # the mapper is stuck: 10 scans and 10 odometry samples arrive
+        q.put(_raw("/scan", LASER, 100 * ms * i), key="/scan")
+        q.put(_raw("/odom", ODOM, 100 * ms * i + 50 * ms), key="/odom")
+    assert q.stats.dropped == 6 and q.stats.dropped_per_key == {"/scan": 6} and len(q) == 15
+    assert q.received() == {"/scan": 900 * ms, "/odom": 950 * ms}
+    expected = ([("/tf_static", None)] + [("/odom", 100 * ms * i + 50 * ms) for i in range(6)]
+                + [x for i in range(6, 10) for x in (("/scan", 100 * ms * i), ("/odom", 100 * ms * i + 50 * ms))])
+    assert _drain(q) == expected  # arrival order across the classes; the four newest scans
+    assert q.stats.popped == 15 and q.bytes == 0 and q.keys_active(0.0) == set()
+
+    q = InputQueue(max_sensor=100, max_odom=3, odom={"/odom"})  # /odom bounded on its own
+    for i in range(5):
+        q.put(_raw("/odom", ODOM, i), key="/odom")
+        q.put(_raw("/scan", LASER, i), key="/scan")
+    assert q.stats.dropped_per_key == {"/odom": 2} and [s for t, s in _drain(q) if t == "/odom"] == [2, 3, 4]
+
+    q = InputQueue(max_sensor=100, max_bytes=100)  # and by bytes (camera images are big)
+    for i in range(5):
+        q.put(_raw("/image", "sensor_msgs/msg/Image", i, size=30), size_bytes=30, key="/image")
+    assert len(q) == 3 and q.bytes == 90 and q.stats.dropped_per_key == {"/image": 2}
+
+
+@pytest.mark.parametrize("rate", [1.0, 8.0])
+def test_input_queue_drops_scans_max_lag_old_in_sensor_and_wall_time(rate):
+    """Live (rate 1) a sample max_lag_s behind its topic's newest has waited as long and goes; a
+    log replayed 8x faster is not thinned by its compressed sensor time. A fake clock: no sleeps."""
+    from mapg_robot.nodes.mapping_node import IMAGE, LASER, InputQueue
+
+    now = [0.0]
+    q = InputQueue(max_sensor=10_000, max_lag_s=1.0, clock=lambda: now[0])
+    t0, offset = 1_700_000_000 * 10**9, 1000 * 10**9  # the camera's clock is 1000 s off: staleness is per topic
+    for i in range(51):  # 5 s of sensor time at 10 Hz; nothing is taken out
+        now[0] = i * 0.1 / rate
+        q.put(_raw("/scan", LASER, t0 + i * 10**8), key="/scan")
+        q.put(_raw("/cam", IMAGE, t0 + offset + i * 10**8), key="/cam")
+    got = _drain(q)
+    if rate == 1.0:
+        assert [s - t0 for t, s in got if t == "/scan"] == [i * 10**8 for i in range(40, 51)]  # the last second
+        assert len([t for t, _ in got if t == "/cam"]) == 11
+        assert q.stats.dropped_per_key == {"/scan": 40, "/cam": 40}
+    else:  # waited at most 0.625 s of wall time: none dropped
+        assert len(got) == 102 and q.stats.dropped == 0
+
+
+def test_mapping_node_lag_status_and_drops_without_the_bus_flowing(loopback_endpoint):
+    """Log samples put straight into the node's queue (as its callbacks do), the worker's steps run
+    by hand: lag in sensor time turns the status ERROR, then OK-ish once mapped, WARN when behind."""
+    from mapg_robot.bus.types import SampleInfo
+    from mapg_robot.calibration import load_calibration
+    from mapg_robot.config.app import load_config
+    from mapg_robot.config.bus import BusConfig
+    from mapg_robot.logio.reader import read_messages
+    from mapg_robot.mapping.pipeline import Mapper
+    from mapg_robot.nodes.base import ERROR, WARN, QueuedSample
+    from mapg_robot.nodes.mapping_node import MappingNode
+
+    cfg = load_config(None, environ={})
+    cfg.bus = BusConfig(listen=[loopback_endpoint], multicast_scouting=False, domain_id=31, node_name="mapping")
+    cfg.mapping_node.queue_max_messages = 40
+    node = MappingNode(cfg, mapper=Mapper(cfg, load_calibration(cfg.robot.id)))  # a given mapper: no auto-selection
+    try:
+        log = list(read_messages(LOG, set(node.inputs)))
+        t0 = log[0].log_time_ns
+
+        def window(after_s: float, t_end_s: float) -> list:
+            return [m for m in log if after_s < (m.log_time_ns - t0) * 1e-9 <= t_end_s]
+
+        def put_until(t_end_s: float, after_s: float = -1.0) -> None:
+            for m in window(after_s, t_end_s):  # what the Zenoh callbacks would enqueue
+                info = SampleInfo(m.topic, None, time.time_ns(), m.cdr)
+                node.queue.put(QueuedSample(m.topic, m.msgtype, m.cdr, info), len(m.cdr), m.topic)
+
+        def run_worker() -> None:
+            while (got := node.queue.get(0.0)) is not None:
+                node._decode(got[0])
+            for sample, msg in node.reorder.flush():
+                node._feed(sample, msg)
+
+        put_until(15.0)  # the mapper has not taken anything for 15 s of sensor time
+        st = node.status()
+        assert st.level == ERROR and "behind" in st.message and st.values["lag_s"] > 10.0, st
+        dropped = st.values["dropped_per_topic"]
+        assert dropped and "/odom" not in dropped and "/tf_static" not in dropped and set(dropped) <= set(node.inputs)
+        n_odom = sum(m.topic == "/odom" for m in window(-1.0, 15.0))
+        assert st.values["queue_depth"] == 40 + n_odom + 1  # the newest 40 sensor samples, all /odom, /tf_static
+        run_worker()
+        st = node.status()
+        assert st.values["lag_s"] == 0.0 and st.level != ERROR and node.errors == 0, st
+        assert node.per_topic["/odom"] == n_odom and node.per_topic["/tf_static"] == 1  # none of them dropped
+        put_until(20.0, after_s=15.0)  # 5 s more waiting: behind, but under lag_error_s
+        st = node.status()
+        assert st.level == WARN and "behind" in st.message and 2.0 < st.values["lag_s"] < 10.0, st
+    finally:
+        node.close()
+
+
 def test_timer_counts_the_ticks_an_overrunning_call_covers():
     stop = threading.Event()
     calls = []

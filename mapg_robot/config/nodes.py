@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 class _Strict(BaseModel):
@@ -32,9 +32,23 @@ class MappingNodeConfig(_Strict):
                            description="Zenoh queryable answering the whole graph (mapg-scene-graph/1 JSON)")
     status_topic: str = Field("/mapg/mapping/status", description="diagnostic_msgs/DiagnosticArray of the node")
     status_hz: float = Field(1.0, gt=0, le=50)
-    queue_max_messages: int = Field(20000, ge=10, le=10_000_000,
-                                    description="Messages waiting for the mapping thread before the oldest are dropped")
+    queue_max_messages: int = Field(5000, ge=10, le=10_000_000,
+                                    description="Sensor samples (scans, clouds, images, detections) waiting for the "
+                                                "mapping thread before the oldest are dropped")
     queue_max_mb: float = Field(1024.0, gt=0, le=65536, description="Same bound in megabytes of CDR (camera images are big)")
+    queue_max_lag_s: float | None = Field(30.0, gt=0, le=3600,
+                                          description="Waiting sensor samples this old are dropped, oldest first: "
+                                                      "this much sensor time behind the newest of their topic and "
+                                                      "as long waiting (a log replayed faster than recorded is not "
+                                                      "thinned); None: only the bounds above")
+    queue_max_odom_messages: int = Field(100_000, ge=10, le=10_000_000,
+                                         description="/odom samples waiting beyond this drop the oldest; bounded apart "
+                                                     "from the scans (which go first) so the odometry stays complete; "
+                                                     "/tf_static is never dropped")
+    lag_warn_s: float = Field(2.0, gt=0, le=3600,
+                              description="Status WARN while the lag (newest received stamp - newest mapped stamp, "
+                                          "sensor time) exceeds this")
+    lag_error_s: float = Field(10.0, gt=0, le=3600, description="Status ERROR while the lag exceeds this")
     reorder_window_s: float = Field(10.0, ge=0, le=60,
                                     description="Feed samples in header-stamp order, waiting for a lagging topic up to "
                                                 "this much sensor time (s); Zenoh orders per topic only")
@@ -46,6 +60,12 @@ class MappingNodeConfig(_Strict):
     rebuild_tol_m: float = Field(0.02, ge=0, le=1.0,
                                  description="Re-integrate the occupancy grid once a keyframe moved more than this (m)")
     rebuild_tol_deg: float = Field(0.3, ge=0, le=10.0, description="Same for keyframe yaw (degrees)")
+
+    @model_validator(mode="after")
+    def _lag_levels(self) -> "MappingNodeConfig":
+        if not self.lag_warn_s < self.lag_error_s:
+            raise ValueError("mapping_node.lag_warn_s must be below lag_error_s")
+        return self
 
 
 

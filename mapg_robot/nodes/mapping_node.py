@@ -4,6 +4,11 @@ Inputs (per `mapping.odom.frontend`): the 2D scans (`robot.lidars_2d` or
 `mapping.odom.scan2d.topics`), the 3D lidar (`robot.lidar_3d.topic`) or the RGB-D camera
 (`robot.camera`), plus /odom, /tf_static and the detections. Zenoh callbacks only enqueue raw
 CDR; ONE worker thread decodes and feeds `Mapper` (which is not thread-safe) in arrival order.
+The input queue (`InputQueue`) is bounded: when the mapper falls behind, the OLDEST sensor samples
+(scans, clouds, images, detections) are dropped (count, bytes, `queue_max_lag_s` of sensor time),
+/odom is bounded apart (`queue_max_odom_messages`) and /tf_static never dropped; drops are counted
+per topic. The status reports the lag (newest received header stamp - newest mapped stamp, in
+sensor time) and turns WARN above `lag_warn_s`, ERROR above `lag_error_s`.
 
 Outputs (`mapping_node` config):
 - `/map` nav_msgs/OccupancyGrid (frame `map`) at `map_hz`, republished even when unchanged so
@@ -21,7 +26,9 @@ from __future__ import annotations
 
 import json
 import logging
+import itertools
 import math
+import struct
 import threading
 import time
 from collections import deque
@@ -39,7 +46,7 @@ from mapg_robot.msgs.typestore import deserialize, msg_class, serialize
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus, QueuedSample
 from mapg_robot.nodes.graph_delta import make_delta
 from mapg_robot.nodes.reorder import StampReorder
-from mapg_robot.nodes.work import WorkQueue
+from mapg_robot.nodes.work import QueueStats
 from mapg_robot.scenegraph import io as sg_io
 from mapg_robot.scenegraph.model import SceneGraph
 
@@ -51,6 +58,9 @@ ODOM, TF = "nav_msgs/msg/Odometry", "tf2_msgs/msg/TFMessage"
 DETECTIONS = "vision_msgs/msg/Detection3DArray"
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
 ERROR_HOLD_S = 10.0  # the status stays ERROR this long after the newest error
+DROP_HOLD_S = 10.0  # ... and WARN this long after the newest dropped input
+#: types that begin with a std_msgs/Header: their stamp is at a fixed CDR offset
+HEADER_FIRST = frozenset({LASER, CLOUD, IMAGE, INFO, ODOM, DETECTIONS})
 
 
 def input_topics(cfg, mapper: Mapper) -> dict[str, str]:
@@ -103,6 +113,135 @@ def planar_pose_in_map(T_map_odom: np.ndarray, pose_odom: Any, stamp_ns: int, fr
     return msg_class("geometry_msgs/msg/PoseStamped")(header=header(stamp_ns, frame_id), pose=pose)
 
 
+def cdr_stamp_ns(cdr: bytes, msgtype: str) -> int | None:
+    """The header stamp of a CDR sample whose type begins with a std_msgs/Header, without decoding
+    it (int32 sec, uint32 nanosec right after the 4-byte encapsulation header); None otherwise."""
+    if msgtype not in HEADER_FIRST or len(cdr) < 12:
+        return None
+    sec, nsec = struct.unpack_from("<iI" if cdr[1] & 1 else ">iI", cdr, 4)  # encapsulation 0x0001: little-endian
+    return sec * 1_000_000_000 + nsec
+
+
+class InputQueue:
+    """The mapping node's input queue: Zenoh callbacks (any thread) -> the worker, in arrival order.
+
+    `put` never blocks. One FIFO per topic; topics fall in three classes, bounded apart:
+    - sensor streams (all but `odom` and `keep`): at most `max_sensor` samples and `max_bytes` of
+      CDR together, and none `max_lag_s` old: that much sensor time behind the newest sample of
+      its own topic AND as long waiting here (the two agree live; a log replayed faster than it
+      was recorded is not thinned by its compressed sensor time); beyond, the OLDEST are
+      dropped (fresh data wins, as with ROS keep-last);
+    - `odom` topics: at most `max_odom` samples each, so the odometry between the scans that
+      stay is complete;
+    - `keep` topics (/tf_static): never dropped.
+    Drops are counted per topic (`stats.dropped_per_key`). Header stamps are read from the CDR at
+    `put` (`cdr_stamp_ns`); `received()` is the newest per topic, for the node's lag. The worker
+    uses it as a WorkQueue (`get`, `keys_active`, `stats`, `last_put_s`).
+    """
+
+    def __init__(self, max_sensor: int, max_bytes: int | None = None, max_odom: int = 100_000,
+                 max_lag_s: float | None = None, odom: set[str] | frozenset = frozenset(),
+                 keep: set[str] | frozenset = frozenset(), clock=time.monotonic):
+        if max_sensor < 1 or max_odom < 1:
+            raise ValueError("an InputQueue needs room for at least one sample of each class")
+        self.max_sensor, self.max_odom = int(max_sensor), int(max_odom)
+        self.max_bytes = None if max_bytes is None else int(max_bytes)
+        self.max_lag_ns = None if max_lag_s is None else int(max_lag_s * 1e9)
+        self.odom, self.keep = frozenset(odom), frozenset(keep)
+        self._clock = clock  # time.monotonic, or a test's
+        self.stats = QueueStats()
+        self._fifo: dict[str, deque[tuple]] = {}  # topic -> (seq, t_put, size, stamp_ns, item)
+        self._len = self._sensor_len = self._bytes = self._sensor_bytes = 0
+        self._seq = itertools.count()
+        self._cond = threading.Condition()
+        self._received_ns: dict[str, int] = {}
+        self.first_ns: int | None = None  # the first header stamp received (of a sensor or odom topic)
+        self.last_put_s = 0.0  # time.monotonic() of the newest put (0 = never)
+        self.last_drop_s = 0.0  # ... of the newest drop
+        self.last_put_by_key: dict[str, float] = {}
+
+    def __len__(self) -> int:
+        return self._len
+
+    @property
+    def bytes(self) -> int:
+        return self._bytes
+
+    def received(self) -> dict[str, int]:
+        """{topic: newest header stamp received (ns)} of the stamped sensor and odom topics."""
+        with self._cond:
+            return dict(self._received_ns)
+
+    def _sensor(self, key: str) -> bool:
+        return key not in self.keep and key not in self.odom
+
+    def put(self, item: Any, size_bytes: int = 0, key: str = "") -> None:
+        now, size = self._clock(), int(size_bytes)
+        stamp = cdr_stamp_ns(item.cdr, item.msgtype) if isinstance(item, QueuedSample) else None
+        sensor = self._sensor(key)
+        with self._cond:
+            q = self._fifo.setdefault(key, deque())
+            q.append((next(self._seq), now, size, stamp, item))
+            self._len += 1
+            self._bytes += size
+            self.stats.pushed += 1
+            if stamp and key not in self.keep:
+                self._received_ns[key] = max(self._received_ns.get(key, stamp), stamp)
+                self.first_ns = stamp if self.first_ns is None else self.first_ns
+            if sensor:
+                self._sensor_len += 1
+                self._sensor_bytes += size
+                while q and self.max_lag_ns is not None and self._stale(q[0], stamp, now):
+                    self._drop(key, now)  # fell behind its own topic's newest sample, and waited as long
+                while self._sensor_len > self.max_sensor or (
+                        self.max_bytes is not None and self._sensor_bytes > self.max_bytes and self._sensor_len > 1):
+                    self._drop(min((k for k, d in self._fifo.items() if d and self._sensor(k)),
+                                   key=lambda k: self._fifo[k][0][0]), now)  # the oldest sensor sample
+            elif key in self.odom:
+                while len(q) > self.max_odom:
+                    self._drop(key, now)
+            self.stats.max_depth = max(self.stats.max_depth, self._len)
+            self.last_put_s = self.last_put_by_key[key] = now
+            self._cond.notify()
+
+    def _stale(self, entry: tuple, newest_ns: int | None, now: float) -> bool:
+        old_ns, t_put = entry[3], entry[1]
+        return bool(old_ns and newest_ns and old_ns < newest_ns - self.max_lag_ns
+                    and (now - t_put) * 1e9 >= self.max_lag_ns)
+
+    def _pop(self, key: str) -> tuple:
+        entry = self._fifo[key].popleft()
+        self._len -= 1
+        self._bytes -= entry[2]
+        if self._sensor(key):
+            self._sensor_len -= 1
+            self._sensor_bytes -= entry[2]
+        return entry
+
+    def _drop(self, key: str, now: float) -> None:
+        self._pop(key)
+        st = self.stats
+        st.dropped += 1
+        st.dropped_per_key = {**st.dropped_per_key, key: st.dropped_per_key.get(key, 0) + 1}  # copy: status reads it
+        self.last_drop_s = now
+
+    def get(self, timeout_s: float) -> tuple[Any, float] | None:
+        """(item, seconds it waited) of the oldest waiting sample, or None after `timeout_s`."""
+        with self._cond:
+            if not self._len and not self._cond.wait_for(lambda: self._len > 0, timeout_s):
+                return None
+            key = min((k for k, d in self._fifo.items() if d), key=lambda k: self._fifo[k][0][0])
+            _, t_put, _, _, item = self._pop(key)
+            self.stats.popped += 1
+        return item, self._clock() - t_put
+
+    def keys_active(self, within_s: float) -> set[str]:
+        """Keys with samples still waiting here or a put within the last `within_s` seconds."""
+        now = self._clock()
+        with self._cond:
+            return {k for k, t in self.last_put_by_key.items() if now - t < within_s or self._fifo.get(k)}
+
+
 class MappingNode(Node):
     """See the module docstring. `start()` it, feed the bus, read `status()`; `close()` ends it."""
 
@@ -129,22 +268,27 @@ class MappingNode(Node):
                 self.mapper, self.inputs = chosen, input_topics(cfg, chosen)
         self.cfg, self.nc, self.frames = cfg, nc, cfg.robot.frames
         self.odom_topic = cfg.robot.topics.odom
-        self.queue = WorkQueue(nc.queue_max_messages, int(nc.queue_max_mb * 1e6))
+        self.queue = InputQueue(nc.queue_max_messages, int(nc.queue_max_mb * 1e6), nc.queue_max_odom_messages,
+                                nc.queue_max_lag_s, odom={t for t, m in self.inputs.items() if m == ODOM},
+                                keep={t for t, m in self.inputs.items() if m == TF})
         ordered = [t for t, m in self.inputs.items() if m not in (TF, DETECTIONS)]  # the streams the front end pairs
         self.reorder = StampReorder(ordered, nc.reorder_window_s)
         self.processed = self.decode_errors = self.errors = 0
         self.per_topic: dict[str, int] = {}
         self.last_error: str | None = None
         self.last_error_s = 0.0
-        self.lag_s = self.max_lag_s = 0.0
-        self.lags_s: deque[float] = deque(maxlen=200_000)  # receipt -> mapper, per message (for report())
+        self.wait_s = self.max_wait_s = 0.0  # wall time from receipt to the mapper, of the newest fed sample
+        self.lags_s: deque[float] = deque(maxlen=200_000)  # the same per message (for report())
+        self.max_lag_s = 0.0  # the largest lag (sensor time) a status saw
         self.clock_ns = 0  # newest sensor stamp seen
+        self._mapped_ns: dict[str, int] = {}  # newest header stamp fed to the mapper, per stamped input
         self.version = 0
         self.snapshot_s: list[float] = []  # wall time of each published snapshot
         self._lock = threading.Lock()
         self._tf: tuple[np.ndarray, int] | None = None  # (T_map_odom, newest /odom stamp)
         self._odom_stamp_ns = 0
         self._rooms_view = None  # GridView waiting for the rooms thread
+        self._rooms_path: np.ndarray | None = None  # its keyframe positions (rooms need the robot's path)
         self._rooms_ready: list | None = None  # its result, for the next snapshot
         self._rooms_wake = threading.Event()
         self._doc: dict[str, Any] | None = None
@@ -196,6 +340,7 @@ class MappingNode(Node):
                 self.map_pub.publish_cdr(self._map_cdr)  # nothing new: the same grid again, for late joiners
                 continue
             if not idle and now >= next_rooms and self._rooms_view is None and self.mapper.keyframes:
+                self._rooms_path = np.array([kf.T_map_base[:2, 3] for kf in self.mapper.pose_graph.keyframes])
                 self._rooms_view = self.mapper.occupancy.view(depth=False)  # walls: segmented on the rooms thread
                 self._rooms_wake.set()
                 next_rooms = now + nc.rooms_period_s
@@ -228,7 +373,8 @@ class MappingNode(Node):
             self._rooms_wake.clear()
             view = self._rooms_view
             try:
-                rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, self.cfg.mapping.maps.rooms)
+                rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, self.cfg.mapping.maps.rooms,
+                                      path_xy=self._rooms_path)
             except Exception as exc:  # MapgError (grid too large) or a bug: the previous rooms stay
                 if not isinstance(exc, MapgError):
                     log.exception("mapping node: room segmentation raised")
@@ -247,12 +393,14 @@ class MappingNode(Node):
         self.reorder.push(s.topic, header_stamp_ns(msg), (s, msg))
 
     def _feed(self, s: QueuedSample, msg: Any) -> None:
-        self.lag_s = max(0.0, (time.time_ns() - s.info.recv_time_ns) * 1e-9)  # receipt -> mapper
-        self.max_lag_s = max(self.max_lag_s, self.lag_s)
-        self.lags_s.append(self.lag_s)
+        self.wait_s = max(0.0, (time.time_ns() - s.info.recv_time_ns) * 1e-9)  # receipt -> mapper
+        self.max_wait_s = max(self.max_wait_s, self.wait_s)
+        self.lags_s.append(self.wait_s)
         stamp = header_stamp_ns(msg)
         if stamp:
             self.clock_ns = max(self.clock_ns, stamp)
+            if s.msgtype in HEADER_FIRST:
+                self._mapped_ns = {**self._mapped_ns, s.topic: max(self._mapped_ns.get(s.topic, stamp), stamp)}
         try:
             new = self.mapper.feed(s.topic, msg, self.clock_ns)
         except MapgError as exc:  # e.g. a missing calibration frame: say it on the status topic
@@ -356,13 +504,27 @@ class MappingNode(Node):
                 "timers": {t.name: {"runs": t.runs, "missed": t.missed, "max_run_s": round(t.max_run_s, 4)}
                            for t in self.timers}}
 
+    def lag(self) -> tuple[float, dict[str, float]]:
+        """(lag, {topic: lag}) in seconds of sensor time: newest header stamp received - newest fed
+        to the mapper (overall, and per stamped input). What was not mapped yet counts from the
+        first stamp received."""
+        received, mapped, first = self.queue.received(), self._mapped_ns, self.queue.first_ns
+        if not received or first is None:
+            return 0.0, {}
+        per = {t: round(max(0.0, (r - mapped.get(t, first)) * 1e-9), 3) for t, r in received.items()}
+        return max(0.0, (max(received.values()) - max(mapped.values(), default=first)) * 1e-9), per
+
     def status(self) -> NodeStatus:
         q = self.queue.stats
         g = self._doc or {}
+        lag_s, lag_per_topic = self.lag()
+        self.max_lag_s = max(self.max_lag_s, lag_s)
         values = {
             "msgs_per_s_in": round(self.rate_in, 1), "msgs_per_s_done": round(self.rate_done, 1),
             "processed": self.processed, "queue_depth": len(self.queue), "queue_max_depth": q.max_depth,
-            "lag_s": round(self.lag_s, 3), "max_lag_s": round(self.max_lag_s, 3), "dropped": q.dropped,
+            "lag_s": round(lag_s, 3), "max_lag_s": round(self.max_lag_s, 3), "lag_per_topic_s": lag_per_topic,
+            "wait_s": round(self.wait_s, 3), "max_wait_s": round(self.max_wait_s, 3),
+            "dropped": q.dropped, "dropped_per_topic": q.dropped_per_key,
             "held_for_order": len(self.reorder), "out_of_order": self.reorder.late,
             "out_of_order_per_topic": self.reorder.late_counts(),
             "decode_errors": self.decode_errors, "errors": self.errors, "keyframes": len(self.mapper.keyframes),
@@ -372,8 +534,16 @@ class MappingNode(Node):
         }
         if self.last_error is not None and time.monotonic() - self.last_error_s < ERROR_HOLD_S:
             return NodeStatus(ERROR, self.last_error, values)
-        if q.dropped:
-            return NodeStatus(WARN, f"dropped {q.dropped} messages: the mapping thread falls behind the sensors", values)
+        behind = f"{lag_s:.1f} s of sensor time behind the newest input"
+        if lag_s > self.nc.lag_error_s:
+            return NodeStatus(ERROR, f"mapping is {behind} (over {self.nc.lag_error_s:g} s)", values)
+        drops = ", ".join(f"{t} {n}" for t, n in sorted(q.dropped_per_key.items()))
+        if lag_s > self.nc.lag_warn_s:
+            return NodeStatus(WARN, f"mapping is {behind} (over {self.nc.lag_warn_s:g} s)"
+                              + (f"; dropped {drops}" if drops else ""), values)
+        if q.dropped and time.monotonic() - self.queue.last_drop_s < DROP_HOLD_S:
+            return NodeStatus(WARN, f"dropped {q.dropped} messages ({drops}): the mapping thread falls behind the "
+                                    "sensors", values)
         if not self.mapper.keyframes:
             return NodeStatus(WARN, f"waiting for sensor data on {', '.join(sorted(self.inputs))}", values)
         return NodeStatus(OK, "mapping", values)
