@@ -48,6 +48,18 @@ def test_map_writes_every_output_and_loads_back(short_log, tmp_path):
     assert len(graph.objects) >= 5 and graph.occupancy.pgm == "map.pgm"
     view = load_map(d / "map.yaml")
     assert view.grid.shape[0] > 20 and (view.grid == 0).sum() > 1000 and (view.grid == 100).sum() > 100
+    # trajectory.tum: a pose at every scan's header stamp (two lidars at 10 Hz for 12 s); keyframes.tum: the keyframes
+    import numpy as np
+
+    from mapg_robot.logio.reader import read_messages
+    from mapg_robot.msgs.typestore import deserialize
+
+    traj, kfs = np.loadtxt(d / "trajectory.tum"), np.loadtxt(d / "keyframes.tum")
+    assert len(kfs) == summary["keyframes"] and len(traj) >= 200 and len(traj) > 4 * len(kfs)
+    assert np.all(np.diff(traj[:, 0]) > 0) and 0.04 < np.median(np.diff(traj[:, 0])) < 0.06
+    scans = [deserialize(m.cdr, m.msgtype).header.stamp for m in read_messages(short_log, {"/scan_left", "/scan_right"})]
+    stamps = {round(s.sec + s.nanosec * 1e-9, 6) for s in scans}
+    assert {round(t, 6) for t in traj[:, 0]} <= stamps and len(traj) > 0.95 * len(stamps)
 
 
 def test_kill_at_any_moment_never_leaves_a_corrupt_map(short_log, tmp_path):

@@ -112,6 +112,7 @@ def map_log(
         "loop_closures_accepted": sum(lc.accepted for lc in closures),
         "loop_closures_rejected": sum(not lc.accepted for lc in closures),
         "mapper": vars(mapper.stats), "frontend_stats": dict(vars(mapper.frontend.stats)),
+        "pose_graph": mapper.pose_graph.stats(),
         "truncated": str(truncated) if truncated else None,
         "autoconfig": choice.as_dict() if choice is not None else {"enabled": False},
     }

@@ -17,7 +17,7 @@ from mapg_robot.scenegraph.model import OccupancyRef
 
 def write_map(out: str | Path, mapper, cfg, summary: dict[str, Any]) -> Path:
     """Everything `mapg map` promises, swapped in as one unit:
-    trajectory.tum, pose_graph.npz, map.pgm + map.yaml (Nav2), scene_graph.json,
+    trajectory.tum (a pose per scan), keyframes.tum, pose_graph.npz, map.pgm + map.yaml (Nav2), scene_graph.json,
     config.resolved.yaml, map.png, summary.json."""
     from mapg_robot.viz.map_png import render_map_png
 
@@ -30,7 +30,8 @@ def write_map(out: str | Path, mapper, cfg, summary: dict[str, Any]) -> Path:
 
     def files(d: Path) -> None:
         write_tum(d / "trajectory.tum", traj)
-        mapper.pose_graph.save(d / "pose_graph.npz")
+        write_tum(d / "keyframes.tum", mapper.keyframes_tum())
+        mapper.pose_graph.save(d / "pose_graph.npz", optimize=False)  # Mapper.finish optimised it
         mapper.occupancy.save(d / "map")
         if depth := mapper.occupancy.depth_scans():
             save_depth_scans(d / DEPTH_FILE, depth)

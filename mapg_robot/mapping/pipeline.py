@@ -21,6 +21,7 @@ from mapg_robot.errors import MapgError
 from mapg_robot.mapping.loop_closure import LoopCloser
 from mapg_robot.mapping.objects import ObjectFusion
 from mapg_robot.mapping.occupancy import OccupancyGridMap
+from mapg_robot.mapping.odometry_kiss import project_se2
 from mapg_robot.mapping.pose_graph import Keyframe, PoseGraph2D
 from mapg_robot.mapping.rooms import segment_rooms
 from mapg_robot.mapping.tf_buffer import PoseBuffer, StaticTf
@@ -116,7 +117,9 @@ class Mapper:
         self._occ_poses: dict[int, np.ndarray] = {}  # keyframe poses the occupancy grid was built with
         self._rooms: list[RoomNode] | None = None  # the last room segmentation (snapshot reuses it between runs)
         from mapg_robot.mapping.colour import ColourConfig
+        from mapg_robot.mapping.full_trajectory import StepRecorder
 
+        self.steps = StepRecorder()  # every front-end step of this run, for the full-rate trajectory
         self.colour_cfg = ColourConfig()
         self._images: dict[int, Any] = {}  # header stamp -> undecoded RGB Image (decoded only for detections)
         self._K: np.ndarray | None = None  # (3, 3) of the RGB camera, from its CameraInfo
@@ -227,7 +230,20 @@ class Mapper:
                 if kf is not None:
                     self._index_keyframe(kf)
                     new.append(kf)
+                if len(self.pose_graph.keyframes) > self.session_first_keyframe:
+                    self._record_step(s, len(self.pose_graph.keyframes) - 1)
         return new
+
+    def _record_step(self, s, kf_index: int) -> None:
+        """The step's pose at each of its scans' header stamps (what a scan's pose means to an
+        evaluator, e.g. the Freiburg relations), moved from the step's reference time (its latest
+        beam) by the wheel motion in between; at the step's own stamp without scan stamps or wheels."""
+        T = project_se2(s.T_odom_base)
+        wheel = getattr(self.frontend, "wheel", None)  # the 2D front end's planar odometry buffer
+        W_ref = wheel.at(s.stamp_ns) if s.scan_stamps_ns and wheel is not None else None
+        for h in s.scan_stamps_ns or (s.stamp_ns,):
+            W_h = wheel.at(h) if W_ref is not None and h != s.stamp_ns else None
+            self.steps.add(h, T if W_h is None else T @ np.linalg.inv(W_ref) @ W_h, kf_index)
 
     def _index_keyframe(self, kf: Keyframe) -> None:
         self._kf_stamps.append(kf.stamp_ns)
@@ -362,9 +378,10 @@ class Mapper:
         if self.relocalizer is not None and not self.relocalizer.done:
             self.relocalizer.fail(ended=True)
         self._anchor_detections(final=True)
-        poses = {kf.id: kf.T_map_base for kf in self.pose_graph.keyframes}
-        if not poses:
+        if not self.pose_graph.keyframes:
             raise MapgError("the log produced no keyframes: no usable scans reached the odometry front end")
+        self.pose_graph.optimize()  # converged, inconsistent closures out (GNC): objects and grid follow it
+        poses = {kf.id: kf.T_map_base for kf in self.pose_graph.keyframes}
         self.fusion.relocate(poses)
         self.occupancy.rebuild(poses)
         view = self.occupancy.view()
@@ -421,16 +438,20 @@ class Mapper:
         return graph
 
     def trajectory_tum(self) -> np.ndarray:
+        """(N, 8) TUM rows of a pose for every front-end step of this run (full_trajectory.py), after
+        the keyframes of the sessions before it (a resumed map keeps only their keyframes)."""
+        kfs = self.pose_graph.keyframes
+        old = self.keyframes_tum()[: self.session_first_keyframe]
+        return np.vstack([old, self.steps.tum(kfs)]) if len(self.steps) else self.keyframes_tum()
+
+    def keyframes_tum(self) -> np.ndarray:
         """(K, 8) TUM rows of the optimised keyframe poses."""
-        from scipy.spatial.transform import Rotation
+        from mapg_robot.mapping.full_trajectory import tum_rows
 
         kfs = self.pose_graph.keyframes
-        rows = np.zeros((len(kfs), 8))
-        for r, kf in zip(rows, kfs):
-            r[0] = kf.stamp_ns * 1e-9
-            r[1:4] = kf.T_map_base[:3, 3]
-            r[4:8] = Rotation.from_matrix(kf.T_map_base[:3, :3]).as_quat()
-        return rows
+        xyt = np.array([[k.T_map_base[0, 3], k.T_map_base[1, 3], math.atan2(k.T_map_base[1, 0], k.T_map_base[0, 0])]
+                        for k in kfs]).reshape(-1, 3)
+        return tum_rows(np.array([k.stamp_ns for k in kfs], dtype=np.int64), xyt)
 
 
 def _moved(T_old: np.ndarray | None, T_new: np.ndarray, tol_m: float, tol_rad: float) -> bool:

@@ -201,7 +201,6 @@ class PoseGraph2D:
         params = gtsam.GncLMParams(gtsam.LevenbergMarquardtParams())
         params.setLossType(gtsam.GncLossType.TLS)
         params.setKnownInliers([k for k, f in enumerate(self.factors) if f.kind != "loop"])
-        params.setMaxIterations(100)
         try:
             opt = gtsam.GncLMOptimizer(graph, self._current_values(), params)
             opt.setInlierCostThresholdsAtProbability(self.config.loop_closure.gnc_inlier_probability)

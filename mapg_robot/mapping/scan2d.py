@@ -163,7 +163,8 @@ class ScanMerger:
         t_abs = np.concatenate([s.stamp_ns + np.round(s.dt_s * 1e9).astype(np.int64) for s in scans])
         ref_ns = int(t_abs.max()) if t_abs.size else max(s.stamp_ns for s in scans)
         pts = np.concatenate([s.points_base for s in scans]) if t_abs.size else np.zeros((0, 3))
-        return [SensorFrame(stamp_ns=ref_ns, kind="scan2d", points_base=pts, time_s=(t_abs - ref_ns).astype(np.float64) * 1e-9)]
+        return [SensorFrame(stamp_ns=ref_ns, kind="scan2d", points_base=pts, time_s=(t_abs - ref_ns).astype(np.float64) * 1e-9,
+                            scan_stamps_ns=tuple(sorted(s.stamp_ns for s in scans)))]
 
 
 def _xy_yaw(T: np.ndarray) -> tuple[float, float, float]:
@@ -392,7 +393,7 @@ class Scan2DFrontEnd:
         self._prev_T = T
         self.stats.seconds += time.perf_counter() - t_start
         return OdometryStep(stamp_ns=frame.stamp_ns, T_odom_base=T, points_base=_voxel(pts, c.points_voxel),
-                            T_odom_base_wheel=W_ref, sigma_xyz_yaw=sigma, ok=ok)
+                            T_odom_base_wheel=W_ref, sigma_xyz_yaw=sigma, ok=ok, scan_stamps_ns=frame.scan_stamps_ns)
 
     def _fallback_sigma(self, prior: np.ndarray | None) -> np.ndarray:
         """A dead-reckoned step: the map-relative error plus the wheel error of the motion."""

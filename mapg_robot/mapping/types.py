@@ -30,6 +30,7 @@ class SensorFrame:
     depth_m: np.ndarray | None = None
     K: np.ndarray | None = None
     T_base_camera: np.ndarray | None = None
+    scan_stamps_ns: tuple[int, ...] = ()  # header stamps of the scans merged into it (2D front end)
 
 
 @dataclass
@@ -51,6 +52,7 @@ class OdometryStep:
     T_odom_base_wheel: np.ndarray | None = None
     sigma_xyz_yaw: np.ndarray = field(default_factory=lambda: np.array([0.02, 0.02, 0.02, 0.01]))
     ok: bool = True
+    scan_stamps_ns: tuple[int, ...] = ()  # the SensorFrame's scan header stamps (full-rate trajectory)
 
 
 @dataclass
