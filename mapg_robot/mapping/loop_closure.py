@@ -90,6 +90,7 @@ class LoopCloser:
         self.config = config or LoopClosureConfig()
         self.attempts = 0
         self.global_alignments = 0
+        self._places = None  # GlobalCloser (place recognition), made on first use
 
     def descriptor(self, points_base: np.ndarray) -> np.ndarray:
         c = self.config
@@ -163,7 +164,24 @@ class LoopCloser:
             if g is None:
                 return LoopClosure(i_id, j_id, lc.T_i_j, lc.fitness, lc.rmse, False, lc.reason + "; fpfh+ransac found nothing")
             lc = self._icp_and_gate(src, tgt, g, prior, c.icp_max_corr_m, travel_m, ids, "fpfh+ransac+icp")
-        if lc.accepted:  # how well the geometry pins the closure down (a corridor does not along itself)
+        return self._with_fit(lc, src, tgt)
+
+    def verify_from(self, source_j: np.ndarray, target_i: np.ndarray, init: np.ndarray, prior: np.ndarray,
+                    travel_m: float, ids: tuple[int, int], method: str) -> LoopClosure:
+        """ICP from `init` (e.g. a correlative match) with the module doc's gates against `prior`."""
+        c = self.config
+        self.attempts += 1
+        if len(source_j) < c.min_points or len(target_i) < c.min_points:
+            return LoopClosure(*ids, np.asarray(init, dtype=float), 0.0, float("inf"), False, "too few points")
+        src, tgt = _pcd(source_j).voxel_down_sample(c.voxel_m), _pcd(target_i).voxel_down_sample(c.voxel_m)
+        lc = self._icp_and_gate(src, tgt, np.asarray(init, dtype=float), np.asarray(prior, dtype=float),
+                                c.icp_max_corr_m, travel_m, ids, method)
+        return self._with_fit(lc, src, tgt)
+
+    def _with_fit(self, lc: LoopClosure, src, tgt) -> LoopClosure:
+        """An accepted closure gets its fit's covariance (a corridor does not pin it down along itself)."""
+        if lc.accepted:
+            c = self.config
             info = registration_information(np.asarray(src.points), np.asarray(tgt.points), lc.T_i_j,
                                             max_corr_m=c.icp_fine_corr_m, decorrelation_m=c.fit_decorrelation_m)
             lc.cov = info.cov if info is not None else None
@@ -251,4 +269,11 @@ class LoopCloser:
             out.append(lc)
             if lc.accepted:
                 break
+        if self.config.global_search:  # place recognition over the whole map (global_closure.py)
+            if self._places is None:
+                from mapg_robot.mapping.global_closure import GlobalCloser
+
+                self._places = GlobalCloser(self.config)
+            if not any(lc.accepted for lc in out) and j % self.config.global_every_n_keyframes == 0:
+                out += self._places.propose(self, keyframes, path_m, last_closure_path, {lc.i for lc in out})
         return out
