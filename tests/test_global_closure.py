@@ -65,3 +65,27 @@ def test_a_place_that_only_looks_alike_is_not_closed():
     kfs[-1].points_base = room_scan(0.2, 0.1, 0.5, n=360, seed=7, variant=2)
     out = LoopCloser(_cfg(exclude_recent_keyframes=41)).detect(kfs, path)
     assert not any(lc.accepted for lc in out)
+
+
+def test_a_half_circle_laser_ranks_local_candidates_by_overlap_not_by_ring_key():
+    """180-degree scans: the ring key of the same place seen facing 70 deg away differs a lot; the
+    candidate whose points overlap j's under the estimate is verified first and closes."""
+    from mapg_robot.mapping.loop_closure import sector_coverage
+
+    def half(q, seed):
+        p = room_scan(*q, n=720, seed=seed)
+        return p[p[:, 0] > 0]  # the front half: a 180-degree laser
+
+    place, revisit = (0.0, 0.0, 0.0), (0.3, 0.1, math.radians(70))
+    kfs = [_Kf(0, 0, se2_matrix(*place), half(place, 1))]
+    for k in range(1, 30):  # elsewhere: the other room, far away in the estimate too
+        kfs.append(_Kf(k, k * 2_000_000_000, se2_matrix(30.0 + k, 0.0, 0.0), half((0.5, 0.0, 0.1 * k), k + 10)))
+    kfs.append(_Kf(30, 80_000_000_000, se2_matrix(*revisit) @ se2_matrix(0.1, -0.05, 0.01), half(revisit, 99)))
+    assert sector_coverage(kfs[-1].points_base) < 0.6 < sector_coverage(room_scan(0, 0, 0))
+    closer = LoopCloser(LoopClosureConfig(exclude_recent_s=1.0, global_search=False))
+    d_ring = float(np.linalg.norm(closer.descriptor(kfs[0].points_base) - closer.descriptor(kfs[-1].points_base)))
+    path = [1.0 * k for k in range(len(kfs))]
+    cands = closer.candidates(kfs, path)
+    assert cands and cands[0][0] == 0 and d_ring > 0.5  # 0.79 here: the old 0.5 filter dropped the place
+    acc = [lc for lc in closer.detect(kfs, path) if lc.accepted]
+    assert len(acc) == 1 and acc[0].i == 0

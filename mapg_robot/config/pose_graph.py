@@ -71,6 +71,9 @@ class LoopClosureConfig(_Strict):
     descriptor_rings: int = Field(20, ge=4, le=200)
     descriptor_max_range_m: float = Field(10.0, gt=0)
     max_descriptor_distance: float = Field(0.5, gt=0, description="Reject candidates whose ring keys differ more (0 same .. ~1.4)")
+    descriptor_min_coverage: float = Field(
+        0.8, ge=0, le=1.01, description="Use the ring key only for scans covering this share of directions (a 180-degree "
+                                        "laser's changes with heading: its candidates are ranked by overlap instead)")
     use_descriptor_search: bool = Field(False, description="Also consider keyframes outside the radius with a similar ring key (needs FPFH)")
     # verification
     # place recognition over the whole map for keyframes no local candidate closed (global_closure.py)

@@ -9,7 +9,13 @@ Candidates (for the newest keyframe j, against older keyframes i):
    rotation-invariant part: the xy plane around the base is cut into `descriptor_rings` rings
    x 60 sectors out to `descriptor_max_range_m`; entry r = the fraction of sectors of ring r
    holding a point. It is unit-normalised; the distance is Euclidean (0 = same, ~1.4 = disjoint).
-   Candidates are ranked by it and the best `max_candidates` are verified.
+   The ring key is rotation-invariant only for a scan that sees all round: it is used (filter and
+   ranking) when j's points cover at least `descriptor_min_coverage` of the 60 directions. A
+   narrower scan (a 180-degree laser) sees other things at the same place when it faces another
+   way — on the fr-clinic log true revisits 2 m apart have ring keys ~1.0 apart and ICP fitness
+   0.8-0.9 — so there the candidates are ranked by overlap instead: the share of the candidate's
+   points within max(0.3 m, expected drift) of j's points, both placed by the current estimate,
+   i.e. what ICP will have to work with. The best `max_candidates` are verified.
 
 path(i..j) is the EFFECTIVE travel: min(path length from i to j, path since the last accepted
 closure + closure_slack_m), because a closure re-anchors the estimate; it sizes the search
@@ -45,6 +51,7 @@ from mapg_robot.mapping.odometry_kiss import project_se2
 from mapg_robot.mapping.types import LoopClosure
 
 _SECTORS = 60
+_MAX_OVERLAP_CHECKS = 40  # candidates (nearest first) whose overlap with the query is computed
 
 
 class KeyframeLike(Protocol):
@@ -69,6 +76,15 @@ def ring_key(points_base: np.ndarray, rings: int = 20, max_range_m: float = 10.0
     key = occ.mean(axis=1)
     n = np.linalg.norm(key)
     return key / n if n > 0 else key
+
+
+def sector_coverage(points_base: np.ndarray, sectors: int = _SECTORS) -> float:
+    """Share of the `sectors` directions around the base in which the scan has a point (1 = all round)."""
+    xy = np.asarray(points_base, dtype=float)[:, :2]
+    if len(xy) == 0:
+        return 0.0
+    s = ((np.arctan2(xy[:, 1], xy[:, 0]) + math.pi) / (2 * math.pi) * sectors).astype(int) % sectors
+    return float(np.unique(s).size) / sectors
 
 
 def _yaw(T: np.ndarray) -> float:
@@ -130,10 +146,37 @@ class LoopCloser:
         desc = np.array([keyframes[i].descriptor if keyframes[i].descriptor is not None
                          else self.descriptor(keyframes[i].points_base) for i in idx])
         d = np.linalg.norm(desc - dj, axis=1)
-        keep = d <= c.max_descriptor_distance
-        idx, d = idx[keep], d[keep]
-        order = np.argsort(d, kind="stable")[: c.max_candidates]
+        if sector_coverage(kj.points_base) >= c.descriptor_min_coverage:  # an all-round scan: the ring key holds
+            keep = d <= c.max_descriptor_distance
+            idx, d = idx[keep], d[keep]
+            rank = d
+        else:  # a 180-degree laser: its ring key changes with heading; what the two scans share decides
+            rank = -self._overlap(keyframes, kj, idx, np.maximum(0.3, np.minimum(c.expected_drift_per_m * travel[idx], 2.0)))
+        order = np.argsort(rank, kind="stable")[: c.max_candidates]
         return [(int(idx[o]), float(d[o])) for o in order]
+
+    def _overlap(self, keyframes: Sequence[KeyframeLike], kj: KeyframeLike, idx: np.ndarray, tol_m: np.ndarray) -> np.ndarray:
+        """(len(idx),) share of each candidate's points within tol_m of j's points, both placed by the
+        current estimate: how much of the same surfaces the two scans see if the estimate is right
+        (the nearest `_MAX_OVERLAP_CHECKS` candidates by position are checked, the rest count 0)."""
+        from scipy.spatial import cKDTree
+
+        xy_j = kj.points_base[:, :2] @ kj.T_map_base[:2, :2].T + kj.T_map_base[:2, 3]
+        out = np.zeros(len(idx))
+        if len(xy_j) == 0:
+            return out
+        dist = np.array([np.linalg.norm(keyframes[i].T_map_base[:2, 3] - kj.T_map_base[:2, 3]) for i in idx])
+        near = np.argsort(dist, kind="stable")[:_MAX_OVERLAP_CHECKS]
+        parts = [keyframes[idx[n]].points_base[:, :2] @ keyframes[idx[n]].T_map_base[:2, :2].T + keyframes[idx[n]].T_map_base[:2, 3]
+                 for n in near]
+        if not parts:
+            return out
+        d, _ = cKDTree(xy_j).query(np.concatenate(parts))
+        owner = np.repeat(np.arange(len(near)), [len(p) for p in parts])
+        hit = d <= tol_m[near][owner]
+        counts = np.bincount(owner, minlength=len(near))
+        out[near] = np.bincount(owner, weights=hit, minlength=len(near)) / np.maximum(counts, 1)
+        return out
 
     # -- verification ------------------------------------------------------------------------
     def target_points(self, keyframes: Sequence[KeyframeLike], i: int) -> np.ndarray:
