@@ -115,6 +115,7 @@ def map_log(
         "pose_graph": mapper.pose_graph.stats(),
         "truncated": str(truncated) if truncated else None,
         "autoconfig": choice.as_dict() if choice is not None else {"enabled": False},
+        "notes": mapper.notes(),  # what the input lacked or what was skipped, counted (design §9)
     }
     if saved is not None:
         summary.update(_resume_summary(resume, saved, mapper))
@@ -147,7 +148,11 @@ def map_log(
         r = summary["relocalization"]
         table.add_row("relocalised", f"x {r['x']:.3f} m, y {r['y']:.3f} m, yaw {r['yaw_deg']:.2f} deg "
                                      f"(probe {r['attempts']}, {r['reason']})")
+    if summary["notes"]:
+        table.add_row("notes", f"{len(summary['notes'])} (below, and in summary.json)")
     console.print(table)
+    for note in summary["notes"]:
+        err_console.print(f"note: {note}", highlight=False, markup=False, soft_wrap=True)
     if truncated is not None:
         raise truncated
 

@@ -5,6 +5,8 @@ Detections are anchored to the newest keyframe at or before their stamp through 
 odometry (T_keyframe_camera), so re-optimised keyframes carry their objects along.
 Given a saved pose graph (`mapg map --resume`), the run is a new session: relocalize.py places
 it in the saved map first, resume_objects.py fuses the saved objects with the new detections.
+A clock reset in the input (stamps going back by seconds) starts a new segment (time_jumps.py);
+`notes()` says in words what the input lacked or what was skipped, for summary.json.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from mapg_robot.mapping.odometry_kiss import project_se2
 from mapg_robot.mapping.pose_graph import Keyframe, PoseGraph2D
 from mapg_robot.mapping.rooms import segment_rooms
 from mapg_robot.mapping.tf_buffer import PoseBuffer, StaticTf
+from mapg_robot.mapping.time_jumps import ClockGuard
 from mapg_robot.msgs.detections import detection3d_array_to_list
 from mapg_robot.msgs.geometry import ns_from_stamp, transform_to_matrix
 from mapg_robot.msgs.nav import odometry_to_matrix
@@ -48,6 +51,7 @@ class MapperStats:
     colour_s: float = 0.0  # wall time spent naming colours (image decode + projection + naming)
     bad_messages: int = 0
     depth_images_bad: int = 0  # depth images the obstacle layer could not use (frame, size, decoding)
+    time_jumps: int = 0  # clock resets: each started a new segment (time_jumps.py)
     per_topic: dict[str, int] = field(default_factory=dict)
 
 
@@ -137,6 +141,10 @@ class Mapper:
             for origin, points in (depth_scans or {}).get(kf.id, []):
                 self.occupancy.add_depth(kf.id, kf.T_map_base, points, origin)
         self.session_first_keyframe = len(self._kf_stamps)  # detections anchor to this session's keyframes only
+        self._clock_first_keyframe = self.session_first_keyframe  # ... and to those of the current time base
+        fe_topics = getattr(self.frontend, "topics", None) or [getattr(self.frontend, "topic", None)]
+        odom = {cfg.robot.topics.odom, getattr(self.frontend, "odom_topic", None)}  # the clock: wheels and sensors
+        self.clock = ClockGuard({t for t in (*odom, *fe_topics) if t})
         self.relocalizer = None
         self.saved_objects = None
         if m.start_pose is not None:
@@ -179,7 +187,32 @@ class Mapper:
 
     # ---------------------------------------------------------------- input
     def feed(self, topic: str, msg: Any, log_time_ns: int) -> list[Keyframe]:
-        """One message of any topic; returns the keyframes it created."""
+        """One message of any topic; returns the keyframes it created. A few messages may wait inside
+        while a clock reset is confirmed (ClockGuard); `finish` feeds what still waits."""
+        try:
+            stamp = ns_from_stamp(msg.header.stamp)
+        except (AttributeError, TypeError, ValueError):  # no header (TFMessage) or a broken one
+            stamp = None
+        new_segment, ready = self.clock.push(topic, stamp, (topic, msg, log_time_ns))
+        new = self._new_segment() if new_segment else []
+        for item in ready:
+            new += self._feed(*item)
+        return new
+
+    def _new_segment(self) -> list[Keyframe]:
+        """The clock went back (time_jumps.py): what came before is settled on the old time base, then
+        every stamp-ordered buffer starts again; keyframes, poses and the map carry on."""
+        self.stats.time_jumps += 1
+        new = self._steps(self.frontend.new_segment()) if hasattr(self.frontend, "new_segment") else []
+        self._anchor_detections(final=True)
+        self.wheel.clear()
+        for buf in self._raw_scans.values():
+            buf.clear()
+        self._images.clear()
+        self._clock_first_keyframe = len(self._kf_stamps)
+        return new
+
+    def _feed(self, topic: str, msg: Any, log_time_ns: int) -> list[Keyframe]:
         st = self.stats
         st.messages += 1
         st.per_topic[topic] = st.per_topic.get(topic, 0) + 1
@@ -322,7 +355,7 @@ class Mapper:
         kfs = self.pose_graph.keyframes
         while self._pending:
             stamp, frame_id, dets = self._pending[0]
-            s0 = self.session_first_keyframe  # a resumed map's keyframes belong to another session's clock
+            s0 = self._clock_first_keyframe  # a resumed map's keyframes (or before a clock reset): another clock
             settled = len(self._kf_stamps) > s0 and (self._kf_stamps[-1] > stamp
                                                      or self.last_stamp_ns - stamp > max_age)
             if not (settled or final):
@@ -374,10 +407,16 @@ class Mapper:
     # ---------------------------------------------------------------- output
     def finish(self) -> SceneGraph:
         """Flush the front end, re-anchor everything to the final poses, build the scene graph."""
+        for item in self.clock.flush():
+            self._feed(*item)
         self._steps(self.frontend.finish())
         if self.relocalizer is not None and not self.relocalizer.done:
             self.relocalizer.fail(ended=True)
         self._anchor_detections(final=True)
+        guard = getattr(self.frontend, "guard", None)  # the 2D front end: all scans empty / unmounted is a sentence
+        reason = guard.unusable(self.frontend.stats) if guard is not None else None
+        if reason:
+            raise MapgError(reason)
         if not self.pose_graph.keyframes:
             raise MapgError("the log produced no keyframes: no usable scans reached the odometry front end")
         self.pose_graph.optimize()  # converged, inconsistent closures out (GNC): objects and grid follow it
@@ -394,6 +433,20 @@ class Mapper:
         graph.metadata.update({"source": "mapg map", "keyframes": len(poses)})
         self.graph = graph
         return graph
+
+    def notes(self) -> list[str]:
+        """Sentences on what the input lacked or what was skipped (summary.json "notes"; empty when all was well)."""
+        guard = getattr(self.frontend, "guard", None)
+        out = guard.notes(self.frontend.stats) if guard is not None else []
+        for before, after in self.clock.jumps[:5]:
+            out.append(f"the clock went back {(before - after) * 1e-9:.1f} s (header stamps {before * 1e-9:.3f} -> "
+                       f"{after * 1e-9:.3f} s), as after a clock reset: a new segment started there (stamp order and "
+                       "odometry buffers restarted; keyframes, poses and the map carried on)")
+        if len(self.clock.jumps) > 5:
+            out.append(f"... and {len(self.clock.jumps) - 5} more clock resets")
+        if self.stats.bad_messages:
+            out.append(f"{self.stats.bad_messages} messages could not be read and were skipped")
+        return out
 
     def _structure(self) -> tuple[np.ndarray, float, tuple[float, float]]:
         """(grid, resolution, origin) rooms are segmented on: the lidar's grid without the depth

@@ -26,6 +26,9 @@ Pipeline per frame:
    motion prior (`last_delta`), result projected to SE(2). A registration that strays more
    than `max_prior_deviation_*` from the prior, or a frame with fewer than `min_points`,
    falls back on the prior (`ok=False`, wheel-sized sigma).
+
+Bad input is counted and put in words (`scan_guard.py`: scans without a valid range, frames with no
+mount, dropped stamps); a clock reset restarts the stamp order and the wheel buffer (`new_segment`).
 """
 
 from __future__ import annotations
@@ -42,8 +45,9 @@ import numpy as np
 
 from mapg_robot.config.mapping_odom import MappingOdomConfig
 from mapg_robot.config.robot import RobotConfig
-from mapg_robot.errors import ConfigError, LogError
+from mapg_robot.errors import CalibrationError, ConfigError, LogError
 from mapg_robot.mapping.odometry_kiss import KissOdometry, project_se2
+from mapg_robot.mapping.scan_guard import BadOdom, ScanGuard, planar_odom_pose
 from mapg_robot.mapping.tf_buffer import StaticTf
 from mapg_robot.mapping.types import OdometryStep, SensorFrame
 from mapg_robot.msgs.geometry import ns_from_stamp, transform_to_matrix
@@ -70,6 +74,8 @@ class ScanStats:
     no_wheel: int = 0  # frames without wheel odometry for the prior / deskew
     odom_out_of_order: int = 0
     bad_odom: int = 0  # /odom with a NaN position or a zero quaternion
+    unknown_frame: int = 0  # scans skipped: their frame has no transform to the base (scan_guard.py)
+    segments: int = 1  # time bases: a clock reset starts a new one (new_segment)
     seconds: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
@@ -108,12 +114,13 @@ class ScanMerger:
     """Pairs scans of several topics by nearest stamp into one SensorFrame in base_link."""
 
     def __init__(self, topics: list[str], static_tf: StaticTf, tolerance_s: float, stats: ScanStats,
-                 time_increment_s: float | None = None):
+                 time_increment_s: float | None = None, guard: ScanGuard | None = None):
         self.topics = list(topics)
         self.static_tf = static_tf
         self.tolerance_ns = int(tolerance_s * 1e9)
         self.stats = stats
         self.time_increment_s = time_increment_s
+        self.guard = guard  # told of every scan taken (ranges per topic, for the notes)
         self._pending: dict[str, _Scan] = {}
         self._last_ns: dict[str, int] = {}
         self._T_base: dict[str, np.ndarray] = {}
@@ -135,6 +142,8 @@ class ScanMerger:
         pts, dt = scan_to_base(msg, self._T_base[frame_id], self.stats, self.time_increment_s)
         if len(pts) == 0:
             self.stats.empty_scans += 1
+        if self.guard is not None:
+            self.guard.scan(topic, stamp, len(pts), msg)
         out: list[SensorFrame] = []
         if topic in self._pending:
             out += self.flush()
@@ -288,12 +297,15 @@ class Scan2DFrontEnd:
         self.tf_static_topic = c.tf_static_topic or self.robot.topics.tf_static
         self.static_tf = static_tf or StaticTf()
         self.stats = ScanStats()
+        self.guard = ScanGuard(self.topics, self.static_tf.base_frame, c.min_points)  # notes(), unusable()
         self.wheel = PlanarOdomBuffer(max_extrapolation_s=0.2)
-        self.merger = ScanMerger(self.topics, self.static_tf, c.pair_tolerance(), self.stats, c.time_increment_s)
+        self.merger = ScanMerger(self.topics, self.static_tf, c.pair_tolerance(), self.stats, c.time_increment_s,
+                                 self.guard)
         kiss = self.config.kiss.model_copy(update={"deskew": c.deskew == "kiss"})
         self.odometry = KissOdometry(kiss, planar=True)
         self._queue: deque[SensorFrame] = deque()
         self._wheel_last_ns: int | None = None
+        self._newest_ns = 0  # newest scan or /odom stamp of this time base: `now` never runs ahead of it
         self._prev: tuple[int, np.ndarray | None] | None = None  # (ref stamp, wheel pose) of the last step
         self._prev_T = np.eye(4)
 
@@ -302,17 +314,24 @@ class Scan2DFrontEnd:
         """Feed any message (scans, /odom, /tf_static); returns the steps that became ready."""
         if topic == self.odom_topic:
             try:
-                self.add_odom(ns_from_stamp(msg.header.stamp), _pose_of(msg))
-            except _BadOdom:
+                self.add_odom(ns_from_stamp(msg.header.stamp), planar_odom_pose(msg))
+            except BadOdom:
                 self.stats.bad_odom += 1
         elif topic == self.tf_static_topic:
             for tf in msg.transforms:
                 self.static_tf.add(tf.header.frame_id, tf.child_frame_id, transform_to_matrix(tf.transform))
         elif topic in self.topics:
-            self._queue.extend(self.merger.add(topic, msg))
+            try:
+                self._queue.extend(self.merger.add(topic, msg))
+            except CalibrationError:  # a frame (changed mid-log?) with no mount: counted, skipped, noted
+                self.stats.unknown_frame += 1
+                self.guard.unknown_frame(topic, msg.header.frame_id)
         else:
             return []
-        now = log_time_ns if log_time_ns is not None else (self._wheel_last_ns or 0)
+        if topic != self.tf_static_topic:
+            self._newest_ns = max(self._newest_ns, ns_from_stamp(msg.header.stamp))
+        # the log time, but not ahead of the sensors (a live clock or a log time far ahead would skip the wait)
+        now = (self._wheel_last_ns or 0) if log_time_ns is None else min(log_time_ns, self._newest_ns or log_time_ns)
         return self._drain(now)
 
     def add_odom(self, stamp_ns: int, T_odom_base: np.ndarray) -> None:
@@ -325,6 +344,16 @@ class Scan2DFrontEnd:
         """End of stream: flush unpaired scans and register everything still queued."""
         self._queue.extend(self.merger.flush())
         return self._drain(None)
+
+    def new_segment(self) -> list[OdometryStep]:
+        """A clock reset (time_jumps.py): register what came before, restart the stamp order and the wheel
+        buffer; poses carry on (the first prior of the new segment is the wheel motion across the reset)."""
+        out = self.finish()
+        self.merger._last_ns.clear()
+        self.wheel = PlanarOdomBuffer(self.wheel.max_extrapolation_ns * 1e-9, self.wheel.keep_ns * 1e-9)
+        self._wheel_last_ns, self._newest_ns = None, 0
+        self.stats.segments += 1
+        return out
 
     def _drain(self, now_ns: int | None) -> list[OdometryStep]:
         wait_ns = int(self.config.scan2d.odom_wait_s * 1e9)
@@ -415,22 +444,5 @@ class Scan2DFrontEnd:
             yield from self.process(m.topic, deserialize(m.cdr, m.msgtype), m.log_time_ns)
         yield from self.finish()
         if self.stats.frames == 0 or self.stats.registered == 0:
-            raise LogError(f"log {path} has no usable scans on {', '.join(self.topics)}")
-
-
-def _pose_of(msg: Any) -> np.ndarray:
-    """Planar T_odom_base of a nav_msgs/Odometry (yaw from the quaternion; roll/pitch dropped)."""
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    n = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w
-    if not (n > 1e-12 and math.isfinite(n) and math.isfinite(p.x) and math.isfinite(p.y)):
-        raise _BadOdom()
-    yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), q.w * q.w + q.x * q.x - q.y * q.y - q.z * q.z)
-    T = np.eye(4)
-    c, s = math.cos(yaw), math.sin(yaw)
-    T[0, 0], T[0, 1], T[1, 0], T[1, 1] = c, -s, s, c
-    T[0, 3], T[1, 3] = p.x, p.y
-    return T
-
-
-class _BadOdom(Exception):
-    pass
+            why = self.guard.unusable(self.stats)
+            raise LogError(f"log {path} has no usable scans on {', '.join(self.topics)}" + (f": {why}" if why else ""))

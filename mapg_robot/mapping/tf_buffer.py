@@ -82,6 +82,11 @@ class PoseBuffer:
         T[:3, 3] = (1 - a) * T0[:3, 3] + a * T1[:3, 3]
         return T
 
+    def clear(self) -> None:
+        """Forget every pose (a clock reset: the next stamps start a new time base)."""
+        self._t.clear()
+        self._T.clear()
+
     def trim_before(self, stamp_ns: int) -> None:
         """Forget poses older than `stamp_ns` (keeps one before it for interpolation)."""
         k = max(0, bisect.bisect_left(self._t, stamp_ns) - 1)
