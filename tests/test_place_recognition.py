@@ -12,13 +12,13 @@ import math
 import numpy as np
 import pytest
 
+from mapg_robot.mapping.correlative_match import correlative_match
 from mapg_robot.mapping.loop_closure import ring_key
 from mapg_robot.mapping.place_recognition import (
     PlaceIndex,
     _sc_distances,
     _unit_columns,
     _view_contexts,
-    correlative_match,
     sc_distance,
     scan_context,
     view_offsets,

@@ -66,7 +66,7 @@ class GlobalCloser:
         """Verified global candidates for the newest keyframe j (accepted one last, if any); `closer`
         is the LoopCloser (its ICP gates, target clouds and travel rule are reused); `skip`: keyframe
         indices the local search already tried."""
-        from mapg_robot.mapping.place_recognition import correlative_match
+        from mapg_robot.mapping.correlative_match import correlative_match
 
         c = self.config
         j = len(keyframes) - 1
