@@ -83,7 +83,7 @@ def _raw(topic: str, msgtype: str, stamp_ns: int, size: int = 0):
 
 
 def _drain(q) -> list[tuple[str, int]]:
-    from mapg_robot.nodes.mapping_node import cdr_stamp_ns
+    from mapg_robot.nodes.input_queue import cdr_stamp_ns
 
     out = []
     while (got := q.get(0.0)) is not None:
@@ -94,7 +94,8 @@ def _drain(q) -> list[tuple[str, int]]:
 def test_cdr_stamp_ns_reads_the_header_without_decoding():
     from mapg_robot.logio.reader import read_messages
     from mapg_robot.msgs.typestore import deserialize
-    from mapg_robot.nodes.mapping_node import cdr_stamp_ns, header_stamp_ns
+    from mapg_robot.nodes.input_queue import cdr_stamp_ns
+    from mapg_robot.nodes.mapping_node import header_stamp_ns
 
     seen = {}
     for m in read_messages(LOG):
@@ -107,7 +108,7 @@ def test_cdr_stamp_ns_reads_the_header_without_decoding():
 
 
 def test_input_queue_drops_the_oldest_scans_never_tf_static_and_keeps_the_odometry():
-    from mapg_robot.nodes.mapping_node import LASER, ODOM, TF, InputQueue
+    from mapg_robot.nodes.input_queue import LASER, ODOM, TF, InputQueue
 
     ms = 10**6
     q = InputQueue(max_sensor=4, odom={"/odom"}, keep={"/tf_static"})
@@ -138,7 +139,7 @@ def test_input_queue_drops_the_oldest_scans_never_tf_static_and_keeps_the_odomet
 def test_input_queue_drops_scans_max_lag_old_in_sensor_and_wall_time(rate):
     """Live (rate 1) a sample max_lag_s behind its topic's newest has waited as long and goes; a
     log replayed 8x faster is not thinned by its compressed sensor time. A fake clock: no sleeps."""
-    from mapg_robot.nodes.mapping_node import IMAGE, LASER, InputQueue
+    from mapg_robot.nodes.input_queue import IMAGE, LASER, InputQueue
 
     now = [0.0]
     q = InputQueue(max_sensor=10_000, max_lag_s=1.0, clock=lambda: now[0])
