@@ -188,23 +188,29 @@ def label_compat(hyps: Iterable[tuple[str, float]], track_votes: Mapping[str, fl
 
 # ---------------------------------------------------------------- geometry
 def _clip(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
-    """Sutherland-Hodgman: the part of convex polygon `subject` inside convex CCW polygon `clip`."""
-    out = subject
-    for i in range(len(clip)):
-        if len(out) == 0:
+    """Sutherland-Hodgman: the part of convex polygon `subject` inside convex CCW polygon `clip`.
+
+    In plain floats (a handful of vertices: numpy's per-call cost would dominate); the same
+    arithmetic, operation for operation, as on arrays."""
+    out = [(float(x), float(y)) for x, y in np.asarray(subject, dtype=float).tolist()]
+    poly = [(float(x), float(y)) for x, y in np.asarray(clip, dtype=float).tolist()]
+    for i in range(len(poly)):
+        if not out:
             break
-        a, b = clip[i], clip[(i + 1) % len(clip)]
-        e = b - a
-        side = e[0] * (out[:, 1] - a[1]) - e[1] * (out[:, 0] - a[0])  # >= 0 inside (left of a->b)
+        (ax, ay), (bx, by) = poly[i], poly[(i + 1) % len(poly)]
+        ex, ey = bx - ax, by - ay
+        side = [ex * (py - ay) - ey * (px - ax) for px, py in out]  # >= 0 inside (left of a->b)
         pts = []
-        for j in range(len(out)):
-            p, q, sp, sq = out[j], out[(j + 1) % len(out)], side[j], side[(j + 1) % len(out)]
+        m = len(out)
+        for j in range(m):
+            (px, py), (qx, qy), sp, sq = out[j], out[(j + 1) % m], side[j], side[(j + 1) % m]
             if sp >= 0:
-                pts.append(p)
+                pts.append((px, py))
             if (sp >= 0) != (sq >= 0):
-                pts.append(p + (q - p) * (sp / (sp - sq)))
-        out = np.array(pts) if pts else np.zeros((0, 2))
-    return out
+                f = sp / (sp - sq)
+                pts.append((px + (qx - px) * f, py + (qy - py) * f))
+        out = pts
+    return np.array(out, dtype=float) if out else np.zeros((0, 2))
 
 
 def footprint_iou(c_a: np.ndarray, yaw_a: float, s_a: np.ndarray, c_b: np.ndarray, yaw_b: float,

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -62,6 +63,28 @@ def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
     return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
 
 
+_NAMED: dict[tuple, tuple[str, float] | None] = {}  # (rgb, cfg) -> name_colour's answer (medians repeat a lot)
+
+
+def _name_colour_cached(rgb: np.ndarray, cfg: ColourConfig) -> tuple[str, float] | None:
+    key = (*np.asarray(rgb, dtype=float).tolist(), cfg)
+    if key not in _NAMED:
+        if len(_NAMED) >= 4096:
+            _NAMED.clear()
+        _NAMED[key] = name_colour(rgb, cfg)
+    return _NAMED[key]
+
+
+def _median_rgb(px: np.ndarray) -> np.ndarray:
+    """np.median(px, axis=0) of (n >= 1, 3) pixel values: the same partition and mean of the middle pair."""
+    n = len(px)
+    h = n // 2
+    if n % 2:
+        return np.partition(px, h, axis=0)[h].astype(np.float64)
+    part = np.partition(px, [h - 1, h], axis=0)
+    return (part[h - 1].astype(np.float64) + part[h]) / 2.0
+
+
 def name_colour(rgb: np.ndarray, cfg: ColourConfig = ColourConfig()) -> tuple[str, float] | None:
     """(colour name, weighted CIELAB distance) of one image colour `rgb` (3,) in [0, 1], or None."""
     from mapg_robot.grounding.lexical import _lab
@@ -81,10 +104,10 @@ def box_rect(T_image_box: np.ndarray, size_xyz: np.ndarray, K: np.ndarray, width
     when a corner is nearer than `min_depth_m` to the image plane or the box misses the image."""
     p = (_CORNERS * np.asarray(size_xyz, float)) @ T_image_box[:3, :3].T + T_image_box[:3, 3]
     c = T_image_box[:3, 3]
-    if np.any(p[:, 2] < min_depth_m):
+    if p[:, 2].min() < min_depth_m:
         return None
     uv = (p[:, :2] / p[:, 2:3]) * (K[0, 0], K[1, 1]) + (K[0, 2], K[1, 2])
-    rect = np.array([uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max()])
+    rect = np.concatenate([uv.min(axis=0), uv.max(axis=0)])
     if rect[2] < 0 or rect[3] < 0 or rect[0] > width - 1 or rect[1] > height - 1:
         return None
     centre = c[:2] / c[2] * (K[0, 0], K[1, 1]) + (K[0, 2], K[1, 2])
@@ -103,6 +126,8 @@ def detection_colours(image_rgb: np.ndarray, K: np.ndarray, T_image_detection: n
         T = T_image_detection @ np.asarray(d.T_frame_box, dtype=float)
         r = box_rect(T, d.size_xyz, K, W, H, cfg.min_depth_m) if np.all(np.isfinite(T)) else None
         rects.append(None if r is None else (float(np.linalg.norm(T[:3, 3])), *r))
+    # plain floats from here on (the same values; numpy's per-call cost is most of the time on tiny arrays)
+    rects = [None if r is None else (r[0], r[1].tolist(), r[2].tolist()) for r in rects]
     out: list[str | None] = []
     for i, ri in enumerate(rects):
         if ri is None:
@@ -110,25 +135,28 @@ def detection_colours(image_rgb: np.ndarray, K: np.ndarray, T_image_detection: n
             continue
         rng, rect, (uc, vc) = ri
         hw, hh = 0.5 * cfg.central_fraction * (rect[2] - rect[0]), 0.5 * cfg.central_fraction * (rect[3] - rect[1])
-        u0, u1 = max(int(np.floor(uc - hw)), 0), min(int(np.ceil(uc + hw)) + 1, W)
-        v0, v1 = max(int(np.floor(vc - hh)), 0), min(int(np.ceil(vc + hh)) + 1, H)
+        u0, u1 = max(math.floor(uc - hw), 0), min(math.ceil(uc + hw) + 1, W)
+        v0, v1 = max(math.floor(vc - hh), 0), min(math.ceil(vc + hh) + 1, H)
         if u1 <= u0 or v1 <= v0:
             out.append(None)
             continue
-        keep = np.ones((v1 - v0, u1 - u0), dtype=bool)
+        keep = None
         for j, rj in enumerate(rects):  # nearer boxes occlude
             if j == i or rj is None or rj[0] >= rng:
                 continue
             a = rj[1]
-            ua, ub = max(int(np.floor(a[0])) - u0, 0), min(int(np.ceil(a[2])) + 1 - u0, u1 - u0)
-            va, vb = max(int(np.floor(a[1])) - v0, 0), min(int(np.ceil(a[3])) + 1 - v0, v1 - v0)
+            ua, ub = max(math.floor(a[0]) - u0, 0), min(math.ceil(a[2]) + 1 - u0, u1 - u0)
+            va, vb = max(math.floor(a[1]) - v0, 0), min(math.ceil(a[3]) + 1 - v0, v1 - v0)
             if ub > ua and vb > va:
+                if keep is None:
+                    keep = np.ones((v1 - v0, u1 - u0), dtype=bool)
                 keep[va:vb, ua:ub] = False
-        px = image_rgb[v0:v1, u0:u1][keep]
+        px = image_rgb[v0:v1, u0:u1]
+        px = px.reshape(-1, px.shape[-1]) if keep is None else px[keep]
         if len(px) < cfg.min_pixels:
             out.append(None)
             continue
-        named = name_colour(np.median(px.reshape(-1, 3), axis=0) / 255.0, cfg)
+        named = _name_colour_cached(_median_rgb(px.reshape(-1, 3)) / 255.0, cfg)
         out.append(None if named is None else named[0])
     return out
 

@@ -90,19 +90,13 @@ def insert_depth(layer: DepthLayer, origin_xy: tuple[float, float], resolution: 
     hit_flat = np.unique(end_rc[hit & inside, 1] * W + end_rc[hit & inside, 0])
 
     # clearing: sample each ray once per cell along its major axis, up to (not including) its end
-    d = e - oc
-    n = np.ceil(np.abs(d).max(axis=1)).astype(np.int64) + 1
-    ray = np.repeat(np.arange(len(p)), n)
-    k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
-    t = k / np.maximum(n - 1, 1)[ray]
-    cells = np.floor(oc + d[ray] * t[:, None]).astype(np.int64)
-    z_ray = z0 + t * (z_end[ray] - z0)
-    ok = (k < n[ray] - 1) & (cells[:, 0] >= 0) & (cells[:, 0] < W) & (cells[:, 1] >= 0) & (cells[:, 1] < H)
-    flat = cells[ok, 1] * W + cells[ok, 0]
-    z_ray = z_ray[ok]
+    flat, ray, t = ray_samples(oc, e, H, W)
     L, lo, hi = layer.L.reshape(-1), layer.z_lo.reshape(-1), layer.z_hi.reshape(-1)
+    marked = np.flatnonzero(L[flat] > 0)  # only marked cells can be cleared: heights for those samples only
+    flat, ray, t = flat[marked], ray[marked], t[marked]
+    z_ray = z0 + t * (z_end[ray] - z0)
     tol = cfg.clear_tolerance_m
-    through = (L[flat] > 0) & (z_ray >= lo[flat] - tol) & (z_ray <= hi[flat] + tol)
+    through = (z_ray >= lo[flat] - tol) & (z_ray <= hi[flat] + tol)
     cleared = np.setdiff1d(np.unique(flat[through]), hit_flat, assume_unique=True)
     L[cleared] = np.maximum(L[cleared] + cfg.miss_log_odds, 0.0)
     gone = cleared[L[cleared] <= 0.0]
@@ -114,3 +108,37 @@ def insert_depth(layer: DepthLayer, origin_xy: tuple[float, float], resolution: 
     L[hit_flat] = np.minimum(L[hit_flat] + cfg.hit_log_odds, clamp_max)
     np.fmin.at(lo, f, z)  # NaN (unmarked) gives way to the first height
     np.fmax.at(hi, f, z)
+
+
+def ray_samples(o: np.ndarray, ends: np.ndarray, H: int, W: int,
+                include_end: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(flat cell index, ray index, t in [0, 1]) of the samples of rays from `o` (2,) to `ends` (N, 2),
+    both in cell units (x = column, y = row) of an (H, W) grid: each ray sampled once per cell along its
+    major axis (n = ceil(major extent) + 1 samples with the end point, t = k / max(n - 1, 1)), the end
+    point (k = n - 1) only with `include_end`, samples outside the grid dropped. Ray-major order."""
+    d = ends - o
+    n = np.ceil(np.abs(d).max(axis=1)).astype(np.int64) + 1  # samples per ray incl. the end point
+    m = n if include_end else n - 1  # samples kept per ray
+    total = int(m.sum())
+    if total == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    ray = np.repeat(np.arange(len(n)), m)
+    k = np.arange(total) - np.repeat(np.cumsum(m) - m, m)
+    t = k / np.maximum(n - 1, 1)[ray]
+    x = np.ascontiguousarray(d[:, 0])[ray]  # x = floor(o_x + d_x * t), in place
+    x *= t
+    x += o[0]
+    np.floor(x, out=x)
+    y = np.ascontiguousarray(d[:, 1])[ray]
+    y *= t
+    y += o[1]
+    np.floor(y, out=y)
+    # every sample lies between its ray's ends: with those a cell inside the grid, none can leave it
+    inside = (min(float(o[0]), float(ends[:, 0].min())) >= 1 and min(float(o[1]), float(ends[:, 1].min())) >= 1
+              and max(float(o[0]), float(ends[:, 0].max())) < W - 1 and max(float(o[1]), float(ends[:, 1].max())) < H - 1)
+    if not inside:
+        ok = (x >= 0) & (x < W) & (y >= 0) & (y < H)
+        x, y, ray, t = x[ok], y[ok], ray[ok], t[ok]
+    y *= W
+    y += x
+    return y.astype(np.int64), ray, t

@@ -61,6 +61,9 @@ class _Obs:
     cov_kf: np.ndarray  # (3, 3) center covariance in the keyframe frame
     stamp_ns: int
     colour: str | None = None  # colour name seen in the camera image (colour.py), if any
+    # T_map_box at keyframe pose version `_ver` (ObjectFusion._kf_ver): fusion reuses it until the keyframe moves
+    _T_map: np.ndarray | None = field(default=None, repr=False, compare=False)
+    _ver: int = field(default=-1, repr=False, compare=False)
 
     @property
     def score(self) -> float:
@@ -84,6 +87,12 @@ class _Track:
     votes: dict[str, float] = field(default_factory=dict)  # group -> summed score
     names: dict[str, dict[str, float]] = field(default_factory=dict)  # group -> name -> summed score
     colours: dict[str, float] = field(default_factory=dict)  # colour name -> summed score
+    # _fuse's per-observation rows (map box, covariance and its inverse, score, size) of the
+    # observations `_c_obs` at keyframe pose versions `_c_ver`, extended while obs only grows
+    _c_obs: list[_Obs] = field(default_factory=list, repr=False)
+    _c_ver: list[int] = field(default_factory=list, repr=False)
+    _c_rows: tuple[np.ndarray, ...] | None = field(default=None, repr=False)
+    _c_voted: list[_Obs] = field(default_factory=list, repr=False)  # the observations in votes/names/colours
 
 
 def _wrap(a: np.ndarray | float) -> np.ndarray | float:
@@ -94,6 +103,14 @@ def _wmedian(x: np.ndarray, w: np.ndarray) -> float:
     o = np.argsort(x)
     c = np.cumsum(w[o])
     return float(x[o][np.searchsorted(c, 0.5 * c[-1])])
+
+
+def _wmedian_columns(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(m,) `_wmedian` of each column of x (n, m) with weights w (n,) >= 0, in one pass."""
+    o = np.argsort(x, axis=0)
+    c = np.cumsum(w[o], axis=0)
+    i = np.count_nonzero(c < 0.5 * c[-1], axis=0)  # searchsorted (left) in each non-decreasing column
+    return x[o[i, np.arange(x.shape[1])], np.arange(x.shape[1])]
 
 
 def _as_pose(T: np.ndarray, what: str) -> np.ndarray:
@@ -111,6 +128,8 @@ class ObjectFusion:
         self.table = assoc.LabelTable(self.cfg.labels)
         self.colour_min_confidence = ColourConfig.min_confidence  # a colour needs this vote share to be output
         self.T_map_keyframe: dict[int, np.ndarray] = {}
+        self._kf_ver: dict[int, int] = {}  # keyframe -> version of its pose in T_map_keyframe
+        self._ver_counter = 0
         self._tracks: list[_Track] = []
         self._used_ids: set[str] = set()
         self.stats = {"messages": 0, "detections": 0, "ignored": 0, "associated": 0, "new_tracks": 0, "merged": 0}
@@ -126,10 +145,11 @@ class ObjectFusion:
         kf = int(keyframe_id)
         if kf in self.T_map_keyframe and not np.allclose(self.T_map_keyframe[kf], T_mk, atol=1e-9):
             self.relocate({kf: T_mk})
-        self.T_map_keyframe[kf] = T_mk
+        self._set_pose(kf, T_mk)
         self.stats["messages"] += 1
         dets = list(detections)
-        obs = [self._observation(d, kf, T_mk, T_kc, int(stamp_ns)) for d in dets]
+        per_msg = (T_mk @ T_kc, np.linalg.inv(T_mk))  # the same for every box of the message
+        obs = [self._observation(d, kf, T_mk, T_kc, int(stamp_ns), per_msg) for d in dets]
         if colours is not None:
             if len(colours) != len(dets):
                 raise ObjectFusionError(f"{len(colours)} colours for {len(dets)} detections")
@@ -171,8 +191,25 @@ class ObjectFusion:
         self._merge(touched)
         return len(obs)
 
-    def _observation(self, d: Detection, kf: int, T_mk: np.ndarray, T_kc: np.ndarray, stamp_ns: int) -> _Obs | None:
-        """One usable box as an observation (stood upright in `map`, stored in the keyframe frame), or None."""
+    def _set_pose(self, kf: int, T: np.ndarray) -> None:
+        """Store a keyframe pose; a pose with other values is a new version (cached boxes in map redone)."""
+        old = self.T_map_keyframe.get(kf)
+        self.T_map_keyframe[kf] = T
+        if old is None or (old is not T and not np.array_equal(old, T)):
+            self._ver_counter += 1
+            self._kf_ver[kf] = self._ver_counter
+
+    def _box_in_map(self, o: _Obs) -> np.ndarray:
+        """T_map_box of an observation at its keyframe's current pose."""
+        v = self._kf_ver.get(o.keyframe_id, 0)
+        if o._ver != v or o._T_map is None:
+            o._T_map, o._ver = self.T_map_keyframe[o.keyframe_id] @ o.T_kf_box, v
+        return o._T_map
+
+    def _observation(self, d: Detection, kf: int, T_mk: np.ndarray, T_kc: np.ndarray, stamp_ns: int,
+                     per_msg: tuple[np.ndarray, np.ndarray] | None = None) -> _Obs | None:
+        """One usable box as an observation (stood upright in `map`, stored in the keyframe frame), or None.
+        `per_msg`: (T_mk @ T_kc, inv(T_mk)) when the caller has them."""
         self.stats["detections"] += 1
         T_cb = np.asarray(d.T_frame_box, dtype=float)
         size = np.asarray(d.size_xyz, dtype=float).reshape(-1)
@@ -188,9 +225,10 @@ class ObjectFusion:
         if cov_c is None or not np.all(np.isfinite(cov_c)) or np.trace(cov_c) <= 0:
             cov_c = np.eye(3) * (self.cfg.position_sigma_m + self.cfg.position_sigma_per_m * rng) ** 2
         cov_c = 0.5 * (cov_c + cov_c.T) + np.eye(3) * 1e-6
-        T_mb = T_mk @ T_kc @ T_cb
+        T_mc, T_km = per_msg if per_msg is not None else (T_mk @ T_kc, np.linalg.inv(T_mk))
+        T_mb = T_mc @ T_cb
         yaw, size = assoc.upright_box(T_mb[:3, :3], size)
-        T_kb = np.linalg.inv(T_mk) @ se2_matrix(T_mb[0, 3], T_mb[1, 3], yaw, T_mb[2, 3])
+        T_kb = T_km @ se2_matrix(T_mb[0, 3], T_mb[1, 3], yaw, T_mb[2, 3])
         R = T_kc[:3, :3]
         return _Obs(kf, T_kb, size, hyps, R @ cov_c @ R.T, stamp_ns)
 
@@ -220,24 +258,43 @@ class ObjectFusion:
         return ok, min(d2, self.cfg.gate_chi2) / self.cfg.gate_chi2 + (1.0 - compat) + (1.0 - iou) + young
 
     # ---------------------------------------------------------------- fusion
+    def _rows(self, obs: list[_Obs]) -> tuple[np.ndarray, ...]:
+        """(T_map_box (n, 4, 4), cov (n, 3, 3), inverse cov, score (n,), size (n, 3)) in `map`."""
+        T = np.stack([self._box_in_map(o) for o in obs])
+        Rk = np.stack([self.T_map_keyframe[o.keyframe_id][:3, :3] for o in obs])
+        covs = np.einsum("nij,njk,nlk->nil", Rk, np.stack([o.cov_kf for o in obs]), Rk)
+        return (T, covs, np.linalg.inv(covs), np.array([o.score for o in obs]), np.stack([o.size for o in obs]))
+
+    def _track_rows(self, tr: _Track) -> tuple[np.ndarray, ...]:
+        """`_rows(tr.obs)`, reusing those of the observations it already had (row by row the same numbers)."""
+        obs = tr.obs
+        vers = [self._kf_ver.get(o.keyframe_id, 0) for o in obs]
+        k = len(tr._c_obs)
+        if (tr._c_rows is not None and k <= len(obs) and tr._c_ver == vers[:k]
+                and all(a is b for a, b in zip(tr._c_obs, obs))):
+            if k < len(obs):
+                new = self._rows(obs[k:])
+                tr._c_rows = tuple(np.concatenate([a, b]) for a, b in zip(tr._c_rows, new))
+        else:
+            tr._c_rows = self._rows(obs)
+        tr._c_obs, tr._c_ver = list(obs), vers
+        return tr._c_rows
+
     def _fuse(self, tr: _Track) -> None:
         cfg = self.cfg
-        T = np.stack([self.T_map_keyframe[o.keyframe_id] @ o.T_kf_box for o in tr.obs])
-        Rk = np.stack([self.T_map_keyframe[o.keyframe_id][:3, :3] for o in tr.obs])
-        covs = np.einsum("nij,njk,nlk->nil", Rk, np.stack([o.cov_kf for o in tr.obs]), Rk)
+        T, covs, icovs, s, sizes = self._track_rows(tr)
         c = T[:, :3, 3]
         yaw = np.arctan2(T[:, 1, 0], T[:, 0, 0])
-        s = np.array([o.score for o in tr.obs])
-        sizes = np.stack([o.size for o in tr.obs])
         # center: Huber IRLS on score / sigma^2 weights
         w0 = s / np.maximum(np.trace(covs, axis1=1, axis2=2) / 3.0, 1e-8)
         w = w0.copy()
         center = (w[:, None] * c).sum(0) / w.sum()
         for _ in range(3):
-            r = np.sqrt(np.einsum("ni,nij,nj->n", c - center, np.linalg.inv(covs), c - center))
+            dc = c - center
+            r = np.sqrt(np.einsum("ni,nij,nj->n", dc, icovs, dc))
             w = w0 * np.minimum(1.0, cfg.huber_k / np.maximum(r, 1e-9))
             center = (w[:, None] * c).sum(0) / w.sum()
-        info = (s[:, None, None] * np.linalg.inv(covs)).sum(0) / max(s.mean(), 1e-9)
+        info = (s[:, None, None] * icovs).sum(0) / max(s.mean(), 1e-9)
         tr.center, tr.cov = center, np.linalg.inv(info) + np.eye(3) * cfg.track_sigma_floor_m ** 2
         # box axes modulo 90 degrees, quarter turns, aligned sizes
         axis = math.atan2((s * np.sin(4 * yaw)).sum(), (s * np.cos(4 * yaw)).sum()) / 4.0
@@ -248,16 +305,23 @@ class ObjectFusion:
         k = np.round(_wrap(yaw - axis) / HALF_PI).astype(int) % 4
         aligned = np.where((k % 2 == 1)[:, None], sizes[:, [1, 0, 2]], sizes)
         tr.axis_yaw = float(_wrap(axis))
-        tr.size = np.array([_wmedian(aligned[:, a], s) for a in range(3)])
+        tr.size = _wmedian_columns(aligned, s)
         tr.bins = np.bincount(k, weights=wy, minlength=4)
-        # labels
-        tr.votes, tr.names, tr.colours = {}, {}, {}
-        for o in tr.obs:
+        # labels: score sums in observation order; while obs only grows the sums go on from the last ones
+        n = len(tr._c_voted)
+        if n <= len(tr.obs) and all(a is b for a, b in zip(tr._c_voted, tr.obs)):
+            new, votes, colours = tr.obs[n:], dict(tr.votes), dict(tr.colours)
+            names = {g: dict(v) for g, v in tr.names.items()}
+        else:
+            new, votes, names, colours = tr.obs, {}, {}, {}
+        for o in new:
             if o.colour is not None:
-                tr.colours[o.colour] = tr.colours.get(o.colour, 0.0) + o.score
+                colours[o.colour] = colours.get(o.colour, 0.0) + o.score
             for g, name, score in o.hyps:
-                tr.votes[g] = tr.votes.get(g, 0.0) + score
-                tr.names.setdefault(g, {})[name] = tr.names.get(g, {}).get(name, 0.0) + score
+                votes[g] = votes.get(g, 0.0) + score
+                names.setdefault(g, {})[name] = names.get(g, {}).get(name, 0.0) + score
+        tr.votes, tr.names, tr.colours = votes, names, colours
+        tr._c_voted = list(tr.obs)
 
     def _merge(self, touched: list[_Track]) -> None:
         """Merge touched tracks into overlapping (IoU) or coinciding (Mahalanobis) label-compatible tracks.
@@ -265,11 +329,14 @@ class ObjectFusion:
         Tracks seen together in more than one message (or in over 20 % of the smaller one's
         messages) are distinct objects and never merge; one shared message is allowed, since a
         false positive on an object's surface shares the object's message."""
+        around = None  # (centers, radii) of all tracks; they change only when tracks merge
         for a in touched:
             if a not in self._tracks:
                 continue
-            centers = np.stack([t.center[:2] for t in self._tracks])
-            radii = np.array([0.5 * math.hypot(t.size[0], t.size[1]) for t in self._tracks])
+            if around is None:
+                around = (np.stack([t.center[:2] for t in self._tracks]),
+                          np.array([0.5 * math.hypot(t.size[0], t.size[1]) for t in self._tracks]))
+            centers, radii = around
             near = np.hypot(*(centers - a.center[:2]).T) <= radii + 0.5 * math.hypot(a.size[0], a.size[1])
             for b in [self._tracks[j] for j in np.flatnonzero(near)]:
                 if b is a or b not in self._tracks:
@@ -292,6 +359,7 @@ class ObjectFusion:
                     self._tracks.remove(drop)
                     self._fuse(keep)
                     self.stats["merged"] += 1
+                    around = None
                     a = keep
 
     def relocate(self, T_map_keyframe: Mapping[int, np.ndarray]) -> list[str]:
@@ -300,7 +368,7 @@ class ObjectFusion:
         objects that moved and still exist."""
         changed = set()
         for k, T in T_map_keyframe.items():
-            self.T_map_keyframe[int(k)] = _as_pose(T, f"T_map_keyframe[{k}]")
+            self._set_pose(int(k), _as_pose(T, f"T_map_keyframe[{k}]"))
             changed.add(int(k))
         touched = [tr for tr in self._tracks if any(o.keyframe_id in changed for o in tr.obs)]
         for tr in touched:

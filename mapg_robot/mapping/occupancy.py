@@ -35,7 +35,7 @@ import yaml
 
 from mapg_robot.config.mapping_maps import OccupancyConfig
 from mapg_robot.errors import MapgError
-from mapg_robot.mapping.depth_layer import DepthLayer, insert_depth
+from mapg_robot.mapping.depth_layer import DepthLayer, insert_depth, ray_samples
 
 PGM_FREE, PGM_OCCUPIED, PGM_UNKNOWN = 254, 0, 205
 FOOTPRINT_LOG_ODDS = -0.8  # free evidence of one keyframe's swept base footprint
@@ -139,42 +139,97 @@ class OccupancyGridMap:
         self.fixed = shape is not None
         if (origin_xy is None) != (shape is None):
             raise OccupancyError("give both origin_xy and shape for a fixed grid, or neither for a growing one")
-        self.origin_xy = (float(origin_xy[0]), float(origin_xy[1])) if origin_xy is not None else (0.0, 0.0)
+        self._origin_xy = (float(origin_xy[0]), float(origin_xy[1])) if origin_xy is not None else (0.0, 0.0)
         self._L = np.zeros(tuple(shape) if shape is not None else (0, 0), dtype=np.float32)
         self._keyframes: dict[int, tuple[np.ndarray, list[_Scan]]] = {}
         self._footprints: dict[int, tuple[np.ndarray, float]] = {}  # keyframe -> (path (M, 2) in its frame, radius m)
-        self._depth = DepthLayer.empty(self._L.shape)  # obstacles the depth camera sees (mapping/depth_layer.py)
+        self._dlayer = DepthLayer.empty(self._L.shape)  # obstacles the depth camera sees (mapping/depth_layer.py)
         self._depth_scans: dict[int, list[_Scan]] = {}  # keyframe -> depth images (points in its frame)
-        self.inserts = 0
+        self._inserts = 0
+        # Keyframe data (add_keyframe / add_depth / add_footprint) is integrated lazily, in order, when
+        # the grid is next read: a rebuild redoes it all anyway (mapg map rebuilds once at the end).
+        # `_geom` is the (origin, shape) the grid will have once they are in, so growth errors raise
+        # at the call that causes them, as if integrated at once.
+        self._pending: list[tuple] = []
+        self._geom = (self._origin_xy, self._L.shape)
 
     # ---------------------------------------------------------------- geometry
     @property
     def shape(self) -> tuple[int, int]:
+        self._flush()
         return self._L.shape  # type: ignore[return-value]
 
-    def _ensure(self, lo_xy: np.ndarray, hi_xy: np.ndarray) -> None:
-        """Grow the grid (zero log-odds) so it covers [lo, hi]; fixed grids never grow."""
+    @property
+    def origin_xy(self) -> tuple[float, float]:
+        """Map xy of cell (0, 0)'s corner."""
+        self._flush()
+        return self._origin_xy
+
+    @property
+    def inserts(self) -> int:
+        self._flush()
+        return self._inserts
+
+    @property
+    def _depth(self) -> DepthLayer:
+        self._flush()
+        return self._dlayer
+
+    def _grown(self, origin: tuple[float, float], shape: tuple[int, int], lo_xy: np.ndarray, hi_xy: np.ndarray):
+        """(origin, shape, pads ((bottom, top), (left, right)) or None for a new grid) of a grid of
+        `origin`, `shape` grown to cover [lo, hi]; None when it already does (or is fixed)."""
         if self.fixed:
-            return
+            return None
         res, m = self.resolution, self.cfg.grow_margin_m
-        if self._L.size == 0:
+        if shape[0] * shape[1] == 0:
             ox, oy = (np.floor((lo_xy - m) / res) * res).tolist()
             w, h = (np.ceil((hi_xy + m - (ox, oy)) / res)).astype(int).tolist()
             self._check_size(h, w)
-            self.origin_xy, self._L = (round(ox, 9), round(oy, 9)), np.zeros((h, w), dtype=np.float32)
-            self._depth = DepthLayer.empty((h, w))
-            return
-        H, W = self.shape
-        ox, oy = self.origin_xy
+            return (round(ox, 9), round(oy, 9)), (h, w), None
+        H, W = shape
+        ox, oy = origin
         pad_l = int(math.ceil((ox - lo_xy[0] + m) / res)) if lo_xy[0] < ox else 0
         pad_b = int(math.ceil((oy - lo_xy[1] + m) / res)) if lo_xy[1] < oy else 0
         pad_r = int(math.ceil((hi_xy[0] + m - (ox + W * res)) / res)) if hi_xy[0] >= ox + W * res else 0
         pad_t = int(math.ceil((hi_xy[1] + m - (oy + H * res)) / res)) if hi_xy[1] >= oy + H * res else 0
         if pad_l or pad_b or pad_r or pad_t:
             self._check_size(H + pad_b + pad_t, W + pad_l + pad_r)
-            self._L = np.pad(self._L, ((pad_b, pad_t), (pad_l, pad_r)))
-            self._depth = self._depth.padded(((pad_b, pad_t), (pad_l, pad_r)))
-            self.origin_xy = (round(ox - pad_l * res, 9), round(oy - pad_b * res, 9))
+            return ((round(ox - pad_l * res, 9), round(oy - pad_b * res, 9)), (H + pad_b + pad_t, W + pad_l + pad_r),
+                    ((pad_b, pad_t), (pad_l, pad_r)))
+        return None
+
+    def _ensure(self, lo_xy: np.ndarray, hi_xy: np.ndarray) -> None:
+        """Grow the grid (zero log-odds) so it covers [lo, hi]; fixed grids never grow."""
+        g = self._grown(self._origin_xy, self._L.shape, lo_xy, hi_xy)
+        if g is None:
+            return
+        origin, (h, w), pads = g
+        if pads is None:
+            self._origin_xy, self._L = origin, np.zeros((h, w), dtype=np.float32)
+            self._dlayer = DepthLayer.empty((h, w))
+        else:
+            self._L = np.pad(self._L, pads)
+            self._dlayer = self._dlayer.padded(pads)
+            self._origin_xy = origin
+
+    def _plan(self, lo_xy: np.ndarray, hi_xy: np.ndarray) -> None:
+        """Grow `_geom` as `_ensure` will grow the grid (OccupancyError now if it would be too big)."""
+        g = self._grown(*self._geom, lo_xy, hi_xy)
+        if g is not None:
+            self._geom = (g[0], g[1])
+
+    def _flush(self) -> None:
+        """Integrate the deferred keyframe data, in the order it came."""
+        if not self._pending:
+            return
+        ops, self._pending = self._pending, []
+        for kind, T, *args in ops:
+            if kind == "scan":
+                self._insert_scan(T, *args)
+            elif kind == "depth":
+                self._insert_depth(T, *args)
+            else:
+                self._insert_footprint(T, *args)
 
     def _check_size(self, h: int, w: int) -> None:
         if h * w > self.cfg.max_cells:
@@ -185,6 +240,12 @@ class OccupancyGridMap:
     def insert(self, origin: Any, points_map: np.ndarray) -> None:
         """Integrate one scan: `origin` = T_map_sensor (4x4) or the sensor's map (x, y[, z]);
         `points_map` (N, 2) planar returns (all obstacles) or (N, 3) points sorted into height bands."""
+        self._flush()
+        self._insert(origin, points_map)
+        self._geom = (self._origin_xy, self._L.shape)
+
+    def _prepare(self, origin: Any, points_map: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(origin (3,), planar ray ends (N, 2), hit (N,)) of one scan as `insert` casts it; None without points."""
         o = _as_origin(origin)
         p = np.asarray(points_map, dtype=float)
         if p.ndim != 2 or p.shape[1] not in (2, 3):
@@ -192,9 +253,8 @@ class OccupancyGridMap:
         p = p[np.all(np.isfinite(p), axis=1)]
         if not np.all(np.isfinite(o)):
             raise OccupancyError("the sensor origin of a scan is not finite")
-        self.inserts += 1
         if len(p) == 0:
-            return
+            return None
         if p.shape[1] == 3:
             z = p[:, 2] - self.cfg.floor_z
             hit = (z >= self.cfg.obstacle_min_height_m) & (z <= self.cfg.obstacle_max_height_m)
@@ -208,36 +268,37 @@ class OccupancyGridMap:
         if np.any(far):
             p[far] = o[:2] + d[far] * (self.cfg.max_range_m / rng[far])[:, None]
             hit = hit & ~far
+        return o, p, hit
+
+    def _insert(self, origin: Any, points_map: np.ndarray) -> None:
+        prep = self._prepare(origin, points_map)
+        self._inserts += 1
+        if prep is None:
+            return
+        o, p, hit = prep
         self._ensure(np.minimum(p.min(axis=0), o[:2]), np.maximum(p.max(axis=0), o[:2]))
         free_idx, hit_idx = self._raycast(o[:2], p, hit)
         L = self._L.reshape(-1)
-        L[free_idx] = np.maximum(L[free_idx] + self.cfg.miss_log_odds, self.cfg.clamp_min)  # duplicates: once
+        L[free_idx] = np.maximum(L[free_idx] + self.cfg.miss_log_odds, self.cfg.clamp_min)
         L[hit_idx] = np.minimum(L[hit_idx] + self.cfg.hit_log_odds, self.cfg.clamp_max)
 
     def _raycast(self, o_xy: np.ndarray, ends_xy: np.ndarray, hit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Flat indices (with repeats) of the cells rays cross (free) and of the hit cells; disjoint.
+        """Flat indices of the cells rays cross (free, each once) and of the hit cells; disjoint.
 
         A ray is sampled once per cell along its major axis (as Bresenham's line), from the
         origin up to, not including, its end; a return that is not a hit clears its cell too."""
-        res, (H, W) = self.resolution, self.shape
-        o = (o_xy - self.origin_xy) / res  # in cell units
-        e = (ends_xy - self.origin_xy) / res
-        d = e - o
-        n = np.ceil(np.abs(d).max(axis=1)).astype(np.int64) + 1  # samples per ray incl. the end point
-        ray = np.repeat(np.arange(len(e)), n)
-        k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
-        t = k / np.maximum(n - 1, 1)[ray]
-        pts = np.floor(o + d[ray] * t[:, None]).astype(np.int64)
-        ok = (pts[:, 0] >= 0) & (pts[:, 0] < W) & (pts[:, 1] >= 0) & (pts[:, 1] < H)
-        flat = pts[:, 1] * W + pts[:, 0]
+        res, (H, W) = self.resolution, self._L.shape
+        o = (o_xy - self._origin_xy) / res  # in cell units
+        e = (ends_xy - self._origin_xy) / res
+        flat, _, _ = ray_samples(o, e, H, W, include_end=True)
         ec = np.floor(e).astype(np.int64)
         end_ok = (ec[:, 0] >= 0) & (ec[:, 0] < W) & (ec[:, 1] >= 0) & (ec[:, 1] < H)
         end_flat = ec[:, 1] * W + ec[:, 0]
         hits = end_flat[hit & end_ok]
-        mark = np.zeros(H * W, dtype=bool)
-        mark[hits] = True
-        free = flat[ok & ~mark[np.where(ok, flat, 0)]]
-        return free, hits
+        state = np.zeros(H * W, dtype=np.uint8)  # 1 hit, 2 crossed (and no hit)
+        state[hits] = 1
+        state[flat[state[flat] == 0]] = 2
+        return np.flatnonzero(state == 2), hits
 
     # ---------------------------------------------------------------- keyframes
     def add_keyframe(self, keyframe_id: int, T_map_keyframe: np.ndarray, points_keyframe: np.ndarray,
@@ -249,14 +310,22 @@ class OccupancyGridMap:
         scan = _Scan(_as_origin(origin_keyframe), np.array(points_keyframe, dtype=float))
         entry = self._keyframes.setdefault(int(keyframe_id), (T, []))
         self._keyframes[int(keyframe_id)] = (T, entry[1] + [scan])
-        self._insert_scan(T, scan)
+        prep = self._prepare(*self._scan_in_map(T, scan))  # bad input raises here, as when integrated at once
+        if prep is not None:
+            o, p, _ = prep
+            self._plan(np.minimum(p.min(axis=0), o[:2]), np.maximum(p.max(axis=0), o[:2]))
+        self._pending.append(("scan", T.copy(), scan))
 
-    def _insert_scan(self, T_map_kf: np.ndarray, scan: _Scan) -> None:
+    @staticmethod
+    def _scan_in_map(T_map_kf: np.ndarray, scan: _Scan) -> tuple[np.ndarray, np.ndarray]:
         p = scan.points_kf
         p3 = np.column_stack([p, np.zeros(len(p))]) if p.ndim == 2 and p.shape[1] == 2 else p
         pm = p3 @ T_map_kf[:3, :3].T + T_map_kf[:3, 3]
         o = T_map_kf[:3, :3] @ scan.origin_kf + T_map_kf[:3, 3]
-        self.insert(o, pm[:, :2] if p.shape[1] == 2 else pm)
+        return o, (pm[:, :2] if p.shape[1] == 2 else pm)
+
+    def _insert_scan(self, T_map_kf: np.ndarray, scan: _Scan) -> None:
+        self._insert(*self._scan_in_map(T_map_kf, scan))
 
     def add_depth(self, keyframe_id: int, T_map_keyframe: np.ndarray, points_keyframe: np.ndarray,
                   origin_keyframe: Any) -> None:
@@ -270,20 +339,29 @@ class OccupancyGridMap:
             raise OccupancyError(f"depth points must have shape (N, 3), got {p.shape}")
         scan = _Scan(_as_origin(origin_keyframe), p[np.all(np.isfinite(p), axis=1)])
         self._depth_scans.setdefault(k, []).append(scan)
-        self._insert_depth(self._keyframes[k][0], scan)
+        T = self._keyframes[k][0]
+        if len(scan.points_kf):
+            pm, o = self._depth_in_map(T, scan)
+            self._plan(np.minimum(pm[:, :2].min(axis=0), o[:2]), np.maximum(pm[:, :2].max(axis=0), o[:2]))
+        self._pending.append(("depth", T.copy(), scan))
 
     def depth_scans(self) -> dict[int, list[tuple[np.ndarray, np.ndarray]]]:
         """keyframe -> [(camera origin (3,), points (N, 3))] in its frame: the depth layer's inputs."""
         return {k: [(s.origin_kf, s.points_kf) for s in lst] for k, lst in self._depth_scans.items()}
 
+    @staticmethod
+    def _depth_in_map(T_map_kf: np.ndarray, scan: _Scan) -> tuple[np.ndarray, np.ndarray]:
+        pm = scan.points_kf @ T_map_kf[:3, :3].T + T_map_kf[:3, 3]
+        o = T_map_kf[:3, :3] @ scan.origin_kf + T_map_kf[:3, 3]
+        return pm, o
+
     def _insert_depth(self, T_map_kf: np.ndarray, scan: _Scan) -> None:
         if len(scan.points_kf) == 0:
             return
-        pm = scan.points_kf @ T_map_kf[:3, :3].T + T_map_kf[:3, 3]
-        o = T_map_kf[:3, :3] @ scan.origin_kf + T_map_kf[:3, 3]
+        pm, o = self._depth_in_map(T_map_kf, scan)
         self._ensure(np.minimum(pm[:, :2].min(axis=0), o[:2]), np.maximum(pm[:, :2].max(axis=0), o[:2]))
         c = self.cfg
-        insert_depth(self._depth, self.origin_xy, self.resolution, o, pm, c.depth, c.floor_z,
+        insert_depth(self._dlayer, self._origin_xy, self.resolution, o, pm, c.depth, c.floor_z,
                      c.obstacle_max_height_m, c.clamp_max)
 
     def add_footprint(self, keyframe_id: int, path_keyframe_xy: np.ndarray, radius_m: float) -> None:
@@ -297,17 +375,20 @@ class OccupancyGridMap:
         if len(path) == 0 or not radius_m > 0:
             return
         self._footprints[k] = (path, float(radius_m))
-        self._insert_footprint(self._keyframes[k][0], path, float(radius_m))
+        T = self._keyframes[k][0]
+        p = path @ T[:2, :2].T + T[:2, 3]
+        self._plan(p.min(axis=0) - float(radius_m), p.max(axis=0) + float(radius_m))
+        self._pending.append(("footprint", T.copy(), path, float(radius_m)))
 
     def _insert_footprint(self, T_map_kf: np.ndarray, path_kf: np.ndarray, radius: float) -> None:
         from scipy import ndimage
 
         p = path_kf @ T_map_kf[:2, :2].T + T_map_kf[:2, 3]
         self._ensure(p.min(axis=0) - radius, p.max(axis=0) + radius)
-        res, (H, W) = self.resolution, self.shape
+        res, (H, W) = self.resolution, self._L.shape
         n = int(math.ceil(radius / res)) + 1
-        cols = np.floor((p[:, 0] - self.origin_xy[0]) / res).astype(np.int64)
-        rows = np.floor((p[:, 1] - self.origin_xy[1]) / res).astype(np.int64)
+        cols = np.floor((p[:, 0] - self._origin_xy[0]) / res).astype(np.int64)
+        rows = np.floor((p[:, 1] - self._origin_xy[1]) / res).astype(np.int64)
         r0, r1 = max(int(rows.min()) - n, 0), min(int(rows.max()) + n + 1, H)
         c0, c1 = max(int(cols.min()) - n, 0), min(int(cols.max()) + n + 1, W)
         if r1 <= r0 or c1 <= c0:
@@ -325,7 +406,7 @@ class OccupancyGridMap:
         for k, T in T_map_keyframe.items():
             if int(k) in self._keyframes:
                 self._keyframes[int(k)] = (np.asarray(T, dtype=float), self._keyframes[int(k)][1])
-        self.clear(keep_keyframes=True)
+        self.clear(keep_keyframes=True)  # what is still deferred is redone here too
         for k in sorted(self._keyframes):
             T, scans = self._keyframes[k]
             for s in scans:
@@ -334,11 +415,14 @@ class OccupancyGridMap:
                 self._insert_footprint(T, *self._footprints[k])
             for s in self._depth_scans.get(k, []):
                 self._insert_depth(T, s)
+        self._geom = (self._origin_xy, self._L.shape)
 
     def clear(self, keep_keyframes: bool = False) -> None:
-        self._L = np.zeros(self.shape if self.fixed else (0, 0), dtype=np.float32)
-        self._depth = DepthLayer.empty(self._L.shape)
-        self.inserts = 0
+        self._pending = []
+        self._L = np.zeros(self._L.shape if self.fixed else (0, 0), dtype=np.float32)
+        self._dlayer = DepthLayer.empty(self._L.shape)
+        self._inserts = 0
+        self._geom = (self._origin_xy, self._L.shape)
         if not keep_keyframes:
             self._keyframes.clear()
             self._footprints.clear()
@@ -348,20 +432,23 @@ class OccupancyGridMap:
     @property
     def log_odds(self) -> np.ndarray:
         """(H, W) float32 log-odds (a view; 0 = never observed or undecided)."""
+        self._flush()
         return self._L
 
     def grid(self, depth: bool = True) -> np.ndarray:
         """(H, W) int8: 0 free, 100 occupied, -1 unknown; row 0 = lowest y. `depth=False` leaves out
         the depth camera's obstacles (the lidar's structure: what rooms are segmented on)."""
-        g = np.full(self.shape, -1, dtype=np.int8)
+        self._flush()
+        g = np.full(self._L.shape, -1, dtype=np.int8)
         g[self._L <= self.cfg.free_log_odds] = 0
         g[self._L >= self.cfg.occupied_log_odds] = 100
         if depth:
-            g[self._depth.occupied(self.cfg.occupied_log_odds)] = 100
+            g[self._dlayer.occupied(self.cfg.occupied_log_odds)] = 100
         return g
 
     def view(self, depth: bool = True) -> GridView:
-        return GridView(self.grid(depth), self.resolution, self.origin_xy)
+        g = self.grid(depth)
+        return GridView(g, self.resolution, self._origin_xy)
 
     def to_msg(self, stamp_ns: int, frame_id: str = "map") -> Any:
         """nav_msgs/OccupancyGrid of the current grid."""

@@ -55,11 +55,17 @@ def serialize(msg: Any, msgtype: str) -> bytes:
     return bytes(typestore().serialize_cdr(msg, full))
 
 
+_KNOWN: dict[str, str] = {}  # msgtype as given -> its checked 'pkg/msg/Name' (types are never unregistered)
+
+
 def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
     """Decode CDR bytes of `msgtype`; raises MessageTypeError on an unknown type."""
-    full = normalize_type(msgtype)
-    msg_class(full)
-    return typestore().deserialize_cdr(bytes(data), full)
+    full = _KNOWN.get(msgtype)
+    if full is None:
+        full = normalize_type(msgtype)
+        msg_class(full)
+        _KNOWN[msgtype] = full
+    return typestore().deserialize_cdr(data if isinstance(data, bytes) else bytes(data), full)
 
 
 def msgdef(msgtype: str) -> str:
