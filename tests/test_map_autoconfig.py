@@ -384,7 +384,8 @@ def test_live_node_with_nothing_on_the_bus_keeps_its_config(loopback_endpoint):
 
     cfg = _cfg()
     cfg.bus = loopback_bus_config(loopback_endpoint, "mapping", listen=True, domain_id=32)
-    node = MappingNode(cfg, auto_wait_s=0.5)
+    cfg.mapping_node.auto_wait_s = 0.5  # the config's wait (mapping_node.auto_wait_s), no argument
+    node = MappingNode(cfg)
     try:
         assert node.autoconfig is None and set(node.inputs) >= {"/scan_left", "/scan_right"}
     finally:

@@ -7,7 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from mapg_robot.cli.common import ConfigOpt, console, load
+from mapg_robot.cli.common import ConfigOpt, console, err_console, load
 
 app = typer.Typer(help="Run one live node on the Zenoh bus (one node per process for a distributed set-up).",
                   no_args_is_help=True)
@@ -53,6 +53,12 @@ def mapping(
         raise MapgError(f"--duration must be zero or positive (got {duration})")
     cfg = load(config)
     node = MappingNode(cfg)
+    if node.autoconfig is not None and (not node.autoconfig.kept or node.autoconfig.notes):
+        from rich.markup import escape
+
+        err_console.print(escape(node.autoconfig.summary))  # what the bus made it choose, as `mapg map` says it
+        for note in node.autoconfig.notes:
+            err_console.print(f"note: {escape(note)}")
 
     def render() -> str:
         st = node.status()

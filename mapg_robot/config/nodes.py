@@ -45,6 +45,10 @@ class MappingNodeConfig(_Strict):
                                          description="/odom samples waiting beyond this drop the oldest; bounded apart "
                                                      "from the scans (which go first) so the odometry stays complete; "
                                                      "/tf_static is never dropped")
+    auto_sensors: bool = Field(True, description="At start-up, choose the front end and its topics from what the bus "
+                                                 "carries when the configured ones are not advertised (mapping/autoconfig/)")
+    auto_wait_s: float = Field(3.0, ge=0, le=120, description="How long start-up waits for publishers, and again for "
+                                                             "their first samples, before choosing")
     lag_warn_s: float = Field(2.0, gt=0, le=3600,
                               description="Status WARN while the lag (newest received stamp - newest mapped stamp, "
                                           "sensor time) exceeds this")

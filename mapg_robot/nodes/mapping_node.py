@@ -108,13 +108,15 @@ def planar_pose_in_map(T_map_odom: np.ndarray, pose_odom: Any, stamp_ns: int, fr
 class MappingNode(Node):
     """See the module docstring. `start()` it, feed the bus, read `status()`; `close()` ends it."""
 
-    def __init__(self, cfg, bus=None, calibration=None, mapper: Mapper | None = None, auto: bool = True,
-                 auto_wait_s: float = 3.0):
-        """`auto` (without a given `mapper`): at start-up, the sensors the bus carries choose the front end
-        and its topics when the configured ones are not advertised (mapping/autoconfig.py, as `mapg map`
-        does with a log's); waits at most `auto_wait_s` for publishers and as long for first samples."""
+    def __init__(self, cfg, bus=None, calibration=None, mapper: Mapper | None = None, auto: bool | None = None,
+                 auto_wait_s: float | None = None):
+        """`auto` (without a given `mapper`; None = `mapping_node.auto_sensors`): at start-up, the sensors the
+        bus carries choose the front end and its topics when the configured ones are not advertised
+        (mapping/autoconfig/, as `mapg map` does with a log's); waits at most `auto_wait_s`
+        (None = `mapping_node.auto_wait_s`) for publishers and as long for first samples."""
         nc = cfg.mapping_node
-        auto = auto and mapper is None
+        auto = (nc.auto_sensors if auto is None else auto) and mapper is None
+        auto_wait_s = nc.auto_wait_s if auto_wait_s is None else auto_wait_s
         if mapper is None:  # before the bus opens: a bad calibration or config leaves nothing behind
             from mapg_robot.calibration import load_calibration
 
