@@ -142,7 +142,11 @@ class Mapper:
 
     def ignores(self, topic: str) -> bool:
         """Topics this stack never reads (the depth image unless the front end is RGB-D or the depth
-        obstacle layer is on; the RGB image is read for object colours), so callers can skip decoding them."""
+        obstacle layer is on; the RGB image is read for object colours; dynamic /tf and /clock never: the
+        extrinsics come from /tf_static, the motion from /odom), so callers can skip decoding them."""
+        topics = self.cfg.robot.topics
+        if topic in (topics.tf, topics.clock):
+            return True
         cam = self.cfg.robot.camera
         if cam is None or self.cfg.mapping.odom.frontend == "rgbd" or self.depth_in is not None:
             return False
@@ -237,9 +241,10 @@ class Mapper:
         T = project_se2(s.T_odom_base)
         wheel = getattr(self.frontend, "wheel", None)  # the 2D front end's planar odometry buffer
         W_ref = wheel.at(s.stamp_ns) if s.scan_stamps_ns and wheel is not None else None
+        T_W = T @ np.linalg.inv(W_ref) if W_ref is not None else None
         for h in s.scan_stamps_ns or (s.stamp_ns,):
-            W_h = wheel.at(h) if W_ref is not None and h != s.stamp_ns else None
-            self.steps.add(h, T if W_h is None else T @ np.linalg.inv(W_ref) @ W_h, kf_index)
+            W_h = wheel.at(h) if T_W is not None and h != s.stamp_ns else None
+            self.steps.add(h, T if W_h is None else T_W @ W_h, kf_index)
 
     def _index_keyframe(self, kf: Keyframe) -> None:
         self._kf_stamps.append(kf.stamp_ns)
