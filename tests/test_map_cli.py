@@ -60,6 +60,11 @@ def test_map_writes_every_output_and_loads_back(short_log, tmp_path):
     scans = [deserialize(m.cdr, m.msgtype).header.stamp for m in read_messages(short_log, {"/scan_left", "/scan_right"})]
     stamps = {round(s.sec + s.nanosec * 1e-9, 6) for s in scans}
     assert {round(t, 6) for t in traj[:, 0]} <= stamps and len(traj) > 0.95 * len(stamps)
+    # ... so the simulator's Freiburg relations (NAME.relations) are all scorable, to about a centimetre
+    from mapg_robot.eval.relations import load_relations, relations_error
+
+    r = relations_error(traj, load_relations(short_log.with_suffix(".relations")))
+    assert r.count_scored == r.count_total >= 8 and r.trans_mean_m < 0.03 and r.rot_mean_deg < 1.5
 
 
 def test_kill_at_any_moment_never_leaves_a_corrupt_map(short_log, tmp_path):

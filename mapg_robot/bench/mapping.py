@@ -141,7 +141,7 @@ def map_run(log: Path, frontend: str, closures: bool, presets_dir: Path = Path("
     span = ((last or 0) - (first or 0)) * 1e-9
 
     ref, truth = load_tum(gt_path), json.loads(gt_path.read_text())
-    est = mapper.trajectory_tum()
+    est = mapper.keyframes_tum()  # keyframe ATE, the number this bench has always reported
     e = trajectory_errors(est, ref, max_dt_s=0.05)
     objects = aligned_object_quality(graph.objects.values(), est, from_groundtruth(truth, derive=False).objects.values(), ref)
     kfs, lcs = mapper.keyframes, mapper.pose_graph.loop_closures
