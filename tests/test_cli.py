@@ -121,3 +121,17 @@ def test_unreadable_config(tmp_path):
     bad.write_bytes(b"\xff\xfe\x00bus")
     assert "UTF-8" in one_sentence_error(run("config", "dump", "-c", str(bad)))
     assert "not a file" in one_sentence_error(run("config", "dump", "-c", str(tmp_path)))
+
+
+def test_error_messages_print_user_text_verbatim(tmp_path):
+    """A path with [brackets] is not rich markup and ':x:' in a file line is not an emoji."""
+    d = tmp_path / "[red]logs[x]"
+    d.mkdir()
+    p = run("info", str(d / "a.mcap"))
+    assert p.returncode == 1 and f"log {d / 'a.mcap'} does not exist" in one_sentence_error(p)
+    rel = tmp_path / "bad.relations"
+    rel.write_text("root:x:0:0:root:/root:/bin/bash\n")
+    traj = tmp_path / "t.tum"
+    traj.write_text("1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n")
+    p = run("eval-traj", str(traj), "--relations", str(rel))
+    assert p.returncode == 1 and "'root:x:0:0:root:/root:/bin/bash'" in one_sentence_error(p)

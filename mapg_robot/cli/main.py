@@ -68,11 +68,18 @@ def main() -> None:
     try:
         app()  # standalone mode: click handles --help, usage errors and Ctrl-C itself
     except MapgError as exc:
-        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        _print_error("error: ", str(exc))
         sys.exit(1)
     except Exception as exc:  # a bug: still one sentence, the traceback only on request
         if debug():
             raise
-        err_console.print(f"[bold red]internal error:[/] {exc.__class__.__name__}: {exc} "
-                          "(set MAPG_DEBUG=1 for the traceback)", highlight=False, soft_wrap=True)
+        _print_error("internal error: ", f"{exc.__class__.__name__}: {exc} (set MAPG_DEBUG=1 for the traceback)")
         sys.exit(3)
+
+
+def _print_error(prefix: str, text: str) -> None:
+    """The message verbatim: user text in it (paths, commands, file lines) is neither rich markup
+    ('[x]' in a path) nor emoji codes (':x:' in a passwd line)."""
+    from rich.text import Text
+
+    err_console.print(Text.assemble((prefix, "bold red"), text), highlight=False, soft_wrap=True, emoji=False)
