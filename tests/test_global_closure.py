@@ -39,7 +39,7 @@ def _graph(drift_m: float, variant_of_others: int = 1):
 
 
 def _cfg(**kw) -> LoopClosureConfig:
-    return LoopClosureConfig(exclude_recent_s=1.0, global_every_n_keyframes=1, **kw)
+    return LoopClosureConfig(exclude_recent_s=1.0, place_every_n_keyframes=1, **kw)
 
 
 def test_a_revisit_beyond_the_search_radius_is_found_by_place_recognition():
@@ -47,7 +47,7 @@ def test_a_revisit_beyond_the_search_radius_is_found_by_place_recognition():
     closer = LoopCloser(_cfg())
     out = closer.detect(kfs, path)
     acc = [lc for lc in out if lc.accepted]
-    assert len(acc) == 1 and (acc[0].i, acc[0].j) == (0, 41) and acc[0].reason.startswith("global"), \
+    assert len(acc) == 1 and (acc[0].i, acc[0].j) == (0, 41) and acc[0].reason.startswith("place"), \
         [lc.reason for lc in out]
     err = np.linalg.inv(true) @ acc[0].T_i_j  # T_0_41 = the true relative pose (keyframe 0 is at the origin)
     assert np.hypot(err[0, 3], err[1, 3]) < 0.03 and abs(math.degrees(math.atan2(err[1, 0], err[0, 0]))) < 0.5
@@ -56,7 +56,7 @@ def test_a_revisit_beyond_the_search_radius_is_found_by_place_recognition():
 
 def test_without_global_search_the_drifted_revisit_is_missed():
     kfs, path, _ = _graph(drift_m=15.0)
-    assert not any(lc.accepted for lc in LoopCloser(_cfg(global_search=False)).detect(kfs, path))
+    assert not any(lc.accepted for lc in LoopCloser(_cfg(place_recognition=False)).detect(kfs, path))
 
 
 def test_a_place_that_only_looks_alike_is_not_closed():
@@ -82,7 +82,7 @@ def test_a_half_circle_laser_ranks_local_candidates_by_overlap_not_by_ring_key()
         kfs.append(_Kf(k, k * 2_000_000_000, se2_matrix(30.0 + k, 0.0, 0.0), half((0.5, 0.0, 0.1 * k), k + 10)))
     kfs.append(_Kf(30, 80_000_000_000, se2_matrix(*revisit) @ se2_matrix(0.1, -0.05, 0.01), half(revisit, 99)))
     assert sector_coverage(kfs[-1].points_base) < 0.6 < sector_coverage(room_scan(0, 0, 0))
-    closer = LoopCloser(LoopClosureConfig(exclude_recent_s=1.0, global_search=False))
+    closer = LoopCloser(LoopClosureConfig(exclude_recent_s=1.0, place_recognition=False))
     d_ring = float(np.linalg.norm(closer.descriptor(kfs[0].points_base) - closer.descriptor(kfs[-1].points_base)))
     path = [1.0 * k for k in range(len(kfs))]
     cands = closer.candidates(kfs, path)

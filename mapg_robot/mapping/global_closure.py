@@ -10,9 +10,9 @@ local candidate closed:
    candidates (not among the last `exclude_recent_keyframes`, `exclude_recent_s` older,
    `min_travel_m` back along the path).
 2. Geometric check: correlative scan matching (branch and bound) of j's points against keyframe
-   i's neighbourhood cloud over +- `global_search_m` and +- `global_search_yaw_rad` around the Scan
-   Context yaw (sector-quantised, off by up to ~10 deg); kept only with a score >= `global_min_score` and an ambiguity (second-best pose
-   >= 0.5 m / 5 deg away over best) <= `global_max_ambiguity`: a featureless corridor or a
+   i's neighbourhood cloud over +- `place_search_m` and +- `place_search_yaw_rad` around the Scan
+   Context yaw (sector-quantised, off by up to ~10 deg); kept only with a score >= `place_min_score` and an ambiguity (second-best pose
+   >= 0.5 m / 5 deg away over best) <= `place_max_ambiguity`: a featureless corridor or a
    symmetric room fits several poses and is refused.
 3. Refinement and gates: ICP from the correlative pose and the usual fitness / RMSE gates and
    plausibility against the current estimate (correction <= max_correction_m + max_correction_per_m
@@ -77,23 +77,23 @@ class GlobalCloser:
             allowed = set(ok.tolist()) - skip
             exclude = {keyframes[k].id for k in range(j) if k not in allowed}
             kj = keyframes[j]
-            for i_id, dist, yaw in self.index.query(kj.points_base, exclude_ids=exclude, top_k=c.global_max_candidates,
-                                                    max_sc_distance=c.global_max_sc_distance):
+            for i_id, dist, yaw in self.index.query(kj.points_base, exclude_ids=exclude, top_k=c.place_max_candidates,
+                                                    max_sc_distance=c.place_max_sc_distance):
                 i = i_id  # keyframe ids are their index in the graph
                 target = closer.target_points(keyframes, i)
                 self.attempts += 1
-                m = correlative_match(kj.points_base[:, :2], target[:, :2], yaw0=yaw, search_xy_m=c.global_search_m,
-                                      search_yaw_rad=c.global_search_yaw_rad, min_score=c.global_min_score)
+                m = correlative_match(kj.points_base[:, :2], target[:, :2], yaw0=yaw, search_xy_m=c.place_search_m,
+                                      search_yaw_rad=c.place_search_yaw_rad, min_score=c.place_min_score)
                 ids = (keyframes[i].id, kj.id)
-                if m.score < c.global_min_score or m.ambiguity > c.global_max_ambiguity:
+                if m.score < c.place_min_score or m.ambiguity > c.place_max_ambiguity:
                     out.append(LoopClosure(*ids, m.matrix4(), 0.0, float("inf"), False,
-                                           f"global: place {dist:.2f}, match score {m.score:.2f} / ambiguity "
-                                           f"{m.ambiguity:.2f} (need >= {c.global_min_score:.2f} / <= "
-                                           f"{c.global_max_ambiguity:.2f})"))
+                                           f"place: scan context {dist:.2f}, match score {m.score:.2f} / ambiguity "
+                                           f"{m.ambiguity:.2f} (need >= {c.place_min_score:.2f} / <= "
+                                           f"{c.place_max_ambiguity:.2f})"))
                     continue
                 prior = np.linalg.inv(keyframes[i].T_map_base) @ kj.T_map_base
                 travel = closer.effective_travel(path_m[i], path_m[j], last_closure_path)
-                lc = closer.verify_from(kj.points_base, target, m.matrix4(), prior, travel, ids, "global")
+                lc = closer.verify_from(kj.points_base, target, m.matrix4(), prior, travel, ids, "place")
                 out.append(lc)
                 if lc.accepted:
                     self.accepted += 1

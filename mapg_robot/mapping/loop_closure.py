@@ -312,11 +312,11 @@ class LoopCloser:
             out.append(lc)
             if lc.accepted:
                 break
-        if self.config.global_search:  # place recognition over the whole map (global_closure.py)
+        if self.config.place_recognition:  # place recognition over the whole map (global_closure.py)
             if self._places is None:
                 from mapg_robot.mapping.global_closure import GlobalCloser
 
                 self._places = GlobalCloser(self.config)
-            if not any(lc.accepted for lc in out) and j % self.config.global_every_n_keyframes == 0:
+            if not any(lc.accepted for lc in out) and j % self.config.place_every_n_keyframes == 0:
                 out += self._places.propose(self, keyframes, path_m, last_closure_path, {lc.i for lc in out})
         return out

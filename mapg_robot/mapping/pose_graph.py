@@ -167,7 +167,7 @@ class PoseGraph2D:
         corr = np.linalg.inv(np.linalg.inv(ki.T_map_base) @ kj.T_map_base) @ lc.T_i_j
         big = np.linalg.norm(corr[:2, 3]) > self.config.big_correction_m or abs(se2_of(corr)[2]) > self.config.big_correction_rad
         self._add_factors([f], None)
-        if lc.reason.startswith("global") and self.config.loop_closure.gnc:
+        if lc.reason.startswith("place") and self.config.loop_closure.gnc:
             self.reject_inconsistent_closures()  # a place-recognition closure must agree with the graph at once
             self._restart_from_batch(None)
             self._refresh()
