@@ -48,9 +48,9 @@ import numpy as np
 from mapg_robot.config.pose_graph import LoopClosureConfig
 from mapg_robot.mapping.fit_information import registration_information
 from mapg_robot.mapping.odometry_kiss import project_se2
+from mapg_robot.mapping.place_recognition import ring_key, sector_coverage
 from mapg_robot.mapping.types import LoopClosure
 
-_SECTORS = 60
 _MAX_OVERLAP_CHECKS = 40  # candidates (nearest first) whose overlap with the query is computed
 
 
@@ -60,31 +60,6 @@ class KeyframeLike(Protocol):
     T_map_base: np.ndarray
     points_base: np.ndarray
     descriptor: np.ndarray | None
-
-
-def ring_key(points_base: np.ndarray, rings: int = 20, max_range_m: float = 10.0) -> np.ndarray:
-    """(rings,) unit-normalised rotation-invariant place descriptor (see module doc)."""
-    xy = np.asarray(points_base, dtype=float)[:, :2]
-    r = np.hypot(xy[:, 0], xy[:, 1])
-    keep = r < max_range_m
-    if not keep.any():
-        return np.zeros(rings)
-    ring = np.minimum((r[keep] / max_range_m * rings).astype(int), rings - 1)
-    sector = ((np.arctan2(xy[keep, 1], xy[keep, 0]) + math.pi) / (2 * math.pi) * _SECTORS).astype(int) % _SECTORS
-    occ = np.zeros((rings, _SECTORS), dtype=bool)
-    occ[ring, sector] = True
-    key = occ.mean(axis=1)
-    n = np.linalg.norm(key)
-    return key / n if n > 0 else key
-
-
-def sector_coverage(points_base: np.ndarray, sectors: int = _SECTORS) -> float:
-    """Share of the `sectors` directions around the base in which the scan has a point (1 = all round)."""
-    xy = np.asarray(points_base, dtype=float)[:, :2]
-    if len(xy) == 0:
-        return 0.0
-    s = ((np.arctan2(xy[:, 1], xy[:, 0]) + math.pi) / (2 * math.pi) * sectors).astype(int) % sectors
-    return float(np.unique(s).size) / sectors
 
 
 def _yaw(T: np.ndarray) -> float:

@@ -10,7 +10,7 @@ only needs the two point sets.
 Descriptor: 2D Scan Context (Kim & Kim, IROS 2018), `scan_context`.
 - The plane around the base is cut into `rings` rings x `sectors` sectors out to `max_range_m`
   (ring = floor(r / max_range * rings), sector = floor((atan2(y, x) + pi) / 2pi * sectors), the
-  same binning as `loop_closure.ring_key`; points at r >= max_range are dropped).
+  same binning as `ring_key`; points at r >= max_range are dropped).
 - Bin value: BINARY occupancy (1 if any point falls in the bin). The paper stores the max point
   height, which carries nothing for a z~0 scan; the other usual 2D choice, the max range in the
   bin, is almost constant across a ring (it only re-weights rings by radius), so occupancy keeps
@@ -27,7 +27,7 @@ scan match anything at a shift where one column overlaps); the minimum over k.
 The best shift gives the yaw of T_a_b (rotates b's frame onto a's): yaw = 2pi k / sectors,
 wrapped to (-pi, pi]; its resolution is one sector (6 deg at 60 sectors).
 
-Retrieval: `PlaceIndex` holds, per keyframe id, the ring key (`loop_closure.ring_key`: per-ring
+Retrieval: `PlaceIndex` holds, per keyframe id, the ring key (`ring_key`: per-ring
 fraction of occupied sectors, unit-normalised, rotation-invariant) and the scan context. A query
 ranks ALL stored keyframes by ring-key Euclidean distance (one vectorised pass), keeps those
 within `max_ring_key_distance`, computes the scan-context distance (all shifts at once by FFT
@@ -70,10 +70,36 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from mapg_robot.mapping.loop_closure import ring_key
-
-_RING_KEY_SECTORS = 60  # loop_closure.ring_key's binning
+_RING_KEY_SECTORS = 60  # ring_key's binning (60 directions)
 _KEY_BLOCK = 1024  # ring-key rows per matrix product in PlaceIndex.query
+
+
+# -- ring key (rotation-invariant, loop_closure.py uses it too) ----------------------------------
+def ring_key(points_base: np.ndarray, rings: int = 20, max_range_m: float = 10.0) -> np.ndarray:
+    """(rings,) unit-normalised rotation-invariant place descriptor: per ring out to `max_range_m`, the share
+    of 60 directions holding a point (loop_closure.py, candidate rule 3)."""
+    xy = np.asarray(points_base, dtype=float)[:, :2]
+    r = np.hypot(xy[:, 0], xy[:, 1])
+    keep = r < max_range_m
+    if not keep.any():
+        return np.zeros(rings)
+    ring = np.minimum((r[keep] / max_range_m * rings).astype(int), rings - 1)
+    sector = ((np.arctan2(xy[keep, 1], xy[keep, 0]) + math.pi) / (2 * math.pi) * _RING_KEY_SECTORS).astype(int) % _RING_KEY_SECTORS
+    occ = np.zeros((rings, _RING_KEY_SECTORS), dtype=bool)
+    occ[ring, sector] = True
+    key = occ.mean(axis=1)
+    n = np.linalg.norm(key)
+    return key / n if n > 0 else key
+
+
+def sector_coverage(points_base: np.ndarray, sectors: int = _RING_KEY_SECTORS) -> float:
+    """Share of the `sectors` directions around the base in which the scan has a point (1 = all round)."""
+    xy = np.asarray(points_base, dtype=float)[:, :2]
+    if len(xy) == 0:
+        return 0.0
+    s = ((np.arctan2(xy[:, 1], xy[:, 0]) + math.pi) / (2 * math.pi) * sectors).astype(int) % sectors
+    return float(np.unique(s).size) / sectors
+
 
 
 # -- Scan Context ---------------------------------------------------------------------------------
