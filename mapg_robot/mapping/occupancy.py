@@ -1,4 +1,4 @@
-"""2D occupancy grid for the base: log-odds ray casting, ROS OccupancyGrid output, Nav2 PGM + YAML files.
+"""2D occupancy grid for the base: log-odds ray casting, ROS OccupancyGrid output.
 
 Grid convention (nav_msgs/OccupancyGrid): array (H, W), row 0 = lowest y; cell (r, c) covers
 [origin + (c, r) * res, origin + (c + 1, r + 1) * res) in `map`. Values: 0 free, 100 occupied,
@@ -13,100 +13,38 @@ strong as two misses, so repeated hits of a real obstacle still win).
 Depth camera points (`add_depth`) go to a second, obstacle-only layer (mapping/depth_layer.py);
 `grid()` is occupied where either layer is, `grid(depth=False)` is the lidar's alone.
 
-Files follow Nav2 map_server (trinary): PGM 254 free, 0 occupied, 205 unknown, first image
-row = highest y; the YAML writes free_thresh 0.196 so map_server reads 205 back as unknown
-(Nav2 computes occ = 1 - 205/255 = 0.196, which its default free_thresh 0.25 would call free).
-Writes are atomic: temp file in the target directory, fsync, os.replace.
+The grid values with their geometry (GridView, OccupancyError) are in mapping/grid_view.py,
+the Nav2 map_server PGM + YAML files (save_map, load_map, PGM_*) in mapping/occupancy_files.py;
+both are imported here, where callers import them from.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from mapg_robot.config.mapping_maps import OccupancyConfig
-from mapg_robot.errors import MapgError
 from mapg_robot.mapping.depth_layer import DepthLayer, insert_depth, ray_samples
+from mapg_robot.mapping.grid_view import GridView, OccupancyError
+from mapg_robot.mapping.occupancy_files import (
+    NAV2_FREE_THRESH,
+    NAV2_OCCUPIED_THRESH,
+    PGM_FREE,
+    PGM_OCCUPIED,
+    PGM_UNKNOWN,
+    load_map,
+    save_map,
+)
 
-PGM_FREE, PGM_OCCUPIED, PGM_UNKNOWN = 254, 0, 205
 FOOTPRINT_LOG_ODDS = -0.8  # free evidence of one keyframe's swept base footprint
-NAV2_FREE_THRESH, NAV2_OCCUPIED_THRESH = 0.196, 0.65
 
-
-class OccupancyError(MapgError):
-    """An occupancy grid that cannot be built, written or read."""
-
-
-@dataclass(frozen=True)
-class GridView:
-    """An (H, W) int8 grid in ROS semantics with its resolution (m) and origin (map xy of cell (0, 0)'s corner)."""
-
-    grid: np.ndarray
-    resolution: float
-    origin_xy: tuple[float, float]
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self.grid.shape  # type: ignore[return-value]
-
-    def cells_of(self, points_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(rows, cols) int arrays of map points (N, 2); may be out of range."""
-        p = np.atleast_2d(np.asarray(points_xy, dtype=float))
-        col = np.floor((p[:, 0] - self.origin_xy[0]) / self.resolution).astype(np.int64)
-        row = np.floor((p[:, 1] - self.origin_xy[1]) / self.resolution).astype(np.int64)
-        return row, col
-
-    def values_at(self, points_xy: np.ndarray) -> np.ndarray:
-        """(N,) int8 grid values at map points; -1 outside the grid."""
-        r, c = self.cells_of(points_xy)
-        ok = (r >= 0) & (r < self.shape[0]) & (c >= 0) & (c < self.shape[1])
-        out = np.full(len(r), -1, dtype=np.int8)
-        out[ok] = self.grid[r[ok], c[ok]]
-        return out
-
-    def cell_centers_xy(self) -> tuple[np.ndarray, np.ndarray]:
-        """(W,) x and (H,) y of the cell centres."""
-        x = self.origin_xy[0] + (np.arange(self.shape[1]) + 0.5) * self.resolution
-        y = self.origin_xy[1] + (np.arange(self.shape[0]) + 0.5) * self.resolution
-        return x, y
-
-    def free_cells_beside_box(self, center: np.ndarray, axis_yaw: float, size: np.ndarray, gap_m: float,
-                              depth_m: float) -> np.ndarray:
-        """(4,) free cells whose centres lie in the strip in front of side k of an oriented box
-        (outward normal at axis_yaw + k * 90 deg; size along axis_yaw, axis_yaw + 90 deg): from
-        gap_m to gap_m + depth_m off the side, as wide as the side."""
-        res = self.resolution
-        reach = 0.5 * math.hypot(size[0], size[1]) + gap_m + depth_m
-        (r0,), (c0,) = self.cells_of(np.asarray(center)[None, :2] - reach)
-        (r1,), (c1,) = self.cells_of(np.asarray(center)[None, :2] + reach)
-        r0, c0, r1, c1 = max(int(r0), 0), max(int(c0), 0), min(int(r1) + 1, self.shape[0]), min(int(c1) + 1, self.shape[1])
-        out = np.zeros(4)
-        if r1 <= r0 or c1 <= c0:
-            return out
-        X, Y = np.meshgrid(self.origin_xy[0] + (np.arange(c0, c1) + 0.5) * res - center[0],
-                           self.origin_xy[1] + (np.arange(r0, r1) + 0.5) * res - center[1])
-        free = self.grid[r0:r1, c0:c1] == 0
-        for k in range(4):
-            a = axis_yaw + k * 0.5 * math.pi
-            along, across = X * math.cos(a) + Y * math.sin(a), -X * math.sin(a) + Y * math.cos(a)
-            d, w = (size[0], size[1]) if k % 2 == 0 else (size[1], size[0])
-            strip = (along >= 0.5 * d + gap_m) & (along < 0.5 * d + gap_m + depth_m) & (np.abs(across) <= 0.5 * w)
-            out[k] = np.count_nonzero(strip & free)
-        return out
-
-    def to_msg(self, stamp_ns: int, frame_id: str = "map") -> Any:
-        from mapg_robot.msgs.nav import occupancy_grid_msg
-
-        return occupancy_grid_msg(self.grid, self.resolution, self.origin_xy, stamp_ns, frame_id)
+__all__ = ["FOOTPRINT_LOG_ODDS", "NAV2_FREE_THRESH", "NAV2_OCCUPIED_THRESH", "PGM_FREE", "PGM_OCCUPIED", "PGM_UNKNOWN",
+           "GridView", "OccupancyError", "OccupancyGridMap", "load_map", "save_map"]
 
 
 def _as_origin(origin: Any) -> np.ndarray:
@@ -457,89 +395,3 @@ class OccupancyGridMap:
     def save(self, path: str | Path) -> tuple[Path, Path]:
         """Nav2 map_server files NAME.pgm + NAME.yaml (path: NAME, NAME.yaml or NAME.pgm); atomic."""
         return save_map(self.view(), path)
-
-
-# ---------------------------------------------------------------- Nav2 map files
-def _atomic_write(path: Path, data: bytes) -> None:
-    if not path.parent.is_dir():
-        raise OccupancyError(f"cannot write {path}: directory {path.parent} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as e:
-        raise OccupancyError(f"cannot write {path}: {e.strerror or e}") from e
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException as e:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(e, OSError):
-            raise OccupancyError(f"cannot write {path}: {e.strerror or e}") from e
-        raise
-    with contextlib.suppress(OSError):
-        dfd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-
-
-def save_map(view: GridView, path: str | Path) -> tuple[Path, Path]:
-    """Write NAME.pgm then NAME.yaml (Nav2 trinary), each atomically; returns (pgm, yaml)."""
-    p = Path(path)
-    stem = p.with_suffix("") if p.suffix in (".yaml", ".yml", ".pgm") else p
-    pgm, yml = stem.with_name(stem.name + ".pgm"), stem.with_name(stem.name + ".yaml")
-    g = np.asarray(view.grid)
-    img = np.full(g.shape, PGM_UNKNOWN, dtype=np.uint8)
-    img[(g >= 0) & (g <= round(NAV2_FREE_THRESH * 100))] = PGM_FREE
-    img[(g >= round(NAV2_OCCUPIED_THRESH * 100)) & (g <= 100)] = PGM_OCCUPIED
-    head = f"P5\n# mapg-robot occupancy\n{g.shape[1]} {g.shape[0]}\n255\n".encode()
-    _atomic_write(pgm, head + img[::-1].tobytes())
-    meta = {"image": pgm.name, "mode": "trinary", "resolution": float(view.resolution),
-            "origin": [float(view.origin_xy[0]), float(view.origin_xy[1]), 0.0], "negate": 0,
-            "occupied_thresh": NAV2_OCCUPIED_THRESH, "free_thresh": NAV2_FREE_THRESH}
-    _atomic_write(yml, yaml.safe_dump(meta, sort_keys=False, default_flow_style=None).encode())
-    return pgm, yml
-
-
-def _read_pgm(path: Path) -> np.ndarray:
-    """(H, W) uint8 image of a binary (P5) or ASCII (P2) PGM, first row = top of the image."""
-    from mapg_robot.pgm import PgmError, read_pgm
-
-    try:
-        return read_pgm(path.read_bytes(), f"map image {path}")
-    except OSError as e:
-        raise OccupancyError(f"cannot read map image {path}: {e.strerror or e}") from None
-    except PgmError as e:
-        raise OccupancyError(str(e)) from None
-
-
-def load_map(yaml_path: str | Path) -> GridView:
-    """Read a Nav2 map_server YAML + image (trinary or scale mode, negate) into ROS grid values."""
-    yp = Path(yaml_path)
-    try:
-        meta = yaml.safe_load(yp.read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise OccupancyError(f"cannot read map file {yp}: {getattr(e, 'strerror', None) or e}") from None
-    if not isinstance(meta, dict) or not {"image", "resolution", "origin"} <= set(meta):
-        raise OccupancyError(f"map file {yp} is not a map_server YAML (it needs image, resolution and origin)")
-    try:
-        res, origin = float(meta["resolution"]), (float(meta["origin"][0]), float(meta["origin"][1]))
-        occ_t, free_t = float(meta.get("occupied_thresh", 0.65)), float(meta.get("free_thresh", 0.25))
-        negate = int(meta.get("negate", 0))
-    except (TypeError, ValueError, IndexError, KeyError):
-        raise OccupancyError(f"map file {yp} has a malformed resolution, origin, threshold or negate value") from None
-    img = _read_pgm((yp.parent / str(meta["image"])))
-    shade = img.astype(np.float64) / 255.0
-    occ = shade if negate else 1.0 - shade
-    g = np.full(img.shape, -1, dtype=np.int8)
-    if str(meta.get("mode", "trinary")) == "scale":
-        mid = (occ >= free_t) & (occ <= occ_t)
-        g[mid] = np.rint((occ[mid] - free_t) / (occ_t - free_t) * 100.0).astype(np.int8)
-    g[occ > occ_t] = 100
-    g[occ < free_t] = 0
-    return GridView(g[::-1].copy(), res, origin)
