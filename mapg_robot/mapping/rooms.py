@@ -28,6 +28,8 @@ Segmentation (`segment_room_labels`), on an (H, W) int8 grid in ROS semantics (r
    flooded through a window), except along the path. Without a path steps 4-5 do nothing.
 `segment_rooms` turns the regions into RoomNodes (ids "room_0"..., label "room"), polygons from
 the region contours (skimage find_contours + approximate_polygon) in `map` metres.
+Steps 4-5 (which regions are rooms) are in mapping/room_filter.py, the outlines in
+mapping/polygon.py; their public names are imported here.
 `label_rooms` names rooms from the objects assigned to them (fridge -> kitchen, bed ->
 bedroom ...; long narrow rooms without hints -> hallway).
 """
@@ -40,12 +42,13 @@ import numpy as np
 from scipy import ndimage
 
 from mapg_robot.config.mapping_maps import RoomSegmentationConfig
-from mapg_robot.scenegraph.geometry import polygon_area
+from mapg_robot.mapping.polygon import region_polygon
+from mapg_robot.mapping.room_filter import EIGHT, disk, path_cells, path_mask, region_support, solid_free, trim_unseen
 from mapg_robot.scenegraph.model import RoomNode, SceneGraph
 from mapg_robot.scenegraph.validate import normalize_label
 
-_EIGHT = np.ones((3, 3), dtype=bool)
-_PATH_MAX_STEP_M = 2.0  # keyframes farther apart are not joined into one path (a session boundary)
+__all__ = ["ROOM_HINTS", "ROOM_HINT_MIN", "door_like", "floor_mask", "label_rooms", "path_cells", "path_mask",
+           "region_polygon", "region_support", "room_label_votes", "segment_room_labels", "segment_rooms", "solid_free"]
 
 #: room label -> {object name: vote}; names are matched against an object's label and synonyms.
 ROOM_HINTS: dict[str, dict[str, float]] = {
@@ -60,11 +63,6 @@ ROOM_HINTS: dict[str, dict[str, float]] = {
 }
 #: a room needs this much hint weight for a semantic label
 ROOM_HINT_MIN = 1.5
-
-
-def _disk(radius_cells: int) -> np.ndarray:
-    r = np.arange(-radius_cells, radius_cells + 1)
-    return (r[:, None] ** 2 + r[None, :] ** 2) <= radius_cells ** 2
 
 
 def _touching_border(labels: np.ndarray) -> np.ndarray:
@@ -83,15 +81,14 @@ def floor_mask(grid: np.ndarray, resolution: float, cfg: RoomSegmentationConfig)
     g = np.asarray(grid)
     free = g == 0
     nonfree = ~free
-    blobs, n = ndimage.label(nonfree, structure=_EIGHT)
+    blobs, n = ndimage.label(nonfree, structure=EIGHT)
     if n == 0:
         return free
     idx = np.arange(n + 1)
     res2 = resolution ** 2
     area = np.bincount(blobs.ravel(), minlength=n + 1) * res2
     r_open = max(1, int(round(0.5 * cfg.wall_max_thickness_m / resolution)))
-    rr = np.arange(-r_open, r_open + 1)
-    thick = ndimage.binary_opening(nonfree, structure=(rr[:, None] ** 2 + rr[None, :] ** 2) <= r_open ** 2)
+    thick = ndimage.binary_opening(nonfree, structure=disk(r_open))
     far_thin = nonfree & (ndimage.distance_transform_edt(~thick) * resolution > cfg.outline_margin_m)
     wall_cells = ndimage.sum(far_thin, blobs, index=idx)
     compact = wall_cells * res2 / (0.5 * cfg.wall_max_thickness_m) <= cfg.wall_min_length_m  # thin area -> length
@@ -222,91 +219,6 @@ def _merge_regions(labels: np.ndarray, clearance: np.ndarray, resolution: float,
     return lut[labels]
 
 
-def solid_free(grid: np.ndarray, resolution: float, radius_m: float) -> np.ndarray:
-    """(H, W) bool: free cells covered by a disk of free cells of `radius_m` (a morphological
-    opening); thin free structures such as the rays of a fan seen through a window are not."""
-    r = max(1, int(round(radius_m / resolution)))
-    return ndimage.binary_opening(np.asarray(grid) == 0, structure=_disk(r))
-
-
-def path_cells(path_xy: np.ndarray | None, resolution: float, origin: tuple[float, float],
-               shape: tuple[int, int]) -> np.ndarray | None:
-    """(K, 2) int (row, col) grid cells of (K, 2) map-frame positions; positions off the grid are left out."""
-    if path_xy is None:
-        return None
-    p = np.asarray(path_xy, dtype=float).reshape(-1, 2)
-    rc = np.floor((p[:, ::-1] - (float(origin[1]), float(origin[0]))) / resolution).astype(np.int64)
-    ok = (rc[:, 0] >= 0) & (rc[:, 0] < shape[0]) & (rc[:, 1] >= 0) & (rc[:, 1] < shape[1])
-    return rc[ok]
-
-
-def region_support(labels: np.ndarray, grid: np.ndarray, resolution: float, path_rc: np.ndarray,
-                   config: RoomSegmentationConfig | None = None, stray: bool = False) -> dict[int, dict[str, float]]:
-    """{region id: {"keyframes", "open_boundary", "solid", "room"}} for the regions (ids > 0) of
-    `labels` (step 4 of the module docstring). open_boundary (share of the outline facing neither
-    a wall nor another room) and solid are measured for the regions the path did not enter only
-    (NaN for the others). A region found to be no room counts as open outline for the others
-    (iterated until none drops out).
-
-    `stray=True` is the lenient test of the merge step: an unvisited region is no room ("room"
-    False: a stray) only when more than `stray_min_open_boundary` of its outline is open, every
-    other region counting as closed (over-segmented pieces of a room border each other)."""
-    cfg = config or RoomSegmentationConfig()
-    g = np.asarray(grid)
-    n = int(labels.max(initial=0))
-    rc = np.asarray(path_rc, dtype=np.int64).reshape(-1, 2)
-    visits = np.bincount(labels[rc[:, 0], rc[:, 1]], minlength=n + 1)
-    boxes = ndimage.find_objects(labels)
-    out = {k: {"keyframes": int(visits[k]), "open_boundary": math.nan, "solid": math.nan,
-               "room": bool(visits[k] >= cfg.path_min_keyframes)}
-           for k in range(1, n + 1) if boxes[k - 1] is not None}
-    unvisited = [k for k, v in out.items() if not v["room"]]
-    if not unvisited:
-        return out
-    r = max(1, int(round(cfg.solid_radius_m / resolution)))
-    t_wall = int(round(cfg.outline_wall_tolerance_m / resolution))
-    pad = 2 * max(r, t_wall) + 1
-    lab_p = np.pad(labels, pad)  # off the grid: unknown, no region
-    g_p = np.pad(g, pad, constant_values=-1)
-    rings = {}
-    for k in unvisited:
-        sl = tuple(slice(b.start, b.stop + 2 * pad) for b in boxes[k - 1])  # the box, in padded coordinates
-        m = lab_p[sl] == k
-        free = g_p[sl] == 0
-        n_free = int((m & free).sum())
-        solid = ndimage.binary_opening(free, structure=_disk(r))
-        out[k]["solid"] = float((m & free & solid).sum() / n_free) if n_free else 0.0
-        wall = g_p[sl] >= 50
-        if t_wall:
-            wall = ndimage.binary_dilation(wall, structure=_disk(t_wall))
-        ring = ndimage.binary_dilation(m, structure=_EIGHT) & ~m
-        rings[k] = (lab_p[sl][ring], wall[ring])
-    is_room = np.zeros(n + 1, dtype=bool)
-    is_room[[k for k in out if k not in rings]] = True
-    is_room[unvisited] = True  # candidates until their outline says otherwise
-    changed = True
-    while changed:
-        changed = False
-        for k in unvisited:
-            if not is_room[k]:
-                continue
-            lab_ring, wall = rings[k]
-            closed = ((lab_ring > 0) if stray else is_room[lab_ring]) | wall
-            v = out[k]
-            v["open_boundary"] = float(1.0 - closed.mean()) if closed.size else 1.0
-            if stray:
-                no_room = v["open_boundary"] > cfg.stray_min_open_boundary
-            else:
-                no_room = (v["open_boundary"] > cfg.unvisited_max_open_boundary
-                           or v["solid"] < cfg.unvisited_min_solid_fraction)
-            if no_room:
-                is_room[k] = False
-                changed = not stray
-    for k in unvisited:
-        out[k]["room"] = bool(is_room[k])
-    return out
-
-
 def segment_room_labels(grid: np.ndarray, resolution: float,
                         config: RoomSegmentationConfig | None = None,
                         path_cells: np.ndarray | None = None) -> np.ndarray:
@@ -326,7 +238,7 @@ def segment_room_labels(grid: np.ndarray, resolution: float,
     clearance = dist * resolution
     peaks = peak_local_max(clearance, min_distance=max(1, int(round(cfg.peak_min_distance_m / resolution))),
                            threshold_abs=cfg.peak_min_clearance_m, exclude_border=False,
-                           labels=ndimage.label(floor, structure=_EIGHT)[0])
+                           labels=ndimage.label(floor, structure=EIGHT)[0])
     markers = np.zeros(g.shape, dtype=np.int32)
     markers[tuple(peaks.T)] = np.arange(1, len(peaks) + 1)
     if len(peaks) == 0:
@@ -339,107 +251,7 @@ def segment_room_labels(grid: np.ndarray, resolution: float,
     lut = np.zeros(int(labels.max()) + 1, dtype=np.int32)
     kept = [k for k, v in support.items() if v["room"]]
     lut[kept] = np.arange(1, len(kept) + 1)
-    return _trim_unseen(lut[labels], g, resolution, cfg, path_cells)
-
-
-def path_mask(path_rc: np.ndarray, shape: tuple[int, int], radius_cells: float,
-              max_step_cells: float = math.inf) -> np.ndarray:
-    """(H, W) bool: cells within `radius_cells` of the polyline through `path_rc` (consecutive
-    positions farther apart than `max_step_cells`, e.g. a session boundary, are not joined)."""
-    rc = np.asarray(path_rc, dtype=float).reshape(-1, 2)
-    pts = [rc]
-    if len(rc) > 1:
-        a, b = rc[:-1], rc[1:]
-        length = np.hypot(*(b - a).T)
-        for p, q, n in zip(a[length <= max_step_cells], b[length <= max_step_cells],
-                           np.ceil(2 * length[length <= max_step_cells]).astype(int)):
-            if n > 1:
-                pts.append(p + (q - p) * np.linspace(0, 1, n + 1)[:, None])
-    cells = np.rint(np.concatenate(pts)).astype(np.int64)
-    ok = (cells[:, 0] >= 0) & (cells[:, 0] < shape[0]) & (cells[:, 1] >= 0) & (cells[:, 1] < shape[1])
-    mask = np.zeros(shape, dtype=bool)
-    mask[cells[ok, 0], cells[ok, 1]] = True
-    if radius_cells >= 1 and mask.any():
-        mask = ndimage.distance_transform_edt(~mask) <= radius_cells
-    return mask
-
-
-def _trim_unseen(labels: np.ndarray, g: np.ndarray, resolution: float, cfg: RoomSegmentationConfig,
-                 path_rc: np.ndarray) -> np.ndarray:
-    """Step 5 of the module docstring: rooms lose their thin free cells beside unknown space (rays
-    through a window or an open door that the watershed flooded), except along the robot's path.
-    Thin free space between walls and furniture stays."""
-    if labels.max() == 0:
-        return labels
-    strip = path_mask(path_rc, labels.shape, cfg.solid_radius_m / resolution, _PATH_MAX_STEP_M / resolution)
-    thin = (g == 0) & ~solid_free(g, resolution, cfg.solid_radius_m) & ~strip
-    thin &= ndimage.binary_dilation(g < 0, structure=_EIGHT)
-    return np.where(thin, 0, labels).astype(np.int32)
-
-
-def region_polygon(mask: np.ndarray, resolution: float, origin_xy: tuple[float, float],
-                   tolerance_m: float) -> np.ndarray | None:
-    """(K, 2) counter-clockwise outline in `map` of the largest part of a region mask, or None."""
-    from skimage.measure import find_contours
-
-    filled = ndimage.binary_fill_holes(mask)
-    contours = find_contours(np.pad(filled.astype(float), 1), 0.5)
-    if not contours:
-        return None
-    c = max(contours, key=len)
-    c = _approximate_polygon(c, tolerance=tolerance_m / resolution) if tolerance_m > 0 else c
-    if len(c) > 3 and np.allclose(c[0], c[-1]):
-        c = c[:-1]
-    xy = np.column_stack([origin_xy[0] + (c[:, 1] - 0.5) * resolution, origin_xy[1] + (c[:, 0] - 0.5) * resolution])
-    if len(xy) < 3 or abs(polygon_area(xy)) <= resolution ** 2:
-        return None
-    return xy if polygon_area(xy) > 0 else xy[::-1]
-
-
-def _approximate_polygon(coords: np.ndarray, tolerance: float) -> np.ndarray:
-    """skimage.measure.approximate_polygon (Douglas-Peucker), the same arithmetic step for step.
-
-    Copied from scikit-image 0.26 (BSD-3-Clause, (c) the scikit-image team) because importing it
-    imports scipy.signal, half a second that `mapg map` spent on this one function."""
-    if tolerance <= 0:
-        return coords
-    chain = np.zeros(coords.shape[0], "bool")
-    dists = np.zeros(coords.shape[0])  # distances of all points, filled per segment
-    chain[0] = True
-    chain[-1] = True
-    pos_stack = [(0, chain.shape[0] - 1)]
-    end_of_chain = False
-    while not end_of_chain:
-        start, end = pos_stack.pop()
-        r0, c0 = coords[start, :]
-        r1, c1 = coords[end, :]
-        dr = r1 - r0
-        dc = c1 - c0
-        segment_angle = -np.arctan2(dr, dc)
-        segment_dist = c0 * np.sin(segment_angle) + r0 * np.cos(segment_angle)
-        segment_coords = coords[start + 1: end, :]
-        segment_dists = dists[start + 1: end]
-        # perpendicular distance where the point projects inside the segment, else to the nearer end
-        dr0 = segment_coords[:, 0] - r0
-        dc0 = segment_coords[:, 1] - c0
-        dr1 = segment_coords[:, 0] - r1
-        dc1 = segment_coords[:, 1] - c1
-        projected_lengths0 = dr0 * dr + dc0 * dc
-        projected_lengths1 = -dr1 * dr - dc1 * dc
-        perp = np.logical_and(projected_lengths0 > 0, projected_lengths1 > 0)
-        eucl = np.logical_not(perp)
-        segment_dists[perp] = np.abs(segment_coords[perp, 0] * np.cos(segment_angle)
-                                     + segment_coords[perp, 1] * np.sin(segment_angle) - segment_dist)
-        segment_dists[eucl] = np.minimum(np.sqrt(dc0[eucl] ** 2 + dr0[eucl] ** 2),
-                                         np.sqrt(dc1[eucl] ** 2 + dr1[eucl] ** 2))
-        if np.any(segment_dists > tolerance):
-            new_end = start + np.argmax(segment_dists) + 1  # the point farthest from the segment
-            pos_stack.append((new_end, end))
-            pos_stack.append((start, new_end))
-            chain[new_end] = True
-        if len(pos_stack) == 0:
-            end_of_chain = True
-    return coords[chain, :]
+    return trim_unseen(lut[labels], g, resolution, cfg, path_cells)
 
 
 def segment_rooms(grid: np.ndarray, resolution: float, origin: tuple[float, float],
