@@ -24,13 +24,13 @@ Fusion of a track (recomputed from its observations):
 - colour: every observation with a colour name (colour.detection_colours) votes its score;
   colour.colour_attributes writes the winner as attributes "color" / "color_confidence".
 Objects are output once they have `min_observations` (or one very confident one).
+The track state and the per-track statistics are in mapping/object_track.py.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -39,78 +39,18 @@ from mapg_robot.config.mapping_maps import ObjectFusionConfig
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping import association as assoc
 from mapg_robot.mapping.colour import ColourConfig, colour_attributes
+from mapg_robot.mapping.object_track import HALF_PI, Obs, Track, fuse_axes, fuse_center, tally_votes, wrap
 from mapg_robot.mapping.occupancy import GridView, OccupancyGridMap
 from mapg_robot.msgs.detections import Detection
 from mapg_robot.msgs.geometry import se2_matrix
 from mapg_robot.scenegraph.model import ObjectNode, ObservationRef, RoomNode, SceneGraph
 from mapg_robot.scenegraph.validate import normalize_label
 
-HALF_PI = 0.5 * math.pi
+__all__ = ["HALF_PI", "ObjectFusion", "ObjectFusionError"]
 
 
 class ObjectFusionError(MapgError):
     """Input the object fusion cannot use (a bad pose, an unknown keyframe)."""
-
-
-@dataclass
-class _Obs:
-    keyframe_id: int
-    T_kf_box: np.ndarray  # (4, 4) box pose in the keyframe frame
-    size: np.ndarray  # (3,) along the box axes
-    hyps: list[tuple[str, str, float]]  # (group, normalised name, score), best first
-    cov_kf: np.ndarray  # (3, 3) center covariance in the keyframe frame
-    stamp_ns: int
-    colour: str | None = None  # colour name seen in the camera image (colour.py), if any
-    # T_map_box at keyframe pose version `_ver` (ObjectFusion._kf_ver): fusion reuses it until the keyframe moves
-    _T_map: np.ndarray | None = field(default=None, repr=False, compare=False)
-    _ver: int = field(default=-1, repr=False, compare=False)
-
-    @property
-    def score(self) -> float:
-        return self.hyps[0][2]
-
-
-@dataclass(eq=False)
-class _Track:
-    obs: list[_Obs] = field(default_factory=list)
-    seen: int = 0  # observations ever fused (obs keeps at most max_observations_per_object of them)
-    first_ns: int = 2 ** 63 - 1
-    last_ns: int = 0
-    node_id: str | None = None
-    stamps: set[int] = field(default_factory=set)
-    # fused state in `map`, from _fuse
-    center: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    cov: np.ndarray = field(default_factory=lambda: np.eye(3))
-    axis_yaw: float = 0.0  # box axis, modulo 90 degrees
-    size: np.ndarray = field(default_factory=lambda: np.ones(3))  # along axis_yaw, axis_yaw + 90 deg, z
-    bins: np.ndarray = field(default_factory=lambda: np.zeros(4))  # detector front votes per quarter turn
-    votes: dict[str, float] = field(default_factory=dict)  # group -> summed score
-    names: dict[str, dict[str, float]] = field(default_factory=dict)  # group -> name -> summed score
-    colours: dict[str, float] = field(default_factory=dict)  # colour name -> summed score
-    # _fuse's per-observation rows (map box, covariance and its inverse, score, size) of the
-    # observations `_c_obs` at keyframe pose versions `_c_ver`, extended while obs only grows
-    _c_obs: list[_Obs] = field(default_factory=list, repr=False)
-    _c_ver: list[int] = field(default_factory=list, repr=False)
-    _c_rows: tuple[np.ndarray, ...] | None = field(default=None, repr=False)
-    _c_voted: list[_Obs] = field(default_factory=list, repr=False)  # the observations in votes/names/colours
-
-
-def _wrap(a: np.ndarray | float) -> np.ndarray | float:
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
-
-
-def _wmedian(x: np.ndarray, w: np.ndarray) -> float:
-    o = np.argsort(x)
-    c = np.cumsum(w[o])
-    return float(x[o][np.searchsorted(c, 0.5 * c[-1])])
-
-
-def _wmedian_columns(x: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """(m,) `_wmedian` of each column of x (n, m) with weights w (n,) >= 0, in one pass."""
-    o = np.argsort(x, axis=0)
-    c = np.cumsum(w[o], axis=0)
-    i = np.count_nonzero(c < 0.5 * c[-1], axis=0)  # searchsorted (left) in each non-decreasing column
-    return x[o[i, np.arange(x.shape[1])], np.arange(x.shape[1])]
 
 
 def _as_pose(T: np.ndarray, what: str) -> np.ndarray:
@@ -130,7 +70,7 @@ class ObjectFusion:
         self.T_map_keyframe: dict[int, np.ndarray] = {}
         self._kf_ver: dict[int, int] = {}  # keyframe -> version of its pose in T_map_keyframe
         self._ver_counter = 0
-        self._tracks: list[_Track] = []
+        self._tracks: list[Track] = []
         self._used_ids: set[str] = set()
         self.stats = {"messages": 0, "detections": 0, "ignored": 0, "associated": 0, "new_tracks": 0, "merged": 0}
 
@@ -171,14 +111,14 @@ class ObjectFusion:
                 for j in np.flatnonzero(near).tolist():
                     gated[i, j], cost[i, j] = self._match(o, T, cov, self._tracks[j])
         pairs = assoc.assign(cost, gated)
-        touched: list[_Track] = []
+        touched: list[Track] = []
         matched = {i for i, _ in pairs}
         for i, j in pairs:
             self._tracks[j].obs.append(obs[i])
             touched.append(self._tracks[j])
         for i, o in enumerate(obs):
             if i not in matched:
-                self._tracks.append(_Track(obs=[o]))
+                self._tracks.append(Track(obs=[o]))
                 touched.append(self._tracks[-1])
         for tr in touched:
             tr.stamps.add(int(stamp_ns))
@@ -199,7 +139,7 @@ class ObjectFusion:
             self._ver_counter += 1
             self._kf_ver[kf] = self._ver_counter
 
-    def _box_in_map(self, o: _Obs) -> np.ndarray:
+    def _box_in_map(self, o: Obs) -> np.ndarray:
         """T_map_box of an observation at its keyframe's current pose."""
         v = self._kf_ver.get(o.keyframe_id, 0)
         if o._ver != v or o._T_map is None:
@@ -207,7 +147,7 @@ class ObjectFusion:
         return o._T_map
 
     def _observation(self, d: Detection, kf: int, T_mk: np.ndarray, T_kc: np.ndarray, stamp_ns: int,
-                     per_msg: tuple[np.ndarray, np.ndarray] | None = None) -> _Obs | None:
+                     per_msg: tuple[np.ndarray, np.ndarray] | None = None) -> Obs | None:
         """One usable box as an observation (stood upright in `map`, stored in the keyframe frame), or None.
         `per_msg`: (T_mk @ T_kc, inv(T_mk)) when the caller has them."""
         self.stats["detections"] += 1
@@ -230,9 +170,9 @@ class ObjectFusion:
         yaw, size = assoc.upright_box(T_mb[:3, :3], size)
         T_kb = T_km @ se2_matrix(T_mb[0, 3], T_mb[1, 3], yaw, T_mb[2, 3])
         R = T_kc[:3, :3]
-        return _Obs(kf, T_kb, size, hyps, R @ cov_c @ R.T, stamp_ns)
+        return Obs(kf, T_kb, size, hyps, R @ cov_c @ R.T, stamp_ns)
 
-    def _thin(self, tr: _Track) -> None:
+    def _thin(self, tr: Track) -> None:
         """Bound a track's memory: drop the oldest observations of its best-covered keyframes."""
         while len(tr.obs) > self.cfg.max_observations_per_object:
             per_kf: dict[int, int] = {}
@@ -245,7 +185,7 @@ class ObjectFusion:
         ext = self.cfg.extent_sigma_rel * 0.5 * np.maximum(size_a, size_b)
         return np.diag(ext ** 2)
 
-    def _match(self, o: _Obs, T_map_box: np.ndarray, cov: np.ndarray, tr: _Track) -> tuple[bool, float]:
+    def _match(self, o: Obs, T_map_box: np.ndarray, cov: np.ndarray, tr: Track) -> tuple[bool, float]:
         c = T_map_box[:3, 3]
         compat = assoc.label_compat([(g, s) for g, _, s in o.hyps], tr.votes, self.table, self.cfg)
         if compat < self.cfg.min_label_compat:
@@ -258,14 +198,14 @@ class ObjectFusion:
         return ok, min(d2, self.cfg.gate_chi2) / self.cfg.gate_chi2 + (1.0 - compat) + (1.0 - iou) + young
 
     # ---------------------------------------------------------------- fusion
-    def _rows(self, obs: list[_Obs]) -> tuple[np.ndarray, ...]:
+    def _rows(self, obs: list[Obs]) -> tuple[np.ndarray, ...]:
         """(T_map_box (n, 4, 4), cov (n, 3, 3), inverse cov, score (n,), size (n, 3)) in `map`."""
         T = np.stack([self._box_in_map(o) for o in obs])
         Rk = np.stack([self.T_map_keyframe[o.keyframe_id][:3, :3] for o in obs])
         covs = np.einsum("nij,njk,nlk->nil", Rk, np.stack([o.cov_kf for o in obs]), Rk)
         return (T, covs, np.linalg.inv(covs), np.array([o.score for o in obs]), np.stack([o.size for o in obs]))
 
-    def _track_rows(self, tr: _Track) -> tuple[np.ndarray, ...]:
+    def _track_rows(self, tr: Track) -> tuple[np.ndarray, ...]:
         """`_rows(tr.obs)`, reusing those of the observations it already had (row by row the same numbers)."""
         obs = tr.obs
         vers = [self._kf_ver.get(o.keyframe_id, 0) for o in obs]
@@ -280,50 +220,14 @@ class ObjectFusion:
         tr._c_obs, tr._c_ver = list(obs), vers
         return tr._c_rows
 
-    def _fuse(self, tr: _Track) -> None:
+    def _fuse(self, tr: Track) -> None:
         cfg = self.cfg
         T, covs, icovs, s, sizes = self._track_rows(tr)
-        c = T[:, :3, 3]
-        yaw = np.arctan2(T[:, 1, 0], T[:, 0, 0])
-        # center: Huber IRLS on score / sigma^2 weights
-        w0 = s / np.maximum(np.trace(covs, axis1=1, axis2=2) / 3.0, 1e-8)
-        w = w0.copy()
-        center = (w[:, None] * c).sum(0) / w.sum()
-        for _ in range(3):
-            dc = c - center
-            r = np.sqrt(np.einsum("ni,nij,nj->n", dc, icovs, dc))
-            w = w0 * np.minimum(1.0, cfg.huber_k / np.maximum(r, 1e-9))
-            center = (w[:, None] * c).sum(0) / w.sum()
-        info = (s[:, None, None] * icovs).sum(0) / max(s.mean(), 1e-9)
-        tr.center, tr.cov = center, np.linalg.inv(info) + np.eye(3) * cfg.track_sigma_floor_m ** 2
-        # box axes modulo 90 degrees, quarter turns, aligned sizes
-        axis = math.atan2((s * np.sin(4 * yaw)).sum(), (s * np.cos(4 * yaw)).sum()) / 4.0
-        k = np.round(_wrap(yaw - axis) / HALF_PI).astype(int)
-        resid = np.abs(_wrap(yaw - axis - k * HALF_PI))
-        wy = s * np.where(resid <= math.radians(cfg.yaw_outlier_deg), 1.0, 0.1)
-        axis += float(np.sum(wy * _wrap(yaw - axis - k * HALF_PI)) / wy.sum())  # refine on inliers
-        k = np.round(_wrap(yaw - axis) / HALF_PI).astype(int) % 4
-        aligned = np.where((k % 2 == 1)[:, None], sizes[:, [1, 0, 2]], sizes)
-        tr.axis_yaw = float(_wrap(axis))
-        tr.size = _wmedian_columns(aligned, s)
-        tr.bins = np.bincount(k, weights=wy, minlength=4)
-        # labels: score sums in observation order; while obs only grows the sums go on from the last ones
-        n = len(tr._c_voted)
-        if n <= len(tr.obs) and all(a is b for a, b in zip(tr._c_voted, tr.obs)):
-            new, votes, colours = tr.obs[n:], dict(tr.votes), dict(tr.colours)
-            names = {g: dict(v) for g, v in tr.names.items()}
-        else:
-            new, votes, names, colours = tr.obs, {}, {}, {}
-        for o in new:
-            if o.colour is not None:
-                colours[o.colour] = colours.get(o.colour, 0.0) + o.score
-            for g, name, score in o.hyps:
-                votes[g] = votes.get(g, 0.0) + score
-                names.setdefault(g, {})[name] = names.get(g, {}).get(name, 0.0) + score
-        tr.votes, tr.names, tr.colours = votes, names, colours
-        tr._c_voted = list(tr.obs)
+        tr.center, tr.cov = fuse_center(T[:, :3, 3], covs, icovs, s, cfg.huber_k, cfg.track_sigma_floor_m)
+        tr.axis_yaw, tr.size, tr.bins = fuse_axes(np.arctan2(T[:, 1, 0], T[:, 0, 0]), s, sizes, cfg.yaw_outlier_deg)
+        tally_votes(tr)
 
-    def _merge(self, touched: list[_Track]) -> None:
+    def _merge(self, touched: list[Track]) -> None:
         """Merge touched tracks into overlapping (IoU) or coinciding (Mahalanobis) label-compatible tracks.
 
         Tracks seen together in more than one message (or in over 20 % of the smaller one's
@@ -380,10 +284,10 @@ class ObjectFusion:
     def __len__(self) -> int:
         return len(self._tracks)
 
-    def _confirmed(self, tr: _Track) -> bool:
+    def _confirmed(self, tr: Track) -> bool:
         return tr.seen >= self.cfg.min_observations or max(o.score for o in tr.obs) >= self.cfg.single_view_min_score
 
-    def _labels(self, tr: _Track) -> tuple[dict[str, float], list[str], str]:
+    def _labels(self, tr: Track) -> tuple[dict[str, float], list[str], str]:
         """(labels {name: p}, synonyms, winning group)."""
         adj = {g: v + self.cfg.specific_bonus * sum(tr.votes.get(b, 0.0) for b in self.table.broader(g))
                for g, v in tr.votes.items()}
@@ -395,7 +299,7 @@ class ObjectFusion:
         syn += [n for b in sorted(self.table.broader(win)) for n in self.table.names(b)[:1]]
         return labels, list(dict.fromkeys(syn)), win
 
-    def _front(self, tr: _Track, group: str, view: GridView | None) -> tuple[int, bool, float]:
+    def _front(self, tr: Track, group: str, view: GridView | None) -> tuple[int, bool, float]:
         """(quarter turn of the front relative to axis_yaw, has_front, confidence)."""
         cfg, b = self.cfg, tr.bins
         order = np.argsort(-b, kind="stable")
@@ -428,7 +332,7 @@ class ObjectFusion:
                 continue
             labels, synonyms, group = self._labels(tr)
             k, has_front, conf = self._front(tr, group, view)
-            yaw = float(_wrap(tr.axis_yaw + k * HALF_PI))
+            yaw = float(wrap(tr.axis_yaw + k * HALF_PI))
             size = tr.size[[1, 0, 2]] if k % 2 else tr.size.copy()
             if tr.node_id is None:
                 stem = max(labels, key=labels.get).replace(" ", "_")
