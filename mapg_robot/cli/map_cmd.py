@@ -158,7 +158,7 @@ def map_log(
 
 
 def _autoconfigure(log: Path, cfg, calibration, frontend_given: bool):
-    """(config, calibration, SensorChoice) from the log's sensors (mapping/autoconfig.py); the user's
+    """(config, calibration, SensorChoice) from the log's sensors (mapping/autoconfig/); the user's
     values (YAML, MAPG_*, --frontend) stand."""
     from mapg_robot.errors import MapgError
     from mapg_robot.mapping.autoconfig import choose_sensors, explicit_paths, inspect_log
