@@ -311,6 +311,11 @@ def test_browser_commands_path_stop_and_microphone(live_console):
                    30, "the path or a question")
             if page.evaluate("window.mapgMetrics.at(-1).pathMs") is None:  # unreachable from where the log is now
                 print(f"attempt {attempt}: {page.inner_text('#status')}: {page.inner_text('#clarification')}")
+                # the live map may not yet hold the free space around the sofa (a loaded machine maps
+                # behind the replay): try again once two more maps have arrived, not at once
+                n_maps = page.evaluate("window.mapgEvents.filter(e => e === 'map').length")
+                _until(page, f"window.mapgEvents.filter(e => e === 'map').length >= {n_maps + 2}", 30,
+                       "two more live maps before trying again")
                 continue
             assert predicate in page.inner_text("#clauses") and anchor in page.inner_text("#anchor")
             assert "go to x=" in page.inner_text("#goal") and page.evaluate("S.path.length") >= 2
