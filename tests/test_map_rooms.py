@@ -140,21 +140,27 @@ def test_window_fan_support_values():
     assert not outside["room"] and outside["keyframes"] == 0 and outside["open_boundary"] > 0.8  # unknown around
 
 
-def test_an_unvisited_room_counts_when_walled_in_and_not_when_only_glimpsed():
+def test_an_unvisited_room_counts_when_walled_in_or_seen_in_part_but_not_when_mostly_open():
     """Decision: a room the robot never entered is still a room when its outline is walls (and the
-    door to a room it was in), i.e. seen well through the open door; one glimpsed through a door,
-    with much of its outline unknown, is not."""
+    door to a room it was in), and also when only part of it has been seen through the door yet (a
+    live map mid-tour: its free space is where commands will send the robot; the first version of
+    this rule dropped it, and "1 m in front of the sofa" then had no free space half-way through
+    the default log); a region whose outline is mostly unknown is not."""
     g = apartment()
     H, W = g.shape
     path = np.array([xy(40, 50), xy(60, 60), xy(80, 50)])  # the left room only
     assert len(segment_rooms(g, RES, ORIGIN, path_xy=path)) == 2
     glimpsed = g.copy()
-    glimpsed[:, W // 2 + 40:] = -1  # the right room's far 3 m (and its outer wall) never seen
-    assert len(segment_rooms(glimpsed, RES, ORIGIN)) == 2  # without the path: still a room
+    glimpsed[:, W // 2 + 40:] = -1  # the right room's far 3 m (and its outer wall) never seen yet
+    assert len(segment_rooms(glimpsed, RES, ORIGIN)) == 2
     rooms = segment_rooms(glimpsed, RES, ORIGIN, path_xy=path)
-    assert len(rooms) == 1 and rooms[0].polygon[:, 0].max() < xy(W // 2, 0)[0] + 0.1
+    assert len(rooms) == 2
+    open_ = glimpsed.copy()
+    open_[: H // 3, W // 2:] = -1  # and its walls on one side too: most of its outline unknown
+    open_[2 * H // 3:, W // 2:] = -1
+    assert len(segment_rooms(open_, RES, ORIGIN, path_xy=path)) == 1
     path_both = np.vstack([path, [xy(W // 2 + 20, 50)]])  # the robot went in: a room again
-    assert len(segment_rooms(glimpsed, RES, ORIGIN, path_xy=path_both)) == 2
+    assert len(segment_rooms(open_, RES, ORIGIN, path_xy=path_both)) == 2
 
 
 def test_path_cells_and_an_empty_path():

@@ -155,7 +155,7 @@ class RoomSegmentationConfig(_Strict):
     # with the robot's path (keyframe positions) given: which regions are rooms at all
     path_min_keyframes: int = Field(1, ge=1, description="A region holding this many keyframe positions is a room "
                                                          "(the robot was in it)")
-    unvisited_max_open_boundary: float = Field(0.15, ge=0, le=1,
+    unvisited_max_open_boundary: float = Field(0.5, ge=0, le=1,
                                                description="A region the path never entered is a room only when at "
                                                            "most this share of its outline faces unknown or stray free "
                                                            "cells (the rest: walls or other rooms)")
