@@ -40,6 +40,24 @@ log = logging.getLogger(__name__)
 RAW_PREFIX = "mapg/"
 
 
+def _undeclare(handle: Any, attempts: int = 200) -> None:
+    """Undeclare a Zenoh entity. A callback thread still inside it (a subscriber callback publishing on
+    this publisher when the bus closes) makes the binding raise "Already borrowed": that put ends
+    within microseconds, so try again until it has (seen once in a CI run of the bus benchmark)."""
+    for _ in range(attempts):
+        try:
+            handle.undeclare()
+            return
+        except zenoh.ZError as exc:  # session already closed: nothing left to undeclare
+            log.debug("undeclare failed: %s", exc)
+            return
+        except RuntimeError as exc:
+            if "borrow" not in str(exc):
+                raise
+            time.sleep(0.005)
+    log.warning("could not undeclare a Zenoh entity: a callback kept it busy")
+
+
 class _Entity:
     """Something the Bus must undeclare on close."""
 
@@ -55,10 +73,7 @@ class _Entity:
             return
         self.closed = True
         for handle in self._handles:
-            try:
-                handle.undeclare()
-            except zenoh.ZError as exc:  # session already closed: nothing left to undeclare
-                log.debug("undeclare failed: %s", exc)
+            _undeclare(handle)
         self._bus._forget(self)
 
 
