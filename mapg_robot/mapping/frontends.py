@@ -1,8 +1,11 @@
 """The odometry front ends the Mapper streams messages through, chosen by `mapping.odom.frontend`.
 
 Every front end takes (topic, msg, log_time_ns) in `process` and returns OdometrySteps (and any
-left in `finish`): scan2d.Scan2DFrontEnd, rgbd.RgbdStream and `Lidar3DStream` here, which wraps
-lidar3d.Lidar3DFrontEnd (that one takes SensorFrames).
+left in `finish`), returns the steps it still holds from `new_segment()` when the clock is reset
+(time_jumps.py), and has a `guard` (scan_guard.ScanGuard: bad-input notes) or None:
+scan2d.Scan2DFrontEnd, rgbd.RgbdStream and `Lidar3DStream` here, which wraps
+lidar3d.Lidar3DFrontEnd (that one takes SensorFrames). Only the 2D front end restarts its stamp
+order on a clock reset and has a guard.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from mapg_robot.mapping.tf_buffer import PoseBuffer, StaticTf
 
 class Lidar3DStream:
     """Streams PointCloud2 messages of the robot's 3D lidar into the KISS-ICP 3D front end."""
+
+    guard = None
 
     def __init__(self, cfg, static_tf: StaticTf, wheel: PoseBuffer):
         from mapg_robot.config.robot import Lidar3DConfig
@@ -33,6 +38,9 @@ class Lidar3DStream:
         return [] if step is None else [step]
 
     def finish(self) -> list:
+        return []
+
+    def new_segment(self) -> list:
         return []
 
 

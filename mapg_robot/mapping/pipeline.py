@@ -170,7 +170,7 @@ class Mapper:
         """The clock went back (time_jumps.py): what came before is settled on the old time base, then
         every stamp-ordered buffer starts again; keyframes, poses and the map carry on."""
         self.stats.time_jumps += 1
-        new = self._steps(self.frontend.new_segment()) if hasattr(self.frontend, "new_segment") else []
+        new = self._steps(self.frontend.new_segment())
         self._anchor_detections(final=True)
         self.wheel.clear()
         for buf in self._raw_scans.values():
@@ -381,7 +381,7 @@ class Mapper:
         if self.relocalizer is not None and not self.relocalizer.done:
             self.relocalizer.fail(ended=True)
         self._anchor_detections(final=True)
-        guard = getattr(self.frontend, "guard", None)  # the 2D front end: all scans empty / unmounted is a sentence
+        guard = self.frontend.guard  # the 2D front end: all scans empty / unmounted is a sentence
         reason = guard.unusable(self.frontend.stats) if guard is not None else None
         if reason:
             raise MapgError(reason)
@@ -392,8 +392,7 @@ class Mapper:
         self.fusion.relocate(poses)
         self.occupancy.rebuild(poses)
         view = self.occupancy.view()
-        rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms,
-                              path_xy=np.array([kf.T_map_base[:2, 3] for kf in self.pose_graph.keyframes]))
+        rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms, path_xy=self.path_xy())
         if self.saved_objects is not None:
             graph = self.saved_objects.scene_graph(self.fusion, rooms, view, self.cfg.mapping.near_m)
         else:
@@ -404,7 +403,7 @@ class Mapper:
 
     def notes(self) -> list[str]:
         """Sentences on what the input lacked or what was skipped (summary.json "notes"; empty when all was well)."""
-        guard = getattr(self.frontend, "guard", None)
+        guard = self.frontend.guard
         out = guard.notes(self.frontend.stats) if guard is not None else []
         for before, after in self.clock.jumps[:5]:
             out.append(f"the clock went back {(before - after) * 1e-9:.1f} s (header stamps {before * 1e-9:.3f} -> "
@@ -415,6 +414,10 @@ class Mapper:
         if self.stats.bad_messages:
             out.append(f"{self.stats.bad_messages} messages could not be read and were skipped")
         return out
+
+    def path_xy(self) -> np.ndarray:
+        """(K, 2) map positions of the keyframes: the path rooms need (rooms.segment_rooms)."""
+        return np.array([kf.T_map_base[:2, 3] for kf in self.pose_graph.keyframes]).reshape(-1, 2)
 
     def _structure(self) -> tuple[np.ndarray, float, tuple[float, float]]:
         """(grid, resolution, origin) rooms are segmented on: the lidar's grid without the depth
@@ -450,8 +453,7 @@ class Mapper:
         if isinstance(rooms, list):
             self._rooms = rooms
         elif rooms or self._rooms is None:
-            self._rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms,
-                                        path_xy=np.array([kf.T_map_base[:2, 3] for kf in self.pose_graph.keyframes]))
+            self._rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms, path_xy=self.path_xy())
         base = self.base_graph.copy() if self.base_graph is not None else None
         rooms_now = [RoomNode(r.id, r.label, r.polygon.copy()) for r in self._rooms]  # labelling edits them
         graph = self.fusion.to_scene_graph(rooms_now, view, graph=base, near_m=self.cfg.mapping.near_m)
@@ -461,9 +463,8 @@ class Mapper:
     def trajectory_tum(self) -> np.ndarray:
         """(N, 8) TUM rows of a pose for every front-end step of this run (full_trajectory.py), after
         the keyframes of the sessions before it (a resumed map keeps only their keyframes)."""
-        kfs = self.pose_graph.keyframes
         old = self.keyframes_tum()[: self.session_first_keyframe]
-        return np.vstack([old, self.steps.tum(kfs)]) if len(self.steps) else self.keyframes_tum()
+        return np.vstack([old, self.steps.tum(self.pose_graph.keyframes)])
 
     def keyframes_tum(self) -> np.ndarray:
         """(K, 8) TUM rows of the optimised keyframe poses."""

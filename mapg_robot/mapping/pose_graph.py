@@ -168,9 +168,7 @@ class PoseGraph2D:
         big = np.linalg.norm(corr[:2, 3]) > self.config.big_correction_m or abs(se2_of(corr)[2]) > self.config.big_correction_rad
         self._add_factors([f], None)
         if lc.reason.startswith("place") and self.config.loop_closure.gnc:
-            self.reject_inconsistent_closures()  # a place-recognition closure must agree with the graph at once
-            self._restart_from_batch(None)
-            self._refresh()
+            self.optimize()  # a place-recognition closure must agree with the graph at once (GNC)
             return
         if update:
             for _ in range(self.config.extra_updates_after_closure if big else 0):  # until nothing relinearises

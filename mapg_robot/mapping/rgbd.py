@@ -333,6 +333,8 @@ class RgbdStream:
     passed), so the wheel prior is interpolated rather than a stale sample.
     """
 
+    guard = None  # no bad-input notes of its own (frontends.py)
+
     def __init__(self, cfg, static_tf: StaticTf, wheel: PoseBuffer, wheel_wait_s: float = 0.3):
         from mapg_robot.config.robot import CameraConfig
 
@@ -366,3 +368,8 @@ class RgbdStream:
         steps = [self.front.process(f) for f in self._queue]
         self._queue.clear()
         return [s for s in steps if s is not None]
+
+    def new_segment(self) -> list[OdometryStep]:
+        """A clock reset (time_jumps.py): the frames waiting for odometry are registered; the image
+        pairing keeps its stamp order (it drops frames until the new stamps pass the old ones)."""
+        return self.finish()

@@ -205,7 +205,7 @@ class MappingNode(Node):
                 self.map_pub.publish_cdr(self._map_cdr)  # nothing new: the same grid again, for late joiners
                 continue
             if not idle and now >= next_rooms and self._rooms_view is None and self.mapper.keyframes:
-                self._rooms_path = np.array([kf.T_map_base[:2, 3] for kf in self.mapper.pose_graph.keyframes])
+                self._rooms_path = self.mapper.path_xy()
                 self._rooms_view = self.mapper.occupancy.view(depth=False)  # walls: segmented on the rooms thread
                 self._rooms_wake.set()
                 next_rooms = now + nc.rooms_period_s
