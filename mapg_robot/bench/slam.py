@@ -32,7 +32,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from mapg_robot.errors import MapgError
 
@@ -42,8 +42,16 @@ DEFAULT_CACHE = Path("cache/bench_slam")
 RELATIONS_NAMES = ("{name}.relations", "{name}.clf.relations", "{name}.relations.txt")
 CARMEN_SUFFIXES = (".clf", ".clf.bz2", ".clf.gz", ".carmen", ".carmen.bz2", ".carmen.gz", ".log", ".log.bz2", ".log.gz")
 TAIL_BYTES = 64 * 1024
-ConvertProgress = Callable[[int, "int | None"], None]  # (done, total) as mapg_robot.convert reports it; closed
-# with .close(), if it has one, when the conversion ends
+
+
+class ConvertProgress(Protocol):
+    """A conversion's progress display: called with (done, total) as mapg_robot.convert reports it,
+    closed when the conversion ends."""
+
+    def __call__(self, done: int, total: int | None) -> None: ...
+
+    def close(self) -> None: ...
+
 
 
 @dataclass(frozen=True)
@@ -261,20 +269,15 @@ def _copy_window_size(fd: int) -> None:
 
 
 def relations_result(map_dir: Path, relations_path: Path) -> dict[str, Any]:
-    """The relations error of the folder's trajectory.tum ({'error': sentence} when it cannot be scored;
-    {} when the relations module is not installed)."""
-    try:
-        from mapg_robot.eval.relations import load_relations, relations_error
-    except ImportError:
-        return {}
+    """The relations error of the folder's trajectory.tum ({'error': sentence} when it cannot be scored)."""
+    from mapg_robot.eval.relations import load_relations, relations_error
     from mapg_robot.eval.trajectory import load_tum
 
     try:
         res = relations_error(load_tum(map_dir / "trajectory.tum"), load_relations(relations_path))
     except MapgError as exc:
         return {"file": str(relations_path), "error": str(exc)}
-    out = res.to_dict() if hasattr(res, "to_dict") else dict(res)
-    return {"file": str(relations_path), **out}
+    return {"file": str(relations_path), **res.to_dict()}
 
 
 def read_map_dir(map_dir: Path, relations_path: Path | None = None) -> dict[str, Any]:
@@ -327,7 +330,7 @@ def bench_log(src: LogSource, cache_dir: Path, config: Path | None = None, echo:
         row["error"] = f"conversion failed: {exc}"
         return row
     finally:
-        if hasattr(convert_progress, "close"):  # a progress display ends with the conversion
+        if convert_progress is not None:  # a progress display ends with the conversion
             convert_progress.close()
     cmd = map_command(mcap, map_dir, config)
     row["command"] = " ".join(["mapg", *cmd[3:]])
