@@ -23,6 +23,7 @@ import numpy as np
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.clauses import Clause
+from mapg_robot.grounding.extent import outside_map
 from mapg_robot.grounding.freespace import FreeSpace, stacked_objects
 from mapg_robot.grounding.goal_density import GoalDensity, _report
 from mapg_robot.grounding.kernels import (AnchorGeom, KernelSpec, argmax_stack, broadcast_full, build_spec,
@@ -198,6 +199,13 @@ class SpatialAgent:
         built = [self.specs_for(rc, graph, viewer) for rc in resolved]
         specs = [b[0] for b in built]
         _add_tiebreak(specs, viewer, self.cfg)
+        if freespace is not None and bounds is None:
+            for ss in specs:
+                if (out := outside_map(ss, freespace.bounds)) is not None:
+                    d0, reach, s = out
+                    way = "that way" if s.kind == "dirmetric" else "at its farthest"
+                    raise SpatialError(f"it lies outside the map: the map reaches {max(reach, 0.0):.1f} m from the "
+                                       f"{s.anchor.label} {way}, not {d0:g} m")
         gx0, gy0, w, h = self._window(specs, freespace, bounds)
         res = self.cfg.resolution
         focus, offsets = None, None

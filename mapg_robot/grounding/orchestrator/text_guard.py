@@ -4,7 +4,8 @@ One sentence per refusal (ParseError), never a silent guess:
 - longer than MAX_CHARS: refused (a command names one goal; 10 kB of text is a paste accident);
 - control characters: replaced by spaces (a terminal or a speech front end leaks them);
 - no Latin letter at all: refused, naming the text (the embedded parser reads English);
-- a negative, NaN or infinite distance ("-2 m", "nan m"): refused;
+- a negative, NaN or infinite distance ("-2 m", "minus 2 metres", "nan m"): refused;
+- arithmetic-looking or absurd numbers ("1/0", "0/0", "3+4 m", a 400-digit number): refused, naming them;
 - scientific notation ("1e3 m"): read as the number it is; beyond MAX_DISTANCE_M refused;
 - a parsed distance beyond MAX_DISTANCE_M (any backend): refused.
 """
@@ -20,8 +21,13 @@ from mapg_robot.grounding.orchestrator.schema import MAX_DISTANCE_M
 
 MAX_CHARS = 1000
 _UNIT = r"(?:m|cm|mm|ft|in|yd|meters?|metres?|centimet(?:er|re)s?|millimet(?:er|re)s?|feet|foot|inch(?:es)?|yards?)\b"
-_NEGATIVE = re.compile(r"(?<![\w.])[-−]\s*(\d+(?:[.,]\d+)?\s*" + _UNIT + ")", re.IGNORECASE)
+_NEGATIVE = re.compile(r"(?<![\w.])(?<!\d\s)[-−]\s*(\d+(?:[.,]\d+)?\s*" + _UNIT + ")", re.IGNORECASE)
 _NOT_A_NUMBER = re.compile(r"\b(nan|inf|infinity|infinite)\s*" + _UNIT, re.IGNORECASE)
+_NEGATIVE_WORD = re.compile(r"\b(?:minus|negative)\s+(?:\d|[a-z]+\s+(?:m|cm|mm|ft|in|yd|met|cent|mill|fe|fo|inch|yard))",
+                            re.IGNORECASE)
+_ZERO_DENOMINATOR = re.compile(r"(?<![\w.])\d+\s*/\s*0+(?![\d.])")
+_ARITHMETIC = re.compile(r"(?<![\w.])\d+(?:\.\d+)?\s*[+*×^]\s*\d+(?:\.\d+)?\s*" + _UNIT, re.IGNORECASE)
+_HUGE = re.compile(r"(?<![\w.])0*[1-9]\d{6,}")  # seven or more significant integer digits: no room is 1,000 km
 _SCIENTIFIC = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?)e([+-]?\d+)\b", re.IGNORECASE)
 _EXAMPLE = ["go 2 m to the right of the fridge"]
 
@@ -52,6 +58,18 @@ def clean_text(text: str) -> str:
     if m:
         raise ParseError(f"a distance cannot be negative ('{_short(m.group(0))}'); name the side instead, for "
                          "example '2 m to the left of the sofa'", [], text)
+    m = _NEGATIVE_WORD.search(text)
+    if m:
+        raise ParseError(f"a distance cannot be negative ('{_short(m.group(0))}…'); name the side instead, for "
+                         "example '2 m to the left of the sofa'", [], text)
+    m = _ZERO_DENOMINATOR.search(text) or _ARITHMETIC.search(text)
+    if m:
+        raise ParseError(f"'{_short(m.group(0))}' is not a distance I can use; give one number of metres, for "
+                         "example '1.5 m'", [], text)
+    m = _HUGE.search(text)
+    if m:
+        raise ParseError(f"'{_short(m.group(0), 20)}' is too large a number for a command; a command can ask for "
+                         f"at most {MAX_DISTANCE_M:g} m", [], text)
     m = _NOT_A_NUMBER.search(text)
     if m:
         raise ParseError(f"'{m.group(0)}' is not a distance; give a number of metres", [], text)
