@@ -90,9 +90,12 @@ def load_calibration(robot_id: str, directory: str | Path | None = None) -> Cali
     path = Path(directory or calibration_dir()) / f"{robot_id}.yaml"
     if not path.is_file():
         raise CalibrationError(f"no calibration for robot '{robot_id}': {path} does not exist")
+    from mapg_robot.config import strict_yaml, value_checks
+
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = strict_yaml.load(path.read_text()) or {}
         cal = Calibration.model_validate(data)
+        value_checks.check(cal, data)
     except yaml.YAMLError as exc:
         raise CalibrationError(f"calibration file {path} is not valid YAML ({exc.__class__.__name__})") from None
     except ValidationError as exc:
@@ -100,6 +103,8 @@ def load_calibration(robot_id: str, directory: str | Path | None = None) -> Cali
         key = ".".join(str(p) for p in err["loc"])
         msg = err["msg"][len("Input "):] if err["msg"].startswith("Input should") else err["msg"].lower()
         raise CalibrationError(f"calibration file {path}: '{key}' {msg}") from None
+    except ValueError as exc:  # duplicate key, too deep, a non-finite number
+        raise CalibrationError(f"calibration file {path}: {exc}") from None
     if cal.robot_id != robot_id:
         raise CalibrationError(f"calibration file {path} is for robot '{cal.robot_id}', not '{robot_id}'")
     return cal

@@ -251,10 +251,12 @@ def test_raw_channels_and_json_queryable(buses):
 
 
 def test_bad_endpoint_and_lifecycle(endpoint):
-    with pytest.raises(MapgError, match="not a Zenoh endpoint"):
-        Bus(BusConfig(listen=["tcp/not an endpoint"], multicast_scouting=False))
-    with pytest.raises(MapgError):
-        Bus(BusConfig(connect=["foo/127.0.0.1:7447"], multicast_scouting=False))
+    with pytest.raises(ValueError, match="has no valid port"):  # the config refuses it first
+        BusConfig(listen=["tcp/not an endpoint"], multicast_scouting=False)
+    with pytest.raises(ValueError, match="does not start with a Zenoh protocol"):
+        BusConfig(connect=["foo/127.0.0.1:7447"], multicast_scouting=False)
+    with pytest.raises(MapgError, match="not a Zenoh endpoint"):  # and the bus, if one gets past it
+        Bus(BusConfig.model_construct(listen=["tcp/not an endpoint"], multicast_scouting=False))
     with Bus(BusConfig(listen=[endpoint], multicast_scouting=False)) as bus:
         pub = bus.publisher("chatter", "std_msgs/msg/String")
         assert pub.key.startswith("0/chatter/")

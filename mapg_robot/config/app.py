@@ -14,6 +14,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from mapg_robot.config import strict_yaml, value_checks
 from mapg_robot.config.bus import BusConfig
 from mapg_robot.config.console import ConsoleConfig
 from mapg_robot.config.speech import SpeechConfig
@@ -68,7 +69,22 @@ class AppConfig(BaseModel):
     @model_validator(mode="after")
     def _cross_sections(self) -> "AppConfig":
         check_deviation_budget(self.trajectory, self.planner)
+        check_sensors_for_frontend(self)
         return self
+
+
+def check_sensors_for_frontend(cfg: "AppConfig") -> None:
+    """The configured front end has its sensor, unless the mapping node picks them from the bus."""
+    odom = cfg.mapping.odom
+    if cfg.mapping_node.auto_sensors:
+        return
+    if odom.frontend == "scan2d" and not odom.scan2d.topics and not cfg.robot.lidars_2d:
+        raise ValueError("the scan2d front end needs a LaserScan topic: robot.lidars_2d and "
+                         "mapping.odom.scan2d.topics are both empty (and mapping_node.auto_sensors is off)")
+    if odom.frontend == "lidar3d" and cfg.robot.lidar_3d is None:
+        raise ValueError("the lidar3d front end needs robot.lidar_3d (and mapping_node.auto_sensors is off)")
+    if odom.frontend == "rgbd" and cfg.robot.camera is None:
+        raise ValueError("the rgbd front end needs robot.camera (and mapping_node.auto_sensors is off)")
 
 
 def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -131,7 +147,9 @@ def load_config(path: str | Path | None = None, environ: Mapping[str, str] | Non
         except (OSError, UnicodeDecodeError) as exc:
             raise ConfigError(f"config file {p} cannot be read as UTF-8 text ({exc.__class__.__name__})") from None
         try:
-            loaded = yaml.safe_load(text)
+            loaded = strict_yaml.load(text)
+        except ValueError as exc:
+            raise ConfigError(f"config file {p} is not usable: {exc}") from None
         except yaml.YAMLError as exc:
             line = getattr(getattr(exc, "problem_mark", None), "line", None)
             where = f" at line {line + 1}" if line is not None else ""
@@ -144,9 +162,13 @@ def load_config(path: str | Path | None = None, environ: Mapping[str, str] | Non
         data = _deep_merge(data, env)
         source += " (with MAPG_* environment overrides)" if source else " (MAPG_* environment overrides)"
     try:
-        return AppConfig.model_validate(data)
+        cfg = AppConfig.model_validate(data)
+        value_checks.check(cfg, data)
     except ValidationError as exc:
         raise ConfigError(_explain(exc, source)) from None
+    except ValueError as exc:
+        raise ConfigError(f"invalid config: {exc}{source}") from None
+    return cfg
 
 
 def dump_config(cfg: AppConfig) -> str:

@@ -28,6 +28,37 @@ def check_robot_host(host: str) -> str:
     return h
 
 
+_IP_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws")
+_PATH_PROTOCOLS = ("unixsock-stream", "unixpipe", "serial", "vsock")
+
+
+def check_endpoint(ep: str) -> str:
+    """A Zenoh locator ('tcp/192.168.1.10:7447', 'tls/[::1]:7447', 'unixsock-stream/path', with optional
+    '?metadata' / '#config' parts); raises ValueError in one sentence otherwise."""
+    proto, sep, rest = ep.partition("/")
+    address = rest.split("#", 1)[0].split("?", 1)[0]
+    example = "for example tcp/192.168.1.10:7447"
+    if not sep or proto not in _IP_PROTOCOLS + _PATH_PROTOCOLS:
+        raise ValueError(f"the endpoint {ep!r} does not start with a Zenoh protocol "
+                         f"({', '.join(_IP_PROTOCOLS + _PATH_PROTOCOLS)}); {example}")
+    if proto in _PATH_PROTOCOLS:
+        if not address:
+            raise ValueError(f"the endpoint {ep!r} names no path after '{proto}/'")
+        return ep
+    host, colon, port = address.rpartition(":")
+    if not colon or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ValueError(f"the endpoint {ep!r} has no valid port (host:port, 0-65535); {example}")
+    bare = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if ":" in bare and not host.startswith("["):
+        raise ValueError(f"the endpoint {ep!r} has an IPv6 address without brackets; write tcp/[::1]:7447")
+    try:
+        ipaddress.ip_address(bare)
+    except ValueError:
+        if not _HOSTNAME.match(bare):
+            raise ValueError(f"the endpoint {ep!r} has no valid host or IP address; {example}") from None
+    return ep
+
+
 def robot_endpoint(host: str, port: int = RMW_ZENOH_ROUTER_PORT) -> str:
     """The Zenoh locator of a robot's rmw_zenoh router: 'tcp/<host>:<port>' (IPv6 in brackets)."""
     h = check_robot_host(host)
@@ -65,6 +96,11 @@ class BusConfig(BaseModel):
     @classmethod
     def _robot_host(cls, v: str | None) -> str | None:
         return None if v is None or v.strip() == "" else check_robot_host(v)
+
+    @field_validator("listen", "connect")
+    @classmethod
+    def _endpoints(cls, v: list[str]) -> list[str]:
+        return [check_endpoint(ep) for ep in v]
 
     @field_validator("transient_local_topics")
     @classmethod

@@ -15,9 +15,9 @@ class _Strict(BaseModel):
 class AxisLimits(_Strict):
     """Velocity, acceleration and jerk limits of one axis (SI units)."""
 
-    velocity: float = Field(gt=0)
-    acceleration: float = Field(gt=0)
-    jerk: float = Field(gt=0)
+    velocity: float = Field(gt=0, le=20.0, description="m/s or rad/s (a mobile base, not a car)")
+    acceleration: float = Field(gt=0, le=50.0, description="m/s^2 or rad/s^2")
+    jerk: float = Field(gt=0, le=1000.0, description="m/s^3 or rad/s^3")
 
 
 class BaseConfig(_Strict):
@@ -31,6 +31,16 @@ class BaseConfig(_Strict):
         "default on Jazzy, enable_stamped_cmd_vel); our receivers accept both")
     cmd_vel_frame_id: str = Field("base_link", min_length=1, description="header.frame_id of a TwistStamped command")
     cmd_timeout_s: float = Field(0.5, ge=0.05, le=5.0, description="The base stops when no Twist arrives for this long")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _partial_limits(cls, data: object) -> object:
+        """`linear: {velocity: 0.5}` overrides the velocity and keeps the default acceleration and jerk."""
+        if isinstance(data, dict):
+            for axis in ("linear", "angular"):
+                if isinstance(data.get(axis), dict):
+                    data = {**data, axis: {**cls.model_fields[axis].default.model_dump(), **data[axis]}}
+        return data
 
 
 class Lidar2DConfig(_Strict):
