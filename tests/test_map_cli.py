@@ -106,3 +106,24 @@ def test_map_with_the_3d_lidar_front_end(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["frontend"] == "lidar3d" and summary["keyframes"] >= 3
     assert summary["ate_rmse_m"] < 0.10
+
+
+def test_the_next_map_cleans_what_dead_writers_left_and_never_a_live_ones(short_log, tmp_path):
+    from mapg_robot.mapping.map_store import clean_stale
+
+    out = tmp_path / "maps" / "c"
+    dead = subprocess.Popen(["true"])
+    dead.wait()  # a pid no process has now
+    left = [out.parent / f".c.partial-{dead.pid}", out.parent / f".c.old-{dead.pid}"]
+    live = out.parent / f".c.partial-{os.getpid()}"  # this process is running: a writer at work
+    for d in [*left, live]:
+        d.mkdir(parents=True)
+        (d / "summary.json").write_text("{}")
+    assert clean_stale(out) == [left[0]]  # no map yet: the .old folder is what open_map_dir would restore
+    assert left[1].exists() and live.exists()
+    left[0].mkdir()  # killed once more
+    p = _map(short_log, out)
+    assert p.returncode == 0, p.stderr
+    assert f"note: removed {left[0]}" in p.stderr and not left[0].exists()
+    assert clean_stale(out) == [left[1]]  # the map is back: the dead writer's .old folder goes too
+    assert live.exists()

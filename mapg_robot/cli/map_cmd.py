@@ -62,6 +62,7 @@ def map_log(
     from mapg_robot.calibration import load_calibration
     from mapg_robot.errors import MapgError
     from mapg_robot.logio.reader import check_mcap_file
+    from mapg_robot.mapping.map_store import clean_stale
     from mapg_robot.mapping.outputs import write_map
     from mapg_robot.mapping.pipeline import Mapper
 
@@ -75,6 +76,9 @@ def map_log(
     if initial_pose is not None and resume is None:
         cfg.mapping.start_pose = _parse_initial_pose(initial_pose)
     size = check_mcap_file(log)
+    for stale in clean_stale(out):
+        err_console.print(f"note: removed {stale}, left by a mapg map that did not finish", highlight=False,
+                          markup=False, soft_wrap=True)
     calibration = load_calibration(cfg.robot.id)
     choice = None
     if auto:

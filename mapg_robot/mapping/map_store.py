@@ -6,7 +6,9 @@ obstacle layer saw anything (per keyframe: the camera origin and points in its f
 resumed map keeps what only the camera sees). A new version is written to
 `maps/.NAME.partial-<pid>/` and swapped in with two renames; a process killed between
 them leaves `maps/.NAME.old-<pid>/`, which `open_map_dir` puts back. So killing
-`mapg map` at any moment leaves either the old map or the new one, never a mix.
+`mapg map` at any moment leaves either the old map or the new one, never a mix. What dead
+writers left behind is removed by `clean_stale`, when the next `mapg map` to the same place
+starts (and when a map is opened); a running writer's folders are left alone.
 """
 
 from __future__ import annotations
@@ -64,10 +66,28 @@ def _fsync_tree(root: Path) -> None:
         os.close(fd)
 
 
+def clean_stale(out: str | Path) -> list[Path]:
+    """Remove what killed writers of `out` left: `.NAME.partial-<pid>/` of processes no longer running,
+    and their `.NAME.old-<pid>/` once `out` itself exists again (else open_map_dir puts it back).
+    A running writer's folders are never touched. Returns the folders removed."""
+    out = Path(out)
+    removed = []
+    if not out.parent.is_dir():
+        return removed
+    kinds = ("partial", "old") if out.is_dir() else ("partial",)
+    for kind in kinds:
+        for stale in out.parent.glob(f".{out.name}.{kind}-*"):
+            if stale.is_dir() and not _alive(stale.name.rsplit("-", 1)[-1]):
+                shutil.rmtree(stale, ignore_errors=True)
+                removed.append(stale)
+    return removed
+
+
 def write_map_dir(out: str | Path, write_files: Callable[[Path], None]) -> Path:
     """Call `write_files(staging_dir)` and swap the result in as `out` atomically."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    clean_stale(out)
     staging = out.parent / f".{out.name}.partial-{os.getpid()}"
     if staging.exists():
         shutil.rmtree(staging)
@@ -107,9 +127,7 @@ def open_map_dir(path: str | Path) -> Path:
     missing = [f for f in REQUIRED_FILES if not (p / f).is_file()]
     if missing:
         raise MapgError(f"{p} is not a mapg map folder (missing {', '.join(missing)})")
-    for stale in p.parent.glob(f".{p.name}.partial-*"):
-        if not _alive(stale.name.rsplit("-", 1)[-1]):
-            shutil.rmtree(stale, ignore_errors=True)
+    clean_stale(p)
     return p
 
 
