@@ -45,3 +45,7 @@ bus:
   connect: []
   multicast_scouting: false
   transient_local_topics: [/tf_static, /map]   # latched: late joiners get the last one
+# Between the follower and /cmd_vel, independent of the map: stop / slow-down / approach zones filled by
+# /scan_left, /scan_right and the head depth camera (defaults: mapg_robot/config/collision.py).
+collision_monitor:
+  enabled: true

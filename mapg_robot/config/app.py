@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from mapg_robot.config import strict_yaml, value_checks
 from mapg_robot.config.bus import BusConfig
+from mapg_robot.config.collision import CollisionMonitorConfig
 from mapg_robot.config.console import ConsoleConfig
 from mapg_robot.config.speech import SpeechConfig
 from mapg_robot.config.grounding import MapSourceConfig, VerifierConfig
@@ -63,6 +64,7 @@ class AppConfig(BaseModel):
     planner: PlannerConfig = PlannerConfig()
     trajectory: TrajectoryConfig = TrajectoryConfig()
     control: ControlConfig = ControlConfig()
+    collision_monitor: CollisionMonitorConfig = CollisionMonitorConfig()
     console: ConsoleConfig = ConsoleConfig()
     speech: SpeechConfig = SpeechConfig()
 

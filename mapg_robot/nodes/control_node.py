@@ -55,13 +55,15 @@ def pose_time_s(stamp_ns: int, recv_ns: int, mode: str, tolerance_s: float) -> t
 
 
 def make_driver(cfg, bus):
-    """The base driver of `control_node.driver` from the registry (Twist on robot.base.cmd_vel_topic)."""
+    """The base driver of `control_node.driver` from the registry (Twist on robot.base.cmd_vel_topic),
+    behind the collision monitor when `collision_monitor.enabled` (drivers/monitored_base.py)."""
     from drivers import registry
+    from drivers.monitored_base import monitored
 
     spec: dict[str, Any] = {"type": cfg.control_node.driver}
     if cfg.control_node.driver == "zenoh_base":
         spec["topic"] = cfg.robot.base.cmd_vel_topic
-    return registry.make(spec, bus=bus, base=cfg.robot.base)
+    return monitored(registry.make(spec, bus=bus, base=cfg.robot.base), cfg.collision_monitor, cfg.robot, bus)
 
 
 class ControlNode(Node):
@@ -247,7 +249,8 @@ class ControlNode(Node):
                     "tracking_error_m": round(f.error_xy_m, 4), "yaw_error_rad": round(f.error_yaw_rad, 5),
                     "command_sent": [round(float(v), 5) for v in self.sent], "pose_age_s": age,
                     "pose_time": self._time_source, "ticks": self.ticks, "missed_deadlines": self.missed_deadlines,
-                    "trajectories": self.trajectories, "peers_lost": self.peers_lost()}
+                    "trajectories": self.trajectories, "peers_lost": self.peers_lost(),
+                    "collision": getattr(self.driver, "collision_state", lambda: None)()}
 
     def publish_state(self) -> None:
         try:
@@ -281,6 +284,7 @@ class ControlNode(Node):
                                      "missed_deadlines", "trajectories")}
         values.update(command_sent=st["command_sent"], stops=self.stops, rejected=self.rejected,
                       peers_lost=",".join(st["peers_lost"]))
+        values["collision"] = "off" if st["collision"] is None else str(st["collision"].get("action"))
         if self.failure:
             return NodeStatus(ERROR, self.failure, values)
         if st["peers_lost"]:

@@ -1,0 +1,203 @@
+"""A BaseDriver with the collision monitor in front of it (`collision_monitor`, Nav2's collision_monitor).
+
+`send(cmd)` runs one check of `mapg_robot.safety.monitor.CollisionMonitor` on the latest points of
+every source and hands the limited command to the real driver, returning what that sent (after its
+own clamping). The sources are bus subscriptions: 2D scans (sensor_msgs/LaserScan) and a depth
+camera (Image + CameraInfo), each in its own frame, put into base_link with the robot's calibration
+(calibration/<robot.id>.yaml, `Calibration.T`; the head camera at its calibrated pose). The Zenoh
+callbacks only keep the newest CDR sample; decoding and the check happen in `send`, on the control
+loop's thread, and only for samples that are new. A sample that cannot be used (undecodable, a
+frame the calibration lacks) is counted and leaves the source's last good points in place, which
+then go stale: a source that goes quiet or sends garbage stops the base while it drives. `stop`
+always passes at once. Nothing is checked while nothing is sent (an idle base): no log spam then.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from drivers.base import BaseCommand
+from mapg_robot.errors import MapgError
+from mapg_robot.msgs.geometry import ns_from_stamp
+from mapg_robot.msgs.typestore import deserialize
+from mapg_robot.safety.monitor import Action, CollisionMonitor
+from mapg_robot.safety.points import SourcePoints, depth_points_base, scan_points_base
+
+log = logging.getLogger(__name__)
+LASER_SCAN, IMAGE, CAMERA_INFO = "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
+
+
+class _Latest:
+    """The newest undecoded sample of one topic (set on a Zenoh thread, read by `send`)."""
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.cdr: bytes | None = None
+        self.recv_ns = 0
+        self.seq = 0
+
+    def __call__(self, cdr: bytes, info: Any) -> None:
+        with self.lock:
+            self.cdr, self.recv_ns, self.seq = cdr, int(info.recv_time_ns), self.seq + 1
+
+    def take(self) -> tuple[bytes | None, int, int]:
+        with self.lock:
+            return self.cdr, self.recv_ns, self.seq
+
+
+class _Source:
+    """One configured source: its subscriptions and its last good points."""
+
+    def __init__(self, cfg, bus):
+        self.cfg = cfg
+        self.data, self.info = _Latest(), _Latest()
+        self.subs = [bus.subscribe_cdr(cfg.topic, LASER_SCAN if cfg.type == "scan" else IMAGE, self.data)]
+        if cfg.type == "depth":
+            self.subs.append(bus.subscribe_cdr(cfg.info_topic, CAMERA_INFO, self.info))
+        self.points: SourcePoints | None = None
+        self.used_seq = 0
+        self.bad = 0
+        self.last_error: str | None = None
+
+
+class MonitoredBaseDriver:
+    """`inner` (any BaseDriver) behind the collision monitor of `cfg` (CollisionMonitorConfig), with its
+    sources on `bus`. `robot` = RobotConfig (footprint, frames); `calibration` = its Calibration."""
+
+    def __init__(self, inner, cfg, robot, bus, calibration):
+        self.inner, self.cfg, self.robot, self.calibration = inner, cfg, robot, calibration
+        self.monitor = CollisionMonitor(cfg, robot.base.footprint_radius)
+        self._T: dict[str, np.ndarray] = {}
+        self._lock = threading.Lock()
+        self.sources = [_Source(s, bus) for s in self.monitor.sources]
+        self.last: Action | None = None
+        self.last_sent_at: float | None = None
+        self.checks = 0
+        self.counts = {"pass": 0, "slowdown": 0, "stop": 0, "approach": 0}
+        self.check_ms_max = self.check_ms_last = 0.0
+
+    # ---------------------------------------------------------------- BaseDriver
+    def send(self, cmd: BaseCommand, t_s: float | None = None) -> BaseCommand:
+        with self._lock:
+            t0 = time.perf_counter()
+            now = time.time()
+            latest = {s.cfg.name: self._update(s) for s in self.sources}
+            limited, action = self.monitor.check(BaseCommand(*cmd), latest, now, self.inner.last_sent)
+            sent = self.inner.send(limited, t_s)
+            self.check_ms_last = 1e3 * (time.perf_counter() - t0)
+            self.check_ms_max = max(self.check_ms_max, self.check_ms_last)
+            self.checks += 1
+            self.counts[action.action] += 1
+            changed = self.last is None or (action.action, action.polygon, action.source) != (
+                self.last.action, self.last.polygon, self.last.source)
+            self.last, self.last_sent_at = action, time.monotonic()
+        if changed and action.action != "pass":
+            log.warning("collision monitor: %s (%s)", action.action, action.reason)
+        elif changed:
+            log.info("collision monitor: pass")
+        return sent
+
+    def stop(self, t_s: float | None = None) -> BaseCommand:
+        return self.inner.stop(t_s)
+
+    @property
+    def last_sent(self) -> BaseCommand:
+        return self.inner.last_sent
+
+    def __getattr__(self, name: str) -> Any:  # anything else is the real driver's (its topic, publisher)
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def close(self) -> None:
+        for s in self.sources:
+            for sub in s.subs:
+                sub.close()
+        self.inner.close()
+
+    # ---------------------------------------------------------------- state
+    def collision_state(self) -> dict[str, Any]:
+        """For the control state JSON: what the last check let through, counters, source ages."""
+        with self._lock:
+            now = time.time()
+            a = self.last
+            doc: dict[str, Any] = {"enabled": True, "checks": self.checks, "counts": dict(self.counts),
+                                   "check_ms": round(self.check_ms_last, 3), "check_ms_max": round(self.check_ms_max, 3),
+                                   "last_check_age_s": None if self.last_sent_at is None
+                                   else round(time.monotonic() - self.last_sent_at, 3)}
+            doc.update(a.to_json() if a is not None else {"action": None})
+            err = next((s.last_error for s in self.sources if a is not None and s.cfg.name == a.source), None)
+            if err:
+                doc["source_error"] = err
+            doc["sources"] = {s.cfg.name: {"age_s": None if s.points is None else round(now - s.points.stamp_s, 3),
+                                           "points": 0 if s.points is None else int(len(s.points.points_base)),
+                                           "bad": s.bad, **({"error": s.last_error} if s.last_error else {})}
+                              for s in self.sources}
+            return doc
+
+    # ---------------------------------------------------------------- decoding
+    def _update(self, s: _Source) -> SourcePoints | None:
+        cdr, recv_ns, seq = s.data.take()
+        if cdr is None or seq == s.used_seq:
+            return s.points
+        s.used_seq = seq
+        try:
+            msg = deserialize(cdr, LASER_SCAN if s.cfg.type == "scan" else IMAGE)
+            T = self._T_base(msg.header.frame_id)
+            if s.cfg.type == "scan":
+                pts = scan_points_base(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max, T)
+            else:
+                pts = self._depth(s, msg, T)
+        except Exception as exc:  # a bad sample: counted, the last good points stay (and go stale)
+            s.bad += 1
+            s.last_error = f"a sample on {s.cfg.topic} was not used: {exc}"
+            return s.points
+        s.points = SourcePoints(pts, self._stamp_s(ns_from_stamp(msg.header.stamp), recv_ns))
+        return s.points
+
+    def _depth(self, s: _Source, msg: Any, T_base_cam: np.ndarray) -> np.ndarray:
+        from mapg_robot.msgs.sensors import camera_info_K, depth_to_metres
+
+        info_cdr, _, _ = s.info.take()
+        if info_cdr is None:
+            raise MapgError(f"no CameraInfo on {s.cfg.info_topic} yet")
+        info = deserialize(info_cdr, CAMERA_INFO)
+        K = camera_info_K(info)
+        depth = depth_to_metres(msg)
+        if (int(info.height), int(info.width)) not in (depth.shape, (0, 0)) or not (K[0, 0] > 0 and K[1, 1] > 0):
+            raise MapgError(f"the depth image ({depth.shape[1]}x{depth.shape[0]}) does not match its CameraInfo")
+        c = s.cfg
+        return depth_points_base(depth, K, T_base_cam, c.target_points, c.min_height_m, c.max_height_m, c.max_range_m)
+
+    def _T_base(self, frame_id: str) -> np.ndarray:
+        T = self._T.get(frame_id)
+        if T is None:
+            T = self._T[frame_id] = self.calibration.T(self.robot.frames.base, frame_id)  # CalibrationError names it
+        return T
+
+    def _stamp_s(self, stamp_ns: int, recv_ns: int) -> float:
+        """The sample's time on the wall clock: its header stamp when plausible (a live robot), else receipt."""
+        if stamp_ns > 0 and abs(recv_ns - stamp_ns) * 1e-9 <= self.cfg.clock_tolerance_s:
+            return stamp_ns * 1e-9
+        return recv_ns * 1e-9
+
+
+def monitored(inner, cfg, robot, bus, calibration=None):
+    """`inner` behind the monitor when `cfg.enabled` (calibration: loaded for robot.id), else `inner`."""
+    if not cfg.enabled:
+        return inner
+    if calibration is None:
+        from mapg_robot.calibration import load_calibration
+
+        calibration = load_calibration(robot.id)
+    try:
+        return MonitoredBaseDriver(inner, cfg, robot, bus, calibration)
+    except Exception:
+        inner.close()
+        raise
+
