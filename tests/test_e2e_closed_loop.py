@@ -26,11 +26,12 @@ def loop(tmp_path_factory):
     from mapg_robot.config.app import load_config
 
     cfg = load_config(None)
-    # CI runs on a shared 2-core box: the safety timeouts get headroom here (0.3 s stale pose and a
-    # 100 ms control deadline trip under a load average > 10); their behaviour is unit-tested with
-    # the follower and the control node. The sim base still stops itself after 0.5 s without Twist.
-    cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={"stale_after_s": 0.6}),
-                                 "control_node": cfg.control_node.model_copy(update={"deadline_s": 0.3})})
+    # CI runs on a shared 2-core box: the pose staleness limit gets headroom here (the mapping node
+    # shares its process with the others; 0.3 s trips under a load average > 10); its behaviour is
+    # unit-tested with the follower. The control node runs in its own process (ClosedLoop, as `mapg
+    # run`) with the default deadline policy: late ticks are counted and re-timed, not cancelled.
+    # The sim base still stops itself after 0.5 s without Twist.
+    cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={"stale_after_s": 0.6})})
     with ClosedLoop(cfg, seed=7, gt_dir=tmp_path_factory.mktemp("gt"), domain_id=58) as cl:
         cl.drive([((0.4, 0.0, 0.0), 4.0), ((0.0, 0.0, 0.8), 4.0)])  # ~1.3 m down the hallway, look around
         yield cl

@@ -33,7 +33,9 @@ def rig():
     cfg.trajectory.sample_hz = 100.0  # the test reads ruckig's own samples at 100 Hz
     cfg.control.max_tracking_error_m = 5.0  # the replayed robot does not move: keep following until stopped
     # a machine shared by parallel jobs misses 100-300 ms now and then; these tests are about the data flow
-    cfg.control_node.deadline_s, cfg.control.stale_after_s = 1.0, 1.0
+    # (the control node shares this process with the others here, unlike in `mapg run`: a late tick is
+    # counted and re-timed anyway; only a 1 s stall cancels)
+    cfg.control_node.deadline_hard_s, cfg.control.stale_after_s = 1.0, 1.0
     switch = __import__("sys").getswitchinterval()
     rig = LiveRig(cfg, f"tcp/127.0.0.1:{free_port()}")
     try:

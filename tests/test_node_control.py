@@ -28,7 +28,7 @@ def control(loopback_endpoint):
     probe = Bus(BusConfig(connect=[loopback_endpoint], multicast_scouting=False, domain_id=30, node_name="probe"))
     twists = Inbox()
     probe.subscribe(cfg.robot.base.cmd_vel_topic, "geometry_msgs/msg/Twist", twists)
-    node.driver._pub.wait_for_subscribers(5.0)
+    getattr(node.driver, "inner", node.driver)._pub.wait_for_subscribers(5.0)  # behind the collision monitor
     yield node, twists
     node.close()
     probe.close()
@@ -120,3 +120,134 @@ def test_close_sends_zero_velocity(control):
     assert last is not None
     time.sleep(0.1)
     assert all(_zero(m) for t, m in twists.items() if t >= last[0])
+
+
+# ---------------------------------------------------------------- late ticks, localisation, consoles
+def _late_tick(node, gap_s: float) -> None:
+    _feed_pose(node)
+    node._last_tick = time.monotonic() - gap_s
+    node._tick()
+
+
+def test_one_late_tick_is_counted_and_reported_and_the_follower_keeps_going(control):
+    node, _ = control
+    _follow(node)
+    t_ref = node.follower.t_ref_s
+    _late_tick(node, 0.15)  # 150 ms: over deadline_s (100 ms), under deadline_hard_s (400 ms)
+    st = node.state()
+    assert node.follower.status.value == "following" and st["missed_deadlines"] == 1 and st["missed_in_a_row"] == 1
+    assert st["max_gap_ms"] >= 150 and node.status().values["missed_deadlines"] == 1
+    assert node.follower.t_ref_s - t_ref < 0.05  # re-timed: the reference did not jump 150 ms ahead
+
+
+def test_late_ticks_in_a_row_cancel_with_zero(control):
+    node, twists = control
+    _follow(node)
+    n = node.cn.deadline_misses
+    for k in range(n - 1):
+        _late_tick(node, 0.15)
+        assert node.follower.status.value == "following", k
+    t0 = time.perf_counter()
+    _late_tick(node, 0.15)
+    assert node.follower.status.value == "cancelled" and f"{n} ticks in a row" in node.follower.reason
+    assert node.sent == (0.0, 0.0, 0.0) and twists.wait_for(lambda t, m: t > t0 and _zero(m), 2.0) is not None
+
+
+@pytest.fixture
+def replans(control, loopback_endpoint):
+    from mapg_robot.bench.motion_live import Inbox
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.config.bus import BusConfig
+
+    node, _ = control
+    probe = Bus(BusConfig(connect=[loopback_endpoint], multicast_scouting=False, domain_id=30, node_name="probe2"))
+    inbox = Inbox()
+    probe.subscribe(node.cn.replan_topic, "std_msgs/msg/String", inbox)
+    node.replan_pub.wait_for_subscribers(5.0)
+    yield inbox
+    probe.close()
+
+
+def test_a_localisation_jump_stops_the_base_and_asks_for_a_replan(control, replans):
+    import json
+
+    node, twists = control
+    _follow(node)
+    t0 = time.perf_counter()
+    _feed_pose(node, (0.9, 0.4, 0.0))  # a map->odom correction of ~1 m between two ticks
+    node._tick()
+    assert node.follower.status.value == "cancelled" and "localisation jumped" in node.follower.reason
+    assert node.sent == (0.0, 0.0, 0.0) and twists.wait_for(lambda t, m: t > t0 and _zero(m), 2.0) is not None
+    got = replans.wait_for(lambda t, m: t > t0, 2.0)
+    assert got is not None
+    doc = json.loads(got[1].data)
+    assert doc["schema"] == "mapg-replan-request/1" and "jumped" in doc["reason"] and doc["replans"] == 1
+    assert node.state()["pose_jumps"] == 1
+
+
+def test_stale_localisation_that_comes_back_asks_for_one_replan(control, replans):
+    node, _ = control
+    _follow(node)
+    _feed_pose(node, age_s=1.0)
+    node._tick()
+    assert node.follower.status.value == "stale" and not replans.items()
+    t0 = time.perf_counter()
+    for _ in range(3):  # fresh poses again
+        _feed_pose(node)
+        node._tick()
+    assert replans.wait_for(lambda t, m: t > t0 and "back after going stale" in m.data, 2.0) is not None
+    assert node.replans == 1  # once, not on every tick
+
+
+def test_replans_in_a_row_are_bounded(control, replans):
+    node, _ = control
+    node.cn = node.cn.model_copy(update={"max_replans": 1})
+    for k, x in enumerate((1.0, 2.0)):
+        _follow(node, ticks=2)
+        _feed_pose(node, (x + 1.0, 0.0, 0.0))
+        node._tick()
+        assert node.follower.status.value == "cancelled"
+    assert node.replans == 1 and "not replanned" in node.last_error and node.status().level == 2
+
+
+def _console_rig(node, loopback_endpoint):
+    from mapg_robot.bus.presence import declare_presence
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.config.bus import BusConfig
+
+    bus = Bus(BusConfig(connect=[loopback_endpoint], multicast_scouting=False, domain_id=30, node_name="console"))
+    token = declare_presence(bus, "console")
+    end = time.monotonic() + 5.0
+    while "console" not in node.peers.alive() and time.monotonic() < end:
+        time.sleep(0.01)
+    assert "console" in node.peers.alive()
+    return bus, token
+
+
+def test_a_console_that_disconnects_mid_motion_stops_the_base(control, loopback_endpoint):
+    node, twists = control
+    bus, token = _console_rig(node, loopback_endpoint)
+    try:
+        _follow(node)
+        t0 = time.perf_counter()
+        token.close()  # as when the console process ends or dies
+        assert twists.wait_for(lambda t, m: t > t0 and _zero(m), 3.0) is not None
+        assert node.follower.status.value == "stopped" and "console disconnected" in node.follower.reason
+        assert node.consoles_lost == 1
+    finally:
+        bus.close()
+
+
+def test_console_lost_continue_keeps_following(control, loopback_endpoint):
+    node, _ = control
+    node.cn = node.cn.model_copy(update={"console_lost": "continue"})
+    bus, token = _console_rig(node, loopback_endpoint)
+    try:
+        _follow(node)
+        token.close()
+        end = time.monotonic() + 3.0
+        while node.consoles_lost == 0 and time.monotonic() < end:
+            time.sleep(0.01)
+        assert node.consoles_lost == 1 and node.follower.status.value == "following"
+    finally:
+        bus.close()

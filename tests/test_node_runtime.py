@@ -55,7 +55,9 @@ def fixed_map_rig(domain_id: int, nodes=("grounding", "planner", "control")):
     cfg = load_config(None, environ={})
     cfg.bus.domain_id = domain_id
     # a machine shared by parallel jobs misses 100-300 ms now and then; these tests are about the data flow
-    cfg.control_node.deadline_s, cfg.control.stale_after_s = 1.0, 1.0
+    # (the control node shares this process with the others here, unlike in `mapg run`: a late tick is
+    # counted and re-timed anyway; only a 1 s stall cancels)
+    cfg.control_node.deadline_hard_s, cfg.control.stale_after_s = 1.0, 1.0
     return LiveRig(cfg, f"tcp/127.0.0.1:{free_port()}", nodes=nodes, map_path=GT)
 
 

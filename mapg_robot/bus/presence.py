@@ -2,6 +2,7 @@
 
     token = declare_presence(bus, "planner")        # while it exists, "planner" is alive
     watch = PresenceWatch(bus, on_change)           # on_change(name, alive) on every join / loss
+    PresenceWatch(bus, on_instance=fn)              # fn(name, zid, alive) for every token (two consoles)
     watch.alive() -> {"planner", ...}; token.close(); watch.close()
 
 The token is `mapg/nodes/<domain>/<namespace>/<node>/<zid>` (namespace mangled like rmw_zenoh's).
@@ -54,8 +55,9 @@ class PresenceWatch:
     them is. Tokens already alive when the watch starts are reported as joins (Zenoh history).
     """
 
-    def __init__(self, bus: Bus, on_change: Callable[[str, bool], None] | None = None):
-        self._on_change = on_change
+    def __init__(self, bus: Bus, on_change: Callable[[str, bool], None] | None = None,
+                 on_instance: Callable[[str, str, bool], None] | None = None):
+        self._on_change, self._on_instance = on_change, on_instance  # on_instance(name, zid, alive): every token
         self._lock = threading.Lock()
         self._instances: dict[str, set[str]] = {}
         self._ever: set[str] = set()
@@ -76,9 +78,12 @@ class PresenceWatch:
             now_alive = bool(inst)
             if joined:
                 self._ever.add(name)
+        calls = [(self._on_instance, (name, zid, joined))] if self._on_instance is not None else []
         if was_alive != now_alive and self._on_change is not None:
+            calls.append((self._on_change, (name, now_alive)))
+        for fn, args in calls:
             try:
-                self._on_change(name, now_alive)
+                fn(*args)
             except Exception:  # a watcher bug must not kill the Zenoh thread
                 log.exception("presence callback for %s raised", name)
 

@@ -72,6 +72,10 @@ class AppConfig(BaseModel):
     def _cross_sections(self) -> "AppConfig":
         check_deviation_budget(self.trajectory, self.planner)
         check_sensors_for_frontend(self)
+        if not self.control_node.deadline_hard_s < self.robot.base.cmd_timeout_s:
+            raise ValueError(f"control_node.deadline_hard_s ({self.control_node.deadline_hard_s:g} s) must be below "
+                             f"robot.base.cmd_timeout_s ({self.robot.base.cmd_timeout_s:g} s): the base's own stop "
+                             "is the backstop of a late control loop")
         return self
 
 

@@ -117,6 +117,10 @@ class PlannerNodeConfig(_Strict):
     plan_result_topic: str = Field("/mapg/plan/result", description="std_msgs/String: the plan outcome JSON")
     cancel_on_failure: bool = Field(True, description="A goal that cannot be planned cancels the current motion "
                                     "(on grounding_node.cancel_topic)")
+    goal_free_search_m: float = Field(1.0, ge=0, le=10, description="A goal that a new /map blocks while the base "
+                                      "drives to it is replaced by the nearest pose within this distance where "
+                                      "the footprint fits; none: the motion is cancelled and the plan result asks "
+                                      "for a new command")
     status_topic: str = Field("/mapg/planner/status", description="diagnostic_msgs/DiagnosticArray of the node")
     status_hz: float = Field(1.0, gt=0, le=50)
 
@@ -130,9 +134,36 @@ class ControlNodeConfig(_Strict):
                              "progress; also sent at once on every status change")
     state_hz: float = Field(10.0, gt=0, le=100)
     driver: str = Field("zenoh_base", description="Base driver type from drivers/registry.py")
-    deadline_s: float = Field(0.25, gt=0, le=2.0, description="Zero velocity and cancel when two control ticks are "
-                              "further apart than this (the loop missed its deadline); the base's own "
-                              "robot.base.cmd_timeout_s is the backstop, so keep it below that")
+    placement: Literal["process", "thread"] = Field(
+        "process", description="Where `mapg run` runs the control node: 'process' = its own child process "
+        "(`mapg node control` with the same resolved config; Python's GIL lets mapping work in one process starve "
+        "the loop), 'thread' = in the runtime's process beside the other nodes")
+    realtime_priority: int = Field(20, ge=0, le=99, description="SCHED_FIFO priority of the control process when "
+                                   "the system permits it (CAP_SYS_NICE / rtprio limit); 0 = do not try")
+    nice: int = Field(-10, ge=-20, le=19, description="Nice value tried when SCHED_FIFO is not permitted (a "
+                      "negative one needs permission too); what was obtained is logged and in the status")
+    deadline_s: float = Field(0.1, gt=0, le=2.0, description="A control tick later than this after the previous "
+                              "one is a missed deadline: counted, reported (state, status, log) and the follower "
+                              "re-timed (the reference does not jump); it cancels only as below")
+    deadline_hard_s: float = Field(0.4, gt=0, le=2.0, description="A gap between ticks beyond this cancels at once "
+                                   "with zero velocity; must stay below robot.base.cmd_timeout_s (the base's "
+                                   "own stop is the backstop); see nodes/control_policy.py")
+    deadline_misses: int = Field(5, ge=1, le=1000, description="This many missed deadlines in a row cancel with "
+                                 "zero velocity (the loop is not keeping its rate)")
+    pose_jump_m: float = Field(0.3, gt=0, le=10, description="A pose that moves this much further between ticks "
+                               "than the base can drive (a large map->odom correction) stops the base and "
+                               "asks the planner to replan from the new pose")
+    pose_jump_deg: float = Field(20.0, gt=0, le=180, description="The same for the heading (degrees)")
+    replan_topic: str = Field("/mapg/replan", description="std_msgs/String JSON (mapg-replan-request/1): the "
+                              "control node asks the planner to plan the current goal again from the new pose "
+                              "(after a localisation jump, or stale localisation that came back)")
+    stale_replan_s: float = Field(5.0, ge=0, le=600, description="Localisation that comes back within this long "
+                                  "after going stale replans; later, the base stays stopped until a new command")
+    max_replans: int = Field(3, ge=0, le=100, description="Replans asked in a row without a new command or an "
+                             "arrival; beyond it the base stays stopped (0 = never replan)")
+    console_lost: Literal["stop", "continue"] = Field(
+        "stop", description="A console (mapg console: its presence token 'console') that disconnects or dies "
+        "while the base drives: 'stop' it with zero velocity, or 'continue' the trajectory")
     zero_repeats: int = Field(5, ge=1, le=100, description="Zero Twists sent after a halt before going quiet (the "
                               "node publishes only while it drives, so teleop may use the topic when idle)")
     pose_time: Literal["auto", "header", "receipt"] = Field(
@@ -146,3 +177,9 @@ class ControlNodeConfig(_Strict):
         description="Peers whose loss (presence token gone: process ended or killed, a worker thread died, "
                     "session closed) stops the base at once; trajectories are refused until they are back. "
                     "Only peers seen alive count, so a set-up without one of them works")
+
+    @model_validator(mode="after")
+    def _deadlines(self) -> "ControlNodeConfig":
+        if not self.deadline_s < self.deadline_hard_s:
+            raise ValueError("control_node.deadline_s must be below deadline_hard_s")
+        return self

@@ -156,7 +156,10 @@ class ConsoleClient:
             ("plan_result", "plan_result", p.plan_result_topic, "std_msgs/msg/String", _json),
         ]
         self._querier = bus.session.declare_querier(f"{g.command_key}")
-        self._entities: list[Any] = [self._stop_pub, self._cmd_pub]
+        from mapg_robot.bus.presence import declare_presence
+
+        # the control node sees a console that disconnects or dies mid-motion (control_node.console_lost)
+        self._entities: list[Any] = [self._stop_pub, self._cmd_pub, declare_presence(bus, "console")]
         for kind, attr, topic, msgtype, convert in streams:
             self._entities.append(bus.subscribe(topic, msgtype, self._stream(kind, attr, convert)))
         self._entities.append(bus.subscribe(m.graph_updates_topic, "std_msgs/msg/String", self._on_graph_delta))

@@ -21,7 +21,8 @@ hold until `follow()` brings a new trajectory, which pre-empts the current one a
 (the acceleration clamp continues from the last command sent; plan the new one with
 `start_velocity=base_velocity_in_map(follower.last_sent, yaw)` so it starts from the
 motion the base is in, not from rest). Stale is not resumed on
-its own: the reference has moved on meanwhile, so the caller re-plans from the new pose.
+its own: the reference has moved on meanwhile, so the caller re-plans from the new pose. A late
+tick is the caller's to judge (nodes/control_policy.py); `retime(late_s)` holds the reference.
 """
 
 from __future__ import annotations
@@ -115,6 +116,17 @@ class Follower:
     def stop(self, reason: str = "stop requested") -> BaseCommand:
         """Operator stop: zero velocity at once, whatever the state (returns the zero command to send now)."""
         return self._halt(FollowStatus.STOPPED, reason)
+
+    def retime(self, late_s: float) -> None:
+        """A control tick came `late_s` later than its period: shift the trajectory's time so the
+        reference resumes where it was (no jump ahead by the gap) and the next command is clamped
+        with the nominal period (no jump in the command). Safety: nodes/control_policy.py."""
+        if late_s <= 0.0:
+            return
+        if self._t0 is not None:
+            self._t0 += late_s
+        if self._last_now is not None:
+            self._last_now += late_s
 
     @property
     def last_sent(self) -> BaseCommand:

@@ -9,9 +9,14 @@ the base driver (`control_node.driver`, drivers/registry.py; Twist on
 
 Zero velocity: at once from the subscriber callback on stop / cancel (not on the next tick); when
 the pose is older than `control.stale_after_s`; when the error exceeds the follower's limits; when
-two ticks are further apart than `control_node.deadline_s` (the loop missed its deadline: the
-trajectory is cancelled); at once when a peer of `control_node.watch_nodes` goes away while a
-trajectory runs (its presence token, bus/presence.py, is gone: process killed, worker died;
+the loop misses its deadline for long (a tick later than `control_node.deadline_s` is counted,
+reported and re-timed; a gap beyond `deadline_hard_s` or `deadline_misses` late ticks in a row
+cancel: nodes/control_policy.py has the safety argument); when the pose jumps (a large map->odom
+correction, `pose_jump_m` / `pose_jump_deg`), then a replan is asked on `replan_topic` (also
+when localisation comes back within `stale_replan_s` after going stale; at most `max_replans` in
+a row); when a console
+disconnects or dies while driving (`console_lost: stop`); at once when a peer of
+`control_node.watch_nodes` goes away while a trajectory runs (its presence token, bus/presence.py, is gone: process killed, worker died;
 trajectories are then refused until it is back; an idle base gets no Twist for it, so teleop
 keeps the topic); on `close()` (the driver sends zero). If this node itself dies, the
 base's own `robot.base.cmd_timeout_s` stops it. After a halt `zero_repeats` zero
@@ -33,11 +38,13 @@ import threading
 import time
 from typing import Any
 
+from mapg_robot.bus.keys import EVENT_QOS
 from mapg_robot.errors import MapgError
 from mapg_robot.msgs.geometry import ns_from_stamp
 from mapg_robot.msgs.nav import string_msg
 from mapg_robot.msgs.typestore import deserialize
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
+from mapg_robot.nodes.control_policy import CANCEL, LATE, DeadlinePolicy, LocalisationWatch, replan_request
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestPose
 from mapg_robot.nodes.work import WorkQueue
 
@@ -96,6 +103,16 @@ class ControlNode(Node):
         self.last_error: str | None = None
         self.last_error_s = 0.0
         self.sent = self.driver.last_sent
+        lim = cfg.robot.base
+        self.deadline = DeadlinePolicy(1.0 / cfg.control.rate_hz, cn.deadline_s, cn.deadline_hard_s, cn.deadline_misses)
+        self.loc_watch = LocalisationWatch(cn.pose_jump_m, cn.pose_jump_deg, lim.linear.velocity, lim.angular.velocity)
+        self._pose_seen = None  # the pose sample the last tick used (jumps are checked on new ones)
+        self._replan_on_fresh = False  # stale localisation halted a trajectory: replan once it is back
+        self._stale_since = 0.0
+        self.replans = self.consoles_lost = 0
+        self._late_logged_s = 0.0
+        self.priority = "not changed"  # what nodes/control_process.py obtained, when it runs there
+        self.replan_pub = self.bus.publisher(cn.replan_topic, STRING, EVENT_QOS)
 
         self.state_pub = self.bus.publisher(cn.state_topic, STRING)
         sub = self.bus.subscribe_cdr
@@ -108,7 +125,7 @@ class ControlNode(Node):
         from mapg_robot.bus.presence import PresenceWatch
 
         self.watch_nodes = frozenset(cn.watch_nodes)
-        self.peers = PresenceWatch(self.bus, self._on_peer)
+        self.peers = PresenceWatch(self.bus, self._on_peer, on_instance=self._on_instance)
         self.loop = self.every(cfg.control.rate_hz, self._tick, "loop")
         self.thread(self._trajectories, "trajectories")
         self.every(cn.state_hz, self.publish_state, "state")
@@ -153,6 +170,7 @@ class ControlNode(Node):
                 return
             start_s = stamp_ns * 1e-9 + self._offset_s if stamp_ns else None
             self.follower.follow(traj, start_s)
+            self._replan_on_fresh = False
             self.traj_stamp_ns = stamp_ns
             self.trajectories += 1
         self.publish_state()
@@ -177,6 +195,19 @@ class ControlNode(Node):
         log.warning("control: node %s went away; stopping the base", name)
         self._halt("cancel", f"node '{name}' went away (its process ended or a worker died); the base is stopped")
 
+    def _on_instance(self, name: str, zid: str, alive: bool) -> None:
+        """One console's presence token went: stop or continue by `control_node.console_lost`."""
+        if name != "console" or alive:
+            return
+        self.consoles_lost += 1
+        with self._lock:
+            moving = self.follower.active
+        if moving and self.cn.console_lost == "stop":
+            log.warning("control: a console (%s) disconnected while driving; stopping the base", zid)
+            self._halt("stop", "a console disconnected while the base was driving (control_node.console_lost: stop)")
+        elif moving:
+            log.warning("control: a console (%s) disconnected while driving; continuing (console_lost: continue)", zid)
+
     def on_worker_error(self, name: str) -> None:
         self._halt("cancel", self.failure or f"the {name} thread died")
         super().on_worker_error(name)
@@ -199,28 +230,27 @@ class ControlNode(Node):
             self.sent = self.driver.stop()
             self._zeros_left = self.cn.zero_repeats
             self.stops += kind == "stop"
+            self.replans, self._replan_on_fresh = 0, False  # an operator's stop / cancel ends the goal
         self.publish_state()
 
     # ---------------------------------------------------------------- the loop
     def _tick(self) -> None:
         now_mono, now = time.monotonic(), time.time()
+        replan = None
         with self._lock:
-            gap = 0.0 if self._last_tick is None else now_mono - self._last_tick
+            gap = self.deadline.period_s if self._last_tick is None else now_mono - self._last_tick
             self._last_tick = now_mono
             self.ticks += 1
-            if gap > self.cn.deadline_s and self.follower.active:
-                self.missed_deadlines += 1
-                cmd = self.follower.cancel(f"the control loop missed its deadline: {1e3 * gap:.0f} ms between "
-                                           f"ticks (limit {1e3 * self.cn.deadline_s:.0f} ms)")
+            verdict = self.deadline.check(gap, self.follower.active)
+            self.missed_deadlines = self.deadline.missed
+            if verdict == CANCEL:
+                cmd = self.follower.cancel(self.deadline.reason(gap))
+                log.warning("control: %s; the trajectory is cancelled", self.follower.reason)
             else:
-                pose = self.pose.latest
-                xyyaw, t_pose = None, None
-                if pose is not None:
-                    t_pose, self._time_source = pose_time_s(pose.stamp_ns, pose.recv_ns, self.cn.pose_time,
-                                                            self.cn.clock_tolerance_s)
-                    self._offset_s = t_pose - pose.stamp_ns * 1e-9
-                    xyyaw = pose.xyyaw
-                cmd = self.follower.step(now, xyyaw, t_pose)
+                if verdict == LATE:
+                    self.follower.retime(gap - self.deadline.period_s)
+                    self._log_late(gap, now_mono)
+                cmd, replan = self._step(now)
             if self.follower.active:
                 self.sent = self.driver.send(cmd, now_mono)
                 self._zeros_left = self.cn.zero_repeats
@@ -229,8 +259,58 @@ class ControlNode(Node):
                 self._zeros_left -= 1
             changed = self.follower.status is not self._last_status
             self._last_status = self.follower.status
-        if changed:
+        if replan is not None:
+            self._request_replan(replan)
+        if changed or verdict == LATE:
             self.publish_state()
+
+    def _step(self, now: float):
+        """(the follower's command, a replan reason or None) for the latest pose (under the lock)."""
+        from mapg_robot.motion.follower import FollowStatus
+
+        pose = self.pose.latest
+        xyyaw, t_pose = None, None
+        if pose is not None:
+            t_pose, self._time_source = pose_time_s(pose.stamp_ns, pose.recv_ns, self.cn.pose_time,
+                                                    self.cn.clock_tolerance_s)
+            self._offset_s = t_pose - pose.stamp_ns * 1e-9
+            xyyaw = pose.xyyaw
+            if pose is not self._pose_seen:
+                self._pose_seen = pose
+                jump = self.loc_watch.check(t_pose, xyyaw)
+                if jump is not None and self.follower.active:
+                    return self.follower.cancel(f"{jump}: stopped, replanning from the new pose"), jump
+        was_active = self.follower.active
+        cmd = self.follower.step(now, xyyaw, t_pose)
+        if was_active and self.follower.status is FollowStatus.STALE:  # replan if it comes back soon
+            self._replan_on_fresh = "localisation" in self.follower.reason and "future" not in self.follower.reason
+            self._stale_since = now
+        elif self.follower.status is FollowStatus.ARRIVED:
+            self.replans = 0
+        if self._replan_on_fresh and now - self._stale_since > self.cn.stale_replan_s:
+            self._replan_on_fresh = False  # gone too long: the base stays stopped until a new command
+        if (self._replan_on_fresh and self.follower.status is FollowStatus.STALE and t_pose is not None
+                and 0.0 <= now - t_pose <= self.cfg.control.stale_after_s):
+            self._replan_on_fresh = False
+            return cmd, "localisation is back after going stale"
+        return cmd, None
+
+    def _log_late(self, gap: float, now_mono: float) -> None:
+        if now_mono - self._late_logged_s > 1.0:  # at most once a second in the log; all in the counters
+            self._late_logged_s = now_mono
+            log.warning("control: %s", self.deadline.late_message(gap))
+
+    def _request_replan(self, reason: str) -> None:
+        """Ask the planner to plan the current goal again from the newest pose (mapg-replan-request/1)."""
+        if self.replans >= self.cn.max_replans:
+            return self._error(f"{reason}; not replanned ({self.replans} replans in a row, control_node.max_replans):"
+                               " the base stays stopped until a new command")
+        self.replans += 1
+        log.warning("control: %s; asking the planner to replan (%d)", reason, self.replans)
+        try:
+            self.replan_pub.publish(string_msg(replan_request(reason, self.traj_stamp_ns, self.replans)))
+        except MapgError as exc:  # the bus is closing
+            log.debug("replan request not published: %s", exc)
 
     # ---------------------------------------------------------------- state
     def state(self) -> dict[str, Any]:
@@ -249,6 +329,8 @@ class ControlNode(Node):
                     "tracking_error_m": round(f.error_xy_m, 4), "yaw_error_rad": round(f.error_yaw_rad, 5),
                     "command_sent": [round(float(v), 5) for v in self.sent], "pose_age_s": age,
                     "pose_time": self._time_source, "ticks": self.ticks, "missed_deadlines": self.missed_deadlines,
+                    "missed_in_a_row": self.deadline.consecutive, "max_gap_ms": round(1e3 * self.deadline.max_gap_s, 1),
+                    "pose_jumps": self.loc_watch.jumps, "replans": self.replans,
                     "trajectories": self.trajectories, "peers_lost": self.peers_lost(),
                     "collision": getattr(self.driver, "collision_state", lambda: None)()}
 
@@ -281,9 +363,9 @@ class ControlNode(Node):
     def status(self) -> NodeStatus:
         st = self.state()
         values = {k: st[k] for k in ("status", "progress", "tracking_error_m", "pose_age_s", "pose_time",
-                                     "missed_deadlines", "trajectories")}
+                                     "missed_deadlines", "max_gap_ms", "pose_jumps", "replans", "trajectories")}
         values.update(command_sent=st["command_sent"], stops=self.stops, rejected=self.rejected,
-                      peers_lost=",".join(st["peers_lost"]))
+                      peers_lost=",".join(st["peers_lost"]), consoles_lost=self.consoles_lost, priority=self.priority)
         values["collision"] = "off" if st["collision"] is None else str(st["collision"].get("action"))
         if self.failure:
             return NodeStatus(ERROR, self.failure, values)

@@ -15,6 +15,12 @@ a new command pre-empts a motion smoothly. Publishes `planner_node.path_topic` (
 `trajectory_topic` (MultiDOFJointTrajectory sampled at `trajectory.sample_hz`; header stamp = the
 stamp of the pose the plan starts from, the trajectory's t = 0) and the outcome JSON
 (`nodes/results.py`, mapg-plan-result/1) on `plan_result_topic`, failures with their reasons.
+
+Replanning (`nodes/replan.py`): a replan request of the control node (`control_node.replan_topic`)
+plans the goal the base was driving to again from the newest pose; a new /map that blocks that
+goal while the control node follows it (its state on `control_node.state_topic`) replans to the
+nearest free pose within `goal_free_search_m`, or cancels and says so. Both results carry
+`replan` (why). A stop or cancel forgets the goal.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ from mapg_robot.msgs.typestore import deserialize
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
 from mapg_robot.nodes.goal_msgs import candidates_from_path
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
+from mapg_robot.nodes.replan import DRIVING, ActiveGoal, free_goals_near, goal_blocked
 from mapg_robot.nodes.results import plan_result_doc
 from mapg_robot.nodes.work import WorkQueue
 
@@ -77,7 +84,8 @@ class PlannerNode(Node):
         self._ids: OrderedDict[int, str] = OrderedDict()  # goal stamp ns -> command id
         self._lock = threading.Lock()
         self._ids_cond = threading.Condition(self._lock)
-        self.planned = self.failed = self.dropped_by_stop = 0
+        self.planned = self.failed = self.dropped_by_stop = self.replanned = 0
+        self.active: ActiveGoal | None = None  # the goal the base drives to (nodes/replan.py)
         self.last: dict[str, Any] | None = None
         self.last_error: str | None = None
         self.last_error_s = 0.0
@@ -95,6 +103,8 @@ class PlannerNode(Node):
             sub(gn.stop_topic, gn.stop_msgtype, lambda _c, _i: self._on_stop("stop")),
             sub(gn.cancel_topic, STRING, lambda _c, _i: self._on_stop("cancel")),
             sub(gn.result_topic, STRING, self._on_grounding_result),
+            sub(cfg.control_node.replan_topic, STRING, self._on_replan),
+            sub(cfg.control_node.state_topic, STRING, self._on_control_state),
             *subscribe_cmd_vel(self.bus, cfg.robot.base.cmd_vel_topic, self._on_cmd_vel),  # Twist or TwistStamped
         ]
         if self._fixed is None:
@@ -105,7 +115,7 @@ class PlannerNode(Node):
     def _on_goals(self, cdr: bytes, info) -> None:
         with self._lock:
             epoch = self._epoch
-        self.goals.put((cdr, info.recv_time_ns, epoch), len(cdr))
+        self.goals.put((cdr, info.recv_time_ns, epoch, None), len(cdr))
 
     def _on_cmd_vel(self, cmd, info, _msgtype: str) -> None:
         v = np.array([cmd.vx, cmd.vy, cmd.wz], dtype=np.float64)
@@ -115,8 +125,64 @@ class PlannerNode(Node):
     def _on_stop(self, kind: str) -> None:
         with self._lock:
             self._epoch += 1
+            self.active = None
         while self.goals.get(0.0) is not None:
             self.dropped_by_stop += 1
+
+    def _on_replan(self, cdr: bytes, _info) -> None:
+        try:
+            reason = str(json.loads(deserialize(cdr, STRING).data)["reason"])
+        except Exception:
+            reason = "replan requested"
+        self._replan(reason)
+
+    def _replan(self, reason: str, goals: list | None = None) -> None:
+        """Plan the active goal (or `goals` for it) again from the newest pose, on the worker."""
+        from mapg_robot.msgs.typestore import serialize
+        from mapg_robot.nodes.goal_msgs import candidates_path_msg
+
+        with self._lock:
+            active, epoch = self.active, self._epoch
+        if active is None:
+            log.info("planner: %s, but no goal is being driven to: nothing replanned", reason)
+            return
+        cdr = serialize(candidates_path_msg(goals or active.goals, active.goal_stamp_ns, self.frame), PATH)
+        self.goals.put((cdr, time.time_ns(), epoch, reason), len(cdr))
+
+    def _on_control_state(self, cdr: bytes, _info) -> None:
+        try:
+            doc = json.loads(deserialize(cdr, STRING).data)
+        except Exception:
+            return
+        with self._lock:
+            if self.active is not None and doc.get("trajectory_stamp_ns") == self.active.trajectory_stamp_ns:
+                self.active.driving = doc.get("status") == DRIVING
+                if doc.get("status") == "arrived":
+                    self.active = None
+
+    def _check_goal(self) -> None:
+        """A new grid: is the goal being driven to still free? Else replan nearby or cancel (nodes/replan.py)."""
+        with self._lock:
+            active = self.active
+        if active is None or not active.driving or self._planner is None or not goal_blocked(self._planner,
+                                                                                            active.goal_xyyaw):
+            return
+        within = self.pn.goal_free_search_m
+        pose = self.pose.latest
+        goals, dist = free_goals_near(self._planner, active, within, None if pose is None else pose.xyyaw[:2])
+        g = active.goal_xyyaw
+        if goals:
+            where = f"the nearest free pose {dist:.2f} m away" if dist is not None else "the next candidate"
+            self._replan(f"the goal ({g[0]:.2f}, {g[1]:.2f}) became occupied: replanning to {where}", goals)
+            return
+        with self._lock:
+            self.active = None
+        msg = (f"the goal ({g[0]:.2f}, {g[1]:.2f}) became occupied and no free pose is within {within:g} m: the "
+               "motion is cancelled; give a new command")
+        self.cancel_pub.publish(string_msg(f"cancel: {msg}"))
+        self.failed += 1
+        self._publish(plan_result_doc("failed", msg, command_id=self.command_id(active.goal_stamp_ns, 0.0),
+                                      goal_stamp_ns=active.goal_stamp_ns, replan="goal occupied"))
 
     def _on_grounding_result(self, cdr: bytes, _info) -> None:
         try:
@@ -143,24 +209,27 @@ class PlannerNode(Node):
             got = self.goals.get(timeout_s=0.05)
             t0 = time.perf_counter()
             try:
-                self._refresh_planner()
+                if self._refresh_planner():
+                    self._check_goal()
             except MapgError as exc:
                 self._error(f"the occupancy grid cannot be planned on: {exc}")
             if got is not None:
-                self._handle(*got[0], waited_ms=1e3 * (got[1] + time.perf_counter() - t0))
+                self._handle(*got[0], waited_ms=1e3 * (got[1] + time.perf_counter() - t0))  # (cdr, ns, epoch[, why])
 
-    def _refresh_planner(self) -> None:
+    def _refresh_planner(self) -> bool:
+        """Build the planner on the newest grid; True when a new live grid came."""
         from mapg_robot.motion.planner import Planner
 
         if self._fixed is not None:
             if self._planner is None:
                 self._planner = Planner(self._fixed, self.cfg.planner, self.cfg.robot.base)
-            return
+            return False
         cdr, version = self.map_in.get()
         if cdr is None or version == self._planner_version:
-            return
+            return False
         self._planner = Planner.for_msg(deserialize(cdr, OCCUPANCY_GRID), self.cfg.planner, self.cfg.robot.base)
         self._planner_version = version
+        return True
 
     @property
     def has_map(self) -> bool:
@@ -179,7 +248,7 @@ class PlannerNode(Node):
             return np.zeros(3)
         return base_velocity_in_map(BaseCommand(*map(float, cv[0])), yaw)
 
-    def _handle(self, cdr: bytes, recv_ns: int, epoch: int, waited_ms: float = 0.0) -> None:
+    def _handle(self, cdr: bytes, recv_ns: int, epoch: int, replan: str | None = None, waited_ms: float = 0.0) -> None:
         from mapg_robot.motion.planner import PlanningError
         from mapg_robot.motion.trajectory import TrajectoryError, time_parameterize
 
@@ -189,7 +258,7 @@ class PlannerNode(Node):
         except Exception as exc:
             self._error(f"a goal-candidates message was rejected: {exc}")
             return
-        out = dict(command_id=self.command_id(stamp, 0.0), goal_stamp_ns=stamp, waited_ms=waited_ms)
+        out = dict(command_id=self.command_id(stamp, 0.0), goal_stamp_ns=stamp, waited_ms=waited_ms, replan=replan)
         pose = self.pose.latest
         if self._planner is None:
             return self._fail("no_map", f"no occupancy grid on {self.cfg.mapping_node.map_topic} yet: nothing "
@@ -228,15 +297,19 @@ class PlannerNode(Node):
         from mapg_robot.msgs.trajectory import trajectory_msgs_of
 
         path_msg, traj_msg = trajectory_msgs_of(traj, self.cfg.trajectory.sample_hz, pose.stamp_ns, self.frame)
+        with self._lock:
+            self.active = ActiveGoal(goals, stamp, plan.goal_index, tuple(map(float, plan.goal_xyyaw)), pose.stamp_ns)
         self.traj_pub.publish(traj_msg)  # first: the control node starts on it
         self.path_pub.publish(path_msg)
+        self.replanned += replan is not None
         total = 1e-6 * (time.time_ns() - recv_ns)  # candidates received -> trajectory published
         self.planned += 1
         self.plan_ms.append(1e3 * (t1 - t0))
         self.smooth_ms.append(1e3 * (t2 - t1))
         g = plan.goal_xyyaw
         msg = (f"{plan.status}: {plan.length_m:.2f} m to goal {plan.goal_index} ({g[0]:.2f}, {g[1]:.2f}) in "
-               f"{traj.duration:.1f} s")
+               f"{traj.duration:.1f} s") if replan is None else f"replanned ({replan}): {plan.length_m:.2f} m to " \
+            f"({g[0]:.2f}, {g[1]:.2f}) in {traj.duration:.1f} s"
         self._publish(plan_result_doc(plan.status, msg, plan=plan, trajectory=traj, trajectory_stamp_ns=pose.stamp_ns,
                                       plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), total_ms=total, **out))
 
@@ -268,6 +341,7 @@ class PlannerNode(Node):
 
         pct = (lambda a, q: percentile(a, q, 1))
         values = {"planned": self.planned, "failed": self.failed, "dropped_by_stop": self.dropped_by_stop,
+                  "replanned": self.replanned,
                   "map": "fixed" if self._fixed is not None else ("yes" if self._planner is not None else "no"),
                   "poses": self.pose.received, "last_status": last.get("status", ""),
                   "last_plan_ms": last.get("plan_ms"), "last_smooth_ms": last.get("smooth_ms"),

@@ -23,7 +23,8 @@ with `grounding_node.result_ledger`) plus
   "failed" | "no_map" | "no_pose" | "cancelled"), message, waited_ms (in the queue and for a costmap
   rebuild), plan_ms, smooth_ms, total_ms (candidates received -> trajectory published), goal_index,
   goal_xyyaw, tried ([{goal, reason}]),
-  start_xyyaw, start_velocity (map frame), pose_age_s, length_m, duration_s, points, notes.
+  start_xyyaw, start_velocity (map frame), pose_age_s, length_m, duration_s, points, notes; replan
+  (null, or why this plan replaces the one the base was driving: nodes/replan.py).
 """
 
 from __future__ import annotations
@@ -111,7 +112,7 @@ def plan_result_doc(status: str, message: str, *, command_id: str | None, goal_s
                     plan_ms: float | None = None, smooth_ms: float | None = None, total_ms: float | None = None,
                     waited_ms: float | None = None,
                     start_xyyaw: Any = None, start_velocity: Any = None, pose_age_s: float | None = None,
-                    tried: list | None = None) -> dict[str, Any]:
+                    tried: list | None = None, replan: str | None = None) -> dict[str, Any]:
     """The `mapg-plan-result/1` record (see the module doc); `plan` a PlanResult, `trajectory` a Trajectory."""
     rnd = (lambda v: None if v is None else round(float(v), 3))
     tried = tried if tried is not None else (plan.tried if plan is not None else [])
@@ -125,4 +126,4 @@ def plan_result_doc(status: str, message: str, *, command_id: str | None, goal_s
             "pose_age_s": rnd(pose_age_s), "length_m": None if plan is None else round(plan.length_m, 4),
             "duration_s": None if trajectory is None else round(trajectory.duration, 4),
             "points": None if plan is None else int(len(plan.path_xyyaw)),
-            "notes": [] if plan is None else list(plan.notes)}
+            "notes": [] if plan is None else list(plan.notes), "replan": replan}
