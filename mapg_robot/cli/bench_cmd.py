@@ -303,3 +303,38 @@ def slam(
     if failed:
         raise MapgError(f"{len(failed)} of {len(res['logs'])} logs failed: "
                         + "; ".join(f"{r['name']} ({r['error']})" for r in res["logs"] if r["status"] != "ok"))
+
+
+@app.command("stop")
+def stop(
+    n: Annotated[int, typer.Option("--n", help="Stops to measure (one per 2 m trajectory).")] = 100,
+    load: Annotated[int, typer.Option("--load", help="Busy-loop processes (python -c 'while True: pass') "
+                                      "running meanwhile; ended afterwards.")] = 0,
+    placement: Annotated[str, typer.Option("--placement", help="process: the control node in its own child "
+                                           "process, as mapg run places it; thread: in this process.")] = "process",
+    config: Annotated[Optional[Path], typer.Option("--config", "-c", help="YAML config.")] = None,
+    report: ReportOpt = None,
+) -> None:
+    """Stop -> zero Twist latency p50/p95/p99/max while a trajectory runs, optionally under CPU load.
+
+    A probe session publishes trajectories, a 50 Hz localisation that follows the Twist it gets and
+    std_msgs/Empty on the stop topic; latency = stop published -> first zero Twist received (the
+    target: <= 50 ms p99). The control node's missed deadlines are reported too.
+
+    Examples:
+
+      mapg bench stop --n 200
+
+      mapg bench stop --n 200 --load 2
+    """
+    from mapg_robot.bench.stop import bench_stop
+    from mapg_robot.cli.common import load as load_cfg
+
+    res = bench_stop(load_cfg(config), n=n, load=load, placement=placement)
+    lat, c = res["latency_ms"], res["control"]
+    console.print(f"stop -> zero Twist over {res['received']}/{res['n']} stops ({res['placement']}, {res['priority']}; "
+                  f"{res['load_processes']} busy loops on {res['cpus']} CPUs, load average {res['load_average'][0]}): "
+                  f"p50 {lat['p50']} ms, p95 {lat['p95']} ms, p99 {lat['p99']} ms, max {lat['max']} ms", highlight=False)
+    console.print(f"control loop: {c['ticks']} ticks at {res['rate_hz']:g} Hz, {c['missed_deadlines']} missed deadlines "
+                  f"(> {res['deadline_ms']:g} ms), longest gap {c['max_gap_ms']} ms", highlight=False)
+    _write(report, res)

@@ -101,7 +101,15 @@ def _serve_one(name: str, config: Optional[Path], duration: float, map_path: Opt
     from mapg_robot.nodes.runtime import build_node
 
     cfg = load(config, robot)
+    priority = None
+    if name == "control":  # before the node's threads start: they inherit it (nodes/control_process.py)
+        from mapg_robot.nodes.control_process import raise_priority
+
+        priority = raise_priority(cfg.control_node.realtime_priority, cfg.control_node.nice)
+        err_console.print(f"control loop at {priority}", highlight=False)
     node = build_node(name, cfg, map_path=map_path)
+    if priority is not None:
+        node.priority = priority
 
     def render() -> str:
         st = node.status()
@@ -153,8 +161,11 @@ def control(config: ConfigOpt = None, duration: _DurationOpt = 0.0, robot: Robot
     """Follow /mapg/trajectory at control.rate_hz with the latest pose; Twist (or TwistStamped,
     robot.base.cmd_vel_type) on robot.base.cmd_vel_topic.
 
-    Zero velocity at once on /mapg/stop or /mapg/cancel, with a stale pose, a missed loop
-    deadline, and on Ctrl-C / SIGTERM (then exit 0).
+    Zero velocity at once on /mapg/stop or /mapg/cancel, with a stale or jumping pose, a loop
+    that keeps missing its deadline (control_node.deadline_*), and on Ctrl-C / SIGTERM (then exit
+    0). Runs at SCHED_FIFO control_node.realtime_priority when permitted, else nice
+    control_node.nice, else as it is (said on start). `mapg run` starts this node in a child
+    process of its own.
 
     Example:
 

@@ -1,4 +1,4 @@
-"""`mapg run`: the whole live pipeline in one process (mapping, grounding, planner, control on one bus).
+"""`mapg run`: the whole live pipeline (mapping, grounding, planner on one bus; control in a supervised child process).
 
 Also the serving loop `mapg node grounding|planner|control` use: start, show a live status until
 Ctrl-C / SIGTERM (or --duration), then close with the control node first, so the base gets a
@@ -47,9 +47,10 @@ def node_line(name: str, st: dict[str, Any]) -> str:
     else:
         cmd = ", ".join(f"{x:+.2f}" for x in g("command_sent") or (0, 0, 0))
         prog = g("progress")
-        body = (f"{g('status')} {'' if prog is None else f'{100 * prog:.0f}%'} | error {g('tracking_error_m', 0):.2f} m"
-                f" | cmd ({cmd}) | pose age {g('pose_age_s')} s ({g('pose_time')}) | "
-                f"missed {g('missed_deadlines', 0)}")
+        where = f" | pid {g('pid')}, {g('priority')}" if g("pid") else ""
+        body = (f"{g('status')} {'' if prog is None else f'{100 * prog:.0f}%'} | error "
+                f"{g('tracking_error_m') or 0:.2f} m | cmd ({cmd}) | pose age {g('pose_age_s')} s ({g('pose_time')}) | "
+                f"missed {g('missed_deadlines') or 0} (max gap {g('max_gap_ms') or 0} ms){where}")
     return f"[bold {c}]{name:9s}[/] {body} | [{c}]{escape(msg)}[/]"
 
 
@@ -99,7 +100,10 @@ def run(
         "--nav2", help="Hand the grounded nav pose to an existing Nav2 (NavigateToPose action, or /goal_pose with "
                        "nav2.mode) instead of our planner and follower, which stay off; same as nav2.enabled.")] = False,
 ) -> None:
-    """Run the live pipeline: mapping -> grounding -> planner -> control in one process on one bus.
+    """Run the live pipeline: mapping -> grounding -> planner -> control on one bus.
+
+    The control node runs in its own child process (control_node.placement: process; the GIL
+    of this one would starve its loop), supervised here: shown in the status, stopped first.
 
     Commands arrive as std_msgs/String on /mapg/command or through the mapg/command queryable
     (reply = the grounding result JSON); "stop" stops the base at once. Topics and rates are
@@ -127,7 +131,7 @@ def run(
     if nav2 or cfg.nav2.enabled:  # Nav2 plans and drives: our planner and control never run beside it
         cfg = cfg.model_copy(update={"nav2": cfg.nav2.model_copy(update={"enabled": True})})
         chosen = nav2_nodes(chosen)
-    rt = Runtime(cfg, chosen, map_path=map_path)
+    rt = Runtime(cfg, chosen, map_path=map_path, control_placement=cfg.control_node.placement)
     names = list(rt.nodes)
 
     def render():

@@ -9,6 +9,11 @@ control node (watching its peers) stops the base and refuses trajectories, and t
 keep running (mapping keeps its map, grounding still answers) until a signal stops the runtime;
 `failures` says what died.
 
+`control_placement="process"` (what `mapg run` passes from `control_node.placement`) runs the
+control node in its own child process (nodes/control_process.py: its own GIL, deadline and
+priority) on the same bus, supervised like the others: its status is read from the bus, a dead
+child is a failure, and it is closed first.
+
 `nodes` picks a subset (one node per process is `mapg node <name>`); `map_path` gives the
 grounding and planner nodes a fixed map (a map folder, or a simulator GT JSON with its YAML)
 instead of the mapping node's graph and /map. The pose must then be in that map's frame: a
@@ -83,11 +88,19 @@ def build_node(name: str, cfg, bus=None, map_path: str | Path | None = None):
 class Runtime:
     """Several nodes sharing one Bus (see the module docstring)."""
 
-    def __init__(self, cfg, nodes: tuple[str, ...] = NODE_NAMES, map_path: str | Path | None = None, bus=None):
+    def __init__(self, cfg, nodes: tuple[str, ...] = NODE_NAMES, map_path: str | Path | None = None, bus=None,
+                 control_placement: str = "thread"):
         from mapg_robot.bus.session import Bus
 
         import threading
 
+        child = control_placement == "process" and "control" in nodes
+        if control_placement not in ("process", "thread"):
+            raise MapgError(f"control placement must be 'process' or 'thread' (got '{control_placement}')")
+        if child and bus is None:
+            from mapg_robot.nodes.control_process import with_listen_endpoint
+
+            cfg = with_listen_endpoint(cfg)  # the child connects to this process's session
         self.cfg = cfg
         self.stop_event = threading.Event()
         self._owns_bus = bus is None
@@ -95,7 +108,12 @@ class Runtime:
         self.nodes: dict[str, Any] = {}
         try:
             for name in nodes:
-                self.nodes[name] = build_node(name, cfg, self.bus, map_path)
+                if name == "control" and child:
+                    from mapg_robot.nodes.control_process import ControlProcess
+
+                    self.nodes[name] = ControlProcess(cfg, self.bus)
+                else:
+                    self.nodes[name] = build_node(name, cfg, self.bus, map_path)
         except BaseException:
             self.close()
             raise
