@@ -133,16 +133,30 @@ def pick_queries(seeds: tuple[int, ...], n: int) -> list:
 LOOK_AROUND = [((0.0, 0.0, 0.8), 8.5)]  # pipeline mode: one turn in place (~6.8 rad) before the command
 
 
-def _run_query(loop, q, base, timeout_s: float) -> dict[str, Any]:
-    """One query on a loop whose robot stands at the query's pose; the result row."""
+def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None) -> dict[str, Any]:
+    """One query on a loop whose robot stands at the query's pose; the result row. With `scene` (the
+    seed's GtScene) and `probe` (motion_diag.LiveProbe) the row gets `diag` (bench/motion_diag.py)."""
+    from mapg_robot.bench.motion_diag import diagnose
+
     row: dict[str, Any] = {"id": q.id, "seed": q.seed, "category": q.category, "text": q.text,
                            "nav_pose_gt": q.nav_pose}
+    res, seen = None, {}
+    if probe is not None:
+        seen.update(gt_pose=loop.gt_pose_map(), live_pose=probe.pose())
     try:
         res = loop.command(q.text, timeout_s=20.0)
+        if probe is not None:  # the map and objects the command was grounded on
+            seen.update(live_grid=probe.grid(), live_graph=probe.graph())
         run = loop.wait_arrival(res, timeout_s=timeout_s)
     except MapgError as exc:
         row.update(status="error", message=str(exc), success=False)
+        if probe is not None and scene is not None and seen.get("gt_pose") is not None:
+            seen.setdefault("live_grid", probe.grid())
+            seen.setdefault("live_graph", None)
+            row["diag"] = diagnose(scene, q, res, **seen)
         return row
+    if probe is not None and scene is not None:
+        row["diag"] = diagnose(scene, q, res, plan_results=run.plan_results, **seen)
     end, ref = run.final_pose_map, loop.world_to_map(q.nav_pose)
     err = math.hypot(end[0] - ref[0], end[1] - ref[1])
     bad = [v for m in run.trajectories for v in message_violations(m, base)]
@@ -206,6 +220,11 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
         if on_run is not None:
             on_run(row)
 
+    from mapg_robot.bench.grounding.generate import load_scenes
+    from mapg_robot.bench.motion_diag import LiveProbe
+
+    scenes = {s.seed: s for s in load_scenes(sorted({q.seed for q in queries}))} if localisation != "gt" else {}
+
     if localisation == "tour":
         from mapg_robot.bench.tour import Operator
         from mapg_robot.sim.world import build_world
@@ -217,6 +236,7 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
         for seed in sorted({q.seed for q in queries}):
             world = build_world(seed)
             with ClosedLoop(cfg, seed=seed, gt_dir=gt_dir) as loop:
+                probe = LiveProbe.of(loop)
                 op = Operator(loop, world, cfg.robot.base.footprint_radius)
                 op.tour()
                 if maps_dir is not None:  # what the nodes mapped, to look at next to the world's GT
@@ -229,13 +249,16 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
                               "status": "error", "message": str(exc), "success": False})
                         continue
                     time.sleep(0.5)  # the pose of the new place reaches the nodes
-                    done(_run_query(loop, q, base, timeout_s))
+                    done(_run_query(loop, q, base, timeout_s, scenes.get(seed), probe))
+                probe.close()
     elif localisation == "turn":
         for q in queries:
             try:
                 with ClosedLoop(cfg, seed=q.seed, start_pose=tuple(q.robot_pose), gt_dir=gt_dir) as loop:
+                    probe = LiveProbe.of(loop)
                     loop.drive(LOOK_AROUND)
-                    done(_run_query(loop, q, base, timeout_s))
+                    done(_run_query(loop, q, base, timeout_s, scenes.get(q.seed), probe))
+                    probe.close()
             except MapgError as exc:
                 done({"id": q.id, "seed": q.seed, "category": q.category, "text": q.text, "status": "error",
                       "message": str(exc), "success": False})
@@ -262,16 +285,23 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
 
 def run_bench(cfg, n_queries: int = 20, seeds: tuple[int, ...] = DEFAULT_SEEDS, pairs: int = 50,
               latency: bool = True, localisation: str = "tour", on_run: Callable[[dict], None] | None = None,
-              gt_dir: str | Path = "cache/bench_motion", maps_dir: Path | None = None) -> dict[str, Any]:
-    """The whole report (JSON-able): tsr, plan_smooth, latency (None when skipped), meta. With
-    `maps_dir` the tour protocol saves each seed's live map there (sSEED.pgm + .yaml)."""
-    if n_queries < 0 or pairs < 1:
-        raise MapgError("--queries must be >= 0 and --pairs >= 1")
+              gt_dir: str | Path = "cache/bench_motion", maps_dir: Path | None = None, runs: int = 1) -> dict[str, Any]:
+    """The whole report (JSON-able): tsr (pooled over `runs` independent runs of the same queries,
+    see pool_runs), plan_smooth, latency (None when skipped), meta. With `maps_dir` the tour protocol
+    saves each seed's live map there (sSEED.pgm + .yaml; runK/ per run when runs > 1)."""
+    if n_queries < 0 or pairs < 1 or runs < 1:
+        raise MapgError("--queries must be >= 0, --pairs >= 1 and --runs >= 1")
     t0 = time.perf_counter()
     report: dict[str, Any] = {"plan_smooth": plan_smooth(cfg, pairs=pairs)}
-    report["tsr"] = closed_loop_tsr(cfg, pick_queries(seeds, n_queries), localisation, gt_dir=gt_dir,
-                                    on_run=on_run, maps_dir=maps_dir) \
-        if n_queries else None
+    report["tsr"] = None
+    if n_queries:
+        queries, per_run = pick_queries(seeds, n_queries), []
+        for k in range(runs):
+            hook = None if on_run is None else (lambda row, k=k: on_run({**row, "run": k}))
+            per_run.append(closed_loop_tsr(cfg, queries, localisation, gt_dir=gt_dir, on_run=hook,
+                                           maps_dir=None if maps_dir is None else
+                                           (Path(maps_dir) if runs == 1 else Path(maps_dir) / f"run{k}")))
+        report["tsr"] = pool_runs(per_run)
     report["latency"] = None
     if latency:
         from mapg_robot.bench.motion_live import measure
@@ -284,6 +314,27 @@ def run_bench(cfg, n_queries: int = 20, seeds: tuple[int, ...] = DEFAULT_SEEDS, 
     return report
 
 
+def pool_runs(per_run: list[dict[str, Any]]) -> dict[str, Any]:
+    """Several closed_loop_tsr results as one: totals over all rows (each row tagged with its `run`),
+    `per_run` (tsr, successes, queries, collisions of each) and the spread of the per-run TSR
+    (`tsr_mean`, `tsr_min`, `tsr_max`)."""
+    rows = [{**r, "run": k} for k, res in enumerate(per_run) for r in res["runs"]]
+    ok = [r for r in rows if r["success"]]
+    lengths = [r["length_m"] for r in rows if r.get("length_m") is not None and r["status"] == "arrived"]
+    tsrs = [res["tsr"] for res in per_run if res["tsr"] is not None]
+    first = per_run[0]
+    return {"localisation": first["localisation"], "queries": len(rows), "successes": len(ok),
+            "stale_after_s": first["stale_after_s"], "deadline_s": first["deadline_s"],
+            "tsr": round(len(ok) / len(rows), 4) if rows else None,
+            "tsr_mean": round(float(np.mean(tsrs)), 4) if tsrs else None,
+            "tsr_min": min(tsrs) if tsrs else None, "tsr_max": max(tsrs) if tsrs else None,
+            "per_run": [{k: res[k] for k in ("tsr", "successes", "queries", "collisions")} for res in per_run],
+            "length_m_mean": round(float(np.mean(lengths)), 3) if lengths else None,
+            "collisions": sum(res["collisions"] for res in per_run),
+            "trajectories": sum(res["trajectories"] for res in per_run),
+            "violating_trajectories": sum(res["violating_trajectories"] for res in per_run), "runs": rows}
+
+
 def summary_rows(report: dict[str, Any]) -> list[tuple[str, str, str]]:
     """(metric, value, target) rows for the printed table."""
     f = lambda v, d=1, u="": "-" if v is None else f"{v:.{d}f}{u}"  # noqa: E731
@@ -292,10 +343,16 @@ def summary_rows(report: dict[str, Any]) -> list[tuple[str, str, str]]:
     n_traj = ps["trajectories"] + (tsr or {}).get("trajectories", 0)
     rows = []
     if tsr is not None:
+        per = tsr.get("per_run") or []
         rows += [(f"TSR (closed loop, {tsr['queries']} O-W queries, localisation {tsr['localisation']})",
-                  f"{tsr['successes']}/{tsr['queries']} = {f(tsr['tsr'], 2)}", "paper best 0.98"),
-                 ("average trajectory length (driven, arrived runs)", f(tsr["length_m_mean"], 2, " m"), ""),
-                 ("collisions", str(tsr["collisions"]), "0")]
+                  f"{tsr['successes']}/{tsr['queries']} = {f(tsr['tsr'], 2)}", "paper best 0.98")]
+        if len(per) > 1:
+            rows += [(f"TSR per run ({len(per)} runs of {per[0]['queries']})",
+                      ", ".join(f(p["tsr"], 2) for p in per), ""),
+                     ("TSR mean (min-max)", f"{f(tsr['tsr_mean'], 2)} ({f(tsr['tsr_min'], 2)}-{f(tsr['tsr_max'], 2)})",
+                      ">= 0.95")]
+        rows += [("average trajectory length (driven, arrived runs)", f(tsr["length_m_mean"], 2, " m"), ""),
+                  ("collisions", str(tsr["collisions"]), "0")]
     rows += [(f"plan + smooth p50 / p95 ({ps['solved']}/{ps['pairs']} random pairs)",
               f"{f(ps['plan_smooth_ms']['p50'])} / {f(ps['plan_smooth_ms']['p95'])} ms", "p95 <= 200 ms"),
              ("average planned length (random pairs)", f(ps["length_m_mean"], 2, " m"), "")]

@@ -140,6 +140,10 @@ def motion(
     localisation: Annotated[str, typer.Option("--localisation", help="tour: the mapping node maps during an operator's "
                                               "tour of each world, then every query (the real pipeline); turn: a fresh "
                                               "map per query after one turn in place; gt: GT map and pose, faster.")] = "tour",
+    runs: Annotated[int, typer.Option("--runs", help="Independent closed-loop runs of the same queries: TSR per run, "
+                                      "mean and min-max.")] = 1,
+    realistic: Annotated[bool, typer.Option("--realistic", help="The simulator's lidar range noise and wheel slip at "
+                                            "real-robot values (config/sim.py REALISTIC_NOISE).")] = False,
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="YAML config.")] = None,
     report: ReportOpt = Path("out/bench_motion.json"),
 ) -> None:
@@ -156,16 +160,19 @@ def motion(
 
       mapg bench motion --queries 20
 
+      mapg bench motion --runs 3 --queries 20 --realistic
+
       mapg bench motion --queries 0 --no-latency --pairs 100
     """
     from rich.table import Table
 
     from mapg_robot.bench.motion import run_bench, summary_rows
+    from mapg_robot.bench.motion_diag import cause, miss_table
     from mapg_robot.cli.common import load
 
     def on_run(r: dict) -> None:
-        ok = "[green]ok[/]" if r["success"] else "[red]fail[/]"
-        console.print(f"{ok} {r['id']}: {r['text']!r} -> {r['status']}, GT error "
+        ok = "[green]ok[/]" if r["success"] else f"[red]fail[/] ({cause(r)})"
+        console.print(f"{ok} run {r.get('run', 0)} {r['id']}: {r['text']!r} -> {r['status']}, GT error "
                       f"{r.get('error_gt_m', float('nan')):.2f} m, {r.get('collisions', 0)} collisions", highlight=False)
 
     from mapg_robot.errors import MapgError
@@ -174,8 +181,14 @@ def motion(
 
     if localisation not in PROTOCOLS:
         raise MapgError(f"--localisation must be one of {', '.join(PROTOCOLS)} (got '{localisation}')")
-    res = run_bench(load(config), n_queries=queries, pairs=pairs, latency=latency, localisation=localisation,
-                    on_run=on_run, maps_dir=report.with_name(report.stem + "_maps"))
+    cfg = load(config)
+    if realistic:
+        from mapg_robot.config.sim import realistic_noise
+
+        cfg = cfg.model_copy(update={"sim": cfg.sim.model_copy(update={"noise": realistic_noise(cfg.sim.noise)})})
+    res = run_bench(cfg, n_queries=queries, pairs=pairs, latency=latency, localisation=localisation,
+                    on_run=on_run, maps_dir=report.with_name(report.stem + "_maps"), runs=runs)
+    res["meta"]["noise"] = cfg.sim.noise.model_dump()
     table = Table(title="Motion: closed loop and trajectories", caption=f"load average {res['meta']['load_average'][0]:.1f} "
                   f"on {res['meta']['cpus']} CPUs; {res['meta']['wall_s']:.0f} s")
     for c in ("metric", "value", "target"):
@@ -183,6 +196,14 @@ def motion(
     for row in summary_rows(res):
         table.add_row(*row)
     console.print(table)
+    misses = miss_table((res.get("tsr") or {}).get("runs") or [])
+    if misses:
+        mt = Table(title="Misses (details per row in the report's tsr.runs[*].diag)")
+        for c in ("run", "query", "text", "status", "GT error (m)", "likeliest cause"):
+            mt.add_column(c)
+        for row in misses:
+            mt.add_row(*row)
+        console.print(mt)
     _write(report, res)
 
 

@@ -63,17 +63,38 @@ class NoiseConfig(_Strict):
     """Sensor and odometry noise (1-sigma values). `enabled: false` makes every sensor exact."""
 
     enabled: bool = True
-    lidar_2d_range_std: float | None = Field(None, ge=0, description="m; None = robot.lidars_2d[*].range_noise_std")
+    lidar_2d_range_std: float | None = Field(None, ge=0, description="m; None = robot.lidars_2d[*].range_noise_std "
+                                             "(0.01); Hokuyo / SICK datasheets: +-30-40 mm, 1 sigma 20 mm "
+                                             "(REALISTIC_NOISE 0.02)")
     lidar_3d_range_std: float | None = Field(None, ge=0, description="m; None = robot.lidar_3d.range_noise_std")
     range_quantum: float = Field(2.0 ** -10, ge=0, description="Lidar/depth quantisation step (m); 0 = none")
     depth_std_base: float = Field(0.003, ge=0, description="Depth noise at 0 m (m)")
     depth_std_quad: float = Field(0.004, ge=0, description="Depth noise growth (m per m^2), stereo-like")
     depth_noise_block: int = Field(4, ge=1, le=64, description="Depth noise is shared by b x b pixel patches (stereo window)")
-    odom_scale_std: float = Field(0.015, ge=0, description="Per-run wheel odometry scale error (relative)")
-    odom_yaw_scale_std: float = Field(0.01, ge=0, description="Per-run yaw-rate scale error (relative)")
-    odom_yaw_bias_std: float = Field(0.002, ge=0, description="Per-run yaw-rate bias (rad/s)")
+    odom_scale_std: float = Field(0.015, ge=0, description="Per-run wheel odometry scale error (relative; wheel "
+                                  "slip, tyre wear); real bases slip 1-5 %: REALISTIC_NOISE uses 0.03")
+    odom_yaw_scale_std: float = Field(0.01, ge=0, description="Per-run yaw-rate scale error (relative); "
+                                      "REALISTIC_NOISE 0.03")
+    odom_yaw_bias_std: float = Field(0.002, ge=0, description="Per-run yaw-rate bias (rad/s); REALISTIC_NOISE 0.005")
     odom_vel_std: float = Field(0.01, ge=0, description="White noise on measured vx, vy (m/s)")
     odom_yaw_rate_std: float = Field(0.005, ge=0, description="White noise on measured yaw rate (rad/s)")
+
+
+#: `mapg bench motion --realistic` / `realistic_noise()`: sensor and odometry noise at real-robot values.
+#: Sources: 2D lidar range noise — Hokuyo UTM-30LX datasheet accuracy +-30 mm (0.1-10 m), UST-10LX +-40 mm,
+#: SICK TiM571 statistical error (1 sigma) 20 mm: sigma 20 mm (the default profile: robot.lidars_2d 10 mm).
+#: Wheel odometry — slip of typical wheeled indoor bases on hard floors is 1-5 % of the distance
+#: (Borenstein & Feng, UMBmark, 1996; ROS Nav tuning guides quote 1-5 %): per-run scale error sigma 3 %
+#: (68 % of runs within +-3 %, 95 % within +-6 %) on vx, vy and on the yaw rate (turning slips more on skid /
+#: swerve bases), yaw-rate bias 0.005 rad/s (~0.3 deg/s, wheel-only yaw), white noise 0.02 m/s, 0.01 rad/s.
+REALISTIC_NOISE: dict[str, float] = {"lidar_2d_range_std": 0.02, "lidar_3d_range_std": 0.03,
+                                     "odom_scale_std": 0.03, "odom_yaw_scale_std": 0.03, "odom_yaw_bias_std": 0.005,
+                                     "odom_vel_std": 0.02, "odom_yaw_rate_std": 0.01}
+
+
+def realistic_noise(noise: "NoiseConfig") -> "NoiseConfig":
+    """`noise` with REALISTIC_NOISE's values (enabled)."""
+    return noise.model_copy(update={"enabled": True, **REALISTIC_NOISE})
 
 
 class DetectorConfig(_Strict):
