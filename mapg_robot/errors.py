@@ -16,10 +16,13 @@ class LogError(MapgError):
 class TruncatedLogError(LogError):
     """A log whose tail is corrupt or missing; what could be salvaged was salvaged."""
 
-    def __init__(self, message: str, offset: int, recovered: int):
+    def __init__(self, message: str, offset: int, recovered: int, warnings: list[str] | None = None,
+                 lost: dict[str, int] | None = None):
         super().__init__(message)
         self.offset = offset
         self.recovered = recovered
+        self.warnings = list(warnings or [])  # per topic: "no /tf_static: ...", "/odom: 12 of 900 messages lost"
+        self.lost = dict(lost or {})  # topic -> messages lost, where the log's summary says how many it had
 
 
 class MessageTypeError(MapgError):

@@ -13,6 +13,14 @@ from mapg_robot.cli.common import ConfigOpt, RobotOpt, console, err_console, fmt
 LogArg = Annotated[Path, typer.Argument(help="An MCAP log (ROS 2 profile).", show_default=False)]
 
 
+def warn_salvage(exc) -> None:  # noqa: ANN001 - TruncatedLogError
+    """One 'warning:' line per topic a damaged log lost messages of (the error sentence follows)."""
+    from rich.text import Text
+
+    for line in exc.warnings:
+        err_console.print(Text(f"warning: {line}"), soft_wrap=True)
+
+
 def info(log: LogArg) -> None:
     """Print topics, types, counts, rates and duration of a log, like `ros2 bag info`.
 
@@ -24,21 +32,30 @@ def info(log: LogArg) -> None:
 
     from mapg_robot.logio.info import summarize
 
+    from rich.text import Text
+
     s = summarize(log)
-    console.print(f"[bold]Files:[/]      {s.path}")
+    console.print(Text.assemble(("Files:", "bold"), f"      {s.path}"))
     console.print(f"[bold]Bag size:[/]   {s.size_bytes / 1e6:.2f} MB")
     console.print("[bold]Storage id:[/] mcap (profile ros2, cdr)")
     console.print(f"[bold]Duration:[/]   {s.duration_s:.3f} s")
     console.print(f"[bold]Start:[/]      {fmt_time(s.start_ns)}")
     console.print(f"[bold]End:[/]        {fmt_time(s.end_ns)}")
     console.print(f"[bold]Messages:[/]   {s.message_count}")
-    table = Table(title="Topic information")
-    for col, just in (("Topic", "left"), ("Type", "left"), ("Count", "right"), ("Rate (Hz)", "right"), ("MB", "right")):
+    lost = s.truncated.lost if s.truncated is not None else {}
+    table = Table(title="Topic information" + (" (salvaged)" if s.truncated is not None else ""))
+    cols = [("Topic", "left"), ("Type", "left"), ("Count", "right"), ("Rate (Hz)", "right"), ("MB", "right")]
+    for col, just in cols + ([("Lost", "right")] if lost else []):
         table.add_column(col, justify=just, overflow="fold")
-    for t in s.topics:
-        table.add_row(t.topic, t.msgtype, str(t.count), f"{t.rate_hz:.1f}", f"{t.bytes / 1e6:.2f}")
+    rows = {t.topic: [Text(t.topic), Text(t.msgtype), str(t.count), f"{t.rate_hz:.1f}", f"{t.bytes / 1e6:.2f}"]
+            for t in s.topics}
+    for topic in lost.keys() - rows.keys():  # every message of it lost
+        rows[topic] = [Text(topic), "?", "0", "-", "-"]
+    for topic in sorted(rows):
+        table.add_row(*rows[topic], *([str(lost.get(topic, 0))] if lost else []))
     console.print(table)
     if s.truncated is not None:
+        warn_salvage(s.truncated)
         raise s.truncated
 
 
@@ -107,6 +124,7 @@ def replay(
         f"{stats.clock_messages} /clock messages, domain {cfg.bus.domain_id}"
     )
     if stats.truncated is not None:
+        warn_salvage(stats.truncated)
         raise stats.truncated
 
 

@@ -158,6 +158,9 @@ def map_log(
     for note in summary["notes"]:
         err_console.print(f"note: {note}", highlight=False, markup=False, soft_wrap=True)
     if truncated is not None:
+        from mapg_robot.cli.log_cmds import warn_salvage
+
+        warn_salvage(truncated)
         raise truncated
 
 

@@ -1,18 +1,18 @@
 """Read ROS 2 MCAP logs in order, salvaging what a truncated or corrupt file still holds.
 
-The Python mcap reader has no recovery mode, so a file without a valid summary is read
-with the stream reader chunk by chunk: every chunk whose CRC checks out is kept, and the
-first byte offset where the file stops making sense is reported.
+The Python mcap reader has no recovery mode (and skips an undecodable chunk silently), so a
+damaged file is read again by logio/salvage.py: chunk by chunk from the summary section when
+it is readable, else streaming with resynchronisation; what each topic lost is reported.
 """
 
 from __future__ import annotations
 
-import io
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from mapg_robot.errors import LogError, MessageTypeError, TruncatedLogError
+from mapg_robot.logio import salvage
 from mapg_robot.msgs.typestore import msg_class, normalize_type, register_msgdef
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -26,19 +26,6 @@ class LogMessage:
     publish_time_ns: int
     sequence: int
     cdr: bytes
-
-
-class _CountingReader:
-    """A read-only file wrapper that knows how many bytes were consumed."""
-
-    def __init__(self, fh: io.BufferedReader):
-        self._fh = fh
-        self.pos = 0
-
-    def read(self, n: int = -1) -> bytes:
-        data = self._fh.read(n)
-        self.pos += len(data)
-        return data
 
 
 def resolve_log(path: str | Path) -> Path:
@@ -104,15 +91,29 @@ def _resolve_type(topic: str, schema) -> str:
 def read_messages(path: str | Path, topics: set[str] | None = None) -> Iterator[LogMessage]:
     """Messages of a ROS 2 MCAP log, in log-time order for intact files.
 
-    A truncated or corrupt file yields every message that can be salvaged and then raises
-    TruncatedLogError naming the byte offset and the number of messages recovered.
+    A damaged file yields every message that can be salvaged (logio/salvage.py: chunk by chunk
+    from the summary section when it is readable, else streaming with resynchronisation) and
+    then raises TruncatedLogError naming the first bad byte offset, the messages recovered of
+    those the summary lists, and every topic that lost messages.
     """
     p = resolve_log(path)
-    check_mcap_file(p)
-    if _has_valid_summary(p):
-        yield from _read_indexed(p, topics)
+    size = check_mcap_file(p)
+    summary = _summary(p)
+    tally = salvage.Tally(expected=_expected_counts(summary, topics))
+    if summary is not None:
+        seen: set[tuple[str, int, int]] = set()
+        clean = yield from _read_indexed(p, topics, tally, seen)
+        if not clean or tally.lost():  # a chunk failed, or the library skipped one without a word
+            emit = _Emitter(topics, tally, dict(summary.schemas), dict(summary.channels), seen)
+            for _, records in salvage.chunkwise(p, summary, tally):
+                yield from emit(records)
     else:
-        yield from _read_salvage(p, topics)
+        emit = _Emitter(topics, tally)
+        for records in salvage.stream(p, tally):
+            yield from emit(records)
+    if tally.damaged:
+        raise TruncatedLogError(tally.sentence(p, size), offset=size if tally.first_bad is None else tally.first_bad,
+                                recovered=tally.total, warnings=tally.warnings(), lost=tally.lost())
 
 
 def summary_counts(path: str | Path) -> dict[str, int] | None:
@@ -150,21 +151,33 @@ def channel_metadata(path: str | Path) -> dict[str, dict[str, str]]:
     return {ch.topic: dict(ch.metadata) for ch in summary.channels.values()}
 
 
-def _has_valid_summary(path: Path) -> bool:
+def _summary(path: Path):
+    """The log's summary section, or None when the footer or summary is missing or unreadable."""
     from mcap.reader import make_reader
 
     try:
         with open(path, "rb") as fh:
-            return make_reader(fh).get_summary() is not None
-    except Exception:  # a missing or unreadable footer/summary means: salvage
-        return False
+            return make_reader(fh).get_summary()
+    except Exception:  # a missing or unreadable footer/summary means: salvage by streaming
+        return None
 
 
-def _read_indexed(path: Path, topics: set[str] | None) -> Iterator[LogMessage]:
+def _expected_counts(summary, topics: set[str] | None) -> dict[str, int] | None:
+    if summary is None or summary.statistics is None:
+        return None
+    out: dict[str, int] = {}
+    for cid, n in summary.statistics.channel_message_counts.items():
+        ch = summary.channels.get(cid)
+        if ch is not None and (not topics or ch.topic in topics):
+            out[ch.topic] = out.get(ch.topic, 0) + n
+    return out
+
+
+def _read_indexed(path: Path, topics: set[str] | None, tally: salvage.Tally, seen: set[tuple[str, int, int]]):
+    """Yield the messages through the library's indexed reader; return whether it ended cleanly."""
     from mcap.reader import make_reader
 
     types: dict[int, str] = {}
-    seen: set[tuple[str, int, int]] = set()
     with open(path, "rb") as fh:
         messages = make_reader(fh, validate_crcs=True).iter_messages(
             topics=list(topics) if topics else None, log_time_order=True
@@ -173,103 +186,49 @@ def _read_indexed(path: Path, topics: set[str] | None) -> Iterator[LogMessage]:
             try:
                 schema, channel, message = next(messages)
             except StopIteration:
-                return
+                return True
             except Exception:  # the summary looked fine but a chunk is corrupt: salvage the rest
-                break
+                return False
             if channel.id not in types:
                 types[channel.id] = _resolve_type(channel.topic, schema)
             seen.add((channel.topic, message.log_time, message.sequence))
+            tally.recovered[channel.topic] += 1
             yield LogMessage(channel.topic, types[channel.id], message.log_time, message.publish_time,
                              message.sequence, bytes(message.data))
-    for msg in _read_salvage(path, topics, skip=seen):
-        yield msg
 
 
-def _read_salvage(path: Path, topics: set[str] | None,
-                  skip: set[tuple[str, int, int]] | None = None) -> Iterator[LogMessage]:
-    from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
-    from mcap.stream_reader import StreamReader, breakup_chunk
+class _Emitter:
+    """Turns salvaged records into LogMessages: remembers schemas and channels as they come (or from
+    the summary), sorts each batch by log time, skips what the indexed pass already gave."""
 
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    types: dict[int, str] = {}
-    recovered = 0
-    bad_offset: int | None = None
-    reason = ""
-    ended = False
+    def __init__(self, topics: set[str] | None, tally: salvage.Tally, schemas: dict | None = None,
+                 channels: dict | None = None, skip: set[tuple[str, int, int]] | None = None):
+        self.topics, self.tally, self.skip = topics, tally, skip or set()
+        self.schemas, self.channels = schemas or {}, channels or {}
+        self.types: dict[int, str] = {}
 
-    def emit(records) -> Iterator[LogMessage]:
-        nonlocal recovered
+    def __call__(self, records) -> Iterator[LogMessage]:
+        from mcap.records import Channel, Message, Schema
+
         msgs = []
         for rec in records:
             if isinstance(rec, Schema):
-                schemas[rec.id] = rec
+                self.schemas[rec.id] = rec
             elif isinstance(rec, Channel):
-                channels[rec.id] = rec
+                self.channels[rec.id] = rec
             elif isinstance(rec, Message):
                 msgs.append(rec)
         msgs.sort(key=lambda m: m.log_time)
         for m in msgs:
-            ch = channels.get(m.channel_id)
+            ch = self.channels.get(m.channel_id)
             if ch is None:
+                self.tally.orphans += 1
                 continue
-            if topics and ch.topic not in topics:
+            if self.topics and ch.topic not in self.topics:
                 continue
-            if m.channel_id not in types:
-                types[m.channel_id] = _resolve_type(ch.topic, schemas.get(ch.schema_id))
-            recovered += 1
-            if skip and (ch.topic, m.log_time, m.sequence) in skip:
+            if (ch.topic, m.log_time, m.sequence) in self.skip:
                 continue
-            yield LogMessage(ch.topic, types[m.channel_id], m.log_time, m.publish_time, m.sequence, bytes(m.data))
-
-    with open(path, "rb") as fh:
-        counter = _CountingReader(fh)
-        reader = StreamReader(counter, emit_chunks=True, validate_crcs=False, record_size_limit=1 << 31)
-        records = reader.records
-        while True:
-            start = counter.pos
-            try:
-                rec = next(records)
-            except StopIteration:
-                ended = True
-                break
-            except Exception as exc:  # truncated record, bad length, bad magic at the end
-                bad_offset, reason = start, _why_unreadable(path, start, exc)
-                break
-            if isinstance(rec, Chunk):
-                try:
-                    inner = breakup_chunk(rec, validate_crc=True)
-                except Exception as exc:  # CRC mismatch or undecompressable chunk: skip it, keep going
-                    if bad_offset is None:
-                        bad_offset, reason = start, f"corrupt chunk ({exc.__class__.__name__})"
-                    continue
-                yield from emit(inner)
-            elif isinstance(rec, (Schema, Channel, Message)):
-                yield from emit([rec])
-            elif isinstance(rec, (DataEnd, Footer)):
-                continue
-        size = path.stat().st_size
-    if bad_offset is None and ended:
-        return
-    if bad_offset is None:
-        bad_offset = size
-    raise TruncatedLogError(
-        f"log {path} is truncated or corrupt at byte {bad_offset} of {size} ({reason or 'unexpected end'}); "
-        f"recovered {recovered} messages before it",
-        offset=bad_offset,
-        recovered=recovered,
-    )
-
-
-def _why_unreadable(path: Path, offset: int, exc: Exception) -> str:
-    """A short reason for the record at `offset` failing to read."""
-    size = path.stat().st_size
-    with open(path, "rb") as fh:
-        fh.seek(offset)
-        head = fh.read(9)
-    if len(head) < 9:
-        return "the file ends inside a record header"
-    length = int.from_bytes(head[1:9], "little")
-    if offset + 9 + length > size:
-        return f"the file ends inside a {length}-byte record"
-    return f"unreadable record with opcode 0x{head[0]:02x} ({exc.__class__.__name__})"
+            if m.channel_id not in self.types:
+                self.types[m.channel_id] = _resolve_type(ch.topic, self.schemas.get(ch.schema_id))
+            self.tally.recovered[ch.topic] += 1
+            yield LogMessage(ch.topic, self.types[m.channel_id], m.log_time, m.publish_time, m.sequence, bytes(m.data))
