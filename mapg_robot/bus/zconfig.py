@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 import socket
+from typing import Any
 
 import zenoh
 
@@ -38,7 +39,11 @@ def check_robot_resolves(config: BusConfig) -> None:
 
 def open_error(config: BusConfig, exc: Exception) -> MapgError:
     """The one sentence for a session that did not open (zenoh's message without its source location)."""
+    from mapg_robot.bus.zsecurity import refused_sentence, uses_credentials
+
     detail = str(exc).split("  at ")[0].strip().rstrip(".!")
+    if uses_credentials(config) and "Unable to connect" in detail:
+        return MapgError(refused_sentence(config))
     if config.robot:
         return MapgError(f"could not reach the robot's rmw_zenoh router at {config.connect_endpoints()[-1]}: "
                          f"is the robot on, rmw_zenohd running there and '{config.robot}' the right host?")
@@ -46,21 +51,42 @@ def open_error(config: BusConfig, exc: Exception) -> MapgError:
                      f"connect={config.connect}): {detail}")
 
 
-def zenoh_config(config: BusConfig) -> zenoh.Config:
-    """The zenoh.Config for `config` (mode, endpoints, multicast scouting)."""
+def zenoh_settings(config: BusConfig, secrets: bool = True) -> list[tuple[str, Any]]:
+    """(Zenoh config key, value) pairs for `config`: mode, endpoints, multicast scouting and
+    `bus.security` (bus/zsecurity.py; the password masked unless `secrets`)."""
+    from mapg_robot.bus.zsecurity import security_settings
+
     connect = config.connect_endpoints()
     for ep in [*config.listen, *connect]:
         validate_endpoint(ep)
     if config.mode == "client" and not connect:
         raise MapgError("a Zenoh client needs a router to connect to: give the robot with --robot HOST "
                         "(or MAPG_ROBOT=HOST), or set bus.connect")
+    return [("mode", config.mode), ("listen/endpoints", list(config.listen)), ("connect/endpoints", connect),
+            ("scouting/multicast/enabled", config.multicast_scouting), *security_settings(config, secrets)]
+
+
+def settings_document(settings: list[tuple[str, Any]]) -> dict[str, Any]:
+    """The settings as one nested JSON object (a Zenoh config file, e.g. for rmw_zenohd)."""
+    doc: dict[str, Any] = {}
+    for key, value in settings:
+        *parents, leaf = key.split("/")
+        node = doc
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return doc
+
+
+def zenoh_config(config: BusConfig) -> zenoh.Config:
+    """The zenoh.Config for `config` (mode, endpoints, multicast scouting, TLS, auth, access control)."""
+    settings = zenoh_settings(config)
     check_robot_resolves(config)
     zc = zenoh.Config()
-    try:
-        zc.insert_json5("mode", json.dumps(config.mode))
-        zc.insert_json5("listen/endpoints", json.dumps(list(config.listen)))
-        zc.insert_json5("connect/endpoints", json.dumps(connect))
-        zc.insert_json5("scouting/multicast/enabled", json.dumps(config.multicast_scouting))
-    except zenoh.ZError as exc:
-        raise MapgError(f"the Zenoh configuration was rejected: {exc}") from exc
+    for key, value in settings:
+        try:
+            zc.insert_json5(key, json.dumps(value))
+        except zenoh.ZError as exc:
+            detail = str(exc).split(" at /")[0]
+            raise MapgError(f"Zenoh rejected the setting {key}: {detail}") from exc
     return zc

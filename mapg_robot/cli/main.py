@@ -50,6 +50,7 @@ app.add_typer(__import__("mapg_robot.cli.calibration_cmd", fromlist=["app"]).app
 app.add_typer(bench_cmd.app, name="bench")
 app.add_typer(node_cmd.app, name="node")
 app.add_typer(export_cmd.app, name="export")
+app.add_typer(__import__("mapg_robot.cli.bus_cmd", fromlist=["app"]).app, name="bus")
 
 
 @app.callback(invoke_without_command=True)
@@ -72,6 +73,10 @@ def main() -> None:
         app()  # standalone mode: click handles --help, usage errors and Ctrl-C itself
     except MapgError as exc:
         _print_error("error: ", str(exc))
+        sys.exit(1)
+    except OSError as exc:  # a path the system refuses (name too long, permission, not a directory): bad input
+        where = f": {exc.filename}" if exc.filename else ""
+        _print_error("error: ", f"{exc.strerror or exc.__class__.__name__}{where}")
         sys.exit(1)
     except Exception as exc:  # a bug: still one sentence, the traceback only on request
         if debug():

@@ -6,7 +6,9 @@ import ipaddress
 import re
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from mapg_robot.config.bus_security import BusSecurity
 
 ROBOT_ENV = "MAPG_ROBOT"
 #: The rmw_zenoh router's port (rmw_zenohd, DEFAULT_RMW_ZENOH_ROUTER_CONFIG.json5 listens on tcp/[::]:7447).
@@ -59,10 +61,10 @@ def check_endpoint(ep: str) -> str:
     return ep
 
 
-def robot_endpoint(host: str, port: int = RMW_ZENOH_ROUTER_PORT) -> str:
-    """The Zenoh locator of a robot's rmw_zenoh router: 'tcp/<host>:<port>' (IPv6 in brackets)."""
+def robot_endpoint(host: str, port: int = RMW_ZENOH_ROUTER_PORT, proto: str = "tcp") -> str:
+    """The Zenoh locator of a robot's rmw_zenoh router: '<proto>/<host>:<port>' (IPv6 in brackets)."""
     h = check_robot_host(host)
-    return f"tcp/[{h}]:{port}" if ":" in h else f"tcp/{h}:{port}"
+    return f"{proto}/[{h}]:{port}" if ":" in h else f"{proto}/{h}:{port}"
 
 
 class BusConfig(BaseModel):
@@ -82,8 +84,8 @@ class BusConfig(BaseModel):
                               "connect to: adds tcp/<robot>:<robot_port> to `connect`; set once by --robot or MAPG_ROBOT")
     robot_port: int = Field(RMW_ZENOH_ROUTER_PORT, ge=1, le=65535, description="Port of the robot's rmw_zenoh router")
     domain_id: int = Field(0, ge=0, le=232, description="ROS_DOMAIN_ID used as the first key segment")
-    multicast_scouting: bool = Field(True, description="Discover peers by UDP multicast (off for tests on loopback "
-                                     "and in rmw_zenoh's default configs)")
+    multicast_scouting: bool = Field(False, description="Discover peers by UDP multicast: off unless asked (as in "
+                                     "rmw_zenoh's default configs; anyone on the LAN could answer)")
     node_name: str = Field("mapg", pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", description="ROS node name used in liveliness tokens")
     namespace: str = Field("/", description="ROS namespace of this node")
     transient_local_topics: list[str] = Field(
@@ -91,6 +93,8 @@ class BusConfig(BaseModel):
         description="Topics latched as in every ROS 2 stack: their volatile publishers and subscribers become "
                     "TRANSIENT_LOCAL (a publisher cache serves late joiners, subscribers fetch it on join)")
     transient_local_depth: int = Field(1, ge=1, le=1000, description="Samples cached per publisher of those topics")
+    security: BusSecurity = Field(default_factory=BusSecurity, description="TLS / mTLS, user/password and access "
+                                  "control, enforced by Zenoh (profile: secure for a site)")
 
     @field_validator("robot")
     @classmethod
@@ -110,11 +114,19 @@ class BusConfig(BaseModel):
                 raise ValueError(f"topic {topic!r} is not a fully qualified ROS 2 topic name like /tf_static")
         return v
 
+    @model_validator(mode="after")
+    def _secure_endpoints(self) -> BusConfig:
+        if self.security.profile == "secure":
+            plain = [ep for ep in [*self.listen, *self.connect] if ep.partition("/")[0] not in ("tls", "quic")]
+            if plain:
+                raise ValueError(f"bus.security.profile 'secure' allows only tls/ or quic/ endpoints, not {plain[0]!r}")
+        return self
+
     def connect_endpoints(self) -> list[str]:
-        """`connect`, plus the robot's router when `robot` is set."""
+        """`connect`, plus the robot's router when `robot` is set (tls/ under the secure profile)."""
         eps = list(self.connect)
         if self.robot:
-            ep = robot_endpoint(self.robot, self.robot_port)
+            ep = robot_endpoint(self.robot, self.robot_port, "tls" if self.security.profile == "secure" else "tcp")
             if ep not in eps:
                 eps.append(ep)
         return eps

@@ -1,0 +1,85 @@
+"""`mapg bus ...`: a site's bus credentials and the Zenoh config a router (rmw_zenohd) gets."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from mapg_robot.cli.common import ConfigOpt, RobotOpt, console, load
+
+app = typer.Typer(help="Bus security: certificates, passwords and the Zenoh config of a site.", no_args_is_help=True)
+
+
+@app.command("gen-certs")
+def gen_certs(
+    directory: Annotated[Path, typer.Argument(help="Folder to write the site's CA, certificates and passwords to.",
+                                              show_default=False)],
+    role: Annotated[Optional[list[str]], typer.Option(
+        "--role", help="A role to issue a certificate for (its common name); repeat it. "
+                       "Default: robot, control, node, console.")] = None,
+    host: Annotated[Optional[list[str]], typer.Option(
+        "--host", help="A host name or IP address the certificates name (subjectAltName) besides localhost, "
+                       "127.0.0.1 and ::1: the robot's, for verify_name_on_connect; repeat it.")] = None,
+    days: Annotated[float, typer.Option("--days", min=1, max=3650, help="Validity of the role certificates.")] = 825,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace a site already in DIRECTORY.")] = False,
+) -> None:
+    """Make a CA and, per role, a certificate + key, a password file and the router's credentials file.
+
+    Writes ca.pem / ca.key (keep ca.key off the robot), ROLE.pem / ROLE.key, ROLE.password and
+    usrpwd.txt (ROLE:password lines for bus.security.auth.dictionary_file). Keys and passwords are
+    mode 0600. Copy to each machine only its own role's files and ca.pem.
+
+    Examples:
+
+      mapg bus gen-certs site --host ai-worker.local --host 192.168.1.10
+
+      mapg bus gen-certs site --role robot --role control --role console --role teleop
+    """
+    from mapg_robot.bus.certs import DEFAULT_ROLES, generate_site
+
+    files = generate_site(directory, role or list(DEFAULT_ROLES), host or [], days, overwrite)
+    console.print(f"CA: {files.ca_certificate} (its key {files.directory / 'ca.key'}: keep it off the robot)",
+                  highlight=False, markup=False)
+    for r, (cert, key) in files.certificates.items():
+        console.print(f"{r}: {cert}, {key}, {files.password_files[r]}", highlight=False, markup=False)
+    console.print(f"router credentials (bus.security.auth.dictionary_file): {files.dictionary_file}",
+                  highlight=False, markup=False)
+    console.print("next: set bus.security in each machine's config (see configs/secure_site.yaml)",
+                  highlight=False, markup=False)
+
+
+@app.command("zenoh-config")
+def zenoh_config_cmd(
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+    out: Annotated[Optional[Path], typer.Option(
+        "--out", "-o", help="Write the JSON5 there (mode 0600, with the password when bus.security.auth has one) "
+                            "instead of printing it with the password masked.")] = None,
+) -> None:
+    """The Zenoh session config this bus opens with (mode, endpoints, TLS, auth, access control), as JSON5.
+
+    Give it to rmw_zenohd (ZENOH_ROUTER_CONFIG_URI=FILE) or to the robot's ROS nodes
+    (ZENOH_SESSION_CONFIG_URI=FILE) so they enforce the same rules; Zenoh fills in what it omits.
+
+    Examples:
+
+      MAPG_BUS__MODE=router MAPG_BUS__LISTEN='["tls/[::]:7447"]' mapg bus zenoh-config -c configs/secure_site.yaml -o router.json5
+    """
+    import json
+
+    from mapg_robot.bus.certs import write_private
+    from mapg_robot.bus.zconfig import settings_document, zenoh_settings
+    from mapg_robot.errors import MapgError
+
+    bus = load(config, robot).bus
+    text = json.dumps(settings_document(zenoh_settings(bus, secrets=out is not None)), indent=2) + "\n"
+    if out is None:
+        console.print(text, end="", highlight=False, markup=False, soft_wrap=True)
+        return
+    try:
+        write_private(out, text.encode())
+    except OSError as exc:
+        raise MapgError(f"could not write {out}: {exc.strerror or exc}") from None
+    console.print(f"wrote {out}", highlight=False, markup=False)
