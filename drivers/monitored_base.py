@@ -77,6 +77,7 @@ class MonitoredBaseDriver:
         self.sources = [_Source(s, bus) for s in self.monitor.sources]
         self.last: Action | None = None
         self.last_sent_at: float | None = None
+        self.changed_ns: int | None = None  # wall clock when the action (or its polygon / source) last changed
         self.checks = 0
         self.counts = {"pass": 0, "slowdown": 0, "stop": 0, "approach": 0}
         self.check_ms_max = self.check_ms_last = 0.0
@@ -96,6 +97,8 @@ class MonitoredBaseDriver:
             changed = self.last is None or (action.action, action.polygon, action.source) != (
                 self.last.action, self.last.polygon, self.last.source)
             self.last, self.last_sent_at = action, time.monotonic()
+            if changed:
+                self.changed_ns = time.time_ns()
         if changed and action.action != "pass":
             log.warning("collision monitor: %s (%s)", action.action, action.reason)
         elif changed:
@@ -128,6 +131,7 @@ class MonitoredBaseDriver:
             a = self.last
             doc: dict[str, Any] = {"enabled": True, "checks": self.checks, "counts": dict(self.counts),
                                    "check_ms": round(self.check_ms_last, 3), "check_ms_max": round(self.check_ms_max, 3),
+                                   "since_ns": self.changed_ns,
                                    "last_check_age_s": None if self.last_sent_at is None
                                    else round(time.monotonic() - self.last_sent_at, 3)}
             doc.update(a.to_json() if a is not None else {"action": None})

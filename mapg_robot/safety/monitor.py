@@ -7,8 +7,8 @@ Order of a check (`CollisionMonitor.check`):
    (`motion_compensation`), merged, and the robot's own body (inside the footprint circle) dropped;
 3. a zero command passes as it is; otherwise every enabled polygon gives a speed ratio: `stop` 0 and
    `slowdown` its ratio when `min_points` points are inside (a `travel` polygon turned to the
-   commanded planar velocity), `approach` t_collision / time_before_collision_s when the projected
-   footprint would touch sooner; the smallest ratio wins (config order breaks ties) and scales the
+   commanded planar velocity, inactive below MIN_TRAVEL_SPEED), `approach` t_collision /
+   time_before_collision_s when the projected footprint would touch sooner; the smallest ratio wins (config order breaks ties) and scales the
    whole command (vx, vy, wz alike, as Nav2 does: the direction of motion is kept).
 Times are seconds on the caller's clock; points metres in base_link.
 """
@@ -26,7 +26,7 @@ from mapg_robot.safety.approach import carry, time_to_collision
 from mapg_robot.safety.points import SourcePoints
 from mapg_robot.safety.shapes import Shape, rotate
 
-MIN_TRAVEL_SPEED = 1e-4  # m/s: below this a command does not translate (travel polygons are inactive)
+MIN_TRAVEL_SPEED = 0.02  # m/s: slower, the travel direction is noise (settling): travel polygons are inactive
 
 
 @dataclass(frozen=True)

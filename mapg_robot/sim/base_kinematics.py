@@ -103,6 +103,7 @@ class Obstacles:
     from a map point to the nearest obstacle boundary (negative inside one)."""
 
     def __init__(self, polygons: list[np.ndarray]):
+        self.polygons = [np.asarray(p, dtype=float) for p in polygons]
         polys = np.asarray(polygons, dtype=float)
         if polys.ndim != 3 or polys.shape[2] != 2:
             raise ValueError("obstacles must be polygons with the same number of (x, y) corners")
@@ -113,6 +114,10 @@ class Obstacles:
         self.e = (np.roll(polys, -1, axis=1) - polys).reshape(-1, 2)
         self.ee = np.maximum(np.einsum("ij,ij->i", self.e, self.e), 1e-18)
         self.shape = polys.shape[:2]
+
+    def with_polygons(self, polygons: list[np.ndarray]) -> "Obstacles":
+        """These obstacles and `polygons` (same corner count): a box dropped into the world."""
+        return Obstacles(self.polygons + [np.asarray(p, dtype=float) for p in polygons])
 
     def clearance(self, xy: np.ndarray) -> float:
         w = np.asarray(xy, dtype=float)[:2] - self.a

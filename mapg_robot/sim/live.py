@@ -9,7 +9,7 @@ distortion), /odom + /tf odom->base_link (drifting wheel odometry), /tf_static (
 `live.rgbd`) and, in the full profile, the 3D lidar. Ground truth: the true pose on
 `live.ground_truth_topic` (PoseStamped in `map`), the world as the sidecar JSON on the
 queryable `live.scene_graph_key`, and counters (collisions, command age, lag) on
-`live.status_key`.
+`live.status_key`. World edits (a box dropped in, a muted topic: sim/live_edit.py) on `edit_key(live)`.
 
 Sim time runs `live.rate` times faster than the wall clock; stamps are `t0_ns` (the wall
 clock at `run()`) plus sim time. Everything happens on the calling thread; only the Twist
@@ -18,6 +18,7 @@ subscriber and the queryables run on Zenoh's threads.
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 import time
@@ -35,6 +36,7 @@ from mapg_robot.msgs.geometry import se2_matrix, stamp_from_ns
 from mapg_robot.msgs.typestore import msg_class
 from mapg_robot.sim import rng as streams
 from mapg_robot.sim.base_kinematics import CommandQueue, Obstacles, PoseHistory, SimBase
+from mapg_robot.sim.live_edit import WorldEdits, edit_key
 from mapg_robot.sim.motion import Trajectory
 
 COLLISION_GAP_S = 0.5  # contacts closer together than this are one collision
@@ -76,6 +78,10 @@ class LiveStatus:
     latency: dict[str, dict[str, float]] = field(default_factory=dict)
     wall_s: float = 0.0
     cpu_s: float = 0.0
+    clearance_m: float | None = None  # true distance from the footprint to the nearest obstacle now
+    min_clearance_m: float | None = None  # ... the least since the start or the last `mark` edit
+    boxes: int = 0
+    muted: list[str] = field(default_factory=list)
 
     @property
     def speed(self) -> float:
@@ -145,6 +151,8 @@ class LiveSim:
         self._wall0 = self._cpu0 = None
         self._events = self._schedule()
         self._pubs: dict[str, Any] = {}
+        self.edits = WorldEdits(self)
+        self.min_clearance_m = self.clearance_m()
         self._declare()
         self._record_pose()
         self.gt_paths = self._write_ground_truth()
@@ -201,6 +209,7 @@ class LiveSim:
         subscribe_cmd_vel(self.bus, self.robot.base.cmd_vel_topic, self._on_twist)
         self.bus.queryable(self.live.scene_graph_key, lambda _k, _p: self.scene_graph())
         self.bus.queryable(self.live.status_key, lambda _k, _p: self.status().to_json())
+        self.bus.queryable(edit_key(self.live), lambda _k, p: self.edits.request(json.loads(p or b"{}")))
 
     def _write_ground_truth(self) -> tuple[Path, Path, Path]:
         from mapg_robot.sim.gt import write_ground_truth
@@ -242,7 +251,8 @@ class LiveSim:
                               tuple(float(v) for v in self.base.velocity), self.commands.received,
                               None if last is None else self._ns(last), None if last is None else max(0.0, now - last),
                               self._collisions, self._in_contact, self._dropped, dict(self._published),
-                              {k: v.as_dict() for k, v in self._latency.items()}, wall, cpu)
+                              {k: v.as_dict() for k, v in self._latency.items()}, wall, cpu, self.clearance_m(),
+                              self.min_clearance_m, len(self.edits.boxes), sorted(self.edits.muted))
 
     def reset(self, pose: tuple[float, float, float] | None = None) -> None:
         """Put the robot at rest at `pose` (default: the start pose), dropping Twists still in flight;
@@ -256,6 +266,10 @@ class LiveSim:
             self._in_contact = False
 
     # ------------------------------------------------------------------ simulation
+    def clearance_m(self) -> float:
+        """True distance (m) from the footprint (robot.base.footprint_radius) to the nearest obstacle."""
+        return float(self.base.obstacles.clearance(self.base.pose[:2])) - self.robot.base.footprint_radius
+
     def _ns(self, t: float) -> int:
         return self.t0_ns + int(round(t * 1e9))
 
@@ -278,6 +292,8 @@ class LiveSim:
             self._in_contact = res.blocked
             self.odom.update(np.array(res.velocity), self.dt)
             self._record_pose()
+            if res.velocity[0] or res.velocity[1]:
+                self.min_clearance_m = min(self.min_clearance_m, self.clearance_m())
 
     def _tick(self, e: _Event) -> int:
         """The physics step (index of its end time) after which sample k of `e` can be produced."""
@@ -292,6 +308,7 @@ class LiveSim:
         """Run physics and produce every output due up to sim time `t_end` (s). A sensor sample due
         more than two periods and DROP_AFTER_S before `t_end` is dropped (counted): the run keeps to real time."""
         tick_end = math.floor(t_end / self.dt + 1e-6)
+        self.edits.apply_pending()
         while True:
             e = min(self._events, key=lambda ev: (self._tick(ev), ev.rank))
             tick = self._tick(e)
@@ -306,6 +323,8 @@ class LiveSim:
             e.k += 1
 
     def _put(self, topic: str, msg: Any, kind: str, stamp_s: float) -> None:
+        if topic in self.edits.muted:
+            return
         self._pubs[topic].publish(msg)
         self._published[topic] = self._published.get(topic, 0) + 1
         self._latency.setdefault(kind, Stat()).add(max(0.0, self._clock() - stamp_s))
@@ -356,6 +375,7 @@ class LiveSim:
             wall0 = self._wall0
             self._clock = lambda: (time.monotonic() - wall0) * rate
         next_tick = time.monotonic()
+        self.edits.running = True
         try:
             while not should_stop():
                 now_sim = self._clock()
@@ -369,6 +389,8 @@ class LiveSim:
                 due = min(self._due(e) for e in self._events)
                 time.sleep(min(0.05, max(0.0, wall0 + due / rate - time.monotonic())))
         finally:
+            self.edits.running = False
+            self.edits.apply_pending()
             self.close()
         return self.status()
 

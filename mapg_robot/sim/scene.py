@@ -66,6 +66,21 @@ class Scene:
         self.object_index = np.array([s.object_index for s in surfaces] + [-1], dtype=np.int64)
         self.reflectivity = (0.1 + 0.8 * self.color.mean(axis=1)).astype(np.float32)
 
+    def add(self, surface: Surface) -> int:
+        """Put one more surface into the world (a box dropped in after the start); its geometry id.
+        The next `cast` sees it (open3d rebuilds its BVH on the next query). Not thread-safe."""
+        o3d = self._o3d
+        gid = self._scene.add_triangles(o3d.core.Tensor(np.ascontiguousarray(surface.vertices, dtype=np.float32)),
+                                        o3d.core.Tensor(np.ascontiguousarray(surface.triangles, dtype=np.uint32)))
+        if gid != self.miss:
+            raise RuntimeError("open3d returned an unexpected geometry id")
+        self.miss = gid + 1
+        self.kind = np.concatenate([self.kind[:-1], [surface.kind, KIND_NONE]])
+        self.color = np.vstack([self.color[:-1], [surface.color], [(0.0, 0.0, 0.0)]]).astype(np.float32)
+        self.object_index = np.concatenate([self.object_index[:-1], [surface.object_index, -1]])
+        self.reflectivity = (0.1 + 0.8 * self.color.mean(axis=1)).astype(np.float32)
+        return gid
+
     def cast(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For rays (..., 3) + (..., 3): t_hit (...) in units of |direction| (inf = miss),
         geometry id (...) int64 (`miss` for none) and unit normals (..., 3)."""
@@ -96,6 +111,15 @@ def world_surfaces(world: World) -> list[Surface]:
         T = o.T_map_obj
         out.append(Surface(v @ T[:3, :3].T + T[:3, 3], t, KIND_OBJECT, COLORS[o.color], i))
     return out
+
+
+def box_surface(center_xy, size, yaw: float, floor_z: float, color=(0.55, 0.5, 0.45)) -> Surface:
+    """A box standing on the floor: centre (x, y) in map, size (sx, sy, sz) along its own axes, yaw (rad)."""
+    sx, sy, sz = (float(v) for v in size)
+    v, t = box_mesh(np.array([-sx / 2, -sy / 2, 0.0]), np.array([sx / 2, sy / 2, sz]))
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return Surface(v @ R.T + np.array([center_xy[0], center_xy[1], floor_z]), t, KIND_OBJECT, tuple(color))
 
 
 def build_scene(world: World, nthreads: int = 0) -> Scene:
