@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.console_browser import wait_js
 from tests.conftest import REPO, free_port, page_up, loopback_bus_config
 
 GT = REPO / "logs" / "default.gt.json"
@@ -78,16 +79,16 @@ def _status(page) -> str:
 def _ask(page, text: str) -> dict:
     page.fill("#command", text)
     page.press("#command", "Enter")
-    page.wait_for_function(f"S.result && S.result.query === {json.dumps(text)} && "
-                           "!(window.mapgMetrics.at(-1).text.startsWith('(answer)'))", timeout=30_000)
-    page.wait_for_function("document.getElementById('status').dataset.status !== 'grounding'", timeout=30_000)
+    wait_js(page, f"S.result && S.result.query === {json.dumps(text)} && "
+              "!(window.mapgMetrics.at(-1).text.startsWith('(answer)'))", 30)
+    wait_js(page, "document.getElementById('status').dataset.status !== 'grounding'", 30)
     return page.evaluate("S.result")
 
 
 def _answer_error(page, payload: dict) -> str:
     page.evaluate("document.getElementById('answer-error').textContent = ''")
     page.evaluate(f"send({json.dumps({'type': 'answer', **payload})})")
-    page.wait_for_function("document.getElementById('answer-error').textContent !== ''", timeout=30_000)
+    wait_js(page, "document.getElementById('answer-error').textContent !== ''", 30)
     return page.inner_text("#answer-error")
 
 
@@ -101,7 +102,7 @@ def test_clarification_buttons_answer_the_grounding_node(console):
         errors: list[str] = []
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto(console)
-        page.wait_for_function("window.mapgEvents.includes('hello')", timeout=10_000)
+        wait_js(page, "window.mapgEvents.includes('hello')", 10)
 
         # which chair? one button per chair of the map; the third one answers
         q = _ask(page, "go to the chair")
@@ -114,7 +115,7 @@ def test_clarification_buttons_answer_the_grounding_node(console):
         colour = OBJECTS[chosen]["attributes"]["color"]
         assert colour in words  # the button says which chair it is ("the white one")
         buttons.nth(2).click()
-        page.wait_for_function("S.result.status === 'grounded' && S.result.answer_to", timeout=30_000)
+        wait_js(page, "S.result.status === 'grounded' && S.result.answer_to", 30)
         res = page.evaluate("S.result")
         assert res["query"] == "go to the chair"  # the command as typed: not rewritten, not parsed again
         assert res["answer_to"]["clarification_id"] == q["clarification_id"] and res["anchor"]["id"] == chosen
@@ -133,7 +134,7 @@ def test_clarification_buttons_answer_the_grounding_node(console):
         assert page.locator("#options button").count() == len(chairs) and _status(page) == "clarification"
         page.screenshot(path=str(SHOTS / "console_clarify_not_offered.png"))
         page.locator("#options button").first.click()
-        page.wait_for_function("S.result.status === 'grounded' && S.result.answer_to", timeout=30_000)
+        wait_js(page, "S.result.status === 'grounded' && S.result.answer_to", 30)
 
         # a command typed in between supersedes the question (free text keeps working)
         q = _ask(page, "go to the chair")
@@ -145,7 +146,7 @@ def test_clarification_buttons_answer_the_grounding_node(console):
         q = _ask(page, "go 1 m to the left of the sofa")
         assert q["clarification_kind"] == "ambiguous_frame"
         page.locator("#options button[data-option='intrinsic']").click()
-        page.wait_for_function("S.result.status === 'grounded' && S.result.answer_to", timeout=30_000)
+        wait_js(page, "S.result.status === 'grounded' && S.result.answer_to", 30)
         assert page.evaluate("S.result.frame") == "intrinsic" and "frame intrinsic" in page.inner_text("#goal")
         browser.close()
     assert not errors, errors

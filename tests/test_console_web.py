@@ -27,6 +27,7 @@ import pytest
 from mapg_robot.console.client import GridView, answer_command
 from mapg_robot.console.events import event_of
 from mapg_robot.console.web import check_token, same_origin
+from tests.console_browser import wait_js
 from tests.conftest import free_port, page_up, loopback_bus_config, self_signed
 
 REPO = Path(__file__).resolve().parent.parent
@@ -411,12 +412,10 @@ def test_browser_commands_path_stop_and_microphone(live_console):
 
 
 def _until(page, expr: str, timeout_s: float, what: str) -> None:
-    """page.wait_for_function with the page's state in the failure message."""
-    from playwright.sync_api import TimeoutError as PlaywrightTimeout
-
+    """wait_js (the page's CSP refuses wait_for_function's eval) with the page's state in the failure message."""
     try:
-        page.wait_for_function(expr, timeout=timeout_s * 1000)
-    except PlaywrightTimeout:
+        wait_js(page, expr, timeout_s, what)
+    except AssertionError as exc:
         state = page.evaluate("({status: document.getElementById('status').textContent, "
                               "detail: document.getElementById('status-detail').textContent, "
                               "plan: document.getElementById('plan').textContent, "
@@ -425,6 +424,4 @@ def _until(page, expr: str, timeout_s: float, what: str) -> None:
                               "last: window.mapgMetrics.at(-1), "
                               "events: window.mapgEvents.filter(e => !['pose', 'map', 'graph', 'status', 'control']"
                               ".includes(e)).slice(-25)})")
-        raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}; page: {state}") from None
-
-
+        raise AssertionError(f"{exc}; page: {state}") from None

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from mapg_robot.console.password import hash_password, parse_hash, verify_password
+from tests.console_browser import wait_js
 from tests.conftest import REPO, free_port, page_up, loopback_bus_config, self_signed
 
 PASSWORD = "correct horse battery"
@@ -234,7 +235,7 @@ def test_browser_logs_in_with_the_password_and_only_then_controls(loopback_endpo
 
                 page.fill("#password", PASSWORD)
                 page.click("#submit")
-                page.wait_for_function("window.mapgEvents && window.mapgEvents.includes('hello')", timeout=15_000)
+                wait_js(page, "window.mapgEvents && window.mapgEvents.includes('hello')", 15)
                 assert page.url == url and page.is_visible("#logout")
                 cookies = {c["name"]: c for c in page.context.cookies()}
                 session = cookies["mapg_console_session"]

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.console_browser import wait_js
 from tests.conftest import REPO, free_port, loopback_bus_config, page_up
 
 ZED = REPO / "tests" / "data" / "hydra" / "zed_places2d.json"
@@ -74,8 +75,8 @@ def _type(page, text: str) -> None:
 def _question(page) -> dict:
     page.evaluate("S.result = null")
     _type(page, UNSEEN)
-    page.wait_for_function(f"S.result && S.result.query === {json.dumps(UNSEEN)} && S.result.status === "
-                           "'clarification' && !S.result.answer_to", timeout=30_000)
+    wait_js(page, f"S.result && S.result.query === {json.dumps(UNSEEN)} && S.result.status === "
+              "'clarification' && !S.result.answer_to", 30)
     return page.evaluate("S.result")
 
 
@@ -89,7 +90,7 @@ def test_yes_and_numbers_typed_answer_the_question(console):
         errors: list[str] = []
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto(console)
-        page.wait_for_function("window.mapgEvents.includes('hello')", timeout=10_000)
+        wait_js(page, "window.mapgEvents.includes('hello')", 10)
 
         q = _question(page)
         assert q["clarification_kind"] == "unknown_space"
@@ -102,7 +103,7 @@ def test_yes_and_numbers_typed_answer_the_question(console):
         page.screenshot(path=str(SHOTS / "console_yes_no_question.png"))
 
         _type(page, "yes")  # an answer, not the command 'yes'
-        page.wait_for_function("S.result.answer_to && S.result.status === 'grounded'", timeout=30_000)
+        wait_js(page, "S.result.answer_to && S.result.status === 'grounded'", 30)
         res = page.evaluate("S.result")
         assert res["answer_to"]["clarification_id"] == q["clarification_id"]
         assert res["answer_to"]["option_id"] == "closest" and res["query"] == UNSEEN
@@ -111,12 +112,12 @@ def test_yes_and_numbers_typed_answer_the_question(console):
 
         q = _question(page)
         _type(page, "2")
-        page.wait_for_function("S.result.answer_to && S.result.status === 'declined'", timeout=30_000)
+        wait_js(page, "S.result.answer_to && S.result.status === 'declined'", 30)
         assert page.evaluate("S.result.answer_to.clarification_id") == q["clarification_id"]
         assert page.evaluate("document.getElementById('status').dataset.status") == "idle"
 
         _question(page)
         page.locator("#options button[data-kind='decline']").click()
-        page.wait_for_function("S.result.answer_to && S.result.status === 'declined'", timeout=30_000)
+        wait_js(page, "S.result.answer_to && S.result.status === 'declined'", 30)
         browser.close()
     assert not errors, errors

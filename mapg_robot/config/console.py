@@ -7,12 +7,16 @@ goals, stop; `planner_node`: path, trajectory; `control_node`: follower state).
 
 from __future__ import annotations
 
+import ipaddress
+import re
 from pathlib import Path
 from typing import Optional
+from urllib.parse import urlsplit
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 _LOOPBACK = ("127.0.0.1", "localhost", "::1")
+_NAME = re.compile(r"^(?=.{1,253}$)[a-z0-9]([a-z0-9-]{0,61}[a-z0-9])?(\.[a-z0-9]([a-z0-9-]{0,61}[a-z0-9])?)*$")
 
 
 class ConsoleConfig(BaseModel):
@@ -42,6 +46,13 @@ class ConsoleConfig(BaseModel):
     login_lockout_s: float = Field(60.0, gt=0, le=3600, description="How long a lockout lasts (s)")
     login_fail_delay_s: float = Field(1.0, ge=0, le=10, description="Every wrong password waits this long (s) "
                                       "before its answer")
+    login_account_max_failures: int = Field(20, ge=1, le=1000,
+                                            description="Wrong passwords from all addresses together before the "
+                                                        "password login is locked out for everyone")
+    allowed_hosts: list[str] = Field(default_factory=list,
+                                     description="Host names the console answers to besides localhost, 127.0.0.1, "
+                                                 "[::1] and `host` (name or name:port, e.g. robot.lan or "
+                                                 "localhost:9000 for an SSH tunnel); other Host headers get 421")
     tls_cert: Optional[Path] = Field(None, description="PEM certificate chain; with tls_key the console serves HTTPS")
     tls_key: Optional[Path] = Field(None, description="PEM private key of tls_cert")
     stop_on_disconnect: bool = Field(True, description="Publish stop when a browser disconnects while the robot moves")
@@ -64,6 +75,11 @@ class ConsoleConfig(BaseModel):
             parse_hash(v)  # ValueError: one sentence, reported with the key
         return v
 
+    @field_validator("allowed_hosts")
+    @classmethod
+    def _hosts(cls, v: list[str]) -> list[str]:
+        return [host_entry(h) for h in v]
+
     @model_validator(mode="after")
     def _access(self) -> "ConsoleConfig":
         if (self.tls_cert is None) != (self.tls_key is None):
@@ -79,3 +95,24 @@ class ConsoleConfig(BaseModel):
     def loopback_only(self) -> bool:
         """True when the web console binds a loopback interface only."""
         return self.host in _LOOPBACK
+
+
+def host_entry(entry: str) -> str:
+    """`entry` (of allowed_hosts, or a Host header) normalised: lower case, IPv6 in brackets; else ValueError."""
+    text = str(entry).strip().lower().rstrip(".")
+    try:
+        parts = urlsplit("//" + text)
+        name, port = parts.hostname or "", parts.port
+        ok = bool(name) and parts.netloc == text and not (parts.path or parts.query or parts.fragment)
+    except ValueError:
+        name, port, ok = "", None, False
+    try:
+        ip = ipaddress.ip_address(name)
+        ok = ok and (ip.version == 4 or text.startswith("["))
+        name = f"[{name}]" if ip.version == 6 else name
+    except ValueError:
+        ok = ok and _NAME.match(name) is not None
+    if not ok or "@" in text:
+        raise ValueError(f"{entry!r} is not a host name, IP address or host:port (e.g. robot.lan, 10.0.0.5:8080, "
+                         "[fd00::5])")
+    return name if port is None else f"{name}:{port}"

@@ -5,8 +5,11 @@
 - `console.password_hash`: GET `/login` is a form; POST `/login` checks the password against the
   scrypt hash (console/password.py, off the event loop) and sets a random session cookie
   (HttpOnly, SameSite=Strict, Secure under TLS) that lasts `session_ttl_s`; POST `/logout` ends it.
-  Every wrong password waits `login_fail_delay_s`; `login_max_failures` of them from one address
-  lock it out for `login_lockout_s` (the right password included) — one sentence each, no control.
+  Every wrong password waits `login_fail_delay_s`; `login_max_failures` of them from one address,
+  or `login_account_max_failures` from all addresses together, lock the address (the login) out for
+  `login_lockout_s` (the right password included) — one sentence each, no control. A check is
+  counted before the form is read and hashed (`Throttle.reserve`), so concurrent guesses are bound
+  by the same limits as sequential ones.
 - Nothing configured: open (the console then binds loopback only, see web.serve).
 """
 
@@ -17,13 +20,14 @@ import hmac
 import html
 import secrets
 import ssl
+import threading
 import time
 from pathlib import Path
 from typing import Any
-from urllib.parse import urlsplit
 
 from aiohttp import web
 
+from mapg_robot.console.guard import Guard
 from mapg_robot.console.password import verify_password
 from mapg_robot.errors import MapgError
 
@@ -35,6 +39,8 @@ UNAUTHORIZED = "wrong or missing console token: open the page as {scheme}://<hos
 NOT_LOGGED_IN = "not logged in: open {scheme}://<host>:<port>/login and enter the console password"
 WRONG_PASSWORD = "wrong password; nothing can be controlled until the right one is given"
 LOCKED = "too many wrong passwords from {who}: try again in {s} s"
+ACCOUNT_LOCKED = "too many wrong passwords from several addresses: the login is locked for everyone for {s} s"
+ACCOUNT = "account"  # the console has one password: one account
 
 
 def check_token(request: web.Request, token: str | None) -> bool:
@@ -48,9 +54,8 @@ def check_token(request: web.Request, token: str | None) -> bool:
 
 
 def same_origin(request: web.Request) -> bool:
-    """A request whose Origin (when sent) is this server (host and port as the browser sees them)."""
-    origin = request.headers.get("Origin")
-    return origin is None or urlsplit(origin).netloc == request.host
+    """A request whose Origin (when sent) is this server's Host and whose Sec-Fetch-Site is not another site."""
+    return Guard.same_origin(request)
 
 
 class Sessions:
@@ -79,30 +84,80 @@ class Sessions:
 
 
 class Throttle:
-    """Wrong passwords per client address: after `max_failures` the address waits `lockout_s`."""
+    """Password checks per client address and for the (one) account, counted *before* the slow hash.
 
-    def __init__(self, max_failures: int, lockout_s: float):
-        self.max_failures, self.lockout_s = max_failures, lockout_s
+    `reserve` takes an attempt slot for the address and the account under a lock, atomically; a
+    slot is free while wrong passwords + checks in flight < the limit, so N concurrent guesses
+    cannot all pass a "not locked yet" test during the ~50 ms scrypt. `failed` turns the slot into a
+    wrong password (the limit-th locks the scope out for `lockout_s`, the right password included);
+    `succeeded` frees it and forgets the address's failures; `release` frees it unused.
+    """
+
+    def __init__(self, max_failures: int, lockout_s: float, account_max_failures: int):
+        self.lockout_s = lockout_s
+        self._limit = {"address": max_failures, "account": account_max_failures}
+        self._lock = threading.Lock()
         self._fails: dict[str, int] = {}
+        self._busy: dict[str, int] = {}
         self._until: dict[str, float] = {}
 
-    def locked_for(self, who: str) -> float:
-        """Seconds of lockout left for `who` (0 = may try)."""
-        return max(0.0, self._until.get(who, 0.0) - time.monotonic())
+    @staticmethod
+    def _keys(who: str) -> tuple[tuple[str, str], ...]:
+        return ("address", f"address {who}"), ("account", ACCOUNT)
+
+    def locked_for(self, who: str) -> tuple[str, float] | None:
+        """(scope, seconds left) when `who` or the account is locked out now, else None."""
+        with self._lock:
+            return self._held(who, time.monotonic(), busy=False)
+
+    def _held(self, who: str, now: float, busy: bool) -> tuple[str, float] | None:
+        for scope, key in self._keys(who):
+            left = self._until.get(key, 0.0) - now
+            if left > 0:
+                return scope, left
+            if busy and self._fails.get(key, 0) + self._busy.get(key, 0) >= self._limit[scope]:
+                return scope, self.lockout_s  # the checks in flight use up what is left
+        return None
+
+    def reserve(self, who: str) -> tuple[str, float] | None:
+        """Take one check for `who` (None: go ahead, then failed / succeeded / release), else (scope, s to wait)."""
+        with self._lock:
+            now = time.monotonic()
+            if len(self._fails) + len(self._until) > 20_000:  # many addresses guessing: forget the idle ones
+                keep = {k for k, t in self._until.items() if t > now} | {k for k, n in self._busy.items() if n}
+                self._fails = {k: v for k, v in self._fails.items() if k in keep or k == ACCOUNT}
+                self._until = {k: t for k, t in self._until.items() if k in keep}
+            held = self._held(who, now, busy=True)
+            if held is None:
+                for _scope, key in self._keys(who):
+                    self._busy[key] = self._busy.get(key, 0) + 1
+            return held
+
+    def _done(self, who: str, wrong: bool) -> None:
+        now = time.monotonic()
+        for scope, key in self._keys(who):
+            n = self._busy.get(key, 0) - 1
+            if n > 0:
+                self._busy[key] = n
+            else:
+                self._busy.pop(key, None)
+            if wrong:
+                self._fails[key] = self._fails.get(key, 0) + 1
+                if self._fails[key] >= self._limit[scope]:
+                    self._until[key], self._fails[key] = now + self.lockout_s, 0
 
     def failed(self, who: str) -> None:
-        if len(self._fails) > 10_000:  # many addresses guessing: forget those not locked out now
-            now = time.monotonic()
-            self._fails = {k: v for k, v in self._fails.items() if self._until.get(k, 0.0) > now}
-            self._until = {k: t for k, t in self._until.items() if t > now}
-        n = self._fails.get(who, 0) + 1
-        if n >= self.max_failures:
-            self._until[who], n = time.monotonic() + self.lockout_s, 0
-        self._fails[who] = n
+        with self._lock:
+            self._done(who, wrong=True)
+
+    def release(self, who: str) -> None:
+        with self._lock:
+            self._done(who, wrong=False)
 
     def succeeded(self, who: str) -> None:
-        self._fails.pop(who, None)
-        self._until.pop(who, None)
+        with self._lock:
+            self._done(who, wrong=False)
+            self._fails.pop(f"address {who}", None)
 
 
 class ConsoleAuth:
@@ -112,7 +167,8 @@ class ConsoleAuth:
         self.c = c
         self.tls = c.tls_cert is not None
         self.sessions = Sessions(c.session_ttl_s)
-        self.throttle = Throttle(c.login_max_failures, c.login_lockout_s)
+        self.throttle = Throttle(c.login_max_failures, c.login_lockout_s, c.login_account_max_failures)
+        self.checks = 0  # passwords hashed and compared (the lockout bounds it; tests read it)
 
     @property
     def password(self) -> bool:
@@ -157,20 +213,24 @@ class ConsoleAuth:
         if not same_origin(request):
             raise web.HTTPForbidden(text="logins are only accepted from the console's own login page\n")
         who = request.remote or "?"
-        left = self.throttle.locked_for(who)
-        if left > 0:
-            return await self.login_page(request, LOCKED.format(who=who, s=int(left) + 1), 429)
-        form = await request.post()
-        given = form.get("password")
-        ok = isinstance(given, str) and await asyncio.get_running_loop().run_in_executor(
-            None, verify_password, given, self.c.password_hash)
+        held = self.throttle.reserve(who)  # before reading the form and hashing: concurrent guesses count
+        if held is not None:
+            return await self.login_page(request, _locked(who, held), 429)
+        ok: bool | None = None
+        try:
+            given = (await request.post()).get("password")
+            ok = False
+            if isinstance(given, str):
+                self.checks += 1
+                ok = await asyncio.get_running_loop().run_in_executor(None, verify_password, given,
+                                                                      self.c.password_hash)
+        finally:
+            (self.throttle.release if ok is None else self.throttle.succeeded if ok else self.throttle.failed)(who)
         if not ok:
-            self.throttle.failed(who)
             await asyncio.sleep(self.c.login_fail_delay_s)
-            left = self.throttle.locked_for(who)
-            msg = LOCKED.format(who=who, s=int(left) + 1) if left > 0 else WRONG_PASSWORD
-            return await self.login_page(request, msg, 429 if left > 0 else 401)
-        self.throttle.succeeded(who)
+            held = self.throttle.locked_for(who)
+            return await self.login_page(request, _locked(who, held) if held else WRONG_PASSWORD,
+                                         429 if held else 401)
         resp = web.Response(status=303, headers={"Location": "/", "Cache-Control": "no-store"})
         resp.set_cookie(SESSION_COOKIE, self.sessions.new(), httponly=True, samesite="Strict", secure=self.tls,
                         max_age=int(self.c.session_ttl_s), path="/")
@@ -181,6 +241,11 @@ class ConsoleAuth:
         sid = request.cookies.get(SESSION_COOKIE)
         self.sessions.drop(sid)
         return sid
+
+
+def _locked(who: str, held: tuple[str, float]) -> str:
+    scope, left = held
+    return (LOCKED if scope == "address" else ACCOUNT_LOCKED).format(who=who, s=int(left) + 1)
 
 
 def ssl_context(cfg: Any) -> ssl.SSLContext | None:

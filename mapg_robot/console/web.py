@@ -12,9 +12,9 @@ waiting, "yes", "no", "2" or an option's words, is sent as its answer), `{"type"
 Access (console/auth.py): loopback by default; with `console.token` and/or `console.password_hash`
 every request needs the token (`?token=` on the page load, then a cookie; or `Authorization:
 Bearer`) or a session from the `/login` page, else 401 with one sentence (a page load without a
-session is sent to /login). Binding any other interface with neither is refused. Websockets from
-another origin are refused (a page on another site must not drive the robot through the
-operator's browser); logging out closes the session's websockets. A browser that disconnects
+session is sent to /login). Binding any other interface with neither is refused. First (guard.py):
+a foreign Host gets 421 (DNS rebinding), a websocket or POST from another origin 403, and every
+response CSP and anti-framing headers. Logging out closes the session's websockets. A browser that disconnects
 while the robot moves triggers stop unless `console.stop_on_disconnect` is false.
 """
 
@@ -35,6 +35,7 @@ from aiohttp import WSMsgType, web
 from mapg_robot.console.auth import COOKIE, SESSION_COOKIE, ConsoleAuth, check_token, same_origin, ssl_context
 from mapg_robot.console.client import ConsoleClient, answer_command
 from mapg_robot.console.events import event_of, result_event
+from mapg_robot.console.guard import Guard
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.options import reply_option
 
@@ -51,7 +52,7 @@ class WebConsole:
 
     def __init__(self, cfg: Any, client: ConsoleClient, recognizer: Callable[[], Any] | None = None):
         self.cfg, self.c, self.client = cfg, cfg.console, client
-        self.auth = ConsoleAuth(cfg.console)
+        self.auth, self.guard = ConsoleAuth(cfg.console), Guard(cfg.console)
         self._make_recognizer = recognizer or (lambda: load_recognizer(cfg, client.latest.scene_graph))
         self._recognizer: Any = None
         self._speech_error: str | None = None
@@ -67,7 +68,8 @@ class WebConsole:
 
     # -- app -----------------------------------------------------------------------------------
     def app(self) -> web.Application:
-        app = web.Application(middlewares=[self._auth])
+        app = web.Application(middlewares=[self.guard.middleware, self._auth])
+        app.on_response_prepare.append(self.guard.headers)
         app.router.add_get("/", self._index)
         app.router.add_get("/login", self.auth.login_page)
         app.router.add_post("/login", self.auth.login)
@@ -95,8 +97,6 @@ class WebConsole:
 
     async def _logout(self, request: web.Request) -> web.Response:
         """POST /logout: end the session, close its websockets, back to the login page."""
-        if not same_origin(request):
-            raise web.HTTPForbidden(text="logouts are only accepted from the console's own page\n")
         sid = self.auth.logout(request)
         for ws, owner in list(self._owners.items()):
             if sid is not None and owner == sid:
@@ -109,9 +109,7 @@ class WebConsole:
         return web.FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-store"})
 
     async def _stop_http(self, request: web.Request) -> web.Response:
-        """POST /stop: the page's fallback when its websocket is down (same origin only)."""
-        if not same_origin(request):
-            raise web.HTTPForbidden(text="stop requests are only accepted from the console's own page\n")
+        """POST /stop: the page's fallback when its websocket is down (same origin only: the guard)."""
         await self._run(self.client.stop, "operator pressed STOP in the web console (HTTP)")
         self.broadcast({"type": "stopped", "by": "operator"})
         return web.Response(text="stop sent\n")
@@ -171,10 +169,7 @@ class WebConsole:
         return out + [event_of("status", (n, h)) for n, h in list(L.statuses.items())]
 
     # -- browser -> bus ------------------------------------------------------------------------
-    async def _ws(self, request: web.Request) -> web.WebSocketResponse:
-        if not same_origin(request):
-            raise web.HTTPForbidden(text="the console websocket only accepts pages it served itself (Origin "
-                                         f"{request.headers.get('Origin')} is not {request.host})\n")
+    async def _ws(self, request: web.Request) -> web.WebSocketResponse:  # Host and Origin: the guard
         ws = web.WebSocketResponse(heartbeat=5.0, max_msg_size=4 * 1024 * 1024)
         await ws.prepare(request)
         self.sockets.add(ws)

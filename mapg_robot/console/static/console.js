@@ -332,9 +332,6 @@ window.addEventListener("resize", draw);
 
 // ---------------------------------------------------------------- push-to-talk: 16 kHz mono int16 PCM
 const MIC = { ctx: null, stream: null, node: null, src: null, on: false, carry: 0, acc: 0, n: 0 };
-const WORKLET = `class Tap extends AudioWorkletProcessor { process(inputs) {
-  if (inputs[0] && inputs[0][0]) this.port.postMessage(inputs[0][0].slice(0)); return true; } }
-registerProcessor("mapg-tap", Tap);`;
 
 function resampleTo16k(x, rate) {
   // box-filter decimation: average the input samples falling into each 1/16000 s output bin
@@ -358,7 +355,7 @@ async function micStart() {
       MIC.ctx = new AudioContext();
       MIC.src = MIC.ctx.createMediaStreamSource(MIC.stream);
       if (MIC.ctx.audioWorklet) {
-        await MIC.ctx.audioWorklet.addModule(URL.createObjectURL(new Blob([WORKLET], { type: "application/javascript" })));
+        await MIC.ctx.audioWorklet.addModule("/static/tap-worklet.js");  // a file: the CSP allows no blob: script
         MIC.node = new AudioWorkletNode(MIC.ctx, "mapg-tap");
         MIC.node.port.onmessage = (m) => onAudio(m.data);
       } else {
