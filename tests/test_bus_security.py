@@ -235,6 +235,29 @@ def test_user_password_on_top_of_mtls(site, tmp_path):
             client(site, ep, "control")  # the right certificate, no password
 
 
+def test_a_custom_acl_by_interface_is_written_out_as_is():
+    """bus.security.acl without the profile: plain tcp on loopback, subject = interface lo, chatter only."""
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    acl = {"enabled": True, "default_permission": "deny",
+           "rules": [{"id": "chatter", "messages": ["put", "declare_subscriber", "liveliness_token"],
+                      "key_exprs": ["*/chatter/**", "@ros2_lv/**"], "permission": "allow"}],
+           "subjects": [{"id": "local", "interfaces": ["lo"]}],
+           "policies": [{"rules": ["chatter"], "subjects": ["local"]}]}
+    with Bus(BusConfig(domain_id=30, listen=[ep], security={"acl": acl})) as listener, \
+            Bus(BusConfig(domain_id=30, connect=[ep])) as talker:
+        chatter, cmd_vel = Inbox(), Inbox()
+        listener.subscribe("/chatter", "std_msgs/msg/String", chatter)
+        listener.subscribe("/cmd_vel", TWIST, cmd_vel)
+        pub, twist_pub = talker.publisher("/chatter", "std_msgs/msg/String"), talker.publisher("/cmd_vel", TWIST)
+
+        def tick():
+            twist_pub.publish(twist(9.99))
+            pub.publish(String(data="hi"))
+
+        assert poll(lambda: len(chatter.snapshot()) >= 10, tick=tick)
+        assert not cmd_vel.snapshot()
+
+
 def test_secure_profile_config_rules_and_no_secret_in_dumps(site, tmp_path):
     with pytest.raises(ValueError, match="needs tls.root_ca_certificate"):
         BusConfig(security={"profile": "secure"})

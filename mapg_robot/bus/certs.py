@@ -132,8 +132,10 @@ def generate_site(directory: str | Path, roles: list[str] | tuple[str, ...] = DE
     if not roles:
         raise MapgError("give at least one role to issue a certificate for (e.g. robot, control, node, console)")
     for role in roles:
-        if not role.replace("_", "").replace("-", "").isalnum() or role == CA_NAME:
-            raise MapgError(f"the role '{role}' is not a plain name (letters, digits, '-' and '_'; not '{CA_NAME}')")
+        if role == CA_NAME:
+            raise MapgError(f"the role '{CA_NAME}' would overwrite the CA's files: call it something else")
+        if not role.replace("_", "").replace("-", "").isascii() or not role.replace("_", "").replace("-", "").isalnum():
+            raise MapgError(f"the role '{role}' is not a plain name (letters, digits, '-' and '_')")
     if d.exists() and not d.is_dir():
         raise MapgError(f"{d} exists and is not a directory")
     existing = [p.name for p in (d / f"{CA_NAME}.pem", d / f"{CA_NAME}.key", d / "usrpwd.txt") if p.exists()]
@@ -141,11 +143,14 @@ def generate_site(directory: str | Path, roles: list[str] | tuple[str, ...] = DE
         raise MapgError(f"{d} already holds a site ({', '.join(existing)}): pass --overwrite to replace it, "
                         "which invalidates every certificate issued from it")
     alt = list(dict.fromkeys([*DEFAULT_HOSTS, *hosts]))
+    from mapg_robot.config.bus import check_robot_host
+
     for h in hosts:
         try:
-            _san([h])
-        except ValueError as exc:
-            raise MapgError(f"the host '{h}' is not a DNS name or an IP address: {exc}") from None
+            check_robot_host(h)
+        except ValueError:
+            raise MapgError(f"the host '{h}' is not a host name or an IP address (e.g. ai-worker.local or "
+                            "192.168.1.10)") from None
     try:
         d.mkdir(parents=True, exist_ok=True)
         ca_key, ca_cert = make_ca(days=max(days, 3650))

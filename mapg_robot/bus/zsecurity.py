@@ -85,6 +85,11 @@ def accepts_connections(config: BusConfig) -> bool:
     return config.mode == "router" or bool(config.listen)
 
 
+def _abs(path: Path) -> str:
+    """An absolute path: the rendered config may be loaded from another directory (rmw_zenohd)."""
+    return str(Path(path).expanduser().absolute())
+
+
 def _readable(path: Path, what: str) -> bytes:
     try:
         return Path(path).expanduser().read_bytes()
@@ -125,9 +130,9 @@ def security_settings(config: BusConfig, secrets: bool = True) -> list[tuple[str
         t: dict[str, Any] = {"enable_mtls": tls.enable_mtls, "verify_name_on_connect": tls.verify_name_on_connect}
         if tls.root_ca_certificate is not None:
             _readable(tls.root_ca_certificate, "CA certificate (bus.security.tls.root_ca_certificate)")
-            t["root_ca_certificate"] = str(Path(tls.root_ca_certificate).expanduser())
+            t["root_ca_certificate"] = _abs(tls.root_ca_certificate)
         if tls.certificate is not None and tls.private_key is not None:
-            cert, key = (str(Path(p).expanduser()) for p in (tls.certificate, tls.private_key))
+            cert, key = _abs(tls.certificate), _abs(tls.private_key)
             if tls.check_files:
                 from mapg_robot.bus.certs import check_certificate
 
@@ -139,13 +144,15 @@ def security_settings(config: BusConfig, secrets: bool = True) -> list[tuple[str
         out.append(("transport/auth/usrpwd/password", read_password(auth.password_file) if secrets else SECRET))
     if auth.dictionary_file is not None:
         check_dictionary(auth.dictionary_file)
-        out.append(("transport/auth/usrpwd/dictionary_file", str(Path(auth.dictionary_file).expanduser())))
+        out.append(("transport/auth/usrpwd/dictionary_file", _abs(auth.dictionary_file)))
     acl = sec.acl
     if sec.profile == "secure" and not acl.rules:
         if accepts_connections(config):
             out.append(("access_control", secure_acl(sec, use_usernames=auth.dictionary_file is not None)))
     elif acl.enabled or acl.rules:
-        out.append(("access_control", acl.model_dump(mode="json", exclude_none=True)))
+        doc = acl.model_dump(mode="json", exclude_none=True)
+        doc["subjects"] = [{k: v for k, v in subj.items() if v != []} for subj in doc["subjects"]]  # Zenoh refuses []
+        out.append(("access_control", doc))
     if sec.profile == "secure":
         out.append(("transport/link/protocols", list(TLS_PROTOCOLS)))
     return out

@@ -119,6 +119,13 @@ class AclSubject(_Strict):
     interfaces: list[str] = Field(default_factory=list, description="Network interfaces, e.g. lo or eth0")
     link_protocols: list[LinkProtocol] = Field(default_factory=list)
 
+    @model_validator(mode="after")
+    def _something(self) -> AclSubject:
+        if not (self.cert_common_names or self.usernames or self.interfaces or self.link_protocols):
+            raise ValueError(f"bus.security.acl subject {self.id!r} names no cert_common_names, usernames, "
+                             "interfaces or link_protocols")
+        return self
+
 
 class AclPolicy(_Strict):
     """Zenoh `access_control.policies[]`: rules applied to subjects."""
