@@ -8,12 +8,13 @@ from typing import Annotated, Optional
 
 import typer
 
-from mapg_robot.cli import bench_grounding_cmd, bench_phrasing_cmd
-from mapg_robot.cli.common import console
+from mapg_robot.cli import bench_fuzz_cmd, bench_grounding_cmd, bench_phrasing_cmd
+from mapg_robot.cli.common import console, load
 
 app = typer.Typer(help="Benchmarks that print the README's numbers.", no_args_is_help=True)
 app.command("grounding")(bench_grounding_cmd.grounding)
 app.command("phrasing")(bench_phrasing_cmd.phrasing)
+app.command("fuzz")(bench_fuzz_cmd.fuzz)
 
 ReportOpt = Annotated[Optional[Path], typer.Option("--report", help="Also write the numbers as JSON here.")]
 
@@ -170,7 +171,15 @@ def motion(
     from mapg_robot.bench.motion_diag import cause, miss_table
     from mapg_robot.cli.common import load
 
+    rows_path = None if report is None else report.with_suffix(".rows.jsonl")  # each row as it comes (long runs)
+    if rows_path is not None:
+        rows_path.parent.mkdir(parents=True, exist_ok=True)
+        rows_path.write_text("")
+
     def on_run(r: dict) -> None:
+        if rows_path is not None:
+            with rows_path.open("a") as fh:
+                fh.write(json.dumps(r, default=str) + "\n")
         ok = "[green]ok[/]" if r["success"] else f"[red]fail[/] ({cause(r)})"
         console.print(f"{ok} run {r.get('run', 0)} {r['id']}: {r['text']!r} -> {r['status']}, GT error "
                       f"{r.get('error_gt_m', float('nan')):.2f} m, {r.get('collisions', 0)} collisions", highlight=False)
@@ -275,6 +284,8 @@ def slam(
     from mapg_robot.bench.slam import DEFAULT_LOGS, run_bench, table_rows
     from mapg_robot.errors import MapgError
 
+    if config is not None:
+        load(config)  # a bad config is one sentence now, not one per log after converting them all
     names = [n.strip() for n in only.split(",") if n.strip()] if only else None
 
     def on_start(i: int, n: int, src) -> None:  # noqa: ANN001 - LogSource

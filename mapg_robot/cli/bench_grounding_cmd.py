@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Annotated, Any, Optional
 
 import typer
+from rich.markup import escape
 
 from mapg_robot.cli.common import ConfigOpt, console
 
@@ -99,7 +100,7 @@ def print_report(report: dict) -> None:
     for cat, causes in report["failures"].items():
         console.print(f"[bold]{cat}[/] failures: " + "; ".join(f"{c['count']}/{c['of']} {c['cause']} "
                                                                  f"(e.g. \"{c['examples'][0]['text']}\")" for c in causes[:3]),
-                      highlight=False, soft_wrap=True)
+                      highlight=False, soft_wrap=True, markup=True)
     for k, h in (report.get("hydra") or {}).items():
         what = "anchors the only one of their coarse label" if k == "coarse_unique" else "anchors sharing a coarse label"
         rate = "-" if h["success_rate"] is None else f"{h['success_rate']:.2f}"
@@ -111,7 +112,7 @@ def print_report(report: dict) -> None:
         console.print(f"failures by cause ({sum(counts.values())}): " + "; ".join(f"{n} {c}" for c, n in counts.items()),
                       highlight=False, soft_wrap=True)
     for n in report["meta"]["notes"]:
-        console.print(f"[yellow]note:[/] {n}", highlight=False, soft_wrap=True)
+        console.print(f"[yellow]note:[/] {escape(str(n))}", highlight=False, soft_wrap=True, markup=True)
     console.print(conv, highlight=False, soft_wrap=True)
 
 

@@ -44,11 +44,11 @@ def phrasing(
             t.add_row(k, str(r["n"]), f(r["exact"]), f(r["error_rate"]), r["no_place_refused"], f(r["attribute_f1"]))
         console.print(t)
     for fl in res["failures"][:failures]:
-        console.print(f"[bold]{fl['id']}[/] {escape(fl['text'])}", highlight=False)
+        console.print(f"[bold]{fl['id']}[/] {escape(fl['text'])}", highlight=False, markup=True)
         for d in fl["diff"]:
             console.print(f"    {escape(d)}", highlight=False)
         if fl["error"]:
-            console.print(f"    [red]{escape(fl['error'])}[/]", highlight=False)
+            console.print(f"    [red]{escape(fl['error'])}[/]", highlight=False, markup=True)
     if report is not None:
         report.parent.mkdir(parents=True, exist_ok=True)
         report.write_text(json.dumps(res, indent=2))

@@ -11,8 +11,10 @@ import typer
 from rich.console import Console
 
 # Piped output (CI logs, `| less`) gets a wide fixed width so tables keep whole topic names.
-console = Console(width=None if sys.stdout.isatty() else 160)
-err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
+# emoji=False: a ':x:' in a path or a passwd line is text, not an emoji code. Markup is used where a call
+# asks for it with markup=True (user text inside it goes through rich.markup.escape).
+console = Console(width=None if sys.stdout.isatty() else 160, emoji=False)
+err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160, emoji=False)
 
 ConfigOpt = Annotated[
     Optional[Path],

@@ -16,11 +16,11 @@ def print_summary(summary, what: str) -> None:  # noqa: ANN001 - ConvertSummary,
     from rich.markup import escape
     from rich.table import Table
 
-    console.print(f"[bold]Input:[/]      {escape(str(summary.source))} ({what}, {summary.bytes_in / 1e6:.2f} MB)")
-    console.print(f"[bold]Output:[/]     {escape(str(summary.output))} ({summary.bytes_out / 1e6:.2f} MB)")
+    console.print(f"[bold]Input:[/]      {escape(str(summary.source))} ({what}, {summary.bytes_in / 1e6:.2f} MB)", markup=True)
+    console.print(f"[bold]Output:[/]     {escape(str(summary.output))} ({summary.bytes_out / 1e6:.2f} MB)", markup=True)
     console.print(f"[bold]Span:[/]       {fmt_time(summary.start_ns)} .. {fmt_time(summary.end_ns)} "
-                  f"({summary.duration_s:.1f} s)")
-    console.print(f"[bold]Messages:[/]   {summary.messages} in {summary.wall_s:.2f} s")
+                  f"({summary.duration_s:.1f} s)", markup=True)
+    console.print(f"[bold]Messages:[/]   {summary.messages} in {summary.wall_s:.2f} s", markup=True)
     table = Table(title="Converted topics")
     carmen = summary.kind == "carmen"  # bags are copied in their own (sorted) order: nothing to re-order
     cols = [("Topic", "left"), ("Type", "left"), ("Count", "right")]
@@ -39,15 +39,15 @@ def print_summary(summary, what: str) -> None:  # noqa: ANN001 - ConvertSummary,
         lines = summary.skipped_lines[reason]
         more = summary.skipped_line_counts[reason] - len(lines)
         console.print(f"[yellow]skipped {summary.skipped_line_counts[reason]} lines[/] {escape(reason)}: line "
-                      + ", ".join(map(str, lines)) + (f" and {more} more" if more > 0 else ""), highlight=False)
+                      + ", ".join(map(str, lines)) + (f" and {more} more" if more > 0 else ""), highlight=False, markup=True)
     if summary.ignored_records:
         ignored = ", ".join(f"{k} ({v})" for k, v in sorted(summary.ignored_records.items()))
         console.print(f"ignored record types: {escape(ignored)}", highlight=False)
     for msgtype in sorted(summary.skipped_types):
         console.print(f"[yellow]skipped {summary.skipped_types[msgtype]} messages[/] of {msgtype}: "
-                      f"{escape(summary.skipped_type_reasons[msgtype])}", highlight=False)
+                      f"{escape(summary.skipped_type_reasons[msgtype])}", highlight=False, markup=True)
     for note in summary.notes:
-        console.print(f"[dim]note:[/] {escape(note)}", highlight=False)
+        console.print(f"[dim]note:[/] {escape(note)}", highlight=False, markup=True)
 
 
 def convert(

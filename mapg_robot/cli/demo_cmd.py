@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 
 from mapg_robot.cli.common import console
 
@@ -67,7 +68,7 @@ def demo(
     t0 = time.monotonic()
     console.print(f"replaying [bold]{log}[/] ({summary.message_count} messages, {summary.duration_s:.1f} s, "
                   f"{len(expected)} topics) at x{rate:g} over Zenoh {endpoint}, domain {domain}, into the mapping, "
-                  "grounding, planner and control nodes")
+                  "grounding, planner and control nodes", markup=True)
     rig = LiveRig(cfg, endpoint)
     try:
         mon = BusMonitor()
@@ -81,7 +82,7 @@ def demo(
         _check_delivery(expected, tallies, cfg.robot.topics.tf)
         mapping = rig.runtime.nodes["mapping"].status().values
         console.print(f"map: {mapping.get('keyframes')} keyframes, {mapping.get('objects')} objects, "
-                      f"{mapping.get('rooms')} rooms; sending [bold]{command!r}[/] on {cfg.grounding_node.command_topic}")
+                      f"{mapping.get('rooms')} rooms; sending [bold]{escape(repr(command))}[/] on {cfg.grounding_node.command_topic}", markup=True)
         res = rig.send(command, "demo-1")
         outcome = _describe(res)
         if res.trajectory is None:
@@ -93,10 +94,10 @@ def demo(
     console.print(outcome, highlight=False)
     console.print(f"trajectory: limits at 100 Hz {'[green]kept[/]' if not violations else '[red]broken: ' + ', '.join(violations) + '[/]'}; "
                   f"smallest clearance on /map {clearance:.2f} m (footprint {cfg.robot.base.footprint_radius:.2f} m)")
-    console.print(f"picture (map, goal density, path, trajectory) written to [bold]{picture.resolve()}[/]")
+    console.print(f"picture (map, goal density, path, trajectory) written to [bold]{escape(str(picture.resolve()))}[/]", markup=True)
     if violations or clearance < cfg.robot.base.footprint_radius:
         raise MapgError("the trajectory breaks a robot limit or comes closer to the mapped walls than the footprint")
-    console.print(f"[green]ok:[/] log -> map -> '{command}' -> trajectory over Zenoh in {time.monotonic() - t0:.0f} s")
+    console.print(f"[green]ok:[/] log -> map -> '{escape(command)}' -> trajectory over Zenoh in {time.monotonic() - t0:.0f} s", markup=True)
 
 
 def _check_delivery(expected: dict[str, int], got: dict, runtime_topic: str) -> None:

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.markup import escape
 
 from mapg_robot.cli.common import console, err_console
 
@@ -38,6 +39,6 @@ def foxglove(
 
     res = export_map_folder(map_dir, out)
     for note in res.notes:
-        err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
+        err_console.print(f"[yellow]note:[/] {escape(str(note))}", highlight=False, soft_wrap=True, markup=True)
     topics = ", ".join(f"{t} x{n}" for t, n in res.messages.items())
     console.print(f"wrote {res.path}: {res.entities} scene entities; {topics}", highlight=False, soft_wrap=True)

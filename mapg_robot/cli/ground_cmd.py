@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Optional
 
 import typer
+from rich.markup import escape
 
 from mapg_robot.cli.common import ConfigOpt, console, err_console
 from mapg_robot.errors import MapgError
@@ -47,14 +48,13 @@ def _error_json(text: str, msg: str) -> dict:
 
 
 def _summary(res: "GroundingResult", src_line: str) -> None:
-    from rich.markup import escape
 
     from mapg_robot.cli.parse_cmd import _referent
 
     led = res.ledger.sections
     parse = led.get("parse", {})
     console.print(f"[bold]{escape(res.query)}[/]  ({res.type.replace('_', '-')}, parser: {parse.get('backend')})",
-                  highlight=False)
+                  highlight=False, markup=True)
     console.print(f"map: {escape(src_line)}", highlight=False)
     spatial = {c["index"]: c for c in (led.get("spatial") or {}).get("clauses", [])}
     for i, c in enumerate(res.clauses):
@@ -76,7 +76,7 @@ def _summary(res: "GroundingResult", src_line: str) -> None:
                       + (f"; others: {alts}" if alts else ""), highlight=False)
     g, n = res.goal_xyz, res.nav_pose
     if res.status != "grounded":
-        console.print(f"[bold yellow]? {escape(res.clarification or '')}[/]", highlight=False)
+        console.print(f"[bold yellow]? {escape(res.clarification or '')}[/]", highlight=False, markup=True)
         if g is not None:
             console.print(f"  goal: ({g[0]:.2f}, {g[1]:.2f}, {g[2]:.2f}) m in map", highlight=False)
         from mapg_robot.grounding.options import option_words
@@ -86,12 +86,12 @@ def _summary(res: "GroundingResult", src_line: str) -> None:
         return
     console.print(f"  goal: ({g[0]:.2f}, {g[1]:.2f}, {g[2]:.2f}) m in map", highlight=False)
     if n is None and res.nav_reason:
-        console.print(f"  [yellow]no nav pose:[/] {escape(res.nav_reason)}", highlight=False)
+        console.print(f"  [yellow]no nav pose:[/] {escape(res.nav_reason)}", highlight=False, markup=True)
     nav = res.nav
     if n is not None and nav is not None:
         state = "reachable" if nav.reachable else "NOT reachable"
         console.print(f"  [bold green]go to[/] x={n[0]:.2f} y={n[1]:.2f} facing {math.degrees(n[2]):.0f}° "
-                      f"({state}, {nav.distance_to_goal:.2f} m from the goal)", highlight=False)
+                      f"({state}, {nav.distance_to_goal:.2f} m from the goal)", highlight=False, markup=True)
     if res.selected_objects:
         console.print("  answer: " + ", ".join(f"{k}. {o.id} ({o.label}) {o.score:.2f}"
                                                for k, o in enumerate(res.selected_objects, 1)), highlight=False)
@@ -100,7 +100,7 @@ def _summary(res: "GroundingResult", src_line: str) -> None:
     for r in res.ledger.retries:
         console.print(f"  retry {r.kind}: {escape(r.reason)} -> {escape(r.outcome)}", highlight=False)
     for w in res.warnings:
-        console.print(f"  [yellow]warning:[/] {escape(w)}", highlight=False)
+        console.print(f"  [yellow]warning:[/] {escape(w)}", highlight=False, markup=True)
     t = res.ledger.timings_ms
     console.print("  timings: " + ", ".join(f"{k} {v:.1f} ms" for k, v in t.items()), highlight=False)
 
@@ -133,7 +133,7 @@ def ground(
     except MapgError as exc:
         if json_out:
             typer.echo(json.dumps(_error_json(text or "", str(exc)), ensure_ascii=False))
-        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True, markup=True)
         raise typer.Exit(1) from None
     if code:
         raise typer.Exit(code)

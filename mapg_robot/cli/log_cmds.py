@@ -36,12 +36,12 @@ def info(log: LogArg) -> None:
 
     s = summarize(log)
     console.print(Text.assemble(("Files:", "bold"), f"      {s.path}"))
-    console.print(f"[bold]Bag size:[/]   {s.size_bytes / 1e6:.2f} MB")
-    console.print("[bold]Storage id:[/] mcap (profile ros2, cdr)")
-    console.print(f"[bold]Duration:[/]   {s.duration_s:.3f} s")
-    console.print(f"[bold]Start:[/]      {fmt_time(s.start_ns)}")
-    console.print(f"[bold]End:[/]        {fmt_time(s.end_ns)}")
-    console.print(f"[bold]Messages:[/]   {s.message_count}")
+    console.print(f"[bold]Bag size:[/]   {s.size_bytes / 1e6:.2f} MB", markup=True)
+    console.print("[bold]Storage id:[/] mcap (profile ros2, cdr)", markup=True)
+    console.print(f"[bold]Duration:[/]   {s.duration_s:.3f} s", markup=True)
+    console.print(f"[bold]Start:[/]      {fmt_time(s.start_ns)}", markup=True)
+    console.print(f"[bold]End:[/]        {fmt_time(s.end_ns)}", markup=True)
+    console.print(f"[bold]Messages:[/]   {s.message_count}", markup=True)
     lost = s.truncated.lost if s.truncated is not None else {}
     table = Table(title="Topic information" + (" (salvaged)" if s.truncated is not None else ""))
     cols = [("Topic", "left"), ("Type", "left"), ("Count", "right"), ("Rate (Hz)", "right"), ("MB", "right")]

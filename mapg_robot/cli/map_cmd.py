@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.markup import escape
 
 from mapg_robot.cli.common import ConfigOpt, console, err_console, load
 
@@ -140,7 +141,7 @@ def map_log(
                 summary["objects_eval"] = q.summary()
                 summary["object_precision"], summary["object_recall"] = q.precision, q.recall
             except MapgError as exc:  # the map is still good: say why objects are not scored
-                err_console.print(f"[yellow]warning:[/] objects not evaluated: {exc}")
+                err_console.print(f"[yellow]warning:[/] objects not evaluated: {escape(str(exc))}", markup=True)
     path = write_map(out, mapper, cfg, summary)
     table = Table(title=f"map written to {path}")
     for k in ("log_duration_s", "wall_s", "real_time_factor", "keyframes", "objects", "rooms",

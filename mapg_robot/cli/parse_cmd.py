@@ -89,7 +89,7 @@ def parse(
     extra = f"   target: {_referent(res.target)}" if res.target else ""
     extra += f"   theme: {_referent(res.theme)}" if res.theme else ""
     console.print(f"[bold]{escape(q.query)}[/]\ntype: {q.type}   backend: {escape(backend)}{escape(extra)}",
-                  highlight=False)
+                  highlight=False, markup=True)
     table = Table()
     for c in ("#", "predicate", "anchor", "anchor2", "distance (m)", "frame", "hedged"):
         table.add_column(c, justify="right" if c in ("#", "distance (m)") else "left")

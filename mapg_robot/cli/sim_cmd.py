@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.markup import escape
 
 from mapg_robot.cli.common import ConfigOpt, console, load
 
@@ -74,10 +75,10 @@ def sim(
         table.add_row(topic, str(n))
     console.print(table)
     console.print(f"[bold]Messages:[/]  {res.messages}   [bold]Size:[/] {res.size_bytes / 1e6:.2f} MB   "
-                  f"[bold]Duration:[/] {res.duration_s:.1f} s (simulated in {wall:.1f} s)")
+                  f"[bold]Duration:[/] {res.duration_s:.1f} s (simulated in {wall:.1f} s)", markup=True)
     console.print(f"[bold]World:[/]     {res.rooms} rooms, {res.objects} objects, route {res.route_length_m:.1f} m, "
-                  f"odometry drift {res.odom_drift_m:.2f} m")
-    console.print(f"[bold]Ground truth:[/] {res.gt_path}  (occupancy {res.pgm_path.name})")
+                  f"odometry drift {res.odom_drift_m:.2f} m", markup=True)
+    console.print(f"[bold]Ground truth:[/] {escape(str(res.gt_path))}  (occupancy {escape(res.pgm_path.name)})", markup=True)
 
 
 def _sim_config(base, seed: int | None, profile: str | None, duration: float | None, live: dict | None = None):
@@ -131,7 +132,7 @@ def _live(seed: int | None, profile: str | None, duration: float | None, start_p
             sim = LiveSim(cfg, app.robot, bus)
             console.print(f"[bold]live sim[/] seed {cfg.seed}, {cfg.profile} profile, rate {cfg.live.rate:g}, start "
                           f"({sim.start_pose[0]:.2f}, {sim.start_pose[1]:.2f}, {sim.start_pose[2]:.2f}), Twist on "
-                          f"{app.robot.base.cmd_vel_topic}, domain {app.bus.domain_id}; ground truth {sim.gt_paths[0]}")
+                          f"{app.robot.base.cmd_vel_topic}, domain {app.bus.domain_id}; ground truth {escape(str(sim.gt_paths[0]))}", markup=True)
             with Live(_status_line(sim.status()), console=console, refresh_per_second=4, transient=True) as view:
                 try:
                     final = sim.run(cfg.duration_s, stop.is_set, lambda st: view.update(_status_line(st)))
@@ -143,9 +144,9 @@ def _live(seed: int | None, profile: str | None, duration: float | None, start_p
             signal.signal(signal.SIGTERM, previous)
     console.print(_status_line(final))
     console.print(f"[bold]CPU:[/] {100 * final.cpu_fraction:.0f}% of one core over {final.wall_s:.1f} s wall; "
-                  f"dropped sensor samples {final.dropped}; messages {sum(final.published.values())}")
+                  f"dropped sensor samples {final.dropped}; messages {sum(final.published.values())}", markup=True)
     lat = ", ".join(f"{k} {v['mean_ms']:.0f}/{v['max_ms']:.0f}" for k, v in sorted(final.latency.items()))
-    console.print(f"[bold]Stamp -> publish[/] (sim ms, mean/max; a scan waits for its revolution): {lat}")
+    console.print(f"[bold]Stamp -> publish[/] (sim ms, mean/max; a scan waits for its revolution): {lat}", markup=True)
 
 
 def _status_line(st) -> str:
