@@ -20,6 +20,7 @@ import pytest
 import zenoh
 
 from mapg_robot.bus import Bus, certs
+from mapg_robot.bus.presence import declare_presence
 from mapg_robot.bus.zconfig import zenoh_settings
 from mapg_robot.config.app import load_config
 from mapg_robot.config.bus import BusConfig
@@ -151,6 +152,16 @@ def test_commands_only_from_consoles_and_latched_topics_and_liveliness_pass(site
             return any(r.ok is not None and str(r.ok.key_expr).endswith("/console") for r in replies)
 
         assert poll(console_token_seen)
+        # a console's presence token passes, one posing as the planner does not
+        fake, own = declare_presence(con, "planner"), declare_presence(con, "console")
+
+        def presence() -> set[str]:
+            replies = ctl.session.liveliness().get("mapg/nodes/**", timeout=2.0)
+            return {str(r.ok.key_expr).split("/")[-2] for r in replies if r.ok is not None}
+
+        assert poll(lambda: "console" in presence())
+        assert "planner" not in presence()
+        fake.close(), own.close()
 
 
 def test_an_unauthenticated_peer_can_do_nothing(site, router):

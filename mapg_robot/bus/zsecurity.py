@@ -26,7 +26,10 @@ TLS_PROTOCOLS = ("tls", "quic")
 #: Key expressions covering everything: '**' does not match verbatim chunks ('@...'), which rmw_zenoh
 #: liveliness tokens (@ros2_lv) and zenoh-ext's advanced publishers (<key>/@adv/...) use.
 EVERYTHING = ["**", "@ros2_lv/**", "**/@adv/**"]
-_READ_MESSAGES = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "liveliness_token", "query"]
+_READ_MESSAGES = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"]
+#: A console's liveliness tokens: rmw_zenoh's graph and its own presence (bus/presence.py), so it cannot
+#: pose as a pipeline node whose presence the control node watches.
+CONSOLE_TOKENS = ["@ros2_lv/**", "mapg/nodes/*/*/console/*"]
 
 
 def _topic_keys(topics: list[str]) -> list[str]:
@@ -49,6 +52,7 @@ def secure_acl(sec: BusSecurity, use_usernames: bool) -> dict[str, Any]:
         _rule("console_read", _READ_MESSAGES, ingress, "allow", EVERYTHING),
         _rule("console_receive", ALL_MESSAGES, egress, "allow", EVERYTHING),
         _rule("console_put", ["put"], ingress, "allow", console_puts),
+        _rule("console_tokens", ["liveliness_token"], ingress, "allow", CONSOLE_TOKENS),
         _rule("no_cmd_vel_put", ["put", "delete"], ingress, "deny", cmd_vel),
         _rule("no_cmd_vel_read", ["put", "declare_subscriber"], both, "deny", cmd_vel),
         _rule("no_command_put", ["put", "delete"], ingress, "deny", commands),
@@ -69,7 +73,7 @@ def secure_acl(sec: BusSecurity, use_usernames: bool) -> dict[str, Any]:
 
     policies = [
         {"id": "trusted", "rules": ["everything"], "subjects": ids("robot", "control", "nodes")},
-        {"id": "consoles", "rules": ["console_read", "console_receive", "console_put", "no_serving"],
+        {"id": "consoles", "rules": ["console_read", "console_receive", "console_put", "console_tokens", "no_serving"],
          "subjects": ids("consoles")},
         {"id": "only_control_drives", "rules": ["no_cmd_vel_put", "no_cmd_vel_read"], "subjects": ids("nodes", "consoles")},
         {"id": "only_consoles_command", "rules": ["no_command_put", "no_command_query"], "subjects": ids("control", "nodes")},
