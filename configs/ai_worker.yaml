@@ -33,6 +33,7 @@ robot:
     depth_encoding: 32FC1
 # The robot's rmw_zenoh router (rmw_zenohd listens on tcp/[::]:7447), given once on the command line:
 #   mapg run -c configs/ai_worker.yaml --robot 192.168.1.10      (or MAPG_ROBOT=192.168.1.10)
+# For TLS, passwords and the role ACL see configs/secure_site.yaml (README "Bus security").
 # Client mode: everything goes through that router. Its stock config has multicast scouting off and
 # does not broker between peers (peers_failover_brokering: false), and the robot's nodes listen on
 # localhost only, so a peer on another machine would find nobody; a client is routed by the router.
@@ -43,7 +44,7 @@ bus:
   robot_port: 7447
   listen: []
   connect: []
-  multicast_scouting: false
+  multicast_scouting: false  # the default: true discovers peers by UDP multicast (anyone on the LAN may answer)
   transient_local_topics: [/tf_static, /map]   # latched: late joiners get the last one
 # Between the follower and /cmd_vel, independent of the map: stop / slow-down / approach zones filled by
 # /scan_left, /scan_right and the head depth camera (defaults: mapg_robot/config/collision.py).
