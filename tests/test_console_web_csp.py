@@ -146,10 +146,11 @@ def test_console_works_under_its_csp_and_an_attacker_page_cannot_drive_it(loopba
                 attacker.goto(f"http://127.0.0.1:{evil_port}/")
                 wait_js(attacker, "done.length >= 2", 15)
                 done = attacker.evaluate("done")
-                print("the attacker page:", done, "| its frame:", [f.url for f in attacker.frames[1:]])
+                print("the attacker page:", done)
                 assert "ws open" not in done and "ws closed" in done, done
-                framed = attacker.frames[1] if len(attacker.frames) > 1 else None
-                assert framed is None or not framed.url.startswith(url) or framed.locator("#stop").count() == 0
+                # frame-ancestors 'none': Chromium shows its error page in the frame, not the console's STOP
+                _wait(lambda: len(attacker.frames) > 1 and attacker.frames[1].url.startswith("chrome-error:"), 10,
+                      "the framed console to be refused")
                 # DNS rebinding: evil.example resolves to 127.0.0.1, the console does not answer to it
                 resp = attacker.goto(f"http://evil.example:{port}/")
                 assert resp.status == 421 and "does not answer to Host" in attacker.inner_text("body")
