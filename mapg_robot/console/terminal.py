@@ -281,12 +281,12 @@ class TerminalConsole:
 
     def loop(self, history_path: Path | None = None) -> None:
         from prompt_toolkit import PromptSession
-        from prompt_toolkit.completion import WordCompleter
         from prompt_toolkit.history import FileHistory, InMemoryHistory
 
+        from mapg_robot.console.completion import LabelCompleter
+
         history = FileHistory(str(history_path)) if history_path else InMemoryHistory()
-        completer = WordCompleter(self.labels() + [":wav", ":labels", "stop", "quit"], sentence=True,
-                                  ignore_case=True)
+        completer = LabelCompleter(self.labels)  # anywhere in the line; asked again at every Tab
         session: PromptSession = PromptSession(history=history, completer=completer, input=self.input,
                                                output=self.output)
         self.out("mapg console: type a command (Tab completes object labels), 'stop', ':wav FILE', 'quit'")
