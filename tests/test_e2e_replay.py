@@ -184,9 +184,13 @@ def test_new_command_preempts_and_stop_sends_a_zero_twist_at_once(rig):
             done.wait(0.02)
 
     th = threading.Thread(target=poses, daemon=True)
+    t_feed = time.time_ns()
     th.start()
     try:
-        time.sleep(0.2)
+        readers = [rig.runtime.nodes[n].pose for n in ("planner", "control")]  # both have a pose of this feed
+        end = time.monotonic() + 10.0
+        while any(r.latest is None or r.latest.recv_ns < t_feed for r in readers) and time.monotonic() < end:
+            time.sleep(0.01)
         out = rig.send("go to the fridge")
         assert out.trajectory is not None, out.plan or out.result
         moving = rig.cmd_vel.wait_for(lambda t, m: t > out.sent_s and (abs(m.linear.x) + abs(m.linear.y)
@@ -207,7 +211,9 @@ def test_new_command_preempts_and_stop_sends_a_zero_twist_at_once(rig):
         zero = rig.cmd_vel.wait_for(lambda t, m: t > t_stop and m.linear.x == m.linear.y == m.angular.z == 0.0, 2.0)
         assert zero is not None, "no zero Twist after stop"
         print(f"stop -> zero Twist on /cmd_vel after {1e3 * (zero[0] - t_stop):.1f} ms")
-        time.sleep(0.3)
+        from tests.test_node_runtime import ticks_pass
+
+        ticks_pass(rig.runtime.nodes["control"])
         after = [m for t, m in rig.cmd_vel.items() if t > zero[0]]
         assert all(m.linear.x == m.linear.y == m.angular.z == 0.0 for m in after)  # and it stays stopped
         state = rig.inbox["state"].wait_for(lambda t, m: t > t_stop and json.loads(m.data)["status"] == "stopped", 2)

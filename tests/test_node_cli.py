@@ -19,8 +19,9 @@ def _env(endpoint: str, listen: bool) -> dict[str, str]:
     return {**os.environ, "MAPG_BUS__DOMAIN_ID": "30", "MAPG_BUS__MULTICAST_SCOUTING": "false",
             "MAPG_BUS__LISTEN": json.dumps([endpoint] if listen else []),
             "MAPG_BUS__CONNECT": json.dumps([] if listen else [endpoint]),
-            # a machine shared by parallel jobs misses ticks now and then; this test is about the process
-            "MAPG_CONTROL_NODE__DEADLINE_S": "1.0", "MAPG_CONTROL__STALE_AFTER_S": "1.0"}
+            # the probe's pose feed shares a loaded machine; this test is about the process. (`mapg run`
+            # runs the control node in its own process: a late tick is counted and re-timed, no headroom)
+            "MAPG_CONTROL__STALE_AFTER_S": "1.0"}
 
 
 def test_run_drives_the_base_and_sigterm_sends_zero_then_exits_0(loopback_endpoint):

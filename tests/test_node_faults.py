@@ -19,7 +19,7 @@ import time
 import pytest
 
 from tests.conftest import REPO, free_port, loopback_bus_config
-from tests.test_node_runtime import GT, PoseFeed, _moving, fixed_map_rig, running
+from tests.test_node_runtime import GT, PoseFeed, _moving, fixed_map_rig, running, ticks_pass
 
 
 def _bus(endpoint: str, listen: bool, domain: int = 41, name: str = "t"):
@@ -119,7 +119,7 @@ def test_a_dead_planner_worker_stops_the_base_and_the_others_keep_running(rig):
         assert st is not None and "node 'planner' went away" in st["reason"]
         zero = rig.cmd_vel.wait_for(lambda t, m: t > t_fault and not _moving(m), 2.0)
         assert zero is not None
-        time.sleep(0.3)
+        ticks_pass(control)
         assert not any(_moving(m) for t, m in rig.cmd_vel.items() if t > zero[0] + 0.05)
         assert planner.failure and "injected fault" in planner.failure
         assert control.status().level == 2 and "planner" in control.status().message
@@ -127,9 +127,8 @@ def test_a_dead_planner_worker_stops_the_base_and_the_others_keep_running(rig):
         assert not rt.wait(0.0)
         reply = json.loads(rig.probe.query(rig.cfg.grounding_node.command_key, "where is the bed?", timeout_s=5))
         assert reply["status"] == "grounded"
-        ticks = control.ticks
-        time.sleep(0.2)
-        assert control.ticks > ticks and rt.failures == [planner.failure]
+        ticks_pass(control, 5)
+        assert rt.failures == [planner.failure]
 
 
 def test_a_peer_lost_while_idle_sends_no_twist_and_refuses_trajectories(rig):
@@ -141,7 +140,7 @@ def test_a_peer_lost_while_idle_sends_no_twist_and_refuses_trajectories(rig):
         planner._withdraw_presence()  # as when its process ends: the token goes, nothing was moving
         st = _state(rig, t0, lambda d: d["peers_lost"] == ["planner"])
         assert st is not None and st["status"] != "cancelled"
-        time.sleep(0.3)
+        ticks_pass(control)
         assert not [m for t, m in rig.cmd_vel.items() if t > t0], "an idle base got Twist for a lost peer"
         assert control.status().level == 2 and "planner" in control.status().message
 
@@ -195,7 +194,7 @@ def test_killing_the_planner_process_mid_motion_stops_the_base():
             zero = rig.cmd_vel.wait_for(lambda t, m: t > t_kill and not _moving(m), 2.0)
             assert zero is not None
             print(f"\nplanner SIGKILLed -> zero Twist after {1e3 * (zero[0] - t_kill):.0f} ms")
-            time.sleep(0.3)
+            ticks_pass(rig.runtime.nodes["control"])
             assert not any(_moving(m) for t, m in rig.cmd_vel.items() if t > zero[0] + 0.05)
             reply = json.loads(rig.probe.query(cfg.grounding_node.command_key, "where is the bed?", timeout_s=5))
             assert reply["status"] == "grounded"

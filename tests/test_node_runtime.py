@@ -24,6 +24,7 @@ class PoseFeed:
     """The probe publishing /mapg/pose at 50 Hz, stamped now (a live localisation of a robot standing still)."""
 
     def __init__(self, rig, xyyaw=START):
+        self.rig = rig
         self.pub = rig.probe.publisher(rig.cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped")
         self.xyyaw, self.done = xyyaw, threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -37,8 +38,13 @@ class PoseFeed:
             self.done.wait(0.02)
 
     def __enter__(self):
+        t0 = time.time_ns()
         self.thread.start()
-        time.sleep(0.15)
+        # until every node of ours that reads the pose has one from this feed (an event, not a margin)
+        readers = [n.pose for n in self.rig.runtime.nodes.values() if hasattr(n, "pose")]
+        end = time.monotonic() + 10.0
+        while any(r.latest is None or r.latest.recv_ns < t0 for r in readers) and time.monotonic() < end:
+            time.sleep(0.01)
         return self
 
     def __exit__(self, *_):
@@ -90,6 +96,15 @@ def rig():
         yield rig
 
 
+def ticks_pass(control, n: int = 15, timeout_s: float = 10.0) -> None:
+    """Wait until the control node's loop has run `n` more ticks: a "nothing moves afterwards" check
+    then covers that many chances to send a Twist, however loaded the machine is."""
+    target, end = control.ticks + n, time.monotonic() + timeout_s
+    while control.ticks < target and time.monotonic() < end:
+        time.sleep(0.01)
+    assert control.ticks >= target, f"the control loop ran {control.ticks - target + n} of {n} ticks in {timeout_s} s"
+
+
 def _moving(m) -> bool:
     return abs(m.linear.x) + abs(m.linear.y) + abs(m.angular.z) > 1e-3
 
@@ -118,7 +133,7 @@ def test_command_to_motion_then_stale_localisation_stops_the_base(rig):
     assert stale is not None and "localisation" in json.loads(stale[1].data)["reason"]
     zero = rig.cmd_vel.wait_for(lambda t, m: t > t_lost and not _moving(m), 3.0)
     assert zero is not None
-    time.sleep(0.2)
+    ticks_pass(rig.runtime.nodes["control"])
     assert not any(_moving(m) for t, m in rig.cmd_vel.items() if t > zero[0])
 
 

@@ -22,7 +22,9 @@ class PlannerConfig(BaseModel):
     planner: Literal["rrtstar", "informed_rrtstar", "bitstar"] = Field(
         "rrtstar", description="OMPL planner: RRT*, Informed RRT* or BIT* (all asymptotically optimal)")
     time_budget_s: float = Field(0.12, gt=0, le=30, description="Planning time per goal once a solution exists "
-                                 "(the planner stops at this time or refine_s after its first solution)")
+                                 "(the planner stops at this time or refine_s after its first solution); "
+                                 "these times are CPU time of the planning thread, so a loaded machine does "
+                                 "not cut the search short (wall time capped at 20 x max_time_s)")
     refine_s: float = Field(0.03, ge=0, le=30, description="Optimisation time kept after the first solution")
     max_time_s: float = Field(0.5, gt=0, le=60, description="Without any solution at time_budget_s, keep "
                               "searching up to this long before the goal counts as unreachable")

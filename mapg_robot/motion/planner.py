@@ -56,6 +56,9 @@ from mapg_robot.scenegraph.geometry import wrap_angle
 _SQRT2 = math.sqrt(2.0)
 
 
+WALL_CAP = 20.0  # a search starved of CPU stops after this many times planner.max_time_s of wall time
+
+
 class PlanningError(MapgError):
     """No collision-free path: a start that cannot be freed, or no goal reachable (`tried` says why)."""
 
@@ -317,11 +320,15 @@ class Planner:
             planner.setRange(cfg.range_m)
         ss.setPlanner(planner)
         ss.setup()
-        t_begin = time.perf_counter()
+        # the budgets are CPU time of this thread: on a loaded machine (or with the GIL held by other
+        # threads) the search still gets its time; the wall clock only caps a starved search
+        t_begin, wall_end = time.thread_time(), time.perf_counter() + WALL_CAP * cfg.max_time_s
         first: list[float] = []
 
         def done() -> bool:
-            now = time.perf_counter() - t_begin
+            now = time.thread_time() - t_begin
+            if time.perf_counter() > wall_end:
+                return True
             if not first:  # RRT* posts its solution to pdef only at the end: ask the planner
                 if math.isfinite(planner.bestCost().value()):
                     first.append(now)

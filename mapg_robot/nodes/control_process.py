@@ -14,8 +14,9 @@ Zenoh network (`child_bus_config`: the runtime's connect endpoints plus the runt
 endpoints, listening itself on a free port of the same interfaces). It raises its priority
 (`raise_priority`: SCHED_FIFO `control_node.realtime_priority`, else nice `control_node.nice`,
 else none; what it got is logged and in the status), prints `ready <priority>` and serves until
-SIGINT / SIGTERM or until its stdin (a pipe from the parent) closes: the parent dying in any way,
-SIGKILL too, ends the child, so no orphan keeps driving. Closing sends the base its zero Twist.
+SIGTERM or until its stdin (a pipe from the parent) closes: the parent dying in any way,
+SIGKILL too, ends the child, so no orphan keeps driving. It ignores SIGINT: Ctrl-C reaches the
+whole process group, and the parent stops it first. Closing sends the base its zero Twist.
 `close()` stops the child first (SIGTERM, waits, SIGKILL as a last resort); a child that exits on
 its own is a failure like a dead node's (`failure`, status ERROR, the runtime's exit code).
 """
@@ -174,10 +175,14 @@ class ControlProcess:
                 log.warning("%s", line)
 
     def wait_ready(self, timeout_s: float | None = None) -> bool:
-        """True once the child is serving (False on timeout or when it died first)."""
-        end = time.monotonic() + (self.start_timeout_s if timeout_s is None else timeout_s)
+        """True once the child is serving (False when it died first; on timeout also a failure)."""
+        limit = self.start_timeout_s if timeout_s is None else timeout_s
+        end = time.monotonic() + limit
         while not self.ready.wait(0.05):
-            if self.stop_event.is_set() or time.monotonic() > end:
+            if self.stop_event.is_set():
+                return False
+            if time.monotonic() > end:
+                self.failure = self.failure or f"the control process {self.pid} did not start within {limit:.0f} s"
                 return False
         return True
 
@@ -189,7 +194,8 @@ class ControlProcess:
         return self.stop_event.wait(timeout_s)
 
     def stop(self) -> None:
-        """Ask the child to stop (signal-handler safe: one kill(2))."""
+        """Ask the child to stop (signal-handler safe: a flag and one kill(2))."""
+        self._closing = True  # its exit is no failure now
         proc = self._proc
         if proc is not None and proc.poll() is None:
             try:
@@ -244,6 +250,9 @@ def main(argv: list[str] | None = None) -> int:
     from mapg_robot.errors import MapgError
 
     args = sys.argv[1:] if argv is None else argv
+    # Ctrl-C reaches the whole process group: the parent stops this child first (SIGTERM), so the
+    # exit is the parent's decision, and a child that ends on its own is a failure it reports
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.basicConfig(level=logging.WARNING, format="control process: %(message)s")
     try:
         cfg = load_config(args[0], environ={})
@@ -256,8 +265,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"control process: {exc}", file=sys.stderr, flush=True)
         return 2
     node.priority = priority
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, lambda *_: node.stop())
+    signal.signal(signal.SIGTERM, lambda *_: node.stop())
 
     def parent_watch() -> None:  # EOF: the parent is gone (or closed the pipe): stop
         try:

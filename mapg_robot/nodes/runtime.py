@@ -119,6 +119,12 @@ class Runtime:
             raise
 
     def start(self) -> None:
+        """Start the nodes; a control child process first, serving before the others start (a trajectory
+        planned while it still boots would be lost), up to its start timeout (then it is a failure)."""
+        child = self.nodes.get("control")
+        if child is not None and hasattr(child, "wait_ready"):
+            child.start()
+            child.wait_ready()
         for node in self.nodes.values():
             node.start()
 
