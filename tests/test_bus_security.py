@@ -204,6 +204,19 @@ def test_a_client_without_a_certificate_is_refused_in_one_sentence(site, router)
     assert "TLS handshake failed" in str(err.value) and "\n" not in str(err.value)
 
 
+def test_server_only_tls_without_the_profile(site):
+    """TLS without mTLS: the client checks the listener's certificate and shows none itself."""
+    ep = f"tls/127.0.0.1:{free_port()}"
+    listen_tls = tls_section(site, "robot", enable_mtls=False)
+    with Bus(BusConfig(domain_id=30, listen=[ep], security={"tls": listen_tls})) as listener, \
+            Bus(BusConfig(domain_id=30, mode="client", connect=[ep], security={"tls": {
+                "root_ca_certificate": str(site.ca_certificate), "enable_mtls": False}})) as talker:
+        inbox = Inbox()
+        listener.subscribe("/chatter", "std_msgs/msg/String", inbox)
+        pub = talker.publisher("/chatter", "std_msgs/msg/String")
+        assert poll(lambda: inbox.snapshot(), tick=lambda: pub.publish(String(data="hi")))
+
+
 def test_a_certificate_of_another_ca_is_refused(site, router, tmp_path):
     ep = router[0]
     other = certs.generate_site(tmp_path / "other", roles=["control"])
