@@ -32,7 +32,7 @@ from mapg_robot.bus.types import (
     SampleInfo,
     SentSample,  # noqa: F401 (re-exported by mapg_robot.bus)
 )
-from mapg_robot.bus.zconfig import open_error, zenoh_config
+from mapg_robot.bus.zconfig import join_config, joining_zenoh_config, open_error, zenoh_config
 from mapg_robot.config.bus import BusConfig
 from mapg_robot.errors import MapgError
 from mapg_robot.msgs.typestore import deserialize, msg_class, normalize_type, rihs01
@@ -76,7 +76,17 @@ class Bus:
         try:
             self._session = zenoh.open(zenoh_config(config))
         except zenoh.ZError as exc:
-            raise open_error(config, exc) from exc
+            joined = join_config(config, exc)  # a loopback hub already runs on this machine: join it
+            if joined is None:
+                raise open_error(config, exc) from exc
+            try:
+                self._session = zenoh.open(joining_zenoh_config(joined))
+            except zenoh.ZError:
+                raise MapgError(f"another process listens on {joined.connect[-1]} but does not answer as a Zenoh "
+                                "peer: stop it or give this one another port (bus.listen)") from exc
+            log.info("bus: %s is taken by another process on this machine; joined it instead",
+                     joined.connect[-1])
+            self.config = config = joined
         self.zid = str(self._session.zid())
         self.node_id = self._new_entity_id()
         node_key = keys.node_liveliness_key(config.domain_id, self.zid, self.node_id, config.namespace, config.node_name)

@@ -41,7 +41,12 @@ def open_error(config: BusConfig, exc: Exception) -> MapgError:
     """The one sentence for a session that did not open (zenoh's message without its source location)."""
     from mapg_robot.bus.zsecurity import refused_sentence, uses_credentials
 
-    detail = str(exc).split("  at ")[0].strip().rstrip(".!")
+    detail = re.sub(r"\s+at\s+\S+\.rs:\d+", "", str(exc)).strip().rstrip(".!")
+    ep = taken_endpoint(exc)
+    if ep is not None:
+        return MapgError(f"another process already listens on {ep} (address in use): stop it, or listen elsewhere, "
+                         f"e.g. MAPG_BUS__LISTEN='[\"tcp/127.0.0.1:7448\"]'" + (
+                             "" if config.join_taken_loopback else ", or set bus.join_taken_loopback to join it"))
     if uses_credentials(config) and "Unable to connect" in detail:
         return MapgError(refused_sentence(config))
     if config.robot:
@@ -76,6 +81,42 @@ def settings_document(settings: list[tuple[str, Any]]) -> dict[str, Any]:
             node = node.setdefault(part, {})
         node[leaf] = value
     return doc
+
+
+_TAKEN = re.compile(r"bound to (\S+?):? \[.*Address already in use")
+_LOOPBACK_HOSTS = ("127.", "[::1]", "localhost")
+#: how long a process that joins a taken loopback listener waits for it before saying it is not Zenoh
+JOIN_TIMEOUT_MS = 3000
+
+
+def taken_endpoint(exc: Exception) -> str | None:
+    """The listen endpoint Zenoh could not bind because another process has it, if that is the error."""
+    m = _TAKEN.search(str(exc))
+    return m.group(1) if m else None
+
+
+def join_config(config: BusConfig, exc: Exception) -> BusConfig | None:
+    """`config` with a taken loopback listen endpoint turned into a connect endpoint (bus.join_taken_loopback),
+    or None when the error is something else or joining is off."""
+    ep = taken_endpoint(exc)
+    if not config.join_taken_loopback or ep is None or ep not in config.listen:
+        return None
+    host = ep.partition("/")[2]
+    if not host.startswith(_LOOPBACK_HOSTS):
+        return None
+    # the joiner listens on a free port of the same address, so the hub's gossip lets the joiners connect to
+    # each other (a peer does not route between two others)
+    free = ep.rsplit(":", 1)[0] + ":0"
+    return config.model_copy(update={"listen": [free if e == ep else e for e in config.listen],
+                                      "connect": [*config.connect, ep]})
+
+
+def joining_zenoh_config(config: BusConfig) -> zenoh.Config:
+    """zenoh_config for a process joining a loopback hub: fail within JOIN_TIMEOUT_MS if nobody Zenoh answers."""
+    zc = zenoh_config(config)
+    zc.insert_json5("connect/exit_on_failure", "true")
+    zc.insert_json5("connect/timeout_ms", json.dumps(JOIN_TIMEOUT_MS))
+    return zc
 
 
 def zenoh_config(config: BusConfig) -> zenoh.Config:

@@ -86,6 +86,10 @@ class BusConfig(BaseModel):
     domain_id: int = Field(0, ge=0, le=232, description="ROS_DOMAIN_ID used as the first key segment")
     multicast_scouting: bool = Field(False, description="Discover peers by UDP multicast: off unless asked (as in "
                                      "rmw_zenoh's default configs; anyone on the LAN could answer)")
+    join_taken_loopback: bool = Field(
+        True, description="When a loopback endpoint in `listen` is taken by another process on this machine (mapg sim "
+        "--live, mapg run, a console all with configs/loopback.yaml), connect to it instead of failing: one machine, "
+        "one hub, every other process joins it. Off: 'address in use' is an error")
     node_name: str = Field("mapg", pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", description="ROS node name used in liveliness tokens")
     namespace: str = Field("/", description="ROS namespace of this node")
     transient_local_topics: list[str] = Field(
