@@ -63,6 +63,9 @@ def check(config: ConfigOpt = None, robot: RobotOpt = None, nav2: Nav2Opt = None
     wrong, urdf = check_against_urdf(cal)  # the constant extrinsics against the robot's URDF
     if wrong:
         raise CalibrationError("; ".join(wrong) + f" (regenerate with `mapg calibration from-urdf {urdf}`)")
+    from mapg_robot.bus.zconfig import zenoh_settings
+
+    zenoh_settings(cfg.bus, secrets=False)  # endpoints, and the certificates / password files of bus.security
     nav2_file = nav2 or cfg.nav2.navigation_yaml
     if nav2_file:
         from mapg_robot.nav2.params import compare, load_nav2_params
@@ -73,7 +76,7 @@ def check(config: ConfigOpt = None, robot: RobotOpt = None, nav2: Nav2Opt = None
         if not diffs:
             console.print(f"nav2: footprint, limits and frames agree with {nav2_file}", highlight=False, markup=False)
     console.print(f"config ok: robot '{cfg.robot.id}', domain {cfg.bus.domain_id}, "
-                  f"{len(frames)} sensor frames calibrated")
+                  f"{len(frames)} sensor frames calibrated, bus security '{cfg.bus.security.profile}'", markup=False)
 
 
 @app.command("from-nav2")
