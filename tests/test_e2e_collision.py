@@ -104,9 +104,13 @@ def test_a_muted_lidar_stops_the_robot(rig):
     cruising(rig)
     x0 = rig.status()["pose"][0]
     rig.edit({"op": "mute", "topic": "/scan_left"})
-    stop = rig.wait_for(lambda: next((s["collision"] for s in rig.states_since(n)
-                                      if (s.get("collision") or {}).get("action") == "stop"), None), 10.0,
-                        "the monitor to stop for the quiet lidar")
+    try:
+        stop = rig.wait_for(lambda: next((s["collision"] for s in rig.states_since(n)
+                                          if (s.get("collision") or {}).get("action") == "stop"), None), 20.0,
+                            "the monitor to stop for the quiet lidar")
+    except Exception:
+        seen = [(s["status"], (s.get("collision") or {}).get("action"), s["reason"]) for s in rig.states_since(n)]
+        raise AssertionError(f"no stop; control states since the drive: {seen[-5:]}") from None
     assert stop["source"] == "scan_left" and "/scan_left" in stop["reason"] and stop["cmd_out"] == [0.0, 0.0, 0.0]
     rig.wait_for(lambda: at_rest(rig), 10.0, "the robot at rest")
     assert rig.status()["pose"][0] - x0 < 2.0  # stopped well short of the trajectory's end

@@ -202,7 +202,7 @@ def run_trial(rig: CollisionRig, gap_m: float, speed: float, distance_m: float =
             "collisions": st["collisions"] - c0, "reaction_s": round((limited[0]["since_ns"] - drop_ns) * 1e-9, 3)
             if limited else None, "zero_twist_s": None if zero is None else round(zero - drop_ns * 1e-9, 3),
             "slow_s": round(slow_at[0] - drop_ns * 1e-9, 3), "actions": actions,
-            "check_ms_max": max((c.get("check_ms_max", 0.0) for c in limited), default=None)}
+            "check_ms": [s["collision"]["check_ms"] for s in states if (s.get("collision") or {}).get("checks")]}
 
 
 def run_bench(cfg, runs: int = 6, speed: float = 0.5, gaps=DEFAULT_GAPS, gt_dir="cache/sim_live_collision",
@@ -224,10 +224,12 @@ def run_bench(cfg, runs: int = 6, speed: float = 0.5, gaps=DEFAULT_GAPS, gt_dir=
     react = [r["reaction_s"] for r in rows if r["reaction_s"] is not None]
     zero = [r["zero_twist_s"] for r in rows if r["zero_twist_s"] is not None]
     slow = [r["slow_s"] for r in rows]
+    check_ms = [v for r in rows for v in r.pop("check_ms")]
     summary = {"runs": len(rows), "speed": speed, "collisions": sum(r["collisions"] for r in rows),
                "min_clearance_m": min(clear), "p50_clearance_m": percentile(clear, 50),
                "reaction_p50_s": percentile(react, 50) if react else None, "reaction_max_s": max(react, default=None),
                "slow_p50_s": percentile(slow, 50), "slow_max_s": max(slow),
+               "check_ms_p50": percentile(check_ms, 50, 3), "check_ms_p99": percentile(check_ms, 99, 3),
                "zero_twist_p50_s": percentile(zero, 50) if zero else None, "zero_twist_max_s": max(zero, default=None),
                "target": f"stops with >= {TARGET_CLEARANCE_M * 100:.0f} cm to spare at {speed:g} m/s, 0 collisions"}
     summary["target_met"] = bool(summary["min_clearance_m"] >= TARGET_CLEARANCE_M and summary["collisions"] == 0)

@@ -423,6 +423,8 @@ def collision(
     table.add_row("drop -> first limited command p50 / max", f"{fmt(s['reaction_p50_s'])} / {fmt(s['reaction_max_s'])} s")
     table.add_row("drop -> true speed < 5 cm/s p50 / max", f"{fmt(s['slow_p50_s'])} / {fmt(s['slow_max_s'])} s")
     table.add_row("drop -> zero Twist p50 / max", f"{fmt(s['zero_twist_p50_s'])} / {fmt(s['zero_twist_max_s'])} s")
+    table.add_row("one check (decode + monitor, control process) p50 / p99",
+                  f"{fmt(s['check_ms_p50'])} / {fmt(s['check_ms_p99'])} ms")
     table.add_row("collisions", str(s["collisions"]))
     table.add_row(s["target"], "[green]met[/]" if s["target_met"] else "[red]missed[/]")
     console.print(table)
