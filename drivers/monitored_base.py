@@ -130,7 +130,8 @@ class MonitoredBaseDriver:
             now = time.time()
             a = self.last
             doc: dict[str, Any] = {"enabled": True, "checks": self.checks, "counts": dict(self.counts),
-                                   "check_ms": round(self.check_ms_last, 3), "check_ms_max": round(self.check_ms_max, 3),
+                                   "check_ms": round(self.check_ms_last, 3),
+                                   "check_ms_max": round(self.check_ms_max, 3),
                                    "since_ns": self.changed_ns,
                                    "last_check_age_s": None if self.last_sent_at is None
                                    else round(time.monotonic() - self.last_sent_at, 3)}

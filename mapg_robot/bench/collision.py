@@ -234,7 +234,8 @@ def run_bench(cfg, runs: int = 6, speed: float = 0.5, gaps=DEFAULT_GAPS, gt_dir=
                "target": f"stops with >= {TARGET_CLEARANCE_M * 100:.0f} cm to spare at {speed:g} m/s, 0 collisions"}
     summary["target_met"] = bool(summary["min_clearance_m"] >= TARGET_CLEARANCE_M and summary["collisions"] == 0)
     return {"summary": summary, "runs": rows,
-            "meta": {"wall_s": round(time.perf_counter() - t0, 1), "load_average": [round(v, 2) for v in os.getloadavg()],
+            "meta": {"wall_s": round(time.perf_counter() - t0, 1),
+                     "load_average": [round(v, 2) for v in os.getloadavg()],
                      "cpus": os.cpu_count(), "gaps_m": list(gaps),
                      "method": "seed 7 hallway, GT localisation, straight ruckig trajectory; at cruise a box "
                                "(0.3 x 0.6 x 0.8 m) appears gap_m beyond the footprint's front; clearance = the "

@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic_core import PydanticCustomError
 
 from mapg_robot.config.robot import BaseConfig, CameraConfig
 
@@ -24,6 +25,11 @@ _R = BaseConfig().footprint_radius  # the AI Worker's Nav2 footprint radius (m)
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
+
+
+def _bad(message: str) -> PydanticCustomError:
+    """A validation error that reads as one sentence (no 'Value error,' prefix)."""
+    return PydanticCustomError("collision_monitor", message)
 
 
 class CollisionPolygonConfig(_Strict):
@@ -49,11 +55,12 @@ class CollisionPolygonConfig(_Strict):
     @model_validator(mode="after")
     def _shape(self) -> "CollisionPolygonConfig":
         if (self.points is None) == (self.radius is None):
-            raise ValueError(f"polygon '{self.name}' needs either points or radius, not both or neither")
+            raise _bad(f"polygon '{self.name}' needs either points or radius, not both or neither")
         if self.points is not None and len(self.points) < 3:
-            raise ValueError(f"polygon '{self.name}' needs at least 3 points")
+            raise _bad(f"polygon '{self.name}' needs at least 3 points")
         if self.action == "approach" and self.frame != "base_link":
-            raise ValueError(f"approach polygon '{self.name}' is the footprint projected along the twist: frame base_link")
+            raise _bad(f"approach polygon '{self.name}' is the footprint projected along the twist: "
+                       "its frame is base_link")
         return self
 
 
@@ -77,9 +84,9 @@ class CollisionSourceConfig(_Strict):
     @model_validator(mode="after")
     def _depth(self) -> "CollisionSourceConfig":
         if self.type == "depth" and not self.info_topic:
-            raise ValueError(f"depth source '{self.name}' needs an info_topic (its CameraInfo)")
+            raise _bad(f"depth source '{self.name}' needs an info_topic (its CameraInfo)")
         if not self.min_height_m < self.max_height_m:
-            raise ValueError(f"source '{self.name}': min_height_m must be below max_height_m")
+            raise _bad(f"source '{self.name}': min_height_m must be below max_height_m")
         return self
 
 
@@ -127,7 +134,7 @@ class CollisionMonitorConfig(_Strict):
             names = [i.name for i in items]
             dup = next((n for n in names if names.count(n) > 1), None)
             if dup is not None:
-                raise ValueError(f"two collision monitor {what}s are named '{dup}'")
+                raise _bad(f"two collision monitor {what}s are named '{dup}'")
         if self.enabled and not any(s.enabled for s in self.sources):
-            raise ValueError("the collision monitor is enabled but has no enabled source")
+            raise _bad("the collision monitor is enabled but has no enabled source")
         return self

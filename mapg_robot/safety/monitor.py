@@ -8,8 +8,9 @@ Order of a check (`CollisionMonitor.check`):
 3. a zero command passes as it is; otherwise every enabled polygon gives a speed ratio: `stop` 0 and
    `slowdown` its ratio when `min_points` points are inside (a `travel` polygon turned to the
    commanded planar velocity, inactive below MIN_TRAVEL_SPEED), `approach` t_collision /
-   time_before_collision_s when the projected footprint would touch sooner; the smallest ratio wins (config order breaks ties) and scales the
-   whole command (vx, vy, wz alike, as Nav2 does: the direction of motion is kept).
+   time_before_collision_s when the projected footprint would touch sooner; the smallest ratio wins
+   (config order breaks ties) and scales the whole command (vx, vy, wz alike, as Nav2 does: the
+   direction of motion is kept).
 Times are seconds on the caller's clock; points metres in base_link.
 """
 
@@ -47,7 +48,8 @@ class Action:
 
     def to_json(self) -> dict:
         d = asdict(self)
-        d["cmd_in"], d["cmd_out"] = [round(float(v), 5) for v in self.cmd_in], [round(float(v), 5) for v in self.cmd_out]
+        d["cmd_in"] = [round(float(v), 5) for v in self.cmd_in]
+        d["cmd_out"] = [round(float(v), 5) for v in self.cmd_out]
         for k in ("ratio", "nearest_m", "time_to_collision_s"):
             if d[k] is not None:
                 d[k] = round(float(d[k]), 4)

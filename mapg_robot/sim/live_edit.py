@@ -82,7 +82,8 @@ class WorldEdits:
         if kind == "add_box":
             from mapg_robot.sim.scene import box_surface
 
-            center, size, yaw = [float(v) for v in op["center"]][:2], [float(v) for v in op["size"]], float(op.get("yaw", 0.0))
+            center, size = [float(v) for v in op["center"]][:2], [float(v) for v in op["size"]]
+            yaw = float(op.get("yaw", 0.0))
             if len(size) != 3 or min(size) <= 0 or not all(map(math.isfinite, center + size + [yaw])):
                 raise MapgError("add_box needs a finite center [x, y], a positive size [sx, sy, sz] and a yaw")
             corners = box_corners(center, size, yaw)
