@@ -174,3 +174,20 @@ def test_the_terminal_console_prints_the_drive_state_from_the_bus() -> None:
         finally:
             client.close()
     assert lines == ["Nav2: moving, 10 %, 3.0 m to go", "Nav2: arrived, 100 %, 0.0 m to go"], lines
+
+
+def test_the_terminal_console_says_which_bus_it_is_on_and_that_nobody_answers(loopback_endpoint):
+    from prompt_toolkit.input import create_pipe_input
+    from prompt_toolkit.output import DummyOutput
+
+    from mapg_robot.config.app import load_config
+    from mapg_robot.console import terminal
+
+    cfg = load_config(None, environ={})
+    cfg.bus = _bus_cfg(loopback_endpoint, "lonely", True)
+    lines: list[str] = []
+    with create_pipe_input() as inp:
+        inp.send_text("quit\n")
+        assert terminal.run(cfg, input=inp, output=DummyOutput(), out=lines.append) == 0
+    assert lines[0] == f"bus: domain 31, listening on {loopback_endpoint}", lines
+    assert lines[1].startswith("nothing answers commands here yet: no grounding node on domain 31"), lines

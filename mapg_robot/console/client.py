@@ -251,6 +251,16 @@ class ConsoleClient:
         self._emit("grounding_result", reply)
         return reply
 
+    def where(self) -> str:
+        """Which bus this console is on, for a person: domain and endpoints."""
+        c = self.bus.config
+        eps = ", ".join([*(f"listening on {e}" for e in c.listen), *(f"connected to {e}" for e in c.connect_endpoints())])
+        return f"domain {c.domain_id}" + (f", {eps}" if eps else "")
+
+    def grounding_present(self, wait_s: float) -> bool:
+        """Whether a grounding node answers commands on this bus (waits up to `wait_s`)."""
+        return self._grounding_node_present(wait_s)
+
     def _grounding_node_present(self, wait_s: float) -> bool:
         """True once a `command_key` queryable is known to Zenoh (polled up to `wait_s`)."""
         deadline = time.monotonic() + wait_s

@@ -334,6 +334,10 @@ def run(cfg: Any, wav: Path | None = None, dry_run: bool = False, map_path: Path
     with Bus(cfg.bus) as bus:
         client = ConsoleClient(bus, cfg)
         try:
+            say(f"bus: {client.where()}")
+            if not client.grounding_present(wait_s=3.0):
+                say(f"nothing answers commands here yet: no grounding node on {client.where()}; start `mapg run` "
+                    "with the same -c (or --robot HOST), or check the domain")
             tc = TerminalConsole(client, cfg, say, input=input, output=output)
             if wav is not None:
                 doc = tc.send_wav(wav, confirm=_tty_confirm if sys.stdin.isatty() else None)
