@@ -3,10 +3,13 @@
 One probe session listens on a loopback endpoint and plays everything but the control node: a
 50 Hz localisation that integrates the Twist it receives (a base that does what it is told), the
 trajectories (2 m straight ahead from wherever the base is), the stop requests (std_msgs/Empty on
-`grounding_node.stop_topic`, published 0.1-0.4 s into each motion) and the /cmd_vel receiver. The
-control node runs as `mapg run` places it (`placement="process"`: its own child process with the
-priority it can get) or in this process (`"thread"`, beside the probe's threads). `load` starts
-that many busy-loop processes (`python -c 'while True: pass'`) for the whole run and ends them.
+`grounding_node.stop_topic`, published 0.1-0.4 s into each motion) and the /cmd_vel receiver. A
+host process stands in for `mapg run`'s process: it runs the control node as `mapg run` places it
+(`placement="process"`: in a child process of its own, `nodes/control_process.py`, with the
+priority it can get) or in itself (`"thread"`), plus `gil_hogs` threads that hold its GIL for
+~30 ms at a time (one C call, `sum(range(N))`: what the mapping and grounding nodes' numpy / C
+work does to a control loop beside them in one interpreter). `load` starts that many busy-loop
+processes (`python -c 'while True: pass'`) for the whole run; all of them are ended after.
 
 Latency = the probe's receipt of the first zero Twist after the stop minus the stop's publish
 time, both on this process's perf_counter: the bus both ways plus the control node's callback. The
@@ -24,6 +27,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -103,8 +107,51 @@ def _trajectory_msg(start: np.ndarray, base: Any, length_m: float = 2.0) -> Any:
     return msg
 
 
+def _gil_hog(done: threading.Event, n: int) -> None:
+    while not done.is_set():
+        sum(range(n))  # one C call: the GIL is not released until it returns
+
+
+def host_main(argv: list[str] | None = None) -> int:
+    """The host process: `python -m mapg_robot.bench.stop CONFIG.yaml process|thread GIL_HOGS`; serves until
+    its stdin closes."""
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.config.app import load_config
+
+    path, placement, n_hogs = sys.argv[1:4] if argv is None else argv
+    cfg = load_config(path, environ={})
+    bus = Bus(cfg.bus)
+    if placement == "process":
+        from mapg_robot.nodes.control_process import ControlProcess
+
+        node = ControlProcess(cfg, bus)
+        node.start()
+        if not node.wait_ready():
+            print(f"the control process did not start: {node.failure}", file=sys.stderr, flush=True)
+            return 2
+        priority = node.priority
+    else:
+        from mapg_robot.nodes.control_node import ControlNode
+
+        node = ControlNode(cfg, bus=bus)
+        node.start()
+        priority = "in the host process"
+    done = threading.Event()
+    t = time.perf_counter()
+    sum(range(1_000_000))
+    hog_n = int(1_000_000 * 0.03 / max(time.perf_counter() - t, 1e-4))  # ~30 ms per call on this machine
+    for _ in range(int(n_hogs)):
+        threading.Thread(target=_gil_hog, args=(done, hog_n), daemon=True).start()
+    print(f"ready {priority}", flush=True)
+    sys.stdin.read()  # until the bench closes the pipe (or dies)
+    done.set()
+    node.close()
+    bus.close()
+    return 0
+
+
 def bench_stop(cfg: Any, n: int = 100, load: int = 0, placement: str = "process", domain_id: int = 77,
-               on_trial: Callable[[int, float], None] | None = None) -> dict[str, Any]:
+               gil_hogs: int = 0, on_trial: Callable[[int, float], None] | None = None) -> dict[str, Any]:
     """Measure `n` stops (see the module docstring); the numbers as a dict."""
     from drivers.cmd_vel import subscribe_cmd_vel
     from mapg_robot.bench.stats import percentile
@@ -121,8 +168,16 @@ def bench_stop(cfg: Any, n: int = 100, load: int = 0, placement: str = "process"
                                              domain_id=domain_id, robot=None))
     cfg = cfg.model_copy(update={"bus": bus_cfg})
     gn, cn = cfg.grounding_node, cfg.control_node
+    import tempfile
+
+    from mapg_robot.config.app import dump_config
+    from mapg_robot.nodes.control_process import child_bus_config
+
     busy = [subprocess.Popen([sys.executable, "-c", BUSY_LOOP]) for _ in range(load)]
-    probe = control = base = None
+    tmp = tempfile.TemporaryDirectory(prefix="mapg-bench-stop-")
+    host_cfg = Path(tmp.name) / "host.yaml"
+    host_cfg.write_text(dump_config(cfg.model_copy(update={"bus": child_bus_config(bus_cfg)})), encoding="utf-8")
+    probe = host = base = None
     latencies: list[float] = []
     missed_trials = 0
     states: list[dict] = []
@@ -136,20 +191,12 @@ def bench_stop(cfg: Any, n: int = 100, load: int = 0, placement: str = "process"
         stop_pub = probe.publisher(gn.stop_topic, gn.stop_msgtype, EVENT_QOS)
         stop_msg = msg_class(gn.stop_msgtype)() if gn.stop_msgtype.endswith("Empty") else \
             msg_class(gn.stop_msgtype)(data="stop")
-        if placement == "process":
-            from mapg_robot.nodes.control_process import ControlProcess
-
-            control = ControlProcess(cfg, probe)
-            control.start()
-            if not control.wait_ready():
-                raise MapgError(f"the control process did not start: {control.failure or 'no answer in 60 s'}")
-            priority = control.priority
-        else:
-            from mapg_robot.nodes.control_node import ControlNode
-
-            control = ControlNode(cfg, bus=probe)
-            control.start()
-            priority = "the bench's own process"
+        host = subprocess.Popen([sys.executable, "-m", "mapg_robot.bench.stop", str(host_cfg), placement,
+                                 str(gil_hogs)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        line = host.stdout.readline()
+        if not line.startswith("ready"):
+            raise MapgError(f"the control node's host process did not start (exit code {host.wait()})")
+        priority = line[len("ready"):].strip()
         base.start()
         if not traj_pub.wait_for_subscribers(20.0, settle_s=0.3) or not stop_pub.wait_for_subscribers(20.0):
             raise MapgError("the control node never subscribed to the trajectory and stop topics")
@@ -180,15 +227,21 @@ def bench_stop(cfg: Any, n: int = 100, load: int = 0, placement: str = "process"
             proc.kill()
         for proc in busy:
             proc.wait(5.0)
-        if control is not None:
-            control.close()
+        if host is not None:
+            host.stdin.close()  # the host closes its control node (zero Twist), then exits
+            try:
+                host.wait(20.0)
+            except subprocess.TimeoutExpired:
+                host.kill()
+                host.wait(5.0)
+        tmp.cleanup()
         if base is not None:
             base.close()
         if probe is not None:
             probe.close()
     lat = np.asarray(latencies)
     pct = (lambda q: percentile(lat, q, 2))
-    return {"n": n, "received": len(latencies), "lost": missed_trials, "load_processes": load,
+    return {"n": n, "received": len(latencies), "lost": missed_trials, "load_processes": load, "gil_hogs": gil_hogs,
             "placement": placement, "priority": priority, "cpus": os.cpu_count(),
             "load_average": [round(v, 2) for v in os.getloadavg()], "wall_s": round(wall_s, 1),
             "latency_ms": {"p50": pct(50), "p95": pct(95), "p99": pct(99),
@@ -197,3 +250,7 @@ def bench_stop(cfg: Any, n: int = 100, load: int = 0, placement: str = "process"
             "rate_hz": cfg.control.rate_hz, "deadline_ms": 1e3 * cn.deadline_s, "deadline_hard_ms": 1e3 * cn.deadline_hard_s,
             "method": "stop (std_msgs/Empty) published by a probe session -> its receipt of the first zero Twist "
                       "(perf_counter of one process), during a 2 m trajectory 0.1-0.4 s after it started moving"}
+
+
+if __name__ == "__main__":
+    sys.exit(host_main())

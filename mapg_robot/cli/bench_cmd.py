@@ -344,6 +344,8 @@ def stop(
                                       "running meanwhile; ended afterwards.")] = 0,
     placement: Annotated[str, typer.Option("--placement", help="process: the control node in its own child "
                                            "process, as mapg run places it; thread: in this process.")] = "process",
+    gil_hogs: Annotated[int, typer.Option("--gil-hogs", help="Threads in this process holding the GIL ~30 ms at a "
+                                          "time (like mapping's C calls), to compare the placements.")] = 0,
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="YAML config.")] = None,
     report: ReportOpt = None,
 ) -> None:
@@ -358,14 +360,17 @@ def stop(
       mapg bench stop --n 200
 
       mapg bench stop --n 200 --load 2
+
+      mapg bench stop --n 100 --gil-hogs 1 --placement thread   # why mapg run gives control its own process
     """
     from mapg_robot.bench.stop import bench_stop
     from mapg_robot.cli.common import load as load_cfg
 
-    res = bench_stop(load_cfg(config), n=n, load=load, placement=placement)
+    res = bench_stop(load_cfg(config), n=n, load=load, placement=placement, gil_hogs=gil_hogs)
     lat, c = res["latency_ms"], res["control"]
     console.print(f"stop -> zero Twist over {res['received']}/{res['n']} stops ({res['placement']}, {res['priority']}; "
-                  f"{res['load_processes']} busy loops on {res['cpus']} CPUs, load average {res['load_average'][0]}): "
+                  f"{res['load_processes']} busy loops, {res['gil_hogs']} GIL hogs on {res['cpus']} CPUs, load average "
+                  f"{res['load_average'][0]}): "
                   f"p50 {lat['p50']} ms, p95 {lat['p95']} ms, p99 {lat['p99']} ms, max {lat['max']} ms", highlight=False)
     console.print(f"control loop: {c['ticks']} ticks at {res['rate_hz']:g} Hz, {c['missed_deadlines']} missed deadlines "
                   f"(> {res['deadline_ms']:g} ms), longest gap {c['max_gap_ms']} ms", highlight=False)
