@@ -119,3 +119,19 @@ def test_a_blocked_goal_is_replaced_by_the_nearest_free_pose():
     assert (goals[1].x, goals[1].y) == (1.0, 1.0)  # then the remaining candidates
     goals, dist = free_goals_near(p, active, 0.1)
     assert dist is None and [(g.x, g.y) for g in goals] == [(1.0, 1.0)]
+
+
+def test_the_nearest_free_pose_is_on_the_robots_side_of_a_wall():
+    from mapg_robot.motion.planner import GoalCandidate
+    from mapg_robot.nodes.replan import ActiveGoal, free_goals_near
+
+    grid, planner_of = _planner_with_wall()
+    grid[:, 50:52] = 100  # a wall at x = 2.5 m; the robot at x = 1 m
+    goal = (2.3, 2.5, 0.0)
+    grid[40:61, 30:50] = 100  # and a box around the goal on the robot's side
+    p = planner_of(grid)
+    active = ActiveGoal([GoalCandidate(*goal)], 1, 0, goal, 2)
+    anywhere, _ = free_goals_near(p, active, 1.5)
+    reachable, _ = free_goals_near(p, active, 1.5, start_xy=(1.0, 1.0))
+    assert anywhere and anywhere[0].x > 2.6  # through the wall: nearer, not reachable
+    assert reachable and reachable[0].x < 2.5 and p.is_valid(reachable[0].x, reachable[0].y)
