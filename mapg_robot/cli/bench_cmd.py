@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.text import Text
 
 from mapg_robot.cli import bench_fuzz_cmd, bench_grounding_cmd, bench_phrasing_cmd
 from mapg_robot.cli.common import console, load
@@ -65,7 +66,7 @@ def replay(
     from mapg_robot.bench.replay import bench_replay
 
     res = bench_replay(log)
-    table = Table(title=f"Replay --max of {log}")
+    table = Table(title=Text(f"Replay --max of {log}"))
     for k in ("messages", "mb", "wall_s", "messages_per_s", "mb_per_s", "received", "log_duration_s", "log_size_mb"):
         table.add_column(k, justify="right")
     table.add_row(*(f"{res[k]:.2f}" if isinstance(res[k], float) else str(res[k]) for k in

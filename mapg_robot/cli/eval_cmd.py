@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.text import Text
 
 from mapg_robot.cli.common import console
 
@@ -84,7 +85,7 @@ def _finite(v: float) -> float | None:
 def _ate_table(est: Path, gt: Path, e, delta: float):
     from rich.table import Table
 
-    table = Table(title=f"{est} vs {gt}")
+    table = Table(title=Text(f"{est} vs {gt}"))
     for c in ("matched poses", "ATE RMSE (m)", "ATE mean (m)", "ATE max (m)", f"RPE/{delta:g} m trans (m)", "RPE rot (deg)"):
         table.add_column(c, justify="right")
     table.add_row(str(e.matched_poses), f"{e.ate_rmse_m:.4f}", f"{e.ate_mean_m:.4f}", f"{e.ate_max_m:.4f}",
@@ -95,7 +96,7 @@ def _ate_table(est: Path, gt: Path, e, delta: float):
 def _relations_table(est: Path, relations: Path, r):
     from rich.table import Table
 
-    table = Table(title=f"{est} vs {relations}",
+    table = Table(title=Text(f"{est} vs {relations}"),
                   caption=f"Freiburg relations metric (Kümmerle et al. 2009); poses within {r.max_dt_s:g} s of each stamp")
     table.add_column("error")
     table.add_column("mean ± std", justify="right")

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.text import Text
 from rich.markup import escape
 
 from mapg_robot.cli.common import ConfigOpt, console, err_console, load
@@ -143,7 +144,7 @@ def map_log(
             except MapgError as exc:  # the map is still good: say why objects are not scored
                 err_console.print(f"[yellow]warning:[/] objects not evaluated: {escape(str(exc))}", markup=True)
     path = write_map(out, mapper, cfg, summary)
-    table = Table(title=f"map written to {path}")
+    table = Table(title=Text(f"map written to {path}"))
     for k in ("log_duration_s", "wall_s", "real_time_factor", "keyframes", "objects", "rooms",
               "loop_closures_accepted", "loop_closures_rejected", "ate_rmse_m", "object_precision", "object_recall"):
         if k in summary and summary[k] is not None:

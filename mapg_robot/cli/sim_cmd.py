@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.text import Text
 from rich.markup import escape
 
 from mapg_robot.cli.common import ConfigOpt, console, load
@@ -68,7 +69,7 @@ def sim(
         res = simulate(cfg, app.robot, path, progress=lambda f: bar.update(task, completed=f))
     wall = time.perf_counter() - t_start
 
-    table = Table(title=f"{res.mcap_path}")
+    table = Table(title=Text(str(res.mcap_path)))
     table.add_column("Topic")
     table.add_column("Messages", justify="right")
     for topic, n in res.topic_counts.items():
