@@ -142,7 +142,7 @@ def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None) -> dict[
                            "nav_pose_gt": q.nav_pose}
     res, seen = None, {}
     if probe is not None:
-        seen.update(gt_pose=loop.gt_pose_map(), live_pose=probe.pose())
+        seen.update(gt_pose=loop.gt_pose_map(), live_pose=probe.pose(), mapping=probe.mapping_status())
     try:
         res = loop.command(q.text, timeout_s=20.0)
         if probe is not None:  # the map and objects the command was grounded on
@@ -238,7 +238,14 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
             with ClosedLoop(cfg, seed=seed, gt_dir=gt_dir) as loop:
                 probe = LiveProbe.of(loop)
                 op = Operator(loop, world, cfg.robot.base.footprint_radius)
-                op.tour()
+                try:
+                    op.tour()
+                except MapgError as exc:  # the operator got stuck: this seed's queries are misses, the rest runs
+                    for q in (q for q in queries if q.seed == seed):
+                        done({"id": q.id, "seed": q.seed, "category": q.category, "text": q.text,
+                              "status": "error", "message": f"tour: {exc}", "success": False})
+                    probe.close()
+                    continue
                 if maps_dir is not None:  # what the nodes mapped, to look at next to the world's GT
                     save_live_map(loop, Path(maps_dir) / f"s{seed}")
                 for q in (q for q in queries if q.seed == seed):

@@ -30,18 +30,35 @@ RADIUS_M = 1.0  # free-space comparison radius around the GT nav pose
 class LiveProbe:
     """The newest /map and /mapg/pose the nodes publish, kept by subscriptions on the loop's bus."""
 
-    def __init__(self, bus, map_topic: str, pose_topic: str, graph_key: str):
+    def __init__(self, bus, map_topic: str, pose_topic: str, graph_key: str, status_topic: str | None = None):
         self.bus, self.graph_key = bus, graph_key
         self._lock = threading.Lock()
         self._map = None
         self._pose: tuple[float, float, float] | None = None
+        self._status: dict[str, str] = {}
         self._subs = [bus.subscribe(map_topic, "nav_msgs/msg/OccupancyGrid", self._on_map),
                       bus.subscribe(pose_topic, "geometry_msgs/msg/PoseStamped", self._on_pose)]
+        if status_topic is not None:
+            self._subs.append(bus.subscribe(status_topic, "diagnostic_msgs/msg/DiagnosticArray", self._on_status))
 
     @classmethod
     def of(cls, loop) -> "LiveProbe":
         mn = loop.cfg.mapping_node
-        return cls(loop.bus, mn.map_topic, mn.pose_topic, mn.graph_key)
+        return cls(loop.bus, mn.map_topic, mn.pose_topic, mn.graph_key, mn.status_topic)
+
+    def _on_status(self, msg, _info) -> None:
+        if msg.status:
+            st = msg.status[0]
+            with self._lock:
+                self._status = {"message": st.message, **{kv.key: kv.value for kv in st.values}}
+
+    def mapping_status(self) -> dict[str, Any]:
+        """The mapping node's newest status: lag (s of sensor time), drops, keyframes, rates, its message."""
+        with self._lock:
+            st = dict(self._status)
+        keys = ("message", "lag_s", "max_lag_s", "dropped", "dropped_per_topic", "keyframes", "msgs_per_s_in",
+                "msgs_per_s_done", "loop_closures")
+        return {k: st[k] for k in keys if k in st}
 
     def _on_map(self, msg, _info) -> None:
         with self._lock:
@@ -156,15 +173,17 @@ def free_space_report(scene, live, goal_xy, radius_m: float = RADIUS_M, footprin
     return out
 
 
-def diagnose(scene, query, result: dict | None, live_pose, gt_pose, live_grid, live_graph, plan_results=()) -> dict:
-    """The record described in the module docstring for one query (scene: its seed's GtScene)."""
+def diagnose(scene, query, result: dict | None, live_pose, gt_pose, live_grid, live_graph, plan_results=(),
+             mapping: dict | None = None) -> dict:
+    """The record described in the module docstring for one query (scene: its seed's GtScene);
+    `mapping`: the mapping node's status at command time (LiveProbe.mapping_status)."""
     objs = _live_objects(live_graph)
     anchor = (result or {}).get("anchor") or {}
     gid = anchor.get("id")
     by_id = {o.id: o for o in scene.objects}
     anchors = [by_id[a] for a in (query.anchor_id, query.anchor2_id) if a in by_id]
     nav = query.nav_pose or query.goal
-    return {"pose": pose_error(live_pose, gt_pose),
+    return {"pose": pose_error(live_pose, gt_pose), "mapping": mapping,
             "objects": [object_report(g, objs, gid) for g in anchors],
             "grounded": grounded_report(scene, objs, gid),
             "live_objects": len(objs),
@@ -187,7 +206,9 @@ def cause(row: dict) -> str:
     if not d:  # no command went out (the operator did not reach the start pose) or no diagnosis
         return f"{row.get('status', '')}: {row.get('message', '')[:70]}"
     if pose.get("xy_m") is not None and (pose["xy_m"] > 0.15 or pose["yaw_deg"] > 5):
-        return f"pose error {pose['xy_m']:.2f} m / {pose['yaw_deg']:.1f} deg at command time"
+        lag = (d.get("mapping") or {}).get("lag_s")
+        behind = f" (mapping {float(lag):.1f} s behind)" if lag is not None and float(lag) > 1.0 else ""
+        return f"pose error {pose['xy_m']:.2f} m / {pose['yaw_deg']:.1f} deg at command time{behind}"
     missing = [o["label"] for o in objs if not o["in_live_map"]]
     if missing:
         return "not in the live map: " + ", ".join(missing)
