@@ -109,7 +109,10 @@ def _serve_one(name: str, config: Optional[Path], duration: float, map_path: Opt
         err_console.print(f"control loop at {priority}", highlight=False)
     node = build_node(name, cfg, map_path=map_path)
     if priority is not None:
+        from mapg_robot.nodes.control_process import freeze_heap
+
         node.priority = priority
+        freeze_heap()
 
     def render() -> str:
         st = node.status()

@@ -15,7 +15,8 @@ endpoints, listening itself on a free port of the same interfaces). It raises it
 (`raise_priority`: SCHED_FIFO `control_node.realtime_priority`, else nice `control_node.nice`,
 else none; what it got is logged and in the status), prints `ready <priority>` and serves until
 SIGTERM or until its stdin (a pipe from the parent) closes: the parent dying in any way,
-SIGKILL too, ends the child, so no orphan keeps driving. It ignores SIGINT: Ctrl-C reaches the
+SIGKILL too, ends the child, so no orphan keeps driving. Its start-up heap is frozen out of the
+garbage collector (`freeze_heap`: a full collection paused the loop by 130 ms). It ignores SIGINT: Ctrl-C reaches the
 whole process group, and the parent stops it first. Closing sends the base its zero Twist.
 `close()` stops the child first (SIGTERM, waits, SIGKILL as a last resort); a child that exits on
 its own is a failure like a dead node's (`failure`, status ERROR, the runtime's exit code).
@@ -62,6 +63,16 @@ def raise_priority(realtime_priority: int, nice: int) -> str:
         except OSError as exc:
             tried.append(f"nice {nice}: {exc.strerror or exc}")
     return "normal priority" + (f" ({'; '.join(tried)})" if tried else "")
+
+
+def freeze_heap() -> None:
+    """Move every object alive now (the imported modules, the typestore, the node) out of the cyclic
+    garbage collector's reach: a full collection of them took 135 ms on a loaded 2-core box, which
+    came out as 120-130 ms gaps between control ticks; what the loop allocates stays collected."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
 
 
 def _free_port(host: str) -> int:
@@ -265,6 +276,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"control process: {exc}", file=sys.stderr, flush=True)
         return 2
     node.priority = priority
+    freeze_heap()
     signal.signal(signal.SIGTERM, lambda *_: node.stop())
 
     def parent_watch() -> None:  # EOF: the parent is gone (or closed the pipe): stop
