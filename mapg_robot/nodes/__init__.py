@@ -1,7 +1,8 @@
 """Bus nodes: the Node base (timers, worker queues, status) and the live nodes built on it.
 
-`mapg run -c configs/ai_worker.yaml` runs mapping, grounding, planner and control in one process
-on one bus (`nodes/runtime.py`); `mapg node mapping|grounding|planner|control` runs one per
+`mapg run -c configs/ai_worker.yaml` runs mapping, grounding and planner in one process and the
+control node in a supervised child process of its own, on one bus (`nodes/runtime.py`,
+`nodes/control_process.py`); `mapg node mapping|grounding|planner|control` runs one per
 process. Every name below is a config field (section.field; rename a topic once, in its
 producer's section, and every node follows). Types are ROS 2 Jazzy messages on rmw_zenoh keys;
 `mapg/...` names are raw Zenoh keys; JSON records are documented in `nodes/results.py` and
@@ -21,13 +22,15 @@ producer's section, and every node follows). Types are ROS 2 Jazzy messages on r
 | `/mapg/trajectory` | trajectory_msgs/MultiDOFJointTrajectory (joint `base`) | planner -> control | planner_node.trajectory_topic |
 | `/mapg/plan/result` | std_msgs/String JSON mapg-plan-result/1 | planner -> console | planner_node.plan_result_topic |
 | `/cmd_vel` | geometry_msgs/Twist (base_link) | control -> base (and planner) | robot.base.cmd_vel_topic |
-| `/mapg/control/state` | std_msgs/String JSON mapg-control-state/1 | control -> console | control_node.state_topic |
+| `/mapg/control/state` | std_msgs/String JSON mapg-control-state/1 | control -> console, planner | control_node.state_topic |
+| `/mapg/replan` | std_msgs/String JSON mapg-replan-request/1 (localisation jumped / back) | control -> planner | control_node.replan_topic |
 | `/map` | nav_msgs/OccupancyGrid | mapping -> grounding, planner | mapping_node.map_topic |
 | `/mapg/pose` | geometry_msgs/PoseStamped (base_link in map) | mapping -> grounding, planner, control | mapping_node.pose_topic |
 | `/mapg/scene_graph/updates` | std_msgs/String JSON deltas | mapping -> grounding | mapping_node.graph_updates_topic |
 | `mapg/scene_graph` | Zenoh queryable (whole graph JSON) | mapping -> grounding | mapping_node.graph_key |
 | `/mapg/<node>/status` | diagnostic_msgs/DiagnosticArray | every node -> monitors | <node>_node.status_topic |
 | `mapg/nodes/<domain>/<ns>/<node>/<zid>` | Zenoh liveliness token (bus/presence.py) | every node -> control | control_node.watch_nodes |
+| `mapg/nodes/<domain>/<ns>/console/<zid>` | the same, one per console (ConsoleClient) | console -> control | control_node.console_lost |
 | `/navigate_to_pose/_action/*`, `/goal_pose` | NavigateToPose action (rmw_zenoh keys), PoseStamped | nav2 bridge -> Nav2 (`--nav2`) | nav2.action_name, nav2.goal_topic |
 | `/mapg/control/state` (source nav2), `/mapg/nav2/status` | String JSON, DiagnosticArray | nav2 bridge -> console | nav2.state_topic, nav2.status_topic |
 
