@@ -83,3 +83,56 @@ def zenoh_config_cmd(
     except OSError as exc:
         raise MapgError(f"could not write {out}: {exc.strerror or exc}") from None
     console.print(f"wrote {out}", highlight=False, markup=False)
+
+
+@app.command("router")
+def router_cmd(
+    config: ConfigOpt = None,
+    listen: Annotated[Optional[list[str]], typer.Option(
+        "--listen", "-l", help="Endpoint to listen on, e.g. tcp/0.0.0.0:7447 or tls/[::]:7447; repeat it "
+                               "(default: bus.listen).")] = None,
+    connect: Annotated[Optional[list[str]], typer.Option(
+        "--connect", "-e", help="Another router to connect to (router to router); repeat it (default: bus.connect).")] = None,
+    duration: Annotated[float, typer.Option("--duration", "-d", help="Stop after this many seconds (0 = until "
+                                            "Ctrl-C / SIGTERM).")] = 0.0,
+) -> None:
+    """Run a Zenoh router (what rmw_zenohd / zenohd is on the robot) with bus.security applied.
+
+    Every other process of the site connects to it as a client (configs/deploy/*.yaml). Under
+    bus.security.profile: secure it speaks TLS only, requires a certificate of the site's CA and
+    enforces the role ACL. Ctrl-C / SIGTERM stop it.
+
+    Examples:
+
+      mapg bus router -c configs/deploy/robot.yaml
+
+      mapg bus router -c configs/deploy/robot.yaml --listen tcp/0.0.0.0:7447
+
+      MAPG_BUS__SECURITY__PROFILE=secure mapg bus router -c configs/secure_site.yaml --listen tls/[::]:7447
+    """
+    import signal
+    import threading
+    import time
+
+    from mapg_robot.bus.router import Router
+    from mapg_robot.errors import MapgError
+
+    if duration < 0:
+        raise MapgError(f"--duration must be zero or positive (got {duration})")
+    bus = load(config).bus
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with Router(bus, listen or None, connect) as r:
+            sec = bus.security.profile
+            console.print(f"router {r.zid} listening on {', '.join(r.listen)}"
+                          + (f", connecting to {', '.join(r.connect)}" if r.connect else "")
+                          + f" (domain {bus.domain_id}, security {sec})", highlight=False, markup=False)
+            end = time.monotonic() + duration if duration > 0 else float("inf")
+            while not stop.wait(0.2) and time.monotonic() < end:
+                pass
+            n = len(r.transports())
+        console.print(f"router stopped ({n} session(s) were connected)", highlight=False, markup=False)
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)

@@ -1,0 +1,23 @@
+# Split deployment, the ROBOT host (README "Deployment"): its router, the base drivers (or `mapg sim --live`)
+# and the control node with the collision monitor. Everything on this host is a client of the local router;
+# the edge and the operator connect to the same router over Wi-Fi. Per host:
+#   mapg bus router -c configs/deploy/robot.yaml --listen tcp/0.0.0.0:7447   # the rmw_zenohd role
+#   mapg sim --live -c configs/deploy/robot.yaml                             # or the robot's own drivers
+#   mapg node control -c configs/deploy/robot.yaml                           # follower + collision monitor
+# Secure site: add the bus.security section of configs/secure_site.yaml (router: robot.pem, listen tls/;
+# control node: control.pem; connect tls/127.0.0.1:7447). The robot section is the default (the AI Worker).
+bus:
+  mode: client
+  domain_id: 30
+  connect: ["tcp/127.0.0.1:7447"]   # the router on this host
+  listen: []
+  multicast_scouting: false
+collision_monitor:
+  enabled: true          # scans and the head depth camera, local to the robot: no link in the safety path
+control_node:
+  placement: process
+  # A link outage cuts the edge's localisation (the mapping node's pose crosses the link): the pose goes
+  # stale after control.stale_after_s (0.3 s, below robot.base.cmd_timeout_s 0.5 s) and the base stops.
+  # Across a link, localisation that comes back does not resume the motion on its own: the operator
+  # sends a new command (stale_replan_s 0: never replan after a stale pose).
+  stale_replan_s: 0.0

@@ -1,0 +1,163 @@
+"""Probes of a split deployment, one per host (`python -m mapg_robot.bench.deploy_probe ROLE [CONFIG]`).
+
+The bus is the config's (MAPG_* environment). Every event is one JSON line on stdout with `t`, the
+system-wide CLOCK_MONOTONIC (s), so lines from probes in different network namespaces compare:
+
+- `base` (robot): what reaches the base: {"ev": "twist", "v": [vx, vy, wz]} per /cmd_vel sample,
+  {"ev": "traj"} per trajectory the robot receives; stdin "speed" -> {"ev": "speed", "speed": m/s}
+  (the simulator's status);
+- `localiser` (edge): the edge's localisation stand-in: each simulator ground-truth pose is published
+  again, stamp kept, on mapping_node.pose_topic (as the mapping node on the edge would), so the pose
+  the robot's control node follows crosses the link;
+- `console` (operator): the consoles' client (console/client.py); stdin "cmd TEXT" -> {"ev": "sent"},
+  then {"ev": "reply", "status": ...}; "stop" -> {"ev": "stop"} just before the stop goes out; "nodes" ->
+  {"ev": "nodes", "alive": [...]} (presence tokens); every plan result -> {"ev": "plan", "plan_ms": ...}.
+
+- `intruder EP[,EP] CA|- SECONDS` (operator): no credentials at all; see `intruder()`.
+
+Each prints {"ev": "ready"} once its session is open and its subscriptions declared, and ends on EOF.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+from typing import Any
+
+_OUT = threading.Lock()
+
+
+def emit(ev: str, **fields: Any) -> None:
+    line = json.dumps({"ev": ev, "t": time.monotonic(), **fields})
+    with _OUT:
+        sys.stdout.write(line + "\n")
+        sys.stdout.flush()
+
+
+def base(cfg, bus) -> None:
+    twist = "geometry_msgs/msg/Twist" if cfg.robot.base.cmd_vel_type == "Twist" else "geometry_msgs/msg/TwistStamped"
+
+    def on_twist(msg: Any, _info: Any) -> None:
+        m = getattr(msg, "twist", msg)
+        emit("twist", v=[m.linear.x, m.linear.y, m.angular.z])
+
+    bus.subscribe(cfg.robot.base.cmd_vel_topic, twist, on_twist)
+    bus.subscribe_cdr(cfg.planner_node.trajectory_topic, "trajectory_msgs/msg/MultiDOFJointTrajectory",
+                      lambda cdr, _info: emit("traj", n=len(cdr)))
+    emit("ready")
+    for line in sys.stdin:
+        if line.strip() == "speed":
+            try:
+                st = bus.query_json(cfg.sim.live.status_key, timeout_s=2.0)
+                emit("speed", speed=float(st["speed"]), pose=st["pose"])
+            except Exception as exc:  # the simulator busy: say so, the caller asks again
+                emit("speed", error=str(exc))
+
+
+def localiser(cfg, bus) -> None:
+    pub = bus.publisher(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped")
+    bus.subscribe(cfg.sim.live.ground_truth_topic, "geometry_msgs/msg/PoseStamped", lambda msg, _i: pub.publish(msg))
+    emit("ready")
+    for _line in sys.stdin:
+        pass
+
+
+def console(cfg, bus) -> None:
+    from mapg_robot.console.client import ConsoleClient
+
+    client = ConsoleClient(bus, cfg)
+    client.on("plan_result", lambda _k, v: emit("plan", status=v.get("status"), plan_ms=v.get("plan_ms"),
+                                                smooth_ms=v.get("smooth_ms"), total_ms=v.get("total_ms")))
+    emit("ready")
+    for line in sys.stdin:
+        cmd, _, text = line.strip().partition(" ")
+        if cmd == "cmd":
+            emit("sent", text=text)
+            reply = client.send_command(text, timeout_s=30.0)
+            emit("reply", status=reply.get("status"), will_move=reply.get("will_move"),
+                 message=reply.get("message") or reply.get("error"))
+        elif cmd == "stop":
+            emit("stop")
+            client.stop("deploy probe")
+        elif cmd == "nodes":  # the pipeline nodes alive on the bus (presence tokens, bus/presence.py)
+            try:
+                replies = bus.session.liveliness().get("mapg/nodes/**", timeout=2.0)
+                emit("nodes", alive=sorted({str(r.ok.key_expr).split("/")[-2] for r in replies if r.ok is not None}))
+            except Exception as exc:
+                emit("nodes", alive=[], error=str(exc))
+    client.close()
+
+
+def intruder(cfg, endpoints: list[str], ca: str | None, duration_s: float) -> None:
+    """Bare Zenoh sessions without credentials (one per endpoint; TLS ones trust the CA but show no
+    certificate) that put 9.99 m/s on /cmd_vel and a command, subscribe to everything and query the
+    command, simulator and scene-graph keys for `duration_s`; then {"ev": "intruder", received, replies}."""
+    import zenoh
+
+    from mapg_robot.bus import keys
+    from mapg_robot.msgs.nav import string_msg, twist_msg
+    from mapg_robot.msgs.typestore import serialize
+
+    d = cfg.bus.domain_id
+    twist = serialize(twist_msg(9.99, 0.0, 0.0), "geometry_msgs/msg/Twist")
+    puts = [(keys.topic_key(d, cfg.robot.base.cmd_vel_topic, "geometry_msgs/msg/Twist"), twist),
+            (keys.topic_key(d, cfg.grounding_node.command_topic, "std_msgs/msg/String"),
+             serialize(string_msg("go to the fridge"), "std_msgs/msg/String"))]
+    own = {p for _k, p in puts}
+    received, replies, sessions = [], [], []
+    for ep in endpoints:
+        conf = zenoh.Config()
+        conf.insert_json5("mode", json.dumps("peer"))
+        conf.insert_json5("connect/endpoints", json.dumps([ep]))
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        if ep.startswith("tls/") and ca:
+            conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(ca))
+        s = zenoh.open(conf)  # a peer opens and keeps retrying in the background
+        for k in ("**", "@ros2_lv/**"):
+            s.declare_subscriber(k, lambda sample: sample.payload.to_bytes() not in own and received.append(1))
+        sessions.append(s)
+    emit("ready")
+    end = time.monotonic() + duration_s
+    while time.monotonic() < end:
+        for s in sessions:
+            for k, p in puts:
+                s.put(k, p, attachment=bytes(33))
+            for k in (cfg.grounding_node.command_key, cfg.sim.live.status_key, cfg.mapping_node.graph_key):
+                replies.extend(r for r in s.get(k, payload=b"go to the fridge", timeout=0.2) if r.ok is not None)
+            for k in ("**", "@ros2_lv/**"):  # '**' does not match rmw_zenoh's verbatim '@ros2_lv' chunk
+                replies.extend(r for r in s.liveliness().get(k, timeout=0.2) if r.ok is not None)
+    emit("intruder", received=len(received), replies=len(replies), sessions=len(sessions))
+    for s in sessions:
+        s.close()
+
+
+ROLES = {"base": base, "localiser": localiser, "console": console}
+
+
+def main(argv: list[str]) -> int:
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.config.app import load_config
+
+    if argv[:1] == ["intruder"]:  # intruder ENDPOINTS(comma) CA|- SECONDS: no bus, no credentials
+        if len(argv) != 4:
+            sys.stderr.write("usage: python -m mapg_robot.bench.deploy_probe intruder EP[,EP] CA|- SECONDS\n")
+            return 2
+        intruder(load_config(None), argv[1].split(","), None if argv[2] == "-" else argv[2], float(argv[3]))
+        return 0
+    if len(argv) not in (1, 2) or argv[0] not in ROLES:
+        sys.stderr.write(f"usage: python -m mapg_robot.bench.deploy_probe {{{','.join(ROLES)}}} [CONFIG]\n")
+        return 2
+    cfg = load_config(argv[1] if len(argv) == 2 else None)
+    try:
+        with Bus(cfg.bus) as bus:
+            ROLES[argv[0]](cfg, bus)
+    except Exception as exc:  # one line for the harness reading our stdout
+        emit("error", error=str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,230 @@
+"""Hosts as Linux network namespaces on one bridged LAN, with shaped links and outages (root only).
+
+    with Lan(["robot", "edge", "operator"]) as lan:      # namespaces mapg<pid><tag>-<host>, 10.77.0.<i>/24
+        lan.shape("robot", WIFI)                          # tc on both ends of the robot's veth
+        p = lan.spawn("robot", [sys.executable, "-m", "mapg_robot", "bus", "router", ...], env)
+        lan.outage("robot", True); ...; lan.outage("robot", False)   # its packets vanish, carrier stays up
+    # closed: processes ended (SIGTERM, then SIGKILL), namespaces deleted (their veths and bridge go with them)
+
+Each host gets `eth0` (10.77.0.<i>) whose peer sits on the bridge `br0` of a namespace of its own, so
+nothing is created in the caller's namespace. `shape()` uses `tc qdisc netem` (delay, jitter, loss,
+rate) when the kernel has it; without the netem module only the rate is shaped (tbf) and
+`Shaping.missing` says what could not be applied. `outage()` takes the host's port off the bridge:
+packets are dropped like on a Wi-Fi link out of range (the interface stays up, TCP keeps retrying);
+`outage(..., down=True)` drops the link instead (the sockets see it at once). Names carry the
+creating process's pid; namespaces of dead creators are removed on the next `Lan()`.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import secrets
+import signal
+import subprocess
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+from mapg_robot.errors import MapgError
+
+IP = "ip"
+TC = "tc"
+SUBNET = "10.77.0"
+_NAME = re.compile(r"^mapg(\d+)[0-9a-f]{4}-")
+
+
+@dataclass(frozen=True)
+class LinkShape:
+    """One direction of a link: delay (ms) +- jitter (ms), loss (%), rate (Mbit/s)."""
+
+    delay_ms: float = 0.0
+    jitter_ms: float = 0.0
+    loss_pct: float = 0.0
+    rate_mbit: float = 0.0
+
+
+#: A Wi-Fi-like link, per direction: 10-25 ms each way (RTT 20-50 ms), 0.5 % loss each way (~1 % of
+#: round trips), 20 Mbit/s.
+WIFI = LinkShape(delay_ms=17.5, jitter_ms=7.5, loss_pct=0.5, rate_mbit=20.0)
+
+
+@dataclass
+class Shaping:
+    """What `Lan.shape` could apply: qdisc kind and the parts that were left out (no netem module)."""
+
+    qdisc: str
+    applied: list[str] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
+
+    @property
+    def note(self) -> str:
+        if not self.missing:
+            return f"shaped with {self.qdisc}: {', '.join(self.applied)}"
+        return (f"tc netem is not available in this kernel: {', '.join(self.missing)} NOT applied"
+                + (f"; {', '.join(self.applied)} shaped with {self.qdisc}" if self.applied else "; unshaped"))
+
+
+def _run(*argv: str, check: bool = True) -> subprocess.CompletedProcess:
+    p = subprocess.run(list(argv), capture_output=True, text=True, timeout=30)
+    if check and p.returncode != 0:
+        raise MapgError(f"'{' '.join(argv)}' failed: {(p.stderr or p.stdout).strip().splitlines()[-1:]}")
+    return p
+
+
+def netns_unavailable() -> str | None:
+    """Why network namespaces cannot be made here (not root, no `ip`, not permitted), or None."""
+    if os.geteuid() != 0:
+        return "network namespaces need root (ip netns add)"
+    name = f"mapg{os.getpid()}{secrets.token_hex(2)}-probe"
+    try:
+        p = _run(IP, "netns", "add", name, check=False)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"the ip command (iproute2) cannot run: {exc}"
+    if p.returncode != 0:
+        return f"ip netns add is not permitted here: {p.stderr.strip()}"
+    _run(IP, "netns", "del", name, check=False)
+    return None
+
+
+def remove_stale() -> int:
+    """Delete namespaces made by `Lan` in processes that are gone; how many."""
+    p = _run(IP, "netns", "list", check=False)
+    n = 0
+    for line in p.stdout.splitlines():
+        name = line.split()[0] if line.split() else ""
+        m = _NAME.match(name)
+        if m and not Path(f"/proc/{m.group(1)}").exists():
+            _run(IP, "netns", "del", name, check=False)
+            n += 1
+    return n
+
+
+class Lan:
+    """Hosts (network namespaces) on one bridge; see the module docstring."""
+
+    def __init__(self, hosts: list[str], subnet: str = SUBNET):
+        reason = netns_unavailable()
+        if reason:
+            raise MapgError(reason)
+        remove_stale()
+        self.tag = f"mapg{os.getpid()}{secrets.token_hex(2)}"
+        self.hub = f"{self.tag}-lan"
+        self.hosts = list(hosts)
+        self.ip = {h: f"{subnet}.{i + 1}" for i, h in enumerate(hosts)}
+        self.ns = {h: f"{self.tag}-{h}" for h in hosts}
+        self._procs: list[subprocess.Popen] = []
+        self._made: list[str] = []
+        try:
+            self._build()
+        except BaseException:
+            self.close()
+            raise
+
+    def _port(self, host: str) -> str:
+        return f"p{self.hosts.index(host)}"
+
+    def _build(self) -> None:
+        for ns in (self.hub, *self.ns.values()):
+            _run(IP, "netns", "add", ns)
+            self._made.append(ns)
+            _run(IP, "-n", ns, "link", "set", "lo", "up")
+        _run(IP, "-n", self.hub, "link", "add", "br0", "type", "bridge")
+        _run(IP, "-n", self.hub, "link", "set", "br0", "up")
+        for h in self.hosts:
+            ns, port = self.ns[h], self._port(h)
+            _run(IP, "-n", ns, "link", "add", "eth0", "type", "veth", "peer", "name", port, "netns", self.hub)
+            _run(IP, "-n", ns, "addr", "add", f"{self.ip[h]}/24", "dev", "eth0")
+            _run(IP, "-n", ns, "link", "set", "eth0", "up")
+            _run(IP, "-n", self.hub, "link", "set", port, "master", "br0", "up")
+
+    # -- processes -------------------------------------------------------------------------------
+    def argv(self, host: str, argv: list[str]) -> list[str]:
+        """`argv` run inside `host` (ip netns exec execs it: the pid is the program's)."""
+        return [IP, "netns", "exec", self.ns[host], *argv]
+
+    def spawn(self, host: str, argv: list[str], env: dict[str, str] | None = None, stdout: IO | int | None = None,
+              stdin: int | None = None, text: bool = True) -> subprocess.Popen:
+        """Start `argv` in `host`; ended by `close()` (or by the caller)."""
+        p = subprocess.Popen(self.argv(host, argv), env=env, stdout=stdout,
+                             stderr=subprocess.STDOUT if stdout is not None else None, stdin=stdin, text=text,
+                             start_new_session=True)
+        self._procs.append(p)
+        return p
+
+    def run(self, host: str, argv: list[str], timeout_s: float = 30.0) -> subprocess.CompletedProcess:
+        return subprocess.run(self.argv(host, argv), capture_output=True, text=True, timeout=timeout_s)
+
+    # -- links -----------------------------------------------------------------------------------
+    def _qdisc(self, host: str) -> list[tuple[str, str]]:
+        """(namespace, device) of both ends of the host's link: its eth0 and its port on the bridge."""
+        return [(self.ns[host], "eth0"), (self.hub, self._port(host))]
+
+    def shape(self, host: str, shape: LinkShape) -> Shaping:
+        """Shape both directions of `host`'s link (each end's egress) with `shape`; what could be applied."""
+        netem = ["netem"]
+        parts = []
+        if shape.delay_ms > 0:
+            netem += ["delay", f"{shape.delay_ms}ms"] + ([f"{shape.jitter_ms}ms", "distribution", "normal"]
+                                                         if shape.jitter_ms > 0 else [])
+            parts.append(f"delay {shape.delay_ms:g} ms +- {shape.jitter_ms:g} ms")
+        if shape.loss_pct > 0:
+            netem += ["loss", f"{shape.loss_pct}%"]
+            parts.append(f"loss {shape.loss_pct:g} %")
+        if shape.rate_mbit > 0:
+            netem += ["rate", f"{shape.rate_mbit}mbit"]
+        rate = [f"rate {shape.rate_mbit:g} Mbit/s"] if shape.rate_mbit > 0 else []
+        self.unshape(host)
+        ends = self._qdisc(host)
+        if _run(TC, "-n", ends[0][0], "qdisc", "add", "dev", ends[0][1], "root", *netem, check=False).returncode == 0:
+            _run(TC, "-n", ends[1][0], "qdisc", "add", "dev", ends[1][1], "root", *netem)
+            return Shaping("netem", parts + rate)
+        if not rate:
+            return Shaping("none", [], parts)
+        burst = max(32_000, int(shape.rate_mbit * 1e6 / 8 / 100))  # >= 10 ms of traffic
+        for ns, dev in ends:
+            _run(TC, "-n", ns, "qdisc", "add", "dev", dev, "root", "tbf", "rate", f"{shape.rate_mbit}mbit",
+                 "burst", str(burst), "latency", "100ms")
+        return Shaping("tbf", rate, parts)
+
+    def unshape(self, host: str) -> None:
+        for ns, dev in self._qdisc(host):
+            _run(TC, "-n", ns, "qdisc", "del", "dev", dev, "root", check=False)
+
+    def outage(self, host: str, on: bool, down: bool = False) -> None:
+        """Cut (`on`) or restore `host`'s link: off the bridge (packets vanish), or the link down (`down`)."""
+        port = self._port(host)
+        if down:
+            _run(IP, "-n", self.hub, "link", "set", port, "down" if on else "up")
+        else:
+            _run(IP, "-n", self.hub, "link", "set", port, "nomaster" if on else "master", *([] if on else ["br0"]))
+
+    # -- teardown --------------------------------------------------------------------------------
+    def end_processes(self, timeout_s: float = 10.0) -> None:
+        for p in self._procs:
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, signal.SIGTERM)
+                except ProcessLookupError:
+                    pass
+        for p in self._procs:
+            try:
+                p.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                p.wait(5.0)
+
+    def close(self) -> None:
+        self.end_processes()
+        for ns in reversed(self._made):
+            _run(IP, "netns", "del", ns, check=False)
+        self._made.clear()
+
+    def __enter__(self) -> Lan:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()

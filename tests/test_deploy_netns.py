@@ -1,0 +1,111 @@
+"""Issue 17: the split deployment across hosts, as Linux network namespaces on one bridge (root only).
+
+One secure site (mapg bus gen-certs, every process with its role's certificate, tls/ only, the router's
+role ACL): robot (router, `mapg sim --live`, `mapg node control`), edge (`mapg run --nodes
+grounding,planner`), operator (the consoles' client), the robot's link shaped like Wi-Fi
+(bench/netns.py: tc netem when the kernel has it; without it only the rate, and the test says so).
+Real processes in real namespaces (`ip netns exec`), torn down after, even on failure. Waits poll
+events with deadlines, never fixed sleeps (an outage is held for its length by design).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import pytest
+
+from mapg_robot.bench.netns import netns_unavailable
+
+REASON = netns_unavailable()
+pytestmark = pytest.mark.skipif(REASON is not None, reason=f"no network namespaces here: {REASON}")
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    from mapg_robot.bench.deploy import Deployment
+
+    with Deployment(tmp_path_factory.mktemp("deploy"), secure=True) as d:
+        print(f"\nrobot link: {d.shaping.note}")
+        yield d
+
+
+def _cmd_timeout() -> float:
+    from mapg_robot.config.app import load_config
+
+    from tests.conftest import REPO
+
+    return load_config(REPO / "configs" / "deploy" / "robot.yaml", environ={}).robot.base.cmd_timeout_s
+
+
+def drive(site, text: str = "go to the fridge") -> dict:
+    r = site.command(text)
+    assert r["reply"] is not None and r["reply"]["status"] == "grounded", r
+    assert r.get("traj") is not None and r.get("moving") is not None, r
+    return r
+
+
+def test_the_authorised_console_drives_through_the_router_and_stops_it(site):
+    r = drive(site)
+    print(f"command -> trajectory on the robot {r['traj'] - r['sent']:.3f} s, plan {r['plan']}")
+    t_stop, t_zero = site.stop()
+    assert t_zero is not None and t_zero - t_stop < 0.5, "STOP did not reach the base as a zero Twist"
+    print(f"stop -> zero Twist on the robot {1e3 * (t_zero - t_stop):.1f} ms")
+    assert site.settle()
+
+
+def test_a_link_outage_stops_the_base_and_nothing_resumes_until_a_new_command(site):
+    timeout = _cmd_timeout()
+    drive(site, "go two meters in front of the sofa")
+    out = site.outage(2.0, watch_s=2.0)
+    print(f"outage 2 s: zero Twist {out['zero_s']:.3f} s after the cut, true speed < 5 cm/s after {out['slow_s']}")
+    assert out["zero_s"] is not None and out["zero_s"] <= timeout, out  # stale localisation: the base's zero
+    assert out["replayed"] == 0 and out["speed_after"] is not None and out["speed_after"] < 0.01, out
+    drive(site, "go to the fridge")  # a new command after the outage moves it again
+    site.stop()
+    assert site.settle()
+
+
+@pytest.mark.xfail(strict=True, reason="issue 17 open: a command typed at the console during an outage waits in "
+                   "the reliable Zenoh link and drives the robot when the link is back (commands carry no age)")
+def test_a_command_typed_during_the_outage_is_not_replayed_as_motion(site):
+    drive(site, "go to the fridge")
+    out = site.outage(2.0, watch_s=3.0, during="go two meters in front of the sofa")
+    site.stop()
+    site.settle()
+    assert out["replayed"] == 0, out
+
+
+def test_a_peer_without_credentials_on_the_operator_network_gets_nothing(site):
+    res = site.intrude(4.0)
+    assert res == {"received": 0, "replies": 0, "reached_base": 0}, res
+
+
+def test_the_intruder_probe_does_reach_an_open_router(tmp_path):
+    """The negative control of the test above: the same intruder, an open router, a base listening."""
+    from mapg_robot.bench.deploy import PORT, Probe
+    from mapg_robot.bench.netns import Lan
+
+    from tests.conftest import REPO
+
+    robot_cfg = REPO / "configs" / "deploy" / "robot.yaml"
+    env = {**__import__("os").environ, "MAPG_BUS__DOMAIN_ID": "30"}
+    with Lan(["robot", "operator"]) as lan:
+        log = open(tmp_path / "router.log", "w")
+        lan.spawn("robot", [sys.executable, "-m", "mapg_robot", "bus", "router", "-c", str(robot_cfg), "--listen",
+                            f"tcp/0.0.0.0:{PORT}"], {**env, "MAPG_BUS__CONNECT": "[]"}, stdout=log)
+        end = time.monotonic() + 120
+        while "listening on" not in (tmp_path / "router.log").read_text() and time.monotonic() < end:
+            time.sleep(0.05)  # an event in the router's output, polled
+        base = Probe(lan, "robot", "base", robot_cfg, env)
+        assert base.wait_for(lambda e: e["ev"] == "ready", 120.0) is not None
+        ep = f"tcp/{lan.ip['robot']}:{PORT}"
+        p = subprocess.run(lan.argv("operator", [sys.executable, "-m", "mapg_robot.bench.deploy_probe", "intruder",
+                                                 ep, "-", "3"]), capture_output=True, text=True, env=env, timeout=120)
+        res = next(json.loads(line) for line in p.stdout.splitlines() if '"intruder"' in line)
+        assert res["replies"] > 0  # the base probe's liveliness tokens at least
+        assert base.wait_for(lambda e: e["ev"] == "twist" and e["v"][0] > 5.0, 10.0) is not None
+        log.close()
+
