@@ -4,7 +4,8 @@
         d.command("go to the fridge")                     # operator console -> edge -> robot
         d.stop(); d.outage(2.0); d.summary()
 
-Hosts on one bridged LAN (10.77.0.0/24), the robot's link shaped like Wi-Fi (bench/netns.WIFI):
+Hosts on one bridged LAN (10.77.0.0/24), the robot's link shaped like Wi-Fi (bench/netns.WIFI; tc
+netem, or where the kernel has none the robot on 10.77.1.1 behind the userspace emulator bench/linkemu.py):
 - robot 10.77.0.1: `mapg bus router` (the rmw_zenohd role), `mapg sim --live` (the base) and
   `mapg node control` (follower + collision monitor), clients of the local router; the `base` probe
   (bench/deploy_probe.py) records what reaches the base;
@@ -28,7 +29,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-from mapg_robot.bench.netns import WIFI, Lan, LinkShape, Shaping
+from mapg_robot.bench.netns import WIFI, Lan, LinkShape, Shaping, netem_available
 from mapg_robot.errors import MapgError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -100,7 +101,8 @@ class Deployment:
                  seed: int = 7, rgbd: bool = True):
         self.workdir = Path(workdir)
         self.secure = secure
-        self.lan = Lan(["robot", "edge", "operator"])
+        # without the kernel's netem the robot's link is routed through the userspace emulator (bench/linkemu.py)
+        self.lan = Lan(["robot", "edge", "operator"], emulate=None if netem_available() else "robot")
         self.robot_ip = self.lan.ip["robot"]
         self._logs: dict[str, Any] = {}
         try:

@@ -13,6 +13,11 @@ rate) when the kernel has it; without the netem module only the rate is shaped (
 packets are dropped like on a Wi-Fi link out of range (the interface stays up, TCP keeps retrying);
 `outage(..., down=True)` drops the link instead (the sockets see it at once). Names carry the
 creating process's pid; namespaces of dead creators are removed on the next `Lan()`.
+
+`Lan(..., emulate=HOST)` is for kernels without netem (`netem_available()`): HOST gets a subnet of its
+own (10.77.1.0/24) routed by the hub through a TUN device that bench/linkemu.py serves in userspace
+(delay, jitter, loss, rate per direction; SIGUSR1/2 = outage on/off): real kernel packets and TCP, a
+Python process deciding their fate.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from mapg_robot.errors import MapgError
 IP = "ip"
 TC = "tc"
 SUBNET = "10.77.0"
+ROUTED = "10.77.1"  # the emulated host's own subnet, routed through the hub
 _NAME = re.compile(r"^mapg(\d+)[0-9a-f]{4}-")
 
 
@@ -44,9 +50,9 @@ class LinkShape:
     rate_mbit: float = 0.0
 
 
-#: A Wi-Fi-like link, per direction: 10-25 ms each way (RTT 20-50 ms), 0.5 % loss each way (~1 % of
+#: A Wi-Fi-like link, per direction: 15 +- 5 ms each way (RTT 20-50 ms), 0.5 % loss each way (~1 % of
 #: round trips), 20 Mbit/s.
-WIFI = LinkShape(delay_ms=17.5, jitter_ms=7.5, loss_pct=0.5, rate_mbit=20.0)
+WIFI = LinkShape(delay_ms=15.0, jitter_ms=5.0, loss_pct=0.5, rate_mbit=20.0)
 
 
 @dataclass
@@ -87,6 +93,18 @@ def netns_unavailable() -> str | None:
     return None
 
 
+def netem_available() -> bool:
+    """True when `tc qdisc ... netem` works in this kernel (tried on the loopback of a scratch namespace)."""
+    name = f"mapg{os.getpid()}{secrets.token_hex(2)}-netem"
+    if _run(IP, "netns", "add", name, check=False).returncode != 0:
+        return False
+    try:
+        return _run(TC, "-n", name, "qdisc", "add", "dev", "lo", "root", "netem", "delay", "1ms",
+                    check=False).returncode == 0
+    finally:
+        _run(IP, "netns", "del", name, check=False)
+
+
 def remove_stale() -> int:
     """Delete namespaces made by `Lan` in processes that are gone; how many."""
     p = _run(IP, "netns", "list", check=False)
@@ -103,7 +121,7 @@ def remove_stale() -> int:
 class Lan:
     """Hosts (network namespaces) on one bridge; see the module docstring."""
 
-    def __init__(self, hosts: list[str], subnet: str = SUBNET):
+    def __init__(self, hosts: list[str], subnet: str = SUBNET, emulate: str | None = None):
         reason = netns_unavailable()
         if reason:
             raise MapgError(reason)
@@ -112,6 +130,10 @@ class Lan:
         self.hub = f"{self.tag}-lan"
         self.hosts = list(hosts)
         self.ip = {h: f"{subnet}.{i + 1}" for i, h in enumerate(hosts)}
+        self.emulated, self.routed_subnet = emulate, ROUTED
+        self._emu: subprocess.Popen | None = None
+        if emulate is not None:
+            self.ip[emulate] = f"{ROUTED}.1"
         self.ns = {h: f"{self.tag}-{h}" for h in hosts}
         self._procs: list[subprocess.Popen] = []
         self._made: list[str] = []
@@ -136,7 +158,49 @@ class Lan:
             _run(IP, "-n", ns, "link", "add", "eth0", "type", "veth", "peer", "name", port, "netns", self.hub)
             _run(IP, "-n", ns, "addr", "add", f"{self.ip[h]}/24", "dev", "eth0")
             _run(IP, "-n", ns, "link", "set", "eth0", "up")
-            _run(IP, "-n", self.hub, "link", "set", port, "master", "br0", "up")
+            if h == self.emulated:
+                _run(IP, "-n", ns, "route", "add", "default", "via", f"{ROUTED}.254")
+                _run(IP, "-n", self.hub, "addr", "add", f"{ROUTED}.254/24", "dev", port)
+                _run(IP, "-n", self.hub, "link", "set", port, "up")
+            else:
+                _run(IP, "-n", self.hub, "link", "set", port, "master", "br0", "up")
+        if self.emulated is not None:
+            self._route_through_tun()
+
+    def _route_through_tun(self) -> None:
+        """The emulated host's link routed through tun0 in the hub, both ways (bench/linkemu.py reads it)."""
+        hub, port = self.hub, self._port(self.emulated)
+        _run(IP, "-n", hub, "addr", "add", f"{self._gw}/24", "dev", "br0")
+        for h in self.hosts:
+            if h != self.emulated:
+                _run(IP, "-n", self.ns[h], "route", "add", f"{ROUTED}.0/24", "via", self._gw)
+        _run(IP, "-n", hub, "tuntap", "add", "dev", "tun0", "mode", "tun")
+        _run(IP, "-n", hub, "link", "set", "tun0", "up")
+        for key in ("net.ipv4.ip_forward=1", "net.ipv4.conf.all.rp_filter=0", "net.ipv4.conf.default.rp_filter=0",
+                    "net.ipv4.conf.tun0.rp_filter=0", f"net.ipv4.conf.{port}.rp_filter=0",
+                    "net.ipv4.conf.br0.rp_filter=0", "net.ipv4.conf.all.send_redirects=0"):
+            _run(IP, "netns", "exec", hub, "sysctl", "-qw", key)
+        _run(IP, "-n", hub, "rule", "add", "iif", port, "lookup", "100")
+        _run(IP, "-n", hub, "rule", "add", "iif", "br0", "to", f"{ROUTED}.0/24", "lookup", "100")
+        _run(IP, "-n", hub, "route", "add", "default", "dev", "tun0", "table", "100")
+        self._start_emulator(LinkShape())
+
+    @property
+    def _gw(self) -> str:
+        other = next(h for h in self.hosts if h != self.emulated)
+        return f"{self.ip[other].rsplit('.', 1)[0]}.254"
+
+    def _start_emulator(self, shape: LinkShape) -> None:
+        import sys
+
+        if self._emu is not None and self._emu.poll() is None:
+            self._emu.terminate()
+            self._emu.wait(10)
+        args = [str(v) for v in (shape.delay_ms, shape.jitter_ms, shape.loss_pct, shape.rate_mbit)]
+        self._emu = self.spawn("lan", [sys.executable, "-m", "mapg_robot.bench.linkemu", "tun0", f"{ROUTED}.0/24",
+                                       *args], stdout=subprocess.PIPE)
+        if self._emu.stdout.readline().strip() != "ready":
+            raise MapgError("the link emulator (bench/linkemu.py) did not start")
 
     # -- processes -------------------------------------------------------------------------------
     def argv(self, host: str, argv: list[str]) -> list[str]:
@@ -146,7 +210,7 @@ class Lan:
     def spawn(self, host: str, argv: list[str], env: dict[str, str] | None = None, stdout: IO | int | None = None,
               stdin: int | None = None, text: bool = True) -> subprocess.Popen:
         """Start `argv` in `host`; ended by `close()` (or by the caller)."""
-        p = subprocess.Popen(self.argv(host, argv), env=env, stdout=stdout,
+        p = subprocess.Popen(self.argv(host, argv) if host != "lan" else [IP, "netns", "exec", self.hub, *argv], env=env, stdout=stdout,
                              stderr=subprocess.STDOUT if stdout is not None else None, stdin=stdin, text=text,
                              start_new_session=True)
         self._procs.append(p)
@@ -174,6 +238,9 @@ class Lan:
         if shape.rate_mbit > 0:
             netem += ["rate", f"{shape.rate_mbit}mbit"]
         rate = [f"rate {shape.rate_mbit:g} Mbit/s"] if shape.rate_mbit > 0 else []
+        if host == self.emulated:
+            self._start_emulator(shape)
+            return Shaping("linkemu (userspace, bench/linkemu.py)", parts + rate)
         self.unshape(host)
         ends = self._qdisc(host)
         if _run(TC, "-n", ends[0][0], "qdisc", "add", "dev", ends[0][1], "root", *netem, check=False).returncode == 0:
@@ -194,6 +261,9 @@ class Lan:
     def outage(self, host: str, on: bool, down: bool = False) -> None:
         """Cut (`on`) or restore `host`'s link: off the bridge (packets vanish), or the link down (`down`)."""
         port = self._port(host)
+        if host == self.emulated and not down:
+            self._emu.send_signal(signal.SIGUSR1 if on else signal.SIGUSR2)
+            return
         if down:
             _run(IP, "-n", self.hub, "link", "set", port, "down" if on else "up")
         else:

@@ -16,6 +16,7 @@ app = typer.Typer(help="Benchmarks that print the README's numbers.", no_args_is
 app.command("grounding")(bench_grounding_cmd.grounding)
 app.command("phrasing")(bench_phrasing_cmd.phrasing)
 app.command("fuzz")(bench_fuzz_cmd.fuzz)
+app.command("deploy")(__import__("mapg_robot.cli.bench_deploy_cmd", fromlist=["deploy"]).deploy)
 
 ReportOpt = Annotated[Optional[Path], typer.Option("--report", help="Also write the numbers as JSON here.")]
 

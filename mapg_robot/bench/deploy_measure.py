@@ -1,0 +1,89 @@
+"""`mapg bench deploy`: the split deployment's targets on the shaped link (bench/deploy.py's Deployment).
+
+Per command (from the operator's console, through the robot's router, grounded and planned on the edge):
+command -> the trajectory's receipt on the robot (target p95 <= 400 ms), with the planner's own plan +
+smooth time; then STOP from the console -> the first zero Twist on the robot (target p99 <= 150 ms).
+Then outages of the robot's link while it drives: the zero Twist after the cut (target: within
+robot.base.cmd_timeout_s), the true speed < 5 cm/s, and moving Twists after that zero (target: 0).
+One warm-up command goes first (the grounding node's first query builds its caches) and is reported
+on its own. Times are CLOCK_MONOTONIC, shared by the namespaces.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from mapg_robot.bench.stats import percentile
+
+COMMANDS = ("go to the fridge", "go two meters in front of the sofa", "go 1 meter to the left of the bicycle")
+TRAJ_TARGET_MS, STOP_TARGET_MS = 400.0, 150.0
+
+
+def _ms(v: float | None) -> float | None:
+    return None if v is None else round(1e3 * v, 1)
+
+
+def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,), secure: bool = False,
+            commands: tuple[str, ...] = COMMANDS, progress=None) -> dict[str, Any]:
+    """Run the deployment, `n` command + stop rounds and one outage per entry of `outages` (s)."""
+    from mapg_robot.bench.deploy import DEPLOY, Deployment
+    from mapg_robot.config.app import load_config
+
+    cmd_timeout = load_config(DEPLOY / "robot.yaml", environ={}).robot.base.cmd_timeout_s
+    say = progress or (lambda _m: None)
+    t_up = time.monotonic()
+    with Deployment(workdir, secure=secure) as d:
+        up_s = time.monotonic() - t_up
+        say(f"up in {up_s:.1f} s; robot link: {d.shaping.note}")
+        warm = d.command(commands[0])
+        d.stop()
+        d.settle()
+        rounds = []
+        for i in range(n):
+            r = d.command(commands[i % len(commands)])
+            row = {"text": r["text"], "status": (r["reply"] or {}).get("status"),
+                   "traj_ms": None if r.get("traj") is None else _ms(r["traj"] - r["sent"]),
+                   "plan": {k: (r.get("plan") or {}).get(k) for k in ("status", "plan_ms", "smooth_ms", "total_ms")}}
+            if r.get("moving") is not None:
+                t_stop, t_zero = d.stop()
+                row["stop_ms"] = None if t_zero is None else _ms(t_zero - t_stop)
+            d.settle()
+            rounds.append(row)
+            say(f"{i + 1}/{n}: {row['text']!r} -> trajectory {row['traj_ms']} ms, stop {row.get('stop_ms')} ms")
+        outs = []
+        for hold in outages:
+            r = d.command(commands[1])
+            if r.get("moving") is None:
+                outs.append({"hold_s": hold, "error": "the base did not move before the outage"})
+                continue
+            o = d.outage(hold)
+            outs.append({k: o[k] for k in ("hold_s", "replayed", "speed_after")} |
+                        {"zero_ms": _ms(o["zero_s"]), "slow_ms": _ms(o["slow_s"])})
+            say(f"outage {hold:g} s: zero Twist {outs[-1]['zero_ms']} ms, {o['replayed']} moving Twists replayed")
+            d.stop()
+            d.settle()
+        shaping = {"qdisc": d.shaping.qdisc, "applied": d.shaping.applied, "missing": d.shaping.missing,
+                   "note": d.shaping.note}
+    traj = [r["traj_ms"] for r in rounds if r["traj_ms"] is not None]
+    stops = [r["stop_ms"] for r in rounds if r.get("stop_ms") is not None]
+    plan = [r["plan"]["total_ms"] for r in rounds if r["plan"].get("total_ms") is not None]
+    q = lambda v, p: percentile(v, p, 1) if v else None  # noqa: E731
+    targets = {
+        "command -> first trajectory p95 <= 400 ms": bool(traj) and q(traj, 95) <= TRAJ_TARGET_MS,
+        "stop -> zero Twist p99 <= 150 ms": bool(stops) and q(stops, 99) <= STOP_TARGET_MS,
+        f"outage: zero Twist within cmd_timeout_s {cmd_timeout:g} s": bool(outs) and all(
+            o.get("zero_ms") is not None and o["zero_ms"] <= 1e3 * cmd_timeout for o in outs),
+        "outage: 0 motion replayed": bool(outs) and all(o.get("replayed") == 0 for o in outs),
+    }
+    return {"secure": secure, "link": shaping, "up_s": round(up_s, 1), "cpus": os.cpu_count(),
+            "load_average": [round(v, 1) for v in os.getloadavg()],
+            "warmup": {"traj_ms": None if warm.get("traj") is None else _ms(warm["traj"] - warm["sent"])},
+            "command_to_trajectory_ms": {"n": len(traj), "p50": q(traj, 50), "p95": q(traj, 95),
+                                         "max": max(traj) if traj else None},
+            "planner_total_ms": {"p50": q(plan, 50), "p95": q(plan, 95)},
+            "stop_to_zero_twist_ms": {"n": len(stops), "p50": q(stops, 50), "p99": q(stops, 99),
+                                      "max": max(stops) if stops else None},
+            "outages": outs, "cmd_timeout_s": cmd_timeout, "targets": targets, "rounds": rounds}

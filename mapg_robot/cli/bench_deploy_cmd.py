@@ -1,0 +1,66 @@
+"""`mapg bench deploy`: the split deployment's targets over network namespaces (root; bench/deploy_measure.py)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from mapg_robot.cli.common import console
+
+
+def deploy(
+    n: Annotated[int, typer.Option("--n", min=1, max=1000, help="Command + STOP rounds (after one warm-up).")] = 10,
+    outage: Annotated[Optional[list[float]], typer.Option(
+        "--outage", help="Seconds of one outage of the robot's link while it drives; repeat it (default 5).")] = None,
+    secure: Annotated[bool, typer.Option("--secure", help="The secure profile: a site of mapg bus gen-certs, every "
+                                         "process its role's certificate, the router's role ACL.")] = False,
+    workdir: Annotated[Optional[Path], typer.Option("--workdir", help="Keep each process's log and the site here "
+                                                    "(default: a temporary folder).")] = None,
+    report: Annotated[Optional[Path], typer.Option("--report", help="Also write the numbers as JSON here.")] = None,
+) -> None:
+    """Robot (router, sim, control) <-> edge (grounding, planner) <-> operator (console) as network namespaces,
+    the robot's link shaped like Wi-Fi: command -> first trajectory, STOP -> zero Twist, outages.
+
+    Needs root (ip netns, tc). Targets: command -> first trajectory p95 <= 400 ms; STOP -> zero Twist on
+    the robot p99 <= 150 ms; an outage: zero Twist within robot.base.cmd_timeout_s and 0 motion replayed.
+
+    Examples:
+
+      sudo mapg bench deploy --n 20 --outage 5
+
+      sudo mapg bench deploy --secure --outage 0.5 --outage 5 --report out/bench_deploy.json
+    """
+    import tempfile
+
+    from mapg_robot.bench.deploy_measure import measure
+    from mapg_robot.errors import MapgError
+
+    holds = tuple(outage or [5.0])
+    if any(not 0 < h <= 60 for h in holds):
+        raise MapgError("--outage must be seconds in (0, 60]")
+    with tempfile.TemporaryDirectory(prefix="mapg_deploy_") as tmp:
+        wd = workdir or Path(tmp)
+        wd.mkdir(parents=True, exist_ok=True)
+        res = measure(wd, n=n, outages=holds, secure=secure,
+                      progress=lambda m: console.print(m, highlight=False, markup=False))
+    t, s = res["command_to_trajectory_ms"], res["stop_to_zero_twist_ms"]
+    console.print(f"link: {res['link']['note']}; {'secure' if secure else 'open'} profile; {res['cpus']} CPUs, "
+                  f"load average {res['load_average'][0]}", highlight=False, markup=False)
+    console.print(f"command -> first trajectory on the robot ({t['n']}): p50 {t['p50']} ms, p95 {t['p95']} ms, "
+                  f"max {t['max']} ms (warm-up {res['warmup']['traj_ms']} ms; planner plan+smooth+publish p50 "
+                  f"{res['planner_total_ms']['p50']} ms)", highlight=False, markup=False)
+    console.print(f"STOP -> zero Twist on the robot ({s['n']}): p50 {s['p50']} ms, p99 {s['p99']} ms, max {s['max']} ms",
+                  highlight=False, markup=False)
+    for o in res["outages"]:
+        console.print(f"outage {o['hold_s']:g} s: zero Twist {o.get('zero_ms')} ms after the cut, speed < 5 cm/s "
+                      f"after {o.get('slow_ms')} ms, {o.get('replayed')} moving Twists replayed", highlight=False,
+                      markup=False)
+    for name, ok in res["targets"].items():
+        console.print(f"{'met   ' if ok else 'MISSED'} {name}", highlight=False, markup=False)
+    if report is not None:
+        report.parent.mkdir(parents=True, exist_ok=True)
+        report.write_text(json.dumps(res, indent=2))
+        console.print(f"report written to {report}", highlight=False, markup=False)
