@@ -23,6 +23,7 @@ SPEED_MPS = 0.5
 LOOKAHEAD_M = 0.45
 TURN_RATE = 0.8  # rad/s of the look-around turns and heading corrections
 HZ = 20.0
+STEP_M = 0.04  # the most the operator lets the robot drive between two looks at its pose
 
 
 class Operator:
@@ -56,8 +57,11 @@ class Operator:
         pts = np.asarray(points, dtype=float)
         s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
         end = time.monotonic() + timeout_s
-        last, i = None, 0
+        last, i, t_last, dt = None, 0, None, 1.0 / HZ
         while time.monotonic() < end:
+            now = time.monotonic()
+            dt = 0.7 * dt + 0.3 * (now - t_last) if t_last is not None else dt  # this loop's real period
+            t_last = now
             x, y, yaw = self._pose()
             if last is not None:
                 self.driven_m += math.hypot(x - last[0], y - last[1])
@@ -77,6 +81,9 @@ class Operator:
             ahead = pts[j] - pts[k] if j > k else tan
             bend = math.acos(max(-1.0, min(1.0, float(np.dot(tan, ahead / (np.linalg.norm(ahead) or 1e-9))))))
             speed = min(SPEED_MPS * max(0.3, 1.0 - bend / (0.5 * math.pi)), 0.1 + 0.8 * left)
+            # a person watching a laggy video feed slows down: at most STEP_M driven between two looks (a loop
+            # starved on a loaded machine steered blind for 0.2-0.5 s and pushed the robot into furniture)
+            speed = min(speed, STEP_M / max(dt, 1e-3))
             vw = speed * tan + 2.0 * (pts[i] - np.array([x, y]))
             c, sn = math.cos(yaw), math.sin(yaw)
             vx, vy = c * vw[0] + sn * vw[1], -sn * vw[0] + c * vw[1]
