@@ -34,3 +34,45 @@ def test_the_operator_places_the_robot_in_another_room(tmp_path):
     assert math.hypot(x - target[0], y - target[1]) <= 0.01
     assert abs(math.remainder(yaw - target[2], 2 * math.pi)) <= math.radians(1.0)
     assert op.driven_m > 2.0 and st["collisions"] == before["collisions"]
+
+
+def test_a_starved_operator_loop_slows_the_robot_to_a_few_centimetres_per_look(monkeypatch):
+    """The operator looks at the pose every 0.25 s (its 20 Hz loop starved on a loaded machine): it
+    drives at most STEP_M between two looks, not 0.5 m/s blind (which pushed the robot into furniture).
+    A fake clock and a fake base that integrates the last Twist: no sleeps, no simulator."""
+    import numpy as np
+
+    from mapg_robot.bench import tour
+
+    clock = [0.0]
+    state = {"pose": [0.0, 0.0, 0.0], "twist": (0.0, 0.0, 0.0), "speeds": []}
+
+    def status():
+        clock[0] += 0.25  # each look at the robot takes a quarter second
+        x, y, yaw = state["pose"]
+        vx, vy, wz = state["twist"]
+        c, s = math.cos(yaw), math.sin(yaw)
+        state["pose"] = [x + 0.25 * (c * vx - s * vy), y + 0.25 * (s * vx + c * vy), yaw + 0.25 * wz]
+        return {"pose": list(state["pose"]), "velocity": [0.0, 0.0, 0.0], "collisions": 0}
+
+    class Pub:
+        def publish(self, msg):
+            state["twist"] = (msg.linear.x, msg.linear.y, msg.angular.z)
+            state["speeds"].append(math.hypot(msg.linear.x, msg.linear.y))
+
+    class Loop:
+        sim = type("S", (), {"status": staticmethod(status)})()
+        teleop_pub = Pub()
+
+        def wait_rest(self, _t):
+            return True
+
+    monkeypatch.setattr(tour.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(tour.time, "sleep", lambda s: clock.__setitem__(0, clock[0] + s))
+    op = tour.Operator.__new__(tour.Operator)
+    op.loop, op.driven_m = Loop(), 0.0
+    path = np.column_stack([np.linspace(0.0, 2.0, 101), np.zeros(101)])
+    op.follow(path, timeout_s=600.0)
+    cruise = state["speeds"][10:-10]
+    assert max(cruise) <= tour.STEP_M / 0.2 + 1e-6, max(cruise)  # ~0.16 m/s at 0.25 s per look (was 0.5)
+    assert math.hypot(state["pose"][0] - 2.0, state["pose"][1]) < 0.1

@@ -1,0 +1,51 @@
+"""Start from rest (issue 14 item 3): a live run whose robot has not moved yet can be commanded.
+
+The simulator (seed 7) and the mapping, grounding, planner and control nodes start; nobody
+drives. The robot stands on cells its own body hides from the lidars, and only its first scans
+and camera frames exist. A command to an object it sees from there must ground (no "should I
+get as close as I can?") and plan: its footprint and the space the first scans show free are free.
+"""
+
+from __future__ import annotations
+
+import time
+
+from mapg_robot.bench.closed_loop import ClosedLoop
+
+
+def _wait(pred, timeout_s: float, what: str, step_s: float = 0.1):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        got = pred()
+        if got:
+            return got
+        time.sleep(step_s)  # polling a condition, not a fixed wait
+    raise AssertionError(f"{what} within {timeout_s:g} s")
+
+
+def test_a_robot_that_never_moved_grounds_and_plans_toward_seen_space(tmp_path):
+    from mapg_robot.config.app import load_config
+    from mapg_robot.errors import MapgError
+
+    cfg = load_config(None, environ={})
+    cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={"stale_after_s": 0.6}),
+                                 "control_node": cfg.control_node.model_copy(update={"deadline_s": 0.3})})
+    with ClosedLoop(cfg, seed=7, gt_dir=tmp_path, domain_id=63, sim_process=False, control_process=False) as loop:
+        start = loop.sim.status()["pose"]
+
+        def unique_object():
+            try:
+                doc = loop.bus.query_json(loop.cfg.mapping_node.graph_key, timeout_s=2.0)
+            except MapgError:
+                return None
+            labels = [o["label"] for o in doc.get("objects") or []]
+            return next((lab for lab in labels if labels.count(lab) == 1), None)
+
+        label = _wait(unique_object, 60.0, "no object in the live map")
+        res = loop.command(f"go to the {label}", timeout_s=30.0)
+        assert res["status"] == "grounded" and res["will_move"], (res["message"], res.get("clarification"))
+        plan = _wait(lambda: next((p for p in list(loop._plans) if p.get("command_id") == res["command_id"]), None),
+                     30.0, "no plan result")
+        assert plan["status"] in ("planned", "fallback"), plan["message"]
+        assert res["robot_pose"] is not None and abs(res["robot_pose"][0] - start[0]) < 0.1
+        loop.command("stop")
