@@ -179,7 +179,7 @@ def bench_stop(cfg: Any, n: int = 100, load: int = 0, placement: str = "process"
     host_cfg.write_text(dump_config(cfg.model_copy(update={"bus": child_bus_config(bus_cfg)})), encoding="utf-8")
     probe = host = base = None
     latencies: list[float] = []
-    missed_trials = 0
+    missed_trials = not_started = 0
     states: list[dict] = []
     try:
         probe = Bus(bus_cfg)
@@ -208,7 +208,10 @@ def bench_stop(cfg: Any, n: int = 100, load: int = 0, placement: str = "process"
                 start = base.xyyaw.copy()
             traj_pub.publish(_trajectory_msg(start, cfg.robot.base))
             if not base.wait(lambda: base.moving_at is not None, 10.0):
-                raise MapgError(f"trial {k + 1}: the base never got a moving Twist after the trajectory")
+                not_started += 1  # e.g. the loop cancelled it (a deadline) before it moved: counted below
+                if not_started > max(5, n // 10):
+                    raise MapgError(f"{not_started} of {k + 1} trajectories never moved the base")
+                continue
             time.sleep(rng.uniform(0.1, 0.4))  # stop at different phases of the acceleration
             with base._cond:
                 base.zero_after = t0 = time.perf_counter()
@@ -241,7 +244,13 @@ def bench_stop(cfg: Any, n: int = 100, load: int = 0, placement: str = "process"
             probe.close()
     lat = np.asarray(latencies)
     pct = (lambda q: percentile(lat, q, 2))
-    return {"n": n, "received": len(latencies), "lost": missed_trials, "load_processes": load, "gil_hogs": gil_hogs,
+    cancels, prev = 0, None
+    for d in states:  # cancellations by the deadline policy (status transitions)
+        key = (d.get("status"), d.get("trajectory_stamp_ns"))
+        cancels += key != prev and d.get("status") == "cancelled" and "deadline" in (d.get("reason") or "")
+        prev = key
+    return {"n": n, "received": len(latencies), "lost": missed_trials, "not_started": not_started,
+            "deadline_cancels": cancels, "load_processes": load, "gil_hogs": gil_hogs,
             "placement": placement, "priority": priority, "cpus": os.cpu_count(),
             "load_average": [round(v, 2) for v in os.getloadavg()], "wall_s": round(wall_s, 1),
             "latency_ms": {"p50": pct(50), "p95": pct(95), "p99": pct(99),

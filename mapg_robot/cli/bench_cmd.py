@@ -375,7 +375,8 @@ def stop(
                   f"{res['load_average'][0]}): "
                   f"p50 {lat['p50']} ms, p95 {lat['p95']} ms, p99 {lat['p99']} ms, max {lat['max']} ms", highlight=False)
     console.print(f"control loop: {c['ticks']} ticks at {res['rate_hz']:g} Hz, {c['missed_deadlines']} missed deadlines "
-                  f"(> {res['deadline_ms']:g} ms), longest gap {c['max_gap_ms']} ms", highlight=False)
+                  f"(> {res['deadline_ms']:g} ms), longest gap {c['max_gap_ms']} ms, {res['deadline_cancels']} "
+                  f"cancelled by the deadline policy, {res['not_started']} trajectories never moved", highlight=False)
     _write(report, res)
 
 
