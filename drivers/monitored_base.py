@@ -29,6 +29,7 @@ from mapg_robot.safety.monitor import Action, CollisionMonitor
 from mapg_robot.safety.points import SourcePoints, depth_points_base, scan_points_base
 
 log = logging.getLogger(__name__)
+LOG_EVERY_S = 1.0
 LASER_SCAN, IMAGE, CAMERA_INFO = "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
 
 
@@ -81,6 +82,7 @@ class MonitoredBaseDriver:
         self.checks = 0
         self.counts = {"pass": 0, "slowdown": 0, "stop": 0, "approach": 0}
         self.check_ms_max = self.check_ms_last = 0.0
+        self._logged_at = -LOG_EVERY_S
 
     # ---------------------------------------------------------------- BaseDriver
     def send(self, cmd: BaseCommand, t_s: float | None = None) -> BaseCommand:
@@ -88,9 +90,10 @@ class MonitoredBaseDriver:
             t0 = time.perf_counter()
             now = time.time()
             latest = {s.cfg.name: self._update(s) for s in self.sources}
-            limited, action = self.monitor.check(BaseCommand(*cmd), latest, now, self.inner.last_sent)
+            limited, action = self.monitor.check(BaseCommand(*cmd), latest, now,
+                                                 getattr(self.inner, "last_sent", BaseCommand()))
+            self.check_ms_last = 1e3 * (time.perf_counter() - t0)  # decoding new samples + the check
             sent = self.inner.send(limited, t_s)
-            self.check_ms_last = 1e3 * (time.perf_counter() - t0)
             self.check_ms_max = max(self.check_ms_max, self.check_ms_last)
             self.checks += 1
             self.counts[action.action] += 1
@@ -99,10 +102,12 @@ class MonitoredBaseDriver:
             self.last, self.last_sent_at = action, time.monotonic()
             if changed:
                 self.changed_ns = time.time_ns()
-        if changed and action.action != "pass":
-            log.warning("collision monitor: %s (%s)", action.action, action.reason)
-        elif changed:
-            log.info("collision monitor: pass")
+            say = changed and (action.action == "stop" or time.monotonic() - self._logged_at >= LOG_EVERY_S)
+            if say:
+                self._logged_at = time.monotonic()
+        if say:  # changes only; a stop always, the others at most once a second (a braking base flips zones)
+            log.log(logging.INFO if action.action == "pass" else logging.WARNING, "collision monitor: %s (%s)",
+                    action.action, action.reason)
         return sent
 
     def stop(self, t_s: float | None = None) -> BaseCommand:
