@@ -177,3 +177,16 @@ def test_bad_config_is_one_sentence(tmp_path):
     cfg = load_config(None)
     assert [p.name for p in cfg.collision_monitor.polygons] == ["stop", "slowdown", "approach"]
     assert [s.topic for s in cfg.collision_monitor.sources][:2] == ["/scan_left", "/scan_right"]
+
+
+def test_config_dump_shows_the_section_and_the_robot_config_turns_it_on():
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    out = subprocess.run([sys.executable, "-m", "mapg_robot", "config", "dump", "-c", "configs/ai_worker.yaml"],
+                         capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert out.returncode == 0, out.stderr
+    section = out.stdout[out.stdout.index("collision_monitor:"):]
+    assert "enabled: true" in section.splitlines()[1] and "time_before_collision_s: 1.2" in section
