@@ -5,8 +5,9 @@ VENV  := .venv
 BIN   := $(VENV)/bin
 STAMP := $(VENV)/.installed
 # Debian packages: python3-venv (venv), libgl1/libegl1/libx11-6/libusb-1.0-0/libgomp1 (open3d's
-# shared libraries), wordnet-base (WordNet data for the Grounding Agent, read through nltk).
-SYSDEPS := python3-venv libgl1 libegl1 libx11-6 libusb-1.0-0 libgomp1 wordnet-base chromium fonts-dejavu-core espeak-ng
+# shared libraries), wordnet-base (WordNet data for the Grounding Agent, read through nltk), iproute2 (ip netns,
+# tc: the multi-host tests, tests/test_deploy_netns.py).
+SYSDEPS := python3-venv libgl1 libegl1 libx11-6 libusb-1.0-0 libgomp1 wordnet-base chromium fonts-dejavu-core espeak-ng iproute2
 DEFAULT_LOG := logs/default.mcap
 
 .PHONY: demo test bench sysdeps venv clean

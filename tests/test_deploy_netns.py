@@ -73,16 +73,18 @@ def test_a_link_outage_stops_the_base_and_nothing_resumes_until_a_new_command(si
 def test_a_command_typed_during_the_outage_is_not_replayed_as_motion(site):
     from mapg_robot.bench.deploy import moving
 
-    drive(site, "go to the fridge")
-    out = site.outage(2.0, watch_s=0.0, during="go two meters in front of the sofa")
-    try:  # TCP delivers the queued query once it retransmits: wait for that reply, then for motion after it
+    drive(site, "go to the fridge")  # the same goal again during the outage: it plans from where the base stopped
+    out = site.outage(2.0, watch_s=0.0, during="go to the fridge")
+    try:  # TCP delivers the queued query once it retransmits: wait for that reply, then for a plan and motion
         reply = site.console.wait_for(lambda e: e["ev"] == "reply" and e["t"] > out["cut"], 40.0)
         assert reply is not None, "the command typed during the outage never reached the grounding node"
-        motion = site.base.wait_for(lambda e: moving(e) and e["t"] > reply["t"], 5.0)
+        print(f"reply to the command typed during the outage: {reply}")
+        traj = site.base.wait_for(lambda e: e["ev"] == "traj" and e["t"] > out["back"], 10.0)
+        motion = site.base.wait_for(lambda e: moving(e) and e["t"] > out["back"], 5.0)
     finally:
         site.stop()
         site.settle()
-    assert out["replayed"] == 0 and motion is None, (reply, motion)
+    assert out["replayed"] == 0 and traj is None and motion is None, (reply, traj, motion)
 
 
 def test_a_peer_without_credentials_on_the_operator_network_gets_nothing(site):

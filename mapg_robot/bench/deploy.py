@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-from mapg_robot.bench.netns import WIFI, Lan, LinkShape, Shaping, netem_available
+from mapg_robot.bench.netns import WIFI, Lan, LinkShape, Shaping, netem_available, tun_available
 from mapg_robot.errors import MapgError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -102,7 +102,9 @@ class Deployment:
         self.workdir = Path(workdir)
         self.secure = secure
         # without the kernel's netem the robot's link is routed through the userspace emulator (bench/linkemu.py)
-        self.lan = Lan(["robot", "edge", "operator"], emulate=None if netem_available() else "robot")
+        # (neither: the rate alone with tbf, and Shaping.note says what was not applied)
+        emulate = None if netem_available() or not tun_available() else "robot"
+        self.lan = Lan(["robot", "edge", "operator"], emulate=emulate)
         self.robot_ip = self.lan.ip["robot"]
         self._logs: dict[str, Any] = {}
         try:

@@ -78,6 +78,20 @@ def _run(*argv: str, check: bool = True) -> subprocess.CompletedProcess:
     return p
 
 
+try:  # loaded here, not in the forked child (no imports or locks between fork and exec)
+    import ctypes
+
+    _PRCTL = ctypes.CDLL(None, use_errno=True).prctl
+except (OSError, AttributeError):
+    _PRCTL = None
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the thread that started it dies (even by SIGKILL)."""
+    if _PRCTL is not None:
+        _PRCTL(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+
+
 def netns_unavailable() -> str | None:
     """Why network namespaces cannot be made here (not root, no `ip`, not permitted), or None."""
     if os.geteuid() != 0:
@@ -105,6 +119,11 @@ def netem_available() -> bool:
         _run(IP, "netns", "del", name, check=False)
 
 
+def tun_available() -> bool:
+    """True when /dev/net/tun exists (the userspace emulator's device)."""
+    return os.path.exists("/dev/net/tun")
+
+
 def remove_stale() -> int:
     """Delete namespaces made by `Lan` in processes that are gone; how many."""
     p = _run(IP, "netns", "list", check=False)
@@ -113,6 +132,11 @@ def remove_stale() -> int:
         name = line.split()[0] if line.split() else ""
         m = _NAME.match(name)
         if m and not Path(f"/proc/{m.group(1)}").exists():
+            for pid in _run(IP, "netns", "pids", name, check=False).stdout.split():  # orphans of a killed run
+                try:
+                    os.kill(int(pid), signal.SIGKILL)
+                except (ProcessLookupError, ValueError):
+                    pass
             _run(IP, "netns", "del", name, check=False)
             n += 1
     return n
@@ -210,9 +234,9 @@ class Lan:
     def spawn(self, host: str, argv: list[str], env: dict[str, str] | None = None, stdout: IO | int | None = None,
               stdin: int | None = None, text: bool = True) -> subprocess.Popen:
         """Start `argv` in `host`; ended by `close()` (or by the caller)."""
-        p = subprocess.Popen(self.argv(host, argv) if host != "lan" else [IP, "netns", "exec", self.hub, *argv], env=env, stdout=stdout,
-                             stderr=subprocess.STDOUT if stdout is not None else None, stdin=stdin, text=text,
-                             start_new_session=True)
+        full = self.argv(host, argv) if host != "lan" else [IP, "netns", "exec", self.hub, *argv]
+        p = subprocess.Popen(full, env=env, stdout=stdout, stderr=subprocess.STDOUT if stdout is not None else None,
+                             stdin=stdin, text=text, start_new_session=True, preexec_fn=_die_with_parent)
         self._procs.append(p)
         return p
 
