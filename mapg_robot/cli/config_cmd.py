@@ -63,9 +63,10 @@ def check(config: ConfigOpt = None, robot: RobotOpt = None, nav2: Nav2Opt = None
     wrong, urdf = check_against_urdf(cal)  # the constant extrinsics against the robot's URDF
     if wrong:
         raise CalibrationError("; ".join(wrong) + f" (regenerate with `mapg calibration from-urdf {urdf}`)")
-    from mapg_robot.bus.zconfig import zenoh_settings
+    from mapg_robot.bus.zsecurity import security_settings
 
-    zenoh_settings(cfg.bus, secrets=False)  # endpoints, and the certificates / password files of bus.security
+    security_settings(cfg.bus, secrets=False)  # bus.security's certificates and password files (the router to
+    # connect to may still come from --robot at run time, so a client config without one is not an error here)
     nav2_file = nav2 or cfg.nav2.navigation_yaml
     if nav2_file:
         from mapg_robot.nav2.params import compare, load_nav2_params
