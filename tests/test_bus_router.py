@@ -59,3 +59,39 @@ def test_router_cli_port_in_use_and_ctrl_c():
         if first.poll() is None:
             first.kill()
             first.wait()
+
+
+def test_robotis_ros2_client_and_ours_talk_through_the_router(tmp_path):
+    """zenohd-compatible: ROBOTIS's zenoh-ros2-sdk (a separate rmw_zenoh implementation) and our client,
+    both only connected to `mapg bus router`'s session, hear each other in both directions."""
+    from zenoh_ros2_sdk import ROS2Publisher, ROS2Subscriber
+
+    from tests.ros2_sdk_support import offline_sdk, sdk_session, write_msg_dir
+    from tests.test_bus_loopback import Inbox, wait_until
+
+    offline_sdk(write_msg_dir(["std_msgs/msg/String"], tmp_path / "msgs"))
+    port = free_port()
+    with Router(BusConfig(domain_id=30), listen=[f"tcp/127.0.0.1:{port}"]), \
+            Bus(BusConfig(mode="client", connect=[f"tcp/127.0.0.1:{port}"], domain_id=30)) as ours:
+        sm = sdk_session(port)
+        closers = []
+        try:
+            sdk_in, ours_in = Inbox(), Inbox()
+            closers.append(ROS2Subscriber("/via_router", "std_msgs/msg/String", sdk_in, domain_id=30, router_port=port))
+            pub = ours.publisher("/via_router", "std_msgs/msg/String")
+            assert pub.wait_for_subscribers(20.0)
+            pub.publish(string_msg("ours"))
+            assert sdk_in.wait(1, 20.0)[0].data == "ours"
+            ours.subscribe("/via_router_back", "std_msgs/msg/String", ours_in)
+            sdk_pub = ROS2Publisher("/via_router_back", "std_msgs/msg/String", domain_id=30, router_port=port)
+            closers.append(sdk_pub)
+            assert wait_until(lambda: sdk_pub.pub.matching_status.matching, 20.0)
+            for _ in range(200):  # the SDK's publisher has no settle wait: again until one arrives (bounded)
+                sdk_pub.publish(data="sdk")
+                if wait_until(lambda: len(ours_in.items) > 0, 0.1):
+                    break
+            assert ours_in.items and ours_in.items[0][0].data == "sdk"
+        finally:
+            for c in reversed(closers):
+                c.close()
+            sm.close()

@@ -276,6 +276,20 @@ class Deployment:
         fast = [e for e in self.base.after(t0, "twist") if abs(e["v"][0]) > 5.0]
         return {"received": res["received"], "replies": res["replies"], "reached_base": len(fast)}
 
+    def meter(self, seconds: float = 10.0) -> dict[str, list[float]]:
+        """{topic: [msgs/s, bytes/s]} of every ROS topic as an edge subscriber to all of them receives it."""
+        if getattr(self, "_meter", None) is None:
+            self._meter = Probe(self.lan, "edge", "meter", DEPLOY / "edge.yaml",
+                                self.env("node", f"{'tls' if self.secure else 'tcp'}/{self.robot_ip}:{PORT}"))
+            if self._meter.wait_for(lambda e: e["ev"] == "ready", 60.0) is None:
+                raise MapgError("the meter probe did not start")
+        t = time.monotonic()
+        self._meter.send(f"count {seconds}")
+        ev = self._meter.wait_for(lambda e: e["ev"] == "meter" and e["t"] > t, seconds + 30)
+        if ev is None:
+            raise MapgError("the meter probe did not report")
+        return ev["topics"]
+
     def settle(self, timeout_s: float = 15.0) -> bool:
         """Wait until the base stands still (true speed < 1 cm/s)."""
         end = time.monotonic() + timeout_s

@@ -5,6 +5,8 @@ command -> the trajectory's receipt on the robot (target p95 <= 400 ms), with th
 smooth time; then STOP from the console -> the first zero Twist on the robot (target p99 <= 150 ms).
 Then outages of the robot's link while it drives: the zero Twist after the cut (target: within
 robot.base.cmd_timeout_s), the true speed < 5 cm/s, and moving Twists after that zero (target: 0).
+Last, the bandwidth budget: every topic's messages/s and bytes/s at an edge subscriber to all of them
+(what crosses the link when the edge maps from the robot's sensors), against the link's 20 Mbit/s.
 One warm-up command goes first (the grounding node's first query builds its caches) and is reported
 on its own. Times are CLOCK_MONOTONIC, shared by the namespaces.
 """
@@ -27,8 +29,9 @@ def _ms(v: float | None) -> float | None:
 
 
 def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,), secure: bool = False,
-            commands: tuple[str, ...] = COMMANDS, progress=None) -> dict[str, Any]:
-    """Run the deployment, `n` command + stop rounds and one outage per entry of `outages` (s)."""
+            commands: tuple[str, ...] = COMMANDS, progress=None, meter_s: float = 10.0) -> dict[str, Any]:
+    """Run the deployment, `n` command + stop rounds, one outage per entry of `outages` (s), then count every
+    topic's bytes/s at an edge subscriber to all of them for `meter_s` (0: not)."""
     from mapg_robot.bench.deploy import DEPLOY, Deployment
     from mapg_robot.config.app import load_config
 
@@ -65,6 +68,7 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             say(f"outage {hold:g} s: zero Twist {outs[-1]['zero_ms']} ms, {o['replayed']} moving Twists replayed")
             d.stop()
             d.settle()
+        bandwidth = d.meter(meter_s) if meter_s > 0 else {}
         shaping = {"qdisc": d.shaping.qdisc, "applied": d.shaping.applied, "missing": d.shaping.missing,
                    "note": d.shaping.note}
     traj = [r["traj_ms"] for r in rounds if r["traj_ms"] is not None]
@@ -86,4 +90,6 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             "planner_total_ms": {"p50": q(plan, 50), "p95": q(plan, 95)},
             "stop_to_zero_twist_ms": {"n": len(stops), "p50": q(stops, 50), "p99": q(stops, 99),
                                       "max": max(stops) if stops else None},
-            "outages": outs, "cmd_timeout_s": cmd_timeout, "targets": targets, "rounds": rounds}
+            "outages": outs, "cmd_timeout_s": cmd_timeout, "targets": targets, "rounds": rounds,
+            "bandwidth": {"seconds": meter_s, "topics": bandwidth,
+                          "total_mbit_s": round(sum(v[1] for v in bandwidth.values()) * 8e-6, 2)}}

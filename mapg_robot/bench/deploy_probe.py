@@ -13,6 +13,7 @@ system-wide CLOCK_MONOTONIC (s), so lines from probes in different network names
   then {"ev": "reply", "status": ...}; "stop" -> {"ev": "stop"} just before the stop goes out; "nodes" ->
   {"ev": "nodes", "alive": [...]} (presence tokens); every plan result -> {"ev": "plan", "plan_ms": ...}.
 
+- `meter` (edge): every topic's messages/s and bytes/s as received there; see `meter()`;
 - `intruder EP[,EP] CA|- SECONDS` (operator): no credentials at all; see `intruder()`.
 
 Each prints {"ev": "ready"} once its session is open and its subscriptions declared, and ends on EOF.
@@ -133,7 +134,33 @@ def intruder(cfg, endpoints: list[str], ca: str | None, duration_s: float) -> No
         s.close()
 
 
-ROLES = {"base": base, "localiser": localiser, "console": console}
+def meter(cfg, bus) -> None:
+    """Every ROS topic of the domain, counted where this probe runs (the edge: what crosses the link when it
+    subscribes to all): stdin "count SECONDS" -> {"ev": "meter", "seconds", "topics": {topic: [msgs/s, bytes/s]}}."""
+    counts: dict[str, list[int]] = {}
+    lock = threading.Lock()
+
+    def on(key, info) -> None:
+        with lock:
+            c = counts.setdefault(key.topic, [0, 0])
+            c[0] += 1
+            c[1] += len(info.cdr)
+
+    bus.subscribe_any("**", on)
+    emit("ready")
+    for line in sys.stdin:
+        cmd, _, arg = line.strip().partition(" ")
+        if cmd == "count":
+            with lock:
+                counts.clear()
+            t0 = time.monotonic()
+            time.sleep(float(arg))
+            dt = time.monotonic() - t0
+            with lock:
+                emit("meter", seconds=dt, topics={k: [v[0] / dt, v[1] / dt] for k, v in sorted(counts.items())})
+
+
+ROLES = {"base": base, "localiser": localiser, "console": console, "meter": meter}
 
 
 def main(argv: list[str]) -> int:

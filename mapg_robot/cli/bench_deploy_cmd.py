@@ -17,6 +17,8 @@ def deploy(
         "--outage", help="Seconds of one outage of the robot's link while it drives; repeat it (default 5).")] = None,
     secure: Annotated[bool, typer.Option("--secure", help="The secure profile: a site of mapg bus gen-certs, every "
                                          "process its role's certificate, the router's role ACL.")] = False,
+    meter: Annotated[float, typer.Option("--meter", min=0, max=600, help="Seconds to count every topic's bytes/s "
+                                         "at the edge (the bandwidth budget); 0 = skip.")] = 10.0,
     workdir: Annotated[Optional[Path], typer.Option("--workdir", help="Keep each process's log and the site here "
                                                     "(default: a temporary folder).")] = None,
     report: Annotated[Optional[Path], typer.Option("--report", help="Also write the numbers as JSON here.")] = None,
@@ -44,7 +46,7 @@ def deploy(
     with tempfile.TemporaryDirectory(prefix="mapg_deploy_") as tmp:
         wd = workdir or Path(tmp)
         wd.mkdir(parents=True, exist_ok=True)
-        res = measure(wd, n=n, outages=holds, secure=secure,
+        res = measure(wd, n=n, outages=holds, secure=secure, meter_s=meter,
                       progress=lambda m: console.print(m, highlight=False, markup=False))
     t, s = res["command_to_trajectory_ms"], res["stop_to_zero_twist_ms"]
     console.print(f"link: {res['link']['note']}; {'secure' if secure else 'open'} profile; {res['cpus']} CPUs, "
@@ -58,6 +60,13 @@ def deploy(
         console.print(f"outage {o['hold_s']:g} s: zero Twist {o.get('zero_ms')} ms after the cut, speed < 5 cm/s "
                       f"after {o.get('slow_ms')} ms, {o.get('replayed')} moving Twists replayed", highlight=False,
                       markup=False)
+    bw = res["bandwidth"]
+    if bw["topics"]:
+        top = sorted(bw["topics"].items(), key=lambda kv: -kv[1][1])
+        console.print(f"bandwidth at the edge, all topics subscribed: {bw['total_mbit_s']} Mbit/s of the link's 20; "
+                      "largest:", highlight=False, markup=False)
+        for topic, (hz, bps) in top[:8]:
+            console.print(f"  {topic}: {hz:.1f} msg/s, {bps * 8e-6:.2f} Mbit/s", highlight=False, markup=False)
     for name, ok in res["targets"].items():
         console.print(f"{'met   ' if ok else 'MISSED'} {name}", highlight=False, markup=False)
     if report is not None:
