@@ -92,4 +92,6 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
                                       "max": max(stops) if stops else None},
             "outages": outs, "cmd_timeout_s": cmd_timeout, "targets": targets, "rounds": rounds,
             "bandwidth": {"seconds": meter_s, "topics": bandwidth,
-                          "total_mbit_s": round(sum(v[1] for v in bandwidth.values()) * 8e-6, 2)}}
+                          "total_mbit_s": round(sum(v[1] for v in bandwidth.values()) * 8e-6, 2),
+                          "compressed_total_mbit_s": round(sum(v[1] if v[2] is None else v[2]
+                                                               for v in bandwidth.values()) * 8e-6, 2)}}

@@ -134,17 +134,45 @@ def intruder(cfg, endpoints: list[str], ca: str | None, duration_s: float) -> No
         s.close()
 
 
+def compressed_size(cdr: bytes) -> int | None:
+    """Bytes of this sensor_msgs/Image as image_transport would send it: JPEG (quality 80) for colour,
+    PNG of millimetres (16UC1) for 32FC1 depth in metres, PNG for 16UC1; None for other encodings."""
+    import cv2
+    import numpy as np
+
+    from mapg_robot.msgs.typestore import deserialize
+
+    m = deserialize(cdr, "sensor_msgs/msg/Image")
+    data = np.asarray(m.data, dtype=np.uint8)
+    if m.encoding in ("rgb8", "bgr8"):
+        img = data.reshape(m.height, m.width, 3)
+        ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 80])
+    elif m.encoding == "32FC1":
+        depth = data.view(np.float32).reshape(m.height, m.width)
+        mm = np.nan_to_num(depth * 1000.0, nan=0.0, posinf=0.0, neginf=0.0).clip(0, 65535).astype(np.uint16)
+        ok, buf = cv2.imencode(".png", mm)
+    elif m.encoding in ("16UC1", "mono16"):
+        ok, buf = cv2.imencode(".png", data.view(np.uint16).reshape(m.height, m.width))
+    else:
+        return None
+    return len(buf) if ok else None
+
+
 def meter(cfg, bus) -> None:
     """Every ROS topic of the domain, counted where this probe runs (the edge: what crosses the link when it
-    subscribes to all): stdin "count SECONDS" -> {"ev": "meter", "seconds", "topics": {topic: [msgs/s, bytes/s]}}."""
-    counts: dict[str, list[int]] = {}
+    subscribes to all): stdin "count SECONDS" -> {"ev": "meter", "seconds", "topics": {topic: [msgs/s, bytes/s,
+    compressed bytes/s or null]}}; images are also compressed here as the robot would send them."""
+    counts: dict[str, list] = {}
     lock = threading.Lock()
 
     def on(key, info) -> None:
+        small = compressed_size(info.cdr) if key.msgtype == "sensor_msgs/msg/Image" else None
         with lock:
-            c = counts.setdefault(key.topic, [0, 0])
+            c = counts.setdefault(key.topic, [0, 0, None])
             c[0] += 1
             c[1] += len(info.cdr)
+            if small is not None:
+                c[2] = (c[2] or 0) + small
 
     bus.subscribe_any("**", on)
     emit("ready")
@@ -157,7 +185,8 @@ def meter(cfg, bus) -> None:
             time.sleep(float(arg))
             dt = time.monotonic() - t0
             with lock:
-                emit("meter", seconds=dt, topics={k: [v[0] / dt, v[1] / dt] for k, v in sorted(counts.items())})
+                emit("meter", seconds=dt, topics={k: [v[0] / dt, v[1] / dt, None if v[2] is None else v[2] / dt]
+                                                  for k, v in sorted(counts.items())})
 
 
 ROLES = {"base": base, "localiser": localiser, "console": console, "meter": meter}

@@ -65,8 +65,11 @@ def deploy(
         top = sorted(bw["topics"].items(), key=lambda kv: -kv[1][1])
         console.print(f"bandwidth at the edge, all topics subscribed: {bw['total_mbit_s']} Mbit/s of the link's 20; "
                       "largest:", highlight=False, markup=False)
-        for topic, (hz, bps) in top[:8]:
-            console.print(f"  {topic}: {hz:.1f} msg/s, {bps * 8e-6:.2f} Mbit/s", highlight=False, markup=False)
+        for topic, (hz, bps, small) in top[:8]:
+            comp = "" if small is None else f" (JPEG / PNG depth: {small * 8e-6:.2f} Mbit/s)"
+            console.print(f"  {topic}: {hz:.1f} msg/s, {bps * 8e-6:.2f} Mbit/s{comp}", highlight=False, markup=False)
+        console.print(f"  with images compressed: {bw['compressed_total_mbit_s']} Mbit/s", highlight=False,
+                      markup=False)
     for name, ok in res["targets"].items():
         console.print(f"{'met   ' if ok else 'MISSED'} {name}", highlight=False, markup=False)
     if report is not None:
