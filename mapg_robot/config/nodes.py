@@ -41,14 +41,6 @@ class MappingNodeConfig(_Strict):
                                                       "this much sensor time behind the newest of their topic and "
                                                       "as long waiting (a log replayed faster than recorded is not "
                                                       "thinned); None: only the bounds above")
-    queue_live_max_lag_s: float | None = Field(2.0, gt=0, le=3600,
-                                               description="The same bound for live samples (header stamp within "
-                                                           "queue_live_clock_s of the wall clock at receipt: a robot, "
-                                                           "not a replay): the pose a lagging mapper publishes "
-                                                           "carries the wheel drift of its lag (30 s gave 0.3-0.7 m "
-                                                           "on a loaded 2-core box); None: queue_max_lag_s only")
-    queue_live_clock_s: float = Field(5.0, gt=0, le=3600, description="A sample stamped this close to the wall "
-                                      "clock at receipt is live")
     queue_max_odom_messages: int = Field(100_000, ge=10, le=10_000_000,
                                          description="/odom samples waiting beyond this drop the oldest; bounded apart "
                                                      "from the scans (which go first) so the odometry stays complete; "
@@ -174,17 +166,6 @@ class ControlNodeConfig(_Strict):
         "while the base drives: 'stop' it with zero velocity, or 'continue' the trajectory")
     zero_repeats: int = Field(5, ge=1, le=100, description="Zero Twists sent after a halt before going quiet (the "
                               "node publishes only while it drives, so teleop may use the topic when idle)")
-    teleop_topic: str = Field("/mapg/teleop", description="geometry_msgs/Twist in base_link: a console's velocity "
-                              "intent (nodes/teleop.py), sent through the same collision monitor and clamp as the "
-                              "follower's commands; consoles never publish on robot.base.cmd_vel_topic")
-    teleop_deadman_s: float = Field(0.5, gt=0, le=5, description="A teleop intent older than this is none: the base "
-                                    "gets zero (a lost key release, a frozen or disconnected console)")
-    teleop_max_linear_mps: float = Field(0.5, gt=0, le=5, description="Teleop intents are clamped to this (m/s), "
-                                         "whatever a console sends; the base limits clamp again")
-    teleop_max_angular_rps: float = Field(1.0, gt=0, le=10, description="The same for the turn rate (rad/s)")
-    teleop_during_trajectory: Literal["refuse", "preempt"] = Field(
-        "refuse", description="Teleop while a trajectory runs: 'refuse' it (said in the state), or 'preempt' "
-        "(cancel the trajectory, then drive)")
     pose_time: Literal["auto", "header", "receipt"] = Field(
         "auto", description="Clock of pose ages: 'header' stamps (a live robot), 'receipt' time (a replayed log, "
         "stamps from another day), 'auto' = header stamps when within clock_tolerance_s of this clock")

@@ -43,10 +43,7 @@ class InputQueue:
       was recorded is not thinned by its compressed sensor time); beyond, the OLDEST are
       dropped (fresh data wins, as with ROS keep-last);
     - `odom` topics: at most `max_odom` samples each, so the odometry between the scans that
-      stay is complete; live samples (stamped within `live_clock_s` of the wall clock at receipt)
-      also go once `live_max_lag_s` old, as live sensor samples do (`live_max_lag_s` replaces
-      `max_lag_s` for them): a robot's mapper that cannot keep up works on fresh data, never on
-      a backlog of odometry while its scans go stale;
+      stay is complete;
     - `keep` topics (/tf_static): never dropped.
     Drops are counted per topic (`stats.dropped_per_key`). Header stamps are read from the CDR at
     `put` (`cdr_stamp_ns`); `received()` is the newest per topic, for the node's lag. The worker
@@ -55,18 +52,12 @@ class InputQueue:
 
     def __init__(self, max_sensor: int, max_bytes: int | None = None, max_odom: int = 100_000,
                  max_lag_s: float | None = None, odom: set[str] | frozenset = frozenset(),
-                 keep: set[str] | frozenset = frozenset(), clock=time.monotonic,
-                 live_max_lag_s: float | None = None, live_clock_s: float = 5.0):
+                 keep: set[str] | frozenset = frozenset(), clock=time.monotonic):
         if max_sensor < 1 or max_odom < 1:
             raise ValueError("an InputQueue needs room for at least one sample of each class")
         self.max_sensor, self.max_odom = int(max_sensor), int(max_odom)
         self.max_bytes = None if max_bytes is None else int(max_bytes)
         self.max_lag_ns = None if max_lag_s is None else int(max_lag_s * 1e9)
-        # live samples (stamped within live_clock_s of their receipt's wall clock) have the tighter bound
-        self.live_lag_ns = None if live_max_lag_s is None else int(live_max_lag_s * 1e9)
-        if self.live_lag_ns is not None and self.max_lag_ns is not None:
-            self.live_lag_ns = min(self.live_lag_ns, self.max_lag_ns)
-        self.live_clock_ns = int(live_clock_s * 1e9)
         self.odom, self.keep = frozenset(odom), frozenset(keep)
         self._clock = clock  # time.monotonic, or a test's
         self.stats = QueueStats()
@@ -99,14 +90,9 @@ class InputQueue:
         now, size = self._clock(), int(size_bytes)
         stamp = cdr_stamp_ns(item.cdr, item.msgtype) if isinstance(item, QueuedSample) else None
         sensor = self._sensor(key)
-        recv = getattr(getattr(item, "info", None), "recv_time_ns", None)
-        bound = self.max_lag_ns
-        if (self.live_lag_ns is not None and stamp and recv is not None
-                and abs(int(recv) - stamp) <= self.live_clock_ns):
-            bound = self.live_lag_ns
         with self._cond:
             q = self._fifo.setdefault(key, deque())
-            q.append((next(self._seq), now, size, stamp, item, bound))
+            q.append((next(self._seq), now, size, stamp, item))
             self._len += 1
             self._bytes += size
             self.stats.pushed += 1
@@ -116,23 +102,23 @@ class InputQueue:
             if sensor:
                 self._sensor_len += 1
                 self._sensor_bytes += size
-                while q and self._stale(q[0], stamp, now):
+                while q and self.max_lag_ns is not None and self._stale(q[0], stamp, now):
                     self._drop(key, now)  # fell behind its own topic's newest sample, and waited as long
                 while self._sensor_len > self.max_sensor or (
                         self.max_bytes is not None and self._sensor_bytes > self.max_bytes and self._sensor_len > 1):
                     self._drop(min((k for k, d in self._fifo.items() if d and self._sensor(k)),
                                    key=lambda k: self._fifo[k][0][0]), now)  # the oldest sensor sample
-            elif key in self.odom:  # each /odom is an absolute pose: old ones go safely under the live bound
-                while len(q) > self.max_odom or (q and q[0][5] == self.live_lag_ns and self._stale(q[0], stamp, now)):
+            elif key in self.odom:
+                while len(q) > self.max_odom:
                     self._drop(key, now)
             self.stats.max_depth = max(self.stats.max_depth, self._len)
             self.last_put_s = self.last_put_by_key[key] = now
             self._cond.notify()
 
     def _stale(self, entry: tuple, newest_ns: int | None, now: float) -> bool:
-        old_ns, t_put, bound = entry[3], entry[1], entry[5]
-        return bool(bound is not None and old_ns and newest_ns and old_ns < newest_ns - bound
-                    and (now - t_put) * 1e9 >= bound)
+        old_ns, t_put = entry[3], entry[1]
+        return bool(old_ns and newest_ns and old_ns < newest_ns - self.max_lag_ns
+                    and (now - t_put) * 1e9 >= self.max_lag_ns)
 
     def _pop(self, key: str) -> tuple:
         entry = self._fifo[key].popleft()
@@ -156,7 +142,7 @@ class InputQueue:
             if not self._len and not self._cond.wait_for(lambda: self._len > 0, timeout_s):
                 return None
             key = min((k for k, d in self._fifo.items() if d), key=lambda k: self._fifo[k][0][0])
-            _, t_put, _, _, item, _ = self._pop(key)
+            _, t_put, _, _, item = self._pop(key)
             self.stats.popped += 1
         return item, self._clock() - t_put
 

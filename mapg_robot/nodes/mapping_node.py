@@ -137,8 +137,7 @@ class MappingNode(Node):
         self.odom_topic = cfg.robot.topics.odom
         self.queue = InputQueue(nc.queue_max_messages, int(nc.queue_max_mb * 1e6), nc.queue_max_odom_messages,
                                 nc.queue_max_lag_s, odom={t for t, m in self.inputs.items() if m == ODOM},
-                                keep={t for t, m in self.inputs.items() if m == TF},
-                                live_max_lag_s=nc.queue_live_max_lag_s, live_clock_s=nc.queue_live_clock_s)
+                                keep={t for t, m in self.inputs.items() if m == TF})
         ordered = [t for t, m in self.inputs.items()  # the streams the front end pairs (joint states: TF, any order)
                    if m not in (TF, DETECTIONS, "sensor_msgs/msg/JointState")]
         self.reorder = StampReorder(ordered, nc.reorder_window_s)
