@@ -173,7 +173,9 @@ def test_the_terminal_console_prints_the_drive_state_from_the_bus() -> None:
             assert seen.wait(10.0), lines
         finally:
             client.close()
-    assert lines == ["Nav2: moving, 10 %, 3.0 m to go", "Nav2: arrived, 100 %, 0.0 m to go"], lines
+    drive = [line for line in lines if not line.startswith("status: ")]
+    assert drive == ["Nav2: moving, 10 %, 3.0 m to go", "Nav2: arrived, 100 %, 0.0 m to go"], lines
+    assert set(lines) - set(drive) <= {"status: Arrived at the goal."}, lines  # the status line's sentence
 
 
 def test_the_terminal_console_says_which_bus_it_is_on_and_that_nobody_answers(loopback_endpoint):
@@ -191,3 +193,64 @@ def test_the_terminal_console_says_which_bus_it_is_on_and_that_nobody_answers(lo
         assert terminal.run(cfg, input=inp, output=DummyOutput(), out=lines.append) == 0
     assert lines[0] == f"bus: domain 31, listening on {loopback_endpoint}", lines
     assert lines[1].startswith("nothing answers commands here yet: no grounding node on domain 31"), lines
+
+
+def test_terminal_drive_keys_reach_the_control_node_and_come_out_clamped_on_cmd_vel(loopback_endpoint):
+    """`:drive` through prompt_toolkit's pipe input: W held (auto-repeat) -> clamped forward Twist on
+    /cmd_vel from the real control node; Space -> zero; X leaves the mode, quit ends the console."""
+    import threading
+    import time
+
+    from prompt_toolkit.input import create_pipe_input
+    from prompt_toolkit.output import DummyOutput
+
+    from mapg_robot.bench.motion_live import Inbox
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.config.app import load_config
+    from mapg_robot.console import terminal
+    from mapg_robot.nodes.control_node import ControlNode
+
+    cfg = load_config(None, environ={})
+    cfg.bus = _bus_cfg(loopback_endpoint, "nodes", True)
+    bus = Bus(cfg.bus)
+    node = ControlNode(cfg, bus=bus)
+    node.start()
+    twists = Inbox()
+    bus.subscribe(cfg.robot.base.cmd_vel_topic, "geometry_msgs/msg/Twist", twists)
+    lines: list[str] = []
+    ccfg = cfg.model_copy(deep=True)
+    ccfg.bus = _bus_cfg(loopback_endpoint, "console", False)
+    try:
+        with create_pipe_input() as inp:
+            done: list[int] = []
+            t = threading.Thread(target=lambda: done.append(terminal.run(ccfg, input=inp, output=DummyOutput(),
+                                                                         out=lines.append)), daemon=True)
+            t.start()
+            deadline = time.monotonic() + 30
+            while not any(line.startswith("mapg console:") for line in lines):
+                assert time.monotonic() < deadline and t.is_alive(), f"the console did not start: {lines}"
+                time.sleep(0.05)
+            inp.send_text(":drive\n")
+            while not any(line.startswith("drive: arrows") for line in lines):
+                assert time.monotonic() < deadline, f"no drive mode: {lines}"
+                time.sleep(0.05)
+            t0 = time.perf_counter()
+            got = None
+            while got is None:  # auto-repeat of a held key
+                assert time.monotonic() < deadline, "no forward Twist on /cmd_vel from the terminal's W"
+                inp.send_text("w")
+                got = twists.wait_for(lambda ts, m: ts > t0 and m.linear.x > 0.0, 0.1)
+            inp.send_text(" ")
+            t1 = time.perf_counter()
+            assert twists.wait_for(lambda ts, m: ts > t1 and m.linear.x == 0.0, 10.0) is not None
+            limit = min(ccfg.console.teleop_linear_mps, cfg.control_node.teleop_max_linear_mps)
+            assert max(m.linear.x for _, m in twists.items()) <= limit + 1e-9
+            inp.send_text("x")
+            inp.send_text("quit\n")
+            t.join(20)
+            assert done == [0], lines
+        assert "drive: left the drive mode (zero sent)" in lines
+        assert any("Teleop driving" in line for line in lines)  # the status line, from the control state
+    finally:
+        node.close()
+        bus.close()

@@ -63,6 +63,13 @@ class ConsoleConfig(BaseModel):
                                          description="Recognitions below this ask the operator to confirm first")
     max_utterance_s: float = Field(15.0, gt=0, le=120, description="Push-to-talk audio beyond this is cut off (s)")
     pose_hz: float = Field(10.0, gt=0, le=60, description="Robot pose updates sent to each browser (Hz)")
+    teleop_linear_mps: float = Field(0.25, gt=0, le=2, description="Teleop speed at full key / joystick (m/s); "
+                                     "the control node clamps to control_node.teleop_max_linear_mps again")
+    teleop_angular_rps: float = Field(0.6, gt=0, le=5, description="Teleop turn rate at full key / joystick (rad/s)")
+    teleop_hz: float = Field(10.0, ge=2, le=50, description="Teleop intents repeated this often while held (Hz); "
+                             "must beat control_node.teleop_deadman_s")
+    teleop_key_hold_s: float = Field(0.6, gt=0, le=2, description="Terminal teleop: a key press drives this long "
+                                     "(terminals report no key release; auto-repeat extends it)")
     status_pattern: str = Field("mapg/*/status/**",
                                 description="Key pattern of the nodes' diagnostic_msgs/DiagnosticArray status topics")
 

@@ -13,7 +13,8 @@ Kinds passed to the hooks (and fields of `client.latest`): "map" (GridView), "po
 yaw in map, m / rad), "goal_density" (GridView, 0..100), "goal_pose" ((3,)), "goal_candidates"
 ((K, 3) x, y, yaw: nav pose first, then the top-k waypoints), "path" ((N, 3)), "trajectory"
 (TrajectoryView), "control_state" (dict), "grounding_result" (dict), "plan_result" (dict),
-"status" ((node name, NodeHealth)), "scene_graph" (mapg-scene-graph/1 dict).
+"status" ((node name, NodeHealth)), "scene_graph" (mapg-scene-graph/1 dict), "reset" (one sentence:
+a new run or a new map frame cleared the map session's fields, console/mapsession.py).
 """
 
 from __future__ import annotations
@@ -28,16 +29,17 @@ from typing import Any
 
 import numpy as np
 
-from mapg_robot.bus.keys import EVENT_QOS
+from mapg_robot.bus.keys import DEFAULT_QOS, EVENT_QOS, LATCHED_QOS
 from mapg_robot.bus.session import Bus
 from mapg_robot.bus.types import SampleInfo
+from mapg_robot.console.mapsession import clear_session, frame_change
 from mapg_robot.errors import MapgError
 
 log = logging.getLogger(__name__)
 
 Hook = Callable[[str, Any], None]
 KINDS = ("map", "pose", "goal_density", "goal_pose", "goal_candidates", "path", "trajectory", "control_state",
-         "grounding_result", "plan_result", "status", "scene_graph")
+         "grounding_result", "plan_result", "status", "scene_graph", "reset")
 #: control states during which the base is (or is about to be) moving
 MOVING_STATES = frozenset({"following", "moving", "replanning", "rotating", "starting"})
 
@@ -50,6 +52,7 @@ class GridView:
     resolution_m: float
     origin_xy: tuple[float, float]
     stamp_ns: int
+    frame_id: str = ""
 
 
 @dataclass(frozen=True)
@@ -130,7 +133,7 @@ class ConsoleClient:
         def grid(msg: Any) -> GridView:
             g, res, origin = occupancy_grid_to_numpy(msg)
             st = msg.header.stamp
-            return GridView(g, res, origin, int(st.sec) * 10**9 + int(st.nanosec))
+            return GridView(g, res, origin, int(st.sec) * 10**9 + int(st.nanosec), str(msg.header.frame_id))
 
         def traj(msg: Any) -> TrajectoryView:
             from mapg_robot.msgs.trajectory import multidof_trajectory_to_arrays
@@ -159,11 +162,18 @@ class ConsoleClient:
         from mapg_robot.bus.presence import declare_presence
 
         # the control node sees a console that disconnects or dies mid-motion (control_node.console_lost)
-        self._entities: list[Any] = [self._stop_pub, self._cmd_pub, declare_presence(bus, "console")]
+        from mapg_robot.console.teleop import TeleopSender
+
+        self.teleop = TeleopSender(bus, cfg)  # intent to the control node (never /cmd_vel itself)
+        self._entities: list[Any] = [self._stop_pub, self._cmd_pub, self.teleop, declare_presence(bus, "console")]
         for kind, attr, topic, msgtype, convert in streams:
-            self._entities.append(bus.subscribe(topic, msgtype, self._stream(kind, attr, convert)))
+            qos = LATCHED_QOS if kind == "map" else DEFAULT_QOS  # a fixed map is published once, latched
+            self._entities.append(bus.subscribe(topic, msgtype, self._stream(kind, attr, convert), qos))
         self._entities.append(bus.subscribe(m.graph_updates_topic, "std_msgs/msg/String", self._on_graph_delta))
         self._entities.append(bus.subscribe_any(cfg.console.status_pattern, self._on_status))
+        from mapg_robot.console.mapsession import SessionWatch
+
+        self._entities.append(SessionWatch(bus, self.reset))
 
     def close(self) -> None:
         """Undeclare this client's publishers and subscriptions (the bus stays open)."""
@@ -199,10 +209,18 @@ class ConsoleClient:
             except MapgError as exc:
                 log.warning("ignoring a %s message: %s", kind, exc)
                 return
+            if kind == "map" and (why := frame_change(self.latest.map, value)) is not None:
+                self.reset(why)
             setattr(self.latest, attr, value)
             self._emit(kind, value)
 
         return on_msg
+
+    def reset(self, reason: str) -> None:
+        """Forget the map session (a new run, a new map frame) and tell the hooks ("reset", reason)."""
+        log.warning("console: %s", reason)
+        clear_session(self.latest)
+        self._emit("reset", reason)
 
     # -- commands ------------------------------------------------------------------------------
     def send_command(self, text: str, timeout_s: float | None = None) -> dict[str, Any]:

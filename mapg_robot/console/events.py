@@ -16,7 +16,8 @@ from mapg_robot.console.client import GridView
 def _grid_event(kind: str, g: GridView) -> dict[str, Any]:
     h, w = g.grid.shape
     return {"type": kind, "w": int(w), "h": int(h), "res": g.resolution_m, "ox": g.origin_xy[0], "oy": g.origin_xy[1],
-            "stamp_ns": g.stamp_ns, "data": base64.b64encode(np.ascontiguousarray(g.grid, np.int8).tobytes()).decode()}
+            "stamp_ns": g.stamp_ns, "frame": g.frame_id,
+            "data": base64.b64encode(np.ascontiguousarray(g.grid, np.int8).tobytes()).decode()}
 
 
 def _poses(a: np.ndarray | None) -> list[list[float]]:
@@ -59,4 +60,6 @@ def event_of(kind: str, value: Any) -> dict[str, Any] | None:
     if kind == "status":
         name, h = value
         return {"type": "status", "node": name, "level": h.level, "message": h.message}
+    if kind == "reset":
+        return {"type": "reset", "reason": str(value)}
     return None

@@ -5,7 +5,8 @@
     mapg console --wav cmd.wav --dry-run [--map PATH]   # recognised text + parsed clauses, no robot
 
 At the prompt: a command ("go one meter in front of the sofa"), `stop` (published at once),
-`:wav FILE` (a recorded command), `:labels`, `quit`; after a question with numbered options, its
+`:wav FILE` (a recorded command), `:labels`, `:drive` (teleop keys, console/teleop.py),
+`quit`; after a question with numbered options, its
 number, "yes" / "no" (a yes/no question such as "should I get as close as I can?") or an option's
 words answer it (the grounding node resumes that command with the choice fixed; anything else
 typed is a new command, which supersedes the question). Every answer says what was understood
@@ -181,6 +182,9 @@ class TerminalConsole:
         self._drive: tuple | None = None  # the last drive state printed (status, source, progress decile)
         client.on("scene_graph", self._on_graph)
         client.on("control_state", self._on_state)
+        from mapg_robot.console.narrate import terminal_notices
+
+        self.notices = terminal_notices(client, out)  # cancels, refusals, lag, ...: one sentence each
 
     def _on_state(self, _kind: str, st: Any) -> None:
         """The drive's progress (our control node or Nav2), printed when its status or progress decile changes."""
@@ -289,7 +293,8 @@ class TerminalConsole:
         completer = LabelCompleter(self.labels)  # anywhere in the line; asked again at every Tab
         session: PromptSession = PromptSession(history=history, completer=completer, input=self.input,
                                                output=self.output)
-        self.out("mapg console: type a command (Tab completes object labels), 'stop', ':wav FILE', 'quit'")
+        self.out("mapg console: type a command (Tab completes object labels), 'stop', ':drive' (keys), ':wav FILE', "
+                 "'quit'")
         while True:
             try:
                 line = session.prompt("mapg> ").strip()
@@ -301,6 +306,10 @@ class TerminalConsole:
                 break
             if line == ":labels":
                 self.out(", ".join(self.labels()))
+            elif line == ":drive":
+                from mapg_robot.console.teleop import TerminalDrive
+
+                TerminalDrive(self.client, self.cfg, self.out, self.input, self.output).run()
             elif self.reply(line):  # "2", "yes", "no" to the question waiting
                 pass
             elif line.isdigit():
@@ -345,6 +354,8 @@ def run(cfg: Any, wav: Path | None = None, dry_run: bool = False, map_path: Path
             tc.loop()
             return 0
         finally:
+            if "tc" in locals():
+                tc.notices.closed.set()
             client.close()
 
 

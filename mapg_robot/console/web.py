@@ -1,21 +1,21 @@
 """The web teleop console: an aiohttp page + websocket in front of a `ConsoleClient`.
 
-`mapg console --web` serves `static/` (one HTML, one JS, one CSS; no CDN, no build step) and one
-websocket `/ws`. Server -> browser: JSON events (`map`, `density`, `pose`, `graph`, `candidates`,
-`path`, `trajectory`, `control`, `result`, `plan`, `status`, `speech`, `error`, `stopped`).
-Browser -> server: JSON `{"type": "command", "text"}` (text that only replies to the question
-waiting, "yes", "no", "2" or an option's words, is sent as its answer), `{"type": "answer",
-"clarification_id", "option_id"}` (a question's button: sent as mapg-clarification-answer/1),
-`{"type": "stop"}`, `{"type": "ptt_start"}` / `{"type": "ptt_end"}` around binary frames of
-16 kHz mono int16 little-endian PCM (push-to-talk).
+`mapg console --web` serves `static/` (HTML, JS modules, CSS; no CDN, no build step) and one websocket
+`/ws`. Server -> browser: JSON events (`map`, `density`, `pose`, `graph`, `candidates`, `path`,
+`trajectory`, `control`, `result`, `plan`, `status`, `speech`, `error`, `stopped`, `reset`, `notice`:
+console/narrate.py). Browser -> server: `{"type": "teleop", "forward", "left", "turn"}` (fractions;
+console/teleop.py; zero on release and disconnect), `{"type": "command", "text"}` (text that only
+replies to the question waiting, "yes", "no", "2" or an option's words, is sent as its answer),
+`{"type": "answer", "clarification_id", "option_id"}` (a question's button), `{"type": "stop"}`,
+`{"type": "ptt_start"}` / `{"type": "ptt_end"}` around binary frames of 16 kHz mono int16 PCM.
 
 Access (console/auth.py): loopback by default; with `console.token` and/or `console.password_hash`
-every request needs the token (`?token=` on the page load, then a cookie; or `Authorization:
-Bearer`) or a session from the `/login` page, else 401 with one sentence (a page load without a
-session is sent to /login). Binding any other interface with neither is refused. First (guard.py):
-a foreign Host gets 421 (DNS rebinding), a websocket or POST from another origin 403, and every
-response CSP and anti-framing headers. Logging out closes the session's websockets. A browser that disconnects
-while the robot moves triggers stop unless `console.stop_on_disconnect` is false.
+every request needs the token (`?token=`, then a cookie; or `Authorization: Bearer`) or a session
+from `/login`, else 401 (a page load without a session is sent to /login). Binding any other
+interface with neither is refused. First (guard.py): a foreign Host gets 421, a websocket or POST
+from another origin 403, every response CSP and anti-framing headers. Logging out closes the
+session's websockets. A browser that disconnects while the robot moves triggers stop unless
+`console.stop_on_disconnect` is false.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from mapg_robot.console.auth import COOKIE, SESSION_COOKIE, ConsoleAuth, check_t
 from mapg_robot.console.client import ConsoleClient, answer_command
 from mapg_robot.console.events import event_of, result_event
 from mapg_robot.console.guard import Guard
+from mapg_robot.console.narrate import web_notices
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.options import reply_option
 
@@ -84,6 +85,7 @@ class WebConsole:
     async def _startup(self, _app: web.Application) -> None:
         self.loop = asyncio.get_running_loop()
         self.client.on(None, self._from_bus)
+        web_notices(self)  # one sentence per cancel, refusal, lag, ... (console/narrate.py)
         self.loop.run_in_executor(None, self.client.refresh_scene_graph, 2.0)
 
     @web.middleware
@@ -193,6 +195,8 @@ class WebConsole:
 
     async def _on_disconnect(self, session: dict[str, Any]) -> None:
         """Stop when the robot moves, or when this browser's last command has not ended yet."""
+        if session.get("teleop"):  # the control node's deadman would stop it too, later
+            self.client.teleop.send(0, 0, 0)
         sent_ns = session["sent_at"]
         if self.c.stop_on_disconnect and (self.client.latest.moving or sent_ns is not None and not self._ended(sent_ns)):
             log.warning("a console browser disconnected while the robot may be moving: stop")
@@ -218,6 +222,8 @@ class WebConsole:
                 await self._run(self.client.stop, "operator pressed STOP in the web console")
                 session["sent_at"] = None
                 self.broadcast({"type": "stopped", "by": "operator"})
+            elif kind == "teleop":  # intent to the control node's teleop topic, never /cmd_vel
+                session["teleop"] = self.client.teleop.from_message(msg)
             elif kind == "command":
                 await self._command(ws, session, str(msg.get("text", "")), msg.get("source", "typed"))
             elif kind == "answer":

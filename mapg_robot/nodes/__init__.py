@@ -22,12 +22,13 @@ producer's section, and every node follows). Types are ROS 2 Jazzy messages on r
 | `/mapg/trajectory` | trajectory_msgs/MultiDOFJointTrajectory (joint `base`) | planner -> control | planner_node.trajectory_topic |
 | `/mapg/plan/result` | std_msgs/String JSON mapg-plan-result/1 | planner -> console | planner_node.plan_result_topic |
 | `/cmd_vel` | geometry_msgs/Twist (base_link) | control -> base (and planner) | robot.base.cmd_vel_topic |
+| `/mapg/teleop` | geometry_msgs/Twist (base_link): operator intent, deadman (nodes/teleop.py) | console -> control | control_node.teleop_topic |
 | `/mapg/control/state` | std_msgs/String JSON mapg-control-state/1 | control -> console, planner | control_node.state_topic |
 | `/mapg/replan` | std_msgs/String JSON mapg-replan-request/1 (localisation jumped / back) | control -> planner | control_node.replan_topic |
-| `/map` | nav_msgs/OccupancyGrid | mapping -> grounding, planner | mapping_node.map_topic |
+| `/map` | nav_msgs/OccupancyGrid | mapping -> grounding, planner; planner (fixed map) -> console | mapping_node.map_topic |
 | `/mapg/pose` | geometry_msgs/PoseStamped (base_link in map) | mapping -> grounding, planner, control | mapping_node.pose_topic |
 | `/mapg/scene_graph/updates` | std_msgs/String JSON deltas | mapping -> grounding | mapping_node.graph_updates_topic |
-| `mapg/scene_graph` | Zenoh queryable (whole graph JSON) | mapping -> grounding | mapping_node.graph_key |
+| `mapg/scene_graph` | Zenoh queryable (whole graph JSON) | mapping -> grounding; grounding (fixed map) -> console | mapping_node.graph_key |
 | `/mapg/<node>/status` | diagnostic_msgs/DiagnosticArray | every node -> monitors | <node>_node.status_topic |
 | `mapg/nodes/<domain>/<ns>/<node>/<zid>` | Zenoh liveliness token (bus/presence.py) | every node -> control | control_node.watch_nodes |
 | `mapg/nodes/<domain>/<ns>/console/<zid>` | the same, one per console (ConsoleClient) | console -> control | control_node.console_lost |

@@ -20,14 +20,15 @@ disconnects or dies while driving (`console_lost: stop`); at once when a peer of
 trajectories are then refused until it is back; an idle base gets no Twist for it, so teleop
 keeps the topic); on `close()` (the driver sends zero). If this node itself dies, the
 base's own `robot.base.cmd_timeout_s` stops it. After a halt `zero_repeats` zero
-Twists go out, then the node is quiet until the next trajectory (teleop may use the topic).
+Twists go out, then the node is quiet until the next trajectory. Teleop (consoles' intent on
+`control_node.teleop_topic`, executed through the same driver chain when idle): nodes/teleop.py.
 
 Clocks: the follower runs on the wall clock (s). Pose ages use the header stamps when they are
 within `clock_tolerance_s` of it (a live robot), else the receipt times (a replayed log);
 `pose_time` forces either. Trajectory stamps are mapped the same way as the pose stamps.
 
 Publishes `state_topic` (std_msgs/String JSON, mapg-control-state/1: status, reason, trajectory
-stamp, progress, tracking errors, command sent, pose age) at `state_hz` and on every change.
+stamp, progress, tracking errors, command sent, pose age, teleop) at `state_hz` and on every change.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ from mapg_robot.msgs.typestore import deserialize
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
 from mapg_robot.nodes.control_policy import CANCEL, LATE, DeadlinePolicy, LocalisationWatch, replan_request
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestPose
+from mapg_robot.nodes.teleop import TWIST, Teleop
 from mapg_robot.nodes.work import WorkQueue
 
 log = logging.getLogger(__name__)
@@ -113,6 +115,7 @@ class ControlNode(Node):
         self._late_logged_s = 0.0
         self.priority = "not changed"  # what nodes/control_process.py obtained, when it runs there
         self.replan_pub = self.bus.publisher(cn.replan_topic, STRING, EVENT_QOS)
+        self.teleop = Teleop(cn, self)
 
         self.state_pub = self.bus.publisher(cn.state_topic, STRING)
         sub = self.bus.subscribe_cdr
@@ -121,6 +124,7 @@ class ControlNode(Node):
             sub(cfg.planner_node.trajectory_topic, TRAJECTORY, self._on_trajectory_cdr),
             sub(gn.stop_topic, gn.stop_msgtype, lambda _c, _i: self._halt("stop", "stop requested on the bus")),
             sub(gn.cancel_topic, STRING, self._on_cancel),
+            sub(cn.teleop_topic, TWIST, self.teleop.on_cdr),
         ]
         from mapg_robot.bus.presence import PresenceWatch
 
@@ -200,6 +204,7 @@ class ControlNode(Node):
         if name != "console" or alive:
             return
         self.consoles_lost += 1
+        self.teleop.console_lost()
         with self._lock:
             moving = self.follower.active
         if moving and self.cn.console_lost == "stop":
@@ -229,6 +234,7 @@ class ControlNode(Node):
                 self.follower.cancel(reason)
             self.sent = self.driver.stop()
             self._zeros_left = self.cn.zero_repeats
+            self.teleop.halt()
             self.stops += kind == "stop"
             self.replans, self._replan_on_fresh = 0, False  # an operator's stop / cancel ends the goal
         self.publish_state()
@@ -254,6 +260,8 @@ class ControlNode(Node):
             if self.follower.active:
                 self.sent = self.driver.send(cmd, now_mono)
                 self._zeros_left = self.cn.zero_repeats
+            elif (tele := self.teleop.command(now_mono)) is not None:  # idle: the operator's intent
+                self.sent, self._zeros_left = self.driver.send(tele, now_mono), self.cn.zero_repeats
             elif self._zeros_left > 0:
                 self.sent = self.driver.stop(now_mono)
                 self._zeros_left -= 1
@@ -261,7 +269,7 @@ class ControlNode(Node):
             self._last_status = self.follower.status
         if replan is not None:
             self._request_replan(replan)
-        if changed or verdict == LATE:
+        if changed or verdict == LATE or self.teleop.dirty():
             self.publish_state()
 
     def _step(self, now: float):
@@ -332,7 +340,7 @@ class ControlNode(Node):
                     "missed_in_a_row": self.deadline.consecutive, "max_gap_ms": round(1e3 * self.deadline.max_gap_s, 1),
                     "pose_jumps": self.loc_watch.jumps, "replans": self.replans,
                     "trajectories": self.trajectories, "peers_lost": self.peers_lost(),
-                    "collision": getattr(self.driver, "collision_state", lambda: None)()}
+                    "collision": getattr(self.driver, "collision_state", lambda: None)(), "teleop": self.teleop.state()}
 
     def publish_state(self) -> None:
         try:

@@ -110,6 +110,10 @@ class GroundingNode(Node):
             self._subs.append(self.bus.subscribe_cdr(mn.map_topic, OCCUPANCY_GRID, self.map_in, LATCHED_QOS))
             self._subs.append(self.bus.subscribe_cdr(mn.graph_updates_topic, STRING,
                                                      lambda cdr, _info: self._deltas.append(cdr), GRAPH_DELTA_QOS))
+        else:  # `mapg run --map`: no mapping node; the consoles query the fixed graph (nodes/fixed_map.py)
+            from mapg_robot.nodes.fixed_map import serve_fixed_graph
+
+            serve_fixed_graph(self, self.source.graph, mn.graph_key)
         try:  # replies are sent later from the worker: the Zenoh thread only enqueues the query
             self._queryable = self.bus.session.declare_queryable(gn.command_key, self._on_query)
         except Exception as exc:

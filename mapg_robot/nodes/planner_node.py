@@ -109,6 +109,10 @@ class PlannerNode(Node):
         ]
         if self._fixed is None:
             self._subs.append(sub(mn.map_topic, OCCUPANCY_GRID, self.map_in))
+        else:  # no mapping node runs: the consoles get the fixed map on /map (nodes/fixed_map.py)
+            from mapg_robot.nodes.fixed_map import publish_fixed_map
+
+            publish_fixed_map(self, self._fixed, mn.map_topic, cfg.robot.frames.map)
         self.thread(self._work, "worker")
 
     # ---------------------------------------------------------------- callbacks (light)

@@ -8,6 +8,7 @@ const S = { map: null, mapImg: null, density: null, densImg: null, pose: null, g
   pendingSend: null };
 window.mapgMetrics = [];   // {text, sentMs, resultMs, pathMs}: read by tests and the latency benchmark
 window.mapgEvents = [];    // event types received, in order (tests wait on them)
+window.mapgNotices = [];   // {level, text, status}: the status line's sentences, in order
 
 // ---------------------------------------------------------------- websocket
 function connect() {
@@ -58,10 +59,16 @@ function onEvent(ev) {
   window.mapgEvents.push(ev.type);
   switch (ev.type) {
     case "hello": $("logout").hidden = !ev.login; break;
-    case "map": S.map = decodeGrid(ev); S.mapImg = gridImage(S.map, occColour);
+    case "map": {
+      const g = decodeGrid(ev); g.frame = ev.frame || "";
+      if (S.map && S.map.frame && g.frame && S.map.frame !== g.frame) resetSession(`the map is now in frame '${g.frame}'`);
+      S.map = g; S.mapImg = gridImage(S.map, occColour);
       if (["idle", "connecting"].includes(status())) setStatus("mapping", "map received"); break;
+    }
+    case "reset": resetSession(ev.reason); break;
+    case "notice": showNotice(ev); break;
     case "density": S.density = decodeGrid(ev); S.densImg = gridImage(S.density, densColour); break;
-    case "pose": S.pose = [ev.x, ev.y, ev.yaw]; break;
+    case "pose": S.pose = [ev.x, ev.y, ev.yaw]; window.mapgPose = S.pose; break;
     case "graph": S.graph = ev; break;
     case "candidates": S.candidates = ev.poses; break;
     case "goal_pose": S.goal = ev.poses[0]; break;
@@ -84,19 +91,46 @@ function onEvent(ev) {
 // ---------------------------------------------------------------- panels
 function status() { return $("status").dataset.status; }
 function setStatus(s, detail) {
-  const el = $("status"); el.dataset.status = s; el.textContent = s; el.className = `status s-${s}`;
+  const el = $("status"); el.dataset.status = s; el.textContent = s.replace("-", " "); el.className = `status s-${s}`;
   if (detail !== undefined) $("status-detail").textContent = detail;
 }
+// a new run or a new map frame: nothing of the old session stays on the map, the view is fitted again
+function resetSession(reason) {
+  Object.assign(S, { map: null, mapImg: null, density: null, densImg: null, pose: null, graph: null, candidates: [],
+    path: [], traj: [], goal: null, progress: null, result: null });
+  window.mapgPose = null; mvReset();
+  $("clarification").textContent = ""; $("options").replaceChildren(); $("dismiss").replaceChildren();
+  setStatus("idle", `map view reset: ${reason}`);
+}
+
+// one sentence of what is happening (server/narrate.py): the status line, coloured by level
+function showNotice(n) {
+  window.mapgNotices.push(n);
+  if (n.status) setStatus(n.status);
+  const d = $("status-detail"); d.textContent = n.text; d.className = `detail n-${n.level}`; d.title = n.text;
+}
+
+// node chips: amber on WARN, red on ERROR, grey when their status stopped arriving
+function markSilentNodes() {
+  const now = Date.now();
+  for (const el of document.querySelectorAll("#nodes [data-node]")) {
+    const silent = now - Number(el.dataset.seen || now) > 5000;
+    el.classList.toggle("silent", silent);
+    if (silent) el.title = `${el.dataset.node}: no status for ${Math.round((now - el.dataset.seen) / 1000)} s`;
+  }
+}
+setInterval(markSilentNodes, 1000);
+
 function text(el, s, cls) { const e = document.createElement(el); e.textContent = s; if (cls) e.className = cls; return e; }
 function fmt(v, d = 2) { return Number(v).toFixed(d); }
 
-function showError(msg) { $("clarification").replaceChildren(text("div", msg, "error")); $("options").replaceChildren(); }
+function showError(msg) { $("clarification").replaceChildren(text("div", msg, "error")); $("options").replaceChildren(); $("dismiss").replaceChildren(); }
 
 function showAnswerError(r) {
   // an answer the grounding node refused (late, superseded, repeated, not offered): one sentence
   $("answer-error").textContent = r.message || r.error || "the answer was refused";
   if (r.answer_to && r.answer_to.reason === "not_offered") { setStatus("clarification", "the question is still open"); return; }
-  $("options").replaceChildren();
+  $("options").replaceChildren(); $("dismiss").replaceChildren();
   setStatus("error", r.message);
 }
 
@@ -118,7 +152,7 @@ function showResult(r) {
     `${fmt(r.nav_pose[2] * 180 / Math.PI, 0)}°` + (r.frame ? `, frame ${r.frame}` : "")
     : r.goal_xyz ? `goal at x=${fmt(r.goal_xyz[0])} y=${fmt(r.goal_xyz[1])}` + (r.nav_reason ? ` (${r.nav_reason})` : "") : "—";
   $("clarification").textContent = "";
-  $("options").replaceChildren();
+  $("options").replaceChildren(); $("dismiss").replaceChildren();
   $("warnings").replaceChildren(...(r.warnings || []).map((w) => text("div", w)));
   if (r.selected_objects && r.selected_objects.length) {
     $("goal").textContent = "answer: " + r.selected_objects.map((o, k) => `${k + 1}. ${o.id} (${o.label})`).join(", ");
@@ -128,16 +162,18 @@ function showResult(r) {
   } else if (r.status === "grounded") {
     setStatus("planning", r.query);
     if (r.waypoints) S.candidates = r.waypoints.map((w) => [w[0], w[1], 0]);
+  } else if (r.status === "clarification" && r.clarification_kind === "absent_anchor") {
+    // not a question: the answer is that it is not there; near misses, if any, are offered to go to instead
+    setStatus("not-found", r.clarification || "that is not in the map");
+    $("clarification").textContent = r.clarification || "that is not in the map";
+    offerOptions(r, (r.options || []).filter((o) => o.kind !== "decline")
+      .map((o) => ({ o, words: `the ${o.label || o.text || o.id} instead` })));
   } else if (r.status === "clarification") {
-    setStatus("clarification", "the robot asks a question");
+    setStatus("clarification", r.clarification || "please choose one of the options");
     $("clarification").textContent = r.clarification || "please clarify";
     // one numbered button per option; typing its number, its words or "yes" / "no" answers too
-    (r.options || []).forEach((o, k) => {
-      const words = o.text || o.description || (o.frame ? `${o.frame} frame` : o.label || o.id || `option ${k + 1}`);
-      const b = text("button", `${k + 1}. ${words}`);
-      b.type = "button"; b.dataset.option = o.option_id || String(k); b.dataset.kind = o.kind || "";
-      b.onclick = () => answer(r, o, words); $("options").appendChild(b);
-    });
+    offerOptions(r, (r.options || []).map((o, k) => ({ o, words: o.text || o.description ||
+      (o.frame ? `${o.frame} frame` : o.label || o.id || `option ${k + 1}`) })));
   } else if (r.status === "sent") {
     setStatus("grounding", r.message);
   } else if (r.status === "stopped") {
@@ -148,6 +184,20 @@ function showResult(r) {
     setStatus("error", r.message || r.error || "the command failed");
     showError(r.message || r.error || "the command failed");
   }
+}
+
+// one numbered button per option (typing its number, its words or "yes" / "no" answers too), and
+// always a last one that drops the question: a question never leaves the operator without a choice
+function offerOptions(r, opts) {
+  opts.forEach(({ o, words }, k) => {
+    const b = text("button", `${k + 1}. ${words}`);
+    b.type = "button"; b.dataset.option = o.option_id || String(k); b.dataset.kind = o.kind || "";
+    b.onclick = () => answer(r, o, words); $("options").appendChild(b);
+  });
+  const n = text("button", opts.length ? "never mind" : "OK"); n.type = "button";
+  n.onclick = () => { $("options").replaceChildren(); $("dismiss").replaceChildren(); $("clarification").textContent = "";
+    setStatus("idle", "question dropped"); };
+  $("dismiss").replaceChildren(n);
 }
 
 function showPlan(p) {
@@ -171,7 +221,7 @@ function showControl(c) {
   else if (st === "arrived") setStatus("arrived", "goal reached");
   else if (["stopped", "cancelled"].includes(st)) {
     // a question or an error cancels the old motion: keep showing what the operator must act on
-    if (!["clarification", "error"].includes(status())) setStatus("stopped", st);
+    if (!["clarification", "error", "not-found"].includes(status())) setStatus("stopped", st);
   }
   else if (["stale", "diverged", "error", "timeout"].includes(st)) setStatus("error", `follower ${st}${c.reason ? ": " + c.reason : ""}`);
 }
@@ -179,7 +229,8 @@ function showControl(c) {
 function showNode(ev) {
   let el = document.querySelector(`#nodes [data-node="${ev.node}"]`);
   if (!el) { el = text("span", ""); el.dataset.node = ev.node; $("nodes").appendChild(el); }
-  el.textContent = ev.node; el.className = `l${ev.level}`; el.title = ev.message;
+  el.textContent = ev.node; el.className = `l${ev.level}`; el.title = `${ev.node}: ${ev.message}`;
+  el.dataset.seen = String(Date.now());
 }
 
 function showSpeech(ev) {
@@ -207,29 +258,26 @@ function markPath() {
   if (m && m.pathMs === null) m.pathMs = performance.now() - m.t0;
 }
 
-// ---------------------------------------------------------------- map drawing
-function view(cv) {
-  const g = S.map; const W = cv.width, H = cv.height;
-  if (!g) return null;
-  const wm = g.w * g.res, hm = g.h * g.res, s = Math.min(W / wm, H / hm) * 0.98;
-  const x0 = (W - wm * s) / 2, y0 = (H - hm * s) / 2;
-  return { s, px: (x) => x0 + (x - g.ox) * s, py: (y) => y0 + (hm - (y - g.oy)) * s, x0, y0, wm, hm };
-}
-
+// ---------------------------------------------------------------- map drawing (transform: mapview.js)
 function draw() {
-  const cv = $("map"), r = cv.getBoundingClientRect();
-  if (cv.width !== Math.round(r.width) || cv.height !== Math.round(r.height)) { cv.width = Math.round(r.width); cv.height = Math.round(r.height); }
+  const cv = $("map"), r = cv.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
+  const W = Math.round(r.width), H = Math.round(r.height);
+  if (cv.width !== Math.round(W * dpr) || cv.height !== Math.round(H * dpr)) { cv.width = Math.round(W * dpr); cv.height = Math.round(H * dpr); }
   const ctx = cv.getContext("2d");
-  ctx.clearRect(0, 0, cv.width, cv.height);
-  const v = view(cv);
-  if (!v) { ctx.fillStyle = "#aaa"; ctx.font = "16px DejaVu Sans"; ctx.fillText("waiting for a map on the bus…", 20, 30); return; }
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, W, H);
+  const g = S.map;
+  if (!g) { ctx.fillStyle = "#aaa"; ctx.font = "16px 'DejaVu Sans', sans-serif"; ctx.fillText("waiting for a map on the bus…", 20, 30); return; }
+  const v = mvView(g, W, H);
   ctx.imageSmoothingEnabled = false;
-  ctx.drawImage(S.mapImg, v.x0, v.y0, v.wm * v.s, v.hm * v.s);
+  ctx.drawImage(S.mapImg, v.px(g.ox), v.py(g.oy + g.h * g.res), g.w * g.res * v.s, g.h * g.res * v.s);
   if (S.densImg && $("show-density").checked) {
     const d = S.density;
     ctx.drawImage(S.densImg, v.px(d.ox), v.py(d.oy + d.h * d.res), d.w * d.res * v.s, d.h * d.res * v.s);
   }
-  const labels = $("show-labels").checked;
+  mvAxes(ctx, v);
+  const showLabels = $("show-labels").checked, labels = [];
+  const font = (px, bold) => `${bold ? "bold " : ""}${px}px 'DejaVu Sans', sans-serif`;
   if (S.graph) {
     ctx.lineWidth = 1.5;
     for (const room of S.graph.rooms || []) {
@@ -237,9 +285,9 @@ function draw() {
       ctx.strokeStyle = "rgba(80,160,255,0.6)"; ctx.beginPath();
       room.polygon.forEach(([x, y], i) => i ? ctx.lineTo(v.px(x), v.py(y)) : ctx.moveTo(v.px(x), v.py(y)));
       ctx.closePath(); ctx.stroke();
-      if (labels) { const cx = room.polygon.reduce((a, p) => a + p[0], 0) / room.polygon.length,
+      const cx = room.polygon.reduce((a, p) => a + p[0], 0) / room.polygon.length,
         cy = room.polygon.reduce((a, p) => a + p[1], 0) / room.polygon.length;
-        ctx.fillStyle = "rgba(120,180,255,0.8)"; ctx.font = "bold 13px DejaVu Sans"; ctx.fillText(room.label, v.px(cx) - 20, v.py(cy)); }
+      if (showLabels) labels.push({ text: room.label, x: v.px(cx), y: v.py(cy), colour: "#9cc8ff", font: font(13, true), prio: 1 });
     }
     const anchorId = S.result && S.result.anchor ? S.result.anchor.id : null;
     for (const o of S.graph.objects || []) {
@@ -249,8 +297,8 @@ function draw() {
       ctx.strokeStyle = hi ? "#ffcc00" : "#e0904a"; ctx.lineWidth = hi ? 3 : 1.2;
       ctx.strokeRect(-sx * v.s / 2, -sy * v.s / 2, Math.max(sx * v.s, 2), Math.max(sy * v.s, 2));
       ctx.restore();
-      if (labels || hi) { ctx.fillStyle = hi ? "#ffcc00" : "#f0c090"; ctx.font = `${hi ? "bold " : ""}11px DejaVu Sans`;
-        ctx.fillText(o.label, v.px(o.center[0]) + 3, v.py(o.center[1]) - 3); }
+      if (showLabels || hi) labels.push({ text: o.label, x: v.px(o.center[0]), y: v.py(o.center[1]),
+        colour: hi ? "#ffcc00" : "#f0c090", font: font(12, hi), prio: hi ? 10 : 2 });
     }
   }
   polyline(ctx, v, S.traj, "#54e08a", 2);
@@ -261,10 +309,11 @@ function draw() {
   }
   S.candidates.forEach((p, k) => {
     ctx.fillStyle = "#ff66cc"; ctx.beginPath(); ctx.arc(v.px(p[0]), v.py(p[1]), k ? 4 : 6, 0, 7); ctx.fill();
-    ctx.fillText(String(k + 1), v.px(p[0]) + 6, v.py(p[1]) + 4);
+    labels.push({ text: String(k + 1), x: v.px(p[0]), y: v.py(p[1]), colour: "#ff99dd", font: font(11, true), prio: 5 });
   });
   if (S.goal) arrow(ctx, v, S.goal, "#ff66cc", 0.35);
   if (S.pose) arrow(ctx, v, S.pose, "#ffcc00", 0.5);
+  mvLabels(ctx, labels);
 }
 
 function polyline(ctx, v, pts, colour, w) {
@@ -324,65 +373,18 @@ $("command").addEventListener("keydown", (e) => {
 });
 document.addEventListener("keydown", (e) => {
   const typing = document.activeElement === $("command");
-  if (e.key === "Escape" || (e.key === " " && !typing)) { e.preventDefault(); stop(); }
+  if (e.key === "Escape" || (e.key === " " && !typing)) { e.preventDefault(); teleopRelease(); stop(); }
 });
 $("show-density").addEventListener("change", draw);
+$("follow").addEventListener("click", () => { mvSetFollow(!window.mapgView.follow); draw(); });
+$("fit").addEventListener("click", () => { mvReset(); draw(); });
+$("zoom-in").addEventListener("click", () => { mvZoom(1.5, window.mapgView.W / 2, window.mapgView.H / 2); draw(); });
+$("zoom-out").addEventListener("click", () => { mvZoom(1 / 1.5, window.mapgView.W / 2, window.mapgView.H / 2); draw(); });
+mvAttach($("map"), draw);
+joystickInit();
 $("show-labels").addEventListener("change", draw);
 window.addEventListener("resize", draw);
 
-// ---------------------------------------------------------------- push-to-talk: 16 kHz mono int16 PCM
-const MIC = { ctx: null, stream: null, node: null, src: null, on: false, carry: 0, acc: 0, n: 0 };
-
-function resampleTo16k(x, rate) {
-  // box-filter decimation: average the input samples falling into each 1/16000 s output bin
-  const out = [], step = rate / 16000;
-  for (let i = 0; i < x.length; i++) {
-    MIC.acc += x[i]; MIC.n += 1; MIC.carry += 1;
-    if (MIC.carry >= step) { out.push(MIC.acc / MIC.n); MIC.carry -= step; MIC.acc = 0; MIC.n = 0; }
-  }
-  const pcm = new Int16Array(out.length);
-  for (let i = 0; i < out.length; i++) pcm[i] = Math.max(-32768, Math.min(32767, Math.round(out[i] * 32767)));
-  return pcm;
-}
-
-function onAudio(samples) { if (MIC.on && S.ws && S.ws.readyState === 1) S.ws.send(resampleTo16k(samples, MIC.ctx.sampleRate).buffer); }
-
-async function micStart() {
-  if (MIC.on) return;
-  try {
-    if (!MIC.ctx) {
-      MIC.stream = await navigator.mediaDevices.getUserMedia({ audio: { channelCount: 1, echoCancellation: false, noiseSuppression: false, autoGainControl: false } });
-      MIC.ctx = new AudioContext();
-      MIC.src = MIC.ctx.createMediaStreamSource(MIC.stream);
-      if (MIC.ctx.audioWorklet) {
-        await MIC.ctx.audioWorklet.addModule("/static/tap-worklet.js");  // a file: the CSP allows no blob: script
-        MIC.node = new AudioWorkletNode(MIC.ctx, "mapg-tap");
-        MIC.node.port.onmessage = (m) => onAudio(m.data);
-      } else {
-        MIC.node = MIC.ctx.createScriptProcessor(4096, 1, 1);
-        MIC.node.onaudioprocess = (e) => onAudio(e.inputBuffer.getChannelData(0));
-      }
-      MIC.src.connect(MIC.node); MIC.node.connect(MIC.ctx.destination);
-    }
-    await MIC.ctx.resume();
-    MIC.carry = 0; MIC.acc = 0; MIC.n = 0;
-    if (!send({ type: "ptt_start" })) { showError("not connected to the console server"); return; }
-    MIC.on = true; $("mic").classList.add("recording");
-  } catch (err) {
-    $("speech").textContent = `microphone unavailable: ${err.message || err}`;
-  }
-}
-
-function micEnd() {
-  if (!MIC.on) return;
-  MIC.on = false; $("mic").classList.remove("recording");
-  send({ type: "ptt_end" });
-}
-
-$("mic").addEventListener("pointerdown", (e) => { e.preventDefault(); micStart(); });
-$("mic").addEventListener("pointerup", micEnd);
-$("mic").addEventListener("pointerleave", micEnd);
-window.mapgMic = { start: micStart, end: micEnd };
 
 connect();
 draw();
