@@ -166,6 +166,17 @@ class ControlNodeConfig(_Strict):
         "while the base drives: 'stop' it with zero velocity, or 'continue' the trajectory")
     zero_repeats: int = Field(5, ge=1, le=100, description="Zero Twists sent after a halt before going quiet (the "
                               "node publishes only while it drives, so teleop may use the topic when idle)")
+    teleop_topic: str = Field("/mapg/teleop", description="geometry_msgs/Twist in base_link: a console's velocity "
+                              "intent (nodes/teleop.py), sent through the same collision monitor and clamp as the "
+                              "follower's commands; consoles never publish on robot.base.cmd_vel_topic")
+    teleop_deadman_s: float = Field(0.5, gt=0, le=5, description="A teleop intent older than this is none: the base "
+                                    "gets zero (a lost key release, a frozen or disconnected console)")
+    teleop_max_linear_mps: float = Field(0.5, gt=0, le=5, description="Teleop intents are clamped to this (m/s), "
+                                         "whatever a console sends; the base limits clamp again")
+    teleop_max_angular_rps: float = Field(1.0, gt=0, le=10, description="The same for the turn rate (rad/s)")
+    teleop_during_trajectory: Literal["refuse", "preempt"] = Field(
+        "refuse", description="Teleop while a trajectory runs: 'refuse' it (said in the state), or 'preempt' "
+        "(cancel the trajectory, then drive)")
     pose_time: Literal["auto", "header", "receipt"] = Field(
         "auto", description="Clock of pose ages: 'header' stamps (a live robot), 'receipt' time (a replayed log, "
         "stamps from another day), 'auto' = header stamps when within clock_tolerance_s of this clock")
