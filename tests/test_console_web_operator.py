@@ -125,6 +125,26 @@ def test_keys_in_the_page_come_out_as_clamped_twist_on_cmd_vel_and_release_stops
     assert not rig["errors"]
 
 
+def test_the_on_screen_joystick_drives_and_letting_go_stops(rig):
+    page, twists, control = rig["page"], rig["twists"], rig["control"]
+    pad = page.locator("#joystick")
+    pad.scroll_into_view_if_needed()
+    box = pad.bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    t0 = time.perf_counter()
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    try:
+        page.mouse.move(cx, cy - box["height"] * 0.4, steps=3)  # pushed up: forward
+        assert twists.wait_for(lambda t, m: t > t0 and m.linear.x > 0.0, 20.0) is not None
+    finally:
+        page.mouse.up()
+    t1 = time.perf_counter()
+    assert twists.wait_for(lambda t, m: t > t1 and m.linear.x == 0.0, 10.0) is not None
+    wait_js(page, "window.mapgTeleop.last.every((v) => v === 0)", 10, "a zero intent on release")
+    page.evaluate("window.scrollTo(0, 0)")
+
+
 def test_the_fixed_map_shows_and_zooms_pans_and_follows_at_800_px(rig):
     page = rig["page"]
     wait_js(page, "S.map && window.mapgView.scale > 0 && window.mapgView.scaleBarM > 0", 40, "the fixed map on /map")

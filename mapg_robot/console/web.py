@@ -178,7 +178,8 @@ class WebConsole:
         self._owners[ws] = self.auth.session_of(request)
         session = {"audio": None, "sent_at": None, "result": None}
         await ws.send_json({"type": "hello", "token_required": self.c.token is not None,
-                            "login": self.auth.password, "stop_on_disconnect": self.c.stop_on_disconnect})
+                            "login": self.auth.password, "stop_on_disconnect": self.c.stop_on_disconnect,
+                            "teleop_hz": self.c.teleop_hz})
         for ev in self.snapshot():
             await ws.send_str(json.dumps(ev, allow_nan=False, default=str))
         try:

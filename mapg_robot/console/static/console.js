@@ -58,7 +58,7 @@ const densColour = (v) => v <= 0 ? [0, 0, 0, 0] : [255, 40, 40, Math.min(220, 40
 function onEvent(ev) {
   window.mapgEvents.push(ev.type);
   switch (ev.type) {
-    case "hello": $("logout").hidden = !ev.login; break;
+    case "hello": $("logout").hidden = !ev.login; if (ev.teleop_hz) window.mapgTeleop.hz = ev.teleop_hz; break;
     case "map": {
       const g = decodeGrid(ev); g.frame = ev.frame || "";
       if (S.map && S.map.frame && g.frame && S.map.frame !== g.frame) resetSession(`the map is now in frame '${g.frame}'`);
