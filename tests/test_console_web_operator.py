@@ -85,7 +85,7 @@ def rig():
         page.goto(url)
         wait_js(page, "window.mapgEvents.includes('hello')", 20)
         SHOTS.mkdir(parents=True, exist_ok=True)
-        yield {"page": page, "twists": twists, "control": nodes[0], "bus": bus, "cfg": cfg, "errors": errors}
+        yield {"page": page, "browser": browser, "url": url, "twists": twists, "control": nodes[0], "bus": bus, "cfg": cfg, "errors": errors}
     finally:
         done.set()
         if browser is not None:
@@ -204,3 +204,36 @@ def test_a_missing_object_is_an_answer_and_a_question_is_answered_by_a_button(ri
     page.locator("#options button").first.click()
     wait_js(page, "S.result && S.result.status === 'grounded' && S.result.answer_to", 40, "the answer's result")
     assert page.locator("#options button").count() == 0
+
+
+def test_a_tablet_pinches_to_zoom_and_drags_with_one_finger(rig):
+    """A touch screen (1024 x 768, touch events from the DevTools protocol as a tablet sends them)."""
+    ctx = rig["browser"].new_context(viewport={"width": 1024, "height": 768}, has_touch=True, is_mobile=True)
+    try:
+        page = ctx.new_page()
+        page.goto(rig["url"])
+        wait_js(page, "S.map && window.mapgView.scale > 0", 40, "the map on the tablet")
+        assert page.evaluate("document.documentElement.scrollWidth") <= 1024
+        box = page.locator("#map").bounding_box()
+        cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        cdp = ctx.new_cdp_session(page)
+
+        def touch(kind: str, points: list[tuple[float, float]]) -> None:
+            cdp.send("Input.dispatchTouchEvent", {"type": kind, "touchPoints": [
+                {"x": x, "y": y, "id": i} for i, (x, y) in enumerate(points)]})
+
+        s0 = page.evaluate("window.mapgView.scale")
+        touch("touchStart", [(cx - 40, cy), (cx + 40, cy)])
+        for d in (60, 90, 120):
+            touch("touchMove", [(cx - d, cy), (cx + d, cy)])
+        touch("touchEnd", [])
+        wait_js(page, f"window.mapgView.scale > {s0} * 2", 10, "a pinch to zoom in")
+        x0 = page.evaluate("window.mapgView.cx")
+        touch("touchStart", [(cx, cy)])
+        for dx in (30, 60, 90):
+            touch("touchMove", [(cx + dx, cy)])
+        touch("touchEnd", [])
+        wait_js(page, f"window.mapgView.cx < {x0}", 10, "a one-finger drag to pan")
+        page.screenshot(path=str(SHOTS / "console_operator_tablet.png"))
+    finally:
+        ctx.close()
