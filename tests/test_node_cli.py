@@ -46,7 +46,16 @@ def test_run_drives_the_base_and_sigterm_sends_zero_then_exits_0(loopback_endpoi
                 done.wait(0.02)
 
         threading.Thread(target=poses, daemon=True).start()
-        reply = json.loads(probe.query("mapg/command", "go to the fridge", timeout_s=60))  # waits for start-up
+        # the control node is a child process of `mapg run`, a peer of its own: wait until this
+        # (connect-only) probe has a link to it, as to the others (their presence tokens reach it)
+        from mapg_robot.bus.presence import PresenceWatch
+
+        watch, end = PresenceWatch(probe), time.monotonic() + 120.0
+        while not {"grounding", "planner", "control"} <= watch.alive() and proc.poll() is None \
+                and time.monotonic() < end:
+            time.sleep(0.05)
+        assert {"grounding", "planner", "control"} <= watch.alive(), proc.stderr.read() if proc.poll() else "no nodes"
+        reply = json.loads(probe.query("mapg/command", "go to the fridge", timeout_s=60))
         assert reply["status"] == "grounded" and reply["will_move"], reply
         moving = twists.wait_for(lambda t, m: abs(m.linear.x) + abs(m.linear.y) + abs(m.angular.z) > 1e-3, 10.0)
         assert moving is not None, "the base was never driven"

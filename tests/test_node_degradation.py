@@ -43,6 +43,9 @@ class Rig:
         self.endpoint = f"tcp/127.0.0.1:{free_port()}"
         cfg.bus = BusConfig(listen=[self.endpoint], multicast_scouting=False, domain_id=domain_id, node_name="mapg")
         cfg.collision_monitor.enabled = False  # no scans here: the monitor is tested on its own
+        # the probe's pose feed runs in this (loaded) test process: staleness, tested in
+        # test_node_control, must not interleave its own replans with the ones under test
+        cfg.control.stale_after_s = 1.0
         self.cfg = cfg
         self.runtime = Runtime(cfg, ("planner", "control"))
         self.probe = Bus(BusConfig(connect=[self.endpoint], multicast_scouting=False, domain_id=domain_id,
@@ -146,21 +149,21 @@ def test_a_localisation_jump_stops_then_replans_from_the_new_pose(rig):
     st = rig.state(t_jump, lambda d: d["status"] == "cancelled")
     assert st is not None and "localisation jumped" in st["reason"], st
     assert rig.cmd_vel.wait_for(lambda t, m: t > t_jump and m.vx == m.vy == m.wz == 0.0, 2.0) is not None
-    again = rig.plan(t_jump, lambda d: d["replan"] is not None)
+    again = rig.plan(t_jump, lambda d: "jumped" in (d["replan"] or ""))
     assert again is not None and again["status"] in ("planned", "fallback"), again
     assert "jumped" in again["replan"] and again["goal_stamp_ns"] == plan["goal_stamp_ns"]
     assert math.hypot(again["start_xyyaw"][0] - jumped[0], again["start_xyyaw"][1] - jumped[1]) < 0.1
     assert np.allclose(again["goal_xyyaw"][:2], GOAL[:2], atol=1e-3)  # the same goal, from where it is now
     follow = rig.state(t_jump, lambda d: d["status"] == "following" and
                        d["trajectory_stamp_ns"] == again["trajectory_stamp_ns"])
-    assert follow is not None and rig.runtime.nodes["planner"].replanned == 1
+    assert follow is not None and rig.runtime.nodes["planner"].replanned >= 1
 
 
 def test_a_goal_that_becomes_occupied_is_replanned_to_the_nearest_free_pose(rig):
     plan = rig.drive()
     t_map = time.perf_counter()
     rig.publish_map(rig.blocked_grid(GOAL, 0.15))  # a box dropped on the goal while the base drives there
-    again = rig.plan(t_map, lambda d: d["replan"] is not None)
+    again = rig.plan(t_map, lambda d: "became occupied" in (d["replan"] or ""))
     assert again is not None and again["status"] in ("planned", "fallback"), (again["message"], again["tried"])
     assert "became occupied" in again["replan"] and again["goal_stamp_ns"] == plan["goal_stamp_ns"]
     d = math.hypot(again["goal_xyyaw"][0] - GOAL[0], again["goal_xyyaw"][1] - GOAL[1])

@@ -64,6 +64,9 @@ def fixed_map_rig(domain_id: int, nodes=("grounding", "planner", "control")):
     # (the control node shares this process with the others here, unlike in `mapg run`: a late tick is
     # counted and re-timed anyway; only a 1 s stall cancels)
     cfg.control_node.deadline_hard_s, cfg.control.stale_after_s = 1.0, 1.0
+    # the probe's robot stands still: the follower would call it diverged ~1.5 s into a motion, and a
+    # loaded machine stretches a test past that (the limit is tested in test_motion_follower)
+    cfg.control.max_tracking_error_m = 5.0
     return LiveRig(cfg, f"tcp/127.0.0.1:{free_port()}", nodes=nodes, map_path=GT)
 
 

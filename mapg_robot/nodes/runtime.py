@@ -124,7 +124,8 @@ class Runtime:
         child = self.nodes.get("control")
         if child is not None and hasattr(child, "wait_ready"):
             child.start()
-            child.wait_ready()
+            if child.wait_ready() and "planner" in self.nodes:  # and its trajectory subscriber has reached us
+                self.nodes["planner"].traj_pub.wait_for_subscribers(child.start_timeout_s)
         for node in self.nodes.values():
             node.start()
 
