@@ -9,7 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
-from mapg_robot.bench.speech import CALIBRATION_COMMANDS, COMMANDS, OUT_OF_GRAMMAR, map_vocabulary, measure, synth
+from mapg_robot.bench.speech import decode_rows, load_corpus, map_vocabulary, score_rows, synth
 from mapg_robot.console.speech.audio import NOISE_FLOOR, PAD_S, AudioError, decoder_input, load_audio, to_pcm16k
 from mapg_robot.console.speech.grammar import build_grammar
 from mapg_robot.console.speech.pronounce import Pronouncer, possessive_phones
@@ -98,9 +98,11 @@ def test_the_grammar_is_a_compact_automaton_of_orchestrator_commands(grammar):
         except ParseError as e:
             failures.append((s, str(e)))
     assert len(failures) <= 0.01 * len(sentences), failures[:10]
-    for c in COMMANDS + CALIBRATION_COMMANDS:
+    tune, test = load_corpus("tune"), load_corpus("test")
+    for c in tune["commands"] + test["commands"]:
         assert grammar.accepts(c), c
-    for s in ["go two meters to the right of the", "go to the fridge fridge", "go two meter to the bed"] + OUT_OF_GRAMMAR:
+    for s in (["go two meters to the right of the", "go to the fridge fridge", "go two meter to the bed"]
+              + tune["out_of_grammar"] + test["out_of_grammar"]):
         assert not grammar.accepts(s.lower()), s
     assert "wc" in grammar.skipped                # no dictionary entry and no spelling from known words
     assert grammar.accepts("go to the bookshelf") and not grammar.accepts("go to the book shelf")   # homophones once
@@ -176,17 +178,62 @@ def test_silence_and_noise_are_rejected(recognizer):
 
 
 def test_synthesised_commands_subset(recognizer, wav_cache):
-    """make test: 6 commands in two voices (5 must be right) and 2 non-commands (both rejected)."""
-    res = measure(recognizer, COMMANDS[:3], [("en-us", 140, None)], wav_cache, OUT_OF_GRAMMAR[:2], [("en-us", 150)])
-    res2 = measure(recognizer, COMMANDS[3:6], [("en-us+f2", 170, None)], wav_cache)
-    rows = res["rows"] + res2["rows"]
-    print(f"\nsubset: {sum(r['correct'] for r in rows)}/6 correct, out-of-grammar rejected {res['oog_rejected']}/2")
-    for r in rows + res["oog_rows"]:
-        print("  ", r)
-    assert sum(r["correct"] for r in rows) >= 5
-    assert res["oog_rejected"] == 2
-    ok = next(r for r in rows if r["correct"])
-    assert recognizer.recognize(synth(ok["ref"], ok["voice"], ok["wpm"], wav_cache)).confidence > 0.5
+    """make test: 4 held-out commands in two voices (3 must be right) and 2 non-commands (both rejected)."""
+    cmds, oog = load_corpus("test")["commands"], load_corpus("test")["out_of_grammar"]
+    rows = decode_rows(recognizer, cmds[1:3], [("en-us", 140, None, None)], wav_cache, oog[:2],
+                       [("en-us", 160, None, None)])
+    rows += decode_rows(recognizer, cmds[3:5], [("en-us+f2", 190, None, None)], wav_cache)
+    sc = score_rows(rows, recognizer.config)["overall"]
+    for r in rows:
+        print("  ", r["voice"], r["wpm"], r["ref"], "->", r["text"], {k: round(v, 2) for k, v in r["features"].items()})
+    assert sc["accuracy"] * sc["n"] >= 3, sc
+    assert sc["false_accepts"] == 0 and sc["oog_confirm"] == 0, sc
+
+
+def test_default_espeak_voice_command_is_never_rejected(recognizer, wav_cache):
+    """Issue 15: espeak-ng's default voice (en-gb) said "go two meters to the right of the fridge", the
+    transcript was exact and the margin threshold still rejected it."""
+    ref = "go two meters to the right of the fridge"
+    r = recognizer.recognize(synth(ref, "en-gb", 175, wav_cache))   # espeak-ng's default speed
+    print(r)
+    assert r.text == ref
+    assert r.accepted and r.decision in ("accept", "confirm"), r.reason
+    assert r.to_json()["decision"] == r.decision
+
+
+def test_out_of_grammar_sentence_is_rejected(recognizer, wav_cache):
+    r = recognizer.recognize(synth("I think we should order pizza tonight", "en-gb", 160, wav_cache))
+    print(r)
+    assert not r.accepted and r.decision == "reject" and "did not sound like a robot command" in r.reason
+
+
+def test_the_three_bands_and_the_confirm_hook():
+    """accept / confirm / reject from the utterance statistics; the terminal asks in the confirm band."""
+    from mapg_robot.config.speech import SpeechConfig
+    from mapg_robot.console.speech.decision import calibrate, confidence, decide
+    from mapg_robot.console.speech.types import Recognition
+    from mapg_robot.console.terminal import needs_confirmation
+
+    cfg = SpeechConfig(decision_weights=(10.0, 2.0, 0.5, 0.0), accept_confidence=0.8, reject_confidence=0.2,
+                       reject_margin=-12.0)
+    good = {"margin": -3.0, "word_min": -4.0, "phone_af": -1.5}   # z = 10 - 6 - 2 = 2 -> 0.88
+    unsure = {"margin": -3.5, "word_min": -5.0, "phone_af": -1.5}  # z = 0.5 -> 0.62
+    bad = {"margin": -5.0, "word_min": -8.0, "phone_af": -1.5}     # z = -4 -> 0.02
+    assert [decide(f, cfg).band for f in (good, unsure, bad)] == ["accept", "confirm", "reject"]
+    assert decide(dict(good, margin=-13.0), cfg).band == "reject"    # the hard floor
+    assert 0.6 < confidence(unsure, cfg) < 0.65
+    rec = Recognition("go to the bed", 0.62, True, decision="confirm")
+    assert needs_confirmation(rec, 0.0) and not needs_confirmation(Recognition("go to the bed", 0.9, True), 0.6)
+    assert Recognition("", 0.0, False).decision == "reject"
+    # calibration: at most 2 % of the good ones below the reject threshold, bad ones mostly below accept
+    rng = np.random.default_rng(0)
+    gs = [{"margin": m, "word_min": m - 1, "phone_af": -1.5} for m in rng.normal(-3.0, 0.4, 100)]
+    bs = [{"margin": m, "word_min": m - 3, "phone_af": -1.5} for m in rng.normal(-5.5, 0.5, 100)]
+    c = calibrate(gs, bs, max_wrong_sent=0.0)
+    fitted = cfg.model_copy(update={k: (tuple(v) if k == "decision_weights" else v) for k, v in c.items()
+                                    if k in ("decision_weights", "accept_confidence", "reject_confidence")})
+    assert sum(decide(f, fitted).band == "reject" for f in gs) <= 2
+    assert sum(decide(f, fitted).band == "accept" for f in bs) <= 2
 
 
 def test_map_change_switches_the_grammar(recognizer, map_vocab):

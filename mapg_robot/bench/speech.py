@@ -1,67 +1,70 @@
-"""Speech recognition on synthesised commands: command accuracy, WER, out-of-grammar rejection, latency.
+"""Speech recognition on synthesised commands: accuracy, false rejects, false accepts, latency, per condition.
 
-The utterances are spoken by espeak-ng (Debian's package) into WAV files, then recognised by the
-pocketsphinx recogniser with the grammar of `logs/default.gt.json` (every command names objects of
-that map). The test set: `COMMANDS` x `CONDITIONS` (two voices, two speeds, both voices again with
-white noise at 15 dB SNR) and `OUT_OF_GRAMMAR` in two voices. Extra rows, reported but outside the
-targets: a third voice, a British voice (the acoustic model is American English), 10 dB SNR.
-The rejection threshold is calibrated on other sentences (`CALIBRATION_*`), never on the test set.
+The sentences are the frozen corpus `tests/data/speech_corpus/` (a tuning half and a held-out test
+half, each in-grammar commands on `logs/default.gt.json` and out-of-grammar sentences), spoken by
+espeak-ng (Debian's package) in several voices and speeds, optionally with white or pink noise at a
+given SNR, and recognised by the pocketsphinx recogniser with the grammar of that map.
 
-A command counts as correct when the recognition is accepted and the Orchestrator parses it into
-the same clauses as the reference text; WER counts a rejected utterance as deleting every word.
+Each utterance is decoded once; its row keeps the transcript and the statistics the decision reads
+(`console/speech/decision.py`), so any decision configuration is scored on the rows without decoding
+again (`score_rows`), and `calibrate_rows` fits the decision on the tuning half's rows.
+
+Per in-grammar utterance: `correct` when the transcript parses (Orchestrator) into the clauses of the
+reference and the band is accept or confirm (a confirm costs the operator one "yes"); a false reject
+is a reject band; `wrong_sent` a wrong transcript in the accept band (sent without asking). Per
+out-of-grammar utterance: a false accept is the accept band (a confirm asks and the operator says no).
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import shutil
 import subprocess
 import time
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Optional
 
 import numpy as np
 
 from mapg_robot.errors import MapgError
 
-#: Commands of the test set (objects, rooms and attributes of logs/default.gt.json).
-COMMANDS = [
-    "go two meters to the right of the fridge", "go one meter in front of the sofa", "move to the kitchen",
-    "go to the bed", "navigate to the white door", "go three feet behind the armchair",
-    "stop one meter to the left of the tv", "go between the sofa and the coffee table",
-    "move half a meter away from the bookshelf", "where is the plant", "go near the toilet",
-    "go to the desk", "drive about two meters north of the dining table", "go one and a half meters from the oven",
-    "please go to the sink", "move two meters forward", "go towards the mirror", "go within one meter of the lamp",
-    "go in front of the wardrobe", "take me to the bathroom", "go two feet to the right of the microwave",
-    "go behind the dresser", "go to the sofa's left", "go two meters to the left of the bed from my point of view",
-    "go to the lamp next to the bed", "go two point five meters behind the couch",
-    "move a couple of meters to the right", "where is one meter in front of the bed", "go to the chair in the kitchen",
-    "go to the black office chair",
-]
-OUT_OF_GRAMMAR = ["what's the weather like tomorrow", "banana telephone purple seventeen",
-                  "I think we should order pizza tonight", "the quick brown fox jumps over the lazy dog",
-                  "play some music please", "remind me to call my mother"]
-#: (espeak-ng voice, words per minute, SNR in dB or None): the test set's conditions.
-CONDITIONS = [("en-us", 140, None), ("en-us", 170, None), ("en-us+f2", 140, None), ("en-us+f2", 170, None),
-              ("en-us", 150, 15.0), ("en-us+f2", 150, 15.0)]
-OOG_VOICES = [("en-us", 150), ("en-us+f2", 150)]
-EXTRA_CONDITIONS = [("en-us+m3", 150, None), ("en-gb", 160, None), ("en-us", 150, 10.0)]
-#: Calibration of the rejection threshold: other commands and other non-commands.
-CALIBRATION_COMMANDS = [
-    "go to the refrigerator", "move one meter to the left of the couch", "go two feet in front of the dishwasher",
-    "navigate to the office", "go near the washing machine", "stop half a meter behind the nightstand",
-    "where is the mirror", "go three meters from the sideboard", "take me to the kitchen",
-    "go between the bed and the wardrobe", "move one meter forward", "go to the left of the bathtub",
-    "drive to the coat rack", "go about one meter to the right of the stove", "go towards the door",
-    "go within two meters of the toilet", "please go to the desk chair", "go behind the armchair",
-    "go to the floor lamp", "move two meters to the right"]
-CALIBRATION_OOG = ["turn on the lights in the kitchen", "what time is it", "set an alarm for seven",
-                   "how are you doing today", "open the garage door", "I would like a cup of coffee", "call my sister",
-                   "the meeting starts at noon", "go to the garage", "find my keys", "tell me a joke",
-                   "it is raining outside", "stop the music", "where are my glasses", "bring me a glass of water",
-                   "can you hear me"]
-CALIBRATION_VOICES = [("en-us", 150, None), ("en-us+f2", 160, None), ("en-us+m3", 150, None), ("en-us", 150, 15.0)]
+CORPUS = Path(__file__).resolve().parents[2] / "tests" / "data" / "speech_corpus"
 MAP = Path("logs/default.gt.json")
+#: (voice, wpm, noise kind or None, SNR dB or None).
+Condition = tuple[str, int, Optional[str], Optional[float]]
+
+
+def load_corpus(half: str) -> dict[str, list[str]]:
+    """{"commands": [...], "out_of_grammar": [...]} of the half "tune" or "test"."""
+    p = CORPUS / f"{half}.json"
+    if not p.is_file():
+        raise MapgError(f"no speech corpus half {half!r} ({p}); use tune or test")
+    return json.loads(p.read_text())
+
+
+def corpus_conditions() -> dict[str, Any]:
+    return json.loads((CORPUS / "conditions.json").read_text())
+
+
+def conditions(voices: Iterable[str], speeds: Iterable[int], noise: Iterable[tuple[str, float]],
+               noise_wpm: int) -> list[Condition]:
+    """Every voice at every speed clean, then at `noise_wpm` with each (kind, SNR)."""
+    out: list[Condition] = []
+    for v in voices:
+        out += [(v, int(s), None, None) for s in speeds]
+        out += [(v, int(noise_wpm), k, float(snr)) for k, snr in noise]
+    return out
+
+
+def default_conditions() -> tuple[list[Condition], list[Condition]]:
+    """(command conditions, out-of-grammar conditions) of conditions.json."""
+    c = corpus_conditions()
+    cmd = conditions(c["voices"], c["speeds_wpm"], [(n["kind"], n["snr_db"]) for n in c["noise"]],
+                     c["noise"][0]["wpm"])
+    oog = [(v, o["wpm"], (o["noise"] or {}).get("kind"), (o["noise"] or {}).get("snr_db"))
+           for v in c["voices"] for o in c["oog_conditions"]]
+    return cmd, oog
 
 
 def map_vocabulary() -> Any:
@@ -89,11 +92,22 @@ def synth(text: str, voice: str, wpm: int, cache: Path) -> np.ndarray:
     return load_audio(p)
 
 
-def add_noise(pcm: np.ndarray, snr_db: float, rng: np.random.Generator) -> np.ndarray:
-    """White Gaussian noise at `snr_db` relative to the utterance's RMS."""
-    sig = float(np.sqrt(np.mean(pcm.astype(float) ** 2)))
-    noise = rng.normal(0.0, sig / 10 ** (snr_db / 20), pcm.shape)
-    return np.clip(pcm + noise, -32768, 32767).astype(np.int16)
+def add_noise(pcm: np.ndarray, snr_db: float, rng: np.random.Generator, kind: str = "white") -> np.ndarray:
+    """White or pink (1/f power, shaped in the frequency domain) Gaussian noise at `snr_db` relative to
+    the utterance's RMS over its voiced part (samples above 1 % of full scale)."""
+    x = pcm.astype(np.float64)
+    voiced = x[np.abs(x) > 327.0]
+    sig = float(np.sqrt(np.mean((voiced if voiced.size > 1600 else x) ** 2)))
+    n = rng.normal(0.0, 1.0, x.shape)
+    if kind == "pink":
+        spec = np.fft.rfft(n)
+        f = np.fft.rfftfreq(n.size, 1 / 16000.0)
+        spec /= np.sqrt(np.maximum(f, 20.0))
+        n = np.fft.irfft(spec, n.size)
+    elif kind != "white":
+        raise MapgError(f"unknown noise kind {kind!r} (white or pink)")
+    n *= sig / 10 ** (snr_db / 20) / (float(np.std(n)) or 1.0)
+    return np.clip(x + n, -32768, 32767).astype(np.int16)
 
 
 def word_edits(ref: str, hyp: str) -> tuple[int, int]:
@@ -107,19 +121,27 @@ def word_edits(ref: str, hyp: str) -> tuple[int, int]:
     return int(d[len(h)]), len(r)
 
 
-def _utterances(sentences: Iterable[str], conditions: Iterable[tuple[str, int, float | None]], cache: Path,
-                seed: int = 0) -> Iterable[tuple[str, str, int, float | None, np.ndarray]]:
-    rng = np.random.default_rng(seed)
-    sentences = list(sentences)
-    for voice, wpm, snr in conditions:
-        for s in sentences:
-            pcm = synth(s, voice, wpm, cache)
-            yield s, voice, wpm, snr, (add_noise(pcm, snr, rng) if snr is not None else pcm)
+def _audio(text: str, cond: Condition, cache: Path) -> np.ndarray:
+    voice, wpm, kind, snr = cond
+    pcm = synth(text, voice, wpm, cache)
+    if kind is None:
+        return pcm
+    seed = int(hashlib.md5(f"{text}|{cond}".encode()).hexdigest()[:8], 16)
+    return add_noise(pcm, float(snr), np.random.default_rng(seed), kind)
 
 
-def measure(recognizer: Any, commands: list[str], conditions: list[tuple[str, int, float | None]], cache: Path,
-            oog: Iterable[str] = (), oog_voices: Iterable[tuple[str, int]] = ()) -> dict[str, Any]:
-    """Recognise every command in every condition (and the out-of-grammar sentences): the numbers."""
+def _pick(sentences: list[str], i: int, per: int | None) -> list[str]:
+    """`per` sentences for condition i, rotating through the list (all of them when per is None)."""
+    if per is None or per >= len(sentences):
+        return sentences
+    return [sentences[(i * per + j) % len(sentences)] for j in range(per)]
+
+
+def decode_rows(recognizer: Any, commands: list[str], conds: list[Condition], cache: Path, oog: Iterable[str] = (),
+                oog_conds: Iterable[Condition] = (), per_condition: int | None = None,
+                on_row: Any = None) -> list[dict]:
+    """Recognise the commands in every condition (`per_condition` of them each, rotating) and the
+    out-of-grammar sentences in every oog condition: one row each."""
     from mapg_robot.grounding.orchestrator import Orchestrator, ParseError
 
     orch = Orchestrator()
@@ -130,73 +152,110 @@ def measure(recognizer: Any, commands: list[str], conditions: list[tuple[str, in
         except ParseError:
             return None
 
-    rows, edits, words, latencies = [], 0, 0, []
-    for ref, voice, wpm, snr, pcm in _utterances(commands, conditions, cache):
-        r = recognizer.recognize(pcm)
-        e, n = word_edits(ref, r.text if r.accepted else "")
-        edits, words = edits + e, words + n
-        latencies.append(r.latency_s)
-        ok = bool(r.accepted) and clauses(r.text) == clauses(ref)
-        rows.append({"ref": ref, "voice": voice, "wpm": wpm, "snr_db": snr, "text": r.text, "accepted": r.accepted,
-                     "correct": ok, "margin": r.score, "latency_s": r.latency_s})
-    oog_rows = []
-    for ref, voice, wpm, _snr, pcm in _utterances(oog, [(v, s, None) for v, s in oog_voices], cache):
-        r = recognizer.recognize(pcm)
-        oog_rows.append({"ref": ref, "voice": voice, "wpm": wpm, "text": r.text, "rejected": not r.accepted,
-                         "margin": r.score})
-    n = max(len(rows), 1)
-    lat = np.asarray(latencies) if latencies else np.zeros(1)
-    return {"utterances": len(rows), "command_accuracy": sum(r["correct"] for r in rows) / n,
-            "wer": edits / max(words, 1), "false_rejects": sum(not r["accepted"] for r in rows) / n,
-            "oog_rejected": sum(r["rejected"] for r in oog_rows), "oog_total": len(oog_rows),
+    grammar = recognizer.grammar
+    jobs = [(s, c, True) for i, c in enumerate(conds) for s in _pick(commands, i, per_condition)]
+    jobs += [(s, c, False) for c in oog_conds for s in oog]
+    rows = []
+    for ref, cond, in_grammar in jobs:
+        r = recognizer.recognize(_audio(ref, cond, cache))
+        whole = bool(r.text) and grammar.accepts(r.text)
+        row = {"ref": ref, "in_grammar": in_grammar, "voice": cond[0], "wpm": cond[1], "noise": cond[2],
+               "snr_db": cond[3], "text": r.text, "whole": whole,
+               "transcript_ok": in_grammar and whole and clauses(r.text) == clauses(ref),
+               "features": {k: float(v) for k, v in r.extras.items()}, "latency_s": r.latency_s,
+               "edits": word_edits(ref, r.text)[0] if in_grammar else None}
+        rows.append(row)
+        if on_row is not None:
+            on_row(row)
+    return rows
+
+
+def band(row: dict, cfg: Any) -> str:
+    from mapg_robot.console.speech.decision import decide
+
+    if not row["whole"] or "margin" not in row["features"]:
+        return "reject"
+    return decide(row["features"], cfg).band
+
+
+def _cond_key(r: dict) -> str:
+    noise = f" {r['noise']} {r['snr_db']:g} dB" if r["noise"] else ""
+    return f"{r['voice']} {r['wpm']} wpm{noise}"
+
+
+def score_rows(rows: list[dict], cfg: Any) -> dict[str, Any]:
+    """The numbers of `rows` under the decision configuration `cfg` (a SpeechConfig)."""
+    cmd = [dict(r, band=band(r, cfg)) for r in rows if r["in_grammar"]]
+    oog = [dict(r, band=band(r, cfg)) for r in rows if not r["in_grammar"]]
+
+    def agg(sel: list[dict], osel: list[dict]) -> dict[str, Any]:
+        n, m = max(len(sel), 1), max(len(osel), 1)
+        words = sum(len(r["ref"].split()) for r in sel) or 1
+        return {"n": len(sel), "accuracy": sum(r["transcript_ok"] and r["band"] != "reject" for r in sel) / n,
+                "accepted_right": sum(r["transcript_ok"] and r["band"] == "accept" for r in sel) / n,
+                "confirm": sum(r["band"] == "confirm" for r in sel) / n,
+                "false_rejects": sum(r["band"] == "reject" for r in sel) / n,
+                "rejected_right": sum(r["band"] == "reject" and r["transcript_ok"] for r in sel) / n,
+                "wrong_sent": sum(r["band"] == "accept" and not r["transcript_ok"] for r in sel) / n,
+                "transcripts_right": sum(r["transcript_ok"] for r in sel) / n,
+                "wer": sum(r["edits"] for r in sel) / words,
+                "oog_n": len(osel), "false_accepts": sum(r["band"] == "accept" for r in osel) / m,
+                "oog_confirm": sum(r["band"] == "confirm" for r in osel) / m}
+
+    lat = np.asarray([r["latency_s"] for r in cmd] or [0.0])
+    cpu = np.asarray([r["features"].get("cpu_s", 0.0) for r in cmd] or [0.0])
+    keys = list(dict.fromkeys(_cond_key(r) for r in cmd + oog))
+    return {"overall": agg(cmd, oog),
+            "per_condition": [dict(agg([r for r in cmd if _cond_key(r) == k], [r for r in oog if _cond_key(r) == k]),
+                                   condition=k) for k in keys],
+            "per_voice": [dict(agg([r for r in cmd if r["voice"] == v], [r for r in oog if r["voice"] == v]), voice=v)
+                          for v in dict.fromkeys(r["voice"] for r in cmd + oog)],
             "latency_p50_s": float(np.median(lat)), "latency_p95_s": float(np.percentile(lat, 95)),
-            "per_condition": _per_condition(rows), "rows": rows, "oog_rows": oog_rows}
+            "cpu_p50_s": float(np.median(cpu)), "cpu_p95_s": float(np.percentile(cpu, 95)),
+            "audio_p50_s": float(np.median([r["features"].get("speech_frames", 0) / 100.0 for r in cmd] or [0.0]))}
 
 
-def _per_condition(rows: list[dict]) -> list[dict]:
-    out = []
-    for key in dict.fromkeys((r["voice"], r["wpm"], r["snr_db"]) for r in rows):
-        sel = [r for r in rows if (r["voice"], r["wpm"], r["snr_db"]) == key]
-        out.append({"voice": key[0], "wpm": key[1], "snr_db": key[2], "n": len(sel),
-                    "correct": sum(r["correct"] for r in sel), "rejected": sum(not r["accepted"] for r in sel)})
-    return out
+def calibrate_rows(rows: list[dict], cfg: Any, **limits: float) -> dict:
+    """Fit the decision on (tuning) rows: correctly transcribed commands against out-of-grammar speech and
+    misrecognised commands that reached a whole sentence (`limits`: see decision.calibrate)."""
+    from mapg_robot.console.speech.decision import calibrate
+
+    usable = [r for r in rows if r["whole"] and "margin" in r["features"]]
+    good = [r["features"] for r in usable if r["transcript_ok"]]
+    oog = [r["features"] for r in usable if not r["in_grammar"]]
+    wrong = [r["features"] for r in usable if r["in_grammar"] and not r["transcript_ok"]]
+    return calibrate(good, oog, wrong, base=cfg, **limits)
 
 
-def calibrate(recognizer: Any, cache: Path, max_false_reject: float = 0.03) -> dict[str, Any]:
-    """Margins of the calibration commands (correctly recognised ones) and non-commands; the threshold
-    rejecting the most non-commands while rejecting at most `max_false_reject` of those commands."""
-    saved = recognizer.config
-    recognizer.config = saved.model_copy(update={"reject_margin": float("-inf")})   # see every margin
-    try:
-        res = measure(recognizer, CALIBRATION_COMMANDS, CALIBRATION_VOICES, cache, CALIBRATION_OOG,
-                      [(v, s) for v, s, snr in CALIBRATION_VOICES if snr is None])
-    finally:
-        recognizer.config = saved
-    good = np.sort([r["margin"] for r in res["rows"] if r["correct"]])
-    bad = np.asarray([r["margin"] if r["margin"] is not None else -np.inf for r in res["oog_rows"]])
-    bad = np.where(np.asarray([r["rejected"] for r in res["oog_rows"]]), -np.inf, bad)   # rejected anyway
-    if good.size == 0:
-        raise MapgError("no calibration command was recognised; cannot calibrate the rejection threshold")
-    threshold = float(good[int(np.floor(max_false_reject * good.size))])
-    return {"threshold": threshold, "commands_correct": int(good.size), "commands": res["utterances"],
-            "non_commands_rejected_at_threshold": int(np.sum(bad < threshold)), "non_commands": int(bad.size),
-            "command_margins": [float(g) for g in good], "non_command_margins": [float(b) for b in bad]}
-
-
-def bench_speech(cache: Path, quick: bool = False, extra: bool = True, calibration: bool = False) -> dict[str, Any]:
-    """The test set (quick: the first 10 commands, two conditions) with the configured recogniser; the
-    extra conditions; optionally the threshold calibration."""
+def bench_speech(cache: Path, half: str = "test", voices: list[str] | None = None, speeds: list[int] | None = None,
+                 noise: list[tuple[str, float]] | None = None, per_condition: int | None = None,
+                 calibrate: bool = False, rows_path: Path | None = None, config: Any = None,
+                 on_row: Any = None) -> dict[str, Any]:
+    """Decode one corpus half in the conditions (defaults: conditions.json) and score it with the
+    configured decision; `calibrate`: also fit the decision on these rows (use the tune half).
+    `rows_path`: a rows file (JSON lines) of an earlier run to score instead of decoding."""
+    from mapg_robot.config.speech import SpeechConfig
     from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
 
-    t0 = time.perf_counter()
-    rec = PocketsphinxRecognizer(map_vocabulary())
-    build_s = time.perf_counter() - t0
-    commands, conditions = (COMMANDS[:10], CONDITIONS[:1] + CONDITIONS[4:5]) if quick else (COMMANDS, CONDITIONS)
-    out: dict[str, Any] = {"grammar": rec.grammar.automaton.stats(), "grammar_build_s": build_s,
-                           "reject_margin": rec.config.reject_margin,
-                           "test": measure(rec, commands, conditions, cache, OUT_OF_GRAMMAR, OOG_VOICES)}
-    if extra and not quick:
-        out["extra"] = [dict(measure(rec, COMMANDS, [c], cache), condition=list(c)) for c in EXTRA_CONDITIONS]
-    if calibration:
-        out["calibration"] = calibrate(rec, cache)
+    cfg = config or SpeechConfig()
+    corpus = load_corpus(half)
+    cmd_conds, oog_conds = default_conditions()
+    c = corpus_conditions()
+    if voices or speeds or noise is not None:
+        noise = [(n["kind"], n["snr_db"]) for n in c["noise"]] if noise is None else noise
+        cmd_conds = conditions(voices or c["voices"], speeds or c["speeds_wpm"], noise, c["noise"][0]["wpm"])
+        oog_conds = [k for k in oog_conds if k[0] in (voices or c["voices"])]
+    out: dict[str, Any] = {"half": half, "map": str(MAP)}
+    if rows_path is not None and rows_path.is_file():
+        rows = [json.loads(line) for line in rows_path.read_text().splitlines() if line.strip()]
+    else:
+        t0 = time.perf_counter()
+        rec = PocketsphinxRecognizer(map_vocabulary(), cfg)
+        out.update(grammar=rec.grammar.automaton.stats(), grammar_build_s=time.perf_counter() - t0)
+        rows = decode_rows(rec, corpus["commands"], cmd_conds, cache, corpus["out_of_grammar"], oog_conds,
+                           per_condition, on_row)
+    if calibrate:
+        out["calibration"] = calibrate_rows(rows, cfg)
+    out.update(decision={"weights": list(cfg.decision_weights), "accept_confidence": cfg.accept_confidence,
+                         "reject_confidence": cfg.reject_confidence}, score=score_rows(rows, cfg), rows=rows)
     return out

@@ -220,31 +220,76 @@ def motion(
 
 @app.command("speech")
 def speech(
-    quick: Annotated[bool, typer.Option("--quick", help="10 commands in two conditions only.")] = False,
-    calibrate: Annotated[bool, typer.Option("--calibrate", help="Also calibrate the rejection threshold on the "
-                                            "calibration sentences (speech.reject_margin).")] = False,
+    half: Annotated[str, typer.Option("--half", help="Corpus half (tests/data/speech_corpus): test (held out) or "
+                                      "tune (what --calibrate fits on).")] = "test",
+    voices: Annotated[Optional[str], typer.Option("--voices", help="espeak-ng voices, comma-separated (default: "
+                                                  "conditions.json, 6 voices with en-gb).", show_default=False)] = None,
+    speeds: Annotated[Optional[str], typer.Option("--speeds", help="Words per minute, comma-separated (default "
+                                                  "130,160,190).", show_default=False)] = None,
+    snr: Annotated[Optional[str], typer.Option("--snr", help="Noise conditions KIND:DB comma-separated, e.g. "
+                                               "white:20,pink:10 (the default); 'none' for clean only.",
+                                               show_default=False)] = None,
+    per_condition: Annotated[Optional[int], typer.Option("--per-condition", help="Commands per condition, rotating "
+                                                         "through the half (default: all).", show_default=False)] = None,
+    calibrate: Annotated[bool, typer.Option("--calibrate", help="Fit the accept/confirm/reject decision on these "
+                                            "rows (use --half tune) and print the speech.* settings.")] = False,
+    rows: Annotated[Optional[Path], typer.Option("--rows", help="Score the rows (JSON lines) of an earlier run "
+                                                 "instead of decoding (REPORT.rows.jsonl).", show_default=False)] = None,
     cache: Annotated[Path, typer.Option("--cache", help="Folder for the synthesised WAVs.")] = Path("cache/speech"),
     report: ReportOpt = Path("out/bench_speech.json"),
 ) -> None:
-    """Offline speech on espeak-ng commands: command accuracy, WER, out-of-grammar rejection, latency.
+    """Offline speech on espeak-ng voices, speeds and noise: accuracy, false rejects / accepts per condition.
 
-    Example:
+    Accuracy counts a command whose transcript parses like the reference and is accepted or confirmed;
+    a false reject is an in-grammar command rejected; a false accept an out-of-grammar sentence sent
+    unasked. Rows are written as they come to REPORT.rows.jsonl.
 
-      mapg bench speech --calibrate
+    Examples:
+
+      mapg bench speech --per-condition 8
+      mapg bench speech --half tune --calibrate
+      mapg bench speech --voices en-gb,en-us --speeds 160 --snr none
     """
+    import json as _json
+
+    from rich.table import Table
+
     from mapg_robot.bench.speech import bench_speech
 
-    res = bench_speech(cache, quick=quick, calibration=calibrate)
-    for name, r in [("test set", res["test"])] + [(f"extra {e['condition']}", e) for e in res.get("extra", [])]:
-        oog = f", out-of-grammar rejected {r['oog_rejected']}/{r['oog_total']}" if r.get("oog_total") else ""
-        console.print(f"{name}: {r['utterances']} utterances, command accuracy {r['command_accuracy']:.3f}, WER "
-                      f"{r['wer']:.3f}, false rejects {r['false_rejects']:.3f}{oog}, latency p50 "
-                      f"{r['latency_p50_s']:.2f} s p95 {r['latency_p95_s']:.2f} s", highlight=False)
+    noise = None if snr is None else [] if snr.strip().lower() == "none" else [
+        (k, float(v)) for k, v in (part.split(":") for part in snr.split(","))]
+    rows_out = report.with_suffix(".rows.jsonl") if report is not None and rows is None else None
+    fh = rows_out.open("w") if rows_out is not None else None
+    if rows_out is not None:
+        rows_out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        res = bench_speech(cache, half=half, voices=voices.split(",") if voices else None,
+                           speeds=[int(s) for s in speeds.split(",")] if speeds else None, noise=noise,
+                           per_condition=per_condition, calibrate=calibrate, rows_path=rows,
+                           on_row=(lambda r: (fh.write(_json.dumps(r) + "\n"), fh.flush())) if fh else None)
+    finally:
+        if fh is not None:
+            fh.close()
+    sc = res["score"]
+    t = Table(title=f"speech, {half} half")
+    for col in ("condition", "n", "accuracy", "confirm", "false rej", "wrong sent", "WER", "oog n", "false acc"):
+        t.add_column(col, justify="left" if col == "condition" else "right")
+    for r in sc["per_condition"] + [dict(sc["overall"], condition="all")]:
+        t.add_row(r["condition"], str(r["n"]), f"{r['accuracy']:.3f}", f"{r['confirm']:.3f}",
+                  f"{r['false_rejects']:.3f}", f"{r['wrong_sent']:.3f}", f"{r['wer']:.3f}",
+                  str(r["oog_n"] or ""), f"{r['false_accepts']:.3f}" if r["oog_n"] else "")
+    console.print(t)
+    for v in sc["per_voice"]:
+        console.print(f"{v['voice']}: accuracy {v['accuracy']:.3f}, false rejects {v['false_rejects']:.3f}, "
+                      f"false accepts {v['false_accepts']:.3f} ({v['n']} + {v['oog_n']} utterances)", highlight=False)
+    console.print(f"latency p50 {sc['latency_p50_s']:.2f} s p95 {sc['latency_p95_s']:.2f} s wall, CPU p50 "
+                  f"{sc['cpu_p50_s']:.2f} s p95 {sc['cpu_p95_s']:.2f} s per utterance", highlight=False)
     if "calibration" in res:
         c = res["calibration"]
-        console.print(f"calibration: reject_margin {c['threshold']:.2f} rejects {c['non_commands_rejected_at_threshold']}"
-                      f"/{c['non_commands']} non-commands ({c['commands_correct']}/{c['commands']} commands correct; "
-                      f"configured {res['reject_margin']:.2f})", highlight=False)
+        console.print(f"calibration on {c['good']} right, {c['oog']} out-of-grammar, {c['wrong']} misrecognised "
+                      f"utterances: speech.decision_weights "
+                      f"{[round(w, 4) for w in c['decision_weights']]}, accept_confidence "
+                      f"{c['accept_confidence']:.4f}, reject_confidence {c['reject_confidence']:.4f}", highlight=False)
     _write(report, res)
 
 

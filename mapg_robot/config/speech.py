@@ -11,19 +11,28 @@ from pydantic import BaseModel, ConfigDict, Field
 class SpeechConfig(BaseModel):
     """`engine`: "pocketsphinx" (grammar from the map; offline, shipped with its PyPI wheel) or
     "whisper" (faster-whisper free-form, only with a local `whisper_model_path`; not installed by
-    default). The rejection margin is measured on the synthesised test set (tests/test_console_speech.py)."""
+    default). The decision (accept / confirm / reject, console/speech/decision.py) is calibrated on the tuning
+    half of tests/data/speech_corpus: `mapg bench speech --half tune --per-condition 8 --calibrate`."""
 
     model_config = ConfigDict(extra="forbid")
 
     engine: Literal["pocketsphinx", "whisper"] = "pocketsphinx"
     reject_margin: float = Field(
-        -4.3, description="Reject when the grammar path's log score (acoustic + grammar prior) per speech frame "
-                          "falls this far (or more) below an unconstrained phone loop's acoustic score over the same "
-                          "frames (pocketsphinx log units x 1000; calibrated with `mapg bench speech --calibrate`)")
-    confident_margin: float = Field(-3.0, description="Margin at which confidence reaches 0.9")
+        -12.0, description="Hard floor: reject whatever the other statistics say when the grammar path's log score "
+                           "(acoustic + grammar prior) per speech frame falls this far (or more) below an "
+                           "unconstrained phone loop's acoustic score over the same frames (pocketsphinx log units "
+                           "x 1000). The decision proper is `decision_weights` and the two confidences")
+    decision_weights: tuple[float, float, float, float] = Field(
+        (3.5506, 1.4080, 0.3120, -2.2524), description="Logistic model of P(transcript is the command said): bias, then the "
+                                          "weights of margin, worst word's margin, phone loop score per frame "
+                                          "(console/speech/decision.py; fitted by `mapg bench speech --calibrate`)")
+    accept_confidence: float = Field(0.766, ge=0, le=1, description="At or above: send the command")
+    reject_confidence: float = Field(0.129, ge=0, le=1, description="Below: ask to repeat; between the two: "
+                                     "'did you say ...? yes/no'")
     min_speech_s: float = Field(0.25, ge=0, description="Less voiced audio than this (pocketsphinx VAD) is silence")
     vad_mode: int = Field(2, ge=0, le=3, description="pocketsphinx VAD aggressiveness 0 (loose) .. 3 (strict)")
-    n_alternatives: int = Field(3, ge=0, le=20, description="Other readings reported (n-best of the grammar)")
+    n_alternatives: int = Field(0, ge=0, le=20, description="Other readings reported in the confirm band (n-best of "
+                                "the grammar; costs 0.6-1.5 s CPU per utterance, so off by default)")
     grammar_cache: int = Field(4, ge=1, le=64, description="Grammars kept per recognizer (keyed by the label set)")
     whisper_model_path: Optional[Path] = Field(None, description="Local faster-whisper (CTranslate2) model folder")
     whisper_device: str = Field("cpu", description="faster-whisper device")

@@ -114,7 +114,13 @@ def recognition_lines(rec: Any) -> list[str]:
     if not rec.accepted:
         return [f"heard: {rec.text or '(nothing)'} - {rec.reason}"]
     alts = f"  (or: {'; '.join(rec.alternatives)})" if rec.alternatives else ""
-    return [f"heard: \"{rec.text}\" (confidence {rec.confidence:.2f}, {rec.latency_s:.2f} s){alts}"]
+    ask = ", not sure: asks to confirm" if getattr(rec, "decision", "") == "confirm" else ""
+    return [f"heard: \"{rec.text}\" (confidence {rec.confidence:.2f}{ask}, {rec.latency_s:.2f} s){alts}"]
+
+
+def needs_confirmation(rec: Any, min_confidence: float) -> bool:
+    """The recogniser's confirm band ("did you say ...?"), or a confidence below the console's own floor."""
+    return getattr(rec, "decision", "") == "confirm" or rec.confidence < min_confidence
 
 
 # ---------------------------------------------------------------------------- speech
@@ -151,11 +157,18 @@ def dry_run(wav: Path, cfg: Any, map_path: Path | None, out: Print) -> int:
     vocab = _vocabulary(map_path, cfg)
     out(f"speech grammar: {len(vocab.objects)} object phrases from {vocab.source}"
         + (f" {map_path}" if map_path else " vocabulary (no map)"))
+    import time
+
+    t0 = time.perf_counter()
     rec = recognize_file(wav, vocab, cfg.speech)
     for line in recognition_lines(rec):
         out(line)
+    out(f"speech: recogniser start-up and grammar {time.perf_counter() - t0 - rec.latency_s:.2f} s (once per "
+        f"console), recognition {rec.latency_s:.2f} s")
     if not rec.accepted:
         return 1
+    if needs_confirmation(rec, cfg.console.min_speech_confidence):
+        out(f"the console would ask first: did you say '{rec.text}'? yes/no")
     try:
         q = Orchestrator(getattr(cfg, "orchestrator", None)).parse(rec.text)
     except ParseError as e:
@@ -277,9 +290,9 @@ class TerminalConsole:
             self.out(line)
         if not rec.accepted:
             return None
-        if rec.confidence < self.cfg.console.min_speech_confidence:
+        if needs_confirmation(rec, self.cfg.console.min_speech_confidence):
             if confirm is None or not confirm(rec.text):
-                self.out("not sent: low confidence; please repeat or type the command")
+                self.out("not sent: not confirmed; please repeat or type the command")
                 return None
         return self.send(rec.text)
 
@@ -317,7 +330,7 @@ class TerminalConsole:
             elif line.startswith(":wav"):
                 path = line[4:].strip()
                 try:
-                    self.send_wav(Path(path), confirm=lambda t: session.prompt(f"send '{t}'? [y/N] ")
+                    self.send_wav(Path(path), confirm=lambda t: session.prompt(f"did you say '{t}'? [y/N] ")
                                   .strip().lower() in ("y", "yes"))
                 except MapgError as e:
                     self.out(f"status: error - {e}")
@@ -360,4 +373,4 @@ def run(cfg: Any, wav: Path | None = None, dry_run: bool = False, map_path: Path
 
 
 def _tty_confirm(text: str) -> bool:
-    return input(f"send '{text}'? [y/N] ").strip().lower() in ("y", "yes")
+    return input(f"did you say '{text}'? [y/N] ").strip().lower() in ("y", "yes")

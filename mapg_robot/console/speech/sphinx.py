@@ -11,12 +11,13 @@ a decode still takes a fraction of real time).
 
 Out-of-grammar speech is rejected three ways: the FSG search reaches no final state (no
 hypothesis); the hypothesis is not a whole sentence of the grammar (pocketsphinx returns the best
-partial path when the right one was pruned); or the grammar does not explain the audio nearly as
-well as free phones do: `margin` = (grammar path log score, acoustic + grammar prior, minus an
-unconstrained phone loop's acoustic log score over the same frames) per speech frame, below
-`SpeechConfig.reject_margin`. Speech that is a command scores a little below the phone loop
-(a phone loop fits any sound better than words do); other speech is forced onto a command that
-fits it badly and scores clearly lower. Silence and faint noise are caught first by
+partial path when the right one was pruned); or the decision (`decision.py`) puts it in the reject
+band. The decision reads `margin` = (grammar path log score, acoustic + grammar prior, minus an
+unconstrained phone loop's acoustic log score over the same frames) per speech frame, the worst
+word's margin and the phone loop's own score per frame (how well the model fits this voice at all,
+which normalises the margin per utterance: a single margin threshold rejected exact transcripts of
+espeak-ng's default British voice), and answers accept, confirm ("did you say ...?") or reject.
+Silence and faint noise are caught first by
 pocketsphinx's VAD. Models: the en-us acoustic model and CMUdict shipped in the pocketsphinx wheel.
 """
 
@@ -33,6 +34,7 @@ import numpy as np
 
 from mapg_robot.config.speech import SpeechConfig
 from mapg_robot.console.speech.audio import decoder_input
+from mapg_robot.console.speech.decision import decide
 from mapg_robot.console.speech.grammar import Grammar, build_grammar
 from mapg_robot.console.speech.pronounce import Pronouncer
 from mapg_robot.console.speech.types import Recognition
@@ -50,18 +52,21 @@ BEAMS = {"beam": 1e-60, "wbeam": 1e-40, "pbeam": 1e-60}
 NBEST_SCAN = 15
 
 
-def margin_confidence(margin: float, cfg: SpeechConfig) -> float:
-    """Logistic map of the margin: 0.5 at `reject_margin`, 0.9 at `confident_margin`."""
-    if not math.isfinite(cfg.reject_margin):
-        return 1.0 if margin >= cfg.reject_margin else 0.0
-    span = max(cfg.confident_margin - cfg.reject_margin, 1e-6)
-    k = math.log(9.0) / span
-    return 1.0 / (1.0 + math.exp(-k * (margin - cfg.reject_margin)))
-
-
 def _ln(p: float) -> float:
     """The Python API reports scores as probabilities (exp of the log score): back to the log."""
     return math.log(p) if p > 0 else -1e30
+
+
+def _features(words: list, gains: list[float], phone: np.ndarray, margin: float, speech: int) -> dict[str, float]:
+    """Per-utterance statistics of the grammar path against the phone loop (log units x 1000 per frame):
+    `margin` overall, `word_min` the worst word (words of 3+ frames), `phone_af` the phone loop's own
+    acoustic score per frame over the same frames (how well the acoustic model fits this voice and
+    channel at all), `speech_frames`."""
+    per_word = [1000.0 * g / (s.end_frame - s.start_frame + 1) for s, g in zip(words, gains)
+                if s.end_frame - s.start_frame + 1 >= 3]
+    loop = sum(float(phone[s.start_frame:s.end_frame + 1].sum()) for s in words)
+    return {"margin": margin, "word_min": float(min(per_word)) if per_word else margin,
+            "phone_af": 1000.0 * loop / max(speech, 1), "speech_frames": float(speech), "words": float(len(words))}
 
 
 def _is_word(w: str) -> bool:
@@ -166,13 +171,16 @@ class PocketsphinxRecognizer:
     def recognize(self, pcm16k: np.ndarray) -> Recognition:
         """(N,) int16 16 kHz mono -> Recognition; `accepted` False with a reason for silence,
         noise and speech outside the command grammar."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         pcm = np.ascontiguousarray(np.asarray(pcm16k).reshape(-1), dtype=np.int16)
         cfg = self.config
 
+        feats: dict[str, float] = {}
+
         def reject(reason: str, text: str = "", score: float | None = None, alts: tuple[str, ...] = (),
                    conf: float = 0.0) -> Recognition:
-            return Recognition(text, conf, False, alts, time.perf_counter() - t0, reason, self.engine, score)
+            return Recognition(text, conf, False, alts, time.perf_counter() - t0, reason, self.engine, score,
+                               dict(feats, cpu_s=time.process_time() - c0))
 
         if pcm.size < 1600:
             return reject("the recording is shorter than 0.1 s; please repeat")
@@ -187,21 +195,24 @@ class PocketsphinxRecognizer:
             words = [s for s in self._dec.seg() if s.start_frame >= 0 and _is_word(s.word)] if hyp is not None else []
             text = " ".join(s.word.split("(")[0] for s in words)     # "to(3)": an alternative pronunciation
             speech = sum(s.end_frame - s.start_frame + 1 for s in words)
-            gain = sum(_ln(s.ascore) + _ln(s.lscore) - phone[s.start_frame:s.end_frame + 1].sum() for s in words)
-            margin = float(1000.0 * gain / max(speech, 1))
+            gains = [_ln(s.ascore) + _ln(s.lscore) - phone[s.start_frame:s.end_frame + 1].sum() for s in words]
+            margin = float(1000.0 * sum(gains) / max(speech, 1))
+            feats = _features(words, gains, phone, margin, speech)
             whole = bool(text) and grammar.accepts(text)
-            ok = whole and margin >= cfg.reject_margin
-            alts = self._alternatives(text, grammar) if ok and cfg.n_alternatives else ()
+            verdict = decide(feats, cfg) if whole else None
+            ok = verdict is not None and verdict.band != "reject"
+            # the n-best walk costs 0.6-1.5 s CPU: only where it helps, in the confirm band, when asked for
+            alts = self._alternatives(text, grammar) if ok and verdict.band == "confirm" and cfg.n_alternatives else ()
         if not text:
             return reject("that did not sound like a robot command; please repeat")
-        conf = margin_confidence(margin, cfg)
-        if not whole:   # the search ended inside a sentence (pruned paths)
-            return reject(f"only part of a command was understood ('{text}'); please repeat", text, margin, (), conf)
+        if verdict is None:   # the search ended inside a sentence (pruned paths)
+            return reject(f"only part of a command was understood ('{text}'); please repeat", text, margin)
         if not ok:
             return reject(f"that did not sound like a robot command (closest: '{text}'); please repeat",
-                          text, margin, (), conf)
-        return Recognition(text, conf, True, alts, time.perf_counter() - t0, "", self.engine, margin,
-                           {"speech_s": voiced, "speech_frames": float(speech)})
+                          text, margin, (), verdict.confidence)
+        reason = f"not sure: did you say '{text}'?" if verdict.band == "confirm" else ""
+        return Recognition(text, verdict.confidence, True, alts, time.perf_counter() - t0, reason, self.engine,
+                           margin, dict(feats, speech_s=voiced, cpu_s=time.process_time() - c0), verdict.band)
 
     def info(self) -> dict[str, Any]:
         return {"engine": self.engine, "vocabulary": self.vocabulary.source, "objects": len(self.vocabulary.objects),

@@ -15,7 +15,8 @@ class Recognition:
     `confidence` in [0, 1] (below the console's `min_speech_confidence`: ask to confirm first);
     `alternatives` other readings, best first; `latency_s` wall time of the recognition; `score`
     the engine's raw acceptance statistic (pocketsphinx: grammar-minus-phone-loop log score per
-    frame) for measurements."""
+    frame) for measurements; `decision` the band: "accept" (send), "confirm" (accepted, but ask "did you
+    say ...? yes/no" first), "reject" (not accepted: ask to repeat)."""
 
     text: str
     confidence: float
@@ -26,11 +27,20 @@ class Recognition:
     engine: str = ""
     score: float | None = None
     extras: dict[str, float] = field(default_factory=dict)
+    decision: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.decision:   # engines without a confirm band: accepted or not
+            object.__setattr__(self, "decision", "accept" if self.accepted else "reject")
+
+    @property
+    def needs_confirmation(self) -> bool:
+        return self.decision == "confirm"
 
     def to_json(self) -> dict:
         return {"text": self.text, "confidence": round(self.confidence, 3), "accepted": self.accepted,
                 "alternatives": list(self.alternatives), "latency_s": round(self.latency_s, 4),
-                "reason": self.reason, "engine": self.engine}
+                "reason": self.reason, "engine": self.engine, "decision": self.decision}
 
 
 @runtime_checkable
