@@ -4,7 +4,8 @@ The bus is the config's (MAPG_* environment). Every event is one JSON line on st
 system-wide CLOCK_MONOTONIC (s), so lines from probes in different network namespaces compare:
 
 - `base` (robot): what reaches the base: {"ev": "twist", "v": [vx, vy, wz]} per /cmd_vel sample,
-  {"ev": "traj"} per trajectory the robot receives; stdin "speed" -> {"ev": "speed", "speed": m/s}
+  {"ev": "traj"} per trajectory the robot receives, {"ev": "state", "status", "reason"} per change of
+  the control node's state; stdin "speed" -> {"ev": "speed", "speed": m/s}
   (the simulator's status);
 - `localiser` (edge): the edge's localisation stand-in: each simulator ground-truth pose is published
   again, stamp kept, on mapping_node.pose_topic (as the mapping node on the edge would), so the pose
@@ -45,8 +46,20 @@ def base(cfg, bus) -> None:
         emit("twist", v=[m.linear.x, m.linear.y, m.angular.z])
 
     bus.subscribe(cfg.robot.base.cmd_vel_topic, twist, on_twist)
-    bus.subscribe_cdr(cfg.planner_node.trajectory_topic, "trajectory_msgs/msg/MultiDOFJointTrajectory",
-                      lambda cdr, _info: emit("traj", n=len(cdr)))
+    def on_traj(msg: Any, _info: Any) -> None:  # age = its t = 0 (the stamp of the pose it starts from) to now
+        emit("traj", age_s=time.time() - (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec))
+
+    bus.subscribe(cfg.planner_node.trajectory_topic, "trajectory_msgs/msg/MultiDOFJointTrajectory", on_traj)
+    last = [None]
+
+    def on_state(msg: Any, _info: Any) -> None:  # the control node's status changes (following, stale, ...)
+        doc = json.loads(msg.data)
+        key = (doc.get("status"), doc.get("reason"))
+        if key != last[0]:
+            last[0] = key
+            emit("state", status=key[0], reason=key[1], error=doc.get("last_error"))
+
+    bus.subscribe(cfg.control_node.state_topic, "std_msgs/msg/String", on_state)
     emit("ready")
     for line in sys.stdin:
         if line.strip() == "speed":
