@@ -21,7 +21,7 @@ control_node:
   # Across a link, localisation that comes back does not resume the motion on its own: the operator
   # sends a new command (stale_replan_s 0: never replan after a stale pose).
   stale_replan_s: 0.0
-  # Poses are timed by their header stamps (the hosts' clocks are synchronised: chrony / NTP). 'auto' would
-  # switch to receipt time when the poses queued during an outage arrive seconds late, and the next
-  # trajectory would then be timed seconds off ("diverged 5.55 m from the reference" after a 5 s outage).
+  # Poses are timed by their header stamps (a live robot; the hosts' clocks synchronised by chrony / NTP):
+  # poses queued during an outage that arrive seconds late read as stale by their stamps ('auto' would
+  # time such a burst by its receipt instead).
   pose_time: header
