@@ -243,8 +243,10 @@ def bench_speech(cache: Path, half: str = "test", voices: list[str] | None = Non
     c = corpus_conditions()
     if voices or speeds or noise is not None:
         noise = [(n["kind"], n["snr_db"]) for n in c["noise"]] if noise is None else noise
-        cmd_conds = conditions(voices or c["voices"], speeds or c["speeds_wpm"], noise, c["noise"][0]["wpm"])
-        oog_conds = [k for k in oog_conds if k[0] in (voices or c["voices"])]
+        speeds = speeds or c["speeds_wpm"]
+        mid = int(sorted(speeds)[len(speeds) // 2]) if speeds != c["speeds_wpm"] else c["noise"][0]["wpm"]
+        cmd_conds = conditions(voices or c["voices"], speeds, noise, mid)
+        oog_conds = [(k[0], mid, k[2], k[3]) for k in oog_conds if k[0] in (voices or c["voices"])]
     out: dict[str, Any] = {"half": half, "map": str(MAP)}
     if rows_path is not None and rows_path.is_file():
         rows = [json.loads(line) for line in rows_path.read_text().splitlines() if line.strip()]

@@ -275,9 +275,9 @@ def speech(
     for col in ("condition", "n", "accuracy", "confirm", "false rej", "wrong sent", "WER", "oog n", "false acc"):
         t.add_column(col, justify="left" if col == "condition" else "right")
     for r in sc["per_condition"] + [dict(sc["overall"], condition="all")]:
-        t.add_row(r["condition"], str(r["n"]), f"{r['accuracy']:.3f}", f"{r['confirm']:.3f}",
-                  f"{r['false_rejects']:.3f}", f"{r['wrong_sent']:.3f}", f"{r['wer']:.3f}",
-                  str(r["oog_n"] or ""), f"{r['false_accepts']:.3f}" if r["oog_n"] else "")
+        cmd = [f"{r[k]:.3f}" if r["n"] else "" for k in ("accuracy", "confirm", "false_rejects", "wrong_sent", "wer")]
+        t.add_row(r["condition"], str(r["n"]), *cmd, str(r["oog_n"] or ""),
+                  f"{r['false_accepts']:.3f}" if r["oog_n"] else "")
     console.print(t)
     for v in sc["per_voice"]:
         console.print(f"{v['voice']}: accuracy {v['accuracy']:.3f}, false rejects {v['false_rejects']:.3f}, "
