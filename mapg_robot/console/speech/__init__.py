@@ -2,13 +2,15 @@
 
     from mapg_robot.console.speech import PocketsphinxRecognizer, load_audio
     rec = PocketsphinxRecognizer()            # built-in indoor vocabulary; rec.set_scene_graph(g) per map
-    r = rec.recognize(load_audio("cmd.wav"))  # Recognition(text, confidence, accepted, alternatives, latency_s)
+    r = rec.recognize(load_audio("cmd.wav"))  # Recognition(text, confidence, accepted, ..., decision)
+    r.decision                                # "accept" (send) | "confirm" (ask "did you say ...?") | "reject"
 
 `vocabulary.py` (labels/synonyms/attributes/rooms from a map or the simulator catalogue),
 `spoken.py` (the phrases people say, per slot, from the Orchestrator lexicon), `grammar.py` (the
 command automaton from those), `fsa.py` (word automata: membership, sampling, pocketsphinx FsgModel),
-`pronounce.py` (words missing from CMUdict), `sphinx.py` (pocketsphinx decoding + out-of-grammar
-rejection), `whisper.py` (optional free-form engine), `audio.py` (loading, resampling, decoder input).
+`pronounce.py` (words missing from CMUdict), `sphinx.py` (pocketsphinx decoding), `decision.py`
+(accept / confirm / reject from the utterance's statistics, calibrated), `whisper.py` (optional
+free-form engine), `audio.py` (loading, resampling, decoder input).
 Heavy imports (pocketsphinx, soundfile, scipy) happen inside the functions that need them.
 """
 
