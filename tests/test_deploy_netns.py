@@ -29,6 +29,9 @@ def site(tmp_path_factory):
 
     with Deployment(tmp_path_factory.mktemp("deploy"), secure=True) as d:
         print(f"\nrobot link: {d.shaping.note}")
+        d.command("go to the fridge")  # warm-up: the grounding node's first query builds its caches
+        d.stop()
+        d.settle()
         yield d
 
 
@@ -42,8 +45,9 @@ def _cmd_timeout() -> float:
 
 def drive(site, text: str = "go to the fridge") -> dict:
     r = site.command(text)
-    assert r["reply"] is not None and r["reply"]["status"] == "grounded", r
-    assert r.get("traj") is not None and r.get("moving") is not None, r
+    states = [(e["status"], e["reason"]) for e in site.base.after(r["sent"], "state")]  # the control node's view
+    assert r["reply"] is not None and r["reply"]["status"] == "grounded", (r, states)
+    assert r.get("traj") is not None and r.get("moving") is not None, (r, states)
     return r
 
 
