@@ -309,13 +309,14 @@ class WebConsole:
         ev = {"type": "speech", "state": "done", "text": text, "confidence": round(conf, 3), "accepted": ok,
               "alternatives": list(getattr(r, "alternatives", []) or [])[:3],
               "latency_s": round(float(getattr(r, "latency_s", 0.0)), 3)}
+        ask = r.decision == "confirm" or conf < self.c.min_speech_confidence  # the recogniser's confirm band
         if not ok or not text:
             ev["message"] = "sorry, I did not understand that; please say it again"
-        elif conf < self.c.min_speech_confidence:
+        elif ask:
             ev["message"] = f"did you say '{text}'? press Send to confirm"
             ev["confirm"] = True
         await ws.send_json(ev)
-        if ok and text and conf >= self.c.min_speech_confidence:
+        if ok and text and not ask:
             await self._command(ws, session, text, "speech")
 
     def _warm_speech(self) -> None:
