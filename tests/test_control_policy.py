@@ -89,6 +89,12 @@ def test_localisation_jumps_are_flagged_beyond_what_the_base_can_drive():
     assert w.check(1.06, (2.2, 0.0, math.radians(40))) is not None  # the heading jumped
     w.reset()
     assert w.check(2.0, (9.0, 9.0, 0.0)) is None
+    # what the base was commanded bounds it tighter: 0.5 m in 150 ms at 0.3 m/s (0.5 m/s^2) is a jump
+    w = LocalisationWatch(0.3, 20.0, 1.5, 1.7, max_accel=0.5, max_yaw_accel=1.5)
+    w.check(0.0, (0.0, 0.0, 0.0), 0.3, 0.0)
+    assert w.check(0.15, (0.5, 0.0, 0.0), 0.3, 0.0) is not None
+    w.check(0.0, (0.0, 0.0, 0.0), 1.5, 0.0)
+    assert w.check(0.15, (0.5, 0.0, 0.0), 1.5, 0.0) is None  # at full speed it could have driven that
 
 
 def _planner_with_wall():

@@ -143,8 +143,8 @@ def rig():
 def test_a_localisation_jump_stops_then_replans_from_the_new_pose(rig):
     plan = rig.drive()
     t_jump = time.perf_counter()
-    with rig.base._cond:  # a map->odom correction: the pose jumps 0.5 m sideways between two poses
-        rig.base.xyyaw = rig.base.xyyaw + np.array([0.0, -0.5, 0.0])
+    with rig.base._cond:  # a map->odom correction: the pose jumps 0.6 m ahead between two poses
+        rig.base.xyyaw = rig.base.xyyaw + np.array([0.6, 0.0, 0.0])
         jumped = rig.base.xyyaw.copy()
     st = rig.state(t_jump, lambda d: d["status"] == "cancelled")
     assert st is not None and "localisation jumped" in st["reason"], st

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import threading
 import time
 from typing import Any
@@ -107,7 +108,8 @@ class ControlNode(Node):
         self.sent = self.driver.last_sent
         lim = cfg.robot.base
         self.deadline = DeadlinePolicy(1.0 / cfg.control.rate_hz, cn.deadline_s, cn.deadline_hard_s, cn.deadline_misses)
-        self.loc_watch = LocalisationWatch(cn.pose_jump_m, cn.pose_jump_deg, lim.linear.velocity, lim.angular.velocity)
+        self.loc_watch = LocalisationWatch(cn.pose_jump_m, cn.pose_jump_deg, lim.linear.velocity, lim.angular.velocity,
+                                           lim.linear.acceleration, lim.angular.acceleration)
         self._pose_seen = None  # the pose sample the last tick used (jumps are checked on new ones)
         self._replan_on_fresh = False  # stale localisation halted a trajectory: replan once it is back
         self._stale_since = 0.0
@@ -255,7 +257,9 @@ class ControlNode(Node):
             else:
                 if verdict == LATE:
                     self.follower.retime(gap - self.deadline.period_s)
-                    self._log_late(gap, now_mono)
+                    if now_mono - self._late_logged_s > 1.0:  # at most once a second; all in the counters
+                        self._late_logged_s = now_mono
+                        log.warning("control: %s", self.deadline.late_message(gap))
                 cmd, replan = self._step(now)
             if self.follower.active:
                 self.sent = self.driver.send(cmd, now_mono)
@@ -285,7 +289,7 @@ class ControlNode(Node):
             xyyaw = pose.xyyaw
             if pose is not self._pose_seen:
                 self._pose_seen = pose
-                jump = self.loc_watch.check(t_pose, xyyaw)
+                jump = self.loc_watch.check(t_pose, xyyaw, math.hypot(self.sent.vx, self.sent.vy), self.sent.wz)
                 if jump is not None and self.follower.active:
                     return self.follower.cancel(f"{jump}: stopped, replanning from the new pose"), jump
         was_active = self.follower.active
@@ -302,11 +306,6 @@ class ControlNode(Node):
             self._replan_on_fresh = False
             return cmd, "localisation is back after going stale"
         return cmd, None
-
-    def _log_late(self, gap: float, now_mono: float) -> None:
-        if now_mono - self._late_logged_s > 1.0:  # at most once a second in the log; all in the counters
-            self._late_logged_s = now_mono
-            log.warning("control: %s", self.deadline.late_message(gap))
 
     def _request_replan(self, reason: str) -> None:
         """Ask the planner to plan the current goal again from the newest pose (mapg-replan-request/1)."""

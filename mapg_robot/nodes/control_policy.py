@@ -14,7 +14,8 @@ stays the backstop for a loop that stops entirely (the process hangs or dies). S
 requests never wait for the loop: the control node sends zero from the subscriber callback.
 
 `LocalisationWatch` flags a pose that jumps between ticks further than the base can move
-(`control_node.pose_jump_m` / `pose_jump_deg` beyond `v_max * dt` of the pose stamps): a large
+(`control_node.pose_jump_m` / `pose_jump_deg` beyond what it can drive in the `dt` between the
+pose stamps: the speed it was commanded plus the acceleration limit, at most `v_max`): a large
 map -> odom correction. The control node then stops the base and asks the planner to replan
 from the new pose (the same after stale localisation comes back), at most `max_replans` times
 in a row.
@@ -78,24 +79,30 @@ class DeadlinePolicy:
 class LocalisationWatch:
     """Flags localisation jumps between ticks; `check` returns the reason or None."""
 
-    def __init__(self, jump_m: float, jump_deg: float, max_speed: float, max_yaw_rate: float):
+    def __init__(self, jump_m: float, jump_deg: float, max_speed: float, max_yaw_rate: float,
+                 max_accel: float = math.inf, max_yaw_accel: float = math.inf):
         self.jump_m, self.jump_rad = jump_m, math.radians(jump_deg)
         self.max_speed, self.max_yaw_rate = max_speed, max_yaw_rate
+        self.max_accel, self.max_yaw_accel = max_accel, max_yaw_accel
         self._prev: tuple[float, tuple[float, float, float]] | None = None
         self.jumps = 0
 
     def reset(self) -> None:
         self._prev = None
 
-    def check(self, stamp_s: float, xyyaw: tuple[float, float, float]) -> str | None:
-        """Compare a pose (stamp s, x, y, yaw) with the one of the previous call."""
+    def check(self, stamp_s: float, xyyaw: tuple[float, float, float], speed: float = math.inf,
+              yaw_rate: float = math.inf) -> str | None:
+        """Compare a pose (stamp s, x, y, yaw) with the one of the previous call; `speed` / `yaw_rate`:
+        what the base was commanded (m/s, rad/s), else its limits bound the motion."""
         prev, self._prev = self._prev, (stamp_s, xyyaw)
         if prev is None:
             return None
         dt = max(0.0, stamp_s - prev[0])
         (x0, y0, a0), (x1, y1, a1) = prev[1], xyyaw
         d, da = math.hypot(x1 - x0, y1 - y0), abs(wrap_angle(a1 - a0))
-        if d > self.jump_m + self.max_speed * dt or da > self.jump_rad + self.max_yaw_rate * dt:
+        v = min(self.max_speed, abs(speed) + self.max_accel * dt)
+        w = min(self.max_yaw_rate, abs(yaw_rate) + self.max_yaw_accel * dt)
+        if d > self.jump_m + v * dt or da > self.jump_rad + w * dt:
             self.jumps += 1
             return (f"localisation jumped {d:.2f} m, {math.degrees(da):.0f} deg in {1e3 * dt:.0f} ms (limit "
                     f"{self.jump_m:.2f} m, {math.degrees(self.jump_rad):.0f} deg beyond the base's motion)")
