@@ -67,12 +67,18 @@ def test_retime_holds_the_reference_and_the_command_does_not_jump():
     t = _run(f, traj, 1.0)
     t_ref, v_before = f.t_ref_s, f.last_sent.vx
     late = 0.3  # the next tick comes 0.32 s later instead of 0.02 s
-    f.retime(late)
     ref, _, _ = traj.sample(t_ref)
+    f.retime(late, (float(ref[0]), float(ref[1]), 0.0))  # the base stopped where it was
     cmd = f.step(t + late + 0.02, (float(ref[0]), float(ref[1]), 0.0), t + late + 0.02)
     assert f.t_ref_s == pytest.approx(t_ref + 0.02, abs=1e-9)  # one period on, not 0.32 s
     accel = f.base.linear.acceleration
     assert abs(cmd.vx - v_before) <= accel * 0.02 + 1e-9  # clamped with the nominal period
+    f3, _ = _follower_on_a_line()  # a base that kept executing the last command: no artificial lag
+    t3 = _run(f3, traj, 1.0)
+    moved, _, _ = traj.sample(t_ref + late + 0.02)
+    f3.retime(late, (float(moved[0]), float(moved[1]), 0.0))
+    f3.step(t3 + late + 0.02, (float(moved[0]), float(moved[1]), 0.0), t3 + late + 0.02)
+    assert f3.t_ref_s == pytest.approx(t_ref + late + 0.02, abs=0.04) and f3.error_xy_m < 0.02
     f2, _ = _follower_on_a_line()  # without re-timing the reference jumps by the whole gap
     t2 = _run(f2, traj, 1.0)
     f2.step(t2 + late + 0.02, (float(ref[0]), float(ref[1]), 0.0), t2 + late + 0.02)

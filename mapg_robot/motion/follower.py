@@ -117,14 +117,23 @@ class Follower:
         """Operator stop: zero velocity at once, whatever the state (returns the zero command to send now)."""
         return self._halt(FollowStatus.STOPPED, reason)
 
-    def retime(self, late_s: float) -> None:
-        """A control tick came `late_s` later than its period: shift the trajectory's time so the
-        reference resumes where it was (no jump ahead by the gap) and the next command is clamped
-        with the nominal period (no jump in the command). Safety: nodes/control_policy.py."""
+    def retime(self, late_s: float, pose=None) -> None:
+        """A control tick came `late_s` later than its period: the next command is clamped with the
+        nominal period (no jump in the command) and the reference does not jump ahead of the robot:
+        it resumes at the trajectory time nearest the measured `pose`, between where it was (a base
+        that stopped) and where the wall clock puts it (a base that kept executing the last command
+        during the gap); held where it was without a pose. Safety: nodes/control_policy.py."""
         if late_s <= 0.0:
             return
+        shift = late_s
+        xyyaw = pose_xyyaw(pose)
+        if self._t0 is not None and self._last_now is not None and self.traj is not None and xyyaw is not None:
+            t_true = self._last_now + late_s + 1.0 / self.cfg.rate_hz - self._t0
+            ts = np.clip(np.linspace(t_true - late_s, t_true, 11), 0.0, self.traj.duration)
+            d = [math.hypot(*(self.traj.sample(float(t))[0][:2] - np.array(xyyaw[:2]))) for t in ts]
+            shift = float(t_true - ts[int(np.argmin(d))])
         if self._t0 is not None:
-            self._t0 += late_s
+            self._t0 += shift
         if self._last_now is not None:
             self._last_now += late_s
 

@@ -256,7 +256,8 @@ class ControlNode(Node):
                 log.warning("control: %s; the trajectory is cancelled", self.follower.reason)
             else:
                 if verdict == LATE:
-                    self.follower.retime(gap - self.deadline.period_s)
+                    latest = self.pose.latest
+                    self.follower.retime(gap - self.deadline.period_s, None if latest is None else latest.xyyaw)
                     if now_mono - self._late_logged_s > 1.0:  # at most once a second; all in the counters
                         self._late_logged_s = now_mono
                         log.warning("control: %s", self.deadline.late_message(gap))

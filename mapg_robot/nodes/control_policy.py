@@ -3,9 +3,11 @@
 `DeadlinePolicy` decides what a late control tick does. Safety argument (keep it true when changing
 the numbers): the base executes the last Twist it got until `robot.base.cmd_timeout_s` passes
 without a new one, then stops by itself. A tick later than `late_s` (`control_node.deadline_s`) is
-counted and reported, and the follower is re-timed (`Follower.retime`): its reference resumes where
-it was instead of jumping ahead by the gap, and the next command is clamped against the previous
-one with the nominal period, so a late tick never produces a jump in the command. Only a gap above
+counted and reported, and the follower is re-timed (`Follower.retime`): its reference resumes at the
+trajectory time nearest the measured pose, between where it was (a base that stopped) and where the
+wall clock puts it (a base that kept executing the last command), so it never jumps ahead of the
+robot, and the next command is clamped against the previous one with the nominal period, so a late
+tick never produces a jump in the command. Only a gap above
 `hard_s` (`control_node.deadline_hard_s`, < `cmd_timeout_s`, checked by the config) or `misses`
 consecutive late ticks (`control_node.deadline_misses`: the loop is not keeping its rate, not one
 hiccup) cancel the motion with zero velocity. So between two of our commands the base never
