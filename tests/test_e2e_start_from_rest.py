@@ -42,7 +42,12 @@ def test_a_robot_that_never_moved_grounds_and_plans_toward_seen_space(tmp_path):
             return next((lab for lab in labels if labels.count(lab) == 1), None)
 
         label = _wait(unique_object, 60.0, "no object in the live map")
-        res = loop.command(f"go to the {label}", timeout_s=30.0)
+
+        def grounded_command():  # the grounding node's copy of the graph follows the mapping node's deltas
+            res = loop.command(f"go to the {label}", timeout_s=30.0)
+            return None if res.get("clarification_kind") == "absent_anchor" else res
+
+        res = _wait(grounded_command, 60.0, f"the grounding node never learned the {label}", step_s=0.5)
         assert res["status"] == "grounded" and res["will_move"], (res["message"], res.get("clarification"))
         plan = _wait(lambda: next((p for p in list(loop._plans) if p.get("command_id") == res["command_id"]), None),
                      30.0, "no plan result")

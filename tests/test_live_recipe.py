@@ -12,11 +12,10 @@ import subprocess
 import sys
 import threading
 import time
-import urllib.request
 
 import pytest
 
-from tests.conftest import REPO
+from tests.conftest import REPO, page_up
 
 MAPG = [sys.executable, "-m", "mapg_robot"]
 
@@ -34,14 +33,6 @@ def _port_free(port: int) -> bool:
 
     with socket.socket() as s:
         return s.connect_ex(("127.0.0.1", port)) != 0
-
-
-def _serves(url: str) -> bool:
-    try:
-        with urllib.request.urlopen(url, timeout=2) as r:
-            return r.status == 200
-    except OSError:
-        return False
 
 
 def test_the_readme_live_session_runs_as_written(tmp_path):
@@ -70,7 +61,7 @@ def test_the_readme_live_session_runs_as_written(tmp_path):
         with Bus(cfg.bus) as observer:  # a fourth process on the same endpoint: it joins too
             observer.subscribe("/map", "nav_msgs/msg/OccupancyGrid", lambda _m, _i: got.set())
             deadline = time.monotonic() + 180
-            while not (got.is_set() and _serves("http://127.0.0.1:8080/")):
+            while not (got.is_set() and page_up("http://127.0.0.1:8080/")):
                 for i, p in enumerate(procs):
                     assert p.poll() is None, f"{cmds[i]} ended: {(tmp_path / f'{i}.log').read_text()[-2000:]}"
                 assert time.monotonic() < deadline, [(tmp_path / f"{i}.log").read_text()[-800:] for i in range(3)]
