@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import shutil
 
-from mapg_robot.bench.fuzz import run_cli
+from mapg_robot.cli.fuzz_cli import run_cli
 from tests.conftest import REPO
 
 ODD = "[x] [/x] :smile: [bold]b[/]"

@@ -5,6 +5,7 @@ clipped, over bad commands, damaged logs, bad configs and odd CLI arguments to e
 from __future__ import annotations
 
 from mapg_robot.bench import fuzz
+from mapg_robot.cli.fuzz_cli import cli_cases, run_cli
 
 
 def _clean(o: fuzz.Outcome, allowed: set[str]) -> None:
@@ -32,7 +33,7 @@ def test_bad_configs_are_refused_in_one_sentence(tmp_path):
 
 
 def test_odd_arguments_to_every_command_give_an_exit_code_not_a_traceback(tmp_path):
-    cases = fuzz.cli_cases(tmp_path)
+    cases = cli_cases(tmp_path)
     assert len({tuple(c[:2]) for c in cases}) > 25  # every command family is in it
-    o = fuzz.run_cli(cases, tmp_path / "cwd")
+    o = run_cli(cases, tmp_path / "cwd")
     _clean(o, {"ok", "refused"})

@@ -38,6 +38,7 @@ def fuzz(
     from rich.table import Table
 
     from mapg_robot.bench import fuzz as F
+    from mapg_robot.cli.fuzz_cli import cli_cases, run_cli
     from mapg_robot.errors import MapgError
     from mapg_robot.logio.reader import check_mcap_file
 
@@ -52,7 +53,7 @@ def fuzz(
         with console.status("bad configs ..."):
             rows["configs"] = F.run_configs(F.bad_configs(configs, seed), work / "configs")
         with console.status("odd CLI arguments ..."):
-            rows["cli"] = F.run_cli(F.cli_cases(work / "cli", cli or None), work / "cwd")
+            rows["cli"] = run_cli(cli_cases(work / "cli", cli or None), work / "cwd")
     table = Table(title=f"mapg bench fuzz (seed {seed}, {time.perf_counter() - t0:.0f} s)")
     kinds = ("ok", "refused", "salvaged", "crash", "wrong")
     for c in ("input", "cases", *kinds):
