@@ -16,12 +16,10 @@ def _out(argv: list[str], cwd) -> str:
     import io
     import sys
 
-    from mapg_robot.cli import common
     from mapg_robot.cli.main import main
 
     buf = io.StringIO()
-    saved = (sys.argv, common.console.file, common.err_console.file)
-    common.console.file = common.err_console.file = buf
+    saved = sys.argv  # the CLI's consoles follow sys.stdout / sys.stderr: redirecting those is enough
     sys.argv = ["mapg", *argv]
     try:
         with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
@@ -29,7 +27,7 @@ def _out(argv: list[str], cwd) -> str:
     except SystemExit as exc:
         assert exc.code in (0, None, 1), buf.getvalue()  # 1: a bad-input sentence (the missing file)
     finally:
-        sys.argv, common.console.file, common.err_console.file = saved
+        sys.argv = saved
     return buf.getvalue()
 
 

@@ -28,17 +28,15 @@ def odd_paths(workdir: Path) -> list[str]:
 def run_cli(argvs: list[list[str]], workdir: Path) -> Outcome:
     """Each argv through `mapg`'s own entry point in this process (exit code, no traceback), run in
     `workdir` so that what a command writes to a relative odd path lands there."""
-    from mapg_robot.cli import common
     from mapg_robot.cli.main import main
 
     out = Outcome()
-    saved = (sys.argv, common.console.file, common.err_console.file, os.getcwd())
+    saved = (sys.argv, os.getcwd())  # the CLI's consoles follow sys.stdout / sys.stderr (never pinned here)
     workdir.mkdir(parents=True, exist_ok=True)
     os.chdir(workdir)
     try:
         for argv in argvs:
             buf = io.StringIO()
-            common.console.file = common.err_console.file = buf
             sys.argv = ["mapg", *argv]
             code: int | str = 0
             try:
@@ -52,8 +50,8 @@ def run_cli(argvs: list[list[str]], workdir: Path) -> Outcome:
             bug = code not in (0, 1, 2) or "Traceback" in text or "internal error" in text
             out.add("crash" if bug else ("ok" if code == 0 else "refused"), f"{argv}: {code}: {text.strip()[-200:]}")
     finally:
-        sys.argv, common.console.file, common.err_console.file = saved[:3]
-        os.chdir(saved[3])
+        sys.argv = saved[0]
+        os.chdir(saved[1])
     return out
 
 
