@@ -23,7 +23,7 @@ MAX_CHARS = 1000
 _UNIT = r"(?:m|cm|mm|ft|in|yd|meters?|metres?|centimet(?:er|re)s?|millimet(?:er|re)s?|feet|foot|inch(?:es)?|yards?)\b"
 _NEGATIVE = re.compile(r"(?<![\w.])(?<!\d\s)[-−]\s*(\d+(?:[.,]\d+)?\s*" + _UNIT + ")", re.IGNORECASE)
 _NOT_A_NUMBER = re.compile(r"\b(nan|inf|infinity|infinite)\s*" + _UNIT, re.IGNORECASE)
-_NEGATIVE_WORD = re.compile(r"\b(?:minus|negative)\s+(?:\d|[a-z]+\s+(?:m|cm|mm|ft|in|yd|met|cent|mill|fe|fo|inch|yard))",
+_NEGATIVE_WORD = re.compile(r"\b(?:minus|negative)\s+(?:\d[\d.,]*(?:\s*[a-z]+)?|[a-z]+\s+(?:m|cm|mm|ft|in|yd|met|cent|mill|fe|fo|inch|yard)[a-z]*)",
                             re.IGNORECASE)
 _ZERO_DENOMINATOR = re.compile(r"(?<![\w.])\d+\s*/\s*0+(?![\d.])")
 _ARITHMETIC = re.compile(r"(?<![\w.])\d+(?:\.\d+)?\s*[+*×^]\s*\d+(?:\.\d+)?\s*" + _UNIT, re.IGNORECASE)
@@ -54,13 +54,9 @@ def clean_text(text: str) -> str:
     if text.strip() and not any(c.isascii() and c.isalpha() for c in text):
         raise ParseError(f"the command '{_short(text)}' has no English word; the embedded parser reads English "
                          "(an LLM backend can be configured for other languages)", _EXAMPLE, text, examples=True)
-    m = _NEGATIVE.search(text)
+    m = _NEGATIVE.search(text) or _NEGATIVE_WORD.search(text)
     if m:
         raise ParseError(f"a distance cannot be negative ('{_short(m.group(0))}'); name the side instead, for "
-                         "example '2 m to the left of the sofa'", [], text)
-    m = _NEGATIVE_WORD.search(text)
-    if m:
-        raise ParseError(f"a distance cannot be negative ('{_short(m.group(0))}…'); name the side instead, for "
                          "example '2 m to the left of the sofa'", [], text)
     m = _ZERO_DENOMINATOR.search(text) or _ARITHMETIC.search(text)
     if m:
