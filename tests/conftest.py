@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import socket
+import time
 from pathlib import Path
 
 import pytest
@@ -15,6 +16,25 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def wait_until(pred, timeout_s: float, step_s: float = 0.02) -> bool:
+    """Whether `pred()` holds by the deadline (polled every `step_s`: a condition, not a fixed wait)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(step_s)
+    return bool(pred())
+
+
+def wait_for(pred, timeout_s: float, what: str, step_s: float = 0.02):
+    """`pred()`'s first truthy value, polled until the deadline; AssertionError naming `what` after it."""
+    deadline = time.monotonic() + timeout_s
+    while not (got := pred()):
+        assert time.monotonic() < deadline, f"timed out after {timeout_s:g} s waiting for {what}"
+        time.sleep(step_s)
+    return got
 
 
 def loopback_bus_config(endpoint: str, name: str, listen: bool, domain_id: int):

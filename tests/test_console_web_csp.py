@@ -12,14 +12,13 @@ import os
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
 
 from mapg_robot.console.password import hash_password
 from tests.console_browser import wait_js
-from tests.conftest import REPO, free_port, loopback_bus_config, page_up
+from tests.conftest import REPO, free_port, loopback_bus_config, page_up, wait_for
 
 PASSWORD = "correct horse battery"
 CHROMIUM = Path("/usr/bin/chromium")
@@ -50,14 +49,6 @@ class Inbox:
     def snapshot(self) -> list[str]:
         with self.lock:
             return list(self.items)
-
-
-def _wait(pred, timeout_s: float, what: str):
-    deadline = time.monotonic() + timeout_s
-    while not (got := pred()):
-        assert time.monotonic() < deadline, f"timed out after {timeout_s:g} s waiting for {what}"
-        time.sleep(0.02)
-    return got
 
 
 def _attacker_site(console_port: int) -> tuple[http.server.ThreadingHTTPServer, int]:
@@ -102,7 +93,7 @@ def test_console_works_under_its_csp_and_an_attacker_page_cannot_drive_it(loopba
         evil, evil_port = _attacker_site(port)
         url = f"http://127.0.0.1:{port}/"
         try:
-            _wait(lambda: web.poll() is not None or page_up(url + "login"), 60, "the web console to start")
+            wait_for(lambda: web.poll() is not None or page_up(url + "login"), 60, "the web console to start")
             assert web.poll() is None, "the web console exited"
             args = ["--use-fake-device-for-media-stream", "--use-fake-ui-for-media-stream",
                     "--host-resolver-rules=MAP evil.example 127.0.0.1"]
@@ -126,9 +117,9 @@ def test_console_works_under_its_csp_and_an_attacker_page_cannot_drive_it(loopba
                 # the console under the CSP: a typed command and STOP reach the bus, the mic worklet loads
                 page.fill("#command", "go to the fridge")
                 page.press("#command", "Enter")
-                _wait(lambda: "go to the fridge" in commands.snapshot(), 20, "the typed command on the bus")
+                wait_for(lambda: "go to the fridge" in commands.snapshot(), 20, "the typed command on the bus")
                 page.click("#stop")
-                _wait(lambda: len(stops.snapshot()) >= 1, 10, "STOP on the bus")
+                wait_for(lambda: len(stops.snapshot()) >= 1, 10, "STOP on the bus")
                 page.evaluate("window.mapgMic.start()")
                 wait_js(page, "document.getElementById('mic').classList.contains('recording') || "
                               "document.getElementById('speech').textContent.includes('unavailable')", 15)
@@ -149,7 +140,7 @@ def test_console_works_under_its_csp_and_an_attacker_page_cannot_drive_it(loopba
                 print("the attacker page:", done)
                 assert "ws open" not in done and "ws closed" in done, done
                 # frame-ancestors 'none': Chromium shows its error page in the frame, not the console's STOP
-                _wait(lambda: len(attacker.frames) > 1 and attacker.frames[1].url.startswith("chrome-error:"), 10,
+                wait_for(lambda: len(attacker.frames) > 1 and attacker.frames[1].url.startswith("chrome-error:"), 10,
                       "the framed console to be refused")
                 # DNS rebinding: evil.example resolves to 127.0.0.1, the console does not answer to it
                 resp = attacker.goto(f"http://evil.example:{port}/")
@@ -158,7 +149,7 @@ def test_console_works_under_its_csp_and_an_attacker_page_cannot_drive_it(loopba
 
                 page.bring_to_front()  # the operator's STOP still works, and is the only other one on the bus
                 page.click("#stop")
-                _wait(lambda: len(stops.snapshot()) >= 2, 10, "the second STOP on the bus")
+                wait_for(lambda: len(stops.snapshot()) >= 2, 10, "the second STOP on the bus")
                 assert len(stops.snapshot()) == 2 and commands.snapshot() == ["go to the fridge"]
                 browser.close()
             assert not errors, errors

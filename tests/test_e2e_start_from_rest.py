@@ -9,19 +9,9 @@ get as close as I can?") and plan: its footprint and the space the first scans s
 from __future__ import annotations
 
 import math
-import time
 
 from mapg_robot.bench.closed_loop import ClosedLoop
-
-
-def _wait(pred, timeout_s: float, what: str, step_s: float = 0.1):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        got = pred()
-        if got:
-            return got
-        time.sleep(step_s)  # polling a condition, not a fixed wait
-    raise AssertionError(f"{what} within {timeout_s:g} s")
+from tests.conftest import wait_for
 
 
 def test_a_robot_that_never_moved_grounds_and_plans_toward_seen_space(tmp_path):
@@ -45,15 +35,15 @@ def test_a_robot_that_never_moved_grounds_and_plans_toward_seen_space(tmp_path):
                           for o in objs if labels.count(o["label"]) == 1)  # the nearest: the first scans saw it best
             return near[0][1] if near else None
 
-        label = _wait(unique_object, 60.0, "no object in the live map")
+        label = wait_for(unique_object, 60.0, "no object in the live map")
 
         def grounded_command():  # the grounding node's copy of the graph follows the mapping node's deltas
             res = loop.command(f"go to the {label}", timeout_s=30.0)
             return None if res.get("clarification_kind") == "absent_anchor" else res
 
-        res = _wait(grounded_command, 60.0, f"the grounding node never learned the {label}", step_s=0.5)
+        res = wait_for(grounded_command, 60.0, f"the grounding node never learned the {label}", step_s=0.5)
         assert res["status"] == "grounded" and res["will_move"], (res["message"], res.get("clarification"))
-        plan = _wait(lambda: next((p for p in list(loop._plans) if p.get("command_id") == res["command_id"]), None),
+        plan = wait_for(lambda: next((p for p in list(loop._plans) if p.get("command_id") == res["command_id"]), None),
                      30.0, "no plan result")
         # planned; or, when the only way there runs through space the first scans have not seen, refused
         # with the reason per candidate goal (never a bare refusal)

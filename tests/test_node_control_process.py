@@ -18,17 +18,8 @@ import time
 
 import pytest
 
-from tests.conftest import REPO, free_port
+from tests.conftest import REPO, free_port, wait_until
 from tests.test_node_runtime import GT, START
-
-
-def _until(pred, timeout_s: float) -> bool:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return pred()
 
 
 def _gone(pid: int) -> bool:
@@ -136,7 +127,7 @@ def test_the_control_process_drives_stops_and_is_closed_first_with_zero(rig):
 def test_a_killed_control_process_is_reported_like_a_dead_node(rig):
     child = rig.child
     os.kill(child.pid, signal.SIGKILL)
-    assert _until(lambda: child.failure is not None, 10.0)
+    assert wait_until(lambda: child.failure is not None, 10.0)
     assert "killed by signal 9" in child.failure and rig.runtime.failures == [child.failure]
     st = rig.runtime.summary()["control"]
     assert st["level"] == 2 and "control process" in st["message"]
@@ -166,7 +157,7 @@ def test_a_parent_killed_with_sigkill_leaves_no_orphan():
         assert not _gone(child)
         proc.send_signal(signal.SIGKILL)
         proc.wait(5)
-        assert _until(lambda: _gone(child), 10.0), "the control process outlived its parent"
+        assert wait_until(lambda: _gone(child), 10.0), "the control process outlived its parent"
     finally:
         proc.kill()
         proc.wait(5)
@@ -188,7 +179,7 @@ def test_mapg_run_ctrl_c_stops_the_control_process_and_exits_0(tmp_path):
     probe = Bus(BusConfig(connect=[endpoint], multicast_scouting=False, domain_id=53, node_name="probe"))
     try:
         watch = PresenceWatch(probe)
-        assert _until(lambda: {"control", "planner"} <= watch.alive() or proc.poll() is not None, 90.0), \
+        assert wait_until(lambda: {"control", "planner"} <= watch.alive() or proc.poll() is not None, 90.0), \
             proc.stderr.read() if proc.poll() is not None else "mapg run never came up"
         os.killpg(proc.pid, signal.SIGINT)
         out, err = proc.communicate(timeout=60)
@@ -196,7 +187,7 @@ def test_mapg_run_ctrl_c_stops_the_control_process_and_exits_0(tmp_path):
         final = json.loads(report.read_text())
         pid = final["control"]["values"]["pid"]
         assert pid and _gone(pid) and "control" in out
-        assert _until(lambda: "control" in watch.lost(), 5.0)
+        assert wait_until(lambda: "control" in watch.lost(), 5.0)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)

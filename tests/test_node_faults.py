@@ -18,7 +18,7 @@ import time
 
 import pytest
 
-from tests.conftest import REPO, free_port, loopback_bus_config
+from tests.conftest import REPO, free_port, loopback_bus_config, wait_until
 from tests.test_node_runtime import GT, PoseFeed, _moving, fixed_map_rig, running, ticks_pass
 
 
@@ -26,15 +26,6 @@ def _bus(endpoint: str, listen: bool, domain: int = 41, name: str = "t"):
     from mapg_robot.bus.session import Bus
 
     return Bus(loopback_bus_config(endpoint, name, listen, domain))
-
-
-def _until(pred, timeout_s: float) -> bool:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return pred()
 
 
 def test_presence_watch_sees_nodes_join_and_leave(loopback_endpoint):
@@ -45,14 +36,14 @@ def test_presence_watch_sees_nodes_join_and_leave(loopback_endpoint):
         early = declare_presence(b, "mapping")  # alive before the watch: reported through history
         time.sleep(0.2)
         watch = PresenceWatch(a, lambda n, alive: events.append((n, alive)))
-        assert _until(lambda: watch.alive() == {"mapping"}, 3.0)
+        assert wait_until(lambda: watch.alive() == {"mapping"}, 3.0)
         token = declare_presence(b, "planner")
-        assert _until(lambda: ("planner", True) in events, 3.0)
+        assert wait_until(lambda: ("planner", True) in events, 3.0)
         token.close()
-        assert _until(lambda: ("planner", False) in events, 3.0)
+        assert wait_until(lambda: ("planner", False) in events, 3.0)
         assert watch.alive() == {"mapping"} and watch.lost() == {"planner"}
         early.close()
-        assert _until(lambda: watch.lost() == {"mapping", "planner"}, 3.0)
+        assert wait_until(lambda: watch.lost() == {"mapping", "planner"}, 3.0)
         other_domain = _bus(loopback_endpoint, False, domain=42)
         declare_presence(other_domain, "grounding")
         time.sleep(0.3)
@@ -78,10 +69,10 @@ def test_a_killed_process_is_seen_gone_at_once(loopback_endpoint):
         proc = subprocess.Popen([sys.executable, "-c", code], cwd=REPO, stdout=subprocess.PIPE, text=True)
         try:
             assert proc.stdout.readline().strip() == "ready"
-            assert _until(lambda: "planner" in watch.alive(), 5.0)
+            assert wait_until(lambda: "planner" in watch.alive(), 5.0)
             t0 = time.monotonic()
             proc.send_signal(signal.SIGKILL)
-            assert _until(lambda: "planner" in watch.lost(), 3.0)
+            assert wait_until(lambda: "planner" in watch.lost(), 3.0)
             print(f"\nSIGKILLed peer seen gone after {1e3 * (time.monotonic() - t0):.0f} ms")
         finally:
             proc.kill()
@@ -135,7 +126,7 @@ def test_a_peer_lost_while_idle_sends_no_twist_and_refuses_trajectories(rig):
     rt = rig.runtime
     planner, control = rt.nodes["planner"], rt.nodes["control"]
     with PoseFeed(rig):
-        assert _until(lambda: "planner" in control.peers.alive(), 3.0)
+        assert wait_until(lambda: "planner" in control.peers.alive(), 3.0)
         t0 = time.perf_counter()
         planner._withdraw_presence()  # as when its process ends: the token goes, nothing was moving
         st = _state(rig, t0, lambda d: d["peers_lost"] == ["planner"])
@@ -176,7 +167,7 @@ def test_killing_the_planner_process_mid_motion_stops_the_base():
         watch = PresenceWatch(rig.probe)
         proc = subprocess.Popen([sys.executable, "-m", "mapg_robot", "node", "planner", "--map", str(GT)],
                                 cwd=REPO, env=_env(rig), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        assert _until(lambda: "planner" in watch.alive() or proc.poll() is not None, 60.0), "planner never came up"
+        assert wait_until(lambda: "planner" in watch.alive() or proc.poll() is not None, 60.0), "planner never came up"
         assert proc.poll() is None, proc.stderr.read()
         # its subscriptions propagate (a loaded CI box took more than the 1 s once): the grounding's
         # goal candidates must reach it before the command goes out
