@@ -79,8 +79,10 @@ def _status(page) -> str:
 def _ask(page, text: str) -> dict:
     page.fill("#command", text)
     page.press("#command", "Enter")
-    wait_js(page, f"S.result && S.result.query === {json.dumps(text)} && "
-              "!(window.mapgMetrics.at(-1).text.startsWith('(answer)'))", 30)
+    # this command's own result (the metric it pushed got its result time): S.result may still hold the previous
+    # "go to the chair", and answering that stale question races the fresh one, which clears the answer's error
+    wait_js(page, f"window.mapgMetrics.at(-1).text === {json.dumps(text)} && window.mapgMetrics.at(-1).resultMs !== null"
+              f" && S.result && S.result.query === {json.dumps(text)}", 30)
     wait_js(page, "document.getElementById('status').dataset.status !== 'grounding'", 30)
     return page.evaluate("S.result")
 
