@@ -1,27 +1,52 @@
-"""Per-resolve arrays of one scene graph, shared by a command's (nested) referents.
+"""Per-graph arrays of one scene graph, shared by a command's (nested) referents and kept
+between commands while the graph's objects are unchanged.
 
 Boxes of every object, each node's label posterior (`label_belief`: vote shares read as
 evidence), the best label score of every node for a phrase (cached per phrase) and a node's
 words (its likely labels, synonyms and attribute values) for free attributes ("l shaped").
+
+Building them costs ≈ 4 ms at 500 objects, so `ContextCache` keeps the last few, keyed by
+the graph's content as the arrays read it: per node, in graph order, its identity and every
+field they derive from (labels, observations, synonyms, attributes, box, front, room, stamps).
+A node replaced, added, removed, reordered or edited in place (a label vote, a moved box)
+changes the key, so the arrays are rebuilt; nothing relies on callers bumping a version.
 """
 
 from __future__ import annotations
+
+import weakref
+from collections import OrderedDict
 
 import numpy as np
 
 from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.grounding import label_belief as LB
 from mapg_robot.grounding import relations as rel
+from mapg_robot.grounding import wordnet
 from mapg_robot.scenegraph.model import ObjectNode, SceneGraph
 
+#: Phrases whose label scores one graph's arrays keep (a long-running node sees many commands).
+MAX_PHRASES = 1024
 
-class GraphContext:
-    """Per-resolve arrays of one graph, shared by the nested referents."""
 
-    def __init__(self, graph: SceneGraph, viewer: rel.Viewer | None, cfg: GroundingAgentConfig) -> None:
-        self.graph, self.viewer = graph, viewer
+def node_key(o: ObjectNode) -> tuple:
+    """Everything of a node that the per-graph arrays are built from (and its identity)."""
+    return (id(o), o.id, tuple(o.labels.items()), o.observations, tuple(o.synonyms), tuple(o.attributes.items()),
+            o.center.tobytes(), o.size.tobytes(), o.yaw, o.has_front, o.front_confidence, o.room, o.last_seen_ns)
+
+
+def graph_key(graph: SceneGraph) -> tuple:
+    return tuple(node_key(o) for o in graph.objects.values())
+
+
+class GraphArrays:
+    """The viewer-independent arrays of one graph's objects (see the module docstring)."""
+
+    def __init__(self, graph: SceneGraph, cfg: GroundingAgentConfig) -> None:
         self.nodes: list[ObjectNode] = list(graph.objects.values())
         self.boxes = rel.Boxes.from_nodes(self.nodes)
+        for a in (self.boxes.center, self.boxes.size, self.boxes.yaw, self.boxes.has_front):
+            a.setflags(write=False)  # shared between commands
         self.index = {o.id: k for k, o in enumerate(self.nodes)}
         self.keys: dict[tuple, list[int]] = {}
         self.posteriors: list[dict[str, float]] = []
@@ -36,7 +61,6 @@ class GraphContext:
         self.newest_ns = max(stamps) if stamps else 0
 
     def node_texts(self, i: int, colors: bool = True) -> tuple[str, ...]:
-        """The node's words: labels, synonyms, attribute values (without colour values if asked)."""
         key = i if colors else -1 - i
         if key not in self.texts:
             o = self.nodes[i]
@@ -46,7 +70,6 @@ class GraphContext:
         return self.texts[key]
 
     def label_scores(self, phrase: str) -> tuple[np.ndarray, list[str]]:
-        """(N,) best label score of every node for a phrase, and each node's tier."""
         if phrase in self.label_cache:
             return self.label_cache[phrase]
         scores, tiers = np.zeros(len(self.nodes)), [""] * len(self.nodes)
@@ -55,5 +78,66 @@ class GraphContext:
             scores[idx] = best
             for i in idx:
                 tiers[i] = tier
+        scores.setflags(write=False)  # shared between commands: callers derive, never edit
+        if len(self.label_cache) >= MAX_PHRASES:
+            self.label_cache.clear()
         self.label_cache[phrase] = (scores, tiers)
-        return scores, tiers
+        return scores, list(tiers)
+
+
+class ContextCache:
+    """The last `size` graphs' arrays, by `graph_key`; dropped when WordNet is reset (scores use it)."""
+
+    def __init__(self, cfg: GroundingAgentConfig, size: int = 4) -> None:
+        self.cfg, self.size = cfg, size
+        self._entries: OrderedDict[tuple, GraphArrays] = OrderedDict()
+        self.hits = self.misses = 0
+        _CACHES.add(self)
+
+    def clear(self) -> None:
+        self._entries.clear()
+
+    def arrays(self, graph: SceneGraph) -> GraphArrays:
+        key = graph_key(graph)
+        arr = self._entries.get(key)
+        if arr is not None:
+            self._entries.move_to_end(key)
+            self.hits += 1
+            return arr
+        self.misses += 1
+        arr = GraphArrays(graph, self.cfg)
+        self._entries[key] = arr
+        while len(self._entries) > self.size:
+            self._entries.popitem(last=False)
+        return arr
+
+
+class GraphContext:
+    """One resolve's view of a graph: its (possibly cached) arrays and the viewer."""
+
+    def __init__(self, graph: SceneGraph, viewer: rel.Viewer | None, cfg: GroundingAgentConfig,
+                 cache: ContextCache | None = None) -> None:
+        self.graph, self.viewer = graph, viewer
+        arr = cache.arrays(graph) if cache is not None else GraphArrays(graph, cfg)
+        self.arrays = arr
+        self.nodes, self.boxes, self.index = arr.nodes, arr.boxes, arr.index
+        self.posteriors, self.newest_ns = arr.posteriors, arr.newest_ns
+
+    def node_texts(self, i: int, colors: bool = True) -> tuple[str, ...]:
+        """The node's words: labels, synonyms, attribute values (without colour values if asked)."""
+        return self.arrays.node_texts(i, colors)
+
+    def label_scores(self, phrase: str) -> tuple[np.ndarray, list[str]]:
+        """(N,) best label score of every node for a phrase (read-only), and each node's tier."""
+        return self.arrays.label_scores(phrase)
+
+
+_CACHES: "weakref.WeakSet[ContextCache]" = weakref.WeakSet()
+
+
+def _clear_all() -> None:
+    for c in list(_CACHES):
+        c.clear()
+
+
+wordnet.on_reset(_clear_all)

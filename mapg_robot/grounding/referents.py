@@ -31,7 +31,7 @@ from mapg_robot.grounding import embedders
 from mapg_robot.grounding import lexical, ordinals, size_prior, wordnet
 from mapg_robot.grounding import relations as rel
 from mapg_robot.grounding.clauses import Referent
-from mapg_robot.grounding.referent_context import GraphContext
+from mapg_robot.grounding.referent_context import ContextCache, GraphContext
 from mapg_robot.scenegraph.model import ObjectNode, SceneGraph
 
 #: Anchor heads that mean the speaker / the robot: "the stool on the right", "the chair near me".
@@ -155,6 +155,7 @@ class GroundingAgent:
         self.params = rel.KernelParams(**self.config.kernels.model_dump())
         clip = self.config.clip
         self.embedder = None if clip.embedder is None else embedders.create(clip.embedder, clip.options)
+        self.contexts = ContextCache(self.config)  # per-graph arrays, kept while the graph is unchanged
 
     def resolve(self, referent: Referent, graph: SceneGraph, robot_pose: Any = None) -> Belief:
         """B(o) for `referent`; `robot_pose` = (x, y, yaw) in map (or a relations.Viewer), optional."""
@@ -162,7 +163,7 @@ class GroundingAgent:
 
     def resolve_many(self, referents: Sequence[Referent], graph: SceneGraph, robot_pose: Any = None) -> list[Belief]:
         """Beliefs for several referents of one command, sharing the per-graph arrays."""
-        ctx = GraphContext(graph, _viewer(robot_pose), self.config)
+        ctx = GraphContext(graph, _viewer(robot_pose), self.config, self.contexts)
         out = [self._resolve(r, ctx, 0) for r in referents]
         if not wordnet.available():
             note = f"WordNet unavailable ({wordnet.status().error}): lexical tables only"
