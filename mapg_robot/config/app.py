@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from mapg_robot.config import strict_yaml, value_checks
 from mapg_robot.config.bus import BusConfig
 from mapg_robot.config.collision import CollisionMonitorConfig
+from mapg_robot.config.compress import CompressConfig, check_full_rate
 from mapg_robot.config.console import ConsoleConfig
 from mapg_robot.config.speech import SpeechConfig
 from mapg_robot.config.grounding import MapSourceConfig, VerifierConfig
@@ -67,11 +68,13 @@ class AppConfig(BaseModel):
     collision_monitor: CollisionMonitorConfig = CollisionMonitorConfig()
     console: ConsoleConfig = ConsoleConfig()
     speech: SpeechConfig = SpeechConfig()
+    compress: CompressConfig = CompressConfig()
 
     @model_validator(mode="after")
     def _cross_sections(self) -> "AppConfig":
         check_deviation_budget(self.trajectory, self.planner)
         check_sensors_for_frontend(self)
+        check_full_rate(self)
         if not self.control_node.deadline_hard_s < self.robot.base.cmd_timeout_s:
             raise ValueError(f"control_node.deadline_hard_s ({self.control_node.deadline_hard_s:g} s) must be below "
                              f"robot.base.cmd_timeout_s ({self.robot.base.cmd_timeout_s:g} s): the base's own stop "
