@@ -70,6 +70,12 @@ class ConsoleConfig(BaseModel):
                              "must beat control_node.teleop_deadman_s")
     teleop_key_hold_s: float = Field(0.6, gt=0, le=2, description="Terminal teleop: a key press drives this long "
                                      "(terminals report no key release; auto-repeat extends it)")
+    link_ping_s: float = Field(0.25, gt=0, le=10, description="Ping the grounding node this often (s): is the robot "
+                               "side reachable, and the clock offset to it for the commands' age (console/link.py)")
+    link_fresh_s: float = Field(0.6, gt=0, le=30, description="A ping answered within this long (s) means reachable; "
+                                "older, a command first pings once more (up to link_wait_s) and is not sent "
+                                "without an answer")
+    link_wait_s: float = Field(1.0, gt=0, le=30, description="How long a command waits for that ping's answer (s)")
     status_pattern: str = Field("mapg/*/status/**",
                                 description="Key pattern of the nodes' diagnostic_msgs/DiagnosticArray status topics")
 

@@ -103,6 +103,10 @@ class GroundingNodeConfig(_Strict):
     graph_retry_s: float = Field(1.0, gt=0, le=60, description="Query the scene graph again this often until it answers")
     query_timeout_s: float = Field(10.0, gt=0, le=120, description="Longest a queried command waits for its result")
     queue_max_commands: int = Field(16, ge=1, le=1000, description="Commands waiting beyond this drop the oldest")
+    max_command_age_s: float = Field(1.0, gt=0, le=60, description="A command stamped by its console (sent_s, "
+                                     "its clock offset) that arrives older than this is refused with one sentence "
+                                     "and moves nothing: a link outage held it up (nodes/command_age.py); stops "
+                                     "are always executed")
     clarification_timeout_s: float = Field(120.0, gt=0, le=3600,
                                            description="A clarification question waits this long for its answer "
                                                        "(mapg-clarification-answer/1); a new command supersedes it")

@@ -38,6 +38,7 @@ from mapg_robot.errors import MapgError
 log = logging.getLogger(__name__)
 
 Hook = Callable[[str, Any], None]
+NOT_REACHABLE = "the robot is not reachable; the command was not sent"
 KINDS = ("map", "pose", "goal_density", "goal_pose", "goal_candidates", "path", "trajectory", "control_state",
          "grounding_result", "plan_result", "status", "scene_graph", "reset")
 #: control states during which the base is (or is about to be) moving
@@ -118,7 +119,7 @@ def _json(msg: Any) -> dict[str, Any]:
 class ConsoleClient:
     """Commands, stop and live state for a console, over an open `Bus` (not owned, not closed here)."""
 
-    def __init__(self, bus: Bus, cfg: Any):
+    def __init__(self, bus: Bus, cfg: Any, clock: Callable[[], float] = time.time):
         from mapg_robot.msgs.nav import occupancy_grid_to_numpy
 
         self.bus, self.cfg = bus, cfg
@@ -159,6 +160,10 @@ class ConsoleClient:
             ("plan_result", "plan_result", p.plan_result_topic, "std_msgs/msg/String", _json),
         ]
         self._querier = bus.session.declare_querier(f"{g.command_key}")
+        from mapg_robot.console.link import RobotLink
+
+        self.link = RobotLink(bus, cfg, clock)  # reachability and clock offset, for the commands' age
+        self._origin, self._seq = f"console-{bus.zid[:8]}-{time.time_ns() // 1_000_000 % 10**8:x}", 0
         from mapg_robot.bus.presence import declare_presence
 
         # the control node sees a console that disconnects or dies mid-motion (control_node.console_lost)
@@ -177,6 +182,7 @@ class ConsoleClient:
 
     def close(self) -> None:
         """Undeclare this client's publishers and subscriptions (the bus stays open)."""
+        self.link.close()
         for entity in reversed(self._entities):
             entity.close()
         self._entities.clear()
@@ -223,7 +229,7 @@ class ConsoleClient:
         self._emit("reset", reason)
 
     # -- commands ------------------------------------------------------------------------------
-    def send_command(self, text: str, timeout_s: float | None = None) -> dict[str, Any]:
+    def send_command(self, text: str, timeout_s: float | None = None, *, check_link: bool = True) -> dict[str, Any]:
         """Send a command; returns the grounding node's reply (status grounded|clarification|error, ...).
 
         Asks the grounding node's `command_key` queryable (waiting up to `timeout_s`, default
@@ -231,11 +237,16 @@ class ConsoleClient:
         published on the command topic instead and the reply is `{"status": "sent", ...}` (the
         result then arrives on the result topic). A node that exists but does not answer in time
         gives `{"status": "error", ...}`; the command is never sent twice. Empty text raises MapgError.
+
+        The command carries its age (console/link.py: send time, clock offset, this console's sequence
+        number); the node refuses one that arrives too old. When the grounding node does not answer pings
+        (an outage) the command is not sent: `{"status": "not_sent", "error": one sentence}`;
+        `check_link=False` sends it anyway (the node's age check still applies).
         """
         text = (text or "").strip()
         if not text:
             raise MapgError("the command is empty: type what the robot should do, e.g. 'go to the fridge'")
-        return self._send(text, text, timeout_s)
+        return self._send({"text": text}, text, timeout_s, check_link)
 
     def answer(self, clarification_id: str, option_id: str, timeout_s: float | None = None) -> dict[str, Any]:
         """Answer the question of a clarification reply with one of its options (`option_id`).
@@ -247,20 +258,25 @@ class ConsoleClient:
 
         if not clarification_id or not option_id:
             raise MapgError("this question cannot be answered by choosing: type the command again")
-        body = json.dumps({"schema": ANSWER_SCHEMA, "clarification_id": str(clarification_id),
-                           "option_id": str(option_id)})
-        return self._send(body, f"(answer {option_id} to {clarification_id})", timeout_s)
+        body = {"schema": ANSWER_SCHEMA, "clarification_id": str(clarification_id), "option_id": str(option_id)}
+        return self._send(body, f"(answer {option_id} to {clarification_id})", timeout_s, True)
 
-    def _send(self, payload: str, shown: str, timeout_s: float | None) -> dict[str, Any]:
+    def _send(self, body: dict[str, Any], shown: str, timeout_s: float | None, check_link: bool) -> dict[str, Any]:
+        stamp = self.link.stamp()  # now: the age counts the console's own wait for the link too
         t = self.cfg.grounding_node
         timeout = self.cfg.console.command_timeout_s if timeout_s is None else timeout_s
         if not self._grounding_node_present(min(1.0, timeout)):
-            self._cmd_pub.publish(_string(payload))
+            self._cmd_pub.publish(_string(body.get("text") or json.dumps(body)))  # no node: no link to judge
             return {"query": shown, "status": "sent",
                     "message": f"no grounding node serves '{t.command_key}'; the command was published on "
                                f"{t.command_topic} (its result will arrive on {t.result_topic})"}
+        if check_link and not self.link.reachable(min(self.cfg.console.link_wait_s, timeout)):
+            return {"query": shown, "status": "not_sent", "error": NOT_REACHABLE, "will_move": False}
+        with self._lock:
+            self._seq += 1
+            body = {**body, "id": f"{self._origin}-{self._seq}", "origin": self._origin, "seq": self._seq, **stamp}
         try:
-            reply = self.bus.query_json(t.command_key, payload.encode("utf-8"), timeout_s=timeout)
+            reply = self.bus.query_json(t.command_key, json.dumps(body).encode("utf-8"), timeout_s=timeout)
         except MapgError as exc:  # a slow node is not asked twice: the command is not re-sent on the topic
             return {"query": shown, "status": "error", "error": str(exc)}
         if not isinstance(reply, dict):

@@ -13,12 +13,18 @@ A payload is plain text, JSON `{"text": ..., "id": ...}` (a command), or JSON
     {"schema": "mapg-clarification-answer/1", "clarification_id": "<from the result>",
      "option_id": "<one of the result's options[*].option_id>", "id": "<optional answer id>"}
 The question waiting for such an answer, and grounding resumed from it, are nodes/clarify.py.
+
+Either JSON form may carry its age (the consoles always send it, console/link.py): `"sent_s"`, the
+sender's wall clock at sending (s), `"clock_offset_s"`, the sender's estimate of (receiver's clock -
+its own) from its pings (null: clocks taken as synchronised), and `"origin"` + `"seq"`, the sender's
+instance and its monotonic command count. The receiver judges them (nodes/command_age.py).
 """
 
 from __future__ import annotations
 
 import itertools
 import json
+import math
 import re
 import time
 from dataclasses import dataclass
@@ -61,6 +67,41 @@ class Command:
     id: str
     recv_ns: int
     source: str  # "topic" | "query"
+    stamp: Stamp | None = None  # when the sender sent it (None: plain text, no age)
+
+
+@dataclass(frozen=True)
+class Stamp:
+    """A command's age fields: sent at `sent_ns` on the receiver's clock (the sender's clock + its offset
+    estimate), command `seq` of sender instance `origin` (None when not given)."""
+
+    sent_ns: int
+    origin: str | None = None
+    seq: int | None = None
+    offset_known: bool = True
+
+
+def _number(doc: dict[str, Any], key: str) -> float | None:
+    v = doc.get(key)
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise MapgError(f'the "{key}" of a JSON command must be a finite number of seconds')
+    return float(v)
+
+
+def parse_stamp(doc: dict[str, Any]) -> Stamp | None:
+    """The Stamp of a JSON command or answer (None without "sent_s"); MapgError for malformed fields."""
+    sent = _number(doc, "sent_s")
+    if sent is None:
+        return None
+    offset = _number(doc, "clock_offset_s")
+    origin, seq = doc.get("origin"), doc.get("seq")
+    if origin is not None and (not isinstance(origin, str) or not 0 < len(origin) <= 64):
+        raise MapgError('the "origin" of a JSON command must be a string of 1 to 64 characters')
+    if seq is not None and (isinstance(seq, bool) or not isinstance(seq, int) or seq < 0):
+        raise MapgError('the "seq" of a JSON command must be a non-negative integer')
+    return Stamp(int(round((sent + (offset or 0.0)) * 1e9)), origin, seq, offset is not None)
 
 
 class CommandIds:
@@ -83,10 +124,11 @@ class Answer:
     id: str
     recv_ns: int
     source: str  # "topic" | "query"
+    stamp: Stamp | None = None
 
     def as_command(self, text: str) -> Command:
         """The command record of this answer (its own id and receipt time, the question's text)."""
-        return Command(text, self.id, self.recv_ns, self.source)
+        return Command(text, self.id, self.recv_ns, self.source, self.stamp)
 
 
 def _answer(doc: dict[str, Any], cid: Any, ids: CommandIds, source: str, recv_ns: int) -> Answer:
@@ -98,7 +140,7 @@ def _answer(doc: dict[str, Any], cid: Any, ids: CommandIds, source: str, recv_ns
             or not str(oid):
         raise MapgError(f'a {ANSWER_SCHEMA} answer needs "clarification_id" and "option_id" strings (from the '
                         "clarification result)")
-    return Answer(qid, str(oid), str(cid) if cid is not None else ids.next(), recv_ns, source)
+    return Answer(qid, str(oid), str(cid) if cid is not None else ids.next(), recv_ns, source, parse_stamp(doc))
 
 
 def parse_command(payload: bytes | str | None, ids: CommandIds, source: str,
@@ -115,7 +157,7 @@ def parse_command(payload: bytes | str | None, ids: CommandIds, source: str,
         raise MapgError("the command is not UTF-8 text") from None
     raw = raw.strip()
     recv_ns = recv_ns or time.time_ns()
-    cid = None
+    cid, stamp = None, None
     if raw.startswith("{"):
         try:
             doc = json.loads(raw)
@@ -132,8 +174,9 @@ def parse_command(payload: bytes | str | None, ids: CommandIds, source: str,
         if not isinstance(doc.get("text"), str):
             raise MapgError('a JSON command needs a "text" string, e.g. {"text": "go to the fridge", "id": "c1"}')
         raw = doc["text"].strip()
+        stamp = parse_stamp(doc)
     if not raw:
         raise MapgError("the command is empty: send the text to ground, e.g. 'go to the fridge'")
     if len(raw) > MAX_COMMAND_CHARS:
         raise MapgError(f"the command is {len(raw)} characters long; at most {MAX_COMMAND_CHARS} are accepted")
-    return Command(raw, str(cid) if cid is not None else ids.next(), recv_ns, source)
+    return Command(raw, str(cid) if cid is not None else ids.next(), recv_ns, source, stamp)

@@ -23,6 +23,10 @@ option's words) answers the waiting question the same way (nodes/clarify.typed_r
 command or a stop supersedes the question; a late, unknown or repeated answer, or an option not
 offered, is an error result with one sentence (kind "bad_answer") that moves nothing.
 
+Age: a command stamped by its console (nodes/commands.Stamp) that arrives older than
+`max_command_age_s`, or repeated, is refused with one sentence (kind "stale_command"; nodes/command_age.py);
+a ping payload (mapg-ping/1) is answered at once with this node's clock (console/link.py).
+
 Stop: a command that is only "stop" / "halt" (or "cancel", see nodes/commands.py) is recognised
 in the Zenoh callback, before anything queued, and published at once on `stop_topic` (or
 `cancel_topic`); commands still waiting are dropped. A motion command that ends in a question or
@@ -46,8 +50,9 @@ from mapg_robot.errors import MapgError
 from mapg_robot.grounding.ledger import Ledger, jsonable
 from mapg_robot.msgs.nav import occupancy_grid_to_numpy, string_msg
 from mapg_robot.msgs.typestore import deserialize, msg_class
-from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
+from mapg_robot.nodes.base import Node, NodeStatus
 from mapg_robot.nodes.clarify import Clarifications, declined_doc, pinned_grounder, typed_reply
+from mapg_robot.nodes.command_age import CommandAge, is_ping, pong
 from mapg_robot.nodes.commands import CANCEL, Answer, Command, CommandIds, is_question, parse_command, stop_kind
 from mapg_robot.nodes.goal_msgs import candidates_path_msg, density_grid_msg, goal_candidates, goal_pose_msg
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
@@ -57,7 +62,6 @@ from mapg_robot.nodes.work import WorkQueue
 
 log = logging.getLogger(__name__)
 STRING, OCCUPANCY_GRID = "std_msgs/msg/String", "nav_msgs/msg/OccupancyGrid"
-ERROR_HOLD_S = 10.0
 
 
 class GroundingNode(Node):
@@ -79,6 +83,7 @@ class GroundingNode(Node):
                          status_hz=gn.status_hz)
         self.cfg, self.gn, self.frame = cfg, gn, cfg.robot.frames.map
         self.ids = CommandIds()
+        self.age = CommandAge(gn.max_command_age_s)  # a command held up by an outage is refused
         self.questions = Clarifications(self.ids.prefix, gn.clarification_timeout_s)
         self.commands = WorkQueue(gn.queue_max_commands)
         self.live = LiveGraph()
@@ -133,6 +138,12 @@ class GroundingNode(Node):
 
     def _on_query(self, query) -> None:
         payload = query.payload.to_bytes() if query.payload is not None else None
+        if is_ping(payload):  # a console's link check and clock offset (console/link.py): answered here
+            try:
+                query.reply(str(query.key_expr), pong("grounding", self.age.max_age_s), encoding="application/json")
+            finally:
+                query.drop()
+            return
         self._receive(payload, "query", time.time_ns(), query)
 
     def _receive(self, payload, source: str, recv_ns: int, query) -> None:
@@ -143,14 +154,18 @@ class GroundingNode(Node):
                           self.ids.next(), recv_ns, source)
             self._finish(cmd, grounding_result_doc(cmd, "error", str(exc), kind="bad_command"), query)
             return
-        if isinstance(cmd, Answer):  # in arrival order with the commands: one queued before it supersedes
-            self.commands.put((cmd, query), key=source)
-            return
-        kind = stop_kind(cmd.text)
-        if kind is not None:
+        kind = None if isinstance(cmd, Answer) else stop_kind(cmd.text)
+        if kind is not None:  # a stop is never too old
             self._stop(cmd, kind, query)
             return
-        self.commands.put((cmd, query), key=source)
+        rec = cmd.as_command("(an answer to a question)") if isinstance(cmd, Answer) else cmd
+        why = self.age.refusal(rec, recv_ns)  # held up by an outage, or replayed: refused, nothing moves
+        if why is not None:
+            doc = grounding_result_doc(rec, "error", why, kind="stale_command")
+            doc["age_s"] = round(self.age.age_s(rec, recv_ns), 3)
+            self._finish(rec, doc, query)
+            return
+        self.commands.put((cmd, query), key=source)  # answers too, in arrival order: one queued before supersedes
 
     def _stop(self, cmd: Command, kind: str, query) -> None:
         """Stop / cancel at once (this thread), drop the commands still waiting, then say so."""
@@ -396,22 +411,6 @@ class GroundingNode(Node):
         super().close(join_timeout_s)
 
     def status(self) -> NodeStatus:
-        graph = self._graph()
-        last = self.last or {}
-        values = {"commands": self.handled, "grounded": self.grounded, "stops": self.stops, "errors": self.errors,
-                  "queued": len(self.commands), "dropped": self.commands.stats.dropped,
-                  "graph_version": None if self.source is not None else self.live.version,
-                  "objects": 0 if graph is None else len(graph.objects),
-                  "map": "fixed" if self.source is not None else ("yes" if self._fs is not None else "no"),
-                  "poses": self.pose.received, "last_command": last.get("query", ""),
-                  "last_status": last.get("status", ""), "last_ms": last.get("elapsed_ms")}
-        if self.failure:
-            return NodeStatus(ERROR, self.failure, values)
-        if self.last_error is not None and time.monotonic() - self.last_error_s < ERROR_HOLD_S:
-            return NodeStatus(ERROR, self.last_error, values)
-        if graph is None:
-            return NodeStatus(WARN, f"waiting for the scene graph on {self.cfg.mapping_node.graph_key}", values)
-        if self._fs is None:
-            return NodeStatus(WARN, f"waiting for the occupancy grid on {self.cfg.mapping_node.map_topic}", values)
-        return NodeStatus(OK, f"ready: {len(graph.objects)} objects, {len(graph.rooms)} rooms", values)
+        from mapg_robot.nodes.grounding_status import grounding_status
 
+        return grounding_status(self)
