@@ -139,9 +139,24 @@ def ground(
         raise typer.Exit(code)
 
 
+def grounding_config(config: Path | None):
+    """`load_grounding_config(config)`. Without a config file or MAPG_<SECTION>__* overrides that is
+    the defaults with the robot's default footprint, built here without importing and validating the
+    whole AppConfig (every subsystem's settings: ≈ 0.15 s of a cold `mapg ground`)."""
+    import os
+
+    if config is None and not any(k.startswith("MAPG_") and "__" in k for k in os.environ):
+        from mapg_robot.config.grounding import GroundingConfig
+        from mapg_robot.config.robot import RobotConfig
+
+        return GroundingConfig.from_sections({}, RobotConfig().base.footprint_radius)
+    from mapg_robot.config.grounding import load_grounding_config
+
+    return load_grounding_config(config)
+
+
 def _run(text: str | None, map_path: Path | None, robot_pose: str | None, json_out: bool, plot: Path | None,
          config: Path | None) -> int:
-    from mapg_robot.config.grounding import load_grounding_config
     from mapg_robot.grounding.ledger import Ledger
     from mapg_robot.grounding.pipeline import Grounder
     from mapg_robot.grounding.sources import describe, load_source
@@ -154,7 +169,7 @@ def _run(text: str | None, map_path: Path | None, robot_pose: str | None, json_o
     pose = parse_robot_pose(robot_pose)
     if plot is not None and not plot.parent.is_dir():
         raise MapgError(f"cannot write the plot {plot}: folder {plot.parent} does not exist")
-    cfg = load_grounding_config(config)
+    cfg = grounding_config(config)
     ledger = Ledger(text)
     with ledger.stage("load_map"):
         src = load_source(map_path, cfg)

@@ -22,10 +22,10 @@ import math
 from pathlib import Path
 
 import numpy as np
-from skimage.draw import polygon as draw_polygon
 
 from mapg_robot.grounding.freespace import FreeSpace
 from mapg_robot.grounding.kernels import AnchorGeom
+from mapg_robot.grounding.raster import polygon_cells
 from mapg_robot.gridops import binary_closing
 from mapg_robot.scenegraph import geometry as geo
 from mapg_robot.scenegraph.model import SceneGraph
@@ -46,7 +46,7 @@ def rasterize(polygons: list[np.ndarray], origin: tuple[float, float], res: floa
     out = np.zeros(shape, bool)
     for poly in polygons:
         p = np.asarray(poly, float)
-        rr, cc = draw_polygon((p[:, 1] - origin[1]) / res - 0.5, (p[:, 0] - origin[0]) / res - 0.5, shape)
+        rr, cc = polygon_cells((p[:, 1] - origin[1]) / res - 0.5, (p[:, 0] - origin[0]) / res - 0.5, shape)
         out[rr, cc] = True
         pr = np.round((p[:, 1] - origin[1]) / res - 0.5).astype(int)  # tiny polygons: at least their corners
         pc = np.round((p[:, 0] - origin[0]) / res - 0.5).astype(int)

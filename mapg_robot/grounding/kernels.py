@@ -20,13 +20,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from skimage.draw import polygon as draw_polygon
 
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.gridops import distance_to_nearest
 from mapg_robot.grounding import frames as F
 from mapg_robot.grounding.frames import AnchorGeom, FrameChoice, unit_direction  # noqa: F401  (re-exported)
 from mapg_robot.grounding.grid_logs import argmax_stack, broadcast_full, log_mixture, logsumexp_all  # noqa: F401
+from mapg_robot.grounding.raster import polygon_cells
 from mapg_robot.scenegraph import geometry as geo
 
 NEG_INF = -np.inf
@@ -194,7 +194,7 @@ def polygon_outside_distance_grid(polygon: np.ndarray, x0: float, y0: float, sha
                                   res: float) -> np.ndarray:
     """(H, W) distance (m) from cell centers to a polygon on a grid whose cell (0, 0) starts at (x0, y0); 0 inside."""
     poly = np.asarray(polygon, float)
-    rr, cc = draw_polygon((poly[:, 1] - y0) / res - 0.5, (poly[:, 0] - x0) / res - 0.5, shape)
+    rr, cc = polygon_cells((poly[:, 1] - y0) / res - 0.5, (poly[:, 0] - x0) / res - 0.5, shape)
     inside = np.zeros(shape, bool)
     inside[rr, cc] = True
     if not inside.any():
