@@ -125,6 +125,15 @@ class PlannerNodeConfig(_Strict):
                                       "drives to it is replaced by the nearest pose within this distance where "
                                       "the footprint fits; none: the motion is cancelled and the plan result asks "
                                       "for a new command")
+    max_pose_age_s: float | None = Field(1.0, gt=0, le=60, description="A plan starts from the newest robot pose; "
+                                         "one older than this (see pose_time) waits up to pose_wait_s for a fresh "
+                                         "one, else the goal is refused with one sentence (after a link outage the "
+                                         "pose can be seconds old); None: never judged")
+    pose_wait_s: float = Field(1.0, ge=0, le=30, description="How long a goal waits for a fresh pose (s)")
+    pose_time: Literal["auto", "header", "receipt"] = Field(
+        "auto", description="Clock of that age: 'header' stamps (hosts' clocks synchronised), 'receipt' time, "
+        "'auto' = header stamps when within control_node.clock_tolerance_s of their receipt, else not judged (a "
+        "replayed log: stamps of another day, and a replay that ended leaves its last pose standing)")
     status_topic: str = Field("/mapg/planner/status", description="diagnostic_msgs/DiagnosticArray of the node")
     status_hz: float = Field(1.0, gt=0, le=50)
 

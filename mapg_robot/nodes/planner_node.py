@@ -21,6 +21,10 @@ plans the goal the base was driving to again from the newest pose; a new /map th
 goal while the control node follows it (its state on `control_node.state_topic`) replans to the
 nearest free pose within `goal_free_search_m`, or cancels and says so. Both results carry
 `replan` (why). A stop or cancel forgets the goal.
+
+Stale pose: a plan never starts from a pose older than `max_pose_age_s` (timed per `pose_time`): after
+a link outage the newest pose here can be seconds old while the base stands elsewhere. The goal waits
+up to `pose_wait_s` for a fresh pose, else it fails with status "stale_pose" and one sentence.
 """
 
 from __future__ import annotations
@@ -263,7 +267,11 @@ class PlannerNode(Node):
             self._error(f"a goal-candidates message was rejected: {exc}")
             return
         out = dict(command_id=self.command_id(stamp, 0.0), goal_stamp_ns=stamp, waited_ms=waited_ms, replan=replan)
-        pose = self.pose.latest
+        pose, stale_s = self._fresh_pose(epoch)
+        if stale_s is not None:
+            return self._fail("stale_pose", f"the robot's pose is {stale_s:.1f} s old (the limit is "
+                              f"{self.pn.max_pose_age_s:g} s) and no newer one came within {self.pn.pose_wait_s:g} s: "
+                              "nothing planned; the link to the robot may be down", {**out, "pose_age_s": stale_s})
         if self._planner is None:
             return self._fail("no_map", f"no occupancy grid on {self.cfg.mapping_node.map_topic} yet: nothing "
                               "planned", out)
@@ -317,6 +325,31 @@ class PlannerNode(Node):
         self._publish(plan_result_doc(plan.status, msg, plan=plan, trajectory=traj, trajectory_stamp_ns=pose.stamp_ns,
                                       plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), total_ms=total, **out))
 
+    def pose_age_s(self, pose, now_ns: int | None = None) -> float | None:
+        """Seconds since `pose` (planner_node.pose_time), None when not judged ('auto' with a replay's stamps)."""
+        now = time.time_ns() if now_ns is None else now_ns
+        mode = self.pn.pose_time
+        if mode == "receipt":
+            return (now - pose.recv_ns) * 1e-9
+        if mode == "auto" and abs(pose.recv_ns - pose.stamp_ns) * 1e-9 > self.cfg.control_node.clock_tolerance_s:
+            return None
+        return (now - pose.stamp_ns) * 1e-9
+
+    def _fresh_pose(self, epoch: int):
+        """(the newest pose, None), waiting up to pose_wait_s for one younger than max_pose_age_s; (pose, its
+        age s) when none came (or a stop came meanwhile: then the caller's epoch check drops the plan)."""
+        pose, limit = self.pose.latest, self.pn.max_pose_age_s
+        if pose is None or limit is None:
+            return pose, None
+        deadline = time.monotonic() + self.pn.pose_wait_s
+        while (age := self.pose_age_s(pose)) is not None and age > limit:
+            with self._lock:
+                stopped = epoch != self._epoch
+            if stopped or time.monotonic() >= deadline or self.stop_event.wait(0.01):
+                return pose, age
+            pose = self.pose.latest
+        return pose, None
+
     def _fail(self, status: str, message: str, fields: dict[str, Any]) -> None:
         self.failed += 1
         if fields.get("command_id") is None:
@@ -357,6 +390,6 @@ class PlannerNode(Node):
             return NodeStatus(ERROR, self.last_error, values)
         if self._planner is None:
             return NodeStatus(WARN, f"waiting for the occupancy grid on {self.cfg.mapping_node.map_topic}", values)
-        if last.get("status") in ("failed", "no_pose"):
+        if last.get("status") in ("failed", "no_pose", "stale_pose"):
             return NodeStatus(WARN, last.get("message", ""), values)
         return NodeStatus(OK, "ready" if not last else last.get("message", "ready"), values)

@@ -1,0 +1,104 @@
+"""The planner never plans from a stale pose (issue 17): after a link outage its newest pose can be seconds
+old while the base stands elsewhere. A real PlannerNode (fixed GT map) on loopback Zenoh; a probe session
+publishes the poses and the goal candidates and reads the plan results. Waits are on events.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import namedtuple
+
+import pytest
+
+from tests.conftest import REPO, free_port, loopback_bus_config, wait_for
+
+GT = REPO / "logs" / "default.gt.json"
+Goal = namedtuple("Goal", "x y yaw")
+START, FRESH, GOAL = (1.0, 4.705, 0.0), (1.3, 4.705, 0.0), Goal(2.2, 4.705, 0.0)
+
+
+class Rig:
+    def __init__(self, **planner_node):
+        from mapg_robot.bench.motion_live import Inbox
+        from mapg_robot.bus.session import Bus
+        from mapg_robot.config.app import load_config
+        from mapg_robot.nodes.planner_node import PlannerNode
+
+        endpoint = f"tcp/127.0.0.1:{free_port()}"
+        self.cfg = cfg = load_config(None, environ={})
+        cfg.bus = loopback_bus_config(endpoint, "nodes", True, domain_id=43)
+        for k, v in planner_node.items():
+            setattr(cfg.planner_node, k, v)
+        self.bus = Bus(cfg.bus)
+        self.node = PlannerNode(cfg, bus=self.bus, map_path=GT)
+        self.node.start()
+        self.probe = Bus(loopback_bus_config(endpoint, "probe", False, domain_id=43))
+        self.results = Inbox()
+        self.probe.subscribe(cfg.planner_node.plan_result_topic, "std_msgs/msg/String", self.results)
+        self.pose_pub = self.probe.publisher(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped")
+        self.goal_pub = self.probe.publisher(cfg.grounding_node.goal_candidates_topic, "nav_msgs/msg/Path")
+        self.pose_pub.wait_for_subscribers(10.0)
+        self.goal_pub.wait_for_subscribers(10.0)
+        wait_for(lambda: self.node.has_map, 30.0, "the planner's costmap")
+
+    def pose(self, xyyaw, stamp_ns: int) -> None:
+        from mapg_robot.msgs.geometry import se2_matrix
+        from mapg_robot.msgs.nav import pose_stamped_msg
+
+        self.pose_pub.publish(pose_stamped_msg(se2_matrix(*xyyaw), stamp_ns, "map"))
+        wait_for(lambda: (p := self.node.pose.latest) is not None and p.stamp_ns == stamp_ns, 10.0, "the pose")
+
+    def goal(self) -> int:
+        from mapg_robot.nodes.goal_msgs import candidates_path_msg
+
+        stamp = time.time_ns()
+        self.goal_pub.publish(candidates_path_msg([GOAL], stamp, "map"))
+        return stamp
+
+    def result(self, stamp: int) -> dict:
+        import json
+
+        got = self.results.wait_for(lambda _t, m: json.loads(m.data).get("goal_stamp_ns") == stamp, 60.0)
+        assert got is not None, "no plan result for the goal"
+        return json.loads(got[1].data)
+
+    def close(self) -> None:
+        self.probe.close()
+        self.node.close()
+        self.bus.close()
+
+
+@pytest.fixture
+def rig(request):
+    r = Rig(**getattr(request, "param", {}))
+    try:
+        yield r
+    finally:
+        r.close()
+
+
+@pytest.mark.parametrize("rig", [{"pose_time": "header", "max_pose_age_s": 0.5, "pose_wait_s": 0.2}], indirect=True)
+def test_a_goal_with_only_a_stale_pose_is_refused_in_one_sentence(rig):
+    rig.pose(START, time.time_ns() - 8 * 10**9)  # the last pose before an outage, 8 s ago
+    doc = rig.result(rig.goal())
+    assert doc["status"] == "stale_pose" and doc.get("trajectory_stamp_ns") is None, doc
+    assert "pose is 8." in doc["message"] and "nothing planned" in doc["message"] and "\n" not in doc["message"]
+    assert rig.node.planned == 0
+
+
+@pytest.mark.parametrize("rig", [{"pose_time": "header", "max_pose_age_s": 0.5, "pose_wait_s": 30.0}], indirect=True)
+def test_a_goal_waits_for_a_fresh_pose_and_plans_from_it(rig):
+    rig.pose(START, time.time_ns() - 8 * 10**9)
+    stamp = rig.goal()
+    rig.pose(FRESH, time.time_ns())  # the link is back: localisation flows again
+    doc = rig.result(stamp)
+    assert doc["status"] in ("planned", "fallback") and doc["trajectory_stamp_ns"] is not None, doc
+    assert abs(doc["start_xyyaw"][0] - FRESH[0]) < 1e-6, doc["start_xyyaw"]  # not from the stale pose
+    assert doc["pose_age_s"] < 0.5
+
+
+@pytest.mark.parametrize("rig", [{"pose_time": "auto", "max_pose_age_s": 0.5, "pose_wait_s": 0.2}], indirect=True)
+def test_a_replayed_logs_pose_is_not_judged_by_its_stamp(rig):
+    rig.pose(START, 1_700_000_000 * 10**9)  # a replay: stamps of another day ('auto' cannot judge them)
+    doc = rig.result(rig.goal())
+    assert doc["status"] in ("planned", "fallback") and doc["trajectory_stamp_ns"] == 1_700_000_000 * 10**9, doc
