@@ -205,3 +205,51 @@ def robot_state(config: ConfigOpt = None, duration: _DurationOpt = 0.0, robot: R
 
     serve(node, render, duration)
     console.print(render(), highlight=False)
+
+
+def _serve_link(which: str, config: Optional[Path], duration: float, robot: Optional[str]) -> None:
+    """Serve the link's compressor (robot) or republisher (edge) until a signal (nodes/compress_node.py)."""
+    from rich.markup import escape
+
+    from mapg_robot.cli.run_cmd import serve
+    from mapg_robot.nodes.compress_node import CompressNode, RepublishNode
+
+    cfg = load(config, robot)
+    node = (CompressNode if which == "compress" else RepublishNode)(cfg)
+
+    def render() -> str:
+        st = node.status()
+        v = st.values
+        colour = "green" if st.level == 0 else "yellow"
+        ratio = f"{v['bytes_in'] / v['bytes_out']:.1f}x" if v["bytes_out"] else "-"
+        return (f"[bold {colour}]{which}[/] {v['streams']} streams | {v['sent']} sent, {v['bytes_in'] / 1e6:.1f} MB "
+                f"in -> {v['bytes_out'] / 1e6:.1f} MB out ({ratio}) | dropped {v['dropped']}, errors {v['errors']} | "
+                f"[{colour}]{escape(st.message)}[/]")
+
+    serve(node, render, duration)
+    console.print(render(), highlight=False)
+
+
+@app.command("compress")
+def compress(config: ConfigOpt = None, duration: _DurationOpt = 0.0, robot: RobotOpt = None) -> None:
+    """On the robot: raw camera Images -> image_transport's <topic>/compressed (JPEG) and
+    <topic>/compressedDepth (PNG), one frame in N per compress.decimate; other topics named there
+    relayed one in N on <topic>_throttle. Scans and odometry are not touched (full rate).
+
+    Example:
+
+      mapg node compress -c configs/deploy/robot.yaml
+    """
+    _serve_link("compress", config, duration, robot)
+
+
+@app.command("republish")
+def republish(config: ConfigOpt = None, duration: _DurationOpt = 0.0, robot: RobotOpt = None) -> None:
+    """On the edge: what `mapg node compress` sends, back to raw sensor_msgs/Image (and the throttled topics) on
+    <compress.edge_prefix><topic>, which the edge's mapping node reads (image_transport's republish).
+
+    Example:
+
+      mapg node republish -c configs/deploy/edge.yaml --robot 192.168.1.10
+    """
+    _serve_link("republish", config, duration, robot)
