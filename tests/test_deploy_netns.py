@@ -69,33 +69,63 @@ def test_a_link_outage_stops_the_base_and_nothing_resumes_until_a_new_command(si
     assert out["zero_s"] is not None and out["zero_s"] <= timeout, out  # stale localisation: the base's zero
     assert out["replayed"] == 0 and out["speed_after"] is not None and out["speed_after"] < 0.01, out
     # a new command moves it again. Known: after 5 s under TLS the edge's planner gets fresh poses only
-    # some seconds after the link is back; a trajectory planned from its pre-outage pose is refused by the
-    # follower (diverged: zero Twist), so the operator's command is repeated, as a person would
+    # some seconds after the link is back; it refuses to plan from its pre-outage pose (stale_pose, one
+    # sentence: edge.yaml planner_node.max_pose_age_s), so the operator's command is repeated, as a person would
+    refusals = []
     for attempt in range(4):
         r = site.command("go to the fridge")
         if r.get("moving") is not None:
             break
+        refusals.append((r.get("plan") or {}).get("message") or (r.get("reply") or {}).get("message"))
         site.stop()
         site.settle()
-    print(f"moving again after the outage at the command's attempt {attempt + 1}")
+    print(f"moving again after the outage at the command's attempt {attempt + 1}; before: {refusals}")
     assert r.get("moving") is not None, r
     site.stop()
     assert site.settle()
 
 
-@pytest.mark.xfail(strict=True, reason="issue 17 open: a command typed at the console during an outage waits in "
-                   "the reliable Zenoh link and drives the robot when the link is back (commands carry no age)")
-def test_a_command_typed_during_the_outage_is_not_replayed_as_motion(site):
+def _replayed_motion(site, out: dict, reply: dict | None) -> tuple[dict | None, dict | None]:
+    """After the reply to the command typed during the outage: any trajectory or motion since the link came
+    back (waited for: the command, if it drove, would be planned and followed within these bounds)."""
     from mapg_robot.bench.deploy import moving
 
+    print(f"reply to the command typed during the outage: {reply}")
+    traj = site.base.wait_for(lambda e: e["ev"] == "traj" and e["t"] > out["back"], 10.0)
+    motion = site.base.wait_for(lambda e: moving(e) and e["t"] > out["back"], 5.0)
+    return traj, motion
+
+
+def test_a_command_typed_during_the_outage_is_not_replayed_as_motion(site):
+    """Layer 1: the console's pings go unanswered, so it does not send, and says so in one sentence."""
+    from mapg_robot.console.client import NOT_REACHABLE
+
     drive(site, "go to the fridge")  # the same goal again during the outage: it plans from where the base stopped
-    out = site.outage(2.0, watch_s=0.0, during="go to the fridge")
+    out = site.outage(4.0, watch_s=0.0, during="go to the fridge")  # typed once the console saw the link down
+    try:
+        reply = site.console.wait_for(lambda e: e["ev"] == "reply" and e["t"] > out["cut"], 40.0)
+        assert reply is not None and reply["status"] == "not_sent" and reply["message"] == NOT_REACHABLE, reply
+        traj, motion = _replayed_motion(site, out, reply)
+    finally:
+        site.stop()
+        site.settle()
+    assert out["replayed"] == 0 and traj is None and motion is None, (reply, traj, motion)
+    from tests.conftest import wait_for
+
+    wait_for(site.link_fresh, 30.0, "the console to see the robot again (its pings answered)")
+
+
+def test_a_command_that_left_during_the_outage_is_refused_by_its_age(site):
+    """Layer 2: sent anyway (the console's check skipped), it waits in the reliable link; when the link is
+    back the grounding node receives it seconds old and refuses it in one sentence: nothing moves."""
+    drive(site, "go to the fridge")
+    out = site.outage(2.0, watch_s=0.0, during="go to the fridge", force=True)
     try:  # TCP delivers the queued query once it retransmits: wait for that reply, then for a plan and motion
         reply = site.console.wait_for(lambda e: e["ev"] == "reply" and e["t"] > out["cut"], 40.0)
-        assert reply is not None, "the command typed during the outage never reached the grounding node"
-        print(f"reply to the command typed during the outage: {reply}")
-        traj = site.base.wait_for(lambda e: e["ev"] == "traj" and e["t"] > out["back"], 10.0)
-        motion = site.base.wait_for(lambda e: moving(e) and e["t"] > out["back"], 5.0)
+        assert reply is not None, "the command sent during the outage never reached the grounding node"
+        assert reply["status"] == "error" and reply["kind"] == "stale_command", reply
+        assert "s ago" in reply["message"] and "\n" not in reply["message"], reply
+        traj, motion = _replayed_motion(site, out, reply)
     finally:
         site.stop()
         site.settle()

@@ -11,3 +11,10 @@ bus:
   listen: []
   connect: []
   multicast_scouting: false
+planner_node:
+  # After a link outage the newest pose here can be seconds old while the base stands elsewhere (seen under
+  # TLS: 8 s): a plan never starts from a pose older than 0.5 s by its header stamp; a goal waits up to
+  # 1 s for a fresh one, else it is refused in one sentence (status stale_pose).
+  pose_time: header
+  max_pose_age_s: 0.5
+  pose_wait_s: 1.0

@@ -23,7 +23,6 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -216,8 +215,14 @@ class Deployment:
         out: dict[str, Any] = {"text": text, "sent": sent["t"], "reply": reply}
         if reply is None or not reply.get("will_move"):
             return out
-        traj = self.base.wait_for(lambda e: e["ev"] == "traj" and e["t"] > sent["t"], timeout_s)
-        plan = self.console.wait_for(lambda e: e["ev"] == "plan" and e["t"] > sent["t"], 5.0)
+        end, traj, plan = time.monotonic() + timeout_s, None, None
+        while traj is None and time.monotonic() < end:  # the trajectory on the robot, or a plan that failed
+            traj = self.base.wait_for(lambda e: e["ev"] == "traj" and e["t"] > sent["t"], 0.1)
+            plan = self.console.wait_for(lambda e: e["ev"] == "plan" and e["t"] > sent["t"], 0.0)
+            if traj is None and plan is not None and plan.get("status") not in ("planned", "fallback"):
+                break
+        if plan is None:
+            plan = self.console.wait_for(lambda e: e["ev"] == "plan" and e["t"] > sent["t"], 5.0)
         out.update(traj=None if traj is None else traj["t"], plan=plan)
         if traj is not None:
             mv = self.base.wait_for(lambda e: moving(e) and e["t"] > traj["t"], 10.0)
@@ -234,10 +239,20 @@ class Deployment:
         z = self.base.wait_for(lambda e: zero(e) and e["t"] > ev["t"], timeout_s)
         return ev["t"], None if z is None else z["t"]
 
-    def outage(self, hold_s: float, watch_s: float = 3.0, during: str | None = None) -> dict[str, Any]:
+    def link_fresh(self, timeout_s: float = 5.0) -> bool | None:
+        """Whether the operator's console has had a recent answer to its link pings (console/link.py)."""
+        t = time.monotonic()
+        self.console.send("link")
+        ev = self.console.wait_for(lambda e: e["ev"] == "link" and e["t"] > t, timeout_s)
+        return None if ev is None else bool(ev["fresh"])
+
+    def outage(self, hold_s: float, watch_s: float = 3.0, during: str | None = None,
+               force: bool = False) -> dict[str, Any]:
         """Cut the robot's link for `hold_s` (the base driving), then watch `watch_s` more. Returns the zero
         Twist and the true stop (< 5 cm/s) after the cut, and every moving Twist after that zero (motion
-        replayed from the outage: there should be none). `during`: a console command typed meanwhile."""
+        replayed from the outage: there should be none). `during`: a console command typed meanwhile, once
+        the console has seen the link down (its pings unanswered); `force`: typed at once and sent whatever
+        the console thinks of the link (`cmd!`: only the grounding node's age check stands in its way)."""
         t_cut = time.monotonic()
         self.lan.outage("robot", True)
         try:
@@ -248,7 +263,9 @@ class Deployment:
                 if s is not None and s < 0.05:
                     t_slow = time.monotonic()
             if during is not None:
-                self.console.send(f"cmd {during}")
+                while not force and self.link_fresh() is not False and time.monotonic() < t_cut + hold_s - 0.2:
+                    time.sleep(0.05)  # an event polled: the console noticing the outage
+                self.console.send(f"cmd{'!' if force else ''} {during}")
             time.sleep(max(0.0, t_cut + hold_s - time.monotonic()))
         finally:
             self.lan.outage("robot", False)

@@ -11,7 +11,8 @@ system-wide CLOCK_MONOTONIC (s), so lines from probes in different network names
   again, stamp kept, on mapping_node.pose_topic (as the mapping node on the edge would), so the pose
   the robot's control node follows crosses the link;
 - `console` (operator): the consoles' client (console/client.py); stdin "cmd TEXT" -> {"ev": "sent"},
-  then {"ev": "reply", "status": ...}; "stop" -> {"ev": "stop"} just before the stop goes out; "nodes" ->
+  then {"ev": "reply", "status": ...} ("cmd! TEXT": without the console's link check); "link" ->
+  {"ev": "link", "fresh": the grounding node answered a ping lately, ...}; "stop" -> {"ev": "stop"} just before the stop goes out; "nodes" ->
   {"ev": "nodes", "alive": [...]} (presence tokens); every plan result -> {"ev": "plan", "plan_ms": ...}.
 
 - `meter` (edge): every topic's messages/s and bytes/s as received there; see `meter()`;
@@ -82,16 +83,21 @@ def console(cfg, bus) -> None:
     from mapg_robot.console.client import ConsoleClient
 
     client = ConsoleClient(bus, cfg)
-    client.on("plan_result", lambda _k, v: emit("plan", status=v.get("status"), plan_ms=v.get("plan_ms"),
-                                                smooth_ms=v.get("smooth_ms"), total_ms=v.get("total_ms")))
+    client.on("plan_result", lambda _k, v: emit("plan", status=v.get("status"), message=v.get("message"),
+                                                plan_ms=v.get("plan_ms"), smooth_ms=v.get("smooth_ms"),
+                                                total_ms=v.get("total_ms")))
     emit("ready")
     for line in sys.stdin:
         cmd, _, text = line.strip().partition(" ")
-        if cmd == "cmd":
+        if cmd in ("cmd", "cmd!"):  # cmd!: sent even when the link looks down (the node's age check decides)
             emit("sent", text=text)
-            reply = client.send_command(text, timeout_s=30.0)
-            emit("reply", status=reply.get("status"), will_move=reply.get("will_move"),
+            reply = client.send_command(text, timeout_s=30.0, check_link=cmd == "cmd")
+            emit("reply", status=reply.get("status"), will_move=reply.get("will_move"), kind=reply.get("kind"),
                  message=reply.get("message") or reply.get("error"))
+        elif cmd == "link":  # is the grounding node answering the console's pings (console/link.py)
+            age = client.link.last_answer_age_s()
+            emit("link", answer_age_s=age, fresh=age is not None and age <= cfg.console.link_fresh_s,
+                 offset=client.link.offset())
         elif cmd == "stop":
             emit("stop")
             client.stop("deploy probe")
