@@ -152,8 +152,8 @@ def test_a_console_whose_pings_go_unanswered_does_not_send(rig):
     try:
         assert client.grounding_present(10.0)
         reply = client.send_command("go to the fridge")
-        assert reply == {"query": "go to the fridge", "status": "not_sent", "error": NOT_REACHABLE,
-                         "will_move": False}
+        assert reply["status"] == "error" and reply["kind"] == "not_reachable" and reply["sent"] is False, reply
+        assert reply["message"] == reply["error"] == NOT_REACHABLE and reply["will_move"] is False
         bodies = [x.payload.to_bytes() for x in held if x.payload is not None]
         assert bodies and all(b"mapg-ping/1" in b for b in bodies), bodies  # only pings reached it
     finally:

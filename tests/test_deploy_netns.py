@@ -104,7 +104,7 @@ def test_a_command_typed_during_the_outage_is_not_replayed_as_motion(site):
     out = site.outage(4.0, watch_s=0.0, during="go to the fridge")  # typed once the console saw the link down
     try:
         reply = site.console.wait_for(lambda e: e["ev"] == "reply" and e["t"] > out["cut"], 40.0)
-        assert reply is not None and reply["status"] == "not_sent" and reply["message"] == NOT_REACHABLE, reply
+        assert reply is not None and reply["kind"] == "not_reachable" and reply["message"] == NOT_REACHABLE, reply
         traj, motion = _replayed_motion(site, out, reply)
     finally:
         site.stop()

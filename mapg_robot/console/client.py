@@ -240,7 +240,7 @@ class ConsoleClient:
 
         The command carries its age (console/link.py: send time, clock offset, this console's sequence
         number); the node refuses one that arrives too old. When the grounding node does not answer pings
-        (an outage) the command is not sent: `{"status": "not_sent", "error": one sentence}`;
+        (an outage) the command is not sent: `{"status": "error", "kind": "not_reachable", "sent": False, ...}`;
         `check_link=False` sends it anyway (the node's age check still applies).
         """
         text = (text or "").strip()
@@ -271,7 +271,8 @@ class ConsoleClient:
                     "message": f"no grounding node serves '{t.command_key}'; the command was published on "
                                f"{t.command_topic} (its result will arrive on {t.result_topic})"}
         if check_link and not self.link.reachable(min(self.cfg.console.link_wait_s, timeout)):
-            return {"query": shown, "status": "not_sent", "error": NOT_REACHABLE, "will_move": False}
+            return {"query": shown, "status": "error", "kind": "not_reachable", "message": NOT_REACHABLE,
+                    "error": NOT_REACHABLE, "will_move": False, "sent": False}
         with self._lock:
             self._seq += 1
             body = {**body, "id": f"{self._origin}-{self._seq}", "origin": self._origin, "seq": self._seq, **stamp}
