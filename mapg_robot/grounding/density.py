@@ -29,6 +29,7 @@ from mapg_robot.grounding.goal_density import GoalDensity, _report
 from mapg_robot.grounding.kernels import (AnchorGeom, KernelSpec, argmax_stack, broadcast_full, build_spec,
                                           log_mixture, logsumexp_all)
 from mapg_robot.grounding.parts import part_geom
+from mapg_robot.grounding.point_eval import PointEvaluator
 from mapg_robot.scenegraph.model import SceneGraph
 
 
@@ -263,15 +264,7 @@ class SpatialAgent:
         anchors.update({s.anchor2.id: s.anchor2 for ss in specs for s in ss if s.anchor2 is not None})
         t4 = time.perf_counter()
 
-        def evaluate(points: np.ndarray) -> np.ndarray:
-            p = np.atleast_2d(np.asarray(points, dtype=float))
-            total = np.zeros(len(p))
-            for ss, nm in zip(specs, norms):
-                logs = [o + sum(broadcast_full(v, (len(p),)) for v in s.evaluate(p[:, 0], p[:, 1]).values())
-                        for s, o in zip(ss, nm)]
-                total += log_mixture(logs)[0]
-            return total - l_all
-
+        evaluate = PointEvaluator(specs, norms, l_all, cand_logs_all, clause_logs, (gx0, gy0), res)
         timings = {"specs": 1e3 * (t1 - t0), "kernels": 1e3 * (t2 - t1), "mask": 1e3 * (t3 - t2),
                    "report": 1e3 * (t4 - t3), "total": 1e3 * (t4 - t0), "cells": float(h * w)}
         if focus is not None:

@@ -87,8 +87,10 @@ def _quad_offset(vals: np.ndarray) -> np.ndarray | None:
 def _refine(d: GoalDensity, xy: np.ndarray) -> np.ndarray:
     """Sub-cell maximum near xy: quadratic fits of the exact log-likelihood on shrinking stencils."""
     step = d.resolution
+    near = getattr(d.evaluate, "near", None)  # the candidates that matter around xy (point_eval.py)
+    evaluate = near(xy) if near is not None else d.evaluate
     for _ in range(10):
-        vals = d.evaluate(xy + step * _STENCIL)
+        vals = evaluate(xy + step * _STENCIL)
         off = _quad_offset(vals) if np.isfinite(vals).all() else None
         if off is None:
             break

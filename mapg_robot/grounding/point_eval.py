@@ -1,0 +1,77 @@
+"""The composed log-likelihood of a goal density at arbitrary map points (sub-cell goal refinement).
+
+`PointEvaluator(specs, norms, l_all, ...)(points)` is the density's exact, unmasked log-likelihood:
+per clause the belief-weighted mixture of its candidates' kernels (each with its grid normaliser),
+clauses added, minus the grid's log-normaliser. Refining a peak calls it ~10 times on a 3x3
+stencil, and each call pays a Python round per anchor candidate, so `near(xy)` returns the same
+function restricted, around xy, to the candidates that matter there: a candidate whose grid log
+is more than DROP_NATS below its clause's mixture on every cell of the (2 NEAR_CELLS + 1)^2 block
+around xy contributes < e^-DROP_NATS of the mixture, below float64 resolution, so dropping it
+leaves the values unchanged. Points outside the block (and clauses with kernels that are -inf off
+a footprint, "on" / "inside", whose grid and point forms differ at the edge) use every candidate.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from mapg_robot.grounding.grid_logs import broadcast_full, log_mixture
+
+#: A candidate this far (nats) below its clause's mixture on the whole block is left out near it.
+DROP_NATS = 100.0
+#: Half-size (cells) of the block around the refined point on which candidates are judged.
+NEAR_CELLS = 4
+#: Kernel kinds that are finite and smooth everywhere (the grid judges their points).
+SMOOTH_KINDS = frozenset({"dirmetric", "vertical", "near", "ring", "between", "extremal", "region"})
+
+
+class PointEvaluator:
+    """Callable: (N, 2|3) map points -> (N,) log-likelihood (see the module docstring)."""
+
+    def __init__(self, specs: Sequence[Sequence], norms: Sequence[Sequence[float]], l_all: float,
+                 cand_grids: Sequence[Sequence[np.ndarray]], clause_grids: Sequence[np.ndarray],
+                 origin: tuple[float, float], resolution: float) -> None:
+        self.specs, self.norms, self.l_all = specs, norms, l_all
+        self.cand_grids, self.clause_grids = cand_grids, clause_grids
+        self.origin, self.resolution = origin, resolution
+
+    def __call__(self, points: np.ndarray, keep: Sequence[Sequence[int]] | None = None) -> np.ndarray:
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        n = (len(p),)
+        total = np.zeros(len(p))
+        for ci, (ss, nm) in enumerate(zip(self.specs, self.norms)):
+            idx = range(len(ss)) if keep is None else keep[ci]
+            logs = [nm[k] + sum(broadcast_full(v, n) for v in ss[k].evaluate(p[:, 0], p[:, 1]).values()) for k in idx]
+            total += log_mixture(logs)[0]
+        return total - self.l_all
+
+    def near(self, xy: Sequence[float], cells: int = NEAR_CELLS) -> Callable[[np.ndarray], np.ndarray]:
+        """This function restricted, within `cells` cells of xy, to the candidates that matter there."""
+        res, (ox, oy) = self.resolution, self.origin
+        h, w = self.clause_grids[0].shape
+        r, c = int(math.floor((xy[1] - oy) / res)), int(math.floor((xy[0] - ox) / res))
+        if not (0 <= r < h and 0 <= c < w):
+            return self
+        r0, r1, c0, c1 = max(r - cells, 0), min(r + cells + 1, h), max(c - cells, 0), min(c + cells + 1, w)
+        keep, pruned = [], False
+        for ss, grids, cl in zip(self.specs, self.cand_grids, self.clause_grids):
+            ks = list(range(len(ss)))
+            block = cl[r0:r1, c0:c1]
+            if len(ss) > 1 and all(s.kind in SMOOTH_KINDS for s in ss) and np.isfinite(block).all():
+                ks = [k for k, g in enumerate(grids) if float(np.max(g[r0:r1, c0:c1] - block)) >= -DROP_NATS]
+                ks = ks or list(range(len(ss)))
+            pruned |= len(ks) < len(ss)
+            keep.append(ks)
+        if not pruned:
+            return self
+        x0, x1, y0, y1 = ox + c0 * res, ox + c1 * res, oy + r0 * res, oy + r1 * res
+
+        def local(points: np.ndarray) -> np.ndarray:
+            p = np.atleast_2d(np.asarray(points, dtype=float))
+            inside = bool(np.all((p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1)))
+            return self(p, keep if inside else None)
+
+        return local
