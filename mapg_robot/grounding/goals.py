@@ -24,6 +24,7 @@ from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.grounding.density import GoalDensity
 from mapg_robot.grounding.freespace import FreeSpace
 from mapg_robot.grounding.kernels import AnchorGeom, box_surface_distance
+from mapg_robot.grounding.sight import first_in_sight, line_of_sight  # noqa: F401  (line_of_sight re-exported)
 from mapg_robot.gridops import label8
 from mapg_robot.scenegraph.model import SceneGraph
 
@@ -175,24 +176,6 @@ def top_k(d: GoalDensity, k: int = 5, separation: float = 0.5, refine_first: boo
     return out
 
 
-def _line_of_sight(fs: FreeSpace, a: np.ndarray, b: np.ndarray) -> bool:
-    """True when the segment a -> b runs through free cells, then (if b is not free) stays off free space.
-
-    So a pose may face a goal on a table top, but not one behind a wall or another piece of furniture."""
-    length = float(np.hypot(*(b - a)))
-    n = max(2, int(math.ceil(length / (0.5 * fs.resolution))) + 1)
-    t = np.linspace(0.0, 1.0, n)
-    pts = a[None, :] + t[:, None] * (b - a)[None, :]
-    cols = np.floor((pts[:, 0] - fs.origin[0]) / fs.resolution).astype(int)
-    rows = np.floor((pts[:, 1] - fs.origin[1]) / fs.resolution).astype(int)
-    ok = (rows >= 0) & (rows < fs.shape[0]) & (cols >= 0) & (cols < fs.shape[1])
-    if not ok.all():
-        return False
-    free = fs.free[rows, cols]
-    blocked = np.nonzero(~free)[0]
-    return blocked.size == 0 or bool((~free[blocked[0]:]).all())
-
-
 def _seed_label(fs: FreeSpace, labels: np.ndarray, xy: np.ndarray, search_m: float) -> int:
     """Component label of the robot's cell; a robot slightly too close to an obstacle snaps to the
     nearest footprint-valid cell within `search_m` that is in the same free-space region."""
@@ -266,10 +249,9 @@ def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
     near = np.argpartition(d2, m - 1)[:m] if d2.size > m else np.arange(d2.size)
     near = near[np.argsort(d2[near])]
     pick, note = int(near[0]), "no line of sight from any candidate; nearest used"
-    for k in near:
-        if _line_of_sight(fs, np.array([xs[k], ys[k]]), g):
-            pick, note = int(k), ""
-            break
+    seen = first_in_sight(fs, np.column_stack([xs[near], ys[near]]), g)
+    if seen is not None:
+        pick, note = int(near[seen]), ""
     px, py = float(xs[pick]), float(ys[pick])
     return NavPose(px, py, heading(px, py), True, float(fs.clearance()[rows[pick], cols[pick]]),
                    float(math.sqrt(d2[pick])), connected, note)
