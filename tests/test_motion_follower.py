@@ -206,3 +206,55 @@ def test_idle_and_bad_input():
     f.follow(time_parameterize(PATH, SWERVE, TrajectoryConfig()), start_s=0.0)
     with pytest.raises(MapgError, match="4x4 T_map_base or"):
         f.step(0.0, np.zeros(5), 0.0)
+
+
+def _held(hold: tuple[float, float], factor: float):
+    """A safety layer below the follower: between hold[0] and hold[1] s it lets through `factor` of each command."""
+    def limit(t: float, cmd: BaseCommand) -> BaseCommand:
+        return BaseCommand(*(factor * c for c in cmd)) if hold[0] <= t < hold[1] else cmd
+    return limit
+
+
+@pytest.mark.parametrize("factor", [0.0, 0.5], ids=["stop-zone", "slowdown-zone"])
+def test_a_limit_below_the_follower_paces_the_reference_and_the_robot_still_arrives(factor):
+    """The collision monitor holds the base (or halves its speed) for 3 s mid-way: told what the base got
+    (`throttle`), the reference waits for the robot instead of running 3 s ahead, and the robot arrives.
+    Without `throttle` the same hold ends in 'diverged' (the negative control below)."""
+    traj = time_parameterize(PATH, SWERVE)
+    limit = _held((2.0, 5.0), factor)
+    for told in (True, False):
+        f = Follower(traj, CTRL, SWERVE, start_s=0.0)
+        robot = KinematicBase(PATH[0])
+        t, errors = 0.0, []
+        while t < traj.duration + 20.0 and f.active:
+            sent = limit(t, f.step(t, robot.pose.copy(), t))
+            robot.send(t, sent)
+            if told:
+                f.throttle(sent, DT)
+            errors.append(f.error_xy_m)
+            robot.advance(t, DT)
+            t += DT
+        if told:
+            assert f.status is FollowStatus.ARRIVED, f.reason
+            assert goal_error(robot, PATH[-1])[0] <= 0.05 and max(errors) < 0.15
+            assert f.blocked_s == 0.0
+        elif factor == 0.0:
+            assert f.status is FollowStatus.DIVERGED, f.reason
+
+
+def test_blocked_time_counts_only_while_the_base_is_held_at_zero():
+    traj = time_parameterize(PATH, SWERVE)
+    f = Follower(traj, CTRL, SWERVE, start_s=0.0)
+    robot = KinematicBase(PATH[0])
+    t = 0.0
+    for _ in range(50):  # under way: a second at full speed
+        f.throttle(f.step(t, robot.pose.copy(), t), DT)
+        t += DT
+    assert f.blocked_s == 0.0
+    for _ in range(100):  # held for 2 s
+        f.step(t, robot.pose.copy(), t)
+        f.throttle(BaseCommand(), DT)
+        t += DT
+    assert f.blocked_s == pytest.approx(2.0, abs=DT) and f.active
+    f.throttle(f.step(t, robot.pose.copy(), t), DT)  # let through again
+    assert f.blocked_s == 0.0

@@ -251,3 +251,40 @@ def test_console_lost_continue_keeps_following(control, loopback_endpoint):
         assert node.consoles_lost == 1 and node.follower.status.value == "following"
     finally:
         bus.close()
+
+
+class _StopZone:
+    """The base behind a collision monitor whose stop zone holds an obstacle: every command goes out as zero."""
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def send(self, cmd, t_s=None):
+        from drivers.base import BaseCommand
+
+        return self.inner.send(BaseCommand(), t_s)
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+
+def test_a_base_held_by_the_collision_monitor_waits_then_cancels_and_asks_for_a_replan(control, replans):
+    node, _ = control
+    _follow(node, ticks=5)
+    node.driver = _StopZone(node.driver)
+    node.cfg.control.blocked_timeout_s = 0.5
+    t_ref, t0, following = node.follower.t_ref_s, time.perf_counter(), 0
+    for _ in range(500):  # until the follower gives up (each tick one control period of real time)
+        _feed_pose(node)
+        node._tick()
+        if node.follower.status.value != "following":
+            break
+        following += 1
+        assert not replans.items()  # no replan while the base waits
+        time.sleep(node.deadline.period_s)
+    waited = time.perf_counter() - t0
+    assert node.follower.status.value == "cancelled" and "collision monitor has held" in node.follower.reason
+    assert waited >= 0.5 and following >= 5
+    # the reference waited for the held robot instead of running `waited` seconds ahead of it
+    assert node.follower.t_ref_s - t_ref < 0.1 < waited
+    assert replans.wait_for(lambda t, m: t > t0 and "collision monitor" in m.data, 2.0) is not None

@@ -82,6 +82,9 @@ class ControlConfig(BaseModel):
     stale_after_s: float = Field(0.3, gt=0, le=10, description="Zero velocity when the pose is older than this")
     max_tracking_error_m: float = Field(0.5, gt=0, le=10, description="Zero velocity and status diverged when the "
                                         "robot is further than this from the reference")
+    blocked_timeout_s: float = Field(8.0, gt=0, le=600, description="A safety layer below the follower (the "
+                                     "collision monitor) holding the base at zero this long while the trajectory "
+                                     "asks to move: the trajectory is cancelled and a replan is requested")
 
     @property
     def yaw_tolerance_rad(self) -> float:

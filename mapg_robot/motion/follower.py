@@ -23,6 +23,13 @@ hold until `follow()` brings a new trajectory, which pre-empts the current one a
 motion the base is in, not from rest). Stale is not resumed on
 its own: the reference has moved on meanwhile, so the caller re-plans from the new pose. A late
 tick is the caller's to judge (nodes/control_policy.py); `retime(late_s)` holds the reference.
+
+A safety layer between the follower and the wheels (the collision monitor's slowdown and stop)
+may let through less than was commanded: `throttle(sent, dt)` tells the follower what the base
+really got, so the reference advances by that fraction of `dt` (a stop holds it where the robot
+is, a half-speed zone halves its pace) and, once the limit is gone, speeds up with the robot.
+Otherwise the reference runs away from a held robot and the follower gives up with
+`diverged` once the obstacle is gone. `blocked_s` counts how long the base has been held at zero.
 """
 
 from __future__ import annotations
@@ -73,6 +80,20 @@ def pose_xyyaw(pose) -> tuple[float, float, float] | None:
     return (float(p[0]), float(p[1]), float(p[2])) if np.all(np.isfinite(p)) else None
 
 
+LIMITED = 0.98  # a command let through at less than this fraction was limited below the follower
+
+
+def speed_ratio(commanded: BaseCommand, sent: BaseCommand) -> float:
+    """The fraction (0..1) of `commanded` that `sent` carries: translation speed, else rotation; 1 for a
+    command that asks for (almost) nothing."""
+    want = math.hypot(commanded.vx, commanded.vy)
+    if want > 1e-3:
+        return min(max(math.hypot(sent.vx, sent.vy) / want, 0.0), 1.0)
+    if abs(commanded.wz) > 1e-3:
+        return min(max(abs(sent.wz) / abs(commanded.wz), 0.0), 1.0)
+    return 1.0
+
+
 def base_velocity_in_map(cmd: BaseCommand, yaw: float) -> np.ndarray:
     """(3,) vx, vy, wz in the map frame of a base_link command at heading `yaw` (a re-plan's start velocity)."""
     c, s = math.cos(yaw), math.sin(yaw)
@@ -94,6 +115,10 @@ class Follower:
         self.error_xy_m = 0.0
         self.error_yaw_rad = 0.0
         self.t_ref_s = 0.0
+        self.blocked_s = 0.0
+        self._recovering = False
+        self._ff = BaseCommand()  # the reference's own velocity at the last step
+        self._ahead = False
         if traj is not None:
             self.follow(traj, start_s)
 
@@ -107,6 +132,7 @@ class Follower:
         self._t0 = start_s
         self._int_xy = np.zeros(2)
         self._int_yaw = 0.0
+        self.blocked_s, self._recovering = 0.0, False
         self._set(FollowStatus.FOLLOWING, "following the trajectory")
 
     def cancel(self, reason: str = "trajectory cancelled") -> BaseCommand:
@@ -136,6 +162,28 @@ class Follower:
             self._t0 += shift
         if self._last_now is not None:
             self._last_now += late_s
+
+    def throttle(self, sent: BaseCommand, dt: float) -> float:
+        """The base got `sent` instead of `last_sent` for the last `dt` s (a safety layer below the follower
+        limited it): the reference advances by only the fraction of `dt` the base really moved (the follower
+        keeps commanding its own pace: a slowdown zone scales what it gets, a stop zone leaves it asking for
+        almost nothing as its reference waits). After a limit, until the base is back at the reference's
+        own speed, that fraction is `sent` against the reference's speed (the reference accelerates with the
+        robot instead of resuming at full speed). Returns the fraction; `blocked_s` grows while it is 0."""
+        if self.status is not FollowStatus.FOLLOWING or dt <= 0.0:
+            return 1.0
+        ratio = speed_ratio(self._prev, sent)
+        if ratio < LIMITED:
+            self._recovering = True
+        elif self._recovering and not self._ahead:
+            ratio = speed_ratio(self._ff, sent)
+            self._recovering = ratio < 0.99
+        else:  # not limited (a rounding driver's 0.99x is no limit), or the robot has caught up with its reference
+            ratio, self._recovering = 1.0, False
+        if ratio < 1.0 and self._t0 is not None:
+            self._t0 += (1.0 - ratio) * dt
+        self.blocked_s = self.blocked_s + dt if ratio == 0.0 else 0.0
+        return ratio
 
     @property
     def last_sent(self) -> BaseCommand:
@@ -190,6 +238,8 @@ class Follower:
                 return self._halt(FollowStatus.DIVERGED, f"not within the goal tolerance {self.cfg.settle_timeout_s} s "
                                   f"after the trajectory end ({self.error_xy_m:.2f} m off)")
         self._integrate(e_xy, e_yaw, dt)
+        self._ff = BaseCommand(float(v_ff[0]), float(v_ff[1]), float(v_ff[2]))  # speeds only: any frame
+        self._ahead = float(np.dot(e_xy, v_ff[:2])) < 0.0  # the robot is past its reference along the motion
         yaw_now = yaw + float(ref_now[2] - ref_at_pose[2])  # the rotation the reference made since the pose
         cmd = self._diff_law(v_ff, ref_now, e_xy, e_yaw, yaw_now) if self.base.kind == "diff" else \
             self._holonomic_law(v_ff, e_xy, e_yaw, yaw_now)

@@ -261,7 +261,16 @@ class ControlNode(Node):
                     if now_mono - self._late_logged_s > 1.0:  # at most once a second; all in the counters
                         self._late_logged_s = now_mono
                         log.warning("control: %s", self.deadline.late_message(gap))
-                cmd, replan = self._step(now)
+                # what the collision monitor let through since the last tick paces the reference (a late
+                # tick's excess is retime's); held too long at zero: cancel and replan
+                self.follower.throttle(self.sent, min(gap, self.deadline.period_s))
+                if self.follower.active and self.follower.blocked_s > self.cfg.control.blocked_timeout_s:
+                    replan = (f"the collision monitor has held the base for {self.follower.blocked_s:.1f} s "
+                              "(control.blocked_timeout_s)")
+                    cmd = self.follower.cancel(replan)
+                    log.warning("control: %s; the trajectory is cancelled", replan)
+                else:
+                    cmd, replan = self._step(now)
             if self.follower.active:
                 self.sent = self.driver.send(cmd, now_mono)
                 self._zeros_left = self.cn.zero_repeats
