@@ -212,17 +212,19 @@ class Deployment:
         if sent is None:
             raise MapgError("the console probe did not send the command")
         reply = self.console.wait_for(lambda e: e["ev"] == "reply" and e["t"] > sent["t"], timeout_s)
-        out: dict[str, Any] = {"text": text, "sent": sent["t"], "reply": reply}
+        out: dict[str, Any] = {"text": text, "sent": sent["t"], "sent_wall_ns": sent.get("wall_ns"), "reply": reply}
         if reply is None or not reply.get("will_move"):
             return out
         end, traj, plan = time.monotonic() + timeout_s, None, None
         while traj is None and time.monotonic() < end:  # the trajectory on the robot, or a plan that failed
             traj = self.base.wait_for(lambda e: e["ev"] == "traj" and e["t"] > sent["t"], 0.1)
-            plan = self.console.wait_for(lambda e: e["ev"] == "plan" and e["t"] > sent["t"], 0.0)
+            plan = self.console.wait_for(lambda e: e["ev"] == "plan" and e["t"] > sent["t"]
+                                         and e.get("goal_stamp_ns") == reply.get("stamp_ns"), 0.0)
             if traj is None and plan is not None and plan.get("status") not in ("planned", "fallback"):
                 break
-        if plan is None:
-            plan = self.console.wait_for(lambda e: e["ev"] == "plan" and e["t"] > sent["t"], 5.0)
+        if plan is None:  # this command's plan result (its goal carries the command's receipt stamp)
+            plan = self.console.wait_for(lambda e: e["ev"] == "plan" and e["t"] > sent["t"]
+                                         and e.get("goal_stamp_ns") == reply.get("stamp_ns"), 5.0)
         out.update(traj=None if traj is None else traj["t"], plan=plan)
         if traj is not None:
             mv = self.base.wait_for(lambda e: moving(e) and e["t"] > traj["t"], 10.0)

@@ -28,6 +28,28 @@ def _ms(v: float | None) -> float | None:
     return None if v is None else round(1e3 * v, 1)
 
 
+STAGES = ("console_to_grounding", "grounding", "planner", "rest")
+
+
+def stages(r: dict[str, Any]) -> dict[str, float | None]:
+    """Where one command's time went (ms; the namespaces share one kernel's clocks): the console's send ->
+    the grounding node's receipt (its result's stamp_ns); grounding (the node's elapsed_ms); the planner
+    (goal received -> trajectory published, its total_ms); the rest of command -> trajectory on the robot
+    (the node's queue, the goal's hop to the planner, the trajectory's trip to the robot)."""
+    reply, plan = r.get("reply") or {}, r.get("plan") or {}
+    sent, recv = r.get("sent_wall_ns"), reply.get("stamp_ns")
+    out: dict[str, float | None] = dict.fromkeys(STAGES)
+    if sent is None or recv is None:
+        return out
+    out["console_to_grounding"] = round(1e-6 * (recv - sent), 1)
+    out["grounding"] = reply.get("elapsed_ms")
+    if r.get("traj") is not None and plan.get("total_ms") is not None and out["grounding"] is not None:
+        out["planner"] = round(plan["total_ms"], 1)
+        whole = 1e3 * (r["traj"] - r["sent"])
+        out["rest"] = round(whole - out["console_to_grounding"] - out["grounding"] - out["planner"], 1)
+    return out
+
+
 def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,), secure: bool = False,
             commands: tuple[str, ...] = COMMANDS, progress=None, meter_s: float = 10.0) -> dict[str, Any]:
     """Run the deployment, `n` command + stop rounds, one outage per entry of `outages` (s), then count every
@@ -49,7 +71,9 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             r = d.command(commands[i % len(commands)])
             row = {"text": r["text"], "status": (r["reply"] or {}).get("status"),
                    "traj_ms": None if r.get("traj") is None else _ms(r["traj"] - r["sent"]),
-                   "plan": {k: (r.get("plan") or {}).get(k) for k in ("status", "plan_ms", "smooth_ms", "total_ms")}}
+                   "plan": {k: (r.get("plan") or {}).get(k) for k in ("status", "plan_ms", "smooth_ms", "total_ms",
+                                                                       "waited_ms", "publish_ms")},
+                   "stages_ms": stages(r)}
             if r.get("moving") is not None:
                 t_stop, t_zero = d.stop()
                 row["stop_ms"] = None if t_zero is None else _ms(t_zero - t_stop)
@@ -88,6 +112,8 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             "command_to_trajectory_ms": {"n": len(traj), "p50": q(traj, 50), "p95": q(traj, 95),
                                          "max": max(traj) if traj else None},
             "planner_total_ms": {"p50": q(plan, 50), "p95": q(plan, 95)},
+            "stages_ms": {k: {"p50": q(v, 50), "p95": q(v, 95)} for k in STAGES
+                          if (v := [r["stages_ms"][k] for r in rounds if r["stages_ms"].get(k) is not None])},
             "stop_to_zero_twist_ms": {"n": len(stops), "p50": q(stops, 50), "p99": q(stops, 99),
                                       "max": max(stops) if stops else None},
             "outages": outs, "cmd_timeout_s": cmd_timeout, "targets": targets, "rounds": rounds,

@@ -85,15 +85,18 @@ def console(cfg, bus) -> None:
     client = ConsoleClient(bus, cfg)
     client.on("plan_result", lambda _k, v: emit("plan", status=v.get("status"), message=v.get("message"),
                                                 plan_ms=v.get("plan_ms"), smooth_ms=v.get("smooth_ms"),
-                                                total_ms=v.get("total_ms")))
+                                                total_ms=v.get("total_ms"), waited_ms=v.get("waited_ms"),
+                                                publish_ms=v.get("publish_ms"),
+                                                goal_stamp_ns=v.get("goal_stamp_ns")))
     emit("ready")
     for line in sys.stdin:
         cmd, _, text = line.strip().partition(" ")
         if cmd in ("cmd", "cmd!"):  # cmd!: sent even when the link looks down (the node's age check decides)
-            emit("sent", text=text)
+            emit("sent", text=text, wall_ns=time.time_ns())
             reply = client.send_command(text, timeout_s=30.0, check_link=cmd == "cmd")
             emit("reply", status=reply.get("status"), will_move=reply.get("will_move"), kind=reply.get("kind"),
-                 message=reply.get("message") or reply.get("error"))
+                 message=reply.get("message") or reply.get("error"), stamp_ns=reply.get("stamp_ns"),
+                 elapsed_ms=reply.get("elapsed_ms"), timings_ms=reply.get("timings_ms"), wall_ns=time.time_ns())
         elif cmd == "link":  # is the grounding node answering the console's pings (console/link.py)
             age = client.link.last_answer_age_s()
             emit("link", answer_age_s=age, fresh=age is not None and age <= cfg.console.link_fresh_s,

@@ -54,6 +54,10 @@ def deploy(
     console.print(f"command -> first trajectory on the robot ({t['n']}): p50 {t['p50']} ms, p95 {t['p95']} ms, "
                   f"max {t['max']} ms (warm-up {res['warmup']['traj_ms']} ms; planner plan+smooth+publish p50 "
                   f"{res['planner_total_ms']['p50']} ms)", highlight=False, markup=False)
+    if res.get("stages_ms"):
+        console.print("  of which (p50 / p95 ms): " + ", ".join(f"{k.replace('_', ' ')} {v['p50']} / {v['p95']}"
+                                                              for k, v in res["stages_ms"].items()),
+                      highlight=False, markup=False)
     console.print(f"STOP -> zero Twist on the robot ({s['n']}): p50 {s['p50']} ms, p99 {s['p99']} ms, max {s['max']} ms",
                   highlight=False, markup=False)
     for o in res["outages"]:

@@ -297,12 +297,12 @@ class PlannerNode(Node):
         except TrajectoryError as exc:
             return self._fail("failed", f"the planned path cannot be time-parameterised: {exc}", {**out, "plan": plan})
         t2 = time.perf_counter()
-        if out["command_id"] is None:
-            out["command_id"] = self.command_id(stamp)
         with self._lock:
             stale = epoch != self._epoch
         if stale:  # a stop came while planning: nothing goes out
             self.dropped_by_stop += 1
+            if out["command_id"] is None:
+                out["command_id"] = self.command_id(stamp)
             self._publish(plan_result_doc("cancelled", "a stop or cancel arrived while planning; nothing sent",
                                           plan=plan, plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), **out))
             return
@@ -311,10 +311,13 @@ class PlannerNode(Node):
         path_msg, traj_msg = trajectory_msgs_of(traj, self.cfg.trajectory.sample_hz, pose.stamp_ns, self.frame)
         with self._lock:
             self.active = ActiveGoal(goals, stamp, plan.goal_index, tuple(map(float, plan.goal_xyyaw)), pose.stamp_ns)
-        self.traj_pub.publish(traj_msg)  # first: the control node starts on it
+        self.traj_pub.publish(traj_msg)  # first: the control node starts on it (the result's naming can wait)
+        total = 1e-6 * (time.time_ns() - recv_ns)  # candidates received -> trajectory published
+        t3 = time.perf_counter()
         self.path_pub.publish(path_msg)
         self.replanned += replan is not None
-        total = 1e-6 * (time.time_ns() - recv_ns)  # candidates received -> trajectory published
+        if out["command_id"] is None:
+            out["command_id"] = self.command_id(stamp)
         self.planned += 1
         self.plan_ms.append(1e3 * (t1 - t0))
         self.smooth_ms.append(1e3 * (t2 - t1))
@@ -322,8 +325,10 @@ class PlannerNode(Node):
         msg = (f"{plan.status}: {plan.length_m:.2f} m to goal {plan.goal_index} ({g[0]:.2f}, {g[1]:.2f}) in "
                f"{traj.duration:.1f} s") if replan is None else f"replanned ({replan}): {plan.length_m:.2f} m to " \
             f"({g[0]:.2f}, {g[1]:.2f}) in {traj.duration:.1f} s"
-        self._publish(plan_result_doc(plan.status, msg, plan=plan, trajectory=traj, trajectory_stamp_ns=pose.stamp_ns,
-                                      plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), total_ms=total, **out))
+        doc = plan_result_doc(plan.status, msg, plan=plan, trajectory=traj, trajectory_stamp_ns=pose.stamp_ns,
+                              plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), total_ms=total, **out)
+        doc["publish_ms"] = round(1e3 * (t3 - t2), 3)  # messages built and the trajectory put on the bus
+        self._publish(doc)
 
     def pose_age_s(self, pose, now_ns: int | None = None) -> float | None:
         """Seconds since `pose` (planner_node.pose_time), None when not judged ('auto' with a replay's stamps)."""
