@@ -182,3 +182,17 @@ def test_encodings_a_codec_does_not_take_are_refused():
         compress_image(_image(np.ones((4, 4), np.float32), "32FC1"))
     with pytest.raises(CodecError, match="not 'rgb8'"):
         compress_depth(_image(_smooth_rgb(4, 4), "rgb8"))
+
+
+def test_444_jpeg_keeps_colour_at_full_resolution_under_the_same_format_string():
+    from mapg_robot.transport.codecs import compress_image, decompress_image
+
+    tiles = np.zeros((32, 32, 3), np.uint8)  # 2-pixel red / green stripes: what 4:2:0 chroma averages away
+    tiles[:, 0::4, 0] = tiles[:, 1::4, 0] = 220
+    tiles[:, 2::4, 1] = tiles[:, 3::4, 1] = 220
+    errs = {}
+    for chroma in ("420", "444"):
+        c = compress_image(_image(tiles, "rgb8"), "jpeg", 90, jpeg_chroma=chroma)
+        assert c.format == "rgb8; jpeg compressed bgr8"
+        errs[chroma] = np.abs(_pixels(decompress_image(c)).astype(int) - tiles).mean()
+    assert errs["444"] < errs["420"] / 2, errs

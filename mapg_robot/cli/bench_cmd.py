@@ -20,6 +20,7 @@ app.command("fuzz")(bench_fuzz_cmd.fuzz)
 app.command("deploy")(__import__("mapg_robot.cli.bench_deploy_cmd", fromlist=["deploy"]).deploy)
 app.command("stop")(bench_safety_cmd.stop)
 app.command("collision")(bench_safety_cmd.collision)
+app.command("bandwidth")(__import__("mapg_robot.cli.bench_bandwidth_cmd", fromlist=["bandwidth"]).bandwidth)
 app.command("console")(__import__("mapg_robot.cli.bench_console_cmd", fromlist=["console_latency"]).console_latency)
 
 @app.command("bus")

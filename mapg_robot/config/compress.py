@@ -34,8 +34,11 @@ class CompressConfig(BaseModel):
         default_factory=lambda: ["/zed/zed_node/depth/depth_registered"],
         description="Raw depth sensor_msgs/Image topics (16UC1, mono16, 32FC1) sent as <topic>/compressedDepth")
     colour_format: Literal["jpeg", "png"] = Field("jpeg", description="image_transport compressed `format`")
-    jpeg_quality: int = Field(80, ge=1, le=100, description="JPEG quality (image_transport's default is 95; 80 "
-                              "halves the bytes of a 640x360 frame at no loss the mapping sees)")
+    jpeg_quality: int = Field(90, ge=1, le=100, description="JPEG quality (image_transport's default 95)")
+    jpeg_chroma: Literal["444", "420"] = Field(
+        "444", description="JPEG chroma sampling: 444 keeps colour at full resolution (+20 % bytes); image_transport's "
+        "420 halves it, and the colours of small objects suffer (bench bandwidth: objects' colour agreement with "
+        "the ground truth 0.72 at 420 q80, 0.92 at 444 q90, 0.98 raw)")
     colour_png_level: int = Field(3, ge=0, le=9, description="PNG level of colour with colour_format png "
                                   "(image_transport's default 3)")
     depth_format: Literal["compressedDepth", "png"] = Field(

@@ -82,7 +82,8 @@ def robot_streams(cfg) -> list[Stream]:
     out: list[Stream] = []
     for t in c.colour_topics:
         out.append(Stream(t, f"{t}/compressed", IMAGE, COMPRESSED_IMAGE,
-                          lambda m: codecs.compress_image(m, c.colour_format, c.jpeg_quality, c.colour_png_level),
+                          lambda m: codecs.compress_image(m, c.colour_format, c.jpeg_quality, c.colour_png_level,
+                                                           c.jpeg_chroma),
                           c.decimate.get(t, 1)))
     for t in c.depth_topics:
         if c.depth_format == "compressedDepth":

@@ -111,11 +111,15 @@ def _imdecode(data: Any, what: str) -> np.ndarray:
 # ---------------------------------------------------------------- compressed (JPEG / PNG)
 
 
-def compress_image(msg: Any, fmt: str = "jpeg", jpeg_quality: int = 80, png_level: int = 3) -> Any:
+def compress_image(msg: Any, fmt: str = "jpeg", jpeg_quality: int = 80, png_level: int = 3,
+                   jpeg_chroma: str = "420") -> Any:
     """CompressedImage of a rgb8 / bgr8 / mono8 (JPEG or PNG) or 16UC1 / mono16 (PNG) Image, as
-    compressed_image_transport writes it (`fmt` "jpeg" | "png")."""
+    compressed_image_transport writes it (`fmt` "jpeg" | "png"). `jpeg_chroma` "420" (libjpeg's and
+    image_transport's chroma subsampling) or "444" (full-resolution colour: any JPEG decoder reads it)."""
     if fmt not in ("jpeg", "png"):
         raise CodecError(f"unknown compressed format '{fmt}' (use jpeg or png)")
+    if jpeg_chroma not in ("420", "444"):
+        raise CodecError(f"unknown JPEG chroma sampling '{jpeg_chroma}' (use 420 or 444)")
     enc = msg.encoding
     if enc not in _COLOUR and not (fmt == "png" and enc in _SIXTEEN):
         allowed = "rgb8, bgr8, mono8" + (", 16UC1, mono16" if fmt == "png" else "")
@@ -126,7 +130,11 @@ def compress_image(msg: Any, fmt: str = "jpeg", jpeg_quality: int = 80, png_leve
         img = np.ascontiguousarray(img[:, :, ::-1])  # OpenCV writes B, G, R
     target = "bgr8" if colour else ""
     if fmt == "jpeg":
-        data = _imencode(".jpg", img, [_cv2().IMWRITE_JPEG_QUALITY, int(jpeg_quality)], f"{enc} image")
+        cv2 = _cv2()
+        params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
+        if jpeg_chroma == "444" and colour:
+            params += [cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_444]
+        data = _imencode(".jpg", img, params, f"{enc} image")
     else:
         data = _imencode(".png", img, [_cv2().IMWRITE_PNG_COMPRESSION, int(png_level)], f"{enc} image")
     return _compressed(msg.header, f"{enc}; {fmt} compressed {target}", data)

@@ -1,0 +1,339 @@
+"""Bandwidth budget of the robot -> edge link (issue 17 item 2): bytes/s per topic raw vs compressed, and the
+mapping quality with compressed inputs.
+
+    report = run_bench(Path("logs/default.mcap"), modes=default_modes(), rate=2.0)
+
+The link (`link_run`), per mode, all real Zenoh sessions on loopback:
+
+    replay (client) --+                                                  +-- meter (client): the edge's subscriptions
+    compress (client) +-- robot router ==TCP relay (counts bytes)== edge router --+-- republish (client)
+
+The log is replayed with `mapg replay`'s function into the robot's router; the edge router connects to it
+through a TCP relay that counts every byte each way (Zenoh framing included): the link. On the edge a meter
+subscribes to what the edge's mapping node reads (`nodes.mapping_node.input_topics`): in `raw` mode the raw
+camera topics, compressed the image_transport topics the republisher reads, whose raw output stays on the
+edge router (counted apart, not on the link). Per topic: messages and payload bytes (CDR) per second of log
+time; the link total from the relay.
+
+Mapping quality (`map_quality`): the log mapped offline (`mapg map`'s Mapper, configs/mapping_scan2d.yaml
+preset as `mapg bench mapping`) with the camera topics as the edge gets them: each frame through the same
+codec and decimation the nodes apply (compressed, then decompressed), the rest unchanged. Keyframe ATE,
+objects mapped / matched (precision, recall), colour agreement of the matched objects with the ground truth
+(the RGB image gives objects their colour) and the depth camera's obstacle cells.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mapg_robot.errors import MapgError
+
+Progress = Callable[[str], None]
+
+
+def default_modes(decimate: dict[str, int] | None = None) -> dict[str, dict | None]:
+    """name -> compress config overrides (None = raw): raw, compressed, and compressed + decimated if given."""
+    modes: dict[str, dict | None] = {"raw": None, "compressed": {}}
+    if decimate:
+        modes["compressed+decimated"] = {"decimate": dict(decimate)}
+    return modes
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class ByteRelay:
+    """A TCP relay 127.0.0.1:`port` -> 127.0.0.1:`target` counting the bytes of each direction."""
+
+    def __init__(self, target: int):
+        self.target = target
+        self.up = self.down = 0  # up: client -> target (edge -> robot); down: target -> client
+        self._lock = threading.Lock()
+        self._srv = socket.create_server(("127.0.0.1", 0))
+        self.port = self._srv.getsockname()[1]
+        self._socks: list[socket.socket] = []
+        self._closed = False
+        threading.Thread(target=self._accept, name="relay-accept", daemon=True).start()
+
+    def _accept(self) -> None:
+        while not self._closed:
+            try:
+                a, _ = self._srv.accept()
+                b = socket.create_connection(("127.0.0.1", self.target))
+            except OSError:
+                return
+            self._socks += [a, b]
+            threading.Thread(target=self._pump, args=(a, b, "up"), daemon=True).start()
+            threading.Thread(target=self._pump, args=(b, a, "down"), daemon=True).start()
+
+    def _pump(self, src: socket.socket, dst: socket.socket, way: str) -> None:
+        try:
+            while chunk := src.recv(1 << 16):
+                with self._lock:
+                    setattr(self, way, getattr(self, way) + len(chunk))
+                dst.sendall(chunk)
+        except OSError:
+            pass
+        for s in (src, dst):
+            try:
+                s.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+
+    def counts(self) -> tuple[int, int]:
+        with self._lock:
+            return self.up, self.down
+
+    def close(self) -> None:
+        self._closed = True
+        for s in [self._srv, *self._socks]:
+            try:
+                s.close()
+            except OSError:
+                pass
+
+
+def _with_compress(cfg, overrides: dict | None):
+    """`cfg` with the compress section updated by `overrides` (validated as the config file would be)."""
+    from mapg_robot.config.app import AppConfig
+
+    data = cfg.model_dump()
+    data["compress"] = {**data["compress"], **(overrides or {})}
+    return AppConfig.model_validate(data)
+
+
+def edge_config(cfg):
+    """What the edge's mapping node runs with: the camera read from the republisher's names."""
+    c, cam = cfg.compress, cfg.robot.camera
+    if cam is None or not c.edge_prefix:
+        return cfg
+    camera = cam.model_copy(update={"rgb_topic": c.edge_prefix + cam.rgb_topic if cam.rgb_topic in c.colour_topics
+                                    else cam.rgb_topic,
+                                    "depth_topic": c.edge_prefix + cam.depth_topic if cam.depth_topic in c.depth_topics
+                                    else cam.depth_topic})
+    return cfg.model_copy(update={"robot": cfg.robot.model_copy(update={"camera": camera})})
+
+
+def link_run(log: Path, cfg, compressed: bool, rate: float = 2.0, duration_s: float | None = None,
+             settle_s: float = 30.0, progress: Progress | None = None, name: str | None = None) -> dict[str, Any]:
+    """Replay `log` across the relayed router pair (module docstring); per-topic and link bytes per log second."""
+    from mapg_robot.bus.router import Router
+    from mapg_robot.bus.session import Bus
+    from mapg_robot.calibration import load_calibration
+    from mapg_robot.config.bus import BusConfig
+    from mapg_robot.logio.replay import replay
+    from mapg_robot.mapping.pipeline import Mapper
+    from mapg_robot.nodes.compress_node import CompressNode, RepublishNode, edge_streams
+    from mapg_robot.nodes.mapping_node import input_topics
+
+    ecfg = edge_config(cfg) if compressed else cfg
+    wanted = input_topics(ecfg, Mapper(ecfg, load_calibration(ecfg.robot.id)))
+    streams = edge_streams(cfg) if compressed else []
+    local = {s.target for s in streams}  # the republisher's raw output: on the edge router only
+    link_topics = {t: m for t, m in wanted.items() if t not in local}
+    link_topics.update({s.source: s.in_type for s in streams})
+    dom = cfg.bus.domain_id
+    base = dict(multicast_scouting=False, domain_id=dom)
+    robot_port, edge_port = _free_port(), _free_port()
+    closers: list[Callable[[], None]] = []
+    counts: dict[str, list[int]] = {t: [0, 0] for t in [*link_topics, *local]}
+    lock = threading.Lock()
+
+    def client(name: str, port: int) -> BusConfig:
+        return BusConfig(mode="client", connect=[f"tcp/127.0.0.1:{port}"], node_name=name, **base)
+
+    def count(topic: str, cdr: bytes) -> None:
+        with lock:
+            c = counts[topic]
+            c[0] += 1
+            c[1] += len(cdr)
+
+    try:
+        robot_router = Router(BusConfig(listen=[f"tcp/127.0.0.1:{robot_port}"], **base))
+        closers.append(robot_router.close)
+        relay = ByteRelay(robot_port)
+        closers.append(relay.close)
+        edge_router = _edge_router(BusConfig(listen=[f"tcp/127.0.0.1:{edge_port}"],
+                                             connect=[f"tcp/127.0.0.1:{relay.port}"], **base))
+        closers.append(edge_router.close)
+        nodes = []
+        if compressed:
+            rcfg = cfg.model_copy(update={"bus": client("compress", robot_port)})
+            nodes = [CompressNode(rcfg), RepublishNode(cfg.model_copy(update={"bus": client("republish", edge_port)}))]
+            for n in nodes:
+                closers.append(n.close)
+                n.start()
+        meter = Bus(client("meter", edge_port))
+        closers.append(meter.close)
+        for topic, msgtype in link_topics.items():
+            if msgtype is None:
+                meter.subscribe_any(f"{topic.strip('/')}/*/*", lambda k, info, t=topic: count(t, info.cdr))
+            else:
+                meter.subscribe_cdr(topic, msgtype, lambda cdr, info, t=topic: count(t, cdr))
+        for s in streams:
+            if s.out_type is not None:
+                meter.subscribe_cdr(s.target, s.out_type, lambda cdr, info, t=s.target: count(t, cdr))
+        player = Bus(client("replay", robot_port))
+        closers.append(player.close)
+        _wait_for_routes(player, nodes, link_topics, local)
+        if progress:
+            progress(f"{name or ('compressed' if compressed else 'raw')}: replaying {log.name} at {rate:g}x")
+        t_end = None if duration_s is None else time.monotonic() + duration_s / rate
+        up0, down0 = relay.counts()
+        stats = replay(log, player, rate=rate, clock_hz=None,
+                       should_stop=(lambda: False) if t_end is None else (lambda: time.monotonic() >= t_end))
+        expect = {t: n for t, n in stats.per_topic.items() if t in link_topics}
+        settled = _settle(lambda: _done(counts, lock, expect, nodes), settle_s)
+        up, down = relay.counts()
+    finally:
+        for close in reversed(closers):
+            try:
+                close()
+            except Exception:  # noqa: BLE001 - tearing down a bench: the numbers are taken
+                pass
+    span = stats.log_span_s or 1e-9
+    topics = {t: {"messages": counts[t][0], "bytes": counts[t][1], "bytes_per_s": counts[t][1] / span,
+                  "hz": counts[t][0] / span, "on_link": t in link_topics,
+                  "sent": stats.per_topic.get(t)} for t in counts}
+    node_values = {n.name: n.status().values for n in nodes}
+    return {"mode": name or ("compressed" if compressed else "raw"), "log": str(log), "rate": rate, "log_span_s": span,
+            "wall_s": stats.wall_s, "settled": settled, "topics": topics,
+            "link_down_bytes_per_s": (down - down0) / span, "link_up_bytes_per_s": (up - up0) / span,
+            "payload_bytes_per_s": sum(v["bytes_per_s"] for v in topics.values() if v["on_link"]),
+            "nodes": node_values}
+
+
+def _edge_router(bus):
+    """The edge's router session, without Zenoh's shared memory: on one machine two routers would hand large
+    payloads over in shared memory and send only descriptors through the relay; hosts across a link cannot."""
+    import zenoh
+
+    from mapg_robot.bus.router import router_config
+    from mapg_robot.bus.zconfig import zenoh_config
+
+    zc = zenoh_config(router_config(bus))
+    zc.insert_json5("transport/shared_memory/enabled", "false")
+    return zenoh.open(zc)
+
+
+def _wait_for_routes(player, nodes, link_topics: dict, local: set, timeout_s: float = 20.0) -> None:
+    """Until the subscriptions the run depends on are known where the data starts (else frames are lost)."""
+    produced = {s.target for n in nodes for s in n.streams}
+    needs = {t: m for t, m in link_topics.items() if m is not None and t not in produced}
+    needs.update({s.source: s.in_type for n in nodes for s in n.streams if s.in_type and s.source not in produced})
+    for t, m in needs.items():
+        if not player.publisher(t, m).wait_for_subscribers(timeout_s):
+            raise MapgError(f"the subscription to {t} did not reach the robot's router within {timeout_s:g} s")
+    for n in nodes:
+        for s in n.streams:
+            if s.publisher is not None and not s.publisher.wait_for_subscribers(timeout_s):
+                raise MapgError(f"nobody subscribed to {s.target} within {timeout_s:g} s")
+
+
+def _done(counts, lock, expect: dict[str, int], nodes) -> bool:
+    with lock:
+        raw_in = all(counts[t][0] >= n for t, n in expect.items())
+    link_in = all(len(n.queue) == 0 for n in nodes) and all(
+        counts.get(s.target, [0])[0] >= s.sent for n in nodes for s in n.streams if s.target in counts)
+    return raw_in and link_in
+
+
+def _settle(pred: Callable[[], bool], timeout_s: float) -> bool:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return pred()
+
+
+def map_quality(log: Path, cfg, compressed: bool, presets_dir: Path = Path("configs")) -> dict[str, Any]:
+    """Map `log` offline with the camera as the edge gets it (module docstring); ATE, objects, colours."""
+    import json
+
+    from mapg_robot.bench.mapping import load_preset, sidecar
+    from mapg_robot.calibration import load_calibration
+    from mapg_robot.eval.objects import aligned_object_quality
+    from mapg_robot.eval.trajectory import load_tum, trajectory_errors
+    from mapg_robot.logio.reader import read_messages
+    from mapg_robot.mapping.pipeline import Mapper
+    from mapg_robot.msgs.typestore import deserialize
+    from mapg_robot.nodes.compress_node import edge_streams, robot_streams
+    from mapg_robot.scenegraph.groundtruth import from_groundtruth
+
+    gt_path = sidecar(Path(log))
+    if not gt_path.is_file():
+        raise MapgError(f"{log} has no ground-truth sidecar {gt_path}: the mapping quality needs a simulated log")
+    mcfg = load_preset("scan2d", True, presets_dir)
+    mapper = Mapper(mcfg, load_calibration(mcfg.robot.id))
+    pairs = list(zip(robot_streams(cfg), edge_streams(cfg))) if compressed else []  # the same order, stream by stream
+    there, back = {r.source: r for r, _ in pairs}, {r.source: e for r, e in pairs}
+    seen: dict[str, int] = {}
+    codec_ms: dict[str, list[float]] = {}
+    t0 = time.perf_counter()
+    for m in read_messages(log):
+        if mapper.ignores(m.topic):
+            continue
+        msg = deserialize(m.cdr, m.msgtype)
+        s = there.get(m.topic)
+        if s is not None:
+            n = seen[m.topic] = seen.get(m.topic, -1) + 1
+            if n % s.every:
+                continue
+            if s.convert is not None:
+                c0 = time.perf_counter()
+                msg = back[m.topic].convert(s.convert(msg))
+                codec_ms.setdefault(m.topic, []).append((time.perf_counter() - c0) * 1e3)
+        mapper.feed(m.topic, msg, m.log_time_ns)
+    graph = mapper.finish()
+    wall = time.perf_counter() - t0
+    ref, truth = load_tum(gt_path), json.loads(gt_path.read_text())
+    est = mapper.keyframes_tum()
+    e = trajectory_errors(est, ref, max_dt_s=0.05)
+    gt_objects = from_groundtruth(truth, derive=False).objects
+    q = aligned_object_quality(graph.objects.values(), est, gt_objects.values(), ref)
+    colours = [(graph.objects[p.mapped_id].attributes.get("color"), gt_objects[p.gt_id].attributes.get("color"))
+               for p in q.matches]
+    rated = [(a, b) for a, b in colours if b]
+    g_all, g_lidar = mapper.occupancy.grid(True), mapper.occupancy.grid(False)
+    return {"mode": "compressed" if compressed else "raw", "ate_rmse_m": e.ate_rmse_m, "keyframes": len(mapper.keyframes),
+            "objects": len(graph.objects), "objects_matched": q.n_matched, "precision": q.precision,
+            "recall": q.recall, "colour_agreement": (sum(a == b for a, b in rated) / len(rated)) if rated else None,
+            "colour_rated": len(rated), "depth_obstacle_cells": int(np.sum((g_all == 100) & (g_lidar != 100))),
+            "frames": seen, "codec_ms_p50": {t: float(np.median(v)) for t, v in codec_ms.items()}, "wall_s": wall}
+
+
+def run_bench(log: Path, cfg=None, modes: dict[str, dict | None] | None = None, rate: float = 2.0,
+              duration_s: float | None = None, quality: bool = True,
+              progress: Progress | None = None) -> dict[str, Any]:
+    """Every mode's link run and (with `quality`) mapping quality; `cfg` defaults to the default config."""
+    import os
+
+    from mapg_robot.config.app import load_config
+
+    if not Path(log).is_file():
+        raise MapgError(f"log {log} does not exist")
+    base = cfg if cfg is not None else load_config(None)
+    out: dict[str, Any] = {"log": str(log), "rate": rate, "modes": {}, "load_average": list(os.getloadavg()),
+                           "cpus": os.cpu_count()}
+    for name, overrides in (modes or default_modes()).items():
+        mcfg = _with_compress(base, overrides)
+        compressed = overrides is not None
+        run = link_run(Path(log), mcfg, compressed, rate, duration_s, progress=progress, name=name)
+        if quality:
+            if progress:
+                progress(f"{name}: mapping {Path(log).name} offline with the edge's inputs")
+            run["quality"] = map_quality(Path(log), mcfg, compressed)
+        run["compress"] = mcfg.compress.model_dump() if compressed else None
+        out["modes"][name] = run
+    return out
