@@ -175,3 +175,32 @@ def test_decimating_scans_or_odometry_is_refused_by_the_config():
             load_config(None, environ={"MAPG_COMPRESS__DECIMATE": f'{{"{topic}": 2}}'})
     with pytest.raises(ConfigError, match="edge_prefix"):
         load_config(None, environ={"MAPG_COMPRESS__EDGE_PREFIX": "edge"})
+
+
+def test_colour_and_depth_of_one_capture_are_kept_or_left_out_together():
+    """Decimation decides per header stamp, shared by the camera streams with the same N: the mapper pairs
+    colour and depth by stamp, and a compressor that starts between the two topics must not offset them."""
+    from mapg_robot.config.app import AppConfig
+    from mapg_robot.msgs.sensors import image_msg
+    from mapg_robot.msgs.typestore import serialize
+    from mapg_robot.nodes.compress_node import cdr_header_stamp_ns, robot_streams
+
+    cfg = AppConfig.model_validate({"compress": {"colour_topics": ["/cam/rgb"], "depth_topics": ["/cam/depth"],
+                                                 "decimate": {"/cam/rgb": 3, "/cam/depth": 3}}})
+    rgb, depth = robot_streams(cfg)
+    assert rgb.decimator is depth.decimator
+
+    def cdr(i, enc):
+        arr = np.zeros((2, 2, 3), np.uint8) if enc == "rgb8" else np.zeros((2, 2), np.uint16)
+        return serialize(image_msg(arr, T0_NS + i * 66_666_667, FRAME, enc), "sensor_msgs/msg/Image")
+
+    assert cdr_header_stamp_ns(cdr(5, "rgb8")) == T0_NS + 5 * 66_666_667
+    kept = {"rgb": [], "depth": []}
+    order = [("depth", 1)] + [(k, i) for i in range(2, 12) for k in (("rgb", "depth") if i % 2 else ("depth", "rgb"))]
+    counts = {"rgb": 0, "depth": 0}
+    for kind, i in order:  # depth's frame 1 first, colour from frame 2 on, in alternating order
+        s, enc = (rgb, "rgb8") if kind == "rgb" else (depth, "16UC1")
+        if s.keeps(counts[kind], cdr(i, enc)):
+            kept[kind].append(i)
+        counts[kind] += 1
+    assert kept["depth"] == [1, 4, 7, 10] and kept["rgb"] == [4, 7, 10]

@@ -2,6 +2,13 @@
 # robot's router over Wi-Fi (--robot HOST or MAPG_ROBOT=HOST -> tcp/HOST:7447):
 #   mapg run -c configs/deploy/edge.yaml --robot 192.168.1.10 --nodes mapping,grounding,planner
 # The control node never runs here: it stays on the robot (configs/deploy/robot.yaml).
+# The camera arrives compressed (`mapg node compress` on the robot); `mapg node republish` turns it back into
+# raw Images on /edge/<topic>, which the mapping node reads (robot.camera below). Run the edge's processes as
+# clients of a router of their own on this host, so those raw Images stay here (clients of the robot's router
+# would send them over the link and back):
+#   mapg bus router -c configs/deploy/edge.yaml --listen tcp/127.0.0.1:7448 --connect tcp/192.168.1.10:7447
+#   MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg node republish -c configs/deploy/edge.yaml
+#   MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg run -c configs/deploy/edge.yaml --nodes mapping,grounding,planner
 # Secure site: add the bus.security section of configs/secure_site.yaml with node.pem / node.key.
 bus:
   mode: client
@@ -18,3 +25,17 @@ planner_node:
   pose_time: header
   max_pose_age_s: 0.5
   pose_wait_s: 1.0
+robot:
+  camera:                  # the republished raw camera (compress.edge_prefix + the robot's topics)
+    rgb_topic: /edge/zed/zed_node/rgb/image_rect_color
+    depth_topic: /edge/zed/zed_node/depth/depth_registered
+compress:                  # as on the robot (configs/deploy/robot.yaml): what crosses and how it is coded
+  colour_topics: [/zed/zed_node/rgb/image_rect_color]
+  depth_topics: [/zed/zed_node/depth/depth_registered]
+  jpeg_quality: 90
+  jpeg_chroma: "444"
+  depth_format: compressedDepth
+  decimate:
+    /zed/zed_node/rgb/image_rect_color: 3
+    /zed/zed_node/depth/depth_registered: 3
+  edge_prefix: /edge

@@ -4,6 +4,7 @@
 #   mapg bus router -c configs/deploy/robot.yaml --listen tcp/0.0.0.0:7447   # the rmw_zenohd role
 #   mapg sim --live -c configs/deploy/robot.yaml                             # or the robot's own drivers
 #   mapg node control -c configs/deploy/robot.yaml                           # follower + collision monitor
+#   mapg node compress -c configs/deploy/robot.yaml                          # camera -> image_transport compressed
 # Secure site: add the bus.security section of configs/secure_site.yaml (router: robot.pem, listen tls/;
 # control node: control.pem; connect tls/127.0.0.1:7447). The robot section is the default (the AI Worker).
 bus:
@@ -25,3 +26,18 @@ control_node:
   # poses queued during an outage that arrive seconds late read as stale by their stamps ('auto' would
   # time such a burst by its receipt instead).
   pose_time: header
+compress:
+  # The bandwidth budget of the Wi-Fi link (README "Deployment", `mapg bench bandwidth`): `mapg node compress`
+  # sends the head camera as image_transport does (<topic>/compressed: JPEG; <topic>/compressedDepth: PNG with
+  # compressed_depth_image_transport's header). Scans, odometry and TF cross untouched at full rate. The edge's
+  # `mapg node republish` reads the same section (configs/deploy/edge.yaml): keep the two equal.
+  colour_topics: [/zed/zed_node/rgb/image_rect_color]
+  depth_topics: [/zed/zed_node/depth/depth_registered]
+  jpeg_quality: 90
+  jpeg_chroma: "444"
+  depth_format: compressedDepth
+  # The ZED at 640x360, 15 Hz is ~83 Mbit/s of RGB and ~111 Mbit/s of 32FC1 depth raw; compressed depth
+  # alone would still fill most of a 20 Mbit/s link, so it crosses at 1 in 3 (5 Hz); colour 1 in 3 too.
+  decimate:
+    /zed/zed_node/rgb/image_rect_color: 3
+    /zed/zed_node/depth/depth_registered: 3

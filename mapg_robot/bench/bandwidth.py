@@ -279,6 +279,7 @@ def map_quality(log: Path, cfg, compressed: bool, presets_dir: Path = Path("conf
     pairs = list(zip(robot_streams(cfg), edge_streams(cfg))) if compressed else []  # the same order, stream by stream
     there, back = {r.source: r for r, _ in pairs}, {r.source: e for r, e in pairs}
     seen: dict[str, int] = {}
+    kept: dict[str, int] = {}
     codec_ms: dict[str, list[float]] = {}
     t0 = time.perf_counter()
     for m in read_messages(log):
@@ -288,8 +289,9 @@ def map_quality(log: Path, cfg, compressed: bool, presets_dir: Path = Path("conf
         s = there.get(m.topic)
         if s is not None:
             n = seen[m.topic] = seen.get(m.topic, -1) + 1
-            if n % s.every:
+            if not s.keeps(n, m.cdr):  # the node's decimation: the same stamps for colour and depth
                 continue
+            kept[m.topic] = kept.get(m.topic, 0) + 1
             if s.convert is not None:
                 c0 = time.perf_counter()
                 msg = back[m.topic].convert(s.convert(msg))
@@ -310,7 +312,7 @@ def map_quality(log: Path, cfg, compressed: bool, presets_dir: Path = Path("conf
             "objects": len(graph.objects), "objects_matched": q.n_matched, "precision": q.precision,
             "recall": q.recall, "colour_agreement": (sum(a == b for a, b in rated) / len(rated)) if rated else None,
             "colour_rated": len(rated), "depth_obstacle_cells": int(np.sum((g_all == 100) & (g_lidar != 100))),
-            "frames": seen, "codec_ms_p50": {t: float(np.median(v)) for t, v in codec_ms.items()}, "wall_s": wall}
+            "frames": kept, "codec_ms_p50": {t: float(np.median(v)) for t, v in codec_ms.items()}, "wall_s": wall}
 
 
 def run_bench(log: Path, cfg=None, modes: dict[str, dict | None] | None = None, rate: float = 2.0,

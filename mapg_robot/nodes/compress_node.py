@@ -20,8 +20,10 @@ status (`errors`); the node keeps running. The oldest frames are dropped when th
 from __future__ import annotations
 
 import logging
+import struct
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -40,6 +42,36 @@ ERROR_HOLD_S = 10.0  # the status stays WARN this long after the newest bad samp
 RELAY_MATCH_WAIT_S = 1.0  # a relayed topic's publisher, declared on its first sample, waits for its routes
 
 
+def cdr_header_stamp_ns(cdr: bytes) -> int | None:
+    """The header stamp of a CDR message that starts with std_msgs/Header (sensor_msgs/Image does), or None."""
+    if len(cdr) < 12:
+        return None
+    sec, nsec = struct.unpack_from("<iI" if cdr[1] & 1 else ">iI", cdr, 4)  # encapsulation: CDR_LE = 0x0001
+    return sec * 1_000_000_000 + nsec
+
+
+class StampDecimator:
+    """Keeps one header stamp in `every`, deciding each stamp once for all the streams that share it: colour
+    and depth frames of one capture (the same stamp; the mapper pairs them by it) are kept or left out together,
+    whichever topic delivers first."""
+
+    def __init__(self, every: int, memory: int = 256):
+        self.every, self.memory = every, memory
+        self._n = 0
+        self._seen: OrderedDict[int, bool] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def keep(self, stamp_ns: int) -> bool:
+        with self._lock:
+            d = self._seen.get(stamp_ns)
+            if d is None:
+                d = self._seen[stamp_ns] = self._n % self.every == 0
+                self._n += 1
+                while len(self._seen) > self.memory:
+                    self._seen.popitem(last=False)
+            return d
+
+
 @dataclass
 class Stream:
     """One topic across the link: `source` (type `in_type`, None = read off the key) -> `target`."""
@@ -50,6 +82,7 @@ class Stream:
     out_type: str | None
     convert: Callable[[Any], Any] | None  # decoded message -> message to publish; None: relay the CDR as it is
     every: int = 1  # send one message in `every`
+    decimator: StampDecimator | None = None  # shared by header stamp (camera streams); None: by count
     received: int = 0
     skipped: int = 0  # left out by decimation
     sent: int = 0
@@ -59,6 +92,13 @@ class Stream:
     last_error: str = ""
     publisher: Any = None
     lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def keeps(self, n: int, cdr: bytes) -> bool:
+        """Whether the `n`-th sample (0-based), `cdr`, is sent: one stamp (or, without a header, one sample) in N."""
+        if self.every == 1:
+            return True
+        stamp = cdr_header_stamp_ns(cdr) if self.decimator is not None else None
+        return self.decimator.keep(stamp) if stamp is not None else n % self.every == 0
 
     def values(self) -> dict[str, Any]:
         ratio = self.bytes_in / self.bytes_out if self.bytes_out else None
@@ -93,6 +133,10 @@ def robot_streams(cfg) -> list[Stream]:
             conv = lambda m: codecs.compress_depth_png(m, c.depth_png_level)  # noqa: E731
             target = f"{t}/compressed"
         out.append(Stream(t, target, IMAGE, COMPRESSED_IMAGE, conv, c.decimate.get(t, 1)))
+    shared: dict[int, StampDecimator] = {}
+    for s in out:
+        if s.every > 1:
+            s.decimator = shared.setdefault(s.every, StampDecimator(s.every))
     cams = set(c.colour_topics) | set(c.depth_topics)
     out += [Stream(t, f"{t}{c.throttle_suffix}", None, None, None, n) for t, n in c.decimate.items() if t not in cams]
     return out
@@ -146,7 +190,7 @@ class LinkNode(Node):
             n = s.received
             s.received += 1
             s.bytes_in += len(info.cdr)
-            if n % s.every:
+            if not s.keeps(n, info.cdr):
                 s.skipped += 1
                 return
         self.queue.put((s, info.cdr, msgtype), len(info.cdr), s.source)
