@@ -50,7 +50,7 @@ class RobotLink:
         self._thread.start()
 
     def _run(self) -> None:
-        while not self._stop.is_set():
+        while not self._stop.is_set() and not getattr(self.bus, "closed", False):
             self.ping(max(self.fresh_s, self.period_s))
             self._stop.wait(self.period_s)
 
