@@ -27,12 +27,17 @@ def log_mixture(arrs: Sequence[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray
     Also returns e_o = exp(a_o − m) and the shift m, so responsibilities are e_o / Σ e."""
     if len(arrs) == 1:
         return arrs[0], None, None
-    m = np.maximum.reduce(arrs)
+    m = np.maximum(arrs[0], arrs[1])  # pairwise: maximum.reduce would first stack the grids
+    for a in arrs[2:]:
+        np.maximum(m, a, out=m)
     if not np.isfinite(m).all():
         m = np.where(np.isfinite(m), m, np.float32(0.0))
-    exps = [np.exp(a - m) for a in arrs]
-    acc = exps[0].copy()
-    for e in exps[1:]:
+    exps = []
+    for a in arrs:
+        e = np.subtract(a, m)
+        exps.append(np.exp(e, out=e))
+    acc = exps[0] + exps[1]
+    for e in exps[2:]:
         acc += e
     with np.errstate(divide="ignore"):
         np.log(acc, out=acc)

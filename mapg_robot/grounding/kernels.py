@@ -16,7 +16,6 @@ Here `vmf` returns κ (cos − 1) (the same up to a constant) and `metric` ℓ_m
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +23,8 @@ import numpy as np
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.gridops import distance_to_nearest
 from mapg_robot.grounding import frames as F
+from mapg_robot.grounding.box_geom import (beyond_along_ray, box_inside, box_surface_distance,  # noqa: F401  (re-exported)
+                                           local_xy, radial_distance)
 from mapg_robot.grounding.frames import AnchorGeom, FrameChoice, unit_direction  # noqa: F401  (re-exported)
 from mapg_robot.grounding.grid_logs import argmax_stack, broadcast_full, log_mixture, logsumexp_all  # noqa: F401
 from mapg_robot.grounding.raster import polygon_cells
@@ -31,36 +32,6 @@ from mapg_robot.scenegraph import geometry as geo
 
 NEG_INF = -np.inf
 _EPS = 1e-9
-
-
-# ---------------------------------------------------------------- geometry on broadcast arrays
-def local_xy(x: np.ndarray, y: np.ndarray, cx: float, cy: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
-    """Coordinates of map points in a frame at (cx, cy) turned by yaw."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    dx, dy = x - float(cx), y - float(cy)
-    return c * dx + s * dy, -s * dx + c * dy
-
-
-def box_surface_distance(x: np.ndarray, y: np.ndarray, a: AnchorGeom) -> np.ndarray:
-    """Horizontal distance (m) to the anchor's footprint; 0 inside (rooms: to the polygon)."""
-    if a.kind == "room":
-        x_b, y_b = np.broadcast_arrays(x, y)
-        pts = np.column_stack([x_b.ravel(), y_b.ravel()])
-        return geo.polygon_distance_xy(a.polygon, pts).reshape(x_b.shape)
-    lx, ly = local_xy(x, y, a.center[0], a.center[1], a.yaw)
-    ex = np.maximum(np.abs(lx) - 0.5 * float(a.size[0]), 0.0)
-    ey = np.maximum(np.abs(ly) - 0.5 * float(a.size[1]), 0.0)
-    ex *= ex
-    ey *= ey
-    out = ex + ey
-    return np.sqrt(out, out=out)
-
-
-def box_inside(x: np.ndarray, y: np.ndarray, a: AnchorGeom, inset: float = 0.0) -> np.ndarray:
-    """True where points lie on the footprint shrunk by `inset` (m)."""
-    lx, ly = local_xy(x, y, a.center[0], a.center[1], a.yaw)
-    hx, hy = 0.5 * float(a.size[0]) - inset + 1e-9, 0.5 * float(a.size[1]) - inset + 1e-9
-    return (np.abs(lx) <= hx) & (np.abs(ly) <= hy)
 
 
 # ---------------------------------------------------------------- the paper's two kernels
@@ -101,26 +72,6 @@ def sigma_for(d0: float, sigma_min: float, sigma_frac: float, hedged: bool = Fal
     """σm grows with the offset: max(σ_min, c·d0), widened when the command hedges ("about")."""
     s = max(sigma_min, sigma_frac * abs(d0))
     return s * hedge_factor if hedged else s
-
-
-def beyond_along_ray(x: np.ndarray, y: np.ndarray, a: AnchorGeom) -> np.ndarray:
-    """Distance (m) beyond the anchor's footprint along the ray from its center through each point
-    (design notes §3: "d in front of X" is d beyond the box along the direction, not where the
-    clearance to the box is d, which puts oblique goals farther out); negative inside. Rooms: their
-    axis-aligned bounding box, like AnchorGeom.ray_exit."""
-    lx, ly = local_xy(x, y, a.center[0], a.center[1], a.yaw)
-    # along the ray the boundary is where max(|lx| / hx, |ly| / hy) = 1: at r / m from the center
-    m = np.maximum(np.abs(lx) * (2.0 / max(float(a.size[0]), _EPS)), np.abs(ly) * (2.0 / max(float(a.size[1]), _EPS)))
-    r = np.hypot(lx, ly)
-    return r - r / np.maximum(m, _EPS)
-
-
-def radial_distance(x: np.ndarray, y: np.ndarray, a: AnchorGeom, distance_from: str = "center") -> np.ndarray:
-    """Horizontal distance from the anchor's center (MAPG) or from its footprint surface."""
-    if distance_from == "surface":
-        return box_surface_distance(x, y, a)
-    dx, dy = x - float(a.center[0]), y - float(a.center[1])
-    return np.sqrt(dx * dx + dy * dy)
 
 
 # ---------------------------------------------------------------- further predicates
