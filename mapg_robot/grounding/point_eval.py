@@ -44,7 +44,12 @@ class PointEvaluator:
         total = np.zeros(len(p))
         for ci, (ss, nm) in enumerate(zip(self.specs, self.norms)):
             idx = range(len(ss)) if keep is None else keep[ci]
-            logs = [nm[k] + sum(broadcast_full(v, n) for v in ss[k].evaluate(p[:, 0], p[:, 1]).values()) for k in idx]
+            logs = []
+            for k in idx:
+                acc: np.ndarray | int = 0  # components summed as before, without a broadcast view per term
+                for v in ss[k].evaluate(p[:, 0], p[:, 1]).values():
+                    acc = acc + (v if isinstance(v, np.ndarray) else np.float32(v))
+                logs.append(nm[k] + broadcast_full(acc, n))
             total += log_mixture(logs)[0]
         return total - self.l_all
 
