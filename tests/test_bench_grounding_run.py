@@ -31,6 +31,8 @@ def test_tiny_end_to_end(tmp_path: Path) -> None:
     assert lat["objects"] == 120 and lat["commands"] == 8 and lat["latency_p95_ms"] > 0
     assert lat["anchor_hypotheses_per_clause_mean"] >= 3.0  # three instances of each clause's class
     assert rep["targets"]["latency_p95_ms_500_objects"]["value"] == lat["latency_p95_ms"]
+    assert rep["targets"]["cpu_p95_ms_500_objects"]["value"] == lat["cpu_p95_ms"]
+    assert lat["process_cpu_p95_ms"] > 0 and len(lat["load_average_end"]) == 3
     assert len(rep["rows"]) == 20 and all(r["latency_ms"] > 0 for r in rep["rows"])
     assert {r["method"] for r in rep["paper"]} >= {"MAPG (OpenAI GPT 5.2)", "GraphEQA"}
     for name in ("report.json", "queries.json", "summary.png"):

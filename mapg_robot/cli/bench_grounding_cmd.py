@@ -95,7 +95,9 @@ def print_report(report: dict) -> None:
         console.print(f"latency on {lat['objects']} objects ({lat['commands']} three-clause commands, "
                       f"{lat['anchor_hypotheses_per_clause_mean']:.1f} anchor hypotheses per clause, "
                       f"e.g. \"{lat['example']}\"): p50/p95 {lat['latency_p50_ms']:.0f}/{lat['latency_p95_ms']:.0f} ms "
-                      f"wall, {lat['cpu_p50_ms']:.0f}/{lat['cpu_p95_ms']:.0f} ms CPU (load {lat['load_average'][0]:.1f})",
+                      f"wall, {lat['cpu_p50_ms']:.0f}/{lat['cpu_p95_ms']:.0f} ms thread CPU, "
+                      f"{lat.get('process_cpu_p50_ms', float('nan')):.0f}/{lat.get('process_cpu_p95_ms', float('nan')):.0f} ms "
+                      f"process CPU (load {lat['load_average'][0]:.1f})",
                       highlight=False, soft_wrap=True)
     for cat, causes in report["failures"].items():
         console.print(f"[bold]{cat}[/] failures: " + "; ".join(f"{c['count']}/{c['of']} {c['cause']} "

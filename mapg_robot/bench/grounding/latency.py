@@ -1,4 +1,4 @@
-"""Grounding latency on a 500-object scene with three-anchor mixtures (issue target: p95 <= 50 ms).
+"""Grounding latency on a 500-object scene with three-anchor mixtures (issue 12 target: p95 <= 20 ms).
 
     report = latency_500(scene_path, n_objects=500, n_commands=60)
 
@@ -10,8 +10,9 @@ anchor belief has three instances (more where labels are related) and the Spatia
 mixes over all of them:  "go 1.6 m to the sofa's left, 2.1 m from the lamp and 1.4 m from the
 fridge"  (consistent at one free point near the original instances). The Verifier is set to
 mix instead of asking (min_top_prob 0, min_margin 0, entropy 1), so every command runs the whole
-pipeline: parse, beliefs over 500 objects, 3 x 3-candidate densities, goals, checks. Wall-clock
-and thread CPU time are reported per command (other processes on the machine inflate the first).
+pipeline: parse, beliefs over 500 objects, 3 x 3-candidate densities, goals, checks. Wall-clock,
+thread CPU and process CPU time (`time.process_time`: numpy's helper threads included) are reported
+per command, with the load average: other processes on the machine inflate the wall clock.
 """
 
 from __future__ import annotations
@@ -114,13 +115,14 @@ def latency_500(path: str | Path, n_objects: int = 500, n_commands: int = 60, se
     cmds = commands(picked, fs, rng, n_commands)
     for text, pose in cmds[:warmup]:
         grounder.ground(text, g, fs, pose)
-    wall, cpu, mix, hyps, stages, grounded, retries = [], [], [], [], {}, 0, 0
+    wall, cpu, proc, mix, hyps, stages, grounded, retries = [], [], [], [], [], {}, 0, 0
     load0 = os.getloadavg()
     for text, pose in cmds:
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0, c0, p0 = time.perf_counter(), time.thread_time(), time.process_time()
         res = grounder.ground(text, g, fs, pose)
         wall.append(1e3 * (time.perf_counter() - t0))
         cpu.append(1e3 * (time.thread_time() - c0))
+        proc.append(1e3 * (time.process_time() - p0))
         grounded += res.status == "grounded"
         retries += len(res.ledger.retries)
         spatial = res.ledger.sections.get("spatial") or {}
@@ -136,5 +138,7 @@ def latency_500(path: str | Path, n_objects: int = 500, n_commands: int = 60, se
             "grounded_rate": grounded / len(cmds), "retries_per_command": retries / len(cmds),
             "latency_p50_ms": p(wall, 50), "latency_p95_ms": p(wall, 95),
             "cpu_p50_ms": p(cpu, 50), "cpu_p95_ms": p(cpu, 95),
+            "process_cpu_p50_ms": p(proc, 50), "process_cpu_p95_ms": p(proc, 95),
             "stage_p95_ms": {k: p(v, 95) for k, v in stages.items()},
-            "load_average": [round(v, 2) for v in load0]}
+            "load_average": [round(v, 2) for v in load0],
+            "load_average_end": [round(v, 2) for v in os.getloadavg()]}

@@ -177,8 +177,10 @@ TARGETS = {"parse_acc": (">=", 0.98), "anchor_pick_sr": (">=", 0.98), "ow_median
            "obj_sel_top2": (">=", 0.90), "latency_p95_ms": ("<=", 50.0)}
 
 
-#: The issue's latency target is for 500-object scenes with mixtures (bench.grounding.latency).
-TARGETS_500 = {"latency_p95_ms_500_objects": ("<=", 50.0)}
+#: The latency target (design notes §8, issue 12: p95 <= 20 ms) is for 500-object scenes with mixtures
+#: (bench.grounding.latency), on the wall clock of a machine shared with the rest of the pipeline and in
+#: CPU time (what the grounding itself costs, whatever else runs).
+TARGETS_500 = {"latency_p95_ms_500_objects": ("<=", 20.0), "cpu_p95_ms_500_objects": ("<=", 20.0)}
 
 
 def check_targets(row: dict[str, Any], targets: dict[str, tuple[str, float]] = TARGETS) -> dict[str, dict]:

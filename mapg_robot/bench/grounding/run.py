@@ -301,7 +301,8 @@ def run_benchmark(seeds: int | Sequence[int] = 10, n_queries: int = 300, mode: s
     lat = report.get("latency_500") or {}
     report["targets"] = M.check_targets(report["ours"]["overall"] | {
         k: report["ours"]["overall_object_to_world"][k] for k in ("ow_median_m", "ow_mean_m")} | {
-        "latency_p95_ms_500_objects": lat.get("latency_p95_ms")}, M.TARGETS | M.TARGETS_500)
+        "latency_p95_ms_500_objects": lat.get("latency_p95_ms"), "cpu_p95_ms_500_objects": lat.get("cpu_p95_ms")},
+        M.TARGETS | M.TARGETS_500)
     report["failures"] = failure_causes(rows, queries)
     report["failure_counts"] = failure_counts(rows)
     if mode == "hydra":
