@@ -87,6 +87,10 @@ def _quad_offset(vals: np.ndarray) -> np.ndarray | None:
 
 def _refine(d: GoalDensity, xy: np.ndarray) -> np.ndarray:
     """Sub-cell maximum near xy: quadratic fits of the exact log-likelihood on shrinking stencils."""
+    memo = getattr(d.evaluate, "refined", None)  # the same start twice (peak, likelihood peak): once
+    key = (float(xy[0]), float(xy[1]))
+    if memo is not None and key in memo:
+        return memo[key].copy()
     step = d.resolution
     near = getattr(d.evaluate, "near", None)  # the candidates that matter around xy (point_eval.py)
     evaluate = near(xy) if near is not None else d.evaluate
@@ -101,6 +105,8 @@ def _refine(d: GoalDensity, xy: np.ndarray) -> np.ndarray:
             step *= 0.25
         if step < 1e-5:
             break
+    if memo is not None:
+        memo[key] = np.array(xy, float)
     return xy
 
 

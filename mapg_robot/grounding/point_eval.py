@@ -37,6 +37,7 @@ class PointEvaluator:
         self.specs, self.norms, self.l_all = specs, norms, l_all
         self.cand_grids, self.clause_grids = cand_grids, clause_grids
         self.origin, self.resolution = origin, resolution
+        self.refined: dict[tuple[float, float], np.ndarray] = {}  # goals._refine's results by start point
 
     def __call__(self, points: np.ndarray, keep: Sequence[Sequence[int]] | None = None) -> np.ndarray:
         p = np.atleast_2d(np.asarray(points, dtype=float))
