@@ -55,6 +55,14 @@ def test_the_guard_refuses_old_future_and_repeated_commands():
     assert guard.refused == 3
 
 
+def test_a_ping_is_told_from_a_command_that_mentions_it():
+    from mapg_robot.nodes.command_age import is_ping, pong
+
+    assert is_ping(b'{"schema": "mapg-ping/1"}') and not is_ping(b"go to the mapg-ping/1 sign")
+    assert not is_ping(json.dumps({"text": "mapg-ping/1"}).encode()) and not is_ping(None)
+    assert json.loads(pong("grounding", 1.0))["schema"] == "mapg-pong/1"
+
+
 class Rig:
     """A grounding node (fixed GT map) on a loopback hub, a probe bus, goals counted as they go out."""
 

@@ -76,8 +76,17 @@ PING_SCHEMA, PONG_SCHEMA = "mapg-ping/1", "mapg-pong/1"
 
 
 def is_ping(payload: bytes | None) -> bool:
-    """A console's `{"schema": "mapg-ping/1"}` (console/link.py), told from commands without parsing them."""
-    return payload is not None and len(payload) < 200 and PING_SCHEMA.encode() in payload
+    """A console's `{"schema": "mapg-ping/1"}` (console/link.py); a command that merely says it is not one."""
+    import json
+
+    if payload is None or len(payload) > 200 or not payload.lstrip().startswith(b"{") \
+            or PING_SCHEMA.encode() not in payload:
+        return False
+    try:
+        doc = json.loads(payload)
+    except ValueError:
+        return False
+    return isinstance(doc, dict) and doc.get("schema") == PING_SCHEMA
 
 
 def pong(node: str, max_age_s: float) -> str:
