@@ -204,3 +204,26 @@ def test_colour_and_depth_of_one_capture_are_kept_or_left_out_together():
             kept[kind].append(i)
         counts[kind] += 1
     assert kept["depth"] == [1, 4, 7, 10] and kept["rgb"] == [4, 7, 10]
+
+
+def test_the_deploy_configs_pair_up_and_the_edge_maps_from_the_republished_camera():
+    """configs/deploy: what the robot sends is what the edge reads back, and the edge's mapping node asks for
+    the republished /edge/... camera only (never the raw topics, which would cross the link)."""
+    from mapg_robot.calibration import load_calibration
+    from mapg_robot.config.app import load_config
+    from mapg_robot.mapping.pipeline import Mapper
+    from mapg_robot.nodes.compress_node import edge_streams, robot_streams
+    from mapg_robot.nodes.mapping_node import input_topics
+    from tests.conftest import REPO
+
+    robot = load_config(REPO / "configs" / "deploy" / "robot.yaml", environ={})
+    edge = load_config(REPO / "configs" / "deploy" / "edge.yaml", environ={})
+    sent = [(s.target, s.out_type) for s in robot_streams(robot)]
+    read = [(s.source, s.in_type) for s in edge_streams(edge)]
+    assert sent == read and len(sent) == 2
+    assert {s.every for s in robot_streams(robot)} == {3}
+    wanted = input_topics(edge, Mapper(edge, load_calibration(edge.robot.id)))
+    out = {s.target for s in edge_streams(edge)}
+    cams = {t for t, m in wanted.items() if m == "sensor_msgs/msg/Image"}
+    assert cams == out == {"/edge/zed/zed_node/rgb/image_rect_color", "/edge/zed/zed_node/depth/depth_registered"}
+    assert not set(wanted) & (set(robot.compress.colour_topics) | set(robot.compress.depth_topics))
