@@ -81,6 +81,15 @@ def test_a_link_outage_stops_the_base_and_nothing_resumes_until_a_new_command(si
         site.settle()
     print(f"moving again after the outage at the command's attempt {attempt + 1}; before: {refusals}")
     assert r.get("moving") is not None, r
+    # never planned from a stale pose: the start pose was at most max_pose_age_s old when planning began, which
+    # was after the command was sent (the namespaces share one clock)
+    from mapg_robot.config.app import load_config
+
+    from tests.conftest import REPO
+
+    limit = load_config(REPO / "configs" / "deploy" / "edge.yaml", environ={}).planner_node.max_pose_age_s
+    traj = next(e for e in site.base.after(r["sent"], "traj"))
+    assert traj["age_s"] <= limit + (traj["t"] - r["sent"]), (traj, r)
     site.stop()
     assert site.settle()
 
