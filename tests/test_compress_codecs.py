@@ -196,3 +196,31 @@ def test_444_jpeg_keeps_colour_at_full_resolution_under_the_same_format_string()
         assert c.format == "rgb8; jpeg compressed bgr8"
         errs[chroma] = np.abs(_pixels(decompress_image(c)).astype(int) - tiles).mean()
     assert errs["444"] < errs["420"] / 2, errs
+
+
+def test_damaged_payloads_decode_or_raise_codec_error_only():
+    """Truncations and bit flips of valid payloads: an Image (libjpeg reads a cut JPEG as far as it goes) or
+    CodecError, never another exception."""
+    from mapg_robot.transport.codecs import (CodecError, compress_depth, compress_image, decompress_depth,
+                                             decompress_image)
+
+    rng = np.random.default_rng(11)
+    good = [(compress_image(_image(_smooth_rgb(), "rgb8")), decompress_image),
+            (compress_image(_image(_smooth_rgb(), "rgb8"), "png"), decompress_image),
+            (compress_depth(_image(rng.uniform(0.3, 9, (90, 160)).astype(np.float32), "32FC1")), decompress_depth),
+            (compress_depth(_image(rng.integers(0, 9000, (90, 160)).astype(np.uint16), "16UC1")), decompress_depth)]
+    outcomes = {"image": 0, "refused": 0}
+    for msg, decode in good:
+        data = bytes(np.asarray(msg.data, np.uint8))
+        for _ in range(40):
+            cut = bytearray(data[: int(rng.integers(0, len(data)))])
+            for _flip in range(int(rng.integers(0, 4))):
+                if cut:
+                    cut[int(rng.integers(0, len(cut)))] ^= 0xFF
+            msg.data = np.frombuffer(bytes(cut), np.uint8)
+            try:
+                decode(msg)
+                outcomes["image"] += 1
+            except CodecError:
+                outcomes["refused"] += 1
+    assert outcomes["refused"] > 0 and sum(outcomes.values()) == 160

@@ -220,11 +220,12 @@ class LinkNode(Node):
                     raise MapgError(f"the sample does not decode as {s.in_type} ({type(exc).__name__})") from None
                 out = serialize(s.convert(msg), s.out_type)
             s.publisher.publish_cdr(out)
-        except MapgError as exc:
+        except Exception as exc:  # noqa: BLE001 - whatever a sample does to a codec, the node keeps running
+            why = str(exc) if isinstance(exc, MapgError) else f"{type(exc).__name__}: {exc}"
             s.errors += 1
-            s.last_error = str(exc)
+            s.last_error = why
             self._last_error_s = time.monotonic()
-            log.warning("%s: dropped a sample on %s: %s", self.name, s.source, exc)
+            log.warning("%s: dropped a sample on %s: %s", self.name, s.source, why)
             return False
         s.sent += 1
         s.bytes_out += len(out)
