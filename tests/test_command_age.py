@@ -31,7 +31,7 @@ def test_the_stamp_of_a_json_command_is_on_the_receivers_clock():
     assert cmd.stamp.sent_ns == 69_500_000_000 and cmd.stamp.origin == "c1" and cmd.stamp.seq == 3
     assert parse_command("go to the fridge", ids, "topic").stamp is None  # plain text: no age
     for bad in ({"sent_s": "now"}, {"sent_s": float("nan")}, {"sent_s": 1.0, "seq": -1},
-                {"sent_s": 1.0, "origin": ""}, {"sent_s": 1.0, "clock_offset_s": True}):
+                {"sent_s": 1.0, "origin": ""}, {"sent_s": 1.0, "clock_offset_s": True}, {"sent_s": 10**400}):
         with pytest.raises(MapgError) as exc:
             parse_command(json.dumps({"text": "go to the fridge", **bad}), ids, "query")
         assert "\n" not in str(exc.value)

@@ -85,7 +85,11 @@ def _number(doc: dict[str, Any], key: str) -> float | None:
     v = doc.get(key)
     if v is None:
         return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    try:
+        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(float(v))
+    except OverflowError:  # an integer beyond any float
+        ok = False
+    if not ok:
         raise MapgError(f'the "{key}" of a JSON command must be a finite number of seconds')
     return float(v)
 
