@@ -271,7 +271,7 @@ class SpatialAgent:
         if focus is not None:
             timings["focus_from_cells"] = float(focus)
         return GoalDensity(log_density, log_lik, z, feasible, (gx0, gy0), res, clause_logs, comps_out, reports,
-                           free_mass, anchors, specs[0][0].anchor.id, pose, timings, evaluate)
+                           free_mass, anchors, specs[0][0].anchor.id, pose, timings, evaluate, probability=p)
 
     def _clause_logs(self, specs: list[list[KernelSpec]], X: np.ndarray, Y: np.ndarray, res: float,
                      shape: tuple[int, int], keep: bool, offsets: list[list[float]] | None = None

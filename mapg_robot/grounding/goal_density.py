@@ -55,6 +55,7 @@ class GoalDensity:
     timings_ms: dict[str, float] = field(default_factory=dict)
     evaluate: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
     # evaluate(points (N, 2)) -> (N,) the unmasked log_likelihood at arbitrary points (goal refinement)
+    probability: np.ndarray | None = field(default=None, repr=False)  # exp(log_density) when already computed
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -155,7 +155,7 @@ def top_k(d: GoalDensity, k: int = 5, separation: float = 0.5, refine_first: boo
         return []
     work = d.log_density.copy()
     best = float(np.max(work))
-    prob = np.exp(d.log_density)
+    prob = d.probability if d.probability is not None else np.exp(d.log_density)
     h, w = d.shape
     xs, ys = d.xs, d.ys
     n = int(math.ceil(separation / d.resolution)) + 1
