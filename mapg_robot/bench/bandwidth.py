@@ -15,11 +15,8 @@ camera topics, compressed the image_transport topics the republisher reads, whos
 edge router (counted apart, not on the link). Per topic: messages and payload bytes (CDR) per second of log
 time; the link total from the relay.
 
-Mapping quality (`map_quality`): the log mapped offline (`mapg map`'s Mapper, configs/mapping_scan2d.yaml
-preset as `mapg bench mapping`) with the camera topics as the edge gets them: each frame through the same
-codec and decimation the nodes apply (compressed, then decompressed), the rest unchanged. Keyframe ATE,
-objects mapped / matched (precision, recall), colour agreement of the matched objects with the ground truth
-(the RGB image gives objects their colour) and the depth camera's obstacle cells.
+Mapping quality (bench/bandwidth_quality.py): the log mapped offline with each mode's camera frames through the
+nodes' codec and decimation, and with `live` the live mapping node on the edge router during the run.
 """
 
 from __future__ import annotations
@@ -30,8 +27,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from mapg_robot.errors import MapgError
 
@@ -125,8 +120,11 @@ def edge_config(cfg):
 
 
 def link_run(log: Path, cfg, compressed: bool, rate: float = 2.0, duration_s: float | None = None,
-             settle_s: float = 30.0, progress: Progress | None = None, name: str | None = None) -> dict[str, Any]:
-    """Replay `log` across the relayed router pair (module docstring); per-topic and link bytes per log second."""
+             settle_s: float = 30.0, progress: Progress | None = None, name: str | None = None,
+             edge_node: Callable[[Any], Any] | None = None) -> dict[str, Any]:
+    """Replay `log` across the relayed router pair (module docstring); per-topic and link bytes per log second.
+    `edge_node(bus_config)` builds one more node on the edge router (the live mapping node): it runs through the
+    replay, the run waits until it has taken every input, and it comes back closed as `result["edge_node"]`."""
     from mapg_robot.bus.router import Router
     from mapg_robot.bus.session import Bus
     from mapg_robot.calibration import load_calibration
@@ -173,6 +171,11 @@ def link_run(log: Path, cfg, compressed: bool, rate: float = 2.0, duration_s: fl
             for n in nodes:
                 closers.append(n.close)
                 n.start()
+        extra = None
+        if edge_node is not None:
+            extra = edge_node(client("mapping", edge_port))
+            closers.append(extra.close)
+            extra.start()
         meter = Bus(client("meter", edge_port))
         closers.append(meter.close)
         for topic, msgtype in link_topics.items():
@@ -195,6 +198,8 @@ def link_run(log: Path, cfg, compressed: bool, rate: float = 2.0, duration_s: fl
         expect = {t: n for t, n in stats.per_topic.items() if t in link_topics}
         settled = _settle(lambda: _done(counts, lock, expect, nodes), settle_s)
         up, down = relay.counts()
+        if extra is not None:
+            settled = _settle(_drained(extra), settle_s) and settled
     finally:
         for close in reversed(closers):
             try:
@@ -210,7 +215,7 @@ def link_run(log: Path, cfg, compressed: bool, rate: float = 2.0, duration_s: fl
             "wall_s": stats.wall_s, "settled": settled, "topics": topics,
             "link_down_bytes_per_s": (down - down0) / span, "link_up_bytes_per_s": (up - up0) / span,
             "payload_bytes_per_s": sum(v["bytes_per_s"] for v in topics.values() if v["on_link"]),
-            "nodes": node_values}
+            "nodes": node_values, "edge_node": extra}
 
 
 def _edge_router(bus):
@@ -248,6 +253,20 @@ def _done(counts, lock, expect: dict[str, int], nodes) -> bool:
     return raw_in and link_in
 
 
+def _drained(node, quiet_s: float = 2.0) -> Callable[[], bool]:
+    """A predicate: `node`'s input queue is empty and it has processed nothing new for `quiet_s`."""
+    last = {"n": -1, "t": time.monotonic()}
+
+    def pred() -> bool:
+        n = node.processed
+        if n != last["n"] or len(node.queue):
+            last.update(n=n, t=time.monotonic())
+            return False
+        return time.monotonic() - last["t"] >= quiet_s
+
+    return pred
+
+
 def _settle(pred: Callable[[], bool], timeout_s: float) -> bool:
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
@@ -257,70 +276,14 @@ def _settle(pred: Callable[[], bool], timeout_s: float) -> bool:
     return pred()
 
 
-def map_quality(log: Path, cfg, compressed: bool, presets_dir: Path = Path("configs")) -> dict[str, Any]:
-    """Map `log` offline with the camera as the edge gets it (module docstring); ATE, objects, colours."""
-    import json
-
-    from mapg_robot.bench.mapping import load_preset, sidecar
-    from mapg_robot.calibration import load_calibration
-    from mapg_robot.eval.objects import aligned_object_quality
-    from mapg_robot.eval.trajectory import load_tum, trajectory_errors
-    from mapg_robot.logio.reader import read_messages
-    from mapg_robot.mapping.pipeline import Mapper
-    from mapg_robot.msgs.typestore import deserialize
-    from mapg_robot.nodes.compress_node import edge_streams, robot_streams
-    from mapg_robot.scenegraph.groundtruth import from_groundtruth
-
-    gt_path = sidecar(Path(log))
-    if not gt_path.is_file():
-        raise MapgError(f"{log} has no ground-truth sidecar {gt_path}: the mapping quality needs a simulated log")
-    mcfg = load_preset("scan2d", True, presets_dir)
-    mapper = Mapper(mcfg, load_calibration(mcfg.robot.id))
-    pairs = list(zip(robot_streams(cfg), edge_streams(cfg))) if compressed else []  # the same order, stream by stream
-    there, back = {r.source: r for r, _ in pairs}, {r.source: e for r, e in pairs}
-    seen: dict[str, int] = {}
-    kept: dict[str, int] = {}
-    codec_ms: dict[str, list[float]] = {}
-    t0 = time.perf_counter()
-    for m in read_messages(log):
-        if mapper.ignores(m.topic):
-            continue
-        msg = deserialize(m.cdr, m.msgtype)
-        s = there.get(m.topic)
-        if s is not None:
-            n = seen[m.topic] = seen.get(m.topic, -1) + 1
-            if not s.keeps(n, m.cdr):  # the node's decimation: the same stamps for colour and depth
-                continue
-            kept[m.topic] = kept.get(m.topic, 0) + 1
-            if s.convert is not None:
-                c0 = time.perf_counter()
-                msg = back[m.topic].convert(s.convert(msg))
-                codec_ms.setdefault(m.topic, []).append((time.perf_counter() - c0) * 1e3)
-        mapper.feed(m.topic, msg, m.log_time_ns)
-    graph = mapper.finish()
-    wall = time.perf_counter() - t0
-    ref, truth = load_tum(gt_path), json.loads(gt_path.read_text())
-    est = mapper.keyframes_tum()
-    e = trajectory_errors(est, ref, max_dt_s=0.05)
-    gt_objects = from_groundtruth(truth, derive=False).objects
-    q = aligned_object_quality(graph.objects.values(), est, gt_objects.values(), ref)
-    colours = [(graph.objects[p.mapped_id].attributes.get("color"), gt_objects[p.gt_id].attributes.get("color"))
-               for p in q.matches]
-    rated = [(a, b) for a, b in colours if b]
-    g_all, g_lidar = mapper.occupancy.grid(True), mapper.occupancy.grid(False)
-    return {"mode": "compressed" if compressed else "raw", "ate_rmse_m": e.ate_rmse_m, "keyframes": len(mapper.keyframes),
-            "objects": len(graph.objects), "objects_matched": q.n_matched, "precision": q.precision,
-            "recall": q.recall, "colour_agreement": (sum(a == b for a, b in rated) / len(rated)) if rated else None,
-            "colour_rated": len(rated), "depth_obstacle_cells": int(np.sum((g_all == 100) & (g_lidar != 100))),
-            "frames": kept, "codec_ms_p50": {t: float(np.median(v)) for t, v in codec_ms.items()}, "wall_s": wall}
-
-
 def run_bench(log: Path, cfg=None, modes: dict[str, dict | None] | None = None, rate: float = 2.0,
-              duration_s: float | None = None, quality: bool = True,
+              duration_s: float | None = None, quality: bool = True, live: bool = False,
               progress: Progress | None = None) -> dict[str, Any]:
-    """Every mode's link run and (with `quality`) mapping quality; `cfg` defaults to the default config."""
+    """Every mode's link run and (with `quality`) mapping quality offline; with `live`, also the live mapping
+    node's on the edge during the run (bench/bandwidth_quality.py). `cfg` defaults to the default config."""
     import os
 
+    from mapg_robot.bench.bandwidth_quality import live_mapping_node, live_quality, map_quality
     from mapg_robot.config.app import load_config
 
     if not Path(log).is_file():
@@ -331,11 +294,15 @@ def run_bench(log: Path, cfg=None, modes: dict[str, dict | None] | None = None, 
     for name, overrides in (modes or default_modes()).items():
         mcfg = _with_compress(base, overrides)
         compressed = overrides is not None
-        run = link_run(Path(log), mcfg, compressed, rate, duration_s, progress=progress, name=name)
+        factory = live_mapping_node(mcfg, compressed) if live else None
+        run = link_run(Path(log), mcfg, compressed, rate, duration_s, progress=progress, name=name, edge_node=factory)
+        node = run.pop("edge_node")
+        if node is not None:
+            run["live_quality"] = live_quality(node, Path(log))
         if quality:
             if progress:
                 progress(f"{name}: mapping {Path(log).name} offline with the edge's inputs")
-            run["quality"] = map_quality(Path(log), mcfg, compressed)
+            run["quality"] = map_quality(Path(log), mcfg, compressed, duration_s)
         run["compress"] = mcfg.compress.model_dump() if compressed else None
         out["modes"][name] = run
     return out

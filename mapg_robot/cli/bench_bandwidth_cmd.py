@@ -29,6 +29,8 @@ def bandwidth(
                                                           "this topic at 1 in N (repeatable).", show_default=False)] = None,
     quality: Annotated[bool, typer.Option("--quality/--no-quality", help="Also map the log offline with each "
                                           "mode's inputs (ATE, objects).")] = True,
+    live: Annotated[bool, typer.Option("--live", help="Also run the live mapping node on the edge router during "
+                                       "each replay and score its map.")] = False,
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="YAML config (its compress section is "
                                                    "the compressed mode's).")] = None,
     report: ReportOpt = Path("out/bench_bandwidth.json"),
@@ -44,6 +46,8 @@ def bandwidth(
       mapg bench bandwidth --decimate /zed/zed_node/depth/depth_registered=2
 
       mapg bench bandwidth --duration 20 --no-quality
+
+      mapg bench bandwidth --live
     """
     from rich.table import Table
 
@@ -59,7 +63,7 @@ def bandwidth(
     if rate <= 0 or (duration is not None and duration <= 0):
         raise MapgError("--rate and --duration must be positive")
     cfg = load(config)
-    res = run_bench(log, cfg, default_modes(dec), rate, duration, quality,
+    res = run_bench(log, cfg, default_modes(dec), rate, duration, quality, live,
                     progress=lambda s: console.print(s, highlight=False))
     modes = res["modes"]
     suffix = cfg.compress.throttle_suffix
@@ -83,17 +87,21 @@ def bandwidth(
     for name, r in modes.items():
         if not r["settled"]:
             console.print(f"[yellow]{name}: not every message had arrived {30:g} s after the replay[/]")
-    if quality:
-        q = Table(title="Mapping with the edge's inputs (offline, configs/mapping_scan2d.yaml)")
+    for key, title, last in (("quality", "offline, configs/mapping_scan2d.yaml", "codec ms / frame (p50)"),
+                             ("live_quality", "the live mapping node on the edge router", "processed / dropped")):
+        if not all(key in r for r in modes.values()):
+            continue
+        q = Table(title=f"Mapping with the edge's inputs ({title})")
         for c in ("mode", "keyframe ATE (cm)", "keyframes", "objects", "matched", "precision", "recall",
-                  "colour agrees", "depth obstacle cells", "codec ms / frame (p50)"):
+                  "colour agrees", "depth obstacle cells", last):
             q.add_column(c, justify="left" if c == "mode" else "right")
         for name, r in modes.items():
-            v = r["quality"]
+            v = r[key]
             ca = "-" if v["colour_agreement"] is None else f"{v['colour_agreement']:.2f} of {v['colour_rated']}"
-            ms = ", ".join(f"{ms:.1f}" for ms in v["codec_ms_p50"].values()) or "-"
+            tail = (", ".join(f"{ms:.1f}" for ms in v["codec_ms_p50"].values()) or "-") if key == "quality" else \
+                f"{v['processed']} / {v['dropped']}"
             q.add_row(name, f"{v['ate_rmse_m'] * 100:.2f}", str(v["keyframes"]), str(v["objects"]),
                       str(v["objects_matched"]), f"{v['precision']:.2f}", f"{v['recall']:.2f}", ca,
-                      str(v["depth_obstacle_cells"]), ms)
+                      str(v["depth_obstacle_cells"]), tail)
         console.print(q)
     write_report(report, res)
