@@ -233,9 +233,14 @@ class PlanarOdomBuffer:
         q = np.asarray(stamps_ns, dtype=np.int64)
         if q.min() < t[0] - self.max_extrapolation_ns or q.max() > t[-1] + self.max_extrapolation_ns:
             return None
-        tf = (t - t[0]).astype(np.float64)
+        # only the samples around the queries (the buffer holds minutes); same reference t[0], so the
+        # interpolation is the whole buffer's, bit for bit
+        lo = max(int(np.searchsorted(t, q.min(), side="right")) - 1, 0)
+        hi = min(int(np.searchsorted(t, q.max(), side="left")) + 1, self._n)
+        tf = (t[lo:hi] - t[0]).astype(np.float64)
         qf = (q - t[0]).astype(np.float64)
-        return np.stack([np.interp(qf, tf, self._v[: self._n, k]) for k in range(3)], axis=1)
+        v = self._v[lo:hi]
+        return np.stack([np.interp(qf, tf, v[:, k]) for k in range(3)], axis=1)
 
     def at(self, stamp_ns: int) -> np.ndarray | None:
         """4x4 T_odom_base at `stamp_ns` (planar), or None."""

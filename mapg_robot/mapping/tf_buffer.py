@@ -3,11 +3,29 @@
 from __future__ import annotations
 
 import bisect
+import math
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from mapg_robot.errors import CalibrationError
+
+
+def slerp_matrix(R0: np.ndarray, R1: np.ndarray, a: float) -> np.ndarray:
+    """R0 * exp(a * log(R0^T R1)): scipy's Slerp between two rotations (the shorter arc), without building
+    Rotation objects (~0.9 ms a call: PoseBuffer.at runs for every detection, depth image and step)."""
+    R = R0.T @ R1
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = 0.5 * math.sqrt(float(v @ v))  # sin(angle)
+    angle = math.atan2(s, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0))
+    if s < 1e-12 and angle < 1.0:  # the same orientation
+        return R0.copy()
+    if angle > math.pi - 1e-6:  # a half turn: the axis is ill-conditioned from the skew part
+        return Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([R0, R1])))([a]).as_matrix()[0]
+    w = v / (2.0 * s)
+    th = a * angle
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    return R0 @ (np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K))
 
 
 class StaticTf:
@@ -134,8 +152,7 @@ class PoseBuffer:
         a = (stamp_ns - t0) / (t1 - t0)
         T0, T1 = self._T[k - 1], self._T[k]
         T = np.eye(4)
-        rots = Rotation.from_matrix(np.stack([T0[:3, :3], T1[:3, :3]]))
-        T[:3, :3] = Slerp([0.0, 1.0], rots)([a]).as_matrix()[0]
+        T[:3, :3] = slerp_matrix(T0[:3, :3], T1[:3, :3], a)
         T[:3, 3] = (1 - a) * T0[:3, 3] + a * T1[:3, 3]
         return T
 
