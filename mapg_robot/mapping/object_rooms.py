@@ -53,6 +53,18 @@ class RoomRaster:
         return out
 
 
+_RASTER: list = [None, None]  # (key, RoomRaster) of the last outlines: snapshots reuse it until rooms change
+
+
+def _raster(rooms) -> RoomRaster:
+    """RoomRaster(rooms), reused while the outlines are the same (the live node snapshots every second and
+    segments rooms far less often)."""
+    key = tuple((np.asarray(r.polygon, float).shape, np.asarray(r.polygon, float).tobytes()) for r in rooms)
+    if _RASTER[0] != key:
+        _RASTER[:] = [key, RoomRaster(rooms)]
+    return _RASTER[1]
+
+
 def first_room_towards(raster: RoomRaster, c: np.ndarray, views: np.ndarray, step_m: float = 0.05,
                        max_m: float = 3.0) -> list[int | None]:
     """For each view position (K, 2): the index of the first room outline the segment c -> view
@@ -81,7 +93,7 @@ def reassign_outside_objects(graph: SceneGraph, viewpoints: Callable[[str], np.n
     if len(rooms) < 2:
         return {}
     changed: dict[str, str] = {}
-    raster = RoomRaster(rooms)
+    raster = _raster(rooms)
     objs = list(graph.objects.values())
     outside = raster.room_at(np.array([o.center[:2] for o in objs], float)) < 0 if objs else []
     for o, out in zip(objs, outside):

@@ -25,6 +25,8 @@ class Obs:
     # T_map_box at keyframe pose version `_ver` (ObjectFusion._kf_ver): fusion reuses it until the keyframe moves
     _T_map: np.ndarray | None = field(default=None, repr=False, compare=False)
     _ver: int = field(default=-1, repr=False, compare=False)
+    # its scene-graph ObservationRef for (object yaw, keyframe pose version): snapshots reuse it until either changes
+    _ref: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def score(self) -> float:

@@ -351,18 +351,27 @@ class ObjectFusion:
                     n += 1
                 tr.node_id = f"{stem}_{n}"
                 self._used_ids.add(tr.node_id)
-            R_map_obj = Rotation.from_euler("z", yaw).as_matrix()  # refs: observed center, fused orientation
-            R_ko = np.einsum("nji,jk->nik", np.stack([self.T_map_keyframe[o.keyframe_id][:3, :3] for o in tr.obs]),
-                             R_map_obj)
-            quats = Rotation.from_matrix(R_ko).as_quat()
-            refs = [ObservationRef(o.keyframe_id, tuple(o.T_kf_box[:3, 3]), tuple(q), o.stamp_ns)
-                    for o, q in zip(tr.obs, quats)]
+            refs = self._refs(tr, yaw)
             out.append(ObjectNode(
                 id=tr.node_id, labels=labels, center=tr.center.copy(), size=size, yaw=yaw, has_front=has_front,
                 front_confidence=float(np.clip(conf, 0.0, 1.0)), synonyms=synonyms, observations=tr.seen,
                 first_seen_ns=tr.first_ns, last_seen_ns=tr.last_ns, observation_refs=refs,
                 attributes=colour_attributes(tr.colours, self.colour_min_confidence)))
         return out
+
+    def _refs(self, tr: Track, yaw: float) -> list[ObservationRef]:
+        """The track's observation refs (observed center, fused orientation in the keyframe frame); each is
+        computed once per (object yaw, keyframe pose version) and then reused (snapshots call this often)."""
+        keys = [(yaw, self._kf_ver.get(o.keyframe_id, 0)) for o in tr.obs]
+        todo = [i for i, (o, k) in enumerate(zip(tr.obs, keys)) if o._ref is None or o._ref[0] != k]
+        if todo:
+            R_map_obj = Rotation.from_euler("z", yaw).as_matrix()
+            R_ko = np.einsum("nji,jk->nik", np.stack([self.T_map_keyframe[tr.obs[i].keyframe_id][:3, :3]
+                                                      for i in todo]), R_map_obj)
+            for i, q in zip(todo, Rotation.from_matrix(R_ko).as_quat()):
+                o = tr.obs[i]
+                o._ref = (keys[i], ObservationRef(o.keyframe_id, tuple(o.T_kf_box[:3, 3]), tuple(q), o.stamp_ns))
+        return [o._ref[1] for o in tr.obs]
 
     def viewpoints(self, node_id: str) -> np.ndarray | None:
         """(K, 2) map positions of the camera when it detected output object `node_id` (at the

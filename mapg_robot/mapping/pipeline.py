@@ -21,6 +21,7 @@ import numpy as np
 
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping.frontends import make_frontend
+from mapg_robot.mapping.live_snapshot import LiveSnapshots, _moved  # noqa: F401 (_moved: tests import it here)
 from mapg_robot.mapping.loop_closure import LoopCloser
 from mapg_robot.mapping.objects import ObjectFusion
 from mapg_robot.mapping.occupancy import OccupancyGridMap
@@ -86,8 +87,7 @@ class Mapper:
         self._kf_stamps: list[int] = []
         self.last_stamp_ns = 0
         self.graph: SceneGraph | None = None
-        self._occ_poses: dict[int, np.ndarray] = {}  # keyframe poses the occupancy grid was built with
-        self._rooms: list[RoomNode] | None = None  # the last room segmentation (snapshot reuses it between runs)
+        self.live = LiveSnapshots()  # what snapshots keep between calls (grid poses, the last rooms)
         from mapg_robot.mapping.colour import ColourConfig
         from mapg_robot.mapping.full_trajectory import StepRecorder
 
@@ -267,7 +267,7 @@ class Mapper:
 
     def _index_keyframe(self, kf: Keyframe) -> None:
         self._kf_stamps.append(kf.stamp_ns)
-        self._occ_poses[kf.id] = kf.T_map_base.copy()
+        self.live.index(kf)
         # Planar scans are obstacles at any mounting height (the Intel laser sits at z = 0, where the
         # 3D height band would read its returns as floor); 3D sensors go through the height band.
         planar = self.cfg.mapping.odom.frontend == "scan2d"
@@ -453,38 +453,14 @@ class Mapper:
 
     def snapshot(self, rooms: bool | list[RoomNode] = True, rebuild_tol_m: float = 0.02,
                  rebuild_tol_rad: float = 0.005) -> SceneGraph | None:
-        """The scene graph so far, without ending the stream (the live node calls this at its map rate).
-
-        Objects follow the current keyframe poses (only re-optimised keyframes are relocated). The
-        occupancy grid is the incrementally built one, re-integrated from the stored keyframe scans
-        only once a keyframe has moved more than `rebuild_tol_m` / `rebuild_tol_rad` since its scan
-        went in (after a loop closure). Rooms are segmented again only when `rooms` is True (the heavy
-        part, ~0.5 s on a 15 x 12 m flat); False reuses the last rooms, and a list of RoomNodes (from
-        `segment_rooms` run elsewhere, e.g. on another thread) replaces them. Detections still
-        waiting for their keyframe stay pending. Returns None before the first keyframe; each call
-        returns a new graph (a resumed map's objects are copied, not mutated).
-        """
-        kfs = self.pose_graph.keyframes
-        if not kfs:
-            return None
-        poses = {kf.id: kf.T_map_base for kf in kfs}
-        known = self.fusion.T_map_keyframe
-        moved = {k: T for k, T in poses.items() if k in known and not np.array_equal(known[k], T)}
-        if moved:
-            self.fusion.relocate(moved)
-        if any(_moved(self._occ_poses.get(k), T, rebuild_tol_m, rebuild_tol_rad) for k, T in poses.items()):
-            self.occupancy.rebuild(poses)
-            self._occ_poses = {k: T.copy() for k, T in poses.items()}
-        view = self.occupancy.view()
-        if isinstance(rooms, list):
-            self._rooms = rooms
-        elif rooms or self._rooms is None:
-            self._rooms = segment_rooms(*self._structure(), self.cfg.mapping.maps.rooms, path_xy=self.path_xy())
-        base = self.base_graph.copy() if self.base_graph is not None else None
-        rooms_now = [RoomNode(r.id, r.label, r.polygon.copy()) for r in self._rooms]  # labelling edits them
-        graph = self.fusion.to_scene_graph(rooms_now, view, graph=base, near_m=self.cfg.mapping.near_m)
-        graph.metadata.update({"source": "mapg node mapping", "keyframes": len(kfs)})
-        return graph
+        """The scene graph so far, without ending the stream (the live node calls this at its map rate;
+        mapping/live_snapshot.py). The occupancy grid is re-integrated only once a keyframe has moved
+        more than `rebuild_tol_m` / `rebuild_tol_rad` since its scan went in. Rooms are segmented again
+        only when `rooms` is True; False reuses the last rooms, and a list of RoomNodes (from
+        `segment_rooms` run elsewhere, e.g. on another thread) replaces them. Detections still waiting
+        for their keyframe stay pending. Returns None before the first keyframe; each call returns a
+        new graph (a resumed map's objects are copied, not mutated)."""
+        return self.live.snapshot(self, rooms, rebuild_tol_m, rebuild_tol_rad)
 
     def trajectory_tum(self) -> np.ndarray:
         """(N, 8) TUM rows of a pose for every front-end step of this run (full_trajectory.py), after
@@ -501,10 +477,3 @@ class Mapper:
                         for k in kfs]).reshape(-1, 3)
         return tum_rows(np.array([k.stamp_ns for k in kfs], dtype=np.int64), xyt)
 
-
-def _moved(T_old: np.ndarray | None, T_new: np.ndarray, tol_m: float, tol_rad: float) -> bool:
-    """Whether a planar pose changed by more than tol_m (translation) or tol_rad (yaw); None counts as moved."""
-    if T_old is None:
-        return True
-    d = np.linalg.inv(T_old) @ T_new
-    return bool(np.hypot(d[0, 3], d[1, 3]) > tol_m or abs(np.arctan2(d[1, 0], d[0, 0])) > tol_rad)
