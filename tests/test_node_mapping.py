@@ -2,7 +2,9 @@
 
 The integration test runs `mapg replay` in a subprocess (8x the recorded pacing) into a
 MappingNode on loopback, listens to everything it publishes with a second session, and checks
-the outputs against the log and the simulator's ground truth.
+the outputs against the log and the simulator's ground truth. On a loaded machine the node may
+fall behind at 8x and skip scans / depth frames a newer one supersedes (input_queue.Shedder):
+they are counted, and the map still has to meet the same bounds.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import pytest
 from mapg_robot.mapping.pipeline import _moved
 from mapg_robot.msgs.geometry import se2_matrix
 from mapg_robot.nodes.graph_delta import DeltaError, apply_delta, make_delta
+from mapg_robot.nodes.input_queue import cdr_stamp_ns
 from mapg_robot.nodes.reorder import StampReorder
 from mapg_robot.nodes.work import PeriodicTimer, WorkQueue
 
@@ -133,6 +136,61 @@ def test_input_queue_drops_the_oldest_scans_never_tf_static_and_keeps_the_odomet
     for i in range(5):
         q.put(_raw("/image", "sensor_msgs/msg/Image", i, size=30), size_bytes=30, key="/image")
     assert len(q) == 3 and q.bytes == 90 and q.stats.dropped_per_key == {"/image": 2}
+
+
+def test_shedder_skips_superseded_scan_pairs_only_while_behind_and_nearly_still():
+    """Behind (popped after waiting > behind_s): a left/right scan pair goes when both lidars have a newer
+    scan waiting and the wheels moved less than half a keyframe step since the last mapped pair; the
+    first and the newest pair, /odom and detections always reach the mapper. Keeping up, or driving
+    fast: nothing is skipped. A fake clock and fake wheels: no sleeps."""
+    from mapg_robot.nodes.input_queue import DETECTIONS, LASER, ODOM, InputQueue, Shedder
+
+    ms, now = 10**6, [0.0]
+    pair = ("/scan_left", "/scan_right")
+    every = [x for i in range(5) for x in (("/scan_left", 100 * i), ("/scan_right", 100 * i + 3))]
+    for wait_s, speed, skipped in ((0.5, 0.0, 0), (2.0, 0.0, 6), (2.0, 0.1, 4), (2.0, 3.0, 0)):  # speed m/s
+        q = InputQueue(max_sensor=10_000, odom={"/odom"}, clock=lambda: now[0])
+        motion = lambda a, b: (speed * (b - a) * 1e-9, 0.0)  # noqa: E731
+        shed = Shedder(1.0, {t: pair for t in pair}, after_ns=20 * ms, motion=motion, min_motion=(0.025, 0.1))
+        now[0] = 0.0
+        for i in range(5):  # five pairs at 10 Hz (the right one 3 ms later), /odom and a detection between
+            q.put(_raw("/scan_left", LASER, 100 * ms * i), key="/scan_left")
+            q.put(_raw("/scan_right", LASER, 100 * ms * i + 3 * ms), key="/scan_right")
+            q.put(_raw("/odom", ODOM, 100 * ms * i + 50 * ms), key="/odom")
+            q.put(_raw("/det", DETECTIONS, 100 * ms * i + 60 * ms), key="/det")
+        now[0] = wait_s
+        kept = []
+        while (got := q.get(0.0)) is not None:
+            s, waited = got
+            if not shed.skip(s.topic, s.cdr, s.msgtype, waited, q):
+                kept.append((s.topic, cdr_stamp_ns(s.cdr, s.msgtype) // ms))
+        assert shed.skipped == skipped and sum(shed.skipped_per_topic.values()) == skipped, (wait_s, speed)
+        assert [t for t, _ in kept].count("/odom") == 5 and [t for t, _ in kept].count("/det") == 5
+        scans = [x for x in kept if x[0].startswith("/scan")]
+        if speed == 0.0 and skipped:  # standing: the first pair and the newest
+            assert scans == every[:2] + every[-2:]
+        elif speed == 0.1:  # 1 cm per scan, half a keyframe step 2.5 cm: every third pair
+            assert scans == every[:2] + every[6:8] + every[-2:]
+        else:
+            assert scans == every
+    shed = Shedder(1.0, {t: pair for t in pair})  # without wheel odometry: nothing is ever skipped
+    q = InputQueue(max_sensor=100, clock=lambda: 0.0)
+    for i in range(3):
+        q.put(_raw("/scan_left", LASER, 100 * ms * i), key="/scan_left")
+        q.put(_raw("/scan_right", LASER, 100 * ms * i), key="/scan_right")
+    now[0] = 5.0
+    assert not any(shed.skip(s.topic, s.cdr, s.msgtype, 5.0, q) for s, _ in iter(lambda: q.get(0.0), None))
+
+
+def test_cpu_share_spaces_a_task_by_the_feeding_cpu_it_must_leave():
+    from mapg_robot.nodes.input_queue import CpuShare
+
+    b = CpuShare(0.25)
+    assert b.due("snapshot", 0.0)  # never ran
+    b.spent("snapshot", 0.1, 1.0)  # a 0.1 s snapshot: at most a quarter, so 0.3 s of feeding first
+    assert not b.due("snapshot", 1.29) and b.due("snapshot", 1.3) and b.due("rooms", 1.0)
+    with pytest.raises(ValueError):
+        CpuShare(1.0)
 
 
 @pytest.mark.parametrize("rate", [1.0, 8.0])
@@ -332,14 +390,19 @@ def test_default_log_replayed_into_the_node(node_and_probe):
     assert done.returncode == 0, done.stderr[-2000:]
     counts = summary_counts(LOG)
     expected = sum(n for t, n in counts.items() if t in node.inputs)
-    assert _wait(lambda: node.processed + node.errors >= expected), f"{node.processed} of {expected} processed"
+    assert _wait(lambda: node.processed + node.errors + node.shedder.skipped >= expected), \
+        f"{node.processed} of {expected} processed, {node.shedder.skipped} skipped"
     assert _wait(lambda: node.settled, 20.0)
+    skipped = node.shedder.skipped_per_topic  # superseded samples skipped while the node was behind (a loaded box)
 
-    # every message went into the map: nothing dropped, nothing undecodable, all in stamp order
+    # every message went into the map or was superseded by a newer one of its stream: nothing dropped,
+    # nothing undecodable, all in stamp order; /odom, detections and images are never skipped
     st = node.status()
     print("node status at the end:", st.values)
-    assert node.processed == expected and node.queue.stats.dropped == 0 and node.errors == 0, st
-    assert node.per_topic == {t: counts[t] for t in node.inputs if t in counts}  # /joint_states: not in this log
+    assert node.processed + node.shedder.skipped == expected and node.queue.stats.dropped == 0 and node.errors == 0, st
+    assert set(skipped) <= set(node.shedder.groups), skipped
+    assert {t: node.per_topic.get(t, 0) + skipped.get(t, 0) for t in node.inputs if t in counts} == \
+        {t: counts[t] for t in node.inputs if t in counts}  # /joint_states: not in this log
 
     # /map: a 5 cm grid of the ~15 x 12 m flat with free floor and walls
     grid, res, origin = occupancy_grid_to_numpy(boxes["map"].copy()[-1])

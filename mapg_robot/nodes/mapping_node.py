@@ -7,8 +7,14 @@ CDR; ONE worker thread decodes and feeds `Mapper` (which is not thread-safe) in 
 The input queue (`InputQueue`) is bounded: when the mapper falls behind, the OLDEST sensor samples
 (scans, clouds, images, detections) are dropped (count, bytes, `queue_max_lag_s` of sensor time),
 /odom is bounded apart (`queue_max_odom_messages`) and /tf_static never dropped; drops are counted
-per topic. The status reports the lag (newest received header stamp - newest mapped stamp, in
-sensor time) and turns WARN above `lag_warn_s`, ERROR above `lag_error_s`.
+per topic. Before that, while samples wait longer than `lag_warn_s` / 2 of wall time, the worker
+sheds load (`input_queue.Shedder`): a scan, cloud, depth image or CameraInfo with a newer one of
+its stream already waiting is skipped undecoded (the scans of several lidars as a pair), counted
+per topic (`skipped`); /odom, detections and RGB images are never skipped. Snapshots and room
+segmentation then get at most SNAPSHOT_CPU_SHARE of the mapping CPU (`input_queue.CpuShare`), and
+rooms are segmented only when the grid changed. A node that keeps up skips nothing and maps as
+`mapg map` does. The status reports the lag (newest received header stamp - newest mapped
+stamp, in sensor time) and turns WARN above `lag_warn_s`, ERROR above `lag_error_s`.
 
 Outputs (`mapping_node` config):
 - `/map` nav_msgs/OccupancyGrid (frame `map`) at `map_hz`, republished even when unchanged so
@@ -38,12 +44,27 @@ from mapg_robot.bench.stats import percentile
 from mapg_robot.bus.keys import DEFAULT_QOS, GRAPH_DELTA_QOS, LATCHED_QOS
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping.pipeline import Mapper
+from mapg_robot.mapping.scan2d import PlanarOdomBuffer
+from mapg_robot.mapping.scan_guard import BadOdom, planar_odom_pose
 from mapg_robot.msgs.geometry import header, ns_from_stamp
 from mapg_robot.msgs.nav import string_msg, tf_message, transform_stamped_msg
 from mapg_robot.msgs.typestore import deserialize, msg_class, serialize
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus, QueuedSample
 from mapg_robot.nodes.graph_delta import make_delta
-from mapg_robot.nodes.input_queue import CLOUD, DETECTIONS, HEADER_FIRST, IMAGE, INFO, LASER, ODOM, TF, InputQueue
+from mapg_robot.nodes.input_queue import (
+    CLOUD,
+    DETECTIONS,
+    HEADER_FIRST,
+    IMAGE,
+    INFO,
+    LASER,
+    ODOM,
+    TF,
+    CpuShare,
+    InputQueue,
+    Shedder,
+    superseding_groups,
+)
 from mapg_robot.nodes.reorder import StampReorder
 from mapg_robot.scenegraph import io as sg_io
 from mapg_robot.scenegraph.model import SceneGraph
@@ -52,6 +73,7 @@ log = logging.getLogger(__name__)
 
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
 ERROR_HOLD_S = 10.0  # the status stays ERROR this long after the newest error
+SNAPSHOT_CPU_SHARE = 0.25  # while behind, snapshots (and rooms) take at most this share of the mapping CPU
 DROP_HOLD_S = 10.0  # ... and WARN this long after the newest dropped input
 
 
@@ -141,6 +163,15 @@ class MappingNode(Node):
         ordered = [t for t, m in self.inputs.items()  # the streams the front end pairs (joint states: TF, any order)
                    if m not in (TF, DETECTIONS, "sensor_msgs/msg/JointState")]
         self.reorder = StampReorder(ordered, nc.reorder_window_s)
+        kc = cfg.mapping.pose_graph.keyframes  # while behind, scans about half a keyframe step apart are mapped
+        self._wheel = PlanarOdomBuffer(max_extrapolation_s=0.2)  # /odom as it arrives (the callback's), for that
+        self.shedder = Shedder(nc.lag_warn_s / 2, superseding_groups(cfg, self.mapper, self.inputs),
+                               getattr(getattr(self.mapper.frontend, "merger", None), "tolerance_ns", 0),
+                               motion=self._motion, min_motion=(0.5 * kc.distance_m, 0.5 * math.radians(kc.angle_deg)))
+        self._budget = CpuShare(SNAPSHOT_CPU_SHARE)
+        self.last_skip_s = 0.0
+        self.rooms_cpu_s = 0.0
+        self._rooms_version: tuple[int, int] | None = None  # Mapper.live.version of the last rooms handed over
         self.processed = self.decode_errors = self.errors = 0
         self.per_topic: dict[str, int] = {}
         self.last_error: str | None = None
@@ -160,7 +191,9 @@ class MappingNode(Node):
         self._rooms_ready: list | None = None  # its result, for the next snapshot
         self._rooms_wake = threading.Event()
         self._doc: dict[str, Any] | None = None
-        self._graph_text = sg_io.dumps(SceneGraph(metadata={"source": "mapg node mapping", "version": 0}))
+        self._graph_text: str | None = sg_io.dumps(SceneGraph(metadata={"source": "mapg node mapping", "version": 0}))
+        self._graph_src: SceneGraph | None = None  # the newest graph; its text is made when first queried
+        self._snap_token: tuple | None = None  # what the last snapshot was made of (_map_token)
         self._full_pending = False  # data arrived since the last snapshot with rooms
         self._first_input_s: float | None = None
         self._rates = (time.monotonic(), 0, 0)
@@ -196,7 +229,11 @@ class MappingNode(Node):
             now = time.monotonic()
             cpu0 = time.thread_time()
             if got is not None:
-                self._decode(got[0])
+                s, wait_s = got
+                if self.shedder.skip(s.topic, s.cdr, s.msgtype, wait_s, self.queue):
+                    self.last_skip_s = now  # superseded while behind: the newer sample is mapped instead
+                else:
+                    self._decode(s)
             idle = (got is None and (self._full_pending or len(self.reorder) > 0)
                     and now - self.queue.last_put_s >= nc.idle_snapshot_s)
             for sample, msg in self.reorder.flush() if idle else self.reorder.pop_ready(self._live_inputs(now)):
@@ -204,13 +241,20 @@ class MappingNode(Node):
             self.feed_cpu_s += time.thread_time() - cpu0
             if not (idle or now >= next_map):
                 continue
+            behind = self.shedder.behind(self.queue.oldest_wait_s())
+            if not idle and behind and not self._budget.due("snapshot", self.feed_cpu_s):
+                continue  # behind: the scans first, snapshots get their share of the CPU (SNAPSHOT_CPU_SHARE)
             next_map = max(next_map + 1.0 / nc.map_hz, now)
-            if not idle and self._fed == 0 and self._rooms_ready is None and self._map_cdr is not None:
+            if (not idle and self._rooms_ready is None and self._map_cdr is not None
+                    and (self._fed == 0 or self._map_token() == self._snap_token)):
                 self.map_pub.publish_cdr(self._map_cdr)  # nothing new: the same grid again, for late joiners
                 continue
-            if not idle and now >= next_rooms and self._rooms_view is None and self.mapper.keyframes:
+            if (not idle and now >= next_rooms and self._rooms_view is None and self.mapper.keyframes
+                    and self.mapper.live.version != self._rooms_version
+                    and (not behind or self._budget.due("rooms", self.feed_cpu_s))):
                 self._rooms_path = self.mapper.path_xy()
                 self._rooms_view = self.mapper.occupancy.view(depth=False)  # walls: segmented on the rooms thread
+                self._rooms_version = self.mapper.live.version  # the same grid gives the same rooms
                 self._rooms_wake.set()
                 next_rooms = now + nc.rooms_period_s
             with self._lock:
@@ -220,7 +264,9 @@ class MappingNode(Node):
                 self._snapshot(rooms)
             except MapgError as exc:  # e.g. a grid grown past max_cells by a wrong pose
                 self._error(str(exc))
-            self.snapshot_cpu_s += time.thread_time() - cpu0
+            spent = time.thread_time() - cpu0
+            self.snapshot_cpu_s += spent
+            self._budget.spent("snapshot", spent, self.feed_cpu_s)
 
     def _live_inputs(self, now: float) -> set[str]:
         """Inputs worth waiting for: still delivering, or (for `input_silent_s` after the first
@@ -241,6 +287,7 @@ class MappingNode(Node):
                 continue
             self._rooms_wake.clear()
             view = self._rooms_view
+            cpu0 = time.thread_time()
             try:
                 rooms = segment_rooms(view.grid, view.resolution, view.origin_xy, self.cfg.mapping.maps.rooms,
                                       path_xy=self._rooms_path)
@@ -249,6 +296,9 @@ class MappingNode(Node):
                     log.exception("mapping node: room segmentation raised")
                 self._error(f"room segmentation failed: {exc}")
                 rooms = None
+            spent = time.thread_time() - cpu0
+            self.rooms_cpu_s += spent
+            self._budget.spent("rooms", spent, self.feed_cpu_s)
             with self._lock:
                 self._rooms_ready, self._rooms_view = rooms, None
 
@@ -301,17 +351,16 @@ class MappingNode(Node):
                                      rebuild_tol_rad=math.radians(self.nc.rebuild_tol_deg))
         if graph is None:
             return
-        stamp, self._fed = self.clock_ns, 0
+        stamp, self._fed, self._snap_token = self.clock_ns, 0, self._map_token()
         self._map_cdr = serialize(self.mapper.occupancy.view().to_msg(stamp, self.frames.map), OCCUPANCY_GRID)
         self.map_pub.publish_cdr(self._map_cdr)
         graph.metadata.update({"version": self.version + 1, "stamp_ns": stamp, "occupancy_topic": self.nc.map_topic})
         doc = sg_io.to_dict(graph)
         delta = make_delta(self._doc, doc, self.version + 1, stamp)
         if delta is not None:
-            text = sg_io.dumps(graph)
             with self._lock:
                 self.version += 1
-                self._doc, self._graph_text = doc, text
+                self._doc, self._graph_src, self._graph_text = doc, graph, None
             self.updates_pub.publish(string_msg(json.dumps(delta, separators=(",", ":"))))
         if rooms is True:
             self._full_pending = False
@@ -330,7 +379,27 @@ class MappingNode(Node):
     def graph_text(self) -> str:
         """The newest whole graph (mapg-scene-graph/1 JSON); what the queryable answers."""
         with self._lock:
-            return self._graph_text
+            text, src = self._graph_text, self._graph_src
+        if text is None:  # made here, not per snapshot: most snapshots are never queried whole
+            text = sg_io.dumps(src)
+            with self._lock:
+                if self._graph_src is src:
+                    self._graph_text = text
+        return text
+
+    def _motion(self, from_ns: int, to_ns: int) -> tuple[float, float] | None:
+        """(m, rad) the wheels moved between two stamps (None: /odom does not cover them), for the Shedder."""
+        with self._lock:
+            v = self._wheel.xy_yaw(np.array([from_ns, to_ns], dtype=np.int64))
+        if v is None:
+            return None
+        return math.hypot(v[1, 0] - v[0, 0], v[1, 1] - v[0, 1]), abs(v[1, 2] - v[0, 2])
+
+    def _map_token(self) -> tuple:
+        """What the grid and the graph are made of: keyframes (their poses change only when one is added,
+        with the pose-graph update) and the detections anchored to them. The same token, the same map."""
+        st = self.mapper.stats
+        return len(self.mapper.keyframes), st.detections_anchored, st.detections_dropped
 
     def _on_odom(self, cdr: bytes, info) -> None:
         """Zenoh callback for /odom: enqueue it for the mapper, publish the map pose (light: one decode)."""
@@ -340,7 +409,13 @@ class MappingNode(Node):
         except Exception:  # the worker counts and reports the same bad sample
             return
         stamp = ns_from_stamp(msg.header.stamp)
+        try:
+            T_odom_base = planar_odom_pose(msg)
+        except BadOdom:  # the worker counts it too
+            T_odom_base = None
         with self._lock:
+            if T_odom_base is not None:
+                self._wheel.add(stamp, T_odom_base)
             self._odom_stamp_ns = max(self._odom_stamp_ns, stamp)
             tf = self._tf = None if self._tf is None else (self._tf[0], max(self._tf[1], stamp))
         if tf is not None:
@@ -369,7 +444,8 @@ class MappingNode(Node):
                 "snapshot_p50_s": pct(snaps, 50), "snapshot_max_s": pct(snaps, 100), "snapshots": int(snaps.size),
                 "cpu_ms_per_message": round(1e3 * values["cpu_s"] / self.processed, 3) if self.processed else None,
                 "feed_cpu_ms_per_message": round(1e3 * self.feed_cpu_s / self.processed, 3) if self.processed else None,
-                "snapshot_cpu_s": round(self.snapshot_cpu_s, 2),
+                "snapshot_cpu_s": round(self.snapshot_cpu_s, 2), "feed_cpu_s": round(self.feed_cpu_s, 2),
+                "rooms_cpu_s": round(self.rooms_cpu_s, 2),
                 "timers": {t.name: {"runs": t.runs, "missed": t.missed, "max_run_s": round(t.max_run_s, 4)}
                            for t in self.timers}}
 
@@ -394,6 +470,7 @@ class MappingNode(Node):
             "lag_s": round(lag_s, 3), "max_lag_s": round(self.max_lag_s, 3), "lag_per_topic_s": lag_per_topic,
             "wait_s": round(self.wait_s, 3), "max_wait_s": round(self.max_wait_s, 3),
             "dropped": q.dropped, "dropped_per_topic": q.dropped_per_key,
+            "skipped": self.shedder.skipped, "skipped_per_topic": self.shedder.skipped_per_topic,
             "held_for_order": len(self.reorder), "out_of_order": self.reorder.late,
             "out_of_order_per_topic": self.reorder.late_counts(),
             "decode_errors": self.decode_errors, "errors": self.errors, "keyframes": len(self.mapper.keyframes),
@@ -415,4 +492,8 @@ class MappingNode(Node):
                                     "sensors", values)
         if not self.mapper.keyframes:
             return NodeStatus(WARN, f"waiting for sensor data on {', '.join(sorted(self.inputs))}", values)
+        if self.shedder.skipped and time.monotonic() - self.last_skip_s < DROP_HOLD_S:
+            skips = ", ".join(f"{t} {n}" for t, n in sorted(self.shedder.skipped_per_topic.items()))
+            return NodeStatus(OK, f"mapping; behind for a while: skipped {self.shedder.skipped} superseded samples "
+                                  f"({skips}), the newest of each mapped", values)
         return NodeStatus(OK, "mapping", values)
