@@ -50,3 +50,4 @@ bus:
 # /scan_left, /scan_right and the head depth camera (defaults: mapg_robot/config/collision.py).
 collision_monitor:
   enabled: true
+  joint_states: "on"   # quoted (YAML reads a bare on as true); the head camera where /joint_states puts it (the robot's joint_state_broadcaster); none or stale: not used

@@ -4,7 +4,8 @@
 every source and hands the limited command to the real driver, returning what that sent (after its
 own clamping). The sources are bus subscriptions: 2D scans (sensor_msgs/LaserScan) and a depth
 camera (Image + CameraInfo), each in its own frame, put into base_link with the robot's calibration
-(calibration/<robot.id>.yaml, `Calibration.T`; the head camera at its calibrated pose). The Zenoh
+(calibration/<robot.id>.yaml; a frame on a moving joint, the head camera, from the URDF at the newest
+/joint_states, mapg_robot/safety/extrinsics.py: a sample whose joints are unknown or stale is not used). The Zenoh
 callbacks only keep the newest CDR sample; decoding and the check happen in `send`, on the control
 loop's thread, and only for samples that are new. A sample that cannot be used (undecodable, a
 frame the calibration lacks) is counted and leaves the source's last good points in place, which
@@ -25,12 +26,14 @@ from drivers.base import BaseCommand
 from mapg_robot.errors import MapgError
 from mapg_robot.msgs.geometry import ns_from_stamp
 from mapg_robot.msgs.typestore import deserialize
+from mapg_robot.safety.extrinsics import SourceExtrinsics
 from mapg_robot.safety.monitor import Action, CollisionMonitor
 from mapg_robot.safety.points import SourcePoints, depth_points_base, scan_points_base
 
 log = logging.getLogger(__name__)
 LOG_EVERY_S = 1.0
 LASER_SCAN, IMAGE, CAMERA_INFO = "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
+JOINT_STATE = "sensor_msgs/msg/JointState"
 
 
 class _Latest:
@@ -64,6 +67,7 @@ class _Source:
         self.used_seq = 0
         self.bad = 0
         self.last_error: str | None = None
+        self.frame: str | None = None  # of the last sample
 
 
 class MonitoredBaseDriver:
@@ -73,9 +77,13 @@ class MonitoredBaseDriver:
     def __init__(self, inner, cfg, robot, bus, calibration):
         self.inner, self.cfg, self.robot, self.calibration = inner, cfg, robot, calibration
         self.monitor = CollisionMonitor(cfg, robot.base.footprint_radius)
-        self._T: dict[str, np.ndarray] = {}
+        self.extrinsics = SourceExtrinsics(calibration, robot.frames.base, cfg.joint_state_max_age_s,
+                                           mode=cfg.joint_states)
         self._lock = threading.Lock()
         self.sources = [_Source(s, bus) for s in self.monitor.sources]
+        self._joint_sub = (bus.subscribe_cdr(cfg.joint_states_topic, JOINT_STATE, self._joint_state)
+                           if self.extrinsics.has_moving_joints else None)
+        self.bad_joint_states = 0
         self.last: Action | None = None
         self.last_sent_at: float | None = None
         self.changed_ns: int | None = None  # wall clock when the action (or its polygon / source) last changed
@@ -126,6 +134,8 @@ class MonitoredBaseDriver:
         for s in self.sources:
             for sub in s.subs:
                 sub.close()
+        if self._joint_sub is not None:
+            self._joint_sub.close()
         self.inner.close()
 
     # ---------------------------------------------------------------- state
@@ -146,7 +156,8 @@ class MonitoredBaseDriver:
                 doc["source_error"] = err
             doc["sources"] = {s.cfg.name: {"age_s": None if s.points is None else round(now - s.points.stamp_s, 3),
                                            "points": 0 if s.points is None else int(len(s.points.points_base)),
-                                           "bad": s.bad, **({"error": s.last_error} if s.last_error else {})}
+                                           "bad": s.bad, **({"error": s.last_error} if s.last_error else {}),
+                                           **({"pose": self.extrinsics.pose_source(s.frame)} if s.frame else {})}
                               for s in self.sources}
             return doc
 
@@ -158,7 +169,8 @@ class MonitoredBaseDriver:
         s.used_seq = seq
         try:
             msg = deserialize(cdr, LASER_SCAN if s.cfg.type == "scan" else IMAGE)
-            T = self._T_base(msg.header.frame_id)
+            stamp_s, s.frame = self._stamp_s(ns_from_stamp(msg.header.stamp), recv_ns), msg.header.frame_id
+            T = self.extrinsics.T(msg.header.frame_id, stamp_s)  # CalibrationError names an unknown frame
             if s.cfg.type == "scan":
                 pts = scan_points_base(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max, T)
             else:
@@ -167,8 +179,17 @@ class MonitoredBaseDriver:
             s.bad += 1
             s.last_error = f"a sample on {s.cfg.topic} was not used: {exc}"
             return s.points
-        s.points = SourcePoints(pts, self._stamp_s(ns_from_stamp(msg.header.stamp), recv_ns))
+        s.points, s.last_error = SourcePoints(pts, stamp_s), None  # the state says what holds now; `bad` counts
         return s.points
+
+    def _joint_state(self, cdr: bytes, info: Any) -> None:
+        """A JointState (Zenoh thread): the moving joints' positions, for sources on the head or lift."""
+        try:
+            msg = deserialize(cdr, JOINT_STATE)
+            self.extrinsics.joint_state(list(msg.name), [float(q) for q in msg.position],
+                                        self._stamp_s(ns_from_stamp(msg.header.stamp), int(info.recv_time_ns)))
+        except Exception:  # noqa: BLE001 - a bad message: counted; its sources' samples go unused, then stale
+            self.bad_joint_states += 1
 
     def _depth(self, s: _Source, msg: Any, T_base_cam: np.ndarray) -> np.ndarray:
         from mapg_robot.msgs.sensors import camera_info_K, depth_to_metres
@@ -183,12 +204,6 @@ class MonitoredBaseDriver:
             raise MapgError(f"the depth image ({depth.shape[1]}x{depth.shape[0]}) does not match its CameraInfo")
         c = s.cfg
         return depth_points_base(depth, K, T_base_cam, c.target_points, c.min_height_m, c.max_height_m, c.max_range_m)
-
-    def _T_base(self, frame_id: str) -> np.ndarray:
-        T = self._T.get(frame_id)
-        if T is None:
-            T = self._T[frame_id] = self.calibration.T(self.robot.frames.base, frame_id)  # CalibrationError names it
-        return T
 
     def _stamp_s(self, stamp_ns: int, recv_ns: int) -> float:
         """The sample's time on the wall clock: its header stamp when plausible (a live robot), else receipt."""

@@ -127,6 +127,13 @@ class CollisionMonitorConfig(_Strict):
                                       "with the last command sent")
     clock_tolerance_s: float = Field(0.5, gt=0, le=60, description="Header stamps within this of the wall clock "
                                      "date the points; otherwise the receipt time does (a replayed log)")
+    joint_states: Literal["auto", "on", "off"] = Field(
+        "auto", description="A source on a moving joint (the head camera) from the URDF at the newest /joint_states: "
+        "on = required (no or stale joint states: its samples are not used); auto = the calibrated reference pose "
+        "until the first JointState with its joints, required from then on; off = always the calibrated pose")
+    joint_states_topic: str = Field("/joint_states", min_length=1, description="Where those joint positions come from")
+    joint_state_max_age_s: float = Field(0.2, gt=0, le=10, description="A sample of a source on a moving joint is "
+                                         "not used when its joints' newest positions are further than this from it")
 
     @model_validator(mode="after")
     def _unique(self) -> "CollisionMonitorConfig":
