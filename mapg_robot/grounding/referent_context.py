@@ -14,6 +14,7 @@ changes the key, so the arrays are rebuilt; nothing relies on callers bumping a 
 
 from __future__ import annotations
 
+import threading
 import weakref
 from collections import OrderedDict
 
@@ -70,8 +71,9 @@ class GraphArrays:
         return self.texts[key]
 
     def label_scores(self, phrase: str) -> tuple[np.ndarray, list[str]]:
-        if phrase in self.label_cache:
-            return self.label_cache[phrase]
+        hit = self.label_cache.get(phrase)
+        if hit is not None:
+            return hit[0], list(hit[1])
         scores, tiers = np.zeros(len(self.nodes)), [""] * len(self.nodes)
         for (post, top, syns), idx in self.keys.items():
             best, tier = LB.expected_label_score(phrase, dict(post), top, syns)
@@ -92,23 +94,27 @@ class ContextCache:
         self.cfg, self.size = cfg, size
         self._entries: OrderedDict[tuple, GraphArrays] = OrderedDict()
         self.hits = self.misses = 0
+        self._lock = threading.Lock()  # a node may ground from more than one thread
         _CACHES.add(self)
 
     def clear(self) -> None:
-        self._entries.clear()
+        with self._lock:
+            self._entries.clear()
 
     def arrays(self, graph: SceneGraph) -> GraphArrays:
         key = graph_key(graph)
-        arr = self._entries.get(key)
-        if arr is not None:
-            self._entries.move_to_end(key)
-            self.hits += 1
-            return arr
-        self.misses += 1
+        with self._lock:
+            arr = self._entries.get(key)
+            if arr is not None:
+                self._entries.move_to_end(key)
+                self.hits += 1
+                return arr
+            self.misses += 1
         arr = GraphArrays(graph, self.cfg)
-        self._entries[key] = arr
-        while len(self._entries) > self.size:
-            self._entries.popitem(last=False)
+        with self._lock:
+            self._entries[key] = arr
+            while len(self._entries) > self.size:
+                self._entries.popitem(last=False)
         return arr
 
 
