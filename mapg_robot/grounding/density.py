@@ -22,7 +22,6 @@ import numpy as np
 
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.errors import MapgError
-from mapg_robot.grounding import grid_cache
 from mapg_robot.grounding.clauses import Clause
 from mapg_robot.grounding.extent import outside_map
 from mapg_robot.grounding.freespace import FreeSpace, stacked_objects
@@ -285,12 +284,13 @@ class SpatialAgent:
         for ss in specs:
             cand_logs, comp_sets, nm = [], [], []
             for s in ss:
-                if keep:
-                    comps = s.evaluate(X, Y, res)
-                    tot = _summed(comps, shape)
-                else:  # the coarse stage: the same cells in every attempt of a command (grid_cache.py)
-                    comps = None
-                    tot = grid_cache.grid(s, X, Y, res, lambda s=s: _summed(s.evaluate(X, Y, res), shape))
+                comps = s.evaluate(X, Y, res)
+                vals = list(comps.values())
+                tot = vals[0] + vals[1] if len(vals) > 1 else np.array(broadcast_full(vals[0], shape), np.float32)
+                for v in vals[2:]:
+                    tot += v
+                if tot.shape != shape:
+                    tot = np.array(broadcast_full(tot, shape), dtype=np.float32)
                 off = 0.0
                 if offsets is not None:
                     off = offsets[len(clause_logs)][len(cand_logs)]
@@ -341,17 +341,6 @@ class SpatialAgent:
         nw = max(1, int(math.ceil((x1 - nx0) / res - 1e-9)))
         nh = max(1, int(math.ceil((y1 - ny0) / res - 1e-9)))
         return nx0, ny0, nw, nh, h * w, offsets
-
-
-def _summed(comps: dict[str, np.ndarray], shape: tuple[int, int]) -> np.ndarray:
-    """A candidate's log-likelihood grid: the sum of its kernel components, as a new (H, W) array."""
-    vals = list(comps.values())
-    tot = vals[0] + vals[1] if len(vals) > 1 else np.array(broadcast_full(vals[0], shape), np.float32)
-    for v in vals[2:]:
-        tot += v
-    if tot.shape != shape:
-        tot = np.array(broadcast_full(tot, shape), dtype=np.float32)
-    return tot
 
 
 def _cull(specs: list[list[KernelSpec]], offsets: list[list[float]], window: tuple[float, float, float, float]
