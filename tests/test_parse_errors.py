@@ -22,10 +22,8 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "go near the sink but not near the stove": ("negated", "go next to the sink"),
     "go to the fridge or the sofa": ("alternatives", "go to the fridge"),
     "go to the sofa's left from my view": ("two frames of reference", "go to the sofa's left"),
-    "go to the left of the sofa from the tv's point of view": ("viewpoint other than", "go to the sofa's left"),
     "what is the sofa": ("does not say where to look", "what is next to the sofa?"),
     "go 2 m right fridge": ("not tied", "go 2 m to the right of the fridge"),
-    "go 1 m in front of the sofa facing the tv": ("heading", "go 1 m in front of the sofa"),
 }
 
 

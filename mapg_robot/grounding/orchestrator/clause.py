@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 from mapg_robot.grounding.clauses import Relation
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.cues import frame_cue
+from mapg_robot.grounding.orchestrator.degrade import segment_end
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import VIEWER_HEAD, NounPhrase, is_content, parse_np, viewer_ref
 from mapg_robot.grounding.orchestrator.np_parts import room_side
@@ -337,14 +338,17 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
     last = p.drafts[-1]
     if t.at(k) in lx.HEADING_WORDS and not (t.at(k) == "turn" and t.at(k + 1) in ("left", "right", "around", "round")
                                             and k + 2 < len(t)):      # "turn right down the corridor": a route
-        b = k
-        while b > 0 and (t[b - 1] in (",", ";", ":", ".", "!", "?") or (t[b - 1],) in lx.CONJUNCTIONS):
-            b -= 1
-        raise Fail(f"a final heading ('{t.text(k, len(t))}') is not supported; the navigation pose faces the goal",
-                   "heading", before=t.text(0, b))
+        e = segment_end(t, k + 1)             # "..., facing the window": a final heading is not a place;
+        p.ignored.append(t.text(k, e))        # the navigation pose faces the goal, the words are ignored
+        p.i = e
+        return True
     cue = frame_cue(t, k, last.anchor.head if last.anchor is not None else None)
     if cue and cue.ref is not None and (last.bare or last.anchor is not None and last.anchor.head == VIEWER_HEAD):
         last.anchor, last.bare, last.frame = cue.ref, False, None    # "go to the left for someone on the couch"
+    if cue and cue.frame == "other":
+        p.ignored.append(cue.text)                # "as seen from the couch": no frame we can use
+        p.i = cue.end
+        return True
     if cue:
         for d in p.drafts:
             if d.cue is None and (d is last or d.phrase == last.phrase and d.anchor is last.anchor):

@@ -206,8 +206,6 @@ ERRORS: tuple[str, ...] = (
     'go near the sink but not near the stove',
     'go to the fridge or the sofa',
     "go to the sofa's left from my view",
-    "go to the left of the sofa from the tv's point of view",
     'what is the sofa',
     'go 2 m right fridge',
-    'go 1 m in front of the sofa facing the tv',
 )

@@ -11,6 +11,7 @@ from mapg_robot.grounding.orchestrator import phrases as ph
 from mapg_robot.grounding.orchestrator.drafts import Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
 from mapg_robot.grounding.orchestrator.tokens import Tokens
+from mapg_robot.grounding.orchestrator.wn_people import is_person
 
 _SEEN_FROM = lx._p("as seen from", "seen from", "looking from", "viewed from", "as viewed from", "relative to",
                    "as seen by", "seen by", "as looked at from", "from the point of view of", "from the perspective of",
@@ -21,7 +22,8 @@ _SEEN_FROM = lx._p("as seen from", "seen from", "looking from", "viewed from", "
 #: "if you were sitting on the sofa", "imagine you are lying in the bed": a viewpoint clause without "for".
 _IF_YOU_WERE = set(lx._p("if you were", "if you are", "if i were", "if i was", "if someone were", "if someone is",
                          "if somebody were", "as if you were", "imagine you are", "imagine you were", "when you are",
-                         "when someone is", "as if sitting", "imagine sitting"))
+                         "when someone is", "as if sitting", "imagine sitting", "if you", "when you", "if someone",
+                         "if somebody", "if a person", "when someone", "when somebody", "if one"))
 
 
 @dataclass
@@ -39,6 +41,18 @@ def _check(np_head: str, anchor_head: str | None, text: str) -> None:
                    "viewpoint", head=np_head)
 
 
+def _other(np_ref: Referent, anchor_head: str | None, k: int, e: int, text: str, frame: str = "intrinsic") -> Cue:
+    """The cue of a viewpoint that names `np_ref`: the anchor's own (intrinsic); a person ("the patient's
+    point of view", "for the driver") is someone at the anchor, so intrinsic too; another object ("as seen
+    from the couch") is no frame we can use: the words are kept as ignored (frame "other")."""
+    if anchor_head is None or np_ref.head == anchor_head or anchor_head == "viewer" or \
+            np_ref.head.split()[-1] == anchor_head.split()[-1]:
+        return Cue(frame, np_ref.head, e, text, np_ref)
+    if is_person(np_ref.head):
+        return Cue("intrinsic", None, e, text)
+    return Cue("other", None, e, text)
+
+
 def _viewpoint(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
     """ "for someone sitting on the sofa", "(left) for a patient who is lying in it", "as it faces (the room)",
     "as the armchair faces" -> intrinsic; "how I see it (from here)", "as you look at it" -> relative."""
@@ -53,11 +67,16 @@ def _viewpoint(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
     if lead:                                    # "for someone sitting on it", "as seen by a patient lying in it"
         j = s + len(lead)
         who = () if lead in _IF_YOU_WERE else t.match_any(j, ph.VIEW_PEOPLE)
+        if who is None and lead == ("for",) and _person_np(t, j):
+            who = tuple(t.toks[j:_person_np(t, j)])          # "for my grandmother sitting in it"
         if who is None:
             return None
         j += len(who)
         be = t.match_any(j, ph.VIEW_BE)
         j += len(be) if be else 0
+        if lead == ("for",) and not be and t.at(j) in (None, ",", ".", ";", "!", "?", "and", "but", "please") and (
+                who and who[-1] not in ("one", "you", "me", "them", "him", "her") or _person_np(t, s + 1)):
+            return Cue("intrinsic", None, j, t.text(k, j))       # "left of the car for the driver"
         if t.at(j) not in ph.VIEW_POSTURES and not (t.at(j) in ("in", "on", "at") and lead == ("for",)):
             return None
         j += t.at(j) in ph.VIEW_POSTURES
@@ -87,9 +106,17 @@ def _viewpoint(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
         elif t.at(e) in ("forward", "forwards", "out", "outwards"):
             e += 1
         if np_ref is not None:
-            _check(np_ref.head, anchor_head, t.text(k, e))
-        return Cue("intrinsic", None if np_ref is None else np_ref.head, e, t.text(k, e), np_ref)
+            return _other(np_ref, anchor_head, k, e, t.text(k, e))
+        return Cue("intrinsic", None, e, t.text(k, e), np_ref)
     return None
+
+
+def _person_np(t: Tokens, j: int) -> int | None:
+    """The end of a noun phrase at j that names a person (WordNet: "the pianist", "my grandmother")."""
+    np = parse_np(t, j, allow_relations=False)
+    if np is None or np.pronoun or np.viewer or not is_person(np.ref.head):
+        return None
+    return np.end
 
 
 def _named(t: Tokens, k: int, j: int, anchor_head: str | None) -> Cue | None:
@@ -100,10 +127,7 @@ def _named(t: Tokens, k: int, j: int, anchor_head: str | None) -> Cue | None:
         return None
     if np.pronoun:
         return Cue("intrinsic", None, np.end, t.text(k, np.end))
-    if anchor_head is not None and anchor_head != "viewer" and np.ref.head != anchor_head and \
-            np.ref.head.split()[-1] != anchor_head.split()[-1]:
-        _check(np.ref.head, anchor_head, t.text(k, np.end))
-    return Cue("intrinsic", np.ref.head, np.end, t.text(k, np.end), np.ref)
+    return _other(np.ref, anchor_head, k, np.end, t.text(k, np.end))
 
 
 def frame_cue(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
@@ -129,8 +153,7 @@ def frame_cue(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
                 end = np.end + 1 + len(v)
                 if np.viewer:
                     return Cue("relative", None, end, t.text(k, end))
-                _check(np.ref.head, anchor_head, t.text(k, end))
-                return Cue("intrinsic", np.ref.head, end, t.text(k, end))
+                return _other(np.ref, anchor_head, k, end, t.text(k, end))
     s = t.match_any(k, _SEEN_FROM)
     if s:
         j = k + len(s)
@@ -144,6 +167,5 @@ def frame_cue(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
             return Cue("relative", None, np.end, text)
         if np.pronoun:
             return None
-        _check(np.ref.head, anchor_head, text)
-        return Cue("intrinsic", np.ref.head, np.end, text)
+        return _other(np.ref, anchor_head, k, np.end, text)
     return None

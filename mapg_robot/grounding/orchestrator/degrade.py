@@ -19,6 +19,7 @@ from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.numbers import is_digits
 from mapg_robot.grounding.orchestrator.tokens import Tokens
+from mapg_robot.grounding.orchestrator.context import command_at
 
 PUNCT = {",", ";", ":", ".", "!", "?"}
 SENTENCE_END = {".", "!", "?", ";"}
@@ -212,10 +213,13 @@ def segment_end(t: Tokens, k: int) -> int:
         w = t[j]
         if w in PUNCT:
             return j
-        if w in ("and", "but", "then") and j > k:
+        if w in ("and", "but", "then", "so") and j > k:
             n = j + 1 + (t.at(j + 1) in ("then", "also", "just"))
             if _verb(t.at(n)) and t.at(n + 1) not in ("it", "them", "her", "him"):
                 return j
+            if w != "then" and t.at(n) in ("i", "we", "could", "can", "would") and command_at(t, n):
+                return j                    # "..., and I'd like you to wait by ...", "so could you ..."
+
         j += 1
     return j
 

@@ -171,7 +171,12 @@ def read(text: str) -> "ParseOutcome":
     try:
         from mapg_robot.grounding.orchestrator.parser import _Parser
 
-        return _Parser(text).run()
+        try:
+            return _Parser(text).run()
+        except Fail as f0:
+            if f0.kind not in _DEGRADABLE:
+                raise
+            return _Parser(text, keep_context=True).run()   # "there is a leak by the sink, go 1 m from it"
     except Fail as f:
         if f.kind not in _DEGRADABLE:
             raise

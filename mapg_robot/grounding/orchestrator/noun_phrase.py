@@ -69,6 +69,10 @@ def is_content(t: Tokens, k: int) -> bool:
 _PRENOMINAL = {"back", "front", "top", "bottom", "north", "south", "east", "west", "left", "right", "side"}
 
 
+_PARTICIPLE_PREPS = {"from", "by", "at", "in", "on", "to", "towards", "toward", "with", "near", "next", "against", "under",
+                     "behind", "beside", "inside", "into", "onto", "along", "up", "down", "over"}
+
+
 def _is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     w = t[k]
     if is_digits(w) or w in lx.NUMBER_WORDS:
@@ -97,6 +101,9 @@ def _is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
         return True                               # "go to the sofa only", "near the door itself"
     if t.match_any(k, lx.PRED_PHRASES) or t.match_any(k, lx.BARE_DIRECTIONS):
         return True
+    if seen_noun and len(w) > 4 and w.endswith(("ed", "ing")) and w not in lx.NOUNS and \
+            t.at(k + 1) in _PARTICIPLE_PREPS:
+        return True                               # "the piano viewed from", "the desk counting from the door"
     if t.match_any(k, lx.RELATIVE_CUES) or t.match_any(k, lx.INTRINSIC_FIXED):
         return True
     return w.endswith("ly") and len(w) > 4 and w not in lx.NOUNS

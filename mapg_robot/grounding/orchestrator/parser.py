@@ -19,6 +19,7 @@ from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, resolve
 from mapg_robot.grounding.orchestrator.rewrite import apposition, merge, rewrite
 from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, attach_trailing, parse_clause
+from mapg_robot.grounding.orchestrator.context import drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
 from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, postpositions, \
     segment_end, self_corrections, strip_subordinates
@@ -54,8 +55,9 @@ class ParseOutcome:
 
 
 class _Parser:
-    def __init__(self, text: str, correct: bool = True, goal_clauses: bool = False):
+    def __init__(self, text: str, correct: bool = True, goal_clauses: bool = False, keep_context: bool = False):
         self.text = text
+        self.keep_context = keep_context
         toks = postpositions(self_corrections(clean_disfluencies(tokenize(text, correct))))
         toks, self.ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
         self.t = Tokens(toks)
@@ -75,13 +77,18 @@ class _Parser:
             raise Fail("the command is empty" if not self.ignored else "the command names no place or object",
                        "empty" if not self.ignored else "gibberish")
         self._sentences()
+        if not self.keep_context:
+            drop_context(self)
         self._unsupported()
         while True:
             start = self.i
             try:
                 self._preamble()
                 cue = frame_cue(self.t, self.i, None)
-                if cue:
+                if cue and cue.frame == "other":
+                    self.ignored.append(cue.text)
+                    self.i = cue.end
+                elif cue:
                     self.global_frame, self.global_head, self.i = cue.frame, cue.head, cue.end
                     self._preamble()
                 mode = self._intent()
@@ -140,6 +147,10 @@ class _Parser:
                 continue
             if w in ("hey", "hi", "hello", "yo", "dear") and "," in t.toks[self.i:self.i + 4]:
                 self.i = t.toks.index(",", self.i) + 1
+                continue
+            k = self.i + 1 + (t.at(self.i + 1) in ("would", "d", "really", "just", "do", "also"))
+            if w in ("i", "we") and t.at(k) in phr.WANT_YOU and t.at(k + 1) == "you" and t.at(k + 2) == "to":
+                self.i = k + 3                    # "we want you to", "I'd really like you to", "I need you to"
                 continue
             p = t.match_any(self.i, lx.PREAMBLES)
             nxt = lx.GERUNDS.get(t.at(self.i + 1) or "", t.at(self.i + 1))
@@ -216,6 +227,10 @@ class _Parser:
             self.verb, self.i = v, i + 1
             self._particles()
             return "goto" if v in _STATIVE else "goto_np"
+        if v in _VISIT_VERBS and v not in ("have", "take", "open", "close") and (
+                self._clause_starts(i + 1) or t.at(i + 1) in ("on", "at") and self._clause_starts(i + 2)):
+            self.verb, self.i = v, i + 1 + (t.at(i + 1) in ("on", "at") and not self._clause_starts(i + 1))
+            return "goto"                     # "could you check under the bed", "look behind the sofa"
         np = parse_np(t, i + 1, allow_relations=False) if t.at(i + 1) in ("the", "a", "an") else None
         if i == self.i and w.isalpha() and w not in lx.NOUNS and w not in closed_words() and np is not None and \
                 (np.known or np.ref.head in lx.FILLER_NOUNS):

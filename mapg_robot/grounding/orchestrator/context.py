@@ -1,0 +1,169 @@
+"""A clause segmenter for long commands: which parts of the text ask for something and which only tell.
+
+People put the request among asides: "The plumber is coming at noon, so wait by the boiler", "My grandson
+left his bag somewhere, could you check near the shoe rack?", "OK listen, after lunch I need you to go to
+the conference room". The text is cut at punctuation and at "so" / "and" / "but" before a new request;
+each segment is a *command* (an imperative, a polite or want-you request, a where/what question), a
+*statement* (a subject and a finite verb: "the kids are asleep"), *discourse* ("ok", "listen", "right")
+or a *continuation* of the clause before it ("about a metre from the door"). When some segment is a
+command, statements and discourse are dropped (kept in `ignored`), continuations stay.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator import phrases as phr
+from mapg_robot.grounding.orchestrator.tokens import Tokens
+
+if TYPE_CHECKING:
+    from mapg_robot.grounding.orchestrator.parser import _Parser
+
+_PUNCT = {",", ";", ":", ".", "!", "?"}
+_JOINERS = {"so", "and", "but", "then"}
+_LEAD = {"then", "please", "just", "now", "also", "so", "and", "but", "kindly", "first", "next"}
+_DISCOURSE = {"ok", "okay", "right", "alright", "so", "well", "listen", "look", "hey", "hi", "hello", "um", "uh",
+              "erm", "hmm", "now", "yes", "yeah", "sure", "great", "good", "cool", "fine", "thanks", "please",
+              "robot", "buddy", "mate", "sorry", "excuse", "me", "and", "then", "oh", "anyway", "alright"}
+_MODALS = {"could", "can", "would", "will", "might"}
+_ASKERS = {"where", "what", "which"}
+_VISIT = {"check", "look", "inspect", "fetch", "grab", "clean", "tidy", "dust", "water", "watch"}
+_SUBJECT_DETS = {"the", "my", "our", "his", "her", "their", "this", "a", "an", "your", "some", "mum", "dad"}
+_PERSON_SUBJECTS = {"i", "we", "they", "he", "she", "it", "there", "people", "someone", "somebody", "everyone",
+                    "nobody", "mom", "mum", "dad"}
+
+
+def _imperative(w: str | None) -> bool:
+    v = lx.GERUNDS.get(w or "", w)
+    return v in lx.NAV_VERBS or v in lx.THEME_VERBS or v in _VISIT or v in ("keep", "hang")
+
+
+def command_at(t: Tokens, k: int) -> bool:
+    """Whether a request starts at k (after "then", "please", "just", ...)."""
+    while t.at(k) in _LEAD:
+        k += 1
+    w = t.at(k)
+    if w is None:
+        return False
+    if _imperative(w) and t.at(k + 1) not in ("'s", "is", "are", "was"):
+        return True
+    if w in _MODALS and t.at(k + 1) == "you":                  # "could you", "can you please"
+        return True
+    if w in ("i", "we") and (t.at(k + 1) in phr.WANT_YOU or t.at(k + 1) in ("would", "d") and
+                             t.at(k + 2) in phr.WANT_YOU) and "you" in t.toks[k + 1:k + 5]:
+        return True                                            # "I need you to", "I'd like you to"
+    if w in ("you", "robot") and t.at(k + 1) in ("should", "must", "need", "can", "could", "go", "have"):
+        return True
+    return w in _ASKERS
+
+
+def _finite(w: str) -> bool:
+    from mapg_robot.grounding.orchestrator.intent import _FINITE
+
+    if w in _FINITE or w in ("said", "says", "told", "thinks", "left", "put", "lost", "dropped", "forgot", "forgets"):
+        return True
+    if len(w) > 4 and (w.endswith("ed") or w.endswith("ing") and False):
+        return True
+    return w in ("'s", "s", "m", "re", "ve", "ll", "d")
+
+
+def statement(seg: list[str]) -> bool:
+    """A clause that tells, not asks: a subject (pronoun, or a determiner and up to 4 words) then a finite
+    verb ("the plumber is coming", "my grandson left his bag", "the nurse said ...")."""
+    k = 0
+    while k < len(seg) and seg[k] in _DISCOURSE and seg[k] not in ("i",):
+        k += 1
+    if k < len(seg) and seg[k] in ("that", "since", "as", "now"):
+        k += 1
+    if len(seg) - k < 2:
+        return False
+    w = seg[k]
+    if w in _PERSON_SUBJECTS or w == "you" and seg[k + 1] in ("know", "see", "remember"):
+        j = k + 1
+    elif w in _SUBJECT_DETS:
+        j = k + 1
+        while j < len(seg) and j - k <= 4 and seg[j].isalpha() and not _finite(seg[j]) and \
+                not Tokens(seg).match_any(j, lx.PRED_PHRASES):
+            j += 1
+    else:
+        return False
+    v = seg[j] if j < len(seg) else ""
+    return _finite(v) and lx.GERUNDS.get(v, v) not in lx.NAV_VERBS
+
+
+_TIME_LEAD = {"after", "before", "later", "tomorrow", "tonight", "today", "once", "first", "afterwards", "until"}
+
+
+def time_prefix(t: Tokens, a: int, b: int) -> int | None:
+    """Where the request starts in "after lunch I need you to go ...", "tomorrow morning, go ...", "in five
+    minutes go ...": a short time adverbial naming no object, then a request."""
+    w = t.at(a)
+    timed = w in _TIME_LEAD or w in ("at", "in") and (t.at(a + 1) or "").isdigit() or \
+        w in ("at", "in") and (t.at(a + 1) in lx.NUMBER_WORDS or t.at(a + 1) in ("a", "an", "noon", "midnight", "half"))
+    if not timed:
+        return None
+    for j in range(a + 1, min(b, a + 5)):
+        w2 = t.at(j) or ""
+        if w2 in lx.NOUNS or w2 in lx.ROOM_WORDS or t.match_any(j, lx.PRED_PHRASES) and w2 not in ("at", "in"):
+            return None
+        if command_at(t, j) and t.at(j) not in _LEAD:
+            return j
+    return None
+
+
+def _discourse(seg: list[str]) -> bool:
+    return bool(seg) and all(w in _DISCOURSE for w in seg)
+
+
+def segments(t: Tokens) -> list[tuple[int, int, int | None]]:
+    """(start, end, separator index or None) of each segment; a separator is a punctuation token or a
+    "so"/"and"/"but"/"then" before a request."""
+    out: list[tuple[int, int, int | None]] = []
+    s, sep = 0, None
+    for k, w in enumerate(t.toks):
+        cut = w in _PUNCT or w in _JOINERS and k > s and command_at(t, k + 1)
+        if cut:
+            out.append((s, k, sep))
+            s, sep = k + 1, k
+    out.append((s, len(t), sep))
+    return [x for x in out if x[1] > x[0]]
+
+
+def drop_context(p: "_Parser") -> None:
+    """Keep the request; statements and discourse around it go to `ignored` (only when a request exists)."""
+    t = p.t
+    segs = segments(t)
+    if len(segs) < 2 and time_prefix(t, 0, len(t)) is None:
+        return
+    kinds = []
+    for n, (a, b, sep) in enumerate(segs):
+        j = time_prefix(t, a, b)
+        if j is not None:
+            p._ignore(a, j)
+            segs[n] = (a, b, sep) = (j, b, sep)
+        seg = t.toks[a:b]
+        if command_at(t, a):
+            kinds.append("command")
+        elif _discourse(seg):
+            kinds.append("discourse")
+        elif statement(seg):
+            kinds.append("statement")
+        else:
+            kinds.append("other")
+    if "command" not in kinds or not {"statement", "discourse"} & set(kinds) and \
+            all(x[0] == y[0] for x, y in zip(segs, segments(t))):
+        return
+    keep: list[str] = []
+    for (a, b, sep), kind in zip(segs, kinds):
+        if kind in ("statement", "discourse"):
+            if kind == "statement":
+                p._ignore(a, b)
+            continue
+        if keep and sep is not None:
+            keep.append(t[sep])
+        elif keep:
+            keep.append(",")
+        keep += t.toks[a:b]
+    if keep:
+        p.t = Tokens(keep)

@@ -1,0 +1,85 @@
+"""Constructions, not sentences (issue 12 item 1): asides around the request, viewpoints of people and of
+other objects, final headings, visit verbs. Each test varies the words around one mechanism."""
+
+from __future__ import annotations
+
+import pytest
+
+from mapg_robot.grounding.orchestrator import Orchestrator
+from mapg_robot.grounding.orchestrator.wn_people import is_person
+
+ORCH = Orchestrator()
+
+
+def summary(text: str) -> list[tuple]:
+    q = ORCH.parse(text)
+    return [(c.predicate, c.anchor.head if c.anchor else None, c.distance_m, c.frame) for c in q.clauses]
+
+
+@pytest.mark.parametrize("aside", [
+    "the electrician is coming at three",
+    "my sister dropped her keys somewhere",
+    "the floor was mopped this morning",
+    "ok listen",
+    "right",
+])
+@pytest.mark.parametrize("joiner", [", so", ",", ". So", ". Could you"])
+def test_a_statement_or_discourse_before_the_request_is_ignored(aside: str, joiner: str) -> None:
+    verb = "" if joiner.endswith("you") else " please"
+    text = f"{aside}{joiner}{verb} wait 2 m from the radiator in the hall"
+    assert summary(text) == [("at_distance", "radiator", 2.0, "auto")], text
+
+
+@pytest.mark.parametrize("asking", ["I'd like you to", "I need you to", "could you", "we want you to"])
+def test_a_statement_joined_by_and_before_a_request(asking: str) -> None:
+    text = f"the parcel is late and {asking} stand behind the armchair"
+    assert summary(text) == [("behind", "armchair", None, "auto")]
+
+
+@pytest.mark.parametrize("lead", ["after lunch", "tomorrow", "before dinner", "at noon", "in ten minutes"])
+def test_a_time_adverbial_before_the_request(lead: str) -> None:
+    q = ORCH.parse(f"{lead} I need you to go near the heater")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "heater")]
+    assert any(lead.split()[0] in w for w in q.ignored)
+
+
+@pytest.mark.parametrize("verb,pred", [("check under", "below"), ("look behind", "behind"), ("check near", "near"),
+                                       ("look on", "on")])
+def test_a_visit_verb_before_a_place(verb: str, pred: str) -> None:
+    assert summary(f"can you {verb} the bookcase")[0][:2] == (pred, "bookcase")
+
+
+@pytest.mark.parametrize("who", ["the patient", "the driver", "my grandmother", "a nurse", "the pianist"])
+def test_a_person_s_point_of_view_is_the_anchor_s_own(who: str) -> None:
+    owner = who.split()[-1] + "'s"
+    assert summary(f"go to the left of the bench from {' '.join(who.split()[:-1])} {owner} point of view") == \
+        [("left_of", "bench", None, "intrinsic")]
+
+
+@pytest.mark.parametrize("who", ["the driver", "a passenger", "the cook"])
+def test_for_a_person_is_the_intrinsic_frame(who: str) -> None:
+    assert summary(f"stand to the right of the cart for {who}") == [("right_of", "cart", None, "intrinsic")]
+
+
+@pytest.mark.parametrize("posture", ["if you sit on it", "if someone lies in it", "when somebody sits on it"])
+def test_an_if_clause_with_a_posture_is_the_intrinsic_frame(posture: str) -> None:
+    assert summary(f"go to the left of the bed {posture}") == [("left_of", "bed", None, "intrinsic")]
+
+
+@pytest.mark.parametrize("seen", ["as seen from the couch", "from the tv's point of view", "viewed from the door"])
+def test_another_object_s_viewpoint_is_ignored_not_refused(seen: str) -> None:
+    q = ORCH.parse(f"go to the left of the piano {seen}")
+    assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "piano", "auto")]
+    assert seen in q.ignored
+
+
+@pytest.mark.parametrize("heading", ["facing the tv", "facing it", "looking towards the door", "turned towards the window"])
+def test_a_final_heading_is_ignored_not_refused(heading: str) -> None:
+    q = ORCH.parse(f"stop 1 m in front of the sofa, {heading}, and wait")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("in_front_of", "sofa", 1.0)]
+    assert heading in q.ignored
+
+
+def test_person_nouns_from_wordnet() -> None:
+    assert all(is_person(w) for w in ("patient", "surgeon", "grandfather", "cashier", "doctors"))
+    assert not any(is_person(w) for w in ("sofa", "bed", "window", "piano", "wheelchair", ""))
