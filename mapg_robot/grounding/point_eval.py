@@ -19,6 +19,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from mapg_robot.grounding.grid_logs import broadcast_full, log_mixture
+from mapg_robot.grounding.point_kernels import stacked
 
 #: A candidate this far (nats) below its clause's mixture on the whole block is left out near it.
 DROP_NATS = 100.0
@@ -45,6 +46,10 @@ class PointEvaluator:
         total = np.zeros(len(p))
         for ci, (ss, nm) in enumerate(zip(self.specs, self.norms)):
             idx = range(len(ss)) if keep is None else keep[ci]
+            rows = stacked([ss[k] for k in idx], p[:, 0], p[:, 1]) if len(idx) > 1 else None
+            if rows is not None:  # same-kind candidates in one numpy round, the same values (point_kernels.py)
+                total += log_mixture([nm[k] + rows[j] for j, k in enumerate(idx)])[0]
+                continue
             logs = []
             for k in idx:
                 acc: np.ndarray | int = 0  # components summed as before, without a broadcast view per term
