@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import atexit
 import dataclasses
+import itertools
 import json
 import logging
 import threading
@@ -19,7 +20,7 @@ from typing import Any
 
 import zenoh
 
-from mapg_robot.bus import keys
+from mapg_robot.bus import keys, namespace as ns_
 from mapg_robot.bus.endpoints import Publisher, Subscription, _Entity, declare_subscriber
 from mapg_robot.bus.keys import DEFAULT_QOS, Attachment, EntityKind, QosProfile
 from mapg_robot.bus.types import (
@@ -71,8 +72,11 @@ class Bus:
         self.stats = BusStats()
         self._lock = threading.Lock()
         self._entities: list[_Entity] = []
-        self._next_entity_id = 0
+        self._ids = itertools.count()  # entity ids, unique in the session (views share them)
         self._closed = False
+        self._parent: Bus | None = None
+        if (ns := ns_.normalize_namespace(config.namespace)) != config.namespace:  # a copy made without validation
+            self.config = config = config.model_copy(update={"namespace": ns})
         try:
             self._session = zenoh.open(zenoh_config(config))
         except zenoh.ZError as exc:
@@ -88,15 +92,44 @@ class Bus:
                      joined.connect[-1])
             self.config = config = joined
         self.zid = str(self._session.zid())
-        self.node_id = self._new_entity_id()
-        node_key = keys.node_liveliness_key(config.domain_id, self.zid, self.node_id, config.namespace, config.node_name)
         try:
-            token = self._declare(lambda s: s.liveliness().declare_token(node_key), f"node token '{node_key}'")
+            self._declare_node()
         except MapgError:
             self._session.close()
             raise
-        self._entities.append(_Entity(self, [token], node_key))
         _OPEN_BUSES.add(self)
+
+    def _declare_node(self) -> None:
+        c = self.config
+        self.node_id = self._new_entity_id()
+        node_key = keys.node_liveliness_key(c.domain_id, self.zid, self.node_id, c.namespace, c.node_name)
+        token = self._declare(lambda s: s.liveliness().declare_token(node_key), f"node token '{node_key}'")
+        self._entities.append(_Entity(self, [token], node_key))
+
+    def in_namespace(self, namespace: str) -> Bus:
+        """This session as a node of the robot in `namespace` (a console commanding one robot of several):
+        its own node token, topics and mapg/** keys under that namespace (bus/namespace.py); `close()` on
+        it undeclares what it declared and leaves the session open; closing this bus closes it too."""
+        self._check_open()
+        view = object.__new__(Bus)
+        view.config = self.config.model_copy(update={"namespace": ns_.normalize_namespace(namespace)})
+        view.stats, view._lock, view._entities, view._ids = self.stats, threading.Lock(), [], self._ids
+        view._closed, view._parent, view._session, view.zid = False, self, self._session, self.zid
+        view._declare_node()
+        return self._track(view)
+
+    @property
+    def namespace(self) -> str:
+        """The robot namespace this bus resolves names in ('/' when there is none)."""
+        return self.config.namespace
+
+    def resolve(self, topic: str) -> str:
+        """The fully qualified name of `topic` on this bus (bus/namespace.py `resolve_topic`)."""
+        return ns_.resolve_topic(topic, self.config.namespace, self.config.global_topics)
+
+    def raw_key(self, key: str) -> str:
+        """The Zenoh key of a `mapg/...` key on this bus (under its namespace)."""
+        return ns_.raw_key(key, self.config.namespace)
 
     # -- lifecycle -----------------------------------------------------------------------------
     def __enter__(self) -> Bus:
@@ -107,8 +140,8 @@ class Bus:
 
     @property
     def closed(self) -> bool:
-        """True after `close()`."""
-        return self._closed
+        """True after `close()` (of this bus, or of the session's bus for a namespace view)."""
+        return self._closed or (self._parent is not None and self._parent.closed)
 
     @property
     def session(self) -> zenoh.Session:
@@ -125,6 +158,9 @@ class Bus:
         for entity in entities:
             entity.close()
         self._closed = True
+        if self._parent is not None:  # a namespace view: the session belongs to its parent
+            self._parent._forget(self)
+            return
         _OPEN_BUSES.discard(self)
         try:
             self._session.close()
@@ -137,7 +173,7 @@ class Bus:
         self._check_open()
         full_type = normalize_type(msgtype)
         msg_class(full_type)
-        fq = keys.fully_qualified_topic(topic, self.config.namespace)
+        fq = self.resolve(topic)
         return self._track(Publisher(self, fq, full_type, self.effective_qos(fq, qos), self._new_entity_id()))
 
     def subscribe(self, topic: str, msgtype: str, callback: MsgCallback, qos: QosProfile = DEFAULT_QOS) -> Subscription:
@@ -160,7 +196,7 @@ class Bus:
         self._check_open()
         full_type = normalize_type(msgtype)
         msg_class(full_type)
-        fq = keys.fully_qualified_topic(topic, self.config.namespace)
+        fq = self.resolve(topic)
         key = keys.topic_key(self.config.domain_id, fq, full_type)
         qos = self.effective_qos(fq, qos)
         lv_key = self._endpoint_token(EntityKind.SUBSCRIPTION, self._new_entity_id(), fq, full_type, qos)
@@ -175,7 +211,7 @@ class Bus:
         `bus.transient_local_topics` (/tf_static and /map by default, latched in every ROS 2 stack)
         and `qos` is volatile: every publisher of those topics keeps its last sample for late joiners
         and every subscriber fetches it, whoever declared them."""
-        if qos.transient_local or topic not in self.config.transient_local_topics:
+        if qos.transient_local or topic not in {self.resolve(t) for t in self.config.transient_local_topics}:
             return qos
         return dataclasses.replace(qos, durability=keys.DURABILITY_TRANSIENT_LOCAL, depth=self.config.transient_local_depth)
 
@@ -185,7 +221,7 @@ class Bus:
         No liveliness token is declared (a passive tap, like a recorder).
         """
         self._check_open()
-        key = keys.topic_key_pattern(self.config.domain_id, topic_pattern)
+        key = keys.topic_key_pattern(self.config.domain_id, ns_.topic_pattern(topic_pattern, self.config.namespace))
 
         def on_info(info: SampleInfo) -> None:
             try:
@@ -204,7 +240,7 @@ class Bus:
         """Put bytes (or UTF-8 text) on a `mapg/...` key."""
         self._check_open()
         try:
-            self._session.put(_raw_key(key), payload, encoding=encoding)
+            self._session.put(self.raw_key(key), payload, encoding=encoding)
         except zenoh.ZError as exc:
             raise MapgError(f"put on '{key}' failed: {exc}") from exc
         self._count("published")
@@ -212,7 +248,7 @@ class Bus:
     def subscribe_raw(self, key: str, callback: RawCallback) -> Subscription:
         """Subscribe to a `mapg/...` key expression (wildcards allowed); `callback(key, payload)`."""
         self._check_open()
-        raw = _raw_key(key)
+        raw = self.raw_key(key)
         handler = self._sample_handler(lambda info: callback(info.key, info.cdr), parse_attachment=False)
         sub = self._declare(lambda s: s.declare_subscriber(raw, handler), f"subscriber on '{raw}'")
         return self._track(Subscription(self, raw, [sub]))
@@ -223,7 +259,7 @@ class Bus:
         A handler exception is logged and sent back as a query error reply.
         """
         self._check_open()
-        raw = _raw_key(key)
+        raw = self.raw_key(key)
 
         def on_query(query: zenoh.Query) -> None:
             qkey = str(query.key_expr)
@@ -249,7 +285,7 @@ class Bus:
         raises MapgError on an error reply or on timeout.
         """
         self._check_open()
-        raw = _raw_key(key)
+        raw = self.raw_key(key)
         deadline = time.monotonic() + timeout_s
         while (remaining := deadline - time.monotonic()) > 0:
             try:
@@ -273,14 +309,12 @@ class Bus:
 
     # -- internals -----------------------------------------------------------------------------
     def _check_open(self) -> None:
-        if self._closed:
+        if self.closed:
             raise MapgError("the bus is closed")
 
     def _new_entity_id(self) -> int:
         with self._lock:
-            eid = self._next_entity_id
-            self._next_entity_id += 1
-        return eid
+            return next(self._ids)
 
     def _endpoint_token(self, kind: EntityKind, entity_id: int, topic: str, msgtype: str, qos: QosProfile) -> str:
         c = self.config
@@ -330,8 +364,3 @@ class Bus:
 
         return on_sample
 
-
-def _raw_key(key: str) -> str:
-    if not key.startswith(RAW_PREFIX) or "//" in key or key.endswith("/"):
-        raise MapgError(f"raw key '{key}' must be a clean key under '{RAW_PREFIX}**' (ROS keys are managed by the bus)")
-    return key

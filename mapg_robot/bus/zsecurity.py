@@ -33,8 +33,15 @@ CONSOLE_TOKENS = ["@ros2_lv/**", "mapg/nodes/*/*/console/*"]
 
 
 def _topic_keys(topics: list[str]) -> list[str]:
-    """Key expressions of these ROS topics in any domain, any type: '/cmd_vel' -> '*/cmd_vel/**'."""
-    return [f"*/{t.strip('/')}/**" for t in topics]
+    """Key expressions of these ROS topics in any domain, any type and any robot namespace (bus/namespace.py):
+    '/cmd_vel' -> '*/cmd_vel/**' and '*/**/cmd_vel/**' (30/robot1/cmd_vel/..., 30/site/robot2/cmd_vel/...)."""
+    return [k for t in topics for k in (f"*/{t.strip('/')}/**", f"*/**/{t.strip('/')}/**")]
+
+
+def _raw_keys(keys: list[str]) -> list[str]:
+    """Raw mapg/ keys with and without a robot namespace: 'mapg/command' -> 'mapg/command', 'mapg/*/command'
+    (a namespace is one mangled chunk after mapg/: mapg/%robot1/command)."""
+    return [v for k in keys for v in (k, f"mapg/*/{k[len('mapg/'):]}")]
 
 
 def _rule(rid: str, messages: list[str] | tuple[str, ...], flows: list[str], permission: str, keys: list[str]) -> dict:
@@ -56,7 +63,7 @@ def secure_acl(sec: BusSecurity, use_usernames: bool) -> dict[str, Any]:
         _rule("no_cmd_vel_put", ["put", "delete"], ingress, "deny", cmd_vel),
         _rule("no_cmd_vel_read", ["put", "declare_subscriber"], both, "deny", cmd_vel),
         _rule("no_command_put", ["put", "delete"], ingress, "deny", commands),
-        _rule("no_command_query", ["query"], ingress, "deny", list(r.command_keys)),
+        _rule("no_command_query", ["query"], ingress, "deny", _raw_keys(r.command_keys)),
         _rule("no_serving", ["declare_queryable", "reply"], ingress, "deny", EVERYTHING),
     ]
     groups = {"robot": r.robot, "control": r.control, "nodes": r.nodes, "consoles": r.consoles}

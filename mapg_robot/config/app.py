@@ -75,11 +75,21 @@ class AppConfig(BaseModel):
         check_deviation_budget(self.trajectory, self.planner)
         check_sensors_for_frontend(self)
         check_full_rate(self)
+        sync_namespace(self)
         if not self.control_node.deadline_hard_s < self.robot.base.cmd_timeout_s:
             raise ValueError(f"control_node.deadline_hard_s ({self.control_node.deadline_hard_s:g} s) must be below "
                              f"robot.base.cmd_timeout_s ({self.robot.base.cmd_timeout_s:g} s): the base's own stop "
                              "is the backstop of a late control loop")
         return self
+
+
+def sync_namespace(cfg: "AppConfig") -> None:
+    """robot.namespace and bus.namespace name one thing: either sets both; two different ones are an error."""
+    r, b = cfg.robot.namespace, cfg.bus.namespace
+    if r != "/" and b != "/" and r != b:
+        raise ValueError(f"robot.namespace ({r}) and bus.namespace ({b}) differ: set robot.namespace only")
+    ns = r if r != "/" else b
+    cfg.robot.namespace = cfg.bus.namespace = ns
 
 
 def check_sensors_for_frontend(cfg: "AppConfig") -> None:

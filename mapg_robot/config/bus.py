@@ -61,6 +61,24 @@ def check_endpoint(ep: str) -> str:
     return ep
 
 
+_NS_SEGMENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def check_namespace(namespace: str) -> str:
+    """'/robot1', 'robot1/' -> '/robot1'; '' or '/' -> '/'; ValueError unless every segment is a ROS name."""
+    ns = (namespace or "").strip()
+    if ns.strip("/") == "":
+        return "/"
+    parts = ns.strip("/").split("/")
+    bad = next((p for p in parts if not _NS_SEGMENT.match(p)), None)
+    if bad is not None:
+        raise ValueError(f"the namespace {namespace!r} is not a ROS 2 namespace: {bad!r} must start with a letter "
+                         "or '_' and hold only letters, digits and '_' (e.g. /robot1)")
+    if parts[0] == "mapg":
+        raise ValueError(f"the namespace {namespace!r} starts with 'mapg', which mapg's own topics use")
+    return "/" + "/".join(parts)
+
+
 def robot_endpoint(host: str, port: int = RMW_ZENOH_ROUTER_PORT, proto: str = "tcp") -> str:
     """The Zenoh locator of a robot's rmw_zenoh router: '<proto>/<host>:<port>' (IPv6 in brackets)."""
     h = check_robot_host(host)
@@ -91,7 +109,10 @@ class BusConfig(BaseModel):
         "--live, mapg run, a console all with configs/loopback.yaml), connect to it instead of failing: one machine, "
         "one hub, every other process joins it. Off: 'address in use' is an error")
     node_name: str = Field("mapg", pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", description="ROS node name used in liveliness tokens")
-    namespace: str = Field("/", description="ROS namespace of this node")
+    namespace: str = Field("/", description="The robot's namespace (robot.namespace sets it): every topic and mapg/** "
+                           "key of this process moves under it, absolute names too (bus/namespace.py); '/' = none")
+    global_topics: list[str] = Field(default_factory=list, description="Absolute topic names that stay outside "
+                                     "the namespace (ROS's rule for absolute names), e.g. a site-wide /clock")
     transient_local_topics: list[str] = Field(
         default_factory=lambda: ["/tf_static", "/map"],
         description="Topics latched as in every ROS 2 stack: their volatile publishers and subscribers become "
@@ -110,7 +131,12 @@ class BusConfig(BaseModel):
     def _endpoints(cls, v: list[str]) -> list[str]:
         return [check_endpoint(ep) for ep in v]
 
-    @field_validator("transient_local_topics")
+    @field_validator("namespace")
+    @classmethod
+    def _namespace(cls, v: str) -> str:
+        return check_namespace(v)
+
+    @field_validator("transient_local_topics", "global_topics")
     @classmethod
     def _rooted(cls, v: list[str]) -> list[str]:
         for topic in v:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 
 class _Strict(BaseModel):
@@ -106,6 +106,9 @@ class FramesConfig(_Strict):
 
 class RobotConfig(_Strict):
     id: str = Field("ai_worker", pattern=r"^[A-Za-z0-9_\-]+$", description="Robot id; calibration/<id>.yaml holds its extrinsics")
+    namespace: str = Field("/", description="This robot's ROS namespace (/robot1: keys 30/robot1/scan_left/...; "
+                           "MAPG_ROBOT__NAMESPACE): every topic and mapg/** key of its processes, the names in "
+                           "the config included, lives under it (bus/namespace.py); '/' = a single robot")
     base: BaseConfig = BaseConfig()
     topics: TopicsConfig = TopicsConfig()
     frames: FramesConfig = FramesConfig()
@@ -117,6 +120,13 @@ class RobotConfig(_Strict):
     )
     lidar_3d: Lidar3DConfig | None = None
     camera: CameraConfig | None = CameraConfig()
+
+    @field_validator("namespace")
+    @classmethod
+    def _namespace(cls, v: str) -> str:
+        from mapg_robot.config.bus import check_namespace
+
+        return check_namespace(v)
 
     @model_validator(mode="after")
     def _unique_topics(self) -> "RobotConfig":

@@ -159,7 +159,7 @@ class ConsoleClient:
             ("grounding_result", "grounding_result", g.result_topic, "std_msgs/msg/String", _json),
             ("plan_result", "plan_result", p.plan_result_topic, "std_msgs/msg/String", _json),
         ]
-        self._querier = bus.session.declare_querier(f"{g.command_key}")
+        self._querier = bus.session.declare_querier(bus.raw_key(g.command_key))
         from mapg_robot.console.link import RobotLink
 
         self.link = RobotLink(bus, cfg, clock)  # reachability and clock offset, for the commands' age

@@ -38,7 +38,7 @@ class RobotLink:
     """See the module docstring. `clock`: this host's wall clock in seconds (time.time)."""
 
     def __init__(self, bus: Any, cfg: Any, clock: Callable[[], float] = time.time):
-        self.bus, self.key, self.clock = bus, cfg.grounding_node.command_key, clock
+        self.bus, self.key, self.clock = bus, bus.raw_key(cfg.grounding_node.command_key), clock
         c = cfg.console
         self.period_s, self.fresh_s = c.link_ping_s, c.link_fresh_s
         self._lock = threading.Lock()

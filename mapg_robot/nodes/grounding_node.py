@@ -120,7 +120,7 @@ class GroundingNode(Node):
 
             serve_fixed_graph(self, self.source.graph, mn.graph_key)
         try:  # replies are sent later from the worker: the Zenoh thread only enqueues the query
-            self._queryable = self.bus.session.declare_queryable(gn.command_key, self._on_query)
+            self._queryable = self.bus.session.declare_queryable(self.bus.raw_key(gn.command_key), self._on_query)
         except Exception as exc:
             if self._owns_bus:
                 self.bus.close()
