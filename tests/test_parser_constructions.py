@@ -83,3 +83,9 @@ def test_a_final_heading_is_ignored_not_refused(heading: str) -> None:
 def test_person_nouns_from_wordnet() -> None:
     assert all(is_person(w) for w in ("patient", "surgeon", "grandfather", "cashier", "doctors"))
     assert not any(is_person(w) for w in ("sofa", "bed", "window", "piano", "wheelchair", ""))
+
+
+@pytest.mark.parametrize("noise", ["blah blah uh so yeah", "so um yeah okay well", "zorp flim"])
+def test_the_command_is_recovered_from_where_a_predicate_starts(noise: str) -> None:
+    q = ORCH.parse(f"{noise} behind the sofa 2 m")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("behind", "sofa", 2.0)]

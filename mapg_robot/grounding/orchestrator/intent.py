@@ -185,10 +185,42 @@ def read(text: str) -> "ParseOutcome":
                 return _Parser(text, goal_clauses=True).run()
             except Fail:
                 pass
-        got = _salvage(text) if f.kind in ("gibberish", "leftover") else None
+        got = _recover(text) if f.kind in ("gibberish", "leftover") else None
+        if got is None and f.kind in ("gibberish", "leftover"):
+            got = _salvage(text)
         if got is None:
             raise f from None
         return got
+
+
+def _recover(text: str) -> "ParseOutcome | None":
+    """Fallback when the whole text does not parse: the command read from each place where a predicate
+    starts ("... uh so yeah behind the sofa", "I mean the thing is next to the door go"), first up to the end,
+    then up to the next boundary; the words before (and after) are ignored. None when no such reading parses."""
+    from mapg_robot.grounding.orchestrator.degrade import segment_end
+    from mapg_robot.grounding.orchestrator.parser import ParseOutcome, _Parser
+
+    try:
+        t = _Parser(text).t
+    except Fail:
+        return None
+    starts = [k for k in range(1, len(t)) if t.match_any(k, lx.PRED_PHRASES) and t.at(k - 1) not in ("the", "a")]
+    for k in starts[:6]:
+        for end in (len(t), segment_end(t, k + 1)):
+            words = [w for w in t.toks[k:end]]
+            try:
+                lead = "what is " if t.at(0) in ("what", "which") else "go "
+                got = _Parser(lead + " ".join(words).replace(" 's", "'s"), correct=False).run()
+            except Fail:
+                continue
+            q = got.query
+            if not q.clauses:
+                continue
+            skipped = [w for w in t.toks[:k] + t.toks[end:] if w not in _PUNCT]
+            q = ParsedQuery(query=text.strip(), type=q.type, clauses=q.clauses,
+                            ignored=([" ".join(skipped)] if skipped else []) + list(q.ignored))
+            return ParseOutcome(q, got.target, got.theme, got.verb)
+    return None
 
 
 def _salvage(text: str) -> "ParseOutcome | None":
