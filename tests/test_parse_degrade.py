@@ -92,7 +92,7 @@ CASES: list[tuple[str, str, list[tuple]]] = [
     ("stand behind uh sorry in front of the desk", OW, [C("in_front_of", "desk")]),
     ("go to the kitchen, actually the bathroom", OW, [C("in", "bathroom")]),
     # non-native word order, article drops, prepositions
-    ("go near fridge left side 1 meter", OW, [C("near", "fridge"), C("left_of", "fridge", 1.0)]),
+    ("go near fridge left side 1 meter", OW, [C("left_of", "fridge", 1.0)]),   # the side names the place
     ("sofa front 2 meter", OW, [C("in_front_of", "sofa", 2.0)]),
     ("chair and table between, go there", OW, [C("between", "chair", a2="table")]),
     ("from door away go", OW, [C("away_from", "door")]),

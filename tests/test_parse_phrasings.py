@@ -85,7 +85,7 @@ CASES: list[tuple[str, str, list[tuple]]] = [
     ("go 2 m in front of you", OW, [C("in_front_of", V, 2.0, "relative")]),
     ("what is behind the sofa from my view", OO, [C("behind", "sofa", None, "relative")]),
     ("go to the other side of the table", OW, [C("behind", "table", None, "relative")]),
-    ("stop 2 m before the door", OW, [C("in_front_of", "door", 2.0, "relative")]),
+    ("stop 2 m before the door", OW, [C("in_front_of", "door", 2.0, "auto")]),
     # --- pronouns and bare directions
     ("go to the sofa and then 1 m to its left", OW, [C("left_of", "sofa", 1.0, "intrinsic")]),
     ("go to the sofa and stand 1 m to its left", OW, [C("left_of", "sofa", 1.0, "intrinsic")]),

@@ -89,3 +89,23 @@ def test_person_nouns_from_wordnet() -> None:
 def test_the_command_is_recovered_from_where_a_predicate_starts(noise: str) -> None:
     q = ORCH.parse(f"{noise} behind the sofa 2 m")
     assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("behind", "sofa", 2.0)]
+
+
+@pytest.mark.parametrize("text,want", [
+    ("stand at between of chair and table", [("between", "chair", None, "auto")]),
+    ("go to behind of the wardrobe", [("behind", "wardrobe", None, "auto")]),
+    ("wait on under the stairs", [("below", "stairs", None, "auto")]),
+    ("go near printer right side 2 meter", [("right_of", "printer", 2.0, "auto")]),
+    ("go to cupboard front side", [("in_front_of", "cupboard", None, "auto")]),
+    ("sink left side stand", [("left_of", "sink", None, "auto")]),
+    ("stay before the lift 1 meter", [("in_front_of", "lift", 1.0, "auto")]),
+])
+def test_non_native_prepositions_and_order(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+@pytest.mark.parametrize("text,n", [("go to the second of the three chairs", 2), ("wait by the last of the beds", -1),
+                                    ("the first of those doors, go there", 1)])
+def test_an_ordinal_among_a_group(text: str, n: int) -> None:
+    c = ORCH.parse(text).clauses[0]
+    assert c.anchor.ordinal == n and c.anchor.head in ("chair", "bed", "door")

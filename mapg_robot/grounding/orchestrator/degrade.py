@@ -272,6 +272,33 @@ def _content(w: str) -> bool:
         "her", "them", "us", "here", "this", "that") or w in ("the", "a", "an")
 
 
+_STACKABLE = {"between", "behind", "near", "beside", "under", "above", "below", "underneath", "beneath"}
+
+
+def stacked_prepositions(toks: list[str]) -> list[str]:
+    """Prepositions stacked by non-native speakers: "stand at between of A and B" -> "between A and B",
+    "go to behind of the sofa" -> "behind the sofa"; "the second of the three chairs" -> "the second chairs"
+    (an ordinal counted among a group)."""
+    out: list[str] = []
+    k = 0
+    while k < len(toks):
+        w, nxt = toks[k], toks[k + 1] if k + 1 < len(toks) else None
+        if w in ("at", "to", "in", "on") and nxt in _STACKABLE and not (w == "in" and nxt in ("between",)):
+            k += 1                                 # "at between", "to behind"
+            continue
+        if w == "of" and out and out[-1] in _STACKABLE:
+            k += 1                                 # "between of", "behind of"
+            continue
+        if w == "of" and out and out[-1] in lx.ORDINALS and nxt in ("the", "these", "those", "all"):
+            k += 2                                 # "the second of the (three) chairs"
+            if k < len(toks) and (is_digits(toks[k]) or toks[k] in lx.NUMBER_WORDS):
+                k += 1
+            continue
+        out.append(w)
+        k += 1
+    return out
+
+
 def postpositions(toks: list[str]) -> list[str]:
     """Non-native word order: "sofa front 2 meter" -> "in front of sofa 2 meter", "table near" -> "near table",
     "sofa and tv between" -> "between sofa and tv", "from machine away" -> "away from machine"."""
@@ -312,10 +339,14 @@ def _postposed(seg: list[str]) -> list[str]:
     body = seg[k:e - 1 - side]
     if p == "away" and body and body[0] == "from":
         body = body[1:]
+    if body and body[0] in ("near", "to", "at", "by") and len(body) > 1 and p != "near":
+        body = body[1:]                           # "go near fridge left side 1 meter": the side names the place
     if p == "between":
         ok = "and" in body and all(_content(w) or w == "and" for w in body)
     else:
         ok = 1 <= len(body) <= 4 and all(_content(w) for w in body)
     if not ok or not body or body[-1] in ("the", "a", "an"):
         return seg
-    return seg[:k] + list(_POSTPOSED[p]) + body + seg[e:]
+    tail = seg[e:]
+    verbs = [w for w in tail if _verb(w)]          # "bed left side stand" -> "stand left of bed"
+    return seg[:k] + verbs + list(_POSTPOSED[p]) + body + [w for w in tail if not _verb(w)]

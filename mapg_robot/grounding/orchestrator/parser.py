@@ -22,7 +22,7 @@ from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, attach_traili
 from mapg_robot.grounding.orchestrator.context import drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
 from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, postpositions, \
-    segment_end, self_corrections, strip_subordinates
+    segment_end, self_corrections, stacked_prepositions, strip_subordinates
 from mapg_robot.grounding.orchestrator.normalize import closed_words, tokenize
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
@@ -58,7 +58,7 @@ class _Parser:
     def __init__(self, text: str, correct: bool = True, goal_clauses: bool = False, keep_context: bool = False):
         self.text = text
         self.keep_context = keep_context
-        toks = postpositions(self_corrections(clean_disfluencies(tokenize(text, correct))))
+        toks = postpositions(stacked_prepositions(self_corrections(clean_disfluencies(tokenize(text, correct)))))
         toks, self.ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
         self.t = Tokens(toks)
         self.i = 0
