@@ -35,13 +35,16 @@ class MapgProcess:
     """`python -m mapg_robot <args>` with the bus of `bus_cfg` (peer, no multicast) and extra MAPG_* `env`;
     output kept in a temporary file; `close()` = SIGTERM, then kill after `term_timeout_s`."""
 
-    def __init__(self, args: list[str], bus_cfg, env: dict[str, str] | None = None, term_timeout_s: float = 15.0):
-        full_env = dict(os.environ, MAPG_BUS__MODE="peer", MAPG_BUS__LISTEN=json.dumps(list(bus_cfg.listen)),
+    def __init__(self, args: list[str], bus_cfg, env: dict[str, str] | None = None, term_timeout_s: float = 15.0,
+                 module: str = "mapg_robot"):
+        mode = "client" if bus_cfg.mode == "client" else "peer"
+        full_env = dict(os.environ, MAPG_BUS__MODE=mode, MAPG_BUS__LISTEN=json.dumps(list(bus_cfg.listen)),
                         MAPG_BUS__CONNECT=json.dumps(list(bus_cfg.connect)), MAPG_BUS__MULTICAST_SCOUTING="false",
-                        MAPG_BUS__DOMAIN_ID=str(bus_cfg.domain_id), **(env or {}))
+                        MAPG_BUS__DOMAIN_ID=str(bus_cfg.domain_id), MAPG_BUS__NAMESPACE=bus_cfg.namespace)
+        full_env.update(env or {})
         self.args, self.term_timeout_s = args, term_timeout_s
         self._log = tempfile.TemporaryFile("w+")
-        self.proc = subprocess.Popen([sys.executable, "-m", "mapg_robot", *args], env=full_env, stdout=self._log,
+        self.proc = subprocess.Popen([sys.executable, "-m", module, *args], env=full_env, stdout=self._log,
                                      stderr=subprocess.STDOUT, text=True)
 
     def check_alive(self) -> None:
