@@ -109,3 +109,29 @@ def test_non_native_prepositions_and_order(text: str, want: list[tuple]) -> None
 def test_an_ordinal_among_a_group(text: str, n: int) -> None:
     c = ORCH.parse(text).clauses[0]
     assert c.anchor.ordinal == n and c.anchor.head in ("chair", "bed", "door")
+
+
+@pytest.mark.parametrize("text,rel", [
+    ("go to the bin, it's the blue one beside the fridge", ("near", "fridge")),
+    ("take me to the toilets, they are next to the lifts", ("near", "lift")),
+    ("go to the reception desk, the big round one by the entrance, and wait there", ("near", "entrance")),
+    ("wait by the heater, it is under the window", ("below", "window")),
+])
+def test_an_apposition_or_pronoun_copula_describes_the_anchor(text: str, rel: tuple[str, str]) -> None:
+    q = ORCH.parse(text)
+    assert len(q.clauses) == 1
+    assert [(r.predicate, r.anchor.head) for r in q.clauses[0].anchor.relations] == [rel]
+
+
+@pytest.mark.parametrize("polite", ["if it's not too much trouble,", "if it is not a problem,", ""])
+@pytest.mark.parametrize("idiom", ["make your way", "get yourself over", "pop over", "I'd love for you to go"])
+def test_politeness_and_motion_idioms(polite: str, idiom: str) -> None:
+    assert summary(f"{polite} {idiom} to the laundry room") == [("in", "laundry room", None, "auto")]
+
+
+def test_a_negated_place_is_still_refused() -> None:
+    from mapg_robot.grounding.orchestrator import ParseError
+
+    for text in ("go near the sink but not near the stove", "stand not 2 m from the door", "go to the fridge, not the sofa"):
+        with pytest.raises(ParseError):
+            ORCH.parse(text)

@@ -50,7 +50,7 @@ def command_at(t: Tokens, k: int) -> bool:
         return True
     if w in _MODALS and t.at(k + 1) == "you":                  # "could you", "can you please"
         return True
-    if w in ("i", "we") and (t.at(k + 1) in phr.WANT_YOU or t.at(k + 1) in ("would", "d") and
+    if w in ("i", "we") and "you" in t.toks[k + 1:k + 6] and (t.at(k + 1) in phr.WANT_YOU or t.at(k + 1) in ("would", "d") and
                              t.at(k + 2) in phr.WANT_YOU) and "you" in t.toks[k + 1:k + 5]:
         return True                                            # "I need you to", "I'd like you to"
     if w in ("you", "robot") and t.at(k + 1) in ("should", "must", "need", "can", "could", "go", "have"):
@@ -89,6 +89,9 @@ def statement(seg: list[str]) -> bool:
     else:
         return False
     v = seg[j] if j < len(seg) else ""
+    if w in ("it", "they", "that", "this") and v in ("is", "are", "'s", "s", "re", "was") and (
+            Tokens(seg).match_any(j + 1, lx.PRED_PHRASES) or "one" in seg[j + 1:j + 5]):
+        return False                            # ", it's the blue one by the fridge": more about the anchor
     return _finite(v) and lx.GERUNDS.get(v, v) not in lx.NAV_VERBS
 
 

@@ -272,6 +272,28 @@ def _content(w: str) -> bool:
         "her", "them", "us", "here", "this", "that") or w in ("the", "a", "an")
 
 
+_IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make", "my", "way"): "go",
+           ("get", "yourself"): "go", ("take", "yourself"): "go", ("pop", "over"): "go", ("nip", "over"): "go",
+           ("scoot", "over"): "go", ("head", "on", "over"): "go", ("get", "over"): "go", ("mosey", "over"): "go",
+           ("swing", "by"): "go near", ("pop", "by"): "go near", ("drop", "by"): "go near"}
+
+
+def verb_idioms(toks: list[str]) -> list[str]:
+    """Motion idioms read as their verb: "make your way to", "get yourself over to", "pop over to", "swing by"."""
+    out: list[str] = []
+    k = 0
+    while k < len(toks):
+        for ph, rep in _IDIOMS.items():
+            if tuple(toks[k:k + len(ph)]) == ph and (k + len(ph) < len(toks)):
+                out += rep.split()
+                k += len(ph)
+                break
+        else:
+            out.append(toks[k])
+            k += 1
+    return out
+
+
 _STACKABLE = {"between", "behind", "near", "beside", "under", "above", "below", "underneath", "beneath"}
 
 

@@ -37,7 +37,8 @@ def unsupported(p: "_Parser") -> None:
     t = p.t
     for k, w in enumerate(t.toks):
         if w == "not" and not (t.at(k + 1) in _NOT_OK_AFTER or t.at(k - 1) in _NOT_OK_BEFORE
-                               or t.at(k + 1) in ("too", "so") and t.at(k + 2) in ("close", "near")):
+                               or t.at(k + 1) in ("too", "so") and t.at(k + 2) in ("close", "near")) and \
+                _negates_place(t, k):
             raise Fail("negated constraints (with 'not') are not supported; say where the goal is instead", "not")
         if w in ("avoid", "except", "unless"):
             raise Fail(f"'{w}' constraints are not supported; say where the goal is instead", "not")
@@ -45,6 +46,20 @@ def unsupported(p: "_Parser") -> None:
                 parse_number(t, k + 1) and (parse_number(t, k - 1) or t.at(k - 1) in lx.UNITS)) and \
                 t.at(k - 1) != "more":
             raise Fail("alternatives joined by 'or' are not supported; name one goal", "or")
+
+
+def _negates_place(t: Tokens, k: int) -> bool:
+    """Whether the "not" at k negates a place ("not near the stove", "not in the kitchen", "not 2 m from"): a
+    predicate, a distance or a place verb follows before the clause ends. "if it's not too much trouble",
+    "not a big deal" negate no place."""
+    for j in range(k + 1, min(k + 5, len(t))):
+        w = t[j]
+        if w in _PUNCT:
+            return False
+        if t.match_any(j, lx.PRED_PHRASES) or parse_number(t, j) or lx.GERUNDS.get(w, w) in lx.NAV_VERBS or \
+                w in lx.NOUNS:
+            return True
+    return False
 
 
 def object_query(p: "_Parser", np_first: bool = False) -> str:
@@ -147,6 +162,9 @@ def _statement(seg: list[str]) -> bool:
     else:
         return False
     v = seg[j] if j < len(seg) else ""
+    if seg[k] in ("it", "they") and v in ("is", "are", "s", "re", "was") and (
+            Tokens(seg).match_any(j + 1, lx.PRED_PHRASES) or "one" in seg[j + 1:j + 5]):
+        return False                            # ", it's the blue one by the fridge": more about the anchor
     return (v in _FINITE or v.endswith("ed") and len(v) > 4) and lx.GERUNDS.get(v, v) not in lx.NAV_VERBS
 
 

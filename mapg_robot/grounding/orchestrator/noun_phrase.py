@@ -99,6 +99,9 @@ def _is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
         return True                               # "the chair second from the door"
     if seen_noun and w in ("only", "itself", "themselves", "alone", "too", "please", "instead", "anyway", "though"):
         return True                               # "go to the sofa only", "near the door itself"
+    if w == "round" and (t.at(k - 1) in lx.DETERMINERS or t.at(k - 1) in lx.ATTRIBUTES) and (
+            t.at(k + 1) in ("one", "ones") or t.at(k + 1) in lx.NOUNS):
+        return False                              # "the big round one", "a round table": an adjective
     if t.match_any(k, lx.PRED_PHRASES) or t.match_any(k, lx.BARE_DIRECTIONS):
         return True
     if seen_noun and len(w) > 4 and w.endswith(("ed", "ing")) and w not in lx.NOUNS and \

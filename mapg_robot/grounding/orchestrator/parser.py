@@ -22,7 +22,7 @@ from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, attach_traili
 from mapg_robot.grounding.orchestrator.context import drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
 from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, postpositions, \
-    segment_end, self_corrections, stacked_prepositions, strip_subordinates
+    segment_end, self_corrections, stacked_prepositions, strip_subordinates, verb_idioms
 from mapg_robot.grounding.orchestrator.normalize import closed_words, tokenize
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
@@ -58,7 +58,7 @@ class _Parser:
     def __init__(self, text: str, correct: bool = True, goal_clauses: bool = False, keep_context: bool = False):
         self.text = text
         self.keep_context = keep_context
-        toks = postpositions(stacked_prepositions(self_corrections(clean_disfluencies(tokenize(text, correct)))))
+        toks = postpositions(stacked_prepositions(verb_idioms(self_corrections(clean_disfluencies(tokenize(text, correct))))))
         toks, self.ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
         self.t = Tokens(toks)
         self.i = 0
@@ -149,8 +149,9 @@ class _Parser:
                 self.i = t.toks.index(",", self.i) + 1
                 continue
             k = self.i + 1 + (t.at(self.i + 1) in ("would", "d", "really", "just", "do", "also"))
-            if w in ("i", "we") and t.at(k) in phr.WANT_YOU and t.at(k + 1) == "you" and t.at(k + 2) == "to":
-                self.i = k + 3                    # "we want you to", "I'd really like you to", "I need you to"
+            f = k + 1 + (t.at(k + 1) == "for")
+            if w in ("i", "we") and t.at(k) in phr.WANT_YOU and t.at(f) == "you" and t.at(f + 1) == "to":
+                self.i = f + 2                    # "we want you to", "I'd really like you to", "I'd love for you to"
                 continue
             p = t.match_any(self.i, lx.PREAMBLES)
             nxt = lx.GERUNDS.get(t.at(self.i + 1) or "", t.at(self.i + 1))

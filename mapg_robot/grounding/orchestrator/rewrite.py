@@ -80,6 +80,19 @@ def apposition(p: "_Parser") -> bool:
     a = last.anchor
     if a is None or a.head == VIEWER_HEAD or last.predicate == "between":
         return False
+    if t.at(k) in ("it", "they", "that", "this") and t.at(k + 1) in ("is", "are", "'s", "s", "re", "was") and \
+            t.at(k + 2) not in ("not",):
+        k += 2                                  # ", it's the blue one beside the fridge", ", they are next to the lifts"
+        if t.at(k) not in ("the", "a", "an"):
+            from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, relations_after
+
+            holder = NounPhrase(a, k, k)
+            n = len(a.relations)
+            relations_after(t, holder)
+            if len(a.relations) > n:
+                p.i = holder.end
+                return True
+            return False
     if t.at(k) in ("which", "who", "that") and t.at(k + 1) in lx.RELATIVE_PRONOUNS | {"stands", "is", "are", "sits"}:
         from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, relations_after
 
@@ -93,9 +106,9 @@ def apposition(p: "_Parser") -> bool:
     if t.at(k) not in ("the", "a", "an", "that", "this"):
         return False
     np = parse_np(t, k, True)
-    if np is None or np.pronoun or np.viewer or np.ref.head != "one":
+    if np is None or np.pronoun or np.viewer or np.ref.head.split()[-1] not in ("one", "ones"):
         return False
-    a.attributes += [w for w in np.ref.attributes if w not in a.attributes]
+    a.attributes += [w for w in np.ref.head.split()[:-1] + list(np.ref.attributes) if w not in a.attributes]
     a.relations += [r for r in np.ref.relations if r.anchor.head != VIEWER_HEAD or not a.relations]
     a.ordinal = a.ordinal if np.ref.ordinal is None else np.ref.ordinal
     p.i = np.end
