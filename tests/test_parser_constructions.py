@@ -135,3 +135,15 @@ def test_a_negated_place_is_still_refused() -> None:
     for text in ("go near the sink but not near the stove", "stand not 2 m from the door", "go to the fridge, not the sofa"):
         with pytest.raises(ParseError):
             ORCH.parse(text)
+
+
+@pytest.mark.parametrize("text,head", [
+    ("uh go to the like the dishwasher", "dishwasher"),
+    ("move about three feet behind the wardrobe yeah", "wardrobe"),
+    ("go to the sofa no the armchair sorry", "armchair"),
+    ("wait by the printer thingy", "printer"),
+    ("go to the my desk", "desk"),
+    ("stand near the heater um", "heater"),
+])
+def test_speech_fillers_do_not_become_part_of_the_head(text: str, head: str) -> None:
+    assert ORCH.parse(text).clauses[0].anchor.head == head

@@ -72,6 +72,11 @@ def clean_disfluencies(toks: list[str]) -> list[str]:
             continue
         if w == "," and out and out[-1] in _FUNCTION_BEFORE_COMMA:
             continue
+        if w == "like" and out and out[-1] in _FUNCTION_BEFORE_COMMA and n + 1 < len(toks) and toks[n + 1] in _DETS:
+            continue                               # "go to the like the couch": a filler between function words
+        if w in _DETS and out and out[-1] in ("the", "a", "an") and w not in ("that", "this"):
+            out[-1] = w                            # "to the my desk", "the a chair": the last one said
+            continue
         out.append(w)
     changed = True
     while changed:

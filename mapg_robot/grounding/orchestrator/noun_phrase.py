@@ -29,6 +29,7 @@ _WHOSE = {"kids", "children", "guests", "boys", "girls", "staff", "visitors", "p
           "gents", "students", "teachers", "nurses", "doctors", "employees", "parents", "babies", "baby", "kid",
           "child", "guest", "master", "staff", "visitor", "dog", "cat"}
 _SHAPE_NOUNS = {"shaped", "shape"}
+_VAGUE_TAILS = {"thing", "thingy", "thingie", "stuff", "whatsit", "doohickey", "contraption"}
 
 
 @dataclass
@@ -93,7 +94,7 @@ def _is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     if not seen_noun and (w in lx.ATTRIBUTES or w in lx.POSITIONAL_ATTRS or w in _PRENOMINAL) and \
             is_content(t, k + 1) and t.at(k + 1) not in ("side", "hand", "shaped"):
         return False
-    if w in _STOP_WORDS or w in lx.FILLERS_1 or w in lx.VIEWER_POSSESSIVES:  # type: ignore[operator]
+    if w in _STOP_WORDS or w in lx.FILLERS_1 or w in lx.VIEWER_POSSESSIVES or w in phr.SPEECH_TAILS:  # type: ignore[operator]
         return True
     if seen_noun and w in lx.ORDINALS and t.at(k + 1) in ("from", "counting"):
         return True                               # "the chair second from the door"
@@ -245,6 +246,8 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     attrs = [w for kind, w in items[:-nouns_at_end] if kind in ("attr", "noun")]
     relations = [Relation(kind[4:], viewer_ref()) for kind, w in items[:-nouns_at_end]  # type: ignore[arg-type]
                  if kind.startswith("pos:")]
+    if len(head_words) >= 2 and head_words[-1] in _VAGUE_TAILS and head_words[-2] in lx.NOUNS:
+        head_words.pop()                         # "the couch thing", "the printer thingy": the known noun
     part = None
     if len(head_words) >= 2 and head_words[-1] in ("end", "corner", "edge") and head_words[-2] in lx.NOUNS and \
             head_words[-2] not in phr.PART_NOUNS:

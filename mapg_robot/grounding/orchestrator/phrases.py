@@ -143,3 +143,6 @@ STOP_WORDS = {"and", "or", "but", "then", "of", "with", "that", "which", "who", 
                "they", "go", "do", "does", "did", "should", "would", "could", "will", "must", "have", "has", "through",
                "via", "thru", "past", "across", "into", "onto", "outside", "inside", "around", "behind", "beyond",
                "toward", "towards", "until", "till", "because", "while", "opposite", "no", "yours", "mine", "what"}
+#: Discourse words of speech that end a noun phrase ("the chair yeah", "the bathroom sorry", "the sink um").
+SPEECH_TAILS = {"yeah", "yep", "yes", "sorry", "okay", "ok", "um", "uh", "er", "erm", "hmm", "uhm", "mhm", "cheers",
+                "alright", "innit", "eh"}
