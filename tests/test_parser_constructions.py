@@ -147,3 +147,17 @@ def test_a_negated_place_is_still_refused() -> None:
 ])
 def test_speech_fillers_do_not_become_part_of_the_head(text: str, head: str) -> None:
     assert ORCH.parse(text).clauses[0].anchor.head == head
+
+
+@pytest.mark.parametrize("mid", ["centre", "center", "middle"])
+@pytest.mark.parametrize("prep", ["near", "by", "at"])
+def test_a_region_part_after_a_preposition(prep: str, mid: str) -> None:
+    c = ORCH.parse(f"wait {prep} the {mid} of the rug").clauses[0]
+    assert c.anchor.head == "rug"
+
+
+@pytest.mark.parametrize("text,head,part", [("go to bed foot", "bed", "foot"), ("wait by the sofa back", "sofa", "back"),
+                                            ("stand at the desk corner", "desk", "corner")])
+def test_a_part_noun_after_its_object(text: str, head: str, part: str) -> None:
+    a = ORCH.parse(text).clauses[0].anchor
+    assert (a.head, a.part) == (head, part)

@@ -226,6 +226,9 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             mid = _midpoint(p, np)              # "at the midpoint between A and B"
             if mid is not None:
                 return mid
+        mid = t.match_any(k, lx.PRED_PHRASES) if np is None and pred in ("near", "in", "on") else None
+        if mid and lx.PRED_PHRASES[mid] == "middle*":       # "near the centre of the rug", "by the middle of"
+            return _between(p, "middle*", k + len(mid), t.text(i, k + len(mid)))
         if np is None:
             bare = t.match_any(i, lx.BARE_DIRECTIONS)
             if bare and len(bare) >= len(ph):

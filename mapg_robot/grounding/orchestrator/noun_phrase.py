@@ -29,6 +29,7 @@ _WHOSE = {"kids", "children", "guests", "boys", "girls", "staff", "visitors", "p
           "gents", "students", "teachers", "nurses", "doctors", "employees", "parents", "babies", "baby", "kid",
           "child", "guest", "master", "staff", "visitor", "dog", "cat"}
 _SHAPE_NOUNS = {"shaped", "shape"}
+_TAIL_PARTS = {"end", "corner", "edge", "foot", "side", "top", "bottom", "back", "front", "rear", "headboard", "footboard"}
 _VAGUE_TAILS = {"thing", "thingy", "thingie", "stuff", "whatsit", "doohickey", "contraption"}
 
 
@@ -249,9 +250,10 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     if len(head_words) >= 2 and head_words[-1] in _VAGUE_TAILS and head_words[-2] in lx.NOUNS:
         head_words.pop()                         # "the couch thing", "the printer thingy": the known noun
     part = None
-    if len(head_words) >= 2 and head_words[-1] in ("end", "corner", "edge") and head_words[-2] in lx.NOUNS and \
-            head_words[-2] not in phr.PART_NOUNS:
-        part = head_words.pop()                  # "the conveyor end", "the desk corner"
+    if len(head_words) >= 2 and head_words[-1] in _TAIL_PARTS and head_words[-2] in lx.NOUNS and \
+            head_words[-2] not in phr.PART_NOUNS and " ".join(head_words[-2:]) not in lx.NOUNS and \
+            head_words[-2] not in lx.ROOM_WORDS:
+        part = head_words.pop()                  # "the conveyor end", "the desk corner", "bed foot"
     head = " ".join(head_words)
     if head in _TIME_WORDS and not relations:  # "hang on a second", "wait a moment": no object
         return None
