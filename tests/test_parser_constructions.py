@@ -156,7 +156,7 @@ def test_a_region_part_after_a_preposition(prep: str, mid: str) -> None:
     assert c.anchor.head == "rug"
 
 
-@pytest.mark.parametrize("text,head,part", [("go to bed foot", "bed", "foot"), ("wait by the sofa back", "sofa", "back"),
+@pytest.mark.parametrize("text,head,part", [("go to bed foot", "bed", "foot"), ("wait by the table edge", "table", "edge"),
                                             ("stand at the desk corner", "desk", "corner")])
 def test_a_part_noun_after_its_object(text: str, head: str, part: str) -> None:
     a = ORCH.parse(text).clauses[0].anchor
