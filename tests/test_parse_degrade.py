@@ -253,7 +253,7 @@ def test_part_and_ordinal_in_json(orch: Orchestrator) -> None:
 
 
 @pytest.mark.parametrize("text,words", [
-    ("go near the sink but not near the stove", "negated"),
+    ("not near the stove", "negated"),
     ("go to the fridge or the sofa", "alternatives"),
     ("go to the fridge and the sofa", "more than one destination"),
     ("blorp zzzt qwx", "could not find a place or an object"),

@@ -19,7 +19,7 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "go between the sofa": ("needs two objects", "go between the sofa and <object>"),
     "go 2 m": ("not tied to a direction or an object", "go 2 m in front of <object>"),
     "put the cup": ("does not say where to put", "put the cup on <object>"),
-    "go near the sink but not near the stove": ("negated", "go next to the sink"),
+    "not near the stove": ("negated", "go next to the stove"),
     "go to the fridge or the sofa": ("alternatives", "go to the fridge"),
     "go to the sofa's left from my view": ("two frames of reference", "go to the sofa's left"),
     "what is the sofa": ("does not say where to look", "what is next to the sofa?"),

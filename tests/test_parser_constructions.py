@@ -129,12 +129,20 @@ def test_politeness_and_motion_idioms(polite: str, idiom: str) -> None:
     assert summary(f"{polite} {idiom} to the laundry room") == [("in", "laundry room", None, "auto")]
 
 
-def test_a_negated_place_is_still_refused() -> None:
+def test_a_negated_place_alone_is_still_refused() -> None:
     from mapg_robot.grounding.orchestrator import ParseError
 
-    for text in ("go near the sink but not near the stove", "stand not 2 m from the door", "go to the fridge, not the sofa"):
+    for text in ("not near the stove", "stand not 2 m from the door"):
         with pytest.raises(ParseError):
             ORCH.parse(text)
+
+
+@pytest.mark.parametrize("neg", ["but not near the stove", ", not in front of the screen", "and not behind the door",
+                                 ", but not too close to the oven"])
+def test_a_negated_constraint_after_a_positive_one_is_ignored_and_said(neg: str) -> None:
+    q = ORCH.parse(f"wait by the trolley {neg}")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "trolley")]
+    assert any("not" in w for w in q.ignored)
 
 
 @pytest.mark.parametrize("text,head", [

@@ -91,7 +91,10 @@ def _between(p: "_Parser", pred: str, k: int, text: str) -> tuple[list[Draft], i
                 d.anchor2 = np2.ref
             return [d], np2.end
     if np1.plural and not np1.pronoun:
-        return [Draft("between", np1.ref, copy.deepcopy(np1.ref), phrase=text)], j
+        other = copy.deepcopy(np1.ref)          # "between the two beds in the ward": the room is said once, of
+        np1.ref.relations = [r for r in np1.ref.relations  # the pair (split into its own clause by rewrite)
+                             if not (r.predicate == "in" and r.anchor.head.split()[-1] in lx.ROOM_WORDS)]
+        return [Draft("between", np1.ref, other, phrase=text)], j
     if pred == "middle*":
         if not np1.pronoun:
             np1.ref.part = next((w for w in ("middle", "centre", "center") if w in text.split()), "middle")
@@ -373,6 +376,12 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
                 p.drafts.append(Draft(_AT_MY_BACK[pos], np.ref, phrase="with"))
                 p.i = np.end + len(pos)
                 return True
+    m0 = k + (t.at(k) in ("roughly", "right", "about", "exactly", "somewhere", "just", "more", "or", "so"))
+    if t.at(m0) in ("in", "at") and t.at(m0 + 1) == "the" and t.at(m0 + 2) in ("middle", "centre", "center") and \
+            t.at(m0 + 3) != "of" and last.anchor is not None:
+        p.ignored.append(t.text(k, m0 + 3))      # "between the beds, roughly in the middle": said already
+        p.i = m0 + 3
+        return True
     h = t.match_any(k, lx.HEDGES_AFTER)
     if h and (not sep or t.at(k + len(h)) in (None, ",", ".", "!", "?", ";") and last.distance is not None):
         last.hedged, p.i = True, k + len(h)
@@ -380,13 +389,17 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
     if last.distance is None:
         m = parse_metric(t, k + (t.at(k) in ("with", "for", "of") and isinstance(parse_metric(t, k + 1), Metric)))
         if isinstance(m, Metric) and m.value_m is not None:
-            e = m.end + (1 if t.at(m.end) in ("away", "off", "out", "apart", "back", "distance", "far") and
-                         t.at(m.end + 1) != "from" else 0)
+            away = t.at(m.end) in ("away", "off", "out", "apart", "back", "distance", "far") and t.at(m.end + 1) != "from"
+            e = m.end + (1 if away else 0)
             if not (t.match_any(e, lx.AT_DISTANCE_PHRASES) or t.match_any(e, lx.PRED_PHRASES)
                     or p._possessive(e) or t.match_any(e, lx.BARE_DIRECTIONS)):
                 for d in p.drafts:
                     if d is last or (d.distance is None and d.phrase == last.phrase and d.anchor is last.anchor):
                         d.distance, d.hedged = m.value_m, d.hedged or m.hedged
+                        if away and sep and d.predicate == "near" and d.implicit and d.anchor is not None and \
+                                d.anchor.head.split()[-1] not in lx.ROOM_WORDS and d.anchor.part not in (
+                                    "front", "back", "rear"):
+                            d.predicate, d.implicit = "at_distance", False   # "at the foot of the bed, 1 m away"
                         _front_with_distance(d)
                 p.i = e
                 return True

@@ -203,7 +203,7 @@ ERRORS: tuple[str, ...] = (
     'go between the sofa',
     'go 2 m',
     'put the cup',
-    'go near the sink but not near the stove',
+    'not near the stove',
     'go to the fridge or the sofa',
     "go to the sofa's left from my view",
     'what is the sofa',

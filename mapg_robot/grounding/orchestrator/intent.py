@@ -33,7 +33,32 @@ _BE = {"is", "are", "am", "was", "were", "be", "been"}
 _GOAL_CLAUSE = re.compile(r"\b(when|until|till|once|where)\s+(i|we|you|he|she|they)\b")
 
 
+def _drop_negated_extras(p: "_Parser") -> None:
+    """ "wait by the trolley, but not in front of the screen", "go to the fridge, not the sofa": a negated
+    constraint said after a positive one is kept in `ignored` (said in the answer), not obeyed and not refused;
+    a command whose only constraint is negated is still refused (unsupported)."""
+    from mapg_robot.grounding.orchestrator.degrade import segment_end
+
+    t = p.t
+    for k, w in enumerate(t.toks):
+        if w != "not" or k < 3:
+            continue
+        b = k - 1 if t.at(k - 1) in ("but", "and", ",", ";") else k
+        while b > 0 and t.at(b - 1) in ("but", "and", ",", ";"):
+            b -= 1
+        if b == k or not any(w2 in lx.NOUNS or w2.isalpha() and len(w2) > 3 for w2 in t.toks[:b]):
+            continue
+        if not _negates_place(t, k):
+            continue
+        e = segment_end(t, k + 1)
+        p.ignored.append(t.text(k, e))
+        p.t = Tokens(t.toks[:b] + t.toks[e:])
+        _drop_negated_extras(p)
+        return
+
+
 def unsupported(p: "_Parser") -> None:
+    _drop_negated_extras(p)
     t = p.t
     for k, w in enumerate(t.toks):
         if w == "not" and not (t.at(k + 1) in _NOT_OK_AFTER or t.at(k - 1) in _NOT_OK_BEFORE
