@@ -169,3 +169,10 @@ def test_a_region_part_after_a_preposition(prep: str, mid: str) -> None:
 def test_a_part_noun_after_its_object(text: str, head: str, part: str) -> None:
     a = ORCH.parse(text).clauses[0].anchor
     assert (a.head, a.part) == (head, part)
+
+
+@pytest.mark.parametrize("text", ["take me to the lockers, past the gym", "past the gym, take me to the lockers",
+                                  "go through the lobby and wait by the lockers, past the gym"])
+def test_a_route_without_distance_before_or_after_the_goal_is_ignored(text: str) -> None:
+    q = ORCH.parse(text)
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "locker")]

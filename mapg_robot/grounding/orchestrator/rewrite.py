@@ -4,7 +4,7 @@ does with a whole command.
 - "on the side by the window" / "on the side nearest the window" -> near(window);
 - a room that carries object relations ("in bathroom near mirror") -> in(room) plus those clauses;
 - "between A and the bins in the back corridor" -> between(A, bins) plus in(corridor);
-- a route "past the radiology doors" (no distance) before the goal -> ignored;
+- a route "past the radiology doors" (no distance) before or after the goal -> ignored;
 - "where is the monitor ..., next to the dead plant": later modifiers describe the object asked for.
 """
 
@@ -55,7 +55,9 @@ def rewrite(drafts: list[Draft], ignored: list[str], where: bool) -> list[Draft]
                     out.append(Draft("in", r.relations.pop().anchor, phrase="in"))
                     break
     if len(out) > 1:
-        route = [d for d in out if d.phrase in ("past", "route") and d.distance is None and d is not out[-1]]
+        route = [d for d in out if d.phrase in ("past", "route") and d.distance is None]
+        if len(route) == len(out):               # "through the hall and past the stairs": the last is the goal
+            route = route[:-1]
         for d in route:
             ignored.append(f"{'past ' if d.phrase == 'past' else ''}{d.anchor.text or d.anchor.head}" if d.anchor
                            else d.phrase)
