@@ -28,7 +28,7 @@ def _graph() -> SceneGraph:
 def test_the_finer_noun_picks_the_box_of_its_size(head: str, expect: str) -> None:
     b = GroundingAgent().resolve(Referent(f"the {head}", head), _graph())
     assert b.top == expect and b.top_prob > 0.6, (b.candidates, b.notes)
-    assert any("sizes of" in n for n in b.notes)
+    assert any("sizes of" in n or "box size fits" in n for n in b.notes)
 
 
 def test_likelihood_known_answers() -> None:

@@ -28,7 +28,7 @@ import numpy as np
 
 from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.grounding import embedders
-from mapg_robot.grounding import lexical, ordinals, size_prior, wordnet
+from mapg_robot.grounding import fine_posterior, lexical, ordinals, size_prior, wordnet
 from mapg_robot.grounding import relations as rel
 from mapg_robot.grounding.clauses import Referent
 from mapg_robot.grounding.referent_context import ContextCache, GraphContext
@@ -250,10 +250,14 @@ class GroundingAgent:
         rel_logit, rel_raw = self._relations(ref, ctx, P, cands, peers, depth, belief)
         if ref.ordinal is not None:
             rel_logit = rel_logit + self._ordinal(ref, ctx, P, cands, peers, depth, belief)
-        size, note = size_prior.size_logits(head, [tiers[i] for i in P], cands.size, self.config.size_weight)
+        label_logit, fine, note = fine_posterior.fine_logits(head, [ctx.nodes[i].label for i in P], [tiers[i] for i in P],
+                                                            scores[P], cands.size, cfg.label_temperature)
         if note:
             belief.notes.append(note)
-        rel_logit = rel_logit + size
+        size, note = size_prior.size_logits(head, [tiers[i] for i in P], cands.size, self.config.size_weight)
+        if note and not fine.any():
+            belief.notes.append(note)
+        rel_logit = rel_logit + np.where(fine, 0.0, size)
         sal = self._salience(ctx, P)
         clip = np.zeros(len(P))
         if self.embedder is not None:
@@ -262,7 +266,7 @@ class GroundingAgent:
                                                         cfg.clip.logit_scale)
             if note:
                 belief.notes.append(note)
-        logits = scores[P] / cfg.label_temperature + cfg.attribute_weight * np.log(attr) + rel_logit + sal + clip
+        logits = label_logit + cfg.attribute_weight * np.log(attr) + rel_logit + sal + clip
         probs = _softmax(logits)
         cs = [CandidateScore(float(scores[i]), tiers[i], float(attr[k]), float(rel_raw[k]), float(np.exp(sal[k])),
                              float(logits[k]), float(clip[k]), float(attr_seen[k])) for k, i in enumerate(P)]

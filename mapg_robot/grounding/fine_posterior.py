@@ -1,0 +1,113 @@
+"""A fine-label posterior for nodes with a broad label: which "storage" box is the dresser.
+
+A coarse label space (Hydra on a ZED camera: "seating", "storage", "appliance", "table") names a
+class that covers many finer ones; the command names one of them ("the dresser"). The node's
+box still says which fine class it probably is. For a node labelled L whose class has members
+F(L) (the coarse table `data/coarse_labels.json`, plus the sized classes whose head word is L:
+"lamp" -> "table lamp", "floor lamp"), with a typical size for each member
+(`size_prior`, data/typical_sizes.json):
+
+    P(f | node) ∝ P(f | L) · p(box size | f)        (P(f | L) uniform over the sized members)
+
+and the referent's head h names the node with the likelihood
+
+    m(node) = sum_f P(f | node) · exp((sim(h, f) - 1) / NAME_TAU)
+
+(sim: `lexical.label_match`, 1 for the same class, 0.9 for a synonym, 0.7 for an is-a step,
+0.35 for a WordNet cousin: a dresser is rarely called a desk). Candidates whose own label
+names the head (exact / lemma / synonym tiers) are not re-scored. This replaces the tier
+score between candidates of broad labels: "dresser" is a WordNet is-a match of "table" (0.70)
+and a coarse match of "storage" (0.60), but a dresser-sized storage box names it far better
+than any table.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from mapg_robot.grounding import lexical, size_prior
+
+#: label similarity per nat of the naming likelihood (0.9 -> 0.51, 0.7 -> 0.14, 0.35 -> 0.013)
+NAME_TAU = 0.15
+#: spread of real sizes around a class's typical size (log): +-28 % per side is one sigma
+SIGMA_LOG = 0.25
+#: tiers whose node label already names the head: no fine posterior
+NAMED_TIERS = frozenset({"exact", "lemma", "synonym"})
+
+
+@lru_cache(maxsize=1024)
+def members(label: str) -> tuple[tuple[str, ...], np.ndarray | None]:
+    """(member classes with a typical size, their (M, 3) typical sizes) of a broad label; () when < 2."""
+    lab = lexical.normalize(label)
+    coarse = lexical._tables()["coarse"]
+    out: list[str] = list(coarse.get(lab) or coarse.get(lexical.singular(lab)) or ())
+    out += [k for k in size_prior._table() if k != lab and k.split()[-1] == lab]
+    if size_prior.typical_size(lab) is not None and lab in size_prior._table():
+        out.append(lab)
+    seen, names, sizes = set(), [], []
+    for m in out:
+        t = size_prior._table().get(m)
+        if t is None or m in seen:
+            continue
+        seen.add(m)
+        names.append(m)
+        sizes.append(t)
+    if len(names) < 2:
+        return (), None
+    return tuple(names), np.asarray(sizes, float)
+
+
+def posterior(label: str, size: np.ndarray) -> dict[str, float]:
+    """P(f | node) over the members of the node's label, from its box size (x, y, z); {} without members."""
+    names, typ = members(label)
+    if not names:
+        return {}
+    s = np.maximum(np.asarray(size, float), 0.02)
+    obs = np.array([s[2], max(s[0], s[1]), min(s[0], s[1])])
+    z = np.log(obs[None, :] / typ) / SIGMA_LOG
+    ll = -0.5 * (z * z).sum(axis=1)
+    p = np.exp(ll - ll.max())
+    p /= p.sum()
+    return {n: float(v) for n, v in zip(names, p)}
+
+
+@lru_cache(maxsize=8192)
+def _name_lik(head: str, fine: str) -> float:
+    return float(np.exp((lexical.label_match(head, fine).score - 1.0) / NAME_TAU))
+
+
+def naming_likelihood(head: str, label: str, size: np.ndarray) -> float | None:
+    """m(node) for the referent head (see the module docstring), or None when the label has no members."""
+    post = posterior(label, size)
+    if not post:
+        return None
+    return float(sum(p * _name_lik(head, f) for f, p in post.items()))
+
+
+def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarray, sizes: np.ndarray,
+                temperature: float) -> tuple[np.ndarray, np.ndarray, str | None]:
+    """(replacement label logits, mask of the re-scored candidates, a note) for candidates of broad labels.
+
+    Re-scored candidates get max_tier_score / temperature + log m(node) (their tier scores out); the
+    others keep scores / temperature."""
+    logits = np.asarray(scores, float) / temperature
+    mask = np.zeros(len(labels), bool)
+    m = np.ones(len(labels))
+    h = lexical.normalize(head)
+    if not h or lexical.is_generic(h):
+        return logits, mask, None
+    for i, (lab, tier) in enumerate(zip(labels, tiers)):
+        if tier in NAMED_TIERS:
+            continue
+        v = naming_likelihood(h, lab, sizes[i])
+        if v is not None:
+            mask[i], m[i] = True, max(v, 1e-6)
+    if mask.sum() == 0:
+        return logits, mask, None
+    base = float(np.max(np.asarray(scores, float)[mask])) / temperature
+    logits[mask] = base + np.log(m[mask])
+    note = (f"broad labels: {int(mask.sum())} candidates scored by how well their box size fits a {head} "
+            "(fine-label posterior)")
+    return logits, mask, note
