@@ -176,3 +176,13 @@ def test_a_part_noun_after_its_object(text: str, head: str, part: str) -> None:
 def test_a_route_without_distance_before_or_after_the_goal_is_ignored(text: str) -> None:
     q = ORCH.parse(text)
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "locker")]
+
+
+@pytest.mark.parametrize("restate,frame", [("my left", "relative"), ("your left", "relative"),
+                                           ("the cabinet's left", "intrinsic"), ("its left", "intrinsic")])
+def test_a_restated_direction_sets_the_frame(restate: str, frame: str) -> None:
+    assert summary(f"go to the left of the cabinet, {restate}") == [("left_of", "cabinet", None, frame)]
+
+
+def test_a_viewer_possessive_before_of() -> None:
+    assert summary("stand to your right of the door") == [("right_of", "door", None, "relative")]

@@ -65,7 +65,7 @@ def _finite(w: str) -> bool:
         return True
     if len(w) > 4 and (w.endswith("ed") or w.endswith("ing") and False):
         return True
-    return w in ("'s", "s", "m", "re", "ve", "ll", "d")
+    return w in ("m", "re", "ve", "ll")
 
 
 def statement(seg: list[str]) -> bool:
@@ -86,6 +86,8 @@ def statement(seg: list[str]) -> bool:
         while j < len(seg) and j - k <= 4 and seg[j].isalpha() and not _finite(seg[j]) and \
                 not Tokens(seg).match_any(j, lx.PRED_PHRASES):
             j += 1
+        if j == k + 1:                          # "my left", "the left": no subject noun before the verb
+            return False
     else:
         return False
     v = seg[j] if j < len(seg) else ""

@@ -415,6 +415,10 @@ class _Parser:
         w = t.at(k)
         if w in lx.POSSESSIVE_PRONOUNS or w in lx.VIEWER_POSSESSIVES:
             d = t.match_any(k + 1, lx.POSSESSIVE_DIRS)
+            of = parse_np(t, k + 2 + len(d), True) if d and w in lx.VIEWER_POSSESSIVES and \
+                t.at(k + 1 + len(d)) in ("of", "from") else None
+            if of is not None and not of.pronoun and not of.viewer:   # "to your left of the door"
+                return lx.POSSESSIVE_DIRS[d], of, "relative_np", of.end
             if d:
                 return lx.POSSESSIVE_DIRS[d], None, ("pronoun:" + w if w in lx.POSSESSIVE_PRONOUNS else "viewer"), \
                     k + 1 + len(d)

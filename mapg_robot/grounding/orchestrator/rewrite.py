@@ -130,6 +130,10 @@ def merge(p: "_Parser", last: Draft, new: list[Draft], sep: bool, conj: tuple[st
     if n0.pronoun and n0.predicate == last.predicate and n0.distance is None and n0.frame and not last.pronoun:
         last.frame = last.frame or n0.frame
         return True
+    if sep and n0.predicate == last.predicate and n0.distance is None and n0.frame and n0.anchor is not None and \
+            not last.pronoun and (n0.anchor.head == VIEWER_HEAD or n0.anchor.head == last.anchor.head):
+        last.frame = last.frame or n0.frame      # "left of the cabinet, my left" / ", the bed's left": the frame
+        return True
     if n0.pronoun and n0.predicate == last.predicate and last.distance is None and n0.distance is not None and \
             not last.pronoun and not last.bare:   # "go near the door, within 1 m of it"
         last.distance, last.hedged, last.implicit = n0.distance, last.hedged or n0.hedged, False
