@@ -8,6 +8,9 @@ console/teleop.py; zero on release and disconnect), `{"type": "command", "text"}
 replies to the question waiting, "yes", "no", "2" or an option's words, is sent as its answer),
 `{"type": "answer", "clarification_id", "option_id"}` (a question's button), `{"type": "stop"}`,
 `{"type": "ptt_start"}` / `{"type": "ptt_end"}` around binary frames of 16 kHz mono int16 PCM.
+Several robots (console/robots.py): `{"type": "robots", "robots", "selected"}` lists them, `{"type":
+"select", "robot"}` commands another; every message carries the `robot` the page shows: a command,
+answer or teleop for another robot than the selected one is refused, a STOP goes to that robot only.
 
 Access (console/auth.py): loopback by default; with `console.token` and/or `console.password_hash`
 every request needs the token (`?token=`, then a cookie; or `Authorization: Bearer`) or a session
@@ -37,6 +40,7 @@ from mapg_robot.console.client import ConsoleClient, answer_command
 from mapg_robot.console.events import event_of, result_event
 from mapg_robot.console.guard import Guard
 from mapg_robot.console.narrate import web_notices
+from mapg_robot.console.robots import RobotList, Selection, robots_event, select_robot, watch_client
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.options import reply_option
 
@@ -52,7 +56,9 @@ class WebConsole:
     """One web console process: the aiohttp app, its websockets and the bus client behind them."""
 
     def __init__(self, cfg: Any, client: ConsoleClient, recognizer: Callable[[], Any] | None = None):
-        self.cfg, self.c, self.client = cfg, cfg.console, client
+        self.cfg, self.c = cfg, cfg.console
+        self.selection = Selection(client.bus, cfg, ConsoleClient, client=client)  # which robot it commands
+        self.robot_list: RobotList | None = None
         self.auth, self.guard = ConsoleAuth(cfg.console), Guard(cfg.console)
         self._make_recognizer = recognizer or (lambda: load_recognizer(cfg, client.latest.scene_graph))
         self._recognizer: Any = None
@@ -66,6 +72,11 @@ class WebConsole:
         self._speech_lock = threading.Lock()
         self._control_status: str | None = None
         self._ended_ns = 0  # wall ns of the follower's last change to an ENDED_STATES status
+
+    @property
+    def client(self) -> ConsoleClient:
+        """The selected robot's client."""
+        return self.selection.client
 
     # -- app -----------------------------------------------------------------------------------
     def app(self) -> web.Application:
@@ -84,8 +95,10 @@ class WebConsole:
 
     async def _startup(self, _app: web.Application) -> None:
         self.loop = asyncio.get_running_loop()
-        self.client.on(None, self._from_bus)
+        watch_client(self, self.client)
         web_notices(self)  # one sentence per cancel, refusal, lag, ... (console/narrate.py)
+        self.robot_list = RobotList(self.selection.root, lambda: self.loop.call_soon_threadsafe(
+            lambda: self.broadcast(robots_event(self))))
         self.loop.run_in_executor(None, self.client.refresh_scene_graph, 2.0)
 
     @web.middleware
@@ -112,8 +125,9 @@ class WebConsole:
 
     async def _stop_http(self, request: web.Request) -> web.Response:
         """POST /stop: the page's fallback when its websocket is down (same origin only: the guard)."""
-        await self._run(self.client.stop, "operator pressed STOP in the web console (HTTP)")
-        self.broadcast({"type": "stopped", "by": "operator"})
+        robot = request.query.get("robot")
+        await self._run(self.selection.stop, robot, "operator pressed STOP in the web console (HTTP)")
+        self.broadcast({"type": "stopped", "by": "operator", "robot": robot or self.selection.namespace})
         return web.Response(text="stop sent\n")
 
     # -- bus -> browsers -----------------------------------------------------------------------
@@ -180,6 +194,7 @@ class WebConsole:
         await ws.send_json({"type": "hello", "token_required": self.c.token is not None,
                             "login": self.auth.password, "stop_on_disconnect": self.c.stop_on_disconnect,
                             "teleop_hz": self.c.teleop_hz})
+        await ws.send_json(robots_event(self))
         for ev in self.snapshot():
             await ws.send_str(json.dumps(ev, allow_nan=False, default=str))
         try:
@@ -219,10 +234,15 @@ class WebConsole:
             await ws.send_json({"type": "error", "message": "the console sent a message that is not JSON"})
             return
         try:
-            if kind == "stop":  # first, before anything that can wait
-                await self._run(self.client.stop, "operator pressed STOP in the web console")
+            robot = msg.get("robot") if isinstance(msg.get("robot"), str) else None  # the robot the page shows
+            if kind in ("teleop", "command", "answer", "ptt_end"):
+                self.selection.check(robot)  # never another robot than the one selected
+            if kind == "stop":  # first, before anything that can wait; to that robot only
+                await self._run(self.selection.stop, robot, "operator pressed STOP in the web console")
                 session["sent_at"] = None
-                self.broadcast({"type": "stopped", "by": "operator"})
+                self.broadcast({"type": "stopped", "by": "operator", "robot": robot or self.selection.namespace})
+            elif kind == "select":
+                await select_robot(self, str(msg.get("robot") or ""))
             elif kind == "teleop":  # intent to the control node's teleop topic, never /cmd_vel
                 session["teleop"] = self.client.teleop.from_message(msg)
             elif kind == "command":
@@ -397,12 +417,14 @@ def serve(cfg: Any, announce: Callable[[str], None] = print) -> None:
         shown = f"[{c.host}]" if ":" in c.host else c.host
         how = "?token=..." if c.token else ("login" if c.password_hash else "")
         announce(f"mapg console on {scheme}://{shown}:{c.port}/{how}")
-        try:
+        try:  # the robot list and the selection's clients close with the bus
             web.run_app(console.app(), host=c.host, port=c.port, ssl_context=ctx, print=None,
                         handle_signals=True, shutdown_timeout=2.0)
         except OSError as exc:
             raise MapgError(f"cannot listen on {c.host}:{c.port}: {exc.strerror or exc}") from None
         finally:
-            if client.latest.moving and c.stop_on_disconnect:
-                client.stop("web console exiting while the robot moves")
-            client.close()
+            if console.client.latest.moving and c.stop_on_disconnect:
+                console.client.stop("web console exiting while the robot moves")
+            if console.robot_list is not None:
+                console.robot_list.close()
+            console.selection.close()

@@ -29,7 +29,8 @@ function reconnect() {
   }).catch(() => setTimeout(reconnect, 1000));
 }
 
-function send(obj) {
+function send(obj) {  // every message names the robot the page shows (robots.js): never another one
+  if (S.robot !== undefined && obj.robot === undefined) obj = { ...obj, robot: S.robot };
   if (S.ws && S.ws.readyState === WebSocket.OPEN) { S.ws.send(JSON.stringify(obj)); return true; }
   return false;
 }
@@ -66,6 +67,7 @@ function onEvent(ev) {
       if (["idle", "connecting"].includes(status())) setStatus("mapping", "map received"); break;
     }
     case "reset": resetSession(ev.reason); break;
+    case "robots": onRobots(ev); break;
     case "notice": showNotice(ev); break;
     case "density": S.density = decodeGrid(ev); S.densImg = gridImage(S.density, densColour); break;
     case "pose": S.pose = [ev.x, ev.y, ev.yaw]; window.mapgPose = S.pose; break;
@@ -335,7 +337,7 @@ function arrow(ctx, v, [x, y, yaw], colour, len) {
 function stop() {
   $("stop").classList.add("flash"); setTimeout(() => $("stop").classList.remove("flash"), 300);
   if (!send({ type: "stop" })) {   // websocket down: the HTTP fallback
-    fetch("/stop", { method: "POST", credentials: "same-origin" }).then((r) => setStatus(r.ok ? "stopped" : "error",
+    fetch(S.robot ? `/stop?robot=${encodeURIComponent(S.robot)}` : "/stop", { method: "POST", credentials: "same-origin" }).then((r) => setStatus(r.ok ? "stopped" : "error",
       r.ok ? "STOP sent (HTTP)" : "STOP failed")).catch(() => setStatus("error", "STOP could not reach the console server"));
   }
 }
