@@ -186,3 +186,22 @@ def test_a_restated_direction_sets_the_frame(restate: str, frame: str) -> None:
 
 def test_a_viewer_possessive_before_of() -> None:
     assert summary("stand to your right of the door") == [("right_of", "door", None, "relative")]
+
+
+@pytest.mark.parametrize("count", ["from", "after", "counting from", "past"])
+def test_an_ordinal_counted_from_an_object(count: str) -> None:
+    a = ORCH.parse(f"go to the third locker {count} the door").clauses[0].anchor
+    assert (a.head, a.ordinal, [(r.predicate, r.anchor.head) for r in a.relations]) == \
+        ("locker", 3, [("closest_to", "door")])
+
+
+@pytest.mark.parametrize("text", ["go to bed number 4", "go to bed no 4", "go to bed 4"])
+def test_a_number_names_the_object(text: str) -> None:
+    a = ORCH.parse(text).clauses[0].anchor
+    assert a.head == "bed" and "4" in a.attributes
+
+
+def test_the_opposite_side_from_an_object() -> None:
+    a = ORCH.parse("stand on the opposite side of the bed from the window").clauses[0].anchor
+    assert (a.head, a.part, [(r.predicate, r.anchor.head) for r in a.relations]) == \
+        ("bed", "side", [("farthest_from", "window")])

@@ -363,6 +363,14 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
                 d.cue, d.cue_text = cue.frame, cue.text
         p.i = cue.end
         return True
+    a = last.anchor
+    if t.at(k) == "from" and a is not None and a.part == "side" and ("opposite" in a.attributes or
+                                                                    "other" in a.attributes):
+        np = parse_np(t, k + 1, True)            # "on the opposite side of the bed from the window"
+        if np is not None and not np.pronoun and not np.viewer:
+            a.relations.append(Relation("farthest_from", np.ref))
+            p.i = np.end
+            return True
     opp = t.match_any(k, _OPPOSITE_FROM)
     if opp and last.anchor is not None and last.anchor.head != VIEWER_HEAD:
         np = parse_np(t, k + len(opp), True)     # ", on the opposite side from the coffee table"

@@ -316,6 +316,10 @@ def stacked_prepositions(toks: list[str]) -> list[str]:
         if w == "of" and out and out[-1] in _STACKABLE:
             k += 1                                 # "between of", "behind of"
             continue
+        if w in ("number", "no", "nr", "num", "#") and out and out[-1].isalpha() and out[-1] in lx.NOUNS and \
+                nxt is not None and (is_digits(nxt) or nxt in lx.NUMBER_WORDS):
+            k += 1                                 # "bed number 3" -> "bed 3" (a number names the object)
+            continue
         if w == "of" and out and out[-1] in lx.ORDINALS and nxt in ("the", "these", "those", "all"):
             k += 2                                 # "the second of the (three) chairs"
             if k < len(toks) and (is_digits(toks[k]) or toks[k] in lx.NUMBER_WORDS):

@@ -30,6 +30,7 @@ _WHOSE = {"kids", "children", "guests", "boys", "girls", "staff", "visitors", "p
           "child", "guest", "master", "staff", "visitor", "dog", "cat"}
 _SHAPE_NOUNS = {"shaped", "shape"}
 _TAIL_PARTS = {"end", "corner", "edge", "foot", "side", "top", "bottom", "back", "front", "rear", "headboard", "footboard"}
+_COUNT_WORDS = {"from", "counting", "after", "past", "beyond"}
 _VAGUE_TAILS = {"thing", "thingy", "thingie", "stuff", "whatsit", "doohickey", "contraption"}
 
 
@@ -99,6 +100,8 @@ def _is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
         return True
     if seen_noun and w in lx.ORDINALS and t.at(k + 1) in ("from", "counting"):
         return True                               # "the chair second from the door"
+    if seen_noun and w in ("after", "before", "counting", "starting"):
+        return True                               # "the second chair after the door"
     if seen_noun and w in ("only", "itself", "themselves", "alone", "too", "please", "instead", "anyway", "though"):
         return True                               # "go to the sofa only", "near the door itself"
     if w == "round" and (t.at(k - 1) in lx.DETERMINERS or t.at(k - 1) in lx.ATTRIBUTES) and (
@@ -372,9 +375,9 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
             ref.ordinal = lx.ORDINALS[t[k]]         # "the chair second from the door"
             k += 1
             np.end = k
-        if ref.ordinal is not None and t.at(k) in ("from", "counting") and not any(
-                r.predicate == "closest_to" for r in ref.relations):   # "the second chair from the door"
-            inner = parse_np(t, k + 1 + (t.at(k + 1) == "from"), False, depth + 1)
+        if ref.ordinal is not None and t.at(k) in _COUNT_WORDS and not any(
+                r.predicate == "closest_to" for r in ref.relations):   # "the second chair from / after the door"
+            inner = parse_np(t, k + 1 + (t.at(k + 1) in ("from", "after", "past")), False, depth + 1)
             if inner and not inner.pronoun and not inner.viewer and inner.ref.head in _COUNT_FROM:
                 ref.attributes.append(f"from the {inner.ref.head}")     # "the second shelf from the top"
                 np.end = inner.end
