@@ -109,6 +109,12 @@ def print_report(report: dict) -> None:
         console.print(f"hydra, {what}: {h['n']} queries, success {rate}; failures: " +
                       ("; ".join(f"{n} {c}" for c, n in h["failure_counts"].items()) or "none"),
                       highlight=False, soft_wrap=True)
+    ov = report["ours"]["overall"]
+    if ov.get("success_after_answer_rate") is not None:
+        asked = "-" if ov.get("asked_with_truth_rate") is None else f"{ov['asked_with_truth_rate']:.2f}"
+        console.print(f"success once a question is answered with the object the query meant: "
+                      f"{ov['success_after_answer_rate']:.3f} (success counts every question as a failure); "
+                      f"questions whose options hold it: {asked}", highlight=False, soft_wrap=True)
     counts = report.get("failure_counts") or {}
     if counts:
         console.print(f"failures by cause ({sum(counts.values())}): " + "; ".join(f"{n} {c}" for c, n in counts.items()),

@@ -162,6 +162,10 @@ def summarize(rows: Sequence[dict]) -> dict[str, Any]:
         "pitch_median_deg": _stat(pitch, np.median), "pitch_mean_deg": _stat(pitch, np.mean),
         "success_rate": _rate(rows, "success"),
         "answered_rate": _rate(rows, "answered"),
+        # a question "which one?" answered by the simulated user with the object they meant, then grounded
+        # again (bench/grounding/system.py); `success_rate` above counts every question as a failure
+        "success_after_answer_rate": _rate(rows, "success_after_answer"),
+        "asked_with_truth_rate": _rate(rows, "asked_with_truth"),
         "obj_sel_top1": _rate(rows, "sel_top1"), "obj_sel_top2": _rate(rows, "sel_top2"),
         "obj_sel_label_top2": _rate(rows, "sel_label_top2"),
         "nav_sr": _rate(rows, "nav_ok"),

@@ -55,6 +55,12 @@ def score_query(q: Query, pred: Prediction, parse: dict, scene: GtScene) -> dict
                                                    (q.tags.get("probe") == "absent" and pred.status == "error"))
         return row
     row["answered"] = pred.goal is not None
+    if pred.status == "clarification":  # the question, and the query once the user answered it (other modes alike)
+        truth = {c.anchor_id for c in q.clauses} | {q.anchor_id, q.anchor2_id, q.target_id}
+        row["asked_with_truth"] = bool(truth & set(pred.options_gt))
+        after = score_query(q, pred.answered, parse, scene) if pred.answered is not None else None
+        row["success_after_answer"] = bool(after and after.get("success"))
+        row["after_answer_status"] = None if pred.answered is None else pred.answered.status
     row["anchor_ok"] = None if q.anchor_id is None else pred.anchor_id == _first_anchor(q, parse)
     anchor = scene.object(q.anchor_id) if q.anchor_id else None
     p = None if pred.goal is None else np.asarray(pred.goal[:3], float)
@@ -74,6 +80,7 @@ def score_query(q: Query, pred: Prediction, parse: dict, scene: GtScene) -> dict
         row.update(ow=M.ow_error(p, g), oo=M.oo_error(p, g, t), yaw=M.yaw_error_deg(p, g, t),
                    pitch=M.pitch_error_deg(p, g, t))
     row["success"] = row.get("ow") is not None and row["ow"] <= M.SUCCESS_M
+    row.setdefault("success_after_answer", row["success"])
     if q.qtype == "object_to_world" and p is not None:
         row["goal_free"] = scene.free3d(p) if q.category == "above_below" else bool(scene.floor_free[scene.cell(p)]) \
             if scene.inside(scene.cell(p)) else False

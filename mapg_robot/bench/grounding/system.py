@@ -10,6 +10,7 @@ associated by label and position (`Alignment`).
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +39,8 @@ class Prediction:
     latency_ms: float = 0.0
     cpu_ms: float | None = None  # this thread's CPU time (what other processes on the machine inflate far less)
     retries: list[str] = field(default_factory=list)  # "kind: outcome" of the pipeline's corrective retries
+    options_gt: list[str | None] = field(default_factory=list)  # a question's anchor options, ground-truth ids
+    answered: "Prediction | None" = None  # the result after the simulated user chose the option they meant
 
 
 @dataclass
@@ -139,7 +142,8 @@ class OursSystem:
             fs.components(self.grounder.config.spatial.footprint_radius)
             fs.clearance()
 
-    def ground(self, q: Query) -> Prediction:
+    def ground(self, q: Query, answer: bool = True) -> Prediction:
+        """`answer`: a question about which object is answered as a user would (`answer_question`)."""
         pose = q.robot_pose if self.align.identity else self.align.pose_from_gt(q.robot_pose)
         t0, c0 = time.perf_counter(), time.thread_time()
         try:
@@ -148,9 +152,42 @@ class OursSystem:
             return Prediction("error", error=f"{type(e).__name__}: {e}", latency_ms=1e3 * (time.perf_counter() - t0),
                               cpu_ms=1e3 * (time.thread_time() - c0))
         ms, cpu = 1e3 * (time.perf_counter() - t0), 1e3 * (time.thread_time() - c0)
+        pred = self._prediction(res, ms, cpu)
+        if answer and res.status == "clarification":
+            pred.answered = self.answer_question(q, res, pose)
+        return pred
+
+    def _prediction(self, res, ms: float, cpu: float | None) -> Prediction:
         a = self.align
         sel = list(res.selected_objects or [])
         return Prediction(res.status, a.to_gt(res.goal_xyz), a.pose_to_gt(res.nav_pose),
                           a.gt_id(res.anchor.id if res.anchor else None), [a.gt_id(o.id) for o in sel],
                           [o.label for o in sel], res.frame, res.clarification, res.clarification_kind, None, ms, cpu,
-                          [f"{r.kind}: {r.outcome}" for r in getattr(res.ledger, "retries", [])])
+                          [f"{r.kind}: {r.outcome}" for r in getattr(res.ledger, "retries", [])],
+                          [a.gt_id(o.get("id")) for o in res.options if o.get("kind") == "anchor"])
+
+    def answer_question(self, q: Query, res, pose) -> Prediction | None:
+        """A question "which one?" answered as the user who wrote the query would: the anchor option that is one
+        of the query's ground-truth objects, when exactly one is (else None: nothing to choose); grounded again
+        with that object pinned, as the console's answer does (`nodes.clarify.pinned_grounder`)."""
+        from mapg_robot.nodes.clarify import pinned_grounder
+
+        subject = str((res.ledger.sections.get("decision") or {}).get("subject") or "")
+        truth = {c.anchor_id for c in q.clauses} | {q.anchor_id, q.anchor2_id, q.target_id}
+        m = re.match(r"clauses\[(\d+)\]\.anchor$", subject)
+        if subject.endswith(".anchor2"):
+            truth = {q.anchor2_id}
+        elif subject == "target":
+            truth = {q.target_id}
+        elif m and int(m.group(1)) < len(q.clauses) and q.clauses[int(m.group(1))].anchor_id:
+            truth = {q.clauses[int(m.group(1))].anchor_id}
+        picks = [o for o in res.options if o.get("kind") == "anchor" and self.align.gt_id(o.get("id")) in truth - {None}]
+        if len(picks) != 1 or not subject:
+            return None
+        try:
+            parsed = self.grounder.orchestrator.parse_detailed(q.text)
+            g = pinned_grounder(self.grounder, parsed, {subject: picks[0]["id"]}, self.src.graph)
+            again = g.ground_parsed(parsed, self.src.graph, self.src.freespace, pose)
+        except Exception:  # noqa: BLE001 - an answer that cannot be applied leaves the question unanswered
+            return None
+        return self._prediction(again, 0.0, None)
