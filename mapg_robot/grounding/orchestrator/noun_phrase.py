@@ -11,12 +11,13 @@ from dataclasses import dataclass
 from mapg_robot.grounding.clauses import Referent, Relation
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
-from mapg_robot.grounding.orchestrator.numbers import Metric, is_digits, parse_metric, parse_number
+from mapg_robot.grounding.orchestrator.numbers import is_digits, parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
 from mapg_robot.grounding.orchestrator.phrases import COUNT_FROM as _COUNT_FROM
 from mapg_robot.grounding.orchestrator.phrases import POSSESSED_PARTS as _POSSESSED_PARTS
 from mapg_robot.grounding.orchestrator.phrases import TIME_WORDS as _TIME_WORDS
+from mapg_robot.grounding.orchestrator.np_words import PRENOMINAL, distance_at, is_boundary, is_content, metric_at, singular  # noqa: F401
 from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, room_side
 
 #: Head of a relation anchor that is "it" ("the radiator underneath it"), until drafts.resolve names it.
@@ -48,92 +49,6 @@ class NounPhrase:
 
 def viewer_ref(text: str = "") -> Referent:
     return Referent(text=text, head=VIEWER_HEAD)
-
-
-def singular(word: str) -> str:
-    if word in lx.IRREGULAR_PLURALS:
-        return lx.IRREGULAR_PLURALS[word]
-    if word in lx.NO_SINGULAR or len(word) <= 3 or not word.endswith("s") or word.endswith(("ss", "us", "is")):
-        return word
-    if word.endswith("ies") and len(word) > 4:
-        return word[:-3] + "y"
-    if word.endswith(("ches", "shes", "xes", "zzes", "sses")):
-        return word[:-2]
-    return word[:-1]
-
-
-def is_content(t: Tokens, k: int) -> bool:
-    """A word that can be part of a noun phrase (not a function word, unit, number or punctuation)."""
-    w = t.at(k)
-    return bool(w) and w.isalpha() and w not in _STOP_WORDS and w not in lx.FILLERS_1 and w not in lx.UNITS \
-        and w not in lx.NUMBER_WORDS and w not in lx.VIEWER_POSSESSIVES  # type: ignore[operator]
-
-
-_PRENOMINAL = {"back", "front", "top", "bottom", "north", "south", "east", "west", "left", "right", "side"}
-
-
-_PARTICIPLE_PREPS = {"from", "by", "at", "in", "on", "to", "towards", "toward", "with", "near", "next", "against", "under",
-                     "behind", "beside", "inside", "into", "onto", "along", "up", "down", "over"}
-
-
-def _is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
-    w = t[k]
-    if is_digits(w) or w in lx.NUMBER_WORDS:
-        if _seat_after_number(t, k) or w == "one" and k > 0 and not is_content(t, k + 1) and \
-                (t.at(k + 1) not in lx.UNITS or t.at(k + 1) == "in" and t.at(k + 2) in lx.DETERMINERS):                # "the white one", not "a point one yard ..."
-            return False
-        got = parse_number(t, k)
-        return not (got and is_content(t, got[1]))          # "the two chairs": a count
-    if not w.isalpha():
-        return True
-    if _metric_at(t, k) or seen_noun and w in ("half", "quarter") and _distance_at(t, k):
-        return True                                         # "a point maybe 250 cm left of", "the point half a metre"
-    if w == "of":
-        return not any(t.starts(k - 1, c) or t.starts(k - 2, c) or t.starts(k, c[1:]) and singular(t.at(k - 1) or "")
-                       == c[0] for c in lx.OF_COMPOUNDS)
-    if w == "and":
-        return not (t.at(k - 1) in lx.COLOURS and t.at(k + 1) in lx.COLOURS)
-    if not seen_noun and (w in lx.ATTRIBUTES or w in lx.POSITIONAL_ATTRS or w in _PRENOMINAL) and \
-            is_content(t, k + 1) and t.at(k + 1) not in ("side", "hand", "shaped"):
-        return False
-    if w in _STOP_WORDS or w in lx.FILLERS_1 or w in lx.VIEWER_POSSESSIVES or w in phr.SPEECH_TAILS:  # type: ignore[operator]
-        return True
-    if seen_noun and w in lx.ORDINALS and t.at(k + 1) in ("from", "counting"):
-        return True                               # "the chair second from the door"
-    if seen_noun and w in ("after", "before", "counting", "starting"):
-        return True                               # "the second chair after the door"
-    if seen_noun and w in ("only", "itself", "themselves", "alone", "too", "please", "instead", "anyway", "though"):
-        return True                               # "go to the sofa only", "near the door itself"
-    if w == "round" and (t.at(k - 1) in lx.DETERMINERS or t.at(k - 1) in lx.ATTRIBUTES) and (
-            t.at(k + 1) in ("one", "ones") or t.at(k + 1) in lx.NOUNS):
-        return False                              # "the big round one", "a round table": an adjective
-    if t.match_any(k, lx.PRED_PHRASES) or t.match_any(k, lx.BARE_DIRECTIONS):
-        return True
-    if seen_noun and len(w) > 4 and w.endswith(("ed", "ing")) and w not in lx.NOUNS and \
-            t.at(k + 1) in _PARTICIPLE_PREPS:
-        return True                               # "the piano viewed from", "the desk counting from the door"
-    if t.match_any(k, lx.RELATIVE_CUES) or t.match_any(k, lx.INTRINSIC_FIXED):
-        return True
-    return w.endswith("ly") and len(w) > 4 and w not in lx.NOUNS
-
-
-def _distance_at(t: Tokens, k: int) -> bool:
-    """A distance with a unit starts at k ("three and a half meters", "half a metre")."""
-    m = parse_metric(t, k)
-    return isinstance(m, Metric) and m.value_m is not None
-
-
-def _metric_at(t: Tokens, k: int) -> bool:
-    """A hedged or exact distance starts at k ("maybe 2 m", "at a distance of 4 feet")."""
-    if not (t.match_any(k, lx.HEDGES_BEFORE) or t.match_any(k, lx.EXACT_BEFORE)):
-        return False
-    m = parse_metric(t, k)
-    return isinstance(m, Metric) and m.value_m is not None
-
-
-def _seat_after_number(t: Tokens, k: int) -> bool:
-    got = parse_number(t, k)
-    return bool(got) and t.at(got[1]) in lx.SEAT_WORDS
 
 
 def _number_text(t: Tokens, k: int) -> tuple[str, int]:
@@ -214,9 +129,9 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     if part is not None:
         return part
     start_words, seen_noun = j, False
-    while j < len(t) and not _is_boundary(t, j, seen_noun):
+    while j < len(t) and not is_boundary(t, j, seen_noun):
         w = t[j]
-        seen_noun = seen_noun or not (w in lx.ATTRIBUTES or w in lx.POSITIONAL_ATTRS or w in _PRENOMINAL
+        seen_noun = seen_noun or not (w in lx.ATTRIBUTES or w in lx.POSITIONAL_ATTRS or w in PRENOMINAL
                                       or w in lx.ORDINALS or is_digits(w) or w in lx.NUMBER_WORDS)
         j += 1
     if j == start_words:
@@ -224,7 +139,7 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     number, words_end = None, j
     if seen_noun and (is_digits(t.at(j) or "") or t.at(j) in lx.NUMBER_WORDS):
         got = parse_number(t, j)                    # "bed 6", "room 3", "theatre two": a number names the object
-        if got and got[0].denominator == 1 and t.at(got[1]) not in lx.UNITS and not _distance_at(t, j) and \
+        if got and got[0].denominator == 1 and t.at(got[1]) not in lx.UNITS and not distance_at(t, j) and \
                 (t.at(got[1]) is None or not t[got[1]].isalpha() or t[got[1]] in ("and", "in", "on", "at", "by")):
             number, j = str(got[0].numerator), got[1]
     items = _items(t, start_words, words_end)
@@ -405,7 +320,7 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
                     ref.relations.append(Relation("in_front_of", inner.ref))
                     np.end = inner.end
                     continue
-        if _metric_at(t, k):                      # "... at a distance of 4 feet": a distance, not "at X"
+        if metric_at(t, k):                      # "... at a distance of 4 feet": a distance, not "at X"
             break
         if t.at(k) in lx.MODIFIER_INTENSIFIERS:
             ph0, ph1 = t.match_any(k, lx.PRED_PHRASES), t.match_any(k + 1, lx.PRED_PHRASES)
