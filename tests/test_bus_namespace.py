@@ -125,3 +125,21 @@ def test_latched_topics_are_latched_under_the_namespace():
         g = bus.config.model_copy(update={"global_topics": ["/clock"]})
     with Bus(g) as bus:
         assert bus.resolve("/clock") == "/clock" and bus.resolve("/odom") == "/robot1/odom"
+
+
+def test_sensor_discovery_sees_only_its_robots_topics_named_as_in_its_config():
+    from mapg_robot.mapping.autoconfig.live import _Advertised
+
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    with Bus(loopback_bus_config(ep, "hub", True, 32)) as hub:
+        r1 = Bus(loopback_bus_config(ep, "mapper", False, 32).model_copy(update={"namespace": "/robot1"}))
+        for ns in ("/robot1", "/robot2"):
+            hub.in_namespace(ns).publisher("/scan_left", "sensor_msgs/msg/LaserScan")
+        hub.publisher("/odom", "nav_msgs/msg/Odometry")  # a robot without a namespace
+        seen = _Advertised(r1)
+        try:
+            wait_for(lambda: seen.topics(), 10.0, "robot1's scan advertised")
+            assert seen.topics() == {"/scan_left": "sensor_msgs/msg/LaserScan"}
+        finally:
+            seen.close()
+            r1.close()

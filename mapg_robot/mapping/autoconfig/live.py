@@ -27,6 +27,7 @@ class _Advertised:
         self._lock = threading.Lock()
         self._by_key: dict[str, tuple[str, str]] = {}
         self._zid = bus.zid
+        self._ns = bus.config.namespace.rstrip("/")  # a robot's namespace: only its topics, named as in its config
         expr = f"{ADMIN_SPACE}/{bus.config.domain_id}/**"
         self._sub = bus._declare(lambda s: s.liveliness().declare_subscriber(expr, self._on_sample, history=True),
                                  f"liveliness subscriber on '{expr}'")
@@ -43,9 +44,11 @@ class _Advertised:
             return
         if info.kind is not EntityKind.PUBLISHER or info.topic is None or info.zid == self._zid:
             return
+        if self._ns and not info.topic.startswith(self._ns + "/"):
+            return  # another robot's (bus/namespace.py)
         with self._lock:
             if sample.kind == zenoh.SampleKind.PUT:
-                self._by_key[key] = (info.topic, info.msgtype or "")
+                self._by_key[key] = (info.topic[len(self._ns):], info.msgtype or "")
             else:
                 self._by_key.pop(key, None)
 
