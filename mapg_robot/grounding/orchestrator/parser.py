@@ -26,19 +26,15 @@ from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies,
 from mapg_robot.grounding.orchestrator.normalize import closed_words, tokenize
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
+from mapg_robot.grounding.orchestrator.preamble import VISIT_VERBS as _VISIT_VERBS, particles, preamble
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
 _PUNCT = {",", ";", ":", ".", "!", "?"}
-_NEEDS_COMMA = {"right", "next", "first", "alright", "well", "so", "like", "you", "to", "possibly", "perhaps", "maybe",
-                "also", "quickly", "yeah", "yes", "sorry", "mind", "thanks",
-                "pardon", "basically"}
 _WHERE_SKIP = {"might", "may", "shall", "must", "stays", "stay", "lies", "sits", "stands", "lie", "is", "are", "was", "would", "will", "can", "could", "should", "do", "does", "i", "we", "you", "find",
                "see", "get", "locate", "be", "exactly", "located", "situated", "it", "go", "stand"}
 _STATIVE = {"keep", "stand", "stop", "park", "wait", "stay", "be", "sit", "hold", "rest", "remain", "halt", "end", "finish"}
 _DEGRADABLE = intent._DEGRADABLE
 _SAID_AROUND = {"there", "here", "please", "you", "now", "then", "and", "go", "ok", "okay"}
-_VISIT_VERBS = {"check", "look", "inspect", "see", "fetch", "grab", "have", "take", "clean", "tidy", "dust", "water",
-                "open", "close", "watch"}
 _RESTART_VERBS = {"go", "move", "walk", "drive", "stop", "wait", "stay", "park", "stand", "come", "navigate", "head"}
 _OO_VERBS = {"name", "identify", "find", "locate", "show", "tell", "list", "give", "pick", "select", "choose"}
 
@@ -139,32 +135,7 @@ class _Parser:
         return self.t.text(self.i if i is None else i, len(self.t))
 
     def _preamble(self) -> None:
-        t = self.t
-        while self.i < len(t):
-            w = t[self.i]
-            if w in _PUNCT:
-                self.i += 1
-                continue
-            if w in ("hey", "hi", "hello", "yo", "dear") and "," in t.toks[self.i:self.i + 4]:
-                self.i = t.toks.index(",", self.i) + 1
-                continue
-            k = self.i + 1 + (t.at(self.i + 1) in ("would", "d", "really", "just", "do", "also"))
-            f = k + 1 + (t.at(k + 1) == "for")
-            if w in ("i", "we") and t.at(k) in phr.WANT_YOU and t.at(f) == "you" and t.at(f + 1) == "to":
-                self.i = f + 2                    # "we want you to", "I'd really like you to", "I'd love for you to"
-                continue
-            p = t.match_any(self.i, lx.PREAMBLES)
-            nxt = lx.GERUNDS.get(t.at(self.i + 1) or "", t.at(self.i + 1))
-            if not p and w.endswith("ly") and len(w) > 4 and w not in lx.NOUNS and nxt in lx.NAV_VERBS:
-                self.i += 1                       # "please quietly go to the kitchen"
-                continue
-            if not p or (p == (w,) and w in _NEEDS_COMMA and nxt != "," and nxt not in lx.NAV_VERBS
-                         and nxt not in _NEEDS_COMMA and nxt not in ("um", "uh", "please")
-                         and nxt not in lx.THEME_VERBS and nxt not in ("where", "what", "which")):
-                return
-            if p == ("so",) and t.at(self.i + 1) not in (",",) and t.at(self.i + 1) in lx.NOUNS:
-                return
-            self.i += len(p)
+        preamble(self)
 
     # ------------------------------------------------------------------ intent
     def _intent(self) -> str:
@@ -240,39 +211,7 @@ class _Parser:
         return "bare"
 
     def _particles(self) -> None:
-        t = self.t
-        while self.i < len(t):
-            w, nxt = t[self.i], t.at(self.i + 1)
-            vw = t.match_any(self.i, lx.VIEWER_WORDS)
-            if w in ("there", "here", "you") and (t.match_any(self.i + 1, lx.PRED_PHRASES) or
-                                                  w == "you" and nxt in ("to", "into", "towards")) or \
-                    w == "over" and nxt in ("there", "here") and t.match_any(self.i + 2, lx.PRED_PHRASES):
-                self.i += 1                       # "go over there by the window"
-            elif w == "for" and t.match_any(self.i, lx.FILLERS) and \
-                    self._clause_starts(self.i + len(t.match_any(self.i, lx.FILLERS) or ())):
-                self.i += len(t.match_any(self.i, lx.FILLERS) or ())      # "wait for a second by the door"
-            elif w == "for" and nxt in ("me", "us") and t.at(self.i + 2) is not None:
-                self.i += 2                       # "wait for me by the lifts"
-            elif w in ("yourself", "itself", "me", "us", "ourselves") or (vw and vw[-1] == "robot") or \
-                    w == "here" and t.match_any(self.i + 1, lx.PRED_PHRASES):
-                self.i += len(vw) if vw else 1
-            elif lx.GERUNDS.get(w, w) in lx.NAV_VERBS and w not in ("back", "head", "step", "rest", "end") and \
-                    nxt not in ("'s",):
-                self.i += 1                       # "go stand near ...", "come sit by ..."
-            elif w == "and" and nxt in _VISIT_VERBS:
-                self.i += 2                       # "go and check the window", "go and have a look at the oven"
-                while self.t.at(self.i) in ("if", "whether", "at", "on", "a", "look", "have", "take", "out"):
-                    self.i += 1
-            elif w in ("upstairs", "downstairs", "inside", "straight") and nxt in ("to", "into", "towards", "toward"):
-                self.i += 1
-            elif w in ("over", "back", "up", "down", "on", "out", "along", "across", "off") and nxt in (
-                    "to", "toward", "towards", "into", "onto", "there", "for", "in", "next", "near", "by", "beside",
-                    "behind", "between", "close", "right", "left", "in", "under", "at"):
-                self.i += 1
-            elif w == "and" and lx.GERUNDS.get(nxt or "", nxt) in lx.NAV_VERBS:
-                self.i += 2
-            else:
-                return
+        particles(self)
 
     def _target_noun_at(self, k: int) -> bool:
         t = self.t

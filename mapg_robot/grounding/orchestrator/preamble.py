@@ -1,0 +1,88 @@
+"""The words before a clause: greetings, politeness and want-you frames before the request (`preamble`), and the
+particles between the verb and the place (`particles`: "go over there by the window", "come sit by", "wait
+for me by the lifts", "go and check the oven")."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator import phrases as phr
+
+if TYPE_CHECKING:
+    from mapg_robot.grounding.orchestrator.parser import _Parser
+
+_PUNCT = {",", ";", ":", ".", "!", "?"}
+_NEEDS_COMMA = {"right", "next", "first", "alright", "well", "so", "like", "you", "to", "possibly", "perhaps", "maybe",
+                "also", "quickly", "yeah", "yes", "sorry", "mind", "thanks",
+                "pardon", "basically"}
+VISIT_VERBS = {"check", "look", "inspect", "see", "fetch", "grab", "have", "take", "clean", "tidy", "dust", "water",
+               "open", "close", "watch"}
+_VISIT_VERBS = VISIT_VERBS
+
+
+def preamble(p: "_Parser") -> None:
+    """Greetings, politeness and want-you frames before the request ("hey robot, could you please", "I'd like you to")."""
+    t = p.t
+    while p.i < len(t):
+        w = t[p.i]
+        if w in _PUNCT:
+            p.i += 1
+            continue
+        if w in ("hey", "hi", "hello", "yo", "dear") and "," in t.toks[p.i:p.i + 4]:
+            p.i = t.toks.index(",", p.i) + 1
+            continue
+        k = p.i + 1 + (t.at(p.i + 1) in ("would", "d", "really", "just", "do", "also"))
+        f = k + 1 + (t.at(k + 1) == "for")
+        if w in ("i", "we") and t.at(k) in phr.WANT_YOU and t.at(f) == "you" and t.at(f + 1) == "to":
+            p.i = f + 2                    # "we want you to", "I'd really like you to", "I'd love for you to"
+            continue
+        ph = t.match_any(p.i, lx.PREAMBLES)
+        nxt = lx.GERUNDS.get(t.at(p.i + 1) or "", t.at(p.i + 1))
+        if not ph and w.endswith("ly") and len(w) > 4 and w not in lx.NOUNS and nxt in lx.NAV_VERBS:
+            p.i += 1                       # "please quietly go to the kitchen"
+            continue
+        if not ph or (ph == (w,) and w in _NEEDS_COMMA and nxt != "," and nxt not in lx.NAV_VERBS
+                     and nxt not in _NEEDS_COMMA and nxt not in ("um", "uh", "please")
+                     and nxt not in lx.THEME_VERBS and nxt not in ("where", "what", "which")):
+            return
+        if ph == ("so",) and t.at(p.i + 1) not in (",",) and t.at(p.i + 1) in lx.NOUNS:
+            return
+        p.i += len(ph)
+
+
+def particles(p: "_Parser") -> None:
+    """Words between the verb and the place ("go over there by", "come sit by", "wait for me by", "go and check")."""
+    t = p.t
+    while p.i < len(t):
+        w, nxt = t[p.i], t.at(p.i + 1)
+        vw = t.match_any(p.i, lx.VIEWER_WORDS)
+        if w in ("there", "here", "you") and (t.match_any(p.i + 1, lx.PRED_PHRASES) or
+                                              w == "you" and nxt in ("to", "into", "towards")) or \
+                w == "over" and nxt in ("there", "here") and t.match_any(p.i + 2, lx.PRED_PHRASES):
+            p.i += 1                       # "go over there by the window"
+        elif w == "for" and t.match_any(p.i, lx.FILLERS) and \
+                p._clause_starts(p.i + len(t.match_any(p.i, lx.FILLERS) or ())):
+            p.i += len(t.match_any(p.i, lx.FILLERS) or ())      # "wait for a second by the door"
+        elif w == "for" and nxt in ("me", "us") and t.at(p.i + 2) is not None:
+            p.i += 2                       # "wait for me by the lifts"
+        elif w in ("yourself", "itself", "me", "us", "ourselves") or (vw and vw[-1] == "robot") or \
+                w == "here" and t.match_any(p.i + 1, lx.PRED_PHRASES):
+            p.i += len(vw) if vw else 1
+        elif lx.GERUNDS.get(w, w) in lx.NAV_VERBS and w not in ("back", "head", "step", "rest", "end") and \
+                nxt not in ("'s",):
+            p.i += 1                       # "go stand near ...", "come sit by ..."
+        elif w == "and" and nxt in _VISIT_VERBS:
+            p.i += 2                       # "go and check the window", "go and have a look at the oven"
+            while p.t.at(p.i) in ("if", "whether", "at", "on", "a", "look", "have", "take", "out"):
+                p.i += 1
+        elif w in ("upstairs", "downstairs", "inside", "straight") and nxt in ("to", "into", "towards", "toward"):
+            p.i += 1
+        elif w in ("over", "back", "up", "down", "on", "out", "along", "across", "off") and nxt in (
+                "to", "toward", "towards", "into", "onto", "there", "for", "in", "next", "near", "by", "beside",
+                "behind", "between", "close", "right", "left", "in", "under", "at"):
+            p.i += 1
+        elif w == "and" and lx.GERUNDS.get(nxt or "", nxt) in lx.NAV_VERBS:
+            p.i += 2
+        else:
+            return
