@@ -18,7 +18,8 @@ from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, resolve
 from mapg_robot.grounding.orchestrator.rewrite import apposition, merge, rewrite
-from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, attach_trailing, parse_clause
+from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, parse_clause
+from mapg_robot.grounding.orchestrator.trailing import attach_trailing
 from mapg_robot.grounding.orchestrator.context import drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
 from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, postpositions, \
