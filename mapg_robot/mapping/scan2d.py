@@ -242,11 +242,30 @@ class PlanarOdomBuffer:
         v = self._v[lo:hi]
         return np.stack([np.interp(qf, tf, v[:, k]) for k in range(3)], axis=1)
 
+    def _one(self, stamp_ns: int) -> np.ndarray | None:
+        """xy_yaw of a single stamp without the array machinery: np.interp's arithmetic for one query
+        (left / right clamp, the exact sample, slope * (x - x_j) + y_j), so the same values bit for bit."""
+        n, t = self._n, self._t
+        if n == 0 or not t[0] - self.max_extrapolation_ns <= stamp_ns <= t[n - 1] + self.max_extrapolation_ns:
+            return None
+        j = int(np.searchsorted(t[:n], stamp_ns, side="right")) - 1
+        if j < 0:
+            return self._v[0].copy()
+        if j >= n - 1:
+            return self._v[n - 1].copy()
+        t0 = int(t[0])
+        x, x0, x1 = float(int(stamp_ns) - t0), float(int(t[j]) - t0), float(int(t[j + 1]) - t0)
+        if x == x0:
+            return self._v[j].copy()
+        y0, y1 = self._v[j], self._v[j + 1]
+        return np.array([(float(y1[k]) - float(y0[k])) / (x1 - x0) * (x - x0) + float(y0[k]) for k in range(3)])
+
     def at(self, stamp_ns: int) -> np.ndarray | None:
         """4x4 T_odom_base at `stamp_ns` (planar), or None."""
-        v = self.xy_yaw(np.array([stamp_ns]))
+        v = self._one(int(stamp_ns))
         if v is None:
             return None
+        v = v[None, :]
         T = np.eye(4)
         c, s = math.cos(v[0, 2]), math.sin(v[0, 2])
         T[:2, :2] = [[c, -s], [s, c]]
