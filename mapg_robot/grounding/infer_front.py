@@ -7,7 +7,11 @@ for each box without a front, the floor in a strip just outside each of its four
 up in the free space; when one side is mostly blocked (>= BLOCKED_MIN of the strip) and the side
 opposite it mostly free (<= OPPOSITE_MAX), that opposite side is taken as the front, with
 front_confidence FRONT_CONFIDENCE (a guess; the map source's notes say how many). Boxes standing free
-(a table in the middle of a room) or boxed in keep no front.
+(a table in the middle of a room) or boxed in keep no front. Nor do boxes of classes without a front
+of their own (a plant, a bin, a lamp, a stool, a table: `FRONTLESS`), even against a wall: for a node
+with a broad label the chance is summed over its fine-label posterior (`fine_posterior.posterior`),
+and a box whose classes are more likely frontless than not keeps none ("in front of the plant" is
+then read from the viewer, as for any object without a front).
 """
 
 from __future__ import annotations
@@ -23,6 +27,12 @@ STRIP_M = (0.08, 0.35)  # the strip's distances from the face (m)
 BLOCKED_MIN = 0.6
 OPPOSITE_MAX = 0.3
 FRONT_CONFIDENCE = 0.6
+#: classes whose objects have no front of their own (round or symmetric things, things one faces from anywhere)
+FRONTLESS = frozenset({
+    "plant", "houseplant", "potted plant", "flower", "vase", "tree", "trash can", "bin", "garbage can", "waste basket",
+    "basket", "box", "crate", "container", "bucket", "lamp", "table lamp", "floor lamp", "standing lamp", "stool",
+    "bar stool", "ottoman", "pouf", "table", "dining table", "coffee table", "side table", "end table",
+    "kitchen island", "column", "pillar", "ball", "globe"})
 _SIDES = ((0.0, 1, 0), (math.pi, 1, 0), (math.pi / 2, 0, 1), (-math.pi / 2, 0, 1))  # +x, -x, +y, -y
 
 
@@ -49,12 +59,23 @@ def _blocked(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float], sid
     return float(1.0 - free.mean())
 
 
+def frontless_probability(label: str, size: np.ndarray) -> float:
+    """P(the object has no front of its own): its label's, or summed over its fine-label posterior."""
+    from mapg_robot.grounding import lexical
+    from mapg_robot.grounding.fine_posterior import posterior
+
+    post = posterior(label, size)
+    if not post:
+        return 1.0 if lexical.normalize(label) in FRONTLESS else 0.0
+    return float(sum(p for f, p in post.items() if f in FRONTLESS))
+
+
 def infer_fronts(graph: SceneGraph, fs: FreeSpace) -> int:
     """Give boxes without a front (and without a yaw) the front facing away from what they back onto;
     returns how many got one. Sizes are swapped with the axes, so the footprint stays the same."""
     n = 0
     for o in graph.objects.values():
-        if o.has_front or abs(float(o.yaw)) > 1e-6:
+        if o.has_front or abs(float(o.yaw)) > 1e-6 or frontless_probability(o.label, o.size) > 0.5:
             continue
         half = (0.5 * float(o.size[0]), 0.5 * float(o.size[1]))
         b = [_blocked(fs, float(o.center[0]), float(o.center[1]), half, k) for k in range(4)]

@@ -61,6 +61,10 @@ def score_query(q: Query, pred: Prediction, parse: dict, scene: GtScene) -> dict
         after = score_query(q, pred.answered, parse, scene) if pred.answered is not None else None
         row["success_after_answer"] = bool(after and after.get("success"))
         row["after_answer_status"] = None if pred.answered is None else pred.answered.status
+        if after is not None and not after.get("success"):
+            from mapg_robot.bench.grounding.report import cause
+
+            row["after_answer_cause"] = cause(after)
     row["anchor_ok"] = None if q.anchor_id is None else pred.anchor_id == _first_anchor(q, parse)
     anchor = scene.object(q.anchor_id) if q.anchor_id else None
     p = None if pred.goal is None else np.asarray(pred.goal[:3], float)

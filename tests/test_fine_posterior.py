@@ -1,0 +1,49 @@
+"""The fine-label posterior of broad labels (grounding/fine_posterior.py) and frontless classes
+(grounding/infer_front.py): known answers on hand-made Hydra-style boxes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mapg_robot.grounding.clauses import Referent
+from mapg_robot.grounding.fine_posterior import naming_likelihood, posterior
+from mapg_robot.grounding.infer_front import frontless_probability
+from mapg_robot.grounding.referents import GroundingAgent
+from mapg_robot.scenegraph.model import ObjectNode, SceneGraph
+
+
+def _graph() -> SceneGraph:
+    g = SceneGraph()
+    for oid, label, xy, size in (("O0", "table", (0.0, 0.0), (1.6, 0.9, 0.75)),       # a dining table
+                                 ("O1", "storage", (3.0, 0.0), (1.2, 0.5, 0.9)),      # a dresser
+                                 ("O2", "storage", (6.0, 0.0), (0.45, 0.4, 0.55)),    # a nightstand
+                                 ("O3", "table", (0.0, 3.0), (1.4, 0.7, 0.75))):      # a desk
+        g.add_object(ObjectNode(oid, {label: 1.0}, [xy[0], xy[1], size[2] / 2], list(size)))
+    return g
+
+
+def test_posterior_sums_to_one_and_prefers_the_fitting_class() -> None:
+    p = posterior("storage", np.array([0.6, 1.2, 2.0]))
+    assert abs(sum(p.values()) - 1.0) < 1e-9
+    assert max(p, key=p.get) in ("wardrobe", "closet")
+    assert posterior("plant", np.array([0.4, 0.4, 0.8])) == {}  # a label without member classes
+
+
+def test_a_dresser_is_the_dresser_sized_storage_box_not_a_table() -> None:
+    # "dresser" is a WordNet is-a match of "table" (dressing table) above its coarse match of "storage"
+    b = GroundingAgent().resolve(Referent("the dresser", "dresser"), _graph())
+    assert b.top == "O1", (b.candidates, b.notes)
+    assert any("fine-label posterior" in n for n in b.notes)
+
+
+def test_naming_likelihood_orders_the_boxes() -> None:
+    dresser, stand = np.array([1.2, 0.5, 0.9]), np.array([0.45, 0.4, 0.55])
+    assert naming_likelihood("nightstand", "storage", stand) > naming_likelihood("nightstand", "storage", dresser)
+    assert naming_likelihood("nightstand", "plant", stand) is None
+
+
+def test_frontless_classes() -> None:
+    assert frontless_probability("plant", np.array([0.4, 0.4, 0.8])) == 1.0
+    assert frontless_probability("storage", np.array([0.6, 1.2, 2.0])) < 0.1
+    assert frontless_probability("box", np.array([0.35, 0.4, 0.6])) > 0.5
+    assert frontless_probability("sofa", np.array([0.9, 2.0, 0.85])) == 0.0
