@@ -283,12 +283,17 @@ _IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make"
            ("swing", "by"): "go near", ("pop", "by"): "go near", ("drop", "by"): "go near"}
 
 
+_IDIOM_FIRST = {ph[0] for ph in _IDIOMS}
+
+
 def verb_idioms(toks: list[str]) -> list[str]:
     """Motion idioms read as their verb: "make your way to", "get yourself over to", "pop over to", "swing by"."""
+    if not _IDIOM_FIRST.intersection(toks):
+        return toks
     out: list[str] = []
     k = 0
     while k < len(toks):
-        for ph, rep in _IDIOMS.items():
+        for ph, rep in _IDIOMS.items() if toks[k] in _IDIOM_FIRST else ():
             if tuple(toks[k:k + len(ph)]) == ph and (k + len(ph) < len(toks)):
                 out += rep.split()
                 k += len(ph)
