@@ -47,3 +47,14 @@ def test_frontless_classes() -> None:
     assert frontless_probability("storage", np.array([0.6, 1.2, 2.0])) < 0.1
     assert frontless_probability("box", np.array([0.35, 0.4, 0.6])) > 0.5
     assert frontless_probability("sofa", np.array([0.9, 2.0, 0.85])) == 0.0
+
+
+def test_a_neighbour_that_is_a_usual_companion_is_evidence() -> None:
+    # two storage boxes of one size (a nightstand's, or a small cabinet's); only one stands beside the bed
+    g = SceneGraph()
+    for oid, label, xy, size in (("B", "bed", (0.0, 0.0), (2.0, 1.5, 0.6)),
+                                 ("S1", "storage", (0.75, 1.1), (0.45, 0.45, 0.6)),
+                                 ("S2", "storage", (5.0, 3.0), (0.45, 0.45, 0.6))):
+        g.add_object(ObjectNode(oid, {label: 1.0}, [xy[0], xy[1], size[2] / 2], list(size)))
+    b = GroundingAgent().resolve(Referent("the nightstand", "nightstand"), g)
+    assert b.top == "S1" and b.prob("S1") > b.prob("S2") + 0.05, (b.candidates, b.notes)

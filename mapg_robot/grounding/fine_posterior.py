@@ -7,7 +7,9 @@ F(L) (the coarse table `data/coarse_labels.json`, plus the sized classes whose h
 "lamp" -> "table lamp", "floor lamp"), with a typical size for each member
 (`size_prior`, data/typical_sizes.json):
 
-    P(f | node) ∝ P(f | L) · p(box size | f)        (P(f | L) uniform over the sized members)
+    P(f | node) ∝ P(f | L) · p(box size | f) · context(f)   (P(f | L) uniform over the sized members)
+
+(context: the usual companions of f standing next to the box, `context_prior`)
 
 and the referent's head h names the node with the likelihood
 
@@ -23,11 +25,15 @@ than any table.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
 
-from mapg_robot.grounding import lexical, size_prior
+from mapg_robot.grounding import context_prior, lexical, size_prior
+
+#: (every node's labels, (N, 3) centers, (N, 3) sizes, the candidates' indices among them)
+Context = tuple[Sequence[str], np.ndarray, np.ndarray, Sequence[int]]
 
 #: label similarity per nat of the naming likelihood (0.9 -> 0.51, 0.7 -> 0.14, 0.35 -> 0.013)
 NAME_TAU = 0.15
@@ -59,8 +65,9 @@ def members(label: str) -> tuple[tuple[str, ...], np.ndarray | None]:
     return tuple(names), np.asarray(sizes, float)
 
 
-def posterior(label: str, size: np.ndarray) -> dict[str, float]:
-    """P(f | node) over the members of the node's label, from its box size (x, y, z); {} without members."""
+def posterior(label: str, size: np.ndarray, neighbours: Sequence[tuple[str, np.ndarray]] = ()) -> dict[str, float]:
+    """P(f | node) over the members of the node's label, from its box size (x, y, z) and, when given, the
+    (label, size) of the boxes next to it (`context_prior`); {} without members."""
     names, typ = members(label)
     if not names:
         return {}
@@ -69,8 +76,17 @@ def posterior(label: str, size: np.ndarray) -> dict[str, float]:
     z = np.log(obs[None, :] / typ) / SIGMA_LOG
     ll = -0.5 * (z * z).sum(axis=1)
     p = np.exp(ll - ll.max())
+    if neighbours:
+        p = p * context_prior.companion_factors(
+            names, [context_prior.label_probability(nl, _plain(nl, tuple(float(v) for v in ns)))
+                    for nl, ns in neighbours])
     p /= p.sum()
     return {n: float(v) for n, v in zip(names, p)}
+
+
+@lru_cache(maxsize=8192)
+def _plain(label: str, size: tuple[float, ...]) -> dict[str, float]:
+    return posterior(label, np.asarray(size))
 
 
 @lru_cache(maxsize=8192)
@@ -78,20 +94,22 @@ def _name_lik(head: str, fine: str) -> float:
     return float(np.exp((lexical.label_match(head, fine).score - 1.0) / NAME_TAU))
 
 
-def naming_likelihood(head: str, label: str, size: np.ndarray) -> float | None:
+def naming_likelihood(head: str, label: str, size: np.ndarray,
+                      neighbours: Sequence[tuple[str, np.ndarray]] = ()) -> float | None:
     """m(node) for the referent head (see the module docstring), or None when the label has no members."""
-    post = posterior(label, size)
+    post = posterior(label, size, neighbours)
     if not post:
         return None
     return float(sum(p * _name_lik(head, f) for f, p in post.items()))
 
 
 def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarray, sizes: np.ndarray,
-                temperature: float) -> tuple[np.ndarray, np.ndarray, str | None]:
+                temperature: float, context: Context | None = None) -> tuple[np.ndarray, np.ndarray, str | None]:
     """(replacement label logits, mask of the re-scored candidates, a note) for candidates of broad labels.
 
     Re-scored candidates get max_tier_score / temperature + log m(node) (their tier scores out); the
-    others keep scores / temperature."""
+    others keep scores / temperature. `context`: every node's (labels, centers, sizes) and the candidates'
+    indices among them, for the neighbours' evidence (`context_prior`)."""
     logits = np.asarray(scores, float) / temperature
     mask = np.zeros(len(labels), bool)
     m = np.ones(len(labels))
@@ -99,9 +117,9 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
     if not h or lexical.is_generic(h):
         return logits, mask, None
     for i, (lab, tier) in enumerate(zip(labels, tiers)):
-        if tier in NAMED_TIERS:
+        if tier in NAMED_TIERS or not members(lab)[0]:
             continue
-        v = naming_likelihood(h, lab, sizes[i])
+        v = naming_likelihood(h, lab, sizes[i], _neighbours(context, i) if context is not None else ())
         if v is not None:
             mask[i], m[i] = True, max(v, 1e-6)
     if mask.sum() == 0:
@@ -111,3 +129,10 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
     note = (f"broad labels: {int(mask.sum())} candidates scored by how well their box size fits a {head} "
             "(fine-label posterior)")
     return logits, mask, note
+
+
+def _neighbours(context: Context, i: int) -> list[tuple[str, np.ndarray]]:
+    labels, centers, sizes, index = context
+    k = int(index[i])
+    gaps = context_prior.footprint_gaps(centers[k], sizes[k], centers, sizes)
+    return [(labels[j], sizes[j]) for j in np.flatnonzero(gaps <= context_prior.NEAR_M) if j != k]

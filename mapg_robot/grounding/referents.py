@@ -251,7 +251,9 @@ class GroundingAgent:
         if ref.ordinal is not None:
             rel_logit = rel_logit + self._ordinal(ref, ctx, P, cands, peers, depth, belief)
         label_logit, fine, note = fine_posterior.fine_logits(head, [ctx.nodes[i].label for i in P], [tiers[i] for i in P],
-                                                            scores[P], cands.size, cfg.label_temperature)
+                                                            scores[P], cands.size, cfg.label_temperature,
+                                                            ([o.label for o in ctx.nodes], ctx.boxes.center,
+                                                             ctx.boxes.size, P))
         if note:
             belief.notes.append(note)
         size, note = size_prior.size_logits(head, [tiers[i] for i in P], cands.size, self.config.size_weight)
