@@ -205,3 +205,25 @@ def test_the_opposite_side_from_an_object() -> None:
     a = ORCH.parse("stand on the opposite side of the bed from the window").clauses[0].anchor
     assert (a.head, a.part, [(r.predicate, r.anchor.head) for r in a.relations]) == \
         ("bed", "side", [("farthest_from", "window")])
+
+
+@pytest.mark.parametrize("filler", ["space", "gap", "area", "spot"])
+def test_a_filler_noun_before_a_predicate_names_no_object(filler: str) -> None:
+    assert summary(f"wait in the {filler} between the sofa and the armchair")[0][:2] == ("between", "sofa")
+
+
+@pytest.mark.parametrize("was", ["used to be", "stood", "is", "was"])
+def test_the_spot_where_an_object_was(was: str) -> None:
+    assert summary(f"go to the spot where the old piano {was}")[0][:2] == ("near", "piano")
+
+
+@pytest.mark.parametrize("adj", ["safe", "good", "respectful"])
+def test_a_safe_distance_is_away_from(adj: str) -> None:
+    assert summary(f"keep a {adj} distance from the cooker")[0][:2] == ("away_from", "cooker")
+
+
+@pytest.mark.parametrize("text,pred,head", [("park in line with the bookshelf", "near", "bookshelf"),
+                                            ("go to whichever table is closest to the window", "near", "table"),
+                                            ("stand halfway along the corridor", "in", "corridor")])
+def test_more_ways_to_name_a_place(text: str, pred: str, head: str) -> None:
+    assert summary(text)[0][:2] == (pred, head)

@@ -23,6 +23,9 @@ INTENSIFIERS = set(lx._p("straight", "directly", "right", "just", "exactly", "im
 
 _OPENINGS = {"door", "doorway", "gate", "entrance", "exit", "window", "doors"}
 
+_WAS_WORDS = {"is", "are", "was", "were", "used", "to", "be", "stood", "stands", "sat", "sits", "stand", "standing",
+              "usually", "normally", "always", "once", "had", "has", "been", "kept", "parked", "lies", "lay"}
+_DISTANCE_AWAY = {"safe", "good", "fair", "respectful", "reasonable", "decent", "healthy", "comfortable"}
 _STEPS = {"step", "steps", "pace", "paces", "stride", "strides", "footstep", "footsteps"}
 _ARM = set(lx._p("arm 's length", "arms length", "arm length", "arm 's length away", "arms reach", "arm 's reach"))
 
@@ -122,6 +125,14 @@ def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
         there = parse_np(p.t, k + 1 + (p.t.at(k) == "where"), True)   # "the place where is the sofa", "of the sofa"
         if there is not None and not there.pronoun and not there.viewer:
             return [_ref_draft("near", there, implicit=True, phrase="to")], there.end
+    if p.t.at(k) == "where":                    # "the spot where the old piano used to be / stood"
+        there = parse_np(p.t, k + 1, False)
+        if there is not None and not there.pronoun and not there.viewer and there.known and \
+                (p.t.at(there.end) in _WAS_WORDS or p.t.at(there.end) is None):
+            e = there.end
+            while p.t.at(e) in _WAS_WORDS:
+                e += 1
+            return [_ref_draft("near", there, implicit=True, phrase="to")], e
     saved, p.i = p.i, k
     more = parse_clause(p, "none")
     if more is None:
@@ -222,6 +233,9 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             mid = _midpoint(p, np)              # "at the midpoint between A and B"
             if mid is not None:
                 return mid
+        if np is not None and pred in ("near", "in", "on") and np.ref.head in lx.FILLER_NOUNS and \
+                not np.ref.attributes and not np.ref.relations and t.match_any(np.end, lx.PRED_PHRASES):
+            return _filler(p, np)               # "wait in the gap between the sofa and the armchair"
         mid = t.match_any(k, lx.PRED_PHRASES) if np is None and pred in ("near", "in", "on") else None
         if mid and lx.PRED_PHRASES[mid] == "middle*":       # "near the centre of the rug", "by the middle of"
             return _between(p, "middle*", k + len(mid), t.text(i, k + len(mid)))
@@ -280,6 +294,14 @@ def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
             p._clause_starts(i + 1):
         i += 1
     metric: Metric | None = None
+    if t.at(i) in ("a", "at") and t.at(i + 1 + (t.at(i) == "at")) in ("a",) * (t.at(i) == "at") + tuple(
+            _DISTANCE_AWAY) and "distance" in t.toks[i + 1:i + 4]:
+        e = t.toks.index("distance", i + 1) + 1  # "keep a safe distance from the cooker": away from it
+        if t.at(e) in ("from", "away", "of", "to"):
+            np = parse_np(t, e + 1 + (t.at(e) == "away" and t.at(e + 1) == "from"), True)
+            if np is not None and not np.viewer:
+                p.i = np.end
+                return [_ref_draft("away_from", np, phrase="safe distance")]
     v = _vague_length(t, i)
     if v is not None:                           # "a few steps from the door", "an arm's length from X": no number
         a = t.match_any(v, lx.AT_DISTANCE_PHRASES)

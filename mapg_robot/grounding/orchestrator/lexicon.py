@@ -67,11 +67,13 @@ _add("near", _p("near", "near to", "nearby", "near by", "next to", "beside", "be
                 "close by", "alongside", "along side",
                 "alongside of", "adjacent to", "in the vicinity of", "in the proximity of", "in proximity to",
                 "not far from", "around", "round", "at", "close beside", "within reach of", "next", "outside", "outside of",
-                "just outside", "right outside", "level with", "alongside of",
+                "just outside", "right outside", "level with", "alongside of", "in line with", "inline with",
+                "aligned with", "flush with", "even with",
                 "close up to", "up to", "in the neighborhood of", "in the neighbourhood of"))
 _add("between*", _p("between of", "in between of", "between", "in between", "midway between", "halfway between", "in the middle between",
                     "betwixt", "in the middle of between"))
-_add("middle*", _p("in middle of", "at middle of", "in center of", "in centre of", "to middle of", "in the middle of", "in the center of", "in the centre of", "at the center of", "at the centre of",
+_add("middle*", _p("halfway along", "halfway down", "halfway up", "midway along", "midway down", "partway along",
+                   "halfway across", "in middle of", "at middle of", "in center of", "in centre of", "to middle of", "in the middle of", "in the center of", "in the centre of", "at the center of", "at the centre of",
                    "in the centre between", "in the center between", "to the center of", "to the centre of",
                    "to the middle of", "the center of", "the centre of", "the middle of", "at the middle of",
                    "center of", "centre of", "middle of"))
@@ -253,7 +255,7 @@ GERUNDS = {"going": "go", "moving": "move", "navigating": "navigate", "heading":
 VERB_OBJECTS = {"me", "us", "yourself", "itself", "ourselves", "myself", "over", "on", "up", "back", "down",
                 "out", "off", "along", "across", "ahead", "there", "over there"}
 GOTO_PREPS = {"to", "for", "toward", "towards", "into", "onto", "up to", "over to", "on to", "until", "till"}
-FILLER_NOUNS = {"spot", "point", "place", "location", "position", "area", "space", "region", "zone", "pose",
+FILLER_NOUNS = {"spot", "point", "place", "location", "position", "area", "space", "region", "zone", "pose", "gap",
                 "goal", "target", "destination", "somewhere", "spot somewhere", "location somewhere", "patch",
                 "waypoint", "part"}
 TARGET_NOUNS = {"object", "objects", "thing", "things", "item", "items", "furniture", "piece of furniture",
@@ -308,7 +310,8 @@ CONJUNCTIONS: list[Phrase] = sorted(set(_p(
 
 # ------------------------------------------------------------------------------- noun phrases
 DETERMINERS = {"the", "a", "an", "this", "that", "these", "those", "some", "any", "our", "yonder", "said", "each",
-               "every", "one of the", "either", "both", "tha", "da", "teh", "one of those", "one of these"}
+               "every", "one of the", "either", "both", "tha", "da", "teh", "one of those", "one of these",
+               "whichever", "whatever", "which ever"}
 PRONOUNS = {"it", "them", "that one", "this one", "the same one", "the latter", "the former", "same",
             "that thing", "this thing", "there", "him", "her"}
 COLOURS = {"white", "black", "grey", "gray", "beige", "brown", "red", "blue", "navy", "green", "yellow", "orange",

@@ -29,6 +29,11 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
     """What may follow a clause without starting a new one; True when something was attached."""
     t, k = p.t, p.i
     last = p.drafts[-1]
+    if t.at(k) == "turn":                         # "then turn (around) and stand 1 m in front of the sofa"
+        j = k + 1 + (t.at(k + 1) in ("around", "round", "back", "left", "right"))
+        if t.at(j) == "and" and lx.GERUNDS.get(t.at(j + 1) or "", t.at(j + 1)) in lx.NAV_VERBS:
+            p.i = j
+            return True
     if t.at(k) in lx.HEADING_WORDS and not (t.at(k) == "turn" and t.at(k + 1) in ("left", "right", "around", "round")
                                             and k + 2 < len(t)):      # "turn right down the corridor": a route
         e = segment_end(t, k + 1)             # "..., facing the window": a final heading is not a place;
@@ -49,8 +54,8 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
         p.i = cue.end
         return True
     a = last.anchor
-    if t.at(k) == "from" and a is not None and a.part == "side" and ("opposite" in a.attributes or
-                                                                    "other" in a.attributes):
+    if t.at(k) == "from" and a is not None and a.part in ("side", "end", "corner") and \
+            {"opposite", "other", "far"} & set(a.attributes):
         np = parse_np(t, k + 1, True)            # "on the opposite side of the bed from the window"
         if np is not None and not np.pronoun and not np.viewer:
             a.relations.append(Relation("farthest_from", np.ref))
