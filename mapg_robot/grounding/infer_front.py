@@ -7,7 +7,10 @@ for each box without a front, the floor in a strip just outside each of its four
 up in the free space; when one side is mostly blocked (>= BLOCKED_MIN of the strip) and the side
 opposite it mostly free (<= OPPOSITE_MAX), that opposite side is taken as the front, with
 front_confidence FRONT_CONFIDENCE (a guess; the map source's notes say how many). Boxes standing free
-(a table in the middle of a room) or boxed in keep no front. Nor do boxes of classes without a front
+(a table in the middle of a room) or boxed in keep no front. When the strips do not decide (the box
+stands a little off its wall, or a neighbour half blocks its front), the free run straight out of each
+side is measured: a side with something within RUN_BACK_MAX_M, the opposite side open for RUN_FRONT_MIN_M
+and both other sides freer than the back make the open side the front. Nor do boxes of classes without a front
 of their own (a plant, a bin, a lamp, a stool, a table: `FRONTLESS`), even against a wall: for a node
 with a broad label the chance is summed over its fine-label posterior (`fine_posterior.posterior`),
 and a box whose classes are more likely frontless than not keeps none ("in front of the plant" is
@@ -27,6 +30,9 @@ STRIP_M = (0.08, 0.35)  # the strip's distances from the face (m)
 BLOCKED_MIN = 0.6
 OPPOSITE_MAX = 0.3
 FRONT_CONFIDENCE = 0.6
+#: second rule, free runs straight out from each side: back within RUN_BACK_MAX_M of something, front open
+#: for RUN_FRONT_MIN_M, both sides freer than the back (a wardrobe a hand's width from its wall)
+RUN_MAX_M, RUN_BACK_MAX_M, RUN_FRONT_MIN_M = 1.2, 0.25, 0.6
 #: classes whose objects have no front of their own (round or symmetric things, things one faces from anywhere)
 FRONTLESS = frozenset({
     "plant", "houseplant", "potted plant", "flower", "vase", "tree", "trash can", "bin", "garbage can", "waste basket",
@@ -59,6 +65,43 @@ def _blocked(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float], sid
     return float(1.0 - free.mean())
 
 
+def _free_runs(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float], side: int) -> float:
+    """Median over the face of how far (m, up to RUN_MAX_M) the floor stays free straight out from side `side`."""
+    ang = _SIDES[side][0]
+    ux, uy = round(math.cos(ang)), round(math.sin(ang))
+    along = half[1] if ux else half[0]
+    face = half[0] if ux else half[1]
+    t = np.linspace(-0.7 * along, 0.7 * along, 7)
+    step = max(float(fs.resolution), 0.05)
+    d = face + step * (np.arange(int(RUN_MAX_M / step)) + 1.0)
+    tt, dd = np.meshgrid(t, d)  # (steps, 7)
+    xs, ys = cx + ux * dd - uy * tt, cy + uy * dd + ux * tt
+    rows, cols = [], []
+    for x, y in zip(xs.ravel(), ys.ravel()):
+        r, c = fs.cell_of(float(x), float(y))
+        rows.append(r)
+        cols.append(c)
+    r, c = np.array(rows), np.array(cols)
+    inside = (r >= 0) & (r < fs.shape[0]) & (c >= 0) & (c < fs.shape[1])
+    free = np.zeros(len(r), bool)
+    free[inside] = fs.free[r[inside], c[inside]] & ~fs.footprints()[r[inside], c[inside]]
+    free = free.reshape(dd.shape)
+    blocked = ~free
+    first = np.where(blocked.any(axis=0), blocked.argmax(axis=0), len(d))  # steps before the first blocked cell
+    return float(np.median(first * step))
+
+
+def _front_by_runs(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float]) -> int | None:
+    """The side facing open floor when the opposite side faces a wall or furniture close by (free runs), or None."""
+    runs = [_free_runs(fs, cx, cy, half, k) for k in range(4)]
+    back = int(np.argmin(runs))
+    front = back ^ 1
+    if runs[back] <= RUN_BACK_MAX_M and runs[front] >= RUN_FRONT_MIN_M and \
+            min(runs[k] for k in range(4) if k not in (back, front)) > runs[back]:
+        return front
+    return None
+
+
 def frontless_probability(label: str, size: np.ndarray) -> float:
     """P(the object has no front of its own): its label's, or summed over its fine-label posterior."""
     from mapg_robot.grounding import lexical
@@ -82,7 +125,9 @@ def infer_fronts(graph: SceneGraph, fs: FreeSpace) -> int:
         back = int(np.argmax(b))
         front = back ^ 1                          # +x <-> -x, +y <-> -y
         if b[back] < BLOCKED_MIN or b[front] > OPPOSITE_MAX:
-            continue
+            front = _front_by_runs(fs, float(o.center[0]), float(o.center[1]), half)
+            if front is None:
+                continue
         yaw = _SIDES[front][0]
         if _SIDES[front][2]:                      # the front is along map y: the object's x axis turns to y
             o.size = np.array([o.size[1], o.size[0], o.size[2]], float)
