@@ -127,6 +127,10 @@ def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
             return [_ref_draft("near", there, implicit=True, phrase="to")], there.end
     if p.t.at(k) == "where":                    # "the spot where the old piano used to be / stood"
         there = parse_np(p.t, k + 1, False)
+        words = there.ref.head.split() if there is not None else []
+        if there is not None and not there.known and len(words) > 1 and words[-2] in lx.NOUNS and \
+                p.t.at(there.end) is None:      # "where the piano stood": the last word is the verb
+            there.ref.head, there.known = " ".join(words[:-1]), True
         if there is not None and not there.pronoun and not there.viewer and there.known and \
                 (p.t.at(there.end) in _WAS_WORDS or p.t.at(there.end) is None):
             e = there.end

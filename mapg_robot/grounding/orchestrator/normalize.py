@@ -131,6 +131,15 @@ def english_words() -> frozenset[str]:
                             words.add(w)
         except OSError:
             continue
+        try:                                    # irregular forms ("stood", "lay", "shelves") are words too
+            with open(f"{WORDNET_DIR}/{pos}.exc", encoding="utf-8",
+                      errors="replace") as f:
+                for line in f:
+                    w = line[:line.find(" ")]
+                    if w.isalpha():
+                        words.add(w)
+        except OSError:
+            continue
     return frozenset(words)
 
 
