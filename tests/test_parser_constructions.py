@@ -227,3 +227,13 @@ def test_a_safe_distance_is_away_from(adj: str) -> None:
                                             ("stand halfway along the corridor", "in", "corridor")])
 def test_more_ways_to_name_a_place(text: str, pred: str, head: str) -> None:
     assert summary(text)[0][:2] == (pred, head)
+
+
+@pytest.mark.parametrize("text,want", [
+    ("go left the sofa", [("left_of", "sofa", None, "auto")]),
+    ("stand right the window", [("right_of", "window", None, "auto")]),
+    ("go to back the sofa", [("behind", "sofa", None, "auto")]),
+    ("go there where is the lamp", [("near", "lamp", None, "auto")]),
+])
+def test_non_native_missing_of_and_where_is(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want

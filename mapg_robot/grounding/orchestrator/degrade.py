@@ -325,6 +325,19 @@ def stacked_prepositions(toks: list[str]) -> list[str]:
                 nxt is not None and (is_digits(nxt) or nxt in lx.NUMBER_WORDS):
             k += 1                                 # "bed number 3" -> "bed 3" (a number names the object)
             continue
+        if w in ("left", "right") and nxt in _DETS and out and (out[-1] in ("to", "on", "at", "in", "the") or
+                                                                _verb(out[-1])) and nxt not in ("that", "this"):
+            out += [w, "of"]                       # "go left the sofa" -> "go left of the sofa"
+            k += 1
+            continue
+        if w == "back" and nxt in _DETS and out and out[-1] in ("to", "at", "in", "on") and nxt not in ("that", "this"):
+            out[-1:] = ["behind"]                  # "go to back the sofa" -> "go behind the sofa"
+            k += 1
+            continue
+        if w == "where" and out and out[-1] in ("there", "to") and nxt in ("is", "are", "stands", "sits"):
+            out[-1:] = ["to"]                      # "go there where is the lamp" -> "go to the lamp"
+            k += 2
+            continue
         if w == "of" and out and out[-1] in lx.ORDINALS and nxt in ("the", "these", "those", "all"):
             k += 2                                 # "the second of the (three) chairs"
             if k < len(toks) and (is_digits(toks[k]) or toks[k] in lx.NUMBER_WORDS):

@@ -92,7 +92,8 @@ _add("away_from", _p("clear of", "well clear of", "out of the way of", "away fro
                      "further away from", "in the opposite direction of", "in the opposite direction from"))
 _add("part:side", [(*_pre, _adj, "side", "of") for _pre in _p("on the", "at the", "to the", "the", "") for _adj in (
     "far", "near")])
-_add("relative:behind", _p("on the other side of", "the other side of",
+_add("relative:behind", _p("on the other side of", "the other side of", "on other side of", "to other side of",
+                           "at other side of", "other side of",
                            "beyond", "past"))
 _add("part:side", [(*_pre, "opposite", "side", "of") for _pre in _p("on the", "at the", "to the", "in the", "the", "on",
                                                                     "at", "to", "in", "")])
