@@ -22,6 +22,7 @@ app.command("stop")(bench_safety_cmd.stop)
 app.command("collision")(bench_safety_cmd.collision)
 app.command("bandwidth")(__import__("mapg_robot.cli.bench_bandwidth_cmd", fromlist=["bandwidth"]).bandwidth)
 app.command("console")(__import__("mapg_robot.cli.bench_console_cmd", fromlist=["console_latency"]).console_latency)
+app.command("robots")(__import__("mapg_robot.cli.bench_robots_cmd", fromlist=["robots"]).robots)
 
 @app.command("bus")
 def bus(n: Annotated[int, typer.Option(help="Round trips per payload size.")] = 2000, report: ReportOpt = None) -> None:
