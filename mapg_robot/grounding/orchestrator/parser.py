@@ -22,8 +22,9 @@ from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, parse_clause
 from mapg_robot.grounding.orchestrator.trailing import attach_trailing
 from mapg_robot.grounding.orchestrator.context import drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
-from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, postpositions, \
-    segment_end, self_corrections, stacked_prepositions, strip_subordinates, verb_idioms
+from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, segment_end, \
+    self_corrections, strip_subordinates
+from mapg_robot.grounding.orchestrator.word_order import postpositions, stacked_prepositions, verb_idioms
 from mapg_robot.grounding.orchestrator.normalize import closed_words, tokenize
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric

@@ -1,0 +1,154 @@
+"""Non-native word order and idioms, as token pre-passes before parsing (issue 12 item 1):
+
+- motion idioms read as their verb ("make your way to", "pop over to", "swing by");
+- stacked or missing prepositions ("stand at between of A and B", "go to behind of the sofa", "go left the
+  sofa"), an ordinal among a group ("the second of the three chairs"), "bed number 4";
+- postpositions ("sofa front 2 meter" -> "in front of sofa 2 meter", "table near", "sofa and tv between",
+  "from machine away"), a verb said last ("bed left side stand"), a question word said last ("sofa left
+  what is?").
+"""
+
+from __future__ import annotations
+
+from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator.degrade import _DETS, PUNCT, _verb
+from mapg_robot.grounding.orchestrator.numbers import is_digits
+
+_POSTPOSED = {"front": ("in", "front", "of"), "behind": ("behind",), "near": ("near",), "nearby": ("near",),
+              "beside": ("beside",), "left": ("left", "of"), "right": ("right", "of"), "back": ("behind",),
+              "between": ("between",), "away": ("away", "from"), "opposite": ("opposite",), "under": ("under",),
+              "above": ("above",), "next": ("next", "to")}
+_LEAD = {"you", "i", "we", "to", "the", "please", "go", "move", "stand", "wait", "stay", "park", "stop", "come", "drive", "walk",
+         "head"}
+
+
+def _content(w: str) -> bool:
+    if w in lx.NUMBER_WORDS or w in lx.UNITS or (w,) in lx.HEDGES_BEFORE or is_digits(w):
+        return False
+    return w.isalpha() and w not in lx.PRED_PHRASES_WORDS and w not in _LEAD and not _verb(w) and w not in (
+        "and", "from", "there", "it", "me", "you", "of", "side", "hand", "its", "their", "my", "your", "our", "his",
+        "her", "them", "us", "here", "this", "that") or w in ("the", "a", "an")
+
+
+_IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make", "my", "way"): "go",
+           ("get", "yourself"): "go", ("take", "yourself"): "go", ("pop", "over"): "go", ("nip", "over"): "go",
+           ("scoot", "over"): "go", ("head", "on", "over"): "go", ("get", "over"): "go", ("mosey", "over"): "go",
+           ("swing", "by"): "go near", ("pop", "by"): "go near", ("drop", "by"): "go near"}
+
+
+_IDIOM_FIRST = {ph[0] for ph in _IDIOMS}
+
+
+def verb_idioms(toks: list[str]) -> list[str]:
+    """Motion idioms read as their verb: "make your way to", "get yourself over to", "pop over to", "swing by"."""
+    if not _IDIOM_FIRST.intersection(toks):
+        return toks
+    out: list[str] = []
+    k = 0
+    while k < len(toks):
+        for ph, rep in _IDIOMS.items() if toks[k] in _IDIOM_FIRST else ():
+            if tuple(toks[k:k + len(ph)]) == ph and (k + len(ph) < len(toks)):
+                out += rep.split()
+                k += len(ph)
+                break
+        else:
+            out.append(toks[k])
+            k += 1
+    return out
+
+
+_STACKABLE = {"between", "behind", "near", "beside", "under", "above", "below", "underneath", "beneath"}
+
+
+def stacked_prepositions(toks: list[str]) -> list[str]:
+    """Prepositions stacked by non-native speakers: "stand at between of A and B" -> "between A and B",
+    "go to behind of the sofa" -> "behind the sofa"; "the second of the three chairs" -> "the second chairs"
+    (an ordinal counted among a group)."""
+    out: list[str] = []
+    k = 0
+    while k < len(toks):
+        w, nxt = toks[k], toks[k + 1] if k + 1 < len(toks) else None
+        if w in ("at", "to", "in", "on") and nxt in _STACKABLE and not (w == "in" and nxt in ("between",)):
+            k += 1                                 # "at between", "to behind"
+            continue
+        if w == "of" and out and out[-1] in _STACKABLE:
+            k += 1                                 # "between of", "behind of"
+            continue
+        if w in ("number", "no", "nr", "num", "#") and out and out[-1].isalpha() and out[-1] in lx.NOUNS and \
+                nxt is not None and (is_digits(nxt) or nxt in lx.NUMBER_WORDS):
+            k += 1                                 # "bed number 3" -> "bed 3" (a number names the object)
+            continue
+        if w in ("left", "right") and nxt in _DETS and out and (out[-1] in ("to", "on", "at", "in", "the") or
+                                                                _verb(out[-1])) and nxt not in ("that", "this"):
+            out += [w, "of"]                       # "go left the sofa" -> "go left of the sofa"
+            k += 1
+            continue
+        if w == "back" and nxt in _DETS and out and out[-1] in ("to", "at", "in", "on") and nxt not in ("that", "this"):
+            out[-1:] = ["behind"]                  # "go to back the sofa" -> "go behind the sofa"
+            k += 1
+            continue
+        if w == "where" and out and out[-1] in ("there", "to") and nxt in ("is", "are", "stands", "sits"):
+            out[-1:] = ["to"]                      # "go there where is the lamp" -> "go to the lamp"
+            k += 2
+            continue
+        if w == "of" and out and out[-1] in lx.ORDINALS and nxt in ("the", "these", "those", "all"):
+            k += 2                                 # "the second of the (three) chairs"
+            if k < len(toks) and (is_digits(toks[k]) or toks[k] in lx.NUMBER_WORDS):
+                k += 1
+            continue
+        out.append(w)
+        k += 1
+    return out
+
+
+def postpositions(toks: list[str]) -> list[str]:
+    """Non-native word order: "sofa front 2 meter" -> "in front of sofa 2 meter", "table near" -> "near table",
+    "sofa and tv between" -> "between sofa and tv", "from machine away" -> "away from machine"."""
+    out: list[str] = []
+    seg: list[str] = []
+    for w in [*toks, None]:
+        if w is None or w in PUNCT:
+            out += _postposed(seg)
+            seg = []
+            if w is not None:
+                out.append(w)
+        else:
+            seg.append(w)
+    return out
+
+
+def _postposed(seg: list[str]) -> list[str]:
+    k = 0
+    while k < len(seg) and (seg[k] in _LEAD and seg[k] not in ("the",) or _verb(seg[k])):
+        k += 1
+    e = len(seg)
+    while e > k and (seg[e - 1] in ("there", "please", "go") and seg[e - 2] not in ("right", "left") or
+                     _verb(seg[e - 1]) and e - 1 > k or is_digits(seg[e - 1]) or seg[e - 1] in lx.UNITS
+                     or seg[e - 1] in lx.NUMBER_WORDS):
+        e -= 1
+    if e - k < 2:
+        return seg
+    last = seg[e - 1]
+    if last == "top" and seg[e - 2] == "on" and e - k > 2:       # "table on top" -> "on table"
+        body = seg[k:e - 2]
+        if all(_content(w) for w in body) and body and body[-1] not in ("the", "a", "an"):
+            return seg[:k] + ["on"] + body + seg[e:]
+        return seg
+    side = last == "side" and seg[e - 2] in ("left", "right", "back", "front")
+    p = seg[e - 2] if side else last
+    if p not in _POSTPOSED:
+        return seg
+    body = seg[k:e - 1 - side]
+    if p == "away" and body and body[0] == "from":
+        body = body[1:]
+    if body and body[0] in ("near", "to", "at", "by") and len(body) > 1 and p != "near":
+        body = body[1:]                           # "go near fridge left side 1 meter": the side names the place
+    if p == "between":
+        ok = "and" in body and all(_content(w) or w == "and" for w in body)
+    else:
+        ok = 1 <= len(body) <= 4 and all(_content(w) for w in body)
+    if not ok or not body or body[-1] in ("the", "a", "an"):
+        return seg
+    tail = seg[e:]
+    verbs = [w for w in tail if _verb(w)]          # "bed left side stand" -> "stand left of bed"
+    return seg[:k] + verbs + list(_POSTPOSED[p]) + body + [w for w in tail if not _verb(w)]
