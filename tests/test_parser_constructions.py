@@ -237,3 +237,19 @@ def test_more_ways_to_name_a_place(text: str, pred: str, head: str) -> None:
 ])
 def test_non_native_missing_of_and_where_is(text: str, want: list[tuple]) -> None:
     assert summary(text) == want
+
+
+@pytest.mark.parametrize("text,want", [
+    ("1 meter left from sofa stand", [("left_of", "sofa", 1.0, "auto")]),
+    ("door from 2 meter stop", [("at_distance", "door", 2.0, "auto")]),
+    ("where is the tv stand", [("near", "tv stand", None, "auto")]),
+])
+def test_a_verb_or_a_distance_said_last(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+@pytest.mark.parametrize("text,pred", [("sofa left what is?", "left_of"), ("shelf on top is what?", "on"),
+                                       ("oven behind what is", "behind")])
+def test_a_question_word_said_last(text: str, pred: str) -> None:
+    q = ORCH.parse(text)
+    assert q.type == "object_to_object" and q.clauses[0].predicate == pred

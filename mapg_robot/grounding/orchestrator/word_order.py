@@ -13,6 +13,7 @@ from __future__ import annotations
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.degrade import _DETS, PUNCT, _verb
 from mapg_robot.grounding.orchestrator.numbers import is_digits
+from mapg_robot.grounding.orchestrator.tokens import Tokens
 
 _POSTPOSED = {"front": ("in", "front", "of"), "behind": ("behind",), "near": ("near",), "nearby": ("near",),
               "beside": ("beside",), "left": ("left", "of"), "right": ("right", "of"), "back": ("behind",),
@@ -104,17 +105,62 @@ def stacked_prepositions(toks: list[str]) -> list[str]:
 def postpositions(toks: list[str]) -> list[str]:
     """Non-native word order: "sofa front 2 meter" -> "in front of sofa 2 meter", "table near" -> "near table",
     "sofa and tv between" -> "between sofa and tv", "from machine away" -> "away from machine"."""
-    out: list[str] = []
+    toks, asked = _question_last(toks)
+    out: list[str] = list(asked)
     seg: list[str] = []
     for w in [*toks, None]:
         if w is None or w in PUNCT:
-            out += _postposed(seg)
+            out += _verb_last(_postposed(_from_metric(seg)))
             seg = []
             if w is not None:
                 out.append(w)
         else:
             seg.append(w)
     return out
+
+
+_QUESTIONS_LAST = {("what", "is"): ["what", "is"], ("is", "what"): ["what", "is"], ("what",): ["what", "is"],
+                   ("which", "is"): ["which", "is"], ("where", "is"): ["where", "is"], ("is", "where"): ["where", "is"]}
+
+
+def _question_last(toks: list[str]) -> tuple[list[str], list[str]]:
+    """ "sofa left what is?", "shelf on top is what?": (the words before the question, the question words to
+    say first), so that "what is left of sofa", "what is on top of shelf" are parsed."""
+    body = toks[:-1] if toks and toks[-1] in PUNCT else toks
+    for n in (2, 1):
+        q = tuple(body[-n:])
+        if len(body) > n + 1 and q in _QUESTIONS_LAST and body[0] not in ("what", "which", "where", "is") and \
+                "," not in body:
+            return body[:-n], _QUESTIONS_LAST[q]
+    return toks, []
+
+
+def _verb_last(seg: list[str]) -> list[str]:
+    """ "1 meter left from sofa stand" -> "stand 1 meter left from sofa": a verb said last, when none is said
+    first (not a compound noun: "the tv stand")."""
+    if len(seg) < 3 or not _verb(seg[-1]) or any(_verb(w) for w in seg[:-1]) or \
+            f"{seg[-2]} {seg[-1]}" in lx.NOUNS or seg[-2] in ("the", "a", "an", "to") or seg[-1] in ("be", "is"):
+        return seg
+    if not (is_digits(seg[0]) or seg[0] in lx.NUMBER_WORDS or Tokens(seg).match_any(0, lx.PRED_PHRASES)):
+        return seg                              # only a clause said first: "1 meter left from sofa stand"
+    return [seg[-1], *seg[:-1]]
+
+
+def _from_metric(seg: list[str]) -> list[str]:
+    """ "door from 2 meter" -> "2 meter from door" (postposed distance)."""
+    if "from" not in seg:
+        return seg
+    f = seg.index("from")
+    k = 1 if seg and _verb(seg[0]) else 0
+    body, rest = seg[k:f], seg[f + 1:]
+    if not body or not rest or not all(_content(w) for w in body) or body[-1] in ("the", "a", "an"):
+        return seg
+    m = 0
+    while m < len(rest) and (is_digits(rest[m]) or rest[m] in lx.NUMBER_WORDS or rest[m] in ("about", "around")):
+        m += 1
+    if m == 0 or m >= len(rest) or rest[m] not in lx.UNITS or m + 1 < len(rest) and not _verb(rest[m + 1]):
+        return seg
+    return seg[:k] + [w for w in rest[m + 1:]] + rest[:m + 1] + ["from"] + body
 
 
 def _postposed(seg: list[str]) -> list[str]:
