@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from mapg_robot.grounding.orchestrator import Orchestrator
-from mapg_robot.grounding.orchestrator.wn_people import is_person
+from mapg_robot.grounding.orchestrator.wn_nouns import is_person
 
 ORCH = Orchestrator()
 
@@ -253,3 +253,16 @@ def test_a_verb_or_a_distance_said_last(text: str, want: list[tuple]) -> None:
 def test_a_question_word_said_last(text: str, pred: str) -> None:
     q = ORCH.parse(text)
     assert q.type == "object_to_object" and q.clauses[0].predicate == pred
+
+
+@pytest.mark.parametrize("text,head,attr", [("the back corridor", "corridor", "back"), ("the corner office", "office",
+                                                                                          "corner"),
+                                            ("the rear entrance", "entrance", "rear")])
+def test_a_position_word_before_a_noun_is_an_attribute(text: str, head: str, attr: str) -> None:
+    a = ORCH.parse(f"go to {text}").clauses[0].anchor
+    assert a.head == head and attr in a.attributes
+
+
+@pytest.mark.parametrize("compound", ["back door", "side table", "front door", "front desk"])
+def test_a_lexicalized_compound_stays_the_head(compound: str) -> None:
+    assert ORCH.parse(f"go to the {compound}").clauses[0].anchor.head == compound

@@ -11,7 +11,7 @@ from mapg_robot.grounding.orchestrator import phrases as ph
 from mapg_robot.grounding.orchestrator.drafts import Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
 from mapg_robot.grounding.orchestrator.tokens import Tokens
-from mapg_robot.grounding.orchestrator.wn_people import is_person
+from mapg_robot.grounding.orchestrator.wn_nouns import is_person
 
 _SEEN_FROM = lx._p("as seen from", "seen from", "looking from", "viewed from", "as viewed from", "relative to",
                    "as seen by", "seen by", "as looked at from", "from the point of view of", "from the perspective of",

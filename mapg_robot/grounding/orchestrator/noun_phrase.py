@@ -18,6 +18,7 @@ from mapg_robot.grounding.orchestrator.phrases import COUNT_FROM as _COUNT_FROM
 from mapg_robot.grounding.orchestrator.phrases import POSSESSED_PARTS as _POSSESSED_PARTS
 from mapg_robot.grounding.orchestrator.phrases import TIME_WORDS as _TIME_WORDS
 from mapg_robot.grounding.orchestrator.np_words import PRENOMINAL, distance_at, is_boundary, is_content, metric_at, singular  # noqa: F401
+from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, room_side
 
 #: Head of a relation anchor that is "it" ("the radiator underneath it"), until drafts.resolve names it.
@@ -32,6 +33,7 @@ _WHOSE = {"kids", "children", "guests", "boys", "girls", "staff", "visitors", "p
 _SHAPE_NOUNS = {"shaped", "shape"}
 _TAIL_PARTS = {"end", "corner", "edge", "foot", "side", "top", "bottom", "back", "front", "rear", "headboard", "footboard"}
 _COUNT_WORDS = {"from", "counting", "after", "past", "beyond"}
+_POSITION_WORDS = {"back", "corner", "rear", "side"}
 _VAGUE_TAILS = {"thing", "thingy", "thingie", "stuff", "whatsit", "doohickey", "contraption"}
 
 
@@ -167,6 +169,9 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
                  if kind.startswith("pos:")]
     if len(head_words) >= 2 and head_words[-1] in _VAGUE_TAILS and head_words[-2] in lx.NOUNS:
         head_words.pop()                         # "the couch thing", "the printer thingy": the known noun
+    if len(head_words) == 2 and head_words[0] in _POSITION_WORDS and head_words[1] in lx.NOUNS and \
+            not lexicalized(" ".join(head_words)):
+        attrs.append(head_words.pop(0))          # "the back corridor", "the corner office" (not "the back door")
     part = None
     if len(head_words) >= 2 and head_words[-1] in _TAIL_PARTS and head_words[-2] in lx.NOUNS and \
             head_words[-2] not in phr.PART_NOUNS and " ".join(head_words[-2:]) not in lx.NOUNS and \

@@ -1,0 +1,113 @@
+"""Facts about nouns from WordNet, read straight from Debian's WordNet files with a binary search of the sorted
+index (no nltk reader, no load of the whole index: a few file seeks per word, cached):
+
+- `is_person`: the lexicographer file of a noun's first sense is noun.person (18) ("the patient", "the driver",
+  "my grandmother"). Viewpoint phrases: "from the patient's point of view", "for the driver" name a person at
+  the anchor, so the frame is the anchor's own (intrinsic); "as seen from the couch" names another object.
+- `lexicalized`: a two-word noun is one word of the language ("back door", "front porch": WordNet; "side
+  table": the grounding's label vocabulary), not a position word before a noun ("the back corridor", "the
+  corner office": corridor and office, with the position as an attribute).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from functools import lru_cache
+from pathlib import Path
+
+from mapg_robot.grounding.orchestrator.normalize import WORDNET_DIR
+
+_PERSON_LEXFILE = 18
+_SEEDS = {"someone", "somebody", "person", "people", "anyone", "anybody", "whoever", "user", "guest", "visitor",
+          "patient", "driver", "operator", "occupant", "viewer", "customer", "staff", "child", "kid"}
+
+
+def _lookup(path: str, word: str) -> str | None:
+    """The line of a sorted WordNet index file that starts with `word` + space (binary search on bytes)."""
+    key = (word + " ").encode()
+    with open(path, "rb") as f:
+        lo, hi = 0, os.fstat(f.fileno()).st_size
+        while lo < hi:
+            mid = (lo + hi) // 2
+            f.seek(mid)
+            if mid:
+                f.readline()
+            line = f.readline()
+            if not line or line[:1] != b" " and line >= key:
+                hi = mid
+            else:
+                lo = mid + 1
+        f.seek(lo)
+        if lo:
+            f.readline()
+        for _ in range(3):
+            line = f.readline()
+            if line.startswith(key):
+                return line.decode("utf-8", "replace")
+            if not line or line[:1] != b" " and line > key:
+                return None
+    return None
+
+
+@lru_cache(maxsize=1024)
+def is_person(head: str) -> bool:
+    w = head.strip().lower().split()[-1] if head.strip() else ""
+    if not w:
+        return False
+    if w in _SEEDS:
+        return True
+    try:
+        line = _lookup(f"{WORDNET_DIR}/index.noun", w)
+        if line is None and w.endswith("s"):
+            line = _lookup(f"{WORDNET_DIR}/index.noun", w[:-1])
+        if line is None:
+            return False
+        f = line.split()
+        n_ptr = int(f[3])
+        offset = int(f[6 + n_ptr])            # lemma pos synset_cnt p_cnt ptr* sense_cnt tagsense_cnt offsets
+        with open(f"{WORDNET_DIR}/data.noun", "rb") as d:
+            d.seek(offset)
+            return int(d.readline().split()[1]) == _PERSON_LEXFILE
+    except (OSError, ValueError, IndexError):
+        return False
+
+
+_LABEL_FILES = ("synonyms.json", "typical_sizes.json", "coarse_labels.json")
+
+
+@lru_cache(maxsize=1)
+def _label_words() -> frozenset[str]:
+    """Every string in the grounding's label data (mapg_robot/grounding/data): the compounds it knows."""
+    out: set[str] = set()
+
+    def walk(x: object) -> None:
+        if isinstance(x, str):
+            out.add(x.lower())
+        elif isinstance(x, dict):
+            for k, v in x.items():
+                out.add(str(k).lower())
+                walk(v)
+        elif isinstance(x, list):
+            for v in x:
+                walk(v)
+
+    root = Path(__file__).resolve().parents[1] / "data"
+    for name in _LABEL_FILES:
+        try:
+            walk(json.loads((root / name).read_text(encoding="utf-8")))
+        except (OSError, ValueError):
+            continue
+    return frozenset(out)
+
+
+@lru_cache(maxsize=1024)
+def lexicalized(compound: str) -> bool:
+    c = " ".join(compound.lower().split())
+    if c in _label_words() or c.replace(" ", "") in _label_words():
+        return True
+    try:
+        return _lookup(f"{WORDNET_DIR}/index.noun", c.replace(" ", "_")) is not None or \
+            _lookup(f"{WORDNET_DIR}/index.noun", c.replace(" ", "")) is not None
+    except OSError:
+        return False
