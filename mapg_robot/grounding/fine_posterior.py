@@ -136,3 +136,18 @@ def _neighbours(context: Context, i: int) -> list[tuple[str, np.ndarray]]:
     k = int(index[i])
     gaps = context_prior.footprint_gaps(centers[k], sizes[k], centers, sizes)
     return [(labels[j], sizes[j]) for j in np.flatnonzero(gaps <= context_prior.NEAR_M) if j != k]
+
+
+def member_score(head: str, nodes: Sequence, scores: np.ndarray) -> float:
+    """1.0 when a node with a broad label is probably (P >= 0.5) exactly the class the head names ("toilet" on
+    a toilet-sized "sanitary" box), else 0: such a node names the head as well as an exact label would, so a
+    room called by the same word ("the toilet", a bathroom) does not win over it."""
+    h = lexical.normalize(head)
+    if not h:
+        return 0.0
+    for i in np.flatnonzero(np.asarray(scores) > 0):
+        o = nodes[int(i)]
+        names, _ = members(o.label)
+        if h in names and posterior(o.label, o.size).get(h, 0.0) >= 0.5:
+            return 1.0
+    return 0.0

@@ -228,7 +228,8 @@ class GroundingAgent:
             scores = np.where(better, ps, scores)
             tiers = [pt[i] if better[i] else tiers[i] for i in range(len(tiers))]
         best = float(scores.max()) if len(scores) else 0.0
-        room = self._room_belief(ref, ctx, best) if head else None
+        room = self._room_belief(ref, ctx, max(best, fine_posterior.member_score(head, ctx.nodes, scores))) \
+            if head else None
         if room is not None:
             return room
         belief = Belief(ref)

@@ -241,6 +241,13 @@ def load_source(path: str | Path, config: GroundingConfig | None = None) -> MapS
     if kind == "hydra" and not any(o.has_front for o in graph.objects.values()):
         n = infer_fronts(graph, fs)  # axis-aligned boxes: fronts from what each one backs onto
         notes.append(f"fronts inferred for {n} of {len(graph.objects)} boxes from the walls behind them")
+    if kind == "hydra" and not graph.rooms and fs is not None:
+        from mapg_robot.grounding.graph_rooms import rooms_from_places
+
+        rooms = rooms_from_places(graph, fs)  # no room layer: rooms from the places' floor, named by contents
+        if rooms:
+            notes.append(f"{len(rooms)} rooms segmented from the places' free space and named by their objects: "
+                         + ", ".join(sorted(rooms.values())))
     return MapSource(graph, fs, kind, p, notes, 1e3 * (time.perf_counter() - t0))
 
 
