@@ -266,3 +266,25 @@ def test_a_position_word_before_a_noun_is_an_attribute(text: str, head: str, att
 @pytest.mark.parametrize("compound", ["back door", "side table", "front door", "front desk"])
 def test_a_lexicalized_compound_stays_the_head(compound: str) -> None:
     assert ORCH.parse(f"go to the {compound}").clauses[0].anchor.head == compound
+
+
+@pytest.mark.parametrize("owner", ["my mum's", "grandpa's", "the nurse's"])
+def test_a_person_s_possession_is_not_a_place(owner: str) -> None:
+    a = ORCH.parse(f"go to {owner} armchair").clauses[0].anchor
+    assert a.head == "armchair" and not a.relations
+
+
+def test_an_object_s_possession_is_a_relation() -> None:
+    a = ORCH.parse("go to the kitchen's sink").clauses[0].anchor
+    assert a.head == "sink" and [(r.predicate, r.anchor.head) for r in a.relations] == [("in", "kitchen")]
+
+
+@pytest.mark.parametrize("participle", ["hanging above", "sitting on", "standing beside", "mounted over"])
+def test_a_participle_before_a_predicate_ends_the_noun(participle: str) -> None:
+    a = ORCH.parse(f"wait by the lamp {participle} the table").clauses[0].anchor
+    assert a.head == "lamp" and len(a.relations) == 1
+
+
+def test_wordnet_persons_that_are_household_objects_are_objects() -> None:
+    assert not any(is_person(w) for w in ("monitor", "printer", "speaker", "ottoman"))
+    assert is_person("mum") and is_person("grandmother")

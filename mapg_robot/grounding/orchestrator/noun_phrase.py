@@ -18,7 +18,7 @@ from mapg_robot.grounding.orchestrator.phrases import COUNT_FROM as _COUNT_FROM
 from mapg_robot.grounding.orchestrator.phrases import POSSESSED_PARTS as _POSSESSED_PARTS
 from mapg_robot.grounding.orchestrator.phrases import TIME_WORDS as _TIME_WORDS
 from mapg_robot.grounding.orchestrator.np_words import PRENOMINAL, distance_at, is_boundary, is_content, metric_at, singular  # noqa: F401
-from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
+from mapg_robot.grounding.orchestrator.wn_nouns import is_person, lexicalized
 from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, room_side
 
 #: Head of a relation anchor that is "it" ("the radiator underneath it"), until drafts.resolve names it.
@@ -197,6 +197,12 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
         owned = parse_np(t, j + 1, allow_relations, depth + 1)
         if owned is not None and not owned.pronoun and not owned.viewer and t.at(j - 1) in _WHOSE:
             owned.ref.head = f"{t.at(j - 1)} {owned.ref.head}"     # "the kids' bedroom", "the men's toilets"
+            owned.start, owned.has_det = i, True
+            owned.ref.text = t.text(i, owned.end)
+            return owned
+        if owned is not None and not owned.pronoun and not owned.viewer and is_person(head) and \
+                head_words[-1] not in lx.NOUNS:
+            owned.ref.attributes.insert(0, f"{head}'s")          # "my mum's armchair": whose, not where
             owned.start, owned.has_det = i, True
             owned.ref.text = t.text(i, owned.end)
             return owned

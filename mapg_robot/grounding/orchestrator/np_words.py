@@ -72,7 +72,7 @@ def is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     if t.match_any(k, lx.PRED_PHRASES) or t.match_any(k, lx.BARE_DIRECTIONS):
         return True
     if seen_noun and (len(w) > 4 or w == "used") and w.endswith(("ed", "ing")) and w not in lx.NOUNS and \
-            t.at(k + 1) in _PARTICIPLE_PREPS:
+            (t.at(k + 1) in _PARTICIPLE_PREPS or t.match_any(k + 1, lx.PRED_PHRASES)):
         return True                               # "the piano viewed from", "the desk counting from the door"
     if t.match_any(k, lx.RELATIVE_CUES) or t.match_any(k, lx.INTRINSIC_FIXED):
         return True

@@ -16,10 +16,12 @@ import os
 from functools import lru_cache
 from pathlib import Path
 
+from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.normalize import WORDNET_DIR
 
 _PERSON_LEXFILE = 18
-_SEEDS = {"someone", "somebody", "person", "people", "anyone", "anybody", "whoever", "user", "guest", "visitor",
+_ARTIFACT_LEXFILE = 6
+_SEEDS = {"man", "woman", "men", "women", "someone", "somebody", "person", "people", "anyone", "anybody", "whoever", "user", "guest", "visitor",
           "patient", "driver", "operator", "occupant", "viewer", "customer", "staff", "child", "kid"}
 
 
@@ -57,6 +59,8 @@ def is_person(head: str) -> bool:
         return False
     if w in _SEEDS:
         return True
+    if w in lx.NOUNS:                         # an object the parser knows ("monitor", "printer", "ottoman"
+        return False                          # have a person as WordNet's first sense)
     try:
         line = _lookup(f"{WORDNET_DIR}/index.noun", w)
         if line is None and w.endswith("s"):
@@ -65,10 +69,15 @@ def is_person(head: str) -> bool:
             return False
         f = line.split()
         n_ptr = int(f[3])
-        offset = int(f[6 + n_ptr])            # lemma pos synset_cnt p_cnt ptr* sense_cnt tagsense_cnt offsets
+        offsets = [int(o) for o in f[6 + n_ptr:9 + n_ptr]]   # lemma pos n p_cnt ptr* sense_cnt tagsense_cnt offsets
+        files = []
         with open(f"{WORDNET_DIR}/data.noun", "rb") as d:
-            d.seek(offset)
-            return int(d.readline().split()[1]) == _PERSON_LEXFILE
+            for o in offsets:
+                d.seek(o)
+                files.append(int(d.readline().split()[1]))
+        # the first sense, or a later one when the first is no artifact ("mum": a flower, then a mother;
+        # "chair": furniture first, so not the chairperson)
+        return files[0] == _PERSON_LEXFILE or files[0] != _ARTIFACT_LEXFILE and _PERSON_LEXFILE in files
     except (OSError, ValueError, IndexError):
         return False
 
