@@ -288,3 +288,8 @@ def test_a_participle_before_a_predicate_ends_the_noun(participle: str) -> None:
 def test_wordnet_persons_that_are_household_objects_are_objects() -> None:
     assert not any(is_person(w) for w in ("monitor", "printer", "speaker", "ottoman"))
     assert is_person("mum") and is_person("grandmother")
+
+
+@pytest.mark.parametrize("det", ["her", "his", "their"])
+def test_a_possessive_determiner_before_a_noun(det: str) -> None:
+    assert summary(f"sit to the right of {det} bed, about 50 cm away") == [("right_of", "bed", 0.5, "auto")]

@@ -116,6 +116,9 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
         if owned is not None and not owned.pronoun and not owned.viewer:
             return NounPhrase(Referent(text=t.text(i, owned.end), head="", part=owned.ref.head.split()[-1]), i,
                               owned.end, pronoun="it")
+    if p == ("her",) and is_content(t, i + 1) and not t.match_any(i + 1, lx.POSSESSIVE_DIRS) and \
+            not t.match_any(i + 1, lx.PRED_PHRASES):
+        p = None                                # "her bed": a possessive determiner, not the pronoun
     if p and not (len(p) == 1 and t.at(i + 1) == "'s"):
         return NounPhrase(Referent(text=t.text(i, i + len(p)), head=""), i, i + len(p), pronoun=" ".join(p),
                           plural=p == ("them",))
