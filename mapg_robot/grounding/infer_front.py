@@ -33,6 +33,10 @@ FRONT_CONFIDENCE = 0.6
 #: second rule, free runs straight out from each side: back within RUN_BACK_MAX_M of something, front open
 #: for RUN_FRONT_MIN_M, both sides freer than the back (a wardrobe a hand's width from its wall)
 RUN_MAX_M, RUN_BACK_MAX_M, RUN_FRONT_MIN_M = 1.2, 0.25, 0.6
+#: in a corner, a footprint at least this elongated says which open side is the front
+CORNER_ELONGATION = 1.25
+#: classes whose front is a short face of the footprint (most furniture faces out of a long face)
+FRONT_ON_SHORT_FACE = frozenset({"bed", "bunk bed", "crib", "cot", "toilet", "bicycle", "car", "piano bench"})
 #: classes whose objects have no front of their own (round or symmetric things, things one faces from anywhere)
 FRONTLESS = frozenset({
     "plant", "houseplant", "potted plant", "flower", "vase", "tree", "trash can", "bin", "garbage can", "waste basket",
@@ -91,15 +95,41 @@ def _free_runs(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float], s
     return float(np.median(first * step))
 
 
-def _front_by_runs(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float]) -> int | None:
-    """The side facing open floor when the opposite side faces a wall or furniture close by (free runs), or None."""
+def _front_by_runs(fs: FreeSpace, o) -> int | None:
+    """The side facing open floor when the opposite side faces a wall or furniture close by (free runs); in a
+    corner (two adjacent sides closed, the other two open) the open side across the footprint's short axis,
+    or across its long axis for classes whose front is a short face (a bed's foot); else None."""
+    cx, cy = float(o.center[0]), float(o.center[1])
+    half = (0.5 * float(o.size[0]), 0.5 * float(o.size[1]))
     runs = [_free_runs(fs, cx, cy, half, k) for k in range(4)]
     back = int(np.argmin(runs))
     front = back ^ 1
     if runs[back] <= RUN_BACK_MAX_M and runs[front] >= RUN_FRONT_MIN_M and \
             min(runs[k] for k in range(4) if k not in (back, front)) > runs[back]:
         return front
-    return None
+    closed = [k for k in range(4) if runs[k] <= RUN_BACK_MAX_M]
+    open_ = [k for k in range(4) if runs[k] >= RUN_FRONT_MIN_M]
+    if len(closed) != 2 or len(open_) != 2 or closed[0] ^ 1 == closed[1]:
+        return None  # not a corner
+    sx, sy = float(o.size[0]), float(o.size[1])
+    if max(sx, sy) < CORNER_ELONGATION * min(sx, sy):
+        return None  # a square footprint: either open side may be the front
+    long_x = sx > sy
+    along_long = front_on_short_face(o.label, o.size) > 0.5
+    want_x = long_x if along_long else not long_x  # the front's normal along x (sides 0, 1) or y (2, 3)
+    pick = [k for k in open_ if (k < 2) == want_x]
+    return pick[0] if pick else None
+
+
+def front_on_short_face(label: str, size: np.ndarray) -> float:
+    """P(the object's front is one of its short faces, its normal along the long axis: a bed's foot)."""
+    from mapg_robot.grounding import lexical
+    from mapg_robot.grounding.fine_posterior import posterior
+
+    post = posterior(label, size)
+    if not post:
+        return 1.0 if lexical.normalize(label) in FRONT_ON_SHORT_FACE else 0.0
+    return float(sum(p for f, p in post.items() if f in FRONT_ON_SHORT_FACE))
 
 
 def frontless_probability(label: str, size: np.ndarray) -> float:
@@ -125,7 +155,7 @@ def infer_fronts(graph: SceneGraph, fs: FreeSpace) -> int:
         back = int(np.argmax(b))
         front = back ^ 1                          # +x <-> -x, +y <-> -y
         if b[back] < BLOCKED_MIN or b[front] > OPPOSITE_MAX:
-            front = _front_by_runs(fs, float(o.center[0]), float(o.center[1]), half)
+            front = _front_by_runs(fs, o)
             if front is None:
                 continue
         yaw = _SIDES[front][0]
