@@ -113,7 +113,10 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     if p in (("its",), ("their",)) and is_content(t, i + 1) and not t.match_any(i + 1, lx.POSSESSIVE_DIRS) and \
             depth < MAX_DEPTH:
         owned = parse_np(t, i + 1, False, depth + 1)   # "level with its door handle": a part of "it"
-        if owned is not None and not owned.pronoun and not owned.viewer:
+        if owned is not None and p == ("their",) and owned.ref.head.split()[-1] not in phr.PART_NOUNS and \
+                not owned.pronoun and not owned.viewer:
+            p = None                            # "their bed": a possessive determiner
+        elif owned is not None and not owned.pronoun and not owned.viewer:
             return NounPhrase(Referent(text=t.text(i, owned.end), head="", part=owned.ref.head.split()[-1]), i,
                               owned.end, pronoun="it")
     if p == ("her",) and is_content(t, i + 1) and not t.match_any(i + 1, lx.POSSESSIVE_DIRS) and \
