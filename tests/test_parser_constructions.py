@@ -293,3 +293,9 @@ def test_wordnet_persons_that_are_household_objects_are_objects() -> None:
 @pytest.mark.parametrize("det", ["her", "his", "their"])
 def test_a_possessive_determiner_before_a_noun(det: str) -> None:
     assert summary(f"sit to the right of {det} bed, about 50 cm away") == [("right_of", "bed", 0.5, "auto")]
+
+
+@pytest.mark.parametrize("marker", ["make that", "scratch that", "correction", "my mistake", "strike that"])
+def test_self_correction_markers(marker: str) -> None:
+    assert summary(f"go to the kitchen, {marker}, the bathroom")[0][:2] == ("in", "bathroom")
+    assert summary(f"stop 1 m, {marker} 2 m from the door") == [("at_distance", "door", 2.0, "auto")]

@@ -31,7 +31,9 @@ _PRONOUN_SUBJECTS = {"i", "we", "you", "he", "she", "they"}
 _FUNCTION_BEFORE_COMMA = {"the", "a", "an", "to", "of", "at", "by", "near", "next", "from", "in", "on", "and", "go",
                           "my", "your", "this", "that", "towards", "toward", "with", "behind", "between"}
 _CORRECTION_MARKERS = lx._p("no wait", "no sorry", "no no", "wait no", "sorry no", "no ,", "sorry ,", "i mean",
-                            "or rather", "actually no", "actually", "no", "sorry", "oops", "i meant", "rather")
+                            "or rather", "actually no", "actually", "no", "sorry", "oops", "i meant", "rather",
+                            "make that", "scratch that", "correction", "change that to", "i mean to say",
+                            "i meant to say", "let me rephrase", "my mistake", "my bad", "strike that", "or no")
 _NOT_CORRECTED = {"more", "less", "closer", "further", "farther", "nearer", "later", "one", "need", "problem",
                   "thanks", "matter"}
 _DETS = {"the", "a", "an", "this", "that", "my", "your", "our", "its", "his", "her", "their"}
