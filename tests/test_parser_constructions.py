@@ -299,3 +299,13 @@ def test_a_possessive_determiner_before_a_noun(det: str) -> None:
 def test_self_correction_markers(marker: str) -> None:
     assert summary(f"go to the kitchen, {marker}, the bathroom")[0][:2] == ("in", "bathroom")
     assert summary(f"stop 1 m, {marker} 2 m from the door") == [("at_distance", "door", 2.0, "auto")]
+
+
+@pytest.mark.parametrize("frame", ["any chance you could", "can I get you to", "would it be possible for you to",
+                                   "I was wondering if you could", "is there any way you could"])
+def test_a_polite_frame_naming_the_robot_before_the_verb(frame: str) -> None:
+    assert summary(f"{frame} park next to the vending machine")[0][:2] == ("near", "vending machine")
+
+
+def test_which_way_is_a_where_question() -> None:
+    assert summary("which way is the cafeteria?")[0][1] == "cafeteria"

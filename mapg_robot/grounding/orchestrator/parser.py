@@ -154,8 +154,8 @@ class _Parser:
                 self.origin, self.i = np.ref, np.end + (t.at(np.end) == ",")
                 self._preamble()
                 return self._intent()
-        if w == "where":
-            self.i += 1
+        if w == "where" or w == "which" and t.at(i + 1) == "way" and t.at(i + 2) in ("is", "to", "are"):
+            self.i += 1 + (w == "which") + (w == "which" and t.at(i + 2) == "to")   # "which way is the cafeteria"
             while t.at(self.i) in _WHERE_SKIP:
                 self.i += 1
             return "goto_np"

@@ -21,6 +21,29 @@ VISIT_VERBS = {"check", "look", "inspect", "see", "fetch", "grab", "have", "take
 _VISIT_VERBS = VISIT_VERBS
 
 
+_MODALS = {"could", "can", "would", "will", "might", "to", "please", "kindly", "just", "possibly", "maybe", "then"}
+
+
+def _request_verb(t, i: int) -> int | None:
+    """Where the verb of a request starts when a polite frame names the robot before it: "any chance you could
+    park", "can I get you to stand", "would it be possible for you to wait", "I was wondering if you could go"
+    (no object or place before "you")."""
+    for k in range(i, min(i + 7, len(t))):
+        w = t[k]
+        if w in _PUNCT or w in lx.NOUNS and w not in _MODALS or \
+                t.match_any(k, lx.PRED_PHRASES) and w not in ("for", "to", "if"):
+            return None
+        if w == "you" and k > i:
+            j = k + 1
+            while t.at(j) in _MODALS:
+                j += 1
+            v = lx.GERUNDS.get(t.at(j) or "", t.at(j))
+            if j > k + 1 and (v in lx.NAV_VERBS or v in lx.THEME_VERBS) and v not in ("be", "get", "find"):
+                return j
+            return None
+    return None
+
+
 def preamble(p: "_Parser") -> None:
     """Greetings, politeness and want-you frames before the request ("hey robot, could you please", "I'd like you to")."""
     t = p.t
@@ -36,6 +59,10 @@ def preamble(p: "_Parser") -> None:
         f = k + 1 + (t.at(k + 1) == "for")
         if w in ("i", "we") and t.at(k) in phr.WANT_YOU and t.at(f) == "you" and t.at(f + 1) == "to":
             p.i = f + 2                    # "we want you to", "I'd really like you to", "I'd love for you to"
+            continue
+        j = _request_verb(t, p.i)
+        if j is not None:
+            p.i = j                            # "any chance you could park ...", "can I get you to stand ..."
             continue
         ph = t.match_any(p.i, lx.PREAMBLES)
         nxt = lx.GERUNDS.get(t.at(p.i + 1) or "", t.at(p.i + 1))
