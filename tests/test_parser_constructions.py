@@ -309,3 +309,14 @@ def test_a_polite_frame_naming_the_robot_before_the_verb(frame: str) -> None:
 
 def test_which_way_is_a_where_question() -> None:
     assert summary("which way is the cafeteria?")[0][1] == "cafeteria"
+
+
+@pytest.mark.parametrize("text,want", [
+    ("go b/w sofa and tv", [("between", "sofa", None, "auto")]),
+    ("stop @ door", [("near", "door", None, "auto")]),
+    ("go near sink + left of stove", [("near", "sink", None, "auto"), ("left_of", "stove", None, "auto")]),
+    ("1m L of desk", [("left_of", "desk", 1.0, "auto")]),
+    ("2 m R of the bin", [("right_of", "bin", 2.0, "auto")]),
+])
+def test_terse_operator_notation(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
