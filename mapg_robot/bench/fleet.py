@@ -44,7 +44,7 @@ class Robot:
     twists: list[tuple[float, tuple[float, float, float]]] = field(default_factory=list)
     states: list[tuple[float, dict]] = field(default_factory=list)
     results: dict[str, dict] = field(default_factory=dict)
-    plans: list[dict] = field(default_factory=list)
+    plans: list[tuple[float, dict]] = field(default_factory=list)
     mapping: list[dict] = field(default_factory=list)  # the mapping node's status values, one per status
     lock: threading.Lock = field(default_factory=threading.Lock)
     _seq: int = 0
@@ -61,7 +61,7 @@ class Robot:
                     lambda m, _i: self._add(self.states, (time.monotonic(), json.loads(m.data))))
         b.subscribe(c.grounding_node.result_topic, "std_msgs/msg/String", self._on_result)
         b.subscribe(c.planner_node.plan_result_topic, "std_msgs/msg/String",
-                    lambda m, _i: self._add(self.plans, json.loads(m.data)))
+                    lambda m, _i: self._add(self.plans, (time.monotonic(), json.loads(m.data))))
         b.subscribe("/mapg/mapping/status", "diagnostic_msgs/msg/DiagnosticArray", self._on_mapping)
         self.command_pub = b.publisher(c.grounding_node.command_topic, "std_msgs/msg/String", EVENT_QOS)
         self.stop_pub = b.publisher(c.grounding_node.stop_topic, c.grounding_node.stop_msgtype, EVENT_QOS)
@@ -107,6 +107,10 @@ class Robot:
     def last_state(self) -> dict | None:
         with self.lock:
             return self.states[-1][1] if self.states else None
+
+    def plans_after(self, t0: float) -> list[dict]:
+        with self.lock:
+            return [p for t, p in self.plans if t >= t0]
 
     def states_after(self, t0: float) -> list[dict]:
         with self.lock:
@@ -197,7 +201,8 @@ class Fleet:
                     self.procs.append(p)
                     self.edge_pids.append(p.proc.pid)
             else:
-                p = MapgProcess([*(str(c) for c in cfgs), "--nodes", edge_nodes, *gt_map], self.robots[0].cfg.bus,
+                root = self.robots[0].cfg.bus.model_copy(update={"namespace": "/"})  # each config names its robot
+                p = MapgProcess([*(str(c) for c in cfgs), "--nodes", edge_nodes, *gt_map], root,
                                 module="mapg_robot.bench.fleet_edge")
                 self.procs.append(p)
                 self.edge_pids.append(p.proc.pid)

@@ -83,21 +83,16 @@ def _drive(robot, stop: threading.Event, out: list[dict], timeout_s: float) -> N
 
 
 def _demand(first: dict, last: dict, sts: list[dict]) -> dict[str, Any]:
-    """The mapping node's CPU per input message and its input rate over the window: what keeping up at 1x
-    costs (CPU s per s), whatever CPU the machine happened to give it."""
+    """The mapping node's messages mapped and its input rate over the window (msg/s)."""
     def f(d: dict, k: str) -> float:
         try:
             return float(d.get(k, 0) or 0)
         except ValueError:
             return 0.0
 
-    done, cpu = f(last, "processed") - f(first, "processed"), f(last, "cpu_s") - f(first, "cpu_s")
     rates = [f(s, "msgs_per_s_in") for s in sts]
-    rate_in = sum(rates) / len(rates) if rates else 0.0
-    per_msg = cpu / done if done > 0 else None
-    return {"mapping_cpu_s": round(cpu, 2), "processed": int(done), "msgs_per_s_in": round(rate_in, 1),
-            "cpu_ms_per_msg": None if per_msg is None else round(1e3 * per_msg, 2),
-            "cpu_needed_s_per_s": None if per_msg is None else round(per_msg * rate_in, 3)}
+    return {"processed": int(f(last, "processed") - f(first, "processed")),
+            "msgs_per_s_in": round(sum(rates) / len(rates), 1) if rates else 0.0}
 
 
 def _warmup_drive(robot, hz: float = 20.0) -> None:
@@ -163,10 +158,15 @@ def run_size(cfg, n: int, *, edge: str, duration_s: float, warmup_s: float, gt_d
                               "keyframes": int(last.get("keyframes", 0)), "statuses": len(lags),
                               **_demand(first, last, sts)})
     lat = [r["latency_ms"] for r in rows if "latency_ms" in r]
+    done_per_s = sum(p["processed"] for p in per_robot) / (t1 - t0)
+    # what keeping up at 1x would cost the edge: its CPU per mapped message times the messages arriving
+    needed = edge_cpu * sum(p["msgs_per_s_in"] for p in per_robot) / done_per_s if done_per_s else None
     warn = cfg.mapping_node.lag_warn_s
     keeps_up = all(p["lag_p95_s"] is not None and p["lag_p95_s"] < warn and p["dropped"] == 0 for p in per_robot)
     return {"robots": n, "edge": edge, "duration_s": round(t1 - t0, 1), "edge_cpu_s_per_s": round(edge_cpu, 3),
             "edge_cpu_per_process": edge_each,
+            "edge_cpu_needed_at_1x_s_per_s": None if needed is None else round(needed, 3),
+            "mapped_msgs_per_s": round(done_per_s, 1),
             "robots_cpu_s_per_s": round(other_cpu, 3), "load_avg_1m": [round(load0, 2), round(os.getloadavg()[0], 2)],
             "commands": len(rows), "trajectories": len(lat), "failed": [r for r in rows if "failed" in r][:6],
             "latency_p50_ms": percentile(lat, 50, 1), "latency_p95_ms": percentile(lat, 95, 1),

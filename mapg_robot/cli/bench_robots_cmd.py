@@ -54,7 +54,8 @@ def robots(
                              log=console.print))
     t = Table(title=f"one edge, {edge} layout ({duration:g} s measured per size)")
     for col in ("robots", "edge CPU s/s", "robots' CPU s/s", "load 1m", "cmd->traj p50/p95/max ms (n)",
-                "mapping lag p50/p95/max s", "dropped/skipped", "mapping CPU needed at 1x s/s", "keeps up"):
+                "mapping lag p50/p95/max s", "dropped/skipped", "msgs in / mapped per s", "edge CPU needed at 1x",
+                "keeps up"):
         t.add_column(col)
     for r in rows:
         m = r["mapping"]
@@ -63,7 +64,8 @@ def robots(
                   f"{r['load_avg_1m'][0]:.1f}-{r['load_avg_1m'][1]:.1f}",
                   f"{r['latency_p50_ms']}/{r['latency_p95_ms']}/{r['latency_max_ms']} ({r['trajectories']}/{r['commands']})",
                   lag, "; ".join(f"{p['dropped']}/{p['skipped']}" for p in m),
-                  "; ".join(str(p["cpu_needed_s_per_s"]) for p in m), "yes" if r["keeps_up"] else "no")
+                  f"{sum(p['msgs_per_s_in'] for p in m):.0f} / {r['mapped_msgs_per_s']:.0f}",
+                  str(r["edge_cpu_needed_at_1x_s_per_s"]), "yes" if r["keeps_up"] else "no")
     console.print(t)
     for r in rows:
         for f in r["failed"]:
