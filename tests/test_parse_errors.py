@@ -21,7 +21,6 @@ EXPECTED: dict[str, tuple[str, str | None]] = {
     "put the cup": ("does not say where to put", "put the cup on <object>"),
     "not near the stove": ("negated", "go next to the stove"),
     "go to the fridge or the sofa": ("alternatives", "go to the fridge"),
-    "go to the sofa's left from my view": ("two frames of reference", "go to the sofa's left"),
     "what is the sofa": ("does not say where to look", "what is next to the sofa?"),
     "go 2 m right fridge": ("not tied", "go 2 m to the right of the fridge"),
 }

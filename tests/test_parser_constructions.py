@@ -320,3 +320,15 @@ def test_which_way_is_a_where_question() -> None:
 ])
 def test_terse_operator_notation(text: str, want: list[tuple]) -> None:
     assert summary(text) == want
+
+
+@pytest.mark.parametrize("text,frame", [("go to the sofa's left from my view", "relative"),
+                                        ("stand on its left as you face it, the sofa", None),
+                                        ("go to the left of the desk from my view, its left", "relative")])
+def test_two_frames_in_one_clause_take_the_viewpoint_said_in_words(text: str, frame: str | None) -> None:
+    try:
+        q = ORCH.parse(text)
+    except Exception:
+        assert frame is None                     # no antecedent for "its": that one may still be refused
+        return
+    assert q.clauses[0].frame == frame and any("frame" in w for w in q.ignored)

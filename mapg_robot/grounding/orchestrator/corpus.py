@@ -205,7 +205,6 @@ ERRORS: tuple[str, ...] = (
     'put the cup',
     'not near the stove',
     'go to the fridge or the sofa',
-    "go to the sofa's left from my view",
     'what is the sofa',
     'go 2 m right fridge',
 )

@@ -74,8 +74,10 @@ def _bare_part(r: Referent) -> bool:
 _PARTS = {"end", "edge", "corner", "side", "foot", "head", "top", "bottom", "back", "front", "far end", "tip"}
 
 
-def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | None) -> list[Clause]:
-    """Drafts -> clauses; raises Fail for a pronoun without antecedent, two destinations, or two frames."""
+def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | None,
+            notes: list[str] | None = None) -> list[Clause]:
+    """Drafts -> clauses; raises Fail for a pronoun without antecedent or two destinations. Two frames in one
+    clause ("on its left as you face it"): the viewpoint said in words wins, the other is noted in `notes`."""
     ants: list[tuple[Referent, Draft]] = []
     if global_head and global_frame == "intrinsic":     # "From the sofa's perspective, go to its left"
         ants.append((Referent(text=f"the {global_head}", head=global_head), Draft("near")))
@@ -126,10 +128,10 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
         names = " and ".join(f"'{d.anchor.text or d.anchor.head}'" for d in goals if d.anchor)
         raise Fail(f"the command names more than one destination ({names}); give one goal at a time", "two_goals",
                    heads=[d.anchor.head for d in goals if d.anchor])
-    return [_clause(d, global_frame, global_head) for d in live]
+    return [_clause(d, global_frame, global_head, notes) for d in live]
 
 
-def _frame(d: Draft, global_frame: str | None, global_head: str | None) -> str:
+def _frame(d: Draft, global_frame: str | None, global_head: str | None, notes: list[str] | None = None) -> str:
     if d.predicate in lx.COMPASS_PREDICATES:
         return "absolute"
     if d.predicate not in lx.DIRECTIONAL:
@@ -137,8 +139,10 @@ def _frame(d: Draft, global_frame: str | None, global_head: str | None) -> str:
     assert d.anchor is not None
     explicit = d.frame or ("relative" if d.anchor.head == VIEWER_HEAD else None)
     if explicit and d.cue and explicit != d.cue:
-        raise Fail(f"the command gives two frames of reference: '{d.phrase}' is {explicit} but '{d.cue_text}' is "
-                   f"{d.cue}; keep one", "frames", pred=d.predicate)
+        if notes is None:
+            raise Fail(f"the command gives two frames of reference: '{d.phrase}' is {explicit} but '{d.cue_text}' is "
+                       f"{d.cue}; keep one", "frames", pred=d.predicate)
+        notes.append(f"the {explicit} frame of '{d.phrase}' ('{d.cue_text}' is {d.cue}, used)")
     if d.cue or explicit:
         return d.cue or explicit or "auto"
     if global_frame and (global_head is None or global_head == d.anchor.head):
@@ -146,9 +150,9 @@ def _frame(d: Draft, global_frame: str | None, global_head: str | None) -> str:
     return "auto"
 
 
-def _clause(d: Draft, global_frame: str | None, global_head: str | None) -> Clause:
+def _clause(d: Draft, global_frame: str | None, global_head: str | None, notes: list[str] | None = None) -> Clause:
     assert d.anchor is not None
     pred = d.predicate
     return Clause(predicate=pred, anchor=d.anchor, anchor2=d.anchor2,  # type: ignore[arg-type]
-                  distance_m=d.distance, frame=_frame(d, global_frame, global_head),  # type: ignore[arg-type]
+                  distance_m=d.distance, frame=_frame(d, global_frame, global_head, notes),  # type: ignore[arg-type]
                   hedged=d.hedged)

@@ -109,7 +109,7 @@ class _Parser:
             else:
                 self.ignored.insert(0, f"from {self.origin.text}")
         drafts = rewrite(self.drafts, self.ignored, self.text.lower().lstrip().startswith("where"))
-        clauses: list[Clause] = resolve(drafts, self.global_frame, self.global_head)
+        clauses: list[Clause] = resolve(drafts, self.global_frame, self.global_head, self.ignored)
         q = ParsedQuery(query=self.text.strip(), type=self.qtype, clauses=clauses,  # type: ignore[arg-type]
                         ignored=[w for w in self.ignored if w])
         return ParseOutcome(q, self.target, self.theme, self.verb)
