@@ -332,3 +332,15 @@ def test_two_frames_in_one_clause_take_the_viewpoint_said_in_words(text: str, fr
         assert frame is None                     # no antecedent for "its": that one may still be refused
         return
     assert q.clauses[0].frame == frame and any("frame" in w for w in q.ignored)
+
+
+@pytest.mark.parametrize("event", ["till the game's over", "until the film starts", "before the meeting begins",
+                                   "until the kettle boils"])
+def test_a_time_clause_with_an_event_is_no_place(event: str) -> None:
+    q = ORCH.parse(f"wait by the sofa {event}")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "sofa")]
+
+
+@pytest.mark.parametrize("who,frame", [("the patient's", "intrinsic"), ("my", "relative"), ("your", "relative")])
+def test_a_person_s_side_of_an_object(who: str, frame: str) -> None:
+    assert summary(f"wait on {who} right side of the bed") == [("right_of", "bed", None, frame)]

@@ -192,8 +192,8 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         text = t.text(i, end)
         if kind.startswith("pronoun:"):
             return [Draft(pred, pronoun=kind[8:], frame="intrinsic", phrase=text, part="")], end
-        if kind == "relative_np" and np is not None:
-            return [Draft(pred, np.ref, frame="relative", phrase=text)], end
+        if kind in ("relative_np", "intrinsic_np") and np is not None:
+            return [Draft(pred, np.ref, frame=kind.split("_")[0], phrase=text)], end
         if kind == "viewer":
             return [Draft(pred, viewer_ref(t.text(i, end - 1).split()[-1] if np is None else np.ref.text),
                           frame="relative", phrase=text)], end

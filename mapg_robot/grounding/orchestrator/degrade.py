@@ -189,8 +189,26 @@ def _subordinate_at(t: Tokens, k: int) -> bool:
         return True
     if w in ("before", "after", "until", "till", "since") and nxt in _PRONOUN_SUBJECTS:
         return True
+    if w in ("until", "till", "before", "after") and nxt in _DETS and _event(t, k + 1):
+        return True                             # "until the game's over", "before the meeting starts"
     if w == "where" and prev == "," and nxt in _SUBJECTS:
         return True
+    return False
+
+
+_EVENT_VERBS = {"is", "are", "was", "starts", "start", "ends", "end", "finishes", "finish", "begins", "arrives",
+                "arrive", "comes", "gets", "opens", "closes", "rings", "boils", "stops", "leaves", "returns", "has",
+                "have", "will", "ready", "over", "done"}
+
+
+def _event(t: Tokens, k: int) -> bool:
+    """A determiner, up to 3 more words and a verb or "'s over/done/ready": "the game 's over", "the film starts"."""
+    for j in range(k + 1, min(k + 5, len(t))):
+        w = t[j]
+        if w in PUNCT or t.match_any(j, lx.PRED_PHRASES) and w not in ("over",):
+            return False
+        if w in _EVENT_VERBS or w == "'s" and t.at(j + 1) in ("over", "done", "ready", "finished", "here", "back"):
+            return True
     return False
 
 

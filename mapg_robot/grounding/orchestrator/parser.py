@@ -30,6 +30,7 @@ from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
 from mapg_robot.grounding.orchestrator.preamble import VISIT_VERBS as _VISIT_VERBS, particles, preamble
 from mapg_robot.grounding.orchestrator.tokens import Tokens
+from mapg_robot.grounding.orchestrator.wn_nouns import is_person
 
 _PUNCT = {",", ";", ":", ".", "!", "?"}
 _WHERE_SKIP = {"might", "may", "shall", "must", "stays", "stay", "lies", "sits", "stands", "lie", "is", "are", "was", "would", "will", "can", "could", "should", "do", "does", "i", "we", "you", "find",
@@ -367,7 +368,10 @@ class _Parser:
         np = parse_np(t, k, allow_relations=False)
         if np and not np.pronoun and t.at(np.end) == "'s":
             d = t.match_any(np.end + 1, lx.POSSESSIVE_DIRS)
-            if d:
+            of = parse_np(t, np.end + 2 + len(d), True) if d and t.at(np.end + 1 + len(d)) == "of" else None
+            if of is not None and not of.pronoun and not of.viewer and (np.viewer or is_person(np.ref.head)):
+                return lx.POSSESSIVE_DIRS[d], of, "relative_np" if np.viewer else "intrinsic_np", of.end
+            if d:                                 # ^ "the patient's right side of the bed": the bed's own right
                 return lx.POSSESSIVE_DIRS[d], np, "viewer" if np.viewer else "np", np.end + 1 + len(d)
         return None
 
