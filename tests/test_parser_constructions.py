@@ -344,3 +344,18 @@ def test_a_time_clause_with_an_event_is_no_place(event: str) -> None:
 @pytest.mark.parametrize("who,frame", [("the patient's", "intrinsic"), ("my", "relative"), ("your", "relative")])
 def test_a_person_s_side_of_an_object(who: str, frame: str) -> None:
     assert summary(f"wait on {who} right side of the bed") == [("right_of", "bed", None, frame)]
+
+
+@pytest.mark.parametrize("cue", ["as you look at the screen", "if you're facing the headboard", "when you face it",
+                                 "while you are looking at it"])
+def test_the_viewer_looking_at_something_is_the_relative_frame(cue: str) -> None:
+    assert summary(f"go to the left of the bed {cue}") == [("left_of", "bed", None, "relative")]
+
+
+@pytest.mark.parametrize("text,frame", [
+    ("wait on the left-hand side of the sofa, as someone sitting on it would see it", "intrinsic"),
+    ("go to the right of the bed, the right side when you're lying in it", "intrinsic"),
+    ("go left of the shelf, left from your perspective", "relative"),
+])
+def test_a_restated_direction_with_a_viewpoint(text: str, frame: str) -> None:
+    assert len(ORCH.parse(text).clauses) == 1 and ORCH.parse(text).clauses[0].frame == frame

@@ -34,6 +34,9 @@ _PERSON_SUBJECTS = {"i", "we", "they", "he", "she", "it", "there", "people", "so
                     "nobody", "mom", "mum", "dad"}
 
 
+_CLAUSE_WORDS = {"when", "if", "as", "while", "where", "who", "that", "which", "you", "i", "we", "whenever", "once"}
+
+
 def _imperative(w: str | None) -> bool:
     v = lx.GERUNDS.get(w or "", w)
     return v in lx.NAV_VERBS or v in lx.THEME_VERBS or v in _VISIT or v in ("keep", "hang")
@@ -85,6 +88,8 @@ def statement(seg: list[str]) -> bool:
         j = k + 1
         while j < len(seg) and j - k <= 4 and seg[j].isalpha() and not _finite(seg[j]) and \
                 not Tokens(seg).match_any(j, lx.PRED_PHRASES):
+            if seg[j] in _CLAUSE_WORDS:         # "the right side when you are ...": no subject noun phrase
+                return False
             j += 1
         if j == k + 1:                          # "my left", "the left": no subject noun before the verb
             return False

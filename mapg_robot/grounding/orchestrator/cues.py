@@ -53,10 +53,34 @@ def _other(np_ref: Referent, anchor_head: str | None, k: int, e: int, text: str,
     return Cue("other", None, e, text)
 
 
+_LOOKING = {"look", "looking", "face", "facing", "see", "view", "viewing", "stand", "standing"}
+
+
+def _you_looking(t: Tokens, k: int) -> int | None:
+    """The end of "as / if / when / while you (are) look(ing) at / face the screen" (the viewer's own view)."""
+    if t.at(k) not in ("as", "if", "when", "while") or t.at(k + 1) not in ("you", "i", "we"):
+        return None
+    j = k + 2 + (t.at(k + 2) in ("are", "am", "re", "were"))
+    if t.at(j) not in _LOOKING:
+        return None
+    j += 1 + (t.at(j + 1) in ("at", "towards", "toward", "in", "front", "from"))
+    if t.at(j - 1) == "front" and t.at(j) == "of":
+        j += 1
+    if t.at(j) in ("it", "them", "this", "that", "here"):
+        return j + 1
+    np = parse_np(t, j, allow_relations=False)
+    if np is None or np.viewer:
+        return None
+    return np.end
+
+
 def _viewpoint(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
     """ "for someone sitting on the sofa", "(left) for a patient who is lying in it", "as it faces (the room)",
     "as the armchair faces" -> intrinsic; "how I see it (from here)", "as you look at it" -> relative."""
     s = k + (t.at(k) in ("left", "right", "front", "back") and t.at(k + 1) == "for")
+    look = _you_looking(t, s)
+    if look is not None:                        # "as you look at the screen", "if you're facing the headboard"
+        return Cue("relative", None, look, t.text(k, look))
     c = t.match_any(s, ph.RELATIVE_EXTRA)
     if c:
         e = s + len(c)
@@ -64,6 +88,9 @@ def _viewpoint(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
         e += len(tail) if tail else 0
         return Cue("relative", None, e, t.text(k, e))
     lead = ("for",) if t.at(s) == "for" else t.match_any(s, _SEEN_FROM) or t.match_any(s, _IF_YOU_WERE)
+    if not lead and t.at(s) in ("as", "how") and t.match_any(s + 1, ph.VIEW_PEOPLE) and \
+            t.at(s + 1) not in ("you", "me", "them", "him", "her", "one"):
+        lead = (t[s],)                          # "as someone sitting on it would see it"
     if lead:                                    # "for someone sitting on it", "as seen by a patient lying in it"
         j = s + len(lead)
         who = () if lead in _IF_YOU_WERE else t.match_any(j, ph.VIEW_PEOPLE)
@@ -119,9 +146,18 @@ def _person_np(t: Tokens, j: int) -> int | None:
     return np.end
 
 
+def _seeing(t: Tokens, j: int) -> int:
+    """Past a trailing "(would) see(s) it" of a viewpoint clause."""
+    e = j + (t.at(j) in ("would", "will", "does", "can"))
+    if t.at(e) in ("see", "sees", "view", "views") and t.at(e + 1) in ("it", "them", "things"):
+        return e + 2
+    return j
+
+
 def _named(t: Tokens, k: int, j: int, anchor_head: str | None) -> Cue | None:
     if t.at(j) in ("it", "them", "there"):
-        return Cue("intrinsic", None, j + 1, t.text(k, j + 1))
+        e = _seeing(t, j + 1)
+        return Cue("intrinsic", None, e, t.text(k, e))
     np = parse_np(t, j, allow_relations=False)
     if np is None or np.viewer:
         return None

@@ -25,6 +25,9 @@ _AT_MY_BACK = {ph: pred for pred, texts in (
     ("behind", ("in front of you", "in front of me", "ahead of you", "before you"))) for ph in lx._p(*texts)}
 
 
+_DIR_WORD = {"left_of": "left", "right_of": "right", "in_front_of": "front", "behind": "back"}
+
+
 def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bool:
     """What may follow a clause without starting a new one; True when something was attached."""
     t, k = p.t, p.i
@@ -40,6 +43,16 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
         p.ignored.append(t.text(k, e))        # the navigation pose faces the goal, the words are ignored
         p.i = e
         return True
+    said = _DIR_WORD.get(last.predicate)
+    j = k + (t.at(k) in ("on", "to", "at")) if said else k
+    j += t.at(j) == "the"
+    if said and t.at(j) == said:              # ", the right side when you're lying in it", ", left from your view"
+        e = j + 1 + (t.at(j + 1) == "hand")
+        e += t.at(e) == "side"
+        if t.at(e) != "of" and (t.at(e) in (None, ",", ".", ";", "!", "?") or
+                                frame_cue(t, e, last.anchor.head if last.anchor is not None else None)):
+            p.i = e
+            return True
     cue = frame_cue(t, k, last.anchor.head if last.anchor is not None else None)
     if cue and cue.ref is not None and (last.bare or last.anchor is not None and last.anchor.head == VIEWER_HEAD):
         last.anchor, last.bare, last.frame = cue.ref, False, None    # "go to the left for someone on the couch"
