@@ -58,6 +58,8 @@ _LOOKING = {"look", "looking", "face", "facing", "see", "view", "viewing", "stan
 
 def _you_looking(t: Tokens, k: int) -> int | None:
     """The end of "as / if / when / while you (are) look(ing) at / face the screen" (the viewer's own view)."""
+    if t.at(k) in ("you", "i", "we") and t.at(k - 1) in ("as", "if", "when", "while"):
+        k -= 1                                  # the conjunction was read as a clause separator
     if t.at(k) not in ("as", "if", "when", "while") or t.at(k + 1) not in ("you", "i", "we"):
         return None
     j = k + 2 + (t.at(k + 2) in ("are", "am", "re", "were"))

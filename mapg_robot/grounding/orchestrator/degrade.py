@@ -176,6 +176,11 @@ def _subordinate_at(t: Tokens, k: int) -> bool:
             t.at(k + n) in phr.VIEW_POSTURES and t.at(k + n) not in ("use", "using", "working", "looking")
             for n in (2, 3))):
         return False                            # "when you look at it", "when you are sitting at it": a frame
+    if w in ("when", "while", "if", "as"):
+        from mapg_robot.grounding.orchestrator.cues import _you_looking
+
+        if _you_looking(t, k) is not None:
+            return False                        # "while you are looking at it": the viewer's frame
     prev = t.at(k - 1)
     if w in ("because", "cause", "cuz", "coz", "cos") or t.starts(k, ("in", "case")) or t.starts(k, ("as", "soon", "as")):
         return True
