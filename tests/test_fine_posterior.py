@@ -58,3 +58,18 @@ def test_a_neighbour_that_is_a_usual_companion_is_evidence() -> None:
         g.add_object(ObjectNode(oid, {label: 1.0}, [xy[0], xy[1], size[2] / 2], list(size)))
     b = GroundingAgent().resolve(Referent("the nightstand", "nightstand"), g)
     assert b.top == "S1" and b.prob("S1") > b.prob("S2") + 0.05, (b.candidates, b.notes)
+
+
+def test_the_room_a_box_stands_in_is_evidence() -> None:
+    from mapg_robot.grounding.context_prior import room_factors
+
+    f = room_factors(["washing machine", "dishwasher", "oven"], "bathroom")
+    assert f[0] > f[1] == f[2] == 1.0
+    assert (room_factors(["washing machine"], None) == 1.0).all()
+
+
+def test_attribute_words_that_name_a_member_class_are_the_head() -> None:
+    from mapg_robot.grounding.fine_posterior import compound_head
+
+    assert compound_head("sofa", ["l shaped"], ["seating", "table"]) == "l shaped sofa"
+    assert compound_head("sofa", ["red"], ["seating"]) == "sofa"

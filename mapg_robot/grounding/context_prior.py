@@ -40,6 +40,37 @@ COMPANIONS: dict[str, tuple[str, ...]] = {
 }
 
 
+#: the room kinds a class usually stands in (common knowledge; a class not listed gets no room factor)
+ROOM_CLASSES: dict[str, frozenset[str]] = {
+    "kitchen": frozenset({"fridge", "refrigerator", "oven", "stove", "microwave", "dishwasher", "counter",
+                          "kitchen island", "bar stool", "freezer", "toaster", "coffee machine", "dining table"}),
+    "dining room": frozenset({"dining table", "dining chair", "sideboard"}),
+    "bathroom": frozenset({"toilet", "bathtub", "shower", "sink", "washing machine", "dryer"}),
+    "laundry room": frozenset({"washing machine", "dryer"}),
+    "bedroom": frozenset({"bed", "nightstand", "bedside table", "wardrobe", "closet", "dresser", "crib"}),
+    "living room": frozenset({"sofa", "couch", "2 seater sofa", "3 seater sofa", "l shaped sofa", "armchair", "tv",
+                              "tv stand", "coffee table", "piano"}),
+    "office": frozenset({"desk", "office chair", "bookshelf", "filing cabinet", "printer", "monitor"}),
+    "hallway": frozenset({"shoe rack", "coat rack"}),
+}
+#: likelihood ratio of a class in a room of a kind it usually stands in, against a room of another kind
+ROOM_BOOST = 2.0
+
+
+def room_factors(names: Sequence[str], room: str | None) -> np.ndarray:
+    """(M,) factor of each fine class for a box in a room labelled `room` (None / unnamed: all 1). Only
+    classes the table places somewhere are weighed: in their kind of room ROOM_BOOST, elsewhere 1."""
+    out = np.ones(len(names))
+    key = lexical.room_label(room) if room else None
+    kinds = ROOM_CLASSES.get(key or "", None)
+    if not kinds:
+        return out
+    for k, f in enumerate(names):
+        if f in kinds:
+            out[k] = ROOM_BOOST
+    return out
+
+
 def footprint_gaps(center: np.ndarray, size: np.ndarray, centers: np.ndarray, sizes: np.ndarray) -> np.ndarray:
     """(N,) gap (m) between one axis-aligned footprint and each of N others (0 when they touch or overlap)."""
     d = np.abs(np.asarray(centers, float)[:, :2] - np.asarray(center, float)[None, :2])

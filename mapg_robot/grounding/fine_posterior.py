@@ -32,8 +32,9 @@ import numpy as np
 
 from mapg_robot.grounding import context_prior, lexical, size_prior
 
-#: (every node's labels, (N, 3) centers, (N, 3) sizes, the candidates' indices among them)
-Context = tuple[Sequence[str], np.ndarray, np.ndarray, Sequence[int]]
+#: (every node's labels, (N, 3) centers, (N, 3) sizes, the candidates' indices among them[, every node's
+#: room label or None])
+Context = tuple
 
 #: label similarity per nat of the naming likelihood (0.9 -> 0.51, 0.7 -> 0.14, 0.35 -> 0.013)
 NAME_TAU = 0.15
@@ -65,9 +66,10 @@ def members(label: str) -> tuple[tuple[str, ...], np.ndarray | None]:
     return tuple(names), np.asarray(sizes, float)
 
 
-def posterior(label: str, size: np.ndarray, neighbours: Sequence[tuple[str, np.ndarray]] = ()) -> dict[str, float]:
+def posterior(label: str, size: np.ndarray, neighbours: Sequence[tuple[str, np.ndarray]] = (),
+              room: str | None = None) -> dict[str, float]:
     """P(f | node) over the members of the node's label, from its box size (x, y, z) and, when given, the
-    (label, size) of the boxes next to it (`context_prior`); {} without members."""
+    (label, size) of the boxes next to it and the label of its room (`context_prior`); {} without members."""
     names, typ = members(label)
     if not names:
         return {}
@@ -80,6 +82,8 @@ def posterior(label: str, size: np.ndarray, neighbours: Sequence[tuple[str, np.n
         p = p * context_prior.companion_factors(
             names, [context_prior.label_probability(nl, _plain(nl, tuple(float(v) for v in ns)))
                     for nl, ns in neighbours])
+    if room:
+        p = p * context_prior.room_factors(names, room)
     p /= p.sum()
     return {n: float(v) for n, v in zip(names, p)}
 
@@ -95,9 +99,9 @@ def _name_lik(head: str, fine: str) -> float:
 
 
 def naming_likelihood(head: str, label: str, size: np.ndarray,
-                      neighbours: Sequence[tuple[str, np.ndarray]] = ()) -> float | None:
+                      neighbours: Sequence[tuple[str, np.ndarray]] = (), room: str | None = None) -> float | None:
     """m(node) for the referent head (see the module docstring), or None when the label has no members."""
-    post = posterior(label, size, neighbours)
+    post = posterior(label, size, neighbours, room)
     if not post:
         return None
     return float(sum(p * _name_lik(head, f) for f, p in post.items()))
@@ -119,7 +123,8 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
     for i, (lab, tier) in enumerate(zip(labels, tiers)):
         if tier in NAMED_TIERS or not members(lab)[0]:
             continue
-        v = naming_likelihood(h, lab, sizes[i], _neighbours(context, i) if context is not None else ())
+        v = naming_likelihood(h, lab, sizes[i], _neighbours(context, i) if context is not None else (),
+                              context[4][int(context[3][i])] if context is not None and len(context) > 4 else None)
         if v is not None:
             mask[i], m[i] = True, max(v, 1e-6)
     if mask.sum() == 0:
@@ -132,7 +137,7 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
 
 
 def _neighbours(context: Context, i: int) -> list[tuple[str, np.ndarray]]:
-    labels, centers, sizes, index = context
+    labels, centers, sizes, index = context[:4]
     k = int(index[i])
     gaps = context_prior.footprint_gaps(centers[k], sizes[k], centers, sizes)
     return [(labels[j], sizes[j]) for j in np.flatnonzero(gaps <= context_prior.NEAR_M) if j != k]
@@ -151,3 +156,12 @@ def member_score(head: str, nodes: Sequence, scores: np.ndarray) -> float:
         if h in names and posterior(o.label, o.size).get(h, 0.0) >= 0.5:
             return 1.0
     return 0.0
+
+
+def compound_head(head: str, words: Sequence[str], labels: Sequence[str]) -> str:
+    """The attribute words + head when together they name a member class of a candidate's broad label
+    ("l shaped" + "sofa" on a "seating" box: "l shaped sofa"), else the head."""
+    if not words:
+        return head
+    phrase = lexical.normalize(" ".join([*words, head]))
+    return phrase if any(phrase in members(lab)[0] for lab in set(labels)) else head
