@@ -359,3 +359,16 @@ def test_the_viewer_looking_at_something_is_the_relative_frame(cue: str) -> None
 ])
 def test_a_restated_direction_with_a_viewpoint(text: str, frame: str) -> None:
     assert len(ORCH.parse(text).clauses) == 1 and ORCH.parse(text).clauses[0].frame == frame
+
+
+@pytest.mark.parametrize("text,want", [
+    ("There's a red chair by the window. Go 1 m behind it.", ("behind", "chair", 1.0)),
+    ("There is a puddle by the sink, go 1 m from it", ("at_distance", "puddle", 1.0)),
+    ("See the lamp over there? Wait to its left.", ("left_of", "lamp", None)),
+    ("I left my keys on the table, could you go there?", ("near", "table", None)),
+    ("It's getting dark, so could you wait by the lamp?", ("near", "lamp", None)),
+])
+def test_a_pronoun_names_what_an_aside_introduced(text: str, want: tuple) -> None:
+    q = ORCH.parse(text)
+    c = q.clauses[0]
+    assert len(q.clauses) == 1 and (c.predicate, c.anchor.head, c.distance_m) == want

@@ -228,6 +228,12 @@ def read(text: str) -> "ParseOutcome":
                 return _Parser(text, goal_clauses=True).run()
             except Fail:
                 pass
+        if f.kind == "pronoun":
+            from mapg_robot.grounding.orchestrator.context import with_antecedent
+
+            got = with_antecedent(text)             # "There's a puddle by the sink, go 1 m from it"
+            if got is not None:
+                return got  # type: ignore[return-value]
         got = _recover(text) if f.kind in ("gibberish", "leftover") else None
         if got is None and f.kind in ("gibberish", "leftover"):
             got = _salvage(text)
