@@ -53,6 +53,11 @@ class MappingNodeConfig(_Strict):
                               description="Status WARN while the lag (newest received stamp - newest mapped stamp, "
                                           "sensor time) exceeds this")
     lag_error_s: float = Field(10.0, gt=0, le=3600, description="Status ERROR while the lag exceeds this")
+    shed_after_s: float = Field(1.0, gt=0, le=3600, description="While samples wait longer than this (wall s), a "
+                                "scan, cloud, depth image or CameraInfo with a newer one of its stream waiting is skipped "
+                                "undecoded (the wheels moved under half a keyframe step since the last mapped one)")
+    snapshot_cpu_share: float = Field(0.25, gt=0, le=1.0, description="While behind, snapshots and room "
+                                      "segmentation take at most this share of the mapping CPU")
     reorder_window_s: float = Field(10.0, ge=0, le=60,
                                     description="Feed samples in header-stamp order, waiting for a lagging topic up to "
                                                 "this much sensor time (s); Zenoh orders per topic only")

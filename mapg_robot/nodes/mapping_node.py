@@ -7,11 +7,11 @@ CDR; ONE worker thread decodes and feeds `Mapper` (which is not thread-safe) in 
 The input queue (`InputQueue`) is bounded: when the mapper falls behind, the OLDEST sensor samples
 (scans, clouds, images, detections) are dropped (count, bytes, `queue_max_lag_s` of sensor time),
 /odom is bounded apart (`queue_max_odom_messages`) and /tf_static never dropped; drops are counted
-per topic. Before that, while samples wait longer than `lag_warn_s` / 2 of wall time, the worker
+per topic. Before that, while samples wait longer than `shed_after_s` of wall time, the worker
 sheds load (`input_queue.Shedder`): a scan, cloud, depth image or CameraInfo with a newer one of
 its stream already waiting is skipped undecoded (the scans of several lidars as a pair), counted
 per topic (`skipped`); /odom, detections and RGB images are never skipped. Snapshots and room
-segmentation then get at most SNAPSHOT_CPU_SHARE of the mapping CPU (`input_queue.CpuShare`), and
+segmentation then get at most `snapshot_cpu_share` of the mapping CPU (`input_queue.CpuShare`), and
 rooms are segmented only when the grid changed. A node that keeps up skips nothing and maps as
 `mapg map` does. The status reports the lag (newest received header stamp - newest mapped
 stamp, in sensor time) and turns WARN above `lag_warn_s`, ERROR above `lag_error_s`.
@@ -73,7 +73,6 @@ log = logging.getLogger(__name__)
 
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
 ERROR_HOLD_S = 10.0  # the status stays ERROR this long after the newest error
-SNAPSHOT_CPU_SHARE = 0.25  # while behind, snapshots (and rooms) take at most this share of the mapping CPU
 DROP_HOLD_S = 10.0  # ... and WARN this long after the newest dropped input
 
 
@@ -165,10 +164,10 @@ class MappingNode(Node):
         self.reorder = StampReorder(ordered, nc.reorder_window_s)
         kc = cfg.mapping.pose_graph.keyframes  # while behind, scans about half a keyframe step apart are mapped
         self._wheel = PlanarOdomBuffer(max_extrapolation_s=0.2)  # /odom as it arrives (the callback's), for that
-        self.shedder = Shedder(nc.lag_warn_s / 2, superseding_groups(cfg, self.mapper, self.inputs),
+        self.shedder = Shedder(nc.shed_after_s, superseding_groups(cfg, self.mapper, self.inputs),
                                getattr(getattr(self.mapper.frontend, "merger", None), "tolerance_ns", 0),
                                motion=self._motion, min_motion=(0.5 * kc.distance_m, 0.5 * math.radians(kc.angle_deg)))
-        self._budget = CpuShare(SNAPSHOT_CPU_SHARE)
+        self._budget = CpuShare(nc.snapshot_cpu_share)
         self.last_skip_s = 0.0
         self.rooms_cpu_s = 0.0
         self._rooms_version: tuple[int, int] | None = None  # Mapper.live.version of the last rooms handed over
@@ -243,7 +242,7 @@ class MappingNode(Node):
                 continue
             behind = self.shedder.behind(self.queue.oldest_wait_s())
             if not idle and behind and not self._budget.due("snapshot", self.feed_cpu_s):
-                continue  # behind: the scans first, snapshots get their share of the CPU (SNAPSHOT_CPU_SHARE)
+                continue  # behind: the scans first, snapshots get their share of the CPU (mapping_node.snapshot_cpu_share)
             next_map = max(next_map + 1.0 / nc.map_hz, now)
             if (not idle and self._rooms_ready is None and self._map_cdr is not None
                     and (self._fed == 0 or self._map_token() == self._snap_token)):
