@@ -153,7 +153,7 @@ def member_score(head: str, nodes: Sequence, scores: np.ndarray) -> float:
     for i in np.flatnonzero(np.asarray(scores) > 0):
         o = nodes[int(i)]
         names, _ = members(o.label)
-        if h in names and posterior(o.label, o.size).get(h, 0.0) >= 0.5:
+        if h in names and _plain(o.label, tuple(float(v) for v in o.size)).get(h, 0.0) >= 0.5:
             return 1.0
     return 0.0
 

@@ -173,16 +173,21 @@ class GroundingAgent:
 
     # ------------------------------------------------------------ rooms
 
-    def _room_belief(self, ref: Referent, ctx: GraphContext, object_best: float) -> Belief | None:
+    def _room_belief(self, ref: Referent, ctx: GraphContext, object_best: float,
+                     member=lambda: 0.0) -> Belief | None:
+        """`member()`: the objects' fine-posterior score (fine_posterior.member_score), asked only when it matters."""
         named = lexical.room_label(ref.head)
         rooms = list(ctx.graph.rooms.values())
         scores = np.array([max(lexical.label_similarity(ref.head, r.label),
                                1.0 if named and lexical.room_label(r.label) == named else 0.0) for r in rooms])
         best = float(scores.max()) if len(scores) else 0.0
         if best < self.config.room_match_min:
-            if named and object_best < self.config.room_match_min:
+            if named and max(object_best, member()) < self.config.room_match_min:
                 return Belief(ref, kind="room", absent=True, notes=[f"no {named} in the map"])
             return None
+        if best < object_best:
+            return None
+        object_best = max(object_best, member())
         if best < object_best or (best == object_best and not named):
             return None
         cfg, sal = self.config, self.config.salience
@@ -228,7 +233,7 @@ class GroundingAgent:
             scores = np.where(better, ps, scores)
             tiers = [pt[i] if better[i] else tiers[i] for i in range(len(tiers))]
         best = float(scores.max()) if len(scores) else 0.0
-        room = self._room_belief(ref, ctx, max(best, fine_posterior.member_score(head, ctx.nodes, scores))) \
+        room = self._room_belief(ref, ctx, best, lambda: fine_posterior.member_score(head, ctx.nodes, scores)) \
             if head else None
         if room is not None:
             return room
