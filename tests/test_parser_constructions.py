@@ -372,3 +372,10 @@ def test_a_pronoun_names_what_an_aside_introduced(text: str, want: tuple) -> Non
     q = ORCH.parse(text)
     c = q.clauses[0]
     assert len(q.clauses) == 1 and (c.predicate, c.anchor.head, c.distance_m) == want
+
+
+@pytest.mark.parametrize("way", ["follow the corridor", "cross the lobby", "exit the lift", "go through the double doors",
+                                 "go down the hall, turn left", "take the stairs"])
+def test_a_route_segment_before_the_request_is_ignored(way: str) -> None:
+    q = ORCH.parse(f"{way}, and wait next to the vending machine")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "vending machine")]

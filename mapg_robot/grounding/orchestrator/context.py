@@ -122,6 +122,29 @@ def time_prefix(t: Tokens, a: int, b: int) -> int | None:
     return None
 
 
+_ROUTE_VERBS = {"follow", "cross", "exit", "leave", "take", "climb", "descend", "pass", "use", "ride", "board"}
+_ROUTE_PREPS = {"through", "up", "down", "along", "across", "out", "past", "round", "around", "via", "over"}
+
+
+def route(t: Tokens, a: int, b: int) -> bool:
+    """A segment that says the way, not the goal: "follow the corridor", "cross the lobby", "exit the lift",
+    "go up the stairs", "go through the double doors", "turn left" (dropped when a request follows)."""
+    k = a
+    while t.at(k) in _LEAD:
+        k += 1
+    w = lx.GERUNDS.get(t.at(k) or "", t.at(k))
+    if w in ("through", "via", "past", "along", "across") and t.at(k + 1) in ("the", "a", "this"):
+        return not any(x.isdigit() for x in t.toks[k:b])    # ", through the gowning area, and wait ..."
+    if w == "turn":
+        return t.at(k + 1) in ("left", "right", "around", "round", "back") and b - k <= 3
+    if w in _ROUTE_VERBS:
+        return t.at(k + 1) in ("the", "a", "this", "that", "these", "those") and not t.match_any(k + 1, lx.PRED_PHRASES)
+    if w in lx.NAV_VERBS and t.at(k + 1) in _ROUTE_PREPS and t.at(k + 2) in ("the", "a", "of", "this"):
+        return not any(t.match_any(j, lx.PRED_PHRASES) and t[j] not in _ROUTE_PREPS and t[j] != "of"
+                       for j in range(k + 2, b)) and not any(w2.isdigit() for w2 in t.toks[k:b])
+    return False
+
+
 def _discourse(seg: list[str]) -> bool:
     return bool(seg) and all(w in _DISCOURSE for w in seg)
 
@@ -153,7 +176,9 @@ def drop_context(p: "_Parser") -> None:
             p._ignore(a, j)
             segs[n] = (a, b, sep) = (j, b, sep)
         seg = t.toks[a:b]
-        if command_at(t, a):
+        if route(t, a, b) and n < len(segs) - 1:
+            kinds.append("route")
+        elif command_at(t, a):
             kinds.append("command")
         elif _discourse(seg):
             kinds.append("discourse")
@@ -161,13 +186,13 @@ def drop_context(p: "_Parser") -> None:
             kinds.append("statement")
         else:
             kinds.append("other")
-    if "command" not in kinds or not {"statement", "discourse"} & set(kinds) and \
+    if "command" not in kinds or not {"statement", "discourse", "route"} & set(kinds) and \
             all(x[0] == y[0] for x, y in zip(segs, segments(t))):
         return
     keep: list[str] = []
     for (a, b, sep), kind in zip(segs, kinds):
-        if kind in ("statement", "discourse"):
-            if kind == "statement":
+        if kind in ("statement", "discourse", "route"):
+            if kind != "discourse":
                 p._ignore(a, b)
             continue
         if keep and sep is not None:

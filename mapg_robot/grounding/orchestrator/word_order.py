@@ -14,6 +14,7 @@ from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.degrade import _DETS, PUNCT, _verb
 from mapg_robot.grounding.orchestrator.numbers import is_digits
 from mapg_robot.grounding.orchestrator.tokens import Tokens
+from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 _POSTPOSED = {"front": ("in", "front", "of"), "behind": ("behind",), "near": ("near",), "nearby": ("near",),
               "beside": ("beside",), "left": ("left", "of"), "right": ("right", "of"), "back": ("behind",),
@@ -24,8 +25,8 @@ _LEAD = {"you", "i", "we", "to", "the", "please", "go", "move", "stand", "wait",
 
 
 def _content(w: str) -> bool:
-    if w in lx.NUMBER_WORDS or w in lx.UNITS or (w,) in lx.HEDGES_BEFORE or is_digits(w):
-        return False
+    if w in lx.NUMBER_WORDS or w in lx.UNITS or (w,) in lx.HEDGES_BEFORE or is_digits(w) or w in lx.HEADING_WORDS:
+        return False                            # "turn left" is no postposition
     return w.isalpha() and w not in lx.PRED_PHRASES_WORDS and w not in _LEAD and not _verb(w) and w not in (
         "and", "from", "there", "it", "me", "you", "of", "side", "hand", "its", "their", "my", "your", "our", "his",
         "her", "them", "us", "here", "this", "that") or w in ("the", "a", "an")
@@ -139,7 +140,9 @@ def _verb_last(seg: list[str]) -> list[str]:
     """ "1 meter left from sofa stand" -> "stand 1 meter left from sofa": a verb said last, when none is said
     first (not a compound noun: "the tv stand")."""
     if len(seg) < 3 or not _verb(seg[-1]) or any(_verb(w) for w in seg[:-1]) or \
-            f"{seg[-2]} {seg[-1]}" in lx.NOUNS or seg[-2] in ("the", "a", "an", "to") or seg[-1] in ("be", "is"):
+            f"{seg[-2]} {seg[-1]}" in lx.NOUNS or seg[-2] in ("the", "a", "an", "to") or seg[-1] in ("be", "is") or \
+            seg[-1] in lx.NOUNS and (seg[-2] not in lx.NOUNS or lexicalized(f"{seg[-2]} {seg[-1]}")) or \
+            seg[-2] in lx.ATTRIBUTES:                             # "next to the dead plant", "the tv stand": nouns
         return seg
     if not (is_digits(seg[0]) or seg[0] in lx.NUMBER_WORDS or Tokens(seg).match_any(0, lx.PRED_PHRASES)):
         return seg                              # only a clause said first: "1 meter left from sofa stand"
