@@ -213,7 +213,7 @@ def test_the_deploy_configs_pair_up_and_the_edge_maps_from_the_republished_camer
     from mapg_robot.config.app import load_config
     from mapg_robot.mapping.pipeline import Mapper
     from mapg_robot.nodes.compress_node import edge_streams, robot_streams
-    from mapg_robot.nodes.mapping_node import input_topics
+    from mapg_robot.nodes.mapping_topics import input_topics
     from tests.conftest import REPO
 
     robot = load_config(REPO / "configs" / "deploy" / "robot.yaml", environ={})

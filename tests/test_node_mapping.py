@@ -98,7 +98,7 @@ def test_cdr_stamp_ns_reads_the_header_without_decoding():
     from mapg_robot.logio.reader import read_messages
     from mapg_robot.msgs.typestore import deserialize
     from mapg_robot.nodes.input_queue import cdr_stamp_ns
-    from mapg_robot.nodes.mapping_node import header_stamp_ns
+    from mapg_robot.nodes.mapping_topics import header_stamp_ns
 
     seen = {}
     for m in read_messages(LOG):
@@ -292,7 +292,7 @@ def test_moved_uses_translation_and_yaw_tolerances():
 
 def test_planar_pose_in_map_matches_the_matrix_product():
     from mapg_robot.msgs.geometry import matrix_from_xyz_quat, pose_msg, pose_to_matrix
-    from mapg_robot.nodes.mapping_node import planar_pose_in_map
+    from mapg_robot.nodes.mapping_topics import planar_pose_in_map
 
     rng = np.random.default_rng(3)
     for _ in range(20):

@@ -132,7 +132,7 @@ def link_run(log: Path, cfg, compressed: bool, rate: float = 2.0, duration_s: fl
     from mapg_robot.logio.replay import replay
     from mapg_robot.mapping.pipeline import Mapper
     from mapg_robot.nodes.compress_node import CompressNode, RepublishNode, edge_streams
-    from mapg_robot.nodes.mapping_node import input_topics
+    from mapg_robot.nodes.mapping_topics import input_topics
 
     ecfg = edge_config(cfg) if compressed else cfg
     wanted = input_topics(ecfg, Mapper(ecfg, load_calibration(ecfg.robot.id)))

@@ -40,31 +40,18 @@ from typing import Any
 
 import numpy as np
 
-from mapg_robot.bench.stats import percentile
 from mapg_robot.bus.keys import DEFAULT_QOS, GRAPH_DELTA_QOS, LATCHED_QOS
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping.pipeline import Mapper
 from mapg_robot.mapping.scan2d import PlanarOdomBuffer
 from mapg_robot.mapping.scan_guard import BadOdom, planar_odom_pose
-from mapg_robot.msgs.geometry import header, ns_from_stamp
+from mapg_robot.msgs.geometry import ns_from_stamp
 from mapg_robot.msgs.nav import string_msg, tf_message, transform_stamped_msg
-from mapg_robot.msgs.typestore import deserialize, msg_class, serialize
-from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus, QueuedSample
+from mapg_robot.msgs.typestore import deserialize, serialize
+from mapg_robot.nodes.base import Node, NodeStatus, QueuedSample
 from mapg_robot.nodes.graph_delta import make_delta
-from mapg_robot.nodes.input_queue import (
-    CLOUD,
-    DETECTIONS,
-    HEADER_FIRST,
-    IMAGE,
-    INFO,
-    LASER,
-    ODOM,
-    TF,
-    CpuShare,
-    InputQueue,
-    Shedder,
-    superseding_groups,
-)
+from mapg_robot.nodes.input_queue import DETECTIONS, HEADER_FIRST, ODOM, TF, CpuShare, InputQueue, Shedder, superseding_groups
+from mapg_robot.nodes.mapping_topics import header_stamp_ns, input_topics, planar_pose_in_map
 from mapg_robot.nodes.reorder import StampReorder
 from mapg_robot.scenegraph import io as sg_io
 from mapg_robot.scenegraph.model import SceneGraph
@@ -72,60 +59,6 @@ from mapg_robot.scenegraph.model import SceneGraph
 log = logging.getLogger(__name__)
 
 OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
-ERROR_HOLD_S = 10.0  # the status stays ERROR this long after the newest error
-DROP_HOLD_S = 10.0  # ... and WARN this long after the newest dropped input
-
-
-def input_topics(cfg, mapper: Mapper) -> dict[str, str]:
-    """topic -> ROS type of everything the configured mapping stack reads."""
-    t = cfg.robot.topics
-    wanted = [(t.odom, ODOM), (t.tf_static, TF), (cfg.mapping.detections_topic or t.detections, DETECTIONS)]
-    fe, kind = mapper.frontend, cfg.mapping.odom.frontend
-    if kind == "scan2d":
-        wanted += [(s, LASER) for s in fe.topics] + [(fe.odom_topic, ODOM), (fe.tf_static_topic, TF)]
-    elif kind == "lidar3d":
-        wanted.append((fe.topic, CLOUD))
-    else:
-        wanted += [(topic, INFO if k == "info" else IMAGE) for topic, k in fe.kinds.items()]
-    cam = cfg.robot.camera
-    if cam is not None and kind != "rgbd":  # the RGB image + intrinsics give fused objects their colours
-        wanted += [(cam.rgb_topic, IMAGE), (cam.info_topic, INFO)]
-        if not mapper.ignores(cam.depth_topic):  # the depth obstacle layer
-            wanted.append((cam.depth_topic, IMAGE))
-    if cfg.mapping.tf.dynamic and cfg.mapping.tf.joint_states != "off":  # the head/lift chain through the URDF
-        wanted.append((cfg.mapping.tf.joint_states_topic, "sensor_msgs/msg/JointState"))
-    out: dict[str, str] = {}
-    for topic, msgtype in wanted:
-        if out.setdefault(topic, msgtype) != msgtype:
-            raise MapgError(f"topic {topic} is configured both as {out[topic]} and as {msgtype}")
-    return out
-
-
-def header_stamp_ns(msg: Any) -> int | None:
-    """The sensor stamp of a message (its header, or a TFMessage's first transform); None if it has none."""
-    h = getattr(msg, "header", None)
-    if h is None:
-        tfs = getattr(msg, "transforms", None)
-        h = tfs[0].header if tfs else None
-    return ns_from_stamp(h.stamp) if h is not None else None
-
-
-def planar_pose_in_map(T_map_odom: np.ndarray, pose_odom: Any, stamp_ns: int, frame_id: str) -> Any:
-    """geometry_msgs/PoseStamped of T_map_odom * pose_odom for a planar T_map_odom (yaw only).
-
-    The correction from the pose graph is SE(2), so this composes quaternions by hand; it runs
-    for every /odom message in a Zenoh callback, where the general path (scipy) costs ~0.2 ms.
-    """
-    c, s = float(T_map_odom[0, 0]), float(T_map_odom[1, 0])
-    half = 0.5 * math.atan2(s, c)
-    cz, sz = math.cos(half), math.sin(half)
-    p, q = pose_odom.position, pose_odom.orientation
-    Pose, Point, Quaternion = (msg_class(f"geometry_msgs/msg/{n}") for n in ("Pose", "Point", "Quaternion"))
-    pose = Pose(position=Point(x=c * p.x - s * p.y + float(T_map_odom[0, 3]), y=s * p.x + c * p.y + float(T_map_odom[1, 3]),
-                               z=p.z + float(T_map_odom[2, 3])),
-                orientation=Quaternion(x=cz * q.x - sz * q.y, y=cz * q.y + sz * q.x, z=cz * q.z + sz * q.w,
-                                       w=cz * q.w - sz * q.z))
-    return msg_class("geometry_msgs/msg/PoseStamped")(header=header(stamp_ns, frame_id), pose=pose)
 
 
 class MappingNode(Node):
@@ -436,17 +369,9 @@ class MappingNode(Node):
 
     def report(self) -> dict[str, Any]:
         """Status values plus lag and snapshot-time percentiles and CPU per message (for benchmarks)."""
-        lags, snaps = np.asarray(self.lags_s), np.asarray(self.snapshot_s)
-        values = self.status().values
-        pct = lambda a, q: percentile(a, q, 4)  # noqa: E731
-        return {**values, "lag_p50_s": pct(lags, 50), "lag_p95_s": pct(lags, 95),
-                "snapshot_p50_s": pct(snaps, 50), "snapshot_max_s": pct(snaps, 100), "snapshots": int(snaps.size),
-                "cpu_ms_per_message": round(1e3 * values["cpu_s"] / self.processed, 3) if self.processed else None,
-                "feed_cpu_ms_per_message": round(1e3 * self.feed_cpu_s / self.processed, 3) if self.processed else None,
-                "snapshot_cpu_s": round(self.snapshot_cpu_s, 2), "feed_cpu_s": round(self.feed_cpu_s, 2),
-                "rooms_cpu_s": round(self.rooms_cpu_s, 2),
-                "timers": {t.name: {"runs": t.runs, "missed": t.missed, "max_run_s": round(t.max_run_s, 4)}
-                           for t in self.timers}}
+        from mapg_robot.nodes.mapping_status import mapping_report
+
+        return mapping_report(self)
 
     def lag(self) -> tuple[float, dict[str, float]]:
         """(lag, {topic: lag}) in seconds of sensor time: newest header stamp received - newest fed
@@ -459,40 +384,6 @@ class MappingNode(Node):
         return max(0.0, (max(received.values()) - max(mapped.values(), default=first)) * 1e-9), per
 
     def status(self) -> NodeStatus:
-        q = self.queue.stats
-        g = self._doc or {}
-        lag_s, lag_per_topic = self.lag()
-        self.max_lag_s = max(self.max_lag_s, lag_s)
-        values = {
-            "msgs_per_s_in": round(self.rate_in, 1), "msgs_per_s_done": round(self.rate_done, 1),
-            "processed": self.processed, "queue_depth": len(self.queue), "queue_max_depth": q.max_depth,
-            "lag_s": round(lag_s, 3), "max_lag_s": round(self.max_lag_s, 3), "lag_per_topic_s": lag_per_topic,
-            "wait_s": round(self.wait_s, 3), "max_wait_s": round(self.max_wait_s, 3),
-            "dropped": q.dropped, "dropped_per_topic": q.dropped_per_key,
-            "skipped": self.shedder.skipped, "skipped_per_topic": self.shedder.skipped_per_topic,
-            "held_for_order": len(self.reorder), "out_of_order": self.reorder.late,
-            "out_of_order_per_topic": self.reorder.late_counts(),
-            "decode_errors": self.decode_errors, "errors": self.errors, "keyframes": len(self.mapper.keyframes),
-            "objects": len(g.get("objects", [])), "rooms": len(g.get("rooms", [])), "graph_version": self.version,
-            "loop_closures": sum(lc.accepted for lc in self.mapper.pose_graph.loop_closures),
-            "cpu_s": round(time.process_time() - self.cpu0_s, 2),
-        }
-        if self.last_error is not None and time.monotonic() - self.last_error_s < ERROR_HOLD_S:
-            return NodeStatus(ERROR, self.last_error, values)
-        behind = f"{lag_s:.1f} s of sensor time behind the newest input"
-        if lag_s > self.nc.lag_error_s:
-            return NodeStatus(ERROR, f"mapping is {behind} (over {self.nc.lag_error_s:g} s)", values)
-        drops = ", ".join(f"{t} {n}" for t, n in sorted(q.dropped_per_key.items()))
-        if lag_s > self.nc.lag_warn_s:
-            return NodeStatus(WARN, f"mapping is {behind} (over {self.nc.lag_warn_s:g} s)"
-                              + (f"; dropped {drops}" if drops else ""), values)
-        if q.dropped and time.monotonic() - self.queue.last_drop_s < DROP_HOLD_S:
-            return NodeStatus(WARN, f"dropped {q.dropped} messages ({drops}): the mapping thread falls behind the "
-                                    "sensors", values)
-        if not self.mapper.keyframes:
-            return NodeStatus(WARN, f"waiting for sensor data on {', '.join(sorted(self.inputs))}", values)
-        if self.shedder.skipped and time.monotonic() - self.last_skip_s < DROP_HOLD_S:
-            skips = ", ".join(f"{t} {n}" for t, n in sorted(self.shedder.skipped_per_topic.items()))
-            return NodeStatus(OK, f"mapping; behind for a while: skipped {self.shedder.skipped} superseded samples "
-                                  f"({skips}), the newest of each mapped", values)
-        return NodeStatus(OK, "mapping", values)
+        from mapg_robot.nodes.mapping_status import mapping_status
+
+        return mapping_status(self)
