@@ -379,3 +379,19 @@ def test_a_pronoun_names_what_an_aside_introduced(text: str, want: tuple) -> Non
 def test_a_route_segment_before_the_request_is_ignored(way: str) -> None:
     q = ORCH.parse(f"{way}, and wait next to the vending machine")
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "vending machine")]
+
+
+@pytest.mark.parametrize("text,want", [
+    ("where can I sit near the window?", ("near", "window")),
+    ("where's a good place to wait near the entrance?", ("near", "entrance")),
+    ("where is a quiet spot behind the stage", ("behind", "stage")),
+])
+def test_where_questions_about_a_place(text: str, want: tuple) -> None:
+    assert summary(text)[0][:2] == want
+
+
+@pytest.mark.parametrize("text", ["do you know if there's anything under the bed?",
+                                  "can you tell me what is under the bed?", "i wonder what's under the bed"])
+def test_an_embedded_object_question(text: str) -> None:
+    q = ORCH.parse(text)
+    assert q.type == "object_to_object" and (q.clauses[0].predicate, q.clauses[0].anchor.head) == ("below", "bed")

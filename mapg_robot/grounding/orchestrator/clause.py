@@ -113,12 +113,21 @@ def _midpoint(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int] | None:
     return None
 
 
+def _is_filler(np: NounPhrase) -> bool:
+    """ "the spot", "a good place", "a quiet spot": a filler noun, with at most adjectives that name no object."""
+    words = np.ref.head.split()
+    return bool(words) and words[-1] in lx.FILLER_NOUNS and not np.ref.attributes and (
+        len(words) == 1 or all(w not in lx.NOUNS and w not in lx.ROOM_WORDS for w in words[:-1]))
+
+
 def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
     """ "the spot 2 m left of the sofa", "the point closest to the window": the filler noun names no object."""
     drafts = [Draft(r.predicate, r.anchor, phrase=r.predicate) for r in np.ref.relations]
     if drafts:
         return drafts, np.end
     k = np.end
+    if p.t.at(k) == "to" and lx.GERUNDS.get(p.t.at(k + 1) or "", p.t.at(k + 1)) in lx.NAV_VERBS:
+        k += 2                                  # "a good place to wait near the entrance"
     while p.t.at(k) in lx.RELATIVE_PRONOUNS:
         k += 1
     if p.t.at(k) == "of" or p.t.at(k) == "where" and p.t.at(k + 1) in ("is", "are", "was", "stands", "sits"):
@@ -282,7 +291,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         mid = _midpoint(p, np) if np is not None else None
         if mid is not None:
             return mid
-        if np is not None and np.ref.head in lx.FILLER_NOUNS and not np.ref.attributes:
+        if np is not None and _is_filler(np):
             return _filler(p, np)
         if np is not None:
             room = np.ref.head.split()[-1] in lx.ROOM_WORDS if not np.pronoun else False

@@ -35,6 +35,7 @@ from mapg_robot.grounding.orchestrator.wn_nouns import is_person
 _PUNCT = {",", ";", ":", ".", "!", "?"}
 _WHERE_SKIP = {"might", "may", "shall", "must", "stays", "stay", "lies", "sits", "stands", "lie", "is", "are", "was", "would", "will", "can", "could", "should", "do", "does", "i", "we", "you", "find",
                "see", "get", "locate", "be", "exactly", "located", "situated", "it", "go", "stand"}
+_WHERE_POSTURES = {"sit", "wait", "stand", "park", "put", "leave", "hang", "stay", "meet", "go"}
 _STATIVE = {"keep", "stand", "stop", "park", "wait", "stay", "be", "sit", "hold", "rest", "remain", "halt", "end", "finish"}
 _DEGRADABLE = intent._DEGRADABLE
 _SAID_AROUND = {"there", "here", "please", "you", "now", "then", "and", "go", "ok", "okay"}
@@ -157,8 +158,8 @@ class _Parser:
                 return self._intent()
         if w == "where" or w == "which" and t.at(i + 1) == "way" and t.at(i + 2) in ("is", "to", "are"):
             self.i += 1 + (w == "which") + (w == "which" and t.at(i + 2) == "to")   # "which way is the cafeteria"
-            while t.at(self.i) in _WHERE_SKIP:
-                self.i += 1
+            while t.at(self.i) in _WHERE_SKIP or t.at(self.i - 1) in ("i", "we") and t.at(self.i) in _WHERE_POSTURES:
+                self.i += 1                       # "where can I sit near the window"
             return "goto_np"
         if w in ("what", "which"):
             self.qtype, self.i = "object_to_object", i + 1
@@ -166,6 +167,15 @@ class _Parser:
         if w in ("anything", "something") and self._clause_starts(i + 1):   # "Anything on the table?"
             self.qtype, self.i = "object_to_object", i + 1
             return "none"
+        for lead in (("do", "you", "know"), ("can", "you", "tell", "me"), ("could", "you", "tell", "me"), ("i", "wonder")):
+            if t.starts(i, lead) and t.at(i + len(lead)) in ("if", "whether", "what", "which", "where"):
+                self.i = i + len(lead) + (t.at(i + len(lead)) in ("if", "whether"))
+                return self._intent()           # "do you know if there's anything under the bed?"
+        for ph in (("there", "is", "anything"), ("there", "is", "something"), ("there", "are", "any")):
+            k = i + (w in ("if", "whether"))
+            if t.starts(k, ph) and (k > i or t.at(i - 1) in ("if", "whether", None)):
+                self.qtype, self.i = "object_to_object", k + len(ph)
+                return self._object_query(np_first=True)
         for ph in (("is", "there"), ("are", "there"), ("is", "anything"), ("is", "something"), ("do", "you", "see"),
                    ("can", "you", "see"), ("do", "we", "have"), ("is", "there", "anything")):
             if t.starts(i, ph):
