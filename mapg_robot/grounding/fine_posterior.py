@@ -112,8 +112,9 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
     """(replacement label logits, mask of the re-scored candidates, a note) for candidates of broad labels.
 
     Re-scored candidates get max_tier_score / temperature + log m(node) (their tier scores out); the
-    others keep scores / temperature. `context`: every node's (labels, centers, sizes) and the candidates'
-    indices among them, for the neighbours' evidence (`context_prior`)."""
+    others keep scores / temperature. `context` (or a function that makes it, called only when needed):
+    every node's (labels, centers, sizes), the candidates' indices among them and every node's room label,
+    for the neighbours' and the room's evidence (`context_prior`)."""
     logits = np.asarray(scores, float) / temperature
     mask = np.zeros(len(labels), bool)
     m = np.ones(len(labels))
@@ -123,6 +124,8 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
     for i, (lab, tier) in enumerate(zip(labels, tiers)):
         if tier in NAMED_TIERS or not members(lab)[0]:
             continue
+        if callable(context):  # built once, and only when a candidate needs it
+            context = context()
         v = naming_likelihood(h, lab, sizes[i], _neighbours(context, i) if context is not None else (),
                               context[4][int(context[3][i])] if context is not None and len(context) > 4 else None)
         if v is not None:

@@ -56,6 +56,7 @@ class GraphArrays:
             self.posteriors.append(post)
             key = (tuple(sorted((k, round(v, 6)) for k, v in post.items())), o.label, tuple(o.synonyms))
             self.keys.setdefault(key, []).append(i)
+        self.labels: list[str] = [o.label for o in self.nodes]  # the node key holds what the label is made of
         self.label_cache: dict[str, tuple[np.ndarray, list[str]]] = {}
         self.texts: dict[int, tuple[str, ...]] = {}
         stamps = [o.last_seen_ns for o in self.nodes]
@@ -132,6 +133,14 @@ class GraphContext:
     def node_texts(self, i: int, colors: bool = True) -> tuple[str, ...]:
         """The node's words: labels, synonyms, attribute values (without colour values if asked)."""
         return self.arrays.node_texts(i, colors)
+
+    def fine_context(self, P) -> tuple:
+        """(every node's label, centers, sizes, P, every node's room label or None): the fine-label
+        posterior's context (grounding/fine_posterior.py); room labels made once per resolve."""
+        if getattr(self, "_room_labels", None) is None:
+            rooms = {k: r.label for k, r in self.graph.rooms.items()}
+            self._room_labels = [rooms.get(o.room) if o.room else None for o in self.nodes]
+        return self.arrays.labels, self.boxes.center, self.boxes.size, P, self._room_labels
 
     def label_scores(self, phrase: str) -> tuple[np.ndarray, list[str]]:
         """(N,) best label score of every node for a phrase (read-only), and each node's tier."""

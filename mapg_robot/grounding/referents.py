@@ -256,12 +256,10 @@ class GroundingAgent:
         rel_logit, rel_raw = self._relations(ref, ctx, P, cands, peers, depth, belief)
         if ref.ordinal is not None:
             rel_logit = rel_logit + self._ordinal(ref, ctx, P, cands, peers, depth, belief)
-        plabels = [ctx.nodes[i].label for i in P]
-        rooms = {k: r.label for k, r in ctx.graph.rooms.items()}
+        plabels = [ctx.arrays.labels[i] for i in P]
         label_logit, fine, note = fine_posterior.fine_logits(
             fine_posterior.compound_head(head, words, plabels), plabels, [tiers[i] for i in P], scores[P], cands.size,
-            cfg.label_temperature, ([o.label for o in ctx.nodes], ctx.boxes.center, ctx.boxes.size, P,
-                                    [rooms.get(o.room) if o.room else None for o in ctx.nodes]))
+            cfg.label_temperature, lambda: ctx.fine_context(P))
         if note:
             belief.notes.append(note)
         size, note = size_prior.size_logits(head, [tiers[i] for i in P], cands.size, self.config.size_weight)
