@@ -91,9 +91,13 @@ def _check_ref(r, where):
         _check_ref(rel["anchor"], f"{where}.relations[{k}].anchor")
 
 
-def test_frozen_corpus_is_well_formed():
-    items = load_corpus(CORPUS_DIR)
-    assert len(items) >= 600
+CORPUS2_DIR = CORPUS_DIR.parent / "phrasing_corpus2"  # written later from GUIDE.md alone; wholly held out
+
+
+@pytest.mark.parametrize("folder, n", [(CORPUS_DIR, 600), (CORPUS2_DIR, 300)], ids=["corpus", "corpus2"])
+def test_frozen_corpus_is_well_formed(folder, n):
+    items = load_corpus(folder)
+    assert len(items) >= n
     assert len({it.id for it in items}) == len(items)
     assert len({it.voice for it in items}) >= 5
     halves = [split_of(it.id) for it in items]
@@ -115,7 +119,7 @@ def test_frozen_corpus_is_well_formed():
 
 
 def test_parser_on_the_frozen_corpus_does_not_regress() -> None:
-    """Floors just under this session's numbers (tune exact 0.968 / 0 % refused, held-out 0.812 / 2.7 %):
+    """Floors just under the numbers of the session that set them (tune exact 0.968 / 0 % refused, held-out 0.812 / 2.7 %):
     a parser change that loses ground on people's phrasings fails here, with the benchmark to see why."""
     from mapg_robot.grounding.orchestrator import Orchestrator
 
@@ -123,3 +127,6 @@ def test_parser_on_the_frozen_corpus_does_not_regress() -> None:
     rows = score(load_corpus(CORPUS_DIR), lambda text: orch.parse(text).to_json())["tables"]["split"]
     assert rows["tune"]["exact"] >= 0.95 and rows["tune"]["error_rate"] <= 0.01, rows["tune"]
     assert rows["heldout"]["exact"] >= 0.79 and rows["heldout"]["error_rate"] <= 0.035, rows["heldout"]
+    # the second corpus, never tuned on: floors under its numbers of the session that froze it
+    rows2 = score(load_corpus(CORPUS2_DIR), lambda text: orch.parse(text).to_json())["tables"]["split"]["all"]
+    assert rows2["exact"] >= 0.70 and rows2["error_rate"] <= 0.05, rows2
