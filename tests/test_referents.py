@@ -13,7 +13,8 @@ from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.grounding import relations as rel
 from mapg_robot.grounding import wordnet
 from mapg_robot.grounding.clauses import Referent, Relation
-from mapg_robot.grounding.referents import Belief, GroundingAgent, attribute_score
+from mapg_robot.grounding.belief import Belief
+from mapg_robot.grounding.referents import GroundingAgent, attribute_score
 from mapg_robot.scenegraph.model import ObjectNode, RoomNode, SceneGraph
 
 REPO = Path(__file__).resolve().parent.parent

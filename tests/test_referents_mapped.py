@@ -80,7 +80,7 @@ def test_colour_votes_are_a_distribution_not_only_their_winner():
     """A black floor lamp whose views were 51 % white (the wall behind it) and 40 % black is the
     black lamp, not a mismatch like the yellow one; a chair seen brown, white and grey (no majority,
     so no "color") is no blue chair."""
-    from mapg_robot.grounding.referents import colour_factor, colour_votes
+    from mapg_robot.grounding.colour_votes import colour_factor, colour_votes
 
     black_seen_white = node("lamp_1", {"lamp": 1.0}, 1.0, attrs={"color": "white", "color_confidence": "0.51",
                                                                   "color_votes": "white:0.51,black:0.40,grey:0.09"})

@@ -11,7 +11,8 @@ from mapg_robot.config.grounding import VerifierConfig
 from mapg_robot.grounding.clauses import Clause, Referent, Relation
 from mapg_robot.grounding.density import ResolvedClause, SpatialAgent
 from mapg_robot.grounding.goals import select_goals
-from mapg_robot.grounding.referents import Belief, GroundingAgent
+from mapg_robot.grounding.belief import Belief
+from mapg_robot.grounding.referents import GroundingAgent
 from mapg_robot.grounding.verifier import Verifier, plural
 from mapg_robot.scenegraph.model import RoomNode
 from tests.test_ground_pipeline import graph_of, obj, open_space

@@ -28,7 +28,7 @@ from mapg_robot.grounding.freespace import FreeSpace
 from mapg_robot.grounding.ledger import Ledger
 from mapg_robot.grounding.options import closest_option, decline_option, spot_option, with_decline
 from mapg_robot.grounding.reach import explain, is_unknown, unseen
-from mapg_robot.grounding.referents import Belief
+from mapg_robot.grounding.belief import Belief
 from mapg_robot.grounding.result import GroundingResult, SelectedObject
 from mapg_robot.grounding.verifier import PRED_WORDS, Clarification
 from mapg_robot.scenegraph.model import SceneGraph

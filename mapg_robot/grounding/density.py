@@ -26,8 +26,8 @@ from mapg_robot.grounding.clauses import Clause
 from mapg_robot.grounding.extent import outside_map
 from mapg_robot.grounding.freespace import FreeSpace, stacked_objects
 from mapg_robot.grounding.goal_density import GoalDensity, _report
-from mapg_robot.grounding.kernels import (AnchorGeom, KernelSpec, argmax_stack, broadcast_full, build_spec,
-                                          log_mixture, logsumexp_all)
+from mapg_robot.grounding.grid_logs import argmax_stack, broadcast_full, log_mixture, logsumexp_all
+from mapg_robot.grounding.kernels import AnchorGeom, KernelSpec, build_spec
 from mapg_robot.grounding.parts import part_geom
 from mapg_robot.grounding.point_eval import PointEvaluator
 from mapg_robot.scenegraph.model import SceneGraph

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mapg_robot.grounding.clauses import Clause
-from mapg_robot.grounding.kernels import AnchorGeom, KernelSpec, broadcast_full, log_mixture
+from mapg_robot.grounding.grid_logs import broadcast_full, log_mixture
+from mapg_robot.grounding.kernels import AnchorGeom, KernelSpec
 
 @dataclass
 class ClauseReport:

@@ -24,7 +24,7 @@ from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.grounding.density import GoalDensity
 from mapg_robot.grounding.freespace import FreeSpace
 from mapg_robot.grounding.kernels import AnchorGeom, box_surface_distance
-from mapg_robot.grounding.sight import first_in_sight, line_of_sight  # noqa: F401  (line_of_sight re-exported)
+from mapg_robot.grounding.sight import first_in_sight
 from mapg_robot.gridops import label8
 from mapg_robot.scenegraph.model import SceneGraph
 

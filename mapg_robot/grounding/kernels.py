@@ -24,9 +24,8 @@ from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.gridops import distance_to_nearest
 from mapg_robot.grounding import frames as F
 from mapg_robot.grounding.box_geom import (beyond_along_ray, box_inside, box_surface_distance,  # noqa: F401  (re-exported)
-                                           local_xy, radial_distance)
-from mapg_robot.grounding.frames import AnchorGeom, FrameChoice, unit_direction  # noqa: F401  (re-exported)
-from mapg_robot.grounding.grid_logs import argmax_stack, broadcast_full, log_mixture, logsumexp_all  # noqa: F401
+                                           radial_distance)
+from mapg_robot.grounding.frames import AnchorGeom, FrameChoice  # noqa: F401  (re-exported)
 from mapg_robot.grounding.raster import polygon_cells
 from mapg_robot.scenegraph import geometry as geo
 

@@ -35,7 +35,8 @@ from mapg_robot.grounding.density import GoalDensity, ResolvedClause, SpatialAge
 from mapg_robot.grounding.freespace import FreeSpace
 from mapg_robot.grounding.ledger import Ledger
 from mapg_robot.grounding.orchestrator import VIEWER_HEAD, Orchestrator, OrchestratorResult
-from mapg_robot.grounding.referents import Belief, GroundingAgent
+from mapg_robot.grounding.belief import Belief
+from mapg_robot.grounding.referents import GroundingAgent
 from mapg_robot.grounding.options import is_question
 from mapg_robot.grounding.reach import with_robot
 from mapg_robot.grounding.result import AnchorResult, GroundingError, GroundingResult, parse_pose

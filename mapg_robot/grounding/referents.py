@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -30,7 +29,9 @@ from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.grounding import embedders
 from mapg_robot.grounding import fine_posterior, lexical, ordinals, size_prior, wordnet
 from mapg_robot.grounding import relations as rel
+from mapg_robot.grounding.belief import Belief, CandidateScore, RelationResult
 from mapg_robot.grounding.clauses import Referent
+from mapg_robot.grounding.colour_votes import colour_factor, colour_votes
 from mapg_robot.grounding.referent_context import ContextCache, GraphContext
 from mapg_robot.scenegraph.model import ObjectNode, SceneGraph
 
@@ -40,81 +41,6 @@ DEICTIC_HEADS = frozenset({"", "me", "you", "robot", "here", "viewer", "us", "my
 SELECTOR_OF = {"left_of": "left", "right_of": "right", "in_front_of": "front", "behind": "back", "near": "near",
                "closest_to": "near", "farthest_from": "far", "away_from": "far"}
 PEER_BAND = 0.1 + 1e-9  # candidates within this label score of the best count as instances of the class
-
-
-@dataclass
-class CandidateScore:
-    label: float
-    tier: str
-    attributes: float = 1.0
-    relations: float = 1.0
-    salience: float = 1.0
-    logit: float = 0.0
-    clip: float = 0.0  # the image-text logit (0 without an embedder)
-    attributes_observed: float = 1.0  # the attribute factor over what the map knows of this node
-
-    def to_json(self) -> dict[str, Any]:
-        return {"label": round(self.label, 4), "tier": self.tier, "attributes": round(self.attributes, 4),
-                "relations": round(self.relations, 4), "salience": round(self.salience, 4),
-                "logit": round(self.logit, 4), "clip": round(self.clip, 4),
-                "attributes_observed": round(self.attributes_observed, 4)}
-
-
-@dataclass
-class RelationResult:
-    predicate: str
-    frame: str | None
-    anchor: "Belief | None"  # None for a selector ("on the right") or an unsupported predicate
-    note: str = ""
-
-    def to_json(self) -> dict[str, Any]:
-        return {"predicate": self.predicate, "frame": self.frame, "note": self.note,
-                "anchor": self.anchor.to_json() if self.anchor is not None else None}
-
-
-@dataclass
-class Belief:
-    """B(o) for one referent. `candidates` sum to 1 (unless absent), best first."""
-
-    referent: Referent
-    kind: str = "object"  # "object" | "room"
-    candidates: list[tuple[str, float]] = field(default_factory=list)
-    entropy: float = 0.0  # nats, over the full distribution
-    margin: float = 0.0  # p1 - p2 (p1 when there is one candidate)
-    breakdown: dict[str, CandidateScore] = field(default_factory=dict)
-    notes: list[str] = field(default_factory=list)
-    absent: bool = False
-    near_misses: list[tuple[str, str, float]] = field(default_factory=list)  # (id, label, label score)
-    relations: list[RelationResult] = field(default_factory=list)
-    labels: dict[str, str] = field(default_factory=dict)  # candidate id -> its label
-    considered: int = 0  # plausible candidates the distribution was over (>= len(candidates))
-    unobserved: list[str] = field(default_factory=list)  # attributes the map knows for no candidate
-
-    @property
-    def top(self) -> str | None:
-        return self.candidates[0][0] if self.candidates else None
-
-    @property
-    def top_prob(self) -> float:
-        return self.candidates[0][1] if self.candidates else 0.0
-
-    def prob(self, node_id: str) -> float:
-        return dict(self.candidates).get(node_id, 0.0)
-
-    @property
-    def normalized_entropy(self) -> float:
-        """Entropy / log(number of plausible candidates), in [0, 1]."""
-        return self.entropy / math.log(self.considered) if self.considered > 1 else 0.0
-
-    def to_json(self) -> dict[str, Any]:
-        return {"referent": self.referent.to_json(), "kind": self.kind, "absent": self.absent,
-                "candidates": [[i, round(p, 6)] for i, p in self.candidates],
-                "labels": dict(self.labels), "entropy": round(self.entropy, 4), "margin": round(self.margin, 4),
-                "considered": self.considered,
-                "breakdown": {i: s.to_json() for i, s in self.breakdown.items()},
-                "near_misses": [[i, lab, round(s, 4)] for i, lab, s in self.near_misses],
-                "relations": [r.to_json() for r in self.relations], "notes": list(self.notes),
-                "unobserved": list(self.unobserved)}
 
 
 def _viewer(robot_pose: Any) -> rel.Viewer | None:
@@ -423,34 +349,6 @@ class GroundingAgent:
         if len(obs) and obs.max() > obs.min() and s.observation_weight > 0:
             out += s.observation_weight * np.minimum(np.log1p(obs) / math.log1p(s.observation_saturation), 1.0)
         return out
-
-
-def colour_votes(attributes: dict[str, str]) -> dict[str, float]:
-    """A mapped node's colour vote shares ({"white": 0.51, "black": 0.40}) from its "color_votes"
-    attribute (mapping/colour.py); {} without one or when it does not parse."""
-    out: dict[str, float] = {}
-    for part in str(attributes.get("color_votes") or "").split(","):
-        name, sep, share = part.rpartition(":")
-        try:
-            p = float(share)
-        except ValueError:
-            continue
-        if sep and name.strip() and math.isfinite(p) and p > 0:
-            out[name.strip()] = p
-    return out
-
-
-def colour_factor(word: str, colour: str | None, votes: dict[str, float]) -> float:
-    """The colour factor of one node for a colour word: over its vote shares when the map kept them
-    (the expected similarity; a lamp seen 51 % white and 40 % black is 0.4 "black", not a mismatch),
-    else the similarity to its colour, at least the mismatch floor; 0.5 without any colour."""
-    if votes:
-        total = sum(votes.values())
-        sim = sum(p * lexical.color_similarity(word, c) for c, p in votes.items()) / total
-        return max(sim, lexical.COLOR_MISMATCH)
-    if colour:
-        return max(lexical.color_similarity(word, colour), lexical.COLOR_MISMATCH)
-    return 0.5
 
 
 def attribute_score(attributes: Sequence[str], node: ObjectNode, peers: Sequence[ObjectNode] = (),

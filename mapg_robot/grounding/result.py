@@ -13,7 +13,7 @@ from mapg_robot.grounding import goals as G
 from mapg_robot.grounding.clauses import Clause
 from mapg_robot.grounding.density import GoalDensity
 from mapg_robot.grounding.ledger import Ledger, jsonable
-from mapg_robot.grounding.referents import Belief
+from mapg_robot.grounding.belief import Belief
 from mapg_robot.grounding.verifier import Check
 
 

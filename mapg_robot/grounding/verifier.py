@@ -32,7 +32,7 @@ from mapg_robot.grounding.density import GoalDensity
 from mapg_robot.grounding.goals import GoalSelection
 from mapg_robot.grounding.kernels import AnchorGeom, box_inside, box_surface_distance
 from mapg_robot.grounding.options import anchor_option, frame_option
-from mapg_robot.grounding.referents import Belief
+from mapg_robot.grounding.belief import Belief
 from mapg_robot.scenegraph.model import SceneGraph
 
 PRED_WORDS = {"left_of": "to the left of", "right_of": "to the right of", "in_front_of": "in front of",

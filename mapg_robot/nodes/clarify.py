@@ -215,7 +215,7 @@ class _PinnedAgent:
         return getattr(self.agent, name)
 
     def resolve_many(self, referents: Any, graph: Any, robot_pose: Any = None) -> list:
-        from mapg_robot.grounding.referents import Belief
+        from mapg_robot.grounding.belief import Belief
 
         out = self.agent.resolve_many(referents, graph, robot_pose)
         done = set()
