@@ -28,6 +28,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from mapg_robot.bench.bandwidth_config import edge_config, with_compress
 from mapg_robot.errors import MapgError
 
 Progress = Callable[[str], None]
@@ -96,27 +97,6 @@ class ByteRelay:
                 s.close()
             except OSError:
                 pass
-
-
-def _with_compress(cfg, overrides: dict | None):
-    """`cfg` with the compress section updated by `overrides` (validated as the config file would be)."""
-    from mapg_robot.config.app import AppConfig
-
-    data = cfg.model_dump()
-    data["compress"] = {**data["compress"], **(overrides or {})}
-    return AppConfig.model_validate(data)
-
-
-def edge_config(cfg):
-    """What the edge's mapping node runs with: the camera read from the republisher's names."""
-    c, cam = cfg.compress, cfg.robot.camera
-    if cam is None or not c.edge_prefix:
-        return cfg
-    camera = cam.model_copy(update={"rgb_topic": c.edge_prefix + cam.rgb_topic if cam.rgb_topic in c.colour_topics
-                                    else cam.rgb_topic,
-                                    "depth_topic": c.edge_prefix + cam.depth_topic if cam.depth_topic in c.depth_topics
-                                    else cam.depth_topic})
-    return cfg.model_copy(update={"robot": cfg.robot.model_copy(update={"camera": camera})})
 
 
 def link_run(log: Path, cfg, compressed: bool, rate: float = 2.0, duration_s: float | None = None,
@@ -292,7 +272,7 @@ def run_bench(log: Path, cfg=None, modes: dict[str, dict | None] | None = None, 
     out: dict[str, Any] = {"log": str(log), "rate": rate, "modes": {}, "load_average": list(os.getloadavg()),
                            "cpus": os.cpu_count()}
     for name, overrides in (modes or default_modes()).items():
-        mcfg = _with_compress(base, overrides)
+        mcfg = with_compress(base, overrides)
         compressed = overrides is not None
         factory = live_mapping_node(mcfg, compressed) if live else None
         run = link_run(Path(log), mcfg, compressed, rate, duration_s, progress=progress, name=name, edge_node=factory)

@@ -59,10 +59,10 @@ def score(mapper, graph, log: Path) -> dict[str, Any]:
 
 def _preset(cfg):
     """The scan2d mapping preset with `cfg`'s compress section (what the edge runs)."""
-    from mapg_robot.bench.bandwidth import _with_compress
+    from mapg_robot.bench.bandwidth_config import with_compress
     from mapg_robot.bench.mapping import load_preset
 
-    return _with_compress(load_preset("scan2d", True), cfg.compress.model_dump())
+    return with_compress(load_preset("scan2d", True), cfg.compress.model_dump())
 
 
 def map_quality(log: Path, cfg, compressed: bool, duration_s: float | None = None) -> dict[str, Any]:
@@ -109,7 +109,7 @@ def map_quality(log: Path, cfg, compressed: bool, duration_s: float | None = Non
 
 def live_mapping_node(cfg, compressed: bool):
     """A factory for link_run's `edge_node`: the live mapping node with the edge's camera topics."""
-    from mapg_robot.bench.bandwidth import edge_config
+    from mapg_robot.bench.bandwidth_config import edge_config
     from mapg_robot.calibration import load_calibration
     from mapg_robot.nodes.mapping_node import MappingNode
 
