@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mapg_robot.mapping.pipeline import _moved
+from mapg_robot.mapping.live_snapshot import _moved
 from mapg_robot.msgs.geometry import se2_matrix
 from mapg_robot.nodes.graph_delta import DeltaError, apply_delta, make_delta
 from mapg_robot.nodes.input_queue import cdr_stamp_ns

@@ -6,7 +6,7 @@ Register with `app.command("grounding")(bench_grounding_cmd.grounding)` on the `
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Annotated, Optional
 
 import typer
 from rich.markup import escape

@@ -21,7 +21,7 @@ import numpy as np
 
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping.frontends import make_frontend
-from mapg_robot.mapping.live_snapshot import LiveSnapshots, _moved  # noqa: F401 (_moved: tests import it here)
+from mapg_robot.mapping.live_snapshot import LiveSnapshots
 from mapg_robot.mapping.loop_closure import LoopCloser
 from mapg_robot.mapping.objects import ObjectFusion
 from mapg_robot.mapping.occupancy import OccupancyGridMap
