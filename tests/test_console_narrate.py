@@ -56,6 +56,18 @@ def test_a_missing_anchor_is_an_answer_and_plans_that_fail_are_said():
     assert n.update("plan_result", {"status": "planned"}) == []
 
 
+def test_a_refused_answer_keeps_an_open_question_open():
+    """The page shows a refused answer itself; the notice must agree: an option the question did not offer
+    leaves it open (status clarification, as the page sets it), a repeated or superseded answer is an error.
+    A notice saying 'error' after the page's reply turned an open question into an error (a CI flake)."""
+    n = Narrator()
+    wrong = {"status": "error", "kind": "bad_answer", "message": "the question did not offer option 'sofa_1'",
+             "answer_to": {"clarification_id": "q1", "reason": "not_offered"}}
+    assert n.update("grounding_result", wrong)[0]["status"] == "clarification"
+    again = {**wrong, "answer_to": {"clarification_id": "q1", "reason": "already_answered"}}
+    assert n.update("grounding_result", again)[0]["status"] == "error"
+
+
 def test_a_map_in_another_frame_or_a_new_run_clears_the_session():
     g = np.zeros((2, 2), np.int8)
     a, b = GridView(g, 0.05, (0, 0), 1, "map"), GridView(g, 0.05, (0, 0), 2, "odom")

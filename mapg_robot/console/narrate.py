@@ -143,6 +143,10 @@ class Narrator:
         st = r.get("status")
         if st == "clarification" and r.get("clarification_kind") == "absent_anchor":
             return [notice("warn", str(r.get("clarification") or "That is not in the map"), "not-found")]
+        if st == "error" and r.get("kind") == "bad_answer":  # a refused answer: the question may still be open
+            still_open = (r.get("answer_to") or {}).get("reason") == "not_offered"
+            return [notice("warn", str(r.get("message") or "the answer was refused"),
+                           "clarification" if still_open else "error")]
         if st == "error":
             return [notice("error", str(r.get("message") or r.get("error") or "the command failed"), "error")]
         return []
