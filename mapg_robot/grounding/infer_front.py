@@ -57,16 +57,17 @@ def _blocked(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float], sid
     tt, dd = np.meshgrid(t, d)
     xs = cx + ux * dd - uy * tt
     ys = cy + uy * dd + ux * tt
-    rows, cols = [], []
-    for x, y in zip(xs.ravel(), ys.ravel()):
-        r, c = fs.cell_of(float(x), float(y))
-        rows.append(r)
-        cols.append(c)
-    r, c = np.array(rows), np.array(cols)
+    return float(1.0 - _free_floor(fs, xs, ys).mean())
+
+
+def _free_floor(fs: FreeSpace, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """(N,) whether each point (xs, ys flattened) is free floor in `fs` outside every object's footprint."""
+    cells = [fs.cell_of(float(x), float(y)) for x, y in zip(np.ravel(xs), np.ravel(ys))]
+    r, c = np.array([rc[0] for rc in cells]), np.array([rc[1] for rc in cells])
     inside = (r >= 0) & (r < fs.shape[0]) & (c >= 0) & (c < fs.shape[1])
     free = np.zeros(len(r), bool)
     free[inside] = fs.free[r[inside], c[inside]] & ~fs.footprints()[r[inside], c[inside]]
-    return float(1.0 - free.mean())
+    return free
 
 
 def _free_runs(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float], side: int) -> float:
@@ -80,16 +81,7 @@ def _free_runs(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float], s
     d = face + step * (np.arange(int(RUN_MAX_M / step)) + 1.0)
     tt, dd = np.meshgrid(t, d)  # (steps, 7)
     xs, ys = cx + ux * dd - uy * tt, cy + uy * dd + ux * tt
-    rows, cols = [], []
-    for x, y in zip(xs.ravel(), ys.ravel()):
-        r, c = fs.cell_of(float(x), float(y))
-        rows.append(r)
-        cols.append(c)
-    r, c = np.array(rows), np.array(cols)
-    inside = (r >= 0) & (r < fs.shape[0]) & (c >= 0) & (c < fs.shape[1])
-    free = np.zeros(len(r), bool)
-    free[inside] = fs.free[r[inside], c[inside]] & ~fs.footprints()[r[inside], c[inside]]
-    free = free.reshape(dd.shape)
+    free = _free_floor(fs, xs, ys).reshape(dd.shape)
     blocked = ~free
     first = np.where(blocked.any(axis=0), blocked.argmax(axis=0), len(d))  # steps before the first blocked cell
     return float(np.median(first * step))
