@@ -11,6 +11,8 @@ from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
 from mapg_robot.grounding.orchestrator.np_parts import room_side
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric, parse_number
+from mapg_robot.grounding.orchestrator.tokens import Tokens
+from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 if TYPE_CHECKING:
     from mapg_robot.grounding.orchestrator.parser import _Parser
@@ -62,6 +64,14 @@ def _ref_draft(pred: str, np: NounPhrase, **kw: object) -> Draft:
     return d
 
 
+def _one_at(t: Tokens, k: int) -> bool:
+    """ "the one with the glass top", "the small ones": an apposition, not a second object."""
+    if t.at(k) not in ("the", "a"):
+        return False
+    np = parse_np(t, k, False)
+    return np is not None and not np.pronoun and np.ref.head.split()[-1] in ("one", "ones")
+
+
 def _between(p: "_Parser", pred: str, k: int, text: str) -> tuple[list[Draft], int]:
     t = p.t
     np1 = parse_np(t, k, True)
@@ -71,7 +81,15 @@ def _between(p: "_Parser", pred: str, k: int, text: str) -> tuple[list[Draft], i
     if np1.pronoun == "them":
         return [Draft("between", pronoun="them", phrase=text)], np1.end
     j = np1.end
-    if t.at(j) in ("and", ",") and not t.match_any(j, lx.CONJUNCTIONS) or t.at(j) == "and":
+    w = next((n for n in range(np1.start, np1.end) if t[n] == "with"), None) if not np1.pronoun else None
+    if w is not None and not np1.plural and t.at(j) != "and":
+        first = parse_np(Tokens(t.toks[:w]), np1.start, True)   # "between sofa with tv" (non-native)
+        np2 = parse_np(t, w + 1, True)
+        if first is not None and np2 is not None and not np2.pronoun and not np2.viewer and np2.end == j:
+            return [_ref_draft("between", first, anchor2=np2.ref, phrase=text)], j
+    said_more = t.at(j) == "," and (t.match_any(j + 1, lx.PRED_PHRASES) or t.match_any(j + 1, INTENSIFIERS) or
+                                    _one_at(t, j + 1))
+    if (t.at(j) in ("and", ",") and not t.match_any(j, lx.CONJUNCTIONS) or t.at(j) == "and") and not said_more:
         np2 = parse_np(t, j + 1, True)
         if np2 is None and (np1.plural or pred == "middle*") and not np1.pronoun:
             np2 = None                      # "the centre of the hall, between ...", "between the chairs and in front of"
@@ -117,7 +135,25 @@ def _is_filler(np: NounPhrase) -> bool:
     """ "the spot", "a good place", "a quiet spot": a filler noun, with at most adjectives that name no object."""
     words = np.ref.head.split()
     return bool(words) and words[-1] in lx.FILLER_NOUNS and not np.ref.attributes and (
-        len(words) == 1 or all(w not in lx.NOUNS and w not in lx.ROOM_WORDS for w in words[:-1]))
+        len(words) == 1 or all(w not in lx.NOUNS and w not in lx.ROOM_WORDS for w in words[:-1])) and \
+        not area_place(np.ref.head)
+
+
+_AREAS = {"area", "zone", "space", "section"}
+
+
+def area_place(head: str) -> bool:
+    """ "the waiting area", "the loading zone", "the dining area": a filler noun after a noun or a gerund
+    names a part of the building, a place like a room."""
+    words = head.split()
+    if len(words) < 2 or words[-1] not in _AREAS:
+        return False
+    m = words[-2]
+    return m in lx.NOUNS or m in lx.ROOM_WORDS or len(m) > 5 and m.endswith("ing") or lexicalized(head)
+
+
+def _room_like(np: NounPhrase) -> bool:
+    return not np.pronoun and (np.ref.head.split()[-1] in lx.ROOM_WORDS or area_place(np.ref.head))
 
 
 def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
@@ -294,8 +330,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         if np is not None and _is_filler(np):
             return _filler(p, np)
         if np is not None:
-            room = np.ref.head.split()[-1] in lx.ROOM_WORDS if not np.pronoun else False
-            return [_ref_draft("in" if room else "near", np, implicit=True, phrase="to")], np.end
+            return [_ref_draft("in" if _room_like(np) else "near", np, implicit=True, phrase="to")], np.end
     return None
 
 

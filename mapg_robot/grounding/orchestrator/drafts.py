@@ -85,8 +85,12 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
         if d.phrase == "there" and d.implicit and any(not x.superseded for x in drafts[:drafts.index(d)]):
             d.superseded = True             # "the storage by the door, go there": nothing new
             continue
+        if d.pronoun == "them" and d.predicate != "between" and ants:
+            d.pronoun = "it"                # "go to the vending machines and wait 2 m right of them": the group
         if d.pronoun == "them" or d.pronoun2 == "them":
             named = [r for r, _ in ants]
+            if len(named) == 1 and d.pronoun == "them":
+                named = named * 2           # "the two beds ..., between them"
             if len(named) < 2:
                 raise Fail("'them' does not refer to two objects named earlier in the command", "pronoun", word="them")
             d.anchor, d.anchor2 = copy.deepcopy(named[-2]), copy.deepcopy(named[-1])

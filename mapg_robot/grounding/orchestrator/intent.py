@@ -178,6 +178,11 @@ def _statement(seg: list[str]) -> bool:
     if seg[k] == "to" and seg[k + 1].isalpha() and lx.GERUNDS.get(seg[k + 1], seg[k + 1]) not in lx.NAV_VERBS \
             and seg[k + 1] not in lx.THEME_VERBS and not Tokens(seg).match_any(k, lx.PRED_PHRASES):
         return True                             # "to help me, go to the shelf"
+    if seg[k] in ("i", "we", "you"):
+        from mapg_robot.grounding.orchestrator.context import command_at
+
+        if command_at(Tokens(seg), k):
+            return False                        # "I'd like you to park ...", "you should wait ...": a request
     if seg[k] in ("i", "we", "they", "he", "she", "it", "there", "you"):
         j = k + 1
     elif seg[k] in _SUBJECT_DETS:

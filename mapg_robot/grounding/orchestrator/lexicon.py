@@ -78,6 +78,7 @@ _add("middle*", _p("halfway along", "halfway down", "halfway up", "midway along"
                    "center of", "centre of", "middle of"))
 _add("in", _p("in", "inside", "inside of", "within", "into", "in the inside of"))
 _add("closest_to", _p("most near to", "most close to", "more near to", "more close to", "the most near to",
+                      "most near", "more near", "most close", "the most near", "nearest of", "closest of",
                       "closer to", "nearer to", "a bit closer to", "a little closer to", "closest to", "nearest to", "nearest", "closest", "as close as possible to",
                       "as near as possible to", "as close as you can to", "the closest to", "the nearest to"))
 _add("farthest_from", _p("farthest from", "furthest from", "farthest away from", "furthest away from",
@@ -136,7 +137,8 @@ for _w, _pred in (("left", "left_of"), ("right", "right_of")):
         BARE_DIRECTIONS[tuple(f"{_pre} {_w} {_mid}".split())] = _pred
     BARE_DIRECTIONS[(f"{_w}ward",)] = _pred
     BARE_DIRECTIONS[(f"{_w}wards",)] = _pred
-for _ph in _p("forward", "forwards", "ahead", "straight ahead", "straight", "in front", "to the front", "frontward"):
+for _ph in _p("forward", "forwards", "ahead", "straight ahead", "straight", "in front", "to the front", "frontward", "front",
+              "front side"):
     BARE_DIRECTIONS[_ph] = "in_front_of"
 for _ph in _p("to back", "to backward", "backward", "backwards", "back", "behind", "to the back", "to the rear",
               "rearward", "back up",

@@ -24,6 +24,7 @@ from mapg_robot.grounding.orchestrator.context import drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
 from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, segment_end, \
     self_corrections, strip_subordinates
+from mapg_robot.grounding.orchestrator.errand import errand_steps, lone_return
 from mapg_robot.grounding.orchestrator.word_order import postpositions, stacked_prepositions, verb_idioms
 from mapg_robot.grounding.orchestrator.normalize import closed_words, tokenize
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np
@@ -58,8 +59,10 @@ class _Parser:
     def __init__(self, text: str, correct: bool = True, goal_clauses: bool = False, keep_context: bool = False):
         self.text = text
         self.keep_context = keep_context
-        toks = postpositions(stacked_prepositions(verb_idioms(self_corrections(clean_disfluencies(tokenize(text, correct))))))
+        toks, steps = errand_steps(verb_idioms(self_corrections(clean_disfluencies(tokenize(text, correct)))))
+        toks = postpositions(stacked_prepositions(lone_return(toks)))
         toks, self.ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
+        self.ignored += steps
         self.t = Tokens(toks)
         self.i = 0
         self.qtype = "object_to_world"

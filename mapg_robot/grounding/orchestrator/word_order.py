@@ -59,7 +59,7 @@ def verb_idioms(toks: list[str]) -> list[str]:
     return out
 
 
-_STACKABLE = {"between", "behind", "near", "beside", "under", "above", "below", "underneath", "beneath"}
+_STACKABLE = {"between", "behind", "near", "beside", "under", "above", "below", "underneath", "beneath", "over"}
 
 
 def stacked_prepositions(toks: list[str]) -> list[str]:
@@ -73,8 +73,27 @@ def stacked_prepositions(toks: list[str]) -> list[str]:
         if w in ("at", "to", "in", "on") and nxt in _STACKABLE and not (w == "in" and nxt in ("between",)):
             k += 1                                 # "at between", "to behind"
             continue
-        if w == "of" and out and out[-1] in _STACKABLE:
-            k += 1                                 # "between of", "behind of"
+        if w == "of" and out and (out[-1] in _STACKABLE or out[-1] == "and" and "between" in out[-6:]):
+            k += 1                                 # "between of", "behind of", "between of A and of B"
+            continue
+        if w == "from" and out and out[-1] in ("middle", "centre", "center") and "and" in toks[k + 2:k + 6]:
+            out.append("of")                       # "in the middle from sofa and tv"
+            k += 1
+            continue
+        if w == "the" and nxt == "near" and k + 2 < len(toks) and toks[k + 2] == "of":
+            if out and out[-1] in ("at", "to", "in", "on"):
+                out.pop()
+            out.append("near")                     # "go at the near of window"
+            k += 3
+            continue
+        if w == "where" and nxt in ("is", "are") and out and (_verb(out[-1]) and out[-2:-1] != ["the"] or
+                                                             out[-1] == "," and len(out) > 1 and _verb(out[-2])) \
+                and out[-1] not in ("find", "locate", "show", "tell", "know") and k + 2 < len(toks) and \
+                toks[k + 2] in _DETS | {"my"} | set(lx.NOUNS):
+            if out[-1] == ",":
+                out.pop()
+            out.append("to")                       # "go where is the sofa", "you go, where is table"
+            k += 2
             continue
         if w in ("number", "no", "nr", "num", "#") and out and out[-1].isalpha() and out[-1] in lx.NOUNS and \
                 nxt is not None and (is_digits(nxt) or nxt in lx.NUMBER_WORDS):

@@ -1,0 +1,151 @@
+"""Constructions of long errands and non-native speech (issue 12): sequence markers, return legs, route
+segments that end at a goal, subject pronouns before imperatives, storeys, compound places, non-native
+prepositions. Each test varies the words around one mechanism; none is a sentence of the phrasing corpus."""
+
+from __future__ import annotations
+
+import pytest
+
+from mapg_robot.grounding.orchestrator import Orchestrator
+
+ORCH = Orchestrator()
+
+
+def summary(text: str) -> list[tuple]:
+    q = ORCH.parse(text)
+    return [(c.predicate, c.anchor.head if c.anchor else None, c.distance_m) for c in q.clauses]
+
+
+# ---------------------------------------------------------------- sequence markers ("first ..., then ...")
+@pytest.mark.parametrize("first,then", [
+    ("first go to the pantry", "then wait by the freezer"),
+    ("go to the pantry first", "and then wait by the freezer"),
+    ("go to the pantry first,", "then wait by the freezer"),
+    ("go to the pantry,", "next wait by the freezer"),
+    ("go to the pantry,", "after that wait by the freezer"),
+    ("go to the pantry and", "afterwards wait by the freezer"),
+    ("go to the pantry,", "and finally wait by the freezer"),
+    ("go to the pantry.", "Once you are there, wait by the freezer"),
+    ("go to the pantry and", "when you get there wait by the freezer"),
+    ("to start with, go to the pantry,", "then wait by the freezer"),
+    ("go to the pantry,", "then after that wait by the freezer"),
+])
+def test_sequence_markers_join_the_steps_of_one_errand(first: str, then: str) -> None:
+    assert summary(f"{first} {then}") == [("in", "pantry", None), ("near", "freezer", None)]
+
+
+@pytest.mark.parametrize("step", ["go over to the armchair", "walk to the armchair", "find the armchair",
+                                  "head for the armchair"])
+def test_an_intermediate_step_to_the_anchor_is_one_clause(step: str) -> None:
+    assert summary(f"go into the den, {step} and stop 1 m behind it") == [("in", "den", None),
+                                                                          ("behind", "armchair", 1.0)]
+
+
+@pytest.mark.parametrize("back", ["then come back", "and come back to me", "and then come back here",
+                                  "then return to me", "and after that come back to me", ", then head back"])
+def test_a_return_leg_after_the_goal_is_ignored(back: str) -> None:
+    q = ORCH.parse(f"go to the printer by the window and wait there {back}")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "printer")]
+    assert any("back" in w or "return" in w for w in q.ignored)
+
+
+@pytest.mark.parametrize("text,want", [
+    ("come back to me", [("near", "viewer", None)]),
+    ("come back here", [("near", "viewer", None)]),
+    ("go back to the kitchen", [("in", "kitchen", None)]),
+])
+def test_a_return_alone_is_the_goal(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+# ---------------------------------------------------------------- route segments that end at a goal
+@pytest.mark.parametrize("route", ["go down the corridor", "walk along the hallway", "go through the double doors",
+                                   "head across the lobby", "go past the lifts", "go up the ramp"])
+@pytest.mark.parametrize("goal,want", [("to the laundry room", ("in", "laundry room")),
+                                       ("into the laundry room", ("in", "laundry room")),
+                                       ("to the vending machine", ("near", "vending machine"))])
+def test_a_route_then_a_goal_keeps_the_goal(route: str, goal: str, want: tuple) -> None:
+    q = ORCH.parse(f"{route} {goal} and stop 2 m from the dryer")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [(*want, None), ("at_distance", "dryer", 2.0)]
+
+
+# ---------------------------------------------------------------- subject pronouns (non-native imperatives)
+@pytest.mark.parametrize("you", ["you", "you must", "you should", "you need to", "you have to", "robot you"])
+def test_a_subject_before_each_imperative(you: str) -> None:
+    assert summary(f"{you} go in kitchen and {you} wait near of fridge") == [("in", "kitchen", None),
+                                                                              ("near", "fridge", None)]
+
+
+# ---------------------------------------------------------------- storeys name no place on the map
+@pytest.mark.parametrize("storey", ["on the second floor", "on the ground floor", "on floor 3", "on level two",
+                                    "on the top floor", "upstairs", "downstairs", "on the 4th floor"])
+def test_a_storey_is_no_clause_and_no_relation(storey: str) -> None:
+    q = ORCH.parse(f"go to the meeting room {storey} and wait by the projector")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("in", "meeting room"), ("near", "projector")]
+    assert q.clauses[0].anchor.relations == []
+
+
+# ---------------------------------------------------------------- compound places and noun homographs
+@pytest.mark.parametrize("area", ["waiting area", "seating area", "loading area", "reception area", "dining area",
+                                  "smoking area"])
+def test_a_modified_filler_noun_is_a_place(area: str) -> None:
+    assert summary(f"go to the {area}") == [("in", area, None)]
+    assert summary(f"go to the {area} and stand behind the bench") == [("in", area, None), ("behind", "bench", None)]
+
+
+@pytest.mark.parametrize("text", ["wait by the till", "wait next to the till, the one nearest the door",
+                                  "go to the till and wait there until the manager comes"])
+def test_till_after_a_determiner_is_a_noun(text: str) -> None:
+    assert summary(text)[0][:2] == ("near", "till")
+
+
+# ---------------------------------------------------------------- between
+@pytest.mark.parametrize("closer", ["a little closer to", "a bit closer to", "slightly closer to", "closer to",
+                                    "nearer to"])
+def test_between_a_pair_then_closer_to_one_of_them(closer: str) -> None:
+    assert summary(f"stand between the two beds, {closer} the window") == [
+        ("between", "bed", None), ("closest_to", "window", None)]
+
+
+@pytest.mark.parametrize("text", ["go between sofa with tv", "go in the middle from sofa and tv",
+                                  "go in middle between sofa and tv", "stand between of sofa and of tv"])
+def test_non_native_between(text: str) -> None:
+    q = ORCH.parse(text)
+    assert [(c.predicate, c.anchor.head, c.anchor2.head if c.anchor2 else None) for c in q.clauses] == [
+        ("between", "sofa", "tv")]
+
+
+# ---------------------------------------------------------------- non-native question order and prepositions
+@pytest.mark.parametrize("text,want", [
+    ("go where is the sofa", [("near", "sofa", None)]),
+    ("you go, where is table", [("near", "table", None)]),
+    ("go to there where is the printer", [("near", "printer", None)]),
+    ("go over of the table", [("above", "table", None)]),
+    ("which object is most near of window?", [("closest_to", "window", None)]),
+    ("go at the near of window", [("near", "window", None)]),
+    ("go to door, stand front", [("in_front_of", "door", None)]),
+    ("go to sofa, stay left side 1 meter", [("left_of", "sofa", 1.0)]),
+])
+def test_non_native_orders(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+# ---------------------------------------------------------------- pronouns and requests among clauses
+@pytest.mark.parametrize("group,head", [("the vending machines", "vending machine"), ("the bins", "bin"),
+                                        ("the two lockers", "locker")])
+def test_them_is_a_group_named_by_one_noun_phrase(group: str, head: str) -> None:
+    q = ORCH.parse(f"go to {group} by the entrance and wait about two metres to the right of them")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("right_of", head, 2.0)]
+
+
+@pytest.mark.parametrize("want", ["I'd like you to", "I need you to", "we want you to", "I would like you to"])
+def test_a_want_you_request_before_a_comma_is_kept(want: str) -> None:
+    assert summary(f"{want} park about 30 cm from the wall, just right of the radiator") == [
+        ("at_distance", "wall", 0.3), ("right_of", "radiator", None)]
+
+
+@pytest.mark.parametrize("what", ["the one with the glass top", "the small one", "the ones by the window"])
+def test_an_apposition_after_between_a_pair_is_not_the_second_anchor(what: str) -> None:
+    q = ORCH.parse(f"what's on the little table between the two armchairs in the lounge, {what}?")
+    assert [(c.predicate, c.anchor.head, c.anchor2.head if c.anchor2 else None) for c in q.clauses] == [
+        ("on", "table", None), ("between", "armchair", "armchair"), ("in", "lounge", None)]
