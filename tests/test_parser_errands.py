@@ -149,3 +149,69 @@ def test_an_apposition_after_between_a_pair_is_not_the_second_anchor(what: str) 
     q = ORCH.parse(f"what's on the little table between the two armchairs in the lounge, {what}?")
     assert [(c.predicate, c.anchor.head, c.anchor2.head if c.anchor2 else None) for c in q.clauses] == [
         ("on", "table", None), ("between", "armchair", "armchair"), ("in", "lounge", None)]
+
+
+# ---------------------------------------------------------------- relative clauses and anaphoric "one"
+@pytest.mark.parametrize("rel", ["that was", "that was left", "that used to be", "which was put", "that's usually",
+                                 "that is"])
+def test_a_relative_clause_with_a_past_verb_is_a_relation(rel: str) -> None:
+    c = ORCH.parse(f"where is the box {rel} on the counter next to the sink?").clauses
+    assert [(x.predicate, x.anchor.head) for x in c] == [("near", "box")]
+    r = c[0].anchor.relations
+    assert [(x.predicate, x.anchor.head) for x in r] == [("on", "counter")]
+    assert [(x.predicate, x.anchor.head) for x in r[0].anchor.relations] == [("near", "sink")]
+
+
+@pytest.mark.parametrize("one,ordinal", [("the last one", -1), ("the second one", 2), ("the first one", 1),
+                                         ("the third one from the left", 3)])
+def test_one_names_a_member_of_the_group_said_before(one: str, ordinal: int) -> None:
+    c = ORCH.parse(f"head to the lockers opposite the staff room and wait by {one}").clauses
+    assert len(c) == 1 and (c[0].predicate, c[0].anchor.head, c[0].anchor.ordinal) == ("near", "locker", ordinal)
+
+
+@pytest.mark.parametrize("near", ["next to", "by", "beside", "near"])
+def test_near_then_a_distance_from_it_is_one_clause(near: str) -> None:
+    assert summary(f"could you stand {near} the trolley, about a metre from it?") == [("at_distance", "trolley", 1.0)]
+
+
+# ---------------------------------------------------------------- bounds and hedges of distances
+@pytest.mark.parametrize("text,want", [
+    ("go maximum 1 meter from door", [("near", "door", 1.0)]),
+    ("stay at most 1 m from the door", [("near", "door", 1.0)]),
+    ("go no further than 1 m from the door", [("near", "door", 1.0)]),
+    ("stay minimum 2 meter from oven", [("at_distance", "oven", 2.0)]),
+    ("go 2 meter at least from oven", [("at_distance", "oven", 2.0)]),
+    ("go not too far from door", [("near", "door", None)]),
+    ("wait not so far from the lift", [("near", "lift", None)]),
+])
+def test_distance_bounds(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+# ---------------------------------------------------------------- more non-native imperatives
+@pytest.mark.parametrize("text,want", [
+    ("where can i to find the printer?", [("near", "printer", None)]),
+    ("you must to go near sofa", [("near", "sofa", None)]),
+    ("can go to fridge?", [("near", "fridge", None)]),
+    ("could go near the sofa please?", [("near", "sofa", None)]),
+    ("go near at fridge", [("near", "fridge", None)]),
+    ("go to the fridge, there stop 1 meter before", [("in_front_of", "fridge", 1.0)]),
+    ("go closer of fridge", [("closest_to", "fridge", None)]),
+])
+def test_more_non_native_forms(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+# ---------------------------------------------------------------- several destinations in sequence
+@pytest.mark.parametrize("text", ["go to the fridge, then to the sink", "first go to the fridge, then to the sink",
+                                  "go to fridge and after to sink", "bring me to fridge, after to the sink",
+                                  "go to the fridge and after that to the sink"])
+def test_the_last_of_several_destinations_in_sequence_is_the_goal(text: str) -> None:
+    q = ORCH.parse(text)
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "sink")]
+    assert any("fridge" in w for w in q.ignored)
+
+
+def test_two_destinations_joined_by_and_are_still_refused() -> None:
+    with pytest.raises(Exception, match="more than one destination"):
+        ORCH.parse("go to the fridge and the sofa")

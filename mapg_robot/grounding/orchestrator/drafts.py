@@ -36,6 +36,7 @@ class Draft:
     phrase: str = ""
     part: str | None = None           # "the foot of it": the part of the pronoun's antecedent
     superseded: bool = field(default=False, repr=False)
+    step: bool = field(default=False, repr=False)   # a later step of an errand ("..., then to the sink")
 
 
 def same_referent(a: Referent, b: Referent) -> bool:
@@ -100,6 +101,13 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
             if d.pronoun:
                 d.anchor = _antecedent(ants, drafts, d.pronoun)
                 d.anchor.part = None if d.part == "" else d.part or d.anchor.part
+            elif d.anchor is not None and ants and d.anchor.head in ("one", "ones"):
+                own = d.anchor                  # "the lockers ..., wait by the last one": one of the lockers
+                d.anchor = _antecedent(ants, drafts, "one")
+                d.anchor.ordinal = own.ordinal if own.ordinal is not None else d.anchor.ordinal
+                d.anchor.attributes += [a for a in own.attributes if a not in d.anchor.attributes]
+                d.anchor.relations += own.relations
+                d.anchor.part = own.part or d.anchor.part
             elif d.anchor is not None and ants and _bare_part(d.anchor):   # "2 m from the deep end" (of the pool)
                 words = d.anchor.head.split()
                 d.anchor = _antecedent(ants, drafts, "")
@@ -128,6 +136,14 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
     goals = [d for d in live if d.implicit]
     if any(d.anchor is not None and d.anchor.head.split()[-1] not in lx.ROOM_WORDS for d in goals):
         goals = [d for d in goals if d.anchor is not None and d.anchor.head.split()[-1] not in lx.ROOM_WORDS]
+    if len({(d.anchor.head, tuple(d.anchor.attributes)) for d in goals if d.anchor}) > 1 and \
+            all(d.step for d in goals[1:]):
+        for d in goals[:-1]:                # "go to the fridge, then to the sink": the fridge is on the way
+            d.superseded = True
+            if notes is not None and d.anchor is not None:
+                notes.append(f"on the way: {d.anchor.text or d.anchor.head}")
+        live = [d for d in drafts if not d.superseded]
+        goals = goals[-1:]
     if len({(d.anchor.head, tuple(d.anchor.attributes)) for d in goals if d.anchor}) > 1:
         names = " and ".join(f"'{d.anchor.text or d.anchor.head}'" for d in goals if d.anchor)
         raise Fail(f"the command names more than one destination ({names}); give one goal at a time", "two_goals",

@@ -23,7 +23,7 @@ from mapg_robot.grounding.orchestrator.tokens import Tokens
 _SEQ = lx._p("first", "firstly", "first of all", "to start with", "to begin with", "then", "next", "after that",
              "afterwards", "afterward", "after this", "finally", "lastly", "and then", "then after that",
              "after that then", "once done", "when done", "when you are done", "once you are done", "and after that",
-             "and afterwards", "and finally", "and next", "and lastly", "and also", "also")
+             "and afterwards", "and finally", "and next", "and lastly", "and also", "also", "after", "and after")
 _JOIN = {"and", "then", "so", "but"}
 _ARRIVAL = lx._p("once you are there", "when you are there", "when you get there", "once you get there",
                  "once there", "when there", "after you get there", "as soon as you get there", "when you arrive",
@@ -99,14 +99,15 @@ def _route_goal(t: Tokens, k: int) -> int | None:
     return np.end
 
 
-def errand_steps(toks: list[str]) -> tuple[list[str], list[str]]:
+def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
     """Tokens with sequence markers, arrival and return clauses, routes before a goal, subjects before
-    imperatives and storeys cut; and the cut text worth saying."""
+    imperatives and storeys cut; the cut text worth saying; and whether a sequence marker was said."""
     t = Tokens(toks)
     out: list[str] = []
     cut: list[str] = []
     k, n = 0, len(toks)
     said = False                                        # a clause with content came before
+    sequenced = False
     while k < n:
         w = toks[k]
         at_start = _boundary(out)
@@ -119,10 +120,16 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str]]:
                 nxt = t.at(e)
                 if s[-1] == "next" and nxt == "to":
                     pass                                # "next to the sofa"
+                elif s == ("after",) or s == ("and", "after"):
+                    if _verb(nxt) or nxt == "to":       # "go to fridge and after to sink" (non-native)
+                        out += ["and"] if s[0] == "and" or not at_start else []
+                        sequenced, k = True, e
+                        continue
                 elif nxt is None or nxt in PUNCT or _verb(nxt) or nxt in ("you", "to", "into", "please", "i", "we",
                                                                         "could", "can", "would", "once", "when"):
                     if s[0] == "and" or not at_start:   # "and then wait", "the sofa then wait": a joiner stays
                         out.append("and")
+                    sequenced = sequenced or s not in (("and", "also"), ("also",))
                     k = e
                     continue
         if at_start or w in _JOIN:
@@ -149,6 +156,12 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str]]:
                     out.pop()
                 k = e
                 continue
+        if at_start and w in ("can", "could", "would", "will") and _verb(t.at(k + 1)) and t.at(k + 1) != "be":
+            k += 1                                      # "can go to fridge?" (no subject)
+            continue
+        if at_start and w == "there" and _verb(t.at(k + 1)) and out:
+            k += 1                                      # "go to the fridge, there stop 1 meter before"
+            continue
         if w == "you" and (at_start or out[-1:] == ["robot"]):
             m = t.match_any(k + 1, _YOU_MODALS)
             j = k + 1 + (len(m) if m else 0)
@@ -177,7 +190,7 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str]]:
             said = True
         out.append(w)
         k += 1
-    return out, cut
+    return out, cut, sequenced
 
 
 def lone_return(toks: list[str]) -> list[str]:

@@ -62,7 +62,7 @@ def unsupported(p: "_Parser") -> None:
     t = p.t
     for k, w in enumerate(t.toks):
         if w == "not" and not (t.at(k + 1) in _NOT_OK_AFTER or t.at(k - 1) in _NOT_OK_BEFORE
-                               or t.at(k + 1) in ("too", "so") and t.at(k + 2) in ("close", "near")) and \
+                               or t.at(k + 1) in ("too", "so", "very") and t.at(k + 2) in ("close", "near", "far")) and \
                 _negates_place(t, k):
             raise Fail("negated constraints (with 'not') are not supported; say where the goal is instead", "not")
         if w in ("avoid", "except", "unless"):

@@ -65,7 +65,7 @@ _add("on", _p("on", "on top of", "onto", "on to", "upon", "atop", "on the top of
 _add("near", _p("near", "near to", "nearby", "near by", "next to", "beside", "besides", "by", "close to",
                 "close by", "alongside", "along side",
                 "alongside of", "adjacent to", "in the vicinity of", "in the proximity of", "in proximity to",
-                "not far from", "around", "round", "at", "close beside", "within reach of", "next", "outside", "outside of",
+                "not far from", "not too far from", "not so far from", "not very far from", "around", "round", "at", "close beside", "within reach of", "next", "outside", "outside of",
                 "just outside", "right outside", "level with", "alongside of", "in line with", "inline with",
                 "aligned with", "flush with", "even with",
                 "close up to", "up to", "in the neighborhood of", "in the neighbourhood of"))
@@ -79,6 +79,7 @@ _add("middle*", _p("halfway along", "halfway down", "halfway up", "midway along"
 _add("in", _p("in", "inside", "inside of", "within", "into", "in the inside of"))
 _add("closest_to", _p("most near to", "most close to", "more near to", "more close to", "the most near to",
                       "most near", "more near", "most close", "the most near", "nearest of", "closest of",
+                      "closer of", "nearer of",
                       "closer to", "nearer to", "a bit closer to", "a little closer to", "closest to", "nearest to", "nearest", "closest", "as close as possible to",
                       "as near as possible to", "as close as you can to", "the closest to", "the nearest to"))
 _add("farthest_from", _p("farthest from", "furthest from", "farthest away from", "furthest away from",
@@ -111,7 +112,9 @@ AT_DISTANCE_PHRASES: set[Phrase] = set(_p("distance of", "of distance of", "dist
                                           "distance off", "from", "away from", "off", "off of", "out from", "far from", "away of", "of",
                                           "away off", "back from", "out of"))
 #: "within 2 m of X" -> near with that distance.
-WITHIN_WORDS: set[Phrase] = set(_p("within", "inside", "less than", "no more than", "under", "not more than"))
+WITHIN_WORDS: set[Phrase] = set(_p("within", "inside", "less than", "no more than", "under", "not more than", "maximum",
+                                   "max", "at most", "at maximum", "a maximum of", "no further than", "no farther than",
+                                   "not further than", "not farther than", "at the most", "max of", "maximum of"))
 
 #: "the midpoint between A and B", "the middle of A and B": nouns naming the point between two anchors.
 MIDPOINT_NOUNS = {"midpoint", "mid point", "middle", "middle point", "centre", "center", "center point",
@@ -138,7 +141,7 @@ for _w, _pred in (("left", "left_of"), ("right", "right_of")):
     BARE_DIRECTIONS[(f"{_w}ward",)] = _pred
     BARE_DIRECTIONS[(f"{_w}wards",)] = _pred
 for _ph in _p("forward", "forwards", "ahead", "straight ahead", "straight", "in front", "to the front", "frontward", "front",
-              "front side"):
+              "front side", "before"):
     BARE_DIRECTIONS[_ph] = "in_front_of"
 for _ph in _p("to back", "to backward", "backward", "backwards", "back", "behind", "to the back", "to the rear",
               "rearward", "back up",

@@ -251,6 +251,12 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
         while t.at(k) in lx.RELATIVE_PRONOUNS or t.at(k) in ("is", "are") and k > np.end or \
                 t.at(k) == "what" and t.at(k + 1) in ("is", "are"):      # "the fridge what is in the kitchen"
             k += 1
+        if k > np.end and t.at(k - 1) in ("that", "which", "thats") or t.at(k - 1) in ("is", "are") and k > np.end + 1:
+            e = k                                 # "the box that was (left / put) on", "that used to be on"
+            while t.at(e) in _WAS:
+                e += 1
+            if e > k and t.match_any(e, lx.PRED_PHRASES):
+                k = e
         if t.at(k - 1) in ("that", "which") and t.at(k) in _SUBJECTS and (t.at(k + 1) or "").isalpha() and \
                 t.match_any(k + 2, lx.PRED_PHRASES):
             k += 2                                # "the monitor that IT left on the desk"
@@ -375,6 +381,8 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
 
 
 _SUBJECTS = {"i", "we", "you", "he", "she", "they", "it", "someone", "somebody", "people"}
+_WAS = {"was", "were", "been", "has", "had", "used", "to", "be", "left", "put", "set", "dropped", "last", "once",
+        "earlier", "yesterday", "always", "usually", "normally", "just", "kept", "lying", "sitting", "standing"}
 _PRONOUN_PHRASES = {tuple(p.split()) for p in lx.PRONOUNS} | {("its",), ("their",)}
 _DET_PHRASES = {tuple(d.split()) for d in lx.DETERMINERS}
 _DIR_WORDS = {"left", "right", "front", "back", "rear", "own", "side", "north", "south", "east", "west"}

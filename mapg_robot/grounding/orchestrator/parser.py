@@ -59,7 +59,7 @@ class _Parser:
     def __init__(self, text: str, correct: bool = True, goal_clauses: bool = False, keep_context: bool = False):
         self.text = text
         self.keep_context = keep_context
-        toks, steps = errand_steps(verb_idioms(self_corrections(clean_disfluencies(tokenize(text, correct)))))
+        toks, steps, self.sequenced = errand_steps(verb_idioms(self_corrections(clean_disfluencies(tokenize(text, correct)))))
         toks = postpositions(stacked_prepositions(lone_return(toks)))
         toks, self.ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
         self.ignored += steps
@@ -254,12 +254,12 @@ class _Parser:
             self._no_clause(mode)
         self.drafts.extend(first or [])
         while True:
-            j, sep, c = self.i, False, None
+            j, sep, c, punct = self.i, False, None, False
             moved = True
             while moved:
                 moved = False
                 while t.at(j) in _PUNCT:
-                    j, sep, moved = j + 1, True, True
+                    j, sep, moved, punct = j + 1, True, True, True
                 f = t.match_any(j, lx.FILLERS)
                 if f and f[-1] in lx.NAV_VERBS and t.at(j + len(f)) not in (None, *_PUNCT):
                     f = None                    # "and park yourself 2 m from ...": a clause, not a filler
@@ -318,6 +318,8 @@ class _Parser:
                 continue
             last = self.drafts[-1]
             n0 = new[0]
+            if (punct or self.sequenced) and n0.implicit:
+                n0.step = True              # "go to the table, to the chair near it": a later step
             if merge(self, last, new, sep, c):
                 continue
             if not sep and last.distance is not None and last.phrase in ("past", "beyond") and len(new) == 1 and \

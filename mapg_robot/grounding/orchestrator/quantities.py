@@ -53,12 +53,12 @@ HEDGES_BEFORE: set[Phrase] = set(_p(
     "a little more than", "a little less than", "a bit more than", "a bit less than", "slightly more than",
     "slightly less than", "at least", "at most", "up to", "no more than", "no less than", "not more than",
     "an estimated", "estimated", "abt", "approximate", "roughly around", "somewhere around", "somewhere about",
-    "about roughly", "vaguely", "almost exactly", "about maybe"))
+    "about roughly", "vaguely", "almost exactly", "about maybe", "minimum", "a minimum of", "at minimum", "min"))
 EXACT_BEFORE: set[Phrase] = set(_p("exactly", "precisely", "just", "a distance of", "at a distance of", "at",
                                    "a good", "a full", "full", "an exact", "exact", "a total of", "by", "distance", "distance of",
                                    "at the distance", "the distance", "at distance", "at distance of", "in distance of",
                                    "in a distance of", "on a distance of", "on distance of",
                                    "a distance", "with distance", "with a distance of", "keeping a distance of",
                                    "with distance of", "keep distance", "keep a distance of"))
-HEDGES_AFTER: set[Phrase] = set(_p("or so", "ish", "or thereabouts", "give or take", "more or less", "roughly",
+HEDGES_AFTER: set[Phrase] = set(_p("or so", "ish", "at least", "minimum", "at minimum", "or thereabouts", "give or take", "more or less", "roughly",
                                    "approximately", "approx", "or around that", "or something", "or about that"))

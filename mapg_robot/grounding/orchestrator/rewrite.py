@@ -138,6 +138,12 @@ def merge(p: "_Parser", last: Draft, new: list[Draft], sep: bool, conj: tuple[st
             not last.pronoun and not last.bare:   # "go near the door, within 1 m of it"
         last.distance, last.hedged, last.implicit = n0.distance, last.hedged or n0.hedged, False
         return True
+    if n0.pronoun == "it" and n0.predicate == "at_distance" and last.predicate == "near" and last.distance is None \
+            and not last.pronoun and not last.bare and n0.distance is not None and n0.part is None and \
+            last.anchor.head.split()[-1] not in lx.ROOM_WORDS:
+        last.predicate, last.distance, last.implicit = "at_distance", n0.distance, False
+        last.hedged = last.hedged or n0.hedged    # "stand next to the trolley, about a metre from it": one clause
+        return True
     r = n0.anchor
     if sep and conj is None and n0.predicate == "in" and not n0.implicit and r is not None and n0.distance is None \
             and r.head.split()[-1] in lx.ROOM_WORDS and last.anchor.head.split()[-1] not in lx.ROOM_WORDS and \

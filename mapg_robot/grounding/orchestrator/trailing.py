@@ -132,6 +132,7 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
         if np is not None and not np.viewer:
             p.drafts.append(_ref_draft(last.predicate, np, distance=last.distance, hedged=last.hedged,
                                        frame=last.frame, implicit=last.implicit, phrase=last.phrase))
+            p.drafts[-1].step = getattr(p, "sequenced", False)  # "go to the fridge and then the sofa"
             p.i = np.end
             return True
     return False

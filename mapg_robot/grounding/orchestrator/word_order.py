@@ -73,6 +73,21 @@ def stacked_prepositions(toks: list[str]) -> list[str]:
         if w in ("at", "to", "in", "on") and nxt in _STACKABLE and not (w == "in" and nxt in ("between",)):
             k += 1                                 # "at between", "to behind"
             continue
+        if w in ("can", "could", "must", "should", "will", "would", "need", "have", "want", "like") and \
+                nxt == "to" and k + 2 < len(toks) and _verb(toks[k + 2]) and w not in ("need", "have", "want", "like") \
+                or w == "to" and _verb(nxt) and (out[-1:] and out[-1] in ("can", "could", "must", "should", "will") or
+                                                 out[-1:] and out[-1] in ("i", "we") and out[-2:-1] and
+                                                 out[-2] in ("can", "could", "should", "may", "must")):
+            if w != "to":
+                out.append(w)                      # "you must to go", "where can I to find" (non-native)
+                k += 2
+            else:
+                k += 1
+            continue
+        if w == "at" and out and out[-1] in ("near", "next", "beside", "behind", "close") and nxt in _DETS | {None} \
+                | set(lx.NOUNS):
+            k += 1                                 # "go near at fridge"
+            continue
         if w == "of" and out and (out[-1] in _STACKABLE or out[-1] == "and" and "between" in out[-6:]):
             k += 1                                 # "between of", "behind of", "between of A and of B"
             continue
