@@ -215,3 +215,25 @@ def test_the_last_of_several_destinations_in_sequence_is_the_goal(text: str) -> 
 def test_two_destinations_joined_by_and_are_still_refused() -> None:
     with pytest.raises(Exception, match="more than one destination"):
         ORCH.parse("go to the fridge and the sofa")
+
+
+# ---------------------------------------------------------------- asides that carry the place
+@pytest.mark.parametrize("where,want", [("I'm next to the stairs", ("near", "stairs")),
+                                        ("I am in the living room", ("in", "living room")),
+                                        ("we are sitting by the window", ("near", "window"))])
+@pytest.mark.parametrize("order", ["{w}, come to me", "could you come to me? {w}.", "come over to me, {w}"])
+def test_where_the_speaker_says_they_are_is_the_goal(where: str, want: tuple, order: str) -> None:
+    q = ORCH.parse(order.format(w=where))
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [want]
+
+
+@pytest.mark.parametrize("looking", ["I'm looking for the toilets", "I need the toilets", "I want the toilets"])
+def test_the_thing_looked_for_is_the_antecedent_of_there(looking: str) -> None:
+    assert summary(f"Hi there! {looking}, could you take me there?") == [("near", "toilet", None)]
+
+
+@pytest.mark.parametrize("cue", ["as I'm looking at it", "as I look at it", "when I'm facing it",
+                                 "while you are looking at it"])
+def test_a_viewer_cue_after_a_comma_is_no_aside(cue: str) -> None:
+    q = ORCH.parse(f"go left of the bookcase, {cue}")
+    assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "bookcase", "relative")]

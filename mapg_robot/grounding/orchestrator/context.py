@@ -77,6 +77,11 @@ def statement(seg: list[str]) -> bool:
     k = 0
     while k < len(seg) and seg[k] in _DISCOURSE and seg[k] not in ("i",):
         k += 1
+    from mapg_robot.grounding.orchestrator.cues import _you_looking
+
+    st = Tokens(seg)
+    if st.match_any(k, phr.RELATIVE_EXTRA) or _you_looking(st, k) is not None:
+        return False                            # ", as I'm looking at it": the viewer's frame, not an aside
     if k < len(seg) and seg[k] in ("that", "since", "as", "now"):
         k += 1
     if len(seg) - k < 2:
@@ -257,8 +262,8 @@ def with_antecedent(text: str) -> "object | None":
             out.append(t[sep])
         for k in range(a, b):
             w = t[k]
-            if w == "there" and place and t.at(k - 1) not in ("is", "are", "over"):
-                out += (["to"] if t.at(k - 1) not in ("at", "to", "near", "by") else []) + place
+            if w == "there" and (place or thing) and t.at(k - 1) not in ("is", "are", "over", "hi", "hello", "hey"):
+                out += (["to"] if t.at(k - 1) not in ("at", "to", "near", "by") else []) + (place or thing or [])
             elif w in ("it", "them") and (thing or place) and t.at(k - 1) not in ("is", "make"):
                 out += thing or place or []
             elif w == "its" and (thing or place):
@@ -273,4 +278,33 @@ def with_antecedent(text: str) -> "object | None":
         return None
     got.query.query = text.strip()
     got.query.ignored[:0] = aside
+    return got
+
+
+_SPEAKER_AT = ("i am", "i'm", "we are", "i am over", "i am standing", "i am sitting", "i am waiting", "we are sitting",
+               "we are standing", "we are waiting", "i am right")
+
+
+def speaker_place(got: "object") -> "object":
+    """ "Come to me, I'm next to the stairs" / "I'm in the living room, come to me": where the speaker says
+    they are is the goal (near the stairs), not the robot's guess of the speaker's position."""
+    q = got.query  # type: ignore[attr-defined]
+    if len(q.clauses) != 1 or q.clauses[0].predicate != "near" or q.clauses[0].anchor.head != "viewer":
+        return got
+    for n, aside in enumerate(q.ignored):
+        lead = next((a for a in sorted(_SPEAKER_AT, key=len, reverse=True) if aside.startswith(a + " ")), None)
+        if lead is None:
+            continue
+        from mapg_robot.grounding.orchestrator.drafts import Fail
+        from mapg_robot.grounding.orchestrator.parser import _Parser
+
+        try:
+            there = _Parser("go " + aside[len(lead) + 1:], correct=False).run()
+        except Fail:
+            continue
+        if not there.query.clauses or any(c.anchor.head == "viewer" for c in there.query.clauses):
+            continue
+        q.clauses = there.query.clauses
+        q.ignored = q.ignored[:n] + q.ignored[n + 1:] + ["to me"]
+        return got
     return got

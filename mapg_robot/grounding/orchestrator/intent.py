@@ -220,7 +220,9 @@ def read(text: str) -> "ParseOutcome":
         from mapg_robot.grounding.orchestrator.parser import _Parser
 
         try:
-            return _Parser(text).run()
+            from mapg_robot.grounding.orchestrator.context import speaker_place
+
+            return speaker_place(_Parser(text).run())
         except Fail as f0:
             if f0.kind not in _DEGRADABLE:
                 raise
