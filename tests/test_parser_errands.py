@@ -237,3 +237,25 @@ def test_the_thing_looked_for_is_the_antecedent_of_there(looking: str) -> None:
 def test_a_viewer_cue_after_a_comma_is_no_aside(cue: str) -> None:
     q = ORCH.parse(f"go left of the bookcase, {cue}")
     assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "bookcase", "relative")]
+
+
+# ---------------------------------------------------------------- ordinals counted from the end, parts, "next"
+@pytest.mark.parametrize("text,ordinal", [("go to the second last chair", -2), ("go to the last but one chair", -2),
+                                          ("go to the second-to-last chair", -2), ("go to the third last chair", -3),
+                                          ("go to the last but two chair", -3)])
+def test_ordinals_counted_from_the_end(text: str, ordinal: int) -> None:
+    c = ORCH.parse(text).clauses
+    assert [(x.predicate, x.anchor.head, x.anchor.ordinal) for x in c] == [("near", "chair", ordinal)]
+
+
+@pytest.mark.parametrize("part", ["start", "beginning"])
+def test_the_start_of_a_corridor_is_a_part(part: str) -> None:
+    c = ORCH.parse(f"wait at the {part} of the corridor").clauses
+    assert [(x.predicate, x.anchor.head, x.anchor.part) for x in c] == [("in", "corridor", part)]
+
+
+@pytest.mark.parametrize("text,head", [("go to the next room", "room"), ("wait by the next door", "door"),
+                                       ("stop at the next bench on the left", "bench")])
+def test_next_after_a_determiner_is_an_adjective(text: str, head: str) -> None:
+    c = ORCH.parse(text).clauses
+    assert len(c) == 1 and c[0].anchor.head == head and "next" in c[0].anchor.attributes

@@ -70,8 +70,14 @@ def clean_disfluencies(toks: list[str]) -> list[str]:
         if w == "," and out and out[-1] in _FUNCTION_BEFORE_COMMA and (n + 1 >= len(toks) or _verb(toks[n + 1])):
             out.append(w)                          # "the window near, wait": the comma ends the place
             continue
-        if w == "last" and len(out) >= 2 and out[-1] == "to" and out[-2] in ("second", "next"):
-            out[-2:] = ["penultimate"]             # "the second to last bed"
+        if w == "last" and len(out) >= 2 and out[-1] == "to" and out[-2] in ("second", "next", "third"):
+            out[-2:] = ["penultimate" if out[-2] != "third" else "antepenultimate"]   # "the second to last bed"
+            continue
+        if w == "last" and out and out[-1] in ("second", "third"):
+            out[-1:] = ["penultimate" if out[-1] == "second" else "antepenultimate"]  # "the second last chair"
+            continue
+        if w in ("one", "two") and len(out) >= 2 and out[-1] == "but" and out[-2] == "last":
+            out[-2:] = ["penultimate" if w == "one" else "antepenultimate"]         # "the last but one bed"
             continue
         if w == "," and out and out[-1] in _FUNCTION_BEFORE_COMMA:
             continue

@@ -282,7 +282,7 @@ COLOURS = {"white", "black", "grey", "gray", "beige", "brown", "red", "blue", "n
 SHADES = {"dark", "light", "bright", "pale", "deep", "navy", "pastel", "dull", "vivid", "sky", "baby", "royal",
           "forest", "off", "neon", "hot", "matte", "glossy", "dusty", "midnight", "warm", "cool"}
 ATTRIBUTES = COLOURS | {
-    "small", "big", "large", "tiny", "huge", "little", "tall", "short", "long", "wide", "narrow", "low", "high",
+    "next", "previous", "small", "big", "large", "tiny", "huge", "little", "tall", "short", "long", "wide", "narrow", "low", "high",
     "giant", "mini", "medium", "larger", "bigger", "smaller", "largest", "biggest", "smallest", "taller", "shorter",
     "tallest", "shortest", "massive", "compact", "slim", "thin", "thick", "heavy", "fat", "wood", "metal",
     "metallic", "glass", "plastic", "leather", "fabric", "marble", "steel", "stainless", "ceramic", "velvet",
@@ -304,7 +304,8 @@ ATTRIBUTES = COLOURS | {
 ORDINALS = {"first": 1, "second": 2, "third": 3, "fourth": 4, "fifth": 5, "sixth": 6, "seventh": 7, "eighth": 8,
             "ninth": 9, "tenth": 10, "last": -1, "1st": 1, "2nd": 2, "3rd": 3, "4th": 4, "5th": 5, "eleventh": 11,
             "twelfth": 12, "thirteenth": 13, "fourteenth": 14, "fifteenth": 15, "sixteenth": 16, "seventeenth": 17,
-            "eighteenth": 18, "nineteenth": 19, "twentieth": 20, "final": -1, "penultimate": -2}
+            "eighteenth": 18, "nineteenth": 19, "twentieth": 20, "final": -1, "penultimate": -2,
+            "antepenultimate": -3}
 #: A requested final heading ("facing the tv"): not part of the clause schema.
 HEADING_WORDS = {"facing", "face", "looking", "pointing", "oriented", "turned", "turn"}
 #: Prenominal positional words: "the left chair" -> the chair left of the viewer.

@@ -59,8 +59,9 @@ def is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     if not seen_noun and (w in lx.ATTRIBUTES or w in lx.POSITIONAL_ATTRS or w in PRENOMINAL) and \
             is_content(t, k + 1) and t.at(k + 1) not in ("side", "hand", "shaped"):
         return False
-    if w in _NOUN_HOMOGRAPHS and t.at(k - 1) in lx.DETERMINERS:
-        return False                              # "by the till": a noun after a determiner
+    if w in _NOUN_HOMOGRAPHS and t.at(k - 1) in lx.DETERMINERS or w == "next" and t.at(k - 1) in lx.DETERMINERS \
+            and is_content(t, k + 1):
+        return False                              # "by the till", "the next room": after a determiner
     if w in _STOP_WORDS or w in lx.FILLERS_1 or w in lx.VIEWER_POSSESSIVES or w in phr.SPEECH_TAILS:  # type: ignore[operator]
         return True
     if seen_noun and w in lx.ORDINALS and t.at(k + 1) in ("from", "counting"):

@@ -14,7 +14,7 @@ PART_NOUNS = {"foot", "head", "top", "bottom", "end", "corner", "side", "edge", 
               "tip", "door", "surface", "centre", "center", "middle", "face", "underside", "entrance", "rim",
               "headboard", "footboard", "near end", "long side", "short side", "far side", "near side", "arm",
               "armrest", "backrest", "leg", "legs", "handle", "lid", "seat", "knob", "panel", "wheel", "rail",
-              "backside", "frontside", "underside", "rear end", "footend", "headend"}
+              "backside", "frontside", "underside", "rear end", "footend", "headend", "start", "beginning"}
 #: Parts that keep the "side" after them as one part: "the back side of the sofa" -> part "back".
 SIDE_PARTS = {"back", "front", "rear", "top", "bottom", "under"}
 #: Words before a part noun, kept as attributes: "the far end", "the left side", "the opposite side".
