@@ -259,3 +259,25 @@ def test_the_start_of_a_corridor_is_a_part(part: str) -> None:
 def test_next_after_a_determiner_is_an_adjective(text: str, head: str) -> None:
     c = ORCH.parse(text).clauses
     assert len(c) == 1 and c[0].anchor.head == head and "next" in c[0].anchor.attributes
+
+
+# ---------------------------------------------------------------- whom to wait for, bare parts of a room, named bays
+@pytest.mark.parametrize("who", ["the porter", "my mum", "the guests", "a nurse", "him"])
+def test_the_person_waited_for_is_no_place(who: str) -> None:
+    q = ORCH.parse(f"go to the reception desk in the lobby and wait for {who} there")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "reception desk")]
+    assert any(who in w for w in q.ignored)
+
+
+@pytest.mark.parametrize("part", ["back", "front", "far end", "corner", "middle"])
+def test_a_bare_part_after_a_room_is_the_room_s_part(part: str) -> None:
+    c = ORCH.parse(f"go to the conference room and stand at the {part}, next to the coffee table").clauses
+    assert [(x.predicate, x.anchor.head, x.anchor.part) for x in c] == [
+        ("in", "conference room", part.split()[-1]), ("near", "coffee table", None)]
+
+
+@pytest.mark.parametrize("name", ["three", "3", "twelve"])
+def test_a_number_naming_an_object_before_in(name: str) -> None:
+    c = ORCH.parse(f"take this trolley to bay {name} in the warehouse").clauses
+    assert [(x.predicate, x.anchor.head, [(r.predicate, r.anchor.head) for r in x.anchor.relations]) for x in c] == [
+        ("near", "bay", [("in", "warehouse")])]

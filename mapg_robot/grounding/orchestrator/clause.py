@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 from typing import TYPE_CHECKING
 
+from mapg_robot.grounding.clauses import Referent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
@@ -23,6 +24,7 @@ INTENSIFIERS = set(lx._p("straight", "directly", "right", "just", "exactly", "im
                           "sort of", "more or less", "somewhere", "still", "also", "then", "now", "again"))
 
 
+_BARE_PARTS = {"back", "front", "rear", "end", "corner", "middle", "centre", "center"}
 _OPENINGS = {"door", "doorway", "gate", "entrance", "exit", "window", "doors"}
 
 _WAS_WORDS = {"is", "are", "was", "were", "used", "to", "be", "stood", "stands", "sat", "sits", "stand", "standing",
@@ -288,6 +290,9 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         mid = t.match_any(k, lx.PRED_PHRASES) if np is None and pred in ("near", "in", "on") else None
         if mid and lx.PRED_PHRASES[mid] == "middle*":       # "near the centre of the rug", "by the middle of"
             return _between(p, "middle*", k + len(mid), t.text(i, k + len(mid)))
+        if np is None and pred in ("near", "in") and t.at(k) == "the" and t.at(k + 1) in _BARE_PARTS and \
+                t.at(k + 2) != "of" and not is_content(t, k + 2):     # "stand at the back": of the room said before
+            return [Draft("near", Referent(text=t.text(k, k + 2), head=t[k + 1]), phrase=text)], k + 2
         if np is None:
             bare = t.match_any(i, lx.BARE_DIRECTIONS)
             if bare and len(bare) >= len(ph):

@@ -69,10 +69,12 @@ def _name_pronouns(r: Referent, ants: list[tuple[Referent, "Draft"]]) -> None:
 
 
 def _bare_part(r: Referent) -> bool:
-    return r.part is None and not r.relations and r.head.split()[-1] in _PARTS and len(r.head.split()) <= 2
+    return r.part is None and all(x.anchor.head == VIEWER_HEAD for x in r.relations) and \
+        r.head.split()[-1] in _PARTS and len(r.head.split()) <= 2
 
 
-_PARTS = {"end", "edge", "corner", "side", "foot", "head", "top", "bottom", "back", "front", "far end", "tip"}
+_PARTS = {"end", "edge", "corner", "side", "foot", "head", "top", "bottom", "back", "front", "far end", "tip", "middle",
+          "centre", "center", "rear"}
 
 
 def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | None,
@@ -112,6 +114,8 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
                 words = d.anchor.head.split()
                 d.anchor = _antecedent(ants, drafts, "")
                 d.anchor.part, d.anchor.attributes = words[-1], [*d.anchor.attributes, *words[:-1]]
+                if d.predicate == "near" and d.anchor.head.split()[-1] in lx.ROOM_WORDS:
+                    d.predicate = "in"          # "go to the conference room and stand at the back"
             elif d.bare:
                 if ants:
                     d.anchor = _antecedent(ants, drafts, "")

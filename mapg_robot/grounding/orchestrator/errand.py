@@ -84,6 +84,22 @@ def _return_leg(t: Tokens, k: int) -> int | None:
     return j if t.at(j) is None or t.at(j) in PUNCT or t.at(j) in _JOIN else None
 
 
+_WAIT_VERBS = {"wait", "waiting", "stay", "hang", "look", "looking", "stand", "watch"}
+
+
+def _person_for(t: Tokens, k: int) -> int | None:
+    """The end of "for the porter", "for my mum", "for the guests" at k (a person waited for), else None."""
+    from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
+    from mapg_robot.grounding.orchestrator.wn_nouns import is_person
+
+    np = parse_np(t, k + 1, allow_relations=False)
+    if np is None or np.viewer or np.pronoun not in (None, "him", "her", "them"):
+        return None
+    if np.pronoun is None and not is_person(np.ref.head.split()[-1]):
+        return None
+    return np.end
+
+
 def _route_goal(t: Tokens, k: int) -> int | None:
     """Where the goal starts in "go down the corridor to the lab" (k at the route preposition), else None."""
     from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
@@ -126,7 +142,8 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
                         sequenced, k = True, e
                         continue
                 elif nxt is None or nxt in PUNCT or _verb(nxt) or nxt in ("you", "to", "into", "please", "i", "we",
-                                                                        "could", "can", "would", "once", "when"):
+                                                                        "could", "can", "would", "once", "when") or \
+                        nxt in ("down", "up", "over", "back", "across", "round", "along") and t.at(e + 1) == "to":
                     if s[0] == "and" or not at_start:   # "and then wait", "the sofa then wait": a joiner stays
                         out.append("and")
                     sequenced = sequenced or s not in (("and", "also"), ("also",))
@@ -169,6 +186,12 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
                 if out and out[-1] == "robot":
                     out.pop()
                 k = j                                   # "you go in kitchen", "and you wait near fridge"
+                continue
+        if w == "for" and out and out[-1] in _WAIT_VERBS:
+            e = _person_for(t, k)
+            if e is not None:                           # "wait for the porter there": whom, not where
+                cut.append(t.text(k, e))
+                k = e
                 continue
         if w in ("upstairs", "downstairs") and out and out[-1].isalpha() and not _verb(out[-1]) and \
                 out[-1] not in ("the", "to", "go"):

@@ -147,7 +147,8 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     number, words_end = None, j
     if seen_noun and (is_digits(t.at(j) or "") or t.at(j) in lx.NUMBER_WORDS):
         got = parse_number(t, j)                    # "bed 6", "room 3", "theatre two": a number names the object
-        if got and got[0].denominator == 1 and t.at(got[1]) not in lx.UNITS and not distance_at(t, j) and \
+        if got and got[0].denominator == 1 and (t.at(got[1]) not in lx.UNITS or t.at(got[1]) == "in") and \
+                not distance_at(t, j) and \
                 (t.at(got[1]) is None or not t[got[1]].isalpha() or t[got[1]] in ("and", "in", "on", "at", "by")):
             number, j = str(got[0].numerator), got[1]
     items = _items(t, start_words, words_end)

@@ -66,7 +66,8 @@ MORE_ROOMS = {"cafe", "cafeteria", "canteen", "gallery", "lab", "laboratory", "w
               "warehouse", "classroom", "auditorium", "mezzanine", "atrium", "concourse",
               "kitchenette", "pharmacy", "clinic", "store", "shop", "theatre", "theater", "gym", "library",
               "showroom", "boardroom", "breakroom", "lounge", "nook", "wing", "annex", "vestibule", "courtyard",
-              "garden", "stairwell"}
+              "garden", "stairwell", "restaurant", "ballroom", "spa", "chapel", "cloakroom", "stockroom", "greenhouse",
+              "conservatory", "workshop"}
 #: Nouns a robot user names, protected from spelling correction and used to correct typos in nouns.
 MORE_NOUNS = {"wardrobe", "machine", "microwave", "bookshelf", "refrigerator", "washing", "conveyor", "belt",
               "forklift", "pallet", "stretcher", "wheelchair", "microscope", "spectrometer", "autoclave",

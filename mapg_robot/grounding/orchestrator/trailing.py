@@ -92,6 +92,10 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
     m0 = k + (t.at(k) in ("roughly", "right", "about", "exactly", "somewhere", "just", "more", "or", "so"))
     if t.at(m0) in ("in", "at") and t.at(m0 + 1) == "the" and t.at(m0 + 2) in ("middle", "centre", "center") and \
             t.at(m0 + 3) != "of" and last.anchor is not None:
+        if last.predicate == "in" and last.anchor.part is None and last.anchor.head.split()[-1] in lx.ROOM_WORDS:
+            last.anchor.part = t[m0 + 2]          # "go to the conference room and stand in the middle"
+            p.i = m0 + 3
+            return True
         p.ignored.append(t.text(k, m0 + 3))      # "between the beds, roughly in the middle": said already
         p.i = m0 + 3
         return True
