@@ -281,3 +281,18 @@ def test_a_number_naming_an_object_before_in(name: str) -> None:
     c = ORCH.parse(f"take this trolley to bay {name} in the warehouse").clauses
     assert [(x.predicate, x.anchor.head, [(r.predicate, r.anchor.head) for r in x.anchor.relations]) for x in c] == [
         ("near", "bay", [("in", "warehouse")])]
+
+
+# ---------------------------------------------------------------- non-native word order with distances and verbs
+@pytest.mark.parametrize("text,want", [
+    ("fridge 2 meter right side stop", [("right_of", "fridge", 2.0)]),
+    ("go 2 meter sofa left", [("left_of", "sofa", 2.0)]),
+    ("door 2 meter from stay", [("at_distance", "door", 2.0)]),
+    ("in kitchen near fridge wait please", [("in", "kitchen", None), ("near", "fridge", None)]),
+    ("go bathroom and wait door near", [("in", "bathroom", None), ("near", "door", None)]),
+    ("wait door", [("near", "door", None)]),
+    ("stand window please", [("near", "window", None)]),
+    ("go window near, in bedroom", [("near", "window", None)]),
+])
+def test_non_native_postpositions_with_distances_and_verbs(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want

@@ -24,6 +24,7 @@ INTENSIFIERS = set(lx._p("straight", "directly", "right", "just", "exactly", "im
                           "sort of", "more or less", "somewhere", "still", "also", "then", "now", "again"))
 
 
+PUNCT_END = (",", ".", "!", "?", ";")
 _BARE_PARTS = {"back", "front", "rear", "end", "corner", "middle", "centre", "center"}
 _OPENINGS = {"door", "doorway", "gate", "entrance", "exit", "window", "doors"}
 
@@ -328,6 +329,10 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         elif mode in ("goto_np", "bare") or t.at(i) == "there":
             np = parse_np(t, i, True)           # "wait there": the place said before
             if np is not None and mode == "bare" and not (np.has_det or np.known or np.pronoun):
+                np = None
+        elif mode == "goto" and t.at(i) in lx.NOUNS:
+            np = parse_np(t, i, True)           # "wait door", "stand window" (non-native: no preposition)
+            if np is None or not np.known or np.has_det or t.at(np.end) not in (None, *PUNCT_END, "and", "please"):
                 np = None
         mid = _midpoint(p, np) if np is not None else None
         if mid is not None:

@@ -79,8 +79,10 @@ def clean_disfluencies(toks: list[str]) -> list[str]:
         if w in ("one", "two") and len(out) >= 2 and out[-1] == "but" and out[-2] == "last":
             out[-2:] = ["penultimate" if w == "one" else "antepenultimate"]         # "the last but one bed"
             continue
-        if w == "," and out and out[-1] in _FUNCTION_BEFORE_COMMA:
-            continue
+        if w == "," and out and out[-1] in _FUNCTION_BEFORE_COMMA and not (
+                out[-1] in ("near", "behind", "between") and n + 1 < len(toks) and
+                toks[n + 1] in ("in", "on", "at", "by", "near", "behind", "next", "from")):
+            continue                               # (kept: "go window near, in bedroom": a postposition)
         if w == "like" and out and out[-1] in _FUNCTION_BEFORE_COMMA and n + 1 < len(toks) and toks[n + 1] in _DETS:
             continue                               # "go to the like the couch": a filler between function words
         if w in _DETS and out and out[-1] in ("the", "a", "an") and w not in ("that", "this"):

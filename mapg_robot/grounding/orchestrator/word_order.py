@@ -143,9 +143,9 @@ def postpositions(toks: list[str]) -> list[str]:
     toks, asked = _question_last(toks)
     out: list[str] = list(asked)
     seg: list[str] = []
-    for w in [*toks, None]:
-        if w is None or w in PUNCT:
-            out += _verb_last(_postposed(_from_metric(seg)))
+    for n, w in enumerate([*toks, None]):
+        if w is None or w in PUNCT or w in ("and", "then") and seg and n + 1 < len(toks) and _verb(toks[n + 1]):
+            out += _verb_last(_postposed(_from_metric(seg)))   # "go bathroom and wait door near": per clause
             seg = []
             if w is not None:
                 out.append(w)
@@ -173,6 +173,8 @@ def _question_last(toks: list[str]) -> tuple[list[str], list[str]]:
 def _verb_last(seg: list[str]) -> list[str]:
     """ "1 meter left from sofa stand" -> "stand 1 meter left from sofa": a verb said last, when none is said
     first (not a compound noun: "the tv stand")."""
+    if len(seg) > 3 and seg[-1] in ("please", "now") and _verb(seg[-2]):
+        return _verb_last(seg[:-1]) + seg[-1:]  # "in kitchen near fridge wait please"
     if len(seg) < 3 or not _verb(seg[-1]) or any(_verb(w) for w in seg[:-1]) or \
             f"{seg[-2]} {seg[-1]}" in lx.NOUNS or seg[-2] in ("the", "a", "an", "to") or seg[-1] in ("be", "is") or \
             seg[-1] in lx.NOUNS and (seg[-2] not in lx.NOUNS or lexicalized(f"{seg[-2]} {seg[-1]}")) or \
@@ -189,6 +191,9 @@ def _from_metric(seg: list[str]) -> list[str]:
         return seg
     f = seg.index("from")
     k = 1 if seg and _verb(seg[0]) else 0
+    if f - k >= 3 and seg[f - 1] in lx.UNITS and (is_digits(seg[f - 2]) or seg[f - 2] in lx.NUMBER_WORDS) and \
+            all(_content(w) for w in seg[k:f - 2]) and all(_verb(w) or w == "please" for w in seg[f + 1:]):
+        return seg[:k] + seg[f + 1:] + seg[f - 2:f] + ["from"] + seg[k:f - 2]   # "door 2 meter from stay"
     body, rest = seg[k:f], seg[f + 1:]
     if not body or not rest or not all(_content(w) for w in body) or body[-1] in ("the", "a", "an"):
         return seg
@@ -222,6 +227,11 @@ def _postposed(seg: list[str]) -> list[str]:
     if p not in _POSTPOSED:
         return seg
     body = seg[k:e - 1 - side]
+    metric: list[str] = []
+    for a, b in ((len(body) - 2, len(body)), (0, 2)):   # "fridge 2 meter right side", "2 meter sofa left"
+        if len(body) > 2 and 0 <= a and (is_digits(body[a]) or body[a] in lx.NUMBER_WORDS) and body[a + 1] in lx.UNITS:
+            metric, body = body[a:b], body[:a] + body[b:]
+            break
     if p == "away" and body and body[0] == "from":
         body = body[1:]
     if body and body[0] in ("near", "to", "at", "by") and len(body) > 1 and p != "near":
@@ -234,4 +244,4 @@ def _postposed(seg: list[str]) -> list[str]:
         return seg
     tail = seg[e:]
     verbs = [w for w in tail if _verb(w)]          # "bed left side stand" -> "stand left of bed"
-    return seg[:k] + verbs + list(_POSTPOSED[p]) + body + [w for w in tail if not _verb(w)]
+    return seg[:k] + verbs + metric + list(_POSTPOSED[p]) + body + [w for w in tail if not _verb(w)]
