@@ -296,3 +296,22 @@ def test_a_number_naming_an_object_before_in(name: str) -> None:
 ])
 def test_non_native_postpositions_with_distances_and_verbs(text: str, want: list[tuple]) -> None:
     assert summary(text) == want
+
+
+# ---------------------------------------------------------------- terse operator abbreviations and bare directions
+@pytest.mark.parametrize("text,want", [
+    ("left fridge 1m", [("left_of", "fridge", 1.0)]),
+    ("2 m north door", [("north_of", "door", 2.0)]),
+    ("go btw sofa and tv", [("between", "sofa", None)]),
+    ("go nr window", [("near", "window", None)]),
+    ("go to rm 3", [("in", "room", None)]),
+    ("go to charging stn", [("near", "charging station", None)]),
+    ("go to table 4 in room 2", [("near", "table", None)]),
+])
+def test_terse_operator_forms(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+@pytest.mark.parametrize("text", ["btw, go to the fridge", "by the way, go to the fridge", "go to bed nr 3 please"])
+def test_abbreviations_keep_their_other_readings(text: str) -> None:
+    assert summary(text)[0][0] == "near" and summary(text)[0][1] in ("fridge", "bed")

@@ -37,6 +37,8 @@ _SUBS: list[tuple[re.Pattern[str], str]] = [(re.compile(p), r) for p, r in (
     (r"\bfor\s+(?=(?:meters?|metres?|feet|inches|yards|centimet(?:er|re)s)\b)", "four "),
     (r"\b(?:two|too)\s+(?=(?:the|my|your|his|her|its|their)\b)", "to "),                   # speech: "go two the"
     (r"\b(the|to)\s+(?:write|rite|wright)\b", r"\1 right"),                               # speech: "to the write of"
+    (r"\bbtw\b(?=(?:\s+[a-z]+){1,3}\s+(?:and|&)\s)", " between "),          # terse "go btw sofa and tv"
+    (r"\bnr\b(?!\s*\.?\s*\d)(?=\s+[a-z])", " near "),                       # "go nr window" (not "bed nr 3")
     (r"\bb/w\b", " between "), (r"@", " at "), (r"(?<=[a-z] )\+(?= ?[a-z])", " and "),    # terse: "b/w", "@", "+"
     (r"\b[lL](?= of\b)", "left"), (r"\b[rR](?= of\b)", "right"),                          # "1m L of desk"
     (r"~", " about "), (r"&", " and "), (r"\bw/", " with "), (r"[-_/\\](?!\d)", " "), (r"(?<!\d)/", " "),

@@ -122,8 +122,8 @@ def _unit_at(t: Tokens, j: int) -> tuple[Fraction, str, int] | None:
         return None
     if w == "in":   # inches, unless "in" starts a relation: "2 in front of", "2 in the kitchen"
         ph = t.match_any(j, lx.PRED_PHRASES)
-        if ph and len(ph) > 1 or t.at(j + 1) in lx.DETERMINERS:
-            return None
+        if ph and len(ph) > 1 or t.at(j + 1) in lx.DETERMINERS or t.at(j + 1) in lx.ROOM_WORDS:
+            return None                 # ("table 4 in room 2": a room, not inches)
     if w == "m" and t.at(j + 1) == "s":
         return lx.UNITS[w], "m", j + 2
     return lx.UNITS[w], lx.UNIT_SYMBOL[lx.UNITS[w]], j + 1

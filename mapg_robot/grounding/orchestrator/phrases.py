@@ -123,6 +123,7 @@ MERGED: dict[str, str] = {
     "northeast": "north east", "northwest": "north west", "southeast": "south east", "southwest": "south west",
     "televison": "television", "goto": "go to", "nav": "navigate", "fwd": "forward", "bkwd": "backward", "conf": "conference", "fridg": "fridge", "frige": "fridge", "infornt": "in front", "ahed": "ahead", "behid": "behind",
     "inbetwen": "in between", "twoards": "towards", "tward": "toward", "metters": "meters", "meteres": "meters",
+    "rm": "room", "stn": "station", "nxt": "next", "frm": "from", "bthrm": "bathroom",
 }
 
 #: "the bed's foot" -> part; "a second", "a moment" name no object; "the second shelf from the top" counts from a

@@ -119,6 +119,12 @@ def stacked_prepositions(toks: list[str]) -> list[str]:
             out += [w, "of"]                       # "go left the sofa" -> "go left of the sofa"
             k += 1
             continue
+        if w in ("left", "right", "north", "south", "east", "west") and nxt in lx.NOUNS and \
+                (not out or _verb(out[-1]) or out[-1] in lx.UNITS and w not in ("left", "right")) and \
+                (k + 2 >= len(toks) or toks[k + 2] in PUNCT or is_digits(toks[k + 2]) or toks[k + 2] in lx.NUMBER_WORDS):
+            out += [w, "of"]                       # "left fridge 1m", "2 m north door" (terse)
+            k += 1
+            continue
         if w == "back" and nxt in _DETS and out and out[-1] in ("to", "at", "in", "on") and nxt not in ("that", "this"):
             out[-1:] = ["behind"]                  # "go to back the sofa" -> "go behind the sofa"
             k += 1
