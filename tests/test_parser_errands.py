@@ -315,3 +315,22 @@ def test_terse_operator_forms(text: str, want: list[tuple]) -> None:
 @pytest.mark.parametrize("text", ["btw, go to the fridge", "by the way, go to the fridge", "go to bed nr 3 please"])
 def test_abbreviations_keep_their_other_readings(text: str) -> None:
     assert summary(text)[0][0] == "near" and summary(text)[0][1] in ("fridge", "bed")
+
+
+# ---------------------------------------------------------------- speech: fillers, late correction markers, appositions
+@pytest.mark.parametrize("text,want", [
+    ("go to the bed uh the foot of the bed I mean", [("near", "bed", None)]),
+    ("go to the sofa, the armchair I mean", [("near", "armchair", None)]),
+    ("so like I need you to go to the uh kitchen yeah and stand near the oven", [("in", "kitchen", None),
+                                                                                 ("near", "oven", None)]),
+    ("right so go to the uh let me think the bathroom", [("in", "bathroom", None)]),
+])
+def test_speech_fillers_and_late_corrections(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+@pytest.mark.parametrize("filler", ["you know", "uh", "like", "I think"])
+def test_an_apposition_without_a_comma(filler: str) -> None:
+    c = ORCH.parse(f"um the printer {filler} the one by the window go there").clauses
+    assert [(x.predicate, x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [
+        ("near", "printer", ["window"])]

@@ -48,19 +48,20 @@ def _verb(w: str | None) -> bool:
 
 
 _HESITATIONS = lx._p("what is it called", "what do you call it", "what is the word", "how do you say", "you know what",
-                     "whatchamacallit", "what is its name")
+                     "whatchamacallit", "what is its name", "let me think", "let me see", "how do you call it",
+                     "how is it called")
 
 
 def clean_disfluencies(toks: list[str]) -> list[str]:
     """Repeated words and phrases once; no comma right after a function word ("to the, fridge"); no "what's it
     called"."""
     t = Tokens(toks)
-    if any(t.match_any(k, _HESITATIONS) for k in range(len(toks)) if toks[k] in ("what", "how", "whatchamacallit")):
+    if any(t.match_any(k, _HESITATIONS) for k in range(len(toks)) if toks[k] in ("what", "how", "whatchamacallit", "let")):
         kept, k = [], 0
         while k < len(toks):
             h = t.match_any(k, _HESITATIONS)
-            if h:
-                k += len(h)
+            if h and (h[0] != "let" or k + len(h) < len(toks) and toks[k + len(h)] not in PUNCT):
+                k += len(h)                        # ("let me think" said last is the whole thought: kept)
                 continue
             kept.append(toks[k])
             k += 1
@@ -143,8 +144,23 @@ def _rewind(t: Tokens, end: int, kind: str) -> int | None:
     return last
 
 
+def _after_marker(toks: list[str]) -> list[str]:
+    """ "go to the bed uh the foot of the bed I mean": a correction marker said after the corrected words is
+    moved before them ("go to the bed I mean the foot of the bed")."""
+    for k in range(2, len(toks) - 1):
+        if toks[k:k + 2] not in (["i", "mean"], ["i", "meant"]) or k + 2 < len(toks) and toks[k + 2] not in PUNCT:
+            continue
+        dets = [d for d in range(1, k) if toks[d] in _DETS and toks[d - 1] not in _DETS and toks[d - 1] != "of"]
+        if len(dets) >= 2:
+            d = dets[-1]
+            return toks[:d] + ["i", "mean"] + toks[d:k] + toks[k + 2:]
+    return toks
+
+
 def self_corrections(toks: list[str]) -> list[str]:
     """ "X no wait Y" -> Y replaces the X of the same kind (predicate, distance, noun phrase, verb)."""
+    if "mean" in toks or "meant" in toks:
+        toks = _after_marker(toks)
     for _ in range(4):
         t = Tokens(toks)
         done = True

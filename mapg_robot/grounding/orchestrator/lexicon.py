@@ -255,7 +255,8 @@ FILLERS: set[Phrase] = set(_p(
     "and stay there", "and park", "and park there", "will you", "would you", "could you", "can you", "alright",
     "thanks a lot", "thank you very much", "cheers", "if you don t mind", "if you do not mind", "is", "are",
     "is located", "are located", "is placed", "is standing", "is sitting", "stands", "sits", "lies", "you know",
-    "i guess", "i think", "basically", "like", "for a moment", "for a minute", "for a bit", "for now"))
+    "i guess", "i think", "basically", "like", "for a moment", "for a minute", "for a bit", "for now", "yeah", "yep",
+    "yup", "mhm", "so yeah"))
 FILLERS_1 = {ph[0] for ph in FILLERS if len(ph) == 1}
 CONJUNCTIONS: list[Phrase] = sorted(set(_p(
     "and", "and also", "but", "but also", "while", "whilst", "while being", "while staying", "while keeping",

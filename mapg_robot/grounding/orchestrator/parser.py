@@ -284,7 +284,8 @@ class _Parser:
                 return
             if not self.drafts:
                 raise Fail(f"could not understand '{self.rest()}'", "leftover")
-            if sep and mode2 in ("none", "to") and apposition(self):
+            one = t.at(j) in ("the", "a") and t.at(j + 1) in ("one", "ones")   # "the printer you know the one by"
+            if (sep or one) and mode2 in ("none", "to") and apposition(self):
                 continue
             if attach_trailing(self, sep, c if mode2 == "none" else None):
                 continue
