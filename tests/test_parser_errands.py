@@ -334,3 +334,10 @@ def test_an_apposition_without_a_comma(filler: str) -> None:
     c = ORCH.parse(f"um the printer {filler} the one by the window go there").clauses
     assert [(x.predicate, x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [
         ("near", "printer", ["window"])]
+
+
+@pytest.mark.parametrize("frame", ["is it okay if you", "is it ok if you", "would it be alright if you",
+                                   "is it all right if you"])
+@pytest.mark.parametrize("when", ["", " tonight", " for a while", " this afternoon"])
+def test_polite_if_you_frames_and_time_words(frame: str, when: str) -> None:
+    assert summary(f"{frame} stay about two metres from my bed{when}?") == [("at_distance", "bed", 2.0)]

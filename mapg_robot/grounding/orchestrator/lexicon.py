@@ -256,7 +256,8 @@ FILLERS: set[Phrase] = set(_p(
     "thanks a lot", "thank you very much", "cheers", "if you don t mind", "if you do not mind", "is", "are",
     "is located", "are located", "is placed", "is standing", "is sitting", "stands", "sits", "lies", "you know",
     "i guess", "i think", "basically", "like", "for a moment", "for a minute", "for a bit", "for now", "yeah", "yep",
-    "yup", "mhm", "so yeah"))
+    "yup", "mhm", "so yeah", "tonight", "today", "this evening", "this afternoon", "this morning", "for a while",
+    "for the night", "later", "later on", "for the moment"))
 FILLERS_1 = {ph[0] for ph in FILLERS if len(ph) == 1}
 CONJUNCTIONS: list[Phrase] = sorted(set(_p(
     "and", "and also", "but", "but also", "while", "whilst", "while being", "while staying", "while keeping",

@@ -38,7 +38,8 @@ def _request_verb(t, i: int) -> int | None:
             while t.at(j) in _MODALS:
                 j += 1
             v = lx.GERUNDS.get(t.at(j) or "", t.at(j))
-            if j > k + 1 and (v in lx.NAV_VERBS or v in lx.THEME_VERBS) and v not in ("be", "get", "find"):
+            if (j > k + 1 or t.at(k - 1) == "if") and (v in lx.NAV_VERBS or v in lx.THEME_VERBS) and \
+                    v not in ("be", "get", "find"):      # ("is it okay if you stay ...")
                 return j
             return None
     return None
