@@ -341,3 +341,11 @@ def test_an_apposition_without_a_comma(filler: str) -> None:
 @pytest.mark.parametrize("when", ["", " tonight", " for a while", " this afternoon"])
 def test_polite_if_you_frames_and_time_words(frame: str, when: str) -> None:
     assert summary(f"{frame} stay about two metres from my bed{when}?") == [("at_distance", "bed", 2.0)]
+
+
+@pytest.mark.parametrize("verb", ["wait", "park", "stand"])
+@pytest.mark.parametrize("facing", ["facing the door", "face to face with the door"])
+def test_a_heading_that_is_the_only_place_is_in_front_of_it(verb: str, facing: str) -> None:
+    assert summary(f"{verb} {facing}") == [("in_front_of", "door", None)]
+    q = ORCH.parse(f"{verb} 1 m from the sofa, facing the door")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("at_distance", "sofa")]

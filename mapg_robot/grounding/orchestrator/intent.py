@@ -241,12 +241,28 @@ def read(text: str) -> "ParseOutcome":
             got = with_antecedent(text)             # "There's a puddle by the sink, go 1 m from it"
             if got is not None:
                 return got  # type: ignore[return-value]
-        got = _recover(text) if f.kind in ("gibberish", "leftover") else None
+        got = _facing_only(text) if f.kind in ("gibberish", "leftover", "no_place") else None
+        got = got or (_recover(text) if f.kind in ("gibberish", "leftover") else None)
         if got is None and f.kind in ("gibberish", "leftover"):
             got = _salvage(text)
         if got is None:
             raise f from None
         return got
+
+
+def _facing_only(text: str) -> "ParseOutcome | None":
+    """ "wait facing the door": a heading is no place, unless it is the only one said: in front of it."""
+    from mapg_robot.grounding.orchestrator.parser import _Parser
+
+    low = text.lower()
+    if not re.search(r"\bfacing\b", low):
+        return None
+    try:
+        got = _Parser(re.sub(r"\bfacing\b", "in front of", low, count=1)).run()
+    except Fail:
+        return None
+    got.query.query = text.strip()
+    return got
 
 
 def _recover(text: str) -> "ParseOutcome | None":

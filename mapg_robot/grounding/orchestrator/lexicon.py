@@ -101,7 +101,7 @@ _add("part:side", [(*_pre, "opposite", "side", "of") for _pre in _p("on the", "a
 _add("relative:in_front_of", _p("on this side of", "this side of", "on the near side of", "the near side of",
                                 "short of", "in front of and facing"))
 # "before the door" is what non-native speakers say for "in front of" ("vor", "devant", "delante de")
-_add("in_front_of", _p("before of", "before", "just before"))
+_add("in_front_of", _p("before of", "before", "just before", "face to face with", "face-to-face with"))
 _add("in_front_of", _p("opposite", "opposite to", "opposite of", "across from", "directly opposite", "right opposite",
                        "across the room from", "facing the front of", "straight opposite"))
 
