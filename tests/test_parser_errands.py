@@ -349,3 +349,15 @@ def test_a_heading_that_is_the_only_place_is_in_front_of_it(verb: str, facing: s
     assert summary(f"{verb} {facing}") == [("in_front_of", "door", None)]
     q = ORCH.parse(f"{verb} 1 m from the sofa, facing the door")
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("at_distance", "sofa")]
+
+
+@pytest.mark.parametrize("text,want", [
+    ("go to the cot and wait at its foot, about a metre away", [("at_distance", "cot", 1.0)]),
+    ("go to the cot and wait at its foot", [("near", "cot", None)]),
+    ("stand in front of the second shelf, about half a metre back from it", [("in_front_of", "shelf", 0.5)]),
+    ("stand left of the cabinet, 1 m from it", [("left_of", "cabinet", 1.0)]),
+    ("park at the end of the corridor but keep out of the way of the trolleys", [("in", "corridor", None),
+                                                                                 ("away_from", "trolley", None)]),
+])
+def test_parts_of_it_and_distances_from_it(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want

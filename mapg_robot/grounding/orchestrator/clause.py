@@ -257,7 +257,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             room = np.ref.head.split()[-1] in lx.ROOM_WORDS and not np.pronoun
             return [_ref_draft("in" if room else "near", np, implicit=True, phrase="to")], np.end
     ph = t.match_any(i, lx.PRED_PHRASES)
-    if t.starts(i, ("out", "of")) and (p.verb in ("stay", "keep", "remain") or t.at(i - 1) in (
+    if t.starts(i, ("out", "of")) and (not ph or len(ph) <= 2) and (p.verb in ("stay", "keep", "remain") or t.at(i - 1) in (
             "stay", "keep", "remain", "staying", "keeping")):
         ph = ("out", "of")                      # "stay out of the spotlight"
     elif not ph and metric is None and (t.starts(i, ("out", "of")) or t.at(i) in ("through", "via", "thru")):

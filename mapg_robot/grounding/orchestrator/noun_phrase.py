@@ -110,7 +110,8 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     if v:
         return NounPhrase(viewer_ref(t.text(i, i + len(v))), i, i + len(v), viewer=True)
     p = t.match_any(i, _PRONOUN_PHRASES)
-    if p in (("its",), ("their",)) and is_content(t, i + 1) and not t.match_any(i + 1, lx.POSSESSIVE_DIRS) and \
+    if p in (("its",), ("their",)) and (is_content(t, i + 1) or t.at(i + 1) in ("foot", "feet")) and \
+            not t.match_any(i + 1, lx.POSSESSIVE_DIRS) and \
             depth < MAX_DEPTH:
         owned = parse_np(t, i + 1, False, depth + 1)   # "level with its door handle": a part of "it"
         if owned is not None and p == ("their",) and owned.ref.head.split()[-1] not in phr.PART_NOUNS and \

@@ -21,6 +21,7 @@ from mapg_robot.grounding.orchestrator.noun_phrase import VIEWER_HEAD, parse_np
 if TYPE_CHECKING:
     from mapg_robot.grounding.orchestrator.parser import _Parser
 
+_MEASURED = {"near", "in_front_of", "behind", "left_of", "right_of", "north_of", "south_of", "east_of", "west_of"}
 _SIDE_HEADS = {"side", "same side", "other side", "near side", "far side", "window side", "side nearest"}
 
 
@@ -138,10 +139,11 @@ def merge(p: "_Parser", last: Draft, new: list[Draft], sep: bool, conj: tuple[st
             not last.pronoun and not last.bare:   # "go near the door, within 1 m of it"
         last.distance, last.hedged, last.implicit = n0.distance, last.hedged or n0.hedged, False
         return True
-    if n0.pronoun == "it" and n0.predicate == "at_distance" and last.predicate == "near" and last.distance is None \
-            and not last.pronoun and not last.bare and n0.distance is not None and n0.part is None and \
-            last.anchor.head.split()[-1] not in lx.ROOM_WORDS:
-        last.predicate, last.distance, last.implicit = "at_distance", n0.distance, False
+    if n0.pronoun == "it" and n0.predicate == "at_distance" and last.predicate in _MEASURED and \
+            last.distance is None and not last.pronoun and not last.bare and n0.distance is not None and \
+            n0.part is None and last.anchor.head.split()[-1] not in lx.ROOM_WORDS:
+        last.predicate = "at_distance" if last.predicate == "near" else last.predicate
+        last.distance, last.implicit = n0.distance, False     # "in front of the shelf, half a metre back from it"
         last.hedged = last.hedged or n0.hedged    # "stand next to the trolley, about a metre from it": one clause
         return True
     r = n0.anchor

@@ -113,9 +113,10 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
                 for d in p.drafts:
                     if d is last or (d.distance is None and d.phrase == last.phrase and d.anchor is last.anchor):
                         d.distance, d.hedged = m.value_m, d.hedged or m.hedged
-                        if away and sep and d.predicate == "near" and d.implicit and d.anchor is not None and \
-                                d.anchor.head.split()[-1] not in lx.ROOM_WORDS and d.anchor.part not in (
-                                    "front", "back", "rear"):
+                        if away and sep and d.predicate == "near" and d.implicit and (
+                                d.anchor is not None and d.anchor.head.split()[-1] not in lx.ROOM_WORDS and
+                                d.anchor.part not in ("front", "back", "rear") or
+                                d.anchor is None and d.pronoun == "it" and d.part not in ("front", "back", "rear")):
                             d.predicate, d.implicit = "at_distance", False   # "at the foot of the bed, 1 m away"
                         _front_with_distance(d)
                 p.i = e
