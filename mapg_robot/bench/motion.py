@@ -133,7 +133,7 @@ def pick_queries(seeds: tuple[int, ...], n: int) -> list:
 LOOK_AROUND = [((0.0, 0.0, 0.8), 8.5)]  # pipeline mode: one turn in place (~6.8 rad) before the command
 
 
-def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None) -> dict[str, Any]:
+def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None, miss_dir: Path | None = None) -> dict[str, Any]:
     """One query on a loop whose robot stands at the query's pose; the result row. With `scene` (the
     seed's GtScene) and `probe` (motion_diag.LiveProbe) the row gets `diag` (bench/motion_diag.py)."""
     from mapg_robot.bench.motion_diag import diagnose
@@ -154,6 +154,7 @@ def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None) -> dict[
             seen.setdefault("live_grid", probe.grid())
             seen.setdefault("live_graph", None)
             row["diag"] = diagnose(scene, q, res, **seen)
+            _explain_miss(loop, q, row, seen, miss_dir)
         return row
     if probe is not None and scene is not None:
         row["diag"] = diagnose(scene, q, res, plan_results=run.plan_results, **seen)
@@ -165,9 +166,31 @@ def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None) -> dict[
                collisions=run.collisions, length_m=round(run.path_length_m, 3), duration_s=round(run.duration_s, 2),
                trajectories=len(run.trajectories), violations=sorted(set(bad)),
                success=err <= SUCCESS_M and run.collisions == 0)
+    if "diag" in row and not row["success"]:
+        _explain_miss(loop, q, row, seen, miss_dir)
     if run.status == "timeout":
         loop.command("stop")
     return row
+
+
+def _explain_miss(loop, q, row: dict[str, Any], seen: dict[str, Any], miss_dir: Path | None) -> None:
+    """A miss's reachability record (bench/motion_reach.py) in its diag, and with `miss_dir` the live
+    scene graph and map it was grounded on, as MISS_DIR/ID.graph.json and ID.pgm + .yaml."""
+    import json
+
+    from mapg_robot.bench.motion_reach import reach_report
+    from mapg_robot.config.grounding import GroundingConfig
+    from mapg_robot.mapping.occupancy import save_map
+
+    graph, grid = seen.get("live_graph"), seen.get("live_grid")
+    if q.nav_pose is not None:
+        ref = loop.world_to_map(q.nav_pose)
+        row["diag"]["reach"] = reach_report(graph, grid, seen.get("live_pose"), ref[:2],
+                                            GroundingConfig.from_app(loop.cfg), loop.cfg.planner)
+    if miss_dir is not None and graph is not None and grid is not None:
+        miss_dir.mkdir(parents=True, exist_ok=True)
+        (miss_dir / f"{q.id}.graph.json").write_text(json.dumps(graph))
+        save_map(grid, miss_dir / q.id)
 
 
 def save_live_map(loop, path: Path, timeout_s: float = 5.0) -> None:
@@ -256,7 +279,8 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
                               "status": "error", "message": str(exc), "success": False})
                         continue
                     time.sleep(0.5)  # the pose of the new place reaches the nodes
-                    done(_run_query(loop, q, base, timeout_s, scenes.get(seed), probe))
+                    done(_run_query(loop, q, base, timeout_s, scenes.get(seed), probe,
+                                    None if maps_dir is None else Path(maps_dir) / "misses"))
                 probe.close()
     elif localisation == "turn":
         for q in queries:
