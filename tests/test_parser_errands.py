@@ -197,6 +197,7 @@ def test_distance_bounds(text: str, want: list[tuple]) -> None:
     ("go near at fridge", [("near", "fridge", None)]),
     ("go to the fridge, there stop 1 meter before", [("in_front_of", "fridge", 1.0)]),
     ("go closer of fridge", [("closest_to", "fridge", None)]),
+    ("which thing is more far from door?", [("farthest_from", "door", None)]),
 ])
 def test_more_non_native_forms(text: str, want: list[tuple]) -> None:
     assert summary(text) == want

@@ -85,7 +85,8 @@ _add("closest_to", _p("most near to", "most close to", "more near to", "more clo
 _add("farthest_from", _p("farthest from", "furthest from", "farthest away from", "furthest away from",
                          "as far as possible from", "as far away as possible from", "most distant from",
                          "the farthest from", "the furthest from", "as far as you can from",
-                         "most far from", "the most far from", "most far away from", "the most far away from"))
+                         "most far from", "the most far from", "most far away from", "the most far away from",
+                         "more far from", "more far away from", "most far of", "more far of"))
 _add("towards", _p("in direction to", "in the direction to", "to the direction of", "to direction of", "direction of",
                    "into the direction of", "towards", "toward", "in the direction of", "in direction of", "in the direction towards",
                    "in the direction toward"))
