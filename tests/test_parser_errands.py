@@ -362,3 +362,22 @@ def test_a_heading_that_is_the_only_place_is_in_front_of_it(verb: str, facing: s
 ])
 def test_parts_of_it_and_distances_from_it(text: str, want: list[tuple]) -> None:
     assert summary(text) == want
+
+
+# ---------------------------------------------------------------- purposes, conditions, durations
+@pytest.mark.parametrize("tail", ["in order to help me with the dishes", "unless it is raining",
+                                  "for about ten minutes", "for a couple of minutes", "so as to let the guests in"])
+def test_purposes_conditions_and_durations_are_no_place(tail: str) -> None:
+    q = ORCH.parse(f"wait by the sink {tail}")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "sink")]
+
+
+@pytest.mark.parametrize("text", ["wait 2 minutes by the door", "go to the door and wait 5 min",
+                                  "wait by the door 30 seconds"])
+def test_a_duration_is_no_distance(text: str) -> None:
+    assert summary(text) == [("near", "door", None)]
+
+
+def test_unless_a_place_is_still_refused() -> None:
+    with pytest.raises(Exception, match="not supported"):
+        ORCH.parse("go to the window unless near the door")

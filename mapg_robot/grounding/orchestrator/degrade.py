@@ -206,8 +206,11 @@ def _subordinate_at(t: Tokens, k: int) -> bool:
         if _you_looking(t, k) is not None:
             return False                        # "while you are looking at it": the viewer's frame
     prev = t.at(k - 1)
-    if w in ("because", "cause", "cuz", "coz", "cos") or t.starts(k, ("in", "case")) or t.starts(k, ("as", "soon", "as")):
+    if w in ("because", "cause", "cuz", "coz", "cos") or t.starts(k, ("in", "case")) or t.starts(k, ("as", "soon", "as")) \
+            or t.starts(k, ("in", "order", "to")) or t.starts(k, ("in", "order", "that")):
         return True
+    if w == "unless" and nxt in _SUBJECTS:
+        return True                             # "unless it is raining": a condition, not a place
     if w in ("while", "whilst") and nxt in _SUBJECTS:
         return True
     cj = t.match_any(k, lx.CONJUNCTIONS) if w == "so" else None

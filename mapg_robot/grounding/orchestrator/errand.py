@@ -67,6 +67,24 @@ def _storey(t: Tokens, k: int) -> int | None:
     return None
 
 
+_TIME_UNITS = {"minute", "minutes", "min", "mins", "second", "seconds", "sec", "secs", "hour", "hours", "hr", "hrs",
+               "moment", "moments"}
+
+
+def _duration(t: Tokens, k: int) -> int | None:
+    """The end of a duration at k ("2 minutes", "for about ten minutes", "for a couple of minutes"), else None."""
+    j = k + (t.at(k) in ("for", "in", "within", "after"))
+    j += t.at(j) in ("about", "around", "roughly", "maybe", "another", "just")
+    if t.at(j) in ("a", "an", "one", "few", "several", "couple") or is_digits(t.at(j) or "") or t.at(j) in lx.NUMBER_WORDS:
+        j += 1
+        while t.at(j) in ("few", "couple", "of", "more", "or", "two", "and", "a", "half"):
+            j += 1
+        if t.at(j) in _TIME_UNITS and (j > k + 1 and t.at(k) in ("for", "in", "within", "after") or
+                                       t.at(j) not in ("second", "moment")):
+            return j + 1
+    return None
+
+
 def _return_leg(t: Tokens, k: int) -> int | None:
     """The end of "come back (to me)", "return (here)", "head back" at k when nothing else follows it."""
     w = t.at(k)
@@ -197,6 +215,11 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
                 out[-1] not in ("the", "to", "go"):
             cut.append(w)                               # "the meeting room upstairs"
             k += 1
+            continue
+        d_end = _duration(t, k)
+        if d_end is not None:
+            cut.append(t.text(k, d_end))                # "wait 2 minutes by the door", "for about ten minutes"
+            k = d_end
             continue
         s_end = _storey(t, k)
         if s_end is not None and out and out[-1] not in ("is", "what", "which", "anything", "something"):
