@@ -381,3 +381,20 @@ def test_a_duration_is_no_distance(text: str) -> None:
 def test_unless_a_place_is_still_refused() -> None:
     with pytest.raises(Exception, match="not supported"):
         ORCH.parse("go to the window unless near the door")
+
+
+@pytest.mark.parametrize("nearer", ["a little nearer", "nearer", "slightly nearer"])
+def test_between_then_nearer_one(nearer: str) -> None:
+    assert summary(f"stand between the bookcase and the window, {nearer} the window") == [
+        ("between", "bookcase", None), ("closest_to", "window", None)]
+
+
+@pytest.mark.parametrize("side", ["on the left", "on the right"])
+def test_a_side_after_an_ordinal_picks_the_object(side: str) -> None:
+    c = ORCH.parse(f"stop at the third locker from the door, {side}").clauses
+    assert [(x.predicate, x.anchor.head, x.anchor.ordinal) for x in c] == [("near", "locker", 3)]
+
+
+def test_the_side_facing_an_object_is_near_it() -> None:
+    assert summary("wait in front of the fish tank, on the side facing the reception") == [
+        ("in_front_of", "fish tank", None), ("near", "reception", None)]

@@ -232,6 +232,10 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
                 cut.append(t.text(k, g))
                 k = g
                 continue
+        if w == "facing" and out[-2:] == ["the", "side"]:
+            out.append("by")                            # "on the side facing the reception": the side by it
+            k += 1
+            continue
         if w.isalpha() and w not in _JOIN and w not in lx.NAV_VERBS:
             said = True
         out.append(w)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from mapg_robot.grounding.clauses import Clause, ParsedQuery, Referent
+from mapg_robot.grounding.clauses import Clause, ParsedQuery, Referent, Relation
 from mapg_robot.grounding.orchestrator import intent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
@@ -27,7 +27,7 @@ from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies,
 from mapg_robot.grounding.orchestrator.errand import errand_steps, lone_return
 from mapg_robot.grounding.orchestrator.word_order import postpositions, stacked_prepositions, verb_idioms
 from mapg_robot.grounding.orchestrator.normalize import closed_words, tokenize
-from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np
+from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
 from mapg_robot.grounding.orchestrator.preamble import VISIT_VERBS as _VISIT_VERBS, particles, preamble
 from mapg_robot.grounding.orchestrator.tokens import Tokens
@@ -319,6 +319,10 @@ class _Parser:
                 continue
             last = self.drafts[-1]
             n0 = new[0]
+            if n0.bare and n0.distance is None and n0.predicate in ("left_of", "right_of") and len(new) == 1 and \
+                    last.anchor is not None and last.anchor.ordinal is not None and t.at(at) == "on":
+                last.anchor.relations.append(Relation(n0.predicate, viewer_ref()))  # type: ignore[arg-type]
+                continue                    # "the third locker from the door, on the right": which one
             if (punct or self.sequenced) and n0.implicit:
                 n0.step = True              # "go to the table, to the chair near it": a later step
             if merge(self, last, new, sep, c):
