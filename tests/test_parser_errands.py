@@ -398,3 +398,17 @@ def test_a_side_after_an_ordinal_picks_the_object(side: str) -> None:
 def test_the_side_facing_an_object_is_near_it() -> None:
     assert summary("wait in front of the fish tank, on the side facing the reception") == [
         ("in_front_of", "fish tank", None), ("near", "reception", None)]
+
+
+@pytest.mark.parametrize("text,head", [("in storage room is big shelf, go in front of it 1 meter", "shelf"),
+                                       ("in the lobby is a sofa, wait behind it", "sofa")])
+def test_an_existential_names_the_antecedent(text: str, head: str) -> None:
+    c = ORCH.parse(text).clauses
+    assert (c[-1].anchor.head, c[-1].predicate) == (head, "behind" if "behind" in text else "in_front_of")
+
+
+@pytest.mark.parametrize("this", ["this one", "that one"])
+def test_this_one_apposition(this: str) -> None:
+    c = ORCH.parse(f"go to chair, {this} near window").clauses
+    assert [(x.predicate, x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [
+        ("near", "chair", ["window"])]

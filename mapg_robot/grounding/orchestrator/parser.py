@@ -311,6 +311,13 @@ class _Parser:
                 if np is not None and np.pronoun and np.ref.part:
                     self.drafts[-1].anchor.part, self.i = np.ref.part, np.end
                     continue
+            if new is None and t.at(at - 1) in ("is", "are") and t.at(at - 2) not in _PUNCT:
+                np = parse_np(t, at, True)      # "in storage room is big shelf, go in front of it": an antecedent
+                if np is not None and np.known and not np.pronoun and not np.viewer and \
+                        (t.at(np.end) is None or t.at(np.end) in _PUNCT):
+                    self.drafts.append(Draft("near", np.ref, superseded=True, phrase="named"))
+                    self.i = np.end
+                    continue
             if new is None:                 # words it cannot place: kept in `ignored`, up to the next boundary
                 self.i = at
                 end = segment_end(t, self.i + 1)

@@ -106,6 +106,16 @@ def apposition(p: "_Parser") -> bool:
             p.i = holder.end
             return True
         return False
+    if t.at(k) in ("this", "that") and t.at(k + 1) in ("one", "ones"):
+        from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, relations_after
+
+        holder = NounPhrase(a, k + 2, k + 2)    # ", this one near the window" (a pronoun "this one")
+        n = len(a.relations)
+        relations_after(t, holder)
+        if len(a.relations) > n:
+            p.i = holder.end
+            return True
+        return False
     if t.at(k) not in ("the", "a", "an", "that", "this"):
         return False
     np = parse_np(t, k, True)
