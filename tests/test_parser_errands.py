@@ -412,3 +412,17 @@ def test_this_one_apposition(this: str) -> None:
     c = ORCH.parse(f"go to chair, {this} near window").clauses
     assert [(x.predicate, x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [
         ("near", "chair", ["window"])]
+
+
+# ---------------------------------------------------------------- halfway, a start point, a distance after towards
+@pytest.mark.parametrize("text,want", [
+    ("go half way from the sofa to the tv", ("between", "sofa", "tv", None)),
+    ("go to the point halfway from the bed to the door", ("between", "bed", "door", None)),
+    ("go halfway to the door", ("between", "viewer", "door", None)),
+    ("start at the sink and go 2 metres towards the oven", ("towards", "sink", "oven", 2.0)),
+    ("starting from the bench, walk 3 m towards the lift", ("towards", "bench", "lift", 3.0)),
+    ("go toward the window 2 meter from the bed", ("towards", "bed", "window", 2.0)),
+])
+def test_halfway_start_points_and_towards(text: str, want: tuple) -> None:
+    c = ORCH.parse(text).clauses
+    assert [(x.predicate, x.anchor.head, x.anchor2.head if x.anchor2 else None, x.distance_m) for x in c] == [want]

@@ -191,6 +191,18 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
                     out.pop()
                 k = e
                 continue
+        if at_start and w in ("start", "starting", "begin", "beginning") and t.at(k + 1) in ("at", "from") and \
+                t.at(k + 2) in ("the", "a", "my", "this", "that", "your", "our"):
+            out.append("from")                          # "start at the sink and go 2 m towards the oven"
+            j = k + 2
+            while j < n and toks[j] not in PUNCT and toks[j] != "and":
+                out.append(toks[j])
+                j += 1
+            if t.at(j) == "and":
+                out.append(",")
+                j += 1
+            k = j
+            continue
         if at_start and w in ("can", "could", "would", "will") and _verb(t.at(k + 1)) and t.at(k + 1) != "be":
             k += 1                                      # "can go to fridge?" (no subject)
             continue

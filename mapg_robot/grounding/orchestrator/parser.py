@@ -338,6 +338,13 @@ class _Parser:
                     n0.predicate == "towards" and n0.anchor2 is None and n0.distance is None and not n0.bare:
                 last.predicate, last.anchor2, last.pronoun2, last.frame = "towards", n0.anchor, n0.pronoun, None
                 continue                    # "3 m past the desk in the direction of the window"
+            if not sep and last.predicate == "towards" and last.anchor2 is None and last.pronoun2 is None and \
+                    last.distance is None and len(new) == 1 and n0.predicate == "at_distance" and \
+                    n0.distance is not None and not last.bare:     # "go toward the window 2 meter from the bed"
+                last.anchor2, last.pronoun2 = last.anchor, last.pronoun
+                last.anchor, last.pronoun, last.distance = n0.anchor, n0.pronoun, n0.distance
+                last.hedged = last.hedged or n0.hedged
+                continue
             if not sep and last.predicate == "at_distance" and len(new) == 1 and n0.distance is None and (
                     n0.predicate in ("towards", "away_from") and n0.anchor2 is None and not n0.bare):
                 last.predicate, last.anchor2, last.pronoun2 = n0.predicate, n0.anchor, n0.pronoun

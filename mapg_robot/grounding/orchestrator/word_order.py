@@ -88,6 +88,17 @@ def stacked_prepositions(toks: list[str]) -> list[str]:
                 | set(lx.NOUNS):
             k += 1                                 # "go near at fridge"
             continue
+        if w in ("halfway", "midway") or w == "half" and nxt == "way":
+            j = k + 1 + (w == "half")             # "halfway from the sofa to the tv", "halfway to the door"
+            if j < len(toks) and toks[j] == "from" and "to" in toks[j + 2:j + 8]:
+                e = toks.index("to", j + 2)
+                out += ["between"] + toks[j + 1:e] + ["and"]
+                k = e + 1
+                continue
+            if j < len(toks) and toks[j] == "to" and j + 1 < len(toks) and toks[j + 1] in _DETS:
+                out += ["between", "me", "and"]
+                k = j + 1
+                continue
         if w == "of" and out and (out[-1] in _STACKABLE or out[-1] == "and" and "between" in out[-6:]):
             k += 1                                 # "between of", "behind of", "between of A and of B"
             continue
