@@ -171,6 +171,10 @@ async def select_robot(console: Any, namespace: str) -> None:
     web_notices(console)
     console.broadcast({"type": "reset", "reason": f"now commanding the robot in {console.selection.namespace}"})
     console.broadcast(robots_event(console))
+    if getattr(console, "fleet", None) is not None:  # the other robots drawn against the new robot's map
+        from mapg_robot.console.fleet import fleet_event
+
+        console.broadcast(fleet_event(console))
     for ev in console.snapshot():
         console.broadcast(ev)
     console.loop.run_in_executor(None, client.refresh_scene_graph, 2.0)

@@ -38,6 +38,7 @@ from aiohttp import WSMsgType, web
 from mapg_robot.console.auth import COOKIE, SESSION_COOKIE, ConsoleAuth, check_token, same_origin, ssl_context
 from mapg_robot.console.client import ConsoleClient, answer_command
 from mapg_robot.console.events import event_of, result_event
+from mapg_robot.console.fleet import FleetWatch, Throttle, fleet_event
 from mapg_robot.console.guard import Guard
 from mapg_robot.console.narrate import web_notices
 from mapg_robot.console.robots import RobotList, Selection, robots_event, select_robot, watch_client
@@ -59,6 +60,7 @@ class WebConsole:
         self.cfg, self.c = cfg, cfg.console
         self.selection = Selection(client.bus, cfg, ConsoleClient, client=client)  # which robot it commands
         self.robot_list: RobotList | None = None
+        self.fleet: FleetWatch | None = None  # every listed robot's pose, state and map id (console/fleet.py)
         self.auth, self.guard = ConsoleAuth(cfg.console), Guard(cfg.console)
         self._make_recognizer = recognizer or (lambda: load_recognizer(cfg, client.latest.scene_graph))
         self._recognizer: Any = None
@@ -66,8 +68,8 @@ class WebConsole:
         self.sockets: set[web.WebSocketResponse] = set()
         self._owners: dict[web.WebSocketResponse, str | None] = {}  # websocket -> the login session it runs in
         self.loop: asyncio.AbstractEventLoop | None = None
-        self._last_pose_s = 0.0
         self._pending_pose: dict[str, Any] | None = None
+        self._pose_throttle: Throttle | None = None
         self._graph_doc_pending: dict[str, Any] | None = None
         self._speech_lock = threading.Lock()
         self._control_status: str | None = None
@@ -97,9 +99,21 @@ class WebConsole:
         self.loop = asyncio.get_running_loop()
         watch_client(self, self.client)
         web_notices(self)  # one sentence per cancel, refusal, lag, ... (console/narrate.py)
-        self.robot_list = RobotList(self.selection.root, lambda: self.loop.call_soon_threadsafe(
-            lambda: self.broadcast(robots_event(self))))
+        self._pose_throttle = Throttle(self.loop, self.c.pose_hz, self._flush_pose)
+        fleet_throttle = Throttle(self.loop, self.c.pose_hz, lambda: self.broadcast(fleet_event(self)))
+        self.fleet = FleetWatch(self.selection.root, self.cfg,
+                                lambda: self.loop.call_soon_threadsafe(fleet_throttle.poke))
+        self.robot_list = RobotList(self.selection.root, lambda: self.loop.call_soon_threadsafe(self._robots_changed))
+        self._robots_changed()
         self.loop.run_in_executor(None, self.client.refresh_scene_graph, 2.0)
+
+    def _robots_changed(self) -> None:
+        """A robot came or went (on the loop): the selector, and the fleet watches off the loop."""
+        ev = robots_event(self)
+        self.broadcast(ev)
+        fleet = self.fleet
+        if fleet is not None:
+            self.loop.run_in_executor(None, fleet.sync, [r["namespace"] for r in ev["robots"]])
 
     @web.middleware
     async def _auth(self, request: web.Request, handler: Callable) -> web.StreamResponse:
@@ -154,17 +168,12 @@ class WebConsole:
 
     def _pose(self, ev: dict[str, Any]) -> None:
         """Rate-limit poses to console.pose_hz (the newest one always goes out)."""
-        now, period = time.monotonic(), 1.0 / self.c.pose_hz
-        first = self._pending_pose is None
         self._pending_pose = ev
-        if now - self._last_pose_s >= period:
-            self._flush_pose()
-        elif first and self.loop is not None:
-            self.loop.call_later(period - (now - self._last_pose_s), self._flush_pose)
+        if self._pose_throttle is not None:
+            self._pose_throttle.poke()
 
     def _flush_pose(self) -> None:
         if self._pending_pose is not None:
-            self._last_pose_s = time.monotonic()
             ev, self._pending_pose = self._pending_pose, None
             self.broadcast(ev)
 
@@ -195,6 +204,7 @@ class WebConsole:
                             "login": self.auth.password, "stop_on_disconnect": self.c.stop_on_disconnect,
                             "teleop_hz": self.c.teleop_hz})
         await ws.send_json(robots_event(self))
+        await ws.send_json(fleet_event(self))
         for ev in self.snapshot():
             await ws.send_str(json.dumps(ev, allow_nan=False, default=str))
         try:
@@ -427,4 +437,6 @@ def serve(cfg: Any, announce: Callable[[str], None] = print) -> None:
                 console.client.stop("web console exiting while the robot moves")
             if console.robot_list is not None:
                 console.robot_list.close()
+            if console.fleet is not None:
+                console.fleet.close()
             console.selection.close()

@@ -68,6 +68,7 @@ function onEvent(ev) {
     }
     case "reset": resetSession(ev.reason); break;
     case "robots": onRobots(ev); break;
+    case "fleet": onFleet(ev); break;
     case "notice": showNotice(ev); break;
     case "density": S.density = decodeGrid(ev); S.densImg = gridImage(S.density, densColour); break;
     case "pose": S.pose = [ev.x, ev.y, ev.yaw]; window.mapgPose = S.pose; break;
@@ -314,6 +315,7 @@ function draw() {
     labels.push({ text: String(k + 1), x: v.px(p[0]), y: v.py(p[1]), colour: "#ff99dd", font: font(11, true), prio: 5 });
   });
   if (S.goal) arrow(ctx, v, S.goal, "#ff66cc", 0.35);
+  if (typeof drawFleet === "function") drawFleet(ctx, v, labels);   // robots.js: the other robots, names
   if (S.pose) arrow(ctx, v, S.pose, "#ffcc00", 0.5);
   mvLabels(ctx, labels);
 }
