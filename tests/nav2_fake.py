@@ -44,6 +44,7 @@ class FakeNav2:
 
     # ---------------------------------------------------------------- rmw_zenoh service server
     def _serve(self, service: str, srv: str, handler) -> None:
+        service = self.bus.resolve(service)  # in the fake's namespace (bt_navigator launched with namespace:=)
         c, h = self.bus.config, na.type_hash(srv, self.variant)
         if srv == na.SEND_GOAL and self.send_goal_hash:
             h = self.send_goal_hash

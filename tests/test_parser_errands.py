@@ -206,7 +206,8 @@ def test_more_non_native_forms(text: str, want: list[tuple]) -> None:
 # ---------------------------------------------------------------- several destinations in sequence
 @pytest.mark.parametrize("text", ["go to the fridge, then to the sink", "first go to the fridge, then to the sink",
                                   "go to fridge and after to sink", "bring me to fridge, after to the sink",
-                                  "go to the fridge and after that to the sink"])
+                                  "go to the fridge and after that to the sink", "go to the fridge and go to the sink",
+                                  "walk to the fridge and then walk over to the sink"])
 def test_the_last_of_several_destinations_in_sequence_is_the_goal(text: str) -> None:
     q = ORCH.parse(text)
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "sink")]

@@ -13,6 +13,10 @@ turns a service client into
   gid); the server's reply (rmw_service_data.cpp `send_response`) carries the response CDR and an
   attachment with the same sequence number and the client's gid.
 The feedback and status topics are ordinary rmw_zenoh topics (the Bus).
+With `robot.namespace` the action's names resolve under it as every topic's do (bus/namespace.py):
+`/navigate_to_pose` on a bus in /robot1 is `/robot1/navigate_to_pose`, what Nav2 launched with
+`namespace:=robot1` serves (key `<domain>/robot1/navigate_to_pose/_action/send_goal/...`, the
+namespace segment `%robot1` in the tokens); another robot's Nav2 is never asked.
 """
 
 from __future__ import annotations
@@ -61,6 +65,7 @@ class _ServiceClient:
         import zenoh
 
         c = bus.config
+        service = bus.resolve(service)  # under the robot's namespace: /robot1/navigate_to_pose/_action/...
         self.name, self.srv_type, self.variant = service, srv_type, variant
         self.type_hash = na.type_hash(srv_type, variant)
         self.key = topic_key(c.domain_id, service, srv_type, self.type_hash)
@@ -120,7 +125,7 @@ class NavigateToPoseClient:
                  call_timeout_s: float = 10.0, on_feedback: Callable[[bytes, Any], None] | None = None,
                  on_status: Callable[[bytes, int], None] | None = None):
         na.ensure_registered()
-        self.bus, self.action, self.variant = bus, action_name.rstrip("/"), variant
+        self.bus, self.action, self.variant = bus, bus.resolve(action_name.rstrip("/")), variant
         self.on_feedback, self.on_status = on_feedback, on_status
         a = self.action
         self._send = _ServiceClient(bus, f"{a}/_action/send_goal", na.SEND_GOAL, variant, call_timeout_s)

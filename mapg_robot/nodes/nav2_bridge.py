@@ -22,6 +22,9 @@ Nav2 that does not answer (no action server or no subscriber on goal_topic in th
 `nav2.answer_timeout_s`, or no reply to send_goal): the command's state is "error" with one
 sentence, the node's status is ERROR, and nothing moves (this node never publishes velocities).
 Header stamp of the goal pose is 0 (tf2: the latest transform), frame `robot.frames.map`.
+With `robot.namespace` (/robot1) the action, goal_topic and every other name resolve under it
+(/robot1/navigate_to_pose, /robot1/goal_pose): the bridge finds, asks and cancels its own robot's
+Nav2 only; another robot's bt_navigator in the same domain is not in its graph lookups.
 """
 
 from __future__ import annotations
@@ -54,6 +57,8 @@ class Nav2Bridge(Node):
         n2, gn = cfg.nav2, cfg.grounding_node
         super().__init__("nav2", bus=bus, bus_config=cfg.bus, status_topic=n2.status_topic, status_hz=n2.status_hz)
         self.cfg, self.n2, self.frame = cfg, n2, cfg.robot.frames.map
+        # this robot's Nav2: the names under robot.namespace (/robot1/navigate_to_pose), as the bus resolves them
+        self.action, self.goal_topic = self.bus.resolve(n2.action_name.rstrip("/")), self.bus.resolve(n2.goal_topic)
         self.graph = RosGraph(self.bus)
         self.client = None  # NavigateToPoseClient, made on the first action goal (variant from the graph)
         self.jobs = WorkQueue(16)
@@ -121,7 +126,7 @@ class Nav2Bridge(Node):
             self._send_action(pose)
 
     def _send_topic(self, pose: Any) -> None:
-        t = self.n2.goal_topic
+        t = self.goal_topic
         if not self.graph.wait_for(lambda: self.graph.find("MS", t), self.n2.answer_timeout_s):
             raise MapgError(f"Nav2 does not answer: nothing subscribes to {t} (bt_navigator) within "
                             f"{self.n2.answer_timeout_s:g} s; the goal was not sent and nothing moves")
@@ -134,7 +139,7 @@ class Nav2Bridge(Node):
         from mapg_robot.msgs import nav2_action as na
         from mapg_robot.nav2.action_client import NavigateToPoseClient
 
-        a = self.n2.action_name.rstrip("/")
+        a = self.action
         send = f"{a}/_action/send_goal"
         found = self.graph.wait_for(lambda: self.graph.find("SS", send), self.n2.answer_timeout_s)
         if not found:
@@ -214,7 +219,7 @@ class Nav2Bridge(Node):
                 return
         elif self.n2.mode == "goal_pose" and active:
             self._update("stopped" if kind == "stop" else "cancelled",
-                         f"{reason}: goals sent on {self.n2.goal_topic} cannot be cancelled there")
+                         f"{reason}: goals sent on {self.goal_topic} cannot be cancelled there")
             return
         if active:
             self.cancelled += 1
@@ -247,7 +252,7 @@ class Nav2Bridge(Node):
     def _new_state(self, status: str, reason: str, **extra: Any) -> dict[str, Any]:
         return {"schema": STATE_SCHEMA, "source": "nav2", "status": status, "reason": reason, "progress": None,
                 "command_id": None, "goal_stamp_ns": None, "goal_xyyaw": None, **extra,
-                "nav2": {"mode": self.n2.mode, "action": self.n2.action_name, "goal_id": None, "status": None}}
+                "nav2": {"mode": self.n2.mode, "action": self.action, "goal_id": None, "status": None}}
 
     def _update(self, status: str, reason: str) -> None:
         with self._lock:

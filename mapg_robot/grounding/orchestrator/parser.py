@@ -272,6 +272,7 @@ class _Parser:
                 and self.drafts[-1].anchor is not None and self.drafts[-1].anchor.head.split()[-1] in lx.ROOM_WORDS
             mode2 = "to" if (sep or room_goal) and t.at(j) in ("to", "into") else "none"   # "... and then to X"
             v = lx.GERUNDS.get(t.at(j) or "", t.at(j))
+            restarted = sep and v in ("go", "move", "walk", "drive", "head", "come", "proceed", "navigate")
             if sep and (v in lx.NAV_VERBS or v in lx.THEME_VERBS or v in ("keep", "end")):
                 self.i = j + 1
                 if v in lx.THEME_VERBS and t.at(self.i) in ("it", "them", "this", "that"):
@@ -330,7 +331,7 @@ class _Parser:
                     last.anchor is not None and last.anchor.ordinal is not None and t.at(at) == "on":
                 last.anchor.relations.append(Relation(n0.predicate, viewer_ref()))  # type: ignore[arg-type]
                 continue                    # "the third locker from the door, on the right": which one
-            if (punct or self.sequenced) and n0.implicit:
+            if (punct or self.sequenced or restarted) and n0.implicit:
                 n0.step = True              # "go to the table, to the chair near it": a later step
             if merge(self, last, new, sep, c):
                 continue
