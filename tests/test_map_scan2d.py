@@ -11,7 +11,9 @@ from mapg_robot.calibration import load_calibration
 from mapg_robot.config.mapping_odom import KissIcpConfig, MappingOdomConfig
 from mapg_robot.errors import CalibrationError, MapgError
 from mapg_robot.mapping.odometry_kiss import KissOdometry, project_se2
-from mapg_robot.mapping.scan2d import PlanarOdomBuffer, Scan2DFrontEnd, ScanMerger, ScanStats, deskew_wheel
+from mapg_robot.mapping.planar_odom import PlanarOdomBuffer, deskew_wheel
+from mapg_robot.mapping.scan2d import Scan2DFrontEnd
+from mapg_robot.mapping.scan_merge import ScanMerger, ScanStats
 from mapg_robot.mapping.tf_buffer import StaticTf
 from mapg_robot.mapping.types import SensorFrame
 from mapg_robot.msgs.geometry import se2_matrix

@@ -6,7 +6,9 @@ odometry (T_keyframe_camera), so re-optimised keyframes carry their objects alon
 Given a saved pose graph (`mapg map --resume`), the run is a new session: relocalize.py places
 it in the saved map first, resume_objects.py fuses the saved objects with the new detections.
 A clock reset in the input (stamps going back by seconds) starts a new segment (time_jumps.py);
-`notes()` says in words what the input lacked or what was skipped, for summary.json.
+`notes()` says in words what the input lacked or what was skipped, for summary.json. What a keyframe
+adds to the occupancy grid is keyframe_grid.py's; detection colours from the camera image are
+camera_colours.py's.
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ from typing import Any
 import numpy as np
 
 from mapg_robot.errors import MapgError
+from mapg_robot.mapping.camera_colours import CameraColours
 from mapg_robot.mapping.frontends import make_frontend
+from mapg_robot.mapping.keyframe_grid import KeyframeGrid
 from mapg_robot.mapping.live_snapshot import LiveSnapshots
 from mapg_robot.mapping.loop_closure import LoopCloser
 from mapg_robot.mapping.objects import ObjectFusion
@@ -34,12 +38,6 @@ from mapg_robot.msgs.detections import detection3d_array_to_list
 from mapg_robot.msgs.geometry import ns_from_stamp, transform_to_matrix
 from mapg_robot.msgs.nav import odometry_to_matrix
 from mapg_robot.scenegraph.model import RoomNode, SceneGraph
-
-
-# Share of the circular (circumscribed, Nav2) footprint radius taken as surely inside the base's
-# body when its swept path is marked free: a circle around a rectangular base overshoots its sides.
-_BODY_FRACTION = 0.7
-_MAX_IMAGES = 64  # RGB images kept (undecoded) while their detections wait for a keyframe
 
 
 @dataclass
@@ -88,24 +86,12 @@ class Mapper:
         self.last_stamp_ns = 0
         self.graph: SceneGraph | None = None
         self.live = LiveSnapshots()  # what snapshots keep between calls (grid poses, the last rooms)
-        from mapg_robot.mapping.colour import ColourConfig
         from mapg_robot.mapping.full_trajectory import StepRecorder
 
         self.steps = StepRecorder()  # every front-end step of this run, for the full-rate trajectory
-        self.colour_cfg = ColourConfig()
-        self._images: dict[int, Any] = {}  # header stamp -> undecoded RGB Image (decoded only for detections)
-        self._depths: dict[int, Any] = {}  # header stamp -> undecoded depth Image registered to the RGB one
-        self._K: np.ndarray | None = None  # (3, 3) of the RGB camera, from its CameraInfo
-        self._K_size = (0, 0)  # (height, width) that CameraInfo gives
-        # the latest 2D scans of each lidar: the occupancy grid casts them from their own mounts
-        self._raw_scans: dict[str, deque] = {t: deque(maxlen=32) for t in getattr(self.frontend, "topics", [])} \
-            if m.odom.frontend == "scan2d" else {}
-        self.depth_in = None  # the depth images the obstacle layer takes, one per keyframe
-        if self._uses_depth_layer():
-            from mapg_robot.mapping.depth_input import DepthInput
-
-            self.depth_in = DepthInput(m.maps.occupancy.depth, self.static_tf, self.wheel, cfg.robot.base.footprint_radius)
-            self.depth_in.on_error = self.tf_in.failed
+        self.camera = CameraColours(self.static_tf, self.stats)  # RGB, depth, intrinsics: detection colours
+        self.grid_in = KeyframeGrid(cfg, self.occupancy, self.frontend, self.static_tf, self.wheel, self.stats,
+                                    self.tf_in.failed)  # what each keyframe puts into the grid
         for kf in self.pose_graph.keyframes:  # a resumed map: its scans rebuild the occupancy
             self._index_keyframe(kf)
             for origin, points in (depth_scans or {}).get(kf.id, []):
@@ -142,11 +128,6 @@ class Mapper:
     def keyframes(self) -> list[Keyframe]:
         return self.pose_graph.keyframes
 
-    def _uses_depth_layer(self) -> bool:
-        """The depth image marks obstacles beside the 2D lidar's (`mapping.maps.occupancy.depth`)."""
-        return (self.cfg.robot.camera is not None and self.cfg.mapping.odom.frontend == "scan2d"
-                and self.cfg.mapping.maps.occupancy.depth.enabled)
-
     def ignores(self, topic: str) -> bool:
         """Topics this stack never reads (the depth image unless the front end is RGB-D or the depth
         obstacle layer is on; the RGB image is read for object colours; dynamic /tf and /clock never: the
@@ -156,7 +137,7 @@ class Mapper:
                                      and not self.cfg.mapping.tf.dynamic):
             return True
         cam = self.cfg.robot.camera
-        if cam is None or self.cfg.mapping.odom.frontend == "rgbd" or self.depth_in is not None:
+        if cam is None or self.cfg.mapping.odom.frontend == "rgbd" or self.grid_in.depth_in is not None:
             return False
         return topic == cam.depth_topic
 
@@ -182,9 +163,8 @@ class Mapper:
         self._anchor_detections(final=True)
         self.wheel.clear()
         self.static_tf.clear_moving()
-        for buf in self._raw_scans.values():
-            buf.clear()
-        self._images.clear()
+        self.grid_in.clear_scans()
+        self.camera.images.clear()
         self._clock_first_keyframe = len(self._kf_stamps)
         return new
 
@@ -210,23 +190,16 @@ class Mapper:
                 stamp, frame_id, dets = detection3d_array_to_list(msg)
                 self._pending.append((stamp, frame_id, dets))
                 st.detection_messages += 1
-            elif topic in self._raw_scans:
-                self._raw_scans[topic].append((ns_from_stamp(msg.header.stamp), msg))
+            elif self.grid_in.takes_scan(topic):
+                self.grid_in.push_scan(topic, msg)
             elif self.cfg.robot.camera is not None and topic == self.cfg.robot.camera.depth_topic:
-                if self.depth_in is not None:
-                    self.depth_in.push(ns_from_stamp(msg.header.stamp), msg)
-                self._depths[ns_from_stamp(msg.header.stamp)] = msg  # registered to the RGB image: colours
-                while len(self._depths) > _MAX_IMAGES:
-                    self._depths.pop(next(iter(self._depths)))
+                if self.grid_in.depth_in is not None:
+                    self.grid_in.depth_in.push(ns_from_stamp(msg.header.stamp), msg)
+                self.camera.add_depth(msg)
             elif self.cfg.robot.camera is not None and topic == self.cfg.robot.camera.rgb_topic:
-                self._images[ns_from_stamp(msg.header.stamp)] = msg
-                while len(self._images) > _MAX_IMAGES:
-                    self._images.pop(next(iter(self._images)))
+                self.camera.add_image(msg)
             elif self.cfg.robot.camera is not None and topic == self.cfg.robot.camera.info_topic:
-                from mapg_robot.msgs.sensors import camera_info_K
-
-                self._K = camera_info_K(msg)
-                self._K_size = (int(msg.height), int(msg.width))
+                self.camera.add_info(msg)
         except (MapgError, ValueError, AttributeError):
             st.bad_messages += 1
             return []
@@ -268,69 +241,7 @@ class Mapper:
     def _index_keyframe(self, kf: Keyframe) -> None:
         self._kf_stamps.append(kf.stamp_ns)
         self.live.index(kf)
-        # Planar scans are obstacles at any mounting height (the Intel laser sits at z = 0, where the
-        # 3D height band would read its returns as floor); 3D sensors go through the height band.
-        planar = self.cfg.mapping.odom.frontend == "scan2d"
-        scans = self._lidar_scans(kf.stamp_ns) if planar else []
-        if scans:  # every beam, each lidar's rays from that lidar
-            for origin_kf, points_kf in scans:
-                self.occupancy.add_keyframe(kf.id, kf.T_map_base, points_kf[:, :2], origin_kf)
-        else:  # a resumed map's keyframes, other front ends: the keyframe cloud from base_link
-            self.occupancy.add_keyframe(kf.id, kf.T_map_base, kf.points_base[:, :2] if planar else kf.points_base)
-        if scans and self.depth_in is not None:
-            depth = self.depth_in.points_at(kf.stamp_ns, self._K, self._K_size)
-            self.stats.depth_images_bad = self.depth_in.bad
-            if depth is not None:
-                self.occupancy.add_depth(kf.id, kf.T_map_base, depth[1], depth[0])
-        path = self._swept_path(kf)
-        if path is not None:
-            self.occupancy.add_footprint(kf.id, path, _BODY_FRACTION * self.cfg.robot.base.footprint_radius)
-
-    def _lidar_scans(self, stamp_ns: int) -> list[tuple[np.ndarray, np.ndarray]]:
-        """(origin (3,), points (N, 3)) in base_link at `stamp_ns` (wheel-deskewed) of each lidar's
-        latest scan within one pairing tolerance before the keyframe stamp; [] when none is kept."""
-        from mapg_robot.mapping.scan2d import deskew_wheel, scan_to_base
-        from mapg_robot.mapping.types import SensorFrame
-
-        tol = self.frontend.merger.tolerance_ns
-        res = self.occupancy.resolution
-        out = []
-        for buf in self._raw_scans.values():
-            cands = [(t, msg) for t, msg in buf if stamp_ns - 2 * tol <= t <= stamp_ns]
-            if not cands:
-                continue
-            t, msg = cands[-1]
-            try:
-                T_base_sensor = self.static_tf.T_base(msg.header.frame_id)
-            except MapgError:
-                continue
-            pts, dt = scan_to_base(msg, T_base_sensor, time_increment_s=self.cfg.mapping.odom.scan2d.time_increment_s)
-            origin = T_base_sensor[:3, 3]
-            time_s = np.append((t - stamp_ns) * 1e-9 + dt, (t - stamp_ns) * 1e-9 + (dt.mean() if dt.size else 0.0))
-            frame = SensorFrame(stamp_ns=stamp_ns, kind="scan2d", points_base=np.vstack([pts, origin]), time_s=time_s)
-            moved = deskew_wheel(frame, self.frontend.wheel)
-            moved = frame.points_base if moved is None else moved
-            pts = moved[:-1]
-            # one return per grid cell: the same hit cells and nearly the same rays, a fraction of the cost
-            _, first = np.unique(np.floor(pts[:, :2] / res).astype(np.int64), axis=0, return_index=True)
-            out.append((moved[-1], pts[np.sort(first)]))
-        return out
-
-    def _swept_path(self, kf: Keyframe) -> np.ndarray | None:
-        """(M, 2) base positions in `kf`'s frame from the previous keyframe's stamp to this one
-        (planar wheel odometry every 0.1 s), or None without it / before the first keyframe."""
-        kfs = self.pose_graph.keyframes
-        i = len(kfs) - 1
-        wheel = getattr(self.frontend, "wheel", None)  # the 2D front end's planar odometry buffer
-        if i < 1 or kfs[i] is not kf or kfs[i - 1].stamp_ns >= kf.stamp_ns or not hasattr(wheel, "xy_yaw"):
-            return None
-        n = max(2, int((kf.stamp_ns - kfs[i - 1].stamp_ns) / 1e8) + 1)
-        v = wheel.xy_yaw(np.linspace(kfs[i - 1].stamp_ns, kf.stamp_ns, n).astype(np.int64))
-        if v is None:
-            return None
-        c, s = math.cos(v[-1, 2]), math.sin(v[-1, 2])
-        d = v[:, :2] - v[-1, :2]
-        return np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+        self.grid_in.add(kf, self.pose_graph.keyframes, self.camera.K, self.camera.K_size)
 
     def _anchor_detections(self, final: bool) -> None:
         """Attach each detection to the newest keyframe at or before its stamp.
@@ -360,43 +271,7 @@ class Mapper:
                 continue
             T_K_base = np.linalg.inv(T_K) @ T_S
             self.stats.detections_anchored += self.fusion.add_detections(
-                stamp, kf.id, kf.T_map_base, T_K_base @ T_base_cam, dets, self._colours(stamp, T_base_cam, dets))
-
-    def _colours(self, stamp_ns: int, T_base_det: np.ndarray, dets: list) -> list[str | None] | None:
-        """Colour names of one message's detections from the RGB image of the same stamp (None without one)."""
-        msg = self._images.pop(stamp_ns, None)
-        depth_msg = self._depths.pop(stamp_ns, None)
-        for store in (self._images, self._depths):
-            for old in [t for t in store if t < stamp_ns]:  # detections arrive in stamp order
-                del store[old]
-        if msg is None or self._K is None or not dets:
-            return None
-        import time
-
-        from mapg_robot.mapping.colour import detection_colours
-        from mapg_robot.msgs.sensors import depth_to_metres, image_to_numpy
-
-        t0 = time.perf_counter()
-        try:
-            img = image_to_numpy(msg)
-            T_base_image = self.static_tf.T_base(msg.header.frame_id, ns_from_stamp(msg.header.stamp))
-            T_image_det = np.linalg.inv(T_base_image) @ T_base_det
-        except MapgError:
-            self.stats.bad_messages += 1
-            return None
-        if img.ndim != 3 or img.dtype != np.uint8:
-            return None
-        depth = None
-        if depth_msg is not None and depth_msg.header.frame_id == msg.header.frame_id:
-            try:
-                depth = depth_to_metres(depth_msg)
-            except MapgError:
-                self.stats.bad_messages += 1
-        up = T_base_image[2, :3]  # base +z in the image frame (the rows of R_base_image are its axes in base)
-        out = detection_colours(img, self._K, T_image_det, dets, self.colour_cfg, depth, up)
-        self.stats.detections_coloured += sum(c is not None for c in out)
-        self.stats.colour_s += time.perf_counter() - t0
-        return out
+                stamp, kf.id, kf.T_map_base, T_K_base @ T_base_cam, dets, self.camera.colours(stamp, T_base_cam, dets))
 
     # ---------------------------------------------------------------- output
     def finish(self) -> SceneGraph:

@@ -9,17 +9,12 @@ Messages in, steps out:
     fe.stats                                                       # ScanStats summary
 
 Pipeline per frame:
-1. `ScanMerger` pairs the configured LaserScan topics (the AI Worker's left/right lidars
-   arrive half a period apart) greedily in arrival order: a scan joins the pending scans
-   of the other topics when all stamps lie within `pair_tolerance` (default half a period);
-   a second scan of the same topic, or a partner too far away, flushes the pending ones
-   alone (`singles`). Each beam i is stamped `stamp + i * time_increment`; NaN/inf and
-   out-of-range beams, empty scans, out-of-order and duplicated stamps are dropped and
-   counted. The frame's reference time (`SensorFrame.stamp_ns`) is its LATEST beam, the
-   time KISS-ICP's own deskew refers to.
+1. `ScanMerger` (scan_merge.py) pairs the configured LaserScan topics into one base_link frame
+   per sweep, each beam stamped, bad beams and stamps counted; the frame's reference time
+   (`SensorFrame.stamp_ns`) is its LATEST beam, the time KISS-ICP's own deskew refers to.
 2. Deskew (`scan2d.deskew`): `wheel` moves every beam to the reference time with the
-   wheel-odometry motion during the sweep (SE(2) knots every 20 ms from /odom, linear in
-   x, y, yaw between them; `PlanarOdomBuffer`); `kiss` hands the per-beam times to
+   wheel-odometry motion during the sweep (planar_odom.py: SE(2) knots every 20 ms from /odom,
+   linear in x, y, yaw between them); `kiss` hands the per-beam times to
    KISS-ICP (constant velocity = the motion prior over the whole sweep, which is only right
    when the sweep spans one frame period); `none`.
 3. KISS-ICP (`KissOdometry(planar=True)`) with the wheel delta since the last frame as the
@@ -37,7 +32,6 @@ import math
 import time
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,255 +41,12 @@ from mapg_robot.config.mapping_odom import MappingOdomConfig
 from mapg_robot.config.robot import RobotConfig
 from mapg_robot.errors import CalibrationError, ConfigError, LogError
 from mapg_robot.mapping.odometry_kiss import KissOdometry, project_se2
+from mapg_robot.mapping.planar_odom import PlanarOdomBuffer, deskew_wheel
 from mapg_robot.mapping.scan_guard import BadOdom, ScanGuard, planar_odom_pose
+from mapg_robot.mapping.scan_merge import ScanMerger, ScanStats
 from mapg_robot.mapping.tf_buffer import StaticTf
 from mapg_robot.mapping.types import OdometryStep, SensorFrame
 from mapg_robot.msgs.geometry import ns_from_stamp, transform_to_matrix
-
-_KNOT_S = 0.02
-
-
-@dataclass
-class ScanStats:
-    """What the 2D front end saw, kept, dropped and fell back on (nothing is dropped silently)."""
-
-    scans: int = 0
-    pairs: int = 0
-    singles: int = 0  # a scan whose partner never came within the tolerance (dropout)
-    empty_scans: int = 0
-    nonfinite_beams: int = 0  # NaN / inf ranges (inf = no return, REP-117)
-    out_of_range_beams: int = 0
-    out_of_order: int = 0
-    duplicates: int = 0
-    frames: int = 0
-    registered: int = 0
-    fallback: int = 0  # steps taken from the wheel prior (ok=False)
-    too_few_points: int = 0
-    no_wheel: int = 0  # frames without wheel odometry for the prior / deskew
-    odom_out_of_order: int = 0
-    bad_odom: int = 0  # /odom with a NaN position or a zero quaternion
-    unknown_frame: int = 0  # scans skipped: their frame has no transform to the base (scan_guard.py)
-    segments: int = 1  # time bases: a clock reset starts a new one (new_segment)
-    seconds: float = 0.0
-
-    def as_dict(self) -> dict[str, float]:
-        return dict(self.__dict__)
-
-
-@dataclass
-class _Scan:
-    stamp_ns: int
-    points_base: np.ndarray  # (N, 3)
-    dt_s: np.ndarray  # (N,) beam time after stamp
-
-
-def scan_to_base(msg: Any, T_base_sensor: np.ndarray, stats: ScanStats | None = None,
-                 time_increment_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(points_base (N, 3), dt_s (N,)) of a LaserScan's valid beams; beam i is taken at stamp + i * time_increment.
-
-    `time_increment_s` overrides the message's value (None = trust the message).
-    """
-    r = np.asarray(msg.ranges, dtype=np.float64)
-    idx = np.arange(len(r))
-    finite = np.isfinite(r)
-    ok = finite & (r >= msg.range_min) & (r <= msg.range_max) & (r > 0)
-    if stats is not None:
-        stats.nonfinite_beams += int((~finite).sum())
-        stats.out_of_range_beams += int((finite & ~ok).sum())
-    a = msg.angle_min + msg.angle_increment * idx[ok]
-    p_sensor = np.stack([r[ok] * np.cos(a), r[ok] * np.sin(a), np.zeros(len(a)), np.ones(len(a))])
-    p_base = (T_base_sensor @ p_sensor)[:3].T
-    ti = float(msg.time_increment) if time_increment_s is None else float(time_increment_s)
-    ti = ti if math.isfinite(ti) and ti >= 0 else 0.0
-    return p_base, idx[ok] * ti
-
-
-class ScanMerger:
-    """Pairs scans of several topics by nearest stamp into one SensorFrame in base_link."""
-
-    def __init__(self, topics: list[str], static_tf: StaticTf, tolerance_s: float, stats: ScanStats,
-                 time_increment_s: float | None = None, guard: ScanGuard | None = None):
-        self.topics = list(topics)
-        self.static_tf = static_tf
-        self.tolerance_ns = int(tolerance_s * 1e9)
-        self.stats = stats
-        self.time_increment_s = time_increment_s
-        self.guard = guard  # told of every scan taken (ranges per topic, for the notes)
-        self._pending: dict[str, _Scan] = {}
-        self._last_ns: dict[str, int] = {}
-        self._T_base: dict[str, np.ndarray] = {}
-
-    def add(self, topic: str, msg: Any) -> list[SensorFrame]:
-        stamp = ns_from_stamp(msg.header.stamp)
-        last = self._last_ns.get(topic)
-        if last is not None and stamp <= last:
-            if stamp == last:
-                self.stats.duplicates += 1
-            else:
-                self.stats.out_of_order += 1
-            return []
-        self._last_ns[topic] = stamp
-        self.stats.scans += 1
-        frame_id = msg.header.frame_id
-        if frame_id not in self._T_base:
-            self._T_base[frame_id] = self.static_tf.T_base(frame_id)  # CalibrationError names the frame
-        pts, dt = scan_to_base(msg, self._T_base[frame_id], self.stats, self.time_increment_s)
-        if len(pts) == 0:
-            self.stats.empty_scans += 1
-        if self.guard is not None:
-            self.guard.scan(topic, stamp, len(pts), msg)
-        out: list[SensorFrame] = []
-        if topic in self._pending:
-            out += self.flush()
-        far = [t for t, s in self._pending.items() if abs(stamp - s.stamp_ns) > self.tolerance_ns]
-        if far:
-            out += self.flush()
-        self._pending[topic] = _Scan(stamp, pts, dt)
-        if len(self._pending) == len(self.topics):
-            out += self._emit()
-        return out
-
-    def flush(self) -> list[SensorFrame]:
-        """Emit the pending scans without waiting for their partners."""
-        if not self._pending:
-            return []
-        if len(self.topics) > 1:
-            self.stats.singles += len(self._pending)
-        return self._emit(count_pair=False)
-
-    def _emit(self, count_pair: bool = True) -> list[SensorFrame]:
-        scans = list(self._pending.values())
-        self._pending.clear()
-        if count_pair and len(scans) > 1:
-            self.stats.pairs += 1
-        # integer nanoseconds: a float64 holds an absolute stamp only to ~256 ns
-        t_abs = np.concatenate([s.stamp_ns + np.round(s.dt_s * 1e9).astype(np.int64) for s in scans])
-        ref_ns = int(t_abs.max()) if t_abs.size else max(s.stamp_ns for s in scans)
-        pts = np.concatenate([s.points_base for s in scans]) if t_abs.size else np.zeros((0, 3))
-        return [SensorFrame(stamp_ns=ref_ns, kind="scan2d", points_base=pts, time_s=(t_abs - ref_ns).astype(np.float64) * 1e-9,
-                            scan_stamps_ns=tuple(sorted(s.stamp_ns for s in scans)))]
-
-
-def _xy_yaw(T: np.ndarray) -> tuple[float, float, float]:
-    return float(T[0, 3]), float(T[1, 3]), float(math.atan2(T[1, 0], T[0, 0]))
-
-
-class PlanarOdomBuffer:
-    """Wheel odometry as SE(2) samples (x, y, unwrapped yaw) with vectorised linear interpolation.
-
-    The 2D front end's fast path: `tf_buffer.PoseBuffer` interpolates one full SE(3) pose per
-    call (SLERP), ~0.6 ms each, too slow for per-beam deskew. Roll/pitch of /odom are ignored
-    (a planar base). Out-of-order samples are dropped and counted.
-    """
-
-    def __init__(self, max_extrapolation_s: float = 0.2, keep_s: float = 120.0):
-        self._t = np.zeros(1024, dtype=np.int64)
-        self._v = np.zeros((1024, 3))
-        self._n = 0
-        self.max_extrapolation_ns = int(max_extrapolation_s * 1e9)
-        self.keep_ns = int(keep_s * 1e9)
-        self.dropped_out_of_order = 0
-
-    def __len__(self) -> int:
-        return self._n
-
-    @property
-    def last_ns(self) -> int | None:
-        return int(self._t[self._n - 1]) if self._n else None
-
-    def add(self, stamp_ns: int, T_odom_base: np.ndarray) -> bool:
-        if self._n and stamp_ns <= self._t[self._n - 1]:
-            self.dropped_out_of_order += 1
-            return False
-        x, y, yaw = _xy_yaw(T_odom_base)
-        if self._n:
-            prev = self._v[self._n - 1, 2]
-            yaw = prev + (yaw - prev + math.pi) % (2 * math.pi) - math.pi
-        if self._n == len(self._t):
-            old = self._t[: self._n] >= stamp_ns - self.keep_ns
-            k = int(np.argmax(old)) if old.any() else self._n
-            k = max(0, k - 1)
-            self._t[: self._n - k], self._v[: self._n - k] = self._t[k: self._n].copy(), self._v[k: self._n].copy()
-            self._n -= k
-            if self._n > len(self._t) // 2:
-                self._t = np.concatenate([self._t, np.zeros_like(self._t)])
-                self._v = np.concatenate([self._v, np.zeros_like(self._v)])
-        self._t[self._n] = stamp_ns
-        self._v[self._n] = (x, y, yaw)
-        self._n += 1
-        return True
-
-    def xy_yaw(self, stamps_ns: np.ndarray) -> np.ndarray | None:
-        """(K, 3) x, y, yaw at the stamps; None if any lies outside the samples (+ extrapolation tolerance)."""
-        if self._n == 0:
-            return None
-        t = self._t[: self._n]
-        q = np.asarray(stamps_ns, dtype=np.int64)
-        if q.min() < t[0] - self.max_extrapolation_ns or q.max() > t[-1] + self.max_extrapolation_ns:
-            return None
-        # only the samples around the queries (the buffer holds minutes); same reference t[0], so the
-        # interpolation is the whole buffer's, bit for bit
-        lo = max(int(np.searchsorted(t, q.min(), side="right")) - 1, 0)
-        hi = min(int(np.searchsorted(t, q.max(), side="left")) + 1, self._n)
-        tf = (t[lo:hi] - t[0]).astype(np.float64)
-        qf = (q - t[0]).astype(np.float64)
-        v = self._v[lo:hi]
-        return np.stack([np.interp(qf, tf, v[:, k]) for k in range(3)], axis=1)
-
-    def _one(self, stamp_ns: int) -> np.ndarray | None:
-        """xy_yaw of a single stamp without the array machinery: np.interp's arithmetic for one query
-        (left / right clamp, the exact sample, slope * (x - x_j) + y_j), so the same values bit for bit."""
-        n, t = self._n, self._t
-        if n == 0 or not t[0] - self.max_extrapolation_ns <= stamp_ns <= t[n - 1] + self.max_extrapolation_ns:
-            return None
-        j = int(np.searchsorted(t[:n], stamp_ns, side="right")) - 1
-        if j < 0:
-            return self._v[0].copy()
-        if j >= n - 1:
-            return self._v[n - 1].copy()
-        t0 = int(t[0])
-        x, x0, x1 = float(int(stamp_ns) - t0), float(int(t[j]) - t0), float(int(t[j + 1]) - t0)
-        if x == x0:
-            return self._v[j].copy()
-        y0, y1 = self._v[j], self._v[j + 1]
-        return np.array([(float(y1[k]) - float(y0[k])) / (x1 - x0) * (x - x0) + float(y0[k]) for k in range(3)])
-
-    def at(self, stamp_ns: int) -> np.ndarray | None:
-        """4x4 T_odom_base at `stamp_ns` (planar), or None."""
-        v = self._one(int(stamp_ns))
-        if v is None:
-            return None
-        v = v[None, :]
-        T = np.eye(4)
-        c, s = math.cos(v[0, 2]), math.sin(v[0, 2])
-        T[:2, :2] = [[c, -s], [s, c]]
-        T[:2, 3] = v[0, :2]
-        return T
-
-
-def deskew_wheel(frame: SensorFrame, wheel: PlanarOdomBuffer) -> np.ndarray | None:
-    """Points of `frame` moved to its reference time with the wheel motion during the sweep; None without odometry."""
-    if frame.time_s is None or len(frame.points_base) == 0 or np.ptp(frame.time_s) <= 0:
-        return frame.points_base
-    t0 = float(frame.time_s.min())
-    n = max(2, int(math.ceil(-t0 / _KNOT_S)) + 1)
-    knots = np.linspace(t0, 0.0, n)
-    v = wheel.xy_yaw(frame.stamp_ns + np.round(knots * 1e9).astype(np.int64))
-    if v is None:
-        return None
-    # knot poses relative to the reference (last knot): T_ref^-1 T_k in SE(2)
-    dx, dy = v[:, 0] - v[-1, 0], v[:, 1] - v[-1, 1]
-    c0, s0 = math.cos(v[-1, 2]), math.sin(v[-1, 2])
-    rx, ry, rth = c0 * dx + s0 * dy, -s0 * dx + c0 * dy, v[:, 2] - v[-1, 2]
-    x = np.interp(frame.time_s, knots, rx)
-    y = np.interp(frame.time_s, knots, ry)
-    th = np.interp(frame.time_s, knots, rth)
-    c, s = np.cos(th), np.sin(th)
-    p = frame.points_base
-    out = p.copy()
-    out[:, 0] = c * p[:, 0] - s * p[:, 1] + x
-    out[:, 1] = s * p[:, 0] + c * p[:, 1] + y
-    return out
 
 
 def _voxel(points: np.ndarray, size: float) -> np.ndarray:

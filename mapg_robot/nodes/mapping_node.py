@@ -43,7 +43,7 @@ import numpy as np
 from mapg_robot.bus.keys import DEFAULT_QOS, GRAPH_DELTA_QOS, LATCHED_QOS
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping.pipeline import Mapper
-from mapg_robot.mapping.scan2d import PlanarOdomBuffer
+from mapg_robot.mapping.planar_odom import PlanarOdomBuffer
 from mapg_robot.mapping.scan_guard import BadOdom, planar_odom_pose
 from mapg_robot.msgs.geometry import ns_from_stamp
 from mapg_robot.msgs.nav import string_msg, tf_message, transform_stamped_msg
