@@ -174,3 +174,41 @@ def test_goal_pose_mode_publishes_on_its_own_robots_topic():
         assert f2.topic_goals == []
     finally:
         site.close()
+
+
+def test_mapg_run_nav2_with_a_namespace_drives_that_robots_nav2(site):
+    """`MAPG_ROBOT__NAMESPACE=/robot1 mapg run --nav2 --map GT` as an operator runs it (a subprocess)."""
+    import os
+    import subprocess
+    import sys
+
+    from mapg_robot.bus.presence import PresenceWatch
+    from tests.conftest import wait_for
+
+    env = {**os.environ, "MAPG_ROBOT__NAMESPACE": "/robot1", "MAPG_BUS__CONNECT": json.dumps([site.ep]),
+           "MAPG_BUS__LISTEN": "[]", "MAPG_BUS__MODE": "client", "MAPG_BUS__DOMAIN_ID": str(DOMAIN),
+           "MAPG_BUS__MULTICAST_SCOUTING": "false", "MAPG_NAV2__ANSWER_TIMEOUT_S": "10"}
+    proc = subprocess.Popen([sys.executable, "-m", "mapg_robot", "run", "--nav2", "--map", str(GT)], env=env, cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    view = site.hub.in_namespace("/robot1")
+    watch = PresenceWatch(view)
+    try:
+        alive = wait_for(lambda: proc.poll() is not None or {"grounding", "nav2"} <= set(watch.alive()), 60.0,
+                         "mapg run's grounding and nav2 nodes in /robot1")
+        assert alive is True and proc.poll() is None, "mapg run ended early"
+        from mapg_robot.config.app import load_config
+
+        key = load_config(None, environ={}).grounding_node.command_key
+        reply = json.loads(view.query(key, "go to the fridge", timeout_s=CAP_S))
+        assert reply["status"] == "grounded" and reply["will_move"], reply["message"]
+        f1, f2 = site.fakes["/robot1"], site.fakes["/robot2"]
+        assert f1.goal_event.wait(CAP_S) and f1.result_asked.wait(CAP_S), "robot1's Nav2 got no goal"
+        assert f2.goals == []
+        proc.terminate()  # exiting cancels the goal it handed over, at robot1's Nav2
+        assert proc.wait(30) == 0
+        assert f1.cancel_event.wait(CAP_S) and f1.cancels == [f1.goals[-1][0]] and f2.cancels == []
+    finally:
+        watch.close()
+        if proc.poll() is None:
+            proc.kill()
+        print("mapg run output:\n", proc.communicate(timeout=20)[0][-3000:])
