@@ -16,9 +16,8 @@ import time
 
 import pytest
 
-from tests.conftest import REPO, free_port, loopback_bus_config, wait_for
-
-GT = REPO / "logs" / "default.gt.json"
+from tests.conftest import wait_for
+from tests.console_rig import GT, GroundingRig
 
 
 def test_the_stamp_of_a_json_command_is_on_the_receivers_clock():
@@ -63,42 +62,22 @@ def test_a_ping_is_told_from_a_command_that_mentions_it():
     assert json.loads(pong("grounding", 1.0))["schema"] == "mapg-pong/1"
 
 
-class Rig:
+class Rig(GroundingRig):
     """A grounding node (fixed GT map) on a loopback hub, a probe bus, goals counted as they go out."""
 
     def __init__(self):
-        from mapg_robot.bus.session import Bus
-        from mapg_robot.config.app import load_config
-        from mapg_robot.msgs.geometry import se2_matrix
-        from mapg_robot.msgs.nav import pose_stamped_msg
-        from mapg_robot.nodes.grounding_node import GroundingNode
-
-        self.endpoint = f"tcp/127.0.0.1:{free_port()}"
-        self.cfg = cfg = load_config(None, environ={})
-        cfg.bus = loopback_bus_config(self.endpoint, "nodes", True, domain_id=41)
-        self.bus = Bus(cfg.bus)
-        self.node = GroundingNode(cfg, bus=self.bus, map_path=GT)
-        self.node.start()
-        self.probe = Bus(loopback_bus_config(self.endpoint, "probe", False, domain_id=41))
+        super().__init__(GT, 41)
         self.goals: list[int] = []  # the command receipt stamps of the goal candidates that went out
         self._lock = threading.Lock()
-        self.probe.subscribe(cfg.grounding_node.goal_candidates_topic, "nav_msgs/msg/Path", self._on_goal)
-        pub = self.probe.publisher(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped")
-        pub.wait_for_subscribers(10.0)
-        pub.publish(pose_stamped_msg(se2_matrix(1.0, 4.705, 0.0), time.time_ns(), "map"))  # the GT start
-        wait_for(lambda: self.node.pose.latest is not None, 10.0, "the pose at the grounding node")
+        self.probe.subscribe(self.cfg.grounding_node.goal_candidates_topic, "nav_msgs/msg/Path", self._on_goal)
+        self.publish_pose((1.0, 4.705, 0.0))  # the GT start
 
     def _on_goal(self, msg, _info) -> None:
         with self._lock:
             self.goals.append(int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec))
 
     def raw(self, **doc) -> dict:
-        return self.probe.query_json(self.cfg.grounding_node.command_key, json.dumps(doc), timeout_s=30.0)
-
-    def close(self) -> None:
-        self.probe.close()
-        self.node.close()
-        self.bus.close()
+        return self.ask(doc)
 
 
 @pytest.fixture(scope="module")

@@ -11,65 +11,25 @@ Screenshots go to out/screenshots/.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import pytest
 
 from tests.console_browser import wait_js
-from tests.conftest import REPO, free_port, page_up, loopback_bus_config
+from tests.console_rig import GT, SHOTS, GroundingRig, chromium_page, need_chromium, web_console
 
-GT = REPO / "logs" / "default.gt.json"
 OBJECTS = {o["id"]: o for o in json.loads(GT.read_text())["objects"]}
-SHOTS = REPO / "out" / "screenshots"
-CHROMIUM = Path("/usr/bin/chromium")
 POSE = (4.0, 7.5, 0.0)  # facing the sofa, which faces the robot: "left of the sofa" asks which frame
 
 
-def _bus_cfg(endpoint: str, name: str, listen: bool):
-    return loopback_bus_config(endpoint, name, listen, domain_id=32)
-
-
 @pytest.fixture
-def console(loopback_endpoint):
-    if not CHROMIUM.exists():
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
-    from mapg_robot.bus.session import Bus
-    from mapg_robot.config.app import load_config
-    from mapg_robot.msgs.geometry import se2_matrix
-    from mapg_robot.msgs.nav import pose_stamped_msg
-    from mapg_robot.nodes.grounding_node import GroundingNode
-
-    cfg = load_config(None, environ={})
-    cfg.bus = _bus_cfg(loopback_endpoint, "nodes", True)
-    cfg.verifier.ask_on_frame_ambiguity = True
-    bus = Bus(cfg.bus)
-    node = GroundingNode(cfg, bus=bus, map_path=GT)
-    node.start()
-    pose_pub = bus.publisher(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped")
-    pose_pub.publish(pose_stamped_msg(se2_matrix(*POSE), time.time_ns(), "map"))  # a local subscriber: delivered
-    port = free_port()
-    env = {**os.environ, "MAPG_BUS__CONNECT": json.dumps([loopback_endpoint]), "MAPG_BUS__LISTEN": "[]",
-           "MAPG_BUS__DOMAIN_ID": "32", "MAPG_BUS__MULTICAST_SCOUTING": "false", "MAPG_BUS__NODE_NAME": "console",
-           "MAPG_CONSOLE__COMMAND_TIMEOUT_S": "30"}
-    web = subprocess.Popen([sys.executable, "-m", "mapg_robot", "console", "--web", "--port", str(port)], env=env,
-                           cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    url = f"http://127.0.0.1:{port}/"
+def console():
+    need_chromium()
+    rig = GroundingRig(GT, 32, pose=POSE, configure=lambda cfg: setattr(cfg.verifier, "ask_on_frame_ambiguity", True))
     try:
-        deadline = time.monotonic() + 30
-        while not page_up(url):
-            assert web.poll() is None and time.monotonic() < deadline, "the web console did not start"
-            time.sleep(0.1)
-        assert node.pose.latest is not None
-        yield url
+        with web_console(rig.endpoint, 32, {"MAPG_CONSOLE__COMMAND_TIMEOUT_S": "30"}) as url:
+            yield url
     finally:
-        web.terminate()
-        print("web console output:\n", web.communicate(timeout=20)[0][-3000:])
-        node.close()
-        bus.close()
+        rig.close()
 
 
 def _status(page) -> str:
@@ -95,15 +55,7 @@ def _answer_error(page, payload: dict) -> str:
 
 
 def test_clarification_buttons_answer_the_grounding_node(console):
-    from playwright.sync_api import sync_playwright
-
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True)
-        page = browser.new_page(viewport={"width": 1300, "height": 850})
-        errors: list[str] = []
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto(console)
+    with chromium_page(console) as (page, errors):
         wait_js(page, "window.mapgEvents.includes('hello')", 10)
 
         # which chair? one button per chair of the map; the third one answers
@@ -150,5 +102,4 @@ def test_clarification_buttons_answer_the_grounding_node(console):
         page.locator("#options button[data-option='intrinsic']").click()
         wait_js(page, "S.result.status === 'grounded' && S.result.answer_to", 30)
         assert page.evaluate("S.result.frame") == "intrinsic" and "frame intrinsic" in page.inner_text("#goal")
-        browser.close()
     assert not errors, errors

@@ -6,21 +6,13 @@ robot never reaches the other, and a command for a robot the server no longer co
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 import threading
-import time
-from pathlib import Path
 
 import pytest
 
 from tests.console_browser import wait_js
-from tests.conftest import REPO, free_port, loopback_bus_config, page_up, wait_for
-
-CHROMIUM = Path("/usr/bin/chromium")
-SHOTS = REPO / "out" / "screenshots"
+from tests.conftest import loopback_bus_config, wait_for
+from tests.console_rig import SHOTS, chromium_page, need_chromium, web_console
 ROBOTS = ("/robot1", "/robot2")
 
 
@@ -41,8 +33,7 @@ class Seen:
 
 @pytest.fixture
 def fleet(loopback_endpoint):
-    if not CHROMIUM.exists():
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    need_chromium()
     from mapg_robot.bus.presence import PresenceWatch, declare_presence
     from mapg_robot.bus.session import Bus
     from mapg_robot.config.app import load_config
@@ -59,36 +50,17 @@ def fleet(loopback_endpoint):
         view.subscribe(g.command_topic, "std_msgs/msg/String", seen.hook((ns, "command")))
         view.subscribe(c.teleop_topic, "geometry_msgs/msg/Twist", seen.hook((ns, "teleop")))
         watches[ns] = PresenceWatch(view)
-    port = free_port()
-    env = {**os.environ, "MAPG_BUS__CONNECT": json.dumps([loopback_endpoint]), "MAPG_BUS__LISTEN": "[]",
-           "MAPG_BUS__DOMAIN_ID": "36", "MAPG_BUS__MULTICAST_SCOUTING": "false", "MAPG_BUS__NODE_NAME": "console",
-           "MAPG_ROBOT__NAMESPACE": "/robot1"}
-    web = subprocess.Popen([sys.executable, "-m", "mapg_robot", "console", "--web", "--port", str(port)], env=env,
-                           cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    url = f"http://127.0.0.1:{port}/"
+    env = {"MAPG_ROBOT__NAMESPACE": "/robot1"}
     try:
-        deadline = time.monotonic() + 30
-        while not page_up(url):
-            assert web.poll() is None and time.monotonic() < deadline, "the web console did not come up"
-            time.sleep(0.1)
-        yield url, seen, watches
+        with web_console(loopback_endpoint, 36, env) as url:
+            yield url, seen, watches
     finally:
-        web.terminate()
-        print("web console output:\n", web.communicate(timeout=20)[0][-3000:])
         hub.close()
 
 
 def test_the_console_lists_the_robots_and_commands_the_selected_one_only(fleet):
-    from playwright.sync_api import sync_playwright
-
     url, seen, watches = fleet
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True)
-        page = browser.new_page(viewport={"width": 1300, "height": 850})
-        errors: list[str] = []
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto(url)
+    with chromium_page(url) as (page, errors):
         wait_js(page, "window.mapgRobots.list.length === 2 && window.mapgRobots.selected === '/robot1'", 15,
                 "both robots listed, /robot1 selected")
         opts = page.locator("#robot option")
@@ -128,4 +100,3 @@ def test_the_console_lists_the_robots_and_commands_the_selected_one_only(fleet):
         wait_for(lambda: seen.n("/robot1", "stop") == 2, 10.0, "the page's STOP on /robot1")
         assert (seen.n("/robot2", "stop"), seen.n("/robot1", "command")) == (1, 1)
         assert not errors, errors
-        browser.close()

@@ -10,61 +10,23 @@ the command box answer it (they are not sent as new commands). Screenshots go to
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import pytest
 
 from tests.console_browser import wait_js
-from tests.conftest import REPO, free_port, loopback_bus_config, page_up
-
-ZED = REPO / "tests" / "data" / "hydra" / "zed_places2d.json"
-SHOTS = REPO / "out" / "screenshots"
-CHROMIUM = Path("/usr/bin/chromium")
+from tests.console_rig import SHOTS, ZED, GroundingRig, chromium_page, need_chromium, web_console
 UNSEEN = "go 1 m to the left of the appliance"
 
 
 @pytest.fixture
-def console(loopback_endpoint):
-    if not CHROMIUM.exists():
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
-    from mapg_robot.bus.session import Bus
-    from mapg_robot.config.app import load_config
-    from mapg_robot.msgs.geometry import se2_matrix
-    from mapg_robot.msgs.nav import pose_stamped_msg
-    from mapg_robot.nodes.grounding_node import GroundingNode
-
-    cfg = load_config(None, environ={})
-    cfg.bus = loopback_bus_config(loopback_endpoint, "nodes", True, domain_id=34)
-    bus = Bus(cfg.bus)
-    node = GroundingNode(cfg, bus=bus, map_path=ZED)
-    node.start()
-    probe = Bus(loopback_bus_config(loopback_endpoint, "probe", False, domain_id=34))
-    pose_pub = probe.publisher(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped")
-    pose_pub.wait_for_subscribers(10.0)
-    pose_pub.publish(pose_stamped_msg(se2_matrix(0.0, 0.0, 0.0), time.time_ns(), "map"))
-    port = free_port()
-    env = {**os.environ, "MAPG_BUS__CONNECT": json.dumps([loopback_endpoint]), "MAPG_BUS__LISTEN": "[]",
-           "MAPG_BUS__DOMAIN_ID": "34", "MAPG_BUS__MULTICAST_SCOUTING": "false", "MAPG_BUS__NODE_NAME": "console",
-           "MAPG_CONSOLE__COMMAND_TIMEOUT_S": "30"}
-    web = subprocess.Popen([sys.executable, "-m", "mapg_robot", "console", "--web", "--port", str(port)], env=env,
-                           cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    url = f"http://127.0.0.1:{port}/"
+def console():
+    need_chromium()
+    rig = GroundingRig(ZED, 34, pose=(0.0, 0.0, 0.0))
     try:
-        deadline = time.monotonic() + 30
-        while not page_up(url) or node.pose.latest is None:
-            assert web.poll() is None and time.monotonic() < deadline, "the web console (or the pose) did not come"
-            time.sleep(0.1)
-        yield url
+        with web_console(rig.endpoint, 34, {"MAPG_CONSOLE__COMMAND_TIMEOUT_S": "30"}) as url:
+            yield url
     finally:
-        web.terminate()
-        print("web console output:\n", web.communicate(timeout=20)[0][-3000:])
-        probe.close()
-        node.close()
-        bus.close()
+        rig.close()
 
 
 def _type(page, text: str) -> None:
@@ -81,15 +43,7 @@ def _question(page) -> dict:
 
 
 def test_yes_and_numbers_typed_answer_the_question(console):
-    from playwright.sync_api import sync_playwright
-
-    SHOTS.mkdir(parents=True, exist_ok=True)
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True)
-        page = browser.new_page(viewport={"width": 1300, "height": 850})
-        errors: list[str] = []
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto(console)
+    with chromium_page(console) as (page, errors):
         wait_js(page, "window.mapgEvents.includes('hello')", 10)
 
         q = _question(page)
@@ -119,5 +73,4 @@ def test_yes_and_numbers_typed_answer_the_question(console):
         _question(page)
         page.locator("#options button[data-kind='decline']").click()
         wait_js(page, "S.result.answer_to && S.result.status === 'declined'", 30)
-        browser.close()
     assert not errors, errors

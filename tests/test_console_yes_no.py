@@ -9,51 +9,17 @@ commands answer it instead of failing as commands; a bare "yes" to a which-one q
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
-from tests.conftest import REPO, free_port, loopback_bus_config
+from tests.conftest import loopback_bus_config
+from tests.console_rig import GT, ZED, GroundingRig
 
-ZED = REPO / "tests" / "data" / "hydra" / "zed_places2d.json"
-GT = REPO / "logs" / "default.gt.json"
 UNSEEN = "go 1 m to the left of the appliance"
+DOMAIN = 33
 
 
-def _bus_cfg(endpoint: str, name: str, listen: bool):
-    return loopback_bus_config(endpoint, name, listen, domain_id=33)
-
-
-class Rig:
-    def __init__(self, map_path=ZED, pose=(0.0, 0.0, 0.0), endpoint: str | None = None):
-        from mapg_robot.bus.session import Bus
-        from mapg_robot.config.app import load_config
-        from mapg_robot.msgs.geometry import se2_matrix
-        from mapg_robot.msgs.nav import pose_stamped_msg
-        from mapg_robot.nodes.grounding_node import GroundingNode
-
-        self.endpoint = endpoint or f"tcp/127.0.0.1:{free_port()}"
-        self.cfg = cfg = load_config(None, environ={})
-        cfg.bus = _bus_cfg(self.endpoint, "nodes", True)
-        self.bus = Bus(cfg.bus)
-        self.node = GroundingNode(cfg, bus=self.bus, map_path=map_path)
-        self.node.start()
-        self.probe = Bus(_bus_cfg(self.endpoint, "probe", False))
-        pub = self.probe.publisher(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped")
-        pub.wait_for_subscribers(10.0)
-        pub.publish(pose_stamped_msg(se2_matrix(*pose), time.time_ns(), "map"))
-        deadline = time.monotonic() + 10.0
-        while self.node.pose.latest is None:  # the pose arrived (an event, waited for)
-            assert time.monotonic() < deadline, "the grounding node never received the pose"
-            time.sleep(0.01)
-
-    def ask(self, text: str) -> dict:
-        return self.probe.query_json(self.cfg.grounding_node.command_key, text, timeout_s=30.0)
-
-    def close(self) -> None:
-        self.probe.close()
-        self.node.close()
-        self.bus.close()
+def Rig(map_path=ZED, pose=(0.0, 0.0, 0.0)) -> GroundingRig:
+    return GroundingRig(map_path, DOMAIN, pose=pose)
 
 
 @pytest.fixture(scope="module")
@@ -109,7 +75,7 @@ def test_the_terminal_console_answers_yes_no_and_numbers(rig):
     from mapg_robot.console import terminal
 
     ccfg = rig.cfg.model_copy(deep=True)
-    ccfg.bus = _bus_cfg(rig.endpoint, "console", False)
+    ccfg.bus = loopback_bus_config(rig.endpoint, "console", False, domain_id=DOMAIN)
     ccfg.console.command_timeout_s = 30.0
     lines: list[str] = []
     with create_pipe_input() as inp:

@@ -17,9 +17,8 @@ import time
 import pytest
 
 from mapg_robot.nodes.commands import ANSWER_SCHEMA
-from tests.conftest import REPO, free_port, loopback_bus_config
+from tests.console_rig import GT, GroundingRig
 
-GT = REPO / "logs" / "default.gt.json"
 OBJECTS = {o["id"]: o for o in json.loads(GT.read_text())["objects"]}
 CHAIRS = sorted(i for i, o in OBJECTS.items() if o["label"] == "chair")
 POSE = (4.0, 7.5, 0.0)  # living room, facing the sofa, which faces the robot: its left and ours are opposite
@@ -38,60 +37,29 @@ class Inbox:
             return list(self.items)
 
 
-def _bus_cfg(endpoint: str, name: str, listen: bool):
-    return loopback_bus_config(endpoint, name, listen, domain_id=31)
-
-
-class Rig:
+class Rig(GroundingRig):
     """A grounding node (own bus, listening) and a probe bus that asks it and listens to its outputs."""
 
     def __init__(self, timeout_s: float = 60.0):
-        from mapg_robot.bus.session import Bus
-        from mapg_robot.config.app import load_config
-        from mapg_robot.nodes.grounding_node import GroundingNode
+        def configure(cfg) -> None:
+            cfg.verifier.ask_on_frame_ambiguity = True  # so "left of the sofa" asks which frame
+            cfg.grounding_node.clarification_timeout_s = timeout_s
 
-        endpoint = f"tcp/127.0.0.1:{free_port()}"
-        self.cfg = cfg = load_config(None, environ={})
-        cfg.bus = _bus_cfg(endpoint, "nodes", True)
-        cfg.verifier.ask_on_frame_ambiguity = True  # so "left of the sofa" asks which frame
-        cfg.grounding_node.clarification_timeout_s = timeout_s
-        self.node = GroundingNode(cfg, map_path=GT)
-        self.node.start()
-        self.probe = Bus(_bus_cfg(endpoint, "probe", False))
-        gn = cfg.grounding_node
+        super().__init__(GT, 31, configure=configure)
+        gn = self.cfg.grounding_node
         self.results, self.cancels, self.goals = Inbox(), Inbox(), Inbox()
         self.probe.subscribe(gn.result_topic, "std_msgs/msg/String", self.results)
         self.probe.subscribe(gn.cancel_topic, "std_msgs/msg/String", self.cancels)
         self.probe.subscribe(gn.goal_candidates_topic, "nav_msgs/msg/Path", self.goals)
         self.command_pub = self.probe.publisher(gn.command_topic, "std_msgs/msg/String")
-        self.pose_pub = self.probe.publisher(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped")
         self.command_pub.wait_for_subscribers(5.0)
-        self.pose_pub.wait_for_subscribers(5.0)
-
-    def ask(self, payload) -> dict:
-        body = payload if isinstance(payload, str) else json.dumps(payload)
-        return self.probe.query_json(self.cfg.grounding_node.command_key, body, timeout_s=30.0)
 
     def answer(self, question: dict, option_id: str, **extra) -> dict:
         return self.ask({"schema": ANSWER_SCHEMA, "clarification_id": question["clarification_id"],
                          "option_id": option_id, **extra})
 
-    def publish_pose(self, xyyaw) -> None:
-        from mapg_robot.msgs.geometry import se2_matrix
-        from mapg_robot.msgs.nav import pose_stamped_msg
-
-        self.pose_pub.publish(pose_stamped_msg(se2_matrix(*xyyaw), time.time_ns(), "map"))
-        deadline = time.monotonic() + 5.0
-        while self.node.pose.latest is None or abs(self.node.pose.latest.xyyaw[0] - xyyaw[0]) > 1e-6:
-            assert time.monotonic() < deadline, "the grounding node never received the pose"
-            time.sleep(0.01)
-
     def goal_stamps(self) -> set[int]:
         return {int(m.header.stamp.sec) * 10**9 + int(m.header.stamp.nanosec) for m in self.goals.snapshot()}
-
-    def close(self) -> None:
-        self.node.close()
-        self.probe.close()
 
 
 @pytest.fixture(scope="module")
