@@ -10,10 +10,9 @@ from mapg_robot.grounding.clauses import Referent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
-from mapg_robot.grounding.orchestrator.np_parts import room_side
+from mapg_robot.grounding.orchestrator.np_parts import _is_filler, _room_like, _side_of, room_side
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric, parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
-from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 if TYPE_CHECKING:
     from mapg_robot.grounding.orchestrator.parser import _Parser
@@ -134,31 +133,6 @@ def _midpoint(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int] | None:
     return None
 
 
-def _is_filler(np: NounPhrase) -> bool:
-    """ "the spot", "a good place", "a quiet spot": a filler noun, with at most adjectives that name no object."""
-    words = np.ref.head.split()
-    return bool(words) and words[-1] in lx.FILLER_NOUNS and not np.ref.attributes and (
-        len(words) == 1 or all(w not in lx.NOUNS and w not in lx.ROOM_WORDS for w in words[:-1])) and \
-        not area_place(np.ref.head)
-
-
-_AREAS = {"area", "zone", "space", "section"}
-
-
-def area_place(head: str) -> bool:
-    """ "the waiting area", "the loading zone", "the dining area": a filler noun after a noun or a gerund
-    names a part of the building, a place like a room."""
-    words = head.split()
-    if len(words) < 2 or words[-1] not in _AREAS:
-        return False
-    m = words[-2]
-    return m in lx.NOUNS or m in lx.ROOM_WORDS or len(m) > 5 and m.endswith("ing") or lexicalized(head)
-
-
-def _room_like(np: NounPhrase) -> bool:
-    return not np.pronoun and (np.ref.head.split()[-1] in lx.ROOM_WORDS or area_place(np.ref.head))
-
-
 def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
     """ "the spot 2 m left of the sofa", "the point closest to the window": the filler noun names no object."""
     drafts = [Draft(r.predicate, r.anchor, phrase=r.predicate) for r in np.ref.relations]
@@ -201,18 +175,6 @@ def _front_with_distance(d: Draft) -> None:
             a.head.split()[-1] not in lx.ROOM_WORDS:
         d.predicate, d.implicit = ("in_front_of" if a.part == "front" else "behind"), False
         a.part = None
-
-
-def _side_of(np: NounPhrase | None) -> str | None:
-    """ "the left / right (hand) side of X" -> left_of / right_of (the part and its side word dropped)."""
-    if np is None or np.pronoun or np.viewer or np.ref.part != "side":
-        return None
-    sides = [a for a in np.ref.attributes if a in ("left", "right", "lefthand", "righthand")]
-    if len(sides) != 1 or np.ref.head.split()[-1] in lx.ROOM_WORDS:
-        return None
-    np.ref.part = None
-    np.ref.attributes = [a for a in np.ref.attributes if a not in sides]
-    return "left_of" if sides[0].startswith("left") else "right_of"
 
 
 def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[Draft], int] | None:

@@ -291,15 +291,15 @@ def speaker_place(got: "object") -> "object":
     q = got.query  # type: ignore[attr-defined]
     if len(q.clauses) != 1 or q.clauses[0].predicate != "near" or q.clauses[0].anchor.head != "viewer":
         return got
+    from mapg_robot.grounding.orchestrator.drafts import Fail
+    from mapg_robot.grounding.orchestrator.parser import _Parser as Reader
+
     for n, aside in enumerate(q.ignored):
         lead = next((a for a in sorted(_SPEAKER_AT, key=len, reverse=True) if aside.startswith(a + " ")), None)
         if lead is None:
             continue
-        from mapg_robot.grounding.orchestrator.drafts import Fail
-        from mapg_robot.grounding.orchestrator.parser import _Parser
-
         try:
-            there = _Parser("go " + aside[len(lead) + 1:], correct=False).run()
+            there = Reader("go " + aside[len(lead) + 1:], correct=False).run()
         except Fail:
             continue
         if not there.query.clauses or any(c.anchor.head == "viewer" for c in there.query.clauses):

@@ -10,6 +10,7 @@ from mapg_robot.grounding.clauses import Relation
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as ph
 from mapg_robot.grounding.orchestrator.tokens import Tokens
+from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 if TYPE_CHECKING:
     from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase
@@ -120,3 +121,38 @@ def _with(t: Tokens, np: NounPhrase, k: int, depth: int) -> bool:
     return True
 
 
+def _is_filler(np: "NounPhrase") -> bool:
+    """ "the spot", "a good place", "a quiet spot": a filler noun, with at most adjectives that name no object."""
+    words = np.ref.head.split()
+    return bool(words) and words[-1] in lx.FILLER_NOUNS and not np.ref.attributes and (
+        len(words) == 1 or all(w not in lx.NOUNS and w not in lx.ROOM_WORDS for w in words[:-1])) and \
+        not area_place(np.ref.head)
+
+
+_AREAS = {"area", "zone", "space", "section"}
+
+
+def area_place(head: str) -> bool:
+    """ "the waiting area", "the loading zone", "the dining area": a filler noun after a noun or a gerund
+    names a part of the building, a place like a room."""
+    words = head.split()
+    if len(words) < 2 or words[-1] not in _AREAS:
+        return False
+    m = words[-2]
+    return m in lx.NOUNS or m in lx.ROOM_WORDS or len(m) > 5 and m.endswith("ing") or lexicalized(head)
+
+
+def _room_like(np: "NounPhrase") -> bool:
+    return not np.pronoun and (np.ref.head.split()[-1] in lx.ROOM_WORDS or area_place(np.ref.head))
+
+
+def _side_of(np: "NounPhrase | None") -> str | None:
+    """ "the left / right (hand) side of X" -> left_of / right_of (the part and its side word dropped)."""
+    if np is None or np.pronoun or np.viewer or np.ref.part != "side":
+        return None
+    sides = [a for a in np.ref.attributes if a in ("left", "right", "lefthand", "righthand")]
+    if len(sides) != 1 or np.ref.head.split()[-1] in lx.ROOM_WORDS:
+        return None
+    np.ref.part = None
+    np.ref.attributes = [a for a in np.ref.attributes if a not in sides]
+    return "left_of" if sides[0].startswith("left") else "right_of"

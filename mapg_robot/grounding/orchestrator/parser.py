@@ -17,7 +17,7 @@ from mapg_robot.grounding.orchestrator import intent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, resolve
-from mapg_robot.grounding.orchestrator.rewrite import apposition, merge, rewrite
+from mapg_robot.grounding.orchestrator.rewrite import apposition, merge, merge_adjacent, rewrite
 from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, parse_clause
 from mapg_robot.grounding.orchestrator.trailing import attach_trailing
 from mapg_robot.grounding.orchestrator.context import drop_context
@@ -335,29 +335,7 @@ class _Parser:
                 n0.step = True              # "go to the table, to the chair near it": a later step
             if merge(self, last, new, sep, c):
                 continue
-            if not sep and last.distance is not None and last.phrase in ("past", "beyond") and len(new) == 1 and \
-                    n0.predicate == "towards" and n0.anchor2 is None and n0.distance is None and not n0.bare:
-                last.predicate, last.anchor2, last.pronoun2, last.frame = "towards", n0.anchor, n0.pronoun, None
-                continue                    # "3 m past the desk in the direction of the window"
-            if not sep and last.predicate == "towards" and last.anchor2 is None and last.pronoun2 is None and \
-                    last.distance is None and len(new) == 1 and n0.predicate == "at_distance" and \
-                    n0.distance is not None and not last.bare:     # "go toward the window 2 meter from the bed"
-                last.anchor2, last.pronoun2 = last.anchor, last.pronoun
-                last.anchor, last.pronoun, last.distance = n0.anchor, n0.pronoun, n0.distance
-                last.hedged = last.hedged or n0.hedged
-                continue
-            if not sep and last.predicate == "at_distance" and len(new) == 1 and n0.distance is None and (
-                    n0.predicate in ("towards", "away_from") and n0.anchor2 is None and not n0.bare):
-                last.predicate, last.anchor2, last.pronoun2 = n0.predicate, n0.anchor, n0.pronoun
-                last.hedged = last.hedged or n0.hedged
-                continue
-            if not sep and last.bare and last.distance is None and len(new) == 1 and n0.predicate == "at_distance" \
-                    and not n0.bare:          # "go left 1 meter from the fridge"
-                last.anchor, last.pronoun, last.distance, last.bare = n0.anchor, n0.pronoun, n0.distance, False
-                last.hedged = last.hedged or n0.hedged
-                continue
-            if last.predicate == "at_distance" and len(new) == 1 and n0.bare and n0.distance is None:
-                last.predicate, last.frame, last.phrase = n0.predicate, n0.frame, n0.phrase
+            if merge_adjacent(last, new, sep):
                 continue
             self.drafts.extend(new)
 

@@ -164,3 +164,34 @@ def merge(p: "_Parser", last: Draft, new: list[Draft], sep: bool, conj: tuple[st
         last.anchor.relations.append(Relation("in", r))
         return True
     return False
+
+
+def merge_adjacent(last: Draft, new: list[Draft], sep: bool) -> bool:
+    """A clause said right after the last one that completes it: "3 m past the desk in the direction of the
+    window", "toward the window 2 m from the bed", "2 m from X towards Y", "left 1 m from the fridge"."""
+    n0 = new[0]
+    if not sep and last.distance is not None and last.phrase in ("past", "beyond") and len(new) == 1 and \
+            n0.predicate == "towards" and n0.anchor2 is None and n0.distance is None and not n0.bare:
+        last.predicate, last.anchor2, last.pronoun2, last.frame = "towards", n0.anchor, n0.pronoun, None
+        return True                    # "3 m past the desk in the direction of the window"
+    if not sep and last.predicate == "towards" and last.anchor2 is None and last.pronoun2 is None and \
+            last.distance is None and len(new) == 1 and n0.predicate == "at_distance" and \
+            n0.distance is not None and not last.bare:     # "go toward the window 2 meter from the bed"
+        last.anchor2, last.pronoun2 = last.anchor, last.pronoun
+        last.anchor, last.pronoun, last.distance = n0.anchor, n0.pronoun, n0.distance
+        last.hedged = last.hedged or n0.hedged
+        return True
+    if not sep and last.predicate == "at_distance" and len(new) == 1 and n0.distance is None and (
+            n0.predicate in ("towards", "away_from") and n0.anchor2 is None and not n0.bare):
+        last.predicate, last.anchor2, last.pronoun2 = n0.predicate, n0.anchor, n0.pronoun
+        last.hedged = last.hedged or n0.hedged
+        return True
+    if not sep and last.bare and last.distance is None and len(new) == 1 and n0.predicate == "at_distance" \
+            and not n0.bare:          # "go left 1 meter from the fridge"
+        last.anchor, last.pronoun, last.distance, last.bare = n0.anchor, n0.pronoun, n0.distance, False
+        last.hedged = last.hedged or n0.hedged
+        return True
+    if last.predicate == "at_distance" and len(new) == 1 and n0.bare and n0.distance is None:
+        last.predicate, last.frame, last.phrase = n0.predicate, n0.frame, n0.phrase
+        return True
+    return False
