@@ -427,3 +427,14 @@ def test_this_one_apposition(this: str) -> None:
 def test_halfway_start_points_and_towards(text: str, want: tuple) -> None:
     c = ORCH.parse(text).clauses
     assert [(x.predicate, x.anchor.head, x.anchor2.head if x.anchor2 else None, x.distance_m) for x in c] == [want]
+
+
+@pytest.mark.parametrize("text,want", [
+    ("stay within reach of the bed, on the window side", [("near", "bed", None), ("near", "window", None)]),
+    ("wait by the bed, on the door side", [("near", "bed", None), ("near", "door", None)]),
+    ("wait on the side of the bed", [("near", "bed", None)]),
+    ("go to where the old piano used to be, next to the bookshelf", [("near", "piano", None),
+                                                                       ("near", "bookshelf", None)]),
+])
+def test_sides_named_by_an_object_and_former_places(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want

@@ -282,8 +282,11 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         if t.starts(wh + 1, ("i", "am")) or t.starts(wh + 1, ("we", "are")):
             return [Draft("near", viewer_ref("me"), implicit=True, phrase="to")], wh + 3   # "go where I am"
         np = parse_np(t, wh + 1, True)             # "go where the sofa is", "bring me to where the fridge is"
-        if np is not None and not np.pronoun and not np.viewer and t.at(np.end) in ("is", "are", "was", "stands"):
-            return [_ref_draft("near", np, implicit=True, phrase="to")], np.end + 1
+        if np is not None and not np.pronoun and not np.viewer and t.at(np.end) in _WAS_WORDS:
+            e = np.end                              # "go to where the old piano used to be"
+            while t.at(e) in _WAS_WORDS:
+                e += 1
+            return [_ref_draft("near", np, implicit=True, phrase="to")], e
     if metric is None and mode != "none":
         np = None
         if t.at(i) in _GOTO:

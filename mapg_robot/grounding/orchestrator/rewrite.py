@@ -33,6 +33,18 @@ def rewrite(drafts: list[Draft], ignored: list[str], where: bool) -> list[Draft]
     out: list[Draft] = []
     for d in drafts:
         a = d.anchor
+        words = a.head.split() if a is not None else []
+        if a is not None and len(words) == 2 and words[-1] == "side" and a.part is None and words[0] in lx.NOUNS:
+            a.head, a.part = words[0], "side"   # "the door side"
+        if a is not None and d.predicate in ("on", "near") and d.phrase.startswith("on") and a.part == "side" and \
+                not a.relations and not a.attributes and " of " not in f" {a.text} " and a.head in lx.NOUNS and \
+                a.head.split()[-1] not in lx.ROOM_WORDS:
+            a.part = None                       # ", on the window side": by the window
+            d.predicate, d.implicit = "near", False
+            out.append(d)
+            continue
+        if a is not None and d.predicate == "on" and a.part == "side" and d.phrase.startswith("on"):
+            d.predicate = "near"                # "wait on the side of the bed": by that side
         if a is not None and a.head in _SIDE_HEADS and a.relations and d.predicate in ("on", "near", "in"):
             d.predicate, d.anchor = "near", a.relations[0].anchor   # "on the side by the window"
             d.implicit = False
