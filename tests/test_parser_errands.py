@@ -438,3 +438,13 @@ def test_halfway_start_points_and_towards(text: str, want: tuple) -> None:
 ])
 def test_sides_named_by_an_object_and_former_places(text: str, want: list[tuple]) -> None:
     assert summary(text) == want
+
+
+@pytest.mark.parametrize("lead", ["The thing is,", "Here's what I need:", "So the plan is:", "The problem is,"])
+def test_discourse_leads_are_no_place(lead: str) -> None:
+    assert summary(f"{lead} go to the kitchen and wait by the sink") == [("in", "kitchen", None), ("near", "sink", None)]
+
+
+@pytest.mark.parametrize("see", ["See that door at the end?", "You see this door at the end?"])
+def test_a_question_aside_with_that_introduces_the_antecedent(see: str) -> None:
+    assert summary(f"{see} Stop in front of it.")[0][:2] == ("in_front_of", "door")

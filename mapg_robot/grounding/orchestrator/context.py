@@ -228,7 +228,8 @@ def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str]
             np = parse_np(sub, k + len(ph), False)
             if np is not None and not np.pronoun and not np.viewer and np.known:
                 place = t.toks[k + len(ph):np.end]
-        if thing is None and sub.at(k) in ("the", "a", "an", "my", "our", "your", "his", "her", "their") and \
+        if thing is None and sub.at(k) in ("the", "a", "an", "my", "our", "your", "his", "her", "their", "that",
+                                           "this", "those", "these") and \
                 not sub.match_any(k - 1, lx.PRED_PHRASES):
             np = parse_np(sub, k, True)
             if np is not None and not np.pronoun and not np.viewer and np.ref.head and not is_person(np.ref.head):

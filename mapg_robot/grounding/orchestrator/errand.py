@@ -102,6 +102,9 @@ def _return_leg(t: Tokens, k: int) -> int | None:
     return j if t.at(j) is None or t.at(j) in PUNCT or t.at(j) in _JOIN else None
 
 
+_LEADS = lx._p("the thing is", "the problem is", "the issue is", "the plan is", "the idea is", "the point is",
+               "here is the thing", "here is what i need", "here is the plan", "what i need is", "so the plan is",
+               "the deal is", "here is the deal", "long story short", "in short")
 _WAIT_VERBS = {"wait", "waiting", "stay", "hang", "look", "looking", "stand", "watch"}
 
 
@@ -191,6 +194,10 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
                     out.pop()
                 k = e
                 continue
+        lead = t.match_any(k, _LEADS) if at_start else None
+        if lead and (t.at(k + len(lead)) in PUNCT or t.at(k + len(lead)) == "that"):
+            k += len(lead) + 1                          # "the thing is, the printer is jammed, so ..."
+            continue
         if at_start and w in ("start", "starting", "begin", "beginning") and t.at(k + 1) in ("at", "from") and \
                 t.at(k + 2) in ("the", "a", "my", "this", "that", "your", "our"):
             out.append("from")                          # "start at the sink and go 2 m towards the oven"
