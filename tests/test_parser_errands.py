@@ -448,3 +448,16 @@ def test_discourse_leads_are_no_place(lead: str) -> None:
 @pytest.mark.parametrize("see", ["See that door at the end?", "You see this door at the end?"])
 def test_a_question_aside_with_that_introduces_the_antecedent(see: str) -> None:
     assert summary(f"{see} Stop in front of it.")[0][:2] == ("in_front_of", "door")
+
+
+@pytest.mark.parametrize("lead", ["", "Ok so, ", "Hey robot, ", "Sorry to bother you. ", "First, "])
+def test_a_where_question_after_a_lead_keeps_its_modifiers_on_the_object(lead: str) -> None:
+    c = ORCH.parse(f"{lead}where is the spare monitor on the desk by the window, next to the dead plant?").clauses
+    assert [(x.predicate, x.anchor.head) for x in c] == [("near", "monitor")]
+    assert sorted(r.anchor.head for r in c[0].anchor.relations) == ["desk", "plant"]
+
+
+@pytest.mark.parametrize("tail", ["", ", please", ", thanks!", " please"])
+def test_stay_out_of_is_no_route(tail: str) -> None:
+    assert summary(f"go to the centre of the hall, and stay out of the spotlight{tail}") == [
+        ("in", "hall", None), ("away_from", "spotlight", None)]

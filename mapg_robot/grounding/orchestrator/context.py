@@ -144,7 +144,8 @@ def route(t: Tokens, a: int, b: int) -> bool:
         return t.at(k + 1) in ("left", "right", "around", "round", "back") and b - k <= 3
     if w in _ROUTE_VERBS:
         return t.at(k + 1) in ("the", "a", "this", "that", "these", "those") and not t.match_any(k + 1, lx.PRED_PHRASES)
-    if w in lx.NAV_VERBS and t.at(k + 1) in _ROUTE_PREPS and t.at(k + 2) in ("the", "a", "of", "this"):
+    if w in lx.NAV_VERBS and t.at(k + 1) in _ROUTE_PREPS and t.at(k + 2) in ("the", "a", "of", "this") and \
+            w not in ("stay", "keep", "remain", "wait", "stand", "stop", "park", "be"):   # "stay out of the spotlight"
         return not any(t.match_any(j, lx.PRED_PHRASES) and t[j] not in _ROUTE_PREPS and t[j] != "of"
                        for j in range(k + 2, b)) and not any(w2.isdigit() for w2 in t.toks[k:b])
     return False

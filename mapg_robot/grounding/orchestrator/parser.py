@@ -73,6 +73,7 @@ class _Parser:
         self.global_head: str | None = None
         self.drafts: list[Draft] = []
         self.origin: Referent | None = None
+        self.asked_where = False
 
     # ------------------------------------------------------------------ top level
     def run(self) -> ParseOutcome:
@@ -113,7 +114,7 @@ class _Parser:
                     break
             else:
                 self.ignored.insert(0, f"from {self.origin.text}")
-        drafts = rewrite(self.drafts, self.ignored, self.text.lower().lstrip().startswith("where"))
+        drafts = rewrite(self.drafts, self.ignored, self.asked_where or self.text.lower().lstrip().startswith("where"))
         clauses: list[Clause] = resolve(drafts, self.global_frame, self.global_head, self.ignored)
         q = ParsedQuery(query=self.text.strip(), type=self.qtype, clauses=clauses,  # type: ignore[arg-type]
                         ignored=[w for w in self.ignored if w])
@@ -160,6 +161,7 @@ class _Parser:
                 self._preamble()
                 return self._intent()
         if w == "where" or w == "which" and t.at(i + 1) == "way" and t.at(i + 2) in ("is", "to", "are"):
+            self.asked_where = w == "where"     # ("Ok so, where is ...": later modifiers describe the object)
             self.i += 1 + (w == "which") + (w == "which" and t.at(i + 2) == "to")   # "which way is the cafeteria"
             while t.at(self.i) in _WHERE_SKIP or t.at(self.i - 1) in ("i", "we") and t.at(self.i) in _WHERE_POSTURES:
                 self.i += 1                       # "where can I sit near the window"
