@@ -316,17 +316,23 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
 
 def run_bench(cfg, n_queries: int = 20, seeds: tuple[int, ...] = DEFAULT_SEEDS, pairs: int = 50,
               latency: bool = True, localisation: str = "tour", on_run: Callable[[dict], None] | None = None,
-              gt_dir: str | Path = "cache/bench_motion", maps_dir: Path | None = None, runs: int = 1) -> dict[str, Any]:
+              gt_dir: str | Path = "cache/bench_motion", maps_dir: Path | None = None, runs: int = 1,
+              only_seeds: tuple[int, ...] = ()) -> dict[str, Any]:
     """The whole report (JSON-able): tsr (pooled over `runs` independent runs of the same queries,
     see pool_runs), plan_smooth, latency (None when skipped), meta. With `maps_dir` the tour protocol
-    saves each seed's live map there (sSEED.pgm + .yaml; runK/ per run when runs > 1)."""
+    saves each seed's live map there (sSEED.pgm + .yaml; runK/ per run when runs > 1). `only_seeds`:
+    of the `n_queries` picked from `seeds`, run those of these seeds only (the same queries as in
+    the whole run, to look at one world again)."""
     if n_queries < 0 or pairs < 1 or runs < 1:
         raise MapgError("--queries must be >= 0, --pairs >= 1 and --runs >= 1")
+    if set(only_seeds) - set(seeds):
+        raise MapgError(f"--seed must be one of the benchmark's seeds {', '.join(map(str, seeds))}")
     t0 = time.perf_counter()
     report: dict[str, Any] = {"plan_smooth": plan_smooth(cfg, pairs=pairs)}
     report["tsr"] = None
     if n_queries:
         queries, per_run = pick_queries(seeds, n_queries), []
+        queries = [q for q in queries if q.seed in only_seeds] if only_seeds else queries
         for k in range(runs):
             hook = None if on_run is None else (lambda row, k=k: on_run({**row, "run": k}))
             per_run.append(closed_loop_tsr(cfg, queries, localisation, gt_dir=gt_dir, on_run=hook,

@@ -143,6 +143,9 @@ def motion(
                                       "mean and min-max.")] = 1,
     realistic: Annotated[bool, typer.Option("--realistic", help="The simulator's lidar range noise and wheel slip at "
                                             "real-robot values (config/sim.py REALISTIC_NOISE).")] = False,
+    seed: Annotated[Optional[list[int]], typer.Option("--seed", help="Run only the picked queries of this world "
+                                                      "(repeatable; 100, 101 or 102): the same queries as in the "
+                                                      "whole run.")] = None,
     config: Annotated[Optional[Path], typer.Option("--config", "-c", help="YAML config.")] = None,
     report: ReportOpt = Path("out/bench_motion.json"),
 ) -> None:
@@ -162,6 +165,8 @@ def motion(
       mapg bench motion --runs 3 --queries 20 --realistic
 
       mapg bench motion --queries 0 --no-latency --pairs 100
+
+      mapg bench motion --seed 100 --no-latency --pairs 5   # one world's queries again
     """
     from rich.table import Table
 
@@ -194,7 +199,8 @@ def motion(
 
         cfg = cfg.model_copy(update={"sim": cfg.sim.model_copy(update={"noise": realistic_noise(cfg.sim.noise)})})
     res = run_bench(cfg, n_queries=queries, pairs=pairs, latency=latency, localisation=localisation,
-                    on_run=on_run, maps_dir=report.with_name(report.stem + "_maps"), runs=runs)
+                    on_run=on_run, maps_dir=report.with_name(report.stem + "_maps"), runs=runs,
+                    only_seeds=tuple(seed or ()))
     res["meta"]["noise"] = cfg.sim.noise.model_dump()
     table = Table(title="Motion: closed loop and trajectories", caption=f"load average {res['meta']['load_average'][0]:.1f} "
                   f"on {res['meta']['cpus']} CPUs; {res['meta']['wall_s']:.0f} s")
