@@ -461,3 +461,31 @@ def test_a_where_question_after_a_lead_keeps_its_modifiers_on_the_object(lead: s
 def test_stay_out_of_is_no_route(tail: str) -> None:
     assert summary(f"go to the centre of the hall, and stay out of the spotlight{tail}") == [
         ("in", "hall", None), ("away_from", "spotlight", None)]
+
+
+# ---------------------------------------------------------------- article drops (non-native, speech)
+@pytest.mark.parametrize("text,want", [
+    ("go to kitchen actually dining room", [("in", "dining room", None)]),
+    ("go to vending machine no wait water fountain", [("near", "water fountain", None)]),
+    ("go to sofa sorry armchair", [("near", "armchair", None)]),
+    ("go to nearest seating", [("near", "seating", None)]),
+    ("where's nearest fire extinguisher", [("near", "fire extinguisher", None)]),
+    ("stop foot from door", [("at_distance", "door", 0.3048)]),
+    ("stand about metre in front of the tv", [("in_front_of", "tv", 1.0)]),
+    ("go to foot of bed", [("near", "bed", None)]),
+    ("stand between bust and fountain but bit closer to bust", [("between", "bust", None), ("closest_to", "bust", None)]),
+])
+def test_article_drops(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+def test_an_ordinal_corrected_without_articles() -> None:
+    c = ORCH.parse("what's on second no third shelf").clauses
+    assert [(x.predicate, x.anchor.head, x.anchor.ordinal) for x in c] == [("on", "shelf", 3)]
+
+
+@pytest.mark.parametrize("one", ["big one in second gallery", "the big one in the second gallery"])
+def test_an_apposition_one_without_its_article(one: str) -> None:
+    c = ORCH.parse(f"take me to painting, {one}, and stop two metres in front of it").clauses
+    assert [(x.predicate, x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [
+        ("in_front_of", "painting", ["gallery"])]

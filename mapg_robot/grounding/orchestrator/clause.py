@@ -19,6 +19,7 @@ if TYPE_CHECKING:
 
 _GOTO = ("to", "for", "till", "until")
 INTENSIFIERS = set(lx._p("straight", "directly", "right", "just", "exactly", "immediately", "somewhere", "slightly", "a bit",
+                          "bit", "little bit",
                           "a little", "a little bit", "anywhere", "precisely", "squarely", "dead", "way", "kind of",
                           "sort of", "more or less", "somewhere", "still", "also", "then", "now", "again"))
 
@@ -313,9 +314,17 @@ def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
     """The clause at p.i (advancing p.i), or None when none starts there."""
     t = p.t
     i = p.i
+    nearest_np = t.at(i + 1) in ("nearest", "closest") and is_content(t, i + 2) and \
+        t.at(i + 2) not in lx.DETERMINERS and not t.match_any(i + 2, lx.PRED_PHRASES)   # "to nearest seating"
     if t.at(i) in _GOTO and not t.match_any(i, lx.PRED_PHRASES) and not p._possessive(i) and \
-            p._clause_starts(i + 1):
+            p._clause_starts(i + 1) and not nearest_np:
         i += 1
+    if mode == "goto_np" and t.at(i - 1) in ("is", "are") and t.at(i) in ("nearest", "closest") and \
+            is_content(t, i + 1) and t.at(i + 1) not in lx.DETERMINERS and not t.match_any(i + 1, lx.PRED_PHRASES):
+        np = parse_np(t, i, True)               # "where's nearest fire extinguisher" (the article dropped)
+        if np is not None and not np.pronoun and not np.viewer:
+            p.i = np.end
+            return [_ref_draft("in" if _room_like(np) else "near", np, implicit=True, phrase="to")]
     metric: Metric | None = None
     if t.at(i) in ("a", "at") and t.at(i + 1 + (t.at(i) == "at")) in ("a",) * (t.at(i) == "at") + tuple(
             _DISTANCE_AWAY) and "distance" in t.toks[i + 1:i + 4]:

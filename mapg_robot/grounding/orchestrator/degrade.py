@@ -37,6 +37,8 @@ _CORRECTION_MARKERS = lx._p("no wait", "no sorry", "no no", "wait no", "sorry no
 _NOT_CORRECTED = {"more", "less", "closer", "further", "farther", "nearer", "later", "one", "need", "problem",
                   "thanks", "matter"}
 _DETS = {"the", "a", "an", "this", "that", "my", "your", "our", "its", "his", "her", "their"}
+_NP_LEFT = _DETS | {"to", "at", "near", "by", "of", "from", "behind", "in", "on", "next", "beside", "into", "under",
+                    "is", "towards", "toward", "between", "and"}
 _DIRECTION_WORDS = {"left", "right", "front", "behind", "back", "north", "south", "east", "west", "above", "below",
                     "under", "over", "near", "next", "beside", "between", "towards", "toward", "away", "in", "on",
                     "by", "at", "opposite", "closer", "close", "inside", "outside"}
@@ -118,13 +120,28 @@ def _kind(t: Tokens, k: int) -> str | None:
         return "metric"
     if w in _DETS:
         return "np"
+    if w in lx.ORDINALS:
+        return "ordinal"                        # "the second no the third shelf", "on second no third shelf"
     if _verb(w):
         return "verb"
+    if w in lx.NOUNS or w in lx.ROOM_WORDS:
+        return "noun"                           # "go to kitchen actually dining room" (no article)
+    if w.isalpha() and w not in lx.PRED_PHRASES_WORDS:
+        from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
+
+        np = parse_np(t, k, False)
+        if np is not None and np.known and not np.pronoun and not np.viewer:
+            return "noun"
     return None
 
 
 def _rewind(t: Tokens, end: int, kind: str) -> int | None:
     """Where the words that a correction replaces begin (the last start of the same kind before `end`)."""
+    if kind == "noun":                          # the start of the noun phrase said last
+        p = end
+        while p > 0 and t[p - 1] not in _NP_LEFT and t[p - 1] not in PUNCT and not _verb(t[p - 1]):
+            p -= 1
+        return p if p < end and p > 0 else None
     last = None
     k = 0
     while k < end:
@@ -136,7 +153,7 @@ def _rewind(t: Tokens, end: int, kind: str) -> int | None:
                 continue
         elif kind == "metric" and (is_digits(w) or w in lx.NUMBER_WORDS):
             last = k
-        elif kind == "np" and w in _DETS:
+        elif kind == "np" and w in _DETS or kind == "ordinal" and w in lx.ORDINALS:
             last = k
         elif kind == "verb" and _verb(w):
             last = k

@@ -80,6 +80,7 @@ _add("in", _p("in", "inside", "inside of", "within", "into", "in the inside of")
 _add("closest_to", _p("most near to", "most close to", "more near to", "more close to", "the most near to",
                       "most near", "more near", "most close", "the most near", "nearest of", "closest of",
                       "closer of", "nearer of", "nearer", "a bit nearer", "a little nearer", "slightly nearer",
+                      "bit closer to", "little closer to", "little bit closer to",
                       "closer to", "nearer to", "a bit closer to", "a little closer to", "closest to", "nearest to", "nearest", "closest", "as close as possible to",
                       "as near as possible to", "as close as you can to", "the closest to", "the nearest to"))
 _add("farthest_from", _p("farthest from", "furthest from", "farthest away from", "furthest away from",

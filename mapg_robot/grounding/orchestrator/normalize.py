@@ -33,7 +33,8 @@ _SUBS: list[tuple[re.Pattern[str], str]] = [(re.compile(p), r) for p, r in (
     (r"(\w)'s\b", r"\1 's"), (r"(\w)s'(?=\s|$)", r"\1s 's"),
     (r"\b(\d+(?:\.\d+)?|one|two|three|four|five|six|seven|eight|nine|ten|twenty|thirty|fifty)[- ]?ish\b",
      r"about \1"),                                        # "two-ish meters" -> about two meters
-    (r"\b(?:to|too)\s+(?=(?:meters?|metres?|feet|foot|inches|yards|centimet(?:er|re)s)\b)", "two "),  # speech: "to meters"
+    (r"\b(?:to|too)\s+(?!foot\s+of\b|feet\s+of\b)(?=(?:meters?|metres?|feet|foot|inches|yards|centimet(?:er|re)s)\b)",
+     "two "),                                               # speech: "to meters" (not "to foot of the bed")
     (r"\bfor\s+(?=(?:meters?|metres?|feet|inches|yards|centimet(?:er|re)s)\b)", "four "),
     (r"\b(?:two|too)\s+(?=(?:the|my|your|his|her|its|their)\b)", "to "),                   # speech: "go two the"
     (r"\b(the|to)\s+(?:write|rite|wright)\b", r"\1 right"),                               # speech: "to the write of"

@@ -43,7 +43,8 @@ def is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     w = t[k]
     if is_digits(w) or w in lx.NUMBER_WORDS:
         if _seat_after_number(t, k) or w == "one" and k > 0 and not is_content(t, k + 1) and \
-                (t.at(k + 1) not in lx.UNITS or t.at(k + 1) == "in" and t.at(k + 2) in lx.DETERMINERS):                # "the white one", not "a point one yard ..."
+                (t.at(k + 1) not in lx.UNITS or t.at(k + 1) == "in" and (t.at(k + 2) in lx.DETERMINERS or
+                                                                          t.at(k + 2) in lx.ORDINALS)):                # "the white one", not "a point one yard ..."
             return False
         got = parse_number(t, k)
         return not (got and is_content(t, got[1]))          # "the two chairs": a count
@@ -62,6 +63,9 @@ def is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     if w in _NOUN_HOMOGRAPHS and t.at(k - 1) in lx.DETERMINERS or w == "next" and t.at(k - 1) in lx.DETERMINERS \
             and is_content(t, k + 1):
         return False                              # "by the till", "the next room": after a determiner
+    if not seen_noun and w in ("nearest", "closest") and t.at(k - 1) in ("to", "is", "at", "by") and \
+            is_content(t, k + 1) and t.at(k + 1) not in lx.DETERMINERS and not t.match_any(k + 1, lx.PRED_PHRASES):
+        return False                              # "go to nearest seating": the article dropped
     if w in _STOP_WORDS or w in lx.FILLERS_1 or w in lx.VIEWER_POSSESSIVES or w in phr.SPEECH_TAILS:  # type: ignore[operator]
         return True
     if seen_noun and w in lx.ORDINALS and t.at(k + 1) in ("from", "counting"):

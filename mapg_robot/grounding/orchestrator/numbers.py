@@ -122,11 +122,15 @@ def _unit_at(t: Tokens, j: int) -> tuple[Fraction, str, int] | None:
         return None
     if w == "in":   # inches, unless "in" starts a relation: "2 in front of", "2 in the kitchen"
         ph = t.match_any(j, lx.PRED_PHRASES)
-        if ph and len(ph) > 1 or t.at(j + 1) in lx.DETERMINERS or t.at(j + 1) in lx.ROOM_WORDS:
+        if ph and len(ph) > 1 or t.at(j + 1) in lx.DETERMINERS or t.at(j + 1) in lx.ROOM_WORDS or \
+                t.at(j + 1) in lx.ORDINALS:
             return None                 # ("table 4 in room 2": a room, not inches)
     if w == "m" and t.at(j + 1) == "s":
         return lx.UNITS[w], "m", j + 2
     return lx.UNITS[w], lx.UNIT_SYMBOL[lx.UNITS[w]], j + 1
+
+
+_ONE_UNITS = {"meter", "metre", "foot", "yard", "inch", "centimeter", "centimetre"}
 
 
 def _quantity(t: Tokens, i: int) -> tuple[Fraction, Fraction, str, int, bool] | UnitlessNumber | None:
@@ -155,6 +159,15 @@ def _quantity(t: Tokens, i: int) -> tuple[Fraction, Fraction, str, int, bool] | 
         u = _unit_at(t, k)
         if u:
             return frac, u[0], u[1], u[2], False
+    # "about metre from", "stop foot from the door": the article dropped (one unit)
+    if t.at(i) in _ONE_UNITS and t.at(i + 1) in ("from", "away", "to", "behind", "left", "right", "past", "in") and \
+            (t.at(i - 1) in lx.NAV_VERBS or (t.at(i - 1),) in lx.HEDGES_BEFORE) and not (
+                t.at(i + 1) == "in" and t.at(i + 2) == "front") or \
+            t.at(i) in _ONE_UNITS and t.at(i + 1) == "in" and t.at(i + 2) == "front" and \
+            (t.at(i - 1),) in lx.HEDGES_BEFORE:
+        u = _unit_at(t, i)
+        if u:
+            return Fraction(1), u[0], u[1], u[2], False
     # "a meter", "a meter and a half", "an inch"
     if t.at(i) in ("a", "an") and t.at(i + 1) not in lx.MULTIPLIERS:
         u = _unit_at(t, i + 1)

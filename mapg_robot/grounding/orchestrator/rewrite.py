@@ -128,8 +128,8 @@ def apposition(p: "_Parser") -> bool:
             p.i = holder.end
             return True
         return False
-    if t.at(k) not in ("the", "a", "an", "that", "this"):
-        return False
+    if t.at(k) not in ("the", "a", "an", "that", "this") and not (t.at(k) == "one" or t.at(k + 1) == "one"):
+        return False                            # (", big one in second gallery": the article dropped)
     np = parse_np(t, k, True)
     if np is None or np.pronoun or np.viewer or np.ref.head.split()[-1] not in ("one", "ones"):
         return False
