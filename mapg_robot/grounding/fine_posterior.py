@@ -42,6 +42,9 @@ NAME_TAU = 0.15
 SIGMA_LOG = 0.25
 #: tiers whose node label already names the head: no fine posterior
 NAMED_TIERS = frozenset({"exact", "lemma", "synonym"})
+#: m(node) values a memo keeps (fine_logits' `memo`) before it starts again
+MEMO_MAX = 50000
+_MISSING = object()
 
 
 @lru_cache(maxsize=1024)
@@ -108,13 +111,16 @@ def naming_likelihood(head: str, label: str, size: np.ndarray,
 
 
 def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarray, sizes: np.ndarray,
-                temperature: float, context: Context | None = None) -> tuple[np.ndarray, np.ndarray, str | None]:
+                temperature: float, context: Context | None = None, memo: dict | None = None
+                ) -> tuple[np.ndarray, np.ndarray, str | None]:
     """(replacement label logits, mask of the re-scored candidates, a note) for candidates of broad labels.
 
     Re-scored candidates get max_tier_score / temperature + log m(node) (their tier scores out); the
     others keep scores / temperature. `context` (or a function that makes it, called only when needed):
     every node's (labels, centers, sizes), the candidates' indices among them and every node's room label,
-    for the neighbours' and the room's evidence (`context_prior`)."""
+    for the neighbours' and the room's evidence (`context_prior`). `memo`: m(node) by (head, the node's
+    index in the context, its room label), kept by the caller while the context's nodes are unchanged
+    (referent_context.GraphArrays), so a later command naming the same head reads it instead."""
     logits = np.asarray(scores, float) / temperature
     mask = np.zeros(len(labels), bool)
     m = np.ones(len(labels))
@@ -126,8 +132,15 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
             continue
         if callable(context):  # built once, and only when a candidate needs it
             context = context()
-        v = naming_likelihood(h, lab, sizes[i], _neighbours(context, i) if context is not None else (),
-                              context[4][int(context[3][i])] if context is not None and len(context) > 4 else None)
+        room = context[4][int(context[3][i])] if context is not None and len(context) > 4 else None
+        key = None if memo is None or context is None else (h, int(context[3][i]), room)
+        v = memo.get(key, _MISSING) if key is not None else _MISSING
+        if v is _MISSING:
+            v = naming_likelihood(h, lab, sizes[i], _neighbours(context, i) if context is not None else (), room)
+            if key is not None:
+                if len(memo) >= MEMO_MAX:
+                    memo.clear()
+                memo[key] = v
         if v is not None:
             mask[i], m[i] = True, max(v, 1e-6)
     if mask.sum() == 0:

@@ -58,6 +58,7 @@ class GraphArrays:
             self.keys.setdefault(key, []).append(i)
         self.labels: list[str] = [o.label for o in self.nodes]  # the node key holds what the label is made of
         self.label_cache: dict[str, tuple[np.ndarray, list[str]]] = {}
+        self.fine_memo: dict[tuple, float | None] = {}  # fine_posterior.fine_logits' m(node), by head
         self.texts: dict[int, tuple[str, ...]] = {}
         stamps = [o.last_seen_ns for o in self.nodes]
         self.newest_ns = max(stamps) if stamps else 0

@@ -185,7 +185,7 @@ class GroundingAgent:
         plabels = [ctx.arrays.labels[i] for i in P]
         label_logit, fine, note = fine_posterior.fine_logits(
             fine_posterior.compound_head(head, words, plabels), plabels, [tiers[i] for i in P], scores[P], cands.size,
-            cfg.label_temperature, lambda: ctx.fine_context(P))
+            cfg.label_temperature, lambda: ctx.fine_context(P), ctx.arrays.fine_memo)
         if note:
             belief.notes.append(note)
         size, note = size_prior.size_logits(head, [tiers[i] for i in P], cands.size, self.config.size_weight)
