@@ -71,6 +71,7 @@ def test_stacked_rows_are_each_candidates_own_sum(mode):
             for v in s.evaluate(pts[:, 0], pts[:, 1]).values():
                 acc = acc + v
             np.testing.assert_array_equal(rows[k], acc)
+            np.testing.assert_array_equal(stacked([s], pts[:, 0], pts[:, 1])[0], acc)  # one candidate alone too
 
 
 def test_stacked_declines_what_it_has_no_form_for():

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from mapg_robot.grounding.grid_logs import broadcast_full, log_mixture
-from mapg_robot.grounding.point_kernels import stacked
+from mapg_robot.grounding.point_kernels import prepare
 
 #: A candidate this far (nats) below its clause's mixture on the whole block is left out near it.
 DROP_NATS = 100.0
@@ -27,6 +27,7 @@ DROP_NATS = 100.0
 NEAR_CELLS = 4
 #: Kernel kinds that are finite and smooth everywhere (the grid judges their points).
 SMOOTH_KINDS = frozenset({"dirmetric", "vertical", "near", "ring", "between", "extremal", "region"})
+_UNSET = object()
 
 
 class PointEvaluator:
@@ -39,14 +40,18 @@ class PointEvaluator:
         self.cand_grids, self.clause_grids = cand_grids, clause_grids
         self.origin, self.resolution = origin, resolution
         self.refined: dict[tuple[float, float], np.ndarray] = {}  # goals._refine's results by start point
+        self._stacked: dict[tuple, object] = {}  # point_kernels.Stacked (or None) per (clause, candidates)
 
     def __call__(self, points: np.ndarray, keep: Sequence[Sequence[int]] | None = None) -> np.ndarray:
         p = np.atleast_2d(np.asarray(points, dtype=float))
         n = (len(p),)
         total = np.zeros(len(p))
         for ci, (ss, nm) in enumerate(zip(self.specs, self.norms)):
-            idx = range(len(ss)) if keep is None else keep[ci]
-            rows = stacked([ss[k] for k in idx], p[:, 0], p[:, 1]) if len(idx) > 1 else None
+            idx = tuple(range(len(ss))) if keep is None else tuple(keep[ci])
+            st = self._stacked.get((ci, idx), _UNSET)
+            if st is _UNSET:  # the candidates' parameter columns, made once per density and candidate set
+                st = self._stacked[(ci, idx)] = prepare([ss[k] for k in idx])
+            rows = None if st is None else st(p[:, 0], p[:, 1])
             if rows is not None:  # same-kind candidates in one numpy round, the same values (point_kernels.py)
                 total += log_mixture([nm[k] + rows[j] for j, k in enumerate(idx)])[0]
                 continue
