@@ -489,3 +489,9 @@ def test_an_apposition_one_without_its_article(one: str) -> None:
     c = ORCH.parse(f"take me to painting, {one}, and stop two metres in front of it").clauses
     assert [(x.predicate, x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [
         ("in_front_of", "painting", ["gallery"])]
+
+
+@pytest.mark.parametrize("cue", ["how i see it from here", "how i see it", "as i see it"])
+def test_a_viewer_cue_without_a_comma_ends_the_noun_phrase(cue: str) -> None:
+    q = ORCH.parse(f"go left from desk {cue}")
+    assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "desk", "relative")]
