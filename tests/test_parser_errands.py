@@ -495,3 +495,13 @@ def test_an_apposition_one_without_its_article(one: str) -> None:
 def test_a_viewer_cue_without_a_comma_ends_the_noun_phrase(cue: str) -> None:
     q = ORCH.parse(f"go left from desk {cue}")
     assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "desk", "relative")]
+
+
+@pytest.mark.parametrize("idiom", ["hang around", "stick around", "hang about", "wait around"])
+def test_waiting_idioms(idiom: str) -> None:
+    assert summary(f"{idiom} right behind my chair") == [("behind", "chair", None)]
+    assert summary(f"{idiom} near the door") == [("near", "door", None)]
+
+
+def test_around_a_place_is_no_idiom() -> None:
+    assert summary("wait around the corner")[0][:2] == ("near", "corner")

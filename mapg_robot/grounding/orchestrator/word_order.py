@@ -35,7 +35,9 @@ def _content(w: str) -> bool:
 _IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make", "my", "way"): "go",
            ("get", "yourself"): "go", ("take", "yourself"): "go", ("pop", "over"): "go", ("nip", "over"): "go",
            ("scoot", "over"): "go", ("head", "on", "over"): "go", ("get", "over"): "go", ("mosey", "over"): "go",
-           ("swing", "by"): "go near", ("pop", "by"): "go near", ("drop", "by"): "go near"}
+           ("swing", "by"): "go near", ("pop", "by"): "go near", ("drop", "by"): "go near",
+           ("hang", "around"): "wait", ("hang", "about"): "wait", ("stick", "around"): "wait", ("hang", "out"): "wait",
+           ("wait", "around"): "wait", ("hanging", "around"): "waiting"}
 
 
 _IDIOM_FIRST = {ph[0] for ph in _IDIOMS}
@@ -49,6 +51,10 @@ def verb_idioms(toks: list[str]) -> list[str]:
     k = 0
     while k < len(toks):
         for ph, rep in _IDIOMS.items() if toks[k] in _IDIOM_FIRST else ():
+            nxt = toks[k + len(ph)] if k + len(ph) < len(toks) else None
+            if ph[-1] in ("around", "about", "out") and (nxt in _DETS or nxt is not None and nxt in lx.NOUNS and
+                                                         nxt not in lx.PRED_PHRASES_WORDS):
+                continue                       # "wait around the corner", "hang out the washing": no idiom
             if tuple(toks[k:k + len(ph)]) == ph and (k + len(ph) < len(toks)):
                 out += rep.split()
                 k += len(ph)
