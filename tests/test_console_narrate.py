@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mapg_robot.console.client import GridView, Latest, NodeHealth
+from mapg_robot.console.views import GridView, Latest, NodeHealth
 from mapg_robot.console.mapsession import clear_session, frame_change
 from mapg_robot.console.narrate import Narrator
 

@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mapg_robot.console.client import GridView, answer_command
+from mapg_robot.console.answers import answer_command
 from mapg_robot.console.events import event_of
+from mapg_robot.console.views import GridView
 from mapg_robot.console.web import check_token, same_origin
 from tests.console_browser import wait_js
 from tests.conftest import free_port, page_up, loopback_bus_config, self_signed

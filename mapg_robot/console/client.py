@@ -14,7 +14,8 @@ yaw in map, m / rad), "goal_density" (GridView, 0..100), "goal_pose" ((3,)), "go
 ((K, 3) x, y, yaw: nav pose first, then the top-k waypoints), "path" ((N, 3)), "trajectory"
 (TrajectoryView), "control_state" (dict), "grounding_result" (dict), "plan_result" (dict),
 "status" ((node name, NodeHealth)), "scene_graph" (mapg-scene-graph/1 dict), "reset" (one sentence:
-a new run or a new map frame cleared the map session's fields, console/mapsession.py).
+a new run or a new map frame cleared the map session's fields, console/mapsession.py). The value types
+are console/views.py's; `answer_command` (an answer as a rewritten command) is console/answers.py's.
 """
 
 from __future__ import annotations
@@ -24,15 +25,13 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
-
-import numpy as np
 
 from mapg_robot.bus.keys import DEFAULT_QOS, EVENT_QOS, LATCHED_QOS
 from mapg_robot.bus.session import Bus
 from mapg_robot.bus.types import SampleInfo
 from mapg_robot.console.mapsession import clear_session, frame_change
+from mapg_robot.console.views import GridView, Latest, NodeHealth, TrajectoryView, json_doc, poses_xyyaw
 from mapg_robot.errors import MapgError
 
 log = logging.getLogger(__name__)
@@ -41,79 +40,6 @@ Hook = Callable[[str, Any], None]
 NOT_REACHABLE = "the robot is not reachable; the command was not sent"
 KINDS = ("map", "pose", "goal_density", "goal_pose", "goal_candidates", "path", "trajectory", "control_state",
          "grounding_result", "plan_result", "status", "scene_graph", "reset")
-#: control states during which the base is (or is about to be) moving
-MOVING_STATES = frozenset({"following", "moving", "replanning", "rotating", "starting"})
-
-
-@dataclass(frozen=True)
-class GridView:
-    """An OccupancyGrid as numpy: `grid` (H, W) int8 (-1 unknown, 0..100), row 0 at the lowest y of `map`."""
-
-    grid: np.ndarray
-    resolution_m: float
-    origin_xy: tuple[float, float]
-    stamp_ns: int
-    frame_id: str = ""
-
-
-@dataclass(frozen=True)
-class TrajectoryView:
-    """A received MultiDOFJointTrajectory: t_s (M,) from its start, poses_xyyaw (M, 3) in map, duration_s."""
-
-    t_s: np.ndarray
-    poses_xyyaw: np.ndarray
-    duration_s: float
-    stamp_ns: int
-
-
-@dataclass(frozen=True)
-class NodeHealth:
-    """One node's DiagnosticStatus: level 0 ok, 1 warn, 2 error, 3 stale; values as strings."""
-
-    level: int
-    message: str
-    values: dict[str, str]
-    recv_ns: int
-
-
-@dataclass
-class Latest:
-    """The newest value of every stream (None until one arrives)."""
-
-    map: GridView | None = None
-    pose_xyyaw: np.ndarray | None = None
-    goal_density: GridView | None = None
-    goal_pose_xyyaw: np.ndarray | None = None
-    goal_candidates_xyyaw: np.ndarray | None = None
-    path_xyyaw: np.ndarray | None = None
-    trajectory: TrajectoryView | None = None
-    control_state: dict[str, Any] | None = None
-    grounding_result: dict[str, Any] | None = None
-    plan_result: dict[str, Any] | None = None
-    statuses: dict[str, NodeHealth] = field(default_factory=dict)
-    scene_graph: dict[str, Any] | None = None
-
-    @property
-    def moving(self) -> bool:
-        """True while the control node reports a moving state."""
-        return bool(self.control_state) and str(self.control_state.get("status")) in MOVING_STATES
-
-
-def _xyyaw(poses: list[Any]) -> np.ndarray:
-    """(N, 3) x, y, yaw of geometry_msgs/Pose objects."""
-    out = np.empty((len(poses), 3))
-    for i, p in enumerate(poses):
-        q = p.orientation
-        out[i] = (p.position.x, p.position.y, np.arctan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y**2 + q.z**2)))
-    return out
-
-
-def _json(msg: Any) -> dict[str, Any]:
-    try:
-        out = json.loads(msg.data)
-    except ValueError:
-        return {"status": "error", "error": f"undecodable JSON: {msg.data[:80]!r}"}
-    return out if isinstance(out, dict) else {"value": out}
 
 
 class ConsoleClient:
@@ -147,17 +73,17 @@ class ConsoleClient:
 
         streams: list[tuple[str, str, str, str, Callable[[Any], Any]]] = [
             ("map", "map", m.map_topic, "nav_msgs/msg/OccupancyGrid", grid),
-            ("pose", "pose_xyyaw", m.pose_topic, "geometry_msgs/msg/PoseStamped", lambda s: _xyyaw([s.pose])[0]),
+            ("pose", "pose_xyyaw", m.pose_topic, "geometry_msgs/msg/PoseStamped", lambda s: poses_xyyaw([s.pose])[0]),
             ("goal_density", "goal_density", g.goal_density_topic, "nav_msgs/msg/OccupancyGrid", grid),
             ("goal_pose", "goal_pose_xyyaw", g.goal_pose_topic, "geometry_msgs/msg/PoseStamped",
-             lambda s: _xyyaw([s.pose])[0]),
+             lambda s: poses_xyyaw([s.pose])[0]),
             ("goal_candidates", "goal_candidates_xyyaw", g.goal_candidates_topic, "nav_msgs/msg/Path",
-             lambda s: _xyyaw([p.pose for p in s.poses])),
-            ("path", "path_xyyaw", p.path_topic, "nav_msgs/msg/Path", lambda s: _xyyaw([p.pose for p in s.poses])),
+             lambda s: poses_xyyaw([p.pose for p in s.poses])),
+            ("path", "path_xyyaw", p.path_topic, "nav_msgs/msg/Path", lambda s: poses_xyyaw([p.pose for p in s.poses])),
             ("trajectory", "trajectory", p.trajectory_topic, "trajectory_msgs/msg/MultiDOFJointTrajectory", traj),
-            ("control_state", "control_state", c.state_topic, "std_msgs/msg/String", _json),
-            ("grounding_result", "grounding_result", g.result_topic, "std_msgs/msg/String", _json),
-            ("plan_result", "plan_result", p.plan_result_topic, "std_msgs/msg/String", _json),
+            ("control_state", "control_state", c.state_topic, "std_msgs/msg/String", json_doc),
+            ("grounding_result", "grounding_result", g.result_topic, "std_msgs/msg/String", json_doc),
+            ("plan_result", "plan_result", p.plan_result_topic, "std_msgs/msg/String", json_doc),
         ]
         self._querier = bus.session.declare_querier(bus.raw_key(g.command_key))
         from mapg_robot.console.link import RobotLink
@@ -329,7 +255,7 @@ class ConsoleClient:
     def _on_graph_delta(self, msg: Any, _info: SampleInfo) -> None:
         from mapg_robot.nodes.graph_delta import DeltaError, apply_delta
 
-        delta = _json(msg)
+        delta = json_doc(msg)
         with self._graph_lock:
             doc = self.latest.scene_graph or {"metadata": {"version": 0}, "objects": []}
             try:
@@ -365,41 +291,3 @@ def _string(text: str) -> Any:
     from mapg_robot.msgs.nav import string_msg
 
     return string_msg(text)
-
-
-def answer_command(result: dict[str, Any], option: dict[str, Any]) -> str:
-    """The command that answers a clarification with one of its `options` (as the reply lists them).
-
-    The fallback for a reply without a `clarification_id` (a grounding node older than
-    mapg-clarification-answer/1): `ConsoleClient.answer` is the first-class way.
-
-    "go to the left of the chair" + {"description": "the black one"} -> "go to the left of the black
-    chair"; a frame option appends the cue the Orchestrator reads ("from the X's point of view" =
-    intrinsic, "as I see it" = relative); an absent anchor's near miss replaces the noun.
-    """
-    query = str(result.get("query") or "")
-    clauses = result.get("clauses") or []
-    subject = str((result.get("clarification_subject") or "clauses[0].anchor"))
-    try:
-        idx = int(subject.split("[", 1)[1].split("]", 1)[0])
-    except (IndexError, ValueError):
-        idx = 0
-    clause = clauses[idx] if idx < len(clauses) else (clauses[0] if clauses else {})
-    anchor = (clause.get("anchor2") if subject.endswith("anchor2") else clause.get("anchor")) or {}
-    text, head = str(anchor.get("text") or ""), str(anchor.get("head") or "")
-    if "frame" in option:
-        cue = f"from the {head}'s point of view" if option["frame"] == "intrinsic" else "as I see it"
-        return f"{query.rstrip(' ?.!')}, {cue}"
-    if option.get("description") and head:
-        words = str(option["description"]).split()
-        new = " ".join(head if w == "one" else w for w in words)
-        if head not in new:  # "the one in the kitchen": keep the noun
-            new = f"the {head} {' '.join(words[2:])}" if words[:2] == ["the", "one"] else f"{text} ({new})"
-    elif option.get("label") and head:
-        new = text.replace(head, str(option["label"]).replace("_", " "))
-    else:
-        raise MapgError("this clarification option carries nothing to answer with")
-    if text and text.lower() in query.lower():
-        start = query.lower().index(text.lower())
-        return query[:start] + new + query[start + len(text):]
-    return f"{query.rstrip(' ?.!')} ({new})"

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from mapg_robot.console.client import GridView
+from mapg_robot.console.views import GridView
 
 
 def _grid_event(kind: str, g: GridView) -> dict[str, Any]:

@@ -65,14 +65,14 @@ class _RobotWatch:
     """The three subscriptions of one robot, on a namespace view of the console's session."""
 
     def __init__(self, root: Any, cfg: Any, namespace: str, changed: Callable[[], None]):
-        from mapg_robot.console.client import _xyyaw
+        from mapg_robot.console.views import poses_xyyaw
 
         self.seen, self._changed, self._lock, self._root = RobotSeen(), changed, threading.Lock(), root
         self.bus = root if namespace == root.namespace else root.in_namespace(namespace)
         m, c = cfg.mapping_node, cfg.control_node
 
         def on_pose(msg: Any, _info: Any) -> None:
-            x, y, yaw = (float(v) for v in _xyyaw([msg.pose])[0])
+            x, y, yaw = (float(v) for v in poses_xyyaw([msg.pose])[0])
             self._set(pose_xyyaw=(x, y, yaw), pose_frame=str(msg.header.frame_id), pose_mono=time.monotonic())
 
         self._subs = [self.bus.subscribe(m.pose_topic, "geometry_msgs/msg/PoseStamped", on_pose, DEFAULT_QOS),

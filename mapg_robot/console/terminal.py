@@ -229,7 +229,7 @@ class TerminalConsole:
 
     def choose(self, number: int) -> dict[str, Any] | None:
         """Answer the open question with its option `number` (1-based)."""
-        from mapg_robot.console.client import answer_command
+        from mapg_robot.console.answers import answer_command
 
         q = self.question
         if q is None:

@@ -7,7 +7,8 @@ console/narrate.py). Browser -> server: `{"type": "teleop", "forward", "left", "
 console/teleop.py; zero on release and disconnect), `{"type": "command", "text"}` (text that only
 replies to the question waiting, "yes", "no", "2" or an option's words, is sent as its answer),
 `{"type": "answer", "clarification_id", "option_id"}` (a question's button), `{"type": "stop"}`,
-`{"type": "ptt_start"}` / `{"type": "ptt_end"}` around binary frames of 16 kHz mono int16 PCM.
+`{"type": "ptt_start"}` / `{"type": "ptt_end"}` around binary frames of 16 kHz mono int16 PCM
+(console/web_speech.py). Every robot's pose and state: `{"type": "fleet"}` (console/fleet.py).
 Several robots (console/robots.py): `{"type": "robots", "robots", "selected"}` lists them, `{"type":
 "select", "robot"}` commands another; every message carries the `robot` the page shows: a command,
 answer or teleop for another robot than the selected one is refused, a STOP goes to that robot only.
@@ -26,29 +27,28 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from aiohttp import WSMsgType, web
 
 from mapg_robot.console.auth import COOKIE, SESSION_COOKIE, ConsoleAuth, check_token, same_origin, ssl_context
-from mapg_robot.console.client import ConsoleClient, answer_command
+from mapg_robot.console.answers import answer_command
+from mapg_robot.console.client import ConsoleClient
 from mapg_robot.console.events import event_of, result_event
 from mapg_robot.console.fleet import FleetWatch, Throttle, fleet_event
 from mapg_robot.console.guard import Guard
 from mapg_robot.console.narrate import web_notices
 from mapg_robot.console.robots import RobotList, Selection, robots_event, select_robot, watch_client
+from mapg_robot.console.web_speech import WebSpeech, load_recognizer
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.options import reply_option
 
 log = logging.getLogger(__name__)
 
 STATIC = Path(__file__).resolve().parent / "static"
-SAMPLE_RATE = 16000
 ENDED_STATES = ("arrived", "stopped", "cancelled")  # follower states after which a command is over
 __all__ = ["COOKIE", "SESSION_COOKIE", "WebConsole", "check_token", "same_origin", "serve", "ssl_context"]
 
@@ -62,16 +62,12 @@ class WebConsole:
         self.robot_list: RobotList | None = None
         self.fleet: FleetWatch | None = None  # every listed robot's pose, state and map id (console/fleet.py)
         self.auth, self.guard = ConsoleAuth(cfg.console), Guard(cfg.console)
-        self._make_recognizer = recognizer or (lambda: load_recognizer(cfg, client.latest.scene_graph))
-        self._recognizer: Any = None
-        self._speech_error: str | None = None
+        self.speech = WebSpeech(cfg, recognizer or (lambda: load_recognizer(cfg, client.latest.scene_graph)))
         self.sockets: set[web.WebSocketResponse] = set()
         self._owners: dict[web.WebSocketResponse, str | None] = {}  # websocket -> the login session it runs in
         self.loop: asyncio.AbstractEventLoop | None = None
         self._pending_pose: dict[str, Any] | None = None
         self._pose_throttle: Throttle | None = None
-        self._graph_doc_pending: dict[str, Any] | None = None
-        self._speech_lock = threading.Lock()
         self._control_status: str | None = None
         self._ended_ns = 0  # wall ns of the follower's last change to an ENDED_STATES status
 
@@ -159,8 +155,8 @@ class WebConsole:
             if status != self._control_status and status in ENDED_STATES:
                 self._ended_ns = time.time_ns()
             self._control_status = status
-        if kind == "scene_graph" and self._recognizer is not None:
-            self._graph_doc_pending = value
+        if kind == "scene_graph":
+            self.speech.graph_changed(value)
         if kind == "pose":
             self.loop.call_soon_threadsafe(self._pose, ev)
         else:
@@ -212,7 +208,7 @@ class WebConsole:
                 if msg.type == WSMsgType.TEXT:
                     await self._on_text(ws, session, msg.data)
                 elif msg.type == WSMsgType.BINARY:
-                    self._on_audio(ws, session, msg.data)
+                    self.speech.add_audio(session, msg.data)
         finally:
             self.sockets.discard(ws)
             self._owners.pop(ws, None)
@@ -262,10 +258,11 @@ class WebConsole:
             elif kind == "ptt_start":
                 session["audio"] = bytearray()
                 await ws.send_json({"type": "speech", "state": "listening"})
-                self.loop.run_in_executor(None, self._warm_speech)  # build the grammar while the operator talks
+                self.loop.run_in_executor(None, self.speech.warm)  # build the grammar while the operator talks
             elif kind == "ptt_end":
                 try:
-                    await self._speech(ws, session)
+                    await self.speech.finish(ws, session, self._run,
+                                             lambda text: self._command(ws, session, text, "speech"))
                 except MapgError as exc:
                     await ws.send_json({"type": "speech", "state": "error", "message": str(exc)})
             else:
@@ -316,60 +313,6 @@ class WebConsole:
         if reply.get("status") in ("sent", "error"):  # grounded/clarification replies come through the hook
             await ws.send_json(result_event(reply))
 
-    def _on_audio(self, ws: web.WebSocketResponse, session: dict[str, Any], data: bytes) -> None:
-        buf = session["audio"]
-        if buf is None:
-            return  # frames after ptt_end or without ptt_start: dropped
-        if len(buf) + len(data) <= int(self.c.max_utterance_s * SAMPLE_RATE) * 2:
-            buf.extend(data)
-
-    async def _speech(self, ws: web.WebSocketResponse, session: dict[str, Any]) -> None:
-        buf, session["audio"] = session["audio"], None
-        if not buf or len(buf) < SAMPLE_RATE // 10 * 2:
-            raise MapgError("no audio arrived from the microphone (check the browser's microphone permission)")
-        pcm = np.frombuffer(bytes(buf[: len(buf) // 2 * 2]), dtype="<i2").astype(np.int16)
-        if int(np.abs(pcm.astype(np.int32)).max()) < 64:
-            raise MapgError("the microphone sent only silence; hold the button while speaking")
-        rms = float(np.sqrt(np.mean(pcm.astype(np.float64) ** 2)))
-        await ws.send_json({"type": "speech", "state": "received", "seconds": round(len(pcm) / SAMPLE_RATE, 2),
-                            "rms": round(rms, 1)})
-        rec = await self._run(self.recognizer)
-        r = await self._run(rec.recognize, pcm)
-        text, conf, ok = str(getattr(r, "text", "") or ""), float(getattr(r, "confidence", 0.0)), bool(r.accepted)
-        ev = {"type": "speech", "state": "done", "text": text, "confidence": round(conf, 3), "accepted": ok,
-              "alternatives": list(getattr(r, "alternatives", []) or [])[:3],
-              "latency_s": round(float(getattr(r, "latency_s", 0.0)), 3)}
-        ask = r.decision == "confirm" or conf < self.c.min_speech_confidence  # the recogniser's confirm band
-        if not ok or not text:
-            ev["message"] = "sorry, I did not understand that; please say it again"
-        elif ask:
-            ev["message"] = f"did you say '{text}'? press Send to confirm"
-            ev["confirm"] = True
-        await ws.send_json(ev)
-        if ok and text and not ask:
-            await self._command(ws, session, text, "speech")
-
-    def _warm_speech(self) -> None:
-        try:
-            self.recognizer()
-        except MapgError:
-            pass  # reported when the utterance ends
-
-    def recognizer(self) -> Any:
-        """The speech recogniser, built on first use (thread-safe); MapgError when speech is unavailable."""
-        with self._speech_lock:
-            if self._recognizer is None and self._speech_error is None:
-                try:
-                    self._recognizer = self._make_recognizer()
-                except (ImportError, MapgError) as exc:
-                    self._speech_error = f"speech recognition unavailable: {exc}"
-        if self._recognizer is None:
-            raise MapgError(self._speech_error or "speech recognition unavailable")
-        doc, self._graph_doc_pending = self._graph_doc_pending, None
-        if doc is not None:  # the map changed since the last utterance
-            update_grammar(self._recognizer, doc)
-        return self._recognizer
-
 
 def _still_open(reply: dict[str, Any]) -> bool:
     """A refused answer that leaves the question open (an option not offered, a bare "yes" to a choice)."""
@@ -385,29 +328,6 @@ async def _send(ws: web.WebSocketResponse, text: str) -> None:
 
 async def _no_content(_request: web.Request) -> web.Response:
     return web.Response(status=204)
-
-
-def load_recognizer(cfg: Any, graph_doc: dict[str, Any] | None) -> Any:
-    """The configured recogniser (`speech.engine`), imported lazily, its grammar from the current map."""
-    try:
-        from mapg_robot.console.speech.whisper import make_recognizer
-
-        rec = make_recognizer(cfg.speech)
-    except ImportError as exc:
-        raise MapgError(f"speech recognition is unavailable ({exc})") from None
-    if graph_doc and graph_doc.get("objects"):
-        update_grammar(rec, graph_doc)
-    return rec
-
-
-def update_grammar(rec: Any, graph_doc: dict[str, Any]) -> None:
-    """Point the recogniser's grammar at the map's labels (it caches one grammar per label set)."""
-    from mapg_robot.scenegraph.io import from_dict
-
-    try:
-        rec.set_scene_graph(from_dict(graph_doc, "the live scene graph"))
-    except MapgError as exc:
-        log.warning("speech grammar not updated: %s", exc)
 
 
 def serve(cfg: Any, announce: Callable[[str], None] = print) -> None:
