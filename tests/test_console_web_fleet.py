@@ -4,9 +4,9 @@
 the simulator's GT map) and a third robot, /robot3, replayed by this test on its own map.
 
 The page draws /robot1 (selected: yellow, ringed) and /robot2 (cyan) with their names where their GT
-poses are; /robot2 driving is seen moving while the console commands /robot1; /robot3's map is not
-the site map, so it is listed with its pose and state and not drawn; selecting /robot2 swaps the
-highlight. Waits are on events (page state, poses arriving), never fixed sleeps."""
+poses are; /robot2 put elsewhere by its simulator is seen there while the console commands /robot1;
+/robot3's map is not the site map, so it is listed with its pose and state and not drawn; selecting
+/robot2 swaps the highlight. Waits are on events (page state, poses arriving), never fixed sleeps."""
 
 from __future__ import annotations
 
@@ -16,13 +16,13 @@ import time
 
 import pytest
 
-from tests.conftest import wait_for
 from tests.console_browser import wait_js
 from tests.console_rig import SHOTS, chromium_page, need_chromium, web_console
 
 DOMAIN = 37
 CAP_S = 60.0  # a cap for a loaded 2-core box, not a timing assertion
 ROBOT3_POSE = (1.25, 2.5, math.pi / 2)
+ROBOT2_MOVED = (7.0, 4.8, math.pi)  # seed 7's hall, clear of its walls
 
 
 @pytest.fixture(scope="module")
@@ -110,18 +110,20 @@ def test_the_console_draws_every_robot_on_the_site_map_and_lists_the_others(site
             assert "own map, not drawn" in items["/robot3"] and "idle" in items["/robot3"]
             assert f"x {ROBOT3_POSE[0]:.2f} y {ROBOT3_POSE[1]:.2f} facing 90°" in items["/robot3"], items["/robot3"]
 
-            # robot2 drives (commanded by someone else): the console commanding robot1 sees it move
-            start = fleet["/robot2"]["pose"]
-            r2.send("go one meter forward")
-            # first the robot moves (on a loaded box its drive may take a while), then the page must show it
-            wait_for(lambda: math.hypot(*(a - b for a, b in zip(r2.sim.status()["pose"][:2], start[:2]))) > 0.3,
-                     2 * CAP_S, "robot2 driving in the simulator")
-            moved = wait_js(page, f"(() => {{ const r = window.mapgFleet.robots.find((r) => r.namespace === '/robot2');"
-                            f" return r && r.pose && Math.hypot(r.pose[0] - {start[0]}, r.pose[1] - {start[1]}) > 0.25"
-                            f" && window.mapgFleetDrawn.some((d) => d.namespace === '/robot2'); }})()", CAP_S,
-                            "robot2 seen moving on the map")
-            assert moved
-            assert (r1.last_state() or {}).get("status") not in ("following", "moving")  # robot1 was not driven
+            # robot2 moves (its simulator puts it 1.4 m along the hall, turned round: no planner's timing in the
+            # way on a loaded box): the console commanding robot1 shows it there, on the canvas too
+            r2.sim.reset(ROBOT2_MOVED)
+            wait_js(page, f"(() => {{ const r = window.mapgFleet.robots.find((r) => r.namespace === '/robot2');"
+                    f" return r && r.pose && Math.hypot(r.pose[0] - {ROBOT2_MOVED[0]}, r.pose[1] - {ROBOT2_MOVED[1]}) < 0.05"
+                    f" && window.mapgFleetDrawn.some((d) => d.namespace === '/robot2'); }})()", CAP_S,
+                    "robot2 seen where it is now")
+            moved = _fleet(page)["/robot2"]["pose"]
+            assert abs(math.remainder(moved[2] - ROBOT2_MOVED[2], math.tau)) < 0.05, moved
+            d2 = wait_js(page, f"window.mapgFleetDrawn.find((d) => d.namespace === '/robot2' && "
+                         f"Math.hypot(d.x - {d2['x']}, d.y - {d2['y']}) > 10)", CAP_S, "robot2 redrawn")
+            c2 = _pixel(page, d2["x"], d2["y"])
+            assert c2[2] > 200 and c2[0] < 150, c2
+            assert (r1.last_state() or {}).get("status") not in ("following", "moving")  # robot1 untouched
             page.screenshot(path=str(SHOTS / "console_fleet.png"))
 
             # selecting robot2: it is the highlighted one now, robot1 drawn as another robot of the site

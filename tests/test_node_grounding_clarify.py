@@ -162,6 +162,8 @@ def test_frame_question_is_answered_with_the_chosen_frame(rig):
 
 def test_bad_answers_get_one_sentence_and_move_nothing(rig):
     q = _chair_question(rig)
+    # the question's own cancel (of any older motion) comes on the topic after the reply: counted before
+    _wait(lambda: any(q["command_id"] in c.data for c in rig.cancels.snapshot()), 10.0, "the question's cancel")
     goals, cancels = len(rig.goals.snapshot()), len(rig.cancels.snapshot())
 
     unknown = rig.ask({"schema": ANSWER_SCHEMA, "clarification_id": "nope-q7", "option_id": "chair_1"})
