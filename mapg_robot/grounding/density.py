@@ -26,7 +26,7 @@ from mapg_robot.grounding.clauses import Clause
 from mapg_robot.grounding.extent import outside_map
 from mapg_robot.grounding.freespace import FreeSpace, stacked_objects
 from mapg_robot.grounding.goal_density import GoalDensity, _report
-from mapg_robot.grounding.grid_logs import argmax_stack, broadcast_full, log_mixture, logsumexp_all
+from mapg_robot.grounding.grid_logs import argmax_stack, broadcast_full, log_mixture, log_mixture_sum, logsumexp_all
 from mapg_robot.grounding.kernels import AnchorGeom, KernelSpec, build_spec
 from mapg_robot.grounding.parts import part_geom
 from mapg_robot.grounding.point_eval import PointEvaluator
@@ -247,11 +247,8 @@ class SpatialAgent:
         s_free = float(np.sum(e, dtype=np.float64))
         log_lik = composed
         log_lik -= l_all
-        if s_free > 0:
-            log_mask = feasible.astype(np.float32)
-            with np.errstate(divide="ignore"):
-                np.log(log_mask, out=log_mask)  # 0 where feasible, -inf elsewhere
-            log_mask += np.float32(l_all - (m + math.log(s_free)))
+        if s_free > 0:  # the normaliser where feasible, -inf elsewhere (log of the 0/1 mask, plus it)
+            log_mask = np.where(feasible, np.float32(l_all - (m + math.log(s_free))), np.float32(-np.inf))
             log_density = log_lik + log_mask
         else:
             log_density = np.full(shape, -np.inf, dtype=np.float32)
@@ -302,8 +299,8 @@ class SpatialAgent:
                 cand_logs.append(tot)
                 nm.append(off)
                 comp_sets.append(comps)
-            clause_log, exps, mshift = log_mixture(cand_logs)
-            mixes.append((exps, mshift))
+            clause_log, exps, mshift, esum = log_mixture_sum(cand_logs)
+            mixes.append((exps, mshift, esum))
             clause_logs.append(clause_log)
             cand_logs_all.append(cand_logs)
             norms.append(nm)

@@ -222,6 +222,8 @@ class FreeSpace:
         rc, cc = rows[ok_r], cols[ok_c]
         if np.all(np.diff(rc) == 1) and np.all(np.diff(cc) == 1):  # aligned window: a slice
             block = grid[rc[0]:rc[-1] + 1, cc[0]:cc[-1] + 1]
+            if rc.size == rows.size and cc.size == cols.size:  # all inside the grid: the slice itself
+                return block.astype(grid.dtype, copy=True)
         else:
             block = grid[np.ix_(rc, cc)]
         out[np.ix_(ok_r, ok_c)] = block

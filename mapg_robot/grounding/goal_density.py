@@ -136,12 +136,13 @@ def _report(i: int, c: Clause, ss: list[KernelSpec], pruned: list[str], mix: tup
             feasible: np.ndarray) -> ClauseReport:
     """Kernel parameters per candidate; for mixtures also the posterior (responsibility-weighted mass of
     the final density) and the share of the candidate's own kernel that lies in free space."""
-    exps, mshift = mix
+    exps, mshift, acc = mix if len(mix) > 2 else (*mix, None)
     cands = []
     if exps is not None and p is not None:
-        acc = exps[0].copy()
-        for e in exps[1:]:
-            acc += e
+        if acc is None:  # Σ e_o, as grid_logs.log_mixture_sum adds them
+            acc = exps[0] + exps[1]
+            for e in exps[2:]:
+                acc += e
         q = np.divide(p, acc, out=np.zeros_like(p), where=acc > 0).ravel()
         fm = (np.exp(mshift) * feasible).ravel()
     for k, s in enumerate(ss):

@@ -25,8 +25,15 @@ def log_mixture(arrs: Sequence[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray
     """Element-wise log Σ_o exp(a_o) (−inf safe, faster than logaddexp.reduce).
 
     Also returns e_o = exp(a_o − m) and the shift m, so responsibilities are e_o / Σ e."""
+    out, exps, m, _ = log_mixture_sum(arrs)
+    return out, exps, m
+
+
+def log_mixture_sum(arrs: Sequence[np.ndarray]
+                    ) -> tuple[np.ndarray, list[np.ndarray] | None, np.ndarray | None, np.ndarray | None]:
+    """`log_mixture` and Σ_o e_o itself (the responsibilities' denominator, summed in order)."""
     if len(arrs) == 1:
-        return arrs[0], None, None
+        return arrs[0], None, None, None
     m = np.maximum(arrs[0], arrs[1])  # pairwise: maximum.reduce would first stack the grids
     for a in arrs[2:]:
         np.maximum(m, a, out=m)
@@ -40,9 +47,9 @@ def log_mixture(arrs: Sequence[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray
     for e in exps[2:]:
         acc += e
     with np.errstate(divide="ignore"):
-        np.log(acc, out=acc)
-    acc += m
-    return acc, exps, m
+        out = np.log(acc)
+    out += m
+    return out, exps, m, acc
 
 
 def broadcast_full(a: np.ndarray | float, shape: tuple[int, ...]) -> np.ndarray:
