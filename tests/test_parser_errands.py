@@ -505,3 +505,22 @@ def test_waiting_idioms(idiom: str) -> None:
 
 def test_around_a_place_is_no_idiom() -> None:
     assert summary("wait around the corner")[0][:2] == ("near", "corner")
+
+
+# ---------------------------------------------------------------- speech transcripts without punctuation
+@pytest.mark.parametrize("text,want", [
+    ("go stand between the sofa and the tv while i look for the toner and keep clear of the fire exit",
+     [("between", "sofa", None), ("away_from", "fire exit", None)]),
+    ("hover a metre from the stove while i'm cooking but keep away from the bin",
+     [("at_distance", "stove", 1.0), ("away_from", "bin", None)]),
+    ("go through the living room past the aquarium into the study and wait about 2 m from the desk",
+     [("in", "study", None), ("at_distance", "desk", 2.0)]),
+])
+def test_clauses_after_a_subordinate_without_commas(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
+
+
+def test_an_apposition_without_a_comma_after_a_long_noun_phrase() -> None:
+    c = ORCH.parse("take me to the painting of the woman the big one in the second gallery").clauses
+    assert [(x.predicate, x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [
+        ("near", "painting", ["gallery"])]

@@ -290,8 +290,8 @@ def segment_end(t: Tokens, k: int) -> int:
             return j
         if w in ("and", "but", "then", "so") and j > k:
             n = j + 1 + (t.at(j + 1) in ("then", "also", "just"))
-            if _verb(t.at(n)) and t.at(n + 1) not in ("it", "them", "her", "him"):
-                return j
+            if (_verb(t.at(n)) or t.at(n) in ("keep", "remain")) and t.at(n + 1) not in ("it", "them", "her", "him"):
+                return j                    # ("... while I cook and keep away from the bin")
             if w != "then" and t.at(n) in ("i", "we", "could", "can", "would") and command_at(t, n):
                 return j                    # "..., and I'd like you to wait by ...", "so could you ..."
 

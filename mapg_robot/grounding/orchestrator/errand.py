@@ -128,6 +128,9 @@ def _route_goal(t: Tokens, k: int) -> int | None:
     if t.at(k) not in _ROUTE_PREPS or t.at(k + 1) not in ("the", "a", "this", "that", "these", "those"):
         return None
     np = parse_np(t, k + 1, allow_relations=False)
+    while np is not None and not np.pronoun and not np.viewer and t.at(np.end) in _ROUTE_PREPS and \
+            t.at(np.end + 1) in ("the", "a", "this", "that", "these", "those"):
+        np = parse_np(t, np.end + 1, allow_relations=False)   # "through the living room past the aquarium into"
     if np is None or np.pronoun or np.viewer or t.at(np.end) not in _GOAL_PREPS:
         return None
     goal = parse_np(t, np.end + 1, allow_relations=False)

@@ -287,7 +287,8 @@ class _Parser:
                 return
             if not self.drafts:
                 raise Fail(f"could not understand '{self.rest()}'", "leftover")
-            one = t.at(j) in ("the", "a") and t.at(j + 1) in ("one", "ones")   # "the printer you know the one by"
+            one = t.at(j) in ("the", "a") and (t.at(j + 1) in ("one", "ones") or t.at(j + 2) in ("one", "ones"))
+            # ^ "the printer you know the one by", "the painting ... the big one in the second gallery" (no comma)
             if (sep or one) and mode2 in ("none", "to") and apposition(self):
                 continue
             if attach_trailing(self, sep, c if mode2 == "none" else None):
