@@ -524,3 +524,10 @@ def test_an_apposition_without_a_comma_after_a_long_noun_phrase() -> None:
     c = ORCH.parse("take me to the painting of the woman the big one in the second gallery").clauses
     assert [(x.predicate, x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [
         ("near", "painting", ["gallery"])]
+
+
+@pytest.mark.parametrize("verb", ["walk", "go", "head"])
+def test_a_motion_verb_after_the_origin_without_a_comma(verb: str) -> None:
+    c = ORCH.parse(f"from the elevators {verb} about five metres towards the break room").clauses
+    assert [(x.predicate, x.anchor.head, x.anchor2.head, x.distance_m) for x in c] == [
+        ("towards", "elevator", "break room", 5.0)]

@@ -63,6 +63,9 @@ def is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     if w in _NOUN_HOMOGRAPHS and t.at(k - 1) in lx.DETERMINERS or w == "next" and t.at(k - 1) in lx.DETERMINERS \
             and is_content(t, k + 1):
         return False                              # "by the till", "the next room": after a determiner
+    if seen_noun and w in ("walk", "go", "move", "drive", "head", "come", "roll") and \
+            (distance_at(t, k + 1) or metric_at(t, k + 1) or t.match_any(k + 1, lx.PRED_PHRASES)):
+        return True                               # "from the elevators walk about five metres" (no comma)
     if seen_noun and w in ("how", "as") and t.at(k + 1) in ("i", "you", "we", "it"):
         return True                               # "left from desk how I see it from here" (no comma)
     if not seen_noun and w in ("nearest", "closest") and t.at(k - 1) in ("to", "is", "at", "by") and \
