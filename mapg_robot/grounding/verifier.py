@@ -4,7 +4,8 @@ Referent checks (before any density): the anchor is in the map (else "There is n
 map (closest: ...)."), its attributes and relational modifiers are met by the best candidate,
 and the belief is confident (top probability, margin p1 - p2, normalised entropy; candidates
 within `same_place_m` of the best count as one). A failure becomes a clarification question built
-from the scene graph: candidates told apart by label, room, colour or the nearest landmark.
+from the scene graph: candidates told apart by label, room, colour or the nearest landmark
+(the question's words: describe.py).
 
 Goal checks (per density attempt): a non-empty density, mass in free space, the metric
 (|‖goal − t_o‖ − d0| within tolerance) and the direction (angle to R_o m(θ0, φ0)) of every clause,
@@ -20,14 +21,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from itertools import combinations
 from typing import Any
 
 import numpy as np
 
 from mapg_robot.config.grounding import VerifierConfig
-from mapg_robot.grounding import relations as rel
 from mapg_robot.grounding.clauses import Clause, Referent
+from mapg_robot.grounding.describe import describe, head_word, or_list, phrase, plural
 from mapg_robot.grounding.density import GoalDensity
 from mapg_robot.grounding.goals import GoalSelection
 from mapg_robot.grounding.kernels import AnchorGeom, box_inside, box_surface_distance
@@ -40,7 +40,6 @@ PRED_WORDS = {"left_of": "to the left of", "right_of": "to the right of", "in_fr
               "between": "between", "at_distance": "from", "towards": "towards", "away_from": "away from",
               "north_of": "north of", "south_of": "south of", "east_of": "east of", "west_of": "west of",
               "in": "in", "closest_to": "closest to", "farthest_from": "farthest from"}
-_GENERIC = {"", "object", "one", "ones", "thing"}
 STRICT_RELATIONS = frozenset({"in", "on", "above", "below"})
 
 
@@ -83,39 +82,6 @@ class RetryPlan:
         return (self.kind, self.clause, tuple(sorted((k, str(v)) for k, v in self.params.items())))
 
 
-def plural(noun: str) -> str:
-    words = noun.split()
-    if not words:
-        return "objects"
-    w = words[-1]
-    irregular = {"shelf": "shelves", "person": "people", "knife": "knives", "mouse": "mice", "leaf": "leaves"}
-    if w in irregular:
-        w = irregular[w]
-    elif w.endswith(("s", "x", "z", "ch", "sh")):
-        w += "es"
-    elif w.endswith("y") and len(w) > 1 and w[-2] not in "aeiou":
-        w = w[:-1] + "ies"
-    else:
-        w += "s"
-    return " ".join(words[:-1] + [w])
-
-
-def _or_list(items: Sequence[str]) -> str:
-    items = list(items)
-    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
-
-
-def _head(ref: Referent) -> str:
-    h = ref.head.strip().lower()
-    return "object" if h in _GENERIC else h
-
-
-def _phrase(ref: Referent) -> str:
-    """The referent as written, with its article ("the bedroom")."""
-    t = ref.text.strip()
-    return t if t and t.lower() != ref.head.lower() else f"the {_head(ref)}"
-
-
 class Verifier:
     def __init__(self, config: VerifierConfig | None = None, ambiguity_deg: float = 90.0) -> None:
         self.cfg = config or VerifierConfig()
@@ -123,69 +89,8 @@ class Verifier:
 
     # ------------------------------------------------------------ describing candidates
     def describe(self, ids: Sequence[str], graph: SceneGraph) -> list[str]:
-        """Phrases that tell the candidates apart: "the brown one", "the one in the kitchen", ..."""
-        objs = [graph.objects[i] for i in ids if i in graph.objects]
-        if len(objs) != len(ids):  # rooms (or a mix): name them with a landmark inside
-            return [self._describe_room(i, ids, graph) for i in ids]
-        feats: dict[str, list[str | None]] = {
-            "label": [o.label for o in objs],
-            "room": [graph.rooms[o.room].label if o.room in graph.rooms else None for o in objs],
-            "colour": [o.attributes.get("color") or o.attributes.get("colour") for o in objs],
-            "landmark": self._landmarks(ids, graph)}
-        order = ("label", "room", "colour", "landmark")
-        subsets = [c for n in (1, 2, 3) for c in combinations(order, n)]
-        out = []
-        for k, o in enumerate(objs):  # per candidate: the first feature set that no other candidate shares
-            for combo in subsets:
-                mine = [feats[f][k] for f in combo]
-                if None not in mine and all(any(feats[f][m] != feats[f][k] for f in combo)
-                                            for m in range(len(objs)) if m != k):
-                    out.append(self._render(dict(zip(combo, mine))))
-                    break
-            else:
-                out.append(f"the one at ({o.center[0]:.1f}, {o.center[1]:.1f})")
-        return out
-
-    @staticmethod
-    def _render(f: dict[str, str | None]) -> str:
-        s = "the " + (f"{f['colour']} " if f.get("colour") else "") + (f.get("label") or "one")
-        if f.get("room"):
-            s += f" in the {f['room']}"
-        if f.get("landmark"):
-            s += f" by the {f['landmark']}"
-        return s
-
-    def _landmarks(self, ids: Sequence[str], graph: SceneGraph) -> list[str | None]:
-        """Per candidate: the label of a nearby object it is clearly the closest candidate to."""
-        cand = [graph.objects[i] for i in ids]
-        labels = {o.label for o in cand}
-        others = [o for o in graph.objects.values() if o.id not in ids and o.label not in labels]
-        if not others:
-            return [None] * len(cand)
-        gap = rel.gap_xy(rel.Boxes.from_nodes(cand), rel.Boxes.from_nodes(others))  # (C, O)
-        lab = np.array([o.label for o in others])
-        out: list[str | None] = []
-        for k in range(len(cand)):
-            pick = None
-            for j in np.argsort(gap[k]):
-                if gap[k, j] > self.cfg.landmark_max_m:
-                    break
-                same = lab == lab[j]
-                rivals = [gap[m][same].min() for m in range(len(cand)) if m != k]
-                if all(r > gap[k, j] + 0.3 for r in rivals):
-                    pick = str(lab[j])
-                    break
-            out.append(pick)
-        return out
-
-    def _describe_room(self, rid: str, ids: Sequence[str], graph: SceneGraph) -> str:
-        room = graph.rooms.get(rid)
-        if room is None:
-            return f"the one called {rid}"
-        mine = {o.label for o in graph.objects.values() if o.room == rid}
-        theirs = {o.label for o in graph.objects.values() if o.room in ids and o.room != rid}
-        unique = sorted(mine - theirs)
-        return f"the {room.label} with the {unique[0]}" if unique else f"the {room.label} ({rid})"
+        """Phrases that tell the candidates apart: "the brown one", "the one in the kitchen", ... (describe.py)."""
+        return describe(ids, graph, self.cfg.landmark_max_m)
 
     # ------------------------------------------------------------ referents
     def _plausible(self, b: Belief) -> list[str]:
@@ -200,11 +105,11 @@ class Verifier:
     def _which(self, ref: Referent, ids: Sequence[str], b: Belief, graph: SceneGraph) -> tuple[str, list[dict]]:
         """"There are 3 chairs — the brown one, the white one or the black one?" (or the one-candidate form)."""
         names, opts = self._options(ids, b, graph)
-        head = _head(ref)
+        head = head_word(ref)
         if len(ids) == 1:
             return f"do you mean {names[0]}?", opts
         more = len(ids) > len(names)
-        listed = _or_list(names + (["another one"] if more else []))
+        listed = or_list(names + (["another one"] if more else []))
         return f"there are {len(ids)} {plural(head)} — {listed}?", opts
 
     def _same_place(self, ids: Sequence[str], graph: SceneGraph) -> bool:
@@ -217,7 +122,7 @@ class Verifier:
                        confidence: bool = True) -> tuple[list[Check], Clarification | None]:
         """Checks of one referent's belief and, when one fails, the question to ask."""
         cfg, checks = self.cfg, []
-        head = _head(ref)
+        head = head_word(ref)
         if b.absent:
             misses = list(dict.fromkeys(lab for _, lab, _ in b.near_misses))
             if b.kind == "room":
@@ -235,11 +140,11 @@ class Verifier:
         # nested referents that are absent, or relational modifiers / attributes the best candidate misses
         for r in b.relations:
             if r.anchor is not None and r.anchor.absent:
-                ih = _head(r.anchor.referent)
+                ih = head_word(r.anchor.referent)
                 checks.append(Check("modifier_referent_present", False, True, detail=f"no {ih} in the map",
                                     subject=key))
                 q, opts = self._which(ref, plaus if len(plaus) > 1 and b.top_prob < 0.99 else [top], b, graph)
-                mod = f"{PRED_WORDS.get(r.predicate, r.predicate)} {_phrase(r.anchor.referent)}"
+                mod = f"{PRED_WORDS.get(r.predicate, r.predicate)} {phrase(r.anchor.referent)}"
                 return checks, Clarification("unsatisfied_modifier", f"There is no {ih} in the map, so '{mod}' "
                                              f"does not tell which {head}; {q}", key, opts)
         # absolute predicates only (in a room, on, above, below): "near" / "closest to" / directions are
@@ -250,7 +155,7 @@ class Verifier:
             checks.append(Check("modifiers_satisfied", ok, True, sc.relations, cfg.relation_min, subject=key))
             if not ok:
                 rr = next(r for r in ref.relations if r.predicate in STRICT_RELATIONS)
-                what = f"{head} {PRED_WORDS.get(rr.predicate, rr.predicate)} {_phrase(rr.anchor)}"
+                what = f"{head} {PRED_WORDS.get(rr.predicate, rr.predicate)} {phrase(rr.anchor)}"
                 cands = [i for i in plaus if i in b.labels]
                 q, opts = self._which(ref, cands if len(cands) > 1 else [top], b, graph)
                 if len(cands) <= 1:
@@ -306,7 +211,7 @@ class Verifier:
             checks.append(Check("frame_unambiguous", not amb, self.cfg.ask_on_frame_ambiguity, ang, self.ambiguity_deg,
                                 detail, f"clauses[{rep.index}]"))
             if amb and self.cfg.ask_on_frame_ambiguity:
-                label = rep.candidates[0].get("label") or _head(c.anchor)
+                label = rep.candidates[0].get("label") or head_word(c.anchor)
                 dist = f"{c.distance_m:g} m " if c.distance_m is not None else ""
                 q = (f"'{dist}{PRED_WORDS.get(c.predicate, c.predicate)} the {label}' — from your view or "
                      f"from the {label}'s own front?")
