@@ -531,3 +531,18 @@ def test_a_motion_verb_after_the_origin_without_a_comma(verb: str) -> None:
     c = ORCH.parse(f"from the elevators {verb} about five metres towards the break room").clauses
     assert [(x.predicate, x.anchor.head, x.anchor2.head, x.distance_m) for x in c] == [
         ("towards", "elevator", "break room", 5.0)]
+
+
+# ---------------------------------------------------------------- an aside sentence before any kind of command
+@pytest.mark.parametrize("aside", ["The guests arrive at six.", "The kettle is broken again.", "It is raining outside, so",
+                                   "My feet are killing me,", "My sister left her bag somewhere."])
+@pytest.mark.parametrize("command,want", [
+    ("1 yd behind swivel chair", [("behind", "swivel chair", 0.9144)]),
+    ("bed, foot of it, wait there", [("near", "bed", None)]),
+    ("could you take me to the last desk by the window?", [("near", "desk", None)]),
+    ("stand 1 m behind the sofa", [("behind", "sofa", 1.0)]),
+    ("head to the meeting room and wait by the door", [("in", "meeting room", None), ("near", "door", None)]),
+    ("go to the left of the piano, for someone sitting at it", [("left_of", "piano", None)]),
+])
+def test_an_aside_before_any_command(aside: str, command: str, want: list[tuple]) -> None:
+    assert summary(f"{aside} {command}") == want

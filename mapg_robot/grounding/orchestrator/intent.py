@@ -140,24 +140,45 @@ def sentences_of(p: "_Parser") -> None:
                       (bool(p.t.match_any(k, _POLITE)) or _statement(p.t.toks[_start_of(p.t.toks, k - 1):k - 1])))
     if len(spans) < 2:
         return
-    has = [p._has_intent(a, b) and not _statement(p.t.toks[a:b]) for a, b in spans]
-    if not any(has) or all(has) or any(h and {"there", "it", "them"} & set(p.t.toks[a:b])
-                                       for (a, b), h in zip(spans, has)):
+    from mapg_robot.grounding.orchestrator.context import command_at
+
+    stated = [_statement(p.t.toks[a:b]) for a, b in spans]
+    has = [not st and (p._has_intent(a, b) or command_at(p.t, a) or any(stated) and _places(p.t, a, b))
+           for (a, b), st in zip(spans, stated)]  # ("The guests arrive at six. bed, foot of it, wait there")
+    if not any(has) or all(has) or any(h and _needs_antecedent(p.t.toks[a:b]) for (a, b), h in zip(spans, has)):
         return                          # "I left my glasses on the table, could you go there": keep both
     keep: list[str] = []
     for (a, b), h in zip(spans, has):
         if h:
-            keep += p.t.toks[a:b] + ["."]
+            seg = p.t.toks[a:b]
+            if len(seg) > 2 and seg[0] in ("so", "and", "but", "then") and not keep:
+                seg = seg[1:]                   # "It is raining, so could you ...": the joiner went with the aside
+            keep += seg + ["."]
         else:
             p._ignore(a, b)
     p.t = Tokens(keep[:-1])
+
+
+def _places(t: Tokens, a: int, b: int) -> bool:
+    """A sentence that names a place: a predicate phrase or a noun of the lexicon."""
+    return any(t.match_any(k, lx.PRED_PHRASES) or t[k] in lx.NOUNS or t[k] in lx.ROOM_WORDS for k in range(a, b))
+
+
+def _needs_antecedent(seg: list[str]) -> bool:
+    """A pronoun ("there", "it", "them") with no noun before it in its own sentence ("could you go there"; not
+    "go left of the piano, for someone sitting at it")."""
+    k = next((n for n, w in enumerate(seg) if w in ("there", "it", "them")), None)
+    from mapg_robot.grounding.orchestrator.np_words import singular
+
+    return k is not None and not any(w in lx.NOUNS or singular(w) in lx.NOUNS for w in seg[:k])
 
 
 _SUBORD = {"before", "after", "until", "since", "once", "when", "while", "as", "because", "now", "so"}
 _FINITE = {"is", "are", "was", "were", "am", "has", "have", "had", "hurts", "hurt", "feels", "feel", "looks", "seems",
            "gets", "got", "needs", "wants", "will", "would", "can", "could", "might", "must", "keeps", "starts",
            "begins", "arrives", "comes", "came", "left", "dropped", "lost", "broke", "spilled", "fell", "rings",
-           "smells", "think", "thinks", "know", "need", "want", "like", "love", "hate", "feel"}
+           "smells", "think", "thinks", "know", "need", "want", "like", "love", "hate", "feel", "arrive", "leave",
+           "leaves", "start", "finish", "finishes", "begin", "close", "closes", "opens"}
 _SUBJECT_DETS = {"the", "my", "our", "his", "her", "their", "this", "that", "a", "an", "your", "some"}
 
 
@@ -195,6 +216,11 @@ def _statement(seg: list[str]) -> bool:
     if seg[k] in ("it", "they") and v in ("is", "are", "s", "re", "was") and (
             Tokens(seg).match_any(j + 1, lx.PRED_PHRASES) or "one" in seg[j + 1:j + 5]):
         return False                            # ", it's the blue one by the fridge": more about the anchor
+    if (v in _FINITE or v.endswith("ed") and len(v) > 4) and lx.GERUNDS.get(v, v) in lx.NAV_VERBS and \
+            seg[k] in _SUBJECT_DETS and j > k + 1:
+        from mapg_robot.grounding.orchestrator.wn_nouns import is_person
+
+        return is_person(seg[j - 1])            # "the guests arrive at six": people as the subject
     return (v in _FINITE or v.endswith("ed") and len(v) > 4) and lx.GERUNDS.get(v, v) not in lx.NAV_VERBS
 
 

@@ -74,8 +74,9 @@ def preamble(p: "_Parser") -> None:
                      and nxt not in _NEEDS_COMMA and nxt not in ("um", "uh", "please")
                      and nxt not in lx.THEME_VERBS and nxt not in ("where", "what", "which")):
             return
-        if ph == ("so",) and t.at(p.i + 1) not in (",",) and t.at(p.i + 1) in lx.NOUNS:
-            return
+        if ph == ("so",) and t.at(p.i + 1) not in (",",) and t.at(p.i + 1) in lx.NOUNS and not (
+                t.at(p.i + 1) in lx.NAV_VERBS and t.at(p.i + 2) not in ("is", "'s", "are", "of", None)):
+            return                         # (not "so head to the meeting room", "so stand 1 m behind")
         p.i += len(ph)
 
 
