@@ -190,7 +190,7 @@ def test_arrival_needs_the_trajectory_end_and_divergence_stops():
 
 def test_a_robot_that_does_not_move_gives_up_after_the_settle_timeout():
     traj = time_parameterize(np.array([[0.0, 0.0, 0.0], [0.3, 0.0, 0.0]]), SWERVE)
-    cfg = ControlConfig(max_tracking_error_m=1.0, settle_timeout_s=1.0)
+    cfg = ControlConfig(max_tracking_error_m=1.0, settle_timeout_s=1.0, pace_by_lag=False)
     f = Follower(traj, cfg, SWERVE, start_s=0.0)
     t = 0.0
     while f.active and t < traj.duration + 5.0:
@@ -223,7 +223,8 @@ def test_a_limit_below_the_follower_paces_the_reference_and_the_robot_still_arri
     traj = time_parameterize(PATH, SWERVE)
     limit = _held((2.0, 5.0), factor)
     for told in (True, False):
-        f = Follower(traj, CTRL, SWERVE, start_s=0.0)
+        # the negative control without the lag pacing too, which would otherwise notice the held robot itself
+        f = Follower(traj, CTRL if told else ControlConfig(pace_by_lag=False), SWERVE, start_s=0.0)
         robot = KinematicBase(PATH[0])
         t, errors = 0.0, []
         while t < traj.duration + 20.0 and f.active:
@@ -258,3 +259,48 @@ def test_blocked_time_counts_only_while_the_base_is_held_at_zero():
     assert f.blocked_s == pytest.approx(2.0, abs=DT) and f.active
     f.throttle(f.step(t, robot.pose.copy(), t), DT)  # let through again
     assert f.blocked_s == 0.0
+
+
+@pytest.mark.parametrize("pace", [True, False], ids=["paced", "not-paced"])
+def test_a_base_that_silently_executes_half_of_each_command_is_waited_for(pace):
+    """Between 1 s and 4 s the base moves at half of what it is sent and nothing says so (a starved
+    simulator, a payload): paced by the lag it measures, the reference waits and the robot arrives with
+    the lag bounded near lag_hold_m; without the pacing the reference runs away and the follower gives up."""
+    traj = time_parameterize(PATH, SWERVE)
+    cfg = ControlConfig(pace_by_lag=pace)
+    f = Follower(traj, cfg, SWERVE, start_s=0.0)
+    robot = KinematicBase(PATH[0])
+    limit = _held((1.0, 4.0), 0.5)
+    t, errors = 0.0, []
+    while t < traj.duration + 20.0 and f.active:
+        robot.send(t, limit(t, f.step(t, robot.pose.copy(), t)))
+        errors.append(f.error_xy_m)
+        robot.advance(t, DT)
+        t += DT
+    if pace:
+        assert f.status is FollowStatus.ARRIVED, f.reason
+        assert goal_error(robot, PATH[-1])[0] <= 0.05
+        assert max(errors) < cfg.lag_hold_m + 0.1 and 0.5 < f.lag_delay_s < 3.0
+    else:
+        assert f.status is FollowStatus.DIVERGED and "from the reference" in f.reason
+
+
+def test_a_base_that_does_not_move_at_all_gives_up_once_the_reference_has_waited_long_enough():
+    traj = time_parameterize(PATH, SWERVE)
+    cfg = ControlConfig(blocked_timeout_s=2.0)
+    f = Follower(traj, cfg, SWERVE, start_s=0.0)
+    t = 0.0
+    while f.active and t < 60.0:
+        f.step(t, PATH[0], t)
+        t += DT
+    assert f.status is FollowStatus.DIVERGED and "does not keep up" in f.reason
+    assert f.lag_delay_s > max(cfg.blocked_timeout_s, traj.duration)
+    assert f.error_xy_m < cfg.lag_hold_m + 0.05  # the reference waited near the robot, it did not run away
+
+
+def test_lag_limits_must_be_ordered():
+    with pytest.raises(ValueError, match="lag_slow_m"):
+        ControlConfig(lag_slow_m=0.3, lag_hold_m=0.25)
+    with pytest.raises(ValueError, match="max_tracking_error_m"):
+        ControlConfig(lag_hold_m=0.6)
+    ControlConfig(lag_hold_m=0.6, pace_by_lag=False)  # not used: not checked

@@ -199,6 +199,19 @@ def test_stale_localisation_that_comes_back_asks_for_one_replan(control, replans
     assert node.replans == 1  # once, not on every tick
 
 
+def test_a_robot_pushed_off_its_path_stops_and_asks_for_a_replan(control, replans):
+    node, twists = control
+    _follow(node)
+    t0 = time.perf_counter()
+    for y in (0.2, 0.4, 0.6):  # pushed sideways, each step below the jump limit: a divergence, not a jump
+        _feed_pose(node, (0.0, y, 0.0))
+        node._tick()
+    assert node.follower.status.value == "diverged" and "from the reference" in node.follower.reason
+    assert node.sent == (0.0, 0.0, 0.0) and twists.wait_for(lambda t, m: t > t0 and _zero(m), 2.0) is not None
+    got = replans.wait_for(lambda t, m: t > t0 and "replanning from where the robot is" in m.data, 2.0)
+    assert got is not None and node.replans == 1 and node.state()["pose_jumps"] == 0
+
+
 def test_replans_in_a_row_are_bounded(control, replans):
     node, _ = control
     node.cn = node.cn.model_copy(update={"max_replans": 1})

@@ -84,7 +84,22 @@ class ControlConfig(BaseModel):
                                         "robot is further than this from the reference")
     blocked_timeout_s: float = Field(8.0, gt=0, le=600, description="A safety layer below the follower (the "
                                      "collision monitor) holding the base at zero this long while the trajectory "
-                                     "asks to move: the trajectory is cancelled and a replan is requested")
+                                     "asks to move: the trajectory is cancelled and a replan is requested; also "
+                                     "the least delay pace_by_lag may add to a trajectory before it gives up")
+    pace_by_lag: bool = Field(True, description="A base that executes less than it is asked (a payload, a slope, "
+                              "a starved simulator) falls behind its reference along the motion: the reference "
+                              "slows down from lag_slow_m and waits at lag_hold_m instead of running away to "
+                              "max_tracking_error_m (status diverged once it has waited max(blocked_timeout_s, "
+                              "the trajectory's duration) in all)")
+    lag_slow_m: float = Field(0.10, gt=0, le=5, description="Lag (distance to the reference while the robot is behind it) at which the reference starts to slow")
+    lag_hold_m: float = Field(0.20, gt=0, le=5, description="Lag at which the reference waits for the robot")
+
+    @model_validator(mode="after")
+    def _lag_order(self) -> "ControlConfig":
+        if self.pace_by_lag and not self.lag_slow_m < self.lag_hold_m < self.max_tracking_error_m:
+            raise ValueError(f"control.lag_slow_m ({self.lag_slow_m}) < lag_hold_m ({self.lag_hold_m}) < "
+                             f"max_tracking_error_m ({self.max_tracking_error_m}) is needed with pace_by_lag")
+        return self
 
     @property
     def yaw_tolerance_rad(self) -> float:

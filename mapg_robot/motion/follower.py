@@ -30,6 +30,14 @@ really got, so the reference advances by that fraction of `dt` (a stop holds it 
 is, a half-speed zone halves its pace) and, once the limit is gone, speeds up with the robot.
 Otherwise the reference runs away from a held robot and the follower gives up with
 `diverged` once the obstacle is gone. `blocked_s` counts how long the base has been held at zero.
+
+A base may also execute less than it is sent with nothing below the follower to say so (a payload,
+a slope, a simulator starved of CPU): with `control.pace_by_lag` the measured lag behind the
+reference along the motion paces it, from the pose: beyond `lag_slow_m` the reference's clock
+slows, linearly to a stop at `lag_hold_m`, so the robot catches up instead of the error growing to
+`max_tracking_error_m` (the lag is the distance to the reference while the robot is behind it).
+`lag_delay_s` sums the time so added; past max(`blocked_timeout_s`, the
+trajectory's duration) the base is not following (a wheel against a kerb) and the status is `diverged`.
 """
 
 from __future__ import annotations
@@ -116,6 +124,7 @@ class Follower:
         self.error_yaw_rad = 0.0
         self.t_ref_s = 0.0
         self.blocked_s = 0.0
+        self.lag_delay_s = 0.0
         self._recovering = False
         self._ff = BaseCommand()  # the reference's own velocity at the last step
         self._ahead = False
@@ -132,7 +141,7 @@ class Follower:
         self._t0 = start_s
         self._int_xy = np.zeros(2)
         self._int_yaw = 0.0
-        self.blocked_s, self._recovering = 0.0, False
+        self.blocked_s, self.lag_delay_s, self._recovering = 0.0, 0.0, False
         self._set(FollowStatus.FOLLOWING, "following the trajectory")
 
     def cancel(self, reason: str = "trajectory cancelled") -> BaseCommand:
@@ -221,7 +230,7 @@ class Follower:
         T = self.traj.duration
         t_now = now - self._t0
         self.t_ref_s = min(max(t_now, 0.0), T)
-        ref_at_pose, _, _ = self.traj.sample(min(max(stamp - self._t0, 0.0), T))
+        ref_at_pose, v_at_pose, _ = self.traj.sample(min(max(stamp - self._t0, 0.0), T))
         ref_now, _, _ = self.traj.sample(self.t_ref_s)
         _, v_ff, _ = self.traj.sample(min(max(t_now + self.cfg.feedforward_lead_s, 0.0), T))
         e_xy = ref_at_pose[:2] - np.array([x, y])
@@ -230,6 +239,11 @@ class Follower:
         if self.error_xy_m > self.cfg.max_tracking_error_m:
             return self._halt(FollowStatus.DIVERGED, f"{self.error_xy_m:.2f} m from the reference "
                               f"(limit {self.cfg.max_tracking_error_m} m)")
+        if self.cfg.pace_by_lag and t_now < T:
+            lag = self._pace_by_lag(e_xy, v_at_pose, dt)
+            if self.lag_delay_s > max(self.cfg.blocked_timeout_s, T):
+                return self._halt(FollowStatus.DIVERGED, f"the base does not keep up with its trajectory: "
+                                  f"{lag:.2f} m behind, {self.lag_delay_s:.1f} s late")
         if t_now >= T:
             if self.error_xy_m <= self.cfg.position_tolerance_m and abs(e_yaw) <= self.cfg.yaw_tolerance_rad:
                 return self._halt(FollowStatus.ARRIVED, f"arrived within {self.error_xy_m:.3f} m, "
@@ -245,6 +259,21 @@ class Follower:
             self._holonomic_law(v_ff, e_xy, e_yaw, yaw_now)
         self._prev = clamp_command(cmd, self._prev, dt, self.base)
         return self._prev
+
+    def _pace_by_lag(self, e_xy: np.ndarray, v_ref: np.ndarray, dt: float) -> float:
+        """Hold the reference's clock back by the share of `dt` the lag asks (module doc); returns the lag:
+        the distance to the reference while the robot is behind it along the motion (round a corner the
+        reference turned first, part of the lag is across the old heading), else 0."""
+        speed = float(np.hypot(v_ref[0], v_ref[1]))
+        if speed < 1e-3 or float(np.dot(e_xy, v_ref[:2])) <= 0.0:  # turning in place, at rest, or not behind
+            return 0.0
+        lag = float(np.hypot(*e_xy))
+        c = self.cfg
+        hold = min(max((lag - c.lag_slow_m) / (c.lag_hold_m - c.lag_slow_m), 0.0), 1.0)
+        if hold > 0.0:
+            self._t0 += hold * dt
+            self.lag_delay_s += hold * dt
+        return lag
 
     def _integrate(self, e_xy: np.ndarray, e_yaw: float, dt: float) -> None:
         lim = self.cfg.integral_limit

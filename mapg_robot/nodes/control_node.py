@@ -309,6 +309,8 @@ class ControlNode(Node):
             self._stale_since = now
         elif self.follower.status is FollowStatus.ARRIVED:
             self.replans = 0
+        elif was_active and self.follower.status is FollowStatus.DIVERGED:  # stopped off its path: plan again from here
+            return cmd, f"{self.follower.reason}: stopped, replanning from where the robot is"
         if self._replan_on_fresh and now - self._stale_since > self.cn.stale_replan_s:
             self._replan_on_fresh = False  # gone too long: the base stays stopped until a new command
         if (self._replan_on_fresh and self.follower.status is FollowStatus.STALE and t_pose is not None
