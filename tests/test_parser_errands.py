@@ -546,3 +546,10 @@ def test_a_motion_verb_after_the_origin_without_a_comma(verb: str) -> None:
 ])
 def test_an_aside_before_any_command(aside: str, command: str, want: list[tuple]) -> None:
     assert summary(f"{aside} {command}") == want
+
+
+@pytest.mark.parametrize("near", ["close to", "near", "next to", "beside"])
+def test_an_apposition_one_close_to(near: str) -> None:
+    c = ORCH.parse(f"stop at the second door on the left, the one {near} the fire extinguisher").clauses
+    assert [(x.predicate, x.anchor.head, [r.anchor.head for r in x.anchor.relations if r.anchor.head != "viewer"])
+            for x in c] == [("near", "door", ["fire extinguisher"])]

@@ -178,7 +178,7 @@ _FINITE = {"is", "are", "was", "were", "am", "has", "have", "had", "hurts", "hur
            "gets", "got", "needs", "wants", "will", "would", "can", "could", "might", "must", "keeps", "starts",
            "begins", "arrives", "comes", "came", "left", "dropped", "lost", "broke", "spilled", "fell", "rings",
            "smells", "think", "thinks", "know", "need", "want", "like", "love", "hate", "feel", "arrive", "leave",
-           "leaves", "start", "finish", "finishes", "begin", "close", "closes", "opens"}
+           "leaves", "finishes", "closes", "opens"}
 _SUBJECT_DETS = {"the", "my", "our", "his", "her", "their", "this", "that", "a", "an", "your", "some"}
 
 
