@@ -120,7 +120,7 @@ def test_frozen_corpus_is_well_formed(folder, n):
 
 def test_parser_on_the_frozen_corpus_does_not_regress() -> None:
     """Floors just under the numbers of the session that set them (tune exact 0.977 / 0 % refused, held-out 0.844 / 1.5 %,
-    corpus2 0.730 / 3.1 %):
+    corpus2 0.740 / 3.1 %):
     a parser change that loses ground on people's phrasings fails here, with the benchmark to see why."""
     from mapg_robot.grounding.orchestrator import Orchestrator
 
@@ -130,4 +130,4 @@ def test_parser_on_the_frozen_corpus_does_not_regress() -> None:
     assert rows["heldout"]["exact"] >= 0.83 and rows["heldout"]["error_rate"] <= 0.025, rows["heldout"]
     # the second corpus, never tuned on: floors under its numbers of the session that froze it
     rows2 = score(load_corpus(CORPUS2_DIR), lambda text: orch.parse(text).to_json())["tables"]["split"]["all"]
-    assert rows2["exact"] >= 0.71 and rows2["error_rate"] <= 0.04, rows2
+    assert rows2["exact"] >= 0.72 and rows2["error_rate"] <= 0.04, rows2
