@@ -46,11 +46,18 @@ def test_an_open_doorway_is_reachable() -> None:
     assert out["reachable"] is True and out["required_m"] > 0.44
 
 
-def test_a_box_in_the_doorway_is_named() -> None:
-    out = _report(_graph([("chair_0", "chair", (4.3, 2.0, 0.4), (0.5, 0.5, 0.8)),
+def test_a_box_at_the_goal_is_named() -> None:
+    out = _report(_graph([("chair_0", "chair", (6.3, 2.0, 0.4), (0.5, 0.5, 0.8)),
                           ("bed_0", "bed", (0.8, 3.3, 0.3), (1.0, 1.2, 0.6))]), _grid(1.4))
     assert out["reachable"] is False and out["no_boxes"] is True
     assert [b["id"] for b in out["blocking"]] == ["chair_0"]  # not the bed across the room
+
+
+def test_a_box_over_floor_the_grid_saw_free_does_not_close_the_doorway() -> None:
+    """The planner drives on the grid: a box mapped across a doorway the scans saw open (too large, or
+    up in the air) does not cut the way, as it did when every box blocked the floor."""
+    out = _report(_graph([("washer_0", "washing machine", (4.1, 2.0, 1.3), (0.6, 0.6, 0.75))]), _grid(1.4))
+    assert out["reachable"] is True
 
 
 def test_a_doorway_narrower_than_the_base_needs_is_the_grid() -> None:

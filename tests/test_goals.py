@@ -83,6 +83,19 @@ def test_nav_pose_unreachable_from_a_closed_room():
     assert not nv.reachable and nv.connected_to_robot is False
 
 
+def test_a_box_over_a_doorway_the_grid_saw_open_does_not_cut_the_way_but_no_pose_stands_in_it():
+    """Reachability follows the grid the planner plans on; a box is where no pose may stand. A chair's
+    box mapped across a 1.4 m doorway the scans saw open (as live object boxes can be: too large, in
+    the air) used to close it: the room behind was 'cannot be reached'."""
+    wall = [(3.0, 3.2, 0.0, 4.3), (3.0, 3.2, 5.7, 12.0)]  # a doorway y 4.3 .. 5.7
+    chair = obj("chair_1", [3.1, 5.0, 0.45], [0.6, 0.6, 0.9])
+    fs = open_space(scene(FRIDGE, chair), walls=wall)
+    nv = nav_pose((7.0, 5.0, 0.9), fs, 0.44, robot_pose=(1.0, 1.0, 0.0))
+    assert nv.reachable and nv.connected_to_robot and (nv.x, nv.y) == (7.0, 5.0)
+    nv = nav_pose((3.1, 5.0, 0.45), fs, 0.44, robot_pose=(1.0, 1.0, 0.0))  # a goal on the chair itself
+    assert nv.reachable and nv.distance_to_goal > 0.3 + 0.44  # the pose stands clear of the chair's box
+
+
 def test_object_to_object_ranking():
     bed = obj("bed_1", [3.0, 5.0, 0.5], [2.0, 1.6, 1.0])  # front = map +x
     target = obj("chair_1", [5.0, 5.1, 0.45], [0.5, 0.5, 0.9])

@@ -1,14 +1,14 @@
 """Why a closed-loop query's goal was not reachable in the live map: walls, object boxes or the rooms.
 
 The grounding node's free space (nodes/live_map.freespace_from_grid) is the live occupancy grid, minus
-every blocking object's box, minus free cells farther than `map_source.rooms_margin_m` from every
-room. `reach_report` rebuilds it from the same graph and grid the command was grounded on, asks
-whether the ground-truth nav pose is reachable from the robot's live pose (the planner's clearance,
-the robot's own surroundings free as grounding takes them), and when it is not, which of the three
-removes the block:
+free cells farther than `map_source.rooms_margin_m` from every room; a pose must also stand clear of
+every blocking object's box. `reach_report` rebuilds it from the same graph and grid the command was
+grounded on, asks whether the ground-truth nav pose is reachable from the robot's live pose and a
+valid pose (the planner's clearance, the robot's own surroundings free as grounding takes them), and
+when it is not, which of the three removes the block:
 - `no_room_limit`: reachable once the rooms' limit is lifted (the live rooms leave out a passage);
 - `no_boxes`: reachable without the object boxes, and `blocking`: the boxes each of which alone
-  closes the way (label, id, centre, size);
+  keeps the base from standing there (label, id, centre, size);
 - neither: the occupancy grid itself closes it (a doorway mapped narrower than the base needs):
   `grid_clearance_m` is the best clearance along the way (the most a base could have), against
   `required_m`.
@@ -30,7 +30,8 @@ def _reachable(fs, start_xy, goal_xy, radius: float, planner_cfg) -> bool:
     rg, cg = fs.cell_of(*goal_xy)
     if not (fs.in_grid(rs, cs) and fs.in_grid(rg, cg)):
         return False
-    return bool(labels[rs, cs] > 0 and labels[rs, cs] == labels[rg, cg])
+    stands = fs.clearance()[rg, cg] >= fs.required_clearance(radius, planner_cfg)  # clear of the boxes too
+    return bool(stands and labels[rs, cs] > 0 and labels[rs, cs] == labels[rg, cg])
 
 
 def _bottleneck(fs, start_xy, goal_xy) -> float:

@@ -63,6 +63,11 @@ class FreeSpace:
     boxes: list[AnchorGeom] = field(default_factory=list)
     floor_z: float = 0.0
     source: str = ""
+    # where the base may drive through (`components`): the grid's own free cells, object boxes included
+    # where the grid saw the floor free (the planner plans on the grid; a box is a goal rule: an L-shaped
+    # sofa's box covers floor its L leaves open, a box mapped too large or in the air closes a doorway);
+    # None without a grid (free space from room polygons): `free`
+    passable: np.ndarray | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
     # ---------------------------------------------------------------- construction
@@ -88,7 +93,8 @@ class FreeSpace:
                 continue
             explained[sl] |= box_inside(x, y, a, inset=-1.5 * resolution)
         fs.structure = occupied & ~explained
-        fs.free = known & ~occupied & ~footprint
+        fs.passable = known & ~occupied
+        fs.free = fs.passable & ~footprint
         # a box's footprint is known space (the object is there) even where the grid never saw the
         # floor (under a bathtub, a bed): so the air above a mapped object is free at its height
         fs.known = known | footprint
@@ -266,6 +272,17 @@ class FreeSpace:
             self._cache["costmap"] = Costmap(cells, self.resolution, self.origin)
         return self._cache["costmap"]
 
+    def passable_costmap(self) -> "Costmap":
+        """`passable` (else `free`) as a planner Costmap: the planner's view of where the base can drive, cached."""
+        if self.passable is None:
+            return self.costmap()
+        if "passable_costmap" not in self._cache:
+            from mapg_robot.motion.costmap import FREE, OCCUPIED, Costmap
+
+            cells = np.where(self.passable, FREE, OCCUPIED).astype(np.uint8)
+            self._cache["passable_costmap"] = Costmap(cells, self.resolution, self.origin)
+        return self._cache["passable_costmap"]
+
     def clearance(self) -> np.ndarray:
         """(rows, cols) distance (m) from each cell center to the nearest non-free cell's edge (cached).
 
@@ -285,11 +302,12 @@ class FreeSpace:
 
     def components(self, radius: float, planner_cfg: "PlannerConfig | None" = None) -> tuple[np.ndarray, int]:
         """8-connected components (labels, count) of the cell centres where a base of footprint
-        `radius` fits with the planner's margins (`required_clearance`), cached."""
+        `radius` can drive with the planner's margins (`required_clearance`) in `passable`, cached.
+        A pose must also be valid in `free` (clearance() >= the need) to stand there."""
         need = self.required_clearance(radius, planner_cfg)
         key = ("labels", round(need, 9))
         if key not in self._cache:
-            labels = self.costmap().components(need)
+            labels = self.passable_costmap().components(need)
             self._cache[key] = (labels, int(labels.max()))
         return self._cache[key]
 

@@ -188,11 +188,11 @@ def _seed_label(fs: FreeSpace, labels: np.ndarray, xy: np.ndarray, search_m: flo
     r, c = fs.cell_of(*xy)
     if not fs.in_grid(r, c):
         return 0
-    lab = fs.costmap().label_of(float(xy[0]), float(xy[1]), search_m)  # the planner's own start label
+    lab = fs.passable_costmap().label_of(float(xy[0]), float(xy[1]), search_m)  # the planner's own start label
     if lab > 0:
         return lab
     if "free_labels" not in fs._cache:
-        fs._cache["free_labels"] = label8(fs.free)
+        fs._cache["free_labels"] = label8(fs.free if fs.passable is None else fs.passable)
     free_lab = fs._cache["free_labels"]
     if free_lab[r, c] == 0:
         return 0
@@ -231,7 +231,8 @@ def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
         allowed_key = ("allowed", round(need, 9), -1)
     if allowed_key not in fs._cache:
         mask = (labels == allowed_key[2]) if allowed_key[2] > 0 else (labels > 0 if allowed_key[2] < 0 else None)
-        fs._cache[allowed_key] = None if mask is None else np.nonzero(mask)
+        # reachable through passable space, and standing clear of the object boxes too
+        fs._cache[allowed_key] = None if mask is None else np.nonzero(mask & (cm.clearance_grid >= need))
     cells = fs._cache[allowed_key]
 
     def heading(px: float, py: float) -> float:
@@ -244,7 +245,7 @@ def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
         why = "the robot's cell is not in free space" if robot_pose is not None else "no cell fits the footprint"
         return NavPose(float(g[0]), float(g[1]), heading(*g), False, 0.0, 0.0, connected, why)
     cl = float(cm.clearance(g[None, :])[0])
-    lab_g = cm.label_of(float(g[0]), float(g[1]), need) if cl >= need else 0
+    lab_g = fs.passable_costmap().label_of(float(g[0]), float(g[1]), need) if cl >= need else 0
     if lab_g > 0 and (allowed_key[2] < 0 or lab_g == allowed_key[2]):
         return NavPose(float(g[0]), float(g[1]), heading(*g), True, cl, 0.0, connected)
     rows, cols = cells

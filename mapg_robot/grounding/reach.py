@@ -58,7 +58,10 @@ def with_robot(fs: FreeSpace | None, pose: Sequence[float] | None, radius: float
             free, known = fs.free.copy(), fs.known.copy()
             free[r0:r1, c0:c1] |= unknown
             known[r0:r1, c0:c1] |= unknown
-            out = dataclasses.replace(fs, free=free, known=known, _cache={},
+            passable = None if fs.passable is None else fs.passable.copy()
+            if passable is not None:
+                passable[r0:r1, c0:c1] |= unknown
+            out = dataclasses.replace(fs, free=free, known=known, passable=passable, _cache={},
                                       source=f"{fs.source}; the robot's surroundings free")
     fs._cache["with_robot"] = (key, out, count)
     return out, count
@@ -79,7 +82,8 @@ def optimistic_costmap(fs: FreeSpace) -> "Costmap":
     if "optimistic" not in fs._cache:
         from mapg_robot.motion.costmap import FREE, OCCUPIED, Costmap
 
-        cells = np.where(fs.free | ~fs.known, FREE, OCCUPIED).astype(np.uint8)
+        drive = fs.free if fs.passable is None else fs.passable
+        cells = np.where(drive | ~fs.known, FREE, OCCUPIED).astype(np.uint8)
         fs._cache["optimistic"] = Costmap(cells, fs.resolution, fs.origin)
     return fs._cache["optimistic"]
 
@@ -117,7 +121,7 @@ def explain(fs: FreeSpace, goal_xy: Sequence[float], pose: Sequence[float] | Non
     if is_unknown(fs, gx, gy):
         return Reach("unknown_goal", "is in space the map has not seen")
     need = fs.required_clearance(radius, planner_cfg)
-    known = fs.costmap()
+    known = fs.passable_costmap()
     mine = known.label_of(float(pose[0]), float(pose[1]), need) if pose is not None else -1
     if mine != 0 and _near(fs, known.components(need), mine, gx, gy, search_m):
         return Reach("blocked", "cannot be reached: furniture or walls stand between it and every spot I can reach")

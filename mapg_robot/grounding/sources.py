@@ -159,7 +159,8 @@ def _restrict_to_rooms(fs: FreeSpace, graph: SceneGraph, margin: float) -> tuple
         return fs, 0
     # object footprints stay known (the air above a bathtub against a wall is still free at its height)
     known = fs.known & (inside | fs.footprints())
-    return dataclasses.replace(fs, free=fs.free & inside, known=known, _cache={}), dropped
+    passable = None if fs.passable is None else fs.passable & inside
+    return dataclasses.replace(fs, free=fs.free & inside, known=known, passable=passable, _cache={}), dropped
 
 
 def open_freespace(graph: SceneGraph, cfg: MapSourceConfig, spatial: SpatialConfig) -> FreeSpace:
