@@ -74,7 +74,9 @@ class FreeSpace:
     @classmethod
     def from_masks(cls, origin: tuple[float, float], resolution: float, occupied: np.ndarray, known: np.ndarray,
                    objects: Iterable[AnchorGeom] = (), floor_z: float = 0.0, block_height_m: float = 2.0,
-                   source: str = "") -> "FreeSpace":
+                   source: str = "", sensed: bool = True) -> "FreeSpace":
+        """`sensed`: the masks are a sensor's grid, whose free cells are `passable` whatever boxes lie over
+        them; without one (room polygons, a scene graph's places, open space) the boxes block (passable None)."""
         occupied = np.asarray(occupied, bool)
         known = np.asarray(known, bool)
         if occupied.shape != known.shape or occupied.ndim != 2 or occupied.size == 0:
@@ -93,8 +95,8 @@ class FreeSpace:
                 continue
             explained[sl] |= box_inside(x, y, a, inset=-1.5 * resolution)
         fs.structure = occupied & ~explained
-        fs.passable = known & ~occupied
-        fs.free = fs.passable & ~footprint
+        fs.free = known & ~occupied & ~footprint
+        fs.passable = known & ~occupied if sensed else None
         # a box's footprint is known space (the object is there) even where the grid never saw the
         # floor (under a bathtub, a bed): so the air above a mapped object is free at its height
         fs.known = known | footprint
@@ -154,7 +156,7 @@ class FreeSpace:
         else:
             known = np.ones(shape, bool)
         return cls.from_masks((float(lo[0]), float(lo[1])), resolution, np.zeros(shape, bool), known, objs,
-                              floor_z=graph.floor_z, source="rooms" if polys else "object bounds", **kw)
+                              floor_z=graph.floor_z, source="rooms" if polys else "object bounds", sensed=False, **kw)
 
     @classmethod
     def for_graph(cls, graph: SceneGraph, base_dir: str | Path | None = None, resolution: float = 0.05,

@@ -179,7 +179,7 @@ def graph_freespace(graph: SceneGraph, base_dir: str | Path | None, resolution: 
         free = rasterize([hull], origin, res, shape)
         used.append(f"the hull of {len(discs)} places")
     fs = FreeSpace.from_masks(origin, res, occ, free | occ, objs, floor_z=floor_z, block_height_m=block_height_m,
-                              source="scene graph: " + " and ".join(used) + " (no occupancy grid)")
+                              source="scene graph: " + " and ".join(used) + " (no occupancy grid)", sensed=False)
     notes.append(f"free space from {' and '.join(used)}; the rest is unknown")
     return fs
 

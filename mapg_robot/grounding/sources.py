@@ -178,7 +178,7 @@ def open_freespace(graph: SceneGraph, cfg: MapSourceConfig, spatial: SpatialConf
     known = distance_to_nearest(seed) * res <= m
     fs = FreeSpace.from_masks((float(lo[0]), float(lo[1])), res, np.zeros(shape, bool), known, objs,
                               floor_z=graph.floor_z, block_height_m=spatial.block_height_m,
-                              source=f"open space within {m:g} m of rooms and objects (no occupancy)")
+                              source=f"open space within {m:g} m of rooms and objects (no occupancy)", sensed=False)
     return fs
 
 
