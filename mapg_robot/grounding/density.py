@@ -186,11 +186,13 @@ class SpatialAgent:
     # ---------------------------------------------------------------- the density
     def density(self, clauses: Sequence[ResolvedClause | Clause], graph: SceneGraph, freespace: FreeSpace | None = None,
                 robot_pose: Sequence[float] | None = None, beliefs: Mapping | None = None,
-                bounds: Sequence[float] | None = None) -> GoalDensity:
+                bounds: Sequence[float] | None = None, reuse: GoalDensity | None = None) -> GoalDensity:
         """Compose the clauses into P(x) over free space (see module docstring).
 
         `beliefs` (optional) supplies B(o) for plain Clauses, keyed by referent text or head;
-        `bounds` (xmin, xmax, ymin, ymax) forces the evaluated window (default: the kernels' supports)."""
+        `bounds` (xmin, xmax, ymin, ymax) forces the evaluated window (default: the kernels' supports);
+        `reuse`: an earlier density (a corrective retry's first attempt) whose coarse clause grids are
+        taken for the clauses whose kernels and coarse window are the same (the same result, faster)."""
         t0 = time.perf_counter()
         if not clauses:
             raise SpatialError("there is no clause to ground")
@@ -209,9 +211,10 @@ class SpatialAgent:
                                        f"{s.anchor.label} {way}, not {d0:g} m")
         gx0, gy0, w, h = self._window(specs, freespace, bounds)
         res = self.cfg.resolution
-        focus, offsets = None, None
+        focus, offsets, coarse = None, None, None
         if bounds is None and h * w > FOCUS_MIN_CELLS:
-            gx0, gy0, w, h, focus, offsets = self._focus(specs, gx0, gy0, w, h)
+            gx0, gy0, w, h, focus, offsets, coarse = self._focus(specs, gx0, gy0, w, h,
+                                                                 None if reuse is None else reuse.coarse)
             specs, offsets, culled = _cull(specs, offsets, (gx0, gx0 + w * res, gy0, gy0 + h * res))
             built = [(ss, pr + cu) for ss, (_, pr), cu in zip(specs, built, culled)]
         xs = gx0 + (np.arange(w) + 0.5) * res
@@ -267,7 +270,8 @@ class SpatialAgent:
         if focus is not None:
             timings["focus_from_cells"] = float(focus)
         return GoalDensity(log_density, log_lik, z, feasible, (gx0, gy0), res, clause_logs, comps_out, reports,
-                           free_mass, anchors, specs[0][0].anchor.id, pose, timings, evaluate, probability=p)
+                           free_mass, anchors, specs[0][0].anchor.id, pose, timings, evaluate, probability=p,
+                           coarse=coarse)
 
     def _clause_logs(self, specs: list[list[KernelSpec]], X: np.ndarray, Y: np.ndarray, res: float,
                      shape: tuple[int, int], keep: bool, offsets: list[list[float]] | None = None
@@ -308,26 +312,36 @@ class SpatialAgent:
                 comps_out.append((ss, comp_sets, shape))
         return clause_logs, cand_logs_all, norms, mixes, comps_out
 
-    def _focus(self, specs: list[list[KernelSpec]], gx0: float, gy0: float, w: int, h: int
-               ) -> tuple[float, float, int, int, int, list[list[float]]]:
+    def _focus(self, specs: list[list[KernelSpec]], gx0: float, gy0: float, w: int, h: int, old: tuple | None = None
+               ) -> tuple[float, float, int, int, int, list[list[float]], tuple]:
         """Coarse-to-fine: compose the clauses on FOCUS_FACTOR-times coarser cells and keep the part of
         the window within FOCUS_DROP_NATS of the composed maximum, plus FOCUS_PAD_M (the rest holds
         < e^-FOCUS_DROP_NATS of the peak's density). With several anchor candidates per clause the
         union of their kernels spans the flat, their product a few metres. Returns the new window, the
         cell count it replaced and each candidate's offset log B(o) - log Z_o with Z_o summed over the
-        whole coarse window (in fine cells), so a kernel the new window cuts is not re-normalised in it."""
+        whole coarse window (in fine cells), so a kernel the new window cuts is not re-normalised in it.
+        `old`: an earlier density's coarse record (X, Y, cell, [(specs, log, offsets)] per clause); a clause
+        whose specs have the same content on the same cells takes its log. Returns this one's record last."""
         res, f = self.cfg.resolution, FOCUS_FACTOR
         rc, wc, hc = res * f, int(math.ceil(w / f)), int(math.ceil(h / f))
         X = (gx0 + (np.arange(wc) + 0.5) * rc)[None, :].astype(np.float32)
         Y = (gy0 + (np.arange(hc) + 0.5) * rc)[:, None].astype(np.float32)
-        logs, _, norms, _, _ = self._clause_logs(specs, X, Y, rc, (hc, wc), False)
+        same = old is not None and old[2] == rc and np.array_equal(old[0], X) and np.array_equal(old[1], Y)
+        hit = {ci: old[3][ci][1:] for ci, ss in enumerate(specs) if same and ci < len(old[3])
+               and len(old[3][ci][0]) == len(ss)
+               and all(a.content_key() == b.content_key() for a, b in zip(ss, old[3][ci][0]))}
+        todo = [ci for ci in range(len(specs)) if ci not in hit]
+        logs_t, _, norms_t, _, _ = self._clause_logs([specs[ci] for ci in todo], X, Y, rc, (hc, wc), False)
+        hit.update(zip(todo, zip(logs_t, norms_t)))
+        logs, norms = [hit[ci][0] for ci in range(len(specs))], [hit[ci][1] for ci in range(len(specs))]
+        record = (X, Y, rc, [(ss, lg, nm) for ss, lg, nm in zip(specs, logs, norms)])
         offsets = [[o - 2.0 * math.log(f) if len(ss) > 1 else 0.0 for o in nm] for ss, nm in zip(specs, norms)]
         comp = logs[0].copy()
         for cl in logs[1:]:
             comp += cl
         m = float(np.max(comp))
         if not math.isfinite(m):
-            return gx0, gy0, w, h, h * w, offsets
+            return gx0, gy0, w, h, h * w, offsets, record
         rr, cc = np.nonzero(comp >= m - FOCUS_DROP_NATS)
         x0 = max(gx0, gx0 + cc.min() * rc - FOCUS_PAD_M)
         x1 = min(gx0 + w * res, gx0 + (cc.max() + 1) * rc + FOCUS_PAD_M)
@@ -337,7 +351,7 @@ class SpatialAgent:
         ny0 = gy0 + math.floor((y0 - gy0) / res + 1e-9) * res
         nw = max(1, int(math.ceil((x1 - nx0) / res - 1e-9)))
         nh = max(1, int(math.ceil((y1 - ny0) / res - 1e-9)))
-        return nx0, ny0, nw, nh, h * w, offsets
+        return nx0, ny0, nw, nh, h * w, offsets, record
 
 
 def _cull(specs: list[list[KernelSpec]], offsets: list[list[float]], window: tuple[float, float, float, float]

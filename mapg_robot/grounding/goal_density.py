@@ -57,6 +57,7 @@ class GoalDensity:
     evaluate: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
     # evaluate(points (N, 2)) -> (N,) the unmasked log_likelihood at arbitrary points (goal refinement)
     probability: np.ndarray | None = field(default=None, repr=False)  # exp(log_density) when already computed
+    coarse: tuple | None = field(default=None, repr=False)  # the coarse focus' clause grids (a retry reuses them)
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -222,6 +222,23 @@ class KernelSpec:
                 out["tiebreak"] = centering(x, y, self.tiebreak[1], self.tiebreak[2])
         return out
 
+    def content_key(self) -> tuple:
+        """Everything `evaluate` and a grid normaliser read (kernel, anchors, frame, weight), hashable:
+        two specs with equal keys give the same grids."""
+        def val(v):
+            if isinstance(v, np.ndarray):
+                return (v.dtype.str, v.shape, v.tobytes())
+            if isinstance(v, (tuple, list)):
+                return tuple(val(x) for x in v)
+            return v.item() if isinstance(v, np.generic) else v
+
+        def geom(a):
+            return None if a is None else (a.id, a.kind, val(a.center), val(a.size), float(a.yaw), a.has_front,
+                                           val(a.polygon))
+        return (self.kind, self.predicate, geom(self.anchor), geom(self.anchor2), val(self.frame.direction),
+                float(self.z), float(self.weight), tuple(sorted((k, val(v)) for k, v in self.params.items())),
+                val(self.tiebreak))
+
     def set_tiebreak(self, viewer_xy: np.ndarray | None, cfg: SpatialConfig) -> None:
         """A weak preference that picks one point of a symmetric kernel (ring, region)."""
         a = self.anchor

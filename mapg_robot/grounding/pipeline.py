@@ -149,7 +149,7 @@ class Grounder(Answering):
                         alt = self._with_frame(resolved, int(fq.subject[8:-1]), opt["frame"])
                         with ledger.stage("density"):
                             try:
-                                goal = G.peak(self.spatial.density(alt, sgraph, freespace, pose))
+                                goal = G.peak(self.spatial.density(alt, sgraph, freespace, pose, reuse=first.density))
                             except SpatialError:
                                 goal = None
                     opt["goal_xyz"] = None if goal is None else [round(float(v), 4) for v in goal.xyz]
@@ -219,17 +219,18 @@ class Grounder(Answering):
     # ------------------------------------------------------------------ attempts
     def _attempt(self, label: str, resolved: list[ResolvedClause], graph: SceneGraph, fs: FreeSpace | None,
                  pose: tuple[float, float, float] | None, spatial: SpatialAgent, ledger: Ledger,
-                 objects: bool = False, mode: Mode = Mode()) -> _Attempt:
+                 objects: bool = False, mode: Mode = Mode(), reuse: GoalDensity | None = None) -> _Attempt:
         """One density + goal selection + checks. `objects` (an object-to-object question): the
         answer is an object, so the clauses are checked at the point the question describes (the
         likelihood peak, which may lie inside furniture), the base pose is not required and a
         lower waypoint never replaces the peak (a reachable spot is no reason to change the answer).
-        `mode.where` (a "where is" question) likewise keeps its peak and does not require a pose."""
+        `mode.where` (a "where is" question) likewise keeps its peak and does not require a pose.
+        `reuse`: the first attempt's density, whose coarse grids the unchanged clauses take (same result)."""
         a = _Attempt(label, resolved)
         cfg = self.config.spatial
         with ledger.stage("density"):
             try:
-                a.density = spatial.density(resolved, graph, fs, pose)
+                a.density = spatial.density(resolved, graph, fs, pose, reuse=reuse)
             except SpatialError as e:
                 a.error = str(e)
         if a.density is not None and not a.density.empty:
@@ -313,7 +314,7 @@ class Grounder(Answering):
             retry = ledger.add_retry(plan.kind, plan.reason, {"clause": plan.clause, **plan.params})
             resolved, spatial = self._apply(plan, first.resolved)
             a = self._attempt(plan.kind, resolved, graph, fs, pose, spatial, ledger, q.type == "object_to_object",
-                              mode)
+                              mode, first.density)
             if plan.kind == "other_frame" and a.density is not None:  # say why the frame is not the default
                 rep = a.density.clauses[int(plan.clause)]
                 rep.frame_reason = f"corrective retry: the default reading failed ({plan.reason[:80]})"
