@@ -341,3 +341,35 @@ def test_coarse_to_fine_window_keeps_the_density():
     near_peak = d.log_likelihood[r, c] - d.log_likelihood.max()
     assert near_peak == pytest.approx(full.log_likelihood[rf, cf] - full.log_likelihood.max(), abs=1e-3)
     assert D.FOCUS_FACTOR > 1
+
+
+def test_a_retry_reusing_the_first_attempts_coarse_grids_gives_the_same_density():
+    """A corrective retry (the other frame of clause 0) with `reuse=` the first density: the unchanged
+    clause's coarse grids are taken, and every grid is bit for bit the one computed from scratch."""
+    import dataclasses
+
+    chairs = [obj(f"chair_{i}", c, [0.5, 0.5, 0.9], yaw=0.3 * i) for i, c in enumerate(([2.0, 2.0, 0.45],
+                                                                                     [14.0, 3.0, 0.45],
+                                                                                     [8.0, 14.0, 0.45]), 1)]
+    sinks = [obj(f"sink_{i}", c, [0.6, 0.6, 0.9], front=False) for i, c in enumerate(([3.0, 4.5, 0.45],
+                                                                                    [12.0, 5.0, 0.45]), 1)]
+    g = scene(*chairs, *sinks)
+    first = [ResolvedClause(Clause("in_front_of", ref("chair"), distance_m=1.5),
+                            {"chair_1": 0.5, "chair_2": 0.3, "chair_3": 0.2}),
+             ResolvedClause(Clause("at_distance", ref("sink"), distance_m=1.2), {"sink_1": 0.6, "sink_2": 0.4})]
+    agent, pose = SpatialAgent(), (6.0, 8.0, 0.0)
+    d1 = agent.density(first, g, None, pose)
+    assert d1.coarse is not None
+    retry = [dataclasses.replace(first[0], clause=dataclasses.replace(first[0].clause, frame="relative")), first[1]]
+    calls = []
+    orig = agent._clause_logs
+    agent._clause_logs = lambda specs, *a, **k: (calls.append(len(specs)), orig(specs, *a, **k))[1]
+    reused = agent.density(retry, g, None, pose, reuse=d1)
+    assert calls[0] == 1  # coarse: only the changed clause evaluated
+    agent._clause_logs = orig
+    fresh = agent.density(retry, g, None, pose)
+    for a, b in [(reused.log_density, fresh.log_density), (reused.log_likelihood, fresh.log_likelihood),
+                 *zip(reused.clause_logs, fresh.clause_logs)]:
+        np.testing.assert_array_equal(a, b)
+    assert reused.summary()["clauses"] == fresh.summary()["clauses"]
+    np.testing.assert_array_equal(peak(reused).xyz, peak(fresh).xyz)

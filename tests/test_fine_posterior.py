@@ -73,3 +73,14 @@ def test_attribute_words_that_name_a_member_class_are_the_head() -> None:
 
     assert compound_head("sofa", ["l shaped"], ["seating", "table"]) == "l shaped sofa"
     assert compound_head("sofa", ["red"], ["seating"]) == "sofa"
+
+
+def test_the_naming_likelihoods_are_kept_per_graph_and_give_the_same_belief() -> None:
+    agent, g = GroundingAgent(), _graph()
+    first = agent.resolve(Referent("the dresser", "dresser"), g)
+    memo = agent.contexts.arrays(g).fine_memo
+    assert memo and all(k[0] == "dresser" for k in memo)
+    again = agent.resolve(Referent("the dresser", "dresser"), g)
+    assert again.candidates == first.candidates
+    g.objects["O1"].size[:] = [0.45, 0.4, 0.55]  # edited in place: other arrays, no stale m(node)
+    assert agent.contexts.arrays(g).fine_memo == {}
