@@ -249,8 +249,11 @@ def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
     if lab_g > 0 and (allowed_key[2] < 0 or lab_g == allowed_key[2]):
         return NavPose(float(g[0]), float(g[1]), heading(*g), True, cl, 0.0, connected)
     rows, cols = cells
-    xs = fs.origin[0] + (cols + 0.5) * fs.resolution
-    ys = fs.origin[1] + (rows + 0.5) * fs.resolution
+    centers_key = (*allowed_key, "centers")  # the allowed cells' centers, kept with them
+    if centers_key not in fs._cache:
+        fs._cache[centers_key] = (fs.origin[0] + (cols + 0.5) * fs.resolution,
+                                  fs.origin[1] + (rows + 0.5) * fs.resolution)
+    xs, ys = fs._cache[centers_key]
     d2 = (xs - g[0]) ** 2 + (ys - g[1]) ** 2
     m = min(max_candidates, d2.size)
     near = np.argpartition(d2, m - 1)[:m] if d2.size > m else np.arange(d2.size)
