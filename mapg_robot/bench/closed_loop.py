@@ -35,6 +35,11 @@ from mapg_robot.bench.sim_handle import InProcessSim, MapgProcess, SimProcess
 from mapg_robot.errors import MapgError
 
 LOCALISATION = ("pipeline", "gt")
+#: control states the control node recovers from by asking for a replan (localisation back after going
+#: stale, a divergence, a jump or a collision-monitor hold that cancelled): a query waits this long for
+#: the next trajectory before it counts the stop as the end
+RECOVERABLE = ("stale", "diverged", "cancelled")
+RECOVER_WAIT_S = 8.0
 
 
 def _free_port() -> int:
@@ -262,7 +267,9 @@ class ClosedLoop:
 
     def wait_arrival(self, result: dict, timeout_s: float = 60.0) -> Arrival:
         """Follow one grounded command to its end: the control node idle again after driving
-        (or a plan / control failure, or the timeout), then the base at rest."""
+        (or a plan / control failure, or the timeout), then the base at rest. A stop the control node
+        recovers from by replanning (RECOVERABLE) ends the query only when no new trajectory follows
+        within RECOVER_WAIT_S."""
         t0 = time.monotonic()
         cid = str(result["command_id"])
         nav = result.get("nav_pose")
@@ -273,7 +280,7 @@ class ClosedLoop:
         if result.get("status") != "grounded" or not result.get("will_move"):
             return Arrival(cid, "not_grounded", result.get("message", ""), nav_map, self.gt_pose_map(), None, 0, 0.0)
         status, message, last = "timeout", f"not at rest within {timeout_s:g} s", self.gt_pose_map()
-        length = 0.0
+        length, recover_until = 0.0, None
         while time.monotonic() - t0 < timeout_s:
             time.sleep(0.05)
             pose = self.gt_pose_map()
@@ -286,11 +293,21 @@ class ClosedLoop:
                 status, message = "failed", f"plan {plans[-1].get('status')}: {plans[-1].get('message')}"
                 break
             k = next((i for i, s in enumerate(states) if s.get("status") == "following"), None)
-            end = None if k is None else next((s for s in states[k:] if s.get("status") != "following"), None)
-            if end is not None:
-                st = end.get("status")
+            j = None if k is None else next((i for i in range(k, len(states)) if states[i].get("status") != "following"),
+                                            None)
+            if j is not None:
+                end, st = states[j], states[j].get("status")
                 status = "arrived" if st == "arrived" else "failed"
                 message = f"control {st}" + ("" if st == "arrived" else f": {end.get('reason')}")
+                if st == "arrived" or st not in RECOVERABLE or recover_until is not None and time.monotonic() > recover_until:
+                    break
+                # stale localisation that comes back, a divergence: the control node asks for a replan and
+                # the robot goes on, as it would on the robot; the end is the next trajectory's, or this one
+                if recover_until is None:
+                    recover_until = time.monotonic() + RECOVER_WAIT_S
+                if any(s.get("status") == "following" for s in states[j:]):
+                    n_st, recover_until = n_st + j, None
+            elif recover_until is not None and time.monotonic() > recover_until:
                 break
         self.wait_rest(5.0)
         time.sleep(0.3)
