@@ -26,6 +26,11 @@
 # - correction_gain < 1 (a complementary filter toward the wheels) changes ATE by < 0.3 cm here.
 # - deskew on: the registered pose is at the sweep's LAST point (KISS-ICP 1.3), so each
 #   OdometryStep is stamped at header stamp + max(point time).
+# - pose_graph.noise.frontend_refine: each keyframe's front-end factor is the two keyframe clouds
+#   registered directly (point-to-line on the xy projection, from KISS-ICP's motion): KISS-ICP's
+#   keyframe-to-keyframe motion on these 16 rings is ~10 mm / 2.7 mrad off (rms, seed 7), the direct
+#   registration 2.3 mm / 1.2 mrad; its sigma is its fit's plus the floor (not KISS-ICP's per-step
+#   sigma_xyz_yaw below, which is about the chained motion). Keyframe ATE with closures: README.
 # Other lidars by configuration only: Ouster (`t`, uint32 ns) and Velodyne (`time`, float32 s)
 # are found by time_field: auto; Hesai/Robosense (`timestamp`, float64 absolute s) and Livox
 # (`timestamp`, float64 absolute ns) too; Livox CustomMsg-style `offset_time` needs
@@ -38,6 +43,8 @@
 mapping:
   odom:
     frontend: lidar3d
+  pose_graph:
+    noise: {frontend_refine: true}
   maps:
     objects: {min_observations: 4}
   sensors:

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from mapg_robot.mapping.fit_information import registration_information
+from mapg_robot.mapping.fit_information import refine_registration, registration_information
 from mapg_robot.msgs.geometry import se2_matrix
 
 
@@ -51,3 +51,28 @@ def test_too_few_pairs_gives_none():
     assert registration_information(pts, pts, np.eye(4)) is None
     far = _walls([((0, 0), (5, 0))])
     assert registration_information(far + [0, 50], far, np.eye(4)) is None
+
+
+def _room():
+    return _walls([((-3, -2), (3, -2)), ((3, -2), (3, 2)), ((3, 2), (-3, 2)), ((-3, 2), (-3, -2)), ((0, 0.5), (1, 0.5))])
+
+
+def test_refinement_recovers_the_true_motion_from_a_few_centimetres_off():
+    rng = np.random.default_rng(2)
+    T = se2_matrix(0.4, -0.1, math.radians(8))
+    src, tgt = _pair(_room(), T, rng, noise=0.02)  # a 3D lidar's 2 cm range noise (on both clouds)
+    # a 3D cloud seen from the side: every wall point at three heights (what the xy projection collapses)
+    src3 = np.vstack([np.column_stack([src, np.full(len(src), z)]) for z in (0.3, 1.0, 1.7)])
+    tgt3 = np.vstack([np.column_stack([tgt, np.full(len(tgt), z)]) for z in (0.3, 1.0, 1.7)])
+    start = se2_matrix(0.43, -0.08, math.radians(9))  # 3.6 cm and 1 degree off, as a chained front end can be
+    got = refine_registration(src3, tgt3, start)
+    d = np.linalg.inv(T) @ got
+    assert math.hypot(d[0, 3], d[1, 3]) < 0.006 and abs(math.atan2(d[1, 0], d[0, 0])) < math.radians(0.1)  # noise-limited
+
+
+def test_refinement_refuses_what_it_cannot_pair_or_a_runaway():
+    room = _room()
+    assert refine_registration(room + [0, 50], room, np.eye(4)) is None  # nothing within reach
+    corridor = _walls([((-10, 1), (10, 1)), ((-10, -1), (10, -1))])
+    assert refine_registration(corridor[::7], corridor, se2_matrix(0.0, 0.5, 0.0), max_corr_m=1.0) is None  # > 0.1 m away
+

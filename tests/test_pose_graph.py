@@ -281,3 +281,28 @@ def test_gnc_takes_an_injected_wrong_closure_out_before_the_final_optimisation()
     wrong = [lc for lc in g.loop_closures if (lc.i, lc.j) == (i, j)][0]
     assert not wrong.accepted and wrong.reason.startswith("gnc:")
     assert ate(g, kt) < 1.05 * good + 1e-3
+
+
+def test_frontend_refine_replaces_a_front_end_motion_that_is_centimetres_off():
+    """noise.frontend_refine: the factor between keyframes is the clouds registered directly, not the
+    (here 3 cm / 0.6 deg wrong) front-end motion; off, the front end's motion is the factor."""
+    truth = [(0.0, 0.0, 0.0), (0.6, 0.1, math.radians(5))]
+    told = [(0.0, 0.0, 0.0), (0.63, 0.08, math.radians(5.6))]
+    out, sig = {}, {}
+    for refine in (False, True):
+        cfg = PoseGraphConfig()
+        cfg.noise.frontend_refine = refine
+        cfg.loop_closure.enabled = False
+        g = PoseGraph2D(cfg)
+        for k, (p, q) in enumerate(zip(told, truth)):
+            g.add_step(OdometryStep(T0 + k * 10**9, se2_matrix(*p), room_scan(*q, seed=k)))
+        f = next(f for f in g.factors if f.kind == "frontend")
+        out[refine], sig[refine] = f.xy_yaw, f.sigmas
+    true_rel = np.linalg.inv(se2_matrix(*truth[0])) @ se2_matrix(*truth[1])
+    for refine, limit_m in ((False, 0.02), (True, 0.003)):
+        x, y, yaw = out[refine]
+        err = math.hypot(x - true_rel[0, 3], y - true_rel[1, 3])
+        assert (err < limit_m) if refine else (err > limit_m)
+    assert abs(out[True][2] - math.radians(5)) < math.radians(0.1)
+    # the step's 2 cm front-end sigma is about the chained motion: the direct registration has its fit's
+    assert sig[False][0] > 0.02 and sig[True][0] < 0.012

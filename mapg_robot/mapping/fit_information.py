@@ -97,6 +97,62 @@ def registration_information(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.nda
     return FitInformation(cov=cov, rms_m=rms, pairs=int(ok.sum()), overlap=float(ok.mean()))
 
 
+def refine_registration(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.ndarray, max_corr_m: float = 0.2,
+                        line_cell_m: float = 0.1, neighbours: int = 6, huber_m: float = 0.03, iterations: int = 15,
+                        max_step_m: float = 0.1, max_step_rad: float = 0.035) -> np.ndarray | None:
+    """T_i_j (4x4, planar) re-estimated by point-to-line Gauss-Newton on the clouds' xy projection; None
+    when too few points pair or the fit runs further than `max_step_m` / `max_step_rad` from the start.
+
+    The target's lines are fitted once (PCA of `neighbours` points of the target thinned to
+    `line_cell_m`, through their centroid, so the target's own beam noise averages out); every source
+    point pairs with its nearest line within `max_corr_m`, residuals are Huber-weighted (`huber_m`).
+    Points of a 3D cloud at any height project onto the same wall line, which is what makes this more
+    precise than point-to-point ICP on a few sparse rings (KISS-ICP, Open3D)."""
+    from scipy.spatial import cKDTree
+
+    src = np.asarray(src_j, dtype=float)[:, :2]
+    tgt = _thin(np.asarray(tgt_i, dtype=float)[:, :2], line_cell_m)
+    if len(src) < 10 or len(tgt) < neighbours + 1:
+        return None
+    tree = cKDTree(tgt)
+    _, nn = tree.query(tgt, k=neighbours)
+    nb = tgt[nn]
+    centre = nb.mean(axis=1)
+    w, v = np.linalg.eigh(np.einsum("nki,nkj->nij", nb - centre[:, None], nb - centre[:, None]))
+    normal, linear = v[:, :, 0], w[:, 0] <= 0.1 * np.maximum(w[:, 1], 1e-12)
+    T0 = np.asarray(T_i_j, dtype=float)
+    x, y, th = T0[0, 3], T0[1, 3], math.atan2(T0[1, 0], T0[0, 0])
+    x0, y0, th0 = x, y, th
+    for _ in range(iterations):
+        c, s_ = math.cos(th), math.sin(th)
+        R = np.array([[c, -s_], [s_, c]])
+        moved = src @ R.T + (x, y)
+        d, idx = tree.query(moved, distance_upper_bound=max_corr_m)
+        ok = np.isfinite(d)
+        ok[ok] = linear[idx[ok]]
+        if ok.sum() < 10:
+            return None
+        p, n = src[ok], normal[idx[ok]]
+        r = np.einsum("ni,ni->n", n, moved[ok] - centre[idx[ok]])
+        nR = n @ R
+        J = np.column_stack([nR[:, 0], nR[:, 1], -nR[:, 0] * p[:, 1] + nR[:, 1] * p[:, 0]])
+        wt = np.minimum(1.0, huber_m / np.maximum(np.abs(r), 1e-12))
+        H = J.T @ (J * wt[:, None])
+        if np.linalg.cond(H) > 1e12:
+            return None
+        dx = np.linalg.solve(H, -J.T @ (wt * r))
+        x, y = x + c * dx[0] - s_ * dx[1], y + s_ * dx[0] + c * dx[1]  # right perturbation, in j's frame
+        th += dx[2]
+        if np.hypot(dx[0], dx[1]) < 1e-5 and abs(dx[2]) < 1e-6:
+            break
+    if math.hypot(x - x0, y - y0) > max_step_m or abs(th - th0) > max_step_rad:
+        return None
+    T = np.eye(4)
+    T[:2, :2] = [[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]]
+    T[0, 3], T[1, 3], T[2, 3] = x, y, T0[2, 3]
+    return T
+
+
 def _thin(xy: np.ndarray, cell: float) -> np.ndarray:
     if cell <= 0:
         return xy

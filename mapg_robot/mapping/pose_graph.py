@@ -14,7 +14,12 @@ keyframe poses are returned as 4x4 (z = 0, roll = pitch = 0).
 Factors between consecutive keyframes i -> j (d = distance, a = |yaw| between them):
 - front end: inv(T_odom_base_i) @ T_odom_base_j, sigma_xy = sqrt(f0^2 + (f1 d)^2 + s^2) where
   s = the largest per-step sigma in the interval (KISS-ICP's error is non-cumulative: frame
-  to local map) and fallback steps (ok=False) add their wheel-sized variance; yaw alike.
+  to local map) and fallback steps (ok=False) add their wheel-sized variance; yaw alike; plus the
+  covariance of the two keyframes' fit. With `noise.frontend_refine` the measurement is the two
+  keyframe clouds registered directly, point-to-line on their xy projection, starting from the
+  front end's motion (fit_information.refine_registration): on a 16-ring lidar KISS-ICP's
+  point-to-point steps are ~1 cm off per keyframe, the direct registration ~2 mm. Its sigma is
+  then the floor and per-metre terms plus its fit: s (the chain's per-step error) is not in it.
 - wheel odometry: the same from T_odom_base_wheel, sigma_xy = w0 + w1 d,
   sigma_yaw = y0 + y1 d + y2 a (proportional to the distance travelled).
 - loop closure: the verified T_i_j with a Huber kernel (gtsam.noiseModel.mEstimator.Huber),
@@ -33,7 +38,7 @@ import numpy as np
 
 from mapg_robot.config.pose_graph import PoseGraphConfig
 from mapg_robot.errors import MapgError
-from mapg_robot.mapping.fit_information import registration_information
+from mapg_robot.mapping.fit_information import refine_registration, registration_information
 from mapg_robot.mapping.loop_closure import LoopCloser
 from mapg_robot.mapping.odometry_kiss import project_se2
 from mapg_robot.mapping.types import LoopClosure, OdometryStep
@@ -281,22 +286,27 @@ class PoseGraph2D:
             T_map = prev.T_map_base @ rel
             d, a = float(np.linalg.norm(rel[:2, 3])), abs(se2_of(rel)[2])
             iv = self._interval
-            s_xy = math.sqrt(n.frontend_xy_floor**2 + (n.frontend_xy_per_m * d) ** 2 + iv.max_sigma[0] ** 2 + iv.fallback_var[0])
+            refined = None  # the two keyframes registered directly (frontend_refine), else the front end's motion
+            if n.frontend_refine:
+                refined = refine_registration(step.points_base, prev.points_base, rel, max_corr_m=n.fit_max_corr_m)
+            meas = rel if refined is None else refined
+            chain = iv if refined is None else _Interval()  # a direct registration does not carry the chain's step errors
+            s_xy = math.sqrt(n.frontend_xy_floor**2 + (n.frontend_xy_per_m * d) ** 2 + chain.max_sigma[0] ** 2 + chain.fallback_var[0])
             s_yaw = math.sqrt(n.frontend_yaw_floor**2 + (n.frontend_yaw_per_m * d + n.frontend_yaw_per_rad * a) ** 2
-                              + iv.max_sigma[3] ** 2 + iv.fallback_var[3])
+                              + chain.max_sigma[3] ** 2 + chain.fallback_var[3])
             cov = np.diag([s_xy**2, s_xy**2, s_yaw**2])
             if n.frontend_from_fit:  # the geometry's share: large along a corridor, at a misfit
-                info = registration_information(step.points_base, prev.points_base, rel, **self._fit_kw)
+                info = registration_information(step.points_base, prev.points_base, meas, **self._fit_kw)
                 if info is not None:  # too few points to pair: the model alone
                     cov = cov + info.cov
-            factors = [Factor("frontend", prev.id, kid, se2_of(rel), np.sqrt(np.diag(cov)), cov=cov)]
+            factors = [Factor("frontend", prev.id, kid, se2_of(meas), np.sqrt(np.diag(cov)), cov=cov)]
             if n.use_wheel_factors and W is not None and prev.T_odom_base_wheel is not None:
                 wrel = np.linalg.inv(prev.T_odom_base_wheel) @ W
                 wd, wa = float(np.linalg.norm(wrel[:2, 3])), abs(se2_of(wrel)[2])
                 w_xy = n.wheel_xy_floor + n.wheel_xy_per_m * wd
                 w_yaw = n.wheel_yaw_floor + n.wheel_yaw_per_m * wd + n.wheel_yaw_per_rad * wa
                 if iv.fallback_var[0] == 0:  # a healthy front-end interval: how far the wheels were from it
-                    self.wheel_noise.add(wrel, rel, w_xy, w_yaw)
+                    self.wheel_noise.add(wrel, meas, w_xy, w_yaw)
                 k_xy, k_yaw = self.wheel_noise.scale if n.estimate_wheel_noise else (1.0, 1.0)
                 w_xy, w_yaw = w_xy * k_xy, w_yaw * k_yaw
                 factors.append(Factor("wheel", prev.id, kid, se2_of(wrel), np.array([w_xy, w_xy, w_yaw])))
