@@ -46,8 +46,6 @@ def demo(
 
       mapg demo logs/default.mcap --command "go two meters in front of the sofa" --out out/sofa.png
     """
-    import numpy as np
-
     from mapg_robot.bench.motion import message_violations
     from mapg_robot.bench.motion_live import LiveRig
     from mapg_robot.cli.tables import tally_table

@@ -13,14 +13,13 @@ box. Same seeds -> same queries.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
 
 from mapg_robot.bench.grounding import phrases as P
 from mapg_robot.bench.grounding import truth as T
-from mapg_robot.bench.grounding.queries import CATEGORIES, ExpectedClause, Query, quotas
+from mapg_robot.bench.grounding.queries import ExpectedClause, Query
 from mapg_robot.bench.grounding.scene import GtObject, GtScene
 
 #: Synonyms too generic or odd to name an object by (the sim's synonym lists are broad).
