@@ -9,6 +9,7 @@ it: `accept`, then `feedback(d)` / `finish(status, error_code)` as Nav2 would, a
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from typing import Any
@@ -125,3 +126,22 @@ class FakeNav2:
                 h.undeclare()
             except Exception:
                 pass
+
+
+class States:
+    """mapg-control-state/1 records from the bridge, waitable."""
+
+    def __init__(self):
+        self.docs: list[dict] = []
+        self.cond = threading.Condition()
+
+    def __call__(self, msg, _info) -> None:
+        with self.cond:
+            self.docs.append(json.loads(msg.data))
+            self.cond.notify_all()
+
+    def wait(self, pred, timeout_s: float = 30.0) -> dict:
+        with self.cond:
+            ok = self.cond.wait_for(lambda: any(pred(d) for d in self.docs), timeout_s)
+            assert ok, f"no such state; got {[(d['status'], d['reason']) for d in self.docs]}"
+            return next(d for d in self.docs if pred(d))

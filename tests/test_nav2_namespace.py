@@ -12,34 +12,16 @@ serve. Every wait is on an event (a goal, a cancel, a state record), with a cap,
 from __future__ import annotations
 
 import json
-import threading
 
 import pytest
 
 from mapg_robot.msgs import nav2_action as na
 from tests.conftest import REPO, free_port
-from tests.nav2_fake import FakeNav2
+from tests.nav2_fake import FakeNav2, States
 
 GT = REPO / "logs" / "default.gt.json"
 CAP_S = 30.0
 DOMAIN = 62
-
-
-class States:
-    def __init__(self):
-        self.docs: list[dict] = []
-        self.cond = threading.Condition()
-
-    def __call__(self, msg, _info) -> None:
-        with self.cond:
-            self.docs.append(json.loads(msg.data))
-            self.cond.notify_all()
-
-    def wait(self, pred, timeout_s: float = CAP_S) -> dict:
-        with self.cond:
-            ok = self.cond.wait_for(lambda: any(pred(d) for d in self.docs), timeout_s)
-            assert ok, f"no such state; got {[(d['status'], d['reason']) for d in self.docs]}"
-            return next(d for d in self.docs if pred(d))
 
 
 class Site:
