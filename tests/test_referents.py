@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mapg_robot.config.grounding_agent import GroundingAgentConfig
+from mapg_robot.config.grounding_agent import ExistenceConfig, GroundingAgentConfig
 from mapg_robot.grounding import relations as rel
 from mapg_robot.grounding import wordnet
 from mapg_robot.grounding.clauses import Referent, Relation
@@ -152,8 +152,14 @@ def test_recency_and_observations_are_mild(agent: GroundingAgent) -> None:
     g = graph(node("c_old", "chair", 0, 0, last_seen_ns=t0, observations=1),
               node("c_new", "chair", 1, 0, last_seen_ns=t0 + 600 * 10**9, observations=12),
               node("a_new", "armchair", 2, 0, last_seen_ns=t0 + 600 * 10**9, observations=12))
-    b = agent.resolve(ref("the chair", "chair"), g)
+    # the salience alone (existence off): mild
+    plain = GroundingAgent(GroundingAgentConfig(existence=ExistenceConfig(enabled=False)))
+    b = plain.resolve(ref("the chair", "chair"), g)
     assert b.top == "c_new" and b.prob("c_old") > 0.2 and b.prob("a_new") < b.prob("c_old")
+    # with P(exists | n): one view where the chairs around were seen 12 times is P 0.18, still a chair
+    b = agent.resolve(ref("the chair", "chair"), g)
+    assert b.breakdown["c_old"].exists == pytest.approx(0.176, abs=1e-3)
+    assert b.top == "c_new" and 0.1 < b.prob("c_old") < 0.2 and b.prob("a_new") < b.prob("c_old")
 
 
 def test_absent_referent_and_near_misses(agent: GroundingAgent) -> None:

@@ -4,6 +4,7 @@ The belief over the plausible objects (label similarity >= `absent_threshold`) i
 
     logit(o) = label(o) / label_temperature + attribute_weight * log attributes(o)
                + relation_weight * sum_r log max(r(o) / max_o' r(o'), relation_floor) + salience(o)
+               + log P(exists | observations of o)   (`existence`; 1 without a count)
 
 `label(o)` in [0, 1] comes from the lexical tiers (exact 1.0, lemma 0.95, synonym 0.9, ...), so a
 temperature of 0.05 makes one tier step (0.05 - 0.1) worth 1 - 2 nats. The salience logit is
@@ -47,6 +48,30 @@ class SalienceConfig(_Strict):
     observation_saturation: int = Field(10, ge=1, description="observations at which the gain saturates")
 
 
+class ExistenceConfig(_Strict):
+    """P(exists | n observations): a mapped node seen in a few frames where the map's objects around it
+    were seen many times is likely a spurious track (grounding/belief.py: existence_probability).
+
+    A real object in view is detected n ~ NegBinomial(mean E, shape `dispersion`) times, E the median
+    observation count of the mapped objects within `neighbourhood_m` (how often the place was in
+    view; the map's median with fewer than `min_neighbours`); a spurious track persists n ~
+    Geometric(mean `false_track_views`). Both given n >= 1; the posterior, with the prior
+    `prior_exists`, multiplies the candidate's prior. Nodes without a count (ground truth, Hydra)
+    are fully observed: 1."""
+
+    enabled: bool = Field(True, description="Weigh candidates by P(exists | observations)")
+    prior_exists: float = Field(0.8, gt=0, lt=1, description="Prior probability that a mapped node is a real object")
+    false_track_views: float = Field(1.5, gt=1, le=100, description="Mean number of frames a spurious track "
+                                     "(a false or misassociated detection) is seen in")
+    dispersion: float = Field(2.0, gt=0, le=100, description="Negative-binomial shape of a real object's view "
+                              "count (small: visibility varies a lot from object to object)")
+    neighbourhood_m: float = Field(3.0, gt=0, le=50, description="Mapped objects within this distance (m) give "
+                                   "the views expected of the node")
+    min_neighbours: int = Field(2, ge=1, le=100, description="Fewer neighbours with a count: the map's median is used")
+    min_expected_views: float = Field(3.0, ge=1, le=1000, description="Expected views never below this")
+    note_below: float = Field(0.5, ge=0, le=1, description="A candidate below this P(exists) is named in the notes")
+
+
 class WordNetConfig(_Strict):
     enabled: bool = True
     roots: list[str] = Field(default_factory=list, description="WordNet database directories to try first; "
@@ -85,5 +110,6 @@ class GroundingAgentConfig(_Strict):
                                 "the shares are the class probabilities")
     kernels: KernelConfig = KernelConfig()
     salience: SalienceConfig = SalienceConfig()
+    existence: ExistenceConfig = ExistenceConfig()
     wordnet: WordNetConfig = WordNetConfig()
     clip: ClipConfig = ClipConfig()

@@ -19,12 +19,34 @@ class CandidateScore:
     logit: float = 0.0
     clip: float = 0.0  # the image-text logit (0 without an embedder)
     attributes_observed: float = 1.0  # the attribute factor over what the map knows of this node
+    exists: float = 1.0  # P(exists | its observation count), existence_probability
 
     def to_json(self) -> dict[str, Any]:
         return {"label": round(self.label, 4), "tier": self.tier, "attributes": round(self.attributes, 4),
                 "relations": round(self.relations, 4), "salience": round(self.salience, 4),
                 "logit": round(self.logit, 4), "clip": round(self.clip, 4),
-                "attributes_observed": round(self.attributes_observed, 4)}
+                "attributes_observed": round(self.attributes_observed, 4), "exists": round(self.exists, 4)}
+
+
+def existence_probability(n: int, expected: float, prior: float = 0.8, false_views: float = 1.5,
+                          dispersion: float = 2.0) -> float:
+    """P(a mapped node is a real object | it was seen in n frames), where a real object at its place
+    would have been seen `expected` times on average.
+
+    Real: n ~ NegBinomial(mean `expected`, shape `dispersion`); spurious track: n ~ Geometric(mean
+    `false_views`); both given n >= 1 (the node is in the map). n <= 0 (no count: ground truth,
+    Hydra) -> 1. Two real views in a place seen ~18 times: 0.31; 2 of ~60: 0.05; 5 of ~18: 0.95."""
+    if n <= 0:
+        return 1.0
+    m = max(float(expected), 1.0 + 1e-9)
+    k = float(dispersion)
+    p = k / (k + m)
+    log_real = (math.lgamma(n + k) - math.lgamma(k) - math.lgamma(n + 1) + k * math.log(p)
+                + n * math.log1p(-p) - math.log1p(-p ** k))
+    q = 1.0 - 1.0 / float(false_views)
+    log_false = -math.log(float(false_views)) + (n - 1) * math.log(q)
+    lo = math.log(prior / (1.0 - prior)) + log_real - log_false
+    return 1.0 / (1.0 + math.exp(-lo)) if lo > -700 else 0.0
 
 
 @dataclass

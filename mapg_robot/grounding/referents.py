@@ -11,7 +11,10 @@ label of the map using up its words), attributes (colour neighbourhoods, expecte
 mismatch; size relative to the other instances of the class, free words against the node's
 words, "on the right"/"nearest" selectors), relational modifiers resolved recursively (the inner
 referent gets its own belief; a candidate's relation score is the expectation of a `relations`
-kernel over it), a mild salience prior (distance to the robot, recency, observation count) and,
+kernel over it), a mild salience prior (distance to the robot, recency, observation count), the
+probability that a mapped node exists at all given how often it was seen against how often the
+objects around it were (`belief.existence_probability`; a two-frame track beside a 113-frame twin
+is a likely false detection, not a second candidate) and,
 when configured, CLIP-style image-text similarity (`embedders`). A referent whose best label
 score is below `absent_threshold` is absent: no candidates, the nearest misses listed. A head that
 names a room ("the kitchen") resolves to rooms (`kind="room"`).
@@ -20,6 +23,7 @@ names a room ("the kitchen") resolves to rooms (`kind="room"`).
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 from typing import Any
 
@@ -29,7 +33,7 @@ from mapg_robot.config.grounding_agent import GroundingAgentConfig
 from mapg_robot.grounding import embedders
 from mapg_robot.grounding import fine_posterior, lexical, ordinals, size_prior, wordnet
 from mapg_robot.grounding import relations as rel
-from mapg_robot.grounding.belief import Belief, CandidateScore, RelationResult
+from mapg_robot.grounding.belief import Belief, CandidateScore, RelationResult, existence_probability
 from mapg_robot.grounding.clauses import Referent
 from mapg_robot.grounding.colour_votes import colour_factor, colour_votes
 from mapg_robot.grounding.referent_context import ContextCache, GraphContext
@@ -82,6 +86,7 @@ class GroundingAgent:
         clip = self.config.clip
         self.embedder = None if clip.embedder is None else embedders.create(clip.embedder, clip.options)
         self.contexts = ContextCache(self.config)  # per-graph arrays, kept while the graph is unchanged
+        self._exists: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # graph arrays -> P(exists) memo
 
     def resolve(self, referent: Referent, graph: SceneGraph, robot_pose: Any = None) -> Belief:
         """B(o) for `referent`; `robot_pose` = (x, y, yaw) in map (or a relations.Viewer), optional."""
@@ -200,10 +205,12 @@ class GroundingAgent:
                                                         cfg.clip.logit_scale)
             if note:
                 belief.notes.append(note)
-        logits = label_logit + cfg.attribute_weight * np.log(attr) + rel_logit + sal + clip
+        exists = self._existence(ctx, P, peers, belief.notes)
+        logits = label_logit + cfg.attribute_weight * np.log(attr) + rel_logit + sal + clip + np.log(exists)
         probs = _softmax(logits)
         cs = [CandidateScore(float(scores[i]), tiers[i], float(attr[k]), float(rel_raw[k]), float(np.exp(sal[k])),
-                             float(logits[k]), float(clip[k]), float(attr_seen[k])) for k, i in enumerate(P)]
+                             float(logits[k]), float(clip[k]), float(attr_seen[k]), float(exists[k]))
+              for k, i in enumerate(P)]
         return _finish(belief, cands.ids, probs, cs, [ctx.nodes[i].label for i in P], cfg)
 
     def _attributes(self, attrs: Sequence[str], kinds: list[tuple[str, str]], ctx: GraphContext, P: np.ndarray,
@@ -336,6 +343,41 @@ class GroundingAgent:
             return None, None, f"'{pred}' is not supported as a modifier: not used"
         same = np.array(cands.ids)[:, None] == np.array(anchors.ids)[None, :]
         return np.where(same, 0.0, M) @ w, frame, ""
+
+    def _existence(self, ctx: GraphContext, P: np.ndarray, peers: np.ndarray, notes: list[str]) -> np.ndarray:
+        """P(exists | observations) per candidate (config `existence`): its view count against the
+        median count of the mapped objects around it (how often its place was in view). Per node and
+        graph, computed when first needed and kept with the graph's arrays."""
+        e, out = self.config.existence, np.ones(len(P))
+        if not e.enabled or len(P) < 2:
+            return out
+        n = [ctx.nodes[i].observations for i in P]
+        if not any(n):  # no counts (ground truth, Hydra): fully observed
+            return out
+        memo = self._exists.get(ctx.arrays)
+        if memo is None:
+            allobs = np.array([o.observations for o in ctx.nodes])
+            seen = np.flatnonzero(allobs > 0)
+            memo = {"seen": seen, "obs": allobs[seen], "xy": ctx.boxes.xy[seen],
+                    "median": float(np.median(allobs[seen]))}
+            self._exists[ctx.arrays] = memo
+        for k, i in enumerate(P):
+            if n[k] <= 0:
+                continue
+            hit = memo.get(int(i))
+            if hit is None:
+                d = np.hypot(*(memo["xy"] - ctx.boxes.xy[i]).T)
+                near = memo["obs"][(d <= e.neighbourhood_m) & (memo["seen"] != i)]
+                m = float(np.median(near)) if len(near) >= e.min_neighbours else memo["median"]
+                p = existence_probability(int(n[k]), max(m, e.min_expected_views), e.prior_exists,
+                                          e.false_track_views, e.dispersion)
+                hit = memo[int(i)] = (max(p, 1e-9), m)
+            out[k], m = hit
+            if out[k] < e.note_below and peers[k] and peers.sum() > 1:
+                notes.append(f"{ctx.nodes[i].label} {ctx.nodes[i].id} discounted for little evidence: seen in "
+                             f"{int(n[k])} frame{'s' if n[k] != 1 else ''} where objects around it were seen "
+                             f"~{m:.0f} times (P(exists) {out[k]:.2f})")
+        return out
 
     def _salience(self, ctx: GraphContext, P: np.ndarray) -> np.ndarray:
         s, out = self.config.salience, np.zeros(len(P))
