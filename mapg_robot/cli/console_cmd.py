@@ -22,6 +22,11 @@ def console_cmd(
     hash_password: Annotated[bool, typer.Option("--hash-password", help="Read a console password (asked twice on a "
                                                 "terminal, else the first line of stdin) and print its salted scrypt "
                                                 "hash for console.password_hash; nothing else runs.")] = False,
+    robot_namespace: Annotated[Optional[str], typer.Option(
+        "--robot-namespace",
+        help="Several robots: command the robot in this namespace first (robot.namespace, e.g. /robot2; "
+             "MAPG_ROBOT__NAMESPACE does the same). The terminal's :robots lists the robots on the bus and "
+             ":robot NAME switches; the web page has a selector.")] = None,
     config: ConfigOpt = None,
     robot: RobotOpt = None,
 ) -> None:
@@ -39,6 +44,11 @@ def console_cmd(
 
       mapg console -c configs/ai_worker.yaml --robot 192.168.1.10   # terminal console
 
+      mapg console -c configs/loopback.yaml --robot-namespace /robot2   # several robots: robot2 first
+
+      (then, at its prompt "mapg /robot2> ": ":robots" lists them with their state, ":robot robot1" or
+      ":robot 1" commands robot1 from then on; stop goes to the robot the prompt names only)
+
       mapg console --wav cmd.wav --dry-run --map maps/default
 
       mapg console --hash-password                        # -> console: {password_hash: 'scrypt$...'}
@@ -52,6 +62,8 @@ def console_cmd(
         return
 
     cfg = load(config, robot)
+    if robot_namespace is not None:
+        cfg = _in_namespace(cfg, robot_namespace)
     if host is not None:
         cfg.console.host = host
     if port is not None:
@@ -72,6 +84,19 @@ def console_cmd(
     code = terminal.run(cfg, wav=wav, dry_run=dry_run, map_path=map_path)
     if code:
         raise typer.Exit(code)
+
+
+def _in_namespace(cfg, namespace: str):
+    """`cfg` commanding the robot in `namespace` (robot.namespace and bus.namespace name one thing)."""
+    from mapg_robot.bus.namespace import normalize_namespace
+    from mapg_robot.errors import MapgError
+
+    try:
+        ns = normalize_namespace(namespace)
+    except MapgError as exc:
+        raise MapgError(f"--robot-namespace: {exc}") from None
+    return cfg.model_copy(update={"robot": cfg.robot.model_copy(update={"namespace": ns}),
+                                  "bus": cfg.bus.model_copy(update={"namespace": ns})})
 
 
 def _print_hash() -> None:

@@ -3,10 +3,13 @@
     mapg console                         # prompt with history and tab completion of map labels
     mapg console --wav cmd.wav           # recognise, show the text, send it, print the result
     mapg console --wav cmd.wav --dry-run [--map PATH]   # recognised text + parsed clauses, no robot
+    mapg console --robot-namespace /robot2              # several robots: command /robot2 first
 
 At the prompt: a command ("go one meter in front of the sofa"), `stop` (published at once),
 `:wav FILE` (a recorded command), `:labels`, `:drive` (teleop keys, console/teleop.py),
-`quit`; after a question with numbered options, its
+`:robots` (the robots on the bus with their state), `:robot NAME` or `:robot NUMBER` (command that
+one from now on; `/robots`, `/robot NAME` too; console/terminal_robots.py), `quit`; the prompt names
+the robot commanded (`mapg /robot2> `) when it has a namespace. After a question with numbered options, its
 number, "yes" / "no" (a yes/no question such as "should I get as close as I can?") or an option's
 words answer it (the grounding node resumes that command with the choice fixed; anything else
 typed is a new command, which supersedes the question). Every answer says what was understood
@@ -187,17 +190,56 @@ class TerminalConsole:
     pass a pipe input); `confirm(text) -> bool` asks before sending a low-confidence recognition."""
 
     def __init__(self, client: Any, cfg: Any, out: Print, input: Any = None, output: Any = None):
-        self.client, self.cfg, self.out = client, cfg, out
+        from mapg_robot.console.terminal_robots import TerminalRobots
+
+        self.cfg, self.out = cfg, out
         self.input, self.output = input, output
+        self.robots = TerminalRobots(client, cfg, out)  # which robot it commands (`:robots`, `:robot NAME`)
         self.vocab = _vocabulary(None, cfg, client.refresh_scene_graph(timeout_s=2.0))
         self._recognizer: Any = None
         self.question: dict[str, Any] | None = None  # the last reply when it asks a question with options
         self._drive: tuple | None = None  # the last drive state printed (status, source, progress decile)
-        client.on("scene_graph", self._on_graph)
-        client.on("control_state", self._on_state)
+        self._attach(client)
+
+    @property
+    def client(self) -> Any:
+        """The commanded robot's ConsoleClient."""
+        return self.robots.client
+
+    def _attach(self, client: Any) -> None:
+        """Show `client`'s map changes, drive state and notices while it is the commanded robot's."""
         from mapg_robot.console.narrate import terminal_notices
 
-        self.notices = terminal_notices(client, out)  # cancels, refusals, lag, ...: one sentence each
+        client.on("scene_graph", lambda k, v: client is self.client and self._on_graph(k, v))
+        client.on("control_state", lambda k, v: client is self.client and self._on_state(k, v))
+        self.notices = terminal_notices(client, self.out)  # cancels, refusals, lag, ...: one sentence each
+
+    def prompt_text(self) -> str:
+        """'mapg> ', or 'mapg /robot2> ' when the robot commanded has a namespace."""
+        ns = self.robots.namespace
+        return "mapg> " if ns == "/" else f"mapg {ns}> "
+
+    def switch(self, name: str) -> bool:
+        """`:robot NAME`: command that robot from now on (its map's labels, drive state, notices); False if not."""
+        import threading
+
+        old_notices = self.notices
+        client = self.robots.switch(name)
+        if client is None:
+            return False
+        old_notices.closed.set()
+        self.question, self._drive = None, None  # a question of the other robot's grounding node is not this one's
+        self.vocab = _vocabulary(None, self.cfg)  # until the new robot's scene graph arrives
+        if self._recognizer is not None:
+            self._recognizer.set_vocabulary(self.vocab)
+        self._attach(client)
+        threading.Thread(target=client.refresh_scene_graph, args=(2.0,), daemon=True, name="console-graph").start()
+        return True
+
+    def close(self) -> None:
+        """Notices off; the robot list, fleet watches and the commanded robot's client closed (not the bus)."""
+        self.notices.closed.set()
+        self.robots.close()
 
     def _on_state(self, _kind: str, st: Any) -> None:
         """The drive's progress (our control node or Nav2), printed when its status or progress decile changes."""
@@ -221,10 +263,10 @@ class TerminalConsole:
 
     def send(self, text: str) -> dict[str, Any]:
         if text.strip().lower() in ("stop", "halt", "stop now"):
-            self.client.stop("operator typed stop")
-            self.out("status: stopped - stop published")
+            ns = self.robots.stop("operator typed stop")  # the commanded robot's stop topic only
+            self.out("status: stopped - stop published" + ("" if ns == "/" else f" to {ns}"))
             self.question = None
-            return {"status": "stopped"}
+            return {"status": "stopped", "robot": ns}
         return self._show(lambda: self.client.send_command(text))
 
     def choose(self, number: int) -> dict[str, Any] | None:
@@ -306,11 +348,13 @@ class TerminalConsole:
         completer = LabelCompleter(self.labels)  # anywhere in the line; asked again at every Tab
         session: PromptSession = PromptSession(history=history, completer=completer, input=self.input,
                                                output=self.output)
-        self.out("mapg console: type a command (Tab completes object labels), 'stop', ':drive' (keys), ':wav FILE', "
-                 "'quit'")
+        ns = self.robots.namespace
+        self.out("mapg console: " + ("" if ns == "/" else f"commanding the robot in {ns}; ")
+                 + "type a command (Tab completes object labels), 'stop', ':drive' (keys), ':wav FILE', "
+                 "':robots', ':robot NAME', 'quit'")
         while True:
             try:
-                line = session.prompt("mapg> ").strip()
+                line = session.prompt(self.prompt_text).strip()
             except (EOFError, KeyboardInterrupt):
                 break
             if not line:
@@ -319,6 +363,11 @@ class TerminalConsole:
                 break
             if line == ":labels":
                 self.out(", ".join(self.labels()))
+            elif line in (":robots", "/robots"):
+                for text in self.robots.lines():
+                    self.out(text)
+            elif line.split()[0] in (":robot", "/robot"):
+                self.switch(line.partition(" ")[2])
             elif line == ":drive":
                 from mapg_robot.console.teleop import TerminalDrive
 
@@ -355,11 +404,15 @@ def run(cfg: Any, wav: Path | None = None, dry_run: bool = False, map_path: Path
 
     with Bus(cfg.bus) as bus:
         client = ConsoleClient(bus, cfg)
+        tc: TerminalConsole | None = None
         try:
             say(f"bus: {client.where()}")
             if not client.grounding_present(wait_s=3.0):
-                say(f"nothing answers commands here yet: no grounding node on {client.where()}; start `mapg run` "
-                    "with the same -c (or --robot HOST), or check the domain")
+                ns = bus.namespace
+                say("nothing answers commands here yet: no grounding node " + ("" if ns == "/" else f"of {ns} ")
+                    + f"on {client.where()}; start `mapg run` with the same -c (or --robot HOST)"
+                    + (", or check the domain" if ns == "/" else ", or check the domain and the robot's namespace "
+                       "(:robots lists the robots seen)"))
             tc = TerminalConsole(client, cfg, say, input=input, output=output)
             if wav is not None:
                 doc = tc.send_wav(wav, confirm=_tty_confirm if sys.stdin.isatty() else None)
@@ -367,9 +420,10 @@ def run(cfg: Any, wav: Path | None = None, dry_run: bool = False, map_path: Path
             tc.loop()
             return 0
         finally:
-            if "tc" in locals():
-                tc.notices.closed.set()
-            client.close()
+            if tc is not None:
+                tc.close()  # the commanded robot's client, whichever it is now
+            else:
+                client.close()
 
 
 def _tty_confirm(text: str) -> bool:
