@@ -79,10 +79,12 @@ def test_growing_grid_and_bad_input():
     m = OccupancyGridMap(0.05)
     assert m.shape == (0, 0)
     m.insert(se2_matrix(0.0, 0.0, 0.0), wall_scan(2.0))
-    m.insert((-5.0, 3.0), np.array([[-7.0, 3.0]]))
+    m.insert((-5.0, 3.01), np.array([[-7.0, 3.01]]))
     ox, oy = m.origin_xy
     assert ox <= -7.0 and oy <= -0.5 and ox + m.shape[1] * 0.05 >= 2.0
-    assert m.view().values_at([[-6.975, 3.025]])[0] == 100
+    # the return at x = -7.0 lies on a cell edge: the cell behind it (centre -7.025, inside the obstacle) is
+    # occupied, the one in front (centre -6.975, on the ray's side of the surface) free
+    assert list(m.view().values_at([[-7.025, 3.01], [-6.975, 3.01]])) == [100, 0]
     with pytest.raises(OccupancyError, match="shape"):
         m.insert((0, 0), np.zeros((3, 4)))
     m.insert((0, 0), np.array([[np.nan, 1.0], [np.inf, 0.0]]))  # non-finite returns are skipped
@@ -192,3 +194,20 @@ def test_the_swept_footprint_is_free_evidence_that_moves_with_its_keyframe():
     assert m.view().values_at([[-0.5, 1.0]])[0] == 100
     with pytest.raises(OccupancyError, match="keyframe 7 has no scan"):
         m.add_footprint(7, path, 0.3)
+
+
+def test_walls_are_not_fattened_toward_the_robot():
+    """A wall at x = w anywhere inside a cell: the occupied cells start where a map drawn from the geometry
+    starts them (the first cell whose centre is behind the surface), so over many offsets the wall face
+    is where it is on average; marking the cell holding each return put it 2.5 cm nearer on 5 cm cells."""
+    bias = []
+    for w in np.linspace(1.5, 1.55, 20, endpoint=False):
+        m = fixed_grid()
+        for _ in range(3):
+            m.insert((0.0, 0.0), wall_scan(w, half_width=0.2, n=9))
+        v = m.view()
+        xs = np.arange(-0.975, 2.0, 0.05)
+        row = v.values_at(np.column_stack([xs, np.full(xs.size, 0.01)]))
+        face = xs[np.argmax(row == 100)] - 0.025  # the near edge of the first occupied cell along y = 0
+        bias.append(w - face)
+    assert abs(float(np.mean(bias))) < 0.006 and float(np.max(np.abs(bias))) <= 0.025 + 1e-9

@@ -214,7 +214,8 @@ class OccupancyGridMap:
         if prep is None:
             return
         o, p, hit = prep
-        self._ensure(np.minimum(p.min(axis=0), o[:2]), np.maximum(p.max(axis=0), o[:2]))
+        half = 0.5 * self.resolution  # a hit marks the cell up to half a cell beyond its return (_raycast)
+        self._ensure(np.minimum(p.min(axis=0) - half, o[:2]), np.maximum(p.max(axis=0) + half, o[:2]))
         free_idx, hit_idx = self._raycast(o[:2], p, hit)
         L = self._L.reshape(-1)
         L[free_idx] = np.maximum(L[free_idx] + self.cfg.miss_log_odds, self.cfg.clamp_min)
@@ -224,12 +225,19 @@ class OccupancyGridMap:
         """Flat indices of the cells rays cross (free, each once) and of the hit cells; disjoint.
 
         A ray is sampled once per cell along its major axis (as Bresenham's line), from the
-        origin up to, not including, its end; a return that is not a hit clears its cell too."""
+        origin up to, not including, its end; a return that is not a hit clears its cell too.
+        A hit marks the cell half a cell beyond the return along the ray: the cell whose centre
+        lies behind the surface, as a map drawn from the geometry marks the cells whose centre is
+        inside an obstacle. The cell holding the return itself is occupied only when the surface
+        crosses its near half; otherwise obstacles came out half a cell (2.5 cm on 5 cm cells) fatter on
+        average than they are, and doorways and goals near walls that much tighter than the world's."""
         res, (H, W) = self.resolution, self._L.shape
         o = (o_xy - self._origin_xy) / res  # in cell units
         e = (ends_xy - self._origin_xy) / res
         flat, _, _ = ray_samples(o, e, H, W, include_end=True)
-        ec = np.floor(e).astype(np.int64)
+        d = e - o[None, :]
+        n = np.hypot(d[:, 0], d[:, 1])
+        ec = np.floor(e + 0.5 * d / np.maximum(n, 1e-9)[:, None]).astype(np.int64)
         end_ok = (ec[:, 0] >= 0) & (ec[:, 0] < W) & (ec[:, 1] >= 0) & (ec[:, 1] < H)
         end_flat = ec[:, 1] * W + ec[:, 0]
         hits = end_flat[hit & end_ok]
@@ -251,7 +259,8 @@ class OccupancyGridMap:
         prep = self._prepare(*self._scan_in_map(T, scan))  # bad input raises here, as when integrated at once
         if prep is not None:
             o, p, _ = prep
-            self._plan(np.minimum(p.min(axis=0), o[:2]), np.maximum(p.max(axis=0), o[:2]))
+            half = 0.5 * self.resolution
+            self._plan(np.minimum(p.min(axis=0) - half, o[:2]), np.maximum(p.max(axis=0) + half, o[:2]))
         self._pending.append(("scan", T.copy(), scan))
 
     @staticmethod
