@@ -190,7 +190,8 @@ class ControlNode(Node):
             return
         if alive:
             log.info("control: node %s is alive", name)
-            self.publish_state()
+            if self._started:  # while the watch is declared it replays live tokens, before self.peers exists
+                self.publish_state()
             return
         with self._lock:
             moving = self.follower.active
