@@ -127,7 +127,17 @@ def _live(seed: int | None, profile: str | None, duration: float | None, start_p
     over = {k: v for k, v in (("rate", rate), ("start_pose", pose)) if v is not None}
     cfg = _sim_config(app.sim, seed, profile, duration, {**over, **({"rgbd": True} if rgbd else {})})
     stop = threading.Event()
-    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set()) if threading.current_thread() is threading.main_thread() else None
+
+    def on_signal(signum, _frame) -> None:
+        if signum == signal.SIGINT and stop.is_set():  # a second Ctrl-C: stop waiting for the loop
+            raise KeyboardInterrupt
+        stop.set()
+
+    # Ctrl-C and SIGTERM end the loop at its next step (a KeyboardInterrupt raised wherever the main thread
+    # happens to be, inside the bus or a lock, once left a sim that did not exit); a second Ctrl-C interrupts
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         with Bus(app.bus) as bus:
             sim = LiveSim(cfg, app.robot, bus)
@@ -141,8 +151,8 @@ def _live(seed: int | None, profile: str | None, duration: float | None, start_p
                     final = sim.status()
                     sim.close()
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     console.print(_status_line(final))
     console.print(f"[bold]CPU:[/] {100 * final.cpu_fraction:.0f}% of one core over {final.wall_s:.1f} s wall; "
                   f"dropped sensor samples {final.dropped}; messages {sum(final.published.values())}", markup=True)
