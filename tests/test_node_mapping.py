@@ -425,7 +425,10 @@ def test_default_log_replayed_into_the_node(node_and_probe):
     poses = boxes["pose"].copy()
     pose_ns = [ns_from_stamp(p.header.stamp) for p in poses]
     assert pose_ns == sorted(set(pose_ns)) and all(p.header.frame_id == "map" for p in poses)
-    assert pose_ns == [t for t in odom_ns if t >= pose_ns[0]]
+    # one per /odom, none invented; poses are a latest-wins stream (DEFAULT_QOS: Zenoh drops under congestion,
+    # as a loaded CI box showed once: 1 of ~2,300), so a rare gap is allowed, not a missing stretch
+    expected = [t for t in odom_ns if t >= pose_ns[0]]
+    assert set(pose_ns) <= set(expected) and len(pose_ns) >= 0.99 * len(expected), (len(pose_ns), len(expected))
     from mapg_robot.eval.trajectory import trajectory_errors
 
     est = np.array([[t * 1e-9, p.pose.position.x, p.pose.position.y, p.pose.position.z, p.pose.orientation.x,
