@@ -307,8 +307,6 @@ class ClosedLoop:
                     recover_until = time.monotonic() + RECOVER_WAIT_S
                 if any(s.get("status") == "following" for s in states[j:]):
                     n_st, recover_until = n_st + j, None
-            elif recover_until is not None and time.monotonic() > recover_until:
-                break
         self.wait_rest(5.0)
         time.sleep(0.3)
         final = self.gt_pose_map()
