@@ -99,10 +99,11 @@ def web_console(endpoint: str, domain_id: int, env: dict[str, str] | None = None
                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     url = f"http://127.0.0.1:{port}/"
     try:
-        deadline = time.monotonic() + timeout_s
-        while not page_up(url) or (ready is not None and not ready()):
-            assert web.poll() is None and time.monotonic() < deadline, "the web console did not come up"
-            time.sleep(0.1)
+        def up() -> bool:
+            assert web.poll() is None, "the web console ended before its page answered"
+            return page_up(url) and (ready is None or ready())
+
+        wait_for(up, timeout_s, "the web console to come up", step_s=0.1)
         yield url
     finally:
         web.terminate()
