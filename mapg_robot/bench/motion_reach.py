@@ -62,42 +62,40 @@ def reach_report(graph_doc: dict[str, Any] | None, live_grid, live_pose, nav_xy,
         return None
     from mapg_robot.grounding.freespace import FreeSpace
     from mapg_robot.grounding.kernels import AnchorGeom
-    from mapg_robot.grounding.sources import _restrict_to_rooms
     from mapg_robot.scenegraph.io import from_dict
 
     graph = from_dict(graph_doc, "the live scene graph")
     sp, radius = gcfg.spatial, gcfg.spatial.footprint_radius
     objs = [AnchorGeom.from_object(o, sp.front_confidence_min) for o in graph.objects.values()]
     start, goal = (float(live_pose[0]), float(live_pose[1])), (float(nav_xy[0]), float(nav_xy[1]))
-    margin = gcfg.map_source.rooms_margin_m
 
-    def build(boxes, rooms: bool):
-        fs = FreeSpace.from_occupancy(live_grid.grid, live_grid.resolution, live_grid.origin_xy, boxes,
-                                      occupied_thresh=planner_cfg.occupied_threshold,
-                                      free_thresh=planner_cfg.free_threshold, floor_z=graph.floor_z,
-                                      block_height_m=sp.block_height_m)
-        if rooms and margin is not None and graph.rooms:
-            fs, _ = _restrict_to_rooms(fs, graph, margin)
-        return fs
+    def build(boxes):  # the node's free space without the rooms' limit, with these boxes
+        return FreeSpace.from_occupancy(live_grid.grid, live_grid.resolution, live_grid.origin_xy, boxes,
+                                        occupied_thresh=planner_cfg.occupied_threshold,
+                                        free_thresh=planner_cfg.free_threshold, floor_z=graph.floor_z,
+                                        block_height_m=sp.block_height_m)
 
-    full = build(objs, True)
+    from mapg_robot.nodes.live_map import freespace_from_grid
+
+    full = freespace_from_grid(graph, live_grid.grid, live_grid.resolution, live_grid.origin_xy, gcfg,
+                               planner_cfg.occupied_threshold, planner_cfg.free_threshold)  # the node's own
     out: dict[str, Any] = {"reachable": _reachable(full, start, goal, radius, planner_cfg),
                            "required_m": round(full.required_clearance(radius, planner_cfg), 3)}
     if out["reachable"]:
         return out
-    out["no_room_limit"] = _reachable(build(objs, False), start, goal, radius, planner_cfg)
-    out["no_boxes"] = _reachable(build([], False), start, goal, radius, planner_cfg)
+    out["no_room_limit"] = _reachable(build(objs), start, goal, radius, planner_cfg)
+    out["no_boxes"] = _reachable(build([]), start, goal, radius, planner_cfg)
     if out["no_boxes"]:
         blocking = []
         for i, a in enumerate(objs):
             if a.kind != "object":
                 continue
-            if _reachable(build(objs[:i] + objs[i + 1:], False), start, goal, radius, planner_cfg):
+            if _reachable(build(objs[:i] + objs[i + 1:]), start, goal, radius, planner_cfg):
                 o = graph.objects.get(a.id)
                 blocking.append({"id": a.id, "label": a.label,
                                  "center": None if o is None else [round(float(v), 3) for v in o.center],
                                  "size": None if o is None else [round(float(v), 3) for v in o.size]})
         out["blocking"] = blocking
     else:
-        out["grid_clearance_m"] = round(_bottleneck(build([], False), start, goal), 3)
+        out["grid_clearance_m"] = round(_bottleneck(build([]), start, goal), 3)
     return out
