@@ -76,3 +76,24 @@ def test_a_starved_operator_loop_slows_the_robot_to_a_few_centimetres_per_look(m
     cruise = state["speeds"][10:-10]
     assert max(cruise) <= tour.STEP_M / 0.2 + 1e-6, max(cruise)  # ~0.16 m/s at 0.25 s per look (was 0.5)
     assert math.hypot(state["pose"][0] - 2.0, state["pose"][1]) < 0.1
+
+
+def test_a_start_pose_in_a_pocket_narrower_than_the_footprint_plus_margin_is_not_reachable():
+    """World 102 has a pocket at (7.58, 9.57) whose way in clears the footprint by 0 cm (found by the
+    closed-loop benchmark: the operator never got there, every run). The operator's planner says it
+    cannot be reached, a place in the open hallway near the start can, and the benchmark's query pick
+    leaves that query out and names it."""
+    import numpy as np
+
+    from mapg_robot.bench.motion import pick_queries
+    from mapg_robot.bench.tour import operator_planner
+    from mapg_robot.sim.world import build_world
+
+    world = build_world(102)
+    planner = operator_planner(world, 0.44)
+    assert not planner.reaches(np.array([7.58, 9.57]))
+    assert planner.reaches(np.array(world.start_xy_yaw[:2]) + [0.5, 0.0])
+    queries, skipped = pick_queries((100, 101, 102), 20)
+    assert skipped == ["s102-metric_direction-000"] and len(queries) == 20
+    planners = {s: operator_planner(build_world(s)) for s in (100, 101, 102)}
+    assert all(planners[q.seed].reaches(np.asarray(q.robot_pose[:2])) for q in queries)

@@ -112,15 +112,27 @@ def plan_smooth(cfg, map_path: str | Path = "logs/default.gt.yaml", pairs: int =
             "trajectories": len(total_ms), "violating_trajectories": violations}
 
 
-def pick_queries(seeds: tuple[int, ...], n: int) -> list:
-    """n object-to-world queries with a GT nav pose (no clarification expected), categories interleaved."""
+def pick_queries(seeds: tuple[int, ...], n: int, footprint_radius: float = 0.44) -> tuple[list, list[str]]:
+    """n object-to-world queries with a GT nav pose (no clarification expected), categories interleaved,
+    whose start pose the robot can be driven to from its world's start (bench/tour.operator_planner); and
+    the ids of those that would have been picked but were left out for that."""
     from mapg_robot.bench.grounding.generate import generate_suite
+    from mapg_robot.bench.tour import operator_planner
+    from mapg_robot.sim.world import build_world
 
     _, queries = generate_suite(list(seeds), max(4 * n, 40))
     usable = [q for q in queries if q.qtype == "object_to_world" and q.nav_pose is not None
               and not q.expect_clarification]
+    planners = {s: operator_planner(build_world(s), footprint_radius) for s in {q.seed for q in usable}} if n else {}
+    reaches = {q.id: planners[q.seed].reaches(np.asarray(q.robot_pose[:2])) for q in usable} if n else {}
+    skipped = [q.id for q in _interleaved(usable, n) if not reaches[q.id]]
+    return _interleaved([q for q in usable if reaches[q.id]], n), skipped
+
+
+def _interleaved(queries: list, n: int) -> list:
+    """The first n of `queries`, one of each category in turn."""
     by_cat: dict[str, list] = {}
-    for q in usable:
+    for q in queries:
         by_cat.setdefault(q.category, []).append(q)
     out: list = []
     while len(out) < n and any(by_cat.values()):
@@ -331,14 +343,15 @@ def run_bench(cfg, n_queries: int = 20, seeds: tuple[int, ...] = DEFAULT_SEEDS, 
     report: dict[str, Any] = {"plan_smooth": plan_smooth(cfg, pairs=pairs)}
     report["tsr"] = None
     if n_queries:
-        queries, per_run = pick_queries(seeds, n_queries), []
+        queries, skipped = pick_queries(seeds, n_queries, cfg.robot.base.footprint_radius)
+        per_run = []
         queries = [q for q in queries if q.seed in only_seeds] if only_seeds else queries
         for k in range(runs):
             hook = None if on_run is None else (lambda row, k=k: on_run({**row, "run": k}))
             per_run.append(closed_loop_tsr(cfg, queries, localisation, gt_dir=gt_dir, on_run=hook,
                                            maps_dir=None if maps_dir is None else
                                            (Path(maps_dir) if runs == 1 else Path(maps_dir) / f"run{k}")))
-        report["tsr"] = pool_runs(per_run)
+        report["tsr"] = {**pool_runs(per_run), "skipped_unreachable_start": skipped}
     report["latency"] = None
     if latency:
         from mapg_robot.bench.motion_live import measure

@@ -24,17 +24,25 @@ LOOKAHEAD_M = 0.45
 TURN_RATE = 0.8  # rad/s of the look-around turns and heading corrections
 HZ = 20.0
 STEP_M = 0.04  # the most the operator lets the robot drive between two looks at its pose
+MARGIN_M = 0.1  # the operator's paths keep footprint + this from everything (about the robot planner's own need)
+
+
+def operator_planner(world, footprint_radius: float = 0.44):
+    """The operator's route planner on the world's GT grid: paths keep footprint + MARGIN_M clear, from the
+    world's start. `.reaches(xy)`: whether a place can be driven to at all (a start pose in a pocket whose
+    way in is narrower than that cannot: the robot's own planner could not leave it either)."""
+    from mapg_robot.sim.route import GridPlanner
+
+    return GridPlanner(world, footprint_radius + MARGIN_M, np.array(world.start_xy_yaw[:2]))
 
 
 class Operator:
     """Teleop along paths with a pure-pursuit rule on the true pose (see the module docstring)."""
 
     def __init__(self, loop, world, footprint_radius: float = 0.44):
-        from mapg_robot.sim.route import GridPlanner
-
         self.loop, self.world = loop, world
         self.radius = footprint_radius
-        self.planner = GridPlanner(world, footprint_radius + 0.1, np.array(world.start_xy_yaw[:2]))
+        self.planner = operator_planner(world, footprint_radius)
         self.driven_m = 0.0
 
     def _pose(self) -> tuple[float, float, float]:

@@ -209,6 +209,10 @@ def motion(
     for row in summary_rows(res):
         table.add_row(*row)
     console.print(table)
+    skipped = (res.get("tsr") or {}).get("skipped_unreachable_start") or []
+    if skipped:
+        console.print(f"left out (start pose unreachable from the world's start with the footprint + "
+                      f"operator margin): {', '.join(skipped)}", highlight=False)
     misses = miss_table((res.get("tsr") or {}).get("runs") or [])
     if misses:
         mt = Table(title="Misses (details per row in the report's tsr.runs[*].diag)")

@@ -85,6 +85,11 @@ class GridPlanner:
         d = np.hypot(*(self.cells - rc).T)
         return int(np.argmin(d))
 
+    def reaches(self, xy: np.ndarray) -> bool:
+        """Whether the cell of xy is one of the paths' cells (clear enough and connected to the start)."""
+        r, c = self.grid.cell_of(np.asarray(xy, dtype=float))[0]
+        return bool(0 <= r < self.free.shape[0] and 0 <= c < self.free.shape[1] and self.free[r, c])
+
     def path(self, a_xy: np.ndarray, b_xy: np.ndarray) -> np.ndarray:
         """(N, 2) cell centers from a to b."""
         a, b = self.node(a_xy), self.node(b_xy)
