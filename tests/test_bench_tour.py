@@ -85,7 +85,7 @@ def test_a_start_pose_in_a_pocket_narrower_than_the_footprint_plus_margin_is_not
     leaves that query out and names it."""
     import numpy as np
 
-    from mapg_robot.bench.motion import pick_queries
+    from mapg_robot.bench.motion_queries import pick_queries
     from mapg_robot.bench.tour import operator_planner
     from mapg_robot.sim.world import build_world
 

@@ -112,36 +112,6 @@ def plan_smooth(cfg, map_path: str | Path = "logs/default.gt.yaml", pairs: int =
             "trajectories": len(total_ms), "violating_trajectories": violations}
 
 
-def pick_queries(seeds: tuple[int, ...], n: int, footprint_radius: float = 0.44) -> tuple[list, list[str]]:
-    """n object-to-world queries with a GT nav pose (no clarification expected), categories interleaved,
-    whose start pose the robot can be driven to from its world's start (bench/tour.operator_planner); and
-    the ids of those that would have been picked but were left out for that."""
-    from mapg_robot.bench.grounding.generate import generate_suite
-    from mapg_robot.bench.tour import operator_planner
-    from mapg_robot.sim.world import build_world
-
-    _, queries = generate_suite(list(seeds), max(4 * n, 40))
-    usable = [q for q in queries if q.qtype == "object_to_world" and q.nav_pose is not None
-              and not q.expect_clarification]
-    planners = {s: operator_planner(build_world(s), footprint_radius) for s in {q.seed for q in usable}} if n else {}
-    reaches = {q.id: planners[q.seed].reaches(np.asarray(q.robot_pose[:2])) for q in usable} if n else {}
-    skipped = [q.id for q in _interleaved(usable, n) if not reaches[q.id]]
-    return _interleaved([q for q in usable if reaches[q.id]], n), skipped
-
-
-def _interleaved(queries: list, n: int) -> list:
-    """The first n of `queries`, one of each category in turn."""
-    by_cat: dict[str, list] = {}
-    for q in queries:
-        by_cat.setdefault(q.category, []).append(q)
-    out: list = []
-    while len(out) < n and any(by_cat.values()):
-        for cat in list(by_cat):
-            if by_cat[cat] and len(out) < n:
-                out.append(by_cat[cat].pop(0))
-    return out
-
-
 LOOK_AROUND = [((0.0, 0.0, 0.8), 8.5)]  # pipeline mode: one turn in place (~6.8 rad) before the command
 
 
@@ -343,6 +313,8 @@ def run_bench(cfg, n_queries: int = 20, seeds: tuple[int, ...] = DEFAULT_SEEDS, 
     report: dict[str, Any] = {"plan_smooth": plan_smooth(cfg, pairs=pairs)}
     report["tsr"] = None
     if n_queries:
+        from mapg_robot.bench.motion_queries import pick_queries
+
         queries, skipped = pick_queries(seeds, n_queries, cfg.robot.base.footprint_radius)
         per_run = []
         queries = [q for q in queries if q.seed in only_seeds] if only_seeds else queries
