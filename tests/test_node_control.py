@@ -301,3 +301,60 @@ def test_a_base_held_by_the_collision_monitor_waits_then_cancels_and_asks_for_a_
     # the reference waited for the held robot instead of running `waited` seconds ahead of it
     assert node.follower.t_ref_s - t_ref < 0.1 < waited
     assert replans.wait_for(lambda t, m: t > t0 and "collision monitor" in m.data, 2.0) is not None
+
+
+# ---------------------------------------------------------------- the pose from /odom and map -> odom
+def _feed_odom_tf(node, odom_xyyaw=(0.0, 0.0, 0.0), T_map_odom=None) -> None:
+    """/odom (base in odom, stamped now) and, when given, map -> odom on /tf, into the node's callbacks."""
+    from mapg_robot.msgs.geometry import se2_matrix
+    from mapg_robot.msgs.nav import odometry_msg, tf_message, transform_stamped_msg
+    from mapg_robot.msgs.typestore import serialize
+
+    now = time.time_ns()
+    if T_map_odom is not None:
+        cdr = serialize(tf_message([transform_stamped_msg(T_map_odom, "map", "odom", now)]), "tf2_msgs/msg/TFMessage")
+        node.pose.odom.on_tf(cdr, SampleInfo("/tf", None, now, cdr))
+    cdr = serialize(odometry_msg(se2_matrix(*odom_xyyaw), np.zeros(3), now), "nav_msgs/msg/Odometry")
+    node.pose.odom.on_odom(cdr, SampleInfo("/odom", None, now, cdr))
+
+
+def test_the_pose_is_odometry_composed_with_map_to_odom_when_no_mapped_pose_comes():
+    """Known answer: map -> odom = (1, 2, 90 deg), the base at (1, 0, 0) in odom -> (1, 3, 90 deg) in map."""
+    import math
+
+    from mapg_robot.msgs.geometry import se2_matrix
+    from mapg_robot.nodes.odom_pose import ControlPose, OdomMapPose
+
+    class Node:
+        pose = ControlPose("map", OdomMapPose("map", "odom", 5.0))
+
+    assert Node.pose.latest is None  # nothing yet
+    _feed_odom_tf(Node, (1.0, 0.0, 0.0))
+    assert Node.pose.latest is None  # odometry without a correction is not a pose in map
+    _feed_odom_tf(Node, (1.0, 0.0, 0.0), se2_matrix(1.0, 2.0, math.pi / 2))
+    x, y, yaw = Node.pose.latest.xyyaw
+    assert (round(x, 9), round(y, 9), round(yaw, 9)) == (1.0, 3.0, round(math.pi / 2, 9))
+    assert Node.pose.source == "odom+tf"
+    Node.pose.odom._tf_recv_s -= 6.0  # the correction stopped coming 6 s ago (limit 5 s)
+    assert Node.pose.latest is None and Node.pose.source == "none"
+
+
+def test_a_late_mapped_pose_does_not_stop_the_base_while_odometry_and_map_to_odom_are_fresh(control):
+    """A starved mapping process delivers /mapg/pose 1 s late: the follower keeps going on /odom * map -> odom
+    (a stale stop before this source existed); once map -> odom stops coming, it stops as stale."""
+    from mapg_robot.msgs.geometry import se2_matrix
+
+    node, twists = control
+    _follow(node)
+    T = se2_matrix(0.0, 0.0, 0.0)
+    for _ in range(5):
+        _feed_pose(node, age_s=1.0)
+        _feed_odom_tf(node, (0.0, 0.0, 0.0), T)
+        node._tick()
+    assert node.follower.status.value == "following" and node.sent.vx > 0.0
+    assert node.state()["pose_source"] == "odom+tf"
+    node.pose.odom._tf_recv_s -= node.cn.odom_tf_max_age_s + 1.0  # the mapping node went quiet
+    _feed_pose(node, age_s=1.0)
+    _feed_odom_tf(node)
+    node._tick()
+    assert node.follower.status.value == "stale" and node.sent == (0.0, 0.0, 0.0)

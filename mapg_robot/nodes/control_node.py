@@ -1,8 +1,9 @@
 """The live control node: the trajectory follower at `control.rate_hz`, Twist to the base.
 
 Inputs: `planner_node.trajectory_topic` (MultiDOFJointTrajectory in `map`; a new one pre-empts
-the current one at once, its t = 0 at its header stamp, 0 = on receipt), the pose
-`mapping_node.pose_topic`, `grounding_node.stop_topic` (any message) and `cancel_topic`.
+the current one at once, its t = 0 at its header stamp, 0 = on receipt), the pose (the newer of
+`mapping_node.pose_topic` and /odom composed with the newest map -> odom on /tf: nodes/odom_pose.py,
+`odom_tf_max_age_s`), `grounding_node.stop_topic` (any message) and `cancel_topic`.
 Every tick `motion.follower.Follower.step` turns the latest pose into a base_link command and
 the base driver (`control_node.driver`, drivers/registry.py; Twist on
 `robot.base.cmd_vel_topic`) sends it, clamped, returning what was actually sent.
@@ -47,7 +48,8 @@ from mapg_robot.msgs.nav import string_msg
 from mapg_robot.msgs.typestore import deserialize
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
 from mapg_robot.nodes.control_policy import CANCEL, LATE, DeadlinePolicy, LocalisationWatch, replan_request
-from mapg_robot.nodes.inputs import POSE_STAMPED, LatestPose
+from mapg_robot.nodes.inputs import POSE_STAMPED
+from mapg_robot.nodes.odom_pose import ODOMETRY, TF_MESSAGE, ControlPose, OdomMapPose
 from mapg_robot.nodes.teleop import TWIST, Teleop
 from mapg_robot.nodes.work import WorkQueue
 
@@ -92,7 +94,8 @@ class ControlNode(Node):
                 self.bus.close()
             raise
         self.follower = Follower(None, cfg.control, cfg.robot.base)
-        self.pose = LatestPose(self.frame)
+        odom = OdomMapPose(self.frame, cfg.robot.frames.odom, cn.odom_tf_max_age_s) if cn.odom_tf_max_age_s > 0 else None
+        self.pose = ControlPose(self.frame, odom)  # /mapg/pose, or /odom * map -> odom when newer
         self._lock = threading.RLock()
         self._last_tick: float | None = None
         self._offset_s = 0.0  # pose clock -> wall clock (0 with header stamps)
@@ -128,6 +131,8 @@ class ControlNode(Node):
             sub(gn.cancel_topic, STRING, self._on_cancel),
             sub(cn.teleop_topic, TWIST, self.teleop.on_cdr),
         ]
+        if odom is not None:
+            self._subs += [sub(cfg.robot.topics.odom, ODOMETRY, odom.on_odom), sub(cfg.robot.topics.tf, TF_MESSAGE, odom.on_tf)]
         from mapg_robot.bus.presence import PresenceWatch
 
         self.watch_nodes = frozenset(cn.watch_nodes)
@@ -347,7 +352,7 @@ class ControlNode(Node):
                     "duration_s": None if duration is None else round(duration, 3),
                     "progress": None if not duration else round(min(1.0, f.t_ref_s / duration), 4),
                     "tracking_error_m": round(f.error_xy_m, 4), "yaw_error_rad": round(f.error_yaw_rad, 5),
-                    "command_sent": [round(float(v), 5) for v in self.sent], "pose_age_s": age,
+                    "command_sent": [round(float(v), 5) for v in self.sent], "pose_age_s": age, "pose_source": self.pose.source,
                     "pose_time": self._time_source, "ticks": self.ticks, "missed_deadlines": self.missed_deadlines,
                     "missed_in_a_row": self.deadline.consecutive, "max_gap_ms": round(1e3 * self.deadline.max_gap_s, 1),
                     "pose_jumps": self.loc_watch.jumps, "replans": self.replans,
