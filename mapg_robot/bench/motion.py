@@ -376,11 +376,11 @@ def summary_rows(report: dict[str, Any]) -> list[tuple[str, str, str]]:
         rows += [("average trajectory length (driven, arrived runs)", f(tsr["length_m_mean"], 2, " m"), ""),
                   ("collisions", str(tsr["collisions"]), "0")]
     rows += [(f"plan + smooth p50 / p95 ({ps['solved']}/{ps['pairs']} random pairs)",
-              f"{f(ps['plan_smooth_ms']['p50'])} / {f(ps['plan_smooth_ms']['p95'])} ms", "p95 <= 200 ms"),
+              f"{f(ps['plan_smooth_ms']['p50'])} / {f(ps['plan_smooth_ms']['p95'])} ms", "p95 <= 100 ms"),
              ("average planned length (random pairs)", f(ps["length_m_mean"], 2, " m"), "")]
     if lat is not None:
         c = lat["command_to_trajectory_ms"]
         rows.append((f"command -> first trajectory p50 / p95 ({lat['trajectories']}/{lat['commands']} commands)",
-                     f"{f(c['p50'])} / {f(c['p95'])} ms", "p95 <= 300 ms"))
+                     f"{f(c['p50'])} / {f(c['p95'])} ms", "p95 <= 200 ms"))
     rows.append((f"trajectories violating a limit (100 Hz samples, {n_traj} trajectories)", str(viol), "0"))
     return rows
