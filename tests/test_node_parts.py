@@ -143,7 +143,7 @@ def test_records_carry_ids_stamps_and_one_sentence():
 
 
 def test_pose_clock_header_when_it_agrees_else_receipt():
-    from mapg_robot.nodes.control_node import pose_time_s
+    from mapg_robot.nodes.inputs import pose_time_s
 
     now = 1_800_000_000 * 10**9
     assert pose_time_s(now - 50_000_000, now, "auto", 1.0) == (pytest.approx(now * 1e-9 - 0.05), "header")

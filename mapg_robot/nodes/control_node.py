@@ -48,7 +48,7 @@ from mapg_robot.msgs.nav import string_msg
 from mapg_robot.msgs.typestore import deserialize
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
 from mapg_robot.nodes.control_policy import CANCEL, LATE, DeadlinePolicy, LocalisationWatch, replan_request
-from mapg_robot.nodes.inputs import POSE_STAMPED
+from mapg_robot.nodes.inputs import POSE_STAMPED, pose_time_s
 from mapg_robot.nodes.odom_pose import ODOMETRY, TF_MESSAGE, ControlPose, OdomMapPose
 from mapg_robot.nodes.teleop import TWIST, Teleop
 from mapg_robot.nodes.work import WorkQueue
@@ -57,13 +57,6 @@ log = logging.getLogger(__name__)
 STRING, TRAJECTORY = "std_msgs/msg/String", "trajectory_msgs/msg/MultiDOFJointTrajectory"
 STATE_SCHEMA = "mapg-control-state/1"
 JOINT = "base"
-
-
-def pose_time_s(stamp_ns: int, recv_ns: int, mode: str, tolerance_s: float) -> tuple[float, str]:
-    """(the time of a pose on this process's wall clock (s), the source used: 'header' | 'receipt')."""
-    if mode == "header" or (mode == "auto" and abs(recv_ns - stamp_ns) * 1e-9 <= tolerance_s):
-        return stamp_ns * 1e-9, "header"
-    return recv_ns * 1e-9, "receipt"
 
 
 def make_driver(cfg, bus):

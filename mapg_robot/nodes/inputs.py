@@ -1,7 +1,8 @@
 """Keep-last inputs of the runtime nodes, filled from Zenoh callbacks (thread-safe, light work only).
 
 `LatestPose`: the newest geometry_msgs/PoseStamped of base_link in `map` (x, y, yaw, header
-stamp, receipt time). `LatestCdr`: the newest sample of a topic as CDR, with a change counter
+stamp, receipt time); `pose_time_s`: a pose's time on this clock (header stamp or receipt).
+`LatestCdr`: the newest sample of a topic as CDR, with a change counter
 (the mapping node republishes an unchanged /map every period; consumers rebuild only on change).
 """
 
@@ -26,6 +27,13 @@ class PoseSample:
     xyyaw: tuple[float, float, float]
     stamp_ns: int
     recv_ns: int
+
+
+def pose_time_s(stamp_ns: int, recv_ns: int, mode: str, tolerance_s: float) -> tuple[float, str]:
+    """(the time of a pose on this process's wall clock (s), the source used: 'header' | 'receipt')."""
+    if mode == "header" or (mode == "auto" and abs(recv_ns - stamp_ns) * 1e-9 <= tolerance_s):
+        return stamp_ns * 1e-9, "header"
+    return recv_ns * 1e-9, "receipt"
 
 
 class LatestPose:
