@@ -22,6 +22,9 @@ control_node:
   # Across a link, localisation that comes back does not resume the motion on its own: the operator
   # sends a new command (stale_replan_s 0: never replan after a stale pose).
   stale_replan_s: 0.0
+  # The follower also composes the local /odom with the edge's map -> odom (nodes/odom_pose.py); an outage
+  # must still stop the base after 0.3 s, so the correction may be no older than the pose limit itself.
+  odom_tf_max_age_s: 0.3
   # Poses are timed by their header stamps (a live robot; the hosts' clocks synchronised by chrony / NTP):
   # poses queued during an outage that arrive seconds late read as stale by their stamps ('auto' would
   # time such a burst by its receipt instead).

@@ -199,9 +199,11 @@ class ControlNodeConfig(_Strict):
         "auto", description="Clock of pose ages: 'header' stamps (a live robot), 'receipt' time (a replayed log, "
         "stamps from another day), 'auto' = header stamps when within clock_tolerance_s of this clock")
     clock_tolerance_s: float = Field(1.0, gt=0, le=3600)
-    odom_tf_max_age_s: float = Field(5.0, ge=0, le=60, description="The follower's pose is also robot.topics.odom "
+    odom_tf_max_age_s: float = Field(2.0, ge=0, le=60, description="The follower's pose is also robot.topics.odom "
         "composed with the newest map -> odom on robot.topics.tf (Nav2's TF chain; nodes/odom_pose.py), used while "
-        "that correction arrived within this long (s); the newer of it and mapping_node.pose_topic drives. "
+        "that correction arrived within this long (s of wall time): a mapping process starved for a second or two "
+        "does not stop the base; the newer of it and mapping_node.pose_topic drives. Across a link, keep it at "
+        "control.stale_after_s (configs/deploy/robot.yaml) so an outage stops the base as fast as before. "
         "0 = mapping_node.pose_topic only")
     status_topic: str = Field("/mapg/control/status", description="diagnostic_msgs/DiagnosticArray of the node")
     status_hz: float = Field(1.0, gt=0, le=50)

@@ -1,6 +1,6 @@
 """The control node's own pose of base_link in `map`: the newest wheel /odom composed with map -> odom.
 
-    src = OdomMapPose("map", "odom", max_tf_age_s=5.0)
+    src = OdomMapPose("map", "odom", max_tf_age_s=2.0)
     bus.subscribe_cdr("/odom", ODOMETRY, src.on_odom)
     bus.subscribe_cdr("/tf", TF_MESSAGE, src.on_tf)
     src.latest      # PoseSample(T_map_odom * T_odom_base, the /odom stamp, its receipt) or None
