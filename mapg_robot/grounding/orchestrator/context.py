@@ -61,6 +61,12 @@ def command_at(t: Tokens, k: int) -> bool:
     return w in _ASKERS
 
 
+def _person(w: str) -> bool:
+    from mapg_robot.grounding.orchestrator.wn_nouns import is_person
+
+    return w not in lx.NOUNS and is_person(w)
+
+
 def _finite(w: str) -> bool:
     from mapg_robot.grounding.orchestrator.intent import _FINITE
 
@@ -89,6 +95,8 @@ def statement(seg: list[str]) -> bool:
     w = seg[k]
     if w in _PERSON_SUBJECTS or w == "you" and seg[k + 1] in ("know", "see", "remember"):
         j = k + 1
+    elif w.isalpha() and _finite(seg[k + 1]) and _person(w):
+        j = k + 1                               # "grandpa is reading in the study"
     elif w in _SUBJECT_DETS:
         j = k + 1
         while j < len(seg) and j - k <= 4 and seg[j].isalpha() and not _finite(seg[j]) and \
@@ -128,6 +136,9 @@ def time_prefix(t: Tokens, a: int, b: int) -> int | None:
 
 
 _ROUTE_VERBS = {"follow", "cross", "exit", "leave", "take", "climb", "descend", "pass", "use", "ride", "board"}
+_ROUTE_NOUNS = {"lift", "lifts", "elevator", "elevators", "stairs", "stair", "staircase", "stairway", "escalator",
+                "ramp", "corridor", "hallway", "hall", "path", "exit", "turn", "way", "route", "passage", "tunnel",
+                "bridge", "walkway", "steps", "floor", "left", "right"}
 _ROUTE_PREPS = {"through", "up", "down", "along", "across", "out", "past", "round", "around", "via", "over"}
 
 
@@ -142,6 +153,8 @@ def route(t: Tokens, a: int, b: int) -> bool:
         return not any(x.isdigit() for x in t.toks[k:b])    # ", through the gowning area, and wait ..."
     if w == "turn":
         return t.at(k + 1) in ("left", "right", "around", "round", "back") and b - k <= 3
+    if w in ("take", "bring") and "to" in t.toks[k + 2:b] and not _ROUTE_NOUNS & set(t.toks[k + 1:b]):
+        return False                            # "take the box to the third shelf": a thing carried to the goal
     if w in _ROUTE_VERBS:
         return t.at(k + 1) in ("the", "a", "this", "that", "these", "those") and not t.match_any(k + 1, lx.PRED_PHRASES)
     if w in lx.NAV_VERBS and t.at(k + 1) in _ROUTE_PREPS and t.at(k + 2) in ("the", "a", "of", "this") and \
@@ -162,6 +175,11 @@ def segments(t: Tokens) -> list[tuple[int, int, int | None]]:
     s, sep = 0, None
     for k, w in enumerate(t.toks):
         cut = w in _PUNCT or w in _JOINERS and k > s and command_at(t, k + 1)
+        if not cut and k - s >= 3 and t.at(k - 1) not in _PUNCT and _imperative(w) and t.at(k - 1) not in (
+                "to", "and", "you", "please", "just", "then", "so") and command_at(t, k) and statement(t.toks[s:k]):
+            out.append((s, k, sep))             # unpunctuated speech: "i am in the garage come to the bench"
+            s, sep = k, None
+            continue
         if cut:
             out.append((s, k, sep))
             s, sep = k + 1, k
@@ -198,6 +216,8 @@ def drop_context(p: "_Parser") -> None:
     keep: list[str] = []
     for (a, b, sep), kind in zip(segs, kinds):
         if kind in ("statement", "discourse", "route"):
+            if kind == "statement" and not keep and p.context_room is None:
+                p.context_room = _room_in(t, a, b)
             if kind != "discourse":
                 p._ignore(a, b)
             continue
@@ -210,6 +230,35 @@ def drop_context(p: "_Parser") -> None:
         keep.pop(0)                             # "..., so could you wait": the joiner went with the aside
     if keep:
         p.t = Tokens(keep)
+
+
+def _room_in(t: Tokens, a: int, b: int) -> "object | None":
+    """The room an aside before the request places things in ("Mum is resting in the lounge", "I am in the
+    garage", "the party is in the hall"): the goal is in it too. None when it names no room."""
+    from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
+
+    sub = Tokens(t.toks[:b])
+    for k in range(a, b):
+        if sub.at(k) in ("in", "inside", "into"):
+            np = parse_np(sub, k + 1, True)
+            if np is not None and not np.pronoun and not np.viewer and np.ref.head.split()[-1] in lx.ROOM_WORDS:
+                return np.ref
+    return None
+
+
+def context_room(p: "_Parser") -> None:
+    """The aside's room as the first clause (`in`), unless a clause already names a room or the viewer."""
+    from mapg_robot.grounding.orchestrator.drafts import Draft
+
+    ref = p.context_room
+    if ref is None or not p.drafts:
+        return
+    for d in p.drafts:
+        for r in (d.anchor, d.anchor2):
+            if r is not None and (r.head == "viewer" or r.head.split()[-1] in lx.ROOM_WORDS or
+                                  any(x.anchor.head.split()[-1] in lx.ROOM_WORDS for x in r.relations)):
+                return
+    p.drafts.insert(0, Draft("in", ref, phrase="context"))
 
 
 _PRONOUNS = {"it", "its", "there", "them", "that"}

@@ -18,9 +18,9 @@ from collections.abc import Callable
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
-from mapg_robot.grounding.orchestrator.numbers import is_digits
+from mapg_robot.grounding.orchestrator.numbers import Metric, is_digits, parse_metric
 from mapg_robot.grounding.orchestrator.tokens import Tokens
-from mapg_robot.grounding.orchestrator.context import command_at
+from mapg_robot.grounding.orchestrator.context import _DISCOURSE, command_at
 
 PUNCT = {",", ";", ":", ".", "!", "?"}
 SENTENCE_END = {".", "!", "?", ";"}
@@ -33,7 +33,9 @@ _FUNCTION_BEFORE_COMMA = {"the", "a", "an", "to", "of", "at", "by", "near", "nex
 _CORRECTION_MARKERS = lx._p("no wait", "no sorry", "no no", "wait no", "sorry no", "no ,", "sorry ,", "i mean",
                             "or rather", "actually no", "actually", "no", "sorry", "oops", "i meant", "rather",
                             "make that", "scratch that", "correction", "change that to", "i mean to say",
-                            "i meant to say", "let me rephrase", "my mistake", "my bad", "strike that", "or no")
+                            "i meant to say", "let me rephrase", "my mistake", "my bad", "strike that", "or no",
+                            "scrap that", "forget that", "make it", "hang on", "hold on")
+_PAUSE_MARKERS = {("hang", "on"), ("hold", "on")}       # a marker only before a pause: "hang on, ..."
 _NOT_CORRECTED = {"more", "less", "closer", "further", "farther", "nearer", "later", "one", "need", "problem",
                   "thanks", "matter"}
 _DETS = {"the", "a", "an", "this", "that", "my", "your", "our", "its", "his", "her", "their"}
@@ -174,6 +176,56 @@ def _after_marker(toks: list[str]) -> list[str]:
     return toks
 
 
+def _past_retraction(t: Tokens, j: int) -> int:
+    """After a correction marker, the words that only take the old choice back or say why ("hang on, not the
+    printer, it is jammed, wait by ...", "actually the van is coming, do not park there, park ..."): skipped
+    up to the segment that says the new choice."""
+    from mapg_robot.grounding.orchestrator.context import statement
+
+    while True:
+        e = j
+        while e < len(t) and t[e] not in PUNCT:
+            e += 1
+        if e >= len(t) - 1:
+            return j
+        seg = t.toks[j:e]
+        if not (seg and (seg[0] == "not" or seg[:2] == ["do", "not"] or statement(seg))):
+            return j
+        k = e
+        while t.at(k) in PUNCT:
+            k += 1
+        if t.at(k) is None:
+            return j
+        j = k
+
+
+def _metric_correction(t: Tokens, b: int, j: int) -> list[str] | None:
+    """ "about half a metre no a metre from X", "two metres, three, make it three": the distance said last
+    before the marker (at b) takes the corrected amount; a bare number keeps the old unit."""
+    new = parse_metric(t, j)
+    if new is None or isinstance(new, Metric) and new.value_m is None:
+        return None
+    old: tuple[int, Metric] | None = None
+    k = 0
+    while k < b:
+        m = parse_metric(t, k)
+        if isinstance(m, Metric) and m.value_m is not None and m.end <= b:
+            old, k = (k, m), m.end
+            continue
+        k += 1
+    if old is None:
+        return None
+    s, om = old
+    if isinstance(new, Metric):
+        return t.toks[:s] + t.toks[j:]
+    while isinstance(parse_metric(t, s + 1), Metric) and parse_metric(t, s + 1).end == om.end:  # type: ignore[union-attr]
+        s += 1                                  # keep the old hedge ("about two metres" -> "about three m")
+    mid = t.toks[om.end:b]
+    while mid and (mid[-1] in PUNCT or mid[-1] in lx.NUMBER_WORDS or is_digits(mid[-1])):
+        mid.pop()                               # the amount echoed before the marker: ", three, make it three"
+    return t.toks[:s] + t.toks[j:new.end] + [om.unit] + mid + t.toks[new.end:]
+
+
 def self_corrections(toks: list[str]) -> list[str]:
     """ "X no wait Y" -> Y replaces the X of the same kind (predicate, distance, noun phrase, verb)."""
     if "mean" in toks or "meant" in toks:
@@ -190,12 +242,22 @@ def self_corrections(toks: list[str]) -> list[str]:
                 j += len(t.match_any(j, _CORRECTION_MARKERS) or ("",))
             if m[0] in ("no", "sorry", "rather") and (t.at(j) in _NOT_CORRECTED or t.at(k - 1) in ("say",)):
                 continue
+            if m in _PAUSE_MARKERS and t.at(k + 2) not in PUNCT and t.at(k + 2) not in ("not", "no", "sorry", "actually",
+                                                                                       "i", "it", "that", "wait"):
+                continue
+            j = _past_retraction(t, j)
             kind = _kind(t, j)
-            if kind is None:
+            if kind is None or m == ("make", "it") and kind != "metric":
                 continue
             b = k
             while b > 0 and toks[b - 1] in PUNCT:
                 b -= 1
+            if kind == "metric":
+                fixed = _metric_correction(t, b, j)
+                if fixed is not None:
+                    toks = fixed
+                    done = False
+                    break
             start = _rewind(t, b, kind)
             if start is None:
                 if m == ("actually",):
@@ -231,7 +293,8 @@ def _subordinate_at(t: Tokens, k: int) -> bool:
     if w in ("while", "whilst") and nxt in _SUBJECTS:
         return True
     cj = t.match_any(k, lx.CONJUNCTIONS) if w == "so" else None
-    if w == "so" and k > 0 and (nxt == "that" or nxt in _SUBJECTS) and not (
+    if w == "so" and k > 0 and (nxt == "that" or nxt in _SUBJECTS) and \
+            not all(x in _DISCOURSE for x in t.toks[:k]) and not (                  # "okay so I am in ...": discourse
             cj and len(cj) > 1 and (t.match_any(k + len(cj), lx.PRED_PHRASES) or _kind(t, k + len(cj)) == "metric")):
         return True
     if w in ("when", "whenever", "once") and (nxt in _SUBJECTS):

@@ -155,6 +155,10 @@ def sentences_of(p: "_Parser") -> None:
                 seg = seg[1:]                   # "It is raining, so could you ...": the joiner went with the aside
             keep += seg + ["."]
         else:
+            if not keep and p.context_room is None:
+                from mapg_robot.grounding.orchestrator.context import _room_in
+
+                p.context_room = _room_in(p.t, a, b)   # "I am in the garage. Come to the bench": in(garage)
             p._ignore(a, b)
     p.t = Tokens(keep[:-1])
 
@@ -268,7 +272,7 @@ def read(text: str) -> "ParseOutcome":
             if got is not None:
                 return got  # type: ignore[return-value]
         got = _facing_only(text) if f.kind in ("gibberish", "leftover", "no_place") else None
-        got = got or (_recover(text) if f.kind in ("gibberish", "leftover") else None)
+        got = got or (_recover(text) if f.kind in ("gibberish", "leftover", "no_place") else None)
         if got is None and f.kind in ("gibberish", "leftover"):
             got = _salvage(text)
         if got is None:

@@ -47,7 +47,7 @@ _add("in_front_of", _p("on front of", "at front of", "in front to", "front to", 
                        "the front of", "out in front of", "in front"))
 _add("behind", _p("behind", "behind of", "in back of", "at the back of", "to the back of", "on the back side of",
                   "at the back side of", "the back of", "back of", "at the rear of", "to the rear of", "rear of",
-                  "the rear of", "around the back of", "round the back of", "in the back of"))
+                  "the rear of", "around the back of", "round the back of", "in the back of", "back side of"))
 _COMPASS = {"north": "north_of", "south": "south_of", "east": "east_of", "west": "west_of"}
 for _w, _pred in _COMPASS.items():
     for _pre, _mid in product(("", "to the", "on the", "at the", "the", "to", "due", "to the due", "directly due",

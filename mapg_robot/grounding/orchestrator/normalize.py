@@ -11,11 +11,11 @@ from functools import lru_cache
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
 
-_UNICODE = {"’": "'", "‘": "'", "`": "'", "´": "'", "′": "'", "“": '"', "”": '"', "″": '"', "–": "-", "—": "-",
+_UNICODE = {"’": "'", "‘": "'", "`": "'", "´": "'", "′": "'", "“": '"', "”": '"', "″": '"', "–": " - ", "—": " - ",
             "‑": "-", "−": "-", "½": " 1/2 ", "¼": " 1/4 ", "¾": " 3/4 ", "⅓": " 1/3 ", "…": " ", "×": " x ",
             "\u00a0": " "}
 _DISFLUENCIES = {"um", "uh", "uhm", "umm", "erm", "er", "hmm", "hm", "ehm", "uhh", "umh"}
-_TOKEN = re.compile(r"\d+/\d+|\d+(?:\.\d+)?|\.\d+|[a-z]+|'s|[,;:.?!]")
+_TOKEN = re.compile(r"\d+/\d+|\d+(?:\.\d+)?|\.\d+|[^\W\d_]+|'s|[,;:.?!]")
 _DIRS = "left|right|front|back|rear|side|own|north|south|east|west"
 _SUBS: list[tuple[re.Pattern[str], str]] = [(re.compile(p), r) for p, r in (
     (r"(\d)\s*(?:'|′)(?!s\b)", r"\1 ft "),               # 3' -> 3 ft
@@ -24,12 +24,18 @@ _SUBS: list[tuple[re.Pattern[str], str]] = [(re.compile(p), r) for p, r in (
     (r"\b(approx|appr|ca|abt|st|nr|esp|vs)\.(?=\s*\S)", r"\1"),
     (r"(\d\s*)(ft|in|yd|yds|cm|mm|mtrs?|m)\.(?=\s*\S)", r"\1\2"),
     (r"(\d)\s*-\s*(\d)", r"\1 to \2"),                     # 2-3 m -> 2 to 3 m
+    (r"(?:^|\s)-+(?=\s|$)", " , "),                          # a dash between spaces sets off an aside
     (r"(\d),(\d)", r"\1.\2"),                              # 1,5 m -> 1.5 m
     (r"\b(what|where|that|there|here|who|which|how)'s\b", r"\1 is"),
     (rf"\bit'?s\s+(?=(?:{_DIRS})\b)", "its "),             # "it's left" -> "its left"
     (r"\bit's\b", "it is"), (r"\blet's\b", "let us"), (r"\bcan't\b", "can not"), (r"\bwon't\b", "will not"),
     (r"\bshan't\b", "shall not"), (r"n't\b", " not"), (r"'re\b", " are"), (r"'m\b", " am"),
     (r"'d\b", " would"), (r"'ll\b", " will"), (r"'ve\b", " have"),
+    (r"(\w)'s(?=\s+(?:been|being|going|gone|got|gotten|just|already|still|always|never|not|coming|asked|doing|getting|"
+     r"having|sleeping|resting|working|cooking|playing|had|done|due|on|in|at|under|over|near|next|behind|beside|"
+     r"outside|inside|by|up|down|off|out)\b)", r"\1 is"),       # "Mum's resting in", "the sun's on": a verb
+    (r"(\w)'s(?=\s+[a-z]{3,}ing\s+(?:in|on|at|by|near|with|to|the|a|an|his|her|my|our|their|up|down|out|over)\b)",
+     r"\1 is"),                                               # "Grandpa's reading in the study"
     (r"(\w)'s\b", r"\1 's"), (r"(\w)s'(?=\s|$)", r"\1s 's"),
     (r"\b(\d+(?:\.\d+)?|one|two|three|four|five|six|seven|eight|nine|ten|twenty|thirty|fifty)[- ]?ish\b",
      r"about \1"),                                        # "two-ish meters" -> about two meters
@@ -40,7 +46,7 @@ _SUBS: list[tuple[re.Pattern[str], str]] = [(re.compile(p), r) for p, r in (
     (r"\b(the|to)\s+(?:write|rite|wright)\b", r"\1 right"),                               # speech: "to the write of"
     (r"\bbtw\b(?=(?:\s+[a-z]+){1,3}\s+(?:and|&)\s)", " between "),          # terse "go btw sofa and tv"
     (r"\bnr\b(?!\s*\.?\s*\d)(?=\s+[a-z])", " near "),                       # "go nr window" (not "bed nr 3")
-    (r"\bb/w\b", " between "), (r"@", " at "), (r"(?<=[a-z] )\+(?= ?[a-z])", " and "),    # terse: "b/w", "@", "+"
+    (r"\bobjs?\b", " object "), (r"\bb/w\b", " between "), (r"@", " at "), (r"(?<=[a-z] )\+(?= ?[a-z])", " and "),    # terse: "b/w", "@", "+"
     (r"\b[lL](?= of\b)", "left"), (r"\b[rR](?= of\b)", "right"),                          # "1m L of desk"
     (r"~", " about "), (r"&", " and "), (r"\bw/", " with "), (r"[-_/\\](?!\d)", " "), (r"(?<!\d)/", " "),
     (r"(\d)([a-z])", r"\1 \2"), (r"([a-z])(\d)", r"\1 \2"),

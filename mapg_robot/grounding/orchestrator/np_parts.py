@@ -38,6 +38,9 @@ def _part(t: Tokens, i: int, j: int, allow_relations: bool, depth: int) -> NounP
         e = k + 3                               # "the foot end of the bed"
     elif w in ph.PART_NOUNS and w not in ph.REGION_PARTS and t.at(k + 1) == "of":
         e = k + 2
+    elif w in lx.NOUNS and w not in ph.PART_NOUNS and t.at(k + 1) in ("side", "end") and t.at(k + 2) == "of":
+        mods.append(w)                          # "the window side of the bed": the side, by what it faces
+        w, e = t[k + 1], k + 3
     else:
         return None
     inner = parse_np(t, e, allow_relations, depth + 1)

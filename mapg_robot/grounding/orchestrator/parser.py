@@ -20,16 +20,18 @@ from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, resolve
 from mapg_robot.grounding.orchestrator.rewrite import apposition, merge, merge_adjacent, rewrite
 from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, parse_clause
 from mapg_robot.grounding.orchestrator.trailing import attach_trailing
-from mapg_robot.grounding.orchestrator.context import drop_context
+from mapg_robot.grounding.orchestrator.context import context_room, drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
 from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, segment_end, \
     self_corrections, strip_subordinates
 from mapg_robot.grounding.orchestrator.errand import errand_steps, lone_return
-from mapg_robot.grounding.orchestrator.word_order import postpositions, stacked_prepositions, verb_idioms
+from mapg_robot.grounding.orchestrator.word_order import negative_constraints, postpositions, stacked_prepositions, \
+    verb_idioms
 from mapg_robot.grounding.orchestrator.normalize import closed_words, tokenize
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
 from mapg_robot.grounding.orchestrator.preamble import VISIT_VERBS as _VISIT_VERBS, particles, preamble
+from mapg_robot.grounding.orchestrator.tidy import tidy
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 from mapg_robot.grounding.orchestrator.wn_nouns import is_person
 
@@ -60,7 +62,7 @@ class _Parser:
         self.text = text
         self.keep_context = keep_context
         toks, steps, self.sequenced = errand_steps(verb_idioms(self_corrections(clean_disfluencies(tokenize(text, correct)))))
-        toks = postpositions(stacked_prepositions(lone_return(toks)))
+        toks = negative_constraints(postpositions(stacked_prepositions(lone_return(toks))))
         toks, self.ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
         self.ignored += steps
         self.t = Tokens(toks)
@@ -74,6 +76,7 @@ class _Parser:
         self.drafts: list[Draft] = []
         self.origin: Referent | None = None
         self.asked_where = False
+        self.context_room: Referent | None = None     # "Mum is resting in the lounge; ..." (context.py)
 
     # ------------------------------------------------------------------ top level
     def run(self) -> ParseOutcome:
@@ -114,8 +117,9 @@ class _Parser:
                     break
             else:
                 self.ignored.insert(0, f"from {self.origin.text}")
+        context_room(self)
         drafts = rewrite(self.drafts, self.ignored, self.asked_where or self.text.lower().lstrip().startswith("where"))
-        clauses: list[Clause] = resolve(drafts, self.global_frame, self.global_head, self.ignored)
+        clauses: list[Clause] = tidy(resolve(drafts, self.global_frame, self.global_head, self.ignored), self.ignored)
         q = ParsedQuery(query=self.text.strip(), type=self.qtype, clauses=clauses,  # type: ignore[arg-type]
                         ignored=[w for w in self.ignored if w])
         return ParseOutcome(q, self.target, self.theme, self.verb)
@@ -169,7 +173,8 @@ class _Parser:
         if w in ("what", "which"):
             self.qtype, self.i = "object_to_object", i + 1
             return self._object_query()
-        if w in ("anything", "something") and self._clause_starts(i + 1):   # "Anything on the table?"
+        if w in ("anything", "something") and self._clause_starts(i + 1) or \
+                w in lx.TARGET_NOUNS and i == self.i and self._clause_starts(i + 1):   # "obj on shelf?"
             self.qtype, self.i = "object_to_object", i + 1
             return "none"
         for lead in (("do", "you", "know"), ("can", "you", "tell", "me"), ("could", "you", "tell", "me"), ("i", "wonder")):

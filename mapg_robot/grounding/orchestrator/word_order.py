@@ -35,12 +35,43 @@ def _content(w: str) -> bool:
 _IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make", "my", "way"): "go",
            ("get", "yourself"): "go", ("take", "yourself"): "go", ("pop", "over"): "go", ("nip", "over"): "go",
            ("scoot", "over"): "go", ("head", "on", "over"): "go", ("get", "over"): "go", ("mosey", "over"): "go",
-           ("swing", "by"): "go near", ("pop", "by"): "go near", ("drop", "by"): "go near",
+           ("swing", "by"): "go to", ("pop", "by"): "go to", ("drop", "by"): "go to",
            ("hang", "around"): "wait", ("hang", "about"): "wait", ("stick", "around"): "wait", ("hang", "out"): "wait",
            ("wait", "around"): "wait", ("hanging", "around"): "waiting"}
 
 
 _IDIOM_FIRST = {ph[0] for ph in _IDIOMS}
+
+
+_BLOCK = {"block", "obstruct"}
+_NEG_SUBJECTS = {"you", "i", "we", "they", "he", "she", "it", "people", "that", "to"}
+
+
+def negative_constraints(toks: list[str]) -> list[str]:
+    """A constraint said as what to avoid is `away_from`: "don't block the door", "(and) the bin not block"
+    (object first), "nowhere near the sinks", "not in the way of the till". A purpose with a subject ("so you
+    don't block the door") is left to the subordinate-clause pass."""
+    out = list(toks)
+    k = 0
+    while k < len(out):
+        w = out[k]
+        if w == "nowhere" and out[k + 1:k + 2] == ["near"]:
+            out[k:k + 2] = ["away", "from"]
+        elif out[k:k + 5] == ["not", "in", "the", "way", "of"] and (k == 0 or out[k - 1] not in _NEG_SUBJECTS):
+            out[k:k + 5] = ["away", "from"]
+        elif w == "not" and out[k + 1:k + 2] and out[k + 1] in _BLOCK:
+            s = k - (k > 0 and out[k - 1] == "do")
+            nxt = out[k + 2] if k + 2 < len(out) else None
+            if nxt is not None and nxt not in PUNCT and (s == 0 or out[s - 1] not in _NEG_SUBJECTS):
+                out[s:k + 2] = ["away", "from"]                # "don't block the door"
+            elif nxt is None or nxt in PUNCT:                   # "door don't block": the object said first
+                a = s
+                while a > 0 and out[a - 1] not in PUNCT and out[a - 1] not in ("and", "but", "please"):
+                    a -= 1
+                if a < s and not set(out[a:s]) & _NEG_SUBJECTS - {"that"}:
+                    out[a:k + 2] = ["away", "from"] + out[a:s]
+        k += 1
+    return out
 
 
 def verb_idioms(toks: list[str]) -> list[str]:
@@ -167,7 +198,8 @@ def postpositions(toks: list[str]) -> list[str]:
     out: list[str] = list(asked)
     seg: list[str] = []
     for n, w in enumerate([*toks, None]):
-        if w is None or w in PUNCT or w in ("and", "then") and seg and n + 1 < len(toks) and _verb(toks[n + 1]):
+        if w is None or w in PUNCT or w in ("and", "then") and seg and n + 1 < len(toks) and (
+                _verb(toks[n + 1]) or len(seg) >= 3 and _verb(seg[-1]) and not _verb(seg[0])):
             out += _verb_last(_postposed(_from_metric(seg)))   # "go bathroom and wait door near": per clause
             seg = []
             if w is not None:
@@ -179,13 +211,15 @@ def postpositions(toks: list[str]) -> list[str]:
 
 _QUESTIONS_LAST = {("what", "is"): ["what", "is"], ("is", "what"): ["what", "is"], ("what",): ["what", "is"],
                    ("which", "is"): ["which", "is"], ("where", "is"): ["where", "is"], ("is", "where"): ["where", "is"]}
+for _n in ("thing", "object", "item"):                  # "table on top is what thing?"
+    _QUESTIONS_LAST[("is", "what", _n)] = _QUESTIONS_LAST[("what", _n)] = ["what", _n, "is"]
 
 
 def _question_last(toks: list[str]) -> tuple[list[str], list[str]]:
     """ "sofa left what is?", "shelf on top is what?": (the words before the question, the question words to
     say first), so that "what is left of sofa", "what is on top of shelf" are parsed."""
     body = toks[:-1] if toks and toks[-1] in PUNCT else toks
-    for n in (2, 1):
+    for n in (3, 2, 1):
         q = tuple(body[-n:])
         if len(body) > n + 1 and q in _QUESTIONS_LAST and body[0] not in ("what", "which", "where", "is") and \
                 "," not in body:
@@ -196,6 +230,8 @@ def _question_last(toks: list[str]) -> tuple[list[str], list[str]]:
 def _verb_last(seg: list[str]) -> list[str]:
     """ "1 meter left from sofa stand" -> "stand 1 meter left from sofa": a verb said last, when none is said
     first (not a compound noun: "the tv stand")."""
+    if len(seg) > 3 and seg[0] in ("and", "but", "then"):
+        return seg[:1] + _verb_last(seg[1:])    # ", and left of the till wait"
     if len(seg) > 3 and seg[-1] in ("please", "now") and _verb(seg[-2]):
         return _verb_last(seg[:-1]) + seg[-1:]  # "in kitchen near fridge wait please"
     if len(seg) < 3 or not _verb(seg[-1]) or any(_verb(w) for w in seg[:-1]) or \
@@ -203,7 +239,8 @@ def _verb_last(seg: list[str]) -> list[str]:
             seg[-1] in lx.NOUNS and (seg[-2] not in lx.NOUNS or lexicalized(f"{seg[-2]} {seg[-1]}")) or \
             seg[-2] in lx.ATTRIBUTES:                             # "next to the dead plant", "the tv stand": nouns
         return seg
-    if not (is_digits(seg[0]) or seg[0] in lx.NUMBER_WORDS or Tokens(seg).match_any(0, lx.PRED_PHRASES)):
+    if not (is_digits(seg[0]) or seg[0] in lx.NUMBER_WORDS or Tokens(seg).match_any(0, lx.PRED_PHRASES) or
+            seg[0] in ("to", "into") and seg[1] in _DETS):     # "to the counter go"
         return seg                              # only a clause said first: "1 meter left from sofa stand"
     return [seg[-1], *seg[:-1]]
 

@@ -1,0 +1,59 @@
+"""Last passes over the resolved clauses (issue 12 item 1):
+
+- a restatement is one constraint: "wait on its left, like, the sofa's own left" gives one `left_of(sofa)`
+  (a clause with the predicate, anchor and anchor2 of an earlier one is merged into it: its distance, frame and
+  hedge fill what the first left open);
+- a room that picks an object is where the object is, not a part of it: "the sinks at the side of the lab",
+  "the door on the far side of the hall" -> relation `in(lab)` / `in(hall)`, no part;
+- "away from X, the farthest you can" (the superlative said apart) is `farthest_from(X)`.
+"""
+
+from __future__ import annotations
+
+import re
+
+from mapg_robot.grounding.clauses import Clause, Referent
+from mapg_robot.grounding.orchestrator import lexicon as lx
+
+_FARTHEST = re.compile(r"\b(?:farthest|furthest|as far as)\b.*\b(?:you can|possible|you are able)\b")
+_ROOM_PARTS = {"side"}          # ("the plinth in the middle of the room" keeps its part)
+
+
+def _room_relations(r: Referent | None) -> None:
+    if r is None:
+        return
+    for rel in r.relations:
+        a = rel.anchor
+        if a.head.split()[-1] in lx.ROOM_WORDS and a.part in _ROOM_PARTS and rel.predicate in ("near", "in", "on", "at"):
+            rel.predicate, a.part = "in", None       # type: ignore[assignment]
+        _room_relations(a)
+
+
+def _key(r: Referent | None) -> tuple | None:
+    if r is None:
+        return None
+    return (r.head, r.part, r.ordinal, tuple(sorted(r.attributes)),
+            tuple((x.predicate, _key(x.anchor)) for x in r.relations))
+
+
+def tidy(clauses: list[Clause], ignored: list[str]) -> list[Clause]:
+    away = [c for c in clauses if c.predicate == "away_from" and c.distance_m is None]
+    if len(away) == 1 and any(_FARTHEST.search(w) for w in ignored):
+        away[0].predicate = "farthest_from"     # "go far from the fryer, the farthest you can"
+    out: list[Clause] = []
+    for c in clauses:
+        _room_relations(c.anchor)
+        _room_relations(c.anchor2)
+        same = next((o for o in out if o.predicate == c.predicate and _key(o.anchor) == _key(c.anchor) and
+                     _key(o.anchor2) == _key(c.anchor2) and
+                     (o.distance_m is None or c.distance_m is None or o.distance_m == c.distance_m) and
+                     (o.frame == "auto" or c.frame == "auto" or o.frame == c.frame)), None)
+        if same is None:
+            out.append(c)
+            continue
+        if same.distance_m is None:
+            same.distance_m = c.distance_m
+        if same.frame == "auto":
+            same.frame = c.frame
+        same.hedged = same.hedged or c.hedged
+    return out

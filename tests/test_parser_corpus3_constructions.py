@@ -1,0 +1,159 @@
+"""Constructions that the third phrasing corpus measured as missing (issue 12 item 1/2): self-corrections
+that restate a distance or retract a choice, constraints said as what to avoid, the room of a context aside,
+o2o questions without a question word, restatements, verb-last clauses after "and", parts named by what they
+face. Each test varies the words around one mechanism; none is a sentence of a phrasing corpus."""
+
+from __future__ import annotations
+
+import pytest
+
+from mapg_robot.grounding.orchestrator import Orchestrator
+from mapg_robot.grounding.orchestrator.normalize import tokenize
+
+ORCH = Orchestrator()
+
+
+def summary(text: str) -> list[tuple]:
+    q = ORCH.parse(text)
+    return [(c.predicate, c.anchor.head if c.anchor else None, c.distance_m) for c in q.clauses]
+
+
+# ---------------------------------------------------------------- tokens: dashes, accents, "'s" as a verb
+def test_a_spaced_dash_sets_off_an_aside_like_a_comma() -> None:
+    assert tokenize("go to the hall \u2014 the big one \u2014 and wait") == \
+        ["go", "to", "the", "hall", ",", "the", "big", "one", ",", "and", "wait"]
+    assert tokenize("stay 2-3 m from it") == ["stay", "2", "to", "3", "m", "from", "it"]
+
+
+def test_accented_letters_stay_in_their_word() -> None:
+    assert summary("walk to the caf\u00e9 by the lobby") == [("near", "caf\u00e9", None)]
+
+
+@pytest.mark.parametrize("lead", ["the cat's snoozing in the den", "the cat's been sick in the den",
+                                  "the cat's just gone into the den"])
+def test_an_s_before_a_verb_or_preposition_is_is_or_has(lead: str) -> None:
+    assert "is" in tokenize(lead)
+    assert summary(f"{lead}, so go and wait by the piano") == [("in", "den", None), ("near", "piano", None)]
+
+
+# ---------------------------------------------------------------- self-corrections
+@pytest.mark.parametrize("said,metres", [
+    ("stand about half a metre no a metre from the kettle", 1.0),
+    ("stand roughly two feet, sorry, make it three feet from the kettle", 0.9144),
+    ("stand 2 m from the kettle, make it 3", 3.0),
+    ("stand two metres from the kettle, four, make it four", 4.0),
+])
+def test_a_corrected_distance_replaces_the_one_said_before(said: str, metres: float) -> None:
+    got = summary(said)
+    assert len(got) == 1 and got[0][:2] == ("at_distance", "kettle") and got[0][2] == pytest.approx(metres)
+
+
+def test_a_bare_corrected_number_keeps_the_old_unit_and_the_rest_of_the_command() -> None:
+    got = summary("move two feet from the grill, three, make it three, and wait by the fence")
+    assert [g[:2] for g in got] == [("at_distance", "grill"), ("near", "fence")]
+    assert got[0][2] == pytest.approx(3 * 0.3048)
+
+
+@pytest.mark.parametrize("retraction", [
+    "hang on, not the easel, it is wet,",
+    "no, scrap that, the easel is wet,",
+    "actually the easel is wet, do not wait there,",
+    "hold on, not the easel,",
+])
+def test_a_retraction_with_its_reason_is_dropped_before_the_new_choice(retraction: str) -> None:
+    assert summary(f"wait by the easel, {retraction} wait by the kiln instead") == [("near", "kiln", None)]
+
+
+def test_make_it_and_hang_on_are_no_markers_where_they_say_something_else() -> None:
+    assert summary("hang on the left of the wardrobe") == [("left_of", "wardrobe", None)]
+    assert summary("could you make it to the pantry") == [("in", "pantry", None)]
+
+
+# ---------------------------------------------------------------- what to avoid -> away_from
+@pytest.mark.parametrize("said", [
+    "wait near the hob and don't block the larder",
+    "wait near the hob, but the larder don't block",
+    "wait near the hob and the larder not block",
+    "wait near the hob, nowhere near the larder",
+    "wait near the hob, not in the way of the larder",
+])
+def test_a_constraint_said_as_what_to_avoid_is_away_from(said: str) -> None:
+    assert summary(said) == [("near", "hob", None), ("away_from", "larder", None)]
+
+
+def test_a_purpose_with_a_subject_is_no_constraint() -> None:
+    assert summary("wait near the hob so you don't block the larder") == [("near", "hob", None)]
+
+
+@pytest.mark.parametrize("aside", ["the farthest you can", "as far as possible", "as far as you can"])
+def test_away_from_with_a_superlative_aside_is_farthest_from(aside: str) -> None:
+    assert summary(f"move away from the radiator, {aside}") == [("farthest_from", "radiator", None)]
+
+
+# ---------------------------------------------------------------- the room of a context aside
+@pytest.mark.parametrize("aside", ["I'm in the study,", "okay so I'm in the study", "the twins are napping in the study;",
+                                   "Grandpa's reading in the study, so", "My phone is in the study somewhere."])
+def test_the_room_of_an_aside_before_the_request_is_the_first_clause(aside: str) -> None:
+    assert summary(f"{aside} come to the bookcase and stop near the globe") == \
+        [("in", "study", None), ("near", "bookcase", None), ("near", "globe", None)]
+
+
+def test_the_aside_room_is_not_added_when_the_request_names_a_room_or_the_speaker() -> None:
+    assert summary("the twins are napping in the study, so go to the pantry") == [("in", "pantry", None)]
+    assert summary("I'm in the study, come to me") == [("in", "study", None)]
+
+
+def test_an_aside_without_a_room_adds_nothing() -> None:
+    assert summary("the twins are napping, so wait by the globe") == [("near", "globe", None)]
+
+
+# ---------------------------------------------------------------- questions without a question word
+@pytest.mark.parametrize("said,pred", [("obj on the bench?", "on"), ("query: obj closest to bench", "closest_to"),
+                                       ("thing under the bench", "below"), ("bench on top is what thing?", "on"),
+                                       ("bench left is what object?", "left_of")])
+def test_a_target_noun_or_a_question_said_last_asks_which_object(said: str, pred: str) -> None:
+    q = ORCH.parse(said)
+    assert q.type == "object_to_object" and [(c.predicate, c.anchor.head) for c in q.clauses] == [(pred, "bench")]
+
+
+def test_a_target_noun_after_a_verb_is_still_a_goal() -> None:
+    assert ORCH.parse("go to the object on the bench").type == "object_to_world"
+
+
+# ---------------------------------------------------------------- one goal, several clauses
+def test_a_restated_constraint_is_one_clause_with_what_either_said() -> None:
+    q = ORCH.parse("stand on its left, I mean the dresser's own left, 1 m away, by the mirror")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses][-1] == ("near", "mirror")
+    lefts = [c for c in q.clauses if c.predicate == "left_of"]
+    assert len(lefts) == 1 and lefts[0].frame == "intrinsic"
+
+
+def test_a_room_at_the_side_picks_the_object_by_being_in_it() -> None:
+    q = ORCH.parse("wait near the lockers at the side of the gym")
+    rel = q.clauses[0].anchor.relations
+    assert [(r.predicate, r.anchor.head, r.anchor.part) for r in rel] == [("in", "gym", None)]
+
+
+@pytest.mark.parametrize("said", ["to the bookcase go, and left of the globe wait",
+                                  "to the bookcase go and left of the globe wait"])
+def test_a_verb_said_last_after_and_starts_its_own_clause(said: str) -> None:
+    assert summary(said) == [("near", "bookcase", None), ("left_of", "globe", None)]
+
+
+def test_a_thing_carried_to_a_place_is_no_route() -> None:
+    got = summary("take the parcel to the second locker from the door, the tall one by the bench, and wait there")
+    assert got == [("near", "locker", None)]
+    q = ORCH.parse("take the parcel to the second locker from the door, the tall one by the bench, and wait there")
+    assert q.clauses[0].anchor.ordinal == 2
+    assert summary("take the lift to the second floor, and wait by the kiosk") == [("near", "kiosk", None)]
+
+
+def test_a_part_named_by_what_it_faces() -> None:
+    a = ORCH.parse("stop on the wall side of the cot").clauses[0].anchor
+    assert (a.head, a.part) == ("cot", "side") and "wall" in a.attributes
+
+
+def test_a_distance_before_back_side_of_is_behind() -> None:
+    assert summary("go one metre back side of the piano") == [("behind", "piano", 1.0)]
+    a = ORCH.parse("go near back side of the piano").clauses[0].anchor
+    assert (a.head, a.part) == ("piano", "back")
