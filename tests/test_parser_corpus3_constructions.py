@@ -157,3 +157,62 @@ def test_a_distance_before_back_side_of_is_behind() -> None:
     assert summary("go one metre back side of the piano") == [("behind", "piano", 1.0)]
     a = ORCH.parse("go near back side of the piano").clauses[0].anchor
     assert (a.head, a.part) == ("piano", "back")
+
+
+# ---------------------------------------------------------------- second batch
+@pytest.mark.parametrize("said", ["the one kitty-corner from the hatch", "the one catty corner to the hatch"])
+def test_kitty_corner_is_near(said: str) -> None:
+    q = ORCH.parse(f"wait by the urn, {said}")
+    assert [(r.predicate, r.anchor.head) for r in q.clauses[0].anchor.relations] == [("near", "hatch")]
+
+
+@pytest.mark.parametrize("lead", ["could you", "can you please", ""])
+def test_start_at_an_origin_after_a_polite_lead(lead: str) -> None:
+    q = ORCH.parse(f"{lead} start at the kiosk and go three metres towards the lifts".strip())
+    c = q.clauses
+    assert len(c) == 1 and (c[0].predicate, c[0].anchor.head, c[0].anchor2.head, c[0].distance_m) == \
+        ("towards", "kiosk", "lift", 3.0)
+
+
+@pytest.mark.parametrize("adverb", ["once", "quickly", "directly", "again"])
+def test_an_adverb_between_the_verb_and_to(adverb: str) -> None:
+    assert summary(f"drive {adverb} to the hamper") == [("near", "hamper", None)]
+
+
+@pytest.mark.parametrize("said", ["hamper next to wait", "hamper close to stand, please"])
+def test_a_two_word_postposition_before_a_final_verb(said: str) -> None:
+    assert summary(said) == [("near", "hamper", None)]
+
+
+def test_the_way_into_a_place_picks_the_door() -> None:
+    q = ORCH.parse("stop near of the gate to the orchard")
+    a = q.clauses[0].anchor
+    assert a.head == "gate" and [(r.predicate, r.anchor.head) for r in a.relations] == [("near", "orchard")]
+
+
+def test_which_is_there_before_a_relation() -> None:
+    a = ORCH.parse("go to the hamper which is there in the corner").clauses[0].anchor
+    assert [(r.predicate, r.anchor.head) for r in a.relations] == [("in", "corner")]
+
+
+def test_an_ordinal_in_a_row_counts_along_it() -> None:
+    a = ORCH.parse("go to the last crate in the row by the gate").clauses[0].anchor
+    assert a.ordinal == -1 and [(r.predicate, r.anchor.head) for r in a.relations] == [("near", "gate")]
+
+
+@pytest.mark.parametrize("said,n", [("the second crate from the end", -2), ("the crate third from the end", -3),
+                                    ("the second crate from the top", 2)])
+def test_counting_from_the_end_is_a_negative_ordinal(said: str, n: int) -> None:
+    assert ORCH.parse(f"go to {said}").clauses[0].anchor.ordinal == n
+
+
+@pytest.mark.parametrize("verb", ["make distance", "make a distance of", "hold distance"])
+def test_non_native_make_distance_is_at_distance(verb: str) -> None:
+    got = summary(f"{verb} two feet from the grill")
+    assert got[0][:2] == ("at_distance", "grill") and got[0][2] == pytest.approx(0.6096)
+
+
+def test_the_other_one_after_a_correction_is_the_noun_said_before() -> None:
+    assert summary("wait by the green stool, no, the other one") == [("near", "stool", None)]
+    a = ORCH.parse("wait by the green stool no wait the tall one by the door").clauses[0].anchor
+    assert a.head == "stool" and [(r.predicate, r.anchor.head) for r in a.relations] == [("near", "door")]

@@ -2,8 +2,7 @@
 
 - disfluencies of speech transcripts: repeated words/phrases ("go to the the fridge"), a comma
   after a function word ("go to the, uh, fridge");
-- self-corrections keep the corrected words ("the sofa no wait the armchair" -> "the armchair";
-  "go left no right of the desk" -> "go right of the desk");
+- self-corrections are in corrections.py;
 - subordinate clauses that say why or when, not where ("because ...", "while I ...", "so (that)
   people can ...", "when you leave the lift, ...", ", where the groups gather") are cut out;
 - context sentences without a command ("My father is a patient here.") are dropped when another
@@ -18,7 +17,7 @@ from collections.abc import Callable
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
-from mapg_robot.grounding.orchestrator.numbers import Metric, is_digits, parse_metric
+from mapg_robot.grounding.orchestrator.numbers import is_digits
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 from mapg_robot.grounding.orchestrator.context import _DISCOURSE, command_at
 
@@ -30,14 +29,6 @@ _SUBJECTS = {"i", "we", "you", "he", "she", "they", "it", "people", "someone", "
 _PRONOUN_SUBJECTS = {"i", "we", "you", "he", "she", "they"}
 _FUNCTION_BEFORE_COMMA = {"the", "a", "an", "to", "of", "at", "by", "near", "next", "from", "in", "on", "and", "go",
                           "my", "your", "this", "that", "towards", "toward", "with", "behind", "between"}
-_CORRECTION_MARKERS = lx._p("no wait", "no sorry", "no no", "wait no", "sorry no", "no ,", "sorry ,", "i mean",
-                            "or rather", "actually no", "actually", "no", "sorry", "oops", "i meant", "rather",
-                            "make that", "scratch that", "correction", "change that to", "i mean to say",
-                            "i meant to say", "let me rephrase", "my mistake", "my bad", "strike that", "or no",
-                            "scrap that", "forget that", "make it", "hang on", "hold on")
-_PAUSE_MARKERS = {("hang", "on"), ("hold", "on")}       # a marker only before a pause: "hang on, ..."
-_NOT_CORRECTED = {"more", "less", "closer", "further", "farther", "nearer", "later", "one", "need", "problem",
-                  "thanks", "matter"}
 _DETS = {"the", "a", "an", "this", "that", "my", "your", "our", "its", "his", "her", "their"}
 _NP_LEFT = _DETS | {"to", "at", "near", "by", "of", "from", "behind", "in", "on", "next", "beside", "into", "under",
                     "is", "towards", "toward", "between", "and"}
@@ -110,170 +101,9 @@ def clean_disfluencies(toks: list[str]) -> list[str]:
     return out
 
 
-def _kind(t: Tokens, k: int) -> str | None:
-    """What the corrected words start with: a predicate, a distance, a noun phrase or a verb."""
-    w = t.at(k)
-    if w is None:
-        return None
-    if t.match_any(k, lx.PRED_PHRASES) or t.match_any(k, lx.BARE_DIRECTIONS) or w in _DIRECTION_WORDS:
-        return "pred"
-    if is_digits(w) or w in lx.NUMBER_WORDS or t.match_any(k, lx.VAGUE_QUANTITIES) or w in ("half", "a") and \
-            t.at(k + 1) in lx.UNITS:
-        return "metric"
-    if w in _DETS:
-        return "np"
-    if w in lx.ORDINALS:
-        return "ordinal"                        # "the second no the third shelf", "on second no third shelf"
-    if _verb(w):
-        return "verb"
-    if w in lx.NOUNS or w in lx.ROOM_WORDS:
-        return "noun"                           # "go to kitchen actually dining room" (no article)
-    if w.isalpha() and w not in lx.PRED_PHRASES_WORDS:
-        from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
-
-        np = parse_np(t, k, False)
-        if np is not None and np.known and not np.pronoun and not np.viewer:
-            return "noun"
-    return None
-
-
-def _rewind(t: Tokens, end: int, kind: str) -> int | None:
-    """Where the words that a correction replaces begin (the last start of the same kind before `end`)."""
-    if kind == "noun":                          # the start of the noun phrase said last
-        p = end
-        while p > 0 and t[p - 1] not in _NP_LEFT and t[p - 1] not in PUNCT and not _verb(t[p - 1]):
-            p -= 1
-        return p if p < end and p > 0 else None
-    last = None
-    k = 0
-    while k < end:
-        w = t[k]
-        if kind == "pred":
-            ph = t.match_any(k, lx.PRED_PHRASES) or t.match_any(k, lx.BARE_DIRECTIONS)
-            if ph:
-                last, k = k, k + len(ph)
-                continue
-        elif kind == "metric" and (is_digits(w) or w in lx.NUMBER_WORDS):
-            last = k
-        elif kind == "np" and w in _DETS or kind == "ordinal" and w in lx.ORDINALS:
-            last = k
-        elif kind == "verb" and _verb(w):
-            last = k
-        k += 1
-    return last
-
-
-def _after_marker(toks: list[str]) -> list[str]:
-    """ "go to the bed uh the foot of the bed I mean": a correction marker said after the corrected words is
-    moved before them ("go to the bed I mean the foot of the bed")."""
-    for k in range(2, len(toks) - 1):
-        if toks[k:k + 2] not in (["i", "mean"], ["i", "meant"]) or k + 2 < len(toks) and toks[k + 2] not in PUNCT:
-            continue
-        dets = [d for d in range(1, k) if toks[d] in _DETS and toks[d - 1] not in _DETS and toks[d - 1] != "of"]
-        if len(dets) >= 2:
-            d = dets[-1]
-            return toks[:d] + ["i", "mean"] + toks[d:k] + toks[k + 2:]
-    return toks
-
-
-def _past_retraction(t: Tokens, j: int) -> int:
-    """After a correction marker, the words that only take the old choice back or say why ("hang on, not the
-    printer, it is jammed, wait by ...", "actually the van is coming, do not park there, park ..."): skipped
-    up to the segment that says the new choice."""
-    from mapg_robot.grounding.orchestrator.context import statement
-
-    while True:
-        e = j
-        while e < len(t) and t[e] not in PUNCT:
-            e += 1
-        if e >= len(t) - 1:
-            return j
-        seg = t.toks[j:e]
-        if not (seg and (seg[0] == "not" or seg[:2] == ["do", "not"] or statement(seg))):
-            return j
-        k = e
-        while t.at(k) in PUNCT:
-            k += 1
-        if t.at(k) is None:
-            return j
-        j = k
-
-
-def _metric_correction(t: Tokens, b: int, j: int) -> list[str] | None:
-    """ "about half a metre no a metre from X", "two metres, three, make it three": the distance said last
-    before the marker (at b) takes the corrected amount; a bare number keeps the old unit."""
-    new = parse_metric(t, j)
-    if new is None or isinstance(new, Metric) and new.value_m is None:
-        return None
-    old: tuple[int, Metric] | None = None
-    k = 0
-    while k < b:
-        m = parse_metric(t, k)
-        if isinstance(m, Metric) and m.value_m is not None and m.end <= b:
-            old, k = (k, m), m.end
-            continue
-        k += 1
-    if old is None:
-        return None
-    s, om = old
-    if isinstance(new, Metric):
-        return t.toks[:s] + t.toks[j:]
-    while isinstance(parse_metric(t, s + 1), Metric) and parse_metric(t, s + 1).end == om.end:  # type: ignore[union-attr]
-        s += 1                                  # keep the old hedge ("about two metres" -> "about three m")
-    mid = t.toks[om.end:b]
-    while mid and (mid[-1] in PUNCT or mid[-1] in lx.NUMBER_WORDS or is_digits(mid[-1])):
-        mid.pop()                               # the amount echoed before the marker: ", three, make it three"
-    return t.toks[:s] + t.toks[j:new.end] + [om.unit] + mid + t.toks[new.end:]
-
-
-def self_corrections(toks: list[str]) -> list[str]:
-    """ "X no wait Y" -> Y replaces the X of the same kind (predicate, distance, noun phrase, verb)."""
-    if "mean" in toks or "meant" in toks:
-        toks = _after_marker(toks)
-    for _ in range(4):
-        t = Tokens(toks)
-        done = True
-        for k in range(1, len(toks)):
-            m = t.match_any(k, _CORRECTION_MARKERS)
-            if not m:
-                continue
-            j = k + len(m)
-            while t.at(j) in PUNCT or t.match_any(j, _CORRECTION_MARKERS):
-                j += len(t.match_any(j, _CORRECTION_MARKERS) or ("",))
-            if m[0] in ("no", "sorry", "rather") and (t.at(j) in _NOT_CORRECTED or t.at(k - 1) in ("say",)):
-                continue
-            if m in _PAUSE_MARKERS and t.at(k + 2) not in PUNCT and t.at(k + 2) not in ("not", "no", "sorry", "actually",
-                                                                                       "i", "it", "that", "wait"):
-                continue
-            j = _past_retraction(t, j)
-            kind = _kind(t, j)
-            if kind is None or m == ("make", "it") and kind != "metric":
-                continue
-            b = k
-            while b > 0 and toks[b - 1] in PUNCT:
-                b -= 1
-            if kind == "metric":
-                fixed = _metric_correction(t, b, j)
-                if fixed is not None:
-                    toks = fixed
-                    done = False
-                    break
-            start = _rewind(t, b, kind)
-            if start is None:
-                if m == ("actually",):
-                    toks = toks[:k] + toks[j:]
-                    done = False
-                    break
-                continue
-            toks = toks[:start] + toks[j:]
-            done = False
-            break
-        if done:
-            break
-    return toks
-
-
 def _subordinate_at(t: Tokens, k: int) -> bool:
+    from mapg_robot.grounding.orchestrator.corrections import _kind
+
     w, nxt = t.at(k), t.at(k + 1)
     if w in ("when", "while", "if", "as") and (t.match_any(k, phr.RELATIVE_EXTRA) or any(
             t.at(k + n) in phr.VIEW_POSTURES and t.at(k + n) not in ("use", "using", "working", "looking")

@@ -201,8 +201,12 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
         if lead and (t.at(k + len(lead)) in PUNCT or t.at(k + len(lead)) == "that"):
             k += len(lead) + 1                          # "the thing is, the printer is jammed, so ..."
             continue
-        if at_start and w in ("start", "starting", "begin", "beginning") and t.at(k + 1) in ("at", "from") and \
+        asked = out[-2:] in (["could", "you"], ["can", "you"], ["would", "you"], ["will", "you"]) or \
+            out[-3:-1] in (["could", "you"], ["can", "you"]) and out[-1] == "please"
+        if (at_start or asked) and w in ("start", "starting", "begin", "beginning") and t.at(k + 1) in ("at", "from") and \
                 t.at(k + 2) in ("the", "a", "my", "this", "that", "your", "our"):
+            if asked:                                   # "could you start at the sink and go ...": "from ..., could you go"
+                del out[-2 - (out[-1] == "please"):]
             out.append("from")                          # "start at the sink and go 2 m towards the oven"
             j = k + 2
             while j < n and toks[j] not in PUNCT and toks[j] != "and":

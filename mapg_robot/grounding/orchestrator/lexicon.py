@@ -37,6 +37,8 @@ for _w, _pred in (("left", "left_of"), ("right", "right_of")):
     _add(_pred, _p(f"{_w}ward of", f"{_w}wards of", f"{_w} most of"))
 _add("near", _p("within arm 's reach of", "within arms reach of", "within an arm 's length of", "within reach of",
                 "in reach of", "up against", "against", "right up against", "close from", "near from", "next from", "nearby from", "near of", "next of", "close of", "beside of", "nearby of", "nearby to", "next by"))
+_add("near", _p(*(f"{a} corner{s} {b}" for a in ("kitty", "catty", "kitti", "cater") for s in ("", "ed", "s")
+                  for b in ("from", "to", "of", "across from"))))      # "kitty-corner from the desk": diagonally near
 _add("in_front_of", _p("forward of", "forwards of", "fwd of"))
 for _l, _w in (("n", "north_of"), ("s", "south_of"), ("e", "east_of"), ("w", "west_of")):
     _add(_w, [(_l, "of")])

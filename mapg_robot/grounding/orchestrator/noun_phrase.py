@@ -237,6 +237,10 @@ def relations_after(t: Tokens, np: NounPhrase) -> None:
     _relations(t, np, 1)
 
 
+_WAYS_IN = {"door", "doors", "gate", "entrance", "exit", "stairs", "steps", "passage", "hatch", "path", "doorway",
+            "archway", "ramp", "stairway", "corridor"}
+
+
 def _relations(t: Tokens, np: NounPhrase, depth: int) -> None:
     """Relational modifiers after the head: "close to the door", "in the kitchen", "on the right"."""
     ref = np.ref
@@ -251,6 +255,7 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
     while np.end < len(t):
         k = np.end
         while t.at(k) in lx.RELATIVE_PRONOUNS or t.at(k) in ("is", "are") and k > np.end or \
+                t.at(k) in ("there", "here") and t.at(k - 1) in ("is", "are") and k > np.end + 1 or \
                 t.at(k) == "what" and t.at(k + 1) in ("is", "are"):      # "the fridge what is in the kitchen"
             k += 1
         if k > np.end and t.at(k - 1) in ("that", "which", "thats") or t.at(k - 1) in ("is", "are") and k > np.end + 1:
@@ -271,6 +276,13 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
             if inner and not inner.pronoun:
                 superlative.anchor = inner.ref
                 np.end, superlative = inner.end, None
+                continue
+        if t.at(k) in ("to", "into") and k == np.end and ref.head.split()[-1] in _WAYS_IN:
+            inner = parse_np(t, k + 1, True, depth + 1)   # "the door to the staircase": the way into it
+            if inner is not None and not inner.pronoun and not inner.viewer and (inner.known or inner.has_det) and \
+                    not t.match_any(k, lx.BARE_DIRECTIONS) and not t.match_any(k, lx.PRED_PHRASES):
+                ref.relations.append(Relation("near", inner.ref))
+                np.end = inner.end
                 continue
         bare = t.match_any(k, lx.BARE_DIRECTIONS)
         if bare and bare[0] in ("on", "to") and lx.BARE_DIRECTIONS[bare] in ("left_of", "right_of") and \
@@ -320,6 +332,8 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
             inner = parse_np(t, k + 1 + (t.at(k + 1) in ("from", "after", "past")), False, depth + 1)
             if inner and not inner.pronoun and not inner.viewer and inner.ref.head in _COUNT_FROM:
                 ref.attributes.append(f"from the {inner.ref.head}")     # "the second shelf from the top"
+                if inner.ref.head in ("end", "far end") and ref.ordinal > 0:
+                    ref.ordinal = -ref.ordinal          # "the second from the end": counted back from the last
                 np.end = inner.end
                 continue
             if inner and not inner.pronoun and not inner.viewer:

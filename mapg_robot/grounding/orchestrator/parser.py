@@ -22,8 +22,9 @@ from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, parse_clause
 from mapg_robot.grounding.orchestrator.trailing import attach_trailing
 from mapg_robot.grounding.orchestrator.context import context_room, drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
+from mapg_robot.grounding.orchestrator.corrections import self_corrections
 from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, segment_end, \
-    self_corrections, strip_subordinates
+    strip_subordinates
 from mapg_robot.grounding.orchestrator.errand import errand_steps, lone_return
 from mapg_robot.grounding.orchestrator.word_order import negative_constraints, postpositions, stacked_prepositions, \
     verb_idioms

@@ -5,6 +5,7 @@
   hedge fill what the first left open);
 - a room that picks an object is where the object is, not a part of it: "the sinks at the side of the lab",
   "the door on the far side of the hall" -> relation `in(lab)` / `in(hall)`, no part;
+- an ordinal counted in a row is not picked by the row: "the last pot in the row" -> pot, ordinal -1;
 - "away from X, the farthest you can" (the superlative said apart) is `farthest_from(X)`.
 """
 
@@ -16,12 +17,16 @@ from mapg_robot.grounding.clauses import Clause, Referent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 
 _FARTHEST = re.compile(r"\b(?:farthest|furthest|as far as)\b.*\b(?:you can|possible|you are able)\b")
+_SERIES = {"row", "line", "queue", "series", "stack", "column"}
 _ROOM_PARTS = {"side"}          # ("the plinth in the middle of the room" keeps its part)
 
 
 def _room_relations(r: Referent | None) -> None:
     if r is None:
         return
+    if r.ordinal is not None:                   # "the last pot in the row": the row is what it counts along
+        rows = [x for x in r.relations if x.predicate == "in" and x.anchor.head in _SERIES]
+        r.relations = [x for x in r.relations if x not in rows] + [y for x in rows for y in x.anchor.relations]
     for rel in r.relations:
         a = rel.anchor
         if a.head.split()[-1] in lx.ROOM_WORDS and a.part in _ROOM_PARTS and rel.predicate in ("near", "in", "on", "at"):

@@ -19,7 +19,7 @@ from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 _POSTPOSED = {"front": ("in", "front", "of"), "behind": ("behind",), "near": ("near",), "nearby": ("near",),
               "beside": ("beside",), "left": ("left", "of"), "right": ("right", "of"), "back": ("behind",),
               "between": ("between",), "away": ("away", "from"), "opposite": ("opposite",), "under": ("under",),
-              "above": ("above",), "next": ("next", "to")}
+              "above": ("above",), "next": ("next", "to"), "close": ("close", "to")}
 _LEAD = {"you", "i", "we", "to", "the", "please", "go", "move", "stand", "wait", "stay", "park", "stop", "come", "drive", "walk",
          "head"}
 
@@ -37,7 +37,9 @@ _IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make"
            ("scoot", "over"): "go", ("head", "on", "over"): "go", ("get", "over"): "go", ("mosey", "over"): "go",
            ("swing", "by"): "go to", ("pop", "by"): "go to", ("drop", "by"): "go to",
            ("hang", "around"): "wait", ("hang", "about"): "wait", ("stick", "around"): "wait", ("hang", "out"): "wait",
-           ("wait", "around"): "wait", ("hanging", "around"): "waiting"}
+           ("wait", "around"): "wait", ("hanging", "around"): "waiting",
+           ("make", "distance"): "keep distance", ("make", "a", "distance"): "keep a distance",   # non-native
+           ("hold", "distance"): "keep distance", ("have", "distance"): "keep distance"}
 
 
 _IDIOM_FIRST = {ph[0] for ph in _IDIOMS}
@@ -282,7 +284,8 @@ def _postposed(seg: list[str]) -> list[str]:
         if all(_content(w) for w in body) and body and body[-1] not in ("the", "a", "an"):
             return seg[:k] + ["on"] + body + seg[e:]
         return seg
-    side = last == "side" and seg[e - 2] in ("left", "right", "back", "front")
+    side = last == "side" and seg[e - 2] in ("left", "right", "back", "front") or \
+        last == "to" and seg[e - 2] in ("next", "close") and e - k > 2     # "door next to wait"
     p = seg[e - 2] if side else last
     if p not in _POSTPOSED:
         return seg
