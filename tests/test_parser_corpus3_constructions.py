@@ -216,3 +216,33 @@ def test_the_other_one_after_a_correction_is_the_noun_said_before() -> None:
     assert summary("wait by the green stool, no, the other one") == [("near", "stool", None)]
     a = ORCH.parse("wait by the green stool no wait the tall one by the door").clauses[0].anchor
     assert a.head == "stool" and [(r.predicate, r.anchor.head) for r in a.relations] == [("near", "door")]
+
+
+# ---------------------------------------------------------------- third batch
+@pytest.mark.parametrize("owner", ["Priya's", "Mr Okafor's", "Sister Maeve's"])
+def test_a_named_owner_says_whose_not_where(owner: str) -> None:
+    a = ORCH.parse(f"park next to {owner} stool").clauses[0].anchor
+    assert a.head == "stool" and a.relations == []
+
+
+def test_an_object_owner_still_places_the_thing() -> None:
+    a = ORCH.parse("wait by the printer's tray").clauses[0].anchor
+    assert a.head == "tray" and [(r.predicate, r.anchor.head) for r in a.relations] == [("near", "printer")]
+
+
+def test_an_apposition_repeating_the_noun_adds_to_the_same_object() -> None:
+    q = ORCH.parse("go over to the lamp, the tall lamp in the den, and wait on its left")
+    assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "lamp", "intrinsic")]
+    assert [(r.predicate, r.anchor.head) for r in q.clauses[0].anchor.relations] == [("in", "den")]
+    assert "tall" in q.clauses[0].anchor.attributes
+
+
+def test_a_restatement_without_the_relations_is_still_the_same_clause() -> None:
+    q = ORCH.parse("go over to the lamp in the den and wait on its left, I mean the lamp's own left")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("left_of", "lamp")]
+
+
+@pytest.mark.parametrize("rel,pred", [("away from the heater", "away_from"), ("near the heater", "near")])
+def test_on_the_side_named_by_the_next_clause(rel: str, pred: str) -> None:
+    assert summary(f"take the can to the crates, and stand there on the side {rel}") == \
+        [("near", "crate", None), (pred, "heater", None)]

@@ -18,8 +18,9 @@ from mapg_robot.grounding.orchestrator.phrases import COUNT_FROM as _COUNT_FROM
 from mapg_robot.grounding.orchestrator.phrases import POSSESSED_PARTS as _POSSESSED_PARTS
 from mapg_robot.grounding.orchestrator.phrases import TIME_WORDS as _TIME_WORDS
 from mapg_robot.grounding.orchestrator.np_words import PRENOMINAL, distance_at, is_boundary, is_content, metric_at, singular  # noqa: F401
-from mapg_robot.grounding.orchestrator.wn_nouns import is_person, lexicalized
-from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, room_side
+from mapg_robot.grounding.orchestrator.wn_nouns import is_named_person, is_person, lexicalized
+from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, room_side, \
+    way_into
 
 #: Head of a relation anchor that is "it" ("the radiator underneath it"), until drafts.resolve names it.
 PRONOUN_HEAD = "\x00it"
@@ -208,8 +209,8 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
             owned.start, owned.has_det = i, True
             owned.ref.text = t.text(i, owned.end)
             return owned
-        if owned is not None and not owned.pronoun and not owned.viewer and is_person(head) and \
-                head_words[-1] not in lx.NOUNS:
+        if owned is not None and not owned.pronoun and not owned.viewer and (is_person(head) and head_words[-1] not in
+                                                                             lx.NOUNS or is_named_person(head_words)):
             owned.ref.attributes.insert(0, f"{head}'s")          # "my mum's armchair": whose, not where
             owned.start, owned.has_det = i, True
             owned.ref.text = t.text(i, owned.end)
@@ -235,10 +236,6 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
 def relations_after(t: Tokens, np: NounPhrase) -> None:
     """The relational modifiers from np.end on, added to np.ref (", which stands by the window")."""
     _relations(t, np, 1)
-
-
-_WAYS_IN = {"door", "doors", "gate", "entrance", "exit", "stairs", "steps", "passage", "hatch", "path", "doorway",
-            "archway", "ramp", "stairway", "corridor"}
 
 
 def _relations(t: Tokens, np: NounPhrase, depth: int) -> None:
@@ -277,13 +274,8 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
                 superlative.anchor = inner.ref
                 np.end, superlative = inner.end, None
                 continue
-        if t.at(k) in ("to", "into") and k == np.end and ref.head.split()[-1] in _WAYS_IN:
-            inner = parse_np(t, k + 1, True, depth + 1)   # "the door to the staircase": the way into it
-            if inner is not None and not inner.pronoun and not inner.viewer and (inner.known or inner.has_det) and \
-                    not t.match_any(k, lx.BARE_DIRECTIONS) and not t.match_any(k, lx.PRED_PHRASES):
-                ref.relations.append(Relation("near", inner.ref))
-                np.end = inner.end
-                continue
+        if k == np.end and way_into(t, np, depth):
+            continue                              # "the door to the staircase"
         bare = t.match_any(k, lx.BARE_DIRECTIONS)
         if bare and bare[0] in ("on", "to") and lx.BARE_DIRECTIONS[bare] in ("left_of", "right_of") and \
                 len(t.match_any(k, lx.PRED_PHRASES) or ()) < len(bare):

@@ -159,3 +159,22 @@ def _side_of(np: "NounPhrase | None") -> str | None:
     np.ref.part = None
     np.ref.attributes = [a for a in np.ref.attributes if a not in sides]
     return "left_of" if sides[0].startswith("left") else "right_of"
+
+
+_WAYS_IN = {"door", "doors", "gate", "entrance", "exit", "stairs", "steps", "passage", "hatch", "path", "doorway",
+            "archway", "ramp", "stairway", "corridor"}
+
+
+def way_into(t: Tokens, np: "NounPhrase", depth: int) -> bool:
+    """ "the door to the staircase", "the gate into the orchard": the way into a place picks the door
+    (relation near that place). True when such a relation was added."""
+    k = np.end
+    if t.at(k) not in ("to", "into") or np.ref.head.split()[-1] not in _WAYS_IN or \
+            t.match_any(k, lx.BARE_DIRECTIONS) or t.match_any(k, lx.PRED_PHRASES):
+        return False
+    inner = parse_np(t, k + 1, True, depth + 1)
+    if inner is None or inner.pronoun or inner.viewer or not (inner.known or inner.has_det):
+        return False
+    np.ref.relations.append(Relation("near", inner.ref))
+    np.end = inner.end
+    return True

@@ -1,7 +1,8 @@
 """Draft rewrites after the clauses are read and before pronouns are resolved: what a careful reader
 does with a whole command.
 
-- "on the side by the window" / "on the side nearest the window" -> near(window);
+- "on the side by the window" / "on the side nearest the window" -> near(window); "on the side, away from
+  the heater" -> away_from(heater) alone;
 - a room that carries object relations ("in bathroom near mirror") -> in(room) plus those clauses;
 - "between A and the bins in the back corridor" -> between(A, bins) plus in(corridor);
 - a route "past the radiology doors" (no distance) before or after the goal -> ignored;
@@ -31,8 +32,12 @@ def _room(r: Referent | None) -> bool:
 
 def rewrite(drafts: list[Draft], ignored: list[str], where: bool) -> list[Draft]:
     out: list[Draft] = []
-    for d in drafts:
+    for n, d in enumerate(drafts):
         a = d.anchor
+        if a is not None and a.head == "side" and not a.relations and not a.attributes and d.predicate in ("on", "at") \
+                and n + 1 < len(drafts) and drafts[n + 1].predicate in ("away_from", "near", "closest_to") and \
+                drafts[n + 1].anchor is not None:
+            continue                            # "on the side away from the heater": that side is the next clause
         words = a.head.split() if a is not None else []
         if a is not None and len(words) == 2 and words[-1] == "side" and a.part is None and words[0] in lx.NOUNS:
             a.head, a.part = words[0], "side"   # "the door side"
@@ -131,9 +136,16 @@ def apposition(p: "_Parser") -> bool:
     if t.at(k) not in ("the", "a", "an", "that", "this") and not (t.at(k) == "one" or t.at(k + 1) == "one"):
         return False                            # (", big one in second gallery": the article dropped)
     np = parse_np(t, k, True)
-    if np is None or np.pronoun or np.viewer or np.ref.head.split()[-1] not in ("one", "ones"):
+    if np is None or np.pronoun or np.viewer:
         return False
-    a.attributes += [w for w in np.ref.head.split()[:-1] + list(np.ref.attributes) if w not in a.attributes]
+    said = np.ref.head.split()
+    again = said[-1] == a.head.split()[-1] and a.part is None and np.ref.part is None and \
+        (len(said) > 1 or np.ref.attributes or np.ref.relations)      # ", the corner sofa in the den": the same sofa
+    if said[-1] not in ("one", "ones") and not again:
+        return False
+    if again:
+        said = said[:len(said) - len(a.head.split())] + ["one"]
+    a.attributes += [w for w in said[:-1] + list(np.ref.attributes) if w not in a.attributes]
     a.relations += [r for r in np.ref.relations if r.anchor.head != VIEWER_HEAD or not a.relations]
     a.ordinal = a.ordinal if np.ref.ordinal is None else np.ref.ordinal
     p.i = np.end

@@ -41,6 +41,14 @@ def _key(r: Referent | None) -> tuple | None:
             tuple((x.predicate, _key(x.anchor)) for x in r.relations))
 
 
+def _same(a: Referent, b: Referent) -> bool:
+    """The same object said twice: the same head, part and ordinal, and one says no more than the other
+    ("the corner sofa in the den ..., the sofa's own left")."""
+    if (a.head, a.part, a.ordinal) != (b.head, b.part, b.ordinal):
+        return False
+    return not a.relations or not b.relations or _key(a) == _key(b)
+
+
 def tidy(clauses: list[Clause], ignored: list[str]) -> list[Clause]:
     away = [c for c in clauses if c.predicate == "away_from" and c.distance_m is None]
     if len(away) == 1 and any(_FARTHEST.search(w) for w in ignored):
@@ -49,13 +57,15 @@ def tidy(clauses: list[Clause], ignored: list[str]) -> list[Clause]:
     for c in clauses:
         _room_relations(c.anchor)
         _room_relations(c.anchor2)
-        same = next((o for o in out if o.predicate == c.predicate and _key(o.anchor) == _key(c.anchor) and
+        same = next((o for o in out if o.predicate == c.predicate and _same(o.anchor, c.anchor) and
                      _key(o.anchor2) == _key(c.anchor2) and
                      (o.distance_m is None or c.distance_m is None or o.distance_m == c.distance_m) and
                      (o.frame == "auto" or c.frame == "auto" or o.frame == c.frame)), None)
         if same is None:
             out.append(c)
             continue
+        if not same.anchor.relations:
+            same.anchor.relations = c.anchor.relations
         if same.distance_m is None:
             same.distance_m = c.distance_m
         if same.frame == "auto":

@@ -82,6 +82,25 @@ def is_person(head: str) -> bool:
         return False
 
 
+_TITLES = {"mr", "mrs", "ms", "miss", "dr", "doctor", "sister", "nurse", "professor", "prof", "uncle", "aunt",
+           "auntie", "grandma", "grandpa", "granny", "grandad", "nana", "father", "mother", "brother", "mister"}
+
+
+def is_named_person(words: list[str]) -> bool:
+    """ "Mr Jones", "Sister Ann", "Ravi": a title before a name, or one word that is neither a noun the parser
+    knows nor any WordNet noun (a name)."""
+    if not words:
+        return False
+    if words[0] in _TITLES and len(words) >= 2:
+        return True
+    if len(words) != 1 or words[0] in lx.NOUNS or words[0] in lx.ROOM_WORDS or not words[0].isalpha():
+        return False
+    try:
+        return _lookup(f"{WORDNET_DIR}/index.noun", words[0]) is None
+    except OSError:
+        return False
+
+
 _LABEL_FILES = ("synonyms.json", "typical_sizes.json", "coarse_labels.json")
 
 
