@@ -246,3 +246,38 @@ def test_a_restatement_without_the_relations_is_still_the_same_clause() -> None:
 def test_on_the_side_named_by_the_next_clause(rel: str, pred: str) -> None:
     assert summary(f"take the can to the crates, and stand there on the side {rel}") == \
         [("near", "crate", None), (pred, "heater", None)]
+
+
+# ---------------------------------------------------------------- fourth batch (non-native orders)
+def test_a_polite_word_before_and_does_not_start_a_sentence() -> None:
+    assert summary("the hamper, next to it you wait, please, and the door not block") == \
+        [("near", "hamper", None), ("away_from", "door", None)]
+
+
+@pytest.mark.parametrize("said", ["go to the crates and stand near", "go please to the crates and wait close",
+                                  "go to the crates and stay nearby, please"])
+def test_a_bare_nearness_after_a_verb_is_the_object_named_before(said: str) -> None:
+    assert summary(said) == [("near", "crate", None)]
+
+
+def test_a_bare_nearness_with_nothing_before_is_refused() -> None:
+    with pytest.raises(Exception):
+        ORCH.parse("stand near")
+
+
+@pytest.mark.parametrize("said,pred,rel", [("over the bath is a mirror, under it you stand please", "below", "above"),
+                                           ("next to the door is a coat rack, stand left of it", "left_of", "near")])
+def test_an_existential_place_locates_the_thing_it_names(said: str, pred: str, rel: str) -> None:
+    c = ORCH.parse(said).clauses
+    assert len(c) == 1 and c[0].predicate == pred
+    assert [r.predicate for r in c[0].anchor.relations] == [rel]
+
+
+def test_an_existential_room_stays_a_clause() -> None:
+    assert [c.predicate for c in ORCH.parse("in the lobby is a sofa, wait behind it").clauses] == ["in", "behind"]
+
+
+def test_a_room_side_is_in_the_room() -> None:
+    assert summary("please come to pantry side") == [("in", "pantry", None)]
+    a = ORCH.parse("go to the door side").clauses[0].anchor
+    assert (a.head, a.part) == ("door", "side")

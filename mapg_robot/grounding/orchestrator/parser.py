@@ -17,7 +17,7 @@ from mapg_robot.grounding.orchestrator import intent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, resolve
-from mapg_robot.grounding.orchestrator.rewrite import apposition, merge, merge_adjacent, rewrite
+from mapg_robot.grounding.orchestrator.rewrite import apposition, located, merge, merge_adjacent, rewrite
 from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, parse_clause
 from mapg_robot.grounding.orchestrator.trailing import attach_trailing
 from mapg_robot.grounding.orchestrator.context import context_room, drop_context
@@ -26,8 +26,8 @@ from mapg_robot.grounding.orchestrator.corrections import self_corrections
 from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, segment_end, \
     strip_subordinates
 from mapg_robot.grounding.orchestrator.errand import errand_steps, lone_return
-from mapg_robot.grounding.orchestrator.word_order import negative_constraints, postpositions, stacked_prepositions, \
-    verb_idioms
+from mapg_robot.grounding.orchestrator.word_order import bare_near, negative_constraints, postpositions, \
+    stacked_prepositions, verb_idioms
 from mapg_robot.grounding.orchestrator.normalize import closed_words, tokenize
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
@@ -63,7 +63,7 @@ class _Parser:
         self.text = text
         self.keep_context = keep_context
         toks, steps, self.sequenced = errand_steps(verb_idioms(self_corrections(clean_disfluencies(tokenize(text, correct)))))
-        toks = negative_constraints(postpositions(stacked_prepositions(lone_return(toks))))
+        toks = bare_near(negative_constraints(postpositions(stacked_prepositions(lone_return(toks)))))
         toks, self.ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
         self.ignored += steps
         self.t = Tokens(toks)
@@ -325,7 +325,7 @@ class _Parser:
                 np = parse_np(t, at, True)      # "in storage room is big shelf, go in front of it": an antecedent
                 if np is not None and np.known and not np.pronoun and not np.viewer and \
                         (t.at(np.end) is None or t.at(np.end) in _PUNCT):
-                    self.drafts.append(Draft("near", np.ref, superseded=True, phrase="named"))
+                    self.drafts.append(Draft("near", located(self.drafts, np.ref), superseded=True, phrase="named"))
                     self.i = np.end
                     continue
             if new is None:                 # words it cannot place: kept in `ignored`, up to the next boundary

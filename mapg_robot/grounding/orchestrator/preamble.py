@@ -93,6 +93,8 @@ def particles(p: "_Parser") -> None:
         elif w == "for" and t.match_any(p.i, lx.FILLERS) and \
                 p._clause_starts(p.i + len(t.match_any(p.i, lx.FILLERS) or ())):
             p.i += len(t.match_any(p.i, lx.FILLERS) or ())      # "wait for a second by the door"
+        elif w in ("please", "kindly") and nxt is not None and nxt not in (",", ".", "?", "!"):
+            p.i += 1                       # "go please to the chairs"
         elif w == "for" and nxt in ("me", "us") and t.at(p.i + 2) is not None:
             p.i += 2                       # "wait for me by the lifts"
         elif w in ("yourself", "itself", "me", "us", "ourselves") or (vw and vw[-1] == "robot") or \

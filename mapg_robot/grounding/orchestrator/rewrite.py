@@ -41,6 +41,8 @@ def rewrite(drafts: list[Draft], ignored: list[str], where: bool) -> list[Draft]
         words = a.head.split() if a is not None else []
         if a is not None and len(words) == 2 and words[-1] == "side" and a.part is None and words[0] in lx.NOUNS:
             a.head, a.part = words[0], "side"   # "the door side"
+            if _room(a) and d.predicate == "near" and d.distance is None:
+                d.predicate, a.part = "in", None    # "come to kitchen side": the kitchen's part of the place
         if a is not None and d.predicate in ("on", "near") and d.phrase.startswith("on") and a.part == "side" and \
                 not a.relations and not a.attributes and " of " not in f" {a.text} " and a.head in lx.NOUNS and \
                 a.head.split()[-1] not in lx.ROOM_WORDS:
@@ -91,6 +93,17 @@ def rewrite(drafts: list[Draft], ignored: list[str], where: bool) -> list[Draft]
                 rest.append(d)
         out = [out[0], *rest]
     return out
+
+
+def located(drafts: list[Draft], ref: Referent) -> Referent:
+    """ "over the sink is a cupboard, stand under it": the place said first locates the thing the existential
+    names (a relation of the cupboard), it is no clause of the goal. A room stays a clause ("in the lobby is a
+    sofa, wait behind it": in(lobby))."""
+    if len(drafts) == 1 and drafts[0].anchor is not None and not _room(drafts[0].anchor) and \
+            drafts[0].predicate in lx.MODIFIER_PREDICATES and drafts[0].distance is None:
+        d = drafts.pop()
+        ref.relations.append(Relation(d.predicate, d.anchor))  # type: ignore[arg-type]
+    return ref
 
 
 def apposition(p: "_Parser") -> bool:

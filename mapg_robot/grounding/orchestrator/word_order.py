@@ -76,6 +76,18 @@ def negative_constraints(toks: list[str]) -> list[str]:
     return out
 
 
+def bare_near(toks: list[str]) -> list[str]:
+    """ "go to the bench and stand near", "wait close, but ...": a nearness with no object after a verb is the
+    object named before ("near it")."""
+    out = list(toks)
+    for k in range(len(out) - 1, 0, -1):
+        nxt = out[k + 1] if k + 1 < len(out) else None
+        if out[k] in ("near", "close", "nearby") and _verb(out[k - 1]) and (nxt is None or nxt in PUNCT or
+                                                                           nxt in ("but", "and", "please")):
+            out[k:k + 1] = ["near", "it"]
+    return out
+
+
 def verb_idioms(toks: list[str]) -> list[str]:
     """Motion idioms read as their verb: "make your way to", "get yourself over to", "pop over to", "swing by"."""
     if not _IDIOM_FIRST.intersection(toks):
