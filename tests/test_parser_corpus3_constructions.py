@@ -281,3 +281,16 @@ def test_a_room_side_is_in_the_room() -> None:
     assert summary("please come to pantry side") == [("in", "pantry", None)]
     a = ORCH.parse("go to the door side").clauses[0].anchor
     assert (a.head, a.part) == ("door", "side")
+
+
+@pytest.mark.parametrize("neg", ["and don't go near the larder", "but do not stand next to the larder",
+                                 "and avoid the larder", ", not blocking the larder", "without blocking the larder"])
+def test_an_avoided_object_said_with_a_verb_is_away_from(neg: str) -> None:
+    assert summary(f"wait near the hob {neg}") == [("near", "hob", None), ("away_from", "larder", None)]
+
+
+def test_a_negated_place_stays_ignored_and_alone_refused() -> None:
+    q = ORCH.parse("wait near the hob, but not too close to the larder")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "hob")]
+    with pytest.raises(Exception):
+        ORCH.parse("avoid the larder")

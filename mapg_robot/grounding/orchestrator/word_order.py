@@ -49,10 +49,28 @@ _BLOCK = {"block", "obstruct"}
 _NEG_SUBJECTS = {"you", "i", "we", "they", "he", "she", "it", "people", "that", "to"}
 
 
+_NEAR_WORDS = (("near",), ("close", "to"), ("next", "to"), ("by",), ("beside",), ("near", "to"), ("nearby",),
+               ("blocking",), ("block",))
+_NEAR_LEADS = {"too", "so", "very", "right", "go", "come", "get", "stand", "park", "wait", "stay", "be", "stop",
+               "directly", "really"}
+
+
+def _near_said(out: list[str], k: int) -> int:
+    """After a negation at k: the end of "(too / go / stand) near / close to / next to / blocking", else 0."""
+    while k < len(out) and out[k] in _NEAR_LEADS:
+        k += 1
+    for ph in _NEAR_WORDS:
+        if tuple(out[k:k + len(ph)]) == ph:
+            return k + len(ph)
+    return 0
+
+
 def negative_constraints(toks: list[str]) -> list[str]:
     """A constraint said as what to avoid is `away_from`: "don't block the door", "(and) the bin not block"
-    (object first), "nowhere near the sinks", "not in the way of the till". A purpose with a subject ("so you
-    don't block the door") is left to the subordinate-clause pass."""
+    (object first), "nowhere near the sinks", "not in the way of the till", "and don't go near the fire", "and
+    avoid the fire", ", without / not blocking the door". A purpose with a subject ("so you don't block the
+    door") is left to the subordinate-clause pass; a negated place ("but not near the stove", "not behind the
+    door") stays ignored after a positive one and refused alone; one of a pronoun ("not next to it") is left."""
     out = list(toks)
     k = 0
     while k < len(out):
@@ -61,6 +79,19 @@ def negative_constraints(toks: list[str]) -> list[str]:
             out[k:k + 2] = ["away", "from"]
         elif out[k:k + 5] == ["not", "in", "the", "way", "of"] and (k == 0 or out[k - 1] not in _NEG_SUBJECTS):
             out[k:k + 5] = ["away", "from"]
+        elif (w == "without" and k > 1 or w == "not" and k > 1 and out[k - 1] in (",", "but", "and") and
+              out[k + 1:k + 2] in (["blocking"], ["block"])) and _near_said(out, k + 1):
+            e = _near_said(out, k + 1)            # ", but not too close to the fire", "and don't go near the fire"
+            if out[e:e + 1] and out[e] not in ("it", "them", "there", "here", *PUNCT):
+                out[k:e] = ["away", "from"]
+        elif w == "do" and out[k + 1:k + 2] == ["not"] and k > 1 and out[k - 1] in (",", "but", "and") and \
+                out[k + 2:k + 3] and out[k + 2] in _NEAR_LEADS and _near_said(out, k + 2):
+            e = _near_said(out, k + 2)
+            if out[e:e + 1] and out[e] not in ("it", "them", "there", "here", *PUNCT):
+                out[k:e] = ["away", "from"]
+        elif w in ("avoid", "avoiding") and k > 1 and out[k - 1] in (",", "but", "and") and out[k + 1:k + 2] and \
+                out[k + 1] in _DETS:
+            out[k:k + 1] = ["away", "from"]     # "wait by the sofa and avoid the fire"
         elif w == "not" and out[k + 1:k + 2] and out[k + 1] in _BLOCK:
             s = k - (k > 0 and out[k - 1] == "do")
             nxt = out[k + 2] if k + 2 < len(out) else None
