@@ -18,6 +18,27 @@ from mapg_robot.grounding.frames import AnchorGeom
 from mapg_robot.scenegraph import geometry as geo
 
 _EPS = 1e-9
+#: Arrays at least this large are clamped against a constant array (see `maximum_const`).
+CONST_MIN_SIZE = 4096
+_CONST: dict[tuple, np.ndarray] = {}
+
+
+def maximum_const(a: np.ndarray, value: float, out: np.ndarray | None = None) -> np.ndarray:
+    """np.maximum(a, value[, out]), the same values: a large array is compared with a (cached,
+    read-only) constant array of its shape and dtype instead of the scalar, as numpy's maximum
+    against a scalar takes a loop ≈ 5 x slower than against an array of the same shape (numpy 2.x;
+    ≈ 17 vs 3.6 us on a 33 k-cell float32 window)."""
+    if a.size < CONST_MIN_SIZE:
+        return np.maximum(a, value, out=out)
+    key = (a.shape, a.dtype.str, value)
+    c = _CONST.get(key)
+    if c is None:
+        if len(_CONST) >= 32:  # window shapes change with every command: keep a few
+            _CONST.clear()
+        c = np.full(a.shape, value, dtype=a.dtype)
+        c.setflags(write=False)
+        _CONST[key] = c
+    return np.maximum(a, c, out=out)
 
 
 def _hypot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -48,10 +69,10 @@ def box_surface_distance(x: np.ndarray, y: np.ndarray, a: AnchorGeom) -> np.ndar
     lx, ly = (np.asarray(v) for v in local_xy(x, y, a.center[0], a.center[1], a.yaw))
     ex = np.abs(lx, out=lx)  # in place: lx and ly are this function's own arrays
     ex -= 0.5 * float(a.size[0])
-    np.maximum(ex, 0.0, out=ex)
+    maximum_const(ex, 0.0, out=ex)
     ey = np.abs(ly, out=ly)
     ey -= 0.5 * float(a.size[1])
-    np.maximum(ey, 0.0, out=ey)
+    maximum_const(ey, 0.0, out=ey)
     ex *= ex
     ey *= ey
     out = ex + ey
@@ -79,7 +100,7 @@ def beyond_along_ray(x: np.ndarray, y: np.ndarray, a: AnchorGeom) -> np.ndarray:
     my = np.abs(ly, out=ly)
     my *= 2.0 / max(float(a.size[1]), _EPS)
     np.maximum(m, my, out=m)
-    np.maximum(m, _EPS, out=m)
+    maximum_const(m, _EPS, out=m)
     np.divide(r, m, out=m)
     return np.subtract(r, m, out=m)
 

@@ -22,11 +22,14 @@ import numpy as np
 
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.errors import MapgError
+from mapg_robot.grounding.clause_grid import clause_grid
 from mapg_robot.grounding.clauses import Clause
 from mapg_robot.grounding.extent import outside_map
+from mapg_robot.grounding.fine_reuse import FineRecord, reuse_clause
+from mapg_robot.grounding.frames import GeomCache
 from mapg_robot.grounding.freespace import FreeSpace, stacked_objects
 from mapg_robot.grounding.goal_density import GoalDensity, _report
-from mapg_robot.grounding.grid_logs import argmax_stack, broadcast_full, log_mixture, log_mixture_sum, logsumexp_all
+from mapg_robot.grounding.grid_logs import argmax_stack, broadcast_full, log_mixture
 from mapg_robot.grounding.kernels import AnchorGeom, KernelSpec, build_spec
 from mapg_robot.grounding.parts import part_geom
 from mapg_robot.grounding.point_eval import PointEvaluator
@@ -63,11 +66,12 @@ class SpatialAgent:
 
     def __init__(self, config: SpatialConfig | None = None):
         self.cfg = config or SpatialConfig()
+        self._geoms = GeomCache()
 
     # ---------------------------------------------------------------- anchors and beliefs
     def anchor_geom(self, graph: SceneGraph, anchor_id: str) -> AnchorGeom:
         if anchor_id in graph.objects:
-            return AnchorGeom.from_object(graph.objects[anchor_id], self.cfg.front_confidence_min)
+            return self._geoms.get(graph.objects[anchor_id], self.cfg.front_confidence_min)
         if anchor_id in graph.rooms:
             return AnchorGeom.from_room(graph.rooms[anchor_id], graph.floor_z)
         raise SpatialError(f"anchor {anchor_id!r} is not an object or room of the scene graph")
@@ -192,7 +196,8 @@ class SpatialAgent:
         `beliefs` (optional) supplies B(o) for plain Clauses, keyed by referent text or head;
         `bounds` (xmin, xmax, ymin, ymax) forces the evaluated window (default: the kernels' supports);
         `reuse`: an earlier density (a corrective retry's first attempt) whose coarse clause grids are
-        taken for the clauses whose kernels and coarse window are the same (the same result, faster)."""
+        taken for the clauses whose kernels and coarse window are the same, and its fine grids on the
+        cells both windows share (fine_reuse.py): the same result, faster."""
         t0 = time.perf_counter()
         if not clauses:
             raise SpatialError("there is no clause to ground")
@@ -211,18 +216,26 @@ class SpatialAgent:
                                        f"{s.anchor.label} {way}, not {d0:g} m")
         gx0, gy0, w, h = self._window(specs, freespace, bounds)
         res = self.cfg.resolution
-        focus, offsets, coarse = None, None, None
+        focus, offsets, coarse, keys = None, None, None, {}
         if bounds is None and h * w > FOCUS_MIN_CELLS:
+            keys = {id(sp): sp.content_key() for ss in specs for sp in ss}  # specs are final here
             gx0, gy0, w, h, focus, offsets, coarse = self._focus(specs, gx0, gy0, w, h,
-                                                                 None if reuse is None else reuse.coarse)
+                                                                 None if reuse is None else reuse.coarse, keys)
             specs, offsets, culled = _cull(specs, offsets, (gx0, gx0 + w * res, gy0, gy0 + h * res))
             built = [(ss, pr + cu) for ss, (_, pr), cu in zip(specs, built, culled)]
         xs = gx0 + (np.arange(w) + 0.5) * res
         ys = gy0 + (np.arange(h) + 0.5) * res
         X, Y, shape = xs[None, :].astype(np.float32), ys[:, None].astype(np.float32), (h, w)
         t1 = time.perf_counter()
-        clause_logs, cand_logs_all, norms, mixes, comps_out = self._clause_logs(specs, X, Y, res, shape,
-                                                                                self.cfg.keep_components, offsets)
+        fine = None
+        if offsets is not None:  # the focused window: grids a retry may take (fine_reuse.py)
+            fine = FineRecord(X, Y, res, [])
+        clause_logs, cand_logs_all, norms, mixes, comps_out = self._clause_logs(
+            specs, X, Y, res, shape, self.cfg.keep_components, offsets,
+            None if reuse is None else reuse.fine, [[keys.get(id(sp)) for sp in ss] for ss in specs])
+        if fine is not None:
+            fine.clauses = [([keys.get(id(sp)) for sp in ss], list(offsets[ci]), cand_logs_all[ci], clause_logs[ci],
+                             mixes[ci]) for ci, ss in enumerate(specs)]
         composed = clause_logs[0].copy()
         for cl in clause_logs[1:]:
             composed += cl
@@ -250,9 +263,10 @@ class SpatialAgent:
         s_free = float(np.sum(e, dtype=np.float64))
         log_lik = composed
         log_lik -= l_all
-        if s_free > 0:  # the normaliser where feasible, -inf elsewhere (log of the 0/1 mask, plus it)
-            log_mask = np.where(feasible, np.float32(l_all - (m + math.log(s_free))), np.float32(-np.inf))
-            log_density = log_lik + log_mask
+        if s_free > 0:  # the normaliser where feasible, -inf elsewhere (log of the 0/1 mask, plus it):
+            # log_lik + that where feasible, copied over -inf (the same values as adding the log mask)
+            log_density = log_lik + np.float32(l_all - (m + math.log(s_free)))
+            np.copyto(log_density, np.float32(-np.inf), where=~feasible)
         else:
             log_density = np.full(shape, -np.inf, dtype=np.float32)
         free_mass = s_free / s_all
@@ -271,70 +285,64 @@ class SpatialAgent:
             timings["focus_from_cells"] = float(focus)
         return GoalDensity(log_density, log_lik, z, feasible, (gx0, gy0), res, clause_logs, comps_out, reports,
                            free_mass, anchors, specs[0][0].anchor.id, pose, timings, evaluate, probability=p,
-                           coarse=coarse)
+                           coarse=coarse, fine=fine)
 
     def _clause_logs(self, specs: list[list[KernelSpec]], X: np.ndarray, Y: np.ndarray, res: float,
-                     shape: tuple[int, int], keep: bool, offsets: list[list[float]] | None = None
+                     shape: tuple[int, int], keep: bool, offsets: list[list[float]] | None = None,
+                     old: FineRecord | None = None, keys: list[list] | None = None
                      ) -> tuple[list, list, list, list, list]:
         """Per clause: its mixture log-likelihood log sum_o B(o) P_c(x | o) on the grid (each candidate
         normalised over the window, or by the given per-candidate `offsets` = log B(o) - log Z_o),
-        the candidates' logs, their offsets, the mixture terms and (keep) the component grids."""
+        the candidates' logs, their offsets, the mixture terms and (keep) how to make the component grids
+        (specs, X, Y, res, shape: GoalDensity.components evaluates them when a plot asks, the same grids).
+        `old` (with `keys`, each spec's content key): a first attempt's fine grids, taken where a clause
+        is unchanged (fine_reuse.py)."""
         clause_logs, cand_logs_all, norms, mixes, comps_out = [], [], [], [], []
         h, w = shape
         st = 2 if h * w > 40000 else 1  # normalisers on every 2nd cell of large windows (smooth kernels)
-        for ss in specs:
-            cand_logs, comp_sets, nm = [], [], []
-            for s in ss:
-                comps = s.evaluate(X, Y, res)
-                vals = list(comps.values())
-                tot = vals[0] + vals[1] if len(vals) > 1 else np.array(broadcast_full(vals[0], shape), np.float32)
-                for v in vals[2:]:
-                    tot += v
-                if tot.shape != shape:
-                    tot = np.array(broadcast_full(tot, shape), dtype=np.float32)
-                off = 0.0
-                if offsets is not None:
-                    off = offsets[len(clause_logs)][len(cand_logs)]
-                    tot += np.float32(off)
-                elif len(ss) > 1:
-                    lz = logsumexp_all(tot[::st, ::st]) + 2.0 * math.log(st)
-                    off = math.log(s.weight) - lz if math.isfinite(lz) else -math.inf
-                    tot += np.float32(off)
-                cand_logs.append(tot)
-                nm.append(off)
-                comp_sets.append(comps)
-            clause_log, exps, mshift, esum = log_mixture_sum(cand_logs)
-            mixes.append((exps, mshift, esum))
+        for ci, ss in enumerate(specs):
+            offs = None if offsets is None else offsets[ci]
+            got = None
+            if old is not None and offs is not None and keys is not None:
+                got = reuse_clause(old, ci, ss, keys[ci], offs, X, Y, res,
+                                   lambda xs, ys, sub: clause_grid(ss, offs, xs, ys, res, sub, st)[:3])
+            if got is not None:
+                cand_logs, clause_log, mix = got
+                nm = [float(o) for o in offs]
+            else:
+                cand_logs, clause_log, mix, nm = clause_grid(ss, offs, X, Y, res, shape, st)
+            mixes.append(mix)
             clause_logs.append(clause_log)
             cand_logs_all.append(cand_logs)
             norms.append(nm)
             if keep:
-                comps_out.append((ss, comp_sets, shape))
+                comps_out.append((ss, X, Y, res, shape))
         return clause_logs, cand_logs_all, norms, mixes, comps_out
 
-    def _focus(self, specs: list[list[KernelSpec]], gx0: float, gy0: float, w: int, h: int, old: tuple | None = None
-               ) -> tuple[float, float, int, int, int, list[list[float]], tuple]:
+    def _focus(self, specs: list[list[KernelSpec]], gx0: float, gy0: float, w: int, h: int, old: tuple | None = None,
+               keys: dict | None = None) -> tuple[float, float, int, int, int, list[list[float]], tuple]:
         """Coarse-to-fine: compose the clauses on FOCUS_FACTOR-times coarser cells and keep the part of
         the window within FOCUS_DROP_NATS of the composed maximum, plus FOCUS_PAD_M (the rest holds
         < e^-FOCUS_DROP_NATS of the peak's density). With several anchor candidates per clause the
         union of their kernels spans the flat, their product a few metres. Returns the new window, the
         cell count it replaced and each candidate's offset log B(o) - log Z_o with Z_o summed over the
         whole coarse window (in fine cells), so a kernel the new window cuts is not re-normalised in it.
-        `old`: an earlier density's coarse record (X, Y, cell, [(specs, log, offsets)] per clause); a clause
-        whose specs have the same content on the same cells takes its log. Returns this one's record last."""
+        `old`: an earlier density's coarse record (X, Y, cell, [(content keys, log, offsets)] per clause); a
+        clause whose specs have the same content (`keys`: id(spec) -> content key) on the same cells takes its
+        log. Returns this one's record last."""
         res, f = self.cfg.resolution, FOCUS_FACTOR
         rc, wc, hc = res * f, int(math.ceil(w / f)), int(math.ceil(h / f))
         X = (gx0 + (np.arange(wc) + 0.5) * rc)[None, :].astype(np.float32)
         Y = (gy0 + (np.arange(hc) + 0.5) * rc)[:, None].astype(np.float32)
         same = old is not None and old[2] == rc and np.array_equal(old[0], X) and np.array_equal(old[1], Y)
-        hit = {ci: old[3][ci][1:] for ci, ss in enumerate(specs) if same and ci < len(old[3])
-               and len(old[3][ci][0]) == len(ss)
-               and all(a.content_key() == b.content_key() for a, b in zip(ss, old[3][ci][0]))}
+        keys = keys if keys is not None else {id(sp): sp.content_key() for ss in specs for sp in ss}
+        mine = [[keys[id(sp)] for sp in ss] for ss in specs]
+        hit = {ci: old[3][ci][1:] for ci in range(len(specs)) if same and ci < len(old[3]) and old[3][ci][0] == mine[ci]}
         todo = [ci for ci in range(len(specs)) if ci not in hit]
         logs_t, _, norms_t, _, _ = self._clause_logs([specs[ci] for ci in todo], X, Y, rc, (hc, wc), False)
         hit.update(zip(todo, zip(logs_t, norms_t)))
         logs, norms = [hit[ci][0] for ci in range(len(specs))], [hit[ci][1] for ci in range(len(specs))]
-        record = (X, Y, rc, [(ss, lg, nm) for ss, lg, nm in zip(specs, logs, norms)])
+        record = (X, Y, rc, [(ks, lg, nm) for ks, lg, nm in zip(mine, logs, norms)])
         offsets = [[o - 2.0 * math.log(f) if len(ss) > 1 else 0.0 for o in nm] for ss, nm in zip(specs, norms)]
         comp = logs[0].copy()
         for cl in logs[1:]:

@@ -86,6 +86,28 @@ class AnchorGeom:
         return 0.5 * float(self.size[axis])
 
 
+class GeomCache:
+    """`AnchorGeom.from_object` of recent nodes, by everything it reads of the node (and its identity):
+    a corrective retry builds the same anchors' geometry again. The cached arrays are read-only."""
+
+    def __init__(self, size: int = 256) -> None:
+        self.size = size
+        self._geoms: dict[tuple, AnchorGeom] = {}
+
+    def get(self, o: ObjectNode, front_confidence_min: float = 0.5) -> AnchorGeom:
+        key = (id(o), o.id, tuple(o.labels.items()), o.center.tobytes(), o.size.tobytes(), o.yaw, o.has_front,
+               o.front_confidence, front_confidence_min)
+        a = self._geoms.get(key)
+        if a is None:
+            a = AnchorGeom.from_object(o, front_confidence_min)
+            for arr in (a.center, a.size, a.polygon):
+                arr.setflags(write=False)
+            if len(self._geoms) >= self.size:
+                self._geoms.clear()
+            self._geoms[key] = a
+        return a
+
+
 def unit_direction(theta: float, phi: float = 0.0) -> np.ndarray:
     """m(θ, φ): (3,) unit vector with azimuth θ (from +x, ccw) and elevation φ."""
     return np.array([math.cos(phi) * math.cos(theta), math.cos(phi) * math.sin(theta), math.sin(phi)])

@@ -47,7 +47,7 @@ class GoalDensity:
     origin: tuple[float, float]  # lower-left corner of cell (0, 0)
     resolution: float
     clause_logs: list[np.ndarray]
-    _components: list[tuple] = field(repr=False)  # per clause (specs, component grids per candidate, shape)
+    _components: list[tuple] = field(repr=False)  # per clause (specs, X, Y, res, shape): its component grids' recipe
     clauses: list[ClauseReport]
     free_mass: float  # share of the composed likelihood's mass that lies in free space
     anchors: dict[str, AnchorGeom]
@@ -58,6 +58,7 @@ class GoalDensity:
     # evaluate(points (N, 2)) -> (N,) the unmasked log_likelihood at arbitrary points (goal refinement)
     probability: np.ndarray | None = field(default=None, repr=False)  # exp(log_density) when already computed
     coarse: tuple | None = field(default=None, repr=False)  # the coarse focus' clause grids (a retry reuses them)
+    fine: object | None = field(default=None, repr=False)  # fine_reuse.FineRecord of the focused window (likewise)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -81,9 +82,11 @@ class GoalDensity:
     @property
     def components(self) -> list[dict[str, np.ndarray]]:
         """Per clause: its component grids ("metric", "spatial", "tiebreak"), mixed over the anchor
-        belief (log Σ B(o) exp(component)); computed on first use (Fig. 3 panels)."""
+        belief (log Σ B(o) exp(component)); computed on first use (Fig. 3 panels), each candidate's
+        components evaluated again on the density's cells (pure functions of them: the same grids)."""
         if not hasattr(self, "_mixed"):
-            self._mixed = [_mix_components(*c) for c in self._components]
+            self._mixed = [_mix_components(ss, [s.evaluate(X, Y, res) for s in ss], shape)
+                           for ss, X, Y, res, shape in self._components]
         return self._mixed
 
     @property
@@ -144,7 +147,10 @@ def _report(i: int, c: Clause, ss: list[KernelSpec], pruned: list[str], mix: tup
             acc = exps[0] + exps[1]
             for e in exps[2:]:
                 acc += e
-        q = np.divide(p, acc, out=np.zeros_like(p), where=acc > 0).ravel()
+        if acc.all():  # each cell has a finite candidate (acc >= 1 there): the plain quotient
+            q = np.divide(p, acc).ravel()
+        else:
+            q = np.divide(p, acc, out=np.zeros_like(p), where=acc > 0).ravel()
         fm = (np.exp(mshift) * feasible).ravel()
     for k, s in enumerate(ss):
         d = s.params_json()

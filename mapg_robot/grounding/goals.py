@@ -79,7 +79,8 @@ class ObjectScore:
 def _quad_offset(vals: np.ndarray) -> np.ndarray | None:
     """Sub-cell offset (u, v) in cells of the maximum of a quadratic fitted to a 3x3 stencil."""
     a = _PINV @ vals
-    H = np.array([[2 * a[3], a[5]], [a[5], 2 * a[4]]])
+    a3, a4, a5 = a[3:6].tolist()
+    H = np.array([[2 * a3, a5], [a5, 2 * a4]])
     if np.linalg.det(H) <= 0 or H[0, 0] >= 0:
         return None
     return -np.linalg.solve(H, a[1:3])
@@ -99,7 +100,8 @@ def _refine(d: GoalDensity, xy: np.ndarray) -> np.ndarray:
         off = _quad_offset(vals) if np.isfinite(vals).all() else None
         if off is None:
             break
-        big = float(np.max(np.abs(off)))
+        u, v = abs(float(off[0])), abs(float(off[1]))
+        big = max(u, v) if u == u and v == v else math.nan  # np.max(np.abs(off)), in Python floats
         xy = xy + step * (off / big if big > 1.0 else off)  # at most one stencil step per fit
         if big <= 1.0:
             step *= 0.25

@@ -15,10 +15,11 @@ def logsumexp_all(a: np.ndarray, where: np.ndarray | None = None) -> float:
         a = a[where]
     if a.size == 0:
         return -math.inf
-    m = float(np.max(a))
+    m = float(a.max())
     if not math.isfinite(m):
         return -math.inf
-    return m + math.log(float(np.sum(np.exp(a - m))))
+    e = np.subtract(a, m)
+    return m + math.log(float(np.exp(e, out=e).sum()))
 
 
 def log_mixture(arrs: Sequence[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray] | None, np.ndarray | None]:

@@ -24,7 +24,7 @@ from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.gridops import distance_to_nearest
 from mapg_robot.grounding import frames as F
 from mapg_robot.grounding.box_geom import (beyond_along_ray, box_inside, box_surface_distance,  # noqa: F401  (re-exported)
-                                           radial_distance)
+                                           maximum_const, radial_distance)
 from mapg_robot.grounding.frames import AnchorGeom, FrameChoice  # noqa: F401  (re-exported)
 from mapg_robot.grounding.raster import polygon_cells
 from mapg_robot.scenegraph import geometry as geo
@@ -53,7 +53,7 @@ def vmf_xy(x: np.ndarray, y: np.ndarray, origin_xy: np.ndarray, mean_dir_xy: np.
     r = dx * dx + dy * dy
     np.sqrt(r, out=r)
     dot = float(mean_dir_xy[0]) * dx + float(mean_dir_xy[1]) * dy
-    dot /= np.maximum(r, _EPS)
+    dot /= maximum_const(r, _EPS)
     dot -= 1.0
     dot *= float(kappa)
     return dot, r
@@ -85,7 +85,7 @@ def near(x: np.ndarray, y: np.ndarray, a: AnchorGeom, gap: float, sigma: float,
     if band is None:
         return metric(s, gap, sigma)
     lo, hi = band
-    out = np.maximum(np.maximum(lo - s, s - hi), 0.0)
+    out = maximum_const(np.maximum(lo - s, s - hi), 0.0)
     out *= out
     out *= -0.5 / (sigma * sigma)
     return out + metric(s, gap, pull_sigma)

@@ -20,6 +20,7 @@ import numpy as np
 
 from mapg_robot.grounding.grid_logs import broadcast_full, log_mixture
 from mapg_robot.grounding.point_kernels import prepare
+from mapg_robot.grounding.point_plan import plan
 
 #: A candidate this far (nats) below its clause's mixture on the whole block is left out near it.
 DROP_NATS = 100.0
@@ -41,9 +42,17 @@ class PointEvaluator:
         self.origin, self.resolution = origin, resolution
         self.refined: dict[tuple[float, float], np.ndarray] = {}  # goals._refine's results by start point
         self._stacked: dict[tuple, object] = {}  # point_kernels.Stacked (or None) per (clause, candidates)
+        self._plans: dict[tuple | None, object] = {}  # point_plan.PointPlan (or None) per kept candidates
 
     def __call__(self, points: np.ndarray, keep: Sequence[Sequence[int]] | None = None) -> np.ndarray:
         p = np.atleast_2d(np.asarray(points, dtype=float))
+        key = None if keep is None else tuple(tuple(k) for k in keep)
+        pl = self._plans.get(key, _UNSET)
+        if pl is _UNSET:  # every clause in one round where all candidates have a stacked form (point_plan.py)
+            kept = [range(len(ss)) for ss in self.specs] if keep is None else keep
+            pl = self._plans[key] = plan(self.specs, self.norms, [list(k) for k in kept])
+        if pl is not None:
+            return pl(p[:, 0], p[:, 1]) - self.l_all
         n = (len(p),)
         total = np.zeros(len(p))
         for ci, (ss, nm) in enumerate(zip(self.specs, self.norms)):
@@ -77,7 +86,7 @@ class PointEvaluator:
             ks = list(range(len(ss)))
             block = cl[r0:r1, c0:c1]
             if len(ss) > 1 and all(s.kind in SMOOTH_KINDS for s in ss) and np.isfinite(block).all():
-                ks = [k for k, g in enumerate(grids) if float(np.max(g[r0:r1, c0:c1] - block)) >= -DROP_NATS]
+                ks = [k for k, g in enumerate(grids) if float((g[r0:r1, c0:c1] - block).max()) >= -DROP_NATS]
                 ks = ks or list(range(len(ss)))
             pruned |= len(ks) < len(ss)
             keep.append(ks)
@@ -87,7 +96,10 @@ class PointEvaluator:
 
         def local(points: np.ndarray) -> np.ndarray:
             p = np.atleast_2d(np.asarray(points, dtype=float))
-            inside = bool(np.all((p[:, 0] >= x0) & (p[:, 0] <= x1) & (p[:, 1] >= y0) & (p[:, 1] <= y1)))
+            inside = True
+            if len(p):  # NaN in the bounds: outside, as the element-wise test says
+                lo, hi = p.min(axis=0), p.max(axis=0)
+                inside = bool(lo[0] >= x0 and hi[0] <= x1 and lo[1] >= y0 and hi[1] <= y1)
             return self(p, keep if inside else None)
 
         return local

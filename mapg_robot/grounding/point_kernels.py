@@ -19,39 +19,26 @@ import numpy as np
 _EPS = 1e-9
 
 
-def _col(vals: Sequence[float]) -> np.ndarray:
-    return np.array([[float(v)] for v in vals])
-
-
 class Stacked:
     """Same-kind candidates' kernels at points, their parameters as (K, 1) columns made once
     (`prepare`): the refinement calls it ~10 times with 9 points each."""
 
     def __init__(self, specs: Sequence, kind: str, mode: str | None) -> None:
         self.kind, self.mode = kind, mode
-        col = _col
-        self.cx = col([s.anchor.center[0] for s in specs])
-        self.cy = col([s.anchor.center[1] for s in specs])
-        self.d0 = col([s.params["d0"] for s in specs])
-        self.inv2s2 = col([-0.5 / (float(s.params["sigma_m"]) * float(s.params["sigma_m"])) for s in specs])
+        names = ["cx", "cy", "d0", "inv2s2"]
         if mode != "center":
-            self.c = col([math.cos(s.anchor.yaw) for s in specs])
-            self.s = col([math.sin(s.anchor.yaw) for s in specs])
+            names += ["c", "s", "ns"]
         if kind == "dirmetric":
-            self.ux = col([s.frame.direction[0] for s in specs])
-            self.uy = col([s.frame.direction[1] for s in specs])
-            self.kappa = col([s.params["kappa"] for s in specs])
-            if mode != "center":
-                self.gx = col([2.0 / max(float(s.anchor.size[0]), _EPS) for s in specs])
-                self.gy = col([2.0 / max(float(s.anchor.size[1]), _EPS) for s in specs])
+            names += ["ux", "uy", "kappa"] + (["gx", "gy"] if mode != "center" else [])
         elif mode != "center":
-            self.hx = col([0.5 * float(s.anchor.size[0]) for s in specs])
-            self.hy = col([0.5 * float(s.anchor.size[1]) for s in specs])
+            names += ["hx", "hy"]
+        table = np.array([params(s, names) for s in specs])  # (K, P), one array
+        for j, name in enumerate(names):  # (K, 1) columns, the same float64 values as one list each
+            setattr(self, name, table[:, j:j + 1])
 
-    def _local(self, dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def local(self, dx: np.ndarray, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """box_geom.local_xy per row: c dx + s dy, -s dx + c dy (c, s of each anchor's yaw)."""
-        c, s_ = self.c, self.s
-        return c * dx + s_ * dy, -s_ * dx + c * dy
+        return self.c * dx + self.s * dy, self.ns * dx + self.c * dy
 
     def _metric(self, d: np.ndarray) -> np.ndarray:
         """kernels.metric per row: -(d - d0)^2 / (2 sigma^2)."""
@@ -64,9 +51,14 @@ class Stacked:
         """(K, N) summed log-likelihoods at points (x, y: (N,) float64), or None for other dtypes."""
         if x.dtype != np.float64 or y.dtype != np.float64:
             return None
-        mode = self.mode
         dx = x[None, :] - self.cx
         dy = y[None, :] - self.cy
+        lx, ly = (None, None) if self.mode == "center" else self.local(dx, dy)
+        return self.rows(dx, dy, lx, ly)
+
+    def rows(self, dx: np.ndarray, dy: np.ndarray, lx: np.ndarray | None, ly: np.ndarray | None) -> np.ndarray:
+        """The (K, N) sums from the offsets to each anchor's center (dx, dy) and, in its own frame,
+        (lx, ly) (surface distances; changed in place), as `__call__` makes them."""
         if self.kind == "dirmetric":  # kernels.vmf_xy, then the metric on r or the distance along the ray
             r = dx * dx + dy * dy
             np.sqrt(r, out=r)
@@ -74,10 +66,9 @@ class Stacked:
             dot /= np.maximum(r, _EPS)
             dot -= 1.0
             dot *= self.kappa
-            if mode == "center":
+            if self.mode == "center":
                 d = r
             else:  # box_geom.beyond_along_ray
-                lx, ly = self._local(dx, dy)
                 rr = np.hypot(lx, ly)
                 m = np.abs(lx, out=lx)
                 m *= self.gx
@@ -89,10 +80,9 @@ class Stacked:
                 d = np.subtract(rr, m, out=m)
             out = 0 + dot
             return out + self._metric(d)
-        if mode == "center":  # box_geom.radial_distance from the center
+        if self.mode == "center":  # box_geom.radial_distance from the center
             d = np.sqrt(dx * dx + dy * dy)
         else:  # box_geom.box_surface_distance
-            lx, ly = self._local(dx, dy)
             ex = np.abs(lx, out=lx)
             ex -= self.hx
             np.maximum(ex, 0.0, out=ex)
@@ -104,6 +94,27 @@ class Stacked:
             d = ex + ey
             np.sqrt(d, out=d)
         return 0 + self._metric(d)
+
+
+def params(s, names: Sequence[str]) -> list[float]:
+    """One candidate's kernel parameters (float), in the order of `names` (see Stacked): anchor
+    center (cx, cy), cos / sin / -sin of its yaw (c, s, ns), d0, -1 / (2 sigma^2) (inv2s2), the
+    direction (ux, uy) and kappa (directional kernels), 2 / side (gx, gy) and half sides (hx, hy)."""
+    a, p = s.anchor, s.params
+    sigma, yaw = float(p["sigma_m"]), float(a.yaw)
+    sx, sy = float(a.size[0]), float(a.size[1])
+    val = {"cx": float(a.center[0]), "cy": float(a.center[1]), "d0": float(p["d0"]), "inv2s2": -0.5 / (sigma * sigma),
+           "c": math.cos(yaw), "s": math.sin(yaw), "ns": -math.sin(yaw), "gx": 2.0 / max(sx, _EPS),
+           "gy": 2.0 / max(sy, _EPS), "hx": 0.5 * sx, "hy": 0.5 * sy}
+    if s.kind == "dirmetric":
+        val.update(ux=float(s.frame.direction[0]), uy=float(s.frame.direction[1]), kappa=float(p["kappa"]))
+    return [val[n] for n in names]
+
+
+def stackable(s) -> bool:
+    """Whether a candidate's kernel has a stacked form (directional + metric or ring on an object's box)."""
+    return s.kind in ("dirmetric", "ring") and s.tiebreak is None and s.anchor.kind == "object" \
+        and s.params.get("distance_from") in ("surface", "center")
 
 
 def prepare(specs: Sequence) -> Stacked | None:

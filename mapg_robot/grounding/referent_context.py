@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import threading
 import weakref
-from collections import OrderedDict
 
 import numpy as np
 
@@ -37,7 +36,10 @@ def node_key(o: ObjectNode) -> tuple:
 
 
 def graph_key(graph: SceneGraph) -> tuple:
-    return tuple(node_key(o) for o in graph.objects.values())
+    """Every node's `node_key`, in graph order (inline: made for every command, a call per node costs)."""
+    return tuple([(id(o), o.id, tuple(o.labels.items()), o.observations, tuple(o.synonyms),
+                   tuple(o.attributes.items()), o.center.tobytes(), o.size.tobytes(), o.yaw, o.has_front,
+                   o.front_confidence, o.room, o.last_seen_ns) for o in graph.objects.values()])
 
 
 class GraphArrays:
@@ -94,7 +96,7 @@ class ContextCache:
 
     def __init__(self, cfg: GroundingAgentConfig, size: int = 4) -> None:
         self.cfg, self.size = cfg, size
-        self._entries: OrderedDict[tuple, GraphArrays] = OrderedDict()
+        self._entries: list[tuple[tuple, GraphArrays]] = []  # (graph_key, arrays), the newest last
         self.hits = self.misses = 0
         self._lock = threading.Lock()  # a node may ground from more than one thread
         _CACHES.add(self)
@@ -105,18 +107,18 @@ class ContextCache:
 
     def arrays(self, graph: SceneGraph) -> GraphArrays:
         key = graph_key(graph)
-        with self._lock:
-            arr = self._entries.get(key)
-            if arr is not None:
-                self._entries.move_to_end(key)
-                self.hits += 1
-                return arr
+        with self._lock:  # compared, newest first, never hashed: hashing the key cost as much as making it
+            for i in range(len(self._entries) - 1, -1, -1):
+                if self._entries[i][0] == key:
+                    hit = self._entries.pop(i)
+                    self._entries.append(hit)
+                    self.hits += 1
+                    return hit[1]
             self.misses += 1
         arr = GraphArrays(graph, self.cfg)
         with self._lock:
-            self._entries[key] = arr
-            while len(self._entries) > self.size:
-                self._entries.popitem(last=False)
+            self._entries.append((key, arr))
+            del self._entries[:max(0, len(self._entries) - self.size)]
         return arr
 
 
