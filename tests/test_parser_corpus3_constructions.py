@@ -294,3 +294,23 @@ def test_a_negated_place_stays_ignored_and_alone_refused() -> None:
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "hob")]
     with pytest.raises(Exception):
         ORCH.parse("avoid the larder")
+
+
+@pytest.mark.parametrize("said,metres", [
+    ("keep a few feet away from the vat, say four feet, and stand in front of the rack", 4 * 0.3048),
+    ("stand about two metres, say three metres, from the vat", 3.0),
+    ("stand 2 m from the vat, say 3 m", 3.0),
+])
+def test_say_before_a_distance_gives_the_amount_meant(said: str, metres: float) -> None:
+    c = ORCH.parse(said).clauses
+    assert (c[0].predicate, c[0].anchor.head) == ("at_distance", "vat") and c[0].distance_m == pytest.approx(metres)
+
+
+def test_say_before_a_distance_with_none_before_is_just_the_distance() -> None:
+    q = ORCH.parse("stand between the sofa and the tv, closer to the tv, say a metre from it")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses][-1] == ("at_distance", "tv", 1.0)
+
+
+def test_an_s_before_an_ing_word_that_is_no_noun_compound() -> None:
+    assert tokenize("the tap's dripping again")[2] == "is"
+    assert tokenize("the patient's waiting room")[2] == "'s"

@@ -15,7 +15,7 @@ _CORRECTION_MARKERS = lx._p("no wait", "no sorry", "no no", "wait no", "sorry no
                             "or rather", "actually no", "actually", "no", "sorry", "oops", "i meant", "rather",
                             "make that", "scratch that", "correction", "change that to", "i mean to say",
                             "i meant to say", "let me rephrase", "my mistake", "my bad", "strike that", "or no",
-                            "scrap that", "forget that", "make it", "hang on", "hold on")
+                            "scrap that", "forget that", "make it", "hang on", "hold on", "say", "let us say")
 _PAUSE_MARKERS = {("hang", "on"), ("hold", "on")}       # a marker only before a pause: "hang on, ..."
 _NOT_CORRECTED = {"more", "less", "closer", "further", "farther", "nearer", "later", "one", "need", "problem",
                   "thanks", "matter"}
@@ -127,14 +127,20 @@ def _metric_correction(t: Tokens, b: int, j: int) -> list[str] | None:
     if old is None:
         return None
     s, om = old
-    if isinstance(new, Metric):
-        return t.toks[:s] + t.toks[j:]
-    while isinstance(parse_metric(t, s + 1), Metric) and parse_metric(t, s + 1).end == om.end:  # type: ignore[union-attr]
+    alone = t.at(new.end) is None or t.at(new.end) in PUNCT or t.at(new.end) in ("and", "but", "then")
+    if isinstance(new, Metric) and not alone:
+        return t.toks[:s] + t.toks[j:]          # "about half a metre no a metre from the oven"
+    while not isinstance(new, Metric) and isinstance(parse_metric(t, s + 1), Metric) and \
+            parse_metric(t, s + 1).end == om.end:  # type: ignore[union-attr]
         s += 1                                  # keep the old hedge ("about two metres" -> "about three m")
     mid = t.toks[om.end:b]
     while mid and (mid[-1] in PUNCT or mid[-1] in lx.NUMBER_WORDS or is_digits(mid[-1])):
         mid.pop()                               # the amount echoed before the marker: ", three, make it three"
-    return t.toks[:s] + t.toks[j:new.end] + [om.unit] + mid + t.toks[new.end:]
+    unit = [] if isinstance(new, Metric) else [om.unit]
+    rest = t.toks[new.end:]
+    if not mid and rest[:1] == [","] and (len(rest) < 2 or rest[1] not in ("and", "but", "then")):
+        rest = rest[1:]                         # "about two metres, say three metres, from the oven"
+    return t.toks[:s] + t.toks[j:new.end] + unit + mid + rest         # the new amount in the old one's place
 
 
 def _one_named(t: Tokens, start: int, b: int, j: int) -> list[str]:
@@ -171,13 +177,16 @@ def self_corrections(toks: list[str]) -> list[str]:
                 continue
             j = _past_retraction(t, j)
             kind = _kind(t, j)
-            if kind is None or m == ("make", "it") and kind != "metric":
+            if kind is None or m in (("make", "it"), ("say",), ("let", "us", "say")) and kind != "metric" or \
+                    m[-1] == "say" and t.at(k - 1) not in PUNCT:
                 continue
             b = k
             while b > 0 and toks[b - 1] in PUNCT:
                 b -= 1
             if kind == "metric":
                 fixed = _metric_correction(t, b, j)
+                if fixed is None and m[-1] == "say":
+                    fixed = toks[:k] + toks[j:]     # ", say a metre from it": the distance said first
                 if fixed is not None:
                     toks = fixed
                     done = False

@@ -275,6 +275,11 @@ def tokenize(text: str, correct: bool = True) -> list[str]:
             c = correct_word(tok)
             rep = lx.MERGED.get(c, c)
         out.extend((rep or tok).split())
+    for k in range(1, len(out) - 1):             # "the tap's leaking again": "'s" before a verb form is "is"
+        nxt = out[k + 2] if k + 2 < len(out) else None
+        if out[k] == "'s" and out[k + 1].endswith("ing") and len(out[k + 1]) > 4 and out[k + 1] not in lx.NOUNS and \
+                (nxt is None or nxt not in lx.NOUNS and nxt not in lx.ROOM_WORDS and nxt != "room"):
+            out[k] = "is"
     while out and out[-1] in (".", "?", "!", ",", ";", ":"):
         out.pop()
     return out
