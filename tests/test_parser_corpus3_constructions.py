@@ -314,3 +314,15 @@ def test_say_before_a_distance_with_none_before_is_just_the_distance() -> None:
 def test_an_s_before_an_ing_word_that_is_no_noun_compound() -> None:
     assert tokenize("the tap's dripping again")[2] == "is"
     assert tokenize("the patient's waiting room")[2] == "'s"
+
+
+def test_an_owner_in_the_subject_of_an_aside() -> None:
+    assert summary("my sister's friend is waiting in the lobby, so go to the sofa") == \
+        [("in", "lobby", None), ("near", "sofa", None)]
+
+
+def test_an_apposition_naming_the_part_again_picks_it_by_a_relation() -> None:
+    a = ORCH.parse("stay at the end of the bench, the end nearest the door").clauses[0].anchor
+    assert (a.head, a.part) == ("bench", "end") and [r.predicate for r in a.relations] == ["closest_to"]
+    c = ORCH.parse("stay 1 m from the foot of the cot and a couple of feet left of the lamp").clauses
+    assert [x.predicate for x in c] == ["at_distance", "left_of"]

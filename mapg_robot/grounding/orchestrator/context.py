@@ -99,7 +99,9 @@ def statement(seg: list[str]) -> bool:
         j = k + 1                               # "grandpa is reading in the study"
     elif w in _SUBJECT_DETS:
         j = k + 1
-        while j < len(seg) and j - k <= 4 and seg[j].isalpha() and not _finite(seg[j]) and \
+        while j < len(seg) and j - k <= 4 and (seg[j].isalpha() or seg[j] == "'s" and j > k + 1 and
+                                              not Tokens(seg).match_any(j + 1, lx.POSSESSIVE_DIRS)) and \
+                not _finite(seg[j]) and \
                 not Tokens(seg).match_any(j, lx.PRED_PHRASES):
             if seg[j] in _CLAUSE_WORDS:         # "the right side when you are ...": no subject noun phrase
                 return False
@@ -175,8 +177,11 @@ def segments(t: Tokens) -> list[tuple[int, int, int | None]]:
     s, sep = 0, None
     for k, w in enumerate(t.toks):
         cut = w in _PUNCT or w in _JOINERS and k > s and command_at(t, k + 1)
-        if not cut and k - s >= 3 and t.at(k - 1) not in _PUNCT and _imperative(w) and t.at(k - 1) not in (
-                "to", "and", "you", "please", "just", "then", "so") and command_at(t, k) and statement(t.toks[s:k]):
+        if not cut and k - s >= 3 and t.at(k - 1) not in _PUNCT and _imperative(w) and w not in lx.GERUNDS and \
+                t.at(k - 1) not in ("to", "and", "you", "please", "just", "then", "so", "is", "are", "am", "was",
+                                    "were", "be", "been", "being", "has", "have", "had", "got", "get", "will", "would", "can",
+                                    "could", "should", "must") and \
+                command_at(t, k) and statement(t.toks[s:k]):
             out.append((s, k, sep))             # unpunctuated speech: "i am in the garage come to the bench"
             s, sep = k, None
             continue

@@ -152,10 +152,13 @@ def apposition(p: "_Parser") -> bool:
     if np is None or np.pronoun or np.viewer:
         return False
     said = np.ref.head.split()
-    again = said[-1] == a.head.split()[-1] and a.part is None and np.ref.part is None and \
+    again = said[-1] == a.head.split()[-1] and a.part is None and np.ref.part is None and t.at(k) == "the" and \
         (len(said) > 1 or np.ref.attributes or np.ref.relations)      # ", the corner sofa in the den": the same sofa
-    if said[-1] not in ("one", "ones") and not again:
+    part_again = a.part is not None and said == [a.part] and np.ref.relations and t.at(k) == "the"  # ", the side by X"
+    if said[-1] not in ("one", "ones") and not again and not part_again:
         return False
+    if part_again:
+        said = ["one"]
     if again:
         said = said[:len(said) - len(a.head.split())] + ["one"]
     a.attributes += [w for w in said[:-1] + list(np.ref.attributes) if w not in a.attributes]
