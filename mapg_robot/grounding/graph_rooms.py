@@ -4,8 +4,8 @@ A Hydra graph exported without its room layer (a ZED run with room detection off
 build) still holds the 2D places whose boundaries cover the free floor. Rooms come from that floor
 as Hydra's own room detection does from its places: the free space is segmented at its doorways
 (`mapping.rooms.segment_rooms`: distance transform, watershed, merging across openings wider than a
-door), each object joins the room its box center is in, and a room is named by what stands in it
-(`mapping.rooms.ROOM_HINTS`: a bed -> bedroom, a toilet -> bathroom ...). Objects with a broad label
+door; kept on disk by the floor grid's digest, rooms_cache.py), each object joins the room its box center is in, and a room is named by what stands in it
+(`mapping.rooms_hints.ROOM_HINTS`: a bed -> bedroom, a toilet -> bathroom ...). Objects with a broad label
 ("appliance", "storage") vote with their fine-label posterior (`fine_posterior.posterior`: an
 appliance box of a fridge's size votes "kitchen" with P(fridge)). A room without enough votes is a
 "hallway" when long and narrow, else an unnamed "room". All of it is a guess the source's notes say.
@@ -35,7 +35,7 @@ def _class_probs(label: str, size: np.ndarray) -> dict[str, float]:
 
 def room_votes(graph: SceneGraph, room_id: str) -> dict[str, float]:
     """{room label: hint weight} from the objects in the room, broad labels through their fine posterior."""
-    from mapg_robot.mapping.rooms import ROOM_HINTS
+    from mapg_robot.mapping.rooms_hints import ROOM_HINTS
 
     votes: dict[str, float] = {}
     for o in graph.objects.values():
@@ -71,7 +71,8 @@ def _places_floor(graph: SceneGraph, fs: FreeSpace) -> np.ndarray | None:
 
 def rooms_from_places(graph: SceneGraph, fs: FreeSpace) -> dict[str, str]:
     """Add rooms (ids "room_k") to a graph without rooms and assign its objects; returns room id -> label."""
-    from mapg_robot.mapping.rooms import ROOM_HINT_MIN, segment_rooms
+    from mapg_robot.grounding.rooms_cache import segmented
+    from mapg_robot.mapping.rooms_hints import ROOM_HINT_MIN
     from mapg_robot.scenegraph import geometry as geo
 
     if graph.rooms or fs is None or not fs.free.any():
@@ -80,7 +81,8 @@ def rooms_from_places(graph: SceneGraph, fs: FreeSpace) -> dict[str, str]:
     if floor is None or not floor.any():
         return {}
     grid = np.where(floor, 0, 100).astype(np.int8)
-    rooms = [r for r in segment_rooms(grid, fs.resolution, fs.origin) if abs(geo.polygon_area(r.polygon)) >= MIN_AREA_M2]
+    rooms = [r for r in segmented(grid, fs.resolution, fs.origin)  # kept on disk by the grid's digest
+             if abs(geo.polygon_area(r.polygon)) >= MIN_AREA_M2]
     if len(rooms) < 2:  # one region is the whole floor: no rooms told apart
         return {}
     for r in rooms:
