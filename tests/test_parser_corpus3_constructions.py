@@ -326,3 +326,20 @@ def test_an_apposition_naming_the_part_again_picks_it_by_a_relation() -> None:
     assert (a.head, a.part) == ("bench", "end") and [r.predicate for r in a.relations] == ["closest_to"]
     c = ORCH.parse("stay 1 m from the foot of the cot and a couple of feet left of the lamp").clauses
     assert [x.predicate for x in c] == ["at_distance", "left_of"]
+
+
+@pytest.mark.parametrize("cue", ["as if sitting on it", "as if lying in it", "as though you were lying in it",
+                                 "as if you sat on it"])
+def test_as_if_in_a_posture_on_it_is_the_anchor_s_own_frame(cue: str) -> None:
+    c = ORCH.parse(f"park to the right of the divan {cue}").clauses
+    assert [(x.predicate, x.anchor.head, x.frame) for x in c] == [("right_of", "divan", "intrinsic")]
+
+
+@pytest.mark.parametrize("cue", ["the way I'm looking at it", "the way you see it", "the way I face it"])
+def test_the_way_i_see_it_is_the_viewer_s_frame(cue: str) -> None:
+    assert ORCH.parse(f"wait left of the lectern, {cue}").clauses[0].frame == "relative"
+
+
+def test_and_a_bit_after_a_distance_is_a_hedge() -> None:
+    c = ORCH.parse("stop a metre and a bit from the lectern").clauses[0]
+    assert (c.predicate, c.anchor.head, c.distance_m, c.hedged) == ("at_distance", "lectern", 1.0, True)

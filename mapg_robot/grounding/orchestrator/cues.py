@@ -23,7 +23,9 @@ _SEEN_FROM = lx._p("as seen from", "seen from", "looking from", "viewed from", "
 _IF_YOU_WERE = set(lx._p("if you were", "if you are", "if i were", "if i was", "if someone were", "if someone is",
                          "if somebody were", "as if you were", "imagine you are", "imagine you were", "when you are",
                          "when someone is", "as if sitting", "imagine sitting", "if you", "when you", "if someone",
-                         "if somebody", "if a person", "when someone", "when somebody", "if one"))
+                         "if somebody", "if a person", "when someone", "when somebody", "if one", "as if lying",
+                         "as if standing", "as though you were", "as though sitting", "as though lying", "as if you are",
+                         "as if you sat", "as if you sit"))
 
 
 @dataclass
@@ -106,9 +108,10 @@ def _viewpoint(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
         if lead == ("for",) and not be and t.at(j) in (None, ",", ".", ";", "!", "?", "and", "but", "please") and (
                 who and who[-1] not in ("one", "you", "me", "them", "him", "her") or _person_np(t, s + 1)):
             return Cue("intrinsic", None, j, t.text(k, j))       # "left of the car for the driver"
-        if t.at(j) not in ph.VIEW_POSTURES and not (t.at(j) in ("in", "on", "at") and lead == ("for",)):
+        posed = lead[-1] in ph.VIEW_POSTURES or lead[-1] in ("sat", "sit")     # "as if sitting on it"
+        if not posed and t.at(j) not in ph.VIEW_POSTURES and not (t.at(j) in ("in", "on", "at") and lead == ("for",)):
             return None
-        j += t.at(j) in ph.VIEW_POSTURES
+        j += not posed and t.at(j) in ph.VIEW_POSTURES
         if t.at(j) in ph.VIEW_PREPS:
             j += 1
         return _named(t, k, j, anchor_head)

@@ -185,6 +185,8 @@ RELATIVE_CUES |= set(_p(
     "relative to my view", "relative to the viewer", "from the viewer 's side", "as viewed from here",
     "from my side", "from your side", "in relative terms", "from where i am standing",
     "as i see them", "as you see them", "looking at them"))
+RELATIVE_CUES |= set(_p(*(f"the way {w} {v} it" for w in ("i", "you", "we") for v in (
+    "see", "look at", "am looking at", "are looking at", "face", "am facing", "are facing", "view"))))
 #: Intrinsic cues that name the anchor: "from the sofa's point of view", "from its perspective".
 INTRINSIC_VIEW_NOUNS: set[Phrase] = set(_p(*_VIEW_NOUNS, "own point of view", "own perspective", "own frame",
                                            "own orientation", "own view"))

@@ -61,4 +61,5 @@ EXACT_BEFORE: set[Phrase] = set(_p("exactly", "precisely", "just", "a distance o
                                    "a distance", "with distance", "with a distance of", "keeping a distance of",
                                    "with distance of", "keep distance", "keep a distance of"))
 HEDGES_AFTER: set[Phrase] = set(_p("or so", "ish", "at least", "minimum", "at minimum", "or thereabouts", "give or take", "more or less", "roughly",
-                                   "approximately", "approx", "or around that", "or something", "or about that"))
+                                   "approximately", "approx", "or around that", "or something", "or about that",
+                                   "and a bit", "and a little", "or thereabout"))
