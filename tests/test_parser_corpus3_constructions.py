@@ -343,3 +343,24 @@ def test_the_way_i_see_it_is_the_viewer_s_frame(cue: str) -> None:
 def test_and_a_bit_after_a_distance_is_a_hedge() -> None:
     c = ORCH.parse("stop a metre and a bit from the lectern").clauses[0]
     assert (c.predicate, c.anchor.head, c.distance_m, c.hedged) == ("at_distance", "lectern", 1.0, True)
+
+
+@pytest.mark.parametrize("said", ["go until the end of the corridor and wait", "walk on till the end of the corridor"])
+def test_until_the_end_of_a_place_after_a_motion_verb_is_how_far(said: str) -> None:
+    a = ORCH.parse(said).clauses[0].anchor
+    assert (a.head, a.part) == ("corridor", "end")
+
+
+def test_until_the_end_of_an_event_after_a_place_is_when() -> None:
+    assert summary("wait by the kiosk until the end of the match") == [("near", "kiosk", None)]
+
+
+@pytest.mark.parametrize("said", ["stand there, left of the easel", "you can wait there, left of easel, one meter?"])
+def test_there_before_a_place_is_that_place(said: str) -> None:
+    c = ORCH.parse(said).clauses
+    assert [(x.predicate, x.anchor.head) for x in c] == [("left_of", "easel")]
+
+
+def test_there_alone_still_needs_an_antecedent() -> None:
+    with pytest.raises(Exception):
+        ORCH.parse("go there")

@@ -131,6 +131,10 @@ def _subordinate_at(t: Tokens, k: int) -> bool:
         return True
     if w in ("before", "after", "until", "till", "since") and nxt in _PRONOUN_SUBJECTS:
         return True
+    mover = t.at(k - 2) if prev in ("on", "along", "straight", "right") else prev
+    if w in ("until", "till") and lx.GERUNDS.get(mover or "", mover) in _MOTION and t.at(k + 2) in ("end", "start") \
+            and t.at(k + 3) == "of":
+        return False                            # "go until the end of the corridor": how far, a place
     if w in ("until", "till", "before", "after") and nxt in _DETS and _event(t, k + 1):
         return True                             # "until the game's over", "before the meeting starts"
     if w == "where" and prev == "," and nxt in _SUBJECTS:
@@ -138,6 +142,7 @@ def _subordinate_at(t: Tokens, k: int) -> bool:
     return False
 
 
+_MOTION = {"go", "walk", "drive", "move", "come", "head", "run", "roll", "continue", "carry", "keep", "proceed"}
 _EVENT_VERBS = {"is", "are", "was", "starts", "start", "ends", "end", "finishes", "finish", "begins", "arrives",
                 "arrive", "comes", "gets", "opens", "closes", "rings", "boils", "stops", "leaves", "returns", "has",
                 "have", "will", "ready", "over", "done"}

@@ -113,7 +113,7 @@ def particles(p: "_Parser") -> None:
             p.i += 1
         elif w in ("over", "back", "up", "down", "on", "out", "along", "across", "off") and nxt in (
                 "to", "toward", "towards", "into", "onto", "there", "for", "in", "next", "near", "by", "beside",
-                "behind", "between", "close", "right", "left", "in", "under", "at"):
+                "behind", "between", "close", "right", "left", "in", "under", "at", "until", "till"):
             p.i += 1
         elif w == "and" and lx.GERUNDS.get(nxt or "", nxt) in lx.NAV_VERBS:
             p.i += 2

@@ -2,7 +2,7 @@
 does with a whole command.
 
 - "on the side by the window" / "on the side nearest the window" -> near(window); "on the side, away from
-  the heater" -> away_from(heater) alone;
+  the heater" -> away_from(heater) alone; "stand there, left of the table": the place is "there";
 - a room that carries object relations ("in bathroom near mirror") -> in(room) plus those clauses;
 - "between A and the bins in the back corridor" -> between(A, bins) plus in(corridor);
 - a route "past the radiology doors" (no distance) before or after the goal -> ignored;
@@ -34,6 +34,9 @@ def rewrite(drafts: list[Draft], ignored: list[str], where: bool) -> list[Draft]
     out: list[Draft] = []
     for n, d in enumerate(drafts):
         a = d.anchor
+        if d.phrase == "there" and d.implicit and d.pronoun and n == 0 and len(drafts) > 1 and \
+                drafts[1].anchor is not None and not drafts[1].pronoun:
+            continue                            # "stand there, left of the table": the place says where "there" is
         if a is not None and a.head == "side" and not a.relations and not a.attributes and d.predicate in ("on", "at") \
                 and n + 1 < len(drafts) and drafts[n + 1].predicate in ("away_from", "near", "closest_to") and \
                 drafts[n + 1].anchor is not None:
