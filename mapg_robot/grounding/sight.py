@@ -16,8 +16,10 @@ import numpy as np
 
 from mapg_robot.grounding.freespace import FreeSpace
 
-#: Candidates tested per vectorised round (the first ones usually decide).
-CHUNK = 32
+#: Candidates tested per vectorised round: the first few usually decide (on the 500-object latency
+#: scene the first 8 in 57 of 105 nav poses), else often none sees the goal (35 of 105), and then one
+#: round over the rest costs less than many (each start's test is its own: rounds change nothing).
+CHUNKS = (8, 24)
 
 
 def line_of_sight(fs: FreeSpace, a: np.ndarray, b: np.ndarray) -> bool:
@@ -62,8 +64,12 @@ def _sight_chunk(fs: FreeSpace, starts: np.ndarray, b: np.ndarray) -> np.ndarray
 def first_in_sight(fs: FreeSpace, starts: np.ndarray, b: np.ndarray) -> int | None:
     """Index of the first of `starts` (K, 2) with a line of sight to b, None when none has one."""
     b = np.asarray(b, float)
-    for k0 in range(0, len(starts), CHUNK):
-        seen = np.flatnonzero(_sight_chunk(fs, np.asarray(starts[k0:k0 + CHUNK], float), b))
+    k0, n = 0, len(starts)
+    for size in (*CHUNKS, n):
+        if k0 >= n:
+            break
+        seen = np.flatnonzero(_sight_chunk(fs, np.asarray(starts[k0:k0 + size], float), b))
         if seen.size:
             return k0 + int(seen[0])
+        k0 += size
     return None
