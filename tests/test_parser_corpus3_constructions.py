@@ -364,3 +364,13 @@ def test_there_before_a_place_is_that_place(said: str) -> None:
 def test_there_alone_still_needs_an_antecedent() -> None:
     with pytest.raises(Exception):
         ORCH.parse("go there")
+
+
+def test_an_existential_nothing_refers_back_to_is_still_the_goal() -> None:
+    c = ORCH.parse("go to the cupboard is open door").clauses
+    assert len(c) == 1 and c[0].predicate == "near"
+
+
+@pytest.mark.parametrize("lead", ["the baby's asleep in the nursery", "the dog's upstairs in the nursery"])
+def test_an_s_before_a_state_word_is_is(lead: str) -> None:
+    assert summary(f"{lead}, so wait by the cot") == [("in", "nursery", None), ("near", "cot", None)]

@@ -136,7 +136,7 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
                     if prev.implicit and prev is not d and same_referent(prev_ref, r):
                         prev.superseded = True
                 ants.append((r, d))
-    live = [d for d in drafts if not d.superseded]
+    live = [d for d in drafts if not d.superseded] or drafts[-1:]   # (a named antecedent nothing refers back to)
     goals = [d for d in live if d.implicit]
     if any(d.anchor is not None and d.anchor.head.split()[-1] not in lx.ROOM_WORDS for d in goals):
         goals = [d for d in goals if d.anchor is not None and d.anchor.head.split()[-1] not in lx.ROOM_WORDS]

@@ -33,7 +33,8 @@ _SUBS: list[tuple[re.Pattern[str], str]] = [(re.compile(p), r) for p, r in (
     (r"'d\b", " would"), (r"'ll\b", " will"), (r"'ve\b", " have"),
     (r"(\w)'s(?=\s+(?:been|being|going|gone|got|gotten|just|already|still|always|never|not|coming|asked|doing|getting|"
      r"having|sleeping|resting|working|cooking|playing|had|done|due|on|in|at|under|over|near|next|behind|beside|"
-     r"outside|inside|by|up|down|off|out)\b)", r"\1 is"),       # "Mum's resting in", "the sun's on": a verb
+     r"outside|inside|by|up|down|off|out|asleep|awake|away|upstairs|downstairs|home|here|there)\b)",
+     r"\1 is"),                                              # "Mum's resting in", "the baby's asleep": a verb
     (r"(\w)'s(?=\s+[a-z]{3,}ing\s+(?:in|on|at|by|near|with|to|the|a|an|his|her|my|our|their|up|down|out|over)\b)",
      r"\1 is"),                                               # "Grandpa's reading in the study"
     (r"(\w)'s\b", r"\1 's"), (r"(\w)s'(?=\s|$)", r"\1s 's"),
