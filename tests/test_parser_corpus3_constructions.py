@@ -374,3 +374,19 @@ def test_an_existential_nothing_refers_back_to_is_still_the_goal() -> None:
 @pytest.mark.parametrize("lead", ["the baby's asleep in the nursery", "the dog's upstairs in the nursery"])
 def test_an_s_before_a_state_word_is_is(lead: str) -> None:
     assert summary(f"{lead}, so wait by the cot") == [("in", "nursery", None), ("near", "cot", None)]
+
+
+@pytest.mark.parametrize("said", ["stop at the distance of two meters from the kiln",
+                                  "stop you at a distance of 2 m from the kiln", "stand you two meters from the kiln"])
+def test_at_a_distance_of_and_a_subject_after_the_verb(said: str) -> None:
+    assert summary(said) == [("at_distance", "kiln", 2.0)]
+
+
+def test_at_a_distance_of_after_a_direction_keeps_the_direction() -> None:
+    c = ORCH.parse("left of the kiln at a distance of 4 feet").clauses[0]
+    assert (c.predicate, c.anchor.head) == ("left_of", "kiln") and c.distance_m == pytest.approx(4 * 0.3048)
+
+
+@pytest.mark.parametrize("said", ["take me where are the easels", "bring me where is the easel"])
+def test_where_is_after_take_me(said: str) -> None:
+    assert summary(said) == [("near", "easel", None)]

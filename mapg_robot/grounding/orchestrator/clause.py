@@ -279,6 +279,11 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             bare[-1] in ("straight", "right", "ahead") and t.at(i + len(bare)) in (*_GOTO, "towards", "toward", "into")):
         return [Draft(lx.BARE_DIRECTIONS[bare], bare=True, phrase=t.text(i, i + len(bare)))], i + len(bare)
     wh = i + (t.at(i) in ("to", "there", "towards"))
+    if metric is None and mode != "none" and t.at(wh) == "where" and t.at(wh + 1) in ("is", "are") and \
+            t.at(wh + 2) in lx.DETERMINERS:
+        np = parse_np(t, wh + 2, True)              # "take me where are the chairs" (non-native order)
+        if np is not None and not np.pronoun and not np.viewer:
+            return [_ref_draft("near", np, implicit=True, phrase="to")], np.end
     if metric is None and mode != "none" and t.at(wh) == "where" and t.at(wh + 1) not in ("is", "are"):
         if t.starts(wh + 1, ("i", "am")) or t.starts(wh + 1, ("we", "are")):
             return [Draft("near", viewer_ref("me"), implicit=True, phrase="to")], wh + 3   # "go where I am"

@@ -86,7 +86,8 @@ def particles(p: "_Parser") -> None:
     while p.i < len(t):
         w, nxt = t[p.i], t.at(p.i + 1)
         vw = t.match_any(p.i, lx.VIEWER_WORDS)
-        if w in ("there", "here", "you") and (t.match_any(p.i + 1, lx.PRED_PHRASES) or
+        if w in ("there", "here", "you") and (t.match_any(p.i + 1, lx.PRED_PHRASES) or w == "you" and (
+                (nxt or "").isdigit() or nxt in lx.NUMBER_WORDS) or
                                               w == "you" and nxt in ("to", "into", "towards")) or \
                 w == "over" and nxt in ("there", "here") and t.match_any(p.i + 2, lx.PRED_PHRASES):
             p.i += 1                       # "go over there by the window"

@@ -40,6 +40,8 @@ _IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make"
            ("wait", "around"): "wait", ("hanging", "around"): "waiting",
            ("make", "distance"): "keep distance", ("make", "a", "distance"): "keep a distance",   # non-native
            ("hold", "distance"): "keep distance", ("have", "distance"): "keep distance"}
+for _p1, _p2 in ((a, b) for a in ("at", "in", "on") for b in ("a", "the", "")):       # "stop at the distance of 2 m
+    _IDIOMS[tuple(f"{_p1} {_p2} distance of".split())] = ""                           # from the wall"
 
 
 _IDIOM_FIRST = {ph[0] for ph in _IDIOMS}
@@ -131,6 +133,10 @@ def verb_idioms(toks: list[str]) -> list[str]:
             if ph[-1] in ("around", "about", "out") and (nxt in _DETS or nxt is not None and nxt in lx.NOUNS and
                                                          nxt not in lx.PRED_PHRASES_WORDS):
                 continue                       # "wait around the corner", "hang out the washing": no idiom
+            if not rep and not (k + len(ph) < len(toks) and (is_digits(toks[k + len(ph)]) or
+                                                             toks[k + len(ph)] in lx.NUMBER_WORDS or
+                                                             toks[k + len(ph)] in ("a", "an", "about", "roughly"))):
+                continue                       # "at a distance of" only before the distance
             if tuple(toks[k:k + len(ph)]) == ph and (k + len(ph) < len(toks)):
                 out += rep.split()
                 k += len(ph)
