@@ -390,3 +390,10 @@ def test_at_a_distance_of_after_a_direction_keeps_the_direction() -> None:
 @pytest.mark.parametrize("said", ["take me where are the easels", "bring me where is the easel"])
 def test_where_is_after_take_me(said: str) -> None:
     assert summary(said) == [("near", "easel", None)]
+
+
+@pytest.mark.parametrize("said,want", [("go two metres from the kiln or actually three", ("at_distance", "kiln", 3.0)),
+                                       ("go to the stool or actually the bench", ("near", "bench", None)),
+                                       ("stand by the stool, well actually by the bench", ("near", "bench", None))])
+def test_or_actually_corrects_instead_of_offering_alternatives(said: str, want: tuple) -> None:
+    assert summary(said) == [want]

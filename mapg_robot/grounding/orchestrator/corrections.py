@@ -15,7 +15,8 @@ _CORRECTION_MARKERS = lx._p("no wait", "no sorry", "no no", "wait no", "sorry no
                             "or rather", "actually no", "actually", "no", "sorry", "oops", "i meant", "rather",
                             "make that", "scratch that", "correction", "change that to", "i mean to say",
                             "i meant to say", "let me rephrase", "my mistake", "my bad", "strike that", "or no",
-                            "scrap that", "forget that", "make it", "hang on", "hold on", "say", "let us say")
+                            "scrap that", "forget that", "make it", "hang on", "hold on", "say", "let us say",
+                            "or actually", "or make that", "well actually", "no actually")
 _PAUSE_MARKERS = {("hang", "on"), ("hold", "on")}       # a marker only before a pause: "hang on, ..."
 _NOT_CORRECTED = {"more", "less", "closer", "further", "farther", "nearer", "later", "one", "need", "problem",
                   "thanks", "matter"}
