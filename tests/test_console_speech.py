@@ -14,7 +14,7 @@ from mapg_robot.console.speech.audio import NOISE_FLOOR, PAD_S, AudioError, deco
 from mapg_robot.console.speech.grammar import build_grammar
 from mapg_robot.console.speech.pronounce import Pronouncer, possessive_phones
 from mapg_robot.console.speech.spoken import SLOTS, lexicon_phrases
-from mapg_robot.console.speech.vocabulary import builtin_vocabulary, from_scene_graph, spoken_phrase
+from mapg_robot.console.speech.vocabulary import builtin_vocabulary, spoken_phrase
 
 
 @pytest.fixture(scope="module")
@@ -163,9 +163,12 @@ def wav_cache(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def recognizer(map_vocab):
+    """pocketsphinx alone (the Moonshine grammar decoder, when installed, is tests/test_speech_moonshine.py's)."""
     from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
 
-    return PocketsphinxRecognizer(map_vocab)
+    rec = PocketsphinxRecognizer(map_vocab, rescorer=None)
+    assert rec.engine == "pocketsphinx"
+    return rec
 
 
 def test_silence_and_noise_are_rejected(recognizer):

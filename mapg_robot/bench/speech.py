@@ -3,7 +3,8 @@
 The sentences are the frozen corpus `tests/data/speech_corpus/` (a tuning half and a held-out test
 half, each in-grammar commands on `logs/default.gt.json` and out-of-grammar sentences), spoken by
 espeak-ng (Debian's package) in several voices and speeds, optionally with white or pink noise at a
-given SNR, and recognised by the pocketsphinx recogniser with the grammar of that map.
+given SNR, and recognised by the pocketsphinx recogniser with the grammar of that map (its grammar
+decoded by Moonshine when the moonshine-cpp wheel is installed: `engine` in the report).
 
 Each utterance is decoded once; its row keeps the transcript and the statistics the decision reads
 (`console/speech/decision.py`), so any decision configuration is scored on the rows without decoding
@@ -170,10 +171,17 @@ def decode_rows(recognizer: Any, commands: list[str], conds: list[Condition], ca
     return rows
 
 
+def _decided(row: dict) -> bool:
+    """The row reached a whole grammar sentence with the statistics its engine's decision reads."""
+    from mapg_robot.console.speech.decision import is_moonshine
+
+    return row["whole"] and ("margin" in row["features"] or is_moonshine(row["features"]))
+
+
 def band(row: dict, cfg: Any) -> str:
     from mapg_robot.console.speech.decision import decide
 
-    if not row["whole"] or "margin" not in row["features"]:
+    if not _decided(row):
         return "reject"
     return decide(row["features"], cfg).band
 
@@ -220,7 +228,7 @@ def calibrate_rows(rows: list[dict], cfg: Any, **limits: float) -> dict:
     misrecognised commands that reached a whole sentence (`limits`: see decision.calibrate)."""
     from mapg_robot.console.speech.decision import calibrate
 
-    usable = [r for r in rows if r["whole"] and "margin" in r["features"]]
+    usable = [r for r in rows if _decided(r)]
     good = [r["features"] for r in usable if r["transcript_ok"]]
     oog = [r["features"] for r in usable if not r["in_grammar"]]
     wrong = [r["features"] for r in usable if r["in_grammar"] and not r["transcript_ok"]]
@@ -230,10 +238,11 @@ def calibrate_rows(rows: list[dict], cfg: Any, **limits: float) -> dict:
 def bench_speech(cache: Path, half: str = "test", voices: list[str] | None = None, speeds: list[int] | None = None,
                  noise: list[tuple[str, float]] | None = None, per_condition: int | None = None,
                  calibrate: bool = False, rows_path: Path | None = None, config: Any = None,
-                 on_row: Any = None) -> dict[str, Any]:
+                 on_row: Any = None, rescorer: Any = "auto") -> dict[str, Any]:
     """Decode one corpus half in the conditions (defaults: conditions.json) and score it with the
     configured decision; `calibrate`: also fit the decision on these rows (use the tune half).
-    `rows_path`: a rows file (JSON lines) of an earlier run to score instead of decoding."""
+    `rows_path`: a rows file (JSON lines) of an earlier run to score instead of decoding.
+    `rescorer`: as PocketsphinxRecognizer's ("auto": Moonshine when installed; None: pocketsphinx alone)."""
     from mapg_robot.config.speech import SpeechConfig
     from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
 
@@ -252,8 +261,8 @@ def bench_speech(cache: Path, half: str = "test", voices: list[str] | None = Non
         rows = [json.loads(line) for line in rows_path.read_text().splitlines() if line.strip()]
     else:
         t0 = time.perf_counter()
-        rec = PocketsphinxRecognizer(map_vocabulary(), cfg)
-        out.update(grammar=rec.grammar.automaton.stats(), grammar_build_s=time.perf_counter() - t0)
+        rec = PocketsphinxRecognizer(map_vocabulary(), cfg, rescorer=rescorer)
+        out.update(grammar=rec.grammar.automaton.stats(), grammar_build_s=time.perf_counter() - t0, engine=rec.engine)
         rows = decode_rows(rec, corpus["commands"], cmd_conds, cache, corpus["out_of_grammar"], oog_conds,
                            per_condition, on_row)
     if calibrate:

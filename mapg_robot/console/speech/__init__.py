@@ -8,7 +8,9 @@
 `vocabulary.py` (labels/synonyms/attributes/rooms from a map or the simulator catalogue),
 `spoken.py` (the phrases people say, per slot, from the Orchestrator lexicon), `grammar.py` (the
 command automaton from those), `fsa.py` (word automata: membership, sampling, pocketsphinx FsgModel),
-`pronounce.py` (words missing from CMUdict), `sphinx.py` (pocketsphinx decoding), `decision.py`
+`pronounce.py` (words missing from CMUdict), `sphinx.py` (pocketsphinx decoding), `moonshine.py` /
+`constrained.py` / `moonshine_model.py` (the grammar decoded by Moonshine base instead, when the
+moonshine-cpp wheel is installed: British and Caribbean voices), `decision.py`
 (accept / confirm / reject from the utterance's statistics, calibrated), `whisper.py` (optional
 free-form engine), `audio.py` (loading, resampling, decoder input).
 Heavy imports (pocketsphinx, soundfile, scipy) happen inside the functions that need them.

@@ -14,6 +14,10 @@ probability that the transcript is the command that was said. Two thresholds on 
 bands: accept (send), confirm ("did you say ...? yes/no"), reject (please repeat); the reject
 threshold is set so at most 2 % of correctly recognised tuning commands fall below it, the accept
 threshold so at most 2 % of out-of-grammar and 10 % of misrecognised tuning utterances reach it.
+
+The Moonshine grammar decoder (`moonshine.py`) has its own statistics and model (`MOONSHINE_*`, chosen
+by the statistics' names): its reject threshold counts every command said (at most 2 % of right and
+misrecognised ones below it), so a misrecognised command is asked about rather than refused.
 """
 
 from __future__ import annotations
@@ -29,6 +33,12 @@ from mapg_robot.config.speech import SpeechConfig
 Band = Literal["accept", "confirm", "reject"]
 #: The statistics the model reads, in the order of `SpeechConfig.decision_weights[1:]`.
 FEATURES = ("margin", "word_min", "phone_af")
+#: The statistics of the Moonshine grammar decoder (`moonshine.FEATURES`, repeated here: no onnxruntime import).
+MOONSHINE_FEATURES = ("c_lp", "gap", "second")
+#: Its logistic model (bias, then the weights of MOONSHINE_FEATURES) and the two thresholds, fitted by
+#: `mapg bench speech --half tune --per-condition 8 --calibrate` on rows of the Moonshine decoder.
+MOONSHINE_WEIGHTS: tuple[float, ...] = (5.3540, 4.4556, 0.8297, 0.2073)
+MOONSHINE_ACCEPT, MOONSHINE_REJECT = 0.7470, 0.0087
 
 
 @dataclass(frozen=True)
@@ -37,21 +47,38 @@ class Decision:
     confidence: float
 
 
+def is_moonshine(feats: dict[str, float]) -> bool:
+    """The statistics come from the Moonshine grammar decoder (else from pocketsphinx's)."""
+    return "c_lp" in feats
+
+
+def model_of(feats: dict[str, float], cfg: SpeechConfig) -> tuple[tuple[float, ...], tuple[str, ...], float, float]:
+    """(weights, feature names, accept, reject threshold) of the engine that produced `feats`."""
+    if is_moonshine(feats):
+        return MOONSHINE_WEIGHTS, MOONSHINE_FEATURES, MOONSHINE_ACCEPT, MOONSHINE_REJECT
+    return tuple(cfg.decision_weights), FEATURES, cfg.accept_confidence, cfg.reject_confidence
+
+
+def _logistic(feats: dict[str, float], w: Sequence[float], names: Sequence[str]) -> float:
+    z = w[0] + sum(wi * float(feats.get(f, 0.0)) for wi, f in zip(w[1:], names))
+    return 1.0 / (1.0 + math.exp(-max(min(z, 50.0), -50.0)))
+
+
 def confidence(feats: dict[str, float], cfg: SpeechConfig) -> float:
     """P(the transcript is the command said) from the utterance's statistics."""
-    w = cfg.decision_weights
-    z = w[0] + sum(wi * float(feats.get(f, 0.0)) for wi, f in zip(w[1:], FEATURES))
-    return 1.0 / (1.0 + math.exp(-max(min(z, 50.0), -50.0)))
+    w, names, _, _ = model_of(feats, cfg)
+    return _logistic(feats, w, names)
 
 
 def decide(feats: dict[str, float], cfg: SpeechConfig) -> Decision:
     """The band of a whole-sentence grammar hypothesis with statistics `feats`."""
-    if feats.get("margin", -math.inf) < cfg.reject_margin:
+    w, names, accept, reject = model_of(feats, cfg)
+    if not is_moonshine(feats) and feats.get("margin", -math.inf) < cfg.reject_margin:
         return Decision("reject", 0.0)
-    c = confidence(feats, cfg)
-    if c >= cfg.accept_confidence:
+    c = _logistic(feats, w, names)
+    if c >= accept:
         return Decision("accept", c)
-    return Decision("confirm" if c >= cfg.reject_confidence else "reject", c)
+    return Decision("confirm" if c >= reject else "reject", c)
 
 
 def fit_logistic(x: np.ndarray, y: np.ndarray, l2: float = 1e-2, iters: int = 50) -> np.ndarray:
@@ -86,26 +113,36 @@ def _threshold_above(probs: Sequence[float], max_fraction: float) -> float:
 
 def calibrate(good: Sequence[dict[str, float]], oog: Sequence[dict[str, float]],
               wrong: Sequence[dict[str, float]] = (), max_false_reject: float = 0.02, max_false_accept: float = 0.02,
-              max_wrong_sent: float = 0.10, base: SpeechConfig | None = None) -> dict:
+              max_wrong_sent: float = 0.10, base: SpeechConfig | None = None,
+              reject_commands: bool | None = None) -> dict:
     """Fit the model and the two thresholds. `good`: statistics of correctly recognised commands; `oog`:
     of out-of-grammar speech; `wrong`: of commands recognised as another command. reject_confidence: the
-    highest rejecting at most `max_false_reject` of `good`; accept_confidence: the lowest accepting at
-    most `max_false_accept` of `oog` and `max_wrong_sent` of `wrong` (never below reject_confidence)."""
+    highest rejecting at most `max_false_reject` of `good` (`reject_commands`: of `good` and `wrong`, every
+    command said; the default for the Moonshine decoder, whose misrecognitions are whole sentences the
+    operator can be asked about instead); accept_confidence: the lowest accepting at most
+    `max_false_accept` of `oog` and `max_wrong_sent` of `wrong` (never below reject_confidence)."""
     bad = list(oog) + list(wrong)
     if not good or not bad:
         raise ValueError("calibration needs both correctly recognised commands and non-commands")
-    x = np.array([[f[k] for k in FEATURES] for f in list(good) + bad], dtype=float)
+    names = MOONSHINE_FEATURES if is_moonshine(good[0]) else FEATURES
+    x = np.array([[f[k] for k in names] for f in list(good) + bad], dtype=float)
     y = np.array([1.0] * len(good) + [0.0] * len(bad))
     w = fit_logistic(x, y)
-    cfg = (base or SpeechConfig()).model_copy(update={"decision_weights": tuple(float(v) for v in w)})
-    pg = np.sort([confidence(f, cfg) for f in good])
+
+    def conf(f: dict[str, float]) -> float:
+        return _logistic(f, w, names)
+
+    if reject_commands is None:
+        reject_commands = names == MOONSHINE_FEATURES
+    pg = np.sort([conf(f) for f in list(good) + (list(wrong) if reject_commands else [])])
     k = int(math.floor(max_false_reject * len(pg)))
     reject_c = float(pg[k]) - 1e-6 if k < len(pg) else float(pg[-1])
-    accept_c = max(_threshold_above([confidence(f, cfg) for f in oog], max_false_accept),
-                   _threshold_above([confidence(f, cfg) for f in wrong], max_wrong_sent), reject_c)
+    accept_c = max(_threshold_above([conf(f) for f in oog], max_false_accept),
+                   _threshold_above([conf(f) for f in wrong], max_wrong_sent), reject_c)
     return {"decision_weights": [float(v) for v in w], "reject_confidence": max(reject_c, 0.0),
             "accept_confidence": min(accept_c, 1.0), "good": len(good), "oog": len(oog), "wrong": len(wrong),
-            "features": list(FEATURES)}
+            "features": list(names),
+            "engine": "moonshine (decision.MOONSHINE_*)" if names == MOONSHINE_FEATURES else "pocketsphinx"}
 
 
 def bands(feats: Iterable[dict[str, float]], cfg: SpeechConfig) -> list[Band]:

@@ -19,6 +19,13 @@ which normalises the margin per utterance: a single margin threshold rejected ex
 espeak-ng's default British voice), and answers accept, confirm ("did you say ...?") or reject.
 Silence and faint noise are caught first by
 pocketsphinx's VAD. Models: the en-us acoustic model and CMUdict shipped in the pocketsphinx wheel.
+
+With the moonshine-cpp wheel (and onnxruntime) installed, the grammar is decoded by Moonshine base
+instead (`moonshine.py`: English-only, far better on British and Caribbean voices); pocketsphinx
+then only detects speech and builds the grammar (its dictionary decides which labels can be said;
+adding its own sentence as a candidate fixed none of Moonshine's errors on the tuning half and
+cost 0.35 s), and the decision reads Moonshine's statistics (engine "pocketsphinx+moonshine");
+the confirm band's `alternatives` are the beam's runners-up. `rescorer=None` keeps pocketsphinx alone.
 """
 
 from __future__ import annotations
@@ -69,6 +76,19 @@ def _features(words: list, gains: list[float], phone: np.ndarray, margin: float,
             "phone_af": 1000.0 * loop / max(speech, 1), "speech_frames": float(speech), "words": float(len(words))}
 
 
+def _default_rescorer() -> Any:
+    """The Moonshine grammar decoder when its wheel is installed and loads, else None."""
+    from mapg_robot.console.speech import moonshine
+
+    if not moonshine.available():
+        return None
+    try:
+        return moonshine.MoonshineGrammarDecoder()
+    except Exception as e:   # a broken install must not take the pocketsphinx path down with it
+        log.warning("speech: the Moonshine decoder did not load (%s); pocketsphinx alone", e)
+        return None
+
+
 def _is_word(w: str) -> bool:
     return w not in _NON_WORDS and not w.startswith("[") and not w.startswith("+")
 
@@ -78,7 +98,10 @@ class PocketsphinxRecognizer:
 
     engine = "pocketsphinx"
 
-    def __init__(self, vocabulary: Vocabulary | None = None, config: SpeechConfig | None = None):
+    def __init__(self, vocabulary: Vocabulary | None = None, config: SpeechConfig | None = None,
+                 rescorer: Any = "auto"):
+        """`rescorer`: "auto" (Moonshine when installed), None (pocketsphinx alone), or a decoder with
+        `decode(pcm, grammar) -> (text, statistics, alternatives)` (moonshine.MoonshineGrammarDecoder)."""
         import pocketsphinx as ps
 
         self.config = config or SpeechConfig()
@@ -93,6 +116,9 @@ class PocketsphinxRecognizer:
         self._n = 0
         self.vocabulary = builtin_vocabulary() if vocabulary is None else vocabulary
         self.grammar = self._activate(self.vocabulary)
+        self.rescorer = _default_rescorer() if rescorer == "auto" else rescorer
+        if self.rescorer is not None:
+            self.engine = f"pocketsphinx+{getattr(self.rescorer, 'engine', 'rescorer')}"
 
     # ------------------------------------------------------------------ grammar
     def set_vocabulary(self, vocab: Vocabulary) -> Grammar:
@@ -189,6 +215,8 @@ class PocketsphinxRecognizer:
             if voiced < cfg.min_speech_s:
                 return reject("no speech was heard; please repeat")
             name, grammar = self._grammars[self.vocabulary.key]
+            if self.rescorer is not None:
+                return self._rescored(pcm, grammar, voiced, t0, c0)
             raw = decoder_input(pcm)
             phone = self._phone_frames(raw)
             hyp = self._run(name, raw)
@@ -213,6 +241,26 @@ class PocketsphinxRecognizer:
         reason = f"not sure: did you say '{text}'?" if verdict.band == "confirm" else ""
         return Recognition(text, verdict.confidence, True, alts, time.perf_counter() - t0, reason, self.engine,
                            margin, dict(feats, speech_s=voiced, cpu_s=time.process_time() - c0), verdict.band)
+
+    def _rescored(self, pcm: np.ndarray, grammar: Grammar, voiced: float, t0: float, c0: float) -> Recognition:
+        """The grammar decoded by the rescorer (Moonshine) and its decision."""
+        text, feats, alts = self.rescorer.decode(pcm, grammar)
+        feats = dict(feats, speech_s=voiced, speech_frames=100.0 * voiced)
+
+        def done(accepted: bool, reason: str, conf: float, band: str) -> Recognition:
+            return Recognition(text, conf, accepted, alts if band == "confirm" else (), time.perf_counter() - t0,
+                               reason, self.engine, feats.get("c_lp"), dict(feats, cpu_s=time.process_time() - c0),
+                               band)
+
+        if not text or not grammar.accepts(text):
+            text = ""
+            return done(False, "that did not sound like a robot command; please repeat", 0.0, "reject")
+        verdict = decide(feats, self.config)
+        if verdict.band == "reject":
+            return done(False, f"that did not sound like a robot command (closest: '{text}'); please repeat",
+                        verdict.confidence, "reject")
+        reason = f"not sure: did you say '{text}'?" if verdict.band == "confirm" else ""
+        return done(True, reason, verdict.confidence, verdict.band)
 
     def info(self) -> dict[str, Any]:
         return {"engine": self.engine, "vocabulary": self.vocabulary.source, "objects": len(self.vocabulary.objects),
