@@ -159,3 +159,29 @@ def test_the_anchor_geometry_follows_an_edited_node():
     assert a2 is not a1 and a2.center[0] == pytest.approx(2.5)
     g.objects["chair_1"].labels = {"armchair": 1.0}
     assert agent.anchor_geom(g, "chair_1").label == "armchair"
+
+
+@pytest.mark.parametrize("hole", [None, (0, 0), (2, -2), (3, 3), (-3, 1), (4, 0), (6, 6)])
+def test_a_seen_neighbourhood_answers_for_the_refined_likelihood_peak(hole):
+    """answers._seen_around_likelihood_peak says True only when the refined likelihood peak is in a
+    known cell (so `_described` may skip refining it), and False when an unknown cell is that close."""
+    from mapg_robot.grounding import goals as G
+    from mapg_robot.grounding.answers import _seen_around_likelihood_peak
+    from mapg_robot.grounding.freespace import FreeSpace
+    from mapg_robot.grounding.reach import is_unknown
+
+    g = _scene()
+    known = np.ones((400, 400), bool)
+    fs = FreeSpace.from_masks((-2.0, -2.0), 0.05, np.zeros((400, 400), bool), known)
+    d = SpatialAgent().density(_first(), g, fs, (6.0, 8.0, 0.0))
+    r, c = divmod(int(np.argmax(d.log_likelihood)), d.shape[1])
+    x, y = d.cell_center(r, c)
+    if hole is not None:
+        fr, fc = fs.cell_of(x + hole[1] * d.resolution, y + hole[0] * d.resolution)
+        fs.known[fr, fc] = False
+    seen = _seen_around_likelihood_peak(d, fs)
+    peak = G.likelihood_peak(d)
+    if seen:
+        assert not is_unknown(fs, *peak.xyz[:2])
+    # the peak may lie 2.5 cells from the arg-max cell's center: cells up to 3 away are checked
+    assert seen is (hole is None or max(abs(hole[0]), abs(hole[1])) >= 4)

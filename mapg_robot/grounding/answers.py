@@ -163,6 +163,8 @@ class Answering:
         clause_failed = any(not c.passed and c.name in CLAUSE_CHECKS for c in a.checks)
         if not empty and not clause_failed:  # the free-space goal serves (and the peak costs a refinement)
             return None
+        if not empty and _seen_around_likelihood_peak(d, fs):  # wherever the refinement takes it, it is seen
+            return None
         peak = G.likelihood_peak(d)
         if peak is None or empty:
             return peak
@@ -204,3 +206,21 @@ class Answering:
         ledger.set("checks", [c.to_json() for c in out.checks])
         ledger.finish()
         return out
+
+
+def _seen_around_likelihood_peak(d: Any, fs: FreeSpace) -> bool:
+    """True when every free-space cell within 2.5 density cells (in x and y) of the likelihood's
+    arg-max cell is in the grid and known. `goals.likelihood_peak` keeps its refinement only within
+    2.5 cells of that cell's center (else the center itself), so the peak is then not in unseen
+    space whatever the refinement gives: `_described` answers None without refining it."""
+    ll = d.log_likelihood
+    if not np.isfinite(ll).any():
+        return False
+    r, c = divmod(int(np.argmax(ll)), d.shape[1])
+    x, y = d.cell_center(r, c)
+    m = 2.5 * d.resolution + 1e-6  # a micrometre more: rounding never puts the peak outside
+    r0, c0 = fs.cell_of(x - m, y - m)
+    r1, c1 = fs.cell_of(x + m, y + m)
+    if not (fs.in_grid(r0, c0) and fs.in_grid(r1, c1)):
+        return False
+    return bool(fs.known[r0:r1 + 1, c0:c1 + 1].all())
