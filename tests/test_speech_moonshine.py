@@ -190,3 +190,12 @@ def test_moonshine_rejects_what_is_not_a_command(moonshine_recognizer, wav_cache
     print(r)
     assert not r.accepted and r.decision == "reject"
     assert not moonshine_recognizer.recognize(np.zeros(32000, np.int16)).accepted   # silence: the VAD's
+
+
+def test_speech_moonshine_false_keeps_pocketsphinx_alone():
+    """`speech.moonshine: false` (a robot short of memory): the recogniser never loads the Moonshine decoder."""
+    from mapg_robot.config.speech import SpeechConfig
+    from mapg_robot.console.speech.sphinx import PocketsphinxRecognizer
+
+    rec = PocketsphinxRecognizer(None, SpeechConfig(moonshine=False))
+    assert rec.rescorer is None and rec.engine == "pocketsphinx"

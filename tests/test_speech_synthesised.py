@@ -1,8 +1,8 @@
-"""The held-out speech set (slow, 15-20 minutes on a loaded 2-core box): the test half of the frozen corpus
+"""The held-out speech set (slow, 4-20 minutes on a loaded 2-core box): the test half of the frozen corpus
 (tests/data/speech_corpus) in 6 espeak-ng voices, 3 speeds and 2 noises, 8 commands per condition,
 and its out-of-grammar sentences; against the numbers measured when the decision was calibrated on
-the tuning half (README "Consoles"). Not the issue's 0.90 accuracy target: the transcripts of the
-British and Caribbean voices are what falls short, not the decision."""
+the tuning half (README "Consoles"). With the Moonshine grammar decoder (installed by `make`) the held-out
+accuracy was 0.902 (the issue's 0.90); pocketsphinx alone 0.590, so the floor depends on the engine."""
 
 from __future__ import annotations
 
@@ -32,4 +32,4 @@ def test_held_out_speech_set(wav_cache):
     assert o["accuracy"] >= o["transcripts_right"] - 0.03     # the decision loses few right transcripts
     assert o["rejected_right"] <= 0.03
     assert o["false_accepts"] <= 0.05
-    assert o["accuracy"] >= 0.55
+    assert o["accuracy"] >= (0.85 if "moonshine" in res["engine"] else 0.55)

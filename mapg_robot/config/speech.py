@@ -17,6 +17,10 @@ class SpeechConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     engine: Literal["pocketsphinx", "whisper"] = "pocketsphinx"
+    moonshine: bool = Field(True, description="pocketsphinx engine: the map's grammar decoded by Moonshine base "
+                            "(console/speech/moonshine.py) when its wheel is installed: British and Caribbean "
+                            "voices heard far better, at ~0.9 GB of memory and 4-9 s to load once per console; "
+                            "false = pocketsphinx alone")
     reject_margin: float = Field(
         -12.0, description="Hard floor: reject whatever the other statistics say when the grammar path's log score "
                            "(acoustic + grammar prior) per speech frame falls this far (or more) below an "

@@ -100,7 +100,7 @@ class PocketsphinxRecognizer:
 
     def __init__(self, vocabulary: Vocabulary | None = None, config: SpeechConfig | None = None,
                  rescorer: Any = "auto"):
-        """`rescorer`: "auto" (Moonshine when installed), None (pocketsphinx alone), or a decoder with
+        """`rescorer`: "auto" (Moonshine when installed and `config.moonshine`), None (pocketsphinx alone), or a decoder with
         `decode(pcm, grammar) -> (text, statistics, alternatives)` (moonshine.MoonshineGrammarDecoder)."""
         import pocketsphinx as ps
 
@@ -116,7 +116,9 @@ class PocketsphinxRecognizer:
         self._n = 0
         self.vocabulary = builtin_vocabulary() if vocabulary is None else vocabulary
         self.grammar = self._activate(self.vocabulary)
-        self.rescorer = _default_rescorer() if rescorer == "auto" else rescorer
+        if rescorer == "auto":
+            rescorer = _default_rescorer() if self.config.moonshine else None
+        self.rescorer = rescorer
         if self.rescorer is not None:
             self.engine = f"pocketsphinx+{getattr(self.rescorer, 'engine', 'rescorer')}"
 
