@@ -292,9 +292,10 @@ def speech(
     if "calibration" in res:
         c = res["calibration"]
         console.print(f"calibration on {c['good']} right, {c['oog']} out-of-grammar, {c['wrong']} misrecognised "
-                      f"utterances: speech.decision_weights "
-                      f"{[round(w, 4) for w in c['decision_weights']]}, accept_confidence "
-                      f"{c['accept_confidence']:.4f}, reject_confidence {c['reject_confidence']:.4f}", highlight=False)
+                      f"utterances ({c['engine']}): speech.{c['prefix']}decision_weights "
+                      f"{[round(w, 4) for w in c['decision_weights']]}, {c['prefix']}accept_confidence "
+                      f"{c['accept_confidence']:.4f}, {c['prefix']}reject_confidence {c['reject_confidence']:.4f}",
+                      highlight=False)
     write_report(report, res)
 
 

@@ -33,6 +33,14 @@ class SpeechConfig(BaseModel):
     accept_confidence: float = Field(0.766, ge=0, le=1, description="At or above: send the command")
     reject_confidence: float = Field(0.129, ge=0, le=1, description="Below: ask to repeat; between the two: "
                                      "'did you say ...? yes/no'")
+    moonshine_decision_weights: tuple[float, float, float, float] = Field(
+        (5.3540, 4.4556, 0.8297, 0.2073), description="The Moonshine decoder's logistic model: bias, then the "
+        "weights of its statistics c_lp (grammar sentence log probability per token), gap (minus the free-form "
+        "reading's) and second (the runner-up sentence's distance); fitted by `mapg bench speech --half tune "
+        "--per-condition 8 --calibrate`")
+    moonshine_accept_confidence: float = Field(0.7470, ge=0, le=1, description="Moonshine: at or above, send")
+    moonshine_reject_confidence: float = Field(0.0087, ge=0, le=1, description="Moonshine: below, ask to repeat "
+                                               "(at most 2 % of the tuning commands, right or misheard)")
     min_speech_s: float = Field(0.25, ge=0, description="Less voiced audio than this (pocketsphinx VAD) is silence")
     vad_mode: int = Field(2, ge=0, le=3, description="pocketsphinx VAD aggressiveness 0 (loose) .. 3 (strict)")
     n_alternatives: int = Field(0, ge=0, le=20, description="Other readings reported in the confirm band (n-best of "

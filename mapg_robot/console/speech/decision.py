@@ -15,8 +15,8 @@ bands: accept (send), confirm ("did you say ...? yes/no"), reject (please repeat
 threshold is set so at most 2 % of correctly recognised tuning commands fall below it, the accept
 threshold so at most 2 % of out-of-grammar and 10 % of misrecognised tuning utterances reach it.
 
-The Moonshine grammar decoder (`moonshine.py`) has its own statistics and model (`MOONSHINE_*`, chosen
-by the statistics' names): its reject threshold counts every command said (at most 2 % of right and
+The Moonshine grammar decoder (`moonshine.py`) has its own statistics and model (`speech.moonshine_*`,
+chosen by the statistics' names): its reject threshold counts every command said (at most 2 % of right and
 misrecognised ones below it), so a misrecognised command is asked about rather than refused.
 """
 
@@ -35,10 +35,6 @@ Band = Literal["accept", "confirm", "reject"]
 FEATURES = ("margin", "word_min", "phone_af")
 #: The statistics of the Moonshine grammar decoder (`moonshine.FEATURES`, repeated here: no onnxruntime import).
 MOONSHINE_FEATURES = ("c_lp", "gap", "second")
-#: Its logistic model (bias, then the weights of MOONSHINE_FEATURES) and the two thresholds, fitted by
-#: `mapg bench speech --half tune --per-condition 8 --calibrate` on rows of the Moonshine decoder.
-MOONSHINE_WEIGHTS: tuple[float, ...] = (5.3540, 4.4556, 0.8297, 0.2073)
-MOONSHINE_ACCEPT, MOONSHINE_REJECT = 0.7470, 0.0087
 
 
 @dataclass(frozen=True)
@@ -55,7 +51,8 @@ def is_moonshine(feats: dict[str, float]) -> bool:
 def model_of(feats: dict[str, float], cfg: SpeechConfig) -> tuple[tuple[float, ...], tuple[str, ...], float, float]:
     """(weights, feature names, accept, reject threshold) of the engine that produced `feats`."""
     if is_moonshine(feats):
-        return MOONSHINE_WEIGHTS, MOONSHINE_FEATURES, MOONSHINE_ACCEPT, MOONSHINE_REJECT
+        return (tuple(cfg.moonshine_decision_weights), MOONSHINE_FEATURES, cfg.moonshine_accept_confidence,
+                cfg.moonshine_reject_confidence)
     return tuple(cfg.decision_weights), FEATURES, cfg.accept_confidence, cfg.reject_confidence
 
 
@@ -142,7 +139,8 @@ def calibrate(good: Sequence[dict[str, float]], oog: Sequence[dict[str, float]],
     return {"decision_weights": [float(v) for v in w], "reject_confidence": max(reject_c, 0.0),
             "accept_confidence": min(accept_c, 1.0), "good": len(good), "oog": len(oog), "wrong": len(wrong),
             "features": list(names),
-            "engine": "moonshine (decision.MOONSHINE_*)" if names == MOONSHINE_FEATURES else "pocketsphinx"}
+            "prefix": "moonshine_" if names == MOONSHINE_FEATURES else "",
+            "engine": "moonshine" if names == MOONSHINE_FEATURES else "pocketsphinx"}
 
 
 def bands(feats: Iterable[dict[str, float]], cfg: SpeechConfig) -> list[Band]:
