@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from mapg_robot.console.speech.moonshine_model import BOS, EOS, MoonshineModel, Tokenizer
+from mapg_robot.console.speech.fsa import epsilon_closure
 
 _NUMBERS = ["zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven", "twelve",
             "thirteen", "fourteen", "fifteen", "sixteen", "seventeen", "eighteen", "nineteen", "twenty"]
@@ -86,13 +87,7 @@ class GrammarTokens:
 
 
 def _closure(q: int, nul: dict[int, list[int]]) -> set[int]:
-    todo, seen = [q], {q}
-    while todo:
-        for d in nul.get(todo.pop(), ()):
-            if d not in seen:
-                seen.add(d)
-                todo.append(d)
-    return seen
+    return epsilon_closure((q,), nul)
 
 
 # A position: ("B", state) at a word boundary; ("W", dst, tokens, k, word) k tokens into a word;

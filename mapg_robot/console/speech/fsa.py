@@ -21,6 +21,17 @@ from typing import Any, Iterable
 import numpy as np
 
 
+def epsilon_closure(states, nul: dict[int, list[int]]) -> set[int]:
+    """The states reachable from `states` over the empty moves `nul` (state -> states), `states` included."""
+    todo, seen = list(states), set(states)
+    while todo:
+        for d in nul.get(todo.pop(), ()):
+            if d not in seen:
+                seen.add(d)
+                todo.append(d)
+    return seen
+
+
 @dataclass
 class Automaton:
     """Word arcs `(src, dst, word, prob)` and epsilon arcs `(src, dst, prob)`; `start` 0, `final` set by
@@ -99,13 +110,7 @@ class Automaton:
         return out, nul
 
     def _closure(self, states: set[int], nul: dict[int, list[int]]) -> set[int]:
-        todo, seen = list(states), set(states)
-        while todo:
-            for d in nul.get(todo.pop(), ()):
-                if d not in seen:
-                    seen.add(d)
-                    todo.append(d)
-        return seen
+        return epsilon_closure(states, nul)
 
     def accepts(self, words: str | list[str]) -> bool:
         """True when the word sequence is a whole sentence of the automaton."""
