@@ -12,7 +12,7 @@ The decision reads three statistics (`FEATURES`), all from the model: `c_lp` the
 sentence's log probability per token; `gap` that minus the free-form reading's per token (speech
 outside the grammar is forced onto a command the model finds much less likely than what it would
 have written itself); `second` how far the second-best grammar sentence ranks below the best
-(0: two commands equally likely). A logistic model of those (`decision.MOONSHINE`,
+(0: two commands equally likely). A logistic model of those (`speech.moonshine_decision_weights`,
 fitted by `mapg bench speech --half tune --calibrate`) gives the confidence.
 """
 
