@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mapg_robot.bench.slam import (LogSource, bench_log, discover_logs, ensure_mcap, error_sentence, map_command,
-                                   read_map_dir, relations_for, table_rows)
+from mapg_robot.bench.map_run import error_sentence, map_command
+from mapg_robot.bench.slam import (LogSource, bench_log, discover_logs, ensure_mcap, read_map_dir, relations_for,
+                                   table_rows)
 from mapg_robot.errors import MapgError
 from tests.conftest import REPO
 
