@@ -76,12 +76,12 @@ def _pct(v: list[float], q: float) -> float | None:
 def plan_smooth(cfg, map_path: str | Path = "logs/default.gt.yaml", pairs: int = 50, seed: int = 0) -> dict[str, Any]:
     """OMPL plan + ruckig smoothing over random pairs on one map: times (ms), lengths, violations."""
     from mapg_robot.bench.motion_plan import sample_pairs
-    from mapg_robot.motion.costmap import Costmap, trajectory_clearance_m
+    from mapg_robot.motion.costmap import Costmap
+    from mapg_robot.motion.narrow import drive_settings
     from mapg_robot.motion.planner import Planner, PlanningError
     from mapg_robot.motion.trajectory import TrajectoryError, time_parameterize
 
     base = cfg.robot.base
-    need = trajectory_clearance_m(base, cfg.planner, cfg.trajectory)
     cm = Costmap.from_map(map_path, **cfg.planner.costmap_kwargs())
     planner = Planner(cm, cfg.planner, base)
     jobs = sample_pairs(planner, pairs, seed)
@@ -91,7 +91,9 @@ def plan_smooth(cfg, map_path: str | Path = "logs/default.gt.yaml", pairs: int =
         try:
             r = planner.plan(s, [g])
             t1 = time.perf_counter()
-            traj = time_parameterize(r.path_xyyaw, base, cfg.trajectory, costmap=cm, min_clearance_m=need)
+            drive = drive_settings(r.narrow, base, cfg.planner, cfg.trajectory)
+            traj = time_parameterize(r.path_xyyaw, drive.base, drive.trajectory, costmap=cm,
+                                     min_clearance_m=drive.min_clearance_m)
         except (PlanningError, TrajectoryError) as exc:
             failures.append(str(exc)) if k else None
             continue

@@ -39,6 +39,14 @@ class PlannerConfig(BaseModel):
     inflation_m: float = Field(0.08, ge=0, le=2.0, description="Margin the planned path keeps beyond the footprint "
                                "radius; the smoothed trajectory may use trajectory.max_deviation_m of it, the "
                                "rest is left for localisation, tracking and map error")
+    narrow_inflation_m: float = Field(0.03, gt=0, le=2.0, description="A goal the footprint + inflation_m cannot "
+                                      "reach (a gap between furniture or a doorway narrower than that) is planned "
+                                      "again keeping only this margin; the trajectory's deviation budget shrinks in "
+                                      "the same proportion and the base drives it at narrow_speed_scale of its "
+                                      "speed limit. The grounding's nav poses follow the same rule. At or "
+                                      "above inflation_m: no narrow passages")
+    narrow_speed_scale: float = Field(0.5, gt=0, le=1.0, description="Share of robot.base.linear.velocity a "
+                                      "trajectory through a narrow passage may reach")
     max_goals: int = Field(5, ge=1, le=50, description="Goals of a grounding tried (nav pose, then top-k)")
     diff_space: Literal["reeds_shepp", "dubins"] = Field(
         "reeds_shepp", description="Curves for kind: diff (Reeds-Shepp may reverse, Dubins only drives forward)")
@@ -61,3 +69,9 @@ class PlannerConfig(BaseModel):
         if self.max_time_s < self.time_budget_s:
             raise ValueError("max_time_s must be at least time_budget_s")
         return self
+
+    def narrowed(self) -> "PlannerConfig | None":
+        """This config with `inflation_m` = `narrow_inflation_m` (for narrow passages); None when they are off."""
+        if self.narrow_inflation_m >= self.inflation_m:
+            return None
+        return self.model_copy(update={"inflation_m": self.narrow_inflation_m})

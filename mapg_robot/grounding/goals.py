@@ -218,7 +218,30 @@ def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
 
     `radius` is the base footprint radius (m); the pose keeps the clearance the planner requires
     (`motion.costmap.required_clearance_m`: footprint + `planner_cfg.inflation_m` + its check
-    margin, default PlannerConfig), measured the planner's way, so it plans without snapping."""
+    margin, default PlannerConfig), measured the planner's way, so it plans without snapping.
+    Where that clearance finds no pose, or only one in another place, the planner's narrow-passage
+    margin (`PlannerConfig.narrowed`) is asked too: its pose is taken when it is reachable and
+    nearer the goal by more than standing closer to the same obstacle gives (twice the margins'
+    difference plus a cell), i.e. when a narrow passage leads to the goal and the wide ways do not."""
+    cfg = planner_cfg or PlannerConfig()
+    wide = _nav_pose_at(goal_xyz, fs, radius, robot_pose, face_xy, max_candidates, cfg)
+    tight_cfg = cfg.narrowed()
+    if tight_cfg is None:
+        return wide
+    gain = 2.0 * (cfg.inflation_m - tight_cfg.inflation_m) + fs.resolution
+    if wide.reachable and wide.distance_to_goal <= gain:
+        return wide
+    tight = _nav_pose_at(goal_xyz, fs, radius, robot_pose, face_xy, max_candidates, tight_cfg)
+    if tight.reachable and (not wide.reachable or wide.distance_to_goal - tight.distance_to_goal > gain):
+        lead = f"through a narrow passage (footprint + {tight_cfg.inflation_m:.2f} m)"
+        tight.note = f"{lead}; {tight.note}" if tight.note else lead
+        return tight
+    return wide
+
+
+def _nav_pose_at(goal_xyz: Sequence[float], fs: FreeSpace, radius: float, robot_pose: Sequence[float] | None,
+                 face_xy: Sequence[float] | None, max_candidates: int, planner_cfg: PlannerConfig) -> NavPose:
+    """`nav_pose` with the clearance of this one planner config."""
     g = np.asarray(goal_xyz[:2], dtype=float)
     face = None if face_xy is None else np.asarray(face_xy[:2], dtype=float)
     need = fs.required_clearance(radius, planner_cfg)

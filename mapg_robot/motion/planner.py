@@ -25,8 +25,8 @@ Goals are tried in order. One that is blocked moves to the nearest valid pose wi
 `goal_snap_m` that is connected to the start; one that is outside the map, blocked farther
 than that, not connected to the start through a corridor wide enough for the footprint
 (8-connected components of the cell centres that keep the clearance, so it costs no
-planning time), or not
-solved in time is skipped with its reason in `PlanResult.tried`. A start in collision moves
+planning time), or not solved in time is skipped with its reason in `PlanResult.tried`; one
+that only a narrow passage leads to is planned at `narrow_inflation_m` (`motion.narrow`). A start in collision moves
 to the nearest valid pose within `start_escape_m` (the path then begins with that short
 straight escape segment); beyond, `PlanningError`. Before that, unseen cells within the check
 radius + ROBOT_FREE_MARGIN_M of the start are taken as free: the cells under and around the robot
@@ -94,13 +94,15 @@ class PlanResult:
     start_xyyaw: tuple[float, float, float] = (0.0, 0.0, 0.0)
     min_clearance_m: float = 0.0
     notes: list[str] = field(default_factory=list)
+    narrow: bool = False  # planned through a narrow passage, at footprint + planner.narrow_inflation_m
 
     def to_json(self) -> dict[str, Any]:
         rnd = lambda v: [round(float(x), 4) for x in v]  # noqa: E731
         return {"status": self.status, "planner": self.planner, "goal_index": self.goal_index,
                 "goal_label": self.goal_label, "goal_xyyaw": rnd(self.goal_xyyaw), "start_xyyaw": rnd(self.start_xyyaw),
                 "length_m": round(self.length_m, 4), "plan_time_s": round(self.plan_time_s, 5),
-                "min_clearance_m": round(self.min_clearance_m, 4), "points": int(len(self.path_xyyaw)),
+                "min_clearance_m": round(self.min_clearance_m, 4), "narrow": self.narrow,
+                "points": int(len(self.path_xyyaw)),
                 "vertices": [rnd(v) for v in self.vertices_xyyaw],
                 "tried": [{"goal": rnd(g), "reason": r} for g, r in self.tried], "notes": list(self.notes)}
 
@@ -148,6 +150,15 @@ class Planner:
         # at most step_m / sqrt 2 below theirs: check with that margin so every point keeps radius_m
         self.check_radius_m = required_clearance_m(self.base, self.cfg, costmap.resolution)
         self.clearance_at = costmap.point_clearance_fn()
+        self._narrow: Planner | None = None
+
+    @property
+    def narrow(self) -> "Planner | None":
+        """The planner of this costmap for narrow passages (`PlannerConfig.narrowed`); None when they are off."""
+        tight = self.cfg.narrowed()
+        if tight is not None and self._narrow is None:
+            self._narrow = Planner(self.costmap, tight, self.base)
+        return self._narrow
 
     def is_valid(self, x: float, y: float) -> bool:
         """The footprint (plus inflation and the check margin) fits at (x, y) in `map`."""
@@ -199,7 +210,11 @@ class Planner:
 
     # ---------------------------------------------------------------- planning
     def plan(self, start_xyyaw: Sequence[float], goals: Sequence[GoalCandidate | Sequence[float]]) -> PlanResult:
-        """Plan from `start_xyyaw` (x, y m, yaw rad in `map`) to the first reachable goal."""
+        """Plan from `start_xyyaw` (x, y m, yaw rad in `map`) to the first reachable goal.
+
+        A goal reachable only through a narrow passage (see `motion.narrow`) is planned with the
+        narrow margin; such a goal earlier in the list wins over a later one reachable with the
+        full margin (the list is in the grounding's order of preference)."""
         t0 = time.perf_counter()
         start = tuple(float(v) for v in start_xyyaw)
         if len(start) != 3 or not all(math.isfinite(v) for v in start):
@@ -207,7 +222,6 @@ class Planner:
         cands = [_as_goal(g, k) for k, g in enumerate(goals)][: self.cfg.max_goals]
         if not cands:
             raise PlanningError("no goal was given to plan to")
-        notes: list[str] = []
         if not self.is_valid(start[0], start[1]):  # unseen cells under the robot are free by definition
             patched, n = self.costmap.with_robot_cells_free(start[0], start[1],
                                                             self.check_radius_m + ROBOT_FREE_MARGIN_M)
@@ -215,6 +229,37 @@ class Planner:
                 res = Planner(patched, self.cfg, self.base).plan(start, cands)
                 res.notes.insert(0, f"{n} unseen cells around the robot taken as free")
                 return res
+        try:
+            res = self._plan(start, cands, t0)
+        except PlanningError as exc:
+            if self.narrow is None:
+                raise
+            try:
+                return self._narrow_plan(start, cands, t0, exc.tried)
+            except PlanningError:
+                raise exc from None
+        if res.goal_index > 0 and self.narrow is not None:  # an earlier goal may lie beyond a narrow passage
+            try:
+                return self._narrow_plan(start, cands[:res.goal_index], t0, res.tried)
+            except PlanningError:
+                pass
+        return res
+
+    def _narrow_plan(self, start: tuple[float, ...], cands: list[GoalCandidate], t0: float,
+                     tried_full: list[tuple[tuple[float, float, float], str]]) -> PlanResult:
+        """`_plan` with the narrow margin, marked narrow; the full margin's failures kept in `tried`."""
+        assert self.narrow is not None
+        res = self.narrow._plan(start, cands, t0)
+        full, tight = self.cfg.inflation_m, self.narrow.cfg.inflation_m
+        res.narrow = True
+        res.tried = [(p, f"{r} (footprint + {full:.2f} m)") for p, r in tried_full] + res.tried
+        res.notes.insert(0, f"no way keeps footprint + {full:.2f} m: planned through a narrow passage at footprint "
+                            f"+ {tight:.2f} m, driven at {self.cfg.narrow_speed_scale:g} x the speed limit")
+        return res
+
+    def _plan(self, start: tuple[float, ...], cands: list[GoalCandidate], t0: float) -> PlanResult:
+        """Plan with this planner's margin from a start whose unseen cells are already taken as free."""
+        notes: list[str] = []
         sx, sy = self._free_start(start[0], start[1], notes)
         syaw = start[2]
         start_label = self._label(sx, sy)

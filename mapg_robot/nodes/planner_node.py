@@ -71,8 +71,6 @@ class PlannerNode(Node):
     """See the module docstring. `map_path` = a fixed map instead of the live /map."""
 
     def __init__(self, cfg, bus=None, map_path: str | Path | None = None):
-        from mapg_robot.motion.costmap import trajectory_clearance_m
-
         pn, gn, mn = cfg.planner_node, cfg.grounding_node, cfg.mapping_node
         self._fixed = fixed_costmap(map_path, cfg.planner) if map_path is not None else None
         super().__init__("planner", bus=bus, bus_config=cfg.bus, status_topic=pn.status_topic, status_hz=pn.status_hz)
@@ -81,7 +79,6 @@ class PlannerNode(Node):
         self.pose = LatestPose(self.frame)
         self.map_in = LatestCdr()
         self._planner = None
-        self._traj_clearance_m = trajectory_clearance_m(cfg.robot.base, cfg.planner, cfg.trajectory)
         self._planner_version = -1
         self._epoch = 0  # +1 on every stop / cancel: plans begun before it are dropped
         self._cmd_vel: tuple[np.ndarray, int] | None = None  # (vx, vy, wz base_link, receipt ns)
@@ -172,12 +169,14 @@ class PlannerNode(Node):
         """A new grid: is the goal being driven to still free? Else replan nearby or cancel (nodes/replan.py)."""
         with self._lock:
             active = self.active
-        if active is None or not active.driving or self._planner is None or not goal_blocked(self._planner,
-                                                                                            active.goal_xyyaw):
+        if active is None or not active.driving or self._planner is None:
+            return
+        planner = (self._planner.narrow or self._planner) if active.narrow else self._planner
+        if not goal_blocked(planner, active.goal_xyyaw):
             return
         within = self.pn.goal_free_search_m
         pose = self.pose.latest
-        goals, dist = free_goals_near(self._planner, active, within, None if pose is None else pose.xyyaw[:2])
+        goals, dist = free_goals_near(planner, active, within, None if pose is None else pose.xyyaw[:2])
         g = active.goal_xyyaw
         if goals:
             where = f"the nearest free pose {dist:.2f} m away" if dist is not None else "the next candidate"
@@ -257,6 +256,7 @@ class PlannerNode(Node):
         return base_velocity_in_map(BaseCommand(*map(float, cv[0])), yaw)
 
     def _handle(self, cdr: bytes, recv_ns: int, epoch: int, replan: str | None = None, waited_ms: float = 0.0) -> None:
+        from mapg_robot.motion.narrow import drive_settings
         from mapg_robot.motion.planner import PlanningError
         from mapg_robot.motion.trajectory import TrajectoryError, time_parameterize
 
@@ -290,10 +290,12 @@ class PlannerNode(Node):
             # checked against the grid it was planned on: the smoothed corners keep the footprint and
             # the safety margin clear (costmap.trajectory_clearance_m)
             # a base that already stands closer (the start escape) may leave, but never get closer than it is
+            # (a narrow passage: smaller deviation budget and clearance, slower; motion/narrow.py)
+            drive = drive_settings(plan.narrow, self.cfg.robot.base, self.cfg.planner, self.cfg.trajectory)
             at_start = float(self._planner.costmap.clearance(start[None, :2])[0])
-            traj = time_parameterize(plan.path_xyyaw, self.cfg.robot.base, self.cfg.trajectory, start_velocity=v0,
+            traj = time_parameterize(plan.path_xyyaw, drive.base, drive.trajectory, start_velocity=v0,
                                      costmap=self._planner.costmap,
-                                     min_clearance_m=min(self._traj_clearance_m, at_start - 0.01))
+                                     min_clearance_m=min(drive.min_clearance_m, at_start - 0.01))
         except TrajectoryError as exc:
             return self._fail("failed", f"the planned path cannot be time-parameterised: {exc}", {**out, "plan": plan})
         t2 = time.perf_counter()
@@ -310,7 +312,8 @@ class PlannerNode(Node):
 
         path_msg, traj_msg = trajectory_msgs_of(traj, self.cfg.trajectory.sample_hz, pose.stamp_ns, self.frame)
         with self._lock:
-            self.active = ActiveGoal(goals, stamp, plan.goal_index, tuple(map(float, plan.goal_xyyaw)), pose.stamp_ns)
+            self.active = ActiveGoal(goals, stamp, plan.goal_index, tuple(map(float, plan.goal_xyyaw)), pose.stamp_ns,
+                                     narrow=plan.narrow)
         self.traj_pub.publish(traj_msg)  # first: the control node starts on it (the result's naming can wait)
         total = 1e-6 * (time.time_ns() - recv_ns)  # candidates received -> trajectory published
         t3 = time.perf_counter()

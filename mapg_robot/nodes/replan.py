@@ -34,6 +34,7 @@ class ActiveGoal:
     goal_xyyaw: tuple[float, float, float]
     trajectory_stamp_ns: int
     driving: bool = False  # the control node follows this trajectory (its state said so)
+    narrow: bool = False  # planned through a narrow passage (its goal is checked with the narrow margin)
 
 
 def goal_blocked(planner: Any, goal_xyyaw) -> bool:
