@@ -358,7 +358,7 @@ def test_a_heading_that_is_the_only_place_is_in_front_of_it(verb: str, facing: s
     ("go to the cot and wait at its foot", [("near", "cot", None)]),
     ("stand in front of the second shelf, about half a metre back from it", [("in_front_of", "shelf", 0.5)]),
     ("stand left of the cabinet, 1 m from it", [("left_of", "cabinet", 1.0)]),
-    ("park at the end of the corridor but keep out of the way of the trolleys", [("in", "corridor", None),
+    ("park at the end of the corridor but keep out of the way of the trolleys", [("near", "corridor", None),
                                                                                  ("away_from", "trolley", None)]),
 ])
 def test_parts_of_it_and_distances_from_it(text: str, want: list[tuple]) -> None:

@@ -10,7 +10,7 @@ from mapg_robot.grounding.clauses import Referent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
-from mapg_robot.grounding.orchestrator.np_parts import _is_filler, _room_like, _side_of, room_side
+from mapg_robot.grounding.orchestrator.np_parts import _is_filler, _side_of, place_pred, room_place, room_side
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric, parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
@@ -217,8 +217,8 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             return [_ref_draft(side, np, phrase=t.text(i, np.end))], np.end
         if np is not None and np.ref.part and (mode != "none" or np.ref.part not in ("front", "back", "rear")) and \
                 not any(a in ("north", "south", "east", "west") for a in np.ref.attributes):
-            room = np.ref.head.split()[-1] in lx.ROOM_WORDS and not np.pronoun
-            return [_ref_draft("in" if room else "near", np, implicit=True, phrase="to")], np.end
+            pred = "near" if np.pronoun else room_place(np.ref)
+            return [_ref_draft(pred, np, implicit=True, phrase="to")], np.end
     ph = t.match_any(i, lx.PRED_PHRASES)
     if t.starts(i, ("out", "of")) and (not ph or len(ph) <= 2) and (p.verb in ("stay", "keep", "remain") or t.at(i - 1) in (
             "stay", "keep", "remain", "staying", "keeping")):
@@ -266,7 +266,8 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         if not np.pronoun:
             pred = room_side(pred, ph, np.ref)      # "go to the back of the room": in it, at the back
         last_word = "" if np.pronoun else np.ref.head.split()[-1]
-        if pred in ("on", "near") and last_word in lx.ROOM_WORDS and ph in (("on",), ("onto",), ("at",)):
+        if pred in ("on", "near") and last_word in lx.ROOM_WORDS and ph in (("on",), ("onto",), ("at",)) and \
+                room_place(np.ref) == "in":
             pred = "in"                     # "out onto the balcony", "on the terrace", "wait at the kitchen"
         elif pred in ("in", "on") and last_word in _OPENINGS and len(ph) == 1:  # type: ignore[arg-type]
             pred = "near"                   # "wait in the door" (non-native): at it
@@ -311,7 +312,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         if np is not None and _is_filler(np):
             return _filler(p, np)
         if np is not None:
-            return [_ref_draft("in" if _room_like(np) else "near", np, implicit=True, phrase="to")], np.end
+            return [_ref_draft(place_pred(np), np, implicit=True, phrase="to")], np.end
     return None
 
 
@@ -329,7 +330,7 @@ def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
         np = parse_np(t, i, True)               # "where's nearest fire extinguisher" (the article dropped)
         if np is not None and not np.pronoun and not np.viewer:
             p.i = np.end
-            return [_ref_draft("in" if _room_like(np) else "near", np, implicit=True, phrase="to")]
+            return [_ref_draft(place_pred(np), np, implicit=True, phrase="to")]
     metric: Metric | None = None
     if t.at(i) in ("a", "at") and t.at(i + 1 + (t.at(i) == "at")) in ("a",) * (t.at(i) == "at") + tuple(
             _DISTANCE_AWAY) and "distance" in t.toks[i + 1:i + 4]:

@@ -13,6 +13,7 @@ from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.degrade import sentences
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
+from mapg_robot.grounding.orchestrator.np_parts import room_place
 from mapg_robot.grounding.orchestrator.numbers import parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
@@ -349,9 +350,8 @@ def _salvage(text: str) -> "ParseOutcome | None":
     if not found or len({n.ref.head for n in found}) > 1:
         return None
     np = found[0]
-    room = np.ref.head.split()[-1] in lx.ROOM_WORDS
     words = [w for k2, w in enumerate(t.toks) if not np.start <= k2 < np.end and w not in _PUNCT]
     q = ParsedQuery(query=text.strip(), type="object_to_world",
-                    clauses=[Clause(predicate="in" if room else "near", anchor=np.ref)],  # type: ignore[arg-type]
+                    clauses=[Clause(predicate=room_place(np.ref), anchor=np.ref)],  # type: ignore[arg-type]
                     ignored=[" ".join(words)] if words else [])
     return ParseOutcome(q)

@@ -89,6 +89,18 @@ _FACING = set(lx._p("facing", "that faces", "which faces", "facing towards", "fa
                     "looking at", "pointing at", "facing onto"))
 
 
+_ROOM_EDGES = {"end", "corner", "edge"}
+
+
+def room_place(ref) -> str:
+    """The predicate for going to a place: `in` a room ("the kitchen", "the back of the shop", "the middle of
+    the hall"), but `near` a room's end, corner or edge ("wait at the end of the corridor": by that end, not
+    anywhere inside), and `near` any object."""
+    if ref.head.split()[-1] not in lx.ROOM_WORDS:
+        return "near"
+    return "near" if ref.part in _ROOM_EDGES else "in"
+
+
 def room_side(pred: str, phrase: tuple[str, ...] | None, ref) -> str:
     """ "at the back of the shop", "the front of the room": in the room, at that part."""
     if pred in ("behind", "in_front_of") and phrase and ref.head.split()[-1] in lx.ROOM_WORDS and ref.part is None:
@@ -147,6 +159,11 @@ def area_place(head: str) -> bool:
 
 def _room_like(np: "NounPhrase") -> bool:
     return not np.pronoun and (np.ref.head.split()[-1] in lx.ROOM_WORDS or area_place(np.ref.head))
+
+
+def place_pred(np: "NounPhrase") -> str:
+    """ "go to X" / a verbless "X.": `in` a room or an area, `near` its end, corner or edge, or an object."""
+    return "in" if _room_like(np) and np.ref.part not in _ROOM_EDGES else "near"
 
 
 def _side_of(np: "NounPhrase | None") -> str | None:

@@ -22,13 +22,9 @@ from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, parse_clause
 from mapg_robot.grounding.orchestrator.trailing import attach_trailing
 from mapg_robot.grounding.orchestrator.context import context_room, drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
-from mapg_robot.grounding.orchestrator.corrections import self_corrections
-from mapg_robot.grounding.orchestrator.degrade import PUNCT, clean_disfluencies, goal_subordinates, segment_end, \
-    strip_subordinates
-from mapg_robot.grounding.orchestrator.errand import errand_steps, lone_return
-from mapg_robot.grounding.orchestrator.word_order import bare_near, negative_constraints, postpositions, \
-    stacked_prepositions, verb_idioms
-from mapg_robot.grounding.orchestrator.normalize import closed_words, tokenize
+from mapg_robot.grounding.orchestrator.degrade import PUNCT, segment_end
+from mapg_robot.grounding.orchestrator.normalize import closed_words
+from mapg_robot.grounding.orchestrator.prepasses import pre_tokens
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
 from mapg_robot.grounding.orchestrator.preamble import VISIT_VERBS as _VISIT_VERBS, particles, preamble
@@ -62,10 +58,7 @@ class _Parser:
     def __init__(self, text: str, correct: bool = True, goal_clauses: bool = False, keep_context: bool = False):
         self.text = text
         self.keep_context = keep_context
-        toks, steps, self.sequenced = errand_steps(verb_idioms(self_corrections(clean_disfluencies(tokenize(text, correct)))))
-        toks = bare_near(negative_constraints(postpositions(stacked_prepositions(lone_return(toks)))))
-        toks, self.ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
-        self.ignored += steps
+        toks, self.ignored, self.sequenced = pre_tokens(text, correct, goal_clauses)
         self.t = Tokens(toks)
         self.i = 0
         self.qtype = "object_to_world"

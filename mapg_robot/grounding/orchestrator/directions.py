@@ -1,0 +1,41 @@
+"""Direction words said as nouns without their article, a non-native token pre-pass before parsing:
+
+- "go 3 m to north from the shelf", "at east of the pallet" -> "to the north from", "at the east of": a
+  compass or side word after a preposition and before "of" / "from" is the noun "the north" / "the left";
+- "stop at side right of the bed" -> "at the right side of the bed" (the side word said after "side"),
+  "stand on right side from it" -> "on the right side from it".
+
+Only the article is restored (and a side word put back before "side"): what the words mean is left to the
+grammar, so "go north of the door" or "3 m left of the bin" are unchanged.
+"""
+
+from __future__ import annotations
+
+_PREPS = {"to", "at", "on", "in"}
+_COMPASS = {"north", "south", "east", "west", "northeast", "northwest", "southeast", "southwest"}
+_SIDES = {"left", "right"}
+_OF = {"of", "from"}
+
+
+def article_dropped_directions(toks: list[str]) -> list[str]:
+    out: list[str] = []
+    k = 0
+    while k < len(toks):
+        w = toks[k]
+        nxt = toks[k + 1:k + 4]
+        if w in _PREPS and len(nxt) >= 3 and nxt[0] == "side" and nxt[1] in _SIDES and nxt[2] in _OF:
+            out += [w, "the", nxt[1], "side"]           # "at side right of the bed"
+            k += 3
+            continue
+        if w in _PREPS and len(nxt) >= 3 and nxt[0] in _SIDES and nxt[1] == "side" and nxt[2] in _OF:
+            out += [w, "the"]                           # "on right side from it"
+            k += 1
+            continue
+        if w in _PREPS - {"in"} and len(nxt) >= 2 and nxt[0] in _COMPASS | _SIDES and nxt[1] in _OF and \
+                not (w == "to" and nxt[0] in _SIDES):   # "to left of X" is already read; "in north of" is inside
+            out += [w, "the"]                           # "to north from the shelf", "at east of the pallet"
+            k += 1
+            continue
+        out.append(w)
+        k += 1
+    return out

@@ -1,0 +1,62 @@
+"""Mechanisms added while tuning on the tune halves of the phrasing corpora (issue 12, "other people's
+words"). Each test varies the words around one mechanism; none is a sentence of a corpus."""
+
+from __future__ import annotations
+
+import pytest
+
+from mapg_robot.grounding.orchestrator import Orchestrator
+from mapg_robot.grounding.orchestrator.directions import article_dropped_directions
+
+ORCH = Orchestrator()
+
+
+def summary(text: str) -> list[tuple]:
+    q = ORCH.parse(text)
+    return [(c.predicate, c.anchor.head if c.anchor else None, c.anchor.part if c.anchor else None, c.distance_m)
+            for c in q.clauses]
+
+
+# ---------------------------------------------------------------- the end of a room is a place by it, not in it
+@pytest.mark.parametrize("text,room", [
+    ("head to the far end of the gallery", "gallery"),
+    ("wait at the end of the passage", "passage"),
+    ("Far corner of the bedroom.", "bedroom"),
+    ("park at the corner of the office", "office"),
+])
+def test_the_end_or_corner_of_a_room_is_near_it(text: str, room: str) -> None:
+    (pred, head, part, _), = summary(text)
+    assert (pred, head) == ("near", room) and part in ("end", "corner")
+
+
+@pytest.mark.parametrize("text,part", [("go to the back of the lounge", "back"),
+                                       ("wait in the middle of the bedroom", "middle")])
+def test_the_back_or_middle_of_a_room_is_still_in_it(text: str, part: str) -> None:
+    assert summary(text) == [("in", text.split()[-1], part, None)]
+
+
+def test_the_end_of_an_object_is_near_it() -> None:
+    assert summary("go to the end of the workbench") == [("near", "workbench", "end", None)]
+
+
+# ---------------------------------------------------------------- direction nouns said without "the"
+@pytest.mark.parametrize("toks,want", [
+    ("go 2 m to south from the bin", "go 2 m to the south from the bin"),
+    ("wait at west of the shed", "wait at the west of the shed"),
+    ("stop at side left of the sink", "stop at the left side of the sink"),
+    ("stand on left side from the desk", "stand on the left side from the desk"),
+    ("go 2 m left of the bin", "go 2 m left of the bin"),          # nothing dropped: unchanged
+    ("the shed in north of the garden", "the shed in north of the garden"),   # a part of the garden: left
+])
+def test_article_dropped_directions_get_their_article(toks: str, want: str) -> None:
+    assert " ".join(article_dropped_directions(toks.split())) == want
+
+
+@pytest.mark.parametrize("text,want", [
+    ("Go two meter to south from the bin.", [("south_of", "bin", None, 2.0)]),
+    ("At west of the shed, four meter.", [("west_of", "shed", None, 4.0)]),
+    ("Wait at side left of the sink.", [("left_of", "sink", None, None)]),
+    ("go to the desk and stand on left side from it", [("left_of", "desk", None, None)]),
+])
+def test_article_dropped_directions_parse(text: str, want: list[tuple]) -> None:
+    assert summary(text) == want
