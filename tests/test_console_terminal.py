@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from mapg_robot.console.terminal import clause_lines, result_lines
+from mapg_robot.console.terminal_lines import clause_lines, result_lines
 
 REPO = Path(__file__).resolve().parent.parent
 GT = REPO / "logs" / "default.gt.json"
@@ -126,7 +126,7 @@ def test_a_question_is_answered_with_its_number(loopback_endpoint):
 
 
 def test_drive_lines_for_our_control_node_and_for_nav2() -> None:
-    from mapg_robot.console.terminal import drive_line
+    from mapg_robot.console.terminal_lines import drive_line
 
     assert drive_line({"status": "idle"}) is None and drive_line(None) is None
     assert drive_line({"status": "moving", "progress": 0.42, "reason": ""}) == "drive: moving, 42 %"
