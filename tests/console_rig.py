@@ -16,7 +16,7 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -88,14 +88,16 @@ class GroundingRig:
 
 @contextmanager
 def web_console(endpoint: str, domain_id: int, env: dict[str, str] | None = None,
-                ready: Callable[[], bool] | None = None, timeout_s: float = 30.0) -> Iterator[str]:
-    """`mapg console --web` as a subprocess, a client of `endpoint`; yields its URL once the page answers
+                ready: Callable[[], bool] | None = None, timeout_s: float = 30.0,
+                args: Sequence[str] = ()) -> Iterator[str]:
+    """`mapg console --web [args]` as a subprocess, a client of `endpoint`; yields its URL once the page answers
     (and `ready()` holds); its output is printed when it ends."""
     port = free_port()
     full = {**os.environ, "MAPG_BUS__CONNECT": json.dumps([endpoint]), "MAPG_BUS__LISTEN": "[]",
             "MAPG_BUS__DOMAIN_ID": str(domain_id), "MAPG_BUS__MULTICAST_SCOUTING": "false",
             "MAPG_BUS__NODE_NAME": "console", **(env or {})}
-    web = subprocess.Popen([sys.executable, "-m", "mapg_robot", "console", "--web", "--port", str(port)], env=full,
+    web = subprocess.Popen([sys.executable, "-m", "mapg_robot", "console", "--web", "--port", str(port), *args],
+                           env=full,
                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     url = f"http://127.0.0.1:{port}/"
     try:

@@ -26,7 +26,8 @@ def console_cmd(
         "--robot-namespace",
         help="Several robots: command the robot in this namespace first (robot.namespace, e.g. /robot2; "
              "MAPG_ROBOT__NAMESPACE does the same). The terminal's :robots lists the robots on the bus and "
-             ":robot NAME switches; the web page has a selector.")] = None,
+             ":robot NAME switches; the web page has a selector. --web refuses a namespace with no robot's "
+             "node on the bus (waits up to 5 s for one).")] = None,
     config: ConfigOpt = None,
     robot: RobotOpt = None,
 ) -> None:
@@ -48,6 +49,8 @@ def console_cmd(
 
       (then, at its prompt "mapg /robot2> ": ":robots" lists them with their state, ":robot robot1" or
       ":robot 1" commands robot1 from then on; stop goes to the robot the prompt names only)
+
+      mapg console --web -c configs/loopback.yaml --robot-namespace /robot2   # the page with robot2 selected
 
       mapg console --wav cmd.wav --dry-run --map maps/default
 
@@ -75,7 +78,8 @@ def console_cmd(
             raise MapgError("--wav, --dry-run and --map belong to the terminal console; drop them or drop --web")
         from mapg_robot.console.web import serve
 
-        serve(cfg, announce=lambda line: console.print(line, highlight=False))
+        serve(cfg, announce=lambda line: console.print(line, highlight=False),
+              require_robot=robot_namespace is not None)  # named on the command line: it must be on the bus
         return
     try:
         from mapg_robot.console import terminal

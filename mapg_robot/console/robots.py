@@ -5,6 +5,7 @@
     sel = Selection(bus, cfg, make_client)  # commands go to cfg.robot.namespace first
     sel.select("/robot2")                   # a new ConsoleClient in /robot2; the old one closed
     sel.stop("/robot1", reason)             # STOP to that robot only, whichever is selected
+    require_robot(bus, "/robot2", wait_s)   # MapgError (one sentence) unless /robot2 is seen within wait_s
 
 A robot is a namespace with a presence token (bus/presence.py: `mapg/nodes/<domain>/<%ns>/<node>/<zid>`)
 of a node that is not a console. The selected robot's client holds the console's own presence token, so
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -72,6 +74,34 @@ class RobotList:
 
     def close(self) -> None:
         self._entity.close()
+
+
+def require_robot(bus: Any, namespace: str, wait_s: float = 5.0) -> None:
+    """MapgError in one sentence unless a mapg node (not a console) of the robot in `namespace` is seen on the
+    bus within `wait_s`: the RobotList's liveliness history, so a robot that is there is seen at once and only
+    a missing one costs the wait (a peer found by scouting may need a moment after the session opens)."""
+    ns = normalize_namespace(namespace)
+    poked = threading.Event()
+    robots = RobotList(bus, poked.set)
+    try:
+        deadline = time.monotonic() + wait_s
+        while True:
+            seen = [r["namespace"] for r in robots.robots()]
+            if ns in seen:
+                return
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            poked.wait(left)
+            poked.clear()
+    finally:
+        robots.close()
+    start = f"start its nodes (mapg run with robot.namespace {ns})"
+    if seen:
+        raise MapgError(f"there is no robot {ns} on the bus (seen: {', '.join(seen)}): {start} "
+                        "or name one of those")
+    raise MapgError(f"there is no robot {ns} on the bus (no robot seen on domain {bus.config.domain_id} in "
+                    f"{wait_s:g} s): {start}, or check bus.connect and the domain")
 
 
 class Selection:

@@ -330,9 +330,13 @@ async def _no_content(_request: web.Request) -> web.Response:
     return web.Response(status=204)
 
 
-def serve(cfg: Any, announce: Callable[[str], None] = print) -> None:
-    """Join the bus, serve the console on cfg.console.host:port until Ctrl-C / SIGTERM, stop on exit if moving."""
+def serve(cfg: Any, announce: Callable[[str], None] = print, require_robot: bool = False) -> None:
+    """Join the bus, serve the console on cfg.console.host:port until Ctrl-C / SIGTERM, stop on exit if moving.
+
+    `require_robot` (`--robot-namespace` given): MapgError, before anything is served, unless a node of the
+    robot in cfg.robot.namespace is on the bus (console/robots.py `require_robot`)."""
     from mapg_robot.bus.session import Bus
+    from mapg_robot.console.robots import require_robot as robot_seen
 
     c = cfg.console
     if not c.loopback_only and not c.protected:
@@ -341,6 +345,8 @@ def serve(cfg: Any, announce: Callable[[str], None] = print) -> None:
                         "mapg console --hash-password), or use --host 127.0.0.1")
     ctx = ssl_context(cfg)
     with Bus(cfg.bus) as bus:
+        if require_robot:  # before the console's presence token appears in that namespace
+            robot_seen(bus, cfg.robot.namespace)
         client = ConsoleClient(bus, cfg)
         console = WebConsole(cfg, client)
         scheme = "https" if ctx else "http"
