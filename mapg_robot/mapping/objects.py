@@ -11,19 +11,7 @@ Fusion of a track (recomputed from its observations):
 - center: Huber-weighted mean (weights score / sigma^2), covariance floored;
 - box axes: circular mean of the yaws modulo 90 degrees; each observation's quarter turn k
   relative to it swaps its sx/sy when odd; sizes are weighted medians of the aligned sizes;
-- front: a vote over k (4 bins). When one bin dominates across views (detector yaw
-  consistent) it is the front, confidence (top - second / 2) / (total + prior). Otherwise the
-  side of the box with the most free cells in front of it in the occupancy grid, confidence
-  (top - second) / top; when that side is the vote's too, the two cues combine (noisy-OR:
-  1 - (1 - vote) (1 - free space); a shelf seen 4 times, once flipped, is 0.49 by its votes). has_front = confidence >= front_min_confidence, never for frontless
-  classes (table, plant ...). A square footprint is thus ambiguous by 90 degrees, an oblong
-  one by 180 degrees, until the votes or the free space decide;
-- labels: every hypothesis votes its score for its label group; a narrower group ("office
-  chair") also gets `specific_bonus` of its broader groups' votes ("chair"); the object's
-  label is the winning group's most voted name, the other names of the group (and the broader
-  class its canonical name ends in: "chair" for "office chair", not "table" for a nightstand,
-  whose "bedside table" is only a synonym) are synonyms, other groups stay in `labels` as
-  alternatives;
+- front (side votes, else free space) and labels (group votes): mapping/object_reading.py;
 - colour: every observation with a colour name (colour.detection_colours) votes its score;
   colour.colour_attributes writes the winner as attributes "color" / "color_confidence".
 Objects are output once they have `min_observations` (or one very confident one).
@@ -36,18 +24,18 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mapg_robot.config.mapping_maps import ObjectFusionConfig
 from mapg_robot.errors import MapgError
 from mapg_robot.mapping import association as assoc
 from mapg_robot.mapping.colour import ColourConfig, colour_attributes
+from mapg_robot.mapping.object_reading import free_cells_by_side, observation_refs, track_front, track_labels
 from mapg_robot.mapping.object_rooms import reassign_outside_objects
 from mapg_robot.mapping.object_track import HALF_PI, Obs, Track, fuse_axes, fuse_center, tally_votes, wrap
 from mapg_robot.mapping.occupancy import GridView, OccupancyGridMap
 from mapg_robot.msgs.detections import Detection
 from mapg_robot.msgs.geometry import se2_matrix
-from mapg_robot.scenegraph.model import ObjectNode, ObservationRef, RoomNode, SceneGraph
+from mapg_robot.scenegraph.model import ObjectNode, RoomNode, SceneGraph
 from mapg_robot.scenegraph.validate import normalize_label
 
 __all__ = ["HALF_PI", "ObjectFusion", "ObjectFusionError"]
@@ -291,44 +279,9 @@ class ObjectFusion:
     def _confirmed(self, tr: Track) -> bool:
         return tr.seen >= self.cfg.min_observations or max(o.score for o in tr.obs) >= self.cfg.single_view_min_score
 
-    def _labels(self, tr: Track) -> tuple[dict[str, float], list[str], str]:
-        """(labels {name: p}, synonyms, winning group)."""
-        adj = {g: v + self.cfg.specific_bonus * sum(tr.votes.get(b, 0.0) for b in self.table.broader(g))
-               for g, v in tr.votes.items()}
-        rep = {g: min(tr.names[g].items(), key=lambda kv: (-kv[1], kv[0] != g, kv[0]))[0] for g in adj}
-        total = sum(adj.values())
-        labels = {rep[g]: v / total for g, v in adj.items()}
-        win = min(adj, key=lambda g: (-adj[g], g))
-        syn = [n for n in self.table.names(win) + sorted(tr.names[win]) if n != rep[win]]
-        # the broader class the object's own name ends in ("chair" for an office chair) is another name for
-        # it; one reached only through a synonym's head (a nightstand's "bedside table" -> "table", an
-        # armchair's "easy chair" -> "chair") is a kind-of relation the grounding's lexicon weighs itself
-        syn += [n for b in sorted(self.table.broader(win)) if b == assoc.head_noun(win) for n in self.table.names(b)[:1]]
-        return labels, list(dict.fromkeys(syn)), win
-
-    def _front(self, tr: Track, group: str, view: GridView | None) -> tuple[int, bool, float]:
-        """(quarter turn of the front relative to axis_yaw, has_front, confidence)."""
-        cfg, b = self.cfg, tr.bins
-        order = np.argsort(-b, kind="stable")
-        det_conf = float((b[order[0]] - 0.5 * b[order[1]]) / (b.sum() + cfg.front_prior_weight))
-        if self.table.frontless(group):
-            return int(order[0]), False, 0.0
-        if det_conf >= cfg.front_min_confidence or view is None:
-            return int(order[0]), det_conf >= cfg.front_min_confidence, det_conf
-        free = self.free_cells_by_side(tr.center, tr.axis_yaw, tr.size, view)
-        fo = np.argsort(-free, kind="stable")
-        fs_conf = float((free[fo[0]] - free[fo[1]]) / free[fo[0]]) if free[fo[0]] > 0 else 0.0
-        if fo[0] == order[0] and det_conf > 0:  # two independent cues name the same side: either may be right
-            conf = 1.0 - (1.0 - det_conf) * (1.0 - max(fs_conf, 0.0))
-            return int(order[0]), conf >= cfg.front_min_confidence, conf
-        if fs_conf <= det_conf:
-            return int(order[0]), False, det_conf
-        return int(fo[0]), fs_conf >= cfg.front_min_confidence, fs_conf
-
     def free_cells_by_side(self, center: np.ndarray, axis_yaw: float, size: np.ndarray, view: GridView) -> np.ndarray:
         """(4,) free cells in front of each box side k (outward normal at axis_yaw + k * 90 deg)."""
-        return view.free_cells_beside_box(center, axis_yaw, size, self.cfg.free_space_gap_m,
-                                          self.cfg.free_space_depth_m)
+        return free_cells_by_side(center, axis_yaw, size, view, self.cfg)
 
     def objects(self, occupancy: OccupancyGridMap | GridView | None = None,
                 reserved_ids: Iterable[str] = ()) -> list[ObjectNode]:
@@ -340,8 +293,8 @@ class ObjectFusion:
         for tr in self._tracks:
             if not self._confirmed(tr):
                 continue
-            labels, synonyms, group = self._labels(tr)
-            k, has_front, conf = self._front(tr, group, view)
+            labels, synonyms, group = track_labels(tr, self.table, self.cfg)
+            k, has_front, conf = track_front(tr, group, view, self.table, self.cfg)
             yaw = float(wrap(tr.axis_yaw + k * HALF_PI))
             size = tr.size[[1, 0, 2]] if k % 2 else tr.size.copy()
             if tr.node_id is None:
@@ -351,27 +304,13 @@ class ObjectFusion:
                     n += 1
                 tr.node_id = f"{stem}_{n}"
                 self._used_ids.add(tr.node_id)
-            refs = self._refs(tr, yaw)
+            refs = observation_refs(tr, yaw, self.T_map_keyframe, self._kf_ver)
             out.append(ObjectNode(
                 id=tr.node_id, labels=labels, center=tr.center.copy(), size=size, yaw=yaw, has_front=has_front,
                 front_confidence=float(np.clip(conf, 0.0, 1.0)), synonyms=synonyms, observations=tr.seen,
                 first_seen_ns=tr.first_ns, last_seen_ns=tr.last_ns, observation_refs=refs,
                 attributes=colour_attributes(tr.colours, self.colour_min_confidence)))
         return out
-
-    def _refs(self, tr: Track, yaw: float) -> list[ObservationRef]:
-        """The track's observation refs (observed center, fused orientation in the keyframe frame); each is
-        computed once per (object yaw, keyframe pose version) and then reused (snapshots call this often)."""
-        keys = [(yaw, self._kf_ver.get(o.keyframe_id, 0)) for o in tr.obs]
-        todo = [i for i, (o, k) in enumerate(zip(tr.obs, keys)) if o._ref is None or o._ref[0] != k]
-        if todo:
-            R_map_obj = Rotation.from_euler("z", yaw).as_matrix()
-            R_ko = np.einsum("nji,jk->nik", np.stack([self.T_map_keyframe[tr.obs[i].keyframe_id][:3, :3]
-                                                      for i in todo]), R_map_obj)
-            for i, q in zip(todo, Rotation.from_matrix(R_ko).as_quat()):
-                o = tr.obs[i]
-                o._ref = (keys[i], ObservationRef(o.keyframe_id, tuple(o.T_kf_box[:3, 3]), tuple(q), o.stamp_ns))
-        return [o._ref[1] for o in tr.obs]
 
     def viewpoints(self, node_id: str) -> np.ndarray | None:
         """(K, 2) map positions of the camera when it detected output object `node_id` (at the
