@@ -60,3 +60,53 @@ def test_article_dropped_directions_get_their_article(toks: str, want: str) -> N
 ])
 def test_article_dropped_directions_parse(text: str, want: list[tuple]) -> None:
     assert summary(text) == want
+
+
+# ---------------------------------------------------------------- times are not places (WordNet noun.time)
+@pytest.mark.parametrize("text,when", [
+    ("wait by the front door on saturday", "on saturday"),
+    ("stand next to the piano this evening", "this evening"),
+    ("park by the shed over the weekend", "over the weekend"),
+])
+def test_a_time_is_not_an_anchor(text: str, when: str) -> None:
+    q = ORCH.parse(text)
+    assert [(c.predicate, c.anchor.head) for c in q.clauses][0][0] == "near"
+    assert all(r.anchor.head not in when for c in q.clauses for r in c.anchor.relations)
+    assert len(q.clauses) == 1 and when.split()[-1] not in q.clauses[0].anchor.head
+
+
+def test_a_thing_named_like_a_season_is_still_an_object() -> None:
+    from mapg_robot.grounding.orchestrator.wn_nouns import is_time
+    assert is_time("tuesday") and is_time("afternoon")
+    assert not is_time("spring") and not is_time("clock") and not is_time("kitchen")
+
+
+# ---------------------------------------------------------------- a question after "so" / "and"
+@pytest.mark.parametrize("lead", ["so", "and", "so then"])
+def test_a_question_after_a_discourse_word_is_a_question(lead: str) -> None:
+    q = ORCH.parse(f"{lead} could you tell me what is under the bench")
+    assert q.type == "object_to_object" and [(c.predicate, c.anchor.head) for c in q.clauses] == [("below", "bench")]
+
+
+# ---------------------------------------------------------------- compounds said apart, reordered, misspelt
+@pytest.mark.parametrize("text,head", [
+    ("wait by the t v", "tv"),                          # letters spelled out
+    ("go to the p c desk", "pc desk"),
+    ("go to the door mat", "doormat"),                  # a closed compound written open
+    ("stand next to the wheel chair", "wheelchair"),
+    ("go to the work bench", "work bench"),             # WordNet has both: left as said
+    ("go to the dark room", "room"),                    # an adjective first: a dark room, not a darkroom
+    ("where is the basket for laundry", "laundry basket"),     # "N for M": the compound M N (non-native)
+    ("go to the glasses for wine", "wine glasses"),
+    ("go to the recpetion desk", "reception desk"),     # two letters swapped
+])
+def test_compound_nouns_are_put_back_together(text: str, head: str) -> None:
+    q = ORCH.parse(text)
+    assert q.clauses[0].anchor.head == head
+
+
+def test_a_part_after_its_object_is_not_joined_and_for_before_a_person_is_left() -> None:
+    from mapg_robot.grounding.orchestrator.compounds import compounds
+    assert compounds("stand by its door handle".split()) == "stand by its door handle".split()
+    assert compounds("wait for me by the door".split()) == "wait for me by the door".split()
+    assert compounds("i am in the hall".split()) == "i am in the hall".split()

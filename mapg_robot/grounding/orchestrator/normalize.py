@@ -235,8 +235,17 @@ def correct_word(w: str) -> str:
     if _is_english(w):
         return w
     if not best:
-        return _correct_noun(w)
+        return _swapped(w) or _correct_noun(w)
     return min(best)[3]
+
+
+def _swapped(w: str) -> str | None:
+    """An unknown word of five letters or more that is an English word with two neighbouring letters swapped,
+    in exactly one way ("meetnig" -> "meeting", "recpetion" -> "reception"); else None."""
+    if len(w) < 5:
+        return None
+    words = {c for k in range(len(w) - 1) if (c := w[:k] + w[k + 1] + w[k] + w[k + 2:]) != w and _is_english(c)}
+    return words.pop() if len(words) == 1 else None
 
 
 @lru_cache(maxsize=1)

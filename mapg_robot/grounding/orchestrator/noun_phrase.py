@@ -18,7 +18,7 @@ from mapg_robot.grounding.orchestrator.phrases import COUNT_FROM as _COUNT_FROM
 from mapg_robot.grounding.orchestrator.phrases import POSSESSED_PARTS as _POSSESSED_PARTS
 from mapg_robot.grounding.orchestrator.phrases import TIME_WORDS as _TIME_WORDS
 from mapg_robot.grounding.orchestrator.np_words import PRENOMINAL, distance_at, is_boundary, is_content, metric_at, singular  # noqa: F401
-from mapg_robot.grounding.orchestrator.wn_nouns import is_named_person, is_person, lexicalized
+from mapg_robot.grounding.orchestrator.wn_nouns import is_named_person, is_person, is_time, lexicalized
 from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, room_side, \
     way_into
 
@@ -187,7 +187,7 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
             head_words[-2] not in lx.ROOM_WORDS:
         part = head_words.pop()                  # "the conveyor end", "the desk corner", "bed foot"
     head = " ".join(head_words)
-    if head in _TIME_WORDS and not relations:  # "hang on a second", "wait a moment": no object
+    if (head in _TIME_WORDS or is_time(head)) and not relations:  # "hang on a second", "on friday": no object
         return None
     ordinal = next((lx.ORDINALS[a] for a in attrs if a in lx.ORDINALS), None)
     if number is not None:

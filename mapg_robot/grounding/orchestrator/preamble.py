@@ -45,6 +45,12 @@ def _request_verb(t, i: int) -> int | None:
     return None
 
 
+def _asks_after(t, k: int) -> bool:
+    """A request starts at k after a discourse word ("so can you tell me what ...", "so tell me which ...")."""
+    return t.at(k) in ("can", "could", "would", "will") and t.at(k + 1) == "you" or \
+        t.at(k) in ("tell", "show") and t.at(k + 1) in ("me", "us")
+
+
 def preamble(p: "_Parser") -> None:
     """Greetings, politeness and want-you frames before the request ("hey robot, could you please", "I'd like you to")."""
     t = p.t
@@ -72,7 +78,8 @@ def preamble(p: "_Parser") -> None:
             continue
         if not ph or (ph == (w,) and w in _NEEDS_COMMA and nxt != "," and nxt not in lx.NAV_VERBS
                      and nxt not in _NEEDS_COMMA and nxt not in ("um", "uh", "please")
-                     and nxt not in lx.THEME_VERBS and nxt not in ("where", "what", "which")):
+                     and nxt not in lx.THEME_VERBS and nxt not in ("where", "what", "which")
+                     and not _asks_after(t, p.i + 1)):
             return
         if ph == ("so",) and t.at(p.i + 1) not in (",",) and t.at(p.i + 1) in lx.NOUNS and not (
                 t.at(p.i + 1) in lx.NAV_VERBS and t.at(p.i + 2) not in ("is", "'s", "are", "of", None)):

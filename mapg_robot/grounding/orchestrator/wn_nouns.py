@@ -4,6 +4,7 @@ index (no nltk reader, no load of the whole index: a few file seeks per word, ca
 - `is_person`: the lexicographer file of a noun's first sense is noun.person (18) ("the patient", "the driver",
   "my grandmother"). Viewpoint phrases: "from the patient's point of view", "for the driver" name a person at
   the anchor, so the frame is the anchor's own (intrinsic); "as seen from the couch" names another object.
+- `is_time`: a noun whose first sense is in noun.time (28): "on Friday", "last night" say when, not where.
 - `lexicalized`: a two-word noun is one word of the language ("back door", "front porch": WordNet; "side
   table": the grounding's label vocabulary), not a position word before a noun ("the back corridor", "the
   corner office": corridor and office, with the position as an attribute).
@@ -52,6 +53,42 @@ def _lookup(path: str, word: str) -> str | None:
     return None
 
 
+_TIME_LEXFILE = 28
+
+
+def _lexfiles(w: str) -> list[int]:
+    """The lexicographer files of a noun's first three senses (a plural tried as its singular), [] if none."""
+    line = _lookup(f"{WORDNET_DIR}/index.noun", w)
+    if line is None and w.endswith("s"):
+        line = _lookup(f"{WORDNET_DIR}/index.noun", w[:-1])
+    if line is None:
+        return []
+    f = line.split()
+    n_ptr = int(f[3])
+    offsets = [int(o) for o in f[6 + n_ptr:9 + n_ptr]]   # lemma pos n p_cnt ptr* sense_cnt tagsense_cnt offsets
+    files = []
+    with open(f"{WORDNET_DIR}/data.noun", "rb") as d:
+        for o in offsets:
+            d.seek(o)
+            files.append(int(d.readline().split()[1]))
+    return files
+
+
+@lru_cache(maxsize=1024)
+def is_time(head: str) -> bool:
+    """ "friday", "last night", "this morning", "the weekend": a noun whose first sense is a time (noun.time),
+    which names when, not where. A noun with an artifact among its first senses ("a spring"), a label of the
+    grounding or a room is never one; the parser's object nouns are checked too ("night" is one of them)."""
+    w = head.strip().lower().split()[-1] if head.strip() else ""
+    if not w.isalpha() or w in lx.ROOM_WORDS or w in _label_words():
+        return False
+    try:
+        files = _lexfiles(w)
+    except (OSError, ValueError, IndexError):
+        return False
+    return bool(files) and files[0] == _TIME_LEXFILE and _ARTIFACT_LEXFILE not in files
+
+
 @lru_cache(maxsize=1024)
 def is_person(head: str) -> bool:
     w = head.strip().lower().split()[-1] if head.strip() else ""
@@ -62,19 +99,9 @@ def is_person(head: str) -> bool:
     if w in lx.NOUNS:                         # an object the parser knows ("monitor", "printer", "ottoman"
         return False                          # have a person as WordNet's first sense)
     try:
-        line = _lookup(f"{WORDNET_DIR}/index.noun", w)
-        if line is None and w.endswith("s"):
-            line = _lookup(f"{WORDNET_DIR}/index.noun", w[:-1])
-        if line is None:
+        files = _lexfiles(w)
+        if not files:
             return False
-        f = line.split()
-        n_ptr = int(f[3])
-        offsets = [int(o) for o in f[6 + n_ptr:9 + n_ptr]]   # lemma pos n p_cnt ptr* sense_cnt tagsense_cnt offsets
-        files = []
-        with open(f"{WORDNET_DIR}/data.noun", "rb") as d:
-            for o in offsets:
-                d.seek(o)
-                files.append(int(d.readline().split()[1]))
         # the first sense, or a later one when the first is no artifact ("mum": a flower, then a mother;
         # "chair": furniture first, so not the chairperson)
         return files[0] == _PERSON_LEXFILE or files[0] != _ARTIFACT_LEXFILE and _PERSON_LEXFILE in files
