@@ -110,3 +110,39 @@ def test_a_part_after_its_object_is_not_joined_and_for_before_a_person_is_left()
     assert compounds("stand by its door handle".split()) == "stand by its door handle".split()
     assert compounds("wait for me by the door".split()) == "wait for me by the door".split()
     assert compounds("i am in the hall".split()) == "i am in the hall".split()
+
+
+# ---------------------------------------------------------------- questions inside a visit
+@pytest.mark.parametrize("text,pred,head", [
+    ("could you go and tell me what is under the piano", "below", "piano"),
+    ("can you take a look and tell me which thing is next to the heater", "near", "heater"),
+    ("would you check what is behind the curtain", "behind", "curtain"),
+    ("please see which object is on the stool", "on", "stool"),
+])
+def test_a_question_after_a_visit_is_a_question(text: str, pred: str, head: str) -> None:
+    q = ORCH.parse(text)
+    assert q.type == "object_to_object" and [(c.predicate, c.anchor.head) for c in q.clauses] == [(pred, head)]
+
+
+def test_keep_and_a_gerund_after_a_subject_is_an_aside() -> None:
+    q = ORCH.parse("we keep tripping over the hose, so could you wait by the shed")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "shed")]
+
+
+# ---------------------------------------------------------------- "it" names what an aside was about
+@pytest.mark.parametrize("text,head", [
+    ("The porter said the wheelchair by the lift needs cleaning, so wait next to it", "wheelchair"),
+    ("The day staff left the trolley blocking the exit, so please stand a metre from it", "trolley"),
+    ("My daughter dropped her scarf under the bench, so could you wait by it", "scarf"),
+    ("The cleaner put the bucket in the hallway, so wait 2 m from it", "bucket"),
+])
+def test_a_pronoun_after_an_aside_names_its_object_not_its_subject_or_room(text: str, head: str) -> None:
+    q = ORCH.parse(text)
+    assert [c.anchor.head for c in q.clauses] == [head]
+    assert all(" " not in r.anchor.head or r.anchor.head.split()[-1] != "cleaning"
+               for c in q.clauses for r in c.anchor.relations)
+
+
+def test_a_noun_phrase_said_without_a_comma_is_no_aside() -> None:
+    c = ORCH.parse("the scanner like the one by the door go there").clauses
+    assert [(x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [("scanner", ["door"])]

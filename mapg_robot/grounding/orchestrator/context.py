@@ -111,6 +111,8 @@ def statement(seg: list[str]) -> bool:
     else:
         return False
     v = seg[j] if j < len(seg) else ""
+    if v in ("keep", "keeps") and j + 1 < len(seg) and seg[j + 1].endswith("ing") and len(seg[j + 1]) > 4:
+        return True                             # "I keep losing my glasses", "the dog keeps bringing mud in"
     if w in ("it", "they", "that", "this") and v in ("is", "are", "'s", "s", "re", "was") and (
             Tokens(seg).match_any(j + 1, lx.PRED_PHRASES) or "one" in seg[j + 1:j + 5]):
         return False                            # ", it's the blue one by the fridge": more about the anchor
@@ -264,77 +266,6 @@ def context_room(p: "_Parser") -> None:
                                   any(x.anchor.head.split()[-1] in lx.ROOM_WORDS for x in r.relations)):
                 return
     p.drafts.insert(0, Draft("in", ref, phrase="context"))
-
-
-_PRONOUNS = {"it", "its", "there", "them", "that"}
-
-
-def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str] | None]:
-    """(the thing, the place) an aside introduces: "there's a red chair by the window" -> (a red chair by the
-    window, the window); "I left my keys on the table" -> (my keys on the table, the table)."""
-    from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
-    from mapg_robot.grounding.orchestrator.wn_nouns import is_person
-
-    sub = Tokens(t.toks[:b])
-    thing = place = None
-    for k in range(a, b):
-        ph = sub.match_any(k, lx.PRED_PHRASES)
-        if ph and k > a and sub.at(k - 1) not in _PERSON_SUBJECTS:       # "on the table" (not "I left")
-            np = parse_np(sub, k + len(ph), False)
-            if np is not None and not np.pronoun and not np.viewer and np.known:
-                place = t.toks[k + len(ph):np.end]
-        if thing is None and sub.at(k) in ("the", "a", "an", "my", "our", "your", "his", "her", "their", "that",
-                                           "this", "those", "these") and \
-                not sub.match_any(k - 1, lx.PRED_PHRASES):
-            np = parse_np(sub, k, True)
-            if np is not None and not np.pronoun and not np.viewer and np.ref.head and not is_person(np.ref.head):
-                thing = t.toks[k:np.end]
-    return thing, place
-
-
-def with_antecedent(text: str) -> "object | None":
-    """Re-read a command whose pronoun names what an aside introduced ("There's a puddle by the sink, go 1 m
-    from it", "I left my keys on the table, could you go there?"): the pronoun replaced by that noun phrase,
-    the aside ignored. None when there is no such aside or the reading does not parse."""
-    from mapg_robot.grounding.orchestrator.drafts import Fail
-    from mapg_robot.grounding.orchestrator.parser import _Parser
-
-    try:
-        p = _Parser(text, keep_context=True)
-    except Fail:
-        return None
-    t = p.t
-    segs = segments(t)
-    thing = place = None
-    out: list[str] = []
-    aside: list[str] = []
-    for a, b, sep in segs:
-        if not command_at(t, a) and statement(t.toks[a:b]) or t.at(b) == "?" and b < len(t) - 1:
-            th, pl = _context_nps(t, a, b)
-            thing, place = th or thing, pl or place
-            aside.append(t.text(a, b))
-            continue
-        if out and sep is not None:
-            out.append(t[sep])
-        for k in range(a, b):
-            w = t[k]
-            if w == "there" and (place or thing) and t.at(k - 1) not in ("is", "are", "over", "hi", "hello", "hey"):
-                out += (["to"] if t.at(k - 1) not in ("at", "to", "near", "by") else []) + (place or thing or [])
-            elif w in ("it", "them") and (thing or place) and t.at(k - 1) not in ("is", "make"):
-                out += thing or place or []
-            elif w == "its" and (thing or place):
-                out += (thing or place or []) + ["'s"]
-            else:
-                out.append(w)
-    if not aside or not out or (thing is None and place is None):
-        return None
-    try:
-        got = _Parser(" ".join(out).replace(" 's", "'s"), correct=False).run()
-    except Fail:
-        return None
-    got.query.query = text.strip()
-    got.query.ignored[:0] = aside
-    return got
 
 
 _SPEAKER_AT = ("i am", "i'm", "we are", "i am over", "i am standing", "i am sitting", "i am waiting", "we are sitting",

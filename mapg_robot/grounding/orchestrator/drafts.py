@@ -47,7 +47,9 @@ def _antecedent(ants: list[tuple[Referent, Draft]], drafts_done: list[Draft], wo
     if not ants:
         raise Fail(f"'{word}' does not refer to anything named earlier in the command", "pronoun", word=word)
     ref, src = ants[-1]
-    if src.implicit:
+    if len(ants) == 1 and src.phrase == "context" and word in ("it", "its"):
+        raise Fail(f"'{word}' refers to nothing of the command but the room of an aside", "pronoun", word=word)
+    if src.implicit:    # ^ ("the cleaner left the cart in the hall, so wait by it": the cart, read by with_antecedent)
         src.superseded = True
     return copy.deepcopy(ref)
 

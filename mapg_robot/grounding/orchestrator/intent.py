@@ -259,6 +259,12 @@ def read(text: str) -> "ParseOutcome":
         except Fail as f0:
             if f0.kind not in _DEGRADABLE:
                 raise
+            if f0.kind == "pronoun":                # "the manager said the heater by the lift is broken, so wait
+                from mapg_robot.grounding.orchestrator.antecedents import with_antecedent     # by it": the heater
+
+                got = with_antecedent(text, separated=True)
+                if got is not None:
+                    return got  # type: ignore[return-value]
             return _Parser(text, keep_context=True).run()   # "there is a leak by the sink, go 1 m from it"
     except Fail as f:
         if f.kind not in _DEGRADABLE:
@@ -269,7 +275,7 @@ def read(text: str) -> "ParseOutcome":
             except Fail:
                 pass
         if f.kind == "pronoun":
-            from mapg_robot.grounding.orchestrator.context import with_antecedent
+            from mapg_robot.grounding.orchestrator.antecedents import with_antecedent
 
             got = with_antecedent(text)             # "There's a puddle by the sink, go 1 m from it"
             if got is not None:

@@ -186,8 +186,9 @@ class _Parser:
                 self.qtype, self.i = "object_to_object", i + len(ph)
                 return self._object_query(np_first=True)
         v = lx.GERUNDS.get(w, w)
-        if v in ("show", "tell") and t.at(i + 1) in ("me", "us") and t.at(i + 2) in ("where", "what", "which"):
-            self.i = i + 2
+        if v in ("show", "tell") and t.at(i + 1) in ("me", "us") and t.at(i + 2) in ("where", "what", "which") or \
+                v in ("check", "see") and t.at(i + 1) in ("what", "which"):     # "could you check what's left of X"
+            self.i = i + 2 - (v in ("check", "see"))
             return self._intent()
         if v in _OO_VERBS and self._target_noun_at(i + 1 + (t.at(i + 1) == "me")):
             self.qtype, self.i = "object_to_object", i + 1 + (t.at(i + 1) == "me")

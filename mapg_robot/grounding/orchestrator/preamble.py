@@ -51,6 +51,22 @@ def _asks_after(t, k: int) -> bool:
         t.at(k) in ("tell", "show") and t.at(k + 1) in ("me", "us")
 
 
+_LOOK_WORDS = {"go", "come", "pop", "nip", "have", "take", "a", "quick", "look", "over", "there", "round", "around",
+               "in", "and", "then"}
+
+
+def _look_and_ask(t, i: int) -> int | None:
+    """ "go and tell me what is on the sill", "have a look and tell me which object ...": a visit before a question
+    about what is there is the question (where "tell" starts)."""
+    for k in range(i, min(i + 6, len(t))):
+        if t[k] == "and" and k > i and t.at(k + 1) in ("tell", "show") and t.at(k + 2) in ("me", "us") and \
+                t.at(k + 3) in ("what", "which", "where", "whether", "if"):
+            return k + 1
+        if t[k] not in _LOOK_WORDS:
+            return None
+    return None
+
+
 def preamble(p: "_Parser") -> None:
     """Greetings, politeness and want-you frames before the request ("hey robot, could you please", "I'd like you to")."""
     t = p.t
@@ -68,6 +84,8 @@ def preamble(p: "_Parser") -> None:
             p.i = f + 2                    # "we want you to", "I'd really like you to", "I'd love for you to"
             continue
         j = _request_verb(t, p.i)
+        if j is None:
+            j = _look_and_ask(t, p.i)
         if j is not None:
             p.i = j                            # "any chance you could park ...", "can I get you to stand ..."
             continue

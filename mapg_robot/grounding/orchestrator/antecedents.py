@@ -1,0 +1,108 @@
+"""The antecedent an aside gives a pronoun of the command ("There's a puddle by the sink, go 1 m from it", "The
+manager said the heater by the lift needs fixing, so wait by it"): the thing or the place the aside introduced,
+not its subject when something follows it, re-read in place of the pronoun (context.py segments the text)."""
+
+from __future__ import annotations
+
+from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator.context import _DISCOURSE, _JOINERS, _PERSON_SUBJECTS, _finite, command_at, \
+    segments, statement
+from mapg_robot.grounding.orchestrator.tokens import Tokens
+
+
+def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str] | None]:
+    """(the thing, the place) an aside introduces: "there's a red chair by the window" -> (a red chair by the
+    window, the window); "I left my keys on the table" -> (my keys on the table, the table); "the night shift left
+    the cart in the hall" -> the cart (the subject is what an aside is about only when nothing follows it)."""
+    from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
+    from mapg_robot.grounding.orchestrator.wn_nouns import is_person
+
+    sub = Tokens(t.toks[:b])
+    thing = place = None
+    subject = 0         # the end of a thing that is the subject ("the night shift left the cart ..."): a later one wins
+    for k in range(a, b):
+        ph = sub.match_any(k, lx.PRED_PHRASES)
+        if ph and k > a and sub.at(k - 1) not in _PERSON_SUBJECTS:       # "on the table" (not "I left")
+            np = parse_np(sub, k + len(ph), False)
+            if np is not None and not np.pronoun and not np.viewer and np.known:
+                place = t.toks[k + len(ph):np.end]
+        if (thing is None or subject) and sub.at(k) in ("the", "a", "an", "my", "our", "your", "his", "her", "their",
+                                                        "that", "this", "those", "these") and \
+                not sub.match_any(k - 1, lx.PRED_PHRASES) and (thing is None or k >= subject):
+            np = parse_np(sub, k, True)
+            if np is None or np.pronoun or np.viewer or not np.ref.head:
+                continue
+            e = next((j for j in range(k + 2, np.end) if _verb_after_np(t, j)), np.end)
+            if e < np.end:                      # "the manager said the heater ...": the manager
+                np = parse_np(Tokens(t.toks[:e]), k, True)
+                if np is None or np.pronoun or np.viewer or not np.ref.head:
+                    continue
+            if is_person(np.ref.head):
+                continue
+            thing = t.toks[k:e]                 # ("the heater by the lift needs fixing": the heater by the lift)
+            subject = e if k == _first_word(t, a) and _finite(t.at(e) or "") else 0
+    return thing, place
+
+
+def _verb_after_np(t: Tokens, j: int) -> bool:
+    """A verb that ends the noun phrase before it: a finite one ("said", "dropped", "needs fixing", not "left of"),
+    a form of "be", or a participle before its object ("blocking the exit")."""
+    w, nxt = t[j], t.at(j + 1) or ""
+    return _finite(w) and nxt not in ("of", "side", "hand") and (w not in lx.NOUNS or nxt.endswith("ing")) or \
+        w in ("is", "are", "was", "were") or \
+        w.endswith("ing") and len(w) > 4 and w not in lx.NOUNS and nxt in ("the", "a", "an", "my", "your", "our")
+
+
+def _first_word(t: Tokens, a: int) -> int:
+    while t.at(a) in _DISCOURSE or t.at(a) in _JOINERS:
+        a += 1
+    return a
+
+
+def with_antecedent(text: str, separated: bool = False) -> "object | None":
+    """Re-read a command whose pronoun names what an aside introduced ("There's a puddle by the sink, go 1 m
+    from it", "I left my keys on the table, could you go there?"): the pronoun replaced by that noun phrase,
+    the aside ignored. None when there is no such aside or the reading does not parse (or, `separated`, when
+    the command after an aside is not set off from it by punctuation or "so"/"and": "the printer like the one by
+    the window go there" is one noun phrase, not an aside)."""
+    from mapg_robot.grounding.orchestrator.drafts import Fail
+    from mapg_robot.grounding.orchestrator.parser import _Parser
+
+    try:
+        p = _Parser(text, keep_context=True)
+    except Fail:
+        return None
+    t = p.t
+    segs = segments(t)
+    thing = place = None
+    out: list[str] = []
+    aside: list[str] = []
+    for a, b, sep in segs:
+        if not command_at(t, a) and statement(t.toks[a:b]) or t.at(b) == "?" and b < len(t) - 1:
+            th, pl = _context_nps(t, a, b)
+            thing, place = th or thing, pl or place
+            aside.append(t.text(a, b))
+            continue
+        if separated and aside and sep is None:
+            return None
+        if out and sep is not None:
+            out.append(t[sep])
+        for k in range(a, b):
+            w = t[k]
+            if w == "there" and (place or thing) and t.at(k - 1) not in ("is", "are", "over", "hi", "hello", "hey"):
+                out += (["to"] if t.at(k - 1) not in ("at", "to", "near", "by") else []) + (place or thing or [])
+            elif w in ("it", "them") and (thing or place) and t.at(k - 1) not in ("is", "make"):
+                out += thing or place or []
+            elif w == "its" and (thing or place):
+                out += (thing or place or []) + ["'s"]
+            else:
+                out.append(w)
+    if not aside or not out or (thing is None and place is None):
+        return None
+    try:
+        got = _Parser(" ".join(out).replace(" 's", "'s"), correct=False).run()
+    except Fail:
+        return None
+    got.query.query = text.strip()
+    got.query.ignored[:0] = aside
+    return got
