@@ -4,12 +4,11 @@ Grid convention (nav_msgs/OccupancyGrid): array (H, W), row 0 = lowest y; cell (
 [origin + (c, r) * res, origin + (c + 1, r + 1) * res) in `map`. Values: 0 free, 100 occupied,
 -1 unknown. Each insert casts rays from the sensor origin to its returns: cells a ray crosses
 get a miss, the return's cell a hit (per insert a cell is updated at most once, hits win).
-Rays are traced once per cell along their major axis (Bresenham-like).
+How one scan becomes rays and cells (height bands, range cut, Bresenham-like tracing) is in
+mapping/occupancy_rays.py.
 The base's own swept footprint (`add_footprint`: a path in a keyframe's frame and a radius) is
 free evidence too: the robot stood there, so nothing did (FOOTPRINT_LOG_ODDS per keyframe, as
 strong as two misses, so repeated hits of a real obstacle still win).
-3D points are sorted into height bands: below floor + obstacle_min_height they are floor
-(their ray clears space, no hit), up to floor + obstacle_max_height obstacles, above ignored.
 Depth camera points (`add_depth`) go to a second, obstacle-only layer (mapping/depth_layer.py);
 `grid()` is occupied where either layer is, `grid(depth=False)` is the lidar's alone.
 
@@ -29,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from mapg_robot.config.mapping_maps import OccupancyConfig
-from mapg_robot.mapping.depth_layer import DepthLayer, insert_depth, ray_samples
+from mapg_robot.mapping.depth_layer import DepthLayer, insert_depth
 from mapg_robot.mapping.grid_view import GridView, OccupancyError
 from mapg_robot.mapping.occupancy_files import (
     NAV2_FREE_THRESH,
@@ -40,23 +39,12 @@ from mapg_robot.mapping.occupancy_files import (
     load_map,
     save_map,
 )
+from mapg_robot.mapping.occupancy_rays import as_origin, raycast, scan_rays
 
 FOOTPRINT_LOG_ODDS = -0.8  # free evidence of one keyframe's swept base footprint
 
 __all__ = ["FOOTPRINT_LOG_ODDS", "NAV2_FREE_THRESH", "NAV2_OCCUPIED_THRESH", "PGM_FREE", "PGM_OCCUPIED", "PGM_UNKNOWN",
            "GridView", "OccupancyError", "OccupancyGridMap", "load_map", "save_map"]
-
-
-def _as_origin(origin: Any) -> np.ndarray:
-    o = np.asarray(origin, dtype=float)
-    if o.shape == (4, 4):
-        return o[:3, 3].copy()
-    o = o.reshape(-1)
-    if o.size == 2:
-        return np.array([o[0], o[1], 0.0])
-    if o.size == 3:
-        return o.copy()
-    raise OccupancyError(f"a sensor origin must be a 4x4 pose or an (x, y[, z]) point, got shape {np.shape(origin)}")
 
 
 @dataclass
@@ -182,69 +170,18 @@ class OccupancyGridMap:
         self._insert(origin, points_map)
         self._geom = (self._origin_xy, self._L.shape)
 
-    def _prepare(self, origin: Any, points_map: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """(origin (3,), planar ray ends (N, 2), hit (N,)) of one scan as `insert` casts it; None without points."""
-        o = _as_origin(origin)
-        p = np.asarray(points_map, dtype=float)
-        if p.ndim != 2 or p.shape[1] not in (2, 3):
-            raise OccupancyError(f"scan points must have shape (N, 2) or (N, 3), got {p.shape}")
-        p = p[np.all(np.isfinite(p), axis=1)]
-        if not np.all(np.isfinite(o)):
-            raise OccupancyError("the sensor origin of a scan is not finite")
-        if len(p) == 0:
-            return None
-        if p.shape[1] == 3:
-            z = p[:, 2] - self.cfg.floor_z
-            hit = (z >= self.cfg.obstacle_min_height_m) & (z <= self.cfg.obstacle_max_height_m)
-            keep = hit | (z < self.cfg.obstacle_min_height_m)
-            p, hit = p[keep, :2], hit[keep]
-        else:
-            hit = np.ones(len(p), dtype=bool)
-        d = p - o[:2]
-        rng = np.hypot(d[:, 0], d[:, 1])
-        far = rng > self.cfg.max_range_m
-        if np.any(far):
-            p[far] = o[:2] + d[far] * (self.cfg.max_range_m / rng[far])[:, None]
-            hit = hit & ~far
-        return o, p, hit
-
     def _insert(self, origin: Any, points_map: np.ndarray) -> None:
-        prep = self._prepare(origin, points_map)
+        prep = scan_rays(origin, points_map, self.cfg)
         self._inserts += 1
         if prep is None:
             return
         o, p, hit = prep
-        half = 0.5 * self.resolution  # a hit marks the cell up to half a cell beyond its return (_raycast)
+        half = 0.5 * self.resolution  # a hit marks the cell up to half a cell beyond its return (raycast)
         self._ensure(np.minimum(p.min(axis=0) - half, o[:2]), np.maximum(p.max(axis=0) + half, o[:2]))
-        free_idx, hit_idx = self._raycast(o[:2], p, hit)
+        free_idx, hit_idx = raycast(o[:2], p, hit, self._origin_xy, self.resolution, self._L.shape)
         L = self._L.reshape(-1)
         L[free_idx] = np.maximum(L[free_idx] + self.cfg.miss_log_odds, self.cfg.clamp_min)
         L[hit_idx] = np.minimum(L[hit_idx] + self.cfg.hit_log_odds, self.cfg.clamp_max)
-
-    def _raycast(self, o_xy: np.ndarray, ends_xy: np.ndarray, hit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Flat indices of the cells rays cross (free, each once) and of the hit cells; disjoint.
-
-        A ray is sampled once per cell along its major axis (as Bresenham's line), from the
-        origin up to, not including, its end; a return that is not a hit clears its cell too.
-        A hit marks the cell half a cell beyond the return along the ray: the cell whose centre
-        lies behind the surface, as a map drawn from the geometry marks the cells whose centre is
-        inside an obstacle. The cell holding the return itself is occupied only when the surface
-        crosses its near half; otherwise obstacles came out half a cell (2.5 cm on 5 cm cells) fatter on
-        average than they are, and doorways and goals near walls that much tighter than the world's."""
-        res, (H, W) = self.resolution, self._L.shape
-        o = (o_xy - self._origin_xy) / res  # in cell units
-        e = (ends_xy - self._origin_xy) / res
-        flat, _, _ = ray_samples(o, e, H, W, include_end=True)
-        d = e - o[None, :]
-        n = np.hypot(d[:, 0], d[:, 1])
-        ec = np.floor(e + 0.5 * d / np.maximum(n, 1e-9)[:, None]).astype(np.int64)
-        end_ok = (ec[:, 0] >= 0) & (ec[:, 0] < W) & (ec[:, 1] >= 0) & (ec[:, 1] < H)
-        end_flat = ec[:, 1] * W + ec[:, 0]
-        hits = end_flat[hit & end_ok]
-        state = np.zeros(H * W, dtype=np.uint8)  # 1 hit, 2 crossed (and no hit)
-        state[hits] = 1
-        state[flat[state[flat] == 0]] = 2
-        return np.flatnonzero(state == 2), hits
 
     # ---------------------------------------------------------------- keyframes
     def add_keyframe(self, keyframe_id: int, T_map_keyframe: np.ndarray, points_keyframe: np.ndarray,
@@ -253,10 +190,10 @@ class OccupancyGridMap:
         position in base_link) and keep it, so `rebuild` can redo the map after re-optimisation.
         Several scans may share a keyframe (left and right lidar)."""
         T = np.asarray(T_map_keyframe, dtype=float)
-        scan = _Scan(_as_origin(origin_keyframe), np.array(points_keyframe, dtype=float))
+        scan = _Scan(as_origin(origin_keyframe), np.array(points_keyframe, dtype=float))
         entry = self._keyframes.setdefault(int(keyframe_id), (T, []))
         self._keyframes[int(keyframe_id)] = (T, entry[1] + [scan])
-        prep = self._prepare(*self._scan_in_map(T, scan))  # bad input raises here, as when integrated at once
+        prep = scan_rays(*self._scan_in_map(T, scan), self.cfg)  # bad input raises here, as when integrated at once
         if prep is not None:
             o, p, _ = prep
             half = 0.5 * self.resolution
@@ -284,7 +221,7 @@ class OccupancyGridMap:
         p = np.asarray(points_keyframe, dtype=float)
         if p.ndim != 2 or p.shape[1] != 3:
             raise OccupancyError(f"depth points must have shape (N, 3), got {p.shape}")
-        scan = _Scan(_as_origin(origin_keyframe), p[np.all(np.isfinite(p), axis=1)])
+        scan = _Scan(as_origin(origin_keyframe), p[np.all(np.isfinite(p), axis=1)])
         self._depth_scans.setdefault(k, []).append(scan)
         T = self._keyframes[k][0]
         if len(scan.points_kf):
