@@ -8,6 +8,7 @@ Known answers on hand-made grids (5 cm cells, the default 0.44 m footprint): a 1
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -111,3 +112,22 @@ def test_nav_pose_beside_a_wall_keeps_the_full_margin() -> None:
     assert nv.reachable and "narrow" not in nv.note
     assert fs.clearance()[int(nv.y / RES), int(nv.x / RES)] >= FOOTPRINT + 0.08
     assert math.isclose(nv.distance_to_goal, 3.98 - nv.x, abs_tol=0.08)
+
+
+def test_the_planner_node_drives_a_narrow_door_slower_and_says_so(tmp_path) -> None:
+    """A real PlannerNode on a map folder with the 1.1 m door, over loopback Zenoh."""
+    from mapg_robot.mapping.grid_view import GridView
+    from mapg_robot.mapping.occupancy_files import save_map
+    from tests.test_planner_stale_pose import Goal, Rig
+
+    _, yml = save_map(GridView(two_rooms(1.1), RES, (0.0, 0.0)), tmp_path / "map")
+    rig = Rig(map_path=yml)
+    try:
+        rig.pose((2.0, 3.0, 0.0), time.time_ns())
+        doc = rig.result(rig.goal(Goal(6.0, 3.0, 0.0)))
+    finally:
+        rig.close()
+    assert doc["status"] == "planned" and doc["narrow"] is True, doc
+    assert "through a narrow passage" in doc["message"] and "narrow passage" in doc["notes"][0]
+    v_max = BaseConfig().linear.velocity * PlannerConfig().narrow_speed_scale
+    assert doc["length_m"] / doc["duration_s"] < v_max  # on average slower than the narrow speed limit

@@ -18,7 +18,9 @@ START, FRESH, GOAL = (1.0, 4.705, 0.0), (1.3, 4.705, 0.0), Goal(2.2, 4.705, 0.0)
 
 
 class Rig:
-    def __init__(self, **planner_node):
+    """A PlannerNode on `map_path` (default the GT map) and a probe session; `planner_node` overrides its config."""
+
+    def __init__(self, map_path=GT, **planner_node):
         from mapg_robot.bench.motion_live import Inbox
         from mapg_robot.bus.session import Bus
         from mapg_robot.config.app import load_config
@@ -30,7 +32,7 @@ class Rig:
         for k, v in planner_node.items():
             setattr(cfg.planner_node, k, v)
         self.bus = Bus(cfg.bus)
-        self.node = PlannerNode(cfg, bus=self.bus, map_path=GT)
+        self.node = PlannerNode(cfg, bus=self.bus, map_path=map_path)
         self.node.start()
         self.probe = Bus(loopback_bus_config(endpoint, "probe", False, domain_id=43))
         self.results = Inbox()
@@ -48,11 +50,11 @@ class Rig:
         self.pose_pub.publish(pose_stamped_msg(se2_matrix(*xyyaw), stamp_ns, "map"))
         wait_for(lambda: (p := self.node.pose.latest) is not None and p.stamp_ns == stamp_ns, 10.0, "the pose")
 
-    def goal(self) -> int:
+    def goal(self, goal: Goal = GOAL) -> int:
         from mapg_robot.nodes.goal_msgs import candidates_path_msg
 
         stamp = time.time_ns()
-        self.goal_pub.publish(candidates_path_msg([GOAL], stamp, "map"))
+        self.goal_pub.publish(candidates_path_msg([goal], stamp, "map"))
         return stamp
 
     def result(self, stamp: int) -> dict:

@@ -328,6 +328,8 @@ class PlannerNode(Node):
         msg = (f"{plan.status}: {plan.length_m:.2f} m to goal {plan.goal_index} ({g[0]:.2f}, {g[1]:.2f}) in "
                f"{traj.duration:.1f} s") if replan is None else f"replanned ({replan}): {plan.length_m:.2f} m to " \
             f"({g[0]:.2f}, {g[1]:.2f}) in {traj.duration:.1f} s"
+        if plan.narrow:
+            msg += f" through a narrow passage (footprint + {self.cfg.planner.narrow_inflation_m:.2f} m, slower)"
         doc = plan_result_doc(plan.status, msg, plan=plan, trajectory=traj, trajectory_stamp_ns=pose.stamp_ns,
                               plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), total_ms=total, **out)
         doc["publish_ms"] = round(1e3 * (t3 - t2), 3)  # messages built and the trajectory put on the bus

@@ -24,7 +24,8 @@ with `grounding_node.result_ledger`) plus
   rebuild), plan_ms, smooth_ms, total_ms (candidates received -> trajectory published), goal_index,
   goal_xyyaw, tried ([{goal, reason}]),
   start_xyyaw, start_velocity (map frame), pose_age_s, length_m, duration_s, points, notes; replan
-  (null, or why this plan replaces the one the base was driving: nodes/replan.py).
+  (null, or why this plan replaces the one the base was driving: nodes/replan.py); narrow (planned
+  through a narrow passage at footprint + planner.narrow_inflation_m, driven slower: motion/narrow.py).
 """
 
 from __future__ import annotations
@@ -126,4 +127,5 @@ def plan_result_doc(status: str, message: str, *, command_id: str | None, goal_s
             "pose_age_s": rnd(pose_age_s), "length_m": None if plan is None else round(plan.length_m, 4),
             "duration_s": None if trajectory is None else round(trajectory.duration, 4),
             "points": None if plan is None else int(len(plan.path_xyyaw)),
-            "notes": [] if plan is None else list(plan.notes), "replan": replan}
+            "notes": [] if plan is None else list(plan.notes), "replan": replan,
+            "narrow": None if plan is None else bool(plan.narrow)}
