@@ -146,3 +146,27 @@ def test_a_pronoun_after_an_aside_names_its_object_not_its_subject_or_room(text:
 def test_a_noun_phrase_said_without_a_comma_is_no_aside() -> None:
     c = ORCH.parse("the scanner like the one by the door go there").clauses
     assert [(x.anchor.head, [r.anchor.head for r in x.anchor.relations]) for x in c] == [("scanner", ["door"])]
+
+
+# ---------------------------------------------------------------- an aside that says where something is
+@pytest.mark.parametrize("text,head,rel", [
+    ("The recycling bins are behind the shed, so go to them", "recycling bin", None),
+    ("The coffee cart is north of the ticket office, so please go there", "coffee cart", "north_of"),
+])
+def test_an_aside_that_places_its_subject_gives_the_pronoun_that_subject(text: str, head: str, rel) -> None:
+    c, = ORCH.parse(text).clauses
+    assert (c.predicate, c.anchor.head) == ("near", head)
+    assert rel is None or [r.predicate for r in c.anchor.relations] == [rel]
+
+
+def test_a_compound_noun_ending_in_a_verb_is_not_a_new_command() -> None:
+    q = ORCH.parse("The minibus is at the far side of the car park, so wait by the gate")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "gate")]
+
+
+@pytest.mark.parametrize("text,head", [
+    ("go to the recycling bins and stop a metre north of the last bin", "recycling bin"),
+    ("go to the garden benches and wait by the middle bench", "garden bench"),
+])
+def test_a_selector_before_the_last_word_of_a_compound_named_before_is_that_kind(text: str, head: str) -> None:
+    assert [c.anchor.head for c in ORCH.parse(text).clauses][-1] == head

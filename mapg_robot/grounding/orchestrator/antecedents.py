@@ -13,7 +13,8 @@ from mapg_robot.grounding.orchestrator.tokens import Tokens
 def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str] | None]:
     """(the thing, the place) an aside introduces: "there's a red chair by the window" -> (a red chair by the
     window, the window); "I left my keys on the table" -> (my keys on the table, the table); "the night shift left
-    the cart in the hall" -> the cart (the subject is what an aside is about only when nothing follows it)."""
+    the cart in the hall" -> the cart (a subject is what an aside is about only when nothing follows it, or when the
+    aside says where it is: "the assembly point is west of the car park" -> the assembly point west of it)."""
     from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
     from mapg_robot.grounding.orchestrator.wn_nouns import is_person
 
@@ -41,7 +42,16 @@ def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str]
                 continue
             thing = t.toks[k:e]                 # ("the heater by the lift needs fixing": the heater by the lift)
             subject = e if k == _first_word(t, a) and _finite(t.at(e) or "") else 0
+            if subject and t.at(e) in _BE:      # "the cold frames are along the north wall": the frames
+                where = sub.match_any(e + 1, lx.PRED_PHRASES)
+                at = parse_np(sub, e + 1 + len(where), True) if where else None
+                if at is not None and not at.pronoun and not at.viewer:
+                    thing = t.toks[k:e] + t.toks[e + 1:at.end]   # "the point is west of the car park": there
+                return thing, thing if at is not None else place
     return thing, place
+
+
+_BE = {"is", "are", "was", "were"}
 
 
 def _verb_after_np(t: Tokens, j: int) -> bool:

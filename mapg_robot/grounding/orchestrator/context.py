@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.tokens import Tokens
+from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 if TYPE_CHECKING:
     from mapg_robot.grounding.orchestrator.parser import _Parser
@@ -183,7 +184,7 @@ def segments(t: Tokens) -> list[tuple[int, int, int | None]]:
                 t.at(k - 1) not in ("to", "and", "you", "please", "just", "then", "so", "is", "are", "am", "was",
                                     "were", "be", "been", "being", "has", "have", "had", "got", "get", "will", "would", "can",
                                     "could", "should", "must") and \
-                command_at(t, k) and statement(t.toks[s:k]):
+                command_at(t, k) and statement(t.toks[s:k]) and not lexicalized(f"{t[k - 1]} {w}"):   # "car park"
             out.append((s, k, sep))             # unpunctuated speech: "i am in the garage come to the bench"
             s, sep = k, None
             continue

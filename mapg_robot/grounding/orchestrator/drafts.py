@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from mapg_robot.grounding.clauses import Clause, Referent
 from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.noun_phrase import PRONOUN_HEAD, VIEWER_HEAD, viewer_ref
 
 
@@ -70,6 +71,10 @@ def _name_pronouns(r: Referent, ants: list[tuple[Referent, "Draft"]]) -> None:
     r.relations = keep
 
 
+#: Words that pick one of a kind named before, not a different kind ("the middle frame", "the last bed").
+_SELECTORS = phr.PART_MODIFIERS | set(lx.ORDINALS) - {"open", "round", "rounded", "narrow", "wide", "sharp"}
+
+
 def _bare_part(r: Referent) -> bool:
     return r.part is None and all(x.anchor.head == VIEWER_HEAD for x in r.relations) and \
         r.head.split()[-1] in _PARTS and len(r.head.split()) <= 2
@@ -129,7 +134,8 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
         for r in (d.anchor, d.anchor2):
             if r is not None:
                 _name_pronouns(r, ants)
-            if r is not None and r.head != VIEWER_HEAD and " " not in r.head and not r.attributes and not r.relations:
+            if r is not None and r.head != VIEWER_HEAD and " " not in r.head and not r.relations and \
+                    all(a in _SELECTORS for a in r.attributes):   # ("the cold frames ... the middle frame")
                 same = [p for p, _ in ants if p.head.endswith(" " + r.head)]
                 if len({p.head for p in same}) == 1 and not any(p.head == r.head for p, _ in ants):
                     r.head = same[0].head           # "the coffee table ... the edge of the table"
