@@ -10,6 +10,7 @@ node answers `mapping_node.graph_key` with the fixed scene graph, as the mapping
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -51,3 +52,13 @@ def serve_fixed_graph(node: Any, graph: Any, key: str) -> None:
 
     text = sg_io.dumps(graph)
     node._subs.append(node.bus.queryable(key, lambda _key, _payload: text))
+
+
+def fixed_costmap(path: str | Path, planner_cfg):
+    """The Costmap of a fixed map: a map folder, its map.yaml / map.pgm, or a simulator GT JSON's sibling YAML."""
+    from mapg_robot.motion.costmap import Costmap
+
+    p = Path(path)
+    if p.suffix.lower() == ".json":
+        p = p.with_suffix(".yaml") if p.name != "scene_graph.json" else p.parent
+    return Costmap.from_map(p, **planner_cfg.costmap_kwargs())

@@ -45,6 +45,7 @@ from mapg_robot.errors import MapgError
 from mapg_robot.msgs.nav import string_msg
 from mapg_robot.msgs.typestore import deserialize
 from mapg_robot.nodes.base import ERROR, OK, WARN, Node, NodeStatus
+from mapg_robot.nodes.fixed_map import fixed_costmap
 from mapg_robot.nodes.goal_msgs import candidates_from_path
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
 from mapg_robot.nodes.replan import DRIVING, ActiveGoal, free_goals_near, goal_blocked
@@ -55,16 +56,6 @@ log = logging.getLogger(__name__)
 STRING, OCCUPANCY_GRID, PATH = "std_msgs/msg/String", "nav_msgs/msg/OccupancyGrid", "nav_msgs/msg/Path"
 TRAJECTORY = "trajectory_msgs/msg/MultiDOFJointTrajectory"
 ERROR_HOLD_S = 10.0
-
-
-def fixed_costmap(path: str | Path, planner_cfg):
-    """The Costmap of a fixed map: a map folder, its map.yaml / map.pgm, or a simulator GT JSON's sibling YAML."""
-    from mapg_robot.motion.costmap import Costmap
-
-    p = Path(path)
-    if p.suffix.lower() == ".json":
-        p = p.with_suffix(".yaml") if p.name != "scene_graph.json" else p.parent
-    return Costmap.from_map(p, **planner_cfg.costmap_kwargs())
 
 
 class PlannerNode(Node):
