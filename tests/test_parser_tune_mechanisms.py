@@ -170,3 +170,36 @@ def test_a_compound_noun_ending_in_a_verb_is_not_a_new_command() -> None:
 ])
 def test_a_selector_before_the_last_word_of_a_compound_named_before_is_that_kind(text: str, head: str) -> None:
     assert [c.anchor.head for c in ORCH.parse(text).clauses][-1] == head
+
+
+# ---------------------------------------------------------------- "and <verb> <object>" is a new action, not an anchor
+@pytest.mark.parametrize("tail", ["and thank them", "and greet the visitors", "and remind him to sign in"])
+def test_a_verb_with_its_object_after_and_is_not_another_anchor(tail: str) -> None:
+    q = ORCH.parse(f"wait next to the umbrella stand {tail}")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "umbrella stand")]
+
+
+def test_two_anchors_after_one_predicate_are_still_two() -> None:
+    assert [c.anchor.head for c in ORCH.parse("wait by piano and heater").clauses] == ["piano", "heater"]
+
+
+# ---------------------------------------------------------------- "take it back to X": back is a particle
+@pytest.mark.parametrize("text,want", [
+    ("take it back to the pantry", [("in", "pantry")]),
+    ("bring the tray back to the counter", [("near", "counter")]),
+    ("put the mug back on the shelf", [("on", "shelf")]),
+])
+def test_back_after_a_carried_thing_is_a_return_not_a_direction(text: str, want: list) -> None:
+    assert [(c.predicate, c.anchor.head) for c in ORCH.parse(text).clauses] == want
+
+
+def test_back_alone_is_still_a_direction() -> None:
+    c, = ORCH.parse("move back 2 m").clauses
+    assert (c.predicate, c.distance_m) == ("behind", 2.0)
+
+
+# ---------------------------------------------------------------- "actually no, just <verb> ...": the new command
+@pytest.mark.parametrize("marker", ["actually no, just", "no wait, just", "sorry, instead"])
+def test_an_adverb_after_a_correction_marker_leaves_the_new_verb(marker: str) -> None:
+    q = ORCH.parse(f"take the laundry to the utility room, {marker} leave it by the washing machine")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "washing machine")]

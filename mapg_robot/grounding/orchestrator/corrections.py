@@ -17,6 +17,7 @@ _CORRECTION_MARKERS = lx._p("no wait", "no sorry", "no no", "wait no", "sorry no
                             "i meant to say", "let me rephrase", "my mistake", "my bad", "strike that", "or no",
                             "scrap that", "forget that", "make it", "hang on", "hold on", "say", "let us say",
                             "or actually", "or make that", "well actually", "no actually")
+_ADVERBS = {"just", "please", "instead", "simply", "then", "now", "kindly"}
 _PAUSE_MARKERS = {("hang", "on"), ("hold", "on")}       # a marker only before a pause: "hang on, ..."
 _NOT_CORRECTED = {"more", "less", "closer", "further", "farther", "nearer", "later", "one", "need", "problem",
                   "thanks", "matter"}
@@ -177,6 +178,8 @@ def self_corrections(toks: list[str]) -> list[str]:
                                                                                        "i", "it", "that", "wait"):
                 continue
             j = _past_retraction(t, j)
+            while t.at(j) in _ADVERBS and _kind(t, j + 1) == "verb":
+                j += 1                          # "actually no, just leave it at ...": the new verb
             kind = _kind(t, j)
             if kind is None or m in (("make", "it"), ("say",), ("let", "us", "say")) and kind != "metric" or \
                     m[-1] == "say" and t.at(k - 1) not in PUNCT:

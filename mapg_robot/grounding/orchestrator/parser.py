@@ -212,6 +212,7 @@ class _Parser:
                 if np.pronoun:
                     np.ref.head = np.pronoun
                 self.verb, self.theme, self.i = v, np.ref, np.end
+                self._particles()                   # "take it back to the ward", "put the cup back on the shelf"
                 return "goto"
         if v in lx.NAV_VERBS or v in lx.THEME_VERBS or v in ("keep", "remain", "hang"):
             self.verb, self.i = v, i + 1

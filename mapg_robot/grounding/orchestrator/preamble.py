@@ -139,7 +139,8 @@ def particles(p: "_Parser") -> None:
             p.i += 1
         elif w in ("over", "back", "up", "down", "on", "out", "along", "across", "off") and nxt in (
                 "to", "toward", "towards", "into", "onto", "there", "for", "in", "next", "near", "by", "beside",
-                "behind", "between", "close", "right", "left", "in", "under", "at", "until", "till"):
+                "behind", "between", "close", "right", "left", "in", "under", "at", "until", "till") or \
+                w == "back" and nxt in ("on", "inside", "where") and p.theme is not None:   # "put it back on X"
             p.i += 1
         elif w == "and" and lx.GERUNDS.get(nxt or "", nxt) in lx.NAV_VERBS:
             p.i += 2

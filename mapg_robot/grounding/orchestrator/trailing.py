@@ -134,10 +134,20 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
     if sep and conj and conj[0] == "and" and not p._clause_starts(k) and last.predicate != "between" \
             and not last.bare:
         np = parse_np(t, k, True)
-        if np is not None and not np.viewer:
+        if np is not None and not np.viewer and not _verb_and_object(np, t):
             p.drafts.append(_ref_draft(last.predicate, np, distance=last.distance, hedged=last.hedged,
                                        frame=last.frame, implicit=last.implicit, phrase=last.phrase))
             p.drafts[-1].step = getattr(p, "sequenced", False)  # "go to the fridge and then the sofa"
             p.i = np.end
             return True
     return False
+
+
+_OBJECTS = {"them", "him", "her", "me", "us", "it", "the", "a", "an", "his", "their", "my", "your", "our", "everyone",
+            "anyone", "people", "whoever"}
+
+
+def _verb_and_object(np, t) -> bool:
+    """ "and remind them to ...", "and greet the guests": a word said without a determiner and followed by an object
+    is a verb (a new action), not one more anchor of the clause before ("by the door and the window")."""
+    return not np.has_det and not np.pronoun and t.at(np.start + 1) in _OBJECTS
