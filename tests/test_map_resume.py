@@ -141,7 +141,8 @@ def test_saved_objects_fuse_with_new_detections_and_keep_their_ids():
     from mapg_robot.mapping.objects import ObjectFusion
     from mapg_robot.mapping.resume_objects import SavedObjects
     from mapg_robot.msgs.detections import Detection
-    from mapg_robot.scenegraph.model import ObjectNode, ObservationRef, SceneGraph
+    from mapg_robot.scenegraph.model import ObjectNode, SceneGraph
+    from mapg_robot.scenegraph.refs import ObservationRef
 
     poses = {0: se2_matrix(0, 0, 0), 1: se2_matrix(1, 0, 0)}
     refs = [ObservationRef(0, (2.0, 1.0, 0.4), stamp_ns=10), ObservationRef(1, (1.0, 1.0, 0.4), stamp_ns=20)]

@@ -28,7 +28,7 @@ from mapg_robot.config.mapping_maps import ObjectFusionConfig
 from mapg_robot.mapping import association as assoc
 from mapg_robot.mapping.grid_view import GridView
 from mapg_robot.mapping.object_track import Track
-from mapg_robot.scenegraph.model import ObservationRef
+from mapg_robot.scenegraph.refs import ObservationRef
 
 
 def track_labels(tr: Track, table: assoc.LabelTable,

@@ -12,7 +12,7 @@ from mapg_robot.config.app import dump_config
 from mapg_robot.eval.trajectory import write_tum
 from mapg_robot.fsutil import atomic_write_text
 from mapg_robot.mapping.map_store import DEPTH_FILE, MAP_FORMAT, save_depth_scans, write_map_dir
-from mapg_robot.scenegraph.model import OccupancyRef
+from mapg_robot.scenegraph.refs import OccupancyRef
 
 
 def write_map(out: str | Path, mapper, cfg, summary: dict[str, Any]) -> Path:

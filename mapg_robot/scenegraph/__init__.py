@@ -13,13 +13,12 @@ from mapg_robot.scenegraph.model import (
     RELATIONS,
     Edge,
     ObjectNode,
-    ObservationRef,
-    OccupancyRef,
     RoomNode,
     SceneGraph,
     SceneGraphError,
     normalize_label,
 )
+from mapg_robot.scenegraph.refs import ObservationRef, OccupancyRef
 
 __all__ = [
     "RELATIONS", "SCHEMA", "Edge", "ObjectNode", "ObservationRef", "OccupancyRef", "RoomNode", "SceneGraph",

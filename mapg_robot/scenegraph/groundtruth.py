@@ -14,7 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from mapg_robot.scenegraph.io import read_json
-from mapg_robot.scenegraph.model import ObjectNode, OccupancyRef, RoomNode, SceneGraph, SceneGraphError
+from mapg_robot.scenegraph.model import ObjectNode, RoomNode, SceneGraph, SceneGraphError
+from mapg_robot.scenegraph.refs import OccupancyRef
 
 GT_SCHEMA_NAME = "mapg-sim-gt"
 GT_SCHEMA = f"{GT_SCHEMA_NAME}/1"

@@ -22,16 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from mapg_robot.scenegraph.model import (
-    Edge,
-    ObjectNode,
-    ObservationRef,
-    OccupancyRef,
-    RoomNode,
-    SceneGraph,
-    SceneGraphError,
-)
+from mapg_robot.scenegraph.model import Edge, ObjectNode, RoomNode, SceneGraph, SceneGraphError
 from mapg_robot.scenegraph.places import PlaceNode
+from mapg_robot.scenegraph.refs import ObservationRef, OccupancyRef
 
 SCHEMA_NAME = "mapg-scene-graph"
 SCHEMA_MAJOR = 1
