@@ -203,3 +203,45 @@ def test_back_alone_is_still_a_direction() -> None:
 def test_an_adverb_after_a_correction_marker_leaves_the_new_verb(marker: str) -> None:
     q = ORCH.parse(f"take the laundry to the utility room, {marker} leave it by the washing machine")
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "washing machine")]
+
+
+# ---------------------------------------------------------------- verbless commands and non-native orders
+@pytest.mark.parametrize("text,head", [("Parking lot.", "parking lot"), ("Waiting room, please.", "waiting room")])
+def test_a_gerund_compound_alone_is_a_place_not_a_verb(text: str, head: str) -> None:
+    c, = ORCH.parse(text).clauses
+    assert c.anchor.head == head
+
+
+@pytest.mark.parametrize("text,part", [("Back of the wardrobe.", "back"), ("the front of the oven", "front")])
+def test_a_verbless_part_of_an_object_is_near_that_part(text: str, part: str) -> None:
+    c, = ORCH.parse(text).clauses
+    assert (c.predicate, c.anchor.part) == ("near", part)
+
+
+def test_a_verbless_back_with_a_distance_is_still_behind() -> None:
+    c, = ORCH.parse("back of the wardrobe, 2 m").clauses
+    assert (c.predicate, c.anchor.head, c.distance_m) == ("behind", "wardrobe", 2.0)
+
+
+@pytest.mark.parametrize("text", ["Until the end of the platform go.", "till the end of the platform walk"])
+def test_until_a_place_then_the_verb(text: str) -> None:
+    c, = ORCH.parse(text).clauses
+    assert (c.predicate, c.anchor.head, c.anchor.part) == ("near", "platform", "end")
+
+
+def test_how_the_object_is_looking_is_its_own_frame() -> None:
+    c, = ORCH.parse("Stand right of armchair, how the armchair is facing.").clauses
+    assert (c.predicate, c.anchor.head, c.frame) == ("right_of", "armchair", "intrinsic")
+
+
+def test_an_adjective_said_after_its_noun_is_an_attribute() -> None:
+    c, = ORCH.parse("The lamp tall near the sofa, go there.").clauses
+    assert (c.anchor.head, c.anchor.attributes, [r.anchor.head for r in c.anchor.relations]) == \
+        ("lamp", ["tall"], ["sofa"])
+
+
+@pytest.mark.parametrize("word,english", [("pointing", True), ("stopped", True), ("placing", True),
+                                          ("paintign", False), ("rigth", False)])
+def test_verb_forms_of_english_words_are_english(word: str, english: bool) -> None:
+    from mapg_robot.grounding.orchestrator.normalize import _is_english
+    assert _is_english(word) is english

@@ -13,6 +13,7 @@ from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content
 from mapg_robot.grounding.orchestrator.np_parts import _is_filler, _side_of, place_pred, room_place, room_side
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric, parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
+from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 if TYPE_CHECKING:
     from mapg_robot.grounding.orchestrator.parser import _Parser
@@ -210,8 +211,10 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
                           frame="relative", phrase=text)], end
         assert np is not None
         return [Draft(pred, np.ref, frame="intrinsic", phrase=text)], end
-    if metric is None and t.at(i) in _GOTO:     # "to the far end of the table", "to the front of the case"
-        np = parse_np(t, i + 1, True)
+    the = t.at(i) == "the"                      # a verbless "Back of the sofa." names its back, as "to the back of"
+    part_only = mode == "bare" and not p.drafts and t.at(i + the) in ("back", "front") and t.at(i + the + 1) == "of"
+    if metric is None and (t.at(i) in _GOTO or part_only):  # "to the far end of the table", "to the front of X"
+        np = parse_np(t, i + (not part_only), True)
         side = _side_of(np)
         if side is not None:                    # "to the right(-hand) side of the fridge": right_of, not a part
             return [_ref_draft(side, np, phrase=t.text(i, np.end))], np.end
@@ -300,8 +303,9 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             np = parse_np(t, i + 1, True)
         elif mode in ("goto_np", "bare") or t.at(i) == "there":
             np = parse_np(t, i, True)           # "wait there": the place said before
-            if np is not None and mode == "bare" and not (np.has_det or np.known or np.pronoun):
-                np = None
+            if np is not None and mode == "bare" and not (np.has_det or np.known or np.pronoun or
+                                                          " " in np.ref.head and lexicalized(np.ref.head)):
+                np = None                       # (a compound noun alone is a place: "Loading dock.")
         elif mode == "goto" and t.at(i) in lx.NOUNS:
             np = parse_np(t, i, True)           # "wait door", "stand window" (non-native: no preposition)
             if np is None or not np.known or np.has_det or t.at(np.end) not in (None, *PUNCT_END, "and", "please"):

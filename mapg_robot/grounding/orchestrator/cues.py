@@ -18,6 +18,8 @@ _SEEN_FROM = lx._p("as seen from", "seen from", "looking from", "viewed from", "
                    "from the viewpoint of", "from the view of", "from the vantage point of", "in the frame of",
                    "from the standpoint of")
 
+_FACES = {"faces", "facing", "face", "points", "pointing", "looks", "looking", "sees"}
+
 
 #: "if you were sitting on the sofa", "imagine you are lying in the bed": a viewpoint clause without "for".
 _IF_YOU_WERE = set(lx._p("if you were", "if you are", "if i were", "if i was", "if someone were", "if someone is",
@@ -115,21 +117,20 @@ def _viewpoint(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
         if t.at(j) in ph.VIEW_PREPS:
             j += 1
         return _named(t, k, j, anchor_head)
-    if t.at(s) in ("as", "how") or t.starts(s, ("the", "way")):
+    if t.at(s) in ("as", "how") or t.starts(s, ("the", "way")):         # "as the armchair faces"
         j = s + (2 if t.at(s) == "the" else 1)
         if t.at(j) in ("it", "its", "this", "that"):
             j += 1
             np_ref = None
         else:
-            f = next((m for m in range(j + 1, min(j + 6, len(t))) if t[m] in ("faces", "facing", "face", "sees")),
-                     None)
+            f = next((m for m in range(j + 1, min(j + 6, len(t))) if t[m] in _FACES), None)
             np = parse_np(Tokens(t.toks[:f]), j, allow_relations=False) if f is not None else None
             if np is None or np.viewer:
                 return None
             np_ref, j = (None if np.pronoun else np.ref), np.end
-        if t.at(j) == "is" and t.at(j + 1) == "facing":
-            j += 1
-        if t.at(j) not in ("faces", "facing", "face", "points", "looks", "sees"):
+        if t.at(j) in ("is", "are") and t.at(j + 1) in ("facing", "looking", "pointing"):
+            j += 1                              # "how the sofa is looking" (non-native): as it faces
+        if t.at(j) not in _FACES:
             return None
         e = j + 1 + (t.at(j) == "sees" and t.at(j + 1) in ("it", "things", "them"))
         obj = parse_np(t, e, allow_relations=False)

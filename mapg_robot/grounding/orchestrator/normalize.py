@@ -158,7 +158,17 @@ def english_words() -> frozenset[str]:
 def _is_english(w: str) -> bool:
     eng = english_words()
     return w in eng or (w.endswith("s") and (w[:-1] in eng or (w.endswith("es") and w[:-2] in eng)
-                                             or (w.endswith("ies") and w[:-3] + "y" in eng)))
+                                             or (w.endswith("ies") and w[:-3] + "y" in eng))) or _inflected(w, eng)
+
+
+def _inflected(w: str, eng: frozenset[str]) -> bool:
+    """ "pointing", "parked", "stopped", "placing": a verb form of a WordNet word (not "painting" for "pointing")."""
+    for end in ("ing", "ed"):
+        if w.endswith(end) and len(w) > len(end) + 2:
+            stem = w[:-len(end)]
+            if stem in eng or stem + "e" in eng or len(stem) > 2 and stem[-1] == stem[-2] and stem[:-1] in eng:
+                return True
+    return False
 
 
 _PRIORITY = ("the", "right", "left", "front", "behind", "next", "near", "between", "towards", "meter", "meters",

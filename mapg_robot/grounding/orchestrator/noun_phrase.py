@@ -178,6 +178,9 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
                  if kind.startswith("pos:")]
     if len(head_words) >= 2 and head_words[-1] in _VAGUE_TAILS and head_words[-2] in lx.NOUNS:
         head_words.pop()                         # "the couch thing", "the printer thingy": the known noun
+    if len(head_words) >= 2 and head_words[-1] in lx.ATTRIBUTES and head_words[-1] not in lx.NOUNS and \
+            head_words[-2] in lx.NOUNS:
+        attrs.append(head_words.pop())           # "the plant big" (non-native): a big plant
     if len(head_words) == 2 and head_words[0] in _POSITION_WORDS and head_words[1] in lx.NOUNS and \
             not lexicalized(" ".join(head_words)):
         attrs.append(head_words.pop(0))          # "the back corridor", "the corner office" (not "the back door")

@@ -27,10 +27,11 @@ from mapg_robot.grounding.orchestrator.normalize import closed_words
 from mapg_robot.grounding.orchestrator.prepasses import pre_tokens
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
+from mapg_robot.grounding.orchestrator.possessive import possessive
 from mapg_robot.grounding.orchestrator.preamble import VISIT_VERBS as _VISIT_VERBS, particles, preamble
 from mapg_robot.grounding.orchestrator.tidy import tidy
 from mapg_robot.grounding.orchestrator.tokens import Tokens
-from mapg_robot.grounding.orchestrator.wn_nouns import is_person
+from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 _PUNCT = {",", ";", ":", ".", "!", "?"}
 _WHERE_SKIP = {"might", "may", "shall", "must", "stays", "stay", "lies", "sits", "stands", "lie", "is", "are", "was", "would", "will", "can", "could", "should", "do", "does", "i", "we", "you", "find",
@@ -186,6 +187,8 @@ class _Parser:
                 self.qtype, self.i = "object_to_object", i + len(ph)
                 return self._object_query(np_first=True)
         v = lx.GERUNDS.get(w, w)
+        if v != w and i == self.i and lexicalized(f"{w} {t.at(i + 1)}"):
+            return "bare"                       # "Loading dock.", "waiting room": a compound noun, not a verb
         if v in ("show", "tell") and t.at(i + 1) in ("me", "us") and t.at(i + 2) in ("where", "what", "which") or \
                 v in ("check", "see") and t.at(i + 1) in ("what", "which"):     # "could you check what's left of X"
             self.i = i + 2 - (v in ("check", "see"))
@@ -367,30 +370,7 @@ class _Parser:
         raise Fail(f"could not find a place or an object in '{self.rest()}'", "gibberish")
 
     def _possessive(self, k: int) -> tuple[str, NounPhrase | None, str, int] | None:
-        """ "to the sofa's left" / "to its left" / "on my right" -> (predicate, NP or None, kind, end)."""
-        t = self.t
-        if t.at(k) in lx.POSSESSIVE_PREPS:
-            k += 1
-        w = t.at(k)
-        if w in lx.POSSESSIVE_PRONOUNS or w in lx.VIEWER_POSSESSIVES:
-            d = t.match_any(k + 1, lx.POSSESSIVE_DIRS)
-            of = parse_np(t, k + 2 + len(d), True) if d and w in lx.VIEWER_POSSESSIVES and \
-                t.at(k + 1 + len(d)) in ("of", "from") else None
-            if of is not None and not of.pronoun and not of.viewer:   # "to your left of the door"
-                return lx.POSSESSIVE_DIRS[d], of, "relative_np", of.end
-            if d:
-                return lx.POSSESSIVE_DIRS[d], None, ("pronoun:" + w if w in lx.POSSESSIVE_PRONOUNS else "viewer"), \
-                    k + 1 + len(d)
-            return None
-        np = parse_np(t, k, allow_relations=False)
-        if np and not np.pronoun and t.at(np.end) == "'s":
-            d = t.match_any(np.end + 1, lx.POSSESSIVE_DIRS)
-            of = parse_np(t, np.end + 2 + len(d), True) if d and t.at(np.end + 1 + len(d)) == "of" else None
-            if of is not None and not of.pronoun and not of.viewer and (np.viewer or is_person(np.ref.head)):
-                return lx.POSSESSIVE_DIRS[d], of, "relative_np" if np.viewer else "intrinsic_np", of.end
-            if d:                                 # ^ "the patient's right side of the bed": the bed's own right
-                return lx.POSSESSIVE_DIRS[d], np, "viewer" if np.viewer else "np", np.end + 1 + len(d)
-        return None
+        return possessive(self.t, k)
 
 
 def parse_outcome(text: str) -> ParseOutcome:

@@ -285,13 +285,14 @@ def _verb_last(seg: list[str]) -> list[str]:
         return seg[:1] + _verb_last(seg[1:])    # ", and left of the till wait"
     if len(seg) > 3 and seg[-1] in ("please", "now") and _verb(seg[-2]):
         return _verb_last(seg[:-1]) + seg[-1:]  # "in kitchen near fridge wait please"
-    if len(seg) < 3 or not _verb(seg[-1]) or any(_verb(w) for w in seg[:-1]) or \
+    if len(seg) < 3 or not _verb(seg[-1]) or any(_verb(w) and not (n and seg[n - 1] in _DETS)   # ("the end")
+                                                 for n, w in enumerate(seg[:-1])) or \
             f"{seg[-2]} {seg[-1]}" in lx.NOUNS or seg[-2] in ("the", "a", "an", "to") or seg[-1] in ("be", "is") or \
             seg[-1] in lx.NOUNS and (seg[-2] not in lx.NOUNS or lexicalized(f"{seg[-2]} {seg[-1]}")) or \
             seg[-2] in lx.ATTRIBUTES:                             # "next to the dead plant", "the tv stand": nouns
         return seg
     if not (is_digits(seg[0]) or seg[0] in lx.NUMBER_WORDS or Tokens(seg).match_any(0, lx.PRED_PHRASES) or
-            seg[0] in ("to", "into") and seg[1] in _DETS):     # "to the counter go"
+            seg[0] in ("to", "into", "until", "till") and seg[1] in _DETS):     # "to the counter go", "until the end go"
         return seg                              # only a clause said first: "1 meter left from sofa stand"
     return [seg[-1], *seg[:-1]]
 
