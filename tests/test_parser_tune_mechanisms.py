@@ -245,3 +245,25 @@ def test_an_adjective_said_after_its_noun_is_an_attribute() -> None:
 def test_verb_forms_of_english_words_are_english(word: str, english: bool) -> None:
     from mapg_robot.grounding.orchestrator.normalize import _is_english
     assert _is_english(word) is english
+
+
+# ---------------------------------------------------------------- spoken labels; an aisle is a place like a corridor
+@pytest.mark.parametrize("toks,want", [
+    ("go to room three oh five", "go to room 305"),
+    ("wait at gate one four", "wait at gate 14"),
+    ("wait by bed four", "wait by bed four"),                        # one word: left to the number parser
+    ("go two three metres left of the bed", "go two three metres left of the bed"),   # no noun before
+    ("wait by the bed two metres from the door", "wait by the bed two metres from the door"),  # a unit after
+])
+def test_digits_said_one_by_one_after_a_noun_are_one_label(toks: str, want: str) -> None:
+    from mapg_robot.grounding.orchestrator.labels import spoken_labels
+    assert " ".join(spoken_labels(toks.split())) == want
+
+
+def test_a_room_said_with_a_spoken_number_is_that_room() -> None:
+    c, = ORCH.parse("take me to room one oh two").clauses
+    assert (c.predicate, c.anchor.head, c.anchor.attributes) == ("in", "room", ["102"])
+
+
+def test_an_aisle_is_a_place_to_be_in() -> None:
+    assert [(c.predicate, c.anchor.head) for c in ORCH.parse("go to aisle 7").clauses] == [("in", "aisle")]

@@ -67,7 +67,7 @@ MORE_ROOMS = {"cafe", "cafeteria", "canteen", "gallery", "lab", "laboratory", "w
               "kitchenette", "pharmacy", "clinic", "store", "shop", "theatre", "theater", "gym", "library",
               "showroom", "boardroom", "breakroom", "lounge", "nook", "wing", "annex", "vestibule", "courtyard",
               "garden", "stairwell", "restaurant", "ballroom", "spa", "chapel", "cloakroom", "stockroom", "greenhouse",
-              "conservatory", "workshop"}
+              "conservatory", "workshop", "aisle"}
 #: Nouns a robot user names, protected from spelling correction and used to correct typos in nouns.
 MORE_NOUNS = {"wardrobe", "machine", "microwave", "bookshelf", "refrigerator", "washing", "conveyor", "belt",
               "forklift", "pallet", "stretcher", "wheelchair", "microscope", "spectrometer", "autoclave",
