@@ -267,3 +267,38 @@ def test_a_room_said_with_a_spoken_number_is_that_room() -> None:
 
 def test_an_aisle_is_a_place_to_be_in() -> None:
     assert [(c.predicate, c.anchor.head) for c in ORCH.parse("go to aisle 7").clauses] == [("in", "aisle")]
+
+
+# ---------------------------------------------------------------- the speaker's posture; "N m from A, towards B"
+@pytest.mark.parametrize("cue", ["as I sit at the desk", "as I stand at it", "when I am sitting at the table"])
+def test_the_speaker_sitting_or_standing_at_something_is_their_own_view(cue: str) -> None:
+    c, = ORCH.parse(f"wait to the right of the lamp, {cue}").clauses
+    assert (c.predicate, c.anchor.head, c.frame) == ("right_of", "lamp", "relative")
+
+
+def test_a_time_while_the_speaker_sits_in_a_room_is_no_view() -> None:
+    c, = ORCH.parse("wait left of the fridge while I sit in the kitchen").clauses
+    assert c.frame == "auto"
+
+
+def test_a_distance_from_one_object_then_towards_another_is_one_clause() -> None:
+    c, = ORCH.parse("wait 80 cm from the cot, towards the window").clauses
+    assert (c.predicate, c.anchor.head, c.anchor2.head, c.distance_m) == ("towards", "cot", "window", 0.8)
+
+
+def test_a_possessed_noun_said_last_is_no_verb_said_last() -> None:
+    c, = ORCH.parse("stand 1 m from the sink, towards the guards' station").clauses
+    assert (c.predicate, c.anchor.head, c.anchor2.head.split()[-1]) == ("towards", "sink", "station")
+
+
+# ---------------------------------------------------------------- "it" inside a relation names an aside's object
+def test_a_relation_to_it_with_nothing_named_before_is_refused_alone() -> None:
+    from mapg_robot.grounding.orchestrator import ParseError
+    with pytest.raises(ParseError):
+        ORCH.parse("stand on the rug next to it")
+
+
+def test_a_relation_to_it_takes_the_object_of_an_aside() -> None:
+    c, = ORCH.parse("The cat keeps scratching the new armchair, so wait on the rug next to it").clauses
+    assert (c.predicate, c.anchor.head, [(r.predicate, r.anchor.head) for r in c.anchor.relations]) == \
+        ("on", "rug", [("near", "armchair")])

@@ -41,7 +41,7 @@ def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str]
             if is_person(np.ref.head):
                 continue
             thing = t.toks[k:e]                 # ("the heater by the lift needs fixing": the heater by the lift)
-            subject = e if k == _first_word(t, a) and _finite(t.at(e) or "") else 0
+            subject = e if _finite(t.at(e) or "") and (k == _first_word(t, a) or t.at(k - 1) in _JOINERS) else 0
             if subject and t.at(e) in _BE:      # "the cold frames are along the north wall": the frames
                 where = sub.match_any(e + 1, lx.PRED_PHRASES)
                 at = parse_np(sub, e + 1 + len(where), True) if where else None

@@ -60,6 +60,9 @@ def _other(np_ref: Referent, anchor_head: str | None, k: int, e: int, text: str,
 _LOOKING = {"look", "looking", "face", "facing", "see", "view", "viewing", "stand", "standing"}
 
 
+_SPEAKER_POSTURES = {"sit", "sitting", "stand", "standing", "work", "working"}
+
+
 def _you_looking(t: Tokens, k: int) -> int | None:
     """The end of "as / if / when / while you (are) look(ing) at / face the screen" (the viewer's own view)."""
     if t.at(k) in ("you", "i", "we") and t.at(k - 1) in ("as", "if", "when", "while"):
@@ -67,8 +70,9 @@ def _you_looking(t: Tokens, k: int) -> int | None:
     if t.at(k) not in ("as", "if", "when", "while") or t.at(k + 1) not in ("you", "i", "we"):
         return None
     j = k + 2 + (t.at(k + 2) in ("are", "am", "re", "were"))
-    if t.at(j) not in _LOOKING:
-        return None
+    if t.at(j) not in _LOOKING and not (t.at(k + 1) in ("i", "we") and t.at(j) in _SPEAKER_POSTURES and
+                                        t.at(j + 1) == "at"):
+        return None                             # ("as I sit at the desk": the speaker's own view, as seen there)
     j += 1 + (t.at(j + 1) in ("at", "towards", "toward", "in", "front", "from"))
     if t.at(j - 1) == "front" and t.at(j) == "of":
         j += 1

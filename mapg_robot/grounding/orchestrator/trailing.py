@@ -131,6 +131,14 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
             last.anchor, last.pronoun = (None, "it") if np.pronoun else (np.ref, None)
             p.i = np.end
             return True
+    if sep and not conj and last.predicate == "at_distance" and last.distance is not None and last.anchor2 is None \
+            and t.at(k) in ("towards", "toward"):
+        np = parse_np(t, k + 1, True)           # "60 cm from the bed, towards the door": one towards(bed, door)
+        if np is not None and not np.viewer:
+            last.predicate = "towards"
+            last.anchor2, last.pronoun2 = (None, "it") if np.pronoun else (np.ref, None)
+            p.i = np.end
+            return True
     if sep and conj and conj[0] == "and" and not p._clause_starts(k) and last.predicate != "between" \
             and not last.bare:
         np = parse_np(t, k, True)

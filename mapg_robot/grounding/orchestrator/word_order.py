@@ -287,7 +287,8 @@ def _verb_last(seg: list[str]) -> list[str]:
         return _verb_last(seg[:-1]) + seg[-1:]  # "in kitchen near fridge wait please"
     if len(seg) < 3 or not _verb(seg[-1]) or any(_verb(w) and not (n and seg[n - 1] in _DETS)   # ("the end")
                                                  for n, w in enumerate(seg[:-1])) or \
-            f"{seg[-2]} {seg[-1]}" in lx.NOUNS or seg[-2] in ("the", "a", "an", "to") or seg[-1] in ("be", "is") or \
+            f"{seg[-2]} {seg[-1]}" in lx.NOUNS or seg[-2] in ("the", "a", "an", "to", "'s", "my", "your", "his", "their",
+                                                                  "our", "its") or seg[-1] in ("be", "is") or \
             seg[-1] in lx.NOUNS and (seg[-2] not in lx.NOUNS or lexicalized(f"{seg[-2]} {seg[-1]}")) or \
             seg[-2] in lx.ATTRIBUTES:                             # "next to the dead plant", "the tv stand": nouns
         return seg
