@@ -5,7 +5,8 @@ Inputs: commands as std_msgs/String on `command_topic` and on the Zenoh queryabl
 `mapping_node.graph_key` once, then the deltas on `mapping_node.graph_updates_topic`) and its
 occupancy grid (`mapping_node.map_topic`) as free space, or a fixed map (`map_path`: a map
 folder, scene-graph or simulator GT JSON, as `mapg ground --map`); the robot pose
-(`mapping_node.pose_topic`, for "to my left" and the nav pose's approach side).
+(`mapping_node.pose_topic`, for "to my left" and the nav pose's approach side). The live graph and
+its free space are kept current on the worker by nodes/grounding_map.py.
 
 Outputs: the result of every command (`nodes/results.py`, mapg-grounding-result/1) on
 `result_topic`; for a grounded motion command the goal density (OccupancyGrid 0..100), the goal
@@ -48,7 +49,7 @@ from typing import Any
 from mapg_robot.bus.keys import EVENT_QOS, GRAPH_DELTA_QOS, LATCHED_QOS
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.ledger import Ledger, jsonable
-from mapg_robot.msgs.nav import occupancy_grid_to_numpy, string_msg
+from mapg_robot.msgs.nav import string_msg
 from mapg_robot.msgs.typestore import deserialize, msg_class
 from mapg_robot.nodes.base import Node, NodeStatus
 from mapg_robot.nodes.clarify import Clarifications, declined_doc, pinned_grounder, typed_reply
@@ -56,7 +57,8 @@ from mapg_robot.nodes.command_age import CommandAge, is_ping, pong
 from mapg_robot.nodes.commands import CANCEL, Answer, Command, CommandIds, is_question, parse_command, stop_kind
 from mapg_robot.nodes.goal_msgs import candidates_path_msg, density_grid_msg, goal_candidates, goal_pose_msg
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
-from mapg_robot.nodes.live_map import LiveGraph, freespace_from_grid
+from mapg_robot.nodes.grounding_map import refresh_freespace, sync_graph
+from mapg_robot.nodes.live_map import LiveGraph
 from mapg_robot.nodes.results import grounded_message, grounding_result_doc, with_option_ids
 from mapg_robot.nodes.work import WorkQueue
 
@@ -193,12 +195,12 @@ class GroundingNode(Node):
         self.grounder.warm_up()
         warm = False
         while not self.stop_event.is_set():
-            self._sync_graph()
+            sync_graph(self)
             if not warm and self._graph() is not None and self._fs is not None:
                 warm = self._warm_up()
             got = self.commands.get(timeout_s=0.05)
             try:
-                self._refresh_freespace()
+                refresh_freespace(self)
             except MapgError as exc:
                 self._error(f"the live map cannot be used for grounding: {exc}")
             if got is None:
@@ -229,43 +231,6 @@ class GroundingNode(Node):
                     if epoch != self._epoch:
                         goal = (goal[0], [])
                     self._publish_goal(cmd, *goal)
-
-    def _sync_graph(self) -> None:
-        """Live mode: query the whole graph when needed (retrying), else apply the deltas that came."""
-        from mapg_robot.nodes.graph_delta import DeltaError
-
-        if self.source is not None:
-            return
-        now = time.monotonic()
-        if self._need_query and now >= self._next_query_s:
-            try:
-                self.live.reset(json.loads(self.bus.query(self.cfg.mapping_node.graph_key, timeout_s=0.25)))
-                self._need_query = False
-            except (MapgError, ValueError) as exc:
-                self._next_query_s = now + self.gn.graph_retry_s
-                log.debug("scene graph not available: %s", exc)
-        while self._deltas:
-            cdr = self._deltas.popleft()
-            try:
-                self.live.apply(json.loads(deserialize(cdr, STRING).data))
-            except DeltaError:
-                self._need_query, self._next_query_s = True, 0.0  # a delta was missed: the whole graph again
-            except Exception as exc:  # undecodable delta: the next query repairs the graph
-                self._error(f"a scene-graph delta was rejected: {exc}")
-                self._need_query = True
-
-    def _refresh_freespace(self) -> None:
-        """Live mode: rebuild the free space when the graph or /map changed since the last build."""
-        if self.source is not None or self.live.doc is None:
-            return
-        cdr, map_version = self.map_in.get()
-        key = (self.live.version, map_version)
-        if cdr is None or key == self._fs_key:
-            return
-        grid, res, origin = occupancy_grid_to_numpy(deserialize(cdr, OCCUPANCY_GRID))
-        p = self.cfg.planner
-        fs = freespace_from_grid(self.live.graph, grid, res, origin, self.gcfg, p.occupied_threshold, p.free_threshold)
-        self._fs, self._fs_key = fs, key
 
     def _warm_up(self) -> bool:
         """Ground one command on the first map, unpublished, so lazy loading is not the operator's wait."""
