@@ -302,3 +302,30 @@ def test_a_relation_to_it_takes_the_object_of_an_aside() -> None:
     c, = ORCH.parse("The cat keeps scratching the new armchair, so wait on the rug next to it").clauses
     assert (c.predicate, c.anchor.head, [(r.predicate, r.anchor.head) for r in c.anchor.relations]) == \
         ("on", "rug", [("near", "armchair")])
+
+
+# ---------------------------------------------------------------- adjectives, "well away", labels before a clause
+@pytest.mark.parametrize("text,head", [
+    ("go to the dirty sink", "sink"), ("wait by the broken chair", "chair"),   # adjective only: an attribute
+    ("go to the sliding door", "sliding door"),                              # a compound WordNet knows
+    ("wait outside the changing room", "changing room"),                     # a gerund names the kind
+    ("go to the electric heater", "electric heater"),                        # also a noun: left in the head
+])
+def test_an_adjective_with_no_noun_sense_is_an_attribute(text: str, head: str) -> None:
+    assert ORCH.parse(text).clauses[0].anchor.head == head
+
+
+def test_a_bare_plural_of_people_is_whom_a_thing_is_for_not_a_viewpoint() -> None:
+    c, = ORCH.parse("wait in front of the bench for visitors").clauses
+    assert (c.predicate, c.anchor.head, c.frame) == ("in_front_of", "bench", "auto")
+    assert ORCH.parse("wait left of the car for the driver").clauses[0].frame == "intrinsic"
+
+
+def test_well_before_away_is_an_intensifier() -> None:
+    c, = ORCH.parse("keep well away from the hot plate").clauses
+    assert (c.predicate, c.anchor.head) == ("away_from", "hot plate")
+
+
+def test_a_label_number_before_a_subordinate_clause_is_the_label() -> None:
+    c, = ORCH.parse("keep away from gate four until the bus has gone").clauses
+    assert (c.predicate, c.anchor.head, c.anchor.attributes) == ("away_from", "gate", ["4"])

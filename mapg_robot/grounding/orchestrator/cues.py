@@ -149,9 +149,10 @@ def _viewpoint(t: Tokens, k: int, anchor_head: str | None) -> Cue | None:
 
 
 def _person_np(t: Tokens, j: int) -> int | None:
-    """The end of a noun phrase at j that names a person (WordNet: "the pianist", "my grandmother")."""
+    """The end of a noun phrase at j that names a person (WordNet: "the pianist", "my grandmother"); a bare plural
+    names whom a thing is for, not a viewer ("the shelf with books for children", "seats for guests")."""
     np = parse_np(t, j, allow_relations=False)
-    if np is None or np.pronoun or np.viewer or not is_person(np.ref.head):
+    if np is None or np.pronoun or np.viewer or not is_person(np.ref.head) or np.plural and not np.has_det:
         return None
     return np.end
 

@@ -17,8 +17,8 @@ from mapg_robot.grounding.orchestrator.tokens import Tokens
 from mapg_robot.grounding.orchestrator.phrases import COUNT_FROM as _COUNT_FROM
 from mapg_robot.grounding.orchestrator.phrases import POSSESSED_PARTS as _POSSESSED_PARTS
 from mapg_robot.grounding.orchestrator.phrases import TIME_WORDS as _TIME_WORDS
-from mapg_robot.grounding.orchestrator.np_words import PRENOMINAL, distance_at, is_boundary, is_content, metric_at, singular  # noqa: F401
-from mapg_robot.grounding.orchestrator.wn_nouns import is_named_person, is_person, is_time, lexicalized
+from mapg_robot.grounding.orchestrator.np_words import _AFTER_LABEL, PRENOMINAL, distance_at, is_boundary, is_content, metric_at, singular  # noqa: F401
+from mapg_robot.grounding.orchestrator.wn_nouns import adjective_only, is_named_person, is_person, is_time, lexicalized
 from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, room_side, \
     way_into
 
@@ -151,7 +151,7 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
         got = parse_number(t, j)                    # "bed 6", "room 3", "theatre two": a number names the object
         if got and got[0].denominator == 1 and (t.at(got[1]) not in lx.UNITS or t.at(got[1]) == "in") and \
                 not distance_at(t, j) and \
-                (t.at(got[1]) is None or not t[got[1]].isalpha() or t[got[1]] in ("and", "in", "on", "at", "by")):
+                (t.at(got[1]) is None or not t[got[1]].isalpha() or t[got[1]] in _AFTER_LABEL):
             number, j = str(got[0].numerator), got[1]
     items = _items(t, start_words, words_end)
     nouns_at_end = 0
@@ -181,9 +181,9 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     if len(head_words) >= 2 and head_words[-1] in lx.ATTRIBUTES and head_words[-1] not in lx.NOUNS and \
             head_words[-2] in lx.NOUNS:
         attrs.append(head_words.pop())           # "the plant big" (non-native): a big plant
-    if len(head_words) == 2 and head_words[0] in _POSITION_WORDS and head_words[1] in lx.NOUNS and \
-            not lexicalized(" ".join(head_words)):
-        attrs.append(head_words.pop(0))          # "the back corridor", "the corner office" (not "the back door")
+    if len(head_words) == 2 and (head_words[0] in _POSITION_WORDS or adjective_only(head_words[0])) and \
+            head_words[1] in lx.NOUNS and not lexicalized(" ".join(head_words)):
+        attrs.append(head_words.pop(0))          # "the back corridor", "the hot stove" (not "the back door")
     part = None
     if len(head_words) >= 2 and head_words[-1] in _TAIL_PARTS and head_words[-2] in lx.NOUNS and \
             head_words[-2] not in phr.PART_NOUNS and " ".join(head_words[-2:]) not in lx.NOUNS and \

@@ -109,3 +109,7 @@ def metric_at(t: Tokens, k: int) -> bool:
 def _seat_after_number(t: Tokens, k: int) -> bool:
     got = parse_number(t, k)
     return bool(got) and t.at(got[1]) in lx.SEAT_WORDS
+
+
+#: Words that may follow a label number of a noun ("bed 4 and ...", "bay four until the lorry is parked").
+_AFTER_LABEL = {"and", "in", "on", "at", "by", "until", "till", "while", "before", "so", "because", "when"}

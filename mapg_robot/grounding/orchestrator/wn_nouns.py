@@ -5,6 +5,7 @@ index (no nltk reader, no load of the whole index: a few file seeks per word, ca
   "my grandmother"). Viewpoint phrases: "from the patient's point of view", "for the driver" name a person at
   the anchor, so the frame is the anchor's own (intrinsic); "as seen from the couch" names another object.
 - `is_time`: a noun whose first sense is in noun.time (28): "on Friday", "last night" say when, not where.
+- `adjective_only`: an adjective with no noun sense ("hot", "broken"): an attribute before a noun, not its head.
 - `lexicalized`: a two-word noun is one word of the language ("back door", "front porch": WordNet; "side
   table": the grounding's label vocabulary), not a position word before a noun ("the back corridor", "the
   corner office": corridor and office, with the position as an attribute).
@@ -164,5 +165,17 @@ def lexicalized(compound: str) -> bool:
     try:
         return _lookup(f"{WORDNET_DIR}/index.noun", c.replace(" ", "_")) is not None or \
             _lookup(f"{WORDNET_DIR}/index.noun", c.replace(" ", "")) is not None
+    except OSError:
+        return False
+
+
+@lru_cache(maxsize=2048)
+def adjective_only(w: str) -> bool:
+    """ "hot", "dirty", "broken", "stacked": a word WordNet knows as an adjective and not as a noun, so before a noun
+    it says what the object is like, not what it is ("the hot stove" is a stove); the parser's nouns are never one."""
+    if not w.isalpha() or w in lx.NOUNS or w in lx.ROOM_WORDS or w.endswith("ing"):   # ("the changing room")
+        return False
+    try:
+        return _lookup(f"{WORDNET_DIR}/index.adj", w) is not None and _lookup(f"{WORDNET_DIR}/index.noun", w) is None
     except OSError:
         return False
