@@ -15,7 +15,8 @@ from mapg_robot.config.trajectory import TrajectoryConfig
 from mapg_robot.errors import ConfigError
 from mapg_robot.grounding.freespace import FreeSpace
 from mapg_robot.motion.costmap import Costmap, required_clearance_m, trajectory_clearance_m
-from mapg_robot.motion.planner import Planner, goals_from_grounding
+from mapg_robot.motion.plan_types import goals_from_grounding
+from mapg_robot.motion.planner import Planner
 from mapg_robot.motion.trajectory import TrajectoryError, time_parameterize
 from tests.conftest import REPO
 

@@ -40,21 +40,37 @@ def two_rooms(door_m: float) -> np.ndarray:
     return g
 
 
-def test_drive_settings_shrink_the_budget_in_proportion_and_slow_down() -> None:
+def test_drive_settings_give_a_narrow_plan_its_own_deviation_budget_and_half_speed() -> None:
     base, pl, tr = BaseConfig(), PlannerConfig(), TrajectoryConfig()
     wide = drive_settings(False, base, pl, tr)
     assert (wide.base, wide.trajectory, wide.narrow) == (base, tr, False)
     assert wide.min_clearance_m == pytest.approx(trajectory_clearance_m(base, pl, tr))
     tight = drive_settings(True, base, pl, tr)
-    ratio = pl.narrow_inflation_m / pl.inflation_m  # 0.03 / 0.08
-    assert tight.narrow and tight.trajectory.max_deviation_m == pytest.approx(tr.max_deviation_m * ratio)
-    assert tight.trajectory.simplify_tolerance_m == pytest.approx(tr.simplify_tolerance_m * ratio)
+    assert tight.narrow and tight.trajectory.max_deviation_m == pytest.approx(tr.narrow_max_deviation_m)
+    assert tight.trajectory.simplify_tolerance_m == pytest.approx(tr.narrow_max_deviation_m / 2)
     assert tight.base.linear.velocity == pytest.approx(base.linear.velocity * pl.narrow_speed_scale)
     assert tight.base.linear.acceleration == base.linear.acceleration and tight.base.angular == base.angular
-    assert tight.min_clearance_m == pytest.approx(FOOTPRINT + pl.narrow_inflation_m * (1 - tr.max_deviation_m
-                                                                                       / pl.inflation_m))
+    assert tight.min_clearance_m == pytest.approx(FOOTPRINT + 0.03 - 0.01)
     off = PlannerConfig(narrow_inflation_m=0.08)  # at the full inflation: no narrow passages
     assert off.narrowed() is None and drive_settings(True, base, off, tr) == drive_settings(False, base, off, tr)
+
+
+def test_a_narrow_trajectory_stays_outside_the_collision_monitors_approach_zone() -> None:
+    """A trajectory inside the monitor's approach zone (footprint + 2 cm) would be throttled to a crawl."""
+    from mapg_robot.config.collision import default_polygons
+
+    approach = [p for p in default_polygons() if p.action == "approach"]
+    assert approach and all(p.radius is not None for p in approach)
+    tight = drive_settings(True, BaseConfig(), PlannerConfig(), TrajectoryConfig())
+    assert max(p.radius for p in approach) <= tight.min_clearance_m
+
+
+def test_a_narrow_deviation_budget_beyond_the_narrow_margin_is_refused() -> None:
+    from mapg_robot.config.app import AppConfig
+
+    with pytest.raises(ValueError, match="narrow_max_deviation_m"):
+        AppConfig(trajectory={"narrow_max_deviation_m": 0.04})
+    AppConfig(trajectory={"narrow_max_deviation_m": 0.04}, planner={"narrow_inflation_m": 0.08})  # off: unchecked
 
 
 def test_a_door_only_the_narrow_margin_fits_is_planned_slow_and_close() -> None:
@@ -81,7 +97,25 @@ def test_wide_doors_keep_the_full_margin_and_too_narrow_ones_stay_refused() -> N
     assert not wide.narrow and wide.min_clearance_m >= FOOTPRINT + 0.08
     with pytest.raises(PlanningError) as e:
         Planner(Costmap.from_array(two_rooms(0.9), RES, (0.0, 0.0)), cfg()).plan((2.0, 3.0, 0.0), [(6.0, 3.0, 0.0)])
-    assert len(e.value.tried) == 1 and "footprint" in e.value.tried[0][1]  # the full margin's reason
+    assert [why.endswith("(footprint + 0.03 m)") for _, why in e.value.tried] == [False, True]  # both margins'
+
+
+def test_a_start_inside_a_narrow_door_leaves_it_slowly_instead_of_jumping_out() -> None:
+    cm = Costmap.from_array(two_rooms(1.1), RES, (0.0, 0.0))
+    res = Planner(cm, cfg()).plan((4.0, 4.55, 0.0), [(2.0, 3.0, 0.0)])
+    assert res.narrow and not any("escaped" in n for n in res.notes)
+    np.testing.assert_allclose(res.path_xyyaw[0][:2], (4.0, 4.55), atol=1e-9)
+
+
+def test_a_goal_too_close_to_a_box_is_not_snapped_at_the_narrow_margin() -> None:
+    """Only a goal that stands clear at the narrow margin is taken there: no snapping closer to obstacles."""
+    g = np.zeros((120, 160), np.int8)
+    g[0, :] = g[-1, :] = g[:, 0] = g[:, -1] = 100
+    g[30:50, 56:64] = 100  # a box at x 2.8-3.2, y 1.5-2.5
+    cm = Costmap.from_array(g, RES, (0.0, 0.0))
+    goals = [(2.33, 2.025, 0.0), (1.5, 1.5, 0.0)]  # clearance 0.47 m: the narrow margin's snap would take it
+    res = Planner(cm, cfg(goal_snap_m=0.08)).plan((1.0, 4.0, 0.0), goals)  # the full margin's snap needs 0.105 m
+    assert not res.narrow and res.goal_index == 1  # not moved 6 cm and driven narrow beside the box
 
 
 def test_the_first_goal_through_a_narrow_door_wins_over_a_later_wide_one() -> None:
@@ -121,13 +155,26 @@ def test_the_planner_node_drives_a_narrow_door_slower_and_says_so(tmp_path) -> N
     from tests.test_planner_stale_pose import Goal, Rig
 
     _, yml = save_map(GridView(two_rooms(1.1), RES, (0.0, 0.0)), tmp_path / "map")
+    from mapg_robot.bench.motion_live import Inbox
+
     rig = Rig(map_path=yml)
+    trajs = Inbox()
+    rig.probe.subscribe(rig.cfg.planner_node.trajectory_topic, "trajectory_msgs/msg/MultiDOFJointTrajectory", trajs)
+    rig.node.traj_pub.wait_for_subscribers(10.0)
     try:
         rig.pose((2.0, 3.0, 0.0), time.time_ns())
         doc = rig.result(rig.goal(Goal(6.0, 3.0, 0.0)))
+        got = trajs.wait_for(lambda _t, m: True, 30.0)
+        rig_traj = [None if got is None else got[1]]
     finally:
         rig.close()
     assert doc["status"] == "planned" and doc["narrow"] is True, doc
     assert "through a narrow passage" in doc["message"] and "narrow passage" in doc["notes"][0]
+    traj = rig_traj[0]
+    assert traj is not None, "no trajectory message for the plan"
+    from mapg_robot.msgs.trajectory import multidof_trajectory_to_arrays
+
+    _, _, vel, _ = multidof_trajectory_to_arrays(traj)
+    peak = float(np.hypot(vel[:, 0], vel[:, 1]).max())
     v_max = BaseConfig().linear.velocity * PlannerConfig().narrow_speed_scale
-    assert doc["length_m"] / doc["duration_s"] < v_max  # on average slower than the narrow speed limit
+    assert 0.5 * v_max < peak <= v_max + 1e-6  # the 4 m path reaches the narrow limit, never the full 1.5 m/s

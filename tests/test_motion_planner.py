@@ -18,7 +18,8 @@ from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.config.robot import BaseConfig
 from mapg_robot.errors import ConfigError
 from mapg_robot.motion.costmap import FREE, OCCUPIED, UNKNOWN, Costmap, CostmapError
-from mapg_robot.motion.planner import GoalCandidate, Planner, PlanningError, goals_from_grounding
+from mapg_robot.motion.plan_types import GoalCandidate, PlanningError, goals_from_grounding
+from mapg_robot.motion.planner import Planner
 from tests.conftest import REPO
 
 RES = 0.05
@@ -166,7 +167,8 @@ def test_a_door_too_narrow_for_the_footprint_is_refused_without_planning() -> No
     cm = Costmap.from_array(wall_with_door((4.0, 4.8)), RES, (0.0, 0.0))  # 0.8 m < 2 * 0.49 m
     with pytest.raises(PlanningError, match="not reachable from the start") as e:
         Planner(cm, cfg()).plan((2.0, 1.5, 0.0), [(6.0, 1.5, 0.0)])
-    assert len(e.value.tried) == 1 and "0.44 m footprint" in e.value.tried[0][1]
+    assert len(e.value.tried) == 2 and "0.44 m footprint" in e.value.tried[0][1]  # the full margin, then
+    assert e.value.tried[1][1].endswith("(footprint + 0.03 m)")  # the narrow passages' margin
 
 
 def test_goal_inside_an_obstacle_falls_back_to_the_next_goal_with_the_reason() -> None:

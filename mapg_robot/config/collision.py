@@ -98,7 +98,8 @@ def _travel_box(length_beyond_m: float, half_width_m: float) -> list[tuple[float
 def default_polygons() -> list[CollisionPolygonConfig]:
     """stop: 8 cm ahead of the footprint along the travel direction, as wide as the footprint (what
     the base would hit); slowdown: 40 cm ahead, 10 cm wider each side, half speed; approach: the
-    footprint + 2 cm (less than the planner's 3 cm, so narrow passages stay passable), 1.2 s."""
+    footprint + 2 cm, 1.2 s (a trajectory through a narrow passage keeps footprint + 3 cm - 1 cm of
+    deviation, `trajectory.narrow_max_deviation_m`, so it stays outside and passable)."""
     return [CollisionPolygonConfig(name="stop", action="stop", frame="travel", points=_travel_box(0.08, _R)),
             CollisionPolygonConfig(name="slowdown", action="slowdown", frame="travel", slowdown_ratio=0.5,
                                 points=_travel_box(0.40, _R + 0.10)),

@@ -71,7 +71,9 @@ class PlannerConfig(BaseModel):
         return self
 
     def narrowed(self) -> "PlannerConfig | None":
-        """This config with `inflation_m` = `narrow_inflation_m` (for narrow passages); None when they are off."""
+        """This config for narrow passages, None when they are off: `inflation_m` = `narrow_inflation_m`, and
+        no goal snapping (a goal the full margin could not reach is taken where it stands, not moved closer
+        to an obstacle)."""
         if self.narrow_inflation_m >= self.inflation_m:
             return None
-        return self.model_copy(update={"inflation_m": self.narrow_inflation_m})
+        return self.model_copy(update={"inflation_m": self.narrow_inflation_m, "goal_snap_m": 0.0})

@@ -30,6 +30,11 @@ class TrajectoryConfig(BaseModel):
     simplify_tolerance_m: float = Field(0.03, ge=0, le=1.0, description="Dense planner paths are reduced to their "
                                         "corners first (Douglas-Peucker); the reduced polyline stays this close "
                                         "to the input. Part of max_deviation_m")
+    narrow_max_deviation_m: float = Field(0.01, gt=0, le=1.0, description="max_deviation_m of a trajectory "
+                                          "through a narrow passage (planned at footprint + "
+                                          "planner.narrow_inflation_m); the rest of that margin, 2 cm by default, "
+                                          "stays clear for localisation and the collision monitor's approach zone "
+                                          "(footprint + 2 cm). Its simplify tolerance is half of it")
     limits_frame: Literal["base_link", "map"] = Field(
         "base_link", description="Where the linear acceleration/jerk limits hold: 'base_link' (the Twist the base "
         "receives; turning while driving shares the budget) or 'map' only (inertial, faster turns)")
@@ -48,7 +53,8 @@ class TrajectoryConfig(BaseModel):
 
 
 def check_deviation_budget(trajectory: TrajectoryConfig, planner: object) -> None:
-    """ValueError unless trajectory.max_deviation_m <= planner.inflation_m (a `PlannerConfig`).
+    """ValueError unless trajectory.max_deviation_m <= planner.inflation_m (a `PlannerConfig`), and the
+    same for narrow passages (narrow_max_deviation_m <= narrow_inflation_m, when they are on).
 
     The planned path keeps footprint + inflation_m from obstacles and the trajectory stays within
     max_deviation_m of it, so only then does the trajectory keep the footprint's clearance even
@@ -58,6 +64,11 @@ def check_deviation_budget(trajectory: TrajectoryConfig, planner: object) -> Non
         raise ValueError(f"trajectory.max_deviation_m ({trajectory.max_deviation_m:g} m) must not exceed "
                          f"planner.inflation_m ({inflation:g} m), or the smoothed trajectory may leave the "
                          "margin the planned path keeps beyond the footprint")
+    narrow = float(getattr(planner, "narrow_inflation_m"))
+    if narrow < inflation and trajectory.narrow_max_deviation_m > narrow + 1e-12:
+        raise ValueError(f"trajectory.narrow_max_deviation_m ({trajectory.narrow_max_deviation_m:g} m) must not "
+                         f"exceed planner.narrow_inflation_m ({narrow:g} m), or a trajectory through a narrow "
+                         "passage may leave the margin its path keeps beyond the footprint")
 
 
 class ControlConfig(BaseModel):

@@ -3,10 +3,11 @@
 The planner first keeps footprint + `planner.inflation_m` from obstacles; a goal reachable only
 through a gap narrower than that is planned again at footprint + `planner.narrow_inflation_m`
 (`PlanResult.narrow`). Such a path keeps a smaller margin, so its trajectory gets a smaller
-budget too: `trajectory.max_deviation_m` and `simplify_tolerance_m` shrink by the same ratio
-(narrow / full inflation), so the share of the margin left for localisation, tracking and map
-error stays the same share, and the base drives at `planner.narrow_speed_scale` of its linear
-speed limit (smaller tracking error, more time for the collision monitor).
+budget too: `trajectory.narrow_max_deviation_m` (1 cm; its simplify tolerance half of it), so
+that 2 cm of the 3 cm stay for localisation and map error and outside the collision monitor's
+approach zone (footprint + 2 cm: a trajectory inside it would be throttled to a crawl), and the
+base drives at `planner.narrow_speed_scale` of its linear speed limit (smaller tracking error,
+more time for the monitor). Corners the budget cannot pass are slowed, down to a stop.
 """
 
 from __future__ import annotations
@@ -35,9 +36,9 @@ def drive_settings(narrow: bool, base: BaseConfig, planner: PlannerConfig,
     tight = planner.narrowed() if narrow else None
     if tight is None:
         return DriveSettings(base, trajectory, trajectory_clearance_m(base, planner, trajectory), False)
-    ratio = tight.inflation_m / planner.inflation_m
-    traj = trajectory.model_copy(update={"max_deviation_m": trajectory.max_deviation_m * ratio,
-                                         "simplify_tolerance_m": trajectory.simplify_tolerance_m * ratio})
+    dev = min(trajectory.narrow_max_deviation_m, trajectory.max_deviation_m)
+    traj = trajectory.model_copy(update={"max_deviation_m": dev,
+                                         "simplify_tolerance_m": min(trajectory.simplify_tolerance_m, dev / 2)})
     slow = base.model_copy(update={"linear": base.linear.model_copy(
         update={"velocity": base.linear.velocity * planner.narrow_speed_scale})})
     return DriveSettings(slow, traj, trajectory_clearance_m(base, tight, traj), True)

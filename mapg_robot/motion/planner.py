@@ -38,7 +38,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -46,91 +45,17 @@ import numpy as np
 
 from mapg_robot.config.motion import PlannerConfig
 from mapg_robot.config.robot import BaseConfig
-from mapg_robot.errors import MapgError
 from mapg_robot.motion.costmap import (CELL_NAMES, CHECK_STEP_CELLS, FREE, ROBOT_FREE_MARGIN_M, Costmap,
                                       required_clearance_m)
 from mapg_robot.motion.ompl_support import (densify, endpoint_states, se2_space, segment_validator_class,
                                             states_xyyaw)
+from mapg_robot.motion.plan_types import GoalCandidate, PlanningError, PlanResult, as_goal
 from mapg_robot.scenegraph.geometry import wrap_angle
 
 _SQRT2 = math.sqrt(2.0)
 
 
 WALL_CAP = 20.0  # a search starved of CPU stops after this many times planner.max_time_s of wall time
-
-
-class PlanningError(MapgError):
-    """No collision-free path: a start that cannot be freed, or no goal reachable (`tried` says why)."""
-
-    def __init__(self, message: str, tried: list[tuple[tuple[float, float, float], str]] | None = None):
-        super().__init__(message)
-        self.tried = list(tried or [])
-
-
-@dataclass
-class GoalCandidate:
-    """One goal pose in `map` (x, y m; yaw rad, None = face the direction of travel) and where it came from."""
-
-    x: float
-    y: float
-    yaw: float | None
-    label: str = "goal"
-
-
-@dataclass
-class PlanResult:
-    """A planned path in `map`: `path_xyyaw` (N, 3) densified, `vertices_xyyaw` (M, 3) the simplified corners."""
-
-    path_xyyaw: np.ndarray
-    vertices_xyyaw: np.ndarray
-    goal_index: int
-    goal_xyyaw: tuple[float, float, float]
-    planner: str
-    plan_time_s: float
-    length_m: float
-    status: str  # "planned" (first goal) | "fallback" (a later goal)
-    tried: list[tuple[tuple[float, float, float], str]] = field(default_factory=list)
-    goal_label: str = ""
-    start_xyyaw: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    min_clearance_m: float = 0.0
-    notes: list[str] = field(default_factory=list)
-    narrow: bool = False  # planned through a narrow passage, at footprint + planner.narrow_inflation_m
-
-    def to_json(self) -> dict[str, Any]:
-        rnd = lambda v: [round(float(x), 4) for x in v]  # noqa: E731
-        return {"status": self.status, "planner": self.planner, "goal_index": self.goal_index,
-                "goal_label": self.goal_label, "goal_xyyaw": rnd(self.goal_xyyaw), "start_xyyaw": rnd(self.start_xyyaw),
-                "length_m": round(self.length_m, 4), "plan_time_s": round(self.plan_time_s, 5),
-                "min_clearance_m": round(self.min_clearance_m, 4), "narrow": self.narrow,
-                "points": int(len(self.path_xyyaw)),
-                "vertices": [rnd(v) for v in self.vertices_xyyaw],
-                "tried": [{"goal": rnd(g), "reason": r} for g, r in self.tried], "notes": list(self.notes)}
-
-
-def goals_from_grounding(result: Any, max_goals: int = 5) -> list[GoalCandidate]:
-    """Goals of a `GroundingResult`: its nav pose, then its top-k waypoints (facing the nav pose's yaw).
-
-    Waypoints are (x, y, z, score) goal points; the base is asked to stand on them, which
-    works for floor goals and fails (and is skipped) for goals on or inside furniture."""
-    out: list[GoalCandidate] = []
-    nav = getattr(result, "nav_pose", None)
-    if nav is not None:
-        out.append(GoalCandidate(float(nav[0]), float(nav[1]), float(nav[2]), "nav_pose"))
-    yaw = None if nav is None else float(nav[2])
-    for k, w in enumerate(getattr(result, "waypoints", None) or []):
-        out.append(GoalCandidate(float(w[0]), float(w[1]), yaw, f"waypoint {k}"))
-    if not out:
-        raise PlanningError(f"the grounding has no goal to plan to (status {getattr(result, 'status', '?')})")
-    return out[:max_goals]
-
-
-def _as_goal(g: GoalCandidate | Sequence[float], k: int) -> GoalCandidate:
-    if isinstance(g, GoalCandidate):
-        return g
-    v = [float(x) for x in g]
-    if len(v) not in (2, 3):
-        raise PlanningError(f"goal {k} must be (x, y) or (x, y, yaw), got {len(v)} numbers")
-    return GoalCandidate(v[0], v[1], v[2] if len(v) == 3 else None, f"goal {k}")
 
 
 class Planner:
@@ -187,11 +112,16 @@ class Planner:
     def _label(self, x: float, y: float) -> int:
         return self.costmap.label_of(x, y, self.check_radius_m)
 
+    def _free_cell(self, x: float, y: float) -> bool:
+        """(x, y) lies in a cell the base may stand in: free (or unknown, when unknown space counts as free)."""
+        cls = int(self.costmap.cell_class([(x, y)])[0])
+        return cls != -1 and (cls == FREE or (self.costmap.unknown_is_free and CELL_NAMES[cls] == "unknown"))
+
     def _why_blocked(self, x: float, y: float) -> str:
         cls = int(self.costmap.cell_class([(x, y)])[0])
         if cls == -1:
             return "outside the map"
-        if cls != FREE and not (self.costmap.unknown_is_free and CELL_NAMES[cls] == "unknown"):
+        if not self._free_cell(x, y):
             return "inside an obstacle" if CELL_NAMES[cls] == "occupied" else "in unknown space"
         c = float(self.costmap.clearance([(x, y)])[0])
         return f"too close to an obstacle (clearance {max(c, 0.0):.2f} m < {self.check_radius_m:.2f} m)"
@@ -219,7 +149,7 @@ class Planner:
         start = tuple(float(v) for v in start_xyyaw)
         if len(start) != 3 or not all(math.isfinite(v) for v in start):
             raise PlanningError(f"the start pose must be three finite numbers (x, y, yaw), got {start_xyyaw!r}")
-        cands = [_as_goal(g, k) for k, g in enumerate(goals)][: self.cfg.max_goals]
+        cands = [as_goal(g, k) for k, g in enumerate(goals)][: self.cfg.max_goals]
         if not cands:
             raise PlanningError("no goal was given to plan to")
         if not self.is_valid(start[0], start[1]):  # unseen cells under the robot are free by definition
@@ -229,36 +159,47 @@ class Planner:
                 res = Planner(patched, self.cfg, self.base).plan(start, cands)
                 res.notes.insert(0, f"{n} unseen cells around the robot taken as free")
                 return res
-        try:
-            res = self._plan(start, cands, t0)
-        except PlanningError as exc:
-            if self.narrow is None:
-                raise
-            try:
-                return self._narrow_plan(start, cands, t0, exc.tried)
-            except PlanningError:
-                raise exc from None
-        if res.goal_index > 0 and self.narrow is not None:  # an earlier goal may lie beyond a narrow passage
-            try:
-                return self._narrow_plan(start, cands[:res.goal_index], t0, res.tried)
+        tight = self.narrow
+        if tight is not None and not self.is_valid(start[0], start[1]) and tight.is_valid(start[0], start[1]):
+            try:  # the robot stands in a narrow passage: leave it slowly rather than by an escape jump
+                return self._mark_narrow(tight._plan(start, cands, t0), list(range(len(cands))), [])
             except PlanningError:
                 pass
+        unadmitted: list[int] = []
+        try:
+            res, err = self._plan(start, cands, t0, unadmitted), None
+        except PlanningError as exc:
+            res, err = None, exc
+        # goals the full margin could not reach or stand at, ahead of the one planned, at the narrow margin
+        retry = [k for k in unadmitted if res is None or k < res.goal_index] if tight is not None else []
+        if retry:
+            try:
+                return self._mark_narrow(tight._plan(start, [cands[k] for k in retry], t0), retry,
+                                         (err.tried if err is not None else res.tried))
+            except PlanningError as exc:
+                if err is not None:
+                    raise PlanningError(str(err), err.tried + [(p, f"{r} (footprint + {tight.cfg.inflation_m:.2f} m)")
+                                                               for p, r in exc.tried]) from None
+        if err is not None:
+            raise err
         return res
 
-    def _narrow_plan(self, start: tuple[float, ...], cands: list[GoalCandidate], t0: float,
+    def _mark_narrow(self, res: PlanResult, indices: list[int],
                      tried_full: list[tuple[tuple[float, float, float], str]]) -> PlanResult:
-        """`_plan` with the narrow margin, marked narrow; the full margin's failures kept in `tried`."""
-        assert self.narrow is not None
-        res = self.narrow._plan(start, cands, t0)
-        full, tight = self.cfg.inflation_m, self.narrow.cfg.inflation_m
+        """A narrow planner's result for the goals `indices` of the list, renumbered and marked narrow."""
+        full, tight = self.cfg.inflation_m, self.cfg.narrow_inflation_m
         res.narrow = True
+        res.goal_index = indices[res.goal_index]
+        res.status = "planned" if res.goal_index == 0 else "fallback"
         res.tried = [(p, f"{r} (footprint + {full:.2f} m)") for p, r in tried_full] + res.tried
         res.notes.insert(0, f"no way keeps footprint + {full:.2f} m: planned through a narrow passage at footprint "
                             f"+ {tight:.2f} m, driven at {self.cfg.narrow_speed_scale:g} x the speed limit")
         return res
 
-    def _plan(self, start: tuple[float, ...], cands: list[GoalCandidate], t0: float) -> PlanResult:
-        """Plan with this planner's margin from a start whose unseen cells are already taken as free."""
+    def _plan(self, start: tuple[float, ...], cands: list[GoalCandidate], t0: float,
+              unadmitted: list[int] | None = None) -> PlanResult:
+        """Plan with this planner's margin from a start whose unseen cells are already taken as free;
+        the indices of goals refused before planning (blocked, not connected) are added to `unadmitted`."""
         notes: list[str] = []
         sx, sy = self._free_start(start[0], start[1], notes)
         syaw = start[2]
@@ -269,6 +210,8 @@ class Planner:
             goal, reason = self._admit_goal(g, pose, start_label, notes)
             if goal is None:
                 tried.append((pose, f"{g.label}: {reason}"))
+                if unadmitted is not None and self._free_cell(g.x, g.y):  # too close, or not connected
+                    unadmitted.append(k)
                 continue
             if math.hypot(goal[0] - sx, goal[1] - sy) < 1e-3:  # already there: turn in place
                 solved = np.array([(sx, sy, syaw), goal]), np.array([(sx, sy, syaw), goal])

@@ -155,7 +155,9 @@ def compare(cfg: Any, lim: Nav2Limits) -> list[str]:
     for (infl, k), cms in _grouped({cm: (v, lim.cost_scaling_factor[cm]) for cm, v in lim.inflation_radius_m.items()}):
         if _differ(infl, keep):
             out.append(f"inflation: our planner keeps {keep:.2f} m from obstacles (footprint + planner.inflation_m "
-                       f"{cfg.planner.inflation_m:.2f} m, a hard limit), Nav2's {cms} inflate to {infl:.2f} m with "
+                       f"{cfg.planner.inflation_m:.2f} m, a hard limit; "
+                       f"{base.footprint_radius + min(cfg.planner.narrow_inflation_m, cfg.planner.inflation_m):.2f} m "
+                       f"in narrow passages, at reduced speed), Nav2's {cms} inflate to {infl:.2f} m with "
                        f"cost_scaling_factor {k:g} (a cost that decays, lethal only inside the footprint)")
     if lim.max_velocity is not None:
         vx, vy, wz = lim.max_velocity

@@ -56,7 +56,7 @@ def goal_candidates(result: Any, max_goals: int, robot_pose: Sequence[float] | N
     earlier goal is dropped (the nav pose of a floor goal stands on waypoint 0). Without a nav
     pose the waypoints face away from the robot (or yaw 0 without a pose), because a Path pose
     needs a yaw; the planner treats them as any other goal."""
-    from mapg_robot.motion.planner import GoalCandidate, goals_from_grounding
+    from mapg_robot.motion.plan_types import GoalCandidate, goals_from_grounding
 
     out: list[GoalCandidate] = []
     for g in goals_from_grounding(result, max_goals=max_goals + 8):  # room for the ones dropped below

@@ -167,7 +167,10 @@ class PlannerNode(Node):
             return
         within = self.pn.goal_free_search_m
         pose = self.pose.latest
-        goals, dist = free_goals_near(planner, active, within, None if pose is None else pose.xyyaw[:2])
+        start_xy = None if pose is None else pose.xyyaw[:2]
+        goals, dist = free_goals_near(planner, active, within, start_xy)
+        if not goals and planner is self._planner and planner.narrow is not None:  # the plan may go narrow
+            goals, dist = free_goals_near(planner.narrow, active, within, start_xy)
         g = active.goal_xyyaw
         if goals:
             where = f"the nearest free pose {dist:.2f} m away" if dist is not None else "the next candidate"
