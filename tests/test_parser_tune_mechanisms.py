@@ -329,3 +329,32 @@ def test_well_before_away_is_an_intensifier() -> None:
 def test_a_label_number_before_a_subordinate_clause_is_the_label() -> None:
     c, = ORCH.parse("keep away from gate four until the bus has gone").clauses
     assert (c.predicate, c.anchor.head, c.anchor.attributes) == ("away_from", "gate", ["4"])
+
+
+# ---------------------------------------------------------------- apposition to "X of Y"; "come to me, then where"
+def test_an_apposition_after_a_member_of_a_thing_describes_the_thing() -> None:
+    c, = ORCH.parse("what is on the third shelf of the cabinet, the white one by the door?").clauses
+    inner = c.anchor.relations[0].anchor
+    assert (c.anchor.head, c.anchor.ordinal, inner.head, [r.anchor.head for r in inner.relations]) == \
+        ("shelf", 3, "cabinet", ["door"])
+
+
+def test_an_apposition_after_a_plain_anchor_still_describes_it() -> None:
+    c, = ORCH.parse("go to the chair by the window, the red one").clauses
+    assert (c.anchor.head, "red" in c.anchor.attributes) == ("chair", True)
+
+
+@pytest.mark.parametrize("text,want", [
+    ("come to me and wait by the printer", [("near", "printer")]),
+    ("I am in the garage. Come to me, stand between the mower and the bench",
+     [("in", "garage"), ("between", "mower")]),
+    ("come to me", [("near", "viewer")]),
+])
+def test_to_me_before_a_named_place_is_on_the_way_there(text: str, want: list) -> None:
+    assert [(c.predicate, c.anchor.head) for c in ORCH.parse(text).clauses] == want
+
+
+def test_the_room_of_an_aside_comes_without_where_the_speaker_is_in_it() -> None:
+    q = ORCH.parse("Dad is in the study by the window, so wait next to the door")
+    assert [(c.predicate, c.anchor.head, len(c.anchor.relations)) for c in q.clauses] == \
+        [("in", "study", 0), ("near", "door", 0)]

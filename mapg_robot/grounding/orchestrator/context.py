@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from mapg_robot.grounding.clauses import Referent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.tokens import Tokens
@@ -261,12 +262,16 @@ def context_room(p: "_Parser") -> None:
     ref = p.context_room
     if ref is None or not p.drafts:
         return
-    for d in p.drafts:
+    for n, d in enumerate(p.drafts):
+        if d.predicate == "near" and d.anchor is not None and d.anchor.head == "viewer" and any(
+                x.anchor is not None and x.anchor.head != "viewer" for x in p.drafts[n + 1:]):
+            continue                            # "come to me, stand by the tomatoes": where by me is said next
         for r in (d.anchor, d.anchor2):
             if r is not None and (r.head == "viewer" or r.head.split()[-1] in lx.ROOM_WORDS or
                                   any(x.anchor.head.split()[-1] in lx.ROOM_WORDS for x in r.relations)):
                 return
-    p.drafts.insert(0, Draft("in", ref, phrase="context"))
+    room = Referent(text=ref.text, head=ref.head, attributes=list(ref.attributes))   # the room only: "I am in the
+    p.drafts.insert(0, Draft("in", room, phrase="context"))   # greenhouse at the tomatoes" says where the speaker is
 
 
 _SPEAKER_AT = ("i am", "i'm", "we are", "i am over", "i am standing", "i am sitting", "i am waiting", "we are sitting",

@@ -147,6 +147,14 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
                         prev.superseded = True
                 ants.append((r, d))
     live = [d for d in drafts if not d.superseded] or drafts[-1:]   # (a named antecedent nothing refers back to)
+    to_me = [d for d in live if d.predicate == "near" and d.distance is None and d.anchor is not None and
+             d.anchor.head == VIEWER_HEAD and not d.anchor.relations]
+    if to_me and any(d.anchor is not None and d.anchor.head != VIEWER_HEAD for d in live[live.index(to_me[0]):]):
+        for d in to_me:                     # "come to me, stand between the tomatoes and the cucumbers": where
+            d.superseded = True             # by me is said next
+            if notes is not None:
+                notes.append("to me")
+        live = [d for d in live if not d.superseded]
     goals = [d for d in live if d.implicit]
     if any(d.anchor is not None and d.anchor.head.split()[-1] not in lx.ROOM_WORDS for d in goals):
         goals = [d for d in goals if d.anchor is not None and d.anchor.head.split()[-1] not in lx.ROOM_WORDS]

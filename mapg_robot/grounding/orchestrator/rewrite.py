@@ -164,6 +164,9 @@ def apposition(p: "_Parser") -> bool:
         said = ["one"]
     if again:
         said = said[:len(said) - len(a.head.split())] + ["one"]
+    if not again and not part_again and a.ordinal is not None and a.relations and a.relations[-1].predicate == "in" \
+            and not _room(a.relations[-1].anchor):
+        a = a.relations[-1].anchor              # "the second shelf of the bookcase, the tall one ...": the bookcase
     a.attributes += [w for w in said[:-1] + list(np.ref.attributes) if w not in a.attributes]
     a.relations += [r for r in np.ref.relations if r.anchor.head != VIEWER_HEAD or not a.relations]
     a.ordinal = a.ordinal if np.ref.ordinal is None else np.ref.ordinal
