@@ -358,3 +358,15 @@ def test_the_room_of_an_aside_comes_without_where_the_speaker_is_in_it() -> None
     q = ORCH.parse("Dad is in the study by the window, so wait next to the door")
     assert [(c.predicate, c.anchor.head, len(c.anchor.relations)) for c in q.clauses] == \
         [("in", "study", 0), ("near", "door", 0)]
+
+
+# ---------------------------------------------------------------- a part said after its noun, last; a room's side in an aside
+def test_a_part_noun_said_last_is_no_verb_said_last() -> None:
+    q = ORCH.parse("park between the trolley and the sink, close to the trolley end")
+    assert [(c.predicate, c.anchor.head, c.anchor.part) for c in q.clauses][-1] == ("near", "trolley", "end")
+
+
+def test_an_aside_about_a_side_of_a_room_puts_the_goal_in_that_room() -> None:
+    q = ORCH.parse("The wind is on the north side of the greenhouse today, so wait by the water butt")
+    assert [(c.predicate, c.anchor.head, c.anchor.part) for c in q.clauses] == \
+        [("in", "greenhouse", None), ("near", "water butt", None)]

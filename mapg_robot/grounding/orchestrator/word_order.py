@@ -13,6 +13,7 @@ from __future__ import annotations
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.degrade import _DETS, PUNCT, _verb
 from mapg_robot.grounding.orchestrator.numbers import is_digits
+from mapg_robot.grounding.orchestrator.phrases import PART_NOUNS
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
@@ -289,7 +290,8 @@ def _verb_last(seg: list[str]) -> list[str]:
                                                  for n, w in enumerate(seg[:-1])) or \
             f"{seg[-2]} {seg[-1]}" in lx.NOUNS or seg[-2] in ("the", "a", "an", "to", "'s", "my", "your", "his", "their",
                                                                   "our", "its") or seg[-1] in ("be", "is") or \
-            seg[-1] in lx.NOUNS and (seg[-2] not in lx.NOUNS or lexicalized(f"{seg[-2]} {seg[-1]}")) or \
+            seg[-1] in lx.NOUNS and (seg[-2] not in lx.NOUNS or lexicalized(f"{seg[-2]} {seg[-1]}") or
+                                     seg[-1] in PART_NOUNS) or \
             seg[-2] in lx.ATTRIBUTES:                             # "next to the dead plant", "the tv stand": nouns
         return seg
     if not (is_digits(seg[0]) or seg[0] in lx.NUMBER_WORDS or Tokens(seg).match_any(0, lx.PRED_PHRASES) or
