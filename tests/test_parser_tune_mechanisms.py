@@ -370,3 +370,10 @@ def test_an_aside_about_a_side_of_a_room_puts_the_goal_in_that_room() -> None:
     q = ORCH.parse("The wind is on the north side of the greenhouse today, so wait by the water butt")
     assert [(c.predicate, c.anchor.head, c.anchor.part) for c in q.clauses] == \
         [("in", "greenhouse", None), ("near", "water butt", None)]
+
+
+@pytest.mark.parametrize("text,room", [("could you pop up to the staff room", "staff room"),
+                                       ("nip down to the cellar", "cellar"), ("hop into the lift", "lift")])
+def test_short_trips_are_going(text: str, room: str) -> None:
+    assert [c.anchor.head for c in ORCH.parse(text).clauses] == [room]
+    assert ORCH.parse(text).ignored == []

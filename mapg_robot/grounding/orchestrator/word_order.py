@@ -45,6 +45,10 @@ for _p1, _p2 in ((a, b) for a in ("at", "in", "on") for b in ("a", "the", "")): 
     _IDIOMS[tuple(f"{_p1} {_p2} distance of".split())] = ""                           # from the wall"
 
 
+for _v in ("pop", "nip", "hop", "dash", "zip", "whizz", "scoot"):    # "pop up to the staff kitchen", "nip down to"
+    for _part in ("up", "down", "in", "into", "along", "out", "across", "back", "through"):
+        _IDIOMS.setdefault((_v, _part), f"go {_part}")
+
 _IDIOM_FIRST = {ph[0] for ph in _IDIOMS}
 
 
