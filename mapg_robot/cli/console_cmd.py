@@ -26,8 +26,8 @@ def console_cmd(
         "--robot-namespace",
         help="Several robots: command the robot in this namespace first (robot.namespace, e.g. /robot2; "
              "MAPG_ROBOT__NAMESPACE does the same). The terminal's :robots lists the robots on the bus and "
-             ":robot NAME switches; the web page has a selector. --web refuses a namespace with no robot's "
-             "node on the bus (waits up to 5 s for one).")] = None,
+             ":robot NAME switches; the web page has a selector. A namespace with no robot's node on the bus "
+             "is refused (waits up to 5 s for one); one set only by config or environment is not checked.")] = None,
     config: ConfigOpt = None,
     robot: RobotOpt = None,
 ) -> None:
@@ -85,7 +85,8 @@ def console_cmd(
         from mapg_robot.console import terminal
     except ImportError:
         raise MapgError("the terminal console is not available in this build; use mapg console --web") from None
-    code = terminal.run(cfg, wav=wav, dry_run=dry_run, map_path=map_path)
+    code = terminal.run(cfg, wav=wav, dry_run=dry_run, map_path=map_path,
+                        require_robot=robot_namespace is not None)  # as --web: named here, it must be on the bus
     if code:
         raise typer.Exit(code)
 

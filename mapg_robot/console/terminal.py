@@ -296,8 +296,12 @@ class TerminalConsole:
 
 
 def run(cfg: Any, wav: Path | None = None, dry_run: bool = False, map_path: Path | None = None,
-        input: Any = None, output: Any = None, out: Print | None = None, stream: TextIO | None = None) -> int:
-    """Entry point of `mapg console` (terminal). Returns the exit code (0 ok, 1 rejected/error)."""
+        input: Any = None, output: Any = None, out: Print | None = None, stream: TextIO | None = None,
+        require_robot: bool = False) -> int:
+    """Entry point of `mapg console` (terminal). Returns the exit code (0 ok, 1 rejected/error).
+
+    `require_robot` (`--robot-namespace` given): MapgError, before the console joins that namespace, unless a
+    node of the robot in cfg.robot.namespace is on the bus (console/robots.py `require_robot`, as --web)."""
     import sys
 
     say: Print = out or (lambda line: print(line, file=stream or sys.stdout, flush=True))
@@ -309,8 +313,11 @@ def run(cfg: Any, wav: Path | None = None, dry_run: bool = False, map_path: Path
         raise MapgError("--map is for --dry-run; the live console takes the map from the mapping node")
     from mapg_robot.bus.session import Bus
     from mapg_robot.console.client import ConsoleClient
+    from mapg_robot.console.robots import require_robot as robot_seen
 
     with Bus(cfg.bus) as bus:
+        if require_robot:  # before the console's presence token appears in that namespace
+            robot_seen(bus, cfg.robot.namespace)
         client = ConsoleClient(bus, cfg)
         tc: TerminalConsole | None = None
         try:
