@@ -377,3 +377,35 @@ def test_an_aside_about_a_side_of_a_room_puts_the_goal_in_that_room() -> None:
 def test_short_trips_are_going(text: str, room: str) -> None:
     assert [c.anchor.head for c in ORCH.parse(text).clauses] == [room]
     assert ORCH.parse(text).ignored == []
+
+
+# ---------------------------------------------------------------- "that X" is the X an aside described
+def _rels(c) -> list[tuple]:
+    return [(r.predicate, r.anchor.head) for r in c.anchor.relations]
+
+
+def test_a_demonstrative_names_the_object_an_aside_described() -> None:
+    c, = ORCH.parse("There is a kettle somewhere near the printer, the one by the window. "
+                    "What is closest to that printer?").clauses
+    assert (c.predicate, c.anchor.head, _rels(c)) == ("closest_to", "printer", [("near", "window")])
+
+
+def test_a_demonstrative_with_no_aside_stays_as_said() -> None:
+    c, = ORCH.parse("go to that printer").clauses
+    assert (c.anchor.head, _rels(c)) == ("printer", [])
+
+
+def test_a_later_mention_of_a_goal_keeps_what_was_said_of_it() -> None:
+    c, = ORCH.parse("go to the cupboard under the stairs and stand in front of the cupboard").clauses
+    assert (c.predicate, c.anchor.head, _rels(c)) == ("in_front_of", "cupboard", [("below", "stairs")])
+
+
+def test_a_compass_word_before_a_noun_is_an_attribute() -> None:
+    c, = ORCH.parse("wait by the west gate").clauses
+    assert (c.anchor.head, c.anchor.attributes) == ("gate", ["west"])
+
+
+@pytest.mark.parametrize("text", ["The printer is jammed, the one by the window, so wait by the door",
+                                  "There is a kettle near the printer, the one by the window. Wait by the door."])
+def test_an_apposition_inside_an_aside_stays_in_the_aside(text: str) -> None:
+    assert [(c.predicate, c.anchor.head) for c in ORCH.parse(text).clauses] == [("near", "door")]

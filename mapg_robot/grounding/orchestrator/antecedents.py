@@ -116,3 +116,39 @@ def with_antecedent(text: str, separated: bool = False) -> "object | None":
     got.query.query = text.strip()
     got.query.ignored[:0] = aside
     return got
+
+
+def described(got: "object") -> "object":
+    """ "There is a box on the shelf above the sink, so stand under that shelf": a demonstrative noun phrase of the
+    command ("that shelf", "this microscope") with nothing said about it is the one an aside described there (its
+    relations copied). `got` is a ParseOutcome; returned as it was or with the anchor completed."""
+    q = got.query  # type: ignore[attr-defined]
+    if not q.ignored:
+        return got
+    for c in q.clauses:
+        for r in (c.anchor, c.anchor2):
+            if r is not None and not r.relations and r.head and any(w in ("that", "this") for w in r.text.split()[:-1]):
+                rels = _described_in(r.head, q.ignored)
+                if rels:
+                    r.relations = rels
+    return got
+
+
+def _described_in(head: str, asides: list[str]) -> list:
+    import copy
+
+    from mapg_robot.grounding.orchestrator.drafts import Fail
+    from mapg_robot.grounding.orchestrator.parser import _Parser
+
+    for aside in asides:
+        toks = aside.split()
+        for k, w in enumerate(toks):
+            if w not in ("the", "a", "an") or head.split()[-1] not in toks[k + 1:k + 5]:
+                continue
+            try:
+                seen = _Parser("go to " + " ".join(toks[k:]), correct=False).run().query.clauses
+            except Fail:
+                continue
+            if seen and seen[0].anchor is not None and seen[0].anchor.head == head and seen[0].anchor.relations:
+                return copy.deepcopy(seen[0].anchor.relations)
+    return []

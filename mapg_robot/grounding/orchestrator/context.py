@@ -217,7 +217,9 @@ def drop_context(p: "_Parser") -> None:
             kinds.append("discourse")
         elif statement(seg):
             kinds.append("statement")
-        else:
+        elif kinds and kinds[-1] == "statement" and seg[0] in ("the", "a") and "one" in seg[1:4]:
+            kinds.append("statement")           # "The printer is jammed, the one by the window, so ...": more
+        else:                                   # of the aside, not a place of the request
             kinds.append("other")
     if "command" not in kinds or not {"statement", "discourse", "route"} & set(kinds) and \
             all(x[0] == y[0] for x, y in zip(segs, segments(t))):

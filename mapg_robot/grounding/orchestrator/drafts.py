@@ -145,6 +145,8 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
                 for prev_ref, prev in ants:
                     if prev.implicit and prev is not d and same_referent(prev_ref, r):
                         prev.superseded = True
+                        if not r.relations and prev_ref.relations:   # "go to the shelf above the sink and
+                            r.relations = copy.deepcopy(prev_ref.relations)   # stand under the shelf": that one
                 ants.append((r, d))
     live = [d for d in drafts if not d.superseded] or drafts[-1:]   # (a named antecedent nothing refers back to)
     to_me = [d for d in live if d.predicate == "near" and d.distance is None and d.anchor is not None and

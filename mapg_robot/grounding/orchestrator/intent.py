@@ -137,10 +137,11 @@ def object_query(p: "_Parser", np_first: bool = False) -> str:
 def sentences_of(p: "_Parser") -> None:
     """Several sentences, some without a command ("My father is a patient here. Could you take me to
     ..."): the ones without are context, kept in `ignored`."""
-    spans = sentences(p.t.toks, lambda k: p.t.at(k - 1) == "," and len(p.t) - k >= 3 and
+    spans = sentences(p.t.toks, lambda k: p.t.at(k - 1) == "," and len(p.t) - k >= 3 and not (
+                      p.t.at(k) in ("the", "a") and "one" in p.t.toks[k + 1:k + 4]) and
                       (bool(p.t.match_any(k, _POLITE)) and p.t.at(k + len(p.t.match_any(k, _POLITE) or ())) not in
                        (",", "and", "but") or _statement(p.t.toks[_start_of(p.t.toks, k - 1):k - 1])))
-    # ^ (", please, and ...": a polite word inside the command, no new sentence)
+    # ^ (", please, and ...": a polite word inside the command, no new sentence; ", the one by X": the sentence before)
     if len(spans) < 2:
         return
     from mapg_robot.grounding.orchestrator.context import command_at

@@ -34,7 +34,7 @@ _WHOSE = {"kids", "children", "guests", "boys", "girls", "staff", "visitors", "p
 _SHAPE_NOUNS = {"shaped", "shape"}
 _TAIL_PARTS = {"end", "corner", "edge", "foot", "side", "top", "bottom", "back", "front", "rear", "headboard", "footboard"}
 _COUNT_WORDS = {"from", "counting", "after", "past", "beyond"}
-_POSITION_WORDS = {"back", "corner", "rear", "side"}
+_POSITION_WORDS = {"back", "corner", "rear", "side", "north", "south", "east", "west"}   # ("the east wall": a wall)
 _VAGUE_TAILS = {"thing", "thingy", "thingie", "stuff", "whatsit", "doohickey", "contraption"}
 
 

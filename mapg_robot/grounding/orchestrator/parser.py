@@ -374,5 +374,8 @@ class _Parser:
 
 
 def parse_outcome(text: str) -> ParseOutcome:
-    """Parse with spelling correction; raises Fail (see intent.read)."""
-    return intent.read(text)
+    """Parse with spelling correction; raises Fail (see intent.read); "that shelf" is the one an aside described
+    (antecedents.described)."""
+    from mapg_robot.grounding.orchestrator.antecedents import described
+
+    return described(intent.read(text))  # type: ignore[return-value]
