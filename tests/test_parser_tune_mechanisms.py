@@ -409,3 +409,15 @@ def test_a_compass_word_before_a_noun_is_an_attribute() -> None:
                                   "There is a kettle near the printer, the one by the window. Wait by the door."])
 def test_an_apposition_inside_an_aside_stays_in_the_aside(text: str) -> None:
     assert [(c.predicate, c.anchor.head) for c in ORCH.parse(text).clauses] == [("near", "door")]
+
+
+@pytest.mark.parametrize("adverb", ["just", "then", "simply"])
+def test_an_adverb_before_the_next_verb_after_and_is_skipped(adverb: str) -> None:
+    q = ORCH.parse(f"go to the pantry, and {adverb} wait in front of the shelf")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("in", "pantry"), ("in_front_of", "shelf")]
+
+
+def test_the_room_of_an_aside_keeps_which_room_it_is() -> None:
+    q = ORCH.parse("The cart is in the corridor outside the ward, so wait 1 m behind the cart")
+    c = q.clauses[0]
+    assert (c.predicate, c.anchor.head, [r.anchor.head for r in c.anchor.relations]) == ("in", "corridor", ["ward"])

@@ -272,8 +272,10 @@ def context_room(p: "_Parser") -> None:
             if r is not None and (r.head == "viewer" or r.head.split()[-1] in lx.ROOM_WORDS or
                                   any(x.anchor.head.split()[-1] in lx.ROOM_WORDS for x in r.relations)):
                 return
-    room = Referent(text=ref.text, head=ref.head, attributes=list(ref.attributes))   # the room only: "I am in the
-    p.drafts.insert(0, Draft("in", room, phrase="context"))   # greenhouse at the tomatoes" says where the speaker is
+    room = Referent(text=ref.text, head=ref.head, attributes=list(ref.attributes),   # which room ("the corridor
+                    relations=[r for r in ref.relations if r.anchor.head.split()[-1] in lx.ROOM_WORDS])
+    p.drafts.insert(0, Draft("in", room, phrase="context"))   # outside the lounge"), not where in it one is ("I am
+    #                                                          in the greenhouse at the tomatoes")
 
 
 _SPEAKER_AT = ("i am", "i'm", "we are", "i am over", "i am standing", "i am sitting", "i am waiting", "we are sitting",

@@ -277,6 +277,9 @@ class _Parser:
             room_goal = bool(self.drafts) and self.drafts[-1].predicate == "in" and self.drafts[-1].implicit is False \
                 and self.drafts[-1].anchor is not None and self.drafts[-1].anchor.head.split()[-1] in lx.ROOM_WORDS
             mode2 = "to" if (sep or room_goal) and t.at(j) in ("to", "into") else "none"   # "... and then to X"
+            if sep and t.at(j) in ("just", "simply", "then", "also", "please", "now") and \
+                    lx.GERUNDS.get(t.at(j + 1) or "", t.at(j + 1)) in lx.NAV_VERBS:
+                j += 1                          # "..., and just wait in front of the counter"
             v = lx.GERUNDS.get(t.at(j) or "", t.at(j))
             restarted = sep and v in ("go", "move", "walk", "drive", "head", "come", "proceed", "navigate")
             if sep and (v in lx.NAV_VERBS or v in lx.THEME_VERBS or v in ("keep", "end")):
