@@ -7,7 +7,7 @@ the printer, it is jammed, ...") are skipped up to the new choice."""
 from __future__ import annotations
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.degrade import _DETS, _DIRECTION_WORDS, _NP_LEFT, PUNCT, _verb
+from mapg_robot.grounding.orchestrator.word_classes import _DETS, _NP_LEFT, PUNCT, _kind, _verb
 from mapg_robot.grounding.orchestrator.numbers import Metric, is_digits, parse_metric
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
@@ -21,33 +21,6 @@ _ADVERBS = {"just", "please", "instead", "simply", "then", "now", "kindly"}
 _PAUSE_MARKERS = {("hang", "on"), ("hold", "on")}       # a marker only before a pause: "hang on, ..."
 _NOT_CORRECTED = {"more", "less", "closer", "further", "farther", "nearer", "later", "one", "need", "problem",
                   "thanks", "matter"}
-
-
-def _kind(t: Tokens, k: int) -> str | None:
-    """What the corrected words start with: a predicate, a distance, a noun phrase or a verb."""
-    w = t.at(k)
-    if w is None:
-        return None
-    if t.match_any(k, lx.PRED_PHRASES) or t.match_any(k, lx.BARE_DIRECTIONS) or w in _DIRECTION_WORDS:
-        return "pred"
-    if is_digits(w) or w in lx.NUMBER_WORDS or t.match_any(k, lx.VAGUE_QUANTITIES) or w in ("half", "a") and \
-            t.at(k + 1) in lx.UNITS:
-        return "metric"
-    if w in _DETS:
-        return "np"
-    if w in lx.ORDINALS:
-        return "ordinal"                        # "the second no the third shelf", "on second no third shelf"
-    if _verb(w):
-        return "verb"
-    if w in lx.NOUNS or w in lx.ROOM_WORDS:
-        return "noun"                           # "go to kitchen actually dining room" (no article)
-    if w.isalpha() and w not in lx.PRED_PHRASES_WORDS:
-        from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
-
-        np = parse_np(t, k, False)
-        if np is not None and np.known and not np.pronoun and not np.viewer:
-            return "noun"
-    return None
 
 
 def _rewind(t: Tokens, end: int, kind: str) -> int | None:

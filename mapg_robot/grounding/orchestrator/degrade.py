@@ -20,28 +20,14 @@ from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.numbers import is_digits
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 from mapg_robot.grounding.orchestrator.context import _DISCOURSE, command_at
+from mapg_robot.grounding.orchestrator.word_classes import _DETS, PUNCT, SENTENCE_END, _kind, _verb
 
-PUNCT = {",", ";", ":", ".", "!", "?"}
-SENTENCE_END = {".", "!", "?", ";"}
 _SUBJECTS = {"i", "we", "you", "he", "she", "they", "it", "people", "someone", "somebody", "everyone", "everybody",
              "nobody", "anyone", "the", "my", "our", "his", "her", "their", "this", "these", "those", "visitors",
              "patients", "kids", "children", "guests", "customers", "staff", "there"}
 _PRONOUN_SUBJECTS = {"i", "we", "you", "he", "she", "they"}
 _FUNCTION_BEFORE_COMMA = {"the", "a", "an", "to", "of", "at", "by", "near", "next", "from", "in", "on", "and", "go",
                           "my", "your", "this", "that", "towards", "toward", "with", "behind", "between"}
-_DETS = {"the", "a", "an", "this", "that", "my", "your", "our", "its", "his", "her", "their"}
-_NP_LEFT = _DETS | {"to", "at", "near", "by", "of", "from", "behind", "in", "on", "next", "beside", "into", "under",
-                    "is", "towards", "toward", "between", "and"}
-_DIRECTION_WORDS = {"left", "right", "front", "behind", "back", "north", "south", "east", "west", "above", "below",
-                    "under", "over", "near", "next", "beside", "between", "towards", "toward", "away", "in", "on",
-                    "by", "at", "opposite", "closer", "close", "inside", "outside"}
-
-
-def _verb(w: str | None) -> bool:
-    v = lx.GERUNDS.get(w or "", w)
-    return v in lx.NAV_VERBS or v in lx.THEME_VERBS
-
-
 _HESITATIONS = lx._p("what is it called", "what do you call it", "what is the word", "how do you say", "you know what",
                      "whatchamacallit", "what is its name", "let me think", "let me see", "how do you call it",
                      "how is it called")
@@ -102,8 +88,6 @@ def clean_disfluencies(toks: list[str]) -> list[str]:
 
 
 def _subordinate_at(t: Tokens, k: int) -> bool:
-    from mapg_robot.grounding.orchestrator.corrections import _kind
-
     w, nxt = t.at(k), t.at(k + 1)
     if w in ("when", "while", "if", "as") and (t.match_any(k, phr.RELATIVE_EXTRA) or any(
             t.at(k + n) in phr.VIEW_POSTURES and t.at(k + n) not in ("use", "using", "working", "looking")

@@ -16,7 +16,7 @@ Each pass is one scan over the tokens (linear in the text)."""
 from __future__ import annotations
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.degrade import PUNCT, _verb
+from mapg_robot.grounding.orchestrator.word_classes import PUNCT, _verb
 from mapg_robot.grounding.orchestrator.numbers import is_digits
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 

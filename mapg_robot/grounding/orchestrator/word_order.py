@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.degrade import _DETS, PUNCT, _verb
+from mapg_robot.grounding.orchestrator.word_classes import _DETS, PUNCT, _verb
 from mapg_robot.grounding.orchestrator.numbers import is_digits
 from mapg_robot.grounding.orchestrator.phrases import PART_NOUNS
 from mapg_robot.grounding.orchestrator.tokens import Tokens
