@@ -97,3 +97,26 @@ def test_a_start_pose_in_a_pocket_narrower_than_the_footprint_plus_margin_is_not
     assert skipped == ["s102-metric_direction-000"] and len(queries) == 20
     planners = {s: operator_planner(build_world(s)) for s in (100, 101, 102)}
     assert all(planners[q.seed].reaches(np.asarray(q.robot_pose[:2])) for q in queries)
+
+
+def test_the_reference_nav_pose_follows_the_robots_narrow_passage_rule():
+    """World 101: the spot 0.5 m on the WC's own left lies in the bathroom, which only the narrow margin
+    (footprint + 0.03 m) reaches; the full margin's pose is 1.42 m away in the hall. The TSR's reference
+    is where the robot's own rule would stand (0.23 m from the goal); the query set keeps its own."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from mapg_robot.bench.grounding.generate import load_scenes
+    from mapg_robot.bench.motion_queries import reference_nav_pose
+
+    scene = load_scenes([101])[0]
+    goal, start = [2.395, 1.4956, 0.41], [1.68, 4.278, -0.979]
+    wide = scene.nav_pose(np.array(goal), np.array(start[:2]))
+    q = SimpleNamespace(goal=goal, robot_pose=start, nav_pose=[round(float(v), 4) for v in wide])
+    ref = reference_nav_pose(scene, q)
+    assert math.hypot(wide[0] - goal[0], wide[1] - goal[1]) > 1.2
+    assert math.hypot(ref[0] - goal[0], ref[1] - goal[1]) < 0.3 and ref != q.nav_pose
+    assert reference_nav_pose(None, q) == q.nav_pose  # without the GT scene: the query's own
+    open_q = SimpleNamespace(goal=[1.68, 4.0, 0.0], robot_pose=start, nav_pose=None)
+    assert reference_nav_pose(scene, open_q)[:2] == [1.68, 4.0]  # a free goal in the hall: the goal itself

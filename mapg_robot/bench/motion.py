@@ -121,9 +121,13 @@ def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None, miss_dir
     """One query on a loop whose robot stands at the query's pose; the result row. With `scene` (the
     seed's GtScene) and `probe` (motion_diag.LiveProbe) the row gets `diag` (bench/motion_diag.py)."""
     from mapg_robot.bench.motion_diag import diagnose
+    from mapg_robot.bench.motion_queries import reference_nav_pose
 
+    nav_gt = reference_nav_pose(scene, q)
     row: dict[str, Any] = {"id": q.id, "seed": q.seed, "category": q.category, "text": q.text,
-                           "nav_pose_gt": q.nav_pose}
+                           "nav_pose_gt": nav_gt}
+    if nav_gt != q.nav_pose:
+        row["nav_pose_query"] = q.nav_pose  # the generated query's (full margin only)
     res, seen = None, {}
     if probe is not None:
         seen.update(gt_pose=loop.gt_pose_map(), live_pose=probe.pose(), mapping=probe.mapping_status())
@@ -142,8 +146,9 @@ def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None, miss_dir
         return row
     if probe is not None and scene is not None:
         row["diag"] = diagnose(scene, q, res, plan_results=run.plan_results, **seen)
-    end, ref = run.final_pose_map, loop.world_to_map(q.nav_pose)
+    end, ref = run.final_pose_map, loop.world_to_map(nav_gt)
     err = math.hypot(end[0] - ref[0], end[1] - ref[1])
+    row["final_xy"] = [round(float(end[0]), 4), round(float(end[1]), 4)]
     bad = [v for m in run.trajectories for v in message_violations(m, base)]
     row.update(status=run.status, message=run.message, error_gt_m=round(err, 4),
                error_grounded_m=None if run.position_error_m is None else round(run.position_error_m, 4),

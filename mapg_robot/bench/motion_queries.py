@@ -4,7 +4,7 @@
 
 Categories interleaved; a query whose start pose the robot cannot be driven to from its world's start
 (bench/tour.operator_planner) is left out and named, so the TSR measures the pipeline, not a pose
-the robot could never stand at.
+the robot could never stand at. `reference_nav_pose`: the pose the TSR measures arrival against.
 """
 
 from __future__ import annotations
@@ -40,3 +40,12 @@ def _interleaved(queries: list, n: int) -> list:
             if by_cat[cat] and len(out) < n:
                 out.append(by_cat[cat].pop(0))
     return out
+
+
+def reference_nav_pose(scene, q) -> list[float]:
+    """g's navigation pose the TSR measures against: with the seed's GT scene, the robot's own nav-pose
+    rule (narrow passages included, `GtScene.nav_pose(narrow=True)`); else the query's (full margin)."""
+    if scene is None or q.goal is None:
+        return q.nav_pose
+    nav = scene.nav_pose(np.asarray(q.goal, float), np.asarray(q.robot_pose[:2], float), narrow=True)
+    return q.nav_pose if nav is None else [round(float(v), 4) for v in nav]

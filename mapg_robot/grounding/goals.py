@@ -211,6 +211,12 @@ def _seed_label(fs: FreeSpace, labels: np.ndarray, xy: np.ndarray, search_m: flo
     return int(blk[rr[k], cc[k]])
 
 
+def narrow_gain_m(cfg: PlannerConfig, resolution: float) -> float:
+    """How much nearer the goal (m) a nav pose at the narrow margin must be than the full margin's to be
+    taken: more than standing closer to the same obstacle gives (twice the margins' difference + a cell)."""
+    return 2.0 * max(0.0, cfg.inflation_m - cfg.narrow_inflation_m) + resolution
+
+
 def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
              robot_pose: Sequence[float] | None = None, face_xy: Sequence[float] | None = None,
              max_candidates: int = 256, planner_cfg: PlannerConfig | None = None) -> NavPose:
@@ -225,11 +231,8 @@ def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
     difference plus a cell), i.e. when a narrow passage leads to the goal and the wide ways do not."""
     cfg = planner_cfg or PlannerConfig()
     wide = _nav_pose_at(goal_xyz, fs, radius, robot_pose, face_xy, max_candidates, cfg)
-    tight_cfg = cfg.narrowed()
-    if tight_cfg is None:
-        return wide
-    gain = 2.0 * (cfg.inflation_m - tight_cfg.inflation_m) + fs.resolution
-    if wide.reachable and wide.distance_to_goal <= gain:
+    tight_cfg, gain = cfg.narrowed(), narrow_gain_m(cfg, fs.resolution)
+    if tight_cfg is None or (wide.reachable and wide.distance_to_goal <= gain):
         return wide
     tight = _nav_pose_at(goal_xyz, fs, radius, robot_pose, face_xy, max_candidates, tight_cfg)
     if tight.reachable and (not wide.reachable or wide.distance_to_goal - tight.distance_to_goal > gain):

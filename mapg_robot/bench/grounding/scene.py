@@ -308,23 +308,43 @@ class GtScene:
             return (round(float(xy[0]), 3), round(float(xy[1]), 3), round(math.atan2(math.sin(yaw), math.cos(yaw)), 4))
         return None
 
-    def nav_pose(self, goal: np.ndarray, robot_xy: np.ndarray) -> np.ndarray | None:
+    def nav_pose(self, goal: np.ndarray, robot_xy: np.ndarray, narrow: bool = False) -> np.ndarray | None:
         """Reference base pose: the cell nearest the goal's floor point where the footprint fits,
         connected to the robot, in line of sight of the goal; heading toward the goal. None when
-        no such cell exists within 256 candidates."""
+        no such cell exists within 256 candidates. `narrow`: with the robot's own narrow-passage rule
+        (`grounding.goals.nav_pose`: the narrow margin's pose when the full margin's is farther from the
+        goal by more than `narrow_gain_m`); the generated query sets keep the full margin's."""
+        from mapg_robot.config.motion import PlannerConfig
+        from mapg_robot.grounding.goals import narrow_gain_m
+
+        cfg = PlannerConfig()
+        wide = self._nav_pose_at(goal, robot_xy, cfg)
+        tight_cfg, gain = cfg.narrowed(), narrow_gain_m(cfg, self.resolution)
+        if not narrow or tight_cfg is None:
+            return wide
+        away = (lambda p: float(np.hypot(p[0] - goal[0], p[1] - goal[1])))  # noqa: E731
+        if wide is not None and away(wide) <= gain:
+            return wide
+        tight = self._nav_pose_at(goal, robot_xy, tight_cfg)
+        if tight is not None and (wide is None or away(wide) - away(tight) > gain):
+            return tight
+        return wide
+
+    def _nav_pose_at(self, goal: np.ndarray, robot_xy: np.ndarray, planner_cfg) -> np.ndarray | None:
+        """`nav_pose` at the margin of one planner config."""
         # Where the robot may stand: the planner's required clearance (footprint + inflation + its check
         # margin, measured to the obstacle cell's edge), + half a cell for this grid's centre-to-centre
         # distances. The robot cannot stop closer to furniture than its own safety margins allow.
         from mapg_robot.motion.costmap import required_clearance_m
 
-        clear = required_clearance_m(FOOTPRINT_M, None, self.resolution) + 0.5 * self.resolution
+        clear = required_clearance_m(FOOTPRINT_M, planner_cfg, self.resolution) + 0.5 * self.resolution
         lab = self.component_at(robot_xy, clear)
         if lab == 0:
             return None
         g = np.asarray(goal[:2], float)
         if self.component_at(g, clear) == lab:
             return np.array([g[0], g[1], 0.0])
-        key = ("cells", lab)
+        key = ("cells", round(clear, 9), lab)  # labels are per clearance
         if key not in self._cache:
             rc = np.argwhere(self.components(clear) == lab)
             self._cache[key] = np.column_stack([self.origin[0] + (rc[:, 1] + 0.5) * self.resolution,
