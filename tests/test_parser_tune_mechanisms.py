@@ -421,3 +421,18 @@ def test_the_room_of_an_aside_keeps_which_room_it_is() -> None:
     q = ORCH.parse("The cart is in the corridor outside the ward, so wait 1 m behind the cart")
     c = q.clauses[0]
     assert (c.predicate, c.anchor.head, [r.anchor.head for r in c.anchor.relations]) == ("in", "corridor", ["ward"])
+
+
+# ---------------------------------------------------------------- hyphenated compounds with a particle stay one word
+@pytest.mark.parametrize("text,head", [("wait across from the check-in desk", "check-in desk"),
+                                       ("stand by the walk-in freezer", "walk-in freezer")])
+def test_a_hyphenated_compound_with_a_particle_is_one_word(text: str, head: str) -> None:
+    c, = ORCH.parse(text).clauses
+    assert (c.anchor.head, c.anchor.relations) == (head, [])
+
+
+@pytest.mark.parametrize("text,want", [("go two-metres left of the bin", ["go", "two", "metres", "left", "of", "the", "bin"]),
+                                       ("log-in", ["log", "in"]), ("a 2-3 m gap", ["a", "2", "to", "3", "m", "gap"])])
+def test_other_hyphens_still_split(text: str, want: list) -> None:
+    from mapg_robot.grounding.orchestrator.normalize import tokenize
+    assert tokenize(text) == want

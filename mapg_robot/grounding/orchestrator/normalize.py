@@ -15,7 +15,8 @@ _UNICODE = {"’": "'", "‘": "'", "`": "'", "´": "'", "′": "'", "“": '"',
             "‑": "-", "−": "-", "½": " 1/2 ", "¼": " 1/4 ", "¾": " 3/4 ", "⅓": " 1/3 ", "…": " ", "×": " x ",
             "\u00a0": " "}
 _DISFLUENCIES = {"um", "uh", "uhm", "umm", "erm", "er", "hmm", "hm", "ehm", "uhh", "umh"}
-_TOKEN = re.compile(r"\d+/\d+|\d+(?:\.\d+)?|\.\d+|[^\W\d_]+|'s|[,;:.?!]")
+_PARTICLE = r"(?:in|out|up|off|on|through|by|over|down)"
+_TOKEN = re.compile(rf"\d+/\d+|\d+(?:\.\d+)?|\.\d+|[^\W\d_]+-{_PARTICLE}\b(?=\s+[a-z])|[^\W\d_]+|'s|[,;:.?!]")
 _DIRS = "left|right|front|back|rear|side|own|north|south|east|west"
 _SUBS: list[tuple[re.Pattern[str], str]] = [(re.compile(p), r) for p, r in (
     (r"(\d)\s*(?:'|′)(?!s\b)", r"\1 ft "),               # 3' -> 3 ft
@@ -49,7 +50,7 @@ _SUBS: list[tuple[re.Pattern[str], str]] = [(re.compile(p), r) for p, r in (
     (r"\bnr\b(?!\s*\.?\s*\d)(?=\s+[a-z])", " near "),                       # "go nr window" (not "bed nr 3")
     (r"\bobjs?\b", " object "), (r"\bb/w\b", " between "), (r"@", " at "), (r"(?<=[a-z] )\+(?= ?[a-z])", " and "),    # terse: "b/w", "@", "+"
     (r"\b[lL](?= of\b)", "left"), (r"\b[rR](?= of\b)", "right"),                          # "1m L of desk"
-    (r"~", " about "), (r"&", " and "), (r"\bw/", " with "), (r"[-_/\\](?!\d)", " "), (r"(?<!\d)/", " "),
+    (r"~", " about "), (r"&", " and "), (r"\bw/", " with "), (rf"[_/\\](?!\d)|-(?!\d|{_PARTICLE}\b\s+[a-z])", " "), (r"(?<!\d)/", " "),
     (r"(\d)([a-z])", r"\1 \2"), (r"([a-z])(\d)", r"\1 \2"),
 )]
 _ORDINAL_WORDS = ("zeroth", "first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth",

@@ -28,8 +28,13 @@ def singular(word: str) -> str:
 def is_content(t: Tokens, k: int) -> bool:
     """A word that can be part of a noun phrase (not a function word, unit, number or punctuation)."""
     w = t.at(k)
-    return bool(w) and w.isalpha() and w not in _STOP_WORDS and w not in lx.FILLERS_1 and w not in lx.UNITS \
+    return bool(w) and _word(w) and w not in _STOP_WORDS and w not in lx.FILLERS_1 and w not in lx.UNITS \
         and w not in lx.NUMBER_WORDS and w not in lx.VIEWER_POSSESSIVES  # type: ignore[operator]
+
+
+def _word(w: str) -> bool:
+    """Letters, or a hyphenated compound with a particle that normalize.py kept whole ("sign-in", "walk-in")."""
+    return w.isalpha() or "-" in w and w.replace("-", "").isalpha()
 
 
 PRENOMINAL = {"back", "front", "top", "bottom", "north", "south", "east", "west", "left", "right", "side"}
@@ -48,7 +53,7 @@ def is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
             return False
         got = parse_number(t, k)
         return not (got and is_content(t, got[1]))          # "the two chairs": a count
-    if not w.isalpha():
+    if not _word(w):
         return True
     if metric_at(t, k) or seen_noun and w in ("half", "quarter") and distance_at(t, k):
         return True                                         # "a point maybe 250 cm left of", "the point half a metre"
