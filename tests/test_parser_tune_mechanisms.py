@@ -436,3 +436,10 @@ def test_a_hyphenated_compound_with_a_particle_is_one_word(text: str, head: str)
 def test_other_hyphens_still_split(text: str, want: list) -> None:
     from mapg_robot.grounding.orchestrator.normalize import tokenize
     assert tokenize(text) == want
+
+
+def test_a_room_inside_the_subject_of_an_aside_is_who_not_where() -> None:
+    q = ORCH.parse("The lady in the lounge is waiting for her son, so wait by the front door")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "front door")]
+    q = ORCH.parse("The lady is waiting in the lounge, so wait by the front door")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("in", "lounge"), ("near", "front door")]

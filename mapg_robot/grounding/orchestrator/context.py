@@ -249,7 +249,8 @@ def _room_in(t: Tokens, a: int, b: int) -> "object | None":
     from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
 
     sub = Tokens(t.toks[:b])
-    for k in range(a, b):
+    verb = next((k for k in range(a, b) if _finite(t[k])), a)   # ("the man in the lobby is waiting for a taxi": who,
+    for k in range(verb, b):                                    # not where things are)
         if sub.at(k) in ("in", "inside", "into") or sub.at(k) == "of" and sub.at(k - 1) in ("side", "end", "corner"):
             np = parse_np(sub, k + 1, True)     # ("the sun is on the east side of the greenhouse": in it too)
             if np is not None and not np.pronoun and not np.viewer and np.ref.head.split()[-1] in lx.ROOM_WORDS:
