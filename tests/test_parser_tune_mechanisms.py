@@ -443,3 +443,17 @@ def test_a_room_inside_the_subject_of_an_aside_is_who_not_where() -> None:
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "front door")]
     q = ORCH.parse("The lady is waiting in the lounge, so wait by the front door")
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("in", "lounge"), ("near", "front door")]
+
+
+@pytest.mark.parametrize("text,owner", [("wait by the locker next to Priya's", "priya's"),
+                                        ("stand at the bed opposite the patient's", "patient's")])
+def test_a_persons_possessive_with_nothing_after_is_their_one_of_that_kind(text: str, owner: str) -> None:
+    c, = ORCH.parse(text).clauses
+    (rel,) = c.anchor.relations
+    assert (rel.anchor.head, rel.anchor.attributes) == (c.anchor.head, [owner])
+    assert ORCH.parse(text).ignored == []
+
+
+def test_a_possessive_of_a_thing_is_no_ellipsis() -> None:
+    c, = ORCH.parse("go to the bed by the window's").clauses
+    assert [r.anchor.head for r in c.anchor.relations] == ["window"]

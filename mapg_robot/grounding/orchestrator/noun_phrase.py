@@ -19,8 +19,8 @@ from mapg_robot.grounding.orchestrator.phrases import POSSESSED_PARTS as _POSSES
 from mapg_robot.grounding.orchestrator.phrases import TIME_WORDS as _TIME_WORDS
 from mapg_robot.grounding.orchestrator.np_words import _AFTER_LABEL, PRENOMINAL, distance_at, is_boundary, is_content, metric_at, singular  # noqa: F401
 from mapg_robot.grounding.orchestrator.wn_nouns import adjective_only, is_named_person, is_person, is_time, lexicalized
-from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, room_side, \
-    way_into
+from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, owner_ellipsis, \
+    room_side, way_into
 
 #: Head of a relation anchor that is "it" ("the radiator underneath it"), until drafts.resolve names it.
 PRONOUN_HEAD = "\x00it"
@@ -388,7 +388,7 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
             pred = "in"
         pred = room_side(pred, ph, inner.ref)  # type: ignore[arg-type]
         ref.relations.append(Relation(pred, inner.ref))  # type: ignore[arg-type]
-        np.end = inner.end
+        np.end = owner_ellipsis(t, inner, ref.head)     # ("the desk opposite Sarah's": Sarah's desk)
 
 
 _SUBJECTS = {"i", "we", "you", "he", "she", "they", "it", "someone", "somebody", "people"}

@@ -10,7 +10,8 @@ from mapg_robot.grounding.clauses import Relation
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as ph
 from mapg_robot.grounding.orchestrator.tokens import Tokens
-from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
+from mapg_robot.grounding.orchestrator.np_words import is_content
+from mapg_robot.grounding.orchestrator.wn_nouns import is_named_person, is_person, lexicalized
 
 if TYPE_CHECKING:
     from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase
@@ -195,3 +196,15 @@ def way_into(t: Tokens, np: "NounPhrase", depth: int) -> bool:
     np.ref.relations.append(Relation("near", inner.ref))
     np.end = inner.end
     return True
+
+
+def owner_ellipsis(t: Tokens, inner: "NounPhrase", head: str) -> int:
+    """ "the desk opposite Sarah's", "the locker next to the nurse's": a person's with nothing after names their
+    own one of the kind said before (head `desk`, attribute "sarah's"). The end of the inner phrase."""
+    words = inner.ref.head.split()
+    if t.at(inner.end) != "'s" or is_content(t, inner.end + 1) or inner.ref.relations or not words or \
+            not (is_named_person(words) or is_person(inner.ref.head)):
+        return inner.end
+    inner.ref.attributes.insert(0, f"{inner.ref.head}'s")
+    inner.ref.head = head
+    return inner.end + 1
