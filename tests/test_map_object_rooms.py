@@ -77,3 +77,18 @@ def test_fusion_assigns_a_wall_side_object_to_the_room_it_was_seen_from():
     assert out.rooms["room_0"].label == "bedroom"
     assert np.allclose(f.viewpoints(o.id), [[1.5, 2.0]] * 3)
     assert f.viewpoints("no_such_object") is None
+
+
+def test_a_map_without_objects_builds_no_room_raster(monkeypatch):
+    """A real building's room outlines rasterise slowly (fr-clinic: minutes); with no object there is nothing
+    to re-assign, so no raster is built."""
+    import mapg_robot.mapping.object_rooms as object_rooms
+
+    g = two_rooms_and_a_hallway()
+    g.remove_object("nightstand_0")
+    built = []
+    monkeypatch.setattr(object_rooms, "_raster", lambda rooms: built.append(rooms) or RoomRaster(rooms))
+    assert reassign_outside_objects(g, lambda oid: None) == {} and built == []
+    g.add_object(ObjectNode("desk_0", {"desk": 1.0}, np.array([6.0, 2.0, 0.4]), np.array([0.7, 1.4, 0.8])))
+    reassign_outside_objects(g, lambda oid: None)
+    assert len(built) == 1  # with an object it is built (and the test sees the hook)

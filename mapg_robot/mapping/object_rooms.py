@@ -90,7 +90,7 @@ def reassign_outside_objects(graph: SceneGraph, viewpoints: Callable[[str], np.n
     unknown); at most `max_views` of them, evenly spread, are used. A room farther than
     `max_room_m` from the object's center is never chosen."""
     rooms = list(graph.rooms.values())
-    if len(rooms) < 2:
+    if len(rooms) < 2 or not graph.objects:  # nothing to move: no room raster (a building's is large)
         return {}
     changed: dict[str, str] = {}
     raster = _raster(rooms)
