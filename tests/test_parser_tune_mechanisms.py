@@ -457,3 +457,15 @@ def test_a_persons_possessive_with_nothing_after_is_their_one_of_that_kind(text:
 def test_a_possessive_of_a_thing_is_no_ellipsis() -> None:
     c, = ORCH.parse("go to the bed by the window's").clauses
     assert [r.anchor.head for r in c.anchor.relations] == ["window"]
+
+
+@pytest.mark.parametrize("text,head", [("go to the left of the sofa in its own frame", "sofa"),
+                                       ("could you please navigate behind the living room in its own frame",
+                                        "living room")])
+def test_a_possessive_its_in_an_anchors_own_phrase_names_that_anchor(text: str, head: str) -> None:
+    """'its' after the anchor is the anchor's own (the speech grammar says it); only a bare 'it' with nothing
+    named before is refused."""
+    c, = ORCH.parse(text).clauses
+    assert c.anchor.head == head
+    with pytest.raises(Exception, match="'it' does not refer to anything named earlier"):
+        ORCH.parse("wait on the mat in front of it")

@@ -65,7 +65,8 @@ def _name_pronouns(r: Referent, ants: list[tuple[Referent, "Draft"]]) -> None:
                 rel.anchor = Referent(text=named.text, head=named.head, attributes=list(named.attributes),
                                       part=named.part, ordinal=named.ordinal)
                 keep.append(rel)
-            elif not ants:                  # "wait on the mat in front of it" with nothing named before: an aside's
+            elif not ants and " its " not in f" {r.text} ":  # "wait on the mat in front of it", nothing named
+                # before: an aside's. A possessive "its" names the phrase's own noun ("the sofa in its own frame")
                 raise Fail("'it' does not refer to anything named earlier in the command", "pronoun", word="it")
         else:
             _name_pronouns(rel.anchor, ants)
