@@ -226,9 +226,8 @@ def nav_pose(goal_xyz: Sequence[float], fs: FreeSpace, radius: float = 0.44,
     (`motion.costmap.required_clearance_m`: footprint + `planner_cfg.inflation_m` + its check
     margin, default PlannerConfig), measured the planner's way, so it plans without snapping.
     Where that clearance finds no pose, or only one in another place, the planner's narrow-passage
-    margin (`PlannerConfig.narrowed`) is asked too: its pose is taken when it is reachable and
-    nearer the goal by more than standing closer to the same obstacle gives (twice the margins'
-    difference plus a cell), i.e. when a narrow passage leads to the goal and the wide ways do not."""
+    margin (`PlannerConfig.narrowed`) is asked too: its pose is taken when it is reachable and nearer
+    the goal by more than `narrow_gain_m`, i.e. when a narrow passage leads there and the wide ways do not."""
     cfg = planner_cfg or PlannerConfig()
     wide = _nav_pose_at(goal_xyz, fs, radius, robot_pose, face_xy, max_candidates, cfg)
     tight_cfg, gain = cfg.narrowed(), narrow_gain_m(cfg, fs.resolution)
