@@ -462,10 +462,10 @@ def test_a_possessive_of_a_thing_is_no_ellipsis() -> None:
 @pytest.mark.parametrize("text,head", [("go to the left of the sofa in its own frame", "sofa"),
                                        ("could you please navigate behind the living room in its own frame",
                                         "living room")])
-def test_a_possessive_its_in_an_anchors_own_phrase_names_that_anchor(text: str, head: str) -> None:
+def test_in_its_own_frame_after_an_anchor_is_its_intrinsic_frame(text: str, head: str) -> None:
     """'its' after the anchor is the anchor's own (the speech grammar says it); only a bare 'it' with nothing
     named before is refused."""
     c, = ORCH.parse(text).clauses
-    assert c.anchor.head == head
+    assert (c.anchor.head, c.frame, c.anchor.relations) == (head, "intrinsic", [])  # a frame cue, not in(it)
     with pytest.raises(Exception, match="'it' does not refer to anything named earlier"):
         ORCH.parse("wait on the mat in front of it")

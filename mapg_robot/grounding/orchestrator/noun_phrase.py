@@ -360,6 +360,8 @@ def _modifiers(t: Tokens, np: NounPhrase, depth: int, superlative: Relation | No
             ph0, ph1 = t.match_any(k, lx.PRED_PHRASES), t.match_any(k + 1, lx.PRED_PHRASES)
             if ph1 and lx.PRED_PHRASES[ph1] in lx.MODIFIER_PREDICATES and (ph0 is None or ph0 == ("over",)):
                 k += 1                            # "the lamp right by the tv", "the lamp over in the kitchen"
+        if t.match_any(k, lx.INTRINSIC_FIXED) or t.match_any(k, lx.RELATIVE_CUES):
+            break                                 # "the sofa in its own frame": a frame cue, not in(it)
         ph = t.match_any(k, lx.PRED_PHRASES)
         pred = lx.PRED_PHRASES.get(ph) if ph else None
         middle = ph[-2] if pred == "middle*" and len(ph) >= 2 else None  # type: ignore[index]
