@@ -16,7 +16,6 @@ import os
 import subprocess
 import sys
 import threading
-from collections.abc import Callable
 
 import pytest
 
@@ -63,9 +62,10 @@ def one_robot(loopback_endpoint):
         router.close()
 
 
-class Cli:
+class Cli(site.Terminal):
     """`mapg console [--robot-namespace NS]` in-process on its own thread (the CLI command: options, config from
-    the environment), its terminal.run typed at through a pipe input; what the CLI passed to it, its lines."""
+    the environment), its terminal.run typed at through a pipe input (`type` / `after` as site.Terminal's);
+    what the CLI passed to it, its lines."""
 
     def __init__(self, monkeypatch, endpoint: str, robot_namespace: str | None, env: dict[str, str] | None = None):
         from prompt_toolkit.input import create_pipe_input
@@ -100,15 +100,7 @@ class Cli:
         self.thread = threading.Thread(target=main, daemon=True)
         self.thread.start()
 
-    def type(self, text: str) -> int:
-        n = len(self.lines)
-        self.input.send_text(text)
-        return n
-
-    def after(self, n: int, pred: Callable[[str], bool], what: str) -> str:
-        return wait_for(lambda: next((x for x in self.lines[n:] if pred(x)), None), CAP_S, what)
-
-    def quit(self) -> BaseException | None:
+    def quit(self) -> BaseException | None:  # type: ignore[override]
         """quit typed; what the command ended with (None: exit code 0)."""
         self.input.send_text("quit\n")
         self.thread.join(CAP_S)
