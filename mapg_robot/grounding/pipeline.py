@@ -158,10 +158,16 @@ class Grounder(Answering):
         return self._finish(out, best, q, res.target, sgraph, ledger, freespace, pose, mode)
 
     def warm_up(self) -> None:
-        """Load the lazily built parts (WordNet) now, so the first command is as fast as the rest."""
+        """Load the lazily built parts now, so the first command is as fast as the rest: WordNet, and the
+        parser's word lists for unknown words (WordNet's English words, ~0.2 s: the first command with a
+        word outside the lexicon, e.g. "dining", waited for it), its spelling and noun indexes."""
         from mapg_robot.grounding import wordnet
+        from mapg_robot.grounding.orchestrator import normalize
 
         wordnet.available()
+        normalize.english_words()
+        normalize._delete_index()
+        normalize._noun_index()
 
     # ------------------------------------------------------------------ referents
     def _beliefs(self, q: ParsedQuery, target: Referent | None, graph: SceneGraph,
