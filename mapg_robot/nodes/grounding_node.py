@@ -103,6 +103,7 @@ class GroundingNode(Node):
         self.last_error: str | None = None
         self.last_error_s = 0.0
         self.latencies_ms: deque[float] = deque(maxlen=1000)
+        self.warm = threading.Event()  # set once a command was grounded on the first map (unpublished)
 
         self.result_pub = self.bus.publisher(gn.result_topic, STRING, EVENT_QOS)
         self.density_pub = self.bus.publisher(gn.goal_density_topic, OCCUPANCY_GRID)
@@ -193,11 +194,11 @@ class GroundingNode(Node):
     # ---------------------------------------------------------------- worker
     def _work(self) -> None:
         self.grounder.warm_up()
-        warm = False
         while not self.stop_event.is_set():
             sync_graph(self)
-            if not warm and self._graph() is not None and self._fs is not None:
-                warm = self._warm_up()
+            if not self.warm.is_set() and self._graph() is not None and self._fs is not None:
+                self._warm_up()
+                self.warm.set()
             got = self.commands.get(timeout_s=0.05)
             try:
                 refresh_freespace(self)
@@ -208,7 +209,7 @@ class GroundingNode(Node):
             item, query = got[0]
             with self._lock:
                 epoch = self._epoch
-            t0 = time.perf_counter()
+            t0, waited_ms = time.perf_counter(), 1e-6 * (time.time_ns() - got[0][0].recv_ns)
             if not isinstance(item, Answer):  # "yes", "no", "2" while a question waits: an answer
                 item = typed_reply(self.questions.open, item) or item
             if isinstance(item, Answer):
@@ -220,6 +221,7 @@ class GroundingNode(Node):
                 self.questions.supersede(cmd)
                 doc, goal = self._ground(cmd)
             doc["elapsed_ms"] = round(1e3 * (time.perf_counter() - t0), 3)
+            doc["waited_ms"] = round(waited_ms, 3)  # receipt -> grounding began (the queue, the map's refresh)
             with self._lock:
                 stopped = epoch != self._epoch
             if stopped and goal is not None and doc["will_move"]:  # a stop came while grounding: it wins
@@ -232,7 +234,7 @@ class GroundingNode(Node):
                         goal = (goal[0], [])
                     self._publish_goal(cmd, *goal)
 
-    def _warm_up(self) -> bool:
+    def _warm_up(self) -> None:
         """Ground one command on the first map, unpublished, so lazy loading is not the operator's wait."""
         graph = self._graph()
         label = next((o.label for o in graph.objects.values()), None)
@@ -241,7 +243,6 @@ class GroundingNode(Node):
                 self.grounder.ground(f"go to the {label}", graph, self._fs, None)
             except MapgError as exc:
                 log.debug("warm-up grounding failed: %s", exc)
-        return True
 
     @property
     def graph_version(self) -> int | None:

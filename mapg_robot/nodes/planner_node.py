@@ -83,6 +83,8 @@ class PlannerNode(Node):
         self.last_error_s = 0.0
         self.plan_ms: deque[float] = deque(maxlen=1000)
         self.smooth_ms: deque[float] = deque(maxlen=1000)
+        self.warm = threading.Event()  # set once the first costmap was warmed up on (nodes/planner_warm.py)
+        self.warm_up: dict[str, Any] | None = None
 
         self.path_pub = self.bus.publisher(pn.path_topic, PATH, EVENT_QOS)
         self.traj_pub = self.bus.publisher(pn.trajectory_topic, TRAJECTORY, EVENT_QOS)
@@ -216,6 +218,11 @@ class PlannerNode(Node):
                 self._error(f"the occupancy grid cannot be planned on: {exc}")
             if got is not None:
                 self._handle(*got[0], waited_ms=1e3 * (got[1] + time.perf_counter() - t0))  # (cdr, ns, epoch[, why])
+            elif self._planner is not None and not self.warm.is_set():  # idle: never ahead of a waiting goal
+                from mapg_robot.nodes.planner_warm import warm_up
+
+                self.warm_up = warm_up(self._planner, self.cfg, self.frame)
+                self.warm.set()
 
     def _refresh_planner(self) -> bool:
         """Build the planner on the newest grid; True when a new live grid came."""
@@ -260,7 +267,8 @@ class PlannerNode(Node):
         except Exception as exc:
             self._error(f"a goal-candidates message was rejected: {exc}")
             return
-        out = dict(command_id=self.command_id(stamp, 0.0), goal_stamp_ns=stamp, waited_ms=waited_ms, replan=replan)
+        out = dict(command_id=self.command_id(stamp, 0.0), goal_stamp_ns=stamp, waited_ms=waited_ms, replan=replan,
+                   received_ns=recv_ns)
         pose, stale_s = self._fresh_pose(epoch)
         if stale_s is not None:
             return self._fail("stale_pose", f"the robot's pose is {stale_s:.1f} s old (the limit is "
@@ -302,16 +310,16 @@ class PlannerNode(Node):
             self._publish(plan_result_doc("cancelled", "a stop or cancel arrived while planning; nothing sent",
                                           plan=plan, plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), **out))
             return
-        from mapg_robot.msgs.trajectory import trajectory_msgs_of
+        from mapg_robot.nodes.trajectory_cdr import trajectory_cdr  # trajectory_msgs_of's messages, serialised
 
-        path_msg, traj_msg = trajectory_msgs_of(traj, self.cfg.trajectory.sample_hz, pose.stamp_ns, self.frame)
+        path_cdr, traj_cdr = trajectory_cdr(traj, self.cfg.trajectory.sample_hz, pose.stamp_ns, self.frame)
         with self._lock:
             self.active = ActiveGoal(goals, stamp, plan.goal_index, tuple(map(float, plan.goal_xyyaw)), pose.stamp_ns,
                                      narrow=plan.narrow)
-        self.traj_pub.publish(traj_msg)  # first: the control node starts on it (the result's naming can wait)
+        self.traj_pub.publish_cdr(traj_cdr)  # first: the control node starts on it (the result's naming can wait)
         total = 1e-6 * (time.time_ns() - recv_ns)  # candidates received -> trajectory published
         t3 = time.perf_counter()
-        self.path_pub.publish(path_msg)
+        self.path_pub.publish_cdr(path_cdr)
         self.replanned += replan is not None
         if out["command_id"] is None:
             out["command_id"] = self.command_id(stamp)

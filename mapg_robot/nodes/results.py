@@ -9,7 +9,8 @@ with `grounding_node.result_ledger`) plus
   question answered "no, never mind"), kind (errors: "no_map", "bad_command", "busy", "bad_answer";
   stops: "stop", "cancel"; "declined"), message (one sentence
   for the operator), will_move, candidates ([x, y, yaw] in planner order), robot_pose,
-  graph_version, elapsed_ms, timings_ms;
+  graph_version, elapsed_ms, waited_ms (receipt -> grounding began: the queue and the free space's
+  refresh; commands the worker grounds), timings_ms;
   clarification_id (a question that can be answered: null otherwise), clarification_subject
   ("clauses[0].anchor", "clauses[1]" for a frame, ...), clarification_expires_ns (wall clock),
   every option (grounding/options.py: kind, option_id, text, says) with its option_id (the node id
@@ -20,8 +21,9 @@ with `grounding_node.result_ledger`) plus
 
 `mapg-plan-result/1` (planner node, `/mapg/plan/result`):
   schema, command_id, goal_stamp_ns, trajectory_stamp_ns, status ("planned" | "fallback" |
-  "failed" | "no_map" | "no_pose" | "cancelled"), message, waited_ms (in the queue and for a costmap
-  rebuild), plan_ms, smooth_ms, total_ms (candidates received -> trajectory published), goal_index,
+  "failed" | "no_map" | "no_pose" | "cancelled"), message, received_ns (the candidates' receipt, wall
+  clock), waited_ms (in the queue and for a costmap rebuild), plan_ms, smooth_ms, total_ms (candidates
+  received -> trajectory published), publish_ms (its CDR written and put on the bus), goal_index,
   goal_xyyaw, tried ([{goal, reason}]),
   start_xyyaw, start_velocity (map frame), pose_age_s, length_m, duration_s, points, notes; replan
   (null, or why this plan replaces the one the base was driving: nodes/replan.py); narrow (planned
@@ -111,7 +113,7 @@ def grounding_result_doc(cmd: Any, status: str, message: str, result: Any = None
 def plan_result_doc(status: str, message: str, *, command_id: str | None, goal_stamp_ns: int,
                     plan: Any = None, trajectory: Any = None, trajectory_stamp_ns: int | None = None,
                     plan_ms: float | None = None, smooth_ms: float | None = None, total_ms: float | None = None,
-                    waited_ms: float | None = None,
+                    waited_ms: float | None = None, received_ns: int | None = None,
                     start_xyyaw: Any = None, start_velocity: Any = None, pose_age_s: float | None = None,
                     tried: list | None = None, replan: str | None = None) -> dict[str, Any]:
     """The `mapg-plan-result/1` record (see the module doc); `plan` a PlanResult, `trajectory` a Trajectory."""
@@ -119,7 +121,7 @@ def plan_result_doc(status: str, message: str, *, command_id: str | None, goal_s
     tried = tried if tried is not None else (plan.tried if plan is not None else [])
     return {"schema": PLAN_SCHEMA, "command_id": command_id, "goal_stamp_ns": int(goal_stamp_ns),
             "trajectory_stamp_ns": trajectory_stamp_ns, "status": status, "message": message,
-            "waited_ms": rnd(waited_ms), "plan_ms": rnd(plan_ms), "smooth_ms": rnd(smooth_ms), "total_ms": rnd(total_ms),
+            "received_ns": None if received_ns is None else int(received_ns), "waited_ms": rnd(waited_ms), "plan_ms": rnd(plan_ms), "smooth_ms": rnd(smooth_ms), "total_ms": rnd(total_ms),
             "goal_index": None if plan is None else plan.goal_index,
             "goal_xyyaw": None if plan is None else _r(plan.goal_xyyaw, 6),
             "tried": [{"goal": _r(g), "reason": r} for g, r in tried],

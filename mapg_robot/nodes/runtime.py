@@ -14,6 +14,11 @@ control node in its own child process (nodes/control_process.py: its own GIL, de
 priority) on the same bus, supervised like the others: its status is read from the bus, a dead
 child is a failure, and it is closed first.
 
+The runtime's heap is kept out of the garbage collector's full collections (nodes/heap.py): frozen
+once the nodes have started, and again once every node that warms up on its first map (grounding,
+planner: their `warm` event) has, so the imports and tables of the first command are frozen too;
+`close` gives them back. A full collection of them paused every node of the process for 130-230 ms.
+
 `nodes` picks a subset (one node per process is `mapg node <name>`); `map_path` gives the
 grounding and planner nodes a fixed map (a map folder, or a simulator GT JSON with its YAML)
 instead of the mapping node's graph and /map. The pose must then be in that map's frame: a
@@ -23,6 +28,7 @@ node, whose map frame is its own, is normally left out (`FIXED_MAP_NODES`).
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -92,8 +98,6 @@ class Runtime:
                  control_placement: str = "thread"):
         from mapg_robot.bus.session import Bus
 
-        import threading
-
         child = control_placement == "process" and "control" in nodes
         if control_placement not in ("process", "thread"):
             raise MapgError(f"control placement must be 'process' or 'thread' (got '{control_placement}')")
@@ -103,6 +107,8 @@ class Runtime:
             cfg = with_listen_endpoint(cfg)  # the child connects to this process's session
         self.cfg = cfg
         self.stop_event = threading.Event()
+        self._frozen, self._closed = 0, False  # heap.freeze calls to release on close (nodes/heap.py)
+        self._heap_lock = threading.Lock()
         self._owns_bus = bus is None
         self.bus = bus if bus is not None else Bus(cfg.bus)
         self.nodes: dict[str, Any] = {}
@@ -128,6 +134,27 @@ class Runtime:
                 self.nodes["planner"].traj_pub.wait_for_subscribers(child.start_timeout_s)
         for node in self.nodes.values():
             node.start()
+        self._freeze()
+        warm = [n.warm for n in self.nodes.values() if isinstance(getattr(n, "warm", None), threading.Event)]
+        if warm:
+            threading.Thread(target=self._freeze_when_warm, args=(warm,), name="runtime-heap", daemon=True).start()
+
+    def _freeze(self) -> None:
+        from mapg_robot.nodes import heap
+
+        with self._heap_lock:
+            if not self._closed:
+                heap.freeze()
+                self._frozen += 1
+
+    def _freeze_when_warm(self, events: list) -> None:
+        """Freeze the heap again once every node's first-map warm-up is done (nodes/heap.py)."""
+        for ev in events:
+            while not ev.wait(0.1):
+                if self.stop_event.is_set() or self._closed:
+                    return
+        if not self.stop_event.is_set():
+            self._freeze()
 
     def stop(self) -> None:
         """Ask every node to stop (signal-handler safe: sets events only)."""
@@ -158,6 +185,13 @@ class Runtime:
             self.nodes[name].close()
         if self._owns_bus and not self.bus.closed:
             self.bus.close()
+        from mapg_robot.nodes import heap
+
+        with self._heap_lock:
+            self._closed = True
+            for _ in range(self._frozen):
+                heap.release()
+            self._frozen = 0
 
     def __enter__(self) -> "Runtime":
         self.start()
