@@ -7,7 +7,9 @@ one bus, as `mapg run`). Once the map has settled, each command is published on
 time from that publish to the trajectory's arrival on `planner_node.trajectory_topic` is
 taken on the probe's clock; plan and smooth times are the planner node's own (its
 mapg-plan-result/1 record). Wall-clock numbers on a shared machine include the other
-processes' load (the load average is reported). `LiveRig` is also what the end-to-end test
+processes' load (the load average is reported). `stages` splits each command's time by stage
+(hops, queues, grounding, plan, smooth, publish) from the nodes' records on the shared wall clock;
+`mapg bench motion` prints their p50 / p95. `LiveRig` is also what the end-to-end test
 drives. Targets (design notes section 8): command -> trajectory p95 <= 300 ms, plan + smooth
 p95 <= 200 ms.
 """
@@ -81,6 +83,7 @@ class Outcome:
     trajectory: Any
     sent_s: float
     latency_s: float | None  # publish -> trajectory received (probe clock)
+    sent_ns: int | None = None  # the publish on the wall clock (the nodes' records are stamped with it)
 
 
 class LiveRig:
@@ -162,27 +165,28 @@ class LiveRig:
         from mapg_robot.msgs.nav import string_msg
 
         payload = text if command_id is None else json.dumps({"text": text, "id": command_id})
-        t0 = time.perf_counter()
-        self.command_pub.publish(string_msg(payload))
+        msg = string_msg(payload)
+        t0, sent_ns = time.perf_counter(), time.time_ns()
+        self.command_pub.publish(msg)
         got = self.inbox["result"].wait_for(
             lambda t, m: t >= t0 and _doc(m).get("query") == text and (command_id is None
                                                                         or _doc(m).get("command_id") == command_id),
             timeout_s)
         if got is None:
-            return Outcome(text, None, None, None, t0, None)
+            return Outcome(text, None, None, None, t0, None, sent_ns)
         result = _doc(got[1])
         if not result.get("will_move"):
-            return Outcome(text, result, None, None, t0, None)
+            return Outcome(text, result, None, None, t0, None, sent_ns)
         cid = result["command_id"]
         plan = self.inbox["plan"].wait_for(lambda t, m: _doc(m).get("command_id") == cid, timeout_s)
         if plan is None or _doc(plan[1]).get("trajectory_stamp_ns") is None:
-            return Outcome(text, result, None if plan is None else _doc(plan[1]), None, t0, None)
+            return Outcome(text, result, None if plan is None else _doc(plan[1]), None, t0, None, sent_ns)
         pdoc = _doc(plan[1])
         traj = self.inbox["trajectory"].wait_for(
             lambda t, m: t >= t0 and ns_from_stamp(m.header.stamp) == pdoc["trajectory_stamp_ns"], timeout_s)
         if traj is None:
-            return Outcome(text, result, pdoc, None, t0, None)
-        return Outcome(text, result, pdoc, traj[1], t0, traj[0] - t0)
+            return Outcome(text, result, pdoc, None, t0, None, sent_ns)
+        return Outcome(text, result, pdoc, traj[1], t0, traj[0] - t0, sent_ns)
 
     def close(self) -> None:
         self.runtime.close()
@@ -195,6 +199,39 @@ def _doc(msg: Any) -> dict[str, Any]:
     except ValueError:
         return {}
     return d if isinstance(d, dict) else {}
+
+
+STAGES = ("to_grounding", "grounding_queue", "parse", "grounding", "to_planner", "planner_queue", "plan", "smooth",
+          "publish", "planner_other", "to_robot")
+
+
+def stages(o: Outcome) -> dict[str, float] | None:
+    """Where one command's time went (ms; one machine's wall clock, so the hops are real): the command's trip
+    to the grounding node; its wait there (queue, free-space refresh); grounding (of it: parsing, also
+    inside `grounding`); the result and goal messages out and the goal's trip to the planner; its wait
+    there (queue, costmap rebuild); plan; smooth; the trajectory's CDR and publish; the planner's other
+    work (pose, ids); the trajectory's trip to the probe (the robot's side). None without a trajectory."""
+    r, p = o.result or {}, o.plan or {}
+    need = (o.latency_s, o.sent_ns, r.get("stamp_ns"), r.get("elapsed_ms"), r.get("waited_ms"), p.get("received_ns"),
+            p.get("total_ms"), p.get("plan_ms"), p.get("smooth_ms"), p.get("publish_ms"), p.get("waited_ms"))
+    if any(v is None for v in need):
+        return None
+    to_g = 1e-6 * (r["stamp_ns"] - o.sent_ns)
+    grounded = to_g + r["waited_ms"] + r["elapsed_ms"]
+    at_planner = 1e-6 * (p["received_ns"] - o.sent_ns)
+    inner = p["waited_ms"] + p["plan_ms"] + p["smooth_ms"] + p["publish_ms"]
+    out = {"to_grounding": to_g, "grounding_queue": r["waited_ms"], "parse": (r.get("timings_ms") or {}).get("parse", 0.0),
+           "grounding": r["elapsed_ms"], "to_planner": at_planner - grounded, "planner_queue": p["waited_ms"],
+           "plan": p["plan_ms"], "smooth": p["smooth_ms"], "publish": p["publish_ms"],
+           "planner_other": p["total_ms"] - inner, "to_robot": 1e3 * o.latency_s - at_planner - p["total_ms"]}
+    return {k: round(v, 2) for k, v in out.items()}
+
+
+def stage_table(outcomes: list[Outcome]) -> dict[str, dict[str, float | None]]:
+    """p50 / p95 / max (ms) of every stage over the commands that got a trajectory (see `stages`)."""
+    rows = [st for o in outcomes if (st := stages(o)) is not None]
+    return {k: {"p50": percentile([r[k] for r in rows], 50, 1), "p95": percentile([r[k] for r in rows], 95, 1),
+                "max": percentile([r[k] for r in rows], 100, 1)} for k in STAGES} if rows else {}
 
 
 def measure(log: str | Path = DEFAULT_LOG, commands: tuple[str, ...] = DEFAULT_COMMANDS, rate: float = 8.0,
@@ -238,11 +275,13 @@ def measure(log: str | Path = DEFAULT_LOG, commands: tuple[str, ...] = DEFAULT_C
             "smooth_ms": {"p50": pct([p["smooth_ms"] for p in plans], 50),
                           "p95": pct([p["smooth_ms"] for p in plans], 95)},
             "grounding_ms": {"p50": pct(ground, 50), "p95": pct(ground, 95)},
+            "stages_ms": stage_table(outcomes),
             "per_command": [{"text": o.text, "status": (o.result or {}).get("status"),
                              "plan": (o.plan or {}).get("status"), "message": (o.plan or o.result or {}).get("message"),
                              "latency_ms": None if o.latency_s is None else round(1e3 * o.latency_s, 1),
                              "grounding_ms": (o.result or {}).get("elapsed_ms"),
-                             "plan_ms": (o.plan or {}).get("plan_ms"), "smooth_ms": (o.plan or {}).get("smooth_ms")}
+                             "plan_ms": (o.plan or {}).get("plan_ms"), "smooth_ms": (o.plan or {}).get("smooth_ms"),
+                             "stages_ms": stages(o)}
                             for o in outcomes]}
 
 

@@ -209,6 +209,14 @@ def motion(
     for row in summary_rows(res):
         table.add_row(*row)
     console.print(table)
+    stages = (res.get("latency") or {}).get("stages_ms") or {}
+    if stages:  # bench/motion_live.stages: where the command's time went
+        st = Table(title="Command -> first trajectory by stage (ms; a stage's p95 is its own, they do not add up)")
+        for c in ("stage", "p50", "p95", "max"):
+            st.add_column(c, justify="left" if c == "stage" else "right")
+        for name, v in stages.items():
+            st.add_row(name.replace("_", " "), *("-" if v[k] is None else f"{v[k]:.1f}" for k in ("p50", "p95", "max")))
+        console.print(st)
     skipped = (res.get("tsr") or {}).get("skipped_unreachable_start") or []
     if skipped:
         console.print(f"left out (start pose unreachable from the world's start with the footprint + "
