@@ -70,3 +70,69 @@ def test_bad_samples_are_refused_as_before():
         path_cdr(np.array([[0.0, np.nan, 0.0]]), 0)
     with pytest.raises(MapgError, match="same length"):
         multidof_cdr(np.array([0.0, 0.1]), p, p, p, 0)
+
+
+_ALPHABET = ["a", "Z", "0", "_", "/", " ", "é", "ß", "地", "图", "🤖", "\u00a0"]  # 1- to 4-byte UTF-8 characters
+
+
+def _random_name(rng, max_len: int = 21) -> str:
+    return "".join(rng.choice(_ALPHABET) for _ in range(int(rng.integers(0, max_len))))
+
+
+def _random_samples(rng, n: int):
+    yaw = rng.uniform(-40.0, 40.0, n)
+    special = np.array([0.0, -0.0, np.pi, -np.pi, np.pi / 2, -np.pi / 2, 1e-300, -1e-17, 2 * np.pi, 1e6])
+    k = rng.random(n) < 0.3
+    yaw[k] = rng.choice(special, int(k.sum()))
+    poses = np.c_[rng.normal(scale=20.0, size=(n, 2)), yaw]
+    t = np.cumsum(rng.uniform(1e-4, 3.0, n)) + rng.uniform(0.0, 5.0)
+    vel, acc = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    vel[rng.random((n, 3)) < 0.1] = -0.0
+    return t, poses, vel, acc
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_random_inputs_are_byte_identical_to_rosbags_and_decode_back(seed):
+    """Random lengths (0, 1 and more points), frame ids and joint names of any length and UTF-8 width (every
+    alignment of the poses and points), yaws of every quadrant, stamps; then rosbags decodes the bytes to
+    the same values."""
+    from mapg_robot.msgs.typestore import deserialize
+    from mapg_robot.nodes.trajectory_cdr import multidof_cdr, path_cdr
+
+    rng = np.random.default_rng(seed)
+    for _ in range(20):
+        n = int(rng.choice([0, 1, 2, 3, int(rng.integers(4, 60))]))
+        t, poses, vel, acc = _random_samples(rng, n)
+        frame, joint = _random_name(rng), _random_name(rng) or "base"
+        t_ns = int(rng.integers(0, 2**31 - 1)) * 1_000_000_000 + int(rng.integers(0, 1_000_000_000))
+        got = (path_cdr(poses, t_ns, frame), multidof_cdr(t, poses, vel, acc, t_ns, frame, joint))
+        assert got == _reference(t, poses, vel, acc, t_ns, frame, joint), (n, frame, joint)
+        path, traj = deserialize(got[0], PATH), deserialize(got[1], TRAJ)
+        assert path.header.frame_id == frame and traj.header.frame_id == frame and traj.joint_names == [joint]
+        assert len(path.poses) == len(traj.points) == n
+        if n:
+            assert [p.pose.position.x for p in path.poses] == poses[:, 0].tolist()
+            assert [pt.velocities[0].angular.z for pt in traj.points] == vel[:, 2].tolist()
+            assert traj.points[-1].time_from_start.nanosec == int(round(t[-1] * 1e9)) % 1_000_000_000
+
+
+def test_non_finite_values_are_refused_like_the_message_builders():
+    from mapg_robot.errors import MapgError
+    from mapg_robot.nodes.trajectory_cdr import multidof_cdr, path_cdr
+
+    p, t = np.zeros((2, 3)), np.array([0.0, 0.1])
+    for bad in (np.nan, np.inf, -np.inf):
+        for k in range(3):
+            q = p.copy()
+            q[1, k] = bad
+            with pytest.raises(MapgError, match="NaN or infinite"):
+                path_cdr(q, 0)
+            for args in ((t, q, p, p), (t, p, q, p), (t, p, p, q)):
+                with pytest.raises(MapgError, match="NaN or infinite"):
+                    multidof_cdr(*args, 0)
+        with pytest.raises(MapgError, match="finite"):
+            multidof_cdr(np.array([0.0, bad]), p, p, p, 0)
+    with pytest.raises(MapgError, match="non-negative"):
+        multidof_cdr(np.array([-0.1, 0.1]), p, p, p, 0)
+    with pytest.raises(MapgError, match=r"\(N, 3\)"):
+        path_cdr(np.zeros((2, 2)), 0)
