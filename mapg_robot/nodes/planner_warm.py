@@ -48,7 +48,8 @@ def warm_pair(planner) -> tuple[tuple[float, float, float], tuple[float, float, 
 
 def warm_up(planner, cfg, frame: str = "map") -> dict[str, Any]:
     """Plan, time-parameterise and serialise one short motion on `planner` (see the module doc); what it
-    did: {"pair", "ms", "points", "bytes"} or {"skipped": why}. Never raises for a map it cannot use."""
+    did: {"pair", "ms", "points", "bytes"} or {"skipped": why}. Never raises: it runs on the planner node's
+    worker, which an exception would end before the first command."""
     from mapg_robot.motion.narrow import drive_settings
     from mapg_robot.motion.trajectory import time_parameterize
     from mapg_robot.nodes.trajectory_cdr import trajectory_cdr
@@ -66,5 +67,8 @@ def warm_up(planner, cfg, frame: str = "map") -> dict[str, Any]:
     except MapgError as exc:  # PlanningError, TrajectoryError: the warm-up only warms
         log.debug("planner warm-up on the first costmap failed: %s", exc)
         return {"skipped": str(exc), "pair": pair}
+    except Exception as exc:  # anything else (OMPL, ruckig, numpy) would kill the worker before any command
+        log.warning("planner warm-up on the first costmap failed unexpectedly", exc_info=True)
+        return {"skipped": f"{type(exc).__name__}: {exc}", "pair": pair}
     return {"pair": pair, "ms": round(1e3 * (time.perf_counter() - t0), 1), "points": int(len(plan.path_xyyaw)),
             "bytes": size}
