@@ -56,3 +56,44 @@ def test_the_runtime_freezes_at_start_and_once_its_nodes_are_warm_and_gives_back
     finally:
         rig.close()
     assert heap.holders() == h0 and (h0 > 0 or gc.get_freeze_count() == 0)
+
+
+class _FailingNode:
+    """A node that starts, never warms up, and whose close raises."""
+
+    def __init__(self):
+        import threading
+
+        self.warm, self.stop_event, self.failure = threading.Event(), threading.Event(), None
+
+    def start(self):
+        pass
+
+    def stop(self):
+        self.stop_event.set()
+
+    def close(self):
+        raise RuntimeError("close failed")
+
+
+def test_a_node_whose_close_raises_still_gives_the_heap_back():
+    import pytest
+
+    from mapg_robot.config.app import load_config
+    from mapg_robot.nodes import heap
+    from mapg_robot.nodes.runtime import Runtime
+
+    class _Bus:
+        closed = False
+
+    h0 = heap.holders()
+    rt = Runtime(load_config(None, environ={}), nodes=(), bus=_Bus())
+    rt.nodes["failing"] = _FailingNode()
+    rt.start()
+    assert heap.holders() == h0 + 1
+    with pytest.raises(RuntimeError, match="close failed"):
+        rt.close()
+    assert heap.holders() == h0 and (h0 > 0 or gc.get_freeze_count() == 0)
+    with pytest.raises(RuntimeError, match="close failed"):
+        rt.close()  # again: nothing more released
+    assert heap.holders() == h0

@@ -180,18 +180,21 @@ class Runtime:
         return [n.failure for n in self.nodes.values() if n.failure]
 
     def close(self) -> None:
-        """Close the nodes, control first (it sends zero velocity), then the bus."""
-        for name in sorted(self.nodes, key=lambda n: SHUTDOWN_ORDER.index(n) if n in SHUTDOWN_ORDER else 99):
-            self.nodes[name].close()
-        if self._owns_bus and not self.bus.closed:
-            self.bus.close()
-        from mapg_robot.nodes import heap
+        """Close the nodes, control first (it sends zero velocity), then the bus; the heap is given back
+        even when a node's close raises (else the process's heap stayed frozen for good)."""
+        try:
+            for name in sorted(self.nodes, key=lambda n: SHUTDOWN_ORDER.index(n) if n in SHUTDOWN_ORDER else 99):
+                self.nodes[name].close()
+            if self._owns_bus and not self.bus.closed:
+                self.bus.close()
+        finally:
+            from mapg_robot.nodes import heap
 
-        with self._heap_lock:
-            self._closed = True
-            for _ in range(self._frozen):
-                heap.release()
-            self._frozen = 0
+            with self._heap_lock:
+                self._closed = True
+                for _ in range(self._frozen):
+                    heap.release()
+                self._frozen = 0
 
     def __enter__(self) -> "Runtime":
         self.start()
