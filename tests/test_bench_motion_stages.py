@@ -34,3 +34,33 @@ def test_a_command_without_the_records_has_no_stages_and_the_table_skips_it():
     table = stage_table([old, _outcome()])
     assert table["plan"] == {"p50": 30.0, "p95": 30.0, "max": 30.0} and table["to_robot"]["max"] == 5.0
     assert stage_table([old]) == {}
+
+
+class _Node:
+    def __init__(self, warm: bool):
+        import threading
+
+        self.has_map, self.ready, self.warm = True, True, threading.Event()
+        if warm:
+            self.warm.set()
+
+
+def _rig(grounding_warm: bool, planner_warm: bool):
+    from types import SimpleNamespace
+
+    from mapg_robot.bench.motion_live import LiveRig
+
+    rig = LiveRig.__new__(LiveRig)  # only its runtime's nodes are read
+    rig.runtime = SimpleNamespace(nodes={"grounding": _Node(grounding_warm), "planner": _Node(planner_warm)})
+    return rig
+
+
+def test_wait_ready_waits_for_the_nodes_warm_up_events_not_a_fixed_sleep():
+    import pytest
+
+    from mapg_robot.errors import MapgError
+
+    _rig(True, True).wait_ready(5.0)  # both warm: ready
+    for g, p, name in ((False, True, "grounding"), (True, False, "planner")):
+        with pytest.raises(MapgError, match=f"the {name} node's warm-up"):
+            _rig(g, p).wait_ready(0.2)

@@ -138,8 +138,10 @@ class LiveRig:
         return done
 
     def wait_ready(self, timeout_s: float = 60.0) -> None:
-        """Until the mapping node has settled, the grounding node holds its newest graph and free space
-        and the planner has a costmap; MapgError naming what is missing otherwise."""
+        """Until the mapping node has settled, the grounding node holds its newest graph and free space,
+        the planner has a costmap, and both have done their first-map warm-up (their `warm` events: an
+        unpublished command, so the first one sent is not queued behind it); MapgError naming what is
+        missing otherwise."""
         nodes = self.runtime.nodes
         deadline = time.monotonic() + timeout_s
         checks: dict[str, Callable[[], bool]] = {}
@@ -153,7 +155,11 @@ class LiveRig:
             checks["planner costmap"] = lambda: nodes["planner"].has_map
         while time.monotonic() < deadline:
             if all(c() for c in checks.values()):
-                time.sleep(0.3)  # the grounding worker finishes its first (warm-up) command
+                for name in ("grounding", "planner"):
+                    warm = getattr(nodes.get(name), "warm", None)
+                    if warm is not None and not warm.wait(max(deadline - time.monotonic(), 0.0)):
+                        raise MapgError(f"the live pipeline was not ready within {timeout_s:g} s: the {name} "
+                                        "node's warm-up on its first map")
                 return
             time.sleep(0.05)
         missing = [k for k, c in checks.items() if not c()]
