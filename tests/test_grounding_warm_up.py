@@ -18,3 +18,14 @@ def test_warm_up_loads_the_parsers_english_words_so_no_command_waits_for_them():
     after = normalize.english_words.cache_info()
     assert after.hits > before.hits and after.misses == before.misses  # asked, and answered from the cache
     assert parsed.query.clauses[0].anchor.head == "dining table"
+
+
+def test_warm_up_also_builds_the_spelling_and_noun_indexes():
+    from mapg_robot.grounding.orchestrator import normalize
+    from mapg_robot.grounding.pipeline import Grounder
+
+    g = Grounder()
+    for cached in (normalize._delete_index, normalize._noun_index):
+        cached.cache_clear()
+    g.warm_up()
+    assert normalize._delete_index.cache_info().currsize == 1 and normalize._noun_index.cache_info().currsize == 1
