@@ -27,15 +27,25 @@ def _starts_near_obstacles(planner, k: int = 40) -> list[tuple[float, float, flo
             for i in pick]
 
 
-def _start_outcome(planner, start):
-    """What a command's plan decides about its start before any sampling: valid, the escape, or the refusal."""
+def _decisions(planner, start):
+    """What a command's plan decides before any sampling (so without OMPL's randomness): the start valid, its
+    escape or the refusal ("too close to an obstacle"), its free region, a goal 0.6 m away admitted or
+    snapped, and the same at the narrow margin."""
+    from mapg_robot.motion.plan_types import GoalCandidate
     from mapg_robot.motion.planner import PlanningError
 
-    notes: list[str] = []
-    try:
-        return planner.is_valid(*start[:2]), planner._free_start(start[0], start[1], notes), notes
-    except PlanningError as exc:
-        return planner.is_valid(*start[:2]), str(exc)
+    out = []
+    for p in (planner, planner.narrow):
+        notes: list[str] = []
+        try:
+            sx, sy = p._free_start(start[0], start[1], notes)
+        except PlanningError as exc:
+            out.append((p.is_valid(*start[:2]), str(exc)))
+            continue
+        goal = GoalCandidate(start[0] + 0.6, start[1], 0.0, "goal")
+        out.append((p.is_valid(*start[:2]), (sx, sy), p._label(sx, sy),
+                    p._admit_goal(goal, (goal.x, goal.y, 0.0), p._label(sx, sy), notes), notes))
+    return out
 
 
 def test_the_warm_up_plans_one_motion_and_changes_nothing_a_later_command_sees():
@@ -48,8 +58,9 @@ def test_the_warm_up_plans_one_motion_and_changes_nothing_a_later_command_sees()
     grids = {k: getattr(cm, k).copy() for k in ("cells", "clearance_grid", "_padded")}
     attrs = {k: v for k, v in vars(warmed).items() if k != "_narrow"}
     starts = _starts_near_obstacles(warmed)
-    before = [_start_outcome(cold, s) for s in starts]
-    assert any(isinstance(o[1], str) for o in before) and any(o[0] for o in before)  # refusals and valid starts
+    before = [_decisions(cold, s) for s in starts]
+    refused = [o for o in before if isinstance(o[0][1], str)]
+    assert refused and any("too close to an obstacle" in o[0][1] for o in refused) and len(refused) < len(before)
 
     done = warm_up(warmed, cfg)
     assert done.get("ms") is not None and done["points"] > 1 and done["bytes"] > 0, done
@@ -58,17 +69,7 @@ def test_the_warm_up_plans_one_motion_and_changes_nothing_a_later_command_sees()
         assert np.array_equal(getattr(cm, k), a)
     for (kind, radius), labels in cm._cache.items():  # its caches hold what a cold planner computes
         assert kind == "labels" and np.array_equal(labels, label8(cm.clearance_grid >= radius))
-    assert [_start_outcome(warmed, s) for s in starts] == before
-    for s in starts[:6]:  # whole plans: the same start decisions and goal checks
-        goal = (s[0] + 0.6, s[1], 0.0)
-        outcomes = []
-        for p in (cold, warmed):
-            try:
-                res = p.plan(s, [goal])
-                outcomes.append((res.status, res.goal_index, res.narrow, res.notes, res.tried))
-            except Exception as exc:  # noqa: BLE001 (compared, not hidden)
-                outcomes.append((type(exc).__name__, str(exc)))
-        assert outcomes[0] == outcomes[1], s
+    assert [_decisions(warmed, s) for s in starts] == before
 
 
 class _Broken:
@@ -118,5 +119,11 @@ def test_the_warm_pair_is_two_cells_of_one_free_region(size):
         return
     (sx, sy, _), (gx, gy, gyaw) = pair
     assert p.is_valid(sx, sy) and p.is_valid(gx, gy) and p._label(sx, sy) == p._label(gx, gy)
-    assert abs(np.hypot(gx - sx, gy - sy) - WARM_DISTANCE_M) <= p.costmap.resolution or size < 60
+    cm = p.costmap
+    labels = cm.components(p.check_radius_m)
+    rows, cols = np.nonzero(labels == p._label(sx, sy))
+    d = np.hypot(cm.origin_xy[0] + (cols + 0.5) * cm.resolution - sx, cm.origin_xy[1] + (rows + 0.5) * cm.resolution - sy)
+    best = np.min(np.abs(d[d > 0] - WARM_DISTANCE_M))  # the region's cell nearest the warm distance
+    assert abs(np.hypot(gx - sx, gy - sy) - WARM_DISTANCE_M) == pytest.approx(best, abs=1e-9)
+    assert cm.clearance_grid.max() == pytest.approx(float(cm.clearance([(sx, sy)])[0]))  # from the most open cell
     assert gyaw == pytest.approx(np.arctan2(gy - sy, gx - sx))
