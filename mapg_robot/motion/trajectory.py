@@ -58,6 +58,7 @@ from mapg_robot.config.trajectory import TrajectoryConfig
 from mapg_robot.errors import MapgError
 from mapg_robot.motion.costmap import Costmap
 from mapg_robot.motion.polyline import distance_to_polyline, simplify_polyline
+from mapg_robot.motion.ruckig_eval import positions_at, states_at
 from mapg_robot.motion.segment_limits import (CROSS_SHARE, TINY, SegmentLimits, corner_speeds, segment_limits,
                                              speed_change_distance)
 from mapg_robot.scenegraph.geometry import wrap_angle
@@ -128,7 +129,7 @@ class Trajectory:
             idx = np.flatnonzero(k == i)
             if idx.size == 0:
                 continue
-            raw = np.array([seg.ruckig_traj.at_time(min(ti - seg.t0, seg.duration)) for ti in t[idx]])  # (m, 3, 3)
+            raw = states_at(seg.ruckig_traj, np.minimum(t[idx] - seg.t0, seg.duration))  # (m, 3, 3) as at_time
             frame = np.stack([seg.e, seg.n])  # (2, 2): rows e, n
             pose[idx, :2] = seg.origin + raw[:, 0, :2] @ frame
             vel[idx, :2], acc[idx, :2] = raw[:, 1, :2] @ frame, raw[:, 2, :2] @ frame
@@ -193,7 +194,8 @@ def segment_min_clearance(seg: _Segment, costmap: Costmap, v_max: float) -> floa
     traj = seg.ruckig_traj
     dt = min(1.0 / CLEARANCE_HZ, CLEARANCE_STEP_M / v_max if v_max > 0 else math.inf)
     n = max(int(math.ceil(seg.duration / dt)), 1)
-    raw = np.array([traj.at_time(seg.duration * k / n)[0] for k in range(n + 1)])  # (n+1, 3) s, n, yaw
+    raw = np.zeros((n + 1, 3))  # s, n (yaw not needed); at_time's numbers at the times seg.duration * k / n
+    raw[:, :2] = positions_at(traj, seg.duration * np.arange(n + 1.0) / n, (0, 1))
     xy = seg.origin + raw[:, :2] @ np.stack([seg.e, seg.n])
     return float(costmap.clearance(xy).min())
 
