@@ -73,6 +73,11 @@ class Scan2DConfig(_Strict):
     max_prior_deviation_rad: float = Field(0.15, gt=0, description="Same gate for yaw (rad)")
     wheel_sigma_per_m: float = Field(0.02, gt=0, description="Wheel translation sigma per metre travelled (fallback steps)")
     wheel_sigma_yaw_per_rad: float = Field(0.02, gt=0, description="Wheel yaw sigma per radian turned (fallback steps)")
+    wheel_calibration: bool = Field(
+        True, description="Estimate the wheel odometry's systematic errors (yaw rate bias, turn scale, yaw per metre, "
+                          "distance scale) against healthy registrations and correct /odom with them "
+                          "(mapping/wheel_calibration.py); off = raw /odom (the estimate is still reported)")
+    wheel_calibration_window_s: float = Field(120.0, gt=0, description="Forgetting time constant of that estimate (s of log time)")
 
     def pair_tolerance(self) -> float:
         return self.pair_tolerance_s if self.pair_tolerance_s is not None else 0.5 / self.rate_hz + 1e-3

@@ -95,6 +95,7 @@ class PoseGraph2D:
         self.factors: list[Factor] = []
         self.loop_closures: list[LoopClosure] = []
         self.path_m: list[float] = []  # path length (front end) at each keyframe
+        self._factorization = "CHOLESKY"  # iSAM2's; QR once Cholesky found the graph indeterminate
         self._isam = self._new_isam()
         self.recoveries = 0  # iSAM2 updates that failed and were solved in batch instead
         self.gnc_rejected = 0  # accepted closures GNC found inconsistent with the graph and took out
@@ -117,6 +118,7 @@ class PoseGraph2D:
     def stats(self) -> dict:
         """What the back end did beyond adding factors (for summary.json)."""
         return {"loop_closures_gnc_rejected": self.gnc_rejected, "isam_recoveries": self.recoveries,
+                "isam_factorization": self._factorization,
                 "wheel_noise_scale_xy_yaw": [round(v, 3) for v in self.wheel_noise.scale],
                 "factors": len(self.factors)}
 
@@ -240,8 +242,18 @@ class PoseGraph2D:
         graph = self._graph_of(self.factors)
         try:
             result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
-            self._isam = self._new_isam()
-            self._isam.update(graph, result)
+            try:
+                self._isam = self._new_isam()
+                self._isam.update(graph, result)
+            except RuntimeError:
+                if self._factorization == "QR":
+                    raise
+                # Cholesky of the information matrix squares its condition number: a long chain without
+                # closures far from its prior (fr-clinic with drifting odometry: 2,245 keyframes, cond(A)
+                # 1.5e6) is "indeterminate" to it although LM solved it. QR factorises A itself.
+                self._factorization = "QR"
+                self._isam = self._new_isam()
+                self._isam.update(graph, result)
         except RuntimeError as exc:
             raise MapgError(f"the pose graph cannot be solved ({str(exc).strip().splitlines()[0]}); "
                             f"{len(self.keyframes)} keyframes, {len(self.factors)} factors") from None
@@ -251,6 +263,7 @@ class PoseGraph2D:
         p = gtsam.ISAM2Params()
         p.setRelinearizeThreshold(self.config.relinearize_threshold)
         p.relinearizeSkip = self.config.relinearize_skip
+        p.setFactorization(self._factorization)
         return gtsam.ISAM2(p)
 
     def _current_values(self):

@@ -17,6 +17,8 @@ Pipeline per frame:
    linear in x, y, yaw between them); `kiss` hands the per-beam times to
    KISS-ICP (constant velocity = the motion prior over the whole sweep, which is only right
    when the sweep spans one frame period); `none`.
+   /odom is calibrated first (wheel_calibration.py): its systematic errors (yaw rate bias, turn
+   and distance scale, yaw per metre) are estimated online against healthy registrations.
 3. KISS-ICP (`KissOdometry(planar=True)`) with the wheel delta since the last frame as the
    motion prior (`last_delta`), result projected to SE(2). A registration that strays more
    than `max_prior_deviation_*` from the prior, or a frame with fewer than `min_points`,
@@ -46,6 +48,7 @@ from mapg_robot.mapping.scan_guard import BadOdom, ScanGuard, planar_odom_pose
 from mapg_robot.mapping.scan_merge import ScanMerger, ScanStats
 from mapg_robot.mapping.tf_buffer import StaticTf
 from mapg_robot.mapping.types import OdometryStep, SensorFrame
+from mapg_robot.mapping.wheel_calibration import WheelCalibration
 from mapg_robot.msgs.geometry import ns_from_stamp, transform_to_matrix
 
 
@@ -73,7 +76,8 @@ class Scan2DFrontEnd:
         self.static_tf = static_tf or StaticTf()
         self.stats = ScanStats()
         self.guard = ScanGuard(self.topics, self.static_tf.base_frame, c.min_points)  # notes(), unusable()
-        self.wheel = PlanarOdomBuffer(max_extrapolation_s=0.2)
+        self.wheel = PlanarOdomBuffer(max_extrapolation_s=0.2)  # calibrated /odom (prior, deskew, wheel factors)
+        self.calibration = WheelCalibration(c.wheel_calibration_window_s, enabled=c.wheel_calibration)
         self.merger = ScanMerger(self.topics, self.static_tf, c.pair_tolerance(), self.stats, c.time_increment_s,
                                  self.guard)
         kiss = self.config.kiss.model_copy(update={"deskew": c.deskew == "kiss"})
@@ -110,6 +114,9 @@ class Scan2DFrontEnd:
         return self._drain(now)
 
     def add_odom(self, stamp_ns: int, T_odom_base: np.ndarray) -> None:
+        last = self.wheel.last_ns
+        if last is None or stamp_ns > last:
+            T_odom_base = self.calibration.apply(stamp_ns, T_odom_base)
         if self.wheel.add(stamp_ns, T_odom_base):
             self._wheel_last_ns = stamp_ns
         else:
@@ -126,6 +133,7 @@ class Scan2DFrontEnd:
         out = self.finish()
         self.merger._last_ns.clear()
         self.wheel = PlanarOdomBuffer(self.wheel.max_extrapolation_ns * 1e-9, self.wheel.keep_ns * 1e-9)
+        self.calibration.reset_stream()
         self._wheel_last_ns, self._newest_ns = None, 0
         self.stats.segments += 1
         return out
@@ -193,6 +201,8 @@ class Scan2DFrontEnd:
         else:
             self.stats.fallback += 1
             sigma = self._fallback_sigma(prior)
+        self.calibration.note_step(frame.stamp_ns, T, ok)
+        self.stats.wheel_model = self.calibration.estimate.as_dict()
         self._prev = (frame.stamp_ns, W_ref)
         self._prev_T = T
         self.stats.seconds += time.perf_counter() - t_start

@@ -118,6 +118,13 @@ class ScanGuard:
                                               (stats.bad_odom, "with a NaN pose or a zero quaternion")) if n]
         if odom:
             out.append(f"wheel-odometry messages dropped: {' and '.join(odom)}")
+        m = stats.wheel_model
+        terms = [f"{what} {m[k]:+.{p}f}{unit}" for k, what, unit, p in (
+            ("yaw_bias_deg_s", "yaw rate bias", " deg/s", 3), ("yaw_scale", "turn scale", "", 4),
+            ("yaw_per_m_deg", "yaw per metre", " deg/m", 3), ("distance_scale", "distance scale", "", 4)) if m.get(k)]
+        if terms:
+            out.append("the wheel odometry has systematic errors, corrected against the scans as it went "
+                       f"(mapping.odom.scan2d.wheel_calibration; at the end: {', '.join(terms)})")
         return out
 
     def unusable(self, stats: Any) -> str | None:

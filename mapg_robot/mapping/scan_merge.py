@@ -17,7 +17,7 @@ counts, scan2d.Scan2DFrontEnd keeps the rest of them). The frame's reference tim
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -50,6 +50,7 @@ class ScanStats:
     unknown_frame: int = 0  # scans skipped: their frame has no transform to the base (scan_guard.py)
     segments: int = 1  # time bases: a clock reset starts a new one (new_segment)
     seconds: float = 0.0
+    wheel_model: dict[str, float] = field(default_factory=dict)  # the /odom error model (wheel_calibration.py)
 
     def as_dict(self) -> dict[str, float]:
         return dict(self.__dict__)
