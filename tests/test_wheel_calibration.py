@@ -130,3 +130,16 @@ def test_a_gap_in_the_scans_is_no_observation():
     cal.note_step(0, _pose(0.0, 0.0, 0.0), ok=True)
     cal.note_step(int(200e9), _pose(0.0, 0.0, 0.0), ok=True)
     assert cal.observations == 0 and cal.estimate == WheelErrorModel()
+
+
+def test_the_summary_note_names_the_applied_terms_only():
+    from mapg_robot.mapping.scan_guard import ScanGuard
+    from mapg_robot.mapping.scan_merge import ScanStats
+
+    guard = ScanGuard(["/scan"], "base_link", 40)
+    stats = ScanStats()
+    assert guard.notes(stats) == []
+    stats.wheel_model = WheelErrorModel(yaw_bias_rad_s=math.radians(-0.4713), yaw_scale=0.0127).as_dict()
+    (note,) = guard.notes(stats)
+    assert "yaw rate bias -0.471 deg/s" in note and "turn scale +0.0127" in note
+    assert "distance scale" not in note and "per metre" not in note
