@@ -21,7 +21,7 @@ from mapg_robot.config.trajectory import TrajectoryConfig
 from mapg_robot.motion import trajectory as tr
 from mapg_robot.motion.costmap import Costmap
 from mapg_robot.motion.narrow import drive_settings
-from mapg_robot.motion.ruckig_eval import positions_at, states_at
+from mapg_robot.motion.ruckig_eval import LOOP_BELOW, positions_at, states_at
 
 RES = 0.05
 SWERVE, DIFF = BaseConfig(), BaseConfig(kind="diff")
@@ -110,6 +110,11 @@ def test_states_at_is_at_time_bit_for_bit_on_random_trajectories() -> None:
         np.testing.assert_array_equal(bits(states_at(traj, t)), bits(ref))
         np.testing.assert_array_equal(bits(positions_at(traj, t, (0, 1))), bits(ref[:, 0, :2]))
         np.testing.assert_array_equal(bits(positions_at(traj, t, (2,))), bits(ref[:, 0, 2:]))
+        few = t[:: max(len(t) // 5, 1)][:5]  # below LOOP_BELOW: through at_time
+        assert len(t) >= LOOP_BELOW > len(few)
+        np.testing.assert_array_equal(bits(states_at(traj, few)), bits([traj.at_time(float(x)) for x in few]))
+        np.testing.assert_array_equal(bits(positions_at(traj, few, (1, 0))),
+                                      bits([traj.at_time(float(x))[0][1::-1] for x in few]))
     assert braking > 100 and finishing_early > 50  # the branches were exercised
 
 
@@ -118,8 +123,8 @@ def test_states_at_of_a_rest_trajectory_and_of_no_times() -> None:
     inp.current_position = inp.target_position = [1.0, -2.0, 0.5]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = [1.0] * 3, [1.0] * 3, [1.0] * 3
     otg.calculate(inp, traj)
-    t = np.array([0.0, 0.5, 3.0])
-    np.testing.assert_array_equal(bits(states_at(traj, t)), bits([traj.at_time(x) for x in t]))
+    for t in (np.array([0.0, 0.5, 3.0]), np.linspace(0.0, 3.0, LOOP_BELOW)):  # through at_time; vectorised
+        np.testing.assert_array_equal(bits(states_at(traj, t)), bits([traj.at_time(x) for x in t]))
     assert states_at(traj, np.array([])).shape == (0, 3, 3) and positions_at(traj, [], (0, 1)).shape == (0, 2)
 
 
