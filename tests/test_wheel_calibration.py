@@ -142,4 +142,7 @@ def test_the_summary_note_names_the_applied_terms_only():
     stats.wheel_model = WheelErrorModel(yaw_bias_rad_s=math.radians(-0.4713), yaw_scale=0.0127).as_dict()
     (note,) = guard.notes(stats)
     assert "yaw rate bias -0.471 deg/s" in note and "turn scale +0.0127" in note
-    assert "distance scale" not in note and "per metre" not in note
+    assert "distance scale" not in note and "per metre" not in note and "corrected against" in note
+    stats.wheel_model["applied"] = False
+    (note,) = guard.notes(stats)
+    assert "not corrected (wheel_calibration is off)" in note

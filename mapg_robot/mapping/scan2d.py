@@ -202,7 +202,7 @@ class Scan2DFrontEnd:
             self.stats.fallback += 1
             sigma = self._fallback_sigma(prior)
         self.calibration.note_step(frame.stamp_ns, T, ok)
-        self.stats.wheel_model = self.calibration.estimate.as_dict()
+        self.stats.wheel_model = {**self.calibration.estimate.as_dict(), "applied": self.calibration.enabled}
         self._prev = (frame.stamp_ns, W_ref)
         self._prev_T = T
         self.stats.seconds += time.perf_counter() - t_start

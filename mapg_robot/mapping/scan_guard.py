@@ -123,7 +123,9 @@ class ScanGuard:
             ("yaw_bias_deg_s", "yaw rate bias", " deg/s", 3), ("yaw_scale", "turn scale", "", 4),
             ("yaw_per_m_deg", "yaw per metre", " deg/m", 3), ("distance_scale", "distance scale", "", 4)) if m.get(k)]
         if terms:
-            out.append("the wheel odometry has systematic errors, corrected against the scans as it went "
+            how = ("corrected against the scans as it went" if m.get("applied", True)
+                   else "estimated against the scans but not corrected (wheel_calibration is off)")
+            out.append(f"the wheel odometry has systematic errors, {how} "
                        f"(mapping.odom.scan2d.wheel_calibration; at the end: {', '.join(terms)})")
         return out
 
