@@ -146,3 +146,36 @@ def test_the_summary_note_names_the_applied_terms_only():
     stats.wheel_model["applied"] = False
     (note,) = guard.notes(stats)
     assert "not corrected (wheel_calibration is off)" in note
+
+
+def test_steps_keep_the_published_odom_pose_and_hand_the_calibrated_one_to_the_graph():
+    """map -> odom is published against /odom as the robot's TF has it (mapping_node: T_map_base(kf) *
+    T_odom_base_wheel^-1), so a step's T_odom_base_wheel must stay the raw pose; the calibrated one is for
+    the wheel factors. (Mixing them put the live robot 1.4 m / 22 deg off its map in the closed loop.)"""
+    from mapg_robot.config.mapping_odom import MappingOdomConfig
+    from mapg_robot.mapping.pose_graph import PoseGraph2D
+    from mapg_robot.mapping.scan2d import Scan2DFrontEnd
+    from mapg_robot.mapping.tf_buffer import StaticTf
+    from mapg_robot.mapping.types import SensorFrame
+    from tests.test_map_scan2d import room_scan
+
+    fe = Scan2DFrontEnd(MappingOdomConfig(scan2d={"topics": ["/scan"]}), StaticTf())
+    fe.calibration.estimate = WheelErrorModel(yaw_bias_rad_s=0.05)  # as if fitted: the chains part at once
+    # (the first observation, after 1 s, refits it to the scans, which agree with the raw wheels)
+    graph = PoseGraph2D()
+    steps = []
+    for k in range(0, 101):  # 2 s of /odom at 50 Hz, a scan every 0.1 s, driving 0.25 m/s straight ahead
+        t_ns, x = k * 20_000_000, 0.005 * k
+        fe.add_odom(t_ns, _pose(x, 0.0, 0.0))
+        if k % 5 == 0:
+            step = fe.register(SensorFrame(t_ns, "scan2d", room_scan(0.3 + x, 0.2, 0.0, seed=k), time_s=None))
+            steps.append(step)
+            graph.add_step(step)
+    last = steps[-1]
+    assert np.allclose(last.T_odom_base_wheel, _pose(0.5, 0.0, 0.0), atol=1e-9)
+    assert _xy_yaw(last.T_odom_base_wheel_cal)[2] > 0.04  # ~0.05 rad turned in that first second
+    kf = graph.keyframes[-1]
+    assert kf.T_odom_base_wheel is not None and abs(_xy_yaw(kf.T_odom_base_wheel)[2]) < 1e-9
+    assert kf.T_odom_base_wheel_cal is not None and _xy_yaw(kf.T_odom_base_wheel_cal)[2] > 0.04
+    wheel = [f for f in graph.factors if f.kind == "wheel"]
+    assert wheel and all(f.xy_yaw[2] > 0 for f in wheel)  # the factors carry the calibrated turn

@@ -52,8 +52,9 @@ class Keyframe:
     T_map_base: np.ndarray  # optimised (4x4)
     T_odom_base: np.ndarray  # front end (4x4)
     points_base: np.ndarray  # (N, 3) deskewed, downsampled
-    T_odom_base_wheel: np.ndarray | None = None
+    T_odom_base_wheel: np.ndarray | None = None  # /odom as published (map -> odom is computed against it)
     descriptor: np.ndarray | None = None
+    T_odom_base_wheel_cal: np.ndarray | None = None  # calibrated wheels for the wheel factors (None = the above)
 
 
 @dataclass
@@ -285,6 +286,7 @@ class PoseGraph2D:
         n = self.config.noise
         kid = len(self.keyframes)
         W = project_se2(step.T_odom_base_wheel) if step.T_odom_base_wheel is not None else None
+        Wc = project_se2(step.T_odom_base_wheel_cal) if step.T_odom_base_wheel_cal is not None else W
         desc = self.loop_closer.descriptor(step.points_base) if self.loop_closer is not None else None
         if kid == 0 or self._session is not None:
             T_map = T_odom_base.copy() if self._session is None else self._session[0] @ T_odom_base
@@ -313,8 +315,9 @@ class PoseGraph2D:
                 if info is not None:  # too few points to pair: the model alone
                     cov = cov + info.cov
             factors = [Factor("frontend", prev.id, kid, se2_of(meas), np.sqrt(np.diag(cov)), cov=cov)]
-            if n.use_wheel_factors and W is not None and prev.T_odom_base_wheel is not None:
-                wrel = np.linalg.inv(prev.T_odom_base_wheel) @ W
+            prev_wc = prev.T_odom_base_wheel_cal if prev.T_odom_base_wheel_cal is not None else prev.T_odom_base_wheel
+            if n.use_wheel_factors and Wc is not None and prev_wc is not None:
+                wrel = np.linalg.inv(prev_wc) @ Wc
                 wd, wa = float(np.linalg.norm(wrel[:2, 3])), abs(se2_of(wrel)[2])
                 w_xy = n.wheel_xy_floor + n.wheel_xy_per_m * wd
                 w_yaw = n.wheel_yaw_floor + n.wheel_yaw_per_m * wd + n.wheel_yaw_per_rad * wa
@@ -323,7 +326,8 @@ class PoseGraph2D:
                 k_xy, k_yaw = self.wheel_noise.scale if n.estimate_wheel_noise else (1.0, 1.0)
                 w_xy, w_yaw = w_xy * k_xy, w_yaw * k_yaw
                 factors.append(Factor("wheel", prev.id, kid, se2_of(wrel), np.array([w_xy, w_xy, w_yaw])))
-        kf = Keyframe(kid, step.stamp_ns, T_map, T_odom_base.copy(), np.asarray(step.points_base), W, desc)
+        kf = Keyframe(kid, step.stamp_ns, T_map, T_odom_base.copy(), np.asarray(step.points_base), W, desc,
+                      None if Wc is W else Wc)
         self.keyframes.append(kf)
         self.path_m.append(self._path_now)
         self._interval = _Interval()

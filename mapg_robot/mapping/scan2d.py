@@ -206,8 +206,11 @@ class Scan2DFrontEnd:
         self._prev = (frame.stamp_ns, W_ref)
         self._prev_T = T
         self.stats.seconds += time.perf_counter() - t_start
+        W_raw = self.calibration.raw.at(frame.stamp_ns) if W_ref is not None and wheel is self.wheel else None
         return OdometryStep(stamp_ns=frame.stamp_ns, T_odom_base=T, points_base=_voxel(pts, c.points_voxel),
-                            T_odom_base_wheel=W_ref, sigma_xyz_yaw=sigma, ok=ok, scan_stamps_ns=frame.scan_stamps_ns)
+                            T_odom_base_wheel=project_se2(W_raw) if W_raw is not None else W_ref,
+                            T_odom_base_wheel_cal=W_ref if W_raw is not None else None,
+                            sigma_xyz_yaw=sigma, ok=ok, scan_stamps_ns=frame.scan_stamps_ns)
 
     def _fallback_sigma(self, prior: np.ndarray | None) -> np.ndarray:
         """A dead-reckoned step: the map-relative error plus the wheel error of the motion."""

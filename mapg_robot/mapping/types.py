@@ -38,8 +38,8 @@ class OdometryStep:
     """A front end's estimate after registering one SensorFrame.
 
     `T_odom_base`: the front end's pose estimate (its own odom frame, starting at identity
-    or at the first wheel pose). `T_odom_base_wheel`: wheel odometry at the same stamp
-    (None if unavailable). `points_base` (M, 3): deskewed, downsampled points used for
+    or at the first wheel pose). `T_odom_base_wheel`: wheel odometry at the same stamp as
+    /odom has it (None if unavailable). `points_base` (M, 3): deskewed, downsampled points used for
     keyframes and loop closure. `sigma_xyz_yaw` (4,): the 1-sigma uncertainty of this
     step's relative motion (m, m, m, rad) for the pose-graph factor. `ok`: False when the
     front end judged registration unreliable (e.g. too few points) and fell back on the
@@ -53,6 +53,10 @@ class OdometryStep:
     sigma_xyz_yaw: np.ndarray = field(default_factory=lambda: np.array([0.02, 0.02, 0.02, 0.01]))
     ok: bool = True
     scan_stamps_ns: tuple[int, ...] = ()  # the SensorFrame's scan header stamps (full-rate trajectory)
+    # the wheel odometry with its systematic errors taken out (scan2d's wheel_calibration.py), for the
+    # graph's wheel factors; None = T_odom_base_wheel. T_odom_base_wheel stays the /odom (and /tf) pose:
+    # map -> odom is published against it.
+    T_odom_base_wheel_cal: np.ndarray | None = None
 
 
 @dataclass
