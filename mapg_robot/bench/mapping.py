@@ -156,6 +156,7 @@ def map_run(log: Path, frontend: str, closures: bool, presets_dir: Path = Path("
         "rpe_rot_rmse_deg": e.rpe_rot_rmse_deg, "matched_poses": e.matched_poses,
         "frontend_ate_rmse_m": _ate(_tum(kfs, "T_odom_base"), ref),
         "wheel_ate_rmse_m": _ate(_tum(kfs, "T_odom_base_wheel"), ref),
+        "wheel_cal_ate_rmse_m": _ate(_tum(kfs, "T_odom_base_wheel_cal"), ref),  # after wheel_calibration.py
         "objects": objects.summary(),
         "frontend_stats": {k: v for k, v in vars(mapper.frontend.stats).items() if isinstance(v, (int, float))},
     }
@@ -307,7 +308,8 @@ def run_bench(frontends: Sequence[str] = FRONTENDS, seeds: Sequence[int] = DEFAU
 COLUMNS = (("front end", "frontend", None, "{}"), ("seed", "seed", None, "{}"), ("mode", "mode", None, "{}"),
            ("ATE cm", "ate_rmse_m", 100, "{:.2f}"), ("RPE cm/1m", "rpe_trans_rmse_m", 100, "{:.2f}"),
            ("RPE °/1m", "rpe_rot_rmse_deg", 1, "{:.2f}"), ("FE-only ATE cm", "frontend_ate_rmse_m", 100, "{:.2f}"),
-           ("wheel ATE cm", "wheel_ate_rmse_m", 100, "{:.1f}"), ("KF", "keyframes", None, "{}"),
+           ("wheel ATE cm raw/cal", ("wheel_ate_rmse_m", "wheel_cal_ate_rmse_m"), 100, "{:.1f}"),
+           ("KF", "keyframes", None, "{}"),
            ("LC acc/rej", ("closures_accepted", "closures_rejected"), None, "{}"),
            ("RTF wall/CPU", ("real_time_factor", "real_time_factor_cpu"), 1, "{:.1f}"),
            ("obj P", "objects.precision", 1, "{:.2f}"),
