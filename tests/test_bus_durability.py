@@ -47,7 +47,15 @@ def test_a_volatile_publisher_serves_no_history(loopback_endpoint):
     endpoint = loopback_endpoint
     with _bus("talker", listen=[endpoint]) as a, _bus("late", connect=[endpoint]) as b:
         pub = a.publisher("/plain", "std_msgs/msg/String")
+        marker_pub = a.publisher("/marker", "std_msgs/msg/String")
+        markers = Inbox()
+        b.subscribe("/marker", "std_msgs/msg/String", markers)
+        assert marker_pub.wait_for_subscribers()
         pub.publish(String(data="gone"))
+        # "gone" may still be on its way to b (a loaded box): the marker behind it on the same link and
+        # priority arrives after it, so once b has the marker, "gone" has come and found no subscriber
+        marker_pub.publish(String(data="after gone"))
+        assert [m.data for m, _ in markers.wait(1)] == ["after gone"]
         inbox = Inbox()
         b.subscribe("/plain", "std_msgs/msg/String", inbox, LATCHED_QOS)
         assert pub.wait_for_subscribers()
