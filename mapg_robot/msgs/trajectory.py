@@ -19,7 +19,8 @@ from mapg_robot.msgs.nav import path_msg
 from mapg_robot.msgs.typestore import msg_class
 
 
-def _poses(a: Any, what: str) -> np.ndarray:
+def checked_poses(a: Any, what: str) -> np.ndarray:
+    """(N, 3) float64 x, y, yaw of `a`, or MapgError naming `what`."""
     p = np.asarray(a, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:
         raise MapgError(f"{what} must be an (N, 3) array of x, y, yaw, got shape {p.shape}")
@@ -28,22 +29,29 @@ def _poses(a: Any, what: str) -> np.ndarray:
     return p
 
 
+def checked_samples(t_s: Any, poses_xyyaw: Any, vel: Any, acc: Any) -> tuple[np.ndarray, ...]:
+    """(t (M,), poses, vel, acc (M, 3)) of a sampled trajectory, or MapgError: same lengths, finite,
+    times non-negative and strictly increasing."""
+    t = np.asarray(t_s, dtype=np.float64).reshape(-1)
+    p = checked_poses(poses_xyyaw, "trajectory poses")
+    v, a = checked_poses(vel, "trajectory velocities"), checked_poses(acc, "trajectory accelerations")
+    if not (len(t) == len(p) == len(v) == len(a)):
+        raise MapgError("trajectory times, poses, velocities and accelerations must have the same length")
+    if not np.all(np.isfinite(t)) or np.any(t < 0) or np.any(np.diff(t) <= 0):
+        raise MapgError("trajectory times must be finite, non-negative and strictly increasing")
+    return t, p, v, a
+
+
 def path_msg_from_xyyaw(path_xyyaw: np.ndarray, t_ns: int, frame_id: str = "map") -> Any:
     """nav_msgs/Path of a planar path (N, 3) x, y, yaw; every pose carries the same stamp."""
-    p = _poses(path_xyyaw, "a path")
+    p = checked_poses(path_xyyaw, "a path")
     return path_msg([se2_matrix(x, y, yaw) for x, y, yaw in p], t_ns, frame_id)
 
 
 def multidof_trajectory_msg(t_s: np.ndarray, poses_xyyaw: np.ndarray, vel: np.ndarray, acc: np.ndarray,
                             t_ns: int, frame_id: str = "map", joint_name: str = "base") -> Any:
     """trajectory_msgs/MultiDOFJointTrajectory from samples: t (M,) s from the start, poses/vel/acc (M, 3)."""
-    t = np.asarray(t_s, dtype=np.float64).reshape(-1)
-    p = _poses(poses_xyyaw, "trajectory poses")
-    v, a = _poses(vel, "trajectory velocities"), _poses(acc, "trajectory accelerations")
-    if not (len(t) == len(p) == len(v) == len(a)):
-        raise MapgError("trajectory times, poses, velocities and accelerations must have the same length")
-    if not np.all(np.isfinite(t)) or np.any(t < 0) or np.any(np.diff(t) <= 0):
-        raise MapgError("trajectory times must be finite, non-negative and strictly increasing")
+    t, p, v, a = checked_samples(t_s, poses_xyyaw, vel, acc)
     Twist = msg_class("geometry_msgs/msg/Twist")
     Point = msg_class("trajectory_msgs/msg/MultiDOFJointTrajectoryPoint")
     Duration = msg_class("builtin_interfaces/msg/Duration")
@@ -98,7 +106,7 @@ class SampledTrajectory:
 
     def __init__(self, t_s: np.ndarray, poses_xyyaw: np.ndarray, vel: np.ndarray, acc: np.ndarray):
         self.t = np.asarray(t_s, dtype=np.float64).reshape(-1)
-        self.pose, self.vel, self.acc = (_poses(x, "trajectory samples") for x in (poses_xyyaw, vel, acc))
+        self.pose, self.vel, self.acc = (checked_poses(x, "trajectory samples") for x in (poses_xyyaw, vel, acc))
         if len(self.t) == 0 or not (len(self.t) == len(self.pose) == len(self.vel) == len(self.acc)):
             raise MapgError("a sampled trajectory needs as many times as poses, velocities and accelerations (>= 1)")
         if np.any(np.diff(self.t) <= 0):

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from mapg_robot.errors import MapgError
+from mapg_robot.msgs.trajectory import checked_poses, checked_samples
 
 _HEADER = b"\x00\x01\x00\x00"
 
@@ -80,18 +80,9 @@ def planar_quaternions(yaw: np.ndarray) -> np.ndarray:
     return q
 
 
-def _poses(a: Any, what: str) -> np.ndarray:
-    p = np.asarray(a, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise MapgError(f"{what} must be an (N, 3) array of x, y, yaw, got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise MapgError(f"{what} contains NaN or infinite values")
-    return p
-
-
 def path_cdr(path_xyyaw: np.ndarray, t_ns: int, frame_id: str = "map") -> bytes:
     """nav_msgs/Path CDR of a planar path (N, 3), every pose with the header's stamp (`path_msg_from_xyyaw`)."""
-    p = _poses(path_xyyaw, "a path")
+    p = checked_poses(path_xyyaw, "a path")
     frame = frame_id.encode()
     head, o = _string(frame, 8)
     out = [_HEADER, _stamp(t_ns), head, struct.pack("<I", len(p))]
@@ -112,13 +103,7 @@ def path_cdr(path_xyyaw: np.ndarray, t_ns: int, frame_id: str = "map") -> bytes:
 def multidof_cdr(t_s: np.ndarray, poses_xyyaw: np.ndarray, vel: np.ndarray, acc: np.ndarray, t_ns: int,
                  frame_id: str = "map", joint_name: str = "base") -> bytes:
     """trajectory_msgs/MultiDOFJointTrajectory CDR from samples (`multidof_trajectory_msg`'s checks)."""
-    t = np.asarray(t_s, dtype=np.float64).reshape(-1)
-    p = _poses(poses_xyyaw, "trajectory poses")
-    v, a = _poses(vel, "trajectory velocities"), _poses(acc, "trajectory accelerations")
-    if not (len(t) == len(p) == len(v) == len(a)):
-        raise MapgError("trajectory times, poses, velocities and accelerations must have the same length")
-    if not np.all(np.isfinite(t)) or np.any(t < 0) or np.any(np.diff(t) <= 0):
-        raise MapgError("trajectory times must be finite, non-negative and strictly increasing")
+    t, p, v, a = checked_samples(t_s, poses_xyyaw, vel, acc)
     head, o = _string(frame_id.encode(), 8)
     name, o = _string(joint_name.encode(), o + 4)
     out = [_HEADER, _stamp(t_ns), head, struct.pack("<I", 1), name, struct.pack("<I", len(t))]
