@@ -80,6 +80,12 @@ def test_a_pose_error_at_command_time_comes_first():
     assert cause({"status": "error", "message": "x", "diag": d}).startswith("pose error 0.50 m")
 
 
+def test_a_collision_is_named_first_with_where_and_how_fast():
+    row = {"status": "arrived", "error_gt_m": 0.05, "collisions": 1, "diag": {"pose": {"xy_m": 0.5, "yaw_deg": 1}},
+           "contacts": [[12.5, 1.0, -2.25, math.pi / 2, 0.3, 0.0, 0.1, 0.28]]}
+    assert cause(row) == "collision at (1.00, -2.25) yaw 90 deg at 0.28 m/s, commanded (0.30, 0.00, 0.10)"
+
+
 def test_pool_runs_reports_each_run_and_the_spread():
     def run(ok):
         rows = [{"id": f"q{i}", "text": "t", "success": s, "status": "arrived", "length_m": 1.0,

@@ -303,14 +303,17 @@ def test_a_wall_stops_the_robot_and_counts_one_collision(rig):
     from mapg_robot.sim.occupancy import PGM_OCCUPIED, read_pgm
 
     rig.sim.reset()  # 1 m inside the closed front door, facing into the flat
-    before = rig.sim.status().collisions
+    before, sim_t0 = rig.sim.status().collisions, rig.sim.status().sim_time_s
     t0 = rig.now()
     rig.drive((-0.3, 0.0, 0.0), 3.5)  # reverse into the door and keep pushing
     st = rig.bus.query_json("mapg/sim/status")  # what a closed-loop test reads over the bus
     assert st["collisions"] == before + 1 and st["in_contact"] and st["speed"] == 0.0
+    t_c, x_c, y_c, _, vx_c, vy_c, wz_c, v0_c = st["contacts"][-1]  # where and how the collision began
+    assert sim_t0 <= t_c <= st["sim_time_s"] and (vx_c, vy_c, wz_c) == (-0.3, 0.0, 0.0) and 0.0 < v0_c <= 0.3 + 1e-6
     gt = rig.track("gt", t0)
     pushing = gt[gt[:, 0] > gt[-1, 0] - 0.8]
     assert np.ptp(pushing[:, 1]) < 1e-3 and np.ptp(pushing[:, 2]) < 1e-3  # stays put while pushed
+    assert np.hypot(x_c - pushing[-1, 1], y_c - pushing[-1, 2]) < 1e-3  # the contact is where it stays
     occ = rig.bus.query_json("mapg/sim/scene_graph")["occupancy"]
     img = read_pgm(Path(occ["pgm"]).read_bytes())
     dist = ndimage.distance_transform_edt(img != PGM_OCCUPIED) * occ["resolution"]

@@ -77,6 +77,7 @@ class Arrival:
     cmd_vel_zero_at_end: bool = False
     path_length_m: float = 0.0  # driven by the true pose
     control_state: dict | None = None
+    contacts: list[list[float]] = field(default_factory=list)  # the simulator's LiveStatus.contacts of this command
 
 
 class ClosedLoop:
@@ -276,7 +277,8 @@ class ClosedLoop:
         nav_map = None if nav is None else tuple(float(v) for v in nav[:3])
         with self._lock:
             n_traj, n_plan, n_tw, n_st = len(self._trajs), len(self._plans), len(self._twists), len(self._states)
-        collisions0 = self.sim.status()['collisions']
+        st0 = self.sim.status()
+        collisions0, sim_t0 = st0['collisions'], st0['sim_time_s']
         if result.get("status") != "grounded" or not result.get("will_move"):
             return Arrival(cid, "not_grounded", result.get("message", ""), nav_map, self.gt_pose_map(), None, 0, 0.0)
         status, message, last = "timeout", f"not at rest within {timeout_s:g} s", self.gt_pose_map()
@@ -316,6 +318,8 @@ class ClosedLoop:
             twists, state = list(self._twists[n_tw:]), self._state
         err = None if nav_map is None else math.hypot(final[0] - nav_map[0], final[1] - nav_map[1])
         last_tw = twists[-1][1] if twists else None
-        return Arrival(cid, status, message, nav_map, final, err, self.sim.status()['collisions'] - collisions0,
+        st = self.sim.status()
+        return Arrival(cid, status, message, nav_map, final, err, st['collisions'] - collisions0,
                        time.monotonic() - t0, trajs, plans, last_tw,
-                       last_tw is not None and all(abs(v) < 1e-9 for v in last_tw), length, state)
+                       last_tw is not None and all(abs(v) < 1e-9 for v in last_tw), length, state,
+                       [c for c in st.get('contacts', []) if c[0] > sim_t0])

@@ -155,6 +155,8 @@ def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None, miss_dir
                collisions=run.collisions, length_m=round(run.path_length_m, 3), duration_s=round(run.duration_s, 2),
                trajectories=len(run.trajectories), violations=sorted(set(bad)),
                success=err <= SUCCESS_M and run.collisions == 0)
+    if run.contacts:  # world frame: [sim t, x, y, yaw, commanded vx, vy, wz, speed before] (sim/live_status.py)
+        row["contacts"] = run.contacts
     if "diag" in row and not row["success"]:
         _explain_miss(loop, q, row, seen, miss_dir)
     if run.status == "timeout":

@@ -203,6 +203,10 @@ def cause(row: dict) -> str:
     objs = d.get("objects") or []
     pose = d.get("pose") or {}
     fs = d.get("free_space") or {}
+    if row.get("contacts"):  # sim/live_status.py: [t, x, y, yaw, vx, vy, wz, speed before], world frame
+        t, x, y, yaw, vx, vy, wz, v0 = row["contacts"][0][:8]
+        return (f"collision at ({x:.2f}, {y:.2f}) yaw {math.degrees(yaw):.0f} deg at {v0:.2f} m/s, commanded "
+                f"({vx:.2f}, {vy:.2f}, {wz:.2f})")
     if not d:  # no command went out (the operator did not reach the start pose) or no diagnosis
         return f"{row.get('status', '')}: {row.get('message', '')[:70]}"
     if pose.get("xy_m") is not None and (pose["xy_m"] > 0.15 or pose["yaw_deg"] > 5):

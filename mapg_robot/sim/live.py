@@ -23,7 +23,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,63 +37,13 @@ from mapg_robot.msgs.typestore import msg_class
 from mapg_robot.sim import rng as streams
 from mapg_robot.sim.base_kinematics import CommandQueue, Obstacles, PoseHistory, SimBase
 from mapg_robot.sim.live_edit import WorldEdits, edit_key
+from mapg_robot.sim.live_status import LiveStatus, Stat
 from mapg_robot.sim.motion import Trajectory
 
 COLLISION_GAP_S = 0.5  # contacts closer together than this are one collision
+CONTACTS_KEPT = 16  # the newest collisions whose start LiveStatus.contacts describes
 GT_TRAJECTORY_HZ = 10.0  # rate of the trajectory in the served scene-graph document
 DROP_AFTER_S = 0.5  # a sensor sample this late (and two periods) is dropped so the run keeps to real time
-
-
-@dataclass
-class Stat:
-    """Running count / mean / max of a latency (s)."""
-
-    n: int = 0
-    total: float = 0.0
-    max: float = 0.0
-
-    def add(self, v: float) -> None:
-        self.n, self.total, self.max = self.n + 1, self.total + v, max(self.max, v)
-
-    def as_dict(self) -> dict[str, float]:
-        return {"n": self.n, "mean_ms": round(1e3 * self.total / self.n, 3) if self.n else 0.0,
-                "max_ms": round(1e3 * self.max, 3)}
-
-
-@dataclass
-class LiveStatus:
-    """A snapshot of the live run (sim time s, map pose x, y, yaw in (-pi, pi], body twist)."""
-
-    sim_time_s: float = 0.0
-    stamp_ns: int = 0
-    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    commands: int = 0
-    last_cmd_stamp_ns: int | None = None
-    last_cmd_age_s: float | None = None
-    collisions: int = 0
-    in_contact: bool = False
-    dropped: int = 0
-    published: dict[str, int] = field(default_factory=dict)
-    latency: dict[str, dict[str, float]] = field(default_factory=dict)
-    wall_s: float = 0.0
-    cpu_s: float = 0.0
-    clearance_m: float | None = None  # true distance from the footprint to the nearest obstacle now
-    min_clearance_m: float | None = None  # ... the least since the start or the last `mark` edit
-    boxes: int = 0
-    muted: list[str] = field(default_factory=list)
-
-    @property
-    def speed(self) -> float:
-        return math.hypot(self.velocity[0], self.velocity[1])
-
-    @property
-    def cpu_fraction(self) -> float:
-        """Process CPU time per wall second (1.0 = one full core)."""
-        return self.cpu_s / self.wall_s if self.wall_s > 0 else 0.0
-
-    def to_json(self) -> dict[str, Any]:
-        return {**asdict(self), "speed": self.speed, "cpu_fraction": self.cpu_fraction}
 
 
 @dataclass
@@ -144,6 +94,7 @@ class LiveSim:
         self._last_block_t = -math.inf
         self._in_contact = False
         self._collisions = self._dropped = 0
+        self._contacts: list[list[float]] = []
         self._published: dict[str, int] = {}
         self._latency: dict[str, Stat] = {}
         self._gt_rows: list[tuple[float, float, float, float]] = []
@@ -250,7 +201,8 @@ class LiveSim:
             return LiveStatus(self.t, self._ns(self.t), (float(x), float(y), float(math.remainder(yaw, 2 * math.pi))),
                               tuple(float(v) for v in self.base.velocity), self.commands.received,
                               None if last is None else self._ns(last), None if last is None else max(0.0, now - last),
-                              self._collisions, self._in_contact, self._dropped, dict(self._published),
+                              self._collisions, [list(c) for c in self._contacts], self._in_contact, self._dropped,
+                              dict(self._published),
                               {k: v.as_dict() for k, v in self._latency.items()}, wall, cpu, self.clearance_m(),
                               self.min_clearance_m, len(self.edits.boxes), sorted(self.edits.muted))
 
@@ -282,11 +234,14 @@ class LiveSim:
     def _physics(self) -> None:
         with self._lock:
             target, _ = self.commands.active(self.t)
+            speed0 = math.hypot(*self.base.velocity[:2])
             res = self.base.step(target, self.dt)
             self._step += 1
             self.t = self._step * self.dt
             if res.blocked and self.t - self._last_block_t > COLLISION_GAP_S:
                 self._collisions += 1
+                self._contacts = (self._contacts + [[round(self.t, 3), *(round(float(v), 4) for v in self.base.pose),
+                                                     *(float(v) for v in target), round(speed0, 4)]])[-CONTACTS_KEPT:]
             if res.blocked:
                 self._last_block_t = self.t
             self._in_contact = res.blocked
