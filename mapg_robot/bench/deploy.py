@@ -13,6 +13,9 @@ netem, or where the kernel has none the robot on 10.77.1.1 behind the userspace 
   probe: the simulator's true pose published again on the edge as mapping_node.pose_topic, the
   stand-in for the mapping node there (so the pose the robot follows crosses the link, as it will);
 - operator 10.77.0.3: the `console` probe (the consoles' client).
+`edge="live"` replaces the edge's GT map and localiser with configs/deploy/edge.yaml's recipe: `mapg node
+compress` on the robot; on the edge its own router, `mapg node republish` and `mapg run --nodes
+mapping,grounding,planner` (bench/deploy_edge.py).
 `secure=True` runs the site of `mapg bus gen-certs` (each process its role's certificate, tls/ only,
 the router's role ACL). Every process is a real `python -m mapg_robot ...` in its namespace.
 """
@@ -35,15 +38,20 @@ REPO = Path(__file__).resolve().parents[2]
 DEPLOY = REPO / "configs" / "deploy"
 PORT = 7447
 START_TIMEOUT_S = 180.0
+#: the edge host's nodes: `gt` grounding + planner on the simulator's GT map and the `localiser` probe;
+#: `live` the recipe of configs/deploy/edge.yaml (compress on the robot; edge router, republish, mapping +
+#: grounding + planner on the edge: bench/deploy_edge.py)
+EDGES = ("gt", "live")
 
 
 class Probe:
     """A deploy_probe process: its JSON events collected by a reader thread, commands on stdin."""
 
-    def __init__(self, lan: Lan, host: str, role: str, config: Path, env: dict[str, str]):
+    def __init__(self, lan: Lan, host: str, role: str, config: Path, env: dict[str, str],
+                 extra: list[str] | None = None):
         self.role = role
-        self.proc = lan.spawn(host, [sys.executable, "-m", "mapg_robot.bench.deploy_probe", role, str(config)], env,
-                              stdout=subprocess.PIPE, stdin=subprocess.PIPE)
+        self.proc = lan.spawn(host, [sys.executable, "-m", "mapg_robot.bench.deploy_probe", role, str(config),
+                                     *(extra or [])], env, stdout=subprocess.PIPE, stdin=subprocess.PIPE)
         self.events: list[dict[str, Any]] = []
         self.lines: list[str] = []
         self._cond = threading.Condition()
@@ -80,6 +88,11 @@ class Probe:
                     return None
                 self._cond.wait(min(left, 0.2))
 
+    def end(self, timeout_s: float = 15.0) -> None:
+        """End the probe (EOF on its stdin) and wait for it: its subscriptions are gone when this returns."""
+        self.proc.stdin.close()
+        self.proc.wait(timeout_s)
+
     def after(self, t: float, ev: str) -> list[dict]:
         with self._cond:
             return [e for e in self.events if e["ev"] == ev and e["t"] > t]
@@ -97,9 +110,13 @@ class Deployment:
     """The three hosts and their processes (see the module docstring); `close()` ends and removes all."""
 
     def __init__(self, workdir: str | Path, secure: bool = False, shape: LinkShape = WIFI, domain_id: int = 30,
-                 seed: int = 7, rgbd: bool = True):
+                 seed: int = 7, rgbd: bool = True, edge: str = "gt",
+                 start_pose: tuple[float, float, float] | None = None):
+        if edge not in EDGES:
+            raise MapgError(f"edge must be one of {', '.join(EDGES)} (got '{edge}')")
         self.workdir = Path(workdir)
         self.secure = secure
+        self.edge_mode = edge
         # without the kernel's netem the robot's link is routed through the userspace emulator (bench/linkemu.py)
         # (neither: the rate alone with tbf, and Shaping.note says what was not applied)
         emulate = None if netem_available() or not tun_available() else "robot"
@@ -108,7 +125,7 @@ class Deployment:
         self._logs: dict[str, Any] = {}
         try:
             self.shaping: Shaping = self.lan.shape("robot", shape)
-            self._start(domain_id, seed, rgbd)
+            self._start(domain_id, seed, rgbd, start_pose)
         except BaseException:
             self.close()
             raise
@@ -140,7 +157,7 @@ class Deployment:
         if proc.poll() is not None:
             raise MapgError(f"{name} exited with code {proc.returncode}: {self.log(name)[-600:]}")
 
-    def _start(self, domain_id: int, seed: int, rgbd: bool) -> None:
+    def _start(self, domain_id: int, seed: int, rgbd: bool, start_pose: tuple[float, float, float] | None) -> None:
         from mapg_robot.bus.certs import generate_site
         from mapg_robot.sim.gt import gt_paths
 
@@ -157,21 +174,37 @@ class Deployment:
         gt_dir = self.workdir / "gt"
         sim_env = dict(self.env("robot", local), MAPG_SIM__LIVE__GT_DIR=str(gt_dir),
                        MAPG_SIM__LIVE__RGBD=json.dumps(rgbd))
-        self.sim = self.mapg("sim", "robot", ["sim", "--live", "--seed", str(seed), "-c", str(robot_cfg)], sim_env)
+        start = [] if start_pose is None else ["--start-pose", ",".join(f"{v:g}" for v in start_pose)]
+        self.sim = self.mapg("sim", "robot", ["sim", "--live", "--seed", str(seed), "-c", str(robot_cfg), *start],
+                             sim_env)
         self.base = Probe(self.lan, "robot", "base", robot_cfg, self.env("robot", local))
         self.gt_json = gt_paths(gt_dir.resolve() / f"apartment_s{seed}_live.mcap")[0]
         self._wait(lambda: self.gt_json.exists() and self._sim_answers(), "the simulator", [("sim", self.sim)])
         self.control = self.mapg("control", "robot", ["node", "control", "-c", str(robot_cfg)],
                                  self.env("control", local))
-        edge_env = self.env("node", None)
-        edge_env.pop("MAPG_BUS__CONNECT", None)
-        self.edge = self.mapg("edge", "edge", ["run", "-c", str(edge_cfg), "--robot", self.robot_ip, "--nodes",
-                                              "grounding,planner", "--map", str(self.gt_json)], edge_env)
-        self.localiser = Probe(self.lan, "edge", "localiser", edge_cfg, self.env("node", remote))
+        procs = [("control", self.control), ("sim", self.sim)]
+        if self.edge_mode == "live":
+            from mapg_robot.bench.deploy_edge import live_procs, start_live
+
+            start_live(self, proto, local, remote)
+            procs += live_procs(self)
+        else:
+            edge_env = self.env("node", None)
+            edge_env.pop("MAPG_BUS__CONNECT", None)
+            self.edge = self.mapg("edge", "edge", ["run", "-c", str(edge_cfg), "--robot", self.robot_ip, "--nodes",
+                                                  "grounding,planner", "--map", str(self.gt_json)], edge_env)
+            self.localiser = Probe(self.lan, "edge", "localiser", edge_cfg, self.env("node", remote))
+        procs.append(("edge", self.edge))
         self.console = Probe(self.lan, "operator", "console", op_cfg, self.env("console", remote))
-        procs = [("control", self.control), ("edge", self.edge), ("sim", self.sim)]
         self._wait(lambda: self.console.wait_for(lambda e: e["ev"] == "ready", 0.1) is not None, "the console", procs)
         self._wait(self._nodes_up, "the grounding, planner and control nodes", procs)
+        if self.edge_mode == "live":  # the mapping node's pose on the robot (what its control node follows)
+            from mapg_robot.bench.deploy_edge import view
+
+            self._wait(lambda: self.base.wait_for(lambda e: e["ev"] == "pose", 0.1) is not None,
+                       "the edge mapping node's pose on the robot", procs)
+            self._wait(lambda: (view(self) or {}).get("map") is not None, "the edge's first map on the console",
+                       procs)
 
     def _sim_answers(self) -> bool:
         t = time.monotonic()
@@ -183,7 +216,8 @@ class Deployment:
         t = time.monotonic()
         self.console.send("nodes")
         ev = self.console.wait_for(lambda e: e["ev"] == "nodes" and e["t"] > t, 5.0)
-        return ev is not None and {"grounding", "planner", "control"} <= set(ev["alive"])
+        want = {"grounding", "planner", "control"} | ({"mapping"} if self.edge_mode == "live" else set())
+        return ev is not None and want <= set(ev["alive"])
 
     def _wait(self, pred: Callable[[], bool], what: str, procs: list[tuple[str, subprocess.Popen]],
               timeout_s: float = START_TIMEOUT_S) -> None:

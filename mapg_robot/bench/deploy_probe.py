@@ -4,18 +4,21 @@ The bus is the config's (MAPG_* environment). Every event is one JSON line on st
 system-wide CLOCK_MONOTONIC (s), so lines from probes in different network namespaces compare:
 
 - `base` (robot): what reaches the base: {"ev": "twist", "v": [vx, vy, wz]} per /cmd_vel sample,
-  {"ev": "traj"} per trajectory the robot receives, {"ev": "state", "status", "reason"} per change of
-  the control node's state; stdin "speed" -> {"ev": "speed", "speed": m/s}
-  (the simulator's status);
+  {"ev": "traj", "end": [x, y]} per trajectory the robot receives (its last point), {"ev": "state",
+  "status", "reason"} per change of the control node's state, {"ev": "pose", "xy", "age_s"} once a second
+  of mapping_node.pose_topic (the pose the control node follows); stdin "speed" -> {"ev": "speed",
+  "speed": m/s, "pose": [x, y, yaw] true} (the simulator's status);
 - `localiser` (edge): the edge's localisation stand-in: each simulator ground-truth pose is published
   again, stamp kept, on mapping_node.pose_topic (as the mapping node on the edge would), so the pose
   the robot's control node follows crosses the link;
 - `console` (operator): the consoles' client (console/client.py); stdin "cmd TEXT" -> {"ev": "sent"},
   then {"ev": "reply", "status": ...} ("cmd! TEXT": without the console's link check); "link" ->
   {"ev": "link", "fresh": the grounding node answered a ping lately, ...}; "stop" -> {"ev": "stop"} just before the stop goes out; "nodes" ->
-  {"ev": "nodes", "alive": [...]} (presence tokens); every plan result -> {"ev": "plan", "plan_ms": ...}.
+  {"ev": "nodes", "alive": [...]} (presence tokens); "view" -> {"ev": "view", "map": {frame, shape} | null,
+  "pose", "goal": [x, y, yaw] | null} (what the console shows); every plan result -> {"ev": "plan", "plan_ms": ...}.
 
-- `meter` (edge): every topic's messages/s and bytes/s as received there; see `meter()`;
+- `meter` (edge): every topic's messages/s and bytes/s as received there; see `meter()`
+  (`meter CONFIG TOPIC[,TOPIC]`: only those topics);
 - `intruder EP[,EP] CA|- SECONDS` (operator): no credentials at all; see `intruder()`.
 
 Each prints {"ev": "ready"} once its session is open and its subscriptions declared, and ends on EOF.
@@ -48,7 +51,9 @@ def base(cfg, bus) -> None:
 
     bus.subscribe(cfg.robot.base.cmd_vel_topic, twist, on_twist)
     def on_traj(msg: Any, _info: Any) -> None:  # age = its t = 0 (the stamp of the pose it starts from) to now
-        emit("traj", age_s=time.time() - (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec))
+        end = msg.points[-1].transforms[0].translation if msg.points and msg.points[-1].transforms else None
+        emit("traj", age_s=time.time() - (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec),
+             end=None if end is None else [end.x, end.y])
 
     bus.subscribe(cfg.planner_node.trajectory_topic, "trajectory_msgs/msg/MultiDOFJointTrajectory", on_traj)
     last = [None]
@@ -61,6 +66,16 @@ def base(cfg, bus) -> None:
             emit("state", status=key[0], reason=key[1], error=doc.get("last_error"))
 
     bus.subscribe(cfg.control_node.state_topic, "std_msgs/msg/String", on_state)
+    last_pose = [-1.0]
+
+    def on_pose(msg: Any, _info: Any) -> None:  # the pose the control node follows (edge's), once a second
+        now = time.monotonic()
+        if now - last_pose[0] >= 1.0:
+            last_pose[0] = now
+            st, p = msg.header.stamp, msg.pose.position
+            emit("pose", frame=msg.header.frame_id, xy=[p.x, p.y], age_s=time.time() - (st.sec + 1e-9 * st.nanosec))
+
+    bus.subscribe(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped", on_pose)
     emit("ready")
     for line in sys.stdin:
         if line.strip() == "speed":
@@ -101,6 +116,12 @@ def console(cfg, bus) -> None:
             age = client.link.last_answer_age_s()
             emit("link", answer_age_s=age, fresh=age is not None and age <= cfg.console.link_fresh_s,
                  offset=client.link.offset())
+        elif cmd == "view":  # what the console shows: the map (its frame, size) and the robot's pose in it
+            grid, pose, goal = client.latest.map, client.latest.pose_xyyaw, client.latest.goal_pose_xyyaw
+            emit("view", map=None if grid is None else {"frame": grid.frame_id, "shape": list(grid.grid.shape),
+                                                        "stamp_ns": grid.stamp_ns},
+                 pose=None if pose is None else [float(v) for v in pose],
+                 goal=None if goal is None else [float(v) for v in goal])
         elif cmd == "stop":
             emit("stop")
             client.stop("deploy probe")
@@ -180,35 +201,52 @@ def compressed_size(cdr: bytes) -> int | None:
     return len(buf) if ok else None
 
 
-def meter(cfg, bus) -> None:
+def meter(cfg, bus, topics: list[str] | None = None) -> None:
     """Every ROS topic of the domain, counted where this probe runs (the edge: what crosses the link when it
     subscribes to all): stdin "count SECONDS" -> {"ev": "meter", "seconds", "topics": {topic: [msgs/s, bytes/s,
-    compressed bytes/s or null]}}; images are also compressed here as the robot would send them."""
+    compressed bytes/s or null]}, "images": {topic: [width, height, encoding]}}; images are also compressed here
+    as the robot would send them. With `topics`, only those (exact names; no compression estimate): a probe that
+    adds no subscription the edge's nodes do not already hold (bench/deploy_edge.py)."""
     counts: dict[str, list] = {}
+    images: dict[str, list] = {}
     lock = threading.Lock()
+    wanted = None if topics is None else set(topics)
 
     def on(key, info) -> None:
-        small = compressed_size(info.cdr) if key.msgtype == "sensor_msgs/msg/Image" else None
+        if wanted is not None and key.topic not in wanted:
+            return
+        small, shape = None, None
+        if key.msgtype == "sensor_msgs/msg/Image":
+            if wanted is None:
+                small = compressed_size(info.cdr)
+            from mapg_robot.msgs.typestore import deserialize
+
+            m = deserialize(info.cdr, "sensor_msgs/msg/Image")
+            shape = [int(m.width), int(m.height), str(m.encoding)]
         with lock:
             c = counts.setdefault(key.topic, [0, 0, None])
             c[0] += 1
             c[1] += len(info.cdr)
             if small is not None:
                 c[2] = (c[2] or 0) + small
+            if shape is not None:
+                images[key.topic] = shape
 
-    bus.subscribe_any("**", on)
+    for pattern in (["**"] if topics is None else [f"{t.strip('/')}/**" for t in topics]):
+        bus.subscribe_any(pattern, on)
     emit("ready")
     for line in sys.stdin:
         cmd, _, arg = line.strip().partition(" ")
         if cmd == "count":
             with lock:
                 counts.clear()
+                images.clear()
             t0 = time.monotonic()
             time.sleep(float(arg))
             dt = time.monotonic() - t0
             with lock:
                 emit("meter", seconds=dt, topics={k: [v[0] / dt, v[1] / dt, None if v[2] is None else v[2] / dt]
-                                                  for k, v in sorted(counts.items())})
+                                                  for k, v in sorted(counts.items())}, images=dict(images))
 
 
 ROLES = {"base": base, "localiser": localiser, "console": console, "meter": meter}
@@ -224,13 +262,17 @@ def main(argv: list[str]) -> int:
             return 2
         intruder(load_config(None), argv[1].split(","), None if argv[2] == "-" else argv[2], float(argv[3]))
         return 0
-    if len(argv) not in (1, 2) or argv[0] not in ROLES:
-        sys.stderr.write(f"usage: python -m mapg_robot.bench.deploy_probe {{{','.join(ROLES)}}} [CONFIG]\n")
+    if not (len(argv) in (1, 2) or (len(argv) == 3 and argv[0] == "meter")) or argv[0] not in ROLES:
+        sys.stderr.write(f"usage: python -m mapg_robot.bench.deploy_probe {{{','.join(ROLES)}}} [CONFIG]"
+                         " (meter CONFIG TOPIC[,TOPIC])\n")
         return 2
-    cfg = load_config(argv[1] if len(argv) == 2 else None)
+    cfg = load_config(argv[1] if len(argv) >= 2 else None)
     try:
         with Bus(cfg.bus) as bus:
-            ROLES[argv[0]](cfg, bus)
+            if len(argv) == 3:
+                meter(cfg, bus, [t for t in argv[2].split(",") if t])
+            else:
+                ROLES[argv[0]](cfg, bus)
     except Exception as exc:  # one line for the harness reading our stdout
         emit("error", error=str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
         return 1

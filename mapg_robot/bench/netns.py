@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import re
 import secrets
+import shutil
 import signal
 import subprocess
 from dataclasses import dataclass, field
@@ -36,7 +37,8 @@ from mapg_robot.errors import MapgError
 IP = "ip"
 TC = "tc"
 SUBNET = "10.77.0"
-ROUTED = "10.77.1"  # the emulated host's own subnet, routed through the hub
+ROUTED = "10.77.1"
+SHM = "/dev/shm"  # the emulated host's own subnet, routed through the hub
 _NAME = re.compile(r"^mapg(\d+)[0-9a-f]{4}-")
 
 
@@ -139,6 +141,11 @@ def remove_stale() -> int:
                     pass
             _run(IP, "netns", "del", name, check=False)
             n += 1
+    if os.path.isdir(SHM):
+        for name in os.listdir(SHM):  # the hosts' /dev/shm directories of dead creators
+            m = _NAME.match(name)
+            if m and not Path(f"/proc/{m.group(1)}").exists():
+                shutil.rmtree(os.path.join(SHM, name), ignore_errors=True)
     return n
 
 
@@ -159,8 +166,13 @@ class Lan:
         if emulate is not None:
             self.ip[emulate] = f"{ROUTED}.1"
         self.ns = {h: f"{self.tag}-{h}" for h in hosts}
+        # each host its own /dev/shm (a directory bound over it in the host's processes): Zenoh hands large
+        # payloads over in shared memory when both ends can open its segments, which namespaces of one
+        # kernel could, and only descriptors would cross the shaped link; hosts share no memory
+        self.shm = {h: f"{SHM}/{self.tag}-{h}" for h in hosts} if os.path.isdir(SHM) else {}
         self._procs: list[subprocess.Popen] = []
         self._made: list[str] = []
+        self._made_shm: list[str] = []
         try:
             self._build()
         except BaseException:
@@ -171,6 +183,10 @@ class Lan:
         return f"p{self.hosts.index(host)}"
 
     def _build(self) -> None:
+        for d in self.shm.values():
+            os.makedirs(d, exist_ok=True)
+            os.chmod(d, 0o1777)
+            self._made_shm.append(d)
         for ns in (self.hub, *self.ns.values()):
             _run(IP, "netns", "add", ns)
             self._made.append(ns)
@@ -228,7 +244,11 @@ class Lan:
 
     # -- processes -------------------------------------------------------------------------------
     def argv(self, host: str, argv: list[str]) -> list[str]:
-        """`argv` run inside `host` (ip netns exec execs it: the pid is the program's)."""
+        """`argv` run inside `host` (ip netns exec execs it, with the host's /dev/shm bound in the mount
+        namespace ip netns exec makes: the pid is the program's)."""
+        if host in self.shm:
+            return [IP, "netns", "exec", self.ns[host], "sh", "-c", 'mount --bind "$0" /dev/shm && exec "$@"',
+                    self.shm[host], *argv]
         return [IP, "netns", "exec", self.ns[host], *argv]
 
     def spawn(self, host: str, argv: list[str], env: dict[str, str] | None = None, stdout: IO | int | None = None,
@@ -316,6 +336,9 @@ class Lan:
         for ns in reversed(self._made):
             _run(IP, "netns", "del", ns, check=False)
         self._made.clear()
+        for d in self._made_shm:
+            shutil.rmtree(d, ignore_errors=True)
+        self._made_shm.clear()
 
     def __enter__(self) -> Lan:
         return self
