@@ -37,9 +37,11 @@ def _cfg(name: str):
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
     from mapg_robot.bench.deploy import Deployment
+    from mapg_robot.bench.deploy_edge import warm_up_drive
 
     with Deployment(tmp_path_factory.mktemp("deploy_edge"), edge="live", start_pose=START) as d:
         print(f"\nrobot link: {d.shaping.note}")
+        warm_up_drive(d)  # teleop from the console, ahead and back: the map covers the metre ahead and behind
         r = d.command("go one meter forward")  # warm-up: the grounding node's first query builds its caches
         if r.get("moving") is not None:
             _ended(d, r)

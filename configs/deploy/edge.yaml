@@ -1,15 +1,17 @@
-# Split deployment, the EDGE host (README "Deployment"): mapping, grounding and planner, clients of the
-# robot's router over Wi-Fi (--robot HOST or MAPG_ROBOT=HOST -> tcp/HOST:7447):
-#   mapg run -c configs/deploy/edge.yaml --robot 192.168.1.10 --nodes mapping,grounding,planner
-# The control node never runs here: it stays on the robot (configs/deploy/robot.yaml).
-# The camera arrives compressed (`mapg node compress` on the robot); `mapg node republish` turns it back into
-# raw Images on /edge/<topic>, which the mapping node reads (robot.camera below). Run the edge's processes as
-# clients of a router of their own on this host, so those raw Images stay here (clients of the robot's router
-# would send them over the link and back):
+# Split deployment, the EDGE host (README "Deployment"): mapping, grounding and planner, clients of a router of
+# their own on this host, which connects to the robot's router over Wi-Fi. Per process (192.168.1.10 = the robot):
 #   mapg bus router -c configs/deploy/edge.yaml --listen tcp/127.0.0.1:7448 --connect tcp/192.168.1.10:7447
 #   MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg node republish -c configs/deploy/edge.yaml
 #   MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg run -c configs/deploy/edge.yaml --nodes mapping,grounding,planner
-# Secure site: add the bus.security section of configs/secure_site.yaml with node.pem / node.key.
+# The control node never runs here: it stays on the robot (configs/deploy/robot.yaml).
+# The camera arrives compressed (`mapg node compress` on the robot); `mapg node republish` turns it back into
+# raw Images on /edge/<topic>, which the mapping node reads (robot.camera below). The edge's router keeps those
+# raw Images on this host: with the edge's processes as clients of the robot's router (`--robot HOST` instead of
+# MAPG_BUS__CONNECT) they would go up the link to the robot's router and back. Run this way (bench/deploy_edge.py,
+# tests/test_deploy_netns_edge.py, `mapg bench deploy --edge live`) the link carries ~0.8 Mbit/s at the default
+# profile and the map frame is the robot's start pose (mapping.start_pose is not set here).
+# Secure site: add the bus.security section of configs/secure_site.yaml with node.pem / node.key (the edge
+# router under TLS is not tested yet).
 bus:
   mode: client
   domain_id: 30

@@ -69,6 +69,22 @@ def view(d: Deployment, timeout_s: float = 5.0) -> dict[str, Any] | None:
     return d.console.wait_for(lambda e: e["ev"] == "view" and e["t"] > t, timeout_s)
 
 
+#: the warm-up drive from the operator's console (teleop fractions forward, seconds): the live map then covers
+#: the metre ahead and behind the start that "go one meter forward / back" go to (bench/robots.WARMUP_DRIVE)
+WARMUP_DRIVE = ((1.0, 3.0), (-1.0, 6.0), (1.0, 3.0))
+
+
+def warm_up_drive(d: Deployment) -> None:
+    """Teleop the base from the console along WARMUP_DRIVE (ahead, back, to the start), then wait until it stands."""
+    for forward, seconds in WARMUP_DRIVE:
+        t = time.monotonic()
+        d.console.send(f"drive {forward} 0 0 {seconds}")
+        if d.console.wait_for(lambda e: e["ev"] == "drove" and e["t"] > t, seconds + 30.0) is None:
+            raise MapgError("the console probe did not finish its teleop drive")
+    if not d.settle(30.0):
+        raise MapgError("the base did not stand still after the warm-up drive")
+
+
 def live_procs(d: Deployment) -> list[tuple[str, subprocess.Popen]]:
     return [("compress", d.compress), ("edge_router", d.edge_router), ("republish", d.republish)]
 

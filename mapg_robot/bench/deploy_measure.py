@@ -21,6 +21,9 @@ from typing import Any
 from mapg_robot.bench.stats import percentile
 
 COMMANDS = ("go to the fridge", "go two meters in front of the sofa", "go 1 meter to the left of the bicycle")
+#: the live edge maps from the start: commands relative to the robot, from a start in seed 7's hall with a
+#: metre of hall ahead and behind (bench/robots.HALL_POSES)
+LIVE_COMMANDS, LIVE_START = ("go one meter forward", "go one meter back"), (2.6, 4.97, 0.0)
 TRAJ_TARGET_MS, STOP_TARGET_MS = 400.0, 150.0
 
 
@@ -51,18 +54,27 @@ def stages(r: dict[str, Any]) -> dict[str, float | None]:
 
 
 def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,), secure: bool = False,
-            commands: tuple[str, ...] = COMMANDS, progress=None, meter_s: float = 10.0) -> dict[str, Any]:
+            commands: tuple[str, ...] | None = None, progress=None, meter_s: float = 10.0,
+            edge: str = "gt") -> dict[str, Any]:
     """Run the deployment, `n` command + stop rounds, one outage per entry of `outages` (s), then count every
-    topic's bytes/s at an edge subscriber to all of them for `meter_s` (0: not)."""
+    topic's bytes/s at an edge subscriber to all of them for `meter_s` (0: not). `edge="live"`: the edge maps
+    (bench/deploy_edge.py), and the bandwidth is what crosses: the topics the edge's nodes read, each counted
+    at the edge, and the bytes the edge's interface received."""
     from mapg_robot.bench.deploy import DEPLOY, Deployment
     from mapg_robot.config.app import load_config
 
+    live = edge == "live"
+    commands = commands or (LIVE_COMMANDS if live else COMMANDS)
     cmd_timeout = load_config(DEPLOY / "robot.yaml", environ={}).robot.base.cmd_timeout_s
     say = progress or (lambda _m: None)
     t_up = time.monotonic()
-    with Deployment(workdir, secure=secure) as d:
+    with Deployment(workdir, secure=secure, edge=edge, start_pose=LIVE_START if live else None) as d:
         up_s = time.monotonic() - t_up
         say(f"up in {up_s:.1f} s; robot link: {d.shaping.note}")
+        if live:  # the map then covers the metre ahead and behind the start
+            from mapg_robot.bench.deploy_edge import warm_up_drive
+
+            warm_up_drive(d)
         warm = d.command(commands[0])
         d.stop()
         d.settle()
@@ -72,7 +84,7 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             row = {"text": r["text"], "status": (r["reply"] or {}).get("status"),
                    "traj_ms": None if r.get("traj") is None else _ms(r["traj"] - r["sent"]),
                    "plan": {k: (r.get("plan") or {}).get(k) for k in ("status", "plan_ms", "smooth_ms", "total_ms",
-                                                                       "waited_ms", "publish_ms")},
+                                                                       "waited_ms", "publish_ms", "message")},
                    "stages_ms": stages(r)}
             if r.get("moving") is not None:
                 t_stop, t_zero = d.stop()
@@ -92,7 +104,16 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             say(f"outage {hold:g} s: zero Twist {outs[-1]['zero_ms']} ms, {o['replayed']} moving Twists replayed")
             d.stop()
             d.settle()
-        bandwidth = d.meter(meter_s) if meter_s > 0 else {}
+        link_bytes_s = None
+        if meter_s > 0 and live:
+            from mapg_robot.bench.deploy_edge import count, crossing_topics, topic_meter
+
+            probe = topic_meter(d, crossing_topics(load_config(DEPLOY / "edge.yaml", environ={})))
+            ev = count(probe, meter_s, d)
+            probe.end()
+            bandwidth, link_bytes_s = ev["topics"], ev["link_bytes_s"]
+        else:
+            bandwidth = d.meter(meter_s) if meter_s > 0 else {}
         shaping = {"qdisc": d.shaping.qdisc, "applied": d.shaping.applied, "missing": d.shaping.missing,
                    "note": d.shaping.note}
     traj = [r["traj_ms"] for r in rounds if r["traj_ms"] is not None]
@@ -106,7 +127,7 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             o.get("zero_ms") is not None and o["zero_ms"] <= 1e3 * cmd_timeout for o in outs),
         "outage: 0 motion replayed": bool(outs) and all(o.get("replayed") == 0 for o in outs),
     }
-    return {"secure": secure, "link": shaping, "up_s": round(up_s, 1), "cpus": os.cpu_count(),
+    return {"secure": secure, "edge": edge, "link": shaping, "up_s": round(up_s, 1), "cpus": os.cpu_count(),
             "load_average": [round(v, 1) for v in os.getloadavg()],
             "warmup": {"traj_ms": None if warm.get("traj") is None else _ms(warm["traj"] - warm["sent"])},
             "command_to_trajectory_ms": {"n": len(traj), "p50": q(traj, 50), "p95": q(traj, 95),
@@ -117,7 +138,8 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             "stop_to_zero_twist_ms": {"n": len(stops), "p50": q(stops, 50), "p99": q(stops, 99),
                                       "max": max(stops) if stops else None},
             "outages": outs, "cmd_timeout_s": cmd_timeout, "targets": targets, "rounds": rounds,
-            "bandwidth": {"seconds": meter_s, "topics": bandwidth,
+            "bandwidth": {"seconds": meter_s, "topics": bandwidth, "crossing_only": live,
+                          "link_mbit_s": None if link_bytes_s is None else round(link_bytes_s * 8e-6, 2),
                           "total_mbit_s": round(sum(v[1] for v in bandwidth.values()) * 8e-6, 2),
                           "compressed_total_mbit_s": round(sum(v[1] if v[2] is None else v[2]
                                                                for v in bandwidth.values()) * 8e-6, 2)}}

@@ -15,7 +15,8 @@ system-wide CLOCK_MONOTONIC (s), so lines from probes in different network names
   then {"ev": "reply", "status": ...} ("cmd! TEXT": without the console's link check); "link" ->
   {"ev": "link", "fresh": the grounding node answered a ping lately, ...}; "stop" -> {"ev": "stop"} just before the stop goes out; "nodes" ->
   {"ev": "nodes", "alive": [...]} (presence tokens); "view" -> {"ev": "view", "map": {frame, shape} | null,
-  "pose", "goal": [x, y, yaw] | null} (what the console shows); every plan result -> {"ev": "plan", "plan_ms": ...}.
+  "pose", "goal": [x, y, yaw] | null} (what the console shows);
+  "drive F L T SECONDS" -> the consoles' teleop intent for SECONDS, then {"ev": "drove"}; every plan result -> {"ev": "plan", "plan_ms": ...}.
 
 - `meter` (edge): every topic's messages/s and bytes/s as received there; see `meter()`
   (`meter CONFIG TOPIC[,TOPIC]`: only those topics);
@@ -122,6 +123,14 @@ def console(cfg, bus) -> None:
                                                         "stamp_ns": grid.stamp_ns},
                  pose=None if pose is None else [float(v) for v in pose],
                  goal=None if goal is None else [float(v) for v in goal])
+        elif cmd == "drive":  # the consoles' teleop: "drive FORWARD LEFT TURN SECONDS" (fractions), then zero
+            f, left, turn, secs = (float(v) for v in text.split())
+            end = time.monotonic() + secs
+            while time.monotonic() < end:
+                client.teleop.send(f, left, turn)
+                time.sleep(1.0 / cfg.console.teleop_hz)
+            client.teleop.send(0.0, 0.0, 0.0)
+            emit("drove")
         elif cmd == "stop":
             emit("stop")
             client.stop("deploy probe")

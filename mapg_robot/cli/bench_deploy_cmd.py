@@ -19,6 +19,10 @@ def deploy(
                                          "process its role's certificate, the router's role ACL.")] = False,
     meter: Annotated[float, typer.Option("--meter", min=0, max=600, help="Seconds to count every topic's bytes/s "
                                          "at the edge (the bandwidth budget); 0 = skip.")] = 10.0,
+    edge: Annotated[str, typer.Option("--edge", help="gt: the edge grounds and plans on the simulator's GT map with "
+                                      "its true pose; live: configs/deploy/edge.yaml's recipe (compress on the "
+                                      "robot; edge router, republish, mapping + grounding + planner on the edge), "
+                                      "commands relative to the robot, bandwidth of what crosses.")] = "gt",
     workdir: Annotated[Optional[Path], typer.Option("--workdir", help="Keep each process's log and the site here "
                                                     "(default: a temporary folder).")] = None,
     report: Annotated[Optional[Path], typer.Option("--report", help="Also write the numbers as JSON here.")] = None,
@@ -34,22 +38,27 @@ def deploy(
       sudo mapg bench deploy --n 20 --outage 5
 
       sudo mapg bench deploy --secure --outage 0.5 --outage 5 --report out/bench_deploy.json
+
+      sudo mapg bench deploy --edge live --n 20 --outage 2
     """
     import tempfile
 
     from mapg_robot.bench.deploy_measure import measure
     from mapg_robot.errors import MapgError
 
+    if edge not in ("gt", "live"):
+        raise MapgError(f"--edge must be gt or live (got '{edge}')")
     holds = tuple(outage or [5.0])
     if any(not 0 < h <= 60 for h in holds):
         raise MapgError("--outage must be seconds in (0, 60]")
     with tempfile.TemporaryDirectory(prefix="mapg_deploy_") as tmp:
         wd = workdir or Path(tmp)
         wd.mkdir(parents=True, exist_ok=True)
-        res = measure(wd, n=n, outages=holds, secure=secure, meter_s=meter,
+        res = measure(wd, n=n, outages=holds, secure=secure, meter_s=meter, edge=edge,
                       progress=lambda m: console.print(m, highlight=False, markup=False))
     t, s = res["command_to_trajectory_ms"], res["stop_to_zero_twist_ms"]
-    console.print(f"link: {res['link']['note']}; {'secure' if secure else 'open'} profile; {res['cpus']} CPUs, "
+    console.print(f"link: {res['link']['note']}; {'secure' if secure else 'open'} profile; edge {edge}; "
+                  f"{res['cpus']} CPUs, "
                   f"load average {res['load_average'][0]}", highlight=False, markup=False)
     console.print(f"command -> first trajectory on the robot ({t['n']}): p50 {t['p50']} ms, p95 {t['p95']} ms, "
                   f"max {t['max']} ms (warm-up {res['warmup']['traj_ms']} ms; planner plan+smooth+publish p50 "
@@ -65,7 +74,13 @@ def deploy(
                       f"after {o.get('slow_ms')} ms, {o.get('replayed')} moving Twists replayed", highlight=False,
                       markup=False)
     bw = res["bandwidth"]
-    if bw["topics"]:
+    if bw["topics"] and bw.get("crossing_only"):
+        console.print(f"across the link (the edge's interface received): {bw['link_mbit_s']} Mbit/s of the link's 20; "
+                      f"the topics the edge's nodes read, at the edge: {bw['total_mbit_s']} Mbit/s:",
+                      highlight=False, markup=False)
+        for topic, (hz, bps, _small) in sorted(bw["topics"].items(), key=lambda kv: -kv[1][1]):
+            console.print(f"  {topic}: {hz:.1f} msg/s, {bps / 1e3:.1f} kB/s", highlight=False, markup=False)
+    elif bw["topics"]:
         top = sorted(bw["topics"].items(), key=lambda kv: -kv[1][1])
         console.print(f"bandwidth at the edge, all topics subscribed: {bw['total_mbit_s']} Mbit/s of the link's 20; "
                       "largest:", highlight=False, markup=False)
