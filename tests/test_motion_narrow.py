@@ -92,6 +92,23 @@ def test_a_door_only_the_narrow_margin_fits_is_planned_slow_and_close() -> None:
         Planner(cm, cfg(narrow_inflation_m=0.08)).plan(start, [goal])
 
 
+def test_a_corner_whose_cells_connect_but_no_continuous_path_keeps_the_full_margin_is_planned_narrow() -> None:
+    """A real live map (tests/data/live_maps/README.md): the cell-centre components say the goal is connected at
+    the full margin, RRT* finds no continuous path there, so the goal is planned at the narrow margin."""
+    from pathlib import Path
+
+    cm = Costmap.from_map(Path(__file__).parent / "data" / "live_maps" / "s102_bedroom_corner.yaml",
+                          **PlannerConfig().costmap_kwargs())
+    pl = Planner(cm, PlannerConfig(seed=3, max_time_s=1.0))
+    start, goal = (2.18, 1.678, 0.096), (6.675, 2.375, 2.3067)
+    assert pl._label(*start[:2]) == pl._label(*goal[:2]) != 0  # the necessary condition holds at the full margin
+    res = pl.plan(start, [goal])
+    assert res.narrow and res.goal_index == 0 and res.status == "planned"
+    assert [why for _, why in res.tried] == ["goal 0: no path found within 1.00 s (rrtstar) (footprint + 0.08 m)"]
+    assert res.min_clearance_m >= FOOTPRINT + 0.03
+    np.testing.assert_allclose(res.path_xyyaw[-1][:2], goal[:2], atol=1e-9)
+
+
 def test_wide_doors_keep_the_full_margin_and_too_narrow_ones_stay_refused() -> None:
     wide = Planner(Costmap.from_array(two_rooms(1.3), RES, (0.0, 0.0)), cfg()).plan((2.0, 3.0, 0.0), [(6.0, 3.0, 0.0)])
     assert not wide.narrow and wide.min_clearance_m >= FOOTPRINT + 0.08

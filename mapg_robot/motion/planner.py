@@ -26,7 +26,8 @@ Goals are tried in order. One that is blocked moves to the nearest valid pose wi
 than that, not connected to the start through a corridor wide enough for the footprint
 (8-connected components of the cell centres that keep the clearance, so it costs no
 planning time), or not solved in time is skipped with its reason in `PlanResult.tried`; one
-that only a narrow passage leads to is planned at `narrow_inflation_m` (`motion.narrow`). A start in collision moves
+that only a narrow passage leads to (not connected, or connected cell by cell but not solved at
+the full margin) is planned at `narrow_inflation_m` (`motion.narrow`). A start in collision moves
 to the nearest valid pose within `start_escape_m` (the path then begins with that short
 straight escape segment); beyond, `PlanningError`. Before that, unseen cells within the check
 radius + ROBOT_FREE_MARGIN_M of the start are taken as free: the cells under and around the robot
@@ -199,7 +200,8 @@ class Planner:
     def _plan(self, start: tuple[float, ...], cands: list[GoalCandidate], t0: float,
               unadmitted: list[int] | None = None) -> PlanResult:
         """Plan with this planner's margin from a start whose unseen cells are already taken as free;
-        the indices of goals refused before planning (blocked, not connected) are added to `unadmitted`."""
+        the indices of goals in free cells it refused (too close, not connected) or found no path to are
+        added to `unadmitted` (the narrow margin's retry list)."""
         notes: list[str] = []
         sx, sy = self._free_start(start[0], start[1], notes)
         syaw = start[2]
@@ -219,6 +221,8 @@ class Planner:
                 solved, reason = self._solve((sx, sy, syaw), goal)
             if solved is None:
                 tried.append((pose, f"{g.label}: {reason}"))
+                if unadmitted is not None:  # connected cell by cell, but no continuous way keeps this margin
+                    unadmitted.append(k)
                 continue
             path, vertices = solved
             min_clear = float(self.costmap.clearance(path[:, :2]).min())
