@@ -144,8 +144,10 @@ class ClosedLoop:
         self._twists: list[tuple[float, tuple[float, float, float]]] = []
         self._state: dict | None = None
         self._states: list[dict] = []
+        self._goal_poses: dict[int, tuple[float, float, float]] = {}  # command stamp -> the newest goal pose sent
         gn, pn, cn = cfg.grounding_node, cfg.planner_node, cfg.control_node
         sub = self.bus.subscribe
+        sub(gn.goal_pose_topic, "geometry_msgs/msg/PoseStamped", self._on_goal_pose)
         sub(gn.result_topic, "std_msgs/msg/String", self._on_result)
         sub(pn.plan_result_topic, "std_msgs/msg/String", lambda m, _i: self._append(self._plans, json.loads(m.data)))
         sub(pn.trajectory_topic, "trajectory_msgs/msg/MultiDOFJointTrajectory",
@@ -161,6 +163,13 @@ class ClosedLoop:
     def _append(self, rows: list, item: Any) -> None:
         with self._lock:
             rows.append(item)
+
+    def _on_goal_pose(self, msg, _info) -> None:
+        from mapg_robot.msgs.geometry import ns_from_stamp, pose_to_matrix, yaw_of
+
+        T = pose_to_matrix(msg.pose)
+        with self._lock:
+            self._goal_poses[ns_from_stamp(msg.header.stamp)] = (float(T[0, 3]), float(T[1, 3]), yaw_of(T))
 
     def _on_result(self, msg, _info) -> None:
         doc = json.loads(msg.data)
@@ -316,6 +325,8 @@ class ClosedLoop:
         with self._lock:
             trajs, plans = list(self._trajs[n_traj:]), [p for p in self._plans[n_plan:]]
             twists, state = list(self._twists[n_tw:]), self._state
+        with self._lock:  # a nav pose refined while driving (nodes/goal_refine.py) is the command's goal now
+            nav_map = self._goal_poses.get(int(result.get("stamp_ns") or 0), nav_map)
         err = None if nav_map is None else math.hypot(final[0] - nav_map[0], final[1] - nav_map[1])
         last_tw = twists[-1][1] if twists else None
         st = self.sim.status()

@@ -155,6 +155,9 @@ def _run_query(loop, q, base, timeout_s: float, scene=None, probe=None, miss_dir
                collisions=run.collisions, length_m=round(run.path_length_m, 3), duration_s=round(run.duration_s, 2),
                trajectories=len(run.trajectories), violations=sorted(set(bad)),
                success=err <= SUCCESS_M and run.collisions == 0)
+    first = res.get("nav_pose")
+    if first is not None and run.nav_pose_map is not None and math.dist(first[:2], run.nav_pose_map[:2]) > 0.01:
+        row["nav_pose_refined"] = [round(float(v), 4) for v in run.nav_pose_map]  # nodes/goal_refine.py
     if run.contacts:  # world frame: [sim t, x, y, yaw, commanded vx, vy, wz, speed before] (sim/live_status.py)
         row["contacts"] = run.contacts
     if "diag" in row and not row["success"]:

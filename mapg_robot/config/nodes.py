@@ -115,6 +115,13 @@ class GroundingNodeConfig(_Strict):
     clarification_timeout_s: float = Field(120.0, gt=0, le=3600,
                                            description="A clarification question waits this long for its answer "
                                                        "(mapg-clarification-answer/1); a new command supersedes it")
+    refine_window_s: float = Field(60.0, ge=0, le=3600, description="For this long after a motion command, "
+                                   "while the base drives, a new map that lets its nav pose stand nearer the goal "
+                                   "point sends the candidates again with that pose first (nodes/goal_refine.py); "
+                                   "0 = never")
+    refine_gain_m: float = Field(0.15, gt=0, le=5, description="... when the new pose is nearer by more than this")
+    refine_stop_m: float = Field(0.3, ge=0, le=5, description="... and the base is still farther than this from "
+                                 "the pose it drives to (an arrival is final)")
 
 
 class PlannerNodeConfig(_Strict):

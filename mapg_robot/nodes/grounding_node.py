@@ -12,7 +12,8 @@ Outputs: the result of every command (`nodes/results.py`, mapg-grounding-result/
 `result_topic`; for a grounded motion command the goal density (OccupancyGrid 0..100), the goal
 pose and the goal candidates (nav pose, then the top-k waypoints) the planner plans to, all
 stamped with the command's receipt time. Questions ("where is ...?") get their answer and
-density but move nothing (unless `drive_on_questions`).
+density but move nothing (unless `drive_on_questions`). While the base drives, a fuller live map
+that lets the nav pose stand nearer the goal point sends the candidates again (nodes/goal_refine.py).
 
 Clarifications: a command that ends in a question with options keeps it open (nodes/clarify.py,
 `clarification_timeout_s`) with its parsed clauses; the result carries its `clarification_id` and
@@ -57,6 +58,7 @@ from mapg_robot.nodes.command_age import CommandAge, is_ping, pong
 from mapg_robot.nodes.commands import CANCEL, Answer, Command, CommandIds, is_question, parse_command, stop_kind
 from mapg_robot.nodes.goal_msgs import candidates_path_msg, density_grid_msg, goal_candidates, goal_pose_msg
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
+from mapg_robot.nodes.goal_refine import Approach, approach_of, refine_step
 from mapg_robot.nodes.grounding_map import refresh_freespace, sync_graph
 from mapg_robot.nodes.live_map import LiveGraph
 from mapg_robot.nodes.results import grounded_message, grounding_result_doc, with_option_ids
@@ -97,7 +99,9 @@ class GroundingNode(Node):
         self.pose = LatestPose(self.frame)
         self.map_in = LatestCdr()
         self._lock = threading.Lock()
-        self.handled = self.grounded = self.stops = self.errors = 0
+        self.handled = self.grounded = self.stops = self.errors = self.refined = 0
+        self.approach: Approach | None = None  # the motion whose nav pose a fuller map may refine (goal_refine.py)
+        self._approach_key: tuple[int, int] | None = None  # the free-space build it was last checked on
         self._epoch = 0  # +1 on every stop / cancel: a command grounded across one publishes no goal
         self.last: dict[str, Any] | None = None  # the newest result record
         self.last_error: str | None = None
@@ -202,6 +206,7 @@ class GroundingNode(Node):
             got = self.commands.get(timeout_s=0.05)
             try:
                 refresh_freespace(self)
+                refine_step(self)
             except MapgError as exc:
                 self._error(f"the live map cannot be used for grounding: {exc}")
             if got is None:
@@ -228,11 +233,15 @@ class GroundingNode(Node):
                 goal = (goal[0], [])
                 doc.update(will_move=False, candidates=[], message=doc["message"] + "; not sent: a stop came first")
             self._finish(cmd, doc, query)
+            self.approach = None  # new operator input: the old motion's refinement ends
             if goal is not None:  # after the result: the planner finds the command id by the stamp
                 with self._lock:  # no stop between the check and the goal going out
                     if epoch != self._epoch:
                         goal = (goal[0], [])
                     self._publish_goal(cmd, *goal)
+                    self.approach = approach_of(goal[0], goal[1], cmd.recv_ns, epoch, time.monotonic(),
+                                                self.gn.refine_window_s)
+                    self._approach_key = self._fs_key
 
     def _warm_up(self) -> None:
         """Ground one command on the first map, unpublished, so lazy loading is not the operator's wait."""

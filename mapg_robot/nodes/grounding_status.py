@@ -14,7 +14,7 @@ def grounding_status(node) -> NodeStatus:
     graph = node._graph()
     last = node.last or {}
     values = {"commands": node.handled, "grounded": node.grounded, "stops": node.stops, "errors": node.errors,
-              "stale_refused": node.age.refused,
+              "refined": node.refined, "stale_refused": node.age.refused,
               "queued": len(node.commands), "dropped": node.commands.stats.dropped,
               "graph_version": None if node.source is not None else node.live.version,
               "objects": 0 if graph is None else len(graph.objects),
