@@ -71,6 +71,9 @@ class Scan2DConfig(_Strict):
     sigma_yaw: float = Field(0.002, gt=0, description="Per-step yaw sigma of a healthy registration (rad)")
     max_prior_deviation_m: float = Field(0.25, gt=0, description="ICP further than this from the wheel prior -> fall back on the prior")
     max_prior_deviation_rad: float = Field(0.15, gt=0, description="Same gate for yaw (rad)")
+    prior_search: bool = Field(
+        True, description="When the calibrated wheels' turn over a step is less sure than max_prior_deviation_rad "
+                          "(3 sigma; a gap in the scans), correct the prior by a correlative match against the local map first")
     wheel_sigma_per_m: float = Field(0.02, gt=0, description="Wheel translation sigma per metre travelled (fallback steps)")
     wheel_sigma_yaw_per_rad: float = Field(0.02, gt=0, description="Wheel yaw sigma per radian turned (fallback steps)")
     wheel_calibration: bool = Field(

@@ -23,6 +23,13 @@ Pipeline per frame:
    motion prior (`last_delta`), result projected to SE(2). A registration that strays more
    than `max_prior_deviation_*` from the prior, or a frame with fewer than `min_points`,
    falls back on the prior (`ok=False`, wheel-sized sigma).
+   When the prior's turn is less sure than that gate (`prior_search`): the calibrated wheels' own
+   yaw uncertainty over the interval (`WheelCalibration.yaw_sigma`: a gap in the scans with the
+   robot standing multiplies the yaw-bias estimate's error by the gap's seconds), the frame is
+   first matched correlatively against KISS-ICP's local map over +- 3 sigma of yaw, and a clear
+   match that puts the turn beyond the gate replaces the prior (`gap_search.py`). Otherwise the
+   registration starts from a prior tens of degrees off and follows it into a wrong, confident
+   minimum. Within the gate KISS-ICP corrects the prior itself, as before.
 
 Bad input is counted and put in words (`scan_guard.py`: scans without a valid range, frames with no
 mount, dropped stamps); a clock reset restarts the stamp order and the wheel buffer (`new_segment`).
@@ -87,6 +94,8 @@ class Scan2DFrontEnd:
         self._newest_ns = 0  # newest scan or /odom stamp of this time base: `now` never runs ahead of it
         self._prev: tuple[int, np.ndarray | None] | None = None  # (ref stamp, wheel pose) of the last step
         self._prev_T = np.eye(4)
+        self.prior_searches = 0  # priors searched correlatively (their turn less sure than the gate)
+        self.prior_corrections = 0  # ... and corrected by the match
 
     # -- streaming -------------------------------------------------------------------------
     def process(self, topic: str, msg: Any, log_time_ns: int | None = None) -> list[OdometryStep]:
@@ -165,6 +174,8 @@ class Scan2DFrontEnd:
         prior = None
         if c.use_motion_prior and self._prev is not None and self._prev[1] is not None and W_ref is not None:
             prior = np.linalg.inv(self._prev[1]) @ W_ref
+        if prior is not None and c.prior_search and self._prev is not None:
+            prior = self._searched_prior(prior, self._prev[0], frame.stamp_ns, frame.points_base)
         finite = np.isfinite(frame.points_base).all(axis=1)
         if not finite.all():  # frames from other callers may carry NaN/inf points
             self.stats.nonfinite_beams += int((~finite).sum())
@@ -211,6 +222,27 @@ class Scan2DFrontEnd:
                             T_odom_base_wheel=project_se2(W_raw) if W_raw is not None else W_ref,
                             T_odom_base_wheel_cal=W_ref if W_raw is not None else None,
                             sigma_xyz_yaw=sigma, ok=ok, scan_stamps_ns=frame.scan_stamps_ns)
+
+    def _searched_prior(self, prior: np.ndarray, t0_ns: int, t1_ns: int, points: np.ndarray) -> np.ndarray:
+        """The wheel prior, or a correlative match's correction of it when its turn is less sure than the
+        registration's gate (module doc)."""
+        from mapg_robot.mapping.gap_search import search_prior
+
+        c = self.config.scan2d
+        W0, W1 = self.calibration.raw.at(t0_ns), self.calibration.raw.at(t1_ns)
+        if W0 is None or W1 is None:
+            return prior
+        d = np.linalg.inv(W0) @ W1
+        sigma = self.calibration.yaw_sigma((t1_ns - t0_ns) * 1e-9, math.atan2(d[1, 0], d[0, 0]), float(d[0, 3]))
+        if 3.0 * sigma <= c.max_prior_deviation_rad:
+            return prior
+        self.prior_searches += 1
+        local = self.odometry.local_map_points()
+        found = search_prior(prior, sigma, np.linalg.inv(self._prev_T), local, points, c)
+        if found is None:
+            return prior
+        self.prior_corrections += 1
+        return found
 
     def _fallback_sigma(self, prior: np.ndarray | None) -> np.ndarray:
         """A dead-reckoned step: the map-relative error plus the wheel error of the motion."""

@@ -182,6 +182,19 @@ class WheelCalibration:
         self.estimate = WheelErrorModel(float(theta[0]), float(theta[1]), float(theta[2]), s)
         return True
 
+    def yaw_sigma(self, dt: float, dyaw: float, dx: float) -> float:
+        """1-sigma (rad) of the yaw the applied model adds to a raw increment (dt s, dyaw rad, dx m): the
+        fit's covariance (its information, scaled by the residuals' own scale) along x = (dt, dyaw, dx),
+        plus the part the shrink and the bounds left out. Over a gap in the scans (dt large, the robot
+        standing) this is what the calibrated wheels really know about the turn."""
+        if not self.enabled:
+            return 0.0
+        x = np.array([dt, dyaw, dx])
+        info = self._H + np.diag(1.0 / _RIDGE**2)
+        cov = max(1.0, self._chi) * np.linalg.inv(info)
+        applied = np.array([self.estimate.yaw_bias_rad_s, self.estimate.yaw_scale, self.estimate.yaw_per_m])
+        return math.hypot(math.sqrt(max(float(x @ cov @ x), 0.0)), float(x @ (self._fit - applied)))
+
     @staticmethod
     def _huber(r: float, sigma: float) -> float:
         z = abs(r) / sigma
