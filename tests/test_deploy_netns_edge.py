@@ -4,7 +4,8 @@ configs/deploy/edge.yaml's recipe run for real, the robot's link shaped like Wi-
 robot runs its router, `mapg sim --live`, `mapg node control` and `mapg node compress`; the edge its own
 router (connected to the robot's), `mapg node republish` and `mapg run --nodes mapping,grounding,planner`
 as that router's clients; the operator the consoles' client. No GT map, no localiser: the pose the robot's
-control node follows is the edge mapping node's. Open profile (the edge router has no certificate role).
+control node follows is the edge mapping node's. Open profile (a secure site's consoles cannot teleop, and the
+warm-up drive is the console's teleop).
 Each host has its own /dev/shm, so Zenoh cannot hand payloads over in shared memory between hosts: every
 byte crosses the link. Waits poll events with deadlines; an outage is held for its length by design.
 """
@@ -77,7 +78,9 @@ def test_the_camera_crosses_compressed_and_the_edge_maps_from_it(site):
     at_robot, at_edge = count(robot, 10.0), count(edge, 10.0, site)
     robot.end()
     edge.end()
-    print(f"\nlink {at_edge['link_bytes_s'] / 1e3:.1f} kB/s; per topic at the edge (kB/s): "
+    print("\nraw camera on the robot (kB/s): "
+          + ", ".join(f"{t} {at_robot['topics'][t][1] / 1e3:.1f}" for t in (RGB, DEPTH)))
+    print(f"link {at_edge['link_bytes_s'] / 1e3:.1f} kB/s; per topic at the edge (kB/s): "
           + ", ".join(f"{k} {v[1] / 1e3:.1f}" for k, v in at_edge["topics"].items()))
     for raw in (RGB, DEPTH):
         assert at_edge["images"].get(prefix + raw) == at_robot["images"][raw], (at_edge["images"], at_robot["images"])
@@ -102,9 +105,11 @@ def test_the_camera_crosses_compressed_and_the_edge_maps_from_it(site):
 
 def test_the_edge_maps_localise_the_robot_and_a_typed_command_drives_it(site):
     """The mapping node's pose reaches the robot (the control node follows it) and the console has its map;
-    'go one meter back' typed on the operator's console is grounded and planned on the edge's live map and
+    'go one meter forward' typed on the operator's console is grounded and planned on the edge's live map and
     the simulated base ends where the trajectory ends (the map frame is the start pose's: mapping.start_pose
-    is not set in configs/deploy/edge.yaml)."""
+    is not set in configs/deploy/edge.yaml). The warm-up's 'forward' left the base a metre ahead, turned to
+    face the start (the goal heading faces back along the way), so this one drives it back over the metre the
+    warm-up drive mapped, clear of the hall's far end (where the collision monitor may hold it)."""
     from mapg_robot.bench.deploy_edge import view
 
     poses = [e for e in site.base.events if e["ev"] == "pose"]
@@ -112,13 +117,22 @@ def test_the_edge_maps_localise_the_robot_and_a_typed_command_drives_it(site):
     v = view(site)
     assert v is not None and v["map"] is not None and v["map"]["frame"] == "map", v
     before = _truth(site)
-    r = site.command("go one meter back", timeout_s=60.0)
+    stale = []
+    for _attempt in range(3):  # a pose held up on the lossy link (a TCP retransmission) past stale_after_s
+        r = site.command("go one meter forward", timeout_s=60.0)  # stops the base for good: the operator repeats
+        states = [(e["status"], e["reason"]) for e in site.base.after(r["sent"], "state")]
+        assert r["reply"] is not None and r["reply"]["status"] == "grounded", (r, states)
+        assert r.get("traj") is not None and r.get("moving") is not None, (r, states)
+        print(f"command -> trajectory on the robot {r['traj'] - r['sent']:.3f} s, plan {r['plan']}")
+        end = site.base.wait_for(lambda e: e["ev"] == "state" and e["t"] > r["traj"]
+                                 and e["status"] in ("arrived", "stale", "stopped", "cancelled", "diverged"), 60.0)
+        if end is None or end["status"] != "stale":
+            break
+        stale.append(end["reason"])
+        site.settle(30.0)
     states = [(e["status"], e["reason"]) for e in site.base.after(r["sent"], "state")]
-    assert r["reply"] is not None and r["reply"]["status"] == "grounded", (r, states)
-    assert r.get("traj") is not None and r.get("moving") is not None, (r, states)
-    print(f"command -> trajectory on the robot {r['traj'] - r['sent']:.3f} s, plan {r['plan']}")
-    end = _ended(site, r)
-    assert end is not None and end["status"] == "arrived", (end, states)
+    print(f"stopped for stale localisation before arriving: {stale}")
+    assert end is not None and end["status"] == "arrived", (end, states, stale)
     site.settle(30.0)
     after = _truth(site)
     traj = [e for e in site.base.after(r["sent"], "traj")][-1]  # the last (re)plan the robot followed

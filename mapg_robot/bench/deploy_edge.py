@@ -7,6 +7,7 @@ configs/deploy/edge.yaml's header, run for real in the namespaces.
   tcp/ROBOT:7447`), and as its clients `mapg node republish` (compressed -> raw Images on /edge/<topic>) and
   `mapg run -c configs/deploy/edge.yaml --nodes mapping,grounding,planner`: the mapping node maps from the
   robot's scans, odometry and the republished camera, and its pose is what the robot's control node follows.
+  With `secure=True` the edge's router and its clients hold node.pem (tls/; tried, not in the tests).
 
 What crosses the link is measured at the edge host's interface (`link_rx_bytes`: the bytes its eth0 received,
 every frame the robot and the operator sent it) and per topic by `topic_meter`: a probe on the edge, a
@@ -49,13 +50,11 @@ def start_live(d: Deployment, proto: str, local: str, remote: str) -> None:
     robot and from the edge."""
     from mapg_robot.bench.deploy import DEPLOY
 
-    if d.secure:
-        raise MapgError("the live edge runs the open profile only (the edge router has no certificate role yet)")
     robot_cfg, edge_cfg = str(DEPLOY / "robot.yaml"), str(DEPLOY / "edge.yaml")
     d.compress = d.mapg("compress", "robot", ["node", "compress", "-c", robot_cfg], d.env("robot", local))
     edge_ep = f"{proto}/127.0.0.1:{EDGE_PORT}"
-    d.edge_router = d.mapg("edge_router", "edge", ["bus", "router", "-c", edge_cfg, "--listen", edge_ep,
-                                                   "--connect", remote], dict(d.env("node", None), MAPG_BUS__CONNECT="[]"))
+    d.edge_router = d.mapg("edge_router", "edge", ["bus", "router", "-c", edge_cfg, "--listen", edge_ep, "--connect",
+                                                   remote], dict(d.env("node", None), MAPG_BUS__CONNECT="[]"))
     d._wait(lambda: "listening on" in d.log("edge_router"), "the edge router", [("edge_router", d.edge_router)])
     d.edge_endpoint = edge_ep
     d.republish = d.mapg("republish", "edge", ["node", "republish", "-c", edge_cfg], d.env("node", edge_ep))
@@ -76,11 +75,17 @@ WARMUP_DRIVE = ((1.0, 3.0), (-1.0, 6.0), (1.0, 3.0))
 
 def warm_up_drive(d: Deployment) -> None:
     """Teleop the base from the console along WARMUP_DRIVE (ahead, back, to the start), then wait until it stands."""
+    from mapg_robot.bench.deploy import moving
+
+    t0 = time.monotonic()
     for forward, seconds in WARMUP_DRIVE:
         t = time.monotonic()
         d.console.send(f"drive {forward} 0 0 {seconds}")
         if d.console.wait_for(lambda e: e["ev"] == "drove" and e["t"] > t, seconds + 30.0) is None:
             raise MapgError("the console probe did not finish its teleop drive")
+        if d.base.wait_for(lambda e: moving(e) and e["t"] > t0, 0.0) is None:
+            raise MapgError("the console's teleop did not move the base (a secure site's role ACL lets a console put "
+                            "commands and stops only, not control_node.teleop_topic)")
     if not d.settle(30.0):
         raise MapgError("the base did not stand still after the warm-up drive")
 
@@ -102,7 +107,7 @@ def topic_meter(d: Deployment, topics: list[str], host: str = "edge"):
     robot's (what the robot's processes publish there, before the link)."""
     from mapg_robot.bench.deploy import DEPLOY, PORT, Probe
 
-    endpoint = d.edge_endpoint if host == "edge" else f"tcp/127.0.0.1:{PORT}"
+    endpoint = d.edge_endpoint if host == "edge" else f"{'tls' if d.secure else 'tcp'}/127.0.0.1:{PORT}"
     p = Probe(d.lan, host, "meter", DEPLOY / f"{host}.yaml", d.env("node", endpoint), extra=[",".join(topics)])
     if p.wait_for(lambda e: e["ev"] == "ready", 60.0) is None:
         raise MapgError(f"the meter probe on the {host} did not start")

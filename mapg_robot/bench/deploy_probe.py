@@ -16,7 +16,8 @@ system-wide CLOCK_MONOTONIC (s), so lines from probes in different network names
   {"ev": "link", "fresh": the grounding node answered a ping lately, ...}; "stop" -> {"ev": "stop"} just before the stop goes out; "nodes" ->
   {"ev": "nodes", "alive": [...]} (presence tokens); "view" -> {"ev": "view", "map": {frame, shape} | null,
   "pose", "goal": [x, y, yaw] | null} (what the console shows);
-  "drive F L T SECONDS" -> the consoles' teleop intent for SECONDS, then {"ev": "drove"}; every plan result -> {"ev": "plan", "plan_ms": ...}.
+  "drive F L T SECONDS" -> the consoles' teleop intent for SECONDS, then {"ev": "drove"}; every plan result ->
+  {"ev": "plan", "plan_ms": ...}.
 
 - `meter` (edge): every topic's messages/s and bytes/s as received there; see `meter()`
   (`meter CONFIG TOPIC[,TOPIC]`: only those topics);
