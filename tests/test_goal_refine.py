@@ -56,8 +56,10 @@ def test_a_pose_held_off_by_unseen_cells_comes_onto_the_goal_once_they_are_seen(
     assert ap.refine(seen, (2.0, 3.0, 0.0), FOOTPRINT, cfg, 0.4, 0.3) is None  # nearer by less than the gain
     cands, new = ap.refine(seen, (2.0, 3.0, 0.0), FOOTPRINT, cfg, 0.15, 0.3)
     assert (new.x, new.y) == pytest.approx(GOAL[:2]) and new.distance_to_goal == pytest.approx(0.0)
-    # the nav pose first, under its label; waypoint 0 stood on the goal point, so it goes; the rest stay in order
-    assert [(c.label, round(c.x, 3), round(c.y, 3)) for c in cands] == [("nav_pose", 5.25, 3.0), ("waypoint 1", 4.0, 2.0)]
+    # the new nav pose first, under its label; the old one next (a fallback the planner reached before);
+    # waypoint 0 stood on the goal point, so it goes; the rest stay in order
+    assert [(c.label, round(c.x, 3), round(c.y, 3)) for c in cands] == [
+        ("nav_pose", 5.25, 3.0), ("nav_pose before", round(nav.x, 3), round(nav.y, 3)), ("waypoint 1", 4.0, 2.0)]
     assert ap.refined == 1 and ap.refine(seen, (2.0, 3.0, 0.0), FOOTPRINT, cfg, 0.15, 0.3) is None  # at the goal now
 
 
@@ -150,12 +152,28 @@ def test_the_node_sends_the_nearer_pose_again_under_the_same_stamp_while_the_bas
     assert (p.x, p.y) == pytest.approx(GOAL[:2], abs=1e-6) and rig.node.refined == 1
 
 
-def test_a_stop_ends_the_refinement(rig) -> None:
+@pytest.mark.parametrize("ending", ["typed stop", "console STOP", "planner cancel", "arrived"])
+def test_a_stop_a_cancel_or_an_arrival_ends_the_refinement(rig, ending) -> None:
+    from mapg_robot.msgs.typestore import msg_class
+    from mapg_robot.msgs.nav import string_msg
+
     res = rig.command("go 1 m in front of the cabinet")
     assert res["will_move"] and rig.cands.wait_for(lambda t, m: True, 10.0) is not None
     wait_for(lambda: rig.node.approach is not None, 10.0, "the approach being watched")
-    assert rig.command("stop")["status"] == "stopped"
+    gn = rig.cfg.grounding_node
+    if ending == "typed stop":
+        assert rig.command("stop")["status"] == "stopped"
+    elif ending == "console STOP":  # the consoles publish straight on the stop topic
+        rig.probe.publisher(gn.stop_topic, gn.stop_msgtype).publish(msg_class(gn.stop_msgtype)())
+    elif ending == "planner cancel":
+        rig.probe.publisher(gn.cancel_topic, "std_msgs/msg/String").publish(string_msg("cancel: the goal is blocked"))
+    else:
+        state = {"schema": "mapg-control-state/1", "stamp_ns": time.time_ns(), "status": "arrived"}
+        rig.probe.publisher(rig.cfg.control_node.state_topic, "std_msgs/msg/String").publish(
+            string_msg(json.dumps(state)))
+    wait_for(lambda: rig.node.approach is None, 20.0, f"the approach never ended on the {ending}")
+    first_map = rig.node._fs_key[1]
     rig.pose(2.0, 3.0)
     rig.map(False)
-    wait_for(lambda: rig.node.approach is None, 20.0, "the stopped approach was never dropped")
+    wait_for(lambda: rig.node._fs_key[1] > first_map, 20.0, "the grounding node never took the new map")
     assert rig.node.refined == 0 and len(rig.cands.items()) == 1

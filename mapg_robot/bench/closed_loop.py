@@ -325,8 +325,12 @@ class ClosedLoop:
         with self._lock:
             trajs, plans = list(self._trajs[n_traj:]), [p for p in self._plans[n_plan:]]
             twists, state = list(self._twists[n_tw:]), self._state
-        with self._lock:  # a nav pose refined while driving (nodes/goal_refine.py) is the command's goal now
-            nav_map = self._goal_poses.get(int(result.get("stamp_ns") or 0), nav_map)
+        with self._lock:  # a nav pose refined while driving (nodes/goal_refine.py) and planned is the goal now
+            refined = self._goal_poses.get(int(result.get("stamp_ns") or 0))
+        if refined is not None and any(p.get("status") in ("planned", "fallback") and p.get("goal_xyyaw") and
+                                       math.dist(p["goal_xyyaw"][:2], refined[:2]) < 0.02
+                                       for p in plans if str(p.get("command_id")) == cid):
+            nav_map = refined
         err = None if nav_map is None else math.hypot(final[0] - nav_map[0], final[1] - nav_map[1])
         last_tw = twists[-1][1] if twists else None
         st = self.sim.status()

@@ -11,14 +11,18 @@ more than `grounding_node.refine_gain_m`, sends the goal candidates again with t
 and the same stamp: the same command for the planner (which replans from the newest pose, as for a
 goal that became occupied) and for the consoles.
 
-Only while the base is still more than `refine_stop_m` from the pose it drives to (an arrival is
-final), for at most `refine_window_s` after the command, and never across a new command, stop or
-cancel (the node's epoch). Pure: free space and poses in, candidates out; no I/O.
+Only while the base drives to it: never after the control node said arrived, stopped or cancelled
+(an arrival is final), with the base still more than `refine_stop_m` from the pose it drives to, for
+at most `refine_window_s` after the command, and never across a new command or any stop or cancel
+(typed, the consoles' STOP on the stop topic, the planner's cancels). The pose driven to so far stays
+the next candidate, so a refined pose the planner cannot reach falls back to it instead of cancelling.
+`Approach` and `approach_of` are pure; `refine_step` and `end_on` are the node's hooks.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,6 +37,7 @@ class Approach:
     face_xy: tuple[float, float] | None  # the primary anchor (the nav pose's heading on the goal point)
     candidates: list  # GoalCandidates as last sent, the nav pose first
     deadline_s: float  # monotonic
+    sent_ns: int = 0  # wall clock when its goal went out (control states before it are another motion's)
     refined: int = 0
 
     @property
@@ -57,9 +62,11 @@ class Approach:
         nav = nav_pose((*self.goal_xy, 0.0), fs, radius_m, robot_xyyaw, self.face_xy, planner_cfg=planner_cfg)
         if not nav.reachable or self.distance_to_goal() - nav.distance_to_goal <= gain_m:
             return None
-        first = GoalCandidate(float(nav.x), float(nav.y), float(nav.yaw), self.candidates[0].label)
-        rest = [c for c in self.candidates[1:] if math.hypot(c.x - first.x, c.y - first.y) >= 0.05]
-        self.candidates = [first, *rest][: len(self.candidates)]
+        old = self.candidates[0]
+        first = GoalCandidate(float(nav.x), float(nav.y), float(nav.yaw), old.label)
+        kept = [GoalCandidate(old.x, old.y, old.yaw, "nav_pose before"), *self.candidates[1:]]
+        rest = [c for c in kept if math.hypot(c.x - first.x, c.y - first.y) >= 0.05]
+        self.candidates = [first, *rest][: max(len(self.candidates), 2)]
         self.refined += 1
         return self.candidates, nav
 
@@ -75,14 +82,13 @@ def approach_of(res: Any, candidates: list, stamp_ns: int, epoch: int, now_s: fl
     if d is not None and d.primary_anchor in d.anchors:
         face = tuple(float(v) for v in d.anchors[d.primary_anchor].xy[:2])
     return Approach(int(stamp_ns), epoch, (float(res.goal_xyz[0]), float(res.goal_xyz[1])), face, list(candidates),
-                    now_s + window_s)
+                    now_s + window_s, time.time_ns())
 
 
 def refine_step(node: Any) -> None:
     """The grounding node's worker, after its free space was refreshed: refine the watched approach on a
     free space it has not been checked on, and send its candidates again when the pose came nearer."""
     import logging
-    import time
 
     from mapg_robot.nodes.goal_msgs import candidates_path_msg, goal_pose_msg
 
@@ -91,7 +97,7 @@ def refine_step(node: Any) -> None:
         return
     node._approach_key = node._fs_key
     if time.monotonic() > ap.deadline_s or ap.epoch != node._epoch:
-        node.approach = None
+        end_on(node, ap)
         return
     pose = node.pose.latest
     got = ap.refine(node._fs, None if pose is None else pose.xyyaw, node.gcfg.spatial.footprint_radius,
@@ -99,12 +105,49 @@ def refine_step(node: Any) -> None:
     if got is None:
         return
     cands, nav = got
-    with node._lock:  # no stop between the check and the goal going out
-        if ap.epoch != node._epoch:
-            node.approach = None
+    with node._lock:  # no stop, cancel or arrival between the check and the goal going out
+        if node.approach is not ap or ap.epoch != node._epoch:
             return
+        node.refined += 1
         node.goal_pub.publish(goal_pose_msg((nav.x, nav.y, nav.yaw), ap.stamp_ns, node.frame))
         node.candidates_pub.publish(candidates_path_msg(cands, ap.stamp_ns, node.frame))
-        node.refined += 1
     logging.getLogger(__name__).info("grounding: the map around the goal filled in: nav pose refined to (%.2f, %.2f), "
                                      "%.2f m from the goal point", nav.x, nav.y, nav.distance_to_goal)
+
+
+END_STATES = ("arrived", "stopped", "cancelled")  # control states after which a motion is over
+
+
+def end_on(node: Any, ap: Approach | None = None) -> None:
+    """End the watched approach (`ap`: only if it is still that one): a stop, a cancel, an arrival."""
+    with node._lock:
+        if ap is None or node.approach is ap:
+            node.approach = None
+
+
+def on_control_state(node: Any, cdr: bytes) -> None:
+    """A mapg-control-state/1 record (std_msgs/String CDR): the motion is over once it says arrived,
+    stopped or cancelled."""
+    import json
+
+    from mapg_robot.msgs.typestore import deserialize
+
+    ap = node.approach
+    if ap is None:
+        return
+    try:
+        doc = json.loads(deserialize(cdr, "std_msgs/msg/String").data)
+    except Exception:  # not a state record: nothing to end
+        return
+    if doc.get("status") in END_STATES and int(doc.get("stamp_ns") or 0) > ap.sent_ns:
+        end_on(node, ap)
+
+
+def subscribe_endings(node: Any) -> list:
+    """The grounding node's subscriptions that end a refinement: any stop or cancel (the consoles' STOP on
+    the stop topic, the planner's cancels) and the control node's state."""
+    gn, bus = node.gn, node.bus
+    return [bus.subscribe_cdr(gn.stop_topic, gn.stop_msgtype, lambda _c, _i: end_on(node)),
+            bus.subscribe_cdr(gn.cancel_topic, "std_msgs/msg/String", lambda _c, _i: end_on(node)),
+            bus.subscribe_cdr(node.cfg.control_node.state_topic, "std_msgs/msg/String",
+                              lambda c, _i: on_control_state(node, c))]

@@ -58,7 +58,7 @@ from mapg_robot.nodes.command_age import CommandAge, is_ping, pong
 from mapg_robot.nodes.commands import CANCEL, Answer, Command, CommandIds, is_question, parse_command, stop_kind
 from mapg_robot.nodes.goal_msgs import candidates_path_msg, density_grid_msg, goal_candidates, goal_pose_msg
 from mapg_robot.nodes.inputs import POSE_STAMPED, LatestCdr, LatestPose
-from mapg_robot.nodes.goal_refine import Approach, approach_of, refine_step
+from mapg_robot.nodes.goal_refine import Approach, approach_of, refine_step, subscribe_endings
 from mapg_robot.nodes.grounding_map import refresh_freespace, sync_graph
 from mapg_robot.nodes.live_map import LiveGraph
 from mapg_robot.nodes.results import grounded_message, grounding_result_doc, with_option_ids
@@ -117,6 +117,7 @@ class GroundingNode(Node):
         self.cancel_pub = self.bus.publisher(gn.cancel_topic, STRING, EVENT_QOS)
         self._subs.append(self.bus.subscribe_cdr(gn.command_topic, STRING, self._on_command_topic))
         self._subs.append(self.bus.subscribe_cdr(mn.pose_topic, POSE_STAMPED, self.pose))
+        self._subs.extend(subscribe_endings(self))  # stops, cancels and arrivals end a refinement
         if self.source is None:
             # latched map and cached deltas: both fetched from the mapping node on join
             self._subs.append(self.bus.subscribe_cdr(mn.map_topic, OCCUPANCY_GRID, self.map_in, LATCHED_QOS))
@@ -178,6 +179,7 @@ class GroundingNode(Node):
         """Stop / cancel at once (this thread), drop the commands still waiting, then say so."""
         with self._lock:  # a goal being grounded now is not published after this (see _work)
             self._epoch += 1
+            self.approach = None
         self.questions.supersede(cmd)
         if kind == CANCEL:
             self.cancel_pub.publish(string_msg(f"cancel: operator command '{cmd.text}'"))
@@ -206,9 +208,13 @@ class GroundingNode(Node):
             got = self.commands.get(timeout_s=0.05)
             try:
                 refresh_freespace(self)
-                refine_step(self)
             except MapgError as exc:
                 self._error(f"the live map cannot be used for grounding: {exc}")
+            if got is None:  # a command waiting goes first
+                try:
+                    refine_step(self)
+                except Exception as exc:  # a refinement is optional: the motion goes on as sent
+                    self._error(f"the nav pose could not be refined: {exc}")
             if got is None:
                 continue
             item, query = got[0]
