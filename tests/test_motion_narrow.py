@@ -109,6 +109,14 @@ def test_a_corner_whose_cells_connect_but_no_continuous_path_keeps_the_full_marg
     np.testing.assert_allclose(res.path_xyyaw[-1][:2], goal[:2], atol=1e-9)
 
 
+def test_a_replan_of_a_narrow_goal_starts_at_the_narrow_margin() -> None:
+    cm = Costmap.from_array(two_rooms(1.1), RES, (0.0, 0.0))
+    res = Planner(cm, cfg()).plan((2.5, 3.2, 0.0), [(6.0, 3.0, 0.0)], narrow_first=True)
+    assert res.narrow and res.goal_index == 0 and res.tried == []  # the full margin was not searched again
+    wide = Planner(cm, cfg()).plan((2.0, 3.0, 0.0), [(3.0, 2.0, 0.0)], narrow_first=True)
+    assert wide.narrow  # narrow first means narrow: a replan does not switch margins on the way
+
+
 def test_wide_doors_keep_the_full_margin_and_too_narrow_ones_stay_refused() -> None:
     wide = Planner(Costmap.from_array(two_rooms(1.3), RES, (0.0, 0.0)), cfg()).plan((2.0, 3.0, 0.0), [(6.0, 3.0, 0.0)])
     assert not wide.narrow and wide.min_clearance_m >= FOOTPRINT + 0.08

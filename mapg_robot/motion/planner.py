@@ -140,12 +140,15 @@ class Planner:
         return cls(Costmap.from_msg(msg, **cfg.costmap_kwargs()), cfg, base)
 
     # ---------------------------------------------------------------- planning
-    def plan(self, start_xyyaw: Sequence[float], goals: Sequence[GoalCandidate | Sequence[float]]) -> PlanResult:
+    def plan(self, start_xyyaw: Sequence[float], goals: Sequence[GoalCandidate | Sequence[float]],
+             narrow_first: bool = False) -> PlanResult:
         """Plan from `start_xyyaw` (x, y m, yaw rad in `map`) to the first reachable goal.
 
         A goal reachable only through a narrow passage (see `motion.narrow`) is planned with the
         narrow margin; such a goal earlier in the list wins over a later one reachable with the
-        full margin (the list is in the grounding's order of preference)."""
+        full margin (the list is in the grounding's order of preference). `narrow_first`: try the
+        narrow margin before the full one (a replan of a goal that was planned narrow: the full margin
+        would spend its `max_time_s` again on the way it could not find)."""
         t0 = time.perf_counter()
         start = tuple(float(v) for v in start_xyyaw)
         if len(start) != 3 or not all(math.isfinite(v) for v in start):
@@ -161,6 +164,11 @@ class Planner:
                 res.notes.insert(0, f"{n} unseen cells around the robot taken as free")
                 return res
         tight = self.narrow
+        if tight is not None and narrow_first:
+            try:
+                return self._mark_narrow(tight._plan(start, cands, t0), list(range(len(cands))), [])
+            except PlanningError:
+                pass
         if tight is not None and not self.is_valid(start[0], start[1]) and tight.is_valid(start[0], start[1]):
             try:  # the robot stands in a narrow passage: leave it slowly rather than by an escape jump
                 return self._mark_narrow(tight._plan(start, cands, t0), list(range(len(cands))), [])

@@ -283,8 +283,10 @@ class PlannerNode(Node):
         start = np.array(pose.xyyaw)
         v0 = self.start_velocity(start[2])
         out.update(start_xyyaw=start, start_velocity=v0, pose_age_s=(time.time_ns() - pose.recv_ns) * 1e-9)
+        a = self.active  # a replan of a goal planned narrow starts at the narrow margin
+        narrow_first = replan is not None and a is not None and a.narrow and a.goal_stamp_ns == stamp
         try:
-            plan = self._planner.plan(start, goals)
+            plan = self._planner.plan(start, goals, narrow_first=narrow_first)
         except PlanningError as exc:
             return self._fail("failed", str(exc), {**out, "tried": exc.tried, "plan_ms": 1e3 * (time.perf_counter() - t0)})
         t1 = time.perf_counter()
