@@ -21,7 +21,8 @@ Factors between consecutive keyframes i -> j (d = distance, a = |yaw| between th
   point-to-point steps are ~1 cm off per keyframe, the direct registration ~2 mm. Its sigma is
   then the floor and per-metre terms plus its fit: s (the chain's per-step error) is not in it.
 - wheel odometry: the same from T_odom_base_wheel, sigma_xy = w0 + w1 d,
-  sigma_yaw = y0 + y1 d + y2 a (proportional to the distance travelled).
+  sigma_yaw = y0 + y1 d + y2 a (proportional to the distance travelled), or the calibration's own
+  yaw sigma over the interval when larger (OdometryStep.wheel_cal_yaw_sigma; wheel_noise.py says why).
 - loop closure: the verified T_i_j with a Huber kernel (gtsam.noiseModel.mEstimator.Huber),
   so one wrong closure is down-weighted linearly instead of quadratically.
 Keyframe 0 gets a tight prior at its front-end pose: map = odom until the first closure.
@@ -74,6 +75,7 @@ class Factor:
 class _Interval:
     max_sigma: np.ndarray = field(default_factory=lambda: np.zeros(4))
     fallback_var: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    wheel_cal_yaw_sigma: float = 0.0  # the steps' calibration yaw sigmas, summed (one model error: correlated)
 
 
 def se2_of(T: np.ndarray) -> np.ndarray:
@@ -100,6 +102,7 @@ class PoseGraph2D:
         self._isam = self._new_isam()
         self.recoveries = 0  # iSAM2 updates that failed and were solved in batch instead
         self.gnc_rejected = 0  # accepted closures GNC found inconsistent with the graph and took out
+        self.wheel_cal_widened = 0  # wheel factors whose yaw sigma the calibration's own covariance set
         self.wheel_noise = WheelNoiseEstimate(self.config.noise.wheel_noise_window)
         self._interval = _Interval()
         self._last_step: OdometryStep | None = None
@@ -121,6 +124,7 @@ class PoseGraph2D:
         return {"loop_closures_gnc_rejected": self.gnc_rejected, "isam_recoveries": self.recoveries,
                 "isam_factorization": self._factorization,
                 "wheel_noise_scale_xy_yaw": [round(v, 3) for v in self.wheel_noise.scale],
+                "wheel_factors_calibration_yaw": self.wheel_cal_widened,
                 "factors": len(self.factors)}
 
     def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
@@ -148,6 +152,7 @@ class PoseGraph2D:
             self._interval.max_sigma = np.maximum(self._interval.max_sigma, s)
         else:
             self._interval.fallback_var += s**2
+        self._interval.wheel_cal_yaw_sigma += float(step.wheel_cal_yaw_sigma)
         self._last_step = step
         if self.keyframes and self._session is None:
             rel = np.linalg.inv(self.keyframes[-1].T_odom_base) @ T
@@ -325,6 +330,9 @@ class PoseGraph2D:
                     self.wheel_noise.add(wrel, meas, w_xy, w_yaw)
                 k_xy, k_yaw = self.wheel_noise.scale if n.estimate_wheel_noise else (1.0, 1.0)
                 w_xy, w_yaw = w_xy * k_xy, w_yaw * k_yaw
+                if iv.wheel_cal_yaw_sigma > w_yaw:
+                    w_yaw = iv.wheel_cal_yaw_sigma
+                    self.wheel_cal_widened += 1
                 factors.append(Factor("wheel", prev.id, kid, se2_of(wrel), np.array([w_xy, w_xy, w_yaw])))
         kf = Keyframe(kid, step.stamp_ns, T_map, T_odom_base.copy(), np.asarray(step.points_base), W, desc,
                       None if Wc is W else Wc)

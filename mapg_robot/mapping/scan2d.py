@@ -94,8 +94,16 @@ class Scan2DFrontEnd:
         self._newest_ns = 0  # newest scan or /odom stamp of this time base: `now` never runs ahead of it
         self._prev: tuple[int, np.ndarray | None] | None = None  # (ref stamp, wheel pose) of the last step
         self._prev_T = np.eye(4)
-        self.prior_searches = 0  # priors searched correlatively (their turn less sure than the gate)
-        self.prior_corrections = 0  # ... and corrected by the match
+
+    @property
+    def prior_searches(self) -> int:
+        """Priors searched correlatively (their turn less sure than the gate; ScanStats, summary.json)."""
+        return self.stats.prior_searches
+
+    @property
+    def prior_corrections(self) -> int:
+        """... and corrected by the match."""
+        return self.stats.prior_corrections
 
     # -- streaming -------------------------------------------------------------------------
     def process(self, topic: str, msg: Any, log_time_ns: int | None = None) -> list[OdometryStep]:
@@ -174,8 +182,9 @@ class Scan2DFrontEnd:
         prior = None
         if c.use_motion_prior and self._prev is not None and self._prev[1] is not None and W_ref is not None:
             prior = np.linalg.inv(self._prev[1]) @ W_ref
-        if prior is not None and c.prior_search and self._prev is not None:
-            prior = self._searched_prior(prior, self._prev[0], frame.stamp_ns, frame.points_base)
+        cal_sigma = self._cal_yaw_sigma(self._prev[0], frame.stamp_ns) if self._prev is not None else None
+        if prior is not None and c.prior_search and cal_sigma is not None:
+            prior = self._searched_prior(prior, cal_sigma, frame.points_base)
         finite = np.isfinite(frame.points_base).all(axis=1)
         if not finite.all():  # frames from other callers may carry NaN/inf points
             self.stats.nonfinite_beams += int((~finite).sum())
@@ -221,27 +230,32 @@ class Scan2DFrontEnd:
         return OdometryStep(stamp_ns=frame.stamp_ns, T_odom_base=T, points_base=_voxel(pts, c.points_voxel),
                             T_odom_base_wheel=project_se2(W_raw) if W_raw is not None else W_ref,
                             T_odom_base_wheel_cal=W_ref if W_raw is not None else None,
-                            sigma_xyz_yaw=sigma, ok=ok, scan_stamps_ns=frame.scan_stamps_ns)
+                            sigma_xyz_yaw=sigma, ok=ok, scan_stamps_ns=frame.scan_stamps_ns,
+                            wheel_cal_yaw_sigma=cal_sigma if cal_sigma is not None and W_raw is not None else 0.0)
 
-    def _searched_prior(self, prior: np.ndarray, t0_ns: int, t1_ns: int, points: np.ndarray) -> np.ndarray:
-        """The wheel prior, or a correlative match's correction of it when its turn is less sure than the
-        registration's gate (module doc)."""
+    def _cal_yaw_sigma(self, t0_ns: int, t1_ns: int) -> float | None:
+        """1-sigma (rad) of the calibrated wheels' turn between two stamps (WheelCalibration.yaw_sigma over
+        the raw increment), None without raw /odom at both."""
+        W0, W1 = self.calibration.raw.at(t0_ns), self.calibration.raw.at(t1_ns)
+        if W0 is None or W1 is None:
+            return None
+        d = np.linalg.inv(W0) @ W1
+        return self.calibration.yaw_sigma((t1_ns - t0_ns) * 1e-9, math.atan2(d[1, 0], d[0, 0]), float(d[0, 3]))
+
+    def _searched_prior(self, prior: np.ndarray, sigma: float, points: np.ndarray) -> np.ndarray:
+        """The wheel prior, or a correlative match's correction of it when its turn (1-sigma `sigma`) is less
+        sure than the registration's gate (module doc)."""
         from mapg_robot.mapping.gap_search import search_prior
 
         c = self.config.scan2d
-        W0, W1 = self.calibration.raw.at(t0_ns), self.calibration.raw.at(t1_ns)
-        if W0 is None or W1 is None:
-            return prior
-        d = np.linalg.inv(W0) @ W1
-        sigma = self.calibration.yaw_sigma((t1_ns - t0_ns) * 1e-9, math.atan2(d[1, 0], d[0, 0]), float(d[0, 3]))
         if 3.0 * sigma <= c.max_prior_deviation_rad:
             return prior
-        self.prior_searches += 1
+        self.stats.prior_searches += 1
         local = self.odometry.local_map_points()
         found = search_prior(prior, sigma, np.linalg.inv(self._prev_T), local, points, c)
         if found is None:
             return prior
-        self.prior_corrections += 1
+        self.stats.prior_corrections += 1
         return found
 
     def _fallback_sigma(self, prior: np.ndarray | None) -> np.ndarray:

@@ -50,6 +50,8 @@ class ScanStats:
     unknown_frame: int = 0  # scans skipped: their frame has no transform to the base (scan_guard.py)
     segments: int = 1  # time bases: a clock reset starts a new one (new_segment)
     seconds: float = 0.0
+    prior_searches: int = 0  # motion priors whose turn the calibrated wheels could not vouch for, searched (gap_search.py)
+    prior_corrections: int = 0  # ... of them replaced by a clear correlative match
     wheel_model: dict[str, float] = field(default_factory=dict)  # the /odom error model (wheel_calibration.py)
 
     def as_dict(self) -> dict[str, float]:

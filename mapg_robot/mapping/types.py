@@ -57,6 +57,10 @@ class OdometryStep:
     # graph's wheel factors; None = T_odom_base_wheel. T_odom_base_wheel stays the /odom (and /tf) pose:
     # map -> odom is published against it.
     T_odom_base_wheel_cal: np.ndarray | None = None
+    # 1-sigma (rad) of the calibrated wheels' turn since the previous step as the calibration's own covariance
+    # has it (WheelCalibration.yaw_sigma: degrees over a recording gap with the robot standing); 0 = not known.
+    # The graph's wheel factor is never surer than this (pose_graph.py).
+    wheel_cal_yaw_sigma: float = 0.0
 
 
 @dataclass

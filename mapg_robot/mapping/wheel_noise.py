@@ -17,6 +17,15 @@ class WheelNoiseEstimate:
     median over the last `window` keyframes to that is the factor the wheel sigmas need. It only
     ever inflates them (>= 1): a worse encoder (Intel's) gets weaker wheel factors, a good one keeps
     the configured model. Needs 20 samples before it acts.
+
+    The calibrated wheels' own yaw uncertainty (OdometryStep.wheel_cal_yaw_sigma: the wheel
+    calibration's covariance along each step's (dt, dyaw, dx), summed over a keyframe interval: one
+    model error, so the steps' errors add) is a floor the graph puts under the factor's yaw sigma,
+    the larger of the two, not their root-sum-square: in normal driving this scale, measured on the
+    calibrated wheels against the front end, already holds the calibration's residual (adding it
+    again would count it twice, and would change every factor); across a recording gap with the
+    robot standing the calibration's covariance is larger by orders (125 deg over fr-clinic's 198 s
+    gap against ~2 deg) and is then the sigma whichever rule combines them.
     """
 
     def __init__(self, window: int = 200):
