@@ -167,10 +167,13 @@ def test_a_stop_a_cancel_or_an_arrival_ends_the_refinement(rig, ending) -> None:
         rig.probe.publisher(gn.stop_topic, gn.stop_msgtype).publish(msg_class(gn.stop_msgtype)())
     elif ending == "planner cancel":
         rig.probe.publisher(gn.cancel_topic, "std_msgs/msg/String").publish(string_msg("cancel: the goal is blocked"))
-    else:
-        state = {"schema": "mapg-control-state/1", "stamp_ns": time.time_ns(), "status": "arrived"}
-        rig.probe.publisher(rig.cfg.control_node.state_topic, "std_msgs/msg/String").publish(
-            string_msg(json.dumps(state)))
+    else:  # the control node repeats its last status: an "arrived" before "following" is the last motion's
+        pub = rig.probe.publisher(rig.cfg.control_node.state_topic, "std_msgs/msg/String")
+        for status in ("arrived", "following"):
+            pub.publish(string_msg(json.dumps({"stamp_ns": time.time_ns(), "status": status})))
+        wait_for(lambda: rig.node.approach.following, 10.0, "the control node's 'following' taken in")
+        assert rig.node.approach is not None  # the previous motion's "arrived" ended nothing
+        pub.publish(string_msg(json.dumps({"stamp_ns": time.time_ns(), "status": "arrived"})))
     wait_for(lambda: rig.node.approach is None, 20.0, f"the approach never ended on the {ending}")
     first_map = rig.node._fs_key[1]
     rig.pose(2.0, 3.0)

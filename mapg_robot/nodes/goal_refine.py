@@ -38,6 +38,7 @@ class Approach:
     candidates: list  # GoalCandidates as last sent, the nav pose first
     deadline_s: float  # monotonic
     sent_ns: int = 0  # wall clock when its goal went out (control states before it are another motion's)
+    following: bool = False  # the control node said "following" since then (its earlier states are the last motion's)
     refined: int = 0
 
     @property
@@ -126,8 +127,9 @@ def end_on(node: Any, ap: Approach | None = None) -> None:
 
 
 def on_control_state(node: Any, cdr: bytes) -> None:
-    """A mapg-control-state/1 record (std_msgs/String CDR): the motion is over once it says arrived,
-    stopped or cancelled."""
+    """A mapg-control-state/1 record (std_msgs/String CDR): the motion is over once the control node,
+    after following since the goal went out, says arrived, stopped or cancelled (it repeats its last
+    status until the new trajectory comes: an "arrived" before that is the previous motion's)."""
     import json
 
     from mapg_robot.msgs.typestore import deserialize
@@ -139,7 +141,11 @@ def on_control_state(node: Any, cdr: bytes) -> None:
         doc = json.loads(deserialize(cdr, "std_msgs/msg/String").data)
     except Exception:  # not a state record: nothing to end
         return
-    if doc.get("status") in END_STATES and int(doc.get("stamp_ns") or 0) > ap.sent_ns:
+    if int(doc.get("stamp_ns") or 0) <= ap.sent_ns:
+        return
+    if doc.get("status") == "following":
+        ap.following = True
+    elif ap.following and doc.get("status") in END_STATES:
         end_on(node, ap)
 
 
