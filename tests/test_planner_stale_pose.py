@@ -103,4 +103,32 @@ def test_a_goal_waits_for_a_fresh_pose_and_plans_from_it(rig):
 def test_a_replayed_logs_pose_is_not_judged_by_its_stamp(rig):
     rig.pose(START, 1_700_000_000 * 10**9)  # a replay: stamps of another day ('auto' cannot judge them)
     doc = rig.result(rig.goal())
-    assert doc["status"] in ("planned", "fallback") and doc["trajectory_stamp_ns"] == 1_700_000_000 * 10**9, doc
+    assert doc["status"] in ("planned", "fallback"), doc
+    # in the pose's own clock: its stamp, advanced by the time since it came (the base is at rest)
+    assert 1_700_000_000 * 10**9 < doc["trajectory_stamp_ns"] < (1_700_000_000 + 60) * 10**9, doc
+
+
+@pytest.mark.parametrize("rig", [{"pose_time": "header"}], indirect=True)
+def test_a_base_at_rest_starts_its_trajectory_when_it_goes_out_a_moving_one_at_its_pose(rig):
+    """t = 0 of a trajectory is its start pose's stamp; a base at rest is still there after the planning
+    (seconds on a loaded box, and the follower would find the reference already metres ahead)."""
+    from mapg_robot.msgs.nav import twist_msg
+
+    pose_stamp = time.time_ns()
+    rig.pose(START, pose_stamp)
+    recv_ns = rig.node.pose.latest.recv_ns
+    doc = rig.result(rig.goal())
+    assert doc["status"] in ("planned", "fallback"), doc
+    assert pose_stamp < doc["trajectory_stamp_ns"] <= pose_stamp + (time.time_ns() - recv_ns), doc
+    cmd = rig.probe.publisher(rig.cfg.robot.base.cmd_vel_topic, "geometry_msgs/msg/Twist")
+    cmd.wait_for_subscribers(10.0)
+
+    def moving():  # the base drives (a /cmd_vel within its timeout)
+        cmd.publish(twist_msg(0.2, 0.0, 0.0))
+        return rig.node.start_velocity(0.0)[0] > 0.1
+    wait_for(moving, 10.0, "the planner's view of /cmd_vel")
+    pose_stamp = time.time_ns()
+    rig.pose(START, pose_stamp)
+    cmd.publish(twist_msg(0.2, 0.0, 0.0))
+    doc = rig.result(rig.goal())
+    assert doc["trajectory_stamp_ns"] == pose_stamp, doc  # it went on moving from that pose: its stamp

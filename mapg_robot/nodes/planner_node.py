@@ -13,7 +13,7 @@ then `motion.trajectory.time_parameterize(path, start_velocity)`; the start velo
 /cmd_vel (base_link) rotated into `map` when it is younger than the base's command timeout, so
 a new command pre-empts a motion smoothly. Publishes `planner_node.path_topic` (nav_msgs/Path),
 `trajectory_topic` (MultiDOFJointTrajectory sampled at `trajectory.sample_hz`; header stamp = the
-stamp of the pose the plan starts from, the trajectory's t = 0) and the outcome JSON
+trajectory's t = 0: the start pose's stamp, for a base at rest advanced by the planning time) and the outcome JSON
 (`nodes/results.py`, mapg-plan-result/1) on `plan_result_topic`, failures with their reasons.
 
 Replanning (`nodes/replan.py`): a replan request of the control node (`control_node.replan_topic`)
@@ -314,9 +314,12 @@ class PlannerNode(Node):
             return
         from mapg_robot.nodes.trajectory_cdr import trajectory_cdr  # trajectory_msgs_of's messages, serialised
 
-        path_cdr, traj_cdr = trajectory_cdr(traj, self.cfg.trajectory.sample_hz, pose.stamp_ns, self.frame)
+        # t = 0 is the start pose's stamp; a base at rest is still standing there however long the planning
+        # took (seconds for a hard goal on a loaded box), so its trajectory starts now, in that pose's clock
+        t0_ns = pose.stamp_ns if any(abs(v) > 1e-3 for v in v0) else pose.stamp_ns + time.time_ns() - pose.recv_ns
+        path_cdr, traj_cdr = trajectory_cdr(traj, self.cfg.trajectory.sample_hz, t0_ns, self.frame)
         with self._lock:
-            self.active = ActiveGoal(goals, stamp, plan.goal_index, tuple(map(float, plan.goal_xyyaw)), pose.stamp_ns,
+            self.active = ActiveGoal(goals, stamp, plan.goal_index, tuple(map(float, plan.goal_xyyaw)), t0_ns,
                                      narrow=plan.narrow)
         self.traj_pub.publish_cdr(traj_cdr)  # first: the control node starts on it (the result's naming can wait)
         total = 1e-6 * (time.time_ns() - recv_ns)  # candidates received -> trajectory published
@@ -334,7 +337,7 @@ class PlannerNode(Node):
             f"({g[0]:.2f}, {g[1]:.2f}) in {traj.duration:.1f} s"
         if plan.narrow:
             msg += f" through a narrow passage (footprint + {self.cfg.planner.narrow_inflation_m:.2f} m, slower)"
-        doc = plan_result_doc(plan.status, msg, plan=plan, trajectory=traj, trajectory_stamp_ns=pose.stamp_ns,
+        doc = plan_result_doc(plan.status, msg, plan=plan, trajectory=traj, trajectory_stamp_ns=t0_ns,
                               plan_ms=1e3 * (t1 - t0), smooth_ms=1e3 * (t2 - t1), total_ms=total, **out)
         doc["publish_ms"] = round(1e3 * (t3 - t2), 3)  # messages built and the trajectory put on the bus
         self._publish(doc)
