@@ -248,8 +248,10 @@ def republish(config: ConfigOpt = None, duration: _DurationOpt = 0.0, robot: Rob
     """On the edge: what `mapg node compress` sends, back to raw sensor_msgs/Image (and the throttled topics) on
     <compress.edge_prefix><topic>, which the edge's mapping node reads (image_transport's republish).
 
-    Example:
+    Example (a client of the edge's own router, so the raw Images stay on the edge; configs/deploy/edge.yaml):
 
-      mapg node republish -c configs/deploy/edge.yaml --robot 192.168.1.10
+      mapg bus router -c configs/deploy/edge.yaml --listen tcp/127.0.0.1:7448 --connect tcp/192.168.1.10:7447
+
+      MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg node republish -c configs/deploy/edge.yaml
     """
     _serve_link("republish", config, duration, robot)
