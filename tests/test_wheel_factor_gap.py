@@ -73,7 +73,7 @@ def test_the_front_end_hands_the_gaps_sigma_to_the_graph_and_the_graph_follows_t
     expected = fe.calibration.yaw_sigma(198.0, math.radians(-0.5 + 99.0), 0.0)
     steps.append(fe.register(SensorFrame(t_ns, "scan2d", room_scan(0.3, 0.2, true_turn, seed=200), time_s=None)))
     gap = steps[-1]
-    assert fe.prior_searches == 1 and fe.prior_corrections == 1
+    assert fe.stats.prior_searches == 1 and fe.stats.prior_corrections == 1
     assert math.isclose(gap.wheel_cal_yaw_sigma, expected, rel_tol=1e-9) and math.degrees(expected) > 10.0
     assert all(s.wheel_cal_yaw_sigma < math.radians(2.0) for s in steps[1:-1])  # 0.1 s standing: the ridge's
     g = PoseGraph2D(PoseGraphConfig(keyframes={"max_interval_s": 1.0}, loop_closure={"enabled": False}))

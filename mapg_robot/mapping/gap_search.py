@@ -51,12 +51,12 @@ def search_prior(prior: np.ndarray, sigma_yaw: float, T_prev_odom: np.ndarray, l
     if len(src) < cfg.min_points or len(loc) < cfg.min_points:
         return None
     tgt = loc @ T_prev_odom[:3, :3].T + T_prev_odom[:3, 3]
+    d = float(np.hypot(prior[0, 3], prior[1, 3]))
     reach = float(np.max(np.hypot(src[:, 0], src[:, 1]))) + 1.0
-    tgt = tgt[np.hypot(tgt[:, 0], tgt[:, 1]) <= reach + float(np.hypot(prior[0, 3], prior[1, 3]))]
+    tgt = tgt[np.hypot(tgt[:, 0], tgt[:, 1]) <= reach + d]
     if len(tgt) < cfg.min_points:
         return None
     half_turn = min(3.0 * sigma_yaw, math.pi)
-    d = float(np.hypot(prior[0, 3], prior[1, 3]))
     search_xy = _BASE_XY_M + 3.0 * cfg.wheel_sigma_per_m * d + d * math.sin(half_turn / 2.0)
     yaw0 = math.atan2(prior[1, 0], prior[0, 0])
     m = correlative_match(src, tgt[:, :2], yaw0=yaw0, search_xy_m=search_xy, search_yaw_rad=half_turn,

@@ -306,12 +306,6 @@ class Mapper:
         """Sentences on what the input lacked or what was skipped (summary.json "notes"; empty when all was well)."""
         guard = self.frontend.guard
         out = guard.notes(self.frontend.stats) if guard is not None else []
-        searched = getattr(self.frontend.stats, "prior_searches", 0)
-        if searched:
-            fixed = self.frontend.stats.prior_corrections
-            out.append(f"{searched} motion priors (across gaps in the scans) had a turn the calibrated wheels could not "
-                       f"vouch for and were searched against the local map (mapping.odom.scan2d.prior_search); {fixed} "
-                       f"of them were replaced by a clear scan match")
         for before, after in self.clock.jumps[:5]:
             out.append(f"the clock went back {(before - after) * 1e-9:.1f} s (header stamps {before * 1e-9:.3f} -> "
                        f"{after * 1e-9:.3f} s), as after a clock reset: a new segment started there (stamp order and "

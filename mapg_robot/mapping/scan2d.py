@@ -95,16 +95,6 @@ class Scan2DFrontEnd:
         self._prev: tuple[int, np.ndarray | None] | None = None  # (ref stamp, wheel pose) of the last step
         self._prev_T = np.eye(4)
 
-    @property
-    def prior_searches(self) -> int:
-        """Priors searched correlatively (their turn less sure than the gate; ScanStats, summary.json)."""
-        return self.stats.prior_searches
-
-    @property
-    def prior_corrections(self) -> int:
-        """... and corrected by the match."""
-        return self.stats.prior_corrections
-
     # -- streaming -------------------------------------------------------------------------
     def process(self, topic: str, msg: Any, log_time_ns: int | None = None) -> list[OdometryStep]:
         """Feed any message (scans, /odom, /tf_static); returns the steps that became ready."""

@@ -127,6 +127,10 @@ class ScanGuard:
                    else "estimated against the scans but not corrected (wheel_calibration is off)")
             out.append(f"the wheel odometry has systematic errors, {how} "
                        f"(mapping.odom.scan2d.wheel_calibration; at the end: {', '.join(terms)})")
+        if stats.prior_searches:
+            out.append(f"{stats.prior_searches} motion priors (across gaps in the scans) had a turn the calibrated wheels "
+                       f"could not vouch for and were searched against the local map (mapping.odom.scan2d."
+                       f"prior_search); {stats.prior_corrections} of them were replaced by a clear scan match")
         return out
 
     def unusable(self, stats: Any) -> str | None:
