@@ -17,6 +17,11 @@ and .mcap files used as they are):
    `NAME.clf.relations` or `NAME.relations.txt`).
 A log that fails (conversion or `mapg map` exits non-zero) is a row with its one-sentence error;
 the others still run.
+
+With a drift model (`run_bench(drift=DriftModel(...))`, `mapg bench slam --drift-yaw-deg-s 0.5`), each
+log that mapped is followed by a second row, NAME+drift-...: a copy of its MCAP whose wheel odometry
+carries the drift (`bench/slam_drift.py`, cached as `CACHE/NAME.drift-....mcap`), mapped the same way,
+with how far its keyframes are from the clean row's trajectory after a rigid alignment (mean / max, m).
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import platform
 import shutil
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -202,6 +207,25 @@ def read_map_dir(map_dir: Path, relations_path: Path | None = None) -> dict[str,
     return row
 
 
+def _map_and_read(row: dict[str, Any], mcap: Path, map_dir: Path, config: Path | None, log_path: Path, echo: bool,
+                  relations: Path | None) -> bool:
+    """`mapg map` of one MCAP into `map_dir` and the folder's numbers into `row`; False (and the row's
+    error) when it failed."""
+    cmd = map_command(mcap, map_dir, config)
+    row["command"] = " ".join(["mapg", *cmd[3:]])
+    run = run_map(cmd, log_path, echo=echo)
+    row.update(process_wall_s=run.wall_s, map_log=str(run.log_path), returncode=run.returncode)
+    if run.returncode != 0:
+        row["error"] = run.error
+        return False
+    try:
+        row.update(read_map_dir(map_dir, relations))
+    except MapgError as exc:
+        row["error"] = str(exc)
+        return False
+    return True
+
+
 def bench_log(src: LogSource, cache_dir: Path, config: Path | None = None, echo: bool = False,
               convert_progress: ConvertProgress | None = None, pictures: Path | None = None) -> dict[str, Any]:
     """One row: convert if needed, `mapg map` in a subprocess, read the folder. Never raises MapgError:
@@ -224,23 +248,44 @@ def bench_log(src: LogSource, cache_dir: Path, config: Path | None = None, echo:
     finally:
         if convert_progress is not None:  # a progress display ends with the conversion
             convert_progress.close()
-    cmd = map_command(mcap, map_dir, config)
-    row["command"] = " ".join(["mapg", *cmd[3:]])
-    run = run_map(cmd, cache_dir / f"{src.name}.map.log", echo=echo)
-    row.update(process_wall_s=run.wall_s, map_log=str(run.log_path), returncode=run.returncode)
-    if run.returncode != 0:
-        row["error"] = run.error
-        return row
-    try:
-        row.update(read_map_dir(map_dir, rel))
-    except MapgError as exc:
-        row["error"] = str(exc)
+    if not _map_and_read(row, mcap, map_dir, config, cache_dir / f"{src.name}.map.log", echo, rel):
         return row
     if pictures is not None and (map_dir / "map.png").is_file():
         pictures.mkdir(parents=True, exist_ok=True)
         dst = pictures / f"{src.name}_map.png"
         shutil.copyfile(map_dir / "map.png", dst)
         row["picture"] = str(dst)
+    row["status"] = "ok"
+    return row
+
+
+def bench_drift(clean: dict[str, Any], cache_dir: Path, drift, config: Path | None = None,
+                echo: bool = False) -> dict[str, Any]:
+    """The drift row of a clean row that mapped (module doc); never raises MapgError."""
+    from mapg_robot.bench.slam_drift import compare_to_clean, drift_tag, drifted_copy
+
+    cache_dir = Path(cache_dir)
+    name = f"{clean['name']}+{drift_tag(drift)}"
+    map_dir = cache_dir / "maps" / name
+    row: dict[str, Any] = {"name": name, "source": clean["mcap"], "kind": "drift", "status": "failed", "error": None,
+                           "map_dir": str(map_dir), "config": clean["config"], "relations_file": None,
+                           "drift": {"model": asdict(drift), "clean": clean["name"]}}
+    try:
+        mcap, report = drifted_copy(Path(clean["mcap"]), cache_dir, drift)
+    except MapgError as exc:
+        row["error"] = f"drifted copy failed: {exc}"
+        return row
+    row["mcap"] = str(mcap)
+    row["drift"].update(odom_topic=report["odom_topic"], odom_final_offset_m=report["final_offset_m"],
+                        odom_final_offset_deg=report["final_offset_yaw_deg"])
+    if not _map_and_read(row, mcap, map_dir, config, cache_dir / f"{name}.map.log", echo, None):
+        return row
+    try:
+        err = compare_to_clean(map_dir / "keyframes.tum", Path(clean["map_dir"]) / "trajectory.tum")
+    except MapgError as exc:
+        row["error"] = str(exc)
+        return row
+    row["drift"].update(vs_clean_mean_m=err.ate_mean_m, vs_clean_max_m=err.ate_max_m, vs_clean_matched=err.matched_poses)
     row["status"] = "ok"
     return row
 
@@ -256,8 +301,10 @@ def run_bench(logs_dir: Path = DEFAULT_LOGS, cache_dir: Path = DEFAULT_CACHE, on
               config: Path | None = None, pictures: Path | None = None, echo: bool = False,
               on_start: Callable[[int, int, LogSource], None] | None = None,
               on_row: Callable[[dict[str, Any]], None] | None = None,
-              convert_progress: Callable[[LogSource], ConvertProgress | None] | None = None) -> dict[str, Any]:
-    """Every log under `logs_dir` (or `only` these names): the report {meta, logs: [row]}."""
+              convert_progress: Callable[[LogSource], ConvertProgress | None] | None = None,
+              drift=None) -> dict[str, Any]:
+    """Every log under `logs_dir` (or `only` these names): the report {meta, logs: [row]}; `drift`: a
+    `slam_drift.DriftModel`, each log that mapped gets its drift row too (module doc)."""
     from mapg_robot.eval.map_quality import CAP_M, WINDOW_S
 
     if config is not None and not Path(config).is_file():
@@ -273,12 +320,17 @@ def run_bench(logs_dir: Path = DEFAULT_LOGS, cache_dir: Path = DEFAULT_CACHE, on
         rows.append(row)
         if on_row:
             on_row(row)
+        if drift is not None and row["status"] == "ok":
+            rows.append(bench_drift(row, cache_dir, drift, config, echo=echo))
+            if on_row:
+                on_row(rows[-1])
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     meta = {"logs_dir": str(logs_dir), "cache_dir": str(cache_dir), "config": str(config) if config else None,
             "metric": METRIC.format(window=WINDOW_S, cap=CAP_M), "wall_s": time.perf_counter() - t0,
             "cpus": os.cpu_count(), "load_average": list(load), "python": platform.python_version(),
             "machine": platform.machine(), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "failed": [r["name"] for r in rows if r["status"] != "ok"]}
+            "failed": [r["name"] for r in rows if r["status"] != "ok"],
+            "drift": None if drift is None else asdict(drift)}
     return {"meta": meta, "logs": rows}
 
 
@@ -289,7 +341,8 @@ def _f(v: Any, fmt: str, scale: float = 1.0) -> str:
 
 
 COLUMNS = ("log", "scans", "keyframes", "closures acc/rej", "duration (s)", "wall (s)", "x real time",
-           "revisit mean / median / p90 (cm)", "re-observed", "crisp (cm)", "relations (m, deg)", "status")
+           "revisit mean / median / p90 (cm)", "re-observed", "crisp (cm)", "relations (m, deg)",
+           "vs clean mean / max (m)", "status")
 
 
 def table_rows(rows: Sequence[dict[str, Any]]) -> tuple[tuple[str, ...], list[list[str]]]:
@@ -303,12 +356,15 @@ def table_rows(rows: Sequence[dict[str, Any]]) -> tuple[tuple[str, ...], list[li
         if rel and "trans_mean_m" in rel:
             rel_s = f"{rel['trans_mean_m']:.3f}, {rel['rot_mean_deg']:.2f} ({rel['count_scored']})"
         acc, rej = r.get("closures_accepted"), r.get("closures_rejected")
+        dr = r.get("drift") or {}
+        vs_clean = "n/a" if dr.get("vs_clean_mean_m") is None else \
+            f"{dr['vs_clean_mean_m']:.2f} / {dr['vs_clean_max_m']:.2f}"
         revisit = "n/a" if q.get("mean_m") is None else " / ".join(
             _f(q.get(k), ".2f", 100) for k in ("mean_m", "median_m", "p90_m"))
         cells.append([
             r["name"], _f(r.get("scans"), "d"), _f(r.get("keyframes"), "d"),
             "n/a" if acc is None else f"{acc}/{rej}", _f(r.get("log_duration_s"), ".0f"), _f(r.get("wall_s"), ".1f"),
             _f(r.get("real_time_factor"), ".1f"), revisit, _f(q.get("reobserved_fraction"), ".1%"),
-            _f(q.get("crisp_mean_m"), ".2f", 100), rel_s, "ok" if r["status"] == "ok" else "failed",
+            _f(q.get("crisp_mean_m"), ".2f", 100), rel_s, vs_clean, "ok" if r["status"] == "ok" else "failed",
         ])
     return COLUMNS, cells

@@ -211,6 +211,38 @@ def _ser(msg, msgtype: str) -> bytes:
     return serialize(msg, msgtype)
 
 
+def drift_tag(model: DriftModel) -> str:
+    """The model in a file name: drift-yaw0.5-scale0.03 (plus -noiseN-seedS when there is noise)."""
+    tag = f"drift-yaw{model.yaw_bias_deg_s:g}-scale{model.scale_error:g}"
+    if model.yaw_noise_deg_sqrt_s > 0:
+        tag += f"-noise{model.yaw_noise_deg_sqrt_s:g}-seed{model.seed}"
+    return tag
+
+
+def drifted_copy(mcap: str | Path, cache_dir: str | Path, model: DriftModel,
+                 progress: Callable[[int], None] | None = None) -> tuple[Path, dict]:
+    """(CACHE/NAME.TAG.mcap, its DriftReport as a dict): `corrupt_log` of `mcap`, made again only
+    when the copy is not newer than its source (the report is kept beside it as NAME.TAG.json)."""
+    import json
+    from dataclasses import asdict
+
+    mcap = Path(mcap)
+    out = Path(cache_dir) / f"{mcap.stem}.{drift_tag(model)}.mcap"
+    meta = out.with_suffix(".json")
+    if out.is_file() and meta.is_file() and out.stat().st_mtime > mcap.stat().st_mtime:
+        try:
+            return out, json.loads(meta.read_text())
+        except json.JSONDecodeError:
+            pass  # a torn report: make the copy again
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    report = json.loads(json.dumps(asdict(corrupt_log(mcap, tmp, model, progress=progress))))  # as read back later
+    report["output"] = str(out)
+    tmp.replace(out)
+    meta.write_text(json.dumps(report))
+    return out, report
+
+
 def compare_to_clean(drifted_tum: str | Path, clean_tum: str | Path, max_dt_s: float = 0.02):
     """`eval.trajectory.TrajectoryErrors` of the drifted run's trajectory (its keyframes.tum, say)
     against the clean run's (trajectory.tum: a pose per scan, so every keyframe stamp has one),

@@ -318,6 +318,12 @@ def slam(
     cache: Annotated[Path, typer.Option("--cache", help="Converted logs, map folders (maps/NAME) and mapg map output "
                                         "(NAME.map.log).")] = Path("cache/bench_slam"),
     pictures: Annotated[Optional[Path], typer.Option("--pictures", help="Copy each map.png to DIR/NAME_map.png.")] = None,
+    drift_yaw_deg_s: Annotated[Optional[float], typer.Option(
+        "--drift-yaw-deg-s", help="Also map a copy of each log whose wheel odometry turns this much more per second "
+                                  "(bench/slam_drift.py) and say how far its keyframes are from the clean map's.",
+        show_default=False)] = None,
+    drift_scale: Annotated[float, typer.Option("--drift-scale", help="... and travels this much farther per metre "
+                                               "(with --drift-yaw-deg-s).")] = 0.03,
     report: ReportOpt = Path("out/bench_slam.json"),
 ) -> None:
     """Map every real log of a folder with `mapg map` (a subprocess, as a user runs it) and score the maps.
@@ -330,13 +336,18 @@ def slam(
     the relations error where NAME.relations, NAME.clf.relations or
     NAME.relations.txt sits next to the log. Logs other than .mcap are
     converted into the cache first (again only when the source is newer). A
-    failed log is a row with its error; the exit code is then 1.
+    failed log is a row with its error; the exit code is then 1. With
+    --drift-yaw-deg-s each log gets a second row, NAME+drift-...: the same
+    scans with drifting wheel odometry, and its keyframes' mean / max distance
+    from the clean row's trajectory after a rigid alignment.
 
     Examples:
 
       mapg bench slam
 
       mapg bench slam --only intel -c configs/mapping_intel.yaml --pictures out
+
+      mapg bench slam --only fr-clinic_robotlaser --drift-yaw-deg-s 0.5
     """
     from rich.markup import escape
     from rich.progress import BarColumn, DownloadColumn, Progress, TextColumn, TimeElapsedColumn
@@ -345,8 +356,11 @@ def slam(
     from mapg_robot.bench.slam import DEFAULT_LOGS, run_bench, table_rows
     from mapg_robot.errors import MapgError
 
+    from mapg_robot.bench.slam_drift import DriftModel
+
     if config is not None:
         load(config)  # a bad config is one sentence now, not one per log after converting them all
+    drift = None if drift_yaw_deg_s is None else DriftModel(yaw_bias_deg_s=drift_yaw_deg_s, scale_error=drift_scale)
     names = [n.strip() for n in only.split(",") if n.strip()] if only else None
 
     def on_start(i: int, n: int, src) -> None:  # noqa: ANN001 - LogSource
@@ -374,13 +388,14 @@ def slam(
             c = dict(zip(heads, cells))
             console.print(f"{r['name']}: {c['keyframes']} keyframes, {c['closures acc/rej']} closures, "
                           f"x{c['x real time']} real time, revisit mean / median / p90 "
-                          f"{c['revisit mean / median / p90 (cm)']} cm over {c['re-observed']} re-observed",
-                          highlight=False)
+                          f"{c['revisit mean / median / p90 (cm)']} cm over {c['re-observed']} re-observed"
+                          + (f", keyframes {c['vs clean mean / max (m)']} m mean / max from the clean map"
+                             if r.get("drift") else ""), highlight=False)
         else:
             console.print(f"[red]{escape(r['name'])} failed:[/] {escape(str(r['error']))}", highlight=False)
 
     res = run_bench(logs or DEFAULT_LOGS, cache, names, config, pictures, echo=True, on_start=on_start,
-                    on_row=on_row, convert_progress=_ConvertBar)
+                    on_row=on_row, convert_progress=_ConvertBar, drift=drift)
     headers, cells = table_rows(res["logs"])
     table = Table(title="SLAM on real logs", caption=res["meta"]["metric"])
     for h in headers:
