@@ -104,6 +104,22 @@ def client(site, ep: str, role: str, **kw) -> Bus:
     return Bus(secure(site, role, mode="client", connect=[ep], **kw))
 
 
+def bare_peers(site, ep: str) -> list:
+    """Zenoh peers without credentials at the router's port: tcp/, and tls/ trusting the CA but showing no
+    certificate (a peer "opens" and keeps retrying in the background)."""
+    port = ep.rsplit(":", 1)[1]
+    peers = []
+    for locator in (f"tcp/127.0.0.1:{port}", ep):
+        conf = zenoh.Config()
+        conf.insert_json5("mode", json.dumps("peer"))
+        conf.insert_json5("connect/endpoints", json.dumps([locator]))
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        if locator.startswith("tls/"):
+            conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(site.ca_certificate)))
+        peers.append(zenoh.open(conf))
+    return peers
+
+
 def test_only_the_control_role_drives_and_reads_cmd_vel(site, router):
     ep, _r, _base, inbox = router
     with client(site, ep, "control") as ctl, client(site, ep, "console") as con, client(site, ep, "node") as node:
@@ -164,21 +180,39 @@ def test_commands_only_from_consoles_and_latched_topics_and_liveliness_pass(site
         fake.close(), own.close()
 
 
+def test_a_console_teleops_through_the_router_and_a_peer_without_credentials_cannot(site, router):
+    """The console's teleop intent (control_node.teleop_topic, the same topic as on one machine) reaches the
+    control node through the secure router; a bare peer's does not, and it does not receive the console's."""
+    ep, _r, _base, _inbox = router
+    topic = load_config(None, environ={}).control_node.teleop_topic
+    key = TWIST_KEY.replace("30/cmd_vel/", f"30/{topic.strip('/')}/")
+    bare = bare_peers(site, ep)
+    payload = serialize(twist(9.99), TWIST)
+    heard = Inbox()
+    for s in bare:
+        s.declare_subscriber(key, lambda sample: sample.payload.to_bytes() != payload and heard(sample))
+    with client(site, ep, "control") as ctl, client(site, ep, "console") as con:
+        intents = Inbox()
+        ctl.subscribe(topic, TWIST, intents)
+        pub = con.publisher(topic, TWIST)
+
+        def tick():
+            for s in bare:
+                s.put(key, payload, attachment=bytes(33))
+            pub.publish(twist(0.2))
+
+        assert poll(lambda: len(intents.snapshot()) >= 20, tick=tick)
+    for s in bare:
+        s.close()
+    assert {m.linear.x for m in intents.snapshot()} == {0.2} and not heard.snapshot()
+
+
 def test_an_unauthenticated_peer_can_do_nothing(site, router):
     """The issue's intruder: a bare Zenoh peer with no credentials putting Twist at 9.99 m/s."""
     ep, _r, _base, inbox = router
-    port = ep.rsplit(":", 1)[1]
     attachment = bytes(33)
     payload = serialize(twist(9.99), TWIST)
-    intruders = []
-    for locator, mode in ((f"tcp/127.0.0.1:{port}", "peer"), (ep, "peer")):
-        conf = zenoh.Config()
-        conf.insert_json5("mode", json.dumps(mode))
-        conf.insert_json5("connect/endpoints", json.dumps([locator]))
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        if locator.startswith("tls/"):  # TLS, trusting the CA, but no certificate of its own
-            conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(site.ca_certificate)))
-        intruders.append(zenoh.open(conf))  # a peer "opens" and keeps retrying in the background
+    intruders = bare_peers(site, ep)
     seen = Inbox()  # samples that are not the intruders' own (those their sessions deliver locally)
     for s in intruders:
         s.declare_subscriber(TWIST_KEY, lambda sample: sample.payload.to_bytes() != payload and seen(sample))

@@ -5,15 +5,14 @@ Real sessions on loopback, certificates made in a tmp dir (the helpers of test_b
 
 from __future__ import annotations
 
-import json
 
 import pytest
-import zenoh
 
 from mapg_robot.bus import Bus, certs
 from mapg_robot.errors import MapgError
 from mapg_robot.msgs.typestore import serialize
-from tests.test_bus_security import TWIST, WAIT_S, Inbox, String, client, free_port, poll, secure, twist
+from tests.test_bus_security import (TWIST, WAIT_S, Inbox, String, bare_peers, client, free_port, poll, secure,
+                                     twist)
 
 NS = ("/robot1", "/robot2")
 
@@ -89,17 +88,8 @@ def test_the_console_commands_and_stops_each_robot_through_the_router(site, flee
 
 def test_a_peer_without_credentials_gets_nothing_in_any_namespace(site, fleet):
     ep, inboxes = fleet
-    port = ep.rsplit(":", 1)[1]
     payload = serialize(twist(9.99), TWIST)
-    intruders = []
-    for locator in (f"tcp/127.0.0.1:{port}", ep):
-        conf = zenoh.Config()
-        conf.insert_json5("mode", json.dumps("peer"))
-        conf.insert_json5("connect/endpoints", json.dumps([locator]))
-        conf.insert_json5("scouting/multicast/enabled", "false")
-        if locator.startswith("tls/"):
-            conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(site.ca_certificate)))
-        intruders.append(zenoh.open(conf))
+    intruders = bare_peers(site, ep)
     seen = Inbox()
     keys = [f"30/{ns.strip('/')}/cmd_vel/geometry_msgs::msg::dds_::Twist_/RIHS01_"
             "9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a" for ns in NS]

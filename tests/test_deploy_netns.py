@@ -143,7 +143,7 @@ def test_a_command_that_left_during_the_outage_is_refused_by_its_age(site):
 
 def test_a_peer_without_credentials_on_the_operator_network_gets_nothing(site):
     res = site.intrude(4.0)
-    assert res == {"received": 0, "replies": 0, "reached_base": 0}, res
+    assert res == {"received": 0, "replies": 0, "reached_base": 0, "teleop_reached": 0, "planned": 0}, res
 
 
 def test_the_intruder_probe_does_reach_an_open_router(tmp_path):
@@ -170,5 +170,6 @@ def test_the_intruder_probe_does_reach_an_open_router(tmp_path):
         res = next(json.loads(line) for line in p.stdout.splitlines() if '"intruder"' in line)
         assert res["replies"] > 0  # the base probe's liveliness tokens at least
         assert base.wait_for(lambda e: e["ev"] == "twist" and e["v"][0] > 5.0, 10.0) is not None
+        assert base.wait_for(lambda e: e["ev"] == "teleop" and e["v"][0] > 5.0, 10.0) is not None
         log.close()
 

@@ -4,8 +4,7 @@ configs/deploy/edge.yaml's recipe run for real, the robot's link shaped like Wi-
 robot runs its router, `mapg sim --live`, `mapg node control` and `mapg node compress`; the edge its own
 router (connected to the robot's), `mapg node republish` and `mapg run --nodes mapping,grounding,planner`
 as that router's clients; the operator the consoles' client. No GT map, no localiser: the pose the robot's
-control node follows is the edge mapping node's. Open profile (a secure site's consoles cannot teleop, and the
-warm-up drive is the console's teleop).
+control node follows is the edge mapping node's. Open profile (the secure one: tests/test_secure_deploy_edge.py).
 Each host has its own /dev/shm, so Zenoh cannot hand payloads over in shared memory between hosts: every
 byte crosses the link. Waits poll events with deadlines; an outage is held for its length by design.
 """

@@ -11,7 +11,7 @@
 # tests/test_deploy_netns_edge.py, `mapg bench deploy --edge live`) the link carries ~0.8 Mbit/s at the default
 # profile and the map frame is the robot's start pose (mapping.start_pose is not set here).
 # Secure site: add the bus.security section of configs/secure_site.yaml with node.pem / node.key, for the edge's
-# router too (listen tls/127.0.0.1:7448, connect tls/ROBOT:7447; tried once, not in the tests).
+# router too (listen tls/127.0.0.1:7448, connect tls/ROBOT:7447; tests/test_secure_deploy_edge.py).
 bus:
   mode: client
   domain_id: 30

@@ -315,7 +315,8 @@ class Deployment:
 
     def intrude(self, duration_s: float = 4.0) -> dict[str, Any]:
         """A peer on the operator's network without credentials (tcp/ and tls/ to the router's port) for
-        `duration_s`: what it received and how many replies it got, and whether its 9.99 m/s reached the base."""
+        `duration_s`: what it received and how many replies it got, whether its 9.99 m/s reached the base (as
+        cmd_vel, or as a teleop intent on the robot), and the trajectories the robot got meanwhile (its command)."""
         t0 = time.monotonic()
         eps = f"tcp/{self.robot_ip}:{PORT},tls/{self.robot_ip}:{PORT}"
         ca = str(self.site.ca_certificate) if self.secure else "-"
@@ -327,7 +328,9 @@ class Deployment:
         if res is None:
             raise MapgError(f"the intruder probe failed: {(p.stderr or p.stdout)[-400:]}")
         fast = [e for e in self.base.after(t0, "twist") if abs(e["v"][0]) > 5.0]
-        return {"received": res["received"], "replies": res["replies"], "reached_base": len(fast)}
+        teleop = [e for e in self.base.after(t0, "teleop") if abs(e["v"][0]) > 5.0]
+        return {"received": res["received"], "replies": res["replies"], "reached_base": len(fast),
+                "teleop_reached": len(teleop), "planned": len(self.base.after(t0, "traj"))}
 
     def meter(self, seconds: float = 10.0) -> dict[str, list[float]]:
         """{topic: [msgs/s, bytes/s]} of every ROS topic as an edge subscriber to all of them receives it."""

@@ -7,7 +7,8 @@ configs/deploy/edge.yaml's header, run for real in the namespaces.
   tcp/ROBOT:7447`), and as its clients `mapg node republish` (compressed -> raw Images on /edge/<topic>) and
   `mapg run -c configs/deploy/edge.yaml --nodes mapping,grounding,planner`: the mapping node maps from the
   robot's scans, odometry and the republished camera, and its pose is what the robot's control node follows.
-  With `secure=True` the edge's router and its clients hold node.pem (tls/; tried, not in the tests).
+  With `secure=True` the edge's router and its clients hold node.pem (tls/ both ways; both routers enforce the
+  role ACL, under which the console teleops, commands and stops: tests/test_secure_deploy_edge.py).
 
 What crosses the link is measured at the edge host's interface (`link_rx_bytes`: the bytes its eth0 received,
 every frame the robot and the operator sent it) and per topic by `topic_meter`: a probe on the edge, a
@@ -84,8 +85,8 @@ def warm_up_drive(d: Deployment) -> None:
         if d.console.wait_for(lambda e: e["ev"] == "drove" and e["t"] > t, seconds + 30.0) is None:
             raise MapgError("the console probe did not finish its teleop drive")
         if d.base.wait_for(lambda e: moving(e) and e["t"] > t0, 0.0) is None:
-            raise MapgError("the console's teleop did not move the base (a secure site's role ACL lets a console put "
-                            "commands and stops only, not control_node.teleop_topic)")
+            raise MapgError("the console's teleop did not move the base (under the secure profile: is "
+                            "control_node.teleop_topic in bus.security.roles.teleop_topics?)")
     if not d.settle(30.0):
         raise MapgError("the base did not stand still after the warm-up drive")
 

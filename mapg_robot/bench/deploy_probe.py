@@ -3,7 +3,8 @@
 The bus is the config's (MAPG_* environment). Every event is one JSON line on stdout with `t`, the
 system-wide CLOCK_MONOTONIC (s), so lines from probes in different network namespaces compare:
 
-- `base` (robot): what reaches the base: {"ev": "twist", "v": [vx, vy, wz]} per /cmd_vel sample,
+- `base` (robot): what reaches the base: {"ev": "twist", "v": [vx, vy, wz]} per /cmd_vel sample (and
+  {"ev": "teleop", "v"} per teleop intent on control_node.teleop_topic, as the control node gets it),
   {"ev": "traj", "end": [x, y]} per trajectory the robot receives (its last point), {"ev": "state",
   "status", "reason"} per change of the control node's state, {"ev": "pose", "xy", "age_s"} once a second
   of mapping_node.pose_topic (the pose the control node follows); stdin "speed" -> {"ev": "speed",
@@ -52,6 +53,12 @@ def base(cfg, bus) -> None:
         emit("twist", v=[m.linear.x, m.linear.y, m.angular.z])
 
     bus.subscribe(cfg.robot.base.cmd_vel_topic, twist, on_twist)
+
+    def on_teleop(msg: Any, _info: Any) -> None:  # a console's intent as the control node receives it
+        emit("teleop", v=[msg.linear.x, msg.linear.y, msg.angular.z])
+
+    bus.subscribe(cfg.control_node.teleop_topic, "geometry_msgs/msg/Twist", on_teleop)
+
     def on_traj(msg: Any, _info: Any) -> None:  # age = its t = 0 (the stamp of the pose it starts from) to now
         end = msg.points[-1].transforms[0].translation if msg.points and msg.points[-1].transforms else None
         emit("traj", age_s=time.time() - (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec),
@@ -146,7 +153,7 @@ def console(cfg, bus) -> None:
 
 def intruder(cfg, endpoints: list[str], ca: str | None, duration_s: float) -> None:
     """Bare Zenoh sessions without credentials (one per endpoint; TLS ones trust the CA but show no
-    certificate) that put 9.99 m/s on /cmd_vel and a command, subscribe to everything and query the
+    certificate) that put 9.99 m/s on /cmd_vel and as a teleop intent, and a command, subscribe to everything and query the
     command, simulator and scene-graph keys for `duration_s`; then {"ev": "intruder", received, replies}."""
     import zenoh
 
@@ -157,6 +164,7 @@ def intruder(cfg, endpoints: list[str], ca: str | None, duration_s: float) -> No
     d = cfg.bus.domain_id
     twist = serialize(twist_msg(9.99, 0.0, 0.0), "geometry_msgs/msg/Twist")
     puts = [(keys.topic_key(d, cfg.robot.base.cmd_vel_topic, "geometry_msgs/msg/Twist"), twist),
+            (keys.topic_key(d, cfg.control_node.teleop_topic, "geometry_msgs/msg/Twist"), twist),
             (keys.topic_key(d, cfg.grounding_node.command_topic, "std_msgs/msg/String"),
              serialize(string_msg("go to the fridge"), "std_msgs/msg/String"))]
     own = {p for _k, p in puts}

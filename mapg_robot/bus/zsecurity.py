@@ -52,7 +52,7 @@ def secure_acl(sec: BusSecurity, use_usernames: bool) -> dict[str, Any]:
     """The `access_control` of the secure profile: roles by certificate common name (and user name)."""
     r = sec.roles
     cmd_vel, commands = _topic_keys(r.cmd_vel_topics), _topic_keys(r.command_topics)
-    console_puts = _topic_keys([*r.command_topics, *r.stop_topics])
+    console_puts = _topic_keys([*r.command_topics, *r.stop_topics, *r.teleop_topics])
     both, ingress, egress = ["ingress", "egress"], ["ingress"], ["egress"]
     rules = [
         _rule("everything", ALL_MESSAGES, both, "allow", EVERYTHING),

@@ -12,7 +12,7 @@ by Zenoh itself, key names as in zenoh 1.10:
 `profile: secure` is the site default: mTLS required on every endpoint, multicast scouting off unless
 set, and on every session that accepts connections (a router, or a peer with `listen`) an ACL that
 lets only the control roles put cmd_vel, only the console roles put commands and query the command
-key, and lets an unknown subject do nothing (default deny). `roles` says which certificate common
+key (consoles also put stops, cancels and their teleop intent), and lets an unknown subject do nothing (default deny). `roles` says which certificate common
 names (and, with `auth.dictionary_file`, user names) hold each role.
 """
 
@@ -170,14 +170,18 @@ class SecureRoles(_Strict):
     control: list[str] = Field(default_factory=lambda: ["control"], description="May put cmd_vel")
     nodes: list[str] = Field(default_factory=lambda: ["node"], description="Mapping, grounding, planner: anything "
                              "but cmd_vel and commands")
-    consoles: list[str] = Field(default_factory=lambda: ["console"], description="May put commands, stop and cancel, "
-                                "query the command key and read everything but cmd_vel")
+    consoles: list[str] = Field(default_factory=lambda: ["console"], description="May put commands, stop, cancel and "
+                                "teleop intents, query the command key and read everything but cmd_vel")
     cmd_vel_topics: list[str] = Field(default_factory=lambda: ["/cmd_vel"], description="Only `control` puts these")
     command_topics: list[str] = Field(default_factory=lambda: ["/mapg/command"], description="Only `consoles` put these")
     command_keys: list[str] = Field(default_factory=lambda: ["mapg/command"],
                                     description="Raw command queryables: only `consoles` query them")
     stop_topics: list[str] = Field(default_factory=lambda: ["/mapg/stop", "/mapg/cancel"],
                                    description="Consoles may put these besides commands (every authenticated role may)")
+    teleop_topics: list[str] = Field(default_factory=lambda: ["/mapg/teleop"],
+                                     description="Consoles may put these too: their teleop intent "
+                                     "(control_node.teleop_topic), which only the control node turns into cmd_vel, "
+                                     "through its collision monitor, clamp and deadman")
 
     @field_validator("robot", "control", "nodes", "consoles")
     @classmethod
