@@ -253,7 +253,7 @@ def test_each_lidar_casts_its_rays_from_its_own_mount_and_the_base_clears_its_pa
     mounts = np.array(sorted(tuple(mp.static_tf.T_base(l.frame_id)[:2, 3]) for l in mp.cfg.robot.lidars_2d))
     assert np.linalg.norm(mounts[0] - mounts[1]) > 0.2  # two lidars, apart
     for kf in mp.keyframes[1:]:
-        scans = mp.occupancy._keyframes[kf.id][1]
+        scans = [s for s in mp.occupancy._keyframes[kf.id][1] if not s.fill]  # looks (new_space.py) aside
         assert len(scans) == 2
         origins = np.array(sorted(tuple(s.origin_kf[:2]) for s in scans))
         assert np.abs(origins - mounts).max() < 0.05  # deskewed to the keyframe stamp: the base moves a few cm

@@ -22,6 +22,18 @@ class KeyframeConfig(_Strict):
     distance_m: float = Field(0.5, gt=0, le=50, description="New keyframe after this much travel (m)")
     angle_deg: float = Field(20.0, gt=0, le=360, description="... or this much rotation (deg)")
     max_interval_s: float = Field(0.0, ge=0, description="... or this long since the last one, if > 0 (s)")
+    # Looks (mapping/new_space.py): 2D scans between keyframes that see floor none of them did also go into
+    # the occupancy grid, attached to the newest keyframe. Pose graph, closures and trajectory are unchanged.
+    look_new_area_m2: float = Field(
+        0.25, ge=0, le=1e4,
+        description="A 2D scan between keyframes whose rays cross at least this much floor no keyframe's or look's "
+                    "rays did also goes into the occupancy grid (m²; 0 = keyframe scans only)")
+    look_cell_m: float = Field(0.2, gt=0.01, le=2, description="Cell of the record of covered floor (m)")
+    look_range_m: float = Field(8.0, gt=0.5, le=100, description="Rays count up to this range for looks (m)")
+    look_spacing_m: float = Field(0.1, gt=0, le=50,
+                                  description="A look needs this much travel since the newest keyframe or look (m)")
+    look_spacing_deg: float = Field(5.0, gt=0, le=360, description="... or this much rotation (deg)")
+
 
 
 class NoiseConfig(_Strict):

@@ -4,6 +4,7 @@
     grid_in.push_scan(topic, laser_scan)      # the 2D front end's raw scans, kept for the keyframe's rays
     grid_in.push_depth(stamp_ns, depth_image) # the obstacle layer's depth images (when it is on)
     grid_in.add(kf, keyframes, K, K_size)     # a keyframe (new, or a resumed map's) into the grid
+    grid_in.add_look(kf, T_kf_base, stamp_ns) # a scan between keyframes, as more rays of `kf` (new_space.py)
 
 With the 2D-scan front end each lidar's latest scan before the keyframe is cast from that lidar's
 own mount (every beam, wheel-deskewed to the keyframe stamp, one return per grid cell), and the
@@ -88,6 +89,23 @@ class KeyframeGrid:
         path = self._swept_path(kf, keyframes)
         if path is not None:
             self.occupancy.add_footprint(kf.id, path, _BODY_FRACTION * self.cfg.robot.base.footprint_radius)
+
+    @property
+    def takes_looks(self) -> bool:
+        """Looks are the 2D front end's raw scans (the other front ends' clouds go in at keyframes only)."""
+        return bool(self.raw_scans)
+
+    def add_look(self, kf: Keyframe, T_kf_base: np.ndarray, stamp_ns: int) -> bool:
+        """Each lidar's scan at `stamp_ns` into the grid as more rays of keyframe `kf`, moved into its
+        frame by `T_kf_base` (the front end's motion since the keyframe), so a rebuild after
+        re-optimisation moves them with it; they only fill cells nothing observed yet
+        (OccupancyGridMap.add_keyframe). False when no scan of that stamp is kept."""
+        scans = self._lidar_scans(stamp_ns)
+        R, t = T_kf_base[:3, :3], T_kf_base[:3, 3]
+        for origin_base, points_base in scans:
+            self.occupancy.add_keyframe(kf.id, kf.T_map_base, (points_base @ R.T + t)[:, :2], R @ origin_base + t,
+                                        fill_unknown=True)
+        return bool(scans)
 
     def _lidar_scans(self, stamp_ns: int) -> list[tuple[np.ndarray, np.ndarray]]:
         """(origin (3,), points (N, 3)) in base_link at `stamp_ns` (wheel-deskewed) of each lidar's

@@ -31,15 +31,16 @@ class LiveSnapshots:
         self.occ_poses: dict[int, np.ndarray] = {}  # keyframe poses the occupancy grid was built with
         self.rooms: list[RoomNode] | None = None  # the last room segmentation (reused between runs)
         self.rebuilds = 0  # occupancy re-integrations done by snapshots
+        self.looks = 0  # scans between keyframes the grid took in (new_space.py)
 
     def index(self, kf) -> None:
         """A new keyframe went into the grid at its current pose."""
         self.occ_poses[kf.id] = kf.T_map_base.copy()
 
     @property
-    def version(self) -> tuple[int, int]:
-        """(keyframes in the grid, re-integrations): equal values mean the same lidar structure."""
-        return len(self.occ_poses), self.rebuilds
+    def version(self) -> tuple[int, int, int]:
+        """(keyframes in the grid, re-integrations, looks): equal values mean the same lidar structure."""
+        return len(self.occ_poses), self.rebuilds, self.looks
 
     def snapshot(self, mapper, rooms: bool | list[RoomNode], rebuild_tol_m: float,
                  rebuild_tol_rad: float) -> SceneGraph | None:

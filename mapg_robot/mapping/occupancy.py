@@ -51,6 +51,7 @@ __all__ = ["FOOTPRINT_LOG_ODDS", "NAV2_FREE_THRESH", "NAV2_OCCUPIED_THRESH", "PG
 class _Scan:
     origin_kf: np.ndarray  # (3,)
     points_kf: np.ndarray  # (N, 2|3)
+    fill: bool = False  # a look (mapping/new_space.py): it only fills cells nothing had observed yet
 
 
 class OccupancyGridMap:
@@ -170,7 +171,7 @@ class OccupancyGridMap:
         self._insert(origin, points_map)
         self._geom = (self._origin_xy, self._L.shape)
 
-    def _insert(self, origin: Any, points_map: np.ndarray) -> None:
+    def _insert(self, origin: Any, points_map: np.ndarray, fill: bool = False) -> None:
         prep = scan_rays(origin, points_map, self.cfg)
         self._inserts += 1
         if prep is None:
@@ -180,17 +181,25 @@ class OccupancyGridMap:
         self._ensure(np.minimum(p.min(axis=0) - half, o[:2]), np.maximum(p.max(axis=0) + half, o[:2]))
         free_idx, hit_idx = raycast(o[:2], p, hit, self._origin_xy, self.resolution, self._L.shape)
         L = self._L.reshape(-1)
+        if fill:
+            free_idx, hit_idx = free_idx[L[free_idx] == 0], hit_idx[L[hit_idx] == 0]
+            L[free_idx] = self.look_miss_log_odds
+            L[hit_idx] = self.cfg.hit_log_odds
+            return
         L[free_idx] = np.maximum(L[free_idx] + self.cfg.miss_log_odds, self.cfg.clamp_min)
         L[hit_idx] = np.minimum(L[hit_idx] + self.cfg.hit_log_odds, self.cfg.clamp_max)
 
     # ---------------------------------------------------------------- keyframes
     def add_keyframe(self, keyframe_id: int, T_map_keyframe: np.ndarray, points_keyframe: np.ndarray,
-                     origin_keyframe: Any = (0.0, 0.0, 0.0)) -> None:
+                     origin_keyframe: Any = (0.0, 0.0, 0.0), fill_unknown: bool = False) -> None:
         """Integrate a scan given in a keyframe's frame (rays from `origin_keyframe`, e.g. the lidar's
         position in base_link) and keep it, so `rebuild` can redo the map after re-optimisation.
-        Several scans may share a keyframe (left and right lidar)."""
+        Several scans may share a keyframe (left and right lidar). `fill_unknown` (a look taken between
+        keyframes): the scan updates only cells with no evidence yet, its misses just past the free
+        threshold (`look_miss_log_odds`), so it never wears down what keyframes saw (grazing rays along
+        a wall) and any later keyframe's hit outweighs it."""
         T = np.asarray(T_map_keyframe, dtype=float)
-        scan = _Scan(as_origin(origin_keyframe), np.array(points_keyframe, dtype=float))
+        scan = _Scan(as_origin(origin_keyframe), np.array(points_keyframe, dtype=float), bool(fill_unknown))
         entry = self._keyframes.setdefault(int(keyframe_id), (T, []))
         self._keyframes[int(keyframe_id)] = (T, entry[1] + [scan])
         prep = scan_rays(*self._scan_in_map(T, scan), self.cfg)  # bad input raises here, as when integrated at once
@@ -209,7 +218,12 @@ class OccupancyGridMap:
         return o, (pm[:, :2] if p.shape[1] == 2 else pm)
 
     def _insert_scan(self, T_map_kf: np.ndarray, scan: _Scan) -> None:
-        self._insert(*self._scan_in_map(T_map_kf, scan))
+        self._insert(*self._scan_in_map(T_map_kf, scan), fill=scan.fill)
+
+    @property
+    def look_miss_log_odds(self) -> float:
+        """A look's miss on an unobserved cell: just free (1.2 x the free threshold), so a later hit wins."""
+        return max(1.2 * self.cfg.free_log_odds, self.cfg.clamp_min)
 
     def add_depth(self, keyframe_id: int, T_map_keyframe: np.ndarray, points_keyframe: np.ndarray,
                   origin_keyframe: Any) -> None:

@@ -27,6 +27,7 @@ from mapg_robot.mapping.frontends import make_frontend
 from mapg_robot.mapping.keyframe_grid import KeyframeGrid
 from mapg_robot.mapping.live_snapshot import LiveSnapshots
 from mapg_robot.mapping.loop_closure import LoopCloser
+from mapg_robot.mapping.new_space import NewSpace
 from mapg_robot.mapping.objects import ObjectFusion
 from mapg_robot.mapping.occupancy import OccupancyGridMap
 from mapg_robot.mapping.odometry_kiss import project_se2
@@ -52,6 +53,7 @@ class MapperStats:
     bad_messages: int = 0
     depth_images_bad: int = 0  # depth images the obstacle layer could not use (frame, size, decoding)
     time_jumps: int = 0  # clock resets: each started a new segment (time_jumps.py)
+    looks: int = 0  # scans between keyframes that went into the grid for the new floor they saw (new_space.py)
     per_topic: dict[str, int] = field(default_factory=dict)
 
 
@@ -92,6 +94,7 @@ class Mapper:
         self.camera = CameraColours(self.static_tf, self.stats)  # RGB, depth, intrinsics: detection colours
         self.grid_in = KeyframeGrid(cfg, self.occupancy, self.frontend, self.static_tf, self.wheel, self.stats,
                                     self.tf_in.failed)  # what each keyframe puts into the grid
+        self.new_space = NewSpace(m.pose_graph.keyframes)  # floor the grid's rays covered: which steps are looks
         for kf in self.pose_graph.keyframes:  # a resumed map: its scans rebuild the occupancy
             self._index_keyframe(kf)
             for origin, points in (depth_scans or {}).get(kf.id, []):
@@ -164,6 +167,7 @@ class Mapper:
         self.wheel.clear()
         self.static_tf.clear_moving()
         self.grid_in.clear_scans()
+        self.new_space.reset()
         self.camera.images.clear()
         self._clock_first_keyframe = len(self._kf_stamps)
         return new
@@ -221,10 +225,29 @@ class Mapper:
                 kf = self.pose_graph.add_step(s)
                 if kf is not None:
                     self._index_keyframe(kf)
+                    if self.new_space.enabled:
+                        self.new_space.mark(kf.T_odom_base, kf.points_base)
                     new.append(kf)
                 if len(self.pose_graph.keyframes) > self.session_first_keyframe:
                     self._record_step(s, len(self.pose_graph.keyframes) - 1)
+                    if kf is None:
+                        self._look(s)
         return new
+
+    def _look(self, s) -> None:
+        """A step between keyframes whose scans cross much floor no keyframe's did goes into the grid
+        too, as more rays of the newest keyframe (new_space.py); the pose graph never sees it."""
+        space = self.new_space
+        if not (space.enabled and self.grid_in.takes_looks):
+            return
+        T = project_se2(s.T_odom_base)
+        if not space.due(T) or space.new_area_m2(T, s.points_base) < space.cfg.look_new_area_m2:
+            return
+        kf = self.pose_graph.keyframes[-1]
+        if self.grid_in.add_look(kf, np.linalg.inv(kf.T_odom_base) @ T, s.stamp_ns):
+            space.mark(T, s.points_base)
+            self.stats.looks += 1
+            self.live.looks += 1
 
     def _record_step(self, s, kf_index: int) -> None:
         """The step's pose at each of its scans' header stamps (what a scan's pose means to an

@@ -103,7 +103,7 @@ class MappingNode(Node):
         self._budget = CpuShare(nc.snapshot_cpu_share)
         self.last_skip_s = 0.0
         self.rooms_cpu_s = 0.0
-        self._rooms_version: tuple[int, int] | None = None  # Mapper.live.version of the last rooms handed over
+        self._rooms_version: tuple[int, int, int] | None = None  # Mapper.live.version of the last rooms handed over
         self.processed = self.decode_errors = self.errors = 0
         self.per_topic: dict[str, int] = {}
         self.last_error: str | None = None
@@ -329,9 +329,10 @@ class MappingNode(Node):
 
     def _map_token(self) -> tuple:
         """What the grid and the graph are made of: keyframes (their poses change only when one is added,
-        with the pose-graph update) and the detections anchored to them. The same token, the same map."""
+        with the pose-graph update), the looks between them and the detections anchored to them. The
+        same token, the same map."""
         st = self.mapper.stats
-        return len(self.mapper.keyframes), st.detections_anchored, st.detections_dropped
+        return len(self.mapper.keyframes), st.looks, st.detections_anchored, st.detections_dropped
 
     def _on_odom(self, cdr: bytes, info) -> None:
         """Zenoh callback for /odom: enqueue it for the mapper, publish the map pose (light: one decode)."""
