@@ -13,16 +13,22 @@ import math
 
 import numpy as np
 
+from mapg_robot.grounding.component_memo import ComponentMemo
 from mapg_robot.grounding.grid_logs import broadcast_full, log_mixture_sum, logsumexp_all
 from mapg_robot.grounding.kernels import KernelSpec
 
 
 def clause_grid(ss: list[KernelSpec], offs: list[float] | None, X: np.ndarray, Y: np.ndarray,
-                res: float, shape: tuple[int, int], st: int = 1) -> tuple:
-    """One clause on the grid: (candidate logs, mixture, (exps, shift, sum), offsets)."""
+                res: float, shape: tuple[int, int], st: int = 1, memo: ComponentMemo | None = None) -> tuple:
+    """One clause on the grid: (candidate logs, mixture, (exps, shift, sum), offsets). `memo`: where
+    directional candidates' frame-independent metric grids are taken from and kept (component_memo.py)."""
     cand_logs, nm = [], []
     for k, s in enumerate(ss):
-        comps = s.evaluate(X, Y, res)
+        if memo is not None and s.metric_key() is not None:
+            comps = s.evaluate(X, Y, res, memo.metric(s, X, Y, res))
+            memo.keep(s, X, Y, res, comps["metric"])
+        else:
+            comps = s.evaluate(X, Y, res)
         vals = list(comps.values())
         if len(vals) > 1:
             tot = vals[0] + vals[1]

@@ -24,6 +24,7 @@ from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.errors import MapgError
 from mapg_robot.grounding.clause_grid import clause_grid
 from mapg_robot.grounding.clauses import Clause
+from mapg_robot.grounding.component_memo import ComponentMemo
 from mapg_robot.grounding.extent import outside_map
 from mapg_robot.grounding.fine_reuse import FineRecord, reuse_clause
 from mapg_robot.grounding.frames import GeomCache
@@ -197,7 +198,8 @@ class SpatialAgent:
         `bounds` (xmin, xmax, ymin, ymax) forces the evaluated window (default: the kernels' supports);
         `reuse`: an earlier density (a corrective retry's first attempt) whose coarse clause grids are
         taken for the clauses whose kernels and coarse window are the same, and its fine grids on the
-        cells both windows share (fine_reuse.py): the same result, faster."""
+        cells both windows share (fine_reuse.py), and the metric grids of its directional candidates whose
+        frame alone changed (component_memo.py): the same result, faster."""
         t0 = time.perf_counter()
         if not clauses:
             raise SpatialError("there is no clause to ground")
@@ -217,10 +219,11 @@ class SpatialAgent:
         gx0, gy0, w, h = self._window(specs, freespace, bounds)
         res = self.cfg.resolution
         focus, offsets, coarse, keys = None, None, None, {}
+        memo = ComponentMemo(None if reuse is None else reuse.memo)  # a retry takes the frame-free metric grids
         if bounds is None and h * w > FOCUS_MIN_CELLS:
             keys = {id(sp): sp.content_key() for ss in specs for sp in ss}  # specs are final here
             gx0, gy0, w, h, focus, offsets, coarse = self._focus(specs, gx0, gy0, w, h,
-                                                                 None if reuse is None else reuse.coarse, keys)
+                                                                 None if reuse is None else reuse.coarse, keys, memo)
             specs, offsets, culled = _cull(specs, offsets, (gx0, gx0 + w * res, gy0, gy0 + h * res))
             built = [(ss, pr + cu) for ss, (_, pr), cu in zip(specs, built, culled)]
         xs = gx0 + (np.arange(w) + 0.5) * res
@@ -232,7 +235,7 @@ class SpatialAgent:
             fine = FineRecord(X, Y, res, [])
         clause_logs, cand_logs_all, norms, mixes, comps_out = self._clause_logs(
             specs, X, Y, res, shape, self.cfg.keep_components, offsets,
-            None if reuse is None else reuse.fine, [[keys.get(id(sp)) for sp in ss] for ss in specs])
+            None if reuse is None else reuse.fine, [[keys.get(id(sp)) for sp in ss] for ss in specs], memo)
         if fine is not None:
             fine.clauses = [([keys.get(id(sp)) for sp in ss], list(offsets[ci]), cand_logs_all[ci], clause_logs[ci],
                              mixes[ci]) for ci, ss in enumerate(specs)]
@@ -285,18 +288,18 @@ class SpatialAgent:
             timings["focus_from_cells"] = float(focus)
         return GoalDensity(log_density, log_lik, z, feasible, (gx0, gy0), res, clause_logs, comps_out, reports,
                            free_mass, anchors, specs[0][0].anchor.id, pose, timings, evaluate, probability=p,
-                           coarse=coarse, fine=fine)
+                           coarse=coarse, fine=fine, memo=memo)
 
     def _clause_logs(self, specs: list[list[KernelSpec]], X: np.ndarray, Y: np.ndarray, res: float,
                      shape: tuple[int, int], keep: bool, offsets: list[list[float]] | None = None,
-                     old: FineRecord | None = None, keys: list[list] | None = None
+                     old: FineRecord | None = None, keys: list[list] | None = None, memo: ComponentMemo | None = None
                      ) -> tuple[list, list, list, list, list]:
         """Per clause: its mixture log-likelihood log sum_o B(o) P_c(x | o) on the grid (each candidate
         normalised over the window, or by the given per-candidate `offsets` = log B(o) - log Z_o),
         the candidates' logs, their offsets, the mixture terms and (keep) how to make the component grids
         (specs, X, Y, res, shape: GoalDensity.components evaluates them when a plot asks, the same grids).
         `old` (with `keys`, each spec's content key): a first attempt's fine grids, taken where a clause
-        is unchanged (fine_reuse.py)."""
+        is unchanged (fine_reuse.py); `memo`: directional candidates' metric grids (component_memo.py)."""
         clause_logs, cand_logs_all, norms, mixes, comps_out = [], [], [], [], []
         h, w = shape
         st = 2 if h * w > 40000 else 1  # normalisers on every 2nd cell of large windows (smooth kernels)
@@ -310,7 +313,7 @@ class SpatialAgent:
                 cand_logs, clause_log, mix = got
                 nm = [float(o) for o in offs]
             else:
-                cand_logs, clause_log, mix, nm = clause_grid(ss, offs, X, Y, res, shape, st)
+                cand_logs, clause_log, mix, nm = clause_grid(ss, offs, X, Y, res, shape, st, memo)
             mixes.append(mix)
             clause_logs.append(clause_log)
             cand_logs_all.append(cand_logs)
@@ -320,7 +323,8 @@ class SpatialAgent:
         return clause_logs, cand_logs_all, norms, mixes, comps_out
 
     def _focus(self, specs: list[list[KernelSpec]], gx0: float, gy0: float, w: int, h: int, old: tuple | None = None,
-               keys: dict | None = None) -> tuple[float, float, int, int, int, list[list[float]], tuple]:
+               keys: dict | None = None, memo: ComponentMemo | None = None
+               ) -> tuple[float, float, int, int, int, list[list[float]], tuple]:
         """Coarse-to-fine: compose the clauses on FOCUS_FACTOR-times coarser cells and keep the part of
         the window within FOCUS_DROP_NATS of the composed maximum, plus FOCUS_PAD_M (the rest holds
         < e^-FOCUS_DROP_NATS of the peak's density). With several anchor candidates per clause the
@@ -339,7 +343,8 @@ class SpatialAgent:
         mine = [[keys[id(sp)] for sp in ss] for ss in specs]
         hit = {ci: old[3][ci][1:] for ci in range(len(specs)) if same and ci < len(old[3]) and old[3][ci][0] == mine[ci]}
         todo = [ci for ci in range(len(specs)) if ci not in hit]
-        logs_t, _, norms_t, _, _ = self._clause_logs([specs[ci] for ci in todo], X, Y, rc, (hc, wc), False)
+        logs_t, _, norms_t, _, _ = self._clause_logs([specs[ci] for ci in todo], X, Y, rc, (hc, wc), False,
+                                                     memo=memo)
         hit.update(zip(todo, zip(logs_t, norms_t)))
         logs, norms = [hit[ci][0] for ci in range(len(specs))], [hit[ci][1] for ci in range(len(specs))]
         record = (X, Y, rc, [(ks, lg, nm) for ks, lg, nm in zip(mine, logs, norms)])

@@ -48,6 +48,40 @@ def _outside(n: int, a: int, b: int) -> np.ndarray:
     return np.r_[0:a, b:n]
 
 
+def assemble(olds: Sequence[np.ndarray], oX: np.ndarray, oY: np.ndarray, X: np.ndarray, Y: np.ndarray, res: float,
+             evaluate: Callable[[np.ndarray, np.ndarray, tuple[int, int]], Sequence[np.ndarray]]
+             ) -> list[np.ndarray] | None:
+    """Element-wise grids on the window (X, Y): the old ones' values (on the window oX, oY, same cell
+    size) on the cells both share (their float32 centers compared, not assumed), `evaluate(Xs, Ys,
+    shape)` (the same grids, in the same order, on a sub-window) on the rest, in two rounds; None when
+    they share less than MIN_SHARED of the new window's cells."""
+    h, w = Y.shape[0], X.shape[1]
+    oh, ow = oY.shape[0], oX.shape[1]
+    dc = int(round((float(X[0, 0]) - float(oX[0, 0])) / res))
+    dr = int(round((float(Y[0, 0]) - float(oY[0, 0])) / res))
+    c0, c1 = _span(w, ow, dc)
+    r0, r1 = _span(h, oh, dr)
+    if c1 <= c0 or r1 <= r0 or (c1 - c0) * (r1 - r0) < MIN_SHARED * h * w:
+        return None
+    if not (np.array_equal(X[:, c0:c1], oX[:, c0 + dc:c1 + dc]) and np.array_equal(Y[r0:r1], oY[r0 + dr:r1 + dr])):
+        return None
+    grids = [np.empty((h, w), dtype=a.dtype) for a in olds]
+    for new, a in zip(grids, olds):
+        new[r0:r1, c0:c1] = a[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
+    rows, cols = _outside(h, r0, r1), _outside(w, c0, c1)
+    # the rest in two rounds: the rows outside the shared block (whole width), then the columns
+    # outside it on the shared rows; the cells' centers gathered, each value still its cell's own
+    for rsel, csel, xs, ys in ((rows, slice(0, w), X, Y[rows]), (slice(r0, r1), cols, X[:, cols], Y[r0:r1])):
+        if ys.shape[0] == 0 or xs.shape[1] == 0:
+            continue
+        for new, a in zip(grids, evaluate(xs, ys, (ys.shape[0], xs.shape[1]))):
+            if isinstance(rsel, np.ndarray):
+                new[rsel, csel] = a
+            else:
+                new[rsel][:, csel] = a
+    return grids
+
+
 def reuse_clause(old: FineRecord | None, ci: int, specs: Sequence, keys: list, offsets: Sequence[float],
                  X: np.ndarray, Y: np.ndarray, res: float,
                  evaluate: Callable[[np.ndarray, np.ndarray, tuple[int, int]], tuple]) -> tuple | None:
@@ -59,35 +93,15 @@ def reuse_clause(old: FineRecord | None, ci: int, specs: Sequence, keys: list, o
     o_keys, o_offsets, o_cands, o_clause, o_mix = old.clauses[ci]
     if list(o_offsets) != list(offsets) or o_keys != keys or any(s.kind not in ELEMENTWISE for s in specs):
         return None
-    h, w = Y.shape[0], X.shape[1]
-    oh, ow = old.Y.shape[0], old.X.shape[1]
-    dc = int(round((float(X[0, 0]) - float(old.X[0, 0])) / res))
-    dr = int(round((float(Y[0, 0]) - float(old.Y[0, 0])) / res))
-    c0, c1 = _span(w, ow, dc)
-    r0, r1 = _span(h, oh, dr)
-    if c1 <= c0 or r1 <= r0 or (c1 - c0) * (r1 - r0) < MIN_SHARED * h * w:
-        return None
-    if not (np.array_equal(X[:, c0:c1], old.X[:, c0 + dc:c1 + dc])
-            and np.array_equal(Y[r0:r1], old.Y[r0 + dr:r1 + dr])):
-        return None
     single = len(specs) == 1
-    olds = list(o_cands) + ([] if single else [o_clause, *o_mix[0], o_mix[1], o_mix[2]])
-    grids = [np.empty((h, w), dtype=a.dtype) for a in olds]
-    for new, a in zip(grids, olds):
-        new[r0:r1, c0:c1] = a[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
-    rows, cols = _outside(h, r0, r1), _outside(w, c0, c1)
-    # the rest in two rounds: the rows outside the shared block (whole width), then the columns
-    # outside it on the shared rows; the cells' centers gathered, each value still its cell's own
-    for rsel, csel, xs, ys in ((rows, slice(0, w), X, Y[rows]), (slice(r0, r1), cols, X[:, cols], Y[r0:r1])):
-        if ys.shape[0] == 0 or xs.shape[1] == 0:
-            continue
-        cands, clause, mix = evaluate(xs, ys, (ys.shape[0], xs.shape[1]))
-        parts = list(cands) + ([] if single else [clause, *mix[0], mix[1], mix[2]])
-        for new, a in zip(grids, parts):
-            if isinstance(rsel, np.ndarray):
-                new[rsel, csel] = a
-            else:
-                new[rsel][:, csel] = a
+
+    def flat(cands, clause, mix) -> list[np.ndarray]:
+        return list(cands) + ([] if single else [clause, *mix[0], mix[1], mix[2]])
+
+    grids = assemble(flat(o_cands, o_clause, o_mix), old.X, old.Y, X, Y, res,
+                     lambda xs, ys, sh: flat(*evaluate(xs, ys, sh)))
+    if grids is None:
+        return None
     k = len(specs)
     cands = grids[:k]
     if single:  # log_mixture_sum of one grid: the grid itself

@@ -59,6 +59,7 @@ class GoalDensity:
     probability: np.ndarray | None = field(default=None, repr=False)  # exp(log_density) when already computed
     coarse: tuple | None = field(default=None, repr=False)  # the coarse focus' clause grids (a retry reuses them)
     fine: object | None = field(default=None, repr=False)  # fine_reuse.FineRecord of the focused window (likewise)
+    memo: object | None = field(default=None, repr=False)  # component_memo.ComponentMemo (a frame retry takes it)
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -183,14 +183,18 @@ class KernelSpec:
     def directional(self) -> bool:
         return self.kind in DIRECTIONAL_KINDS
 
-    def evaluate(self, x: np.ndarray, y: np.ndarray, res: float | None = None) -> dict[str, np.ndarray]:
-        """Component log-likelihoods at points (x, y broadcast); `res` set when (x, y) is a grid of that cell size."""
+    def evaluate(self, x: np.ndarray, y: np.ndarray, res: float | None = None,
+                 surface_metric: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Component log-likelihoods at points (x, y broadcast); `res` set when (x, y) is a grid of that cell size.
+        `surface_metric`: this spec's `surface_metric(x, y)`, already made (component_memo.py)."""
         p, a, k = self.params, self.anchor, self.kind
         out: dict[str, np.ndarray] = {}
         if k == "dirmetric":
             out["spatial"], r = vmf_xy(x, y, a.xy, self.frame.direction[:2], p["kappa"])
-            d = r if p["distance_from"] == "center" else beyond_along_ray(x, y, a)
-            out["metric"] = metric(d, p["d0"], p["sigma_m"])
+            if p["distance_from"] == "center":
+                out["metric"] = metric(r, p["d0"], p["sigma_m"])
+            else:
+                out["metric"] = self.surface_metric(x, y) if surface_metric is None else surface_metric
         elif k == "vertical":
             o = np.asarray(p["origin"])
             out["spatial"] = vmf(x, y, self.z, o, self.frame.direction, p["kappa"])
@@ -221,6 +225,18 @@ class KernelSpec:
             else:
                 out["tiebreak"] = centering(x, y, self.tiebreak[1], self.tiebreak[2])
         return out
+
+    def surface_metric(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """A directional kernel's metric term on the distance beyond the box along the ray (surface
+        convention): the part of it that does not depend on the frame of reference."""
+        return metric(beyond_along_ray(x, y, self.anchor), self.params["d0"], self.params["sigma_m"])
+
+    def metric_key(self) -> tuple | None:
+        """What `surface_metric` reads (the anchor's box, d0, sigma), hashable; None for other kernels."""
+        p, a = self.params, self.anchor
+        if self.kind != "dirmetric" or p.get("distance_from") != "surface":
+            return None
+        return (a.id, a.kind, a.center.tobytes(), a.size.tobytes(), float(a.yaw), float(p["d0"]), float(p["sigma_m"]))
 
     def content_key(self) -> tuple:
         """Everything `evaluate` and a grid normaliser read (kernel, anchors, frame, weight), hashable:
