@@ -81,3 +81,23 @@ def test_maximum_against_a_constant_array_is_the_scalar_maximum(dtype):
         assert maximum_const(b, v, out=b) is b
         np.testing.assert_array_equal(b, want)
         assert maximum_const(a, v).dtype == want.dtype
+
+
+def test_the_stencil_fit_without_linalg_wrappers_is_numpys_det_and_solve():
+    """goals._quad_offset calls np.linalg.det / solve's LAPACK gufuncs directly: the same values."""
+    from mapg_robot.grounding import goals
+
+    rng = np.random.default_rng(12)
+    fits = 0
+    for _ in range(20000):
+        vals = -np.abs(rng.standard_normal(9)) * 10.0 ** rng.uniform(-4, 3, 9) + rng.standard_normal(9)
+        a = goals._PINV @ vals
+        H = np.array([[2 * a[3], a[5]], [a[5], 2 * a[4]]])
+        assert goals._det(H) == np.linalg.det(H)
+        got = goals._quad_offset(vals)
+        if np.linalg.det(H) <= 0 or H[0, 0] >= 0:
+            assert got is None
+        else:
+            fits += 1
+            np.testing.assert_array_equal(got, -np.linalg.solve(H, a[1:3]))
+    assert fits > 1000

@@ -81,9 +81,22 @@ def _quad_offset(vals: np.ndarray) -> np.ndarray | None:
     a = _PINV @ vals
     a3, a4, a5 = a[3:6].tolist()
     H = np.array([[2 * a3, a5], [a5, 2 * a4]])
-    if np.linalg.det(H) <= 0 or H[0, 0] >= 0:
+    if _det(H) <= 0 or H[0, 0] >= 0:
         return None
-    return -np.linalg.solve(H, a[1:3])
+    return -_solve(H, a[1:3])  # H is not singular here (det > 0)
+
+
+try:  # np.linalg.det / solve's own LAPACK gufuncs without their wrappers' checks (a 2x2 float64 H,
+    # ~7 calls per refined peak, the wrappers were ~2/3 of their time): the very same routines and values
+    from numpy.linalg import _umath_linalg
+
+    def _det(h: np.ndarray) -> float:
+        return _umath_linalg.det(h, signature="d->d")
+
+    def _solve(h: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return _umath_linalg.solve1(h, b, signature="dd->d")
+except (ImportError, AttributeError):  # another numpy layout: the public functions
+    _det, _solve = np.linalg.det, np.linalg.solve
 
 
 def _refine(d: GoalDensity, xy: np.ndarray) -> np.ndarray:
