@@ -7,8 +7,11 @@ malformed --robot-pose, invalid config), as one sentence on stderr.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import json
 import math
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Optional
 
@@ -129,7 +132,8 @@ def ground(
       mapg ground --map tests/data/hydra/apartment_yup.json "go to the fridge" --plot out.png
     """
     try:
-        code = _run(text, map_path, robot_pose, json_out, plot, config)
+        with _no_cyclic_gc():
+            code = _run(text, map_path, robot_pose, json_out, plot, config)
     except MapgError as exc:
         if json_out:
             typer.echo(json.dumps(_error_json(text or "", str(exc)), ensure_ascii=False))
@@ -137,6 +141,23 @@ def ground(
         raise typer.Exit(1) from None
     if code:
         raise typer.Exit(code)
+
+
+@contextlib.contextmanager
+def _no_cyclic_gc() -> Iterator[None]:
+    """The cyclic garbage collector off while one command is grounded, and as it was afterwards.
+
+    A cold `mapg ground` allocates its imports' and the map's objects in one go, and the collector,
+    run every 700 allocations, walked that growing heap for 45-95 ms of the ≈ 0.45 s after the
+    command line is parsed (measured with gc.callbacks). Reference counting still frees what is
+    not in a cycle; the few cycles left wait for the collector once it is enabled again (or exit)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def grounding_config(config: Path | None):

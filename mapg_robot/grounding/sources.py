@@ -188,7 +188,8 @@ def _freespace(graph: SceneGraph, kind: str, base: Path, cfg: MapSourceConfig, s
     fs: FreeSpace | None = None
     try:
         if kind == "map_folder" and (base / "map.yaml").is_file():
-            from mapg_robot.mapping.occupancy import load_map
+            from mapg_robot.mapping.occupancy_files import load_map  # not mapping.occupancy: its ray casting,
+            # depth layer and pydantic OccupancyConfig are ≈ 35 ms of a cold `mapg ground` on a map folder
 
             view = load_map(base / "map.yaml")
             fs = FreeSpace.from_occupancy(view.grid, view.resolution, view.origin_xy, objs, floor_z=graph.floor_z,
