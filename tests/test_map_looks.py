@@ -137,7 +137,7 @@ def with_and_without():
 
 def test_looks_leave_the_pose_graph_alone(with_and_without):
     on, off = with_and_without
-    assert on.stats.looks > 0 and off.stats.looks == 0
+    assert on.stats.looks > 0 and off.stats.looks == 0 and on.stats.looks_refused == 0
     a, b = on.pose_graph.trajectory()[1], off.pose_graph.trajectory()[1]
     assert a.shape == b.shape and np.array_equal(a, b)
 
@@ -188,3 +188,13 @@ def test_a_look_fills_only_unobserved_cells_and_a_later_hit_outweighs_it():
     assert occ.grid()[10, 20] == 100
     occ.rebuild({0: I, 1: I})  # the same evidence after re-optimisation
     assert occ.grid()[10, 20] == 100 and occ.grid()[10, 10] == 100
+
+
+def test_a_look_needs_the_wheels_to_confirm_the_front_end():
+    from mapg_robot.mapping.new_space import wheels_agree
+
+    T = _se2(0.40, 0.05, math.radians(10))
+    assert wheels_agree(T, None)  # no wheels: nothing to check against
+    assert wheels_agree(T, _se2(0.41, 0.04, math.radians(9)))  # a centimetre and a degree apart
+    assert not wheels_agree(T, _se2(0.40, 0.40, math.radians(10)))  # 0.35 m apart: a wrong step
+    assert not wheels_agree(T, _se2(0.40, 0.05, math.radians(14)))  # 4 degrees apart

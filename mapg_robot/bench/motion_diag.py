@@ -57,7 +57,7 @@ class LiveProbe:
         with self._lock:
             st = dict(self._status)
         keys = ("message", "lag_s", "max_lag_s", "dropped", "dropped_per_topic", "keyframes", "msgs_per_s_in",
-                "msgs_per_s_done", "loop_closures")
+                "msgs_per_s_done", "loop_closures", "looks", "looks_refused")
         return {k: st[k] for k in keys if k in st}
 
     def _on_map(self, msg, _info) -> None:

@@ -12,7 +12,11 @@ they move with the keyframe when the graph is re-optimised) and marks them here.
 
 A look is considered only once the base has moved `look_spacing_m` / `look_spacing_deg` from the
 newest keyframe or look (a standing robot sees nothing new; a driving one gets at most a few looks
-per keyframe) and at half that from the step last checked. Nothing here touches the pose graph.
+per keyframe) and at half that from the step last checked. Its pose is the front end's alone (the
+graph never corrects it), so a step the front end marked unreliable, or whose motion since the
+keyframe the wheels do not confirm (`wheels_agree`), is no look: on a starved live node a wrong
+step put a copy of a wall 0.35 m into the hall, on the cells under the robot's own path.
+Nothing here touches the pose graph.
 
     space = NewSpace(cfg.mapping.pose_graph.keyframes)
     space.mark(T_odom_base, points_base)          # a keyframe's (or a look's) rays
@@ -27,10 +31,24 @@ import numpy as np
 
 # Grid growth margin (cells) around what is marked, so a robot driving on grows the array rarely.
 _PAD_CELLS = 64
+# How far the front end's motion since the keyframe may stray from the wheels' for a look: wheel
+# odometry drifts 0.5-3 % of the distance (slip on hard floors) over the <= 0.5 m between keyframes.
+_WHEEL_TOL_M, _WHEEL_TOL_PER_M, _WHEEL_TOL_RAD = 0.03, 0.05, math.radians(2.0)
 
 
 def _yaw(T: np.ndarray) -> float:
     return math.atan2(T[1, 0], T[0, 0])
+
+
+def wheels_agree(T_kf_base: np.ndarray, W_kf_base: np.ndarray | None) -> bool:
+    """Whether the front end's motion since the keyframe (T_kf_base) matches the wheels' (W_kf_base,
+    None = no wheels: nothing to check against) within the wheels' own error."""
+    if W_kf_base is None:
+        return True
+    d = np.linalg.inv(W_kf_base) @ T_kf_base
+    travel = math.hypot(W_kf_base[0, 3], W_kf_base[1, 3])
+    return bool(math.hypot(d[0, 3], d[1, 3]) <= _WHEEL_TOL_M + _WHEEL_TOL_PER_M * travel
+                and abs(_yaw(d)) <= _WHEEL_TOL_RAD)
 
 
 class NewSpace:

@@ -27,7 +27,7 @@ from mapg_robot.mapping.frontends import make_frontend
 from mapg_robot.mapping.keyframe_grid import KeyframeGrid
 from mapg_robot.mapping.live_snapshot import LiveSnapshots
 from mapg_robot.mapping.loop_closure import LoopCloser
-from mapg_robot.mapping.new_space import NewSpace
+from mapg_robot.mapping.new_space import NewSpace, wheels_agree
 from mapg_robot.mapping.objects import ObjectFusion
 from mapg_robot.mapping.occupancy import OccupancyGridMap
 from mapg_robot.mapping.odometry_kiss import project_se2
@@ -54,6 +54,7 @@ class MapperStats:
     depth_images_bad: int = 0  # depth images the obstacle layer could not use (frame, size, decoding)
     time_jumps: int = 0  # clock resets: each started a new segment (time_jumps.py)
     looks: int = 0  # scans between keyframes that went into the grid for the new floor they saw (new_space.py)
+    looks_refused: int = 0  # ... that would have, but the wheels did not confirm the front end's motion
     per_topic: dict[str, int] = field(default_factory=dict)
 
 
@@ -238,13 +239,19 @@ class Mapper:
         """A step between keyframes whose scans cross much floor no keyframe's did goes into the grid
         too, as more rays of the newest keyframe (new_space.py); the pose graph never sees it."""
         space = self.new_space
-        if not (space.enabled and self.grid_in.takes_looks):
+        if not (space.enabled and self.grid_in.takes_looks and s.ok):
             return
         T = project_se2(s.T_odom_base)
         if not space.due(T) or space.new_area_m2(T, s.points_base) < space.cfg.look_new_area_m2:
             return
         kf = self.pose_graph.keyframes[-1]
-        if self.grid_in.add_look(kf, np.linalg.inv(kf.T_odom_base) @ T, s.stamp_ns):
+        T_kf_base = np.linalg.inv(kf.T_odom_base) @ T
+        W = None if kf.T_odom_base_wheel is None or s.T_odom_base_wheel is None else \
+            np.linalg.inv(kf.T_odom_base_wheel) @ project_se2(s.T_odom_base_wheel)
+        if not wheels_agree(T_kf_base, W):
+            self.stats.looks_refused += 1
+            return
+        if self.grid_in.add_look(kf, T_kf_base, s.stamp_ns):
             space.mark(T, s.points_base)
             self.stats.looks += 1
             self.live.looks += 1

@@ -47,6 +47,7 @@ def mapping_status(node) -> NodeStatus:
         "decode_errors": node.decode_errors, "errors": node.errors, "keyframes": len(node.mapper.keyframes),
         "objects": len(g.get("objects", [])), "rooms": len(g.get("rooms", [])), "graph_version": node.version,
         "loop_closures": sum(lc.accepted for lc in node.mapper.pose_graph.loop_closures),
+        "looks": node.mapper.stats.looks, "looks_refused": node.mapper.stats.looks_refused,
         "cpu_s": round(time.process_time() - node.cpu0_s, 2),
     }
     if node.last_error is not None and time.monotonic() - node.last_error_s < ERROR_HOLD_S:
