@@ -115,23 +115,25 @@ def test_the_edge_maps_localise_the_robot_and_a_typed_command_drives_it(site):
     assert poses and poses[-1]["frame"] == "map" and poses[-1]["age_s"] < 1.0, poses[-3:]
     v = view(site)
     assert v is not None and v["map"] is not None and v["map"]["frame"] == "map", v
+    from mapg_robot.bench.deploy_edge import full_drive
+
     before = _truth(site)
     stale = []
-    for _attempt in range(3):  # a pose held up on the lossy link (a TCP retransmission) past stale_after_s
-        r = site.command("go one meter forward", timeout_s=60.0)  # stops the base for good: the operator repeats
+    for _attempt in range(3):  # the edge silent for longer than an outage (its mapping process held up on
+        drive = full_drive(site, "go one meter forward")  # a loaded box) stops the base for good: the operator repeats
+        r = drive["command"]
         states = [(e["status"], e["reason"]) for e in site.base.after(r["sent"], "state")]
         assert r["reply"] is not None and r["reply"]["status"] == "grounded", (r, states)
         assert r.get("traj") is not None and r.get("moving") is not None, (r, states)
-        print(f"command -> trajectory on the robot {r['traj'] - r['sent']:.3f} s, plan {r['plan']}")
-        end = site.base.wait_for(lambda e: e["ev"] == "state" and e["t"] > r["traj"]
-                                 and e["status"] in ("arrived", "stale", "stopped", "cancelled", "diverged"), 60.0)
-        if end is None or end["status"] != "stale":
+        print(f"command -> trajectory on the robot {r['traj'] - r['sent']:.3f} s, plan {r['plan']}; stale stops "
+              f"{drive['stale']}, replanned {drive['replans']}")
+        stale.append(drive["stale"])
+        if drive["end"] != "stale":
             break
-        stale.append(end["reason"])
         site.settle(30.0)
     states = [(e["status"], e["reason"]) for e in site.base.after(r["sent"], "state")]
-    print(f"stopped for stale localisation before arriving: {stale}")
-    assert end is not None and end["status"] == "arrived", (end, states, stale)
+    print(f"stale stops per attempt: {stale}")
+    assert drive["end"] == "arrived", (drive["end"], drive["reason"], states, stale)
     site.settle(30.0)
     after = _truth(site)
     traj = [e for e in site.base.after(r["sent"], "traj")][-1]  # the last (re)plan the robot followed

@@ -19,9 +19,13 @@ control_node:
   placement: process
   # A link outage cuts the edge's localisation (the mapping node's pose crosses the link): the pose goes
   # stale after control.stale_after_s (0.3 s, below robot.base.cmd_timeout_s 0.5 s) and the base stops.
-  # Across a link, localisation that comes back does not resume the motion on its own: the operator
-  # sends a new command (stale_replan_s 0: never replan after a stale pose).
-  stale_replan_s: 0.0
+  # An outage (0.5 s or more: the issue's shortest) does not resume the motion on its own: the operator sends
+  # a new command. A shorter silence is no outage: a TCP retransmission on the lossy link, or the edge's
+  # mapping process held up on a loaded host (both traced: bench/deploy_probe.py `gaps`, README Deployment);
+  # the base still stops at 0.3 s, and when localisation comes back within 0.5 s of the newest pose before the
+  # silence the control node asks the planner to replan the goal from the fresh pose. The window counts from
+  # that pose, so a pose sent after an outage of 0.5 s or more (a one-way trip later at least) never replans.
+  stale_replan_s: 0.5
   # The follower also composes the local /odom with the edge's map -> odom (nodes/odom_pose.py); an outage
   # must still stop the base after 0.3 s, so the correction may be no older than the pose limit itself.
   odom_tf_max_age_s: 0.3

@@ -91,6 +91,37 @@ def warm_up_drive(d: Deployment) -> None:
         raise MapgError("the base did not stand still after the warm-up drive")
 
 
+#: how the control node ends a drive for good; `stale` ends it only when no replanned trajectory follows
+ENDS = ("arrived", "stopped", "cancelled", "diverged")
+
+
+def full_drive(d: Deployment, text: str, timeout_s: float = 60.0, replan_wait_s: float = 5.0) -> dict[str, Any]:
+    """Send `text` from the console and follow the drive to its end: {"command": Deployment.command's dict,
+    "end": the final status (None: none within timeout_s), "reason", "stale": the reasons of every stale stop
+    on the way, "replans": trajectories after the first}. A stale stop after which no new trajectory reaches
+    the robot within `replan_wait_s` ends the drive (`stale`: the operator would send the command again)."""
+    r = d.command(text, timeout_s=timeout_s)
+    out: dict[str, Any] = {"command": r, "end": None, "reason": None, "stale": [], "replans": 0}
+    if r.get("traj") is None:
+        return out
+    t, end = r["traj"], time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        ev = d.base.wait_for(lambda e: e["ev"] == "state" and e["t"] > t and e["status"] in (*ENDS, "stale"),
+                             end - time.monotonic())
+        if ev is None:
+            break
+        out.update(end=ev["status"], reason=ev["reason"])
+        if ev["status"] != "stale":
+            break
+        out["stale"].append(ev["reason"])
+        traj = d.base.wait_for(lambda e: e["ev"] == "traj" and e["t"] > ev["t"], replan_wait_s)
+        if traj is None:
+            break
+        out["replans"] += 1
+        t = traj["t"]
+    return out
+
+
 def live_procs(d: Deployment) -> list[tuple[str, subprocess.Popen]]:
     return [("compress", d.compress), ("edge_router", d.edge_router), ("republish", d.republish)]
 

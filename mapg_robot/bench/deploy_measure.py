@@ -55,11 +55,13 @@ def stages(r: dict[str, Any]) -> dict[str, float | None]:
 
 def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,), secure: bool = False,
             commands: tuple[str, ...] | None = None, progress=None, meter_s: float = 10.0,
-            edge: str = "gt") -> dict[str, Any]:
+            edge: str = "gt", drives: int = 0) -> dict[str, Any]:
     """Run the deployment, `n` command + stop rounds, one outage per entry of `outages` (s), then count every
     topic's bytes/s at an edge subscriber to all of them for `meter_s` (0: not). `edge="live"`: the edge maps
     (bench/deploy_edge.py), and the bandwidth is what crosses: the topics the edge's nodes read, each counted
-    at the edge, and the bytes the edge's interface received."""
+    at the edge, and the bytes the edge's interface received. `drives`: that many commands more, each driven
+    to its end (not stopped; bench/deploy_edge.full_drive): how many stopped for stale localisation, how many
+    of those were replanned, how many ended stale for good."""
     from mapg_robot.bench.deploy import DEPLOY, Deployment
     from mapg_robot.config.app import load_config
 
@@ -92,6 +94,16 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             d.settle()
             rounds.append(row)
             say(f"{i + 1}/{n}: {row['text']!r} -> trajectory {row['traj_ms']} ms, stop {row.get('stop_ms')} ms")
+        full = []
+        for i in range(drives):
+            from mapg_robot.bench.deploy_edge import full_drive
+
+            dr = full_drive(d, commands[i % len(commands)])
+            full.append({"text": dr["command"]["text"], "end": dr["end"], "reason": dr["reason"],
+                         "stale": dr["stale"], "replans": dr["replans"], "load": round(os.getloadavg()[0], 1)})
+            say(f"drive {i + 1}/{drives}: {full[-1]['text']!r} -> {dr['end']} ({dr['reason']}); stale stops "
+                f"{len(dr['stale'])}, replanned {dr['replans']}")
+            d.settle(30.0)
         outs = []
         for hold in outages:
             r = d.command(commands[1])
@@ -137,6 +149,10 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
                           if (v := [r["stages_ms"][k] for r in rounds if r["stages_ms"].get(k) is not None])},
             "stop_to_zero_twist_ms": {"n": len(stops), "p50": q(stops, 50), "p99": q(stops, 99),
                                       "max": max(stops) if stops else None},
+            "drives": {"n": len(full), "arrived": sum(f["end"] == "arrived" for f in full),
+                       "with_stale_stops": sum(bool(f["stale"]) for f in full),
+                       "stale_stops": sum(len(f["stale"]) for f in full), "replanned": sum(f["replans"] for f in full),
+                       "ended_stale": sum(f["end"] == "stale" for f in full), "rows": full},
             "outages": outs, "cmd_timeout_s": cmd_timeout, "targets": targets, "rounds": rounds,
             "bandwidth": {"seconds": meter_s, "topics": bandwidth, "crossing_only": live,
                           "link_mbit_s": None if link_bytes_s is None else round(link_bytes_s * 8e-6, 2),

@@ -22,6 +22,7 @@ system-wide CLOCK_MONOTONIC (s), so lines from probes in different network names
 
 - `meter` (edge): every topic's messages/s and bytes/s as received there; see `meter()`
   (`meter CONFIG TOPIC[,TOPIC]`: only those topics);
+- `gaps` (robot or edge): receipt gaps of map -> odom, the mapping pose and /odom; see `gaps()`;
 - `intruder EP[,EP] CA|- SECONDS` (operator): no credentials at all; see `intruder()`.
 
 Each prints {"ev": "ready"} once its session is open and its subscriptions declared, and ends on EOF.
@@ -267,7 +268,46 @@ def meter(cfg, bus, topics: list[str] | None = None) -> None:
                                                   for k, v in sorted(counts.items())}, images=dict(images))
 
 
-ROLES = {"base": base, "localiser": localiser, "console": console, "meter": meter}
+def gaps(cfg, bus) -> None:
+    """Where the follower's pose age comes from, seen at this host: the receipt times of the mapping node's
+    map -> odom (robot.topics.tf), its pose (mapping_node.pose_topic) and /odom. stdin "gaps SECONDS" ->
+    {"ev": "gaps", "streams": {name: {"n", "max_s", "p99_s", "long": [[t_before, gap_s], ...]}}} over the
+    last SECONDS (receipt gaps longer than control.stale_after_s / 2 listed by when the gap began)."""
+    from mapg_robot.msgs.typestore import deserialize
+
+    seen: dict[str, list[float]] = {"map_odom": [], "pose": [], "odom": []}
+    lock = threading.Lock()
+    frames = (cfg.robot.frames.map, cfg.robot.frames.odom)
+
+    def note(name: str) -> None:
+        with lock:
+            seen[name].append(time.monotonic())
+
+    def on_tf(cdr: bytes, _info: Any) -> None:
+        m = deserialize(cdr, "tf2_msgs/msg/TFMessage")
+        if any((t.header.frame_id.lstrip("/"), t.child_frame_id.lstrip("/")) == frames for t in m.transforms):
+            note("map_odom")
+
+    bus.subscribe_cdr(cfg.robot.topics.tf, "tf2_msgs/msg/TFMessage", on_tf)
+    bus.subscribe_cdr(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped", lambda _c, _i: note("pose"))
+    bus.subscribe_cdr(cfg.robot.topics.odom, "nav_msgs/msg/Odometry", lambda _c, _i: note("odom"))
+    emit("ready")
+    for line in sys.stdin:
+        cmd, _, arg = line.strip().partition(" ")
+        if cmd != "gaps":
+            continue
+        since, out = time.monotonic() - float(arg), {}
+        with lock:
+            for name, ts in seen.items():
+                t = [x for x in ts if x >= since]
+                g = sorted(b - a for a, b in zip(t, t[1:]))
+                long = [[round(a, 3), round(b - a, 3)] for a, b in zip(t, t[1:]) if b - a > cfg.control.stale_after_s / 2]
+                out[name] = {"n": len(t), "max_s": g[-1] if g else None,
+                             "p99_s": g[int(0.99 * (len(g) - 1))] if g else None, "long": long}
+        emit("gaps", streams=out)
+
+
+ROLES = {"base": base, "localiser": localiser, "console": console, "meter": meter, "gaps": gaps}
 
 
 def main(argv: list[str]) -> int:

@@ -14,8 +14,8 @@ the loop misses its deadline for long (a tick later than `control_node.deadline_
 reported and re-timed; a gap beyond `deadline_hard_s` or `deadline_misses` late ticks in a row
 cancel: nodes/control_policy.py has the safety argument); when the pose jumps (a large map->odom
 correction, `pose_jump_m` / `pose_jump_deg`), then a replan is asked on `replan_topic` (also
-when localisation comes back within `stale_replan_s` after going stale; at most `max_replans` in
-a row); when a console
+when localisation comes back within `stale_replan_s` of the newest pose before it went stale, i.e.
+of when the silence began, not of when the follower noticed it; at most `max_replans` in a row); when a console
 disconnects or dies while driving (`console_lost: stop`); at once when a peer of
 `control_node.watch_nodes` goes away while a trajectory runs (its presence token, bus/presence.py, is gone: process killed, worker died;
 trajectories are then refused until it is back; an idle base gets no Twist for it, so teleop
@@ -305,7 +305,9 @@ class ControlNode(Node):
         cmd = self.follower.step(now, xyyaw, t_pose)
         if was_active and self.follower.status is FollowStatus.STALE:  # replan if it comes back soon
             self._replan_on_fresh = "localisation" in self.follower.reason and "future" not in self.follower.reason
-            self._stale_since = now
+            # the silence began with the newest pose there was (stale_after_s before the follower noticed):
+            # a window counted from here is bounded by the link's own silence (configs/deploy/robot.yaml)
+            self._stale_since = t_pose if t_pose is not None and t_pose <= now else now
         elif self.follower.status is FollowStatus.ARRIVED:
             self.replans = 0
         elif was_active and self.follower.status is FollowStatus.DIVERGED:  # stopped off its path: plan again from here
