@@ -232,6 +232,10 @@ class FreeSpace:
             block = grid[rc[0]:rc[-1] + 1, cc[0]:cc[-1] + 1]
             if rc.size == rows.size and cc.size == cols.size:  # all inside the grid: the slice itself
                 return block.astype(grid.dtype, copy=True)
+            ir, ic = np.flatnonzero(ok_r), np.flatnonzero(ok_c)
+            if ir[-1] - ir[0] + 1 == ir.size and ic[-1] - ic[0] + 1 == ic.size:  # partly outside: into a
+                out[ir[0]:ir[-1] + 1, ic[0]:ic[-1] + 1] = block  # slice of `out` (boolean ix_ cost 0.2 ms)
+                return out
         else:
             block = grid[np.ix_(rc, cc)]
         out[np.ix_(ok_r, ok_c)] = block
