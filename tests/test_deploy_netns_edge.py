@@ -48,6 +48,9 @@ def site(tmp_path_factory):
         d.stop()
         d.settle(30.0)
         yield d
+    from mapg_robot.bench.deploy_edge import edge_router_exit
+
+    assert edge_router_exit(d) is None, edge_router_exit(d)  # the link emulator ends last (bench/netns.py)
 
 
 def _truth(site) -> list[float]:

@@ -26,9 +26,12 @@ pytestmark = pytest.mark.skipif(REASON is not None, reason=f"no network namespac
 def site(tmp_path_factory):
     from mapg_robot.bench.deploy import Deployment
 
+    from mapg_robot.bench.deploy_edge import edge_router_exit
+
     with Deployment(tmp_path_factory.mktemp("secure_edge"), secure=True, edge="live", start_pose=START) as d:
         print(f"\nrobot link: {d.shaping.note}")
         yield d
+    assert edge_router_exit(d) is None, edge_router_exit(d)  # the link emulator ends last (bench/netns.py)
 
 
 def test_the_authorised_console_teleops_the_base_through_the_router(site):

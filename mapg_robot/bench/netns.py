@@ -315,13 +315,23 @@ class Lan:
 
     # -- teardown --------------------------------------------------------------------------------
     def end_processes(self, timeout_s: float = 10.0) -> None:
-        for p in self._procs:
+        """SIGTERM every process (SIGKILL after `timeout_s`), the link emulator last: a Zenoh session closing
+        across the emulated link says goodbye over it, and with the emulator gone first its packets vanished
+        and the edge's router waited out Zenoh's close timeout ("close operation timed out")."""
+        procs = [p for p in self._procs if p is not self._emu]
+        self._end(procs, timeout_s)
+        if self._emu is not None:
+            self._end([self._emu], timeout_s)
+
+    @staticmethod
+    def _end(procs: list[subprocess.Popen], timeout_s: float) -> None:
+        for p in procs:
             if p.poll() is None:
                 try:
                     os.killpg(p.pid, signal.SIGTERM)
                 except ProcessLookupError:
                     pass
-        for p in self._procs:
+        for p in procs:
             try:
                 p.wait(timeout_s)
             except subprocess.TimeoutExpired:
