@@ -59,3 +59,11 @@ def test_no_first_attempt_no_grids_taken():
     X = np.zeros((1, 4), np.float32)
     Y = np.zeros((3, 1), np.float32)
     assert memo.metric(spec, X, Y, 0.05) is None
+
+
+def test_the_cells_outside_a_shared_span_are_np_r_s():
+    from mapg_robot.grounding.fine_reuse import _outside
+
+    for n, a, b in [(10, 2, 7), (5, 0, 5), (8, 0, 3), (8, 3, 8), (260, 4, 256), (0, 0, 0), (6, 6, 6)]:
+        got, want = _outside(n, a, b), np.r_[0:a, b:n]
+        assert got.dtype == want.dtype and np.array_equal(got, want)

@@ -44,8 +44,8 @@ def _span(n_new: int, n_old: int, shift: int) -> tuple[int, int]:
 
 
 def _outside(n: int, a: int, b: int) -> np.ndarray:
-    """Indices of 0..n-1 outside [a, b)."""
-    return np.r_[0:a, b:n]
+    """Indices of 0..n-1 outside [a, b) (np.r_[0:a, b:n], without its index-expression parsing)."""
+    return np.concatenate((np.arange(0, a), np.arange(b, n)))
 
 
 def assemble(olds: Sequence[np.ndarray], oX: np.ndarray, oY: np.ndarray, X: np.ndarray, Y: np.ndarray, res: float,
