@@ -38,6 +38,20 @@ def _wait(pred, timeout_s: float = WAIT_S) -> bool:
     return pred()
 
 
+def _wait_while_progressing(pred, progress, idle_s: float = WAIT_S) -> bool:
+    """Like `_wait`, but the deadline moves on while `progress()` changes: a node that is only slow (a
+    loaded box) gets the time it needs, one that stopped fails after `idle_s` without progress."""
+    last, since = progress(), time.monotonic()
+    while not pred():
+        now, cur = time.monotonic(), progress()
+        if cur != last:
+            last, since = cur, now
+        elif now - since > idle_s:
+            break
+        time.sleep(0.05)
+    return pred()
+
+
 # ------------------------------------------------------------------------------------- unit tests
 def test_reorder_releases_in_stamp_order_behind_the_slowest_stream():
     r = StampReorder(["/scan", "/odom"], window_s=1.0)
@@ -248,7 +262,8 @@ def test_default_log_replayed_into_the_node(node_and_probe):
     assert done.returncode == 0, done.stderr[-2000:]
     counts = summary_counts(LOG)
     expected = sum(n for t, n in counts.items() if t in node.inputs)
-    assert _wait(lambda: node.processed + node.errors + node.shedder.skipped >= expected), \
+    seen = lambda: node.processed + node.errors + node.shedder.skipped  # noqa: E731
+    assert _wait_while_progressing(lambda: seen() >= expected, seen), \
         f"{node.processed} of {expected} processed, {node.shedder.skipped} skipped"
     assert _wait(lambda: node.settled, 20.0)
     skipped = node.shedder.skipped_per_topic  # superseded samples skipped while the node was behind (a loaded box)

@@ -78,6 +78,13 @@ class MappingNode(Node):
 
             mapper = Mapper(cfg, calibration if calibration is not None else load_calibration(cfg.robot.id))
         self.mapper = mapper
+        if cfg.mapping.pose_graph.loop_closure.enabled:
+            # Loop-closure checks register with Open3D, imported on first use: 1.9-3 s holding the GIL on a
+            # busy box, which stalled this process's pose publishing mid-drive (control stopped on a stale
+            # pose). Paid here, at start-up, instead.
+            import importlib
+
+            importlib.import_module("open3d")
         self.inputs = input_topics(cfg, mapper)
         super().__init__("mapping", bus=bus, bus_config=cfg.bus, status_topic=nc.status_topic, status_hz=nc.status_hz)
         self.autoconfig = None  # the SensorChoice made at start-up (its one-line summary is logged)
