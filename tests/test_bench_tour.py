@@ -120,3 +120,50 @@ def test_the_reference_nav_pose_follows_the_robots_narrow_passage_rule():
     assert reference_nav_pose(None, q) == q.nav_pose  # without the GT scene: the query's own
     open_q = SimpleNamespace(goal=[1.68, 4.0, 0.0], robot_pose=start, nav_pose=None)
     assert reference_nav_pose(scene, open_q)[:2] == [1.68, 4.0]  # a free goal in the hall: the goal itself
+
+
+def test_a_robot_that_bumps_into_something_backs_off_and_goes_on(monkeypatch):
+    """The simulator stops motion into an obstacle: an operator pressing on along its path would hold
+    the robot there until the stretch times out (a starved loop ran the robot into a bookshelf, 41
+    collisions in 240 s). Here a fake base is blocked at x = 0.8 until it has backed off 5 cm (the
+    obstacle is then behind the path, as after a late correction); the operator backs off once,
+    slows down and arrives. Fake clock and base as above."""
+    import numpy as np
+
+    from mapg_robot.bench import tour
+
+    clock = [0.0]
+    state = {"pose": [0.0, 0.0, 0.0], "twist": (0.0, 0.0, 0.0), "collisions": 0, "blocked": True, "backs": 0}
+
+    def status():
+        clock[0] += 0.05
+        x, y, yaw = state["pose"]
+        vx, vy, wz = state["twist"]
+        nx, ny = x + 0.05 * vx, y + 0.05 * vy  # yaw stays 0 along this path
+        if state["blocked"] and nx > 0.8:  # the obstacle: motion into it stops there
+            nx, state["collisions"] = 0.8, 1
+        if state["collisions"] and nx < 0.75:  # backed off: the way on is clear
+            state["blocked"] = False
+        state["pose"] = [nx, ny, yaw + 0.05 * wz]
+        return {"pose": list(state["pose"]), "velocity": [0.0, 0.0, 0.0], "collisions": state["collisions"]}
+
+    class Pub:
+        def publish(self, msg):
+            state["twist"] = (msg.linear.x, msg.linear.y, msg.angular.z)
+            state["backs"] += int(msg.linear.x < -0.05)
+
+    class Loop:
+        sim = type("S", (), {"status": staticmethod(status)})()
+        teleop_pub = Pub()
+
+        def wait_rest(self, _t):
+            return True
+
+    monkeypatch.setattr(tour.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(tour.time, "sleep", lambda s: clock.__setitem__(0, clock[0] + s))
+    op = tour.Operator.__new__(tour.Operator)
+    op.loop, op.driven_m = Loop(), 0.0
+    path = np.column_stack([np.linspace(0.0, 2.0, 101), np.zeros(101)])
+    op.follow(path, timeout_s=600.0)
+    assert state["collisions"] == 1 and state["backs"] > 0
+    assert math.hypot(state["pose"][0] - 2.0, state["pose"][1]) < 0.1

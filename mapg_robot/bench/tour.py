@@ -25,6 +25,7 @@ TURN_RATE = 0.8  # rad/s of the look-around turns and heading corrections
 HZ = 20.0
 STEP_M = 0.04  # the most the operator lets the robot drive between two looks at its pose
 MARGIN_M = 0.1  # the operator's paths keep footprint + this from everything (about the robot planner's own need)
+BACK_OFF_S, BACK_OFF_MPS = 0.5, 0.15  # after a bump: back the way it came for this long, at this speed
 
 
 def operator_planner(world, footprint_radius: float = 0.44):
@@ -46,8 +47,26 @@ class Operator:
         self.driven_m = 0.0
 
     def _pose(self) -> tuple[float, float, float]:
-        x, y, yaw = self.loop.sim.status()["pose"]
-        return float(x), float(y), float(yaw)
+        return self._status()[0]
+
+    def _status(self) -> tuple[tuple[float, float, float], int]:
+        """(true pose, collisions so far) from one simulator status."""
+        st = self.loop.sim.status()
+        x, y, yaw = st["pose"]
+        return (float(x), float(y), float(yaw)), int(st.get("collisions", 0))
+
+    def _back_off(self, vw: np.ndarray) -> None:
+        """Back away along -vw (the world velocity that ran into something) for BACK_OFF_S: a person whose
+        robot bumped into furniture steps back before going on (the simulator stops motion into an
+        obstacle, so pressing on along the path would hold the robot there)."""
+        away = -np.asarray(vw, dtype=float)
+        away = BACK_OFF_MPS * away / (np.linalg.norm(away) or 1e-9)
+        end = time.monotonic() + BACK_OFF_S
+        while time.monotonic() < end:
+            yaw = self._pose()[2]
+            c, sn = math.cos(yaw), math.sin(yaw)
+            self._send(c * away[0] + sn * away[1], -sn * away[0] + c * away[1], 0.0)
+            time.sleep(1.0 / HZ)
 
     def _send(self, vx: float, vy: float, wz: float) -> None:
         from mapg_robot.msgs.nav import twist_msg
@@ -66,11 +85,18 @@ class Operator:
         s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
         end = time.monotonic() + timeout_s
         last, i, t_last, dt = None, 0, None, 1.0 / HZ
+        bumps, pace, vw = None, 1.0, None
         while time.monotonic() < end:
             now = time.monotonic()
             dt = 0.7 * dt + 0.3 * (now - t_last) if t_last is not None else dt  # this loop's real period
             t_last = now
-            x, y, yaw = self._pose()
+            (x, y, yaw), hits = self._status()
+            if bumps is not None and hits > bumps and vw is not None:  # it bumped into something: step back,
+                self._back_off(vw)  # then go on at half the pace (a starved loop steers late)
+                pace, t_last = max(0.25, 0.5 * pace), None
+                bumps = self._status()[1]
+                continue
+            bumps = hits
             if last is not None:
                 self.driven_m += math.hypot(x - last[0], y - last[1])
             last = (x, y)
@@ -91,7 +117,7 @@ class Operator:
             speed = min(SPEED_MPS * max(0.3, 1.0 - bend / (0.5 * math.pi)), 0.1 + 0.8 * left)
             # a person watching a laggy video feed slows down: at most STEP_M driven between two looks (a loop
             # starved on a loaded machine steered blind for 0.2-0.5 s and pushed the robot into furniture)
-            speed = min(speed, STEP_M / max(dt, 1e-3))
+            speed = pace * min(speed, STEP_M / max(dt, 1e-3))
             vw = speed * tan + 2.0 * (pts[i] - np.array([x, y]))
             c, sn = math.cos(yaw), math.sin(yaw)
             vx, vy = c * vw[0] + sn * vw[1], -sn * vw[0] + c * vw[1]
