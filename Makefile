@@ -28,6 +28,9 @@ $(STAMP): pyproject.toml | sysdeps
 	$(BIN)/pip install -q -e '.[test]'
 	@# the WordNet cache, built once per machine here instead of in the user's first command (12 s)
 	$(BIN)/python -c "from mapg_robot.grounding import wordnet; st = wordnet.warm(); print('WordNet cache:', st.error or f'ready ({st.load_s:.1f} s)')"
+	@# bytecode compiled once here: with PYTHONDONTWRITEBYTECODE set (as on CI) every command compiled ~110 of
+	@# our modules again, +0.2-0.35 s of a cold `mapg ground`
+	$(BIN)/python -m compileall -q mapg_robot drivers
 	touch $(STAMP)
 
 venv: sysdeps $(STAMP)
