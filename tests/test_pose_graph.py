@@ -283,6 +283,26 @@ def test_gnc_takes_an_injected_wrong_closure_out_before_the_final_optimisation()
     assert ate(g, kt) < 1.05 * good + 1e-3
 
 
+def test_a_place_closure_gnc_takes_out_at_once_does_not_tighten_the_drift_bounds():
+    """A closure re-anchors the estimate, so the local search after it expects less drift
+    (LoopCloser.effective_travel); one that GNC takes out at once re-anchored nothing."""
+    g, kt = build(2, honest_config(1.345))
+    pairs = revisits(g, kt)
+    for i, j in pairs[: len(pairs) // 2][:: len(pairs) // 6][:3]:
+        g.add_loop_closure(closure(kt, i, j))
+    anchored = g._last_closure_path
+    i, j = pairs[-1]
+    wrong = closure(kt, i, j, offset_m=3.0)
+    wrong.reason = "place: injected"  # place recognition's: GNC runs when it is added
+    g.add_loop_closure(wrong)
+    assert not wrong.accepted and wrong.reason.startswith("gnc:")
+    assert anchored is not None and g._last_closure_path == anchored < g.path_m[j]
+    right = closure(kt, i, j)
+    right.reason = "place: right"
+    g.add_loop_closure(right)
+    assert right.accepted and g._last_closure_path == g.path_m[j]
+
+
 def test_frontend_refine_replaces_a_front_end_motion_that_is_centimetres_off():
     """noise.frontend_refine: the factor between keyframes is the clouds registered directly, not the
     (here 3 cm / 0.6 deg wrong) front-end motion; off, the front end's motion is the factor."""

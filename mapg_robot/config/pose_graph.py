@@ -100,6 +100,12 @@ class LoopClosureConfig(_Strict):
     place_min_score: float = Field(0.75, gt=0, le=1, description="Least correlative score (mean likelihood of the points)")
     place_search_yaw_rad: float = Field(0.2, gt=0, le=3.2, description="Correlative yaw half-window around the Scan Context yaw (rad; its yaw is sector-quantised)")
     place_max_ambiguity: float = Field(0.9, gt=0, le=1, description="Most second-best / best score (1 = a corridor fits anywhere)")
+    prior_window_max_m: float = Field(3.0, gt=0, le=20, description="Cap of the correlative window around the current estimate after a failed local ICP (m; the window is the correction gate for the travel)")
+    prior_window_max_rad: float = Field(0.35, gt=0, le=3.2, description="... and of its yaw half-window (rad)")
+    prior_window_submap_m: float = Field(
+        20.0, ge=0, le=500, description="The prior window matches against the keyframes within this much path of the "
+                                        "candidate (m): a submap sees what a revisit from another heading sees")
+    prior_window_min_score: float = Field(0.75, gt=0, le=1, description="Least correlative score in the prior window (as place_min_score: at 0.5 a corridor match 0.9 m off passed on fr-clinic)")
     voxel_m: float = Field(0.05, gt=0, description="Registration voxel (m)")
     icp_max_corr_m: float = Field(0.3, gt=0, description="ICP correspondence distance for the first pass (m)")
     icp_fine_corr_m: float = Field(0.1, gt=0, description="... and the refinement pass (m)")

@@ -1,9 +1,22 @@
 """Loop closures found anywhere in the map, whatever the current estimate says (place recognition).
 
 loop_closure.py proposes keyframes near the current estimate; after a long excursion the
-estimate can be metres off and the revisit is never proposed. Here, for a keyframe j that no
-local candidate closed:
+estimate can be metres off and the revisit is never proposed, or it is proposed but ICP from the
+poor estimate does not converge. Here, for a keyframe j that no local candidate closed:
 
+0. Prior window: the best local candidate i whose ICP failed while the expected drift exceeded
+   `global_if_prior_worse_m` (ICP's reach; the same condition as loop_closure's FPFH search) is
+   matched correlatively around the current estimate of T_i_j over the window the correction
+   gates allow for the travel between the two (translation max_correction_m + max_correction_per_m
+   x travel, yaw max_correction_rad + max_correction_rad_per_m x travel: the uncertainty the drift
+   model gives the pair), capped at `prior_window_max_m` / `prior_window_max_rad`. The target is a
+   submap, every keyframe within `prior_window_submap_m` of path of i (in i's frame): a revisit
+   from another heading sees, with a 180-degree laser, what i's neighbours saw, not i itself. Kept
+   with a score >= `prior_window_min_score` (0.75, as place_min_score; at 0.5 a corridor match
+   0.9 m off passed the gates and GNC on clean fr-clinic, nothing in the graph could contradict it
+   yet, and the local search from its estimate then failed for 30 keyframes) and the ambiguity rule
+   of 2, then the refinement and gates of 3. A failed local attempt therefore does not end the
+   search for that pair; only a pair checked here is left out of the retrieval below.
 1. Retrieval: `place_recognition.PlaceIndex` ranks every eligible older keyframe by Scan Context
    (ring-key prefilter, column-shift cosine distance, the shift's yaw) — descriptors of
    `points_base` only, so pose errors do not matter. Eligible = the same rules as local
@@ -62,41 +75,75 @@ class GlobalCloser:
         return np.flatnonzero(ok)
 
     def propose(self, closer, keyframes: Sequence, path_m: Sequence[float], last_closure_path: float | None,
-                skip: set[int]) -> list[LoopClosure]:
+                failed_local: Sequence[int] = ()) -> list[LoopClosure]:
         """Verified global candidates for the newest keyframe j (accepted one last, if any); `closer`
-        is the LoopCloser (its ICP gates, target clouds and travel rule are reused); `skip`: keyframe
-        indices the local search already tried."""
-        from mapg_robot.mapping.correlative_match import correlative_match
-
+        is the LoopCloser (its ICP gates, target clouds and travel rule are reused); `failed_local`:
+        keyframe indices whose local ICP failed, best candidate first (module doc, 0)."""
         c = self.config
         j = len(keyframes) - 1
         ok = self.eligible(keyframes, path_m, j)
         self._index_up_to(keyframes, j)
         out: list[LoopClosure] = []
-        if ok.size:
-            allowed = set(ok.tolist()) - skip
+        checked: set[int] = set()
+        for i in failed_local:
+            travel = closer.effective_travel(path_m[i], path_m[j], last_closure_path)
+            if c.expected_drift_per_m * travel > c.global_if_prior_worse_m:  # the prior may be beyond ICP's reach
+                checked.add(i)
+                out.append(self._prior_window(closer, keyframes, path_m, i, j, travel))
+            break  # the best candidate only: one window search per keyframe
+        if ok.size and not any(lc.accepted for lc in out):
+            allowed = set(ok.tolist()) - checked
             exclude = {keyframes[k].id for k in range(j) if k not in allowed}
             kj = keyframes[j]
             for i_id, dist, yaw in self.index.query(kj.points_base, exclude_ids=exclude, top_k=c.place_max_candidates,
                                                     max_sc_distance=c.place_max_sc_distance):
                 i = i_id  # keyframe ids are their index in the graph
-                target = closer.target_points(keyframes, i)
-                self.attempts += 1
-                m = correlative_match(kj.points_base[:, :2], target[:, :2], yaw0=yaw, search_xy_m=c.place_search_m,
-                                      search_yaw_rad=c.place_search_yaw_rad, min_score=c.place_min_score)
-                ids = (keyframes[i].id, kj.id)
-                if m.score < c.place_min_score or m.ambiguity > c.place_max_ambiguity:
-                    out.append(LoopClosure(*ids, m.matrix4(), 0.0, float("inf"), False,
-                                           f"place: scan context {dist:.2f}, match score {m.score:.2f} / ambiguity "
-                                           f"{m.ambiguity:.2f} (need >= {c.place_min_score:.2f} / <= "
-                                           f"{c.place_max_ambiguity:.2f})"))
-                    continue
-                prior = np.linalg.inv(keyframes[i].T_map_base) @ kj.T_map_base
                 travel = closer.effective_travel(path_m[i], path_m[j], last_closure_path)
-                lc = closer.verify_from(kj.points_base, target, m.matrix4(), prior, travel, ids, "place")
+                lc = self._check(closer, keyframes, i, j, travel, yaw, np.zeros(2), c.place_search_m,
+                                 c.place_search_yaw_rad, c.place_min_score, f"place: scan context {dist:.2f}", "place")
                 out.append(lc)
                 if lc.accepted:
-                    self.accepted += 1
                     break
         self.index.add(keyframes[j].id, keyframes[j].points_base)
         return out
+
+    def _prior_window(self, closer, keyframes: Sequence, path_m: Sequence[float], i: int, j: int,
+                      travel: float) -> LoopClosure:
+        """Module doc, 0: the correlative search around the current estimate of T_i_j, against the
+        keyframes within `prior_window_submap_m` of path of i (before j's recent ones)."""
+        c = self.config
+        p = np.asarray(path_m[: max(i + 1, j - c.exclude_recent_keyframes + 1)], dtype=float)
+        near = np.flatnonzero(np.abs(p - p[i]) <= c.prior_window_submap_m)
+        span = (int(near.min()), int(near.max()))
+        prior = np.linalg.inv(keyframes[i].T_map_base) @ keyframes[j].T_map_base
+        win_m = min(c.max_correction_m + c.max_correction_per_m * travel, c.prior_window_max_m)
+        win_rad = min(c.max_correction_rad + c.max_correction_rad_per_m * travel, c.prior_window_max_rad)
+        yaw = float(np.arctan2(prior[1, 0], prior[0, 0]))
+        return self._check(closer, keyframes, i, j, travel, yaw, prior[:2, 3], win_m, win_rad, c.prior_window_min_score,
+                           f"place (prior window +-{win_m:.1f} m / {np.degrees(win_rad):.0f} deg, "
+                           f"keyframes {span[0]}-{span[1]})", "place (prior window)", span)
+
+    def _check(self, closer, keyframes: Sequence, i: int, j: int, travel: float, yaw0: float, centre: np.ndarray,
+               win_m: float, win_rad: float, min_score: float, what: str, method: str,
+               span: tuple[int, int] | None = None) -> LoopClosure:
+        """Correlative match of j onto i's neighbourhood over the window, then ICP and the gates
+        (module doc, 2-3). The reason starts with "place", so PoseGraph2D runs GNC on acceptance."""
+        from mapg_robot.mapping.correlative_match import correlative_match
+
+        c = self.config
+        kj = keyframes[j]
+        target = closer.target_points(keyframes, i, span)
+        self.attempts += 1
+        m = correlative_match(kj.points_base[:, :2], target[:, :2], yaw0=yaw0, search_xy_m=win_m,
+                              search_yaw_rad=win_rad, center_xy=centre, min_score=min_score)
+        ids = (keyframes[i].id, kj.id)
+        if m.score < min_score or m.ambiguity > c.place_max_ambiguity:
+            return LoopClosure(*ids, m.matrix4(), 0.0, float("inf"), False,
+                               f"{what}, match score {m.score:.2f} / ambiguity {m.ambiguity:.2f} (need >= "
+                               f"{min_score:.2f} / <= {c.place_max_ambiguity:.2f})")
+        prior = np.linalg.inv(keyframes[i].T_map_base) @ kj.T_map_base
+        lc = closer.verify_from(kj.points_base, target, m.matrix4(), prior, travel, ids,
+                                f"{method}, match score {m.score:.2f} / ambiguity {m.ambiguity:.2f}")
+        if lc.accepted:
+            self.accepted += 1
+        return lc

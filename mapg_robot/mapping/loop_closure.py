@@ -154,12 +154,14 @@ class LoopCloser:
         return out
 
     # -- verification ------------------------------------------------------------------------
-    def target_points(self, keyframes: Sequence[KeyframeLike], i: int) -> np.ndarray:
-        """Keyframe i's points plus its neighbours' (by index), in i's frame (current estimates)."""
+    def target_points(self, keyframes: Sequence[KeyframeLike], i: int, span: tuple[int, int] | None = None) -> np.ndarray:
+        """Keyframe i's points plus its neighbours' (by index; `span` = (first, last) instead of
+        `target_neighbours` each side), in i's frame (current estimates)."""
         Ti_inv = np.linalg.inv(keyframes[i].T_map_base)
         parts = []
         n = self.config.target_neighbours
-        for k in range(max(0, i - n), min(len(keyframes), i + n + 1)):
+        lo, hi = span if span is not None else (max(0, i - n), min(len(keyframes) - 1, i + n))
+        for k in range(lo, hi + 1):
             T = Ti_inv @ keyframes[k].T_map_base
             p = keyframes[k].points_base
             parts.append(p @ T[:3, :3].T + T[:3, 3])
@@ -293,5 +295,6 @@ class LoopCloser:
 
                 self._places = GlobalCloser(self.config)
             if not any(lc.accepted for lc in out) and j % self.config.place_every_n_keyframes == 0:
-                out += self._places.propose(self, keyframes, path_m, last_closure_path, {lc.i for lc in out})
+                out += self._places.propose(self, keyframes, path_m, last_closure_path,
+                                             [lc.i for lc in out if lc.reason != "too few points"])
         return out

@@ -171,8 +171,8 @@ class PoseGraph2D:
         if not lc.accepted:
             return
         c = self.config.loop_closure
-        p = self.path_m[lc.j]
-        self._last_closure_path = p if self._last_closure_path is None else max(p, self._last_closure_path)
+        p, anchored = self.path_m[lc.j], self._last_closure_path
+        self._last_closure_path = p if anchored is None else max(p, anchored)
         floor = np.diag([c.sigma_xy**2, c.sigma_xy**2, c.sigma_yaw**2])
         cov = floor if lc.cov is None else floor + lc.cov  # never surer than the floor; looser where the fit says
         f = Factor("loop", lc.i, lc.j, se2_of(lc.T_i_j), np.sqrt(np.diag(cov)), robust=True, cov=cov)
@@ -182,6 +182,8 @@ class PoseGraph2D:
         self._add_factors([f], None)
         if lc.reason.startswith("place") and self.config.loop_closure.gnc:
             self.optimize()  # a place-recognition closure must agree with the graph at once (GNC)
+            if not lc.accepted:  # GNC took it out: it re-anchored nothing, the drift bounds stay as they were
+                self._last_closure_path = anchored
             return
         if update:
             for _ in range(self.config.extra_updates_after_closure if big else 0):  # until nothing relinearises
