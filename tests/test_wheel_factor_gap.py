@@ -55,6 +55,31 @@ def test_normal_driving_keeps_the_model_and_a_gap_takes_the_calibrations_sigma()
     assert gapped[0] == model[0] and gapped[2:] == model[2:]
 
 
+def test_a_gaps_turn_sigma_widens_the_wheel_factors_xy_and_the_graph_keeps_the_scans_travel():
+    """After the gap (step 20) the wheels' turn is 30 deg off, so their 0.5 m of travel to the next keyframe
+    swings 0.26 m sideways; the factor's xy sigma is then d x the turn's sigma (capped at d: 0.5 m), and the
+    graph keeps the front end's straight line: 0.01 mm off it (1.8 mm without the widening)."""
+    s_gap = math.radians(60.0)
+    steps = []
+    for k in range(41):
+        T = _pose(0.05 * k, 0.0, 0.0)
+        W = T if k < 20 else _pose(0.05 * 19, 0.0, 0.0) @ _pose(0.0, 0.0, math.radians(30)) @ _pose(0.05 * (k - 19), 0.0, 0.0)
+        steps.append(OdometryStep(k * 100_000_000, T, np.zeros((0, 3)), T_odom_base_wheel=W,
+                                  sigma_xyz_yaw=np.array([0.002, 0.002, 0.0, 0.001]),
+                                  wheel_cal_yaw_sigma=s_gap if k == 20 else 0.0))
+    g = PoseGraph2D(PoseGraphConfig(noise={"estimate_wheel_noise": False}, loop_closure={"enabled": False}))
+    for s in steps:
+        g.add_step(s)
+    wheel = [f for f in g.factors if f.kind == "wheel"]
+    assert len(wheel) == 4 and wheel[1].sigmas[2] == s_gap
+    d = float(np.hypot(*wheel[1].xy_yaw[:2]))
+    assert 0.45 < d < 0.55 and math.isclose(wheel[1].sigmas[0], d * min(s_gap, 1.0), rel_tol=1e-9)  # 1.05 rad, capped
+    assert max(wheel[0].sigmas[0], wheel[2].sigmas[0], wheel[3].sigmas[0]) < 0.03  # the model elsewhere
+    g.optimize()
+    lateral = max(abs(k.T_map_base[1, 3]) for k in g.keyframes)
+    assert lateral < 1e-3, [k.T_map_base[:2, 3] for k in g.keyframes]
+
+
 def test_the_front_end_hands_the_gaps_sigma_to_the_graph_and_the_graph_follows_the_scans():
     """The front end across a 198 s gap whose calibrated prior is 32 deg off (test_gap_prior_search): the gap's
     step carries the calibration's yaw sigma, the wheel factor across it is at least that, and the graph's turn

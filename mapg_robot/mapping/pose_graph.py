@@ -22,7 +22,9 @@ Factors between consecutive keyframes i -> j (d = distance, a = |yaw| between th
   then the floor and per-metre terms plus its fit: s (the chain's per-step error) is not in it.
 - wheel odometry: the same from T_odom_base_wheel, sigma_xy = w0 + w1 d,
   sigma_yaw = y0 + y1 d + y2 a (proportional to the distance travelled), or the calibration's own
-  yaw sigma over the interval when larger (OdometryStep.wheel_cal_yaw_sigma; wheel_noise.py says why).
+  yaw sigma over the interval when larger (OdometryStep.wheel_cal_yaw_sigma; wheel_noise.py says why),
+  and then sigma_xy at least d x that sigma (at most d): a turn the wheels are unsure of (across a
+  recording gap) rotates the travel that follows it.
 - loop closure: the verified T_i_j with a Huber kernel (gtsam.noiseModel.mEstimator.Huber),
   so one wrong closure is down-weighted linearly instead of quadratically.
 Keyframe 0 gets a tight prior at its front-end pose: map = odom until the first closure.
@@ -334,6 +336,7 @@ class PoseGraph2D:
                 w_xy, w_yaw = w_xy * k_xy, w_yaw * k_yaw
                 if iv.wheel_cal_yaw_sigma > w_yaw:
                     w_yaw = iv.wheel_cal_yaw_sigma
+                    w_xy = max(w_xy, wd * min(w_yaw, 1.0))  # the unsure turn swings the travel after it (~wd past 1 rad)
                     self.wheel_cal_widened += 1
                 factors.append(Factor("wheel", prev.id, kid, se2_of(wrel), np.array([w_xy, w_xy, w_yaw])))
         kf = Keyframe(kid, step.stamp_ns, T_map, T_odom_base.copy(), np.asarray(step.points_base), W, desc,

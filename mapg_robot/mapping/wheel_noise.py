@@ -25,7 +25,10 @@ class WheelNoiseEstimate:
     calibrated wheels against the front end, already holds the calibration's residual (adding it
     again would count it twice, and would change every factor); across a recording gap with the
     robot standing the calibration's covariance is larger by orders (125 deg over fr-clinic's 198 s
-    gap against ~2 deg) and is then the sigma whichever rule combines them.
+    gap against ~2 deg) and is then the sigma whichever rule combines them. Such a factor's xy sigma
+    is then at least its travel times that yaw sigma (at most the travel): the unsure turn rotates
+    the travel after it (fr-clinic with 0.5 deg/s drift: the wheels' xy across its three gaps was
+    0.19-0.31 m, 7-22 sigma, from the front end's).
     """
 
     def __init__(self, window: int = 200):
