@@ -1,10 +1,10 @@
 # Split deployment, the EDGE host (README "Deployment"): mapping, grounding and planner, clients of a router of
 # their own on this host, which connects to the robot's router over Wi-Fi. Per process (192.168.1.10 = the robot):
 #   mapg bus router -c configs/deploy/edge.yaml --listen tcp/127.0.0.1:7448 --connect tcp/192.168.1.10:7447
-#   OMP_WAIT_POLICY=PASSIVE MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg node republish -c configs/deploy/edge.yaml
-#   OMP_WAIT_POLICY=PASSIVE MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg run -c configs/deploy/edge.yaml \
+#   MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg node republish -c configs/deploy/edge.yaml
+#   MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg run -c configs/deploy/edge.yaml \
 #     --nodes mapping,grounding,planner
-# OMP_WAIT_POLICY=PASSIVE: OpenMP threads sleep between parallel regions; spinning, the mapping worker's threads
+# `mapg` sets OMP_WAIT_POLICY=PASSIVE unless you set it (cli/main.py): OpenMP threads sleep between parallel regions; spinning, the mapping worker's threads
 # took the cores from the process's publishing threads and map -> odom / the pose left the edge up to 1.2 s
 # apart on a loaded host (traced at the edge, before the link), stopping the robot for stale localisation.
 # The control node never runs here: it stays on the robot (configs/deploy/robot.yaml).

@@ -4,7 +4,7 @@ configs/deploy/edge.yaml's header, run for real in the namespaces.
 - robot: also `mapg node compress -c configs/deploy/robot.yaml` (the camera -> image_transport's
   compressed topics, decimated), a client of the robot's router;
 - edge: its own router (`mapg bus router -c configs/deploy/edge.yaml --listen tcp/127.0.0.1:7448 --connect
-  tcp/ROBOT:7447`), and as its clients (with EDGE_ENV) `mapg node republish` (compressed -> raw Images on /edge/<topic>) and
+  tcp/ROBOT:7447`), and as its clients `mapg node republish` (compressed -> raw Images on /edge/<topic>) and
   `mapg run -c configs/deploy/edge.yaml --nodes mapping,grounding,planner`: the mapping node maps from the
   robot's scans, odometry and the republished camera, and its pose is what the robot's control node follows.
   With `secure=True` the edge's router and its clients hold node.pem (tls/ both ways; both routers enforce the
@@ -30,11 +30,6 @@ if TYPE_CHECKING:
 
 EDGE_PORT = 7448
 EDGE_NODES = ("mapping", "grounding", "planner")
-#: the edge's processes (configs/deploy/edge.yaml's recipe): OpenMP threads that finish a parallel region sleep
-#: instead of spinning. Spinning, the mapping worker's threads took the cores from the same process's publishing
-#: threads: map -> odom and the pose left the edge 0.15-1.2 s apart (bench/deploy_probe.py `gaps`, at the edge
-#: before the link) and the robot stopped for stale localisation
-EDGE_ENV = {"OMP_WAIT_POLICY": "PASSIVE"}
 
 
 def crossing_topics(cfg) -> list[str]:
@@ -63,7 +58,7 @@ def start_live(d: Deployment, proto: str, local: str, remote: str) -> None:
                                                    remote], dict(d.env("node", None), MAPG_BUS__CONNECT="[]"))
     d._wait(lambda: "listening on" in d.log("edge_router"), "the edge router", [("edge_router", d.edge_router)])
     d.edge_endpoint = edge_ep
-    env = {**EDGE_ENV, **d.env("node", edge_ep)}  # the caller's environment wins
+    env = d.env("node", edge_ep)  # (`mapg` sets OMP_WAIT_POLICY=PASSIVE unless given: cli/main.py)
     d.republish = d.mapg("republish", "edge", ["node", "republish", "-c", edge_cfg], env)
     d.edge = d.mapg("edge", "edge", ["run", "-c", edge_cfg, "--nodes", ",".join(EDGE_NODES)], env)
 

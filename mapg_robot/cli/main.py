@@ -6,7 +6,15 @@ stays instant. Library errors (MapgError) become one sentence on stderr and exit
 
 from __future__ import annotations
 
+import os
 import sys
+
+# OpenMP threads (Open3D's) sleep between parallel regions instead of spinning, unless the caller says
+# otherwise. Spinning, the mapping worker's threads took the cores from the same process's publishing
+# threads on a loaded host: the pose and map -> odom left 0.15-1.2 s apart and the robot stopped for stale
+# localisation (traced on the live edge, bench/deploy_probe.py `gaps`). Read when libgomp loads, so here,
+# before any command imports it.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import typer
 
