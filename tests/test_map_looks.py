@@ -194,7 +194,26 @@ def test_a_look_needs_the_wheels_to_confirm_the_front_end():
     from mapg_robot.mapping.new_space import wheels_agree
 
     T = _se2(0.40, 0.05, math.radians(10))
-    assert wheels_agree(T, None)  # no wheels: nothing to check against
+
     assert wheels_agree(T, _se2(0.41, 0.04, math.radians(9)))  # a centimetre and a degree apart
     assert not wheels_agree(T, _se2(0.40, 0.40, math.radians(10)))  # 0.35 m apart: a wrong step
     assert not wheels_agree(T, _se2(0.40, 0.05, math.radians(14)))  # 4 degrees apart
+    assert wheels_agree(T, None, has_wheels=False)  # a robot without wheel odometry: nothing to check against
+    assert not wheels_agree(T, None, has_wheels=True)  # a gap in the wheels of one that has them: no look
+
+
+def test_a_rebuild_puts_looks_in_after_their_keyframes_footprint_as_they_came():
+    """A look fills only cells with no evidence, so it must come after its keyframe's scans and swept
+    footprint in a rebuild too, as it did live: else a cell on the path behind the robot changes at
+    every re-optimisation (and the final map differs from the live one)."""
+    from mapg_robot.mapping.occupancy import OccupancyGridMap
+
+    occ = OccupancyGridMap(0.05, origin_xy=(-2.0, -1.0), shape=(40, 80))
+    I = np.eye(4)
+    occ.add_keyframe(1, I, np.array([[1.5, 0.0]]), (0.0, 0.0, 0.0))  # the keyframe looks ahead (+x)
+    occ.add_footprint(1, np.column_stack([np.linspace(-0.5, 0.0, 11), np.zeros(11)]), 0.2)  # the path behind it
+    occ.add_keyframe(1, I, np.array([[-0.3, 0.0]]), (0.0, 0.0, 0.0), fill_unknown=True)  # a look's return on it
+    r, c = 20, int(np.floor((-0.325 + 2.0) / 0.05))
+    live = (occ.grid(depth=False)[r, c], float(occ.log_odds[r, c]))
+    occ.rebuild({1: I})
+    assert live[0] == 0 and (occ.grid(depth=False)[r, c], float(occ.log_odds[r, c])) == live

@@ -35,7 +35,6 @@ class KeyframeConfig(_Strict):
     look_spacing_deg: float = Field(5.0, gt=0, le=360, description="... or this much rotation (deg)")
 
 
-
 class NoiseConfig(_Strict):
     """1-sigma models of the between-factors (sigmas add in quadrature: floor + per-metre + per-radian)."""
 

@@ -14,7 +14,8 @@ A look is considered only once the base has moved `look_spacing_m` / `look_spaci
 newest keyframe or look (a standing robot sees nothing new; a driving one gets at most a few looks
 per keyframe) and at half that from the step last checked. Its pose is the front end's alone (the
 graph never corrects it), so a step the front end marked unreliable, or whose motion since the
-keyframe the wheels do not confirm (`wheels_agree`), is no look: on a starved live node a wrong
+keyframe the wheels do not confirm (`wheels_agree`; a robot with wheels whose odometry has a gap at
+either stamp neither), is no look: on a starved live node a wrong
 step put a copy of a wall 0.35 m into the hall, on the cells under the robot's own path.
 Nothing here touches the pose graph.
 
@@ -40,11 +41,13 @@ def _yaw(T: np.ndarray) -> float:
     return math.atan2(T[1, 0], T[0, 0])
 
 
-def wheels_agree(T_kf_base: np.ndarray, W_kf_base: np.ndarray | None) -> bool:
-    """Whether the front end's motion since the keyframe (T_kf_base) matches the wheels' (W_kf_base,
-    None = no wheels: nothing to check against) within the wheels' own error."""
+def wheels_agree(T_kf_base: np.ndarray, W_kf_base: np.ndarray | None, has_wheels: bool = True) -> bool:
+    """Whether the front end's motion since the keyframe (T_kf_base) matches the wheels' (W_kf_base, None
+    when either stamp has no wheel pose) within the wheels' own error. Without a wheel pose: True only for
+    a robot without wheel odometry (nothing to check against); a gap in the wheels of one that has them
+    is the riskiest step (the front end had no prior either), so False."""
     if W_kf_base is None:
-        return True
+        return not has_wheels
     d = np.linalg.inv(W_kf_base) @ T_kf_base
     travel = math.hypot(W_kf_base[0, 3], W_kf_base[1, 3])
     return bool(math.hypot(d[0, 3], d[1, 3]) <= _WHEEL_TOL_M + _WHEEL_TOL_PER_M * travel
@@ -65,10 +68,6 @@ class NewSpace:
     @property
     def enabled(self) -> bool:
         return self.cfg.look_new_area_m2 > 0
-
-    def reset(self) -> None:
-        """A new odom frame (a clock reset's segment, a new session): what was covered is in another frame."""
-        self.__init__(self.cfg)
 
     # -- geometry ---------------------------------------------------------------------------
     def _cells(self, T_odom_base: np.ndarray, points_base: np.ndarray) -> np.ndarray:

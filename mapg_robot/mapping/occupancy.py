@@ -240,7 +240,8 @@ class OccupancyGridMap:
         T = self._keyframes[k][0]
         if len(scan.points_kf):
             pm, o = self._depth_in_map(T, scan)
-            self._plan(np.minimum(pm[:, :2].min(axis=0), o[:2]), np.maximum(pm[:, :2].max(axis=0), o[:2]))
+            half = 0.5 * self.resolution  # a point marks the cell up to half a cell beyond it (insert_depth)
+            self._plan(np.minimum(pm[:, :2].min(axis=0) - half, o[:2]), np.maximum(pm[:, :2].max(axis=0) + half, o[:2]))
         self._pending.append(("depth", T.copy(), scan))
 
     def depth_scans(self) -> dict[int, list[tuple[np.ndarray, np.ndarray]]]:
@@ -257,7 +258,8 @@ class OccupancyGridMap:
         if len(scan.points_kf) == 0:
             return
         pm, o = self._depth_in_map(T_map_kf, scan)
-        self._ensure(np.minimum(pm[:, :2].min(axis=0), o[:2]), np.maximum(pm[:, :2].max(axis=0), o[:2]))
+        half = 0.5 * self.resolution
+        self._ensure(np.minimum(pm[:, :2].min(axis=0) - half, o[:2]), np.maximum(pm[:, :2].max(axis=0) + half, o[:2]))
         c = self.cfg
         insert_depth(self._dlayer, self._origin_xy, self.resolution, o, pm, c.depth, c.floor_z,
                      c.obstacle_max_height_m, c.clamp_max)
@@ -308,11 +310,15 @@ class OccupancyGridMap:
         for k in sorted(self._keyframes):
             T, scans = self._keyframes[k]
             for s in scans:
-                self._insert_scan(T, s)
+                if not s.fill:
+                    self._insert_scan(T, s)
             if k in self._footprints:
                 self._insert_footprint(T, *self._footprints[k])
             for s in self._depth_scans.get(k, []):
                 self._insert_depth(T, s)
+            for s in scans:  # looks came after their keyframe's scans, depth and footprint: they fill what is left
+                if s.fill:
+                    self._insert_scan(T, s)
         self._geom = (self._origin_xy, self._L.shape)
 
     def clear(self, keep_keyframes: bool = False) -> None:

@@ -41,6 +41,15 @@ from mapg_robot.msgs.nav import odometry_to_matrix
 from mapg_robot.scenegraph.model import RoomNode, SceneGraph
 
 
+def _wheel_motion(kf: Keyframe, s) -> np.ndarray | None:
+    """The wheels' motion from keyframe `kf` to step `s` (calibrated when both have it; None without wheels
+    at either stamp)."""
+    a, b = kf.T_odom_base_wheel_cal, s.T_odom_base_wheel_cal
+    if a is None or b is None:
+        a, b = kf.T_odom_base_wheel, s.T_odom_base_wheel
+    return None if a is None or b is None else np.linalg.inv(project_se2(a)) @ project_se2(b)
+
+
 @dataclass
 class MapperStats:
     messages: int = 0
@@ -168,7 +177,6 @@ class Mapper:
         self.wheel.clear()
         self.static_tf.clear_moving()
         self.grid_in.clear_scans()
-        self.new_space.reset()
         self.camera.images.clear()
         self._clock_first_keyframe = len(self._kf_stamps)
         return new
@@ -226,7 +234,7 @@ class Mapper:
                 kf = self.pose_graph.add_step(s)
                 if kf is not None:
                     self._index_keyframe(kf)
-                    if self.new_space.enabled:
+                    if self.new_space.enabled and self.grid_in.takes_looks:
                         self.new_space.mark(kf.T_odom_base, kf.points_base)
                     new.append(kf)
                 if len(self.pose_graph.keyframes) > self.session_first_keyframe:
@@ -246,9 +254,8 @@ class Mapper:
             return
         kf = self.pose_graph.keyframes[-1]
         T_kf_base = np.linalg.inv(kf.T_odom_base) @ T
-        W = None if kf.T_odom_base_wheel is None or s.T_odom_base_wheel is None else \
-            np.linalg.inv(kf.T_odom_base_wheel) @ project_se2(s.T_odom_base_wheel)
-        if not wheels_agree(T_kf_base, W):
+        has_wheels = kf.T_odom_base_wheel is not None or s.T_odom_base_wheel is not None or len(self.wheel) > 0
+        if not wheels_agree(T_kf_base, _wheel_motion(kf, s), has_wheels):
             self.stats.looks_refused += 1
             return
         if self.grid_in.add_look(kf, T_kf_base, s.stamp_ns):
