@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed
 SYSDEPS := python3-venv libgl1 libegl1 libx11-6 libusb-1.0-0 libgomp1 wordnet-base chromium fonts-dejavu-core espeak-ng iproute2
 DEFAULT_LOG := logs/default.mcap
 
-.PHONY: demo test bench sysdeps venv clean
+.PHONY: demo test bench sysdeps venv bytecode clean
 
 sysdeps:
 	@missing=""; for p in $(SYSDEPS); do \
@@ -28,12 +28,15 @@ $(STAMP): pyproject.toml | sysdeps
 	$(BIN)/pip install -q -e '.[test]'
 	@# the WordNet cache, built once per machine here instead of in the user's first command (12 s)
 	$(BIN)/python -c "from mapg_robot.grounding import wordnet; st = wordnet.warm(); print('WordNet cache:', st.error or f'ready ({st.load_s:.1f} s)')"
-	@# bytecode compiled once here: with PYTHONDONTWRITEBYTECODE set (as on CI) every command compiled ~110 of
-	@# our modules again, +0.2-0.35 s of a cold `mapg ground`
-	$(BIN)/python -m compileall -q mapg_robot drivers
 	touch $(STAMP)
 
-venv: sysdeps $(STAMP)
+# Bytecode, kept current on every make (compileall skips what is up to date): with PYTHONDONTWRITEBYTECODE set
+# (as on CI) Python never writes it, and every command compiled ~110 of our modules again (+0.2-0.35 s of a
+# cold `mapg ground`); compiled once at install only, it went stale with the first edit or pull.
+bytecode: $(STAMP)
+	@$(BIN)/python -m compileall -q mapg_robot drivers
+
+venv: sysdeps $(STAMP) bytecode
 
 demo: venv
 	$(BIN)/mapg demo $(DEFAULT_LOG)

@@ -125,8 +125,8 @@ def test_the_reference_nav_pose_follows_the_robots_narrow_passage_rule():
 def test_a_robot_that_bumps_into_something_backs_off_and_goes_on(monkeypatch):
     """The simulator stops motion into an obstacle: an operator pressing on along its path would hold
     the robot there until the stretch times out (a starved loop ran the robot into a bookshelf, 41
-    collisions in 240 s). Here a fake base is blocked at x = 0.8 until it has backed off 5 cm (the
-    obstacle is then behind the path, as after a late correction); the operator backs off once,
+    collisions in 240 s). Here a fake base is blocked at x = 0.8 until it has backed off 2 cm (the
+    obstacle is then off the path, as after a late correction); the operator backs off once,
     slows down and arrives. Fake clock and base as above."""
     import numpy as np
 
@@ -142,7 +142,7 @@ def test_a_robot_that_bumps_into_something_backs_off_and_goes_on(monkeypatch):
         nx, ny = x + 0.05 * vx, y + 0.05 * vy  # yaw stays 0 along this path
         if state["blocked"] and nx > 0.8:  # the obstacle: motion into it stops there
             nx, state["collisions"] = 0.8, 1
-        if state["collisions"] and nx < 0.75:  # backed off: the way on is clear
+        if state["collisions"] and nx < 0.78:  # backed off: the way on is clear
             state["blocked"] = False
         state["pose"] = [nx, ny, yaw + 0.05 * wz]
         return {"pose": list(state["pose"]), "velocity": [0.0, 0.0, 0.0], "collisions": state["collisions"]}

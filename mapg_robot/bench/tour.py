@@ -55,18 +55,23 @@ class Operator:
         x, y, yaw = st["pose"]
         return (float(x), float(y), float(yaw)), int(st.get("collisions", 0))
 
-    def _back_off(self, vw: np.ndarray) -> None:
-        """Back away along -vw (the world velocity that ran into something) for BACK_OFF_S: a person whose
-        robot bumped into furniture steps back before going on (the simulator stops motion into an
-        obstacle, so pressing on along the path would hold the robot there)."""
-        away = -np.asarray(vw, dtype=float)
-        away = BACK_OFF_MPS * away / (np.linalg.norm(away) or 1e-9)
+    def _back_off(self, tan: np.ndarray, bumps: int) -> int:
+        """Back away along -tan (the path's direction where it ran into something) for BACK_OFF_S, or until
+        it bumps into something again; returns the collisions then. A person whose robot bumped into
+        furniture steps back before going on (the simulator stops motion into an obstacle, so pressing on
+        along the path would hold the robot there). Not the last command reversed: on a starved loop its
+        pull back onto the path outweighs the speed along it, and reversed it points at what was hit."""
+        away = -BACK_OFF_MPS * np.asarray(tan, dtype=float) / (np.linalg.norm(tan) or 1e-9)
         end = time.monotonic() + BACK_OFF_S
         while time.monotonic() < end:
-            yaw = self._pose()[2]
+            (_, _, yaw), hits = self._status()
+            if hits > bumps:
+                break
             c, sn = math.cos(yaw), math.sin(yaw)
             self._send(c * away[0] + sn * away[1], -sn * away[0] + c * away[1], 0.0)
             time.sleep(1.0 / HZ)
+        self._send(0.0, 0.0, 0.0)
+        return self._status()[1]
 
     def _send(self, vx: float, vy: float, wz: float) -> None:
         from mapg_robot.msgs.nav import twist_msg
@@ -85,16 +90,15 @@ class Operator:
         s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
         end = time.monotonic() + timeout_s
         last, i, t_last, dt = None, 0, None, 1.0 / HZ
-        bumps, pace, vw = None, 1.0, None
+        bumps, pace, tan = None, 1.0, None
         while time.monotonic() < end:
             now = time.monotonic()
             dt = 0.7 * dt + 0.3 * (now - t_last) if t_last is not None else dt  # this loop's real period
             t_last = now
             (x, y, yaw), hits = self._status()
-            if bumps is not None and hits > bumps and vw is not None:  # it bumped into something: step back,
-                self._back_off(vw)  # then go on at half the pace (a starved loop steers late)
+            if bumps is not None and hits > bumps and tan is not None:  # it bumped into something: step back,
+                bumps = self._back_off(tan, hits)  # then go on at half the pace (a starved loop steers late)
                 pace, t_last = max(0.25, 0.5 * pace), None
-                bumps = self._status()[1]
                 continue
             bumps = hits
             if last is not None:
