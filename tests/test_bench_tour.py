@@ -36,12 +36,35 @@ def test_the_operator_places_the_robot_in_another_room(tmp_path):
     assert op.driven_m > 2.0 and st["collisions"] == before["collisions"]
 
 
+def _fake_operator(monkeypatch, clock: list, status, publish):
+    """An Operator on a fake clock (`clock[0]`, moved by its sleeps and by `status`) whose simulator is
+    `status()` and whose teleop goes to `publish(twist_msg)`: no sleeps, no simulator."""
+    from mapg_robot.bench import tour
+
+    class Loop:
+        sim = type("S", (), {"status": staticmethod(status)})()
+        teleop_pub = type("P", (), {"publish": staticmethod(publish)})()
+
+        def wait_rest(self, _t):
+            return True
+
+    monkeypatch.setattr(tour.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(tour.time, "sleep", lambda s: clock.__setitem__(0, clock[0] + s))
+    op = tour.Operator.__new__(tour.Operator)
+    op.loop, op.driven_m = Loop(), 0.0
+    return op
+
+
+def _straight(length_m: float = 2.0):
+    import numpy as np
+
+    return np.column_stack([np.linspace(0.0, length_m, 101), np.zeros(101)])
+
+
 def test_a_starved_operator_loop_slows_the_robot_to_a_few_centimetres_per_look(monkeypatch):
     """The operator looks at the pose every 0.25 s (its 20 Hz loop starved on a loaded machine): it
     drives at most STEP_M between two looks, not 0.5 m/s blind (which pushed the robot into furniture).
     A fake clock and a fake base that integrates the last Twist: no sleeps, no simulator."""
-    import numpy as np
-
     from mapg_robot.bench import tour
 
     clock = [0.0]
@@ -55,24 +78,11 @@ def test_a_starved_operator_loop_slows_the_robot_to_a_few_centimetres_per_look(m
         state["pose"] = [x + 0.25 * (c * vx - s * vy), y + 0.25 * (s * vx + c * vy), yaw + 0.25 * wz]
         return {"pose": list(state["pose"]), "velocity": [0.0, 0.0, 0.0], "collisions": 0}
 
-    class Pub:
-        def publish(self, msg):
-            state["twist"] = (msg.linear.x, msg.linear.y, msg.angular.z)
-            state["speeds"].append(math.hypot(msg.linear.x, msg.linear.y))
+    def publish(msg):
+        state["twist"] = (msg.linear.x, msg.linear.y, msg.angular.z)
+        state["speeds"].append(math.hypot(msg.linear.x, msg.linear.y))
 
-    class Loop:
-        sim = type("S", (), {"status": staticmethod(status)})()
-        teleop_pub = Pub()
-
-        def wait_rest(self, _t):
-            return True
-
-    monkeypatch.setattr(tour.time, "monotonic", lambda: clock[0])
-    monkeypatch.setattr(tour.time, "sleep", lambda s: clock.__setitem__(0, clock[0] + s))
-    op = tour.Operator.__new__(tour.Operator)
-    op.loop, op.driven_m = Loop(), 0.0
-    path = np.column_stack([np.linspace(0.0, 2.0, 101), np.zeros(101)])
-    op.follow(path, timeout_s=600.0)
+    _fake_operator(monkeypatch, clock, status, publish).follow(_straight(), timeout_s=600.0)
     cruise = state["speeds"][10:-10]
     assert max(cruise) <= tour.STEP_M / 0.2 + 1e-6, max(cruise)  # ~0.16 m/s at 0.25 s per look (was 0.5)
     assert math.hypot(state["pose"][0] - 2.0, state["pose"][1]) < 0.1
@@ -128,10 +138,6 @@ def test_a_robot_that_bumps_into_something_backs_off_and_goes_on(monkeypatch):
     collisions in 240 s). Here a fake base is blocked at x = 0.8 until it has backed off 2 cm (the
     obstacle is then off the path, as after a late correction); the operator backs off once,
     slows down and arrives. Fake clock and base as above."""
-    import numpy as np
-
-    from mapg_robot.bench import tour
-
     clock = [0.0]
     state = {"pose": [0.0, 0.0, 0.0], "twist": (0.0, 0.0, 0.0), "collisions": 0, "blocked": True, "backs": 0}
 
@@ -147,23 +153,10 @@ def test_a_robot_that_bumps_into_something_backs_off_and_goes_on(monkeypatch):
         state["pose"] = [nx, ny, yaw + 0.05 * wz]
         return {"pose": list(state["pose"]), "velocity": [0.0, 0.0, 0.0], "collisions": state["collisions"]}
 
-    class Pub:
-        def publish(self, msg):
-            state["twist"] = (msg.linear.x, msg.linear.y, msg.angular.z)
-            state["backs"] += int(msg.linear.x < -0.05)
+    def publish(msg):
+        state["twist"] = (msg.linear.x, msg.linear.y, msg.angular.z)
+        state["backs"] += int(msg.linear.x < -0.05)
 
-    class Loop:
-        sim = type("S", (), {"status": staticmethod(status)})()
-        teleop_pub = Pub()
-
-        def wait_rest(self, _t):
-            return True
-
-    monkeypatch.setattr(tour.time, "monotonic", lambda: clock[0])
-    monkeypatch.setattr(tour.time, "sleep", lambda s: clock.__setitem__(0, clock[0] + s))
-    op = tour.Operator.__new__(tour.Operator)
-    op.loop, op.driven_m = Loop(), 0.0
-    path = np.column_stack([np.linspace(0.0, 2.0, 101), np.zeros(101)])
-    op.follow(path, timeout_s=600.0)
+    _fake_operator(monkeypatch, clock, status, publish).follow(_straight(), timeout_s=600.0)
     assert state["collisions"] == 1 and state["backs"] > 0
     assert math.hypot(state["pose"][0] - 2.0, state["pose"][1]) < 0.1
