@@ -125,8 +125,9 @@ def full_drive(d: Deployment, text: str, timeout_s: float = 60.0, replan_wait_s:
 
 def edge_router_exit(d: Deployment) -> str | None:
     """After `d.close()`: None when the edge's router ended cleanly (exit 0, its goodbye sent), else why not."""
-    code, tail = d.edge_router.returncode, d.log("edge_router").strip().splitlines()[-1:]
-    return None if code == 0 and "router stopped" in "".join(tail) else f"exit {code}: {tail}"
+    code, tail = d.edge_router.returncode, "".join(d.log("edge_router").strip().splitlines()[-1:])
+    clean = code == 0 and "router stopped" in tail and "goodbye could not reach" not in tail
+    return None if clean else f"exit {code}: {tail}"
 
 
 def live_procs(d: Deployment) -> list[tuple[str, subprocess.Popen]]:

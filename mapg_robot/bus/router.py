@@ -8,6 +8,11 @@ The session is opened with `mode: router` from the same settings every other ses
 for a certificate of the site's CA and enforces the role ACL on every face. Zenoh's own defaults fill
 in the rest, as for zenohd (routers route between clients and peers, timestamping on). A listen
 endpoint that another process holds is one sentence (never joined: one router per port).
+
+Closing says goodbye to every connected session. When the link to another router is gone (an outage, the
+emulator or Wi-Fi down at shutdown) that goodbye cannot arrive and Zenoh gives up after its close timeout
+(10 s) with an error: the router is closed all the same, so `close()` keeps that as `close_note` (one
+sentence) instead of raising, and `mapg bus router` still ends with exit 0.
 """
 
 from __future__ import annotations
@@ -56,6 +61,8 @@ class Router:
         self.zid = str(self._session.zid())
         self.listen = list(self.config.listen)
         self.connect = list(self.config.connect)
+        #: why the last close was not clean (its goodbye timed out: the link was gone), else None
+        self.close_note: str | None = None
 
     @property
     def session(self) -> zenoh.Session:
@@ -72,8 +79,16 @@ class Router:
         return out
 
     def close(self) -> None:
-        if not self._session.is_closed():
+        """End the session; a goodbye that could not be delivered is `close_note`, not an error (module doc)."""
+        if self._session.is_closed():
+            return
+        try:
             self._session.close()
+        except zenoh.ZError as exc:
+            why = str(exc).split(" at ")[0].rstrip("!. ") or "an error"
+            self.close_note = (f"its goodbye could not reach the sessions connected to it ({why}: the link "
+                               "to them is gone; they notice by their lease)")
+            log.debug("router: close: %s", exc)
 
     def __enter__(self) -> Router:
         return self

@@ -100,7 +100,8 @@ def router_cmd(
 
     Every other process of the site connects to it as a client (configs/deploy/*.yaml). Under
     bus.security.profile: secure it speaks TLS only, requires a certificate of the site's CA and
-    enforces the role ACL. Ctrl-C / SIGTERM stop it.
+    enforces the role ACL. Ctrl-C / SIGTERM stop it (exit 0, also when the link to the other
+    routers is gone and its goodbye cannot reach them: it says so).
 
     Examples:
 
@@ -132,7 +133,9 @@ def router_cmd(
             while not stop.wait(0.2) and time.monotonic() < end:
                 pass
             n = len(r.transports())
-        console.print(f"router stopped ({n} session(s) were connected)", highlight=False, markup=False)
+        note = f"; {r.close_note}" if r.close_note else ""
+        console.print(f"router stopped ({n} session(s) were connected){note}", highlight=False, markup=False,
+                      soft_wrap=True)
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
