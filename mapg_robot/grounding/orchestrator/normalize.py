@@ -1,6 +1,7 @@
 """Text -> tokens: lower case, contractions, possessives, units glued to numbers, fractions,
 run-together words, and spelling correction of the closed-class words (predicates, units,
-numbers, verbs) — nouns are left for the Grounding Agent's fuzzy matching.
+numbers, verbs) and of words that are no English word but one slip from a noun (`spelling.py`);
+real words are left for the Grounding Agent's fuzzy matching, and names ("by Hana's desk") alone.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import unicodedata
 from functools import lru_cache
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator.spelling import noun_typo, verb_form, verb_lemmas
 
 _UNICODE = {"’": "'", "‘": "'", "`": "'", "´": "'", "′": "'", "“": '"', "”": '"', "″": '"', "–": " - ", "—": " - ",
             "‑": "-", "−": "-", "½": " 1/2 ", "¼": " 1/4 ", "¾": " 3/4 ", "⅓": " 1/3 ", "…": " ", "×": " x ",
@@ -163,7 +165,10 @@ def _is_english(w: str) -> bool:
 
 
 def _inflected(w: str, eng: frozenset[str]) -> bool:
-    """ "pointing", "parked", "stopped", "placing": a verb form of a WordNet word (not "painting" for "pointing")."""
+    """ "pointing", "parked", "stopped": a verb form of a WordNet verb (`spelling.verb_form`); without
+    WordNet's verb index, of any WordNet word."""
+    if verb_lemmas():
+        return verb_form(w)
     for end in ("ing", "ed"):
         if w.endswith(end) and len(w) > len(end) + 2:
             stem = w[:-len(end)]
@@ -226,8 +231,11 @@ def _is_transposition(a: str, b: str) -> bool:
     return len(a) == len(b) and sorted(a) == sorted(b) and sum(x != y for x, y in zip(a, b)) == 2
 
 
-def correct_word(w: str) -> str:
-    """A closed-class word one edit away from an unknown token ("teh" -> "the", "rigth" -> "right"), else w."""
+def correct_word(w: str, noun_slot: bool = False) -> str:
+    """A closed-class word one edit away from an unknown token ("teh" -> "the", "rigth" -> "right"), else
+    the noun it is a typo of (`spelling.py`), else w. A noun reached by a likelier slip wins over
+    a closed-class word ("bnch": bench, not inch), and by as likely a one after a determiner (`noun_slot`:
+    "the halway" is the hallway)."""
     if len(w) < 3 or not w.isalpha() or w in PROTECTED or (w.endswith("s") and w[:-1] in PROTECTED):
         return w
     idx = _delete_index()
@@ -245,9 +253,12 @@ def correct_word(w: str) -> str:
         best.append((0 if swap else 1, 0 if c[0] == w[0] else 1, prio, c))
     if _is_english(w):
         return w
-    if not best:
-        return _swapped(w) or _correct_noun(w)
-    return min(best)[3]
+    noun = noun_typo(w)
+    if best:
+        closed = min(best)
+        slip = 0 if closed[0] == 0 or len(closed[3]) > len(w) else 1
+        return noun[0] if noun and (noun[1] < slip or noun_slot and noun[1] == slip) else closed[3]
+    return (noun[0] if noun else None) or _swapped(w) or _correct_noun(w)
 
 
 def _swapped(w: str) -> str | None:
@@ -283,17 +294,30 @@ def normalize_text(text: str) -> str:
     return s
 
 
+_NOUN_SLOT = {"the", "a", "an", "my", "your", "his", "her", "our", "their", "this", "that", "its"}
+_NAME = re.compile(r"\b(\w+,?) (?=([A-Z][a-z]+))")
+
+
+def _names(text: str) -> set[str]:
+    """Capitalised words inside a sentence ("by Hana's desk", "ask Mrs Okafor"): names, not typos."""
+    words = re.findall(r"[A-Za-z]+", text)
+    if sum(w[0].isupper() for w in words) * 2 > len(words):     # Title Case Or SHOUTING: no names to tell
+        return set()
+    return {m.group(2).lower() for m in _NAME.finditer(text) if m.group(1).lower() not in _NOUN_SLOT}
+
+
 def tokenize(text: str, correct: bool = True) -> list[str]:
     """Normalised tokens of a command; numbers stay digit strings ("2", "1.5", "1/2")."""
     out: list[str] = []
+    names = _names(text)
     for tok in _TOKEN.findall(normalize_text(text)):
         if tok in _DISFLUENCIES:
             continue
         if tok.startswith(".") and len(tok) > 1:
             tok = "0" + tok
         rep = lx.MERGED.get(tok)
-        if rep is None and correct:
-            c = correct_word(tok)
+        if rep is None and correct and tok not in names:
+            c = correct_word(tok, noun_slot=bool(out) and out[-1] in _NOUN_SLOT)
             rep = lx.MERGED.get(c, c)
         out.extend((rep or tok).split())
     for k in range(1, len(out) - 1):             # "the tap's leaking again": "'s" before a verb form is "is"
