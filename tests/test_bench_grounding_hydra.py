@@ -36,6 +36,10 @@ def test_hydra_mode_grounds_on_the_export_and_scores_on_the_ground_truth(tmp_pat
     assert all(r["tags"].get("coarse_unique") in (True, False) for r in rows if r["category"] != "ambiguous")
     hyd = rep["hydra"]
     assert hyd["coarse_unique"]["n"] + hyd["coarse_shared"]["n"] == rep["ours"]["overall"]["n"]
+    ident = hyd["identifiable"]  # the oracle's bound, and ours on the queries it calls identifiable
+    assert ident["bound"]["overall"]["n"] == rep["ours"]["overall"]["n"]
+    assert 0.0 <= ident["bound"]["overall"]["true_size"] <= ident["bound"]["overall"]["true_room"] <= 1.0
+    assert ident["identifiable"]["n"] == sum(r["tags"].get("identifiable") is True for r in rows)
     unsolved = sum(1 for r in rows if r["category"] != "ambiguous" and not r.get("success"))
     assert sum(rep["failure_counts"].values()) >= unsolved  # every failure is counted by its cause
     assert json.loads((tmp_path / "out" / "report.json").read_text())["meta"]["mode"] == "hydra"

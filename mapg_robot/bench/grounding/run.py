@@ -223,6 +223,29 @@ def _tag_coarse(scenes: list[GtScene], queries: list[Query]) -> None:
                 q.tags["coarse_unique"] = bool(ids) and all(count[coarse[i]] == 1 for i in ids)
 
 
+def _tag_identifiable(entries: list, queries: list[Query]) -> dict[str, dict]:
+    """tags.identifiable: every object anchor can be told apart in principle on the export (hydra_oracle, the
+    true size spread with the query's words and the rooms); returns the oracle's verdicts by query id."""
+    from mapg_robot.bench.grounding.hydra_oracle import identifiability
+
+    out: dict[str, dict] = {}
+    for scene, source, _ in entries:
+        out.update(identifiability(scene, source, queries))
+    for q in queries:
+        if q.id in out:
+            q.tags["identifiable"] = out[q.id]["true"]["room"]
+    return out
+
+
+def _identifiable_report(rows: list[dict], queries: list[Query], oracle: dict[str, dict]) -> dict[str, Any]:
+    """The oracle's upper bound per category and, over the identifiable queries, how ours did."""
+    from mapg_robot.bench.grounding.hydra_oracle import bound_table
+
+    part = [r for r in rows if r["tags"].get("identifiable") is True]
+    return {"bound": bound_table(queries, oracle), "identifiable": {**M.summarize(part),
+                                                                     "failure_counts": failure_counts(part)}}
+
+
 def _config(config, distance_from: str | None):
     """The grounder's config with the run's distance convention (None: the config's own, default surface)."""
     from mapg_robot.config.grounding import GroundingConfig
@@ -260,6 +283,7 @@ def run_benchmark(seeds: int | Sequence[int] = 10, n_queries: int = 300, mode: s
     queries = generate_queries(scenes, n_queries, distance_from=convention)
     if mode == "hydra":
         _tag_coarse(scenes, queries)
+        oracle = _tag_identifiable(entries, queries)
     if progress:
         progress("generated", len(queries), len(queries))
     ours, base, orch = OursSystem(config), NearestObjectBaseline() if baseline else None, Orchestrator()
@@ -321,6 +345,7 @@ def run_benchmark(seeds: int | Sequence[int] = 10, n_queries: int = 300, mode: s
         for k, v in (("coarse_unique", True), ("coarse_shared", False)):
             part = [r for r in rows if r["tags"].get("coarse_unique") is v]
             report["hydra"][k] = {**M.summarize(part), "failure_counts": failure_counts(part)}
+        report["hydra"]["identifiable"] = _identifiable_report(rows, queries, oracle)
     report["meta"]["wall_s"] = round(time.perf_counter() - t_start, 2)
     report["meta"]["load_average_end"] = _load()
     report["rows"] = rows
