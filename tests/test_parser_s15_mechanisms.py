@@ -1,6 +1,8 @@
 """Session 15's parser mechanisms (issue 12), each found by perturbing the tune halves' correctly parsed
-commands or by classing their failures, and tested here on sentences of our own (none is a corpus line):
-typos in nouns the lexicon does not know, names left alone."""
+commands or by writing errands of our own, and tested here on sentences of our own (none is a corpus line):
+typos in nouns the lexicon does not know, names left alone, "so can you ...", questions embedded in a request
+("find out what is ..."), destinations whose verb is left out ("..., then the meeting room, ..."), and whom
+to wait for ("... and wait for me")."""
 
 from __future__ import annotations
 
@@ -92,3 +94,52 @@ def test_a_capitalised_word_inside_a_sentence_is_a_name(text: str) -> None:
 @pytest.mark.parametrize("text", ["Go to the Kitchn", "Go To Kitchn", "GO TO THE KITCHN"])
 def test_a_capitalised_noun_after_a_determiner_or_in_title_case_is_still_corrected(text: str) -> None:
     assert heads(text) == [("in", "kitchen")]
+
+
+# ---------------------------------------------------------------- discourse leads before a polite request
+@pytest.mark.parametrize("lead", ["so", "okay so", "right, so", "and so"])
+def test_a_discourse_word_before_can_you_is_dropped(lead: str) -> None:
+    """"can" is a noun too (a can): it does not stop "so" from being a discourse word."""
+    assert heads(f"{lead} can you go to the fridge and stand next to it") == [("near", "fridge")]
+
+
+# ---------------------------------------------------------------- questions embedded in a request
+@pytest.mark.parametrize("frame", ["find out which object is", "find out what is", "look what is",
+                                   "have a look at what is", "go and see what is", "go see what is",
+                                   "could you find out what is", "let me know what is", "figure out which thing is",
+                                   "please report what is"])
+def test_a_question_embedded_in_a_request_is_the_question(frame: str) -> None:
+    q = ORCH.parse(f"{frame} to the left of the kettle")
+    assert q.type == "object_to_object"
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("left_of", "kettle")]
+
+
+@pytest.mark.parametrize("text", ["go to what is next to the sink", "find the sofa which is next to the sink"])
+def test_a_place_or_an_object_before_the_wh_word_is_no_embedded_question(text: str) -> None:
+    assert ORCH.parse(text).type == "object_to_world"
+
+
+# ---------------------------------------------------------------- a destination with its verb left out
+@pytest.mark.parametrize("seq", [", then the meeting room,", " and then the meeting room and", ", after that the meeting room,",
+                                 ", next the meeting room,"])
+def test_a_bare_noun_phrase_after_a_sequence_marker_is_the_next_destination(seq: str) -> None:
+    q = ORCH.parse(f"go to the office{seq} stand by the whiteboard")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("in", "meeting room"), ("near", "whiteboard")]
+    assert any("office" in w for w in q.ignored)
+
+
+def test_the_last_bare_destination_is_the_goal() -> None:
+    assert heads("go to the fridge and then the sink") == [("near", "sink")]
+    assert heads("go to the fridge, then the sink is on your left") == [("near", "fridge")]   # a statement
+
+
+# ---------------------------------------------------------------- whom to wait for is no place
+@pytest.mark.parametrize("text,want", [
+    ("go to the sofa and wait for me", [("near", "sofa")]),
+    ("stand by the bin and wait for us", [("near", "bin")]),
+    ("go stand in the corner of the garage, by the bin, and wait for me", [("in", "garage"), ("near", "bin")]),
+    ("wait for me by the lifts", [("near", "lift")]),
+    ("wait for me", [("near", "viewer")]),                    # alone it is the place: where I am
+])
+def test_wait_for_me_after_a_place_names_no_place(text: str, want: list[tuple]) -> None:
+    assert heads(text) == want

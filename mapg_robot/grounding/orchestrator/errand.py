@@ -3,7 +3,8 @@ before reading the clauses of "first go to the kitchen, then wait by the fridge 
 
 - sequence markers between the steps of one errand ("first", "then", "next", "after that", "afterwards",
   "finally", "to start with", "the pantry first") are dropped: the steps are the constraints of one goal,
-  in the order said;
+  in the order said; a bare noun phrase after one is a destination with its verb left out ("go to the
+  office, then the meeting room" -> "..., go to the meeting room");
 - an arrival clause that points back ("once you're there", "when you get there", "once there") is cut;
 - a return leg after the goal ("then come back (to me)", "and return here", ", then head back") is cut
   (kept in `ignored`); alone ("come back here") it is the goal, "come to me";
@@ -139,6 +140,18 @@ def _route_goal(t: Tokens, k: int) -> int | None:
     return np.end
 
 
+_DETS = {"the", "a", "an", "my", "your", "our", "his", "her", "their"}
+
+
+def _bare_np(t: Tokens, k: int) -> bool:
+    """From k to the next punctuation, joiner or end there is no verb and no preposition: a bare noun phrase."""
+    while t.at(k) is not None and t.at(k) not in PUNCT and t.at(k) not in _JOIN:
+        if _verb(t.at(k)) or t.match_any(k, lx.PRED_PHRASES) or t.at(k) in ("is", "are", "was"):
+            return False
+        k += 1
+    return True
+
+
 def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
     """Tokens with sequence markers, arrival and return clauses, routes before a goal, subjects before
     imperatives and storeys cut; the cut text worth saying; and whether a sequence marker was said."""
@@ -165,6 +178,10 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
                         out += ["and"] if s[0] == "and" or not at_start else []
                         sequenced, k = True, e
                         continue
+                elif nxt in _DETS and _bare_np(t, e) and any(x in _GOAL_PREPS for x in out):
+                    out += (["and"] if s[0] == "and" or not at_start else []) + ["go", "to"]
+                    sequenced, k = True, e              # "go to the office, then the meeting room, ...": "go to" it
+                    continue
                 elif nxt is None or nxt in PUNCT or _verb(nxt) or nxt in ("you", "to", "into", "please", "i", "we",
                                                                         "could", "can", "would", "once", "when") or \
                         nxt in ("down", "up", "over", "back", "across", "round", "along") and t.at(e + 1) == "to":

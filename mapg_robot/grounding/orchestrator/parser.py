@@ -17,6 +17,7 @@ from mapg_robot.grounding.orchestrator import intent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, resolve
+from mapg_robot.grounding.orchestrator.embedded import embedded_question
 from mapg_robot.grounding.orchestrator.rewrite import apposition, located, merge, merge_adjacent, rewrite
 from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, parse_clause
 from mapg_robot.grounding.orchestrator.trailing import attach_trailing
@@ -172,6 +173,9 @@ class _Parser:
                 w in lx.TARGET_NOUNS and i == self.i and self._clause_starts(i + 1):   # "obj on shelf?"
             self.qtype, self.i = "object_to_object", i + 1
             return "none"
+        if w not in ("is", "are") and (k := embedded_question(t, i, self._clause_starts)) is not None:
+            self.i = k                          # "find out which object is next to the sink"
+            return self._intent()
         for lead in (("do", "you", "know"), ("can", "you", "tell", "me"), ("could", "you", "tell", "me"), ("i", "wonder")):
             if t.starts(i, lead) and t.at(i + len(lead)) in ("if", "whether", "what", "which", "where"):
                 self.i = i + len(lead) + (t.at(i + len(lead)) in ("if", "whether"))

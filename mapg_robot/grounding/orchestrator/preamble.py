@@ -100,8 +100,9 @@ def preamble(p: "_Parser") -> None:
                      and not _asks_after(t, p.i + 1)):
             return
         if ph == ("so",) and t.at(p.i + 1) not in (",",) and t.at(p.i + 1) in lx.NOUNS and not (
-                t.at(p.i + 1) in lx.NAV_VERBS and t.at(p.i + 2) not in ("is", "'s", "are", "of", None)):
-            return                         # (not "so head to the meeting room", "so stand 1 m behind")
+                t.at(p.i + 1) in lx.NAV_VERBS and t.at(p.i + 2) not in ("is", "'s", "are", "of", None)) and \
+                not _asks_after(t, p.i + 1):
+            return                         # (not "so head to the meeting room", "so stand 1 m behind", "so can you")
         p.i += len(ph)
 
 
@@ -121,8 +122,8 @@ def particles(p: "_Parser") -> None:
             p.i += len(t.match_any(p.i, lx.FILLERS) or ())      # "wait for a second by the door"
         elif w in ("please", "kindly") and nxt is not None and nxt not in (",", ".", "?", "!"):
             p.i += 1                       # "go please to the chairs"
-        elif w == "for" and nxt in ("me", "us") and t.at(p.i + 2) is not None:
-            p.i += 2                       # "wait for me by the lifts"
+        elif w == "for" and nxt in ("me", "us") and (t.at(p.i + 2) not in (None, ",", ".", "!", "?", "and") or p.drafts):
+            p.i += 2                       # "wait for me by the lifts"; "go to the sofa and wait for me": no place
         elif w in ("yourself", "itself", "me", "us", "ourselves") or (vw and vw[-1] == "robot") or \
                 w == "here" and t.match_any(p.i + 1, lx.PRED_PHRASES):
             p.i += len(vw) if vw else 1
