@@ -143,3 +143,38 @@ def test_the_last_bare_destination_is_the_goal() -> None:
 ])
 def test_wait_for_me_after_a_place_names_no_place(text: str, want: list[tuple]) -> None:
     assert heads(text) == want
+
+
+# ---------------------------------------------------------------- manner words before the goal
+@pytest.mark.parametrize("adv", ["forward", "forwards", "ahead", "onwards"])
+def test_forward_before_a_goal_is_how_to_go_not_where(adv: str) -> None:
+    assert heads(f"go {adv} to the desk and stop at the right side of it") == [("right_of", "desk")]
+
+
+def test_forward_alone_is_the_direction() -> None:
+    assert heads("go forward 2 m") == [("in_front_of", "viewer")]
+
+
+# ---------------------------------------------------------------- polite frames that read like statements
+@pytest.mark.parametrize("frame", ["It is possible to go", "Is possible you go", "It would be great if you could go",
+                                   "It would help if you could go", "I would appreciate it if you could go"])
+def test_a_polite_frame_is_a_request_not_an_aside(frame: str) -> None:
+    assert heads(f"{frame} to the patio, near the plant pots.") == [("in", "patio"), ("near", "plant pot")]
+
+
+def test_a_statement_that_names_the_place_stays_an_aside() -> None:
+    q = ORCH.parse("I'm looking for the cloakroom, can you take me there?")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("in", "cloakroom")]
+    assert any("looking for" in w for w in q.ignored)
+
+
+# ---------------------------------------------------------------- escort requests with the place said elsewhere
+@pytest.mark.parametrize("ask", ["can you take me?", "could you show me the way?", "would you lead the way?",
+                                 "could you bring us, please?", "can you show me where it is?"])
+def test_an_escort_request_without_a_place_goes_to_the_place_said_before(ask: str) -> None:
+    assert heads(f"I need the coat rack, {ask}") == [("near", "coat rack")]
+
+
+def test_an_escort_request_with_its_own_place_is_unchanged() -> None:
+    assert heads("I need a coffee, can you take me to the cafe?") == [("in", "cafe")]
+    assert heads("show me the kitchen") == [("in", "kitchen")]

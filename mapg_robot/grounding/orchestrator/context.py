@@ -90,6 +90,8 @@ def statement(seg: list[str]) -> bool:
     st = Tokens(seg)
     if st.match_any(k, phr.RELATIVE_EXTRA) or _you_looking(st, k) is not None:
         return False                            # ", as I'm looking at it": the viewer's frame, not an aside
+    if phr.request_frame(st, k):
+        return False                            # "it is possible to go ...", "it would help if you could ..."
     if k < len(seg) and seg[k] in ("that", "since", "as", "now"):
         k += 1
     if len(seg) - k < 2:

@@ -202,8 +202,8 @@ def _statement(seg: list[str]) -> bool:
     k = 1 if seg and seg[0] in _SUBORD else 0
     if k < len(seg) - 1 and seg[k] == "that":
         k += 1
-    if len(seg) - k < 2:
-        return False
+    if len(seg) - k < 2 or phr.request_frame(Tokens(seg), k):
+        return False                            # ("it would be great if you could ...": a polite request)
     if seg[k] == "to" and seg[k + 1].isalpha() and lx.GERUNDS.get(seg[k + 1], seg[k + 1]) not in lx.NAV_VERBS \
             and seg[k + 1] not in lx.THEME_VERBS and not Tokens(seg).match_any(k, lx.PRED_PHRASES):
         return True                             # "to help me, go to the shelf"

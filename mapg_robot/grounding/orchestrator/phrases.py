@@ -103,7 +103,18 @@ MORE_PREAMBLES = _p(
     "i am trying to find", "help me find", "can you help me find", "could you help me find", "i am trying to get to",
     "you", "to", "i want that you", "i would like that you", "i need that you", "i wish that you", "i ask you to",
     "i am asking you to", "so what i need is for you to", "what i need is for you to", "i need you to please", "go ahead",
-    "i would like for you to", "i want for you to", "i need", "i would need", "i would love", "i would prefer", "mind", "erm so", "um so", "uh so")
+    "i would like for you to", "i want for you to", "i need", "i would need", "i would love", "i would prefer", "mind", "erm so", "um so", "uh so",
+    # non-native "is possible (that) you go ...", "it is possible to go ..."
+    "is possible you", "is possible that you", "is possible to", "is possible for you to", "it is possible you",
+    "it is possible that you", "it is possible to", "it is possible for you to", "is it possible you",
+    "is it possible that you", "possible you", "possible to", "is possible", "it is possible")
+def request_frame(t, k: int) -> bool:
+    """A polite frame of three words or more that ends where the request's verb starts ("it would be great if
+    you could", "it is possible to"): the sentence asks, it does not tell (not "i am looking for")."""
+    ph = t.match_any(k, MORE_PREAMBLES) or ()
+    return len(ph) >= 3 and ph[-1] in ("you", "to", "could", "can", "would", "will")
+
+
 #: "I'd like you at the window", "I need you over by the shredder": a stative request without a verb.
 WANT_YOU = {"like", "need", "want", "love", "prefer"}
 

@@ -135,7 +135,7 @@ def particles(p: "_Parser") -> None:
             while p.t.at(p.i) in ("if", "whether", "at", "on", "a", "look", "have", "take", "out"):
                 p.i += 1
         elif (w in ("upstairs", "downstairs", "inside", "straight", "once", "again", "quickly", "slowly", "now",
-                    "directly", "carefully", "first") or len(w) > 4 and w.endswith("ly") and w not in lx.NOUNS) and \
+                    "directly", "carefully", "first", "forward", "forwards", "ahead", "onward", "onwards") or len(w) > 4 and w.endswith("ly") and w not in lx.NOUNS) and \
                 nxt in ("to", "into", "towards", "toward"):       # "drive once to the cupboard", "go quickly to"
             p.i += 1
         elif w in ("over", "back", "up", "down", "on", "out", "along", "across", "off") and nxt in (
