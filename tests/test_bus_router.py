@@ -95,3 +95,33 @@ def test_robotis_ros2_client_and_ours_talk_through_the_router(tmp_path):
             for c in reversed(closers):
                 c.close()
             sm.close()
+
+
+def test_a_router_reports_the_router_it_connects_to_and_loses():
+    """Two routers on loopback: the one that connects sees the other come up, and go when it closes."""
+    from mapg_robot.bus.router import RouterLink
+
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    seen: list[RouterLink] = []
+    changed = threading.Condition()
+
+    def on_router(link: RouterLink) -> None:
+        with changed:
+            seen.append(link)
+            changed.notify_all()
+
+    def wait(n: int) -> list[RouterLink]:
+        with changed:
+            assert changed.wait_for(lambda: len(seen) >= n, 30.0), seen
+            return list(seen)
+
+    robot = Router(BusConfig(domain_id=45), listen=[ep])
+    with Router(BusConfig(domain_id=45), listen=[f"tcp/127.0.0.1:{free_port()}"], connect=[ep],
+                on_router=on_router) as edge:
+        up = wait(1)[0]
+        assert up.up and up.zid == robot.zid and abs(up.t - time.time()) < 30, up
+        assert edge.close_note is None
+        robot.close()
+        down = wait(2)[1]
+        assert not down.up and down.zid == robot.zid and down.t >= up.t, down
+    assert robot.close_note is None  # nothing in the way: the goodbye was delivered

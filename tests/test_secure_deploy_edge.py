@@ -69,6 +69,47 @@ def test_the_authorised_console_commands_and_stops_the_base(site):
     assert site.settle(30.0)
 
 
+def test_after_a_5_s_tls_outage_the_routers_reconnect_and_only_a_new_command_drives(site):
+    """A 5 s outage of the robot's link under TLS while the base drives: the base gets its zero within the cmd
+    timeout; the routers come back by themselves (the robot's closes the transport whose queue stayed blocked,
+    the edge's connects again: each prints the link's changes) or keep their transport; the edge's fresh poses
+    and the console's pings cross again; no trajectory or moving Twist reaches the base from the cut until a
+    new command, which is planned from a fresh pose and drives."""
+    from mapg_robot.bench.deploy_recovery import recovery
+
+    from tests.test_deploy_netns_edge import _cfg
+
+    timeout, limit = _cfg("robot").robot.base.cmd_timeout_s, _cfg("edge").planner_node.max_pose_age_s
+    for _attempt in range(3):  # a stale-localisation stop before the cut (a loaded box): the operator repeats
+        r = site.command("go one meter forward", timeout_s=60.0)
+        if r.get("moving") is not None:
+            break
+        site.stop()
+        site.settle(30.0)
+    assert r.get("moving") is not None, r
+    out = site.outage(5.0, watch_s=0.0)
+    rec = recovery(site, out)
+    print(f"outage 5 s: zero Twist {out['zero_s']} s after the cut; after the link came back: {rec}")
+    assert out["zero_s"] is not None and out["zero_s"] <= timeout, out
+    assert rec["routers"] in ("reconnected", "kept"), (rec, site.log("edge_router")[-800:], site.log("router")[-800:])
+    assert rec["pose_s"] is not None and rec["console_s"] is not None, rec
+    assert rec["replayed"] == 0 and rec["trajectories"] == 0, rec
+    speed = site.speed()
+    assert speed is not None and speed < 0.01, speed
+    for attempt in range(3):
+        again = site.command("go one meter back", timeout_s=60.0)
+        if again.get("moving") is not None:
+            break
+        print(f"attempt {attempt + 1} after the outage: {again.get('reply')}, {again.get('plan')}")
+        site.stop()
+        site.settle(30.0)
+    assert again.get("moving") is not None, again
+    traj = site.base.after(again["sent"], "traj")[0]
+    assert traj["age_s"] <= limit + (traj["t"] - again["sent"]), (traj, again)  # planned from a fresh pose
+    site.stop()
+    assert site.settle(30.0)
+
+
 def test_a_peer_without_credentials_can_neither_publish_nor_subscribe(site):
     """tcp/ and tls/ (trusting the CA, no certificate) to the robot's router: its 9.99 m/s on /cmd_vel and as a
     teleop intent and its command reach nothing on the robot, and it receives and is answered nothing. The

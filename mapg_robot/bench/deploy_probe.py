@@ -6,9 +6,10 @@ system-wide CLOCK_MONOTONIC (s), so lines from probes in different network names
 - `base` (robot): what reaches the base: {"ev": "twist", "v": [vx, vy, wz]} per /cmd_vel sample (and
   {"ev": "teleop", "v"} per teleop intent on control_node.teleop_topic, as the control node gets it),
   {"ev": "traj", "end": [x, y]} per trajectory the robot receives (its last point), {"ev": "state",
-  "status", "reason"} per change of the control node's state, {"ev": "pose", "xy", "age_s"} once a second
-  of mapping_node.pose_topic (the pose the control node follows); stdin "speed" -> {"ev": "speed",
-  "speed": m/s, "pose": [x, y, yaw] true} (the simulator's status);
+  "status", "reason"} per change of the control node's state, {"ev": "pose", "xy", "age_s", "gap_s"} once a
+  second of mapping_node.pose_topic (the pose the control node follows), and at once for the first pose after a
+  receipt gap over POSE_SILENCE_S and the first one younger than that after older ones; stdin "speed" ->
+  {"ev": "speed", "speed": m/s, "pose": [x, y, yaw] true} (the simulator's status);
 - `localiser` (edge): the edge's localisation stand-in: each simulator ground-truth pose is published
   again, stamp kept, on mapping_node.pose_topic (as the mapping node on the edge would), so the pose
   the robot's control node follows crosses the link;
@@ -37,6 +38,9 @@ import time
 from typing import Any
 
 _OUT = threading.Lock()
+#: a receipt gap (s) of the mapping pose on the robot that counts as a silence (the base probe emits the pose
+#: that ends it, and the first one younger than this after older ones: when localisation is back after an outage)
+POSE_SILENCE_S = 0.25
 
 
 def emit(ev: str, **fields: Any) -> None:
@@ -76,14 +80,19 @@ def base(cfg, bus) -> None:
             emit("state", status=key[0], reason=key[1], error=doc.get("last_error"))
 
     bus.subscribe(cfg.control_node.state_topic, "std_msgs/msg/String", on_state)
-    last_pose = [-1.0]
+    last_pose = {"emitted": -1.0, "received": None, "age_s": 0.0}
 
-    def on_pose(msg: Any, _info: Any) -> None:  # the pose the control node follows (edge's), once a second
-        now = time.monotonic()
-        if now - last_pose[0] >= 1.0:
-            last_pose[0] = now
-            st, p = msg.header.stamp, msg.pose.position
-            emit("pose", frame=msg.header.frame_id, xy=[p.x, p.y], age_s=time.time() - (st.sec + 1e-9 * st.nanosec))
+    def on_pose(msg: Any, _info: Any) -> None:  # the pose the control node follows (edge's): once a second, and
+        now = time.monotonic()  # the first after a silence, and the first fresh one after stale ones (an outage)
+        st, p = msg.header.stamp, msg.pose.position
+        age = time.time() - (st.sec + 1e-9 * st.nanosec)
+        prev, prev_age = last_pose["received"], last_pose["age_s"]
+        gap = None if prev is None else now - prev
+        last_pose.update(received=now, age_s=age)
+        if (now - last_pose["emitted"] >= 1.0 or (gap is not None and gap > POSE_SILENCE_S)
+                or (prev_age > POSE_SILENCE_S >= age)):
+            last_pose["emitted"] = now
+            emit("pose", frame=msg.header.frame_id, xy=[p.x, p.y], age_s=age, gap_s=gap)
 
     bus.subscribe(cfg.mapping_node.pose_topic, "geometry_msgs/msg/PoseStamped", on_pose)
     emit("ready")

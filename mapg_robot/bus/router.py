@@ -7,7 +7,10 @@ The session is opened with `mode: router` from the same settings every other ses
 (`bus/zconfig.py`, `bus/zsecurity.py`): under `bus.security.profile: secure` it speaks TLS only, asks
 for a certificate of the site's CA and enforces the role ACL on every face. Zenoh's own defaults fill
 in the rest, as for zenohd (routers route between clients and peers, timestamping on). A listen
-endpoint that another process holds is one sentence (never joined: one router per port).
+endpoint that another process holds is one sentence (never joined: one router per port). A transport to
+another router opening or closing is reported to `on_router` (`mapg bus router` prints a line each: how an
+outage between the robot's and the edge's routers shows, and their reconnection after it); RUST_LOG shows
+Zenoh's own log, as for zenohd.
 
 Closing says goodbye to every connected session. When the link to another router is gone (an outage, the
 emulator or Wi-Fi down at shutdown) that goodbye cannot arrive and Zenoh gives up after its close timeout
@@ -18,7 +21,9 @@ sentence) instead of raising, and `mapg bus router` still ends with exit 0.
 from __future__ import annotations
 
 import logging
-from typing import Any
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import zenoh
 
@@ -45,11 +50,26 @@ def router_config(bus: BusConfig, listen: list[str] | None = None, connect: list
     return out
 
 
-class Router:
-    """One Zenoh router session (see the module docstring); `close()` ends it (also on exit)."""
+@dataclass(frozen=True)
+class RouterLink:
+    """A transport to another router opened (`up`) or closed (`up` False) at wall time `t` (s)."""
 
-    def __init__(self, bus: BusConfig, listen: list[str] | None = None, connect: list[str] | None = None):
+    t: float
+    zid: str
+    up: bool
+
+
+class Router:
+    """One Zenoh router session (see the module docstring); `close()` ends it (also on exit).
+
+    `on_router(RouterLink)` is called (on a Zenoh thread) whenever a transport to another router opens or
+    closes: the robot's and the edge's routers losing each other in an outage and reconnecting after it."""
+
+    def __init__(self, bus: BusConfig, listen: list[str] | None = None, connect: list[str] | None = None,
+                 on_router: Callable[[RouterLink], None] | None = None):
         self.config = router_config(bus, listen, connect)
+        self._on_router = on_router
+        zenoh.try_init_log_from_env()  # RUST_LOG=... shows Zenoh's own log on stderr, as zenohd does
         try:
             self._session = zenoh.open(zenoh_config(self.config))
         except zenoh.ZError as exc:
@@ -63,6 +83,15 @@ class Router:
         self.connect = list(self.config.connect)
         #: why the last close was not clean (its goodbye timed out: the link was gone), else None
         self.close_note: str | None = None
+        self._links = self._session.info.declare_transport_events_listener(self._transport_event, history=True)
+
+    def _transport_event(self, ev: zenoh.TransportEvent) -> None:
+        if str(ev.transport.whatami).split(".")[-1].lower() != "router" or self._on_router is None:
+            return
+        try:
+            self._on_router(RouterLink(time.time(), str(ev.transport.zid), ev.kind == zenoh.SampleKind.PUT))
+        except Exception:  # a callback's bug must not end Zenoh's thread
+            log.exception("router: the on_router callback failed")
 
     @property
     def session(self) -> zenoh.Session:

@@ -100,8 +100,10 @@ def router_cmd(
 
     Every other process of the site connects to it as a client (configs/deploy/*.yaml). Under
     bus.security.profile: secure it speaks TLS only, requires a certificate of the site's CA and
-    enforces the role ACL. Ctrl-C / SIGTERM stop it (exit 0, also when the link to the other
-    routers is gone and its goodbye cannot reach them: it says so).
+    enforces the role ACL. Each router it connects to or loses is one line (UTC "2026-01-31T12:00:00.123Z
+    router ZID connected" / "... lost"): an outage of the link to the edge and the reconnection after it.
+    Ctrl-C / SIGTERM stop it (exit 0, also when the link to the other routers is gone and its goodbye
+    cannot reach them: it says so). RUST_LOG=zenoh=info shows Zenoh's own log, as for zenohd.
 
     Examples:
 
@@ -124,7 +126,12 @@ def router_cmd(
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with Router(bus, listen or None, connect) as r:
+        def on_router(link) -> None:  # the link to another router (the edge's, the robot's) up or down
+            at = time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime(link.t)) + f".{int(link.t * 1e3) % 1000:03d}Z"
+            console.print(f"{at} router {link.zid} {'connected' if link.up else 'lost'}", highlight=False,
+                          markup=False, soft_wrap=True)
+
+        with Router(bus, listen or None, connect, on_router=on_router) as r:
             sec = bus.security.profile
             console.print(f"router {r.zid} listening on {', '.join(r.listen)}"
                           + (f", connecting to {', '.join(r.connect)}" if r.connect else "")
