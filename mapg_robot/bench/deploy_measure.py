@@ -4,7 +4,9 @@ Per command (from the operator's console, through the robot's router, grounded a
 command -> the trajectory's receipt on the robot (target p95 <= 400 ms), with the planner's own plan +
 smooth time; then STOP from the console -> the first zero Twist on the robot (target p99 <= 150 ms).
 Then outages of the robot's link while it drives: the zero Twist after the cut (target: within
-robot.base.cmd_timeout_s), the true speed < 5 cm/s, and moving Twists after that zero (target: 0).
+robot.base.cmd_timeout_s), the true speed < 5 cm/s, moving Twists and trajectories after that zero until
+the deployment is back (target: 0), and when it is back (bench/deploy_recovery.py: the routers' reconnection,
+the first fresh pose on the robot, the console's pings).
 Last, the bandwidth budget: every topic's messages/s and bytes/s at an edge subscriber to all of them
 (what crosses the link when the edge maps from the robot's sensors), against the link's 20 Mbit/s.
 One warm-up command goes first (the grounding node's first query builds its caches) and is reported
@@ -63,6 +65,7 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
     to its end (not stopped; bench/deploy_edge.full_drive): how many stopped for stale localisation, how many
     of those were replanned, how many ended stale for good."""
     from mapg_robot.bench.deploy import DEPLOY, Deployment
+    from mapg_robot.bench.deploy_recovery import recovery
     from mapg_robot.config.app import load_config
 
     live = edge == "live"
@@ -110,10 +113,13 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             if r.get("moving") is None:
                 outs.append({"hold_s": hold, "error": "the base did not move before the outage"})
                 continue
-            o = d.outage(hold)
-            outs.append({k: o[k] for k in ("hold_s", "replayed", "speed_after")} |
-                        {"zero_ms": _ms(o["zero_s"]), "slow_ms": _ms(o["slow_s"])})
-            say(f"outage {hold:g} s: zero Twist {outs[-1]['zero_ms']} ms, {o['replayed']} moving Twists replayed")
+            o = d.outage(hold, watch_s=0.0)
+            rec = recovery(d, o)  # replayed: from the zero until localisation and the console are back, + 2 s
+            outs.append({"hold_s": hold, "zero_ms": _ms(o["zero_s"]), "slow_ms": _ms(o["slow_s"])} | rec
+                        | {"speed_after": d.speed()})
+            say(f"outage {hold:g} s: zero Twist {outs[-1]['zero_ms']} ms, {rec['replayed']} moving Twists and "
+                f"{rec['trajectories']} trajectories replayed; back after the link: routers {rec['routers']} "
+                f"{rec['reconnect_s']} s, fresh pose {rec['pose_s']} s, console {rec['console_s']} s")
             d.stop()
             d.settle()
         link_bytes_s = None
@@ -137,7 +143,8 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
         "stop -> zero Twist p99 <= 150 ms": bool(stops) and q(stops, 99) <= STOP_TARGET_MS,
         f"outage: zero Twist within cmd_timeout_s {cmd_timeout:g} s": bool(outs) and all(
             o.get("zero_ms") is not None and o["zero_ms"] <= 1e3 * cmd_timeout for o in outs),
-        "outage: 0 motion replayed": bool(outs) and all(o.get("replayed") == 0 for o in outs),
+        "outage: 0 motion replayed": bool(outs) and all(o.get("replayed") == 0 and o.get("trajectories") == 0
+                                                        for o in outs),
     }
     return {"secure": secure, "edge": edge, "link": shaping, "up_s": round(up_s, 1), "cpus": os.cpu_count(),
             "load_average": [round(v, 1) for v in os.getloadavg()],

@@ -23,6 +23,9 @@ def deploy(
                                       "its true pose; live: configs/deploy/edge.yaml's recipe (compress on the "
                                       "robot; edge router, republish, mapping + grounding + planner on the edge), "
                                       "commands relative to the robot, bandwidth of what crosses.")] = "gt",
+    drives: Annotated[int, typer.Option("--drives", min=0, max=200, help="Commands more after the rounds, each "
+                                        "driven to its end (not stopped): stale-localisation stops, replans, "
+                                        "drives that ended stale (the live edge).")] = 0,
     workdir: Annotated[Optional[Path], typer.Option("--workdir", help="Keep each process's log and the site here "
                                                     "(default: a temporary folder).")] = None,
     report: Annotated[Optional[Path], typer.Option("--report", help="Also write the numbers as JSON here.")] = None,
@@ -40,6 +43,8 @@ def deploy(
       sudo mapg bench deploy --secure --outage 0.5 --outage 5 --report out/bench_deploy.json
 
       sudo mapg bench deploy --edge live --n 20 --outage 2
+
+      sudo mapg bench deploy --edge live --secure --n 10 --drives 16 --outage 5 --meter 0
     """
     import tempfile
 
@@ -54,7 +59,7 @@ def deploy(
     with tempfile.TemporaryDirectory(prefix="mapg_deploy_") as tmp:
         wd = workdir or Path(tmp)
         wd.mkdir(parents=True, exist_ok=True)
-        res = measure(wd, n=n, outages=holds, secure=secure, meter_s=meter, edge=edge,
+        res = measure(wd, n=n, outages=holds, secure=secure, meter_s=meter, edge=edge, drives=drives,
                       progress=lambda m: console.print(m, highlight=False, markup=False))
     t, s = res["command_to_trajectory_ms"], res["stop_to_zero_twist_ms"]
     console.print(f"link: {res['link']['note']}; {'secure' if secure else 'open'} profile; edge {edge}; "
@@ -69,10 +74,20 @@ def deploy(
                       highlight=False, markup=False)
     console.print(f"STOP -> zero Twist on the robot ({s['n']}): p50 {s['p50']} ms, p99 {s['p99']} ms, max {s['max']} ms",
                   highlight=False, markup=False)
+    dr = res["drives"]
+    if dr["n"]:
+        console.print(f"full drives ({dr['n']}): {dr['arrived']} arrived; {dr['stale_stops']} stale-localisation stops "
+                      f"in {dr['with_stale_stops']} drives, {dr['replanned']} replanned, {dr['ended_stale']} ended "
+                      "stale", highlight=False, markup=False)
     for o in res["outages"]:
-        console.print(f"outage {o['hold_s']:g} s: zero Twist {o.get('zero_ms')} ms after the cut, speed < 5 cm/s "
-                      f"after {o.get('slow_ms')} ms, {o.get('replayed')} moving Twists replayed", highlight=False,
-                      markup=False)
+        if "error" in o:
+            console.print(f"outage {o['hold_s']:g} s: {o['error']}", highlight=False, markup=False)
+            continue
+        console.print(f"outage {o['hold_s']:g} s: zero Twist {o['zero_ms']} ms after the cut, speed < 5 cm/s "
+                      f"after {o['slow_ms']} ms, {o['replayed']} moving Twists and {o['trajectories']} trajectories "
+                      f"replayed; after the link came back: routers {o['routers'] or '-'} "
+                      f"({o['reconnect_s']} s), fresh pose on the robot {o['pose_s']} s, console {o['console_s']} s",
+                      highlight=False, markup=False)
     bw = res["bandwidth"]
     if bw["topics"] and bw.get("crossing_only"):
         console.print(f"across the link (the edge's interface received): {bw['link_mbit_s']} Mbit/s of the link's 20; "
