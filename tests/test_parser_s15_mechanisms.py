@@ -178,3 +178,45 @@ def test_an_escort_request_without_a_place_goes_to_the_place_said_before(ask: st
 def test_an_escort_request_with_its_own_place_is_unchanged() -> None:
     assert heads("I need a coffee, can you take me to the cafe?") == [("in", "cafe")]
     assert heads("show me the kitchen") == [("in", "kitchen")]
+
+
+# ---------------------------------------------------------------- asides whose subject has its own modifiers
+@pytest.mark.parametrize("aside", ["The man in the green jacket is waiting", "The vase on the top shelf is fragile",
+                                   "The lamp next to the armchair in the den needs a bulb",
+                                   "The girl sitting by the aquarium wants a drink"])
+def test_an_aside_whose_subject_has_modifiers_is_an_aside(aside: str) -> None:
+    q = ORCH.parse(f"{aside}, so go to the bookcase and wait there.")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "bookcase")]
+    assert q.ignored and q.ignored[0].startswith(aside.lower()[:12])
+
+
+def test_a_possessive_or_a_verb_before_a_noun_that_is_also_a_verb_starts_no_command() -> None:
+    """"her water jug", "needs water": "water" is no imperative there."""
+    assert heads("The old man in room two needs his water jug, so go to the trolley.") == [("near", "trolley")]
+    assert heads("The fern on the sill in the hall needs water, so go to the sink.") == [("near", "sink")]
+
+
+def test_a_direction_phrase_inside_a_continuation_is_no_verb() -> None:
+    """"to the left of": "left" is a finite verb elsewhere ("she left"), not inside a direction."""
+    q = ORCH.parse("go stand in the den, right in front of the radiator, and a bit to the left of the lamp as you look "
+                   "at it from the door")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("in", "den"), ("in_front_of", "radiator"),
+                                                                ("left_of", "lamp")]
+
+
+# ---------------------------------------------------------------- "the one" after an aside about a kind of thing
+@pytest.mark.parametrize("text,want", [
+    ("The kettle next to the sink is broken, so go to the one in the staff room.", ("kettle", "in", "staff room")),
+    ("The big armchair is wet, so sit on the one by the window.", ("armchair", "near", "window")),
+])
+def test_the_one_is_the_kind_of_thing_the_aside_is_about(text: str, want: tuple) -> None:
+    a = ORCH.parse(text).clauses[0].anchor
+    assert (a.head, a.relations[0].predicate, a.relations[0].anchor.head) == want
+
+
+# ---------------------------------------------------------------- a thing taken and put down
+@pytest.mark.parametrize("text", ["take the jug and leave it on the bedside table, near the window",
+                                  "take it over and leave it on the bedside table, near the window",
+                                  "bring the mugs and put them on the bedside table, near the window"])
+def test_take_and_put_it_on_is_one_errand_with_the_place_of_the_put(text: str) -> None:
+    assert heads(text) == [("on", "bedside table"), ("near", "window")]

@@ -127,11 +127,30 @@ def described(got: "object") -> "object":
         return got
     for c in q.clauses:
         for r in (c.anchor, c.anchor2):
+            if r is not None and r.head in ("one", "ones") and (head := _aside_head(q.ignored)):
+                r.head = head               # "the printer by the kitchen is broken, go to the one in the hall"
             if r is not None and not r.relations and r.head and any(w in ("that", "this") for w in r.text.split()[:-1]):
                 rels = _described_in(r.head, q.ignored)
                 if rels:
                     r.relations = rels
     return got
+
+
+def _aside_head(asides: list[str]) -> str | None:
+    """The kind of thing the first aside is about ("the printer next to the kitchen is broken": printer)."""
+    from mapg_robot.grounding.orchestrator.drafts import Fail
+    from mapg_robot.grounding.orchestrator.parser import _Parser
+
+    toks = asides[0].split()
+    k = next((n for n, w in enumerate(toks) if w in ("the", "a", "an", "my", "our", "your")), None)
+    if k is None:
+        return None
+    try:
+        seen = _Parser("go to " + " ".join(toks[k:]), correct=False).run().query.clauses
+    except Fail:
+        return None
+    head = seen[0].anchor.head if seen and seen[0].anchor is not None else None
+    return head if head and head not in ("one", "ones", "viewer") else None
 
 
 def _described_in(head: str, asides: list[str]) -> list:

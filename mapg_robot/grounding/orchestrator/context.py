@@ -79,6 +79,32 @@ def _finite(w: str) -> bool:
     return w in ("m", "re", "ve", "ll")
 
 
+def subject_end(seg: list[str], k: int) -> int | None:
+    """Where the subject that starts with a determiner at k ends: up to four words ("the kids", "my
+    grandson"), or ten across prepositional modifiers ("the new patient in bed four", "the plant on the
+    windowsill in the kitchen") when a finite verb follows them; None when a clause word comes first
+    ("the right side when you are ...")."""
+    st = Tokens(seg)
+
+    def scan(cross: bool) -> int | None:
+        j, pp = k + 1, False
+        while j < len(seg) and j - k <= (10 if pp else 4) and (
+                seg[j].isalpha() or seg[j] == "'s" and j > k + 1 and not st.match_any(j + 1, lx.POSSESSIVE_DIRS)) \
+                and not _finite(seg[j]):
+            ph = st.match_any(j, lx.PRED_PHRASES)
+            if ph:
+                if not cross or j == k + 1:
+                    break
+                pp, j = True, j + len(ph)       # ("to the left of": "left" is no verb there)
+                continue
+            if seg[j] in _CLAUSE_WORDS:
+                return None
+            j += 1
+        return j if not cross or pp and j < len(seg) and _finite(seg[j]) else None
+
+    return scan(True) or scan(False)
+
+
 def statement(seg: list[str]) -> bool:
     """A clause that tells, not asks: a subject (pronoun, or a determiner and up to 4 words) then a finite
     verb ("the plumber is coming", "my grandson left his bag", "the nurse said ...")."""
@@ -102,14 +128,10 @@ def statement(seg: list[str]) -> bool:
     elif w.isalpha() and _finite(seg[k + 1]) and _person(w):
         j = k + 1                               # "grandpa is reading in the study"
     elif w in _SUBJECT_DETS:
-        j = k + 1
-        while j < len(seg) and j - k <= 4 and (seg[j].isalpha() or seg[j] == "'s" and j > k + 1 and
-                                              not Tokens(seg).match_any(j + 1, lx.POSSESSIVE_DIRS)) and \
-                not _finite(seg[j]) and \
-                not Tokens(seg).match_any(j, lx.PRED_PHRASES):
-            if seg[j] in _CLAUSE_WORDS:         # "the right side when you are ...": no subject noun phrase
-                return False
-            j += 1
+        e = subject_end(seg, k)
+        if e is None:                           # "the right side when you are ...": no subject noun phrase
+            return False
+        j = e
         if j == k + 1:                          # "my left", "the left": no subject noun before the verb
             return False
     else:
@@ -186,7 +208,8 @@ def segments(t: Tokens) -> list[tuple[int, int, int | None]]:
         if not cut and k - s >= 3 and t.at(k - 1) not in _PUNCT and _imperative(w) and w not in lx.GERUNDS and \
                 t.at(k - 1) not in ("to", "and", "you", "please", "just", "then", "so", "is", "are", "am", "was",
                                     "were", "be", "been", "being", "has", "have", "had", "got", "get", "will", "would", "can",
-                                    "could", "should", "must") and \
+                                    "could", "should", "must", "the", "a", "an", "my", "your", "his", "her", "our",
+                                    "their", "its", "this", "that") and not _finite(t[k - 1]) and \
                 command_at(t, k) and statement(t.toks[s:k]) and not lexicalized(f"{t[k - 1]} {w}"):   # "car park"
             out.append((s, k, sep))             # unpunctuated speech: "i am in the garage come to the bench"
             s, sep = k, None

@@ -143,6 +143,11 @@ def particles(p: "_Parser") -> None:
                 "behind", "between", "close", "right", "left", "in", "under", "at", "until", "till") or \
                 w == "back" and nxt in ("on", "inside", "where") and p.theme is not None:   # "put it back on X"
             p.i += 1
+        elif w in ("over", "across", "round", "around", "up", "down", "along") and nxt == "and" and (
+                lx.GERUNDS.get(t.at(p.i + 2) or "", t.at(p.i + 2)) in lx.NAV_VERBS | lx.THEME_VERBS):
+            p.i += 1                       # "bring it over and put it on the table", "go over and wait by"
+        elif w == "and" and p.theme is not None and nxt in lx.THEME_VERBS and t.at(p.i + 2) in ("it", "them"):
+            p.i += 3                       # "take the jug and leave it on the table": the same thing, put down
         elif w == "and" and lx.GERUNDS.get(nxt or "", nxt) in lx.NAV_VERBS:
             p.i += 2
         else:
