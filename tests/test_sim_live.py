@@ -339,6 +339,14 @@ def test_cli_bad_input():
         sim(live=True, rate=0.0)
 
 
+def _thread_nices(pid: int) -> set[int]:
+    """The nice value of each thread of process `pid` (field 19 of /proc/PID/task/TID/stat)."""
+    out = set()
+    for stat in Path(f"/proc/{pid}/task").glob("*/stat"):
+        out.add(int(stat.read_text().rsplit(")", 1)[1].split()[16]))
+    return out
+
+
 def test_cli_runs_until_sigterm_and_refuses_a_start_pose_in_a_wall(tmp_path):
     from mapg_robot.bus import Bus
     from mapg_robot.config.bus import BusConfig
@@ -360,6 +368,8 @@ def test_cli_runs_until_sigterm_and_refuses_a_start_pose_in_a_wall(tmp_path):
             while len(ticks) < 10 and time.monotonic() < deadline and proc.poll() is None:
                 time.sleep(0.05)
             assert len(ticks) >= 10
+            # the robot's stand-in runs ahead of the nodes on a busy machine: every thread at sim.live.nice
+            assert _thread_nices(proc.pid) == {-10 if os.geteuid() == 0 else os.nice(0)}
         proc.send_signal(signal.SIGTERM)
         out, err = proc.communicate(timeout=20)
     finally:

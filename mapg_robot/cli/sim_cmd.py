@@ -34,7 +34,7 @@ def sim(
 
     Writes the log (2D scans, /odom, /tf, /tf_static, /clock, head RGB-D + CameraInfo, /detections, and with --profile full a 16-ring 3D lidar) and its ground truth next to it: <out>.gt.json (rooms, objects, trajectory), <out>.gt.pgm and <out>.gt.yaml (occupancy). Same seed and config give byte-identical files.
 
-    With --live the robot instead waits in the apartment for geometry_msgs/Twist on robot.base.cmd_vel_topic (command latency, velocity/acceleration limits and the command timeout of the real base), collides with walls and furniture, and publishes the same sensors at the same rates over Zenoh (rmw_zenoh keys), plus its true pose on /mapg/sim/ground_truth and the world's ground truth on the queryable mapg/sim/scene_graph. It runs until Ctrl-C, SIGTERM or --duration.
+    With --live the robot instead waits in the apartment for geometry_msgs/Twist on robot.base.cmd_vel_topic (command latency, velocity/acceleration limits and the command timeout of the real base), collides with walls and furniture, and publishes the same sensors at the same rates over Zenoh (rmw_zenoh keys), plus its true pose on /mapg/sim/ground_truth and the world's ground truth on the queryable mapg/sim/scene_graph. It runs until Ctrl-C, SIGTERM or --duration, at nice sim.live.nice (-10) when permitted: it stands in for hardware with a computer of its own.
 
     Examples:
 
@@ -115,6 +115,7 @@ def _live(seed: int | None, profile: str | None, duration: float | None, start_p
     from mapg_robot.bus.session import Bus
     from mapg_robot.cli.ground_cmd import parse_robot_pose
     from mapg_robot.errors import ConfigError, MapgError
+    from mapg_robot.nodes.control_process import raise_priority
     from mapg_robot.sim.live import LiveSim
 
     try:
@@ -126,6 +127,8 @@ def _live(seed: int | None, profile: str | None, duration: float | None, start_p
     app = load(config)
     over = {k: v for k, v in (("rate", rate), ("start_pose", pose)) if v is not None}
     cfg = _sim_config(app.sim, seed, profile, duration, {**over, **({"rgbd": True} if rgbd else {})})
+    # before the bus starts its threads (they inherit it): the stand-in for hardware that has its own CPU
+    priority = raise_priority(0, cfg.live.nice)
     stop = threading.Event()
 
     def on_signal(signum, _frame) -> None:
@@ -143,7 +146,7 @@ def _live(seed: int | None, profile: str | None, duration: float | None, start_p
             sim = LiveSim(cfg, app.robot, bus)
             console.print(f"[bold]live sim[/] seed {cfg.seed}, {cfg.profile} profile, rate {cfg.live.rate:g}, start "
                           f"({sim.start_pose[0]:.2f}, {sim.start_pose[1]:.2f}, {sim.start_pose[2]:.2f}), Twist on "
-                          f"{app.robot.base.cmd_vel_topic}, domain {app.bus.domain_id}; ground truth {escape(str(sim.gt_paths[0]))}", markup=True)
+                          f"{app.robot.base.cmd_vel_topic}, domain {app.bus.domain_id}, {priority}; ground truth {escape(str(sim.gt_paths[0]))}", markup=True)
             with Live(_status_line(sim.status()), console=console, refresh_per_second=4, transient=True) as view:
                 try:
                     final = sim.run(cfg.duration_s, stop.is_set, lambda st: view.update(_status_line(st)))

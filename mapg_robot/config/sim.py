@@ -150,6 +150,9 @@ class LiveConfig(_Strict):
     scene_graph_key: str = "mapg/sim/scene_graph"
     status_key: str = "mapg/sim/status"
     gt_dir: str = Field("cache/sim_live", description="Where the ground-truth occupancy PGM/YAML of the world is written")
+    nice: int = Field(-10, ge=-20, le=19, description="Nice value `mapg sim --live` gives its process when permitted "
+                      "(0 = leave it): the simulated robot stands in for a base and sensors with a computer of their "
+                      "own, so a busy machine should delay the nodes, not the robot's /odom, scans and wheels")
 
 
 class SimConfig(_Strict):

@@ -47,7 +47,8 @@ _ANY = {"0.0.0.0": "127.0.0.1", "[::]": "[::1]"}
 
 
 def raise_priority(realtime_priority: int, nice: int) -> str:
-    """Best effort, for this thread and the threads it starts later: SCHED_FIFO, else a nice value.
+    """Best effort, for this thread and the threads it starts later: SCHED_FIFO, else a nice value (for every
+    thread of the process: Linux keeps one per thread).
     Returns what was obtained (one phrase); never raises for lack of permission."""
     tried = []
     if realtime_priority > 0 and hasattr(os, "sched_setscheduler"):
@@ -59,10 +60,20 @@ def raise_priority(realtime_priority: int, nice: int) -> str:
     if nice != 0 and hasattr(os, "nice"):
         try:
             os.nice(nice - os.nice(0))
+            _renice_threads(nice)
             return f"nice {os.nice(0)}"
         except OSError as exc:
             tried.append(f"nice {nice}: {exc.strerror or exc}")
     return "normal priority" + (f" ({'; '.join(tried)})" if tried else "")
+
+
+def _renice_threads(nice: int) -> None:
+    """Linux keeps a nice value per thread: give it to the threads started before (numpy's BLAS pool)."""
+    for task in Path("/proc/self/task").glob("*"):
+        try:
+            os.setpriority(os.PRIO_PROCESS, int(task.name), nice)
+        except (OSError, ValueError):  # a thread that has ended since
+            pass
 
 
 def freeze_heap() -> None:
