@@ -1,7 +1,8 @@
 """`mapg bench deploy` (cli/bench_deploy_cmd.py, bench/deploy_measure.py): its options and one real run.
 
 The run (root: network namespaces) is the secure live edge end to end through the CLI: one command + STOP
-round, one full drive (`--drives`), a 5 s outage with its recovery (bench/deploy_recovery.py), the JSON report.
+round, one full drive (`--drives`), a 5 s outage with its recovery (bench/deploy_recovery.py), the edge's map
+scored against the simulator's ground truth (`--quality`, bench/deploy_quality.py), the JSON report.
 It takes 1-3 minutes (66 s at load 14), so it is marked slow (tests/test_secure_deploy_edge.py covers the same outage in
 `make test`).
 """
@@ -36,7 +37,7 @@ def test_help_shows_drives_with_an_example():
 def test_a_secure_live_edge_run_with_a_full_drive_and_an_outage(tmp_path):
     report = tmp_path / "deploy.json"
     p = subprocess.run([*MAPG, "bench", "deploy", "--edge", "live", "--secure", "--n", "1", "--drives", "1",
-                        "--outage", "5", "--meter", "0", "--report", str(report)], capture_output=True, text=True,
+                        "--outage", "5", "--meter", "0", "--quality", "--report", str(report)], capture_output=True, text=True,
                        cwd=REPO, timeout=900)
     print(p.stdout[-3000:])
     assert p.returncode == 0 and "Traceback" not in p.stdout + p.stderr, p.stderr[-2000:]
@@ -47,3 +48,7 @@ def test_a_secure_live_edge_run_with_a_full_drive_and_an_outage(tmp_path):
     assert o["zero_ms"] is not None and o["zero_ms"] <= 1e3 * res["cmd_timeout_s"], o
     assert o["routers"] in ("reconnected", "kept") and o["pose_s"] is not None, o
     assert o["replayed"] == 0 and o["trajectories"] == 0, o
+    q = res["mapping_quality"]  # the edge's map, saved by its mapping node, against the simulator's truth
+    assert q["keyframes"] >= 3 and q["ate_rmse_m"] < 0.05, q
+    assert q["objects_matched"] >= 1 and q["precision"] >= 0.8, q
+    assert "edge map across the link: keyframe ATE" in p.stdout

@@ -33,15 +33,15 @@ def _gt(log: Path) -> Path:
     return gt_path
 
 
-def score(mapper, graph, log: Path) -> dict[str, Any]:
-    """The numbers of the module docstring for a finished `mapper` and its scene `graph`."""
+def score_keyframes(est: np.ndarray, graph, gt_path: Path) -> dict[str, Any]:
+    """Keyframe ATE and objects (module docstring) of keyframes `est` (TUM rows) and their scene `graph` against
+    a ground-truth sidecar (its trajectory and objects): what `score` and a saved live map (bench/deploy_quality.py)
+    share."""
     from mapg_robot.eval.objects import aligned_object_quality
     from mapg_robot.eval.trajectory import load_tum, trajectory_errors
     from mapg_robot.scenegraph.groundtruth import from_groundtruth
 
-    gt_path = _gt(log)
-    ref, truth = load_tum(gt_path), json.loads(gt_path.read_text())
-    est = mapper.keyframes_tum()
+    ref, truth = load_tum(gt_path), json.loads(Path(gt_path).read_text())
     if len(est) < 3:
         raise MapgError(f"only {len(est)} keyframes were mapped: too few to score")
     e = trajectory_errors(est, ref, max_dt_s=0.05)
@@ -50,11 +50,19 @@ def score(mapper, graph, log: Path) -> dict[str, Any]:
     colours = [(graph.objects[p.mapped_id].attributes.get("color"), gt_objects[p.gt_id].attributes.get("color"))
                for p in q.matches]
     rated = [(a, b) for a, b in colours if b]
-    g_all, g_lidar = mapper.occupancy.grid(True), mapper.occupancy.grid(False)
-    return {"ate_rmse_m": e.ate_rmse_m, "keyframes": len(mapper.keyframes), "objects": len(graph.objects),
-            "objects_matched": q.n_matched, "precision": q.precision, "recall": q.recall,
+    return {"ate_rmse_m": e.ate_rmse_m, "keyframes": len(est), "objects": len(graph.objects),
+            "objects_matched": q.n_matched, "objects_gt": q.n_gt, "precision": q.precision, "recall": q.recall,
+            "median_center_error_m": q.median_center_error_m,
             "colour_agreement": (sum(a == b for a, b in rated) / len(rated)) if rated else None,
-            "colour_rated": len(rated), "depth_obstacle_cells": int(np.sum((g_all == 100) & (g_lidar != 100)))}
+            "colour_rated": len(rated)}
+
+
+def score(mapper, graph, log: Path) -> dict[str, Any]:
+    """The numbers of the module docstring for a finished `mapper` and its scene `graph`."""
+    out = score_keyframes(mapper.keyframes_tum(), graph, _gt(log))
+    g_all, g_lidar = mapper.occupancy.grid(True), mapper.occupancy.grid(False)
+    return {**out, "keyframes": len(mapper.keyframes),
+            "depth_obstacle_cells": int(np.sum((g_all == 100) & (g_lidar != 100)))}
 
 
 def _preset(cfg):

@@ -16,6 +16,8 @@ netem, or where the kernel has none the robot on 10.77.1.1 behind the userspace 
 `edge="live"` replaces the edge's GT map and localiser with configs/deploy/edge.yaml's recipe: `mapg node
 compress` on the robot; on the edge its own router, `mapg node republish` and `mapg run --nodes
 mapping,grounding,planner` (bench/deploy_edge.py).
+`save_map=DIR` (live edge) runs the mapping node as `mapg node mapping --save DIR` beside `mapg run --nodes
+grounding,planner`, so its map can be scored when it ends (bench/deploy_quality.py).
 `secure=True` runs the site of `mapg bus gen-certs` (each process its role's certificate, tls/ only,
 the router's role ACL). Every process is a real `python -m mapg_robot ...` in its namespace.
 """
@@ -111,12 +113,14 @@ class Deployment:
 
     def __init__(self, workdir: str | Path, secure: bool = False, shape: LinkShape = WIFI, domain_id: int = 30,
                  seed: int = 7, rgbd: bool = True, edge: str = "gt",
-                 start_pose: tuple[float, float, float] | None = None):
+                 start_pose: tuple[float, float, float] | None = None, save_map: str | Path | None = None):
         if edge not in EDGES:
             raise MapgError(f"edge must be one of {', '.join(EDGES)} (got '{edge}')")
         self.workdir = Path(workdir)
         self.secure = secure
         self.edge_mode = edge
+        # live edge: the mapping node in its own process, writing its map folder here when it ends (scoring)
+        self.save_map = None if save_map is None else Path(save_map).resolve()
         # without the kernel's netem the robot's link is routed through the userspace emulator (bench/linkemu.py)
         # (neither: the rate alone with tbf, and Shaping.note says what was not applied)
         emulate = None if netem_available() or not tun_available() else "robot"

@@ -60,7 +60,15 @@ def start_live(d: Deployment, proto: str, local: str, remote: str) -> None:
     d.edge_endpoint = edge_ep
     env = d.env("node", edge_ep)  # (`mapg` sets OMP_WAIT_POLICY=PASSIVE unless given: cli/main.py)
     d.republish = d.mapg("republish", "edge", ["node", "republish", "-c", edge_cfg], env)
-    d.edge = d.mapg("edge", "edge", ["run", "-c", edge_cfg, "--nodes", ",".join(EDGE_NODES)], env)
+    d.mapping = None
+    if d.save_map is None:
+        d.edge = d.mapg("edge", "edge", ["run", "-c", edge_cfg, "--nodes", ",".join(EDGE_NODES)], env)
+        return
+    # scored (bench/deploy_quality.py): the mapping node in a process of its own that writes its map folder when
+    # it ends; grounding and planner read its graph and /map over the edge's router, as from one process
+    d.mapping = d.mapg("mapping", "edge", ["node", "mapping", "-c", edge_cfg, "--save", str(d.save_map)], env)
+    d.edge = d.mapg("edge", "edge", ["run", "-c", edge_cfg, "--nodes", ",".join(n for n in EDGE_NODES
+                                                                                if n != "mapping")], env)
 
 
 def view(d: Deployment, timeout_s: float = 5.0) -> dict[str, Any] | None:
@@ -131,7 +139,8 @@ def edge_router_exit(d: Deployment) -> str | None:
 
 
 def live_procs(d: Deployment) -> list[tuple[str, subprocess.Popen]]:
-    return [("compress", d.compress), ("edge_router", d.edge_router), ("republish", d.republish)]
+    return [("compress", d.compress), ("edge_router", d.edge_router), ("republish", d.republish)] + (
+        [("mapping", d.mapping)] if d.mapping is not None else [])
 
 
 def link_rx_bytes(d: Deployment) -> int:

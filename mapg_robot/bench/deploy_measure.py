@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from mapg_robot.bench.stats import percentile
+from mapg_robot.errors import MapgError
 
 COMMANDS = ("go to the fridge", "go two meters in front of the sofa", "go 1 meter to the left of the bicycle")
 #: the live edge maps from the start: commands relative to the robot, from a start in seed 7's hall with a
@@ -57,13 +58,14 @@ def stages(r: dict[str, Any]) -> dict[str, float | None]:
 
 def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,), secure: bool = False,
             commands: tuple[str, ...] | None = None, progress=None, meter_s: float = 10.0,
-            edge: str = "gt", drives: int = 0) -> dict[str, Any]:
+            edge: str = "gt", drives: int = 0, quality: bool = False) -> dict[str, Any]:
     """Run the deployment, `n` command + stop rounds, one outage per entry of `outages` (s), then count every
     topic's bytes/s at an edge subscriber to all of them for `meter_s` (0: not). `edge="live"`: the edge maps
     (bench/deploy_edge.py), and the bandwidth is what crosses: the topics the edge's nodes read, each counted
     at the edge, and the bytes the edge's interface received. `drives`: that many commands more, each driven
     to its end (not stopped; bench/deploy_edge.full_drive): how many stopped for stale localisation, how many
-    of those were replanned, how many ended stale for good."""
+    of those were replanned, how many ended stale for good. `quality` (live edge): at the end, the edge's map scored
+    against the simulator's ground truth (bench/deploy_quality.py: keyframe ATE, object precision / recall)."""
     from mapg_robot.bench.deploy import DEPLOY, Deployment
     from mapg_robot.bench.deploy_recovery import recovery
     from mapg_robot.config.app import load_config
@@ -73,7 +75,11 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
     cmd_timeout = load_config(DEPLOY / "robot.yaml", environ={}).robot.base.cmd_timeout_s
     say = progress or (lambda _m: None)
     t_up = time.monotonic()
-    with Deployment(workdir, secure=secure, edge=edge, start_pose=LIVE_START if live else None) as d:
+    if quality and not live:
+        raise MapgError("the mapping quality is the live edge's: give --edge live with --quality")
+    save_map = Path(workdir) / "edge_map" if quality else None
+    with Deployment(workdir, secure=secure, edge=edge, start_pose=LIVE_START if live else None,
+                    save_map=save_map) as d:
         up_s = time.monotonic() - t_up
         say(f"up in {up_s:.1f} s; robot link: {d.shaping.note}")
         if live:  # the map then covers the metre ahead and behind the start
@@ -132,6 +138,14 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
             bandwidth, link_bytes_s = ev["topics"], ev["link_bytes_s"]
         else:
             bandwidth = d.meter(meter_s) if meter_s > 0 else {}
+        mapping = None
+        if quality:
+            from mapg_robot.bench.deploy_quality import live_edge_quality
+
+            mapping = live_edge_quality(d)
+            say(f"edge map: keyframe ATE {mapping['ate_rmse_m']:.3f} m over {mapping['keyframes']} keyframes, objects "
+                f"{mapping['objects_matched']} of {mapping['objects']} matched (precision {mapping['precision']:.2f}, "
+                f"recall {mapping['recall']:.2f})")
         shaping = {"qdisc": d.shaping.qdisc, "applied": d.shaping.applied, "missing": d.shaping.missing,
                    "note": d.shaping.note}
     traj = [r["traj_ms"] for r in rounds if r["traj_ms"] is not None]
@@ -160,7 +174,7 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
                        "with_stale_stops": sum(bool(f["stale"]) for f in full),
                        "stale_stops": sum(len(f["stale"]) for f in full), "replanned": sum(f["replans"] for f in full),
                        "ended_stale": sum(f["end"] == "stale" for f in full), "rows": full},
-            "outages": outs, "cmd_timeout_s": cmd_timeout, "targets": targets, "rounds": rounds,
+            "outages": outs, "mapping_quality": mapping, "cmd_timeout_s": cmd_timeout, "targets": targets, "rounds": rounds,
             "bandwidth": {"seconds": meter_s, "topics": bandwidth, "crossing_only": live,
                           "link_mbit_s": None if link_bytes_s is None else round(link_bytes_s * 8e-6, 2),
                           "total_mbit_s": round(sum(v[1] for v in bandwidth.values()) * 8e-6, 2),

@@ -9,7 +9,9 @@ system-wide CLOCK_MONOTONIC (s), so lines from probes in different network names
   "status", "reason"} per change of the control node's state, {"ev": "pose", "xy", "age_s", "gap_s"} once a
   second of mapping_node.pose_topic (the pose the control node follows), and at once for the first pose after a
   receipt gap over POSE_SILENCE_S and the first one younger than that after older ones; stdin "speed" ->
-  {"ev": "speed", "speed": m/s, "pose": [x, y, yaw] true} (the simulator's status);
+  {"ev": "speed", "speed": m/s, "pose": [x, y, yaw] true} (the simulator's status); "truth PATH" -> the
+  simulator's ground-truth document of the run so far (its trajectory and objects) written to PATH, then
+  {"ev": "truth", "path", "rows"};
 - `localiser` (edge): the edge's localisation stand-in: each simulator ground-truth pose is published
   again, stamp kept, on mapping_node.pose_topic (as the mapping node on the edge would), so the pose
   the robot's control node follows crosses the link;
@@ -103,6 +105,15 @@ def base(cfg, bus) -> None:
                 emit("speed", speed=float(st["speed"]), pose=st["pose"])
             except Exception as exc:  # the simulator busy: say so, the caller asks again
                 emit("speed", error=str(exc))
+        elif line.startswith("truth "):  # the simulator's ground truth of the run so far, written to a file
+            path = line.split(" ", 1)[1].strip()
+            try:
+                doc = bus.query_json(cfg.sim.live.scene_graph_key, timeout_s=10.0)
+                with open(path, "w") as f:
+                    json.dump(doc, f)
+                emit("truth", path=path, rows=len(doc.get("trajectory", [])))
+            except Exception as exc:
+                emit("truth", error=str(exc))
 
 
 def localiser(cfg, bus) -> None:

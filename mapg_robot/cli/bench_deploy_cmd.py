@@ -26,6 +26,9 @@ def deploy(
     drives: Annotated[int, typer.Option("--drives", min=0, max=200, help="Commands more after the rounds, each "
                                         "driven to its end (not stopped): stale-localisation stops, replans, "
                                         "drives that ended stale (the live edge).")] = 0,
+    quality: Annotated[bool, typer.Option("--quality", help="Live edge: at the end, score the edge's map against "
+                                          "the simulator's ground truth (keyframe ATE, object precision / recall; "
+                                          "the mapping node then runs in its own process and saves its map).")] = False,
     workdir: Annotated[Optional[Path], typer.Option("--workdir", help="Keep each process's log and the site here "
                                                     "(default: a temporary folder).")] = None,
     report: Annotated[Optional[Path], typer.Option("--report", help="Also write the numbers as JSON here.")] = None,
@@ -45,6 +48,8 @@ def deploy(
       sudo mapg bench deploy --edge live --n 20 --outage 2
 
       sudo mapg bench deploy --edge live --secure --n 10 --drives 16 --outage 5 --meter 0
+
+      sudo mapg bench deploy --edge live --n 10 --drives 8 --quality --report out/bench_deploy_quality.json
     """
     import tempfile
 
@@ -59,7 +64,7 @@ def deploy(
     with tempfile.TemporaryDirectory(prefix="mapg_deploy_") as tmp:
         wd = workdir or Path(tmp)
         wd.mkdir(parents=True, exist_ok=True)
-        res = measure(wd, n=n, outages=holds, secure=secure, meter_s=meter, edge=edge, drives=drives,
+        res = measure(wd, n=n, outages=holds, secure=secure, meter_s=meter, edge=edge, drives=drives, quality=quality,
                       progress=lambda m: console.print(m, highlight=False, markup=False))
     t, s = res["command_to_trajectory_ms"], res["stop_to_zero_twist_ms"]
     console.print(f"link: {res['link']['note']}; {'secure' if secure else 'open'} profile; edge {edge}; "
@@ -88,6 +93,11 @@ def deploy(
                       f"replayed; after the link came back: routers {o['routers'] or '-'} "
                       f"({o['reconnect_s']} s), fresh pose on the robot {o['pose_s']} s, console {o['console_s']} s",
                       highlight=False, markup=False)
+    mq = res.get("mapping_quality")
+    if mq:
+        console.print(f"edge map across the link: keyframe ATE {mq['ate_rmse_m']:.3f} m ({mq['keyframes']} keyframes); "
+                      f"objects {mq['objects_matched']} of {mq['objects']} matched, precision {mq['precision']:.2f}, "
+                      f"recall {mq['recall']:.2f}", highlight=False, markup=False)
     bw = res["bandwidth"]
     if bw["topics"] and bw.get("crossing_only"):
         console.print(f"across the link (the edge's interface received): {bw['link_mbit_s']} Mbit/s of the link's 20; "
