@@ -8,10 +8,13 @@ Times are seconds after the link came back (`out["back"]`; negative: during the 
   (bus/router.py); "reconnected" when the edge's router lost the robot's and connected to it again after the
   cut, "kept" when neither router lost the other (TCP carried the transport over the outage), "down" when the
   edge's router has not connected again by the deadline ("unknown": it never reported its first connection).
-  A 5 s outage fills the robot router's queue towards the edge with reliable samples; TCP's retransmissions
-  back off during the outage, so the queue is still blocked seconds after the link is back, and Zenoh closes a
-  transport whose blocking messages wait longer than its `wait_before_close` (5 s): the edge's router then
-  connects again on its own (traced with RUST_LOG=zenoh_transport=debug on both routers);
+  TCP's retransmissions back off during an outage (the timeout doubles: after a 5 s cut the next one is
+  seconds away), so after 5 s nothing crosses for another 3.5-5.7 s once the link is back (measured). Either
+  the retransmission gets through first and the transport is kept (what was queued is then delivered, seconds
+  old), or the robot router's queue towards the edge, full of reliable samples, stays blocked longer than
+  Zenoh's `wait_before_close` (5 s) and Zenoh closes the transport; the edge's router then connects again on
+  its own (traced with RUST_LOG=zenoh_transport=debug on both routers: "Unable to push non droppable network
+  message ... Closing transport!", then "Successfully connected to configured peer");
 - localisation back: the first mapping pose on the robot younger than deploy_probe.POSE_SILENCE_S (the pose the
   control node follows), and the first of any age after the silence with its age (one queued during the outage
   is seconds old: the control node, timing poses by their stamps, does not follow it);
