@@ -10,7 +10,7 @@ import pytest
 
 from mapg_robot.grounding.orchestrator import Orchestrator
 from mapg_robot.grounding.orchestrator.normalize import tokenize
-from mapg_robot.grounding.orchestrator.spelling import correct_unknown_noun, verb_form
+from mapg_robot.grounding.orchestrator.spelling import correct_unknown_noun, third_person_verb, verb_form
 
 ORCH = Orchestrator()
 
@@ -220,3 +220,39 @@ def test_the_one_is_the_kind_of_thing_the_aside_is_about(text: str, want: tuple)
                                   "bring the mugs and put them on the bedside table, near the window"])
 def test_take_and_put_it_on_is_one_errand_with_the_place_of_the_put(text: str) -> None:
     assert heads(text) == [("on", "bedside table"), ("near", "window")]
+
+
+# ---------------------------------------------------------------- a time or condition clause before the request
+@pytest.mark.parametrize("lead", ["When the courier at the gate has signed in", "Once the kids come in",
+                                  "If the nurse on duty is busy", "After the porter has dropped off the trolley",
+                                  "When he has checked in"])
+@pytest.mark.parametrize("ask,want", [("could you wait by the lift?", [("near", "lift")]),
+                                      ("please wait by the lift.", [("near", "lift")]),
+                                      ("where is the lift?", [("near", "lift")]),
+                                      ("between the lift and the stairs", [("between", "lift")])])
+def test_a_leading_time_or_condition_clause_is_set_aside(lead: str, ask: str, want: list[tuple]) -> None:
+    """A verb's particle before the comma ("signed in,", "come in,") keeps the comma that ends the clause."""
+    q = ORCH.parse(f"{lead}, {ask}")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == want
+    assert q.ignored and q.ignored[0].split()[0] == lead.split()[0].lower()
+
+
+def test_a_comma_after_a_preposition_waiting_for_its_object_still_goes() -> None:
+    assert heads("stop next to the, um, sofa") == [("near", "sofa")]
+    assert heads("wait by, the door") == [("near", "door")]
+
+
+@pytest.mark.parametrize("text,want", [("When the armchair is free, sit on it.", ("on", "armchair")),
+                                       ("Once the printer has finished, wait next to it.", ("near", "printer")),
+                                       ("If the shower is free, stand 1 m from it.", ("at_distance", "shower"))])
+def test_a_pronoun_names_the_thing_of_a_clause_set_aside(text: str, want: tuple) -> None:
+    q = ORCH.parse(text)
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [want]
+    assert q.ignored
+
+
+def test_an_s_form_of_a_verb_ends_the_noun_phrase_before_it() -> None:
+    """"boils" (WordNet's tagged corpus: a verb) ends "the kettle in the kitchen"; "lamps" (a noun) does not."""
+    a = ORCH.parse("When the kettle in the kitchen boils, stand 1 m from it.").clauses[0].anchor
+    assert (a.head, [(r.predicate, r.anchor.head) for r in a.relations]) == ("kettle", [("in", "kitchen")])
+    assert third_person_verb("boils") and third_person_verb("arrives") and not third_person_verb("lamps")

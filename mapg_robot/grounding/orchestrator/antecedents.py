@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.context import _DISCOURSE, _JOINERS, _PERSON_SUBJECTS, _finite, command_at, \
-    segments, statement
+    finite_at, segments, statement
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
 
@@ -52,13 +52,14 @@ def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str]
 
 
 _BE = {"is", "are", "was", "were"}
+_CUT_LEADS = {"when", "whenever", "once", "if", "after", "before", "until", "till", "while", "as", "since"}
 
 
 def _verb_after_np(t: Tokens, j: int) -> bool:
     """A verb that ends the noun phrase before it: a finite one ("said", "dropped", "needs fixing", not "left of"),
     a form of "be", or a participle before its object ("blocking the exit")."""
     w, nxt = t[j], t.at(j + 1) or ""
-    return _finite(w) and nxt not in ("of", "side", "hand") and (w not in lx.NOUNS or nxt.endswith("ing")) or \
+    return finite_at(t.toks, j) and nxt not in ("of", "side", "hand") and (w not in lx.NOUNS or nxt.endswith("ing")) or \
         w in ("is", "are", "was", "were") or \
         w.endswith("ing") and len(w) > 4 and w not in lx.NOUNS and nxt in ("the", "a", "an", "my", "your", "our")
 
@@ -87,6 +88,12 @@ def with_antecedent(text: str, separated: bool = False) -> "object | None":
     thing = place = None
     out: list[str] = []
     aside: list[str] = []
+    for cut in p.ignored:                       # a clause the pre-passes cut: "when the sofa is free, sit on it"
+        ct = Tokens(cut.split())
+        if ct.at(0) in _CUT_LEADS:
+            thing, place = _context_nps(ct, 1, len(ct))
+            if thing or place:
+                break
     for a, b, sep in segs:
         if not command_at(t, a) and statement(t.toks[a:b]) or t.at(b) == "?" and b < len(t) - 1:
             th, pl = _context_nps(t, a, b)
@@ -107,14 +114,14 @@ def with_antecedent(text: str, separated: bool = False) -> "object | None":
                 out += (thing or place or []) + ["'s"]
             else:
                 out.append(w)
-    if not aside or not out or (thing is None and place is None):
+    if not out or (thing is None and place is None) or not aside and not p.ignored:
         return None
     try:
         got = _Parser(" ".join(out).replace(" 's", "'s"), correct=False).run()
     except Fail:
         return None
     got.query.query = text.strip()
-    got.query.ignored[:0] = aside
+    got.query.ignored[:0] = aside + [c for c in p.ignored if c not in got.query.ignored]
     return got
 
 

@@ -79,6 +79,17 @@ def _finite(w: str) -> bool:
     return w in ("m", "re", "ve", "ll")
 
 
+_NOUN_BEFORE = {"the", "a", "an", "my", "your", "his", "her", "our", "their", "this", "that", "these", "those", "of"}
+
+
+def finite_at(seg: list[str], j: int) -> bool:
+    """A finite verb at j: `_finite`, or an -s form of a verb ("boils", "arrives") not after a determiner."""
+    from mapg_robot.grounding.orchestrator.spelling import third_person_verb
+
+    return _finite(seg[j]) or j > 0 and seg[j - 1] not in _NOUN_BEFORE and seg[j] not in lx.NOUNS and \
+        third_person_verb(seg[j])
+
+
 def subject_end(seg: list[str], k: int) -> int | None:
     """Where the subject that starts with a determiner at k ends: up to four words ("the kids", "my
     grandson"), or ten across prepositional modifiers ("the new patient in bed four", "the plant on the
@@ -90,7 +101,7 @@ def subject_end(seg: list[str], k: int) -> int | None:
         j, pp = k + 1, False
         while j < len(seg) and j - k <= (10 if pp else 4) and (
                 seg[j].isalpha() or seg[j] == "'s" and j > k + 1 and not st.match_any(j + 1, lx.POSSESSIVE_DIRS)) \
-                and not _finite(seg[j]):
+                and not finite_at(seg, j):
             ph = st.match_any(j, lx.PRED_PHRASES)
             if ph:
                 if not cross or j == k + 1:
@@ -100,7 +111,7 @@ def subject_end(seg: list[str], k: int) -> int | None:
             if seg[j] in _CLAUSE_WORDS:
                 return None
             j += 1
-        return j if not cross or pp and j < len(seg) and _finite(seg[j]) else None
+        return j if not cross or pp and j < len(seg) and finite_at(seg, j) else None
 
     return scan(True) or scan(False)
 
@@ -142,7 +153,7 @@ def statement(seg: list[str]) -> bool:
     if w in ("it", "they", "that", "this") and v in ("is", "are", "'s", "s", "re", "was") and (
             Tokens(seg).match_any(j + 1, lx.PRED_PHRASES) or "one" in seg[j + 1:j + 5]):
         return False                            # ", it's the blue one by the fridge": more about the anchor
-    return _finite(v) and lx.GERUNDS.get(v, v) not in lx.NAV_VERBS
+    return (_finite(v) or j < len(seg) and finite_at(seg, j)) and lx.GERUNDS.get(v, v) not in lx.NAV_VERBS
 
 
 _TIME_LEAD = {"after", "before", "later", "tomorrow", "tonight", "today", "once", "first", "afterwards", "until"}

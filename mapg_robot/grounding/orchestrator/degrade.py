@@ -33,6 +33,18 @@ _HESITATIONS = lx._p("what is it called", "what do you call it", "what is the wo
                      "how is it called")
 
 
+_REQUEST_STARTS = {"could", "can", "would", "will", "please", "where", "what", "which", "i", "we", "kindly"}
+
+
+def _particle_of_verb(out: list[str]) -> bool:
+    """ "when he has signed in, ...", "once the kids come in, ...": the word before the comma is a verb's
+    particle, not a preposition waiting for its object."""
+    from mapg_robot.grounding.orchestrator.context import finite_at
+
+    return len(out) >= 2 and out[-1] in ("in", "on", "off", "up", "out", "by", "over", "down") and (
+        out[-2].endswith("ed") and len(out[-2]) > 4 or finite_at(out, len(out) - 2) or out[-2] in ("come", "get"))
+
+
 def clean_disfluencies(toks: list[str]) -> list[str]:
     """Repeated words and phrases once; no comma right after a function word ("to the, fridge"); no "what's it
     called"."""
@@ -49,9 +61,11 @@ def clean_disfluencies(toks: list[str]) -> list[str]:
         toks = kept
     out: list[str] = []
     for n, w in enumerate(toks):
-        if w == "," and out and out[-1] in _FUNCTION_BEFORE_COMMA and (n + 1 >= len(toks) or _verb(toks[n + 1])):
-            out.append(w)                          # "the window near, wait": the comma ends the place
-            continue
+        if w == "," and out and out[-1] in _FUNCTION_BEFORE_COMMA and (n + 1 >= len(toks) or _verb(toks[n + 1]) or
+                                                                     toks[n + 1] in _REQUEST_STARTS or
+                                                                     _particle_of_verb(out)):
+            out.append(w)                          # "the window near, wait": the comma ends the place; so does
+            continue                               # "when he has signed in, could you ..."
         if w == "last" and len(out) >= 2 and out[-1] == "to" and out[-2] in ("second", "next", "third"):
             out[-2:] = ["penultimate" if out[-2] != "third" else "antepenultimate"]   # "the second to last bed"
             continue
@@ -113,6 +127,8 @@ def _subordinate_at(t: Tokens, k: int) -> bool:
         return True
     if w in ("when", "whenever", "once") and (nxt in _SUBJECTS):
         return True
+    if w == "if" and nxt in _SUBJECTS and nxt != "you" and segment_end(t, k + 1) < len(t) - 1:
+        return True                             # "if the kids come in, wait by the door": a condition
     if w in ("before", "after", "until", "till", "since") and nxt in _PRONOUN_SUBJECTS:
         return True
     mover = t.at(k - 2) if prev in ("on", "along", "straight", "right") else prev

@@ -70,19 +70,37 @@ def lemma_parts() -> frozenset[str]:
 
 
 @lru_cache(maxsize=1)
-def noun_counts() -> dict[str, int]:
-    """Tagged-corpus counts of each noun lemma, summed over its senses (WordNet's cntlist.rev)."""
-    out: dict[str, int] = {}
+def _sense_counts() -> dict[str, dict[str, int]]:
+    """Tagged-corpus counts of each lemma by part of speech ("1" noun, "2" verb), summed over its senses
+    (WordNet's cntlist.rev)."""
+    out: dict[str, dict[str, int]] = {"1": {}, "2": {}}
     try:
         with open(f"{WORDNET_DIR}/cntlist.rev", encoding="utf-8", errors="replace") as f:
             for line in f:
                 key, _, rest = line.partition(" ")
                 lemma, _, sense = key.partition("%")
-                if sense.startswith("1:") and lemma.isalpha():
-                    out[lemma] = out.get(lemma, 0) + int(rest.split()[-1])
+                pos = out.get(sense[:1])
+                if pos is not None and sense[1:2] == ":" and lemma.isalpha():
+                    pos[lemma] = pos.get(lemma, 0) + int(rest.split()[-1])
     except (OSError, ValueError, IndexError):
         pass
     return out
+
+
+def noun_counts() -> dict[str, int]:
+    return _sense_counts()["1"]
+
+
+def third_person_verb(w: str) -> bool:
+    """ "boils", "arrives", "finishes": the -s form of a word WordNet's tagged corpus saw mostly as a verb
+    (at least five times, more than as a noun), so not "lamps" or "lights"."""
+    if len(w) < 4 or not w.endswith("s") or w.endswith("ss"):
+        return False
+    verbs, nouns = _sense_counts()["2"], _sense_counts()["1"]
+    for stem in (w[:-1], w[:-2] if w.endswith("es") else None):
+        if stem and verbs.get(stem, 0) >= 5 and verbs.get(stem, 0) > nouns.get(stem, 0):
+            return True
+    return False
 
 
 def _edits(w: str) -> dict[str, int]:
