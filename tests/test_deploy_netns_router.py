@@ -1,7 +1,8 @@
 """Issue 17: `mapg bus router` (and a client) stopped while the link to the other host is gone (root only).
 
-Two hosts as network namespaces (bench/netns.py): the robot's router, the edge's router connected to it and an
-edge process (`mapg node republish`) that is a client of the robot's router across the link. The edge's port
+Two hosts as network namespaces (bench/netns.py): the robot's router, the edge's router connected to it and two
+edge processes that are clients of the robot's router across the link (`mapg node republish`; `mapg run --nodes
+grounding,planner --map GT --robot ROBOT`, the GT-edge recipe). The edge's port
 is taken off the bridge (its packets vanish, as out of Wi-Fi range) and every process gets SIGTERM: each ends
 with exit 0 and one line, no traceback. The routers say their goodbye could not be delivered (Zenoh's close
 times out after 10 s: before, that error ended `mapg bus router` with exit 3, "internal error").
@@ -48,18 +49,27 @@ def test_routers_and_a_client_exit_cleanly_when_their_link_is_gone_at_shutdown(t
     mapg = [sys.executable, "-m", "mapg_robot"]
     with Lan(["robot", "edge"]) as lan:
         robot_ep = f"tcp/{lan.ip['robot']}:7447"
-        logs = {n: open(tmp_path / f"{n}.log", "w") for n in ("robot_router", "edge_router", "client")}
+        logs = {n: open(tmp_path / f"{n}.log", "w") for n in ("robot_router", "edge_router", "client", "runtime")}
         procs = {
             "robot_router": lan.spawn("robot", [*mapg, "bus", "router", "--listen", "tcp/0.0.0.0:7447"], env,
                                       stdout=logs["robot_router"]),
             "edge_router": lan.spawn("edge", [*mapg, "bus", "router", "--listen", "tcp/127.0.0.1:7448",
                                               "--connect", robot_ep], env, stdout=logs["edge_router"]),
+        }
+        # `mapg run --robot` gives up at once on a router that is not there yet (one sentence): wait for it
+        wait_for(lambda: "listening on" in (tmp_path / "robot_router.log").read_text(), 120.0, "the robot's router")
+        procs |= {
             "client": lan.spawn("edge", [*mapg, "node", "republish", "-c", str(REPO / "configs/deploy/edge.yaml")],
                                 dict(env, MAPG_BUS__CONNECT=json.dumps([robot_ep])), stdout=logs["client"]),
+            "runtime": lan.spawn("edge", [*mapg, "run", "-c", str(REPO / "configs/deploy/edge.yaml"), "--robot",
+                                          lan.ip["robot"], "--nodes", "grounding,planner", "--map",
+                                          str(REPO / "logs/default.gt.json")],
+                                 {k: v for k, v in env.items() if k != "MAPG_BUS__CONNECT"}, stdout=logs["runtime"]),
         }
-        # both edge processes connected to the robot's router (two TCP connections across the link)
-        wait_for(lambda: _established(lan, "edge", lan.ip["robot"]) >= 2, 120.0, "the edge's two connections")
+        # the three edge processes connected to the robot's router (three TCP connections across the link)
+        wait_for(lambda: _established(lan, "edge", lan.ip["robot"]) >= 3, 180.0, "the edge's three connections")
         for n, p in procs.items():
+            assert p.poll() is None, (n, p.returncode, (tmp_path / f"{n}.log").read_text()[-600:])
             wait_for(lambda: _handles_sigterm(p.pid), 120.0, f"the {n}'s SIGTERM handler (serving)")
         lan.outage("edge", True)  # off the bridge: packets vanish, the interfaces stay up
         for p in procs.values():
@@ -69,7 +79,7 @@ def test_routers_and_a_client_exit_cleanly_when_their_link_is_gone_at_shutdown(t
             f.close()
     out = {n: (tmp_path / f"{n}.log").read_text() for n in procs}
     print({n: o.strip().splitlines()[-1:] for n, o in out.items()})
-    assert codes == {"robot_router": 0, "edge_router": 0, "client": 0}, (codes, out)
+    assert codes == {"robot_router": 0, "edge_router": 0, "client": 0, "runtime": 0}, (codes, out)
     assert not any("Traceback" in o or "internal error" in o or "error:" in o for o in out.values()), out
     for n in ("robot_router", "edge_router"):
         last = out[n].strip().splitlines()[-1]
