@@ -256,3 +256,15 @@ def test_an_s_form_of_a_verb_ends_the_noun_phrase_before_it() -> None:
     a = ORCH.parse("When the kettle in the kitchen boils, stand 1 m from it.").clauses[0].anchor
     assert (a.head, [(r.predicate, r.anchor.head) for r in a.relations]) == ("kettle", [("in", "kitchen")])
     assert third_person_verb("boils") and third_person_verb("arrives") and not third_person_verb("lamps")
+
+
+# ---------------------------------------------------------------- a sentence of context before a polite request
+@pytest.mark.parametrize("ask", ["I'd appreciate it if you could stand beside the wheelchair.",
+                                 "Would you be kind enough to stand beside the wheelchair?",
+                                 "I'd be grateful if you could stand beside the wheelchair.",
+                                 "Please do stand beside the wheelchair."])
+@pytest.mark.parametrize("aside", ["The tray on the counter by the sink is hot.", "The lift is out of order."])
+def test_a_sentence_of_context_before_a_polite_request_is_context(aside: str, ask: str) -> None:
+    q = ORCH.parse(f"{aside} {ask}")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "wheelchair")]
+    assert q.ignored and q.ignored[0].startswith(aside.lower()[:8])

@@ -55,6 +55,11 @@ def command_at(t: Tokens, k: int) -> bool:
         return True
     if w in _MODALS and t.at(k + 1) == "you":                  # "could you", "can you please"
         return True
+    if w == "do" and _imperative(t.at(k + 1)):                  # "please do stay away from ..."
+        return True
+    ph = t.match_any(k, phr.MORE_PREAMBLES)
+    if ph and len(ph) >= 2 and k + len(ph) < len(t) and (phr.request_frame(t, k) or command_at(t, k + len(ph))):
+        return True                                            # "I'd appreciate it if you could stand ..."
     if w in ("i", "we") and "you" in t.toks[k + 1:k + 6] and (t.at(k + 1) in phr.WANT_YOU or t.at(k + 1) in ("would", "d") and
                              t.at(k + 2) in phr.WANT_YOU) and "you" in t.toks[k + 1:k + 5]:
         return True                                            # "I need you to", "I'd like you to"

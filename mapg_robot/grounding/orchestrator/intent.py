@@ -215,9 +215,14 @@ def _statement(seg: list[str]) -> bool:
     if seg[k] in ("i", "we", "they", "he", "she", "it", "there", "you"):
         j = k + 1
     elif seg[k] in _SUBJECT_DETS:
+        from mapg_robot.grounding.orchestrator.context import finite_at, subject_end
+
         j = k + 1
         while j < len(seg) and j - k <= 4 and seg[j].isalpha() and seg[j] not in _FINITE:
             j += 1
+        e = subject_end(seg, k)                 # "the parcel by the door in the hall is heavy"
+        if e is not None and e < len(seg) and finite_at(seg, e):
+            j = e
     else:
         return False
     v = seg[j] if j < len(seg) else ""

@@ -107,7 +107,9 @@ MORE_PREAMBLES = _p(
     # non-native "is possible (that) you go ...", "it is possible to go ..."
     "is possible you", "is possible that you", "is possible to", "is possible for you to", "it is possible you",
     "it is possible that you", "it is possible to", "it is possible for you to", "is it possible you",
-    "is it possible that you", "possible you", "possible to", "is possible", "it is possible")
+    "is it possible that you", "possible you", "possible to", "is possible", "it is possible",
+    "would you be kind enough to", "could you be kind enough to", "be kind enough to", "i would be grateful if you could",
+    "i would be grateful if you would", "i would be very grateful if you could", "we would be grateful if you could")
 def request_frame(t, k: int) -> bool:
     """A polite frame of three words or more that ends where the request's verb starts ("it would be great if
     you could", "it is possible to"): the sentence asks, it does not tell (not "i am looking for")."""

@@ -75,6 +75,9 @@ def preamble(p: "_Parser") -> None:
         if w in _PUNCT:
             p.i += 1
             continue
+        if w == "do" and (t.at(p.i + 1) in lx.NAV_VERBS or t.at(p.i + 1) in lx.THEME_VERBS):
+            p.i += 1                           # "please do stand beside ...": emphatic, the verb follows
+            continue
         if w in ("hey", "hi", "hello", "yo", "dear") and "," in t.toks[p.i:p.i + 4]:
             p.i = t.toks.index(",", p.i) + 1
             continue
