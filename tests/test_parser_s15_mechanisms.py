@@ -268,3 +268,21 @@ def test_a_sentence_of_context_before_a_polite_request_is_context(aside: str, as
     q = ORCH.parse(f"{aside} {ask}")
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "wheelchair")]
     assert q.ignored and q.ignored[0].startswith(aside.lower()[:8])
+
+
+# ---------------------------------------------------------------- a side after the anchor of a go-command
+@pytest.mark.parametrize("text,want", [
+    ("go to the hall near the coat rack left of the mirror", [("in", "hall"), ("near", "coat rack"),
+                                                              ("left_of", "mirror")]),
+    ("stand behind the bar right of the till", [("behind", "bar"), ("right_of", "till")]),
+    ("park 2 m north of the shed east of the pond", [("north_of", "shed"), ("east_of", "pond")]),
+])
+def test_a_side_or_compass_direction_after_the_anchor_constrains_the_goal(text: str, want: list[tuple]) -> None:
+    assert heads(text) == want
+
+
+def test_a_question_and_an_aside_keep_a_side_relation() -> None:
+    a = ORCH.parse("which object is on the shelf left of the fridge").clauses[0].anchor
+    assert [(r.predicate, r.anchor.head) for r in a.relations] == [("left_of", "fridge")]
+    a = ORCH.parse("The ice cream van is west of the bandstand, so please go there").clauses[0].anchor
+    assert [(r.predicate, r.anchor.head) for r in a.relations] == [("west_of", "bandstand")]

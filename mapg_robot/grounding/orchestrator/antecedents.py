@@ -117,7 +117,9 @@ def with_antecedent(text: str, separated: bool = False) -> "object | None":
     if not out or (thing is None and place is None) or not aside and not p.ignored:
         return None
     try:
-        got = _Parser(" ".join(out).replace(" 's", "'s"), correct=False).run()
+        again = _Parser(" ".join(out).replace(" 's", "'s"), correct=False)
+        again.antecedent_read = True            # the aside's own words placed it: its relations stay
+        got = again.run()
     except Fail:
         return None
     got.query.query = text.strip()

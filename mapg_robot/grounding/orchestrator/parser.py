@@ -30,7 +30,7 @@ from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
 from mapg_robot.grounding.orchestrator.possessive import possessive
 from mapg_robot.grounding.orchestrator.preamble import VISIT_VERBS as _VISIT_VERBS, particles, preamble
-from mapg_robot.grounding.orchestrator.tidy import tidy
+from mapg_robot.grounding.orchestrator.tidy import side_constraints, tidy
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
@@ -72,6 +72,7 @@ class _Parser:
         self.drafts: list[Draft] = []
         self.origin: Referent | None = None
         self.asked_where = False
+        self.antecedent_read = False          # a re-read with the antecedent of an aside (antecedents.py)
         self.context_room: Referent | None = None     # "Mum is resting in the lounge; ..." (context.py)
 
     # ------------------------------------------------------------------ top level
@@ -116,6 +117,8 @@ class _Parser:
         context_room(self)
         drafts = rewrite(self.drafts, self.ignored, self.asked_where or self.text.lower().lstrip().startswith("where"))
         clauses: list[Clause] = tidy(resolve(drafts, self.global_frame, self.global_head, self.ignored), self.ignored)
+        if self.qtype == "object_to_world" and not self.antecedent_read:
+            clauses = side_constraints(clauses)     # (not a relation an aside said: "the cart is north of X")
         q = ParsedQuery(query=self.text.strip(), type=self.qtype, clauses=clauses,  # type: ignore[arg-type]
                         ignored=[w for w in self.ignored if w])
         return ParseOutcome(q, self.target, self.theme, self.verb)

@@ -6,7 +6,12 @@
 - a room that picks an object is where the object is, not a part of it: "the sinks at the side of the lab",
   "the door on the far side of the hall" -> relation `in(lab)` / `in(hall)`, no part;
 - an ordinal counted in a row is not picked by the row: "the last pot in the row" -> pot, ordinal -1;
-- "away from X, the farthest you can" (the superlative said apart) is `farthest_from(X)`.
+- "away from X, the farthest you can" (the superlative said apart) is `farthest_from(X)`;
+- in a go-command, a side or compass direction after the anchor is a constraint of the goal, not what picks
+  the anchor: "go near the sink left of the microwave", "stand behind the counter right of the till" ->
+  `near(sink)`, `left_of(microwave)` (objects are picked by near / in / on / closest: GUIDE.md's relations,
+  and the annotators of all three corpora wrote a side or compass relation on an anchor of a go-command
+  once in ~600 lines). A question keeps it: "which object is on the shelf left of the fridge".
 """
 
 from __future__ import annotations
@@ -47,6 +52,23 @@ def _same(a: Referent, b: Referent) -> bool:
     if (a.head, a.part, a.ordinal) != (b.head, b.part, b.ordinal):
         return False
     return not a.relations or not b.relations or _key(a) == _key(b)
+
+
+_SIDES = {"left_of", "right_of", "north_of", "south_of", "east_of", "west_of"}
+
+
+def side_constraints(clauses: list[Clause]) -> list[Clause]:
+    """A side or compass relation last on a clause's anchor as a clause of its own after it (see module doc)."""
+    out: list[Clause] = []
+    for c in clauses:
+        out.append(c)
+        rels = c.anchor.relations if c.anchor is not None else []
+        if rels and rels[-1].predicate in _SIDES and rels[-1].anchor.head != "viewer" and c.anchor.head != "viewer":
+            r = rels.pop()
+            out.append(Clause(predicate=r.predicate, anchor=r.anchor, anchor2=None, distance_m=None,
+                              frame="absolute" if r.predicate.endswith("th_of") or r.predicate in ("east_of", "west_of")
+                              else "auto", hedged=False))
+    return out
 
 
 def tidy(clauses: list[Clause], ignored: list[str]) -> list[Clause]:
