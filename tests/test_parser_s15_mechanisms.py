@@ -286,3 +286,11 @@ def test_a_question_and_an_aside_keep_a_side_relation() -> None:
     assert [(r.predicate, r.anchor.head) for r in a.relations] == [("left_of", "fridge")]
     a = ORCH.parse("The ice cream van is west of the bandstand, so please go there").clauses[0].anchor
     assert [(r.predicate, r.anchor.head) for r in a.relations] == [("west_of", "bandstand")]
+
+
+# ---------------------------------------------------------------- "one" of a distance after a filler noun
+@pytest.mark.parametrize("text,d", [("find the spot one and a half meters to the left of the armchair", 1.5),
+                                    ("go to the point one metre left of the armchair", 1.0)])
+def test_one_that_starts_a_distance_is_no_pronoun_of_the_noun_before(text: str, d: float) -> None:
+    c, = ORCH.parse(text).clauses
+    assert (c.predicate, c.anchor.head, c.distance_m) == ("left_of", "armchair", d)

@@ -47,7 +47,7 @@ _PARTICIPLE_PREPS = {"from", "by", "at", "in", "on", "to", "towards", "toward", 
 def is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
     w = t[k]
     if is_digits(w) or w in lx.NUMBER_WORDS:
-        if _seat_after_number(t, k) or w == "one" and k > 0 and not is_content(t, k + 1) and \
+        if _seat_after_number(t, k) or w == "one" and k > 0 and not is_content(t, k + 1) and not distance_at(t, k) and \
                 (t.at(k + 1) not in lx.UNITS or t.at(k + 1) == "in" and (t.at(k + 2) in lx.DETERMINERS or
                                                                           t.at(k + 2) in lx.ORDINALS)):                # "the white one", not "a point one yard ..."
             return False
