@@ -294,3 +294,14 @@ def test_a_question_and_an_aside_keep_a_side_relation() -> None:
 def test_one_that_starts_a_distance_is_no_pronoun_of_the_noun_before(text: str, d: float) -> None:
     c, = ORCH.parse(text).clauses
     assert (c.predicate, c.anchor.head, c.distance_m) == ("left_of", "armchair", d)
+
+
+# ---------------------------------------------------------------- a seated person's sides
+@pytest.mark.parametrize("text,want", [
+    ("My aunt is in the wing chair by the fire, please stand on her left side.", ("left_of", "wing chair")),
+    ("Dad sits on the bench, go and wait on his right.", ("right_of", "bench")),
+    ("The twins are sitting on the couch, so stand to their left, about a metre away.", ("left_of", "couch")),
+])
+def test_a_seated_persons_side_is_the_seats_own_side(text: str, want: tuple) -> None:
+    c = ORCH.parse(text).clauses[0]
+    assert (c.predicate, c.anchor.head, c.frame) == want + ("intrinsic",)
