@@ -305,3 +305,24 @@ def test_one_that_starts_a_distance_is_no_pronoun_of_the_noun_before(text: str, 
 def test_a_seated_persons_side_is_the_seats_own_side(text: str, want: tuple) -> None:
     c = ORCH.parse(text).clauses[0]
     assert (c.predicate, c.anchor.head, c.frame) == want + ("intrinsic",)
+
+
+# ---------------------------------------------------------------- fillers of speech inside a phrase
+@pytest.mark.parametrize("text", ["park by you know the vending machine", "park by like the vending machine",
+                                  "park by the sort of vending machine", "park, kind of, by the vending machine"])
+def test_a_filler_inside_a_phrase_is_dropped(text: str) -> None:
+    assert heads(text) == [("near", "vending machine")]
+
+
+@pytest.mark.parametrize("text,want", [
+    ("do you know where the vending machine is", [("near", "vending machine")]),
+    ("I'd like you to park by the vending machine", [("near", "vending machine")]),
+    ("the cooler like the one by the vending machine go there", [("near", "cooler")]),
+])
+def test_the_same_words_as_words_of_the_command_stay(text: str, want: list[tuple]) -> None:
+    assert heads(text) == want
+
+
+def test_like_before_a_distance_is_a_hedge() -> None:
+    c, = ORCH.parse("park like 2 m from the vending machine").clauses
+    assert (c.predicate, c.distance_m) == ("at_distance", 2.0)

@@ -1,5 +1,5 @@
 """The token pre-passes before parsing, in order (README "Backends"): tokenize and spell (normalize.py),
-compound nouns (compounds.py), spoken labels (labels.py), disfluencies (degrade.py), self-corrections (corrections.py), motion idioms (word_order.py), escort requests
+compound nouns (compounds.py), spoken labels (labels.py), disfluencies (degrade.py), fillers (fillers.py), self-corrections (corrections.py), motion idioms (word_order.py), escort requests
 (escort.py), errand steps
 (errand.py), a seated person's sides (person_sides.py), article-dropped directions (directions.py), stacked prepositions, postpositions, negated
 constraints and a bare "near" (word_order.py), subordinate clauses (degrade.py)."""
@@ -12,9 +12,10 @@ from mapg_robot.grounding.orchestrator.degrade import clean_disfluencies, goal_s
 from mapg_robot.grounding.orchestrator.directions import article_dropped_directions
 from mapg_robot.grounding.orchestrator.errand import errand_steps, lone_return
 from mapg_robot.grounding.orchestrator.escort import escort_there
+from mapg_robot.grounding.orchestrator.fillers import speech_fillers
 from mapg_robot.grounding.orchestrator.labels import spoken_labels
-from mapg_robot.grounding.orchestrator.person_sides import person_sides
 from mapg_robot.grounding.orchestrator.normalize import tokenize
+from mapg_robot.grounding.orchestrator.person_sides import person_sides
 from mapg_robot.grounding.orchestrator.word_order import bare_near, negative_constraints, postpositions, \
     stacked_prepositions, verb_idioms
 
@@ -22,7 +23,7 @@ from mapg_robot.grounding.orchestrator.word_order import bare_near, negative_con
 def pre_tokens(text: str, correct: bool = True, goal_clauses: bool = False) -> tuple[list[str], list[str], bool]:
     """(the tokens to parse, the words set aside (errand steps, subordinate clauses), whether the command was
     a sequence of steps)."""
-    toks, steps, sequenced = errand_steps(escort_there(verb_idioms(self_corrections(clean_disfluencies(spoken_labels(compounds(tokenize(text, correct))))))))
+    toks, steps, sequenced = errand_steps(escort_there(verb_idioms(self_corrections(speech_fillers(clean_disfluencies(spoken_labels(compounds(tokenize(text, correct)))))))))
     toks = bare_near(negative_constraints(postpositions(stacked_prepositions(article_dropped_directions(
         person_sides(lone_return(toks)))))))
     toks, ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
