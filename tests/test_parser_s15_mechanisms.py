@@ -326,3 +326,13 @@ def test_the_same_words_as_words_of_the_command_stay(text: str, want: list[tuple
 def test_like_before_a_distance_is_a_hedge() -> None:
     c, = ORCH.parse("park like 2 m from the vending machine").clauses
     assert (c.predicate, c.distance_m) == ("at_distance", 2.0)
+
+
+# ---------------------------------------------------------------- a stutter of a distance
+@pytest.mark.parametrize("text,d", [("stop 3 3 feet in front of the whiteboard", 0.9144),
+                                    ("stop two two metres in front of the whiteboard", 2.0),
+                                    ("stop 2m 2m in front of the whiteboard", 2.0),
+                                    ("stop two two and a half metres in front of the whiteboard", 2.5)])
+def test_a_distance_said_twice_is_said_once(text: str, d: float) -> None:
+    c, = ORCH.parse(text).clauses
+    assert (c.predicate, c.anchor.head, c.distance_m) == ("in_front_of", "whiteboard", d)

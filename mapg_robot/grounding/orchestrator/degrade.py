@@ -92,8 +92,11 @@ def clean_disfluencies(toks: list[str]) -> list[str]:
             i = 0
             while i + 2 * n <= len(out):
                 a = out[i:i + n]
-                if a == out[i + n:i + 2 * n] and not any(is_digits(w) or w in lx.NUMBER_WORDS or w in PUNCT
-                                                         for w in a) and a != ["very"] and a != ["far"]:
+                after = out[i + 2 * n] if i + 2 * n < len(out) else None
+                counted = any(is_digits(w) or w in lx.NUMBER_WORDS for w in a)
+                if a == out[i + n:i + 2 * n] and not any(w in PUNCT for w in a) and (
+                        not counted or a[-1] in lx.UNITS or after in lx.UNITS or after in ("and", "or", "no", "point")) \
+                        and a != ["very"] and a != ["far"]:          # a stutter of a distance: "two two metres"
                     del out[i + n:i + 2 * n]
                     changed = True
                 else:
