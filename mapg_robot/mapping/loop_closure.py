@@ -46,6 +46,7 @@ from typing import Protocol
 import numpy as np
 
 from mapg_robot.config.pose_graph import LoopClosureConfig
+from mapg_robot.mapping.closure_refine import two_way_refine
 from mapg_robot.mapping.fit_information import registration_information
 from mapg_robot.mapping.odometry_kiss import project_se2
 from mapg_robot.mapping.place_recognition import ring_key, sector_coverage
@@ -82,6 +83,10 @@ class LoopCloser:
         self.attempts = 0
         self.global_alignments = 0
         self._places = None  # GlobalCloser (place recognition), made on first use
+        # accepted closures re-registered point-to-line both ways (closure_refine.py) when set (pairs within
+        # this distance, m); PoseGraph2D sets it with noise.frontend_refine, as for its front-end factors
+        self.refine_max_corr_m: float | None = None
+        self.refined = 0
 
     def descriptor(self, points_base: np.ndarray) -> np.ndarray:
         c = self.config
@@ -199,12 +204,21 @@ class LoopCloser:
         return self._with_fit(lc, src, tgt)
 
     def _with_fit(self, lc: LoopClosure, src, tgt) -> LoopClosure:
-        """An accepted closure gets its fit's covariance (a corridor does not pin it down along itself)."""
+        """An accepted closure gets its fit's covariance (a corridor does not pin it down along itself);
+        with `refine_max_corr_m` set it is first re-registered point-to-line both ways (closure_refine.py)."""
         if lc.accepted:
             c = self.config
+            extra = None
+            if self.refine_max_corr_m is not None:
+                refined = two_way_refine(np.asarray(src.points), np.asarray(tgt.points), lc.T_i_j, self.refine_max_corr_m)
+                if refined is not None:
+                    lc.T_i_j, extra = refined
+                    self.refined += 1
             info = registration_information(np.asarray(src.points), np.asarray(tgt.points), lc.T_i_j,
                                             max_corr_m=c.icp_fine_corr_m, decorrelation_m=c.fit_decorrelation_m)
             lc.cov = info.cov if info is not None else None
+            if extra is not None:
+                lc.cov = extra if lc.cov is None else lc.cov + extra
         return lc
 
     def _icp_and_gate(self, src, tgt, init: np.ndarray, prior: np.ndarray, coarse_m: float, travel_m: float,

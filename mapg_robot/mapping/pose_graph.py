@@ -26,7 +26,8 @@ Factors between consecutive keyframes i -> j (d = distance, a = |yaw| between th
   and then sigma_xy at least d x that sigma (at most d): a turn the wheels are unsure of (across a
   recording gap) rotates the travel that follows it.
 - loop closure: the verified T_i_j with a Huber kernel (gtsam.noiseModel.mEstimator.Huber),
-  so one wrong closure is down-weighted linearly instead of quadratically.
+  so one wrong closure is down-weighted linearly instead of quadratically; with `noise.frontend_refine`
+  re-registered point-to-line both ways, their disagreement in its covariance (closure_refine.py).
 Keyframe 0 gets a tight prior at its front-end pose: map = odom until the first closure.
 """
 
@@ -96,6 +97,8 @@ class PoseGraph2D:
     def __init__(self, config: PoseGraphConfig | None = None, loop_closer: LoopCloser | None = None):
         self.config = config or PoseGraphConfig()
         self.loop_closer = loop_closer
+        if loop_closer is not None and self.config.noise.frontend_refine:  # closures as precise as the chain
+            loop_closer.refine_max_corr_m = self.config.noise.fit_max_corr_m
         self.keyframes: list[Keyframe] = []
         self.factors: list[Factor] = []
         self.loop_closures: list[LoopClosure] = []
@@ -127,6 +130,7 @@ class PoseGraph2D:
                 "isam_factorization": self._factorization,
                 "wheel_noise_scale_xy_yaw": [round(v, 3) for v in self.wheel_noise.scale],
                 "wheel_factors_calibration_yaw": self.wheel_cal_widened,
+                "loop_closures_refined": self.loop_closer.refined if self.loop_closer is not None else 0,
                 "factors": len(self.factors)}
 
     def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
