@@ -40,8 +40,13 @@ Context = tuple
 NAME_TAU = 0.15
 #: spread of real sizes around a class's typical size (log): +-28 % per side is one sigma
 SIGMA_LOG = 0.25
+#: share of objects that stand square to their box's axes (against a wall, in a row); the rest at any yaw
+SQUARE_P = 0.5
+_TURNS = np.radians(np.linspace(0.0, 45.0, 10))
 #: tiers whose node label already names the head: no fine posterior
 NAMED_TIERS = frozenset({"exact", "lemma", "synonym"})
+#: the largest naming likelihood the unique-referent odds use (odds 99)
+M_CAP = 0.99
 #: m(node) values a memo keeps (fine_logits' `memo`) before it starts again
 MEMO_MAX = 50000
 _MISSING = object()
@@ -76,10 +81,7 @@ def posterior(label: str, size: np.ndarray, neighbours: Sequence[tuple[str, np.n
     names, typ = members(label)
     if not names:
         return {}
-    s = np.maximum(np.asarray(size, float), 0.02)
-    obs = np.array([s[2], max(s[0], s[1]), min(s[0], s[1])])
-    z = np.log(obs[None, :] / typ) / SIGMA_LOG
-    ll = -0.5 * (z * z).sum(axis=1)
+    ll = size_loglik(size, typ, turned=is_group(label))
     p = np.exp(ll - ll.max())
     if neighbours:
         p = p * context_prior.companion_factors(
@@ -89,6 +91,27 @@ def posterior(label: str, size: np.ndarray, neighbours: Sequence[tuple[str, np.n
         p = p * context_prior.room_factors(names, room)
     p /= p.sum()
     return {n: float(v) for n, v in zip(names, p)}
+
+
+def size_loglik(size: np.ndarray, typ: np.ndarray, turned: bool = True) -> np.ndarray:
+    """(M,) log p(box size | class) for classes of typical (height, long, short) `typ` (M, 3). `turned`: the
+    box is axis-aligned and the object's yaw unknown (a group label's box, as Hydra exports them): with
+    P = SQUARE_P the object stands square to the box's axes, else at a yaw uniform in [0, 45] deg, the
+    footprint then the axis-aligned box of the turned one (an armchair turned 40 deg: 1.4 times its width
+    on both sides); else the box is the object's own (0 deg only)."""
+    s = np.maximum(np.asarray(size, float), 0.02)
+    obs = np.array([s[2], max(s[0], s[1]), min(s[0], s[1])])
+    c, w = np.cos(_TURNS)[None, :], np.sin(_TURNS)[None, :]
+    a, b = typ[:, 1:2] * c + typ[:, 2:3] * w, typ[:, 1:2] * w + typ[:, 2:3] * c  # (M, K) footprint sides
+    zh = np.log(obs[0] / typ[:, 0:1]) / SIGMA_LOG
+    zl = np.log(obs[1] / np.maximum(a, b)) / SIGMA_LOG
+    zs = np.log(obs[2] / np.minimum(a, b)) / SIGMA_LOG
+    ll = -0.5 * (zh * zh + zl * zl + zs * zs)  # (M, K); column 0: square
+    if not turned:
+        return ll[:, 0]
+    top = ll.max(axis=1, keepdims=True)
+    mix = SQUARE_P * np.exp(ll[:, 0:1] - top) + (1.0 - SQUARE_P) * np.exp(ll - top).mean(axis=1, keepdims=True)
+    return (top + np.log(mix))[:, 0]
 
 
 @lru_cache(maxsize=8192)
@@ -146,10 +169,27 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
     if mask.sum() == 0:
         return logits, mask, None
     base = float(np.max(np.asarray(scores, float)[mask])) / temperature
-    logits[mask] = base + np.log(m[mask])
+    group = any(is_group(labels[i]) for i in np.flatnonzero(mask))  # a coarse label space (Hydra)
+    logits[mask] = base + (unique_referent_logit(m[mask]) if group else np.log(m[mask]))
     note = (f"broad labels: {int(mask.sum())} candidates scored by how well their box size fits a {head} "
             "(fine-label posterior)")
     return logits, mask, note
+
+
+@lru_cache(maxsize=1024)
+def is_group(label: str) -> bool:
+    """Whether a label names a group of classes and no class of its own ("seating", "storage", "appliance":
+    a coarse label space such as Hydra's), not a class with subclasses ("sofa", "lamp", "table")."""
+    lab = lexical.normalize(label)
+    return lab in lexical._tables()["coarse"] and lab not in size_prior._table()
+
+
+def unique_referent_logit(m: np.ndarray) -> np.ndarray:
+    """log m / (1 - m), in a coarse label space: "the dresser" names one object, so node i is it when i is a dresser and the others
+    are not, P ∝ m_i prod_(j != i) (1 - m_j) ∝ m_i / (1 - m_i) (m capped at M_CAP). Five chair boxes that
+    are each a little like a stool then do not outweigh the one stool-sized box together."""
+    v = np.minimum(np.asarray(m, float), M_CAP)
+    return np.log(v) - np.log1p(-v)
 
 
 def _neighbours(context: Context, i: int) -> list[tuple[str, np.ndarray]]:

@@ -41,6 +41,16 @@ PRED_WORDS = {"left_of": "to the left of", "right_of": "to the right of", "in_fr
               "north_of": "north of", "south_of": "south of", "east_of": "east of", "west_of": "west of",
               "in": "in", "closest_to": "closest to", "farthest_from": "farthest from"}
 STRICT_RELATIONS = frozenset({"in", "on", "above", "below"})
+#: boxes whose height, long and short side each differ by at most this (log, ~15 %) are one size: an oven
+#: and a dishwasher, two nightstands
+TWIN_LOG = 0.14
+
+
+def _same_size(a: np.ndarray, b: np.ndarray) -> bool:
+    def key(s: np.ndarray) -> np.ndarray:
+        s = np.maximum(np.asarray(s, float), 0.02)
+        return np.array([s[2], max(s[0], s[1]), min(s[0], s[1])])
+    return bool(np.all(np.abs(np.log(key(a) / key(b))) <= TWIN_LOG))
 
 
 @dataclass
@@ -182,13 +192,47 @@ class Verifier:
         checks += [Check("anchor_top_prob", ok_p, True, b.top_prob, cfg.min_top_prob, note, key),
                    Check("anchor_margin", ok_m, True, b.margin, cfg.min_margin, note, key),
                    Check("anchor_entropy", ok_h, True, b.normalized_entropy, cfg.max_normalized_entropy, note, key)]
-        if ok_p and ok_m and ok_h:
+        asks = cfg.min_margin > 0  # a verifier that asks about split beliefs at all asks about these too
+        rivals = [i for i, p in b.candidates[1:] if p >= cfg.plausible_prob]
+        if asks and b.unobserved and rivals and not same:  # "the grey sofa": the speaker tells sofas apart by a colour
+            words = " ".join(f"'{w}'" for w in b.unobserved)  # the map does not know, so there are several
+            checks.append(Check("attributes_observed", False, True, detail=f"{words} tells {plural(head)} apart, "
+                                "and the map knows no candidate's", subject=key))
+            ok_p = False
+        twins = self._size_twins(ref, b, graph, plaus) if asks and not same else []
+        if twins:
+            checks.append(Check("anchor_distinct", False, True, detail=f"{', '.join(twins)}: the same label and box "
+                                f"size as {b.top}, and no word of the command tells them apart", subject=key))
+            plaus = [b.top, *twins] + [i for i in plaus if i != b.top and i not in twins]
+        if ok_p and ok_m and ok_h and not twins:
             return checks, None
         q, opts = self._which(ref, plaus, b, graph)
         if b.unobserved:  # say why the words did not decide ("the beige chair" on a map without colours)
             words = " ".join(f"'{w}'" for w in b.unobserved)
             q = f"the map does not know their colours, so {words} does not tell them apart: {q}"
         return checks, Clarification("ambiguous_anchor", q[0].upper() + q[1:], key, opts)
+
+    def _size_twins(self, ref: Referent, b: Belief, graph: SceneGraph, plaus: Sequence[str]) -> list[str]:
+        """Plausible rivals of the best candidate that have its label and its box size (each of height, long
+        and short side within TWIN_LOG in log): label and size cannot have told them apart, only priors
+        (the room, the robot's distance), not a rival the map itself doubts exists; [] when the command has
+        words that may ("near the sink", "red", "the second")."""
+        if b.kind != "object" or ref.relations or ref.ordinal is not None or \
+                any(a not in b.unobserved for a in ref.attributes if a):
+            return []
+        top = graph.objects.get(b.top or "")
+        if top is None:
+            return []
+        seen = b.breakdown.get(top.id)
+        out = []
+        for i in plaus:
+            o, sc = graph.objects.get(i), b.breakdown.get(i)
+            if o is None or i == top.id or o.label != top.label or not _same_size(o.size, top.size):
+                continue
+            if seen is not None and sc is not None and sc.exists < 0.5 * seen.exists:
+                continue  # the map's own evidence says it is probably no object (existence_probability)
+            out.append(i)
+        return out
 
     def _only(self, oid: str | None, graph: SceneGraph) -> str:
         o = graph.objects.get(oid or "")

@@ -1,0 +1,78 @@
+"""Referents on Hydra-style boxes (coarse labels, axis-aligned boxes, no colours): known answers for the
+fine posterior's yaw model and unique-referent odds (grounding/fine_posterior.py) and the Verifier's size
+twins and unobserved distinguishing words (grounding/verifier.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mapg_robot.grounding.clauses import Referent, Relation
+from mapg_robot.grounding import fine_posterior
+from mapg_robot.grounding.fine_posterior import posterior
+from mapg_robot.grounding.referents import GroundingAgent
+from mapg_robot.grounding.verifier import Verifier
+from tests.test_ground_pipeline import graph_of, obj
+
+
+@pytest.fixture(scope="module")
+def agent() -> GroundingAgent:
+    return GroundingAgent()
+
+
+def _ask(agent: GroundingAgent, g, text: str, head: str, attrs=(), rels=()):
+    r = Referent(text, head, list(attrs), list(rels))
+    b = agent.resolve(r, g)
+    checks, q = Verifier().check_referent("k", r, b, g)
+    return b, {c.name: c for c in checks}, q
+
+
+def test_an_axis_aligned_box_of_a_turned_armchair_is_an_armchair(monkeypatch) -> None:
+    # an armchair 0.85 m wide turned 40 deg has a 1.2 x 1.2 m axis-aligned box: no sofa is that square
+    box = np.array([1.2, 1.19, 0.87])
+    p = posterior("seating", box)
+    assert max(p, key=p.get) in ("armchair", "recliner")
+    monkeypatch.setattr(fine_posterior, "SQUARE_P", 1.0)  # every object square to its box: a loveseat fits better
+    square = posterior("seating", box)
+    assert max(square, key=square.get) not in ("armchair", "recliner") and square["armchair"] < p["armchair"]
+
+
+def test_two_armchairs_one_turned_are_two_armchairs(agent) -> None:
+    g = graph_of(obj("O1", "seating", [1, 1, 0.45], [0.92, 0.99, 0.96], front=False),
+                 obj("O2", "seating", [5, 1, 0.45], [1.23, 1.19, 0.86], front=False),
+                 obj("O3", "seating", [5, 5, 0.45], [0.55, 0.45, 0.9], front=False))
+    b, _, q = _ask(agent, g, "the armchair", "armchair")
+    assert q is not None and q.kind == "ambiguous_anchor" and {"O1", "O2"} <= {o["id"] for o in q.options}
+
+
+def test_one_stool_box_outweighs_five_chair_boxes(agent) -> None:
+    # each chair is a little like a (bar) stool; "the stool" names one object, the stool-sized one
+    chairs = [obj(f"C{k}", "seating", [2 + k, 4, 0.45], [0.5, 0.47, 0.93], front=False) for k in range(5)]
+    g = graph_of(obj("S", "seating", [1, 1, 0.2], [0.45, 0.41, 0.43], front=False), *chairs)
+    b, _, q = _ask(agent, g, "the stool", "stool")
+    assert b.top == "S" and q is None, (b.candidates[:3], q)
+
+
+def test_boxes_of_one_label_and_one_size_are_asked_about(agent) -> None:
+    # a dishwasher's box and an oven's: the label and the size cannot tell them apart
+    g = graph_of(obj("A1", "appliance", [1, 1, 0.43], [0.6, 0.61, 0.85], front=False),
+                 obj("A2", "appliance", [6, 1, 0.45], [0.62, 0.6, 0.9], front=False),
+                 obj("A3", "appliance", [9, 9, 0.9], [0.7, 0.7, 1.85], front=False),
+                 obj("K", "sanitary", [1, 2, 0.45], [0.8, 0.55, 0.9], front=False))
+    b, checks, q = _ask(agent, g, "the dishwasher", "dishwasher")
+    assert q is not None and q.kind == "ambiguous_anchor" and not checks["anchor_distinct"].passed
+    assert {o["id"] for o in q.options} >= {"A1", "A2"}
+    # words that may tell them apart ("near the sink") leave the decision to the belief
+    rel = Relation("near", Referent("the sink", "sink"))
+    _, checks, _ = _ask(agent, g, "the dishwasher near the sink", "dishwasher", rels=[rel])
+    assert "anchor_distinct" not in checks
+
+
+def test_a_colour_the_map_does_not_know_that_tells_sofas_apart_is_asked(agent) -> None:
+    g = graph_of(obj("S3", "seating", [1, 1, 0.45], [0.9, 2.07, 0.89], front=False),
+                 obj("S2", "seating", [5, 1, 0.45], [0.9, 1.38, 0.87], front=False))
+    b, checks, q = _ask(agent, g, "the grey sofa", "sofa", attrs=["grey"])
+    assert q is not None and q.kind == "ambiguous_anchor" and not checks["attributes_observed"].passed
+    assert "does not know their colours" in q.question
+    _, checks, q = _ask(agent, g, "the sofa", "sofa")  # without the colour: the sofa-sized box
+    assert "attributes_observed" not in checks
