@@ -336,3 +336,16 @@ def test_like_before_a_distance_is_a_hedge() -> None:
 def test_a_distance_said_twice_is_said_once(text: str, d: float) -> None:
     c, = ORCH.parse(text).clauses
     assert (c.predicate, c.anchor.head, c.distance_m) == ("in_front_of", "whiteboard", d)
+
+
+# ---------------------------------------------------------------- what to avoid after a distance from a thing
+@pytest.mark.parametrize("avoid", ["out of the way of the hooks", "nowhere near the hooks", "not in the way of the hooks"])
+def test_what_to_avoid_after_a_distance_from_a_thing_is_its_own_constraint(avoid: str) -> None:
+    """Not the route "2 m from the door away from X" (one clause with the door as its origin)."""
+    q = ORCH.parse(f"wait 2 m from the door {avoid}")
+    assert [(c.predicate, c.anchor.head, c.anchor2, c.distance_m) for c in q.clauses] == [
+        ("at_distance", "door", None, 2.0), ("away_from", "hook", None, None)]
+
+
+def test_what_to_avoid_after_a_verb_is_the_constraint() -> None:
+    assert heads("stay out of the way of the door") == [("away_from", "door")]

@@ -72,6 +72,14 @@ def _near_said(out: list[str], k: int) -> int:
     return 0
 
 
+def _apart(out: list[str], k: int) -> list[str]:
+    """[","] when what is avoided at k follows a noun ("... from the table nowhere near the sinks"): a constraint
+    of its own, not the direction of a route "N m from the table away from X"; else []."""
+    prev = out[k - 1] if k > 0 else None
+    return [","] if prev is not None and prev.isalpha() and prev not in _NEG_SUBJECTS and not _verb(prev) and \
+        (prev in lx.NOUNS or prev.endswith("s") and prev[:-1] in lx.NOUNS) else []
+
+
 def negative_constraints(toks: list[str]) -> list[str]:
     """A constraint said as what to avoid is `away_from`: "don't block the door", "(and) the bin not block"
     (object first), "nowhere near the sinks", "not in the way of the till", "and don't go near the fire", "and
@@ -83,9 +91,12 @@ def negative_constraints(toks: list[str]) -> list[str]:
     while k < len(out):
         w = out[k]
         if w == "nowhere" and out[k + 1:k + 2] == ["near"]:
-            out[k:k + 2] = ["away", "from"]
+            out[k:k + 2] = _apart(out, k) + ["away", "from"]
         elif out[k:k + 5] == ["not", "in", "the", "way", "of"] and (k == 0 or out[k - 1] not in _NEG_SUBJECTS):
-            out[k:k + 5] = ["away", "from"]
+            out[k:k + 5] = _apart(out, k) + ["away", "from"]
+        elif out[k:k + 5] == ["out", "of", "the", "way", "of"] and _apart(out, k):
+            out[k:k] = [","]                     # "2 m from the door out of the way of the hooks": two constraints
+            k += 1
         elif (w == "without" and k > 1 or w == "not" and k > 1 and out[k - 1] in (",", "but", "and") and
               out[k + 1:k + 2] in (["blocking"], ["block"])) and _near_said(out, k + 1):
             e = _near_said(out, k + 1)            # ", but not too close to the fire", "and don't go near the fire"
