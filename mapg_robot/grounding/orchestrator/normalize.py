@@ -11,7 +11,7 @@ import unicodedata
 from functools import lru_cache
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.spelling import noun_typo, verb_form, verb_lemmas
+from mapg_robot.grounding.orchestrator.spelling import WORDNET_DIR, noun_typo, verb_form, verb_lemmas, wordnet_heads  # noqa: F401
 
 _UNICODE = {"’": "'", "‘": "'", "`": "'", "´": "'", "′": "'", "“": '"', "”": '"', "″": '"', "–": " - ", "—": " - ",
             "‑": "-", "−": "-", "½": " 1/2 ", "¼": " 1/4 ", "¾": " 3/4 ", "⅓": " 1/3 ", "…": " ", "×": " x ",
@@ -128,34 +128,14 @@ def _correctable() -> frozenset[str]:
 
 
 CORRECTABLE = _correctable()
-WORDNET_DIR = "/usr/share/wordnet"
 
 
 @lru_cache(maxsize=1)
 def english_words() -> frozenset[str]:
-    """Single-word lemmas of Debian's WordNet index files (empty when absent): real words such as
-    "tree" or "lock" are never "corrected" to "three" or "look". Loaded on first need only."""
-    words: set[str] = set()
-    for pos in ("noun", "verb", "adj", "adv"):
-        try:
-            with open(f"{WORDNET_DIR}/index.{pos}", encoding="utf-8", errors="replace") as f:
-                for line in f:
-                    if line[0] != " ":
-                        w = line[:line.find(" ")]
-                        if w.isalpha():
-                            words.add(w)
-        except OSError:
-            continue
-        try:                                    # irregular forms ("stood", "lay", "shelves") are words too
-            with open(f"{WORDNET_DIR}/{pos}.exc", encoding="utf-8",
-                      errors="replace") as f:
-                for line in f:
-                    w = line[:line.find(" ")]
-                    if w.isalpha():
-                        words.add(w)
-        except OSError:
-            continue
-    return frozenset(words)
+    """Single-word lemmas of Debian's WordNet index files and their irregular forms ("stood", "lay",
+    "shelves"; empty when absent): real words such as "tree" or "lock" are never "corrected" to "three" or
+    "look". Loaded on first need only (`spelling.wordnet_heads`)."""
+    return frozenset(w for ws in wordnet_heads().values() for w in ws if w.isalpha())
 
 
 def _is_english(w: str) -> bool:

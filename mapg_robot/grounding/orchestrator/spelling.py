@@ -40,33 +40,41 @@ there here where everywhere somewhere anywhere nowhere hence thence whence there
 
 
 @lru_cache(maxsize=1)
-def _wordnet_nouns() -> tuple[frozenset[str], frozenset[str]]:
-    """(single-word alphabetic noun and adjective lemmas, the words a noun phrase is made of; words
-    WordNet has only inside compound nouns or adjectives, "seater" of "two-seater"); both empty when
-    WordNet is not installed. One read of each index."""
-    lemmas: set[str] = set()
-    parts: set[str] = set()
-    for pos in ("noun", "adj"):
-        try:
-            with open(f"{WORDNET_DIR}/index.{pos}", encoding="utf-8", errors="replace") as f:
-                heads = [line[:line.find(" ")] for line in f if line[0] != " "]
-        except OSError:
-            continue
-        for w in heads:
-            if w.isalpha():
-                if len(w) >= 3:
-                    lemmas.add(w)
-            elif "_" in w or "-" in w:
-                parts.update(p for p in w.replace("-", "_").split("_") if p.isalpha())
-    return frozenset(lemmas), frozenset(parts - lemmas)
+def wordnet_heads() -> dict[str, list[str]]:
+    """The first word of each entry of WordNet's index.<pos> and <pos>.exc files, by file name (a file that
+    is not installed gives none). Read once for all the word lists here and `normalize.english_words`."""
+    out: dict[str, list[str]] = {}
+    for pos in ("noun", "verb", "adj", "adv"):
+        for name in (f"index.{pos}", f"{pos}.exc"):
+            try:
+                with open(f"{WORDNET_DIR}/{name}", encoding="utf-8", errors="replace") as f:
+                    out[name] = [line.partition(" ")[0] for line in f.read().splitlines() if line and line[0] != " "]
+            except OSError:
+                out[name] = []
+    return out
+
+
+@lru_cache(maxsize=1)
+def _noun_words() -> frozenset[str]:
+    """Single-word alphabetic noun and adjective lemmas: the words a noun phrase is made of."""
+    h = wordnet_heads()
+    return frozenset(w for w in h["index.noun"] + h["index.adj"] if len(w) >= 3 and w.isalpha())
+
+
+@lru_cache(maxsize=1)
+def _compounds() -> str:
+    """WordNet's compound nouns and adjectives as one "_two_seater_" string, to look a word up in."""
+    h = wordnet_heads()
+    return "_" + "_".join(w for w in h["index.noun"] + h["index.adj"] if "_" in w or "-" in w).replace("-", "_") + "_"
+
+
+def in_compound(w: str) -> bool:
+    """A word WordNet has inside a compound noun or adjective ("seater" of "two-seater")."""
+    return f"_{w}_" in _compounds()
 
 
 def noun_lemmas() -> frozenset[str]:
-    return _wordnet_nouns()[0]
-
-
-def lemma_parts() -> frozenset[str]:
-    return _wordnet_nouns()[1]
+    return _noun_words()
 
 
 @lru_cache(maxsize=1)
@@ -142,13 +150,15 @@ def noun_typo(w: str) -> tuple[str, int] | None:
 
 
 def _noun_typo(w: str) -> tuple[str, int] | None:
-    if len(w) < 4 or not w.isalpha() or w in FUNCTION_WORDS or w in lemma_parts():
+    if len(w) < 4 or not w.isalpha() or w in FUNCTION_WORDS:
         return None
     lemmas, known = noun_lemmas(), lx.NOUNS
     cands = [(c, slip) for c, slip in _edits(w).items()
              if c in known or c in lemmas or c.endswith("ing") and verb_form(c)]       # "revolving door"
     if len(w) == 4:                                           # short words: only a left-out letter or a swap
         cands = [(c, slip) for c, slip in cands if slip == 0]
+    if cands and in_compound(w):                             # a word after all, inside a compound
+        return None
     words = {c for c, _ in cands}
     cands = [(c, slip) for c, slip in cands if not (c.endswith("s") and c[:-1] in words)]   # one noun, not two
     if not cands:
@@ -163,13 +173,7 @@ def _noun_typo(w: str) -> tuple[str, int] | None:
 @lru_cache(maxsize=1)
 def verb_lemmas() -> frozenset[str]:
     """Single-word verb lemmas of WordNet (empty when it is not installed)."""
-    out: set[str] = set()
-    try:
-        with open(f"{WORDNET_DIR}/index.verb", encoding="utf-8", errors="replace") as f:
-            out = {w for line in f if line[0] != " " and (w := line[:line.find(" ")]).isalpha()}
-    except OSError:
-        pass
-    return frozenset(out)
+    return frozenset(w for w in wordnet_heads()["index.verb"] if w.isalpha())
 
 
 def _doubles(stem: str) -> bool:
