@@ -53,6 +53,11 @@ class ObjectFusionConfig(_Strict):
     max_observations_per_object: int = Field(200, ge=2, description="Older observations are thinned beyond this")
     # confirmation / pruning
     min_observations: int = Field(2, ge=1, description="Objects need this many observations to be output")
+    min_detection_rate: float = Field(0.2, ge=0, le=1, description="An object is output only while it was detected in "
+                                      "at least this share of the depth-camera views that could see it (in view, in "
+                                      "range, unoccluded: mapping/camera_view.py); 0 = no negative evidence")
+    miss_min_extent_px: float = Field(8.0, ge=0, description="A view counts as a miss only when the object spans this "
+                                      "many pixels (smaller / farther objects escape any detector)")
     single_view_min_score: float = Field(0.95, ge=0, le=1.01,
                                          description="A single observation this confident is output anyway (> 1: never)")
     # geometry

@@ -2,6 +2,7 @@
 
     cam = CameraColours(static_tf, stats)
     cam.add_image(stamp_ns, rgb_image) / cam.add_depth(stamp_ns, depth_image) / cam.add_info(camera_info)
+    view = cam.view(stamp_ns, T_base_det, fusion_cfg)  # what that exposure could see (camera_view.py), or None
     names = cam.colours(stamp_ns, T_base_det, dets)   # one name (or None) per detection, or None
 
 Images are kept undecoded (the newest `_MAX_IMAGES` of each kind) until the detections of their
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from mapg_robot.errors import MapgError
+from mapg_robot.mapping.camera_view import CameraView
 from mapg_robot.mapping.colour import ColourConfig, detection_colours
 from mapg_robot.mapping.tf_buffer import StaticTf
 from mapg_robot.msgs.geometry import ns_from_stamp
@@ -36,6 +38,7 @@ class CameraColours:
         self.depths: dict[int, Any] = {}  # header stamp -> undecoded depth Image registered to the RGB one
         self.K: np.ndarray | None = None  # (3, 3) of the RGB camera, from its CameraInfo
         self.K_size = (0, 0)  # (height, width) that CameraInfo gives
+        self._depth: tuple[int, np.ndarray] | None = None  # (stamp, metres) decoded by view(), reused by colours()
 
     def add_image(self, msg: Any) -> None:
         self.images[ns_from_stamp(msg.header.stamp)] = msg
@@ -52,6 +55,25 @@ class CameraColours:
 
         self.K = camera_info_K(msg)
         self.K_size = (int(msg.height), int(msg.width))
+
+    def view(self, stamp_ns: int, T_base_det: np.ndarray, cfg) -> CameraView | None:
+        """The depth image of `stamp_ns` as a CameraView in the detections' frame (None without one);
+        `cfg`: the ObjectFusionConfig (range, pixel extent). Call before `colours`, which drops the images."""
+        depth_msg = self.depths.get(stamp_ns)
+        if depth_msg is None or self.K is None:
+            return None
+        from mapg_robot.msgs.sensors import depth_to_metres
+
+        try:
+            depth = depth_to_metres(depth_msg)
+            T_base_depth = self.static_tf.T_base(depth_msg.header.frame_id, stamp_ns)
+        except MapgError:
+            return None  # colours() counts the bad message
+        if depth.shape != self.K_size:
+            return None  # not registered to the camera whose intrinsics we have
+        self._depth = (stamp_ns, depth)
+        return CameraView(self.K, depth, np.linalg.inv(T_base_depth) @ T_base_det, cfg.max_range_m,
+                          cfg.miss_min_extent_px)
 
     def colours(self, stamp_ns: int, T_base_det: np.ndarray, dets: list) -> list[str | None] | None:
         """Colour names of one message's detections from the RGB image of the same stamp (None without one)."""
@@ -76,10 +98,13 @@ class CameraColours:
             return None
         depth = None
         if depth_msg is not None and depth_msg.header.frame_id == msg.header.frame_id:
-            try:
-                depth = depth_to_metres(depth_msg)
-            except MapgError:
-                self.stats.bad_messages += 1
+            if self._depth is not None and self._depth[0] == stamp_ns:
+                depth = self._depth[1]  # decoded by view()
+            else:
+                try:
+                    depth = depth_to_metres(depth_msg)
+                except MapgError:
+                    self.stats.bad_messages += 1
         up = T_base_image[2, :3]  # base +z in the image frame (the rows of R_base_image are its axes in base)
         out = detection_colours(img, self.K, T_image_det, dets, self.colour_cfg, depth, up)
         self.stats.detections_coloured += sum(c is not None for c in out)

@@ -37,6 +37,7 @@ class Obs:
 class Track:
     obs: list[Obs] = field(default_factory=list)
     seen: int = 0  # observations ever fused (obs keeps at most max_observations_per_object of them)
+    misses: int = 0  # exposures that should have seen it and did not (camera_view.CameraView)
     first_ns: int = 2 ** 63 - 1
     last_ns: int = 0
     node_id: str | None = None

@@ -69,9 +69,10 @@ class ObjectFusion:
     # ---------------------------------------------------------------- input
     def add_detections(self, stamp_ns: int, keyframe_id: int, T_map_keyframe: np.ndarray,
                        T_keyframe_camera: np.ndarray, detections: Iterable[Detection],
-                       colours: Sequence[str | None] | None = None) -> int:
+                       colours: Sequence[str | None] | None = None, view=None) -> int:
         """Fuse one detection message (boxes in the camera frame); returns how many boxes were used.
-        `colours`: a colour name (or None) per detection, from the camera image (colour.py)."""
+        `colours`: a colour name (or None) per detection, from the camera image (colour.py);
+        `view`: what the exposure could see (camera_view.CameraView; None: unknown), for `Track.misses`."""
         T_mk = _as_pose(T_map_keyframe, "T_map_keyframe")
         T_kc = _as_pose(T_keyframe_camera, "T_keyframe_camera")
         kf = int(keyframe_id)
@@ -89,8 +90,14 @@ class ObjectFusion:
                 if o is not None:
                     o.colour = c
         obs = [o for o in obs if o is not None]
-        if not obs:
-            return 0
+        if obs:
+            self._associate(obs, T_mk, int(stamp_ns))
+        if view is not None and self._tracks:
+            self._count_misses(view, per_msg[0], int(stamp_ns))
+        return len(obs)
+
+    def _associate(self, obs: list[Obs], T_mk: np.ndarray, stamp_ns: int) -> list[Track]:
+        """Match one message's observations to tracks, start tracks for the rest, fuse; the tracks touched."""
         boxes = [(T_mk @ o.T_kf_box, T_mk[:3, :3] @ o.cov_kf @ T_mk[:3, :3].T) for o in obs]
         cost = np.zeros((len(obs), len(self._tracks)))
         gated = np.zeros_like(cost, dtype=bool)
@@ -121,7 +128,17 @@ class ObjectFusion:
         self.stats["associated"] += len(pairs)
         self.stats["new_tracks"] += len(obs) - len(pairs)
         self._merge(touched)
-        return len(obs)
+        return touched
+
+    def _count_misses(self, view, T_map_camera: np.ndarray, stamp_ns: int) -> None:
+        """Every track this exposure should have seen (in view, in range, not hidden) and did not: one miss."""
+        others = [tr for tr in self._tracks if stamp_ns not in tr.stamps]  # (merged tracks keep both stamps)
+        if not others:
+            return
+        T_cm = np.linalg.inv(T_map_camera)
+        centers = np.stack([tr.center for tr in others]) @ T_cm[:3, :3].T + T_cm[:3, 3]
+        for tr, missed in zip(others, view(centers, np.stack([tr.size for tr in others]))):
+            tr.misses += bool(missed)
 
     def _set_pose(self, kf: int, T: np.ndarray) -> None:
         """Store a keyframe pose; a pose with other values is a new version (cached boxes in map redone)."""
@@ -248,6 +265,7 @@ class ObjectFusion:
                     keep, drop = (a, b) if len(a.obs) >= len(b.obs) else (b, a)
                     keep.obs += drop.obs
                     keep.seen += drop.seen
+                    keep.misses = min(keep.misses, drop.misses)  # each was "missed" where the other was seen
                     keep.first_ns, keep.last_ns = min(keep.first_ns, drop.first_ns), max(keep.last_ns, drop.last_ns)
                     keep.stamps |= drop.stamps
                     self._thin(keep)
@@ -277,6 +295,8 @@ class ObjectFusion:
         return len(self._tracks)
 
     def _confirmed(self, tr: Track) -> bool:
+        if tr.seen < self.cfg.min_detection_rate * (tr.seen + tr.misses):
+            return False  # looked at again and again, detected in too few of the views: not there
         return tr.seen >= self.cfg.min_observations or max(o.score for o in tr.obs) >= self.cfg.single_view_min_score
 
     def free_cells_by_side(self, center: np.ndarray, axis_yaw: float, size: np.ndarray, view: GridView) -> np.ndarray:

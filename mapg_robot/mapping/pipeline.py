@@ -307,8 +307,11 @@ class Mapper:
                 self.stats.detections_dropped += len(dets)
                 continue
             T_K_base = np.linalg.inv(T_K) @ T_S
+            fcfg = self.fusion.cfg
+            view = self.camera.view(stamp, T_base_cam, fcfg) if fcfg.min_detection_rate > 0 else None
             self.stats.detections_anchored += self.fusion.add_detections(
-                stamp, kf.id, kf.T_map_base, T_K_base @ T_base_cam, dets, self.camera.colours(stamp, T_base_cam, dets))
+                stamp, kf.id, kf.T_map_base, T_K_base @ T_base_cam, dets, self.camera.colours(stamp, T_base_cam, dets),
+                view)
 
     # ---------------------------------------------------------------- output
     def finish(self) -> SceneGraph:
