@@ -36,10 +36,31 @@ def test_hydra_mode_grounds_on_the_export_and_scores_on_the_ground_truth(tmp_pat
     assert all(r["tags"].get("coarse_unique") in (True, False) for r in rows if r["category"] != "ambiguous")
     hyd = rep["hydra"]
     assert hyd["coarse_unique"]["n"] + hyd["coarse_shared"]["n"] == rep["ours"]["overall"]["n"]
-    ident = hyd["identifiable"]  # the oracle's bound, and ours on the queries it calls identifiable
+    ident = rep["hydra_oracle"]  # the oracle's bound, and ours on the queries it calls identifiable
     assert ident["bound"]["overall"]["n"] == rep["ours"]["overall"]["n"]
     assert 0.0 <= ident["bound"]["overall"]["true_size"] <= ident["bound"]["overall"]["true_room"] <= 1.0
     assert ident["identifiable"]["n"] == sum(r["tags"].get("identifiable") is True for r in rows)
     unsolved = sum(1 for r in rows if r["category"] != "ambiguous" and not r.get("success"))
     assert sum(rep["failure_counts"].values()) >= unsolved  # every failure is counted by its cause
     assert json.loads((tmp_path / "out" / "report.json").read_text())["meta"]["mode"] == "hydra"
+
+
+def test_the_cli_prints_a_hydra_run(tmp_path: Path) -> None:
+    import typer
+    from typer.testing import CliRunner
+
+    from mapg_robot.cli.bench_grounding_cmd import grounding
+
+    cache = tmp_path / "cache"
+    (cache / "scenes").mkdir(parents=True)
+    shutil.copy(REPO / "logs" / "default.gt.json", cache / "scenes" / "s7.gt.json")
+    shutil.copy(REPO / "logs" / "default.gt.pgm", cache / "scenes" / "default.gt.pgm")
+    app = typer.Typer()
+    app.command("grounding")(grounding)
+    app.command("other")(lambda: None)
+    res = CliRunner().invoke(app, ["grounding", "--mode", "hydra", "--seeds", "1", "--seed0", "7", "--queries", "12",
+                                   "--no-baseline", "--latency-objects", "0", "--out", str(tmp_path / "o"),
+                                   "--cache", str(cache)], env={"COLUMNS": "200"})
+    assert res.exit_code == 0, res.output
+    assert "hydra, anchors sharing a coarse label" in res.output
+    assert "hydra_oracle" in json.loads((tmp_path / "o" / "report.json").read_text())

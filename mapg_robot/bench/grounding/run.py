@@ -345,7 +345,7 @@ def run_benchmark(seeds: int | Sequence[int] = 10, n_queries: int = 300, mode: s
         for k, v in (("coarse_unique", True), ("coarse_shared", False)):
             part = [r for r in rows if r["tags"].get("coarse_unique") is v]
             report["hydra"][k] = {**M.summarize(part), "failure_counts": failure_counts(part)}
-        report["hydra"]["identifiable"] = _identifiable_report(rows, queries, oracle)
+        report["hydra_oracle"] = _identifiable_report(rows, queries, oracle)
     report["meta"]["wall_s"] = round(time.perf_counter() - t_start, 2)
     report["meta"]["load_average_end"] = _load()
     report["rows"] = rows
