@@ -349,3 +349,14 @@ def test_what_to_avoid_after_a_distance_from_a_thing_is_its_own_constraint(avoid
 
 def test_what_to_avoid_after_a_verb_is_the_constraint() -> None:
     assert heads("stay out of the way of the door") == [("away_from", "door")]
+
+
+# ---------------------------------------------------------------- non-native orders of our own
+@pytest.mark.parametrize("text,want", [
+    ("the stool near window, please stand behind of it one meter", [("behind", "stool")]),   # "stand" is a verb here
+    ("please go to garage, there you stand near from workbench", [("in", "garage"), ("near", "workbench")]),
+    ("go to there where is the sofa and wait", [("near", "sofa")]),
+    ("move to direction the door two meters", [("towards", "door")]),
+])
+def test_non_native_orders(text: str, want: list[tuple]) -> None:
+    assert heads(text) == want

@@ -240,6 +240,9 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
         if at_start and w == "there" and _verb(t.at(k + 1)) and out:
             k += 1                                      # "go to the fridge, there stop 1 meter before"
             continue
+        if at_start and w == "there" and t.at(k + 1) == "you" and _verb(t.at(k + 2)) and out:
+            k += 1                                      # "go to kitchen, there you stand near window"
+            continue
         if w == "you" and (at_start or out[-1:] == ["robot"]):
             m = t.match_any(k + 1, _YOU_MODALS)
             j = k + 1 + (len(m) if m else 0)

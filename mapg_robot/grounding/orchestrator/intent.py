@@ -178,7 +178,9 @@ def _needs_antecedent(seg: list[str]) -> bool:
     k = next((n for n, w in enumerate(seg) if w in ("there", "it", "them")), None)
     from mapg_robot.grounding.orchestrator.np_words import singular
 
-    return k is not None and not any(w in lx.NOUNS or singular(w) in lx.NOUNS for w in seg[:k])
+    return k is not None and not any((w in lx.NOUNS or singular(w) in lx.NOUNS) and not (   # ("please stand": a verb)
+        lx.GERUNDS.get(w, w) in lx.NAV_VERBS and (n == 0 or seg[n - 1] in ("please", "just", "kindly", "you", "and")))
+        for n, w in enumerate(seg[:k]))
 
 
 _SUBORD = {"before", "after", "until", "since", "once", "when", "while", "as", "because", "now", "so"}

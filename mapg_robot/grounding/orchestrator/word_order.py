@@ -169,13 +169,21 @@ _STACKABLE = {"between", "behind", "near", "beside", "under", "above", "below", 
 def stacked_prepositions(toks: list[str]) -> list[str]:
     """Prepositions stacked by non-native speakers: "stand at between of A and B" -> "between A and B",
     "go to behind of the sofa" -> "behind the sofa"; "the second of the three chairs" -> "the second chairs"
-    (an ordinal counted among a group)."""
+    (an ordinal counted among a group); "to there where is X" -> "where is X"; "to direction the X" -> "in
+    direction of the X"."""
     out: list[str] = []
     k = 0
     while k < len(toks):
         w, nxt = toks[k], toks[k + 1] if k + 1 < len(toks) else None
         if w in ("at", "to", "in", "on") and nxt in _STACKABLE and not (w == "in" and nxt in ("between",)):
             k += 1                                 # "at between", "to behind"
+            continue
+        if w == "to" and nxt == "there" and k + 2 < len(toks) and toks[k + 2] == "where":
+            k += 2                                 # "go to there where is the sofa": "go where is the sofa"
+            continue
+        if w in ("to", "in") and nxt == "direction" and k + 2 < len(toks) and toks[k + 2] in _DETS:
+            out += ["in", "direction", "of"]       # "move to direction the door": towards it
+            k += 2
             continue
         if w in ("can", "could", "must", "should", "will", "would", "need", "have", "want", "like") and \
                 nxt == "to" and k + 2 < len(toks) and _verb(toks[k + 2]) and w not in ("need", "have", "want", "like") \
