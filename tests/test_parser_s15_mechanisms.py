@@ -360,3 +360,11 @@ def test_what_to_avoid_after_a_verb_is_the_constraint() -> None:
 ])
 def test_non_native_orders(text: str, want: list[tuple]) -> None:
     assert heads(text) == want
+
+
+@pytest.mark.parametrize("frame", ["can you check if there's something", "go and see whether there is anything",
+                                   "could you look if there are any"])
+def test_an_embedded_is_there_anything_is_the_question(frame: str) -> None:
+    q = ORCH.parse(f"{frame} under the bed in the guest room?")
+    assert q.type == "object_to_object"
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("below", "bed")]

@@ -1,8 +1,9 @@
 """Embedded questions: a question about what is somewhere, asked inside a request ("find out which object is
 next to the sink", "go and see what's on the shelf", "let me know what is behind the door", "have a look at
-what is under the bed"). The words before "what"/"which" are a frame of verbs, pronouns and particles only
-(no place, no object), and after it, an optional kind of thing, a copula and a spatial clause follow: the
-question is the command, read from the wh-word on.
+what is under the bed", "check if there is anything on the chair"). The words before "what"/"which" (or "if
+there is anything") are a frame of verbs, pronouns and particles only (no place, no object), and after it an
+optional kind of thing, a copula and a spatial clause follow: the question is the command, read from the
+wh-word on.
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ def embedded_question(t, i: int, clause_starts) -> int | None:
     """Where the wh-word of a question embedded in a request starts (see the module doc), else None.
     `clause_starts(k)`: does a spatial clause start at k."""
     for k in range(i + 1, min(i + _MAX_FRAME + 1, len(t))):
+        if t[k] in ("if", "whether") and t.at(k + 1) == "there" and t.at(k + 2) in ("is", "are") and \
+                t.at(k + 3) in ("anything", "something", "any"):
+            return k                                # "can you check if there's something under the bed"
         if t[k] in ("what", "which"):
             if t[k - 1] == "to" and t.at(k - 2) != "want":     # ("go to what is ...": a place)
                 return None
