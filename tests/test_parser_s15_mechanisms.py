@@ -368,3 +368,10 @@ def test_an_embedded_is_there_anything_is_the_question(frame: str) -> None:
     q = ORCH.parse(f"{frame} under the bed in the guest room?")
     assert q.type == "object_to_object"
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("below", "bed")]
+
+
+def test_can_you_starts_a_request_in_unpunctuated_speech() -> None:
+    """"can" is a noun too: "the sofa can" is no compound before "you go there"."""
+    q = ORCH.parse("um I think the remote is by the armchair can you go there")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "armchair")]
+    assert heads("i am in the garage can you come to the bench") == [("in", "garage"), ("near", "bench")]

@@ -100,8 +100,9 @@ def with_antecedent(text: str, separated: bool = False) -> "object | None":
             thing, place = th or thing, pl or place
             aside.append(t.text(a, b))
             continue
-        if separated and aside and sep is None:
-            return None
+        if separated and aside and sep is None and not (t.at(a) in ("can", "could", "would", "will") and
+                                                         t.at(a + 1) == "you"):
+            return None                         # ("... by the sofa can you go there": a request starts there)
         if out and sep is not None:
             out.append(t[sep])
         for k in range(a, b):
