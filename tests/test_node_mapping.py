@@ -265,7 +265,8 @@ def test_default_log_replayed_into_the_node(node_and_probe):
     seen = lambda: node.processed + node.errors + node.shedder.skipped  # noqa: E731
     assert _wait_while_progressing(lambda: seen() >= expected, seen), \
         f"{node.processed} of {expected} processed, {node.shedder.skipped} skipped"
-    assert _wait(lambda: node.settled, 20.0)
+    # the last snapshot (with fresh rooms) can take long on a busy box: wait while snapshots keep coming
+    assert _wait_while_progressing(lambda: node.settled, lambda: len(node.snapshot_s))
     skipped = node.shedder.skipped_per_topic  # superseded samples skipped while the node was behind (a loaded box)
 
     # every message went into the map or was superseded by a newer one of its stream: nothing dropped,

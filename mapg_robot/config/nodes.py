@@ -69,6 +69,9 @@ class MappingNodeConfig(_Strict):
     rebuild_tol_m: float = Field(0.02, ge=0, le=1.0,
                                  description="Re-integrate the occupancy grid once a keyframe moved more than this (m)")
     rebuild_tol_deg: float = Field(0.3, ge=0, le=10.0, description="Same for keyframe yaw (degrees)")
+    rebuild_cpu_share: float = Field(0.15, gt=0, le=1.0, description="Re-integrations take at most this share of "
+                                     "wall time: after one that cost c s of CPU the next waits c / share s (new "
+                                     "keyframes go in at once, at their optimised poses); idle, it is done at once")
 
     @model_validator(mode="after")
     def _lag_levels(self) -> "MappingNodeConfig":

@@ -43,7 +43,7 @@ class LiveSnapshots:
         return len(self.occ_poses), self.rebuilds, self.looks
 
     def snapshot(self, mapper, rooms: bool | list[RoomNode], rebuild_tol_m: float,
-                 rebuild_tol_rad: float) -> SceneGraph | None:
+                 rebuild_tol_rad: float, rebuild: bool = True) -> SceneGraph | None:
         """See Mapper.snapshot."""
         kfs = mapper.pose_graph.keyframes
         if not kfs:
@@ -53,7 +53,7 @@ class LiveSnapshots:
         moved = {k: T for k, T in poses.items() if k in known and not np.array_equal(known[k], T)}
         if moved:
             mapper.fusion.relocate(moved)
-        if any(_moved(self.occ_poses.get(k), T, rebuild_tol_m, rebuild_tol_rad) for k, T in poses.items()):
+        if rebuild and any(_moved(self.occ_poses.get(k), T, rebuild_tol_m, rebuild_tol_rad) for k, T in poses.items()):
             mapper.occupancy.rebuild(poses)
             self.occ_poses = {k: T.copy() for k, T in poses.items()}
             self.rebuilds += 1

@@ -367,15 +367,16 @@ class Mapper:
         return v.grid, v.resolution, v.origin_xy
 
     def snapshot(self, rooms: bool | list[RoomNode] = True, rebuild_tol_m: float = 0.02,
-                 rebuild_tol_rad: float = 0.005) -> SceneGraph | None:
+                 rebuild_tol_rad: float = 0.005, rebuild: bool = True) -> SceneGraph | None:
         """The scene graph so far, without ending the stream (the live node calls this at its map rate;
         mapping/live_snapshot.py). The occupancy grid is re-integrated only once a keyframe has moved
-        more than `rebuild_tol_m` / `rebuild_tol_rad` since its scan went in. Rooms are segmented again
+        more than `rebuild_tol_m` / `rebuild_tol_rad` since its scan went in (and `rebuild` allows it:
+        False keeps the grid as it is until a later call). Rooms are segmented again
         only when `rooms` is True; False reuses the last rooms, and a list of RoomNodes (from
         `segment_rooms` run elsewhere, e.g. on another thread) replaces them. Detections still waiting
         for their keyframe stay pending. Returns None before the first keyframe; each call returns a
         new graph (a resumed map's objects are copied, not mutated)."""
-        return self.live.snapshot(self, rooms, rebuild_tol_m, rebuild_tol_rad)
+        return self.live.snapshot(self, rooms, rebuild_tol_m, rebuild_tol_rad, rebuild)
 
     def trajectory_tum(self) -> np.ndarray:
         """(N, 8) TUM rows of a pose for every front-end step of this run (full_trajectory.py), after

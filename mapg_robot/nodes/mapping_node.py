@@ -121,7 +121,8 @@ class MappingNode(Node):
         self.clock_ns = 0  # newest sensor stamp seen
         self._mapped_ns: dict[str, int] = {}  # newest header stamp fed to the mapper, per stamped input
         self.version = 0
-        self.snapshot_s: list[float] = []  # wall time of each published snapshot
+        self._rebuild_after = 0.0  # monotonic time from which the next grid re-integration may run
+        self.snapshot_s: deque[float] = deque(maxlen=200_000)  # wall time of each published snapshot (bounded)
         self._lock = threading.Lock()
         self._tf: tuple[np.ndarray, int] | None = None  # (T_map_odom, newest /odom stamp)
         self._odom_stamp_ns = 0
@@ -285,9 +286,14 @@ class MappingNode(Node):
             self._tf = (T_map_odom, max(self._odom_stamp_ns, kf.stamp_ns))
 
     def _snapshot(self, rooms: bool | list) -> None:
-        t0 = time.perf_counter()
+        t0, cpu0, rebuilds = time.perf_counter(), time.thread_time(), self.mapper.live.rebuilds
+        # a re-integration redoes every keyframe (seconds of CPU on a long tour with closures): rationed
+        # by its own cost, except when idle (rooms=True: the settled map is the whole, consistent one)
         graph = self.mapper.snapshot(rooms=rooms, rebuild_tol_m=self.nc.rebuild_tol_m,
-                                     rebuild_tol_rad=math.radians(self.nc.rebuild_tol_deg))
+                                     rebuild_tol_rad=math.radians(self.nc.rebuild_tol_deg),
+                                     rebuild=rooms is True or time.monotonic() >= self._rebuild_after)
+        if self.mapper.live.rebuilds > rebuilds:
+            self._rebuild_after = time.monotonic() + (time.thread_time() - cpu0) / self.nc.rebuild_cpu_share
         if graph is None:
             return
         stamp, self._fed, self._snap_token = self.clock_ns, 0, self._map_token()
