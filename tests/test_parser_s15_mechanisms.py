@@ -375,3 +375,16 @@ def test_can_you_starts_a_request_in_unpunctuated_speech() -> None:
     q = ORCH.parse("um I think the remote is by the armchair can you go there")
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "armchair")]
     assert heads("i am in the garage can you come to the bench") == [("in", "garage"), ("near", "bench")]
+
+
+# ---------------------------------------------------------------- a leading clause without its comma
+@pytest.mark.parametrize("text,want", [
+    ("when you leave the lift go about ten metres towards the x-ray department", [("towards", "x ray department")]),
+    ("once the kettle boils bring the tray to the lounge", [("in", "lounge")]),
+    ("while i cook wait by the door", [("near", "door")]),
+    ("when the guests arrive go to the front door", [("near", "front door")]),   # "arrive" is the clause's verb
+])
+def test_a_leading_time_clause_without_its_comma_ends_at_the_imperative(text: str, want: list[tuple]) -> None:
+    q = ORCH.parse(text)
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == want
+    assert q.ignored

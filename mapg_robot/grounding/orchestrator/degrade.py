@@ -200,6 +200,28 @@ def segment_end(t: Tokens, k: int) -> int:
     return j
 
 
+_NOT_IMPERATIVE_AFTER = {"to", "you", "i", "we", "he", "she", "they", "it", "will", "would", "can", "could", "should",
+                         "must", "not", "please", "and", "or", "me", "us", "let", "do", "did", "does", "the", "a", "an",
+                         "my", "your", "his", "her", "our", "their", "this", "that", "is", "are", "was", "were"}
+_PRONOUNS = {"i", "you", "he", "she", "it", "we", "they"}
+
+
+def _request_after(t: Tokens, k: int, e: int) -> int:
+    """Where an unpunctuated request starts after a leading time or condition clause k..e ("when you leave
+    the lift go ten metres ...", "once the kettle boils bring the tray ..."): the first imperative after the
+    clause has had its own verb; else e."""
+    from mapg_robot.grounding.orchestrator.context import finite_at
+
+    verb_seen = False
+    for j in range(k, e):
+        w = t[j]
+        if verb_seen and _verb(w) and t[j - 1] not in _NOT_IMPERATIVE_AFTER:
+            return j
+        if t[j - 1] in _PRONOUNS or _verb(w) and j > k or finite_at(t.toks, j):
+            verb_seen = True
+    return e
+
+
 def strip_subordinates(toks: list[str]) -> tuple[list[str], list[str]]:
     """Tokens without subordinate clauses, and the clauses cut (text)."""
     t = Tokens(toks)
@@ -209,6 +231,8 @@ def strip_subordinates(toks: list[str]) -> tuple[list[str], list[str]]:
     while k < len(toks):
         if _subordinate_at(t, k):
             e = segment_end(t, k + 1)
+            if k == 0 or t.at(k - 1) in PUNCT:
+                e = min(e, _request_after(t, k + 1, e))
             cut.append(t.text(k, e))
             k = e
             continue
