@@ -388,3 +388,9 @@ def test_a_leading_time_clause_without_its_comma_ends_at_the_imperative(text: st
     q = ORCH.parse(text)
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == want
     assert q.ignored
+
+
+def test_please_before_an_imperative_starts_a_request_in_unpunctuated_speech() -> None:
+    q = ORCH.parse("it's my first time in this building please wait about three feet north of the kiosk")
+    assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("north_of", "kiosk", "absolute")]
+    assert q.ignored == ["it is my first time in this building"]

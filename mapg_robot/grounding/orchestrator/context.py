@@ -221,7 +221,8 @@ def segments(t: Tokens) -> list[tuple[int, int, int | None]]:
     s, sep = 0, None
     for k, w in enumerate(t.toks):
         cut = w in _PUNCT or w in _JOINERS and k > s and command_at(t, k + 1)
-        asks = w in _MODALS and t.at(k + 1) == "you"           # "... by the sofa can you go there"
+        asks = w in _MODALS and t.at(k + 1) == "you" or w == "please" and _imperative(t.at(k + 1))
+        # ^ "... by the sofa can you go there", "it's my first time here please wait by ..."
         if not cut and k - s >= 3 and t.at(k - 1) not in _PUNCT and (_imperative(w) or asks) and w not in lx.GERUNDS and \
                 t.at(k - 1) not in ("to", "and", "you", "please", "just", "then", "so", "is", "are", "am", "was",
                                     "were", "be", "been", "being", "has", "have", "had", "got", "get", "will", "would", "can",
