@@ -47,7 +47,7 @@ def test_summary_targets_and_tables(runs):
     assert (s_odom["mode"], s_lc["mode"]) == ("odom", "closures")
     assert s_lc["ate_rmse_m_mean"] == pytest.approx(runs[1]["ate_rmse_m"])
     (t,) = check_targets(runs)
-    assert t["frontend"] == "scan2d" and t["pass"] == (runs[1]["ate_rmse_m"] <= 0.03)
+    assert t["frontend"] == "scan2d" and t["target_m"] == 0.01 and t["pass"] == (runs[1]["ate_rmse_m"] <= 0.01)
     headers, rows = table_rows(runs)
     assert len(rows) == 2 and len(rows[0]) == len(headers) and rows[1][2] == "closures"
     assert float(rows[1][3]) == pytest.approx(runs[1]["ate_rmse_m"] * 100, abs=0.01)

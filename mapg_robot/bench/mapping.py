@@ -36,8 +36,9 @@ FRONTENDS = ("scan2d", "lidar3d", "rgbd")
 PROFILE = {"scan2d": "default", "lidar3d": "full", "rgbd": "full"}
 DEFAULT_SEEDS = (7, 1, 2, 3)
 MODES = ("odom", "closures")  # odom: loop closures disabled through config
-#: issue 3: ATE with loop closures <= 3 cm for the 3D lidar and the 2D scans in the simulated apartment
-TARGET_ATE_M = {"scan2d": 0.03, "lidar3d": 0.03}
+#: issue 11: ATE with loop closures <= 1 cm for the 2D scans and <= 2 cm for the 3D lidar in the simulated
+#: apartment, every seed (issue 3 asked 3 cm for both)
+TARGET_ATE_M = {"scan2d": 0.01, "lidar3d": 0.02}
 DEFAULT_LOG = Path("logs/default.mcap")
 Progress = Callable[[str, float], None]  # (description, fraction done 0..1)
 
