@@ -96,8 +96,8 @@ class ObjectFusion:
             self._count_misses(view, per_msg[0], int(stamp_ns))
         return len(obs)
 
-    def _associate(self, obs: list[Obs], T_mk: np.ndarray, stamp_ns: int) -> list[Track]:
-        """Match one message's observations to tracks, start tracks for the rest, fuse; the tracks touched."""
+    def _associate(self, obs: list[Obs], T_mk: np.ndarray, stamp_ns: int) -> None:
+        """Match one message's observations to tracks, start tracks for the rest, fuse them, merge."""
         boxes = [(T_mk @ o.T_kf_box, T_mk[:3, :3] @ o.cov_kf @ T_mk[:3, :3].T) for o in obs]
         cost = np.zeros((len(obs), len(self._tracks)))
         gated = np.zeros_like(cost, dtype=bool)
@@ -128,7 +128,6 @@ class ObjectFusion:
         self.stats["associated"] += len(pairs)
         self.stats["new_tracks"] += len(obs) - len(pairs)
         self._merge(touched)
-        return touched
 
     def _count_misses(self, view, T_map_camera: np.ndarray, stamp_ns: int) -> None:
         """Every track this exposure should have seen (in view, in range, not hidden) and did not: one miss."""
