@@ -394,3 +394,12 @@ def test_please_before_an_imperative_starts_a_request_in_unpunctuated_speech() -
     q = ORCH.parse("it's my first time in this building please wait about three feet north of the kiosk")
     assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("north_of", "kiosk", "absolute")]
     assert q.ignored == ["it is my first time in this building"]
+
+
+def test_a_trailing_clause_gives_no_antecedent_and_a_noun_before_a_semicolon_is_no_imperative() -> None:
+    q = ORCH.parse("The fitter is coming to look at the boiler and he needs room, so wait about three feet to the "
+                   "left of it, while I clean the table in the kitchen.")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("left_of", "boiler")]
+    q = ORCH.parse("Listen: so I'm standing at the till and can't see past the display stand; go to the right of the "
+                   "fridge, as I see it.")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("right_of", "fridge")]

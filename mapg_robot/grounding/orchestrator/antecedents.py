@@ -88,18 +88,22 @@ def with_antecedent(text: str, separated: bool = False) -> "object | None":
     thing = place = None
     out: list[str] = []
     aside: list[str] = []
-    for cut in p.ignored:                       # a clause the pre-passes cut: "when the sofa is free, sit on it"
+    cut_np: list[str] | None = None             # a leading clause the pre-passes cut: "when the sofa is free, sit on it"
+    lead = text.lower().split()[:1]
+    for cut in p.ignored:
         ct = Tokens(cut.split())
-        if ct.at(0) in _CUT_LEADS:
-            thing, place = _context_nps(ct, 1, len(ct))
-            if thing or place:
-                break
+        if ct.at(0) in _CUT_LEADS and [ct.at(0)] == lead:
+            th, pl = _context_nps(ct, 1, len(ct))
+            cut_np = th or pl
+            break
     for a, b, sep in segs:
         if not command_at(t, a) and statement(t.toks[a:b]) or t.at(b) == "?" and b < len(t) - 1:
             th, pl = _context_nps(t, a, b)
             thing, place = th or thing, pl or place
             aside.append(t.text(a, b))
             continue
+        if cut_np and thing is None and place is None:
+            thing = cut_np
         if separated and aside and sep is None and not (t.at(a) in ("can", "could", "would", "will") and
                                                          t.at(a + 1) == "you"):
             return None                         # ("... by the sofa can you go there": a request starts there)

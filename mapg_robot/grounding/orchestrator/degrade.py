@@ -202,7 +202,8 @@ def segment_end(t: Tokens, k: int) -> int:
 
 _NOT_IMPERATIVE_AFTER = {"to", "you", "i", "we", "he", "she", "they", "it", "will", "would", "can", "could", "should",
                          "must", "not", "please", "and", "or", "me", "us", "let", "do", "did", "does", "the", "a", "an",
-                         "my", "your", "his", "her", "our", "their", "this", "that", "is", "are", "was", "were"}
+                         "my", "your", "his", "her", "our", "their", "this", "that", "is", "are", "was", "were", "am",
+                         "be", "been", "being"}
 _PRONOUNS = {"i", "you", "he", "she", "it", "we", "they"}
 
 
@@ -215,7 +216,9 @@ def _request_after(t: Tokens, k: int, e: int) -> int:
     verb_seen = False
     for j in range(k, e):
         w = t[j]
-        if verb_seen and _verb(w) and t[j - 1] not in _NOT_IMPERATIVE_AFTER:
+        if verb_seen and _verb(w) and w not in lx.GERUNDS and t[j - 1] not in _NOT_IMPERATIVE_AFTER and \
+                t.at(j + 1) is not None and \
+                t.at(j + 1) not in PUNCT:       # (not "past the display stand;": a noun)
             return j
         if t[j - 1] in _PRONOUNS or _verb(w) and j > k or finite_at(t.toks, j):
             verb_seen = True
