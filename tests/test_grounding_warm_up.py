@@ -29,3 +29,13 @@ def test_warm_up_also_builds_the_spelling_and_noun_indexes():
         cached.cache_clear()
     g.warm_up()
     assert normalize._delete_index.cache_info().currsize == 1 and normalize._noun_index.cache_info().currsize == 1
+
+
+def test_warm_up_also_loads_the_typo_correctors_word_lists():
+    from mapg_robot.grounding.orchestrator import spelling
+    from mapg_robot.grounding.pipeline import Grounder
+
+    for cached in spelling.WORD_LISTS:
+        cached.cache_clear()
+    Grounder().warm_up()
+    assert all(cached.cache_info().currsize == 1 for cached in spelling.WORD_LISTS)

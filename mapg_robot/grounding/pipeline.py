@@ -162,12 +162,14 @@ class Grounder(Answering):
         parser's word lists for unknown words (WordNet's English words, ~0.2 s: the first command with a
         word outside the lexicon, e.g. "dining", waited for it), its spelling and noun indexes."""
         from mapg_robot.grounding import wordnet
-        from mapg_robot.grounding.orchestrator import normalize
+        from mapg_robot.grounding.orchestrator import normalize, spelling
 
         wordnet.available()
         normalize.english_words()
         normalize._delete_index()
         normalize._noun_index()
+        for load in spelling.WORD_LISTS:  # the typo corrector's WordNet lists (50-100 ms on a first unknown word)
+            load()
 
     # ------------------------------------------------------------------ referents
     def _beliefs(self, q: ParsedQuery, target: Referent | None, graph: SceneGraph,

@@ -176,6 +176,9 @@ def verb_lemmas() -> frozenset[str]:
     return frozenset(w for w in wordnet_heads()["index.verb"] if w.isalpha())
 
 
+WORD_LISTS = (_noun_words, _compounds, _sense_counts, verb_lemmas)  # what Grounder.warm_up loads ahead
+
+
 def _doubles(stem: str) -> bool:
     """A one-syllable stem ending consonant-vowel-consonant doubles its last letter before -ing/-ed
     ("swim" -> "swimming"), so "swiming" is not a form of it."""
