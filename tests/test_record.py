@@ -235,6 +235,14 @@ def test_a_requested_topic_of_unknown_type_is_refused_before_recording(hub_and_t
                                              "/gadget", "acme_record_msgs/msg/Widget", type_hash="RIHS01_" + "ab" * 32)
     token = talker.session.liveliness().declare_token(token_key)
     try:
+        from mapg_robot.logio.recorder import Graph
+
+        seen = Graph(hub)  # the recorder checks the graph as it is when it starts: wait until the hub has the token
+        deadline = time.monotonic() + WAIT_S
+        while not seen.publishers("/gadget") and time.monotonic() < deadline:
+            time.sleep(0.02)
+        seen.close()
+        assert seen.publishers("/gadget"), "the hub never saw the talker's token"
         sink = BagDirSink(tmp_path / "never")
         rec = BusRecorder(hub, sink, topics={"/gadget"})
         with pytest.raises(MapgError, match="cannot record /gadget: its type acme_record_msgs/msg/Widget is not"):
