@@ -81,6 +81,8 @@ def test_routers_and_a_client_exit_cleanly_when_their_link_is_gone_at_shutdown(t
     print({n: o.strip().splitlines()[-1:] for n, o in out.items()})
     assert codes == {"robot_router": 0, "edge_router": 0, "client": 0, "runtime": 0}, (codes, out)
     assert not any("Traceback" in o or "internal error" in o or "error:" in o for o in out.values()), out
-    for n in ("robot_router", "edge_router"):
-        last = out[n].strip().splitlines()[-1]
-        assert last.startswith("router stopped (") and "goodbye could not reach" in last, out[n]
+    lasts = {n: out[n].strip().splitlines()[-1] for n in ("robot_router", "edge_router")}
+    assert all(last.startswith("router stopped (") for last in lasts.values()), out
+    # at least one goodbye met the dead link (a router whose session was already gone by its lease closes
+    # cleanly: on a loaded box the edge router's did, once)
+    assert any("goodbye could not reach" in last for last in lasts.values()), out
