@@ -92,7 +92,19 @@ def finite_at(seg: list[str], j: int) -> bool:
     from mapg_robot.grounding.orchestrator.spelling import third_person_verb
 
     return _finite(seg[j]) or j > 0 and seg[j - 1] not in _NOUN_BEFORE and seg[j] not in lx.NOUNS and \
-        third_person_verb(seg[j])
+        third_person_verb(seg[j]) or plural_subject_verb(seg, j)
+
+
+def plural_subject_verb(seg: list[str], j: int) -> bool:
+    """A verb's plain form after a plural noun that follows a determiner: "the bins go out tonight", "my
+    parents arrive at six" (a statement, not an imperative)."""
+    from mapg_robot.grounding.orchestrator.np_words import singular
+    from mapg_robot.grounding.orchestrator.spelling import base_verb
+
+    if j < 2 or seg[j] in lx.NOUNS or not base_verb(seg[j]) or seg[j - 2] not in _NOUN_BEFORE - {"of"}:
+        return False
+    n = seg[j - 1]
+    return n.endswith("s") and singular(n) != n and (singular(n) in lx.NOUNS or not base_verb(singular(n)))
 
 
 def subject_end(seg: list[str], k: int) -> int | None:
@@ -158,7 +170,8 @@ def statement(seg: list[str]) -> bool:
     if w in ("it", "they", "that", "this") and v in ("is", "are", "'s", "s", "re", "was") and (
             Tokens(seg).match_any(j + 1, lx.PRED_PHRASES) or "one" in seg[j + 1:j + 5]):
         return False                            # ", it's the blue one by the fridge": more about the anchor
-    return (_finite(v) or j < len(seg) and finite_at(seg, j)) and lx.GERUNDS.get(v, v) not in lx.NAV_VERBS
+    return (_finite(v) or j < len(seg) and finite_at(seg, j)) and (lx.GERUNDS.get(v, v) not in lx.NAV_VERBS or
+                                                                   plural_subject_verb(seg, j))
 
 
 _TIME_LEAD = {"after", "before", "later", "tomorrow", "tonight", "today", "once", "first", "afterwards", "until"}

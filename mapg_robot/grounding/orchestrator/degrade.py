@@ -124,7 +124,7 @@ def _subordinate_at(t: Tokens, k: int) -> bool:
     if w in ("while", "whilst") and nxt in _SUBJECTS:
         return True
     cj = t.match_any(k, lx.CONJUNCTIONS) if w == "so" else None
-    if w == "so" and k > 0 and (nxt == "that" or nxt in _SUBJECTS) and \
+    if w == "so" and k > 0 and (nxt == "that" or nxt in _SUBJECTS) and not command_at(t, k + 1) and \
             not all(x in _DISCOURSE for x in t.toks[:k]) and not (                  # "okay so I am in ...": discourse
             cj and len(cj) > 1 and (t.match_any(k + len(cj), lx.PRED_PHRASES) or _kind(t, k + len(cj)) == "metric")):
         return True

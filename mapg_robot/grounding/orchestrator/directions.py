@@ -3,7 +3,8 @@
 - "go 3 m to north from the shelf", "at east of the pallet" -> "to the north from", "at the east of": a
   compass or side word after a preposition and before "of" / "from" is the noun "the north" / "the left";
 - "stop at side right of the bed" -> "at the right side of the bed" (the side word said after "side"),
-  "stand on right side from it" -> "on the right side from it".
+  "stand on right side from it" -> "on the right side from it", also at the end of a clause ("near the bed, in
+  right side").
 
 Only the article is restored (and a side word put back before "side"): what the words mean is left to the
 grammar, so "go north of the door" or "3 m left of the bin" are unchanged.
@@ -15,6 +16,7 @@ _PREPS = {"to", "at", "on", "in"}
 _COMPASS = {"north", "south", "east", "west", "northeast", "northwest", "southeast", "southwest"}
 _SIDES = {"left", "right"}
 _OF = {"of", "from"}
+_ENDS = {",", ";", ".", "!", "?", "and", "please", "but"}
 
 
 def article_dropped_directions(toks: list[str]) -> list[str]:
@@ -27,8 +29,9 @@ def article_dropped_directions(toks: list[str]) -> list[str]:
             out += [w, "the", nxt[1], "side"]           # "at side right of the bed"
             k += 3
             continue
-        if w in _PREPS and len(nxt) >= 3 and nxt[0] in _SIDES and nxt[1] == "side" and nxt[2] in _OF:
-            out += [w, "the"]                           # "on right side from it"
+        if w in _PREPS and len(nxt) >= 2 and nxt[0] in _SIDES and nxt[1] == "side" and (
+                len(nxt) == 2 or nxt[2] in _OF or nxt[2] in _ENDS):
+            out += [w, "the"]                           # "on right side from it", "near the bed, in right side."
             k += 1
             continue
         if w in _PREPS - {"in"} and len(nxt) >= 2 and nxt[0] in _COMPASS | _SIDES and nxt[1] in _OF and \

@@ -47,9 +47,12 @@ def _drop_negated_extras(p: "_Parser") -> None:
         b = k - 1 if t.at(k - 1) in ("but", "and", ",", ";") else k
         while b > 0 and t.at(b - 1) in ("but", "and", ",", ";"):
             b -= 1
-        if b == k or not any(w2 in lx.NOUNS or w2.isalpha() and len(w2) > 3 for w2 in t.toks[:b]):
+        rival = b == k and (t.at(k - 1) in ("one", "ones") or t.at(k - 1) in lx.NOUNS) and \
+            t.at(k + 1) in ("the", "that", "this", "those", "these")
+        # ^ "the grey one not the leather one", "the lamp not the one by the door": which one, said by its rival
+        if not rival and (b == k or not any(w2 in lx.NOUNS or w2.isalpha() and len(w2) > 3 for w2 in t.toks[:b])):
             continue
-        if not _negates_place(t, k):
+        if not rival and not _negates_place(t, k):
             continue
         e = segment_end(t, k + 1)
         p.ignored.append(t.text(k, e))

@@ -14,9 +14,8 @@ from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.numbers import is_digits, parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
-from mapg_robot.grounding.orchestrator.phrases import COUNT_FROM as _COUNT_FROM
-from mapg_robot.grounding.orchestrator.phrases import POSSESSED_PARTS as _POSSESSED_PARTS
-from mapg_robot.grounding.orchestrator.phrases import TIME_WORDS as _TIME_WORDS
+from mapg_robot.grounding.orchestrator.phrases import COUNT_FROM as _COUNT_FROM, POSSESSED_PARTS as _POSSESSED_PARTS, \
+    TIME_WORDS as _TIME_WORDS
 from mapg_robot.grounding.orchestrator.np_words import _AFTER_LABEL, PRENOMINAL, distance_at, is_boundary, is_content, metric_at, singular  # noqa: F401
 from mapg_robot.grounding.orchestrator.wn_nouns import adjective_only, is_named_person, is_person, is_time, lexicalized
 from mapg_robot.grounding.orchestrator.np_parts import _FACING, _LEVELS, _OPPOSITE, _of, _part, _with, owner_ellipsis, \
@@ -174,6 +173,7 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     if last != head_words[-1] and not plural:
         plural, head_words[-1] = True, last
     attrs = [w for kind, w in items[:-nouns_at_end] if kind in ("attr", "noun")]
+    plural = plural or bool({"two", "both", "2"} & {w for _, w in items[:-nouns_at_end]})   # "the two bed"
     relations = [Relation(kind[4:], viewer_ref()) for kind, w in items[:-nouns_at_end]  # type: ignore[arg-type]
                  if kind.startswith("pos:")]
     if len(head_words) >= 2 and head_words[-1] in _VAGUE_TAILS and head_words[-2] in lx.NOUNS:

@@ -104,11 +104,14 @@ def third_person_verb(w: str) -> bool:
     (at least five times, more than as a noun), so not "lamps" or "lights"."""
     if len(w) < 4 or not w.endswith("s") or w.endswith("ss"):
         return False
+    return any(stem and base_verb(stem) for stem in (w[:-1], w[:-2] if w.endswith("es") else None))
+
+
+def base_verb(w: str) -> bool:
+    """ "go", "arrive", "need": a word WordNet's tagged corpus saw mostly as a verb (at least five times, more
+    than as a noun), so not "lamp" or "door"."""
     verbs, nouns = _sense_counts()["2"], _sense_counts()["1"]
-    for stem in (w[:-1], w[:-2] if w.endswith("es") else None):
-        if stem and verbs.get(stem, 0) >= 5 and verbs.get(stem, 0) > nouns.get(stem, 0):
-            return True
-    return False
+    return len(w) > 1 and verbs.get(w, 0) >= 5 and verbs.get(w, 0) > nouns.get(w, 0)
 
 
 def _edits(w: str) -> dict[str, int]:
