@@ -69,3 +69,37 @@ def test_a_count_before_a_singular_noun_is_a_pair(pair: str) -> None:
     assert [(c.predicate, c.anchor.head, c.anchor2.head if c.anchor2 else None) for c in q.clauses] == [
         ("between", "stool", "stool")]
 
+
+
+# ---------------------------------------------------------------- an aside between two requests
+@pytest.mark.parametrize("aside, thing", [("the dryer is beeping", "dryer"), ("the kettle is on the worktop", "kettle"),
+                                          ("there's a leak by the sink", "leak")])
+def test_a_pronoun_after_an_aside_names_the_aside_s_thing(aside: str, thing: str) -> None:
+    """ "Go to the X, <aside about Y>, and stand in front of it": "it" is Y, the nearer one said."""
+    q = ORCH.parse(f"go to the laundry room, {aside}, and stand in front of it")
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("in", "laundry room"), ("in_front_of", thing)]
+
+
+@pytest.mark.parametrize("aside", ["it is the blue one", "I am hungry", "Maria is working"])
+def test_an_aside_with_no_thing_leaves_the_pronoun_to_the_request(aside: str) -> None:
+    assert heads(f"go to the cabinet, {aside}, and wait left of it") == [("left_of", "cabinet")]
+
+
+# ---------------------------------------------------------------- where to look is the place
+@pytest.mark.parametrize("verb", ["look", "check", "search"])
+def test_a_later_look_verb_before_a_place(verb: str) -> None:
+    assert heads(f"go to the den and {verb} under the ottoman") == [("in", "den"), ("below", "ottoman")]
+
+
+# ---------------------------------------------------------------- which part, said by another object
+@pytest.mark.parametrize("which, rel", [("closest to the sink", "closest_to"), ("near the hob", "near"),
+                                        ("farthest from the door", "farthest_from")])
+def test_a_part_picked_by_another_object_is_the_part_of_the_object_before(which: str, rel: str) -> None:
+    q = ORCH.parse(f"go to the workbench, stand at the end {which}")
+    a = q.clauses[-1].anchor
+    assert (len(q.clauses), a.head, a.part, [r.predicate for r in a.relations]) == (1, "workbench", "end", [rel])
+
+
+def test_a_corner_of_a_room_picked_by_an_object_stays_a_place_in_the_room() -> None:
+    q = ORCH.parse("go to the den, wait in the corner near the window")
+    assert q.clauses[-1].anchor.head == "corner"

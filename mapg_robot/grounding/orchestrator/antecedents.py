@@ -70,6 +70,27 @@ def _first_word(t: Tokens, a: int) -> int:
     return a
 
 
+def aside_after_command(text: str) -> bool:
+    """Whether an aside that introduces a thing comes after a request and before a pronoun of a later one ("Go to
+    the utility room, the washing machine is beeping, and stand in front of it"): the pronoun names that thing
+    (the nearest one said), not the request's anchor before the aside."""
+    from mapg_robot.grounding.orchestrator.drafts import Fail
+    from mapg_robot.grounding.orchestrator.parser import _Parser
+
+    if not {"it", "them", "its"} & set(text.lower().replace(",", " ").replace(".", " ").split()):
+        return False
+    try:
+        t = _Parser(text, keep_context=True).t
+    except Fail:
+        return False
+    kinds = [("aside" if not command_at(t, a) and statement(t.toks[a:b]) and any(_context_nps(t, a, b)) else
+              "command" if command_at(t, a) else "other", {"it", "them", "its"} & set(t.toks[a:b]))
+             for a, b, _ in segments(t)]
+    return any(k == "aside" and any(x == "command" for x, _ in kinds[:n]) and any(x == "command" and pro for x, pro in
+                                                                               kinds[n + 1:])
+               for n, (k, _) in enumerate(kinds))
+
+
 def with_antecedent(text: str, separated: bool = False) -> "object | None":
     """Re-read a command whose pronoun names what an aside introduced ("There's a puddle by the sink, go 1 m
     from it", "I left my keys on the table, could you go there?"): the pronoun replaced by that noun phrase,

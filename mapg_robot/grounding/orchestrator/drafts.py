@@ -78,8 +78,12 @@ def _name_pronouns(r: Referent, ants: list[tuple[Referent, "Draft"]]) -> None:
 _SELECTORS = phr.PART_MODIFIERS | set(lx.ORDINALS) - {"open", "round", "rounded", "narrow", "wide", "sharp"}
 
 
-def _bare_part(r: Referent) -> bool:
-    return r.part is None and all(x.anchor.head == VIEWER_HEAD for x in r.relations) and \
+def _bare_part(r: Referent, ants: list) -> bool:
+    """ "the deep end", "the end closest to the fridge" (which end, after "the kitchen island"): a part of the
+    object named before; a relation to another object picks the part only of an object that is no room."""
+    picks = all(x.predicate in ("near", "closest_to", "farthest_from") for x in r.relations) and \
+        bool(ants) and ants[-1][0].head.split()[-1] not in lx.ROOM_WORDS
+    return r.part is None and (picks or all(x.anchor.head == VIEWER_HEAD for x in r.relations)) and \
         r.head.split()[-1] in _PARTS and len(r.head.split()) <= 2
 
 
@@ -120,9 +124,10 @@ def resolve(drafts: list[Draft], global_frame: str | None, global_head: str | No
                 d.anchor.attributes += [a for a in own.attributes if a not in d.anchor.attributes]
                 d.anchor.relations += own.relations
                 d.anchor.part = own.part or d.anchor.part
-            elif d.anchor is not None and ants and _bare_part(d.anchor):   # "2 m from the deep end" (of the pool)
-                words = d.anchor.head.split()
+            elif d.anchor is not None and ants and _bare_part(d.anchor, ants):   # "2 m from the deep end" (of the pool)
+                words, rels = d.anchor.head.split(), [x for x in d.anchor.relations if x.anchor.head != VIEWER_HEAD]
                 d.anchor = _antecedent(ants, drafts, "")
+                d.anchor.relations += rels
                 d.anchor.part, d.anchor.attributes = words[-1], [*d.anchor.attributes, *words[:-1]]
                 if d.predicate == "near" and d.anchor.head.split()[-1] in lx.ROOM_WORDS:
                     d.predicate = "in"          # "go to the conference room and stand at the back"

@@ -264,15 +264,15 @@ def read(text: str) -> "ParseOutcome":
         from mapg_robot.grounding.orchestrator.parser import _Parser
 
         try:
+            from mapg_robot.grounding.orchestrator.antecedents import aside_after_command, with_antecedent
             from mapg_robot.grounding.orchestrator.context import speaker_place
 
-            return speaker_place(_Parser(text).run())
+            got = with_antecedent(text, separated=True) if aside_after_command(text) else None
+            return got or speaker_place(_Parser(text).run())     # type: ignore[return-value]
         except Fail as f0:
             if f0.kind not in _DEGRADABLE:
                 raise
-            if f0.kind == "pronoun":                # "the manager said the heater by the lift is broken, so wait
-                from mapg_robot.grounding.orchestrator.antecedents import with_antecedent     # by it": the heater
-
+            if f0.kind == "pronoun":                # "the manager said the heater ... is broken, so wait by it"
                 got = with_antecedent(text, separated=True)
                 if got is not None:
                     return got  # type: ignore[return-value]

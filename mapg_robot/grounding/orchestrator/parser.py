@@ -288,6 +288,9 @@ class _Parser:
                     lx.GERUNDS.get(t.at(j + 1) or "", t.at(j + 1)) in lx.NAV_VERBS:
                 j += 1                          # "..., and just wait in front of the counter"
             v = lx.GERUNDS.get(t.at(j) or "", t.at(j))
+            if sep and v in ("look", "check", "see", "search") and self._clause_starts(j + 1):
+                j += 1                          # "..., and look under the sofa": where to look is the place
+                v = None
             restarted = sep and v in ("go", "move", "walk", "drive", "head", "come", "proceed", "navigate")
             if sep and (v in lx.NAV_VERBS or v in lx.THEME_VERBS or v in ("keep", "end")):
                 self.i = j + 1
