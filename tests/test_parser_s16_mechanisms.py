@@ -103,3 +103,30 @@ def test_a_part_picked_by_another_object_is_the_part_of_the_object_before(which:
 def test_a_corner_of_a_room_picked_by_an_object_stays_a_place_in_the_room() -> None:
     q = ORCH.parse("go to the den, wait in the corner near the window")
     assert q.clauses[-1].anchor.head == "corner"
+
+
+# ---------------------------------------------------------------- the place of an aside said with "between"
+def test_there_after_an_aside_between_two_objects_is_between_them() -> None:
+    q = ORCH.parse("I lost a ring somewhere between the dresser and the ottoman, could you go there")
+    assert [(c.predicate, c.anchor.head, c.anchor2.head if c.anchor2 else None) for c in q.clauses] == [
+        ("between", "dresser", "ottoman")]
+
+
+# ---------------------------------------------------------------- "make sure you are" keeps the distance
+@pytest.mark.parametrize("lead", ["make sure you are", "make sure you're", "make sure that you are"])
+def test_make_sure_you_are_before_a_distance(lead: str) -> None:
+    q = ORCH.parse(f"{lead} about two metres behind the easel")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("behind", "easel", 2.0)]
+
+
+# ---------------------------------------------------------------- where someone is, as the viewer
+@pytest.mark.parametrize("where", ["where you are now", "where you are", "where you're standing right now",
+                                   "where I am", "where I'm sitting"])
+def test_where_someone_is_is_the_viewer(where: str) -> None:
+    q = ORCH.parse(f"move a metre to the left of {where}")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("left_of", "viewer", 1.0)]
+
+
+def test_from_where_you_are_after_a_direction_stays_a_frame() -> None:
+    q = ORCH.parse("go left of the easel from where you are")
+    assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "easel", "relative")]

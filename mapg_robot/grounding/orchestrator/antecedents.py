@@ -27,6 +27,9 @@ def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str]
             np = parse_np(sub, k + len(ph), False)
             if np is not None and not np.pronoun and not np.viewer and np.known:
                 place = t.toks[k + len(ph):np.end]
+                np2 = parse_np(sub, np.end + 1, False) if ph == ("between",) and sub.at(np.end) == "and" else None
+                if np2 is not None and not np2.pronoun and not np2.viewer:
+                    place = t.toks[k:np2.end]   # "somewhere between the bed and the wardrobe": there
         if (thing is None or subject) and sub.at(k) in ("the", "a", "an", "my", "our", "your", "his", "her", "their",
                                                         "that", "this", "those", "these") and \
                 not sub.match_any(k - 1, lx.PRED_PHRASES) and (thing is None or k >= subject):
@@ -133,7 +136,8 @@ def with_antecedent(text: str, separated: bool = False) -> "object | None":
         for k in range(a, b):
             w = t[k]
             if w == "there" and (place or thing) and t.at(k - 1) not in ("is", "are", "over", "hi", "hello", "hey"):
-                out += (["to"] if t.at(k - 1) not in ("at", "to", "near", "by") else []) + (place or thing or [])
+                out += (["to"] if t.at(k - 1) not in ("at", "to", "near", "by") and (place or [""])[0] != "between"
+                        else []) + (place or thing or [])
             elif w in ("it", "them") and (thing or place) and t.at(k - 1) not in ("is", "make"):
                 out += thing or place or []
             elif w == "its" and (thing or place):

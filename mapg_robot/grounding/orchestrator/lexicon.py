@@ -249,7 +249,8 @@ PREAMBLES: list[Phrase] = sorted(set(_p(
     "could you tell me", "can you tell me", "tell me", "do you know", "please tell me", "i wonder", "i wonder if",
     "i am wondering", "quick question", "question", "we want to", "i d like you to", "i d like to", "you could",
     "robot please", "hey buddy", "buddy", "dear robot", "mate", "would it be possible to", "is it possible to",
-    "i will need you to", "i ll need you to", "make sure to", "make sure you", "go on and", "please go ahead and",
+    "i will need you to", "i ll need you to", "make sure to", "make sure you", "make sure you are", "make sure that you are",
+    "make sure that you", "be sure to", "go on and", "please go ahead and",
     "can we", "could we", "shall we", "lets", "i want to know", "i would like to know", "i d like to know",
     "i need to know", "do you know", "can you see", "could you see", "turn and", "turn around and", "turn round and"))
     | set(_phr.MORE_PREAMBLES), key=len, reverse=True)
