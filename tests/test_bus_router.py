@@ -97,18 +97,25 @@ def test_robotis_ros2_client_and_ours_talk_through_the_router(tmp_path):
             sm.close()
 
 
+def _link_log():
+    """(links seen, their condition, the on_router callback that records them)."""
+    seen: list = []
+    changed = threading.Condition()
+
+    def on_router(link) -> None:
+        with changed:
+            seen.append(link)
+            changed.notify_all()
+
+    return seen, changed, on_router
+
+
 def test_a_router_reports_the_router_it_connects_to_and_loses():
     """Two routers on loopback: the one that connects sees the other come up, and go when it closes."""
     from mapg_robot.bus.router import RouterLink
 
     ep = f"tcp/127.0.0.1:{free_port()}"
-    seen: list[RouterLink] = []
-    changed = threading.Condition()
-
-    def on_router(link: RouterLink) -> None:
-        with changed:
-            seen.append(link)
-            changed.notify_all()
+    seen, changed, on_router = _link_log()
 
     def wait(n: int) -> list[RouterLink]:
         with changed:
@@ -125,3 +132,57 @@ def test_a_router_reports_the_router_it_connects_to_and_loses():
         down = wait(2)[1]
         assert not down.up and down.zid == robot.zid and down.t >= up.t, down
     assert robot.close_note is None  # nothing in the way: the goodbye was delivered
+
+
+def _silent_router_lost_after(timing_args: list[str], edge_timing, give_up_s: float) -> float | None:
+    """Seconds from freezing (SIGSTOP) a `mapg bus router` with `timing_args` until the router connected to it
+    (in this process, `edge_timing`) closes their transport for silence, or None within `give_up_s`. A frozen
+    process's sockets stay open and the kernel acknowledges what it is sent: only the lease ends the transport."""
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    cmd = [sys.executable, "-m", "mapg_robot", "bus", "router", "--listen", ep, *timing_args]
+    robot = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    seen, changed, on_router = _link_log()
+    try:
+        assert "listening on" in robot.stdout.readline()
+        with Router(BusConfig(domain_id=46), listen=[f"tcp/127.0.0.1:{free_port()}"], connect=[ep],
+                    on_router=on_router, timing=edge_timing):
+            with changed:
+                assert changed.wait_for(lambda: any(s.up for s in seen), 30.0), seen
+            robot.send_signal(signal.SIGSTOP)
+            t0 = time.time()
+            with changed:
+                changed.wait_for(lambda: any(not s.up for s in seen), give_up_s)
+            lost = next((s.t for s in seen if not s.up), None)
+            robot.send_signal(signal.SIGCONT)
+    finally:
+        robot.send_signal(signal.SIGCONT)
+        robot.send_signal(signal.SIGINT)
+        robot.wait(30)
+    return None if lost is None else lost - t0
+
+
+def test_a_silent_router_is_given_up_after_the_short_lease_and_not_after_zenohs():
+    """LinkTiming's lease (2 s by default, Zenoh's 10 s in ZENOH_DEFAULTS) is what ends a transport to a router
+    that went silent (a Wi-Fi outage): the default gives it up within a few seconds, Zenoh's own not then."""
+    from mapg_robot.bus.router import ZENOH_DEFAULTS, LinkTiming
+
+    lost = _silent_router_lost_after([], LinkTiming(), give_up_s=20.0)
+    print(f"default lease: lost {lost} s after the other router went silent")
+    assert lost is not None and 0.5 <= lost < 6.0, lost
+    kept = _silent_router_lost_after(["--lease-ms", str(ZENOH_DEFAULTS.lease_ms)], ZENOH_DEFAULTS, give_up_s=6.0)
+    assert kept is None, kept  # with Zenoh's 10 s lease the transport was still there
+
+
+def test_router_link_timing_is_checked_in_one_sentence():
+    from mapg_robot.bus.router import LinkTiming
+
+    assert dict(LinkTiming().settings())["transport/link/tx/lease"] == 2000
+    for bad in (dict(lease_ms=100), dict(lease_ms=1000, keep_alive=20), dict(retry_init_ms=5000),
+                dict(retry_factor=0.5)):
+        with pytest.raises(MapgError) as err:
+            LinkTiming(**bad)
+        assert "\n" not in str(err.value)
+    p = subprocess.run([sys.executable, "-m", "mapg_robot", "bus", "router", "--listen",
+                        f"tcp/127.0.0.1:{free_port()}", "--lease-ms", "100"], cwd=REPO, capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode != 0 and "too short" in (p.stderr + p.stdout) and "Traceback" not in p.stderr, p

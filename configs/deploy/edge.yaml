@@ -1,6 +1,8 @@
 # Split deployment, the EDGE host (README "Deployment"): mapping, grounding and planner, clients of a router of
 # their own on this host, which connects to the robot's router over Wi-Fi. Per process (192.168.1.10 = the robot):
 #   mapg bus router -c configs/deploy/edge.yaml --listen tcp/127.0.0.1:7448 --connect tcp/192.168.1.10:7447
+#     (both routers announce a 2 s lease, Zenoh's own is 10 s: a Wi-Fi outage of seconds closes their transport and
+#     they reconnect ~0.3 s after the link is back; --lease-ms / --keep-alive / --retry-* change it, the same on both)
 #   MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg node republish -c configs/deploy/edge.yaml
 #   MAPG_BUS__CONNECT='["tcp/127.0.0.1:7448"]' mapg run -c configs/deploy/edge.yaml \
 #     --nodes mapping,grounding,planner

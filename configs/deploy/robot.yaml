@@ -2,6 +2,8 @@
 # and the control node with the collision monitor. Everything on this host is a client of the local router;
 # the edge and the operator connect to the same router over Wi-Fi. Per host:
 #   mapg bus router -c configs/deploy/robot.yaml --listen tcp/0.0.0.0:7447   # the rmw_zenohd role
+#     (both routers announce a 2 s lease, Zenoh's own is 10 s: a Wi-Fi outage of seconds closes their transport and
+#     they reconnect ~0.3 s after the link is back; --lease-ms / --keep-alive / --retry-* change it, the same on both)
 #   mapg sim --live -c configs/deploy/robot.yaml                             # or the robot's own drivers
 #   mapg node control -c configs/deploy/robot.yaml                           # follower + collision monitor
 #   mapg node compress -c configs/deploy/robot.yaml                          # camera -> image_transport compressed

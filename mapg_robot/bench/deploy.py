@@ -100,6 +100,15 @@ class Probe:
             return [e for e in self.events if e["ev"] == ev and e["t"] > t]
 
 
+def secure_env(site: Any, role: str) -> dict[str, str]:
+    """The environment that gives a process `role`'s certificate of `site` (bus/certs.py generate_site) under
+    the secure profile."""
+    cert, key = site.certificates[role]
+    return {"MAPG_BUS__SECURITY__PROFILE": "secure", "MAPG_BUS__SECURITY__TLS__ROOT_CA_CERTIFICATE":
+            str(site.ca_certificate), "MAPG_BUS__SECURITY__TLS__CERTIFICATE": str(cert),
+            "MAPG_BUS__SECURITY__TLS__PRIVATE_KEY": str(key)}
+
+
 def moving(ev: dict) -> bool:
     return ev["ev"] == "twist" and sum(abs(v) for v in ev["v"]) > 1e-3
 
@@ -142,10 +151,7 @@ class Deployment:
         if connect is not None:
             env["MAPG_BUS__CONNECT"] = json.dumps([connect])
         if self.secure:
-            cert, key = self.site.certificates[role]
-            env.update(MAPG_BUS__SECURITY__PROFILE="secure", MAPG_BUS__SECURITY__TLS__ROOT_CA_CERTIFICATE=str(
-                self.site.ca_certificate), MAPG_BUS__SECURITY__TLS__CERTIFICATE=str(cert),
-                MAPG_BUS__SECURITY__TLS__PRIVATE_KEY=str(key))
+            env.update(secure_env(self.site, role))
         return env
 
     def mapg(self, name: str, host: str, args: list[str], env: dict[str, str]) -> subprocess.Popen:

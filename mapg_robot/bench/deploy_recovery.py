@@ -8,13 +8,14 @@ Times are seconds after the link came back (`out["back"]`; negative: during the 
   (bus/router.py); "reconnected" when the edge's router lost the robot's and connected to it again after the
   cut, "kept" when neither router lost the other (TCP carried the transport over the outage), "down" when the
   edge's router has not connected again by the deadline ("unknown": it never reported its first connection).
-  TCP's retransmissions back off during an outage (the timeout doubles: after a 5 s cut the next one is
-  seconds away), so after 5 s nothing crosses for another 3.5-5.7 s once the link is back (measured). Either
-  the retransmission gets through first and the transport is kept (what was queued is then delivered, seconds
-  old), or the robot router's queue towards the edge, full of reliable samples, stays blocked longer than
-  Zenoh's `wait_before_close` (5 s) and Zenoh closes the transport; the edge's router then connects again on
-  its own (traced with RUST_LOG=zenoh_transport=debug on both routers: "Unable to push non droppable network
-  message ... Closing transport!", then "Successfully connected to configured peer");
+  With Zenoh's 10 s lease TCP's retransmissions backed off during an outage (the timeout doubles: after a
+  5 s cut the next one is seconds away), so after 5 s nothing crossed for another 3.5-5.7 s once the link was
+  back (measured): either the retransmission got through first and the transport was kept (what was queued
+  then delivered, seconds old), or the robot router's queue towards the edge, full of reliable samples, stayed
+  blocked longer than Zenoh's `wait_before_close` (5 s) and Zenoh closed the transport ("Unable to push non
+  droppable network message ... Closing transport!" with RUST_LOG=zenoh_transport=debug). The routers' lease
+  is now 2 s (bus/router.py LinkTiming): the transport closes ~2 s into such an outage and the edge's router
+  connects again a few hundred ms after the link is back (bench/deploy_link.py measures that alone);
 - localisation back: the first mapping pose on the robot younger than deploy_probe.POSE_SILENCE_S (the pose the
   control node follows), and the first of any age after the silence with its age (one queued during the outage
   is seconds old: the control node, timing poses by their stamps, does not follow it);
@@ -40,9 +41,14 @@ _LINK = re.compile(r"^(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3})Z router ([0-9a-f]+
 
 def router_links(d: Deployment, name: str) -> list[tuple[float, str, bool]]:
     """(monotonic s, zid, up) of every router link line `name`'s `mapg bus router` printed ("router", "edge_router")."""
+    return parse_links(d.log(name))
+
+
+def parse_links(text: str) -> list[tuple[float, str, bool]]:
+    """(monotonic s, zid, up) of every router link line in a `mapg bus router`'s output `text`."""
     offset = time.time() - time.monotonic()  # one kernel: the wall and monotonic clocks of every namespace
     out = []
-    for line in d.log(name).splitlines():
+    for line in text.splitlines():
         m = _LINK.match(line.strip())
         if m:
             wall = datetime.fromisoformat(m.group(1) + "+00:00").timestamp()

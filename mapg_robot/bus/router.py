@@ -10,7 +10,10 @@ in the rest, as for zenohd (routers route between clients and peers, timestampin
 endpoint that another process holds is one sentence (never joined: one router per port). A transport to
 another router opening or closing is reported to `on_router` (`mapg bus router` prints a line each: how an
 outage between the robot's and the edge's routers shows, and their reconnection after it); RUST_LOG shows
-Zenoh's own log, as for zenohd.
+Zenoh's own log, as for zenohd. `timing` (LinkTiming: lease, keep-alive, connect retry; `mapg bus router
+--lease-ms ...`) sets how soon a router gives up a silent link to another router and connects again: by
+default a lease of 2 s instead of Zenoh's 10 s, so a Wi-Fi outage of seconds ends in a fresh transport a few
+hundred ms after the link is back instead of waiting out TCP's retransmission backoff (LinkTiming).
 
 Closing says goodbye to every connected session. When the link to another router is gone (an outage, the
 emulator or Wi-Fi down at shutdown) that goodbye cannot arrive and Zenoh gives up after its close timeout
@@ -20,6 +23,7 @@ sentence) instead of raising, and `mapg bus router` still ends with exit 0.
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from dataclasses import dataclass
@@ -51,6 +55,51 @@ def router_config(bus: BusConfig, listen: list[str] | None = None, connect: list
 
 
 @dataclass(frozen=True)
+class LinkTiming:
+    """How fast a router notices a dead link to another router and connects again (Zenoh's own settings).
+
+    - `lease_ms` (transport/link/tx/lease): the lease this router announces; the other side closes the
+      transport when it has heard nothing for that long, and `keep_alive` keep-alives per lease are sent;
+    - `retry_*` (connect/retry): after a transport to a `--connect` router closed, the next attempt waits
+      `retry_init_ms`, then that times `retry_factor` after each failure, at most `retry_max_ms`.
+
+    Zenoh's defaults (zenohd, rmw_zenohd: ZENOH_DEFAULTS) differ only in the lease, 10000 ms. With it a 5 s
+    outage of the robot's Wi-Fi kept the transport, and what was sent during it waited for TCP's next
+    retransmission, whose timeout doubles while the link is gone (0.2, 0.4, 0.8, 1.6, 3.2 s): data crossed again
+    0.3-5.3 s after the link came back (bench/deploy_link.py). With 2000 ms an outage longer than ~2.4 s closes
+    the transport (nothing queued in it is delivered late) and the edge's router connects again: data crossed
+    0.3-0.37 s after the link came back, under TLS too; a shorter outage keeps the transport and TCP's backoff
+    is still short then (up to ~1 s). The connect retry did not matter there (the first attempt is made as
+    the transport closes; its SYN is resent each second). A lease is only noticed on silence: keep-alives go
+    every lease / keep_alive (500 ms) whatever the traffic, and a silence of 2 s needs 4 losses of one TCP
+    segment in a row on a link that loses 0.5 %, or a router starved of the CPU that long."""
+
+    lease_ms: int = 2000
+    keep_alive: int = 4
+    retry_init_ms: int = 1000
+    retry_max_ms: int = 4000
+    retry_factor: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.lease_ms < 500 or self.keep_alive < 1 or self.lease_ms // self.keep_alive < 100:
+            raise MapgError(f"a lease of {self.lease_ms} ms with {self.keep_alive} keep-alives per lease is too short: "
+                            "give at least 500 ms and keep-alives at least 100 ms apart")
+        if not 0 < self.retry_init_ms <= self.retry_max_ms or self.retry_factor < 1.0:
+            raise MapgError(f"the connect retry ({self.retry_init_ms} ms, at most {self.retry_max_ms} ms, "
+                            f"x{self.retry_factor:g}) must start above 0, not exceed its maximum and not shrink")
+
+    def settings(self) -> list[tuple[str, Any]]:
+        """(Zenoh config key, value) pairs."""
+        return [("transport/link/tx/lease", self.lease_ms), ("transport/link/tx/keep_alive", self.keep_alive),
+                ("connect/retry", {"period_init_ms": self.retry_init_ms, "period_max_ms": self.retry_max_ms,
+                                   "period_increase_factor": self.retry_factor})]
+
+
+#: Zenoh's own defaults (zenohd and rmw_zenohd without a config saying otherwise)
+ZENOH_DEFAULTS = LinkTiming(lease_ms=10000)
+
+
+@dataclass(frozen=True)
 class RouterLink:
     """A transport to another router opened (`up`) or closed (`up` False) at wall time `t` (s)."""
 
@@ -66,12 +115,16 @@ class Router:
     closes: the robot's and the edge's routers losing each other in an outage and reconnecting after it."""
 
     def __init__(self, bus: BusConfig, listen: list[str] | None = None, connect: list[str] | None = None,
-                 on_router: Callable[[RouterLink], None] | None = None):
+                 on_router: Callable[[RouterLink], None] | None = None, timing: LinkTiming | None = None):
         self.config = router_config(bus, listen, connect)
+        self.timing = timing if timing is not None else LinkTiming()
         self._on_router = on_router
         zenoh.try_init_log_from_env()  # RUST_LOG=... shows Zenoh's own log on stderr, as zenohd does
+        zc = zenoh_config(self.config)
+        for key, value in self.timing.settings():
+            zc.insert_json5(key, json.dumps(value))
         try:
-            self._session = zenoh.open(zenoh_config(self.config))
+            self._session = zenoh.open(zc)
         except zenoh.ZError as exc:
             ep = taken_endpoint(exc)
             if ep is not None:

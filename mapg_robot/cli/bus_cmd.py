@@ -95,6 +95,15 @@ def router_cmd(
         "--connect", "-e", help="Another router to connect to (router to router); repeat it (default: bus.connect).")] = None,
     duration: Annotated[float, typer.Option("--duration", "-d", help="Stop after this many seconds (0 = until "
                                             "Ctrl-C / SIGTERM).")] = 0.0,
+    lease_ms: Annotated[Optional[int], typer.Option("--lease-ms", help="The lease this router announces (ms): "
+                        "a link silent that long is closed by the other side (default 2000; Zenoh's own 10000).")] = None,
+    keep_alive: Annotated[Optional[int], typer.Option("--keep-alive", help="Keep-alives sent per lease (default 4).")] = None,
+    retry_init_ms: Annotated[Optional[int], typer.Option("--retry-init-ms", help="First wait (ms) before connecting "
+                             "again to a --connect router whose transport closed (default 1000).")] = None,
+    retry_max_ms: Annotated[Optional[int], typer.Option("--retry-max-ms", help="Longest wait (ms) between those "
+                            "attempts (default 4000).")] = None,
+    retry_factor: Annotated[Optional[float], typer.Option("--retry-factor", help="Each failed attempt multiplies "
+                            "the wait by this (default 2).")] = None,
 ) -> None:
     """Run a Zenoh router (what rmw_zenohd / zenohd is on the robot) with bus.security applied.
 
@@ -104,6 +113,10 @@ def router_cmd(
     router ZID connected" / "... lost"): an outage of the link to the edge and the reconnection after it.
     Ctrl-C / SIGTERM stop it (exit 0, also when the link to the other routers is gone and its goodbye
     cannot reach them: it says so). RUST_LOG=zenoh=info shows Zenoh's own log, as for zenohd.
+    The lease it announces is 2 s (Zenoh's own is 10 s): a router silent that long is given up and the one
+    that connected to it connects again, so after a Wi-Fi outage of seconds data crosses again a few hundred
+    ms after the link is back, instead of waiting for TCP's backed-off retransmission (seconds). Give both
+    routers the same --lease-ms / --keep-alive; --retry-* set how often a closed --connect is tried again.
 
     Examples:
 
@@ -112,16 +125,21 @@ def router_cmd(
       mapg bus router -c configs/deploy/robot.yaml --listen tcp/0.0.0.0:7447
 
       MAPG_BUS__SECURITY__PROFILE=secure mapg bus router -c configs/secure_site.yaml --listen tls/[::]:7447
+
+      mapg bus router --listen tcp/0.0.0.0:7447 --lease-ms 10000    # Zenoh's own lease (zenohd, rmw_zenohd)
     """
     import signal
     import threading
     import time
 
-    from mapg_robot.bus.router import Router
+    from mapg_robot.bus.router import LinkTiming, Router
     from mapg_robot.errors import MapgError
 
     if duration < 0:
         raise MapgError(f"--duration must be zero or positive (got {duration})")
+    given = {"lease_ms": lease_ms, "keep_alive": keep_alive, "retry_init_ms": retry_init_ms,
+             "retry_max_ms": retry_max_ms, "retry_factor": retry_factor}
+    timing = LinkTiming(**{k: v for k, v in given.items() if v is not None})
     bus = load(config).bus
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -131,7 +149,7 @@ def router_cmd(
             console.print(f"{at} router {link.zid} {'connected' if link.up else 'lost'}", highlight=False,
                           markup=False, soft_wrap=True)
 
-        with Router(bus, listen or None, connect, on_router=on_router) as r:
+        with Router(bus, listen or None, connect, on_router=on_router, timing=timing) as r:
             sec = bus.security.profile
             console.print(f"router {r.zid} listening on {', '.join(r.listen)}"
                           + (f", connecting to {', '.join(r.connect)}" if r.connect else "")

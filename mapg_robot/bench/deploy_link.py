@@ -1,0 +1,206 @@
+"""How fast the robot's and the edge's routers carry data again after an outage of the link (root only).
+
+    with LinkPair(workdir, secure=False, router_args=[]) as lp:   # two hosts, the robot's link like Wi-Fi
+        lp.recovery(5.0)      # {"robot_s": 0.42, "edge_s": 0.38, "routers": "reconnected", ...}
+
+The split deployment's two routers without its nodes (bench/deploy.py runs them all): on the robot
+`mapg bus router --listen tcp/0.0.0.0:7447` and a talker, a client of it, sending what the robot sends the
+edge (a 30 Hz stream like /odom, a 10 Hz bulk stream like the scans and the camera, ~80 kB/s, and a 2 Hz
+keep-all event stream: reliable + BLOCK, like statuses and results); on the edge its router connected to the
+robot's and a talker sending the 30 Hz stream back (the mapping pose). `router_args` are passed to both
+`mapg bus router`s (e.g. the link timing flags). A recovery is measured as the data sees it: seconds from the
+link coming back to the first sample of the other side's 30 Hz stream younger than FRESH_S at each side
+(`robot_s`: the edge's stream on the robot, `edge_s`: the robot's on the edge; None when none within the
+deadline), and what the routers printed (the transport kept or lost and reconnected).
+
+    python -m mapg_robot.bench.deploy_link talk ROLE   # the talker (JSON lines on stdout; ROLE robot | edge)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from mapg_robot.bench.netns import WIFI, Lan, LinkShape
+from mapg_robot.errors import MapgError
+
+PORT, EDGE_PORT = 7447, 7448
+#: a sample younger than this (s, by its send stamp) counts as "back": the control node's pose limit
+FRESH_S = 0.3
+#: per role: (topic, rate Hz, payload bytes, keep-all / BLOCK)
+STREAMS = {"robot": [("/linktest/robot_stream", 30.0, 700, False), ("/linktest/robot_bulk", 10.0, 8000, False),
+                     ("/linktest/robot_event", 2.0, 300, True)],
+           "edge": [("/linktest/edge_stream", 30.0, 400, False), ("/linktest/edge_event", 2.0, 300, True)]}
+MSGTYPE = "std_msgs/msg/String"
+
+
+def talk(role: str) -> int:
+    """The talker: publish `role`'s STREAMS, print {"ev": "rx", "t", "age_s"} for the other side's 30 Hz stream."""
+    from mapg_robot.bus import Bus
+    from mapg_robot.bus.keys import DEFAULT_QOS, EVENT_QOS
+    from mapg_robot.config.app import load_config
+
+    other = "edge" if role == "robot" else "robot"
+    bus = Bus(load_config(None).bus)
+    lock = threading.Lock()
+
+    def emit(**ev: Any) -> None:
+        with lock:
+            sys.stdout.write(json.dumps({"t": time.monotonic(), **ev}) + "\n")
+            sys.stdout.flush()
+
+    def on_rx(_cdr: bytes, info) -> None:
+        age = None if info.attachment is None else (info.recv_time_ns - info.attachment.source_timestamp_ns) / 1e9
+        emit(ev="rx", age_s=age)
+
+    bus.subscribe_cdr(f"/linktest/{other}_stream", MSGTYPE, on_rx)
+    pubs = [(bus.publisher(t, MSGTYPE, EVENT_QOS if block else DEFAULT_QOS), 1.0 / hz, bytes(4 + n), hz)
+            for t, hz, n, block in STREAMS[role]]
+    emit(ev="ready")
+    nxt = [time.monotonic()] * len(pubs)
+    while True:
+        now = time.monotonic()
+        for i, (pub, period, payload, _hz) in enumerate(pubs):
+            if now >= nxt[i]:
+                try:
+                    pub.publish_cdr(payload)
+                except MapgError:
+                    pass
+                nxt[i] = max(nxt[i] + period, now)
+        time.sleep(max(0.0, min(nxt) - time.monotonic()))
+
+
+class LinkPair:
+    """The two hosts, their routers and talkers (module docstring); `close()` ends and removes all."""
+
+    def __init__(self, workdir: str | Path, secure: bool = False, router_args: list[str] | None = None,
+                 shape: LinkShape = WIFI, domain_id: int = 34):
+        from mapg_robot.bench.netns import netem_available, tun_available
+
+        self.workdir, self.secure = Path(workdir), secure
+        self.router_args = list(router_args or [])
+        self.domain_id = domain_id
+        emulate = None if netem_available() or not tun_available() else "robot"
+        self.lan = Lan(["robot", "edge"], emulate=emulate)
+        self._logs: list[Any] = []
+        self.rx: dict[str, list[tuple[float, float]]] = {"robot": [], "edge": []}
+        self._cond = threading.Condition()
+        try:
+            self.shaping = self.lan.shape("robot", shape)
+            self._start()
+        except BaseException:
+            self.close()
+            raise
+
+    def _env(self, role: str, connect: list[str]) -> dict[str, str]:
+        env = dict(os.environ, MAPG_BUS__DOMAIN_ID=str(self.domain_id), MAPG_BUS__MODE="client",
+                   MAPG_BUS__CONNECT=json.dumps(connect), MAPG_BUS__LISTEN="[]", PYTHONUNBUFFERED="1")
+        env.pop("MAPG_ROBOT", None)
+        if self.secure:
+            from mapg_robot.bench.deploy import secure_env
+
+            env.update(secure_env(self.site, role))
+        return env
+
+    def _spawn(self, name: str, host: str, argv: list[str], env: dict[str, str], pipe: bool = False):
+        out = subprocess.PIPE if pipe else open(self.workdir / f"{name}.log", "w")
+        if not pipe:
+            self._logs.append(out)
+        return self.lan.spawn(host, [sys.executable, "-m", *argv], env, stdout=out)
+
+    def log(self, name: str) -> str:
+        p = self.workdir / f"{name}.log"
+        return p.read_text(errors="replace") if p.exists() else ""
+
+    def _start(self) -> None:
+        from mapg_robot.bus.certs import generate_site
+
+        proto = "tls" if self.secure else "tcp"
+        robot_ip = self.lan.ip["robot"]
+        if self.secure:
+            self.site = generate_site(self.workdir / "site", hosts=[robot_ip])
+        self.routers = {
+            "robot_router": self._spawn("robot_router", "robot", ["mapg_robot", "bus", "router", "--listen",
+                                        f"{proto}/0.0.0.0:{PORT}", *self.router_args], self._env("robot", [])),
+            "edge_router": self._spawn("edge_router", "edge", ["mapg_robot", "bus", "router", "--listen",
+                                       f"{proto}/127.0.0.1:{EDGE_PORT}", "--connect", f"{proto}/{robot_ip}:{PORT}",
+                                       *self.router_args], self._env("node", []))}
+        self._wait(lambda: all("listening on" in self.log(n) for n in self.routers), "the routers")
+        self.talkers = {}
+        for role, ep, cert in (("robot", f"{proto}/127.0.0.1:{PORT}", "robot"),
+                               ("edge", f"{proto}/127.0.0.1:{EDGE_PORT}", "node")):
+            p = self._spawn(f"{role}_talker", role, ["mapg_robot.bench.deploy_link", "talk", role],
+                            self._env(cert, [ep]), pipe=True)
+            self.talkers[role] = p
+            threading.Thread(target=self._read, args=(role, p), daemon=True).start()
+        self._wait(lambda: all(self._fresh_after(r, 0.0) for r in self.rx), "the streams across the link")
+
+    def _read(self, role: str, p: subprocess.Popen) -> None:
+        for line in p.stdout:
+            try:
+                ev = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if ev.get("ev") == "rx" and ev.get("age_s") is not None:
+                with self._cond:
+                    self.rx[role].append((ev["t"], ev["age_s"]))
+                    self._cond.notify_all()
+
+    def _fresh_after(self, role: str, t: float) -> float | None:
+        return next((ts for ts, age in self.rx[role] if ts > t and age <= FRESH_S), None)
+
+    def _wait(self, pred, what: str, timeout_s: float = 120.0) -> None:
+        end = time.monotonic() + timeout_s
+        while not pred():
+            for name, p in {**self.routers, **getattr(self, "talkers", {})}.items():
+                if p.poll() is not None:
+                    raise MapgError(f"{name} exited with code {p.returncode}: {self.log(name)[-400:]}")
+            if time.monotonic() > end:
+                raise MapgError(f"{what} did not come up within {timeout_s:g} s")
+            time.sleep(0.05)
+
+    def recovery(self, hold_s: float, timeout_s: float = 30.0) -> dict[str, Any]:
+        """Cut the robot's link for `hold_s`, then wait (up to `timeout_s`) for fresh samples at both sides."""
+        from mapg_robot.bench.deploy_recovery import parse_links
+
+        t_cut = time.monotonic()
+        self.lan.outage("robot", True)
+        time.sleep(hold_s)
+        self.lan.outage("robot", False)
+        back = time.monotonic()
+        with self._cond:
+            self._cond.wait_for(lambda: all(self._fresh_after(r, back) for r in self.rx), timeout_s)
+        out: dict[str, Any] = {"hold_s": hold_s}
+        for role in self.rx:
+            t = self._fresh_after(role, back)
+            out[f"{role}_s"] = None if t is None else round(t - back, 3)
+        links = {n: [(t, up) for t, _z, up in parse_links(self.log(n)) if t > t_cut] for n in self.routers}
+        lost = any(not up for ls in links.values() for _t, up in ls)
+        up = [t for t, u in links["edge_router"] if u]
+        out["routers"] = "reconnected" if lost and up else "down" if lost else "kept"
+        out["reconnect_s"] = round(up[0] - back, 3) if up else None
+        return out
+
+    def close(self) -> None:
+        self.lan.close()
+        for f in self._logs:
+            f.close()
+
+    def __enter__(self) -> LinkPair:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 3 or sys.argv[1] != "talk" or sys.argv[2] not in STREAMS:
+        sys.stderr.write("usage: python -m mapg_robot.bench.deploy_link talk robot|edge\n")
+        sys.exit(2)
+    sys.exit(talk(sys.argv[2]))

@@ -1,0 +1,44 @@
+"""Issue 17: the robot's and the edge's routers carry data again soon after a 5 s outage (root only).
+
+Two hosts as network namespaces, the robot's link like Wi-Fi (bench/netns.py, linkemu), the two `mapg bus
+router`s of the split deployment and a talker on each side (bench/deploy_link.py: the robot's 30 Hz stream,
+bulk and keep-all streams, the edge's 30 Hz stream back). After the outage the data must be fresh again at
+both sides within RECOVER_S of the link coming back. With Zenoh's 10 s lease the transport outlived the outage
+and the data waited for TCP's next retransmission (measured 0.3-5.3 s); with the routers' 2 s lease
+(bus/router.py LinkTiming) the transport closes during the outage and the edge's router connects again.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from mapg_robot.bench.netns import netns_unavailable
+
+REASON = netns_unavailable()
+pytestmark = pytest.mark.skipif(REASON is not None, reason=f"no network namespaces here: {REASON}")
+#: fresh data at both sides within this long after the link is back (measured 0.28-0.37 s on the shaped link)
+RECOVER_S = 1.5
+
+
+def _recover(tmp_path, secure: bool) -> dict:
+    from mapg_robot.bench.deploy_link import LinkPair
+
+    with LinkPair(tmp_path, secure=secure) as lp:
+        print(lp.shaping.note)
+        out = lp.recovery(5.0)
+    print(out)
+    return out
+
+
+def _check(out: dict) -> None:
+    assert out["routers"] == "reconnected", out  # the silent transport was given up during the outage
+    assert out["robot_s"] is not None and out["robot_s"] <= RECOVER_S, out
+    assert out["edge_s"] is not None and out["edge_s"] <= RECOVER_S, out
+
+
+def test_data_crosses_again_soon_after_a_5_s_outage(tmp_path):
+    _check(_recover(tmp_path, secure=False))
+
+
+def test_data_crosses_again_soon_after_a_5_s_outage_under_tls(tmp_path):
+    _check(_recover(tmp_path, secure=True))
