@@ -26,7 +26,7 @@ def test_a_spaced_dash_sets_off_an_aside_like_a_comma() -> None:
 
 
 def test_accented_letters_stay_in_their_word() -> None:
-    assert summary("walk to the caf\u00e9 by the lobby") == [("near", "caf\u00e9", None)]
+    assert summary("walk to the caf\u00e9 by the lobby") == [("in", "caf\u00e9", None)]   # a room, as "cafe" is
 
 
 @pytest.mark.parametrize("lead", ["the cat's snoozing in the den", "the cat's been sick in the den",

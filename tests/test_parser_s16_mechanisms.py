@@ -130,3 +130,35 @@ def test_where_someone_is_is_the_viewer(where: str) -> None:
 def test_from_where_you_are_after_a_direction_stays_a_frame() -> None:
     q = ORCH.parse("go left of the easel from where you are")
     assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "easel", "relative")]
+
+
+# ---------------------------------------------------------------- "the X where the Y is"
+@pytest.mark.parametrize("text", ["go to the shelf where the vase is", "go to the shelf where is the vase",
+                                  "go to shelf where is vase", "go to the shelf where the vases are kept",
+                                  "go to the shelf where the vase lives, and wait"])
+def test_a_where_clause_after_a_noun_picks_it_by_another_object(text: str) -> None:
+    q = ORCH.parse(text)
+    a = q.clauses[0].anchor
+    assert (len(q.clauses), a.head, [(r.predicate, r.anchor.head) for r in a.relations]) == (1, "shelf", [("near", "vase")])
+
+
+@pytest.mark.parametrize("text", ["could you show me where the vase is", "go to the shelf, where I left my book"])
+def test_a_where_clause_not_after_a_noun_is_left_alone(text: str) -> None:
+    assert all(c.anchor.relations == [] for c in ORCH.parse(text).clauses)
+
+
+# ---------------------------------------------------------------- a vague word before the word found
+@pytest.mark.parametrize("vague", ["the thingy", "the thing,", "the whatsit", "that doohickey"])
+def test_a_vague_noun_before_the_word_found_is_dropped(vague: str) -> None:
+    assert heads(f"go to {vague} the kettle by the sink") == [("near", "kettle")]
+
+
+# ---------------------------------------------------------------- the way to a place; accented nouns
+@pytest.mark.parametrize("ask", ["could you show me the way to", "can you lead the way to", "tell me the way to",
+                                 "point me in the direction of"])
+def test_the_way_to_a_place_is_the_place(ask: str) -> None:
+    assert heads(f"{ask} the vending machine") == [("near", "vending machine")]
+
+
+def test_an_accented_room_is_a_room_and_a_place_an_aside_names() -> None:
+    assert heads("I am meeting a friend in the caf\u00e9, can you take me there?") == [("in", "caf\u00e9")]

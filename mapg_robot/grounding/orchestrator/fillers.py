@@ -2,7 +2,8 @@
 sort of corner by the door". They are dropped where they cannot be words of the command: "you know" unless it
 asks ("do you know where ..."), "sort of" / "kind of" unless a noun phrase starts with them ("a kind of
 table", "what kind of object"), "like" unless it is a verb ("I'd like you to"), a comparison ("like the one by
-the door") or a hedge before a distance ("like a metre", "like 2 m")."""
+the door") or a hedge before a distance ("like a metre", "like 2 m"). A vague noun said before the word found
+("the thingy, the lamp by the sofa", "the whatsit the dishwasher") is dropped too."""
 
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ def _at(toks: list[str], k: int) -> str | None:
 
 def speech_fillers(toks: list[str]) -> list[str]:
     """Tokens without the fillers of the module doc."""
+    toks = _vague_first(toks)
     if not ({"know", "of", "like"} & set(toks)):
         return toks
     out: list[str] = []
@@ -41,6 +43,26 @@ def speech_fillers(toks: list[str]) -> list[str]:
                 nxt not in _LIKE_KEEP_AFTER and not (nxt or "").isdigit() and nxt not in lx.NUMBER_WORDS and \
                 not (nxt in ("the", "that", "this") and _at(toks, k + 2) in ("one", "ones")) and nxt not in (",", "."):
             k += 1                                  # "go to like the big table", "by like the window"
+            continue
+        out.append(w)
+        k += 1
+    return out
+
+
+_VAGUE = {"thing", "thingy", "thingie", "whatsit", "whatsis", "doohickey", "thingamajig", "thingamabob", "whatchamacallit",
+          "doodah", "gizmo"}
+_DETS = {"the", "a", "an", "that", "this", "my", "your", "our"}
+
+
+def _vague_first(toks: list[str]) -> list[str]:
+    out: list[str] = []
+    k = 0
+    while k < len(toks):
+        w = toks[k]
+        j = k + 1 + (_at(toks, k + 1) == ",")
+        if w in _VAGUE and out and out[-1] in _DETS and _at(toks, j) in _DETS and _at(toks, j + 1) not in (None, "one"):
+            out.pop()                               # "the thingy, the lamp": the lamp
+            k = j
             continue
         out.append(w)
         k += 1

@@ -358,6 +358,9 @@ wall walls hook hooks shelfs stove sofa-bed futon bunk cot hammock swing slide t
 
 ROOM_WORDS |= _phr.MORE_ROOMS
 NOUNS |= _phr.MORE_ROOMS | _phr.MORE_NOUNS | {w for p in _phr.PART_NOUNS for w in p.split()}
+_ACCENTED = {"cafe": "café", "creche": "crèche", "decor": "décor", "entree": "entrée", "cliche": "cliché"}
+ROOM_WORDS |= {a for w, a in _ACCENTED.items() if w in ROOM_WORDS}      # "the café" is the cafe: spelt as written
+NOUNS |= {a for w, a in _ACCENTED.items() if w in NOUNS}
 
 #: Compound nouns containing "of" ("chest of drawers").
 OF_COMPOUNDS = {("chest", "of", "drawers"), ("piece", "of", "furniture"), ("pair", "of", "shoes"),

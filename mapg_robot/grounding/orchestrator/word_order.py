@@ -40,7 +40,10 @@ _IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make"
            ("hang", "around"): "wait", ("hang", "about"): "wait", ("stick", "around"): "wait", ("hang", "out"): "wait",
            ("wait", "around"): "wait", ("hanging", "around"): "waiting",
            ("make", "distance"): "keep distance", ("make", "a", "distance"): "keep a distance",   # non-native
-           ("hold", "distance"): "keep distance", ("have", "distance"): "keep distance"}
+           ("hold", "distance"): "keep distance", ("have", "distance"): "keep distance",
+           ("lead", "the", "way", "to"): "take me to", ("show", "me", "the", "way", "to"): "take me to",
+           ("show", "us", "the", "way", "to"): "take us to", ("tell", "me", "the", "way", "to"): "take me to",
+           ("point", "me", "towards"): "take me to", ("point", "me", "in", "the", "direction", "of"): "take me to"}
 for _p1, _p2 in ((a, b) for a in ("at", "in", "on") for b in ("a", "the", "")):       # "stop at the distance of 2 m
     _IDIOMS[tuple(f"{_p1} {_p2} distance of".split())] = ""                           # from the wall"
 
