@@ -162,3 +162,25 @@ def test_the_way_to_a_place_is_the_place(ask: str) -> None:
 
 def test_an_accented_room_is_a_room_and_a_place_an_aside_names() -> None:
     assert heads("I am meeting a friend in the caf\u00e9, can you take me there?") == [("in", "caf\u00e9")]
+
+
+# ---------------------------------------------------------------- non-native: "and after you", "to back of", "his left"
+@pytest.mark.parametrize("text", ["go to the pantry and after you stand near of the freezer",
+                                  "go to the pantry, and after you wait by the freezer"])
+def test_and_after_you_before_a_place_is_then(text: str) -> None:
+    assert heads(text) == [("in", "pantry"), ("near", "freezer")]
+
+
+def test_after_you_before_an_event_is_still_set_aside() -> None:
+    assert heads("go to the freezer after you charge") == [("near", "freezer")]
+
+
+def test_to_back_of_without_its_article_is_behind() -> None:
+    q = ORCH.parse("go 50 cm to back of the easel")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("behind", "easel", 0.5)]
+
+
+@pytest.mark.parametrize("pron", ["his", "her"])
+def test_his_side_of_a_thing_is_its_side(pron: str) -> None:
+    q = ORCH.parse(f"please go at the easel, at {pron} left side")
+    assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "easel", "intrinsic")]

@@ -132,8 +132,9 @@ def _subordinate_at(t: Tokens, k: int) -> bool:
         return True
     if w == "if" and nxt in _SUBJECTS and nxt != "you" and segment_end(t, k + 1) < len(t) - 1:
         return True                             # "if the kids come in, wait by the door": a condition
-    if w in ("before", "after", "until", "till", "since") and nxt in _PRONOUN_SUBJECTS:
-        return True
+    if w in ("before", "after", "until", "till", "since") and nxt in _PRONOUN_SUBJECTS and not (
+            w == "after" and prev in ("and", ",") and nxt == "you" and _verb(t.at(k + 2))):
+        return True                             # ("go to kitchen and after you stand near the oven": then)
     mover = t.at(k - 2) if prev in ("on", "along", "straight", "right") else prev
     if w in ("until", "till") and lx.GERUNDS.get(mover or "", mover) in _MOTION and t.at(k + 2) in ("end", "start") \
             and t.at(k + 3) == "of":

@@ -174,9 +174,11 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
                 if s[-1] == "next" and nxt == "to":
                     pass                                # "next to the sofa"
                 elif s == ("after",) or s == ("and", "after"):
-                    if _verb(nxt) or nxt == "to":       # "go to fridge and after to sink" (non-native)
+                    you = bool(out) and nxt == "you" and _verb(t.at(e + 1)) and bool(t.match_any(e + 2, lx.PRED_PHRASES))
+                    # ^ "go to kitchen and after you stand near the oven" (non-native "then")
+                    if _verb(nxt) or nxt == "to" or you:    # "go to fridge and after to sink" (non-native)
                         out += ["and"] if s[0] == "and" or not at_start else []
-                        sequenced, k = True, e
+                        sequenced, k = True, e + you
                         continue
                 elif nxt in _DETS and _bare_np(t, e) and any(x in _GOAL_PREPS for x in out):
                     out += (["and"] if s[0] == "and" or not at_start else []) + ["go", "to"]
