@@ -184,3 +184,41 @@ def test_to_back_of_without_its_article_is_behind() -> None:
 def test_his_side_of_a_thing_is_its_side(pron: str) -> None:
     q = ORCH.parse(f"please go at the easel, at {pron} left side")
     assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "easel", "intrinsic")]
+
+
+# ---------------------------------------------------------------- distances said as idioms
+def test_a_spoken_decimal_at_the_start_is_a_distance_not_a_question_about_one() -> None:
+    q = ORCH.parse("one point five metres behind the easel")
+    assert (q.type, [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses]) == (
+        "object_to_world", [("behind", "easel", 1.5)])
+
+
+@pytest.mark.parametrize("text, dist", [("stop 30 cm short of the kiln", 0.3), ("halt ~1m short of the kiln", 1.0)])
+def test_a_distance_short_of_an_object_is_a_distance_from_it(text: str, dist: float) -> None:
+    q = ORCH.parse(text)
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("at_distance", "kiln", dist)]
+
+
+def test_short_of_without_a_distance_stays_this_side_of_it() -> None:
+    assert heads("stop short of the kiln") == [("in_front_of", "kiln")]
+
+
+@pytest.mark.parametrize("text", ["go as far from the kiln as you can", "go as far away as you can from the kiln",
+                                  "move as far away from the kiln as possible"])
+def test_as_far_from_as_you_can_is_farthest_from(text: str) -> None:
+    assert heads(text) == [("farthest_from", "kiln")]
+
+
+@pytest.mark.parametrize("text", ["come round to the front of the kiln", "go around to the front of the kiln"])
+def test_round_to_is_to(text: str) -> None:
+    assert heads(text) == [("near", "kiln")]
+
+
+def test_showing_me_the_way_to() -> None:
+    assert heads("would you mind showing me the way to the vending machine") == [("near", "vending machine")]
+
+
+@pytest.mark.parametrize("flight", ["staircase", "stairs", "back stairs"])
+def test_the_bottom_of_a_staircase_is_near_it(flight: str) -> None:
+    q = ORCH.parse(f"meet me at the bottom of the {flight}")
+    assert [(c.predicate, c.anchor.part) for c in q.clauses] == [("near", "bottom")]

@@ -173,7 +173,8 @@ class _Parser:
             self.qtype, self.i = "object_to_object", i + 1
             return self._object_query()
         if w in ("anything", "something") and self._clause_starts(i + 1) or \
-                w in lx.TARGET_NOUNS and i == self.i and self._clause_starts(i + 1):   # "obj on shelf?"
+                w in lx.TARGET_NOUNS and i == self.i and self._clause_starts(i + 1) and \
+                not isinstance(parse_metric(t, i), Metric):     # "obj on shelf?" (not "one point two metres ...")
             self.qtype, self.i = "object_to_object", i + 1
             return "none"
         if w not in ("is", "are") and (k := embedded_question(t, i, self._clause_starts)) is not None:

@@ -1,7 +1,7 @@
 """The token pre-passes before parsing, in order (README "Backends"): tokenize and spell (normalize.py),
 compound nouns (compounds.py), spoken labels (labels.py), disfluencies (degrade.py), fillers (fillers.py), self-corrections (corrections.py), motion idioms (word_order.py), escort requests
 (escort.py), errand steps
-(errand.py), where someone is (viewer_place.py), "the X where the Y is" (relative_where.py), a seated person's sides (person_sides.py), article-dropped directions (directions.py), stacked prepositions, postpositions, negated
+(errand.py), distance idioms ("20 cm short of", "as far from X as you can": distance_idioms.py), where someone is (viewer_place.py), "the X where the Y is" (relative_where.py), a seated person's sides (person_sides.py), article-dropped directions (directions.py), stacked prepositions, postpositions, negated
 constraints and a bare "near" (word_order.py), subordinate clauses (degrade.py)."""
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ from mapg_robot.grounding.orchestrator.compounds import compounds
 from mapg_robot.grounding.orchestrator.corrections import self_corrections
 from mapg_robot.grounding.orchestrator.degrade import clean_disfluencies, goal_subordinates, strip_subordinates
 from mapg_robot.grounding.orchestrator.directions import article_dropped_directions
+from mapg_robot.grounding.orchestrator.distance_idioms import distance_idioms
 from mapg_robot.grounding.orchestrator.errand import errand_steps, lone_return
 from mapg_robot.grounding.orchestrator.escort import escort_there
 from mapg_robot.grounding.orchestrator.fillers import speech_fillers
@@ -27,6 +28,6 @@ def pre_tokens(text: str, correct: bool = True, goal_clauses: bool = False) -> t
     a sequence of steps)."""
     toks, steps, sequenced = errand_steps(escort_there(verb_idioms(self_corrections(speech_fillers(clean_disfluencies(spoken_labels(compounds(tokenize(text, correct)))))))))
     toks = bare_near(negative_constraints(postpositions(stacked_prepositions(article_dropped_directions(
-        person_sides(lone_return(where_relatives(where_someone_is(toks)))))))))
+        person_sides(lone_return(where_relatives(where_someone_is(distance_idioms(toks))))))))))
     toks, ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
     return toks, ignored + steps, sequenced

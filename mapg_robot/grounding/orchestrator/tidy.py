@@ -3,6 +3,7 @@
 - a restatement is one constraint: "wait on its left, like, the sofa's own left" gives one `left_of(sofa)`
   (a clause with the predicate, anchor and anchor2 of an earlier one is merged into it: its distance, frame and
   hedge fill what the first left open);
+- the bottom or top of a staircase is `near` it (a flight of stairs is no room one stands in);
 - a room that picks an object is where the object is, not a part of it: "the sinks at the side of the lab",
   "the door on the far side of the hall" -> relation `in(lab)` / `in(hall)`, no part;
 - an ordinal counted in a row is not picked by the row: "the last pot in the row" -> pot, ordinal -1;
@@ -23,7 +24,9 @@ from mapg_robot.grounding.orchestrator import lexicon as lx
 
 _FARTHEST = re.compile(r"\b(?:farthest|furthest|as far as)\b.*\b(?:you can|possible|you are able)\b")
 _SERIES = {"row", "line", "queue", "series", "stack", "column"}
-_ROOM_PARTS = {"side"}          # ("the plinth in the middle of the room" keeps its part)
+_ROOM_PARTS = {"side"}
+_FLIGHTS = {"staircase", "stairwell", "stairway", "stairs", "steps"}
+_FLIGHT_ENDS = {"bottom", "top", "foot", "head"}          # ("the plinth in the middle of the room" keeps its part)
 
 
 def _room_relations(r: Referent | None) -> None:
@@ -77,6 +80,8 @@ def tidy(clauses: list[Clause], ignored: list[str]) -> list[Clause]:
         away[0].predicate = "farthest_from"     # "go far from the fryer, the farthest you can"
     out: list[Clause] = []
     for c in clauses:
+        if c.predicate == "in" and c.anchor.part in _FLIGHT_ENDS and c.anchor.head.split()[-1] in _FLIGHTS:
+            c.predicate = "near"                # "at the bottom of the staircase": by its end, not in a room
         _room_relations(c.anchor)
         _room_relations(c.anchor2)
         same = next((o for o in out if o.predicate == c.predicate and _same(o.anchor, c.anchor) and

@@ -1,0 +1,48 @@
+"""Distance idioms read as the plain phrase, a token pre-pass (GUIDE.md: "N m from X" -> at_distance):
+
+- "stop 20 cm short of the grinder" -> "20 cm from the grinder" (a distance said: how far before it; "stop short
+  of X" with no distance stays "on this side of X");
+- "as far from the doors as you can", "as far away as you can from the cot", "as far away from X as possible"
+  -> "farthest from X" (tidy.py reads "away from X, the farthest you can" the same way)."""
+
+from __future__ import annotations
+
+from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator.numbers import is_digits
+
+_CAN = (("as", "you", "can"), ("as", "possible"), ("as", "you", "are", "able"), ("as", "you", "are", "able", "to"))
+_UNITS = set(lx.UNITS)
+
+
+def _can_at(toks: list[str], k: int) -> int:
+    for c in sorted(_CAN, key=len, reverse=True):
+        if tuple(toks[k:k + len(c)]) == c:
+            return len(c)
+    return 0
+
+
+def distance_idioms(toks: list[str]) -> list[str]:
+    out: list[str] = []
+    k = 0
+    while k < len(toks):
+        w = toks[k]
+        if w == "short" and toks[k + 1:k + 2] == ["of"] and out and (out[-1] in _UNITS or is_digits(out[-1])):
+            out.append("from")                      # "stop ~1 m short of the enclosure"
+            k += 2
+            continue
+        if w == "as" and toks[k + 1:k + 2] == ["far"]:
+            j = k + 2 + (toks[k + 2:k + 3] == ["away"])
+            n = _can_at(toks, j)
+            if n and toks[j + n:j + n + 1] == ["from"]:      # "as far away as you can from the cot"
+                out += ["farthest"]
+                k = j + n
+                continue
+            if toks[j:j + 1] == ["from"]:                    # "as far from the doors as you can"
+                e = next((e for e in range(j + 1, min(len(toks), j + 10)) if _can_at(toks, e)), None)
+                if e is not None:
+                    out += ["farthest"] + toks[j:e]
+                    k = e + _can_at(toks, e)
+                    continue
+        out.append(w)
+        k += 1
+    return out
