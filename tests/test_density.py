@@ -321,7 +321,7 @@ def test_goal_height_comes_from_the_clause_that_fixes_the_point():
 def test_coarse_to_fine_window_keeps_the_density():
     """Three far-apart chairs (a 14 m x 14 m window): the focused density has the full window's peak,
     anchor posteriors and relative values, on a fraction of the cells."""
-    from mapg_robot.grounding import density as D
+    from mapg_robot.grounding import focus as D
 
     chairs = [obj(f"chair_{i}", c, [0.5, 0.5, 0.9]) for i, c in enumerate(([2.0, 2.0, 0.45], [14.0, 3.0, 0.45],
                                                                            [8.0, 14.0, 0.45]), 1)]

@@ -140,12 +140,13 @@ def test_retry_plans() -> None:
 
 
 def test_free_space_moving_the_goal_to_another_anchor_is_said() -> None:
-    """The mixture's posterior may leave the likely anchor when its kernel is walled in; the check
-    names both, so the result carries a warning instead of a silent switch."""
+    """A plain mixture (follow_belief=False; the default keeps the favoured anchor, test_belief_keep.py) may
+    leave the likely anchor when its kernel is walled in; the check names both, so the result carries a
+    warning instead of a silent switch."""
     g = graph_of(obj("crate_1", "crate", [3, 5, 0.4], [0.6, 0.6, 0.8]), obj("crate_2", "crate", [9, 5, 0.4], [0.6, 0.6, 0.8]))
     fs = open_space(g, walls=[(3.35, 5.0, 3.0, 7.0)])  # everything in front of crate_1 (+x) is wall
     c = Clause("in_front_of", ref("the crate", "crate"), distance_m=1.0, frame="intrinsic")
-    d = SpatialAgent().density([ResolvedClause(c, {"crate_1": 0.8, "crate_2": 0.2})], g, fs)
+    d = SpatialAgent().density([ResolvedClause(c, {"crate_1": 0.8, "crate_2": 0.2})], g, fs, follow_belief=False)
     sel = select_goals(d, fs)
     assert np.hypot(*(sel.goal.xyz[:2] - [10.3, 5.0])) < 0.1  # the goal went to crate_2 (1 m beyond its front face)
     kept = {ch.name: ch for ch in Verifier().check_goal(d, sel, [c])}["anchor_kept"]

@@ -8,11 +8,14 @@ by adding log-likelihoods; cells outside free space get −inf; the result is no
 chosen by the predicate (anchor center height for horizontal predicates, top for on, ...).
 Large windows (many anchor candidates spread over the flat) are first composed on 4x coarser
 cells; only the part near the composed maximum is evaluated at full resolution, each candidate
-keeping the normaliser of its whole kernel, and candidates whose kernels miss it are dropped.
+keeping the normaliser of its whole kernel, and candidates whose kernels miss it are dropped (focus.py).
+A mixture clause whose masked density another candidate wins (by free-space mass or a peakier kernel)
+than the one the clauses favour is composed again with that one alone (belief_keep.py).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -22,11 +25,13 @@ import numpy as np
 
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.errors import MapgError
+from mapg_robot.grounding.belief_keep import Overrule, overrules, shares
 from mapg_robot.grounding.clause_grid import clause_grid
 from mapg_robot.grounding.clauses import Clause
 from mapg_robot.grounding.component_memo import ComponentMemo
 from mapg_robot.grounding.extent import outside_map
 from mapg_robot.grounding.fine_reuse import FineRecord, reuse_clause
+from mapg_robot.grounding.focus import FOCUS_MIN_CELLS, cull, focus_window
 from mapg_robot.grounding.frames import GeomCache
 from mapg_robot.grounding.freespace import FreeSpace, stacked_objects
 from mapg_robot.grounding.goal_density import GoalDensity, _report
@@ -37,13 +42,6 @@ from mapg_robot.grounding.point_eval import PointEvaluator
 from mapg_robot.scenegraph.model import SceneGraph
 
 
-#: Coarse-to-fine (SpatialAgent._focus): windows larger than this many cells are first composed on
-#: FOCUS_FACTOR x coarser cells; only the part within FOCUS_DROP_NATS of the maximum (+ FOCUS_PAD_M) is
-#: evaluated at full resolution.
-FOCUS_MIN_CELLS = 40000
-FOCUS_FACTOR = 4
-FOCUS_DROP_NATS = 20.0
-FOCUS_PAD_M = 1.0
 
 
 class SpatialError(MapgError):
@@ -191,7 +189,8 @@ class SpatialAgent:
     # ---------------------------------------------------------------- the density
     def density(self, clauses: Sequence[ResolvedClause | Clause], graph: SceneGraph, freespace: FreeSpace | None = None,
                 robot_pose: Sequence[float] | None = None, beliefs: Mapping | None = None,
-                bounds: Sequence[float] | None = None, reuse: GoalDensity | None = None) -> GoalDensity:
+                bounds: Sequence[float] | None = None, reuse: GoalDensity | None = None,
+                follow_belief: bool = True) -> GoalDensity:
         """Compose the clauses into P(x) over free space (see module docstring).
 
         `beliefs` (optional) supplies B(o) for plain Clauses, keyed by referent text or head;
@@ -199,7 +198,9 @@ class SpatialAgent:
         `reuse`: an earlier density (a corrective retry's first attempt) whose coarse clause grids are
         taken for the clauses whose kernels and coarse window are the same, and its fine grids on the
         cells both windows share (fine_reuse.py), and the metric grids of its directional candidates whose
-        frame alone changed (component_memo.py): the same result, faster."""
+        frame alone changed (component_memo.py): the same result, faster. `follow_belief`: a mixture clause
+        whose masked density another candidate wins than the one the clauses favour is composed again with
+        that one alone (belief_keep.py)."""
         t0 = time.perf_counter()
         if not clauses:
             raise SpatialError("there is no clause to ground")
@@ -222,9 +223,9 @@ class SpatialAgent:
         memo = ComponentMemo(None if reuse is None else reuse.memo)  # a retry takes the frame-free metric grids
         if bounds is None and h * w > FOCUS_MIN_CELLS:
             keys = {id(sp): sp.content_key() for ss in specs for sp in ss}  # specs are final here
-            gx0, gy0, w, h, focus, offsets, coarse = self._focus(specs, gx0, gy0, w, h,
-                                                                 None if reuse is None else reuse.coarse, keys, memo)
-            specs, offsets, culled = _cull(specs, offsets, (gx0, gx0 + w * res, gy0, gy0 + h * res))
+            gx0, gy0, w, h, focus, offsets, coarse = focus_window(self, specs, gx0, gy0, w, h,
+                                                                  None if reuse is None else reuse.coarse, keys, memo)
+            specs, offsets, culled = cull(specs, offsets, (gx0, gx0 + w * res, gy0, gy0 + h * res))
             built = [(ss, pr + cu) for ss, (_, pr), cu in zip(specs, built, culled)]
         xs = gx0 + (np.arange(w) + 0.5) * res
         ys = gy0 + (np.arange(h) + 0.5) * res
@@ -262,6 +263,9 @@ class SpatialAgent:
         e = np.exp(composed - m)
         s_all = float(np.sum(e, dtype=np.float64))
         l_all = m + math.log(s_all)
+        # each mixture clause's candidate shares before the mask: which one the clauses favour (belief_keep.py)
+        unmasked = [shares(mx[0], mx[2] if len(mx) > 2 and mx[2] is not None else sum(mx[0][1:], mx[0][0]), e)
+                    if len(ss) > 1 and mx[0] is not None and follow_belief else None for ss, mx in zip(specs, mixes)]
         e *= feasible
         s_free = float(np.sum(e, dtype=np.float64))
         log_lik = composed
@@ -275,6 +279,11 @@ class SpatialAgent:
         free_mass = s_free / s_all
         t3 = time.perf_counter()
         p = np.exp(log_density) if any(len(ss) > 1 for ss in specs) else None
+        if p is not None and s_free > 0 and any(u is not None for u in unmasked):
+            peak_cell = np.unravel_index(int(np.argmax(log_density)), shape)
+            won = overrules(specs, mixes, unmasked, p, peak_cell)
+            if won:  # free space or a peakier kernel took the goal to another anchor: keep the favoured one
+                return self._kept(won, resolved, graph, freespace, robot_pose, bounds, reuse)
         reports = [_report(i, resolved[i].clause, ss, built[i][1], mixes[i], p, feasible)
                    for i, ss in enumerate(specs)]
         anchors = {s.anchor.id: s.anchor for ss in specs for s in ss}
@@ -289,6 +298,22 @@ class SpatialAgent:
         return GoalDensity(log_density, log_lik, z, feasible, (gx0, gy0), res, clause_logs, comps_out, reports,
                            free_mass, anchors, specs[0][0].anchor.id, pose, timings, evaluate, probability=p,
                            coarse=coarse, fine=fine, memo=memo)
+
+    def _kept(self, won: list[Overrule], resolved: list[ResolvedClause], graph: SceneGraph,
+              freespace: FreeSpace | None, robot_pose, bounds, reuse: GoalDensity | None) -> GoalDensity:
+        """The density again with each overruled clause at its favoured candidate alone (belief_keep.py);
+        that candidate's report names the one the mixture had chosen (`overruled`)."""
+        out = list(resolved)
+        for w in won:
+            out[w.clause] = dataclasses.replace(resolved[w.clause], anchor=w.keep.anchor.id,
+                                                anchor2=None if w.keep.anchor2 is None else w.keep.anchor2.id)
+        d = self.density(out, graph, freespace, robot_pose, bounds=bounds, reuse=reuse, follow_belief=False)
+        for w in won:
+            rep = d.clauses[w.clause]
+            rep.candidates[0]["overruled"] = w.record()
+            rep.pruned = list(dict.fromkeys(rep.pruned + [k for k in _ids(resolved[w.clause]) if k not in
+                                                          (w.keep.anchor.id, getattr(w.keep.anchor2, "id", None))]))
+        return d
 
     def _clause_logs(self, specs: list[list[KernelSpec]], X: np.ndarray, Y: np.ndarray, res: float,
                      shape: tuple[int, int], keep: bool, offsets: list[list[float]] | None = None,
@@ -322,65 +347,10 @@ class SpatialAgent:
                 comps_out.append((ss, X, Y, res, shape))
         return clause_logs, cand_logs_all, norms, mixes, comps_out
 
-    def _focus(self, specs: list[list[KernelSpec]], gx0: float, gy0: float, w: int, h: int, old: tuple | None = None,
-               keys: dict | None = None, memo: ComponentMemo | None = None
-               ) -> tuple[float, float, int, int, int, list[list[float]], tuple]:
-        """Coarse-to-fine: compose the clauses on FOCUS_FACTOR-times coarser cells and keep the part of
-        the window within FOCUS_DROP_NATS of the composed maximum, plus FOCUS_PAD_M (the rest holds
-        < e^-FOCUS_DROP_NATS of the peak's density). With several anchor candidates per clause the
-        union of their kernels spans the flat, their product a few metres. Returns the new window, the
-        cell count it replaced and each candidate's offset log B(o) - log Z_o with Z_o summed over the
-        whole coarse window (in fine cells), so a kernel the new window cuts is not re-normalised in it.
-        `old`: an earlier density's coarse record (X, Y, cell, [(content keys, log, offsets)] per clause); a
-        clause whose specs have the same content (`keys`: id(spec) -> content key) on the same cells takes its
-        log. Returns this one's record last."""
-        res, f = self.cfg.resolution, FOCUS_FACTOR
-        rc, wc, hc = res * f, int(math.ceil(w / f)), int(math.ceil(h / f))
-        X = (gx0 + (np.arange(wc) + 0.5) * rc)[None, :].astype(np.float32)
-        Y = (gy0 + (np.arange(hc) + 0.5) * rc)[:, None].astype(np.float32)
-        same = old is not None and old[2] == rc and np.array_equal(old[0], X) and np.array_equal(old[1], Y)
-        keys = keys if keys is not None else {id(sp): sp.content_key() for ss in specs for sp in ss}
-        mine = [[keys[id(sp)] for sp in ss] for ss in specs]
-        hit = {ci: old[3][ci][1:] for ci in range(len(specs)) if same and ci < len(old[3]) and old[3][ci][0] == mine[ci]}
-        todo = [ci for ci in range(len(specs)) if ci not in hit]
-        logs_t, _, norms_t, _, _ = self._clause_logs([specs[ci] for ci in todo], X, Y, rc, (hc, wc), False,
-                                                     memo=memo)
-        hit.update(zip(todo, zip(logs_t, norms_t)))
-        logs, norms = [hit[ci][0] for ci in range(len(specs))], [hit[ci][1] for ci in range(len(specs))]
-        record = (X, Y, rc, [(ks, lg, nm) for ks, lg, nm in zip(mine, logs, norms)])
-        offsets = [[o - 2.0 * math.log(f) if len(ss) > 1 else 0.0 for o in nm] for ss, nm in zip(specs, norms)]
-        comp = logs[0].copy()
-        for cl in logs[1:]:
-            comp += cl
-        m = float(np.max(comp))
-        if not math.isfinite(m):
-            return gx0, gy0, w, h, h * w, offsets, record
-        rr, cc = np.nonzero(comp >= m - FOCUS_DROP_NATS)
-        x0 = max(gx0, gx0 + cc.min() * rc - FOCUS_PAD_M)
-        x1 = min(gx0 + w * res, gx0 + (cc.max() + 1) * rc + FOCUS_PAD_M)
-        y0 = max(gy0, gy0 + rr.min() * rc - FOCUS_PAD_M)
-        y1 = min(gy0 + h * res, gy0 + (rr.max() + 1) * rc + FOCUS_PAD_M)
-        nx0 = gx0 + math.floor((x0 - gx0) / res + 1e-9) * res
-        ny0 = gy0 + math.floor((y0 - gy0) / res + 1e-9) * res
-        nw = max(1, int(math.ceil((x1 - nx0) / res - 1e-9)))
-        nh = max(1, int(math.ceil((y1 - ny0) / res - 1e-9)))
-        return nx0, ny0, nw, nh, h * w, offsets, record
 
-
-def _cull(specs: list[list[KernelSpec]], offsets: list[list[float]], window: tuple[float, float, float, float]
-          ) -> tuple[list[list[KernelSpec]], list[list[float]], list[list[str]]]:
-    """Drop the anchor candidates whose kernel support misses the (focused) window: their density
-    there is below e^-8 of their own peak. Each clause keeps at least its most likely candidate."""
-    x0, x1, y0, y1 = window
-    out_s, out_o, culled = [], [], []
-    for ss, oo in zip(specs, offsets):
-        keep = [k for k, s in enumerate(ss) if s.support is None or not (
-            s.support[1] < x0 or s.support[0] > x1 or s.support[3] < y0 or s.support[2] > y1)]
-        keep = keep or [max(range(len(ss)), key=lambda k: ss[k].weight)]
-        out_s.append([ss[k] for k in keep])
-        out_o.append([oo[k] for k in keep] if len(keep) > 1 else [0.0])
-        culled.append([ss[k].anchor.id for k in range(len(ss)) if k not in keep])
-    return out_s, out_o, culled
+def _ids(rc: ResolvedClause) -> list[str]:
+    """The candidate ids of a resolved clause's beliefs."""
+    return [k for b in (rc.anchor, rc.anchor2) if b is not None for k in ([b] if isinstance(b, str) else list(b))]
 
 
 def _add_tiebreak(specs: list[list[KernelSpec]], viewer: np.ndarray | None, cfg: SpatialConfig) -> None:

@@ -283,6 +283,8 @@ class Verifier:
                 checks.append(Check("anchor_kept", False, False, cand.get("posterior"), top.get("weight"),
                                     f"free space moved the goal from {top['anchor_id']} (belief {top['weight']:.2f}) "
                                     f"to {cand['anchor_id']} (belief {cand['weight']:.2f})", "goal"))
+            if (won := cand.get("overruled")) is not None:  # the density kept the favoured anchor (belief_keep.py)
+                checks.append(self._kept_check(rep.index, cand, won, d.free_mass))
             a = d.anchors.get(cand["anchor_id"])
             if a is None:
                 continue
@@ -293,6 +295,19 @@ class Verifier:
             dist = None if nav is None else nav.distance_to_goal
             checks.append(Check("reachable", ok, True, dist, self.cfg.max_nav_distance_m, why, "goal"))
         return checks
+
+    def _kept_check(self, i: int, cand: dict, won: dict, free_mass: float) -> Check:
+        """The goal stayed at the anchor the clauses favour although free space (or a peakier kernel) chose
+        another: said; hard when the other anchor had taken the peak and the favoured one's reading lies all but
+        wholly outside free space (below min_free_mass): it then has no goal of its own to offer, only the other
+        anchor's (a question, not a switch). Where the favoured anchor kept the peak and lost only mass, its goal
+        is the one the plain mixture gave too."""
+        ok = free_mass >= self.cfg.min_free_mass or not won.get("at_peak")
+        why = "its kernel made the peak" if won.get("at_peak") else f"it held {won['posterior']:.0%} of the free mass"
+        detail = (f"the goal follows the belief: {cand['anchor_id']} kept over {won['anchor_id']} ({why})" if ok else
+                  f"the spot by {cand['anchor_id']} lies outside free space ({free_mass:.1%} of its kernel is free); "
+                  f"only {won['anchor_id']} would fit, and the words favour {cand['anchor_id']}")
+        return Check("anchor_kept", ok, not ok, free_mass, self.cfg.min_free_mass, detail, f"clauses[{i}]")
 
     def nav_ok(self, nav: Any, closest: bool = False) -> tuple[bool, str]:
         """Whether a NavPose reaches the goal: found, connected to the robot, in sight of the goal, near it
@@ -375,8 +390,9 @@ class Verifier:
         if hard or (d is not None and d.free_mass < self.cfg.min_free_mass):
             plans.append(RetryPlan("wider_sigma", reason, None, {"factor": self.cfg.wider_sigma_factor}))
         if hard:
-            for i, b in enumerate(beliefs):
-                if b is None or b.kind != "object":
+            for i, b in enumerate(beliefs):  # a belief the referent checks took as decided is not overturned
+                if b is None or b.kind != "object" or (b.top_prob >= self.cfg.min_top_prob and
+                                                       b.margin >= self.cfg.min_margin):
                     continue
                 nxt = [cid for cid, p in b.candidates[1:] if p >= self.cfg.retry_min_prob]
                 if nxt:
