@@ -10,6 +10,8 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
+
 from mapg_robot.bench.grounding.run import run_benchmark
 from tests.conftest import REPO
 
@@ -30,7 +32,8 @@ def test_hydra_mode_grounds_on_the_export_and_scores_on_the_ground_truth(tmp_pat
     al = meta["alignment"][str(export)]
     assert al["objects"] == al["associated"] == meta["objects_per_scene"][0]  # every node maps to its instance
     assert any("2D places" in n or "free" in n for n in meta["notes"])  # the free space the grounding used
-    gt_ids = {o["id"] for o in json.loads((cache / "scenes" / "s7.gt.json").read_text())["objects"]}
+    doc_gt = json.loads((cache / "scenes" / "s7.gt.json").read_text())
+    gt_ids = {o["id"] for o in doc_gt["objects"]} | {r["id"] for r in doc_gt.get("rooms", [])}  # a room-first clause
     rows = rep["rows"]
     assert len(rows) == 12 and all(r["anchor_pred"] is None or r["anchor_pred"] in gt_ids for r in rows)
     assert all(r["tags"].get("coarse_unique") in (True, False) for r in rows if r["category"] != "ambiguous")
@@ -64,3 +67,27 @@ def test_the_cli_prints_a_hydra_run(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     assert "hydra, anchors sharing a coarse label" in res.output
     assert "hydra_oracle" in json.loads((tmp_path / "o" / "report.json").read_text())
+
+
+def test_segmented_rooms_are_scored_as_the_rooms_they_lie_in(tmp_path: Path) -> None:
+    """The export holds no rooms; the grounder segments them from the places. "in the kitchen, go ..." reports
+    that room as the first clause's anchor, so the alignment maps each segmented room to the ground-truth room
+    holding its floor (here: the one holding its area centroid, for rooms whose centroid lies in one)."""
+    from mapg_robot.bench.grounding.scene import GtRoom, GtScene
+    from mapg_robot.bench.grounding.system import hydra_alignment
+    from mapg_robot.grounding.sources import load_source
+    from mapg_robot.scenegraph.hydra_export import write_hydra
+
+    exp = write_hydra(REPO / "logs" / "default.gt.json", tmp_path / "s7.hydra.json", seed=7)
+    src = load_source(tmp_path / "s7.hydra.json")
+    scene = GtScene.load(REPO / "logs" / "default.gt.json")
+    al = hydra_alignment(src.graph, exp.ids, scene)
+    assert src.graph.rooms and set(al.ids) == set(src.graph.objects)  # objects as before
+    checked = 0
+    for r in src.graph.rooms.values():
+        c = GtRoom(r.id, r.label, np.asarray(r.polygon, float)).centroid
+        holder = scene.room_at(c)
+        if holder is not None:
+            assert al.gt_id(r.id) == holder.id
+            checked += 1
+    assert checked >= len(src.graph.rooms) // 2

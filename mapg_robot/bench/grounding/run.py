@@ -192,7 +192,7 @@ def _scenes_for(mode: str, seeds: list[int], map_dirs: Sequence[Path] | None, ca
         for s in scenes:  # a folder of its own: no grid, mesh or sidecar next to the export
             log(f"exporting seed {s.seed} as a Hydra graph")
             exp = write_hydra(s.path, cache / "hydra" / f"s{s.seed}.hydra.json", seed=s.seed)
-            out.append((s, cache / "hydra" / f"s{s.seed}.hydra.json", lambda g, ids=exp.ids: hydra_alignment(g, ids)))
+            out.append((s, cache / "hydra" / f"s{s.seed}.hydra.json", lambda g, ids=exp.ids, s=s: hydra_alignment(g, ids, s)))
         return out
     dirs = [Path(d) for d in map_dirs] if map_dirs else build_maps(seeds, cache, log)
     out = []

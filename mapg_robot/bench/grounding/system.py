@@ -51,6 +51,7 @@ class Alignment:
     t: np.ndarray = field(default_factory=lambda: np.zeros(2))
     ids: dict[str, str | None] = field(default_factory=dict)  # source object id -> ground-truth id
     identity: bool = True
+    rooms: dict[str, str | None] = field(default_factory=dict)  # source room id -> ground-truth room id
 
     def to_gt(self, p: list[float] | tuple | np.ndarray | None) -> list[float] | None:
         if p is None:
@@ -73,7 +74,7 @@ class Alignment:
     def gt_id(self, oid: str | None) -> str | None:
         if oid is None:
             return None
-        return oid if self.identity else self.ids.get(oid)
+        return oid if self.identity else self.ids.get(oid, self.rooms.get(oid))
 
 
 def align_map(map_dir: Path, scene: GtScene, graph) -> Alignment:
@@ -108,10 +109,34 @@ def align_map(map_dir: Path, scene: GtScene, graph) -> Alignment:
     return al
 
 
-def hydra_alignment(graph, ids: dict[str, str]) -> Alignment:
+def hydra_alignment(graph, ids: dict[str, str], scene: GtScene | None = None) -> Alignment:
     """A Hydra export of a ground truth (scenegraph.hydra_export): the same frame; objects by their node
-    symbol ("O(k)", kept by the importer as `source_id`) through the export's id mapping."""
-    return Alignment(identity=False, ids={o.id: ids.get(o.source_id) for o in graph.objects.values()})
+    symbol ("O(k)", kept by the importer as `source_id`) through the export's id mapping; with the `scene`,
+    rooms the grounder segmented from the places by the ground-truth room that holds most of their floor
+    ("in the kitchen, ..." is scored against the kitchen it names)."""
+    al = Alignment(identity=False, ids={o.id: ids.get(o.source_id) for o in graph.objects.values()})
+    if scene is not None:
+        al.rooms = {r.id: _room_of(np.asarray(r.polygon, float), scene) for r in graph.rooms.values()}
+    return al
+
+
+def _room_of(poly: np.ndarray, scene: GtScene, step: float = 0.2) -> str | None:
+    """The ground-truth room holding most points of a grid inside the polygon (None: none holds any)."""
+    (x0, y0), (x1, y1) = poly.min(axis=0), poly.max(axis=0)
+    xs, ys = np.meshgrid(np.arange(x0 + step / 2, x1, step), np.arange(y0 + step / 2, y1, step))
+    pts = np.column_stack([xs.ravel(), ys.ravel()])
+    inside = np.zeros(len(pts), bool)
+    for (ax, ay), (bx, by) in zip(poly, np.roll(poly, -1, axis=0)):  # even-odd rule
+        cross = (ay > pts[:, 1]) != (by > pts[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xi = ax + (pts[:, 1] - ay) * (bx - ax) / (by - ay)
+        inside ^= cross & (pts[:, 0] < xi)
+    votes: dict[str, int] = {}
+    for p in pts[inside]:
+        rm = scene.room_at(p)
+        if rm is not None:
+            votes[rm.id] = votes.get(rm.id, 0) + 1
+    return max(votes, key=votes.get) if votes else None
 
 
 class OursSystem:
