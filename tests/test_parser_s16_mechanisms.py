@@ -222,3 +222,24 @@ def test_showing_me_the_way_to() -> None:
 def test_the_bottom_of_a_staircase_is_near_it(flight: str) -> None:
     q = ORCH.parse(f"meet me at the bottom of the {flight}")
     assert [(c.predicate, c.anchor.part) for c in q.clauses] == [("near", "bottom")]
+
+
+# ---------------------------------------------------------------- what an aside or a later sentence says of the place
+@pytest.mark.parametrize("pred, where", [("north_of", "north of the bike shed"), ("left_of", "to the left of the kiosk")])
+def test_there_keeps_the_direction_an_aside_said(pred: str, where: str) -> None:
+    q = ORCH.parse(f"The porter told me to wait {where}. Could you take me there?")
+    assert [c.predicate for c in q.clauses] == [pred]
+
+
+@pytest.mark.parametrize("after", ["Someone said it's behind the lifts.", "I think it is behind the lifts.",
+                                   "The one behind the lifts, I think."])
+def test_a_later_sentence_saying_where_the_object_is_is_its_relation(after: str) -> None:
+    q = ORCH.parse(f"Excuse me, where's the mop cupboard? {after}")
+    a = q.clauses[0].anchor
+    assert (len(q.clauses), a.head, [(r.predicate, r.anchor.head) for r in a.relations]) == (
+        1, "mop cupboard", [("behind", "lift")])
+
+
+def test_a_later_sentence_about_something_else_adds_nothing() -> None:
+    q = ORCH.parse("Where's the mop cupboard? The lifts are behind the stairs, so it is a long walk.")
+    assert q.clauses[0].anchor.relations == []

@@ -25,11 +25,14 @@ def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str]
         ph = sub.match_any(k, lx.PRED_PHRASES)
         if ph and k > a and sub.at(k - 1) not in _PERSON_SUBJECTS:       # "on the table" (not "I left")
             np = parse_np(sub, k + len(ph), False)
-            if np is not None and not np.pronoun and not np.viewer and np.known:
+            aimed = str(lx.PRED_PHRASES[ph]).split(":")[-1] in _SAID_WITH_THERE
+            if np is not None and not np.pronoun and not np.viewer and (np.known or aimed and np.has_det):
                 place = t.toks[k + len(ph):np.end]
                 np2 = parse_np(sub, np.end + 1, False) if ph == ("between",) and sub.at(np.end) == "and" else None
                 if np2 is not None and not np2.pronoun and not np2.viewer:
                     place = t.toks[k:np2.end]   # "somewhere between the bed and the wardrobe": there
+                elif aimed:
+                    place = t.toks[k:np.end]    # "the warden told me to wait north of the car park": there
         if (thing is None or subject) and sub.at(k) in ("the", "a", "an", "my", "our", "your", "his", "her", "their",
                                                         "that", "this", "those", "these") and \
                 not sub.match_any(k - 1, lx.PRED_PHRASES) and (thing is None or k >= subject):
@@ -55,6 +58,7 @@ def _context_nps(t: Tokens, a: int, b: int) -> tuple[list[str] | None, list[str]
 
 
 _BE = {"is", "are", "was", "were"}
+_SAID_WITH_THERE = {"north_of", "south_of", "east_of", "west_of", "left_of", "right_of", "in_front_of", "behind"}
 _CUT_LEADS = {"when", "whenever", "once", "if", "after", "before", "until", "till", "while", "as", "since"}
 
 
@@ -136,8 +140,9 @@ def with_antecedent(text: str, separated: bool = False) -> "object | None":
         for k in range(a, b):
             w = t[k]
             if w == "there" and (place or thing) and t.at(k - 1) not in ("is", "are", "over", "hi", "hello", "hey"):
-                out += (["to"] if t.at(k - 1) not in ("at", "to", "near", "by") and (place or [""])[0] != "between"
-                        else []) + (place or thing or [])
+                said = bool(place) and bool(Tokens(place or []).match_any(0, lx.PRED_PHRASES))   # "between ..."
+                out += (["to"] if t.at(k - 1) not in ("at", "to", "near", "by") and not said else []) + \
+                    (place or thing or [])
             elif w in ("it", "them") and (thing or place) and t.at(k - 1) not in ("is", "make"):
                 out += thing or place or []
             elif w == "its" and (thing or place):
@@ -210,3 +215,32 @@ def _described_in(head: str, asides: list[str]) -> list:
             if seen and seen[0].anchor is not None and seen[0].anchor.head == head and seen[0].anchor.relations:
                 return copy.deepcopy(seen[0].anchor.relations)
     return []
+
+
+_SAID_LEADS = lx._p("someone said", "somebody said", "they said", "i think", "i believe", "i was told", "i heard",
+                    "he said", "she said", "apparently", "i guess", "maybe", "probably")
+_IT_IS = lx._p("it is", "is it", "the one", "it should be", "it might be", "it may be", "it must be", "that is", "it was")
+
+
+def described_after(seg: list[str]) -> list[str] | None:
+    """ "Someone said it's behind the lifts", "Is it by the security desk?", "The one next to the gift shop, I think":
+    a sentence after the request that only says where its object is -> ", the one behind the lifts" (read as the
+    anchor's relation); None for any other sentence."""
+    from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
+
+    t, k = Tokens(seg), 0
+    while t.at(k) in ("oh", "well", "and", "but", "um", "uh"):
+        k += 1
+    k += len(t.match_any(k, _SAID_LEADS) or ())
+    k += t.at(k) == "that"
+    it = t.match_any(k, _IT_IS)
+    ph = t.match_any(k + len(it or ()), lx.PRED_PHRASES) if it else None
+    if not ph:
+        return None
+    np = parse_np(t, k + len(it or ()) + len(ph), True)
+    if np is None or np.pronoun or np.viewer:
+        return None
+    rest = [w for w in seg[np.end:] if w not in (",", ".", "?", "!")]
+    if rest and Tokens(rest).match_any(0, _SAID_LEADS) is None and rest not in (["right"], ["yes"]):
+        return None
+    return ["the", "one"] + seg[k + len(it or ()):np.end]

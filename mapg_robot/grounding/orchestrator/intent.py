@@ -154,8 +154,15 @@ def sentences_of(p: "_Parser") -> None:
            for (a, b), st in zip(spans, stated)]  # ("The guests arrive at six. bed, foot of it, wait there")
     if not any(has) or all(has) or any(h and _needs_antecedent(p.t.toks[a:b]) for (a, b), h in zip(spans, has)):
         return                          # "I left my glasses on the table, could you go there": keep both
+    from mapg_robot.grounding.orchestrator.antecedents import described_after
+
     keep: list[str] = []
     for (a, b), h in zip(spans, has):
+        said = described_after(p.t.toks[a:b]) if keep and not h else None
+        if said:                                # "Where's the cupboard? Someone said it's behind the lifts."
+            keep[-1:] = [","] + said + ["."]
+            p._ignore(a, b)
+            continue
         if h:
             seg = p.t.toks[a:b]
             if len(seg) > 2 and seg[0] in ("so", "and", "but", "then") and not keep:
