@@ -137,9 +137,9 @@ def test_a_negated_place_alone_is_still_refused() -> None:
             ORCH.parse(text)
 
 
-@pytest.mark.parametrize("neg", ["but not near the stove", ", not in front of the screen", "and not behind the door",
-                                 ", but not too close to the oven"])
+@pytest.mark.parametrize("neg", [", not in front of the screen", "and not behind the door", ", not by the window"])
 def test_a_negated_constraint_after_a_positive_one_is_ignored_and_said(neg: str) -> None:
+    """(How near, negated, is avoided: "but not (too) near / close to X" is away_from, test_parser_s16_mechanisms.py.)"""
     q = ORCH.parse(f"wait by the trolley {neg}")
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "trolley")]
     assert any("not" in w for w in q.ignored)

@@ -290,7 +290,7 @@ def test_an_avoided_object_said_with_a_verb_is_away_from(neg: str) -> None:
 
 
 def test_a_negated_place_stays_ignored_and_alone_refused() -> None:
-    q = ORCH.parse("wait near the hob, but not too close to the larder")
+    q = ORCH.parse("wait near the hob, but not behind the larder")    # ("not too close to": away_from, session 16)
     assert [(c.predicate, c.anchor.head) for c in q.clauses] == [("near", "hob")]
     with pytest.raises(Exception):
         ORCH.parse("avoid the larder")

@@ -243,3 +243,15 @@ def test_a_later_sentence_saying_where_the_object_is_is_its_relation(after: str)
 def test_a_later_sentence_about_something_else_adds_nothing() -> None:
     q = ORCH.parse("Where's the mop cupboard? The lifts are behind the stairs, so it is a long walk.")
     assert q.clauses[0].anchor.relations == []
+
+
+# ---------------------------------------------------------------- how near, negated, is avoided
+@pytest.mark.parametrize("neg", [", but not too close to the kiln", ", but not near the kiln", ", not so near the kiln",
+                                 "and don't stand anywhere near the kiln", "and stay off the kiln"])
+def test_a_negated_nearness_is_away_from(neg: str) -> None:
+    assert heads(f"wait by the easel {neg}") == [("near", "easel"), ("away_from", "kiln")]
+
+
+@pytest.mark.parametrize("neg", [", not by the kiln", ", not next to the kiln", ", but not behind the kiln"])
+def test_a_rejected_place_is_still_ignored(neg: str) -> None:
+    assert heads(f"wait by the easel {neg}") == [("near", "easel")]

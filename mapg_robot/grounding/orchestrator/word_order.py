@@ -44,7 +44,7 @@ _IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make"
            ("lead", "the", "way", "to"): "take me to", ("show", "me", "the", "way", "to"): "take me to",
            ("show", "us", "the", "way", "to"): "take us to", ("tell", "me", "the", "way", "to"): "take me to",
            ("point", "me", "towards"): "take me to", ("showing", "me", "the", "way", "to"): "taking me to",
-           ("round", "to"): "to", ("around", "to"): "to", ("point", "me", "in", "the", "direction", "of"): "take me to"}
+           ("round", "to"): "to", ("around", "to"): "to", ("stay", "off"): "stay away from", ("keep", "off"): "keep away from", ("point", "me", "in", "the", "direction", "of"): "take me to"}
 for _p1, _p2 in ((a, b) for a in ("at", "in", "on") for b in ("a", "the", "")):       # "stop at the distance of 2 m
     _IDIOMS[tuple(f"{_p1} {_p2} distance of".split())] = ""                           # from the wall"
 
@@ -63,7 +63,7 @@ _NEG_SUBJECTS = {"you", "i", "we", "they", "he", "she", "it", "people", "that", 
 _NEAR_WORDS = (("near",), ("close", "to"), ("next", "to"), ("by",), ("beside",), ("near", "to"), ("nearby",),
                ("blocking",), ("block",))
 _NEAR_LEADS = {"too", "so", "very", "right", "go", "come", "get", "stand", "park", "wait", "stay", "be", "stop",
-               "directly", "really"}
+               "directly", "really", "anywhere"}
 
 
 def _near_said(out: list[str], k: int) -> int:
@@ -74,6 +74,14 @@ def _near_said(out: list[str], k: int) -> int:
         if tuple(out[k:k + len(ph)]) == ph:
             return k + len(ph)
     return 0
+
+
+def _nearness(out: list[str], k: int) -> bool:
+    """ "(too / anywhere) near", "too close to" after "not": how near, which is avoided (GUIDE.md: away_from); "not
+    next to / by X" rejects a place and stays ignored."""
+    while k < len(out) and out[k] in ("too", "so", "very", "anywhere", "that", "really"):
+        k += 1
+    return out[k:k + 1] in (["near"], ["close"], ["nearby"])
 
 
 def _apart(out: list[str], k: int) -> list[str]:
@@ -88,8 +96,9 @@ def negative_constraints(toks: list[str]) -> list[str]:
     """A constraint said as what to avoid is `away_from`: "don't block the door", "(and) the bin not block"
     (object first), "nowhere near the sinks", "not in the way of the till", "and don't go near the fire", "and
     avoid the fire", ", without / not blocking the door". A purpose with a subject ("so you don't block the
-    door") is left to the subordinate-clause pass; a negated place ("but not near the stove", "not behind the
-    door") stays ignored after a positive one and refused alone; one of a pronoun ("not next to it") is left."""
+    door") is left to the subordinate-clause pass; how near is avoided too (", but not (too) near / close to the
+    stove", "don't stand anywhere near X"); a negated place ("not behind the door", "not by the window") stays
+    ignored after a positive one and refused alone; one of a pronoun ("not next to it") is left."""
     out = list(toks)
     k = 0
     while k < len(out):
@@ -102,7 +111,7 @@ def negative_constraints(toks: list[str]) -> list[str]:
             out[k:k] = [","]                     # "2 m from the door out of the way of the hooks": two constraints
             k += 1
         elif (w == "without" and k > 1 or w == "not" and k > 1 and out[k - 1] in (",", "but", "and") and
-              out[k + 1:k + 2] in (["blocking"], ["block"])) and _near_said(out, k + 1):
+              (out[k + 1:k + 2] in (["blocking"], ["block"]) or _nearness(out, k + 1))) and _near_said(out, k + 1):
             e = _near_said(out, k + 1)            # ", but not too close to the fire", "and don't go near the fire"
             if out[e:e + 1] and out[e] not in ("it", "them", "there", "here", *PUNCT):
                 out[k:e] = ["away", "from"]
