@@ -255,3 +255,16 @@ def test_a_negated_nearness_is_away_from(neg: str) -> None:
 @pytest.mark.parametrize("neg", [", not by the kiln", ", not next to the kiln", ", but not behind the kiln"])
 def test_a_rejected_place_is_still_ignored(neg: str) -> None:
     assert heads(f"wait by the easel {neg}") == [("near", "easel")]
+
+
+# ---------------------------------------------------------------- verbs that are no places
+@pytest.mark.parametrize("text", ["where is the stapler kept?", "where's the stapler got to?", "where has the stapler gone",
+                                  "where is the stapler usually stored?", "where is standing the stapler?"])
+def test_how_a_thing_is_kept_is_no_part_of_its_name(text: str) -> None:
+    assert heads(text) == [("near", "stapler")]
+
+
+@pytest.mark.parametrize("text", ["what's been left in front of the kiln?", "what was left in front of the kiln"])
+def test_left_after_be_is_the_verb(text: str) -> None:
+    q = ORCH.parse(text)
+    assert (q.type, [(c.predicate, c.anchor.head) for c in q.clauses]) == ("object_to_object", [("in_front_of", "kiln")])

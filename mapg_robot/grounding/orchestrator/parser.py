@@ -36,7 +36,8 @@ from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 _PUNCT = {",", ";", ":", ".", "!", "?"}
 _WHERE_SKIP = {"might", "may", "shall", "must", "stays", "stay", "lies", "sits", "stands", "lie", "is", "are", "was", "would", "will", "can", "could", "should", "do", "does", "i", "we", "you", "find",
-               "see", "get", "locate", "be", "exactly", "located", "situated", "it", "go", "stand"}
+               "see", "get", "locate", "be", "exactly", "located", "situated", "it", "go", "stand", "standing",
+               "sitting", "lying", "kept", "stored", "has", "have"}
 _WHERE_POSTURES = {"sit", "wait", "stand", "park", "put", "leave", "hang", "stay", "meet", "go"}
 _STATIVE = {"keep", "stand", "stop", "park", "wait", "stay", "be", "sit", "hold", "rest", "remain", "halt", "end", "finish"}
 _DEGRADABLE = intent._DEGRADABLE

@@ -1,7 +1,7 @@
 """The token pre-passes before parsing, in order (README "Backends"): tokenize and spell (normalize.py),
 compound nouns (compounds.py), spoken labels (labels.py), disfluencies (degrade.py), fillers (fillers.py), self-corrections (corrections.py), motion idioms (word_order.py), escort requests
 (escort.py), errand steps
-(errand.py), distance idioms ("20 cm short of", "as far from X as you can": distance_idioms.py), where someone is (viewer_place.py), "the X where the Y is" (relative_where.py), a seated person's sides (person_sides.py), article-dropped directions (directions.py), stacked prepositions, postpositions, negated
+(errand.py), verbs that are no places ("what was left on", "where is it kept": verb_senses.py), distance idioms ("20 cm short of", "as far from X as you can": distance_idioms.py), where someone is (viewer_place.py), "the X where the Y is" (relative_where.py), a seated person's sides (person_sides.py), article-dropped directions (directions.py), stacked prepositions, postpositions, negated
 constraints and a bare "near" (word_order.py), subordinate clauses (degrade.py)."""
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from mapg_robot.grounding.orchestrator.labels import spoken_labels
 from mapg_robot.grounding.orchestrator.normalize import tokenize
 from mapg_robot.grounding.orchestrator.person_sides import person_sides
 from mapg_robot.grounding.orchestrator.relative_where import where_relatives
+from mapg_robot.grounding.orchestrator.verb_senses import verb_senses
 from mapg_robot.grounding.orchestrator.viewer_place import where_someone_is
 from mapg_robot.grounding.orchestrator.word_order import bare_near, negative_constraints, postpositions, \
     stacked_prepositions, verb_idioms
@@ -28,6 +29,6 @@ def pre_tokens(text: str, correct: bool = True, goal_clauses: bool = False) -> t
     a sequence of steps)."""
     toks, steps, sequenced = errand_steps(escort_there(verb_idioms(self_corrections(speech_fillers(clean_disfluencies(spoken_labels(compounds(tokenize(text, correct)))))))))
     toks = bare_near(negative_constraints(postpositions(stacked_prepositions(article_dropped_directions(
-        person_sides(lone_return(where_relatives(where_someone_is(distance_idioms(toks))))))))))
+        person_sides(lone_return(where_relatives(where_someone_is(distance_idioms(verb_senses(toks)))))))))))
     toks, ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
     return toks, ignored + steps, sequenced
