@@ -76,3 +76,17 @@ def test_a_colour_the_map_does_not_know_that_tells_sofas_apart_is_asked(agent) -
     assert "does not know their colours" in q.question
     _, checks, q = _ask(agent, g, "the sofa", "sofa")  # without the colour: the sofa-sized box
     assert "attributes_observed" not in checks
+
+
+def test_a_subclass_head_is_told_apart_by_the_box_size_among_boxes_of_its_class(agent) -> None:
+    # three "lamp" boxes (Hydra's lamp class holds floor and table lamps): the lexicon calls a floor lamp a
+    # synonym of "lamp", yet only the 1.7 m box is a floor lamp's size; "the floor lamp" names that one
+    g = graph_of(obj("L1", "lamp", [1, 1, 0.85], [0.38, 0.3, 1.74], front=False),
+                 obj("L2", "lamp", [5, 1, 0.9], [0.19, 0.22, 0.45], front=False),
+                 obj("L3", "lamp", [5, 5, 0.9], [0.25, 0.26, 0.47], front=False))
+    b, _, q = _ask(agent, g, "the floor lamp", "floor lamp")
+    assert b.top == "L1" and b.top_prob >= 0.7 and q is None, (b.candidates, q)
+    b, _, q = _ask(agent, g, "the standing lamp", "standing lamp")
+    assert b.top == "L1" and q is None
+    b, _, q = _ask(agent, g, "the lamp", "lamp")  # the class itself: no size says which
+    assert q is not None and q.kind == "ambiguous_anchor"

@@ -150,9 +150,12 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
     h = lexical.normalize(head)
     if not h or lexical.is_generic(h):
         return logits, mask, None
+    sub = False  # a class label re-scored because the head names one of its sized subclasses
     for i, (lab, tier) in enumerate(zip(labels, tiers)):
-        if tier in NAMED_TIERS or not members(lab)[0]:
+        names = members(lab)[0]
+        if not names or (tier in NAMED_TIERS and not names_subclass(h, lab)):
             continue
+        sub |= tier in NAMED_TIERS
         if callable(context):  # built once, and only when a candidate needs it
             context = context()
         room = context[4][int(context[3][i])] if context is not None and len(context) > 4 else None
@@ -169,11 +172,21 @@ def fine_logits(head: str, labels: list[str], tiers: list[str], scores: np.ndarr
     if mask.sum() == 0:
         return logits, mask, None
     base = float(np.max(np.asarray(scores, float)[mask])) / temperature
-    group = any(is_group(labels[i]) for i in np.flatnonzero(mask))  # a coarse label space (Hydra)
+    # a coarse label space (Hydra), or a subclass named among boxes of its class: "the floor lamp" is one lamp
+    group = sub or any(is_group(labels[i]) for i in np.flatnonzero(mask))
     logits[mask] = base + (unique_referent_logit(m[mask]) if group else np.log(m[mask]))
     note = (f"broad labels: {int(mask.sum())} candidates scored by how well their box size fits a {head} "
             "(fine-label posterior)")
     return logits, mask, note
+
+
+@lru_cache(maxsize=4096)
+def names_subclass(head: str, label: str) -> bool:
+    """Whether the head names a sized subclass of a node's class label, finer than the label itself ("floor
+    lamp" on a "lamp" box: a synonym tier by the lexicon, but a floor lamp's box is 1.6 m tall, a table lamp's
+    0.5 m), so the box's size tells which lamp the head names."""
+    h, lab = lexical.normalize(head), lexical.normalize(label)
+    return bool(h) and h != lab and lexical.singular(h) != lab and h in members(lab)[0]
 
 
 @lru_cache(maxsize=1024)
