@@ -51,3 +51,8 @@ bus:
 collision_monitor:
   enabled: true
   joint_states: "on"   # quoted (YAML reads a bare on as true); the head camera where /joint_states puts it (the robot's joint_state_broadcaster); none or stale: not used
+# `mapg sim --live` as this robot: /joint_states comes from the head and lift as the robot's
+# joint_state_broadcaster sends it (the head still at calibration/ai_worker.yaml's reference_joints),
+# and /tf_static holds the URDF's fixed joints; the collision monitor above needs those joint states.
+sim:
+  head: {enabled: true, moving: false}

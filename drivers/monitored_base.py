@@ -98,8 +98,9 @@ class MonitoredBaseDriver:
             t0 = time.perf_counter()
             now = time.time()
             latest = {s.cfg.name: self._update(s) for s in self.sources}
+            errors = {s.cfg.name: s.last_error for s in self.sources if s.last_error}
             limited, action = self.monitor.check(BaseCommand(*cmd), latest, now,
-                                                 getattr(self.inner, "last_sent", BaseCommand()))
+                                                 getattr(self.inner, "last_sent", BaseCommand()), errors)
             self.check_ms_last = 1e3 * (time.perf_counter() - t0)  # decoding new samples + the check
             sent = self.inner.send(limited, t_s)
             self.check_ms_max = max(self.check_ms_max, self.check_ms_last)

@@ -96,6 +96,18 @@ def test_stale_or_silent_source_stops():
     assert a.action == "pass"
 
 
+def test_a_source_whose_samples_cannot_be_used_says_why_it_stops():
+    """A sensor that sends, but whose samples are unusable (no /joint_states for a head camera), is not
+    'silent': the stop names the reason, so an operator knows what to start."""
+    m = monitor(STOP)
+    why = "no /joint_states for head_joint1 yet"
+    out, a = m.check(BaseCommand(0.2, 0, 0), {"scan": None}, NOW, errors={"scan": why})
+    assert out == BaseCommand() and a.action == "stop"
+    assert "no usable sample yet" in a.reason and why in a.reason and "nothing" not in a.reason
+    _, a = m.check(BaseCommand(0.2, 0, 0), fresh(wall_at(3.0), age_s=0.6), NOW, errors={"scan": why})
+    assert "no usable sample for 0.60 s" in a.reason and why in a.reason
+
+
 def test_approach_scales_so_contact_stays_time_before_collision_away():
     m = monitor(APPROACH)
     # head-on at 0.5 m/s, a wall 0.30 m beyond the footprint: contact in ~0.6 s (the 3rd point, min_points,

@@ -277,6 +277,10 @@ class _StopZone:
 
         return self.inner.send(BaseCommand(), t_s)
 
+    def collision_state(self):  # what drivers/monitored_base.py reports of its last check
+        return {"action": "stop", "polygon": "stop", "source": "scan_left",
+                "reason": "26 points inside, nearest 0.198 m beyond the footprint"}
+
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
@@ -297,9 +301,13 @@ def test_a_base_held_by_the_collision_monitor_waits_then_cancels_and_asks_for_a_
         time.sleep(node.deadline.period_s)
     waited = time.perf_counter() - t0
     assert node.follower.status.value == "cancelled" and "collision monitor has held" in node.follower.reason
+    assert "stop, zone 'stop' from scan_left: 26 points inside" in node.follower.reason  # what held it
     assert waited >= 0.5 and following >= 5
-    # the reference waited for the held robot instead of running `waited` seconds ahead of it
-    assert node.follower.t_ref_s - t_ref < 0.1 < waited
+    # the reference waited for the held robot instead of running `waited` seconds ahead of it: each held
+    # tick kept it for its control period (a late tick's excess over the period is not a hold; on a
+    # loaded machine those excesses add up, so they are allowed for, not a fixed margin)
+    assert node.follower.t_ref_s - t_ref <= waited - following * node.deadline.period_s + 0.05
+    assert following * node.deadline.period_s >= 0.4
     assert replans.wait_for(lambda t, m: t > t0 and "collision monitor" in m.data, 2.0) is not None
 
 

@@ -83,7 +83,8 @@ class SimProcess:
         self.process = MapgProcess(args, bus_cfg, {"MAPG_SIM__LIVE__GT_DIR": str(Path(self.live.gt_dir).resolve()),
                                                    "MAPG_SIM__LIVE__CMD_LATENCY_S": str(self.live.cmd_latency_s),
                                                    "MAPG_SIM__LIVE__RGBD": json.dumps(self.live.rgbd),
-                                                   "MAPG_SIM__NOISE": json.dumps(sim_cfg.noise.model_dump())})
+                                                   "MAPG_SIM__NOISE": json.dumps(sim_cfg.noise.model_dump()),
+                                                   "MAPG_SIM__HEAD": json.dumps(sim_cfg.head.model_dump())})
         self.bus = None
         self.start_pose: tuple[float, float, float] | None = None
 

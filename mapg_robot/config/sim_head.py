@@ -9,11 +9,16 @@ class HeadMotionConfig(BaseModel):
     """Off by default (logs/default.mcap has a fixed head: the camera at calibration/<robot>.yaml's
     reference pose). On: the head camera's pose comes from the URDF at the joint positions below, the
     log carries /joint_states (`rate_hz`) and /tf_static the URDF's fixed joints instead of the
-    constant camera mount, as on the real robot; the mapping then needs the URDF chain (mapping.tf)."""
+    constant camera mount, as on the real robot; the mapping then needs the URDF chain (mapping.tf).
+    `moving: false` keeps the joints at the calibration's reference (the camera where the fixed-head
+    log has it) while still publishing them."""
 
     model_config = ConfigDict(extra="forbid")
 
     enabled: bool = False
+    moving: bool = Field(True, description="false: the head and lift stay at the calibration's reference_joints "
+                         "and /joint_states still comes at rate_hz, as the robot's joint_state_broadcaster sends it "
+                         "(what a collision monitor with joint_states: on needs)")
     pan_joint: str = "head_joint2"
     pitch_joint: str = "head_joint1"
     lift_joint: str = "lift_joint"

@@ -265,7 +265,7 @@ class ControlNode(Node):
                 self.follower.throttle(self.sent, min(gap, self.deadline.period_s))
                 if self.follower.active and self.follower.blocked_s > self.cfg.control.blocked_timeout_s:
                     replan = (f"the collision monitor has held the base for {self.follower.blocked_s:.1f} s "
-                              "(control.blocked_timeout_s)")
+                              f"(control.blocked_timeout_s){self._held_by()}")
                     cmd = self.follower.cancel(replan)
                     log.warning("control: %s; the trajectory is cancelled", replan)
                 else:
@@ -353,6 +353,14 @@ class ControlNode(Node):
                     "pose_jumps": self.loc_watch.jumps, "replans": self.replans,
                     "trajectories": self.trajectories, "peers_lost": self.peers_lost(),
                     "collision": getattr(self.driver, "collision_state", lambda: None)(), "teleop": self.teleop.state()}
+
+    def _held_by(self) -> str:
+        """What the collision monitor's last check said (': stop, zone 'stop' from scan_left: 12 points ...')."""
+        st = getattr(self.driver, "collision_state", lambda: None)()
+        if not st or not st.get("reason"):
+            return ""
+        where = f", zone '{st['polygon']}' from {st['source']}" if st.get("polygon") else ""
+        return f": {st['action']}{where}: {st['reason']}"
 
     def publish_state(self) -> None:
         try:

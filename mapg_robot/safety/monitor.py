@@ -67,17 +67,22 @@ class CollisionMonitor:
         self.polygons = [(p, Shape.of(p)) for p in cfg.polygons if p.enabled]
 
     def check(self, cmd: BaseCommand, sources: Mapping[str, SourcePoints | None], now_s: float,
-              velocity: BaseCommand | None = None) -> tuple[BaseCommand, Action]:
+              velocity: BaseCommand | None = None,
+              errors: Mapping[str, str] | None = None) -> tuple[BaseCommand, Action]:
         """(the command let through, the Action record). `sources` maps source names to their latest
         points (None = nothing received yet); `velocity` is the base's current body twist (default:
-        `cmd`), used to carry points from their stamp to `now_s`."""
+        `cmd`), used to carry points from their stamp to `now_s`; `errors` = why a source's newest
+        sample could not be used (it then says so instead of 'sent nothing')."""
         cmd = BaseCommand(*(float(c) if math.isfinite(c) else 0.0 for c in cmd))
         for src in self.sources:
             sp = sources.get(src.name)
             age = None if sp is None else now_s - sp.stamp_s
             if age is None or age > src.timeout_s:
-                why = ("has sent nothing yet" if age is None else
-                       f"has sent nothing for {age:.2f} s (timeout {src.timeout_s:g} s)")
+                err = (errors or {}).get(src.name)
+                what = "nothing" if err is None else "no usable sample"
+                why = (f"has sent {what} yet" if age is None else
+                       f"has sent {what} for {age:.2f} s (timeout {src.timeout_s:g} s)")
+                why += "" if err is None else f" ({err})"
                 return BaseCommand(), Action("stop", None, src.name, 0.0, None, None,
                                              f"source '{src.name}' ({src.topic}) {why}", cmd, BaseCommand())
         pts, owner = self._points(sources, now_s, cmd if velocity is None else velocity)

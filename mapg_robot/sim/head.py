@@ -20,10 +20,16 @@ from mapg_robot.errors import MapgError
 
 
 class HeadMotion:
-    def __init__(self, cfg: HeadMotionConfig):
+    """Joint positions over time; `reference` (the calibration's reference_joints) while `cfg.moving` is off."""
+
+    def __init__(self, cfg: HeadMotionConfig, reference: dict[str, float] | None = None):
         self.cfg = cfg
+        self.still = None if cfg.moving else {j: float((reference or {}).get(j, 0.0))
+                                              for j in (cfg.lift_joint, cfg.pitch_joint, cfg.pan_joint)}
 
     def positions(self, t_s: float) -> dict[str, float]:
+        if self.still is not None:
+            return dict(self.still)
         c = self.cfg
         a = min(max((t_s - c.lift_start_s) / c.lift_rise_s, 0.0), 1.0)
         ramp = 0.5 - 0.5 * math.cos(math.pi * a)
@@ -45,7 +51,10 @@ class HeadRig:
         for name in (cfg.pan_joint, cfg.pitch_joint, cfg.lift_joint):
             if name not in self.model.joints:
                 raise MapgError(f"sim.head moves joint '{name}', which the URDF {path} does not have")
-        self.motion, self.calib, self.base, self.cfg = HeadMotion(cfg), calib, base, cfg
+        if not cfg.moving and not {cfg.pan_joint, cfg.pitch_joint, cfg.lift_joint} <= set(calib.reference_joints):
+            raise MapgError(f"sim.head.moving is off but calibration of '{calib.robot_id}' has no reference_joints "
+                            f"for {cfg.pan_joint}, {cfg.pitch_joint} and {cfg.lift_joint}")
+        self.motion, self.calib, self.base, self.cfg = HeadMotion(cfg, calib.reference_joints), calib, base, cfg
 
     def T_base(self, frame: str, t_s: float) -> np.ndarray:
         if not self.model.has_frame(frame):
