@@ -268,3 +268,17 @@ def test_how_a_thing_is_kept_is_no_part_of_its_name(text: str) -> None:
 def test_left_after_be_is_the_verb(text: str) -> None:
     q = ORCH.parse(text)
     assert (q.type, [(c.predicate, c.anchor.head) for c in q.clauses]) == ("object_to_object", [("in_front_of", "kiln")])
+
+
+# ---------------------------------------------------------------- words a recogniser misheard
+@pytest.mark.parametrize("said, meant", [("wait near the lamb in the corner", "lamp"),
+                                         ("go next to the white bored", "whiteboard"),
+                                         ("go to the dying table", "dining table")])
+def test_a_misheard_word_in_a_transcript_is_the_noun_one_slip_away(said: str, meant: str) -> None:
+    assert heads(said)[0][1] == meant
+
+
+@pytest.mark.parametrize("text", ["stay away from the fire", "go to the leak by the sink", "go to the pile by the door",
+                                  "Wait near the lamb in the corner.", "wait near the lamb, in the corner"])
+def test_things_one_is_sent_to_and_typed_text_are_never_changed(text: str) -> None:
+    assert heads(text)[0][1] in ("fire", "leak", "pile", "lamb")

@@ -15,6 +15,7 @@ from mapg_robot.grounding.orchestrator.errand import errand_steps, lone_return
 from mapg_robot.grounding.orchestrator.escort import escort_there
 from mapg_robot.grounding.orchestrator.fillers import speech_fillers
 from mapg_robot.grounding.orchestrator.labels import spoken_labels
+from mapg_robot.grounding.orchestrator.misheard import misheard
 from mapg_robot.grounding.orchestrator.normalize import tokenize
 from mapg_robot.grounding.orchestrator.person_sides import person_sides
 from mapg_robot.grounding.orchestrator.relative_where import where_relatives
@@ -27,7 +28,7 @@ from mapg_robot.grounding.orchestrator.word_order import bare_near, negative_con
 def pre_tokens(text: str, correct: bool = True, goal_clauses: bool = False) -> tuple[list[str], list[str], bool]:
     """(the tokens to parse, the words set aside (errand steps, subordinate clauses), whether the command was
     a sequence of steps)."""
-    toks, steps, sequenced = errand_steps(escort_there(verb_idioms(self_corrections(speech_fillers(clean_disfluencies(spoken_labels(compounds(tokenize(text, correct)))))))))
+    toks, steps, sequenced = errand_steps(escort_there(verb_idioms(self_corrections(speech_fillers(clean_disfluencies(spoken_labels(compounds(misheard(tokenize(text, correct), text)))))))))
     toks = bare_near(negative_constraints(postpositions(stacked_prepositions(article_dropped_directions(
         person_sides(lone_return(where_relatives(where_someone_is(distance_idioms(verb_senses(toks)))))))))))
     toks, ignored = strip_subordinates(goal_subordinates(toks) if goal_clauses else toks)
