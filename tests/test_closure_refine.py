@@ -63,18 +63,62 @@ def _lift(xy: np.ndarray) -> np.ndarray:
     return np.vstack([np.column_stack([xy, np.full(len(xy), z)]) for z in (0.3, 1.0, 1.7)])
 
 
+def _closer(refine: bool) -> LoopCloser:
+    """A LoopCloser as PoseGraph2D sets it up with `noise.frontend_refine` = refine."""
+    cfg = PoseGraphConfig()
+    cfg.noise.frontend_refine = refine
+    closer = LoopCloser(cfg.loop_closure)
+    PoseGraph2D(cfg, closer)
+    return closer
+
+
 def test_the_pose_graph_refines_closures_with_frontend_refine_only():
     src, tgt = _partial_view(seed=5)
     got = {}
     for refine in (False, True):
-        cfg = PoseGraphConfig()
-        cfg.noise.frontend_refine = refine
-        closer = LoopCloser(cfg.loop_closure)
-        PoseGraph2D(cfg, closer)
-        assert closer.refine_max_corr_m == (cfg.noise.fit_max_corr_m if refine else None)
+        closer = _closer(refine)
+        assert closer.refine_max_corr_m == (PoseGraphConfig().noise.fit_max_corr_m if refine else None)
         lc = closer.verify_from(_lift(src), _lift(tgt), START, START, 1.0, (0, 1), "icp")
         assert lc.accepted and closer.refined == int(refine)
         got[refine] = lc
     plain, refined = got[False], got[True]
     assert math.hypot(*_error_in_j(refined.T_i_j)[:2]) < math.hypot(*_error_in_j(plain.T_i_j)[:2])
     assert np.sqrt(refined.cov[1, 1]) > 0.008 > np.sqrt(plain.cov[1, 1])  # the disagreement is in its covariance
+
+
+def test_a_revisit_that_shares_mostly_the_other_face_of_a_wall_is_rejected_with_frontend_refine():
+    from tests.test_fit_faces import FACE_I, FACE_J, TRUTH as ACROSS
+
+    rng = np.random.default_rng(6)
+    shared = _walls([((3.3, -4.5), (3.7, 1.5))])  # one wall both sides see; the rest is the wall's two faces
+    Tinv = np.linalg.inv(ACROSS)
+    src = np.vstack([shared, FACE_J]) @ Tinv[:2, :2].T + Tinv[:2, 3]
+    tgt = np.vstack([shared, FACE_I])
+    src, tgt = src + rng.normal(0, 0.005, src.shape), tgt + rng.normal(0, 0.005, tgt.shape)
+    got = {}
+    for refine in (False, True):
+        closer = _closer(refine)
+        got[refine] = closer.verify_from(_lift(src), _lift(tgt), ACROSS, ACROSS, 1.0, (0, 1), "icp")
+        assert closer.facing_rejected == int(refine)
+    assert got[False].accepted and got[False].fitness > 0.9  # ICP counts both faces as inliers
+    assert not got[True].accepted and "facing fitness" in got[True].reason
+
+
+def test_a_way_that_icp_left_out_of_reach_starts_again_from_the_other_ways_answer():
+    # j 3.3 m from i, ICP's answer 0.034 rad off and 11 cm off in i's frame but exact in j's: the forward
+    # fit (translation in i's frame) must run more than its 0.1 m, the reverse (in j's frame) need not
+    truth = se2_matrix(2.8, -1.8, math.radians(8))
+    Tji = np.linalg.inv(truth)
+    start = np.linalg.inv(se2_matrix(Tji[0, 3], Tji[1, 3], math.atan2(Tji[1, 0], Tji[0, 0]) - 0.034))
+    rng = np.random.default_rng(7)
+    Tinv = np.linalg.inv(truth)
+    only_j = _walls([((-2.5, 1.9), (2.5, 1.9))])  # a shelf's edge only j sees: the two ways disagree
+    src = np.vstack([_room(), only_j]) @ Tinv[:2, :2].T + Tinv[:2, 3]
+    src, tgt = src + rng.normal(0, 0.01, src.shape), _room() + rng.normal(0, 0.01, _room().shape)
+    assert np.linalg.norm(start[:2, 3] - truth[:2, 3]) > 0.1
+    assert np.linalg.norm(np.linalg.inv(start)[:2, 3] - Tinv[:2, 3]) < 0.01
+    assert refine_registration(src, tgt, start) is None  # out of the forward fit's reach
+    T, extra = two_way_refine(src, tgt, start)
+    d = np.linalg.inv(truth) @ T
+    assert math.hypot(d[0, 3], d[1, 3]) < 0.01
+    assert np.sqrt(extra[1, 1]) > 0.003  # both ways ran: their disagreement is in the covariance

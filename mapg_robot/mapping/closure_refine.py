@@ -17,7 +17,10 @@ while the fit's Hessian, summed over thousands of points, claimed 2 mm. The meas
 the two answers' mean and the covariance gains d d^T (d = their difference, in j's frame): the
 registration's own estimate of how far it can be off, so such a closure weighs little against
 the keyframe chain and GNC tests it on the right scale. Neither direction converging: ICP's
-answer stays; only one: that one, with no extra term.
+answer stays; only one: the other is started again from its answer (ICP's can be out of the
+fit's reach: pairing the two faces of a wall seen from its two sides held one 10 cm off on seed
+5), and if it still fails the one, with no extra term. Both fits pair a point only with a surface
+its own sensor faces (refine_registration's `faces`).
 """
 
 from __future__ import annotations
@@ -48,6 +51,10 @@ def two_way_refine(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.ndarray,
     T0 = np.asarray(T_i_j, dtype=float)
     fwd = refine_registration(src_j, tgt_i, T0, max_corr_m=max_corr_m)
     rev = refine_registration(tgt_i, src_j, np.linalg.inv(T0), max_corr_m=max_corr_m)
+    if fwd is None and rev is not None:  # a second chance from the other's answer: ICP's may be out of reach
+        fwd = refine_registration(src_j, tgt_i, np.linalg.inv(rev), max_corr_m=max_corr_m)
+    elif rev is None and fwd is not None:
+        rev = refine_registration(tgt_i, src_j, np.linalg.inv(fwd), max_corr_m=max_corr_m)
     if fwd is None and rev is None:
         return None
     if fwd is None or rev is None:

@@ -99,7 +99,7 @@ def registration_information(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.nda
 
 def refine_registration(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.ndarray, max_corr_m: float = 0.2,
                         line_cell_m: float = 0.1, neighbours: int = 6, huber_m: float = 0.03, iterations: int = 15,
-                        max_step_m: float = 0.1, max_step_rad: float = 0.035) -> np.ndarray | None:
+                        max_step_m: float = 0.1, max_step_rad: float = 0.035, faces: bool = True) -> np.ndarray | None:
     """T_i_j (4x4, planar) re-estimated by point-to-line Gauss-Newton on the clouds' xy projection; None
     when too few points pair or the fit runs further than `max_step_m` / `max_step_rad` from the start.
 
@@ -107,7 +107,13 @@ def refine_registration(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.ndarray,
     `line_cell_m`, through their centroid, so the target's own beam noise averages out); every source
     point pairs with its nearest line within `max_corr_m`, residuals are Huber-weighted (`huber_m`).
     Points of a 3D cloud at any height project onto the same wall line, which is what makes this more
-    precise than point-to-point ICP on a few sparse rings (KISS-ICP, Open3D)."""
+    precise than point-to-point ICP on a few sparse rings (KISS-ICP, Open3D).
+
+    With `faces` a source point pairs only with a line its own sensor could have seen it on: the
+    target's line normals are turned toward the target's sensor (its frame's origin), and the source's
+    sensor (its frame's origin, moved by T_i_j) must lie in front of the line, not behind it.
+    Otherwise the two faces of one wall, seen from its two sides, pair: on a revisit through a doorway
+    of the simulated apartment a 9 cm wall held a closure 10 cm off that way."""
     from scipy.spatial import cKDTree
 
     src = np.asarray(src_j, dtype=float)[:, :2]
@@ -115,11 +121,7 @@ def refine_registration(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.ndarray,
     if len(src) < 10 or len(tgt) < neighbours + 1:
         return None
     tree = cKDTree(tgt)
-    _, nn = tree.query(tgt, k=neighbours)
-    nb = tgt[nn]
-    centre = nb.mean(axis=1)
-    w, v = np.linalg.eigh(np.einsum("nki,nkj->nij", nb - centre[:, None], nb - centre[:, None]))
-    normal, linear = v[:, :, 0], w[:, 0] <= 0.1 * np.maximum(w[:, 1], 1e-12)
+    centre, normal, linear = _lines(tgt, tree, neighbours)
     T0 = np.asarray(T_i_j, dtype=float)
     x, y, th = T0[0, 3], T0[1, 3], math.atan2(T0[1, 0], T0[0, 0])
     x0, y0, th0 = x, y, th
@@ -130,6 +132,8 @@ def refine_registration(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.ndarray,
         d, idx = tree.query(moved, distance_upper_bound=max_corr_m)
         ok = np.isfinite(d)
         ok[ok] = linear[idx[ok]]
+        if faces:  # the source's sensor (its frame's origin, at (x, y)) in front of the line the point pairs with
+            ok[ok] = np.einsum("ni,ni->n", normal[idx[ok]], (x, y) - moved[ok]) >= 0.0
         if ok.sum() < 10:
             return None
         p, n = src[ok], normal[idx[ok]]
@@ -151,6 +155,43 @@ def refine_registration(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.ndarray,
     T[:2, :2] = [[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]]
     T[0, 3], T[1, 3], T[2, 3] = x, y, T0[2, 3]
     return T
+
+
+def facing_share(src_j: np.ndarray, tgt_i: np.ndarray, T_i_j: np.ndarray, max_corr_m: float = 0.1,
+                 line_cell_m: float = 0.1, neighbours: int = 6) -> float:
+    """The share of source points, moved by T_i_j, within `max_corr_m` of a target surface their sensor
+    faces (refine_registration's `faces`; a target point with no clear line counts from either side):
+    ICP's inlier fraction without the pairs that are two faces of one wall."""
+    from scipy.spatial import cKDTree
+
+    src = np.asarray(src_j, dtype=float)[:, :2]
+    tgt = _thin(np.asarray(tgt_i, dtype=float)[:, :2], line_cell_m)
+    if len(src) == 0 or len(tgt) < neighbours + 1:
+        return 0.0
+    tree = cKDTree(tgt)
+    centre, normal, linear = _lines(tgt, tree, neighbours)
+    T = np.asarray(T_i_j, dtype=float)
+    moved = src @ T[:2, :2].T + T[:2, 3]
+    d, idx = tree.query(moved, distance_upper_bound=max_corr_m + line_cell_m)
+    ok = np.isfinite(d)
+    idx, moved = idx[ok], moved[ok]
+    off = moved - centre[idx]
+    along = np.abs(np.einsum("ni,ni->n", normal[idx], off))
+    front = np.einsum("ni,ni->n", normal[idx], T[:2, 3] - moved) >= 0.0
+    near = np.where(linear[idx], along, d[ok]) <= max_corr_m
+    return float(np.count_nonzero(near & (front | ~linear[idx])) / len(src))
+
+
+def _lines(xy: np.ndarray, tree, neighbours: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per point: the centroid and unit normal of its `neighbours` nearest points' line, the normal turned
+    toward the origin (the sensor that saw them), and whether they form a line at all."""
+    _, nn = tree.query(xy, k=neighbours)
+    nb = xy[nn]
+    centre = nb.mean(axis=1)
+    w, v = np.linalg.eigh(np.einsum("nki,nkj->nij", nb - centre[:, None], nb - centre[:, None]))
+    normal = v[:, :, 0]
+    normal *= np.where(np.einsum("ni,ni->n", normal, centre) > 0, -1.0, 1.0)[:, None]  # toward the origin
+    return centre, normal, w[:, 0] <= 0.1 * np.maximum(w[:, 1], 1e-12)
 
 
 def _thin(xy: np.ndarray, cell: float) -> np.ndarray:

@@ -34,6 +34,9 @@ side, in i's frame; fitness = Open3D's inlier fraction of the source):
   inv(prior) @ T_i_j is plausible: translation <= max_correction_m + max_correction_per_m *
   path(i..j), yaw <= max_correction_rad + max_correction_rad_per_m * path(i..j). (No global
   search after an implausible ICP correction: the place is then probably another one.)
+- With `refine_max_corr_m` (noise.frontend_refine) the accepted closure is re-registered
+  (closure_refine.py) and its fitness taken again without the pairs that are two faces of one wall
+  (fit_information.facing_share: a revisit from the wall's other side); below min_fitness it is rejected.
 Every verified candidate is returned as a `LoopClosure` with `accepted` and a `reason`.
 """
 
@@ -47,7 +50,7 @@ import numpy as np
 
 from mapg_robot.config.pose_graph import LoopClosureConfig
 from mapg_robot.mapping.closure_refine import two_way_refine
-from mapg_robot.mapping.fit_information import registration_information
+from mapg_robot.mapping.fit_information import facing_share, registration_information
 from mapg_robot.mapping.odometry_kiss import project_se2
 from mapg_robot.mapping.place_recognition import ring_key, sector_coverage
 from mapg_robot.mapping.types import LoopClosure
@@ -87,6 +90,7 @@ class LoopCloser:
         # this distance, m); PoseGraph2D sets it with noise.frontend_refine, as for its front-end factors
         self.refine_max_corr_m: float | None = None
         self.refined = 0
+        self.facing_rejected = 0  # closures whose fitness fell below min_fitness without two-faced pairs
 
     def descriptor(self, points_base: np.ndarray) -> np.ndarray:
         c = self.config
@@ -214,6 +218,12 @@ class LoopCloser:
                 if refined is not None:
                     lc.T_i_j, extra = refined
                     self.refined += 1
+                facing = facing_share(np.asarray(src.points), np.asarray(tgt.points), lc.T_i_j, c.icp_fine_corr_m)
+                if facing < c.min_fitness:  # ICP's fitness counted two faces of one wall as inliers
+                    lc.accepted = False
+                    lc.reason = f"{lc.reason}; facing fitness {facing:.2f} < {c.min_fitness:.2f}"
+                    self.facing_rejected += 1
+                    return lc
             info = registration_information(np.asarray(src.points), np.asarray(tgt.points), lc.T_i_j,
                                             max_corr_m=c.icp_fine_corr_m, decorrelation_m=c.fit_decorrelation_m)
             lc.cov = info.cov if info is not None else None
