@@ -282,3 +282,35 @@ def test_a_misheard_word_in_a_transcript_is_the_noun_one_slip_away(said: str, me
                                   "Wait near the lamb in the corner.", "wait near the lamb, in the corner"])
 def test_things_one_is_sent_to_and_typed_text_are_never_changed(text: str) -> None:
     assert heads(text)[0][1] in ("fire", "leak", "pile", "lamb")
+
+
+# ---------------------------------------------------------------- a recogniser's splits and full stops; closer; "away of"
+@pytest.mark.parametrize("said, want", [("go a bout a meter from the kiln", [("at_distance", "kiln")]),
+                                        ("move to words the kiln", [("towards", "kiln")]),
+                                        ("stand be side the kiln", [("near", "kiln")])])
+def test_two_words_heard_for_one_spatial_word_are_joined(said: str, want: list) -> None:
+    assert heads(said) == want
+
+
+def test_a_full_stop_between_a_distance_and_from_is_no_sentence_end() -> None:
+    q = ORCH.parse("stop three meters. from the kiln")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("at_distance", "kiln", 3.0)]
+
+
+@pytest.mark.parametrize("verb", ["come", "move", "get"])
+def test_moving_closer_to_is_near(verb: str) -> None:
+    assert heads(f"can you {verb} closer to the kiln please") == [("near", "kiln")]
+
+
+def test_closer_to_one_of_a_pair_stays_closest_to() -> None:
+    assert heads("stand between the easel and the kiln, closer to the kiln") == [("between", "easel"),
+                                                                                  ("closest_to", "kiln")]
+
+
+@pytest.mark.parametrize("text, pred", [("go away of the kiln, is hot", "away_from"), ("go to the backside of the kiln", "behind")])
+def test_non_native_away_of_and_backside_of(text: str, pred: str) -> None:
+    assert heads(text) == [(pred, "kiln")]
+
+
+def test_where_the_speaker_sits_is_near_it() -> None:
+    assert heads("i'm sitting on the ottoman come to me") == [("near", "ottoman")]

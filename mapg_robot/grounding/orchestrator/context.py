@@ -359,6 +359,9 @@ def speaker_place(got: "object") -> "object":
         if not there.query.clauses or any(c.anchor.head == "viewer" for c in there.query.clauses):
             continue
         q.clauses = there.query.clauses
+        for c in q.clauses:                     # "I'm sitting on the sofa, come to me": by the sofa, not on it
+            if c.predicate in ("on", "in") and c.anchor.head.split()[-1] not in lx.ROOM_WORDS:
+                c.predicate = "near"
         q.ignored = q.ignored[:n] + q.ignored[n + 1:] + ["to me"]
         return got
     return got

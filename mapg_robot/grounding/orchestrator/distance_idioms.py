@@ -3,7 +3,10 @@
 - "stop 20 cm short of the grinder" -> "20 cm from the grinder" (a distance said: how far before it; "stop short
   of X" with no distance stays "on this side of X");
 - "as far from the doors as you can", "as far away as you can from the cot", "as far away from X as possible"
-  -> "farthest from X" (tidy.py reads "away from X, the farthest you can" the same way)."""
+  -> "farthest from X" (tidy.py reads "away from X, the farthest you can" the same way);
+- "come / move closer to the wall" -> "near the wall" (a motion towards it; "between A and B, closer to A" is
+  still `closest_to`);
+- a full stop between a distance and "from" / "of" ("stop three meters. from the desk") is a recogniser's."""
 
 from __future__ import annotations
 
@@ -12,6 +15,7 @@ from mapg_robot.grounding.orchestrator.numbers import is_digits
 
 _CAN = (("as", "you", "can"), ("as", "possible"), ("as", "you", "are", "able"), ("as", "you", "are", "able", "to"))
 _UNITS = set(lx.UNITS)
+_MOVES = {"come", "move", "get", "go", "step", "roll", "drive", "edge", "inch", "shift"}
 
 
 def _can_at(toks: list[str], k: int) -> int:
@@ -26,6 +30,13 @@ def distance_idioms(toks: list[str]) -> list[str]:
     k = 0
     while k < len(toks):
         w = toks[k]
+        if w == "." and toks[k + 1:k + 2] in (["from"], ["of"]) and out and out[-1] in _UNITS:
+            k += 1                                  # "stop three meters. from the desk": a recogniser's full stop
+            continue
+        if w == "closer" and toks[k + 1:k + 2] == ["to"] and out and lx.GERUNDS.get(out[-1], out[-1]) in _MOVES:
+            out.append("near")                      # "can you come closer to the wall": go near it
+            k += 2
+            continue
         if w == "short" and toks[k + 1:k + 2] == ["of"] and out and (out[-1] in _UNITS or is_digits(out[-1])):
             out.append("from")                      # "stop ~1 m short of the enclosure"
             k += 2

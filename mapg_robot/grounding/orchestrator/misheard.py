@@ -4,7 +4,8 @@ phrase's head, one slip from exactly one noun of the word lists or the grounding
 letter ("wait near the lamb in the corner" -> lamp), or a modifier that makes a compound of the head ("the dying
 table" -> dining table, "the white bored" -> whiteboard). "Names no thing": no noun sense in WordNet, or an animal
 first and no artifact -- a leak, a fire, a pile or a stain are things one is sent to or kept from and are never
-changed, nor are words of the lists themselves or typed text with capitals or commas."""
+changed, nor are words of the lists themselves or typed text with capitals or commas. Two words heard for one
+spatial word are joined ("a bout a metre" -> about, "to words the window" -> towards)."""
 
 from __future__ import annotations
 
@@ -98,10 +99,34 @@ def transcript(text: str) -> bool:
     return bool(body) and body == body.lower() and not any(c in body for c in ",;:!?.\u2014")
 
 
+_SPATIAL = {"about", "around", "towards", "toward", "behind", "beside", "between", "beyond", "across", "inside",
+            "outside", "below", "above", "beneath", "underneath", "along", "against"}
+_BEFORE_NP = {"the", "a", "an", "my", "your", "our", "this", "that", "half"}
+
+
+def _split_words(toks: list[str]) -> list[str]:
+    """ "go a bout a meter from", "move to words the window": two words heard for one spatial word (joined, one
+    slip at most, before a noun phrase or a number)."""
+    out: list[str] = []
+    k = 0
+    while k < len(toks):
+        nxt = toks[k + 2] if k + 2 < len(toks) else None
+        if k + 1 < len(toks) and (nxt in _BEFORE_NP or nxt is not None and (nxt.isdigit() or nxt in lx.NUMBER_WORDS)):
+            joined = toks[k] + toks[k + 1]
+            word = next((w for w in _SPATIAL if w[0] == joined[0] and _distance(joined, w, 1) <= 1), None)
+            if word is not None and joined not in lx.NOUNS:
+                out.append(word)
+                k += 2
+                continue
+        out.append(toks[k])
+        k += 1
+    return out
+
+
 def misheard(toks: list[str], text: str = "") -> list[str]:
     if not transcript(text):
         return toks
-    out = list(toks)
+    out = _split_words(toks)
     for k in range(1, len(out)):
         w, prev = out[k], out[k - 1]
         if not _head_at(out, k):
