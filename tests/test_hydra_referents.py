@@ -34,7 +34,7 @@ def test_an_axis_aligned_box_of_a_turned_armchair_is_an_armchair(monkeypatch) ->
     assert max(p, key=p.get) in ("armchair", "recliner")
     monkeypatch.setattr(fine_posterior, "SQUARE_P", 1.0)  # every object square to its box: a loveseat fits better
     square = posterior("seating", box)
-    assert max(square, key=square.get) not in ("armchair", "recliner") and square["armchair"] < p["armchair"]
+    assert square["loveseat"] > p["loveseat"] and square["armchair"] < p["armchair"]
 
 
 def test_two_armchairs_one_turned_are_two_armchairs(agent) -> None:
@@ -90,3 +90,22 @@ def test_a_subclass_head_is_told_apart_by_the_box_size_among_boxes_of_its_class(
     assert b.top == "L1" and q is None
     b, _, q = _ask(agent, g, "the lamp", "lamp")  # the class itself: no size says which
     assert q is not None and q.kind == "ambiguous_anchor"
+
+
+def test_another_name_of_a_class_names_it_as_well(agent) -> None:
+    # "desk chair" is the lexicon's synonym of "office chair" (no size of its own): a box names it as it names
+    # "office chair", not at a synonym's discount; a class with two names (sofa / couch) has one class's prior
+    box = np.array([0.57, 0.71, 1.07])
+    assert fine_posterior.naming_likelihood("desk chair", "seating", box) == \
+        pytest.approx(fine_posterior.naming_likelihood("office chair", "seating", box))
+    chairs = [obj(f"C{k}", "seating", [2 + k, 4, 0.45], [0.46, 0.46, 0.93], front=False) for k in range(4)]
+    g = graph_of(obj("O", "seating", [1, 1, 0.5], box, front=False),
+                 obj("A", "seating", [8, 1, 0.45], [0.95, 1.05, 0.85], front=False), *chairs)
+    desk, office = _ask(agent, g, "the desk chair", "desk chair")[0], _ask(agent, g, "the office chair", "office chair")[0]
+    assert [c for c, _ in desk.candidates] == [c for c, _ in office.candidates]
+    assert np.allclose([p for _, p in desk.candidates], [p for _, p in office.candidates])
+    sofa_box = np.array([2.1, 0.9, 0.86])
+    p = posterior("seating", sofa_box)
+    names, typ = fine_posterior.members("seating")
+    ll = dict(zip(names, fine_posterior.size_loglik(sofa_box, typ)))
+    assert (p["sofa"] + p["couch"]) / p["armchair"] == pytest.approx(np.exp(ll["sofa"] - ll["armchair"]), rel=1e-6)

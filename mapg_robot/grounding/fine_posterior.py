@@ -82,7 +82,7 @@ def posterior(label: str, size: np.ndarray, neighbours: Sequence[tuple[str, np.n
     if not names:
         return {}
     ll = size_loglik(size, typ, turned=is_group(label))
-    p = np.exp(ll - ll.max())
+    p = np.exp(ll - ll.max()) / alias_counts(label)  # P(f | L) uniform over classes, not over their names
     if neighbours:
         p = p * context_prior.companion_factors(
             names, [context_prior.label_probability(nl, _plain(nl, tuple(float(v) for v in ns)))
@@ -121,7 +121,29 @@ def _plain(label: str, size: tuple[float, ...]) -> dict[str, float]:
 
 @lru_cache(maxsize=8192)
 def _name_lik(head: str, fine: str) -> float:
+    if same_class(head, fine):  # another name of the class ("loveseat" for a "2 seater sofa"): it names it
+        return 1.0
     return float(np.exp((lexical.label_match(head, fine).score - 1.0) / NAME_TAU))
+
+
+@lru_cache(maxsize=8192)
+def same_class(a: str, b: str) -> bool:
+    """Two names of one class: synonyms by the lexicon with one typical size (loveseat / 2 seater sofa, fridge /
+    refrigerator), or a synonym without a size of its own ("swivel chair" for an office chair). A synonym
+    of another size is a finer or broader class ("lamp" for a floor lamp: 0.55 m against 1.6 m)."""
+    if a == b:
+        return True
+    if lexical.label_match(a, b).tier != "synonym":
+        return False
+    ta, tb = size_prior._table().get(lexical.normalize(a)), size_prior._table().get(lexical.normalize(b))
+    return ta is None or tb is None or bool(np.allclose(ta, tb))
+
+
+@lru_cache(maxsize=1024)
+def alias_counts(label: str) -> np.ndarray:
+    """(M,) how many of the label's member names name each member's class (itself included, `same_class`)."""
+    names, _ = members(label)
+    return np.array([sum(same_class(a, b) for b in names) for a in names], float)
 
 
 def naming_likelihood(head: str, label: str, size: np.ndarray,
