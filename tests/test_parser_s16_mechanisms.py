@@ -314,3 +314,24 @@ def test_non_native_away_of_and_backside_of(text: str, pred: str) -> None:
 
 def test_where_the_speaker_sits_is_near_it() -> None:
     assert heads("i'm sitting on the ottoman come to me") == [("near", "ottoman")]
+
+
+# ---------------------------------------------------------------- carrying into a room; rooms named by a noun; "which is"
+@pytest.mark.parametrize("verb", ["take the basket into", "bring the tray into", "take the parcel to"])
+def test_carrying_a_thing_into_a_room_is_the_room_not_a_route(verb: str) -> None:
+    assert heads(f"{verb} the den and wait by the ottoman") == [("in", "den"), ("near", "ottoman")]
+
+
+@pytest.mark.parametrize("said, head", [("the side room", "side room"), ("the day room", "day room"),
+                                        ("the big room", "room"), ("the second room", "room"), ("the left room", "room")])
+def test_a_room_is_named_by_the_noun_before_it(said: str, head: str) -> None:
+    assert heads(f"go to {said}") == [("in", head)]
+
+
+@pytest.mark.parametrize("which", ["which is somewhere near the window", "which is next to the window",
+                                   "that is just by the window"])
+def test_which_is_near_something_picks_the_object(which: str) -> None:
+    q = ORCH.parse(f"wait by the ironing board, {which}, and face the door")
+    a = q.clauses[0].anchor
+    assert (len(q.clauses), a.head, [(r.predicate, r.anchor.head) for r in a.relations]) == (
+        1, "ironing board", [("near", "window")])

@@ -212,7 +212,7 @@ def route(t: Tokens, a: int, b: int) -> bool:
         return not any(x.isdigit() for x in t.toks[k:b])    # ", through the gowning area, and wait ..."
     if w == "turn":
         return t.at(k + 1) in ("left", "right", "around", "round", "back") and b - k <= 3
-    if w in ("take", "bring") and "to" in t.toks[k + 2:b] and not _ROUTE_NOUNS & set(t.toks[k + 1:b]):
+    if w in ("take", "bring") and {"to", "into", "onto"} & set(t.toks[k + 2:b]) and not _ROUTE_NOUNS & set(t.toks[k + 1:b]):
         return False                            # "take the box to the third shelf": a thing carried to the goal
     if w in _ROUTE_VERBS:
         return t.at(k + 1) in ("the", "a", "this", "that", "these", "those") and not t.match_any(k + 1, lx.PRED_PHRASES)

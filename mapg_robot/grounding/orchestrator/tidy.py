@@ -29,9 +29,21 @@ _FLIGHTS = {"staircase", "stairwell", "stairway", "stairs", "steps"}
 _FLIGHT_ENDS = {"bottom", "top", "foot", "head"}          # ("the plinth in the middle of the room" keeps its part)
 
 
+def _room_name(r: Referent) -> None:
+    """ "the side room", "the day room": a room is named by the noun before it (not by a word of appearance, size,
+    position or order: "the big room", "the left room", "the second room")."""
+    from mapg_robot.grounding.orchestrator.wn_nouns import adjective_only
+
+    a = r.attributes[-1] if r.head == "room" and r.attributes else ""
+    if a.isalpha() and not adjective_only(a) and a not in lx.ORDINALS and a not in lx.POSITIONAL_ATTRS and \
+            a not in lx.ATTRIBUTES:
+        r.head, r.attributes = f"{a} room", r.attributes[:-1]
+
+
 def _room_relations(r: Referent | None) -> None:
     if r is None:
         return
+    _room_name(r)
     if r.ordinal is not None:                   # "the last pot in the row": the row is what it counts along
         rows = [x for x in r.relations if x.predicate == "in" and x.anchor.head in _SERIES]
         r.relations = [x for x in r.relations if x not in rows] + [y for x in rows for y in x.anchor.relations]
