@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -284,6 +285,12 @@ class Deployment:
             raise MapgError("the console probe did not send the stop")
         z = self.base.wait_for(lambda e: zero(e) and e["t"] > ev["t"], timeout_s)
         return ev["t"], None if z is None else z["t"]
+
+    def retransmits(self, host: str) -> int:
+        """TCP segments `host`'s connections have retransmitted so far (ss -ti: the totals of `retrans:a/b`):
+        a STOP slower than the link's delay that comes with one waited for TCP to resend a lost segment."""
+        p = self.lan.run(host, ["ss", "-tiH", "state", "established"])
+        return sum(int(m) for m in re.findall(r"retrans:\d+/(\d+)", p.stdout)) if p.returncode == 0 else 0
 
     def link_fresh(self, timeout_s: float = 5.0) -> bool | None:
         """Whether the operator's console has had a recent answer to its link pings (console/link.py)."""

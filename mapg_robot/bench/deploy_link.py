@@ -13,13 +13,19 @@ link coming back to the first sample of the other side's 30 Hz stream younger th
 (`robot_s`: the edge's stream on the robot, `edge_s`: the robot's on the edge; None when none within the
 deadline), and what the routers printed (the transport kept or lost and reconnected).
 
-    python -m mapg_robot.bench.deploy_link talk ROLE   # the talker (JSON lines on stdout; ROLE robot | edge)
+`edge_router=False`: the edge's talker is a client of the robot's router across the link (as the GT edge's
+processes are). A third talker, `operator`, sits on the edge host as a client of the robot's router across the
+link, a console's place, sending only 4 Hz pings; `stop_latency(n)` has it publish n STOPs on /mapg/stop and
+returns each one's seconds to the robot's talker (a stop topic: bus/endpoints.py sends it twice, express).
+
+    python -m mapg_robot.bench.deploy_link talk ROLE   # a talker (JSON lines on stdout; ROLE robot | edge | operator)
 """
 
 from __future__ import annotations
 
 import json
 import os
+import struct
 import subprocess
 import sys
 import threading
@@ -36,17 +42,23 @@ FRESH_S = 0.3
 #: per role: (topic, rate Hz, payload bytes, keep-all / BLOCK)
 STREAMS = {"robot": [("/linktest/robot_stream", 30.0, 700, False), ("/linktest/robot_bulk", 10.0, 8000, False),
                      ("/linktest/robot_event", 2.0, 300, True)],
-           "edge": [("/linktest/edge_stream", 30.0, 400, False), ("/linktest/edge_event", 2.0, 300, True)]}
+           "edge": [("/linktest/edge_stream", 30.0, 400, False), ("/linktest/edge_event", 2.0, 300, True)],
+           # a console's place: a client of the robot's router across the link that sends little (its link pings)
+           # besides the stops (`LinkPair.stop_latency`)
+           "operator": [("/linktest/operator_ping", 4.0, 100, True)]}
 MSGTYPE = "std_msgs/msg/String"
+#: stops from the edge side's talker (a console's place: across the link) to the robot's
+STOP_TOPIC = "/mapg/stop"
 
 
 def talk(role: str) -> int:
-    """The talker: publish `role`'s STREAMS, print {"ev": "rx", "t", "age_s"} for the other side's 30 Hz stream."""
+    """A talker: publish `role`'s STREAMS, print {"ev": "rx", "t", "age_s"} for the other side's 30 Hz stream
+    (robot, edge) and {"ev": "stop", "id", "age_s"} for each STOP (robot); "stop ID" lines on stdin send one."""
     from mapg_robot.bus import Bus
     from mapg_robot.bus.keys import DEFAULT_QOS, EVENT_QOS
     from mapg_robot.config.app import load_config
 
-    other = "edge" if role == "robot" else "robot"
+    other = {"robot": "edge", "edge": "robot"}.get(role)
     bus = Bus(load_config(None).bus)
     lock = threading.Lock()
 
@@ -59,9 +71,22 @@ def talk(role: str) -> int:
         age = None if info.attachment is None else (info.recv_time_ns - info.attachment.source_timestamp_ns) / 1e9
         emit(ev="rx", age_s=age)
 
-    bus.subscribe_cdr(f"/linktest/{other}_stream", MSGTYPE, on_rx)
+    stops_seen: set[int] = set()
+
+    def on_stop(cdr: bytes, info) -> None:  # the first copy of each stop, its age by the stamp it carries
+        sid, sent_ns = struct.unpack_from("<qq", cdr, 4)
+        if sid not in stops_seen:
+            stops_seen.add(sid)
+            emit(ev="stop", id=sid, age_s=(info.recv_time_ns - sent_ns) / 1e9)
+
+    if other is not None:
+        bus.subscribe_cdr(f"/linktest/{other}_stream", MSGTYPE, on_rx)
+    if role == "robot":
+        bus.subscribe_cdr(STOP_TOPIC, MSGTYPE, on_stop, EVENT_QOS)
     pubs = [(bus.publisher(t, MSGTYPE, EVENT_QOS if block else DEFAULT_QOS), 1.0 / hz, bytes(4 + n), hz)
             for t, hz, n, block in STREAMS[role]]
+    stop_pub = bus.publisher(STOP_TOPIC, MSGTYPE, EVENT_QOS)
+    threading.Thread(target=_stops_from_stdin, args=(stop_pub,), daemon=True).start()
     emit(ev="ready")
     nxt = [time.monotonic()] * len(pubs)
     while True:
@@ -76,20 +101,30 @@ def talk(role: str) -> int:
         time.sleep(max(0.0, min(nxt) - time.monotonic()))
 
 
+def _stops_from_stdin(pub) -> None:
+    """Each stdin line "stop ID" publishes one stop carrying ID and its send time (wall ns)."""
+    for line in sys.stdin:
+        parts = line.split()
+        if len(parts) == 2 and parts[0] == "stop":
+            pub.publish_cdr(bytes(4) + struct.pack("<qq", int(parts[1]), time.time_ns()))
+
+
 class LinkPair:
     """The two hosts, their routers and talkers (module docstring); `close()` ends and removes all."""
 
     def __init__(self, workdir: str | Path, secure: bool = False, router_args: list[str] | None = None,
-                 shape: LinkShape = WIFI, domain_id: int = 34):
+                 shape: LinkShape = WIFI, domain_id: int = 34, edge_router: bool = True,
+                 env: dict[str, str] | None = None):
         from mapg_robot.bench.netns import netem_available, tun_available
 
         self.workdir, self.secure = Path(workdir), secure
         self.router_args = list(router_args or [])
-        self.domain_id = domain_id
+        self.domain_id, self.edge_router, self.extra_env = domain_id, edge_router, dict(env or {})
         emulate = None if netem_available() or not tun_available() else "robot"
         self.lan = Lan(["robot", "edge"], emulate=emulate)
         self._logs: list[Any] = []
         self.rx: dict[str, list[tuple[float, float]]] = {"robot": [], "edge": []}
+        self.stops: dict[int, float] = {}
         self._cond = threading.Condition()
         try:
             self.shaping = self.lan.shape("robot", shape)
@@ -100,7 +135,8 @@ class LinkPair:
 
     def _env(self, role: str, connect: list[str]) -> dict[str, str]:
         env = dict(os.environ, MAPG_BUS__DOMAIN_ID=str(self.domain_id), MAPG_BUS__MODE="client",
-                   MAPG_BUS__CONNECT=json.dumps(connect), MAPG_BUS__LISTEN="[]", PYTHONUNBUFFERED="1")
+                   MAPG_BUS__CONNECT=json.dumps(connect), MAPG_BUS__LISTEN="[]", PYTHONUNBUFFERED="1",
+                   **self.extra_env)
         env.pop("MAPG_ROBOT", None)
         if self.secure:
             from mapg_robot.bench.deploy import secure_env
@@ -112,7 +148,8 @@ class LinkPair:
         out = subprocess.PIPE if pipe else open(self.workdir / f"{name}.log", "w")
         if not pipe:
             self._logs.append(out)
-        return self.lan.spawn(host, [sys.executable, "-m", *argv], env, stdout=out)
+        return self.lan.spawn(host, [sys.executable, "-m", *argv], env, stdout=out,
+                              stdin=subprocess.PIPE if pipe else None)
 
     def log(self, name: str) -> str:
         p = self.workdir / f"{name}.log"
@@ -127,15 +164,21 @@ class LinkPair:
             self.site = generate_site(self.workdir / "site", hosts=[robot_ip])
         self.routers = {
             "robot_router": self._spawn("robot_router", "robot", ["mapg_robot", "bus", "router", "--listen",
-                                        f"{proto}/0.0.0.0:{PORT}", *self.router_args], self._env("robot", [])),
-            "edge_router": self._spawn("edge_router", "edge", ["mapg_robot", "bus", "router", "--listen",
-                                       f"{proto}/127.0.0.1:{EDGE_PORT}", "--connect", f"{proto}/{robot_ip}:{PORT}",
-                                       *self.router_args], self._env("node", []))}
+                                        f"{proto}/0.0.0.0:{PORT}", *self.router_args], self._env("robot", []))}
+        if self.edge_router:
+            self.routers["edge_router"] = self._spawn(
+                "edge_router", "edge", ["mapg_robot", "bus", "router", "--listen", f"{proto}/127.0.0.1:{EDGE_PORT}",
+                                        "--connect", f"{proto}/{robot_ip}:{PORT}", *self.router_args],
+                self._env("node", []))
         self._wait(lambda: all("listening on" in self.log(n) for n in self.routers), "the routers")
         self.talkers = {}
-        for role, ep, cert in (("robot", f"{proto}/127.0.0.1:{PORT}", "robot"),
-                               ("edge", f"{proto}/127.0.0.1:{EDGE_PORT}", "node")):
-            p = self._spawn(f"{role}_talker", role, ["mapg_robot.bench.deploy_link", "talk", role],
+        # without the edge's router the edge's talker is a client of the robot's across the link (as the
+        # operator's console is, and the GT edge's processes)
+        edge_ep = f"{proto}/127.0.0.1:{EDGE_PORT}" if self.edge_router else f"{proto}/{robot_ip}:{PORT}"
+        for role, ep, cert in (("robot", f"{proto}/127.0.0.1:{PORT}", "robot"), ("edge", edge_ep, "node"),
+                               ("operator", f"{proto}/{robot_ip}:{PORT}", "console")):
+            p = self._spawn(f"{role}_talker", "robot" if role == "robot" else "edge",
+                            ["mapg_robot.bench.deploy_link", "talk", role],
                             self._env(cert, [ep]), pipe=True)
             self.talkers[role] = p
             threading.Thread(target=self._read, args=(role, p), daemon=True).start()
@@ -150,6 +193,10 @@ class LinkPair:
             if ev.get("ev") == "rx" and ev.get("age_s") is not None:
                 with self._cond:
                     self.rx[role].append((ev["t"], ev["age_s"]))
+                    self._cond.notify_all()
+            elif ev.get("ev") == "stop":
+                with self._cond:
+                    self.stops[ev["id"]] = ev["age_s"]
                     self._cond.notify_all()
 
     def _fresh_after(self, role: str, t: float) -> float | None:
@@ -182,10 +229,23 @@ class LinkPair:
             out[f"{role}_s"] = None if t is None else round(t - back, 3)
         links = {n: [(t, up) for t, _z, up in parse_links(self.log(n)) if t > t_cut] for n in self.routers}
         lost = any(not up for ls in links.values() for _t, up in ls)
-        up = [t for t, u in links["edge_router"] if u]
+        up = [t for t, u in links.get("edge_router", []) if u]
         out["routers"] = "reconnected" if lost and up else "down" if lost else "kept"
         out["reconnect_s"] = round(up[0] - back, 3) if up else None
         return out
+
+    def stop_latency(self, n: int, period_s: float = 0.2, timeout_s: float = 5.0) -> list[float | None]:
+        """`n` stops from the operator's talker (on the edge host, a client of the robot's router across the link),
+        one per `period_s`: each one's seconds to the robot's talker (None: not within `timeout_s`)."""
+        t = self.talkers["operator"]
+        base = len(self.stops) + 1_000_000 * (1 + len(self.stops) // 1_000_000)
+        for i in range(n):
+            t.stdin.write(f"stop {base + i}\n")
+            t.stdin.flush()
+            time.sleep(period_s)
+        with self._cond:
+            self._cond.wait_for(lambda: all(base + i in self.stops for i in range(n)), timeout_s)
+            return [self.stops.get(base + i) for i in range(n)]
 
     def close(self) -> None:
         self.lan.close()
@@ -201,6 +261,6 @@ class LinkPair:
 
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[1] != "talk" or sys.argv[2] not in STREAMS:
-        sys.stderr.write("usage: python -m mapg_robot.bench.deploy_link talk robot|edge\n")
+        sys.stderr.write("usage: python -m mapg_robot.bench.deploy_link talk robot|edge|operator\n")
         sys.exit(2)
     sys.exit(talk(sys.argv[2]))

@@ -98,11 +98,15 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
                                                                        "waited_ms", "publish_ms", "message")},
                    "stages_ms": stages(r)}
             if r.get("moving") is not None:
+                resent = d.retransmits("operator")
                 t_stop, t_zero = d.stop()
                 row["stop_ms"] = None if t_zero is None else _ms(t_zero - t_stop)
+                row["stop_retransmits"] = d.retransmits("operator") - resent  # the console's TCP, meanwhile
             d.settle()
             rounds.append(row)
-            say(f"{i + 1}/{n}: {row['text']!r} -> trajectory {row['traj_ms']} ms, stop {row.get('stop_ms')} ms")
+            say(f"{i + 1}/{n}: {row['text']!r} -> trajectory {row['traj_ms']} ms, stop {row.get('stop_ms')} ms"
+                + (f" ({row['stop_retransmits']} TCP retransmission(s) by the console meanwhile)"
+                   if row.get("stop_retransmits") else ""))
         full = []
         for i in range(drives):
             from mapg_robot.bench.deploy_edge import full_drive

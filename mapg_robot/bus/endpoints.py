@@ -12,6 +12,14 @@ rmw_subscription_data.cpp `SubscriptionData::init`):
   already there and of those that appear later (history, `max_samples = depth`), with subscriber
   detection, and recovers missed samples by heartbeat when it is reliable;
 - the gid in every attachment is the XXH3-128 hash of the entity's liveliness key (`keys.entity_gid`).
+
+A publisher on a stop topic (`urgent`: bus.security.roles.stop_topics, /mapg/stop and /mapg/cancel) is
+express at REAL_TIME priority (not batched, ahead of data in Zenoh's queues) and puts each sample twice.
+A STOP is one small TCP segment, often the only one in flight on a console's connection: when the link
+loses it, only TCP's loss probe or retransmission timer resends it (130-270 ms on the emulated Wi-Fi,
+bench/deploy_link.py). The copy right behind it makes the receiver acknowledge out of order, and TCP resends
+the lost one within about a round trip. The Bus's own subscribers on those topics drop the copy (same gid
+and sequence number: `session.Bus`); another rmw_zenoh subscriber sees a stop twice, which is still one stop.
 """
 
 from __future__ import annotations
@@ -118,8 +126,9 @@ class Publisher(_Entity):
     With a TRANSIENT_LOCAL QoS it keeps the last `qos.depth` samples for late joiners.
     """
 
-    def __init__(self, bus: Bus, topic: str, msgtype: str, qos: QosProfile, entity_id: int):
+    def __init__(self, bus: Bus, topic: str, msgtype: str, qos: QosProfile, entity_id: int, urgent: bool = False):
         self.topic = topic
+        self.urgent = urgent
         self.msgtype = msgtype
         self.key = keys.topic_key(bus.config.domain_id, topic, msgtype)
         self.qos = qos
@@ -129,6 +138,8 @@ class Publisher(_Entity):
         lv_key = bus._endpoint_token(EntityKind.PUBLISHER, entity_id, topic, msgtype, qos)
         self._gid = keys.entity_gid(lv_key)
         opts = dict(reliability=_reliability(qos), congestion_control=_congestion(qos))
+        if urgent:  # module docstring
+            opts.update(express=True, priority=zenoh.Priority.REAL_TIME)
         handles: list[Any] = []
         try:
             if qos.transient_local:
@@ -204,7 +215,9 @@ class Publisher(_Entity):
             self._seq += 1
             att = Attachment(self._seq, time.time_ns() if stamp_ns is None else int(stamp_ns), self._gid)
             try:
-                self._pub.put(bytes(cdr), attachment=att.to_bytes())
+                payload, attachment = bytes(cdr), att.to_bytes()
+                for _ in range(2 if self.urgent else 1):  # the copy right behind a stop: module docstring
+                    self._pub.put(payload, attachment=attachment)
             except zenoh.ZError as exc:
                 raise MapgError(f"publishing on '{self.topic}' failed: {exc}") from exc
             sent = SentSample(self.key, att, len(cdr))

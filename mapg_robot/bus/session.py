@@ -174,7 +174,13 @@ class Bus:
         full_type = normalize_type(msgtype)
         msg_class(full_type)
         fq = self.resolve(topic)
-        return self._track(Publisher(self, fq, full_type, self.effective_qos(fq, qos), self._new_entity_id()))
+        return self._track(Publisher(self, fq, full_type, self.effective_qos(fq, qos), self._new_entity_id(),
+                                     urgent=self._urgent(topic)))
+
+    def _urgent(self, topic: str) -> bool:
+        """Whether `topic` is a stop topic (bus.security.roles.stop_topics): its samples go twice, express
+        (bus/endpoints.py), and this Bus's subscribers drop the copy."""
+        return topic in self.config.security.roles.stop_topics
 
     def subscribe(self, topic: str, msgtype: str, callback: MsgCallback, qos: QosProfile = DEFAULT_QOS) -> Subscription:
         """Subscribe on the exact rmw_zenoh key; `callback(msg, info)` gets decoded messages."""
@@ -200,7 +206,7 @@ class Bus:
         key = keys.topic_key(self.config.domain_id, fq, full_type)
         qos = self.effective_qos(fq, qos)
         lv_key = self._endpoint_token(EntityKind.SUBSCRIPTION, self._new_entity_id(), fq, full_type, qos)
-        handler = self._sample_handler(lambda info: callback(info.cdr, info))
+        handler = self._sample_handler(lambda info: callback(info.cdr, info), once=self._urgent(topic))
         what = "transient_local subscriber" if qos.transient_local else "subscriber"
         sub = self._declare(lambda s: declare_subscriber(s, key, handler, qos), f"{what} on '{key}'")
         token = self._declare(lambda s: s.liveliness().declare_token(lv_key), f"liveliness token '{lv_key}'")
@@ -341,8 +347,11 @@ class Bus:
         with self._lock:
             setattr(self.stats, field, getattr(self.stats, field) + 1)
 
-    def _sample_handler(self, deliver: Callable[[SampleInfo], None], parse_attachment: bool = True):
-        """Wrap `deliver` so a bad sample or a raising callback never reaches Zenoh's thread."""
+    def _sample_handler(self, deliver: Callable[[SampleInfo], None], parse_attachment: bool = True,
+                        once: bool = False):
+        """Wrap `deliver` so a bad sample or a raising callback never reaches Zenoh's thread; `once`: a sample
+        with the gid and sequence number of the one before it from that publisher (an urgent copy) is dropped."""
+        last: dict[bytes, int] = {}
 
         def on_sample(sample: zenoh.Sample) -> None:
             recv_ns = time.time_ns()
@@ -355,6 +364,10 @@ class Bus:
                     att = Attachment.from_bytes(sample.attachment.to_bytes())
                 except MapgError as exc:
                     log.debug("sample on %s: %s", key, exc)
+            if once and att is not None:
+                if last.get(att.source_gid) == att.sequence_number:
+                    return
+                last[att.source_gid] = att.sequence_number
             self._count("received")
             try:
                 deliver(SampleInfo(key, att, recv_ns, sample.payload.to_bytes()))
