@@ -335,3 +335,20 @@ def test_which_is_near_something_picks_the_object(which: str) -> None:
     a = q.clauses[0].anchor
     assert (len(q.clauses), a.head, [(r.predicate, r.anchor.head) for r in a.relations]) == (
         1, "ironing board", [("near", "window")])
+
+
+# ---------------------------------------------------------------- terse fragments
+@pytest.mark.parametrize("text", ["Kiln. Go.", "Kiln 2. Now.", "Kiln, go!"])
+def test_a_place_said_alone_then_a_bare_order(text: str) -> None:
+    assert heads(text) == [("near", "kiln")]
+
+
+def test_a_place_then_an_order_with_a_side_and_no_object() -> None:
+    q = ORCH.parse("Freezer 2. Stop 30 cm in front.")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("in_front_of", "freezer", 0.3)]
+
+
+@pytest.mark.parametrize("text", ["Copy that, over.", "OK. Now.", "Thanks. Go."])
+def test_radio_talk_and_thanks_are_no_places(text: str) -> None:
+    with pytest.raises(Exception):
+        ORCH.parse(text)
