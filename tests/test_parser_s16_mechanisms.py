@@ -352,3 +352,16 @@ def test_a_place_then_an_order_with_a_side_and_no_object() -> None:
 def test_radio_talk_and_thanks_are_no_places(text: str) -> None:
     with pytest.raises(Exception):
         ORCH.parse(text)
+
+
+# ---------------------------------------------------------------- non-native: a question said last, "X of the front"
+@pytest.mark.parametrize("text, pred", [("Kettle behind have what thing?", "behind"), ("Kettle on top what is there?", "on")])
+def test_a_question_said_last(text: str, pred: str) -> None:
+    q = ORCH.parse(text)
+    assert (q.type, [(c.predicate, c.anchor.head) for c in q.clauses]) == ("object_to_object", [(pred, "kettle")])
+
+
+@pytest.mark.parametrize("text, pred", [("Easel of the front, please wait.", "in_front_of"),
+                                        ("Easel of the right side, please.", "right_of")])
+def test_x_of_the_side_is_a_postposition(text: str, pred: str) -> None:
+    assert heads(text) == [(pred, "easel")]

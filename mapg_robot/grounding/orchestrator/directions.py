@@ -4,7 +4,8 @@
   compass or side word after a preposition and before "of" / "from" is the noun "the north" / "the left";
 - "stop at side right of the bed" -> "at the right side of the bed" (the side word said after "side"),
   "stand on right side from it" -> "on the right side from it", also at the end of a clause ("near the bed, in
-  right side"); "to back of the chair" -> "to the back of the chair"; "his / her left" of a thing (no person said before) -> "its left".
+  right side"); "to back of the chair" -> "to the back of the chair"; "his / her left" of a thing (no person said before) -> "its left"; "sofa of the front" / "bookshelf of the right
+side" at a clause's end -> "sofa front" (a postposition, word_order.py).
 
 Only the article is restored (and a side word put back before "side"): what the words mean is left to the
 grammar, so "go north of the door" or "3 m left of the bin" are unchanged.
@@ -43,6 +44,10 @@ def article_dropped_directions(toks: list[str]) -> list[str]:
             out += [w, "the"]                           # "to north from the shelf", "at east of the pallet"
             k += 1
             continue
+        if w == "of" and nxt[:1] == ["the"] and len(nxt) >= 2 and nxt[1] in _SIDES | {"front", "back"} and out and \
+                out[-1] not in _PREPS and out[-1].isalpha() and _clause_end(toks, k + 3 + (toks[k + 3:k + 4] == ["side"])):
+            k += 2                                      # "sofa of the front, please wait" -> "sofa front"
+            continue
         if w in ("his", "her") and k + 1 < len(toks) and toks[k + 1] in _SIDES | {"front", "back"} and \
                 not _person_before(toks, k):
             out.append("its")                           # "go at the sofa, at his left side": no person said
@@ -51,6 +56,10 @@ def article_dropped_directions(toks: list[str]) -> list[str]:
         out.append(w)
         k += 1
     return out
+
+
+def _clause_end(toks: list[str], k: int) -> bool:
+    return k >= len(toks) or toks[k] in _ENDS
 
 
 def _person_before(toks: list[str], k: int) -> bool:

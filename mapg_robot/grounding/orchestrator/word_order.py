@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
+from mapg_robot.grounding.orchestrator.questions_last import question_last
 from mapg_robot.grounding.orchestrator.word_classes import _DETS, PUNCT, _verb
 from mapg_robot.grounding.orchestrator.numbers import is_digits
 from mapg_robot.grounding.orchestrator.phrases import PART_NOUNS
@@ -283,7 +284,7 @@ def stacked_prepositions(toks: list[str]) -> list[str]:
 def postpositions(toks: list[str]) -> list[str]:
     """Non-native word order: "sofa front 2 meter" -> "in front of sofa 2 meter", "table near" -> "near table",
     "sofa and tv between" -> "between sofa and tv", "from machine away" -> "away from machine"."""
-    toks, asked = _question_last(toks)
+    toks, asked = question_last(toks)
     out: list[str] = list(asked)
     seg: list[str] = []
     for n, w in enumerate([*toks, None]):
@@ -296,24 +297,6 @@ def postpositions(toks: list[str]) -> list[str]:
         else:
             seg.append(w)
     return out
-
-
-_QUESTIONS_LAST = {("what", "is"): ["what", "is"], ("is", "what"): ["what", "is"], ("what",): ["what", "is"],
-                   ("which", "is"): ["which", "is"], ("where", "is"): ["where", "is"], ("is", "where"): ["where", "is"]}
-for _n in ("thing", "object", "item"):                  # "table on top is what thing?"
-    _QUESTIONS_LAST[("is", "what", _n)] = _QUESTIONS_LAST[("what", _n)] = ["what", _n, "is"]
-
-
-def _question_last(toks: list[str]) -> tuple[list[str], list[str]]:
-    """ "sofa left what is?", "shelf on top is what?": (the words before the question, the question words to
-    say first), so that "what is left of sofa", "what is on top of shelf" are parsed."""
-    body = toks[:-1] if toks and toks[-1] in PUNCT else toks
-    for n in (3, 2, 1):
-        q = tuple(body[-n:])
-        if len(body) > n + 1 and q in _QUESTIONS_LAST and body[0] not in ("what", "which", "where", "is") and \
-                "," not in body:
-            return body[:-n], _QUESTIONS_LAST[q]
-    return toks, []
 
 
 def _verb_last(seg: list[str]) -> list[str]:
