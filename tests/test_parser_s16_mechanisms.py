@@ -365,3 +365,36 @@ def test_a_question_said_last(text: str, pred: str) -> None:
                                         ("Easel of the right side, please.", "right_of")])
 def test_x_of_the_side_is_a_postposition(text: str, pred: str) -> None:
     assert heads(text) == [(pred, "easel")]
+
+
+# ---------------------------------------------------------------- refusals that were not needed
+def test_the_rival_said_after_an_aside_is_part_of_the_aside() -> None:
+    q = ORCH.parse("I think I left my keys on the stool, the red one in the den, not the old one in the study, "
+                   "so could you go and look there for me?")
+    assert q.clauses and not any("not" in c.anchor.text for c in q.clauses)
+
+
+@pytest.mark.parametrize("way", ["down the corridor", "along the wall", "through the hall"])
+def test_the_way_between_a_distance_and_its_direction_is_left_out(way: str) -> None:
+    q = ORCH.parse(f"go 2 metres {way} towards the kiln")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("towards", "kiln", 2.0)]
+
+
+def test_a_unit_word_is_no_distance_without_a_number() -> None:
+    q = ORCH.parse("the dog brings mud in through the back door, so could you wait on the mat in front of it")
+    assert q.clauses[-1].anchor.head == "mat"
+
+
+def test_minus_and_a_number_before_a_noun_names_it() -> None:
+    assert heads("go to the minus 80 freezer") == [("near", "freezer")]
+    for text in ("go minus 2 left of the bed", "go minus 2 m left of the bed", "go minus 2"):
+        with pytest.raises(Exception, match="negative"):
+            ORCH.parse(text)
+
+
+@pytest.mark.parametrize("pair", ["beds 2 and 3", "beds two and three"])
+def test_two_labels_of_one_plural_noun_are_two_objects(pair: str) -> None:
+    q = ORCH.parse(f"go between {pair}")
+    c = q.clauses[0]
+    assert (c.predicate, c.anchor.head, c.anchor.attributes, c.anchor2.head, c.anchor2.attributes) == (
+        "between", "bed", ["2"], "bed", ["3"])

@@ -273,7 +273,8 @@ def drop_context(p: "_Parser") -> None:
             kinds.append("discourse")
         elif statement(seg):
             kinds.append("statement")
-        elif kinds and kinds[-1] == "statement" and seg[0] in ("the", "a") and "one" in seg[1:4]:
+        elif kinds and kinds[-1] == "statement" and (seg[0] in ("the", "a") or seg[:1] == ["not"] and
+                                                     seg[1:2] in (["the"], ["a"], ["that"])) and "one" in seg[1:5]:
             kinds.append("statement")           # "The printer is jammed, the one by the window, so ...": more
         else:                                   # of the aside, not a place of the request
             kinds.append("other")

@@ -6,6 +6,7 @@
   -> "farthest from X" (tidy.py reads "away from X, the farthest you can" the same way);
 - "come / move closer to the wall" -> "near the wall" (a motion towards it; "between A and B, closer to A" is
   still `closest_to`);
+- the way said between a distance and its direction ("go 2 metres down the corridor towards the exit") is left out;
 - a full stop between a distance and "from" / "of" ("stop three meters. from the desk") is a recogniser's."""
 
 from __future__ import annotations
@@ -15,7 +16,14 @@ from mapg_robot.grounding.orchestrator.numbers import is_digits
 
 _CAN = (("as", "you", "can"), ("as", "possible"), ("as", "you", "are", "able"), ("as", "you", "are", "able", "to"))
 _UNITS = set(lx.UNITS)
+_ROUTE = {"down", "along", "up", "through", "across"}
 _MOVES = {"come", "move", "get", "go", "step", "roll", "drive", "edge", "inch", "shift"}
+
+
+def _metric_before(out: list[str]) -> bool:
+    """A distance just said: a number and a unit ("2 metres", "three meters"; not the "in" of "mud in")."""
+    return len(out) >= 2 and out[-1] in _UNITS and (is_digits(out[-2]) or out[-2] in lx.NUMBER_WORDS or
+                                                     out[-2] in ("a", "half", "one", "couple"))
 
 
 def _can_at(toks: list[str], k: int) -> int:
@@ -30,14 +38,21 @@ def distance_idioms(toks: list[str]) -> list[str]:
     k = 0
     while k < len(toks):
         w = toks[k]
-        if w == "." and toks[k + 1:k + 2] in (["from"], ["of"]) and out and out[-1] in _UNITS:
+        if w == "." and toks[k + 1:k + 2] in (["from"], ["of"]) and _metric_before(out):
             k += 1                                  # "stop three meters. from the desk": a recogniser's full stop
             continue
+        if w in _ROUTE and _metric_before(out) and toks[k + 1:k + 2] in (["the"], ["this"], ["that"]):
+            e = k + 2                               # "go 2 metres down the corridor towards the exit": the way
+            while e < len(toks) and e - k <= 5 and not any(ph[0] == toks[e] for ph in lx.PRED_PHRASES):
+                e += 1
+            if e < len(toks) and toks[e] not in ("of", "the") and e - k <= 5:
+                k = e
+                continue
         if w == "closer" and toks[k + 1:k + 2] == ["to"] and out and lx.GERUNDS.get(out[-1], out[-1]) in _MOVES:
             out.append("near")                      # "can you come closer to the wall": go near it
             k += 2
             continue
-        if w == "short" and toks[k + 1:k + 2] == ["of"] and out and (out[-1] in _UNITS or is_digits(out[-1])):
+        if w == "short" and toks[k + 1:k + 2] == ["of"] and (_metric_before(out) or out and is_digits(out[-1])):
             out.append("from")                      # "stop ~1 m short of the enclosure"
             k += 2
             continue

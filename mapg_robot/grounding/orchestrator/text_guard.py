@@ -23,8 +23,9 @@ MAX_CHARS = 1000
 _UNIT = r"(?:m|cm|mm|ft|in|yd|meters?|metres?|centimet(?:er|re)s?|millimet(?:er|re)s?|feet|foot|inch(?:es)?|yards?)\b"
 _NEGATIVE = re.compile(r"(?<![\w.])(?<!\d\s)[-−]\s*(\d+(?:[.,]\d+)?\s*" + _UNIT + ")", re.IGNORECASE)
 _NOT_A_NUMBER = re.compile(r"\b(nan|inf|infinity|infinite)\s*" + _UNIT, re.IGNORECASE)
-_NEGATIVE_WORD = re.compile(r"\b(?:minus|negative)\s+(?:\d[\d.,]*(?:\s*[a-z]+)?|[a-z]+\s+(?:m|cm|mm|ft|in|yd|met|cent|mill|fe|fo|inch|yard)[a-z]*)",
-                            re.IGNORECASE)
+_NEGATIVE_WORD = re.compile(r"\b(?:minus|negative)\s+(?:(?:\d[\d.,]*|[a-z]+)\s*(?:m|cm|mm|ft|in|yd|met|cent|mill|fe|fo|inch|yard)"
+                            r"[a-z]*\b|\d[\d.,]*\s*(?:$|[,.;]|(?:to|left|right|behind|from|away|north|south|east|west|"
+                            r"towards|in|of|before|past)\b))", re.IGNORECASE)   # (not "the minus 80 freezer": its name)
 _ZERO_DENOMINATOR = re.compile(r"(?<![\w.])\d+\s*/\s*0+(?![\d.])")
 _ARITHMETIC = re.compile(r"(?<![\w.])\d+(?:\.\d+)?\s*[+*×^]\s*\d+(?:\.\d+)?\s*" + _UNIT, re.IGNORECASE)
 _HUGE = re.compile(r"(?<![\w.])0*[1-9]\d{6,}")  # seven or more significant integer digits: no room is 1,000 km
