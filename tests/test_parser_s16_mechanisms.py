@@ -343,6 +343,10 @@ def test_a_place_said_alone_then_a_bare_order(text: str) -> None:
     assert heads(text) == [("near", "kiln")]
 
 
+def test_a_labelled_place_whose_name_is_also_a_verb() -> None:
+    assert heads("Dock 7. Go now.") == [("near", "dock")]
+
+
 def test_a_place_then_an_order_with_a_side_and_no_object() -> None:
     q = ORCH.parse("Freezer 2. Stop 30 cm in front.")
     assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("in_front_of", "freezer", 0.3)]

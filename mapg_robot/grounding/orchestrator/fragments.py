@@ -14,11 +14,12 @@ _NOT_NAMES = {"that", "this", "it", "you", "me", "i", "we", "thanks", "thank", "
 
 
 def _names_only(seg: list[str]) -> bool:
-    """A place said alone: up to five words, one of them no function word, no verb first and no predicate."""
+    """A place said alone: up to five words, one of them no function word, no verb first (but a labelled one:
+    "Dock 3") and no predicate."""
     from mapg_robot.grounding.orchestrator.normalize import closed_words
 
-    return 0 < len(seg) <= 5 and not _verb(seg[0]) and not any(w in lx.PRED_PHRASES_WORDS for w in seg) and \
-        any(w.isalpha() and w not in closed_words() for w in seg) and all(w.isalnum() or w == "'s" for w in seg) and \
+    return 0 < len(seg) <= 5 and (not _verb(seg[0]) or seg[1:2] != [] and seg[1].isdigit()) and not any(w in lx.PRED_PHRASES_WORDS for w in seg) and \
+        (any(w.isalpha() and w not in closed_words() for w in seg) or seg[-1].isdigit()) and all(w.isalnum() or w == "'s" for w in seg) and \
         not _NOT_NAMES & set(seg)
 
 
