@@ -304,3 +304,42 @@ def test_lag_limits_must_be_ordered():
     with pytest.raises(ValueError, match="max_tracking_error_m"):
         ControlConfig(lag_hold_m=0.6)
     ControlConfig(lag_hold_m=0.6, pace_by_lag=False)  # not used: not checked
+
+
+def _near_end_zone(goal: np.ndarray, within_m: float, flicker: bool = False):
+    """A stop zone that catches furniture beside the goal: within `within_m` of it every command goes out as
+    zero (with `flicker`, every third tick gets through: points at the zone's edge)."""
+    ticks = [0]
+
+    def limit(robot: KinematicBase, cmd: BaseCommand) -> BaseCommand:
+        ticks[0] += 1
+        near = float(np.hypot(*(robot.pose[:2] - goal[:2]))) <= within_m
+        return BaseCommand() if near and not (flicker and ticks[0] % 3 == 0) else cmd
+    return limit
+
+
+@pytest.mark.parametrize("flicker", [False, True], ids=["held", "flickering"])
+def test_a_base_held_just_short_of_the_end_has_arrived_and_says_how_far_short(flicker):
+    traj = time_parameterize(PATH, SWERVE)
+    for cfg in (CTRL, ControlConfig(held_arrival_m=0.0)):
+        f = Follower(traj, cfg, SWERVE, start_s=0.0)
+        robot, limit, t = KinematicBase(PATH[0]), _near_end_zone(PATH[-1], 0.08, flicker), 0.0
+        held_from = None
+        while t < traj.duration + 20.0 and f.active:
+            sent = limit(robot, f.step(t, robot.pose.copy(), t))
+            if held_from is None and sent == BaseCommand() and t > 1.0:
+                held_from = t
+            robot.send(t, sent)
+            f.throttle(sent, DT)
+            robot.advance(t, DT)
+            t += DT
+        short, _ = goal_error(robot, PATH[-1])
+        if cfg is CTRL:
+            assert f.status is FollowStatus.ARRIVED and "short of the trajectory's end" in f.reason, f.reason
+            said = float(f.reason.split()[1])  # "arrived 0.063 m, ..."
+            assert short <= CTRL.held_arrival_m and said == pytest.approx(short, abs=0.005)
+            assert t - held_from < CTRL.held_arrival_s * (3.0 if flicker else 1.0) + 0.5  # not blocked_timeout_s
+            if not flicker:  # held 6 cm out, beyond position_tolerance_m: only the held rule ends it
+                assert short > CTRL.position_tolerance_m
+        elif not flicker:  # off: the robot waits for the control node's blocked_timeout_s to cancel it
+            assert f.status is FollowStatus.FOLLOWING and f.held_s > 10.0

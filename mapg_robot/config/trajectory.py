@@ -97,6 +97,14 @@ class ControlConfig(BaseModel):
                                      "collision monitor) holding the base at zero this long while the trajectory "
                                      "asks to move: the trajectory is cancelled and a replan is requested; also "
                                      "the least delay pace_by_lag may add to a trajectory before it gives up")
+    held_arrival_m: float = Field(0.10, ge=0, le=1.0, description="A base the safety layer below the follower "
+                                  "holds (or keeps below half speed) for held_arrival_s this close to the trajectory's "
+                                  "end, heading within held_arrival_yaw_deg, has arrived (its reason says how far short "
+                                  "and why) instead of waiting blocked_timeout_s to be cancelled; 0 = off")
+    held_arrival_s: float = Field(1.0, gt=0, le=60, description="... for this long in all, less half the time it "
+                                  "let the base go meanwhile (a zone flickering at its edge counts once it holds a "
+                                  "third of the time)")
+    held_arrival_yaw_deg: float = Field(10.0, gt=0, le=180, description="... and the heading this close")
     pace_by_lag: bool = Field(True, description="A base that executes less than it is asked (a payload, a slope, "
                               "a starved simulator) falls behind its reference along the motion: the reference "
                               "slows down from lag_slow_m and waits at lag_hold_m instead of running away to "

@@ -30,6 +30,10 @@ really got, so the reference advances by that fraction of `dt` (a stop holds it 
 is, a half-speed zone halves its pace) and, once the limit is gone, speeds up with the robot.
 Otherwise the reference runs away from a held robot and the follower gives up with
 `diverged` once the obstacle is gone. `blocked_s` counts how long the base has been held at zero.
+Held (or below half speed) near the end — within `held_arrival_m` of the trajectory's last pose and
+`held_arrival_yaw_deg` of its heading for `held_arrival_s` in all — the base has `arrived`, short by
+what the reason says: a goal planned beside furniture whose last centimetres a stop zone will not
+let it drive is reached, not cancelled after `blocked_timeout_s`.
 
 A base may also execute less than it is sent with nothing below the follower to say so (a payload,
 a slope, a simulator starved of CPU): with `control.pace_by_lag` the measured lag behind the
@@ -89,6 +93,7 @@ def pose_xyyaw(pose) -> tuple[float, float, float] | None:
 
 
 LIMITED = 0.98  # a command let through at less than this fraction was limited below the follower
+HELD = 0.5  # ... at less than this, held (held_arrival_m)
 
 
 def speed_ratio(commanded: BaseCommand, sent: BaseCommand) -> float:
@@ -124,6 +129,7 @@ class Follower:
         self.error_yaw_rad = 0.0
         self.t_ref_s = 0.0
         self.blocked_s = 0.0
+        self.held_s = 0.0  # time held below HELD, less half the time let through since: held_arrival_s
         self.lag_delay_s = 0.0
         self._recovering = False
         self._ff = BaseCommand()  # the reference's own velocity at the last step
@@ -141,7 +147,8 @@ class Follower:
         self._t0 = start_s
         self._int_xy = np.zeros(2)
         self._int_yaw = 0.0
-        self.blocked_s, self.lag_delay_s, self._recovering = 0.0, 0.0, False
+        self.blocked_s, self.held_s, self.lag_delay_s, self._recovering = 0.0, 0.0, 0.0, False
+        self._end = np.asarray(traj.sample(traj.duration)[0], dtype=np.float64)
         self._set(FollowStatus.FOLLOWING, "following the trajectory")
 
     def cancel(self, reason: str = "trajectory cancelled") -> BaseCommand:
@@ -192,6 +199,7 @@ class Follower:
         if ratio < 1.0 and self._t0 is not None:
             self._t0 += (1.0 - ratio) * dt
         self.blocked_s = self.blocked_s + dt if ratio == 0.0 else 0.0
+        self.held_s = self.held_s + dt if ratio < HELD else max(0.0, self.held_s - 0.5 * dt)  # > 1/3 held: grows
         return ratio
 
     @property
@@ -244,6 +252,13 @@ class Follower:
             if self.lag_delay_s > max(self.cfg.blocked_timeout_s, T):
                 return self._halt(FollowStatus.DIVERGED, f"the base does not keep up with its trajectory: "
                                   f"{lag:.2f} m behind, {self.lag_delay_s:.1f} s late")
+        if self.cfg.held_arrival_m > 0 and self.held_s >= self.cfg.held_arrival_s:
+            short = float(math.hypot(self._end[0] - x, self._end[1] - y))
+            e_end = wrap_angle(float(self._end[2]) - yaw)
+            if short <= self.cfg.held_arrival_m and abs(e_end) <= math.radians(self.cfg.held_arrival_yaw_deg):
+                return self._halt(FollowStatus.ARRIVED, f"arrived {short:.3f} m, {math.degrees(abs(e_end)):.1f} deg "
+                                  f"short of the trajectory's end: the safety layer below the follower held the "
+                                  f"base there for {self.held_s:.1f} s")
         if t_now >= T:
             if self.error_xy_m <= self.cfg.position_tolerance_m and abs(e_yaw) <= self.cfg.yaw_tolerance_rad:
                 return self._halt(FollowStatus.ARRIVED, f"arrived within {self.error_xy_m:.3f} m, "
