@@ -186,3 +186,21 @@ def test_router_link_timing_is_checked_in_one_sentence():
                         f"tcp/127.0.0.1:{free_port()}", "--lease-ms", "100"], cwd=REPO, capture_output=True,
                        text=True, timeout=60)
     assert p.returncode != 0 and "too short" in (p.stderr + p.stdout) and "Traceback" not in p.stderr, p
+
+
+def test_zenoh_config_of_a_router_carries_the_link_timing():
+    """`mapg bus zenoh-config` with bus.mode router (the rmw_zenohd file) has the lease `mapg bus router` uses."""
+    import json
+    import os
+
+    def doc(mode: str) -> dict:
+        p = subprocess.run([sys.executable, "-m", "mapg_robot", "bus", "zenoh-config"], cwd=REPO, capture_output=True,
+                           text=True, timeout=60, env=dict(os.environ, MAPG_BUS__MODE=mode,
+                                                           MAPG_BUS__LISTEN='["tcp/0.0.0.0:7447"]'))
+        assert p.returncode == 0, p
+        return json.loads(p.stdout)
+
+    router = doc("router")
+    assert router["transport"]["link"]["tx"]["lease"] == 2000, router
+    assert router["connect"]["retry"]["period_init_ms"] == 1000, router
+    assert "transport" not in doc("peer") or "lease" not in json.dumps(doc("peer")["transport"])

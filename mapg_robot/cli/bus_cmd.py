@@ -62,6 +62,8 @@ def zenoh_config_cmd(
 
     Give it to rmw_zenohd (ZENOH_ROUTER_CONFIG_URI=FILE) or to the robot's ROS nodes
     (ZENOH_SESSION_CONFIG_URI=FILE) so they enforce the same rules; Zenoh fills in what it omits.
+    With bus.mode router it also carries the link timing `mapg bus router` uses (a 2 s lease, the
+    connect retry): rmw_zenohd then gives up a dead Wi-Fi link to the edge's router as soon.
 
     Examples:
 
@@ -73,8 +75,13 @@ def zenoh_config_cmd(
     from mapg_robot.bus.zconfig import settings_document, zenoh_settings
     from mapg_robot.errors import MapgError
 
+    from mapg_robot.bus.router import LinkTiming
+
     bus = load(config, robot).bus
-    text = json.dumps(settings_document(zenoh_settings(bus, secrets=out is not None)), indent=2) + "\n"
+    settings = zenoh_settings(bus, secrets=out is not None)
+    if bus.mode == "router":
+        settings += LinkTiming().settings()
+    text = json.dumps(settings_document(settings), indent=2) + "\n"
     if out is None:
         console.print(text, end="", highlight=False, markup=False, soft_wrap=True)
         return
