@@ -36,3 +36,22 @@ def test_boxes_against_walls_face_the_room_and_a_free_standing_one_has_no_front(
     assert np.allclose(s.footprint_polygon().min(axis=0), [2.0, 0.1], atol=1e-9)
     assert f.has_front and f.yaw == pytest.approx(math.pi)
     assert not t.has_front and t.yaw == 0.0
+
+
+def test_chairs_face_the_table_they_stand_at_and_a_desk_its_one_chair() -> None:
+    # a desk against nothing with its office chair tucked in at +x (the wall rules read the desk as the wall the
+    # chair backs onto); a dining table in the open with four chairs: each faces it, the table keeps no front
+    desk = ObjectNode("D", {"table": 1.0}, [1.2, 1.4, 0.38], [0.7, 1.4, 0.76])
+    chair = ObjectNode("C", {"seating": 1.0}, [1.9, 1.4, 0.52], [0.62, 0.64, 1.05])
+    table = ObjectNode("T", {"table": 1.0}, [4.2, 2.3, 0.38], [1.5, 0.9, 0.76])
+    seats = [ObjectNode(f"S{k}", {"seating": 1.0}, [x, y, 0.47], [0.47, 0.47, 0.93])
+             for k, (x, y) in enumerate(((3.8, 1.5), (4.6, 1.5), (3.8, 3.1), (4.6, 3.1)))]
+    g, fs = _room(desk, chair, table, *seats)
+    infer_fronts(g, fs)
+    d, c, t = (g.objects[k] for k in ("D", "C", "T"))
+    assert c.has_front and c.yaw == pytest.approx(math.pi)        # towards the desk (-x)
+    assert d.has_front and d.yaw == pytest.approx(0.0)            # towards its chair (+x)
+    assert not t.has_front
+    for k, want in zip(range(4), (math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2)):
+        s = g.objects[f"S{k}"]
+        assert s.has_front and s.yaw == pytest.approx(want), (k, s.yaw)

@@ -20,9 +20,11 @@ then read from the viewer, as for any object without a front).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
+from mapg_robot.grounding.context_prior import NEAR_M
 from mapg_robot.grounding.freespace import FreeSpace
 from mapg_robot.scenegraph.model import SceneGraph
 
@@ -44,6 +46,15 @@ FRONTLESS = frozenset({
     "bar stool", "ottoman", "pouf", "table", "dining table", "coffee table", "side table", "end table",
     "kitchen island", "column", "pillar", "ball", "globe"})
 _SIDES = ((0.0, 1, 0), (math.pi, 1, 0), (math.pi / 2, 0, 1), (-math.pi / 2, 0, 1))  # +x, -x, +y, -y
+#: upright seats face the surface they are used at (a chair at a table or desk, a bar stool at a counter), and a
+#: surface used from one chair (a desk) faces it, whatever stands behind them (the wall rules would read the
+#: table a chair is tucked under as the wall it backs onto); a table with chairs on several sides keeps no
+#: front. Lounge seats (armchairs, sofas) stand at coffee and side tables at any angle: the walls decide.
+SEATS = frozenset({"chair", "dining chair", "office chair", "bar stool"})
+CHAIRS = frozenset({"chair", "dining chair", "office chair"})
+SURFACES = frozenset({"table", "dining table", "desk", "kitchen island", "counter"})
+#: gap (m) between the footprints within which a seat is at a surface (a chair tucked in, a sofa's coffee table)
+USED_AT_M = 0.6
 
 
 def _blocked(fs: FreeSpace, cx: float, cy: float, half: tuple[float, float], side: int) -> float:
@@ -124,15 +135,61 @@ def front_on_short_face(label: str, size: np.ndarray) -> float:
     return float(sum(p for f, p in post.items() if f in FRONT_ON_SHORT_FACE))
 
 
-def frontless_probability(label: str, size: np.ndarray) -> float:
+def frontless_probability(label: str, size: np.ndarray, neighbours: Sequence[tuple[str, np.ndarray]] = ()) -> float:
     """P(the object has no front of its own): its label's, or summed over its fine-label posterior."""
+    return class_probability(label, size, FRONTLESS, neighbours)
+
+
+def class_probability(label: str, size: np.ndarray, classes: frozenset[str],
+                      neighbours: Sequence[tuple[str, np.ndarray]] = ()) -> float:
+    """P(the object is one of `classes`): its label's, or summed over its fine-label posterior (with the
+    (label, size) of the boxes next to it as context, `context_prior`: an office chair says "desk")."""
     from mapg_robot.grounding import lexical
     from mapg_robot.grounding.fine_posterior import posterior
 
-    post = posterior(label, size)
+    post = posterior(label, size, neighbours)
     if not post:
-        return 1.0 if lexical.normalize(label) in FRONTLESS else 0.0
-    return float(sum(p for f, p in post.items() if f in FRONTLESS))
+        return 1.0 if lexical.normalize(label) in classes else 0.0
+    return float(sum(p for f, p in post.items() if f in classes))
+
+
+def _extent(o) -> np.ndarray:
+    """(x, y) extent in the map of a box square to the map's axes (one that got a front along y has its sizes
+    swapped with its axes)."""
+    s = np.asarray(o.size[:2], float)
+    return s[::-1] if abs(math.sin(float(o.yaw))) > 0.5 else s
+
+
+def _toward(o, other) -> int:
+    """The side (index into _SIDES) of axis-aligned box o that faces box `other` (the axis they are apart along)."""
+    d = np.asarray(other.center[:2], float) - np.asarray(o.center[:2], float)
+    gap = np.abs(d) - 0.5 * (_extent(other) + _extent(o))
+    ax = int(np.argmax(gap))
+    return (0 if d[0] > 0 else 1) if ax == 0 else (2 if d[1] > 0 else 3)
+
+
+def _near(graph: SceneGraph, o, within: float) -> list[tuple[float, object]]:
+    """(gap, node) of the other boxes whose footprints come within `within` m of o's."""
+    from mapg_robot.grounding.context_prior import footprint_gaps
+
+    others = [n for n in graph.objects.values() if n is not o]
+    if not others:
+        return []
+    gaps = footprint_gaps(o.center, _extent(o), np.array([n.center for n in others]),
+                          np.array([_extent(n) for n in others]))
+    return [(float(g), n) for g, n in zip(gaps, others) if g <= within]
+
+
+def _front_by_use(o, near: list[tuple[float, object]], context: Sequence[tuple[str, np.ndarray]]) -> int | None:
+    """The side facing what the object is used at: a seat's nearest surface, a surface's one chair (USED_AT_M)."""
+    close = [(g, n) for g, n in near if g <= USED_AT_M]
+    if class_probability(o.label, o.size, SEATS, context) > 0.5:
+        used = [(g, n) for g, n in close if class_probability(n.label, n.size, SURFACES) > 0.5]
+        return _toward(o, min(used, key=lambda gn: gn[0])[1]) if used else None
+    if class_probability(o.label, o.size, SURFACES, context) > 0.5:
+        chairs = [n for _, n in close if class_probability(n.label, n.size, CHAIRS) > 0.5]
+        return _toward(o, chairs[0]) if len(chairs) == 1 else None
+    return None
 
 
 def infer_fronts(graph: SceneGraph, fs: FreeSpace) -> int:
@@ -140,16 +197,22 @@ def infer_fronts(graph: SceneGraph, fs: FreeSpace) -> int:
     returns how many got one. Sizes are swapped with the axes, so the footprint stays the same."""
     n = 0
     for o in graph.objects.values():
-        if o.has_front or abs(float(o.yaw)) > 1e-6 or frontless_probability(o.label, o.size) > 0.5:
+        if o.has_front or abs(float(o.yaw)) > 1e-6:
             continue
-        half = (0.5 * float(o.size[0]), 0.5 * float(o.size[1]))
-        b = [_blocked(fs, float(o.center[0]), float(o.center[1]), half, k) for k in range(4)]
-        back = int(np.argmax(b))
-        front = back ^ 1                          # +x <-> -x, +y <-> -y
-        if b[back] < BLOCKED_MIN or b[front] > OPPOSITE_MAX:
-            front = _front_by_runs(fs, o)
-            if front is None:
-                continue
+        near = _near(graph, o, max(NEAR_M, USED_AT_M))
+        context = [(nb.label, nb.size) for g, nb in near if g <= NEAR_M]
+        front = _front_by_use(o, near, context)  # a desk is used from its chair, whatever its class says
+        if front is None and frontless_probability(o.label, o.size) > 0.5:
+            continue
+        if front is None:
+            half = (0.5 * float(o.size[0]), 0.5 * float(o.size[1]))
+            b = [_blocked(fs, float(o.center[0]), float(o.center[1]), half, k) for k in range(4)]
+            back = int(np.argmax(b))
+            front = back ^ 1                          # +x <-> -x, +y <-> -y
+            if b[back] < BLOCKED_MIN or b[front] > OPPOSITE_MAX:
+                front = _front_by_runs(fs, o)
+                if front is None:
+                    continue
         yaw = _SIDES[front][0]
         if _SIDES[front][2]:                      # the front is along map y: the object's x axis turns to y
             o.size = np.array([o.size[1], o.size[0], o.size[2]], float)
