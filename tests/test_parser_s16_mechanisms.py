@@ -402,3 +402,19 @@ def test_two_labels_of_one_plural_noun_are_two_objects(pair: str) -> None:
     c = q.clauses[0]
     assert (c.predicate, c.anchor.head, c.anchor.attributes, c.anchor2.head, c.anchor2.attributes) == (
         "between", "bed", ["2"], "bed", ["3"])
+
+
+# ---------------------------------------------------------------- asides: "X's late", "For the stocktake,"
+@pytest.mark.parametrize("aside", ["the courier's late", "the kettle's hot", "the floor's wet"])
+def test_an_s_before_an_adjective_is_is(aside: str) -> None:
+    assert heads(f"{aside}, so wait by the umbrella stand") == [("near", "umbrella stand")]
+
+
+@pytest.mark.parametrize("lead", ["For the stocktake,", "For the photo,", "For a laugh,"])
+def test_what_a_request_is_for_is_set_aside(lead: str) -> None:
+    assert heads(f"{lead} stand left of the easel") == [("left_of", "easel")]
+
+
+def test_a_viewpoint_for_someone_is_kept() -> None:
+    q = ORCH.parse("For someone sitting on the ottoman, go to the left of it")
+    assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "ottoman", "intrinsic")]

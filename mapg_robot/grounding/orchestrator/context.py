@@ -273,6 +273,8 @@ def drop_context(p: "_Parser") -> None:
             kinds.append("discourse")
         elif statement(seg):
             kinds.append("statement")
+        elif n == 0 and len(segs) > 1 and _purpose(seg):
+            kinds.append("statement")           # "For the stocktake, go to ...": what it is for
         elif kinds and kinds[-1] == "statement" and (seg[0] in ("the", "a") or seg[:1] == ["not"] and
                                                      seg[1:2] in (["the"], ["a"], ["that"])) and "one" in seg[1:5]:
             kinds.append("statement")           # "The printer is jammed, the one by the window, so ...": more
@@ -298,6 +300,15 @@ def drop_context(p: "_Parser") -> None:
         keep.pop(0)                             # "..., so could you wait": the joiner went with the aside
     if keep:
         p.t = Tokens(keep)
+
+
+def _purpose(seg: list[str]) -> bool:
+    """ "for the stocktake", "for the photo": a short lead naming what the request is for (not a viewpoint: "for
+    someone sitting on the sofa", "for the patient")."""
+    from mapg_robot.grounding.orchestrator.wn_nouns import is_person
+
+    return seg[0] == "for" and seg[1:2] in (["the"], ["a"], ["my"], ["our"]) and len(seg) <= 5 and \
+        not any(w in phr.VIEW_POSTURES or is_person(w) or w in lx.PRED_PHRASES_WORDS for w in seg[2:])
 
 
 def _room_in(t: Tokens, a: int, b: int) -> "object | None":

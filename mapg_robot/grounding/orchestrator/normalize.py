@@ -305,6 +305,17 @@ def tokenize(text: str, correct: bool = True) -> list[str]:
         if out[k] == "'s" and out[k + 1].endswith("ing") and len(out[k + 1]) > 4 and out[k + 1] not in lx.NOUNS and \
                 (nxt is None or nxt not in lx.NOUNS and nxt not in lx.ROOM_WORDS and nxt != "room"):
             out[k] = "is"
+        elif out[k] == "'s" and (nxt is None or nxt in (",", ".", ";", "!", "so", "and", "but", "again", "now")) and \
+                _adjective(out[k + 1]):
+            out[k] = "is"                        # "the delivery's late, so ...", "the kettle's hot"
     while out and out[-1] in (".", "?", "!", ",", ";", ":"):
         out.pop()
     return out
+
+
+def _adjective(w: str) -> bool:
+    """A word that says how something is, not what ("late", "hot", "broken"): an adjective with no noun sense, or
+    one of the word lists' attributes that is no noun of them."""
+    from mapg_robot.grounding.orchestrator.wn_nouns import adjective_only
+
+    return w.isalpha() and w not in lx.NOUNS and (w in lx.ATTRIBUTES or adjective_only(w))
