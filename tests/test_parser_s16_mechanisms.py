@@ -418,3 +418,25 @@ def test_what_a_request_is_for_is_set_aside(lead: str) -> None:
 def test_a_viewpoint_for_someone_is_kept() -> None:
     q = ORCH.parse("For someone sitting on the ottoman, go to the left of it")
     assert [(c.predicate, c.anchor.head, c.frame) for c in q.clauses] == [("left_of", "ottoman", "intrinsic")]
+
+
+# ---------------------------------------------------------------- labels, restatements, warnings
+def test_a_room_label_after_a_number_and_a_letter_label() -> None:
+    q = ORCH.parse("go to the end of the cot in side room 4")
+    assert q.clauses[0].anchor.relations[0].anchor.head == "side room"
+    q = ORCH.parse("would you take me to meeting room C?")
+    assert [(c.predicate, c.anchor.head, c.anchor.attributes) for c in q.clauses] == [("in", "meeting room", ["c"])]
+
+
+def test_a_corrected_anchor_said_again_is_no_relation_to_itself() -> None:
+    q = ORCH.parse("behind the kettle no the kiln behind the kiln")
+    assert [(c.predicate, c.anchor.head, c.anchor.relations) for c in q.clauses] == [("behind", "kiln", [])]
+
+
+def test_the_same_noun_after_not_then_another_is_a_correction() -> None:
+    assert heads("go to the den uh not the den the study") == [("in", "study")]
+
+
+@pytest.mark.parametrize("warning", ["You'll get too hot.", "You will get very wet."])
+def test_a_warning_after_the_request_is_no_place(warning: str) -> None:
+    assert heads(f"Would you move away from the kiln, please? {warning}") == [("away_from", "kiln")]

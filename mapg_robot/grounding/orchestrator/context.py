@@ -151,6 +151,9 @@ def statement(seg: list[str]) -> bool:
     if len(seg) - k < 2:
         return False
     w = seg[k]
+    if w == "you" and seg[k + 1] in ("will", "ll", "would", "might", "may") and seg[k + 2:k + 3] in (
+            ["get"], ["be"], ["feel"]) and not any(Tokens(seg).match_any(n, lx.PRED_PHRASES) for n in range(k + 3, len(seg))):
+        return True                             # "You'll get too hot.": a warning, no request
     if w in _PERSON_SUBJECTS or w == "you" and seg[k + 1] in ("know", "see", "remember"):
         j = k + 1
     elif w.isalpha() and _finite(seg[k + 1]) and _person(w):

@@ -248,7 +248,9 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
         if w == "you" and (at_start or out[-1:] == ["robot"]):
             m = t.match_any(k + 1, _YOU_MODALS)
             j = k + 1 + (len(m) if m else 0)
-            if _verb(t.at(j)) and t.at(j + 1) not in ("'s", "is", "are"):
+            if _verb(t.at(j)) and t.at(j + 1) not in ("'s", "is", "are") and not (
+                    t.at(j) in ("get", "be", "feel") and t.at(j + 1) in ("too", "so", "very", "really", "all")):
+                # ^ ("You'll get too hot.": a warning, context.statement)
                 if out and out[-1] == "robot":
                     out.pop()
                 k = j                                   # "you go in kitchen", "and you wait near fridge"

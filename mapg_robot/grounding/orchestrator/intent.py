@@ -49,6 +49,13 @@ def _drop_negated_extras(p: "_Parser") -> None:
             b -= 1
         rival = b == k and (t.at(k - 1) in ("one", "ones") or t.at(k - 1) in lx.NOUNS) and \
             t.at(k + 1) in ("the", "that", "this", "those", "these")
+        if rival and t.at(k + 2) == t.at(k - 1) and t.at(k + 3) in ("the", "a", "an", ","):
+            a = k - 1                           # "go to the office not the office, the study": said again, then
+            while a > 0 and t.at(a - 1) not in ("the", "a", "an", "my", "your", "our"):   # the one meant
+                a -= 1
+            p.ignored.append(t.text(max(a - 1, 0), k + 3))
+            p.t = Tokens(t.toks[:max(a - 1, 0)] + t.toks[k + 3 + (t.at(k + 3) == ","):])
+            return
         # ^ "the grey one not the leather one", "the lamp not the one by the door": which one, said by its rival
         if not rival and (b == k or not any(w2 in lx.NOUNS or w2.isalpha() and len(w2) > 3 for w2 in t.toks[:b])):
             continue

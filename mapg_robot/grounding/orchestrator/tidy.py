@@ -34,10 +34,15 @@ def _room_name(r: Referent) -> None:
     position or order: "the big room", "the left room", "the second room")."""
     from mapg_robot.grounding.orchestrator.wn_nouns import adjective_only
 
-    a = r.attributes[-1] if r.head == "room" and r.attributes else ""
+    named = [x for x in r.attributes if not x.isdigit()]     # ("side room 4": 4 is its label)
+    a = named[-1] if r.head == "room" and named else ""
     if a.isalpha() and not adjective_only(a) and a not in lx.ORDINALS and a not in lx.POSITIONAL_ATTRS and \
             a not in lx.ATTRIBUTES:
-        r.head, r.attributes = f"{a} room", r.attributes[:-1]
+        r.head = f"{a} room"
+        r.attributes.remove(a)
+    words = r.head.split()
+    if len(words) >= 2 and len(words[-1]) == 1 and words[-1].isalpha() and words[-1] not in ("a", "i"):
+        r.head, r.attributes = " ".join(words[:-1]), [*r.attributes, words[-1]]   # "meeting room B": its label
 
 
 def _room_relations(r: Referent | None) -> None:
@@ -92,6 +97,14 @@ def tidy(clauses: list[Clause], ignored: list[str]) -> list[Clause]:
         away[0].predicate = "farthest_from"     # "go far from the fryer, the farthest you can"
     out: list[Clause] = []
     for c in clauses:
+        c.anchor.relations = [x for x in c.anchor.relations if not (
+            x.predicate == c.predicate and x.anchor.head == c.anchor.head and not x.anchor.attributes)]
+        # ^ "in front of the microwave no the oven, in front of the oven": said again, no relation to itself
+        said = c.anchor.head
+        _room_name(c.anchor)
+        if c.predicate == "near" and c.distance_m is None and said.split()[-1] not in lx.ROOM_WORDS and \
+                c.anchor.head.split()[-1] in lx.ROOM_WORDS and not c.anchor.part:
+            c.predicate = "in"                  # "take me to meeting room B": into the room its label named
         if c.predicate == "in" and c.anchor.part in _FLIGHT_ENDS and c.anchor.head.split()[-1] in _FLIGHTS:
             c.predicate = "near"                # "at the bottom of the staircase": by its end, not in a room
         _room_relations(c.anchor)
