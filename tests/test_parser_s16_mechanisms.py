@@ -440,3 +440,9 @@ def test_the_same_noun_after_not_then_another_is_a_correction() -> None:
 @pytest.mark.parametrize("warning", ["You'll get too hot.", "You will get very wet."])
 def test_a_warning_after_the_request_is_no_place(warning: str) -> None:
     assert heads(f"Would you move away from the kiln, please? {warning}") == [("away_from", "kiln")]
+
+
+@pytest.mark.parametrize("bit", ["a bit", "a little", "slightly", "a little bit"])
+def test_a_bit_to_the_side_keeps_the_side(bit: str) -> None:
+    q = ORCH.parse(f"stand at the foot of the cot, {bit} to the left")
+    assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("left_of", "cot", None)]

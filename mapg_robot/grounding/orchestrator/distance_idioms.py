@@ -6,6 +6,8 @@
   -> "farthest from X" (tidy.py reads "away from X, the farthest you can" the same way);
 - "come / move closer to the wall" -> "near the wall" (a motion towards it; "between A and B, closer to A" is
   still `closest_to`);
+- "a bit / a little / slightly" before a side ("a bit to the left", "slightly left of the hob") says no distance:
+  dropped;
 - the way said between a distance and its direction ("go 2 metres down the corridor towards the exit") is left out;
 - a full stop between a distance and "from" / "of" ("stop three meters. from the desk") is a recogniser's."""
 
@@ -16,6 +18,8 @@ from mapg_robot.grounding.orchestrator.numbers import is_digits
 
 _CAN = (("as", "you", "can"), ("as", "possible"), ("as", "you", "are", "able"), ("as", "you", "are", "able", "to"))
 _UNITS = set(lx.UNITS)
+_A_BIT = sorted({("a", "bit"), ("a", "little"), ("a", "little", "bit"), ("a", "touch"), ("slightly",), ("a", "tad")},
+                key=len, reverse=True)
 _ROUTE = {"down", "along", "up", "through", "across"}
 _MOVES = {"come", "move", "get", "go", "step", "roll", "drive", "edge", "inch", "shift"}
 
@@ -48,6 +52,11 @@ def distance_idioms(toks: list[str]) -> list[str]:
             if e < len(toks) and toks[e] not in ("of", "the") and e - k <= 5:
                 k = e
                 continue
+        n = next((len(b) for b in _A_BIT if tuple(toks[k:k + len(b)]) == b), 0)
+        if n and k + n < len(toks) and any(ph[0] == toks[k + n] for ph in lx.PRED_PHRASES) and \
+                toks[k + n] not in ("of", "the", "a", "from") and not (out and out[-1] in ("for", "in", "after", "wait")):
+            k += n                                  # "a bit to the left as we look at her": how far is not said
+            continue
         if w == "closer" and toks[k + 1:k + 2] == ["to"] and out and lx.GERUNDS.get(out[-1], out[-1]) in _MOVES:
             out.append("near")                      # "can you come closer to the wall": go near it
             k += 2
