@@ -446,3 +446,8 @@ def test_a_warning_after_the_request_is_no_place(warning: str) -> None:
 def test_a_bit_to_the_side_keeps_the_side(bit: str) -> None:
     q = ORCH.parse(f"stand at the foot of the cot, {bit} to the left")
     assert [(c.predicate, c.anchor.head, c.distance_m) for c in q.clauses] == [("left_of", "cot", None)]
+
+
+def test_outside_x_then_a_side_of_it_is_the_side() -> None:
+    assert heads("wait outside the pantry door, just to the right of it") == [("right_of", "pantry door")]
+    assert heads("wait outside the pantry door") == [("near", "pantry door")]

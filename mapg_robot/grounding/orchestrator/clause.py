@@ -277,7 +277,8 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             pred = "near"                   # "wait in the door" (non-native): at it
         if pred.startswith("relative:"):
             pred, frame = pred[9:], "relative"
-        implicit = ph == ("at",) and metric is None and pred == "near"     # "stand at the far edge of the rug"
+        implicit = ph in (("at",), ("outside",), ("just", "outside")) and metric is None and pred == "near"
+        # ^ "stand at the far edge of the rug", "wait outside the door, to the right of it": where, said next
         return [_ref_draft(pr, np, frame=frame, phrase=text, implicit=implicit) for pr in pred.split("+")], np.end
     bare = t.match_any(i, lx.BARE_DIRECTIONS)
     if bare and not is_content(t, i + len(bare)) and not (
