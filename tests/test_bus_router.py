@@ -176,9 +176,11 @@ def test_a_silent_router_is_given_up_after_the_short_lease_and_not_after_zenohs(
 def test_router_link_timing_is_checked_in_one_sentence():
     from mapg_robot.bus.router import LinkTiming
 
-    assert dict(LinkTiming().settings())["transport/link/tx/lease"] == 2000
+    settings = dict(LinkTiming().settings())
+    assert settings["transport/link/tx/lease"] == 2000
+    assert settings["transport/link/tx/queue/congestion_control/block/wait_before_close"] == 1_000_000  # us
     for bad in (dict(lease_ms=100), dict(lease_ms=1000, keep_alive=20), dict(retry_init_ms=5000),
-                dict(retry_factor=0.5)):
+                dict(retry_factor=0.5), dict(block_close_ms=10)):
         with pytest.raises(MapgError) as err:
             LinkTiming(**bad)
         assert "\n" not in str(err.value)

@@ -5,10 +5,13 @@ router`s of the split deployment and a talker on each side (bench/deploy_link.py
 bulk and keep-all streams, the edge's 30 Hz stream back). After the outage the data must be fresh again at
 both sides within RECOVER_S of the link coming back. With Zenoh's 10 s lease the transport outlived the outage
 and the data waited for TCP's next retransmission (measured 0.3-5.3 s); with the routers' 2 s lease
-(bus/router.py LinkTiming) the transport closes during the outage and the edge's router connects again.
+(bus/router.py LinkTiming) the transport closes during the outage and the edge's router connects again, also
+when the robot's router has samples that must not be dropped queued for the edge (its 1 s block close).
 """
 
 from __future__ import annotations
+
+import time
 
 import pytest
 
@@ -20,14 +23,18 @@ pytestmark = pytest.mark.skipif(REASON is not None, reason=f"no network namespac
 RECOVER_S = 1.5
 
 
-def _recover(tmp_path, secure: bool) -> dict:
+def _recover(tmp_path, secure: bool, outages: int, event_hz: float) -> list[dict]:
     from mapg_robot.bench.deploy_link import LinkPair
 
-    with LinkPair(tmp_path, secure=secure) as lp:
+    with LinkPair(tmp_path, secure=secure, event_hz=event_hz) as lp:
         print(lp.shaping.note)
-        out = lp.recovery(5.0)
-    print(out)
-    return out
+        outs = []
+        for i in range(outages):
+            if i:
+                time.sleep(2.0)  # outages 2 s apart (one right after a reconnection is another case)
+            outs.append(lp.recovery(5.0))
+    print(outs)
+    return outs
 
 
 def _check(out: dict) -> None:
@@ -36,9 +43,13 @@ def _check(out: dict) -> None:
     assert out["edge_s"] is not None and out["edge_s"] <= RECOVER_S, out
 
 
-def test_data_crosses_again_soon_after_a_5_s_outage(tmp_path):
-    _check(_recover(tmp_path, secure=False))
+def test_data_crosses_again_soon_after_5_s_outages_with_blocking_samples_queued(tmp_path):
+    """50 keep-all (BLOCK) samples a second from the robot: in an outage the robot router's queue to the edge
+    fills with them. With Zenoh's 5 s block close that held its transport open past the lease (1 of 3 outages
+    came back after 2.6 s); the routers' 1 s closes it in time (LinkTiming.block_close_ms)."""
+    for out in _recover(tmp_path, secure=False, outages=3, event_hz=50.0):
+        _check(out)
 
 
 def test_data_crosses_again_soon_after_a_5_s_outage_under_tls(tmp_path):
-    _check(_recover(tmp_path, secure=True))
+    _check(_recover(tmp_path, secure=True, outages=1, event_hz=2.0)[0])

@@ -5,8 +5,8 @@
 
 The split deployment's two routers without its nodes (bench/deploy.py runs them all): on the robot
 `mapg bus router --listen tcp/0.0.0.0:7447` and a talker, a client of it, sending what the robot sends the
-edge (a 30 Hz stream like /odom, a 10 Hz bulk stream like the scans and the camera, ~80 kB/s, and a 2 Hz
-keep-all event stream: reliable + BLOCK, like statuses and results); on the edge its router connected to the
+edge (a 30 Hz stream like /odom, a 10 Hz bulk stream like the scans and the camera, ~80 kB/s, and a keep-all
+event stream, reliable + BLOCK like statuses and results, at `event_hz` (2 Hz)); on the edge its router connected to the
 robot's and a talker sending the 30 Hz stream back (the mapping pose). `router_args` are passed to both
 `mapg bus router`s (e.g. the link timing flags). A recovery is measured as the data sees it: seconds from the
 link coming back to the first sample of the other side's 30 Hz stream younger than FRESH_S at each side
@@ -41,7 +41,7 @@ PORT, EDGE_PORT = 7447, 7448
 FRESH_S = 0.3
 #: per role: (topic, rate Hz, payload bytes, keep-all / BLOCK)
 STREAMS = {"robot": [("/linktest/robot_stream", 30.0, 700, False), ("/linktest/robot_bulk", 10.0, 8000, False),
-                     ("/linktest/robot_event", 2.0, 300, True)],
+                     ("/linktest/robot_event", float(os.environ.get("LINKTEST_EVENT_HZ", "2")), 300, True)],
            "edge": [("/linktest/edge_stream", 30.0, 400, False), ("/linktest/edge_event", 2.0, 300, True)],
            # a console's place: a client of the robot's router across the link that sends little (its link pings)
            # besides the stops (`LinkPair.stop_latency`)
@@ -114,12 +114,13 @@ class LinkPair:
 
     def __init__(self, workdir: str | Path, secure: bool = False, router_args: list[str] | None = None,
                  shape: LinkShape = WIFI, domain_id: int = 34, edge_router: bool = True,
-                 env: dict[str, str] | None = None):
+                 env: dict[str, str] | None = None, event_hz: float = 2.0):
         from mapg_robot.bench.netns import netem_available, tun_available
 
         self.workdir, self.secure = Path(workdir), secure
         self.router_args = list(router_args or [])
-        self.domain_id, self.edge_router, self.extra_env = domain_id, edge_router, dict(env or {})
+        self.domain_id, self.edge_router = domain_id, edge_router
+        self.extra_env = {"LINKTEST_EVENT_HZ": f"{event_hz:g}", **(env or {})}
         emulate = None if netem_available() or not tun_available() else "robot"
         self.lan = Lan(["robot", "edge"], emulate=emulate)
         self._logs: list[Any] = []

@@ -61,9 +61,17 @@ class LinkTiming:
     - `lease_ms` (transport/link/tx/lease): the lease this router announces; the other side closes the
       transport when it has heard nothing for that long, and `keep_alive` keep-alives per lease are sent;
     - `retry_*` (connect/retry): after a transport to a `--connect` router closed, the next attempt waits
-      `retry_init_ms`, then that times `retry_factor` after each failure, at most `retry_max_ms`.
+      `retry_init_ms`, then that times `retry_factor` after each failure, at most `retry_max_ms`;
+    - `block_close_ms` (transport/link/tx/queue/congestion_control/block/wait_before_close): a sample that must
+      not be dropped (reliable keep-all: BLOCK) waiting that long for room in the queue to another closes the
+      transport. Zenoh's 5 s held the robot's router up in an outage: the lease expired at 2 s but the transport
+      only closed when a blocked push gave up, after the edge's router had already joined it again, which then
+      closed too (data back 2.0-3.2 s after the link instead of 0.3 s; traced with RUST_LOG=zenoh_transport=debug:
+      "Unable to push non droppable network message ... Closing transport!"), and the router's clients on the
+      robot lost their own sessions meanwhile. 1 s: only a link that moved nothing for a second closes.
 
-    Zenoh's defaults (zenohd, rmw_zenohd: ZENOH_DEFAULTS) differ only in the lease, 10000 ms. With it a 5 s
+    Zenoh's defaults (zenohd, rmw_zenohd: ZENOH_DEFAULTS) differ in the lease, 10000 ms, and the block close,
+    5000 ms. With the lease a 5 s
     outage of the robot's Wi-Fi kept the transport, and what was sent during it waited for TCP's next
     retransmission, whose timeout doubles while the link is gone (0.2, 0.4, 0.8, 1.6, 3.2 s): data crossed again
     0.3-5.3 s after the link came back (bench/deploy_link.py). With 2000 ms an outage longer than ~2.4 s closes
@@ -79,11 +87,15 @@ class LinkTiming:
     retry_init_ms: int = 1000
     retry_max_ms: int = 4000
     retry_factor: float = 2.0
+    block_close_ms: int = 1000
 
     def __post_init__(self) -> None:
         if self.lease_ms < 500 or self.keep_alive < 1 or self.lease_ms // self.keep_alive < 100:
             raise MapgError(f"a lease of {self.lease_ms} ms with {self.keep_alive} keep-alives per lease is too short: "
                             "give at least 500 ms and keep-alives at least 100 ms apart")
+        if self.block_close_ms < 100:
+            raise MapgError(f"a block close of {self.block_close_ms} ms would close a link at the first burst: "
+                            "give at least 100 ms")
         if not 0 < self.retry_init_ms <= self.retry_max_ms or self.retry_factor < 1.0:
             raise MapgError(f"the connect retry ({self.retry_init_ms} ms, at most {self.retry_max_ms} ms, "
                             f"x{self.retry_factor:g}) must start above 0, not exceed its maximum and not shrink")
@@ -91,12 +103,13 @@ class LinkTiming:
     def settings(self) -> list[tuple[str, Any]]:
         """(Zenoh config key, value) pairs."""
         return [("transport/link/tx/lease", self.lease_ms), ("transport/link/tx/keep_alive", self.keep_alive),
+                ("transport/link/tx/queue/congestion_control/block/wait_before_close", 1000 * self.block_close_ms),
                 ("connect/retry", {"period_init_ms": self.retry_init_ms, "period_max_ms": self.retry_max_ms,
                                    "period_increase_factor": self.retry_factor})]
 
 
 #: Zenoh's own defaults (zenohd and rmw_zenohd without a config saying otherwise)
-ZENOH_DEFAULTS = LinkTiming(lease_ms=10000)
+ZENOH_DEFAULTS = LinkTiming(lease_ms=10000, block_close_ms=5000)
 
 
 @dataclass(frozen=True)

@@ -111,6 +111,9 @@ def router_cmd(
                             "attempts (default 4000).")] = None,
     retry_factor: Annotated[Optional[float], typer.Option("--retry-factor", help="Each failed attempt multiplies "
                             "the wait by this (default 2).")] = None,
+    block_close_ms: Annotated[Optional[int], typer.Option("--block-close-ms", help="A sample that must not be "
+                              "dropped waiting this long (ms) for room in a router's queue to another closes that "
+                              "transport (default 1000; Zenoh's own 5000).")] = None,
 ) -> None:
     """Run a Zenoh router (what rmw_zenohd / zenohd is on the robot) with bus.security applied.
 
@@ -124,6 +127,8 @@ def router_cmd(
     that connected to it connects again, so after a Wi-Fi outage of seconds data crosses again a few hundred
     ms after the link is back, instead of waiting for TCP's backed-off retransmission (seconds). Give both
     routers the same --lease-ms / --keep-alive; --retry-* set how often a closed --connect is tried again.
+    A sample that must not be dropped waiting 1 s (--block-close-ms; Zenoh's 5 s) for room in the queue to
+    another router closes that transport: with 5 s the robot's router held a dead link open past its lease.
 
     Examples:
 
@@ -145,7 +150,7 @@ def router_cmd(
     if duration < 0:
         raise MapgError(f"--duration must be zero or positive (got {duration})")
     given = {"lease_ms": lease_ms, "keep_alive": keep_alive, "retry_init_ms": retry_init_ms,
-             "retry_max_ms": retry_max_ms, "retry_factor": retry_factor}
+             "retry_max_ms": retry_max_ms, "retry_factor": retry_factor, "block_close_ms": block_close_ms}
     timing = LinkTiming(**{k: v for k, v in given.items() if v is not None})
     bus = load(config).bus
     stop = threading.Event()
