@@ -55,3 +55,17 @@ def test_chairs_face_the_table_they_stand_at_and_a_desk_its_one_chair() -> None:
     for k, want in zip(range(4), (math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2)):
         s = g.objects[f"S{k}"]
         assert s.has_front and s.yaw == pytest.approx(want), (k, s.yaw)
+
+
+def test_a_long_box_in_a_corner_faces_out_of_its_long_side_and_a_bed_out_of_its_foot() -> None:
+    # a bathtub in the (0, 0) corner: both walls block a side; its front is the long side (+y), not the short
+    # end the first blocked wall happens to face; a bed with its head against the y = 4 wall and a chest
+    # 0.1 m off its foot (42 % of the foot's strip blocked) still faces out of its foot (-y)
+    tub = ObjectNode("B", {"sanitary": 1.0}, [0.97, 0.495, 0.28], [1.7, 0.75, 0.56])
+    bed = ObjectNode("D", {"bed": 1.0}, [3.6, 2.83, 0.5], [1.6, 2.1, 1.0])
+    chest = ObjectNode("C", {"storage": 1.0}, [3.6, 1.5, 0.25], [0.9, 0.4, 0.5])
+    g, fs = _room(tub, bed, chest)
+    infer_fronts(g, fs)
+    b, d = g.objects["B"], g.objects["D"]
+    assert b.has_front and b.yaw == pytest.approx(math.pi / 2) and b.size[:2] == pytest.approx([0.75, 1.7])
+    assert d.has_front and d.yaw == pytest.approx(-math.pi / 2)

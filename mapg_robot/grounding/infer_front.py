@@ -112,16 +112,46 @@ def _front_by_runs(fs: FreeSpace, o) -> int | None:
         return front
     closed = [k for k in range(4) if runs[k] <= RUN_BACK_MAX_M]
     open_ = [k for k in range(4) if runs[k] >= RUN_FRONT_MIN_M]
+    return _corner_side(o, closed, open_)
+
+
+def _corner_side(o, closed: list[int], open_: list[int]) -> int | None:
+    """In a corner (two adjacent sides closed, the other two open) the open side across the footprint's short
+    axis, or across its long axis for classes whose front is a short face (a bed's foot); None when it is no
+    corner or the footprint is square (either open side may be the front)."""
     if len(closed) != 2 or len(open_) != 2 or closed[0] ^ 1 == closed[1]:
-        return None  # not a corner
+        return None
     sx, sy = float(o.size[0]), float(o.size[1])
     if max(sx, sy) < CORNER_ELONGATION * min(sx, sy):
-        return None  # a square footprint: either open side may be the front
+        return None
     long_x = sx > sy
     along_long = front_on_short_face(o.label, o.size) > 0.5
     want_x = long_x if along_long else not long_x  # the front's normal along x (sides 0, 1) or y (2, 3)
     pick = [k for k in open_ if (k < 2) == want_x]
     return pick[0] if pick else None
+
+
+def _front_by_strips(fs: FreeSpace, o) -> int | None:
+    """The side opposite the one mostly blocked (strips just outside each side) when that one is mostly free; in a
+    corner of two blocked sides `_corner_side` (a square footprint: the opposite of the more blocked one); a
+    class whose front is a short face (a bed) with that face's opposite backing onto a wall faces out of it even
+    when something stands a little in the way at its foot (a bench, a chest)."""
+    half = (0.5 * float(o.size[0]), 0.5 * float(o.size[1]))
+    b = [_blocked(fs, float(o.center[0]), float(o.center[1]), half, k) for k in range(4)]
+    back = int(np.argmax(b))
+    front = back ^ 1                          # +x <-> -x, +y <-> -y
+    if b[back] < BLOCKED_MIN:
+        return None
+    corner = _corner_side(o, [k for k in range(4) if b[k] >= BLOCKED_MIN], [k for k in range(4) if b[k] <= OPPOSITE_MAX])
+    if corner is not None:
+        return corner
+    if b[front] <= OPPOSITE_MAX:
+        return front
+    face_len = float(o.size[1]) if back < 2 else float(o.size[0])
+    short = face_len <= min(float(o.size[0]), float(o.size[1]))
+    if short and b[front] < BLOCKED_MIN and front_on_short_face(o.label, o.size) > 0.5:
+        return front
+    return None
 
 
 def front_on_short_face(label: str, size: np.ndarray) -> float:
@@ -205,14 +235,11 @@ def infer_fronts(graph: SceneGraph, fs: FreeSpace) -> int:
         if front is None and frontless_probability(o.label, o.size) > 0.5:
             continue
         if front is None:
-            half = (0.5 * float(o.size[0]), 0.5 * float(o.size[1]))
-            b = [_blocked(fs, float(o.center[0]), float(o.center[1]), half, k) for k in range(4)]
-            back = int(np.argmax(b))
-            front = back ^ 1                          # +x <-> -x, +y <-> -y
-            if b[back] < BLOCKED_MIN or b[front] > OPPOSITE_MAX:
-                front = _front_by_runs(fs, o)
-                if front is None:
-                    continue
+            front = _front_by_strips(fs, o)
+        if front is None:
+            front = _front_by_runs(fs, o)
+        if front is None:
+            continue
         yaw = _SIDES[front][0]
         if _SIDES[front][2]:                      # the front is along map y: the object's x axis turns to y
             o.size = np.array([o.size[1], o.size[0], o.size[2]], float)
