@@ -46,7 +46,7 @@ _IDIOMS = {("make", "your", "way"): "go", ("find", "your", "way"): "go", ("make"
            ("show", "us", "the", "way", "to"): "take us to", ("tell", "me", "the", "way", "to"): "take me to",
            ("point", "me", "towards"): "take me to", ("showing", "me", "the", "way", "to"): "taking me to",
            ("round", "to"): "to", ("around", "to"): "to", ("stay", "off"): "stay away from", ("keep", "off"): "keep away from",
-           ("away", "of"): "away from", ("the", "backside", "of"): "behind", ("backside", "of"): "behind", ("point", "me", "in", "the", "direction", "of"): "take me to"}
+           ("away", "of"): "away from", ("point", "me", "in", "the", "direction", "of"): "take me to"}
 for _p1, _p2 in ((a, b) for a in ("at", "in", "on") for b in ("a", "the", "")):       # "stop at the distance of 2 m
     _IDIOMS[tuple(f"{_p1} {_p2} distance of".split())] = ""                           # from the wall"
 
