@@ -70,6 +70,11 @@ class LinkTiming:
       "Unable to push non droppable network message ... Closing transport!"), and the router's clients on the
       robot lost their own sessions meanwhile. 1 s: only a link that moved nothing for a second closes.
 
+    Not solved: under TLS the robot's router still kept the dead transport past its lease in 3 of 4 outages of
+    one full live-edge run at load 24 (its TX flush failed, the transport stayed; the edge's router joined it on
+    reconnecting and both closed ~3 s later: fresh pose 3.5-3.7 s after the link). In the open profile 1 of 7
+    outages over two full runs came back late (3.4 s): the edge router's connection attempt itself took 3.2 s.
+
     Zenoh's defaults (zenohd, rmw_zenohd: ZENOH_DEFAULTS) differ in the lease, 10000 ms, and the block close,
     5000 ms. With the lease a 5 s
     outage of the robot's Wi-Fi kept the transport, and what was sent during it waited for TCP's next
