@@ -279,7 +279,8 @@ class ClosedLoop:
         """Follow one grounded command to its end: the control node idle again after driving
         (or a plan / control failure, or the timeout), then the base at rest. A stop the control node
         recovers from by replanning (RECOVERABLE) ends the query only when no new trajectory follows
-        within RECOVER_WAIT_S."""
+        within RECOVER_WAIT_S. `timeout_s` grows to twice the longest planned trajectory's duration + 15 s
+        (a slowdown zone may halve the pace of a long drive through a narrow passage the whole way)."""
         t0 = time.monotonic()
         cid = str(result["command_id"])
         nav = result.get("nav_pose")
@@ -290,9 +291,9 @@ class ClosedLoop:
         collisions0, sim_t0 = st0['collisions'], st0['sim_time_s']
         if result.get("status") != "grounded" or not result.get("will_move"):
             return Arrival(cid, "not_grounded", result.get("message", ""), nav_map, self.gt_pose_map(), None, 0, 0.0)
-        status, message, last = "timeout", f"not at rest within {timeout_s:g} s", self.gt_pose_map()
+        budget, last = timeout_s, self.gt_pose_map()
         length, recover_until = 0.0, None
-        while time.monotonic() - t0 < timeout_s:
+        while time.monotonic() - t0 < budget:
             time.sleep(0.05)
             pose = self.gt_pose_map()
             length += math.hypot(pose[0] - last[0], pose[1] - last[1])
@@ -300,6 +301,7 @@ class ClosedLoop:
             with self._lock:
                 plans = [p for p in self._plans[n_plan:] if str(p.get("command_id")) == cid]
                 states = self._states[n_st:]
+            budget = max([timeout_s] + [2.0 * float(p["duration_s"]) + 15.0 for p in plans if p.get("duration_s")])
             if plans and plans[-1].get("status") not in ("planned", "fallback"):
                 status, message = "failed", f"plan {plans[-1].get('status')}: {plans[-1].get('message')}"
                 break
@@ -318,6 +320,8 @@ class ClosedLoop:
                     recover_until = time.monotonic() + RECOVER_WAIT_S
                 if any(s.get("status") == "following" for s in states[j:]):
                     n_st, recover_until = n_st + j, None
+        else:
+            status, message = "timeout", f"not at rest within {budget:g} s"
         self.wait_rest(5.0)
         time.sleep(0.3)
         final = self.gt_pose_map()
