@@ -45,7 +45,10 @@ class Overrule:
 def shares(exps: Sequence[np.ndarray], acc: np.ndarray, p: np.ndarray) -> np.ndarray:
     """(K,) each candidate's share of the mass of p (cells' probabilities), by its responsibility e_o / Σ e."""
     q = np.divide(p, acc, out=np.zeros(p.shape, np.float64), where=acc > 0).ravel()
-    return np.array([float(np.dot(q, e.ravel())) for e in exps])
+    # einsum's own loop, not np.dot: a float64 · float32 dot of a grid's length goes to OpenBLAS's threaded
+    # ddot, whose helper threads wait for a core on a loaded machine (the 500-object latency scene: p95
+    # 25 -> 160-430 ms wall, process CPU 24 -> 130-280 ms, on 2 shared cores); the same sums otherwise
+    return np.array([float(np.einsum("i,i->", q, e.ravel())) for e in exps])
 
 
 def overrules(specs: Sequence[Sequence[KernelSpec]], mixes: Sequence[tuple], unmasked: Sequence[np.ndarray | None],
