@@ -84,3 +84,16 @@ def test_the_naming_likelihoods_are_kept_per_graph_and_give_the_same_belief() ->
     assert again.candidates == first.candidates
     g.objects["O1"].size[:] = [0.45, 0.4, 0.55]  # edited in place: other arrays, no stale m(node)
     assert agent.contexts.arrays(g).fine_memo == {}
+
+
+def test_neighbours_are_read_from_a_turned_box_footprint_in_the_map() -> None:
+    # a bed turned by 90 degrees (2.0 m along the map's y): a storage box 0.7 m off its end is beside it,
+    # one 0.95 m off its side is not; read with its sizes as map extents the two swapped
+    import math
+
+    g = SceneGraph()
+    g.add_object(ObjectNode("B", {"bed": 1.0}, [0.0, 0.0, 0.3], [2.0, 1.5, 0.6], math.pi / 2))
+    for oid, xy in (("S1", (0.0, 1.925)), ("S2", (1.925, 0.0))):
+        g.add_object(ObjectNode(oid, {"storage": 1.0}, [xy[0], xy[1], 0.3], [0.45, 0.45, 0.6]))
+    b = GroundingAgent().resolve(Referent("the nightstand", "nightstand"), g)
+    assert b.top == "S1" and b.prob("S1") > b.prob("S2") + 0.05, (b.candidates, b.notes)

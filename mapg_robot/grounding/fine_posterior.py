@@ -32,8 +32,9 @@ import numpy as np
 
 from mapg_robot.grounding import context_prior, lexical, size_prior
 
-#: (every node's labels, (N, 3) centers, (N, 3) sizes, the candidates' indices among them[, every node's
-#: room label or None])
+#: (every node's labels, (N, 3) centers, (N, 3) sizes along each object's axes, the candidates' indices
+#: among them[, every node's room label or None[, (N, 2) footprint extents along the map's axes (the
+#: neighbour gaps; without them the sizes, as for boxes square to the map with yaw 0)]])
 Context = tuple
 
 #: label similarity per nat of the naming likelihood (0.9 -> 0.51, 0.7 -> 0.14, 0.35 -> 0.013)
@@ -230,7 +231,8 @@ def unique_referent_logit(m: np.ndarray) -> np.ndarray:
 def _neighbours(context: Context, i: int) -> list[tuple[str, np.ndarray]]:
     labels, centers, sizes, index = context[:4]
     k = int(index[i])
-    gaps = context_prior.footprint_gaps(centers[k], sizes[k], centers, sizes)
+    ext = context[5] if len(context) > 5 else sizes[:, :2]
+    gaps = context_prior.footprint_gaps(centers[k], ext[k], centers, ext)
     return [(labels[j], sizes[j]) for j in np.flatnonzero(gaps <= context_prior.NEAR_M) if j != k]
 
 

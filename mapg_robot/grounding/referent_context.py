@@ -48,7 +48,8 @@ class GraphArrays:
     def __init__(self, graph: SceneGraph, cfg: GroundingAgentConfig) -> None:
         self.nodes: list[ObjectNode] = list(graph.objects.values())
         self.boxes = rel.Boxes.from_nodes(self.nodes)
-        for a in (self.boxes.center, self.boxes.size, self.boxes.yaw, self.boxes.has_front):
+        self.extents = self.boxes.extent_xy  # footprints in the map, for the fine posterior's neighbour gaps
+        for a in (self.boxes.center, self.boxes.size, self.boxes.yaw, self.boxes.has_front, self.extents):
             a.setflags(write=False)  # shared between commands
         self.index = {o.id: k for k, o in enumerate(self.nodes)}
         self.keys: dict[tuple, list[int]] = {}
@@ -138,12 +139,14 @@ class GraphContext:
         return self.arrays.node_texts(i, colors)
 
     def fine_context(self, P) -> tuple:
-        """(every node's label, centers, sizes, P, every node's room label or None): the fine-label
-        posterior's context (grounding/fine_posterior.py); room labels made once per resolve."""
+        """(every node's label, centers, sizes, P, every node's room label or None, footprint extents in the
+        map): the fine-label posterior's context (grounding/fine_posterior.py); room labels made once per
+        resolve. The sizes are along each object's axes (its class's size evidence), the extents along the
+        map's (the neighbour gaps: a box given a front along y does not read turned by 90 degrees)."""
         if getattr(self, "_room_labels", None) is None:
             rooms = {k: r.label for k, r in self.graph.rooms.items()}
             self._room_labels = [rooms.get(o.room) if o.room else None for o in self.nodes]
-        return self.arrays.labels, self.boxes.center, self.boxes.size, P, self._room_labels
+        return self.arrays.labels, self.boxes.center, self.boxes.size, P, self._room_labels, self.arrays.extents
 
     def label_scores(self, phrase: str) -> tuple[np.ndarray, list[str]]:
         """(N,) best label score of every node for a phrase (read-only), and each node's tier."""

@@ -94,6 +94,13 @@ class Boxes:
         return self.center[:, :2]
 
     @property
+    def extent_xy(self) -> np.ndarray:
+        """(N, 2) each footprint's extent along the map's x and y (of its bounding box there: a box turned
+        by 90 degrees, e.g. one given a front along y, has its sizes swapped)."""
+        c, s = np.abs(np.cos(self.yaw)), np.abs(np.sin(self.yaw))
+        return np.column_stack([c * self.size[:, 0] + s * self.size[:, 1], s * self.size[:, 0] + c * self.size[:, 1]])
+
+    @property
     def z_min(self) -> np.ndarray:
         return self.center[:, 2] - 0.5 * self.size[:, 2]
 
