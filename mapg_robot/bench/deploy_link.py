@@ -31,7 +31,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from mapg_robot.bench.netns import WIFI, Lan, LinkShape
 from mapg_robot.errors import MapgError
@@ -49,6 +49,8 @@ STREAMS = {"robot": [("/linktest/robot_stream", 30.0, 700, False), ("/linktest/r
 MSGTYPE = "std_msgs/msg/String"
 #: stops from the edge side's talker (a console's place: across the link) to the robot's
 STOP_TOPIC = "/mapg/stop"
+#: the presence token the edge's talker declares (bus/presence.py) and the robot's talker watches
+PRESENCE_NODE = "edge_talker"
 
 
 def talk(role: str) -> int:
@@ -81,6 +83,9 @@ def talk(role: str) -> int:
 
     if other is not None:
         bus.subscribe_cdr(f"/linktest/{other}_stream", MSGTYPE, on_rx)
+    _presence(bus, role, emit)
+    for i in range(int(os.environ.get("LINKTEST_DECLS", "0"))):  # a node set's many declarations (re-sent on reconnecting)
+        bus.subscribe_cdr(f"/linktest/{role}_decl_{i}", MSGTYPE, lambda _c, _i: None)
     if role == "robot":
         bus.subscribe_cdr(STOP_TOPIC, MSGTYPE, on_stop, EVENT_QOS)
     pubs = [(bus.publisher(t, MSGTYPE, EVENT_QOS if block else DEFAULT_QOS), 1.0 / hz, bytes(4 + n), hz)
@@ -99,6 +104,19 @@ def talk(role: str) -> int:
                     pass
                 nxt[i] = max(nxt[i] + period, now)
         time.sleep(max(0.0, min(nxt) - time.monotonic()))
+
+
+def _presence(bus, role: str, emit: Callable[..., None]) -> None:
+    """The edge's talker says it is alive as a mapg node does (`edge_talker`); the robot's watches it as the
+    control node watches its peers and prints {"ev": "presence", "name", "alive"} on every change."""
+    from mapg_robot.bus.presence import PresenceWatch, declare_presence
+
+    if role == "edge":
+        declare_presence(bus, PRESENCE_NODE)
+    elif role == "robot":  # `restored`: how many returns so far were the watch's re-query, not a PUT
+        watch: list[PresenceWatch] = []
+        watch.append(PresenceWatch(bus, lambda name, alive: emit(
+            ev="presence", name=name, alive=alive, restored=watch[0].restored if watch else 0)))
 
 
 def _stops_from_stdin(pub) -> None:
@@ -126,6 +144,9 @@ class LinkPair:
         self._logs: list[Any] = []
         self.rx: dict[str, list[tuple[float, float]]] = {"robot": [], "edge": []}
         self.stops: dict[int, float] = {}
+        #: (t, alive) of the edge talker's presence as the robot's talker's PresenceWatch reported it
+        self.presence: list[tuple[float, bool]] = []
+        self.presence_restored = 0  # of its returns, those the watch's re-query made (a PUT was missed)
         self._cond = threading.Condition()
         try:
             self.shaping = self.lan.shape("robot", shape)
@@ -183,7 +204,11 @@ class LinkPair:
                             self._env(cert, [ep]), pipe=True)
             self.talkers[role] = p
             threading.Thread(target=self._read, args=(role, p), daemon=True).start()
-        self._wait(lambda: all(self._fresh_after(r, 0.0) for r in self.rx), "the streams across the link")
+        self._wait(lambda: all(self._fresh_after(r, 0.0) for r in self.rx) and self._alive(),
+                   "the streams and the edge's presence across the link")
+
+    def _alive(self) -> bool:
+        return bool(self.presence) and self.presence[-1][1]
 
     def _read(self, role: str, p: subprocess.Popen) -> None:
         for line in p.stdout:
@@ -194,6 +219,11 @@ class LinkPair:
             if ev.get("ev") == "rx" and ev.get("age_s") is not None:
                 with self._cond:
                     self.rx[role].append((ev["t"], ev["age_s"]))
+                    self._cond.notify_all()
+            elif ev.get("ev") == "presence" and ev.get("name") == PRESENCE_NODE:
+                with self._cond:
+                    self.presence.append((ev["t"], bool(ev["alive"])))
+                    self.presence_restored = ev.get("restored", 0)
                     self._cond.notify_all()
             elif ev.get("ev") == "stop":
                 with self._cond:
@@ -213,8 +243,10 @@ class LinkPair:
                 raise MapgError(f"{what} did not come up within {timeout_s:g} s")
             time.sleep(0.05)
 
-    def recovery(self, hold_s: float, timeout_s: float = 30.0) -> dict[str, Any]:
-        """Cut the robot's link for `hold_s`, then wait (up to `timeout_s`) for fresh samples at both sides."""
+    def recovery(self, hold_s: float, timeout_s: float = 30.0, presence_s: float = 0.0) -> dict[str, Any]:
+        """Cut the robot's link for `hold_s`, then wait (up to `timeout_s`) for fresh samples at both sides, and
+        up to `presence_s` more for the edge's presence on the robot: `presence` is "kept" (never lost), seconds
+        from the link coming back to its return, or None (still gone)."""
         from mapg_robot.bench.deploy_recovery import parse_links
 
         t_cut = time.monotonic()
@@ -224,7 +256,12 @@ class LinkPair:
         back = time.monotonic()
         with self._cond:
             self._cond.wait_for(lambda: all(self._fresh_after(r, back) for r in self.rx), timeout_s)
+            self._cond.wait_for(self._alive, presence_s)
         out: dict[str, Any] = {"hold_s": hold_s}
+        changes = [(t, up) for t, up in self.presence if t > t_cut]
+        back_at = next((t for t, up in changes if up), None) if self._alive() else None
+        out["presence"] = "kept" if not changes else None if back_at is None else round(back_at - back, 3)
+        out["presence_requeried"] = self.presence_restored
         for role in self.rx:
             t = self._fresh_after(role, back)
             out[f"{role}_s"] = None if t is None else round(t - back, 3)
