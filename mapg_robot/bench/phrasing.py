@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mapg_robot.bench.phrasing_breakdown import breakdown, details, fields
 from mapg_robot.errors import MapgError
 
 CORPUS_DIR = Path(__file__).resolve().parents[2] / "tests" / "data" / "phrasing_corpus"
@@ -177,7 +178,7 @@ def score(items: list[Item], parse) -> dict[str, Any]:
     """`parse(text) -> clause JSON dict`, raising on a refusal. Returns per split/voice/class tallies
     and the failures."""
     by: dict[str, dict[str, Tally]] = {"split": {}, "voice": {}, "class": {}}
-    failures = []
+    failures, rows = [], []
     t0 = time.perf_counter()
     for it in items:
         try:
@@ -191,8 +192,10 @@ def score(items: list[Item], parse) -> dict[str, Any]:
         for dim, ks in keys.items():
             for k in ks:
                 by[dim].setdefault(k, Tally()).add(it, got, d)
+        rows.append({"split": it.split, "voice": it.voice, "fields": fields(it.expect, got, d),
+                     "details": details(d), "error": why})
         if d:
             failures.append({"id": it.id, "split": it.split, "text": it.text, "diff": d, "error": why})
     return {"items": len(items), "wall_s": time.perf_counter() - t0,
             "tables": {dim: {k: t.row() for k, t in sorted(v.items())} for dim, v in by.items()},
-            "failures": failures}
+            "breakdown": breakdown(rows), "failures": failures}
