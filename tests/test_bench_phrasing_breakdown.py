@@ -22,7 +22,7 @@ def test_each_wrong_field_is_filed_under_its_class():
     g = _q(_clause("near", _ref("bed"), 100.0))
     d = diff(e, g)
     assert fields(e, g, d) == ["anchor_head", "anchor_relations", "distance_unit", "predicate"]
-    assert sorted(details(d)) == ["head:words_dropped", "pred:at_distance>near", "rel:missing"]
+    assert sorted(details(e, g, d)) == ["head:words_dropped", "pred:at_distance>near", "rel:missing"]
     assert fields(e, None, diff(e, None)) == ["refused"]
     assert fields({"error": True}, g, diff({"error": True}, g)) == ["not_refused"]
 

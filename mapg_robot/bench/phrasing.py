@@ -193,7 +193,7 @@ def score(items: list[Item], parse) -> dict[str, Any]:
             for k in ks:
                 by[dim].setdefault(k, Tally()).add(it, got, d)
         rows.append({"split": it.split, "voice": it.voice, "fields": fields(it.expect, got, d),
-                     "details": details(d), "error": why})
+                     "details": details(it.expect, got, d), "error": why})
         if d:
             failures.append({"id": it.id, "split": it.split, "text": it.text, "diff": d, "error": why})
     return {"items": len(items), "wall_s": time.perf_counter() - t0,

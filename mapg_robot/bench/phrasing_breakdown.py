@@ -11,6 +11,7 @@ held-out sentence is never part of the output: only counts and the parser's own 
 
 from __future__ import annotations
 
+import difflib
 import re
 from collections import Counter
 from typing import Any
@@ -88,8 +89,24 @@ def _words(h: str | None) -> list[str]:
     return [] if h is None else h.replace("'", "").split()
 
 
-def _head_detail(e: str | None, g: str | None) -> str:
-    """How a head differs: missing, words dropped / added (a compound said apart), singular/plural, other."""
+def _tree_heads(r: dict | None) -> set[str]:
+    """Every head and part word below a referent (its relations, recursively)."""
+    if not r:
+        return set()
+    out = {_norm(r.get("head")), _norm(r.get("part"))}
+    for x in r.get("relations") or []:
+        out |= _tree_heads(x.get("anchor"))
+    return out - {None}
+
+
+def _norm(h: object) -> str | None:
+    return None if h is None else " ".join(str(h).lower().replace("-", " ").replace("'", "").split())
+
+
+def _head_detail(e: str | None, g: str | None, near: set[str] = frozenset(), far: set[str] = frozenset()) -> str:
+    """How a head differs: missing, words dropped / added (a compound said apart), singular/plural,
+    a word named elsewhere in the same clause (a relation's object, the part) or in another clause,
+    a spelling one or two letters off, other."""
     if e is None or g is None:
         return "head:" + ("spurious" if e is None else "missing")
     ew, gw = _words(e), _words(g)
@@ -101,16 +118,27 @@ def _head_detail(e: str | None, g: str | None) -> str:
         return "head:number"
     if set(ew) & set(gw):
         return "head:overlap"
+    if _norm(g) in near:
+        return "head:from_same_clause"
+    if _norm(g) in far:
+        return "head:from_other_clause"
+    if difflib.SequenceMatcher(None, e, g).ratio() >= 0.75:
+        return "head:spelling"
     return "head:other"
 
 
-def details(diff: list[str]) -> list[str]:
+def details(expect: dict[str, Any], got: dict[str, Any] | None, diff: list[str]) -> list[str]:
     """Finer counts of the same differences: how a head differs, which predicate became which,
     whether a relation is missing or extra. Built from the parser's and the annotation's field
     values (predicate names, head word counts), never from the sentence."""
-    out = []
+    out: list[str] = []
+    ec = [] if expect.get("error") else expect["clauses"]
+    trees = [_tree_heads(c.get("anchor")) | _tree_heads(c.get("anchor2")) for c in ec]
     for d in diff:
         path, _, rest = d.partition(": ")
+        k = re.match(r"clauses\[(\d+)\]", path)
+        near = trees[int(k.group(1))] if k else set()
+        far = set().union(*[t for j, t in enumerate(trees) if not k or j != int(k.group(1))])
         p = re.sub(r"\[\d+\]", "", path)
         m = re.match(r"expected (.*), got (.*)$", rest)
         if not m:
@@ -119,7 +147,7 @@ def details(diff: list[str]) -> list[str]:
         rel = ".relations" in p
         if p.endswith((".head", ".anchor", ".anchor2")):
             lit = lambda x: None if x == "None" else x.strip("'\"")  # noqa: E731
-            out.append(("rel." if rel else "a2." if "anchor2" in p else "") + _head_detail(lit(e), lit(g)))
+            out.append(("rel." if rel else "a2." if "anchor2" in p else "") + _head_detail(lit(e), lit(g), near, far))
         elif path.endswith(".relations"):
             ne, ng = e.count("("), g.count("(")
             out.append("rel:" + ("missing" if ng < ne else "extra" if ng > ne else "other"))

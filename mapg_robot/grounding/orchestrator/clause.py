@@ -11,6 +11,7 @@ from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
 from mapg_robot.grounding.orchestrator.np_parts import _is_filler, _side_of, place_pred, room_place, room_side
+from mapg_robot.grounding.orchestrator.pair_once import pair_said_once
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric, parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
@@ -79,6 +80,8 @@ def _one_at(t: Tokens, k: int) -> bool:
 
 def _between(p: "_Parser", pred: str, k: int, text: str) -> tuple[list[Draft], int]:
     t = p.t
+    if (pair := pair_said_once(t, k)) is not None:      # "between the first and second bed", "bed 3 and 4"
+        return [Draft("between", pair[0], pair[1], phrase=text)], pair[2]
     np1 = parse_np(t, k, True)
     need = Fail(f"'{text}' needs two objects, for example '{text} the sofa and the tv'", "between")
     if np1 is None:

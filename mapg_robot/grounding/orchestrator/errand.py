@@ -202,8 +202,8 @@ def errand_steps(toks: list[str]) -> tuple[list[str], list[str], bool]:
                     e += 1
                 k = e
                 continue
-        if w == "first" and out and out[-1].isalpha() and (t.at(k + 1) is None or t.at(k + 1) in PUNCT or
-                                                          t.at(k + 1) in _JOIN):
+        if w == "first" and out and out[-1].isalpha() and out[-1] not in ("the", "my", "your") and (
+                t.at(k + 1) is None or t.at(k + 1) in PUNCT or t.at(k + 1) in _JOIN):
             k += 1                                      # "go to the pantry first, then ..."
             continue
         if said and (at_start or w in _JOIN):

@@ -135,7 +135,9 @@ class _Parser:
         intent.sentences_of(self)
 
     def _unsupported(self) -> None:
-        intent.unsupported(self)
+        from mapg_robot.grounding.orchestrator.negation import unsupported
+
+        unsupported(self)
 
     def _object_query(self, np_first: bool = False) -> str:
         return intent.object_query(self, np_first)

@@ -109,6 +109,17 @@ def preamble(p: "_Parser") -> None:
         p.i += len(ph)
 
 
+_DETERMINERS = {"the", "a", "an", "my", "your", "our", "his", "her", "their", "this", "that", "these", "those", "at",
+                "on", "in", "out", "round", "around", "over", "if", "whether"}
+
+
+def _serial_visit(t, i: int) -> bool:
+    """ "go grab the blanket", "come check the printer", "go see if the fish tank ...": a motion verb straight
+    before a visit verb and its object (no "and"): the visit verb is no place."""
+    return t.at(i) in _VISIT_VERBS and t.at(i + 1) in _DETERMINERS and \
+        lx.GERUNDS.get(t.at(i - 1) or "", t.at(i - 1)) in ("go", "come", "run", "pop", "nip", "hurry", "head")
+
+
 def particles(p: "_Parser") -> None:
     """Words between the verb and the place ("go over there by", "come sit by", "wait for me by", "go and check")."""
     t = p.t
@@ -130,11 +141,13 @@ def particles(p: "_Parser") -> None:
         elif w in ("yourself", "itself", "me", "us", "ourselves") or (vw and vw[-1] == "robot") or \
                 w == "here" and t.match_any(p.i + 1, lx.PRED_PHRASES):
             p.i += len(vw) if vw else 1
+        elif w in ("take", "have") and nxt == "a" and "look" in t.toks[p.i + 2:p.i + 4]:
+            p.i = t.toks.index("look", p.i) + 1 + (t.at(t.toks.index("look", p.i) + 1) == "at")  # "go take a look at X"
         elif lx.GERUNDS.get(w, w) in lx.NAV_VERBS and w not in ("back", "head", "step", "rest", "end") and \
                 nxt not in ("'s",):
             p.i += 1                       # "go stand near ...", "come sit by ..."
-        elif w == "and" and nxt in _VISIT_VERBS:
-            p.i += 2                       # "go and check the window", "go and have a look at the oven"
+        elif w == "and" and nxt in _VISIT_VERBS or _serial_visit(t, p.i):
+            p.i += 1 + (w == "and")        # "go and check the window", "go grab the blanket", "go look at the oven"
             while p.t.at(p.i) in ("if", "whether", "at", "on", "a", "look", "have", "take", "out"):
                 p.i += 1
         elif (w in ("upstairs", "downstairs", "inside", "straight", "once", "again", "quickly", "slowly", "now",

@@ -122,9 +122,10 @@ def negative_constraints(toks: list[str]) -> list[str]:
             e = _near_said(out, k + 2)
             if out[e:e + 1] and out[e] not in ("it", "them", "there", "here", *PUNCT):
                 out[k:e] = ["away", "from"]
-        elif w in ("avoid", "avoiding") and k > 1 and out[k - 1] in (",", "but", "and") and out[k + 1:k + 2] and \
-                out[k + 1] in _DETS:
-            out[k:k + 1] = ["away", "from"]     # "wait by the sofa and avoid the fire"
+        elif w in ("avoid", "avoiding") and (k > 1 and out[k - 1] in (",", "but", "and") or (
+                k == 0 or out[k - 1] in (".", "!", ";", "please")) and any(v in lx.NAV_VERBS for v in out[k + 2:])) \
+                and out[k + 1:k + 2] and out[k + 1] in _DETS:   # "wait by X and avoid the fire"; "avoid the mat, go to X"
+            out[k:k + 1] = ["away", "from"] if k > 1 and out[k - 1] in (",", "but", "and") else ["keep", "away", "from"]
         elif w == "not" and out[k + 1:k + 2] and out[k + 1] in _BLOCK:
             s = k - (k > 0 and out[k - 1] == "do")
             nxt = out[k + 2] if k + 2 < len(out) else None
