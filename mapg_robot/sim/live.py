@@ -104,9 +104,9 @@ class LiveSim:
         self._pubs: dict[str, Any] = {}
         self.edits = WorldEdits(self)
         self.min_clearance_m = self.clearance_m()
-        self._declare()
         self._record_pose()
-        self.gt_paths = self._write_ground_truth()
+        self.gt_paths = self._write_ground_truth()  # before the queryables: a status answer means the map is there
+        self._declare()
 
     # ------------------------------------------------------------------ set-up
     def _checked_pose(self, pose) -> tuple[float, float, float]:
