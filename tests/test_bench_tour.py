@@ -1,7 +1,8 @@
 """The bench's operator (bench/tour.py): teleop on the true pose puts the simulated robot at a pose.
 
 The `tour` protocol of `mapg bench motion` relies on it to bring the robot to each query's start
-pose; here it drives the live simulator (in-process, GT map nodes, real Zenoh loopback) from the
+pose; here it drives the live simulator (its own process as in the bench, GT map nodes, real Zenoh
+loopback) from the
 start into another room through a doorway and must stop within 1 cm / 1 deg, without touching
 anything.
 """
@@ -22,8 +23,7 @@ def test_the_operator_places_the_robot_in_another_room(tmp_path):
     world = build_world(7)
     name, target_xy = next((n, xy) for n, xy in plan_route(world).waypoints if n == "office_1")
     target = (target_xy[0], target_xy[1], 1.0)
-    with ClosedLoop(cfg, seed=7, localisation="gt", gt_dir=tmp_path, sim_process=False, control_process=False,
-                    domain_id=61) as loop:
+    with ClosedLoop(cfg, seed=7, localisation="gt", gt_dir=tmp_path, control_process=False, domain_id=61) as loop:
         op = Operator(loop, world)
         before = loop.sim.status()
         op.place(target)

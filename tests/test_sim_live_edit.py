@@ -93,3 +93,19 @@ def test_a_dropped_box_is_seen_and_solid_and_a_muted_topic_goes_quiet(live):
 
     assert bus.query_json(key, {"op": "clear_boxes"}, timeout_s=5.0)["boxes"] == 0
     assert status()["clearance_m"] == pytest.approx(before, abs=1e-6)
+
+
+def test_a_reset_over_the_bus_puts_the_robot_at_rest_at_the_pose(live):
+    sim, bus, key, _counts, wait = live
+    status = lambda: bus.query_json(sim.live.status_key)  # noqa: E731
+    x, y, yaw = sim.start_pose
+    target = [x + 0.3, y, yaw + 0.5]
+    reply = bus.query_json(key, {"op": "reset", "pose": target}, timeout_s=5.0)
+    assert reply["ok"] and reply["op"] == "reset"
+    assert status()["pose"] == pytest.approx(target, abs=1e-9) and status()["speed"] == 0.0
+    bus.query_json(key, {"op": "reset"}, timeout_s=5.0)  # no pose: the start pose
+    assert status()["pose"] == pytest.approx(list(sim.start_pose), abs=1e-9)
+    with pytest.raises(MapgError, match="reset takes a pose"):
+        bus.query_json(key, {"op": "reset", "pose": [1.0, 2.0]}, timeout_s=5.0)
+    with pytest.raises(MapgError, match="not finite"):
+        bus.query_json(key, {"op": "reset", "pose": [math.nan, 0.0, 0.0]}, timeout_s=5.0)

@@ -3,7 +3,8 @@
 The rig (`CollisionRig`, also used by tests/test_e2e_collision.py):
 
 `ClosedLoop` with ground-truth localisation (the map is the world as it was at the start, so a box
-dropped in later is in no map) and the simulator in this process (`reset` between runs); the control
+dropped in later is in no map) and the simulator in its own process (world edits and `reset` between
+runs over the bus: a simulator sharing the caller's interpreter starves on a loaded box); the control
 node is its own process with `collision_monitor.enabled`. The robot starts in the long hallway of
 seed 7 facing +x (5 m of straight free floor). Waits poll with a deadline; nothing sleeps a fixed time.
 """
@@ -54,13 +55,11 @@ class CollisionRig:
 
     def __init__(self, cfg, gt_dir, domain_id: int, start=HALLWAY_START):
         from mapg_robot.bus.keys import EVENT_QOS
-        from mapg_robot.sim.live_edit import edit_key
 
         self.start = start
         self.loop = ClosedLoop(monitored_config(cfg), seed=7, start_pose=start, localisation="gt", gt_dir=gt_dir,
-                               domain_id=domain_id, sim_process=False)
+                               domain_id=domain_id)
         self.cfg = self.loop.cfg
-        self._edit_key = edit_key(self.cfg.sim.live)
         self._lock = threading.Lock()
         self.states: list[dict] = []
         self.twists: list[tuple[float, tuple[float, float, float]]] = []  # (wall time s, vx, vy, wz)
@@ -96,11 +95,8 @@ class CollisionRig:
 
     # ------------------------------------------------------------------ world
     def edit(self, op: dict) -> dict:
-        """A world edit (sim/live_edit.py): on the in-process simulator directly, else over the bus."""
-        sim = getattr(self.loop.sim, "sim", None)
-        if sim is not None:
-            return sim.edits.request(op)
-        return self.loop.bus.query_json(self._edit_key, op, timeout_s=5.0)
+        """A world edit (sim/live_edit.py)."""
+        return self.loop.sim.edit(op)
 
     def status(self) -> dict:
         return self.loop.sim.status()

@@ -289,7 +289,7 @@ def closed_loop_tsr(cfg, queries: list, localisation: str = "tour", timeout_s: f
                       "message": str(exc), "success": False})
     elif localisation == "gt":
         for seed in sorted({q.seed for q in queries}):
-            with ClosedLoop(cfg, seed=seed, localisation="gt", gt_dir=gt_dir, sim_process=False) as loop:
+            with ClosedLoop(cfg, seed=seed, localisation="gt", gt_dir=gt_dir) as loop:
                 for q in (q for q in queries if q.seed == seed):
                     loop.sim.reset(tuple(q.robot_pose))
                     loop.wait_rest(3.0)

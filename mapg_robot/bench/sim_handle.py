@@ -3,9 +3,9 @@
 Both give the same view: `start_pose` (x, y, yaw in the world/GT map frame), `status()` (the
 `LiveStatus` JSON: pose, velocity, collisions, ...), `scene_graph()` (the GT sidecar document),
 `gt_json` (its path, a fixed map for `mapg_robot.nodes.runtime.Runtime(map_path=...)`) and
-`close()`. The subprocess keeps the simulator's CPU and GIL out of the nodes' process (a 50 Hz
-control loop shares one interpreter with the mapping node otherwise); the thread allows
-`reset(pose)` between runs (benchmarks).
+`close()`, `edit(op)` (world edits, sim/live_edit.py) and `reset(pose)` between runs. The
+subprocess keeps the simulator's CPU and GIL out of the caller's process (on a loaded box an
+in-process simulator starves with the nodes beside it); the thread is cheaper to start.
 """
 
 from __future__ import annotations
@@ -108,8 +108,15 @@ class SimProcess:
     def scene_graph(self) -> dict[str, Any]:
         return self.bus.query_json(self.live.scene_graph_key, timeout_s=5.0)
 
-    def reset(self, pose) -> None:
-        raise MapgError("a simulator subprocess cannot be reset; use the in-process simulator (sim_process=False)")
+    def edit(self, op: dict[str, Any], timeout_s: float = 5.0) -> dict[str, Any]:
+        """A world edit (sim/live_edit.py) over the bus; its reply."""
+        from mapg_robot.sim.live_edit import edit_key
+
+        return self.bus.query_json(edit_key(self.live), op, timeout_s=timeout_s)
+
+    def reset(self, pose=None) -> None:
+        """The robot at rest at `pose` (default: the start pose), as `LiveSim.reset`."""
+        self.edit({"op": "reset", "pose": None if pose is None else [float(v) for v in pose]})
 
     def close(self) -> None:
         self.process.close()
@@ -142,7 +149,10 @@ class InProcessSim:
     def scene_graph(self) -> dict[str, Any]:
         return self.sim.scene_graph()
 
-    def reset(self, pose) -> None:
+    def edit(self, op: dict[str, Any], timeout_s: float = 5.0) -> dict[str, Any]:
+        return self.sim.edits.request(op, timeout_s)
+
+    def reset(self, pose=None) -> None:
         self.sim.reset(pose)
 
     def close(self) -> None:

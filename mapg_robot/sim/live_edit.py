@@ -10,6 +10,8 @@ the simulator's own thread at its next step, so the physics and the sensors see 
 - `{"op": "clear_boxes"}`: every dropped box removed (the scene is rebuilt).
 - `{"op": "mute", "topic": "/scan_left", "muted": true}`: stop (or resume) publishing one topic.
 - `{"op": "mark"}`: restart the minimum true clearance (`status().min_clearance_m`) from now.
+- `{"op": "reset", "pose": [x, y, yaw]}`: the robot at rest at `pose` (default: the start pose), the
+  Twists still in flight dropped (`LiveSim.reset`): how a benchmark in another process starts a run.
 Every reply has `ok`, `t_s` (sim time of the change) and `stamp_ns` (its stamp on the bus).
 """
 
@@ -39,6 +41,9 @@ def box_corners(center, size, yaw: float) -> np.ndarray:
     return local @ np.array([[c, s], [-s, c]]) + np.array([cx, cy])
 
 
+OPS = ("add_box", "clear_boxes", "mute", "mark", "reset")
+
+
 class WorldEdits:
     """The edit queue of one LiveSim (`sim`); `apply_pending` runs on the simulator's thread."""
 
@@ -52,8 +57,8 @@ class WorldEdits:
 
     def request(self, op: dict[str, Any], timeout_s: float = 5.0) -> dict[str, Any]:
         """Apply `op` (see the module docstring); MapgError on a bad one or when the sim does not step."""
-        if not isinstance(op, dict) or op.get("op") not in ("add_box", "clear_boxes", "mute", "mark"):
-            raise MapgError("a world edit is a JSON object with op: add_box | clear_boxes | mute | mark")
+        if not isinstance(op, dict) or op.get("op") not in OPS:
+            raise MapgError(f"a world edit is a JSON object with op: {' | '.join(OPS)}")
         if not self.running:
             return self._apply(op)
         done, out = threading.Event(), {}
@@ -106,6 +111,11 @@ class WorldEdits:
             (self.muted.add if op.get("muted", True) else self.muted.discard)(topic)
         elif kind == "mark":
             sim.min_clearance_m = math.inf
+        elif kind == "reset":
+            pose = op.get("pose")
+            if pose is not None and (not isinstance(pose, list) or len(pose) != 3):
+                raise MapgError("reset takes a pose [x, y, yaw] (or none for the start pose)")
+            sim.reset(None if pose is None else tuple(float(v) for v in pose))
         sim.min_clearance_m = min(sim.min_clearance_m, sim.clearance_m())
         return {"ok": True, "op": kind, "t_s": sim.t, "stamp_ns": sim._ns(sim.t), "boxes": len(self.boxes),
                 "muted": sorted(self.muted)}
