@@ -95,3 +95,22 @@ def test_a_sequence_first_is_still_dropped() -> None:
 def test_a_visit_verb_straight_after_go_is_no_object(text: str, want: tuple) -> None:
     c, = ORCH.parse(text).clauses
     assert (c.anchor.head, [(r.predicate, r.anchor.head) for r in c.anchor.relations]) == want
+
+
+# ---------------------------------------------------------------- a pronoun named after it
+@pytest.mark.parametrize("text,want", [
+    ("go to it, the big cupboard in the hall", ("near", "cupboard", [("in", "hall")])),
+    ("can you go next to it? The printer, I mean.", ("near", "printer", [])),
+    ("wait by it, the tall lamp", ("near", "lamp", [])),
+    ("stand in front of them, the lockers by the gym", ("in_front_of", "locker", [("near", "gym")])),
+    ("go 1 m to the left of it - the fridge", ("left_of", "fridge", [])),
+])
+def test_a_pronoun_with_nothing_before_it_is_the_phrase_said_after(text: str, want: tuple) -> None:
+    c, = ORCH.parse(text).clauses
+    assert (c.predicate, c.anchor.head, [(r.predicate, r.anchor.head) for r in c.anchor.relations]) == want
+
+
+@pytest.mark.parametrize("text", ["go to it", "go near it, please", "stand behind them, the lamp"])
+def test_a_pronoun_named_by_nothing_or_by_the_wrong_number_is_still_refused(text: str) -> None:
+    with pytest.raises(Exception, match="does not refer to"):
+        ORCH.parse(text)

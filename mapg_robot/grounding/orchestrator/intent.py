@@ -235,8 +235,10 @@ def read(text: str) -> "ParseOutcome":
         if f.kind == "pronoun":
             from mapg_robot.grounding.orchestrator.antecedents import with_antecedent
 
-            got = with_antecedent(text)             # "There's a puddle by the sink, go 1 m from it"
-            if got is not None:
+            from mapg_robot.grounding.orchestrator.cataphora import named_after
+
+            got = with_antecedent(text) or named_after(text)    # "There's a puddle by the sink, go 1 m from it";
+            if got is not None:                                 # "go to it, the big cupboard in the hall"
                 return got  # type: ignore[return-value]
         got = _facing_only(text) if f.kind in ("gibberish", "leftover", "no_place") else None
         got = got or (_recover(text) if f.kind in ("gibberish", "leftover", "no_place") else None)
