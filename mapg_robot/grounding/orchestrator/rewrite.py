@@ -67,7 +67,8 @@ def rewrite(drafts: list[Draft], ignored: list[str], where: bool) -> list[Draft]
                 a.relations.remove(r)
                 out.append(Draft("in", Referent(text=" ".join(words[:-1]), head=" ".join(words[:-1])), phrase="in"))
         if a is not None and _room(a) and d.predicate in ("in", "near") and d.distance is None:
-            keep = [r for r in a.relations if r.predicate == "in" or _room(r.anchor)]
+            keep = [r for r in a.relations if r.predicate in ("in", "closest_to", "farthest_from") or _room(r.anchor)
+                    or a.part is not None or a.ordinal is not None]   # which end / which room: "the third room from"
             for r in a.relations:
                 if r not in keep and r.anchor.head != VIEWER_HEAD:
                     out.append(Draft(r.predicate, r.anchor, phrase=r.predicate))
