@@ -205,4 +205,4 @@ def test_zenoh_config_of_a_router_carries_the_link_timing():
     router = doc("router")
     assert router["transport"]["link"]["tx"]["lease"] == 2000, router
     assert router["connect"]["retry"]["period_init_ms"] == 1000, router
-    assert "transport" not in doc("peer") or "lease" not in json.dumps(doc("peer")["transport"])
+    assert "retry" not in doc("peer").get("connect", {})  # the router's own timing; the lease is every session's

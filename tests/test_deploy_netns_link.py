@@ -6,7 +6,9 @@ bulk and keep-all streams, the edge's 30 Hz stream back). After the outage the d
 both sides within RECOVER_S of the link coming back. With Zenoh's 10 s lease the transport outlived the outage
 and the data waited for TCP's next retransmission (measured 0.3-5.3 s); with the routers' 2 s lease
 (bus/router.py LinkTiming) the transport closes during the outage and the edge's router connects again, also
-when the robot's router has samples that must not be dropped queued for the edge (its 1 s block close).
+when the robot's router has samples that must not be dropped queued for the edge (its 1 s block close). A client
+across the link (the operator talker, a console's place) has its session back as soon: it announces the bus's
+lease (bus.lease_ms) and the robot's router has receive threads to spare while it closes the dead sessions.
 """
 
 from __future__ import annotations
@@ -21,6 +23,10 @@ REASON = netns_unavailable()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"no network namespaces here: {REASON}")
 #: fresh data at both sides within this long after the link is back (measured 0.28-0.37 s on the shaped link)
 RECOVER_S = 1.5
+#: ... and at a client across the link (the operator's console), by its own session: 0.19-0.30 s with the bus's 2 s
+#: lease and the router's 8 receive threads; 1.4-4.8 s with Zenoh's 10 s client lease, 3.0-3.3 s with the lease
+#: but 2 receive threads (both held in close() of the dead sessions: the robot's router read nothing, 3 s)
+CLIENT_S = 1.2
 
 
 def _recover(tmp_path, secure: bool, outages: int, event_hz: float) -> list[dict]:
@@ -41,6 +47,7 @@ def _check(out: dict) -> None:
     assert out["routers"] == "reconnected", out  # the silent transport was given up during the outage
     assert out["robot_s"] is not None and out["robot_s"] <= RECOVER_S, out
     assert out["edge_s"] is not None and out["edge_s"] <= RECOVER_S, out
+    assert out["operator_s"] is not None and out["operator_s"] <= CLIENT_S, out
 
 
 @pytest.mark.slow  # one of ~7 reconnects takes 3.1 s (the edge router's own connect; issue 17, not fixed): out of make test

@@ -10,13 +10,14 @@ event stream, reliable + BLOCK like statuses and results, at `event_hz` (2 Hz));
 robot's and a talker sending the 30 Hz stream back (the mapping pose). `router_args` are passed to both
 `mapg bus router`s (e.g. the link timing flags). A recovery is measured as the data sees it: seconds from the
 link coming back to the first sample of the other side's 30 Hz stream younger than FRESH_S at each side
-(`robot_s`: the edge's stream on the robot, `edge_s`: the robot's on the edge; None when none within the
-deadline), and what the routers printed (the transport kept or lost and reconnected).
+(`robot_s`: the edge's stream on the robot, `edge_s`: the robot's on the edge, `operator_s`: the robot's at the
+operator's client; None when none within the deadline), and what the routers printed (the transport kept or lost and reconnected).
 
 `edge_router=False`: the edge's talker is a client of the robot's router across the link (as the GT edge's
 processes are). A third talker, `operator`, sits on the edge host as a client of the robot's router across the
-link, a console's place, sending only 4 Hz pings; `stop_latency(n)` has it publish n STOPs on /mapg/stop and
-returns each one's seconds to the robot's talker (a stop topic: bus/endpoints.py sends it twice, express).
+link, a console's place, sending only 4 Hz pings and reading the robot's 30 Hz stream (`operator_s`: how soon a
+client across the link has its session back; bus.lease_ms); `stop_latency(n)` has it publish n STOPs on /mapg/stop
+and returns each one's seconds to the robot's talker (a stop topic: bus/endpoints.py sends it twice, express).
 
     python -m mapg_robot.bench.deploy_link talk ROLE   # a talker (JSON lines on stdout; ROLE robot | edge | operator)
 """
@@ -55,12 +56,12 @@ PRESENCE_NODE = "edge_talker"
 
 def talk(role: str) -> int:
     """A talker: publish `role`'s STREAMS, print {"ev": "rx", "t", "age_s"} for the other side's 30 Hz stream
-    (robot, edge) and {"ev": "stop", "id", "age_s"} for each STOP (robot); "stop ID" lines on stdin send one."""
+    (the operator: the robot's) and {"ev": "stop", "id", "age_s"} for each STOP (robot); "stop ID" lines on stdin send one."""
     from mapg_robot.bus import Bus
     from mapg_robot.bus.keys import DEFAULT_QOS, EVENT_QOS
     from mapg_robot.config.app import load_config
 
-    other = {"robot": "edge", "edge": "robot"}.get(role)
+    other = {"robot": "edge", "edge": "robot", "operator": "robot"}[role]
     bus = Bus(load_config(None).bus)
     lock = threading.Lock()
 
@@ -81,8 +82,7 @@ def talk(role: str) -> int:
             stops_seen.add(sid)
             emit(ev="stop", id=sid, age_s=(info.recv_time_ns - sent_ns) / 1e9)
 
-    if other is not None:
-        bus.subscribe_cdr(f"/linktest/{other}_stream", MSGTYPE, on_rx)
+    bus.subscribe_cdr(f"/linktest/{other}_stream", MSGTYPE, on_rx)
     _presence(bus, role, emit)
     for i in range(int(os.environ.get("LINKTEST_DECLS", "0"))):  # a node set's many declarations (re-sent on reconnecting)
         bus.subscribe_cdr(f"/linktest/{role}_decl_{i}", MSGTYPE, lambda _c, _i: None)
@@ -142,7 +142,7 @@ class LinkPair:
         emulate = None if netem_available() or not tun_available() else "robot"
         self.lan = Lan(["robot", "edge"], emulate=emulate)
         self._logs: list[Any] = []
-        self.rx: dict[str, list[tuple[float, float]]] = {"robot": [], "edge": []}
+        self.rx: dict[str, list[tuple[float, float]]] = {"robot": [], "edge": [], "operator": []}
         self.stops: dict[int, float] = {}
         #: (t, alive) of the edge talker's presence as the robot's talker's PresenceWatch reported it
         self.presence: list[tuple[float, bool]] = []

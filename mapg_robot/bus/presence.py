@@ -8,7 +8,7 @@
 The token is `mapg/nodes/<domain>/<namespace>/<node>/<zid>` (namespace mangled like rmw_zenoh's).
 Zenoh drops a token when its owner undeclares it, when its session closes and when the owner's
 process dies (the peer sees its transport close at once; a host that vanishes from the network
-is seen after the session lease, 10 s by Zenoh's default). This is separate from the rmw_zenoh
+is seen after the session lease, bus.lease_ms: 2 s; Zenoh's own 10 s). This is separate from the rmw_zenoh
 node token every `Bus` declares: several mapg nodes may share one Bus (`mapg run`), and a node
 whose worker died stays in a live process, so each node says it is alive on its own.
 """

@@ -13,7 +13,11 @@ outage between the robot's and the edge's routers shows, and their reconnection 
 Zenoh's own log, as for zenohd. `timing` (LinkTiming: lease, keep-alive, connect retry; `mapg bus router
 --lease-ms ...`) sets how soon a router gives up a silent link to another router and connects again: by
 default a lease of 2 s instead of Zenoh's 10 s, so a Wi-Fi outage of seconds ends in a fresh transport a few
-hundred ms after the link is back instead of waiting out TCP's retransmission backoff (LinkTiming).
+hundred ms after the link is back instead of waiting out TCP's retransmission backoff (LinkTiming). `mapg bus
+router` gives its process 8 receive threads instead of Zenoh's 2 (`apply_runtime`: ZENOH_RUNTIME, unless set;
+a process's first session reads it, so an in-process Router of a test keeps its process's): closing a transport
+that died in an outage holds one in close(2) for seconds (LinkTiming.rx_threads), and with two closing at once
+nothing was read from anyone.
 
 Closing says goodbye to every connected session. When the link to another router is gone (an outage, the
 emulator or Wi-Fi down at shutdown) that goodbye cannot arrive and Zenoh gives up after its close timeout
@@ -25,6 +29,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -36,6 +41,8 @@ from mapg_robot.config.bus import BusConfig, check_endpoint
 from mapg_robot.errors import MapgError
 
 log = logging.getLogger(__name__)
+#: Zenoh's runtime settings (RON), an environment variable read once per process, by its first session
+RUNTIME_ENV = "ZENOH_RUNTIME"
 
 
 def router_config(bus: BusConfig, listen: list[str] | None = None, connect: list[str] | None = None) -> BusConfig:
@@ -75,6 +82,8 @@ class LinkTiming:
     reconnecting and both closed ~3 s later: fresh pose 3.5-3.7 s after the link). In the open profile 1 of 7
     outages over two full runs came back late (3.4 s): the edge router's connection attempt itself took 3.2 s.
 
+    The lease is the bus's (`bus.lease_ms`, 2000, `LinkTiming.for_bus`): the routers' clients announce the same
+    one, so a router gives up a client cut off by an outage as soon, and the client's return is let in at once.
     Zenoh's defaults (zenohd, rmw_zenohd: ZENOH_DEFAULTS) differ in the lease, 10000 ms, and the block close,
     5000 ms. With the lease a 5 s
     outage of the robot's Wi-Fi kept the transport, and what was sent during it waited for TCP's next
@@ -93,6 +102,16 @@ class LinkTiming:
     retry_max_ms: int = 4000
     retry_factor: float = 2.0
     block_close_ms: int = 1000
+    #: Zenoh's receive threads in the router's process (ZENOH_RUNTIME rx worker_threads; Zenoh's own: 2). Closing
+    #: a transport whose link died with data unsent blocks the receive thread that closes it in close(2): Zenoh
+    #: sets SO_LINGER 10 s on its TCP sockets (compiled in), so close() waits until TCP delivers or is refused
+    #: once the link is back (seconds: its backed-off retransmission) or 10 s. With the robot's clients' lease as
+    #: short as the routers' (bus.lease_ms), an outage closes the edge router's and a console's transports
+    #: together: both of Zenoh's 2 receive threads sat in close() and the router read nothing from anyone, its
+    #: local clients too, for 3.0-3.3 s after the link was back (gdb: rx-0, rx-1 in close() from drop of
+    #: LinkUnicastTcp; 6 of 8 outages). One thread per session that can drop at once (the edge's router, the
+    #: consoles across the link) plus one: 8.
+    rx_threads: int = 8
 
     def __post_init__(self) -> None:
         if self.lease_ms < 500 or self.keep_alive < 1 or self.lease_ms // self.keep_alive < 100:
@@ -101,9 +120,18 @@ class LinkTiming:
         if self.block_close_ms < 100:
             raise MapgError(f"a block close of {self.block_close_ms} ms would close a link at the first burst: "
                             "give at least 100 ms")
+        if not 2 <= self.rx_threads <= 64:
+            raise MapgError(f"{self.rx_threads} receive threads: give 2 to 64 (Zenoh's own is 2)")
         if not 0 < self.retry_init_ms <= self.retry_max_ms or self.retry_factor < 1.0:
             raise MapgError(f"the connect retry ({self.retry_init_ms} ms, at most {self.retry_max_ms} ms, "
                             f"x{self.retry_factor:g}) must start above 0, not exceed its maximum and not shrink")
+
+    @classmethod
+    def for_bus(cls, bus: BusConfig, **given: Any) -> LinkTiming:
+        """The timing of a router of `bus`: its lease and keep-alives (`bus.lease_ms`, `bus.keep_alive`, what
+        every session of the bus announces), the rest LinkTiming's; `given` (not None) overrides either."""
+        base = {"lease_ms": bus.lease_ms, "keep_alive": bus.keep_alive}
+        return cls(**{**base, **{k: v for k, v in given.items() if v is not None}})
 
     def settings(self) -> list[tuple[str, Any]]:
         """(Zenoh config key, value) pairs."""
@@ -113,8 +141,22 @@ class LinkTiming:
                                    "period_increase_factor": self.retry_factor})]
 
 
+    def runtime_env(self) -> dict[str, str]:
+        """The environment a router process needs for `rx_threads` (Zenoh reads it when it starts its runtime)."""
+        return {RUNTIME_ENV: f"(rx: (worker_threads: {self.rx_threads}))"}
+
+
 #: Zenoh's own defaults (zenohd and rmw_zenohd without a config saying otherwise)
-ZENOH_DEFAULTS = LinkTiming(lease_ms=10000, block_close_ms=5000)
+ZENOH_DEFAULTS = LinkTiming(lease_ms=10000, block_close_ms=5000, rx_threads=2)
+
+
+def apply_runtime(timing: LinkTiming) -> bool:
+    """Set `timing`'s receive threads for this process unless ZENOH_RUNTIME is set already (the caller's); True
+    when set. Too late when this process already opened a Zenoh session (its runtime is made then)."""
+    if RUNTIME_ENV in os.environ:
+        return False
+    os.environ.update(timing.runtime_env())
+    return True
 
 
 @dataclass(frozen=True)
@@ -135,7 +177,7 @@ class Router:
     def __init__(self, bus: BusConfig, listen: list[str] | None = None, connect: list[str] | None = None,
                  on_router: Callable[[RouterLink], None] | None = None, timing: LinkTiming | None = None):
         self.config = router_config(bus, listen, connect)
-        self.timing = timing if timing is not None else LinkTiming()
+        self.timing = timing if timing is not None else LinkTiming.for_bus(self.config)
         self._on_router = on_router
         zenoh.try_init_log_from_env()  # RUST_LOG=... shows Zenoh's own log on stderr, as zenohd does
         zc = zenoh_config(self.config)

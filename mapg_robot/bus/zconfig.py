@@ -57,8 +57,8 @@ def open_error(config: BusConfig, exc: Exception) -> MapgError:
 
 
 def zenoh_settings(config: BusConfig, secrets: bool = True) -> list[tuple[str, Any]]:
-    """(Zenoh config key, value) pairs for `config`: mode, endpoints, multicast scouting and
-    `bus.security` (bus/zsecurity.py; the password masked unless `secrets`)."""
+    """(Zenoh config key, value) pairs for `config`: mode, endpoints, multicast scouting, the lease
+    (`bus.lease_ms`, `bus.keep_alive`) and `bus.security` (bus/zsecurity.py; the password masked unless `secrets`)."""
     from mapg_robot.bus.zsecurity import security_settings
 
     connect = config.connect_endpoints()
@@ -68,7 +68,9 @@ def zenoh_settings(config: BusConfig, secrets: bool = True) -> list[tuple[str, A
         raise MapgError("a Zenoh client needs a router to connect to: give the robot with --robot HOST "
                         "(or MAPG_ROBOT=HOST), or set bus.connect")
     return [("mode", config.mode), ("listen/endpoints", list(config.listen)), ("connect/endpoints", connect),
-            ("scouting/multicast/enabled", config.multicast_scouting), *security_settings(config, secrets)]
+            ("scouting/multicast/enabled", config.multicast_scouting),
+            ("transport/link/tx/lease", config.lease_ms), ("transport/link/tx/keep_alive", config.keep_alive),
+            *security_settings(config, secrets)]
 
 
 def settings_document(settings: list[tuple[str, Any]]) -> dict[str, Any]:
@@ -120,7 +122,7 @@ def joining_zenoh_config(config: BusConfig) -> zenoh.Config:
 
 
 def zenoh_config(config: BusConfig) -> zenoh.Config:
-    """The zenoh.Config for `config` (mode, endpoints, multicast scouting, TLS, auth, access control)."""
+    """The zenoh.Config for `config` (mode, endpoints, multicast scouting, lease, TLS, auth, access control)."""
     settings = zenoh_settings(config)
     check_robot_resolves(config)
     zc = zenoh.Config()

@@ -62,8 +62,11 @@ def zenoh_config_cmd(
 
     Give it to rmw_zenohd (ZENOH_ROUTER_CONFIG_URI=FILE) or to the robot's ROS nodes
     (ZENOH_SESSION_CONFIG_URI=FILE) so they enforce the same rules; Zenoh fills in what it omits.
-    With bus.mode router it also carries the link timing `mapg bus router` uses (a 2 s lease, the
-    connect retry): rmw_zenohd then gives up a dead Wi-Fi link to the edge's router as soon.
+    It carries the lease every session of the bus announces (bus.lease_ms, 2 s: a client cut off by an
+    outage is given up and let back in as fast as a router); with bus.mode router also the link timing
+    `mapg bus router` uses (the connect retry, the block close): rmw_zenohd then gives up a dead Wi-Fi link
+    to the edge's router as soon. Its receive threads are not a config key: start rmw_zenohd with
+    ZENOH_RUNTIME='(rx: (worker_threads: 8))' in its environment, as `mapg bus router` runs.
 
     Examples:
 
@@ -80,7 +83,7 @@ def zenoh_config_cmd(
     bus = load(config, robot).bus
     settings = zenoh_settings(bus, secrets=out is not None)
     if bus.mode == "router":
-        settings += LinkTiming().settings()
+        settings += LinkTiming.for_bus(bus).settings()
     text = json.dumps(settings_document(settings), indent=2) + "\n"
     if out is None:
         console.print(text, end="", highlight=False, markup=False, soft_wrap=True)
@@ -103,8 +106,10 @@ def router_cmd(
     duration: Annotated[float, typer.Option("--duration", "-d", help="Stop after this many seconds (0 = until "
                                             "Ctrl-C / SIGTERM).")] = 0.0,
     lease_ms: Annotated[Optional[int], typer.Option("--lease-ms", help="The lease this router announces (ms): "
-                        "a link silent that long is closed by the other side (default 2000; Zenoh's own 10000).")] = None,
-    keep_alive: Annotated[Optional[int], typer.Option("--keep-alive", help="Keep-alives sent per lease (default 4).")] = None,
+                        "a link silent that long is closed by the other side (default bus.lease_ms, 2000; Zenoh's own "
+                        "10000).")] = None,
+    keep_alive: Annotated[Optional[int], typer.Option("--keep-alive", help="Keep-alives sent per lease (default "
+                          "bus.keep_alive, 4).")] = None,
     retry_init_ms: Annotated[Optional[int], typer.Option("--retry-init-ms", help="First wait (ms) before connecting "
                              "again to a --connect router whose transport closed (default 1000).")] = None,
     retry_max_ms: Annotated[Optional[int], typer.Option("--retry-max-ms", help="Longest wait (ms) between those "
@@ -114,6 +119,9 @@ def router_cmd(
     block_close_ms: Annotated[Optional[int], typer.Option("--block-close-ms", help="A sample that must not be "
                               "dropped waiting this long (ms) for room in a router's queue to another closes that "
                               "transport (default 1000; Zenoh's own 5000).")] = None,
+    rx_threads: Annotated[Optional[int], typer.Option("--rx-threads", help="Zenoh receive threads of this router "
+                          "(default 8; Zenoh's own 2; ZENOH_RUNTIME, when set, wins): closing a session that died "
+                          "in an outage holds one for seconds.")] = None,
 ) -> None:
     """Run a Zenoh router (what rmw_zenohd / zenohd is on the robot) with bus.security applied.
 
@@ -129,6 +137,9 @@ def router_cmd(
     routers the same --lease-ms / --keep-alive; --retry-* set how often a closed --connect is tried again.
     A sample that must not be dropped waiting 1 s (--block-close-ms; Zenoh's 5 s) for room in the queue to
     another router closes that transport: with 5 s the robot's router held a dead link open past its lease.
+    It runs 8 Zenoh receive threads (--rx-threads; Zenoh's 2): closing a session that died in an outage
+    holds one in close() for seconds, and with the edge's router and a console dropping together the
+    router read nothing from anyone for 3 s after the link was back.
 
     Examples:
 
@@ -144,15 +155,17 @@ def router_cmd(
     import threading
     import time
 
-    from mapg_robot.bus.router import LinkTiming, Router
+    from mapg_robot.bus.router import LinkTiming, Router, apply_runtime
     from mapg_robot.errors import MapgError
 
     if duration < 0:
         raise MapgError(f"--duration must be zero or positive (got {duration})")
     given = {"lease_ms": lease_ms, "keep_alive": keep_alive, "retry_init_ms": retry_init_ms,
-             "retry_max_ms": retry_max_ms, "retry_factor": retry_factor, "block_close_ms": block_close_ms}
-    timing = LinkTiming(**{k: v for k, v in given.items() if v is not None})
+             "retry_max_ms": retry_max_ms, "retry_factor": retry_factor, "block_close_ms": block_close_ms,
+             "rx_threads": rx_threads}
     bus = load(config).bus
+    timing = LinkTiming.for_bus(bus, **given)
+    apply_runtime(timing)  # before this process's first Zenoh session
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:

@@ -13,6 +13,8 @@ from mapg_robot.config.bus_security import BusSecurity
 ROBOT_ENV = "MAPG_ROBOT"
 #: The rmw_zenoh router's port (rmw_zenohd, DEFAULT_RMW_ZENOH_ROUTER_CONFIG.json5 listens on tcp/[::]:7447).
 RMW_ZENOH_ROUTER_PORT = 7447
+#: the lease every session of the bus announces by default (ms; Zenoh's own: 10000, bus/router.py ZENOH_DEFAULTS)
+LEASE_MS = 2000
 _HOSTNAME = re.compile(r"^(?=.{1,253}$)[A-Za-z0-9](?:[A-Za-z0-9\-]{0,61}[A-Za-z0-9])?(?:\.[A-Za-z0-9](?:[A-Za-z0-9\-]{0,61}[A-Za-z0-9])?)*\.?$")
 
 
@@ -120,6 +122,13 @@ class BusConfig(BaseModel):
     transient_local_depth: int = Field(1, ge=1, le=1000, description="Samples cached per publisher of those topics")
     security: BusSecurity = Field(default_factory=BusSecurity, description="TLS / mTLS, user/password and access "
                                   "control, enforced by Zenoh (profile: secure for a site)")
+    lease_ms: int = Field(
+        LEASE_MS, ge=500, le=3_600_000, description="The lease this session announces (Zenoh's "
+        "transport/link/tx/lease, ms): the other end closes the transport after hearing nothing for that long. 2000 "
+        "(Zenoh's own 10000): a client across a Wi-Fi link whose router gave it up in an outage is let back in "
+        "0.2-0.3 s after the link returns, not seconds later; the routers announce the same (bus/router.py)")
+    keep_alive: int = Field(4, ge=1, le=100, description="Keep-alives per lease (transport/link/tx/keep_alive), sent "
+                            "when nothing else is: 4, a silence of 3.5 keep-alive periods ends the lease")
 
     @field_validator("robot")
     @classmethod
@@ -143,6 +152,13 @@ class BusConfig(BaseModel):
             if not topic.startswith("/") or topic.endswith("/") or "//" in topic:
                 raise ValueError(f"topic {topic!r} is not a fully qualified ROS 2 topic name like /tf_static")
         return v
+
+    @model_validator(mode="after")
+    def _keep_alive_period(self) -> BusConfig:
+        if self.lease_ms // self.keep_alive < 100:
+            raise ValueError(f"bus.keep_alive {self.keep_alive} per lease of {self.lease_ms} ms sends keep-alives "
+                             "less than 100 ms apart: give fewer keep-alives or a longer lease")
+        return self
 
     @model_validator(mode="after")
     def _secure_endpoints(self) -> BusConfig:
