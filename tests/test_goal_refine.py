@@ -180,3 +180,51 @@ def test_a_stop_a_cancel_or_an_arrival_ends_the_refinement(rig, ending) -> None:
     rig.map(False)
     wait_for(lambda: rig.node._fs_key[1] > first_map, 20.0, "the grounding node never took the new map")
     assert rig.node.refined == 0 and len(rig.cands.items()) == 1
+
+
+def _state(pub, status: str) -> None:
+    from mapg_robot.msgs.nav import string_msg
+
+    pub.publish(string_msg(json.dumps({"stamp_ns": time.time_ns(), "status": status})))
+
+
+def test_an_arrival_short_of_the_goal_point_gets_one_more_look_from_where_it_stands(rig) -> None:
+    """Arrived at the nav pose held 0.375 m off by unseen cells: the scans from there fill them, and the
+    node sends the pose on the goal point once more (same stamp); the next arrival is final."""
+    res = rig.command("go 1 m in front of the cabinet")
+    assert res["will_move"] and (first := rig.cands.wait_for(lambda t, m: True, 10.0)) is not None
+    nav = res["nav_pose"]
+    pub = rig.probe.publisher(rig.cfg.control_node.state_topic, "std_msgs/msg/String")
+    _state(pub, "following")
+    wait_for(lambda: rig.node.approach is not None and rig.node.approach.following, 10.0, "'following' taken in")
+    rig.pose(nav[0], nav[1])  # it drove there without seeing the wedge
+    _state(pub, "arrived")
+    wait_for(lambda: rig.node.approach is not None and rig.node.approach.look_until_s is not None, 10.0,
+             "the look after the arrival")
+    rig.map(False)  # what it sees from its pose
+    got = rig.cands.wait_for(lambda t, m: t > first[0], 20.0)
+    assert got is not None, "no refined goal candidates after the arrival"
+    p = got[1].poses[0].pose.position
+    assert got[1].header.stamp == first[1].header.stamp and (p.x, p.y) == pytest.approx(GOAL[:2], abs=1e-6)
+    assert rig.node.refined == 1 and rig.node.approach.looked
+    _state(pub, "following")
+    wait_for(lambda: rig.node.approach.following, 10.0, "'following' taken in")
+    rig.pose(*GOAL[:2])
+    _state(pub, "arrived")
+    wait_for(lambda: rig.node.approach is None, 10.0, "the second arrival to be final")
+
+
+def test_the_look_after_an_arrival_ends_when_its_window_passes_with_nothing_new(rig) -> None:
+    rig.node.gn = rig.node.gn.model_copy(update={"refine_after_arrival_s": 0.5})
+    res = rig.command("go 1 m in front of the cabinet")
+    assert res["will_move"] and rig.cands.wait_for(lambda t, m: True, 10.0) is not None
+    pub = rig.probe.publisher(rig.cfg.control_node.state_topic, "std_msgs/msg/String")
+    _state(pub, "following")
+    wait_for(lambda: rig.node.approach is not None and rig.node.approach.following, 10.0, "'following' taken in")
+    rig.pose(*res["nav_pose"][:2])
+    _state(pub, "arrived")
+    wait_for(lambda: rig.node.approach is None, 10.0, "the look to end with its window")
+    first_map = rig.node._fs_key[1]
+    rig.map(False)
+    wait_for(lambda: rig.node._fs_key[1] > first_map, 20.0, "the grounding node never took the new map")
+    assert rig.node.refined == 0 and len(rig.cands.items()) == 1

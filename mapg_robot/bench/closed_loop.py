@@ -40,6 +40,7 @@ LOCALISATION = ("pipeline", "gt")
 #: the next trajectory before it counts the stop as the end
 RECOVERABLE = ("stale", "diverged", "cancelled")
 RECOVER_WAIT_S = 8.0
+LOOK_SLACK_S = 2.0  # beyond the grounding node's look after an arrival: its goal, the plan, the first state
 
 
 def _free_port() -> int:
@@ -275,11 +276,22 @@ class ClosedLoop:
             time.sleep(0.02)
         raise MapgError(f"no grounding result for '{text}' within {timeout_s:g} s")
 
+    def _look_after_arrival_s(self, result: dict) -> float | None:
+        """How long an arrival may still be followed by a refined trajectory (None: an arrival is final)."""
+        gn, goal = self.cfg.grounding_node, result.get("goal_xyz")
+        with self._lock:  # the nav pose driven to: refined on the way (its goal pose under the command's stamp)
+            nav = self._goal_poses.get(int(result.get("stamp_ns") or 0)) or result.get("nav_pose")
+        if gn.refine_after_arrival_s <= 0 or gn.refine_window_s <= 0 or goal is None or nav is None:
+            return None
+        return gn.refine_after_arrival_s + LOOK_SLACK_S if math.dist(goal[:2], nav[:2]) > gn.refine_gain_m else None
+
     def wait_arrival(self, result: dict, timeout_s: float = 60.0) -> Arrival:
         """Follow one grounded command to its end: the control node idle again after driving
         (or a plan / control failure, or the timeout), then the base at rest. A stop the control node
         recovers from by replanning (RECOVERABLE) ends the query only when no new trajectory follows
-        within RECOVER_WAIT_S. `timeout_s` grows to twice the longest planned trajectory's duration + 15 s
+        within RECOVER_WAIT_S; an arrival at a nav pose more than `refine_gain_m` off the goal point ends it
+        only when no refined trajectory follows within the grounding node's look after an arrival
+        (nodes/goal_refine.py) + LOOK_SLACK_S. `timeout_s` grows to twice the longest planned trajectory's duration + 15 s
         (a slowdown zone may halve the pace of a long drive through a narrow passage the whole way)."""
         t0 = time.monotonic()
         cid = str(result["command_id"])
@@ -293,6 +305,7 @@ class ClosedLoop:
             return Arrival(cid, "not_grounded", result.get("message", ""), nav_map, self.gt_pose_map(), None, 0, 0.0)
         budget, last = timeout_s, self.gt_pose_map()
         length, recover_until = 0.0, None
+        looked = False
         while time.monotonic() - t0 < budget:
             time.sleep(0.05)
             pose = self.gt_pose_map()
@@ -312,14 +325,18 @@ class ClosedLoop:
                 end, st = states[j], states[j].get("status")
                 status = "arrived" if st == "arrived" else "failed"
                 message = f"control {st}" + ("" if st == "arrived" else f": {end.get('reason')}")
-                if st == "arrived" or st not in RECOVERABLE or recover_until is not None and time.monotonic() > recover_until:
-                    break
                 # stale localisation that comes back, a divergence: the control node asks for a replan and
-                # the robot goes on, as it would on the robot; the end is the next trajectory's, or this one
+                # the robot goes on, as it would on the robot; the end is the next trajectory's, or this one.
+                # An arrival short of the goal point: the grounding node may refine it once from there.
+                wait_s = (RECOVER_WAIT_S if st in RECOVERABLE else None if st != "arrived" or looked
+                          else self._look_after_arrival_s(result))
+                if wait_s is None or recover_until is not None and time.monotonic() > recover_until:
+                    break
                 if recover_until is None:
-                    recover_until = time.monotonic() + RECOVER_WAIT_S
+                    recover_until = time.monotonic() + wait_s
                 if any(s.get("status") == "following" for s in states[j:]):
                     n_st, recover_until = n_st + j, None
+                    looked = looked or st == "arrived"
         else:
             status, message = "timeout", f"not at rest within {budget:g} s"
         self.wait_rest(5.0)

@@ -11,10 +11,13 @@ more than `grounding_node.refine_gain_m`, sends the goal candidates again with t
 and the same stamp: the same command for the planner (which replans from the newest pose, as for a
 goal that became occupied) and for the consoles.
 
-Only while the base drives to it: never after the control node said arrived, stopped or cancelled
-(an arrival is final), with the base still more than `refine_stop_m` from the pose it drives to, for
-at most `refine_window_s` after the command, and never across a new command or any stop or cancel
-(typed, the consoles' STOP on the stop topic, the planner's cancels). The pose driven to so far stays
+Only while the base drives to it, with the base still more than `refine_stop_m` from the pose it
+drives to, for at most `refine_window_s` after the command, and never across a new command or any
+stop or cancel (typed, the consoles' STOP on the stop topic, the planner's cancels). After the
+control node said arrived, one more look: when the base stands at its nav pose and that pose is
+more than `refine_gain_m` from the goal point, the maps of the next `refine_after_arrival_s` (its
+scans from there see what the doorway hid on the way) may refine it once more, as a person steps in
+once they see the floor; otherwise, and after that look, an arrival is final. The pose driven to so far stays
 the next candidate, so a refined pose the planner cannot reach falls back to it instead of cancelling.
 `Approach` and `approach_of` are pure; `refine_step` and `end_on` are the node's hooks.
 """
@@ -40,6 +43,8 @@ class Approach:
     sent_ns: int = 0  # wall clock when its goal went out (control states before it are another motion's)
     following: bool = False  # the control node said "following" since then (its earlier states are the last motion's)
     refined: int = 0
+    look_until_s: float | None = None  # arrived short of the goal point: one more look until then (monotonic)
+    looked: bool = False  # that look was used (the next arrival is final)
 
     @property
     def nav_xy(self) -> tuple[float, float]:
@@ -47,6 +52,12 @@ class Approach:
 
     def distance_to_goal(self) -> float:
         return math.hypot(self.nav_xy[0] - self.goal_xy[0], self.nav_xy[1] - self.goal_xy[1])
+
+    def look_after_arrival(self, robot_xyyaw, gain_m: float, stop_m: float) -> bool:
+        """An arrival at (within `stop_m` of) a nav pose standing more than `gain_m` off its goal point gets
+        one more look (the first arrival only)."""
+        return (not self.looked and robot_xyyaw is not None and self.distance_to_goal() > gain_m
+                and math.hypot(robot_xyyaw[0] - self.nav_xy[0], robot_xyyaw[1] - self.nav_xy[1]) <= stop_m)
 
     def refine(self, fs: Any, robot_xyyaw, radius_m: float, planner_cfg: Any, gain_m: float,
                stop_m: float) -> tuple[list, Any] | None:
@@ -94,21 +105,27 @@ def refine_step(node: Any) -> None:
     from mapg_robot.nodes.goal_msgs import candidates_path_msg, goal_pose_msg
 
     ap, gn = node.approach, node.gn
-    if ap is None or node._fs is None or node._fs_key == node._approach_key:
+    if ap is None or node._fs is None:
         return
-    node._approach_key = node._fs_key
-    if time.monotonic() > ap.deadline_s or ap.epoch != node._epoch:
+    now = time.monotonic()
+    if now > ap.deadline_s or ap.epoch != node._epoch or ap.look_until_s is not None and now > ap.look_until_s:
         end_on(node, ap)
         return
+    if node._fs_key == node._approach_key:
+        return
+    node._approach_key = node._fs_key
     pose = node.pose.latest
+    looking = ap.look_until_s is not None  # arrived: the base stands at its pose
     got = ap.refine(node._fs, None if pose is None else pose.xyyaw, node.gcfg.spatial.footprint_radius,
-                    node.cfg.planner, gn.refine_gain_m, gn.refine_stop_m)
+                    node.cfg.planner, gn.refine_gain_m, 0.0 if looking else gn.refine_stop_m)
     if got is None:
         return
     cands, nav = got
     with node._lock:  # no stop, cancel or arrival between the check and the goal going out
         if node.approach is not ap or ap.epoch != node._epoch:
             return
+        if looking:
+            ap.looked, ap.look_until_s = True, None
         node.refined += 1
         node.goal_pub.publish(goal_pose_msg((nav.x, nav.y, nav.yaw), ap.stamp_ns, node.frame))
         node.candidates_pub.publish(candidates_path_msg(cands, ap.stamp_ns, node.frame))
@@ -129,7 +146,8 @@ def end_on(node: Any, ap: Approach | None = None) -> None:
 def on_control_state(node: Any, cdr: bytes) -> None:
     """A mapg-control-state/1 record (std_msgs/String CDR): the motion is over once the control node,
     after following since the goal went out, says arrived, stopped or cancelled (it repeats its last
-    status until the new trajectory comes: an "arrived" before that is the previous motion's)."""
+    status until the new trajectory comes: an "arrived" before that is the previous motion's); an
+    arrival that gets one more look (`Approach.look_after_arrival`) ends it only if that look finds nothing."""
     import json
 
     from mapg_robot.msgs.typestore import deserialize
@@ -143,10 +161,16 @@ def on_control_state(node: Any, cdr: bytes) -> None:
         return
     if int(doc.get("stamp_ns") or 0) <= ap.sent_ns:
         return
-    if doc.get("status") == "following":
+    status = doc.get("status")
+    if status == "following":
         ap.following = True
-    elif ap.following and doc.get("status") in END_STATES:
-        end_on(node, ap)
+    elif ap.following and status in END_STATES:
+        gn, pose = node.gn, node.pose.latest
+        if (status == "arrived" and gn.refine_after_arrival_s > 0
+                and ap.look_after_arrival(None if pose is None else pose.xyyaw, gn.refine_gain_m, gn.refine_stop_m)):
+            ap.following, ap.look_until_s = False, time.monotonic() + gn.refine_after_arrival_s
+        else:
+            end_on(node, ap)
 
 
 def subscribe_endings(node: Any) -> list:
