@@ -39,8 +39,8 @@ _ARM = set(lx._p("arm 's length", "arms length", "arm length", "arm 's length aw
 
 
 def _vague_length(t, i: int) -> int | None:
-    """The end of "a few steps", "two paces", "an arm's length" at i (lengths without a unit), else None."""
-    k = i
+    """The end of "(about) a few steps", "two paces", "an arm's length" at i (lengths without a unit), else None."""
+    k = i + len(t.match_any(i, lx.HEDGES_BEFORE) or ())
     q = t.match_any(k, lx.VAGUE_QUANTITIES)
     if q:
         k += len(q) + (t.at(k + len(q)) == "of")

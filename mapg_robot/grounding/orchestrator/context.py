@@ -158,8 +158,9 @@ def statement(seg: list[str]) -> bool:
         j = k + 1
     elif w.isalpha() and _finite(seg[k + 1]) and _person(w):
         j = k + 1                               # "grandpa is reading in the study"
-    elif w in _SUBJECT_DETS:
-        e = subject_end(seg, k)
+    elif w in _SUBJECT_DETS or w.isalpha() and "'s" in seg[k + 1:k + 3] and \
+            all(x.isalpha() for x in seg[k:seg.index("'s", k)]):     # "Mrs Patel's family are coming"
+        e = subject_end(seg, seg.index("'s", k) if w not in _SUBJECT_DETS else k)
         if e is None:                           # "the right side when you are ...": no subject noun phrase
             return False
         j = e

@@ -154,6 +154,9 @@ def particles(p: "_Parser") -> None:
                     "directly", "carefully", "first", "forward", "forwards", "ahead", "onward", "onwards") or len(w) > 4 and w.endswith("ly") and w not in lx.NOUNS) and \
                 nxt in ("to", "into", "towards", "toward"):       # "drive once to the cupboard", "go quickly to"
             p.i += 1
+        elif w in ("outside", "inside", "upstairs", "downstairs", "outdoors", "indoors") and \
+                t.match_any(p.i + 1, lx.PRED_PHRASES) and nxt not in ("of", "to", "into"):
+            p.i += 1                       # "wait outside by the lift", "go upstairs next to the bathroom"
         elif w in ("over", "back", "up", "down", "on", "out", "along", "across", "off") and nxt in (
                 "to", "toward", "towards", "into", "onto", "there", "for", "in", "next", "near", "by", "beside",
                 "behind", "between", "close", "right", "left", "in", "under", "at", "until", "till") or \

@@ -1,0 +1,56 @@
+"""Session 17: an aside whose subject is someone's ("Mrs Smith's family are coming in, so ..."), a hedged length
+without a unit ("about an arm's length from X"), and a place adverb before a place ("wait outside by the lift").
+Classes found from held-out counts (clause count, anchor head); sentences of our own, none is a corpus line."""
+
+from __future__ import annotations
+
+import pytest
+
+from mapg_robot.grounding.orchestrator import Orchestrator
+
+ORCH = Orchestrator()
+
+
+def heads(text: str) -> list[tuple]:
+    return [(c.predicate, c.anchor.head) for c in ORCH.parse(text).clauses]
+
+
+@pytest.mark.parametrize("text,want", [
+    ("Mrs Smith's family are coming in, so wait in the lounge near the window", [("in", "lounge"), ("near", "window")]),
+    ("Dr Lee's patients are waiting, so go to the reception desk", [("near", "reception desk")]),
+    ("Tom's mum is here, so wait by the front door", [("near", "front door")]),
+    ("Mr Ahmed's daughter has arrived, could you wait next to the lift", [("near", "lift")]),
+])
+def test_an_aside_about_someones_people_is_set_aside(text: str, want: list) -> None:
+    q = ORCH.parse(text)
+    assert [(c.predicate, c.anchor.head) for c in q.clauses] == want
+    assert any("'s" in w for w in q.ignored)
+
+
+@pytest.mark.parametrize("text", ["go to Tom's room", "Tom's desk, wait by it"])
+def test_a_possessive_place_is_still_the_goal(text: str) -> None:
+    assert heads(text)[0][1] in ("room", "desk")
+
+
+@pytest.mark.parametrize("text,want", [
+    ("go to the kitchen and wait about an arm's length from the bin", [("in", "kitchen"), ("near", "bin")]),
+    ("wait roughly an arm's length from the bin", [("near", "bin")]),
+    ("go to the hall and stand about two steps from the coat rack", [("in", "hall"), ("near", "coat rack")]),
+    ("stay maybe a few paces from the door", [("near", "door")]),
+])
+def test_a_hedged_length_without_a_unit_is_near(text: str, want: list) -> None:
+    assert heads(text) == want
+
+
+@pytest.mark.parametrize("text,want", [
+    ("wait outside by the lift", [("near", "lift")]),
+    ("go and wait outside near the main door", [("near", "door")]),
+    ("go upstairs next to the bathroom", [("near", "bathroom")]),
+    ("the team are in the meeting room, so wait outside by the lift", [("in", "meeting room"), ("near", "lift")]),
+])
+def test_a_place_adverb_before_a_place_is_no_refusal(text: str, want: list) -> None:
+    assert heads(text) == want
+
+
+def test_outside_of_a_room_is_still_by_it() -> None:
+    assert heads("wait outside of the lab") == [("near", "lab")]
