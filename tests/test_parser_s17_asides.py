@@ -54,3 +54,22 @@ def test_a_place_adverb_before_a_place_is_no_refusal(text: str, want: list) -> N
 
 def test_outside_of_a_room_is_still_by_it() -> None:
     assert heads("wait outside of the lab") == [("near", "lab")]
+
+
+# ---------------------------------------------------------------- a named area or point is a place, not a filler
+@pytest.mark.parametrize("text,want", [
+    ("go to the play area", [("in", "play area")]),
+    ("take me to the staff area", [("in", "staff area")]),
+    ("head to the kids area please", [("in", "kids area")]),
+    ("go to the meeting point", [("near", "meeting point")]),
+    ("wait at the drop-off point", [("near", "drop-off point")]),
+    ("go to the parking spot", [("near", "parking spot")]),
+])
+def test_a_noun_before_area_or_point_names_a_place(text: str, want: list) -> None:
+    assert heads(text) == want
+
+
+@pytest.mark.parametrize("text", ["go to the quiet spot", "go to the good spot"])
+def test_an_adjective_before_spot_names_no_place(text: str) -> None:
+    with pytest.raises(Exception, match="needs a place"):
+        ORCH.parse(text)

@@ -11,7 +11,7 @@ from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as ph
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 from mapg_robot.grounding.orchestrator.np_words import is_content
-from mapg_robot.grounding.orchestrator.wn_nouns import is_named_person, is_person, lexicalized
+from mapg_robot.grounding.orchestrator.wn_nouns import is_named_person, is_person, lexicalized, plain_noun
 
 if TYPE_CHECKING:
     from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase
@@ -145,21 +145,24 @@ def _is_filler(np: "NounPhrase") -> bool:
         not area_place(np.ref.head)
 
 
-_AREAS = {"area", "zone", "space", "section"}
+_POINTS = {"point", "spot"}
+_AREAS = {"area", "zone", "space", "section"} | _POINTS
 
 
 def area_place(head: str) -> bool:
-    """ "the waiting area", "the loading zone", "the dining area": a filler noun after a noun or a gerund
-    names a part of the building, a place like a room."""
+    """ "the waiting area", "the loading zone", "the play area", "the meeting point", "the drop-off point": a filler
+    noun after a noun or a gerund names a part of the building, a place like a room ("a quiet spot" does not)."""
     words = head.split()
     if len(words) < 2 or words[-1] not in _AREAS:
         return False
     m = words[-2]
-    return m in lx.NOUNS or m in lx.ROOM_WORDS or len(m) > 5 and m.endswith("ing") or lexicalized(head)
+    return m in lx.NOUNS or m in lx.ROOM_WORDS or len(m) > 5 and m.endswith("ing") or lexicalized(head) or \
+        plain_noun(m)
 
 
 def _room_like(np: "NounPhrase") -> bool:
-    return not np.pronoun and (np.ref.head.split()[-1] in lx.ROOM_WORDS or area_place(np.ref.head))
+    return not np.pronoun and (np.ref.head.split()[-1] in lx.ROOM_WORDS or area_place(np.ref.head) and
+                               np.ref.head.split()[-1] not in _POINTS)     # "the meeting point": by it
 
 
 def place_pred(np: "NounPhrase") -> str:

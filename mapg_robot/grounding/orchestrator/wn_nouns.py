@@ -179,3 +179,13 @@ def adjective_only(w: str) -> bool:
         return _lookup(f"{WORDNET_DIR}/index.adj", w) is not None and _lookup(f"{WORDNET_DIR}/index.noun", w) is None
     except OSError:
         return False
+
+
+@lru_cache(maxsize=2048)
+def plain_noun(w: str) -> bool:
+    """A word WordNet knows as a noun (a plural as its singular) and not as an adjective: "play", "staff", "kids",
+    "drop-off" ("quiet", "good" are adjectives too)."""
+    try:
+        return bool(_lexfiles(w)) and _lookup(f"{WORDNET_DIR}/index.adj", w) is None
+    except OSError:
+        return False
