@@ -17,7 +17,8 @@ creating process's pid; namespaces of dead creators are removed on the next `Lan
 `Lan(..., emulate=HOST)` is for kernels without netem (`netem_available()`): HOST gets a subnet of its
 own (10.77.1.0/24) routed by the hub through a TUN device that bench/linkemu.py serves in userspace
 (delay, jitter, loss, rate per direction; SIGUSR1/2 = outage on/off): real kernel packets and TCP, a
-Python process deciding their fate.
+Python process deciding their fate. `emulate=[HOST, ...]` puts several hosts there (10.77.1.1, .2, ...: a
+site's robots behind one access point): they share the emulator, so its rate and its outages are all of theirs.
 """
 
 from __future__ import annotations
@@ -152,7 +153,7 @@ def remove_stale() -> int:
 class Lan:
     """Hosts (network namespaces) on one bridge; see the module docstring."""
 
-    def __init__(self, hosts: list[str], subnet: str = SUBNET, emulate: str | None = None):
+    def __init__(self, hosts: list[str], subnet: str = SUBNET, emulate: str | list[str] | None = None):
         reason = netns_unavailable()
         if reason:
             raise MapgError(reason)
@@ -161,10 +162,13 @@ class Lan:
         self.hub = f"{self.tag}-lan"
         self.hosts = list(hosts)
         self.ip = {h: f"{subnet}.{i + 1}" for i, h in enumerate(hosts)}
-        self.emulated, self.routed_subnet = emulate, ROUTED
+        #: the hosts behind the link emulator (bench/linkemu.py), each on the routed subnet
+        self.emulated_hosts = [] if emulate is None else [emulate] if isinstance(emulate, str) else list(emulate)
+        self.emulated = self.emulated_hosts[0] if self.emulated_hosts else None
+        self.routed_subnet = ROUTED
         self._emu: subprocess.Popen | None = None
-        if emulate is not None:
-            self.ip[emulate] = f"{ROUTED}.1"
+        for k, h in enumerate(self.emulated_hosts):
+            self.ip[h] = f"{ROUTED}.{k + 1}"
         self.ns = {h: f"{self.tag}-{h}" for h in hosts}
         # each host its own /dev/shm (a directory bound over it in the host's processes): Zenoh hands large
         # payloads over in shared memory when both ends can open its segments, which namespaces of one
@@ -198,36 +202,38 @@ class Lan:
             _run(IP, "-n", ns, "link", "add", "eth0", "type", "veth", "peer", "name", port, "netns", self.hub)
             _run(IP, "-n", ns, "addr", "add", f"{self.ip[h]}/24", "dev", "eth0")
             _run(IP, "-n", ns, "link", "set", "eth0", "up")
-            if h == self.emulated:
+            if h in self.emulated_hosts:  # the hub is each one's gateway (.254 on every port, a host route back)
                 _run(IP, "-n", ns, "route", "add", "default", "via", f"{ROUTED}.254")
-                _run(IP, "-n", self.hub, "addr", "add", f"{ROUTED}.254/24", "dev", port)
+                _run(IP, "-n", self.hub, "addr", "add", f"{ROUTED}.254/32", "dev", port)
                 _run(IP, "-n", self.hub, "link", "set", port, "up")
+                _run(IP, "-n", self.hub, "route", "add", f"{self.ip[h]}/32", "dev", port)
             else:
                 _run(IP, "-n", self.hub, "link", "set", port, "master", "br0", "up")
         if self.emulated is not None:
             self._route_through_tun()
 
     def _route_through_tun(self) -> None:
-        """The emulated host's link routed through tun0 in the hub, both ways (bench/linkemu.py reads it)."""
-        hub, port = self.hub, self._port(self.emulated)
+        """The emulated hosts' links routed through tun0 in the hub, both ways (bench/linkemu.py reads it)."""
+        hub, ports = self.hub, [self._port(h) for h in self.emulated_hosts]
         _run(IP, "-n", hub, "addr", "add", f"{self._gw}/24", "dev", "br0")
         for h in self.hosts:
-            if h != self.emulated:
+            if h not in self.emulated_hosts:
                 _run(IP, "-n", self.ns[h], "route", "add", f"{ROUTED}.0/24", "via", self._gw)
         _run(IP, "-n", hub, "tuntap", "add", "dev", "tun0", "mode", "tun")
         _run(IP, "-n", hub, "link", "set", "tun0", "up")
         for key in ("net.ipv4.ip_forward=1", "net.ipv4.conf.all.rp_filter=0", "net.ipv4.conf.default.rp_filter=0",
-                    "net.ipv4.conf.tun0.rp_filter=0", f"net.ipv4.conf.{port}.rp_filter=0",
+                    "net.ipv4.conf.tun0.rp_filter=0", *(f"net.ipv4.conf.{p}.rp_filter=0" for p in ports),
                     "net.ipv4.conf.br0.rp_filter=0", "net.ipv4.conf.all.send_redirects=0"):
             _run(IP, "netns", "exec", hub, "sysctl", "-qw", key)
-        _run(IP, "-n", hub, "rule", "add", "iif", port, "lookup", "100")
+        for port in ports:
+            _run(IP, "-n", hub, "rule", "add", "iif", port, "lookup", "100")
         _run(IP, "-n", hub, "rule", "add", "iif", "br0", "to", f"{ROUTED}.0/24", "lookup", "100")
         _run(IP, "-n", hub, "route", "add", "default", "dev", "tun0", "table", "100")
         self._start_emulator(LinkShape())
 
     @property
     def _gw(self) -> str:
-        other = next(h for h in self.hosts if h != self.emulated)
+        other = next(h for h in self.hosts if h not in self.emulated_hosts)
         return f"{self.ip[other].rsplit('.', 1)[0]}.254"
 
     def _start_emulator(self, shape: LinkShape) -> None:
@@ -282,7 +288,7 @@ class Lan:
         if shape.rate_mbit > 0:
             netem += ["rate", f"{shape.rate_mbit}mbit"]
         rate = [f"rate {shape.rate_mbit:g} Mbit/s"] if shape.rate_mbit > 0 else []
-        if host == self.emulated:
+        if host in self.emulated_hosts:  # one emulator for them all: the shape is every emulated host's
             self._start_emulator(shape)
             return Shaping("linkemu (userspace, bench/linkemu.py)", parts + rate)
         self.unshape(host)
@@ -303,9 +309,10 @@ class Lan:
             _run(TC, "-n", ns, "qdisc", "del", "dev", dev, "root", check=False)
 
     def outage(self, host: str, on: bool, down: bool = False) -> None:
-        """Cut (`on`) or restore `host`'s link: off the bridge (packets vanish), or the link down (`down`)."""
+        """Cut (`on`) or restore `host`'s link: off the bridge (packets vanish), or the link down (`down`). An
+        emulated host's outage is the emulator's: every emulated host's link is cut (one access point)."""
         port = self._port(host)
-        if host == self.emulated and not down:
+        if host in self.emulated_hosts and not down:
             self._emu.send_signal(signal.SIGUSR1 if on else signal.SIGUSR2)
             return
         if down:

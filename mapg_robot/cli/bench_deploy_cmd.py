@@ -32,6 +32,10 @@ def deploy(
     workdir: Annotated[Optional[Path], typer.Option("--workdir", help="Keep each process's log and the site here "
                                                     "(default: a temporary folder).")] = None,
     report: Annotated[Optional[Path], typer.Option("--report", help="Also write the numbers as JSON here.")] = None,
+    robots: Annotated[Optional[int], typer.Option("--robots", min=1, max=4, help="A fleet instead: robots 1..N each "
+                      "on its own host across the shaped link, one edge (GT grounding + planner per robot) serving "
+                      "1, then 2, ... N of them; --n rounds per robot and size; STOP, trajectory, link bytes per "
+                      "robot, the edge's CPU per size (bench/deploy_fleet_measure.py).")] = None,
 ) -> None:
     """Robot (router, sim, control) <-> edge (grounding, planner) <-> operator (console) as network namespaces,
     the robot's link shaped like Wi-Fi: command -> first trajectory, STOP -> zero Twist, outages.
@@ -50,6 +54,8 @@ def deploy(
       sudo mapg bench deploy --edge live --secure --n 10 --drives 16 --outage 5 --meter 0
 
       sudo mapg bench deploy --edge live --n 10 --drives 8 --quality --report out/bench_deploy_quality.json
+
+      sudo mapg bench deploy --robots 3 --n 10 --report out/bench_deploy_fleet.json
     """
     import tempfile
 
@@ -61,6 +67,11 @@ def deploy(
     holds = tuple(outage or [5.0])
     if any(not 0 < h <= 60 for h in holds):
         raise MapgError("--outage must be seconds in (0, 60]")
+    if robots is not None:
+        if secure or edge != "gt" or drives or quality or outage:
+            raise MapgError("--robots measures the open profile's GT edge: leave out --secure, --edge live, "
+                            "--drives, --quality and --outage")
+        return _fleet(robots, n, workdir, report)
     with tempfile.TemporaryDirectory(prefix="mapg_deploy_") as tmp:
         wd = workdir or Path(tmp)
         wd.mkdir(parents=True, exist_ok=True)
@@ -114,6 +125,33 @@ def deploy(
             console.print(f"  {topic}: {hz:.1f} msg/s, {bps * 8e-6:.2f} Mbit/s{comp}", highlight=False, markup=False)
         console.print(f"  with images compressed: {bw['compressed_total_mbit_s']} Mbit/s", highlight=False,
                       markup=False)
+    _targets_and_report(res, report)
+
+
+def _fleet(robots: int, n: int, workdir: Path | None, report: Path | None) -> None:
+    """`--robots N`: bench/deploy_fleet_measure.py's runs, printed per fleet size and robot."""
+    import tempfile
+
+    from mapg_robot.bench.deploy_fleet_measure import measure_fleet
+
+    with tempfile.TemporaryDirectory(prefix="mapg_deploy_fleet_") as tmp:
+        wd = workdir or Path(tmp)
+        wd.mkdir(parents=True, exist_ok=True)
+        res = measure_fleet(wd, robots=robots, n=n, progress=lambda m: console.print(m, highlight=False, markup=False))
+    console.print(f"link: {res['link']['note']}; {res['cpus']} CPUs", highlight=False, markup=False)
+    for z in res["sizes"]:
+        a = z["all"]
+        console.print(f"{z['robots']} robot(s) ({z['seconds']} s, load {z['load'][0]}-{z['load'][1]}): edge CPU "
+                      f"{z['edge_cpu_s_per_s']} s/s; command -> first trajectory p50 / p95 {a['traj_p50']} / "
+                      f"{a['traj_p95']} ms ({a['traj_n']} of {a['rounds']})", highlight=False, markup=False)
+        for ns, s in z["robot"].items():
+            console.print(f"  {ns}: trajectory p50 / p95 {s['traj_p50']} / {s['traj_p95']} ms, STOP p50 / p99 "
+                          f"{s['stop_p50']} / {s['stop_p99']} ms ({s['stop_n']}), link {s['link_kB_s']} kB/s, "
+                          f"{s['crossed']} reached another robot", highlight=False, markup=False)
+    _targets_and_report(res, report)
+
+
+def _targets_and_report(res: dict, report: Path | None) -> None:
     for name, ok in res["targets"].items():
         console.print(f"{'met   ' if ok else 'MISSED'} {name}", highlight=False, markup=False)
     if report is not None:
