@@ -23,6 +23,7 @@ import numpy as np
 from mapg_robot.config.spatial import SpatialConfig
 from mapg_robot.gridops import distance_to_nearest
 from mapg_robot.grounding import frames as F
+from mapg_robot.grounding.anchor_fields import FIELDS
 from mapg_robot.grounding.box_geom import (beyond_along_ray, box_inside, box_surface_distance,  # noqa: F401  (re-exported)
                                            maximum_const, radial_distance)
 from mapg_robot.grounding.frames import AnchorGeom, FrameChoice  # noqa: F401  (re-exported)
@@ -81,7 +82,7 @@ def near(x: np.ndarray, y: np.ndarray, a: AnchorGeom, gap: float, sigma: float,
     plus a weak pull toward `gap` (pull_sigma): alone it peaks at the gap, and a clause that fixes
     the point elsewhere in the band ("1.5 m right of the chair, near the sink") is not dragged
     toward a ring it already satisfies."""
-    s = box_surface_distance(x, y, a)
+    s = surface_distance(x, y, a)
     if band is None:
         return metric(s, gap, sigma)
     lo, hi = band
@@ -89,6 +90,11 @@ def near(x: np.ndarray, y: np.ndarray, a: AnchorGeom, gap: float, sigma: float,
     out *= out
     out *= -0.5 / (sigma * sigma)
     return out + metric(s, gap, pull_sigma)
+
+
+def surface_distance(x: np.ndarray, y: np.ndarray, a: AnchorGeom) -> np.ndarray:
+    """`box_surface_distance`, an object box's grid kept across commands (anchor_fields.py; read-only)."""
+    return FIELDS.grid("surface", a, x, y, lambda gx, gy: box_surface_distance(gx, gy, a))
 
 
 def near_gap(a: AnchorGeom, gap_min: float = 0.5, gap_max: float = 1.0, frac: float = 0.5) -> float:
@@ -131,7 +137,7 @@ def centering(x: np.ndarray, y: np.ndarray, center_xy: np.ndarray, sigma: float)
 
 def extremal(x: np.ndarray, y: np.ndarray, a: AnchorGeom, scale: float, closest: bool = True) -> np.ndarray:
     """closest_to: −d/scale; farthest_from: +d/scale (d = distance to the box surface)."""
-    d = box_surface_distance(x, y, a)
+    d = surface_distance(x, y, a)
     return -d / scale if closest else d / scale
 
 
@@ -214,7 +220,8 @@ class KernelSpec:
             band = (p["band_min"], p["band_max"]) if "band_min" in p else None
             out["metric"] = near(x, y, a, p["gap"], p["sigma_m"], band, p.get("pull_sigma_m", 1.0))
         elif k == "ring":
-            out["metric"] = metric(radial_distance(x, y, a, p["distance_from"]), p["d0"], p["sigma_m"])
+            r = surface_distance(x, y, a) if p["distance_from"] == "surface" else radial_distance(x, y, a, "center")
+            out["metric"] = metric(r, p["d0"], p["sigma_m"])
         elif k == "between":
             out["spatial"] = between(x, y, a.xy, self.anchor2.xy, p["sigma_across"], p["sigma_along"], p.get("s0"))
         elif k == "extremal":
@@ -229,7 +236,9 @@ class KernelSpec:
     def surface_metric(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """A directional kernel's metric term on the distance beyond the box along the ray (surface
         convention): the part of it that does not depend on the frame of reference."""
-        return metric(beyond_along_ray(x, y, self.anchor), self.params["d0"], self.params["sigma_m"])
+        a = self.anchor
+        beyond = FIELDS.grid("beyond", a, x, y, lambda gx, gy: beyond_along_ray(gx, gy, a))
+        return metric(beyond, self.params["d0"], self.params["sigma_m"])
 
     def metric_key(self) -> tuple | None:
         """What `surface_metric` reads (the anchor's box, d0, sigma), hashable; None for other kernels."""
