@@ -13,16 +13,6 @@ app = typer.Typer(help="Run one live node on the Zenoh bus (one node per process
                   no_args_is_help=True)
 
 
-def status_line(name: str, values: dict, level: int, message: str) -> str:
-    """One line of rich markup from a node's status values."""
-    colour = {0: "green", 1: "yellow", 2: "red"}.get(level, "dim")
-    v = values.get
-    return (f"[bold {colour}]{name}[/] {v('msgs_per_s_in', 0):.0f} msg/s in | {v('keyframes', 0)} keyframes | "
-            f"{v('objects', 0)} objects, {v('rooms', 0)} rooms (v{v('graph_version', 0)}) | "
-            f"queue {v('queue_depth', 0)}, lag {v('lag_s', 0.0):.2f} s | dropped {v('dropped', 0)} | "
-            f"[{colour}]{message}[/]")
-
-
 @app.command("mapping")
 def mapping(
     config: ConfigOpt = None,
@@ -46,7 +36,7 @@ def mapping(
 
       MAPG_BUS__LISTEN='[]' MAPG_BUS__CONNECT='["tcp/127.0.0.1:7447"]' mapg replay logs/default.mcap -c configs/loopback.yaml
     """
-    from mapg_robot.cli.run_cmd import serve
+    from mapg_robot.cli.serve import serve, status_line
     from mapg_robot.errors import MapgError
     from mapg_robot.nodes.mapping_node import MappingNode
 
@@ -97,7 +87,7 @@ def mapping(
 def _serve_one(name: str, config: Optional[Path], duration: float, map_path: Optional[Path] = None,
                robot: Optional[str] = None) -> None:
     """Build one runtime node (grounding | planner | control) on its own bus and serve it until a signal."""
-    from mapg_robot.cli.run_cmd import node_line, serve
+    from mapg_robot.cli.serve import node_line, serve
     from mapg_robot.nodes.runtime import build_node
 
     cfg = load(config, robot)
@@ -190,7 +180,7 @@ def robot_state(config: ConfigOpt = None, duration: _DurationOpt = 0.0, robot: R
     """
     from rich.markup import escape
 
-    from mapg_robot.cli.run_cmd import serve
+    from mapg_robot.cli.serve import serve
     from mapg_robot.kinematics.state_publisher import RobotStatePublisher
 
     cfg = load(config, robot)
@@ -211,7 +201,7 @@ def _serve_link(which: str, config: Optional[Path], duration: float, robot: Opti
     """Serve the link's compressor (robot) or republisher (edge) until a signal (nodes/compress_node.py)."""
     from rich.markup import escape
 
-    from mapg_robot.cli.run_cmd import serve
+    from mapg_robot.cli.serve import serve
     from mapg_robot.nodes.compress_node import CompressNode, RepublishNode
 
     cfg = load(config, robot)
