@@ -73,3 +73,24 @@ def test_a_noun_before_area_or_point_names_a_place(text: str, want: list) -> Non
 def test_an_adjective_before_spot_names_no_place(text: str) -> None:
     with pytest.raises(Exception, match="needs a place"):
         ORCH.parse(text)
+
+
+# ---------------------------------------------------------------- "robot" in a thing's name is no addressee
+@pytest.mark.parametrize("text,head", [
+    ("go to the robot arm", "robot arm"),
+    ("wait by the robot charging dock", "robot charging dock"),
+    ("where is the vacuum robot station?", "vacuum robot station"),
+    ("park at the robot station", "robot station"),
+])
+def test_robot_before_a_noun_names_a_thing(text: str, head: str) -> None:
+    assert heads(text) == [("near", head)]
+
+
+@pytest.mark.parametrize("text,want", [
+    ("go to the left of the robot", [("left_of", "viewer")]),
+    ("come to the robot, please", [("near", "viewer")]),
+    ("robot, go to the kitchen", [("in", "kitchen")]),
+    ("okay robot please go to the fridge", [("near", "fridge")]),
+])
+def test_robot_alone_is_still_the_robot(text: str, want: list) -> None:
+    assert heads(text) == want

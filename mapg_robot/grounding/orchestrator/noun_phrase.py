@@ -107,7 +107,7 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
     if i >= len(t) or depth > MAX_DEPTH:
         return None
     v = t.match_any(i, lx.VIEWER_WORDS)
-    if v:
+    if v and not (v[-1] == "robot" and is_content(t, i + len(v))):        # (not "the robot arm": a thing)
         return NounPhrase(viewer_ref(t.text(i, i + len(v))), i, i + len(v), viewer=True)
     p = t.match_any(i, _PRONOUN_PHRASES)
     if p in (("its",), ("their",)) and (is_content(t, i + 1) or t.at(i + 1) in ("foot", "feet")) and \

@@ -28,6 +28,8 @@ def singular(word: str) -> str:
 def is_content(t: Tokens, k: int) -> bool:
     """A word that can be part of a noun phrase (not a function word, unit, number or punctuation)."""
     w = t.at(k)
+    if w == "robot" and t.at(k + 1) not in ("robot", None) and is_content(t, k + 1):
+        return True                             # "the robot arm", "the robot station": a thing, not the addressee
     return bool(w) and _word(w) and w not in _STOP_WORDS and w not in lx.FILLERS_1 and w not in lx.UNITS \
         and w not in lx.NUMBER_WORDS and w not in lx.VIEWER_POSSESSIVES  # type: ignore[operator]
 
@@ -77,7 +79,7 @@ def is_boundary(t: Tokens, k: int, seen_noun: bool) -> bool:
             is_content(t, k + 1) and t.at(k + 1) not in lx.DETERMINERS and not t.match_any(k + 1, lx.PRED_PHRASES):
         return False                              # "go to nearest seating": the article dropped
     if w in _STOP_WORDS or w in lx.FILLERS_1 or w in lx.VIEWER_POSSESSIVES or w in phr.SPEECH_TAILS:  # type: ignore[operator]
-        return True
+        return not (w == "robot" and is_content(t, k))      # ("the robot arm": a thing named by the word)
     if seen_noun and w in lx.ORDINALS and t.at(k + 1) in ("from", "counting"):
         return True                               # "the chair second from the door"
     if seen_noun and w in ("after", "before", "counting", "starting"):
