@@ -39,18 +39,21 @@ def _spacing(v: np.ndarray) -> tuple[float, int] | None:
     phase (the focus's coarse cells start at any fine cell) are kept apart, each one a plain grid."""
     if v.size < 2:
         return None
-    step = float(v[1] - v[0])
-    return round(step, 4), int(round((float(v[0]) / step) % 1.0 * 16)) % 16
+    x0, x1 = v[:2].tolist()  # Python floats: numpy scalars' arithmetic costs a microsecond an operation
+    step = x1 - x0
+    return round(step, 4), int(round((x0 / step) % 1.0 * 16)) % 16
 
 
 def _index(lattice: np.ndarray, want: np.ndarray) -> np.ndarray | slice | None:
     """Where the lattice holds the wanted centers (exactly, in their order): a slice when they are a
-    block of it, indices otherwise; None when one is missing."""
-    a = int(np.searchsorted(lattice, want[0]))
-    if np.array_equal(lattice[a:a + want.size], want):
-        return slice(a, a + want.size)
-    idx = np.searchsorted(lattice, want)
-    if int(idx.max()) >= lattice.size or not np.array_equal(lattice[idx], want):
+    block of it, indices otherwise; None when one is missing. (Compared as bytes: np.array_equal costs
+    ≈ 5 x as much on these few hundred values, and the lookup runs for every anchor candidate.)"""
+    a = int(lattice.searchsorted(want[0]))
+    b = a + want.size
+    if b <= lattice.size and lattice[a:b].tobytes() == want.tobytes():
+        return slice(a, b)
+    idx = lattice.searchsorted(want)
+    if int(idx.max()) >= lattice.size or lattice[idx].tobytes() != want.tobytes():
         return None
     return idx
 
@@ -79,7 +82,7 @@ class FieldCache:
                 and x.shape[0] == 1 and y.shape[1] == 1 and x.size and y.size):
             return fn(x, y)
         xs, ys = x.ravel(), y.ravel()
-        key = (name, a.id, a.center.tobytes(), a.size.tobytes(), float(a.yaw), _spacing(xs), _spacing(ys))
+        key = (name, a.id, a.center.tobytes(), a.size.tobytes(), a.yaw, _spacing(xs), _spacing(ys))
         with self._lock:
             hit = self._fields.get(key)
             if hit is not None:
