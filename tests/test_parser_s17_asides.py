@@ -94,3 +94,14 @@ def test_robot_before_a_noun_names_a_thing(text: str, head: str) -> None:
 ])
 def test_robot_alone_is_still_the_robot(text: str, want: list) -> None:
     assert heads(text) == want
+
+
+# ---------------------------------------------------------------- what to avoid, said after an aside
+@pytest.mark.parametrize("text,want", [
+    ("wait left of the couch, from the door, I mean as you walk in, and don't stand anywhere near the bin",
+     [("left_of", "couch"), ("away_from", "bin")]),
+    ("stop right of the desk, I mean as you come in, and not too close to the printer",
+     [("right_of", "desk"), ("away_from", "printer")]),
+])
+def test_an_avoided_place_after_an_aside_is_still_a_clause(text: str, want: list) -> None:
+    assert heads(text) == want

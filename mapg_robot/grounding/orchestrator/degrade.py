@@ -194,6 +194,9 @@ def segment_end(t: Tokens, k: int) -> int:
             n = j + 1 + (t.at(j + 1) in ("then", "also", "just"))
             if (_verb(t.at(n)) or t.at(n) in ("keep", "remain")) and t.at(n + 1) not in ("it", "them", "her", "him"):
                 return j                    # ("... while I cook and keep away from the bin")
+            if w in ("and", "but") and str(lx.PRED_PHRASES.get(t.match_any(n, lx.PRED_PHRASES) or (), "")) == \
+                    "away_from":
+                return j                    # ("I mean as you walk in, and away from the bin": a constraint again)
             if w != "then" and t.at(n) in ("i", "we", "could", "can", "would") and command_at(t, n):
                 return j                    # "..., and I'd like you to wait by ...", "so could you ..."
 
