@@ -105,3 +105,12 @@ def test_robot_alone_is_still_the_robot(text: str, want: list) -> None:
 ])
 def test_an_avoided_place_after_an_aside_is_still_a_clause(text: str, want: list) -> None:
     assert heads(text) == want
+
+
+@pytest.mark.parametrize("text,want", [
+    ("wait in front of the tank, the children love it, but not near the table",
+     [("in_front_of", "tank"), ("away_from", "table")]),
+    ("stand by the door, my husband is coming, and next to the coat rack", [("near", "door"), ("near", "coat rack")]),
+])
+def test_a_constraint_joined_after_a_statement_belongs_to_the_request(text: str, want: list) -> None:
+    assert heads(text) == want

@@ -92,6 +92,9 @@ def sentences_of(p: "_Parser") -> None:
     stated = [_statement(p.t.toks[a:b]) for a, b in spans]
     has = [not st and (p._has_intent(a, b) or command_at(p.t, a) or any(stated) and _places(p.t, a, b))
            for (a, b), st in zip(spans, stated)]  # ("The guests arrive at six. bed, foot of it, wait there")
+    more = [n > 0 and p.t.at(a) in ("and", "but") and bool(p.t.match_any(a + 1, lx.PRED_PHRASES)) for n, (a, b) in
+            enumerate(spans)]                   # ", the kids love it, but away from the table": the request again
+    has = [h or m and any(has[:n]) for n, (h, m) in enumerate(zip(has, more))]
     if not any(has) or all(has) or any(h and _needs_antecedent(p.t.toks[a:b]) for (a, b), h in zip(spans, has)):
         return                          # "I left my glasses on the table, could you go there": keep both
     from mapg_robot.grounding.orchestrator.antecedents import described_after
@@ -107,6 +110,8 @@ def sentences_of(p: "_Parser") -> None:
             seg = p.t.toks[a:b]
             if len(seg) > 2 and seg[0] in ("so", "and", "but", "then") and not keep:
                 seg = seg[1:]                   # "It is raining, so could you ...": the joiner went with the aside
+            if keep and seg[0] in ("and", "but"):
+                keep[-1] = ","                  # a constraint of the request said after an aside
             keep += seg + ["."]
         else:
             if not keep and p.context_room is None:
