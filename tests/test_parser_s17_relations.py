@@ -37,3 +37,22 @@ def test_a_relation_that_picks_the_room_or_its_part_stays_on_it(text: str, want:
 ])
 def test_a_place_in_the_room_is_still_its_own_clause(text: str, want: list) -> None:
     assert clauses(text) == want
+
+
+# ---------------------------------------------------------------- being "in" what is no place
+@pytest.mark.parametrize("text,want", [
+    ("stand behind the camera, so you're in the shot but not in the way", [("behind", "camera", None, [])]),
+    ("park next to the shelf so that you're in view of the camera", [("near", "shelf", None, [])]),
+    ("wait east of the stand, in the shade of the awning", [("east_of", "stand", None, [])]),
+    ("wait by the door, in the dark", [("near", "door", None, [])]),
+])
+def test_in_an_act_or_state_is_no_clause(text: str, want: list) -> None:
+    assert clauses(text) == want
+
+
+@pytest.mark.parametrize("text,want", [
+    ("go to the kitchen and wait in the pantry", [("in", "kitchen", None, []), ("in", "pantry", None, [])]),
+    ("stand in the shade", [("in", "shade", None, [])]),
+])
+def test_a_room_or_a_lone_place_stays(text: str, want: list) -> None:
+    assert clauses(text) == want

@@ -8,6 +8,8 @@
   "the door on the far side of the hall" -> relation `in(lab)` / `in(hall)`, no part;
 - an ordinal counted in a row is not picked by the row: "the last pot in the row" -> pot, ordinal -1;
 - "away from X, the farthest you can" (the superlative said apart) is `farthest_from(X)`;
+- "in" something that is no place ("so you're in the shot", "in the shade of the awning": WordNet's first sense
+  an act, state or phenomenon) beside another clause is ignored;
 - in a go-command, a side or compass direction after the anchor is a constraint of the goal, not what picks
   the anchor: "go near the sink left of the microwave", "stand behind the counter right of the till" ->
   `near(sink)`, `left_of(microwave)` (objects are picked by near / in / on / closest: GUIDE.md's relations,
@@ -59,6 +61,24 @@ def _room_relations(r: Referent | None) -> None:
         _room_relations(a)
 
 
+_NO_PLACE_SENSES = {4, 7, 9, 10, 19, 26}           # WordNet noun.act, attribute, cognition, communication, phenomenon, state
+
+
+def _no_place(r: Referent) -> bool:
+    """ "the shot", "view", "the shade", "the rain": a noun whose first sense is an act, a state or a phenomenon
+    (WordNet), not one of the parser's nouns: being "in" it places nothing."""
+    from mapg_robot.grounding.orchestrator.wn_nouns import _lexfiles
+
+    w = r.head
+    if " " in w or w in lx.NOUNS or w in lx.ROOM_WORDS or r.relations or r.part:
+        return False
+    try:
+        senses = _lexfiles(w)
+    except OSError:
+        return False
+    return bool(senses) and senses[0] in _NO_PLACE_SENSES
+
+
 def _key(r: Referent | None) -> tuple | None:
     if r is None:
         return None
@@ -97,6 +117,9 @@ def tidy(clauses: list[Clause], ignored: list[str]) -> list[Clause]:
         away[0].predicate = "farthest_from"     # "go far from the fryer, the farthest you can"
     out: list[Clause] = []
     for c in clauses:
+        if c.predicate == "in" and len(clauses) > 1 and _no_place(c.anchor):
+            ignored.append(f"in {c.anchor.text or c.anchor.head}")   # "so you're in the shot", "in the shade"
+            continue
         c.anchor.relations = [x for x in c.anchor.relations if not (
             x.predicate == c.predicate and x.anchor.head == c.anchor.head and not x.anchor.attributes)]
         # ^ "in front of the microwave no the oven, in front of the oven": said again, no relation to itself
