@@ -13,10 +13,14 @@ mix instead of asking (min_top_prob 0, min_margin 0, entropy 1), so every comman
 pipeline: parse, beliefs over 500 objects, 3 x 3-candidate densities, goals, checks. Wall-clock,
 thread CPU and process CPU time (`time.process_time`: numpy's helper threads included) are reported
 per command, with the load average: other processes on the machine inflate the wall clock.
+`answers_sha256` fingerprints what the commands answered (status, goal, nav pose, anchor, retries; metres
+to 0.1 mm): a speed change that keeps it kept every answer.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import os
 import time
@@ -115,7 +119,7 @@ def latency_500(path: str | Path, n_objects: int = 500, n_commands: int = 60, se
     cmds = commands(picked, fs, rng, n_commands)
     for text, pose in cmds[:warmup]:
         grounder.ground(text, g, fs, pose)
-    wall, cpu, proc, mix, hyps, stages, grounded, retries = [], [], [], [], [], {}, 0, 0
+    wall, cpu, proc, mix, hyps, stages, grounded, retries, answers = [], [], [], [], [], {}, 0, 0, []
     load0 = os.getloadavg()
     for text, pose in cmds:
         t0, c0, p0 = time.perf_counter(), time.thread_time(), time.process_time()
@@ -124,6 +128,7 @@ def latency_500(path: str | Path, n_objects: int = 500, n_commands: int = 60, se
         cpu.append(1e3 * (time.thread_time() - c0))
         proc.append(1e3 * (time.process_time() - p0))
         grounded += res.status == "grounded"
+        answers.append(_answer(res))
         retries += len(res.ledger.retries)
         spatial = res.ledger.sections.get("spatial") or {}
         mix += [len(c["candidates"]) for c in spatial.get("clauses", [])]
@@ -136,9 +141,18 @@ def latency_500(path: str | Path, n_objects: int = 500, n_commands: int = 60, se
             "anchor_hypotheses_per_clause_mean": float(np.mean(hyps)) if hyps else None,
             "anchors_per_clause_mean": float(np.mean(mix)) if mix else None,  # evaluated at full resolution
             "grounded_rate": grounded / len(cmds), "retries_per_command": retries / len(cmds),
+            "answers_sha256": hashlib.sha256(json.dumps(answers).encode()).hexdigest(),
             "latency_p50_ms": p(wall, 50), "latency_p95_ms": p(wall, 95),
             "cpu_p50_ms": p(cpu, 50), "cpu_p95_ms": p(cpu, 95),
             "process_cpu_p50_ms": p(proc, 50), "process_cpu_p95_ms": p(proc, 95),
             "stage_p95_ms": {k: p(v, 95) for k, v in stages.items()},
             "load_average": [round(v, 2) for v in load0],
             "load_average_end": [round(v, 2) for v in os.getloadavg()]}
+
+
+def _answer(res) -> list:
+    """What one command answered, for `answers_sha256` (coordinates to 0.1 mm, angles to 1e-4 rad)."""
+    def r(v):
+        return None if v is None else [round(float(x), 4) for x in v]
+    return [res.status, r(res.goal_xyz), r(res.nav_pose), res.anchor.id if res.anchor else None,
+            [(x.kind, x.outcome) for x in res.ledger.retries]]
