@@ -123,7 +123,8 @@ class Deployment:
 
     def __init__(self, workdir: str | Path, secure: bool = False, shape: LinkShape = WIFI, domain_id: int = 30,
                  seed: int = 7, rgbd: bool = True, edge: str = "gt",
-                 start_pose: tuple[float, float, float] | None = None, save_map: str | Path | None = None):
+                 start_pose: tuple[float, float, float] | None = None, save_map: str | Path | None = None,
+                 tcp_retries2: int | None = None):
         if edge not in EDGES:
             raise MapgError(f"edge must be one of {', '.join(EDGES)} (got '{edge}')")
         self.workdir = Path(workdir)
@@ -134,7 +135,9 @@ class Deployment:
         # without the kernel's netem the robot's link is routed through the userspace emulator (bench/linkemu.py)
         # (neither: the rate alone with tbf, and Shaping.note says what was not applied)
         emulate = None if netem_available() or not tun_available() else "robot"
-        self.lan = Lan(["robot", "edge", "operator"], emulate=emulate)
+        # tcp_retries2: the hosts' kernels give up a TCP connection after that many retransmissions (None: 15)
+        sysctls = {} if tcp_retries2 is None else {"net.ipv4.tcp_retries2": str(tcp_retries2)}
+        self.lan = Lan(["robot", "edge", "operator"], emulate=emulate, sysctls=sysctls)
         self.robot_ip = self.lan.ip["robot"]
         self._logs: dict[str, Any] = {}
         try:

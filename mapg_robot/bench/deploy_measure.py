@@ -58,7 +58,7 @@ def stages(r: dict[str, Any]) -> dict[str, float | None]:
 
 def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,), secure: bool = False,
             commands: tuple[str, ...] | None = None, progress=None, meter_s: float = 10.0,
-            edge: str = "gt", drives: int = 0, quality: bool = False) -> dict[str, Any]:
+            edge: str = "gt", drives: int = 0, quality: bool = False, tcp_retries2: int | None = None) -> dict[str, Any]:
     """Run the deployment, `n` command + stop rounds, one outage per entry of `outages` (s), then count every
     topic's bytes/s at an edge subscriber to all of them for `meter_s` (0: not). `edge="live"`: the edge maps
     (bench/deploy_edge.py), and the bandwidth is what crosses: the topics the edge's nodes read, each counted
@@ -79,7 +79,7 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
         raise MapgError("the mapping quality is the live edge's: give --edge live with --quality")
     save_map = Path(workdir) / "edge_map" if quality else None
     with Deployment(workdir, secure=secure, edge=edge, start_pose=LIVE_START if live else None,
-                    save_map=save_map) as d:
+                    save_map=save_map, tcp_retries2=tcp_retries2) as d:
         up_s = time.monotonic() - t_up
         say(f"up in {up_s:.1f} s; robot link: {d.shaping.note}")
         if live:  # the map then covers the metre ahead and behind the start
@@ -164,7 +164,7 @@ def measure(workdir: str | Path, n: int = 10, outages: tuple[float, ...] = (5.0,
         "outage: 0 motion replayed": bool(outs) and all(o.get("replayed") == 0 and o.get("trajectories") == 0
                                                         for o in outs),
     }
-    return {"secure": secure, "edge": edge, "link": shaping, "up_s": round(up_s, 1), "cpus": os.cpu_count(),
+    return {"secure": secure, "edge": edge, "tcp_retries2": tcp_retries2, "link": shaping, "up_s": round(up_s, 1), "cpus": os.cpu_count(),
             "load_average": [round(v, 1) for v in os.getloadavg()],
             "warmup": {"traj_ms": None if warm.get("traj") is None else _ms(warm["traj"] - warm["sent"])},
             "command_to_trajectory_ms": {"n": len(traj), "p50": q(traj, 50), "p95": q(traj, 95),

@@ -153,7 +153,8 @@ def remove_stale() -> int:
 class Lan:
     """Hosts (network namespaces) on one bridge; see the module docstring."""
 
-    def __init__(self, hosts: list[str], subnet: str = SUBNET, emulate: str | list[str] | None = None):
+    def __init__(self, hosts: list[str], subnet: str = SUBNET, emulate: str | list[str] | None = None,
+                 sysctls: dict[str, str] | None = None):
         reason = netns_unavailable()
         if reason:
             raise MapgError(reason)
@@ -175,6 +176,8 @@ class Lan:
         # kernel could, and only descriptors would cross the shaped link; hosts share no memory
         self.shm = {h: f"{SHM}/{self.tag}-{h}" for h in hosts} if os.path.isdir(SHM) else {}
         self._procs: list[subprocess.Popen] = []
+        #: kernel settings of every host's namespace (per-namespace ones, e.g. net.ipv4.tcp_retries2)
+        self.sysctls = dict(sysctls or {})
         self._made: list[str] = []
         self._made_shm: list[str] = []
         try:
@@ -202,6 +205,8 @@ class Lan:
             _run(IP, "-n", ns, "link", "add", "eth0", "type", "veth", "peer", "name", port, "netns", self.hub)
             _run(IP, "-n", ns, "addr", "add", f"{self.ip[h]}/24", "dev", "eth0")
             _run(IP, "-n", ns, "link", "set", "eth0", "up")
+            for key, value in self.sysctls.items():
+                _run(IP, "netns", "exec", ns, "sysctl", "-qw", f"{key}={value}")
             if h in self.emulated_hosts:  # the hub is each one's gateway (.254 on every port, a host route back)
                 _run(IP, "-n", ns, "route", "add", "default", "via", f"{ROUTED}.254")
                 _run(IP, "-n", self.hub, "addr", "add", f"{ROUTED}.254/32", "dev", port)

@@ -77,10 +77,16 @@ class LinkTiming:
       "Unable to push non droppable network message ... Closing transport!"), and the router's clients on the
       robot lost their own sessions meanwhile. 1 s: only a link that moved nothing for a second closes.
 
-    Not solved: under TLS the robot's router still kept the dead transport past its lease in 3 of 4 outages of
-    one full live-edge run at load 24 (its TX flush failed, the transport stayed; the edge's router joined it on
-    reconnecting and both closed ~3 s later: fresh pose 3.5-3.7 s after the link). In the open profile 1 of 7
-    outages over two full runs came back late (3.4 s): the edge router's connection attempt itself took 3.2 s.
+    Not in Zenoh's config, the host's: under TLS the robot's router kept the edge router's dead transport past
+    its lease (traced with RUST_LOG=zenoh_transport=debug): the lease ended it 2 s into the outage, but closing
+    its TLS link waited on the socket, whose send buffer the robot's data had filled, until TCP's next backed-off
+    retransmission after the link was back (3.2-6.1 s after the lease); the edge router's reconnection joined
+    that stale transport and was closed with it (fresh pose 3.5 s after the link, once not within 30 s; 3 of 7
+    outages). With net.ipv4.tcp_retries2=3 on the hosts (the kernel gives a connection up after ~3 s without an
+    acknowledgement; its default 15 is ~15 min) the socket errors out within the outage and the close returns
+    at once: fresh pose 0.44-0.53 s in 7 of 7 (tests/test_deploy_netns_tls_recovery.py, `mapg bench deploy
+    --tcp-retries2 3`). In the open profile 1 of 7 outages over two full runs came back late (3.4 s): the edge
+    router's connection attempt itself took 3.2 s (probably the same dead-socket close; not traced).
 
     The lease is the bus's (`bus.lease_ms`, 2000, `LinkTiming.for_bus`): the routers' clients announce the same
     one, so a router gives up a client cut off by an outage as soon, and the client's return is let in at once.

@@ -32,6 +32,9 @@ def deploy(
     workdir: Annotated[Optional[Path], typer.Option("--workdir", help="Keep each process's log and the site here "
                                                     "(default: a temporary folder).")] = None,
     report: Annotated[Optional[Path], typer.Option("--report", help="Also write the numbers as JSON here.")] = None,
+    tcp_retries2: Annotated[Optional[int], typer.Option("--tcp-retries2", min=1, max=15, help="Every host's kernel "
+                            "gives up a TCP connection after this many retransmissions (net.ipv4.tcp_retries2, "
+                            "per namespace; the kernel's 15 when not given).")] = None,
     robots: Annotated[Optional[int], typer.Option("--robots", min=1, max=4, help="A fleet instead: robots 1..N each "
                       "on its own host across the shaped link, one edge (GT grounding + planner per robot) serving "
                       "1, then 2, ... N of them; --n rounds per robot and size; STOP, trajectory, link bytes per "
@@ -76,7 +79,7 @@ def deploy(
         wd = workdir or Path(tmp)
         wd.mkdir(parents=True, exist_ok=True)
         res = measure(wd, n=n, outages=holds, secure=secure, meter_s=meter, edge=edge, drives=drives, quality=quality,
-                      progress=lambda m: console.print(m, highlight=False, markup=False))
+                      tcp_retries2=tcp_retries2, progress=lambda m: console.print(m, highlight=False, markup=False))
     t, s = res["command_to_trajectory_ms"], res["stop_to_zero_twist_ms"]
     console.print(f"link: {res['link']['note']}; {'secure' if secure else 'open'} profile; edge {edge}; "
                   f"{res['cpus']} CPUs, "
