@@ -42,9 +42,13 @@ def test_kept_grids_are_the_fresh_values_on_moved_grown_and_gathered_windows(fn)
     # a coarse lattice (4 x the cell, any phase) is another field: the fine one is not read for it
     Xc, Yc = _cells(1, 25, 3, 20, res=0.2)
     np.testing.assert_array_equal(cache.grid("f", a, Xc, Yc, ev), fn(Xc, Yc, a))
-    # points (a goal check) and float64 grids are evaluated as they are
+    # points (a goal check), float64 grids and cells that are not increasing are evaluated as they are
     pts = np.array([0.5, 1.0, 2.0], np.float32)
     np.testing.assert_array_equal(cache.grid("f", a, pts, pts, ev), fn(pts, pts, a))
+    kept = len(cache._fields)
+    for bad in (X[:, ::-1], np.full((1, 3), np.nan, np.float32), X.astype(np.float64)):
+        np.testing.assert_array_equal(cache.grid("f", a, bad, Y[:5], ev), fn(bad, Y[:5], a))
+    assert len(cache._fields) == kept
 
 
 def test_another_box_or_a_turned_one_is_evaluated_again():

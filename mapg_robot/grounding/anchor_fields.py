@@ -11,10 +11,10 @@ three anchors and their six copies in 60 commands).
 (sorted float32 x and y values) and answers a request on cells (X (1, W), Y (H, 1), float32) whose
 centers are all in it with the stored values: a view when they are a contiguous block, gathered
 otherwise. The lattice is the union of the centers requested so far (exact float32 values, nothing
-assumed of their spacing or phase); a request with new centers grows it and the grid is evaluated
-again on the union. The grids are element-wise functions of a cell's center made of exactly rounded
+assumed of their spacing or phase); a request with new centers grows it, evaluating the new rows and
+columns only. The grids are element-wise functions of a cell's center made of exactly rounded
 operations (sub, mul, abs, max, sqrt), so the values are bit for bit a fresh evaluation's
-(tests/test_grounding_anchor_fields.py). The key is the box's content (id, kind, center, size, yaw): a
+(tests/test_grounding_anchor_fields.py). The key is the box's content (id, center, size, yaw): a
 moved, resized or turned box, or a part of it ("the foot of the bed"), is another key, so nothing
 depends on a graph version being bumped. Grids are read-only (callers derive, never edit).
 """
@@ -34,13 +34,16 @@ MAX_CELLS = 1_000_000
 MAX_TOTAL_CELLS = 8_000_000
 
 
-def _spacing(v: np.ndarray) -> tuple[float, int] | None:
+def _spacing(v: np.ndarray) -> tuple[float, int] | None | bool:
     """A lattice's cell spacing and phase (in 16ths of a cell): lattices of one spacing but another
-    phase (the focus's coarse cells start at any fine cell) are kept apart, each one a plain grid."""
+    phase (the focus's coarse cells start at any fine cell) are kept apart, each one a plain grid.
+    None for a single center; False when the first two are not increasing finite values (not a lattice)."""
     if v.size < 2:
         return None
     x0, x1 = v[:2].tolist()  # Python floats: numpy scalars' arithmetic costs a microsecond an operation
     step = x1 - x0
+    if not (step > 0 and step < float("inf")):
+        return False
     return round(step, 4), int(round((x0 / step) % 1.0 * 16)) % 16
 
 
@@ -82,7 +85,11 @@ class FieldCache:
                 and x.shape[0] == 1 and y.shape[1] == 1 and x.size and y.size):
             return fn(x, y)
         xs, ys = x.ravel(), y.ravel()
-        key = (name, a.id, a.center.tobytes(), a.size.tobytes(), a.yaw, _spacing(xs), _spacing(ys))
+        sx, sy = _spacing(xs), _spacing(ys)
+        if sx is False or sy is False or (sx is None and not np.isfinite(xs[0])) or \
+                (sy is None and not np.isfinite(ys[0])):
+            return fn(x, y)  # not a lattice of finite, increasing centers
+        key = (name, a.id, a.center.tobytes(), a.size.tobytes(), a.yaw, sx, sy)
         with self._lock:
             hit = self._fields.get(key)
             if hit is not None:
