@@ -139,7 +139,10 @@ def router_cmd(
     another router closes that transport: with 5 s the robot's router held a dead link open past its lease.
     It runs 8 Zenoh receive threads (--rx-threads; Zenoh's 2): closing a session that died in an outage
     holds one in close() for seconds, and with the edge's router and a console dropping together the
-    router read nothing from anyone for 3 s after the link was back.
+    router read nothing from anyone for 3 s after the link was back. On the robot and the edge also set
+    sysctl net.ipv4.tcp_retries2=3 (the kernel's 15 keeps a dead connection ~15 min): closing a TLS link
+    whose send buffer an outage filled otherwise waits for TCP after the link is back, and the other router's
+    reconnection joins that stale transport and is closed with it (bus/router.py LinkTiming).
 
     Examples:
 
