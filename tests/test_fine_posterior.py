@@ -68,6 +68,14 @@ def test_the_room_a_box_stands_in_is_evidence() -> None:
     assert (room_factors(["washing machine"], None) == 1.0).all()
 
 
+def test_a_sanitary_box_in_a_kitchen_is_more_likely_its_sink_than_a_toilet() -> None:
+    """Sinks stand in kitchens as well as bathrooms: in a kitchen the sink outweighs a toilet of the same
+    box (a bathroom boosts every sanitary class alike, so there the box's size alone decides)."""
+    box = np.array([0.55, 0.6, 0.8])
+    kitchen, bathroom = posterior("sanitary", box, room="kitchen"), posterior("sanitary", box, room="bathroom")
+    assert kitchen["toilet"] < 0.75 * bathroom["toilet"] and kitchen["sink"] > bathroom["sink"]
+
+
 def test_attribute_words_that_name_a_member_class_are_the_head() -> None:
     from mapg_robot.grounding.fine_posterior import compound_head
 

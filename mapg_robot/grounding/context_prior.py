@@ -43,7 +43,8 @@ COMPANIONS: dict[str, tuple[str, ...]] = {
 #: the room kinds a class usually stands in (common knowledge; a class not listed gets no room factor)
 ROOM_CLASSES: dict[str, frozenset[str]] = {
     "kitchen": frozenset({"fridge", "refrigerator", "oven", "stove", "microwave", "dishwasher", "counter",
-                          "kitchen island", "bar stool", "freezer", "toaster", "coffee machine", "dining table"}),
+                          "kitchen island", "bar stool", "freezer", "toaster", "coffee machine", "dining table",
+                          "sink"}),
     "dining room": frozenset({"dining table", "dining chair", "sideboard"}),
     "bathroom": frozenset({"toilet", "bathtub", "shower", "sink", "washing machine", "dryer"}),
     "laundry room": frozenset({"washing machine", "dryer"}),
