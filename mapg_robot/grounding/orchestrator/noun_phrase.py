@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from mapg_robot.grounding.clauses import Referent, Relation
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
+from mapg_robot.grounding.orchestrator.np_items import items as np_items
 from mapg_robot.grounding.orchestrator.numbers import is_digits, parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
@@ -30,7 +31,6 @@ _STOP_WORDS = phr.STOP_WORDS
 _WHOSE = {"kids", "children", "guests", "boys", "girls", "staff", "visitors", "patients", "men", "women", "ladies",
           "gents", "students", "teachers", "nurses", "doctors", "employees", "parents", "babies", "baby", "kid",
           "child", "guest", "master", "staff", "visitor", "dog", "cat"}
-_SHAPE_NOUNS = {"shaped", "shape"}
 _TAIL_PARTS = {"end", "corner", "edge", "foot", "side", "top", "bottom", "back", "front", "rear", "headboard", "footboard"}
 _COUNT_WORDS = {"from", "counting", "after", "past", "beyond"}
 _POSITION_WORDS = {"back", "corner", "rear", "side", "north", "south", "east", "west"}   # ("the east wall": a wall)
@@ -51,55 +51,6 @@ class NounPhrase:
 
 def viewer_ref(text: str = "") -> Referent:
     return Referent(text=text, head=VIEWER_HEAD)
-
-
-def _number_text(t: Tokens, k: int) -> tuple[str, int]:
-    got = parse_number(t, k)
-    assert got is not None
-    v = got[0]
-    return (str(v.numerator) if v.denominator == 1 else str(float(v))), got[1]
-
-
-def _items(t: Tokens, i: int, j: int) -> list[tuple[str, str]]:
-    """(kind, text) for the words of a noun phrase: kind in attr | noun | pos:<predicate> | count."""
-    out: list[tuple[str, str]] = []
-    k = i
-    while k < j:
-        w = t[k]
-        if is_digits(w) or (w in lx.NUMBER_WORDS and not (w == "one" and k + 1 == j)):
-            n, k2 = _number_text(t, k)
-            if t.at(k2) in lx.SEAT_WORDS:
-                word = t[k2]
-                word = "seater" if word in ("seat", "seats", "seaters", "person", "people") else word
-                out.append(("attr", f"{n} {word}"))
-                k = k2 + 1
-            else:
-                out.append(("count", n))
-                k = k2
-            continue
-        if t.at(k + 1) in _SHAPE_NOUNS and k + 1 < j:
-            out.append(("attr", f"{w} shaped"))
-            k += 2
-            continue
-        if w in lx.SHADES and t.at(k + 1) in lx.COLOURS and k + 1 < j:
-            out.append(("attr", f"{w} {'grey' if t[k + 1] == 'gray' else t[k + 1]}"))
-            k += 2
-            continue
-        if w in lx.COLOURS and t.at(k + 1) == "and" and t.at(k + 2) in lx.COLOURS and k + 2 < j:
-            out.append(("attr", f"{w} and {t[k + 2]}"))
-            k += 3
-            continue
-        if w in lx.POSITIONAL_ATTRS and k + 1 < j:
-            out.append(("pos:" + lx.POSITIONAL_ATTRS[w], w))
-        elif w == "first" and t.at(k + 1) == "aid":
-            out.append(("noun", w))               # "the first aid kit"
-        elif w in lx.ATTRIBUTES or w in lx.ORDINALS or w.endswith("ish") and len(w) > 5 or (
-                w.endswith("ed") and len(w) > 4 and w not in lx.NOUNS):
-            out.append(("attr", "grey" if w == "gray" else w))
-        else:
-            out.append(("noun", w))
-        k += 1
-    return out
 
 
 def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) -> NounPhrase | None:
@@ -152,7 +103,7 @@ def parse_np(t: Tokens, i: int, allow_relations: bool = True, depth: int = 0) ->
                 not distance_at(t, j) and \
                 (t.at(got[1]) is None or not t[got[1]].isalpha() or t[got[1]] in _AFTER_LABEL):
             number, j = str(got[0].numerator), got[1]
-    items = _items(t, start_words, words_end)
+    items = np_items(t, start_words, words_end)
     nouns_at_end = 0
     for kind, _ in reversed(items):
         if kind != "noun":
