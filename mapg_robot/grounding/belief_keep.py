@@ -44,7 +44,10 @@ class Overrule:
 
 def shares(exps: Sequence[np.ndarray], acc: np.ndarray, p: np.ndarray) -> np.ndarray:
     """(K,) each candidate's share of the mass of p (cells' probabilities), by its responsibility e_o / Σ e."""
-    q = np.divide(p, acc, out=np.zeros(p.shape, np.float64), where=acc > 0).ravel()
+    if acc.all():  # each cell has a finite candidate: the plain float32 quotient, as the masked form makes it
+        q = np.divide(p, acc).astype(np.float64).ravel()
+    else:
+        q = np.divide(p, acc, out=np.zeros(p.shape, np.float64), where=acc > 0).ravel()
     # einsum's own loop, not np.dot: a float64 · float32 dot of a grid's length goes to OpenBLAS's threaded
     # ddot, whose helper threads wait for a core on a loaded machine (the 500-object latency scene: p95
     # 25 -> 160-430 ms wall, process CPU 24 -> 130-280 ms, on 2 shared cores); the same sums otherwise
