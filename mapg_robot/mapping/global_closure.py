@@ -32,6 +32,15 @@ poor estimate does not converge. Here, for a keyframe j that no local candidate 
    x path since the candidate: large after a long excursion, as drift is).
 4. Safety net: after a global closure is added, PoseGraph2D runs GNC over the whole graph, so a
    wrong one that passed the gates is taken out at once (pose_graph.reject_inconsistent_closures).
+5. Held closures (when the graph gives the closer its odometry, PoseGraph2D does): a match scoring below
+   the floor of 0 or 2 (0.75) but at least `HOLD_MIN_SCORE` that passes the ambiguity rule, ICP and the
+   gates (the correction the travel allows) is not accepted alone but held; it is accepted with the
+   largest set of held closures it agrees with pairwise (closure_consistency: the loop two closures
+   form with the odometry between them, within its covariance; PCM), once that set holds another
+   closure with another i and another j (a second look at the revisit from elsewhere). On drifted
+   fr-clinic a right revisit 1,200 s later scored 0.49-0.66 (0.1-0.4 m from the clean map's) for 18
+   keyframes before one reached 0.75; the wrong places that scored 0.45-0.53 were 8-136 m off. The
+   newest `MAX_HELD` held closures are kept.
 """
 
 from __future__ import annotations
@@ -44,6 +53,8 @@ from mapg_robot.config.pose_graph import LoopClosureConfig
 from mapg_robot.mapping.types import LoopClosure
 
 _SECTORS = 60
+HOLD_MIN_SCORE = 0.5  # least correlative score of a held closure (module doc, 5): half the points on walls
+MAX_HELD = 32
 
 
 class GlobalCloser:
@@ -57,6 +68,10 @@ class GlobalCloser:
         self.index = PlaceIndex(rings=c.descriptor_rings, sectors=_SECTORS, max_range_m=c.descriptor_max_range_m)
         self.attempts = 0  # correlative matches run
         self.accepted = 0
+        self.held: list[LoopClosure] = []  # module doc, 5 (the newest MAX_HELD)
+        self.held_count = 0
+        self.supported = 0  # held closures accepted with a consistent set
+        self._released: list[LoopClosure] = []  # held closures accepted with the newest one, returned after it
 
     def _index_up_to(self, keyframes: Sequence, n: int) -> None:
         """Describe every keyframe before index n not yet in the index (incl. a resumed map's)."""
@@ -105,7 +120,8 @@ class GlobalCloser:
                 if lc.accepted:
                     break
         self.index.add(keyframes[j].id, keyframes[j].points_base)
-        return out
+        released, self._released = self._released, []
+        return out + released
 
     def _prior_window(self, closer, keyframes: Sequence, path_m: Sequence[float], i: int, j: int,
                       travel: float) -> LoopClosure:
@@ -137,13 +153,46 @@ class GlobalCloser:
         m = correlative_match(kj.points_base[:, :2], target[:, :2], yaw0=yaw0, search_xy_m=win_m,
                               search_yaw_rad=win_rad, center_xy=centre, min_score=min_score)
         ids = (keyframes[i].id, kj.id)
-        if m.score < min_score or m.ambiguity > c.place_max_ambiguity:
+        hold = closer.odometry_chain is not None and HOLD_MIN_SCORE <= m.score < min_score
+        if (m.score < min_score and not hold) or m.ambiguity > c.place_max_ambiguity:
             return LoopClosure(*ids, m.matrix4(), 0.0, float("inf"), False,
                                f"{what}, match score {m.score:.2f} / ambiguity {m.ambiguity:.2f} (need >= "
                                f"{min_score:.2f} / <= {c.place_max_ambiguity:.2f})")
         prior = np.linalg.inv(keyframes[i].T_map_base) @ kj.T_map_base
         lc = closer.verify_from(kj.points_base, target, m.matrix4(), prior, travel, ids,
                                 f"{method}, match score {m.score:.2f} / ambiguity {m.ambiguity:.2f}")
+        if lc.accepted and hold:
+            self._hold(closer, lc, min_score)
         if lc.accepted:
             self.accepted += 1
         return lc
+
+    def _hold(self, closer, lc: LoopClosure, min_score: float) -> None:
+        """Module doc, 5: `lc` (verified, below `min_score`) stays rejected unless a consistent set of held
+        closures supports it; then it and the set's others (returned after it by `propose`) are accepted."""
+        from mapg_robot.mapping.closure_consistency import CHI2_3DOF_99, Closure, largest_consistent_set
+
+        c = self.config
+        chain = closer.odometry_chain()
+        floor = np.diag([c.sigma_xy**2, c.sigma_xy**2, c.sigma_yaw**2])
+
+        def as_closure(h: LoopClosure) -> Closure:
+            return Closure(h.i, h.j, h.T_i_j, floor if h.cov is None else floor + h.cov)
+
+        lc.accepted = False
+        self.held = self.held[-(MAX_HELD - 1):] + [lc]
+        self.held_count += 1
+        pool = [h for h in self.held if h is lc or (h.i != lc.i and h.j != lc.j)]
+        best = largest_consistent_set([as_closure(h) for h in pool], chain, CHI2_3DOF_99, must_include=len(pool) - 1)
+        if len(best) < 2:
+            lc.reason += f"; held: score < {min_score:.2f}, waits for a consistent second closure"
+            return
+        members = [pool[k] for k in best]
+        for h in members:
+            others = ", ".join(f"{o.i}-{o.j}" for o in members if o is not h)
+            h.reason = h.reason.split("; held")[0] + f"; supported by consistent {others}"
+            h.accepted = True
+        self.supported += len(members)
+        self.accepted += len(members) - 1
+        self.held = [h for h in self.held if not h.accepted]
+        self._released += [h for h in members if h is not lc]

@@ -91,6 +91,15 @@ class LoopCloser:
         self.refine_max_corr_m: float | None = None
         self.refined = 0
         self.facing_rejected = 0  # closures whose fitness fell below min_fitness without two-faced pairs
+        # () -> closure_consistency.OdometryChain of the graph being built (PoseGraph2D sets it): wide-window
+        # closures below their score floor are then held until a consistent second one supports them
+        self.odometry_chain = None
+
+    def place_stats(self) -> dict:
+        """Wide-window closures held below their score floor and accepted later with support (global_closure.py)."""
+        p = self._places
+        return {"loop_closures_place_held": p.held_count if p is not None else 0,
+                "loop_closures_place_supported": p.supported if p is not None else 0}
 
     def descriptor(self, points_base: np.ndarray) -> np.ndarray:
         c = self.config

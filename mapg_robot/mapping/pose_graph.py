@@ -28,6 +28,9 @@ Factors between consecutive keyframes i -> j (d = distance, a = |yaw| between th
 - loop closure: the verified T_i_j with a Huber kernel (gtsam.noiseModel.mEstimator.Huber),
   so one wrong closure is down-weighted linearly instead of quadratically; with `noise.frontend_refine`
   re-registered point-to-line both ways, their disagreement in its covariance (closure_refine.py).
+  A wide-window closure below its score floor waits (global_closure.py) for a second one that agrees
+  with it across the odometry between them (closure_consistency.py, on `odometry_chain()`); GNC over
+  the whole graph (closure_gnc.py) takes out what the graph disagrees with.
 Keyframe 0 gets a tight prior at its front-end pose: map = odom until the first closure.
 """
 
@@ -99,6 +102,8 @@ class PoseGraph2D:
         self.loop_closer = loop_closer
         if loop_closer is not None and self.config.noise.frontend_refine:  # closures as precise as the chain
             loop_closer.refine_max_corr_m = self.config.noise.fit_max_corr_m
+        if loop_closer is not None:  # held wide-window closures are checked against the odometry (closure_consistency.py)
+            loop_closer.odometry_chain = self.odometry_chain
         self.keyframes: list[Keyframe] = []
         self.factors: list[Factor] = []
         self.loop_closures: list[LoopClosure] = []
@@ -131,7 +136,14 @@ class PoseGraph2D:
                 "wheel_noise_scale_xy_yaw": [round(v, 3) for v in self.wheel_noise.scale],
                 "wheel_factors_calibration_yaw": self.wheel_cal_widened,
                 "loop_closures_refined": self.loop_closer.refined if self.loop_closer is not None else 0,
+                **(self.loop_closer.place_stats() if self.loop_closer is not None else {}),
                 "factors": len(self.factors)}
+
+    def odometry_chain(self):
+        """The keyframes composed from the odometry factors alone, with their covariances (closure_consistency.py)."""
+        from mapg_robot.mapping.closure_consistency import OdometryChain
+
+        return OdometryChain.of(self.factors, len(self.keyframes))
 
     def trajectory(self) -> tuple[np.ndarray, np.ndarray]:
         """(stamps_ns (K,), T_map_base (K, 4, 4)) of the keyframes."""
@@ -173,7 +185,8 @@ class PoseGraph2D:
         """Add an accepted closure as a Huber-robust between-factor (rejected ones are only recorded)."""
         if not (0 <= lc.i < len(self.keyframes) and 0 <= lc.j < len(self.keyframes)):
             raise MapgError(f"loop closure between keyframes {lc.i} and {lc.j}, but the graph has {len(self.keyframes)}")
-        self.loop_closures.append(lc)
+        if not (lc.accepted and lc.reason.startswith("place") and any(x is lc for x in self.loop_closures)):
+            self.loop_closures.append(lc)  # (a held place closure accepted later is already recorded)
         if not lc.accepted:
             return
         c = self.config.loop_closure
@@ -209,38 +222,10 @@ class PoseGraph2D:
         self._refresh()
 
     def reject_inconsistent_closures(self) -> int:
-        """Graduated non-convexity (GTSAM's GncLMOptimizer, truncated least squares) over the whole
-        graph: odometry and priors are known inliers, every loop closure is a candidate. A closure
-        the solution gives a weight below 0.5 disagrees with the rest of the graph beyond its
-        chi-square bound (`gnc_inlier_probability`, 3 dof) and is taken out (its LoopClosure is
-        marked rejected, reason "gnc: ..."). Returns how many were taken out."""
-        loops = [k for k, f in enumerate(self.factors) if f.kind == "loop"]
-        if not loops:
-            return 0
-        graph = self._graph_of(self.factors, robust=False)
-        params = gtsam.GncLMParams(gtsam.LevenbergMarquardtParams())
-        params.setLossType(gtsam.GncLossType.TLS)
-        params.setKnownInliers([k for k, f in enumerate(self.factors) if f.kind != "loop"])
-        try:
-            opt = gtsam.GncLMOptimizer(graph, self._current_values(), params)
-            opt.setInlierCostThresholdsAtProbability(self.config.loop_closure.gnc_inlier_probability)
-            opt.optimize()
-            weights = np.asarray(opt.getWeights(), dtype=float)
-        except RuntimeError:
-            return 0  # the graph as it is (Huber-robust closures) still stands
-        out = {k for k in loops if weights[k] < 0.5}
-        if not out:
-            return 0
-        by_pair = {(lc.i, lc.j): lc for lc in self.loop_closures if lc.accepted}
-        for k in out:
-            f = self.factors[k]
-            lc = by_pair.get((f.i, f.j))
-            if lc is not None:
-                lc.accepted = False
-                lc.reason = f"gnc: inconsistent with the rest of the graph (was {lc.reason})"
-        self.factors = [f for k, f in enumerate(self.factors) if k not in out]
-        self.gnc_rejected += len(out)
-        return len(out)
+        """GNC over the whole graph takes out the closures it disagrees with (closure_gnc.py); how many."""
+        from mapg_robot.mapping.closure_gnc import reject_inconsistent
+
+        return reject_inconsistent(self)
 
     def _restart_from_batch(self, new_values, max_iterations: int = 30) -> None:
         """Levenberg-Marquardt over every factor from the keyframes' current estimate (plus `new_values`
