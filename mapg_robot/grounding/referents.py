@@ -14,7 +14,7 @@ referent gets its own belief; a candidate's relation score is the expectation of
 kernel over it), a mild salience prior (distance to the robot, recency, observation count), the
 probability that a mapped node exists at all given how often it was seen against how often the
 objects around it were (`belief.existence_probability`; a two-frame track beside a 113-frame twin
-is a likely false detection, not a second candidate) and,
+is a likely false detection, not a second candidate; these two priors are `candidate_priors.py`) and,
 when configured, CLIP-style image-text similarity (`embedders`). A referent whose best label
 score is below `absent_threshold` is absent: no candidates, the nearest misses listed. A head that
 names a room ("the kitchen") resolves to rooms (`kind="room"`).
@@ -22,7 +22,6 @@ names a room ("the kitchen") resolves to rooms (`kind="room"`).
 
 from __future__ import annotations
 
-import math
 import weakref
 from collections.abc import Sequence
 from typing import Any
@@ -30,10 +29,11 @@ from typing import Any
 import numpy as np
 
 from mapg_robot.config.grounding_agent import GroundingAgentConfig
+from mapg_robot.grounding import candidate_priors as priors
 from mapg_robot.grounding import embedders
 from mapg_robot.grounding import fine_posterior, lexical, ordinals, size_prior, wordnet
 from mapg_robot.grounding import relations as rel
-from mapg_robot.grounding.belief import Belief, CandidateScore, RelationResult, existence_probability
+from mapg_robot.grounding.belief import Belief, CandidateScore, RelationResult
 from mapg_robot.grounding.clauses import Referent
 from mapg_robot.grounding.colour_votes import colour_factor, colour_votes
 from mapg_robot.grounding.referent_context import ContextCache, GraphContext
@@ -197,7 +197,7 @@ class GroundingAgent:
         if note and not fine.any():
             belief.notes.append(note)
         rel_logit = rel_logit + np.where(fine, 0.0, size)
-        sal = self._salience(ctx, P)
+        sal = priors.salience(cfg.salience, ctx, P)
         clip = np.zeros(len(P))
         if self.embedder is not None:
             clip, _, note = embedders.similarity_logits(self.embedder, " ".join([*attrs, head]),
@@ -205,7 +205,7 @@ class GroundingAgent:
                                                         cfg.clip.logit_scale)
             if note:
                 belief.notes.append(note)
-        exists = self._existence(ctx, P, peers, belief.notes)
+        exists = priors.existence(cfg.existence, self._exists, ctx, P, peers, belief.notes)
         logits = label_logit + cfg.attribute_weight * np.log(attr) + rel_logit + sal + clip + np.log(exists)
         probs = _softmax(logits)
         cs = [CandidateScore(float(scores[i]), tiers[i], float(attr[k]), float(rel_raw[k]), float(np.exp(sal[k])),
@@ -343,54 +343,6 @@ class GroundingAgent:
             return None, None, f"'{pred}' is not supported as a modifier: not used"
         same = np.array(cands.ids)[:, None] == np.array(anchors.ids)[None, :]
         return np.where(same, 0.0, M) @ w, frame, ""
-
-    def _existence(self, ctx: GraphContext, P: np.ndarray, peers: np.ndarray, notes: list[str]) -> np.ndarray:
-        """P(exists | observations) per candidate (config `existence`): its view count against the
-        median count of the mapped objects around it (how often its place was in view). Per node and
-        graph, computed when first needed and kept with the graph's arrays."""
-        e, out = self.config.existence, np.ones(len(P))
-        if not e.enabled or len(P) < 2:
-            return out
-        n = [ctx.nodes[i].observations for i in P]
-        if not any(n):  # no counts (ground truth, Hydra): fully observed
-            return out
-        memo = self._exists.get(ctx.arrays)
-        if memo is None:
-            allobs = np.array([o.observations for o in ctx.nodes])
-            seen = np.flatnonzero(allobs > 0)
-            memo = {"seen": seen, "obs": allobs[seen], "xy": ctx.boxes.xy[seen],
-                    "median": float(np.median(allobs[seen]))}
-            self._exists[ctx.arrays] = memo
-        for k, i in enumerate(P):
-            if n[k] <= 0:
-                continue
-            hit = memo.get(int(i))
-            if hit is None:
-                d = np.hypot(*(memo["xy"] - ctx.boxes.xy[i]).T)
-                near = memo["obs"][(d <= e.neighbourhood_m) & (memo["seen"] != i)]
-                m = float(np.median(near)) if len(near) >= e.min_neighbours else memo["median"]
-                p = existence_probability(int(n[k]), max(m, e.min_expected_views), e.prior_exists,
-                                          e.false_track_views, e.dispersion)
-                hit = memo[int(i)] = (max(p, 1e-9), m)
-            out[k], m = hit
-            if out[k] < e.note_below and peers[k] and peers.sum() > 1:
-                notes.append(f"{ctx.nodes[i].label} {ctx.nodes[i].id} discounted for little evidence: seen in "
-                             f"{int(n[k])} frame{'s' if n[k] != 1 else ''} where objects around it were seen "
-                             f"~{m:.0f} times (P(exists) {out[k]:.2f})")
-        return out
-
-    def _salience(self, ctx: GraphContext, P: np.ndarray) -> np.ndarray:
-        s, out = self.config.salience, np.zeros(len(P))
-        if ctx.viewer is not None and s.distance_weight > 0:
-            d = np.linalg.norm(ctx.boxes.xy[P] - ctx.viewer.xy[None, :], axis=1)
-            out -= s.distance_weight * np.minimum(d, s.distance_cap_m) / s.distance_cap_m
-        if ctx.newest_ns > 0 and s.recency_weight > 0:
-            age = np.array([(ctx.newest_ns - ctx.nodes[i].last_seen_ns) * 1e-9 for i in P])
-            out -= s.recency_weight * np.minimum(age / s.recency_tau_s, 1.0)
-        obs = np.array([ctx.nodes[i].observations for i in P], float)
-        if len(obs) and obs.max() > obs.min() and s.observation_weight > 0:
-            out += s.observation_weight * np.minimum(np.log1p(obs) / math.log1p(s.observation_saturation), 1.0)
-        return out
 
 
 def attribute_score(attributes: Sequence[str], node: ObjectNode, peers: Sequence[ObjectNode] = (),
