@@ -1,32 +1,24 @@
-"""One clause: [metric] predicate anchor ("2 m to the left of the sofa", "between A and B", "to the foot of the
-bed"); what may trail it is in trailing.py."""
+"""One clause: [metric] predicate anchor ("2 m to the left of the sofa", "to the foot of the bed"); two objects
+("between A and B") are between.py, what may trail a clause is trailing.py."""
 
 from __future__ import annotations
 
-import copy
 from typing import TYPE_CHECKING
 
 from mapg_robot.grounding.clauses import Referent
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
+from mapg_robot.grounding.orchestrator import phrases as phr
+from mapg_robot.grounding.orchestrator.between import between, midpoint
+from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, ref_draft
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, is_content, parse_np, viewer_ref
 from mapg_robot.grounding.orchestrator.np_parts import _is_filler, _side_of, place_pred, room_place, room_side
-from mapg_robot.grounding.orchestrator.pair_once import pair_said_once
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric, parse_number
-from mapg_robot.grounding.orchestrator.tokens import Tokens
 from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 if TYPE_CHECKING:
     from mapg_robot.grounding.orchestrator.parser import _Parser
 
 _GOTO = ("to", "for", "till", "until")
-INTENSIFIERS = set(lx._p("straight", "directly", "right", "just", "exactly", "immediately", "somewhere", "slightly", "a bit",
-                          "bit", "little bit",
-                          "a little", "a little bit", "anywhere", "precisely", "squarely", "dead", "way", "kind of",
-                          "sort of", "more or less", "somewhere", "still", "also", "then", "now", "again",
-                          "well"))     # "keep well away from the bay", "stand well back from the edge"
-
-
 PUNCT_END = (",", ".", "!", "?", ";")
 _BARE_PARTS = {"back", "front", "rear", "end", "corner", "middle", "centre", "center"}
 _OPENINGS = {"door", "doorway", "gate", "entrance", "exit", "window", "doors"}
@@ -58,87 +50,6 @@ def _unitless(m: UnitlessNumber) -> Fail:
     return Fail(f"the distance '{m.text}' has no unit (m, cm, mm, ft, in or yd)", "no_unit", value=float(m.value))
 
 
-def _ref_draft(pred: str, np: NounPhrase, **kw: object) -> Draft:
-    d = Draft(pred, **kw)  # type: ignore[arg-type]
-    if np.pronoun:
-        d.pronoun = "it" if np.pronoun != "them" else "them"
-        d.part = np.ref.part
-        if np.pronoun == "there" and d.implicit:
-            d.phrase = "there"              # "..., go there": the place said before
-    else:
-        d.anchor = np.ref
-    return d
-
-
-def _one_at(t: Tokens, k: int) -> bool:
-    """ "the one with the glass top", "the small ones": an apposition, not a second object."""
-    if t.at(k) not in ("the", "a"):
-        return False
-    np = parse_np(t, k, False)
-    return np is not None and not np.pronoun and np.ref.head.split()[-1] in ("one", "ones")
-
-
-def _between(p: "_Parser", pred: str, k: int, text: str) -> tuple[list[Draft], int]:
-    t = p.t
-    if (pair := pair_said_once(t, k)) is not None:      # "between the first and second bed", "bed 3 and 4"
-        return [Draft("between", pair[0], pair[1], phrase=text)], pair[2]
-    np1 = parse_np(t, k, True)
-    need = Fail(f"'{text}' needs two objects, for example '{text} the sofa and the tv'", "between")
-    if np1 is None:
-        raise need
-    if np1.pronoun == "them":
-        return [Draft("between", pronoun="them", phrase=text)], np1.end
-    j = np1.end
-    w = next((n for n in range(np1.start, np1.end) if t[n] == "with"), None) if not np1.pronoun else None
-    if w is not None and not np1.plural and t.at(j) != "and":
-        first = parse_np(Tokens(t.toks[:w]), np1.start, True)   # "between sofa with tv" (non-native)
-        np2 = parse_np(t, w + 1, True)
-        if first is not None and np2 is not None and not np2.pronoun and not np2.viewer and np2.end == j:
-            return [_ref_draft("between", first, anchor2=np2.ref, phrase=text)], j
-    said_more = t.at(j) == "," and (t.match_any(j + 1, lx.PRED_PHRASES) or t.match_any(j + 1, INTENSIFIERS) or
-                                    _one_at(t, j + 1))
-    if (t.at(j) in ("and", ",") and not t.match_any(j, lx.CONJUNCTIONS) or t.at(j) == "and") and not said_more:
-        np2 = parse_np(t, j + 1, True)
-        if np2 is None and (np1.plural or pred == "middle*") and not np1.pronoun:
-            np2 = None                      # "the centre of the hall, between ...", "between the chairs and in front of"
-        elif np2 is None:
-            raise need
-        else:
-            d = _ref_draft("between", np1, phrase=text)
-            if np2.pronoun:
-                d.pronoun2 = "it"
-            else:
-                d.anchor2 = np2.ref
-            return [d], np2.end
-    if np1.plural and not np1.pronoun:
-        other = copy.deepcopy(np1.ref)          # "between the two beds in the ward": the room is said once, of
-        np1.ref.relations = [r for r in np1.ref.relations  # the pair (split into its own clause by rewrite)
-                             if not (r.predicate == "in" and r.anchor.head.split()[-1] in lx.ROOM_WORDS)]
-        return [Draft("between", np1.ref, other, phrase=text)], j
-    if pred == "middle*":
-        if not np1.pronoun:
-            np1.ref.part = next((w for w in ("middle", "centre", "center") if w in text.split()), "middle")
-        if np1.pronoun or np1.ref.head.split()[-1] in lx.ROOM_WORDS:
-            return [_ref_draft("in", np1, phrase=text)], j
-        return [_ref_draft("near", np1, phrase=text)], j        # "the middle of the table": its middle
-    raise need
-
-
-def _midpoint(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int] | None:
-    """ "the midpoint between A and B", "the middle of A and B", "the halfway point between ...": one between."""
-    t = p.t
-    head = " ".join(w for w in np.ref.head.split() if w not in ("exact", "very", "precise"))
-    if np.pronoun or np.viewer or head not in lx.MIDPOINT_NOUNS or np.ref.relations or \
-            any(a not in ("exact", "very") for a in np.ref.attributes):
-        return None
-    ph = t.match_any(np.end, lx.PRED_PHRASES)
-    if ph and lx.PRED_PHRASES[ph] == "between*":
-        return _between(p, "between*", np.end + len(ph), t.text(np.start, np.end + len(ph)))
-    if t.at(np.end) == "of":
-        return _between(p, "middle*", np.end + 1, t.text(np.start, np.end + 1))
-    return None
-
-
 def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
     """ "the spot 2 m left of the sofa", "the point closest to the window": the filler noun names no object."""
     drafts = [Draft(r.predicate, r.anchor, phrase=r.predicate) for r in np.ref.relations]
@@ -152,7 +63,7 @@ def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
     if p.t.at(k) == "of" or p.t.at(k) == "where" and p.t.at(k + 1) in ("is", "are", "was", "stands", "sits"):
         there = parse_np(p.t, k + 1 + (p.t.at(k) == "where"), True)   # "the place where is the sofa", "of the sofa"
         if there is not None and not there.pronoun and not there.viewer:
-            return [_ref_draft("near", there, implicit=True, phrase="to")], there.end
+            return [ref_draft("near", there, implicit=True, phrase="to")], there.end
     if p.t.at(k) == "where":                    # "the spot where the old piano used to be / stood"
         there = parse_np(p.t, k + 1, False)
         words = there.ref.head.split() if there is not None else []
@@ -164,7 +75,7 @@ def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
             e = there.end
             while p.t.at(e) in _WAS_WORDS:
                 e += 1
-            return [_ref_draft("near", there, implicit=True, phrase="to")], e
+            return [ref_draft("near", there, implicit=True, phrase="to")], e
     saved, p.i = p.i, k
     more = parse_clause(p, "none")
     if more is None:
@@ -192,16 +103,16 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             if np is None:
                 raise Fail(f"'{metric.text} {t.text(i, i + len(a))}' needs an object after it", "no_anchor",
                            pred="at_distance")
-            return [_ref_draft("at_distance", np, phrase=t.text(i, i + len(a)))], np.end
+            return [ref_draft("at_distance", np, phrase=t.text(i, i + len(a)))], np.end
         if t.at(i) in ("to", "up to") and not t.match_any(i, lx.PRED_PHRASES) and not p._possessive(i):
             np = parse_np(t, i + 1, True)       # "go 2 m to the window": 2 m towards it
             if np is not None and not np.viewer:
-                return [_ref_draft("towards", np, phrase="to")], np.end
+                return [ref_draft("towards", np, phrase="to")], np.end
     if metric is None and t.at(i) == "from":
         np = parse_np(t, i + 1, True)           # "from the door 2 meter" (non-native order)
         m = parse_metric(t, np.end) if np is not None and not np.viewer else None
         if isinstance(m, Metric) and m.value_m is not None and np is not None:
-            return [_ref_draft("at_distance", np, distance=m.value_m, hedged=m.hedged, phrase="from")], m.end
+            return [ref_draft("at_distance", np, distance=m.value_m, hedged=m.hedged, phrase="from")], m.end
     pos = p._possessive(i)
     if pos:
         pred, np, kind, end = pos
@@ -221,11 +132,11 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         np = parse_np(t, i + (not part_only), True)
         side = _side_of(np)
         if side is not None:                    # "to the right(-hand) side of the fridge": right_of, not a part
-            return [_ref_draft(side, np, phrase=t.text(i, np.end))], np.end
+            return [ref_draft(side, np, phrase=t.text(i, np.end))], np.end
         if np is not None and np.ref.part and (mode != "none" or np.ref.part not in ("front", "back", "rear")) and \
                 not any(a in ("north", "south", "east", "west") for a in np.ref.attributes):
             pred = "near" if np.pronoun else room_place(np.ref)
-            return [_ref_draft(pred, np, implicit=True, phrase="to")], np.end
+            return [ref_draft(pred, np, implicit=True, phrase="to")], np.end
     ph = t.match_any(i, lx.PRED_PHRASES)
     if t.starts(i, ("out", "of")) and (not ph or len(ph) <= 2) and (p.verb in ("stay", "keep", "remain") or t.at(i - 1) in (
             "stay", "keep", "remain", "staying", "keeping")):
@@ -234,7 +145,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         np = parse_np(t, i + 1 + (t.at(i) == "out"), True)     # a route: "out of the lift", "through the hall"
         if np is not None and not np.pronoun and not np.viewer:
             pred = "away_from" if t.at(i) == "out" else ("in" if np.ref.head.split()[-1] in lx.ROOM_WORDS else "near")
-            return [_ref_draft(pred, np, phrase="route")], np.end
+            return [ref_draft(pred, np, phrase="route")], np.end
     if ph:
         pred, k = lx.PRED_PHRASES.get(ph, "away_from"), i + len(ph)
         text = t.text(i, k)
@@ -245,14 +156,14 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             np.ref.part = "side"
             np.ref.attributes.insert(0, next((w for w in ph if w in ("far", "near")), "opposite"))
             room = not np.pronoun and np.ref.head.split()[-1] in lx.ROOM_WORDS
-            return [_ref_draft("in" if room else "near", np, phrase=text)], np.end
+            return [ref_draft("in" if room else "near", np, phrase=text)], np.end
         if pred == "ambiguous":
             raise Fail(f"'{text}' is ambiguous here (in front of it or behind it)", "ambiguous")
         if pred in ("between*", "middle*"):
-            return _between(p, pred, k, text)
+            return between(p, pred, k, text)
         np = parse_np(t, k, True)
         if np is not None and pred in ("near", "in"):
-            mid = _midpoint(p, np)              # "at the midpoint between A and B"
+            mid = midpoint(p, np)              # "at the midpoint between A and B"
             if mid is not None:
                 return mid
         if np is not None and pred in ("near", "in", "on") and np.ref.head in lx.FILLER_NOUNS and \
@@ -260,7 +171,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             return _filler(p, np)               # "wait in the gap between the sofa and the armchair"
         mid = t.match_any(k, lx.PRED_PHRASES) if np is None and pred in ("near", "in", "on") else None
         if mid and lx.PRED_PHRASES[mid] == "middle*":       # "near the centre of the rug", "by the middle of"
-            return _between(p, "middle*", k + len(mid), t.text(i, k + len(mid)))
+            return between(p, "middle*", k + len(mid), t.text(i, k + len(mid)))
         if np is None and pred in ("near", "in") and t.at(k) == "the" and t.at(k + 1) in _BARE_PARTS and \
                 t.at(k + 2) != "of" and not is_content(t, k + 2):     # "stand at the back": of the room said before
             return [Draft("near", Referent(text=t.text(k, k + 2), head=t[k + 1]), phrase=text)], k + 2
@@ -282,7 +193,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             pred, frame = pred[9:], "relative"
         implicit = ph in (("at",), ("outside",), ("just", "outside")) and metric is None and pred == "near"
         # ^ "stand at the far edge of the rug", "wait outside the door, to the right of it": where, said next
-        return [_ref_draft(pr, np, frame=frame, phrase=text, implicit=implicit) for pr in pred.split("+")], np.end
+        return [ref_draft(pr, np, frame=frame, phrase=text, implicit=implicit) for pr in pred.split("+")], np.end
     bare = t.match_any(i, lx.BARE_DIRECTIONS)
     if bare and not is_content(t, i + len(bare)) and not (
             bare[-1] in ("straight", "right", "ahead") and t.at(i + len(bare)) in (*_GOTO, "towards", "toward", "into")):
@@ -292,7 +203,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             t.at(wh + 2) in lx.DETERMINERS:
         np = parse_np(t, wh + 2, True)              # "take me where are the chairs" (non-native order)
         if np is not None and not np.pronoun and not np.viewer:
-            return [_ref_draft("near", np, implicit=True, phrase="to")], np.end
+            return [ref_draft("near", np, implicit=True, phrase="to")], np.end
     if metric is None and mode != "none" and t.at(wh) == "where" and t.at(wh + 1) not in ("is", "are"):
         if t.starts(wh + 1, ("i", "am")) or t.starts(wh + 1, ("we", "are")):
             return [Draft("near", viewer_ref("me"), implicit=True, phrase="to")], wh + 3   # "go where I am"
@@ -301,7 +212,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             e = np.end                              # "go to where the old piano used to be"
             while t.at(e) in _WAS_WORDS:
                 e += 1
-            return [_ref_draft("near", np, implicit=True, phrase="to")], e
+            return [ref_draft("near", np, implicit=True, phrase="to")], e
     if metric is None and mode != "none":
         np = None
         if t.at(i) in _GOTO:
@@ -315,13 +226,13 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             np = parse_np(t, i, True)           # "wait door", "stand window" (non-native: no preposition)
             if np is None or not np.known or np.has_det or t.at(np.end) not in (None, *PUNCT_END, "and", "please"):
                 np = None
-        mid = _midpoint(p, np) if np is not None else None
+        mid = midpoint(p, np) if np is not None else None
         if mid is not None:
             return mid
         if np is not None and _is_filler(np):
             return _filler(p, np)
         if np is not None:
-            return [_ref_draft(place_pred(np), np, implicit=True, phrase="to")], np.end
+            return [ref_draft(place_pred(np), np, implicit=True, phrase="to")], np.end
     return None
 
 
@@ -339,7 +250,7 @@ def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
         np = parse_np(t, i, True)               # "where's nearest fire extinguisher" (the article dropped)
         if np is not None and not np.pronoun and not np.viewer:
             p.i = np.end
-            return [_ref_draft(place_pred(np), np, implicit=True, phrase="to")]
+            return [ref_draft(place_pred(np), np, implicit=True, phrase="to")]
     metric: Metric | None = None
     if t.at(i) in ("a", "at") and t.at(i + 1 + (t.at(i) == "at")) in ("a",) * (t.at(i) == "at") + tuple(
             _DISTANCE_AWAY) and "distance" in t.toks[i + 1:i + 4]:
@@ -348,7 +259,7 @@ def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
             np = parse_np(t, e + 1 + (t.at(e) == "away" and t.at(e + 1) == "from"), True)
             if np is not None and not np.viewer:
                 p.i = np.end
-                return [_ref_draft("away_from", np, phrase="safe distance")]
+                return [ref_draft("away_from", np, phrase="safe distance")]
     v = _vague_length(t, i)
     if v is not None:                           # "a few steps from the door", "an arm's length from X": no number
         a = t.match_any(v, lx.AT_DISTANCE_PHRASES)
@@ -356,7 +267,7 @@ def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
             np = parse_np(t, v + len(a), True)
             if np is not None and not np.viewer:
                 p.i = np.end
-                return [_ref_draft("near", np, phrase="vague")]
+                return [ref_draft("near", np, phrase="vague")]
         i = v
     if t.at(i) in ("on", "at", "in") and isinstance(parse_metric(t, i + 1), Metric):  # "stay on 2 meters of the door"
         i += 1
@@ -367,7 +278,7 @@ def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
             np = parse_np(t, m.end + 1, True)
             if np is not None:
                 p.i = np.end
-                return [_ref_draft("near", np, distance=m.value_m, hedged=m.hedged, phrase="within")]
+                return [ref_draft("near", np, distance=m.value_m, hedged=m.hedged, phrase="within")]
     if t.at(i) == "between" and parse_number(t, i + 1):
         lo, j = parse_number(t, i + 1)  # type: ignore[misc]
         m = parse_metric(t, j + 1) if t.at(j) == "and" else None
@@ -381,7 +292,7 @@ def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
             raise _unitless(m)
         if m is not None:
             metric, i = m, m.end
-    it = t.match_any(i, INTENSIFIERS)
+    it = t.match_any(i, phr.INTENSIFIERS)
     if it and (t.match_any(i + len(it), lx.PRED_PHRASES) or p._possessive(i + len(it)) or
                t.match_any(i + len(it), lx.BARE_DIRECTIONS)):
         i += len(it)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from mapg_robot.grounding.clauses import Clause, Referent
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
-from mapg_robot.grounding.orchestrator.noun_phrase import PRONOUN_HEAD, VIEWER_HEAD, viewer_ref
+from mapg_robot.grounding.orchestrator.noun_phrase import PRONOUN_HEAD, VIEWER_HEAD, NounPhrase, viewer_ref
 
 
 class Fail(Exception):
@@ -38,6 +38,19 @@ class Draft:
     part: str | None = None           # "the foot of it": the part of the pronoun's antecedent
     superseded: bool = field(default=False, repr=False)
     step: bool = field(default=False, repr=False)   # a later step of an errand ("..., then to the sink")
+
+
+def ref_draft(pred: str, np: NounPhrase, **kw: object) -> Draft:
+    """The draft of a clause whose anchor is the noun phrase `np` (its pronoun, to be resolved, when it is one)."""
+    d = Draft(pred, **kw)  # type: ignore[arg-type]
+    if np.pronoun:
+        d.pronoun = "it" if np.pronoun != "them" else "them"
+        d.part = np.ref.part
+        if np.pronoun == "there" and d.implicit:
+            d.phrase = "there"              # "..., go there": the place said before
+    else:
+        d.anchor = np.ref
+    return d
 
 
 def same_referent(a: Referent, b: Referent) -> bool:

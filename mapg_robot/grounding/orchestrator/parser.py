@@ -19,7 +19,7 @@ from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, resolve
 from mapg_robot.grounding.orchestrator.embedded import embedded_question
 from mapg_robot.grounding.orchestrator.rewrite import apposition, located, merge, merge_adjacent, rewrite
-from mapg_robot.grounding.orchestrator.clause import INTENSIFIERS, parse_clause
+from mapg_robot.grounding.orchestrator.clause import parse_clause
 from mapg_robot.grounding.orchestrator.trailing import attach_trailing
 from mapg_robot.grounding.orchestrator.context import context_room, drop_context
 from mapg_robot.grounding.orchestrator.cues import frame_cue
@@ -220,7 +220,7 @@ class _Parser:
             return "goto_np" if t.at(i + 2) in ("to", "into") else "goto"
         if v in lx.THEME_VERBS and t.at(i + 1) not in ("yourself", "itself", "me", "us", "you", "to", "toward",
                                                          "towards") and not self._clause_starts(i + 1) \
-                and not t.match_any(i + 1, INTENSIFIERS) and not t.match_any(i + 1, lx.VIEWER_WORDS):
+                and not t.match_any(i + 1, phr.INTENSIFIERS) and not t.match_any(i + 1, lx.VIEWER_WORDS):
             np = parse_np(t, i + 1, allow_relations=False)
             if np is not None and not np.viewer and (np.has_det or np.pronoun or np.known):
                 if np.pronoun:

@@ -161,3 +161,9 @@ STOP_WORDS = {"and", "or", "but", "then", "of", "with", "that", "which", "who", 
 #: Discourse words of speech that end a noun phrase ("the chair yeah", "the bathroom sorry", "the sink um").
 SPEECH_TAILS = {"yeah", "yep", "yes", "sorry", "okay", "ok", "um", "uh", "er", "erm", "hmm", "uhm", "mhm", "cheers",
                 "alright", "innit", "eh"}
+#: Words that strengthen or soften a place ("straight to", "just left of", "keep well away from").
+INTENSIFIERS = set(_p("straight", "directly", "right", "just", "exactly", "immediately", "somewhere", "slightly", "a bit",
+                       "bit", "little bit",
+                       "a little", "a little bit", "anywhere", "precisely", "squarely", "dead", "way", "kind of",
+                       "sort of", "more or less", "somewhere", "still", "also", "then", "now", "again",
+                       "well"))     # "keep well away from the bay", "stand well back from the edge"

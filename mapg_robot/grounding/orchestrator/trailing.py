@@ -8,10 +8,10 @@ from typing import TYPE_CHECKING
 
 from mapg_robot.grounding.clauses import Relation
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.clause import _front_with_distance, _ref_draft, _unitless
+from mapg_robot.grounding.orchestrator.clause import _front_with_distance, _unitless
 from mapg_robot.grounding.orchestrator.cues import frame_cue
 from mapg_robot.grounding.orchestrator.degrade import segment_end
-from mapg_robot.grounding.orchestrator.drafts import Draft
+from mapg_robot.grounding.orchestrator.drafts import Draft, ref_draft
 from mapg_robot.grounding.orchestrator.noun_phrase import VIEWER_HEAD, parse_np
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
 
@@ -143,7 +143,7 @@ def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bo
             and not last.bare:
         np = parse_np(t, k, True)
         if np is not None and not np.viewer and not _verb_and_object(np, t):
-            p.drafts.append(_ref_draft(last.predicate, np, distance=last.distance, hedged=last.hedged,
+            p.drafts.append(ref_draft(last.predicate, np, distance=last.distance, hedged=last.hedged,
                                        frame=last.frame, implicit=last.implicit, phrase=last.phrase))
             p.drafts[-1].step = getattr(p, "sequenced", False)  # "go to the fridge and then the sofa"
             p.i = np.end
