@@ -5,8 +5,8 @@ not its subject when something follows it, re-read in place of the pronoun (cont
 from __future__ import annotations
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.context import _DISCOURSE, _JOINERS, _PERSON_SUBJECTS, _finite, command_at, \
-    finite_at, segments, statement
+from mapg_robot.grounding.orchestrator.context import _JOINERS, segments
+from mapg_robot.grounding.orchestrator.sentence_kinds import _DISCOURSE, _PERSON_SUBJECTS, _finite, command_at, finite_at, statement
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
 

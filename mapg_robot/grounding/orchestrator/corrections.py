@@ -66,7 +66,7 @@ def _past_retraction(t: Tokens, j: int) -> int:
     """After a correction marker, the words that only take the old choice back or say why ("hang on, not the
     printer, it is jammed, wait by ...", "actually the van is coming, do not park there, park ..."): skipped
     up to the segment that says the new choice."""
-    from mapg_robot.grounding.orchestrator.context import statement
+    from mapg_robot.grounding.orchestrator.sentence_kinds import statement
 
     while True:
         e = j

@@ -19,7 +19,7 @@ from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
 from mapg_robot.grounding.orchestrator.numbers import is_digits
 from mapg_robot.grounding.orchestrator.tokens import Tokens
-from mapg_robot.grounding.orchestrator.context import _DISCOURSE, command_at
+from mapg_robot.grounding.orchestrator.sentence_kinds import _DISCOURSE, command_at
 from mapg_robot.grounding.orchestrator.word_classes import _DETS, PUNCT, SENTENCE_END, _kind, _verb
 
 _SUBJECTS = {"i", "we", "you", "he", "she", "they", "it", "people", "someone", "somebody", "everyone", "everybody",
@@ -39,7 +39,7 @@ _REQUEST_STARTS = {"could", "can", "would", "will", "please", "where", "what", "
 def _particle_of_verb(out: list[str]) -> bool:
     """ "when he has signed in, ...", "once the kids come in, ...": the word before the comma is a verb's
     particle, not a preposition waiting for its object."""
-    from mapg_robot.grounding.orchestrator.context import finite_at
+    from mapg_robot.grounding.orchestrator.sentence_kinds import finite_at
 
     return len(out) >= 2 and out[-1] in ("in", "on", "off", "up", "out", "by", "over", "down") and (
         out[-2].endswith("ed") and len(out[-2]) > 4 or finite_at(out, len(out) - 2) or out[-2] in ("come", "get"))
@@ -215,7 +215,7 @@ def _request_after(t: Tokens, k: int, e: int) -> int:
     """Where an unpunctuated request starts after a leading time or condition clause k..e ("when you leave
     the lift go ten metres ...", "once the kettle boils bring the tray ..."): the first imperative after the
     clause has had its own verb; else e."""
-    from mapg_robot.grounding.orchestrator.context import finite_at
+    from mapg_robot.grounding.orchestrator.sentence_kinds import finite_at
 
     verb_seen = False
     for j in range(k, e):

@@ -14,6 +14,7 @@ from mapg_robot.grounding.orchestrator.degrade import sentences
 from mapg_robot.grounding.orchestrator.drafts import Draft, Fail
 from mapg_robot.grounding.orchestrator.noun_phrase import parse_np
 from mapg_robot.grounding.orchestrator.np_parts import room_place
+from mapg_robot.grounding.orchestrator.sentence_kinds import _FINITE
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
 if TYPE_CHECKING:
@@ -87,7 +88,7 @@ def sentences_of(p: "_Parser") -> None:
     # ^ (", please, and ...": a polite word inside the command, no new sentence; ", the one by X": the sentence before)
     if len(spans) < 2:
         return
-    from mapg_robot.grounding.orchestrator.context import command_at
+    from mapg_robot.grounding.orchestrator.sentence_kinds import command_at
 
     stated = [_statement(p.t.toks[a:b]) for a, b in spans]
     has = [not st and (p._has_intent(a, b) or command_at(p.t, a) or any(stated) and _places(p.t, a, b))
@@ -139,11 +140,6 @@ def _needs_antecedent(seg: list[str]) -> bool:
 
 
 _SUBORD = {"before", "after", "until", "since", "once", "when", "while", "as", "because", "now", "so"}
-_FINITE = {"is", "are", "was", "were", "am", "has", "have", "had", "hurts", "hurt", "feels", "feel", "looks", "seems",
-           "gets", "got", "needs", "wants", "will", "would", "can", "could", "might", "must", "keeps", "starts",
-           "begins", "arrives", "comes", "came", "left", "dropped", "lost", "broke", "spilled", "fell", "rings",
-           "smells", "think", "thinks", "know", "need", "want", "like", "love", "hate", "feel", "arrive", "leave",
-           "leaves", "finishes", "closes", "opens"}
 _SUBJECT_DETS = {"the", "my", "our", "his", "her", "their", "this", "that", "a", "an", "your", "some"}
 
 
@@ -165,14 +161,14 @@ def _statement(seg: list[str]) -> bool:
             and seg[k + 1] not in lx.THEME_VERBS and not Tokens(seg).match_any(k, lx.PRED_PHRASES):
         return True                             # "to help me, go to the shelf"
     if seg[k] in ("i", "we", "you"):
-        from mapg_robot.grounding.orchestrator.context import command_at
+        from mapg_robot.grounding.orchestrator.sentence_kinds import command_at
 
         if command_at(Tokens(seg), k):
             return False                        # "I'd like you to park ...", "you should wait ...": a request
     if seg[k] in ("i", "we", "they", "he", "she", "it", "there", "you"):
         j = k + 1
     elif seg[k] in _SUBJECT_DETS:
-        from mapg_robot.grounding.orchestrator.context import finite_at, subject_end
+        from mapg_robot.grounding.orchestrator.sentence_kinds import finite_at, subject_end
 
         j = k + 1
         while j < len(seg) and j - k <= 4 and seg[j].isalpha() and seg[j] not in _FINITE:
