@@ -145,7 +145,13 @@ def test_one_megabyte_image(buses):
     b.subscribe("/zed/zed_node/left/image_rect", "sensor_msgs/msg/Image", inbox)
     pub = a.publisher("/zed/zed_node/left/image_rect", "sensor_msgs/msg/Image")
     assert pub.wait_for_subscribers()
-    sent = pub.publish(img)
+    # an image is best-effort sensor data (dropped, not queued, when the link is congested): on a loaded box
+    # one of its fragments can be dropped, so it is sent as a camera would, again until one arrives
+    deadline = time.monotonic() + WAIT_S
+    while True:
+        sent = pub.publish(img)
+        if wait_until(lambda: len(inbox.items) >= 1, 1.0) or time.monotonic() > deadline:
+            break
     msg, info = inbox.wait(1)[0]
     assert sent.size_bytes > 1024 * 1024 and len(info.cdr) == sent.size_bytes
     assert np.array_equal(msg.data, data) and msg.header.frame_id == "zed_left_camera_optical_frame"
