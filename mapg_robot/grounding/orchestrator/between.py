@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import copy
-from typing import TYPE_CHECKING
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
@@ -12,9 +11,6 @@ from mapg_robot.grounding.orchestrator.drafts import Draft, Fail, ref_draft
 from mapg_robot.grounding.orchestrator.noun_phrase import NounPhrase, parse_np
 from mapg_robot.grounding.orchestrator.pair_once import pair_said_once
 from mapg_robot.grounding.orchestrator.tokens import Tokens
-
-if TYPE_CHECKING:
-    from mapg_robot.grounding.orchestrator.parser import _Parser
 
 
 def _one_at(t: Tokens, k: int) -> bool:
@@ -25,8 +21,7 @@ def _one_at(t: Tokens, k: int) -> bool:
     return np is not None and not np.pronoun and np.ref.head.split()[-1] in ("one", "ones")
 
 
-def between(p: "_Parser", pred: str, k: int, text: str) -> tuple[list[Draft], int]:
-    t = p.t
+def between(t: Tokens, pred: str, k: int, text: str) -> tuple[list[Draft], int]:
     if (pair := pair_said_once(t, k)) is not None:      # "between the first and second bed", "bed 3 and 4"
         return [Draft("between", pair[0], pair[1], phrase=text)], pair[2]
     np1 = parse_np(t, k, True)
@@ -71,16 +66,15 @@ def between(p: "_Parser", pred: str, k: int, text: str) -> tuple[list[Draft], in
     raise need
 
 
-def midpoint(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int] | None:
+def midpoint(t: Tokens, np: NounPhrase) -> tuple[list[Draft], int] | None:
     """ "the midpoint between A and B", "the middle of A and B", "the halfway point between ...": one between."""
-    t = p.t
     head = " ".join(w for w in np.ref.head.split() if w not in ("exact", "very", "precise"))
     if np.pronoun or np.viewer or head not in lx.MIDPOINT_NOUNS or np.ref.relations or \
             any(a not in ("exact", "very") for a in np.ref.attributes):
         return None
     ph = t.match_any(np.end, lx.PRED_PHRASES)
     if ph and lx.PRED_PHRASES[ph] == "between*":
-        return between(p, "between*", np.end + len(ph), t.text(np.start, np.end + len(ph)))
+        return between(t, "between*", np.end + len(ph), t.text(np.start, np.end + len(ph)))
     if t.at(np.end) == "of":
-        return between(p, "middle*", np.end + 1, t.text(np.start, np.end + 1))
+        return between(t, "middle*", np.end + 1, t.text(np.start, np.end + 1))
     return None

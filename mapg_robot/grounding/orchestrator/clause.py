@@ -16,7 +16,7 @@ from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, pa
 from mapg_robot.grounding.orchestrator.wn_nouns import lexicalized
 
 if TYPE_CHECKING:
-    from mapg_robot.grounding.orchestrator.parser import _Parser
+    from mapg_robot.grounding.orchestrator.reading import Reading
 
 _GOTO = ("to", "for", "till", "until")
 PUNCT_END = (",", ".", "!", "?", ";")
@@ -50,7 +50,7 @@ def _unitless(m: UnitlessNumber) -> Fail:
     return Fail(f"the distance '{m.text}' has no unit (m, cm, mm, ft, in or yd)", "no_unit", value=float(m.value))
 
 
-def _filler(p: "_Parser", np: NounPhrase) -> tuple[list[Draft], int]:
+def _filler(p: "Reading", np: NounPhrase) -> tuple[list[Draft], int]:
     """ "the spot 2 m left of the sofa", "the point closest to the window": the filler noun names no object."""
     drafts = [Draft(r.predicate, r.anchor, phrase=r.predicate) for r in np.ref.relations]
     if drafts:
@@ -94,7 +94,7 @@ def _front_with_distance(d: Draft) -> None:
         a.part = None
 
 
-def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[Draft], int] | None:
+def _core(p: "Reading", i: int, mode: str, metric: Metric | None) -> tuple[list[Draft], int] | None:
     t = p.t
     if metric is not None and metric.value_m is not None:
         a = t.match_any(i, lx.AT_DISTANCE_PHRASES)
@@ -160,10 +160,10 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
         if pred == "ambiguous":
             raise Fail(f"'{text}' is ambiguous here (in front of it or behind it)", "ambiguous")
         if pred in ("between*", "middle*"):
-            return between(p, pred, k, text)
+            return between(p.t, pred, k, text)
         np = parse_np(t, k, True)
         if np is not None and pred in ("near", "in"):
-            mid = midpoint(p, np)              # "at the midpoint between A and B"
+            mid = midpoint(p.t, np)              # "at the midpoint between A and B"
             if mid is not None:
                 return mid
         if np is not None and pred in ("near", "in", "on") and np.ref.head in lx.FILLER_NOUNS and \
@@ -171,7 +171,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             return _filler(p, np)               # "wait in the gap between the sofa and the armchair"
         mid = t.match_any(k, lx.PRED_PHRASES) if np is None and pred in ("near", "in", "on") else None
         if mid and lx.PRED_PHRASES[mid] == "middle*":       # "near the centre of the rug", "by the middle of"
-            return between(p, "middle*", k + len(mid), t.text(i, k + len(mid)))
+            return between(p.t, "middle*", k + len(mid), t.text(i, k + len(mid)))
         if np is None and pred in ("near", "in") and t.at(k) == "the" and t.at(k + 1) in _BARE_PARTS and \
                 t.at(k + 2) != "of" and not is_content(t, k + 2):     # "stand at the back": of the room said before
             return [Draft("near", Referent(text=t.text(k, k + 2), head=t[k + 1]), phrase=text)], k + 2
@@ -226,7 +226,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
             np = parse_np(t, i, True)           # "wait door", "stand window" (non-native: no preposition)
             if np is None or not np.known or np.has_det or t.at(np.end) not in (None, *PUNCT_END, "and", "please"):
                 np = None
-        mid = midpoint(p, np) if np is not None else None
+        mid = midpoint(p.t, np) if np is not None else None
         if mid is not None:
             return mid
         if np is not None and _is_filler(np):
@@ -236,7 +236,7 @@ def _core(p: "_Parser", i: int, mode: str, metric: Metric | None) -> tuple[list[
     return None
 
 
-def parse_clause(p: "_Parser", mode: str) -> list[Draft] | None:
+def parse_clause(p: "Reading", mode: str) -> list[Draft] | None:
     """The clause at p.i (advancing p.i), or None when none starts there."""
     t = p.t
     i = p.i

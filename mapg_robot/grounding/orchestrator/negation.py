@@ -14,14 +14,14 @@ from mapg_robot.grounding.orchestrator.numbers import parse_number
 from mapg_robot.grounding.orchestrator.tokens import Tokens
 
 if TYPE_CHECKING:
-    from mapg_robot.grounding.orchestrator.parser import _Parser
+    from mapg_robot.grounding.orchestrator.reading import Reading
 
 _PUNCT = {",", ";", ":", ".", "!", "?"}
 _NOT_OK_AFTER = {"far", "more", "mind", "yours", "mine", "ours", "my", "your", "our", "from"}
 _NOT_OK_BEFORE = {"do", "does", "did", "if", "can", "could", "will", "would", "should", "must", "might", "may"}
 
 
-def _drop_negated_extras(p: "_Parser") -> None:
+def _drop_negated_extras(p: "Reading") -> None:
     """ "wait by the trolley, but not in front of the screen", "go to the fridge, not the sofa": a negated
     constraint said after a positive one is kept in `ignored` (said in the answer), not obeyed and not refused;
     a command whose only constraint is negated is still refused (unsupported)."""
@@ -65,7 +65,7 @@ def _later_place(t: Tokens, e: int) -> bool:
     return any(t.match_any(j, lx.PRED_PHRASES) or t[j] in lx.NAV_VERBS or t[j] in lx.NOUNS for j in range(e, len(t)))
 
 
-def unsupported(p: "_Parser") -> None:
+def unsupported(p: "Reading") -> None:
     _drop_negated_extras(p)
     t = p.t
     for k, w in enumerate(t.toks):

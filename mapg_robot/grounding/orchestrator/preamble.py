@@ -10,7 +10,7 @@ from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator import phrases as phr
 
 if TYPE_CHECKING:
-    from mapg_robot.grounding.orchestrator.parser import _Parser
+    from mapg_robot.grounding.orchestrator.reading import Reading
 
 _PUNCT = {",", ";", ":", ".", "!", "?"}
 _NEEDS_COMMA = {"right", "next", "first", "alright", "well", "so", "like", "you", "to", "possibly", "perhaps", "maybe",
@@ -67,7 +67,7 @@ def _look_and_ask(t, i: int) -> int | None:
     return None
 
 
-def preamble(p: "_Parser") -> None:
+def preamble(p: "Reading") -> None:
     """Greetings, politeness and want-you frames before the request ("hey robot, could you please", "I'd like you to")."""
     t = p.t
     while p.i < len(t):
@@ -120,7 +120,7 @@ def _serial_visit(t, i: int) -> bool:
         lx.GERUNDS.get(t.at(i - 1) or "", t.at(i - 1)) in ("go", "come", "run", "pop", "nip", "hurry", "head")
 
 
-def particles(p: "_Parser") -> None:
+def particles(p: "Reading") -> None:
     """Words between the verb and the place ("go over there by", "come sit by", "wait for me by", "go and check")."""
     t = p.t
     while p.i < len(t):

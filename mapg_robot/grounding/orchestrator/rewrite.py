@@ -20,7 +20,7 @@ from mapg_robot.grounding.orchestrator.degrade import segment_end
 from mapg_robot.grounding.orchestrator.noun_phrase import VIEWER_HEAD, parse_np
 
 if TYPE_CHECKING:
-    from mapg_robot.grounding.orchestrator.parser import _Parser
+    from mapg_robot.grounding.orchestrator.reading import Reading
 
 _MEASURED = {"near", "in_front_of", "behind", "left_of", "right_of", "north_of", "south_of", "east_of", "west_of"}
 _SIDE_HEADS = {"side", "same side", "other side", "near side", "far side", "window side", "side nearest"}
@@ -110,7 +110,7 @@ def located(drafts: list[Draft], ref: Referent) -> Referent:
     return ref
 
 
-def apposition(p: "_Parser") -> bool:
+def apposition(p: "Reading") -> bool:
     """ ", the (big) one in the second gallery" after a clause: more about its anchor (attributes, relations)."""
     t, k = p.t, p.i
     last = p.drafts[-1]
@@ -179,7 +179,7 @@ def apposition(p: "_Parser") -> bool:
     return True
 
 
-def merge(p: "_Parser", last: Draft, new: list[Draft], sep: bool, conj: tuple[str, ...] | None) -> bool:
+def merge(p: "Reading", last: Draft, new: list[Draft], sep: bool, conj: tuple[str, ...] | None) -> bool:
     """A clause that restates the last one: "to the left of the cooler, its left" (the frame), ", in the
     waiting room" after an object (a relation of that object)."""
     n0 = new[0]

@@ -16,7 +16,7 @@ from mapg_robot.grounding.orchestrator.noun_phrase import VIEWER_HEAD, parse_np
 from mapg_robot.grounding.orchestrator.numbers import Metric, UnitlessNumber, parse_metric
 
 if TYPE_CHECKING:
-    from mapg_robot.grounding.orchestrator.parser import _Parser
+    from mapg_robot.grounding.orchestrator.reading import Reading
 
 _OPPOSITE_FROM = set(lx._p(*(f"{p} {a} side from" for p in ("on the", "at the", "on", "at", "the", "") for a in (
     "opposite", "other", "far"))))
@@ -28,7 +28,7 @@ _AT_MY_BACK = {ph: pred for pred, texts in (
 _DIR_WORD = {"left_of": "left", "right_of": "right", "in_front_of": "front", "behind": "back"}
 
 
-def attach_trailing(p: "_Parser", sep: bool, conj: tuple[str, ...] | None) -> bool:
+def attach_trailing(p: "Reading", sep: bool, conj: tuple[str, ...] | None) -> bool:
     """What may follow a clause without starting a new one; True when something was attached."""
     t, k = p.t, p.i
     last = p.drafts[-1]
