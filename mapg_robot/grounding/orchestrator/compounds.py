@@ -14,7 +14,7 @@ from functools import lru_cache
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
 from mapg_robot.grounding.orchestrator.phrases import PART_NOUNS
-from mapg_robot.grounding.orchestrator.normalize import WORDNET_DIR
+from mapg_robot.grounding.orchestrator.spelling import WORDNET_DIR
 from mapg_robot.grounding.orchestrator.wn_nouns import _label_words, _lookup
 
 _DETS = {"the", "a", "an", "this", "that", "my", "your", "our", "its", "his", "her", "their", "nearest", "closest"}

@@ -11,7 +11,7 @@ import unicodedata
 from functools import lru_cache
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.spelling import WORDNET_DIR, noun_typo, verb_form, verb_lemmas, wordnet_heads  # noqa: F401
+from mapg_robot.grounding.orchestrator.spelling import noun_typo, verb_form, verb_lemmas, wordnet_heads  # noqa: F401
 
 _UNICODE = {"’": "'", "‘": "'", "`": "'", "´": "'", "′": "'", "“": '"', "”": '"', "″": '"', "–": " - ", "—": " - ",
             "‑": "-", "−": "-", "½": " 1/2 ", "¼": " 1/4 ", "¾": " 3/4 ", "⅓": " 1/3 ", "…": " ", "×": " x ",

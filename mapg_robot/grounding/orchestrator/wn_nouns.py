@@ -19,7 +19,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from mapg_robot.grounding.orchestrator import lexicon as lx
-from mapg_robot.grounding.orchestrator.normalize import WORDNET_DIR
+from mapg_robot.grounding.orchestrator.spelling import WORDNET_DIR
 
 _PERSON_LEXFILE = 18
 _ARTIFACT_LEXFILE = 6
