@@ -7,8 +7,8 @@
 
 A ping is `{"schema": "mapg-ping/1"}` on the command queryable; the grounding node answers it in its
 Zenoh callback with its wall clock (nodes/command_age.pong), through the same router and link the
-command would take. Zenoh's liveliness tokens do not show an outage of a few seconds (they go only
-after the session lease, 10 s), a ping that goes unanswered does.
+command would take. Zenoh's liveliness tokens show an outage only once the session lease has run out
+(`bus.lease_ms`, 2 s); a ping that goes unanswered shows it sooner.
 
 Clock offset: for each answered ping, offset = node clock - (our clock at send + at receipt) / 2,
 wrong by at most half the round trip; the estimate is the offset of the fastest of the recent pings
