@@ -325,6 +325,8 @@ class ClosedLoop:
                 end, st = states[j], states[j].get("status")
                 status = "arrived" if st == "arrived" else "failed"
                 message = f"control {st}" + ("" if st == "arrived" else f": {end.get('reason')}")
+                if st == "stale":  # which pose went stale: the odometry chain (odom + map->odom) or the mapping node's
+                    message += f" (pose from {end.get('pose_source')})"
                 # stale localisation that comes back, a divergence: the control node asks for a replan and
                 # the robot goes on, as it would on the robot; the end is the next trajectory's, or this one.
                 # An arrival short of the goal point: the grounding node may refine it once from there.
