@@ -64,15 +64,15 @@ def _lift(xy: np.ndarray) -> np.ndarray:
 
 
 def _closer(refine: bool) -> LoopCloser:
-    """A LoopCloser as PoseGraph2D sets it up with `noise.frontend_refine` = refine."""
+    """A LoopCloser as PoseGraph2D sets it up (refine), or one on its own (no refinement)."""
     cfg = PoseGraphConfig()
-    cfg.noise.frontend_refine = refine
     closer = LoopCloser(cfg.loop_closure)
-    PoseGraph2D(cfg, closer)
+    if refine:
+        PoseGraph2D(cfg, closer)
     return closer
 
 
-def test_the_pose_graph_refines_closures_with_frontend_refine_only():
+def test_the_pose_graph_refines_closures_for_every_front_end():
     src, tgt = _partial_view(seed=5)
     got = {}
     for refine in (False, True):
@@ -86,7 +86,7 @@ def test_the_pose_graph_refines_closures_with_frontend_refine_only():
     assert np.sqrt(refined.cov[1, 1]) > 0.008 > np.sqrt(plain.cov[1, 1])  # the disagreement is in its covariance
 
 
-def test_a_revisit_that_shares_mostly_the_other_face_of_a_wall_is_rejected_with_frontend_refine():
+def test_a_revisit_that_shares_mostly_the_other_face_of_a_wall_is_rejected_when_refined():
     from tests.test_fit_faces import FACE_I, FACE_J, TRUTH as ACROSS
 
     rng = np.random.default_rng(6)

@@ -34,7 +34,7 @@ side, in i's frame; fitness = Open3D's inlier fraction of the source):
   inv(prior) @ T_i_j is plausible: translation <= max_correction_m + max_correction_per_m *
   path(i..j), yaw <= max_correction_rad + max_correction_rad_per_m * path(i..j). (No global
   search after an implausible ICP correction: the place is then probably another one.)
-- With `refine_max_corr_m` (noise.frontend_refine) the accepted closure is re-registered
+- With `refine_max_corr_m` (PoseGraph2D sets it) the accepted closure is re-registered
   (closure_refine.py) and its fitness taken again without the pairs that are two faces of one wall
   (fit_information.facing_share: a revisit from the wall's other side); below min_fitness it is rejected.
 Every verified candidate is returned as a `LoopClosure` with `accepted` and a `reason`.
@@ -87,7 +87,7 @@ class LoopCloser:
         self.global_alignments = 0
         self._places = None  # GlobalCloser (place recognition), made on first use
         # accepted closures re-registered point-to-line both ways (closure_refine.py) when set (pairs within
-        # this distance, m); PoseGraph2D sets it with noise.frontend_refine, as for its front-end factors
+        # this distance, m); PoseGraph2D sets it (noise.fit_max_corr_m)
         self.refine_max_corr_m: float | None = None
         self.refined = 0
         self.facing_rejected = 0  # closures whose fitness fell below min_fitness without two-faced pairs
