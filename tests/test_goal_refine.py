@@ -223,7 +223,12 @@ def test_the_look_after_an_arrival_ends_when_its_window_passes_with_nothing_new(
     wait_for(lambda: rig.node.approach is not None and rig.node.approach.following, 10.0, "'following' taken in")
     rig.pose(*res["nav_pose"][:2])
     _state(pub, "arrived")
+    wait_for(lambda: rig.node.approach is None or rig.node.approach.look_until_s is not None, 10.0, "the arrival")
+    ap = rig.node.approach
+    assert ap is not None, "no look after an arrival short of the goal point"
+    look_until = ap.look_until_s
     wait_for(lambda: rig.node.approach is None, 10.0, "the look to end with its window")
+    assert time.monotonic() > look_until and not ap.looked  # it ended when its window had passed, unused
     first_map = rig.node._fs_key[1]
     rig.map(False)
     wait_for(lambda: rig.node._fs_key[1] > first_map, 20.0, "the grounding node never took the new map")

@@ -277,13 +277,17 @@ class ClosedLoop:
         raise MapgError(f"no grounding result for '{text}' within {timeout_s:g} s")
 
     def _look_after_arrival_s(self, result: dict) -> float | None:
-        """How long an arrival may still be followed by a refined trajectory (None: an arrival is final)."""
+        """How long an arrival may still be followed by a refined trajectory (None: an arrival is final): the
+        grounding node's rule (nodes/goal_refine.Approach.look_after_arrival) on the true pose. No event says
+        that a look found nothing, so this is a bound on the wait for the refined trajectory."""
         gn, goal = self.cfg.grounding_node, result.get("goal_xyz")
         with self._lock:  # the nav pose driven to: refined on the way (its goal pose under the command's stamp)
             nav = self._goal_poses.get(int(result.get("stamp_ns") or 0)) or result.get("nav_pose")
         if gn.refine_after_arrival_s <= 0 or gn.refine_window_s <= 0 or goal is None or nav is None:
             return None
-        return gn.refine_after_arrival_s + LOOK_SLACK_S if math.dist(goal[:2], nav[:2]) > gn.refine_gain_m else None
+        at_pose = math.dist(self.gt_pose_map()[:2], nav[:2]) <= gn.refine_stop_m  # as Approach.look_after_arrival
+        return gn.refine_after_arrival_s + LOOK_SLACK_S if at_pose and math.dist(goal[:2], nav[:2]) > gn.refine_gain_m \
+            else None
 
     def wait_arrival(self, result: dict, timeout_s: float = 60.0) -> Arrival:
         """Follow one grounded command to its end: the control node idle again after driving
@@ -305,7 +309,7 @@ class ClosedLoop:
             return Arrival(cid, "not_grounded", result.get("message", ""), nav_map, self.gt_pose_map(), None, 0, 0.0)
         budget, last = timeout_s, self.gt_pose_map()
         length, recover_until = 0.0, None
-        looked = False
+        looked = in_look = False
         while time.monotonic() - t0 < budget:
             time.sleep(0.05)
             pose = self.gt_pose_map()
@@ -335,12 +339,13 @@ class ClosedLoop:
                 if wait_s is None or recover_until is not None and time.monotonic() > recover_until:
                     break
                 if recover_until is None:
-                    recover_until = time.monotonic() + wait_s
+                    recover_until, in_look = time.monotonic() + wait_s, st == "arrived"
                 if any(s.get("status") == "following" for s in states[j:]):
-                    n_st, recover_until = n_st + j, None
+                    n_st, recover_until, in_look = n_st + j, None, False
                     looked = looked or st == "arrived"
         else:
-            status, message = "timeout", f"not at rest within {budget:g} s"
+            if not in_look:  # the budget ran out while the grounding node still had a look: it has arrived
+                status, message = "timeout", f"not at rest within {budget:g} s"
         self.wait_rest(5.0)
         time.sleep(0.3)
         final = self.gt_pose_map()

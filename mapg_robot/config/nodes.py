@@ -125,9 +125,10 @@ class GroundingNodeConfig(_Strict):
     refine_gain_m: float = Field(0.15, gt=0, le=5, description="... when the new pose is nearer by more than this")
     refine_stop_m: float = Field(0.3, ge=0, le=5, description="... and the base is still farther than this from "
                                  "the pose it drives to")
-    refine_after_arrival_s: float = Field(5.0, ge=0, le=60, description="After an arrival at a nav pose more than "
-                                          "refine_gain_m from the goal point, the maps of this long (its scans from "
-                                          "there) may refine it once more; 0 = an arrival is final")
+    refine_after_arrival_s: float = Field(5.0, ge=0, le=60, description="After an arrival within refine_stop_m of "
+                                          "a nav pose more than refine_gain_m from the goal point, the maps of this "
+                                          "long (its scans from there) may refine it once more, within "
+                                          "refine_window_s of the command; 0 = an arrival is final")
 
 
 class PlannerNodeConfig(_Strict):

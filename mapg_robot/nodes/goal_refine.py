@@ -124,7 +124,7 @@ def refine_step(node: Any) -> None:
     with node._lock:  # no stop, cancel or arrival between the check and the goal going out
         if node.approach is not ap or ap.epoch != node._epoch:
             return
-        if looking:
+        if ap.look_until_s is not None:  # also a refinement found on the way that goes out after the arrival
             ap.looked, ap.look_until_s = True, None
         node.refined += 1
         node.goal_pub.publish(goal_pose_msg((nav.x, nav.y, nav.yaw), ap.stamp_ns, node.frame))
@@ -161,16 +161,20 @@ def on_control_state(node: Any, cdr: bytes) -> None:
         return
     if int(doc.get("stamp_ns") or 0) <= ap.sent_ns:
         return
-    status = doc.get("status")
-    if status == "following":
-        ap.following = True
-    elif ap.following and status in END_STATES:
-        gn, pose = node.gn, node.pose.latest
+    status, gn, pose = doc.get("status"), node.gn, node.pose.latest
+    with node._lock:  # the worker's refine_step reads and sets the same fields under it
+        if node.approach is not ap:
+            return
+        if status == "following":
+            ap.following, ap.look_until_s = True, None
+            return
+        if not ap.following or status not in END_STATES:
+            return
         if (status == "arrived" and gn.refine_after_arrival_s > 0
                 and ap.look_after_arrival(None if pose is None else pose.xyyaw, gn.refine_gain_m, gn.refine_stop_m)):
             ap.following, ap.look_until_s = False, time.monotonic() + gn.refine_after_arrival_s
-        else:
-            end_on(node, ap)
+            return
+        node.approach = None
 
 
 def subscribe_endings(node: Any) -> list:
