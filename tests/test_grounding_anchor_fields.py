@@ -73,6 +73,11 @@ def test_the_cache_drops_the_least_recently_used_within_its_cell_budget():
         b = _box(x=1.0 + 0.1 * k)
         small.grid("surface", b, X, Y, lambda x, y, b=b: box_surface_distance(x, y, b))
     assert len(small._fields) == 1 and small.cells == 2_000
+    capped = FieldCache(max_cells=1_000, max_total=2_000)  # a window larger than a field may be: not kept
+    b = _box()
+    got = capped.grid("surface", b, X, Y, lambda x, y: box_surface_distance(x, y, b))
+    np.testing.assert_array_equal(got, box_surface_distance(X, Y, b))
+    assert capped.cells == 0 and not capped._fields
 
 
 def test_a_box_moved_in_place_gives_the_fresh_density_not_the_kept_grids():

@@ -89,6 +89,8 @@ class FieldCache:
         if sx is False or sy is False or (sx is None and not np.isfinite(xs[0])) or \
                 (sy is None and not np.isfinite(ys[0])):
             return fn(x, y)  # not a lattice of finite, increasing centers
+        if xs.size * ys.size > self.max_cells:
+            return fn(x, y)  # a window larger than any field may be: computed, not kept
         key = (name, a.id, a.center.tobytes(), a.size.tobytes(), a.yaw, sx, sy)
         with self._lock:
             hit = self._fields.get(key)

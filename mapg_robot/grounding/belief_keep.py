@@ -44,7 +44,7 @@ class Overrule:
 
 def shares(exps: Sequence[np.ndarray], acc: np.ndarray, p: np.ndarray) -> np.ndarray:
     """(K,) each candidate's share of the mass of p (cells' probabilities), by its responsibility e_o / Σ e."""
-    if acc.all():  # each cell has a finite candidate: the plain float32 quotient, as the masked form makes it
+    if (acc > 0).all():  # each cell has a finite candidate: the plain float32 quotient, as the masked form makes it
         q = np.divide(p, acc).astype(np.float64).ravel()
     else:
         q = np.divide(p, acc, out=np.zeros(p.shape, np.float64), where=acc > 0).ravel()
