@@ -53,8 +53,9 @@ def test_several_robot_hosts_behind_the_emulated_link():
         assert lan.run("robot3", [sys.executable, "-c", RTT, lan.ip["edge"]]).returncode == 0
 
 
-def test_robots_takes_the_open_gt_fleet_only():
-    p = subprocess.run([sys.executable, "-m", "mapg_robot", "bench", "deploy", "--robots", "2", "--secure"],
+@pytest.mark.parametrize("extra", [["--secure"], ["--tcp-retries2", "3"]])
+def test_robots_takes_the_open_gt_fleet_only(extra):
+    p = subprocess.run([sys.executable, "-m", "mapg_robot", "bench", "deploy", "--robots", "2", *extra],
                        capture_output=True, text=True, cwd=REPO, timeout=120)
     assert p.returncode == 1 and "--robots measures the open profile" in p.stderr, p
     assert p.stderr.strip().count("\n") == 0 and "Traceback" not in p.stderr

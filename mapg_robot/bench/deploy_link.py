@@ -88,7 +88,7 @@ def talk(role: str) -> int:
         bus.subscribe_cdr(f"/linktest/{role}_decl_{i}", MSGTYPE, lambda _c, _i: None)
     if role == "robot":
         bus.subscribe_cdr(STOP_TOPIC, MSGTYPE, on_stop, EVENT_QOS)
-    elif role == "operator" and os.environ.get("LINKTEST_OPERATOR_EVENTS", "1") == "1":
+    elif role == "operator":
         # a console reads the edge's keep-all results and statuses: the robot's router pushes them to it (BLOCK)
         bus.subscribe_cdr("/linktest/edge_event", MSGTYPE, lambda _c, _i: None, EVENT_QOS)
     pubs = [(bus.publisher(t, MSGTYPE, EVENT_QOS if block else DEFAULT_QOS), 1.0 / hz, bytes(4 + n), hz)

@@ -37,7 +37,7 @@ from typing import Any, Callable
 import zenoh
 
 from mapg_robot.bus.zconfig import open_error, taken_endpoint, zenoh_config
-from mapg_robot.config.bus import BusConfig, check_endpoint
+from mapg_robot.config.bus import LEASE_MS, BusConfig, check_endpoint
 from mapg_robot.errors import MapgError
 
 log = logging.getLogger(__name__)
@@ -102,7 +102,7 @@ class LinkTiming:
     every lease / keep_alive (500 ms) whatever the traffic, and a silence of 2 s needs 4 losses of one TCP
     segment in a row on a link that loses 0.5 %, or a router starved of the CPU that long."""
 
-    lease_ms: int = 2000
+    lease_ms: int = LEASE_MS
     keep_alive: int = 4
     retry_init_ms: int = 1000
     retry_max_ms: int = 4000

@@ -71,9 +71,9 @@ def deploy(
     if any(not 0 < h <= 60 for h in holds):
         raise MapgError("--outage must be seconds in (0, 60]")
     if robots is not None:
-        if secure or edge != "gt" or drives or quality or outage:
+        if secure or edge != "gt" or drives or quality or outage or tcp_retries2 is not None:
             raise MapgError("--robots measures the open profile's GT edge: leave out --secure, --edge live, "
-                            "--drives, --quality and --outage")
+                            "--drives, --quality, --outage and --tcp-retries2")
         return _fleet(robots, n, workdir, report)
     with tempfile.TemporaryDirectory(prefix="mapg_deploy_") as tmp:
         wd = workdir or Path(tmp)
