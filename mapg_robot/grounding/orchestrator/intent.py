@@ -195,7 +195,7 @@ def has_intent(parser: "_Parser", a: int, b: int) -> bool:
     from mapg_robot.grounding.orchestrator.parser import _Parser
 
     p = _Parser.__new__(_Parser)
-    p.t, p.i = Tokens(parser.t.toks[a:b]), 0
+    p.t, p.i, p.sequenced = Tokens(parser.t.toks[a:b]), 0, False  # a look at one sentence, no errand
     p._preamble()
     w = p.t.at(p.i)
     if w is None or len(p.t) - p.i < 3:       # "please, bring me": no place of its own

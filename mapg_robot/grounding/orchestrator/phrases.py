@@ -165,5 +165,5 @@ SPEECH_TAILS = {"yeah", "yep", "yes", "sorry", "okay", "ok", "um", "uh", "er", "
 INTENSIFIERS = set(_p("straight", "directly", "right", "just", "exactly", "immediately", "somewhere", "slightly", "a bit",
                        "bit", "little bit",
                        "a little", "a little bit", "anywhere", "precisely", "squarely", "dead", "way", "kind of",
-                       "sort of", "more or less", "somewhere", "still", "also", "then", "now", "again",
+                       "sort of", "more or less", "still", "also", "then", "now", "again",
                        "well"))     # "keep well away from the bay", "stand well back from the edge"

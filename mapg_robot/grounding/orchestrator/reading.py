@@ -22,6 +22,7 @@ class Reading(Protocol):
     ignored: list[str]
     theme: Referent | None
     verb: str | None
+    sequenced: bool  # the errand pre-pass found sequence markers ("first ..., then ...")
 
     def _ignore(self, i: int, j: int) -> None: ...
 

@@ -66,7 +66,7 @@ def _person(w: str) -> bool:
 def _finite(w: str) -> bool:
     if w in _FINITE or w in ("said", "says", "told", "thinks", "left", "put", "lost", "dropped", "forgot", "forgets"):
         return True
-    if len(w) > 4 and (w.endswith("ed") or w.endswith("ing") and False):
+    if len(w) > 4 and w.endswith("ed"):
         return True
     return w in ("m", "re", "ve", "ll")
 

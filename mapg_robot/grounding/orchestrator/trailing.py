@@ -145,7 +145,7 @@ def attach_trailing(p: "Reading", sep: bool, conj: tuple[str, ...] | None) -> bo
         if np is not None and not np.viewer and not _verb_and_object(np, t):
             p.drafts.append(ref_draft(last.predicate, np, distance=last.distance, hedged=last.hedged,
                                        frame=last.frame, implicit=last.implicit, phrase=last.phrase))
-            p.drafts[-1].step = getattr(p, "sequenced", False)  # "go to the fridge and then the sofa"
+            p.drafts[-1].step = p.sequenced  # "go to the fridge and then the sofa"
             p.i = np.end
             return True
     return False
