@@ -32,8 +32,6 @@ from mapg_robot.bench.deploy import DEPLOY, PORT, START_TIMEOUT_S, Deployment, P
 from mapg_robot.bench.netns import WIFI, Lan, LinkShape, netem_available, tun_available
 from mapg_robot.errors import MapgError
 
-_TICK = os.sysconf("SC_CLK_TCK")
-
 
 class FleetRobot:
     """One robot of the fleet: its host, namespace, processes and probes. `command`, `stop`, `settle` and
@@ -155,14 +153,9 @@ class FleetDeployment:
 
     def edge_cpu_s(self) -> float:
         """CPU seconds (user + system) the edge's processes have used so far (their threads included)."""
-        total = 0
-        for pid in self.edge_pids():
-            try:
-                fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            total += int(fields[11]) + int(fields[12])  # utime, stime (fields 14, 15 of stat)
-        return total / _TICK
+        from mapg_robot.bench.robots import proc_cpu_s
+
+        return sum(proc_cpu_s(pid) for pid in self.edge_pids())
 
     def link_bytes(self, host: str) -> int:
         """Bytes `host`'s link has carried so far, both ways (its eth0's counters, everything across the link)."""
