@@ -57,9 +57,8 @@ class NoiseConfig(_Strict):
                           "front-end factor: large along a corridor or at a misfit, so the wheels decide there")
     frontend_refine: bool = Field(
         False, description="Re-estimate each front-end factor by point-to-line registration of the two keyframes' clouds "
-                           "(fit_information.refine_registration) before its covariance is taken, and register each "
-                           "accepted loop closure again both ways (closure_refine.py: their mean, their difference "
-                           "added to its covariance)")
+                           "(fit_information.refine_registration) before its covariance is taken (every accepted "
+                           "loop closure is registered again both ways whatever this says: closure_refine.py)")
     fit_sensor_sigma_m: float = Field(0.01, gt=0, le=1.0, description="Least point-to-line residual sigma of a fit (m)")
     fit_max_corr_m: float = Field(0.2, gt=0, le=5.0, description="Pairs farther apart than this are not used by the fit (m)")
     fit_decorrelation_m: float = Field(0.2, ge=0, le=5.0, description="One source point per cell of this size counts (m)")
